@@ -1,0 +1,71 @@
+"""The ``wbt`` command line.  Each subcommand lives in its own module under ``wbt_ros.cli``
+exposing ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``; modules keep heavy
+imports (pgmpy, pandas, rclpy, mcap) inside ``run`` so ``wbt --help`` stays instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: subcommand -> module (relative to this package)
+COMMANDS = {
+    "run": "run_cmd",
+    "demo": "demo_cmd",
+    "model": "model_cmd",
+    "policy": "policy_cmd",
+    "convert": "convert_cmd",
+    "fit": "fit_cmd",
+    "evaluate": "evaluate_cmd",
+    "stats": "stats_cmd",
+    "plot": "plot_cmd",
+    "report": "report_cmd",
+    "record": "record_cmd",
+    "replay": "replay_cmd",
+}
+
+
+class CLIError(Exception):
+    """Expected failure: printed as one line 'wbt <cmd>: error: ...', exit code 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="wbt", description=(
+        "Rider well-being/trust belief tracking and yield/unyield decision support."))
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, module_name in COMMANDS.items():
+        try:
+            module = importlib.import_module(f"{__name__}.{module_name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{module_name}":
+                raise
+            continue  # not built yet
+        p = sub.add_parser(name, help=module.HELP, description=getattr(module, "DESCRIPTION", module.HELP))
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run, _name=name)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    from ..engine.checkpoint import CheckpointError
+    from ..model.model_file import ModelFileError
+    try:
+        return int(args._run(args) or 0)
+    except (CLIError, ModelFileError, CheckpointError, FileExistsError, FileNotFoundError) as exc:
+        print(f"wbt {args._name}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"wbt {args._name}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,125 @@
+"""The belief state and the pure, exact filtering steps on it.
+
+Every function returns a new :class:`Belief`; nothing mutates in place, so a rejected input
+can never leave a half-updated belief behind.  Probabilities are over bins; "means" are on
+[0, 1] (bin values 0, 0.2, ..., 1.0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.definition import BIN_VALUES, N_BINS, YIELD, alignment
+from .kernels import N_JOINT, CompiledModel
+
+
+class ImpossibleEvidence(ValueError):
+    """Evidence with zero probability under the current belief (cannot be conditioned on)."""
+
+
+@dataclass(frozen=True)
+class Belief:
+    """``wt``: P(w, t) flattened (index w * 6 + t), ``wo``: P(wO)."""
+
+    wt: np.ndarray
+    wo: np.ndarray
+
+    @property
+    def joint(self) -> np.ndarray:
+        """P(w, t) as a 6x6 array indexed [w, t]."""
+        return self.wt.reshape(N_BINS, N_BINS)
+
+    @property
+    def w(self) -> np.ndarray:
+        return self.joint.sum(axis=1)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.joint.sum(axis=0)
+
+
+def prior(cm: CompiledModel) -> Belief:
+    return Belief(cm.prior_wt.copy(), cm.prior_wo.copy())
+
+
+def _normalised(vec: np.ndarray, what: str) -> np.ndarray:
+    total = vec.sum()
+    if not total > 0.0:
+        raise ImpossibleEvidence(f"{what} has probability 0 under the current belief")
+    return vec / total
+
+
+def robot_step(cm: CompiledModel, b: Belief, action: int) -> Belief:
+    """O-DBN event: the robot contributes ``action``."""
+    return Belief(b.wt @ cm.o_joint[action], b.wo @ cm.o_other)
+
+
+def condition_on_intention(cm: CompiledModel, b: Belief, intention: int) -> Belief:
+    """Evidence ``i[k] = intention``: informative about w[k-1] through P(i | w[k-1])."""
+    return Belief(_normalised(b.wt * cm.intention_by_state[intention], "this intention"), b.wo)
+
+
+def scooter_step(cm: CompiledModel, b: Belief, action: int, intention: int | None) -> Belief:
+    """R-DBN event.  ``b`` must already be conditioned on ``intention`` when it is known."""
+    if intention is None:
+        wt = b.wt @ cm.r_joint_marg[action]
+    else:
+        wt = b.wt @ cm.r_joint[action, alignment(intention, action)]
+    return Belief(wt, b.wo @ cm.r_other[action])
+
+
+def condition_on_joint_likelihood(b: Belief, likelihood: np.ndarray, what: str) -> Belief:
+    """Multiply P(w, t) by a likelihood over the 36 joint states and renormalise."""
+    return Belief(_normalised(b.wt * likelihood, what), b.wo)
+
+
+def condition_on_bin(b: Belief, variable: str, index: int) -> Belief:
+    """Hard evidence ``variable = index`` (``'w'`` or ``'t'``, the current slice)."""
+    mask = np.zeros((N_BINS, N_BINS))
+    if variable == "w":
+        mask[index, :] = 1.0
+    elif variable == "t":
+        mask[:, index] = 1.0
+    else:
+        raise KeyError(variable)
+    return condition_on_joint_likelihood(b, mask.reshape(N_JOINT), f"{variable} in bin {index}")
+
+
+def p_intention_yield(cm: CompiledModel, b: Belief) -> float:
+    """P(i[k] = yield) for the next scooter event, under the current belief."""
+    return float(b.wt @ cm.intention_by_state[YIELD])
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Means and standard deviations on [0, 1], most likely bins, P(intention = yield)."""
+
+    mean_w: float
+    mean_t: float
+    mean_wo: float
+    sd_w: float
+    sd_t: float
+    sd_wo: float
+    map_w: int
+    map_t: int
+    map_wo: int
+    p_intention_yield: float
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(self.__dict__)
+
+
+def _moments(p: np.ndarray) -> tuple[float, float]:
+    mean = float(p @ BIN_VALUES)
+    var = float(p @ (BIN_VALUES - mean) ** 2)
+    return mean, float(np.sqrt(max(var, 0.0)))
+
+
+def summarise(cm: CompiledModel, b: Belief, p_yield: float | None = None) -> Summary:
+    """``p_yield`` overrides P(intention = yield) when the intention is already observed."""
+    pw, pt = b.w, b.t
+    (mw, sw), (mt, st), (mo, so) = _moments(pw), _moments(pt), _moments(b.wo)
+    return Summary(mw, mt, mo, sw, st, so, int(np.argmax(pw)), int(np.argmax(pt)), int(np.argmax(b.wo)),
+                   p_intention_yield(cm, b) if p_yield is None else float(p_yield))

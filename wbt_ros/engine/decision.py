@@ -1,0 +1,143 @@
+"""The paper's causal-influence decision rule (eqs. 9-10): argmax of expected utility.
+
+``EU(a) = sum_o P(o | evidence, do(aR[k] = a)) U(o, a)``.  The scooter's action is a root of
+the R-DBN, so intervening on it equals conditioning.  Objectives:
+
+* ``wellbeing``: U = w[k]
+* ``trust``:     U = t[k]
+* ``tradeoff``:  U = w[k] + wO[k] - C if the scooter yields, w[k] + wO[k] otherwise.
+  The paper's equation prints ``+ C``; its text and sensitivity study treat C as the cost of
+  yielding, which is what we implement.
+
+Arrays of utilities are always ordered ``[unyield, yield]`` (the action index).  An exact tie
+recommends ``yield`` (the prosocial default; ties do not occur with fitted models).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.definition import ACTION_STATES, BIN_VALUES, N_BINS, UNYIELD, YIELD, alignment
+from .belief import Belief, condition_on_bin, condition_on_intention
+from .kernels import T_OF_STATE, W_OF_STATE, CompiledModel
+
+OBJECTIVES = ("wellbeing", "trust", "tradeoff")
+VOI_VARIABLES = ("w[k-1]", "t[k-1]", "i[k]")
+
+
+@dataclass(frozen=True)
+class Recommendation:
+    objective: str
+    yield_cost: float
+    expected_utility: np.ndarray  # (2,) [unyield, yield]
+    action: int
+    intention_known: bool
+
+    @property
+    def action_name(self) -> str:
+        return ACTION_STATES[self.action]
+
+
+def check_objective(objective: str, yield_cost: float) -> None:
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    if not (isinstance(yield_cost, (int, float)) and np.isfinite(yield_cost) and yield_cost >= 0):
+        raise ValueError(f"yield_cost must be a finite number >= 0, got {yield_cost!r}")
+
+
+def _rider_utility(objective: str) -> np.ndarray:
+    return T_OF_STATE if objective == "trust" else W_OF_STATE
+
+
+def expected_utilities(cm: CompiledModel, b: Belief, objective: str = "wellbeing",
+                       yield_cost: float = 0.0, intention: int | None = None) -> np.ndarray:
+    """EU of [unyield, yield] for the next scooter event.
+
+    ``b`` is the belief over the state before the event (w[k-1], t[k-1], wO[k-1]); when
+    ``intention`` is given, ``b`` must already be conditioned on it (the tracker does this).
+    """
+    u = _rider_utility(objective)
+    eu = np.empty(2)
+    for a in (UNYIELD, YIELD):
+        kernel = cm.r_joint_marg[a] if intention is None else cm.r_joint[a, alignment(intention, a)]
+        eu[a] = b.wt @ (kernel @ u)
+        if objective == "tradeoff":
+            eu[a] += b.wo @ (cm.r_other[a] @ BIN_VALUES)
+            if a == YIELD:
+                eu[a] -= yield_cost
+    return eu
+
+
+def best_action(eu: np.ndarray) -> int:
+    return YIELD if eu[YIELD] >= eu[UNYIELD] else UNYIELD
+
+
+def recommend(cm: CompiledModel, b: Belief, objective: str = "wellbeing", yield_cost: float = 0.0,
+              intention: int | None = None) -> Recommendation:
+    eu = expected_utilities(cm, b, objective, yield_cost, intention)
+    return Recommendation(objective, float(yield_cost), eu, best_action(eu), intention is not None)
+
+
+# --- value of information and policy tables ---------------------------------------------
+
+def _outcomes(cm: CompiledModel, b: Belief, variable: str, intention: int | None):
+    """(probability, conditioned belief, intention) for each value of an observable."""
+    if variable == "i[k]":
+        if intention is not None:
+            return [(1.0, b, intention)]
+        p_yield = float(b.wt @ cm.intention_by_state[YIELD])
+        out = []
+        for i, p in ((UNYIELD, 1.0 - p_yield), (YIELD, p_yield)):
+            if p > 0:
+                out.append((p, condition_on_intention(cm, b, i), i))
+        return out
+    name = variable.split("[", 1)[0]
+    marginal = b.w if name == "w" else b.t
+    return [(float(marginal[x]), condition_on_bin(b, name, x), intention)
+            for x in range(N_BINS) if marginal[x] > 0]
+
+
+def value_of_information(cm: CompiledModel, b: Belief, objective: str = "wellbeing",
+                         yield_cost: float = 0.0, intention: int | None = None) -> dict[str, float]:
+    """Expected gain in utility from observing each of w[k-1], t[k-1], i[k] before deciding."""
+    base = expected_utilities(cm, b, objective, yield_cost, intention).max()
+    voi = {}
+    for var in VOI_VARIABLES:
+        informed = sum(p * expected_utilities(cm, bx, objective, yield_cost, ix).max()
+                       for p, bx, ix in _outcomes(cm, b, var, intention))
+        voi[var] = float(informed - base)
+    return voi
+
+
+def policy_by_bin(cm: CompiledModel, b: Belief, variable: str = "w", objective: str = "wellbeing",
+                  yield_cost: float = 0.0) -> list[int]:
+    """Optimal action for each known bin of w[k-1] (or t[k-1]); NaN-free: -1 if impossible."""
+    out = []
+    for x in range(N_BINS):
+        marginal = b.w if variable == "w" else b.t
+        if marginal[x] <= 0:
+            out.append(-1)
+            continue
+        out.append(best_action(expected_utilities(cm, condition_on_bin(b, variable, x), objective, yield_cost)))
+    return out
+
+
+def policy_by_intention(cm: CompiledModel, b: Belief, objective: str = "wellbeing",
+                        yield_cost: float = 0.0) -> dict[int, int]:
+    """Optimal action for each known intention (the paper: align with it)."""
+    return {i: best_action(expected_utilities(cm, condition_on_intention(cm, b, i), objective, yield_cost, i))
+            for i in (UNYIELD, YIELD)}
+
+
+def policy_cost_sweep(cm: CompiledModel, b: Belief, costs) -> dict[str, np.ndarray]:
+    """Trade-off policy over yielding costs C (paper Fig. 6).
+
+    Returns ``none``: action per cost with no evidence (shape (len(costs),)) and ``by_w_bin``:
+    action per (cost, w[k-1] bin) (shape (len(costs), 6)).
+    """
+    costs = np.asarray(costs, dtype=float)
+    none = np.array([best_action(expected_utilities(cm, b, "tradeoff", c)) for c in costs])
+    by_bin = np.array([policy_by_bin(cm, b, "w", "tradeoff", c) for c in costs])
+    return {"costs": costs, "none": none, "by_w_bin": by_bin}

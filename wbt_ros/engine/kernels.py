@@ -1,0 +1,80 @@
+"""A model compiled into the few dense matrices the filter and the decision rule need.
+
+The rider's belief is the joint ``P(w, t)`` flattened to 36 states (index ``w * 6 + t``)
+because the in-slice edge ``t -> w`` couples them; the other road user's ``P(wO)`` is a
+separate 6-vector (no path links it to ``w, t`` once actions are observed or decided).
+One event is then one 36x36 mat-vec: cheap enough for a per-message path in Python.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.definition import BIN_VALUES, N_BINS, alignment
+from ..model.model_file import WBTModel
+
+N_JOINT = N_BINS * N_BINS
+#: Utility over the 36 joint states (w', t'): U = w' and U = t'.
+W_OF_STATE = np.repeat(BIN_VALUES, N_BINS)
+T_OF_STATE = np.tile(BIN_VALUES, N_BINS)
+
+
+def _joint_kernel(p_t: np.ndarray, p_w: np.ndarray) -> np.ndarray:
+    """``K[(w,t),(w',t')] = P(t' | t, .) P(w' | w, ., t')`` for fixed discrete context.
+
+    ``p_t[t', t]`` and ``p_w[w', w, t']``.
+    """
+    return np.einsum("qt,vwq->wtvq", p_t, p_w).reshape(N_JOINT, N_JOINT)
+
+
+@dataclass(frozen=True)
+class CompiledModel:
+    """Transition matrices of both networks; rows are "from", columns "to"."""
+
+    model: WBTModel
+    prior_wt: np.ndarray          # (36,) P(w[k-1], t[k-1]) of the initial slice
+    prior_wo: np.ndarray          # (6,)
+    p_intention: np.ndarray       # (2, 6): P(i[k] | w[k-1])
+    intention_by_state: np.ndarray  # (2, 36): P(i | w) repeated over t
+    r_joint: np.ndarray           # (2 aR, 2 al, 36, 36): rider step given action and alignment
+    r_joint_marg: np.ndarray      # (2 aR, 36, 36): intention marginalised through P(i | w[k-1])
+    r_other: np.ndarray           # (2 aR, 6, 6): wO step of a scooter event
+    o_joint: np.ndarray           # (2 aO, 36, 36)
+    o_other: np.ndarray           # (6, 6): wO step of a robot event
+    fingerprint: str
+
+    @classmethod
+    def from_model(cls, model: WBTModel) -> "CompiledModel":
+        p_t0 = model.tensor("initial", "t[k-1]")                  # (6,)
+        p_w0 = model.tensor("initial", "w[k-1]")                  # (w, t)
+        prior_wt = (p_w0 * p_t0[None, :]).reshape(N_JOINT)
+        prior_wo = model.tensor("initial", "wO[k-1]").copy()
+
+        p_i = model.tensor("r_dbn", "i[k]")                       # (i, w)
+        p_t_r = model.tensor("r_dbn", "t[k]")                     # (t', t, aR, al)
+        p_w_r = model.tensor("r_dbn", "w[k]")                     # (w', w, al, t')
+        p_wo_r = model.tensor("r_dbn", "wO[k]")                   # (wO', wO, aR)
+        r_joint = np.empty((2, 2, N_JOINT, N_JOINT))
+        for a in range(2):
+            for al in range(2):
+                r_joint[a, al] = _joint_kernel(p_t_r[:, :, a, al], p_w_r[:, :, al, :])
+        intention_by_state = np.repeat(p_i, N_BINS, axis=1)      # (2, 36)
+        r_joint_marg = np.empty((2, N_JOINT, N_JOINT))
+        for a in range(2):
+            r_joint_marg[a] = sum(intention_by_state[i][:, None] * r_joint[a, alignment(i, a)]
+                                  for i in range(2))
+        r_other = np.stack([p_wo_r[:, :, a].T for a in range(2)])
+
+        p_t_o = model.tensor("o_dbn", "t[k]")                     # (t', t)
+        p_w_o = model.tensor("o_dbn", "w[k]")                     # (w', w, aO, t')
+        o_joint = np.stack([_joint_kernel(p_t_o, p_w_o[:, :, a, :]) for a in range(2)])
+        o_other = model.tensor("o_dbn", "wO[k]").T.copy()
+
+        arrays = dict(prior_wt=prior_wt, prior_wo=prior_wo, p_intention=p_i.copy(),
+                      intention_by_state=intention_by_state, r_joint=r_joint,
+                      r_joint_marg=r_joint_marg, r_other=r_other, o_joint=o_joint, o_other=o_other)
+        for arr in arrays.values():
+            arr.setflags(write=False)
+        return cls(model=model, fingerprint=model.fingerprint(), **arrays)

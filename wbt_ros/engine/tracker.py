@@ -1,0 +1,219 @@
+"""The one stateful object: the live belief plus the interaction protocol.
+
+The protocol makes the event stream unambiguous: ``Contributor('scooter')`` opens a
+decision; at most one ``RiderIntention`` may arrive for it; ``ScooterAction`` closes it.
+A ``RobotAction`` is refused while a scooter decision is open.  Any refused input raises
+:class:`EventRejected` and leaves the tracker exactly as it was (updates are computed on
+immutable beliefs and committed only when complete).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..model.definition import ACTION_STATES, N_BINS, YIELD
+from ..model.discretize import likert_to_bin
+from ..model.model_file import WBTModel
+from . import belief as B
+from .checkpoint import CheckpointError
+from .decision import Recommendation, check_objective, recommend
+from .events import CONTRIBUTORS, Contributor, Event, Reset, RiderIntention, RiderReport, RobotAction, ScooterAction
+from .kernels import N_JOINT, CompiledModel
+from .report_likelihood import ReportLikelihood
+
+IDLE, ROBOT_TURN, DECISION_OPEN = "idle", "robot_turn", "decision_open"
+
+
+class EventRejected(ValueError):
+    """An input that does not fit the model or the protocol; the belief is unchanged."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What an accepted event did: ``belief_changed`` and ``recommendation_due``."""
+
+    belief_changed: bool
+    recommendation_due: bool
+
+
+def _check_binary(value: Any, what: str) -> int:
+    if isinstance(value, bool) or value not in (0, 1):
+        raise EventRejected(f"{what} must be 0 (unyield) or 1 (yield), got {value!r}")
+    return int(value)
+
+
+class BeliefTracker:
+    """Live belief over (w, t) jointly and wO, for one rider and one other road user."""
+
+    def __init__(self, model: WBTModel | CompiledModel, objective: str = "wellbeing",
+                 yield_cost: float = 0.0, report_likelihood: ReportLikelihood | None = None):
+        self.compiled = model if isinstance(model, CompiledModel) else CompiledModel.from_model(model)
+        check_objective(objective, yield_cost)
+        self.objective = objective
+        self.yield_cost = float(yield_cost)
+        self.report_likelihood = report_likelihood or ReportLikelihood()
+        self._report_matrix = self.report_likelihood.matrix()
+        self.reset()
+
+    # -- state --------------------------------------------------------------------------
+    def reset(self) -> None:
+        self.belief = B.prior(self.compiled)
+        self.phase = IDLE
+        self.intention: int | None = None
+        self.events_processed = 0
+
+    @property
+    def decision_open(self) -> bool:
+        return self.phase == DECISION_OPEN
+
+    def set_decision(self, objective: str, yield_cost: float) -> None:
+        check_objective(objective, yield_cost)
+        self.objective, self.yield_cost = objective, float(yield_cost)
+
+    def set_report_likelihood(self, likelihood: ReportLikelihood) -> None:
+        self._report_matrix = likelihood.matrix()
+        self.report_likelihood = likelihood
+
+    # -- events -------------------------------------------------------------------------
+    def apply(self, event: Event) -> Outcome:
+        """Apply one event or raise EventRejected (state unchanged)."""
+        if isinstance(event, RobotAction):
+            return self.robot_action(event.action)
+        if isinstance(event, ScooterAction):
+            return self.scooter_action(event.action)
+        if isinstance(event, RiderIntention):
+            return self.rider_intention(event.intention)
+        if isinstance(event, Contributor):
+            return self.contributor(event.who)
+        if isinstance(event, RiderReport):
+            return self.rider_report(event.wellbeing, event.trust)
+        if isinstance(event, Reset):
+            self.reset()
+            return Outcome(True, False)
+        raise EventRejected(f"unknown event {event!r}")
+
+    def contributor(self, who: str) -> Outcome:
+        if who not in CONTRIBUTORS:
+            raise EventRejected(f"contributor must be one of {CONTRIBUTORS}, got {who!r}")
+        if self.phase == DECISION_OPEN:
+            raise EventRejected(f"contributor {who!r} while a scooter decision is open "
+                                "(its scooter_action must come first)")
+        if who == "scooter":
+            self.phase = DECISION_OPEN
+            self.intention = None
+            return Outcome(False, True)
+        self.phase = ROBOT_TURN
+        return Outcome(False, False)
+
+    def robot_action(self, action: int) -> Outcome:
+        action = _check_binary(action, "robot action")
+        if self.phase == DECISION_OPEN:
+            raise EventRejected("robot action while the scooter is the announced contributor")
+        self.belief = B.robot_step(self.compiled, self.belief, action)
+        self.phase = IDLE
+        self.events_processed += 1
+        return Outcome(True, True)
+
+    def rider_intention(self, intention: int) -> Outcome:
+        intention = _check_binary(intention, "rider intention")
+        if self.phase != DECISION_OPEN:
+            raise EventRejected("rider intention with no open decision (contributor 'scooter' first)")
+        if self.intention is not None:
+            raise EventRejected(f"second rider intention for this decision (already "
+                                f"{ACTION_STATES[self.intention]!r})")
+        try:
+            new = B.condition_on_intention(self.compiled, self.belief, intention)
+        except B.ImpossibleEvidence as exc:
+            raise EventRejected(str(exc)) from None
+        self.belief, self.intention = new, intention
+        return Outcome(True, True)
+
+    def scooter_action(self, action: int) -> Outcome:
+        action = _check_binary(action, "scooter action")
+        if self.phase != DECISION_OPEN:
+            raise EventRejected("scooter action with no open decision (contributor 'scooter' first)")
+        self.belief = B.scooter_step(self.compiled, self.belief, action, self.intention)
+        self.phase, self.intention = IDLE, None
+        self.events_processed += 1
+        return Outcome(True, True)
+
+    def rider_report(self, wellbeing: float | None = None, trust: float | None = None) -> Outcome:
+        if wellbeing is None and trust is None:
+            raise EventRejected("rider report carries neither well-being nor trust")
+        lik = np.ones((N_BINS, N_BINS))
+        for name, score, axis in (("well-being", wellbeing, 0), ("trust", trust, 1)):
+            if score is None:
+                continue
+            if isinstance(score, bool) or not isinstance(score, (int, float)) or not math.isfinite(score) \
+                    or not 1.0 <= score <= 7.0:
+                raise EventRejected(f"{name} report must be a number in [1, 7], got {score!r}")
+            row = self._report_matrix[likert_to_bin(float(score))]
+            lik *= row[:, None] if axis == 0 else row[None, :]
+        try:
+            self.belief = B.condition_on_joint_likelihood(self.belief, lik.reshape(N_JOINT), "this report")
+        except B.ImpossibleEvidence as exc:
+            raise EventRejected(str(exc)) from None
+        return Outcome(True, True)
+
+    def scooter_event(self, action: int, intention: int | None = None) -> Outcome:
+        """Convenience for offline use: open a decision, add the intention, take the action."""
+        saved = self.snapshot()
+        try:
+            self.contributor("scooter")
+            if intention is not None:
+                self.rider_intention(intention)
+            return self.scooter_action(action)
+        except EventRejected:
+            self.restore(saved)
+            raise
+
+    # -- outputs ------------------------------------------------------------------------
+    def recommend(self) -> Recommendation:
+        """Recommendation for the open (or the next) scooter decision."""
+        return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention)
+
+    def summary(self) -> B.Summary:
+        p_yield = None if self.intention is None else float(self.intention == YIELD)
+        return B.summarise(self.compiled, self.belief, p_yield)
+
+    # -- persistence --------------------------------------------------------------------
+    def snapshot(self) -> tuple:
+        return (self.belief, self.phase, self.intention, self.events_processed)
+
+    def restore(self, snap: tuple) -> None:
+        self.belief, self.phase, self.intention, self.events_processed = snap
+
+    def state_dict(self) -> dict[str, Any]:
+        """JSON-ready state: restoring it reproduces every later output exactly."""
+        return {
+            "model_fingerprint": self.compiled.fingerprint,
+            "wt": self.belief.wt.tolist(),  # repr round-trips float64 exactly
+            "wo": self.belief.wo.tolist(),
+            "phase": self.phase,
+            "intention": self.intention,
+            "events_processed": self.events_processed,
+        }
+
+    def load_state(self, state: dict[str, Any], where: str = "checkpoint") -> None:
+        """Validate fully, then commit; raise CheckpointError naming the fault."""
+        if state.get("model_fingerprint") != self.compiled.fingerprint:
+            raise CheckpointError(f"{where}: written for another model (fingerprint mismatch)")
+        try:
+            wt = np.asarray(state["wt"], dtype=float)
+            wo = np.asarray(state["wo"], dtype=float)
+            phase, intention, count = state["phase"], state["intention"], state["events_processed"]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CheckpointError(f"{where}: missing or malformed field ({exc})") from None
+        for name, arr, size in (("wt", wt, N_JOINT), ("wo", wo, N_BINS)):
+            if arr.shape != (size,) or not np.isfinite(arr).all() or (arr < 0).any() or abs(arr.sum() - 1) > 1e-9:
+                raise CheckpointError(f"{where}: belief '{name}' is not a probability vector of length {size}")
+        if phase not in (IDLE, ROBOT_TURN, DECISION_OPEN) or intention not in (None, 0, 1) \
+                or (intention is not None and phase != DECISION_OPEN) \
+                or not isinstance(count, int) or count < 0:
+            raise CheckpointError(f"{where}: inconsistent protocol state")
+        self.belief = B.Belief(wt, wo)
+        self.phase, self.intention, self.events_processed = phase, intention, count

@@ -1,0 +1,223 @@
+"""The versioned model file (YAML): a fitted set of CPDs plus metadata, and its validator.
+
+Why YAML: a deployment engineer diffs and reviews it; every table carries its variable and
+parents so it cannot be read the wrong way round.  Loading validates everything and raises
+:class:`ModelFileError` with one line naming the file, the CPD and the fault.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .definition import SECTIONS, CPDSpec, fixed_cpd
+
+SCHEMA_VERSION = 1
+KIND = "wbt_ros/model"
+COLUMN_TOLERANCE = 1e-6
+
+
+class ModelFileError(ValueError):
+    """A model file or model dictionary is invalid; the message is one readable line."""
+
+
+@dataclass
+class WBTModel:
+    """Fitted CPDs in tensor layout ``(card, *parent_cards)``, keyed by section and variable.
+
+    ``cpds["r_dbn"]["w[k]"][w_new, w_prev, al, t_new]`` is ``P(w[k] | w[k-1], al[k], t[k])``.
+    Fixed CPDs (alignment, action roots) are not stored; :meth:`tensor` supplies them.
+    """
+
+    cpds: dict[str, dict[str, np.ndarray]]
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def tensor(self, section: str, variable: str) -> np.ndarray:
+        spec = spec_for(section, variable)
+        if not spec.fitted:
+            return fixed_cpd(spec)
+        return self.cpds[section][variable]
+
+    def table(self, section: str, variable: str) -> np.ndarray:
+        """pgmpy layout: shape (card, prod(parent_cards)), last parent fastest."""
+        spec = spec_for(section, variable)
+        return self.tensor(section, variable).reshape(spec.table_shape)
+
+    def fingerprint(self) -> str:
+        """SHA-256 of the CPD numbers: identifies the model in checkpoints and diagnostics."""
+        h = hashlib.sha256()
+        for section, specs in SECTIONS.items():
+            for spec in specs:
+                if spec.fitted:
+                    h.update(f"{section}/{spec.variable}|{','.join(spec.parents)}".encode())
+                    h.update(np.ascontiguousarray(self.cpds[section][spec.variable], dtype="<f8").tobytes())
+        return h.hexdigest()
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"schema_version": SCHEMA_VERSION, "kind": KIND, "metadata": dict(self.metadata)}
+        cpds: dict[str, Any] = {}
+        for section, specs in SECTIONS.items():
+            cpds[section] = {}
+            for spec in specs:
+                if spec.fitted:
+                    cpds[section][spec.variable] = {
+                        "parents": list(spec.parents),
+                        "values": self.table(section, spec.variable).tolist(),
+                    }
+        out["cpds"] = cpds
+        return out
+
+
+def spec_for(section: str, variable: str) -> CPDSpec:
+    for spec in SECTIONS[section]:
+        if spec.variable == variable:
+            return spec
+    raise KeyError(f"no CPD {variable} in section {section}")
+
+
+def validate_tensor(where: str, spec: CPDSpec, values: Any) -> np.ndarray:
+    """Check shape, finiteness, non-negativity and column sums; return the tensor."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelFileError(f"{where}: CPD {spec.variable}: values are not a numeric table") from None
+    if arr.shape == spec.tensor_shape:
+        arr = arr.reshape(spec.table_shape)
+    if arr.ndim == 1 and spec.table_shape[1] == 1:
+        arr = arr.reshape(-1, 1)
+    if arr.shape != spec.table_shape:
+        raise ModelFileError(
+            f"{where}: CPD {spec.variable}: shape {arr.shape}, expected {spec.table_shape} "
+            f"(card {spec.card} x parents {list(spec.parents)})")
+    if not np.isfinite(arr).all():
+        raise ModelFileError(f"{where}: CPD {spec.variable}: contains NaN or infinity")
+    if (arr < 0).any():
+        raise ModelFileError(f"{where}: CPD {spec.variable}: contains negative probabilities")
+    sums = arr.sum(axis=0)
+    bad = np.flatnonzero(np.abs(sums - 1.0) > COLUMN_TOLERANCE)
+    if bad.size:
+        raise ModelFileError(
+            f"{where}: CPD {spec.variable}: column {int(bad[0])} sums to {sums[bad[0]]:.9g}, not 1 "
+            f"(tolerance {COLUMN_TOLERANCE:g})")
+    return arr.reshape(spec.tensor_shape)
+
+
+def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
+    """Validate a parsed model document and build the model (raises ModelFileError)."""
+    if not isinstance(data, Mapping):
+        raise ModelFileError(f"{where}: not a model file (top level is not a mapping)")
+    if data.get("kind") != KIND:
+        raise ModelFileError(f"{where}: not a wbt_ros model file (kind is {data.get('kind')!r}, expected {KIND!r})")
+    version = data.get("schema_version")
+    if version != SCHEMA_VERSION:
+        raise ModelFileError(f"{where}: unsupported schema_version {version!r} (this wbt_ros reads {SCHEMA_VERSION})")
+    metadata = data.get("metadata") or {}
+    if not isinstance(metadata, Mapping):
+        raise ModelFileError(f"{where}: metadata must be a mapping")
+    sections = data.get("cpds")
+    if not isinstance(sections, Mapping):
+        raise ModelFileError(f"{where}: missing 'cpds' mapping")
+    unknown = set(sections) - set(SECTIONS)
+    if unknown:
+        raise ModelFileError(f"{where}: unknown section(s) {sorted(unknown)} (expected {list(SECTIONS)})")
+    cpds: dict[str, dict[str, np.ndarray]] = {}
+    for section, specs in SECTIONS.items():
+        given = sections.get(section)
+        if not isinstance(given, Mapping):
+            raise ModelFileError(f"{where}: missing section '{section}'")
+        expected = {s.variable for s in specs if s.fitted}
+        extra = set(given) - expected
+        if extra:
+            raise ModelFileError(f"{where}: {section}: unknown CPD(s) {sorted(extra)} (expected {sorted(expected)})")
+        cpds[section] = {}
+        for spec in specs:
+            if not spec.fitted:
+                continue
+            entry = given.get(spec.variable)
+            loc = f"{where}: {section}"
+            if not isinstance(entry, Mapping):
+                raise ModelFileError(f"{loc}: missing CPD {spec.variable}")
+            parents = entry.get("parents", [])
+            if list(parents or []) != list(spec.parents):
+                raise ModelFileError(
+                    f"{loc}: CPD {spec.variable}: parents {list(parents or [])}, expected {list(spec.parents)} in this order")
+            if "values" not in entry:
+                raise ModelFileError(f"{loc}: CPD {spec.variable}: missing 'values'")
+            cpds[section][spec.variable] = validate_tensor(loc, spec, entry["values"])
+    return WBTModel(cpds=cpds, metadata=dict(metadata))
+
+
+def load_model(path: str | os.PathLike) -> WBTModel:
+    """Read and validate a model file; every failure is one ModelFileError line."""
+    import yaml  # PyYAML; light, and only needed when a file is read
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ModelFileError(f"{path}: model file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelFileError(f"{path}: cannot read model file ({exc.__class__.__name__}: {exc})") from None
+    try:
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ModelFileError(f"{path}: not valid YAML{at}") from None
+    model = model_from_dict(data, where=str(path))
+    model.metadata.setdefault("source_file", str(path))
+    return model
+
+
+def save_model(model: WBTModel, path: str | os.PathLike, overwrite: bool = False) -> Path:
+    """Write atomically (temp file, fsync, rename); refuse to replace a file unless asked."""
+    import yaml
+
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path}: exists; pass overwrite=True (CLI: --force) to replace it")
+    doc = model.to_dict()
+    doc["metadata"] = {k: v for k, v in doc["metadata"].items() if k != "source_file"}
+    # Metadata must be plain YAML; JSON round-trip turns numpy scalars etc. into plain types.
+    doc["metadata"] = json.loads(json.dumps(doc["metadata"], default=str))
+    text = "# wbt_ros model file: fitted CPDs, pgmpy layout (rows = states, columns = parent\n" \
+           "# configurations with the last parent varying fastest). Validate: wbt model check FILE\n"
+    text += yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=120)
+    write_atomic(path, text)
+    return path
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Temp file in the same directory, fsync, rename: readers never see a half file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def random_model(rng: np.random.Generator, concentration: float = 1.0) -> WBTModel:
+    """Random valid CPDs (Dirichlet columns).  For tests and benchmarks only, never a default."""
+    cpds: dict[str, dict[str, np.ndarray]] = {}
+    for section, specs in SECTIONS.items():
+        cpds[section] = {}
+        for spec in specs:
+            if spec.fitted:
+                rows, cols = spec.table_shape
+                table = rng.dirichlet(np.full(rows, concentration), size=cols).T
+                cpds[section][spec.variable] = table.reshape(spec.tensor_shape)
+    return WBTModel(cpds=cpds, metadata={"origin": "random (tests only)"})
