@@ -1,0 +1,18 @@
+"""The only code in wbt_ros that knows ROS message types.
+
+Pure functions between ROS messages and engine values, duck-typed on message fields
+(``msg.data``, ``msg.layout.dim``) so the same function accepts an rclpy message and a
+message decoded from an MCAP file by ``mcap-ros2-support``:
+
+* :mod:`msg_adapters.inputs`: the five input topics -> engine events
+  (:func:`~msg_adapters.inputs.event_from_message`, :class:`~msg_adapters.inputs.InvalidMessage`).
+* :mod:`msg_adapters.layouts`: the labelled ``Float64MultiArray`` layouts of the outputs.
+* :mod:`msg_adapters.outputs`: engine outputs (Recommendation, Belief, Summary) -> rclpy
+  messages, and published messages -> plain numbers again (for tests, bags and planners).
+
+Adapters compute no probabilities; they only translate.
+"""
+
+from .inputs import INPUT_TOPICS, InvalidMessage, UnknownTopic, event_from_message, input_topic_of
+
+__all__ = ["INPUT_TOPICS", "InvalidMessage", "UnknownTopic", "event_from_message", "input_topic_of"]
