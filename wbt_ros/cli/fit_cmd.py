@@ -1,0 +1,123 @@
+"""``wbt fit``: fit every CPD of both DBNs on the study data (or a tidy log) into a model file."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "fit the model's CPDs (pgmpy BayesianEstimator) and write a model file"
+DESCRIPTION = HELP + """.
+
+--data is the study folder / main_survey_done.csv or a tidy event log (default:
+$WBT_STUDY_DATA). Prior: bdeu with --ess N (default 20, the authors' choice) or dirichlet with
+a uniform --alpha A (default 1, paper eq. 8). The model's metadata records the command, the
+prior, the data file's name and sha256, participants and transitions, versions and the date.
+Refuses to replace OUT unless --force.
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", default=None, metavar="PATH",
+                   help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
+    p.add_argument("--out", required=True, metavar="MODEL.yaml", help="model file to write")
+    p.add_argument("--prior", choices=("bdeu", "dirichlet"), default="bdeu",
+                   help="parameter prior (default: bdeu)")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--alpha", type=float, default=None, metavar="A",
+                       help="uniform Dirichlet pseudo-count per cell (with --prior dirichlet; default 1)")
+    group.add_argument("--ess", type=float, default=None, metavar="N",
+                       help="BDeu equivalent sample size (with --prior bdeu; default 20)")
+    p.add_argument("--force", action="store_true", help="replace OUT if it exists")
+
+
+def canonical_command(args, data) -> str:
+    import shlex
+
+    parts = ["wbt", "fit", "--data", str(data), "--out", str(args.out), "--prior", args.prior]
+    if args.alpha is not None:
+        parts += ["--alpha", f"{args.alpha:g}"]
+    if args.ess is not None:
+        parts += ["--ess", f"{args.ess:g}"]
+    if args.force:
+        parts.append("--force")
+    return shlex.join(parts)
+
+
+def sha256_of(path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def run(args) -> int:
+    import datetime
+    from importlib.metadata import PackageNotFoundError, version
+    from pathlib import Path
+
+    from .. import __version__
+    from ..fitting.event_log import EventLogError
+    from ..fitting.fit import fit_model
+    from ..fitting.study_data import load_events, resolve_study_csv
+    from ..fitting.transitions import transition_counts
+    from ..model.model_file import save_model
+    from . import CLIError
+    from .convert_cmd import data_path
+
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise CLIError(f"{out}: exists; pass --force to replace it")
+    if args.prior == "bdeu" and args.alpha is not None:
+        raise CLIError("--alpha goes with --prior dirichlet (bdeu takes --ess)")
+    if args.prior == "dirichlet" and args.ess is not None:
+        raise CLIError("--ess goes with --prior bdeu (dirichlet takes --alpha)")
+    for name in ("alpha", "ess"):
+        value = getattr(args, name)
+        if value is not None and not (value > 0 and value < float("inf")):
+            raise CLIError(f"--{name} must be a positive number, got {value:g}")
+    data = data_path(args)
+    try:
+        events = load_events(data)
+    except EventLogError as exc:
+        raise CLIError(str(exc)) from None
+    data_file = Path(data)
+    is_log = data_file.is_file() and data_file.read_text(encoding="utf-8-sig").split("\n", 1)[0].startswith("participant,")
+    if not is_log:
+        data_file = resolve_study_csv(data)
+    model = fit_model(events, prior=args.prior, alpha=args.alpha, ess=args.ess)
+    try:
+        pgmpy_version = version("pgmpy")
+    except PackageNotFoundError:  # pragma: no cover - fit_model would have failed first
+        pgmpy_version = "unknown"
+    model.metadata = {
+        "origin": "wbt fit",
+        "command": canonical_command(args, data),
+        "prior": model.metadata["prior"],
+        "estimator": model.metadata["estimator"],
+        "data": {
+            "file": data_file.name,
+            "sha256": sha256_of(data_file),
+            "format": "tidy event log" if is_log else "study (main_survey_done.csv)",
+            "participants": int(events["participant"].nunique()),
+            "events": int(len(events)),
+        },
+        "transitions": transition_counts(events),
+        "assumptions": {
+            "first_event": "no transition (previous state not measured); initial slice fitted from each "
+                           "participant's first measurement",
+            "other_wellbeing": "role swap: R-DBN wO[k] | wO[k-1], aR[k]=a from riders' w transitions in robot "
+                               "events with aO=a; O-DBN wO[k] | wO[k-1] from riders' w transitions in scooter "
+                               "events; initial wO from the first-measurement w",
+            "discretisation": "Likert 1..7 -> 6 bins, right-closed edges 0.999 + i*7.001/6",
+        },
+        "versions": {"wbt_ros": __version__, "pgmpy": pgmpy_version},
+        "date": datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat(),
+    }
+    save_model(model, out, overwrite=args.force)
+    t = model.metadata["transitions"]
+    print(f"wrote {out}: prior {model.metadata['prior']}, {model.metadata['data']['participants']} participants, "
+          f"transitions r_dbn {t['r_dbn']}, o_dbn {t['o_dbn']}, wO {t['r_dbn_wO']}/{t['o_dbn_wO']}, "
+          f"initial {t['initial']}")
+    return 0
