@@ -1,0 +1,51 @@
+# Parameters of the wbt_decision_support node (wbt-node). Copy this file and edit it:
+#
+#   wbt-node --ros-args --params-file params/scooter.yaml -r __ns:=/scooter1
+#
+# "/**/wbt_decision_support" matches the node in any namespace (one node per scooter).
+# Doubles must be written with a decimal point (0.0, not 0): ROS parameters are typed.
+# All parameters except the *_queue_depth ones can be changed at run time, e.g.
+#   ros2 param set /scooter1/wbt_decision_support objective tradeoff
+# an invalid value is refused with the reason and the old value is kept.
+/**/wbt_decision_support:
+  ros__parameters:
+    # Fitted model file (YAML written by `wbt fit`; check one with `wbt model check FILE`).
+    # Default: the shipped params/default_model.yaml of this installation. Relative paths are
+    # relative to the node's working directory. Changing it at run time loads and validates
+    # the new file first (refused if invalid), then resets the belief to the new prior.
+    # model_file: /path/to/model.yaml
+
+    # What the recommendation maximises:
+    #   wellbeing - the rider's well-being w after the scooter's action
+    #   trust     - the rider's trust t in the scooter
+    #   tradeoff  - w + wO (the robot's well-being) minus yield_cost when the scooter yields
+    objective: wellbeing
+
+    # Cost C of yielding, used by the tradeoff objective only. Utility units: w and wO are on
+    # [0, 1], so the range is [0.0, 2.0] (C >= 2 always recommends unyield).
+    yield_cost: 0.0
+
+    # Width, in bins, of the self-report likelihood (interaction/rider_report, 1..7): how far
+    # a rider's answer may sit from the tracked state. 0.0 = exact evidence; range [0.0, 10.0].
+    report_sd_bins: 0.5
+
+    # Belief checkpoint (JSON). Empty = none. When set, the belief and the protocol state are
+    # written atomically after every accepted input and restored at start-up; a corrupt or
+    # foreign-model file is moved aside to <name>.bad-<UTC time> and the node starts from the
+    # prior. At run time it can only be pointed at a file that does not exist yet.
+    state_file: ""
+
+    # At most one "rejected input" warning per input topic per this many seconds (0.0 = every
+    # one). Rejections are always counted in /diagnostics. Range [0.0, 3600.0].
+    warn_throttle_s: 1.0
+
+    # Period of the /diagnostics status, seconds. Range [0.1, 60.0].
+    diagnostics_period_s: 1.0
+
+    # History depth of the five input subscriptions (reliable, volatile): a burst of up to this
+    # many messages per topic is queued, not dropped. Read-only (start-up only). Range 1..10000.
+    input_queue_depth: 100
+
+    # History depth of expected_utility, belief and summary (reliable, volatile). The latched
+    # recommended_action always has depth 1. Read-only (start-up only). Range 1..10000.
+    output_queue_depth: 100

@@ -1,0 +1,135 @@
+"""The ROS 2 node ``wbt_decision_support`` (``wbt-node`` / ``python -m wbt_ros.node``).
+
+    wbt-node --ros-args --params-file params/scooter.yaml -r __ns:=/scooter1
+
+Start-up failures (unreadable parameter file, bad parameter value, bad model file) print one
+line ``wbt-node: error: ...`` on stderr and exit with status 1 (2 for usage errors), with no
+traceback.  Readiness: the latched ``wellbeing_trust/recommended_action`` is published and the
+log line ``ready: ...`` is written once the node is subscribed and publishing.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from contextlib import contextmanager
+
+PROG = "wbt-node"
+USAGE = f"""usage: {PROG} [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NAMESPACE ...]
+
+Runs the wbt_decision_support node: live rider well-being/trust belief and yield/unyield
+recommendations. Parameters and topics: see params/scooter.yaml and the README 'node' section."""
+
+
+def _fail(message: str, status: int = 1) -> int:
+    print(f"{PROG}: error: {message}", file=sys.stderr, flush=True)
+    return status
+
+
+def params_files(args: list[str]) -> list[str]:
+    """Paths given with ``--params-file`` inside ``--ros-args`` sections."""
+    files, in_ros, i = [], False, 0
+    while i < len(args):
+        a = args[i]
+        if a == "--ros-args":
+            in_ros = True
+        elif a == "--":
+            in_ros = False
+        elif in_ros and a == "--params-file" and i + 1 < len(args):
+            files.append(args[i + 1])
+            i += 1
+        i += 1
+    return files
+
+
+def check_params_file(path: str) -> str | None:
+    """One line saying why ``path`` is not a usable ROS parameter file, or None."""
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = yaml.safe_load(fh)
+    except FileNotFoundError:
+        return f"parameter file {path}: not found"
+    except (OSError, UnicodeDecodeError) as exc:
+        return f"parameter file {path}: cannot read ({exc.__class__.__name__}: {exc})"
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        return f"parameter file {path}: not valid YAML{at}"
+    if not isinstance(doc, dict) or not doc:
+        return f"parameter file {path}: expected a mapping of node names to 'ros__parameters'"
+    for node, body in doc.items():
+        if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
+            return f"parameter file {path}: entry {node!r} has no 'ros__parameters' mapping"
+    return None
+
+
+@contextmanager
+def _captured_stderr():
+    """Hold back what C libraries write to fd 2 (rcl prints its own errors); yield a reader."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield lambda: (tmp.seek(0), tmp.read().decode(errors="replace"))[1]
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+
+
+def _rcl_reason(exc: Exception) -> str:
+    """rcl's message without its C source locations."""
+    text = str(exc).replace("failed to initialize rcl: ", "").replace("Failed to parse ROS arguments: ", "")
+    return "invalid ROS arguments: " + text.split(", at /")[0].strip()
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(sys.argv if argv is None else argv)
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.utilities import remove_ros_args
+
+    for path in params_files(args):
+        problem = check_params_file(path)
+        if problem:
+            return _fail(problem)
+    with _captured_stderr() as held:
+        try:  # rclpy raises RCLError / RCLInvalidROSArgsError (RuntimeErrors) for bad arguments
+            rest = remove_ros_args(args)[1:]
+            failed = None
+            if not any(a in ("-h", "--help") for a in rest) and not rest:
+                rclpy.init(args=args)
+        except Exception as exc:
+            failed = exc
+        captured = held()
+    if failed is not None:
+        return _fail(_rcl_reason(failed))
+    if any(a in ("-h", "--help") for a in rest):
+        print(USAGE)
+        return 0
+    if rest:
+        return _fail(f"unexpected argument {rest[0]!r} (ROS options go after --ros-args; see --help)", 2)
+    if captured:
+        sys.stderr.write(captured)
+
+    from .decision_node import DecisionNode, StartupError
+
+    node = None
+    try:
+        try:
+            node = DecisionNode()
+        except StartupError as exc:
+            return _fail(str(exc))
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,81 @@
+"""Where the node's belief survives a crash: restore at start-up, save after every input.
+
+Wraps the engine's checkpoint functions with the node's policy:
+
+* no file at start-up -> start from the prior and write it (so an unwritable path shows up
+  in /diagnostics at once, not after the first event);
+* corrupt, foreign-model or inconsistent file -> say why, move it aside with
+  ``engine.checkpoint.quarantine`` (never overwritten), start from the prior;
+* a failed save is reported (``last_error``) and retried on the next input; the node keeps
+  running on the in-memory belief.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..engine.checkpoint import CheckpointError, quarantine, read_checkpoint, write_checkpoint
+from ..engine.tracker import BeliefTracker
+
+
+class BeliefStore:
+    """``path=None`` disables checkpoints; every method is then a no-op."""
+
+    def __init__(self, path: str | Path | None):
+        self.path = Path(path) if path else None
+        self.quarantined_to: Path | None = None
+        self.last_error: str | None = None
+        self.saves = 0
+        self.restored_from: str | None = None
+
+    @property
+    def enabled(self) -> bool:
+        return self.path is not None
+
+    def restore(self, tracker: BeliefTracker) -> str:
+        """Load the checkpoint into ``tracker`` if valid; return one line saying what happened."""
+        if self.path is None:
+            return "checkpoints disabled (state_file is empty)"
+        try:
+            state = read_checkpoint(self.path)
+            tracker.load_state(state, where=str(self.path))
+        except FileNotFoundError:
+            self.save(tracker)
+            return f"no checkpoint at {self.path}; started from the prior"
+        except CheckpointError as exc:
+            tracker.reset()
+            try:
+                self.quarantined_to = quarantine(self.path)
+            except OSError as move_exc:
+                self.last_error = f"cannot move bad checkpoint aside ({move_exc}); checkpoints disabled"
+                self.path = None
+                return f"{exc}; {self.last_error}; started from the prior"
+            self.save(tracker)
+            return f"{exc}; moved it to {self.quarantined_to}; started from the prior"
+        self.restored_from = str(self.path)
+        return (f"restored belief from {self.path} ({tracker.events_processed} interaction events, "
+                f"phase {tracker.phase})")
+
+    def save(self, tracker: BeliefTracker) -> bool:
+        """Atomic write of the tracker state; False (and ``last_error``) on failure."""
+        if self.path is None:
+            return True
+        try:
+            write_checkpoint(self.path, tracker.state_dict())
+        except OSError as exc:
+            self.last_error = f"cannot write {self.path}: {exc.strerror or exc}"
+            return False
+        self.last_error = None
+        self.saves += 1
+        return True
+
+    def describe(self) -> str:
+        """Checkpoint state for /diagnostics."""
+        if self.path is None:
+            return self.last_error or "disabled"
+        if self.last_error:
+            return f"ERROR: {self.last_error}"
+        text = f"ok: {self.path} ({self.saves} writes)"
+        if self.quarantined_to is not None:
+            text += f"; bad checkpoint quarantined to {self.quarantined_to} at start-up"
+        return text

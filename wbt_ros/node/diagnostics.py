@@ -1,0 +1,41 @@
+"""The node's health as one /diagnostics status: level rules and the key/value list.
+
+Levels:
+
+* ERROR: the last checkpoint write failed (the belief would not survive a restart).
+* WARN:  inputs were rejected since the previous diagnostics message, or a bad checkpoint
+  was quarantined at start-up (until the next ``~/reset``).
+* OK:    otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class InputCounters:
+    """Counts since start-up; ``rejected_since_report`` is cleared by each diagnostics message."""
+
+    accepted: int = 0
+    rejected: int = 0
+    rejected_since_report: int = 0
+    last_rejection: str = ""
+    rejected_by_topic: dict[str, int] = field(default_factory=dict)
+
+    def reject(self, topic: str, reason: str) -> None:
+        self.rejected += 1
+        self.rejected_since_report += 1
+        self.rejected_by_topic[topic] = self.rejected_by_topic.get(topic, 0) + 1
+        self.last_rejection = f"{topic}: {reason}"
+
+
+def health(counters: InputCounters, checkpoint_error: str | None, quarantined: bool) -> tuple[str, str]:
+    """(level, message) for the status."""
+    if checkpoint_error:
+        return "ERROR", f"checkpoint: {checkpoint_error}"
+    if counters.rejected_since_report:
+        return "WARN", f"{counters.rejected_since_report} input(s) rejected; last: {counters.last_rejection}"
+    if quarantined:
+        return "WARN", "a bad checkpoint was quarantined at start-up; started from the prior"
+    return "OK", "tracking"

@@ -1,0 +1,111 @@
+"""The node's parameters: one table of names, defaults, meanings, ranges and checks.
+
+This table is the single source for the ParameterDescriptors the node declares, the checks
+its run-time callback applies, and (by hand) the README table and ``params/scooter.yaml``.
+Validation here is pure (no rclpy); the node turns failures into start-up errors or
+``SetParametersResult(successful=False, reason=...)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from ..engine.decision import OBJECTIVES
+from ..engine.report_likelihood import DEFAULT_SD_BINS
+from ..paths import DEFAULT_MODEL
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    name: str
+    default: Any
+    description: str
+    constraints: str = ""
+    float_range: tuple[float, float] | None = None
+    int_range: tuple[int, int] | None = None
+    read_only: bool = False
+    check: Callable[[Any], str | None] | None = None
+
+    @property
+    def type_name(self) -> str:
+        return {bool: "bool", int: "integer", float: "double", str: "string"}[type(self.default)]
+
+
+def _objective(value: Any) -> str | None:
+    return None if value in OBJECTIVES else f"must be one of {', '.join(OBJECTIVES)}, got {value!r}"
+
+
+def _non_empty(value: Any) -> str | None:
+    return None if isinstance(value, str) and value.strip() else "must be a non-empty path"
+
+
+SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec("model_file", str(DEFAULT_MODEL),
+                  "Fitted model (YAML, 'wbt model check FILE'). Changing it at run time loads and "
+                  "validates the new file first (refused with the reason if invalid), then resets "
+                  "the belief to the new model's prior.",
+                  "path to a wbt_ros model file; relative paths are relative to the working directory",
+                  check=_non_empty),
+    ParameterSpec("objective", "wellbeing",
+                  "What the recommendation maximises: wellbeing (rider w), trust (rider t) or "
+                  "tradeoff (w + wO - yield_cost when yielding).",
+                  "one of: " + ", ".join(OBJECTIVES), check=_objective),
+    ParameterSpec("yield_cost", 0.0,
+                  "Cost C of yielding in the tradeoff objective, in utility units (w and wO are on "
+                  "[0, 1], so C >= 2 always recommends unyield). Ignored by the other objectives.",
+                  "0.0 <= yield_cost <= 2.0", float_range=(0.0, 2.0)),
+    ParameterSpec("report_sd_bins", DEFAULT_SD_BINS,
+                  "Width (standard deviation, in bins) of the self-report likelihood: how far a "
+                  "1..7 rider report may sit from the tracked state. 0 = exact evidence.",
+                  "0.0 <= report_sd_bins <= 10.0", float_range=(0.0, 10.0)),
+    ParameterSpec("state_file", "",
+                  "Belief checkpoint (JSON). Empty = no checkpoints. When set, the node restores "
+                  "from it at start-up (a corrupt or foreign file is moved aside to "
+                  "<name>.bad-<time>) and rewrites it atomically after every accepted input. At "
+                  "run time it may be pointed at a new file that does not exist yet.",
+                  "path, or empty"),
+    ParameterSpec("warn_throttle_s", 1.0,
+                  "At most one 'rejected input' warning per input topic per this many seconds; "
+                  "suppressed rejections are still counted in /diagnostics.",
+                  "0.0 <= warn_throttle_s <= 3600.0 (0 = warn on every rejection)",
+                  float_range=(0.0, 3600.0)),
+    ParameterSpec("diagnostics_period_s", 1.0,
+                  "Period of the /diagnostics status, in seconds.",
+                  "0.1 <= diagnostics_period_s <= 60.0", float_range=(0.1, 60.0)),
+    ParameterSpec("input_queue_depth", 100,
+                  "History depth of the input subscriptions (reliable): bursts up to this many "
+                  "messages per topic are queued, not dropped.",
+                  "1..10000; read-only (set at start-up)", int_range=(1, 10000), read_only=True),
+    ParameterSpec("output_queue_depth", 100,
+                  "History depth of the streaming outputs (expected_utility, belief, summary). "
+                  "recommended_action always has depth 1 (latched).",
+                  "1..10000; read-only (set at start-up)", int_range=(1, 10000), read_only=True),
+)
+
+SPEC_BY_NAME = {spec.name: spec for spec in SPECS}
+#: Parameters rclpy declares on every node; not ours, but not unknown either.
+ROS_BUILTIN_PARAMETERS = ("use_sim_time", "start_type_description_service")
+
+
+def check_value(name: str, value: Any) -> str | None:
+    """Why ``value`` is invalid for parameter ``name``, or None when it is acceptable."""
+    spec = SPEC_BY_NAME[name]
+    expected = type(spec.default)
+    if type(value) is not expected:
+        hint = " (write e.g. 1.0, not 1)" if expected is float and isinstance(value, int) else ""
+        return f"{name} must be a {spec.type_name}{hint}, got {value!r}"
+    if spec.float_range is not None:
+        low, high = spec.float_range
+        if not (math.isfinite(value) and low <= value <= high):
+            return f"{name} must be in [{low:g}, {high:g}], got {value!r}"
+    if spec.int_range is not None:
+        low, high = spec.int_range
+        if not low <= value <= high:
+            return f"{name} must be in [{low}, {high}], got {value!r}"
+    if spec.check is not None:
+        problem = spec.check(value)
+        if problem:
+            return f"{name} {problem}"
+    return None
