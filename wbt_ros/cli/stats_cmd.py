@@ -1,0 +1,51 @@
+"""``wbt stats``: the paper's Welch t-tests and correlation on the study data, beside the paper's."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "recompute the paper's significance tests (Welch t, Pearson r) beside the paper's figures"
+DESCRIPTION = HELP + """.
+
+--data is the study folder / main_survey_done.csv or a tidy event log (default:
+$WBT_STUDY_DATA). Which events each test uses is documented in wbt_ros/fitting/stats.py and
+the README (section "Statistics"). --json OUT also writes the results as JSON (refuses to
+replace OUT unless --force).
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", default=None, metavar="PATH",
+                   help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
+    p.add_argument("--json", default=None, metavar="OUT", help="also write the results as JSON")
+    p.add_argument("--force", action="store_true", help="replace the --json file if it exists")
+
+
+def run(args) -> int:
+    import json
+    from pathlib import Path
+
+    from ..fitting.event_log import EventLogError
+    from ..fitting.stats import format_table, paper_tests
+    from ..fitting.study_data import load_events
+    from ..model.model_file import write_atomic
+    from . import CLIError
+    from .convert_cmd import data_path
+
+    if args.json and Path(args.json).exists() and not args.force:
+        raise CLIError(f"{args.json}: exists; pass --force to replace it")
+    data = data_path(args)
+    try:
+        events = load_events(data)
+    except EventLogError as exc:
+        raise CLIError(str(exc)) from None
+    results = paper_tests(events)
+    print(f"data: {data} ({events['participant'].nunique()} participants, {len(events)} events)\n")
+    print(format_table(results))
+    if args.json:
+        doc = {"data": str(data), "participants": int(events["participant"].nunique()),
+               "events": int(len(events)), "tests": [r.as_dict() for r in results]}
+        text = json.dumps(doc, indent=2, allow_nan=True) + "\n"
+        write_atomic(Path(args.json), text)
+        print(f"\nwrote {args.json}")
+    return 0
