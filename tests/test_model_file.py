@@ -66,22 +66,22 @@ def _negative(doc):  # column still sums to 1: the negativity itself must be cau
 
 
 FAULTS = {
-    "wrong schema version": (lambda d: d.update(schema_version=99), None),
-    "wrong kind": (lambda d: d.update(kind="something/else"), None),
-    "missing section": (lambda d: d["cpds"].pop("o_dbn"), None),
-    "unknown CPD": (lambda d: d["cpds"]["r_dbn"].update({"x[k]": {"parents": [], "values": [[1.0]]}}), "x[k]"),
-    "missing CPD": (lambda d: d["cpds"]["initial"].pop("wO[k-1]"), "wO[k-1]"),
-    "wrong parents order": (lambda d: d["cpds"]["r_dbn"]["t[k]"].update(parents=["aR[k]", "t[k-1]", "al[k]"]), "t[k]"),
-    "wrong shape": (lambda d: d["cpds"]["o_dbn"]["t[k]"].update(values=[[1 / 6] * 5] * 6), "t[k]"),
-    "negative": (_negative, "w[k]"),
-    "NaN": (lambda d: _set_value(d, "initial", "w[k-1]", 2, 1, float("nan")), "w[k-1]"),
-    "column not summing to 1": (lambda d: _set_value(d, "o_dbn", "wO[k]", 0, 4, 0.9), "wO[k]"),
+    "wrong schema version": (lambda d: d.update(schema_version=99), None, "schema_version"),
+    "wrong kind": (lambda d: d.update(kind="something/else"), None, "kind"),
+    "missing section": (lambda d: d["cpds"].pop("o_dbn"), "o_dbn", "missing section"),
+    "unknown CPD": (lambda d: d["cpds"]["r_dbn"].update({"x[k]": {"parents": [], "values": [[1.0]]}}), "x[k]", "unknown"),
+    "missing CPD": (lambda d: d["cpds"]["initial"].pop("wO[k-1]"), "wO[k-1]", "missing"),
+    "wrong parents order": (lambda d: d["cpds"]["r_dbn"]["t[k]"].update(parents=["aR[k]", "t[k-1]", "al[k]"]), "t[k]", "in this order"),
+    "wrong shape": (lambda d: d["cpds"]["o_dbn"]["t[k]"].update(values=[[1 / 6] * 5] * 6), "t[k]", "shape"),
+    "negative": (_negative, "w[k]", "negative"),
+    "NaN": (lambda d: _set_value(d, "initial", "w[k-1]", 2, 1, float("nan")), "w[k-1]", "NaN"),
+    "column not summing to 1": (lambda d: _set_value(d, "o_dbn", "wO[k]", 0, 4, 0.9), "wO[k]", "sums to"),
 }
 
 
 @pytest.mark.parametrize("fault", list(FAULTS))
 def test_each_fault_raises_one_line_naming_file_and_cpd(fault, model_path):
-    mutate, cpd = FAULTS[fault]
+    mutate, cpd, keyword = FAULTS[fault]
     doc = _doc(model_path)
     mutate(doc)
     bad = model_path.with_name(f"bad-{fault.replace(' ', '_')}.yaml")
@@ -91,6 +91,7 @@ def test_each_fault_raises_one_line_naming_file_and_cpd(fault, model_path):
     msg = str(info.value)
     assert "\n" not in msg
     assert str(bad) in msg
+    assert keyword in msg  # the intended check fired, not an earlier one
     if cpd is not None:
         assert cpd in msg
 
