@@ -1,0 +1,189 @@
+"""Offline replay: a bag's input messages through the engine, in log-time order.
+
+No ROS graph: messages are decoded from the file, turned into engine events by
+``msg_adapters.inputs.event_from_message`` (the same function the node uses) and applied
+to a :class:`~wbt_ros.engine.BeliefTracker`.  One :class:`ReplayRow` per input message
+records what the node would hold after it: belief means and standard deviations (on [0, 1]),
+P(intention = yield), expected utilities of [unyield, yield] and the recommendation.
+
+Bad-input policy (mirrors the node, so offline == live):
+
+* a message whose content is invalid (``InvalidMessage``) or that breaks the protocol
+  (``EventRejected``) is **rejected and replay continues**, exactly as the node rejects it
+  and keeps its belief; the row says ``rejected`` and why, and the belief is unchanged;
+* an input topic recorded with another message type is an **error** (the bag is not what
+  it claims to be);
+* topics that are not inputs are **skipped**: the node's own outputs silently (a bag made
+  with ``wbt record --outputs`` carries them), anything else with one warning per topic;
+* input topics of several namespaces in one bag are an error unless ``namespace`` picks one.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..engine import BeliefTracker, EventRejected, ReportLikelihood
+from ..model.model_file import WBTModel
+from .mcap_io import Bag, BagError, BagMessage, read_bag
+
+ROW_FIELDS = ("index", "time_s", "topic", "value", "status", "reason", "mean_w", "sd_w", "mean_t", "sd_t",
+              "mean_wO", "sd_wO", "p_intention_yield", "eu_unyield", "eu_yield", "recommendation")
+
+
+@dataclass(frozen=True)
+class ReplayRow:
+    """The tracker's state after one input message (row 0: the prior, before any message)."""
+
+    index: int
+    time_s: float           # log time since the bag's first message, seconds
+    topic: str              # relative input topic, e.g. "interaction/robot_action"
+    value: str              # the message content as text
+    status: str             # "prior" | "accepted" | "rejected"
+    reason: str             # why it was rejected ("" otherwise)
+    mean_w: float
+    sd_w: float
+    mean_t: float
+    sd_t: float
+    mean_wO: float
+    sd_wO: float
+    p_intention_yield: float
+    eu_unyield: float
+    eu_yield: float
+    recommendation: str     # "yield" | "unyield"
+
+    def as_dict(self) -> dict[str, Any]:
+        return {name: getattr(self, name) for name in ROW_FIELDS}
+
+    @property
+    def event(self) -> str:
+        """Short label, e.g. ``robot_action: yield``."""
+        if self.status == "prior":
+            return "(prior)"
+        shown = self.value if self.value and self.value.strip() == self.value else repr(self.value)
+        return f"{self.topic.rsplit('/', 1)[-1]}: {shown}"
+
+
+@dataclass
+class ReplayResult:
+    bag: Path
+    namespace: str
+    model_fingerprint: str
+    objective: str
+    yield_cost: float
+    report_sd_bins: float
+    rows: list[ReplayRow] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def rejected(self) -> list[ReplayRow]:
+        return [r for r in self.rows if r.status == "rejected"]
+
+
+@dataclass(frozen=True)
+class InputMessage:
+    """A bag message on one of the node's input topics."""
+
+    message: BagMessage
+    relative_topic: str
+    namespace: str  # "" for the root namespace, else e.g. "/scooter1"
+
+
+def _output_topics() -> set[str]:
+    from msg_adapters.outputs import OUTPUT_TOPICS
+
+    return set(OUTPUT_TOPICS) | {"diagnostics", "rosout", "parameter_events"}
+
+
+def _split(name: str, relative: str) -> str:
+    return name[: len(name) - len(relative)].rstrip("/")
+
+
+def input_messages(bag: Bag, namespace: str | None = None) -> tuple[list[InputMessage], list[str]]:
+    """The bag's input messages in log-time order, and warnings about what was skipped.
+
+    Raises BagError for an input topic of the wrong type or an ambiguous namespace.
+    """
+    from msg_adapters.inputs import INPUT_TOPICS, input_topic_of
+
+    want_ns = None if namespace is None else ("/" + namespace.strip("/") if namespace.strip("/") else "")
+    outputs = _output_topics()
+    warnings, selected, namespaces = [], {}, set()
+    for name, info in sorted(bag.topics.items()):
+        relative = input_topic_of(name)
+        if relative is None:
+            stripped = name.lstrip("/")
+            if not any(stripped == o or stripped.endswith("/" + o) for o in outputs):
+                warnings.append(f"{bag.path}: topic {name!r} ({info.type_name or 'no schema'}) is not a "
+                                "node input; skipped")
+            continue
+        ns = _split(name, relative)
+        if want_ns is not None and ns != want_ns:
+            continue
+        if info.type_name != INPUT_TOPICS[relative]:
+            raise BagError(bag.path, f"topic {name!r}",
+                           f"has type {info.type_name or '(none)'!r}, the node expects {INPUT_TOPICS[relative]}")
+        if info.message_encoding != "cdr" or info.schema_encoding != "ros2msg":
+            raise BagError(bag.path, f"topic {name!r}", f"encoding {info.message_encoding!r} with schema "
+                           f"{info.schema_encoding!r}; expected 'cdr' with 'ros2msg'")
+        selected[name] = relative
+        namespaces.add(ns)
+    if len(namespaces) > 1:
+        listed = ", ".join(repr(n or "/") for n in sorted(namespaces))
+        raise BagError(bag.path, "", f"input topics of several namespaces ({listed}); choose one with --namespace")
+    if want_ns is not None and not selected and any(input_topic_of(n) for n in bag.topics):
+        raise BagError(bag.path, "", f"no input topics in namespace {namespace!r}")
+    out = [InputMessage(m, selected[m.topic], _split(m.topic, selected[m.topic]))
+           for m in bag.messages if m.topic in selected]
+    return out, warnings
+
+
+def message_text(value: Any) -> str:
+    """Content of an input message as text: the string, or ``[w, t]`` for a report."""
+    data = getattr(value, "data", value)
+    if isinstance(data, str):
+        return data
+    try:
+        return "[" + ", ".join(repr(float(x)) for x in data) + "]"
+    except (TypeError, ValueError):
+        return repr(data)
+
+
+def state_row(tracker: BeliefTracker, index: int, time_s: float, topic: str, value: str, status: str,
+              reason: str = "") -> ReplayRow:
+    s, rec = tracker.summary(), tracker.recommend()
+    return ReplayRow(index, time_s, topic, value, status, reason, s.mean_w, s.sd_w, s.mean_t, s.sd_t,
+                     s.mean_wo, s.sd_wo, s.p_intention_yield, float(rec.expected_utility[0]),
+                     float(rec.expected_utility[1]), rec.action_name)
+
+
+def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str = "wellbeing",
+                   yield_cost: float = 0.0, report_sd_bins: float | None = None,
+                   namespace: str | None = None) -> ReplayResult:
+    """Feed the bag's input events through a fresh tracker; one row per input message."""
+    from msg_adapters.inputs import InvalidMessage, event_from_message
+
+    if not isinstance(bag, Bag):
+        bag = read_bag(bag)
+    likelihood = ReportLikelihood() if report_sd_bins is None else ReportLikelihood(report_sd_bins)
+    tracker = BeliefTracker(model, objective, yield_cost, likelihood)
+    inputs, warnings = input_messages(bag, namespace)
+    start = bag.start_time or 0
+    result = ReplayResult(bag.path, inputs[0].namespace if inputs else "", tracker.compiled.fingerprint,
+                          objective, float(yield_cost), likelihood.sd_bins, warnings=warnings)
+    result.rows.append(state_row(tracker, 0, 0.0, "", "", "prior"))
+    for n, item in enumerate(inputs, 1):
+        msg = item.message
+        text = message_text(msg.value)
+        time_s = (msg.log_time - start) / 1e9
+        try:
+            tracker.apply(event_from_message(item.relative_topic, msg.value))
+        except (InvalidMessage, EventRejected) as exc:
+            result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "rejected", str(exc)))
+            continue
+        result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "accepted"))
+    if not inputs:
+        result.warnings.append(f"{bag.path}: no messages on the node's input topics")
+    return result

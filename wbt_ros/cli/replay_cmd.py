@@ -1,0 +1,101 @@
+"""``wbt replay``: a bag through the engine offline, or published live to a running node."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import add_decision_arguments, add_model_argument
+
+HELP = "replay a bag: offline through the engine (default) or --live onto the node's topics"
+DESCRIPTION = HELP + """.
+
+Offline (no ROS graph): the bag's input messages in log-time order through the same engine and
+message adapters the node uses; one row per message with the belief (means +- sd of w, t, wO on
+[0, 1]), P(intention = yield), EU(unyield), EU(yield) and the recommendation.  Messages the
+node would reject (bad values, protocol errors) are shown as rejected and replay continues.
+
+  wbt replay bag_replays/demo.mcap
+  wbt replay field_run.mcap --objective tradeoff --yield-cost 0.1 --out field_run.csv
+  wbt replay bag_replays/demo.mcap --live --rate 2 --namespace scooter1
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.add_argument("bag", help="MCAP file (rosbag2 'ros2' profile)")
+    add_model_argument(p)
+    add_decision_arguments(p)
+    p.add_argument("--report-sd", type=float, default=None, metavar="BINS",
+                   help="self-report likelihood sd in bins (default 0.5, as the node)")
+    p.add_argument("--namespace", default=None, metavar="NS",
+                   help="offline: which namespace's inputs to replay (needed when the bag has several); "
+                        "--live: publish under /NS instead of the bag's namespace")
+    p.add_argument("--out", default=None, metavar="FILE", help="also write the rows to FILE.csv or FILE.json "
+                   "(atomic; refuses an existing file unless --force)")
+    p.add_argument("--force", action="store_true", help="overwrite --out")
+    p.add_argument("--quiet", action="store_true", help="offline: do not print the table")
+    p.add_argument("--live", action="store_true", help="publish the input messages to the ROS graph instead")
+    p.add_argument("--rate", type=float, default=1.0, metavar="R",
+                   help="--live: speed factor on the recorded timing (default 1; 2 = twice as fast)")
+    p.add_argument("--wait", type=float, default=10.0, metavar="S",
+                   help="--live: seconds to wait for the node's subscriptions before publishing (default 10)")
+
+
+def run(args) -> int:
+    import sys
+
+    from ..bags.mcap_io import BagError, read_bag
+    from . import CLIError
+
+    try:
+        bag = read_bag(args.bag)
+    except BagError as exc:
+        raise CLIError(str(exc)) from None
+    if args.live:
+        return _run_live(args, bag)
+
+    from ..bags.replay import replay_offline
+    from ..bags.replay_table import table, write_result
+    from ..model import load_model
+
+    model = load_model(args.model)
+    if args.out and not args.out.lower().endswith((".csv", ".json")):
+        raise CLIError(f"--out {args.out}: must end in .csv or .json")
+    try:
+        result = replay_offline(bag, model, args.objective, args.yield_cost, args.report_sd, args.namespace)
+    except BagError as exc:
+        raise CLIError(str(exc)) from None
+    except ValueError as exc:  # decision settings
+        raise CLIError(str(exc)) from None
+    for warning in result.warnings:
+        print(f"wbt replay: warning: {warning}", file=sys.stderr)
+    if not args.quiet:
+        print(f"bag: {args.bag}  ({len(result.rows) - 1} input messages)\nmodel: {args.model} "
+              f"(fingerprint {result.model_fingerprint[:12]})\nobjective: {result.objective}  "
+              f"yield_cost: {result.yield_cost:g}  report sd: {result.report_sd_bins:g} bins\n")
+        sys.stdout.write(table(result))
+    if result.rejected:
+        print(f"wbt replay: note: {len(result.rejected)} message(s) rejected, as the node would "
+              "(see the status column)", file=sys.stderr)
+    if args.out:
+        write_result(result, args.out, force=args.force)
+        print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def _run_live(args, bag) -> int:
+    import sys
+
+    from ..bags.live import LiveReplayError, publish_bag
+    from ..bags.mcap_io import BagError
+    from . import CLIError
+
+    if not args.rate > 0:
+        raise CLIError(f"--rate must be > 0, got {args.rate}")
+    try:
+        sent = publish_bag(bag, rate=args.rate, namespace=args.namespace, wait_s=args.wait,
+                           log=lambda line: print(line, file=sys.stderr))
+    except (BagError, LiveReplayError) as exc:
+        raise CLIError(str(exc)) from None
+    print(f"published {sent} message(s) from {args.bag}", file=sys.stderr)
+    return 0
