@@ -1,0 +1,304 @@
+"""Real-rclpy test fixtures: a fresh Context per test module spinning on a background thread,
+a probe node that talks to the decision node over the ROS graph, and helpers to run the node
+in-process or as a subprocess.  Everything is cleaned up even when a test fails.
+
+Use from a test module with ``from ros_fixtures import *`` (pytest collects the fixtures).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from msg_adapters import outputs as out
+from msg_adapters.diagnostics import status_from_message
+from msg_adapters.inputs import INPUT_TOPICS
+from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, TRIGGER_TYPE, interface_class
+from wbt_ros.engine import BeliefTracker
+from wbt_ros.engine.report_likelihood import ReportLikelihood
+from wbt_ros.model import load_model, random_model, save_model
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+WAIT_S = 10.0
+_names = itertools.count()
+
+
+def wait_until(predicate, timeout: float = WAIT_S, interval: float = 0.005) -> bool:
+    """Poll ``predicate`` until true or ``timeout`` seconds pass; return its last value."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value or time.monotonic() > deadline:
+            return value
+        time.sleep(interval)
+
+
+def wait_future(future, timeout: float = WAIT_S):
+    assert wait_until(future.done, timeout), "service call timed out"
+    return future.result()
+
+
+def unique_namespace(prefix: str = "t") -> str:
+    return f"/{prefix}{os.getpid()}_{next(_names)}_{uuid.uuid4().hex[:6]}"
+
+
+# --- model files --------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def model_files(tmp_path_factory):
+    """Two different random (test-only) model files, each with the model read back from it.
+
+    The engine is compared with the model *loaded from the file* the node loads: an in-memory
+    random model has other array strides, which may change the last bit of a BLAS sum."""
+    root = tmp_path_factory.mktemp("models")
+    paths = [save_model(random_model(np.random.default_rng(seed)), root / f"model_{k}.yaml")
+             for k, seed in enumerate((11, 12))]
+    return [(path, load_model(path)) for path in paths]
+
+
+def engine_for(model, objective="wellbeing", yield_cost=0.0, report_sd_bins=0.5) -> BeliefTracker:
+    return BeliefTracker(model, objective, yield_cost, ReportLikelihood(report_sd_bins))
+
+
+# --- the ROS side ---------------------------------------------------------------------------------
+
+class RosSession:
+    """One rclpy Context with a background executor thread."""
+
+    def __init__(self):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        try:
+            self.executor.spin()
+        except Exception:  # noqa: BLE001 -- shutdown races end the thread quietly
+            pass
+
+    def add(self, node):
+        self.executor.add_node(node)
+        return node
+
+    def remove(self, node):
+        self.executor.remove_node(node)
+        node.destroy_node()
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=5)
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=5)
+
+
+@pytest.fixture(scope="module")
+def ros():
+    session = RosSession()
+    try:
+        yield session
+    finally:
+        session.close()
+
+
+class Probe:
+    """A test node wired to one decision node's namespace: publishes inputs, records outputs."""
+
+    def __init__(self, session: RosSession, namespace: str):
+        self.session, self.namespace = session, namespace
+        self.node = session.add(rclpy.create_node(f"probe_{uuid.uuid4().hex[:8]}", namespace=namespace,
+                                                  context=session.context))
+        self.lock = threading.Lock()
+        self.received: dict[str, list] = {topic: [] for topic in out.OUTPUT_TOPICS}
+        self.diagnostics: list[dict] = []
+        reliable = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.subs = {}
+        for topic, type_name in out.OUTPUT_TOPICS.items():
+            qos = latched if topic.endswith("recommended_action") else reliable
+            self.subs[topic] = self.node.create_subscription(
+                interface_class(type_name), topic, lambda msg, t=topic: self._record(t, msg), qos)
+        self.node.create_subscription(interface_class(DIAGNOSTIC_ARRAY_TYPE), "/diagnostics", self._on_diag, 100)
+        self.pubs = {topic: self.node.create_publisher(interface_class(type_name), topic, reliable)
+                     for topic, type_name in INPUT_TOPICS.items()}
+        self.reset_client = self.node.create_client(interface_class(TRIGGER_TYPE),
+                                                    f"{namespace}/wbt_decision_support/reset")
+        self.params = AsyncParameterClient(self.node, f"{namespace}/wbt_decision_support")
+
+    def _record(self, topic, msg):
+        with self.lock:
+            self.received[topic].append(msg)
+
+    def _on_diag(self, msg):
+        status = status_from_message(msg)
+        if status["hardware_id"] == f"{self.namespace}/wbt_decision_support":
+            with self.lock:
+                self.diagnostics.append(status)
+
+    def counts(self) -> tuple[int, ...]:
+        with self.lock:
+            return tuple(len(v) for v in self.received.values())
+
+    def last(self, topic):
+        with self.lock:
+            return self.received[topic][-1] if self.received[topic] else None
+
+    def settled_counts(self, quiet_s: float = 0.25, timeout: float = WAIT_S) -> tuple[int, ...]:
+        """Counts once nothing new has arrived for ``quiet_s`` seconds."""
+        deadline = time.monotonic() + timeout
+        counts, since = self.counts(), time.monotonic()
+        while time.monotonic() < deadline:
+            time.sleep(0.02)
+            now = self.counts()
+            if now != counts:
+                counts, since = now, time.monotonic()
+            elif time.monotonic() - since >= quiet_s:
+                break
+        return counts
+
+    def connected(self, timeout: float = WAIT_S) -> bool:
+        """Every input has the node as subscriber and every output has it as publisher."""
+        return wait_until(lambda: all(p.get_subscription_count() > 0 for p in self.pubs.values())
+                          and all(s.get_publisher_count() > 0 for s in self.subs.values()), timeout)
+
+    def send(self, topic: str, value) -> None:
+        msg_type = interface_class(INPUT_TOPICS[topic])
+        msg = msg_type(data=value) if not isinstance(value, (list, tuple)) else msg_type(data=list(value))
+        self.pubs[topic].publish(msg)
+
+    def wait_counts(self, expected: tuple[int, ...], timeout: float = WAIT_S) -> tuple[int, ...]:
+        """Wait until every output count reaches ``expected``; return the counts then."""
+        wait_until(lambda: all(c >= e for c, e in zip(self.counts(), expected)), timeout)
+        return self.counts()
+
+    def wait_diagnostics(self, predicate, timeout: float = WAIT_S):
+        """The first diagnostics status received from now on that satisfies ``predicate``."""
+        with self.lock:
+            start = len(self.diagnostics)
+
+        def found():
+            with self.lock:
+                return next((d for d in self.diagnostics[start:] if predicate(d)), None)
+        return wait_until(found, timeout)
+
+    def set_parameters(self, **values):
+        assert self.params.wait_for_services(timeout_sec=WAIT_S)
+        params = [Parameter(name, value=value) for name, value in values.items()]
+        return wait_future(self.params.set_parameters(params)).results
+
+    def get_parameter(self, name):
+        assert self.params.wait_for_services(timeout_sec=WAIT_S)
+        return parameter_value_to_python(wait_future(self.params.get_parameters([name])).values[0])
+
+    def reset(self):
+        assert self.reset_client.wait_for_service(timeout_sec=WAIT_S)
+        return wait_future(self.reset_client.call_async(interface_class(TRIGGER_TYPE).Request()))
+
+    def close(self):
+        self.session.remove(self.node)
+
+
+@pytest.fixture
+def probe_factory(ros):
+    made = []
+
+    def make(namespace: str) -> Probe:
+        probe = Probe(ros, namespace)
+        made.append(probe)
+        return probe
+    try:
+        yield make
+    finally:
+        for probe in made:
+            probe.close()
+
+
+@pytest.fixture
+def node_factory(ros):
+    """Start ``DecisionNode`` in-process on the module's executor: ``make(namespace, **params)``."""
+    from wbt_ros.node.decision_node import DecisionNode
+
+    made = []
+
+    def make(namespace: str, **params):
+        overrides = [Parameter(name, value=str(v) if isinstance(v, Path) else v) for name, v in params.items()]
+        node = DecisionNode(context=ros.context, namespace=namespace, parameter_overrides=overrides)
+        made.append(ros.add(node))
+        return node
+    try:
+        yield make
+    finally:
+        for node in made:
+            ros.remove(node)
+
+
+# --- subprocess nodes --------------------------------------------------------------------------
+
+class NodeProcess:
+    """``python -m wbt_ros.node`` in a subprocess; stderr goes to a file for inspection."""
+
+    def __init__(self, log_path: Path, namespace: str, params: dict, python_flags=()):
+        self.log_path = log_path
+        args = [sys.executable, *python_flags, "-m", "wbt_ros.node", "--ros-args", "-r", f"__ns:={namespace}"]
+        for name, value in params.items():
+            args += ["-p", f"{name}:={value}"]
+        self._log = open(log_path, "wb")
+        self.started = time.monotonic()
+        self.proc = subprocess.Popen(args, cwd=REPO_ROOT, stdout=self._log, stderr=subprocess.STDOUT,
+                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+    def log(self) -> str:
+        return self.log_path.read_text(errors="replace")
+
+    def kill9(self):
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(timeout=WAIT_S)
+
+    def stop(self, sig=signal.SIGINT) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout=WAIT_S)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._log.close()
+        return self.proc.returncode
+
+
+@pytest.fixture
+def process_factory(tmp_path):
+    made = []
+
+    def make(namespace: str, python_flags=(), **params) -> NodeProcess:
+        node = NodeProcess(tmp_path / f"node_{len(made)}.log", namespace, params, python_flags)
+        made.append(node)
+        return node
+    try:
+        yield make
+    finally:
+        for node in made:
+            node.stop(signal.SIGKILL)
+
+
+def run_node_cli(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
+    """Run ``python -m wbt_ros.node ARGS`` to completion (for start-up failures)."""
+    return subprocess.run([sys.executable, "-m", "wbt_ros.node", *args], cwd=REPO_ROOT, capture_output=True,
+                          text=True, timeout=timeout)

@@ -1,0 +1,210 @@
+"""The decision node in-process (real rclpy, background executor, isolated domain): outputs
+equal the engine's, latched recommendation, run-time parameters, reset, bad inputs,
+checkpoint quarantine."""
+
+import json
+
+import numpy as np
+import pytest
+
+from msg_adapters import outputs as out
+from node_driver import ACTION, Driver, script
+from ros_fixtures import engine_for, model_files, node_factory, probe_factory, ros, unique_namespace  # noqa: F401
+from wbt_ros.engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
+from wbt_ros.engine.checkpoint import write_checkpoint
+
+FAST_DIAG = {"diagnostics_period_s": 0.1}
+
+
+@pytest.fixture
+def wired(model_files, node_factory, probe_factory):
+    """``wire(**params)`` -> (node, driver) on a fresh namespace, driver started."""
+    def wire(model_index=0, **params):
+        path, model = model_files[model_index]
+        ns = unique_namespace()
+        probe = probe_factory(ns)
+        params = {"model_file": str(path), **FAST_DIAG, **params}
+        node = node_factory(ns, **params)
+        tracker = engine_for(model, params.get("objective", "wellbeing"), params.get("yield_cost", 0.0),
+                             params.get("report_sd_bins", 0.5))
+        driver = Driver(probe, tracker)
+        driver.start()
+        return node, driver
+    return wire
+
+
+def test_published_belief_utilities_and_recommendations_equal_the_engine_for_a_random_sequence(wired):
+    _, driver = wired(objective="tradeoff", yield_cost=0.05)
+    driver.run(script(np.random.default_rng(3), 25))
+    assert driver.expected[2] > 20  # the sequence exercised the belief path
+
+
+def test_decision_opening_and_intention_each_publish_a_recommendation(wired):
+    _, driver = wired()
+    before = driver.expected
+    driver.step("interaction/contributor", "scooter", Contributor("scooter"))
+    assert driver.expected[:2] == (before[0] + 1, before[1] + 1) and driver.expected[2:] == before[2:]
+    driver.step("interaction/rider_intention", "yield", RiderIntention(1))
+    driver.step("interaction/scooter_action", "yield", ScooterAction(1))
+
+
+def test_late_joining_subscriber_gets_the_latched_recommendation(wired, probe_factory):
+    node, driver = wired(objective="trust")
+    driver.run(script(np.random.default_rng(5), 6))
+    late = probe_factory(driver.probe.namespace)
+    assert late.wait_counts((1, 0, 0, 0))[0] == 1
+    assert out.action_from_message(late.last(ACTION)) == driver.tracker.recommend().action
+    assert late.last(ACTION).data == driver.probe.last(ACTION).data
+
+
+def test_valid_parameter_change_republishes_the_recommendation_under_the_new_objective(wired):
+    _, driver = wired()
+    driver.run(script(np.random.default_rng(8), 4))
+    [result] = driver.probe.set_parameters(objective="tradeoff")
+    assert result.successful
+    driver.tracker.set_decision("tradeoff", 0.0)
+    driver.expect_extra(recommendation=1)
+    driver.check_recommendation()
+    results = driver.probe.set_parameters(yield_cost=0.3)
+    assert results[0].successful
+    driver.tracker.set_decision("tradeoff", 0.3)
+    driver.expect_extra(recommendation=1)
+    driver.check_recommendation()
+    driver.run(script(np.random.default_rng(9), 3))
+
+
+@pytest.mark.parametrize("name, value, reason", [
+    ("objective", "happiness", "must be one of"),
+    ("yield_cost", -0.5, "range"),
+    ("yield_cost", 1, "type"),
+    ("input_queue_depth", 5, "read-only"),
+    ("warn_throttle_s", -1.0, "range"),
+])
+def test_invalid_parameter_change_is_refused_with_the_reason_and_the_old_value_kept(wired, name, value, reason):
+    node, driver = wired()
+    old = driver.probe.get_parameter(name)
+    [result] = driver.probe.set_parameters(**{name: value})
+    assert not result.successful
+    assert reason in result.reason
+    assert driver.probe.get_parameter(name) == old
+    driver.run(script(np.random.default_rng(10), 2))  # the node still follows the engine, old settings
+
+
+def test_model_file_change_validates_first_then_resets_to_the_new_prior(wired, model_files, tmp_path):
+    node, driver = wired()
+    driver.run(script(np.random.default_rng(4), 3))
+    bad = tmp_path / "bad_model.yaml"
+    bad.write_text("kind: wbt_ros/model\nschema_version: 1\ncpds: {}\n")
+    [result] = driver.probe.set_parameters(model_file=str(bad))
+    assert not result.successful and str(bad) in result.reason and "missing section" in result.reason
+    driver.run(script(np.random.default_rng(5), 2))  # unchanged model and belief
+    new_path, new_model = model_files[1]
+    [result] = driver.probe.set_parameters(model_file=str(new_path))
+    assert result.successful
+    driver.tracker = engine_for(new_model)
+    driver.expect_extra(recommendation=1, belief=1)
+    driver.check_recommendation()
+    driver.check_belief()
+    diag = driver.probe.wait_diagnostics(lambda d: d["values"]["model_file"] == str(new_path))
+    assert diag and diag["values"]["model_fingerprint"] == new_model.fingerprint()
+    driver.run(script(np.random.default_rng(6), 3))
+
+
+def test_state_file_change_to_an_existing_file_is_refused(wired, tmp_path):
+    existing = tmp_path / "someone_elses.json"
+    existing.write_text("{}")
+    _, driver = wired()
+    [result] = driver.probe.set_parameters(state_file=str(existing))
+    assert not result.successful and "exists" in result.reason
+    assert existing.read_text() == "{}"
+    fresh = tmp_path / "new_state.json"
+    [result] = driver.probe.set_parameters(state_file=str(fresh))
+    assert result.successful and json.loads(fresh.read_text())["events_processed"] == 0
+
+
+def test_reset_service_returns_the_belief_to_the_prior(wired, model_files):
+    _, driver = wired()
+    driver.run(script(np.random.default_rng(12), 5))
+    response = driver.probe.reset()
+    assert response.success and "prior" in response.message
+    driver.tracker = engine_for(model_files[0][1])
+    driver.expect_extra(recommendation=1, belief=1)
+    driver.check_belief()
+    driver.check_recommendation()
+    driver.run(script(np.random.default_rng(13), 2))
+
+
+BAD_INPUTS = [  # (topic, value, words the reason must contain); state: idle unless noted
+    ("interaction/robot_action", "Yield", "wrong case"),
+    ("interaction/robot_action", " yield", "whitespace"),
+    ("interaction/contributor", "bicycle", "not one of"),
+    ("interaction/scooter_action", "yield", "no open decision"),
+    ("interaction/rider_intention", "unyield", "no open decision"),
+    ("interaction/rider_report", [float("nan"), 3.0], "NaN"),
+    ("interaction/rider_report", [8.0, 0.0], "out of range"),
+    ("interaction/rider_report", [0.0, 0.0], "neither"),
+]
+BAD_WHILE_OPEN = [  # after contributor 'scooter' and rider_intention 'yield'
+    ("interaction/robot_action", "yield", "scooter is the announced contributor"),
+    ("interaction/rider_intention", "unyield", "second rider intention"),
+    ("interaction/contributor", "robot", "decision is open"),
+]
+
+
+def test_bad_inputs_are_rejected_counted_and_leave_the_belief_unchanged(wired):
+    node, driver = wired(warn_throttle_s=0.0)
+    probe = driver.probe
+    rejected = 0
+
+    def reject(topic, value, words):
+        nonlocal rejected
+        before = probe.counts()
+        probe.send(topic, value)
+        rejected += 1
+        diag = probe.wait_diagnostics(lambda d: int(d["values"]["inputs_rejected"]) >= rejected)
+        assert diag, f"{topic} {value!r} was not counted as rejected"
+        assert int(diag["values"]["inputs_rejected"]) == rejected
+        last = diag["values"]["last_rejection"]
+        assert f"{probe.namespace}/{topic}" in last and words in last
+        assert diag["level"] == "WARN"
+        assert probe.counts() == before  # nothing published for a rejected input
+
+    driver.step("interaction/robot_action", "yield", RobotAction(1))
+    for topic, value, words in BAD_INPUTS:
+        reject(topic, value, words)
+    driver.step("interaction/contributor", "scooter", Contributor("scooter"))
+    driver.step("interaction/rider_intention", "yield", RiderIntention(1))
+    for topic, value, words in BAD_WHILE_OPEN:
+        reject(topic, value, words)
+    driver.step("interaction/rider_report", [5.0, 0.0], RiderReport(5.0, None))
+    driver.step("interaction/scooter_action", "unyield", ScooterAction(0))
+    driver.step("interaction/contributor", "robot", Contributor("robot"))
+    reject("interaction/scooter_action", "yield", "no open decision")  # contradicts the contributor
+    driver.step("interaction/robot_action", "unyield", RobotAction(0))
+    calm = probe.wait_diagnostics(lambda d: d["level"] == "OK")
+    assert calm and int(calm["values"]["inputs_rejected"]) == rejected
+
+
+def test_corrupt_checkpoint_is_quarantined_and_the_node_starts_from_the_prior(wired, tmp_path):
+    state = tmp_path / "belief.json"
+    state.write_text("{not json")
+    node, driver = wired(state_file=str(state))
+    moved = list(tmp_path.glob("belief.json.bad-*"))
+    assert len(moved) == 1 and moved[0].read_text() == "{not json"
+    assert json.loads(state.read_text())["events_processed"] == 0
+    diag = driver.probe.wait_diagnostics(lambda d: "quarantined" in d["values"]["checkpoint"])
+    assert diag and diag["level"] == "WARN"
+    driver.run(script(np.random.default_rng(20), 3))
+    assert json.loads(state.read_text())["wt"] == driver.tracker.belief.wt.tolist()
+
+
+def test_checkpoint_of_another_model_is_quarantined_not_restored(wired, model_files, tmp_path):
+    state = tmp_path / "belief.json"
+    other = engine_for(model_files[1][1])
+    other.robot_action(1)
+    write_checkpoint(state, other.state_dict())
+    written = state.read_text()
+    node, driver = wired(state_file=str(state))
+    [moved] = tmp_path.glob("belief.json.bad-*")
+    assert moved.read_text() == written
+    driver.run(script(np.random.default_rng(21), 2))  # driver's tracker starts from model 0's prior
