@@ -91,31 +91,35 @@ def parse_action(value: str) -> int:
 
 
 def _report_entry(value: Any, name: str) -> float | None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        try:  # numpy scalars and the like
-            value = float(value)
-        except (TypeError, ValueError):
-            raise InvalidMessage(f"{name} {value!r}: not a number") from None
-    value = float(value)
+    """One report entry: None for 0 (not reported), else a score on [1, 7]; ValueError why not."""
+    if isinstance(value, bool):
+        raise ValueError(f"{name} is not a number")
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} is not a number") from None
     if math.isnan(value):
-        raise InvalidMessage(f"{name} {value!r}: NaN (send 0 for 'not reported')")
+        raise ValueError(f"{name} is NaN (send 0 for 'not reported')")
     if value == NOT_REPORTED:
         return None
     if not (LIKERT_MIN <= value <= LIKERT_MAX):
-        raise InvalidMessage(f"{name} {value!r}: out of range (1..7, or 0 = not reported)")
+        raise ValueError(f"{name} {value!r} is out of range (1..7, or 0 = not reported)")
     return value
 
 
 def parse_report(data: Any) -> RiderReport:
     """``[wellbeing, trust]`` on 1..7 (0 = not reported) -> RiderReport."""
     try:
-        values = list(data)
+        values = [float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in data]
     except TypeError:
         raise InvalidMessage(f"value {data!r}: data must be an array [wellbeing, trust]") from None
     if len(values) != 2:
         raise InvalidMessage(f"value {values!r}: expected 2 entries [wellbeing, trust], got {len(values)}")
-    wellbeing = _report_entry(values[0], "wellbeing")
-    trust = _report_entry(values[1], "trust")
+    try:
+        wellbeing = _report_entry(values[0], "wellbeing")
+        trust = _report_entry(values[1], "trust")
+    except ValueError as exc:
+        raise InvalidMessage(f"value {values!r}: {exc}") from None
     if wellbeing is None and trust is None:
         raise InvalidMessage(f"value {values!r}: reports neither well-being nor trust (both 0)")
     return RiderReport(wellbeing=wellbeing, trust=trust)

@@ -254,9 +254,10 @@ def node_factory(ros):
 class NodeProcess:
     """``python -m wbt_ros.node`` in a subprocess; stderr goes to a file for inspection."""
 
-    def __init__(self, log_path: Path, namespace: str, params: dict, python_flags=()):
+    def __init__(self, log_path: Path, namespace: str, params: dict, python_flags=(), extra_ros_args=()):
         self.log_path = log_path
-        args = [sys.executable, *python_flags, "-m", "wbt_ros.node", "--ros-args", "-r", f"__ns:={namespace}"]
+        args = [sys.executable, *python_flags, "-m", "wbt_ros.node", "--ros-args", "-r", f"__ns:={namespace}",
+                *extra_ros_args]
         for name, value in params.items():
             args += ["-p", f"{name}:={value}"]
         self._log = open(log_path, "wb")
@@ -287,8 +288,8 @@ class NodeProcess:
 def process_factory(tmp_path):
     made = []
 
-    def make(namespace: str, python_flags=(), **params) -> NodeProcess:
-        node = NodeProcess(tmp_path / f"node_{len(made)}.log", namespace, params, python_flags)
+    def make(namespace: str, python_flags=(), extra_ros_args=(), **params) -> NodeProcess:
+        node = NodeProcess(tmp_path / f"node_{len(made)}.log", namespace, params, python_flags, extra_ros_args)
         made.append(node)
         return node
     try:
@@ -298,7 +299,7 @@ def process_factory(tmp_path):
             node.stop(signal.SIGKILL)
 
 
-def run_node_cli(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
-    """Run ``python -m wbt_ros.node ARGS`` to completion (for start-up failures)."""
-    return subprocess.run([sys.executable, "-m", "wbt_ros.node", *args], cwd=REPO_ROOT, capture_output=True,
-                          text=True, timeout=timeout)
+def run_node_cli(*args: str, executable=None, timeout: float = 30.0) -> subprocess.CompletedProcess:
+    """Run ``python -m wbt_ros.node ARGS`` (or ``executable ARGS``) to completion (start-up failures)."""
+    command = list(executable or [sys.executable, "-m", "wbt_ros.node"])
+    return subprocess.run([*command, *args], cwd=REPO_ROOT, capture_output=True, text=True, timeout=timeout)

@@ -1,0 +1,148 @@
+"""The decision node as a subprocess (``python -m wbt_ros.node`` / ``wbt-node``): readiness,
+outputs equal to the engine's, crash recovery from the checkpoint, throttled warnings, and
+one-line start-up failures."""
+
+import re
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from node_driver import Driver, script
+from ros_fixtures import (REPO_ROOT, engine_for, model_files, probe_factory, process_factory, ros,  # noqa: F401
+                          run_node_cli, unique_namespace, wait_until)
+from wbt_ros.engine import RobotAction
+
+
+def test_subprocess_node_is_ready_fast_follows_the_engine_and_never_imports_pgmpy_or_pandas(
+        model_files, process_factory, probe_factory):
+    path, model = model_files[0]
+    ns = unique_namespace("p")
+    probe = probe_factory(ns)
+    node = process_factory(ns, python_flags=("-X", "importtime"), model_file=path, objective="tradeoff",
+                           yield_cost=0.1)
+    driver = Driver(probe, engine_for(model, "tradeoff", 0.1))
+    driver.start()
+    driver.run(script(np.random.default_rng(30), 12))
+    assert node.stop(signal.SIGINT) == 0
+    log = node.log()
+    assert "ready:" in log
+    imported = {line.split("|")[-1].strip() for line in log.splitlines() if line.startswith("import time:")}
+    assert "rclpy" in imported and "wbt_ros.engine.tracker" in imported  # the probe of imports works
+    heavy = sorted(m for m in imported if m.split(".")[0] in ("pgmpy", "pandas"))
+    assert heavy == [], f"the node imported {heavy}"
+
+
+def test_kill_9_mid_sequence_then_restart_gives_the_uninterrupted_final_belief(
+        model_files, process_factory, probe_factory, tmp_path):
+    path, model = model_files[0]
+    state = tmp_path / "belief.json"
+    steps = script(np.random.default_rng(31), 16)
+    # Cut inside an open decision so the protocol state must survive too.
+    cut = next(k for k, (topic, value, _) in enumerate(steps) if topic == "interaction/contributor"
+               and value == "scooter" and k > len(steps) // 3) + 1
+    ns = unique_namespace("k")
+    engine = engine_for(model)  # the uninterrupted run
+
+    first = process_factory(ns, model_file=path, state_file=state)
+    driver = Driver(probe_factory(ns), engine)
+    driver.start()
+    driver.run(steps[:cut])
+    assert engine.decision_open
+    first.kill9()
+    assert first.proc.returncode == -signal.SIGKILL
+
+    second = process_factory(ns, model_file=path, state_file=state)
+    driver = Driver(probe_factory(ns), engine)
+    driver.start()  # the restored recommendation for the open decision
+    driver.run(steps[cut:])
+    assert not list(tmp_path.glob("*.bad-*"))
+    assert "restored belief from" in second.log()
+    uninterrupted = engine_for(model)
+    for _, _, event in steps:
+        uninterrupted.apply(event)
+    np.testing.assert_array_equal(engine.belief.wt, uninterrupted.belief.wt)
+
+
+def test_rejections_warn_once_per_throttle_window_naming_topic_value_and_reason(
+        model_files, process_factory, probe_factory, tmp_path):
+    path, model = model_files[0]
+    ns = unique_namespace("w")
+    probe = probe_factory(ns)
+    node = process_factory(ns, model_file=path, warn_throttle_s=60.0, diagnostics_period_s=0.1)
+    driver = Driver(probe, engine_for(model))
+    driver.start()
+    for value in ("Yield", "YIELD", "yield "):
+        probe.send("interaction/robot_action", value)
+    probe.send("interaction/rider_report", [float("nan"), 2.0])
+    assert probe.wait_diagnostics(lambda d: d["values"]["inputs_rejected"] == "4")
+    driver.step("interaction/robot_action", "yield", RobotAction(1))  # alive, belief unchanged by the above
+    assert node.proc.poll() is None
+    warnings = [line for line in node.log().splitlines() if "[WARN]" in line and "rejected" in line]
+    assert len(warnings) == 2, warnings
+    assert f"{ns}/interaction/robot_action: rejected value 'Yield': wrong case" in warnings[0]
+    assert f"{ns}/interaction/rider_report: rejected value [nan, 2.0]: wellbeing is NaN" in warnings[1]
+
+
+def test_shipped_parameter_file_is_accepted_and_its_values_apply(model_files, process_factory, probe_factory,
+                                                                   tmp_path):
+    path, _ = model_files[0]
+    ns = unique_namespace("y")
+    probe = probe_factory(ns)
+    custom = tmp_path / "custom.yaml"
+    custom.write_text("/**/wbt_decision_support:\n  ros__parameters:\n    objective: trust\n    yield_cost: 0.25\n")
+    node = process_factory(ns, extra_ros_args=("--params-file", str(REPO_ROOT / "params" / "scooter.yaml"),
+                                               "--params-file", str(custom)), model_file=path)
+    assert probe.connected()
+    assert probe.get_parameter("objective") == "trust"
+    assert probe.get_parameter("yield_cost") == 0.25
+    assert probe.get_parameter("input_queue_depth") == 100
+    assert "unknown parameter" not in node.log()
+
+
+def _one_error_line(result, *words):
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.returncode != 0
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("wbt-node: error: ")
+    for word in words:
+        assert word in lines[0], lines[0]
+    assert "Traceback" not in result.stdout + result.stderr
+
+
+def _bad_model(tmp_path, text, name="bad_model.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("case", ["missing", "not_yaml", "bad_cpd"])
+def test_bad_model_file_at_start_up_exits_non_zero_with_one_line(case, tmp_path, model_files):
+    if case == "missing":
+        path, words = tmp_path / "nowhere.yaml", ("not found",)
+    elif case == "not_yaml":
+        path, words = _bad_model(tmp_path, "kind: [unclosed\n"), ("not valid YAML",)
+    else:
+        text = model_files[0][0].read_text().replace("parents: ['t[k-1]']", "parents: ['w[k-1]']", 1)
+        path, words = _bad_model(tmp_path, text), ("parents",)
+    result = run_node_cli("--ros-args", "-p", f"model_file:={path}")
+    _one_error_line(result, str(path), *words)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("/**:\n  ros__parameters:\n    objective: [unclosed\n", ("not valid YAML",)),
+    ("just a string\n", ("expected a mapping",)),
+    ("/**:\n  ros__parameters:\n    yield_cost: 1\n", ("yield_cost must be a double",)),
+    ("/**:\n  ros__parameters:\n    objective: fastest\n", ("objective must be one of",)),
+    ("/**:\n  ros__parameters:\n    diagnostics_period_s: 0.0\n", ("diagnostics_period_s must be in",)),
+])
+def test_bad_parameter_file_at_start_up_exits_non_zero_with_one_line(text, words, tmp_path, model_files):
+    params = tmp_path / "params.yaml"
+    params.write_text(text)
+    wbt_node = Path(sys.executable).parent / "wbt-node"
+    result = run_node_cli("--ros-args", "--params-file", str(params), "-p", f"model_file:={model_files[0][0]}",
+                          executable=[str(wbt_node)] if wbt_node.exists() else None)
+    _one_error_line(result, *words)
