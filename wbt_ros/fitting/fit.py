@@ -184,3 +184,24 @@ def log_likelihood(model: WBTModel, df, tables: dict | None = None) -> LogLikeli
             by_cpd[key], rows[key] = value, int(len(table))
             by_section[section] += value
     return LogLikelihood(total=float(sum(by_section.values())), by_cpd=by_cpd, rows=rows, by_section=by_section)
+
+
+def prior_cross_validation(df, candidates=(("bdeu", 20.0), ("dirichlet", 1.0)), folds: int = 5,
+                           repeats: int = 3, seed: int = 0) -> dict[tuple[str, float], float]:
+    """Held-out log-likelihood per prior: participants split into ``folds`` groups, each fold
+    fitted on the others with :func:`fit_counts` and scored with :func:`log_likelihood`; the sum
+    over folds, averaged over ``repeats`` random splits.  ``candidates``: (prior, alpha or ess).
+    Used to document the default prior (README, "Data and fitting")."""
+    participants = np.array(sorted(df["participant"].unique()))
+    rng = np.random.default_rng(seed)
+    totals = {c: 0.0 for c in candidates}
+    for _ in range(repeats):
+        for held_out in np.array_split(rng.permutation(participants), folds):
+            test = df[df["participant"].isin(held_out)]
+            train = df[~df["participant"].isin(held_out)]
+            train_tables, test_tables = training_tables(train), training_tables(test)
+            for prior, value in candidates:
+                kw = {"alpha": value} if prior == "dirichlet" else {"ess": value}
+                model = fit_counts(train, prior, tables=train_tables, **kw)
+                totals[(prior, value)] += log_likelihood(model, test, tables=test_tables).total / repeats
+    return totals
