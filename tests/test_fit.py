@@ -220,3 +220,17 @@ def test_role_swap_wo_tables_agree_with_authors_proxy():
     # same construction; the authors resample riders (with replacement), so counts differ a little
     assert r.count_mismatch < 0.15 and r.mean_tv_distance < 0.25
     assert got["o_dbn"].rows_ours == 598 and got["o_dbn"].rows_authors == 299
+
+
+def test_prior_cross_validation_scores_each_held_out_participant_group():
+    from wbt_ros.fitting.fit import prior_cross_validation
+
+    df = read_event_log(FIXTURES / "study_small_expected_events.csv")   # 3 riders
+    got = prior_cross_validation(df, (("dirichlet", 1.0), ("bdeu", 20.0)), folds=3, repeats=1, seed=0)
+    for (prior, value), total in got.items():
+        kw = {"alpha": value} if prior == "dirichlet" else {"ess": value}
+        expected = 0.0
+        for rider in df["participant"].unique():              # 3 folds of 3 riders = leave one out
+            train = df[df["participant"] != rider]
+            expected += log_likelihood(fit_counts(train, prior, **kw), df[df["participant"] == rider]).total
+        assert total == pytest.approx(expected)

@@ -60,7 +60,7 @@ def run(args) -> int:
     from .. import __version__
     from ..fitting.event_log import EventLogError
     from ..fitting.fit import fit_model
-    from ..fitting.study_data import load_events, resolve_study_csv
+    from ..fitting.study_data import data_source, load_events
     from ..fitting.transitions import transition_counts
     from ..model.model_file import save_model
     from . import CLIError
@@ -82,10 +82,8 @@ def run(args) -> int:
         events = load_events(data)
     except EventLogError as exc:
         raise CLIError(str(exc)) from None
-    data_file = Path(data)
-    is_log = data_file.is_file() and data_file.read_text(encoding="utf-8-sig").split("\n", 1)[0].startswith("participant,")
-    if not is_log:
-        data_file = resolve_study_csv(data)
+    data_file, kind = data_source(data)
+    is_log = kind == "event_log"
     model = fit_model(events, prior=args.prior, alpha=args.alpha, ess=args.ess)
     try:
         pgmpy_version = version("pgmpy")

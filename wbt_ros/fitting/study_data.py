@@ -142,13 +142,22 @@ def _participant_sort_key(pid: str):
     return (0, pid[: len(pid) - len(stripped)], int(stripped), pid) if stripped.isdigit() else (1, pid, 0, pid)
 
 
-def load_events(path: str | os.PathLike):
-    """Either source: a tidy event log CSV (its header says so) or the study folder/CSV."""
+def data_source(path: str | os.PathLike) -> tuple[Path, str]:
+    """``(file, kind)`` of a ``--data`` argument: kind ``"event_log"`` when the file's header is
+    the tidy log's, else ``"study"`` (``file`` is then the resolved main_survey_done.csv)."""
     path = Path(path)
     if path.is_file():
         with open(path, encoding="utf-8-sig") as fh:
             first = fh.readline().strip()
         if first.split(",")[:2] == ["participant", "event"]:
-            from .event_log import read_event_log
-            return read_event_log(path)
-    return load_study(path)
+            return path, "event_log"
+    return resolve_study_csv(path), "study"
+
+
+def load_events(path: str | os.PathLike):
+    """Either source: a tidy event log CSV (its header says so) or the study folder/CSV."""
+    file, kind = data_source(path)
+    if kind == "event_log":
+        from .event_log import read_event_log
+        return read_event_log(file)
+    return load_study(file)
