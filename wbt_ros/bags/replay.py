@@ -25,12 +25,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..engine import BeliefTracker, EventRejected, ReportLikelihood
+from ..engine import BeliefTracker, EventRejected, Outcome, ReportLikelihood
 from ..model.model_file import WBTModel
 from .mcap_io import Bag, BagError, BagMessage, read_bag
 
 ROW_FIELDS = ("index", "time_s", "topic", "value", "status", "reason", "mean_w", "sd_w", "mean_t", "sd_t",
-              "mean_wO", "sd_wO", "p_intention_yield", "eu_unyield", "eu_yield", "recommendation")
+              "mean_wO", "sd_wO", "p_intention_yield", "eu_unyield", "eu_yield", "recommendation",
+              "belief_changed", "recommendation_due")
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,10 @@ class ReplayRow:
     eu_unyield: float
     eu_yield: float
     recommendation: str     # "yield" | "unyield"
+    # What the node publishes after this message: belief + summary / expected_utility +
+    # recommended_action (the engine's Outcome; both False for a rejected message).
+    belief_changed: bool = False
+    recommendation_due: bool = False
 
     def as_dict(self) -> dict[str, Any]:
         return {name: getattr(self, name) for name in ROW_FIELDS}
@@ -152,11 +157,12 @@ def message_text(value: Any) -> str:
 
 
 def state_row(tracker: BeliefTracker, index: int, time_s: float, topic: str, value: str, status: str,
-              reason: str = "") -> ReplayRow:
+              reason: str = "", outcome: Outcome | None = None) -> ReplayRow:
     s, rec = tracker.summary(), tracker.recommend()
     return ReplayRow(index, time_s, topic, value, status, reason, s.mean_w, s.sd_w, s.mean_t, s.sd_t,
                      s.mean_wo, s.sd_wo, s.p_intention_yield, float(rec.expected_utility[0]),
-                     float(rec.expected_utility[1]), rec.action_name)
+                     float(rec.expected_utility[1]), rec.action_name,
+                     bool(outcome and outcome.belief_changed), bool(outcome and outcome.recommendation_due))
 
 
 def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str = "wellbeing",
@@ -173,17 +179,17 @@ def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str
     start = bag.start_time or 0
     result = ReplayResult(bag.path, inputs[0].namespace if inputs else "", tracker.compiled.fingerprint,
                           objective, float(yield_cost), likelihood.sd_bins, warnings=warnings)
-    result.rows.append(state_row(tracker, 0, 0.0, "", "", "prior"))
+    result.rows.append(state_row(tracker, 0, 0.0, "", "", "prior", outcome=Outcome(True, True)))
     for n, item in enumerate(inputs, 1):
         msg = item.message
         text = message_text(msg.value)
         time_s = (msg.log_time - start) / 1e9
         try:
-            tracker.apply(event_from_message(item.relative_topic, msg.value))
+            outcome = tracker.apply(event_from_message(item.relative_topic, msg.value))
         except (InvalidMessage, EventRejected) as exc:
             result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "rejected", str(exc)))
             continue
-        result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "accepted"))
+        result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "accepted", outcome=outcome))
     if not inputs:
         result.warnings.append(f"{bag.path}: no messages on the node's input topics")
     return result

@@ -1,0 +1,199 @@
+"""Live replay: publish a bag's input messages onto the ROS graph to drive a running node.
+
+Messages are republished as recorded (their CDR bytes, like ``ros2 bag play``), on the bag's
+topics or, with ``namespace``, on the same relative topics under ``/NAMESPACE``.  Timing
+follows the recorded log times, scaled by ``rate`` (2 = twice as fast).  Publishers are
+reliable and volatile like the node's subscriptions; replay waits until every input topic in
+the bag has a matched subscriber before the first message, and until every message is
+acknowledged before returning, so nothing is lost at either end.
+
+Only input topics are published (the policy of :func:`.replay.input_messages`); recorded
+outputs are never replayed into a live graph.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+from .mcap_io import Bag
+from .replay import InputMessage, input_messages
+from .ros_session import RosSession, ros_session
+
+INPUT_QOS_DEPTH = 100
+
+
+class LiveReplayError(Exception):
+    """Live replay could not run (no subscriber, ROS failure); one line."""
+
+
+def target_topic(item: InputMessage, namespace: str | None) -> str:
+    if namespace is None:
+        return item.message.topic
+    ns = namespace.strip("/")
+    return f"/{ns}/{item.relative_topic}" if ns else f"/{item.relative_topic}"
+
+
+class InputPublisher:
+    """One raw publisher per input topic of the bag."""
+
+    def __init__(self, session: RosSession, inputs: list[InputMessage], namespace: str | None = None):
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        from msg_adapters.ros_types import interface_class
+
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=INPUT_QOS_DEPTH,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        self.session, self.namespace = session, namespace
+        self.publishers = {}
+        for item in inputs:
+            topic = target_topic(item, namespace)
+            if topic not in self.publishers:
+                self.publishers[topic] = session.node.create_publisher(
+                    interface_class(item.message.type_name), topic, qos)
+
+    def unmatched(self) -> list[str]:
+        return [t for t, p in self.publishers.items() if p.get_subscription_count() == 0]
+
+    def wait_for_subscribers(self, timeout_s: float) -> None:
+        if not self.session.spin_until(lambda: not self.unmatched(), timeout_s):
+            missing = ", ".join(self.unmatched())
+            raise LiveReplayError(f"no subscriber on {missing} after {timeout_s:g} s: is wbt-node running "
+                                  "with the same ROS_DOMAIN_ID and namespace?")
+
+    def publish(self, item: InputMessage) -> None:
+        self.publishers[target_topic(item, self.namespace)].publish(item.message.data)
+
+    def wait_all_acked(self, timeout_s: float = 5.0) -> bool:
+        from rclpy.duration import Duration
+
+        return all(p.wait_for_all_acked(Duration(seconds=timeout_s)) for p in self.publishers.values())
+
+
+def publish_timed(session: RosSession, publisher: InputPublisher, inputs: list[InputMessage], rate: float,
+                  on_published: Callable[[int, InputMessage], None] | None = None) -> int:
+    """Publish ``inputs`` with their recorded relative timing divided by ``rate``."""
+    if not inputs:
+        return 0
+    start_log = inputs[0].message.log_time
+    start = time.monotonic()
+    for n, item in enumerate(inputs, 1):
+        due = start + (item.message.log_time - start_log) / 1e9 / rate
+        while (wait := due - time.monotonic()) > 0:
+            session.spin_once(min(wait, 0.05))
+        publisher.publish(item)
+        if on_published is not None:
+            on_published(n, item)
+    return len(inputs)
+
+
+def publish_bag(bag: Bag, rate: float = 1.0, namespace: str | None = None, wait_s: float = 10.0,
+                log: Callable[[str], None] = lambda line: None) -> int:
+    """``wbt replay --live``: publish the bag's input messages; return how many were sent."""
+    inputs, warnings = input_messages(bag)
+    for w in warnings:
+        log(f"wbt replay: warning: {w}")
+    if not inputs:
+        raise LiveReplayError(f"{bag.path}: no messages on the node's input topics")
+    try:
+        with ros_session("wbt_replay") as session:
+            publisher = InputPublisher(session, inputs, namespace)
+            publisher.wait_for_subscribers(wait_s)
+            duration = (inputs[-1].message.log_time - inputs[0].message.log_time) / 1e9 / rate
+            log(f"publishing {len(inputs)} message(s) on {len(publisher.publishers)} topic(s) over {duration:.1f} s")
+            sent = publish_timed(session, publisher, inputs, rate)
+            if not publisher.wait_all_acked():
+                raise LiveReplayError("not every message was acknowledged by the subscribers within 5 s")
+            return sent
+    except KeyboardInterrupt:
+        raise
+    except LiveReplayError:
+        raise
+    except Exception as exc:  # rclpy's RCLError and friends
+        raise LiveReplayError(f"ROS error: {type(exc).__name__}: {exc}") from None
+
+
+NODE_NAME = "wbt_decision_support"
+
+
+def node_path(namespace: str | None, name: str = NODE_NAME) -> str:
+    ns = (namespace or "").strip("/")
+    return f"/{ns}/{name}" if ns else f"/{name}"
+
+
+class NodeBarrier:
+    """Round trip through the node's executor: when ``sync()`` returns, the node has processed
+    every input message that was acknowledged before the call.
+
+    It asks the node for a parameter (its standard ``get_parameters`` service).  The node's
+    single-threaded executor takes ready subscriptions before ready services, so an input
+    that reached it before the request is handled before the request is answered (on one
+    host the input, published first, arrives first; waiting for DDS acknowledgements instead
+    costs a heartbeat period, ~3 s, per message).  Used after inputs that make the node
+    publish nothing (``contributor: robot``, rejected messages).
+    """
+
+    def __init__(self, session: RosSession, namespace: str | None = None):
+        from rcl_interfaces.srv import GetParameters
+
+        self.session = session
+        self.request = GetParameters.Request(names=["objective"])
+        self.client = session.node.create_client(GetParameters, node_path(namespace) + "/get_parameters")
+
+    def ready(self, timeout_s: float) -> bool:
+        return self.session.spin_until(self.client.service_is_ready, timeout_s)
+
+    def sync(self, timeout_s: float) -> bool:
+        future = self.client.call_async(self.request)
+        return self.session.spin_until(future.done, timeout_s)
+
+
+def reset_node(session: RosSession, namespace: str | None, timeout_s: float = 10.0) -> str:
+    """Call the node's ``~/reset`` (std_srvs/Trigger): belief back to the prior, outputs republished."""
+    from msg_adapters.ros_types import TRIGGER_TYPE, interface_class
+
+    trigger = interface_class(TRIGGER_TYPE)
+    client = session.node.create_client(trigger, node_path(namespace) + "/reset")
+    try:
+        if not session.spin_until(client.service_is_ready, timeout_s):
+            raise LiveReplayError(f"service {node_path(namespace)}/reset not available after {timeout_s:g} s")
+        future = client.call_async(trigger.Request())
+        if not session.spin_until(future.done, timeout_s):
+            raise LiveReplayError(f"{node_path(namespace)}/reset did not answer within {timeout_s:g} s")
+        return future.result().message
+    finally:
+        session.node.destroy_client(client)
+
+
+def publish_lockstep(session: RosSession, publisher: InputPublisher, watcher, barrier: NodeBarrier,
+                     inputs: list[InputMessage], rows, rate: float | None = None, timeout_s: float = 10.0,
+                     on_row: Callable | None = None) -> None:
+    """Publish each input, then wait until the node has handled it before the next one.
+
+    ``rows`` are the offline replay rows of the same inputs (row 0 = prior): each says what the
+    node publishes for its message (``recommendation_due`` -> expected_utility,
+    ``belief_changed`` -> belief + summary), which is what we wait for; inputs the node answers
+    with nothing are synchronised with :class:`NodeBarrier`.  With ``rate``, messages also keep
+    their recorded timing (scaled), as ``publish_timed`` does.
+    """
+    if len(rows) != len(inputs) + 1:
+        raise ValueError("rows must be the offline replay of exactly these inputs (plus the prior row)")
+    start_log = inputs[0].message.log_time if inputs else 0
+    start = time.monotonic()
+    out = watcher.outputs
+    for row, item in zip(rows[1:], inputs):
+        if rate is not None:
+            due = start + (item.message.log_time - start_log) / 1e9 / rate
+            while (wait := due - time.monotonic()) > 0:
+                session.spin_once(min(wait, 0.05))
+        eu_target = len(out.expected_utility) + int(row.recommendation_due)
+        summary_target = len(out.summary) + int(row.belief_changed)
+        publisher.publish(item)
+        if row.recommendation_due or row.belief_changed:
+            ok = watcher.wait_counts(eu_target, summary_target, timeout_s)
+        else:
+            ok = barrier.sync(timeout_s)
+        if not ok:
+            raise LiveReplayError(f"the node did not handle message {row.index} ({row.event}) within {timeout_s:g} s")
+        if on_row is not None:
+            on_row(row, item)

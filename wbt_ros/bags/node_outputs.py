@@ -1,0 +1,82 @@
+"""Watching what a running ``wbt_decision_support`` node publishes (demo, tests, live checks).
+
+Subscribes to the node's four ``wellbeing_trust/*`` outputs with QoS matching the node's
+publishers (``recommended_action`` latched: reliable + transient local, depth 1; the others
+reliable, volatile) and keeps every message, decoded to numbers by ``msg_adapters.outputs``,
+in arrival order.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from .ros_session import RosSession
+
+EXPECTED_UTILITY = "wellbeing_trust/expected_utility"
+SUMMARY = "wellbeing_trust/summary"
+BELIEF = "wellbeing_trust/belief"
+RECOMMENDED_ACTION = "wellbeing_trust/recommended_action"
+
+
+def _topic(namespace: str | None, relative: str) -> str:
+    ns = (namespace or "").strip("/")
+    return f"/{ns}/{relative}" if ns else f"/{relative}"
+
+
+@dataclass
+class NodeOutputs:
+    """Everything received so far, oldest first."""
+
+    expected_utility: list[Any] = field(default_factory=list)   # np.ndarray (2,)
+    summary: list[dict[str, float]] = field(default_factory=list)
+    belief: list[dict[str, Any]] = field(default_factory=list)
+    recommended_action: list[int] = field(default_factory=list)  # 0 unyield, 1 yield
+    arrival: list[tuple[float, str]] = field(default_factory=list)
+
+    def counts(self) -> tuple[int, int, int, int]:
+        return (len(self.expected_utility), len(self.summary), len(self.belief), len(self.recommended_action))
+
+
+class OutputWatcher:
+    def __init__(self, session: RosSession, namespace: str | None = None, depth: int = 1000):
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        from msg_adapters import outputs as out
+        from msg_adapters.ros_types import interface_class
+
+        self.session = session
+        self.outputs = NodeOutputs()
+        stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)
+        latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        readers = {
+            EXPECTED_UTILITY: (out.expected_utility_from_message, self.outputs.expected_utility, stream),
+            SUMMARY: (out.summary_from_message, self.outputs.summary, stream),
+            BELIEF: (out.belief_from_message, self.outputs.belief, stream),
+            RECOMMENDED_ACTION: (out.action_from_message, self.outputs.recommended_action, latched),
+        }
+        self.topics = {rel: _topic(namespace, rel) for rel in readers}
+        self._subs = []
+        for rel, (reader, sink, qos) in readers.items():
+            def callback(msg, reader=reader, sink=sink, rel=rel):
+                sink.append(reader(msg))
+                self.outputs.arrival.append((time.monotonic(), rel))
+            self._subs.append(session.node.create_subscription(
+                interface_class(out.OUTPUT_TOPICS[rel]), self.topics[rel], callback, qos))
+
+    def connected(self) -> bool:
+        """True once every output topic has a publisher (the node) matched."""
+        return all(s.get_publisher_count() > 0 for s in self._subs)
+
+    def wait_connected(self, timeout_s: float) -> bool:
+        return self.session.spin_until(self.connected, timeout_s)
+
+    def wait_counts(self, eu: int, summary: int, timeout_s: float) -> bool:
+        """Wait until at least ``eu`` expected_utility, ``summary`` summary *and* belief messages."""
+        o = self.outputs
+        return self.session.spin_until(
+            lambda: len(o.expected_utility) >= eu and len(o.summary) >= summary and len(o.belief) >= summary,
+            timeout_s)

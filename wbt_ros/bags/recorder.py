@@ -1,0 +1,124 @@
+"""``wbt record``: capture the node's input topics (and optionally its outputs) into an MCAP bag.
+
+Like ``ros2 bag record``: raw (CDR) subscriptions, one channel per fully-qualified topic, each
+message stamped with its receive time (``log_time``) and the publisher's source time
+(``publish_time``).  The bag is written to a temporary file and linked into place only when
+recording stops cleanly -- after ``duration_s``, on SIGINT (Ctrl-C) or on SIGTERM -- so the
+named file is always complete and indexed; an existing file is never overwritten.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from .mcap_io import BagWriter
+from .ros_session import ros_session
+
+DIAGNOSTICS = "/diagnostics"
+
+
+@dataclass
+class RecordingResult:
+    path: Path
+    message_count: int
+    duration_s: float
+    stopped_by: str  # "duration" | "SIGINT" | "SIGTERM" | "stop()"
+
+
+def recorded_topics(with_outputs: bool) -> dict[str, tuple[str, bool]]:
+    """Relative (or absolute) topic -> (ROS type, transient local)."""
+    from msg_adapters.inputs import INPUT_TOPICS
+    from msg_adapters.outputs import OUTPUT_TOPICS
+    from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE
+
+    topics = {t: (ty, False) for t, ty in INPUT_TOPICS.items()}
+    if with_outputs:
+        topics.update({t: (ty, t.endswith("recommended_action")) for t, ty in OUTPUT_TOPICS.items()})
+        topics[DIAGNOSTICS] = (DIAGNOSTIC_ARRAY_TYPE, False)
+    return topics
+
+
+class Recorder:
+    """Subscribes and writes; ``run()`` blocks until the duration passes or ``stop()`` is called."""
+
+    def __init__(self, out: str | Path, namespace: str = "", with_outputs: bool = False,
+                 duration_s: float | None = None, log: Callable[[str], None] = lambda line: None):
+        self.out, self.namespace, self.with_outputs = Path(out), namespace, with_outputs
+        self.duration_s, self.log = duration_s, log
+        self._stop = threading.Event()
+        self._stopped_by = "duration"
+        self.subscribed = threading.Event()  # set once every subscription exists
+        self.topic_names: list[str] = []
+
+    def stop(self, why: str = "stop()") -> None:
+        self._stopped_by = why
+        self._stop.set()
+
+    def run(self) -> RecordingResult:
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        from msg_adapters.ros_types import interface_class
+
+        writer = BagWriter(self.out)  # refuses an existing file before anything else
+        try:
+            with ros_session("wbt_recorder", self.namespace) as session:
+                subs = []
+                for topic, (type_name, latched) in recorded_topics(self.with_outputs).items():
+                    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                                     reliability=ReliabilityPolicy.RELIABLE,
+                                     durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                     else DurabilityPolicy.VOLATILE)
+                    sub = session.node.create_subscription(interface_class(type_name), topic, lambda m: None,
+                                                           qos, raw=True)
+                    name = sub.topic_name  # fully qualified, as rosbag2 records it
+                    writer.add_topic(name, type_name, depth=1 if latched else 100, transient_local=latched)
+
+                    def on_message(data, info, name=name):
+                        received = int(info.get("received_timestamp") or 0) or time.time_ns()
+                        source = int(info.get("source_timestamp") or 0) or received
+                        writer.write_raw(name, data, received, source, writer.message_count)
+                    sub.callback = on_message
+                    subs.append(sub)
+                    self.topic_names.append(name)
+                writer.add_metadata("wbt_recording", {"recorder": "wbt record", "namespace": self.namespace or "/",
+                                                      "outputs": str(self.with_outputs).lower()})
+                self.subscribed.set()
+                self.log(f"recording {len(subs)} topic(s) to {self.out} "
+                         + (f"for {self.duration_s:g} s" if self.duration_s else "until Ctrl-C"))
+                started = time.monotonic()
+                deadline = None if self.duration_s is None else started + self.duration_s
+                while not self._stop.is_set():
+                    if deadline is not None and time.monotonic() >= deadline:
+                        break
+                    session.spin_once(0.05)
+                # take what already arrived before closing
+                session.spin_until(lambda: False, 0.1)
+                elapsed = time.monotonic() - started
+        except BaseException:
+            writer.abort()
+            raise
+        path = writer.close()
+        return RecordingResult(path, writer.message_count, elapsed, self._stopped_by)
+
+
+def record(out: str | Path, namespace: str = "", with_outputs: bool = False, duration_s: float | None = None,
+           log: Callable[[str], None] = lambda line: None) -> RecordingResult:
+    """Record until ``duration_s`` or SIGINT/SIGTERM (handlers installed for the duration)."""
+    recorder = Recorder(out, namespace, with_outputs, duration_s, log)
+    previous = {}
+
+    def handler(signum, frame):
+        recorder.stop(signal.Signals(signum).name)
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous[sig] = signal.signal(sig, handler)
+    try:
+        return recorder.run()
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)

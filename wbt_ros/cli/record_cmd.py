@@ -1,0 +1,56 @@
+"""``wbt record``: capture the node's input topics (optionally its outputs) into an MCAP bag."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "record the node's input topics (and optionally its outputs) into an MCAP bag"
+DESCRIPTION = HELP + """.
+
+Subscribes to interaction/{contributor,robot_action,rider_intention,scooter_action,rider_report}
+(and with --outputs, wellbeing_trust/* and /diagnostics) and writes every message with its
+receive time, the way `ros2 bag record -s mcap` would.  Stops on Ctrl-C, SIGTERM or after
+--duration; the file appears only when it is complete (temp file + rename) and an existing
+file is never overwritten.  Replay it offline with `wbt replay FILE.mcap`.
+
+  wbt record --out field_run.mcap
+  wbt record --out scooter1.mcap --namespace scooter1 --outputs --duration 600
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.add_argument("--out", required=True, metavar="FILE.mcap", help="bag to write (must not exist)")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
+    p.add_argument("--outputs", action="store_true", help="also record the node's outputs and /diagnostics")
+    p.add_argument("--namespace", default="", metavar="NS", help="the node's namespace (e.g. scooter1)")
+
+
+def run(args) -> int:
+    import sys
+    from pathlib import Path
+
+    from . import CLIError
+
+    out = Path(args.out)
+    if out.suffix != ".mcap":
+        raise CLIError(f"--out {args.out}: the file name must end in .mcap")
+    if out.exists():
+        raise CLIError(f"{out} exists; refusing to overwrite it")
+    if args.duration is not None and not args.duration > 0:
+        raise CLIError(f"--duration must be > 0, got {args.duration}")
+
+    from ..bags.mcap_io import BagError
+    from ..bags.recorder import record
+
+    def log(line: str) -> None:
+        print(f"wbt record: {line}", file=sys.stderr, flush=True)
+
+    ns = "/" + args.namespace.strip("/") if args.namespace.strip("/") else ""
+    try:
+        result = record(out, ns, args.outputs, args.duration, log)
+    except BagError as exc:
+        raise CLIError(str(exc)) from None
+    log(f"stopped ({result.stopped_by}); wrote {result.message_count} message(s) over {result.duration_s:.1f} s "
+        f"to {result.path}")
+    return 0
