@@ -148,3 +148,16 @@ def test_training_tables_count_only_fully_measured_rows():
     assert counts[5, 4, 1, 1] == 1 and counts[0, 1, 0, 1] == 1 and counts.sum() == 2
     i_counts = count_tensor(tables["r_dbn"]["i[k]"], spec("r_dbn", "i[k]"))
     assert i_counts[:, 3].tolist() == [1, 1] and i_counts[:, 1].tolist() == [0, 1]
+
+
+@pytest.mark.parametrize("column, value, words", [
+    ("event", 1.5, "event must be a non-negative integer"),
+    ("trust", "high", "trust must be a number"),
+    ("participant", None, "empty participant"),
+    ("intention", 2, "intention must be yield, unyield or empty"),
+])
+def test_in_memory_validation_rejects_bad_cells(column, value, words):
+    df = read_event_log(SMALL).astype({column: object})
+    df.loc[1, column] = value
+    with pytest.raises(EventLogError, match=rf"^<events>:3: {words}"):
+        validate_events(df)

@@ -216,11 +216,22 @@ def validate_events(df, where: str = "<events>"):
         _check_row_semantics(str(contributor), r, s, i, loc)
         scores = []
         for name, value in (("wellbeing", wellbeing), ("trust", trust)):
-            scores.append(_parse_score("" if pd.isna(value) else repr(float(value)), name, loc))
-        participant = str(participant).strip()
+            if isinstance(value, str):
+                scores.append(_parse_score(value, name, loc))
+            else:
+                scores.append(_parse_score("" if pd.isna(value) else repr(float(value)), name, loc))
+        participant = "" if participant is None or (not isinstance(participant, str) and pd.isna(participant)) \
+            else str(participant).strip()
         if not participant:
             raise EventLogError(f"{loc}: empty participant")
-        records.append((participant, int(event), str(contributor), r, s, i, *scores))
+        try:
+            event_index = int(event)
+            whole = float(event) == event_index and event_index >= 0
+        except (TypeError, ValueError):
+            whole = False
+        if not whole:
+            raise EventLogError(f"{loc}: event must be a non-negative integer, got {event!r}")
+        records.append((participant, event_index, str(contributor), r, s, i, *scores))
         lines.append(line)
     _check_sequences(((rec[0], rec[1]) for rec in records), lines, where)
     return _frame(records)
