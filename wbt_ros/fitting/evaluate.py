@@ -1,0 +1,545 @@
+"""Repeated, participant-grouped cross-validation of the fitted model and its baselines.
+
+One repeat shuffles the riders into ``folds`` groups; every rider is in exactly one test fold,
+so every scored event is predicted exactly once per repeat, by a model fitted on the other
+riders only.  Metrics are pooled over a repeat's test folds and reported as mean and 95%
+percentile interval over repeats (the interval shows the spread due to the fold assignment,
+not the sampling uncertainty of the 299 riders).
+
+Speed (5 folds x 100 repeats in seconds): the model is refitted with the count-based
+estimator (:mod:`.structures`: fold counts = total - test counts, the formula of pgmpy's
+``BayesianEstimator``; tests pin it to the fitting helper's ``fit_counts``, which its own tests
+pin to pgmpy).  Predictions use the engine's compiled transition matrices, batched over
+events (``tests/test_evaluate.py`` checks them against :class:`~wbt_ros.engine.BeliefTracker`).
+
+Scored events are those with a previous event (the first event of a rider has no measured
+previous state, see :mod:`.transitions`), with the target measured:
+
+* **one-step**: given the measured (w, t) after the previous event and this event's action
+  (and intention, when asked), predict (w, t) after it; intention from the measured w[k-1];
+* **open loop**: from the model's prior (the initial slice, i.e. the state after event 0),
+  with only the actions and intentions so far as evidence (the rider's answers are never
+  fed back); intention is predicted before it is observed, then conditioned on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model.definition import ALIGNED, N_BINS, NOT_ALIGNED
+from ..model.model_file import WBTModel
+from . import metrics as M
+from .structures import (ALL_STRUCTURES, ALTERNATIVES, O_DBN, R_DBN, ROOTS, CountLayout, Prior, count_matrix,
+                         cpd_from_counts, loglik_from_counts)
+
+N_JOINT = N_BINS * N_BINS
+ROW_KEY = {"r_dbn": "r", "o_dbn": "o"}
+TARGETS = ("wellbeing", "trust", "intention")
+PAPER_ACCURACY = {"wellbeing": 0.77, "trust": 0.67, "intention": 0.95}
+PAPER_LOGLIK = {"r_dbn": -2854.90, "o_dbn": -2698.20}
+SETTINGS = ("one_step", "open_loop")
+
+
+# --------------------------------------------------------------------------------------------
+# The event log as flat arrays
+
+
+@dataclass(frozen=True)
+class EventArrays:
+    """The tidy event log as integer arrays, one entry per event, sorted by (rider, event).
+
+    States are bin indices 0..5, actions/intentions 0 (unyield) / 1 (yield); -1 = not
+    measured (or, for intention, not asked / robot event).  ``prev`` is the row of the
+    previous event of the same rider, -1 for a rider's first event.
+    """
+
+    participants: tuple[str, ...]
+    group: np.ndarray
+    event: np.ndarray
+    scooter: np.ndarray
+    action: np.ndarray
+    intention: np.ndarray
+    w: np.ndarray
+    t: np.ndarray
+    prev: np.ndarray
+
+    @classmethod
+    def from_log(cls, df) -> "EventArrays":
+        import pandas as pd
+
+        from ..model.discretize import likert_to_bins
+
+        df = df.sort_values(["participant", "event"], kind="mergesort").reset_index(drop=True)
+        participants, group = np.unique(df["participant"].astype(str).to_numpy(), return_inverse=True)
+        scooter = (df["contributor"] == "scooter").to_numpy()
+        robot_a = pd.to_numeric(df["robot_action"], errors="coerce").to_numpy(dtype=float, na_value=np.nan)
+        scooter_a = pd.to_numeric(df["scooter_action"], errors="coerce").to_numpy(dtype=float, na_value=np.nan)
+        action = np.where(scooter, scooter_a, robot_a)
+        if np.isnan(action).any():
+            raise ValueError("event log: an event has no action for its contributor")
+        intention = pd.to_numeric(df["intention"], errors="coerce").to_numpy(dtype=float, na_value=np.nan)
+
+        def bins(col):
+            v = df[col].to_numpy(dtype=float)
+            out = np.full(len(v), -1, dtype=np.int64)
+            ok = ~np.isnan(v)
+            out[ok] = likert_to_bins(v[ok])
+            return out
+
+        event = df["event"].to_numpy(dtype=np.int64)
+        rows = np.arange(len(df))
+        prev = np.where(event > 0, rows - 1, -1)
+        if len(df) and ((event[prev >= 0] - 1 != event[prev[prev >= 0]]).any()
+                        or (group[prev >= 0] != group[prev[prev >= 0]]).any()):
+            raise ValueError("event log: events of a participant must be 0, 1, 2, ... (validate it first)")
+        return cls(tuple(participants), group.astype(np.int64), event, scooter, action.astype(np.int64),
+                   np.where(np.isnan(intention) | ~scooter, -1, intention).astype(np.int64),
+                   bins("wellbeing"), bins("trust"), prev)
+
+    @property
+    def n_groups(self) -> int:
+        return len(self.participants)
+
+    def _prev_of(self, values: np.ndarray) -> np.ndarray:
+        return np.where(self.prev >= 0, values[np.maximum(self.prev, 0)], -1)
+
+    @property
+    def w_prev(self) -> np.ndarray:
+        return self._prev_of(self.w)
+
+    @property
+    def t_prev(self) -> np.ndarray:
+        return self._prev_of(self.t)
+
+    @property
+    def alignment(self) -> np.ndarray:
+        return np.where(self.intention >= 0, np.where(self.intention == self.action, ALIGNED, NOT_ALIGNED), -1)
+
+    def row_sets(self) -> dict[str, tuple[dict[str, np.ndarray], np.ndarray]]:
+        """The rows every CPD is counted from, as :func:`.structures.count_matrix` wants them."""
+        first = self.prev < 0
+        r = self.scooter & ~first
+        o = ~self.scooter & ~first
+        wp, tp, al = self.w_prev, self.t_prev, self.alignment
+        rows_r = {"t[k-1]": tp[r], "w[k-1]": wp[r], "i[k]": self.intention[r], "aR[k]": self.action[r],
+                  "al[k]": al[r], "t[k]": self.t[r], "w[k]": self.w[r]}
+        rows_o = {"t[k-1]": tp[o], "w[k-1]": wp[o], "aO[k]": self.action[o], "t[k]": self.t[o], "w[k]": self.w[o]}
+        rows_i = {"t[k-1]": self.t[first], "w[k-1]": self.w[first]}
+        return {"initial": (rows_i, self.group[first]), "r": (rows_r, self.group[r]), "o": (rows_o, self.group[o])}
+
+    def sequence_matrix(self) -> np.ndarray:
+        """``(n_groups, max_events)`` row index of each rider's k-th event, -1 past its end."""
+        n_max = int(self.event.max()) + 1 if len(self.event) else 0
+        out = np.full((self.n_groups, n_max), -1, dtype=np.int64)
+        out[self.group, self.event] = np.arange(len(self.group))
+        return out
+
+
+def data_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 of the data file actually read (``main_survey_done.csv`` for the study folder)."""
+    from .study_data import data_source
+
+    file, _ = data_source(path)
+    h = hashlib.sha256()
+    with open(file, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+# --------------------------------------------------------------------------------------------
+# Folds and per-fold models
+
+
+def grouped_folds(n_groups: int, folds: int, rng: np.random.Generator) -> np.ndarray:
+    """Fold index of every rider: a random balanced split (sizes differ by at most one)."""
+    if not 2 <= folds <= n_groups:
+        raise ValueError(f"folds must be between 2 and the number of participants ({n_groups}), got {folds}")
+    fold = np.empty(n_groups, dtype=np.int64)
+    fold[rng.permutation(n_groups)] = np.arange(n_groups) % folds
+    return fold
+
+
+def count_layout() -> CountLayout:
+    """Every table the evaluation counts: the model's CPDs and every candidate structure's."""
+    entries = [("initial", s) for s in ROOTS]
+    for structure in ALL_STRUCTURES:
+        for spec in structure.cpds:
+            entry = (ROW_KEY[structure.network], spec)
+            if entry not in entries:
+                entries.append(entry)
+    return CountLayout(tuple(entries))
+
+
+def model_from_counts(counts: np.ndarray, layout: CountLayout, prior: Prior) -> WBTModel:
+    """The rider part of a fitted model from one count vector; wO tables are uniform.
+
+    wO is not evaluated (never measured), so the fold models do not need the role-swapped
+    wO tables of the shipped model.
+    """
+    def cpd(key, spec):
+        return cpd_from_counts(counts[slice(*_entry_bounds(layout, key, spec))], spec, prior)
+
+    uniform = np.full
+    cpds = {
+        "initial": {"t[k-1]": cpd("initial", ROOTS[0]), "w[k-1]": cpd("initial", ROOTS[1]),
+                    "wO[k-1]": uniform(N_BINS, 1.0 / N_BINS)},
+        "r_dbn": {s.variable: cpd("r", s) for s in R_DBN.cpds[2:]},
+        "o_dbn": {s.variable: cpd("o", s) for s in O_DBN.cpds[2:]},
+    }
+    cpds["r_dbn"]["wO[k]"] = uniform((N_BINS, N_BINS, 2), 1.0 / N_BINS)
+    cpds["o_dbn"]["wO[k]"] = uniform((N_BINS, N_BINS), 1.0 / N_BINS)
+    return WBTModel(cpds=cpds, metadata={"origin": "evaluation fold (counts)", "prior": prior.as_dict()})
+
+
+def _entry_bounds(layout: CountLayout, key: str, spec) -> tuple[int, int]:
+    n = layout.index_of(key, spec)
+    offs = layout.offsets
+    return int(offs[n]), int(offs[n + 1])
+
+
+def kernel_stack(cm) -> np.ndarray:
+    """All 36x36 rider transitions of a compiled model in one array, indexed by :func:`kernel_ids`.
+
+    0..3: scooter with action a and alignment al (id a*2+al); 4..5: scooter, intention not
+    asked (id 4+a); 6..7: robot with action a (id 6+a).
+    """
+    return np.concatenate([cm.r_joint.reshape(4, N_JOINT, N_JOINT), cm.r_joint_marg, cm.o_joint])
+
+
+def kernel_ids(ev: EventArrays) -> np.ndarray:
+    al = ev.alignment
+    return np.where(ev.scooter, np.where(al >= 0, ev.action * 2 + np.maximum(al, 0), 4 + ev.action), 6 + ev.action)
+
+
+# --------------------------------------------------------------------------------------------
+# Predictions
+
+
+@dataclass
+class Predictions:
+    """Predictive distributions for the scored rows of one setting (filled fold by fold)."""
+
+    w: np.ndarray   # (n_rows_w, 6)
+    t: np.ndarray   # (n_rows_t, 6)
+    i: np.ndarray   # (n_rows_i,) P(intention = yield)
+
+    @classmethod
+    def empty(cls, scored: "ScoredRows") -> "Predictions":
+        return cls(np.zeros((len(scored.w), N_BINS)), np.zeros((len(scored.t), N_BINS)), np.zeros(len(scored.i)))
+
+
+@dataclass(frozen=True)
+class ScoredRows:
+    """Row indices of the events scored for each target (a previous measured state exists)."""
+
+    w: np.ndarray
+    t: np.ndarray
+    i: np.ndarray
+
+    @classmethod
+    def of(cls, ev: EventArrays) -> "ScoredRows":
+        base = (ev.prev >= 0) & (ev.w_prev >= 0) & (ev.t_prev >= 0)
+        return cls(np.flatnonzero(base & (ev.w >= 0)), np.flatnonzero(base & (ev.t >= 0)),
+                   np.flatnonzero(base & ev.scooter & (ev.intention >= 0)))
+
+
+def one_step(cm, ev: EventArrays, rows_w, rows_t, rows_i, kernels=None, kid=None):
+    """P(w[k]), P(t[k]) given the measured previous state and this event; P(i[k]=yield | w[k-1])."""
+    kernels = kernel_stack(cm) if kernels is None else kernels
+    kid = kernel_ids(ev) if kid is None else kid
+    s_prev = ev.w_prev * N_BINS + ev.t_prev
+    out = []
+    for rows, axis in ((rows_w, 2), (rows_t, 1)):
+        joint = kernels[kid[rows], s_prev[rows]].reshape(len(rows), N_BINS, N_BINS)
+        out.append(joint.sum(axis=axis))
+    p_i = cm.p_intention[1, ev.w_prev[rows_i]]
+    return out[0], out[1], p_i
+
+
+def open_loop(cm, ev: EventArrays, groups: np.ndarray, seq: np.ndarray, kernels=None, kid=None):
+    """Beliefs of every event of ``groups`` riders filtered from the prior on actions/intentions only.
+
+    Returns ``(rows, p_w, p_t, p_i_yield)``: for each event of those riders after their first
+    (``rows``), the marginals of w and t after it and P(intention = yield) before it (NaN for
+    robot events).  Event 0's state is the prior itself (the initial slice is fitted on it).
+    """
+    kernels = kernel_stack(cm) if kernels is None else kernels
+    kid = kernel_ids(ev) if kid is None else kid
+    by_state = cm.intention_by_state
+    belief = np.tile(cm.prior_wt, (len(groups), 1))
+    sub = seq[groups]
+    out_rows, out_w, out_t, out_i = [], [], [], []
+    for k in range(1, sub.shape[1]):
+        rows = sub[:, k]
+        live = rows >= 0
+        if not live.any():
+            break
+        r = rows[live]
+        b = belief[live]
+        p_yes = np.full(len(r), np.nan)
+        sc = ev.scooter[r]
+        if sc.any():
+            p_yes[sc] = b[sc] @ by_state[1]
+            known = sc & (ev.intention[r] >= 0)
+            if known.any():
+                lik = by_state[ev.intention[r[known]]]
+                post = b[known] * lik
+                b[known] = post / post.sum(axis=1, keepdims=True)
+        b = np.einsum("ni,nij->nj", b, kernels[kid[r]])
+        belief[live] = b
+        joint = b.reshape(len(r), N_BINS, N_BINS)
+        out_rows.append(r)
+        out_w.append(joint.sum(axis=2))
+        out_t.append(joint.sum(axis=1))
+        out_i.append(p_yes)
+    if not out_rows:
+        z = np.zeros((0, N_BINS))
+        return np.zeros(0, dtype=np.int64), z, z, np.zeros(0)
+    return np.concatenate(out_rows), np.concatenate(out_w), np.concatenate(out_t), np.concatenate(out_i)
+
+
+def score(pred: Predictions, ev: EventArrays, scored: ScoredRows) -> dict[str, dict[str, float]]:
+    out = {"wellbeing": M.bin_metrics(pred.w, ev.w[scored.w]), "trust": M.bin_metrics(pred.t, ev.t[scored.t])}
+    if len(scored.i):
+        out["intention"] = M.intention_metrics(pred.i, ev.intention[scored.i])
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# The run
+
+
+@dataclass
+class EvaluationConfig:
+    folds: int = 5
+    repeats: int = 100
+    seed: int = 0
+    prior: Prior = field(default_factory=Prior)
+    baselines: bool = True
+    progress: bool = False
+
+
+def _collect(store: dict, path: tuple, value: float) -> None:
+    node = store
+    for p in path[:-1]:
+        node = node.setdefault(p, {})
+    node.setdefault(path[-1], []).append(value)
+
+
+def _flatten(d: dict, prefix=()):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _flatten(v, prefix + (k,))
+        else:
+            yield prefix + (k,), v
+
+
+def _summarise(store: dict) -> dict:
+    """Lists of per-repeat values -> {mean, ci_low, ci_high} (same nesting)."""
+    out: dict = {}
+    for key, values in store.items():
+        out[key] = _summarise(values) if isinstance(values, dict) else M.interval(values)
+    return out
+
+
+def evaluate(df, config: EvaluationConfig | None = None, data_path: str | None = None) -> dict:
+    """Run the whole evaluation on a tidy event log; returns the JSON-ready result dict.
+
+    BLAS is held to one thread: the work is thousands of tiny fits, for which a threaded BLAS
+    spins more than it computes (measured: 10x slower on the shared 2-core machine).
+    """
+    from threadpoolctl import threadpool_limits
+
+    config = config or EvaluationConfig()
+    if config.baselines:
+        # load every BLAS first: threadpool_limits only reaches libraries already loaded
+        import scipy.optimize  # noqa: F401
+        import scipy.special  # noqa: F401
+        import sklearn.linear_model  # noqa: F401
+    with threadpool_limits(limits=1):
+        return _evaluate(df, config, data_path)
+
+
+def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dict:
+    from ..engine.kernels import CompiledModel
+    from . import baselines as BL
+    from .paper_protocol import fold_accuracy
+
+    config = config or EvaluationConfig()
+    started = time.perf_counter()
+    ev = EventArrays.from_log(df)
+    rng = np.random.default_rng(config.seed)
+    layout = count_layout()
+    per_group = count_matrix(layout, ev.row_sets(), ev.n_groups)
+    total = per_group.sum(axis=0)
+    scored = ScoredRows.of(ev)
+    seq = ev.sequence_matrix()
+    kid = kernel_ids(ev)
+    row_fold_w, row_fold_t, row_fold_i = (ev.group[r] for r in (scored.w, scored.t, scored.i))
+    features = BL.Features.of(ev) if config.baselines else None
+    beta, warm = BL.BetaReputation(), {}
+    # position of every event row inside the scored arrays (for the open-loop scatter)
+    pos_w = np.full(len(ev.group), -1); pos_w[scored.w] = np.arange(len(scored.w))
+    pos_t = np.full(len(ev.group), -1); pos_t[scored.t] = np.arange(len(scored.t))
+    pos_i = np.full(len(ev.group), -1); pos_i[scored.i] = np.arange(len(scored.i))
+    paper_rows = np.flatnonzero(ev.scooter & (ev.prev >= 0))
+
+    metric_store: dict = {}
+    protocol_store: dict = {}
+    loglik_store: dict = {}
+    baseline_store: dict = {}
+    structure_keys = {s.name: [(ROW_KEY[s.network], spec) for spec in s.cpds] for s in ALL_STRUCTURES}
+    rows_per_network = {"r_dbn": int(len(paper_rows)),
+                        "o_dbn": int(np.sum(~ev.scooter & (ev.prev >= 0)))}
+
+    iterator = range(config.repeats)
+    if config.progress:
+        from tqdm import tqdm
+        iterator = tqdm(iterator, desc="wbt evaluate", unit="repeat", file=__import__("sys").stderr)
+    for _ in iterator:
+        fold_of_group = grouped_folds(ev.n_groups, config.folds, rng)
+        onehot = np.zeros((config.folds, ev.n_groups))
+        onehot[fold_of_group, np.arange(ev.n_groups)] = 1.0
+        test_counts = onehot @ per_group
+        train_counts = total[None, :] - test_counts
+        for name, keys in structure_keys.items():
+            _collect(loglik_store, (name,), float(loglik_from_counts(train_counts, test_counts, layout, keys,
+                                                                     config.prior).sum()))
+        preds = {s: Predictions.empty(scored) for s in SETTINGS}
+        base_preds = {}
+        fold_acc = {k: [] for k in TARGETS}
+        for f in range(config.folds):
+            model = model_from_counts(train_counts[f], layout, config.prior)
+            cm = CompiledModel.from_model(model)
+            kernels = kernel_stack(cm)
+            mw, mt, mi = (np.flatnonzero(fold_of_group[g] == f) for g in (row_fold_w, row_fold_t, row_fold_i))
+            pw, pt, pi = one_step(cm, ev, scored.w[mw], scored.t[mt], scored.i[mi], kernels, kid)
+            preds["one_step"].w[mw], preds["one_step"].t[mt], preds["one_step"].i[mi] = pw, pt, pi
+            groups = np.flatnonzero(fold_of_group == f)
+            rows, ow, ot, oi = open_loop(cm, ev, groups, seq, kernels, kid)
+            sel = pos_w[rows] >= 0
+            preds["open_loop"].w[pos_w[rows[sel]]] = ow[sel]
+            sel = pos_t[rows] >= 0
+            preds["open_loop"].t[pos_t[rows[sel]]] = ot[sel]
+            sel = pos_i[rows] >= 0
+            preds["open_loop"].i[pos_i[rows[sel]]] = oi[sel]
+            test_paper = paper_rows[fold_of_group[ev.group[paper_rows]] == f]
+            acc = fold_accuracy(train_counts[f], layout, config.prior, cm, ev, test_paper, rng)
+            for k in TARGETS:
+                fold_acc[k].append(acc[k])
+            if features is not None:
+                BL.predict_fold(features, ev, scored, fold_of_group, f, base_preds, beta, warm)
+        for setting in SETTINGS:
+            for path, value in _flatten(score(preds[setting], ev, scored)):
+                _collect(metric_store, (setting,) + path, value)
+        for k in TARGETS:
+            _collect(protocol_store, (k,), float(np.nanmean(fold_acc[k])))
+        for (name, setting), p in base_preds.items():
+            for path, value in _flatten(BL.score_partial(p, ev, scored)):
+                _collect(baseline_store, (name, setting) + path, value)
+
+    result: dict = {}
+    protocol = _summarise(protocol_store)
+    for k in TARGETS:
+        protocol[k]["paper"] = PAPER_ACCURACY[k]
+    protocol["description"] = (
+        "the authors' protocol: forward-sample the fitted scooter network with no evidence, as many "
+        "samples as the test fold has scooter events; sort samples and test values per column and count "
+        "equal bins (a match of marginal distributions, not per-event prediction)")
+    result["paper_protocol"] = protocol
+    summary = _summarise(metric_store)
+    result["one_step"], result["open_loop"] = summary["one_step"], summary["open_loop"]
+    result["baselines"] = _summarise(baseline_store) if config.baselines else {}
+    ll = _summarise(loglik_store)
+    loglik = {"r_dbn": {**ll["r_dbn"], "paper": PAPER_LOGLIK["r_dbn"], "transitions": rows_per_network["r_dbn"]},
+              "o_dbn": {**ll["o_dbn"], "paper": PAPER_LOGLIK["o_dbn"], "transitions": rows_per_network["o_dbn"]},
+              "alternatives": {}}
+    for s in ALTERNATIVES:
+        loglik["alternatives"][s.name] = {**ll[s.name], "network": s.network, "description": s.description,
+                                          "delta_vs_paper_structure": ll[s.name]["mean"] - ll[s.network]["mean"]}
+    winners = {}
+    for network in ("r_dbn", "o_dbn"):
+        candidates = {network: ll[network]["mean"]}
+        candidates.update({s.name: ll[s.name]["mean"] for s in ALTERNATIVES if s.network == network})
+        winners[network] = max(candidates, key=candidates.get)
+    loglik["winner"] = winners
+    loglik["description"] = ("held-out log-likelihood (nats) of the rider variables (t[k-1], w[k-1] roots, i[k], "
+                             "t[k], w[k]) summed over the test folds of one repeat; mean and 95% interval over "
+                             "repeats")
+    result["loglik"] = loglik
+    result["meta"] = {
+        "seed": config.seed, "folds": config.folds, "repeats": config.repeats,
+        "prior": config.prior.as_dict(), "prior_description": config.prior.describe(),
+        "data": str(data_path) if data_path is not None else None,
+        "data_sha256": data_sha256(data_path) if data_path is not None else None,
+        "participants": ev.n_groups, "events": int(len(ev.group)),
+        "scored_events": {"wellbeing": int(len(scored.w)), "trust": int(len(scored.t)),
+                          "intention": int(len(scored.i))},
+        "estimator": "count-based posterior mean (= pgmpy BayesianEstimator, pinned in tests)",
+        "interval": "2.5th-97.5th percentile over repeats",
+        "seconds": round(time.perf_counter() - started, 3),
+    }
+    return result
+
+
+# --------------------------------------------------------------------------------------------
+# Text output
+
+
+def _fmt(entry: dict, digits: int = 3) -> str:
+    return f"{entry['mean']:.{digits}f} [{entry['ci_low']:.{digits}f}, {entry['ci_high']:.{digits}f}]"
+
+
+BIN_METRICS = ("accuracy", "within_one", "mae", "log_loss")
+INTENTION_METRICS = ("accuracy", "log_loss", "auc")
+
+
+def metric_rows(result: dict) -> list[tuple[str, str, str, dict]]:
+    """(method, setting, target, metrics) for the model and every baseline."""
+    rows = []
+    for setting in SETTINGS:
+        for target in TARGETS:
+            if target in result[setting]:
+                rows.append(("model (DBN)", setting, target, result[setting][target]))
+    for name, by_setting in result.get("baselines", {}).items():
+        for setting, by_target in by_setting.items():
+            for target, metrics in by_target.items():
+                rows.append((name, setting, target, metrics))
+    return rows
+
+
+def format_summary(result: dict) -> str:
+    """The human-readable report of :func:`evaluate` (what ``wbt evaluate`` prints)."""
+    meta = result["meta"]
+    lines = [f"data: {meta['data']}  sha256 {str(meta['data_sha256'])[:16]}...  "
+             f"{meta['participants']} participants, {meta['events']} events",
+             f"{meta['folds']}-fold CV grouped by participant x {meta['repeats']} repeats, seed {meta['seed']}, "
+             f"prior {meta['prior_description']}; mean [2.5%, 97.5%] over repeats; {meta['seconds']:.1f} s", ""]
+    lines.append("1. Paper's protocol (forward samples, no evidence, sorted per column; a distribution match):")
+    for k in TARGETS:
+        e = result["paper_protocol"][k]
+        lines.append(f"   {k:<10} ours {_fmt(e)}   paper {e['paper']:.2f}")
+    lines.append("")
+    lines.append("2./3. Per-event prediction (model and baselines, same folds and events):")
+    header = f"   {'method':<16} {'setting':<9} {'target':<10} " + "  ".join(
+        f"{m:<21}" for m in ("accuracy", "within_one / -", "mae / log_loss", "log_loss / auc"))
+    lines.append(header)
+    for method, setting, target, m in metric_rows(result):
+        names = BIN_METRICS if target != "intention" else ("accuracy", None, "log_loss", "auc")
+        cells = [(_fmt(m[n]) if n else "-") for n in names]
+        lines.append(f"   {method:<16} {setting:<9} {target:<10} " + "  ".join(f"{c:<21}" for c in cells))
+    lines.append("")
+    ll = result["loglik"]
+    lines.append("4. Held-out log-likelihood (nats, rider variables, summed over test folds):")
+    lines.append(f"   {'r_dbn (paper structure)':<26} {_fmt(ll['r_dbn'], 1)}   paper {ll['r_dbn']['paper']:.2f}")
+    lines.append(f"   {'o_dbn (paper structure)':<26} {_fmt(ll['o_dbn'], 1)}   paper {ll['o_dbn']['paper']:.2f}")
+    for name, e in ll["alternatives"].items():
+        lines.append(f"   {name:<26} {_fmt(e, 1)}   ({e['delta_vs_paper_structure']:+.1f} vs {e['network']})")
+    lines.append(f"   best: scooter network {ll['winner']['r_dbn']}, robot network {ll['winner']['o_dbn']}")
+    return "\n".join(lines)

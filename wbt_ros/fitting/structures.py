@@ -1,0 +1,198 @@
+"""Candidate two-slice structures and their count-based, vectorised scoring.
+
+Why counts: a cross-validation repeat refits every CPD on four fifths of the riders.  With
+discrete variables a fitted CPD is a function of its count table only, and the count table
+of a fold is the sum of its riders' tables.  So every rider's tables are counted once
+(:func:`count_matrix`), a fold's training counts are ``total - test``, and a CPD is
+``(N + a) / sum(N + a)`` with the Dirichlet pseudo-count ``a`` of :class:`Prior` -- the
+formula of pgmpy's ``BayesianEstimator`` (pinned against the fitting helper's pgmpy fit in
+``tests/test_evaluate.py``).  Held-out log-likelihood is then ``sum(test_counts * log CPD)``.
+
+Scored variables are the rider's: the slice-(k-1) roots ``t[k-1]``, ``w[k-1] | t[k-1]``
+(fitted, as in the authors' scripts, on the states the transitions start from), ``i[k]``,
+``t[k]`` and ``w[k]``.  ``aR``/``aO`` (fixed uniform roots) and ``al`` (deterministic) add
+the same constant to every structure; ``wO`` is not measured in the study (see
+docs/REPRODUCTION.md) and is left out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.definition import CPDSpec, card
+
+#: Variables a transition row carries (all as integer state indices).
+ROW_VARIABLES = ("t[k-1]", "w[k-1]", "i[k]", "aR[k]", "al[k]", "aO[k]", "t[k]", "w[k]")
+
+ROOTS = (CPDSpec("t[k-1]", ()), CPDSpec("w[k-1]", ("t[k-1]",)))
+
+
+@dataclass(frozen=True)
+class Prior:
+    """Dirichlet pseudo-counts per cell.
+
+    ``bdeu``: ``ess / (card * parent_configs)`` (pgmpy ``prior_type="BDeu"``,
+    ``equivalent_sample_size=ess``); ``dirichlet``: ``alpha`` in every cell (the paper's
+    equation); ``k2``: 1 in every cell.
+    """
+
+    kind: str = "bdeu"
+    ess: float = 20.0
+    alpha: float = 1.0
+
+    def __post_init__(self):
+        if self.kind not in ("bdeu", "dirichlet", "k2"):
+            raise ValueError(f"prior must be bdeu, dirichlet or k2, got {self.kind!r}")
+        if not (self.ess > 0 and self.alpha >= 0):
+            raise ValueError("prior ess must be > 0 and alpha >= 0")
+
+    def pseudo_count(self, spec: CPDSpec) -> float:
+        if self.kind == "bdeu":
+            return self.ess / (spec.card * int(np.prod(spec.parent_cards, dtype=int)))
+        return 1.0 if self.kind == "k2" else self.alpha
+
+    def describe(self) -> str:
+        return {"bdeu": f"BDeu, equivalent sample size {self.ess:g}",
+                "dirichlet": f"Dirichlet, alpha = {self.alpha:g} per cell",
+                "k2": "K2 (alpha = 1 per cell)"}[self.kind]
+
+    def as_dict(self) -> dict:
+        return {"kind": self.kind, "ess": self.ess, "alpha": self.alpha}
+
+
+@dataclass(frozen=True)
+class Structure:
+    """The scored CPDs of one candidate network (``network``: which transitions it scores)."""
+
+    name: str
+    network: str  # "r_dbn" (scooter events) or "o_dbn" (robot events)
+    cpds: tuple[CPDSpec, ...]
+    description: str
+
+
+def _swap(base: tuple[CPDSpec, ...], variable: str, parents: tuple[str, ...]) -> tuple[CPDSpec, ...]:
+    return tuple(CPDSpec(variable, parents) if s.variable == variable else s for s in base)
+
+
+R_DBN = Structure("r_dbn", "r_dbn", ROOTS + (
+    CPDSpec("i[k]", ("w[k-1]",)),
+    CPDSpec("t[k]", ("t[k-1]", "aR[k]", "al[k]")),
+    CPDSpec("w[k]", ("w[k-1]", "al[k]", "t[k]")),
+), "the paper's scooter-contributor network")
+O_DBN = Structure("o_dbn", "o_dbn", ROOTS + (
+    CPDSpec("t[k]", ("t[k-1]",)),
+    CPDSpec("w[k]", ("w[k-1]", "aO[k]", "t[k]")),
+), "the paper's robot-contributor network")
+
+#: Alternatives to the paper's selection, one changed assumption each.
+ALTERNATIVES: tuple[Structure, ...] = (
+    Structure("r_no_t_to_w", "r_dbn", _swap(R_DBN.cpds, "w[k]", ("w[k-1]", "al[k]")),
+              "scooter network without the in-slice edge t[k] -> w[k]"),
+    Structure("r_no_al", "r_dbn", _swap(_swap(R_DBN.cpds, "w[k]", ("w[k-1]", "t[k]")),
+                                        "t[k]", ("t[k-1]", "aR[k]")),
+              "scooter network without alignment (al[k] -> w[k], al[k] -> t[k] removed)"),
+    Structure("r_no_aR_to_t", "r_dbn", _swap(R_DBN.cpds, "t[k]", ("t[k-1]", "al[k]")),
+              "scooter network without the action edge aR[k] -> t[k]"),
+    Structure("r_aR_to_w", "r_dbn", _swap(R_DBN.cpds, "w[k]", ("w[k-1]", "al[k]", "t[k]", "aR[k]")),
+              "scooter network with an extra edge aR[k] -> w[k]"),
+    Structure("r_intention_root", "r_dbn", _swap(R_DBN.cpds, "i[k]", ()),
+              "scooter network with intention independent of w[k-1]"),
+    Structure("o_no_t_to_w", "o_dbn", _swap(O_DBN.cpds, "w[k]", ("w[k-1]", "aO[k]")),
+              "robot network without the in-slice edge t[k] -> w[k]"),
+    Structure("o_aO_to_t", "o_dbn", _swap(O_DBN.cpds, "t[k]", ("t[k-1]", "aO[k]")),
+              "robot network with an extra edge aO[k] -> t[k]"),
+    Structure("o_no_aO", "o_dbn", _swap(O_DBN.cpds, "w[k]", ("w[k-1]", "t[k]")),
+              "robot network without the action edge aO[k] -> w[k]"),
+)
+ALL_STRUCTURES = (R_DBN, O_DBN) + ALTERNATIVES
+
+
+def _n_cells(spec: CPDSpec) -> int:
+    return spec.card * int(np.prod(spec.parent_cards, dtype=int))
+
+
+@dataclass(frozen=True)
+class CountLayout:
+    """Where each (key, spec) table sits in a flat count vector; ``key`` names the row set."""
+
+    entries: tuple[tuple[str, CPDSpec], ...]
+
+    @property
+    def offsets(self) -> np.ndarray:
+        sizes = [_n_cells(s) for _, s in self.entries]
+        return np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+
+    @property
+    def size(self) -> int:
+        return int(self.offsets[-1])
+
+    def slice(self, key: str, variable: str) -> tuple[slice, CPDSpec]:
+        offs = self.offsets
+        for n, (k, s) in enumerate(self.entries):
+            if k == key and s.variable == variable:
+                return slice(offs[n], offs[n + 1]), s
+        raise KeyError((key, variable))
+
+    def index_of(self, key: str, spec: CPDSpec) -> int:
+        return self.entries.index((key, spec))
+
+
+def cell_index(rows: dict[str, np.ndarray], spec: CPDSpec) -> np.ndarray:
+    """Flat index of each row's cell in the tensor layout ``(card, *parent_cards)``."""
+    idx = np.asarray(rows[spec.variable], dtype=np.int64)
+    for p in spec.parents:
+        idx = idx * card(p) + np.asarray(rows[p], dtype=np.int64)
+    return idx
+
+
+def count_matrix(layout: CountLayout, row_sets: dict[str, tuple[dict[str, np.ndarray], np.ndarray]],
+                 n_groups: int) -> np.ndarray:
+    """Counts per group (rider) and cell: shape ``(n_groups, layout.size)``.
+
+    ``row_sets[key] = (rows, group)``: the rows of one kind (e.g. scooter transitions) and
+    the group index (0..n_groups-1) of each row.  A negative state means "not measured"; a
+    row counts for a CPD only when the variable and all its parents are measured (the
+    fitting helper's rule in ``transitions.cpd_rows``).
+    """
+    out = np.zeros((n_groups, layout.size))
+    offs = layout.offsets
+    for n, (key, spec) in enumerate(layout.entries):
+        rows, group = row_sets[key]
+        if len(group) == 0:
+            continue
+        measured = np.ones(len(group), dtype=bool)
+        for name in (spec.variable, *spec.parents):
+            measured &= np.asarray(rows[name]) >= 0
+        cells = cell_index(rows, spec)[measured]
+        width = offs[n + 1] - offs[n]
+        flat = np.bincount(np.asarray(group)[measured] * width + cells, minlength=n_groups * width)
+        out[:, offs[n]:offs[n + 1]] = flat.reshape(n_groups, width)
+    return out
+
+
+def cpd_from_counts(counts: np.ndarray, spec: CPDSpec, prior: Prior) -> np.ndarray:
+    """``(..., cells)`` counts -> ``(..., card, *parent_cards)`` CPDs (columns sum to 1)."""
+    lead = counts.shape[:-1]
+    c = counts.reshape(*lead, spec.card, -1) + prior.pseudo_count(spec)
+    total = c.sum(axis=-2, keepdims=True)
+    cpd = np.divide(c, total, out=np.full_like(c, 1.0 / spec.card), where=total > 0)
+    return cpd.reshape(*lead, *spec.tensor_shape)
+
+
+def loglik_from_counts(train: np.ndarray, test: np.ndarray, layout: CountLayout, keys, prior: Prior) -> np.ndarray:
+    """Held-out log-likelihood (nats) per fold of the ``keys`` entries: ``(n_folds,)``."""
+    offs = layout.offsets
+    total = np.zeros(train.shape[0])
+    for n, entry in enumerate(layout.entries):
+        if entry not in keys:
+            continue
+        sl = slice(offs[n], offs[n + 1])
+        spec = entry[1]
+        cpd = cpd_from_counts(train[:, sl], spec, prior).reshape(train.shape[0], -1)
+        with np.errstate(divide="ignore"):
+            logp = np.log(cpd)
+        t = test[:, sl]
+        total += np.where(t > 0, t * logp, 0.0).sum(axis=1)
+    return total
