@@ -188,9 +188,10 @@ def publish_lockstep(session: RosSession, publisher: InputPublisher, watcher, ba
                 session.spin_once(min(wait, 0.05))
         eu_target = len(out.expected_utility) + int(row.recommendation_due)
         summary_target = len(out.summary) + int(row.belief_changed)
+        action_target = len(out.recommended_action) + int(row.recommendation_due)
         publisher.publish(item)
         if row.recommendation_due or row.belief_changed:
-            ok = watcher.wait_counts(eu_target, summary_target, timeout_s)
+            ok = watcher.wait_counts(eu_target, summary_target, timeout_s, action_target)
         else:
             ok = barrier.sync(timeout_s)
         if not ok:

@@ -50,7 +50,9 @@ class OutputWatcher:
         self.outputs = NodeOutputs()
         stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.VOLATILE)
-        latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        # The node keeps only its last recommendation for late joiners (depth 1); our history
+        # is deep so that none of the ones published while we listen is dropped.
+        latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         readers = {
             EXPECTED_UTILITY: (out.expected_utility_from_message, self.outputs.expected_utility, stream),
@@ -74,9 +76,10 @@ class OutputWatcher:
     def wait_connected(self, timeout_s: float) -> bool:
         return self.session.spin_until(self.connected, timeout_s)
 
-    def wait_counts(self, eu: int, summary: int, timeout_s: float) -> bool:
-        """Wait until at least ``eu`` expected_utility, ``summary`` summary *and* belief messages."""
+    def wait_counts(self, eu: int, summary: int, timeout_s: float, actions: int = 0) -> bool:
+        """Wait until at least ``eu`` expected_utility (and ``actions`` recommended_action)
+        messages and ``summary`` summary *and* belief messages have arrived."""
         o = self.outputs
         return self.session.spin_until(
-            lambda: len(o.expected_utility) >= eu and len(o.summary) >= summary and len(o.belief) >= summary,
-            timeout_s)
+            lambda: len(o.expected_utility) >= eu and len(o.summary) >= summary and len(o.belief) >= summary
+            and len(o.recommended_action) >= actions, timeout_s)
