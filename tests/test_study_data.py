@@ -118,3 +118,16 @@ def test_study_has_1196_events_of_299_participants():
     robot = df[df["contributor"] == "robot"]
     assert (robot.groupby("participant")["robot_action"].nunique() == 1).all()
     assert not df["participant"].str.startswith(" ").any()
+
+
+@needs_study
+def test_converted_study_log_reads_back_identical(tmp_path):
+    out = tmp_path / "events.csv"
+    assert main(["convert", "--data", str(study_dir()), "--out", str(out)]) == 0
+    pd.testing.assert_frame_equal(read_event_log(out), load_study(study_dir()))
+
+
+def test_missing_data_folder_is_one_line_cli_error(tmp_path, capsys):
+    assert main(["convert", "--data", str(tmp_path / "nowhere"), "--out", str(tmp_path / "e.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "study file not found" in err
