@@ -206,6 +206,7 @@ def test_compare_with_proxy_reports_identical_tables_as_zero_distance(tmp_path, 
     r = {a.section: a for a in compare_other_wellbeing(small, swap)}
     assert r["r_dbn"].rows_ours == r["r_dbn"].rows_authors == 1
     assert r["r_dbn"].mean_tv_distance == 0.0 and r["r_dbn"].count_mismatch == 0.0
+    assert r["r_dbn"].mean_expected_gap == 0.0
     assert r["initial"].rows_ours == 2 and r["initial"].rows_authors == 1
 
 
@@ -218,7 +219,7 @@ def test_role_swap_wo_tables_agree_with_authors_proxy():
     r = got["r_dbn"]
     assert r.rows_ours == r.rows_authors == 299
     # same construction; the authors resample riders (with replacement), so counts differ a little
-    assert r.count_mismatch < 0.15 and r.mean_tv_distance < 0.25
+    assert r.count_mismatch < 0.15 and r.mean_tv_distance < 0.25 and r.mean_expected_gap < 0.1
     assert got["o_dbn"].rows_ours == 598 and got["o_dbn"].rows_authors == 299
 
 

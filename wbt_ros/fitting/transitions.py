@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.definition import ALIGNED, NOT_ALIGNED, SECTIONS, CPDSpec
+from ..model.definition import ALIGNED, BIN_VALUES, NOT_ALIGNED, SECTIONS, CPDSpec
 from ..model.discretize import likert_to_bin
 
 R_COLUMNS = ("w[k-1]", "t[k-1]", "i[k]", "aR[k]", "al[k]", "t[k]", "w[k]")
@@ -225,11 +225,14 @@ class TableAgreement:
     #: Fraction of count mass that would have to move to turn one histogram into the other,
     #: after scaling the authors' counts to our row total (0 = same shape).
     count_mismatch: float
+    #: Mean over parent configurations seen by both of |E_ours[wO[k] | u] - E_authors[wO[k] | u]|
+    #: on the [0, 1] scale (maximum-likelihood columns): how much the choice moves the prediction.
+    mean_expected_gap: float
 
     def as_dict(self) -> dict:
         return {"section": self.section, "variable": self.variable, "rows_ours": self.rows_ours,
                 "rows_authors": self.rows_authors, "mean_tv_distance": self.mean_tv_distance,
-                "count_mismatch": self.count_mismatch,
+                "count_mismatch": self.count_mismatch, "mean_expected_gap": self.mean_expected_gap,
                 "counts_ours": self.counts_ours.tolist(), "counts_authors": self.counts_authors.tolist()}
 
 
@@ -239,11 +242,14 @@ def _agreement(section: str, spec: CPDSpec, ours, theirs) -> TableAgreement:
     ca, cb = a.reshape(spec.card, -1), b.reshape(spec.card, -1)
     na, nb = ca.sum(axis=0), cb.sum(axis=0)
     both = (na > 0) & (nb > 0)
-    tv = 0.5 * np.abs(ca[:, both] / na[both] - cb[:, both] / nb[both]).sum(axis=0)
+    pa, pb = ca[:, both] / na[both], cb[:, both] / nb[both]
+    tv = 0.5 * np.abs(pa - pb).sum(axis=0)
+    gap = np.abs(BIN_VALUES @ pa - BIN_VALUES @ pb)
     scale = a.sum() / b.sum() if b.sum() else 0.0
     mismatch = 0.5 * np.abs(a - b * scale).sum() / a.sum() if a.sum() else float("nan")
     return TableAgreement(section, spec.variable, int(a.sum()), int(b.sum()), a, b,
-                          float(tv.mean()) if tv.size else float("nan"), float(mismatch))
+                          float(tv.mean()) if tv.size else float("nan"), float(mismatch),
+                          float(gap.mean()) if gap.size else float("nan"))
 
 
 def compare_other_wellbeing(df, proxy_path: str | os.PathLike) -> list[TableAgreement]:
