@@ -235,3 +235,14 @@ def test_prior_cross_validation_scores_each_held_out_participant_group():
             train = df[df["participant"] != rider]
             expected += log_likelihood(fit_counts(train, prior, **kw), df[df["participant"] == rider]).total
         assert total == pytest.approx(expected)
+
+
+def test_tables_without_rows_fall_back_to_the_prior():
+    from wbt_ros.fitting.event_log import parse_event_log
+
+    one_event = parse_event_log("participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust\n"
+                                "a,0,robot,yield,,,5,6\n")
+    model = fit_model(one_event, prior="bdeu", ess=20.0)
+    np.testing.assert_allclose(model.tensor("r_dbn", "w[k]"), 1 / 6)     # no transitions at all
+    t0 = model.tensor("initial", "t[k-1]")                                 # one first measurement: trust 6 -> bin 4
+    assert t0.argmax() == 4 and t0[4] == pytest.approx((1 + 20 / 6) / (1 + 20))

@@ -14,6 +14,7 @@ accepted as input too (it is validated and rewritten). Refuses to replace OUT un
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.add_argument("--data", default=None, metavar="PATH",
                    help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
     p.add_argument("--out", required=True, metavar="EVENTS.csv", help="tidy event log to write")

@@ -16,6 +16,7 @@ Refuses to replace OUT unless --force.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.add_argument("--data", default=None, metavar="PATH",
                    help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
     p.add_argument("--out", required=True, metavar="MODEL.yaml", help="model file to write")

@@ -15,6 +15,7 @@ replace OUT unless --force).
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.add_argument("--data", default=None, metavar="PATH",
                    help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the results as JSON")
