@@ -1,0 +1,208 @@
+"""Offline replay: committed bags equal their goldens on the shipped model; the scenario tool
+regenerates them byte for byte; replay agrees with the engine driven directly; the
+bad-input policy (reject-and-continue, skip unrelated topics, refuse wrong types)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wbt_ros.bags import scenarios
+from wbt_ros.bags.mcap_io import BagError, BagWriter, read_bag
+from wbt_ros.bags.replay import ROW_FIELDS, replay_offline
+from wbt_ros.bags.replay_table import file_sha256, read_golden
+from wbt_ros.engine import BeliefTracker, Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
+from wbt_ros.engine.kernels import CompiledModel
+from wbt_ros.engine.prediction import scooter_curve
+from wbt_ros.model import load_model
+from wbt_ros.model.model_file import random_model
+from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
+
+BAGS = sorted(BAG_DIR.glob("*.mcap"))
+WBT = [sys.executable, "-m", "wbt_ros.cli"]
+
+
+@pytest.fixture(scope="module")
+def shipped_model():
+    return load_model(DEFAULT_MODEL)
+
+
+def test_bag_catalogue_is_complete():
+    names = {p.stem for p in BAGS}
+    assert len([n for n in names if n.startswith("study_")]) == 32
+    assert {"fig5_yield_aligned", "fig5_yield_not_aligned", "fig5_unyield_aligned", "fig5_unyield_not_aligned",
+            "trip_mixed", "demo", "rejected_inputs"} <= names
+    for p in BAGS:
+        assert (BAG_DIR / f"{p.stem}.golden.json").exists(), p.name
+    readme = (BAG_DIR / "README.md").read_text()
+    assert all(f"`{p.name}`" in readme for p in BAGS)
+
+
+@pytest.mark.parametrize("bag_path", BAGS, ids=[p.stem for p in BAGS])
+def test_offline_replay_of_each_committed_bag_equals_its_golden(bag_path, shipped_model):
+    golden = read_golden(BAG_DIR / f"{bag_path.stem}.golden.json")
+    result = replay_offline(bag_path, shipped_model, golden["objective"], golden["yield_cost"],
+                            golden["report_sd_bins"])
+    assert golden["model_fingerprint"] == shipped_model.fingerprint() == result.model_fingerprint
+    assert golden["bag_sha256"] == file_sha256(bag_path)
+    assert golden["columns"] == list(ROW_FIELDS)
+    assert [r.as_dict() for r in result.rows] == golden["rows"]  # exact floats (JSON repr round trip)
+
+
+def test_scenario_tool_regenerates_the_committed_files_byte_for_byte(tmp_path):
+    scenarios.generate(tmp_path, DEFAULT_MODEL)
+    produced = sorted(p.name for p in tmp_path.iterdir())
+    committed = sorted(p.name for p in BAG_DIR.iterdir() if not p.name.startswith("."))
+    assert produced == committed
+    for name in produced:
+        assert (tmp_path / name).read_bytes() == (BAG_DIR / name).read_bytes(), name
+
+
+def test_scenario_check_mode_reports_a_changed_golden_and_writes_nothing(tmp_path):
+    scenarios.generate(tmp_path, DEFAULT_MODEL)
+    golden = tmp_path / "demo.golden.json"
+    golden.write_text(golden.read_text().replace('"wellbeing"', '"trust"'))
+    assert scenarios.generate(tmp_path, DEFAULT_MODEL, check=True) == ["demo.golden.json"]
+    assert '"trust"' in golden.read_text()
+
+
+def _direct_events(scenario):
+    """The scenario's messages as engine events, built without bags or adapters."""
+    action = {"yield": 1, "unyield": 0}
+    out = []
+    for event in scenario.events:
+        for topic, value in event:
+            kind = topic.rsplit("/", 1)[-1]
+            if kind == "contributor":
+                out.append(Contributor(value))
+            elif kind == "robot_action":
+                out.append(RobotAction(action[value]))
+            elif kind == "rider_intention":
+                out.append(RiderIntention(action[value]))
+            elif kind == "scooter_action":
+                out.append(ScooterAction(action[value]))
+            else:
+                w, t = value
+                out.append(RiderReport(w or None, t or None))
+    return out
+
+
+@pytest.mark.parametrize("scenario", [s for s in scenarios.all_scenarios() if s.group != "rejections"],
+                         ids=lambda s: s.name)
+def test_bag_replay_equals_the_engine_driven_directly_with_the_same_events(scenario, shipped_model):
+    tracker = BeliefTracker(shipped_model)
+    expected = []
+    for ev in _direct_events(scenario):
+        tracker.apply(ev)
+        expected.append((tracker.summary().mean_w, tracker.summary().mean_t, tracker.recommend().action_name))
+    golden = read_golden(BAG_DIR / f"{scenario.name}.golden.json")["rows"][1:]
+    assert [(r["mean_w"], r["mean_t"], r["recommendation"]) for r in golden] == expected
+
+
+@pytest.mark.parametrize("action,aligned", [(1, True), (1, False), (0, True), (0, False)])
+def test_fig5_bags_trace_the_papers_scooter_curve(action, aligned, shipped_model):
+    name = f"fig5_{'yield' if action else 'unyield'}_{'aligned' if aligned else 'not_aligned'}"
+    rows = read_golden(BAG_DIR / f"{name}.golden.json")["rows"]
+    after_each_event = [r for r in rows if r["topic"] == "interaction/scooter_action"]
+    curve = scooter_curve(CompiledModel.from_model(shipped_model), action, aligned, n_events=10)
+    got_w = np.array([r["mean_w"] for r in after_each_event])
+    got_t = np.array([r["mean_t"] for r in after_each_event])
+    assert np.allclose(got_w, np.asarray(curve["w"])[-10:], atol=1e-12)
+    assert np.allclose(got_t, np.asarray(curve["t"])[-10:], atol=1e-12)
+
+
+def test_rejected_messages_leave_the_belief_unchanged_and_replay_continues(shipped_model):
+    result = replay_offline(BAG_DIR / "rejected_inputs.mcap", shipped_model)
+    rows = result.rows
+    rejected = [r for r in rows if r.status == "rejected"]
+    assert len(rejected) == 8
+    numeric = [f for f in ROW_FIELDS if f.startswith(("mean", "sd", "eu", "p_"))]
+    for r in rejected:
+        before = rows[r.index - 1]
+        assert [getattr(r, f) for f in numeric] == [getattr(before, f) for f in numeric], r.event
+        assert r.reason and not (r.belief_changed or r.recommendation_due)
+    assert rows[-1].status == "accepted" and rows[-1].mean_w != rows[-2].mean_w  # kept going
+    assert any("'/chatter'" in w and "skipped" in w for w in result.warnings)
+    reasons = " | ".join(r.reason for r in rejected)
+    for fragment in ("wrong case", "out of range", "no open decision", "second rider intention", "whitespace"):
+        assert fragment in reasons
+
+
+def _bag_with(tmp_path, topics, messages, name="x.mcap"):
+    path = tmp_path / name
+    with BagWriter(path) as w:
+        for topic, type_name in topics:
+            w.add_topic(topic, type_name)
+        for t, (topic, msg) in enumerate(messages, 1):
+            w.write(topic, msg, t * 1_000_000)
+    return path
+
+
+def test_a_known_input_topic_with_another_type_is_an_error(tmp_path):
+    path = _bag_with(tmp_path, [("/interaction/robot_action", "std_msgs/msg/Float64MultiArray")],
+                     [("/interaction/robot_action", {"layout": {"dim": [], "data_offset": 0}, "data": [1.0]})])
+    with pytest.raises(BagError, match=r"'/interaction/robot_action'.*expects std_msgs/msg/String"):
+        replay_offline(path, random_model(np.random.default_rng(0)))
+
+
+def test_several_namespaces_need_a_choice_and_the_choice_selects_its_inputs(tmp_path):
+    s = "std_msgs/msg/String"
+    path = _bag_with(tmp_path, [("/a/interaction/contributor", s), ("/a/interaction/robot_action", s),
+                                ("/b/interaction/contributor", s), ("/b/interaction/robot_action", s)],
+                     [("/a/interaction/contributor", {"data": "robot"}), ("/a/interaction/robot_action", {"data": "yield"}),
+                      ("/b/interaction/contributor", {"data": "robot"}),
+                      ("/b/interaction/robot_action", {"data": "unyield"})])
+    model = random_model(np.random.default_rng(1))
+    with pytest.raises(BagError, match="several namespaces"):
+        replay_offline(path, model)
+    a, b = replay_offline(path, model, namespace="a"), replay_offline(path, model, namespace="/b")
+    assert [r.value for r in a.rows[1:]] == ["robot", "yield"] and a.namespace == "/a"
+    assert [r.value for r in b.rows[1:]] == ["robot", "unyield"]
+    with pytest.raises(BagError, match="no input topics in namespace"):
+        replay_offline(path, model, namespace="c")
+
+
+def _run(*args, cwd=None):
+    return subprocess.run([*WBT, *args], capture_output=True, text=True, cwd=cwd or REPO_ROOT, timeout=60)
+
+
+def test_cli_replay_prints_one_row_per_message_and_writes_csv_and_json(tmp_path):
+    bag = BAG_DIR / "study_rY_sYU_iYY.mcap"
+    proc = _run("replay", str(bag), "--out", str(tmp_path / "r.json"))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.count("\n") >= 11 and "scooter_action: unyield" in proc.stdout
+    assert read_golden(tmp_path / "r.json")["rows"] == read_golden(BAG_DIR / "study_rY_sYU_iYY.golden.json")["rows"]
+    proc = _run("replay", str(bag), "--quiet", "--objective", "tradeoff", "--yield-cost", "0.3",
+                "--out", str(tmp_path / "r.csv"))
+    assert proc.returncode == 0, proc.stderr
+    lines = (tmp_path / "r.csv").read_text().splitlines()
+    assert lines[0].split(",")[:3] == ["index", "time_s", "topic"] and len(lines) == 12
+    again = _run("replay", str(bag), "--quiet", "--out", str(tmp_path / "r.csv"))
+    assert again.returncode == 2 and "refusing to overwrite" in again.stderr
+    assert (tmp_path / "r.csv").read_text().splitlines() == lines
+
+
+@pytest.mark.parametrize("make, reason", [
+    (lambda p: p.write_bytes((BAG_DIR / "demo.mcap").read_bytes()[:4000]), "truncated"),
+    (lambda p: p.write_text("name: not a bag\n"), "not an MCAP file"),
+    (lambda p: None, "no such file"),
+])
+def test_cli_replay_of_a_bad_file_prints_one_line_and_writes_no_output(tmp_path, make, reason):
+    bag = tmp_path / "bad.mcap"
+    make(bag)
+    proc = _run("replay", str(bag), "--out", str(tmp_path / "out.json"))
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and reason in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.stderr.startswith(f"wbt replay: error: {bag}")
+    assert proc.stdout == "" and not (tmp_path / "out.json").exists()
+
+
+def test_cli_replay_warns_about_an_unrelated_topic_and_notes_rejections():
+    proc = _run("replay", str(BAG_DIR / "rejected_inputs.mcap"), "--quiet")
+    assert proc.returncode == 0
+    assert "warning:" in proc.stderr and "/chatter" in proc.stderr
+    assert "8 message(s) rejected" in proc.stderr
