@@ -44,6 +44,26 @@ PAPER_ACCURACY = {"wellbeing": 0.77, "trust": 0.67, "intention": 0.95}
 PAPER_LOGLIK = {"r_dbn": -2854.90, "o_dbn": -2698.20}
 SETTINGS = ("one_step", "open_loop")
 
+#: JSON keys every result has (dotted paths; ``{mean, ci_low, ci_high}`` below each metric).
+#: Documented in docs/REPRODUCTION.md and the README; tests check them.
+DOCUMENTED_KEYS = (
+    "paper_protocol.wellbeing.mean", "paper_protocol.wellbeing.ci_low", "paper_protocol.wellbeing.ci_high",
+    "paper_protocol.wellbeing.paper", "paper_protocol.trust.mean", "paper_protocol.intention.mean",
+    "one_step.wellbeing.accuracy.mean", "one_step.wellbeing.within_one.mean", "one_step.wellbeing.mae.mean",
+    "one_step.wellbeing.log_loss.mean", "one_step.trust.accuracy.mean", "one_step.intention.accuracy.mean",
+    "one_step.intention.log_loss.mean", "one_step.intention.auc.mean",
+    "open_loop.wellbeing.accuracy.mean", "open_loop.trust.log_loss.mean", "open_loop.intention.auc.mean",
+    "baselines.persistence.one_step.wellbeing.accuracy.mean", "baselines.majority.one_step.trust.accuracy.mean",
+    "baselines.majority.open_loop.intention.auc.mean", "baselines.logistic.one_step.wellbeing.log_loss.mean",
+    "baselines.logistic.open_loop.trust.mae.mean", "baselines.beta_reputation.one_step.trust.accuracy.mean",
+    "baselines.beta_reputation.open_loop.trust.log_loss.mean",
+    "loglik.r_dbn.mean", "loglik.r_dbn.paper", "loglik.o_dbn.mean", "loglik.o_dbn.paper",
+    "loglik.alternatives.r_no_t_to_w.mean", "loglik.alternatives.r_no_al.mean",
+    "loglik.alternatives.o_aO_to_t.mean", "loglik.winner.r_dbn", "loglik.winner.o_dbn",
+    "meta.seed", "meta.folds", "meta.repeats", "meta.data_sha256", "meta.seconds", "meta.prior",
+    "meta.participants", "meta.scored_events",
+)
+
 
 # --------------------------------------------------------------------------------------------
 # The event log as flat arrays

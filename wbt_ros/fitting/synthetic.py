@@ -118,6 +118,8 @@ def sample_event_log(model: WBTModel, n_participants: int, rng: np.random.Genera
         "wellbeing": likert_in_bin(flat["w"], rng),
         "trust": likert_in_bin(flat["t"], rng),
     })
+    for col in ("participant", "contributor"):  # pandas 3 would infer its str dtype
+        df[col] = df[col].astype(object)
     if validate:
         from .event_log import validate_events
         df = validate_events(df, where="<synthetic>")
