@@ -1,0 +1,198 @@
+"""The paper's Figs. 5 and 6 from a model file, each with the CSV of the numbers it plots.
+
+* :func:`inference_curves` / :func:`plot_inference` (Fig. 5): expected w, t and wO (on [0, 1])
+  over consecutive scooter events from the model's prior, for the four settings scooter
+  action yield/unyield x aligned/not aligned with the rider's intention
+  (:func:`wbt_ros.engine.scooter_curve`).
+* :func:`policy_table` / :func:`plot_policy` (Fig. 6): the trade-off objective's optimal
+  action (U = w + wO - C when yielding) over the yielding cost C in [0, 1], with no evidence
+  and for each known w[k-1] bin (:func:`wbt_ros.engine.policy_cost_sweep`).
+
+matplotlib runs with the Agg backend (no display).  PNG and CSV are written atomically (temp
+file + rename) and an existing output is refused unless ``force``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..model.definition import ACTION_STATES, BIN_VALUES, N_BINS
+from ..model.model_file import WBTModel, write_atomic
+
+SETTINGS = ((1, True), (1, False), (0, True), (0, False))  # (action, aligned)
+DEFAULT_COSTS = np.round(np.linspace(0.0, 1.0, 101), 10)
+
+
+def setting_label(action: int, aligned: bool) -> str:
+    return f"{ACTION_STATES[action]}, {'aligned' if aligned else 'not aligned'}"
+
+
+def inference_curves(model: WBTModel, n_events: int = 10) -> list[dict]:
+    """Rows ``{action, aligned, event, w, t, wO}``; event 0 is the prior."""
+    from ..engine import CompiledModel, scooter_curve
+
+    cm = CompiledModel.from_model(model)
+    rows = []
+    for action, aligned in SETTINGS:
+        curve = scooter_curve(cm, action, aligned, n_events)
+        for k in range(n_events + 1):
+            rows.append({"action": ACTION_STATES[action], "aligned": int(aligned), "event": int(curve["event"][k]),
+                         "w": float(curve["w"][k]), "t": float(curve["t"][k]), "wO": float(curve["wO"][k])})
+    return rows
+
+
+def policy_table(model: WBTModel, costs=DEFAULT_COSTS) -> list[dict]:
+    """Rows ``{cost, evidence, w_prev, action}``: evidence ``none`` or ``w[k-1]`` (bin value)."""
+    from ..engine import CompiledModel, policy_cost_sweep, prior
+
+    cm = CompiledModel.from_model(model)
+    sweep = policy_cost_sweep(cm, prior(cm), costs)
+    rows = []
+    for n, c in enumerate(sweep["costs"]):
+        rows.append({"cost": float(c), "evidence": "none", "w_prev": "", "action": ACTION_STATES[int(sweep["none"][n])]})
+        for b in range(N_BINS):
+            a = int(sweep["by_w_bin"][n, b])
+            rows.append({"cost": float(c), "evidence": "w[k-1]", "w_prev": f"{BIN_VALUES[b]:.1f}",
+                         "action": ACTION_STATES[a] if a >= 0 else "impossible"})
+    return rows
+
+
+def csv_text(rows: list[dict]) -> str:
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    return out.getvalue()
+
+
+def outputs_for(png: str | os.PathLike) -> tuple[Path, Path]:
+    png = Path(png)
+    if png.suffix.lower() != ".png":
+        raise ValueError(f"{png}: the figure must be a .png file")
+    return png, png.with_suffix(".csv")
+
+
+def check_outputs(png: str | os.PathLike, force: bool) -> tuple[Path, Path]:
+    png, csv_path = outputs_for(png)
+    for p in (png, csv_path):
+        if p.exists() and not force:
+            raise FileExistsError(f"{p}: exists; pass --force to replace it")
+    return png, csv_path
+
+
+def _save_png(fig, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        # fixed metadata: the same model gives the same bytes (reviewable diffs of docs/figures)
+        fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+STYLE = {(1, True): ("tab:green", "-"), (1, False): ("tab:green", "--"),
+         (0, True): ("tab:red", "-"), (0, False): ("tab:red", "--")}
+
+
+def plot_inference(model: WBTModel, out_png, n_events: int = 10, force: bool = False,
+                   title: str | None = None) -> tuple[Path, Path]:
+    """Fig. 5: three panels (w, t, wO), four settings each; returns (png, csv)."""
+    png, csv_path = check_outputs(out_png, force)
+    rows = inference_curves(model, n_events)
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharex=True)
+    for ax, (key, label) in zip(axes, (("w", "rider's well-being E[w]"), ("t", "trust E[t]"),
+                                       ("wO", "other's well-being E[wO]"))):
+        for action, aligned in SETTINGS:
+            sel = [r for r in rows if r["action"] == ACTION_STATES[action] and r["aligned"] == int(aligned)]
+            colour, line = STYLE[(action, aligned)]
+            ax.plot([r["event"] for r in sel], [r[key] for r in sel], line, color=colour, marker="o", markersize=3,
+                    label=f"scooter {setting_label(action, aligned)}")
+        ax.set_title(label)
+        ax.set_xlabel("scooter event")
+        ax.set_ylim(0.0, 1.0)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("expected value on [0, 1]")
+    axes[2].legend(fontsize=7, loc="lower left")
+    fig.suptitle(title or "Inferred states over consecutive scooter events (cf. paper Fig. 5)", fontsize=10)
+    fig.tight_layout()
+    _save_png(fig, png)
+    plt.close(fig)
+    write_atomic(csv_path, csv_text(rows))
+    return png, csv_path
+
+
+def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = False,
+                title: str | None = None) -> tuple[Path, Path]:
+    """Fig. 6: optimal action over the yielding cost C, with no evidence and per w[k-1] bin."""
+    png, csv_path = check_outputs(out_png, force)
+    rows = policy_table(model, costs)
+    costs = np.asarray(costs, dtype=float)
+    grid = np.zeros((N_BINS + 1, len(costs)))
+    for n, c in enumerate(costs):
+        at = [r for r in rows if r["cost"] == float(c)]
+        grid[0, n] = 1.0 if at[0]["action"] == "yield" else 0.0
+        for b in range(N_BINS):
+            grid[b + 1, n] = 1.0 if at[b + 1]["action"] == "yield" else 0.0
+    plt = _pyplot()
+    from matplotlib.colors import ListedColormap
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    step = costs[1] - costs[0] if len(costs) > 1 else 1.0
+    ax.imshow(grid, aspect="auto", origin="lower", cmap=ListedColormap(["tab:red", "tab:green"]), vmin=0, vmax=1,
+              extent=(costs[0] - step / 2, costs[-1] + step / 2, -0.5, N_BINS + 0.5), interpolation="nearest")
+    ax.set_yticks(range(N_BINS + 1))
+    ax.set_yticklabels(["no evidence"] + [f"w[k-1] = {v:.1f}" for v in BIN_VALUES])
+    ax.set_xlabel("yielding cost C (U = w + wO - C when yielding)")
+    from matplotlib.patches import Patch
+    ax.legend(handles=[Patch(color="tab:green", label="yield"), Patch(color="tab:red", label="unyield")],
+              fontsize=8, loc="upper right", framealpha=0.9)
+    ax.set_title(title or "Optimal scooter action by cost and known w[k-1] (cf. paper Fig. 6)", fontsize=10)
+    fig.tight_layout()
+    _save_png(fig, png)
+    plt.close(fig)
+    write_atomic(csv_path, csv_text(rows))
+    return png, csv_path
+
+
+def policy_facts(model: WBTModel, costs=DEFAULT_COSTS) -> dict:
+    """The policy statements the paper makes, evaluated on ``model`` (for the report)."""
+    from ..engine import CompiledModel, policy_by_bin, policy_by_intention, policy_cost_sweep, prior, recommend
+
+    cm = CompiledModel.from_model(model)
+    b = prior(cm)
+    facts = {
+        "no_evidence": {obj: ACTION_STATES[recommend(cm, b, obj).action] for obj in ("wellbeing", "trust")},
+        "by_intention": {obj: {ACTION_STATES[i]: ACTION_STATES[a] for i, a in policy_by_intention(cm, b, obj).items()}
+                         for obj in ("wellbeing", "trust")},
+        "by_w_prev": {obj: [ACTION_STATES[a] if a >= 0 else "impossible" for a in policy_by_bin(cm, b, "w", obj)]
+                      for obj in ("wellbeing", "trust")},
+        "by_t_prev": {obj: [ACTION_STATES[a] if a >= 0 else "impossible" for a in policy_by_bin(cm, b, "t", obj)]
+                      for obj in ("wellbeing", "trust")},
+    }
+    sweep = policy_cost_sweep(cm, b, costs)
+    none = sweep["none"]
+    flips = [float(costs[n]) for n in range(1, len(costs)) if none[n] != none[n - 1]]
+    facts["tradeoff"] = {"no_evidence_at_zero_cost": ACTION_STATES[int(none[0])],
+                         "no_evidence_switch_costs": flips,
+                         "by_w_prev_switch_costs": [
+                             [float(costs[n]) for n in range(1, len(costs))
+                              if sweep["by_w_bin"][n, k] != sweep["by_w_bin"][n - 1, k]] for k in range(N_BINS)]}
+    return facts
