@@ -157,3 +157,14 @@ def test_perturbing_one_cpd_on_either_side_breaks_the_equivalence(section, varia
     assert max(deviations(model, model, events, 0.5)) < TOL
     assert max(deviations(bad, model, events, 0.5)) > 1e-4, "engine side perturbed, still equal"
     assert max(deviations(model, bad, events, 0.5)) > 1e-4, "pgmpy side perturbed, still equal"
+
+
+def test_shipped_default_model_matches_pgmpy_too():
+    from wbt_ros.model import load_model
+    from wbt_ros.paths import DEFAULT_MODEL
+
+    if not DEFAULT_MODEL.exists():
+        pytest.skip(f"{DEFAULT_MODEL} not built yet (wbt fit writes it)")
+    model = load_model(DEFAULT_MODEL)
+    devs = [d for events, sd in sequences(9, 25) for d in deviations(model, model, events, sd)]
+    assert len(devs) >= 75 and max(devs) < TOL
