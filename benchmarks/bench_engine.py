@@ -185,7 +185,7 @@ def main(argv=None) -> int:
 
     res = {"engine": stats(eng_us), "pgmpy_ve": stats(ve_us), "pgmpy_bp": stats(bp_us)}
     print(f"{'implementation':<30} {'events':>7} {'median us':>11} {'p99 us':>11}")
-    for label, key in ((f"engine (BeliefTracker)", "engine"), (f"pgmpy {pgmpy.__version__} VariableElimination", "pgmpy_ve"),
+    for label, key in (("engine (BeliefTracker)", "engine"), (f"pgmpy {pgmpy.__version__} VariableElimination", "pgmpy_ve"),
                        (f"pgmpy {pgmpy.__version__} BeliefPropagation", "pgmpy_bp")):
         s = res[key]
         print(f"{label:<30} {s['events']:>7} {s['median_us']:>11.1f} {s['p99_us']:>11.1f}")
