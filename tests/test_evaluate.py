@@ -269,3 +269,24 @@ def test_study_evaluation_scores_every_event_with_a_previous_state_and_names_its
     for target in ("wellbeing", "trust"):
         assert result["paper_protocol"][target]["mean"] > result["one_step"][target]["accuracy"]["mean"] + 0.15
     assert result["paper_protocol"]["intention"]["mean"] > 0.9
+
+
+@pytest.mark.parametrize("card", [6, 2])
+def test_numpy_logistic_baseline_equals_scikit_learn(card):
+    from sklearn.linear_model import LogisticRegression
+
+    from wbt_ros.fitting.baselines import _design, _probs, fit_logistic
+
+    rng = np.random.default_rng(card)
+    n = 150
+    x = np.zeros((n, 14))
+    x[np.arange(n), rng.integers(0, 6, n)] = 1.0
+    x[np.arange(n), 6 + rng.integers(0, 8, n)] = 1.0
+    y = (rng.integers(0, card, n) + (x[:, 0] > 0) * 1) % card  # some signal in feature 0
+    weight = rng.integers(1, 6, n).astype(float)
+    reference = LogisticRegression(C=1.0, tol=1e-12, max_iter=20000).fit(x, y, sample_weight=weight)
+    theta = fit_logistic(x, y, weight, card)
+    np.testing.assert_allclose(_probs(_design(x), theta, card), reference.predict_proba(x), atol=2e-6)
+    # a warm start from another solution reaches the same optimum
+    again = fit_logistic(x, y, weight, card, theta=theta + rng.normal(0, 0.5, theta.shape))
+    np.testing.assert_allclose(_probs(_design(x), again, card), reference.predict_proba(x), atol=2e-6)

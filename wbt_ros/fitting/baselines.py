@@ -7,7 +7,10 @@
   majority bin is their argmax.  Condition of w/t: contributor, action and alignment (or
   "intention not asked"); of intention: the previous event's condition.  It uses no rider
   state, so its one-step and open-loop predictions are the same.
-* ``logistic``: multinomial logistic regression (scikit-learn, L2, C = 1) on one-hot inputs.
+* ``logistic``: multinomial logistic regression on one-hot inputs: scikit-learn's
+  ``LogisticRegression(C=1)`` objective (L2 on the coefficients, intercepts free), solved by
+  Newton's method in numpy because 3000 scikit-learn fits per run cost ~25 s of overhead;
+  a test pins the probabilities to scikit-learn's.
   One-step: previous w and t bins plus the event's condition; open loop: the event's
   condition, its position and the counts so far of robot yields, aligned and misaligned
   scooter events (what the open-loop model sees).  Probabilities are floored at 1e-3 per bin
@@ -28,7 +31,6 @@ scikit-learn fit a few milliseconds.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -164,34 +166,90 @@ def frequency_by_condition(cond_test, cond_train, truth_train, n_cond: int, card
     return (counts / counts.sum(axis=1, keepdims=True))[cond_test]
 
 
+def _design(x: np.ndarray) -> np.ndarray:
+    return np.hstack([x, np.ones((len(x), 1))])
+
+
+def fit_logistic(x: np.ndarray, y: np.ndarray, weight: np.ndarray, card: int, c: float = 1.0,
+                 theta: np.ndarray | None = None, tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:
+    """scikit-learn's ``LogisticRegression(C=c)`` objective, solved by damped Newton in numpy.
+
+    Minimises ``c * sum_i weight_i * (-log p_i[y_i]) + 0.5 * ||coef||^2`` (intercepts not
+    penalised): a softmax over ``card`` classes, or for ``card == 2`` the binary model with one
+    coefficient vector -- the two parameterisations scikit-learn uses.  Why not call
+    scikit-learn: its per-fit overhead (~8 ms) times 3000 fits per run broke the 30 s budget;
+    ``tests/test_evaluate.py`` pins these probabilities to scikit-learn's.  Returns
+    ``theta`` of shape ``(n_features + 1, card)`` (binary: ``(n_features + 1, 1)``).
+    """
+    xd = _design(x)
+    n_feat = xd.shape[1]
+    k = 1 if card == 2 else card
+    penal = np.ones(n_feat)
+    penal[-1] = 0.0
+    theta = np.zeros((n_feat, k)) if theta is None else theta.copy()
+    onehot = np.zeros((len(y), card))
+    onehot[np.arange(len(y)), y] = 1.0
+    target = onehot[:, 1:2] if card == 2 else onehot
+
+    def objective(th):
+        p = _probs(xd, th, card)
+        return -c * np.sum(weight * np.log(np.clip(p[np.arange(len(y)), y], 1e-300, None))) \
+            + 0.5 * np.sum(penal[:, None] * th ** 2)
+
+    value = objective(theta)
+    for _ in range(max_iter):
+        p = _probs(xd, theta, card)
+        pk = p[:, 1:2] if card == 2 else p
+        grad = c * xd.T @ (weight[:, None] * (pk - target)) + penal[:, None] * theta
+        if card == 2:
+            w = weight * pk[:, 0] * (1.0 - pk[:, 0])
+            hess = c * (xd.T * w) @ xd + np.diag(penal)
+        else:
+            wkl = weight[:, None, None] * (pk[:, :, None] * (np.eye(k)[None] - pk[:, None, :]))
+            xw = (xd[:, :, None, None] * wkl[:, None, :, :]).reshape(len(y), -1)     # (n, D*K*K)
+            hess = c * (xw.T @ xd).reshape(n_feat, k, k, n_feat).transpose(0, 1, 3, 2).reshape(n_feat * k, -1)
+            hess += np.diag(np.repeat(penal, k))
+        hess += 1e-9 * np.eye(n_feat * k)  # softmax intercepts: shift-invariant direction
+        step = np.linalg.solve(hess, grad.reshape(-1)).reshape(n_feat, k)
+        t = 1.0
+        while True:
+            candidate = theta - t * step
+            new_value = objective(candidate)
+            if new_value <= value or t < 1e-6:
+                break
+            t *= 0.5
+        theta, improvement, value = candidate, value - new_value, new_value
+        if improvement <= tol * max(1.0, abs(value)):
+            break
+    return theta
+
+
+def _probs(xd: np.ndarray, theta: np.ndarray, card: int) -> np.ndarray:
+    z = xd @ theta
+    if card == 2:
+        p1 = 1.0 / (1.0 + np.exp(-z[:, 0]))
+        return np.column_stack([1.0 - p1, p1])
+    z -= z.max(axis=1, keepdims=True)
+    e = np.exp(z)
+    return e / e.sum(axis=1, keepdims=True)
+
+
 def logistic(x_train, y_train, x_test, card: int, codes_train, codes_test, warm: dict | None = None,
              key=None) -> np.ndarray:
     """Multinomial LR fitted on unique (inputs, class) rows weighted by their counts.
 
-    ``warm[key]`` keeps the estimator between folds (``warm_start``: the previous fold's
-    coefficients start the next fit; same optimum, a fraction of the iterations).
+    ``warm[key]`` keeps the previous fold's coefficients to start the next fit (same optimum,
+    fewer Newton steps).  Probabilities are floored at :data:`LR_FLOOR` per class.
     """
-    from sklearn.linear_model import LogisticRegression
-
     code = codes_train * card + y_train
-    uniq, first, weight = np.unique(code, return_index=True, return_counts=True)
-    classes = np.unique(y_train)
-    out = np.zeros((len(x_test), card))
-    if len(classes) == 1:
-        out[:, classes[0]] = 1.0
-    else:
-        clf = None if warm is None else warm.get((key, tuple(classes), x_train.shape[1]))
-        if clf is None:
-            clf = LogisticRegression(C=1.0, solver="newton-cg", max_iter=200, tol=1e-3, warm_start=True)
-            if warm is not None:
-                warm[(key, tuple(classes), x_train.shape[1])] = clf
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            clf.fit(x_train[first], y_train[first], sample_weight=weight.astype(float))
-        tu, tfirst, tinv = np.unique(codes_test, return_index=True, return_inverse=True)
-        out[:, clf.classes_] = clf.predict_proba(x_test[tfirst])[tinv]
-    out = (out + LR_FLOOR) / (1.0 + card * LR_FLOOR)
-    return out
+    _, first, weight = np.unique(code, return_index=True, return_counts=True)
+    theta0 = None if warm is None else warm.get((key, x_train.shape[1]))
+    theta = fit_logistic(x_train[first], y_train[first], weight.astype(float), card, theta=theta0)
+    if warm is not None:
+        warm[(key, x_train.shape[1])] = theta
+    _, tfirst, tinv = np.unique(codes_test, return_index=True, return_inverse=True)
+    out = _probs(_design(x_test[tfirst]), theta, card)[tinv]
+    return (out + LR_FLOOR) / (1.0 + card * LR_FLOOR)
 
 
 def _beta_bins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -204,7 +262,8 @@ def _beta_bins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _beta_fit(objective, x0) -> np.ndarray:
     from scipy.optimize import minimize
 
-    res = minimize(objective, x0, method="L-BFGS-B", bounds=[(-6.0, 6.0)] * len(x0))
+    res = minimize(objective, x0, method="L-BFGS-B", bounds=[(-6.0, 6.0)] * len(x0),
+                   options={"ftol": 1e-8, "gtol": 1e-4})
     return res.x
 
 
