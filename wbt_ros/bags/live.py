@@ -143,24 +143,47 @@ class NodeBarrier:
     def ready(self, timeout_s: float) -> bool:
         return self.session.spin_until(self.client.service_is_ready, timeout_s)
 
-    def sync(self, timeout_s: float) -> bool:
-        future = self.client.call_async(self.request)
-        return self.session.spin_until(future.done, timeout_s)
+    def sync(self, timeout_s: float, retry_s: float = 1.0) -> bool:
+        """Ask (again every ``retry_s``: a reply can be lost while DDS discovery of the reply
+        path is still completing, a known ROS 2 service race) until the node answers."""
+        deadline = time.monotonic() + timeout_s
+        while (remaining := deadline - time.monotonic()) > 0:
+            future = self.client.call_async(self.request)
+            if self.session.spin_until(future.done, min(retry_s, remaining)):
+                return True
+            self.client.remove_pending_request(future)
+        return False
 
 
-def reset_node(session: RosSession, namespace: str | None, timeout_s: float = 10.0) -> str:
-    """Call the node's ``~/reset`` (std_srvs/Trigger): belief back to the prior, outputs republished."""
+def reset_node(session: RosSession, namespace: str | None, timeout_s: float = 10.0, watcher=None,
+               retry_s: float = 2.0) -> str:
+    """Call the node's ``~/reset`` (std_srvs/Trigger): belief back to the prior, outputs republished.
+
+    A reply can be lost right after discovery (see :meth:`NodeBarrier.sync`); with a
+    ``watcher``, the republished outputs prove the reset happened, so the request is only sent
+    again when neither a reply nor the outputs arrived.
+    """
     from msg_adapters.ros_types import TRIGGER_TYPE, interface_class
 
     trigger = interface_class(TRIGGER_TYPE)
     client = session.node.create_client(trigger, node_path(namespace) + "/reset")
+    deadline = time.monotonic() + timeout_s
     try:
         if not session.spin_until(client.service_is_ready, timeout_s):
             raise LiveReplayError(f"service {node_path(namespace)}/reset not available after {timeout_s:g} s")
-        future = client.call_async(trigger.Request())
-        if not session.spin_until(future.done, timeout_s):
-            raise LiveReplayError(f"{node_path(namespace)}/reset did not answer within {timeout_s:g} s")
-        return future.result().message
+        while (remaining := deadline - time.monotonic()) > 0:
+            before = len(watcher.outputs.expected_utility) if watcher is not None else None
+            future = client.call_async(trigger.Request())
+            republished = (lambda: len(watcher.outputs.expected_utility) > before) if watcher is not None \
+                else (lambda: False)
+            session.spin_until(lambda: future.done() or republished(), min(retry_s, remaining))
+            if future.done():
+                return future.result().message
+            if republished():
+                client.remove_pending_request(future)
+                return "belief reset to the prior (reply lost; outputs republished)"
+            client.remove_pending_request(future)
+        raise LiveReplayError(f"{node_path(namespace)}/reset did not answer within {timeout_s:g} s")
     finally:
         session.node.destroy_client(client)
 

@@ -30,22 +30,24 @@ def node_command() -> list[str]:
 
 
 def params_text(model_file: str | os.PathLike, objective: str = "wellbeing", yield_cost: float = 0.0,
-                report_sd_bins: float = 0.5) -> str:
+                report_sd_bins: float = 0.5, extra: dict[str, str] | None = None) -> str:
+    """``extra``: further parameters as YAML scalars (e.g. ``{"diagnostics_period_s": "0.5"}``)."""
     return ("/**/wbt_decision_support:\n  ros__parameters:\n"
             f"    model_file: {str(Path(model_file).resolve())!r}\n"
             f"    objective: {objective}\n"
             f"    yield_cost: {float(yield_cost)!r}\n"
             f"    report_sd_bins: {float(report_sd_bins)!r}\n"
-            "    state_file: ''\n")
+            "    state_file: ''\n"
+            + "".join(f"    {k}: {v}\n" for k, v in (extra or {}).items()))
 
 
 class NodeProcess:
     def __init__(self, model_file: str | os.PathLike, objective: str = "wellbeing", yield_cost: float = 0.0,
-                 report_sd_bins: float = 0.5, namespace: str = ""):
+                 report_sd_bins: float = 0.5, namespace: str = "", extra_params: dict[str, str] | None = None):
         self._dir = tempfile.TemporaryDirectory(prefix="wbt-node-")
         d = Path(self._dir.name)
         self.params_file = d / "params.yaml"
-        self.params_file.write_text(params_text(model_file, objective, yield_cost, report_sd_bins))
+        self.params_file.write_text(params_text(model_file, objective, yield_cost, report_sd_bins, extra_params))
         self.log_file = d / "node.log"
         cmd = node_command() + ["--ros-args", "--params-file", str(self.params_file)]
         ns = namespace.strip("/")

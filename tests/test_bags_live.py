@@ -1,0 +1,223 @@
+"""Bags on a live ROS graph: live replay through the real node (subprocess) equals offline
+replay bit for bit; `wbt replay --live`; record-then-replay round trip with a real recorder
+and a real rclpy publisher; `wbt demo` end to end.
+
+Domains: tests/conftest.py gives the session a random ROS_DOMAIN_ID on localhost; `wbt demo`
+runs without one so it picks its own (101..180), away from this module's node.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from wbt_ros.bags.live import InputPublisher, NodeBarrier, publish_lockstep, publish_timed, reset_node
+from wbt_ros.bags.mcap_io import read_bag
+from wbt_ros.bags.node_outputs import OutputWatcher
+from wbt_ros.bags.node_process import NodeProcess
+from wbt_ros.bags.replay import input_messages, replay_offline
+from wbt_ros.bags.replay_table import read_golden
+from wbt_ros.bags.ros_session import RosSession
+from wbt_ros.model import load_model
+from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
+
+WBT = [sys.executable, "-m", "wbt_ros.cli"]
+SUMMARY_KEYS = ("mean_w", "sd_w", "mean_t", "sd_t", "mean_wO", "sd_wO", "p_intention_yield")
+
+
+@pytest.fixture(scope="module")
+def node():
+    proc = NodeProcess(DEFAULT_MODEL)
+    try:
+        proc.wait_ready(60)
+        yield proc
+    finally:
+        proc.cleanup()
+
+
+@pytest.fixture(scope="module")
+def session(node):
+    s = RosSession("wbt_test_bags_live")
+    try:
+        watcher = OutputWatcher(s)
+        barrier = NodeBarrier(s)
+        assert watcher.wait_connected(30) and barrier.ready(30), "could not reach the node"
+        assert s.spin_until(lambda: watcher.outputs.recommended_action, 30)  # the latched one, first
+        s.watcher, s.barrier = watcher, barrier
+        yield s
+    finally:
+        s.close()
+
+
+@pytest.fixture(scope="module")
+def shipped_model():
+    return load_model(DEFAULT_MODEL)
+
+
+def fresh_outputs(session) -> None:
+    """Reset the node to its prior, wait for its republished outputs, then forget them."""
+    o = session.watcher.outputs
+    counts = (len(o.expected_utility), len(o.summary), len(o.recommended_action))
+    reset_node(session, None, 30, session.watcher)
+    assert session.watcher.wait_counts(counts[0] + 1, counts[1] + 1, 30, counts[2] + 1)
+    for sink in (o.expected_utility, o.summary, o.belief, o.recommended_action):
+        sink.clear()
+
+
+def expected_streams(rows):
+    """What the node must publish, in order, from the offline rows (row 0 = prior, excluded)."""
+    summaries = [tuple(getattr(r, k) for k in SUMMARY_KEYS) for r in rows[1:] if r.belief_changed]
+    utilities = [(r.eu_unyield, r.eu_yield) for r in rows[1:] if r.recommendation_due]
+    actions = [r.recommendation for r in rows[1:] if r.recommendation_due]
+    return summaries, utilities, actions
+
+
+def received_streams(outputs):
+    summaries = [tuple(s[k] for k in SUMMARY_KEYS) for s in outputs.summary]
+    utilities = [(float(e[0]), float(e[1])) for e in outputs.expected_utility]
+    actions = [("unyield", "yield")[a] for a in outputs.recommended_action]
+    return summaries, utilities, actions
+
+
+@pytest.mark.parametrize("name", ["demo", "rejected_inputs", "trip_mixed", "study_rU_sYU_iUY",
+                                  "fig5_unyield_not_aligned"])
+def test_live_replay_through_the_node_equals_offline_replay_exactly(name, session, shipped_model):
+    bag = read_bag(BAG_DIR / f"{name}.mcap")
+    offline = replay_offline(bag, shipped_model)
+    inputs, _ = input_messages(bag)
+    publisher = InputPublisher(session, inputs)
+    publisher.wait_for_subscribers(30)
+    fresh_outputs(session)
+    publish_lockstep(session, publisher, session.watcher, session.barrier, inputs, offline.rows, timeout_s=30)
+    assert received_streams(session.watcher.outputs) == expected_streams(offline.rows)  # exact float64
+    beliefs = session.watcher.outputs.belief
+    assert all(abs(b["w"].sum() - 1) < 1e-12 for b in beliefs) and len(beliefs) == len(expected_streams(offline.rows)[0])
+
+
+def test_wbt_replay_live_drives_the_node_to_the_offline_result(session, shipped_model):
+    bag_path = BAG_DIR / "study_rY_sUY_iYU.mcap"
+    offline = replay_offline(bag_path, shipped_model)
+    want = expected_streams(offline.rows)
+    fresh_outputs(session)
+    proc = subprocess.Popen([*WBT, "replay", str(bag_path), "--live", "--rate", "10", "--wait", "30"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO_ROOT)
+    try:
+        got_all = session.watcher.wait_counts(len(want[1]), len(want[0]), 60, len(want[2]))
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    assert "published 10 message(s)" in err
+    assert got_all and received_streams(session.watcher.outputs) == want
+
+
+def _wait_for_text(path: Path, text: str, proc: subprocess.Popen, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if text in path.read_text(errors="replace"):
+            return
+        assert proc.poll() is None, f"recorder exited early: {path.read_text()}"
+        time.sleep(0.05)
+    raise AssertionError(f"no {text!r} in {path.read_text()!r} after {timeout_s} s")
+
+
+def _start_recorder(tmp_path, *args):
+    log = tmp_path / "record.log"
+    fh = open(log, "w")
+    proc = subprocess.Popen([*WBT, "record", *args], stdout=fh, stderr=subprocess.STDOUT, cwd=REPO_ROOT)
+    return proc, log, fh
+
+
+def _stop(proc, sig=signal.SIGINT, timeout=30):
+    if proc.poll() is None:
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model):
+    """A real `wbt record` in namespace /rec1; a real rclpy publisher sends the demo bag there."""
+    out = tmp_path / "field_run.mcap"
+    proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--namespace", "rec1")
+    try:
+        _wait_for_text(log, "recording 5 topic(s)", proc, 60)
+        source = read_bag(BAG_DIR / "demo.mcap")
+        inputs, _ = input_messages(source)
+        s = RosSession("wbt_test_publisher")
+        try:
+            publisher = InputPublisher(s, inputs, namespace="rec1")
+            publisher.wait_for_subscribers(30)
+            publish_timed(s, publisher, inputs, rate=20)
+            assert publisher.wait_all_acked(10)
+        finally:
+            s.close()
+        assert not out.exists()  # only a complete file appears under the name
+        assert _stop(proc) == 0, log.read_text()
+    finally:
+        _stop(proc, signal.SIGKILL)
+        fh.close()
+    assert "stopped (SIGINT); wrote 19 message(s)" in log.read_text()
+    recorded = read_bag(out)
+    assert sorted(recorded.topics) == sorted(f"/rec1/{t}" for t in
+                                             ("interaction/contributor", "interaction/robot_action",
+                                              "interaction/rider_intention", "interaction/scooter_action",
+                                              "interaction/rider_report"))
+    times = [m.log_time for m in recorded.messages]
+    assert times == sorted(times) and times[0] > 1_700_000_000 * 10**9  # receive times, wall clock
+    replayed = replay_offline(recorded, shipped_model)
+    golden = read_golden(BAG_DIR / "demo.golden.json")["rows"]
+    strip = lambda row: {k: v for k, v in row.items() if k != "time_s"}  # noqa: E731
+    assert [strip(r.as_dict()) for r in replayed.rows] == [strip(r) for r in golden]
+    assert replayed.namespace == "/rec1"
+
+
+def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_file(tmp_path):
+    out = tmp_path / "term.mcap"
+    proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--outputs")
+    try:
+        _wait_for_text(log, "recording 10 topic(s)", proc, 60)
+        assert _stop(proc, signal.SIGTERM) == 0, log.read_text()
+    finally:
+        _stop(proc, signal.SIGKILL)
+        fh.close()
+    bag = read_bag(out)  # complete and indexed, even with nothing recorded
+    assert len(bag.topics) == 10 and "/diagnostics" in bag.topics
+    timed = subprocess.run([*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
+                           capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
+    assert timed.returncode == 0 and "stopped (duration)" in timed.stderr
+    assert read_bag(tmp_path / "d.mcap").messages is not None
+    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".mcap") == ["d.mcap", "term.mcap"]
+
+
+def test_recorder_refuses_to_overwrite_an_existing_file(tmp_path):
+    out = tmp_path / "keep.mcap"
+    out.write_bytes(b"old")
+    proc = subprocess.run([*WBT, "record", "--out", str(out), "--duration", "1"], capture_output=True, text=True,
+                          timeout=60, cwd=REPO_ROOT)
+    assert proc.returncode == 2 and "refusing to overwrite" in proc.stderr and "Traceback" not in proc.stderr
+    assert out.read_bytes() == b"old"
+
+
+def test_wbt_demo_runs_the_node_and_matches_the_offline_replay(node):
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    proc = subprocess.run([*WBT, "demo", "--rate", "10"], capture_output=True, text=True, timeout=120,
+                          cwd=REPO_ROOT, env=env)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    domain = int(proc.stdout.split("ROS_DOMAIN_ID=")[1].split(",")[0])
+    assert 101 <= domain <= 180 and str(domain) != os.environ["ROS_DOMAIN_ID"]
+    rows = [line for line in proc.stdout.splitlines() if line[:3].strip().isdigit()]
+    assert len(rows) == 20  # prior + 19 messages
+    assert "scooter_action: unyield" in proc.stdout and "bit for bit" in proc.stdout
+    assert "Traceback" not in proc.stderr
