@@ -221,3 +221,11 @@ def test_wbt_demo_runs_the_node_and_matches_the_offline_replay(node):
     assert len(rows) == 20  # prior + 19 messages
     assert "scooter_action: unyield" in proc.stdout and "bit for bit" in proc.stdout
     assert "Traceback" not in proc.stderr
+
+
+def test_live_replay_with_no_node_listening_fails_in_one_line():
+    proc = subprocess.run([*WBT, "replay", str(BAG_DIR / "demo.mcap"), "--live", "--namespace", "nobody_here",
+                           "--wait", "1"], capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("wbt replay: error: no subscriber on /nobody_here/interaction/")
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr

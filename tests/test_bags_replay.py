@@ -206,3 +206,28 @@ def test_cli_replay_warns_about_an_unrelated_topic_and_notes_rejections():
     assert proc.returncode == 0
     assert "warning:" in proc.stderr and "/chatter" in proc.stderr
     assert "8 message(s) rejected" in proc.stderr
+
+
+def test_an_unrelated_topic_with_an_unreadable_schema_is_skipped_not_fatal(tmp_path, shipped_model):
+    """Replay decodes only the node's inputs: a foreign topic need not even parse."""
+    from mcap.writer import CompressionType, Writer
+
+    path = tmp_path / "mixed.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh, compression=CompressionType.NONE)
+        w.start(profile="ros2", library="test")
+        weird = w.register_schema("foo_msgs/msg/Weird", "ros2msg", b"this is :: not a msg definition [[[")
+        ch_weird = w.register_channel("/weird", "cdr", weird)
+        from wbt_ros.bags.ros2msg import full_definition
+        s = w.register_schema("std_msgs/msg/String", "ros2msg", full_definition("std_msgs/msg/String").encode())
+        ch_c = w.register_channel("/interaction/contributor", "cdr", s)
+        ch_a = w.register_channel("/interaction/robot_action", "cdr", s)
+        w.add_message(ch_weird, 1, b"\xde\xad\xbe\xef", 1)
+        w.add_message(ch_c, 2, b"\x00\x01\x00\x00\x06\x00\x00\x00robot\x00", 2)
+        w.add_message(ch_a, 3, b"\x00\x01\x00\x00\x06\x00\x00\x00yield\x00", 3)
+        w.finish()
+    result = replay_offline(path, shipped_model)
+    assert [r.value for r in result.rows[1:]] == ["robot", "yield"]
+    assert any("'/weird'" in w for w in result.warnings)
+    with pytest.raises(BagError, match="cannot parse ros2msg"):
+        read_bag(path)  # a full read does try every schema

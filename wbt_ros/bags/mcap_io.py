@@ -98,12 +98,14 @@ def _mcap():
     return exceptions, records, stream_reader, DecoderFactory
 
 
-def read_bag(path: str | os.PathLike, decode: bool = True) -> Bag:
+def read_bag(path: str | os.PathLike, decode: bool | Callable[[str], bool] = True) -> Bag:
     """Read and check every record of ``path``; raise :class:`BagError` naming the first bad one.
 
     The whole file is validated (magic, record framing, chunk and data CRCs, schema and
     channel references, CDR decoding of every ``ros2msg`` message) before anything is
-    returned, so a caller never acts on the first half of a broken file.
+    returned, so a caller never acts on the first half of a broken file.  ``decode`` may be
+    a predicate on the topic name: messages of other topics keep ``value=None`` and their
+    schemas need not be parseable (replay only reads the node's inputs).
     """
     exceptions, records, stream_reader, DecoderFactory = _mcap()
     path = Path(path)
@@ -184,6 +186,7 @@ def read_bag(path: str | os.PathLike, decode: bool = True) -> Bag:
                                      schema.encoding if schema else "", dict(ch.metadata))
 
     factory = DecoderFactory() if decode else None
+    wanted = decode if callable(decode) else (lambda topic: True)
     decoders: dict[int, Callable[[bytes], Any] | None] = {}
     messages = []
     for index, where, rec in raw_messages:
@@ -191,7 +194,7 @@ def read_bag(path: str | os.PathLike, decode: bool = True) -> Bag:
         schema = schemas.get(ch.schema_id)
         value = None
         if factory is not None and schema is not None and ch.message_encoding == MESSAGE_ENCODING \
-                and schema.encoding == SCHEMA_ENCODING:
+                and schema.encoding == SCHEMA_ENCODING and wanted(ch.topic):
             if ch.schema_id not in decoders:
                 try:
                     decoders[ch.schema_id] = factory.decoder_for(ch.message_encoding, schema)

@@ -96,6 +96,13 @@ class InputMessage:
     namespace: str  # "" for the root namespace, else e.g. "/scooter1"
 
 
+def read_input_bag(path: str | os.PathLike) -> Bag:
+    """:func:`read_bag` decoding only the node's input topics (others may use any schema)."""
+    from msg_adapters.inputs import input_topic_of
+
+    return read_bag(path, decode=lambda topic: input_topic_of(topic) is not None)
+
+
 def _output_topics() -> set[str]:
     from msg_adapters.outputs import OUTPUT_TOPICS
 
@@ -172,7 +179,7 @@ def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str
     from msg_adapters.inputs import InvalidMessage, event_from_message
 
     if not isinstance(bag, Bag):
-        bag = read_bag(bag)
+        bag = read_input_bag(bag)
     likelihood = ReportLikelihood() if report_sd_bins is None else ReportLikelihood(report_sd_bins)
     tracker = BeliefTracker(model, objective, yield_cost, likelihood)
     inputs, warnings = input_messages(bag, namespace)

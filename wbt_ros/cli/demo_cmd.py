@@ -42,10 +42,10 @@ def run(args) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
     from ..bags.live import InputPublisher, LiveReplayError, NodeBarrier, publish_lockstep, reset_node
-    from ..bags.mcap_io import BagError, read_bag
+    from ..bags.mcap_io import BagError
     from ..bags.node_outputs import OutputWatcher
     from ..bags.node_process import NodeProcess, NodeStartError
-    from ..bags.replay import input_messages, replay_offline
+    from ..bags.replay import input_messages, read_input_bag, replay_offline
     from ..bags.replay_table import HEADER, format_row
     from ..bags.ros_session import ros_session
     from ..model import load_model
@@ -56,7 +56,7 @@ def run(args) -> int:
         print(line, flush=True)
 
     try:
-        bag = read_bag(args.bag)
+        bag = read_input_bag(args.bag)
         model = load_model(args.model)
         expected = replay_offline(bag, model)  # what the node must publish, computed offline
         inputs, _ = input_messages(bag)

@@ -44,11 +44,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     import sys
 
-    from ..bags.mcap_io import BagError, read_bag
+    from ..bags.mcap_io import BagError
+    from ..bags.replay import read_input_bag
     from . import CLIError
 
     try:
-        bag = read_bag(args.bag)
+        bag = read_input_bag(args.bag)
     except BagError as exc:
         raise CLIError(str(exc)) from None
     if args.live:
