@@ -24,9 +24,21 @@ class NodeStartError(RuntimeError):
     """The node exited or did not become ready; ``str()`` is one line (the node's own error if any)."""
 
 
+# Run the node so that it dies with us: on Linux, PR_SET_PDEATHSIG (kept across exec) kills it
+# if this process is itself killed before it could call stop() (e.g. a test runner timeout).
+_DIE_WITH_PARENT = (
+    "import ctypes, os, sys\n"
+    "try:\n    ctypes.CDLL(None, use_errno=True).prctl(1, 9)\nexcept Exception:\n    pass\n"
+    "os.execv(sys.argv[1], sys.argv[1:])\n"
+)
+
+
 def node_command() -> list[str]:
     script = Path(sys.executable).with_name("wbt-node")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "wbt_ros.node"]
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "wbt_ros.node"]
+    if sys.platform.startswith("linux"):
+        cmd = [sys.executable, "-c", _DIE_WITH_PARENT] + ([sys.executable] + cmd if cmd[0] != sys.executable else cmd)
+    return cmd
 
 
 def params_text(model_file: str | os.PathLike, objective: str = "wellbeing", yield_cost: float = 0.0,

@@ -39,7 +39,7 @@ class ReplayRow:
     """The tracker's state after one input message (row 0: the prior, before any message)."""
 
     index: int
-    time_s: float           # log time since the bag's first message, seconds
+    time_s: float           # log time since the bag's first input message, seconds
     topic: str              # relative input topic, e.g. "interaction/robot_action"
     value: str              # the message content as text
     status: str             # "prior" | "accepted" | "rejected"
@@ -183,7 +183,7 @@ def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str
     likelihood = ReportLikelihood() if report_sd_bins is None else ReportLikelihood(report_sd_bins)
     tracker = BeliefTracker(model, objective, yield_cost, likelihood)
     inputs, warnings = input_messages(bag, namespace)
-    start = bag.start_time or 0
+    start = inputs[0].message.log_time if inputs else 0  # times count from the first input
     result = ReplayResult(bag.path, inputs[0].namespace if inputs else "", tracker.compiled.fingerprint,
                           objective, float(yield_cost), likelihood.sd_bins, warnings=warnings)
     result.rows.append(state_row(tracker, 0, 0.0, "", "", "prior", outcome=Outcome(True, True)))
