@@ -290,3 +290,35 @@ def test_numpy_logistic_baseline_equals_scikit_learn(card):
     # a warm start from another solution reaches the same optimum
     again = fit_logistic(x, y, weight, card, theta=theta + rng.normal(0, 0.5, theta.shape))
     np.testing.assert_allclose(_probs(_design(x), again, card), reference.predict_proba(x), atol=2e-6)
+
+
+def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp_path, capsys):
+    import hashlib
+
+    from wbt_ros.model import save_model
+
+    rng = np.random.default_rng(41)
+    model = random_model(rng)
+    model_path = save_model(model, tmp_path / "model.yaml")
+    log = tmp_path / "events.csv"
+    write_event_log(sample_event_log(model, 80, rng), log)
+    out = tmp_path / "docs" / "REPRODUCTION.md"
+    argv = ["report", "--data", str(log), "--model", str(model_path), "--out", str(out), "--repeats", "2",
+            "--seed", "5", "--quiet"]
+    assert main(argv) == 0
+    text = out.read_text()
+    assert f"wbt report --data {log}" in text and "--seed 5" in text
+    assert hashlib.sha256(log.read_bytes()).hexdigest() in text
+    for name in ("fig5_inference.png", "fig5_inference.csv", "fig6_policy.png", "fig6_policy.csv", "evaluation.json"):
+        assert (out.parent / "figures" / name).exists(), name
+        assert f"figures/{name}" in text, name
+    doc = json.loads((out.parent / "figures" / "evaluation.json").read_text())
+    for key in DOCUMENTED_KEYS:
+        if key != "meta.seconds":  # left out of the committed JSON so it regenerates identically
+            _get(doc, key)
+    assert "histogram match" in text and "Why ours differ" in text
+    before = out.read_text()
+    assert main(argv) == 2
+    assert "exists; pass --force" in capsys.readouterr().err
+    assert main(argv + ["--force"]) == 0
+    assert out.read_text() == before  # same inputs, same report

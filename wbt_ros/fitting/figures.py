@@ -187,6 +187,14 @@ def policy_facts(model: WBTModel, costs=DEFAULT_COSTS) -> dict:
         "by_t_prev": {obj: [ACTION_STATES[a] if a >= 0 else "impossible" for a in policy_by_bin(cm, b, "t", obj)]
                       for obj in ("wellbeing", "trust")},
     }
+    from ..engine import expected_utilities
+    from ..engine.belief import condition_on_bin
+    facts["eu_gap_by_w_prev"] = {  # EU(yield) - EU(unyield) knowing w[k-1] (positive: yield)
+        obj: [float(np.diff(expected_utilities(cm, condition_on_bin(b, "w", x), obj))[0]) for x in range(N_BINS)]
+        for obj in ("wellbeing", "trust")}
+    facts["eu_gap_no_evidence"] = {obj: float(np.diff(expected_utilities(cm, b, obj))[0])
+                                   for obj in ("wellbeing", "trust")}
+    facts["p_intention_yield_by_w_prev"] = [float(v) for v in cm.p_intention[1]]
     sweep = policy_cost_sweep(cm, b, costs)
     none = sweep["none"]
     flips = [float(costs[n]) for n in range(1, len(costs)) if none[n] != none[n - 1]]

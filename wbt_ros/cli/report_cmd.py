@@ -1,0 +1,84 @@
+"""``wbt report``: regenerate docs/REPRODUCTION.md and docs/figures/ (paper vs ours)."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "regenerate docs/REPRODUCTION.md and docs/figures/: every paper figure beside ours"
+DESCRIPTION = HELP + """.
+
+Runs the evaluation (as `wbt evaluate`), the paper's statistics (as `wbt stats`), draws Figs. 5
+and 6 from --model (as `wbt plot`) and writes the report, which names this command, the data's
+sha256 and the seed. Existing outputs are refused unless --force.
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    from ..paths import REPO_ROOT
+    from .common import add_model_argument
+
+    p.add_argument("--data", default=None, metavar="PATH",
+                   help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
+    add_model_argument(p)
+    p.add_argument("--out", default=str(REPO_ROOT / "docs" / "REPRODUCTION.md"), metavar="MD",
+                   help="report file (default: docs/REPRODUCTION.md); figures go to its figures/ folder")
+    p.add_argument("--folds", type=int, default=5, help="folds per repeat (default 5)")
+    p.add_argument("--repeats", type=int, default=100, help="cross-validation repeats (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--force", action="store_true", help="replace an existing report and figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _label(path, root) -> str:
+    from pathlib import Path
+
+    path = Path(path).resolve()
+    try:
+        return str(path.relative_to(root))
+    except ValueError:
+        return str(path)
+
+
+def run(args) -> int:
+    import os
+    from pathlib import Path
+
+    from ..fitting.evaluate import EvaluationConfig
+    from ..fitting.event_log import EventLogError
+    from ..fitting.report import make_report
+    from ..fitting.structures import Prior
+    from ..fitting.study_data import load_events
+    from ..model import load_model
+    from ..paths import REPO_ROOT, STUDY_DATA_ENV
+    from . import CLIError
+    from .convert_cmd import data_path
+
+    data = data_path(args)
+    data_label = f"${STUDY_DATA_ENV}" if args.data is None else str(args.data)
+    if args.repeats < 1:
+        raise CLIError(f"--repeats must be >= 1, got {args.repeats}")
+    model = load_model(args.model)
+    try:
+        events = load_events(data)
+    except EventLogError as exc:
+        raise CLIError(str(exc)) from None
+    out_md = Path(args.out)
+    model_label = _label(args.model, REPO_ROOT)
+    data_arg = f'"${STUDY_DATA_ENV}"' if args.data is None else str(args.data)
+    command = (f"wbt report --data {data_arg} --model {model_label} --folds {args.folds} --repeats {args.repeats} "
+               f"--seed {args.seed}")
+    if os.path.abspath(args.out) != str(REPO_ROOT / "docs" / "REPRODUCTION.md"):
+        command += f" --out {args.out}"
+    prior = Prior("bdeu", ess=20.0)
+    meta_prior = model.metadata.get("prior") or {}
+    if meta_prior.get("type") == "dirichlet":
+        prior = Prior("dirichlet", alpha=float(meta_prior.get("alpha", 1.0)))
+    elif meta_prior.get("type") == "bdeu":
+        prior = Prior("bdeu", ess=float(meta_prior.get("equivalent_sample_size", 20.0)))
+    config = EvaluationConfig(folds=args.folds, repeats=args.repeats, seed=args.seed, prior=prior,
+                              progress=not args.quiet)
+    paths = make_report(events, data, data_label, model, model_label, out_md, out_md.parent / "figures", config,
+                        command, force=args.force)
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
