@@ -168,3 +168,16 @@ def test_committed_bags_have_no_leftover_partial_files():
     from wbt_ros.paths import BAG_DIR
 
     assert not [n for n in os.listdir(BAG_DIR) if n.startswith(".")]
+
+
+def test_files_carry_the_rosbag2_record_that_fixes_the_qos_metadata_version(tmp_path):
+    """rosbag2 reads integer QoS enums (version 8) when the 'rosbag2' record has no
+    serialized_metadata; without any record Jazzy would expect string enums."""
+    bag = read_bag(write_small_bag(tmp_path / "a.mcap"))
+    assert bag.metadata["rosbag2"] == {"ROS_DISTRO": "jazzy"}
+    qos = bag.topics["/interaction/contributor"].metadata["offered_qos_profiles"]
+    import yaml
+
+    (profile,) = yaml.safe_load(qos)
+    assert {k: profile[k] for k in ("history", "reliability", "durability", "liveliness")} == \
+        {"history": 1, "reliability": 1, "durability": 2, "liveliness": 1}

@@ -29,6 +29,11 @@ PROFILE = "ros2"
 MESSAGE_ENCODING = "cdr"
 SCHEMA_ENCODING = "ros2msg"
 LIBRARY = "wbt_ros.bags"
+#: The ``rosbag2`` metadata record we write: ROS_DISTRO only, as rosbag2 up to Humble wrote it.
+#: rosbag2's MCAP reader then takes the bag's metadata version as 8, i.e. reads the channels'
+#: ``offered_qos_profiles`` with integer enums (what :func:`.ros2msg.offered_qos_profiles`
+#: writes); without the record, Jazzy would assume its own version 9 (string enums).
+ROSBAG2_METADATA = ("rosbag2", {"ROS_DISTRO": "jazzy"})
 
 
 class BagError(Exception):
@@ -297,6 +302,7 @@ class BagWriter:
             return self.path
         self._open = False
         try:
+            self._writer.add_metadata(*ROSBAG2_METADATA)
             self._writer.finish()
             self._file.flush()
             os.fsync(self._file.fileno())

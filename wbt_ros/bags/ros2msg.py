@@ -195,10 +195,11 @@ _KEEP_LAST, _RELIABLE, _TRANSIENT_LOCAL, _VOLATILE, _AUTOMATIC = 1, 1, 1, 2, 1
 def offered_qos_profiles(depth: int = 10, transient_local: bool = False) -> str:
     """``offered_qos_profiles`` channel metadata: one reliable KEEP_LAST publisher.
 
-    rosbag2 reads the YAML with metadata version 8 (integer enums) when the file carries no
-    ``rosbag2`` metadata record, as ours do not; ``ros2 bag play`` then offers the same QoS
-    (transient local for a latched topic such as ``recommended_action``).  Durations 0 mean
-    "unspecified" (the RMW default, infinite).
+    Integer enums, rosbag2's metadata version 8: our files carry a ``rosbag2`` metadata record
+    with ``ROS_DISTRO`` and no ``serialized_metadata`` (like bags recorded up to Humble), for
+    which rosbag2's MCAP reader decodes this YAML as version 8.  ``ros2 bag play`` then offers
+    the same QoS (transient local for a latched topic such as ``recommended_action``).
+    Durations 0 mean "unspecified" (the RMW default, infinite).
     """
     zero = "\n    sec: 0\n    nsec: 0"
     return (f"- history: {_KEEP_LAST}\n  depth: {int(depth)}\n  reliability: {_RELIABLE}\n"
