@@ -240,8 +240,8 @@ def render(inp: ReportInputs) -> str:
         "right\". Our protocol numbers differ from the paper's because (a) we score both scooter events of every "
         "rider (598 rows; the authors one per rider, the ride-0 event), (b) our folds are reshuffled every repeat "
         "(the published script uses unshuffled `KFold` with `n_iterations = 1`), (c) a single multinomial draw per "
-        "fold is noisy: the interval above is that noise. The per-event intention accuracy equals always "
-        "predicting the majority answer (yield), and the AUC of P(i | w[k-1]) on held-out riders is about 0.5: "
+        "fold is noisy: the interval above is that noise. The per-event intention accuracy is no better than "
+        "always predicting the majority answer (yield), and the AUC of P(i | w[k-1]) on held-out riders is about 0.5: "
         "**w[k-1] does not predict a new rider's intention**; the paper's 95 % is entirely the histogram match "
         "of a binary variable with a ~70/30 split.",
         "",
