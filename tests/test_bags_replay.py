@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -231,3 +230,11 @@ def test_an_unrelated_topic_with_an_unreadable_schema_is_skipped_not_fatal(tmp_p
     assert any("'/weird'" in w for w in result.warnings)
     with pytest.raises(BagError, match="cannot parse ros2msg"):
         read_bag(path)  # a full read does try every schema
+
+
+def test_demo_with_a_bad_bag_fails_in_one_line_before_starting_the_node(tmp_path):
+    bad = tmp_path / "demo.mcap"
+    bad.write_bytes((BAG_DIR / "demo.mcap").read_bytes()[:-20])
+    proc = _run("demo", "--bag", str(bad))
+    assert proc.returncode == 2 and proc.stderr.startswith(f"wbt demo: error: {bad}: ")
+    assert "truncated" in proc.stderr and proc.stderr.count("\n") == 1 and "starting wbt-node" not in proc.stdout

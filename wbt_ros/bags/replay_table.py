@@ -14,7 +14,7 @@ import io
 import json
 import os
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from ..model.model_file import write_atomic
 from .replay import ROW_FIELDS, ReplayResult, ReplayRow
@@ -92,10 +92,6 @@ def read_golden(path: str | os.PathLike) -> dict[str, Any]:
         raise ValueError(f"{path}: not a {GOLDEN_FORMAT!r} file")
     doc["rows"] = [dict(zip(doc["columns"], r)) for r in doc["rows"]]
     return doc
-
-
-def rows_as_dicts(rows: Iterable[ReplayRow]) -> list[dict[str, Any]]:
-    return [r.as_dict() for r in rows]
 
 
 def write_result(result: ReplayResult, path: str | os.PathLike, force: bool = False) -> Path:

@@ -118,7 +118,7 @@ def run(args) -> int:
         raise CLIError(str(exc)) from None
     finally:
         status = node.stop()
-        node._dir.cleanup()
+        node.cleanup()
     offline = [(r.mean_w, r.sd_w, r.mean_t, r.sd_t, r.mean_wO, r.sd_wO, r.p_intention_yield, r.eu_unyield,
                 r.eu_yield, r.recommendation) for r in expected.rows]
     same = sum(a == b for a, b in zip(live_rows, offline))
