@@ -159,7 +159,7 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
         try:
             publisher = InputPublisher(s, inputs, namespace="rec1")
             publisher.wait_for_subscribers(30)
-            publish_timed(s, publisher, inputs, rate=20)
+            publish_timed(s, publisher, inputs, rate=5)  # 20 ms apart within an event
             assert publisher.wait_all_acked(10)
         finally:
             s.close()
