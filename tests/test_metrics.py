@@ -94,3 +94,46 @@ def test_sorted_match_count_equals_sorting_and_comparing(seed):
     b = rng.choice(6, n, p=rng.dirichlet(np.ones(6)))
     counted = sorted_match_count(np.bincount(a, minlength=6), np.bincount(b, minlength=6)) / n
     assert counted == pytest.approx(sorted_match_accuracy(a.astype(float), b.astype(float)))
+
+
+def test_protocol_marginals_equal_brute_force_enumeration_of_the_scooter_network():
+    """The protocol samples from P(w[k]), P(t[k]), P(i[k]) of the 2-slice network with aR uniform."""
+    from wbt_ros.engine import CompiledModel
+    from wbt_ros.fitting.evaluate import EventArrays, count_layout
+    from wbt_ros.fitting.paper_protocol import network_marginals
+    from wbt_ros.fitting.structures import ROOTS, Prior, count_matrix, cpd_from_counts
+    from wbt_ros.fitting.synthetic import sample_event_log
+    from wbt_ros.model import random_model
+
+    rng = np.random.default_rng(3)
+    model = random_model(rng)
+    ev = EventArrays.from_log(sample_event_log(model, 50, rng))
+    layout = count_layout()
+    counts = count_matrix(layout, ev.row_sets(), ev.n_groups).sum(axis=0)
+    prior = Prior("bdeu", ess=20.0)
+    got = network_marginals(counts, layout, prior, CompiledModel.from_model(model))
+
+    def root(spec):
+        n = layout.index_of("r", spec)
+        return cpd_from_counts(counts[layout.offsets[n]:layout.offsets[n + 1]], spec, prior)
+
+    p_t0, p_w0 = root(ROOTS[0]), root(ROOTS[1])
+    p_i = model.tensor("r_dbn", "i[k]")
+    p_t = model.tensor("r_dbn", "t[k]")   # (t', t, a, al)
+    p_w = model.tensor("r_dbn", "w[k]")   # (w', w, al, t')
+    pw, pt, pi = np.zeros(6), np.zeros(6), np.zeros(2)
+    for t0 in range(6):
+        for w0 in range(6):
+            for i in range(2):
+                for a in range(2):
+                    al = int(i == a)
+                    q = p_t0[t0] * p_w0[w0, t0] * p_i[i, w0] * 0.5
+                    pi[i] += q
+                    for t1 in range(6):
+                        for w1 in range(6):
+                            r = q * p_t[t1, t0, a, al] * p_w[w1, w0, al, t1]
+                            pw[w1] += r
+                            pt[t1] += r
+    np.testing.assert_allclose(got["wellbeing"], pw, atol=1e-12)
+    np.testing.assert_allclose(got["trust"], pt, atol=1e-12)
+    np.testing.assert_allclose(got["intention"], pi, atol=1e-12)

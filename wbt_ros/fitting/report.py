@@ -87,6 +87,24 @@ def _curve_checks(curves: list) -> dict[str, bool]:
     }
 
 
+def _curve_text(curves: list) -> str:
+    checks = _curve_checks(curves)
+    last = max(r["event"] for r in curves)
+    ends = {(r["action"], r["aligned"]): r for r in curves if r["event"] == last}
+    hi = max(ends, key=lambda k: ends[k]["t"])
+    lo = min(ends, key=lambda k: ends[k]["t"])
+    name = lambda k: f"{k[0]} + {'aligned' if k[1] else 'not aligned'}"  # noqa: E731
+    w_ok = checks["w rises when aligned"] and checks["w falls when not aligned"]
+    o_ok = checks["wO rises when the scooter yields"] and checks["wO falls when the scooter unyields"]
+    return (f"Paper: well-being increases when the scooter's action is aligned and decreases otherwise -- ours: "
+            f"{'the same' if w_ok else 'not so'}. Paper: trust changes with both alignment and action -- ours: "
+            f"trust ends highest for {name(hi)} ({ends[hi]['t']:.3f}) and lowest for {name(lo)} "
+            f"({ends[lo]['t']:.3f}). Paper: the other's well-being increases when the scooter yields and "
+            f"decreases when it unyields -- ours: {'the same' if o_ok else 'not so'} (wO does not depend on "
+            f"alignment in either model). The paper prints no numbers for Fig. 5, so only these directions can be "
+            f"compared.")
+
+
 def _metric_table(evaluation: dict, target: str) -> list[str]:
     from .evaluate import metric_rows
 
@@ -309,10 +327,8 @@ def render(inp: ReportInputs) -> str:
         "",
         *_curve_summary(inp.curves),
         "",
-        "As in the paper: well-being rises over aligned events and falls otherwise; trust depends on both "
-        "alignment and action (it ends highest for yield + aligned, lowest for unyield + not aligned); the "
-        "other's well-being rises when the scooter yields and falls when it unyields (wO does not depend on "
-        "alignment). The paper prints no numbers for Fig. 5, so only these directions can be compared.",
+        _curve_text(inp.curves),
+
         "",
         "## 5. Policies (Informed Decision Making, Fig. 6)",
         "",
