@@ -238,3 +238,17 @@ def test_demo_with_a_bad_bag_fails_in_one_line_before_starting_the_node(tmp_path
     proc = _run("demo", "--bag", str(bad))
     assert proc.returncode == 2 and proc.stderr.startswith(f"wbt demo: error: {bad}: ")
     assert "truncated" in proc.stderr and proc.stderr.count("\n") == 1 and "starting wbt-node" not in proc.stdout
+
+
+def test_recorded_node_outputs_are_skipped_silently(tmp_path, shipped_model):
+    s, a = "std_msgs/msg/String", "std_msgs/msg/Float64MultiArray"
+    path = _bag_with(tmp_path, [("/interaction/contributor", s), ("/wellbeing_trust/recommended_action", s),
+                                ("/wellbeing_trust/summary", a), ("/interaction/robot_action", s)],
+                     [("/wellbeing_trust/recommended_action", {"data": "yield"}),
+                      ("/interaction/contributor", {"data": "robot"}),
+                      ("/wellbeing_trust/summary", {"layout": {"dim": [], "data_offset": 0}, "data": [0.5] * 7}),
+                      ("/interaction/robot_action", {"data": "unyield"})])
+    result = replay_offline(path, shipped_model)
+    assert result.warnings == []
+    assert [r.topic for r in result.rows[1:]] == ["interaction/contributor", "interaction/robot_action"]
+    assert result.rows[1].time_s == 0.0 and result.rows[2].time_s == 0.002  # from the first input

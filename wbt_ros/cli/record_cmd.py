@@ -51,6 +51,10 @@ def run(args) -> int:
         result = record(out, ns, args.outputs, args.duration, log)
     except BagError as exc:
         raise CLIError(str(exc)) from None
+    except FileExistsError:
+        raise
+    except OSError as exc:  # disk full, directory removed while recording, ...
+        raise CLIError(f"writing {out}: {exc.strerror or exc} (nothing was written under that name)") from None
     log(f"stopped ({result.stopped_by}); wrote {result.message_count} message(s) over {result.duration_s:.1f} s "
         f"to {result.path}")
     return 0
