@@ -8,6 +8,7 @@ attributes) and return ``std_msgs`` messages; readers take any message with the 
 
 from __future__ import annotations
 
+import array
 from typing import Any
 
 import numpy as np
@@ -31,10 +32,20 @@ _BELIEF_SPEC = dims_spec(BELIEF_DIMS)
 _SUMMARY_SPEC = dims_spec(SUMMARY_DIMS)
 
 
-def _array_msg(spec: list[tuple[str, int, int]], values: np.ndarray) -> Float64MultiArray:
-    layout = MultiArrayLayout(dim=[MultiArrayDimension(label=l, size=s, stride=st) for l, s, st in spec],
-                              data_offset=0)
-    return Float64MultiArray(layout=layout, data=np.ascontiguousarray(values, dtype=np.float64).ravel())
+def _layout(spec: list[tuple[str, int, int]]) -> MultiArrayLayout:
+    return MultiArrayLayout(dim=[MultiArrayDimension(label=l, size=s, stride=st) for l, s, st in spec],
+                            data_offset=0)
+
+
+# One layout object per output kind, shared by every message built here (building it per
+# message was a third of the node's per-event cost).  Treat ``msg.layout`` as read-only.
+_EU_LAYOUT, _BELIEF_LAYOUT, _SUMMARY_LAYOUT = _layout(_EU_SPEC), _layout(_BELIEF_SPEC), _layout(_SUMMARY_SPEC)
+
+
+def _array_msg(layout: MultiArrayLayout, values: np.ndarray) -> Float64MultiArray:
+    msg = Float64MultiArray(layout=layout)
+    msg.data = array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return msg
 
 
 # --- builders: engine -> message -----------------------------------------------------------
@@ -46,7 +57,7 @@ def recommended_action_msg(recommendation: Any) -> String:
 
 def expected_utility_msg(recommendation: Any) -> Float64MultiArray:
     """``[EU(unyield), EU(yield)]`` under the node's objective and yielding cost."""
-    return _array_msg(_EU_SPEC, np.asarray(recommendation.expected_utility))
+    return _array_msg(_EU_LAYOUT, np.asarray(recommendation.expected_utility))
 
 
 def belief_values(belief: Any) -> np.ndarray:
@@ -55,7 +66,7 @@ def belief_values(belief: Any) -> np.ndarray:
 
 
 def belief_msg(belief: Any) -> Float64MultiArray:
-    return _array_msg(_BELIEF_SPEC, belief_values(belief))
+    return _array_msg(_BELIEF_LAYOUT, belief_values(belief))
 
 
 def summary_values(summary: Any) -> np.ndarray:
@@ -65,7 +76,7 @@ def summary_values(summary: Any) -> np.ndarray:
 
 
 def summary_msg(summary: Any) -> Float64MultiArray:
-    return _array_msg(_SUMMARY_SPEC, summary_values(summary))
+    return _array_msg(_SUMMARY_LAYOUT, summary_values(summary))
 
 
 # --- readers: message -> numbers -------------------------------------------------------------

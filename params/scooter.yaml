@@ -4,7 +4,7 @@
 #
 # "/**/wbt_decision_support" matches the node in any namespace (one node per scooter).
 # Doubles must be written with a decimal point (0.0, not 0): ROS parameters are typed.
-# All parameters except the *_queue_depth ones can be changed at run time, e.g.
+# All parameters except the read-only ones (*_queue_depth, executor) can be changed at run time, e.g.
 #   ros2 param set /scooter1/wbt_decision_support objective tradeoff
 # an invalid value is refused with the reason and the old value is kept.
 /**/wbt_decision_support:
@@ -43,9 +43,16 @@
     diagnostics_period_s: 1.0
 
     # History depth of the five input subscriptions (reliable, volatile): a burst of up to this
-    # many messages per topic is queued, not dropped. Read-only (start-up only). Range 1..10000.
-    input_queue_depth: 100
+    # many messages per topic is queued, not dropped (1 s of input at 1000 events/s).
+    # Read-only (start-up only). Range 1..10000.
+    input_queue_depth: 1000
 
     # History depth of expected_utility, belief and summary (reliable, volatile). The latched
     # recommended_action always has depth 1. Read-only (start-up only). Range 1..10000.
-    output_queue_depth: 100
+    output_queue_depth: 1000
+
+    # rclpy executor running the node's callbacks (wbt-node only): "events" is
+    # rclpy.experimental.EventsExecutor (C++ event queue; the benchmarked default),
+    # "single_threaded" is rclpy's classic SingleThreadedExecutor (about half the throughput).
+    # Read-only (start-up only).
+    executor: events

@@ -99,7 +99,7 @@ def test_shipped_parameter_file_is_accepted_and_its_values_apply(model_files, pr
     assert probe.connected()
     assert probe.get_parameter("objective") == "trust"
     assert probe.get_parameter("yield_cost") == 0.25
-    assert probe.get_parameter("input_queue_depth") == 100
+    assert probe.get_parameter("input_queue_depth") == 1000
     assert "unknown parameter" not in node.log()
 
 

@@ -123,9 +123,15 @@ def main(argv: list[str] | None = None) -> int:
             node = DecisionNode()
         except StartupError as exc:
             return _fail(str(exc))
-        executor = SingleThreadedExecutor()
+        if node.get_parameter("executor").value == "events":
+            from rclpy.experimental import EventsExecutor
+
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        while rclpy.ok():  # spin_once with a timeout: SIGINT/SIGTERM shut the context down
+            executor.spin_once(timeout_sec=0.25)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

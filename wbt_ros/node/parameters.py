@@ -74,14 +74,30 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("diagnostics_period_s", 1.0,
                   "Period of the /diagnostics status, in seconds.",
                   "0.1 <= diagnostics_period_s <= 60.0", float_range=(0.1, 60.0)),
-    ParameterSpec("input_queue_depth", 100,
+    ParameterSpec("input_queue_depth", 1000,
                   "History depth of the input subscriptions (reliable): bursts up to this many "
-                  "messages per topic are queued, not dropped.",
+                  "messages per topic are queued, not dropped (1 s of input at 1000 events/s).",
                   "1..10000; read-only (set at start-up)", int_range=(1, 10000), read_only=True),
-    ParameterSpec("output_queue_depth", 100,
+    ParameterSpec("output_queue_depth", 1000,
                   "History depth of the streaming outputs (expected_utility, belief, summary). "
                   "recommended_action always has depth 1 (latched).",
                   "1..10000; read-only (set at start-up)", int_range=(1, 10000), read_only=True),
+)
+
+EXECUTORS = ("single_threaded", "events")
+
+
+def _executor(value: Any) -> str | None:
+    return None if value in EXECUTORS else f"must be one of {', '.join(EXECUTORS)}, got {value!r}"
+
+
+SPECS += (
+    ParameterSpec("executor", "events",
+                  "rclpy executor that runs the node's callbacks (wbt-node only): events = "
+                  "rclpy.experimental.EventsExecutor (C++ event queue, several times the "
+                  "throughput), single_threaded = rclpy's classic SingleThreadedExecutor.",
+                  "one of: " + ", ".join(EXECUTORS) + "; read-only (set at start-up)", read_only=True,
+                  check=_executor),
 )
 
 SPEC_BY_NAME = {spec.name: spec for spec in SPECS}

@@ -1,0 +1,258 @@
+#!/usr/bin/env python3
+"""Benchmark of the wbt_decision_support node over real ROS 2 (three processes).
+
+    python benchmarks/bench_node.py                 # full run (about 1.5 minutes)
+    python benchmarks/bench_node.py --quick         # 3 s per rate, fewer rates
+
+A publisher process sends ``interaction/robot_action`` events (one topic, so DDS keeps them
+in order; each event yields exactly one recommendation); a subscriber process receives
+``wellbeing_trust/recommended_action`` and ``wellbeing_trust/expected_utility``.  Both stamp
+with CLOCK_MONOTONIC (shared by all processes on Linux), so latency = receipt - publish.
+
+Prints: node start (process spawn) to first recommendation received; p50/p99 latency at a
+moderate rate; for each offered rate over ``--duration`` seconds, events lost (no
+expected_utility received) and p99; the highest rate with zero lost events; node RSS.
+Targets: p99 <= 5 ms, >= 1000 events/s with nothing lost, start <= 1.5 s, RSS <= 150 MB.
+Not a test: numbers depend on the machine and its load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO_ROOT))
+
+
+def now_ns() -> int:
+    return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+
+
+# --- roles (run in child processes) ------------------------------------------------------------
+
+def _ros_node(name: str, namespace: str):
+    import rclpy
+
+    rclpy.init()
+    return rclpy, rclpy.create_node(name, namespace=namespace)
+
+
+def role_subscriber(args) -> int:
+    """Receive outputs; print READY once matched and settled, exit after --expect utilities."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from msg_adapters.outputs import OUTPUT_TOPICS
+    from msg_adapters.ros_types import interface_class
+
+    rclpy, node = _ros_node("bench_subscriber", args.namespace)
+    times = {"action": [], "eu": []}
+    deep = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
+    latched = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    action_topic, eu_topic = "wellbeing_trust/recommended_action", "wellbeing_trust/expected_utility"
+    s_action = node.create_subscription(interface_class(OUTPUT_TOPICS[action_topic]), action_topic,
+                                        lambda m: times["action"].append(now_ns()), latched)
+    s_eu = node.create_subscription(interface_class(OUTPUT_TOPICS[eu_topic]), eu_topic,
+                                    lambda m: times["eu"].append(now_ns()), deep)
+    print(json.dumps({"listening": True}), flush=True)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and not (s_action.get_publisher_count() and s_eu.get_publisher_count()
+                                               and times["action"]):
+        rclpy.spin_once(node, timeout_sec=0.01)
+    first_action = times["action"][0] if times["action"] else None
+    settle = time.monotonic() + 0.3
+    while time.monotonic() < settle:
+        rclpy.spin_once(node, timeout_sec=0.01)
+    times = {"action": [], "eu": []}
+    print(json.dumps({"ready": True, "first_action_ns": first_action}), flush=True)
+    last = time.monotonic() + 30  # generous until the first event arrives (publisher start-up)
+    while len(times["eu"]) < args.expect and time.monotonic() - last < args.idle_s:
+        before = len(times["eu"])
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if len(times["eu"]) != before:
+            last = time.monotonic()
+    Path(args.out).write_text(json.dumps(times))
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+def role_publisher(args) -> int:
+    """Publish --count robot actions at --rate per second once the node is subscribed."""
+    from msg_adapters.inputs import INPUT_TOPICS
+    from msg_adapters.ros_types import interface_class
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    rclpy, node = _ros_node("bench_publisher", args.namespace)
+    topic = "interaction/robot_action"
+    msg_type = interface_class(INPUT_TOPICS[topic])
+    pub = node.create_publisher(msg_type, topic, QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE))
+    deadline = time.monotonic() + 30
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.01)
+    time.sleep(1.0)  # discovery is not symmetric: give the node time to match this writer too
+    msgs = [msg_type(data="yield"), msg_type(data="unyield")]
+    sent = []
+    period = 1e9 / args.rate
+    start = now_ns()
+    for k in range(args.count):
+        due = start + int(k * period)
+        while True:
+            t = now_ns()
+            if t >= due:
+                break
+            if due - t > 200_000:
+                time.sleep((due - t - 150_000) / 1e9)
+        sent.append(now_ns())
+        pub.publish(msgs[k % 2])
+    Path(args.out).write_text(json.dumps({"sent": sent}))
+    time.sleep(0.5)  # let reliable retransmissions finish before the writer goes away
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+# --- orchestration -------------------------------------------------------------------------------
+
+def spawn_role(role: str, namespace: str, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, __file__, "--role", role, "--namespace", namespace, *extra],
+                            stdout=subprocess.PIPE, text=True, cwd=REPO_ROOT)
+
+
+def wait_ready(proc: subprocess.Popen) -> dict:
+    line = proc.stdout.readline()
+    if not line:
+        raise SystemExit(f"bench_node: {proc.args[3]} process ended before it was ready")
+    return json.loads(line)
+
+
+def percentile_ms(values_ns, q) -> float:
+    import numpy as np
+
+    return float(np.percentile(np.asarray(values_ns, dtype=float), q)) / 1e6
+
+
+def rss_mb(pid: int) -> tuple[float, float]:
+    fields = {}
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        key, _, value = line.partition(":")
+        fields[key] = value.strip()
+    return int(fields["VmRSS"].split()[0]) / 1024, int(fields["VmHWM"].split()[0]) / 1024
+
+
+def run_phase(namespace: str, rate: float, duration: float, work: Path) -> dict:
+    count = max(1, int(rate * duration))
+    sub_out, pub_out = work / "sub.json", work / "pub.json"
+    sub = spawn_role("subscriber", namespace, "--expect", str(count), "--out", str(sub_out))
+    wait_ready(sub)  # listening
+    wait_ready(sub)  # matched and settled
+    pub = spawn_role("publisher", namespace, "--rate", str(rate), "--count", str(count), "--out", str(pub_out))
+    pub.wait(timeout=duration + 60)
+    sub.wait(timeout=60)
+    sent = json.loads(pub_out.read_text())["sent"]
+    received = json.loads(sub_out.read_text())
+    achieved = (len(sent) - 1) / ((sent[-1] - sent[0]) / 1e9) if len(sent) > 1 else float("nan")
+    lost = len(sent) - len(received["eu"])
+    result = {"rate": rate, "sent": len(sent), "achieved_rate": achieved, "lost": lost,
+              "actions_received": len(received["action"])}
+    stream = received["action"] if len(received["action"]) == len(sent) else received["eu"]
+    if len(stream) == len(sent):
+        latency = [r - s for r, s in zip(stream, sent)]
+        result.update(p50_ms=percentile_ms(latency, 50), p99_ms=percentile_ms(latency, 99),
+                      max_ms=max(latency) / 1e6)
+    return result
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--role", choices=("subscriber", "publisher"), help=argparse.SUPPRESS)
+    parser.add_argument("--namespace", default=f"/bench{os.getpid()}")
+    parser.add_argument("--expect", type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument("--idle-s", type=float, default=3.0, help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
+    parser.add_argument("--rate", type=float, default=200.0, help=argparse.SUPPRESS)
+    parser.add_argument("--count", type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument("--model", help="model file (default: the shipped params/default_model.yaml if present, "
+                                        "else a random test model)")
+    parser.add_argument("--duration", type=float, default=10.0, help="seconds per offered rate (default 10)")
+    parser.add_argument("--rates", default="500,1000,1500,2000,3000,4000",
+                        help="offered event rates to try, ascending (default 500,...,4000)")
+    parser.add_argument("--state-file", action="store_true", help="run the node with checkpoints enabled")
+    parser.add_argument("--executor", default="events", choices=("events", "single_threaded"),
+                        help="the node's executor parameter (default events)")
+    parser.add_argument("--quick", action="store_true", help="3 s per rate, rates 500,1000,2000")
+    args = parser.parse_args()
+    if args.role == "subscriber":
+        return role_subscriber(args)
+    if args.role == "publisher":
+        return role_publisher(args)
+    if args.quick:
+        args.duration, args.rates = 3.0, "500,1000,2000"
+
+    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    work = Path(tempfile.mkdtemp(prefix="bench_node_"))
+    model = args.model
+    if model is None:
+        from wbt_ros.paths import DEFAULT_MODEL
+
+        if DEFAULT_MODEL.exists():
+            model = str(DEFAULT_MODEL)
+        else:
+            import numpy as np
+
+            from wbt_ros.model import random_model, save_model
+
+            model = str(save_model(random_model(np.random.default_rng(0)), work / "random_model.yaml"))
+    node_args = [sys.executable, "-m", "wbt_ros.node", "--ros-args", "-r", f"__ns:={args.namespace}",
+                 "-p", f"model_file:={model}", "-p", "warn_throttle_s:=1.0", "-p", f"executor:={args.executor}"]
+    if args.state_file:
+        node_args += ["-p", f"state_file:={work / 'belief.json'}"]
+    print(f"model: {model}; executor: {args.executor}; checkpoints: {'on' if args.state_file else 'off'}; "
+          f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}", flush=True)
+
+    sub = spawn_role("subscriber", args.namespace, "--expect", "0", "--out", str(work / "start.json"))
+    wait_ready(sub)  # listening: the subscriber's own start-up is not part of the node's
+    spawned = now_ns()
+    node = subprocess.Popen(node_args, cwd=REPO_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        ready = wait_ready(sub)
+        sub.wait(timeout=30)
+        start_s = (ready["first_action_ns"] - spawned) / 1e9
+        print(f"node start to first recommendation received: {start_s:.2f} s", flush=True)
+        latency = run_phase(args.namespace, 200.0, 5.0 if not args.quick else 2.0, work)
+        print(f"latency at {latency['rate']:.0f} events/s ({latency['sent']} events, lost {latency['lost']}): "
+              f"p50 {latency.get('p50_ms', float('nan')):.2f} ms, p99 {latency.get('p99_ms', float('nan')):.2f} ms, "
+              f"max {latency.get('max_ms', float('nan')):.2f} ms", flush=True)
+        best = None
+        for rate in (float(r) for r in args.rates.split(",")):
+            res = run_phase(args.namespace, rate, args.duration, work)
+            print(f"offered {rate:6.0f}/s for {args.duration:g} s: achieved {res['achieved_rate']:7.0f}/s, "
+                  f"lost {res['lost']}, recommended_action received {res['actions_received']}/{res['sent']}, "
+                  f"p99 {res.get('p99_ms', float('nan')):.2f} ms", flush=True)
+            if res["lost"]:
+                break
+            best = res["achieved_rate"]
+            if res["achieved_rate"] < 0.9 * rate:
+                print("the publisher cannot offer more on this machine; stopping", flush=True)
+                break
+        rss, peak = rss_mb(node.pid)
+        print(f"highest sustained rate with zero lost events over {args.duration:g} s: "
+              f"{best:.0f} events/s" if best else "no rate passed", flush=True)
+        print(f"node RSS: {rss:.0f} MB (peak {peak:.0f} MB)", flush=True)
+    finally:
+        node.terminate()
+        node.wait(timeout=10)
+        sub.kill()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
