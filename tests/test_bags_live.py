@@ -75,14 +75,16 @@ def expected_streams(rows):
     summaries = [tuple(getattr(r, k) for k in SUMMARY_KEYS) for r in rows[1:] if r.belief_changed]
     utilities = [(r.eu_unyield, r.eu_yield) for r in rows[1:] if r.recommendation_due]
     actions = [r.recommendation for r in rows[1:] if r.recommendation_due]
-    return summaries, utilities, actions
+    beliefs = [(r.p_w, r.p_t, r.p_wO) for r in rows[1:] if r.belief_changed]
+    return summaries, utilities, actions, beliefs
 
 
 def received_streams(outputs):
     summaries = [tuple(s[k] for k in SUMMARY_KEYS) for s in outputs.summary]
     utilities = [(float(e[0]), float(e[1])) for e in outputs.expected_utility]
     actions = [("unyield", "yield")[a] for a in outputs.recommended_action]
-    return summaries, utilities, actions
+    beliefs = [tuple(tuple(float(x) for x in b[v]) for v in ("w", "t", "wO")) for b in outputs.belief]
+    return summaries, utilities, actions, beliefs
 
 
 @pytest.mark.parametrize("name", ["demo", "rejected_inputs", "trip_mixed", "study_rU_sYU_iUY",
@@ -95,9 +97,9 @@ def test_live_replay_through_the_node_equals_offline_replay_exactly(name, sessio
     publisher.wait_for_subscribers(30)
     fresh_outputs(session)
     publish_lockstep(session, publisher, session.watcher, session.barrier, inputs, offline.rows, timeout_s=30)
-    assert received_streams(session.watcher.outputs) == expected_streams(offline.rows)  # exact float64
-    beliefs = session.watcher.outputs.belief
-    assert all(abs(b["w"].sum() - 1) < 1e-12 for b in beliefs) and len(beliefs) == len(expected_streams(offline.rows)[0])
+    want = expected_streams(offline.rows)
+    assert len(want[0]) > 0 and len(want[1]) > 0
+    assert received_streams(session.watcher.outputs) == want  # summary, EU, action, belief: exact float64
 
 
 def test_wbt_replay_live_drives_the_node_to_the_offline_result(session, shipped_model):
@@ -109,6 +111,7 @@ def test_wbt_replay_live_drives_the_node_to_the_offline_result(session, shipped_
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO_ROOT)
     try:
         got_all = session.watcher.wait_counts(len(want[1]), len(want[0]), 60, len(want[2]))
+        session.barrier.sync(10)  # nothing further is on its way
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:

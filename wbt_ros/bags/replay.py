@@ -31,7 +31,7 @@ from .mcap_io import Bag, BagError, BagMessage, read_bag
 
 ROW_FIELDS = ("index", "time_s", "topic", "value", "status", "reason", "mean_w", "sd_w", "mean_t", "sd_t",
               "mean_wO", "sd_wO", "p_intention_yield", "eu_unyield", "eu_yield", "recommendation",
-              "belief_changed", "recommendation_due")
+              "belief_changed", "recommendation_due", "p_w", "p_t", "p_wO")
 
 
 @dataclass(frozen=True)
@@ -58,9 +58,14 @@ class ReplayRow:
     # recommended_action (the engine's Outcome; both False for a rejected message).
     belief_changed: bool = False
     recommendation_due: bool = False
+    # Marginals over the 6 bins (values 0.0, 0.2, ..., 1.0): what the belief topic carries.
+    p_w: tuple[float, ...] = ()
+    p_t: tuple[float, ...] = ()
+    p_wO: tuple[float, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
-        return {name: getattr(self, name) for name in ROW_FIELDS}
+        """Plain values (marginals as lists), as in the JSON golden files."""
+        return {name: list(v) if isinstance(v := getattr(self, name), tuple) else v for name in ROW_FIELDS}
 
     @property
     def event(self) -> str:
@@ -165,11 +170,12 @@ def message_text(value: Any) -> str:
 
 def state_row(tracker: BeliefTracker, index: int, time_s: float, topic: str, value: str, status: str,
               reason: str = "", outcome: Outcome | None = None) -> ReplayRow:
-    s, rec = tracker.summary(), tracker.recommend()
+    s, rec, b = tracker.summary(), tracker.recommend(), tracker.belief
     return ReplayRow(index, time_s, topic, value, status, reason, s.mean_w, s.sd_w, s.mean_t, s.sd_t,
                      s.mean_wo, s.sd_wo, s.p_intention_yield, float(rec.expected_utility[0]),
                      float(rec.expected_utility[1]), rec.action_name,
-                     bool(outcome and outcome.belief_changed), bool(outcome and outcome.recommendation_due))
+                     bool(outcome and outcome.belief_changed), bool(outcome and outcome.recommendation_due),
+                     tuple(float(x) for x in b.w), tuple(float(x) for x in b.t), tuple(float(x) for x in b.wo))
 
 
 def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str = "wellbeing",

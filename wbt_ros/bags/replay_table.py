@@ -48,12 +48,25 @@ def table(result: ReplayResult) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _csv_cells(name: str, value: Any) -> tuple[list[str], list[Any]]:
+    if isinstance(value, tuple):  # a marginal: one column per bin, p_w_0 .. p_w_5
+        return [f"{name}_{k}" for k in range(len(value))], [repr(v) for v in value]
+    return [name], [repr(value) if isinstance(value, float) else value]
+
+
 def csv_text(result: ReplayResult) -> str:
+    """One row per message; floats with ``repr`` (exact); marginals spread over 6 columns."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(ROW_FIELDS)
-    for row in result.rows:
-        writer.writerow([repr(v) if isinstance(v, float) else v for v in (getattr(row, f) for f in ROW_FIELDS)])
+    for n, row in enumerate(result.rows):
+        header, cells = [], []
+        for name in ROW_FIELDS:
+            h, c = _csv_cells(name, getattr(row, name))
+            header += h
+            cells += c
+        if n == 0:
+            writer.writerow(header)
+        writer.writerow(cells)
     return buf.getvalue()
 
 
@@ -72,7 +85,7 @@ def golden_document(result: ReplayResult, bag_name: str | None = None) -> dict[s
         "report_sd_bins": result.report_sd_bins,
         "namespace": result.namespace,
         "columns": list(ROW_FIELDS),
-        "rows": [[getattr(row, f) for f in ROW_FIELDS] for row in result.rows],
+        "rows": [[row.as_dict()[f] for f in ROW_FIELDS] for row in result.rows],
     }
 
 
