@@ -195,6 +195,11 @@ def policy_facts(model: WBTModel, costs=DEFAULT_COSTS) -> dict:
     facts["eu_gap_no_evidence"] = {obj: float(np.diff(expected_utilities(cm, b, obj))[0])
                                    for obj in ("wellbeing", "trust")}
     facts["p_intention_yield_by_w_prev"] = [float(v) for v in cm.p_intention[1]]
+    # exact trade-off thresholds: yielding pays while C < EU(yield | C = 0) - EU(unyield)
+    facts["tradeoff_threshold"] = {
+        "none": float(np.diff(expected_utilities(cm, b, "tradeoff", 0.0))[0]),
+        "by_w_prev": [float(np.diff(expected_utilities(cm, condition_on_bin(b, "w", x), "tradeoff", 0.0))[0])
+                      for x in range(N_BINS)]}
     sweep = policy_cost_sweep(cm, b, costs)
     none = sweep["none"]
     flips = [float(costs[n]) for n in range(1, len(costs)) if none[n] != none[n - 1]]

@@ -35,6 +35,7 @@ class ReportInputs:
     curves: list             # figures.inference_curves rows
     protocol_ceiling: dict   # paper protocol on data sampled from the model itself
     figures_rel: str         # figures folder relative to the report
+    low_w_rows: int | None = None  # scooter transitions starting in the lowest w bin
 
 
 def _ci(e: dict, digits: int = 3, pct: bool = False) -> str:
@@ -165,14 +166,14 @@ def _policy_rows(facts: dict) -> list[str]:
     tw_same = all(a == "yield" for a in f["by_w_prev"]["trust"]) and all(a == "yield" for a in f["by_t_prev"]["trust"])
     rows.append(f"| w[k-1] or t[k-1] known, U = t | policy unchanged (yield) | "
                 f"{'always yield' if tw_same else 'changes'} | {'yes' if tw_same else 'no'} |")
-    flip_text = (f"yield for C < {flips[0]:.2f}, unyield above" if len(flips) == 1 and
+    threshold = f["tradeoff_threshold"]["none"]
+    flip_text = (f"yield for C < {threshold:.3f}, unyield above" if len(flips) == 1 and
                  f["tradeoff"]["no_evidence_at_zero_cost"] == "yield" else f"switches at {flips}")
     rows.append(f"| trade-off U = w + wO - C, no evidence | yield for C < 0.2, unyield above | {flip_text} | "
-                f"{'yes' if len(flips) == 1 and abs(flips[0] - 0.2) <= 0.02 else 'no'} |")
-    by_bin = ", ".join(f"{BIN_VALUES[k]:.1f}: {c[0]:.2f}" if c else f"{BIN_VALUES[k]:.1f}: none"
-                       for k, c in enumerate(f["tradeoff"]["by_w_prev_switch_costs"]))
+                f"{'yes' if len(flips) == 1 and abs(threshold - 0.2) <= 0.02 else 'no'} |")
+    by_bin = ", ".join(f"{BIN_VALUES[k]:.1f}: {c:.3f}" for k, c in enumerate(f["tradeoff_threshold"]["by_w_prev"]))
     rows.append(f"| trade-off, w[k-1] known | mostly yield up to ~0.2; 0.2-0.4 unyield unless w very high | "
-                f"switch cost by w[k-1] bin: {by_bin} | partly (see text) |")
+                f"yield while C < threshold, by w[k-1] bin: {by_bin} | partly (see text) |")
     return rows
 
 
@@ -258,7 +259,7 @@ def render(inp: ReportInputs) -> str:
         "right\". Our protocol numbers differ from the paper's because (a) we score both scooter events of every "
         "rider (598 rows; the authors one per rider, the ride-0 event), (b) our folds are reshuffled every repeat "
         "(the published script uses unshuffled `KFold` with `n_iterations = 1`), (c) a single multinomial draw per "
-        "fold is noisy: the interval above is that noise. The per-event intention accuracy is no better than "
+        "fold is noisy: most of the interval above is that noise. The per-event intention accuracy is no better than "
         "always predicting the majority answer (yield), and the AUC of P(i | w[k-1]) on held-out riders is about 0.5: "
         "**w[k-1] does not predict a new rider's intention**; the paper's 95 % is entirely the histogram match "
         "of a binary variable with a ~70/30 split.",
@@ -340,7 +341,7 @@ def render(inp: ReportInputs) -> str:
         "",
         *_policy_rows(inp.facts),
         "",
-        _policy_text(inp.facts),
+        _policy_text(inp.facts, inp.low_w_rows),
         "",
         "## 6. Why ours differ from the paper's",
         "",
@@ -435,17 +436,23 @@ def _winner_text(ll: dict) -> str:
     return " ".join(parts)
 
 
-def _policy_text(facts: dict) -> str:
+def _policy_text(facts: dict, low_w_rows: int | None = None) -> str:
     gaps = facts["eu_gap_by_w_prev"]["wellbeing"]
     p_i = facts["p_intention_yield_by_w_prev"]
+    thr = facts["tradeoff_threshold"]["by_w_prev"]
+    tradeoff = (f" Trade-off with w[k-1] known: the threshold cost rises with w[k-1] ({thr[0]:.3f} at 0.0 to "
+                f"{thr[-1]:.3f} at 1.0), so between {min(thr):.2f} and {max(thr):.2f} the scooter unyields for "
+                f"low-well-being riders and yields for high ones -- the paper's qualitative description (yield up to "
+                f"~0.2, unyield in 0.2-0.4 unless well-being is very high), except that our thresholds stay below "
+                f"0.4 for every bin.")
+    rows = "" if low_w_rows is None else f"; {low_w_rows} scooter transitions in the data start in that bin"
     if facts["by_w_prev"]["wellbeing"][0] == "yield":
-        return (f"The one difference: knowing w[k-1], the paper unyields when w[k-1] <= 0.18; our model always "
-                f"yields, although its margin for yielding is smallest in the lowest bin ({gaps[0]:+.3f} vs "
-                f"{gaps[-1]:+.3f} in the highest), the same direction as the paper. The flip depends on P(i | "
-                f"w[k-1]) at the lowest bin (ours: P(yield) = {p_i[0]:.2f}, from few riders) and on "
-                f"w[k] | w[k-1], al, t[k] in sparse columns, i.e. on a handful of riders and the prior's "
-                f"pseudo-counts.")
-    return "Knowing w[k-1], our model reproduces the paper's low-well-being exception."
+        return (f"The one clear difference: knowing w[k-1], the paper unyields when w[k-1] <= 0.18; our model "
+                f"always yields, although its margin for yielding is smallest in the lowest bin ({gaps[0]:+.3f} vs "
+                f"{gaps[-1]:+.3f} in the highest), the same direction as the paper. The flip hinges on the lowest "
+                f"bin's P(i | w[k-1]) (ours: P(yield) = {p_i[0]:.2f}{rows}) and on sparse columns of "
+                f"w[k] | w[k-1], al, t[k], i.e. on a few riders and the prior's pseudo-counts." + tradeoff)
+    return "Knowing w[k-1], our model reproduces the paper's low-well-being exception." + tradeoff
 
 
 # --------------------------------------------------------------------------------------------
@@ -492,8 +499,11 @@ def make_report(df, data_path, data_label: str, model: WBTModel, model_label: st
     write_atomic(figures_dir / EVALUATION_JSON, json.dumps(evaluation, indent=2, allow_nan=True) + "\n")
     evaluation["meta"]["seconds"] = timing
     rel = os.path.relpath(figures_dir, out_md.parent)
+    from .evaluate import EventArrays
+    ev = EventArrays.from_log(df)
+    low_w_rows = int(np.sum(ev.scooter & (ev.prev >= 0) & (ev.w_prev == 0)))
     text = render(ReportInputs(command, data_label, data_sha256(data_path), model_label, model, evaluation, stats,
-                               facts, curves, ceiling, rel))
+                               facts, curves, ceiling, rel, low_w_rows))
     write_atomic(out_md, text)
     return paths
 
