@@ -232,3 +232,14 @@ def test_live_replay_with_no_node_listening_fails_in_one_line():
     assert proc.returncode == 2
     assert proc.stderr.startswith("wbt replay: error: no subscriber on /nobody_here/interaction/")
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("args", [["record", "--out", "{tmp}/x.mcap", "--duration", "1"],
+                                  ["replay", str(BAG_DIR / "demo.mcap"), "--live", "--wait", "1"]])
+def test_ros_start_failures_are_one_line_and_leave_no_file(tmp_path, args):
+    env = dict(os.environ, ROS_DOMAIN_ID="not-a-number")
+    proc = subprocess.run([*WBT, *[a.format(tmp=tmp_path) for a in args]], capture_output=True, text=True,
+                          timeout=60, cwd=REPO_ROOT, env=env)
+    assert proc.returncode == 2 and "cannot start ROS: ROS_DOMAIN_ID is not an integral number" in proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -18,7 +18,7 @@ from typing import Callable
 
 from .mcap_io import Bag
 from .replay import InputMessage, input_messages
-from .ros_session import RosSession, ros_session
+from .ros_session import RosSession, RosSessionError, ros_session
 
 INPUT_QOS_DEPTH = 100
 
@@ -109,6 +109,8 @@ def publish_bag(bag: Bag, rate: float = 1.0, namespace: str | None = None, wait_
         raise
     except LiveReplayError:
         raise
+    except RosSessionError as exc:
+        raise LiveReplayError(str(exc)) from None
     except Exception as exc:  # rclpy's RCLError and friends
         raise LiveReplayError(f"ROS error: {type(exc).__name__}: {exc}") from None
 

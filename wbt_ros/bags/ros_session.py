@@ -13,6 +13,14 @@ from contextlib import contextmanager
 from typing import Callable, Iterator
 
 
+class RosSessionError(RuntimeError):
+    """rclpy could not start (bad ROS_DOMAIN_ID, RMW failure); ``str()`` is one line."""
+
+
+def _rcl_reason(exc: Exception) -> str:
+    return str(exc).replace("failed to initialize rcl: ", "").split(", at /")[0].strip()
+
+
 class RosSession:
     def __init__(self, node_name: str, namespace: str = ""):
         import rclpy
@@ -21,14 +29,19 @@ class RosSession:
         from rclpy.signals import SignalHandlerOptions
 
         self.context = Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        except Exception as exc:  # RCLError and friends
+            raise RosSessionError(f"cannot start ROS: {_rcl_reason(exc)}") from None
         try:
             self.node = rclpy.create_node(node_name, namespace=namespace or "", context=self.context,
                                           start_parameter_services=False)
             self.executor = SingleThreadedExecutor(context=self.context)
             self.executor.add_node(self.node)
-        except BaseException:
+        except BaseException as exc:
             self.context.try_shutdown()
+            if isinstance(exc, Exception):
+                raise RosSessionError(f"cannot create ROS node {node_name!r}: {_rcl_reason(exc)}") from None
             raise
 
     def spin_once(self, timeout_s: float = 0.05) -> None:

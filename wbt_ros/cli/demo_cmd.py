@@ -47,7 +47,7 @@ def run(args) -> int:
     from ..bags.node_process import NodeProcess, NodeStartError
     from ..bags.replay import input_messages, read_input_bag, replay_offline
     from ..bags.replay_table import HEADER, format_row
-    from ..bags.ros_session import ros_session
+    from ..bags.ros_session import RosSessionError, ros_session
     from ..model import load_model
 
     shown_bag = os.path.relpath(args.bag) if not os.path.relpath(args.bag).startswith("..") else args.bag
@@ -114,7 +114,7 @@ def run(args) -> int:
 
             publish_lockstep(session, publisher, watcher, barrier, inputs, expected.rows, rate=args.rate,
                              timeout_s=args.timeout, on_row=on_row)
-    except LiveReplayError as exc:
+    except (LiveReplayError, RosSessionError) as exc:
         raise CLIError(str(exc)) from None
     finally:
         status = node.stop()

@@ -42,6 +42,7 @@ def run(args) -> int:
 
     from ..bags.mcap_io import BagError
     from ..bags.recorder import record
+    from ..bags.ros_session import RosSessionError
 
     def log(line: str) -> None:
         print(f"wbt record: {line}", file=sys.stderr, flush=True)
@@ -49,7 +50,7 @@ def run(args) -> int:
     ns = "/" + args.namespace.strip("/") if args.namespace.strip("/") else ""
     try:
         result = record(out, ns, args.outputs, args.duration, log)
-    except BagError as exc:
+    except (BagError, RosSessionError) as exc:
         raise CLIError(str(exc)) from None
     except FileExistsError:
         raise
