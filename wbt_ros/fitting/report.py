@@ -201,7 +201,8 @@ def render(inp: ReportInputs) -> str:
         f"Model (figures, policies): `{inp.model_label}`, fingerprint `{inp.model.fingerprint()[:16]}`, prior "
         f"{_model_prior(inp.model)}.  ",
         f"Cross-validation: {meta['folds']}-fold grouped by rider (no rider in both train and test) x "
-        f"{meta['repeats']} repeats, seed {meta['seed']}, refits with {prior}; intervals are the 2.5-97.5 "
+        f"{meta['repeats']} repeats, seed {meta['seed']}, every fold refitted with {prior} by the count-based "
+        f"estimator (the formula of pgmpy's BayesianEstimator; pinned to it in the tests); intervals are the 2.5-97.5 "
         f"percentiles over repeats (fold-assignment spread, not sampling uncertainty of 299 riders).  ",
         f"Full results: [`{fig}/{EVALUATION_JSON}`]({fig}/{EVALUATION_JSON}) (keys: see the end).",
         "",

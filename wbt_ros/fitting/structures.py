@@ -49,9 +49,13 @@ class Prior:
             raise ValueError("prior ess must be > 0 and alpha >= 0")
 
     def pseudo_count(self, spec: CPDSpec) -> float:
-        if self.kind == "bdeu":
-            return self.ess / (spec.card * int(np.prod(spec.parent_cards, dtype=int)))
-        return 1.0 if self.kind == "k2" else self.alpha
+        """The fitting helper's per-cell pseudo-count (``fit.pseudo_count``), so both agree by construction."""
+        from .fit import pseudo_count
+
+        if self.kind == "k2":
+            return 1.0
+        return pseudo_count(spec, self.kind, alpha=self.alpha if self.kind == "dirichlet" else None,
+                            ess=self.ess if self.kind == "bdeu" else None)
 
     def describe(self) -> str:
         return {"bdeu": f"BDeu, equivalent sample size {self.ess:g}",
