@@ -459,7 +459,9 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
             for path, value in _flatten(score(preds[setting], ev, scored)):
                 _collect(metric_store, (setting,) + path, value)
         for k in TARGETS:
-            _collect(protocol_store, (k,), float(np.nanmean(fold_acc[k])))
+            accs = np.asarray(fold_acc[k], dtype=float)
+            _collect(protocol_store, (k,), float(accs[np.isfinite(accs)].mean()) if np.isfinite(accs).any()
+                     else float("nan"))
         for (name, setting), p in base_preds.items():
             for path, value in _flatten(BL.score_partial(p, ev, scored)):
                 _collect(baseline_store, (name, setting) + path, value)
