@@ -322,3 +322,12 @@ def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp
     assert "exists; pass --force" in capsys.readouterr().err
     assert main(argv + ["--force"]) == 0
     assert out.read_text() == before  # same inputs, same report
+
+
+def test_a_log_without_scooter_events_scores_w_and_t_only():
+    rng = np.random.default_rng(51)
+    df = sample_event_log(random_model(rng), 30, rng, sequence=("robot", "robot", "robot"))
+    result = evaluate(df, EvaluationConfig(folds=3, repeats=2))
+    assert "intention" not in result["one_step"] and result["meta"]["scored_events"]["intention"] == 0
+    assert np.isnan(result["paper_protocol"]["wellbeing"]["mean"])
+    assert 0.0 <= result["one_step"]["wellbeing"]["accuracy"]["mean"] <= 1.0
