@@ -37,11 +37,26 @@ def now_ns() -> int:
 
 # --- roles (run in child processes) ------------------------------------------------------------
 
+class _Spinner:
+    """One EventsExecutor for the process (``rclpy.spin_once(node)`` re-adds the node to the
+    global executor on every call, which is slow enough to delay receipt stamps)."""
+
+    def __init__(self, node):
+        from rclpy.experimental import EventsExecutor
+
+        self.executor = EventsExecutor()
+        self.executor.add_node(node)
+
+    def spin_once(self, node=None, timeout_sec: float = 0.01):
+        self.executor.spin_once(timeout_sec=timeout_sec)
+
+
 def _ros_node(name: str, namespace: str):
     import rclpy
 
     rclpy.init()
-    return rclpy, rclpy.create_node(name, namespace=namespace)
+    node = rclpy.create_node(name, namespace=namespace)
+    return _Spinner(node), node
 
 
 def role_subscriber(args) -> int:
@@ -73,14 +88,13 @@ def role_subscriber(args) -> int:
     times = {"action": [], "eu": []}
     print(json.dumps({"ready": True, "first_action_ns": first_action}), flush=True)
     last = time.monotonic() + 30  # generous until the first event arrives (publisher start-up)
-    while len(times["eu"]) < args.expect and time.monotonic() - last < args.idle_s:
-        before = len(times["eu"])
+    while min(len(times["eu"]), len(times["action"])) < args.expect and time.monotonic() - last < args.idle_s:
+        before = len(times["eu"]) + len(times["action"])
         rclpy.spin_once(node, timeout_sec=0.05)
-        if len(times["eu"]) != before:
+        if len(times["eu"]) + len(times["action"]) != before:
             last = time.monotonic()
     Path(args.out).write_text(json.dumps(times))
     node.destroy_node()
-    rclpy.shutdown()
     return 0
 
 
@@ -115,7 +129,39 @@ def role_publisher(args) -> int:
     Path(args.out).write_text(json.dumps({"sent": sent}))
     time.sleep(0.5)  # let reliable retransmissions finish before the writer goes away
     node.destroy_node()
-    rclpy.shutdown()
+    return 0
+
+
+def role_echo(args) -> int:
+    """Transport baseline: answer each robot action with a fixed utility and action, no engine."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from msg_adapters.inputs import INPUT_TOPICS
+    from msg_adapters.outputs import OUTPUT_TOPICS
+    from msg_adapters.ros_types import interface_class
+
+    spinner, node = _ros_node("bench_echo", args.namespace)
+    import rclpy
+
+    action_t = interface_class(OUTPUT_TOPICS["wellbeing_trust/recommended_action"])
+    eu_t = interface_class(OUTPUT_TOPICS["wellbeing_trust/expected_utility"])
+    pub_action = node.create_publisher(action_t, "wellbeing_trust/recommended_action",
+                                       QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                                  durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    pub_eu = node.create_publisher(eu_t, "wellbeing_trust/expected_utility",
+                                   QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+
+    def answer(msg):
+        pub_eu.publish(eu_t(data=[0.0, 1.0]))
+        pub_action.publish(action_t(data=msg.data))
+    node.create_subscription(interface_class(INPUT_TOPICS["interaction/robot_action"]), "interaction/robot_action",
+                             answer, QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    pub_action.publish(action_t(data="yield"))
+    try:
+        while rclpy.ok():
+            spinner.spin_once(timeout_sec=0.25)
+    except (KeyboardInterrupt, Exception):  # noqa: BLE001 -- terminated by the orchestrator
+        pass
     return 0
 
 
@@ -170,9 +216,40 @@ def run_phase(namespace: str, rate: float, duration: float, work: Path) -> dict:
     return result
 
 
+def callback_cost(model: str, count: int = 5000) -> tuple[float, float]:
+    """p50/p99 (ms) of the node's own per-input work: its subscription callback called
+    directly (adapter, engine, checkpoint off, building and publishing the 4 messages), no DDS
+    delivery and no executor.  Separates the node's cost from the transport's and the machine's."""
+    import numpy as np
+    import rclpy
+    import rclpy.logging
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from msg_adapters.inputs import INPUT_TOPICS
+    from msg_adapters.ros_types import interface_class
+    from wbt_ros.node.decision_node import DecisionNode
+
+    context = Context()
+    rclpy.init(context=context)
+    rclpy.logging.set_logger_level("bench_inprocess.wbt_decision_support", rclpy.logging.LoggingSeverity.WARN)
+    node = DecisionNode(context=context, namespace="/bench_inprocess",
+                        parameter_overrides=[Parameter("model_file", value=model)])
+    msg_type = interface_class(INPUT_TOPICS["interaction/robot_action"])
+    msgs = [msg_type(data="yield"), msg_type(data="unyield")]
+    times = np.empty(count)
+    for k in range(count):
+        t = time.perf_counter_ns()
+        node._on_input("interaction/robot_action", msgs[k % 2])
+        times[k] = time.perf_counter_ns() - t
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+    return float(np.percentile(times, 50)) / 1e6, float(np.percentile(times, 99)) / 1e6
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--role", choices=("subscriber", "publisher"), help=argparse.SUPPRESS)
+    parser.add_argument("--role", choices=("subscriber", "publisher", "echo"), help=argparse.SUPPRESS)
     parser.add_argument("--namespace", default=f"/bench{os.getpid()}")
     parser.add_argument("--expect", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--idle-s", type=float, default=3.0, help=argparse.SUPPRESS)
@@ -193,6 +270,8 @@ def main() -> int:
         return role_subscriber(args)
     if args.role == "publisher":
         return role_publisher(args)
+    if args.role == "echo":
+        return role_echo(args)
     if args.quick:
         args.duration, args.rates = 3.0, "500,1000,2000"
 
@@ -217,6 +296,9 @@ def main() -> int:
         node_args += ["-p", f"state_file:={work / 'belief.json'}"]
     print(f"model: {model}; executor: {args.executor}; checkpoints: {'on' if args.state_file else 'off'}; "
           f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}", flush=True)
+
+    p50, p99 = callback_cost(model)
+    print(f"node callback per input (in-process, no DDS): p50 {p50:.3f} ms, p99 {p99:.3f} ms", flush=True)
 
     sub = spawn_role("subscriber", args.namespace, "--expect", "0", "--out", str(work / "start.json"))
     wait_ready(sub)  # listening: the subscriber's own start-up is not part of the node's
@@ -244,9 +326,21 @@ def main() -> int:
                 print("the publisher cannot offer more on this machine; stopping", flush=True)
                 break
         rss, peak = rss_mb(node.pid)
+
         print(f"highest sustained rate with zero lost events over {args.duration:g} s: "
               f"{best:.0f} events/s" if best else "no rate passed", flush=True)
         print(f"node RSS: {rss:.0f} MB (peak {peak:.0f} MB)", flush=True)
+        echo_ns = args.namespace + "_echo"
+        echo = spawn_role("echo", echo_ns)
+        try:
+            for rate in (200.0, 1000.0):
+                base = run_phase(echo_ns, rate, 5.0 if not args.quick else 2.0, work)
+                print(f"transport baseline (echo node, no engine) at {rate:.0f}/s: lost {base['lost']}, "
+                      f"p50 {base.get('p50_ms', float('nan')):.2f} ms, p99 {base.get('p99_ms', float('nan')):.2f} ms",
+                      flush=True)
+        finally:
+            echo.terminate()
+            echo.wait(timeout=10)
     finally:
         node.terminate()
         node.wait(timeout=10)

@@ -10,6 +10,7 @@ log line ``ready: ...`` is written once the node is subscribed and publishing.
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import tempfile
@@ -123,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             node = DecisionNode()
         except StartupError as exc:
             return _fail(str(exc))
+        gc.freeze()  # start-up objects never need collecting: keeps GC pauses off the event path
         if node.get_parameter("executor").value == "events":
             from rclpy.experimental import EventsExecutor
 
