@@ -52,7 +52,8 @@ class Driver:
         is still under way, so the probe may have any subset of them; they are the baseline
         once no more arrive (published before matching, they never arrive later)."""
         assert self.probe.connected(), "probe and node did not discover each other"
-        assert self.probe.wait_counts((1, 0, 0, 0))[0] == 1
+        counts = self.probe.wait_counts((1, 0, 0, 0))
+        assert counts[0] == 1, f"latched recommendation: counts {counts}"
         self.expected = self.probe.settled_counts()
         assert self.expected[0] == 1
         self.check_recommendation()

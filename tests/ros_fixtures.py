@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -84,13 +85,17 @@ class RosSession:
     def __init__(self):
         self.context = Context()
         rclpy.init(context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        kind = os.environ.get("WBT_TEST_EXECUTOR", "events")
+        self.executor = (EventsExecutor(context=self.context) if kind == "events"
+                         else SingleThreadedExecutor(context=self.context))
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self):
         try:
-            self.executor.spin()
+            while not self._stop.is_set() and self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
         except Exception:  # noqa: BLE001 -- shutdown races end the thread quietly
             pass
 
@@ -103,9 +108,10 @@ class RosSession:
         node.destroy_node()
 
     def close(self):
+        self._stop.set()
+        self._thread.join(timeout=5)
         self.executor.shutdown(timeout_sec=5)
         rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=5)
 
 
 @pytest.fixture(scope="module")
