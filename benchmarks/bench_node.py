@@ -216,7 +216,7 @@ def run_phase(namespace: str, rate: float, duration: float, work: Path) -> dict:
     return result
 
 
-def callback_cost(model: str, count: int = 5000) -> tuple[float, float]:
+def callback_cost(model: str, state_file: str = "", count: int = 5000) -> tuple[float, float]:
     """p50/p99 (ms) of the node's own per-input work: its subscription callback called
     directly (adapter, engine, checkpoint off, building and publishing the 4 messages), no DDS
     delivery and no executor.  Separates the node's cost from the transport's and the machine's."""
@@ -234,7 +234,8 @@ def callback_cost(model: str, count: int = 5000) -> tuple[float, float]:
     rclpy.init(context=context)
     rclpy.logging.set_logger_level("bench_inprocess.wbt_decision_support", rclpy.logging.LoggingSeverity.WARN)
     node = DecisionNode(context=context, namespace="/bench_inprocess",
-                        parameter_overrides=[Parameter("model_file", value=model)])
+                        parameter_overrides=[Parameter("model_file", value=model),
+                                             Parameter("state_file", value=state_file)])
     msg_type = interface_class(INPUT_TOPICS["interaction/robot_action"])
     msgs = [msg_type(data="yield"), msg_type(data="unyield")]
     times = np.empty(count)
@@ -297,7 +298,7 @@ def main() -> int:
     print(f"model: {model}; executor: {args.executor}; checkpoints: {'on' if args.state_file else 'off'}; "
           f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}", flush=True)
 
-    p50, p99 = callback_cost(model)
+    p50, p99 = callback_cost(model, str(work / "inprocess_belief.json") if args.state_file else "")
     print(f"node callback per input (in-process, no DDS): p50 {p50:.3f} ms, p99 {p99:.3f} ms", flush=True)
 
     sub = spawn_role("subscriber", args.namespace, "--expect", "0", "--out", str(work / "start.json"))
