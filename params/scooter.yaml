@@ -53,6 +53,6 @@
 
     # rclpy executor running the node's callbacks (wbt-node only): "events" is
     # rclpy.experimental.EventsExecutor (C++ event queue; the benchmarked default),
-    # "single_threaded" is rclpy's classic SingleThreadedExecutor (about half the throughput).
+    # "single_threaded" is rclpy's classic SingleThreadedExecutor (lower zero-loss event rate).
     # Read-only (start-up only).
     executor: events

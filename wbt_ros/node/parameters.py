@@ -94,8 +94,8 @@ def _executor(value: Any) -> str | None:
 SPECS += (
     ParameterSpec("executor", "events",
                   "rclpy executor that runs the node's callbacks (wbt-node only): events = "
-                  "rclpy.experimental.EventsExecutor (C++ event queue, several times the "
-                  "throughput), single_threaded = rclpy's classic SingleThreadedExecutor.",
+                  "rclpy.experimental.EventsExecutor (C++ event queue, higher zero-loss rate), "
+                  "single_threaded = rclpy's classic SingleThreadedExecutor.",
                   "one of: " + ", ".join(EXECUTORS) + "; read-only (set at start-up)", read_only=True,
                   check=_executor),
 )
