@@ -208,3 +208,16 @@ def test_checkpoint_of_another_model_is_quarantined_not_restored(wired, model_fi
     [moved] = tmp_path.glob("belief.json.bad-*")
     assert moved.read_text() == written
     driver.run(script(np.random.default_rng(21), 2))  # driver's tracker starts from model 0's prior
+
+
+def test_failed_checkpoint_write_raises_diagnostics_to_error_and_the_node_keeps_going(wired, tmp_path):
+    folder = tmp_path / "state"
+    node, driver = wired(state_file=str(folder / "belief.json"))
+    driver.run(script(np.random.default_rng(22), 2))
+    (folder / "belief.json").unlink()
+    folder.rmdir()
+    folder.write_text("a file where the checkpoint folder was")
+    driver.step("interaction/robot_action", "yield", RobotAction(1))  # still published
+    diag = driver.probe.wait_diagnostics(lambda d: d["level"] == "ERROR")
+    assert diag and "cannot write" in diag["values"]["checkpoint"] and "cannot write" in diag["message"]
+    driver.run(script(np.random.default_rng(23), 2))

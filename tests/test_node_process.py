@@ -72,7 +72,8 @@ def test_rejections_warn_once_per_throttle_window_naming_topic_value_and_reason(
     path, model = model_files[0]
     ns = unique_namespace("w")
     probe = probe_factory(ns)
-    node = process_factory(ns, model_file=path, warn_throttle_s=60.0, diagnostics_period_s=0.1)
+    node = process_factory(ns, model_file=path, warn_throttle_s=60.0, diagnostics_period_s=0.1,
+                           executor="single_threaded")  # the other executor than the default
     driver = Driver(probe, engine_for(model))
     driver.start()
     for value in ("Yield", "YIELD", "yield "):
@@ -93,14 +94,16 @@ def test_shipped_parameter_file_is_accepted_and_its_values_apply(model_files, pr
     ns = unique_namespace("y")
     probe = probe_factory(ns)
     custom = tmp_path / "custom.yaml"
-    custom.write_text("/**/wbt_decision_support:\n  ros__parameters:\n    objective: trust\n    yield_cost: 0.25\n")
+    custom.write_text("/**/wbt_decision_support:\n  ros__parameters:\n    objective: trust\n    yield_cost: 0.25\n"
+                      "    yeild_cost: 0.5\n")
     node = process_factory(ns, extra_ros_args=("--params-file", str(REPO_ROOT / "params" / "scooter.yaml"),
                                                "--params-file", str(custom)), model_file=path)
     assert probe.connected()
     assert probe.get_parameter("objective") == "trust"
     assert probe.get_parameter("yield_cost") == 0.25
     assert probe.get_parameter("input_queue_depth") == 1000
-    assert "unknown parameter" not in node.log()
+    unknown = [line for line in node.log().splitlines() if "unknown parameter" in line]
+    assert len(unknown) == 1 and "ignored: yeild_cost (" in unknown[0]  # the typo, nothing from scooter.yaml
 
 
 def _one_error_line(result, *words):
