@@ -11,8 +11,9 @@
   ros__parameters:
     # Fitted model file (YAML written by `wbt fit`; check one with `wbt model check FILE`).
     # Default: the shipped params/default_model.yaml of this installation. Relative paths are
-    # relative to the node's working directory. Changing it at run time loads and validates
-    # the new file first (refused if invalid), then resets the belief to the new prior.
+    # relative to the node's working directory. Setting it at run time loads and validates
+    # the file first (refused if invalid); if its CPDs differ (fingerprint) the belief is reset
+    # to the new model's prior, otherwise the belief is kept.
     # model_file: /path/to/model.yaml
 
     # What the recommendation maximises:

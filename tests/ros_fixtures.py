@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+import traceback
 import uuid
 from pathlib import Path
 
@@ -21,7 +22,7 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -93,11 +94,19 @@ class RosSession:
         self._thread.start()
 
     def _spin(self):
-        try:
-            while not self._stop.is_set() and self.context.ok():
+        """Keep spinning whatever a callback raises (one bad callback must not silence the
+        rest of the module); the errors are kept in ``self.errors`` and printed."""
+        self.errors = []
+        while not self._stop.is_set() and self.context.ok():
+            try:
                 self.executor.spin_once(timeout_sec=0.05)
-        except Exception:  # noqa: BLE001 -- shutdown races end the thread quietly
-            pass
+            except ExternalShutdownException:
+                break
+            except Exception as exc:  # noqa: BLE001
+                if self._stop.is_set() or not self.context.ok():
+                    break
+                self.errors.append(exc)
+                traceback.print_exc()
 
     def add(self, node):
         self.executor.add_node(node)
@@ -153,6 +162,8 @@ class Probe:
             self.received[topic].append(msg)
 
     def _on_diag(self, msg):
+        if not msg.status:  # /diagnostics is shared by every node on the domain
+            return
         status = status_from_message(msg)
         if status["hardware_id"] == f"{self.namespace}/wbt_decision_support":
             with self.lock:

@@ -98,6 +98,11 @@ def test_model_file_change_validates_first_then_resets_to_the_new_prior(wired, m
     [result] = driver.probe.set_parameters(model_file=str(bad))
     assert not result.successful and str(bad) in result.reason and "missing section" in result.reason
     driver.run(script(np.random.default_rng(5), 2))  # unchanged model and belief
+    copy = tmp_path / "same_numbers.yaml"
+    copy.write_text(model_files[0][0].read_text())
+    [result] = driver.probe.set_parameters(model_file=str(copy))
+    assert result.successful
+    driver.run(script(np.random.default_rng(7), 2))  # same fingerprint: the belief is kept
     new_path, new_model = model_files[1]
     [result] = driver.probe.set_parameters(model_file=str(new_path))
     assert result.successful

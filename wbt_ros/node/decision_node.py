@@ -229,12 +229,15 @@ class DecisionNode(Node):
             problem = check_value(name, value)
             if problem:
                 return SetParametersResult(successful=False, reason=problem)
-        new_model = None
-        if "model_file" in changes and str(Path(changes["model_file"]).expanduser()) != self._model_path:
+        new_model, new_path = None, None
+        if "model_file" in changes:  # (re)load even for the same path: the file may have been re-fitted
             try:
-                new_model = load_compiled(changes["model_file"])
+                loaded = load_compiled(changes["model_file"])
             except ModelFileError as exc:
                 return SetParametersResult(successful=False, reason=f"model_file not changed: {exc}")
+            new_path = str(Path(changes["model_file"]).expanduser())
+            if loaded.fingerprint != self.tracker.compiled.fingerprint:
+                new_model = loaded  # same numbers (fingerprint) keep the belief; new numbers reset it
         new_store = None
         if "state_file" in changes and (changes["state_file"] or None) != (str(self.store.path) if self.store.path
                                                                             else None):
@@ -252,9 +255,10 @@ class DecisionNode(Node):
         decision_changed = objective != self.tracker.objective or yield_cost != self.tracker.yield_cost
         if new_store is not None:
             self.store = new_store
+        if new_path is not None:
+            self._model_path = new_path
         if new_model is not None:
             self.tracker = BeliefTracker(new_model, objective, yield_cost, self.tracker.report_likelihood)
-            self._model_path = str(Path(changes["model_file"]).expanduser())
             self._save()
             self.get_logger().info(f"model_file: now {self._model_path} (fingerprint "
                                    f"{new_model.fingerprint[:12]}); belief reset to its prior")

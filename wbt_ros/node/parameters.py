@@ -43,9 +43,9 @@ def _non_empty(value: Any) -> str | None:
 
 SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("model_file", str(DEFAULT_MODEL),
-                  "Fitted model (YAML, 'wbt model check FILE'). Changing it at run time loads and "
-                  "validates the new file first (refused with the reason if invalid), then resets "
-                  "the belief to the new model's prior.",
+                  "Fitted model (YAML, 'wbt model check FILE'). Setting it at run time loads and "
+                  "validates the file first (refused with the reason if invalid); if its CPDs differ "
+                  "(fingerprint) the belief is reset to the new model's prior, else it is kept.",
                   "path to a wbt_ros model file; relative paths are relative to the working directory",
                   check=_non_empty),
     ParameterSpec("objective", "wellbeing",
