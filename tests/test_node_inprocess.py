@@ -226,3 +226,15 @@ def test_failed_checkpoint_write_raises_diagnostics_to_error_and_the_node_keeps_
     diag = driver.probe.wait_diagnostics(lambda d: d["level"] == "ERROR")
     assert diag and "cannot write" in diag["values"]["checkpoint"] and "cannot write" in diag["message"]
     driver.run(script(np.random.default_rng(23), 2))
+
+
+def test_bad_start_up_parameter_raises_one_line_startup_error(ros, model_files):
+    from rclpy.parameter import Parameter
+
+    from wbt_ros.node.decision_node import DecisionNode, StartupError
+
+    with pytest.raises(StartupError) as err:
+        DecisionNode(context=ros.context, namespace=unique_namespace(),
+                     parameter_overrides=[Parameter("model_file", value=str(model_files[0][0])),
+                                          Parameter("report_sd_bins", value=-1.0)])
+    assert str(err.value).startswith("parameter report_sd_bins must be in [0, 10]") and "\n" not in str(err.value)

@@ -90,12 +90,16 @@ class DecisionNode(Node):
     def __init__(self, **node_kwargs: Any):
         super().__init__(NODE_NAME, **node_kwargs)
         started = time.monotonic()
-        values = self._declare_parameters()
-        self._model_path = str(Path(values["model_file"]).expanduser())
         try:
-            compiled = load_compiled(self._model_path)
-        except ModelFileError as exc:
-            raise StartupError(str(exc)) from None
+            values = self._declare_parameters()
+            self._model_path = str(Path(values["model_file"]).expanduser())
+            try:
+                compiled = load_compiled(self._model_path)
+            except ModelFileError as exc:
+                raise StartupError(str(exc)) from None
+        except StartupError:
+            self.destroy_node()  # nothing half-built stays on the graph
+            raise
         self.tracker = BeliefTracker(compiled, values["objective"], values["yield_cost"],
                                      ReportLikelihood(values["report_sd_bins"]))
         self.store = BeliefStore(values["state_file"] or None)
