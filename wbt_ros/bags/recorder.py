@@ -96,14 +96,26 @@ class Recorder:
                     if deadline is not None and time.monotonic() >= deadline:
                         break
                     session.spin_once(0.05)
-                # take what already arrived before closing
-                session.spin_until(lambda: False, 0.1)
+                drain(session, lambda: writer.message_count)
                 elapsed = time.monotonic() - started
         except BaseException:
             writer.abort()
             raise
         path = writer.close()
         return RecordingResult(path, writer.message_count, elapsed, self._stopped_by)
+
+
+def drain(session, count: Callable[[], int], idle_spins: int = 5, limit_s: float = 3.0) -> None:
+    """Write what already arrived before closing: spin until ``idle_spins`` consecutive spins
+    (each waiting up to 20 ms for work) wrote nothing, or ``limit_s`` passed.  Counting spins,
+    not seconds, matters on a loaded machine: one scheduling delay can outlast a fixed spin time
+    and drop messages that DDS had already acknowledged."""
+    deadline = time.monotonic() + limit_s
+    idle = 0
+    while idle < idle_spins and time.monotonic() < deadline:
+        before = count()
+        session.spin_once(0.02)
+        idle = idle + 1 if count() == before else 0
 
 
 def record(out: str | Path, namespace: str = "", with_outputs: bool = False, duration_s: float | None = None,
