@@ -33,6 +33,8 @@ class CLIError(Exception):
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="wbt", description=(
         "Rider well-being/trust belief tracking and yield/unyield decision support."))
+    from .. import __version__
+    parser.add_argument("--version", action="version", version=f"wbt_ros {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, module_name in COMMANDS.items():
         try:
