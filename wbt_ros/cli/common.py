@@ -17,3 +17,32 @@ def add_decision_arguments(p: argparse.ArgumentParser) -> None:
                    help="what the recommendation maximises (default: wellbeing)")
     p.add_argument("--yield-cost", type=float, default=0.0, metavar="C",
                    help="cost C >= 0 of yielding, used by --objective tradeoff (default 0)")
+
+
+def add_data_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", default=None, metavar="PATH",
+                   help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
+
+
+def data_path(args):
+    """``--data`` or ``$WBT_STUDY_DATA``; a one-line CLIError when neither is given."""
+    from ..paths import STUDY_DATA_ENV, study_data_dir
+    from . import CLIError
+
+    path = study_data_dir(args.data)
+    if path is None:
+        raise CLIError(f"no data: give --data PATH or set ${STUDY_DATA_ENV}")
+    return path
+
+
+def load_data(args):
+    """(path, tidy event DataFrame) from ``--data``; loader faults become one-line CLIErrors."""
+    from ..fitting.event_log import EventLogError
+    from ..fitting.study_data import load_events
+    from . import CLIError
+
+    path = data_path(args)
+    try:
+        return path, load_events(path)
+    except EventLogError as exc:
+        raise CLIError(str(exc)) from None

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from .common import add_data_argument, load_data
+
 HELP = "cross-validate the model by participant: paper protocol, honest per-event metrics, baselines, structures"
 DESCRIPTION = HELP + """.
 
@@ -17,8 +19,7 @@ the README ("Evaluation").
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--data", default=None, metavar="PATH",
-                   help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
+    add_data_argument(p)
     p.add_argument("--folds", type=int, default=5, help="folds per repeat (default 5)")
     p.add_argument("--repeats", type=int, default=100, help="cross-validation repeats (default 100)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the splits and protocol samples (default 0)")
@@ -67,22 +68,15 @@ def run(args) -> int:
     from pathlib import Path
 
     from ..fitting.evaluate import EvaluationConfig, evaluate, format_summary
-    from ..fitting.event_log import EventLogError
-    from ..fitting.study_data import load_events
     from ..model.model_file import write_atomic
     from . import CLIError
-    from .convert_cmd import data_path
 
     if args.json and Path(args.json).exists() and not args.force:
         raise CLIError(f"{args.json}: exists; pass --force to replace it")
     if args.repeats < 1:
         raise CLIError(f"--repeats must be >= 1, got {args.repeats}")
     prior = prior_from_args(args)
-    data = data_path(args)
-    try:
-        events = load_events(data)
-    except EventLogError as exc:
-        raise CLIError(str(exc)) from None
+    data, events = load_data(args)
     n_participants = events["participant"].nunique()
     if not 2 <= args.folds <= n_participants:
         raise CLIError(f"--folds must be between 2 and the number of participants ({n_participants}), got {args.folds}")

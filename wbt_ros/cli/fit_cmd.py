@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from .common import add_data_argument, load_data
+
 HELP = "fit the model's CPDs (pgmpy BayesianEstimator) and write a model file"
 DESCRIPTION = HELP + """.
 
@@ -17,8 +19,7 @@ Refuses to replace OUT unless --force.
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
-    p.add_argument("--data", default=None, metavar="PATH",
-                   help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
+    add_data_argument(p)
     p.add_argument("--out", required=True, metavar="MODEL.yaml", help="model file to write")
     p.add_argument("--prior", choices=("bdeu", "dirichlet"), default="bdeu",
                    help="parameter prior (default: bdeu)")
@@ -59,13 +60,11 @@ def run(args) -> int:
     from pathlib import Path
 
     from .. import __version__
-    from ..fitting.event_log import EventLogError
     from ..fitting.fit import fit_model
-    from ..fitting.study_data import data_source, load_events
+    from ..fitting.study_data import data_source
     from ..fitting.transitions import transition_counts
     from ..model.model_file import save_model
     from . import CLIError
-    from .convert_cmd import data_path
 
     out = Path(args.out)
     if out.exists() and not args.force:
@@ -78,11 +77,7 @@ def run(args) -> int:
         value = getattr(args, name)
         if value is not None and not (value > 0 and value < float("inf")):
             raise CLIError(f"--{name} must be a positive number, got {value:g}")
-    data = data_path(args)
-    try:
-        events = load_events(data)
-    except EventLogError as exc:
-        raise CLIError(str(exc)) from None
+    data, events = load_data(args)
     data_file, kind = data_source(data)
     is_log = kind == "event_log"
     model = fit_model(events, prior=args.prior, alpha=args.alpha, ess=args.ess)

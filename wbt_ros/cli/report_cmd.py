@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from .common import add_data_argument, load_data
+
 HELP = "regenerate docs/REPRODUCTION.md and docs/figures/: every paper figure beside ours"
 DESCRIPTION = HELP + """.
 
@@ -17,8 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from ..paths import REPO_ROOT
     from .common import add_model_argument
 
-    p.add_argument("--data", default=None, metavar="PATH",
-                   help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
+    add_data_argument(p)
     add_model_argument(p)
     p.add_argument("--out", default=str(REPO_ROOT / "docs" / "REPRODUCTION.md"), metavar="MD",
                    help="report file (default: docs/REPRODUCTION.md); figures go to its figures/ folder")
@@ -44,24 +45,17 @@ def run(args) -> int:
     from pathlib import Path
 
     from ..fitting.evaluate import EvaluationConfig
-    from ..fitting.event_log import EventLogError
     from ..fitting.report import make_report
     from ..fitting.structures import Prior
-    from ..fitting.study_data import load_events
     from ..model import load_model
     from ..paths import REPO_ROOT, STUDY_DATA_ENV
     from . import CLIError
-    from .convert_cmd import data_path
 
-    data = data_path(args)
     data_label = f"${STUDY_DATA_ENV}" if args.data is None else str(args.data)
     if args.repeats < 1:
         raise CLIError(f"--repeats must be >= 1, got {args.repeats}")
     model = load_model(args.model)
-    try:
-        events = load_events(data)
-    except EventLogError as exc:
-        raise CLIError(str(exc)) from None
+    data, events = load_data(args)
     out_md = Path(args.out)
     model_label = _label(args.model, REPO_ROOT)
     data_arg = f'"${STUDY_DATA_ENV}"' if args.data is None else str(args.data)

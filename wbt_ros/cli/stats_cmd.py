@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from .common import add_data_argument, load_data
+
 HELP = "recompute the paper's significance tests (Welch t, Pearson r) beside the paper's figures"
 DESCRIPTION = HELP + """.
 
@@ -16,8 +18,7 @@ replace OUT unless --force).
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
-    p.add_argument("--data", default=None, metavar="PATH",
-                   help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
+    add_data_argument(p)
     p.add_argument("--json", default=None, metavar="OUT", help="also write the results as JSON")
     p.add_argument("--force", action="store_true", help="replace the --json file if it exists")
 
@@ -26,20 +27,13 @@ def run(args) -> int:
     import json
     from pathlib import Path
 
-    from ..fitting.event_log import EventLogError
     from ..fitting.stats import format_table, paper_tests
-    from ..fitting.study_data import load_events
     from ..model.model_file import write_atomic
     from . import CLIError
-    from .convert_cmd import data_path
 
     if args.json and Path(args.json).exists() and not args.force:
         raise CLIError(f"{args.json}: exists; pass --force to replace it")
-    data = data_path(args)
-    try:
-        events = load_events(data)
-    except EventLogError as exc:
-        raise CLIError(str(exc)) from None
+    data, events = load_data(args)
     results = paper_tests(events)
     print(f"data: {data} ({events['participant'].nunique()} participants, {len(events)} events)\n")
     print(format_table(results))
