@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from wbt_ros import contract
 from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.model.definition import ACTION_STATES, LIKERT_MAX, LIKERT_MIN
 
@@ -27,11 +28,11 @@ FLOAT64_ARRAY_TYPE = "std_msgs/msg/Float64MultiArray"
 
 #: Relative input topic -> ROS 2 type name.
 INPUT_TOPICS: dict[str, str] = {
-    "interaction/contributor": STRING_TYPE,
-    "interaction/robot_action": STRING_TYPE,
-    "interaction/rider_intention": STRING_TYPE,
-    "interaction/scooter_action": STRING_TYPE,
-    "interaction/rider_report": FLOAT64_ARRAY_TYPE,
+    contract.CONTRIBUTOR: STRING_TYPE,
+    contract.ROBOT_ACTION: STRING_TYPE,
+    contract.RIDER_INTENTION: STRING_TYPE,
+    contract.SCOOTER_ACTION: STRING_TYPE,
+    contract.RIDER_REPORT: FLOAT64_ARRAY_TYPE,
 }
 
 CONTRIBUTOR_VALUES = ("robot", "scooter")
@@ -135,18 +136,18 @@ def event_from_message(topic: str, msg: Any) -> Event:
     relative = input_topic_of(topic)
     if relative is None:
         raise UnknownTopic(f"{topic!r} is not an input topic (expected one of {sorted(INPUT_TOPICS)})")
-    if relative == "interaction/rider_report":
+    if relative == contract.RIDER_REPORT:
         try:
             data = msg.data
         except AttributeError:
             raise InvalidMessage(f"message of type {type(msg).__name__} has no 'data' field") from None
         return parse_report(data)
     value = _string_data(msg)
-    if relative == "interaction/contributor":
+    if relative == contract.CONTRIBUTOR:
         return Contributor(parse_choice(value, CONTRIBUTOR_VALUES))
     action = parse_action(value)
-    if relative == "interaction/robot_action":
+    if relative == contract.ROBOT_ACTION:
         return RobotAction(action)
-    if relative == "interaction/rider_intention":
+    if relative == contract.RIDER_INTENTION:
         return RiderIntention(action)
     return ScooterAction(action)

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout, String
 
+from wbt_ros import contract
 from wbt_ros.model.definition import ACTION_STATES
 
 from .inputs import FLOAT64_ARRAY_TYPE, STRING_TYPE, InvalidMessage, parse_action
@@ -21,10 +22,10 @@ from .layouts import BELIEF_DIMS, BELIEF_VARIABLES, EXPECTED_UTILITY_DIMS, SUMMA
 
 #: Relative output topic -> ROS 2 type name (``/diagnostics`` is absolute, published separately).
 OUTPUT_TOPICS: dict[str, str] = {
-    "wellbeing_trust/recommended_action": STRING_TYPE,
-    "wellbeing_trust/expected_utility": FLOAT64_ARRAY_TYPE,
-    "wellbeing_trust/belief": FLOAT64_ARRAY_TYPE,
-    "wellbeing_trust/summary": FLOAT64_ARRAY_TYPE,
+    contract.RECOMMENDED_ACTION: STRING_TYPE,
+    contract.EXPECTED_UTILITY: FLOAT64_ARRAY_TYPE,
+    contract.BELIEF: FLOAT64_ARRAY_TYPE,
+    contract.SUMMARY: FLOAT64_ARRAY_TYPE,
 }
 
 _EU_SPEC = dims_spec(EXPECTED_UTILITY_DIMS)

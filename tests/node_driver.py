@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from msg_adapters import outputs as out
+from wbt_ros import contract as C
 from wbt_ros.engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
 
 ACTION, EU, BELIEF, SUMMARY = out.OUTPUT_TOPICS  # the order of Probe.counts()
@@ -22,19 +23,19 @@ def script(rng: np.random.Generator, n_interactions: int) -> list[tuple[str, obj
     for _ in range(n_interactions):
         if rng.random() < 0.4:
             if rng.random() < 0.5:
-                steps.append(("interaction/contributor", "robot", Contributor("robot")))
+                steps.append((C.CONTRIBUTOR, "robot", Contributor("robot")))
             a = int(rng.integers(2))
-            steps.append(("interaction/robot_action", NAMES[a], RobotAction(a)))
+            steps.append((C.ROBOT_ACTION, NAMES[a], RobotAction(a)))
         else:
-            steps.append(("interaction/contributor", "scooter", Contributor("scooter")))
+            steps.append((C.CONTRIBUTOR, "scooter", Contributor("scooter")))
             if rng.random() < 0.6:
                 i = int(rng.integers(2))
-                steps.append(("interaction/rider_intention", NAMES[i], RiderIntention(i)))
+                steps.append((C.RIDER_INTENTION, NAMES[i], RiderIntention(i)))
             a = int(rng.integers(2))
-            steps.append(("interaction/scooter_action", NAMES[a], ScooterAction(a)))
+            steps.append((C.SCOOTER_ACTION, NAMES[a], ScooterAction(a)))
         if rng.random() < 0.2:
             w, t = float(rng.integers(0, 8)), float(rng.integers(1, 8))
-            steps.append(("interaction/rider_report", [w, t], RiderReport(w or None, t)))
+            steps.append((C.RIDER_REPORT, [w, t], RiderReport(w or None, t)))
     return steps
 
 

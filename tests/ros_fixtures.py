@@ -26,12 +26,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from msg_adapters import outputs as out
 from msg_adapters.diagnostics import status_from_message
 from msg_adapters.inputs import INPUT_TOPICS
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, TRIGGER_TYPE, interface_class
+from wbt_ros import contract
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.report_likelihood import ReportLikelihood
 from wbt_ros.model import load_model, random_model, save_model
@@ -142,20 +142,19 @@ class Probe:
         self.lock = threading.Lock()
         self.received: dict[str, list] = {topic: [] for topic in out.OUTPUT_TOPICS}
         self.diagnostics: list[dict] = []
-        reliable = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        reliable = contract.qos_profile(contract.stream_qos(1000))
+        latched = contract.qos_profile(contract.latched_qos(1000))
         self.subs = {}
         for topic, type_name in out.OUTPUT_TOPICS.items():
-            qos = latched if topic.endswith("recommended_action") else reliable
+            qos = latched if contract.is_latched(topic) else reliable
             self.subs[topic] = self.node.create_subscription(
                 interface_class(type_name), topic, lambda msg, t=topic: self._record(t, msg), qos)
-        self.node.create_subscription(interface_class(DIAGNOSTIC_ARRAY_TYPE), "/diagnostics", self._on_diag, 100)
+        self.node.create_subscription(interface_class(DIAGNOSTIC_ARRAY_TYPE), contract.DIAGNOSTICS, self._on_diag, 100)
         self.pubs = {topic: self.node.create_publisher(interface_class(type_name), topic, reliable)
                      for topic, type_name in INPUT_TOPICS.items()}
         self.reset_client = self.node.create_client(interface_class(TRIGGER_TYPE),
-                                                    f"{namespace}/wbt_decision_support/reset")
-        self.params = AsyncParameterClient(self.node, f"{namespace}/wbt_decision_support")
+                                                    f"{contract.node_path(namespace)}/{contract.RESET_SERVICE_NAME}")
+        self.params = AsyncParameterClient(self.node, contract.node_path(namespace))
 
     def _record(self, topic, msg):
         with self.lock:
@@ -165,7 +164,7 @@ class Probe:
         if not msg.status:  # /diagnostics is shared by every node on the domain
             return
         status = status_from_message(msg)
-        if status["hardware_id"] == f"{self.namespace}/wbt_decision_support":
+        if status["hardware_id"] == contract.node_path(self.namespace):
             with self.lock:
                 self.diagnostics.append(status)
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import time
 from typing import Callable
 
+from .. import contract
 from .mcap_io import Bag
 from .replay import InputMessage, input_messages
 from .ros_session import RosSession, RosSessionError, ros_session
@@ -38,12 +39,9 @@ class InputPublisher:
     """One raw publisher per input topic of the bag."""
 
     def __init__(self, session: RosSession, inputs: list[InputMessage], namespace: str | None = None):
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
         from msg_adapters.ros_types import interface_class
 
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=INPUT_QOS_DEPTH,
-                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        qos = contract.qos_profile(contract.input_qos(INPUT_QOS_DEPTH))
         self.session, self.namespace = session, namespace
         self.publishers = {}
         for item in inputs:
@@ -115,12 +113,8 @@ def publish_bag(bag: Bag, rate: float = 1.0, namespace: str | None = None, wait_
         raise LiveReplayError(f"ROS error: {type(exc).__name__}: {exc}") from None
 
 
-NODE_NAME = "wbt_decision_support"
-
-
-def node_path(namespace: str | None, name: str = NODE_NAME) -> str:
-    ns = (namespace or "").strip("/")
-    return f"/{ns}/{name}" if ns else f"/{name}"
+NODE_NAME = contract.NODE_NAME
+node_path = contract.node_path
 
 
 class NodeBarrier:
@@ -168,7 +162,7 @@ def reset_node(session: RosSession, namespace: str | None, timeout_s: float = 10
     from msg_adapters.ros_types import TRIGGER_TYPE, interface_class
 
     trigger = interface_class(TRIGGER_TYPE)
-    client = session.node.create_client(trigger, node_path(namespace) + "/reset")
+    client = session.node.create_client(trigger, node_path(namespace) + "/" + contract.RESET_SERVICE_NAME)
     deadline = time.monotonic() + timeout_s
     try:
         if not session.spin_until(client.service_is_ready, timeout_s):

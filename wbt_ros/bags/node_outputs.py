@@ -12,17 +12,11 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from .. import contract
+from ..contract import BELIEF, EXPECTED_UTILITY, RECOMMENDED_ACTION, SUMMARY
 from .ros_session import RosSession
 
-EXPECTED_UTILITY = "wellbeing_trust/expected_utility"
-SUMMARY = "wellbeing_trust/summary"
-BELIEF = "wellbeing_trust/belief"
-RECOMMENDED_ACTION = "wellbeing_trust/recommended_action"
-
-
-def _topic(namespace: str | None, relative: str) -> str:
-    ns = (namespace or "").strip("/")
-    return f"/{ns}/{relative}" if ns else f"/{relative}"
+_topic = contract.absolute
 
 
 @dataclass
@@ -41,19 +35,15 @@ class NodeOutputs:
 
 class OutputWatcher:
     def __init__(self, session: RosSession, namespace: str | None = None, depth: int = 1000):
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
         from msg_adapters import outputs as out
         from msg_adapters.ros_types import interface_class
 
         self.session = session
         self.outputs = NodeOutputs()
-        stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.VOLATILE)
+        stream = contract.qos_profile(contract.stream_qos(depth))
         # The node keeps only its last recommendation for late joiners (depth 1); our history
         # is deep so that none of the ones published while we listen is dropped.
-        latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = contract.qos_profile(contract.latched_qos(depth))
         readers = {
             EXPECTED_UTILITY: (out.expected_utility_from_message, self.outputs.expected_utility, stream),
             SUMMARY: (out.summary_from_message, self.outputs.summary, stream),

@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-READY_MARK = "ready:"
+from ..contract import NODE_NAME, READY_MARK
 
 
 class NodeStartError(RuntimeError):
@@ -44,7 +44,7 @@ def node_command() -> list[str]:
 def params_text(model_file: str | os.PathLike, objective: str = "wellbeing", yield_cost: float = 0.0,
                 report_sd_bins: float = 0.5, extra: dict[str, str] | None = None) -> str:
     """``extra``: further parameters as YAML scalars (e.g. ``{"diagnostics_period_s": "0.5"}``)."""
-    return ("/**/wbt_decision_support:\n  ros__parameters:\n"
+    return (f"/**/{NODE_NAME}:\n  ros__parameters:\n"
             f"    model_file: {str(Path(model_file).resolve())!r}\n"
             f"    objective: {objective}\n"
             f"    yield_cost: {float(yield_cost)!r}\n"

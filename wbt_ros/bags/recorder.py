@@ -16,10 +16,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from .. import contract
+from ..contract import DIAGNOSTICS
 from .mcap_io import BagWriter
 from .ros_session import ros_session
 
-DIAGNOSTICS = "/diagnostics"
+#: History depth of the recorder's subscriptions (what it can queue between spins).
+RECORD_DEPTH = 100
 
 
 @dataclass
@@ -38,7 +41,7 @@ def recorded_topics(with_outputs: bool) -> dict[str, tuple[str, bool]]:
 
     topics = {t: (ty, False) for t, ty in INPUT_TOPICS.items()}
     if with_outputs:
-        topics.update({t: (ty, t.endswith("recommended_action")) for t, ty in OUTPUT_TOPICS.items()})
+        topics.update({t: (ty, contract.is_latched(t)) for t, ty in OUTPUT_TOPICS.items()})
         topics[DIAGNOSTICS] = (DIAGNOSTIC_ARRAY_TYPE, False)
     return topics
 
@@ -60,8 +63,6 @@ class Recorder:
         self._stop.set()
 
     def run(self) -> RecordingResult:
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
         from msg_adapters.ros_types import interface_class
 
         writer = BagWriter(self.out)  # refuses an existing file before anything else
@@ -69,14 +70,11 @@ class Recorder:
             with ros_session("wbt_recorder", self.namespace) as session:
                 subs = []
                 for topic, (type_name, latched) in recorded_topics(self.with_outputs).items():
-                    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                                     reliability=ReliabilityPolicy.RELIABLE,
-                                     durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
-                                     else DurabilityPolicy.VOLATILE)
+                    qos = contract.qos_profile(contract.QosSpec(RECORD_DEPTH, latched))
                     sub = session.node.create_subscription(interface_class(type_name), topic, lambda m: None,
                                                            qos, raw=True)
                     name = sub.topic_name  # fully qualified, as rosbag2 records it
-                    writer.add_topic(name, type_name, depth=1 if latched else 100, transient_local=latched)
+                    writer.add_topic(name, type_name, depth=1 if latched else RECORD_DEPTH, transient_local=latched)
 
                     def on_message(data, info, name=name):
                         received = int(info.get("received_timestamp") or 0) or time.time_ns()

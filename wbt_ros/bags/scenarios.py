@@ -36,6 +36,9 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..contract import CONTRIBUTOR, ROBOT_ACTION, SCOOTER_ACTION
+from ..contract import RIDER_INTENTION as INTENTION
+from ..contract import RIDER_REPORT as REPORT
 from ..paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
 
 START_NS = 1_735_689_600 * 10**9        # 2025-01-01T00:00:00Z
@@ -43,11 +46,6 @@ EVENT_SPACING_NS = 1_000_000_000        # between events
 MESSAGE_SPACING_NS = 100_000_000        # between the messages of one event
 NAMES = {1: "yield", 0: "unyield"}
 LETTER = {1: "Y", 0: "U"}
-CONTRIBUTOR = "interaction/contributor"
-ROBOT_ACTION = "interaction/robot_action"
-INTENTION = "interaction/rider_intention"
-SCOOTER_ACTION = "interaction/scooter_action"
-REPORT = "interaction/rider_report"
 
 Message = tuple  # (relative topic, value): value is a str, or [wellbeing, trust] for a report
 

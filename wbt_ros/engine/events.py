@@ -51,3 +51,13 @@ class Reset:
 
 
 Event = Union[Contributor, RobotAction, RiderIntention, ScooterAction, RiderReport, Reset]
+
+
+@dataclass(frozen=True)
+class DecisionTimeout:
+    """Synthetic: the decision opened at ``opened_ns`` stayed open past ``decision_timeout_s``.
+
+    Created by the timeline (never by a producer), stamped ``opened_ns + timeout``.
+    """
+
+    opened_ns: int

@@ -5,6 +5,13 @@ decision; at most one ``RiderIntention`` may arrive for it; ``ScooterAction`` cl
 A ``RobotAction`` is refused while a scooter decision is open.  Any refused input raises
 :class:`EventRejected` and leaves the tracker exactly as it was (updates are computed on
 immutable beliefs and committed only when complete).
+
+Several other road users: the rider's (w, t) is one belief; each other road user (agent id)
+has its own P(wO).  ``belief.wo`` is always the wO of the *focused* agent (the one the last
+contributor / action named); :meth:`focus` swaps another agent's wO in.  Modelling
+assumption: an agent's wO changes only with the events that name it (interactions with one
+road user say nothing about another's well-being), and the rider's (w, t) evolves with every
+interaction whoever it is with.  With one agent id this is exactly the dyadic model.
 """
 
 from __future__ import annotations
@@ -26,6 +33,8 @@ from .kernels import N_JOINT, CompiledModel
 from .report_likelihood import ReportLikelihood
 
 IDLE, ROBOT_TURN, DECISION_OPEN = "idle", "robot_turn", "decision_open"
+#: Agent id of the other road user when a producer names none (the dyadic case).
+DEFAULT_AGENT = ""
 
 
 class EventRejected(ValueError):
@@ -65,6 +74,41 @@ class BeliefTracker:
         self.phase = IDLE
         self.intention: int | None = None
         self.events_processed = 0
+        #: The focused other road user; None until an event names one (its wO is then the
+        #: prior, or what unnamed events made of it, and becomes the first named agent's).
+        self.agent: str | None = None
+        #: wO of every agent other than the focused one (its wO is ``belief.wo``).
+        self.others: dict[str, np.ndarray] = {}
+
+    @property
+    def agent_ids(self) -> list[str]:
+        return sorted({*([] if self.agent is None else [self.agent]), *self.others})
+
+    def wo_of(self, agent: str) -> np.ndarray:
+        """P(wO) of ``agent`` (the prior for an agent not tracked)."""
+        if agent == self.agent:
+            return self.belief.wo
+        return self.others.get(agent, self.compiled.prior_wo)
+
+    def focus(self, agent: str) -> None:
+        """Make ``agent`` the focused other road user (a new one starts from the prior wO)."""
+        if agent == self.agent:
+            return
+        if self.agent is None:
+            self.agent = agent
+            return
+        others = dict(self.others)
+        others[self.agent] = self.belief.wo
+        wo = others.pop(agent, None)
+        self.others = others
+        self.belief = B.Belief(self.belief.wt, self.compiled.prior_wo.copy() if wo is None else wo)
+        self.agent = agent
+
+    def forget(self, agent: str) -> None:
+        """Stop tracking ``agent`` (not the focused one)."""
+        if agent == self.agent:
+            raise ValueError("cannot forget the focused agent")
+        self.others = {k: v for k, v in self.others.items() if k != agent}
 
     @property
     def decision_open(self) -> bool:
@@ -159,6 +203,21 @@ class BeliefTracker:
             raise EventRejected(str(exc)) from None
         return Outcome(True, True)
 
+    def close_unknown(self) -> Outcome:
+        """Close the open decision without knowing what the scooter did (decision timeout).
+
+        The scooter action is marginalised with equal weights (no information on what it
+        did); the result is kept as a product of the (w, t) and wO marginals of the mixture,
+        as every other step keeps it.  Raises EventRejected when no decision is open.
+        """
+        if self.phase != DECISION_OPEN:
+            raise EventRejected("decision timeout with no open decision")
+        steps = [B.scooter_step(self.compiled, self.belief, a, self.intention) for a in (0, 1)]
+        self.belief = B.Belief(0.5 * (steps[0].wt + steps[1].wt), 0.5 * (steps[0].wo + steps[1].wo))
+        self.phase, self.intention = IDLE, None
+        self.events_processed += 1
+        return Outcome(True, True)
+
     def scooter_event(self, action: int, intention: int | None = None) -> Outcome:
         """Convenience for offline use: open a decision, add the intention, take the action."""
         saved = self.snapshot()
@@ -182,10 +241,11 @@ class BeliefTracker:
 
     # -- persistence --------------------------------------------------------------------
     def snapshot(self) -> tuple:
-        return (self.belief, self.phase, self.intention, self.events_processed)
+        """Cheap and complete: beliefs are immutable, ``others`` is replaced, never mutated."""
+        return (self.belief, self.phase, self.intention, self.events_processed, self.agent, self.others)
 
     def restore(self, snap: tuple) -> None:
-        self.belief, self.phase, self.intention, self.events_processed = snap
+        self.belief, self.phase, self.intention, self.events_processed, self.agent, self.others = snap
 
     def state_dict(self) -> dict[str, Any]:
         """JSON-ready state: restoring it reproduces every later output exactly."""
@@ -196,6 +256,8 @@ class BeliefTracker:
             "phase": self.phase,
             "intention": self.intention,
             "events_processed": self.events_processed,
+            "agent": self.agent,
+            "others": {k: v.tolist() for k, v in sorted(self.others.items())},
         }
 
     def load_state(self, state: dict[str, Any], where: str = "checkpoint") -> None:
@@ -215,5 +277,20 @@ class BeliefTracker:
                 or (intention is not None and phase != DECISION_OPEN) \
                 or not isinstance(count, int) or count < 0:
             raise CheckpointError(f"{where}: inconsistent protocol state")
+        agent, others_raw = state.get("agent", DEFAULT_AGENT), state.get("others", {})
+        if not (agent is None or isinstance(agent, str)) or not isinstance(others_raw, dict) \
+                or (agent is None and others_raw):
+            raise CheckpointError(f"{where}: malformed agent table")
+        others = {}
+        for name, vec in others_raw.items():
+            try:
+                arr = np.asarray(vec, dtype=float)
+            except (TypeError, ValueError):
+                arr = np.zeros(0)
+            if not isinstance(name, str) or name == agent or arr.shape != (N_BINS,) or not np.isfinite(arr).all() \
+                    or (arr < 0).any() or abs(arr.sum() - 1) > 1e-9:
+                raise CheckpointError(f"{where}: wO of agent {name!r} is not a probability vector of length {N_BINS}")
+            others[name] = arr
         self.belief = B.Belief(wt, wo)
         self.phase, self.intention, self.events_processed = phase, intention, count
+        self.agent, self.others = agent, others

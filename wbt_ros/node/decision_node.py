@@ -20,13 +20,14 @@ from typing import Any
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from msg_adapters import outputs as out
 from msg_adapters.diagnostics import diagnostic_array_msg
 from msg_adapters.inputs import INPUT_TOPICS, InvalidMessage, event_from_message
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, TRIGGER_TYPE, interface_class
 
+from .. import contract
+from ..contract import BELIEF, DIAGNOSTICS, EXPECTED_UTILITY, NODE_NAME, RECOMMENDED_ACTION, RESET_SERVICE, SUMMARY
 from ..engine.decision import check_objective
 from ..engine.events import Reset
 from ..engine.kernels import CompiledModel
@@ -37,35 +38,23 @@ from .belief_store import BeliefStore
 from .diagnostics import InputCounters, health
 from .parameters import ROS_BUILTIN_PARAMETERS, SPEC_BY_NAME, SPECS, ParameterSpec, check_value
 
-NODE_NAME = "wbt_decision_support"
-RECOMMENDED_ACTION = "wellbeing_trust/recommended_action"
-EXPECTED_UTILITY = "wellbeing_trust/expected_utility"
-BELIEF = "wellbeing_trust/belief"
-SUMMARY = "wellbeing_trust/summary"
-DIAGNOSTICS = "/diagnostics"
-RESET_SERVICE = "~/reset"
-#: Logged once everything is published and subscribed (the readiness line for launchers).
-READY_PREFIX = "ready:"
+READY_PREFIX = contract.READY_MARK
 
 
 class StartupError(RuntimeError):
     """The node cannot start (bad model file, bad parameter); ``str()`` is one line."""
 
 
-def input_qos(depth: int) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+def input_qos(depth: int):
+    return contract.qos_profile(contract.input_qos(depth))
 
 
-def latched_qos() -> QoSProfile:
-    """recommended_action: a late joiner gets the current recommendation at once."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+def latched_qos():
+    return contract.qos_profile(contract.latched_qos())
 
 
-def stream_qos(depth: int) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+def stream_qos(depth: int):
+    return contract.qos_profile(contract.stream_qos(depth))
 
 
 def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
@@ -122,7 +111,8 @@ class DecisionNode(Node):
                                                  stream_qos(depth_out))
         self._pub_summary = self.create_publisher(interface_class(out.OUTPUT_TOPICS[SUMMARY]), SUMMARY,
                                                   stream_qos(depth_out))
-        self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, 10)
+        self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS,
+                                               contract.DIAGNOSTICS_DEPTH)
         self._subscriptions_by_topic = {}
         for topic, type_name in INPUT_TOPICS.items():
             sub = self.create_subscription(interface_class(type_name), topic, partial(self._on_input, topic),
