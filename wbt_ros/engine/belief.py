@@ -111,6 +111,11 @@ class Summary:
         return dict(self.__dict__)
 
 
+def moments(p: np.ndarray) -> tuple[float, float]:
+    """(mean, sd) on [0, 1] of a distribution over the bins."""
+    return _moments(p)
+
+
 def _moments(p: np.ndarray) -> tuple[float, float]:
     mean = float(p @ BIN_VALUES)
     var = float(p @ (BIN_VALUES - mean) ** 2)

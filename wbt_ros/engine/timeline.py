@@ -162,6 +162,8 @@ class Timeline:
         self.duplicates = 0
         self.reorders = 0
         self.too_old = 0
+        #: Largest stamp inserted so far (0 before any): the time of the state outputs describe.
+        self.latest_stamp_ns = 0
         self._reset_history()
 
     def configure(self, reorder_window_s: float, decision_timeout_s: float, max_agents: int) -> None:
@@ -280,7 +282,8 @@ class Timeline:
     # -- input --------------------------------------------------------------------------
     def insert(self, se: StampedEvent, now_ns: int) -> InsertResult:
         """Put ``se`` in its place in time; EventTooOld if it is before the horizon."""
-        if self.horizon_ns is not None and se.stamp_ns < self.horizon_ns:
+        limit = now_ns - self.window_ns if self.horizon_ns is None else max(self.horizon_ns, now_ns - self.window_ns)
+        if se.stamp_ns < limit:
             self.too_old += 1
             age = (now_ns - se.stamp_ns) / 1e9
             raise EventTooOld(f"stamped {age:.3f} s before now, older than the reorder window "
@@ -293,6 +296,7 @@ class Timeline:
             result.duplicate = True
             return result
         self._place(se, key, idx, result)
+        self.latest_stamp_ns = max(self.latest_stamp_ns, se.stamp_ns)
         self._advance(now_ns, result)
         return result
 
@@ -372,33 +376,44 @@ class Timeline:
 
     # -- persistence --------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
-        """Everything a restart needs to stay exact: the base state and the retained history."""
+        """Everything a restart needs to stay exact.
+
+        Top level: the current state (what the outputs show).  ``timeline.base``: the state
+        before the retained history, which a restart re-applies.
+        """
+        current = self.tracker.state_dict()
         if self.entries:
             snap, fold = self.entries[0].before
-            current = self.tracker.snapshot(), self.fold
+            live = self.tracker.snapshot()
             self.tracker.restore(snap)
             base = self.tracker.state_dict()
-            self.tracker.restore(current[0])
+            self.tracker.restore(live)
         else:
-            base, fold = self.tracker.state_dict(), self.fold
-        return {**base, "timeline": {"fold": fold.to_dict(), "horizon_ns": self.horizon_ns,
+            base, fold = current, self.fold
+        return {**current, "timeline": {"base": base, "fold": fold.to_dict(), "horizon_ns": self.horizon_ns,
                                      "history": [e.event.to_dict() for e in self.entries],
                                      "duplicates": self.duplicates, "reorders": self.reorders,
-                                     "too_old": self.too_old, "reported_evictions": self._reported_evictions}}
+                                     "too_old": self.too_old, "reported_evictions": self._reported_evictions,
+                                     "latest_stamp_ns": self.latest_stamp_ns}}
 
     def load_state(self, state: dict[str, Any], where: str = "checkpoint") -> None:
         """Restore base state and history, re-applying the history (exact); CheckpointError if bad."""
-        self.tracker.load_state(state, where)
-        self._reset_history()
         doc = state.get("timeline")
         if doc is None:  # a checkpoint from before the timeline: its belief is the base
+            self.tracker.load_state(state, where)
+            self._reset_history()
             return
+        if not isinstance(doc, dict) or not isinstance(doc.get("base"), dict):
+            raise CheckpointError(f"{where}: malformed timeline (no base state)")
+        self.tracker.load_state(doc["base"], where)
+        self._reset_history()
         try:
             self.fold = _Fold.from_dict(doc["fold"])
             self.horizon_ns = None if doc["horizon_ns"] is None else int(doc["horizon_ns"])
             events = [StampedEvent.from_dict(d) for d in doc["history"]]
             self.duplicates, self.reorders = int(doc["duplicates"]), int(doc["reorders"])
             self.too_old, self._reported_evictions = int(doc["too_old"]), int(doc["reported_evictions"])
+            self.latest_stamp_ns = int(doc["latest_stamp_ns"])
         except (KeyError, TypeError, ValueError) as exc:
             self.tracker.reset()
             self._reset_history()

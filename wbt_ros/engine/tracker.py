@@ -235,6 +235,12 @@ class BeliefTracker:
         """Recommendation for the open (or the next) scooter decision."""
         return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention)
 
+    def other_summaries(self) -> list[tuple[str, np.ndarray, float, float]]:
+        """(agent, P(wO), mean, sd) per tracked other road user, the focused one first."""
+        rows = [(self.agent, self.belief.wo)] if self.agent is not None else []
+        rows += sorted(self.others.items())
+        return [(a, wo, *B.moments(wo)) for a, wo in rows]
+
     def summary(self) -> B.Summary:
         p_yield = None if self.intention is None else float(self.intention == YIELD)
         return B.summarise(self.compiled, self.belief, p_yield)

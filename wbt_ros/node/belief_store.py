@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..engine.checkpoint import CheckpointError, quarantine, read_checkpoint, write_checkpoint
-from ..engine.tracker import BeliefTracker
+from ..engine.timeline import Timeline
 
 
 class BeliefStore:
@@ -32,36 +32,37 @@ class BeliefStore:
     def enabled(self) -> bool:
         return self.path is not None
 
-    def restore(self, tracker: BeliefTracker) -> str:
-        """Load the checkpoint into ``tracker`` if valid; return one line saying what happened."""
+    def restore(self, timeline: Timeline) -> str:
+        """Load the checkpoint into ``timeline`` if valid; return one line saying what happened."""
         if self.path is None:
             return "checkpoints disabled (state_file is empty)"
         try:
             state = read_checkpoint(self.path)
-            tracker.load_state(state, where=str(self.path))
+            timeline.load_state(state, where=str(self.path))
         except FileNotFoundError:
-            self.save(tracker)
+            self.save(timeline)
             return f"no checkpoint at {self.path}; started from the prior"
         except CheckpointError as exc:
-            tracker.reset()
+            timeline.reset()
             try:
                 self.quarantined_to = quarantine(self.path)
             except OSError as move_exc:
                 self.last_error = f"cannot move bad checkpoint aside ({move_exc}); checkpoints disabled"
                 self.path = None
                 return f"{exc}; {self.last_error}; started from the prior"
-            self.save(tracker)
+            self.save(timeline)
             return f"{exc}; moved it to {self.quarantined_to}; started from the prior"
         self.restored_from = str(self.path)
-        return (f"restored belief from {self.path} ({tracker.events_processed} interaction events, "
-                f"phase {tracker.phase})")
+        tr = timeline.tracker
+        return (f"restored belief from {self.path} ({tr.events_processed} interaction events, phase {tr.phase}, "
+                f"{len(timeline.entries)} event(s) of history in the reorder window)")
 
-    def save(self, tracker: BeliefTracker) -> bool:
-        """Atomic write of the tracker state; False (and ``last_error``) on failure."""
+    def save(self, timeline: Timeline) -> bool:
+        """Atomic write of the timeline state (belief + reorder history); False (and ``last_error``) on failure."""
         if self.path is None:
             return True
         try:
-            write_checkpoint(self.path, tracker.state_dict())
+            write_checkpoint(self.path, timeline.state_dict())
         except OSError as exc:
             self.last_error = f"cannot write {self.path}: {exc.strerror or exc}"
             return False

@@ -2,8 +2,11 @@
 
 Like robot_localization's ``ros_filter``: topics, parameters, checkpoints and diagnostics in
 here; every number comes from the engine (``BeliefTracker``), every message from
-``msg_adapters``.  The per-input path is: adapter -> ``tracker.apply`` -> checkpoint ->
-publish.  Publishers, subscriptions and the compiled model are created once; nothing is
+``msg_adapters``.  The per-input path is: adapter -> ``timeline.insert`` (time order,
+engine) -> checkpoint -> publish.  Inputs: the typed, stamped ``interaction/events``
+(``wbt_msgs/InteractionEvent``, when wbt_msgs is built) and the five std_msgs topics as a
+compatibility layer (each message stamped with its arrival time: order across those topics
+is not guaranteed).  Publishers, subscriptions and the compiled model are created once; nothing is
 reloaded or re-declared per message.
 
 All callbacks (inputs, parameters, ~/reset, diagnostics timer) are in the node's default
@@ -22,6 +25,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 
 from msg_adapters import outputs as out
+from msg_adapters import typed
 from msg_adapters.diagnostics import diagnostic_array_msg
 from msg_adapters.inputs import INPUT_TOPICS, InvalidMessage, event_from_message
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, TRIGGER_TYPE, interface_class
@@ -29,9 +33,9 @@ from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, TRIGGER_TYPE, interfac
 from .. import contract
 from ..contract import BELIEF, DIAGNOSTICS, EXPECTED_UTILITY, NODE_NAME, RECOMMENDED_ACTION, RESET_SERVICE, SUMMARY
 from ..engine.decision import check_objective
-from ..engine.events import Reset
 from ..engine.kernels import CompiledModel
 from ..engine.report_likelihood import ReportLikelihood
+from ..engine.timeline import EventTooOld, InsertResult, StampedEvent, Timeline
 from ..engine.tracker import BeliefTracker, EventRejected
 from ..model.model_file import ModelFileError, load_model
 from .belief_store import BeliefStore
@@ -39,6 +43,10 @@ from .diagnostics import InputCounters, health
 from .parameters import ROS_BUILTIN_PARAMETERS, SPEC_BY_NAME, SPECS, ParameterSpec, check_value
 
 READY_PREFIX = contract.READY_MARK
+
+
+#: How often held inputs are committed and decision timeouts checked with no input arriving (s).
+ADVANCE_PERIOD_S = 0.05
 
 
 class StartupError(RuntimeError):
@@ -89,10 +97,11 @@ class DecisionNode(Node):
         except StartupError:
             self.destroy_node()  # nothing half-built stays on the graph
             raise
-        self.tracker = BeliefTracker(compiled, values["objective"], values["yield_cost"],
-                                     ReportLikelihood(values["report_sd_bins"]))
+        self.timeline = Timeline(BeliefTracker(compiled, values["objective"], values["yield_cost"],
+                                               ReportLikelihood(values["report_sd_bins"])),
+                                 values["reorder_window_s"], values["decision_timeout_s"], values["max_other_agents"])
         self.store = BeliefStore(values["state_file"] or None)
-        restore_line = self.store.restore(self.tracker)
+        restore_line = self.store.restore(self.timeline)
         (self.get_logger().warning if self.store.quarantined_to or self.store.last_error
          else self.get_logger().info)(restore_line)
 
@@ -113,12 +122,30 @@ class DecisionNode(Node):
                                                   stream_qos(depth_out))
         self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS,
                                                contract.DIAGNOSTICS_DEPTH)
+        self.typed = typed.available()
+        self._pub_rec = self._pub_state = None
+        if self.typed:
+            self._pub_rec = self.create_publisher(interface_class(typed.RECOMMENDATION_TYPE),
+                                                  contract.RECOMMENDATION, latched_qos())
+            self._pub_state = self.create_publisher(interface_class(typed.BELIEF_STATE_TYPE),
+                                                    contract.BELIEF_STATE, stream_qos(depth_out))
         self._subscriptions_by_topic = {}
         for topic, type_name in INPUT_TOPICS.items():
             sub = self.create_subscription(interface_class(type_name), topic, partial(self._on_input, topic),
                                            input_qos(values["input_queue_depth"]))
             self._subscriptions_by_topic[topic] = sub
+        if self.typed:
+            self._subscriptions_by_topic[contract.EVENTS] = self.create_subscription(
+                interface_class(typed.INTERACTION_EVENT_TYPE), contract.EVENTS, self._on_event,
+                input_qos(values["input_queue_depth"]))
+        else:
+            self.get_logger().warning(f"wbt_msgs is not built here: {contract.EVENTS}, {contract.RECOMMENDATION} "
+                                      f"and {contract.BELIEF_STATE} are not served (std_msgs topics only)")
         self._resolved = {topic: sub.topic_name for topic, sub in self._subscriptions_by_topic.items()}
+        self._logged_timeouts = self.timeline.fold.timeouts
+        self._timeouts_since_report = 0
+        # Commits held inputs and fires decision timeouts while no input arrives.
+        self._advance_timer = self.create_timer(ADVANCE_PERIOD_S, self._on_advance)
         self._reset_srv = self.create_service(interface_class(TRIGGER_TYPE), RESET_SERVICE, self._on_reset)
         self._diag_timer = self.create_timer(values["diagnostics_period_s"], self.publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -156,24 +183,85 @@ class DecisionNode(Node):
         return values
 
     # -- inputs -----------------------------------------------------------------------------
+    @property
+    def tracker(self) -> BeliefTracker:
+        return self.timeline.tracker
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
     def _on_input(self, topic: str, msg: Any) -> None:
+        """std_msgs compatibility input: stamped with its arrival time, producer = the topic."""
+        now = self._now_ns()
         try:
-            outcome = self.tracker.apply(event_from_message(topic, msg))
+            event = event_from_message(topic, msg)
         except InvalidMessage as exc:
             self._reject(topic, str(exc))
-            return
-        except EventRejected as exc:
-            self._reject(topic, f"value {_shown(msg)}: {exc}")
             return
         except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
             self._reject(topic, f"value {_shown(msg)}: internal error {exc.__class__.__name__}: {exc}")
             return
+        self._insert(StampedEvent(now, event, producer=topic, source=f"{topic}\0value {_shown(msg)}"), now,
+                     topic, f"value {_shown(msg)}")
+
+    def _on_event(self, msg: Any) -> None:
+        """Typed input: stamped by its producer."""
+        now = self._now_ns()
+        topic = contract.EVENTS
+        try:
+            se = typed.stamped_event_from_message(msg)
+        except InvalidMessage as exc:
+            self._reject(topic, f"{typed.describe(msg)}: {exc}")
+            return
+        except Exception as exc:  # noqa: BLE001
+            self._reject(topic, f"{typed.describe(msg)}: internal error {exc.__class__.__name__}: {exc}")
+            return
+        shown = typed.describe(msg)
+        self._insert(StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer,
+                                  f"{topic}\0{shown}"), now, topic, shown)
+
+    def _insert(self, se: StampedEvent, now: int, topic: str, shown: str) -> None:
+        try:
+            result = self.timeline.insert(se, now)
+        except EventTooOld as exc:
+            self._reject(topic, f"{shown}: {exc}")
+            return
+        except EventRejected as exc:
+            self._reject(topic, f"{shown}: {exc}")
+            return
+        except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
+            self._reject(topic, f"{shown}: internal error {exc.__class__.__name__}: {exc}")
+            return
+        if result.duplicate:
+            self.counters.duplicates += 1
+            return
         self.counters.accepted += 1
+        self._handle(result)
+
+    def _on_advance(self) -> None:
+        result = self.timeline.advance(self._now_ns())
+        if result.rejected or result.timeouts or result.evicted or result.outcome.belief_changed \
+                or result.outcome.recommendation_due:
+            self._handle(result)
+
+    def _handle(self, result: InsertResult) -> None:
+        """Report what the timeline committed, save, publish."""
+        for se, reason in result.rejected:
+            topic, _, shown = se.source.partition("\0")
+            topic = topic if topic in self._resolved else contract.EVENTS
+            self.counters.accepted -= 1  # counted when it arrived; it is a rejection after all
+            self._reject(topic, f"{shown or se.event}: {reason}")
+        for agent, stamp in result.evicted:
+            self.get_logger().info(f"other road user {agent!r} forgotten (max_other_agents = "
+                                   f"{self.timeline.max_agents}; least recently seen) at stamp {stamp / 1e9:.3f} s")
+        if result.timeouts:
+            self._timeouts_since_report += result.timeouts
+            self.get_logger().warning(f"decision timeout: {self.timeline.fold.last_timeout}")
         self._save()
-        self._publish(outcome.belief_changed, outcome.recommendation_due)
+        self._publish(result.outcome.belief_changed, result.outcome.recommendation_due)
 
     def _reject(self, topic: str, reason: str) -> None:
-        name = self._resolved[topic]
+        name = self._resolved.get(topic, topic)
         self.counters.reject(name, reason)
         now = time.monotonic()
         last = self._last_warning.get(topic)
@@ -186,24 +274,34 @@ class DecisionNode(Node):
         self.get_logger().warning(f"{name}: rejected {reason}; belief unchanged{more}")
 
     def _save(self) -> None:
-        if self.store.enabled and not self.store.save(self.tracker):
+        if self.store.enabled and not self.store.save(self.timeline):
             now = time.monotonic()
             if now - self._save_failures_logged >= max(self._warn_throttle_s, 1e-9):
                 self._save_failures_logged = now
                 self.get_logger().error(f"checkpoint: {self.store.last_error}")
 
     def _publish(self, belief_changed: bool, recommendation_due: bool) -> None:
+        tl, tr = self.timeline, self.timeline.tracker
         if recommendation_due:
-            rec = self.tracker.recommend()
+            rec = tr.recommend()
             self._pub_eu.publish(out.expected_utility_msg(rec))
             self._pub_action.publish(out.recommended_action_msg(rec))
+            if self._pub_rec is not None:
+                self._pub_rec.publish(typed.recommendation_msg(rec, tl.latest_stamp_ns, tl.trip_id, tl.decision_id,
+                                                               tr.decision_open, tr.agent or ""))
         if belief_changed:
-            self._pub_belief.publish(out.belief_msg(self.tracker.belief))
-            self._pub_summary.publish(out.summary_msg(self.tracker.summary()))
+            summary = tr.summary()
+            self._pub_belief.publish(out.belief_msg(tr.belief))
+            self._pub_summary.publish(out.summary_msg(summary))
+            if self._pub_state is not None:
+                seen = tl.fold.last_seen
+                others = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in tr.other_summaries()]
+                self._pub_state.publish(typed.belief_state_msg(tl.latest_stamp_ns, tl.trip_id, tr.belief, summary,
+                                                               tr.events_processed, tr.agent or "", others))
 
     # -- service ----------------------------------------------------------------------------
     def _on_reset(self, request: Any, response: Any) -> Any:
-        self.tracker.apply(Reset())
+        self.timeline.reset()
         self.store.quarantined_to = None
         self._save()
         self._publish(belief_changed=True, recommendation_due=True)
@@ -241,7 +339,7 @@ class DecisionNode(Node):
                     successful=False, reason=f"state_file not changed: {target} exists (restart the node with "
                                              "it to restore from it, or choose a new path)")
             new_store = BeliefStore(target or None)
-            if not new_store.save(self.tracker):
+            if not new_store.save(self.timeline):
                 return SetParametersResult(successful=False, reason=f"state_file not changed: {new_store.last_error}")
 
         objective = changes.get("objective", self.tracker.objective)
@@ -252,7 +350,10 @@ class DecisionNode(Node):
         if new_path is not None:
             self._model_path = new_path
         if new_model is not None:
-            self.tracker = BeliefTracker(new_model, objective, yield_cost, self.tracker.report_likelihood)
+            old = self.timeline
+            self.timeline = Timeline(BeliefTracker(new_model, objective, yield_cost, self.tracker.report_likelihood),
+                                     old.window_ns / 1e9, old.timeout_ns / 1e9, old.max_agents)
+            self.timeline.horizon_ns = old.horizon_ns
             self._save()
             self.get_logger().info(f"model_file: now {self._model_path} (fingerprint "
                                    f"{new_model.fingerprint[:12]}); belief reset to its prior")
@@ -260,6 +361,11 @@ class DecisionNode(Node):
             self.tracker.set_decision(objective, yield_cost)
         if "report_sd_bins" in changes:
             self.tracker.set_report_likelihood(ReportLikelihood(changes["report_sd_bins"]))
+        if {"reorder_window_s", "decision_timeout_s", "max_other_agents"} & set(changes):
+            tl = self.timeline
+            tl.configure(changes.get("reorder_window_s", tl.window_ns / 1e9),
+                         changes.get("decision_timeout_s", tl.timeout_ns / 1e9),
+                         changes.get("max_other_agents", tl.max_agents))
         if "warn_throttle_s" in changes:
             self._warn_throttle_s = changes["warn_throttle_s"]
         if "diagnostics_period_s" in changes:
@@ -278,6 +384,16 @@ class DecisionNode(Node):
             "inputs_rejected": c.rejected,
             "inputs_rejected_since_last_report": c.rejected_since_report,
             "last_rejection": c.last_rejection or "none",
+            "duplicates_dropped": c.duplicates,
+            "inputs_reordered": self.timeline.reorders,
+            "inputs_too_old": self.timeline.too_old,
+            "inputs_held": self.timeline.pending,
+            "decision_timeouts": self.timeline.fold.timeouts,
+            "last_decision_timeout": self.timeline.fold.last_timeout or "none",
+            "trip_id": self.timeline.trip_id,
+            "decision_id": self.timeline.decision_id,
+            "other_road_users": ",".join(repr(a) for a in tr.agent_ids) or "none",
+            "typed_interface": "wbt_msgs" if self.typed else "not built (std_msgs only)",
             "decision_open": tr.decision_open,
             "recommended_action": tr.recommend().action_name,
             "model_file": self._model_path,
@@ -289,9 +405,11 @@ class DecisionNode(Node):
         }
 
     def publish_diagnostics(self) -> None:
-        level, message = health(self.counters, self.store.last_error, self.store.quarantined_to is not None)
+        level, message = health(self.counters, self.store.last_error, self.store.quarantined_to is not None,
+                                self._timeouts_since_report, self.timeline.fold.last_timeout)
         values = self.status_values()
         self.counters.rejected_since_report = 0
+        self._timeouts_since_report = 0
         self._pub_diag.publish(diagnostic_array_msg(
             self.get_clock().now().to_msg(), f"{self.get_name()}: belief and decision",
             self.get_fully_qualified_name(), level, message, values))

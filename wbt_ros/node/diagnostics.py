@@ -3,8 +3,9 @@
 Levels:
 
 * ERROR: the last checkpoint write failed (the belief would not survive a restart).
-* WARN:  inputs were rejected since the previous diagnostics message, or a bad checkpoint
-  was quarantined at start-up (until the next ``~/reset``).
+* WARN:  inputs were rejected, or a decision was closed by ``decision_timeout_s``, since the
+  previous diagnostics message, or a bad checkpoint was quarantined at start-up (until the
+  next ``~/reset``).
 * OK:    otherwise.
 """
 
@@ -20,6 +21,7 @@ class InputCounters:
     accepted: int = 0
     rejected: int = 0
     rejected_since_report: int = 0
+    duplicates: int = 0
     last_rejection: str = ""
     rejected_by_topic: dict[str, int] = field(default_factory=dict)
 
@@ -30,10 +32,13 @@ class InputCounters:
         self.last_rejection = f"{topic}: {reason}"
 
 
-def health(counters: InputCounters, checkpoint_error: str | None, quarantined: bool) -> tuple[str, str]:
+def health(counters: InputCounters, checkpoint_error: str | None, quarantined: bool,
+           timeouts_since_report: int = 0, last_timeout: str = "") -> tuple[str, str]:
     """(level, message) for the status."""
     if checkpoint_error:
         return "ERROR", f"checkpoint: {checkpoint_error}"
+    if timeouts_since_report:
+        return "WARN", f"stale decision: {last_timeout}"
     if counters.rejected_since_report:
         return "WARN", f"{counters.rejected_since_report} input(s) rejected; last: {counters.last_rejection}"
     if quarantined:

@@ -74,6 +74,23 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("diagnostics_period_s", 1.0,
                   "Period of the /diagnostics status, in seconds.",
                   "0.1 <= diagnostics_period_s <= 60.0", float_range=(0.1, 60.0)),
+    ParameterSpec("reorder_window_s", 0.1,
+                  "How late (by header stamp, against the node's clock) an input may arrive and still "
+                  "be put in its place in time: the belief is rewound to before its stamp and the later "
+                  "events re-applied (exact). Older inputs are rejected, naming their age. An input that "
+                  "does not fit the protocol is held this long (a late event may still make it fit) "
+                  "before it is reported as rejected. 0 = strict arrival order.",
+                  "0.0 <= reorder_window_s <= 10.0", float_range=(0.0, 10.0)),
+    ParameterSpec("decision_timeout_s", 10.0,
+                  "A decision still open this long after its contributor 'scooter' stamp is closed "
+                  "with the scooter action unknown (both actions weighted 1/2), with a WARN in "
+                  "/diagnostics naming it. A real scooter_action stamped earlier and arriving within "
+                  "reorder_window_s still wins. 0 = never (a lost scooter_action then blocks robot events).",
+                  "0.0 <= decision_timeout_s <= 3600.0", float_range=(0.0, 3600.0)),
+    ParameterSpec("max_other_agents", 8,
+                  "Most other road users (other_id) tracked at once, each with its own P(wO); beyond it "
+                  "the least recently seen one is forgotten (logged).",
+                  "1..1000", int_range=(1, 1000)),
     ParameterSpec("input_queue_depth", 1000,
                   "History depth of the input subscriptions (reliable): bursts up to this many "
                   "messages per topic are queued, not dropped (1 s of input at 1000 events/s).",

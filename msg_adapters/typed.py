@@ -1,0 +1,186 @@
+"""``wbt_msgs`` messages <-> engine values: the typed, stamped interface.
+
+* ``wbt_msgs/msg/InteractionEvent`` (input ``interaction/events``) <-> ``StampedEvent``
+  (:func:`stamped_event_from_message`, :func:`interaction_event_msg`).
+* ``Recommendation`` and ``BeliefState`` (outputs) built from engine values
+  (:func:`recommendation_msg`, :func:`belief_state_msg`) and read back
+  (:func:`recommendation_from_message`, :func:`belief_state_from_message`).
+
+Readers are duck-typed on fields, so messages decoded from an MCAP file work as well as
+rclpy ones.  The builders import ``wbt_msgs`` lazily: without the built interface package
+the rest of the adapters (std_msgs) still work; :func:`available` says whether it is there.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
+from wbt_ros.engine.timeline import StampedEvent
+from wbt_ros.model.definition import BIN_VALUES, LIKERT_MAX, LIKERT_MIN
+
+from .inputs import InvalidMessage
+
+INTERACTION_EVENT_TYPE = "wbt_msgs/msg/InteractionEvent"
+RECOMMENDATION_TYPE = "wbt_msgs/msg/Recommendation"
+BELIEF_STATE_TYPE = "wbt_msgs/msg/BeliefState"
+
+# Constants of InteractionEvent.msg (repeated so that reading needs no generated code; a
+# test pins them to the generated class).
+KIND_CONTRIBUTOR, KIND_OTHER_ACTION, KIND_RIDER_INTENTION, KIND_SCOOTER_ACTION, KIND_RIDER_REPORT = 1, 2, 3, 4, 5
+KIND_NAMES = {1: "contributor", 2: "other_action", 3: "rider_intention", 4: "scooter_action", 5: "rider_report"}
+CONTRIBUTOR_OTHER, CONTRIBUTOR_SCOOTER = 0, 1
+NOT_REPORTED = 0.0
+
+
+def available() -> bool:
+    """Whether the generated ``wbt_msgs`` Python package can be imported here."""
+    try:
+        import wbt_msgs.msg  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _time_msg(ns: int):
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def _header(ns: int):
+    from std_msgs.msg import Header
+
+    return Header(stamp=_time_msg(ns), frame_id="")
+
+
+def _action(value: Any, what: str) -> int:
+    value = int(value)
+    if value not in (0, 1):
+        raise InvalidMessage(f"{what} {value}: must be ACTION_UNYIELD (0) or ACTION_YIELD (1)")
+    return value
+
+
+def _report_value(value: Any, name: str) -> float | None:
+    value = float(value)
+    if math.isnan(value):
+        raise InvalidMessage(f"{name} is NaN (send NOT_REPORTED = 0 for 'not reported')")
+    if value == NOT_REPORTED:
+        return None
+    if not LIKERT_MIN <= value <= LIKERT_MAX:
+        raise InvalidMessage(f"{name} {value!r} is out of range (1..7, or NOT_REPORTED = 0)")
+    return value
+
+
+def stamped_event_from_message(msg: Any) -> StampedEvent:
+    """The stamped engine event of an InteractionEvent; InvalidMessage (one line) if malformed."""
+    try:
+        stamp_ns = _stamp_ns(msg.header.stamp)
+        kind = int(msg.kind)
+        trip, other, producer = str(msg.trip_id), str(msg.other_id), str(msg.producer)
+    except (AttributeError, TypeError, ValueError) as exc:
+        raise InvalidMessage(f"not an InteractionEvent ({exc})") from None
+    if stamp_ns <= 0:
+        raise InvalidMessage("header.stamp is zero: stamp the event with when it happened")
+    if kind == KIND_CONTRIBUTOR:
+        who = int(msg.contributor)
+        if who not in (CONTRIBUTOR_OTHER, CONTRIBUTOR_SCOOTER):
+            raise InvalidMessage(f"contributor {who}: must be CONTRIBUTOR_OTHER (0) or CONTRIBUTOR_SCOOTER (1)")
+        event = Contributor("scooter" if who == CONTRIBUTOR_SCOOTER else "robot")
+    elif kind == KIND_OTHER_ACTION:
+        event = RobotAction(_action(msg.action, "action"))
+    elif kind == KIND_RIDER_INTENTION:
+        event = RiderIntention(_action(msg.action, "action"))
+    elif kind == KIND_SCOOTER_ACTION:
+        event = ScooterAction(_action(msg.action, "action"))
+    elif kind == KIND_RIDER_REPORT:
+        w, t = _report_value(msg.wellbeing, "wellbeing"), _report_value(msg.trust, "trust")
+        if w is None and t is None:
+            raise InvalidMessage("rider report with neither wellbeing nor trust (both NOT_REPORTED)")
+        event = RiderReport(w, t)
+    else:
+        raise InvalidMessage(f"kind {kind}: not one of " + ", ".join(f"{k} ({n})" for k, n in KIND_NAMES.items()))
+    return StampedEvent(stamp_ns, event, trip, other, producer)
+
+
+def describe(msg: Any) -> str:
+    """A short readable form of an InteractionEvent for warnings."""
+    try:
+        kind = KIND_NAMES.get(int(msg.kind), str(msg.kind))
+        return (f"{kind} at {_stamp_ns(msg.header.stamp) / 1e9:.3f} s from {msg.producer!r} "
+                f"(trip {msg.trip_id!r}, other {msg.other_id!r})")
+    except Exception:  # noqa: BLE001 -- only for a message
+        return repr(msg)
+
+
+def interaction_event_msg(se: StampedEvent):
+    """InteractionEvent for a stamped engine event (producers, tests, bag scenes)."""
+    from wbt_msgs.msg import InteractionEvent
+
+    e = se.event
+    msg = InteractionEvent(header=_header(se.stamp_ns), trip_id=se.trip_id, other_id=se.agent_id,
+                           producer=se.producer)
+    if isinstance(e, Contributor):
+        msg.kind = KIND_CONTRIBUTOR
+        msg.contributor = CONTRIBUTOR_SCOOTER if e.who == "scooter" else CONTRIBUTOR_OTHER
+    elif isinstance(e, RobotAction):
+        msg.kind, msg.action = KIND_OTHER_ACTION, e.action
+    elif isinstance(e, RiderIntention):
+        msg.kind, msg.action = KIND_RIDER_INTENTION, e.intention
+    elif isinstance(e, ScooterAction):
+        msg.kind, msg.action = KIND_SCOOTER_ACTION, e.action
+    elif isinstance(e, RiderReport):
+        msg.kind = KIND_RIDER_REPORT
+        msg.wellbeing = NOT_REPORTED if e.wellbeing is None else float(e.wellbeing)
+        msg.trust = NOT_REPORTED if e.trust is None else float(e.trust)
+    else:
+        raise ValueError(f"{e!r} has no InteractionEvent form")
+    return msg
+
+
+# --- outputs ---------------------------------------------------------------------------------
+
+def recommendation_msg(rec: Any, stamp_ns: int, trip_id: str, decision_id: int, decision_open: bool,
+                       other_id: str):
+    """``rec``: an engine Recommendation (action, expected_utility, objective, yield_cost, intention_known)."""
+    from wbt_msgs.msg import Recommendation
+
+    return Recommendation(header=_header(stamp_ns), trip_id=trip_id, decision_id=int(decision_id),
+                          decision_open=bool(decision_open), other_id=other_id, action=int(rec.action),
+                          expected_utility=[float(x) for x in rec.expected_utility], objective=rec.objective,
+                          yield_cost=float(rec.yield_cost), intention_known=bool(rec.intention_known))
+
+
+def belief_state_msg(stamp_ns: int, trip_id: str, belief: Any, summary: Any, events_applied: int,
+                     focused: str, others: list[tuple[str, Any, float, float, int]]):
+    """``others``: (other_id, P(wO) (6,), mean, sd, last_seen_ns), the focused one first."""
+    from wbt_msgs.msg import BeliefState, OtherBelief
+
+    return BeliefState(
+        header=_header(stamp_ns), trip_id=trip_id, bin_values=[float(v) for v in BIN_VALUES],
+        p_wellbeing=[float(x) for x in belief.w], p_trust=[float(x) for x in belief.t],
+        mean_wellbeing=summary.mean_w, sd_wellbeing=summary.sd_w, mean_trust=summary.mean_t, sd_trust=summary.sd_t,
+        p_intention_yield=summary.p_intention_yield, events_applied=int(events_applied), focused_other_id=focused,
+        others=[OtherBelief(other_id=a, p_wellbeing=[float(x) for x in p], mean_wellbeing=float(m),
+                            sd_wellbeing=float(s), last_seen=_time_msg(int(seen))) for a, p, m, s, seen in others])
+
+
+def recommendation_from_message(msg: Any) -> dict[str, Any]:
+    return {"stamp_ns": _stamp_ns(msg.header.stamp), "trip_id": msg.trip_id, "decision_id": int(msg.decision_id),
+            "decision_open": bool(msg.decision_open), "other_id": msg.other_id, "action": int(msg.action),
+            "expected_utility": [float(x) for x in msg.expected_utility], "objective": msg.objective,
+            "yield_cost": float(msg.yield_cost), "intention_known": bool(msg.intention_known)}
+
+
+def belief_state_from_message(msg: Any) -> dict[str, Any]:
+    return {"stamp_ns": _stamp_ns(msg.header.stamp), "trip_id": msg.trip_id,
+            "p_wellbeing": [float(x) for x in msg.p_wellbeing], "p_trust": [float(x) for x in msg.p_trust],
+            "mean_wellbeing": float(msg.mean_wellbeing), "mean_trust": float(msg.mean_trust),
+            "p_intention_yield": float(msg.p_intention_yield), "events_applied": int(msg.events_applied),
+            "focused_other_id": msg.focused_other_id,
+            "others": {o.other_id: [float(x) for x in o.p_wellbeing] for o in msg.others}}
