@@ -35,6 +35,10 @@ INPUT_TOPICS: dict[str, str] = {
     contract.RIDER_REPORT: FLOAT64_ARRAY_TYPE,
 }
 
+#: The typed input (wbt_msgs) beside them: every topic a bag replay or recorder treats as input.
+INTERACTION_EVENT_TYPE = "wbt_msgs/msg/InteractionEvent"
+ALL_INPUT_TOPICS: dict[str, str] = {**INPUT_TOPICS, contract.EVENTS: INTERACTION_EVENT_TYPE}
+
 CONTRIBUTOR_VALUES = ("robot", "scooter")
 #: Value of a rider-report entry that means "not reported".
 NOT_REPORTED = 0.0
@@ -52,9 +56,9 @@ def input_topic_of(name: str) -> str | None:
     """Relative input topic for ``name`` (relative, or fully qualified like
     ``/scooter1/interaction/robot_action``), or None when it is not an input."""
     stripped = name.lstrip("/")
-    if stripped in INPUT_TOPICS:
+    if stripped in ALL_INPUT_TOPICS:
         return stripped
-    for topic in INPUT_TOPICS:
+    for topic in ALL_INPUT_TOPICS:
         if stripped.endswith("/" + topic):
             return topic
     return None
@@ -134,6 +138,8 @@ def event_from_message(topic: str, msg: Any) -> Event:
     content.  Protocol checks (is a decision open?) belong to the engine's BeliefTracker.
     """
     relative = input_topic_of(topic)
+    if relative == contract.EVENTS:
+        raise UnknownTopic(f"{topic!r} carries typed events: use msg_adapters.typed.stamped_event_from_message")
     if relative is None:
         raise UnknownTopic(f"{topic!r} is not an input topic (expected one of {sorted(INPUT_TOPICS)})")
     if relative == contract.RIDER_REPORT:

@@ -22,7 +22,7 @@ from wbt_ros.model.definition import BIN_VALUES, LIKERT_MAX, LIKERT_MIN
 
 from .inputs import InvalidMessage
 
-INTERACTION_EVENT_TYPE = "wbt_msgs/msg/InteractionEvent"
+from .inputs import INTERACTION_EVENT_TYPE  # noqa: E402  (defined beside the std_msgs inputs)
 RECOMMENDATION_TYPE = "wbt_msgs/msg/Recommendation"
 BELIEF_STATE_TYPE = "wbt_msgs/msg/BeliefState"
 
@@ -118,29 +118,39 @@ def describe(msg: Any) -> str:
         return repr(msg)
 
 
-def interaction_event_msg(se: StampedEvent):
-    """InteractionEvent for a stamped engine event (producers, tests, bag scenes)."""
-    from wbt_msgs.msg import InteractionEvent
-
+def interaction_event_fields(se: StampedEvent) -> dict[str, Any]:
+    """The InteractionEvent of a stamped engine event as plain fields (no generated code needed:
+    bag writers encode this dict)."""
     e = se.event
-    msg = InteractionEvent(header=_header(se.stamp_ns), trip_id=se.trip_id, other_id=se.agent_id,
-                           producer=se.producer)
+    fields = {"header": {"stamp": {"sec": se.stamp_ns // 1_000_000_000, "nanosec": se.stamp_ns % 1_000_000_000},
+                         "frame_id": ""},
+              "trip_id": se.trip_id, "other_id": se.agent_id, "producer": se.producer, "kind": 0,
+              "contributor": 0, "action": 0, "wellbeing": NOT_REPORTED, "trust": NOT_REPORTED}
     if isinstance(e, Contributor):
-        msg.kind = KIND_CONTRIBUTOR
-        msg.contributor = CONTRIBUTOR_SCOOTER if e.who == "scooter" else CONTRIBUTOR_OTHER
+        fields["kind"] = KIND_CONTRIBUTOR
+        fields["contributor"] = CONTRIBUTOR_SCOOTER if e.who == "scooter" else CONTRIBUTOR_OTHER
     elif isinstance(e, RobotAction):
-        msg.kind, msg.action = KIND_OTHER_ACTION, e.action
+        fields["kind"], fields["action"] = KIND_OTHER_ACTION, e.action
     elif isinstance(e, RiderIntention):
-        msg.kind, msg.action = KIND_RIDER_INTENTION, e.intention
+        fields["kind"], fields["action"] = KIND_RIDER_INTENTION, e.intention
     elif isinstance(e, ScooterAction):
-        msg.kind, msg.action = KIND_SCOOTER_ACTION, e.action
+        fields["kind"], fields["action"] = KIND_SCOOTER_ACTION, e.action
     elif isinstance(e, RiderReport):
-        msg.kind = KIND_RIDER_REPORT
-        msg.wellbeing = NOT_REPORTED if e.wellbeing is None else float(e.wellbeing)
-        msg.trust = NOT_REPORTED if e.trust is None else float(e.trust)
+        fields["kind"] = KIND_RIDER_REPORT
+        fields["wellbeing"] = NOT_REPORTED if e.wellbeing is None else float(e.wellbeing)
+        fields["trust"] = NOT_REPORTED if e.trust is None else float(e.trust)
     else:
         raise ValueError(f"{e!r} has no InteractionEvent form")
-    return msg
+    return fields
+
+
+def interaction_event_msg(se: StampedEvent):
+    """InteractionEvent (rclpy) for a stamped engine event (producers, tests)."""
+    from wbt_msgs.msg import InteractionEvent
+
+    fields = interaction_event_fields(se)
+    del fields["header"]
+    return InteractionEvent(header=_header(se.stamp_ns), **fields)
 
 
 # --- outputs ---------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from wbt_ros.bags.live import InputPublisher, NodeBarrier, publish_lockstep, pub
 from wbt_ros.bags.mcap_io import read_bag
 from wbt_ros.bags.node_outputs import OutputWatcher
 from wbt_ros.bags.node_process import NodeProcess
+from wbt_ros.bags.recorder import recorded_topics
 from wbt_ros.bags.replay import input_messages, replay_offline
 from wbt_ros.bags.replay_table import read_golden
 from wbt_ros.bags.ros_session import RosSession
@@ -155,7 +156,7 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
     out = tmp_path / "field_run.mcap"
     proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--namespace", "rec1")
     try:
-        _wait_for_text(log, "recording 5 topic(s)", proc, 60)
+        _wait_for_text(log, f"recording {len(recorded_topics(False))} topic(s)", proc, 60)
         source = read_bag(BAG_DIR / "demo.mcap")
         inputs, _ = input_messages(source)
         s = RosSession("wbt_test_publisher")
@@ -173,10 +174,9 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
         fh.close()
     assert "stopped (SIGINT); wrote 19 message(s)" in log.read_text()
     recorded = read_bag(out)
-    assert sorted(recorded.topics) == sorted(f"/rec1/{t}" for t in
-                                             ("interaction/contributor", "interaction/robot_action",
-                                              "interaction/rider_intention", "interaction/scooter_action",
-                                              "interaction/rider_report"))
+    assert sorted(recorded.topics) == sorted(f"/rec1/{t}" for t in recorded_topics(False))
+    assert {"interaction/contributor", "interaction/robot_action", "interaction/rider_intention",
+            "interaction/scooter_action", "interaction/rider_report"} <= set(recorded_topics(False))
     times = [m.log_time for m in recorded.messages]
     assert times == sorted(times) and times[0] > 1_700_000_000 * 10**9  # receive times, wall clock
     replayed = replay_offline(recorded, shipped_model)
@@ -190,7 +190,7 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_file(tmp_path
     out = tmp_path / "term.mcap"
     proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--outputs")
     try:
-        _wait_for_text(log, "recording 10 topic(s)", proc, 60)
+        _wait_for_text(log, f"recording {len(recorded_topics(True))} topic(s)", proc, 60)
         assert _stop(proc, signal.SIGTERM) == 0, log.read_text()
     finally:
         _stop(proc, signal.SIGKILL)

@@ -59,8 +59,21 @@ class InputPublisher:
             raise LiveReplayError(f"no subscriber on {missing} after {timeout_s:g} s: is wbt-node running "
                                   "with the same ROS_DOMAIN_ID and namespace?")
 
-    def publish(self, item: InputMessage) -> None:
-        self.publishers[target_topic(item, self.namespace)].publish(item.message.data)
+    def publish(self, item: InputMessage, stamp_shift_ns: int = 0) -> None:
+        """Typed events are re-stamped by ``stamp_shift_ns`` (recorded stamps would be too old for
+        the node's reorder window now), keeping their relative timing and order exactly."""
+        pub = self.publishers[target_topic(item, self.namespace)]
+        if item.relative_topic != contract.EVENTS or not stamp_shift_ns:
+            pub.publish(item.message.data)
+            return
+        from rclpy.serialization import deserialize_message
+
+        from msg_adapters.ros_types import interface_class
+
+        msg = deserialize_message(bytes(item.message.data), interface_class(item.message.type_name))
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec + stamp_shift_ns
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        pub.publish(msg)
 
     def wait_all_acked(self, timeout_s: float = 5.0) -> bool:
         from rclpy.duration import Duration
@@ -75,11 +88,15 @@ def publish_timed(session: RosSession, publisher: InputPublisher, inputs: list[I
         return 0
     start_log = inputs[0].message.log_time
     start = time.monotonic()
+    # Typed stamps move with the log times: recorded at log time L, now published at
+    # wall time start + (L - start_log) / rate.  (With rate != 1 their spacing is kept as
+    # recorded, so lateness within the window is preserved.)
+    shift = time.time_ns() - start_log
     for n, item in enumerate(inputs, 1):
         due = start + (item.message.log_time - start_log) / 1e9 / rate
         while (wait := due - time.monotonic()) > 0:
             session.spin_once(min(wait, 0.05))
-        publisher.publish(item)
+        publisher.publish(item, shift)
         if on_published is not None:
             on_published(n, item)
     return len(inputs)

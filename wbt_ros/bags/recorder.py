@@ -35,13 +35,19 @@ class RecordingResult:
 
 def recorded_topics(with_outputs: bool) -> dict[str, tuple[str, bool]]:
     """Relative (or absolute) topic -> (ROS type, transient local)."""
-    from msg_adapters.inputs import INPUT_TOPICS
+    from msg_adapters.inputs import ALL_INPUT_TOPICS as INPUT_TOPICS
+    from msg_adapters.typed import available
     from msg_adapters.outputs import OUTPUT_TOPICS
     from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE
 
-    topics = {t: (ty, False) for t, ty in INPUT_TOPICS.items()}
+    topics = {t: (ty, False) for t, ty in INPUT_TOPICS.items() if available() or not ty.startswith("wbt_msgs/")}
     if with_outputs:
         topics.update({t: (ty, contract.is_latched(t)) for t, ty in OUTPUT_TOPICS.items()})
+        if available():
+            from msg_adapters.typed import BELIEF_STATE_TYPE, RECOMMENDATION_TYPE
+
+            topics[contract.RECOMMENDATION] = (RECOMMENDATION_TYPE, True)
+            topics[contract.BELIEF_STATE] = (BELIEF_STATE_TYPE, False)
         topics[DIAGNOSTICS] = (DIAGNOSTIC_ARRAY_TYPE, False)
     return topics
 

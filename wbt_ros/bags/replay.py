@@ -1,15 +1,18 @@
 """Offline replay: a bag's input messages through the engine, in log-time order.
 
-No ROS graph: messages are decoded from the file, turned into engine events by
-``msg_adapters.inputs.event_from_message`` (the same function the node uses) and applied
-to a :class:`~wbt_ros.engine.BeliefTracker`.  One :class:`ReplayRow` per input message
+No ROS graph: messages are decoded from the file, turned into stamped engine events by
+``msg_adapters`` (the same functions the node uses) and put into a
+:class:`~wbt_ros.engine.timeline.Timeline` exactly as the node does, with the message's log
+(receive) time as "now": std_msgs inputs are stamped with it, typed ``interaction/events``
+carry their own header stamps and are put in time order within ``reorder_window_s``.  One :class:`ReplayRow` per input message
 records what the node would hold after it: belief means and standard deviations (on [0, 1]),
 P(intention = yield), expected utilities of [unyield, yield] and the recommendation.
 
 Bad-input policy (mirrors the node, so offline == live):
 
-* a message whose content is invalid (``InvalidMessage``) or that breaks the protocol
-  (``EventRejected``) is **rejected and replay continues**, exactly as the node rejects it
+* a message whose content is invalid (``InvalidMessage``), that is too old for the reorder
+  window, or that does not fit the protocol at its place in time is **rejected and replay
+  continues** (a duplicate typed event is marked ``duplicate``), exactly as the node rejects it
   and keeps its belief; the row says ``rejected`` and why, and the belief is unchanged;
 * an input topic recorded with another message type is an **error** (the bag is not what
   it claims to be);
@@ -26,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ..engine import BeliefTracker, EventRejected, Outcome, ReportLikelihood
+from ..engine.timeline import StampedEvent, Timeline
 from ..model.model_file import WBTModel
 from .mcap_io import Bag, BagError, BagMessage, read_bag
 
@@ -42,7 +46,7 @@ class ReplayRow:
     time_s: float           # log time since the bag's first input message, seconds
     topic: str              # relative input topic, e.g. "interaction/robot_action"
     value: str              # the message content as text
-    status: str             # "prior" | "accepted" | "rejected"
+    status: str             # "prior" | "accepted" | "reordered" | "rejected" | "duplicate" | "held"
     reason: str             # why it was rejected ("" otherwise)
     mean_w: float
     sd_w: float
@@ -123,7 +127,8 @@ def input_messages(bag: Bag, namespace: str | None = None) -> tuple[list[InputMe
 
     Raises BagError for an input topic of the wrong type or an ambiguous namespace.
     """
-    from msg_adapters.inputs import INPUT_TOPICS, input_topic_of
+    from msg_adapters.inputs import ALL_INPUT_TOPICS as INPUT_TOPICS
+    from msg_adapters.inputs import input_topic_of
 
     want_ns = None if namespace is None else ("/" + namespace.strip("/") if namespace.strip("/") else "")
     outputs = _output_topics()
@@ -158,7 +163,12 @@ def input_messages(bag: Bag, namespace: str | None = None) -> tuple[list[InputMe
 
 
 def message_text(value: Any) -> str:
-    """Content of an input message as text: the string, or ``[w, t]`` for a report."""
+    """Content of an input message as text: the string, ``[w, t]`` for a report, or a typed
+    event's kind, stamp, producer, trip and other road user."""
+    if hasattr(value, "header") and hasattr(value, "kind"):
+        from msg_adapters.typed import describe
+
+        return describe(value)
     data = getattr(value, "data", value)
     if isinstance(data, str):
         return data
@@ -178,16 +188,36 @@ def state_row(tracker: BeliefTracker, index: int, time_s: float, topic: str, val
                      tuple(float(x) for x in b.w), tuple(float(x) for x in b.t), tuple(float(x) for x in b.wo))
 
 
+def _defaults() -> dict[str, Any]:
+    from ..node.parameters import SPEC_BY_NAME  # pure table, no rclpy
+
+    return {name: SPEC_BY_NAME[name].default for name in ("reorder_window_s", "decision_timeout_s",
+                                                           "max_other_agents")}
+
+
 def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str = "wellbeing",
                    yield_cost: float = 0.0, report_sd_bins: float | None = None,
-                   namespace: str | None = None) -> ReplayResult:
-    """Feed the bag's input events through a fresh tracker; one row per input message."""
+                   namespace: str | None = None, reorder_window_s: float | None = None,
+                   decision_timeout_s: float | None = None, max_other_agents: int | None = None) -> ReplayResult:
+    """Feed the bag's input events through a fresh timeline; one row per input message.
+
+    Window, timeout and agent bound default to the node's parameter defaults.  Decision
+    timeouts fire only when a later message's log time passes them (no timer offline).
+    """
     from msg_adapters.inputs import InvalidMessage, event_from_message
+    from msg_adapters.typed import stamped_event_from_message
+
+    from ..contract import EVENTS
+    from ..engine.timeline import EventTooOld
 
     if not isinstance(bag, Bag):
         bag = read_input_bag(bag)
     likelihood = ReportLikelihood() if report_sd_bins is None else ReportLikelihood(report_sd_bins)
     tracker = BeliefTracker(model, objective, yield_cost, likelihood)
+    d = _defaults()
+    timeline = Timeline(tracker, d["reorder_window_s"] if reorder_window_s is None else reorder_window_s,
+                        d["decision_timeout_s"] if decision_timeout_s is None else decision_timeout_s,
+                        d["max_other_agents"] if max_other_agents is None else max_other_agents)
     inputs, warnings = input_messages(bag, namespace)
     start = inputs[0].message.log_time if inputs else 0  # times count from the first input
     result = ReplayResult(bag.path, inputs[0].namespace if inputs else "", tracker.compiled.fingerprint,
@@ -198,11 +228,28 @@ def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str
         text = message_text(msg.value)
         time_s = (msg.log_time - start) / 1e9
         try:
-            outcome = tracker.apply(event_from_message(item.relative_topic, msg.value))
-        except (InvalidMessage, EventRejected) as exc:
+            if item.relative_topic == EVENTS:
+                se = stamped_event_from_message(msg.value)
+            else:
+                se = StampedEvent(msg.log_time, event_from_message(item.relative_topic, msg.value),
+                                  producer=item.relative_topic)
+            inserted = timeline.insert(se, msg.log_time)
+        except (InvalidMessage, EventTooOld, EventRejected) as exc:
             result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "rejected", str(exc)))
             continue
-        result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "accepted", outcome=outcome))
+        if inserted.duplicate:
+            result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "duplicate",
+                                         "same stamp, content and producer as an earlier event"))
+        elif inserted.pending is not None:
+            # std_msgs inputs are stamped with their log time: nothing later can go before them,
+            # so not fitting is final (as before).  Typed ones are held: a late event may fix them.
+            status = "held" if item.relative_topic == EVENTS else "rejected"
+            result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, status,
+                                         inserted.pending, outcome=inserted.outcome))
+        else:
+            status = "reordered" if inserted.reordered else "accepted"
+            result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, status,
+                                         outcome=inserted.outcome))
     if not inputs:
         result.warnings.append(f"{bag.path}: no messages on the node's input topics")
     return result

@@ -138,6 +138,29 @@ MESSAGE_DEFINITIONS: dict[str, str] = {
     ),
 }
 
+
+
+def _interface_dirs() -> list:
+    """Where the wbt_msgs .msg files are: the repository (the source) or an install prefix."""
+    import sys
+    from pathlib import Path
+
+    from ..paths import REPO_ROOT
+
+    return [REPO_ROOT / "interfaces" / "wbt_msgs" / "msg", Path(sys.prefix) / "share" / "wbt_msgs" / "msg"]
+
+
+def _load_wbt_msgs() -> None:
+    """Add our own interface files verbatim (they are the schema text rosbag2 would store)."""
+    for folder in _interface_dirs():
+        if folder.is_dir():
+            for path in sorted(folder.glob("*.msg")):
+                MESSAGE_DEFINITIONS.setdefault(f"wbt_msgs/msg/{path.stem}", path.read_text(encoding="utf-8"))
+            return
+
+
+_load_wbt_msgs()
+
 _PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
                "int32", "uint32", "int64", "uint64", "string", "wstring"}
 # rosbag2's MSG_FIELD_TYPE_REGEX: the type token at the start of a line ("pkg/Type[] name").

@@ -23,6 +23,11 @@ Catalogue:
 * ``rejected_inputs``: bad values and protocol errors the node rejects (and an unrelated
   topic), showing that replay rejects them the same way and carries on.
 * ``demo``: the bag ``wbt demo`` replays into the node.
+* ``typed_*``: the typed topic ``/interaction/events`` (``wbt_msgs/msg/InteractionEvent``)
+  from three producers (planner, perception, hmi) with their own latencies: a late
+  intention put in its place, duplicates and a too-old event, several other road users, a
+  new trip, a stale decision closed by the timeout.  Each message has a header stamp (when
+  it happened) and a log time (when the node got it).
 """
 
 from __future__ import annotations
@@ -57,6 +62,8 @@ class Scenario:
     description: str
     events: tuple[tuple[Message, ...], ...]  # messages grouped by event
     extra_topics: tuple[tuple[str, str], ...] = ()  # (absolute topic, type) not read by the node
+    #: Typed scenes: (log time offset ns, StampedEvent with stamp as an offset ns) instead of ``events``.
+    typed: tuple = ()
 
     @property
     def filename(self) -> str:
@@ -136,8 +143,65 @@ def demo_scenario() -> Scenario:
                     "actions, and a well-being report", events)
 
 
+MS = 1_000_000
+
+
+def _typed(*items) -> tuple:
+    """(log ms, stamp ms, event, producer, other_id, trip_id) -> typed scene messages."""
+    from ..engine.timeline import StampedEvent
+
+    return tuple((log * MS, StampedEvent(stamp * MS, ev, trip, other, producer))
+                 for log, stamp, ev, producer, other, trip in items)
+
+
+def typed_scenarios() -> list[Scenario]:
+    from ..engine import Contributor as C
+    from ..engine import RiderIntention as I
+    from ..engine import RiderReport as R
+    from ..engine import RobotAction as O
+    from ..engine import ScooterAction as A
+
+    return [
+        Scenario("typed_late_intention", "typed", "three producers; the HMI's intention arrives 30 ms after the "
+                 "planner's scooter action it precedes: put in its place, as if in order", (), typed=_typed(
+                     (0, 0, C("robot"), "planner", "bot1", "t1"), (8, 5, O(1), "perception", "bot1", "t1"),
+                     (1000, 1000, C("scooter"), "planner", "bot1", "t1"),
+                     (1025, 1020, A(1), "planner", "bot1", "t1"), (1040, 1010, I(0), "hmi", "", "t1"),
+                     (2000, 2000, C("scooter"), "planner", "bot1", "t1"), (2003, 2001, I(1), "hmi", "", "t1"),
+                     (2050, 2040, A(1), "planner", "bot1", "t1"), (2060, 2030, R(5.0, 6.0), "hmi", "", "t1"))),
+        Scenario("typed_duplicates_too_old", "typed", "a repeated event (dropped as a duplicate), the same "
+                 "content from another producer (kept), an event 0.5 s late (older than the window: rejected) and "
+                 "a scooter action before its contributor (held, then fitting when the late contributor comes)",
+                 (), typed=_typed(
+                     (0, 0, O(1), "perception", "", ""), (5, 0, O(1), "perception", "", ""),
+                     (6, 0, O(1), "planner", "", ""), (1000, 500, O(0), "perception", "", ""),
+                     (2010, 2005, A(0), "planner", "", ""), (2030, 2000, C("scooter"), "planner", "", ""))),
+        Scenario("typed_multi_agent", "typed", "three other road users (bot1, ped2, cyc3), each with its own "
+                 "wO; the rider's (w, t) follows every interaction", (), typed=_typed(
+                     (0, 0, C("robot"), "planner", "bot1", ""), (5, 2, O(0), "perception", "bot1", ""),
+                     (1000, 1000, C("robot"), "planner", "ped2", ""), (1004, 1002, O(1), "perception", "ped2", ""),
+                     (2000, 2000, C("scooter"), "planner", "bot1", ""), (2010, 2005, A(0), "planner", "bot1", ""),
+                     (3000, 3000, C("scooter"), "planner", "cyc3", ""), (3001, 3001, I(1), "hmi", "", ""),
+                     (3010, 3008, A(1), "planner", "cyc3", ""),
+                     (4000, 4000, C("scooter"), "planner", "ped2", ""))),
+        Scenario("typed_trips", "typed", "trip a, then trip b starts from the prior; a late event of trip a "
+                 "(stamped after b began) is rejected", (), typed=_typed(
+                     (0, 0, O(1), "perception", "", "a"), (1000, 1000, C("scooter"), "planner", "", "a"),
+                     (1010, 1005, A(1), "planner", "", "a"), (2000, 2000, O(0), "perception", "", "b"),
+                     (2050, 2020, O(1), "perception", "", "a"), (3000, 3000, O(1), "perception", "", ""))),
+        Scenario("typed_stale_decision", "typed", "a decision whose scooter action is lost: closed by the "
+                 "10 s decision timeout (action marginalised) when the next event arrives; robot events then "
+                 "accepted again", (), typed=_typed(
+                     (0, 0, C("scooter"), "planner", "bot1", ""), (1000, 1000, I(1), "hmi", "", ""),
+                     (5000, 5000, O(1), "perception", "bot1", ""), (12000, 12000, O(1), "perception", "bot1", ""),
+                     (13000, 13000, C("scooter"), "planner", "bot1", ""),
+                     (13010, 13005, A(1), "planner", "bot1", ""))),
+    ]
+
+
 def all_scenarios() -> list[Scenario]:
-    return study_scenarios() + fig5_scenarios() + [trip_scenario(), rejected_scenario(), demo_scenario()]
+    return (study_scenarios() + fig5_scenarios() + [trip_scenario(), rejected_scenario(), demo_scenario()]
+            + typed_scenarios())
 
 
 def timed_messages(scenario: Scenario) -> list[tuple[int, str, object]]:
@@ -149,11 +213,32 @@ def timed_messages(scenario: Scenario) -> list[tuple[int, str, object]]:
     return out
 
 
+def write_typed_bag(scenario: Scenario, path: Path) -> Path:
+    from msg_adapters.inputs import INTERACTION_EVENT_TYPE
+    from msg_adapters.typed import interaction_event_fields
+
+    from ..contract import EVENTS
+    from ..engine.timeline import StampedEvent
+    from .mcap_io import BagWriter
+
+    with BagWriter(path) as writer:
+        writer.add_topic("/" + EVENTS, INTERACTION_EVENT_TYPE)
+        for seq, (log, se) in enumerate(scenario.typed):
+            stamped = StampedEvent(START_NS + se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer)
+            writer.write("/" + EVENTS, interaction_event_fields(stamped), START_NS + log, sequence=seq)
+        writer.add_metadata("wbt_scenario", {"name": scenario.name, "group": scenario.group,
+                                             "description": scenario.description,
+                                             "generator": "python -m wbt_ros.bags.scenarios"})
+    return path
+
+
 def write_scenario_bag(scenario: Scenario, path: Path) -> Path:
     from msg_adapters.inputs import INPUT_TOPICS
 
     from .mcap_io import BagWriter
 
+    if scenario.typed:
+        return write_typed_bag(scenario, path)
     with BagWriter(path) as writer:
         for topic, type_name in INPUT_TOPICS.items():
             writer.add_topic("/" + topic, type_name)

@@ -242,6 +242,7 @@ class Timeline:
             if tr.decision_open and tr.agent is not None and se.agent_id != tr.agent:
                 raise EventRejected(f"names other road user {se.agent_id or 'default'!r} while the open decision "
                                     f"concerns {tr.agent or 'default'!r}")
+            refocused = tr.agent is not None and tr.agent != se.agent_id
             tr.focus(se.agent_id)
             last_seen = dict(fold.last_seen)
             last_seen[se.agent_id] = se.stamp_ns
@@ -253,6 +254,8 @@ class Timeline:
                 fold.open_ns = se.stamp_ns
             elif isinstance(e, ScooterAction):
                 fold.open_ns = None
+            if refocused:  # the published wO is now another road user's
+                outcome = Outcome(True, True)
         else:
             outcome = tr.apply(e)
         if changed_trip:
@@ -295,9 +298,10 @@ class Timeline:
             self.duplicates += 1
             result.duplicate = True
             return result
-        self._place(se, key, idx, result)
+        entry = self._place(se, key, idx, result)
         self.latest_stamp_ns = max(self.latest_stamp_ns, se.stamp_ns)
         self._advance(now_ns, result)
+        result.pending = entry.rejection  # a timeout fired just now may have made it fit
         return result
 
     def advance(self, now_ns: int) -> InsertResult:
@@ -306,7 +310,7 @@ class Timeline:
         self._advance(now_ns, result)
         return result
 
-    def _place(self, se: StampedEvent, key: tuple, idx: int, result: InsertResult) -> None:
+    def _place(self, se: StampedEvent, key: tuple, idx: int, result: InsertResult) -> _Entry:
         before_belief, before_rec = self.tracker.belief, self._rec_signature()
         entry = _Entry(se, key)
         if idx == len(self.entries):
@@ -328,6 +332,7 @@ class Timeline:
             result.outcome = Outcome(not _same_belief(before_belief, self.tracker.belief),
                                      before_rec != self._rec_signature())
         result.pending = entry.rejection
+        return entry
 
     def _rec_signature(self) -> tuple:
         rec = self.tracker.recommend()
