@@ -3,7 +3,8 @@
 Policy (strict, documented in the README): action, intention and contributor strings must be
 exactly ``"yield"`` / ``"unyield"`` (``"robot"`` / ``"scooter"`` on ``interaction/contributor``),
 lowercase, with no surrounding whitespace.  ``"Yield"`` or ``"yield\\n"`` is rejected with a
-reason that shows the received value (``repr``) and what is wrong with it, rather than being
+reason that shows the received value (``repr``, at most its first 80 characters and its
+length, see :func:`shown_value`) and what is wrong with it, rather than being
 normalised: a publisher that sends them has a bug worth seeing, and a recorded bag then
 replays to the same belief whatever tool reads it.
 
@@ -39,6 +40,37 @@ CONTRIBUTOR_VALUES = ("robot", "scooter")
 NOT_REPORTED = 0.0
 
 
+#: At most this many characters of a received value are shown in a rejection reason (logs,
+#: /diagnostics): a 1 MB string must not become a 1 MB warning repeated at 1 Hz.
+SHOWN_VALUE_CHARS = 80
+SHOWN_ARRAY_ENTRIES = 8
+
+
+def shown_value(value: Any) -> str:
+    """``repr`` of a received value, bounded: the first 80 characters (or 8 array entries)
+    and the total length, e.g. ``'yyyy...' (1000000 characters)``."""
+    if isinstance(value, str):
+        if len(value) <= SHOWN_VALUE_CHARS:
+            return repr(value)
+        return f"{value[:SHOWN_VALUE_CHARS]!r}... ({len(value)} characters)"
+    if isinstance(value, (list, tuple)) or (hasattr(value, "__len__") and hasattr(value, "__getitem__")
+                                            and not isinstance(value, (bytes, dict))):
+        try:
+            items = list(value[:SHOWN_ARRAY_ENTRIES + 1])
+        except Exception:  # noqa: BLE001 -- showing must never raise
+            items = None
+        if items is not None:
+            items = [float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else x for x in items]
+            if len(value) <= SHOWN_ARRAY_ENTRIES:
+                return _bounded(repr(items))
+            return _bounded(f"{repr(items[:SHOWN_ARRAY_ENTRIES])[:-1]}, ...] ({len(value)} entries)")
+    return _bounded(repr(value))
+
+
+def _bounded(text: str) -> str:
+    return text if len(text) <= 2 * SHOWN_VALUE_CHARS else f"{text[:2 * SHOWN_VALUE_CHARS]}... ({len(text)} characters)"
+
+
 class InvalidMessage(ValueError):
     """A message whose content the node must reject; ``str()`` is one line naming the value."""
 
@@ -65,7 +97,7 @@ def _string_data(msg: Any) -> str:
     except AttributeError:
         raise InvalidMessage(f"message of type {type(msg).__name__} has no 'data' field") from None
     if not isinstance(value, str):
-        raise InvalidMessage(f"value {value!r}: data must be a string, got {type(value).__name__}")
+        raise InvalidMessage(f"value {shown_value(value)}: data must be a string, got {type(value).__name__}")
     return value
 
 
@@ -82,7 +114,7 @@ def parse_choice(value: str, allowed: tuple[str, ...]) -> str:
         why = f"empty string (expected {choices})"
     else:
         why = f"not one of {choices}"
-    raise InvalidMessage(f"value {value!r}: {why}")
+    raise InvalidMessage(f"value {shown_value(value)}: {why}")
 
 
 def parse_action(value: str) -> int:
@@ -110,18 +142,20 @@ def _report_entry(value: Any, name: str) -> float | None:
 def parse_report(data: Any) -> RiderReport:
     """``[wellbeing, trust]`` on 1..7 (0 = not reported) -> RiderReport."""
     try:
+        if len(data) != 2:
+            raise InvalidMessage(f"value {shown_value(data)}: expected 2 entries [wellbeing, trust], got {len(data)}")
         values = [float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in data]
     except TypeError:
-        raise InvalidMessage(f"value {data!r}: data must be an array [wellbeing, trust]") from None
+        raise InvalidMessage(f"value {shown_value(data)}: data must be an array [wellbeing, trust]") from None
     if len(values) != 2:
-        raise InvalidMessage(f"value {values!r}: expected 2 entries [wellbeing, trust], got {len(values)}")
+        raise InvalidMessage(f"value {shown_value(values)}: expected 2 entries [wellbeing, trust], got {len(values)}")
     try:
         wellbeing = _report_entry(values[0], "wellbeing")
         trust = _report_entry(values[1], "trust")
     except ValueError as exc:
-        raise InvalidMessage(f"value {values!r}: {exc}") from None
+        raise InvalidMessage(f"value {shown_value(values)}: {exc}") from None
     if wellbeing is None and trust is None:
-        raise InvalidMessage(f"value {values!r}: reports neither well-being nor trust (both 0)")
+        raise InvalidMessage(f"value {shown_value(values)}: reports neither well-being nor trust (both 0)")
     return RiderReport(wellbeing=wellbeing, trust=trust)
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from wbt_ros.bags.golden_compare import rows_differ
 from wbt_ros.bags.live import InputPublisher, NodeBarrier, publish_lockstep, publish_timed, reset_node
 from wbt_ros.bags.mcap_io import read_bag
 from wbt_ros.bags.node_outputs import OutputWatcher
@@ -182,7 +183,8 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
     replayed = replay_offline(recorded, shipped_model)
     golden = read_golden(BAG_DIR / "demo.golden.json")["rows"]
     strip = lambda row: {k: v for k, v in row.items() if k != "time_s"}  # noqa: E731
-    assert [strip(r.as_dict()) for r in replayed.rows] == [strip(r) for r in golden]
+    # the golden was written on another machine: floats within 1e-12, the rest exact
+    assert rows_differ([strip(r.as_dict()) for r in replayed.rows], [strip(r) for r in golden]) == []
     assert replayed.namespace == "/rec1"
 
 

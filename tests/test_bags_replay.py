@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from wbt_ros.bags import scenarios
+from wbt_ros.bags.golden_compare import ABS_TOL, REL_TOL, goldens_match, rows_differ, values_differ
 from wbt_ros.bags.mcap_io import BagError, BagWriter, read_bag
 from wbt_ros.bags.replay import ROW_FIELDS, replay_offline
 from wbt_ros.bags.replay_table import file_sha256, read_golden
@@ -49,16 +50,65 @@ def test_offline_replay_of_each_committed_bag_equals_its_golden(bag_path, shippe
     assert golden["model_fingerprint"] == shipped_model.fingerprint() == result.model_fingerprint
     assert golden["bag_sha256"] == file_sha256(bag_path)
     assert golden["columns"] == list(ROW_FIELDS)
-    assert [r.as_dict() for r in result.rows] == golden["rows"]  # exact floats (JSON repr round trip)
+    # Written on another CPU: discrete fields exact, floats within 1e-12 (wbt_ros.bags.golden_compare).
+    assert rows_differ([r.as_dict() for r in result.rows], golden["rows"]) == []
 
 
-def test_scenario_tool_regenerates_the_committed_files_byte_for_byte(tmp_path):
+def test_golden_comparison_fails_on_1e9_and_passes_on_1_ulp(shipped_model):
+    """The tolerance absorbs another CPU's last bit but still catches a real change."""
+    import math
+
+    golden = read_golden(BAG_DIR / "demo.golden.json")
+    got = [r.as_dict() for r in replay_offline(BAG_DIR / "demo.mcap", shipped_model).rows]
+    assert rows_differ(got, golden["rows"]) == []
+    for field in ("eu_unyield", "mean_w", "sd_t"):
+        want = float(golden["rows"][7][field])
+        for nudge, fails in ((math.nextafter(want, 2.0) - want, False), (-math.ulp(want), False),
+                             (1e-9, True), (-1e-9, True), (10 * (ABS_TOL + REL_TOL * abs(want)), True)):
+            got[7][field] = want + nudge
+            diff = rows_differ(got, golden["rows"])
+            assert bool(diff) == fails, (field, nudge, diff)
+            if fails:
+                assert diff[0].startswith(f"rows[7].{field}: ")
+        got[7][field] = want
+    got[7]["p_w"] = got[7]["p_w"][:5]  # a shorter marginal is a discrete difference
+    assert rows_differ(got, golden["rows"]) == ["rows[7].p_w: 5 items != 6"]
+    got[7]["p_w"] = list(golden["rows"][7]["p_w"])
+    got[7]["recommendation"] = "unyield" if golden["rows"][7]["recommendation"] == "yield" else "yield"
+    assert len(rows_differ(got, golden["rows"])) == 1  # discrete fields compare exactly
+
+
+def test_scenario_tool_regenerates_the_committed_files(tmp_path):
+    """Bags and the catalogue byte for byte; goldens (floats from another CPU) within 1e-12."""
     scenarios.generate(tmp_path, DEFAULT_MODEL)
     produced = sorted(p.name for p in tmp_path.iterdir())
     committed = sorted(p.name for p in BAG_DIR.iterdir() if not p.name.startswith("."))
     assert produced == committed
     for name in produced:
-        assert (tmp_path / name).read_bytes() == (BAG_DIR / name).read_bytes(), name
+        if name.endswith(".golden.json"):
+            assert goldens_match(read_golden(tmp_path / name), read_golden(BAG_DIR / name)), name
+        else:
+            assert (tmp_path / name).read_bytes() == (BAG_DIR / name).read_bytes(), name
+
+
+def test_scenario_tool_keeps_a_golden_that_differs_only_in_the_last_bit(tmp_path):
+    """Regenerating on another CPU must not churn the goldens; a real change is still written."""
+    import json
+    import math
+
+    scenarios.generate(tmp_path, DEFAULT_MODEL)
+    golden = tmp_path / "demo.golden.json"
+    text = golden.read_text()
+    doc = json.loads(text)
+    col = doc["columns"].index("eu_unyield")
+    value = doc["rows"][3][col]
+    other_cpu = text.replace(repr(value), repr(math.nextafter(value, 2.0)), 1)
+    assert other_cpu != text
+    golden.write_text(other_cpu)
+    assert scenarios.generate(tmp_path, DEFAULT_MODEL, check=True) == []
+    assert scenarios.generate(tmp_path, DEFAULT_MODEL) == [] and golden.read_text() == other_cpu
+    golden.write_text(text.replace(repr(value), repr(value + 1e-9), 1))
+    assert scenarios.generate(tmp_path, DEFAULT_MODEL, check=True) == ["demo.golden.json"]
 
 
 def test_scenario_check_mode_reports_a_changed_golden_and_writes_nothing(tmp_path):
@@ -99,7 +149,7 @@ def test_bag_replay_equals_the_engine_driven_directly_with_the_same_events(scena
         tracker.apply(ev)
         expected.append((tracker.summary().mean_w, tracker.summary().mean_t, tracker.recommend().action_name))
     golden = read_golden(BAG_DIR / f"{scenario.name}.golden.json")["rows"][1:]
-    assert [(r["mean_w"], r["mean_t"], r["recommendation"]) for r in golden] == expected
+    assert values_differ([(r["mean_w"], r["mean_t"], r["recommendation"]) for r in golden], expected) == []
 
 
 @pytest.mark.parametrize("action,aligned", [(1, True), (1, False), (0, True), (0, False)])
@@ -174,7 +224,8 @@ def test_cli_replay_prints_one_row_per_message_and_writes_csv_and_json(tmp_path)
     proc = _run("replay", str(bag), "--out", str(tmp_path / "r.json"))
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.count("\n") >= 11 and "scooter_action: unyield" in proc.stdout
-    assert read_golden(tmp_path / "r.json")["rows"] == read_golden(BAG_DIR / "study_rY_sYU_iYY.golden.json")["rows"]
+    assert rows_differ(read_golden(tmp_path / "r.json")["rows"],
+                       read_golden(BAG_DIR / "study_rY_sYU_iYY.golden.json")["rows"]) == []
     proc = _run("replay", str(bag), "--quiet", "--objective", "tradeoff", "--yield-cost", "0.3",
                 "--out", str(tmp_path / "r.csv"))
     assert proc.returncode == 0, proc.stderr
@@ -252,3 +303,30 @@ def test_recorded_node_outputs_are_skipped_silently(tmp_path, shipped_model):
     assert result.warnings == []
     assert [r.topic for r in result.rows[1:]] == ["interaction/contributor", "interaction/robot_action"]
     assert result.rows[1].time_s == 0.0 and result.rows[2].time_s == 0.002  # from the first input
+
+
+def test_an_input_topic_with_a_second_channel_of_another_type_is_an_error_naming_both(tmp_path):
+    """An Int32 channel beside the String one on interaction/robot_action must not be read as Strings."""
+    from mcap.writer import CompressionType, Writer
+
+    from wbt_ros.bags.ros2msg import full_definition
+
+    path = tmp_path / "two_types.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh, compression=CompressionType.NONE)
+        w.start(profile="ros2", library="test")
+        s = w.register_schema("std_msgs/msg/String", "ros2msg", full_definition("std_msgs/msg/String").encode())
+        i = w.register_schema("std_msgs/msg/Int32", "ros2msg", b"int32 data\n")
+        ch_c = w.register_channel("/interaction/contributor", "cdr", s)
+        ch_s = w.register_channel("/interaction/robot_action", "cdr", s)
+        ch_i = w.register_channel("/interaction/robot_action", "cdr", i)
+        w.add_message(ch_c, 1, b"\x00\x01\x00\x00\x06\x00\x00\x00robot\x00", 1)
+        w.add_message(ch_s, 2, b"\x00\x01\x00\x00\x06\x00\x00\x00yield\x00", 2)
+        w.add_message(ch_i, 3, b"\x00\x01\x00\x00\x07\x00\x00\x00", 3)
+        w.finish()
+    with pytest.raises(BagError, match=r"'/interaction/robot_action'.*two types, std_msgs/msg/String and "
+                                       r"std_msgs/msg/Int32"):
+        replay_offline(path, random_model(np.random.default_rng(0)))
+    proc = _run("replay", str(path), "--quiet")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "std_msgs/msg/String" in proc.stderr and "std_msgs/msg/Int32" in proc.stderr

@@ -160,3 +160,22 @@ def test_messages_decoded_from_mcap_translate_like_rclpy_messages(tracker):
         event_from_message(*decoded[1])
     assert event_from_message(*decoded[2]) == RiderReport(wellbeing=2.0, trust=None)
     np.testing.assert_array_equal(out.belief_from_message(decoded[3][1])["t"], tracker.belief.t)
+
+
+def test_rejection_reasons_show_a_bounded_value():
+    from msg_adapters.inputs import InvalidMessage, event_from_message, shown_value
+
+    class Msg:
+        def __init__(self, data):
+            self.data = data
+
+    with pytest.raises(InvalidMessage) as info:
+        event_from_message("interaction/robot_action", Msg("Y" * 1_000_000))
+    text = str(info.value)
+    assert len(text) < 300 and "(1000000 characters)" in text and repr("Y" * 80) + "..." in text
+    with pytest.raises(InvalidMessage) as info:
+        event_from_message("interaction/rider_report", Msg([3.0] * 100_000))
+    text = str(info.value)
+    assert len(text) < 300 and "(100000 entries)" in text and "expected 2 entries" in text
+    assert shown_value("yield ") == "'yield '"  # short values unchanged
+    assert shown_value([1.0, 2.0]) == "[1.0, 2.0]"

@@ -238,3 +238,25 @@ def test_bad_start_up_parameter_raises_one_line_startup_error(ros, model_files):
                      parameter_overrides=[Parameter("model_file", value=str(model_files[0][0])),
                                           Parameter("report_sd_bins", value=-1.0)])
     assert str(err.value).startswith("parameter report_sd_bins must be in [0, 10]") and "\n" not in str(err.value)
+
+
+def test_a_huge_bad_value_is_shown_bounded_in_diagnostics(wired):
+    """A 1,000,000-character string must not travel in full into /diagnostics at 1 Hz."""
+    node, driver = wired(warn_throttle_s=0.0)
+    probe = driver.probe
+    huge = "y" * 1_000_000
+    probe.send("interaction/robot_action", huge)
+    diag = probe.wait_diagnostics(lambda d: int(d["values"]["inputs_rejected"]) >= 1)
+    assert diag, "the huge value was not counted as rejected"
+    last = diag["values"]["last_rejection"]
+    assert "(1000000 characters)" in last and "'" + "y" * 80 + "'..." in last
+    assert len(last) < 400 and len(diag["message"]) < 500
+    assert all(len(v) < 400 for v in diag["values"].values())
+
+
+def test_diagnostics_status_name_carries_the_namespace(wired):
+    """Two scooters must not merge in aggregators that key on the status name."""
+    node, driver = wired()
+    diag = driver.probe.wait_diagnostics(lambda d: True)
+    ns = driver.probe.namespace.lstrip("/")
+    assert diag["name"] == f"{ns}/wbt_decision_support: belief and decision"

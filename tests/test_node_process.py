@@ -149,3 +149,51 @@ def test_bad_parameter_file_at_start_up_exits_non_zero_with_one_line(text, words
     result = run_node_cli("--ros-args", "--params-file", str(params), "-p", f"model_file:={model_files[0][0]}",
                           executable=[str(wbt_node)] if wbt_node.exists() else None)
     _one_error_line(result, *words)
+
+
+def test_a_parameter_file_for_a_misspelt_node_name_is_warned_about(model_files, process_factory, probe_factory,
+                                                                  tmp_path):
+    """rcl ignores the section in silence; the node names the sections it found instead."""
+    path, _ = model_files[0]
+    ns = unique_namespace("m")
+    probe = probe_factory(ns)
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("/**/wbt_decision_suport:\n  ros__parameters:\n    objective: trust\n")
+    node = process_factory(ns, extra_ros_args=("--params-file", str(typo)), model_file=path)
+    assert probe.connected()
+    assert probe.get_parameter("objective") == "wellbeing"  # not applied (rcl's behaviour) ...
+    warned = [line for line in node.log().splitlines() if "[WARN]" in line and str(typo) in line]
+    assert len(warned) == 1, node.log()  # ... but no longer in silence
+    assert "no section applies to this node" in warned[0] and "'/**/wbt_decision_suport'" in warned[0]
+    assert f"{ns}/wbt_decision_support" in warned[0]
+
+
+def test_matching_parameter_file_sections_follow_rcl_wildcards():
+    from wbt_ros.node.params_sections import sections_for, unmatched_file_warning
+
+    doc = {"/**/wbt_decision_suport": {}, "wbt_decision_support": {}, "/*/wbt_decision_support": {},
+           "/scooter1/wbt_decision_support": {}, "/**": {}}
+    assert sections_for(doc, "/wbt_decision_support") == ["wbt_decision_support", "/**"]
+    assert sections_for(doc, "/scooter1/wbt_decision_support") == ["/*/wbt_decision_support",
+                                                                     "/scooter1/wbt_decision_support", "/**"]
+    assert sections_for(doc, "/a/b/wbt_decision_support") == ["/**"]
+    assert unmatched_file_warning("p.yaml", {"/**": {}}, "/x/wbt_decision_support") is None
+    assert "sections found: 'wbt_decision_support'" in unmatched_file_warning(
+        "p.yaml", {"wbt_decision_support": {}}, "/x/wbt_decision_support")
+
+
+def test_malformed_ros_args_are_a_usage_error_with_status_2():
+    result = run_node_cli("--ros-args", "--frob")
+    _one_error_line(result, "invalid ROS arguments")
+    assert result.returncode == 2
+
+
+@pytest.mark.parametrize("where", ["model", "params"])
+def test_an_unsafe_yaml_tag_is_refused_as_not_allowed(where, tmp_path, model_files):
+    bad = tmp_path / "evil.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    objective: !!python/object/apply:os.system ['true']\n")
+    args = (("-p", f"model_file:={bad}") if where == "model"
+            else ("--params-file", str(bad), "-p", f"model_file:={model_files[0][0]}"))
+    result = run_node_cli("--ros-args", *args)
+    _one_error_line(result, str(bad), "YAML tag '!!python/object/apply:os.system'", "is not allowed")
+    assert "not valid YAML" not in result.stderr and result.returncode == 1

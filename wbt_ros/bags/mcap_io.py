@@ -184,14 +184,22 @@ def read_bag(path: str | os.PathLike, decode: bool | Callable[[str], bool] = Tru
     if header is None:
         raise BagError(path, "byte 8", "no header record")
 
+    factory = DecoderFactory() if decode else None
+    wanted = decode if callable(decode) else (lambda topic: True)
     topics: dict[str, TopicInfo] = {}
     for ch in channels.values():
         schema = schemas.get(ch.schema_id)
-        topics[ch.topic] = TopicInfo(ch.topic, schema.name if schema else "", ch.message_encoding,
-                                     schema.encoding if schema else "", dict(ch.metadata))
-
-    factory = DecoderFactory() if decode else None
-    wanted = decode if callable(decode) else (lambda topic: True)
+        info = TopicInfo(ch.topic, schema.name if schema else "", ch.message_encoding,
+                         schema.encoding if schema else "", dict(ch.metadata))
+        seen = topics.get(ch.topic)
+        if seen is None:
+            topics[ch.topic] = info
+        elif (seen.type_name, seen.message_encoding, seen.schema_encoding) != \
+                (info.type_name, info.message_encoding, info.schema_encoding) and wanted(ch.topic):
+            # One topic, one type: a second channel of another type would be read with the
+            # wrong meaning (an Int32 taken for a String), so name both and stop.
+            raise BagError(path, f"topic {ch.topic!r}", f"has channels of two types, {seen.type_name or '(none)'} "
+                           f"and {info.type_name or '(none)'}; one topic must carry one type")
     decoders: dict[int, Callable[[bytes], Any] | None] = {}
     messages = []
     for index, where, rec in raw_messages:

@@ -7,7 +7,9 @@ Every bag is what ``wbt record`` would capture from a correct publisher: the nod
 topics in the root namespace (``/interaction/...``), fully qualified as rosbag2 records them.
 Timing is deterministic: the first message at 2025-01-01T00:00:00Z, events 1 s apart and
 the messages of one event (contributor, intention, action) 0.1 s apart, so regenerating is
-byte-identical.  Goldens are the offline replay (:mod:`.replay`) on the shipped default
+byte-identical on the same machine.  On another CPU a golden's floats may differ in the last
+bit (numpy's SIMD kernels); a golden equal within :mod:`.golden_compare`'s tolerance counts
+as unchanged and is not rewritten.  Goldens are the offline replay (:mod:`.replay`) on the shipped default
 model, with its fingerprint recorded, under the default decision settings (objective
 ``wellbeing``, C = 0, report sd 0.5 bins).
 
@@ -207,6 +209,18 @@ def _catalogue(scenarios: list[Scenario], goldens: dict[str, dict], model_path: 
     return "\n".join(lines)
 
 
+def _same_golden(fresh: Path, committed: Path) -> bool:
+    """Floats within :mod:`.golden_compare`'s tolerance, everything else exact: another CPU's
+    last-bit differences are not a change worth rewriting the committed golden for."""
+    from .golden_compare import goldens_match
+    from .replay_table import read_golden
+
+    try:
+        return goldens_match(read_golden(fresh), read_golden(committed))
+    except ValueError:  # not a golden file (or not JSON): compare bytes only
+        return False
+
+
 def generate(out_dir: Path, model_path: Path = DEFAULT_MODEL, check: bool = False) -> list[str]:
     """Build everything in a temp dir; copy what differs (or, with ``check``, list it)."""
     from ..model import load_model
@@ -236,6 +250,8 @@ def generate(out_dir: Path, model_path: Path = DEFAULT_MODEL, check: bool = Fals
             dst = out_dir / src.name
             if dst.exists() and filecmp.cmp(src, dst, shallow=False):
                 continue
+            if dst.name.endswith(".golden.json") and dst.exists() and _same_golden(src, dst):
+                continue  # equal within the cross-CPU tolerance: keep the committed file
             differing.append(src.name)
             if not check:
                 tmp_dst = out_dir / f".{src.name}.tmp"

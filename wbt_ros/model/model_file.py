@@ -168,12 +168,27 @@ def load_model(path: str | os.PathLike) -> WBTModel:
     try:
         data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise ModelFileError(f"{path}: not valid YAML{at}") from None
+        raise ModelFileError(f"{path}: {yaml_problem(exc)}") from None
     model = model_from_dict(data, where=str(path))
     model.metadata.setdefault("source_file", str(path))
     return model
+
+
+def yaml_problem(exc: Exception) -> str:
+    """Why safe YAML loading failed, in a few words with the position.
+
+    A tag such as ``!!python/object/apply:os.system`` is valid YAML that the safe loader
+    refuses on purpose (it would run code): say that, rather than "not valid YAML"."""
+    import yaml
+
+    mark = getattr(exc, "problem_mark", None)
+    at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    problem = getattr(exc, "problem", "") or ""
+    if isinstance(exc, yaml.constructor.ConstructorError) and "for the tag" in problem:
+        tag = problem.split("for the tag", 1)[1].strip().strip("'\"")
+        tag = tag.replace("tag:yaml.org,2002:", "!!")
+        return f"YAML tag {tag!r}{at} is not allowed (plain YAML only: no Python or custom tags)"
+    return f"not valid YAML{at}"
 
 
 def save_model(model: WBTModel, path: str | os.PathLike, overwrite: bool = False) -> Path:

@@ -3,8 +3,9 @@
     wbt-node --ros-args --params-file params/scooter.yaml -r __ns:=/scooter1
 
 Start-up failures (unreadable parameter file, bad parameter value, bad model file) print one
-line ``wbt-node: error: ...`` on stderr and exit with status 1 (2 for usage errors), with no
-traceback.  Readiness: the latched ``wellbeing_trust/recommended_action`` is published and the
+line ``wbt-node: error: ...`` on stderr and exit with status 1 (2 for usage errors: an unknown
+argument or malformed ``--ros-args``), with no traceback.  A parameter file none of whose
+sections applies to this node (e.g. a misspelt node name) is used by nobody: the node warns.  Readiness: the latched ``wellbeing_trust/recommended_action`` is published and the
 log line ``ready: ...`` is written once the node is subscribed and publishing.
 """
 
@@ -56,15 +57,32 @@ def check_params_file(path: str) -> str | None:
     except (OSError, UnicodeDecodeError) as exc:
         return f"parameter file {path}: cannot read ({exc.__class__.__name__}: {exc})"
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        return f"parameter file {path}: not valid YAML{at}"
+        from ..model.model_file import yaml_problem
+
+        return f"parameter file {path}: {yaml_problem(exc)}"
     if not isinstance(doc, dict) or not doc:
         return f"parameter file {path}: expected a mapping of node names to 'ros__parameters'"
     for node, body in doc.items():
         if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
             return f"parameter file {path}: entry {node!r} has no 'ros__parameters' mapping"
     return None
+
+
+def _warn_unmatched_params_files(node, paths: list[str]) -> None:
+    """rcl ignores a section for another node name in silence: say so (names the sections)."""
+    import yaml
+
+    from .params_sections import unmatched_file_warning
+
+    for path in paths:
+        try:
+            with open(path, encoding="utf-8") as fh:
+                doc = yaml.safe_load(fh)
+        except (OSError, yaml.YAMLError):
+            continue  # check_params_file has already refused what cannot be read
+        warning = unmatched_file_warning(path, doc, node.get_fully_qualified_name())
+        if warning:
+            node.get_logger().warning(warning)
 
 
 @contextmanager
@@ -106,8 +124,9 @@ def main(argv: list[str] | None = None) -> int:
         except Exception as exc:
             failed = exc
         captured = held()
-    if failed is not None:
-        return _fail(_rcl_reason(failed))
+    if failed is not None:  # a malformed --ros-args is a usage error (2), like an unexpected argument
+        usage = "InvalidROSArgs" in type(failed).__name__ or "parse ROS arguments" in str(failed)
+        return _fail(_rcl_reason(failed), 2 if usage else 1)
     if any(a in ("-h", "--help") for a in rest):
         print(USAGE)
         return 0
@@ -124,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             node = DecisionNode()
         except StartupError as exc:
             return _fail(str(exc))
+        _warn_unmatched_params_files(node, params_files(args))
         gc.freeze()  # start-up objects never need collecting: keeps GC pauses off the event path
         if node.get_parameter("executor").value == "events":
             from rclpy.experimental import EventsExecutor

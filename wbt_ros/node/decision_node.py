@@ -24,7 +24,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from msg_adapters import outputs as out
 from msg_adapters.diagnostics import diagnostic_array_msg
-from msg_adapters.inputs import INPUT_TOPICS, InvalidMessage, event_from_message
+from msg_adapters.inputs import INPUT_TOPICS, InvalidMessage, event_from_message, shown_value
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, TRIGGER_TYPE, interface_class
 
 from ..engine.decision import check_objective
@@ -303,15 +303,17 @@ class DecisionNode(Node):
         values = self.status_values()
         self.counters.rejected_since_report = 0
         self._pub_diag.publish(diagnostic_array_msg(
-            self.get_clock().now().to_msg(), f"{self.get_name()}: belief and decision",
+            self.get_clock().now().to_msg(), diagnostic_status_name(self.get_fully_qualified_name()),
             self.get_fully_qualified_name(), level, message, values))
 
 
+def diagnostic_status_name(fully_qualified_name: str) -> str:
+    """``scooter1/wbt_decision_support: belief and decision``: with the namespace, so that
+    aggregators keying on the name (diagnostic_aggregator, rqt_robot_monitor) keep two
+    scooters apart; in the root namespace it is ``wbt_decision_support: belief and decision``."""
+    return f"{fully_qualified_name.lstrip('/')}: belief and decision"
+
+
 def _shown(msg: Any) -> str:
-    data = getattr(msg, "data", msg)
-    if isinstance(data, str):
-        return repr(data)
-    try:
-        return repr([float(x) for x in data])
-    except (TypeError, ValueError):
-        return repr(data)
+    """The message's value for a rejection reason, bounded (a 1 MB string is not logged in full)."""
+    return shown_value(getattr(msg, "data", msg))
