@@ -246,3 +246,15 @@ def test_tables_without_rows_fall_back_to_the_prior():
     np.testing.assert_allclose(model.tensor("r_dbn", "w[k]"), 1 / 6)     # no transitions at all
     t0 = model.tensor("initial", "t[k-1]")                                 # one first measurement: trust 6 -> bin 4
     assert t0.argmax() == 4 and t0[4] == pytest.approx((1 + 20 / 6) / (1 + 20))
+
+
+@pytest.mark.parametrize("command", ["fit", "evaluate", "stats"])
+def test_an_event_log_with_a_header_and_no_events_is_an_error_and_writes_nothing(command, tmp_path, capsys):
+    """Fitting zero events would write an all-uniform 'fitted' model that loads fine."""
+    log = tmp_path / "empty.csv"
+    log.write_text(SMALL.read_text().splitlines()[0] + "\n")
+    args = [command, "--data", str(log)] + (["--out", str(tmp_path / "m.yaml")] if command == "fit" else [])
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{log}: no events (only a header)" in err
+    assert not (tmp_path / "m.yaml").exists()

@@ -217,6 +217,7 @@ def test_checkpoint_of_another_model_is_quarantined_not_restored(wired, model_fi
 
 def test_failed_checkpoint_write_raises_diagnostics_to_error_and_the_node_keeps_going(wired, tmp_path):
     folder = tmp_path / "state"
+    folder.mkdir()
     node, driver = wired(state_file=str(folder / "belief.json"))
     driver.run(script(np.random.default_rng(22), 2))
     (folder / "belief.json").unlink()
@@ -260,3 +261,23 @@ def test_diagnostics_status_name_carries_the_namespace(wired):
     diag = driver.probe.wait_diagnostics(lambda d: True)
     ns = driver.probe.namespace.lstrip("/")
     assert diag["name"] == f"{ns}/wbt_decision_support: belief and decision"
+
+
+def test_a_state_file_in_a_missing_directory_is_refused_and_no_directory_is_created(ros, model_files, wired,
+                                                                                    tmp_path):
+    """Directory policy: the node never creates directories (a typo must not become a new tree)."""
+    from rclpy.parameter import Parameter
+
+    from wbt_ros.node.decision_node import DecisionNode, StartupError
+
+    missing = tmp_path / "no" / "such" / "dir" / "belief.json"
+    with pytest.raises(StartupError) as err:
+        DecisionNode(context=ros.context, namespace=unique_namespace(),
+                     parameter_overrides=[Parameter("model_file", value=str(model_files[0][0])),
+                                          Parameter("state_file", value=str(missing))])
+    assert "state_file directory" in str(err.value) and "does not exist" in str(err.value)
+    assert not (tmp_path / "no").exists()
+    node, driver = wired()
+    [result] = driver.probe.set_parameters(state_file=str(missing))
+    assert not result.successful and "does not exist" in result.reason
+    assert not (tmp_path / "no").exists()

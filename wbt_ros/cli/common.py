@@ -43,6 +43,9 @@ def load_data(args):
 
     path = data_path(args)
     try:
-        return path, load_events(path)
+        events = load_events(path)
     except EventLogError as exc:
         raise CLIError(str(exc)) from None
+    if len(events) == 0:  # fitting nothing would give an all-uniform "fitted" model
+        raise CLIError(f"{path}: no events (only a header): nothing to fit, evaluate or convert")
+    return path, events

@@ -125,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
             failed = exc
         captured = held()
     if failed is not None:  # a malformed --ros-args is a usage error (2), like an unexpected argument
-        usage = "InvalidROSArgs" in type(failed).__name__ or "parse ROS arguments" in str(failed)
+        usage = type(failed).__name__ in ("UnknownROSArgsError", "RCLInvalidROSArgsError") \
+            or "parse ROS arguments" in str(failed)
         return _fail(_rcl_reason(failed), 2 if usage else 1)
     if any(a in ("-h", "--help") for a in rest):
         print(USAGE)

@@ -6,6 +6,8 @@ Wraps the engine's checkpoint functions with the node's policy:
   in /diagnostics at once, not after the first event);
 * corrupt, foreign-model or inconsistent file -> say why, move it aside with
   ``engine.checkpoint.quarantine`` (never overwritten), start from the prior;
+* the checkpoint's directory must exist: the node never creates directories (start-up
+  refuses a ``state_file`` in a missing directory; a directory removed later is a failed save);
 * a failed save is reported (``last_error``) and retried on the next input; the node keeps
   running on the in-memory belief.
 """
@@ -60,6 +62,9 @@ class BeliefStore:
         """Atomic write of the tracker state; False (and ``last_error``) on failure."""
         if self.path is None:
             return True
+        if not self.path.parent.is_dir():  # never create directories (see parameters._state_file)
+            self.last_error = f"cannot write {self.path}: directory {self.path.parent} does not exist"
+            return False
         try:
             write_checkpoint(self.path, tracker.state_dict())
         except OSError as exc:

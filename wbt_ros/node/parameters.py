@@ -41,6 +41,20 @@ def _non_empty(value: Any) -> str | None:
     return None if isinstance(value, str) and value.strip() else "must be a non-empty path"
 
 
+def _state_file(value: Any) -> str | None:
+    """Directory policy: the node never creates directories (a typo such as /var/lib/wtb/
+    would otherwise become a new tree, silently); the checkpoint's directory must exist."""
+    if not value:
+        return None
+    from pathlib import Path
+
+    parent = Path(value).expanduser().parent
+    if not parent.is_dir():
+        return (f"directory {str(parent)!r} does not exist (the node does not create directories: "
+                f"create it first), got {value!r}")
+    return None
+
+
 SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("model_file", str(DEFAULT_MODEL),
                   "Fitted model (YAML, 'wbt model check FILE'). Setting it at run time loads and "
@@ -64,8 +78,9 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "Belief checkpoint (JSON). Empty = no checkpoints. When set, the node restores "
                   "from it at start-up (a corrupt or foreign file is moved aside to "
                   "<name>.bad-<time>) and rewrites it atomically after every accepted input. At "
-                  "run time it may be pointed at a new file that does not exist yet.",
-                  "path, or empty"),
+                  "run time it may be pointed at a new file that does not exist yet. Its "
+                  "directory must exist: the node does not create directories.",
+                  "path in an existing directory, or empty", check=_state_file),
     ParameterSpec("warn_throttle_s", 1.0,
                   "At most one 'rejected input' warning per input topic per this many seconds; "
                   "suppressed rejections are still counted in /diagnostics.",
