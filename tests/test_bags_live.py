@@ -22,7 +22,7 @@ from wbt_ros.bags.live import InputPublisher, NodeBarrier, publish_lockstep, pub
 from wbt_ros.bags.mcap_io import read_bag
 from wbt_ros.bags.node_outputs import OutputWatcher
 from wbt_ros.bags.node_process import NodeProcess
-from wbt_ros.bags.replay import input_messages, replay_offline
+from wbt_ros.bags.replay import input_messages, message_text, replay_offline
 from wbt_ros.bags.replay_table import read_golden
 from wbt_ros.bags.ros_session import RosSession
 from wbt_ros.model import load_model
@@ -245,3 +245,43 @@ def test_ros_start_failures_are_one_line_and_leave_no_file(tmp_path, args):
     assert proc.returncode == 2 and "cannot start ROS: ROS_DOMAIN_ID is not an integral number" in proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
+    """Two subscribers per topic (here two recorders; in the field the node and a recorder):
+    with --min-subscribers 2 neither misses the first messages of the replay."""
+    bag = BAG_DIR / "study_rY_sUY_iYU.mcap"
+    short = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--min-subscribers", "0"],
+                           capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
+    assert short.returncode == 2 and "--min-subscribers must be >= 1" in short.stderr
+    first = tmp_path / "a"
+    first.mkdir()
+    procs = []
+    try:
+        procs.append(_start_recorder(first, "--out", str(first / "a.mcap"), "--namespace", "rec_min"))
+        _wait_for_text(first / "record.log", "recording 5 topic(s)", procs[0][0], 60)
+        lonely = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--wait", "2",
+                                 "--min-subscribers", "2"], capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
+        assert lonely.returncode == 2 and "fewer than 2 subscribers on /rec_min/interaction/" in lonely.stderr
+        assert lonely.stderr.count("\n") == 1
+        second = tmp_path / "b"
+        second.mkdir()
+        procs.append(_start_recorder(second, "--out", str(second / "b.mcap"), "--namespace", "rec_min"))
+        _wait_for_text(second / "record.log", "recording 5 topic(s)", procs[1][0], 60)
+        sent = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--rate", "5",
+                               "--wait", "30", "--min-subscribers", "2"], capture_output=True, text=True,
+                              timeout=90, cwd=REPO_ROOT)
+        assert sent.returncode == 0, sent.stderr
+        for proc, log, _ in procs:
+            assert _stop(proc) == 0, log.read_text()
+    finally:
+        for proc, _, fh in procs:
+            _stop(proc, signal.SIGKILL)
+            fh.close()
+    def contents(path):
+        return sorted((m.relative_topic, message_text(m.message.value)) for m in input_messages(read_bag(path))[0])
+
+    want = contents(bag)
+    for out in (first / "a.mcap", second / "b.mcap"):
+        got = contents(out)
+        assert len(want) == 10 and got == want, out  # every message, none missed at the start

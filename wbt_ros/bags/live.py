@@ -52,14 +52,21 @@ class InputPublisher:
                 self.publishers[topic] = session.node.create_publisher(
                     interface_class(item.message.type_name), topic, qos)
 
-    def unmatched(self) -> list[str]:
-        return [t for t, p in self.publishers.items() if p.get_subscription_count() == 0]
+    def unmatched(self, min_subscribers: int = 1) -> list[str]:
+        return [t for t, p in self.publishers.items() if p.get_subscription_count() < min_subscribers]
 
-    def wait_for_subscribers(self, timeout_s: float) -> None:
-        if not self.session.spin_until(lambda: not self.unmatched(), timeout_s):
-            missing = ", ".join(self.unmatched())
-            raise LiveReplayError(f"no subscriber on {missing} after {timeout_s:g} s: is wbt-node running "
-                                  "with the same ROS_DOMAIN_ID and namespace?")
+    def wait_for_subscribers(self, timeout_s: float, min_subscribers: int = 1) -> None:
+        """Until every topic has ``min_subscribers`` (e.g. 2: the node and a recorder, so the
+        recorder does not miss the first messages)."""
+        if not self.session.spin_until(lambda: not self.unmatched(min_subscribers), timeout_s):
+            missing = self.unmatched(min_subscribers)
+            if min_subscribers == 1:
+                raise LiveReplayError(f"no subscriber on {', '.join(missing)} after {timeout_s:g} s: is wbt-node "
+                                      "running with the same ROS_DOMAIN_ID and namespace?")
+            counts = ", ".join(f"{t} ({self.publishers[t].get_subscription_count()})" for t in missing)
+            raise LiveReplayError(f"fewer than {min_subscribers} subscribers on {counts} after {timeout_s:g} s: "
+                                  "are the node and the recorder running with the same ROS_DOMAIN_ID and "
+                                  "namespace?")
 
     def publish(self, item: InputMessage) -> None:
         self.publishers[target_topic(item, self.namespace)].publish(item.message.data)
@@ -88,7 +95,7 @@ def publish_timed(session: RosSession, publisher: InputPublisher, inputs: list[I
 
 
 def publish_bag(bag: Bag, rate: float = 1.0, namespace: str | None = None, wait_s: float = 10.0,
-                log: Callable[[str], None] = lambda line: None) -> int:
+                log: Callable[[str], None] = lambda line: None, min_subscribers: int = 1) -> int:
     """``wbt replay --live``: publish the bag's input messages; return how many were sent."""
     inputs, warnings = input_messages(bag)
     for w in warnings:
@@ -98,7 +105,7 @@ def publish_bag(bag: Bag, rate: float = 1.0, namespace: str | None = None, wait_
     try:
         with ros_session("wbt_replay") as session:
             publisher = InputPublisher(session, inputs, namespace)
-            publisher.wait_for_subscribers(wait_s)
+            publisher.wait_for_subscribers(wait_s, min_subscribers)
             duration = (inputs[-1].message.log_time - inputs[0].message.log_time) / 1e9 / rate
             log(f"publishing {len(inputs)} message(s) on {len(publisher.publishers)} topic(s) over {duration:.1f} s")
             sent = publish_timed(session, publisher, inputs, rate)

@@ -17,6 +17,7 @@ node would reject (bad values, protocol errors) are shown as rejected and replay
   wbt replay bag_replays/demo.mcap
   wbt replay field_run.mcap --objective tradeoff --yield-cost 0.1 --out field_run.csv
   wbt replay bag_replays/demo.mcap --live --rate 2 --namespace scooter1
+  wbt replay bag_replays/demo.mcap --live --min-subscribers 2   # node + a `wbt record` beside it
 """
 
 
@@ -39,6 +40,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="--live: speed factor on the recorded timing (default 1; 2 = twice as fast)")
     p.add_argument("--wait", type=float, default=10.0, metavar="S",
                    help="--live: seconds to wait for the node's subscriptions before publishing (default 10)")
+    p.add_argument("--min-subscribers", type=int, default=1, metavar="N",
+                   help="--live: wait until every input topic has N subscribers (default 1, the node; "
+                        "2 = the node and a recorder, so that the recording misses nothing)")
 
 
 def run(args) -> int:
@@ -93,9 +97,11 @@ def _run_live(args, bag) -> int:
 
     if not args.rate > 0:
         raise CLIError(f"--rate must be > 0, got {args.rate}")
+    if args.min_subscribers < 1:
+        raise CLIError(f"--min-subscribers must be >= 1, got {args.min_subscribers}")
     try:
         sent = publish_bag(bag, rate=args.rate, namespace=args.namespace, wait_s=args.wait,
-                           log=lambda line: print(line, file=sys.stderr))
+                           log=lambda line: print(line, file=sys.stderr), min_subscribers=args.min_subscribers)
     except (BagError, LiveReplayError) as exc:
         raise CLIError(str(exc)) from None
     print(f"published {sent} message(s) from {args.bag}", file=sys.stderr)
