@@ -16,6 +16,8 @@ import time
 from pathlib import Path
 
 import pytest
+pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
+pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
 
 from wbt_ros.bags.golden_compare import rows_differ
 from wbt_ros.bags.live import InputPublisher, NodeBarrier, publish_lockstep, publish_timed, reset_node

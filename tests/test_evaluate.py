@@ -8,8 +8,10 @@ import os
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
+pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
+pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
+import pandas as pd  # noqa: E402 -- after the importorskip
 
 from wbt_ros.cli import main
 from wbt_ros.engine import BeliefTracker, CompiledModel

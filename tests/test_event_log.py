@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
+pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
+import pandas as pd  # noqa: E402 -- after the importorskip
 
 from wbt_ros.fitting.event_log import (COLUMNS, EventLogError, format_event_log, parse_event_log,
                                        read_event_log, validate_events, write_event_log)

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
+pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
 
 from wbt_ros.cli import main
 from wbt_ros.fitting.event_log import read_event_log

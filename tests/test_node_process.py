@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
 from node_driver import Driver, script
 from ros_fixtures import (REPO_ROOT, engine_for, model_files, probe_factory, process_factory, ros,  # noqa: F401

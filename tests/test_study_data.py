@@ -5,8 +5,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import pandas as pd
 import pytest
+pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
+import pandas as pd  # noqa: E402 -- after the importorskip
 
 from wbt_ros.cli import main
 from wbt_ros.fitting.event_log import EventLogError, read_event_log
