@@ -161,8 +161,8 @@ def test_fig5_bags_trace_the_papers_scooter_curve(action, aligned, shipped_model
     curve = scooter_curve(CompiledModel.from_model(shipped_model), action, aligned, n_events=10)
     got_w = np.array([r["mean_w"] for r in after_each_event])
     got_t = np.array([r["mean_t"] for r in after_each_event])
-    assert np.allclose(got_w, np.asarray(curve["w"])[-10:], atol=1e-12)
-    assert np.allclose(got_t, np.asarray(curve["t"])[-10:], atol=1e-12)
+    assert np.allclose(got_w, np.asarray(curve["w"])[-10:], rtol=1e-12, atol=1e-12)
+    assert np.allclose(got_t, np.asarray(curve["t"])[-10:], rtol=1e-12, atol=1e-12)
 
 
 def test_rejected_messages_leave_the_belief_unchanged_and_replay_continues(shipped_model):
