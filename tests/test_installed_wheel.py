@@ -88,6 +88,16 @@ def test_the_wheel_carries_the_shipped_files_and_one_version(installed):
     assert _run([bin_dir / "wbt", "--version"], work).stdout.strip() == f"wbt_ros {module_version}"
 
 
+def test_installed_wbt_replay_of_a_shipped_bag_matches_its_shipped_golden(installed):
+    from wbt_ros.bags.golden_compare import rows_differ
+    from wbt_ros.bags.replay_table import read_golden
+
+    work, bin_dir, _ = installed
+    [bags] = (work / "venv").glob("lib/python3*/site-packages/wbt_ros/shipped/bag_replays")
+    _run([bin_dir / "wbt", "replay", bags / "trip_mixed.mcap", "--quiet", "--out", work / "trip.json"], work)
+    assert rows_differ(read_golden(work / "trip.json")["rows"], read_golden(bags / "trip_mixed.golden.json")["rows"]) == []
+
+
 def test_installed_wbt_node_reaches_ready_on_the_shipped_model_and_stops_on_sigint(installed):
     work, bin_dir, _ = installed
     env = _env(ROS_DOMAIN_ID=str(random.SystemRandom().randint(181, 230)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
