@@ -79,6 +79,26 @@ def test_golden_comparison_fails_on_1e9_and_passes_on_1_ulp(shipped_model):
     assert len(rows_differ(got, golden["rows"])) == 1  # discrete fields compare exactly
 
 
+def test_a_golden_from_another_cpu_with_every_float_a_few_ulps_off_still_matches(shipped_model):
+    """What another CPU's SIMD kernels do to a whole golden: every float moved by up to 4 ulps."""
+    import math
+
+    def nudge(value, k):
+        if isinstance(value, float):
+            for _ in range(k % 5):
+                value = math.nextafter(value, math.inf if k % 2 else -math.inf)
+            return value
+        if isinstance(value, list):
+            return [nudge(v, k + i) for i, v in enumerate(value)]
+        return value
+
+    golden = read_golden(BAG_DIR / "trip_mixed.golden.json")["rows"]
+    other_cpu = [{key: nudge(v, n + i) for i, (key, v) in enumerate(row.items())} for n, row in enumerate(golden)]
+    assert other_cpu != golden
+    got = [r.as_dict() for r in replay_offline(BAG_DIR / "trip_mixed.mcap", shipped_model).rows]
+    assert rows_differ(got, other_cpu) == []
+
+
 def test_scenario_tool_regenerates_the_committed_files(tmp_path):
     """Bags and the catalogue byte for byte; goldens (floats from another CPU) within 1e-12."""
     scenarios.generate(tmp_path, DEFAULT_MODEL)
