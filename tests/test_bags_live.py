@@ -200,7 +200,7 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_file(tmp_path
         _stop(proc, signal.SIGKILL)
         fh.close()
     bag = read_bag(out)  # complete and indexed, even with nothing recorded
-    assert len(bag.topics) == 10 and "/diagnostics" in bag.topics
+    assert len(bag.topics) == len(recorded_topics(True)) and "/diagnostics" in bag.topics
     timed = subprocess.run([*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
                            capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
     assert timed.returncode == 0 and "stopped (duration)" in timed.stderr
@@ -261,7 +261,7 @@ def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
     procs = []
     try:
         procs.append(_start_recorder(first, "--out", str(first / "a.mcap"), "--namespace", "rec_min"))
-        _wait_for_text(first / "record.log", "recording 5 topic(s)", procs[0][0], 60)
+        _wait_for_text(first / "record.log", f"recording {len(recorded_topics(False))} topic(s)", procs[0][0], 60)
         lonely = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--wait", "2",
                                  "--min-subscribers", "2"], capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
         assert lonely.returncode == 2 and "fewer than 2 subscribers on /rec_min/interaction/" in lonely.stderr
@@ -269,7 +269,7 @@ def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
         second = tmp_path / "b"
         second.mkdir()
         procs.append(_start_recorder(second, "--out", str(second / "b.mcap"), "--namespace", "rec_min"))
-        _wait_for_text(second / "record.log", "recording 5 topic(s)", procs[1][0], 60)
+        _wait_for_text(second / "record.log", f"recording {len(recorded_topics(False))} topic(s)", procs[1][0], 60)
         sent = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--rate", "5",
                                "--wait", "30", "--min-subscribers", "2"], capture_output=True, text=True,
                               timeout=90, cwd=REPO_ROOT)

@@ -161,7 +161,8 @@ def _direct_events(scenario):
     return out
 
 
-@pytest.mark.parametrize("scenario", [s for s in scenarios.all_scenarios() if s.group != "rejections"],
+@pytest.mark.parametrize("scenario", [s for s in scenarios.all_scenarios()
+                                      if s.group not in ("rejections", "typed")],  # typed: tests/test_bags_typed.py
                          ids=lambda s: s.name)
 def test_bag_replay_equals_the_engine_driven_directly_with_the_same_events(scenario, shipped_model):
     tracker = BeliefTracker(shipped_model)

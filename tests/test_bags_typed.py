@@ -1,8 +1,8 @@
 """Bags of the typed topic ``/interaction/events``: goldens, time-order invariance, and the old
 std_msgs bags replaying exactly as before through the time-ordered path.
 
-Float comparisons with committed files use a tolerance (numpy may pick other SIMD kernels on
-another machine); comparisons between two computations in this run are exact."""
+Float comparisons with committed files use golden_compare's tolerance (numpy may pick other SIMD
+kernels on another machine); comparisons between two computations in this run are exact."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import dataclasses
 import pytest
 
 from wbt_ros.bags import scenarios
+from wbt_ros.bags.golden_compare import rows_differ
 from wbt_ros.bags.replay import replay_offline
 from wbt_ros.bags.replay_table import file_sha256, read_golden
 from wbt_ros.engine import BeliefTracker, EventRejected, ReportLikelihood
@@ -21,7 +22,6 @@ from test_bags_replay import _direct_events
 
 TYPED = scenarios.typed_scenarios()
 STD = [s for s in scenarios.all_scenarios() if not s.typed]
-TOL = 1e-12
 
 
 @pytest.fixture(scope="module")
@@ -30,15 +30,7 @@ def shipped_model():
 
 
 def assert_rows_close(rows, golden_rows):
-    assert len(rows) == len(golden_rows)
-    for got, want in zip(rows, golden_rows):
-        for key, value in want.items():
-            if isinstance(value, float):
-                assert abs(got[key] - value) <= TOL, (want["index"], key)
-            elif isinstance(value, list):
-                assert max(abs(a - b) for a, b in zip(got[key], value)) <= TOL, (want["index"], key)
-            else:
-                assert got[key] == value, (want["index"], key)
+    assert rows_differ(rows, golden_rows) == []
 
 
 @pytest.mark.parametrize("scenario", TYPED, ids=lambda s: s.name)

@@ -136,7 +136,9 @@ def event_fields(se: StampedEvent) -> dict:
 
 
 def test_three_producer_processes_with_jitter_give_exactly_the_in_order_belief(typed_node, tmp_path):
-    node, probe, model = typed_node(reorder_window_s=0.3)
+    # A window well beyond the 50 ms jitter: on a loaded machine publishing itself can slip by
+    # hundreds of ms; what is tested here is exact reordering, not the window bound (see below).
+    node, probe, model = typed_node(reorder_window_s=2.0)
     rng = np.random.default_rng(11)
     steps = script(rng, 30)
     spacing, jitter = 20_000_000, 50_000_000
