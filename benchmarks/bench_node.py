@@ -14,6 +14,17 @@ moderate rate; for each offered rate over ``--duration`` seconds, events lost (n
 expected_utility received) and p99; the highest rate with zero lost events; node RSS.
 Targets: p99 <= 5 ms, >= 1000 events/s with nothing lost, start <= 1.5 s, RSS <= 150 MB.
 Not a test: numbers depend on the machine and its load.
+
+    python benchmarks/bench_node.py --scene multi-producer   # 2 x 60 s
+
+The multi-producer scene: three publisher processes in the planner (contributor, scooter
+action), perception (other's action) and HMI (intention, rider report) roles send full
+interaction cycles at a combined ``--rate`` messages/s, each message delayed by a random
+0..``--jitter-ms`` after its stamp, for ``--duration`` s: once on the typed
+``interaction/events`` and once, in the same run, on the five std_msgs topics.  Prints valid
+events rejected or lost, decisions without a recommendation, p50/p99 from each decision's
+opening message being sent (its stamp + its jitter) to its first recommendation received,
+and the node's RSS over the run.  Targets: zero rejected or lost, p99 <= 5 ms, RSS flat.
 """
 
 from __future__ import annotations
@@ -165,6 +176,148 @@ def role_echo(args) -> int:
     return 0
 
 
+def role_mp_subscriber(args) -> int:
+    """Multi-producer scene: record (decision_id, receipt wall ns) of every typed Recommendation
+    and the node's last diagnostics values; exit after --idle-s without news."""
+    import rclpy as _rclpy
+
+    from msg_adapters.diagnostics import status_from_message
+    from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
+    from wbt_msgs.msg import Recommendation
+    from wbt_ros import contract
+
+    spinner, node = _ros_node("bench_mp_subscriber", args.namespace)
+    recs, diag = [], {}
+
+    def on_diag(msg):
+        if msg.status:
+            st = status_from_message(msg)
+            if st["hardware_id"] == contract.node_path(args.namespace):
+                diag.update(st["values"])
+    sub = node.create_subscription(Recommendation, contract.RECOMMENDATION,
+                                   lambda m: recs.append((int(m.decision_id), time.time_ns())),
+                                   contract.qos_profile(contract.latched_qos(100000)))
+    node.create_subscription(interface_class(DIAGNOSTIC_ARRAY_TYPE), contract.DIAGNOSTICS, on_diag, 100)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and not (sub.get_publisher_count() and recs and diag):
+        spinner.spin_once(timeout_sec=0.01)
+    print(json.dumps({"ready": True}), flush=True)
+    recs.clear()
+    last, count = time.monotonic() + 60, 0
+    while time.monotonic() - last < args.idle_s:
+        spinner.spin_once(timeout_sec=0.05)
+        if len(recs) != count:
+            count, last = len(recs), time.monotonic()
+    settle = time.monotonic() + 2.5  # two more diagnostics periods: the final counters
+    while time.monotonic() < settle:
+        spinner.spin_once(timeout_sec=0.05)
+    Path(args.out).write_text(json.dumps({"recs": recs, "diag": diag}))
+    node.destroy_node()
+    _rclpy.try_shutdown()
+    return 0
+
+
+def multi_producer_plans(rate: float, duration: float, jitter_ms: float, seed: int = 0):
+    """Offsets of full cycles (contributor robot, other's action, contributor scooter,
+    intention, scooter action) at ``rate`` messages/s, split by role, with per-message jitter."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    spacing = int(1e9 / rate)
+    plans = {"planner": [], "perception": [], "hmi": []}
+    opens = []  # (offset, jitter) of each decision's contributor 'scooter'
+    k, t = 0, 0
+    n_cycles = int(rate * duration) // 5
+    for c in range(n_cycles):
+        cycle = [("planner", {"kind": 1, "contributor": 0}), ("perception", {"kind": 2, "action": int(rng.integers(2))}),
+                 ("planner", {"kind": 1, "contributor": 1}), ("hmi", {"kind": 3, "action": int(rng.integers(2))}),
+                 ("planner", {"kind": 4, "action": int(rng.integers(2))})]
+        for role, fields in cycle:
+            jitter = int(rng.integers(0, int(jitter_ms * 1e6) + 1))
+            plans[role].append({"offset_ns": t, "jitter_ns": jitter, **fields})
+            if fields.get("kind") == 1 and fields.get("contributor") == 1:
+                opens.append((t, jitter))
+            t += spacing
+            k += 1
+    return plans, opens, k
+
+
+def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: bool) -> dict:
+    plans, opens, n = multi_producer_plans(args.mp_rate, args.duration, args.jitter_ms)
+    node = subprocess.Popen([sys.executable, "-m", "wbt_ros.node", "--ros-args", "-r", f"__ns:={namespace}",
+                             "-p", f"model_file:={model}", "-p", "diagnostics_period_s:=1.0",
+                             "-p", f"executor:={args.executor}"],
+                            cwd=REPO_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out = work / f"mp_{'std' if std_msgs else 'typed'}.json"
+    sub = spawn_role("mp_subscriber", namespace, "--out", str(out), "--idle-s", "5")
+    producers = []
+    rss = []
+    try:
+        wait_ready(sub)
+        from wbt_ros import contract
+
+        for role, offsets in plans.items():
+            plan = work / f"plan_{role}.json"
+            plan.write_text(json.dumps({"topic": f"{namespace}/{contract.EVENTS}", "namespace": namespace,
+                                        "producer": role, "std_msgs": std_msgs, "offsets": offsets}))
+            producers.append(subprocess.Popen([sys.executable, str(REPO_ROOT / "tests" / "event_producer.py"),
+                                               str(plan)], cwd=REPO_ROOT, text=True, stdin=subprocess.PIPE,
+                                              stdout=subprocess.PIPE))
+        for p in producers:
+            line = p.stdout.readline().strip()
+            if line != "connected":
+                raise SystemExit(f"bench_node: producer did not connect ({line!r})")
+        start = time.time_ns() + 500_000_000
+        for p in producers:
+            p.stdin.write(f"{start}\n")
+            p.stdin.flush()
+        end = time.monotonic() + args.duration + 5
+        while time.monotonic() < end and any(p.poll() is None for p in producers):
+            rss.append(rss_mb(node.pid)[0])
+            time.sleep(min(5.0, args.duration / 6))
+        for p in producers:
+            p.wait(timeout=args.duration + 60)
+        rss.append(rss_mb(node.pid)[0])
+        sub.wait(timeout=120)
+    finally:
+        for p in producers:
+            if p.poll() is None:
+                p.kill()
+        node.terminate()
+        node.wait(timeout=10)
+    got = json.loads(out.read_text())
+    first = {}
+    for decision, received in got["recs"]:
+        first.setdefault(decision, received)
+    latency = [first[k + 1] - (start + off + jit) for k, (off, jit) in enumerate(opens) if k + 1 in first]
+    raw = [first[k + 1] - (start + off) for k, (off, _) in enumerate(opens) if k + 1 in first]
+    d = got["diag"]
+    accepted, rejected = int(d.get("inputs_accepted", 0)), int(d.get("inputs_rejected", 0))
+    return {"messages": n, "accepted": accepted, "rejected": rejected, "too_old": int(d.get("inputs_too_old", 0)),
+            "lost": n - accepted - int(d.get("duplicates_dropped", 0)), "decisions": len(opens),
+            "decisions_without_recommendation": len(opens) - sum(1 for k in range(len(opens)) if k + 1 in first),
+            "p50_ms": percentile_ms(latency, 50) if latency else float("nan"),
+            "p99_ms": percentile_ms(latency, 99) if latency else float("nan"),
+            "p99_from_stamp_ms": percentile_ms(raw, 99) if raw else float("nan"),
+            "rss_mb": rss, "last_rejection": d.get("last_rejection", "")}
+
+
+def scene_multi_producer(args, model: str, work: Path) -> int:
+    print(f"multi-producer scene: 3 producer processes (planner, perception, hmi), {args.mp_rate:.0f} messages/s "
+          f"combined, jitter 0..{args.jitter_ms:g} ms per message, {args.duration:g} s per run", flush=True)
+    for std_msgs in (False, True):
+        what = "std_msgs topics (stamped on arrival)" if std_msgs else "typed interaction/events"
+        r = run_multi_producer(f"{args.namespace}_{'std' if std_msgs else 'typed'}", model, args, work, std_msgs)
+        print(f"{what}: {r['messages']} messages, valid rejected {r['rejected']} (too old {r['too_old']}), "
+              f"lost {r['lost']}; decisions {r['decisions']}, without a recommendation "
+              f"{r['decisions_without_recommendation']}; send-to-recommendation p50 {r['p50_ms']:.2f} ms, "
+              f"p99 {r['p99_ms']:.2f} ms (stamp-to-recommendation p99 {r['p99_from_stamp_ms']:.2f} ms); "
+              f"node RSS {' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB", flush=True)
+        if r["rejected"]:
+            print(f"  last rejection: {r['last_rejection']}", flush=True)
+    return 0
+
+
 # --- orchestration -------------------------------------------------------------------------------
 
 def spawn_role(role: str, namespace: str, *extra: str) -> subprocess.Popen:
@@ -250,7 +403,8 @@ def callback_cost(model: str, state_file: str = "", count: int = 5000) -> tuple[
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--role", choices=("subscriber", "publisher", "echo"), help=argparse.SUPPRESS)
+    parser.add_argument("--role", choices=("subscriber", "publisher", "echo", "mp_subscriber"),
+                        help=argparse.SUPPRESS)
     parser.add_argument("--namespace", default=f"/bench{os.getpid()}")
     parser.add_argument("--expect", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--idle-s", type=float, default=3.0, help=argparse.SUPPRESS)
@@ -266,13 +420,21 @@ def main() -> int:
     parser.add_argument("--executor", default="events", choices=("events", "single_threaded"),
                         help="the node's executor parameter (default events)")
     parser.add_argument("--quick", action="store_true", help="3 s per rate, rates 500,1000,2000")
+    parser.add_argument("--scene", choices=("rates", "multi-producer"), default="rates",
+                        help="rates: the one-topic scene (default); multi-producer: three producer processes")
+    parser.add_argument("--mp-rate", type=float, default=1000.0, help="multi-producer: messages/s combined")
+    parser.add_argument("--jitter-ms", type=float, default=50.0, help="multi-producer: max delay after the stamp")
     args = parser.parse_args()
+    if args.scene == "multi-producer" and "--duration" not in sys.argv:
+        args.duration = 60.0
     if args.role == "subscriber":
         return role_subscriber(args)
     if args.role == "publisher":
         return role_publisher(args)
     if args.role == "echo":
         return role_echo(args)
+    if args.role == "mp_subscriber":
+        return role_mp_subscriber(args)
     if args.quick:
         args.duration, args.rates = 3.0, "500,1000,2000"
 
@@ -297,6 +459,8 @@ def main() -> int:
         node_args += ["-p", f"state_file:={work / 'belief.json'}"]
     print(f"model: {model}; executor: {args.executor}; checkpoints: {'on' if args.state_file else 'off'}; "
           f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}", flush=True)
+    if args.scene == "multi-producer":
+        return scene_multi_producer(args, model, work)
 
     p50, p99 = callback_cost(model, str(work / "inprocess_belief.json") if args.state_file else "")
     print(f"node callback per input (in-process, no DDS): p50 {p50:.3f} ms, p99 {p99:.3f} ms", flush=True)

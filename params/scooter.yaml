@@ -43,7 +43,23 @@
     # Period of the /diagnostics status, seconds. Range [0.1, 60.0].
     diagnostics_period_s: 1.0
 
-    # History depth of the five input subscriptions (reliable, volatile): a burst of up to this
+    # How late (by header stamp, against the node's clock) an input may arrive and still be
+    # put in its place in time: the belief is rewound to before its stamp and the later events
+    # re-applied (exact). Older inputs are rejected with their age. An input that does not fit
+    # the protocol at its place is held this long before it is rejected. 0.0 = strict arrival
+    # order. Range [0.0, 10.0]. Producers' clocks must agree with the node's well within it.
+    reorder_window_s: 0.25
+
+    # A decision still open this long after its contributor 'scooter' stamp is closed with the
+    # scooter action unknown (both actions weighted 1/2); WARN in /diagnostics names it.
+    # 0.0 = never (a lost scooter_action then blocks every later robot event). Range [0.0, 3600.0].
+    decision_timeout_s: 10.0
+
+    # Most other road users (other_id of interaction/events) tracked at once, each with its own
+    # P(wO); beyond it the least recently seen one is forgotten (logged). Range 1..1000.
+    max_other_agents: 8
+
+    # History depth of the input subscriptions (reliable, volatile): a burst of up to this
     # many messages per topic is queued, not dropped (1 s of input at 1000 events/s).
     # Read-only (start-up only). Range 1..10000.
     input_queue_depth: 1000

@@ -8,6 +8,9 @@ waits for the node's subscription, prints ``connected``, reads the start time (n
 from stdin, then publishes each event stamped ``start + offset_ns`` at wall time
 ``start + offset_ns + jitter_ns``, so several such processes give real cross-process
 reordering.  Prints ``done N``.  Used by the tests and by benchmarks/bench_node.py.
+
+With ``"std_msgs": true`` in the plan the same events go to the five std_msgs compatibility
+topics under the plan's ``namespace`` instead (no stamps: the node stamps them on arrival).
 """
 
 from __future__ import annotations
@@ -28,15 +31,12 @@ def main(plan_path: str) -> int:
         plan = json.load(fh)
     rclpy.init()
     node = rclpy.create_node(f"producer_{plan['producer']}_{int(time.time() * 1e6) % 10**9}")
-    pub = node.create_publisher(InteractionEvent, plan["topic"],
-                                contract.qos_profile(contract.input_qos(contract.INPUT_DEPTH)))
-    deadline = time.monotonic() + 30
-    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-        time.sleep(0.01)
-    if pub.get_subscription_count() == 0:
-        print("no subscriber", flush=True)
+    qos = contract.qos_profile(contract.input_qos(contract.INPUT_DEPTH))
+    if plan.get("std_msgs"):
+        return _std_msgs(plan, node, qos)
+    pub = node.create_publisher(InteractionEvent, plan["topic"], qos)
+    if not _connected([pub]):
         return 1
-    print("connected", flush=True)
     start = int(sys.stdin.readline())
     msgs = []
     for e in plan["offsets"]:
@@ -47,13 +47,65 @@ def main(plan_path: str) -> int:
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         msgs.append((stamp + int(e.get("jitter_ns", 0)), m))
     msgs.sort(key=lambda x: x[0])
-    for send_ns, m in msgs:
+    _publish_at([(send, pub, m) for send, m in msgs])
+    pub.wait_for_all_acked(Duration(seconds=10))
+    print(f"done {len(msgs)}", flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+def _connected(pubs) -> bool:
+    deadline = time.monotonic() + 30
+    while any(p.get_subscription_count() == 0 for p in pubs) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    if any(p.get_subscription_count() == 0 for p in pubs):
+        print("no subscriber", flush=True)
+        return False
+    print("connected", flush=True)
+    return True
+
+
+def _publish_at(items) -> None:
+    """(wall time ns, publisher, message), published in time order at those times."""
+    for send_ns, pub, m in sorted(items, key=lambda x: x[0]):
         delay = (send_ns - time.time_ns()) / 1e9
         if delay > 0:
             time.sleep(delay)
         pub.publish(m)
-    pub.wait_for_all_acked(Duration(seconds=10))
-    print(f"done {len(msgs)}", flush=True)
+
+
+def _std_msgs(plan, node, qos) -> int:
+    import rclpy
+    from rclpy.duration import Duration
+    from std_msgs.msg import Float64MultiArray, String
+
+    from wbt_ros import contract
+
+    ns = plan["namespace"].rstrip("/")
+    topic_of = {1: contract.CONTRIBUTOR, 2: contract.ROBOT_ACTION, 3: contract.RIDER_INTENTION,
+                4: contract.SCOOTER_ACTION, 5: contract.RIDER_REPORT}
+    kinds = sorted({int(e["kind"]) for e in plan["offsets"]})
+    pubs = {k: node.create_publisher(Float64MultiArray if k == 5 else String, f"{ns}/{topic_of[k]}", qos)
+            for k in kinds}
+    if not _connected(list(pubs.values())):
+        return 1
+    start = int(sys.stdin.readline())
+    names = ("unyield", "yield")
+    items = []
+    for e in plan["offsets"]:
+        k = int(e["kind"])
+        if k == 5:
+            m = Float64MultiArray(data=[float(e.get("wellbeing", 0.0)), float(e.get("trust", 0.0))])
+        elif k == 1:
+            m = String(data="scooter" if e.get("contributor", 0) == 1 else "robot")
+        else:
+            m = String(data=names[int(e.get("action", 0))])
+        items.append((start + int(e["offset_ns"]) + int(e.get("jitter_ns", 0)), pubs[k], m))
+    _publish_at(items)
+    for p in pubs.values():
+        p.wait_for_all_acked(Duration(seconds=10))
+    print(f"done {len(items)}", flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

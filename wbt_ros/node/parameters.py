@@ -89,7 +89,7 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("diagnostics_period_s", 1.0,
                   "Period of the /diagnostics status, in seconds.",
                   "0.1 <= diagnostics_period_s <= 60.0", float_range=(0.1, 60.0)),
-    ParameterSpec("reorder_window_s", 0.1,
+    ParameterSpec("reorder_window_s", 0.25,
                   "How late (by header stamp, against the node's clock) an input may arrive and still "
                   "be put in its place in time: the belief is rewound to before its stamp and the later "
                   "events re-applied (exact). Older inputs are rejected, naming their age. An input that "
