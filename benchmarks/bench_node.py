@@ -294,7 +294,7 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
     d = got["diag"]
     accepted, rejected = int(d.get("inputs_accepted", 0)), int(d.get("inputs_rejected", 0))
     return {"messages": n, "accepted": accepted, "rejected": rejected, "too_old": int(d.get("inputs_too_old", 0)),
-            "lost": n - accepted - int(d.get("duplicates_dropped", 0)), "decisions": len(opens),
+            "lost": n - accepted - rejected - int(d.get("duplicates_dropped", 0)), "decisions": len(opens),
             "decisions_without_recommendation": len(opens) - sum(1 for k in range(len(opens)) if k + 1 in first),
             "p50_ms": percentile_ms(latency, 50) if latency else float("nan"),
             "p99_ms": percentile_ms(latency, 99) if latency else float("nan"),
@@ -308,11 +308,17 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
     for std_msgs in (False, True):
         what = "std_msgs topics (stamped on arrival)" if std_msgs else "typed interaction/events"
         r = run_multi_producer(f"{args.namespace}_{'std' if std_msgs else 'typed'}", model, args, work, std_msgs)
+        # Decision ids count the decisions the node opened: once one contributor 'scooter' is
+        # rejected they no longer name the k-th decision sent, so latency is only meaningful
+        # when every decision got its recommendation.
+        timing = (f"send-to-recommendation p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms "
+                  f"(stamp-to-recommendation p99 {r['p99_from_stamp_ms']:.2f} ms)"
+                  if r["decisions_without_recommendation"] == 0 else "latency n/a (decisions lost)")
         print(f"{what}: {r['messages']} messages, valid rejected {r['rejected']} (too old {r['too_old']}), "
-              f"lost {r['lost']}; decisions {r['decisions']}, without a recommendation "
-              f"{r['decisions_without_recommendation']}; send-to-recommendation p50 {r['p50_ms']:.2f} ms, "
-              f"p99 {r['p99_ms']:.2f} ms (stamp-to-recommendation p99 {r['p99_from_stamp_ms']:.2f} ms); "
-              f"node RSS {' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB", flush=True)
+              f"never processed {r['lost']}; decisions {r['decisions']}, without a recommendation "
+              f"{r['decisions_without_recommendation']}; {timing}; "
+              f"node RSS {' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB; load average {os.getloadavg()[0]:.1f}",
+              flush=True)
         if r["rejected"]:
             print(f"  last rejection: {r['last_rejection']}", flush=True)
     return 0

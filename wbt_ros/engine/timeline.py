@@ -90,7 +90,9 @@ class StampedEvent:
 
 
 class _Fold:
-    """Timeline state beyond the tracker's: copied per history entry (small, flat)."""
+    """Timeline state beyond the tracker's.  Treated as immutable once stored in a snapshot:
+    :meth:`Timeline._apply` copies it before changing it (most events do not), so snapshots
+    share it for free."""
 
     __slots__ = ("trip_id", "ended_trips", "decisions", "open_ns", "last_seen", "timeouts", "last_timeout",
                  "trips", "evicted")
@@ -108,8 +110,9 @@ class _Fold:
 
     def copy(self) -> "_Fold":
         f = _Fold.__new__(_Fold)
-        for name in _Fold.__slots__:
-            setattr(f, name, getattr(self, name))
+        f.trip_id, f.ended_trips, f.decisions, f.open_ns = self.trip_id, self.ended_trips, self.decisions, self.open_ns
+        f.last_seen, f.timeouts, f.last_timeout = self.last_seen, self.timeouts, self.last_timeout
+        f.trips, f.evicted = self.trips, self.evicted
         return f
 
     def to_dict(self) -> dict[str, Any]:
@@ -207,11 +210,11 @@ class Timeline:
 
     # -- the fold -----------------------------------------------------------------------
     def _snapshot(self) -> tuple:
-        return (self.tracker.snapshot(), self.fold.copy())
+        return (self.tracker.snapshot(), self.fold)
 
     def _restore(self, snap: tuple) -> None:
         self.tracker.restore(snap[0])
-        self.fold = snap[1].copy()
+        self.fold = snap[1]
 
     def _apply(self, se: StampedEvent) -> Outcome:
         """Apply one entry at the end of the fold; EventRejected leaves the caller to restore."""
@@ -228,6 +231,8 @@ class Timeline:
             fold.timeouts, fold.last_timeout, fold.evicted = timeouts, last_timeout, evicted
             fold.trips = len(ended) + 1
             changed_trip = True
+        elif isinstance(e, (DecisionTimeout, Contributor, RobotAction, ScooterAction)):
+            self.fold = fold = fold.copy()  # these change it; never mutate a stored snapshot's
         if isinstance(e, DecisionTimeout):
             if not tr.decision_open or fold.open_ns != e.opened_ns:
                 raise EventRejected("void: the decision was closed in time")

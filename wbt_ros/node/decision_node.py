@@ -281,19 +281,24 @@ class DecisionNode(Node):
                 self.get_logger().error(f"checkpoint: {self.store.last_error}")
 
     def _publish(self, belief_changed: bool, recommendation_due: bool) -> None:
+        # Latched topics are always published (a late joiner must get the current value); the
+        # volatile streams only when someone listens (nobody could receive them otherwise).
         tl, tr = self.timeline, self.timeline.tracker
         if recommendation_due:
             rec = tr.recommend()
-            self._pub_eu.publish(out.expected_utility_msg(rec))
+            if self._pub_eu.get_subscription_count():
+                self._pub_eu.publish(out.expected_utility_msg(rec))
             self._pub_action.publish(out.recommended_action_msg(rec))
             if self._pub_rec is not None:
                 self._pub_rec.publish(typed.recommendation_msg(rec, tl.latest_stamp_ns, tl.trip_id, tl.decision_id,
                                                                tr.decision_open, tr.agent or ""))
         if belief_changed:
             summary = tr.summary()
-            self._pub_belief.publish(out.belief_msg(tr.belief))
-            self._pub_summary.publish(out.summary_msg(summary))
-            if self._pub_state is not None:
+            if self._pub_belief.get_subscription_count():
+                self._pub_belief.publish(out.belief_msg(tr.belief))
+            if self._pub_summary.get_subscription_count():
+                self._pub_summary.publish(out.summary_msg(summary))
+            if self._pub_state is not None and self._pub_state.get_subscription_count():
                 seen = tl.fold.last_seen
                 others = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in tr.other_summaries()]
                 self._pub_state.publish(typed.belief_state_msg(tl.latest_stamp_ns, tl.trip_id, tr.belief, summary,
