@@ -340,9 +340,11 @@ class Timeline:
         return entry
 
     def _rec_signature(self) -> tuple:
-        rec = self.tracker.recommend()
-        return (rec.action, tuple(rec.expected_utility.tolist()), rec.intention_known, self.fold.decisions,
-                self.tracker.agent)
+        """What the recommendation is a function of (objective and cost aside): compared instead
+        of computing it twice per rewind."""
+        tr = self.tracker
+        return (tr.belief.wt.tobytes(), tr.belief.wo.tobytes(), tr.intention, tr.phase, self.fold.decisions,
+                tr.agent)
 
     def _advance(self, now_ns: int, result: InsertResult) -> None:
         # Timeouts first: their stamps are after the previous horizon (see module docstring).
