@@ -17,6 +17,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 VENV = Path(os.environ.get("WBT_VENV", ROOT / ".venv"))
 BIN = VENV / "bin"
+#: What the installation depends on: a change to any of them reinstalls.
+INSTALL_INPUTS = ("pyproject.toml", "setup.py", "setup.cfg")
 
 
 def sh(*cmd: str) -> None:
@@ -28,13 +30,13 @@ def setup() -> None:
     if sys.version_info < (3, 11):
         sys.exit(f"bootstrap: Python >= 3.11 is required, this is {sys.version.split()[0]}")
     stamp = VENV / ".wbt-installed"
-    pyproject = ROOT / "pyproject.toml"
-    if stamp.exists() and stamp.read_text() == pyproject.read_text():
+    wanted = "".join((ROOT / name).read_text() for name in INSTALL_INPUTS)
+    if stamp.exists() and stamp.read_text() == wanted:
         return
     if not (BIN / "python").exists():
         venv.EnvBuilder(with_pip=True, clear=False).create(VENV)
     sh(str(BIN / "python"), "-m", "pip", "install", "-q", "--disable-pip-version-check", "-e", ".[all]")
-    stamp.write_text(pyproject.read_text())
+    stamp.write_text(wanted)
 
 
 def main() -> int:

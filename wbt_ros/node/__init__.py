@@ -1,11 +1,15 @@
-"""The ROS 2 node ``wbt_decision_support`` (``wbt-node`` / ``python -m wbt_ros.node``).
+"""The ROS 2 node ``wbt_decision_support`` (``wbt-node`` / ``python -m wbt_ros.node``), and
+its managed (lifecycle) variant ``wbt-lifecycle-node`` (``python -m wbt_ros.node --lifecycle``).
 
     wbt-node --ros-args --params-file params/scooter.yaml -r __ns:=/scooter1
+    wbt-lifecycle-node --ros-args --params-file params/scooter.yaml -r __ns:=/scooter1
 
 Start-up failures (unreadable parameter file, bad parameter value, bad model file) print one
 line ``wbt-node: error: ...`` on stderr and exit with status 1 (2 for usage errors), with no
 traceback.  Readiness: the latched ``wellbeing_trust/recommended_action`` is published and the
-log line ``ready: ...`` is written once the node is subscribed and publishing.
+log line ``ready: ...`` is written once the node is subscribed and publishing (the lifecycle
+node: on ``activate``; it starts unconfigured and logs ``unconfigured: ...``; after the
+``shutdown`` transition it exits with status 0).
 """
 
 from __future__ import annotations
@@ -17,14 +21,20 @@ import tempfile
 from contextlib import contextmanager
 
 PROG = "wbt-node"
+LIFECYCLE_PROG = "wbt-lifecycle-node"
 USAGE = f"""usage: {PROG} [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NAMESPACE ...]
 
 Runs the wbt_decision_support node: live rider well-being/trust belief and yield/unyield
 recommendations. Parameters and topics: see params/scooter.yaml and the README 'node' section."""
+LIFECYCLE_USAGE = f"""usage: {LIFECYCLE_PROG} [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NAMESPACE ...]
+
+Runs wbt_decision_support as a managed (lifecycle) node: it starts unconfigured; 'configure'
+loads the model and restores the checkpoint, 'activate' starts processing and publishing.
+Drive it with a lifecycle manager or `wbt node lifecycle NODE configure|activate|...`."""
 
 
-def _fail(message: str, status: int = 1) -> int:
-    print(f"{PROG}: error: {message}", file=sys.stderr, flush=True)
+def _fail(message: str, status: int = 1, prog: str = PROG) -> int:
+    print(f"{prog}: error: {message}", file=sys.stderr, flush=True)
     return status
 
 
@@ -87,8 +97,17 @@ def _rcl_reason(exc: Exception) -> str:
     return "invalid ROS arguments: " + text.split(", at /")[0].strip()
 
 
-def main(argv: list[str] | None = None) -> int:
+def lifecycle_main(argv: list[str] | None = None) -> int:
+    """``wbt-lifecycle-node``: the managed variant (see :mod:`.lifecycle_node`)."""
+    return main(argv, lifecycle=True)
+
+
+def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
     args = list(sys.argv if argv is None else argv)
+    if "--lifecycle" in args[1:args.index("--ros-args") if "--ros-args" in args else len(args)]:
+        args.remove("--lifecycle")
+        lifecycle = True
+    prog = LIFECYCLE_PROG if lifecycle else PROG
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.utilities import remove_ros_args
@@ -96,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     for path in params_files(args):
         problem = check_params_file(path)
         if problem:
-            return _fail(problem)
+            return _fail(problem, prog=prog)
     with _captured_stderr() as held:
         try:  # rclpy raises RCLError / RCLInvalidROSArgsError (RuntimeErrors) for bad arguments
             rest = remove_ros_args(args)[1:]
@@ -107,12 +126,12 @@ def main(argv: list[str] | None = None) -> int:
             failed = exc
         captured = held()
     if failed is not None:
-        return _fail(_rcl_reason(failed))
+        return _fail(_rcl_reason(failed), prog=prog)
     if any(a in ("-h", "--help") for a in rest):
-        print(USAGE)
+        print(LIFECYCLE_USAGE if lifecycle else USAGE)
         return 0
     if rest:
-        return _fail(f"unexpected argument {rest[0]!r} (ROS options go after --ros-args; see --help)", 2)
+        return _fail(f"unexpected argument {rest[0]!r} (ROS options go after --ros-args; see --help)", 2, prog)
     if captured:
         sys.stderr.write(captured)
 
@@ -121,9 +140,14 @@ def main(argv: list[str] | None = None) -> int:
     node = None
     try:
         try:
-            node = DecisionNode()
+            if lifecycle:
+                from .lifecycle_node import DecisionLifecycleNode
+
+                node = DecisionLifecycleNode()
+            else:
+                node = DecisionNode()
         except StartupError as exc:
-            return _fail(str(exc))
+            return _fail(str(exc), prog=prog)
         gc.freeze()  # start-up objects never need collecting: keeps GC pauses off the event path
         if node.get_parameter("executor").value == "events":
             from rclpy.experimental import EventsExecutor
@@ -134,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
         executor.add_node(node)
         while rclpy.ok():  # spin_once with a timeout: SIGINT/SIGTERM shut the context down
             executor.spin_once(timeout_sec=0.25)
+            if lifecycle and node.state_label == "finalized":
+                break  # the 'shutdown' transition ends the process
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

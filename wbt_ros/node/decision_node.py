@@ -92,37 +92,53 @@ class DecisionNode(Node):
         started = time.monotonic()
         try:
             values = self._declare_parameters()
-            self._model_path = str(Path(values["model_file"]).expanduser())
-            try:
-                compiled = load_compiled(self._model_path)
-            except ModelFileError as exc:
-                raise StartupError(str(exc)) from None
+            compiled = self._load_model(values["model_file"])
         except StartupError:
             self.destroy_node()  # nothing half-built stays on the graph
             raise
+        self._start_tracking(values, compiled)
+        self._open_interfaces(values, self.create_publisher)
+        self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, 10)
+        self._diag_timer = self.create_timer(values["diagnostics_period_s"], self.publish_diagnostics)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self._publish(belief_changed=True, recommendation_due=True)
+        self.get_logger().info(self._ready_line(started))
+
+    # -- start-up (shared with lifecycle_node.DecisionLifecycleNode: configure/activate) ---
+    def _load_model(self, path: str) -> CompiledModel:
+        self._model_path = str(Path(path).expanduser())
+        try:
+            return load_compiled(self._model_path)
+        except ModelFileError as exc:
+            raise StartupError(str(exc)) from None
+
+    def _start_tracking(self, values: dict[str, Any], compiled: CompiledModel) -> None:
+        """The belief (restored from the checkpoint if there is one) and the input counters."""
         self.tracker = BeliefTracker(compiled, values["objective"], values["yield_cost"],
                                      ReportLikelihood(values["report_sd_bins"]))
         self.store = BeliefStore(values["state_file"] or None)
         restore_line = self.store.restore(self.tracker)
         (self.get_logger().warning if self.store.quarantined_to or self.store.last_error
          else self.get_logger().info)(restore_line)
-
         self.counters = InputCounters()
         self._warn_throttle_s = values["warn_throttle_s"]
         self._last_warning: dict[str, float] = {}
         self._suppressed: dict[str, int] = {}
         self._save_failures_logged = 0.0
 
+    def _open_interfaces(self, values: dict[str, Any], create_publisher) -> None:
+        """Output publishers (made by ``create_publisher``: the lifecycle node passes its
+        lifecycle publisher factory), input subscriptions and ``~/reset``."""
         depth_out = values["output_queue_depth"]
-        self._pub_action = self.create_publisher(interface_class(out.OUTPUT_TOPICS[RECOMMENDED_ACTION]),
-                                                 RECOMMENDED_ACTION, latched_qos())
-        self._pub_eu = self.create_publisher(interface_class(out.OUTPUT_TOPICS[EXPECTED_UTILITY]),
-                                             EXPECTED_UTILITY, stream_qos(depth_out))
-        self._pub_belief = self.create_publisher(interface_class(out.OUTPUT_TOPICS[BELIEF]), BELIEF,
-                                                 stream_qos(depth_out))
-        self._pub_summary = self.create_publisher(interface_class(out.OUTPUT_TOPICS[SUMMARY]), SUMMARY,
-                                                  stream_qos(depth_out))
-        self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, 10)
+        self._pub_action = create_publisher(interface_class(out.OUTPUT_TOPICS[RECOMMENDED_ACTION]),
+                                            RECOMMENDED_ACTION, latched_qos())
+        self._pub_eu = create_publisher(interface_class(out.OUTPUT_TOPICS[EXPECTED_UTILITY]),
+                                        EXPECTED_UTILITY, stream_qos(depth_out))
+        self._pub_belief = create_publisher(interface_class(out.OUTPUT_TOPICS[BELIEF]), BELIEF,
+                                            stream_qos(depth_out))
+        self._pub_summary = create_publisher(interface_class(out.OUTPUT_TOPICS[SUMMARY]), SUMMARY,
+                                             stream_qos(depth_out))
         self._subscriptions_by_topic = {}
         for topic, type_name in INPUT_TOPICS.items():
             sub = self.create_subscription(interface_class(type_name), topic, partial(self._on_input, topic),
@@ -130,17 +146,14 @@ class DecisionNode(Node):
             self._subscriptions_by_topic[topic] = sub
         self._resolved = {topic: sub.topic_name for topic, sub in self._subscriptions_by_topic.items()}
         self._reset_srv = self.create_service(interface_class(TRIGGER_TYPE), RESET_SERVICE, self._on_reset)
-        self._diag_timer = self.create_timer(values["diagnostics_period_s"], self.publish_diagnostics)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self._publish(belief_changed=True, recommendation_due=True)
-        self.get_logger().info(
-            f"{READY_PREFIX} model {self._model_path} (fingerprint {compiled.fingerprint[:12]}), objective "
-            f"{self.tracker.objective}, yield_cost {self.tracker.yield_cost:g}; recommending "
-            f"{self.tracker.recommend().action_name!r} on {self._pub_action.topic_name} "
-            f"({(time.monotonic() - started) * 1e3:.0f} ms)")
+    def _ready_line(self, started: float) -> str:
+        return (f"{READY_PREFIX} model {self._model_path} (fingerprint {self.tracker.compiled.fingerprint[:12]}), "
+                f"objective {self.tracker.objective}, yield_cost {self.tracker.yield_cost:g}; recommending "
+                f"{self.tracker.recommend().action_name!r} on {self._pub_action.topic_name} "
+                f"({(time.monotonic() - started) * 1e3:.0f} ms)")
 
-    # -- start-up ---------------------------------------------------------------------------
+    # -- parameters at start-up-----------------------------------------------------------------------
     def _declare_parameters(self) -> dict[str, Any]:
         values = {}
         for spec in SPECS:

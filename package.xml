@@ -1,0 +1,32 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypenamespace="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>wbt_ros</name>
+  <version>0.1.0</version>
+  <description>Live rider well-being/trust belief and yield/unyield decision support for a
+    self-driving scooter: a Bayesian filter over two dynamic Bayesian networks (IJCAI-25) as a ROS 2 node.</description>
+  <maintainer email="dev@wbt.invalid">wbt_ros developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <!-- The node and the bag tools (runtime). -->
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- launch/wbt.launch.py -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <!-- `wbt record` / `wbt replay` (pip: mcap, mcap-ros2-support; no rosdep keys in Jazzy). -->
+  <!-- Offline fitting and evaluation (`wbt fit`, `wbt evaluate`) need pgmpy and pandas from pip:
+       pip install "wbt_ros[fit]"; the node never imports them. -->
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,65 @@
+"""Build script for both pip (``pip install .``, ``bootstrap.py``) and colcon (ament_python).
+
+The package metadata lives here, not in ``pyproject.toml``'s ``[project]`` table: colcon's
+ament_python build reads ``setup()``'s keyword arguments by running this file, and cannot
+read metadata that setuptools takes from ``pyproject.toml`` (it fails on the
+``SpecifierSet`` of ``requires-python``).  Packages are listed explicitly because
+setuptools' automatic discovery refuses this flat layout under ``colcon build
+--symlink-install`` ("Multiple top-level packages discovered").
+
+``data_files`` put what ``ros2 run`` / ``ros2 launch`` look for into the install prefix:
+the ament index marker, ``package.xml``, the parameter file, the default model and the
+launch file under ``share/wbt_ros/``.  ``setup.cfg`` sends the executables to
+``lib/wbt_ros/`` (where ``ros2 run wbt_ros wbt-node`` looks) for colcon builds.
+"""
+
+import re
+from glob import glob
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+HERE = Path(__file__).resolve().parent
+PACKAGE = "wbt_ros"
+VERSION = re.search(r'^__version__ = "([^"]+)"', (HERE / PACKAGE / "__init__.py").read_text(), re.M).group(1)
+
+EXTRAS = {
+    "fit": ["pgmpy>=1.0,<2", "pandas>=2", "scipy>=1.11", "scikit-learn>=1.4", "matplotlib>=3.8", "tqdm>=4.66"],
+    "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
+    "bags": ["mcap>=1.1", "mcap-ros2-support>=0.5"],
+    # Independent checks of our packaging and bags: colcon builds the workspace, rosbags reads
+    # the bag folders (rosbag2 and ros2cli have no wheels).
+    "interop": ["colcon-common-extensions", "rosbags>=0.10"],
+    "test": ["pytest>=8"],
+}
+EXTRAS["all"] = sorted({req for reqs in EXTRAS.values() for req in reqs})
+
+setup(
+    name=PACKAGE,
+    version=VERSION,
+    description="Live rider well-being/trust belief and yield/unyield decision support for a "
+                "self-driving scooter (ROS 2)",
+    long_description=(HERE / "README.md").read_text(encoding="utf-8"),
+    long_description_content_type="text/markdown",
+    license="Apache-2.0",
+    maintainer="wbt_ros developers",
+    maintainer_email="dev@wbt.invalid",
+    python_requires=">=3.11",
+    packages=find_packages(include=["wbt_ros", "wbt_ros.*", "msg_adapters", "msg_adapters.*"]),
+    install_requires=["numpy>=1.26", "PyYAML>=6"],  # the engine's runtime needs only these two
+    extras_require=EXTRAS,
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/params", sorted(glob("params/*.yaml"))),
+        ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.launch.py"))),
+    ],
+    zip_safe=False,
+    entry_points={
+        "console_scripts": [
+            "wbt = wbt_ros.cli:main",
+            "wbt-node = wbt_ros.node:main",
+            "wbt-lifecycle-node = wbt_ros.node:lifecycle_main",
+        ],
+    },
+)

@@ -1,0 +1,127 @@
+"""The repository as a ROS 2 package: ``colcon build`` (plain and ``--symlink-install``) of a
+workspace holding a copy of this checkout, then the installed node started the way
+``ros2 run wbt_ros wbt-node`` starts it (``install/setup.bash`` sourced, the executable from
+``lib/wbt_ros/``) up to its ready line.
+
+colcon comes from pip (``colcon-common-extensions``, in the ``interop`` extra that
+``bootstrap.py`` installs); if it is missing it is installed into the running venv first.
+ros2cli is not installable here, so the executable is run directly from where ``ros2 run``
+finds it (``<prefix>/lib/<package>/<executable>``).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from xml.etree import ElementTree
+
+import pytest
+
+from wbt_ros import __version__
+
+pytestmark = pytest.mark.colcon
+REPO_ROOT = Path(__file__).resolve().parents[1]
+VENV_BIN = Path(sys.executable).parent
+#: Not part of the package source (venvs, caches, earlier builds).
+IGNORED = shutil.ignore_patterns(".venv", ".git", "__pycache__", "*.egg-info", "build", "install", "log",
+                                 ".pytest_cache", "node_modules", ".npm-cache")
+
+
+def colcon_executable() -> Path:
+    colcon = VENV_BIN / "colcon"
+    if not colcon.exists():
+        subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--disable-pip-version-check",
+                        "colcon-common-extensions"], check=True)
+    assert colcon.exists(), f"{colcon} missing after installing colcon-common-extensions"
+    return colcon
+
+
+@pytest.fixture(scope="module")
+def colcon():
+    return colcon_executable()
+
+
+def workspace(root: Path) -> Path:
+    """A colcon workspace with this checkout copied to ``src/wbt_ros``."""
+    src = root / "src"
+    src.mkdir(parents=True)
+    shutil.copytree(REPO_ROOT, src / "wbt_ros", ignore=IGNORED, symlinks=True)
+    return root
+
+
+def bash(script: str, cwd: Path, timeout: float = 300.0) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PATH": f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
+    for name in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "PYTHONPATH"):
+        env.pop(name, None)
+    return subprocess.run(["bash", "-c", script], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def build(colcon: Path, ws: Path, symlink: bool) -> Path:
+    result = bash(f"'{colcon}' build --event-handlers console_direct- {'--symlink-install' if symlink else ''}",
+                  ws)
+    assert result.returncode == 0, f"colcon build failed:\n{result.stdout}\n{result.stderr}"
+    return ws / "install" / "wbt_ros"
+
+
+def test_package_xml_is_format_3_and_matches_the_python_version():
+    root = ElementTree.parse(REPO_ROOT / "package.xml").getroot()
+    assert root.get("format") == "3"
+    assert root.findtext("name") == "wbt_ros"
+    assert root.findtext("version") == __version__  # one version, as colcon and pip see it
+    assert root.find("export/build_type").text == "ament_python"
+    depends = {e.text for e in root.iter("exec_depend")}
+    assert {"rclpy", "std_msgs", "std_srvs", "diagnostic_msgs", "lifecycle_msgs"} <= depends
+    assert (REPO_ROOT / "resource" / "wbt_ros").is_file()
+
+
+@pytest.mark.parametrize("symlink", [False, True], ids=["plain", "symlink-install"])
+def test_colcon_build_installs_a_runnable_node(colcon, tmp_path, symlink):
+    ws = workspace(tmp_path / "ws")
+    prefix = build(colcon, ws, symlink)
+    share = prefix / "share" / "wbt_ros"
+    # What ros2 run / ros2 launch / ament_index look for.
+    assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "wbt_ros").exists()
+    for name in ("package.xml", "params/scooter.yaml", "params/default_model.yaml", "launch/wbt.launch.py"):
+        assert (share / name).exists(), name
+    executables = {p.name for p in (prefix / "lib" / "wbt_ros").iterdir()}
+    assert {"wbt", "wbt-node", "wbt-lifecycle-node"} <= executables
+
+    # The sourced workspace imports the installed copy, not this checkout's editable install.
+    where = bash(". install/setup.bash && python -c 'import wbt_ros, sys; print(wbt_ros.__file__)'", ws)
+    assert where.returncode == 0, where.stderr
+    located = Path(where.stdout.strip()).resolve()
+    assert REPO_ROOT not in located.parents, located
+    assert (ws.resolve() in located.parents), located
+
+    log_path = tmp_path / "node.log"
+    model = share / "params" / "default_model.yaml"
+    with open(log_path, "wb") as log:
+        proc = subprocess.Popen(
+            ["bash", "-c", f". install/setup.bash && exec '{prefix}/lib/wbt_ros/wbt-node' --ros-args "
+                           f"-r __ns:=/colcon_{os.getpid()} -p model_file:={model}"],
+            cwd=ws, stdout=log, stderr=subprocess.STDOUT,
+            env={**os.environ, "PYTHONUNBUFFERED": "1",
+                 "PATH": f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"})
+    try:
+        deadline = time.monotonic() + 60
+        while "ready:" not in log_path.read_text(errors="replace") and time.monotonic() < deadline:
+            assert proc.poll() is None, f"installed node exited early:\n{log_path.read_text()}"
+            time.sleep(0.05)
+        text = log_path.read_text(errors="replace")
+        assert "ready:" in text, text
+        assert str(model) in text
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        try:
+            rc = proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            rc = proc.wait()
+    assert rc == 0, log_path.read_text()
