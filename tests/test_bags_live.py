@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from bag_readers import assert_rosbags_reads_like_us
 from wbt_ros.bags.live import InputPublisher, NodeBarrier, publish_lockstep, publish_timed, reset_node
 from wbt_ros.bags.mcap_io import read_bag
 from wbt_ros.bags.node_outputs import OutputWatcher
@@ -90,7 +91,7 @@ def received_streams(outputs):
 @pytest.mark.parametrize("name", ["demo", "rejected_inputs", "trip_mixed", "study_rU_sYU_iUY",
                                   "fig5_unyield_not_aligned"])
 def test_live_replay_through_the_node_equals_offline_replay_exactly(name, session, shipped_model):
-    bag = read_bag(BAG_DIR / f"{name}.mcap")
+    bag = read_bag(BAG_DIR / name)
     offline = replay_offline(bag, shipped_model)
     inputs, _ = input_messages(bag)
     publisher = InputPublisher(session, inputs)
@@ -103,7 +104,7 @@ def test_live_replay_through_the_node_equals_offline_replay_exactly(name, sessio
 
 
 def test_wbt_replay_live_drives_the_node_to_the_offline_result(session, shipped_model):
-    bag_path = BAG_DIR / "study_rY_sUY_iYU.mcap"
+    bag_path = BAG_DIR / "study_rY_sUY_iYU"
     offline = replay_offline(bag_path, shipped_model)
     want = expected_streams(offline.rows)
     fresh_outputs(session)
@@ -151,12 +152,13 @@ def _stop(proc, sig=signal.SIGINT, timeout=30):
 
 
 def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model):
-    """A real `wbt record` in namespace /rec1; a real rclpy publisher sends the demo bag there."""
-    out = tmp_path / "field_run.mcap"
+    """A real `wbt record` in namespace /rec1; a real rclpy publisher sends the demo bag there.
+    The bag folder it writes is also read with the independent `rosbags` library."""
+    out = tmp_path / "field_run"
     proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--namespace", "rec1")
     try:
         _wait_for_text(log, "recording 5 topic(s)", proc, 60)
-        source = read_bag(BAG_DIR / "demo.mcap")
+        source = read_bag(BAG_DIR / "demo")
         inputs, _ = input_messages(source)
         s = RosSession("wbt_test_publisher")
         try:
@@ -166,7 +168,7 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
             assert publisher.wait_all_acked(10)
         finally:
             s.close()
-        assert not out.exists()  # only a complete file appears under the name
+        assert not out.exists()  # only a complete bag appears under the name
         assert _stop(proc) == 0, log.read_text()
     finally:
         _stop(proc, signal.SIGKILL)
@@ -179,6 +181,8 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
                                               "interaction/rider_report"))
     times = [m.log_time for m in recorded.messages]
     assert times == sorted(times) and times[0] > 1_700_000_000 * 10**9  # receive times, wall clock
+    assert sorted(p.name for p in out.iterdir()) == ["field_run_0.mcap", "metadata.yaml"]
+    assert_rosbags_reads_like_us(out)
     replayed = replay_offline(recorded, shipped_model)
     golden = read_golden(BAG_DIR / "demo.golden.json")["rows"]
     strip = lambda row: {k: v for k, v in row.items() if k != "time_s"}  # noqa: E731
@@ -186,8 +190,8 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
     assert replayed.namespace == "/rec1"
 
 
-def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_file(tmp_path):
-    out = tmp_path / "term.mcap"
+def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path):
+    out = tmp_path / "term"
     proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--outputs")
     try:
         _wait_for_text(log, "recording 10 topic(s)", proc, 60)
@@ -197,15 +201,17 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_file(tmp_path
         fh.close()
     bag = read_bag(out)  # complete and indexed, even with nothing recorded
     assert len(bag.topics) == 10 and "/diagnostics" in bag.topics
+    assert_rosbags_reads_like_us(out)
     timed = subprocess.run([*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
                            capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
     assert timed.returncode == 0 and "stopped (duration)" in timed.stderr
-    assert read_bag(tmp_path / "d.mcap").messages is not None
-    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".mcap") == ["d.mcap", "term.mcap"]
+    assert read_bag(tmp_path / "d.mcap").messages is not None  # a name ending in .mcap: one MCAP file
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "record.log") == ["d.mcap", "term"]
 
 
-def test_recorder_refuses_to_overwrite_an_existing_file(tmp_path):
-    out = tmp_path / "keep.mcap"
+@pytest.mark.parametrize("name", ["keep.mcap", "keep_folder"])
+def test_recorder_refuses_to_overwrite_an_existing_bag(tmp_path, name):
+    out = tmp_path / name
     out.write_bytes(b"old")
     proc = subprocess.run([*WBT, "record", "--out", str(out), "--duration", "1"], capture_output=True, text=True,
                           timeout=60, cwd=REPO_ROOT)
@@ -227,7 +233,7 @@ def test_wbt_demo_runs_the_node_and_matches_the_offline_replay(node):
 
 
 def test_live_replay_with_no_node_listening_fails_in_one_line():
-    proc = subprocess.run([*WBT, "replay", str(BAG_DIR / "demo.mcap"), "--live", "--namespace", "nobody_here",
+    proc = subprocess.run([*WBT, "replay", str(BAG_DIR / "demo"), "--live", "--namespace", "nobody_here",
                            "--wait", "1"], capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
     assert proc.returncode == 2
     assert proc.stderr.startswith("wbt replay: error: no subscriber on /nobody_here/interaction/")
@@ -235,7 +241,7 @@ def test_live_replay_with_no_node_listening_fails_in_one_line():
 
 
 @pytest.mark.parametrize("args", [["record", "--out", "{tmp}/x.mcap", "--duration", "1"],
-                                  ["replay", str(BAG_DIR / "demo.mcap"), "--live", "--wait", "1"]])
+                                  ["replay", str(BAG_DIR / "demo"), "--live", "--wait", "1"]])
 def test_ros_start_failures_are_one_line_and_leave_no_file(tmp_path, args):
     env = dict(os.environ, ROS_DOMAIN_ID="not-a-number")
     proc = subprocess.run([*WBT, *[a.format(tmp=tmp_path) for a in args]], capture_output=True, text=True,

@@ -9,8 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from wbt_ros.bags.mcap_io import BagError, BagWriter, read_bag
+from wbt_ros.bags.mcap_io import BagError, BagFolderWriter, BagWriter, read_bag
 from wbt_ros.bags.ros2msg import MESSAGE_DEFINITIONS, full_definition
+from wbt_ros.bags.type_hash import type_description, type_hash
 
 STRING = "std_msgs/msg/String"
 ARRAY = "std_msgs/msg/Float64MultiArray"
@@ -44,11 +45,12 @@ def test_channels_follow_the_ros2_profile_rosbag2_reads(tmp_path):
     bag = read_bag(write_small_bag(tmp_path / "a.mcap"))
     for info in bag.topics.values():
         assert (info.message_encoding, info.schema_encoding) == ("cdr", "ros2msg")
-        assert "reliability: 1" in info.metadata["offered_qos_profiles"]
+        assert "reliability: reliable" in info.metadata["offered_qos_profiles"]
+        assert info.metadata["topic_type_hash"] == type_hash(info.type_name)
     latched = bag.topics["/wellbeing_trust/recommended_action"].metadata["offered_qos_profiles"]
     volatile = bag.topics["/interaction/contributor"].metadata["offered_qos_profiles"]
-    assert "durability: 1" in latched and "depth: 1\n" in latched  # transient local
-    assert "durability: 2" in volatile
+    assert "durability: transient_local" in latched and "depth: 1\n" in latched
+    assert "durability: volatile" in volatile
 
 
 def test_the_mcap_librarys_own_reader_decodes_our_files(tmp_path):
@@ -150,7 +152,7 @@ def test_non_mcap_and_empty_files_are_refused_in_one_line(tmp_path, content, rea
 def test_missing_file_and_directory_are_named(tmp_path):
     with pytest.raises(BagError, match="no such file"):
         read_bag(tmp_path / "nope.mcap")
-    with pytest.raises(BagError, match="is a directory"):
+    with pytest.raises(BagError, match="not a rosbag2 bag folder"):
         read_bag(tmp_path)
 
 
@@ -170,14 +172,116 @@ def test_committed_bags_have_no_leftover_partial_files():
     assert not [n for n in os.listdir(BAG_DIR) if n.startswith(".")]
 
 
-def test_files_carry_the_rosbag2_record_that_fixes_the_qos_metadata_version(tmp_path):
-    """rosbag2 reads integer QoS enums (version 8) when the 'rosbag2' record has no
-    serialized_metadata; without any record Jazzy would expect string enums."""
-    bag = read_bag(write_small_bag(tmp_path / "a.mcap"))
-    assert bag.metadata["rosbag2"] == {"ROS_DISTRO": "jazzy"}
-    qos = bag.topics["/interaction/contributor"].metadata["offered_qos_profiles"]
+def test_files_carry_jazzys_rosbag2_record_with_the_serialized_metadata(tmp_path):
+    """Jazzy's MCAP writer stores the bag metadata (version 9) in a 'rosbag2' record; its reader
+    then takes the channels' offered_qos_profiles as version 9 (string enums)."""
     import yaml
 
+    bag = read_bag(write_small_bag(tmp_path / "a.mcap"))
+    assert set(bag.metadata["rosbag2"]) == {"serialized_metadata"}
+    meta = yaml.safe_load(bag.metadata["rosbag2"]["serialized_metadata"])
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap" and meta["ros_distro"] == "jazzy"
+    assert meta["relative_file_paths"] == ["a.mcap"] and meta["message_count"] == 3
+    assert meta["starting_time"] == {"nanoseconds_since_epoch": 1_000} and meta["duration"] == {"nanoseconds": 2_000}
+    by_topic = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert by_topic["/interaction/rider_report"]["message_count"] == 1
+    assert by_topic["/interaction/rider_report"]["topic_metadata"]["type_description_hash"] == type_hash(ARRAY)
+    qos = bag.topics["/interaction/contributor"].metadata["offered_qos_profiles"]
     (profile,) = yaml.safe_load(qos)
     assert {k: profile[k] for k in ("history", "reliability", "durability", "liveliness")} == \
-        {"history": 1, "reliability": 1, "durability": 2, "liveliness": 1}
+        {"history": "keep_last", "reliability": "reliable", "durability": "volatile", "liveliness": "automatic"}
+    assert by_topic["/interaction/contributor"]["topic_metadata"]["offered_qos_profiles"] == [profile]
+
+
+def test_type_hashes_equal_the_ones_the_installed_jazzy_interfaces_ship():
+    """RIHS01 computed from the .msg text == rosidl's, from share/<pkg>/msg/<Type>.json."""
+    import json
+
+    share = Path(sys.prefix) / "share"
+    if not (share / "std_msgs" / "msg" / "String.json").exists():
+        pytest.skip(f"no ROS type description files under {share} to compare with")
+    for type_name in MESSAGE_DEFINITIONS:
+        pkg, _, name = type_name.split("/")
+        shipped = json.loads((share / pkg / "msg" / f"{name}.json").read_text())
+        (expected,) = [h["hash_string"] for h in shipped["type_hashes"] if h["type_name"] == type_name]
+        assert type_hash(type_name) == expected, type_name
+        ours = type_description(type_name)
+        for entry in (shipped["type_description_msg"]["type_description"],
+                      *shipped["type_description_msg"]["referenced_type_descriptions"]):
+            for f in entry["fields"]:
+                f.pop("default_value")
+        assert ours == shipped["type_description_msg"], type_name
+
+
+def test_type_hash_changes_with_any_field_change(monkeypatch):
+    from wbt_ros.bags import ros2msg
+
+    before = type_hash("diagnostic_msgs/msg/KeyValue")
+    monkeypatch.setitem(ros2msg.MESSAGE_DEFINITIONS, "diagnostic_msgs/msg/KeyValue", "string key\nstring valu\n")
+    assert type_hash("diagnostic_msgs/msg/KeyValue") != before
+    assert type_hash("diagnostic_msgs/msg/DiagnosticStatus") != before  # and of every type that uses it
+
+
+def write_small_folder(path: Path) -> Path:
+    with BagFolderWriter(path, custom_data={"who": "test"}) as w:
+        w.add_topic("/interaction/contributor", STRING)
+        w.add_topic("/interaction/rider_report", ARRAY)
+        w.write("/interaction/contributor", {"data": "scooter"}, 2_000)
+        w.write("/interaction/rider_report", {"layout": {"dim": [], "data_offset": 0}, "data": [5.5, 0.0]}, 1_000)
+        w.write("/interaction/contributor", {"data": "robot"}, 4_000)
+    return path
+
+
+def test_bag_folder_has_metadata_yaml_listing_its_mcap_file(tmp_path):
+    import yaml
+
+    folder = write_small_folder(tmp_path / "run1")
+    assert sorted(p.name for p in folder.iterdir()) == ["metadata.yaml", "run1_0.mcap"]
+    meta = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == ["run1_0.mcap"] and meta["files"][0]["path"] == "run1_0.mcap"
+    assert meta["message_count"] == 3 and meta["files"][0]["message_count"] == 3
+    assert meta["duration"] == {"nanoseconds": 3_000} and meta["custom_data"] == {"who": "test"}
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts == {"/interaction/contributor": 2, "/interaction/rider_report": 1}
+    inner = read_bag(folder / "run1_0.mcap")  # the file alone carries the same metadata
+    assert yaml.safe_load(inner.metadata["rosbag2"]["serialized_metadata"]) == meta
+    bag = read_bag(folder)
+    assert [m.value.data if m.topic.endswith("contributor") else list(m.value.data) for m in bag.messages] == \
+        [[5.5, 0.0], "scooter", "robot"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_bag_folder_writer_refuses_an_existing_target_and_leaves_nothing_on_error(tmp_path):
+    (tmp_path / "taken").mkdir()
+    with pytest.raises(FileExistsError):
+        BagFolderWriter(tmp_path / "taken")
+    with pytest.raises(RuntimeError):
+        with BagFolderWriter(tmp_path / "half") as w:
+            w.add_topic("/interaction/contributor", STRING)
+            raise RuntimeError("recorder crashed")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+
+
+@pytest.mark.parametrize("damage, reason", [
+    ("remove_metadata", "no metadata.yaml: not a rosbag2 bag folder"),
+    ("remove_file", "lists f_0.mcap, which does not exist"),
+    ("wrong_count", r"says 4 message\(s\), the files hold 3"),
+    ("not_yaml", "not valid YAML"),
+    ("sqlite", "storage 'sqlite3' is not supported"),
+])
+def test_damaged_bag_folder_is_refused_in_one_line(tmp_path, damage, reason):
+    folder = write_small_folder(tmp_path / "f")
+    meta = folder / "metadata.yaml"
+    if damage == "remove_metadata":
+        meta.unlink()
+    elif damage == "remove_file":
+        (folder / "f_0.mcap").unlink()
+    elif damage == "wrong_count":
+        meta.write_text(meta.read_text().replace("\n  message_count: 3\n", "\n  message_count: 4\n", 1))
+    elif damage == "not_yaml":
+        meta.write_text("rosbag2_bagfile_information: [unclosed\n")
+    else:
+        meta.write_text(meta.read_text().replace("storage_identifier: mcap", "storage_identifier: sqlite3"))
+    with pytest.raises(BagError, match=reason) as info:
+        read_bag(folder)
+    assert "\n" not in str(info.value)

@@ -21,7 +21,7 @@ from wbt_ros.model import load_model
 from wbt_ros.model.model_file import random_model
 from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
 
-BAGS = sorted(BAG_DIR.glob("*.mcap"))
+BAGS = sorted(p for p in BAG_DIR.iterdir() if p.is_dir() and not p.name.startswith("."))  # rosbag2 folders
 WBT = [sys.executable, "-m", "wbt_ros.cli"]
 
 
@@ -31,19 +31,20 @@ def shipped_model():
 
 
 def test_bag_catalogue_is_complete():
-    names = {p.stem for p in BAGS}
+    names = {p.name for p in BAGS}
     assert len([n for n in names if n.startswith("study_")]) == 32
     assert {"fig5_yield_aligned", "fig5_yield_not_aligned", "fig5_unyield_aligned", "fig5_unyield_not_aligned",
             "trip_mixed", "demo", "rejected_inputs"} <= names
     for p in BAGS:
-        assert (BAG_DIR / f"{p.stem}.golden.json").exists(), p.name
+        assert (BAG_DIR / f"{p.name}.golden.json").exists(), p.name
+        assert sorted(f.name for f in p.iterdir()) == sorted([f"{p.name}_0.mcap", "metadata.yaml"]), p.name
     readme = (BAG_DIR / "README.md").read_text()
-    assert all(f"`{p.name}`" in readme for p in BAGS)
+    assert all(f"`{p.name}/`" in readme for p in BAGS)
 
 
-@pytest.mark.parametrize("bag_path", BAGS, ids=[p.stem for p in BAGS])
+@pytest.mark.parametrize("bag_path", BAGS, ids=[p.name for p in BAGS])
 def test_offline_replay_of_each_committed_bag_equals_its_golden(bag_path, shipped_model):
-    golden = read_golden(BAG_DIR / f"{bag_path.stem}.golden.json")
+    golden = read_golden(BAG_DIR / f"{bag_path.name}.golden.json")
     result = replay_offline(bag_path, shipped_model, golden["objective"], golden["yield_cost"],
                             golden["report_sd_bins"])
     assert golden["model_fingerprint"] == shipped_model.fingerprint() == result.model_fingerprint
@@ -54,8 +55,9 @@ def test_offline_replay_of_each_committed_bag_equals_its_golden(bag_path, shippe
 
 def test_scenario_tool_regenerates_the_committed_files_byte_for_byte(tmp_path):
     scenarios.generate(tmp_path, DEFAULT_MODEL)
-    produced = sorted(p.name for p in tmp_path.iterdir())
-    committed = sorted(p.name for p in BAG_DIR.iterdir() if not p.name.startswith("."))
+    produced = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
+    committed = sorted(p.relative_to(BAG_DIR) for p in BAG_DIR.rglob("*") if p.is_file()
+                       and not any(part.startswith(".") for part in p.relative_to(BAG_DIR).parts))
     assert produced == committed
     for name in produced:
         assert (tmp_path / name).read_bytes() == (BAG_DIR / name).read_bytes(), name
@@ -115,7 +117,7 @@ def test_fig5_bags_trace_the_papers_scooter_curve(action, aligned, shipped_model
 
 
 def test_rejected_messages_leave_the_belief_unchanged_and_replay_continues(shipped_model):
-    result = replay_offline(BAG_DIR / "rejected_inputs.mcap", shipped_model)
+    result = replay_offline(BAG_DIR / "rejected_inputs", shipped_model)
     rows = result.rows
     rejected = [r for r in rows if r.status == "rejected"]
     assert len(rejected) == 8
@@ -170,7 +172,7 @@ def _run(*args, cwd=None):
 
 
 def test_cli_replay_prints_one_row_per_message_and_writes_csv_and_json(tmp_path):
-    bag = BAG_DIR / "study_rY_sYU_iYY.mcap"
+    bag = BAG_DIR / "study_rY_sYU_iYY"
     proc = _run("replay", str(bag), "--out", str(tmp_path / "r.json"))
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.count("\n") >= 11 and "scooter_action: unyield" in proc.stdout
@@ -186,7 +188,7 @@ def test_cli_replay_prints_one_row_per_message_and_writes_csv_and_json(tmp_path)
 
 
 @pytest.mark.parametrize("make, reason", [
-    (lambda p: p.write_bytes((BAG_DIR / "demo.mcap").read_bytes()[:4000]), "truncated"),
+    (lambda p: p.write_bytes((BAG_DIR / "demo" / "demo_0.mcap").read_bytes()[:4000]), "truncated"),
     (lambda p: p.write_text("name: not a bag\n"), "not an MCAP file"),
     (lambda p: None, "no such file"),
 ])
@@ -201,7 +203,7 @@ def test_cli_replay_of_a_bad_file_prints_one_line_and_writes_no_output(tmp_path,
 
 
 def test_cli_replay_warns_about_an_unrelated_topic_and_notes_rejections():
-    proc = _run("replay", str(BAG_DIR / "rejected_inputs.mcap"), "--quiet")
+    proc = _run("replay", str(BAG_DIR / "rejected_inputs"), "--quiet")
     assert proc.returncode == 0
     assert "warning:" in proc.stderr and "/chatter" in proc.stderr
     assert "8 message(s) rejected" in proc.stderr
@@ -234,7 +236,7 @@ def test_an_unrelated_topic_with_an_unreadable_schema_is_skipped_not_fatal(tmp_p
 
 def test_demo_with_a_bad_bag_fails_in_one_line_before_starting_the_node(tmp_path):
     bad = tmp_path / "demo.mcap"
-    bad.write_bytes((BAG_DIR / "demo.mcap").read_bytes()[:-20])
+    bad.write_bytes((BAG_DIR / "demo" / "demo_0.mcap").read_bytes()[:-20])
     proc = _run("demo", "--bag", str(bad))
     assert proc.returncode == 2 and proc.stderr.startswith(f"wbt demo: error: {bad}: ")
     assert "truncated" in proc.stderr and proc.stderr.count("\n") == 1 and "starting wbt-node" not in proc.stdout
@@ -252,3 +254,13 @@ def test_recorded_node_outputs_are_skipped_silently(tmp_path, shipped_model):
     assert result.warnings == []
     assert [r.topic for r in result.rows[1:]] == ["interaction/contributor", "interaction/robot_action"]
     assert result.rows[1].time_s == 0.0 and result.rows[2].time_s == 0.002  # from the first input
+
+
+def test_replay_reads_a_bag_folder_and_its_bare_mcap_file_alike(shipped_model):
+    folder = BAG_DIR / "trip_mixed"
+    from_folder = replay_offline(folder, shipped_model)
+    from_file = replay_offline(folder / "trip_mixed_0.mcap", shipped_model)
+    assert [r.as_dict() for r in from_folder.rows] == [r.as_dict() for r in from_file.rows]
+    assert len(from_folder.rows) == 20
+    proc = _run("replay", str(folder / "trip_mixed_0.mcap"), "--quiet")
+    assert proc.returncode == 0, proc.stderr

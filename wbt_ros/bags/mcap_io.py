@@ -1,9 +1,13 @@
 """Reading and writing ROS 2 bags in MCAP, the format rosbag2 writes by default.
 
-The writer and the reader mirror each other: :class:`BagWriter` writes the ``ros2`` profile,
-``cdr`` messages, ``ros2msg`` schemas (full rosbag2 dependency text, see :mod:`.ros2msg`) and
-the ``offered_qos_profiles`` channel metadata rosbag2 expects; :func:`read_bag` reads any file
-of that profile (ours, ``ros2 bag record -s mcap``, Foxglove) into plain dataclasses.
+The writer and the reader mirror each other: :class:`BagWriter` writes one MCAP file as
+Jazzy's rosbag2 does: the ``ros2`` profile, ``cdr`` messages, ``ros2msg`` schemas (full
+rosbag2 dependency text, see :mod:`.ros2msg`), per channel the ``offered_qos_profiles`` and
+``topic_type_hash`` (RIHS01, :mod:`.type_hash`) metadata, and the ``rosbag2`` record with the
+bag's ``serialized_metadata``; :class:`BagFolderWriter` writes a rosbag2 bag *folder*
+(``NAME/NAME_0.mcap`` + ``metadata.yaml``, :mod:`.rosbag2_metadata`).  :func:`read_bag`
+reads a bag folder or a bare MCAP file of that profile (ours, ``ros2 bag record -s mcap``,
+Foxglove) into plain dataclasses.
 
 Errors are :class:`BagError`: one line naming the file, the record (index and byte offset)
 and what is wrong.  Reading never needs a ROS graph or rclpy.  Writing goes to a temporary
@@ -16,6 +20,7 @@ from __future__ import annotations
 
 import io
 import os
+import shutil
 import struct
 import tempfile
 import zlib
@@ -23,17 +28,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from .ros2msg import UnknownMessageType, full_definition, offered_qos_profiles
+from . import rosbag2_metadata as r2
+from .ros2msg import UnknownMessageType, full_definition, offered_qos_profiles, qos_profile
+from .type_hash import type_hash
 
 PROFILE = "ros2"
 MESSAGE_ENCODING = "cdr"
 SCHEMA_ENCODING = "ros2msg"
 LIBRARY = "wbt_ros.bags"
-#: The ``rosbag2`` metadata record we write: ROS_DISTRO only, as rosbag2 up to Humble wrote it.
-#: rosbag2's MCAP reader then takes the bag's metadata version as 8, i.e. reads the channels'
-#: ``offered_qos_profiles`` with integer enums (what :func:`.ros2msg.offered_qos_profiles`
-#: writes); without the record, Jazzy would assume its own version 9 (string enums).
-ROSBAG2_METADATA = ("rosbag2", {"ROS_DISTRO": "jazzy"})
 
 
 class BagError(Exception):
@@ -112,14 +114,50 @@ def read_bag(path: str | os.PathLike, decode: bool | Callable[[str], bool] = Tru
     a predicate on the topic name: messages of other topics keep ``value=None`` and their
     schemas need not be parseable (replay only reads the node's inputs).
     """
-    exceptions, records, stream_reader, DecoderFactory = _mcap()
     path = Path(path)
+    if path.is_dir():
+        return _read_folder(path, decode)
+    return _read_file(path, decode)
+
+
+def _read_folder(path: Path, decode) -> Bag:
+    """A rosbag2 bag folder: ``metadata.yaml`` and every file it lists, checked against it."""
+    try:
+        meta = r2.read_metadata(path)
+    except r2.MetadataError as exc:
+        raise BagError(path, "", str(exc)) from None
+    topics: dict[str, TopicInfo] = {}
+    messages: list[BagMessage] = []
+    metadata: dict[str, dict[str, str]] = {}
+    profile = library = ""
+    for name in meta["relative_file_paths"]:
+        file_path = path / Path(name).name  # rosbag2 resolves them inside the folder
+        if not file_path.is_file():
+            raise BagError(path / r2.METADATA_FILE, "relative_file_paths", f"lists {name}, which does not exist")
+        part = _read_file(file_path, decode)
+        profile, library = profile or part.profile, library or part.library
+        topics.update(part.topics)
+        metadata.update(part.metadata)
+        offset = len(messages)
+        messages += [BagMessage(m.index + offset, f"{file_path.name}: {m.where}", m.topic, m.type_name, m.log_time,
+                                m.publish_time, m.sequence, m.data, m.value) for m in part.messages]
+    if len(messages) != meta["message_count"]:
+        raise BagError(path / r2.METADATA_FILE, "message_count",
+                       f"says {meta['message_count']} message(s), the files hold {len(messages)}")
+    for entry in meta["topics_with_message_count"]:
+        name = entry.get("topic_metadata", {}).get("name")
+        if name not in topics:
+            raise BagError(path / r2.METADATA_FILE, f"topic {name!r}", "is in metadata.yaml but in no file")
+    messages.sort(key=lambda m: (m.log_time, m.index))
+    return Bag(path, profile, library, topics, messages, metadata)
+
+
+def _read_file(path: Path, decode) -> Bag:
+    exceptions, records, stream_reader, DecoderFactory = _mcap()
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise BagError(path, "", "no such file") from None
-    except IsADirectoryError:
-        raise BagError(path, "", "is a directory (give the .mcap file itself)") from None
+        raise BagError(path, "", "no such file or folder") from None
     except OSError as exc:
         raise BagError(path, "", f"cannot read ({exc.strerror})") from None
     if len(raw) < 8 or raw[:8] != b"\x89MCAP0\r\n":
@@ -228,10 +266,14 @@ class BagWriter:
     exception inside ``with``) removes the temporary file.  Refuses an existing target.
     """
 
-    def __init__(self, path: str | os.PathLike, library: str = LIBRARY, chunk_size: int = 1024 * 1024):
+    def __init__(self, path: str | os.PathLike, library: str = LIBRARY, chunk_size: int = 1024 * 1024,
+                 custom_data: dict[str, str] | None = None):
         from mcap.writer import CompressionType, Writer
 
         self.path = Path(path)
+        self.custom_data = dict(custom_data or {})
+        self.stats = r2.FileStats(self.path.name)
+        self._first = self._last = None
         if self.path.exists():
             raise FileExistsError(f"{self.path} exists; refusing to overwrite it (choose another name "
                                   "or remove it first)")
@@ -260,10 +302,12 @@ class BagWriter:
             except UnknownMessageType:
                 raise BagError(self.path, f"topic {topic!r}", f"no ros2msg definition known for {type_name}") from None
             self._schema_ids[type_name] = self._writer.register_schema(type_name, SCHEMA_ENCODING, text.encode())
+        digest = type_hash(type_name)
         channel_id = self._writer.register_channel(
             topic, MESSAGE_ENCODING, self._schema_ids[type_name],
-            {"offered_qos_profiles": offered_qos_profiles(depth, transient_local)})
+            {"offered_qos_profiles": offered_qos_profiles(depth, transient_local), "topic_type_hash": digest})
         self._channels[topic] = (channel_id, type_name)
+        self.stats.topics[topic] = r2.TopicStats(topic, type_name, [qos_profile(depth, transient_local)], digest)
 
     def _encoder(self, type_name: str) -> Callable[[Any], bytes]:
         if type_name not in self._encoders:
@@ -292,6 +336,16 @@ class BagWriter:
         self._writer.add_message(self._channels[topic][0], int(log_time), bytes(data),
                                  int(log_time if publish_time is None else publish_time), int(sequence))
         self.message_count += 1
+        self.stats.topics[topic].message_count += 1
+        self._first = int(log_time) if self._first is None else min(self._first, int(log_time))
+        self._last = int(log_time) if self._last is None else max(self._last, int(log_time))
+
+    def bag_metadata(self) -> dict[str, Any]:
+        """rosbag2's BagMetadata for what has been written so far (this file alone)."""
+        self.stats.message_count = self.message_count
+        self.stats.starting_time = self._first or 0
+        self.stats.duration = (self._last - self._first) if self._first is not None else 0
+        return r2.bag_metadata(self.stats, self.custom_data)
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
@@ -302,7 +356,7 @@ class BagWriter:
             return self.path
         self._open = False
         try:
-            self._writer.add_metadata(*ROSBAG2_METADATA)
+            self._writer.add_metadata(r2.RECORD_NAME, {r2.RECORD_KEY: r2.serialized_metadata(self.bag_metadata())})
             self._writer.finish()
             self._file.flush()
             os.fsync(self._file.fileno())
@@ -335,3 +389,75 @@ class BagWriter:
             self.close()
         else:
             self.abort()
+
+
+class BagFolderWriter:
+    """Write a rosbag2 bag folder ``NAME/`` (``NAME_0.mcap`` + ``metadata.yaml``) atomically.
+
+    Same interface as :class:`BagWriter`.  Everything is written into a hidden temporary
+    folder beside the target, which is renamed to ``NAME`` only when complete; an existing
+    ``NAME`` (file or folder) is refused and never overwritten.
+    """
+
+    def __init__(self, path: str | os.PathLike, library: str = LIBRARY, custom_data: dict[str, str] | None = None):
+        self.path = Path(path)
+        if self.path.exists():
+            raise FileExistsError(f"{self.path} exists; refusing to overwrite it (choose another name "
+                                  "or remove it first)")
+        if not self.path.parent.is_dir():
+            raise BagError(self.path, "", f"directory {self.path.parent} does not exist")
+        self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent))
+        try:
+            self._file = BagWriter(self._tmp / f"{self.path.name}_0.mcap", library, custom_data=custom_data)
+        except BaseException:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            raise
+        self.add_topic, self.write, self.write_raw = self._file.add_topic, self._file.write, self._file.write_raw
+        self.add_metadata = self._file.add_metadata
+        self._open = True
+
+    @property
+    def message_count(self) -> int:
+        return self._file.message_count
+
+    def close(self) -> Path:
+        if not self._open:
+            return self.path
+        self._open = False
+        try:
+            self._file.close()
+            meta = self._tmp / r2.METADATA_FILE
+            with open(meta, "w", encoding="utf-8") as fh:
+                fh.write(r2.metadata_yaml(self._file.bag_metadata()))
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(self._tmp, 0o755)
+            if self.path.exists():
+                raise FileExistsError(f"{self.path} appeared while recording; the bag is left in {self._tmp}")
+            os.rename(self._tmp, self.path)
+        except FileExistsError:
+            raise
+        except BaseException:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            raise
+        return self.path
+
+    def abort(self) -> None:
+        if self._open:
+            self._open = False
+            self._file.abort()
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def __enter__(self) -> "BagFolderWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+def open_writer(path: str | os.PathLike, **kwargs) -> BagWriter | BagFolderWriter:
+    """A bare MCAP file for a name ending in ``.mcap``, else a rosbag2 bag folder."""
+    return BagWriter(path, **kwargs) if str(path).endswith(".mcap") else BagFolderWriter(path, **kwargs)

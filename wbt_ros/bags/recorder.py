@@ -1,10 +1,12 @@
-"""``wbt record``: capture the node's input topics (and optionally its outputs) into an MCAP bag.
+"""``wbt record``: capture the node's input topics (and optionally its outputs) into a bag.
 
 Like ``ros2 bag record``: raw (CDR) subscriptions, one channel per fully-qualified topic, each
 message stamped with its receive time (``log_time``) and the publisher's source time
-(``publish_time``).  The bag is written to a temporary file and linked into place only when
-recording stops cleanly -- after ``duration_s``, on SIGINT (Ctrl-C) or on SIGTERM -- so the
-named file is always complete and indexed; an existing file is never overwritten.
+(``publish_time``).  The bag is a rosbag2 bag folder (``NAME/NAME_0.mcap`` + ``metadata.yaml``),
+or a bare MCAP file when the name ends in ``.mcap``.  It is written to a temporary file or
+folder and moved into place only when recording stops cleanly -- after ``duration_s``, on
+SIGINT (Ctrl-C) or on SIGTERM -- so the named bag is always complete and indexed; an existing
+one is never overwritten.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from .mcap_io import BagWriter
+from .mcap_io import open_writer
 from .ros_session import ros_session
 
 DIAGNOSTICS = "/diagnostics"
@@ -64,7 +66,8 @@ class Recorder:
 
         from msg_adapters.ros_types import interface_class
 
-        writer = BagWriter(self.out)  # refuses an existing file before anything else
+        writer = open_writer(self.out, custom_data={  # refuses an existing bag before anything else
+            "recorder": "wbt record", "namespace": self.namespace or "/", "outputs": str(self.with_outputs).lower()})
         try:
             with ros_session("wbt_recorder", self.namespace) as session:
                 subs = []

@@ -188,21 +188,30 @@ def full_definition(type_name: str) -> str:
     return append(type_name)
 
 
-# rmw enum values, as rosbag2's metadata version 8 writes them (integers).
-_KEEP_LAST, _RELIABLE, _TRANSIENT_LOCAL, _VOLATILE, _AUTOMATIC = 1, 1, 1, 2, 1
+#: RMW_DURATION_INFINITE as rosbag2 writes it (what a publisher with default QoS offers).
+INFINITE = {"sec": 9223372036, "nsec": 854775807}
+
+
+def qos_profile(depth: int = 10, transient_local: bool = False) -> dict:
+    """One offered QoS profile as rosbag2's metadata version 9 holds it (string enums)."""
+    return {"history": "keep_last", "depth": int(depth), "reliability": "reliable",
+            "durability": "transient_local" if transient_local else "volatile",
+            "deadline": dict(INFINITE), "lifespan": dict(INFINITE), "liveliness": "automatic",
+            "liveliness_lease_duration": dict(INFINITE), "avoid_ros_namespace_conventions": False}
 
 
 def offered_qos_profiles(depth: int = 10, transient_local: bool = False) -> str:
-    """``offered_qos_profiles`` channel metadata: one reliable KEEP_LAST publisher.
+    """``offered_qos_profiles`` channel metadata: one reliable KEEP_LAST publisher, as the YAML
+    text Jazzy's rosbag2 stores (metadata version 9: string enums, block style).
 
-    Integer enums, rosbag2's metadata version 8: our files carry a ``rosbag2`` metadata record
-    with ``ROS_DISTRO`` and no ``serialized_metadata`` (like bags recorded up to Humble), for
-    which rosbag2's MCAP reader decodes this YAML as version 8.  ``ros2 bag play`` then offers
-    the same QoS (transient local for a latched topic such as ``recommended_action``).
-    Durations 0 mean "unspecified" (the RMW default, infinite).
-    """
-    zero = "\n    sec: 0\n    nsec: 0"
-    return (f"- history: {_KEEP_LAST}\n  depth: {int(depth)}\n  reliability: {_RELIABLE}\n"
-            f"  durability: {_TRANSIENT_LOCAL if transient_local else _VOLATILE}\n"
-            f"  deadline:{zero}\n  lifespan:{zero}\n  liveliness: {_AUTOMATIC}\n"
-            f"  liveliness_lease_duration:{zero}\n  avoid_ros_namespace_conventions: false")
+    Our files carry the ``rosbag2`` record with ``serialized_metadata`` (version 9), so
+    rosbag2's MCAP reader decodes this as version 9, and ``ros2 bag play`` offers the same
+    QoS (transient local for a latched topic such as ``recommended_action``)."""
+    p = qos_profile(depth, transient_local)
+
+    def duration(key):
+        return f"  {key}:\n    sec: {p[key]['sec']}\n    nsec: {p[key]['nsec']}\n"
+    return (f"- history: {p['history']}\n  depth: {p['depth']}\n  reliability: {p['reliability']}\n"
+            f"  durability: {p['durability']}\n" + duration("deadline") + duration("lifespan")
+            + f"  liveliness: {p['liveliness']}\n" + duration("liveliness_lease_duration")
+            + "  avoid_ros_namespace_conventions: false")

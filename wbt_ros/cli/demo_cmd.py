@@ -21,7 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from ..paths import BAG_DIR, DEFAULT_MODEL
 
     p.formatter_class = argparse.RawDescriptionHelpFormatter
-    p.add_argument("--bag", default=str(BAG_DIR / "demo.mcap"), help="bag to replay (default: bag_replays/demo.mcap)")
+    p.add_argument("--bag", default=str(BAG_DIR / "demo"), help="bag to replay (default: bag_replays/demo)")
     p.add_argument("--model", default=str(DEFAULT_MODEL), help="model file (default: params/default_model.yaml)")
     p.add_argument("--rate", type=float, default=1.0, metavar="R", help="replay speed factor (default 1)")
     p.add_argument("--timeout", type=float, default=30.0, metavar="S",

@@ -1,26 +1,30 @@
-"""``wbt record``: capture the node's input topics (optionally its outputs) into an MCAP bag."""
+"""``wbt record``: capture the node's input topics (optionally its outputs) into a rosbag2 bag."""
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "record the node's input topics (and optionally its outputs) into an MCAP bag"
+HELP = "record the node's input topics (and optionally its outputs) into a rosbag2 bag (MCAP)"
 DESCRIPTION = HELP + """.
 
 Subscribes to interaction/{contributor,robot_action,rider_intention,scooter_action,rider_report}
 (and with --outputs, wellbeing_trust/* and /diagnostics) and writes every message with its
-receive time, the way `ros2 bag record -s mcap` would.  Stops on Ctrl-C, SIGTERM or after
---duration; the file appears only when it is complete (temp file + rename) and an existing
-file is never overwritten.  Replay it offline with `wbt replay FILE.mcap`.
+receive time, the way `ros2 bag record -s mcap` would: a rosbag2 bag folder NAME/ holding
+NAME_0.mcap and metadata.yaml (`ros2 bag info NAME`, `ros2 bag play NAME`), or a single MCAP
+file if NAME ends in .mcap.  Stops on Ctrl-C, SIGTERM or after --duration; the bag appears
+only when it is complete (temporary + rename) and an existing one is never overwritten.
+Replay it offline with `wbt replay NAME`.
 
-  wbt record --out field_run.mcap
-  wbt record --out scooter1.mcap --namespace scooter1 --outputs --duration 600
+  wbt record --out field_run
+  wbt record --out scooter1_run --namespace scooter1 --outputs --duration 600
+  wbt record --out field_run.mcap          # one MCAP file instead of a folder
 """
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
-    p.add_argument("--out", required=True, metavar="FILE.mcap", help="bag to write (must not exist)")
+    p.add_argument("--out", required=True, metavar="NAME", help="bag folder to write, or NAME.mcap for one MCAP "
+                   "file (must not exist)")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
     p.add_argument("--outputs", action="store_true", help="also record the node's outputs and /diagnostics")
     p.add_argument("--namespace", default="", metavar="NS", help="the node's namespace (e.g. scooter1)")
@@ -33,8 +37,10 @@ def run(args) -> int:
     from . import CLIError
 
     out = Path(args.out)
-    if out.suffix != ".mcap":
-        raise CLIError(f"--out {args.out}: the file name must end in .mcap")
+    if not out.name or out.name in (".", ".."):
+        raise CLIError(f"--out {args.out}: give the name of the bag folder to create")
+    if not out.parent.is_dir():
+        raise CLIError(f"--out {args.out}: directory {out.parent} does not exist")
     if out.exists():
         raise CLIError(f"{out} exists; refusing to overwrite it")
     if args.duration is not None and not args.duration > 0:

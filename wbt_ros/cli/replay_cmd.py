@@ -14,15 +14,16 @@ message adapters the node uses; one row per message with the belief (means +- sd
 [0, 1]), P(intention = yield), EU(unyield), EU(yield) and the recommendation.  Messages the
 node would reject (bad values, protocol errors) are shown as rejected and replay continues.
 
-  wbt replay bag_replays/demo.mcap
-  wbt replay field_run.mcap --objective tradeoff --yield-cost 0.1 --out field_run.csv
-  wbt replay bag_replays/demo.mcap --live --rate 2 --namespace scooter1
+  wbt replay bag_replays/demo
+  wbt replay field_run --objective tradeoff --yield-cost 0.1 --out field_run.csv
+  wbt replay bag_replays/demo/demo_0.mcap          # a bare MCAP file works too
+  wbt replay bag_replays/demo --live --rate 2 --namespace scooter1
 """
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
-    p.add_argument("bag", help="MCAP file (rosbag2 'ros2' profile)")
+    p.add_argument("bag", help="rosbag2 bag folder (metadata.yaml + MCAP) or an MCAP file ('ros2' profile)")
     add_model_argument(p)
     add_decision_arguments(p)
     p.add_argument("--report-sd", type=float, default=None, metavar="BINS",

@@ -1,0 +1,87 @@
+"""Our bags as other tools read them (rosbag2 and Foxglove Studio cannot run here): the
+``rosbags`` library opens every committed bag folder and decodes every message; Foxglove's
+own JavaScript libraries decode every message of every committed MCAP file (skipped, with the
+reason, without node/npm); the metadata has the fields rosbags' own version-9 writer writes.
+``wbt record`` outputs are checked the same way in tests/test_bags_live.py."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from bag_readers import _same, assert_rosbags_reads_like_us, foxglove_read, plain
+from wbt_ros.bags.mcap_io import BagFolderWriter, read_bag
+from wbt_ros.bags.rosbag2_metadata import serialized_metadata
+from wbt_ros.bags.type_hash import type_hash
+from wbt_ros.paths import BAG_DIR
+
+pytest.importorskip("rosbags")
+FOLDERS = sorted(p for p in BAG_DIR.iterdir() if p.is_dir() and not p.name.startswith("."))
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=[p.name for p in FOLDERS])
+def test_rosbags_opens_each_committed_bag_folder_and_decodes_every_message(folder):
+    assert assert_rosbags_reads_like_us(folder) == len(read_bag(folder).messages) > 0
+
+
+def test_committed_bags_hold_493_messages_all_decoded_by_rosbags():
+    assert sum(assert_rosbags_reads_like_us(f) for f in FOLDERS) == 493 and len(FOLDERS) == 39
+
+
+def _keys(node, prefix=""):
+    """Every key path of a nested mapping (lists: their first element)."""
+    if isinstance(node, dict):
+        return {k for key, value in node.items() for k in {prefix + key} | _keys(value, prefix + key + ".")}
+    if isinstance(node, list) and node:
+        return _keys(node[0], prefix)
+    return set()
+
+
+def test_metadata_has_every_field_rosbags_own_version_9_writer_writes(tmp_path):
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    forever = QosTime(9223372036, 854775807)
+    qos = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, forever, forever,
+              QosLiveliness.AUTOMATIC, forever, False)
+    with Writer(tmp_path / "theirs", version=9) as writer:
+        conn = writer.add_connection("/interaction/contributor", "std_msgs/msg/String", typestore=store,
+                                     offered_qos_profiles=[qos])
+        writer.write(conn, 5, store.serialize_cdr(store.types["std_msgs/msg/String"](data="robot"),
+                                                   "std_msgs/msg/String"))
+    with BagFolderWriter(tmp_path / "ours") as ours:
+        ours.add_topic("/interaction/contributor", "std_msgs/msg/String")
+        ours.write("/interaction/contributor", {"data": "robot"}, 5)
+    theirs_meta = yaml.safe_load((tmp_path / "theirs" / "metadata.yaml").read_text())
+    ours_meta = yaml.safe_load((tmp_path / "ours" / "metadata.yaml").read_text())
+    assert _keys(theirs_meta) <= _keys(ours_meta)
+    info = ours_meta["rosbag2_bagfile_information"]
+    assert info["version"] == theirs_meta["rosbag2_bagfile_information"]["version"] == 9
+    topic_theirs = theirs_meta["rosbag2_bagfile_information"]["topics_with_message_count"][0]["topic_metadata"]
+    topic_ours = info["topics_with_message_count"][0]["topic_metadata"]
+    assert topic_ours["offered_qos_profiles"] == topic_theirs["offered_qos_profiles"]  # same QoS, same YAML
+    assert topic_ours["type_description_hash"] == store.hash_rihs01("std_msgs/msg/String")
+
+
+def test_foxglove_libraries_decode_every_message_of_every_committed_bag():
+    files = [f / f"{f.name}_0.mcap" for f in FOLDERS]
+    decoded = foxglove_read(files)
+    total = 0
+    for folder, path in zip(FOLDERS, files):
+        theirs = decoded[str(path.resolve())]
+        ours = read_bag(path)
+        assert theirs["profile"] == "ros2"
+        assert len(theirs["messages"]) == len(ours.messages) > 0
+        for (topic, log_time, value), mine in zip(sorted(theirs["messages"], key=lambda m: int(m[1])), ours.messages):
+            assert (topic, int(log_time)) == (mine.topic, mine.log_time)
+            assert _same(value, plain(mine.value)), (path, topic, value)
+        for topic, metadata in theirs["channels"].items():
+            assert metadata["topic_type_hash"] == type_hash(ours.topics[topic].type_name)
+            assert yaml.safe_load(metadata["offered_qos_profiles"])[0]["reliability"] == "reliable"
+        meta = yaml.safe_load(theirs["metadata"]["rosbag2"]["serialized_metadata"])
+        assert theirs["metadata"]["rosbag2"]["serialized_metadata"] == serialized_metadata(meta)
+        assert meta == yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        total += len(theirs["messages"])
+    assert total == 493
