@@ -41,7 +41,8 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from msg_adapters.diagnostics import diagnostic_array_msg
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
 
-from .decision_node import DIAGNOSTICS, NODE_NAME, READY_PREFIX, DecisionNode, StartupError
+from ..contract import DIAGNOSTICS, DIAGNOSTICS_DEPTH, NODE_NAME
+from .decision_node import READY_PREFIX, DecisionNode, StartupError
 from .diagnostics import health
 from .parameters import SPEC_BY_NAME, SPECS, check_value
 
@@ -82,7 +83,8 @@ class DecisionLifecycleNode(LifecycleNode):
         self._dropped_inactive = 0
         self._dropped_logged = False
         self._model_path = str(values["model_file"])
-        self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, 10)
+        self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS,
+                                               DIAGNOSTICS_DEPTH)
         self._diag_timer = self.create_timer(values["diagnostics_period_s"], self.publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f"{WAITING_PREFIX} waiting for 'configure' on "
