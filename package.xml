@@ -16,6 +16,8 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <!-- The typed interaction/recommendation/belief messages (interfaces/wbt_msgs in this repo). -->
+  <exec_depend>wbt_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- launch/wbt.launch.py -->

@@ -213,6 +213,25 @@ def test_type_hashes_equal_the_ones_the_installed_jazzy_interfaces_ship():
         assert ours == shipped["type_description_msg"], type_name
 
 
+def test_type_hashes_of_our_wbt_msgs_equal_the_ones_rosidl_generated():
+    """The same computation on interfaces/wbt_msgs (constants, fixed arrays, nested own types)
+    against the hashes of the wbt_msgs build that bootstrap.py installed."""
+    import json
+
+    built = Path(sys.prefix) / "share" / "wbt_msgs" / "msg"
+    sources = Path(__file__).resolve().parents[1] / "interfaces" / "wbt_msgs" / "msg"
+    if not built.is_dir() or not sources.is_dir():
+        pytest.skip("wbt_msgs is not built into this environment")
+    definitions = dict(MESSAGE_DEFINITIONS)
+    definitions.update({f"wbt_msgs/msg/{p.stem}": p.read_text() for p in sources.glob("*.msg")})
+    names = sorted(f"wbt_msgs/msg/{p.stem}" for p in sources.glob("*.msg"))
+    assert names
+    for type_name in names:
+        shipped = json.loads((built / f"{type_name.rsplit('/', 1)[1]}.json").read_text())
+        (expected,) = [h["hash_string"] for h in shipped["type_hashes"] if h["type_name"] == type_name]
+        assert type_hash(type_name, definitions) == expected, type_name
+
+
 def test_type_hash_changes_with_any_field_change(monkeypatch):
     from wbt_ros.bags import ros2msg
 

@@ -11,6 +11,7 @@ finds it (``<prefix>/lib/<package>/<executable>``).
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
@@ -62,9 +63,22 @@ def bash(script: str, cwd: Path, timeout: float = 300.0) -> subprocess.Completed
                           timeout=timeout)
 
 
+#: The interface package (issue 9), built in the same workspace when present.
+WBT_MSGS = REPO_ROOT / "interfaces" / "wbt_msgs"
+
+
+def with_wbt_msgs() -> bool:
+    return (WBT_MSGS / "package.xml").exists() and all(shutil.which(t) for t in ("cmake", "make", "c++"))
+
+
 def build(colcon: Path, ws: Path, symlink: bool) -> Path:
-    result = bash(f"'{colcon}' build --event-handlers console_direct- {'--symlink-install' if symlink else ''}",
-                  ws)
+    """``colcon build`` of the workspace: wbt_ros, and wbt_msgs (ament_cmake, rosidl) from
+    ``src/wbt_ros/interfaces``; ament_cmake and rosidl come from the venv's ROS wheels."""
+    paths = "src/wbt_ros" + (" src/wbt_ros/interfaces" if with_wbt_msgs() else "")
+    prefix = f"export AMENT_PREFIX_PATH='{sys.prefix}' CMAKE_PREFIX_PATH='{sys.prefix}'; "
+    result = bash(prefix + f"'{colcon}' build --event-handlers console_direct- --base-paths {paths} "
+                  f"{'--symlink-install' if symlink else ''} "
+                  f"--cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE='{sys.executable}'", ws, timeout=900)
     assert result.returncode == 0, f"colcon build failed:\n{result.stdout}\n{result.stderr}"
     return ws / "install" / "wbt_ros"
 
@@ -92,12 +106,17 @@ def test_colcon_build_installs_a_runnable_node(colcon, tmp_path, symlink):
     executables = {p.name for p in (prefix / "lib" / "wbt_ros").iterdir()}
     assert {"wbt", "wbt-node", "wbt-lifecycle-node"} <= executables
 
-    # The sourced workspace imports the installed copy, not this checkout's editable install.
-    where = bash(". install/setup.bash && python -c 'import wbt_ros, sys; print(wbt_ros.__file__)'", ws)
+    # The sourced workspace imports the installed copies, not this checkout's editable install.
+    modules = ["wbt_ros"] + (["wbt_msgs.msg"] if with_wbt_msgs() else [])
+    where = bash(". install/setup.bash && python -c 'import importlib, sys; "
+                 f"print(*(importlib.import_module(m).__file__ for m in {json.dumps(modules)}))'", ws)
     assert where.returncode == 0, where.stderr
-    located = Path(where.stdout.strip()).resolve()
-    assert REPO_ROOT not in located.parents, located
-    assert (ws.resolve() in located.parents), located
+    for located in map(Path, where.stdout.split()):
+        located = located.resolve()
+        assert REPO_ROOT not in located.parents, located
+        assert ws.resolve() in located.parents, located
+    if with_wbt_msgs():
+        assert (ws / "install" / "wbt_msgs" / "share" / "wbt_msgs" / "msg" / "InteractionEvent.msg").exists()
 
     log_path = tmp_path / "node.log"
     model = share / "params" / "default_model.yaml"

@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+from typing import Mapping
 
 from .ros2msg import MESSAGE_DEFINITIONS, UnknownMessageType
 
@@ -31,11 +32,11 @@ _ARRAY, _BOUNDED_SEQUENCE, _SEQUENCE = 48, 96, 144
 _FIELD = re.compile(r"^\s*([A-Za-z0-9_/]+)((?:<=\d+)?)(\[(?:<=)?\d*\])?\s+([A-Za-z0-9_]+)\s*(.*)$")
 
 
-def _fields(type_name: str) -> list[dict]:
+def _fields(type_name: str, definitions: Mapping[str, str]) -> list[dict]:
     """The field list of the type description (constants skipped: they are not hashed)."""
     package = type_name.split("/", 1)[0]
     fields = []
-    for line in MESSAGE_DEFINITIONS[type_name].splitlines():
+    for line in definitions[type_name].splitlines():
         line = line.split("#", 1)[0].rstrip()
         if not line.strip():
             continue
@@ -74,28 +75,31 @@ def _fields(type_name: str) -> list[dict]:
     return fields
 
 
-def type_description(type_name: str) -> dict:
-    """``type_description_interfaces/msg/TypeDescription`` as a dict, without default values."""
-    if type_name not in MESSAGE_DEFINITIONS:
+def type_description(type_name: str, definitions: Mapping[str, str] | None = None) -> dict:
+    """``type_description_interfaces/msg/TypeDescription`` as a dict, without default values.
+
+    ``definitions``: type name -> ``.msg`` text (default: the types :mod:`.ros2msg` knows)."""
+    definitions = MESSAGE_DEFINITIONS if definitions is None else definitions
+    if type_name not in definitions:
         raise UnknownMessageType(type_name)
     referenced: dict[str, list[dict]] = {}
     pending = [type_name]
     while pending:
         name = pending.pop()
-        for field in _fields(name):
+        for field in _fields(name, definitions):
             nested = field["type"]["nested_type_name"]
             if nested and nested not in referenced and nested != type_name:
-                if nested not in MESSAGE_DEFINITIONS:
+                if nested not in definitions:
                     raise UnknownMessageType(nested)
-                referenced[nested] = _fields(nested)
+                referenced[nested] = _fields(nested, definitions)
                 pending.append(nested)
-    return {"type_description": {"type_name": type_name, "fields": _fields(type_name)},
+    return {"type_description": {"type_name": type_name, "fields": _fields(type_name, definitions)},
             "referenced_type_descriptions": [{"type_name": name, "fields": referenced[name]}
                                              for name in sorted(referenced)]}
 
 
-def type_hash(type_name: str) -> str:
+def type_hash(type_name: str, definitions: Mapping[str, str] | None = None) -> str:
     """``RIHS01_...`` for ``type_name`` (e.g. ``std_msgs/msg/String``), as rosidl computes it."""
-    text = json.dumps(type_description(type_name), ensure_ascii=True, allow_nan=False, indent=None,
+    text = json.dumps(type_description(type_name, definitions), ensure_ascii=True, allow_nan=False, indent=None,
                       separators=(", ", ": "), sort_keys=False)
     return PREFIX + hashlib.sha256(text.encode("utf-8")).hexdigest()
