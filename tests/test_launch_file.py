@@ -138,4 +138,4 @@ def test_autostart_configures_then_activates_the_managed_node_only(stand_in):
 def test_readme_says_the_launch_file_was_not_run():
     readme = (REPO_ROOT / "README.md").read_text()
     assert "ros2 launch wbt_ros wbt.launch.py" in readme
-    assert "not run" in readme.split("ros2 launch wbt_ros wbt.launch.py", 1)[1][:3000]
+    assert "The launch file has not been run" in readme.split("ros2 launch wbt_ros wbt.launch.py", 1)[1][:3000]
