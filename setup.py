@@ -11,13 +11,22 @@ setuptools' automatic discovery refuses this flat layout under ``colcon build
 the ament index marker, ``package.xml``, the parameter file, the default model and the
 launch file under ``share/wbt_ros/``.  ``setup.cfg`` sends the executables to
 ``lib/wbt_ros/`` (where ``ros2 run wbt_ros wbt-node`` looks) for colcon builds.
+
+The build hook ships ``params/`` and ``bag_replays/`` (bag folders, goldens, catalogue) as
+package data: they stay at the top of the repository (the node's users, colcon and the
+scenario tool know them there); a wheel -- and a plain ``colcon build`` -- carries a copy
+under ``wbt_ros/shipped/`` where ``wbt_ros.paths`` finds it with importlib.resources.  An
+editable install (and ``colcon build --symlink-install``) gets no copy and reads the
+repository's directories instead.
 """
 
 import re
+import shutil
 from glob import glob
 from pathlib import Path
 
 from setuptools import find_packages, setup
+from setuptools.command.build_py import build_py
 
 HERE = Path(__file__).resolve().parent
 PACKAGE = "wbt_ros"
@@ -33,6 +42,26 @@ EXTRAS = {
     "test": ["pytest>=8"],
 }
 EXTRAS["all"] = sorted({req for reqs in EXTRAS.values() for req in reqs})
+
+#: folder -> glob patterns (relative to it) copied to wbt_ros/shipped/<folder>/, paths kept.
+SHIPPED = {"params": ("*.yaml",),
+           "bag_replays": ("*/metadata.yaml", "*/*.mcap", "*.golden.json", "README.md")}
+
+
+class BuildPyWithShippedData(build_py):
+    def run(self):
+        super().run()
+        if getattr(self, "editable_mode", False):
+            return
+        for folder, patterns in SHIPPED.items():
+            files = sorted({p for pattern in patterns for p in (HERE / folder).glob(pattern)})
+            if not files:
+                raise SystemExit(f"setup.py: nothing to ship in {HERE / folder}")
+            target = Path(self.build_lib) / PACKAGE / "shipped" / folder
+            for src in files:
+                dst = target / src.relative_to(HERE / folder)
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(src, dst)
 
 setup(
     name=PACKAGE,
@@ -54,6 +83,7 @@ setup(
         ("share/" + PACKAGE + "/params", sorted(glob("params/*.yaml"))),
         ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.launch.py"))),
     ],
+    cmdclass={"build_py": BuildPyWithShippedData},
     zip_safe=False,
     entry_points={
         "console_scripts": [

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
 from msg_adapters import outputs as out
 from node_driver import ACTION, Driver, script
@@ -217,6 +218,7 @@ def test_checkpoint_of_another_model_is_quarantined_not_restored(wired, model_fi
 
 def test_failed_checkpoint_write_raises_diagnostics_to_error_and_the_node_keeps_going(wired, tmp_path):
     folder = tmp_path / "state"
+    folder.mkdir()
     node, driver = wired(state_file=str(folder / "belief.json"))
     driver.run(script(np.random.default_rng(22), 2))
     (folder / "belief.json").unlink()
@@ -238,3 +240,45 @@ def test_bad_start_up_parameter_raises_one_line_startup_error(ros, model_files):
                      parameter_overrides=[Parameter("model_file", value=str(model_files[0][0])),
                                           Parameter("report_sd_bins", value=-1.0)])
     assert str(err.value).startswith("parameter report_sd_bins must be in [0, 10]") and "\n" not in str(err.value)
+
+
+def test_a_huge_bad_value_is_shown_bounded_in_diagnostics(wired):
+    """A 1,000,000-character string must not travel in full into /diagnostics at 1 Hz."""
+    node, driver = wired(warn_throttle_s=0.0)
+    probe = driver.probe
+    huge = "y" * 1_000_000
+    probe.send("interaction/robot_action", huge)
+    diag = probe.wait_diagnostics(lambda d: int(d["values"]["inputs_rejected"]) >= 1)
+    assert diag, "the huge value was not counted as rejected"
+    last = diag["values"]["last_rejection"]
+    assert "(1000000 characters)" in last and "'" + "y" * 80 + "'..." in last
+    assert len(last) < 400 and len(diag["message"]) < 500
+    assert all(len(v) < 400 for v in diag["values"].values())
+
+
+def test_diagnostics_status_name_carries_the_namespace(wired):
+    """Two scooters must not merge in aggregators that key on the status name."""
+    node, driver = wired()
+    diag = driver.probe.wait_diagnostics(lambda d: True)
+    ns = driver.probe.namespace.lstrip("/")
+    assert diag["name"] == f"{ns}/wbt_decision_support: belief and decision"
+
+
+def test_a_state_file_in_a_missing_directory_is_refused_and_no_directory_is_created(ros, model_files, wired,
+                                                                                    tmp_path):
+    """Directory policy: the node never creates directories (a typo must not become a new tree)."""
+    from rclpy.parameter import Parameter
+
+    from wbt_ros.node.decision_node import DecisionNode, StartupError
+
+    missing = tmp_path / "no" / "such" / "dir" / "belief.json"
+    with pytest.raises(StartupError) as err:
+        DecisionNode(context=ros.context, namespace=unique_namespace(),
+                     parameter_overrides=[Parameter("model_file", value=str(model_files[0][0])),
+                                          Parameter("state_file", value=str(missing))])
+    assert "state_file directory" in str(err.value) and "does not exist" in str(err.value)
+    assert not (tmp_path / "no").exists()
+    node, driver = wired()
+    [result] = driver.probe.set_parameters(state_file=str(missing))
+    assert not result.successful and "does not exist" in result.reason
+    assert not (tmp_path / "no").exists()
