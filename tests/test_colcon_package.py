@@ -118,12 +118,14 @@ def test_colcon_build_installs_a_runnable_node(colcon, tmp_path, symlink):
     if with_wbt_msgs():
         assert (ws / "install" / "wbt_msgs" / "share" / "wbt_msgs" / "msg" / "InteractionEvent.msg").exists()
 
+    # Started as `ros2 run wbt_ros wbt-node` would, with no parameters: it must find its
+    # default model in the workspace (package data of the install; the source tree under
+    # --symlink-install), not in this checkout.
     log_path = tmp_path / "node.log"
-    model = share / "params" / "default_model.yaml"
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(
             ["bash", "-c", f". install/setup.bash && exec '{prefix}/lib/wbt_ros/wbt-node' --ros-args "
-                           f"-r __ns:=/colcon_{os.getpid()} -p model_file:={model}"],
+                           f"-r __ns:=/colcon_{os.getpid()}"],
             cwd=ws, stdout=log, stderr=subprocess.STDOUT,
             env={**os.environ, "PYTHONUNBUFFERED": "1",
                  "PATH": f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"})
@@ -134,7 +136,9 @@ def test_colcon_build_installs_a_runnable_node(colcon, tmp_path, symlink):
             time.sleep(0.05)
         text = log_path.read_text(errors="replace")
         assert "ready:" in text, text
-        assert str(model) in text
+        model = Path(text.split("ready: model ", 1)[1].split(" (fingerprint", 1)[0])
+        assert model.name == "default_model.yaml" and ws.resolve() in model.resolve().parents, text
+        assert REPO_ROOT not in model.resolve().parents, text
     finally:
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
