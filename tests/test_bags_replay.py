@@ -108,7 +108,7 @@ def test_scenario_tool_regenerates_the_committed_files(tmp_path):
                        and not any(part.startswith(".") for part in p.relative_to(BAG_DIR).parts))
     assert produced == committed
     for name in produced:
-        if name.endswith(".golden.json"):
+        if name.name.endswith(".golden.json"):
             assert goldens_match(read_golden(tmp_path / name), read_golden(BAG_DIR / name)), name
         else:
             assert (tmp_path / name).read_bytes() == (BAG_DIR / name).read_bytes(), name

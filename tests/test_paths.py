@@ -13,7 +13,8 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_shipped_files_exist_and_come_from_the_source_tree_when_not_installed():
-    for path in (paths.DEFAULT_MODEL, paths.PARAMS_FILE, paths.DEMO_BAG, paths.BAG_DIR / "demo.golden.json"):
+    for path in (paths.DEFAULT_MODEL, paths.PARAMS_FILE, paths.DEMO_BAG / "metadata.yaml",
+                 paths.DEMO_BAG / "demo_0.mcap", paths.BAG_DIR / "demo.golden.json"):
         assert path.is_file(), path
     if not (Path(wbt_ros.__file__).parent / paths.SHIPPED_PACKAGE_DIR).is_dir():  # source tree / editable
         assert paths.PARAMS_DIR == REPO_ROOT / "params" and paths.BAG_DIR == REPO_ROOT / "bag_replays"
@@ -28,9 +29,13 @@ def test_python_m_wbt_ros_paths_lists_them_from_a_plain_source_tree(tmp_path):
 
 
 def test_one_version_source():
+    """setup.py reads wbt_ros.__version__ (pyproject has no [project] table: colcon could not
+    read it); package.xml must say the same (tests/test_colcon_package.py)."""
     import tomllib
 
     doc = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())
-    assert "version" not in doc["project"] and "version" in doc["project"]["dynamic"]
-    assert doc["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "wbt_ros.__version__"}
+    assert "project" not in doc
+    setup_text = (REPO_ROOT / "setup.py").read_text()
+    assert "version=VERSION" in setup_text and '__version__ = "([^"]+)"' in setup_text
+    assert "version=\"" not in setup_text and "version='" not in setup_text
     assert re.fullmatch(r"\d+\.\d+\.\d+", wbt_ros.__version__)
