@@ -17,7 +17,11 @@ os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
 
 #: test module -> markers (what it needs beyond numpy/PyYAML/pytest)
 MODULE_MARKERS = {
+    "test_bags_interop": ("bags",),
     "test_bags_live": ("ros", "bags", "slow"),
+    "test_colcon_package": ("ros", "slow"),
+    "test_node_cli": ("ros", "slow"),
+    "test_node_lifecycle": ("ros", "slow"),
     "test_bags_mcap_io": ("bags",),
     "test_bags_replay": ("bags",),
     "test_evaluate": ("fit",),

@@ -9,13 +9,15 @@ from __future__ import annotations
 import pytest
 import yaml
 
+pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
+pytest.importorskip("rosbags", reason="rosbags (optional group 'interop') is not installed")
+
 from bag_readers import _same, assert_rosbags_reads_like_us, foxglove_read, plain
 from wbt_ros.bags.mcap_io import BagFolderWriter, read_bag
 from wbt_ros.bags.rosbag2_metadata import serialized_metadata
 from wbt_ros.bags.type_hash import type_hash
 from wbt_ros.paths import BAG_DIR
 
-pytest.importorskip("rosbags")
 FOLDERS = sorted(p for p in BAG_DIR.iterdir() if p.is_dir() and not p.name.startswith("."))
 
 

@@ -44,6 +44,7 @@ def colcon_executable() -> Path:
 
 @pytest.fixture(scope="module")
 def colcon():
+    pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is needed to start the installed node")
     return colcon_executable()
 
 

@@ -109,6 +109,7 @@ def test_launch_file_names_only_installed_executables_declared_parameters_and_it
 
 
 def test_autostart_configures_then_activates_the_managed_node_only(stand_in):
+    pytest.importorskip("lifecycle_msgs", reason="ROS 2 lifecycle_msgs (optional group 'ros') is not installed")
     from lifecycle_msgs.msg import Transition
 
     _, description = load_description(stand_in)

@@ -10,6 +10,8 @@ import sys
 
 import pytest
 
+pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
+
 from ros_fixtures import (REPO_ROOT, WAIT_S, model_files, probe_factory, process_factory, ros,  # noqa: F401
                           unique_namespace, wait_until)
 

@@ -12,7 +12,9 @@ import uuid
 
 import numpy as np
 import pytest
-import rclpy
+
+pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
+import rclpy  # noqa: E402 -- after the importorskip
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.parameter import Parameter
