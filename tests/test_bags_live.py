@@ -25,6 +25,7 @@ from wbt_ros.bags.live import InputPublisher, NodeBarrier, publish_lockstep, pub
 from wbt_ros.bags.mcap_io import read_bag
 from wbt_ros.bags.node_outputs import OutputWatcher
 from wbt_ros.bags.node_process import NodeProcess
+from wbt_ros.bags.recorder import recorded_topics
 from wbt_ros.bags.replay import input_messages, message_text, replay_offline
 from wbt_ros.bags.replay_table import read_golden
 from wbt_ros.bags.ros_session import RosSession
@@ -160,7 +161,7 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
     out = tmp_path / "field_run"
     proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--namespace", "rec1")
     try:
-        _wait_for_text(log, "recording 5 topic(s)", proc, 60)
+        _wait_for_text(log, f"recording {len(recorded_topics(False))} topic(s)", proc, 60)
         source = read_bag(BAG_DIR / "demo")
         inputs, _ = input_messages(source)
         s = RosSession("wbt_test_publisher")
@@ -178,10 +179,9 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
         fh.close()
     assert "stopped (SIGINT); wrote 19 message(s)" in log.read_text()
     recorded = read_bag(out)
-    assert sorted(recorded.topics) == sorted(f"/rec1/{t}" for t in
-                                             ("interaction/contributor", "interaction/robot_action",
-                                              "interaction/rider_intention", "interaction/scooter_action",
-                                              "interaction/rider_report"))
+    assert sorted(recorded.topics) == sorted(f"/rec1/{t}" for t in recorded_topics(False))
+    assert {"interaction/contributor", "interaction/robot_action", "interaction/rider_intention",
+            "interaction/scooter_action", "interaction/rider_report"} <= set(recorded_topics(False))
     times = [m.log_time for m in recorded.messages]
     assert times == sorted(times) and times[0] > 1_700_000_000 * 10**9  # receive times, wall clock
     assert sorted(p.name for p in out.iterdir()) == ["field_run_0.mcap", "metadata.yaml"]
@@ -198,13 +198,13 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path)
     out = tmp_path / "term"
     proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--outputs")
     try:
-        _wait_for_text(log, "recording 10 topic(s)", proc, 60)
+        _wait_for_text(log, f"recording {len(recorded_topics(True))} topic(s)", proc, 60)
         assert _stop(proc, signal.SIGTERM) == 0, log.read_text()
     finally:
         _stop(proc, signal.SIGKILL)
         fh.close()
     bag = read_bag(out)  # complete and indexed, even with nothing recorded
-    assert len(bag.topics) == 10 and "/diagnostics" in bag.topics
+    assert len(bag.topics) == len(recorded_topics(True)) and "/diagnostics" in bag.topics
     assert_rosbags_reads_like_us(out)
     timed = subprocess.run([*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
                            capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
@@ -267,7 +267,7 @@ def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
     procs = []
     try:
         procs.append(_start_recorder(first, "--out", str(first / "a.mcap"), "--namespace", "rec_min"))
-        _wait_for_text(first / "record.log", "recording 5 topic(s)", procs[0][0], 60)
+        _wait_for_text(first / "record.log", f"recording {len(recorded_topics(False))} topic(s)", procs[0][0], 60)
         lonely = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--wait", "2",
                                  "--min-subscribers", "2"], capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
         assert lonely.returncode == 2 and "fewer than 2 subscribers on /rec_min/interaction/" in lonely.stderr
@@ -275,7 +275,7 @@ def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
         second = tmp_path / "b"
         second.mkdir()
         procs.append(_start_recorder(second, "--out", str(second / "b.mcap"), "--namespace", "rec_min"))
-        _wait_for_text(second / "record.log", "recording 5 topic(s)", procs[1][0], 60)
+        _wait_for_text(second / "record.log", f"recording {len(recorded_topics(False))} topic(s)", procs[1][0], 60)
         sent = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--rate", "5",
                                "--wait", "30", "--min-subscribers", "2"], capture_output=True, text=True,
                               timeout=90, cwd=REPO_ROOT)

@@ -90,7 +90,9 @@ class StampedEvent:
 
 
 class _Fold:
-    """Timeline state beyond the tracker's: copied per history entry (small, flat)."""
+    """Timeline state beyond the tracker's.  Treated as immutable once stored in a snapshot:
+    :meth:`Timeline._apply` copies it before changing it (most events do not), so snapshots
+    share it for free."""
 
     __slots__ = ("trip_id", "ended_trips", "decisions", "open_ns", "last_seen", "timeouts", "last_timeout",
                  "trips", "evicted")
@@ -108,8 +110,9 @@ class _Fold:
 
     def copy(self) -> "_Fold":
         f = _Fold.__new__(_Fold)
-        for name in _Fold.__slots__:
-            setattr(f, name, getattr(self, name))
+        f.trip_id, f.ended_trips, f.decisions, f.open_ns = self.trip_id, self.ended_trips, self.decisions, self.open_ns
+        f.last_seen, f.timeouts, f.last_timeout = self.last_seen, self.timeouts, self.last_timeout
+        f.trips, f.evicted = self.trips, self.evicted
         return f
 
     def to_dict(self) -> dict[str, Any]:
@@ -162,6 +165,8 @@ class Timeline:
         self.duplicates = 0
         self.reorders = 0
         self.too_old = 0
+        #: Largest stamp inserted so far (0 before any): the time of the state outputs describe.
+        self.latest_stamp_ns = 0
         self._reset_history()
 
     def configure(self, reorder_window_s: float, decision_timeout_s: float, max_agents: int) -> None:
@@ -205,11 +210,11 @@ class Timeline:
 
     # -- the fold -----------------------------------------------------------------------
     def _snapshot(self) -> tuple:
-        return (self.tracker.snapshot(), self.fold.copy())
+        return (self.tracker.snapshot(), self.fold)
 
     def _restore(self, snap: tuple) -> None:
         self.tracker.restore(snap[0])
-        self.fold = snap[1].copy()
+        self.fold = snap[1]
 
     def _apply(self, se: StampedEvent) -> Outcome:
         """Apply one entry at the end of the fold; EventRejected leaves the caller to restore."""
@@ -226,6 +231,8 @@ class Timeline:
             fold.timeouts, fold.last_timeout, fold.evicted = timeouts, last_timeout, evicted
             fold.trips = len(ended) + 1
             changed_trip = True
+        elif isinstance(e, (DecisionTimeout, Contributor, RobotAction, ScooterAction)):
+            self.fold = fold = fold.copy()  # these change it; never mutate a stored snapshot's
         if isinstance(e, DecisionTimeout):
             if not tr.decision_open or fold.open_ns != e.opened_ns:
                 raise EventRejected("void: the decision was closed in time")
@@ -240,6 +247,7 @@ class Timeline:
             if tr.decision_open and tr.agent is not None and se.agent_id != tr.agent:
                 raise EventRejected(f"names other road user {se.agent_id or 'default'!r} while the open decision "
                                     f"concerns {tr.agent or 'default'!r}")
+            refocused = tr.agent is not None and tr.agent != se.agent_id
             tr.focus(se.agent_id)
             last_seen = dict(fold.last_seen)
             last_seen[se.agent_id] = se.stamp_ns
@@ -251,6 +259,8 @@ class Timeline:
                 fold.open_ns = se.stamp_ns
             elif isinstance(e, ScooterAction):
                 fold.open_ns = None
+            if refocused:  # the published wO is now another road user's
+                outcome = Outcome(True, True)
         else:
             outcome = tr.apply(e)
         if changed_trip:
@@ -280,7 +290,8 @@ class Timeline:
     # -- input --------------------------------------------------------------------------
     def insert(self, se: StampedEvent, now_ns: int) -> InsertResult:
         """Put ``se`` in its place in time; EventTooOld if it is before the horizon."""
-        if self.horizon_ns is not None and se.stamp_ns < self.horizon_ns:
+        limit = now_ns - self.window_ns if self.horizon_ns is None else max(self.horizon_ns, now_ns - self.window_ns)
+        if se.stamp_ns < limit:
             self.too_old += 1
             age = (now_ns - se.stamp_ns) / 1e9
             raise EventTooOld(f"stamped {age:.3f} s before now, older than the reorder window "
@@ -292,8 +303,10 @@ class Timeline:
             self.duplicates += 1
             result.duplicate = True
             return result
-        self._place(se, key, idx, result)
+        entry = self._place(se, key, idx, result)
+        self.latest_stamp_ns = max(self.latest_stamp_ns, se.stamp_ns)
         self._advance(now_ns, result)
+        result.pending = entry.rejection  # a timeout fired just now may have made it fit
         return result
 
     def advance(self, now_ns: int) -> InsertResult:
@@ -302,7 +315,7 @@ class Timeline:
         self._advance(now_ns, result)
         return result
 
-    def _place(self, se: StampedEvent, key: tuple, idx: int, result: InsertResult) -> None:
+    def _place(self, se: StampedEvent, key: tuple, idx: int, result: InsertResult) -> _Entry:
         before_belief, before_rec = self.tracker.belief, self._rec_signature()
         entry = _Entry(se, key)
         if idx == len(self.entries):
@@ -324,6 +337,7 @@ class Timeline:
             result.outcome = Outcome(not _same_belief(before_belief, self.tracker.belief),
                                      before_rec != self._rec_signature())
         result.pending = entry.rejection
+        return entry
 
     def _rec_signature(self) -> tuple:
         rec = self.tracker.recommend()
@@ -372,33 +386,44 @@ class Timeline:
 
     # -- persistence --------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
-        """Everything a restart needs to stay exact: the base state and the retained history."""
+        """Everything a restart needs to stay exact.
+
+        Top level: the current state (what the outputs show).  ``timeline.base``: the state
+        before the retained history, which a restart re-applies.
+        """
+        current = self.tracker.state_dict()
         if self.entries:
             snap, fold = self.entries[0].before
-            current = self.tracker.snapshot(), self.fold
+            live = self.tracker.snapshot()
             self.tracker.restore(snap)
             base = self.tracker.state_dict()
-            self.tracker.restore(current[0])
+            self.tracker.restore(live)
         else:
-            base, fold = self.tracker.state_dict(), self.fold
-        return {**base, "timeline": {"fold": fold.to_dict(), "horizon_ns": self.horizon_ns,
+            base, fold = current, self.fold
+        return {**current, "timeline": {"base": base, "fold": fold.to_dict(), "horizon_ns": self.horizon_ns,
                                      "history": [e.event.to_dict() for e in self.entries],
                                      "duplicates": self.duplicates, "reorders": self.reorders,
-                                     "too_old": self.too_old, "reported_evictions": self._reported_evictions}}
+                                     "too_old": self.too_old, "reported_evictions": self._reported_evictions,
+                                     "latest_stamp_ns": self.latest_stamp_ns}}
 
     def load_state(self, state: dict[str, Any], where: str = "checkpoint") -> None:
         """Restore base state and history, re-applying the history (exact); CheckpointError if bad."""
-        self.tracker.load_state(state, where)
-        self._reset_history()
         doc = state.get("timeline")
         if doc is None:  # a checkpoint from before the timeline: its belief is the base
+            self.tracker.load_state(state, where)
+            self._reset_history()
             return
+        if not isinstance(doc, dict) or not isinstance(doc.get("base"), dict):
+            raise CheckpointError(f"{where}: malformed timeline (no base state)")
+        self.tracker.load_state(doc["base"], where)
+        self._reset_history()
         try:
             self.fold = _Fold.from_dict(doc["fold"])
             self.horizon_ns = None if doc["horizon_ns"] is None else int(doc["horizon_ns"])
             events = [StampedEvent.from_dict(d) for d in doc["history"]]
             self.duplicates, self.reorders = int(doc["duplicates"]), int(doc["reorders"])
             self.too_old, self._reported_evictions = int(doc["too_old"]), int(doc["reported_evictions"])
+            self.latest_stamp_ns = int(doc["latest_stamp_ns"])
         except (KeyError, TypeError, ValueError) as exc:
             self.tracker.reset()
             self._reset_history()

@@ -14,7 +14,9 @@ inactive        inputs are **dropped, not queued**: the belief stays what it was
                 is checkpointed, each dropped input is counted (``inputs_dropped_inactive``)
                 and one INFO line per inactive period says so. (Replaying them later would
                 apply stale events outside their decision; a planner must not get a
-                recommendation for a situation that is over.) ``~/reset`` is refused.
+                recommendation for a situation that is over.) The timeline's clock is
+                paused too: inputs held in the reorder window before ``deactivate`` and
+                decision timeouts are handled after ``activate``. ``~/reset`` is refused.
                 Parameters can be changed (a new model_file is loaded as when active).
 activate        outputs enabled; the current recommendation, belief and summary are
                 published at once (the latched recommendation is fresh); ``ready: ...``
@@ -41,8 +43,8 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from msg_adapters.diagnostics import diagnostic_array_msg
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
 
-from ..contract import DIAGNOSTICS, DIAGNOSTICS_DEPTH, NODE_NAME
-from .decision_node import READY_PREFIX, DecisionNode, StartupError
+from ..contract import DIAGNOSTICS, DIAGNOSTICS_DEPTH, EVENTS, NODE_NAME
+from .decision_node import READY_PREFIX, DecisionNode, StartupError, diagnostic_status_name
 from .diagnostics import health
 from .parameters import SPEC_BY_NAME, SPECS, check_value
 
@@ -64,6 +66,12 @@ class DecisionLifecycleNode(LifecycleNode):
     _reject = DecisionNode._reject
     _save = DecisionNode._save
     _publish = DecisionNode._publish
+    tracker = DecisionNode.tracker
+    _now_ns = DecisionNode._now_ns
+    _insert = DecisionNode._insert
+    _handle = DecisionNode._handle
+    _process_event = DecisionNode._on_event
+    _process_advance = DecisionNode._on_advance
     _apply_parameters = DecisionNode._on_set_parameters
     _status_when_configured = DecisionNode.status_values
     _process_input = DecisionNode._on_input
@@ -76,7 +84,7 @@ class DecisionLifecycleNode(LifecycleNode):
         except StartupError:
             self.destroy_node()
             raise
-        self.tracker = None
+        self.timeline = None
         self.store = None
         self._active = False
         self._configure_error: str | None = None
@@ -172,7 +180,7 @@ class DecisionLifecycleNode(LifecycleNode):
         for sub in getattr(self, "_subscriptions_by_topic", {}).values():
             self.destroy_subscription(sub)
         self._subscriptions_by_topic = {}
-        for name in ("_pub_action", "_pub_eu", "_pub_belief", "_pub_summary"):
+        for name in ("_pub_action", "_pub_eu", "_pub_belief", "_pub_summary", "_pub_rec", "_pub_state"):
             pub = getattr(self, name, None)
             if pub is not None:
                 self.destroy_lifecycle_publisher(pub)
@@ -180,7 +188,10 @@ class DecisionLifecycleNode(LifecycleNode):
         if getattr(self, "_reset_srv", None) is not None:
             self.destroy_service(self._reset_srv)
             self._reset_srv = None
-        self.tracker = None
+        if getattr(self, "_advance_timer", None) is not None:
+            self.destroy_timer(self._advance_timer)
+            self._advance_timer = None
+        self.timeline = None
         self.store = None
 
     # -- callbacks --------------------------------------------------------------------------
@@ -188,6 +199,19 @@ class DecisionLifecycleNode(LifecycleNode):
         if self._active:
             self._process_input(topic, msg)
             return
+        self._drop(topic)
+
+    def _on_event(self, msg: Any) -> None:
+        if self._active:
+            self._process_event(msg)
+            return
+        self._drop(EVENTS)
+
+    def _on_advance(self) -> None:
+        if self._active:  # paused while inactive (see the module docstring)
+            self._process_advance()
+
+    def _drop(self, topic: str) -> None:
         self._dropped_inactive += 1
         if not self._dropped_logged:
             self._dropped_logged = True
@@ -202,7 +226,7 @@ class DecisionLifecycleNode(LifecycleNode):
         return self._reset(request, response)
 
     def _on_set_parameters(self, params: list) -> SetParametersResult:
-        if self.tracker is not None:
+        if self.timeline is not None:
             return self._apply_parameters(params)
         for p in params:  # unconfigured: check each value now, load the model at configure
             if p.name in SPEC_BY_NAME:
@@ -218,7 +242,7 @@ class DecisionLifecycleNode(LifecycleNode):
     # -- diagnostics ------------------------------------------------------------------------
     def status_values(self) -> dict[str, Any]:
         values: dict[str, Any] = {"lifecycle_state": self.state_label}
-        if self.tracker is not None:
+        if self.timeline is not None:
             values.update(self._status_when_configured())
             values["inputs_dropped_inactive"] = self._dropped_inactive
         else:
@@ -230,18 +254,22 @@ class DecisionLifecycleNode(LifecycleNode):
         if self._pub_diag is None:
             return
         state = self.state_label
-        if self.tracker is not None:
-            level, message = health(self.counters, self.store.last_error, self.store.quarantined_to is not None)
+        if self.timeline is not None:
+            level, message = health(self.counters, self.store.last_error, self.store.quarantined_to is not None,
+                                    self._timeouts_since_report, self.timeline.fold.last_timeout)
             if not self._active:
                 message = f"{state}: inputs dropped, nothing published; {message}"
-            self.counters.rejected_since_report = 0
         elif self._configure_error:
             level, message = _ERROR, f"{state}: configure failed: {self._configure_error}"
         else:
             level, message = _OK, f"{state}: waiting for configure"
+        values = self.status_values()
+        if self.timeline is not None:
+            self.counters.rejected_since_report = 0
+            self._timeouts_since_report = 0
         self._pub_diag.publish(diagnostic_array_msg(
-            self.get_clock().now().to_msg(), f"{self.get_name()}: belief and decision",
-            self.get_fully_qualified_name(), level, message, self.status_values()))
+            self.get_clock().now().to_msg(), diagnostic_status_name(self.get_fully_qualified_name()),
+            self.get_fully_qualified_name(), level, message, values))
 
 
 __all__ = ["DecisionLifecycleNode", "READY_PREFIX", "WAITING_PREFIX"]
