@@ -75,7 +75,10 @@ def test_schema_text_is_rosbag2s_concatenation_of_the_installed_interface_files(
         pytest.skip(f"no ROS interface files under {share} to compare with")
     for type_name in MESSAGE_DEFINITIONS:
         pkg, _, name = type_name.split("/")
-        assert MESSAGE_DEFINITIONS[type_name] == (share / pkg / "msg" / f"{name}.msg").read_text(), type_name
+        installed = share / pkg / "msg" / f"{name}.msg"
+        if pkg == "wbt_msgs" and not installed.exists():
+            continue  # not built here: the definitions come from interfaces/wbt_msgs
+        assert MESSAGE_DEFINITIONS[type_name] == installed.read_text(), type_name
     text = full_definition(ARRAY)
     sep = "\n" + "=" * 80 + "\n"
     parts = text.split(sep)
@@ -203,6 +206,8 @@ def test_type_hashes_equal_the_ones_the_installed_jazzy_interfaces_ship():
         pytest.skip(f"no ROS type description files under {share} to compare with")
     for type_name in MESSAGE_DEFINITIONS:
         pkg, _, name = type_name.split("/")
+        if pkg == "wbt_msgs":
+            continue  # ours: checked against its own build below
         shipped = json.loads((share / pkg / "msg" / f"{name}.json").read_text())
         (expected,) = [h["hash_string"] for h in shipped["type_hashes"] if h["type_name"] == type_name]
         assert type_hash(type_name) == expected, type_name

@@ -117,7 +117,7 @@ def test_full_cycle_unconfigured_inactive_active_inactive_unconfigured(managed, 
     assert manager.transition(Transition.TRANSITION_DEACTIVATE)
     assert manager.transition(Transition.TRANSITION_CLEANUP)
     assert manager.state() == "unconfigured"
-    assert node.tracker is None
+    assert node.timeline is None
     assert wait_until(lambda: publishers_of(probe) == 0)
     assert manager.transition(Transition.TRANSITION_CONFIGURE)  # configurable again
     assert manager.state() == "inactive"
