@@ -6,6 +6,7 @@ present, Foxglove's JavaScript libraries (``@mcap/core`` + ``@foxglove/rosmsg`` 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -32,8 +33,9 @@ def plain(value):
         return [plain(v) for v in value]
     if isinstance(value, bytes):
         return list(value)
-    if hasattr(value, "__dataclass_fields__"):
-        return {k: plain(getattr(value, k)) for k in value.__dataclass_fields__ if k != "__msgtype__"}
+    if dataclasses.is_dataclass(value):  # rosbags: message constants are UPPER_CASE (ROS naming rule), fields not
+        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if f.name != "__msgtype__" and not f.name.isupper()}
     if hasattr(value, "__slots__") and not isinstance(value, (str, int, float)):
         return {k: plain(getattr(value, k)) for k in value.__slots__}
     return value
@@ -49,13 +51,25 @@ def _same(a, b) -> bool:
     return a == b
 
 
+def rosbags_typestore():
+    """rosbags' own copy of the Jazzy interfaces, plus our wbt_msgs parsed by rosbags from the
+    interface package's .msg files (not from our schema text)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for path in sorted((REPO_ROOT / "interfaces" / "wbt_msgs" / "msg").glob("*.msg")):
+        types.update(get_types_from_msg(path.read_text(), f"wbt_msgs/msg/{path.stem}"))
+    store.register(types)
+    return store
+
+
 def rosbags_messages(path: Path) -> tuple[list[tuple[str, str, int, object]], dict]:
     """Every message of a bag folder via ``rosbags``: (topic, type, log time, decoded), and the
     per-topic type hash and QoS it read from metadata.yaml."""
     from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
 
-    store = get_typestore(Stores.ROS2_JAZZY)  # rosbags' own copy of the Jazzy interfaces
+    store = rosbags_typestore()
     out, topics = [], {}
     with Reader(path) as reader:
         for conn in reader.connections:
@@ -69,9 +83,7 @@ def rosbags_messages(path: Path) -> tuple[list[tuple[str, str, int, object]], di
 def assert_rosbags_reads_like_us(path: Path) -> int:
     """``rosbags`` opens the folder, decodes every message, and agrees with our reader on each
     one and on the metadata (type hashes also checked against rosbags' own RIHS01)."""
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
+    store = rosbags_typestore()
     theirs, topics = rosbags_messages(path)
     ours = read_bag(path)
     assert len(theirs) == len(ours.messages), path

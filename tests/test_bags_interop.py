@@ -26,8 +26,12 @@ def test_rosbags_opens_each_committed_bag_folder_and_decodes_every_message(folde
     assert assert_rosbags_reads_like_us(folder) == len(read_bag(folder).messages) > 0
 
 
-def test_committed_bags_hold_493_messages_all_decoded_by_rosbags():
-    assert sum(assert_rosbags_reads_like_us(f) for f in FOLDERS) == 493 and len(FOLDERS) == 39
+def test_every_scenario_is_a_committed_bag_folder_and_rosbags_decodes_all_their_messages():
+    from wbt_ros.bags.scenarios import all_scenarios
+
+    assert sorted(f.name for f in FOLDERS) == sorted(sc.filename for sc in all_scenarios())
+    total = sum(len(read_bag(f).messages) for f in FOLDERS)
+    assert sum(assert_rosbags_reads_like_us(f) for f in FOLDERS) == total >= 493  # 493: the 39 std_msgs bags
 
 
 def _keys(node, prefix=""):
@@ -86,4 +90,4 @@ def test_foxglove_libraries_decode_every_message_of_every_committed_bag():
         assert theirs["metadata"]["rosbag2"]["serialized_metadata"] == serialized_metadata(meta)
         assert meta == yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
         total += len(theirs["messages"])
-    assert total == 493
+    assert total == sum(len(read_bag(f).messages) for f in FOLDERS) >= 493

@@ -1,0 +1,48 @@
+rosbag2_bagfile_information:
+  version: 9
+  storage_identifier: mcap
+  duration:
+    nanoseconds: 2030000000
+  starting_time:
+    nanoseconds_since_epoch: 1735689600000000000
+  message_count: 6
+  topics_with_message_count:
+  - topic_metadata:
+      name: /interaction/events
+      type: wbt_msgs/msg/InteractionEvent
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 10
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_8cae883664ba1356caa57885e386b974cd032fd98415e4124ef9d12e8a441c96
+    message_count: 6
+  compression_format: ''
+  compression_mode: ''
+  relative_file_paths:
+  - typed_duplicates_too_old_0.mcap
+  files:
+  - path: typed_duplicates_too_old_0.mcap
+    starting_time:
+      nanoseconds_since_epoch: 1735689600000000000
+    duration:
+      nanoseconds: 2030000000
+    message_count: 6
+  custom_data:
+    wbt_scenario.name: typed_duplicates_too_old
+    wbt_scenario.group: typed
+    wbt_scenario.description: 'a repeated event (dropped as a duplicate), the same content from another producer (kept), an event 0.5 s late (older than the window: rejected) and a scooter action before its contributor (held, then fitting when the late contributor comes)'
+    wbt_scenario.generator: python -m wbt_ros.bags.scenarios
+  ros_distro: jazzy
