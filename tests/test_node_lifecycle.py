@@ -19,6 +19,8 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.parameter import Parameter
 
+from msg_adapters import typed
+from msg_adapters.ros_types import interface_class
 from node_driver import Driver, script
 from ros_fixtures import (REPO_ROOT, WAIT_S, engine_for, model_files, probe_factory, ros,  # noqa: F401
                           unique_namespace, wait_future, wait_until)
@@ -104,7 +106,18 @@ def test_full_cycle_unconfigured_inactive_active_inactive_unconfigured(managed, 
     before = probe.settled_counts()
     probe.send("interaction/contributor", "robot")
     probe.send("interaction/robot_action", "unyield")  # dropped: the belief must not move
-    assert probe.wait_diagnostics(lambda d: d["values"].get("inputs_dropped_inactive") == "2")
+    dropped = 2
+    if typed.available():  # the typed, stamped input is gated the same way
+        from wbt_ros.engine import Contributor
+        from wbt_ros.engine.timeline import StampedEvent
+
+        events = probe.node.create_publisher(interface_class(typed.INTERACTION_EVENT_TYPE), "interaction/events",
+                                             10)
+        assert wait_until(lambda: events.get_subscription_count() > 0)
+        events.publish(typed.interaction_event_msg(StampedEvent(node.get_clock().now().nanoseconds,
+                                                                Contributor("scooter"), producer="test")))
+        dropped = 3
+    assert probe.wait_diagnostics(lambda d: d["values"].get("inputs_dropped_inactive") == str(dropped))
     assert probe.settled_counts() == before
 
     assert manager.transition(Transition.TRANSITION_ACTIVATE)
