@@ -1,19 +1,51 @@
-"""Build hook only (metadata is in pyproject.toml): ship ``params/`` and ``bag_replays/``.
+"""Build script for both pip (``pip install .``, ``bootstrap.py``) and colcon (ament_python).
 
-They stay at the top of the repository (the node's users, colcon and the scenario tool
-know them there); a wheel carries a copy under ``wbt_ros/shipped/`` where
-``wbt_ros.paths`` finds it with importlib.resources.  An editable install gets no copy and
-reads the repository's directories instead.
+The package metadata lives here, not in ``pyproject.toml``'s ``[project]`` table: colcon's
+ament_python build reads ``setup()``'s keyword arguments by running this file, and cannot
+read metadata that setuptools takes from ``pyproject.toml`` (it fails on the
+``SpecifierSet`` of ``requires-python``).  Packages are listed explicitly because
+setuptools' automatic discovery refuses this flat layout under ``colcon build
+--symlink-install`` ("Multiple top-level packages discovered").
+
+``data_files`` put what ``ros2 run`` / ``ros2 launch`` look for into the install prefix:
+the ament index marker, ``package.xml``, the parameter file, the default model and the
+launch file under ``share/wbt_ros/``.  ``setup.cfg`` sends the executables to
+``lib/wbt_ros/`` (where ``ros2 run wbt_ros wbt-node`` looks) for colcon builds.
+
+The build hook ships ``params/`` and ``bag_replays/`` (bag folders, goldens, catalogue) as
+package data: they stay at the top of the repository (the node's users, colcon and the
+scenario tool know them there); a wheel -- and a plain ``colcon build`` -- carries a copy
+under ``wbt_ros/shipped/`` where ``wbt_ros.paths`` finds it with importlib.resources.  An
+editable install (and ``colcon build --symlink-install``) gets no copy and reads the
+repository's directories instead.
 """
 
+import re
 import shutil
+from glob import glob
 from pathlib import Path
 
-from setuptools import setup
+from setuptools import find_packages, setup
 from setuptools.command.build_py import build_py
 
 HERE = Path(__file__).resolve().parent
-SHIPPED = {"params": ("*.yaml",), "bag_replays": ("*.mcap", "*.golden.json", "README.md")}
+PACKAGE = "wbt_ros"
+VERSION = re.search(r'^__version__ = "([^"]+)"', (HERE / PACKAGE / "__init__.py").read_text(), re.M).group(1)
+
+EXTRAS = {
+    "fit": ["pgmpy>=1.0,<2", "pandas>=2", "scipy>=1.11", "scikit-learn>=1.4", "matplotlib>=3.8", "tqdm>=4.66"],
+    "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
+    "bags": ["mcap>=1.1", "mcap-ros2-support>=0.5"],
+    # Independent checks of our packaging and bags: colcon builds the workspace, rosbags reads
+    # the bag folders (rosbag2 and ros2cli have no wheels).
+    "interop": ["colcon-common-extensions", "rosbags>=0.10"],
+    "test": ["pytest>=8"],
+}
+EXTRAS["all"] = sorted({req for reqs in EXTRAS.values() for req in reqs})
+
+#: folder -> glob patterns (relative to it) copied to wbt_ros/shipped/<folder>/, paths kept.
+SHIPPED = {"params": ("*.yaml",),
+           "bag_replays": ("*/metadata.yaml", "*/*.mcap", "*.golden.json", "README.md")}
 
 
 class BuildPyWithShippedData(build_py):
@@ -25,10 +57,39 @@ class BuildPyWithShippedData(build_py):
             files = sorted({p for pattern in patterns for p in (HERE / folder).glob(pattern)})
             if not files:
                 raise SystemExit(f"setup.py: nothing to ship in {HERE / folder}")
-            target = Path(self.build_lib) / "wbt_ros" / "shipped" / folder
-            target.mkdir(parents=True, exist_ok=True)
+            target = Path(self.build_lib) / PACKAGE / "shipped" / folder
             for src in files:
-                shutil.copyfile(src, target / src.name)
+                dst = target / src.relative_to(HERE / folder)
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(src, dst)
 
-
-setup(cmdclass={"build_py": BuildPyWithShippedData})
+setup(
+    name=PACKAGE,
+    version=VERSION,
+    description="Live rider well-being/trust belief and yield/unyield decision support for a "
+                "self-driving scooter (ROS 2)",
+    long_description=(HERE / "README.md").read_text(encoding="utf-8"),
+    long_description_content_type="text/markdown",
+    license="Apache-2.0",
+    maintainer="wbt_ros developers",
+    maintainer_email="dev@wbt.invalid",
+    python_requires=">=3.11",
+    packages=find_packages(include=["wbt_ros", "wbt_ros.*", "msg_adapters", "msg_adapters.*"]),
+    install_requires=["numpy>=1.26", "PyYAML>=6"],  # the engine's runtime needs only these two
+    extras_require=EXTRAS,
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/params", sorted(glob("params/*.yaml"))),
+        ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.launch.py"))),
+    ],
+    cmdclass={"build_py": BuildPyWithShippedData},
+    zip_safe=False,
+    entry_points={
+        "console_scripts": [
+            "wbt = wbt_ros.cli:main",
+            "wbt-node = wbt_ros.node:main",
+            "wbt-lifecycle-node = wbt_ros.node:lifecycle_main",
+        ],
+    },
+)

@@ -60,8 +60,8 @@ def test_late_arrival_gives_exactly_the_in_order_final_state(scenario, shipped_m
     """The same events arriving in stamp order (log time = stamp) end in the same state, bit for bit."""
     in_order = dataclasses.replace(scenario, typed=tuple(sorted(((se.stamp_ns, se) for _, se in scenario.typed),
                                                                 key=lambda x: x[1].key())))
-    late = replay_offline(scenarios.write_scenario_bag(scenario, tmp_path / "late.mcap"), shipped_model)
-    ordered = replay_offline(scenarios.write_scenario_bag(in_order, tmp_path / "ordered.mcap"), shipped_model)
+    late = replay_offline(scenarios.write_scenario_bag(scenario, tmp_path / "late"), shipped_model)
+    ordered = replay_offline(scenarios.write_scenario_bag(in_order, tmp_path / "ordered"), shipped_model)
     a, b = late.rows[-1].as_dict(), ordered.rows[-1].as_dict()
     for key in ("p_w", "p_t", "p_wO", "eu_unyield", "eu_yield", "recommendation", "p_intention_yield"):
         assert a[key] == b[key], key
@@ -115,7 +115,7 @@ def test_live_replay_of_a_typed_bag_restamps_and_drives_the_node_to_the_offline_
     from wbt_ros.bags.ros_session import RosSession
     from wbt_ros.paths import REPO_ROOT
 
-    offline = replay_offline(BAG_DIR / f"{name}.mcap", shipped_model)
+    offline = replay_offline(BAG_DIR / name, shipped_model)
     final = offline.rows[-1]
     proc = NodeProcess(DEFAULT_MODEL, namespace=f"live_{name}")
     session = None
@@ -124,7 +124,7 @@ def test_live_replay_of_a_typed_bag_restamps_and_drives_the_node_to_the_offline_
         session = RosSession(f"wbt_test_{name}", f"live_{name}")
         watcher = OutputWatcher(session, f"live_{name}")
         assert watcher.wait_connected(30)
-        replay = subprocess.run([sys.executable, "-m", "wbt_ros.cli", "replay", str(BAG_DIR / f"{name}.mcap"),
+        replay = subprocess.run([sys.executable, "-m", "wbt_ros.cli", "replay", str(BAG_DIR / name),
                                  "--live", "--namespace", f"live_{name}", "--wait", "30"],
                                 capture_output=True, text=True, cwd=REPO_ROOT, timeout=120)
         assert replay.returncode == 0, replay.stderr
