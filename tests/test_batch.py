@@ -1,0 +1,115 @@
+"""The batched filter equals BeliefTracker trip by trip (random models, random sequences)."""
+
+import numpy as np
+import pytest
+
+from wbt_ros.engine import BeliefTracker, CompiledModel, ReportLikelihood
+from wbt_ros.engine import batch as BT
+from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
+from wbt_ros.model import load_model
+from wbt_ros.model.model_file import random_model
+from wbt_ros.paths import DEFAULT_MODEL
+
+
+def random_trips(rng, n, k_max, p_report=0.2, p_intention=0.5):
+    kind = rng.choice([BT.ROBOT, BT.SCOOTER, BT.REPORT], size=(n, k_max), p=[0.4, 0.4, 0.2])
+    kind[:, 0] = np.where(kind[:, 0] == BT.REPORT, BT.ROBOT, kind[:, 0])
+    lengths = rng.integers(1, k_max + 1, size=n)
+    kind[np.arange(k_max)[None, :] >= lengths[:, None]] = BT.PAD
+    action = rng.integers(0, 2, size=(n, k_max))
+    intention = np.where(rng.random((n, k_max)) < p_intention, rng.integers(0, 2, size=(n, k_max)), -1)
+    rw = np.where(rng.random((n, k_max)) < 0.8, rng.uniform(1, 7, size=(n, k_max)), np.nan)
+    rt = np.where(np.isnan(rw) | (rng.random((n, k_max)) < 0.5), rng.uniform(1, 7, size=(n, k_max)), np.nan)
+    return BT.TripEvents.build(kind, action, intention, rw, rt)
+
+
+def tracker_run(model, ev, row, objective, cost, sd):
+    tr = BeliefTracker(model, objective, cost, ReportLikelihood(sd))
+    means, eus = [], []
+    for k in range(ev.shape[1]):
+        kind = ev.kind[row, k]
+        if kind == BT.PAD:
+            break
+        if kind == BT.ROBOT:
+            tr.apply(Contributor("robot"))
+            tr.apply(RobotAction(int(ev.action[row, k])))
+        elif kind == BT.SCOOTER:
+            tr.apply(Contributor("scooter"))
+            if ev.intention[row, k] >= 0:
+                tr.apply(RiderIntention(int(ev.intention[row, k])))
+            eus.append((k, tr.recommend().expected_utility))
+            tr.apply(ScooterAction(int(ev.action[row, k])))
+        else:
+            w, t = ev.report_w[row, k], ev.report_t[row, k]
+            tr.apply(RiderReport(None if np.isnan(w) else float(w), None if np.isnan(t) else float(t)))
+        s = tr.summary()
+        means.append((s.mean_w, s.mean_t, s.mean_wo))
+    return tr, means, eus
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+@pytest.mark.parametrize("objective,cost", [("wellbeing", 0.0), ("trust", 0.0), ("tradeoff", 0.13)])
+def test_batched_filter_equals_belief_tracker_per_trip(seed, objective, cost):
+    rng = np.random.default_rng(seed)
+    model = random_model(rng, concentration=0.7) if seed else load_model(DEFAULT_MODEL)
+    cm = CompiledModel.from_model(model)
+    sd = [0.5, 0.0, 1.3, 0.5][seed]
+    ev = random_trips(rng, 40, 12)
+    if sd == 0.0:  # exact reports may contradict each other: at most one report per trip
+        rep = ev.kind == BT.REPORT
+        later = np.cumsum(rep, axis=1) > 1
+        kind = np.where(rep & later, BT.ROBOT, ev.kind)
+        ev = BT.TripEvents.build(kind, ev.action, ev.intention, ev.report_w, ev.report_t)
+    out = BT.filter_trips(cm, ev, objective, cost, ReportLikelihood(sd))
+    for row in range(ev.shape[0]):
+        tr, means, eus = tracker_run(model, ev, row, objective, cost, sd)
+        np.testing.assert_allclose(out.wt[row], tr.belief.wt, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(out.wo[row], tr.belief.wo, rtol=0, atol=1e-12)
+        got = np.stack([out.mean_w[row], out.mean_t[row], out.mean_wo[row]], axis=1)[:len(means)]
+        np.testing.assert_allclose(got, np.array(means), rtol=0, atol=1e-12)
+        assert np.isnan(out.mean_w[row, len(means):]).all()
+        for k, eu in eus:
+            np.testing.assert_allclose(out.eu[row, k], eu, rtol=0, atol=1e-12)
+            assert out.recommended[row, k] == (1 if eu[1] >= eu[0] else 0)
+
+
+def test_partitions_concatenate_to_the_whole_run():
+    """What a distributed map (Dask map_partitions, a process pool) relies on."""
+    rng = np.random.default_rng(7)
+    cm = CompiledModel.from_model(random_model(rng))
+    ev = random_trips(rng, 101, 9)
+    whole = BT.filter_trips(cm, ev, "tradeoff", 0.2)
+    parts = [BT.filter_trips(cm, ev.take(idx), "tradeoff", 0.2) for idx in np.array_split(np.arange(101), 4)]
+    for field in ("mean_w", "mean_t", "mean_wo", "eu", "wt", "wo"):
+        # to rounding only: BLAS may block a product differently for another number of rows
+        np.testing.assert_allclose(np.concatenate([getattr(p, field) for p in parts]), getattr(whole, field),
+                                   rtol=0, atol=1e-14)
+
+
+def test_perturbing_one_cpd_breaks_the_equality():
+    rng = np.random.default_rng(3)
+    model = random_model(rng)
+    other = random_model(np.random.default_rng(4))
+    ev = random_trips(rng, 20, 8, p_report=0.0)
+    a = BT.filter_trips(CompiledModel.from_model(model), ev)
+    b = BT.filter_trips(CompiledModel.from_model(other), ev)
+    assert np.abs(a.wt - b.wt).max() > 1e-3
+
+
+def test_bad_encodings_are_refused_with_a_reason():
+    with pytest.raises(ValueError, match="kind entries"):
+        BT.TripEvents.build([[5]])
+    with pytest.raises(ValueError, match="action 0"):
+        BT.TripEvents.build([[BT.ROBOT]], action=[[2]])
+    with pytest.raises(ValueError, match="neither"):
+        BT.TripEvents.build([[BT.REPORT]])
+    with pytest.raises(ValueError, match="1..7"):
+        BT.TripEvents.build([[BT.REPORT]], report_w=[[9.0]])
+
+
+def test_contradicting_exact_reports_name_the_trip():
+    cm = CompiledModel.from_model(load_model(DEFAULT_MODEL))
+    ev = BT.TripEvents.build([[BT.REPORT, BT.REPORT], [BT.REPORT, BT.REPORT]],
+                             report_w=[[1.0, 7.0], [4.0, 4.0]])
+    with pytest.raises(BT.BatchEvidenceError, match=r"trip\(s\) \[0\]"):
+        BT.filter_trips(cm, ev, report_likelihood=ReportLikelihood(0.0))
