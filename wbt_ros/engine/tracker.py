@@ -23,6 +23,7 @@ from .checkpoint import CheckpointError
 from .decision import Recommendation, check_objective, recommend
 from .events import CONTRIBUTORS, Contributor, Event, Reset, RiderIntention, RiderReport, RobotAction, ScooterAction
 from .kernels import N_JOINT, CompiledModel
+from .lookahead import Planning, recommend_ahead
 from .report_likelihood import ReportLikelihood
 
 IDLE, ROBOT_TURN, DECISION_OPEN = "idle", "robot_turn", "decision_open"
@@ -50,13 +51,15 @@ class BeliefTracker:
     """Live belief over (w, t) jointly and wO, for one rider and one other road user."""
 
     def __init__(self, model: WBTModel | CompiledModel, objective: str = "wellbeing",
-                 yield_cost: float = 0.0, report_likelihood: ReportLikelihood | None = None):
+                 yield_cost: float = 0.0, report_likelihood: ReportLikelihood | None = None,
+                 planning: Planning | None = None):
         self.compiled = model if isinstance(model, CompiledModel) else CompiledModel.from_model(model)
         check_objective(objective, yield_cost)
         self.objective = objective
         self.yield_cost = float(yield_cost)
         self.report_likelihood = report_likelihood or ReportLikelihood()
         self._report_matrix = self.report_likelihood.matrix()
+        self.planning = planning or Planning()
         self.reset()
 
     # -- state --------------------------------------------------------------------------
@@ -73,6 +76,10 @@ class BeliefTracker:
     def set_decision(self, objective: str, yield_cost: float) -> None:
         check_objective(objective, yield_cost)
         self.objective, self.yield_cost = objective, float(yield_cost)
+
+    def set_planning(self, planning: Planning) -> None:
+        """Look-ahead settings of later recommendations (horizon 1 = the paper's myopic rule)."""
+        self.planning = planning
 
     def set_report_likelihood(self, likelihood: ReportLikelihood) -> None:
         self._report_matrix = likelihood.matrix()
@@ -173,7 +180,10 @@ class BeliefTracker:
 
     # -- outputs ------------------------------------------------------------------------
     def recommend(self) -> Recommendation:
-        """Recommendation for the open (or the next) scooter decision."""
+        """Recommendation for the open (or the next) scooter decision (see :attr:`planning`)."""
+        if self.planning.horizon > 1:
+            return recommend_ahead(self.compiled, self.belief, self.objective, self.yield_cost, self.intention,
+                                   self.planning)
         return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention)
 
     def summary(self) -> B.Summary:

@@ -1,0 +1,225 @@
+"""Look-ahead decisions: the scooter action maximising expected utility summed over H events.
+
+The paper's CIM is myopic: it scores an action by the utility of the state right after it
+(``H = 1``, :func:`~wbt_ros.engine.decision.expected_utilities`).  With a planning horizon
+``H`` the value of action ``a`` is the expected sum of the utilities after this event and the
+next ``H - 1`` events, when every later scooter decision is itself taken optimally with what
+will be known then -- exact expectimax over the belief:
+
+* **who acts next**: each later event is the scooter's with probability ``p_scooter`` (else the
+  robot's), or follows a known ``schedule`` (repeated cyclically);
+* **the robot's action**: yield with probability ``p_robot_yield`` (observed when it happens);
+* **the rider's later intentions**: ``marginalised`` (not stated; later steps sum over
+  ``P(i | w[k-1])`` as the tracker does without an intention) or ``stated`` (the rider will
+  state one before each later decision: a chance node, and the decision sees it);
+* utilities per event as the objective: ``w``, ``t``, or ``w + wO`` minus ``C`` for every
+  scooter yield (robot events have no cost).  Self-reports are not anticipated.
+
+Exactness without renormalising: beliefs are carried unnormalised (``P(i) * P(. | i)`` is the
+intention-conditioned belief times its probability) and a value is homogeneous of degree one
+in that mass, so chance nodes are sums and decision nodes maxima of linear terms.  Levels are
+expanded breadth-first with one matrix product per level, so ``H = 3`` costs a handful of
+numpy calls.  ``tests/test_lookahead.py`` checks it against brute-force enumeration of every
+policy tree for ``H = 2, 3``; ``H = 1`` is routed to the myopic rule itself, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.definition import BIN_VALUES, N_BINS, UNYIELD, YIELD
+from . import batch
+from .belief import Belief
+from .decision import Recommendation, best_action, check_objective, recommend
+from .kernels import N_JOINT, T_OF_STATE, W_OF_STATE, CompiledModel
+
+INTENTION_MODELS = ("marginalised", "stated")
+CONTRIBUTORS = ("robot", "scooter")
+#: Largest horizon accepted: the tree grows ~6x per event (H = 8 is ~1e6 leaves per decision).
+MAX_HORIZON = 8
+
+
+@dataclass(frozen=True)
+class Planning:
+    """How far and under which assumptions about the future the recommendation plans."""
+
+    horizon: int = 1
+    p_scooter: float = 0.5
+    p_robot_yield: float = 0.5
+    schedule: tuple[str, ...] = ()
+    intentions: str = "marginalised"
+
+    def __post_init__(self):
+        problem = planning_problem(self.horizon, self.p_scooter, self.p_robot_yield, self.schedule, self.intentions)
+        if problem:
+            raise ValueError(problem)
+
+    def p_scooter_at(self, j: int) -> float:
+        """P(the j-th event after the current decision is a scooter event), j = 1, 2, ..."""
+        if self.schedule:
+            return 1.0 if self.schedule[(j - 1) % len(self.schedule)] == "scooter" else 0.0
+        return self.p_scooter
+
+    def describe(self) -> str:
+        if self.horizon == 1:
+            return "H = 1 (myopic, the paper's CIM)"
+        who = (f"schedule {','.join(self.schedule)} (cyclic)" if self.schedule
+               else f"P(scooter next) = {self.p_scooter:g}")
+        return (f"H = {self.horizon}, {who}, P(robot yields) = {self.p_robot_yield:g}, "
+                f"later intentions {self.intentions}")
+
+
+def planning_problem(horizon, p_scooter, p_robot_yield, schedule, intentions) -> str | None:
+    """Why these planning settings are invalid (one line), or None."""
+    if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or not 1 <= horizon <= MAX_HORIZON:
+        return f"planning horizon must be an integer in [1, {MAX_HORIZON}], got {horizon!r}"
+    for name, p in (("p_scooter", p_scooter), ("p_robot_yield", p_robot_yield)):
+        if isinstance(p, bool) or not isinstance(p, (int, float)) or not math.isfinite(p) or not 0.0 <= p <= 1.0:
+            return f"planning {name} must be a probability in [0, 1], got {p!r}"
+    if not isinstance(schedule, tuple) or any(c not in CONTRIBUTORS for c in schedule):
+        return f"planning schedule must be a sequence of 'robot'/'scooter', got {schedule!r}"
+    if intentions not in INTENTION_MODELS:
+        return f"planning intentions must be one of {', '.join(INTENTION_MODELS)}, got {intentions!r}"
+    return None
+
+
+def parse_schedule(text: str) -> tuple[str, ...]:
+    """``"robot,scooter"`` -> ``("robot", "scooter")``; empty -> ``()`` (use p_scooter)."""
+    parts = tuple(p.strip() for p in text.split(",")) if text.strip() else ()
+    bad = [p for p in parts if p not in CONTRIBUTORS]
+    if bad:
+        raise ValueError(f"schedule entries must be robot or scooter, got {bad[0]!r}")
+    return parts
+
+
+@dataclass(frozen=True)
+class _Level:
+    """The branches of one future event, every matrix stacked over branches ``c``."""
+
+    k_cat: np.ndarray      # (36, C*36) rider kernels (intention likelihood folded in)
+    mass: np.ndarray       # (36, C) row sums: P(intention) factor (1 when none)
+    u_rider: np.ndarray    # (36, C) expected rider utility after the branch
+    wo_cat: np.ndarray     # (6, C*6)
+    wo_u: np.ndarray       # (6, C) expected wO after the branch
+    cost: np.ndarray       # (C,) yield cost paid (tradeoff)
+    singles: np.ndarray    # chance children (robot actions), indices
+    single_w: np.ndarray
+    pairs: np.ndarray      # (G, 2) decision groups [unyield child, yield child]
+    pair_w: np.ndarray
+
+    @property
+    def width(self) -> int:
+        return self.cost.shape[0]
+
+
+_CACHE: dict = {}
+_CACHE_SIZE = 32
+
+
+def _tables(cm: CompiledModel, objective: str, yield_cost: float, plan: Planning):
+    """(levels, utility vectors, scooter kernels), cached per (model, objective, C, plan)."""
+    key = (id(cm), objective, float(yield_cost), plan)
+    hit = _CACHE.get(key)
+    if hit is not None and hit[0] is cm:
+        return hit[1]
+    tables = (_build_levels(cm, objective, yield_cost, plan), batch.utility_vectors(cm, objective),
+              batch.scooter_kernels(cm))
+    if len(_CACHE) >= _CACHE_SIZE:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = (cm, tables)
+    return tables
+
+
+def _build_levels(cm: CompiledModel, objective: str, yield_cost: float, plan: Planning) -> list[_Level]:
+    u = T_OF_STATE if objective == "trust" else W_OF_STATE
+    out = []
+    for j in range(1, plan.horizon):
+        ps = plan.p_scooter_at(j)
+        kern, wok, cost, singles, single_w, pairs, pair_w = [], [], [], [], [], [], []
+        if ps < 1.0:
+            for a, q in ((UNYIELD, 1.0 - plan.p_robot_yield), (YIELD, plan.p_robot_yield)):
+                if q > 0.0:
+                    singles.append(len(kern)); single_w.append((1.0 - ps) * q)
+                    kern.append(cm.o_joint[a]); wok.append(cm.o_other); cost.append(0.0)
+        if ps > 0.0:
+            groups = [None] if plan.intentions == "marginalised" else [UNYIELD, YIELD]
+            for i in groups:
+                pairs.append([len(kern), len(kern) + 1]); pair_w.append(ps)
+                for a in (UNYIELD, YIELD):
+                    if i is None:
+                        k = cm.r_joint_marg[a]
+                    else:
+                        k = cm.intention_by_state[i][:, None] * cm.r_joint[a, int(i == a)]
+                    kern.append(k); wok.append(cm.r_other[a]); cost.append(yield_cost if a == YIELD else 0.0)
+        kern, wok = np.stack(kern), np.stack(wok)
+        out.append(_Level(
+            k_cat=np.concatenate(list(kern), axis=1), mass=kern.sum(axis=2).T, u_rider=(kern @ u).T,
+            wo_cat=np.concatenate(list(wok), axis=1), wo_u=(wok @ BIN_VALUES).T, cost=np.array(cost),
+            singles=np.array(singles, dtype=np.int64), single_w=np.array(single_w),
+            pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2), pair_w=np.array(pair_w)))
+    return out
+
+
+def _value(levels: list[_Level], j: int, wt: np.ndarray, wo: np.ndarray, tradeoff: bool) -> np.ndarray:
+    """Optimal expected utility of the events j+1 .. H-1 from (unnormalised) ``wt`` and ``wo``."""
+    lv = levels[j]
+    n, c = wt.shape[0], lv.width
+    v = wt @ lv.u_rider
+    if tradeoff:
+        mass = wt @ lv.mass
+        v += mass * (wo @ lv.wo_u - lv.cost)
+    if j + 1 < len(levels):
+        child_wt = (wt @ lv.k_cat).reshape(n * c, N_JOINT)
+        child_wo = (wo @ lv.wo_cat).reshape(n * c, N_BINS)
+        v += _value(levels, j + 1, child_wt, child_wo, tradeoff).reshape(n, c)
+    out = v[:, lv.singles] @ lv.single_w if len(lv.singles) else np.zeros(n)
+    if len(lv.pairs):
+        out = out + np.maximum(v[:, lv.pairs[:, 0]], v[:, lv.pairs[:, 1]]) @ lv.pair_w
+    return out
+
+
+def _rows_per_chunk(levels: list[_Level]) -> int:
+    nodes = 2
+    for lv in levels[:-1]:
+        nodes *= lv.width
+    return max(1, (1 << 21) // (nodes * N_JOINT))
+
+
+def lookahead_utilities(cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, objective: str = "wellbeing",
+                        yield_cost: float = 0.0, intention=None, plan: Planning = Planning()) -> np.ndarray:
+    """(n, 2) expected utility summed over this and the next ``H - 1`` events, [unyield, yield].
+
+    ``wt`` (n, 36), ``wo`` (n, 6) the beliefs before the open decision; rows with a stated
+    ``intention`` (0/1, -1 = none) must already be conditioned on it (as the tracker does).
+    ``H = 1`` returns the myopic expected utilities themselves.
+    """
+    check_objective(objective, yield_cost)
+    wt, wo = np.atleast_2d(np.asarray(wt, dtype=float)), np.atleast_2d(np.asarray(wo, dtype=float))
+    n = wt.shape[0]
+    intention = np.full(n, -1, dtype=np.int64) if intention is None else \
+        np.broadcast_to(np.asarray(intention, dtype=np.int64), (n,))
+    levels, vectors, kernels = _tables(cm, objective, yield_cost, plan)
+    q = batch.expected_utilities(cm, wt, wo, objective, yield_cost, intention, vectors)
+    if plan.horizon == 1:
+        return q
+    tradeoff = objective == "tradeoff"
+    step = _rows_per_chunk(levels)
+    for lo in range(0, n, step):
+        sl = slice(lo, lo + step)
+        for a in (UNYIELD, YIELD):
+            child_wt, child_wo = batch.scooter_step(cm, wt[sl], wo[sl], a, intention[sl], kernels)
+            q[sl, a] += _value(levels, 0, child_wt, child_wo, tradeoff)
+    return q
+
+
+def recommend_ahead(cm: CompiledModel, b: Belief, objective: str = "wellbeing", yield_cost: float = 0.0,
+                    intention: int | None = None, plan: Planning = Planning()) -> Recommendation:
+    """The tracker's recommendation under ``plan``; ``expected_utility`` holds the H-event sums."""
+    if plan.horizon == 1:
+        return recommend(cm, b, objective, yield_cost, intention)
+    q = lookahead_utilities(cm, b.wt[None, :], b.wo[None, :], objective, yield_cost,
+                            -1 if intention is None else intention, plan)[0]
+    return Recommendation(objective, float(yield_cost), q, best_action(q), intention is not None)
