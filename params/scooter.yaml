@@ -26,6 +26,23 @@
     # [0, 1], so the range is [0.0, 2.0] (C >= 2 always recommends unyield).
     yield_cost: 0.0
 
+    # Look-ahead (wbt_ros/engine/lookahead.py). planning_horizon = events the recommendation
+    # looks ahead: 1 = the paper's myopic CIM (the default; identical numbers); H > 1 = the
+    # action maximising expected utility summed over this and the next H-1 events, later
+    # scooter decisions taken optimally (exact expectimax; expected_utility then carries the
+    # sums). Range 1..8; about 0.35 ms per recommendation at H = 3 (benchmarks/bench_lookahead.py).
+    planning_horizon: 1
+    # Who acts in later events: a known schedule, comma-separated and repeated cyclically
+    # ("robot,scooter" = the study's alternation), or, when empty, the scooter with
+    # probability planning_p_scooter [0.0, 1.0] at each later event.
+    planning_schedule: ""
+    planning_p_scooter: 0.5
+    # Probability that the robot yields at a later robot event, [0.0, 1.0].
+    planning_p_robot_yield: 0.5
+    # Later intentions: "marginalised" (not stated; summed out) or "stated" (the rider will
+    # state one before each later decision, and the plan uses it).
+    planning_intentions: marginalised
+
     # Width, in bins, of the self-report likelihood (interaction/rider_report, 1..7): how far
     # a rider's answer may sit from the tracked state. 0.0 = exact evidence; range [0.0, 10.0].
     report_sd_bins: 0.5

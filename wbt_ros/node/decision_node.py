@@ -35,7 +35,8 @@ from ..engine.tracker import BeliefTracker, EventRejected
 from ..model.model_file import ModelFileError, load_model
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters, health
-from .parameters import ROS_BUILTIN_PARAMETERS, SPEC_BY_NAME, SPECS, ParameterSpec, check_value
+from .parameters import (PLANNING_PARAMETERS, ROS_BUILTIN_PARAMETERS, SPEC_BY_NAME, SPECS, ParameterSpec, check_value,
+                         planning_from)
 
 NODE_NAME = "wbt_decision_support"
 RECOMMENDED_ACTION = "wellbeing_trust/recommended_action"
@@ -101,7 +102,7 @@ class DecisionNode(Node):
             self.destroy_node()  # nothing half-built stays on the graph
             raise
         self.tracker = BeliefTracker(compiled, values["objective"], values["yield_cost"],
-                                     ReportLikelihood(values["report_sd_bins"]))
+                                     ReportLikelihood(values["report_sd_bins"]), planning_from(values))
         self.store = BeliefStore(values["state_file"] or None)
         restore_line = self.store.restore(self.tracker)
         (self.get_logger().warning if self.store.quarantined_to or self.store.last_error
@@ -256,18 +257,24 @@ class DecisionNode(Node):
 
         objective = changes.get("objective", self.tracker.objective)
         yield_cost = changes.get("yield_cost", self.tracker.yield_cost)
-        decision_changed = objective != self.tracker.objective or yield_cost != self.tracker.yield_cost
+        planning = self.tracker.planning
+        if any(name in changes for name in PLANNING_PARAMETERS):
+            current = {name: self.get_parameter(name).value for name in PLANNING_PARAMETERS}
+            planning = planning_from({**current, **changes})
+        decision_changed = objective != self.tracker.objective or yield_cost != self.tracker.yield_cost \
+            or planning != self.tracker.planning
         if new_store is not None:
             self.store = new_store
         if new_path is not None:
             self._model_path = new_path
         if new_model is not None:
-            self.tracker = BeliefTracker(new_model, objective, yield_cost, self.tracker.report_likelihood)
+            self.tracker = BeliefTracker(new_model, objective, yield_cost, self.tracker.report_likelihood, planning)
             self._save()
             self.get_logger().info(f"model_file: now {self._model_path} (fingerprint "
                                    f"{new_model.fingerprint[:12]}); belief reset to its prior")
         elif decision_changed:
             self.tracker.set_decision(objective, yield_cost)
+            self.tracker.set_planning(planning)
         if "report_sd_bins" in changes:
             self.tracker.set_report_likelihood(ReportLikelihood(changes["report_sd_bins"]))
         if "warn_throttle_s" in changes:

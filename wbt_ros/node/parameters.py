@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from ..engine.decision import OBJECTIVES
+from ..engine.lookahead import INTENTION_MODELS, MAX_HORIZON, Planning, parse_schedule
 from ..engine.report_likelihood import DEFAULT_SD_BINS
 from ..paths import DEFAULT_MODEL
 
@@ -99,6 +100,54 @@ SPECS += (
                   "one of: " + ", ".join(EXECUTORS) + "; read-only (set at start-up)", read_only=True,
                   check=_executor),
 )
+
+def _intentions(value: Any) -> str | None:
+    return None if value in INTENTION_MODELS else f"must be one of {', '.join(INTENTION_MODELS)}, got {value!r}"
+
+
+def _schedule(value: Any) -> str | None:
+    if not isinstance(value, str):
+        return "must be a string"
+    try:
+        parse_schedule(value)
+    except ValueError as exc:
+        return f"must be empty or a comma-separated list of robot/scooter ({exc})"
+    return None
+
+
+SPECS += (
+    ParameterSpec("planning_horizon", 1,
+                  "Events the recommendation looks ahead: 1 = the paper's myopic CIM (utility right "
+                  "after this scooter action); H > 1 = the action maximising the expected utility summed "
+                  "over this and the next H-1 events, later scooter decisions taken optimally (exact "
+                  "expectimax). expected_utility then carries those sums.",
+                  f"1..{MAX_HORIZON}", int_range=(1, MAX_HORIZON)),
+    ParameterSpec("planning_p_scooter", 0.5,
+                  "Look-ahead only: probability that a later event is the scooter's (else the robot's), "
+                  "used when planning_schedule is empty.", "0.0 <= planning_p_scooter <= 1.0",
+                  float_range=(0.0, 1.0)),
+    ParameterSpec("planning_schedule", "",
+                  "Look-ahead only: known contributors of the events after this decision, comma-separated, "
+                  "repeated cyclically (e.g. 'robot,scooter' = the study's alternation). Empty = use "
+                  "planning_p_scooter.", "empty or e.g. robot,scooter", check=_schedule),
+    ParameterSpec("planning_p_robot_yield", 0.5,
+                  "Look-ahead only: probability that the robot yields at a later robot event.",
+                  "0.0 <= planning_p_robot_yield <= 1.0", float_range=(0.0, 1.0)),
+    ParameterSpec("planning_intentions", "marginalised",
+                  "Look-ahead only: marginalised = later intentions are not stated (summed out, as the "
+                  "tracker does without one); stated = the rider will state one before each later decision.",
+                  "one of: " + ", ".join(INTENTION_MODELS), check=_intentions),
+)
+
+PLANNING_PARAMETERS = ("planning_horizon", "planning_p_scooter", "planning_schedule", "planning_p_robot_yield",
+                       "planning_intentions")
+
+
+def planning_from(values: dict) -> Planning:
+    """The engine's look-ahead settings from (validated) parameter values."""
+    return Planning(values["planning_horizon"], values["planning_p_scooter"], values["planning_p_robot_yield"],
+                    parse_schedule(values["planning_schedule"]), values["planning_intentions"])
+
 
 SPEC_BY_NAME = {spec.name: spec for spec in SPECS}
 #: Parameters rclpy declares on every node; not ours, but not unknown either.

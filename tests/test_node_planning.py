@@ -1,0 +1,65 @@
+"""The node's look-ahead parameters (real rclpy, in-process): outputs equal the engine's planner."""
+
+import numpy as np
+import pytest
+
+from node_driver import Driver, script
+from ros_fixtures import engine_for, model_files, node_factory, probe_factory, ros, unique_namespace  # noqa: F401
+from wbt_ros.engine.lookahead import Planning
+from wbt_ros.node.parameters import check_value
+
+
+@pytest.fixture
+def planned(model_files, node_factory, probe_factory):
+    def wire(**params):
+        path, model = model_files[0]
+        ns = unique_namespace()
+        probe = probe_factory(ns)
+        node = node_factory(ns, model_file=str(path), diagnostics_period_s=0.1, **params)
+        tracker = engine_for(model, params.get("objective", "wellbeing"), params.get("yield_cost", 0.0))
+        driver = Driver(probe, tracker)
+        return node, driver
+    return wire
+
+
+def test_node_publishes_the_look_ahead_recommendation_and_follows_run_time_changes(planned):
+    node, driver = planned(objective="tradeoff", yield_cost=0.1, planning_horizon=3, planning_schedule="robot,scooter",
+                           planning_intentions="stated")
+    driver.tracker.set_planning(Planning(3, schedule=("robot", "scooter"), intentions="stated"))
+    driver.start()
+    driver.run(script(np.random.default_rng(11), 12))
+    driver.check_recommendation()
+    [result] = driver.probe.set_parameters(planning_horizon=2)
+    assert result.successful
+    driver.tracker.set_planning(Planning(2, schedule=("robot", "scooter"), intentions="stated"))
+    driver.expect_extra(recommendation=1)
+    driver.check_recommendation()
+    [result] = driver.probe.set_parameters(planning_schedule="")
+    assert result.successful
+    driver.tracker.set_planning(Planning(2, p_scooter=0.5, intentions="stated"))
+    driver.expect_extra(recommendation=1)
+    driver.check_recommendation()
+    driver.run(script(np.random.default_rng(12), 6))
+
+
+@pytest.mark.parametrize("name, value, reason", [
+    ("planning_horizon", 0, "range"),
+    ("planning_horizon", 2.0, "type"),
+    ("planning_schedule", "robot,bus", "robot/scooter"),
+    ("planning_intentions", "known", "must be one of"),
+    ("planning_p_scooter", 1.5, "range"),
+])
+def test_bad_planning_parameters_are_refused_and_the_old_value_kept(planned, name, value, reason):
+    node, driver = planned()
+    driver.start()
+    old = driver.probe.get_parameter(name)
+    [result] = driver.probe.set_parameters(**{name: value})
+    assert not result.successful and reason in result.reason
+    assert driver.probe.get_parameter(name) == old
+    driver.run(script(np.random.default_rng(2), 3))  # still the myopic engine
+
+
+def test_planning_parameter_checks_are_pure():
+    assert check_value("planning_horizon", 3) is None
+    assert "must be in [1, 8]" in check_value("planning_horizon", 9)
+    assert check_value("planning_schedule", "scooter") is None
