@@ -126,12 +126,14 @@ def robot_step(cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, action) -> tup
 def condition_on_intention(cm: CompiledModel, wt: np.ndarray, intention) -> np.ndarray:
     """Rows with ``intention`` 0/1 multiplied by P(i | w[k-1]) and renormalised; -1 unchanged."""
     intention = np.broadcast_to(np.asarray(intention, dtype=np.int64), (wt.shape[0],))
-    rows = np.flatnonzero(intention >= 0)
+    known = intention >= 0
+    if known.all():
+        return _normalise(wt * cm.intention_by_state[intention], np.arange(wt.shape[0]), "this intention")
+    rows = np.flatnonzero(known)
     if len(rows) == 0:
         return wt
     out = wt.copy()
-    post = wt[rows] * cm.intention_by_state[intention[rows]]
-    out[rows] = _normalise(post, rows, "this intention")
+    out[rows] = _normalise(wt[rows] * cm.intention_by_state[intention[rows]], rows, "this intention")
     return out
 
 
@@ -186,8 +188,10 @@ def condition_on_reports(wt: np.ndarray, report_w, report_t, matrix: np.ndarray)
 def utility_vectors(cm: CompiledModel, objective: str) -> dict[str, np.ndarray]:
     """Per-state expected utilities of the next scooter event, the terms of EU(a) = b . v."""
     u = T_OF_STATE if objective == "trust" else W_OF_STATE
-    return {"marg": np.stack([cm.r_joint_marg[a] @ u for a in (UNYIELD, YIELD)]),           # (2, 36)
-            "known": np.stack([[cm.r_joint[a, al] @ u for al in (0, 1)] for a in (UNYIELD, YIELD)]),  # (2, 2, 36)
+    marg = np.stack([cm.r_joint_marg[a] @ u for a in (UNYIELD, YIELD)])                      # (2, 36)
+    known = np.stack([[cm.r_joint[a, al] @ u for al in (0, 1)] for a in (UNYIELD, YIELD)])  # (2 a, 2 al, 36)
+    return {"marg": marg, "known": known,
+            "columns": np.concatenate([marg, known.reshape(4, N_JOINT)]).T,                  # (36, 6)
             "other": np.stack([cm.r_other[a] @ BIN_VALUES for a in (UNYIELD, YIELD)])}      # (2, 6)
 
 
@@ -200,16 +204,18 @@ def expected_utilities(cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, object
     check_objective(objective, yield_cost)
     v = utility_vectors(cm, objective) if vectors is None else vectors
     n = wt.shape[0]
-    eu = wt @ v["marg"].T
+    cols = wt @ v["columns"]                       # EU terms: marg a=0, a=1, then a*2+al
+    eu = cols[:, :2].copy()
     if intention is not None:
         intention = np.broadcast_to(np.asarray(intention, dtype=np.int64), (n,))
-        rows = np.flatnonzero(intention >= 0)
-        if len(rows):
-            i = intention[rows]
-            for a in (UNYIELD, YIELD):
-                eu[rows, a] = np.einsum("nj,nj->n", wt[rows], v["known"][a, (i == a).astype(np.int64)])
+        known = intention >= 0
+        if known.any():
+            r = np.flatnonzero(known) if not known.all() else slice(None)
+            i = intention[r]
+            eu[r, UNYIELD] = np.where(i == UNYIELD, cols[r, 3], cols[r, 2])   # a = 0: column 2 + al
+            eu[r, YIELD] = np.where(i == YIELD, cols[r, 5], cols[r, 4])       # a = 1: column 4 + al
     if objective == "tradeoff":
-        eu = eu + wo @ v["other"].T
+        eu += wo @ v["other"].T
         eu[:, YIELD] -= yield_cost
     return eu
 
@@ -284,7 +290,6 @@ def _filter_chunk(cm, events, objective, yield_cost, matrix, wt, wo) -> TripBeli
     other_k = np.concatenate([cm.r_other, cm.o_other[None]])         # 0..1 scooter a, 2 robot
     other_cat = np.concatenate(list(other_k), axis=1)                  # (6, 18): all three at once
     v = utility_vectors(cm, objective)
-    eu_cols = np.concatenate([v["marg"], v["known"].reshape(4, N_JOINT)]).T   # (36, 6)
     state_u = np.stack([W_OF_STATE, T_OF_STATE], axis=1)
     mw, mt, mo = (np.full((n, k_max), np.nan) for _ in range(3))
     eu_all = np.full((n, k_max, 2), np.nan)
@@ -296,18 +301,7 @@ def _filter_chunk(cm, events, objective, yield_cost, matrix, wt, wo) -> TripBeli
             wt[stated] = _normalise(wt[stated] * cm.intention_by_state[inten[stated]], stated, "this intention")
         sc = np.flatnonzero(scooter)
         if len(sc):
-            cols = wt[sc] @ eu_cols                                    # (m, 6)
-            a_i = inten[sc]
-            eu = cols[:, :2].copy()
-            known = a_i >= 0
-            if known.any():
-                r = np.flatnonzero(known)
-                eu[r, 0] = cols[r, 2 + (a_i[r] == 0)]                 # a = 0: column 2 + al
-                eu[r, 1] = cols[r, 4 + (a_i[r] == 1)]                 # a = 1: column 4 + al
-            if objective == "tradeoff":
-                eu += wo[sc] @ v["other"].T
-                eu[:, YIELD] -= yield_cost
-            eu_all[sc, k] = eu
+            eu_all[sc, k] = expected_utilities(cm, wt[sc], wo[sc], objective, yield_cost, inten[sc], v)
         acting = (kind == ROBOT) | scooter
         ids = np.where(scooter, np.where(inten >= 0, act * 2 + (inten == act), 4 + act), 6 + act)
         o_ids = np.where(scooter, act, 2)
