@@ -23,6 +23,7 @@ COMMANDS = {
     "report": "report_cmd",
     "record": "record_cmd",
     "replay": "replay_cmd",
+    "simulate": "simulate_cmd",
 }
 
 

@@ -245,15 +245,16 @@ def describe_config(cfg: SimulationConfig) -> dict:
 
 
 def cost_sweep(model: WBTModel, costs, cfg: SimulationConfig, reference=("always-yield", "always-unyield",
-                                                                        "follow-intention")) -> list[dict]:
-    """The trade-off CIM (and look-ahead when ``cfg.horizon > 1``) at each yield cost C.
+                                                                        "follow-intention"),
+               lookahead: bool = False) -> list[dict]:
+    """The trade-off CIM (and, with ``lookahead``, the look-ahead of ``cfg.horizon``) at each yield cost C.
 
     One row per (C, policy): means over trips of w, wO, t, the yield rate, and the utility
     w + wO - C per yield; reference rules (independent of C) get one row at each C as well so
     the CSV is one table.  Common random numbers across C, so the curve is smooth.
     """
     costs = [float(c) for c in costs]
-    names = ["cim-tradeoff"] + ([f"lookahead-h{cfg.horizon}"] if cfg.horizon > 1 else [])
+    names = ["cim-tradeoff"] + ([f"lookahead-h{cfg.horizon}"] if lookahead and cfg.horizon > 1 else [])
     bar = _bar(cfg.trips * (len(costs) * len(names) + len(reference)), cfg.progress, "wbt simulate sweep")
     ref = simulate_trips(model, reference, replace(cfg, objective="tradeoff", yield_cost=0.0), bar)
     rows = []

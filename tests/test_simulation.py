@@ -1,0 +1,145 @@
+"""Policy simulation: the generative rider is the model, the filter agrees with it, runs are paired."""
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from wbt_ros.cli import main
+from wbt_ros.engine import CompiledModel
+from wbt_ros.model import load_model
+from wbt_ros.model.model_file import random_model
+from wbt_ros.paths import DEFAULT_MODEL, REPO_ROOT
+from wbt_ros.simulation import Contributors, GenerativeRider, SimulationConfig, cost_sweep, simulate, simulate_trips
+from wbt_ros.simulation.rider import report_values
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(DEFAULT_MODEL)
+
+
+def test_generative_rider_draws_from_the_model_cpds():
+    rng = np.random.default_rng(0)
+    model = random_model(rng)
+    rider = GenerativeRider.from_model(model)
+    n = 200_000
+    w, t, wo = rider.initial(rng.random((3, n)))
+    cm = CompiledModel.from_model(model)
+    joint = np.bincount(w * 6 + t, minlength=36) / n
+    se = np.sqrt(cm.prior_wt * (1 - cm.prior_wt) / n)
+    assert (np.abs(joint - cm.prior_wt) < 5 * se + 1e-9).all()
+    # one scooter step from a fixed state: yield with intention yield (aligned)
+    w0, t0 = np.full(n, 2), np.full(n, 4)
+    w1, t1, _ = rider.scooter(w0, t0, np.zeros(n, dtype=int), np.ones(n, dtype=int), np.ones(n, dtype=int),
+                              rng.random((3, n)))
+    want = cm.r_joint[1, 1][2 * 6 + 4]          # P(w', t' | w=2, t=4, yield, aligned)
+    got = np.bincount(w1 * 6 + t1, minlength=36) / n
+    assert (np.abs(got - want) < 5 * np.sqrt(want * (1 - want) / n) + 1e-9).all()
+
+
+def test_self_reports_are_drawn_from_the_report_likelihood():
+    from wbt_ros.engine import ReportLikelihood
+    from wbt_ros.model import likert_to_bin
+    m = ReportLikelihood(0.8).matrix()
+    rng = np.random.default_rng(1)
+    vals = report_values(np.full(100_000, 3), m, rng.random(100_000))
+    got = np.bincount([likert_to_bin(v) for v in vals[:20000]], minlength=6) / 20000
+    assert np.abs(got - m[:, 3]).max() < 0.015
+
+
+def test_the_filter_is_calibrated_on_its_own_riders(model):
+    """Well-specified: the node's mean belief over trips equals the mean true state."""
+    from wbt_ros.engine import batch
+    from wbt_ros.simulation import run as R
+    cfg = SimulationConfig(trips=60_000, events=6, contributors=Contributors("random", p_scooter=0.5), seed=3)
+    cm, rider = CompiledModel.from_model(model), GenerativeRider.from_model(model)
+    seen = {}
+
+    def spy(ctx):
+        seen.setdefault("belief_w", []).append(ctx.wt @ batch.W_OF_STATE)
+        seen.setdefault("true_w", []).append(np.asarray(ctx.true_w, dtype=float) / 5)
+        return (ctx.u < 0.5).astype(np.int64)
+
+    R._chunk(cm, rider, spy, cfg, 0, cfg.trips, 0, np.eye(6))
+    b, tw = np.concatenate(seen["belief_w"]), np.concatenate(seen["true_w"])
+    assert abs(b.mean() - tw.mean()) < 4 * tw.std() / np.sqrt(len(tw))
+
+
+def test_runs_are_seeded_and_paired(model):
+    cfg = SimulationConfig(trips=3000, events=8, seed=5)
+    a = simulate_trips(model, ["cim-wellbeing", "random"], cfg)
+    b = simulate_trips(model, ["random", "cim-wellbeing"], cfg)
+    for name in ("cim-wellbeing", "random"):
+        for m in a[name]:
+            np.testing.assert_array_equal(a[name][m], b[name][m])
+    c = simulate_trips(model, ["random"], replace(cfg, seed=6))
+    assert not np.array_equal(a["random"]["mean_w"], c["random"]["mean_w"])
+
+
+def test_look_ahead_with_horizon_one_is_the_cim_trip_for_trip(model):
+    cfg = SimulationConfig(trips=2000, events=8, objective="tradeoff", yield_cost=0.12, horizon=1)
+    got = simulate_trips(model, ["lookahead-h1", "cim-tradeoff"], cfg)
+    for m in got["cim-tradeoff"]:
+        np.testing.assert_array_equal(got["lookahead-h1"][m], got["cim-tradeoff"][m])
+
+
+def test_summaries_and_oracle(model):
+    cfg = SimulationConfig(trips=4000, events=10, objective="wellbeing", seed=1)
+    res = simulate(model, ["always-yield", "always-unyield", "random", "follow-intention"], cfg)
+    p = res["policies"]
+    assert p["always-yield"]["yield_rate"]["mean"] == 1.0 and p["always-unyield"]["yield_rate"]["mean"] == 0.0
+    assert 0.45 < p["random"]["yield_rate"]["mean"] < 0.55
+    assert p["oracle"]["gap_to_oracle"]["mean"] == 0.0
+    assert p["random"]["gap_to_oracle"]["ci_low"] > 0   # a coin is clearly worse than knowing the state
+    for s in p.values():
+        assert s["mean_w"]["ci_low"] <= s["mean_w"]["mean"] <= s["mean_w"]["ci_high"]
+
+
+def test_cost_sweep_yields_less_as_yielding_costs_more(model):
+    rows = cost_sweep(model, [0.0, 0.5, 2.0], SimulationConfig(trips=2000, events=6))
+    cim = {r["yield_cost"]: r for r in rows if r["policy"] == "cim-tradeoff"}
+    assert cim[0.0]["yield_rate"] >= cim[0.5]["yield_rate"] >= cim[2.0]["yield_rate"] == 0.0
+    assert {r["policy"] for r in rows} == {"cim-tradeoff", "always-yield", "always-unyield", "follow-intention"}
+
+
+def test_contributors_from_a_bag_and_from_a_log(tmp_path, model):
+    from wbt_ros.simulation.sources import contributors_from_bag, contributors_from_log
+    con = contributors_from_bag(REPO_ROOT / "bag_replays" / "demo.mcap")
+    assert con.mode == "fixed" and con.kinds.shape[0] == 1 and (con.kinds > 0).sum() > 2
+    log = tmp_path / "events.csv"
+    log.write_text("participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust\n"
+                   "a,0,robot,yield,,,4,4\na,1,scooter,,unyield,yield,3,3\nb,0,scooter,,yield,,5,5\n")
+    con = contributors_from_log(log)
+    assert con.kinds.tolist() == [[1, 2], [2, 0]] and con.robot_actions[0, 0] == 1
+    res = simulate(model, ["always-yield"], SimulationConfig(trips=10, contributors=con))
+    assert res["config"]["events"] == 2
+
+
+def test_cli_simulate_writes_results_and_sweep(tmp_path, capsys):
+    out, png = tmp_path / "sim.json", tmp_path / "sweep.png"
+    rc = main(["simulate", "--trips", "500", "--events", "6", "--quiet", "--objective", "tradeoff", "--yield-cost",
+               "0.1", "--horizon", "2", "--json", str(out), "--sweep", str(png), "--sweep-costs", "0:0.3:0.15"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "lookahead-h2 - cim-tradeoff" in text and "gap to oracle" in text
+    res = json.loads(out.read_text())
+    assert set(res["policies"]) >= {"cim-wellbeing", "cim-trust", "cim-tradeoff", "always-yield", "always-unyield",
+                                    "follow-intention", "random", "lookahead-h2", "oracle"}
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.with_suffix(".csv").read_text().startswith("yield_cost")
+    assert main(["simulate", "--trips", "10", "--quiet", "--json", str(out)]) == 2   # exists: refused
+    assert "exists" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args,match", [
+    (["--trips", "1"], "--trips"), (["--horizon", "0"], "--horizon"), (["--p-scooter", "2"], "--p-scooter"),
+    (["--contributors", "tram"], "--contributors"), (["--policies", "cim-happiness"], "unknown policy"),
+    (["--sweep", "x.png", "--sweep-costs", "1:0:0.1"], "--sweep-costs"),
+    (["--contributors", "log:/nonexistent/x.csv"], "not found"),
+])
+def test_cli_simulate_bad_arguments_give_one_line(args, match, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "--quiet", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert match in err and len(err.splitlines()) == 1

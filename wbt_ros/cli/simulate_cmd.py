@@ -1,0 +1,207 @@
+"""``wbt simulate``: what each policy does to riders and other road users over simulated trips."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import add_model_argument
+
+HELP = "simulate policies on the fitted model as a generative rider (trip means, yield rate, gap to an oracle)"
+DESCRIPTION = HELP + """.
+
+The model is the rider: latent w, t and wO drawn from its initial slice and stepped through its
+CPDs, intentions drawn from P(i | w[k-1]) (stated before every decision unless --intentions
+hidden), optional self-reports (--report-probability, drawn from the report likelihood). The
+node's belief is the exact filter on what the node would see. Policies (--policies, default all):
+  cim-wellbeing, cim-trust, cim-tradeoff   the node's recommendation under each objective (C = --yield-cost)
+  lookahead-hH                             look-ahead over H events (default H = --horizon) under --objective
+  always-yield, always-unyield, follow-intention (yield when none stated), random
+  oracle                                   knows the true w, t, wO: the myopic best action (always run)
+Contributors (--contributors): alternating (robot first, as the study; --first scooter),
+random (scooter with probability --p-scooter), log:FILE (a tidy event log or the study folder:
+each participant's contributors and robot actions), bag:FILE.mcap (the bag's sequence).
+Per policy: means of w, t, wO over the trip and at its end, yield rate, utility per event under
+--objective, gap to the oracle (paired), 95 % intervals over trips; look-ahead vs the CIM.
+All policies see the same simulated riders (common random numbers; --seed).
+
+--sweep F.png runs the trade-off CIM (with --sweep-lookahead also the look-ahead) at each cost in --sweep-costs and
+draws rider well-being against the other's well-being, with the numbers in F.csv.
+Existing outputs are refused unless --force.
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    add_model_argument(p)
+    p.add_argument("--trips", type=int, default=10_000, help="simulated trips per policy (default 10000)")
+    p.add_argument("--events", type=int, default=10, help="events per trip (default 10; log/bag: their length)")
+    p.add_argument("--contributors", default="alternating", metavar="SPEC",
+                   help="alternating | random | log:FILE | bag:FILE.mcap (default alternating)")
+    p.add_argument("--first", choices=("robot", "scooter"), default="robot", help="alternating: who acts first")
+    p.add_argument("--p-scooter", type=float, default=0.5, help="random: P(the scooter acts) per event (0.5)")
+    p.add_argument("--p-robot-yield", type=float, default=0.5,
+                   help="P(the robot yields) when not taken from a log or bag (default 0.5, the study's design)")
+    p.add_argument("--intentions", choices=("stated", "hidden"), default="stated",
+                   help="whether riders state their intention before each decision (default stated)")
+    p.add_argument("--report-probability", type=float, default=0.0,
+                   help="P(a self-report of w and t after an event) (default 0)")
+    p.add_argument("--report-sd", type=float, default=0.5, help="self-report likelihood width in bins (0.5)")
+    p.add_argument("--objective", choices=("wellbeing", "trust", "tradeoff"), default="wellbeing",
+                   help="utility the policies are judged by, and the look-ahead / oracle maximise (default wellbeing)")
+    p.add_argument("--yield-cost", type=float, default=0.0, metavar="C", help="cost C of yielding (tradeoff)")
+    p.add_argument("--horizon", type=int, default=3, help="planning horizon H of the look-ahead policy (default 3)")
+    p.add_argument("--policies", default=None, help="comma-separated subset (default: all)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--json", metavar="OUT", help="also write the results as JSON")
+    p.add_argument("--sweep", metavar="F.png", help="trade-off sweep over --sweep-costs: PNG + CSV")
+    p.add_argument("--sweep-costs", default="0:0.5:0.05", metavar="A:B:STEP",
+                   help="costs of the sweep, from A to B inclusive (default 0:0.5:0.05)")
+    p.add_argument("--sweep-lookahead", action="store_true",
+                   help="sweep the look-ahead policy (H = --horizon) beside the CIM (about 3x the time)")
+    p.add_argument("--force", action="store_true", help="replace existing outputs")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def parse_costs(text: str) -> list[float]:
+    import numpy as np
+
+    from . import CLIError
+    try:
+        if ":" in text:
+            a, b, step = (float(x) for x in text.split(":"))
+            if step <= 0 or b < a:
+                raise ValueError
+            costs = [round(float(c), 10) for c in np.arange(a, b + step / 2, step)]
+        else:
+            costs = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise CLIError(f"--sweep-costs must be A:B:STEP with STEP > 0 and B >= A, or a comma list, got {text!r}") \
+            from None
+    if any(not (0 <= c <= 2) for c in costs):
+        raise CLIError("--sweep-costs must lie in [0, 2]")
+    return costs
+
+
+def contributors_of(args):
+    from ..simulation import Contributors
+    from . import CLIError
+    spec = args.contributors
+    if spec in ("alternating", "random"):
+        return Contributors(spec, p_scooter=args.p_scooter, first=args.first)
+    kind, _, path = spec.partition(":")
+    if kind not in ("log", "bag") or not path:
+        raise CLIError(f"--contributors must be alternating, random, log:FILE or bag:FILE, got {spec!r}")
+    from ..bags.mcap_io import BagError
+    from ..fitting.event_log import EventLogError
+    from ..simulation.sources import contributors_from_bag, contributors_from_log
+    try:
+        return contributors_from_log(path) if kind == "log" else contributors_from_bag(path)
+    except (EventLogError, BagError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+
+
+def format_results(res: dict) -> list[str]:
+    cfg = res["config"]
+    lines = [f"{cfg['trips']} trips x {cfg['events']} events, contributors {cfg['contributors']}, "
+             f"P(robot yields) {cfg['p_robot_yield']:g}, intentions {cfg['intentions']}, reports "
+             f"P = {cfg['report_probability']:g}; seed {cfg['seed']}",
+             f"judged by objective {cfg['objective']} (C = {cfg['yield_cost']:g}); look-ahead: {cfg['planning']}",
+             "means over trips, [95 % interval]; w, t, wO on [0, 1] (bin values of the true simulated state)", ""]
+    head = (f"{'policy':<17} {'mean w':>7} {'mean t':>7} {'mean wO':>7} {'end w':>6} {'end t':>6} {'end wO':>6} "
+            f"{'yield':>6}  {'utility/event':<24} {'gap to oracle':<24}")
+    lines.append(head)
+    for name, s in res["policies"].items():
+        u, g = s["utility"], s["gap_to_oracle"]
+        lines.append(f"{name:<17} {s['mean_w']['mean']:7.4f} {s['mean_t']['mean']:7.4f} {s['mean_wo']['mean']:7.4f} "
+                     f"{s['end_w']['mean']:6.3f} {s['end_t']['mean']:6.3f} {s['end_wo']['mean']:6.3f} "
+                     f"{s['yield_rate']['mean']:6.3f}  {u['mean']:.4f} [{u['ci_low']:.4f}, {u['ci_high']:.4f}]"
+                     f"  {g['mean']:+.4f} [{g['ci_low']:+.4f}, {g['ci_high']:+.4f}]")
+    for name, c in res["comparisons"].items():
+        verdict = ("better" if c["ci_low"] > 0 else "worse" if c["ci_high"] < 0 else "no difference resolved")
+        lines += ["", f"{name}: utility per event {c['mean']:+.5f} [{c['ci_low']:+.5f}, {c['ci_high']:+.5f}] "
+                      f"(paired over trips): {verdict}"]
+    return lines
+
+
+def run(args) -> int:
+    import json
+    from pathlib import Path
+
+    from ..engine.lookahead import MAX_HORIZON
+    from ..model import load_model
+    from ..model.model_file import write_atomic
+    from ..simulation import SimulationConfig, cost_sweep, policy_names, simulate
+    from . import CLIError
+
+    if args.trips < 2:
+        raise CLIError(f"--trips must be >= 2, got {args.trips}")
+    if args.events < 1:
+        raise CLIError(f"--events must be >= 1, got {args.events}")
+    if not 1 <= args.horizon <= MAX_HORIZON:
+        raise CLIError(f"--horizon must be in [1, {MAX_HORIZON}], got {args.horizon}")
+    for name in ("p_scooter", "p_robot_yield", "report_probability"):
+        v = getattr(args, name)
+        if not 0.0 <= v <= 1.0:
+            raise CLIError(f"--{name.replace('_', '-')} must be a probability in [0, 1], got {v}")
+    if not (0.0 <= args.yield_cost <= 2.0):
+        raise CLIError(f"--yield-cost must be in [0, 2], got {args.yield_cost}")
+    if args.report_sd < 0:
+        raise CLIError(f"--report-sd must be >= 0, got {args.report_sd}")
+    for out in [args.json] + ([args.sweep, str(Path(args.sweep).with_suffix(".csv"))] if args.sweep else []):
+        if out and Path(out).exists() and not args.force:
+            raise CLIError(f"{out}: exists; pass --force to replace it")
+    if args.sweep and not args.sweep.lower().endswith(".png"):
+        raise CLIError(f"{args.sweep}: the sweep figure must be a .png file")
+    costs = parse_costs(args.sweep_costs) if args.sweep else None
+    model = load_model(args.model)
+    cfg = SimulationConfig(trips=args.trips, events=args.events, contributors=contributors_of(args),
+                           p_robot_yield=args.p_robot_yield, intentions_stated=args.intentions == "stated",
+                           report_probability=args.report_probability, report_sd_bins=args.report_sd,
+                           objective=args.objective, yield_cost=args.yield_cost, horizon=args.horizon,
+                           seed=args.seed, progress=not args.quiet)
+    names = policy_names(args.horizon) if args.policies is None else [p.strip() for p in args.policies.split(",")]
+    try:
+        from ..simulation.policies import make_policy
+        from ..engine.kernels import CompiledModel
+        cm = CompiledModel.from_model(model)
+        for name in names:
+            make_policy(name, cm, args.objective, args.yield_cost, cfg.planning())
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(limits=1):  # thousands of small products: a threaded BLAS spins more than it computes
+        return _run(args, model, names, cfg, costs)
+
+
+def _run(args, model, names, cfg, costs) -> int:
+    import json
+    import time
+    from pathlib import Path
+
+    from ..model.model_file import write_atomic
+    from ..simulation import cost_sweep, simulate
+
+    started = time.perf_counter()
+    res = simulate(model, names, cfg)
+    res["config"]["model"] = str(args.model)
+    res["seconds"] = round(time.perf_counter() - started, 2)
+    print("\n".join(format_results(res)))
+    print(f"({len(res['policies'])} policies x {cfg.trips} trips in {res['seconds']:.1f} s)")
+    if args.json:
+        write_atomic(Path(args.json), json.dumps(res, indent=2) + "\n")
+        print(f"\nwrote {args.json}")
+    if args.sweep:
+        from ..simulation.figure import plot_tradeoff
+        started = time.perf_counter()
+        rows = cost_sweep(model, costs, cfg, lookahead=args.sweep_lookahead)
+        sweep_s = time.perf_counter() - started
+        png, csv_path = plot_tradeoff(rows, args.sweep, force=args.force)
+        print(f"\ntrade-off sweep over C = {costs[0]:g} .. {costs[-1]:g} ({len(costs)} costs, {cfg.trips} trips each, "
+              f"{sweep_s:.1f} s):")
+        print(f"  {'C':>5}  {'policy':<16} {'mean w':>7} {'mean wO':>7} {'yield':>6}")
+        for r in rows:
+            if r["policy"].startswith(("cim-", "lookahead-")):
+                print(f"  {r['yield_cost']:5.2f}  {r['policy']:<16} {r['mean_w']:7.4f} {r['mean_wo']:7.4f} "
+                      f"{r['yield_rate']:6.3f}")
+        print(f"wrote {png}\nwrote {csv_path}")
+    return 0

@@ -1,0 +1,64 @@
+"""Contributor sequences taken from recorded data: a tidy event log (or the study) or an MCAP bag.
+
+Only *who acts* and *what the robot did* are taken; the scooter's actions are the simulated
+policy's, the rider's states and intentions the generative rider's.  pandas / mcap are
+imported here only (never on the node's path).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..engine import batch
+from .run import Contributors
+
+
+def _fixed(sequences: list[list[tuple[int, int]]], source: str) -> Contributors:
+    sequences = [s for s in sequences if s]
+    if not sequences:
+        raise ValueError(f"{source}: no robot or scooter events to take contributors from")
+    k_max = max(len(s) for s in sequences)
+    kinds = np.full((len(sequences), k_max), batch.PAD, dtype=np.int64)
+    robot = np.full((len(sequences), k_max), -1, dtype=np.int64)
+    for r, seq in enumerate(sequences):
+        for k, (kind, action) in enumerate(seq):
+            kinds[r, k] = kind
+            robot[r, k] = action
+    return Contributors("fixed", kinds=kinds, robot_actions=robot, source=source)
+
+
+def contributors_from_log(path: str | os.PathLike) -> Contributors:
+    """One sequence per participant of a tidy event log or the study folder/CSV."""
+    from ..fitting.study_data import load_events
+
+    df = load_events(path)
+    sequences: dict[str, list] = {}
+    for pid, who, robot in zip(df["participant"], df["contributor"], df["robot_action"]):
+        kind = batch.SCOOTER if who == "scooter" else batch.ROBOT
+        sequences.setdefault(str(pid), []).append((kind, -1 if kind == batch.SCOOTER else int(robot)))
+    return _fixed(list(sequences.values()), str(path))
+
+
+def contributors_from_bag(path: str | os.PathLike, namespace: str | None = None) -> Contributors:
+    """The bag's robot and scooter action messages with valid values, in log-time order (one sequence;
+    protocol order is not checked: only who acted and the robot's action are used)."""
+    from msg_adapters.inputs import InvalidMessage, event_from_message
+
+    from ..bags.replay import input_messages, read_input_bag
+    from ..engine.events import RobotAction, ScooterAction
+
+    bag = read_input_bag(path)
+    inputs, _ = input_messages(bag, namespace)
+    seq = []
+    for item in inputs:
+        try:
+            ev = event_from_message(item.relative_topic, item.message.value)
+        except InvalidMessage:
+            continue
+        if isinstance(ev, RobotAction) and ev.action in (0, 1):
+            seq.append((batch.ROBOT, int(ev.action)))
+        elif isinstance(ev, ScooterAction) and ev.action in (0, 1):
+            seq.append((batch.SCOOTER, -1))
+    return _fixed([seq], str(path))
