@@ -24,6 +24,7 @@ COMMANDS = {
     "record": "record_cmd",
     "replay": "replay_cmd",
     "simulate": "simulate_cmd",
+    "off-policy": "offpolicy_cmd",
 }
 
 

@@ -20,6 +20,7 @@ from ..model.model_file import WBTModel, write_atomic
 FIG5 = "fig5_inference.png"
 FIG6 = "fig6_policy.png"
 EVALUATION_JSON = "evaluation.json"
+from .off_policy_report import OFF_POLICY_JSON  # noqa: E402  (section 7, appended by make_report)
 
 
 @dataclass
@@ -461,7 +462,7 @@ def _policy_text(facts: dict, low_w_rows: int | None = None) -> str:
 
 def outputs(out_md: Path, figures_dir: Path) -> list[Path]:
     return [out_md, figures_dir / FIG5, figures_dir / FIG5.replace(".png", ".csv"), figures_dir / FIG6,
-            figures_dir / FIG6.replace(".png", ".csv"), figures_dir / EVALUATION_JSON]
+            figures_dir / FIG6.replace(".png", ".csv"), figures_dir / EVALUATION_JSON, figures_dir / OFF_POLICY_JSON]
 
 
 def protocol_ceiling(model: WBTModel, n_riders: int, repeats: int, seed: int, prior) -> dict[str, float]:
@@ -505,6 +506,17 @@ def make_report(df, data_path, data_label: str, model: WBTModel, model_label: st
     low_w_rows = int(np.sum(ev.scooter & (ev.prev >= 0) & (ev.w_prev == 0)))
     text = render(ReportInputs(command, data_label, data_sha256(data_path), model_label, model, evaluation, stats,
                                facts, curves, ceiling, rel, low_w_rows))
+    text += off_policy_part(df, model, figures_dir, command, rel, config.seed)
     write_atomic(out_md, text)
     return paths
+
+
+def off_policy_part(df, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:
+    """Section 7 (off-policy evaluation, :mod:`.off_policy`) and its JSON file."""
+    from .off_policy import OPEConfig, evaluate_policies
+    from .off_policy_report import section
+
+    res = evaluate_policies(df, model, OPEConfig(seed=seed))
+    write_atomic(figures_dir / OFF_POLICY_JSON, json.dumps(res, indent=2, allow_nan=True) + "\n")
+    return section(res, command, f"{rel}/{OFF_POLICY_JSON}")
 

@@ -1,0 +1,83 @@
+"""Off-policy evaluation: unbiased on data whose truth is known; the study's own policy is the logged mean."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from wbt_ros.cli import main
+from wbt_ros.engine import CompiledModel
+from wbt_ros.fitting.off_policy import OPEConfig, decisions_of, evaluate_policies, outcome_model
+from wbt_ros.fitting.synthetic import sample_event_log
+from wbt_ros.model import load_model
+from wbt_ros.model.definition import BIN_VALUES
+from wbt_ros.paths import DEFAULT_MODEL, study_data_dir
+
+STUDY = study_data_dir(None)
+needs_study = pytest.mark.skipif(STUDY is None or not os.path.isdir(STUDY),
+                                 reason="study data not available (set WBT_STUDY_DATA)")
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    model = load_model(DEFAULT_MODEL)
+    df = sample_event_log(model, 4000, np.random.default_rng(11), validate=False)
+    res = evaluate_policies(df, None, OPEConfig(bootstrap=200, seed=1),
+                            policies=("always-yield", "always-unyield", "follow-intention", "study-random"))
+    return model, df, res
+
+
+def test_estimates_recover_the_true_policy_value_on_data_from_a_known_model(synthetic):
+    model, df, res = synthetic
+    dec, _ = decisions_of(df)
+    cm = CompiledModel.from_model(model)
+    q = outcome_model(cm, dec, np.arange(len(dec.trip)), np.zeros((len(dec.trip), 36)))
+    chosen = {"always-yield": np.ones(len(dec.trip), int), "always-unyield": np.zeros(len(dec.trip), int),
+              "follow-intention": dec.intention}
+    for name, a in chosen.items():
+        for outcome in ("wellbeing", "trust"):
+            truth = q[outcome][np.arange(len(a)), a].mean()   # E[Y | measured past, a = pi(h)] under the true model
+            est = res["policies"][name]["per_decision"][outcome]
+            for estimator in ("is", "wis", "dr"):
+                assert abs(est[estimator]["mean"] - truth) < 0.02, (name, outcome, estimator, est[estimator], truth)
+            assert est["dr"]["ci_low"] - 0.01 <= truth <= est["dr"]["ci_high"] + 0.01
+
+
+def test_the_logged_policy_is_the_logged_mean(synthetic):
+    _, df, res = synthetic
+    dec, _ = decisions_of(df)
+    mean_w = BIN_VALUES[dec.y_w].mean()
+    r = res["policies"]["study-random"]
+    assert r["per_decision"]["wellbeing"]["is"]["mean"] == pytest.approx(mean_w, abs=1e-12)
+    assert r["effective_sample_size"] == pytest.approx(len(dec.trip))
+    assert r["vs_study_random"]["per_decision_dr"]["wellbeing"]["mean"] == 0.0
+
+
+def test_trip_end_weights_need_both_decisions_to_match(synthetic):
+    _, df, res = synthetic
+    dec, _ = decisions_of(df)
+    both_yield = np.bincount(dec.trip, weights=(dec.action == 1).astype(float)) == 2
+    ess = res["policies"]["always-yield"]["trip_end"]["effective_sample_size"]
+    assert ess == pytest.approx(both_yield.sum())   # weights 0 or 4: ESS = riders with both logged yields
+
+
+@needs_study
+def test_study_off_policy_runs_held_out_and_is_json_ready():
+    from wbt_ros.fitting.study_data import load_events
+    res = evaluate_policies(load_events(STUDY), load_model(DEFAULT_MODEL), OPEConfig(bootstrap=100))
+    assert res["meta"]["riders"] == 299 and res["meta"]["decisions"] == 598
+    json.dumps(res)
+    for r in res["policies"].values():
+        for e in (r["per_decision"]["wellbeing"]["dr"], r["trip_end"]["trust"]["wis"]):
+            assert e["ci_low"] <= e["mean"] <= e["ci_high"]
+
+
+@needs_study
+def test_cli_off_policy(tmp_path, capsys):
+    out = tmp_path / "ope.json"
+    assert main(["off-policy", "--data", str(STUDY), "--bootstrap", "50", "--json", str(out)]) == 0
+    assert "study-random" in capsys.readouterr().out and json.loads(out.read_text())["meta"]["folds"] == 5
+    assert main(["off-policy", "--data", str(STUDY), "--json", str(out)]) == 2
+    assert main(["off-policy", "--data", str(STUDY), "--propensity", "1.0"]) == 2
+    assert "--propensity" in capsys.readouterr().err
