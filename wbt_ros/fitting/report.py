@@ -516,7 +516,12 @@ def off_policy_part(df, model: WBTModel, figures_dir: Path, command: str, rel: s
     from .off_policy import OPEConfig, evaluate_policies
     from .off_policy_report import section
 
-    res = evaluate_policies(df, model, OPEConfig(seed=seed))
+    try:
+        res = evaluate_policies(df, model, OPEConfig(seed=seed))
+    except ValueError as exc:  # e.g. a log without scooter decisions
+        res = {"error": str(exc)}
     write_atomic(figures_dir / OFF_POLICY_JSON, json.dumps(res, indent=2, allow_nan=True) + "\n")
+    if "error" in res:
+        return f"\n## 7. Off-policy evaluation\n\nNot possible on this data: {res['error']}.\n"
     return section(res, command, f"{rel}/{OFF_POLICY_JSON}")
 
