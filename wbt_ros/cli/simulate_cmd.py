@@ -184,9 +184,9 @@ def _run(args, model, names, cfg, costs) -> int:
     started = time.perf_counter()
     res = simulate(model, names, cfg)
     res["config"]["model"] = str(args.model)
-    res["seconds"] = round(time.perf_counter() - started, 2)
+    seconds = time.perf_counter() - started
     print("\n".join(format_results(res)))
-    print(f"({len(res['policies'])} policies x {cfg.trips} trips in {res['seconds']:.1f} s)")
+    print(f"({len(res['policies'])} policies x {cfg.trips} trips in {seconds:.1f} s)")
     if args.json:
         write_atomic(Path(args.json), json.dumps(res, indent=2) + "\n")
         print(f"\nwrote {args.json}")
