@@ -284,34 +284,60 @@ def filter_trips(cm: CompiledModel, events: TripEvents, objective: str = "wellbe
 
 
 def _filter_chunk(cm, events, objective, yield_cost, matrix, wt, wo) -> TripBeliefs:
+    """Intention evidence is folded into the kernels: ``(b * lik / Z) @ K == (b @ diag(lik) K) / Z``,
+    so a stated intention costs no extra pass over the beliefs."""
     n, k_max = events.shape
-    # one stack for every rider step: 0..3 scooter a*2+al, 4..5 scooter not stated, 6..7 robot
-    rider_k = np.concatenate([scooter_kernels(cm), cm.o_joint])
+    lik = cm.intention_by_state                                          # (2 i, 36)
+    # rider steps: 0..3 scooter with stated intention i*2+a (likelihood folded in), 4..5 not stated, 6..7 robot
+    folded = np.stack([lik[i][:, None] * cm.r_joint[a, int(i == a)] for i in (0, 1) for a in (0, 1)])
+    rider_k = np.concatenate([folded, cm.r_joint_marg, cm.o_joint])
     other_k = np.concatenate([cm.r_other, cm.o_other[None]])         # 0..1 scooter a, 2 robot
     other_cat = np.concatenate(list(other_k), axis=1)                  # (6, 18): all three at once
     v = utility_vectors(cm, objective)
+    # EU terms: not stated a = 0, 1; stated intention i, action a at 2 + i*2 + a (likelihood folded in)
+    eu_cols = np.concatenate([v["marg"], np.stack([lik[i] * v["known"][a, int(i == a)]
+                                                   for i in (0, 1) for a in (0, 1)])]).T       # (36, 6)
+    z_cols = np.concatenate([np.ones((1, N_JOINT)), lik]).T            # (36, 3): 1, P(i=0|.), P(i=1|.)
     state_u = np.stack([W_OF_STATE, T_OF_STATE], axis=1)
     mw, mt, mo = (np.full((n, k_max), np.nan) for _ in range(3))
     eu_all = np.full((n, k_max, 2), np.nan)
+    rows_n = np.arange(n)
     for k in range(k_max):
         kind, act, inten = events.kind[:, k], events.action[:, k], events.intention[:, k]
         scooter = kind == SCOOTER
-        stated = np.flatnonzero(scooter & (inten >= 0))
-        if len(stated):
-            wt[stated] = _normalise(wt[stated] * cm.intention_by_state[inten[stated]], stated, "this intention")
+        stated = scooter & (inten >= 0)
+        acting = (kind == ROBOT) | scooter
+        z = None
+        if stated.any():
+            z = (wt @ z_cols)[rows_n, np.where(stated, inten + 1, 0)]    # P(stated intention), 1 elsewhere
+            bad = ~(z > 0.0)
+            if bad.any():
+                raise BatchEvidenceError(f"this intention has probability 0 in trip(s) {np.flatnonzero(bad)[:10].tolist()}")
         sc = np.flatnonzero(scooter)
         if len(sc):
-            eu_all[sc, k] = expected_utilities(cm, wt[sc], wo[sc], objective, yield_cost, inten[sc], v)
-        acting = (kind == ROBOT) | scooter
-        ids = np.where(scooter, np.where(inten >= 0, act * 2 + (inten == act), 4 + act), 6 + act)
+            cols = wt[sc] @ eu_cols
+            i_sc = inten[sc]
+            known = i_sc >= 0
+            base = 2 + 2 * np.maximum(i_sc, 0)
+            eu = np.where(known[:, None], cols[np.arange(len(sc))[:, None], base[:, None] + np.arange(2)], cols[:, :2])
+            if z is not None:
+                eu = eu / z[sc, None]
+            if objective == "tradeoff":
+                eu = eu + wo[sc] @ v["other"].T
+                eu[:, YIELD] -= yield_cost
+            eu_all[sc, k] = eu
+        ids = np.where(scooter, np.where(inten >= 0, 2 * np.maximum(inten, 0) + act, 4 + act), 6 + act)
         o_ids = np.where(scooter, act, 2)
         if acting.all():
             wt = _grouped_product(wt, ids, rider_k)
-            wo = (wo @ other_cat).reshape(n, 3, N_BINS)[np.arange(n), o_ids]
+            if z is not None:
+                wt /= z[:, None]
+            wo = (wo @ other_cat).reshape(n, 3, N_BINS)[rows_n, o_ids]
         else:
             rows = np.flatnonzero(acting)
             if len(rows):
-                wt[rows] = _grouped_product(wt[rows], ids[rows], rider_k)
+                new = _grouped_product(wt[rows], ids[rows], rider_k)
+                wt[rows] = new if z is None else new / z[rows, None]
                 wo[rows] = (wo[rows] @ other_cat).reshape(len(rows), 3, N_BINS)[np.arange(len(rows)), o_ids[rows]]
         rep = np.flatnonzero(kind == REPORT)
         if len(rep):
