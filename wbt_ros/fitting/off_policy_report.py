@@ -85,7 +85,7 @@ def section(res: dict, command: str, json_rel: str) -> str:
         "",
         *findings(res),
         "* Following the stated intention beating the random assignment is the alignment effect the study "
-        "already shows (section 1's Welch test: well-being and trust higher when the action is aligned); in this "
+        "already shows (the summary table's Welch test: well-being and trust higher after aligned actions); in this "
         "design, where every decision comes with a stated intention, the CIM adds nothing beyond it. What the "
         "model would add without stated intentions cannot be estimated here (the study always asked).",
         "* Caveats: these are effects of the *scooter's action* on the *next* answer, in an online study with "
@@ -95,4 +95,4 @@ def section(res: dict, command: str, json_rel: str) -> str:
         "in-sample (the shipped model was fitted on all riders).",
         "",
     ]
-    return "\n".join(lines)
+    return "\n".join(lines) + "\n"
