@@ -32,6 +32,9 @@ MODULE_MARKERS = {
     "test_stats": ("fit",),
     "test_study_data": ("fit",),
     "test_synthetic": ("fit",),
+    "test_batch_log": ("fit",),
+    "test_off_policy": ("fit",),
+    "test_node_planning": ("ros",),
 }
 
 

@@ -1,7 +1,10 @@
 """Many event logs through the batched filter: equal to the tracker, partitions map independently."""
 
 import numpy as np
-import pandas as pd
+import pytest
+
+pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
+import pandas as pd  # noqa: E402 -- after the importorskip
 
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction

@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
+
 from node_driver import Driver, script
 from ros_fixtures import engine_for, model_files, node_factory, probe_factory, ros, unique_namespace  # noqa: F401
 from wbt_ros.engine.lookahead import Planning

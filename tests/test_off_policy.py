@@ -6,6 +6,8 @@ import os
 import numpy as np
 import pytest
 
+pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
+
 from wbt_ros.cli import main
 from wbt_ros.engine import CompiledModel
 from wbt_ros.fitting.off_policy import OPEConfig, decisions_of, evaluate_policies, outcome_model
@@ -84,6 +86,8 @@ def test_cli_off_policy(tmp_path, capsys):
 
 
 def test_report_appends_the_off_policy_section(tmp_path):
+    pytest.importorskip("matplotlib", reason="matplotlib (optional group 'fit') is not installed")
+    pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
     from wbt_ros.fitting.event_log import write_event_log
     from wbt_ros.model.model_file import random_model, save_model
     rng = np.random.default_rng(8)

@@ -105,6 +105,8 @@ def test_cost_sweep_yields_less_as_yielding_costs_more(model):
 
 
 def test_contributors_from_a_bag_and_from_a_log(tmp_path, model):
+    pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
+    pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
     from wbt_ros.simulation.sources import contributors_from_bag, contributors_from_log
     con = contributors_from_bag(REPO_ROOT / "bag_replays" / "demo.mcap")
     assert con.mode == "fixed" and con.kinds.shape[0] == 1 and (con.kinds > 0).sum() > 2
@@ -118,6 +120,7 @@ def test_contributors_from_a_bag_and_from_a_log(tmp_path, model):
 
 
 def test_cli_simulate_writes_results_and_sweep(tmp_path, capsys):
+    pytest.importorskip("matplotlib", reason="matplotlib (optional group 'fit') is not installed")
     out, png = tmp_path / "sim.json", tmp_path / "sweep.png"
     rc = main(["simulate", "--trips", "500", "--events", "6", "--quiet", "--objective", "tradeoff", "--yield-cost",
                "0.1", "--horizon", "2", "--json", str(out), "--sweep", str(png), "--sweep-costs", "0:0.3:0.15"])
@@ -139,6 +142,8 @@ def test_cli_simulate_writes_results_and_sweep(tmp_path, capsys):
     (["--contributors", "log:/nonexistent/x.csv"], "not found"),
 ])
 def test_cli_simulate_bad_arguments_give_one_line(args, match, capsys, tmp_path, monkeypatch):
+    if args[0] == "--contributors" and args[1].startswith("log:"):
+        pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
     monkeypatch.chdir(tmp_path)
     assert main(["simulate", "--quiet", *args]) == 2
     err = capsys.readouterr().err.strip()

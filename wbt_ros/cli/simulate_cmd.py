@@ -24,8 +24,8 @@ Per policy: means of w, t, wO over the trip and at its end, yield rate, utility 
 --objective, gap to the oracle (paired), 95 % intervals over trips; look-ahead vs the CIM.
 All policies see the same simulated riders (common random numbers; --seed).
 
---sweep F.png runs the trade-off CIM (with --sweep-lookahead also the look-ahead) at each cost in --sweep-costs and
-draws rider well-being against the other's well-being, with the numbers in F.csv.
+--sweep F.png runs the trade-off CIM (with --sweep-lookahead also the look-ahead) at each cost
+in --sweep-costs and draws rider well-being against the other's well-being (numbers in F.csv).
 Existing outputs are refused unless --force.
 """
 
@@ -153,6 +153,10 @@ def run(args) -> int:
     if args.sweep and not args.sweep.lower().endswith(".png"):
         raise CLIError(f"{args.sweep}: the sweep figure must be a .png file")
     costs = parse_costs(args.sweep_costs) if args.sweep else None
+    if args.sweep:
+        import importlib.util
+        if importlib.util.find_spec("matplotlib") is None:
+            raise CLIError("--sweep needs matplotlib (optional group 'fit': pip install 'wbt_ros[fit]')")
     model = load_model(args.model)
     cfg = SimulationConfig(trips=args.trips, events=args.events, contributors=contributors_of(args),
                            p_robot_yield=args.p_robot_yield, intentions_stated=args.intentions == "stated",
@@ -168,9 +172,18 @@ def run(args) -> int:
             make_policy(name, cm, args.objective, args.yield_cost, cfg.planning())
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-    from threadpoolctl import threadpool_limits
-    with threadpool_limits(limits=1):  # thousands of small products: a threaded BLAS spins more than it computes
+    with _one_blas_thread():  # thousands of small products: a threaded BLAS spins more than it computes
         return _run(args, model, names, cfg, costs)
+
+
+def _one_blas_thread():
+    """threadpoolctl's limit when installed (it comes with the 'fit' extra), else nothing."""
+    import contextlib
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1)
 
 
 def _run(args, model, names, cfg, costs) -> int:

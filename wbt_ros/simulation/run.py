@@ -205,7 +205,10 @@ def simulate_trips(model: WBTModel, names, cfg: SimulationConfig, bar=None) -> d
 def _bar(total: int, enabled: bool, desc: str):
     if not enabled:
         return None
-    from tqdm import tqdm
+    try:
+        from tqdm import tqdm   # the 'fit' extra; no bar without it
+    except ImportError:
+        return None
     import sys
     return tqdm(total=total, desc=desc, unit="trip", file=sys.stderr, unit_scale=True)
 
