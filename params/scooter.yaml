@@ -30,7 +30,8 @@
     # looks ahead: 1 = the paper's myopic CIM (the default; identical numbers); H > 1 = the
     # action maximising expected utility summed over this and the next H-1 events, later
     # scooter decisions taken optimally (exact expectimax; expected_utility then carries the
-    # sums). Range 1..8; about 0.35 ms per recommendation at H = 3 (benchmarks/bench_lookahead.py).
+    # sums). Range 1..6; about 0.35 ms per recommendation at H = 3, up to ~50 ms at H = 6
+    # (benchmarks/bench_lookahead.py).
     planning_horizon: 1
     # Who acts in later events: a known schedule, comma-separated and repeated cyclically
     # ("robot,scooter" = the study's alternation), or, when empty, the scooter with

@@ -63,5 +63,5 @@ def test_bad_planning_parameters_are_refused_and_the_old_value_kept(planned, nam
 
 def test_planning_parameter_checks_are_pure():
     assert check_value("planning_horizon", 3) is None
-    assert "must be in [1, 8]" in check_value("planning_horizon", 9)
+    assert "must be in [1, 6]" in check_value("planning_horizon", 9)
     assert check_value("planning_schedule", "scooter") is None

@@ -38,8 +38,9 @@ from .kernels import N_JOINT, T_OF_STATE, W_OF_STATE, CompiledModel
 
 INTENTION_MODELS = ("marginalised", "stated")
 CONTRIBUTORS = ("robot", "scooter")
-#: Largest horizon accepted: the tree grows ~6x per event (H = 8 is ~1e6 leaves per decision).
-MAX_HORIZON = 8
+#: Largest horizon accepted: the tree grows up to 6x per event; H = 6 took 5-50 ms per recommendation
+#: on the shared machine (stated intentions the slower), H = 7 up to 0.2 s: too slow beside a planner.
+MAX_HORIZON = 6
 
 
 @dataclass(frozen=True)
