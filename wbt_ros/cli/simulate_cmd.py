@@ -196,7 +196,9 @@ def _run(args, model, names, cfg, costs) -> int:
 
     started = time.perf_counter()
     res = simulate(model, names, cfg)
-    res["config"]["model"] = str(args.model)
+    from .report_cmd import _label
+    from ..paths import REPO_ROOT
+    res["config"]["model"] = _label(args.model, REPO_ROOT)   # repository-relative when inside it
     seconds = time.perf_counter() - started
     print("\n".join(format_results(res)))
     print(f"({len(res['policies'])} policies x {cfg.trips} trips in {seconds:.1f} s)")
