@@ -104,3 +104,32 @@ def test_report_appends_the_off_policy_section(tmp_path):
     assert set(doc["policies"]) >= {"cim-wellbeing", "follow-intention", "always-yield", "study-random"}
     for row in doc["policies"]:
         assert f"| {row}:" in text
+
+
+def test_sequential_doubly_robust_trip_end_recovers_the_true_value(synthetic):
+    """Truth: the true model rolled from each rider's measured state through both decisions."""
+    from wbt_ros.engine import batch
+    from wbt_ros.fitting.off_policy import _arrays, policy_probability
+    from wbt_ros.fitting.off_policy_trip import _Trip
+    model, df, res = synthetic
+    cm = CompiledModel.from_model(model)
+    _, kind, action, intention, w, t = _arrays(df)
+    for name in ("always-yield", "always-unyield", "follow-intention"):
+        pi = policy_probability(name, cm, OPEConfig())
+        truth = []
+        for r in range(kind.shape[0]):
+            ks = np.flatnonzero(kind[r] == batch.SCOOTER)
+            trip = _Trip(cm, pi, kind[r], action[r], intention[r], ks)
+            s = np.zeros(36)
+            s[w[r, ks[0] - 1] * 6 + t[r, ks[0] - 1]] = 1.0
+            wt, wo = trip.node_belief_before(0)
+            i = int(intention[r, ks[0]])
+            py = trip.p_yield(wt, wo, i)
+            truth.append(py * trip.q(0, s, wt, wo, i, 1) + (1 - py) * trip.q(0, s, wt, wo, i, 0))
+        truth = np.mean(truth, axis=0)
+        for n, outcome in enumerate(("wellbeing", "trust")):
+            est = res["policies"][name]["trip_end"][outcome]
+            assert abs(est["dr"]["mean"] - truth[n]) < 0.02, (name, outcome, est["dr"], truth[n])
+            assert abs(est["wis"]["mean"] - truth[n]) < 0.03, (name, outcome, est["wis"], truth[n])
+            # DR uses the model where IS only reweights: its interval is the narrower
+            assert est["dr"]["ci_high"] - est["dr"]["ci_low"] < est["is"]["ci_high"] - est["is"]["ci_low"]

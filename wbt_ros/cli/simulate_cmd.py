@@ -194,25 +194,25 @@ def _run(args, model, names, cfg, costs) -> int:
     from ..model.model_file import write_atomic
     from ..simulation import cost_sweep, simulate
 
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     res = simulate(model, names, cfg)
     from .report_cmd import _label
     from ..paths import REPO_ROOT
     res["config"]["model"] = _label(args.model, REPO_ROOT)   # repository-relative when inside it
-    seconds = time.perf_counter() - started
+    seconds, cpu_s = time.perf_counter() - started, time.process_time() - cpu
     print("\n".join(format_results(res)))
-    print(f"({len(res['policies'])} policies x {cfg.trips} trips in {seconds:.1f} s)")
+    print(f"({len(res['policies'])} policies x {cfg.trips} trips in {seconds:.1f} s, {cpu_s:.1f} s CPU)")
     if args.json:
         write_atomic(Path(args.json), json.dumps(res, indent=2) + "\n")
         print(f"\nwrote {args.json}")
     if args.sweep:
         from ..simulation.figure import plot_tradeoff
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         rows = cost_sweep(model, costs, cfg, lookahead=args.sweep_lookahead)
-        sweep_s = time.perf_counter() - started
+        sweep_s, sweep_cpu = time.perf_counter() - started, time.process_time() - cpu
         png, csv_path = plot_tradeoff(rows, args.sweep, force=args.force)
         print(f"\ntrade-off sweep over C = {costs[0]:g} .. {costs[-1]:g} ({len(costs)} costs, {cfg.trips} trips each, "
-              f"{sweep_s:.1f} s):")
+              f"{sweep_s:.1f} s, {sweep_cpu:.1f} s CPU):")
         print(f"  {'C':>5}  {'policy':<16} {'mean w':>7} {'mean wO':>7} {'yield':>6}")
         for r in rows:
             if r["policy"].startswith(("cim-", "lookahead-")):

@@ -16,7 +16,8 @@ Estimands (outcomes are the rider's answers after the scooter event, binned, on 
   ``mean(Q(h, pi(h)) + rho (Y - Q(h, a)))``, and the model alone (DM, ``mean Q(h, pi(h))``);
 * **trip end**: the answer after a rider's last scooter event with ``pi`` taking *every* scooter
   decision of the trip: sequential IS with the product of the trip's weights (0 or 4 for the
-  study's two decisions), and its self-normalised form.
+  study's two decisions), its self-normalised form, and the sequential doubly robust estimate
+  of :mod:`.off_policy_trip`.
 
 Held out: riders are split into ``folds`` groups (seeded); the CIM policies and the outcome model
 ``Q`` for a rider come from a model fitted (count-based, the shipped model's prior) on the other
@@ -183,12 +184,38 @@ def _policy_actions(name: str, cm: CompiledModel, wt, wo, intention, cfg: OPECon
     return pol(DecisionContext(wt, wo, intention, zeros, zeros, zeros, np.maximum(intention, 0), np.zeros(n)))
 
 
+def policy_probability(name: str, cm: CompiledModel, cfg: OPEConfig):
+    """P(yield | node belief conditioned on the intention, wO belief, stated intention) of a policy."""
+    from ..simulation.policies import DecisionContext, make_policy
+
+    if name == "study-random":
+        return lambda wt, wo, i: np.full(len(i), 0.5)
+    if name == "follow-intention":
+        return lambda wt, wo, i: np.where(i >= 0, i, 1).astype(float)
+    if name == "always-yield":
+        return lambda wt, wo, i: np.ones(len(i))
+    if name == "always-unyield":
+        return lambda wt, wo, i: np.zeros(len(i))
+    base = name[len("shipped-"):] if name.startswith("shipped-") else name
+    plan = Planning(cfg.horizon, schedule=("robot", "scooter"), intentions="stated")
+    pol = make_policy(f"lookahead-h{cfg.horizon}" if base == "lookahead" else base, cm, "wellbeing",
+                      cfg.yield_cost, plan)
+
+    def prob(wt, wo, i):
+        z = np.zeros(len(i), dtype=np.int64)
+        return pol(DecisionContext(wt, wo, i, z, z, z, np.maximum(i, 0), np.zeros(len(i)))).astype(float)
+    return prob
+
+
 def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEConfig(),
                       policies=None) -> dict:
     """Every policy's estimates, JSON-ready (see the module doc)."""
     from .fit import fit_counts
 
+    from .off_policy_trip import trip_end_dr
+
     dec, (kind, action, intention) = decisions_of(df)
+    _, _, _, _, w_bins, t_bins = _arrays(df)
     if len(dec.trip) == 0:
         raise ValueError("off-policy evaluation: the log has no scooter decisions")
     names = [p for p, _ in POLICIES] if policies is None else list(policies)
@@ -200,6 +227,7 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
     pids = np.unique(df["participant"].astype(str).to_numpy())
     chosen = {p: np.zeros(len(dec.trip), dtype=np.int64) for p in names}
     q = {o: np.zeros((len(dec.trip), 2)) for o in OUTCOMES}
+    dr_end = {p: np.full((dec.n_trips, 2), np.nan) for p in names}
     for f in range(cfg.folds):
         test_trips = np.flatnonzero(fold_of_trip == f)
         train = df[~df["participant"].astype(str).isin(set(pids[test_trips]))]
@@ -212,12 +240,17 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
         for p in names:
             if p.startswith(("cim-", "lookahead")):
                 chosen[p][rows] = _policy_actions(p, cm, wt[rows], wo[rows], dec.intention[rows], cfg)
+            if not p.startswith("shipped-"):
+                dr_end[p][test_trips] = trip_end_dr(cm, policy_probability(p, cm, cfg), kind, action, intention,
+                                                    w_bins, t_bins, test_trips, cfg.propensity)
     if shipped is not None and any(p.startswith("shipped-") for p in names):
         cm = CompiledModel.from_model(shipped)
         wt, wo = node_beliefs(cm, kind, action, intention, dec)
         for p in names:
             if p.startswith("shipped-"):
                 chosen[p] = _policy_actions(p, cm, wt, wo, dec.intention, cfg)
+                dr_end[p] = trip_end_dr(cm, policy_probability(p, cm, cfg), kind, action, intention, w_bins,
+                                        t_bins, np.arange(dec.n_trips), cfg.propensity)
     for p in names:
         if p == "follow-intention":
             chosen[p] = np.where(dec.intention >= 0, dec.intention, 1)
@@ -239,6 +272,11 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
             pi_yield = (chosen[p] == 1).astype(float)
         rho = pi_logged / p_logged
         results[p] = _estimates(dec, rho, pi_yield, q, boot_counts)
+        for n_o, o in enumerate(OUTCOMES):
+            v = dr_end[p][:, n_o]
+            ok = ~np.isnan(v)
+            results[p]["trip_end"][o]["dr"] = _ratio_with_ci(np.arange(dec.n_trips), np.where(ok, v, 0.0),
+                                                             ok.astype(float), boot_counts, dec.n_trips)
         results[p]["yield_share"] = float(pi_yield.mean())
         results[p]["agreement_with_logged"] = float(np.mean(pi_logged))
         results[p]["description"] = dict(POLICIES).get(p, p).replace("H events", f"H = {cfg.horizon}")
@@ -251,7 +289,9 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
                 "per_decision_dr": {o: _difference(r["per_decision"][o]["dr"], base["per_decision"][o]["dr"])
                                     for o in OUTCOMES},
                 "trip_end_wis": {o: _difference(r["trip_end"][o]["wis"], base["trip_end"][o]["wis"])
-                                 for o in OUTCOMES}}
+                                 for o in OUTCOMES},
+                "trip_end_dr": {o: _difference(r["trip_end"][o]["dr"], base["trip_end"][o]["dr"])
+                                for o in OUTCOMES}}
     results = _strip(results)
     meta = {"riders": int(dec.n_trips), "decisions": int(len(dec.trip)), "propensity": e,
             "logged_yield_share": float(np.mean(dec.action == 1)),

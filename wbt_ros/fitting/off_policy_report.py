@@ -14,18 +14,30 @@ def _ci(e: dict, digits: int = 3, signed: bool = False) -> str:
 
 
 def table_lines(res: dict) -> list[str]:
-    """Markdown table: one row per policy."""
-    lines = ["| policy | yields | agrees with logged | w per decision (DR) | w per decision (WIS) | "
-             "t per decision (DR) | w at trip end (WIS) | t at trip end (WIS) | DR w vs study | DR t vs study |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    """Markdown table: one row per policy (doubly robust estimates; IS and WIS are in the JSON)."""
+    lines = ["| policy | yields | agrees with logged | w per decision | t per decision | w at trip end | "
+             "t at trip end | w vs study: per decision / trip end | t vs study: per decision / trip end |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name, r in res["policies"].items():
-        pd, te, vs = r["per_decision"], r["trip_end"], r["vs_study_random"]["per_decision_dr"]
+        pd, te, vs = r["per_decision"], r["trip_end"], r["vs_study_random"]
         lines.append(f"| {name}: {r['description']} | {100 * r['yield_share']:.0f} % | "
                      f"{100 * r['agreement_with_logged']:.0f} % | {_ci(pd['wellbeing']['dr'])} | "
-                     f"{_ci(pd['wellbeing']['wis'])} | {_ci(pd['trust']['dr'])} | {_ci(te['wellbeing']['wis'])} | "
-                     f"{_ci(te['trust']['wis'])} | {_ci(vs['wellbeing'], signed=True)} | "
-                     f"{_ci(vs['trust'], signed=True)} |")
+                     f"{_ci(pd['trust']['dr'])} | {_ci(te['wellbeing']['dr'])} | {_ci(te['trust']['dr'])} | "
+                     f"{_ci(vs['per_decision_dr']['wellbeing'], signed=True)} / "
+                     f"{_ci(vs['trip_end_dr']['wellbeing'], signed=True)} | "
+                     f"{_ci(vs['per_decision_dr']['trust'], signed=True)} / {_ci(vs['trip_end_dr']['trust'], signed=True)} |")
     return lines
+
+
+def estimator_lines(res: dict, policy: str) -> list[str]:
+    """All estimators side by side for one policy (how much the estimate depends on the estimator)."""
+    r = res["policies"][policy]
+    out = [f"| {policy} | estimator | w | t |", "|---|---|---|---|"]
+    for where, names in (("per decision", ("is", "wis", "dr", "dm")), ("trip end", ("is", "wis", "dr"))):
+        part = r["per_decision" if where == "per decision" else "trip_end"]
+        for n in names:
+            out.append(f"| {where} | {n.upper()} | {_ci(part['wellbeing'][n])} | {_ci(part['trust'][n])} |")
+    return out
 
 
 def _significant(e: dict) -> str:
@@ -45,7 +57,7 @@ def findings(res: dict) -> list[str]:
         if name not in p:
             continue
         vs = p[name]["vs_study_random"]
-        te = vs["trip_end_wis"]
+        te = vs["trip_end_dr"]
         out.append(f"* {name}: well-being per decision {_significant(vs['per_decision_dr']['wellbeing'])} the "
                    f"study's random assignment ({_ci(vs['per_decision_dr']['wellbeing'], signed=True)}), trust "
                    f"{_significant(vs['per_decision_dr']['trust'])} it ({_ci(vs['per_decision_dr']['trust'], signed=True)}); "
@@ -68,19 +80,27 @@ def section(res: dict, command: str, json_rel: str) -> str:
         f"share of yields is {100 * m['logged_yield_share']:.1f} % of {m['decisions']} decisions of {m['riders']} "
         "riders). So the answers the riders gave after each scooter event can be reweighted to estimate what a "
         "different policy would have produced: importance sampling (IS), its self-normalised form (WIS) and a "
-        "doubly robust estimate (DR: the model's one-step prediction from the rider's measured previous state, "
-        "corrected by the weighted residuals). **Per decision**: one decision changed, the rider's history as it "
-        "happened. **Trip end**: the answer after the rider's second scooter event with the policy taking both "
-        "decisions (weights 0 or 4: only riders whose two logged actions both match count). Held out: "
+        "doubly robust estimate (DR: the held-out model's prediction from the rider's measured state, corrected by "
+        "the weighted residuals). **Per decision**: one decision changed, the rider's history as it happened. "
+        "**Trip end**: the answer after the rider's second scooter event with the policy taking both decisions "
+        "(IS weights 0 or 4: only riders whose two logged actions both match count; the sequential DR of Jiang and "
+        "Li (2016) rolls the model through the robot event and the next intention in between). Held out: "
         f"{m['folds']}-fold by rider (seed {m['seed']}); the CIM policies and the outcome model for a rider are "
         "fitted without that rider. Policies see what the node sees: its belief filtered on the logged actions and "
         f"stated intentions (no self-reports) and the stated intention. C = {m['yield_cost']:g} for the trade-off "
         f"CIM; the look-ahead plans H = {m['horizon']} events with the study's robot/scooter alternation and "
         f"stated intentions. Outcomes on [0, 1] (bin values); intervals: {m['bootstrap']} bootstrap resamples of "
-        "riders (fold models fixed), 2.5-97.5 %. 'vs study' = paired difference to the logged random assignment.",
+        "riders (fold models fixed), 2.5-97.5 %. 'vs study' = paired difference (same resampled riders) to the "
+        "logged random assignment.",
+        "",
+        "Doubly robust estimates, on [0, 1]:",
         "",
         *table_lines(res),
         "",
+        "Every estimator for some of the policies (all of them are in the JSON):",
+        "",
+        *[line for p in ("follow-intention", "always-yield", "study-random") if p in res["policies"]
+          for line in estimator_lines(res, p) + [""]],
         "What it says:",
         "",
         *findings(res),
