@@ -36,35 +36,49 @@ def filter_log_meta():
                          "recommended": pd.Series([], dtype=object)})
 
 
-def trips_from_log(df, answers_as_reports: bool = False):
-    """``(participants, event index per column, TripEvents)`` of a tidy log (any row order)."""
+def log_matrices(df, width: int = 1) -> dict:
+    """A tidy log (any row order) as ``(trips, events * width)`` arrays, event k in column k * width.
+
+    Keys: ``participants`` (sorted ids; trip = their index), ``trip`` and ``column`` of every row of
+    the log sorted by (participant, event), ``kind`` (ROBOT/SCOOTER, PAD elsewhere), ``action``,
+    ``intention`` (-1 = not stated) and the answers ``wellbeing``/``trust`` on 1..7 (NaN = none).
+    """
     import pandas as pd
 
     df = df.sort_values(["participant", "event"], kind="mergesort")
     pids, trip = np.unique(df["participant"].astype(str).to_numpy(), return_inverse=True)
     k = df["event"].to_numpy(dtype=np.int64)
-    width = 2 if answers_as_reports else 1
-    k_max = (int(k.max()) + 1) * width if len(k) else 0
-    shape = (len(pids), k_max)
-    kind = np.zeros(shape, dtype=np.int64)
-    action = np.zeros(shape, dtype=np.int64)
-    intention = np.full(shape, -1, dtype=np.int64)
-    rw, rt = np.full(shape, np.nan), np.full(shape, np.nan)
+    shape = (len(pids), (int(k.max()) + 1) * width if len(k) else 0)
+    out = {"participants": list(pids), "trip": trip, "column": k * width,
+           "kind": np.zeros(shape, dtype=np.int64), "action": np.zeros(shape, dtype=np.int64),
+           "intention": np.full(shape, -1, dtype=np.int64),
+           "wellbeing": np.full(shape, np.nan), "trust": np.full(shape, np.nan)}
+    col = out["column"]
     scooter = (df["contributor"] == "scooter").to_numpy()
-    col = k * width
-    kind[trip, col] = np.where(scooter, batch.SCOOTER, batch.ROBOT)
+    out["kind"][trip, col] = np.where(scooter, batch.SCOOTER, batch.ROBOT)
     act = np.where(scooter, pd.to_numeric(df["scooter_action"]).to_numpy(dtype=float, na_value=np.nan),
                    pd.to_numeric(df["robot_action"]).to_numpy(dtype=float, na_value=np.nan))
-    action[trip, col] = act.astype(np.int64)
+    out["action"][trip, col] = act.astype(np.int64)
     inten = pd.to_numeric(df["intention"]).to_numpy(dtype=float, na_value=np.nan)
-    intention[trip, col] = np.where(np.isnan(inten), -1, inten).astype(np.int64)
+    out["intention"][trip, col] = np.where(np.isnan(inten), -1, inten).astype(np.int64)
+    out["wellbeing"][trip, col] = df["wellbeing"].to_numpy(dtype=float)
+    out["trust"][trip, col] = df["trust"].to_numpy(dtype=float)
+    return out
+
+
+def trips_from_log(df, answers_as_reports: bool = False):
+    """``(participants, column of every event, its trip, TripEvents)``; with ``answers_as_reports``
+    each event is followed by a REPORT of the answers measured after it (PAD when none)."""
+    width = 2 if answers_as_reports else 1
+    m = log_matrices(df, width)
+    kind, trip, col = m["kind"], m["trip"], m["column"]
+    rw, rt = np.full(kind.shape, np.nan), np.full(kind.shape, np.nan)
     if answers_as_reports:
-        w, t = df["wellbeing"].to_numpy(dtype=float), df["trust"].to_numpy(dtype=float)
+        w, t = m["wellbeing"][trip, col], m["trust"][trip, col]
         have = ~(np.isnan(w) & np.isnan(t))
         kind[trip[have], col[have] + 1] = batch.REPORT
         rw[trip, col + 1], rt[trip, col + 1] = w, t
-        # a report column without a report stays PAD: it is skipped (the belief carries over)
-    return list(pids), col, trip, batch.TripEvents.build(kind, action, intention, rw, rt)
+    return m["participants"], col, trip, batch.TripEvents.build(kind, m["action"], m["intention"], rw, rt)
 
 
 def filter_log(df, model=None, objective: str = "wellbeing", yield_cost: float = 0.0,

@@ -88,32 +88,19 @@ class Decisions:
 
 
 def _arrays(df):
-    """Trips of the tidy log as (trips, events) arrays (pandas only here)."""
-    import pandas as pd
-
+    """Trips of the tidy log as (trips, events) arrays, answers as bins (-1 = not measured)."""
     from ..model.discretize import likert_to_bins
+    from .batch_log import log_matrices
 
-    df = df.sort_values(["participant", "event"], kind="mergesort").reset_index(drop=True)
-    pids, trip = np.unique(df["participant"].astype(str).to_numpy(), return_inverse=True)
-    k = df["event"].to_numpy(dtype=np.int64)
-    shape = (len(pids), int(k.max()) + 1)
-    kind = np.zeros(shape, dtype=np.int64)
-    action = np.zeros(shape, dtype=np.int64)
-    intention = np.full(shape, -1, dtype=np.int64)
-    w = np.full(shape, -1, dtype=np.int64)
-    t = np.full(shape, -1, dtype=np.int64)
-    scooter = (df["contributor"] == "scooter").to_numpy()
-    kind[trip, k] = np.where(scooter, batch.SCOOTER, batch.ROBOT)
-    act = np.where(scooter, pd.to_numeric(df["scooter_action"]).to_numpy(dtype=float, na_value=np.nan),
-                   pd.to_numeric(df["robot_action"]).to_numpy(dtype=float, na_value=np.nan))
-    action[trip, k] = act.astype(np.int64)
-    inten = pd.to_numeric(df["intention"]).to_numpy(dtype=float, na_value=np.nan)
-    intention[trip, k] = np.where(np.isnan(inten), -1, inten).astype(np.int64)
-    for col, out in (("wellbeing", w), ("trust", t)):
-        v = df[col].to_numpy(dtype=float)
+    m = log_matrices(df)
+    bins = {}
+    for name in ("wellbeing", "trust"):
+        v = m[name]
+        out = np.full(v.shape, -1, dtype=np.int64)
         ok = ~np.isnan(v)
-        out[trip[ok], k[ok]] = likert_to_bins(v[ok])
-    return list(pids), kind, action, intention, w, t
+        out[ok] = likert_to_bins(v[ok])
+        bins[name] = out
+    return m["participants"], m["kind"], m["action"], m["intention"], bins["wellbeing"], bins["trust"]
 
 
 def decisions_of(df) -> tuple[Decisions, tuple]:
