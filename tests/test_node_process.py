@@ -85,8 +85,12 @@ def test_rejections_warn_once_per_throttle_window_naming_topic_value_and_reason(
     assert node.proc.poll() is None
     warnings = [line for line in node.log().splitlines() if "[WARN]" in line and "rejected" in line]
     assert len(warnings) == 2, warnings
-    assert f"{ns}/interaction/robot_action: rejected value 'Yield': wrong case" in warnings[0]
-    assert f"{ns}/interaction/rider_report: rejected value [nan, 2.0]: wellbeing is NaN" in warnings[1]
+    # one per topic; DDS orders messages per topic only, so the two topics' warnings may come in either order
+    robot = [w for w in warnings if f"{ns}/interaction/robot_action:" in w]
+    report = [w for w in warnings if f"{ns}/interaction/rider_report:" in w]
+    assert len(robot) == 1 and len(report) == 1, warnings
+    assert f"{ns}/interaction/robot_action: rejected value 'Yield': wrong case" in robot[0]
+    assert f"{ns}/interaction/rider_report: rejected value [nan, 2.0]: wellbeing is NaN" in report[0]
 
 
 def test_shipped_parameter_file_is_accepted_and_its_values_apply(model_files, process_factory, probe_factory,
