@@ -24,6 +24,8 @@ COMMANDS = {
     "record": "record_cmd",
     "replay": "replay_cmd",
     "node": "node_cmd",
+    "simulate": "simulate_cmd",
+    "off-policy": "offpolicy_cmd",
 }
 
 

@@ -40,7 +40,8 @@ from ..engine.tracker import BeliefTracker, EventRejected
 from ..model.model_file import ModelFileError, load_model
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters, health
-from .parameters import ROS_BUILTIN_PARAMETERS, SPEC_BY_NAME, SPECS, ParameterSpec, check_value
+from .parameters import (PLANNING_PARAMETERS, ROS_BUILTIN_PARAMETERS, SPEC_BY_NAME, SPECS, ParameterSpec, check_value,
+                         planning_from)
 
 READY_PREFIX = contract.READY_MARK
 
@@ -114,7 +115,7 @@ class DecisionNode(Node):
     def _start_tracking(self, values: dict[str, Any], compiled: CompiledModel) -> None:
         """The belief (restored from the checkpoint if there is one) and the input counters."""
         self.timeline = Timeline(BeliefTracker(compiled, values["objective"], values["yield_cost"],
-                                               ReportLikelihood(values["report_sd_bins"])),
+                                               ReportLikelihood(values["report_sd_bins"]), planning_from(values)),
                                  values["reorder_window_s"], values["decision_timeout_s"], values["max_other_agents"])
         self.store = BeliefStore(values["state_file"] or None)
         restore_line = self.store.restore(self.timeline)
@@ -362,14 +363,20 @@ class DecisionNode(Node):
 
         objective = changes.get("objective", self.tracker.objective)
         yield_cost = changes.get("yield_cost", self.tracker.yield_cost)
-        decision_changed = objective != self.tracker.objective or yield_cost != self.tracker.yield_cost
+        planning = self.tracker.planning
+        if any(name in changes for name in PLANNING_PARAMETERS):
+            current = {name: self.get_parameter(name).value for name in PLANNING_PARAMETERS}
+            planning = planning_from({**current, **changes})
+        decision_changed = objective != self.tracker.objective or yield_cost != self.tracker.yield_cost \
+            or planning != self.tracker.planning
         if new_store is not None:
             self.store = new_store
         if new_path is not None:
             self._model_path = new_path
         if new_model is not None:
             old = self.timeline
-            self.timeline = Timeline(BeliefTracker(new_model, objective, yield_cost, self.tracker.report_likelihood),
+            self.timeline = Timeline(BeliefTracker(new_model, objective, yield_cost, self.tracker.report_likelihood,
+                                                  planning),
                                      old.window_ns / 1e9, old.timeout_ns / 1e9, old.max_agents)
             self.timeline.horizon_ns = old.horizon_ns
             self._save()
@@ -377,6 +384,7 @@ class DecisionNode(Node):
                                    f"{new_model.fingerprint[:12]}); belief reset to its prior")
         elif decision_changed:
             self.tracker.set_decision(objective, yield_cost)
+            self.tracker.set_planning(planning)
         if "report_sd_bins" in changes:
             self.tracker.set_report_likelihood(ReportLikelihood(changes["report_sd_bins"]))
         if {"reorder_window_s", "decision_timeout_s", "max_other_agents"} & set(changes):
