@@ -177,40 +177,63 @@ def fit_logistic(x: np.ndarray, y: np.ndarray, weight: np.ndarray, card: int, c:
     Minimises ``c * sum_i weight_i * (-log p_i[y_i]) + 0.5 * ||coef||^2`` (intercepts not
     penalised): a softmax over ``card`` classes, or for ``card == 2`` the binary model with one
     coefficient vector -- the two parameterisations scikit-learn uses.  Why not call
-    scikit-learn: its per-fit overhead (~8 ms) times 3000 fits per run broke the 30 s budget;
+    scikit-learn: its per-fit overhead (~8 ms) times 3000 fits per run broke the time budget;
     ``tests/test_evaluate.py`` pins these probabilities to scikit-learn's.  Returns
     ``theta`` of shape ``(n_features + 1, card)`` (binary: ``(n_features + 1, 1)``).
     """
+    counts = np.zeros((len(y), card))
+    counts[np.arange(len(y)), y] = weight
+    return fit_logistic_counts(x, counts, c, theta, tol, max_iter)
+
+
+def fit_logistic_counts(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta: np.ndarray | None = None,
+                        tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:
+    """:func:`fit_logistic` on rows of distinct inputs ``x`` with class counts ``counts`` (n, card).
+
+    The same objective as one row per (input, class) with its count as weight, with fewer rows:
+    the Newton step's cost is in the ``(n, D*K)`` products.
+    """
+    card = counts.shape[1]
     xd = _design(x)
     n_feat = xd.shape[1]
     k = 1 if card == 2 else card
     penal = np.ones(n_feat)
     penal[-1] = 0.0
     theta = np.zeros((n_feat, k)) if theta is None else theta.copy()
-    onehot = np.zeros((len(y), card))
-    onehot[np.arange(len(y)), y] = 1.0
-    target = onehot[:, 1:2] if card == 2 else onehot
+    total = counts.sum(axis=1)
+    target = counts[:, 1:2] if card == 2 else counts
+    seen = counts > 0
 
     def objective(th):
         p = _probs(xd, th, card)
-        return -c * np.sum(weight * np.log(np.clip(p[np.arange(len(y)), y], 1e-300, None))) \
-            + 0.5 * np.sum(penal[:, None] * th ** 2)
+        logp = np.log(np.clip(p, 1e-300, None), where=seen, out=np.zeros_like(p))
+        return -c * np.sum(counts * logp) + 0.5 * np.sum(penal[:, None] * th ** 2)
 
     value = objective(theta)
     for _ in range(max_iter):
         p = _probs(xd, theta, card)
         pk = p[:, 1:2] if card == 2 else p
-        grad = c * xd.T @ (weight[:, None] * (pk - target)) + penal[:, None] * theta
+        grad = c * xd.T @ (total[:, None] * pk - target) + penal[:, None] * theta
         if card == 2:
-            w = weight * pk[:, 0] * (1.0 - pk[:, 0])
+            w = total * pk[:, 0] * (1.0 - pk[:, 0])
             hess = c * (xd.T * w) @ xd + np.diag(penal)
         else:
-            wkl = weight[:, None, None] * (pk[:, :, None] * (np.eye(k)[None] - pk[:, None, :]))
-            xw = (xd[:, :, None, None] * wkl[:, None, :, :]).reshape(len(y), -1)     # (n, D*K*K)
-            hess = c * (xw.T @ xd).reshape(n_feat, k, k, n_feat).transpose(0, 1, 3, 2).reshape(n_feat * k, -1)
-            hess += np.diag(np.repeat(penal, k))
+            # sum_n N_n (diag(p_n) - p_n p_n^T) (x) x_n x_n^T without an (n, D*K*K) intermediate
+            z = (xd[:, :, None] * pk[:, None, :]).reshape(len(xd), n_feat * k)          # (n, D*K)
+            zw = z.T * total
+            hess = -zw @ z
+            blocks = (zw @ xd).reshape(n_feat, k, n_feat)                                # [d, k, e]
+            h4 = hess.reshape(n_feat, k, n_feat, k)
+            for j in range(k):
+                h4[:, j, :, j] += blocks[:, j, :]
+            hess = c * hess + np.diag(np.repeat(penal, k))
         hess += 1e-9 * np.eye(n_feat * k)  # softmax intercepts: shift-invariant direction
         step = np.linalg.solve(hess, grad.reshape(-1)).reshape(n_feat, k)
+        decrement = float(grad.reshape(-1) @ step.reshape(-1))  # Newton decrement^2
+        if 0.5 * decrement <= 1e-3 * tol * max(1.0, abs(value)):
+            # the quadratic model promises less than the stopping tolerance: one full step
+            # lands within rounding of the optimum, no line search needed
+            return theta - step
         t = 1.0
         while True:
             candidate = theta - t * step
@@ -222,6 +245,103 @@ def fit_logistic(x: np.ndarray, y: np.ndarray, weight: np.ndarray, card: int, c:
         if improvement <= tol * max(1.0, abs(value)):
             break
     return theta
+
+
+def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta: np.ndarray | None = None,
+                       tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:
+    """:func:`fit_logistic_counts` for several folds at once: ``counts`` is (folds, n, card).
+
+    Every fold's rows are the same distinct inputs ``x`` (a fold's absent inputs have zero
+    counts, which add nothing to its objective), so one batched Newton iteration serves all
+    folds; each fold stops by its own criterion, exactly as a separate fit would.  Why: the
+    3000 small fits of a 5 x 100 evaluation were dominated by per-call overhead.
+    Returns ``theta`` (folds, n_features + 1, K).
+    """
+    n_folds, n, card = counts.shape
+    xd = _design(x)
+    n_feat = xd.shape[1]
+    k = 1 if card == 2 else card
+    penal = np.ones(n_feat)
+    penal[-1] = 0.0
+    theta = np.zeros((n_folds, n_feat, k)) if theta is None else theta.copy()
+    total = counts.sum(axis=2)                                   # (F, n)
+    target = counts[:, :, 1:2] if card == 2 else counts
+    seen = counts > 0
+    ridge = np.diag(np.repeat(penal, k)) + 1e-9 * np.eye(n_feat * k)
+
+    def probs(th):
+        z = xd[None] @ th                                        # (F, n, k)
+        if card == 2:
+            p1 = 1.0 / (1.0 + np.exp(-z[:, :, 0]))
+            return np.stack([1.0 - p1, p1], axis=2)
+        z = z - z.max(axis=2, keepdims=True)
+        e = np.exp(z)
+        return e / e.sum(axis=2, keepdims=True)
+
+    def objective(th):
+        logp = np.log(np.clip(probs(th), 1e-300, None), where=seen, out=np.zeros(counts.shape))
+        return -c * np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(penal[None, :, None] * th ** 2, axis=(1, 2))
+
+    value = objective(theta)
+    active = np.ones(n_folds, dtype=bool)
+    for _ in range(max_iter):
+        p = probs(theta)
+        pk = p[:, :, 1:2] if card == 2 else p
+        grad = c * (xd.T[None] @ (total[:, :, None] * pk - target)) + penal[None, :, None] * theta
+        if card == 2:
+            w = total * pk[:, :, 0] * (1.0 - pk[:, :, 0])
+            hess = c * ((xd.T[None] * w[:, None, :]) @ xd[None])
+        else:
+            z = (xd[None, :, :, None] * pk[:, :, None, :]).reshape(n_folds, n, n_feat * k)
+            zw = z.transpose(0, 2, 1) * total[:, None, :]
+            hess = -zw @ z
+            blocks = (zw @ xd[None]).reshape(n_folds, n_feat, k, n_feat)
+            h4 = hess.reshape(n_folds, n_feat, k, n_feat, k)
+            for j in range(k):
+                h4[:, :, j, :, j] += blocks[:, :, j, :]
+            hess = c * hess
+        hess = hess + ridge[None]
+        step = np.linalg.solve(hess, grad.reshape(n_folds, -1, 1)).reshape(n_folds, n_feat, k)
+        t = np.ones(n_folds)
+        pending = active.copy()
+        candidate = theta.copy()
+        new_value = value.copy()
+        while pending.any():
+            trial = theta - t[:, None, None] * step
+            trial_value = objective(trial)
+            accept = pending & ((trial_value <= value) | (t < 1e-6))
+            candidate[accept], new_value[accept] = trial[accept], trial_value[accept]
+            pending &= ~accept
+            t[pending] *= 0.5
+        improvement = value - new_value
+        theta[active], value[active] = candidate[active], new_value[active]
+        active &= ~(improvement <= tol * np.maximum(1.0, np.abs(value)))
+        if not active.any():
+            break
+    return theta
+
+
+def logistic_folds(x_distinct: np.ndarray, inverse: np.ndarray, y: np.ndarray, fold: np.ndarray, n_folds: int,
+                   card: int, warm: dict | None = None, key=None) -> np.ndarray:
+    """Every fold's logistic regression fitted on the other folds, predicting its own rows.
+
+    ``x_distinct``: the distinct inputs of all rows; ``inverse``: each row's input; ``y``:
+    each row's class; ``fold``: each row's fold.  Returns (rows, card) probabilities floored at
+    :data:`LR_FLOOR`.  ``warm[key]`` keeps the last coefficients as the next start.
+    """
+    test = np.zeros((n_folds, len(x_distinct), card))
+    np.add.at(test, (fold, inverse, y), 1.0)
+    train = test.sum(axis=0, keepdims=True) - test
+    theta0 = None if warm is None else warm.get(key)
+    theta = fit_logistic_folds(x_distinct, train, theta=theta0)
+    if warm is not None:
+        warm[key] = theta
+    xd = _design(x_distinct)
+    out = np.empty((len(y), card))
+    for f in range(n_folds):
+        rows = fold == f
+        out[rows] = _probs(xd, theta[f], card)[inverse[rows]]
+    return (out + LR_FLOOR) / (1.0 + card * LR_FLOOR)
 
 
 def _probs(xd: np.ndarray, theta: np.ndarray, card: int) -> np.ndarray:
@@ -236,15 +356,16 @@ def _probs(xd: np.ndarray, theta: np.ndarray, card: int) -> np.ndarray:
 
 def logistic(x_train, y_train, x_test, card: int, codes_train, codes_test, warm: dict | None = None,
              key=None) -> np.ndarray:
-    """Multinomial LR fitted on unique (inputs, class) rows weighted by their counts.
+    """Multinomial LR fitted on the distinct inputs with their class counts.
 
     ``warm[key]`` keeps the previous fold's coefficients to start the next fit (same optimum,
     fewer Newton steps).  Probabilities are floored at :data:`LR_FLOOR` per class.
     """
-    code = codes_train * card + y_train
-    _, first, weight = np.unique(code, return_index=True, return_counts=True)
+    _, first, inverse = np.unique(codes_train, return_index=True, return_inverse=True)
+    counts = np.zeros((len(first), card))
+    np.add.at(counts, (inverse.reshape(-1), y_train), 1.0)
     theta0 = None if warm is None else warm.get((key, x_train.shape[1]))
-    theta = fit_logistic(x_train[first], y_train[first], weight.astype(float), card, theta=theta0)
+    theta = fit_logistic_counts(x_train[first], counts, theta=theta0)
     if warm is not None:
         warm[(key, x_train.shape[1])] = theta
     _, tfirst, tinv = np.unique(codes_test, return_index=True, return_inverse=True)
@@ -253,18 +374,50 @@ def logistic(x_train, y_train, x_test, card: int, codes_train, codes_test, warm:
 
 
 def _beta_bins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Beta(a, b) mass of each of the 6 bins, along a new last axis (floored at 1e-12)."""
     from scipy.special import betainc
 
-    cdf = betainc(a[:, None], b[:, None], CUTS[None, :])
-    return np.clip(np.diff(cdf, axis=1), 1e-12, None)
+    # the CDF is exactly 0 at 0 and 1 at 1: only the 5 interior cuts need betainc
+    inner = betainc(a[..., None], b[..., None], CUTS[1:-1])
+    shape = inner.shape[:-1]
+    cdf = np.concatenate([np.zeros(shape + (1,)), inner, np.ones(shape + (1,))], axis=-1)
+    return np.clip(np.diff(cdf, axis=-1), 1e-12, None)
 
 
-def _beta_fit(objective, x0) -> np.ndarray:
+#: scipy's L-BFGS-B finite-difference step (absolute, ``eps=1e-8``) and the bound on log-gains.
+FD_STEP = 1e-8
+LOG_BOUND = 6.0
+
+
+def _beta_fit(batched_nll, x0) -> np.ndarray:
+    """L-BFGS-B on a negative log-likelihood with the gradient scipy would approximate itself.
+
+    ``batched_nll(thetas)`` takes ``(m, p)`` parameter vectors and returns ``(m,)`` values.
+    The forward differences use scipy's own steps (``eps = 1e-8``, flipped inside the bounds),
+    so the iterates are those of ``minimize(nll, x0, method="L-BFGS-B")`` with its default
+    numerical gradient -- computed in one vectorised call instead of ``p + 1`` Python calls
+    (the Beta fits were 16 of the evaluation's 39 s).
+    """
     from scipy.optimize import minimize
 
-    res = minimize(objective, x0, method="L-BFGS-B", bounds=[(-6.0, 6.0)] * len(x0),
+    p = len(x0)
+
+    def fun_and_grad(x):
+        h = np.full(p, FD_STEP)
+        h = np.where(x + h > LOG_BOUND, -h, h)
+        steps = np.diag((x + h) - x)
+        values = batched_nll(np.vstack([x[None, :], x[None, :] + np.diag(h)]))
+        return values[0], (values[1:] - values[0]) / np.diag(steps)
+
+    res = minimize(fun_and_grad, x0, jac=True, method="L-BFGS-B", bounds=[(-LOG_BOUND, LOG_BOUND)] * p,
                    options={"ftol": 1e-8, "gtol": 1e-4})
     return res.x
+
+
+def _grouped_nll(a: np.ndarray, b: np.ndarray, group: np.ndarray, y: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """``-sum(weight * log P(y))`` per parameter vector; ``a, b``: (m, groups), rows index groups."""
+    probs = _beta_bins(a, b)[:, group, y]
+    return -np.sum(weight * np.log(probs), axis=1)
 
 
 class BetaReputation:
@@ -285,31 +438,54 @@ class BetaReputation:
         m = (t_prev + 0.5) / N_BINS
         return m * s + ws * succ, (1 - m) * s + wf * fail
 
+    @staticmethod
+    def _open_ab_many(thetas, succ, fail):
+        g = np.exp(thetas)
+        return g[:, :1] + g[:, 2:3] * succ[None, :], g[:, 1:2] + g[:, 3:4] * fail[None, :]
+
+    @staticmethod
+    def _one_ab_many(thetas, t_prev, succ, fail):
+        g = np.exp(thetas)
+        s, ws, wf = g[:, :1], g[:, 1:2], g[:, 2:3]
+        m = (t_prev[None, :] + 0.5) / N_BINS
+        return m * s + ws * succ[None, :], (1 - m) * s + wf * fail[None, :]
+
     def fit_predict(self, ev, feats: Features, train_rows, test_rows, setting: str) -> np.ndarray:
+        """Fit on the aggregated training rows, predict the test rows' bin distributions.
+
+        Rows with the same Beta inputs share one Beta (its 6 bin masses are computed once):
+        the likelihood is the same sum as over the rows themselves.
+        """
         al = ev.alignment
         succ = (ev.scooter & (al == 1)).astype(float)
         fail = (ev.scooter & (al == 0)).astype(float)
         y = ev.t
         if setting == "open_loop":
             S, F = feats.aligned_so_far.astype(float), feats.misaligned_so_far.astype(float)
-            code = (np.minimum(feats.aligned_so_far, 50) * 51 + np.minimum(feats.misaligned_so_far, 50)) * N_BINS + y
+            inputs = np.minimum(feats.aligned_so_far, 50) * 51 + np.minimum(feats.misaligned_so_far, 50)
+            code = inputs * N_BINS + y
             u, first, w = np.unique(code[train_rows], return_index=True, return_counts=True)
             r = train_rows[first]
+            _, rep, group = np.unique(inputs[r], return_index=True, return_inverse=True)
+            g_rows = r[rep]
 
-            def nll(theta):
-                a, b = self._open_ab(theta, S[r], F[r])
-                return -np.sum(w * np.log(_beta_bins(a, b)[np.arange(len(r)), y[r]]))
+            def nll(thetas):
+                a, b = self._open_ab_many(thetas, S[g_rows], F[g_rows])
+                return _grouped_nll(a, b, group, y[r], w)
             self.theta_open = _beta_fit(nll, self.theta_open)
             a, b = self._open_ab(self.theta_open, S[test_rows], F[test_rows])
             return _beta_bins(a, b)
         tp = ev.t_prev
-        code = (tp * 3 + (succ + 2 * fail).astype(np.int64)) * N_BINS + y
+        inputs = tp * 3 + (succ + 2 * fail).astype(np.int64)
+        code = inputs * N_BINS + y
         u, first, w = np.unique(code[train_rows], return_index=True, return_counts=True)
         r = train_rows[first]
+        _, rep, group = np.unique(inputs[r], return_index=True, return_inverse=True)
+        g_rows = r[rep]
 
-        def nll(theta):
-            a, b = self._one_ab(theta, tp[r], succ[r], fail[r])
-            return -np.sum(w * np.log(_beta_bins(a, b)[np.arange(len(r)), y[r]]))
+        def nll(thetas):
+            a, b = self._one_ab_many(thetas, tp[g_rows], succ[g_rows], fail[g_rows])
+            return _grouped_nll(a, b, group, y[r], w)
         self.theta_one = _beta_fit(nll, self.theta_one)
         a, b = self._one_ab(self.theta_one, tp[test_rows], succ[test_rows], fail[test_rows])
         return _beta_bins(a, b)
@@ -317,21 +493,14 @@ class BetaReputation:
 
 def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int, store: dict,
                  beta: BetaReputation, warm: dict) -> None:
-    """Fit every baseline on the riders outside fold ``f`` and predict its scored events.
+    """Fit every baseline but the logistic regression (:class:`LogisticBaseline`, all folds at
+    once) on the riders outside fold ``f`` and predict its scored events.
 
     ``store[(name, setting)]`` is a :class:`PartialPredictions` over the scored rows, filled
     in place fold by fold.
     """
     in_test = {k: fold_of_group[ev.group[getattr(scored, k)]] == f for k in ("w", "t", "i")}
-    if not store:
-        for name, settings in (("persistence", ("one_step",)), ("majority", ("one_step", "open_loop")),
-                               ("logistic", ("one_step", "open_loop")), ("beta_reputation", ("one_step", "open_loop"))):
-            for s in settings:
-                trust_only = name == "beta_reputation"
-                store[(name, s)] = PartialPredictions(
-                    None if trust_only else np.zeros((len(scored.w), N_BINS)),
-                    np.zeros((len(scored.t), N_BINS)),
-                    None if trust_only else np.zeros(len(scored.i)))
+    _ensure_store(store, scored)
     for key, truth, prev in (("w", ev.w, ev.w_prev), ("t", ev.t, ev.t_prev)):
         rows = getattr(scored, key)
         test, train = rows[in_test[key]], rows[~in_test[key]]
@@ -340,12 +509,6 @@ def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int,
         freq = frequency_by_condition(feats.condition[test], feats.condition[train], truth[train], N_CONDITIONS, N_BINS)
         getattr(store[("majority", "one_step")], key)[mask] = freq
         getattr(store[("majority", "open_loop")], key)[mask] = freq
-        for setting, codes in (("one_step", feats.one_step_code), ("open_loop", feats.open_code)):
-            x_tr = feats.one_hot_inputs(ev, train, setting, key)
-            x_te = feats.one_hot_inputs(ev, test, setting, key)
-            getattr(store[("logistic", setting)], key)[mask] = logistic(x_tr, truth[train], x_te, N_BINS,
-                                                                        codes[train], codes[test], warm,
-                                                                        (key, setting))
         if key == "t":
             for setting in ("one_step", "open_loop"):
                 store[("beta_reputation", setting)].t[mask] = beta.fit_predict(ev, feats, train, test, setting)
@@ -360,8 +523,48 @@ def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int,
         freq = frequency_by_condition(cond_te, cond_tr, y[train], N_CONDITIONS + 1, 2)[:, 1]
         store[("majority", "one_step")].i[mask] = freq
         store[("majority", "open_loop")].i[mask] = freq
-        for setting, codes in (("one_step", feats.one_step_i_code), ("open_loop", feats.open_i_code)):
-            x_tr = feats.one_hot_inputs(ev, train, setting, "i")
-            x_te = feats.one_hot_inputs(ev, test, setting, "i")
-            store[("logistic", setting)].i[mask] = logistic(x_tr, y[train], x_te, 2, codes[train], codes[test],
-                                                            warm, ("i", setting))[:, 1]
+
+
+def _ensure_store(store: dict, scored) -> None:
+    if not store:
+        for name, settings in (("persistence", ("one_step",)), ("majority", ("one_step", "open_loop")),
+                               ("logistic", ("one_step", "open_loop")), ("beta_reputation", ("one_step", "open_loop"))):
+            for s in settings:
+                trust_only = name == "beta_reputation"
+                store[(name, s)] = PartialPredictions(
+                    None if trust_only else np.zeros((len(scored.w), N_BINS)),
+                    np.zeros((len(scored.t), N_BINS)),
+                    None if trust_only else np.zeros(len(scored.i)))
+
+
+class LogisticBaseline:
+    """The logistic-regression baseline of every (target, setting), all folds of a repeat at once.
+
+    The distinct inputs of each target's scored rows and their design matrices are built once
+    per evaluation; per repeat only the fold counts change.
+    """
+
+    def __init__(self, feats: Features, ev, scored):
+        self.parts = []
+        for key, truth, card, codes in (("w", ev.w, N_BINS, {"one_step": feats.one_step_code, "open_loop": feats.open_code}),
+                                        ("t", ev.t, N_BINS, {"one_step": feats.one_step_code, "open_loop": feats.open_code}),
+                                        ("i", ev.intention, 2, {"one_step": feats.one_step_i_code,
+                                                                "open_loop": feats.open_i_code})):
+            rows = getattr(scored, key)
+            if not len(rows):
+                continue
+            for setting in ("one_step", "open_loop"):
+                _, first, inverse = np.unique(codes[setting][rows], return_index=True, return_inverse=True)
+                x = feats.one_hot_inputs(ev, rows[first], setting, key)
+                self.parts.append((key, setting, card, x, inverse.reshape(-1), truth[rows], ev.group[rows]))
+        self.warm: dict = {}
+
+    def predict_repeat(self, fold_of_group: np.ndarray, n_folds: int, store: dict, scored) -> None:
+        _ensure_store(store, scored)
+        for key, setting, card, x, inverse, y, group in self.parts:
+            p = logistic_folds(x, inverse, y, fold_of_group[group], n_folds, card, self.warm, (key, setting))
+            target = store[("logistic", setting)]
+            if key == "i":
+                target.i[:] = p[:, 1]
+            else:
+                getattr(target, key)[:] = p

@@ -403,6 +403,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     kid = kernel_ids(ev)
     row_fold_w, row_fold_t, row_fold_i = (ev.group[r] for r in (scored.w, scored.t, scored.i))
     features = BL.Features.of(ev) if config.baselines else None
+    logistic = BL.LogisticBaseline(features, ev, scored) if config.baselines else None
     beta, warm = BL.BetaReputation(), {}
     # position of every event row inside the scored arrays (for the open-loop scatter)
     pos_w = np.full(len(ev.group), -1); pos_w[scored.w] = np.arange(len(scored.w))
@@ -455,6 +456,8 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
                 fold_acc[k].append(acc[k])
             if features is not None:
                 BL.predict_fold(features, ev, scored, fold_of_group, f, base_preds, beta, warm)
+        if logistic is not None:
+            logistic.predict_repeat(fold_of_group, config.folds, base_preds, scored)
         for setting in SETTINGS:
             for path, value in _flatten(score(preds[setting], ev, scored)):
                 _collect(metric_store, (setting,) + path, value)

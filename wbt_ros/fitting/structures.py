@@ -18,6 +18,7 @@ docs/REPRODUCTION.md) and is left out.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -127,10 +128,13 @@ class CountLayout:
 
     entries: tuple[tuple[str, CPDSpec], ...]
 
-    @property
+    @cached_property
     def offsets(self) -> np.ndarray:
+        """Start of every entry's cells (computed once: the evaluation asks thousands of times)."""
         sizes = [_n_cells(s) for _, s in self.entries]
-        return np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        offs = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        offs.setflags(write=False)
+        return offs
 
     @property
     def size(self) -> int:
@@ -143,8 +147,16 @@ class CountLayout:
                 return slice(offs[n], offs[n + 1]), s
         raise KeyError((key, variable))
 
+    @cached_property
+    def _index(self) -> dict:
+        return {entry: n for n, entry in enumerate(self.entries)}
+
     def index_of(self, key: str, spec: CPDSpec) -> int:
-        return self.entries.index((key, spec))
+        return self._index[(key, spec)]
+
+    def bounds(self, key: str, spec: CPDSpec) -> slice:
+        n = self.index_of(key, spec)
+        return slice(int(self.offsets[n]), int(self.offsets[n + 1]))
 
 
 def cell_index(rows: dict[str, np.ndarray], spec: CPDSpec) -> np.ndarray:
