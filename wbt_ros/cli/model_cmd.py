@@ -32,9 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def summary_lines(model, path: str) -> list[str]:
     """The human-readable summary printed by ``wbt model check``."""
     from ..model.definition import SECTIONS
-    from ..model.model_file import KIND, SCHEMA_VERSION
+    from ..model.model_file import KIND
 
-    lines = [f"model file: {path}", f"kind: {KIND}  schema_version: {SCHEMA_VERSION}",
+    lines = [f"model file: {path}", f"kind: {KIND}  schema_version: {model.schema_version}",
              f"fingerprint: {model.fingerprint()}", "metadata:"]
     meta = {k: v for k, v in model.metadata.items() if k != "source_file"}
     lines += [f"  {k}: {v}" for k, v in meta.items()] or ["  (none)"]
@@ -42,13 +42,18 @@ def summary_lines(model, path: str) -> list[str]:
     for section, specs in SECTIONS.items():
         fitted = sum(s.fitted for s in specs)
         lines.append(f"  [{section}] {fitted} fitted" + (f", {len(specs) - fitted} fixed" if fitted < len(specs) else ""))
-        for spec in specs:
+        for spec in model.specs(section):
             given = f" | {', '.join(spec.parents)}" if spec.parents else ""
             label = f"P({spec.variable}{given})"
             rows, cols = spec.table_shape
             if spec.fitted:
                 table = model.table(section, spec.variable)
-                lines.append(f"    {label:<34} {rows}x{cols:<3} min {table.min():.3g}  max {table.max():.3g}")
+                family = model.families.get(f"{section}/{spec.variable}")
+                how = ""
+                if family:
+                    used = ", ".join(family.get("parents", [])) or "no parents"
+                    how = f"  ({family['family']} on {used})"
+                lines.append(f"    {label:<34} {rows}x{cols:<3} min {table.min():.3g}  max {table.max():.3g}{how}")
             else:
                 kind = "deterministic" if spec.parents else "uniform"
                 lines.append(f"    {label:<34} {rows}x{cols:<3} fixed ({kind})")

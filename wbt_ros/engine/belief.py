@@ -56,15 +56,19 @@ def robot_step(cm: CompiledModel, b: Belief, action: int) -> Belief:
     return Belief(b.wt @ cm.o_joint[action], b.wo @ cm.o_other)
 
 
-def condition_on_intention(cm: CompiledModel, b: Belief, intention: int) -> Belief:
-    """Evidence ``i[k] = intention``: informative about w[k-1] through P(i | w[k-1])."""
-    return Belief(_normalised(b.wt * cm.intention_by_state[intention], "this intention"), b.wo)
+def condition_on_intention(cm: CompiledModel, b: Belief, intention: int, context: int = 0) -> Belief:
+    """Evidence ``i[k] = intention``: informative about w[k-1] through P(i | w[k-1], ip).
+
+    ``context``: the previous stated intention's ``ip`` state (0 = none), which selects the
+    column of an intention CPD that depends on it (models without it ignore ``context``).
+    """
+    return Belief(_normalised(b.wt * cm.intention_by_context[context, intention], "this intention"), b.wo)
 
 
-def scooter_step(cm: CompiledModel, b: Belief, action: int, intention: int | None) -> Belief:
+def scooter_step(cm: CompiledModel, b: Belief, action: int, intention: int | None, context: int = 0) -> Belief:
     """R-DBN event.  ``b`` must already be conditioned on ``intention`` when it is known."""
     if intention is None:
-        wt = b.wt @ cm.r_joint_marg[action]
+        wt = b.wt @ cm.r_joint_marg_by_context[context, action]
     else:
         wt = b.wt @ cm.r_joint[action, alignment(intention, action)]
     return Belief(wt, b.wo @ cm.r_other[action])
@@ -87,9 +91,9 @@ def condition_on_bin(b: Belief, variable: str, index: int) -> Belief:
     return condition_on_joint_likelihood(b, mask.reshape(N_JOINT), f"{variable} in bin {index}")
 
 
-def p_intention_yield(cm: CompiledModel, b: Belief) -> float:
+def p_intention_yield(cm: CompiledModel, b: Belief, context: int = 0) -> float:
     """P(i[k] = yield) for the next scooter event, under the current belief."""
-    return float(b.wt @ cm.intention_by_state[YIELD])
+    return float(b.wt @ cm.intention_by_context[context, YIELD])
 
 
 @dataclass(frozen=True)
@@ -117,9 +121,9 @@ def _moments(p: np.ndarray) -> tuple[float, float]:
     return mean, float(np.sqrt(max(var, 0.0)))
 
 
-def summarise(cm: CompiledModel, b: Belief, p_yield: float | None = None) -> Summary:
+def summarise(cm: CompiledModel, b: Belief, p_yield: float | None = None, context: int = 0) -> Summary:
     """``p_yield`` overrides P(intention = yield) when the intention is already observed."""
     pw, pt = b.w, b.t
     (mw, sw), (mt, st), (mo, so) = _moments(pw), _moments(pt), _moments(b.wo)
     return Summary(mw, mt, mo, sw, st, so, int(np.argmax(pw)), int(np.argmax(pt)), int(np.argmax(b.wo)),
-                   p_intention_yield(cm, b) if p_yield is None else float(p_yield))
+                   p_intention_yield(cm, b, context) if p_yield is None else float(p_yield))

@@ -52,16 +52,17 @@ def _rider_utility(objective: str) -> np.ndarray:
 
 
 def expected_utilities(cm: CompiledModel, b: Belief, objective: str = "wellbeing",
-                       yield_cost: float = 0.0, intention: int | None = None) -> np.ndarray:
+                       yield_cost: float = 0.0, intention: int | None = None, context: int = 0) -> np.ndarray:
     """EU of [unyield, yield] for the next scooter event.
 
     ``b`` is the belief over the state before the event (w[k-1], t[k-1], wO[k-1]); when
     ``intention`` is given, ``b`` must already be conditioned on it (the tracker does this).
+    ``context``: the rider's previous stated intention as an ``ip`` state (0 = none).
     """
     u = _rider_utility(objective)
     eu = np.empty(2)
     for a in (UNYIELD, YIELD):
-        kernel = cm.r_joint_marg[a] if intention is None else cm.r_joint[a, alignment(intention, a)]
+        kernel = cm.r_joint_marg_by_context[context, a] if intention is None else cm.r_joint[a, alignment(intention, a)]
         eu[a] = b.wt @ (kernel @ u)
         if objective == "tradeoff":
             eu[a] += b.wo @ (cm.r_other[a] @ BIN_VALUES)
@@ -75,23 +76,23 @@ def best_action(eu: np.ndarray) -> int:
 
 
 def recommend(cm: CompiledModel, b: Belief, objective: str = "wellbeing", yield_cost: float = 0.0,
-              intention: int | None = None) -> Recommendation:
-    eu = expected_utilities(cm, b, objective, yield_cost, intention)
+              intention: int | None = None, context: int = 0) -> Recommendation:
+    eu = expected_utilities(cm, b, objective, yield_cost, intention, context)
     return Recommendation(objective, float(yield_cost), eu, best_action(eu), intention is not None)
 
 
 # --- value of information and policy tables ---------------------------------------------
 
-def _outcomes(cm: CompiledModel, b: Belief, variable: str, intention: int | None):
+def _outcomes(cm: CompiledModel, b: Belief, variable: str, intention: int | None, context: int = 0):
     """(probability, conditioned belief, intention) for each value of an observable."""
     if variable == "i[k]":
         if intention is not None:
             return [(1.0, b, intention)]
-        p_yield = float(b.wt @ cm.intention_by_state[YIELD])
+        p_yield = float(b.wt @ cm.intention_by_context[context, YIELD])
         out = []
         for i, p in ((UNYIELD, 1.0 - p_yield), (YIELD, p_yield)):
             if p > 0:
-                out.append((p, condition_on_intention(cm, b, i), i))
+                out.append((p, condition_on_intention(cm, b, i, context), i))
         return out
     name = variable.split("[", 1)[0]
     marginal = b.w if name == "w" else b.t
@@ -100,13 +101,13 @@ def _outcomes(cm: CompiledModel, b: Belief, variable: str, intention: int | None
 
 
 def value_of_information(cm: CompiledModel, b: Belief, objective: str = "wellbeing",
-                         yield_cost: float = 0.0, intention: int | None = None) -> dict[str, float]:
+                         yield_cost: float = 0.0, intention: int | None = None, context: int = 0) -> dict[str, float]:
     """Expected gain in utility from observing each of w[k-1], t[k-1], i[k] before deciding."""
-    base = expected_utilities(cm, b, objective, yield_cost, intention).max()
+    base = expected_utilities(cm, b, objective, yield_cost, intention, context).max()
     voi = {}
     for var in VOI_VARIABLES:
-        informed = sum(p * expected_utilities(cm, bx, objective, yield_cost, ix).max()
-                       for p, bx, ix in _outcomes(cm, b, var, intention))
+        informed = sum(p * expected_utilities(cm, bx, objective, yield_cost, ix, context).max()
+                       for p, bx, ix in _outcomes(cm, b, var, intention, context))
         voi[var] = float(informed - base)
     return voi
 

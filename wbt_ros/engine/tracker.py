@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..model.definition import ACTION_STATES, N_BINS, YIELD
+from ..model.definition import ACTION_STATES, N_BINS, YIELD, previous_intention_state
 from ..model.discretize import likert_to_bin
 from ..model.model_file import WBTModel
 from . import belief as B
@@ -64,7 +64,14 @@ class BeliefTracker:
         self.belief = B.prior(self.compiled)
         self.phase = IDLE
         self.intention: int | None = None
+        #: the rider's last stated intention of an earlier decision (the ``ip`` history variable)
+        self.previous_intention: int | None = None
         self.events_processed = 0
+
+    @property
+    def context(self) -> int:
+        """``ip`` state of the previous stated intention (0 = none): selects intention columns."""
+        return previous_intention_state(self.previous_intention)
 
     @property
     def decision_open(self) -> bool:
@@ -126,7 +133,7 @@ class BeliefTracker:
             raise EventRejected(f"second rider intention for this decision (already "
                                 f"{ACTION_STATES[self.intention]!r})")
         try:
-            new = B.condition_on_intention(self.compiled, self.belief, intention)
+            new = B.condition_on_intention(self.compiled, self.belief, intention, self.context)
         except B.ImpossibleEvidence as exc:
             raise EventRejected(str(exc)) from None
         self.belief, self.intention = new, intention
@@ -136,7 +143,9 @@ class BeliefTracker:
         action = _check_binary(action, "scooter action")
         if self.phase != DECISION_OPEN:
             raise EventRejected("scooter action with no open decision (contributor 'scooter' first)")
-        self.belief = B.scooter_step(self.compiled, self.belief, action, self.intention)
+        self.belief = B.scooter_step(self.compiled, self.belief, action, self.intention, self.context)
+        if self.intention is not None:
+            self.previous_intention = self.intention
         self.phase, self.intention = IDLE, None
         self.events_processed += 1
         return Outcome(True, True)
@@ -174,22 +183,26 @@ class BeliefTracker:
     # -- outputs ------------------------------------------------------------------------
     def recommend(self) -> Recommendation:
         """Recommendation for the open (or the next) scooter decision."""
-        return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention)
+        return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention, self.context)
 
     def summary(self) -> B.Summary:
         p_yield = None if self.intention is None else float(self.intention == YIELD)
-        return B.summarise(self.compiled, self.belief, p_yield)
+        return B.summarise(self.compiled, self.belief, p_yield, self.context)
 
     # -- persistence --------------------------------------------------------------------
     def snapshot(self) -> tuple:
-        return (self.belief, self.phase, self.intention, self.events_processed)
+        return (self.belief, self.phase, self.intention, self.events_processed, self.previous_intention)
 
     def restore(self, snap: tuple) -> None:
-        self.belief, self.phase, self.intention, self.events_processed = snap
+        self.belief, self.phase, self.intention, self.events_processed, self.previous_intention = snap
 
     def state_dict(self) -> dict[str, Any]:
-        """JSON-ready state: restoring it reproduces every later output exactly."""
-        return {
+        """JSON-ready state: restoring it reproduces every later output exactly.
+
+        ``previous_intention`` is written only for models whose intention depends on it, so
+        checkpoints of the paper's model keep their old form.
+        """
+        out = {
             "model_fingerprint": self.compiled.fingerprint,
             "wt": self.belief.wt.tolist(),  # repr round-trips float64 exactly
             "wo": self.belief.wo.tolist(),
@@ -197,6 +210,9 @@ class BeliefTracker:
             "intention": self.intention,
             "events_processed": self.events_processed,
         }
+        if self.compiled.uses_previous_intention:
+            out["previous_intention"] = self.previous_intention
+        return out
 
     def load_state(self, state: dict[str, Any], where: str = "checkpoint") -> None:
         """Validate fully, then commit; raise CheckpointError naming the fault."""
@@ -206,6 +222,7 @@ class BeliefTracker:
             wt = np.asarray(state["wt"], dtype=float)
             wo = np.asarray(state["wo"], dtype=float)
             phase, intention, count = state["phase"], state["intention"], state["events_processed"]
+            previous = state.get("previous_intention")
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"{where}: missing or malformed field ({exc})") from None
         for name, arr, size in (("wt", wt, N_JOINT), ("wo", wo, N_BINS)):
@@ -213,7 +230,8 @@ class BeliefTracker:
                 raise CheckpointError(f"{where}: belief '{name}' is not a probability vector of length {size}")
         if phase not in (IDLE, ROBOT_TURN, DECISION_OPEN) or intention not in (None, 0, 1) \
                 or (intention is not None and phase != DECISION_OPEN) \
-                or not isinstance(count, int) or count < 0:
+                or not isinstance(count, int) or count < 0 or previous not in (None, 0, 1):
             raise CheckpointError(f"{where}: inconsistent protocol state")
         self.belief = B.Belief(wt, wo)
         self.phase, self.intention, self.events_processed = phase, intention, count
+        self.previous_intention = previous

@@ -30,6 +30,9 @@ LIKERT_MIN, LIKERT_MAX = 1.0, 7.0
 #: (1 = yield, 1 = aligned).
 ACTION_STATES = ("unyield", "yield")
 ALIGNMENT_STATES = ("not_aligned", "aligned")
+#: States of ``ip``, the rider's previous stated intention: index 1 + intention, 0 = none yet.
+PREVIOUS_INTENTION_STATES = ("none", "unyield", "yield")
+NO_PREVIOUS_INTENTION = 0
 UNYIELD, YIELD = 0, 1
 NOT_ALIGNED, ALIGNED = 0, 1
 
@@ -42,6 +45,8 @@ VARIABLES: dict[str, tuple[int, tuple[str, ...], str]] = {
     "aR": (2, ACTION_STATES, "scooter (AV) action"),
     "aO": (2, ACTION_STATES, "other road user's (robot's) action"),
     "al": (2, ALIGNMENT_STATES, "alignment: 1 exactly when aR == i (deterministic)"),
+    "ip": (3, PREVIOUS_INTENTION_STATES, "the rider's last stated intention before this scooter event "
+                                          "(observed by the node; 'none' before the first)"),
 }
 
 #: Two-slice edge lists, exactly the paper's final structures.
@@ -113,6 +118,20 @@ O_DBN_CPDS: tuple[CPDSpec, ...] = (
     CPDSpec("wO[k]", ("wO[k-1]",)),
     CPDSpec("aO[k]", (), fitted=False),
 )
+
+#: CPDs a model file may give with other parents than the paper's: the intention may also
+#: depend on the rider's previous stated intention ``ip[k]`` (a history variable the node
+#: observes: it is never part of the belief, so the engine only selects the column).
+INTENTION_WITH_PREVIOUS = CPDSpec("i[k]", ("w[k-1]", "ip[k]"))
+ALTERNATIVE_SPECS: dict[tuple[str, str], tuple[CPDSpec, ...]] = {
+    ("r_dbn", "i[k]"): (INTENTION_WITH_PREVIOUS,),
+}
+
+
+def previous_intention_state(intention: int | None) -> int:
+    """``ip`` state index of a last stated intention (None = none stated yet)."""
+    return NO_PREVIOUS_INTENTION if intention is None else 1 + int(intention)
+
 
 #: Section name in the model file -> its CPD specs.
 SECTIONS: dict[str, tuple[CPDSpec, ...]] = {

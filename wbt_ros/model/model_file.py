@@ -17,9 +17,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .definition import SECTIONS, CPDSpec, fixed_cpd
+from .definition import ALTERNATIVE_SPECS, SECTIONS, CPDSpec, fixed_cpd
 
-SCHEMA_VERSION = 1
+#: Version 2 adds, compatibly, CPDs with alternative parents (``ALTERNATIVE_SPECS``) and a
+#: ``family`` record per CPD (how the table was made); version 1 files load unchanged, and a
+#: model that uses neither is still written as version 1.
+SCHEMA_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 KIND = "wbt_ros/model"
 COLUMN_TOLERANCE = 1e-6
 
@@ -38,6 +42,27 @@ class WBTModel:
 
     cpds: dict[str, dict[str, np.ndarray]]
     metadata: dict[str, Any] = field(default_factory=dict)
+    #: ``"section/variable"`` -> how that table was made (family, parents used, prior, fitted
+    #: parameters); absent for plain count-based tables.  Informative: the table is the model.
+    families: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def spec(self, section: str, variable: str) -> CPDSpec:
+        """The CPD's spec as stored: the definition's, or an alternative (e.g. intention | w, ip)."""
+        spec = spec_for(section, variable)
+        if not spec.fitted:
+            return spec
+        shape = np.shape(self.cpds[section][variable])
+        for alt in ALTERNATIVE_SPECS.get((section, variable), ()):
+            if shape == alt.tensor_shape and shape != spec.tensor_shape:
+                return alt
+        return spec
+
+    def specs(self, section: str) -> tuple[CPDSpec, ...]:
+        return tuple(self.spec(section, s.variable) if s.fitted else s for s in SECTIONS[section])
+
+    @property
+    def uses_previous_intention(self) -> bool:
+        return "ip[k]" in self.spec("r_dbn", "i[k]").parents
 
     def tensor(self, section: str, variable: str) -> np.ndarray:
         spec = spec_for(section, variable)
@@ -47,30 +72,37 @@ class WBTModel:
 
     def table(self, section: str, variable: str) -> np.ndarray:
         """pgmpy layout: shape (card, prod(parent_cards)), last parent fastest."""
-        spec = spec_for(section, variable)
+        spec = self.spec(section, variable)
         return self.tensor(section, variable).reshape(spec.table_shape)
 
     def fingerprint(self) -> str:
         """SHA-256 of the CPD numbers: identifies the model in checkpoints and diagnostics."""
         h = hashlib.sha256()
-        for section, specs in SECTIONS.items():
-            for spec in specs:
+        for section in SECTIONS:
+            for spec in self.specs(section):
                 if spec.fitted:
                     h.update(f"{section}/{spec.variable}|{','.join(spec.parents)}".encode())
                     h.update(np.ascontiguousarray(self.cpds[section][spec.variable], dtype="<f8").tobytes())
         return h.hexdigest()
 
+    @property
+    def schema_version(self) -> int:
+        extended = self.families or any(self.spec(sec, s.variable) != s
+                                        for sec, specs in SECTIONS.items() for s in specs if s.fitted)
+        return 2 if extended else 1
+
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"schema_version": SCHEMA_VERSION, "kind": KIND, "metadata": dict(self.metadata)}
+        out: dict[str, Any] = {"schema_version": self.schema_version, "kind": KIND, "metadata": dict(self.metadata)}
         cpds: dict[str, Any] = {}
-        for section, specs in SECTIONS.items():
+        for section in SECTIONS:
             cpds[section] = {}
-            for spec in specs:
+            for spec in self.specs(section):
                 if spec.fitted:
-                    cpds[section][spec.variable] = {
-                        "parents": list(spec.parents),
-                        "values": self.table(section, spec.variable).tolist(),
-                    }
+                    entry = {"parents": list(spec.parents), "values": self.table(section, spec.variable).tolist()}
+                    family = self.families.get(f"{section}/{spec.variable}")
+                    if family:
+                        entry["family"] = family
+                    cpds[section][spec.variable] = entry
         out["cpds"] = cpds
         return out
 
@@ -116,8 +148,9 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
     if data.get("kind") != KIND:
         raise ModelFileError(f"{where}: not a wbt_ros model file (kind is {data.get('kind')!r}, expected {KIND!r})")
     version = data.get("schema_version")
-    if version != SCHEMA_VERSION:
-        raise ModelFileError(f"{where}: unsupported schema_version {version!r} (this wbt_ros reads {SCHEMA_VERSION})")
+    if version not in READABLE_VERSIONS or isinstance(version, bool):
+        raise ModelFileError(f"{where}: unsupported schema_version {version!r} (this wbt_ros reads "
+                             f"{', '.join(map(str, READABLE_VERSIONS))})")
     metadata = data.get("metadata") or {}
     if not isinstance(metadata, Mapping):
         raise ModelFileError(f"{where}: metadata must be a mapping")
@@ -128,6 +161,7 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
     if unknown:
         raise ModelFileError(f"{where}: unknown section(s) {sorted(unknown)} (expected {list(SECTIONS)})")
     cpds: dict[str, dict[str, np.ndarray]] = {}
+    families: dict[str, dict] = {}
     for section, specs in SECTIONS.items():
         given = sections.get(section)
         if not isinstance(given, Mapping):
@@ -145,13 +179,22 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
             if not isinstance(entry, Mapping):
                 raise ModelFileError(f"{loc}: missing CPD {spec.variable}")
             parents = entry.get("parents", [])
-            if list(parents or []) != list(spec.parents):
+            allowed = (spec,) + (ALTERNATIVE_SPECS.get((section, spec.variable), ()) if version >= 2 else ())
+            chosen = next((s for s in allowed if list(parents or []) == list(s.parents)), None)
+            if chosen is None:
+                expected = " or ".join(str(list(s.parents)) for s in allowed)
                 raise ModelFileError(
-                    f"{loc}: CPD {spec.variable}: parents {list(parents or [])}, expected {list(spec.parents)} in this order")
+                    f"{loc}: CPD {spec.variable}: parents {list(parents or [])}, expected {expected} in this order")
             if "values" not in entry:
                 raise ModelFileError(f"{loc}: CPD {spec.variable}: missing 'values'")
-            cpds[section][spec.variable] = validate_tensor(loc, spec, entry["values"])
-    return WBTModel(cpds=cpds, metadata=dict(metadata))
+            cpds[section][spec.variable] = validate_tensor(loc, chosen, entry["values"])
+            if "family" in entry:
+                family = entry["family"]
+                if version < 2 or not isinstance(family, Mapping) or not isinstance(family.get("family"), str):
+                    raise ModelFileError(f"{loc}: CPD {spec.variable}: 'family' must be a mapping with a 'family' "
+                                         "name (schema_version 2)")
+                families[f"{section}/{spec.variable}"] = dict(family)
+    return WBTModel(cpds=cpds, metadata=dict(metadata), families=families)
 
 
 def load_model(path: str | os.PathLike) -> WBTModel:

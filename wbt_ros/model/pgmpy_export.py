@@ -29,7 +29,7 @@ import os
 from pathlib import Path
 from typing import Callable, Iterable
 
-from .definition import SECTIONS, VARIABLES, CPDSpec, base_name
+from .definition import VARIABLES, CPDSpec, base_name
 from .model_file import WBTModel, write_atomic
 
 #: Network section per contributor of an event.
@@ -73,8 +73,20 @@ def tabular_cpd(model: WBTModel, section: str, spec: CPDSpec, name: Callable[[st
 
 
 def section_cpds(model: WBTModel, section: str, name: Callable[[str], str]) -> list:
-    """All CPDs of one section (fitted and fixed), renamed with ``name``."""
-    return [tabular_cpd(model, section, spec, name) for spec in SECTIONS[section]]
+    """All CPDs of one section (fitted and fixed), renamed with ``name``.
+
+    A CPD with the history parent ``ip[k]`` (the rider's previous stated intention) gets it as
+    a uniform root of the slice: ``ip`` is always observed, so its prior never matters; set it
+    as evidence (state names ``none``, ``unyield``, ``yield``).
+    """
+    from pgmpy.factors.discrete import TabularCPD
+
+    specs = model.specs(section)
+    cpds = [tabular_cpd(model, section, spec, name) for spec in specs]
+    if any("ip[k]" in spec.parents for spec in specs):
+        n = len(state_names("ip[k]"))
+        cpds.append(TabularCPD(name("ip[k]"), n, [[1.0 / n]] * n, state_names={name("ip[k]"): state_names("ip[k]")}))
+    return cpds
 
 
 def _add_cpds(network, cpds: Iterable) -> None:

@@ -1,0 +1,309 @@
+"""Parsimonious CPD families, fitted by penalised maximum likelihood and compiled into tables.
+
+Why: a tabular CPD such as ``w[k] | w[k-1], al[k], t[k]`` has 72 columns of 5 free numbers
+each to fill from 598 transitions; held out, a rider pays for every sparse column.  The
+families below describe a whole CPD with a handful of numbers and are then *compiled* into
+exactly the 6-bin table the engine, the node, the policies, the exports and the equivalence
+tests already use -- nothing downstream changes.
+
+* ``tabular``: the counts plus a Dirichlet prior (BDeu or uniform alpha), as before.
+* ``ordinal``: cumulative logit (proportional odds).  ``P(X <= j | u) = logistic(theta_j -
+  eta_u)`` with free ordered thresholds ``theta`` and a location ``eta_u = beta . x_u`` linear
+  in the parents: a bin-valued parent enters as its value on [0, 1], a binary one as 0/1, the
+  previous stated intention as two indicators (unyield, yield; none = 0, 0).
+* ``sticky``: ``pi * [X = X_prev] + (1 - pi) * ordinal``: the ordinal CPD mixed with "the
+  answer stays in the same bin", which Likert answers often do (persistence is the best
+  exact-bin predictor one step ahead).  ``pi = logistic(rho)`` is one more parameter.  Only for
+  ``w[k]`` and ``t[k]`` with their own previous state among the parents.
+
+Penalised ML: ``-sum N log P + 0.5 * lam * |beta|^2`` (plus ``1e-4`` on the other parameters so
+that a bin never seen in a fold keeps finite thresholds), solved by Fisher scoring with a
+backtracking line search, batched over folds (``counts`` has a leading fold axis).
+
+A candidate may also *drop* parents of the engine's CPD (a sub-structure of the paper's
+networks): its table is then constant along the dropped parents' axes.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.definition import CPDSpec, base_name, card
+
+FAMILIES = ("tabular", "ordinal", "sticky")
+SMALL_PENALTY = 1e-4
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One way to fit one CPD: its family, the parents it uses and its prior.
+
+    ``prior_kind``: ``bdeu`` (``strength`` = equivalent sample size) or ``dirichlet``
+    (``strength`` = alpha per cell) for tabular; ``l2`` (``strength`` = lam) otherwise.
+    """
+
+    family: str
+    parents: tuple[str, ...]
+    prior_kind: str
+    strength: float
+
+    def __post_init__(self):
+        if self.family not in FAMILIES:
+            raise ValueError(f"family must be one of {FAMILIES}, got {self.family!r}")
+        ok = ("bdeu", "dirichlet") if self.family == "tabular" else ("l2",)
+        if self.prior_kind not in ok:
+            raise ValueError(f"{self.family} CPDs take a prior in {ok}, got {self.prior_kind!r}")
+        if not (self.strength > 0 and np.isfinite(self.strength)):
+            raise ValueError(f"prior strength must be positive and finite, got {self.strength!r}")
+
+    def label(self) -> str:
+        parents = ", ".join(self.parents) if self.parents else "no parents"
+        prior = {"bdeu": "BDeu ESS", "dirichlet": "alpha", "l2": "lam"}[self.prior_kind]
+        return f"{self.family} | {parents} | {prior} {self.strength:g}"
+
+    def as_dict(self) -> dict:
+        return {"family": self.family, "parents": list(self.parents), "prior": self.prior_kind,
+                "strength": float(self.strength)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Candidate":
+        return cls(str(d["family"]), tuple(d["parents"]), str(d["prior"]), float(d["strength"]))
+
+
+def stay_parent(spec: CPDSpec) -> str | None:
+    """The previous-slice copy of the variable among the parents (w[k] -> w[k-1]), if any."""
+    if not spec.variable.endswith("[k]"):
+        return None
+    prev = base_name(spec.variable) + "[k-1]"
+    return prev if prev in spec.parents else None
+
+
+def feature_columns(parent: str) -> np.ndarray:
+    """Location features of one parent's states: (card, n_features)."""
+    c = card(parent)
+    if base_name(parent) == "ip":          # none / unyield / yield -> two indicators
+        return np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    if c == 2:
+        return np.array([[0.0], [1.0]])
+    return (np.arange(c, dtype=float) / (c - 1))[:, None]    # bin value on [0, 1]
+
+
+def configurations(parents: tuple[str, ...]) -> np.ndarray:
+    """States of every parent configuration, last parent fastest: (n_configs, n_parents)."""
+    cards = [card(p) for p in parents]
+    if not cards:
+        return np.zeros((1, 0), dtype=np.int64)
+    return np.array(list(itertools.product(*[range(c) for c in cards])), dtype=np.int64)
+
+
+def design(parents: tuple[str, ...]) -> np.ndarray:
+    """(n_configs, n_features) location design of the configurations of ``parents``."""
+    conf = configurations(parents)
+    blocks = [feature_columns(p)[conf[:, n]] for n, p in enumerate(parents)]
+    return np.hstack(blocks) if blocks else np.zeros((len(conf), 0))
+
+
+def reduce_counts(counts: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.ndarray:
+    """(F, card, *parent_cards) or (F, cells) counts of ``spec`` -> (F, card, n_used_configs)."""
+    counts = counts.reshape(counts.shape[0], *spec.tensor_shape)
+    drop = tuple(1 + n for n, p in enumerate(spec.parents) if p not in used)
+    reduced = counts.sum(axis=drop) if drop else counts
+    return reduced.reshape(counts.shape[0], spec.card, -1)
+
+
+def expand_table(table: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.ndarray:
+    """(F, card, n_used_configs) -> (F, card, *parent_cards): constant along dropped parents."""
+    shape = [table.shape[0], spec.card] + [card(p) if p in used else 1 for p in spec.parents]
+    out = table.reshape(shape)
+    return np.ascontiguousarray(np.broadcast_to(out, (table.shape[0], *spec.tensor_shape)))
+
+
+# --------------------------------------------------------------------------------------------
+# The parametric families
+
+
+@dataclass(frozen=True)
+class Parametric:
+    """The fixed parts of one parametric CPD: classes, design, stay bins, penalties."""
+
+    k: int                      # number of classes
+    x: np.ndarray               # (U, m) design
+    stay: np.ndarray | None     # (U,) stay bin per configuration (sticky) or None
+    lam: float
+
+    @property
+    def n_params(self) -> int:
+        return (self.k - 1) + self.x.shape[1] + (1 if self.stay is not None else 0)
+
+    def penalty(self) -> np.ndarray:
+        pen = np.full(self.n_params, SMALL_PENALTY)
+        pen[self.k - 1:self.k - 1 + self.x.shape[1]] = self.lam
+        return pen
+
+    def unpack(self, phi: np.ndarray) -> dict:
+        """Named parameters of one fit (for the model file)."""
+        k, m = self.k, self.x.shape[1]
+        theta = phi[0] + np.concatenate([[0.0], np.cumsum(np.exp(phi[1:k - 1]))])
+        out = {"thresholds": theta.tolist(), "location": phi[k - 1:k - 1 + m].tolist()}
+        if self.stay is not None:
+            out["stay_probability"] = float(1.0 / (1.0 + np.exp(-phi[-1])))
+        return out
+
+    def probs_and_jacobian(self, phi: np.ndarray, jacobian: bool = True):
+        """P (F, K, U) and dP/dphi (F, K, U, n_params) at parameters ``phi`` (F, n_params)."""
+        from scipy.special import expit
+
+        k, m = self.k, self.x.shape[1]
+        n_f, u = phi.shape[0], self.x.shape[0]
+        steps = np.exp(phi[:, 1:k - 1])                                        # (F, K-2)
+        theta = phi[:, :1] + np.concatenate([np.zeros((n_f, 1)), np.cumsum(steps, axis=1)], axis=1)
+        eta = phi[:, k - 1:k - 1 + m] @ self.x.T                               # (F, U)
+        cum = expit(theta[:, :, None] - eta[:, None, :])                       # (F, K-1, U)
+        pad = np.concatenate([np.zeros((n_f, 1, u)), cum, np.ones((n_f, 1, u))], axis=1)
+        q = np.diff(pad, axis=1)                                               # (F, K, U)
+        if not jacobian and self.stay is None:
+            return q, None
+        jac = None
+        if jacobian:
+            dens = cum * (1.0 - cum)                                           # (F, K-1, U)
+            dpad = np.concatenate([np.zeros((n_f, 1, u)), dens, np.zeros((n_f, 1, u))], axis=1)
+            # dQ_j / dtheta_t = dens_t [j == t] - dens_t [j == t + 1]
+            dq_dtheta = np.zeros((n_f, k, u, k - 1))
+            for t in range(k - 1):
+                dq_dtheta[:, t, :, t] = dens[:, t]
+                dq_dtheta[:, t + 1, :, t] = -dens[:, t]
+            # theta_t = a + sum_{l <= t} exp(d_l): dtheta/da = 1, dtheta_t/dd_l = exp(d_l) for l <= t
+            dtheta = np.zeros((n_f, k - 1, k - 1))
+            dtheta[:, :, 0] = 1.0
+            for l_ in range(1, k - 1):
+                dtheta[:, l_:, l_] = steps[:, l_ - 1:l_]
+            j_thr = dq_dtheta @ dtheta[:, None, :, :]                          # (F, K, U, K-1)
+            dq_deta = -(dpad[:, 1:] - dpad[:, :-1])                            # (F, K, U)
+            j_loc = dq_deta[..., None] * self.x[None, None, :, :]
+            jac = np.concatenate([j_thr, j_loc], axis=3)
+        if self.stay is None:
+            return q, jac
+        pi = expit(phi[:, -1])[:, None, None]
+        s = np.zeros((k, u))
+        s[self.stay, np.arange(u)] = 1.0
+        p = pi * s[None] + (1.0 - pi) * q
+        if jacobian:
+            jac = np.concatenate([(1.0 - pi)[..., None] * jac, (pi * (1.0 - pi) * (s[None] - q))[..., None]], axis=3)
+        return p, jac
+
+    def initial(self, counts: np.ndarray) -> np.ndarray:
+        """Start: thresholds of the pooled marginal, zero location, pi = 0.3."""
+        n_f = counts.shape[0]
+        marg = counts.sum(axis=(0, 2)) + 0.5
+        cum = np.cumsum(marg)[:-1] / marg.sum()
+        theta = np.log(cum / (1.0 - cum))
+        phi = np.zeros(self.n_params)
+        phi[0] = theta[0]
+        if self.k > 2:
+            phi[1:self.k - 1] = np.log(np.maximum(np.diff(theta), 1e-3))
+        if self.stay is not None:
+            phi[-1] = np.log(0.3 / 0.7)
+        return np.tile(phi, (n_f, 1))
+
+    def objective(self, phi: np.ndarray, counts: np.ndarray) -> np.ndarray:
+        p, _ = self.probs_and_jacobian(phi, jacobian=False)
+        with np.errstate(divide="ignore"):
+            logp = np.log(np.clip(p, 1e-300, None))
+        return -np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(self.penalty() * phi ** 2, axis=1)
+
+    def fit(self, counts: np.ndarray, phi: np.ndarray | None = None, tol: float = 1e-10,
+            max_iter: int = 100) -> np.ndarray:
+        """Penalised ML for every fold: ``counts`` (F, K, U) -> ``phi`` (F, n_params)."""
+        phi = self.initial(counts) if phi is None else phi.copy()
+        pen = self.penalty()
+        value = self.objective(phi, counts)
+        active = np.ones(len(phi), dtype=bool)
+        n_u = counts.sum(axis=1)                                               # (F, U)
+        for _ in range(max_iter):
+            p, jac = self.probs_and_jacobian(phi)
+            p = np.clip(p, 1e-300, None)
+            grad = -np.einsum("fku,fkuq->fq", counts / p, jac) + pen * phi
+            info = np.einsum("fkup,fkuq->fpq", jac * (n_u[:, None, :] / p)[..., None], jac) + np.diag(pen)
+            step = np.linalg.solve(info, grad[..., None])[..., 0]
+            t = np.ones(len(phi))
+            pending = active.copy()
+            new_phi, new_value = phi.copy(), value.copy()
+            while pending.any():
+                trial = phi - t[:, None] * step
+                trial_value = self.objective(trial, counts)
+                accept = pending & ((trial_value <= value) | (t < 1e-8))
+                new_phi[accept], new_value[accept] = trial[accept], trial_value[accept]
+                pending &= ~accept
+                t[pending] *= 0.5
+            improvement = value - new_value
+            phi[active], value[active] = new_phi[active], new_value[active]
+            active &= ~(improvement <= tol * np.maximum(1.0, np.abs(value)))
+            if not active.any():
+                break
+        return phi
+
+
+def parametric_for(spec: CPDSpec, cand: Candidate) -> Parametric:
+    x = design(cand.parents)
+    stay = None
+    if cand.family == "sticky":
+        prev = stay_parent(spec)
+        if prev is None or prev not in cand.parents:
+            raise ValueError(f"sticky CPD {spec.variable} needs its previous state {prev} among the parents")
+        stay = configurations(cand.parents)[:, cand.parents.index(prev)]
+    return Parametric(spec.card, x, stay, float(cand.strength))
+
+
+def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndarray | None = None):
+    """Fit ``cand`` on every fold's counts of ``spec`` (F, cells) and compile to full tables.
+
+    Returns ``(tables (F, card, *parent_cards), params (F, n) or None)``.
+    """
+    reduced = reduce_counts(counts, spec, cand.parents)
+    if cand.family == "tabular":
+        from .structures import Prior
+
+        used = CPDSpec(spec.variable, cand.parents)
+        prior = Prior("bdeu", ess=cand.strength) if cand.prior_kind == "bdeu" else Prior("dirichlet", alpha=cand.strength)
+        post = reduced + prior.pseudo_count(used)
+        table = post / post.sum(axis=1, keepdims=True)
+        return expand_table(table, spec, cand.parents), None
+    model = parametric_for(spec, cand)
+    phi = model.fit(reduced, warm)
+    table, _ = model.probs_and_jacobian(phi, jacobian=False)
+    return expand_table(table, spec, cand.parents), phi
+
+
+def heldout_loglik(train: np.ndarray, test: np.ndarray, spec: CPDSpec, cand: Candidate) -> np.ndarray:
+    """Held-out log-likelihood (nats) per fold of ``test`` counts under the ``train`` fit."""
+    tables, _ = fit_tables(train, spec, cand)
+    t = test.reshape(test.shape[0], -1)
+    with np.errstate(divide="ignore"):
+        logp = np.log(tables.reshape(tables.shape[0], -1))
+    return np.where(t > 0, t * logp, 0.0).sum(axis=1)
+
+
+def parent_subsets(spec: CPDSpec) -> list[tuple[str, ...]]:
+    """Every subset of the CPD's parents, in the spec's order (largest first)."""
+    out = []
+    for r in range(len(spec.parents), -1, -1):
+        out += list(itertools.combinations(spec.parents, r))
+    return out
+
+
+def candidates_for(spec: CPDSpec, tabular_priors=(("bdeu", 1.0), ("bdeu", 5.0), ("bdeu", 20.0), ("dirichlet", 0.5)),
+                   penalties=(0.3, 3.0)) -> list[Candidate]:
+    """The search space of one CPD: parent subsets x families x priors."""
+    out = []
+    for parents in parent_subsets(spec):
+        for kind, strength in tabular_priors:
+            out.append(Candidate("tabular", parents, kind, strength))
+        for lam in penalties:
+            out.append(Candidate("ordinal", parents, "l2", lam))
+            prev = stay_parent(spec)
+            if prev is not None and prev in parents:
+                out.append(Candidate("sticky", parents, "l2", lam))
+    return out
