@@ -17,6 +17,7 @@ COMMANDS = {
     "policy": "policy_cmd",
     "convert": "convert_cmd",
     "fit": "fit_cmd",
+    "select": "select_cmd",
     "evaluate": "evaluate_cmd",
     "stats": "stats_cmd",
     "plot": "plot_cmd",

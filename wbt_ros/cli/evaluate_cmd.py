@@ -28,6 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ess", type=float, default=None, help="BDeu equivalent sample size (default 20)")
     p.add_argument("--alpha", type=float, default=None, help="uniform Dirichlet pseudo-count (default 1)")
     p.add_argument("--no-baselines", action="store_true", help="skip the baselines (faster)")
+    p.add_argument("--selected", default="params/selected_model.yaml", metavar="MODEL.yaml",
+                   help="also refit and score this model's CPD families on the same folds (a model written by "
+                        "`wbt select`; default params/selected_model.yaml; 'none' to skip)")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the full results as JSON")
     p.add_argument("--force", action="store_true", help="replace the --json file if it exists")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -60,7 +63,29 @@ def canonical_command(args, data) -> str:
         parts += ["--alpha", f"{args.alpha:g}"]
     if args.no_baselines:
         parts.append("--no-baselines")
+    if args.selected != "params/selected_model.yaml":
+        parts += ["--selected", shlex.quote(str(args.selected))]
     return " ".join(parts)
+
+
+def selected_choices(name):
+    """The CPD families of ``--selected`` (None for 'none')."""
+    from pathlib import Path
+
+    from ..fitting.selection import choices_from_model
+    from ..model import load_model
+    from ..paths import REPO_ROOT
+    from . import CLIError
+
+    if name is None or str(name).lower() == "none":
+        return None
+    path = Path(name)
+    if not path.is_absolute() and not path.exists():
+        path = REPO_ROOT / path
+    try:
+        return choices_from_model(load_model(path))
+    except ValueError as exc:
+        raise CLIError(f"{path}: {exc}") from None
 
 
 def run(args) -> int:
@@ -81,7 +106,8 @@ def run(args) -> int:
     if not 2 <= args.folds <= n_participants:
         raise CLIError(f"--folds must be between 2 and the number of participants ({n_participants}), got {args.folds}")
     config = EvaluationConfig(folds=args.folds, repeats=args.repeats, seed=args.seed, prior=prior,
-                              baselines=not args.no_baselines, progress=not args.quiet)
+                              baselines=not args.no_baselines, progress=not args.quiet,
+                              selected=selected_choices(args.selected))
     result = evaluate(events, config, data_path=str(data))
     result["meta"]["command"] = canonical_command(args, data)
     print(format_summary(result))

@@ -26,6 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--folds", type=int, default=5, help="folds per repeat (default 5)")
     p.add_argument("--repeats", type=int, default=100, help="cross-validation repeats (default 100)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--selected", default="params/selected_model.yaml", metavar="MODEL.yaml",
+                   help="second model (from `wbt select`) reported beside --model (default "
+                        "params/selected_model.yaml; 'none' to leave section 7 out)")
     p.add_argument("--force", action="store_true", help="replace an existing report and figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -63,6 +66,17 @@ def run(args) -> int:
                f"--seed {args.seed}")
     if os.path.abspath(args.out) != str(REPO_ROOT / "docs" / "REPRODUCTION.md"):
         command += f" --out {args.out}"
+    selected_model = selected_label = None
+    if str(args.selected).lower() != "none":
+        sel_path = Path(args.selected)
+        if not sel_path.is_absolute() and not sel_path.exists():
+            sel_path = REPO_ROOT / sel_path
+        selected_model = load_model(sel_path)
+        selected_label = _label(sel_path, REPO_ROOT)
+        if selected_label != "params/selected_model.yaml":
+            command += f" --selected {selected_label}"
+    else:
+        command += " --selected none"
     prior = Prior("bdeu", ess=20.0)
     meta_prior = model.metadata.get("prior") or {}
     if meta_prior.get("type") == "dirichlet":
@@ -71,8 +85,13 @@ def run(args) -> int:
         prior = Prior("bdeu", ess=float(meta_prior.get("equivalent_sample_size", 20.0)))
     config = EvaluationConfig(folds=args.folds, repeats=args.repeats, seed=args.seed, prior=prior,
                               progress=not args.quiet)
-    paths = make_report(events, data, data_label, model, model_label, out_md, out_md.parent / "figures", config,
-                        command, force=args.force)
+    try:
+        paths = make_report(events, data, data_label, model, model_label, out_md, out_md.parent / "figures", config,
+                            command, force=args.force, selected_model=selected_model, selected_label=selected_label)
+    except ValueError as exc:
+        if selected_model is None:
+            raise
+        raise CLIError(f"{selected_label}: {exc}") from None
     for p in paths:
         print(f"wrote {p}")
     return 0

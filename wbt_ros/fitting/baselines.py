@@ -131,7 +131,7 @@ class PartialPredictions:
     i: np.ndarray | None
 
 
-def score_partial(pred: PartialPredictions, ev, scored) -> dict:
+def score_partial(pred: PartialPredictions, ev, scored, fold_i=None) -> dict:
     out = {}
     if pred.w is not None:
         out["wellbeing"] = M.bin_metrics(pred.w, ev.w[scored.w])
@@ -139,6 +139,9 @@ def score_partial(pred: PartialPredictions, ev, scored) -> dict:
         out["trust"] = M.bin_metrics(pred.t, ev.t[scored.t])
     if pred.i is not None and len(scored.i):
         out["intention"] = M.intention_metrics(pred.i, ev.intention[scored.i])
+        if fold_i is not None:
+            from .evaluate import per_fold_auc
+            out["intention"]["auc_per_fold"] = per_fold_auc(pred.i, ev.intention[scored.i], fold_i)
     return out
 
 

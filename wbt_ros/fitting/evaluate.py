@@ -87,6 +87,8 @@ class EventArrays:
     w: np.ndarray
     t: np.ndarray
     prev: np.ndarray
+    #: ``ip`` state of the rider's last stated intention before this event (0 none, 1 + intention)
+    prev_intention: np.ndarray
 
     @classmethod
     def from_log(cls, df) -> "EventArrays":
@@ -117,9 +119,13 @@ class EventArrays:
         if len(df) and ((event[prev >= 0] - 1 != event[prev[prev >= 0]]).any()
                         or (group[prev >= 0] != group[prev[prev >= 0]]).any()):
             raise ValueError("event log: events of a participant must be 0, 1, 2, ... (validate it first)")
+        stated = np.where(np.isnan(intention) | ~scooter, -1, intention).astype(np.int64)
+        ip = np.zeros(len(df), dtype=np.int64)
+        for n in range(1, len(df)):
+            if prev[n] >= 0:
+                ip[n] = 1 + stated[n - 1] if stated[n - 1] >= 0 else ip[n - 1]
         return cls(tuple(participants), group.astype(np.int64), event, scooter, action.astype(np.int64),
-                   np.where(np.isnan(intention) | ~scooter, -1, intention).astype(np.int64),
-                   bins("wellbeing"), bins("trust"), prev)
+                   stated, bins("wellbeing"), bins("trust"), prev, ip)
 
     @property
     def n_groups(self) -> int:
@@ -147,7 +153,7 @@ class EventArrays:
         o = ~self.scooter & ~first
         wp, tp, al = self.w_prev, self.t_prev, self.alignment
         rows_r = {"t[k-1]": tp[r], "w[k-1]": wp[r], "i[k]": self.intention[r], "aR[k]": self.action[r],
-                  "al[k]": al[r], "t[k]": self.t[r], "w[k]": self.w[r]}
+                  "al[k]": al[r], "t[k]": self.t[r], "w[k]": self.w[r], "ip[k]": self.prev_intention[r]}
         rows_o = {"t[k-1]": tp[o], "w[k-1]": wp[o], "aO[k]": self.action[o], "t[k]": self.t[o], "w[k]": self.w[o]}
         rows_i = {"t[k-1]": self.t[first], "w[k-1]": self.w[first]}
         return {"initial": (rows_i, self.group[first]), "r": (rows_r, self.group[r]), "o": (rows_o, self.group[o])}
@@ -237,6 +243,20 @@ def kernel_ids(ev: EventArrays) -> np.ndarray:
     return np.where(ev.scooter, np.where(al >= 0, ev.action * 2 + np.maximum(al, 0), 4 + ev.action), 6 + ev.action)
 
 
+def model_kernel_stack(cm) -> np.ndarray:
+    """:func:`kernel_stack` with the intention-marginalised scooter steps per previous-intention
+    context: 0..3 as there; 4 + ctx * 2 + a: scooter, intention not asked, ``ip`` state ctx;
+    10 + a: robot.  For a model whose intention ignores ``ip`` the contexts coincide."""
+    return np.concatenate([cm.r_joint.reshape(4, N_JOINT, N_JOINT),
+                           cm.r_joint_marg_by_context.reshape(6, N_JOINT, N_JOINT), cm.o_joint])
+
+
+def model_kernel_ids(ev: EventArrays) -> np.ndarray:
+    al = ev.alignment
+    return np.where(ev.scooter, np.where(al >= 0, ev.action * 2 + np.maximum(al, 0),
+                                         4 + ev.prev_intention * 2 + ev.action), 10 + ev.action)
+
+
 # --------------------------------------------------------------------------------------------
 # Predictions
 
@@ -271,14 +291,14 @@ class ScoredRows:
 
 def one_step(cm, ev: EventArrays, rows_w, rows_t, rows_i, kernels=None, kid=None):
     """P(w[k]), P(t[k]) given the measured previous state and this event; P(i[k]=yield | w[k-1])."""
-    kernels = kernel_stack(cm) if kernels is None else kernels
-    kid = kernel_ids(ev) if kid is None else kid
+    kernels = model_kernel_stack(cm) if kernels is None else kernels
+    kid = model_kernel_ids(ev) if kid is None else kid
     s_prev = ev.w_prev * N_BINS + ev.t_prev
     out = []
     for rows, axis in ((rows_w, 2), (rows_t, 1)):
         joint = kernels[kid[rows], s_prev[rows]].reshape(len(rows), N_BINS, N_BINS)
         out.append(joint.sum(axis=axis))
-    p_i = cm.p_intention[1, ev.w_prev[rows_i]]
+    p_i = cm.p_intention_by_context[ev.prev_intention[rows_i], 1, ev.w_prev[rows_i]]
     return out[0], out[1], p_i
 
 
@@ -289,9 +309,9 @@ def open_loop(cm, ev: EventArrays, groups: np.ndarray, seq: np.ndarray, kernels=
     (``rows``), the marginals of w and t after it and P(intention = yield) before it (NaN for
     robot events).  Event 0's state is the prior itself (the initial slice is fitted on it).
     """
-    kernels = kernel_stack(cm) if kernels is None else kernels
-    kid = kernel_ids(ev) if kid is None else kid
-    by_state = cm.intention_by_state
+    kernels = model_kernel_stack(cm) if kernels is None else kernels
+    kid = model_kernel_ids(ev) if kid is None else kid
+    by_context = cm.intention_by_context                     # (ip, i, 36)
     belief = np.tile(cm.prior_wt, (len(groups), 1))
     sub = seq[groups]
     out_rows, out_w, out_t, out_i = [], [], [], []
@@ -305,10 +325,16 @@ def open_loop(cm, ev: EventArrays, groups: np.ndarray, seq: np.ndarray, kernels=
         p_yes = np.full(len(r), np.nan)
         sc = ev.scooter[r]
         if sc.any():
-            p_yes[sc] = b[sc] @ by_state[1]
+            # a model whose intention ignores ip: one matrix product (as before ip existed, so the
+            # paper model's figures stay bit-identical); otherwise per-row context columns
+            ctx = ev.prev_intention[r] if cm.uses_previous_intention else np.zeros(len(r), dtype=np.int64)
+            if cm.uses_previous_intention:
+                p_yes[sc] = np.einsum("ns,ns->n", b[sc], by_context[ctx[sc], 1])
+            else:
+                p_yes[sc] = b[sc] @ by_context[0, 1]
             known = sc & (ev.intention[r] >= 0)
             if known.any():
-                lik = by_state[ev.intention[r[known]]]
+                lik = by_context[ctx[known], ev.intention[r[known]]]
                 post = b[known] * lik
                 b[known] = post / post.sum(axis=1, keepdims=True)
         b = np.einsum("ni,nij->nj", b, kernels[kid[r]])
@@ -324,11 +350,24 @@ def open_loop(cm, ev: EventArrays, groups: np.ndarray, seq: np.ndarray, kernels=
     return np.concatenate(out_rows), np.concatenate(out_w), np.concatenate(out_t), np.concatenate(out_i)
 
 
-def score(pred: Predictions, ev: EventArrays, scored: ScoredRows) -> dict[str, dict[str, float]]:
+def score(pred: Predictions, ev: EventArrays, scored: ScoredRows, fold_i: np.ndarray | None = None
+          ) -> dict[str, dict[str, float]]:
+    """Metrics pooled over a repeat's test folds; ``fold_i`` (fold of each scored intention row)
+    adds ``auc_per_fold``, the mean of the folds' own AUCs (pooling scores of different fold
+    models biases a ranking metric)."""
     out = {"wellbeing": M.bin_metrics(pred.w, ev.w[scored.w]), "trust": M.bin_metrics(pred.t, ev.t[scored.t])}
     if len(scored.i):
         out["intention"] = M.intention_metrics(pred.i, ev.intention[scored.i])
+        if fold_i is not None:
+            out["intention"]["auc_per_fold"] = per_fold_auc(pred.i, ev.intention[scored.i], fold_i)
     return out
+
+
+def per_fold_auc(p_yes: np.ndarray, truth: np.ndarray, fold: np.ndarray) -> float:
+    """Mean over folds of the AUC within each fold (folds with one class only are skipped)."""
+    values = [M.auc(p_yes[fold == f], truth[fold == f]) for f in np.unique(fold)]
+    values = [v for v in values if np.isfinite(v)]
+    return float(np.mean(values)) if values else float("nan")
 
 
 # --------------------------------------------------------------------------------------------
@@ -343,6 +382,9 @@ class EvaluationConfig:
     prior: Prior = field(default_factory=Prior)
     baselines: bool = True
     progress: bool = False
+    #: ``"section/variable"`` -> :class:`~.families.Candidate`: a second model (e.g. the one in
+    #: ``params/selected_model.yaml``) refitted on the same folds and scored as "model (selected)".
+    selected: dict | None = None
 
 
 def _collect(store: dict, path: tuple, value: float) -> None:
@@ -400,7 +442,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     total = per_group.sum(axis=0)
     scored = ScoredRows.of(ev)
     seq = ev.sequence_matrix()
-    kid = kernel_ids(ev)
+    kid = model_kernel_ids(ev)
     row_fold_w, row_fold_t, row_fold_i = (ev.group[r] for r in (scored.w, scored.t, scored.i))
     features = BL.Features.of(ev) if config.baselines else None
     logistic = BL.LogisticBaseline(features, ev, scored) if config.baselines else None
@@ -412,6 +454,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     paper_rows = np.flatnonzero(ev.scooter & (ev.prev >= 0))
 
     metric_store: dict = {}
+    folds_seen: list = []
     protocol_store: dict = {}
     loglik_store: dict = {}
     baseline_store: dict = {}
@@ -438,7 +481,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
         for f in range(config.folds):
             model = model_from_counts(train_counts[f], layout, config.prior)
             cm = CompiledModel.from_model(model)
-            kernels = kernel_stack(cm)
+            kernels = model_kernel_stack(cm)
             mw, mt, mi = (np.flatnonzero(fold_of_group[g] == f) for g in (row_fold_w, row_fold_t, row_fold_i))
             pw, pt, pi = one_step(cm, ev, scored.w[mw], scored.t[mt], scored.i[mi], kernels, kid)
             preds["one_step"].w[mw], preds["one_step"].t[mt], preds["one_step"].i[mi] = pw, pt, pi
@@ -458,16 +501,21 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
                 BL.predict_fold(features, ev, scored, fold_of_group, f, base_preds, beta, warm)
         if logistic is not None:
             logistic.predict_repeat(fold_of_group, config.folds, base_preds, scored)
+        fold_i = fold_of_group[row_fold_i]
+        folds_seen.append(fold_of_group)
         for setting in SETTINGS:
-            for path, value in _flatten(score(preds[setting], ev, scored)):
+            for path, value in _flatten(score(preds[setting], ev, scored, fold_i)):
                 _collect(metric_store, (setting,) + path, value)
         for k in TARGETS:
             accs = np.asarray(fold_acc[k], dtype=float)
             _collect(protocol_store, (k,), float(accs[np.isfinite(accs)].mean()) if np.isfinite(accs).any()
                      else float("nan"))
         for (name, setting), p in base_preds.items():
-            for path, value in _flatten(BL.score_partial(p, ev, scored)):
+            for path, value in _flatten(BL.score_partial(p, ev, scored, fold_i)):
                 _collect(baseline_store, (name, setting) + path, value)
+    selected_store: dict = {}
+    if config.selected:
+        _evaluate_selected(ev, scored, seq, kid, folds_seen, config, selected_store, pos_w, pos_t, pos_i)
 
     result: dict = {}
     protocol = _summarise(protocol_store)
@@ -481,6 +529,11 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     summary = _summarise(metric_store)
     result["one_step"], result["open_loop"] = summary["one_step"], summary["open_loop"]
     result["baselines"] = _summarise(baseline_store) if config.baselines else {}
+    if config.selected:
+        sel = _summarise(selected_store)
+        result["selected"] = {"one_step": sel["one_step"], "open_loop": sel["open_loop"],
+                              "loglik": sel["loglik"],
+                              "choices": {k: c.as_dict() for k, c in config.selected.items()}}
     ll = _summarise(loglik_store)
     loglik = {"r_dbn": {**ll["r_dbn"], "paper": PAPER_LOGLIK["r_dbn"], "transitions": rows_per_network["r_dbn"]},
               "o_dbn": {**ll["o_dbn"], "paper": PAPER_LOGLIK["o_dbn"], "transitions": rows_per_network["o_dbn"]},
@@ -513,6 +566,49 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     return result
 
 
+def _evaluate_selected(ev, scored, seq, kid, folds_seen, config, store, pos_w, pos_t, pos_i) -> None:
+    """Refit the selected families on every fold of every repeat (one batched fit per CPD) and
+    score them exactly as the DBN: same folds, same events, same metrics."""
+    from ..engine.kernels import CompiledModel
+    from . import selection as SEL
+    from .structures import count_matrix
+
+    layout = SEL.selection_layout()
+    per_group = count_matrix(layout, ev.row_sets(), ev.n_groups)
+    total = per_group.sum(axis=0)
+    n_folds = config.folds
+    tests = []
+    for fold_of_group in folds_seen:
+        onehot = np.zeros((n_folds, ev.n_groups))
+        onehot[fold_of_group, np.arange(ev.n_groups)] = 1.0
+        tests.append(onehot @ per_group)
+    test = np.concatenate(tests)
+    train = total[None, :] - test
+    models, loglik = SEL.fold_models(train, layout, config.selected, test)
+    row_fold = {k: ev.group[getattr(scored, k)] for k in ("w", "t", "i")}
+    for r, fold_of_group in enumerate(folds_seen):
+        preds = {s: Predictions.empty(scored) for s in SETTINGS}
+        for f in range(n_folds):
+            cm = CompiledModel.from_model(models[r * n_folds + f])
+            kernels = model_kernel_stack(cm)
+            mw, mt, mi = (np.flatnonzero(fold_of_group[row_fold[k]] == f) for k in ("w", "t", "i"))
+            pw, pt, pi = one_step(cm, ev, scored.w[mw], scored.t[mt], scored.i[mi], kernels, kid)
+            preds["one_step"].w[mw], preds["one_step"].t[mt], preds["one_step"].i[mi] = pw, pt, pi
+            rows, ow, ot, oi = open_loop(cm, ev, np.flatnonzero(fold_of_group == f), seq, kernels, kid)
+            sel = pos_w[rows] >= 0
+            preds["open_loop"].w[pos_w[rows[sel]]] = ow[sel]
+            sel = pos_t[rows] >= 0
+            preds["open_loop"].t[pos_t[rows[sel]]] = ot[sel]
+            sel = pos_i[rows] >= 0
+            preds["open_loop"].i[pos_i[rows[sel]]] = oi[sel]
+        fold_i = fold_of_group[row_fold["i"]]
+        for setting in SETTINGS:
+            for path, value in _flatten(score(preds[setting], ev, scored, fold_i)):
+                _collect(store, (setting,) + path, value)
+        for name, values in loglik.items():
+            _collect(store, ("loglik", name), float(values[r * n_folds:(r + 1) * n_folds].sum()))
+
+
 # --------------------------------------------------------------------------------------------
 # Text output
 
@@ -522,6 +618,7 @@ def _fmt(entry: dict, digits: int = 3) -> str:
 
 
 BIN_METRICS = ("accuracy", "within_one", "mae", "log_loss")
+SELECTED_LABEL = "model (selected)"
 INTENTION_METRICS = ("accuracy", "log_loss", "auc")
 
 
@@ -532,6 +629,10 @@ def metric_rows(result: dict) -> list[tuple[str, str, str, dict]]:
         for target in TARGETS:
             if target in result[setting]:
                 rows.append(("model (DBN)", setting, target, result[setting][target]))
+    for setting in SETTINGS:
+        for target in TARGETS:
+            if target in result.get("selected", {}).get(setting, {}):
+                rows.append((SELECTED_LABEL, setting, target, result["selected"][setting][target]))
     for name, by_setting in result.get("baselines", {}).items():
         for setting, by_target in by_setting.items():
             for target, metrics in by_target.items():
@@ -567,4 +668,8 @@ def format_summary(result: dict) -> str:
     for name, e in ll["alternatives"].items():
         lines.append(f"   {name:<26} {_fmt(e, 1)}   ({e['delta_vs_paper_structure']:+.1f} vs {e['network']})")
     lines.append(f"   best: scooter network {ll['winner']['r_dbn']}, robot network {ll['winner']['o_dbn']}")
+    if "selected" in result:
+        sel = result["selected"]["loglik"]
+        lines.append(f"   selected families, all rider CPDs (initial slice from first measurements): "
+                     f"{_fmt(sel['total'], 1)}")
     return "\n".join(lines)

@@ -11,6 +11,9 @@ tests already use -- nothing downstream changes.
   eta_u)`` with free ordered thresholds ``theta`` and a location ``eta_u = beta . x_u`` linear
   in the parents: a bin-valued parent enters as its value on [0, 1], a binary one as 0/1, the
   previous stated intention as two indicators (unyield, yield; none = 0, 0).
+* ``ordinal_cat`` / ``sticky_cat``: the same with a bin-valued parent entering the location as
+  5 indicators (a free location per bin) instead of a linear term.
+* ``sticky_var``: ``sticky`` with ``logit(pi_u) = rho + gamma . x_u`` (penalised like ``beta``).
 * ``sticky``: ``pi * [X = X_prev] + (1 - pi) * ordinal``: the ordinal CPD mixed with "the
   answer stays in the same bin", which Likert answers often do (persistence is the best
   exact-bin predictor one step ahead).  ``pi = logistic(rho)`` is one more parameter.  Only for
@@ -33,7 +36,14 @@ import numpy as np
 
 from ..model.definition import CPDSpec, base_name, card
 
-FAMILIES = ("tabular", "ordinal", "sticky")
+FAMILIES = ("tabular", "ordinal", "sticky", "ordinal_cat", "sticky_cat", "sticky_var")
+#: Families whose location takes a bin-valued parent as 5 indicators (one per bin above the
+#: lowest) instead of one linear term: a location free per bin, still one shared shape.
+CATEGORICAL = ("ordinal_cat", "sticky_cat")
+STICKY = ("sticky", "sticky_cat", "sticky_var")
+#: Sticky families whose stay probability also varies with the parents (logit linear in the
+#: same location features): e.g. answers at the scale's ends may stay more often.
+VARYING_STAY = ("sticky_var",)
 SMALL_PENALTY = 1e-4
 
 
@@ -62,7 +72,7 @@ class Candidate:
     def label(self) -> str:
         parents = ", ".join(self.parents) if self.parents else "no parents"
         prior = {"bdeu": "BDeu ESS", "dirichlet": "alpha", "l2": "lam"}[self.prior_kind]
-        return f"{self.family} | {parents} | {prior} {self.strength:g}"
+        return f"{self.family} on {parents}, {prior} {self.strength:g}"
 
     def as_dict(self) -> dict:
         return {"family": self.family, "parents": list(self.parents), "prior": self.prior_kind,
@@ -81,13 +91,15 @@ def stay_parent(spec: CPDSpec) -> str | None:
     return prev if prev in spec.parents else None
 
 
-def feature_columns(parent: str) -> np.ndarray:
+def feature_columns(parent: str, categorical: bool = False) -> np.ndarray:
     """Location features of one parent's states: (card, n_features)."""
     c = card(parent)
     if base_name(parent) == "ip":          # none / unyield / yield -> two indicators
         return np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     if c == 2:
         return np.array([[0.0], [1.0]])
+    if categorical:
+        return np.eye(c)[:, 1:]
     return (np.arange(c, dtype=float) / (c - 1))[:, None]    # bin value on [0, 1]
 
 
@@ -99,17 +111,17 @@ def configurations(parents: tuple[str, ...]) -> np.ndarray:
     return np.array(list(itertools.product(*[range(c) for c in cards])), dtype=np.int64)
 
 
-def design(parents: tuple[str, ...]) -> np.ndarray:
+def design(parents: tuple[str, ...], categorical: bool = False) -> np.ndarray:
     """(n_configs, n_features) location design of the configurations of ``parents``."""
     conf = configurations(parents)
-    blocks = [feature_columns(p)[conf[:, n]] for n, p in enumerate(parents)]
+    blocks = [feature_columns(p, categorical)[conf[:, n]] for n, p in enumerate(parents)]
     return np.hstack(blocks) if blocks else np.zeros((len(conf), 0))
 
 
 def reduce_counts(counts: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.ndarray:
     """(F, card, *parent_cards) or (F, cells) counts of ``spec`` -> (F, card, n_used_configs)."""
     counts = counts.reshape(counts.shape[0], *spec.tensor_shape)
-    drop = tuple(1 + n for n, p in enumerate(spec.parents) if p not in used)
+    drop = tuple(2 + n for n, p in enumerate(spec.parents) if p not in used)   # axes: fold, state, parents
     reduced = counts.sum(axis=drop) if drop else counts
     return reduced.reshape(counts.shape[0], spec.card, -1)
 
@@ -133,14 +145,23 @@ class Parametric:
     x: np.ndarray               # (U, m) design
     stay: np.ndarray | None     # (U,) stay bin per configuration (sticky) or None
     lam: float
+    varying_stay: bool = False
+
+    @property
+    def n_stay(self) -> int:
+        if self.stay is None:
+            return 0
+        return 1 + (self.x.shape[1] if self.varying_stay else 0)
 
     @property
     def n_params(self) -> int:
-        return (self.k - 1) + self.x.shape[1] + (1 if self.stay is not None else 0)
+        return (self.k - 1) + self.x.shape[1] + self.n_stay
 
     def penalty(self) -> np.ndarray:
         pen = np.full(self.n_params, SMALL_PENALTY)
         pen[self.k - 1:self.k - 1 + self.x.shape[1]] = self.lam
+        if self.varying_stay:
+            pen[self.k + self.x.shape[1]:] = self.lam
         return pen
 
     def unpack(self, phi: np.ndarray) -> dict:
@@ -149,7 +170,10 @@ class Parametric:
         theta = phi[0] + np.concatenate([[0.0], np.cumsum(np.exp(phi[1:k - 1]))])
         out = {"thresholds": theta.tolist(), "location": phi[k - 1:k - 1 + m].tolist()}
         if self.stay is not None:
-            out["stay_probability"] = float(1.0 / (1.0 + np.exp(-phi[-1])))
+            rho = phi[k - 1 + m:]
+            out["stay_logit"] = rho.tolist()
+            out["stay_probability"] = (1.0 / (1.0 + np.exp(-(rho[0] + (self.x @ rho[1:] if len(rho) > 1 else 0.0))))
+                                       ).tolist() if len(rho) > 1 else float(1.0 / (1.0 + np.exp(-rho[0])))
         return out
 
     def probs_and_jacobian(self, phi: np.ndarray, jacobian: bool = True):
@@ -170,28 +194,32 @@ class Parametric:
         if jacobian:
             dens = cum * (1.0 - cum)                                           # (F, K-1, U)
             dpad = np.concatenate([np.zeros((n_f, 1, u)), dens, np.zeros((n_f, 1, u))], axis=1)
-            # dQ_j / dtheta_t = dens_t [j == t] - dens_t [j == t + 1]
-            dq_dtheta = np.zeros((n_f, k, u, k - 1))
-            for t in range(k - 1):
-                dq_dtheta[:, t, :, t] = dens[:, t]
-                dq_dtheta[:, t + 1, :, t] = -dens[:, t]
-            # theta_t = a + sum_{l <= t} exp(d_l): dtheta/da = 1, dtheta_t/dd_l = exp(d_l) for l <= t
-            dtheta = np.zeros((n_f, k - 1, k - 1))
-            dtheta[:, :, 0] = 1.0
+            # Q_j = F(theta_j - eta) - F(theta_{j-1} - eta) with theta_t = a + sum_{l <= t} exp(d_l):
+            # dQ_j/da = dens_j - dens_{j-1}; dQ_j/dd_l = exp(d_l) (dens_j [j >= l] - dens_{j-1} [j > l])
+            # (dens_t = 0 beyond the ends; class j has upper threshold j, lower threshold j - 1)
+            upper, lower = dpad[:, 1:], dpad[:, :-1]                           # (F, K, U)
+            j_thr = np.empty((n_f, k, u, k - 1))
+            j_thr[..., 0] = upper - lower
+            cls = np.arange(k)[None, :, None]
             for l_ in range(1, k - 1):
-                dtheta[:, l_:, l_] = steps[:, l_ - 1:l_]
-            j_thr = dq_dtheta @ dtheta[:, None, :, :]                          # (F, K, U, K-1)
-            dq_deta = -(dpad[:, 1:] - dpad[:, :-1])                            # (F, K, U)
+                j_thr[..., l_] = steps[:, l_ - 1, None, None] * (upper * (cls >= l_) - lower * (cls > l_))
+            dq_deta = -(upper - lower)                                         # (F, K, U)
             j_loc = dq_deta[..., None] * self.x[None, None, :, :]
             jac = np.concatenate([j_thr, j_loc], axis=3)
         if self.stay is None:
             return q, jac
-        pi = expit(phi[:, -1])[:, None, None]
+        rho = phi[:, k - 1 + m:]
+        logit = rho[:, :1] + (rho[:, 1:] @ self.x.T if self.varying_stay else 0.0)     # (F, U)
+        pi = expit(logit)[:, None, :]                                          # (F, 1, U)
         s = np.zeros((k, u))
         s[self.stay, np.arange(u)] = 1.0
         p = pi * s[None] + (1.0 - pi) * q
         if jacobian:
-            jac = np.concatenate([(1.0 - pi)[..., None] * jac, (pi * (1.0 - pi) * (s[None] - q))[..., None]], axis=3)
+            d_rho = (pi * (1.0 - pi) * (s[None] - q))[..., None]               # (F, K, U, 1)
+            parts = [(1.0 - pi)[..., None] * jac, d_rho]
+            if self.varying_stay:
+                parts.append(d_rho * self.x[None, None, :, :])
+            jac = np.concatenate(parts, axis=3)
         return p, jac
 
     def initial(self, counts: np.ndarray) -> np.ndarray:
@@ -205,7 +233,7 @@ class Parametric:
         if self.k > 2:
             phi[1:self.k - 1] = np.log(np.maximum(np.diff(theta), 1e-3))
         if self.stay is not None:
-            phi[-1] = np.log(0.3 / 0.7)
+            phi[self.k - 1 + self.x.shape[1]] = np.log(0.3 / 0.7)
         return np.tile(phi, (n_f, 1))
 
     def objective(self, phi: np.ndarray, counts: np.ndarray) -> np.ndarray:
@@ -225,8 +253,10 @@ class Parametric:
         for _ in range(max_iter):
             p, jac = self.probs_and_jacobian(phi)
             p = np.clip(p, 1e-300, None)
-            grad = -np.einsum("fku,fkuq->fq", counts / p, jac) + pen * phi
-            info = np.einsum("fkup,fkuq->fpq", jac * (n_u[:, None, :] / p)[..., None], jac) + np.diag(pen)
+            flat = jac.reshape(len(phi), -1, jac.shape[3])                       # (F, K*U, P)
+            grad = -((counts / p).reshape(len(phi), 1, -1) @ flat)[:, 0] + pen * phi
+            weighted = flat * (n_u[:, None, :] / p).reshape(len(phi), -1, 1)
+            info = weighted.transpose(0, 2, 1) @ flat + np.diag(pen)
             step = np.linalg.solve(info, grad[..., None])[..., 0]
             t = np.ones(len(phi))
             pending = active.copy()
@@ -247,14 +277,14 @@ class Parametric:
 
 
 def parametric_for(spec: CPDSpec, cand: Candidate) -> Parametric:
-    x = design(cand.parents)
+    x = design(cand.parents, cand.family in CATEGORICAL)
     stay = None
-    if cand.family == "sticky":
+    if cand.family in STICKY:
         prev = stay_parent(spec)
         if prev is None or prev not in cand.parents:
             raise ValueError(f"sticky CPD {spec.variable} needs its previous state {prev} among the parents")
         stay = configurations(cand.parents)[:, cand.parents.index(prev)]
-    return Parametric(spec.card, x, stay, float(cand.strength))
+    return Parametric(spec.card, x, stay, float(cand.strength), cand.family in VARYING_STAY)
 
 
 def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndarray | None = None):
@@ -272,6 +302,10 @@ def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndar
         table = post / post.sum(axis=1, keepdims=True)
         return expand_table(table, spec, cand.parents), None
     model = parametric_for(spec, cand)
+    if warm is None and reduced.shape[0] > 1:
+        # every fold starts from the fit on all folds' counts pooled (close to each fold's optimum)
+        pooled = model.fit(reduced.mean(axis=0, keepdims=True))
+        warm = np.repeat(pooled, reduced.shape[0], axis=0)
     phi = model.fit(reduced, warm)
     table, _ = model.probs_and_jacobian(phi, jacobian=False)
     return expand_table(table, spec, cand.parents), phi
@@ -295,15 +329,17 @@ def parent_subsets(spec: CPDSpec) -> list[tuple[str, ...]]:
 
 
 def candidates_for(spec: CPDSpec, tabular_priors=(("bdeu", 1.0), ("bdeu", 5.0), ("bdeu", 20.0), ("dirichlet", 0.5)),
-                   penalties=(0.3, 3.0)) -> list[Candidate]:
+                   penalties=(0.03, 0.3, 3.0)) -> list[Candidate]:
     """The search space of one CPD: parent subsets x families x priors."""
     out = []
     for parents in parent_subsets(spec):
         for kind, strength in tabular_priors:
             out.append(Candidate("tabular", parents, kind, strength))
+        prev = stay_parent(spec)
+        has_bins = any(card(p) > 3 for p in parents)
         for lam in penalties:
-            out.append(Candidate("ordinal", parents, "l2", lam))
-            prev = stay_parent(spec)
-            if prev is not None and prev in parents:
-                out.append(Candidate("sticky", parents, "l2", lam))
+            for family in ("ordinal", "sticky", "sticky_var") + (("ordinal_cat", "sticky_cat") if has_bins else ()):
+                if family in STICKY and (prev is None or prev not in parents):
+                    continue
+                out.append(Candidate(family, parents, "l2", lam))
     return out

@@ -1,0 +1,216 @@
+"""Held-out selection of structure x family x prior, CPD by CPD, and the model it picks.
+
+Why CPD by CPD: with every variable of a transition measured, the log-likelihood of a
+two-slice network is a sum over its CPDs, and each CPD is fitted on its own; so the best
+network under grouped cross-validation is the best candidate of every CPD.  Candidates
+(:func:`.families.candidates_for`) drop any subset of the engine's parents (a sub-structure of
+the paper's networks, compiled into the same table shape), use one of three families and one
+of several priors; the intention may also depend on the rider's previous stated intention
+``ip[k]`` (:data:`~wbt_ros.model.definition.INTENTION_WITH_PREVIOUS`).
+
+Folds are grouped by rider (no rider in both train and test), ``folds`` x ``repeats`` random
+splits; the score of a candidate is its held-out log-likelihood summed over a repeat's test
+folds, averaged over repeats.  Caveat, said in the report: the model is then evaluated on
+splits of the same riders, so its held-out scores carry a small selection optimism (the best
+of ~20-70 low-dimensional candidates per CPD).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.definition import INTENTION_WITH_PREVIOUS, CPDSpec
+from ..model.model_file import WBTModel
+from . import families as FAM
+from .structures import CountLayout, count_matrix
+
+#: (model section, row-set key, the engine's spec) of every CPD the selection chooses.
+TARGETS: tuple[tuple[str, str, CPDSpec], ...] = (
+    ("initial", "initial", CPDSpec("t[k-1]", ())),
+    ("initial", "initial", CPDSpec("w[k-1]", ("t[k-1]",))),
+    ("r_dbn", "r", INTENTION_WITH_PREVIOUS),
+    ("r_dbn", "r", CPDSpec("t[k]", ("t[k-1]", "aR[k]", "al[k]"))),
+    ("r_dbn", "r", CPDSpec("w[k]", ("w[k-1]", "al[k]", "t[k]"))),
+    ("o_dbn", "o", CPDSpec("t[k]", ("t[k-1]",))),
+    ("o_dbn", "o", CPDSpec("w[k]", ("w[k-1]", "aO[k]", "t[k]"))),
+)
+#: The paper's choice per CPD (tabular, all its parents, BDeu ESS 20; intention without ip).
+PAPER_PARENTS = {("r_dbn", "i[k]"): ("w[k-1]",)}
+
+
+def paper_candidate(section: str, spec: CPDSpec, ess: float = 20.0) -> FAM.Candidate:
+    return FAM.Candidate("tabular", PAPER_PARENTS.get((section, spec.variable), spec.parents), "bdeu", ess)
+
+
+def selection_layout() -> CountLayout:
+    return CountLayout(tuple((key, spec) for _, key, spec in TARGETS))
+
+
+def fold_counts(ev, folds: int, repeats: int, seed: int):
+    """``(train, test)`` count matrices (repeats * folds, cells) of :func:`selection_layout`."""
+    from .evaluate import grouped_folds
+
+    layout = selection_layout()
+    per_group = count_matrix(layout, ev.row_sets(), ev.n_groups)
+    rng = np.random.default_rng(seed)
+    tests = []
+    for _ in range(repeats):
+        fold = grouped_folds(ev.n_groups, folds, rng)
+        onehot = np.zeros((folds, ev.n_groups))
+        onehot[fold, np.arange(ev.n_groups)] = 1.0
+        tests.append(onehot @ per_group)
+    test = np.concatenate(tests)
+    train = per_group.sum(axis=0)[None, :] - test
+    return layout, train, test
+
+
+@dataclass
+class CPDSelection:
+    section: str
+    spec: CPDSpec
+    #: (candidate, mean over repeats of the summed held-out log-likelihood, 2.5 %, 97.5 %)
+    scores: list
+    best: FAM.Candidate
+    paper: FAM.Candidate
+
+    def score_of(self, cand: FAM.Candidate) -> float:
+        for c, mean, _, _ in self.scores:
+            if c == cand:
+                return mean
+        raise KeyError(cand)
+
+
+def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None) -> dict:
+    """Score every candidate of every CPD; returns ``{"cpds": [CPDSelection], "meta": {...}}``."""
+    started = time.perf_counter()
+    layout, train, test = fold_counts(ev, folds, repeats, seed)
+    out = []
+    for section, key, spec in TARGETS:
+        sl = layout.bounds(key, spec)
+        tr, te = train[:, sl], test[:, sl]
+        cands = list(candidates(spec) if candidates else FAM.candidates_for(spec))
+        paper = paper_candidate(section, spec)
+        if paper not in cands:
+            cands.append(paper)
+        scores = []
+        for cand in cands:
+            per_fold = FAM.heldout_loglik(tr, te, spec, cand)
+            per_repeat = per_fold.reshape(repeats, folds).sum(axis=1)
+            scores.append((cand, float(per_repeat.mean()), float(np.percentile(per_repeat, 2.5)),
+                           float(np.percentile(per_repeat, 97.5))))
+        scores.sort(key=lambda row: -row[1])
+        out.append(CPDSelection(section, spec, scores, scores[0][0], paper))
+    meta = {"folds": folds, "repeats": repeats, "seed": seed, "participants": ev.n_groups,
+            "seconds": round(time.perf_counter() - started, 2)}
+    return {"cpds": out, "meta": meta}
+
+
+def choices_of(selection: dict) -> dict[str, FAM.Candidate]:
+    """``"section/variable"`` -> the chosen candidate."""
+    return {f"{c.section}/{c.spec.variable}": c.best for c in selection["cpds"]}
+
+
+def selection_table(selection: dict) -> list[dict]:
+    """JSON-ready rows of the whole comparison (every candidate of every CPD)."""
+    rows = []
+    for c in selection["cpds"]:
+        for cand, mean, lo, hi in c.scores:
+            rows.append({"cpd": f"{c.section}/{c.spec.variable}", **cand.as_dict(), "label": cand.label(),
+                         "loglik": mean, "ci_low": lo, "ci_high": hi,
+                         "delta_vs_paper": mean - c.score_of(c.paper), "chosen": cand == c.best,
+                         "paper": cand == c.paper})
+    return rows
+
+
+def fit_chosen(ev, choices: dict[str, FAM.Candidate], other_wellbeing: WBTModel) -> WBTModel:
+    """The model with every rider CPD fitted on all riders by its chosen candidate.
+
+    ``other_wellbeing``: a model whose wO tables (role swap, see :mod:`.transitions`) are
+    copied unchanged -- wO is never measured, so nothing can be selected for it.
+    """
+    layout = selection_layout()
+    total = count_matrix(layout, ev.row_sets(), ev.n_groups).sum(axis=0)[None, :]
+    cpds = {"initial": {}, "r_dbn": {}, "o_dbn": {}}
+    families = {}
+    for section, key, spec in TARGETS:
+        cand = choices[f"{section}/{spec.variable}"]
+        # the paper's intention CPD has no ip parent: store it in the definition's layout
+        target = spec
+        if spec == INTENTION_WITH_PREVIOUS and "ip[k]" not in cand.parents:
+            target = CPDSpec("i[k]", ("w[k-1]",))
+        counts = total[:, layout.bounds(key, spec)]
+        if target is not spec:
+            counts = FAM.reduce_counts(counts, spec, target.parents).reshape(1, -1)
+        tables, phi = FAM.fit_tables(counts, target, cand)
+        cpds[section][spec.variable] = tables[0]
+        record = cand.as_dict()
+        if phi is not None:
+            record["parameters"] = FAM.parametric_for(target, cand).unpack(phi[0])
+        families[f"{section}/{spec.variable}"] = record
+    cpds["initial"]["wO[k-1]"] = other_wellbeing.tensor("initial", "wO[k-1]").copy()
+    cpds["r_dbn"]["wO[k]"] = other_wellbeing.tensor("r_dbn", "wO[k]").copy()
+    cpds["o_dbn"]["wO[k]"] = other_wellbeing.tensor("o_dbn", "wO[k]").copy()
+    return WBTModel(cpds=cpds, metadata={}, families=families)
+
+
+def fold_models(train: np.ndarray, layout: CountLayout, choices: dict[str, FAM.Candidate],
+                test: np.ndarray | None = None):
+    """One rider model per row of ``train`` (fold counts of :func:`selection_layout`), batched fits.
+
+    wO tables are uniform (never evaluated), as in :func:`.evaluate.model_from_counts`.
+    With ``test`` also returns the held-out log-likelihood per fold: ``{"total": (n,), cpd: (n,)}``.
+    """
+    from ..model.definition import N_BINS
+
+    n = train.shape[0]
+    per = {}
+    loglik = {}
+    for section, key, spec in TARGETS:
+        cand = choices[f"{section}/{spec.variable}"]
+        target = spec
+        counts = train[:, layout.bounds(key, spec)]
+        if spec == INTENTION_WITH_PREVIOUS and "ip[k]" not in cand.parents:
+            target = CPDSpec("i[k]", ("w[k-1]",))
+            counts = FAM.reduce_counts(counts, spec, target.parents).reshape(n, -1)
+        tables = FAM.fit_tables(counts, target, cand)[0]
+        per[(section, spec.variable)] = tables
+        if test is not None:
+            t = test[:, layout.bounds(key, spec)]
+            if target is not spec:
+                t = FAM.reduce_counts(t, spec, target.parents).reshape(n, -1)
+            with np.errstate(divide="ignore"):
+                logp = np.log(tables.reshape(n, -1))
+            loglik[f"{section}/{spec.variable}"] = np.where(t > 0, t * logp, 0.0).sum(axis=1)
+    models = []
+    for f in range(n):
+        cpds = {"initial": {"wO[k-1]": np.full(N_BINS, 1.0 / N_BINS)},
+                "r_dbn": {"wO[k]": np.full((N_BINS, N_BINS, 2), 1.0 / N_BINS)},
+                "o_dbn": {"wO[k]": np.full((N_BINS, N_BINS), 1.0 / N_BINS)}}
+        for (section, variable), tables in per.items():
+            cpds[section][variable] = tables[f]
+        models.append(WBTModel(cpds=cpds, metadata={"origin": "evaluation fold (selected families)"}))
+    if test is None:
+        return models
+    loglik["total"] = sum(loglik.values())
+    return models, loglik
+
+
+def choices_from_model(model: WBTModel) -> dict[str, FAM.Candidate]:
+    """The candidates recorded in a model file's ``family`` entries (a model from ``wbt select``).
+
+    Raises ValueError naming the first rider CPD without a family record.
+    """
+    out = {}
+    for section, _, spec in TARGETS:
+        key = f"{section}/{spec.variable}"
+        record = model.families.get(key)
+        if not record:
+            raise ValueError(f"CPD {key} has no family record (not a model written by `wbt select`)")
+        try:
+            out[key] = FAM.Candidate.from_dict(record)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"CPD {key}: bad family record ({exc})") from None
+    return out
