@@ -7,8 +7,10 @@ Uses ``--data`` or ``$WBT_STUDY_DATA`` (the study folder); without either, a syn
 299 riders x 4 events sampled from a random model (said so in the output).  Times, separately,
 loading the data, the model-only run (paper protocol, one-step and open-loop metrics, all
 structure log-likelihoods) and the full run with the baselines (persistence, majority,
-scikit-learn logistic regression, Beta reputation).  Target: full run <= 30 s on the 2-core
-machine.  One run each; the machine is shared, so expect noise.
+logistic regression, Beta reputation) and the full run plus the second model's CPD families
+(``params/selected_model.yaml``, refitted on every fold).  Target: full run with families <= 10 s
+on the 2-core machine.  One run each; the machine is shared, so expect noise (the load average is
+printed beside the figures).
 """
 
 from __future__ import annotations
@@ -52,11 +54,16 @@ def main() -> int:
         source = "synthetic (no --data / $WBT_STUDY_DATA): 299 riders x 4 events from a random model"
     load_s = time.perf_counter() - t0
 
+    from wbt_ros.fitting.selection import choices_from_model
+    from wbt_ros.model import load_model
+
+    choices = choices_from_model(load_model(Path(__file__).resolve().parents[1] / "params" / "selected_model.yaml"))
     timings = {}
-    for label, baselines in (("model only", False), ("model + baselines", True)):
+    for label, baselines, selected in (("model only", False, None), ("model + baselines", True, None),
+                                       ("+ selected families", True, choices)):
         t0 = time.perf_counter()
         result = evaluate(df, EvaluationConfig(folds=args.folds, repeats=args.repeats, seed=args.seed,
-                                               baselines=baselines))
+                                               baselines=baselines, selected=selected))
         timings[label] = time.perf_counter() - t0
 
     print(f"bench_evaluate: {args.folds}-fold x {args.repeats} repeats, {source}")
@@ -68,9 +75,10 @@ def main() -> int:
         per = seconds / args.repeats
         print(f"  {label:<20} {seconds:7.2f} s  ({per * 1000:.0f} ms per repeat, "
               f"{per / args.folds * 1000:.1f} ms per fold)")
-    total = load_s + timings["model + baselines"]
-    verdict = "OK" if total <= 30.0 else "OVER"
-    print(f"  total (load + full)  {total:7.2f} s  target <= 30 s: {verdict}")
+    total = load_s + timings["+ selected families"]
+    verdict = "OK" if total <= 10.0 else "OVER"
+    print(f"  total (load + full + families) {total:7.2f} s  target <= 10 s: {verdict} "
+          f"(load average now {os.getloadavg()[0]:.2f})")
     return 0
 
 

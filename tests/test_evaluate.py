@@ -317,6 +317,11 @@ def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp
         if key != "meta.seconds":  # left out of the committed JSON so it regenerates identically
             _get(doc, key)
     assert "histogram match" in text and "Why ours differ" in text
+    # counts and conclusions come from this data set (80 riders), never the study's literals
+    assert "80 riders" in text and "160 rides" in text
+    for literal in ("598 rides", "598 transitions", "598 rows", "299 riders", "299 transitions", "(598"):
+        assert literal not in text, literal
+    assert "## 7. A second model" in text and "selection.json" in text and "targets met" in text
     before = out.read_text()
     assert main(argv) == 2
     assert "exists; pass --force" in capsys.readouterr().err
