@@ -57,7 +57,9 @@ def main() -> int:
     from wbt_ros.fitting.selection import choices_from_model
     from wbt_ros.model import load_model
 
-    choices = choices_from_model(load_model(Path(__file__).resolve().parents[1] / "params" / "selected_model.yaml"))
+    from wbt_ros.paths import SELECTED_MODEL
+
+    choices = choices_from_model(load_model(SELECTED_MODEL))
     timings = {}
     for label, baselines, selected in (("model only", False, None), ("model + baselines", True, None),
                                        ("+ selected families", True, choices)):

@@ -18,9 +18,7 @@ from wbt_ros.fitting.synthetic import sample_event_log
 from wbt_ros.model import load_model, random_model
 from wbt_ros.model.definition import INTENTION_WITH_PREVIOUS, CPDSpec
 from wbt_ros.model.model_file import ModelFileError, WBTModel, model_from_dict, save_model
-from wbt_ros.paths import DEFAULT_MODEL
-
-SELECTED_MODEL = Path(DEFAULT_MODEL).with_name("selected_model.yaml")
+from wbt_ros.paths import DEFAULT_MODEL, SELECTED_MODEL
 W_SPEC = CPDSpec("w[k]", ("w[k-1]", "al[k]", "t[k]"))
 
 

@@ -34,6 +34,8 @@ def shipped_dir(name: str) -> Path:
 
 PARAMS_DIR = shipped_dir("params")
 DEFAULT_MODEL = PARAMS_DIR / "default_model.yaml"
+#: the second shipped model (``wbt select``): better held out, not the default
+SELECTED_MODEL = PARAMS_DIR / "selected_model.yaml"
 PARAMS_FILE = PARAMS_DIR / "scooter.yaml"
 BAG_DIR = shipped_dir("bag_replays")
 DEMO_BAG = BAG_DIR / "demo.mcap"
@@ -46,7 +48,8 @@ def study_data_dir(explicit: str | os.PathLike | None = None) -> Path | None:
 
 
 def main() -> int:
-    for label, path in (("params", PARAMS_DIR), ("default model", DEFAULT_MODEL), ("parameter file", PARAMS_FILE),
+    for label, path in (("params", PARAMS_DIR), ("default model", DEFAULT_MODEL), ("selected model", SELECTED_MODEL),
+                        ("parameter file", PARAMS_FILE),
                         ("bags", BAG_DIR), ("demo bag", DEMO_BAG)):
         print(f"{label + ':':<16}{path}{'' if path.exists() else '  (missing)'}")
     return 0 if DEFAULT_MODEL.exists() and DEMO_BAG.exists() else 1

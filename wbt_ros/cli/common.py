@@ -49,3 +49,19 @@ def load_data(args):
     if len(events) == 0:  # fitting nothing would give an all-uniform "fitted" model
         raise CLIError(f"{path}: no events (only a header): nothing to fit, evaluate or convert")
     return path, events
+
+
+def shipped_or_given(name) -> "Path":
+    """A file named on the command line; ``params/<file>`` falls back to the shipped params
+    directory (the repository's, or the installed package data) when not found as given."""
+    from pathlib import Path
+
+    from ..paths import PARAMS_DIR
+
+    path = Path(name)
+    if path.exists() or path.is_absolute():
+        return path
+    parts = path.parts
+    if len(parts) == 2 and parts[0] == "params":
+        return PARAMS_DIR / parts[1]
+    return path

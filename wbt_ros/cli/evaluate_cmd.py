@@ -70,18 +70,14 @@ def canonical_command(args, data) -> str:
 
 def selected_choices(name):
     """The CPD families of ``--selected`` (None for 'none')."""
-    from pathlib import Path
-
     from ..fitting.selection import choices_from_model
     from ..model import load_model
-    from ..paths import REPO_ROOT
     from . import CLIError
+    from .common import shipped_or_given
 
     if name is None or str(name).lower() == "none":
         return None
-    path = Path(name)
-    if not path.is_absolute() and not path.exists():
-        path = REPO_ROOT / path
+    path = shipped_or_given(name)
     try:
         return choices_from_model(load_model(path))
     except ValueError as exc:

@@ -68,9 +68,8 @@ def run(args) -> int:
         command += f" --out {args.out}"
     selected_model = selected_label = None
     if str(args.selected).lower() != "none":
-        sel_path = Path(args.selected)
-        if not sel_path.is_absolute() and not sel_path.exists():
-            sel_path = REPO_ROOT / sel_path
+        from .common import shipped_or_given
+        sel_path = shipped_or_given(args.selected)
         selected_model = load_model(sel_path)
         selected_label = _label(sel_path, REPO_ROOT)
         if selected_label != "params/selected_model.yaml":

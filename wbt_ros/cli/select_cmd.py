@@ -21,11 +21,11 @@ selection settings; --table writes the whole comparison as JSON.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from ..paths import REPO_ROOT
+    from ..paths import DEFAULT_MODEL
 
     add_data_argument(p)
     p.add_argument("--out", required=True, metavar="MODEL.yaml", help="model file to write")
-    p.add_argument("--wo-model", default=str(REPO_ROOT / "params" / "default_model.yaml"), metavar="MODEL.yaml",
+    p.add_argument("--wo-model", default=str(DEFAULT_MODEL), metavar="MODEL.yaml",
                    help="model whose wO tables are copied (default params/default_model.yaml)")
     p.add_argument("--folds", type=int, default=5, help="folds per repeat (default 5)")
     p.add_argument("--repeats", type=int, default=20, help="cross-validation repeats (default 20)")
