@@ -169,7 +169,7 @@ def test_shipped_selected_model_records_families_that_reproduce_its_tables():
     parametric = 0
     for section, _, spec in SEL.TARGETS:
         record = model.families[f"{section}/{spec.variable}"]
-        if record["family"] == "tabular":
+        if record["family"] in ("tabular", "shrunk_sticky"):   # count-based tables (with a parametric prior)
             continue
         parametric += 1
         stored = model.spec(section, spec.variable)
@@ -212,7 +212,7 @@ def test_selection_prefers_a_sticky_family_on_sticky_data():
                            if spec.variable != "w[k]" or c.parents == spec.parents]
     sel = SEL.select(ev, repeats=2, candidates=only_w)
     best = {f"{c.section}/{c.spec.variable}": c.best for c in sel["cpds"]}
-    assert best["r_dbn/w[k]"].family in FAM.STICKY
+    assert best["r_dbn/w[k]"].family in FAM.STICKY + ("shrunk_sticky",)
 
 
 @pytest.mark.filterwarnings("ignore::FutureWarning")
@@ -259,3 +259,21 @@ def test_study_selected_model_beats_the_paper_cpds_held_out(tmp_path):
     model = load_model(out)
     assert model.uses_previous_intention or model.families["r_dbn/i[k]"]["parents"] == ["ip[k]"]
     assert main(["select", "--data", str(study_dir()), "--out", str(out), "--repeats", "2"]) == 2  # no overwrite
+
+
+def test_w_cpds_are_scored_with_t_marginalised_and_predictive_tables_are_distributions():
+    rng = np.random.default_rng(8)
+    df = sample_event_log(random_model(rng), 80, rng)
+    ev = EventArrays.from_log(df)
+    few = lambda spec: [FAM.Candidate("tabular", spec.parents, "bdeu", 20.0),  # noqa: E731
+                        FAM.Candidate("ordinal", spec.parents, "l2", 1.0)]
+    sel = SEL.select(ev, repeats=1, candidates=few)
+    crit = {f"{c.section}/{c.spec.variable}": c.criterion for c in sel["cpds"]}
+    assert crit["r_dbn/w[k]"] == crit["o_dbn/w[k]"] == "predictive"
+    assert crit["r_dbn/t[k]"] == crit["r_dbn/i[k]"] == "cpd"
+    w = next(c for c in sel["cpds"] if c.section == "r_dbn" and c.spec.variable == "w[k]")
+    assert set(w.cpd_scores) == {row[0] for row in w.scores}
+    t_tab = rng.dirichlet(np.ones(6), size=(2, 6, 2, 2)).transpose(0, 4, 1, 2, 3)   # (F, t', t, aR, al)
+    w_tab = rng.dirichlet(np.ones(6), size=(2, 6, 2, 6)).transpose(0, 4, 1, 2, 3)   # (F, w', w, al, t')
+    pred = SEL.predictive_w(t_tab, w_tab, "r_dbn")
+    assert pred.shape == (2, 6, 6, 6, 2, 2) and np.allclose(pred.sum(axis=1), 1.0)

@@ -36,7 +36,11 @@ import numpy as np
 
 from ..model.definition import CPDSpec, base_name, card
 
-FAMILIES = ("tabular", "ordinal", "sticky", "ordinal_cat", "sticky_cat", "sticky_var")
+FAMILIES = ("tabular", "ordinal", "sticky", "ordinal_cat", "sticky_cat", "sticky_var", "shrunk_sticky")
+#: ``shrunk_sticky``: the tabular posterior mean under a Dirichlet prior whose *mean* is a sticky
+#: ordinal fit (penalty :data:`SHRINK_INNER_LAM`) and whose strength is ``alpha`` pseudo-counts
+#: per column: dense columns follow their counts, sparse ones the parametric shape (empirical Bayes).
+SHRINK_INNER_LAM = 0.3
 #: Families whose location takes a bin-valued parent as 5 indicators (one per bin above the
 #: lowest) instead of one linear term: a location free per bin, still one shared shape.
 CATEGORICAL = ("ordinal_cat", "sticky_cat")
@@ -63,7 +67,7 @@ class Candidate:
     def __post_init__(self):
         if self.family not in FAMILIES:
             raise ValueError(f"family must be one of {FAMILIES}, got {self.family!r}")
-        ok = ("bdeu", "dirichlet") if self.family == "tabular" else ("l2",)
+        ok = {"tabular": ("bdeu", "dirichlet"), "shrunk_sticky": ("column",)}.get(self.family, ("l2",))
         if self.prior_kind not in ok:
             raise ValueError(f"{self.family} CPDs take a prior in {ok}, got {self.prior_kind!r}")
         if not (self.strength > 0 and np.isfinite(self.strength)):
@@ -71,7 +75,8 @@ class Candidate:
 
     def label(self) -> str:
         parents = ", ".join(self.parents) if self.parents else "no parents"
-        prior = {"bdeu": "BDeu ESS", "dirichlet": "alpha", "l2": "lam"}[self.prior_kind]
+        prior = {"bdeu": "BDeu ESS", "dirichlet": "alpha", "l2": "lam", "column": "pseudo-counts per column"}[
+            self.prior_kind]
         return f"{self.family} on {parents}, {prior} {self.strength:g}"
 
     def as_dict(self) -> dict:
@@ -293,6 +298,13 @@ def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndar
     Returns ``(tables (F, card, *parent_cards), params (F, n) or None)``.
     """
     reduced = reduce_counts(counts, spec, cand.parents)
+    if cand.family == "shrunk_sticky":
+        inner = Candidate("sticky", cand.parents, "l2", SHRINK_INNER_LAM)
+        mean, phi = fit_tables(counts, spec, inner, warm)
+        mean = _reduce_table(mean, spec, cand.parents)
+        post = reduced + cand.strength * mean
+        table = post / post.sum(axis=1, keepdims=True)
+        return expand_table(table, spec, cand.parents), phi
     if cand.family == "tabular":
         from .structures import Prior
 
@@ -309,6 +321,12 @@ def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndar
     phi = model.fit(reduced, warm)
     table, _ = model.probs_and_jacobian(phi, jacobian=False)
     return expand_table(table, spec, cand.parents), phi
+
+
+def _reduce_table(tables: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.ndarray:
+    """(F, card, *parent_cards) tables constant along dropped parents -> (F, card, n_used_configs)."""
+    index = tuple([slice(None), slice(None)] + [slice(None) if p in used else 0 for p in spec.parents])
+    return tables[index].reshape(tables.shape[0], spec.card, -1)
 
 
 def heldout_loglik(train: np.ndarray, test: np.ndarray, spec: CPDSpec, cand: Candidate) -> np.ndarray:
@@ -329,7 +347,7 @@ def parent_subsets(spec: CPDSpec) -> list[tuple[str, ...]]:
 
 
 def candidates_for(spec: CPDSpec, tabular_priors=(("bdeu", 1.0), ("bdeu", 5.0), ("bdeu", 20.0), ("dirichlet", 0.5)),
-                   penalties=(0.03, 0.3, 3.0)) -> list[Candidate]:
+                   penalties=(0.03, 0.3, 3.0), shrink_strengths=(3.0, 10.0, 30.0)) -> list[Candidate]:
     """The search space of one CPD: parent subsets x families x priors."""
     out = []
     for parents in parent_subsets(spec):
@@ -342,4 +360,7 @@ def candidates_for(spec: CPDSpec, tabular_priors=(("bdeu", 1.0), ("bdeu", 5.0), 
                 if family in STICKY and (prev is None or prev not in parents):
                     continue
                 out.append(Candidate(family, parents, "l2", lam))
+        if prev is not None and prev in parents:
+            for alpha in shrink_strengths:
+                out.append(Candidate("shrunk_sticky", parents, "column", alpha))
     return out

@@ -676,10 +676,17 @@ def _selected_section(inp) -> list[str]:
            "observes), families *tabular* (Dirichlet/BDeu), *ordinal* (cumulative logit with a location linear in "
            "the parents), *ordinal_cat* (a free location per bin of a bin-valued parent), *sticky* (ordinal mixed "
            "with \"the answer stays in its bin\"), *sticky_cat*, *sticky_var* (stay probability varying with the "
-           "parents), and several priors (BDeu ESS, Dirichlet alpha, or the L2 penalty lam of penalised maximum "
-           "likelihood). Definitions: `wbt_ros/fitting/families.py`, `wbt_ros/fitting/selection.py`.", "",
+           "parents), *shrunk_sticky* (the counts under a Dirichlet prior whose mean is a sticky fit: dense columns "
+           "follow their counts, sparse ones the parametric shape), and several priors (BDeu ESS, Dirichlet alpha, "
+           "pseudo-counts per column, or the L2 penalty lam of penalised maximum likelihood). The score is the "
+           "grouped held-out log-likelihood of each CPD, except for w[k]: there it is the log-likelihood of the "
+           "measured w[k] given what the node knows before t[k] is measured (t[k] marginalised through the chosen "
+           "t[k] CPD) -- scored given the measured t[k], dropping alignment from w[k] looks better, yet the node "
+           "then under-predicts alignment's effect on w; both scores are in the table below. Definitions: "
+           "`wbt_ros/fitting/families.py`, `wbt_ros/fitting/selection.py`.", "",
            "### Chosen CPDs", "",
-           "| CPD | chosen (family, parents used, prior) | held-out log-lik. | the paper's CPD | gain (nats) |",
+           "| CPD | chosen (family, parents used, prior) | held-out log-lik. (w[k]: t[k] marginalised) | the paper's CPD "
+           "| gain (nats) |",
            "|---|---|---|---|---|"]
     for row in sel["chosen"]:
         out.append(f"| {row['cpd']} | {row['label']} | {row['loglik']:.1f} | {row['paper_label']} "
@@ -688,11 +695,14 @@ def _selected_section(inp) -> list[str]:
     n_rows = len(sel["table"])
     table = ["<details><summary>The whole comparison: all " + str(n_rows) + " candidates (structure x family x prior), "
              "best first within each CPD (also in <code>" + f"{fig}/{SELECTION_JSON}" + "</code>)</summary>", "",
-             "| CPD | candidate | held-out log-lik. [2.5 %, 97.5 %] | vs the paper's CPD | |", "|---|---|---|---|---|"]
+             "| CPD | candidate | held-out log-lik. (the criterion) [2.5 %, 97.5 %] | vs the paper's CPD | "
+             "CPD-level log-lik. (given t[k]) | |", "|---|---|---|---|---|---|"]
     for row in sel["table"]:
         mark = "chosen" if row["chosen"] else ("paper's" if row["paper"] else "")
-        table.append(f"| {row['cpd']} | {row['label']} | {row['loglik']:.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}] "
-                     f"| {row['delta_vs_paper']:+.1f} | {mark} |")
+        crit = " (t[k] marginalised)" if row.get("criterion") == "predictive" else ""
+        table.append(f"| {row['cpd']} | {row['label']} | {row['loglik']:.1f}{crit} [{row['ci_low']:.1f}, "
+                     f"{row['ci_high']:.1f}] | {row['delta_vs_paper']:+.1f} | {row.get('cpd_loglik', row['loglik']):.1f} "
+                     f"| {mark} |")
     table += ["", "</details>"]
     out += ["", f"Total gain over the paper's CPDs: {total_gain:+.1f} nats per repeat (sum over the test folds). "
             "Caveat: the candidates were chosen on splits of the same riders on which the metrics below are "

@@ -10,7 +10,11 @@ of several priors; the intention may also depend on the rider's previous stated 
 
 Folds are grouped by rider (no rider in both train and test), ``folds`` x ``repeats`` random
 splits; the score of a candidate is its held-out log-likelihood summed over a repeat's test
-folds, averaged over repeats.  Caveat, said in the report: the model is then evaluated on
+folds, averaged over repeats.  For ``w[k]`` that is the log-likelihood of the measured w[k]
+given what the node knows before it sees t[k] (t[k] marginalised through the t[k] CPD chosen
+first, :data:`PREDICTIVE`): the CPD-level score given the measured t[k] rewards dropping
+parents (e.g. alignment) whose effect the node then misses when it predicts w[k] -- both are
+reported.  Caveat, said in the report: the model is then evaluated on
 splits of the same riders, so its held-out scores carry a small selection optimism (the best
 of ~20-70 low-dimensional candidates per CPD).
 """
@@ -37,6 +41,14 @@ TARGETS: tuple[tuple[str, str, CPDSpec], ...] = (
     ("o_dbn", "o", CPDSpec("t[k]", ("t[k-1]",))),
     ("o_dbn", "o", CPDSpec("w[k]", ("w[k-1]", "aO[k]", "t[k]"))),
 )
+#: Counts of w[k] against everything the node knows *before* it observes t[k] (the previous
+#: measured state and the event): the w[k] CPDs are chosen by the held-out log-likelihood of
+#: these rows with t[k] marginalised through the chosen t[k] CPD -- the quantity the node
+#: predicts and decides on -- rather than given the measured t[k].
+PREDICTIVE: dict[str, tuple[str, CPDSpec]] = {
+    "r_dbn": ("r", CPDSpec("w[k]", ("w[k-1]", "t[k-1]", "aR[k]", "al[k]"))),
+    "o_dbn": ("o", CPDSpec("w[k]", ("w[k-1]", "t[k-1]", "aO[k]"))),
+}
 #: The paper's choice per CPD (tabular, all its parents, BDeu ESS 20; intention without ip).
 PAPER_PARENTS = {("r_dbn", "i[k]"): ("w[k-1]",)}
 
@@ -46,7 +58,22 @@ def paper_candidate(section: str, spec: CPDSpec, ess: float = 20.0) -> FAM.Candi
 
 
 def selection_layout() -> CountLayout:
-    return CountLayout(tuple((key, spec) for _, key, spec in TARGETS))
+    return CountLayout(tuple((key, spec) for _, key, spec in TARGETS) + tuple(PREDICTIVE.values()))
+
+
+def predictive_w(t_tables: np.ndarray, w_tables: np.ndarray, section: str) -> np.ndarray:
+    """P(w[k] | w[k-1], t[k-1], action[, al]) = sum over t[k] of P(t[k] | ...) P(w[k] | ..., t[k]),
+    in the layout of :data:`PREDICTIVE` (fold axis first)."""
+    if section == "r_dbn":   # t: (F, t', t, aR, al); w: (F, w', w, al, t')
+        return np.einsum("fqtra,fvwaq->fvwtra", t_tables, w_tables)
+    return np.einsum("fqt,fvwaq->fvwta", t_tables, w_tables)   # t: (F, t', t); w: (F, w', w, aO, t')
+
+
+def _loglik(tables: np.ndarray, test: np.ndarray) -> np.ndarray:
+    t = test.reshape(test.shape[0], -1)
+    with np.errstate(divide="ignore"):
+        logp = np.log(tables.reshape(tables.shape[0], -1))
+    return np.where(t > 0, t * logp, 0.0).sum(axis=1)
 
 
 def fold_counts(ev, folds: int, repeats: int, seed: int):
@@ -75,6 +102,11 @@ class CPDSelection:
     scores: list
     best: FAM.Candidate
     paper: FAM.Candidate
+    #: what ``scores`` rank by: "cpd" (the CPD's own held-out log-likelihood) or "predictive"
+    #: (w[k] with t[k] marginalised, see :data:`PREDICTIVE`)
+    criterion: str = "cpd"
+    #: for "predictive": candidate -> its CPD-level held-out log-likelihood (shown beside)
+    cpd_scores: dict = None
 
     def score_of(self, cand: FAM.Candidate) -> float:
         for c, mean, _, _ in self.scores:
@@ -88,6 +120,8 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
     started = time.perf_counter()
     layout, train, test = fold_counts(ev, folds, repeats, seed)
     out = []
+    chosen_t: dict[str, np.ndarray] = {}
+    summary = lambda v: (float(v.mean()), float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5)))  # noqa: E731
     for section, key, spec in TARGETS:
         sl = layout.bounds(key, spec)
         tr, te = train[:, sl], test[:, sl]
@@ -95,14 +129,22 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
         paper = paper_candidate(section, spec)
         if paper not in cands:
             cands.append(paper)
-        scores = []
+        predictive = spec.variable == "w[k]" and section in chosen_t
+        scores, cpd_scores = [], {}
         for cand in cands:
-            per_fold = FAM.heldout_loglik(tr, te, spec, cand)
-            per_repeat = per_fold.reshape(repeats, folds).sum(axis=1)
-            scores.append((cand, float(per_repeat.mean()), float(np.percentile(per_repeat, 2.5)),
-                           float(np.percentile(per_repeat, 97.5))))
+            tables, _ = FAM.fit_tables(tr, spec, cand)
+            per_repeat = _loglik(tables, te).reshape(repeats, folds).sum(axis=1)
+            cpd_scores[cand] = float(per_repeat.mean())
+            if predictive:
+                pkey, pspec = PREDICTIVE[section]
+                pred = predictive_w(chosen_t[section], tables, section)
+                per_repeat = _loglik(pred, test[:, layout.bounds(pkey, pspec)]).reshape(repeats, folds).sum(axis=1)
+            scores.append((cand, *summary(per_repeat)))
         scores.sort(key=lambda row: -row[1])
-        out.append(CPDSelection(section, spec, scores, scores[0][0], paper))
+        if spec.variable == "t[k]":
+            chosen_t[section] = FAM.fit_tables(tr, spec, scores[0][0])[0]
+        out.append(CPDSelection(section, spec, scores, scores[0][0], paper,
+                                "predictive" if predictive else "cpd", cpd_scores if predictive else None))
     meta = {"folds": folds, "repeats": repeats, "seed": seed, "participants": ev.n_groups,
             "seconds": round(time.perf_counter() - started, 2)}
     return {"cpds": out, "meta": meta}
@@ -119,7 +161,8 @@ def selection_table(selection: dict) -> list[dict]:
     for c in selection["cpds"]:
         for cand, mean, lo, hi in c.scores:
             rows.append({"cpd": f"{c.section}/{c.spec.variable}", **cand.as_dict(), "label": cand.label(),
-                         "loglik": mean, "ci_low": lo, "ci_high": hi,
+                         "criterion": c.criterion, "loglik": mean, "ci_low": lo, "ci_high": hi,
+                         "cpd_loglik": c.cpd_scores[cand] if c.cpd_scores else mean,
                          "delta_vs_paper": mean - c.score_of(c.paper), "chosen": cand == c.best,
                          "paper": cand == c.paper})
     return rows
