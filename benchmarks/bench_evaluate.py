@@ -9,8 +9,9 @@ loading the data, the model-only run (paper protocol, one-step and open-loop met
 structure log-likelihoods) and the full run with the baselines (persistence, majority,
 logistic regression, Beta reputation) and the full run plus the second model's CPD families
 (``params/selected_model.yaml``, refitted on every fold).  Target: full run with families <= 10 s
-on the 2-core machine.  One run each; the machine is shared, so expect noise (the load average is
-printed beside the figures).
+on the 2-core machine.  One run each; the machine is shared, so expect noise: the load average is
+printed, and so is the process's CPU time, which other users' load inflates far less than wall time
+(the work is single-threaded: BLAS is held to one thread).
 """
 
 from __future__ import annotations
@@ -60,13 +61,14 @@ def main() -> int:
     from wbt_ros.paths import SELECTED_MODEL
 
     choices = choices_from_model(load_model(SELECTED_MODEL))
-    timings = {}
+    timings, cpu = {}, {}
     for label, baselines, selected in (("model only", False, None), ("model + baselines", True, None),
                                        ("+ selected families", True, choices)):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         result = evaluate(df, EvaluationConfig(folds=args.folds, repeats=args.repeats, seed=args.seed,
                                                baselines=baselines, selected=selected))
         timings[label] = time.perf_counter() - t0
+        cpu[label] = time.process_time() - c0
 
     print(f"bench_evaluate: {args.folds}-fold x {args.repeats} repeats, {source}")
     print(f"  {result['meta']['participants']} participants, {result['meta']['events']} events; "
@@ -75,7 +77,7 @@ def main() -> int:
     print(f"  load data            {load_s:7.2f} s")
     for label, seconds in timings.items():
         per = seconds / args.repeats
-        print(f"  {label:<20} {seconds:7.2f} s  ({per * 1000:.0f} ms per repeat, "
+        print(f"  {label:<20} {seconds:7.2f} s wall, {cpu[label]:6.2f} s CPU  ({per * 1000:.0f} ms per repeat, "
               f"{per / args.folds * 1000:.1f} ms per fold)")
     total = load_s + timings["+ selected families"]
     verdict = "OK" if total <= 10.0 else "OVER"

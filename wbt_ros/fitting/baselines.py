@@ -330,15 +330,18 @@ def logistic_folds(x_distinct: np.ndarray, inverse: np.ndarray, y: np.ndarray, f
 
     ``x_distinct``: the distinct inputs of all rows; ``inverse``: each row's input; ``y``:
     each row's class; ``fold``: each row's fold.  Returns (rows, card) probabilities floored at
-    :data:`LR_FLOOR`.  ``warm[key]`` keeps the last coefficients as the next start.
+    :data:`LR_FLOOR`.  ``warm[key]`` keeps the common start of every fold's fit.
     """
     test = np.zeros((n_folds, len(x_distinct), card))
     np.add.at(test, (fold, inverse, y), 1.0)
-    train = test.sum(axis=0, keepdims=True) - test
-    theta0 = None if warm is None else warm.get(key)
+    total = test.sum(axis=0, keepdims=True)
+    train = total - test
+    if warm is not None and key not in warm:
+        # every fold of every repeat starts from the fit on 4/5 of all counts: one 20 % removal away
+        # from each fold's optimum (a previous fold's fit is two removals away)
+        warm[key] = fit_logistic_folds(x_distinct, total * (n_folds - 1) / n_folds)
+    theta0 = None if warm is None else np.repeat(warm[key], n_folds, axis=0)
     theta = fit_logistic_folds(x_distinct, train, theta=theta0)
-    if warm is not None:
-        warm[key] = theta
     xd = _design(x_distinct)
     out = np.empty((len(y), card))
     for f in range(n_folds):
@@ -494,6 +497,93 @@ class BetaReputation:
         return _beta_bins(a, b)
 
 
+def _beta_fit_folds(batched_nll, x0: np.ndarray) -> np.ndarray:
+    """:func:`_beta_fit` for F independent folds at once: one L-BFGS-B run on the sum of the
+    folds' objectives over all ``F * p`` parameters (separable, so each fold's block reaches its
+    own optimum).  ``batched_nll(thetas (m, F, p)) -> (m, F)``.  A component's forward difference
+    only moves its own fold's term, so the gradient of every fold's parameter ``i`` comes from
+    one perturbed evaluation: ``p + 1`` evaluations per gradient, whatever F.
+    """
+    from scipy.optimize import minimize
+
+    n_f, p = x0.shape
+
+    def fun_and_grad(x):
+        x = x.reshape(n_f, p)
+        h = np.full((n_f, p), FD_STEP)
+        h = np.where(x + h > LOG_BOUND, -h, h)
+        trials = np.repeat(x[None], p + 1, axis=0)
+        for i in range(p):
+            trials[i + 1, :, i] += h[:, i]
+        values = batched_nll(trials)                                   # (p + 1, F)
+        dx = (x + h) - x
+        grad = (values[1:] - values[0]).T / dx                         # (F, p)
+        return float(values[0].sum()), grad.reshape(-1)
+
+    res = minimize(fun_and_grad, x0.reshape(-1), jac=True, method="L-BFGS-B",
+                   bounds=[(-LOG_BOUND, LOG_BOUND)] * (n_f * p), options={"ftol": 1e-8, "gtol": 1e-4})
+    return res.x.reshape(n_f, p)
+
+
+class BetaFolds:
+    """The Beta-reputation baseline of all folds of a repeat at once (see :class:`BetaReputation`).
+
+    Distinct Beta inputs of the scored trust rows are found once; per repeat only the folds'
+    training counts change, and one L-BFGS-B run fits all folds (:func:`_beta_fit_folds`).
+    Why: 1000 separate small fits per evaluation were a quarter of its time.
+    """
+
+    def __init__(self, feats: Features, ev, scored):
+        rows = scored.t
+        al = ev.alignment
+        succ = (ev.scooter & (al == 1)).astype(float)
+        fail = (ev.scooter & (al == 0)).astype(float)
+        self.rows, self.y, self.group = rows, ev.t[rows], ev.group[rows]
+        tp = ev.t_prev
+        self.parts = {}
+        for setting in ("one_step", "open_loop"):
+            if setting == "open_loop":
+                inputs = np.minimum(feats.aligned_so_far, 50) * 51 + np.minimum(feats.misaligned_so_far, 50)
+                x = (feats.aligned_so_far.astype(float), feats.misaligned_so_far.astype(float))
+            else:
+                inputs = tp * 3 + (succ + 2 * fail).astype(np.int64)
+                x = (tp.astype(float), succ, fail)
+            _, rep_, inverse = np.unique(inputs[rows], return_index=True, return_inverse=True)
+            g_rows = rows[rep_]
+            self.parts[setting] = (inverse.reshape(-1), tuple(v[g_rows] for v in x))
+        self.theta = {"open_loop": np.log([2.0, 1.0, 1.0, 1.0]), "one_step": np.log([5.0, 1.0, 1.0])}
+
+    def _ab(self, setting, thetas, x):
+        g = np.exp(thetas)                                             # (..., p)
+        if setting == "open_loop":
+            S, F = x
+            return g[..., :1] + g[..., 2:3] * S, g[..., 1:2] + g[..., 3:4] * F
+        tp, succ, fail = x
+        m = (tp + 0.5) / N_BINS
+        return m * g[..., :1] + g[..., 1:2] * succ, (1 - m) * g[..., :1] + g[..., 2:3] * fail
+
+    def predict_repeat(self, fold_of_group: np.ndarray, n_folds: int, store: dict, scored) -> None:
+        _ensure_store(store, scored)
+        fold = fold_of_group[self.group]
+        for setting, (inverse, x) in self.parts.items():
+            n_groups = len(x[0])
+            test = np.zeros((n_folds, n_groups, N_BINS))
+            np.add.at(test, (fold, inverse, self.y), 1.0)
+            weight = test.sum(axis=0, keepdims=True) - test            # (F, G, 6) training counts
+            seen = weight > 0
+
+            def nll(thetas, weight=weight, seen=seen, x=x, setting=setting):
+                a, b = self._ab(setting, thetas, x)                    # (m, F, G)
+                logp = np.log(_beta_bins(a, b), where=seen[None], out=np.zeros(a.shape + (N_BINS,)))
+                return -np.sum(weight[None] * logp, axis=(2, 3))
+            start = np.tile(self.theta[setting], (n_folds, 1)) if np.ndim(self.theta[setting]) == 1 \
+                else self.theta[setting]
+            theta = _beta_fit_folds(nll, start)
+            self.theta[setting] = theta
+            a, b = self._ab(setting, theta[fold], tuple(v[inverse][:, None] for v in x))   # (rows, 1)
+            store[("beta_reputation", setting)].t[:] = _beta_bins(a, b)[:, 0]
+
+
 def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int, store: dict,
                  beta: BetaReputation, warm: dict) -> None:
     """Fit every baseline but the logistic regression (:class:`LogisticBaseline`, all folds at
@@ -512,7 +602,7 @@ def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int,
         freq = frequency_by_condition(feats.condition[test], feats.condition[train], truth[train], N_CONDITIONS, N_BINS)
         getattr(store[("majority", "one_step")], key)[mask] = freq
         getattr(store[("majority", "open_loop")], key)[mask] = freq
-        if key == "t":
+        if key == "t" and beta is not None:
             for setting in ("one_step", "open_loop"):
                 store[("beta_reputation", setting)].t[mask] = beta.fit_predict(ev, feats, train, test, setting)
     rows = scored.i

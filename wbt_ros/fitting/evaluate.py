@@ -446,7 +446,8 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     row_fold_w, row_fold_t, row_fold_i = (ev.group[r] for r in (scored.w, scored.t, scored.i))
     features = BL.Features.of(ev) if config.baselines else None
     logistic = BL.LogisticBaseline(features, ev, scored) if config.baselines else None
-    beta, warm = BL.BetaReputation(), {}
+    beta_folds = BL.BetaFolds(features, ev, scored) if config.baselines else None
+    beta, warm = None, {}   # BL.BetaReputation(): the same baseline fitted fold by fold (slower)
     # position of every event row inside the scored arrays (for the open-loop scatter)
     pos_w = np.full(len(ev.group), -1); pos_w[scored.w] = np.arange(len(scored.w))
     pos_t = np.full(len(ev.group), -1); pos_t[scored.t] = np.arange(len(scored.t))
@@ -501,6 +502,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
                 BL.predict_fold(features, ev, scored, fold_of_group, f, base_preds, beta, warm)
         if logistic is not None:
             logistic.predict_repeat(fold_of_group, config.folds, base_preds, scored)
+            beta_folds.predict_repeat(fold_of_group, config.folds, base_preds, scored)
         fold_i = fold_of_group[row_fold_i]
         folds_seen.append(fold_of_group)
         for setting in SETTINGS:

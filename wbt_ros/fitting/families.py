@@ -249,34 +249,40 @@ class Parametric:
 
     def fit(self, counts: np.ndarray, phi: np.ndarray | None = None, tol: float = 1e-10,
             max_iter: int = 100) -> np.ndarray:
-        """Penalised ML for every fold: ``counts`` (F, K, U) -> ``phi`` (F, n_params)."""
+        """Penalised ML for every fold: ``counts`` (F, K, U) -> ``phi`` (F, n_params).
+
+        Each fold stops by its own criterion; only the folds still moving are computed.
+        """
         phi = self.initial(counts) if phi is None else phi.copy()
         pen = self.penalty()
         value = self.objective(phi, counts)
-        active = np.ones(len(phi), dtype=bool)
+        active = np.arange(len(phi))
         n_u = counts.sum(axis=1)                                               # (F, U)
         for _ in range(max_iter):
-            p, jac = self.probs_and_jacobian(phi)
+            cur, c_act = phi[active], counts[active]
+            p, jac = self.probs_and_jacobian(cur)
             p = np.clip(p, 1e-300, None)
-            flat = jac.reshape(len(phi), -1, jac.shape[3])                       # (F, K*U, P)
-            grad = -((counts / p).reshape(len(phi), 1, -1) @ flat)[:, 0] + pen * phi
-            weighted = flat * (n_u[:, None, :] / p).reshape(len(phi), -1, 1)
+            flat = jac.reshape(len(cur), -1, jac.shape[3])                       # (A, K*U, P)
+            grad = -((c_act / p).reshape(len(cur), 1, -1) @ flat)[:, 0] + pen * cur
+            weighted = flat * (n_u[active][:, None, :] / p).reshape(len(cur), -1, 1)
             info = weighted.transpose(0, 2, 1) @ flat + np.diag(pen)
             step = np.linalg.solve(info, grad[..., None])[..., 0]
-            t = np.ones(len(phi))
-            pending = active.copy()
-            new_phi, new_value = phi.copy(), value.copy()
+            t = np.ones(len(cur))
+            pending = np.ones(len(cur), dtype=bool)
+            new_phi, new_value = cur.copy(), value[active].copy()
+            old_value = value[active]
             while pending.any():
-                trial = phi - t[:, None] * step
-                trial_value = self.objective(trial, counts)
-                accept = pending & ((trial_value <= value) | (t < 1e-8))
-                new_phi[accept], new_value[accept] = trial[accept], trial_value[accept]
-                pending &= ~accept
-                t[pending] *= 0.5
-            improvement = value - new_value
-            phi[active], value[active] = new_phi[active], new_value[active]
-            active &= ~(improvement <= tol * np.maximum(1.0, np.abs(value)))
-            if not active.any():
+                idx = np.flatnonzero(pending)
+                trial = cur[idx] - t[idx, None] * step[idx]
+                trial_value = self.objective(trial, c_act[idx])
+                accept = (trial_value <= old_value[idx]) | (t[idx] < 1e-8)
+                new_phi[idx[accept]], new_value[idx[accept]] = trial[accept], trial_value[accept]
+                pending[idx[accept]] = False
+                t[idx[~accept]] *= 0.5
+            improvement = old_value - new_value
+            phi[active], value[active] = new_phi, new_value
+            active = active[~(improvement <= tol * np.maximum(1.0, np.abs(new_value)))]
+            if not len(active):
                 break
         return phi
 
