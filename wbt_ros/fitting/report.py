@@ -52,6 +52,17 @@ def register_section(render_lines) -> None:
         EXTRA_SECTIONS.append(render_lines)
 
 
+def in_sample_intention_auc(model: WBTModel, ev) -> float:
+    """AUC of the model's P(i = yield | w[k-1]) on the very riders it was fitted on."""
+    from ..engine import CompiledModel
+    from .metrics import auc
+
+    cm = CompiledModel.from_model(model)
+    rows = np.flatnonzero(ev.scooter & (ev.prev >= 0) & (ev.intention >= 0) & (ev.w_prev >= 0))
+    score = cm.p_intention_by_context[ev.prev_intention[rows], 1, ev.w_prev[rows]]
+    return auc(score, ev.intention[rows])
+
+
 def data_counts(ev, evaluation: dict) -> dict:
     """Every count the report prints, from the data actually read (never literals)."""
     meta = evaluation["meta"]
@@ -290,7 +301,7 @@ def render(inp: ReportInputs) -> str:
         f"score every scooter event that has a previous event ({c['r_transitions']} rows; the authors one per rider, the "
         f"ride-0 event), (b) our folds are reshuffled every repeat (the published script uses unshuffled `KFold` with "
         f"`n_iterations = 1`), (c) a single multinomial draw per fold is noisy: most of the interval above is that "
-        f"noise. " + _intention_text(ev),
+        f"noise. " + _intention_text(ev, c),
         "",
         "## 2. Honest per-event prediction vs baselines (same folds, same events)",
         "",
@@ -514,12 +525,13 @@ def _auc_per_fold(one: dict) -> str:
     return "-" if e is None else f"{e['mean']:.2f} [{e['ci_low']:.2f}, {e['ci_high']:.2f}]"
 
 
-def _intention_text(ev: dict) -> str:
+def _intention_text(ev: dict, counts: dict | None = None) -> str:
     """The intention paragraph of section 1, with its conclusion taken from the numbers."""
     one = ev["one_step"]["intention"]
     maj = _majority_share(ev)
     acc = one["accuracy"]["mean"]
     pooled, per_fold = one["auc"], one.get("auc_per_fold")
+    in_sample = (counts or {}).get("in_sample_auc")
     out = (f"Per event, the DBN's intention accuracy is {100 * acc:.1f} % against {100 * maj:.1f} % for always "
            f"predicting the majority answer ({'no better' if acc <= maj + 0.005 else 'better'}). Its held-out AUC "
            f"pooled over a repeat's folds is {pooled['mean']:.2f}; ")
@@ -533,8 +545,12 @@ def _intention_text(ev: dict) -> str:
             out += ": it is below chance."
         elif no_signal:
             out += (": **w[k-1] carries no useful held-out signal about a new rider's intention** (\"below chance\" "
-                    "would be an artefact of pooling). In-sample the relation exists -- the one-sided Welch test of "
-                    "well-being by intention in the table above -- but it is too weak to rank new riders.")
+                    "would be an artefact of pooling). In-sample the relation exists"
+                    + (f" (AUC {in_sample:.2f} for the shipped model on the riders it was fitted on)"
+                       if in_sample is not None and np.isfinite(in_sample) else "")
+                    + ", as the one-sided Welch test of well-being by intention in the table above says; the two "
+                    "agree: a small shift of the means is significant over all riders yet too weak, once fitted on "
+                    "other riders, to rank new ones.")
         else:
             out += ": w[k-1] does carry some held-out signal."
     out += (f" The paper's 95 % is the histogram match of a binary variable with a "
@@ -895,8 +911,10 @@ def make_report(df, data_path, data_label: str, model: WBTModel, model_label: st
     if selected_model is not None:
         selected = selected_section_inputs(df, ev, evaluation, model, selected_model, selected_label or "?",
                                            figures_dir)
+    counts = data_counts(ev, evaluation)
+    counts["in_sample_auc"] = in_sample_intention_auc(model, ev)
     text = render(ReportInputs(command, data_label, data_sha256(data_path), model_label, model, evaluation, stats,
-                               facts, curves, ceiling, rel, low_w_rows, data_counts(ev, evaluation), selected))
+                               facts, curves, ceiling, rel, low_w_rows, counts, selected))
     write_atomic(out_md, text)
     return paths
 
