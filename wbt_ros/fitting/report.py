@@ -847,7 +847,8 @@ def selected_section_inputs(df, ev, evaluation: dict, model: WBTModel, selected_
         chosen.append({"cpd": f"{c.section}/{c.spec.variable}", "label": best[0].label(), "loglik": best[1],
                        "paper_label": c.paper.label(), "paper_loglik": c.score_of(c.paper),
                        "gain": best[1] - c.score_of(c.paper)})
-    write_atomic(figures_dir / SELECTION_JSON, json.dumps({"meta": selection["meta"], "rows": selection_table(selection),
+    meta_out = {k: v for k, v in selection["meta"].items() if k != "seconds"}   # regenerates identically
+    write_atomic(figures_dir / SELECTION_JSON, json.dumps({"meta": meta_out, "rows": selection_table(selection),
                                                           "learning_curve": curve}, indent=1) + "\n")
     plot_inference(selected_model, figures_dir / FIG5_SELECTED, force=True)
     plot_policy(selected_model, figures_dir / FIG6_SELECTED, force=True)
