@@ -386,14 +386,14 @@ def render(inp: ReportInputs) -> str:
         "data (`make_dbn_data_unique_turkID`) keeps one 3-slice row per rider (ride-0 robot -> ride-0 scooter -> "
         "ride-1 robot event).",
         "* **First event**: nothing is measured before a rider's first event, so it gives no transition; the "
-        "initial slice is the first measurement (after the first robot event), and per-event metrics score events "
-        "1-3 only.",
+        "initial slice is the first measurement (after the rider's first event), and per-event metrics score every "
+        "event after a rider's first.",
         "* **Discretisation**: identical (the authors' edges `0.999 + i * 7.001 / 6`, right-closed).",
-        "* **Prior**: BDeu with equivalent sample size 20, as the authors' code (the paper's text says a uniform "
-        "Dirichlet); the fold refits use the same prior as the shipped model.",
+        f"* **Prior**: the fold refits use {prior} (the model's recorded prior: {_model_prior(inp.model)}); the "
+        "authors' code fits BDeu with equivalent sample size 20, while the paper's text says a uniform Dirichlet.",
         "* **Other's well-being**: never measured; we build it by an explicit role swap, the authors by re-assigned "
         "rows (README, \"Data and fitting\"); it enters Fig. 5's wO panel and the trade-off policy only.",
-        "* **Protocol details**: see section 1 (rows, reshuffled folds, 100 repeats really run).",
+        f"* **Protocol details**: see section 1 (rows, reshuffled folds, {meta['repeats']} repeats really run).",
         "* **Remaining deviations from the authors' script** (`CID_2TBN.py`, `kfold_2TBN.py`): they *fit* the "
         "alignment CPD from data with the BDeu prior (so it is leaky, P(al | i, aR) never exactly 0 or 1), where "
         "ours is deterministic; they score the other's well-being (their proxy) as a fourth column of the "
