@@ -7,8 +7,11 @@ Uses ``--data`` or ``$WBT_STUDY_DATA`` (the study folder); without either, a syn
 299 riders x 4 events sampled from a random model (said so in the output).  Times, separately,
 loading the data, the model-only run (paper protocol, one-step and open-loop metrics, all
 structure log-likelihoods) and the full run with the baselines (persistence, majority,
-scikit-learn logistic regression, Beta reputation).  Target: full run <= 30 s on the 2-core
-machine.  One run each; the machine is shared, so expect noise.
+logistic regression, Beta reputation) and the full run plus the second model's CPD families
+(``params/selected_model.yaml``, refitted on every fold).  Target: full run with families <= 10 s
+on the 2-core machine.  One run each; the machine is shared, so expect noise: the load average is
+printed, and so is the process's CPU time, which other users' load inflates far less than wall time
+(the work is single-threaded: BLAS is held to one thread).
 """
 
 from __future__ import annotations
@@ -52,12 +55,20 @@ def main() -> int:
         source = "synthetic (no --data / $WBT_STUDY_DATA): 299 riders x 4 events from a random model"
     load_s = time.perf_counter() - t0
 
-    timings = {}
-    for label, baselines in (("model only", False), ("model + baselines", True)):
-        t0 = time.perf_counter()
+    from wbt_ros.fitting.selection import choices_from_model
+    from wbt_ros.model import load_model
+
+    from wbt_ros.paths import SELECTED_MODEL
+
+    choices = choices_from_model(load_model(SELECTED_MODEL))
+    timings, cpu = {}, {}
+    for label, baselines, selected in (("model only", False, None), ("model + baselines", True, None),
+                                       ("+ selected families", True, choices)):
+        t0, c0 = time.perf_counter(), time.process_time()
         result = evaluate(df, EvaluationConfig(folds=args.folds, repeats=args.repeats, seed=args.seed,
-                                               baselines=baselines))
+                                               baselines=baselines, selected=selected))
         timings[label] = time.perf_counter() - t0
+        cpu[label] = time.process_time() - c0
 
     print(f"bench_evaluate: {args.folds}-fold x {args.repeats} repeats, {source}")
     print(f"  {result['meta']['participants']} participants, {result['meta']['events']} events; "
@@ -66,11 +77,12 @@ def main() -> int:
     print(f"  load data            {load_s:7.2f} s")
     for label, seconds in timings.items():
         per = seconds / args.repeats
-        print(f"  {label:<20} {seconds:7.2f} s  ({per * 1000:.0f} ms per repeat, "
+        print(f"  {label:<20} {seconds:7.2f} s wall, {cpu[label]:6.2f} s CPU  ({per * 1000:.0f} ms per repeat, "
               f"{per / args.folds * 1000:.1f} ms per fold)")
-    total = load_s + timings["model + baselines"]
-    verdict = "OK" if total <= 30.0 else "OVER"
-    print(f"  total (load + full)  {total:7.2f} s  target <= 30 s: {verdict}")
+    total = load_s + timings["+ selected families"]
+    verdict = "OK" if total <= 10.0 else "OVER"
+    print(f"  total (load + full + families) {total:7.2f} s  target <= 10 s: {verdict} "
+          f"(load average now {os.getloadavg()[0]:.2f})")
     return 0
 
 

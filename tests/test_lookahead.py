@@ -192,3 +192,23 @@ def test_schedule_text():
     assert L.parse_schedule("") == ()
     with pytest.raises(ValueError, match="'bus'"):
         L.parse_schedule("robot,bus")
+
+
+def test_lookahead_and_batch_refuse_a_model_with_previous_intention_context():
+    """The expectimax and the batched filter carry no ip[k] state: refused, not silently wrong."""
+    from wbt_ros.engine import batch
+    from wbt_ros.engine.kernels import CompiledModel
+    from wbt_ros.engine.lookahead import Planning
+    from wbt_ros.engine.tracker import BeliefTracker
+    from wbt_ros.model import load_model
+    from wbt_ros.paths import SELECTED_MODEL
+    cm = CompiledModel.from_model(load_model(SELECTED_MODEL))
+    if not cm.uses_previous_intention:
+        pytest.skip("the shipped selected model does not use the previous intention")
+    BeliefTracker(cm)  # horizon 1 works
+    with pytest.raises(ValueError, match="previous stated intention"):
+        BeliefTracker(cm, planning=Planning(horizon=2))
+    with pytest.raises(ValueError, match="previous stated intention"):
+        BeliefTracker(cm).set_planning(Planning(horizon=3))
+    with pytest.raises(ValueError, match="previous stated intention"):
+        batch.check_batchable(cm)

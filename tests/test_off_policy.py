@@ -99,7 +99,7 @@ def test_report_appends_the_off_policy_section(tmp_path):
     assert main(["report", "--data", str(log), "--model", str(model_path), "--out", str(out), "--repeats", "2",
                  "--quiet"]) == 0
     text = out.read_text()
-    assert "## 7. Off-policy evaluation" in text and "figures/off_policy.json" in text
+    assert "## 8. Off-policy evaluation" in text and "figures/off_policy.json" in text
     doc = json.loads((out.parent / "figures" / "off_policy.json").read_text())
     assert set(doc["policies"]) >= {"cim-wellbeing", "follow-intention", "always-yield", "study-random"}
     for row in doc["policies"]:

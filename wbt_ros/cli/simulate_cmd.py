@@ -166,8 +166,10 @@ def run(args) -> int:
     names = policy_names(args.horizon) if args.policies is None else [p.strip() for p in args.policies.split(",")]
     try:
         from ..simulation.policies import make_policy
+        from ..engine import batch
         from ..engine.kernels import CompiledModel
         cm = CompiledModel.from_model(model)
+        batch.check_batchable(cm)
         for name in names:
             make_policy(name, cm, args.objective, args.yield_cost, cfg.planning())
     except ValueError as exc:

@@ -262,6 +262,18 @@ class TripBeliefs:
 CHUNK = 8192
 
 
+def check_batchable(cm: CompiledModel) -> None:
+    """Refuse a model whose intention depends on the previous stated intention (``ip[k]``).
+
+    The batched filter carries no per-trip ``ip`` state yet; running such a model here would
+    silently treat every decision as the rider's first.  ``BeliefTracker`` handles it exactly.
+    """
+    if cm.uses_previous_intention:
+        raise ValueError("the batched engine (simulation, batch replay) does not support a model whose intention "
+                         "depends on the previous stated intention (ip[k], e.g. params/selected_model.yaml) yet; "
+                         "use the paper's model here, or BeliefTracker (wbt replay, the node) for this one")
+
+
 def filter_trips(cm: CompiledModel, events: TripEvents, objective: str = "wellbeing", yield_cost: float = 0.0,
                  report_likelihood: ReportLikelihood | None = None, start=None, chunk: int = CHUNK) -> TripBeliefs:
     """Run every trip through the filter from the prior (or ``start = (wt, wo)``).
@@ -271,6 +283,7 @@ def filter_trips(cm: CompiledModel, events: TripEvents, objective: str = "wellbe
     two: BLAS may block a product differently for another number of rows).
     """
     check_objective(objective, yield_cost)
+    check_batchable(cm)
     n = events.shape[0]
     matrix = (report_likelihood or ReportLikelihood()).matrix()
     wt, wo = prior(cm, n) if start is None else (np.array(start[0], dtype=float), np.array(start[1], dtype=float))

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ..model.definition import ACTION_STATES, N_BINS, YIELD
+from ..model.definition import ACTION_STATES, N_BINS, YIELD, previous_intention_state
 from ..model.discretize import likert_to_bin
 from ..model.model_file import WBTModel
 from . import belief as B
@@ -56,6 +56,18 @@ def _check_binary(value: Any, what: str) -> int:
     return int(value)
 
 
+def check_planning(compiled: CompiledModel, planning: Planning) -> None:
+    """Refuse a look-ahead the planner cannot compute exactly.
+
+    The expectimax (``lookahead.py``) rolls future decisions forward with the intention CPD of
+    a rider with no previous stated intention; for a model whose intention depends on it
+    (``ip[k]``, e.g. ``params/selected_model.yaml``) that would be wrong, so it is refused.
+    """
+    if planning.horizon > 1 and compiled.uses_previous_intention:
+        raise ValueError(f"planning_horizon {planning.horizon} is not supported for a model whose intention "
+                         "depends on the previous stated intention (ip[k]); use planning_horizon 1 with it")
+
+
 class BeliefTracker:
     """Live belief over (w, t) jointly and wO, for one rider and one other road user."""
 
@@ -69,6 +81,7 @@ class BeliefTracker:
         self.report_likelihood = report_likelihood or ReportLikelihood()
         self._report_matrix = self.report_likelihood.matrix()
         self.planning = planning or Planning()
+        check_planning(self.compiled, self.planning)
         self.reset()
 
     # -- state --------------------------------------------------------------------------
@@ -76,6 +89,8 @@ class BeliefTracker:
         self.belief = B.prior(self.compiled)
         self.phase = IDLE
         self.intention: int | None = None
+        #: the rider's last stated intention of an earlier decision (the ``ip`` history variable)
+        self.previous_intention: int | None = None
         self.events_processed = 0
         #: The focused other road user; None until an event names one (its wO is then the
         #: prior, or what unnamed events made of it, and becomes the first named agent's).
@@ -114,6 +129,11 @@ class BeliefTracker:
         self.others = {k: v for k, v in self.others.items() if k != agent}
 
     @property
+    def context(self) -> int:
+        """``ip`` state of the previous stated intention (0 = none): selects intention columns."""
+        return previous_intention_state(self.previous_intention)
+
+    @property
     def decision_open(self) -> bool:
         return self.phase == DECISION_OPEN
 
@@ -123,6 +143,7 @@ class BeliefTracker:
 
     def set_planning(self, planning: Planning) -> None:
         """Look-ahead settings of later recommendations (horizon 1 = the paper's myopic rule)."""
+        check_planning(self.compiled, planning)
         self.planning = planning
 
     def set_report_likelihood(self, likelihood: ReportLikelihood) -> None:
@@ -177,7 +198,7 @@ class BeliefTracker:
             raise EventRejected(f"second rider intention for this decision (already "
                                 f"{ACTION_STATES[self.intention]!r})")
         try:
-            new = B.condition_on_intention(self.compiled, self.belief, intention)
+            new = B.condition_on_intention(self.compiled, self.belief, intention, self.context)
         except B.ImpossibleEvidence as exc:
             raise EventRejected(str(exc)) from None
         self.belief, self.intention = new, intention
@@ -187,7 +208,9 @@ class BeliefTracker:
         action = _check_binary(action, "scooter action")
         if self.phase != DECISION_OPEN:
             raise EventRejected("scooter action with no open decision (contributor 'scooter' first)")
-        self.belief = B.scooter_step(self.compiled, self.belief, action, self.intention)
+        self.belief = B.scooter_step(self.compiled, self.belief, action, self.intention, self.context)
+        if self.intention is not None:
+            self.previous_intention = self.intention
         self.phase, self.intention = IDLE, None
         self.events_processed += 1
         return Outcome(True, True)
@@ -243,7 +266,7 @@ class BeliefTracker:
         if self.planning.horizon > 1:
             return recommend_ahead(self.compiled, self.belief, self.objective, self.yield_cost, self.intention,
                                    self.planning)
-        return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention)
+        return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention, self.context)
 
     def other_summaries(self) -> list[tuple[str, np.ndarray, float, float]]:
         """(agent, P(wO), mean, sd) per tracked other road user, the focused one first."""
@@ -253,19 +276,25 @@ class BeliefTracker:
 
     def summary(self) -> B.Summary:
         p_yield = None if self.intention is None else float(self.intention == YIELD)
-        return B.summarise(self.compiled, self.belief, p_yield)
+        return B.summarise(self.compiled, self.belief, p_yield, self.context)
 
     # -- persistence --------------------------------------------------------------------
     def snapshot(self) -> tuple:
         """Cheap and complete: beliefs are immutable, ``others`` is replaced, never mutated."""
-        return (self.belief, self.phase, self.intention, self.events_processed, self.agent, self.others)
+        return (self.belief, self.phase, self.intention, self.events_processed, self.agent, self.others,
+                self.previous_intention)
 
     def restore(self, snap: tuple) -> None:
-        self.belief, self.phase, self.intention, self.events_processed, self.agent, self.others = snap
+        (self.belief, self.phase, self.intention, self.events_processed, self.agent, self.others,
+         self.previous_intention) = snap
 
     def state_dict(self) -> dict[str, Any]:
-        """JSON-ready state: restoring it reproduces every later output exactly."""
-        return {
+        """JSON-ready state: restoring it reproduces every later output exactly.
+
+        ``previous_intention`` is written only for models whose intention depends on it, so
+        checkpoints of the paper's model keep their old form.
+        """
+        out = {
             "model_fingerprint": self.compiled.fingerprint,
             "wt": self.belief.wt.tolist(),  # repr round-trips float64 exactly
             "wo": self.belief.wo.tolist(),
@@ -275,6 +304,9 @@ class BeliefTracker:
             "agent": self.agent,
             "others": {k: v.tolist() for k, v in sorted(self.others.items())},
         }
+        if self.compiled.uses_previous_intention:
+            out["previous_intention"] = self.previous_intention
+        return out
 
     def load_state(self, state: dict[str, Any], where: str = "checkpoint") -> None:
         """Validate fully, then commit; raise CheckpointError naming the fault."""
@@ -284,6 +316,7 @@ class BeliefTracker:
             wt = np.asarray(state["wt"], dtype=float)
             wo = np.asarray(state["wo"], dtype=float)
             phase, intention, count = state["phase"], state["intention"], state["events_processed"]
+            previous = state.get("previous_intention")
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"{where}: missing or malformed field ({exc})") from None
         for name, arr, size in (("wt", wt, N_JOINT), ("wo", wo, N_BINS)):
@@ -291,7 +324,7 @@ class BeliefTracker:
                 raise CheckpointError(f"{where}: belief '{name}' is not a probability vector of length {size}")
         if phase not in (IDLE, ROBOT_TURN, DECISION_OPEN) or intention not in (None, 0, 1) \
                 or (intention is not None and phase != DECISION_OPEN) \
-                or not isinstance(count, int) or count < 0:
+                or not isinstance(count, int) or count < 0 or previous not in (None, 0, 1):
             raise CheckpointError(f"{where}: inconsistent protocol state")
         agent, others_raw = state.get("agent", DEFAULT_AGENT), state.get("others", {})
         if not (agent is None or isinstance(agent, str)) or not isinstance(others_raw, dict) \
@@ -310,3 +343,4 @@ class BeliefTracker:
         self.belief = B.Belief(wt, wo)
         self.phase, self.intention, self.events_processed = phase, intention, count
         self.agent, self.others = agent, others
+        self.previous_intention = previous

@@ -70,7 +70,7 @@ def section(res: dict, command: str, json_rel: str) -> str:
     m = res["meta"]
     lines = [
         "",
-        "## 7. Off-policy evaluation: would the recommendation have helped the study's riders?",
+        "## 8. Off-policy evaluation: would the recommendation have helped the study's riders?",
         "",
         f"Made by: `{command}` (the same numbers: `wbt off-policy --data \"$WBT_STUDY_DATA\" --seed {m['seed']}`). "
         f"Full results: [`{json_rel}`]({json_rel}). The paper reports no such figure; this is our own analysis.",

@@ -36,7 +36,7 @@ from ..engine.decision import check_objective
 from ..engine.kernels import CompiledModel
 from ..engine.report_likelihood import ReportLikelihood
 from ..engine.timeline import EventTooOld, InsertResult, StampedEvent, Timeline
-from ..engine.tracker import BeliefTracker, EventRejected
+from ..engine.tracker import BeliefTracker, EventRejected, check_planning
 from ..model.model_file import ModelFileError, load_model
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters, health
@@ -91,10 +91,10 @@ class DecisionNode(Node):
         try:
             values = self._declare_parameters()
             compiled = self._load_model(values["model_file"])
+            self._start_tracking(values, compiled)
         except StartupError:
             self.destroy_node()  # nothing half-built stays on the graph
             raise
-        self._start_tracking(values, compiled)
         self._open_interfaces(values, self.create_publisher)
         self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS,
                                                contract.DIAGNOSTICS_DEPTH)
@@ -114,9 +114,13 @@ class DecisionNode(Node):
 
     def _start_tracking(self, values: dict[str, Any], compiled: CompiledModel) -> None:
         """The belief (restored from the checkpoint if there is one) and the input counters."""
-        self.timeline = Timeline(BeliefTracker(compiled, values["objective"], values["yield_cost"],
-                                               ReportLikelihood(values["report_sd_bins"]), planning_from(values)),
-                                 values["reorder_window_s"], values["decision_timeout_s"], values["max_other_agents"])
+        try:
+            tracker = BeliefTracker(compiled, values["objective"], values["yield_cost"],
+                                    ReportLikelihood(values["report_sd_bins"]), planning_from(values))
+        except ValueError as exc:  # e.g. a look-ahead this model does not support
+            raise StartupError(f"parameter {exc}") from None
+        self.timeline = Timeline(tracker, values["reorder_window_s"], values["decision_timeout_s"],
+                                 values["max_other_agents"])
         self.store = BeliefStore(values["state_file"] or None)
         restore_line = self.store.restore(self.timeline)
         (self.get_logger().warning if self.store.quarantined_to or self.store.last_error
@@ -349,6 +353,14 @@ class DecisionNode(Node):
             new_path = str(Path(changes["model_file"]).expanduser())
             if loaded.fingerprint != self.tracker.compiled.fingerprint:
                 new_model = loaded  # same numbers (fingerprint) keep the belief; new numbers reset it
+        planning = self.tracker.planning
+        if any(name in changes for name in PLANNING_PARAMETERS):
+            current = {name: self.get_parameter(name).value for name in PLANNING_PARAMETERS}
+            planning = planning_from({**current, **changes})
+        try:  # before anything is written: a refused batch changes nothing
+            check_planning(new_model or self.tracker.compiled, planning)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
         new_store = None
         if "state_file" in changes and (changes["state_file"] or None) != (str(self.store.path) if self.store.path
                                                                             else None):
@@ -363,10 +375,6 @@ class DecisionNode(Node):
 
         objective = changes.get("objective", self.tracker.objective)
         yield_cost = changes.get("yield_cost", self.tracker.yield_cost)
-        planning = self.tracker.planning
-        if any(name in changes for name in PLANNING_PARAMETERS):
-            current = {name: self.get_parameter(name).value for name in PLANNING_PARAMETERS}
-            planning = planning_from({**current, **changes})
         decision_changed = objective != self.tracker.objective or yield_cost != self.tracker.yield_cost \
             or planning != self.tracker.planning
         if new_store is not None:

@@ -186,6 +186,7 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
 def simulate_trips(model: WBTModel, names, cfg: SimulationConfig, bar=None) -> dict[str, dict[str, np.ndarray]]:
     """Per-trip metrics (arrays of length ``cfg.trips``) of every named policy."""
     cm = CompiledModel.from_model(model)
+    batch.check_batchable(cm)
     rider = GenerativeRider.from_model(model)
     matrix = ReportLikelihood(cfg.report_sd_bins).matrix()
     plan = cfg.planning()
