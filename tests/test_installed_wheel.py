@@ -73,15 +73,9 @@ def test_the_wheel_carries_the_shipped_files_and_one_version(installed):
 
     work, bin_dir, wheel = installed
     names = zipfile.ZipFile(wheel).namelist()
-<<<<<<< HEAD
-    for shipped in ("wbt_ros/shipped/params/default_model.yaml", "wbt_ros/shipped/params/scooter.yaml",
-                    "wbt_ros/shipped/bag_replays/demo/demo_0.mcap",
-                    "wbt_ros/shipped/bag_replays/demo/metadata.yaml", "wbt_ros/shipped/bag_replays/demo.golden.json"):
-=======
     for shipped in ("wbt_ros/shipped/params/default_model.yaml", "wbt_ros/shipped/params/selected_model.yaml",
-                    "wbt_ros/shipped/params/scooter.yaml",
-                    "wbt_ros/shipped/bag_replays/demo.mcap", "wbt_ros/shipped/bag_replays/demo.golden.json"):
->>>>>>> i12
+                    "wbt_ros/shipped/params/scooter.yaml", "wbt_ros/shipped/bag_replays/demo/demo_0.mcap",
+                    "wbt_ros/shipped/bag_replays/demo/metadata.yaml", "wbt_ros/shipped/bag_replays/demo.golden.json"):
         assert shipped in names, shipped
     paths = _run([bin_dir / "python", "-m", "wbt_ros.paths"], work).stdout
     site = str(work / "venv")
