@@ -168,7 +168,11 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
         try:
             publisher = InputPublisher(s, inputs, namespace="rec1")
             publisher.wait_for_subscribers(30)
-            publish_timed(s, publisher, inputs, rate=5)  # 20 ms apart within an event
+            # 20 ms apart within an event, each acknowledged by the recorder before the next: DDS
+            # orders per topic only, and on a loaded machine a retransmitted sample of one topic
+            # can be received after the next topic's (the recorder stamps receive times).
+            publish_timed(s, publisher, inputs, rate=5,
+                          on_published=lambda n, item: publisher.wait_all_acked(10))
             assert publisher.wait_all_acked(10)
         finally:
             s.close()

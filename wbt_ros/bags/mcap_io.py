@@ -265,7 +265,20 @@ def _read_file(path: Path, decode) -> Bag:
 
 # --- writing -----------------------------------------------------------------------------
 
-class BagWriter:
+class _FinishedOnSuccess:
+    """``with``: ``close()`` (put the bag in place) on success, ``abort()`` on an exception."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+class BagWriter(_FinishedOnSuccess):
     """Write a rosbag2-compatible MCAP file atomically.
 
     ``add_topic`` once per topic, then ``write`` (a message object or dict, encoded to CDR
@@ -389,17 +402,8 @@ class BagWriter:
             self._open = False
             self._discard()
 
-    def __enter__(self) -> "BagWriter":
-        return self
 
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
-
-
-class BagFolderWriter:
+class BagFolderWriter(_FinishedOnSuccess):
     """Write a rosbag2 bag folder ``NAME/`` (``NAME_0.mcap`` + ``metadata.yaml``) atomically.
 
     Same interface as :class:`BagWriter`.  Everything is written into a hidden temporary
@@ -455,15 +459,6 @@ class BagFolderWriter:
             self._open = False
             self._file.abort()
             shutil.rmtree(self._tmp, ignore_errors=True)
-
-    def __enter__(self) -> "BagFolderWriter":
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
 
 
 def open_writer(path: str | os.PathLike, **kwargs) -> BagWriter | BagFolderWriter:
