@@ -25,7 +25,7 @@ def sh(*cmd: str) -> None:
 
 
 def setup() -> None:
-    if sys.version_info < (3, 11):
+    if sys.version_info < (3, 11):  # noqa: UP036 -- runs on whatever python3 the user has
         sys.exit(f"bootstrap: Python >= 3.11 is required, this is {sys.version.split()[0]}")
     stamp = VENV / ".wbt-installed"
     pyproject = ROOT / "pyproject.toml"

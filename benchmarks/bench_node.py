@@ -100,9 +100,10 @@ def role_subscriber(args) -> int:
 
 def role_publisher(args) -> int:
     """Publish --count robot actions at --rate per second once the node is subscribed."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
     from msg_adapters.inputs import INPUT_TOPICS
     from msg_adapters.ros_types import interface_class
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     rclpy, node = _ros_node("bench_publisher", args.namespace)
     topic = "interaction/robot_action"

@@ -33,7 +33,7 @@ _SUMMARY_SPEC = dims_spec(SUMMARY_DIMS)
 
 
 def _layout(spec: list[tuple[str, int, int]]) -> MultiArrayLayout:
-    return MultiArrayLayout(dim=[MultiArrayDimension(label=l, size=s, stride=st) for l, s, st in spec],
+    return MultiArrayLayout(dim=[MultiArrayDimension(label=label, size=s, stride=st) for label, s, st in spec],
                             data_offset=0)
 
 

@@ -7,13 +7,13 @@ interfaces a caller actually uses are loaded.
 from __future__ import annotations
 
 import importlib
-from functools import lru_cache
+from functools import cache
 
 DIAGNOSTIC_ARRAY_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
 TRIGGER_TYPE = "std_srvs/srv/Trigger"
 
 
-@lru_cache(maxsize=None)
+@cache
 def interface_class(type_name: str) -> type:
     """``"pkg/msg/Name"`` or ``"pkg/srv/Name"`` -> the generated rclpy class."""
     try:

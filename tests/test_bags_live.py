@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
 

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
 
 from wbt_ros.bags.mcap_io import BagError, BagWriter, read_bag

@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
 
 from wbt_ros.bags import scenarios

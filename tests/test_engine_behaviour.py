@@ -15,9 +15,23 @@ import sys
 import numpy as np
 import pytest
 
-from wbt_ros.engine import (BeliefTracker, CheckpointError, CompiledModel, Contributor, EventRejected, ReportLikelihood,
-                            Reset, RiderIntention, RiderReport, RobotAction, ScooterAction, prior, read_checkpoint,
-                            scooter_curve, write_checkpoint)
+from wbt_ros.engine import (
+    BeliefTracker,
+    CheckpointError,
+    CompiledModel,
+    Contributor,
+    EventRejected,
+    ReportLikelihood,
+    Reset,
+    RiderIntention,
+    RiderReport,
+    RobotAction,
+    ScooterAction,
+    prior,
+    read_checkpoint,
+    scooter_curve,
+    write_checkpoint,
+)
 from wbt_ros.engine import decision as D
 from wbt_ros.model import BIN_VALUES, random_model
 from wbt_ros.model.discretize import likert_to_bin

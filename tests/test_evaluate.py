@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
 import pandas as pd  # noqa: E402 -- after the importorskip
@@ -17,8 +18,18 @@ from wbt_ros.cli import main
 from wbt_ros.engine import BeliefTracker, CompiledModel
 from wbt_ros.engine import belief as B
 from wbt_ros.fitting import metrics as M
-from wbt_ros.fitting.evaluate import (DOCUMENTED_KEYS, EvaluationConfig, EventArrays, ScoredRows, count_layout,
-                                      evaluate, grouped_folds, model_from_counts, one_step, open_loop)
+from wbt_ros.fitting.evaluate import (
+    DOCUMENTED_KEYS,
+    EvaluationConfig,
+    EventArrays,
+    ScoredRows,
+    count_layout,
+    evaluate,
+    grouped_folds,
+    model_from_counts,
+    one_step,
+    open_loop,
+)
 from wbt_ros.fitting.event_log import write_event_log
 from wbt_ros.fitting.fit import fit_counts, log_likelihood
 from wbt_ros.fitting.structures import O_DBN, R_DBN, Prior, count_matrix, loglik_from_counts

@@ -6,13 +6,28 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 import pandas as pd  # noqa: E402 -- after the importorskip
 
-from wbt_ros.fitting.event_log import (COLUMNS, EventLogError, format_event_log, parse_event_log,
-                                       read_event_log, validate_events, write_event_log)
-from wbt_ros.fitting.transitions import (count_tensor, initial_states, o_other_transitions, o_transitions,
-                                         r_other_transitions, r_transitions, training_tables)
+from wbt_ros.fitting.event_log import (
+    COLUMNS,
+    EventLogError,
+    format_event_log,
+    parse_event_log,
+    read_event_log,
+    validate_events,
+    write_event_log,
+)
+from wbt_ros.fitting.transitions import (
+    count_tensor,
+    initial_states,
+    o_other_transitions,
+    o_transitions,
+    r_other_transitions,
+    r_transitions,
+    training_tables,
+)
 from wbt_ros.model.definition import SECTIONS
 
 FIXTURES = Path(__file__).parent / "fixtures"

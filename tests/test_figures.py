@@ -6,6 +6,7 @@ import csv
 
 import numpy as np
 import pytest
+
 pytest.importorskip("matplotlib", reason="matplotlib (optional group 'fit') is not installed")
 
 from wbt_ros.cli import main

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
 
@@ -119,7 +120,7 @@ def test_wbt_fit_writes_valid_model_with_provenance(tmp_path, capsys):
     assert meta["data"]["participants"] == 2 and meta["transitions"]["r_dbn"] == 1
     assert {"wbt_ros", "pgmpy"} <= set(meta["versions"]) and meta["date"]
     expected = fit_counts(read_event_log(SMALL), prior="dirichlet", alpha=0.5)
-    for section, spec, a, b in fitted_pairs(model, expected):
+    for _section, _spec, a, b in fitted_pairs(model, expected):
         np.testing.assert_allclose(a, b, atol=1e-12)
     # refuses to overwrite, then --force replaces
     assert main(["fit", "--data", str(SMALL), "--out", str(out)]) == 2

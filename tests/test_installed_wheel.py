@@ -46,7 +46,8 @@ def installed(tmp_path_factory):
     """(work dir, venv bin dir, wheel path); the work dir is outside the repository."""
     work = tmp_path_factory.mktemp("wheel_install").resolve()
     assert REPO_ROOT not in work.parents and work != REPO_ROOT
-    tracked = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=REPO_ROOT, capture_output=True, check=True).stdout
+    tracked = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+                             cwd=REPO_ROOT, capture_output=True, check=True).stdout
     src = work / "src"
     for name in filter(None, tracked.decode().split("\0")):
         if (REPO_ROOT / name).is_file():

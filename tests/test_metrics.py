@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 pytest.importorskip("sklearn", reason="scikit-learn (optional group 'fit') is not installed")
 from sklearn.metrics import roc_auc_score
 

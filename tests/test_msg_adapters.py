@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 pytest.importorskip("std_msgs", reason="ROS 2 std_msgs (optional group 'ros') is not installed")
 from std_msgs.msg import Float64MultiArray, String
 

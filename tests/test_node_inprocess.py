@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
 from msg_adapters import outputs as out

@@ -2,19 +2,27 @@
 outputs equal to the engine's, crash recovery from the checkpoint, throttled warnings, and
 one-line start-up failures."""
 
-import re
 import signal
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
 from node_driver import Driver, script
-from ros_fixtures import (REPO_ROOT, engine_for, model_files, probe_factory, process_factory, ros,  # noqa: F401
-                          run_node_cli, unique_namespace, wait_until)
+from ros_fixtures import (  # noqa: F401
+    REPO_ROOT,
+    engine_for,
+    model_files,
+    probe_factory,
+    process_factory,
+    ros,
+    run_node_cli,
+    unique_namespace,
+    wait_until,
+)
 from wbt_ros.engine import RobotAction
 
 

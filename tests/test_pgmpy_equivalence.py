@@ -15,7 +15,6 @@ import pytest
 pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is needed for the reference side")
 
 from pgmpy_reference import Reference, best, random_events, utilities  # noqa: E402
-
 from wbt_ros.engine import BeliefTracker, ReportLikelihood  # noqa: E402
 from wbt_ros.engine import decision as D  # noqa: E402
 from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction  # noqa: E402

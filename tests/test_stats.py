@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 pytest.importorskip("scipy", reason="scipy (optional group 'fit') is not installed")
 

@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 import pytest
+
 pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 import pandas as pd  # noqa: E402 -- after the importorskip
 

@@ -25,7 +25,8 @@ relative bound alone would demand bit equality.
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable, Mapping
+from collections.abc import Iterable, Mapping
+from typing import Any
 
 REL_TOL = 1e-12
 ABS_TOL = 1e-12

@@ -14,7 +14,7 @@ outputs are never replayed into a live graph.
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 from .mcap_io import Bag
 from .replay import InputMessage, input_messages
@@ -183,9 +183,10 @@ def reset_node(session: RosSession, namespace: str | None, timeout_s: float = 10
         while (remaining := deadline - time.monotonic()) > 0:
             before = len(watcher.outputs.expected_utility) if watcher is not None else None
             future = client.call_async(trigger.Request())
-            republished = (lambda: len(watcher.outputs.expected_utility) > before) if watcher is not None \
-                else (lambda: False)
-            session.spin_until(lambda: future.done() or republished(), min(retry_s, remaining))
+            republished = (lambda before=before: len(watcher.outputs.expected_utility) > before) \
+                if watcher is not None else (lambda: False)
+            session.spin_until(lambda future=future, republished=republished: future.done() or republished(),
+                               min(retry_s, remaining))
             if future.done():
                 return future.result().message
             if republished():

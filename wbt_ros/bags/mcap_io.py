@@ -19,9 +19,10 @@ import os
 import struct
 import tempfile
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from .ros2msg import UnknownMessageType, full_definition, offered_qos_profiles
 
@@ -335,7 +336,7 @@ class BagWriter:
             self._open = False
             self._discard()
 
-    def __enter__(self) -> "BagWriter":
+    def __enter__(self) -> BagWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:

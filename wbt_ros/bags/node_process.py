@@ -85,7 +85,7 @@ class NodeProcess:
                 if READY_MARK in line:
                     return line[line.index(READY_MARK):]
             if self.proc.poll() is not None:
-                lines = [l for l in self.log_text().splitlines() if l.strip()]
+                lines = [line for line in self.log_text().splitlines() if line.strip()]
                 last = lines[-1] if lines else "(no output)"
                 raise NodeStartError(f"wbt-node exited with status {self.proc.returncode}: {last}")
             time.sleep(0.05)
@@ -110,7 +110,7 @@ class NodeProcess:
         self.stop()
         self._dir.cleanup()
 
-    def __enter__(self) -> "NodeProcess":
+    def __enter__(self) -> NodeProcess:
         return self
 
     def __exit__(self, *exc) -> None:

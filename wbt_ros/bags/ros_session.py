@@ -9,8 +9,8 @@ timeout rather than sleeping for fixed times.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Callable, Iterator
 
 
 class RosSessionError(RuntimeError):

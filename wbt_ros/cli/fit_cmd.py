@@ -107,7 +107,7 @@ def run(args) -> int:
             "discretisation": "Likert 1..7 -> 6 bins, right-closed edges 0.999 + i*7.001/6",
         },
         "versions": {"wbt_ros": __version__, "pgmpy": pgmpy_version},
-        "date": datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat(),
+        "date": datetime.datetime.now(datetime.UTC).replace(microsecond=0).isoformat(),
     }
     save_model(model, out, overwrite=args.force)
     t = model.metadata["transitions"]

@@ -2,8 +2,16 @@
 
 from .belief import Belief, Summary, prior, summarise
 from .checkpoint import CheckpointError, quarantine, read_checkpoint, write_checkpoint
-from .decision import (OBJECTIVES, Recommendation, expected_utilities, policy_by_bin, policy_by_intention,
-                       policy_cost_sweep, recommend, value_of_information)
+from .decision import (
+    OBJECTIVES,
+    Recommendation,
+    expected_utilities,
+    policy_by_bin,
+    policy_by_intention,
+    policy_cost_sweep,
+    recommend,
+    value_of_information,
+)
 from .events import Contributor, Event, Reset, RiderIntention, RiderReport, RobotAction, ScooterAction
 from .kernels import CompiledModel
 from .prediction import predict, scooter_curve

@@ -8,7 +8,6 @@ replay turns recorded messages into these, and the study loader turns CSV rows i
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Union
 
 CONTRIBUTORS = ("robot", "scooter")
 
@@ -50,4 +49,4 @@ class Reset:
     """New rider or trip: belief back to the prior."""
 
 
-Event = Union[Contributor, RobotAction, RiderIntention, ScooterAction, RiderReport, Reset]
+Event = Contributor | RobotAction | RiderIntention | ScooterAction | RiderReport | Reset

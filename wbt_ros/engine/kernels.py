@@ -46,7 +46,7 @@ class CompiledModel:
     fingerprint: str
 
     @classmethod
-    def from_model(cls, model: WBTModel) -> "CompiledModel":
+    def from_model(cls, model: WBTModel) -> CompiledModel:
         p_t0 = model.tensor("initial", "t[k-1]")                  # (6,)
         p_w0 = model.tensor("initial", "w[k-1]")                  # (w, t)
         prior_wt = (p_w0 * p_t0[None, :]).reshape(N_JOINT)

@@ -61,7 +61,7 @@ class Features:
     open_i_code: np.ndarray
 
     @classmethod
-    def of(cls, ev) -> "Features":
+    def of(cls, ev) -> Features:
         from .evaluate import kernel_ids
 
         cond = kernel_ids(ev)

@@ -34,8 +34,18 @@ import numpy as np
 from ..model.definition import ALIGNED, N_BINS, NOT_ALIGNED
 from ..model.model_file import WBTModel
 from . import metrics as M
-from .structures import (ALL_STRUCTURES, ALTERNATIVES, O_DBN, R_DBN, ROOTS, CountLayout, Prior, count_matrix,
-                         cpd_from_counts, loglik_from_counts)
+from .structures import (
+    ALL_STRUCTURES,
+    ALTERNATIVES,
+    O_DBN,
+    R_DBN,
+    ROOTS,
+    CountLayout,
+    Prior,
+    count_matrix,
+    cpd_from_counts,
+    loglik_from_counts,
+)
 
 N_JOINT = N_BINS * N_BINS
 ROW_KEY = {"r_dbn": "r", "o_dbn": "o"}
@@ -89,7 +99,7 @@ class EventArrays:
     prev: np.ndarray
 
     @classmethod
-    def from_log(cls, df) -> "EventArrays":
+    def from_log(cls, df) -> EventArrays:
         import pandas as pd
 
         from ..model.discretize import likert_to_bins
@@ -250,7 +260,7 @@ class Predictions:
     i: np.ndarray   # (n_rows_i,) P(intention = yield)
 
     @classmethod
-    def empty(cls, scored: "ScoredRows") -> "Predictions":
+    def empty(cls, scored: ScoredRows) -> Predictions:
         return cls(np.zeros((len(scored.w), N_BINS)), np.zeros((len(scored.t), N_BINS)), np.zeros(len(scored.i)))
 
 
@@ -263,7 +273,7 @@ class ScoredRows:
     i: np.ndarray
 
     @classmethod
-    def of(cls, ev: EventArrays) -> "ScoredRows":
+    def of(cls, ev: EventArrays) -> ScoredRows:
         base = (ev.prev >= 0) & (ev.w_prev >= 0) & (ev.t_prev >= 0)
         return cls(np.flatnonzero(base & (ev.w >= 0)), np.flatnonzero(base & (ev.t >= 0)),
                    np.flatnonzero(base & ev.scooter & (ev.intention >= 0)))
@@ -386,6 +396,13 @@ def evaluate(df, config: EvaluationConfig | None = None, data_path: str | None =
         return _evaluate(df, config, data_path)
 
 
+def _positions(n_rows: int, rows: np.ndarray) -> np.ndarray:
+    """Index of each event row inside ``rows`` (-1 where absent): maps rows to scored arrays."""
+    out = np.full(n_rows, -1)
+    out[rows] = np.arange(len(rows))
+    return out
+
+
 def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dict:
     from ..engine.kernels import CompiledModel
     from . import baselines as BL
@@ -405,9 +422,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     features = BL.Features.of(ev) if config.baselines else None
     beta, warm = BL.BetaReputation(), {}
     # position of every event row inside the scored arrays (for the open-loop scatter)
-    pos_w = np.full(len(ev.group), -1); pos_w[scored.w] = np.arange(len(scored.w))
-    pos_t = np.full(len(ev.group), -1); pos_t[scored.t] = np.arange(len(scored.t))
-    pos_i = np.full(len(ev.group), -1); pos_i[scored.i] = np.arange(len(scored.i))
+    pos_w, pos_t, pos_i = (_positions(len(ev.group), rows) for rows in (scored.w, scored.t, scored.i))
     paper_rows = np.flatnonzero(ev.scooter & (ev.prev >= 0))
 
     metric_store: dict = {}

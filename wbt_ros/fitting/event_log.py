@@ -31,8 +31,8 @@ import csv
 import io
 import math
 import os
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 from ..model.definition import ACTION_STATES, LIKERT_MAX, LIKERT_MIN
 

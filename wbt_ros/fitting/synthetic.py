@@ -18,7 +18,7 @@ gives back the sampled bin.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

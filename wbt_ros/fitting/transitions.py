@@ -130,7 +130,7 @@ SOURCES = {
 }
 
 
-def training_tables(df) -> dict[str, dict[str, "object"]]:
+def training_tables(df) -> dict[str, dict[str, object]]:
     """``tables[section][variable]``: int64 DataFrame with columns ``[variable, *parents]``
     (the CPD's parent order), one row per transition in which all of them are measured."""
     built: dict = {}

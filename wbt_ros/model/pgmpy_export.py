@@ -26,8 +26,8 @@ the same index the engine uses.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Callable, Iterable
 
 from .definition import SECTIONS, VARIABLES, CPDSpec, base_name
 from .model_file import WBTModel, write_atomic

@@ -5,8 +5,9 @@
 Start-up failures (unreadable parameter file, bad parameter value, bad model file) print one
 line ``wbt-node: error: ...`` on stderr and exit with status 1 (2 for usage errors: an unknown
 argument or malformed ``--ros-args``), with no traceback.  A parameter file none of whose
-sections applies to this node (e.g. a misspelt node name) is used by nobody: the node warns.  Readiness: the latched ``wellbeing_trust/recommended_action`` is published and the
-log line ``ready: ...`` is written once the node is subscribed and publishing.
+sections applies to this node (e.g. a misspelt node name) is used by nobody: the node warns.
+Readiness: the latched ``wellbeing_trust/recommended_action`` is published and the log line
+``ready: ...`` is written once the node is subscribed and publishing.
 """
 
 from __future__ import annotations

@@ -9,8 +9,9 @@ Validation here is pure (no rclpy); the node turns failures into start-up errors
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from ..engine.decision import OBJECTIVES
 from ..engine.report_likelihood import DEFAULT_SD_BINS
