@@ -9,14 +9,13 @@ golden file round-trips the engine's float64 values exactly.
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import json
 import os
 from pathlib import Path
 from typing import Any
 
-from ..model.model_file import write_atomic
+from ..files import file_sha256, write_atomic
 from .replay import ROW_FIELDS, ReplayResult, ReplayRow
 
 GOLDEN_FORMAT = "wbt_ros replay v1"
@@ -68,10 +67,6 @@ def csv_text(result: ReplayResult) -> str:
             writer.writerow(header)
         writer.writerow(cells)
     return buf.getvalue()
-
-
-def file_sha256(path: str | os.PathLike) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def golden_document(result: ReplayResult, bag_name: str | None = None) -> dict[str, Any]:

@@ -12,13 +12,11 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
+from ..rcl_errors import rcl_reason
+
 
 class RosSessionError(RuntimeError):
     """rclpy could not start (bad ROS_DOMAIN_ID, RMW failure); ``str()`` is one line."""
-
-
-def _rcl_reason(exc: Exception) -> str:
-    return str(exc).replace("failed to initialize rcl: ", "").split(", at /")[0].strip()
 
 
 class RosSession:
@@ -32,7 +30,7 @@ class RosSession:
         try:
             rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         except Exception as exc:  # RCLError and friends
-            raise RosSessionError(f"cannot start ROS: {_rcl_reason(exc)}") from None
+            raise RosSessionError(f"cannot start ROS: {rcl_reason(exc)}") from None
         try:
             self.node = rclpy.create_node(node_name, namespace=namespace or "", context=self.context,
                                           start_parameter_services=False)
@@ -41,7 +39,7 @@ class RosSession:
         except BaseException as exc:
             self.context.try_shutdown()
             if isinstance(exc, Exception):
-                raise RosSessionError(f"cannot create ROS node {node_name!r}: {_rcl_reason(exc)}") from None
+                raise RosSessionError(f"cannot create ROS node {node_name!r}: {rcl_reason(exc)}") from None
             raise
 
     def spin_once(self, timeout_s: float = 0.05) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..engine.decision import OBJECTIVES
 from ..paths import DEFAULT_MODEL
 
 
@@ -13,7 +14,7 @@ def add_model_argument(p: argparse.ArgumentParser) -> None:
 
 
 def add_decision_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--objective", choices=("wellbeing", "trust", "tradeoff"), default="wellbeing",
+    p.add_argument("--objective", choices=OBJECTIVES, default="wellbeing",
                    help="what the recommendation maximises (default: wellbeing)")
     p.add_argument("--yield-cost", type=float, default=0.0, metavar="C",
                    help="cost C >= 0 of yielding, used by --objective tradeoff (default 0)")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..files import file_sha256
 from .common import add_data_argument, load_data
 
 HELP = "fit the model's CPDs (pgmpy BayesianEstimator) and write a model file"
@@ -44,16 +45,6 @@ def canonical_command(args, data) -> str:
     return shlex.join(parts)
 
 
-def sha256_of(path) -> str:
-    import hashlib
-
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def run(args) -> int:
     import datetime
     from importlib.metadata import PackageNotFoundError, version
@@ -92,7 +83,7 @@ def run(args) -> int:
         "estimator": model.metadata["estimator"],
         "data": {
             "file": data_file.name,
-            "sha256": sha256_of(data_file),
+            "sha256": file_sha256(data_file),
             "format": "tidy event log" if is_log else "study (main_survey_done.csv)",
             "participants": int(events["participant"].nunique()),
             "events": int(len(events)),

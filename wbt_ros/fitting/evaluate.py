@@ -24,16 +24,17 @@ previous state, see :mod:`.transitions`), with the target measured:
 
 from __future__ import annotations
 
-import hashlib
 import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..files import file_sha256
 from ..model.definition import ALIGNED, N_BINS, NOT_ALIGNED
 from ..model.model_file import WBTModel
 from . import metrics as M
+from .paper_figures import PAPER_ACCURACY, PAPER_LOGLIK
 from .structures import (
     ALL_STRUCTURES,
     ALTERNATIVES,
@@ -50,8 +51,6 @@ from .structures import (
 N_JOINT = N_BINS * N_BINS
 ROW_KEY = {"r_dbn": "r", "o_dbn": "o"}
 TARGETS = ("wellbeing", "trust", "intention")
-PAPER_ACCURACY = {"wellbeing": 0.77, "trust": 0.67, "intention": 0.95}
-PAPER_LOGLIK = {"r_dbn": -2854.90, "o_dbn": -2698.20}
 SETTINGS = ("one_step", "open_loop")
 
 #: JSON keys every result has (dotted paths; ``{mean, ci_low, ci_high}`` below each metric).
@@ -175,11 +174,7 @@ def data_sha256(path: str | os.PathLike) -> str:
     from .study_data import data_source
 
     file, _ = data_source(path)
-    h = hashlib.sha256()
-    with open(file, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    return file_sha256(file)
 
 
 # --------------------------------------------------------------------------------------------

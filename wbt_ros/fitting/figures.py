@@ -17,13 +17,13 @@ from __future__ import annotations
 import csv
 import io
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ..files import atomic_path, write_atomic
 from ..model.definition import ACTION_STATES, BIN_VALUES, N_BINS
-from ..model.model_file import WBTModel, write_atomic
+from ..model.model_file import WBTModel
 
 SETTINGS = ((1, True), (1, False), (0, True), (0, False))  # (action, aligned)
 DEFAULT_COSTS = np.round(np.linspace(0.0, 1.0, 101), 10)
@@ -88,17 +88,9 @@ def check_outputs(png: str | os.PathLike, force: bool) -> tuple[Path, Path]:
 
 
 def _save_png(fig, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         # fixed metadata: the same model gives the same bytes (reviewable diffs of docs/figures)
         fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _pyplot():

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..model.definition import BIN_VALUES
 from ..model.model_file import WBTModel, write_atomic
+from .paper_figures import PAPER_LOGLIK
 
 FIG5 = "fig5_inference.png"
 FIG6 = "fig6_policy.png"
@@ -219,9 +220,10 @@ def render(inp: ReportInputs) -> str:
         out.append(f"| {r.description} | {sym}({r.paper.df:g}) = {r.paper.statistic:g}, p {r.paper.p} | {ours}, "
                    f"p {_p(r.p_value)} | 598 rides |")
     out += [
-        f"| structure selection, scooter network (5-fold CV log-lik.) | -2854.90 | {_ci(ll['r_dbn'], 1)} | "
+        f"| structure selection, scooter network (5-fold CV log-lik.) | {PAPER_LOGLIK['r_dbn']:.2f} | "
+        f"{_ci(ll['r_dbn'], 1)} | "
         f"rider variables only, 598 transitions (see 3.) |",
-        f"| structure selection, robot network | -2698.20 | {_ci(ll['o_dbn'], 1)} | 299 transitions |",
+        f"| structure selection, robot network | {PAPER_LOGLIK['o_dbn']:.2f} | {_ci(ll['o_dbn'], 1)} | 299 transitions |",
         f"| accuracy, well-being (authors' protocol) | 77 % | {_ci(pp['wellbeing'], pct=True)} | a histogram match, "
         f"not per-event accuracy: per-event (one-step) {100 * one['wellbeing']['accuracy']['mean']:.1f} % |",
         f"| accuracy, trust (authors' protocol) | 67 % | {_ci(pp['trust'], pct=True)} | per-event (one-step) "
@@ -310,7 +312,8 @@ def render(inp: ReportInputs) -> str:
         "(roots t[k-1], w[k-1] | t[k-1] fitted on the transitions' starting states, as in the authors' "
         "2-slice networks, plus i[k], t[k], w[k]), each fold refitted with the same prior. wO is left out (never "
         "measured; the authors' score includes their proxy for it), as are the fixed aR/aO roots and the "
-        "deterministic al, so the absolute values are not comparable with the paper's (-2854.90 / -2698.20 over "
+        "deterministic al, so the absolute values are not comparable with the paper's "
+        f"({PAPER_LOGLIK['r_dbn']:.2f} / {PAPER_LOGLIK['o_dbn']:.2f} over "
         "299 + 299 rows); rankings are.",
         "",
         *_loglik_table(ll),

@@ -10,7 +10,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from ..files import write_atomic  # re-exported: model, checkpoint and result writers use it
 from .definition import SECTIONS, CPDSpec, fixed_cpd
 
 SCHEMA_VERSION = 1
@@ -208,22 +208,6 @@ def save_model(model: WBTModel, path: str | os.PathLike, overwrite: bool = False
     text += yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=120)
     write_atomic(path, text)
     return path
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Temp file in the same directory, fsync, rename: readers never see a half file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def random_model(rng: np.random.Generator, concentration: float = 1.0) -> WBTModel:

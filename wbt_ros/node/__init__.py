@@ -18,6 +18,8 @@ import sys
 import tempfile
 from contextlib import contextmanager
 
+from ..rcl_errors import rcl_reason
+
 PROG = "wbt-node"
 USAGE = f"""usage: {PROG} [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NAMESPACE ...]
 
@@ -101,9 +103,8 @@ def _captured_stderr():
 
 
 def _rcl_reason(exc: Exception) -> str:
-    """rcl's message without its C source locations."""
-    text = str(exc).replace("failed to initialize rcl: ", "").replace("Failed to parse ROS arguments: ", "")
-    return "invalid ROS arguments: " + text.split(", at /")[0].strip()
+    """The one start-up error line for rclpy's refusal of the arguments."""
+    return "invalid ROS arguments: " + rcl_reason(exc)
 
 
 def main(argv: list[str] | None = None) -> int:

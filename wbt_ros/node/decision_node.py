@@ -35,6 +35,7 @@ from ..engine.tracker import BeliefTracker, EventRejected
 from ..model.model_file import ModelFileError, load_model
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters, health
+from .parameter_overrides import given_parameters
 from .parameters import ROS_BUILTIN_PARAMETERS, SPEC_BY_NAME, SPECS, ParameterSpec, check_value
 
 NODE_NAME = "wbt_decision_support"
@@ -147,7 +148,7 @@ class DecisionNode(Node):
             try:
                 param = self.declare_parameter(spec.name, spec.default, descriptor(spec))
             except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-                given = getattr(self, "_parameter_overrides", {}).get(spec.name)
+                given = given_parameters(self).get(spec.name)
                 problem = check_value(spec.name, given.value) if given is not None else None
                 raise StartupError(f"parameter {problem or f'{spec.name}: {exc}'}") from None
             problem = check_value(spec.name, param.value)
@@ -158,7 +159,7 @@ class DecisionNode(Node):
             check_objective(values["objective"], values["yield_cost"])
         except ValueError as exc:
             raise StartupError(f"parameter {exc}") from None
-        unknown = sorted(set(getattr(self, "_parameter_overrides", {})) - set(SPEC_BY_NAME)
+        unknown = sorted(set(given_parameters(self)) - set(SPEC_BY_NAME)
                          - set(ROS_BUILTIN_PARAMETERS))
         if unknown:
             self.get_logger().warning(f"unknown parameter(s) ignored: {', '.join(unknown)} "

@@ -1,0 +1,13 @@
+"""The figures the IJCAI-25 paper reports for its fitted DBNs (what our evaluation is set beside).
+
+Written once here; :mod:`.evaluate` records them in the evaluation result (``.paper`` keys) and
+:mod:`.report` prints them.  The significance tests' figures live with the tests in :mod:`.stats`.
+"""
+
+from __future__ import annotations
+
+#: Authors' protocol accuracy (a histogram match, see :mod:`.paper_protocol`), as fractions.
+PAPER_ACCURACY = {"wellbeing": 0.77, "trust": 0.67, "intention": 0.95}
+
+#: 5-fold cross-validated log-likelihood (nats) of the paper's structures, per network.
+PAPER_LOGLIK = {"r_dbn": -2854.90, "o_dbn": -2698.20}
