@@ -30,6 +30,10 @@ class CLIError(Exception):
     """Expected failure: printed as one line 'wbt <cmd>: error: ...', exit code 2."""
 
 
+class MissingSubcommand(RuntimeError):
+    """A module listed in COMMANDS is absent or incomplete: a broken install or checkout."""
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="wbt", description=(
         "Rider well-being/trust belief tracking and yield/unyield decision support."))
@@ -42,7 +46,11 @@ def build_parser() -> argparse.ArgumentParser:
         except ModuleNotFoundError as exc:
             if exc.name != f"{__name__}.{module_name}":
                 raise
-            continue  # not built yet
+            raise MissingSubcommand(f"subcommand {name!r}: module {exc.name} is missing (a broken install? "
+                                    "reinstall wbt_ros)") from None
+        missing = [attr for attr in ("HELP", "add_arguments", "run") if not hasattr(module, attr)]
+        if missing:
+            raise MissingSubcommand(f"subcommand {name!r}: module {module.__name__} lacks {', '.join(missing)}")
         p = sub.add_parser(name, help=module.HELP, description=getattr(module, "DESCRIPTION", module.HELP))
         module.add_arguments(p)
         p.set_defaults(_run=module.run, _name=name)
@@ -50,7 +58,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    try:
+        parser = build_parser()
+    except MissingSubcommand as exc:
+        print(f"wbt: error: {exc}", file=sys.stderr)
+        return 1
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()
