@@ -67,12 +67,14 @@ def test_params_file_sets_every_parameter_to_its_default():
     values = doc[SECTION]["ros__parameters"]
     blocks = _yaml_blocks()
     assert set(blocks) == set(SPEC_BY_NAME), (
-        f"{PARAMS_FILE} documents {sorted(blocks)}, parameters.py declares {sorted(SPEC_BY_NAME)}")
+        f"{PARAMS_FILE} documents {sorted(blocks)}, parameters.py declares {sorted(SPEC_BY_NAME)}"
+    )
     assert set(values) == set(SPEC_BY_NAME) - COMMENTED_OUT
     for name, value in values.items():
         default = SPEC_BY_NAME[name].default
         assert type(value) is type(default) and value == default, (
-            f"{PARAMS_FILE}: {name}: {value!r} ({type(value).__name__}), parameters.py default {default!r}")
+            f"{PARAMS_FILE}: {name}: {value!r} ({type(value).__name__}), parameters.py default {default!r}"
+        )
 
 
 def test_params_file_comments_state_each_range_choice_and_read_only_flag():
@@ -94,7 +96,7 @@ def _readme_rows() -> dict[str, list[str]]:
     lines = README.read_text(encoding="utf-8").splitlines()
     assert README_HEADER in lines, f"README.md: the parameter table (header {README_HEADER!r}) is gone"
     rows: dict[str, list[str]] = {}
-    for line in lines[lines.index(README_HEADER) + 2:]:
+    for line in lines[lines.index(README_HEADER) + 2 :]:
         if not line.startswith("|"):
             break
         cells = [c.strip() for c in line.strip().strip("|").split("|")]

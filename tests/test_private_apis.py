@@ -25,8 +25,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 def _changed(what: str, where: str, exc: BaseException | None = None) -> str:
     detail = f" ({exc.__class__.__name__}: {exc})" if exc is not None else ""
-    return (f"{what} changed{detail}. {where} relies on it: adapt that code to the new version, or keep the "
-            "version bound in pyproject.toml below this version.")
+    return (
+        f"{what} changed{detail}. {where} relies on it: adapt that code to the new version, or keep the "
+        "version bound in pyproject.toml below this version."
+    )
 
 
 # -- rclpy ---------------------------------------------------------------------------------------
@@ -46,8 +48,12 @@ def test_rclpy_node_keeps_the_start_up_parameter_values_in_parameter_overrides()
     context = Context()
     rclpy.init(context=context, args=["--ros-args", "-p", "wbt_probe_from_cli:=7"])
     try:
-        node = rclpy.create_node("wbt_private_api_probe", context=context, start_parameter_services=False,
-                                 parameter_overrides=[Parameter("wbt_probe_given", value="x")])
+        node = rclpy.create_node(
+            "wbt_private_api_probe",
+            context=context,
+            start_parameter_services=False,
+            parameter_overrides=[Parameter("wbt_probe_given", value="x")],
+        )
         try:
             overrides = parameter_overrides(node)
             assert overrides is not None, _changed(f"{what} (missing or not a dict)", where)
@@ -125,8 +131,9 @@ def test_mcap_ros2_dynamic_serializer_writes_the_cdr_bytes_of_a_string():
     # uint32 length including the NUL, the bytes, the NUL
     expected = CDR_LE + struct.pack("<I", len(text) + 1) + text.encode() + b"\x00"
     got = encode({"data": text})
-    assert got[: len(expected)] == expected and set(got[len(expected):]) <= {0}, \
-        _changed("the CDR bytes of mcap_ros2._dynamic.serialize_dynamic", "wbt_ros/bags/mcap_io.py")
+    assert got[: len(expected)] == expected and set(got[len(expected) :]) <= {0}, _changed(
+        "the CDR bytes of mcap_ros2._dynamic.serialize_dynamic", "wbt_ros/bags/mcap_io.py"
+    )
 
 
 @pytest.mark.bags
@@ -139,22 +146,22 @@ def test_mcap_ros2_dynamic_serializer_matches_the_public_writer_and_decoder():
 
     from wbt_ros.bags.ros2msg import full_definition
 
-    message = {"layout": {"dim": [{"label": "report", "size": 2, "stride": 2}], "data_offset": 0},
-               "data": [0.25, 6.5]}
+    message = {"layout": {"dim": [{"label": "report", "size": 2, "stride": 2}], "data_offset": 0}, "data": [0.25, 6.5]}
     buf = io.BytesIO()
     writer = Writer(buf)
-    schema = writer.register_msgdef("std_msgs/msg/Float64MultiArray",
-                                    full_definition("std_msgs/msg/Float64MultiArray"))
+    schema = writer.register_msgdef("std_msgs/msg/Float64MultiArray", full_definition("std_msgs/msg/Float64MultiArray"))
     writer.write_message("t", schema, message, log_time=1)
     writer.finish()
     buf.seek(0)
     [(schema_record, _, raw, decoded)] = [
-        (s, c, m.data, d) for s, c, m, d in make_reader(buf, decoder_factories=[DecoderFactory()])
-        .iter_decoded_messages()]
+        (s, c, m.data, d)
+        for s, c, m, d in make_reader(buf, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
+    ]
     where = "wbt_ros/bags/mcap_io.py (BagWriter._encoder)"
     assert encode(message) == raw, _changed("mcap_ros2._dynamic vs mcap_ros2.writer.Writer", where)
-    assert list(decoded.data) == [0.25, 6.5] and decoded.layout.dim[0].label == "report", \
-        _changed("mcap_ros2 decoding of what _dynamic encodes", where)
+    assert list(decoded.data) == [0.25, 6.5] and decoded.layout.dim[0].label == "report", _changed(
+        "mcap_ros2 decoding of what _dynamic encodes", where
+    )
     assert schema_record.name == "std_msgs/msg/Float64MultiArray"
 
 
@@ -172,12 +179,12 @@ def test_mcap_ros2_dynamic_serializer_writes_what_a_ros_publisher_sends():
 
     msg = Float64MultiArray(data=[0.25, 6.5])
     msg.layout.dim = [MultiArrayDimension(label="report", size=2, stride=2)]
-    as_dict = {"layout": {"dim": [{"label": "report", "size": 2, "stride": 2}], "data_offset": 0},
-               "data": [0.25, 6.5]}
+    as_dict = {"layout": {"dim": [{"label": "report", "size": 2, "stride": 2}], "data_offset": 0}, "data": [0.25, 6.5]}
     ours = encode(as_dict)
     where = "wbt_ros/bags/mcap_io.py (BagWriter._encoder)"
-    assert deserialize_message(ours, Float64MultiArray) == msg, \
-        _changed("mcap_ros2._dynamic's CDR (rclpy reads it as another message)", where)
+    assert deserialize_message(ours, Float64MultiArray) == msg, _changed(
+        "mcap_ros2._dynamic's CDR (rclpy reads it as another message)", where
+    )
     assert len(ours) == len(serialize_message(msg)), _changed("mcap_ros2._dynamic's CDR size", where)
 
 

@@ -56,14 +56,22 @@ def test_model_file_and_result_writers_use_the_one_atomic_writer():
     assert model_file.write_atomic is write_atomic and replay_table.file_sha256 is file_sha256
 
 
-@pytest.mark.parametrize(("message", "reason"), [
-    ("failed to initialize rcl: argument ROS_DOMAIN_ID is not a valid integer, at "
-     "/tmp/rcl/src/rcl/domain_id.c:52", "argument ROS_DOMAIN_ID is not a valid integer"),
-    ("Failed to parse ROS arguments: Couldn't parse remap rule: 'x:='. Error: Expected lexeme type (19), got "
-     "(34) at index 2, at /ws/src/rcl/rcl/src/rcl/arguments.c:380",
-     "Couldn't parse remap rule: 'x:='. Error: Expected lexeme type (19), got (34) at index 2"),
-    ("plain message", "plain message"),
-])
+@pytest.mark.parametrize(
+    ("message", "reason"),
+    [
+        (
+            "failed to initialize rcl: argument ROS_DOMAIN_ID is not a valid integer, at "
+            "/tmp/rcl/src/rcl/domain_id.c:52",
+            "argument ROS_DOMAIN_ID is not a valid integer",
+        ),
+        (
+            "Failed to parse ROS arguments: Couldn't parse remap rule: 'x:='. Error: Expected lexeme type (19), got "
+            "(34) at index 2, at /ws/src/rcl/rcl/src/rcl/arguments.c:380",
+            "Couldn't parse remap rule: 'x:='. Error: Expected lexeme type (19), got (34) at index 2",
+        ),
+        ("plain message", "plain message"),
+    ],
+)
 def test_rcl_reason_drops_rcl_prefixes_and_c_source_locations(message, reason):
     assert rcl_reason(RuntimeError(message)) == reason
 

@@ -33,5 +33,6 @@ def given_parameters(node: Any) -> dict[str, Any]:
         node._wbt_warned_overrides = True
         node.get_logger().warning(
             f"this rclpy has no Node.{PRIVATE_ATTRIBUTE}: given parameter values cannot be quoted in errors "
-            "and unknown parameters are not reported (see wbt_ros/node/parameter_overrides.py)")
+            "and unknown parameters are not reported (see wbt_ros/node/parameter_overrides.py)"
+        )
     return {}
