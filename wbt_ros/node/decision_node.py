@@ -33,9 +33,9 @@ from ..engine.kernels import CompiledModel
 from ..engine.report_likelihood import ReportLikelihood
 from ..engine.tracker import BeliefTracker, EventRejected
 from ..model.model_file import ModelFileError, load_model
+from . import parameter_overrides
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters, health
-from .parameter_overrides import given_parameters
 from .parameters import ROS_BUILTIN_PARAMETERS, SPEC_BY_NAME, SPECS, ParameterSpec, check_value
 
 NODE_NAME = "wbt_decision_support"
@@ -148,7 +148,7 @@ class DecisionNode(Node):
             try:
                 param = self.declare_parameter(spec.name, spec.default, descriptor(spec))
             except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-                given = given_parameters(self).get(spec.name)
+                given = parameter_overrides.given_parameters(self).get(spec.name)
                 problem = check_value(spec.name, given.value) if given is not None else None
                 raise StartupError(f"parameter {problem or f'{spec.name}: {exc}'}") from None
             problem = check_value(spec.name, param.value)
@@ -159,7 +159,7 @@ class DecisionNode(Node):
             check_objective(values["objective"], values["yield_cost"])
         except ValueError as exc:
             raise StartupError(f"parameter {exc}") from None
-        unknown = sorted(set(given_parameters(self)) - set(SPEC_BY_NAME)
+        unknown = sorted(set(parameter_overrides.given_parameters(self)) - set(SPEC_BY_NAME)
                          - set(ROS_BUILTIN_PARAMETERS))
         if unknown:
             self.get_logger().warning(f"unknown parameter(s) ignored: {', '.join(unknown)} "
