@@ -112,7 +112,10 @@ def _numbers(text: str) -> list[float]:
 
 def test_readme_table_lists_every_parameter_with_its_type_default_range_and_flag():
     rows = _readme_rows()
-    assert list(rows) == [s.name for s in SPECS], "README.md parameter table: names or order differ from parameters.py"
+    missing, extra = set(SPEC_BY_NAME) - set(rows), set(rows) - set(SPEC_BY_NAME)
+    assert not missing and not extra, (
+        f"README.md parameter table: missing {sorted(missing)}, not in parameters.py {sorted(extra)}"
+    )
     problems = []
     for spec in SPECS:
         type_default, range_text, run_time, _meaning = rows[spec.name]

@@ -82,15 +82,20 @@ def test_node_and_bag_tools_use_the_one_rcl_reason():
         assert "from ..rcl_errors import rcl_reason" in text and ", at /" not in text, path
 
 
-def test_cli_objective_choices_are_the_engines():
+def test_cli_objective_choices_are_the_engines(capsys):
     import argparse
 
     from wbt_ros.cli.common import add_decision_arguments
 
-    parser = argparse.ArgumentParser()
+    parser = argparse.ArgumentParser(prog="probe")
     add_decision_arguments(parser)
-    [objective] = [a for a in parser._actions if a.dest == "objective"]
-    assert tuple(objective.choices) == OBJECTIVES and objective.default in OBJECTIVES
+    assert "{" + ",".join(OBJECTIVES) + "}" in parser.format_help()
+    assert parser.parse_args([]).objective in OBJECTIVES
+    for objective in OBJECTIVES:
+        assert parser.parse_args(["--objective", objective]).objective == objective
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--objective", "comfort"])
+    assert "invalid choice: 'comfort'" in capsys.readouterr().err
 
 
 def test_the_papers_figures_are_written_in_one_module_only():
