@@ -82,6 +82,18 @@ def test_node_and_bag_tools_use_the_one_rcl_reason():
         assert "from ..rcl_errors import rcl_reason" in text and ", at /" not in text, path
 
 
+def test_the_command_line_offers_the_engines_objectives_without_importing_numpy():
+    import subprocess
+    import sys
+
+    from wbt_ros import engine, objectives
+
+    assert engine.OBJECTIVES is objectives.OBJECTIVES
+    code = "import sys, wbt_ros.cli as c; c.build_parser(); print(sorted(m for m in ('numpy', 'wbt_ros.engine') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", f"wbt --help imports {out.strip()} (keep parser building light)"
+
+
 def test_cli_objective_choices_are_the_engines(capsys):
     import argparse
 

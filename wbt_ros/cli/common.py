@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..engine.decision import OBJECTIVES
+from ..objectives import OBJECTIVES
 from ..paths import DEFAULT_MODEL
 
 

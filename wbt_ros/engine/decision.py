@@ -20,10 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.definition import ACTION_STATES, BIN_VALUES, N_BINS, UNYIELD, YIELD, alignment
+from ..objectives import OBJECTIVES  # re-exported: the engine's objectives
 from .belief import Belief, condition_on_bin, condition_on_intention
 from .kernels import T_OF_STATE, W_OF_STATE, CompiledModel
 
-OBJECTIVES = ("wellbeing", "trust", "tradeoff")
 VOI_VARIABLES = ("w[k-1]", "t[k-1]", "i[k]")
 
 
