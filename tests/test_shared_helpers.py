@@ -89,7 +89,10 @@ def test_the_command_line_offers_the_engines_objectives_without_importing_numpy(
     from wbt_ros import engine, objectives
 
     assert engine.OBJECTIVES is objectives.OBJECTIVES
-    code = "import sys, wbt_ros.cli as c; c.build_parser(); print(sorted(m for m in ('numpy', 'wbt_ros.engine') if m in sys.modules))"
+    code = (
+        "import sys, wbt_ros.cli as c; c.build_parser(); "
+        "print(sorted(m for m in ('numpy', 'wbt_ros.engine') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]", f"wbt --help imports {out.strip()} (keep parser building light)"
 
