@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from wbt_ros import contract
 from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.model.definition import ACTION_STATES, LIKERT_MAX, LIKERT_MIN
 
@@ -28,12 +29,16 @@ FLOAT64_ARRAY_TYPE = "std_msgs/msg/Float64MultiArray"
 
 #: Relative input topic -> ROS 2 type name.
 INPUT_TOPICS: dict[str, str] = {
-    "interaction/contributor": STRING_TYPE,
-    "interaction/robot_action": STRING_TYPE,
-    "interaction/rider_intention": STRING_TYPE,
-    "interaction/scooter_action": STRING_TYPE,
-    "interaction/rider_report": FLOAT64_ARRAY_TYPE,
+    contract.CONTRIBUTOR: STRING_TYPE,
+    contract.ROBOT_ACTION: STRING_TYPE,
+    contract.RIDER_INTENTION: STRING_TYPE,
+    contract.SCOOTER_ACTION: STRING_TYPE,
+    contract.RIDER_REPORT: FLOAT64_ARRAY_TYPE,
 }
+
+#: The typed input (wbt_msgs) beside them: every topic a bag replay or recorder treats as input.
+INTERACTION_EVENT_TYPE = "wbt_msgs/msg/InteractionEvent"
+ALL_INPUT_TOPICS: dict[str, str] = {**INPUT_TOPICS, contract.EVENTS: INTERACTION_EVENT_TYPE}
 
 CONTRIBUTOR_VALUES = ("robot", "scooter")
 #: Value of a rider-report entry that means "not reported".
@@ -83,9 +88,9 @@ def input_topic_of(name: str) -> str | None:
     """Relative input topic for ``name`` (relative, or fully qualified like
     ``/scooter1/interaction/robot_action``), or None when it is not an input."""
     stripped = name.lstrip("/")
-    if stripped in INPUT_TOPICS:
+    if stripped in ALL_INPUT_TOPICS:
         return stripped
-    for topic in INPUT_TOPICS:
+    for topic in ALL_INPUT_TOPICS:
         if stripped.endswith("/" + topic):
             return topic
     return None
@@ -167,20 +172,22 @@ def event_from_message(topic: str, msg: Any) -> Event:
     content.  Protocol checks (is a decision open?) belong to the engine's BeliefTracker.
     """
     relative = input_topic_of(topic)
+    if relative == contract.EVENTS:
+        raise UnknownTopic(f"{topic!r} carries typed events: use msg_adapters.typed.stamped_event_from_message")
     if relative is None:
         raise UnknownTopic(f"{topic!r} is not an input topic (expected one of {sorted(INPUT_TOPICS)})")
-    if relative == "interaction/rider_report":
+    if relative == contract.RIDER_REPORT:
         try:
             data = msg.data
         except AttributeError:
             raise InvalidMessage(f"message of type {type(msg).__name__} has no 'data' field") from None
         return parse_report(data)
     value = _string_data(msg)
-    if relative == "interaction/contributor":
+    if relative == contract.CONTRIBUTOR:
         return Contributor(parse_choice(value, CONTRIBUTOR_VALUES))
     action = parse_action(value)
-    if relative == "interaction/robot_action":
+    if relative == contract.ROBOT_ACTION:
         return RobotAction(action)
-    if relative == "interaction/rider_intention":
+    if relative == contract.RIDER_INTENTION:
         return RiderIntention(action)
     return ScooterAction(action)

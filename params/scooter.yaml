@@ -26,6 +26,24 @@
     # [0, 1], so the range is [0.0, 2.0] (C >= 2 always recommends unyield).
     yield_cost: 0.0
 
+    # Look-ahead (wbt_ros/engine/lookahead.py). planning_horizon = events the recommendation
+    # looks ahead: 1 = the paper's myopic CIM (the default; identical numbers); H > 1 = the
+    # action maximising expected utility summed over this and the next H-1 events, later
+    # scooter decisions taken optimally (exact expectimax; expected_utility then carries the
+    # sums). Range 1..6; about 0.35 ms per recommendation at H = 3, up to ~50 ms at H = 6
+    # (benchmarks/bench_lookahead.py).
+    planning_horizon: 1
+    # Who acts in later events: a known schedule, comma-separated and repeated cyclically
+    # ("robot,scooter" = the study's alternation), or, when empty, the scooter with
+    # probability planning_p_scooter [0.0, 1.0] at each later event.
+    planning_schedule: ""
+    planning_p_scooter: 0.5
+    # Probability that the robot yields at a later robot event, [0.0, 1.0].
+    planning_p_robot_yield: 0.5
+    # Later intentions: "marginalised" (not stated; summed out) or "stated" (the rider will
+    # state one before each later decision, and the plan uses it).
+    planning_intentions: marginalised
+
     # Width, in bins, of the self-report likelihood (interaction/rider_report, 1..7): how far
     # a rider's answer may sit from the tracked state. 0.0 = exact evidence; range [0.0, 10.0].
     report_sd_bins: 0.5
@@ -43,7 +61,23 @@
     # Period of the /diagnostics status, seconds. Range [0.1, 60.0].
     diagnostics_period_s: 1.0
 
-    # History depth of the five input subscriptions (reliable, volatile): a burst of up to this
+    # How late (by header stamp, against the node's clock) an input may arrive and still be
+    # put in its place in time: the belief is rewound to before its stamp and the later events
+    # re-applied (exact). Older inputs are rejected with their age. An input that does not fit
+    # the protocol at its place is held this long before it is rejected. 0.0 = strict arrival
+    # order. Range [0.0, 10.0]. Producers' clocks must agree with the node's well within it.
+    reorder_window_s: 0.25
+
+    # A decision still open this long after its contributor 'scooter' stamp is closed with the
+    # scooter action unknown (both actions weighted 1/2); WARN in /diagnostics names it.
+    # 0.0 = never (a lost scooter_action then blocks every later robot event). Range [0.0, 3600.0].
+    decision_timeout_s: 10.0
+
+    # Most other road users (other_id of interaction/events) tracked at once, each with its own
+    # P(wO); beyond it the least recently seen one is forgotten (logged). Range 1..1000.
+    max_other_agents: 8
+
+    # History depth of the input subscriptions (reliable, volatile): a burst of up to this
     # many messages per topic is queued, not dropped (1 s of input at 1000 events/s).
     # Read-only (start-up only). Range 1..10000.
     input_queue_depth: 1000

@@ -49,11 +49,13 @@ def test_a_failed_atomic_write_keeps_the_old_file_and_removes_the_temporary(tmp_
     assert target.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["figure.png"]
 
 
-def test_model_file_and_result_writers_use_the_one_atomic_writer():
+def test_model_file_and_result_writers_use_the_one_atomic_writer(tmp_path):
     from wbt_ros.bags import replay_table
     from wbt_ros.model import model_file
 
-    assert model_file.write_atomic is write_atomic and replay_table.file_sha256 is file_sha256
+    assert model_file.write_atomic is write_atomic and replay_table.write_atomic is write_atomic
+    (tmp_path / "x.mcap").write_bytes(b"bag")  # a bag file hashes like any file (folders differ)
+    assert replay_table.file_sha256(tmp_path / "x.mcap") == file_sha256(tmp_path / "x.mcap")
 
 
 @pytest.mark.parametrize(

@@ -1,10 +1,12 @@
-"""``wbt record``: capture the node's input topics (and optionally its outputs) into an MCAP bag.
+"""``wbt record``: capture the node's input topics (and optionally its outputs) into a bag.
 
 Like ``ros2 bag record``: raw (CDR) subscriptions, one channel per fully-qualified topic, each
 message stamped with its receive time (``log_time``) and the publisher's source time
-(``publish_time``).  The bag is written to a temporary file and linked into place only when
-recording stops cleanly -- after ``duration_s``, on SIGINT (Ctrl-C) or on SIGTERM -- so the
-named file is always complete and indexed; an existing file is never overwritten.
+(``publish_time``).  The bag is a rosbag2 bag folder (``NAME/NAME_0.mcap`` + ``metadata.yaml``),
+or a bare MCAP file when the name ends in ``.mcap``.  It is written to a temporary file or
+folder and moved into place only when recording stops cleanly -- after ``duration_s``, on
+SIGINT (Ctrl-C) or on SIGTERM -- so the named bag is always complete and indexed; an existing
+one is never overwritten.
 """
 
 from __future__ import annotations
@@ -16,10 +18,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from .mcap_io import BagWriter
+from .. import contract
+from ..contract import DIAGNOSTICS
+from .mcap_io import open_writer
 from .ros_session import ros_session
 
-DIAGNOSTICS = "/diagnostics"
+#: History depth of the recorder's subscriptions (what it can queue between spins).
+RECORD_DEPTH = 100
 
 
 @dataclass
@@ -32,13 +37,19 @@ class RecordingResult:
 
 def recorded_topics(with_outputs: bool) -> dict[str, tuple[str, bool]]:
     """Relative (or absolute) topic -> (ROS type, transient local)."""
-    from msg_adapters.inputs import INPUT_TOPICS
+    from msg_adapters.inputs import ALL_INPUT_TOPICS as INPUT_TOPICS
     from msg_adapters.outputs import OUTPUT_TOPICS
     from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE
+    from msg_adapters.typed import available
 
-    topics = {t: (ty, False) for t, ty in INPUT_TOPICS.items()}
+    topics = {t: (ty, False) for t, ty in INPUT_TOPICS.items() if available() or not ty.startswith("wbt_msgs/")}
     if with_outputs:
-        topics.update({t: (ty, t.endswith("recommended_action")) for t, ty in OUTPUT_TOPICS.items()})
+        topics.update({t: (ty, contract.is_latched(t)) for t, ty in OUTPUT_TOPICS.items()})
+        if available():
+            from msg_adapters.typed import BELIEF_STATE_TYPE, RECOMMENDATION_TYPE
+
+            topics[contract.RECOMMENDATION] = (RECOMMENDATION_TYPE, True)
+            topics[contract.BELIEF_STATE] = (BELIEF_STATE_TYPE, False)
         topics[DIAGNOSTICS] = (DIAGNOSTIC_ARRAY_TYPE, False)
     return topics
 
@@ -60,23 +71,19 @@ class Recorder:
         self._stop.set()
 
     def run(self) -> RecordingResult:
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
         from msg_adapters.ros_types import interface_class
 
-        writer = BagWriter(self.out)  # refuses an existing file before anything else
+        writer = open_writer(self.out, custom_data={  # refuses an existing bag before anything else
+            "recorder": "wbt record", "namespace": self.namespace or "/", "outputs": str(self.with_outputs).lower()})
         try:
             with ros_session("wbt_recorder", self.namespace) as session:
                 subs = []
                 for topic, (type_name, latched) in recorded_topics(self.with_outputs).items():
-                    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                                     reliability=ReliabilityPolicy.RELIABLE,
-                                     durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
-                                     else DurabilityPolicy.VOLATILE)
+                    qos = contract.qos_profile(contract.QosSpec(RECORD_DEPTH, latched))
                     sub = session.node.create_subscription(interface_class(type_name), topic, lambda m: None,
                                                            qos, raw=True)
                     name = sub.topic_name  # fully qualified, as rosbag2 records it
-                    writer.add_topic(name, type_name, depth=1 if latched else 100, transient_local=latched)
+                    writer.add_topic(name, type_name, depth=1 if latched else RECORD_DEPTH, transient_local=latched)
 
                     def on_message(data, info, name=name):
                         received = int(info.get("received_timestamp") or 0) or time.time_ns()

@@ -9,13 +9,15 @@ golden file round-trips the engine's float64 values exactly.
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import os
 from pathlib import Path
 from typing import Any
 
-from ..files import file_sha256, write_atomic
+from ..files import file_sha256 as _file_sha256
+from ..files import write_atomic
 from .replay import ROW_FIELDS, ReplayResult, ReplayRow
 
 GOLDEN_FORMAT = "wbt_ros replay v1"
@@ -67,6 +69,17 @@ def csv_text(result: ReplayResult) -> str:
             writer.writerow(header)
         writer.writerow(cells)
     return buf.getvalue()
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 of a file; of a bag folder, over its files' names and bytes in name order."""
+    path = Path(path)
+    if not path.is_dir():
+        return _file_sha256(path)
+    digest = hashlib.sha256()
+    for item in sorted(p for p in path.iterdir() if p.is_file()):
+        digest.update(item.name.encode() + b"\0" + hashlib.sha256(item.read_bytes()).digest())
+    return digest.hexdigest()
 
 
 def golden_document(result: ReplayResult, bag_name: str | None = None) -> dict[str, Any]:

@@ -25,6 +25,11 @@ Catalogue:
 * ``rejected_inputs``: bad values and protocol errors the node rejects (and an unrelated
   topic), showing that replay rejects them the same way and carries on.
 * ``demo``: the bag ``wbt demo`` replays into the node.
+* ``typed_*``: the typed topic ``/interaction/events`` (``wbt_msgs/msg/InteractionEvent``)
+  from three producers (planner, perception, hmi) with their own latencies: a late
+  intention put in its place, duplicates and a too-old event, several other road users, a
+  new trip, a stale decision closed by the timeout.  Each message has a header stamp (when
+  it happened) and a log time (when the node got it).
 """
 
 from __future__ import annotations
@@ -38,6 +43,9 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..contract import CONTRIBUTOR, ROBOT_ACTION, SCOOTER_ACTION
+from ..contract import RIDER_INTENTION as INTENTION
+from ..contract import RIDER_REPORT as REPORT
 from ..paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
 
 START_NS = 1_735_689_600 * 10**9        # 2025-01-01T00:00:00Z
@@ -45,11 +53,6 @@ EVENT_SPACING_NS = 1_000_000_000        # between events
 MESSAGE_SPACING_NS = 100_000_000        # between the messages of one event
 NAMES = {1: "yield", 0: "unyield"}
 LETTER = {1: "Y", 0: "U"}
-CONTRIBUTOR = "interaction/contributor"
-ROBOT_ACTION = "interaction/robot_action"
-INTENTION = "interaction/rider_intention"
-SCOOTER_ACTION = "interaction/scooter_action"
-REPORT = "interaction/rider_report"
 
 Message = tuple  # (relative topic, value): value is a str, or [wellbeing, trust] for a report
 
@@ -61,10 +64,13 @@ class Scenario:
     description: str
     events: tuple[tuple[Message, ...], ...]  # messages grouped by event
     extra_topics: tuple[tuple[str, str], ...] = ()  # (absolute topic, type) not read by the node
+    #: Typed scenes: (log time offset ns, StampedEvent with stamp as an offset ns) instead of ``events``.
+    typed: tuple = ()
 
     @property
     def filename(self) -> str:
-        return f"{self.name}.mcap"
+        """The bag folder's name (rosbag2 layout: ``NAME/NAME_0.mcap`` + ``metadata.yaml``)."""
+        return self.name
 
 
 def robot(action: int) -> tuple[Message, ...]:
@@ -140,8 +146,65 @@ def demo_scenario() -> Scenario:
                     "actions, and a well-being report", events)
 
 
+MS = 1_000_000
+
+
+def _typed(*items) -> tuple:
+    """(log ms, stamp ms, event, producer, other_id, trip_id) -> typed scene messages."""
+    from ..engine.timeline import StampedEvent
+
+    return tuple((log * MS, StampedEvent(stamp * MS, ev, trip, other, producer))
+                 for log, stamp, ev, producer, other, trip in items)
+
+
+def typed_scenarios() -> list[Scenario]:
+    from ..engine import Contributor as C
+    from ..engine import RiderIntention as I
+    from ..engine import RiderReport as R
+    from ..engine import RobotAction as O
+    from ..engine import ScooterAction as A
+
+    return [
+        Scenario("typed_late_intention", "typed", "three producers; the HMI's intention arrives 30 ms after the "
+                 "planner's scooter action it precedes: put in its place, as if in order", (), typed=_typed(
+                     (0, 0, C("robot"), "planner", "bot1", "t1"), (8, 5, O(1), "perception", "bot1", "t1"),
+                     (1000, 1000, C("scooter"), "planner", "bot1", "t1"),
+                     (1025, 1020, A(1), "planner", "bot1", "t1"), (1040, 1010, I(0), "hmi", "", "t1"),
+                     (2000, 2000, C("scooter"), "planner", "bot1", "t1"), (2003, 2001, I(1), "hmi", "", "t1"),
+                     (2050, 2040, A(1), "planner", "bot1", "t1"), (2060, 2030, R(5.0, 6.0), "hmi", "", "t1"))),
+        Scenario("typed_duplicates_too_old", "typed", "a repeated event (dropped as a duplicate), the same "
+                 "content from another producer (kept), an event 0.5 s late (older than the window: rejected) and "
+                 "a scooter action before its contributor (held, then fitting when the late contributor comes)",
+                 (), typed=_typed(
+                     (0, 0, O(1), "perception", "", ""), (5, 0, O(1), "perception", "", ""),
+                     (6, 0, O(1), "planner", "", ""), (1000, 500, O(0), "perception", "", ""),
+                     (2010, 2005, A(0), "planner", "", ""), (2030, 2000, C("scooter"), "planner", "", ""))),
+        Scenario("typed_multi_agent", "typed", "three other road users (bot1, ped2, cyc3), each with its own "
+                 "wO; the rider's (w, t) follows every interaction", (), typed=_typed(
+                     (0, 0, C("robot"), "planner", "bot1", ""), (5, 2, O(0), "perception", "bot1", ""),
+                     (1000, 1000, C("robot"), "planner", "ped2", ""), (1004, 1002, O(1), "perception", "ped2", ""),
+                     (2000, 2000, C("scooter"), "planner", "bot1", ""), (2010, 2005, A(0), "planner", "bot1", ""),
+                     (3000, 3000, C("scooter"), "planner", "cyc3", ""), (3001, 3001, I(1), "hmi", "", ""),
+                     (3010, 3008, A(1), "planner", "cyc3", ""),
+                     (4000, 4000, C("scooter"), "planner", "ped2", ""))),
+        Scenario("typed_trips", "typed", "trip a, then trip b starts from the prior; a late event of trip a "
+                 "(stamped after b began) is rejected", (), typed=_typed(
+                     (0, 0, O(1), "perception", "", "a"), (1000, 1000, C("scooter"), "planner", "", "a"),
+                     (1010, 1005, A(1), "planner", "", "a"), (2000, 2000, O(0), "perception", "", "b"),
+                     (2050, 2020, O(1), "perception", "", "a"), (3000, 3000, O(1), "perception", "", ""))),
+        Scenario("typed_stale_decision", "typed", "a decision whose scooter action is lost: closed by the "
+                 "10 s decision timeout (action marginalised) when the next event arrives; robot events then "
+                 "accepted again", (), typed=_typed(
+                     (0, 0, C("scooter"), "planner", "bot1", ""), (1000, 1000, I(1), "hmi", "", ""),
+                     (5000, 5000, O(1), "perception", "bot1", ""), (12000, 12000, O(1), "perception", "bot1", ""),
+                     (13000, 13000, C("scooter"), "planner", "bot1", ""),
+                     (13010, 13005, A(1), "planner", "bot1", ""))),
+    ]
+
+
 def all_scenarios() -> list[Scenario]:
-    return study_scenarios() + fig5_scenarios() + [trip_scenario(), rejected_scenario(), demo_scenario()]
+    return (study_scenarios() + fig5_scenarios() + [trip_scenario(), rejected_scenario(), demo_scenario()]
+            + typed_scenarios())
 
 
 def timed_messages(scenario: Scenario) -> list[tuple[int, str, object]]:
@@ -153,12 +216,39 @@ def timed_messages(scenario: Scenario) -> list[tuple[int, str, object]]:
     return out
 
 
+def write_typed_bag(scenario: Scenario, path: Path) -> Path:
+    from msg_adapters.inputs import INTERACTION_EVENT_TYPE
+    from msg_adapters.typed import interaction_event_fields
+
+    from ..contract import EVENTS
+    from ..engine.timeline import StampedEvent
+    from .mcap_io import BagFolderWriter
+
+    info = _info(scenario)
+    with BagFolderWriter(path, custom_data={f"wbt_scenario.{k}": v for k, v in info.items()}) as writer:
+        writer.add_topic("/" + EVENTS, INTERACTION_EVENT_TYPE)
+        for seq, (log, se) in enumerate(scenario.typed):
+            stamped = StampedEvent(START_NS + se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer)
+            writer.write("/" + EVENTS, interaction_event_fields(stamped), START_NS + log, sequence=seq)
+        writer.add_metadata("wbt_scenario", info)
+    return path
+
+
+def _info(scenario: Scenario) -> dict[str, str]:
+    """What the bag is (its ``wbt_scenario`` record and, prefixed, metadata.yaml's custom_data)."""
+    return {"name": scenario.name, "group": scenario.group, "description": scenario.description,
+            "generator": "python -m wbt_ros.bags.scenarios"}
+
+
 def write_scenario_bag(scenario: Scenario, path: Path) -> Path:
     from msg_adapters.inputs import INPUT_TOPICS
 
-    from .mcap_io import BagWriter
+    from .mcap_io import BagFolderWriter
 
-    with BagWriter(path) as writer:
+    if scenario.typed:
+        return write_typed_bag(scenario, path)
+    info = _info(scenario)
+    with BagFolderWriter(path, custom_data={f"wbt_scenario.{k}": v for k, v in info.items()}) as writer:
         for topic, type_name in INPUT_TOPICS.items():
             writer.add_topic("/" + topic, type_name)
         for topic, type_name in scenario.extra_topics:
@@ -171,9 +261,7 @@ def write_scenario_bag(scenario: Scenario, path: Path) -> Path:
             writer.write("/" + topic, msg, t, sequence=seq)
         for k, (topic, _) in enumerate(scenario.extra_topics):
             writer.write(topic, {"data": "hello"}, START_NS + 500_000_000 + k, sequence=0)
-        writer.add_metadata("wbt_scenario", {"name": scenario.name, "group": scenario.group,
-                                             "description": scenario.description,
-                                             "generator": "python -m wbt_ros.bags.scenarios"})
+        writer.add_metadata("wbt_scenario", info)
     return path
 
 
@@ -183,9 +271,11 @@ def _catalogue(scenarios: list[Scenario], goldens: dict[str, dict], model_path: 
         "",
         "Generated by `python -m wbt_ros.bags.scenarios --out bag_replays` (do not edit by hand;",
         "`--check` verifies that the committed files are what the tool and the shipped model",
-        "produce). Each `NAME.mcap` is a rosbag2-compatible MCAP file (profile `ros2`, `cdr`",
-        "messages, `ros2msg` schemas) on the node's input topics; `NAME.golden.json` is its",
-        "offline replay (`wbt replay NAME.mcap --out NAME.golden.json`) on",
+        "produce). Each `NAME/` is a rosbag2 bag folder as Jazzy's `ros2 bag record -s mcap` writes",
+        "it: `metadata.yaml` (version 9) and `NAME_0.mcap` (profile `ros2`, `cdr` messages, `ros2msg`",
+        "schemas, per-topic offered QoS and RIHS01 type hashes, the `rosbag2` serialized-metadata",
+        "record) on the node's input topics; `NAME.golden.json` is its offline replay",
+        "(`wbt replay NAME --out NAME.golden.json`) on",
         f"`{model_path.as_posix()}` (model fingerprint `{fingerprint[:16]}...`), objective",
         "`wellbeing`, C = 0, report sd 0.5 bins: one row per input message with the belief means",
         "and sds, P(intention = yield), EU(unyield), EU(yield), the recommendation, what the node",
@@ -202,7 +292,7 @@ def _catalogue(scenarios: list[Scenario], goldens: dict[str, dict], model_path: 
         rows = goldens[sc.name]["rows"]
         last = rows[-1]
         rejected = sum(1 for r in rows if r["status"] == "rejected")
-        lines.append(f"| `{sc.filename}` | {sc.description} | {len(rows) - 1} | {rejected} | "
+        lines.append(f"| `{sc.filename}/` | {sc.description} | {len(rows) - 1} | {rejected} | "
                      f"{last['mean_w']:.3f} | {last['mean_t']:.3f} | {last['recommendation']} |")
     lines += ["", "Regenerate after the model changes: `python -m wbt_ros.bags.scenarios --out bag_replays`",
               "(then review and commit the changed goldens).", ""]
@@ -246,15 +336,19 @@ def generate(out_dir: Path, model_path: Path = DEFAULT_MODEL, check: bool = Fals
         except ValueError:
             shown_model = Path(model_path.name)
         (tmp / "README.md").write_text(_catalogue(scenarios, goldens, shown_model, fingerprint), encoding="utf-8")
-        for src in sorted(tmp.iterdir()):
-            dst = out_dir / src.name
+        for src in sorted(tmp.rglob("*")):
+            if src.is_dir():
+                continue
+            rel = src.relative_to(tmp)
+            dst = out_dir / rel
             if dst.exists() and filecmp.cmp(src, dst, shallow=False):
                 continue
             if dst.name.endswith(".golden.json") and dst.exists() and _same_golden(src, dst):
                 continue  # equal within the cross-CPU tolerance: keep the committed file
-            differing.append(src.name)
+            differing.append(rel.as_posix())
             if not check:
-                tmp_dst = out_dir / f".{src.name}.tmp"
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                tmp_dst = dst.parent / f".{src.name}.tmp"
                 shutil.copyfile(src, tmp_dst)
                 tmp_dst.replace(dst)
     return differing

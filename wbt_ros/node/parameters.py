@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..engine.decision import OBJECTIVES
+from ..engine.lookahead import INTENTION_MODELS, MAX_HORIZON, Planning, parse_schedule
 from ..engine.report_likelihood import DEFAULT_SD_BINS
 from ..paths import DEFAULT_MODEL
 
@@ -90,6 +91,23 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("diagnostics_period_s", 1.0,
                   "Period of the /diagnostics status, in seconds.",
                   "0.1 <= diagnostics_period_s <= 60.0", float_range=(0.1, 60.0)),
+    ParameterSpec("reorder_window_s", 0.25,
+                  "How late (by header stamp, against the node's clock) an input may arrive and still "
+                  "be put in its place in time: the belief is rewound to before its stamp and the later "
+                  "events re-applied (exact). Older inputs are rejected, naming their age. An input that "
+                  "does not fit the protocol is held this long (a late event may still make it fit) "
+                  "before it is reported as rejected. 0 = strict arrival order.",
+                  "0.0 <= reorder_window_s <= 10.0", float_range=(0.0, 10.0)),
+    ParameterSpec("decision_timeout_s", 10.0,
+                  "A decision still open this long after its contributor 'scooter' stamp is closed "
+                  "with the scooter action unknown (both actions weighted 1/2), with a WARN in "
+                  "/diagnostics naming it. A real scooter_action stamped earlier and arriving within "
+                  "reorder_window_s still wins. 0 = never (a lost scooter_action then blocks robot events).",
+                  "0.0 <= decision_timeout_s <= 3600.0", float_range=(0.0, 3600.0)),
+    ParameterSpec("max_other_agents", 8,
+                  "Most other road users (other_id) tracked at once, each with its own P(wO); beyond it "
+                  "the least recently seen one is forgotten (logged).",
+                  "1..1000", int_range=(1, 1000)),
     ParameterSpec("input_queue_depth", 1000,
                   "History depth of the input subscriptions (reliable): bursts up to this many "
                   "messages per topic are queued, not dropped (1 s of input at 1000 events/s).",
@@ -115,6 +133,54 @@ SPECS += (
                   "one of: " + ", ".join(EXECUTORS) + "; read-only (set at start-up)", read_only=True,
                   check=_executor),
 )
+
+def _intentions(value: Any) -> str | None:
+    return None if value in INTENTION_MODELS else f"must be one of {', '.join(INTENTION_MODELS)}, got {value!r}"
+
+
+def _schedule(value: Any) -> str | None:
+    if not isinstance(value, str):
+        return "must be a string"
+    try:
+        parse_schedule(value)
+    except ValueError as exc:
+        return f"must be empty or a comma-separated list of robot/scooter ({exc})"
+    return None
+
+
+SPECS += (
+    ParameterSpec("planning_horizon", 1,
+                  "Events the recommendation looks ahead: 1 = the paper's myopic CIM (utility right "
+                  "after this scooter action); H > 1 = the action maximising the expected utility summed "
+                  "over this and the next H-1 events, later scooter decisions taken optimally (exact "
+                  "expectimax). expected_utility then carries those sums.",
+                  f"1..{MAX_HORIZON}", int_range=(1, MAX_HORIZON)),
+    ParameterSpec("planning_p_scooter", 0.5,
+                  "Look-ahead only: probability that a later event is the scooter's (else the robot's), "
+                  "used when planning_schedule is empty.", "0.0 <= planning_p_scooter <= 1.0",
+                  float_range=(0.0, 1.0)),
+    ParameterSpec("planning_schedule", "",
+                  "Look-ahead only: known contributors of the events after this decision, comma-separated, "
+                  "repeated cyclically (e.g. 'robot,scooter' = the study's alternation). Empty = use "
+                  "planning_p_scooter.", "empty or e.g. robot,scooter", check=_schedule),
+    ParameterSpec("planning_p_robot_yield", 0.5,
+                  "Look-ahead only: probability that the robot yields at a later robot event.",
+                  "0.0 <= planning_p_robot_yield <= 1.0", float_range=(0.0, 1.0)),
+    ParameterSpec("planning_intentions", "marginalised",
+                  "Look-ahead only: marginalised = later intentions are not stated (summed out, as the "
+                  "tracker does without one); stated = the rider will state one before each later decision.",
+                  "one of: " + ", ".join(INTENTION_MODELS), check=_intentions),
+)
+
+PLANNING_PARAMETERS = ("planning_horizon", "planning_p_scooter", "planning_schedule", "planning_p_robot_yield",
+                       "planning_intentions")
+
+
+def planning_from(values: dict) -> Planning:
+    """The engine's look-ahead settings from (validated) parameter values."""
+    return Planning(values["planning_horizon"], values["planning_p_scooter"], values["planning_p_robot_yield"],
+                    parse_schedule(values["planning_schedule"]), values["planning_intentions"])
+
 
 SPEC_BY_NAME = {spec.name: spec for spec in SPECS}
 #: Parameters rclpy declares on every node; not ours, but not unknown either.
