@@ -229,7 +229,7 @@ def multi_producer_plans(rate: float, duration: float, jitter_ms: float, seed: i
     opens = []  # (offset, jitter) of each decision's contributor 'scooter'
     k, t = 0, 0
     n_cycles = int(rate * duration) // 5
-    for c in range(n_cycles):
+    for _cycle in range(n_cycles):
         cycle = [("planner", {"kind": 1, "contributor": 0}), ("perception", {"kind": 2, "action": int(rng.integers(2))}),
                  ("planner", {"kind": 1, "contributor": 1}), ("hmi", {"kind": 3, "action": int(rng.integers(2))}),
                  ("planner", {"kind": 4, "action": int(rng.integers(2))})]

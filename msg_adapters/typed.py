@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
+from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.engine.timeline import StampedEvent
 from wbt_ros.model.definition import BIN_VALUES, LIKERT_MAX, LIKERT_MIN
 
@@ -88,6 +88,7 @@ def stamped_event_from_message(msg: Any) -> StampedEvent:
         raise InvalidMessage(f"not an InteractionEvent ({exc})") from None
     if stamp_ns <= 0:
         raise InvalidMessage("header.stamp is zero: stamp the event with when it happened")
+    event: Event
     if kind == KIND_CONTRIBUTOR:
         who = int(msg.contributor)
         if who not in (CONTRIBUTOR_OTHER, CONTRIBUTOR_SCOOTER):

@@ -139,23 +139,35 @@ def _build_levels(cm: CompiledModel, objective: str, yield_cost: float, plan: Pl
     out = []
     for j in range(1, plan.horizon):
         ps = plan.p_scooter_at(j)
-        kern, wok, cost, singles, single_w, pairs, pair_w = [], [], [], [], [], [], []
+        kern_list: list[np.ndarray] = []
+        wok_list: list[np.ndarray] = []
+        cost: list[float] = []
+        singles: list[int] = []
+        single_w: list[float] = []
+        pairs: list[list[int]] = []
+        pair_w: list[float] = []
         if ps < 1.0:
             for a, q in ((UNYIELD, 1.0 - plan.p_robot_yield), (YIELD, plan.p_robot_yield)):
                 if q > 0.0:
-                    singles.append(len(kern)); single_w.append((1.0 - ps) * q)
-                    kern.append(cm.o_joint[a]); wok.append(cm.o_other); cost.append(0.0)
+                    singles.append(len(kern_list))
+                    single_w.append((1.0 - ps) * q)
+                    kern_list.append(cm.o_joint[a])
+                    wok_list.append(cm.o_other)
+                    cost.append(0.0)
         if ps > 0.0:
             groups = [None] if plan.intentions == "marginalised" else [UNYIELD, YIELD]
             for i in groups:
-                pairs.append([len(kern), len(kern) + 1]); pair_w.append(ps)
+                pairs.append([len(kern_list), len(kern_list) + 1])
+                pair_w.append(ps)
                 for a in (UNYIELD, YIELD):
                     if i is None:
                         k = cm.r_joint_marg[a]
                     else:
                         k = cm.intention_by_state[i][:, None] * cm.r_joint[a, int(i == a)]
-                    kern.append(k); wok.append(cm.r_other[a]); cost.append(yield_cost if a == YIELD else 0.0)
-        kern, wok = np.stack(kern), np.stack(wok)
+                    kern_list.append(k)
+                    wok_list.append(cm.r_other[a])
+                    cost.append(yield_cost if a == YIELD else 0.0)
+        kern, wok = np.stack(kern_list), np.stack(wok_list)
         out.append(_Level(
             k_cat=np.concatenate(list(kern), axis=1), mass=kern.sum(axis=2).T, u_rider=(kern @ u).T,
             wo_cat=np.concatenate(list(wok), axis=1), wo_u=(wok @ BIN_VALUES).T, cost=np.array(cost),

@@ -32,7 +32,7 @@ Rules (all times are nanoseconds of the stamps' clock; ``now_ns`` is the receive
 from __future__ import annotations
 
 import bisect
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -83,8 +83,8 @@ class StampedEvent:
     def from_dict(cls, d: dict[str, Any]) -> StampedEvent:
         kinds = {k.__name__: k for k in KIND_RANK}
         kind = kinds[d["kind"]]
-        fields = {k: d[k] for k in kind.__dataclass_fields__}
-        return cls(int(d["stamp_ns"]), kind(**fields), str(d["trip_id"]), str(d["agent_id"]), str(d["producer"]),
+        values = {f.name: d[f.name] for f in fields(kind)}
+        return cls(int(d["stamp_ns"]), kind(**values), str(d["trip_id"]), str(d["agent_id"]), str(d["producer"]),
                    str(d.get("source", "")))
 
 
@@ -276,7 +276,9 @@ class Timeline:
 
     def _refold(self, start: int) -> None:
         """Re-apply entries[start:] from the state before entries[start]."""
-        self._restore(self.entries[start].before)
+        before = self.entries[start].before
+        assert before is not None, "every retained entry records the state before it"
+        self._restore(before)
         for entry in self.entries[start:]:
             entry.before = self._snapshot()
             try:
@@ -353,8 +355,10 @@ class Timeline:
             stamp = opened + self.timeout_ns
             if self.horizon_ns is not None:
                 stamp = max(stamp, self.horizon_ns)
-            se = StampedEvent(stamp, DecisionTimeout(opened), self.fold.trip_id, self.tracker.agent,
-                              TIMEOUT_PRODUCER, "decision_timeout_s")
+            # DecisionTimeout is the timeline's own event (not in engine.events.Event); the agent is
+            # the open decision's. Left for the timeline's owner to type (issue 13 lint landing).
+            se = StampedEvent(stamp, DecisionTimeout(opened), self.fold.trip_id,  # type: ignore[arg-type]
+                              self.tracker.agent, TIMEOUT_PRODUCER, "decision_timeout_s")  # type: ignore[arg-type]
             key = se.key()
             idx = bisect.bisect_left(self.keys, key)
             if idx < len(self.keys) and self.keys[idx] == key:
@@ -394,7 +398,9 @@ class Timeline:
         """
         current = self.tracker.state_dict()
         if self.entries:
-            snap, fold = self.entries[0].before
+            before = self.entries[0].before
+            assert before is not None, "every retained entry records the state before it"
+            snap, fold = before
             live = self.tracker.snapshot()
             self.tracker.restore(snap)
             base = self.tracker.state_dict()
