@@ -20,8 +20,10 @@ from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderRepor
 from wbt_ros.engine.timeline import StampedEvent
 from wbt_ros.model.definition import BIN_VALUES, LIKERT_MAX, LIKERT_MIN
 
-from .inputs import INTERACTION_EVENT_TYPE  # noqa: F401 -- re-exported: the node reads typed.INTERACTION_EVENT_TYPE
-from .inputs import InvalidMessage
+from .inputs import (
+    INTERACTION_EVENT_TYPE,  # noqa: F401 -- re-exported: the node reads typed.INTERACTION_EVENT_TYPE
+    InvalidMessage,
+)
 
 RECOMMENDATION_TYPE = "wbt_msgs/msg/Recommendation"
 BELIEF_STATE_TYPE = "wbt_msgs/msg/BeliefState"
