@@ -37,6 +37,8 @@
     # ("robot,scooter" = the study's alternation), or, when empty, the scooter with
     # probability planning_p_scooter [0.0, 1.0] at each later event.
     planning_schedule: ""
+    # Probability that the scooter acts in a later event, used when planning_schedule is empty.
+    # Range [0.0, 1.0].
     planning_p_scooter: 0.5
     # Probability that the robot yields at a later robot event, [0.0, 1.0].
     planning_p_robot_yield: 0.5
