@@ -111,9 +111,10 @@ def role_subscriber(args) -> int:
 
 def role_publisher(args) -> int:
     """Publish --count robot actions at --rate per second once the node is subscribed."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
     from msg_adapters.inputs import INPUT_TOPICS
     from msg_adapters.ros_types import interface_class
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     rclpy, node = _ros_node("bench_publisher", args.namespace)
     topic = "interaction/robot_action"
@@ -180,10 +181,10 @@ def role_mp_subscriber(args) -> int:
     """Multi-producer scene: record (decision_id, receipt wall ns) of every typed Recommendation
     and the node's last diagnostics values; exit after --idle-s without news."""
     import rclpy as _rclpy
+    from wbt_msgs.msg import Recommendation
 
     from msg_adapters.diagnostics import status_from_message
     from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
-    from wbt_msgs.msg import Recommendation
     from wbt_ros import contract
 
     spinner, node = _ros_node("bench_mp_subscriber", args.namespace)
@@ -228,7 +229,7 @@ def multi_producer_plans(rate: float, duration: float, jitter_ms: float, seed: i
     opens = []  # (offset, jitter) of each decision's contributor 'scooter'
     k, t = 0, 0
     n_cycles = int(rate * duration) // 5
-    for c in range(n_cycles):
+    for _cycle in range(n_cycles):
         cycle = [("planner", {"kind": 1, "contributor": 0}), ("perception", {"kind": 2, "action": int(rng.integers(2))}),
                  ("planner", {"kind": 1, "contributor": 1}), ("hmi", {"kind": 3, "action": int(rng.integers(2))}),
                  ("planner", {"kind": 4, "action": int(rng.integers(2))})]

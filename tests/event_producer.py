@@ -23,8 +23,8 @@ import time
 def main(plan_path: str) -> int:
     import rclpy
     from rclpy.duration import Duration
-
     from wbt_msgs.msg import InteractionEvent
+
     from wbt_ros import contract
 
     with open(plan_path) as fh:

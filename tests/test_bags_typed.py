@@ -10,6 +10,7 @@ import dataclasses
 
 import pytest
 
+from test_bags_replay import _direct_events
 from wbt_ros.bags import scenarios
 from wbt_ros.bags.golden_compare import rows_differ
 from wbt_ros.bags.replay import replay_offline
@@ -17,8 +18,6 @@ from wbt_ros.bags.replay_table import file_sha256, read_golden
 from wbt_ros.engine import BeliefTracker, EventRejected, ReportLikelihood
 from wbt_ros.model import load_model
 from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL
-
-from test_bags_replay import _direct_events
 
 TYPED = scenarios.typed_scenarios()
 STD = [s for s in scenarios.all_scenarios() if not s.typed]

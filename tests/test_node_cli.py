@@ -12,8 +12,16 @@ import pytest
 
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
-from ros_fixtures import (REPO_ROOT, WAIT_S, model_files, probe_factory, process_factory, ros,  # noqa: F401
-                          unique_namespace, wait_until)
+from ros_fixtures import (  # noqa: F401
+    REPO_ROOT,
+    WAIT_S,
+    model_files,
+    probe_factory,
+    process_factory,
+    ros,
+    unique_namespace,
+    wait_until,
+)
 
 WBT = [sys.executable, "-m", "wbt_ros.cli", "node"]
 

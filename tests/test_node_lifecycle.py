@@ -22,9 +22,18 @@ from rclpy.parameter import Parameter
 from msg_adapters import typed
 from msg_adapters.ros_types import interface_class
 from node_driver import Driver, script
-from ros_fixtures import (REPO_ROOT, WAIT_S, engine_for, model_files, probe_factory, ros,  # noqa: F401
-                          unique_namespace, wait_future, wait_until)
-from wbt_ros.engine import Contributor, RobotAction
+from ros_fixtures import (  # noqa: F401
+    REPO_ROOT,
+    WAIT_S,
+    engine_for,
+    model_files,
+    probe_factory,
+    ros,
+    unique_namespace,
+    wait_future,
+    wait_until,
+)
+from wbt_ros.engine import RobotAction
 
 NAME = "wbt_decision_support"
 

@@ -21,14 +21,23 @@ pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 
                                            "when cmake, make and g++ are on PATH)")
 
 import rclpy  # noqa: E402
+from wbt_msgs.msg import BeliefState, InteractionEvent, Recommendation  # noqa: E402
 
 from msg_adapters import typed  # noqa: E402
 from msg_adapters.diagnostics import status_from_message  # noqa: E402
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class  # noqa: E402
 from node_driver import script  # noqa: E402
-from ros_fixtures import (REPO_ROOT, WAIT_S, engine_for, model_files, node_factory, process_factory,  # noqa: E402,F401
-                          ros, unique_namespace, wait_until)
-from wbt_msgs.msg import BeliefState, InteractionEvent, Recommendation  # noqa: E402
+from ros_fixtures import (  # noqa: E402,F401
+    REPO_ROOT,
+    WAIT_S,
+    engine_for,
+    model_files,
+    node_factory,
+    process_factory,
+    ros,
+    unique_namespace,
+    wait_until,
+)
 from wbt_ros import contract  # noqa: E402
 from wbt_ros.engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction  # noqa: E402
 from wbt_ros.engine.timeline import StampedEvent, Timeline  # noqa: E402

@@ -24,9 +24,10 @@ import shutil
 import struct
 import tempfile
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from . import rosbag2_metadata as r2
 from .ros2msg import UnknownMessageType, full_definition, offered_qos_profiles, qos_profile

@@ -14,9 +14,9 @@ from __future__ import annotations
 import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from .. import contract
 from ..contract import DIAGNOSTICS
@@ -38,9 +38,9 @@ class RecordingResult:
 def recorded_topics(with_outputs: bool) -> dict[str, tuple[str, bool]]:
     """Relative (or absolute) topic -> (ROS type, transient local)."""
     from msg_adapters.inputs import ALL_INPUT_TOPICS as INPUT_TOPICS
-    from msg_adapters.typed import available
     from msg_adapters.outputs import OUTPUT_TOPICS
     from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE
+    from msg_adapters.typed import available
 
     topics = {t: (ty, False) for t, ty in INPUT_TOPICS.items() if available() or not ty.startswith("wbt_msgs/")}
     if with_outputs:

@@ -16,7 +16,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ..model.model_file import write_atomic
+from ..files import file_sha256 as _file_sha256
+from ..files import write_atomic
 from .replay import ROW_FIELDS, ReplayResult, ReplayRow
 
 GOLDEN_FORMAT = "wbt_ros replay v1"
@@ -74,7 +75,7 @@ def file_sha256(path: str | os.PathLike) -> str:
     """SHA-256 of a file; of a bag folder, over its files' names and bytes in name order."""
     path = Path(path)
     if not path.is_dir():
-        return hashlib.sha256(path.read_bytes()).hexdigest()
+        return _file_sha256(path)
     digest = hashlib.sha256()
     for item in sorted(p for p in path.iterdir() if p.is_file()):
         digest.update(item.name.encode() + b"\0" + hashlib.sha256(item.read_bytes()).digest())

@@ -14,7 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from typing import Mapping
+from collections.abc import Mapping
 
 from .ros2msg import MESSAGE_DEFINITIONS, UnknownMessageType
 

@@ -57,7 +57,7 @@ class CompiledModel:
         return self.intention_by_context[context]
 
     @classmethod
-    def from_model(cls, model: WBTModel) -> "CompiledModel":
+    def from_model(cls, model: WBTModel) -> CompiledModel:
         p_t0 = model.tensor("initial", "t[k-1]")                  # (6,)
         p_w0 = model.tensor("initial", "w[k-1]")                  # (w, t)
         prior_wt = (p_w0 * p_t0[None, :]).reshape(N_JOINT)

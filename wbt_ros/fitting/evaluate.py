@@ -24,24 +24,33 @@ previous state, see :mod:`.transitions`), with the target measured:
 
 from __future__ import annotations
 
-import hashlib
 import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..files import file_sha256
 from ..model.definition import ALIGNED, N_BINS, NOT_ALIGNED
 from ..model.model_file import WBTModel
 from . import metrics as M
-from .structures import (ALL_STRUCTURES, ALTERNATIVES, O_DBN, R_DBN, ROOTS, CountLayout, Prior, count_matrix,
-                         cpd_from_counts, loglik_from_counts)
+from .paper_figures import PAPER_ACCURACY, PAPER_LOGLIK
+from .structures import (
+    ALL_STRUCTURES,
+    ALTERNATIVES,
+    O_DBN,
+    R_DBN,
+    ROOTS,
+    CountLayout,
+    Prior,
+    count_matrix,
+    cpd_from_counts,
+    loglik_from_counts,
+)
 
 N_JOINT = N_BINS * N_BINS
 ROW_KEY = {"r_dbn": "r", "o_dbn": "o"}
 TARGETS = ("wellbeing", "trust", "intention")
-PAPER_ACCURACY = {"wellbeing": 0.77, "trust": 0.67, "intention": 0.95}
-PAPER_LOGLIK = {"r_dbn": -2854.90, "o_dbn": -2698.20}
 SETTINGS = ("one_step", "open_loop")
 
 #: JSON keys every result has (dotted paths; ``{mean, ci_low, ci_high}`` below each metric).
@@ -91,7 +100,7 @@ class EventArrays:
     prev_intention: np.ndarray
 
     @classmethod
-    def from_log(cls, df) -> "EventArrays":
+    def from_log(cls, df) -> EventArrays:
         import pandas as pd
 
         from ..model.discretize import likert_to_bins
@@ -171,11 +180,7 @@ def data_sha256(path: str | os.PathLike) -> str:
     from .study_data import data_source
 
     file, _ = data_source(path)
-    h = hashlib.sha256()
-    with open(file, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    return file_sha256(file)
 
 
 # --------------------------------------------------------------------------------------------
@@ -270,7 +275,7 @@ class Predictions:
     i: np.ndarray   # (n_rows_i,) P(intention = yield)
 
     @classmethod
-    def empty(cls, scored: "ScoredRows") -> "Predictions":
+    def empty(cls, scored: ScoredRows) -> Predictions:
         return cls(np.zeros((len(scored.w), N_BINS)), np.zeros((len(scored.t), N_BINS)), np.zeros(len(scored.i)))
 
 
@@ -283,7 +288,7 @@ class ScoredRows:
     i: np.ndarray
 
     @classmethod
-    def of(cls, ev: EventArrays) -> "ScoredRows":
+    def of(cls, ev: EventArrays) -> ScoredRows:
         base = (ev.prev >= 0) & (ev.w_prev >= 0) & (ev.t_prev >= 0)
         return cls(np.flatnonzero(base & (ev.w >= 0)), np.flatnonzero(base & (ev.t >= 0)),
                    np.flatnonzero(base & ev.scooter & (ev.intention >= 0)))
@@ -428,6 +433,13 @@ def evaluate(df, config: EvaluationConfig | None = None, data_path: str | None =
         return _evaluate(df, config, data_path)
 
 
+def _positions(n_rows: int, rows: np.ndarray) -> np.ndarray:
+    """Index of each event row inside ``rows`` (-1 where absent): maps rows to scored arrays."""
+    out = np.full(n_rows, -1)
+    out[rows] = np.arange(len(rows))
+    return out
+
+
 def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dict:
     from ..engine.kernels import CompiledModel
     from . import baselines as BL
@@ -449,9 +461,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     beta_folds = BL.BetaFolds(features, ev, scored) if config.baselines else None
     beta, warm = None, {}   # BL.BetaReputation(): the same baseline fitted fold by fold (slower)
     # position of every event row inside the scored arrays (for the open-loop scatter)
-    pos_w = np.full(len(ev.group), -1); pos_w[scored.w] = np.arange(len(scored.w))
-    pos_t = np.full(len(ev.group), -1); pos_t[scored.t] = np.arange(len(scored.t))
-    pos_i = np.full(len(ev.group), -1); pos_i[scored.i] = np.arange(len(scored.i))
+    pos_w, pos_t, pos_i = (_positions(len(ev.group), rows) for rows in (scored.w, scored.t, scored.i))
     paper_rows = np.flatnonzero(ev.scooter & (ev.prev >= 0))
 
     metric_store: dict = {}

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..model.definition import BIN_VALUES
 from ..model.model_file import WBTModel, write_atomic
+from .paper_figures import PAPER_LOGLIK
 
 FIG5 = "fig5_inference.png"
 FIG6 = "fig6_policy.png"
@@ -261,7 +262,8 @@ def render(inp: ReportInputs) -> str:
                    f"p {_p(r.p_value)} | {c['rides']} rides |")
     out += [
         f"| structure selection (5-fold CV log-likelihood) | the paper's two structures | held-out best: "
-        f"{_winner_summary(ll)} | the paper's -2854.90 / -2698.20 and our log-likelihoods score different rows and "
+        f"{_winner_summary(ll)} | the paper's {PAPER_LOGLIK['r_dbn']:.2f} / {PAPER_LOGLIK['o_dbn']:.2f} and our "
+        "log-likelihoods score different rows and "
         f"variables: not comparable numbers, rankings only (see 3.) |",
         f"| accuracy, well-being (authors' protocol) | 77 % | {_ci(pp['wellbeing'], pct=True)} | a histogram match, "
         f"not per-event accuracy: per-event (one-step) {100 * one['wellbeing']['accuracy']['mean']:.1f} % |",
@@ -342,7 +344,8 @@ def render(inp: ReportInputs) -> str:
         "(roots t[k-1], w[k-1] | t[k-1] fitted on the transitions' starting states, as in the authors' "
         "2-slice networks, plus i[k], t[k], w[k]), each fold refitted with the same prior. wO is left out (never "
         "measured; the authors' score includes their proxy for it), as are the fixed aR/aO roots and the "
-        "deterministic al, so the absolute values are not comparable with the paper's (-2854.90 / -2698.20, one "
+        f"deterministic al, so the absolute values are not comparable with the paper's ({PAPER_LOGLIK['r_dbn']:.2f} / "
+        f"{PAPER_LOGLIK['o_dbn']:.2f}, one "
         "3-slice row per rider, with their wO proxy and their fitted alignment CPD); rankings are.",
         "",
         *_loglik_table(ll),

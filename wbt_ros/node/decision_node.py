@@ -38,10 +38,18 @@ from ..engine.report_likelihood import ReportLikelihood
 from ..engine.timeline import EventTooOld, InsertResult, StampedEvent, Timeline
 from ..engine.tracker import BeliefTracker, EventRejected, check_planning
 from ..model.model_file import ModelFileError, load_model
+from . import parameter_overrides
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters, health
-from .parameters import (PLANNING_PARAMETERS, ROS_BUILTIN_PARAMETERS, SPEC_BY_NAME, SPECS, ParameterSpec, check_value,
-                         planning_from)
+from .parameters import (
+    PLANNING_PARAMETERS,
+    ROS_BUILTIN_PARAMETERS,
+    SPEC_BY_NAME,
+    SPECS,
+    ParameterSpec,
+    check_value,
+    planning_from,
+)
 
 READY_PREFIX = contract.READY_MARK
 
@@ -182,7 +190,7 @@ class DecisionNode(Node):
             try:
                 param = self.declare_parameter(spec.name, spec.default, descriptor(spec))
             except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-                given = getattr(self, "_parameter_overrides", {}).get(spec.name)
+                given = parameter_overrides.given_parameters(self).get(spec.name)
                 problem = check_value(spec.name, given.value) if given is not None else None
                 raise StartupError(f"parameter {problem or f'{spec.name}: {exc}'}") from None
             problem = check_value(spec.name, param.value)
@@ -193,7 +201,7 @@ class DecisionNode(Node):
             check_objective(values["objective"], values["yield_cost"])
         except ValueError as exc:
             raise StartupError(f"parameter {exc}") from None
-        unknown = sorted(set(getattr(self, "_parameter_overrides", {})) - set(SPEC_BY_NAME)
+        unknown = sorted(set(parameter_overrides.given_parameters(self)) - set(SPEC_BY_NAME)
                          - set(ROS_BUILTIN_PARAMETERS))
         if unknown:
             self.get_logger().warning(f"unknown parameter(s) ignored: {', '.join(unknown)} "
