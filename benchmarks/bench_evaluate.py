@@ -57,7 +57,6 @@ def main() -> int:
 
     from wbt_ros.fitting.selection import choices_from_model
     from wbt_ros.model import load_model
-
     from wbt_ros.paths import SELECTED_MODEL
 
     choices = choices_from_model(load_model(SELECTED_MODEL))

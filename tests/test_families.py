@@ -10,15 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wbt_ros.engine import BeliefTracker, CompiledModel
+from wbt_ros.engine import BeliefTracker
 from wbt_ros.fitting import families as FAM
 from wbt_ros.fitting import selection as SEL
 from wbt_ros.fitting.evaluate import EvaluationConfig, EventArrays, evaluate, per_fold_auc
 from wbt_ros.fitting.synthetic import sample_event_log
 from wbt_ros.model import load_model, random_model
-from wbt_ros.model.definition import INTENTION_WITH_PREVIOUS, CPDSpec
-from wbt_ros.model.model_file import ModelFileError, WBTModel, model_from_dict, save_model
+from wbt_ros.model.definition import CPDSpec
+from wbt_ros.model.model_file import ModelFileError, WBTModel, model_from_dict
 from wbt_ros.paths import DEFAULT_MODEL, SELECTED_MODEL
+
 W_SPEC = CPDSpec("w[k]", ("w[k-1]", "al[k]", "t[k]"))
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..objectives import OBJECTIVES
 from ..paths import DEFAULT_MODEL
@@ -52,11 +53,9 @@ def load_data(args):
     return path, events
 
 
-def shipped_or_given(name) -> "Path":
+def shipped_or_given(name) -> Path:
     """A file named on the command line; ``params/<file>`` falls back to the shipped params
     directory (the repository's, or the installed package data) when not found as given."""
-    from pathlib import Path
-
     from ..paths import PARAMS_DIR
 
     path = Path(name)

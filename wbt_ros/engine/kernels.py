@@ -47,9 +47,9 @@ class CompiledModel:
     #: By previous stated intention ``ip`` (0 none, 1 unyield, 2 yield; see
     #: ``definition.previous_intention_state``): the same three tables per context.  For a model
     #: whose intention ignores ``ip`` (the paper's) the three contexts are identical.
-    p_intention_by_context: np.ndarray = None        # (3, 2, 6)
-    intention_by_context: np.ndarray = None          # (3, 2, 36)
-    r_joint_marg_by_context: np.ndarray = None       # (3, 2 aR, 36, 36)
+    p_intention_by_context: np.ndarray        # (3, 2, 6)
+    intention_by_context: np.ndarray          # (3, 2, 36)
+    r_joint_marg_by_context: np.ndarray       # (3, 2 aR, 36, 36)
     uses_previous_intention: bool = False
 
     def intention_table(self, context: int = 0) -> np.ndarray:

@@ -84,7 +84,7 @@ class Candidate:
                 "strength": float(self.strength)}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Candidate":
+    def from_dict(cls, d: dict) -> Candidate:
         return cls(str(d["family"]), tuple(d["parents"]), str(d["prior"]), float(d["strength"]))
 
 

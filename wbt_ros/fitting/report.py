@@ -225,9 +225,6 @@ def render(inp: ReportInputs) -> str:
     one, base = ev["one_step"], ev["baselines"]
     checks = _curve_checks(inp.curves)
     ceiling = inp.protocol_ceiling
-    from .evaluate import metric_rows
-    best = {t: max(((m, s, x["accuracy"]["mean"]) for m, s, tg, x in metric_rows(ev) if tg == t),
-                   key=lambda row: row[2]) for t in ("wellbeing", "trust")}
     prior = meta["prior_description"]
     c = inp.counts or {"riders": meta["participants"], "events": meta["events"], "rides": meta["participants"] * 2,
                        "r_transitions": ll["r_dbn"]["transitions"], "o_transitions": ll["o_dbn"]["transitions"],

@@ -183,9 +183,9 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
             allowed = (spec,) + (ALTERNATIVE_SPECS.get((section, spec.variable), ()) if version >= 2 else ())
             chosen = next((s for s in allowed if list(parents or []) == list(s.parents)), None)
             if chosen is None:
-                expected = " or ".join(str(list(s.parents)) for s in allowed)
-                raise ModelFileError(
-                    f"{loc}: CPD {spec.variable}: parents {list(parents or [])}, expected {expected} in this order")
+                expected_parents = " or ".join(str(list(s.parents)) for s in allowed)
+                raise ModelFileError(f"{loc}: CPD {spec.variable}: parents {list(parents or [])}, "
+                                     f"expected {expected_parents} in this order")
             if "values" not in entry:
                 raise ModelFileError(f"{loc}: CPD {spec.variable}: missing 'values'")
             cpds[section][spec.variable] = validate_tensor(loc, chosen, entry["values"])
