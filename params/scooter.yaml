@@ -34,11 +34,12 @@
     # (benchmarks/bench_lookahead.py).
     planning_horizon: 1
     # Who acts in later events: a known schedule, comma-separated and repeated cyclically
-    # ("robot,scooter" = the study's alternation), or, when empty, the scooter with
-    # probability planning_p_scooter [0.0, 1.0] at each later event.
+    # ("robot,scooter" = the study's alternation); empty = random, see planning_p_scooter.
     planning_schedule: ""
+    # With no schedule: probability that a later event is the scooter's (else the robot's).
+    # Range [0.0, 1.0].
     planning_p_scooter: 0.5
-    # Probability that the robot yields at a later robot event, [0.0, 1.0].
+    # Probability that the robot yields at a later robot event. Range [0.0, 1.0].
     planning_p_robot_yield: 0.5
     # Later intentions: "marginalised" (not stated; summed out) or "stated" (the rider will
     # state one before each later decision, and the plan uses it).

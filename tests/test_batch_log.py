@@ -20,7 +20,8 @@ def tracker_rows(model, df, objective, cost, reports):
         for r in g.sort_values("event").itertuples():
             eu = (np.nan, np.nan)
             if r.contributor == "robot":
-                tr.apply(Contributor("robot")); tr.apply(RobotAction(int(r.robot_action)))
+                tr.apply(Contributor("robot"))
+                tr.apply(RobotAction(int(r.robot_action)))
             else:
                 tr.apply(Contributor("scooter"))
                 if not pd.isna(r.intention):

@@ -15,7 +15,6 @@ from wbt_ros.model.definition import BIN_VALUES
 from wbt_ros.model.model_file import random_model
 from wbt_ros.paths import DEFAULT_MODEL
 
-
 # --- brute force: enumerate every policy tree, evaluate each by summing over all outcomes ---
 
 def utility(b, objective, cost, scooter_yield):
@@ -44,7 +43,7 @@ def policy_trees(plan, h, j):
         return
     keys = outcomes(plan, j)
     per_key = []
-    for kind, key in keys:
+    for kind, _key in keys:
         subs = list(policy_trees(plan, h - 1, j + 1))
         per_key.append([(None, s) for s in subs] if kind == "robot" else [(a, s) for a in (0, 1) for s in subs])
     for choice in itertools.product(*per_key):

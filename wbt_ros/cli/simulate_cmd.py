@@ -124,13 +124,11 @@ def format_results(res: dict) -> list[str]:
 
 
 def run(args) -> int:
-    import json
     from pathlib import Path
 
     from ..engine.lookahead import MAX_HORIZON
     from ..model import load_model
-    from ..model.model_file import write_atomic
-    from ..simulation import SimulationConfig, cost_sweep, policy_names, simulate
+    from ..simulation import SimulationConfig, policy_names
     from . import CLIError
 
     if args.trips < 2:
@@ -165,8 +163,8 @@ def run(args) -> int:
                            seed=args.seed, progress=not args.quiet)
     names = policy_names(args.horizon) if args.policies is None else [p.strip() for p in args.policies.split(",")]
     try:
-        from ..simulation.policies import make_policy
         from ..engine.kernels import CompiledModel
+        from ..simulation.policies import make_policy
         cm = CompiledModel.from_model(model)
         for name in names:
             make_policy(name, cm, args.objective, args.yield_cost, cfg.planning())
@@ -196,8 +194,8 @@ def _run(args, model, names, cfg, costs) -> int:
 
     started, cpu = time.perf_counter(), time.process_time()
     res = simulate(model, names, cfg)
-    from .report_cmd import _label
     from ..paths import REPO_ROOT
+    from .report_cmd import _label
     res["config"]["model"] = _label(args.model, REPO_ROOT)   # repository-relative when inside it
     seconds, cpu_s = time.perf_counter() - started, time.process_time() - cpu
     print("\n".join(format_results(res)))

@@ -51,7 +51,7 @@ class TripEvents:
     report_t: np.ndarray
 
     @classmethod
-    def build(cls, kind, action=None, intention=None, report_w=None, report_t=None) -> "TripEvents":
+    def build(cls, kind, action=None, intention=None, report_w=None, report_t=None) -> TripEvents:
         kind = np.asarray(kind, dtype=np.int64)
         if kind.ndim != 2:
             raise ValueError(f"kind must be a (trips, events) array, got shape {kind.shape}")
@@ -86,7 +86,7 @@ class TripEvents:
         if rep.any() and (np.isnan(self.report_w[rep]) & np.isnan(self.report_t[rep])).any():
             raise ValueError("a REPORT event carries neither well-being nor trust")
 
-    def take(self, trips) -> "TripEvents":
+    def take(self, trips) -> TripEvents:
         """The same encoding for a subset of trips (a partition)."""
         return TripEvents(*(getattr(self, f)[trips] for f in ("kind", "action", "intention", "report_w", "report_t")))
 

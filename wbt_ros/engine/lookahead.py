@@ -139,26 +139,38 @@ def _build_levels(cm: CompiledModel, objective: str, yield_cost: float, plan: Pl
     out = []
     for j in range(1, plan.horizon):
         ps = plan.p_scooter_at(j)
-        kern, wok, cost, singles, single_w, pairs, pair_w = [], [], [], [], [], [], []
+        kern: list[np.ndarray] = []      # one rider kernel per branch
+        wok: list[np.ndarray] = []       # its wO kernel
+        cost: list[float] = []
+        singles: list[int] = []          # chance branches (robot actions) and their weights
+        single_w: list[float] = []
+        pairs: list[list[int]] = []      # decision groups [unyield branch, yield branch] and their weights
+        pair_w: list[float] = []
         if ps < 1.0:
             for a, q in ((UNYIELD, 1.0 - plan.p_robot_yield), (YIELD, plan.p_robot_yield)):
                 if q > 0.0:
-                    singles.append(len(kern)); single_w.append((1.0 - ps) * q)
-                    kern.append(cm.o_joint[a]); wok.append(cm.o_other); cost.append(0.0)
+                    singles.append(len(kern))
+                    single_w.append((1.0 - ps) * q)
+                    kern.append(cm.o_joint[a])
+                    wok.append(cm.o_other)
+                    cost.append(0.0)
         if ps > 0.0:
             groups = [None] if plan.intentions == "marginalised" else [UNYIELD, YIELD]
             for i in groups:
-                pairs.append([len(kern), len(kern) + 1]); pair_w.append(ps)
+                pairs.append([len(kern), len(kern) + 1])
+                pair_w.append(ps)
                 for a in (UNYIELD, YIELD):
                     if i is None:
                         k = cm.r_joint_marg[a]
                     else:
                         k = cm.intention_by_state[i][:, None] * cm.r_joint[a, int(i == a)]
-                    kern.append(k); wok.append(cm.r_other[a]); cost.append(yield_cost if a == YIELD else 0.0)
-        kern, wok = np.stack(kern), np.stack(wok)
+                    kern.append(k)
+                    wok.append(cm.r_other[a])
+                    cost.append(yield_cost if a == YIELD else 0.0)
+        kernels, wo_kernels = np.stack(kern), np.stack(wok)
         out.append(_Level(
-            k_cat=np.concatenate(list(kern), axis=1), mass=kern.sum(axis=2).T, u_rider=(kern @ u).T,
-            wo_cat=np.concatenate(list(wok), axis=1), wo_u=(wok @ BIN_VALUES).T, cost=np.array(cost),
+            k_cat=np.concatenate(kern, axis=1), mass=kernels.sum(axis=2).T, u_rider=(kernels @ u).T,
+            wo_cat=np.concatenate(wok, axis=1), wo_u=(wo_kernels @ BIN_VALUES).T, cost=np.array(cost),
             singles=np.array(singles, dtype=np.int64), single_w=np.array(single_w),
             pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2), pair_w=np.array(pair_w)))
     return out

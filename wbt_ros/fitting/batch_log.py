@@ -92,7 +92,6 @@ def filter_log(df, model=None, objective: str = "wellbeing", yield_cost: float =
     from ..engine.kernels import CompiledModel
     from ..engine.report_likelihood import ReportLikelihood
     from ..model import WBTModel, load_model
-
     from ..paths import DEFAULT_MODEL
 
     if len(df) == 0:

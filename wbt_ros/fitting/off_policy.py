@@ -198,7 +198,6 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
                       policies=None) -> dict:
     """Every policy's estimates, JSON-ready (see the module doc)."""
     from .fit import fit_counts
-
     from .off_policy_trip import trip_end_dr
 
     dec, (kind, action, intention) = decisions_of(df)
@@ -271,7 +270,7 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
             results[p]["same_actions_as_follow_intention"] = bool((chosen[p] == chosen["follow-intention"]).all())
     if "study-random" in results:   # paired differences against the logged (random) policy
         base = results["study-random"]
-        for p, r in results.items():
+        for r in results.values():
             r["vs_study_random"] = {
                 "per_decision_dr": {o: _difference(r["per_decision"][o]["dr"], base["per_decision"][o]["dr"])
                                     for o in OUTCOMES},

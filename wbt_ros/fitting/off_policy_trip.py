@@ -15,7 +15,7 @@ has lower variance than the product-weighted IS when the model is roughly right.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -7,8 +7,8 @@ belief, the stated intention); ``oracle`` also sees the true state.  numpy only.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

@@ -44,7 +44,7 @@ class GenerativeRider:
     wo_o: np.ndarray   # (wO, wO')
 
     @classmethod
-    def from_model(cls, model: WBTModel) -> "GenerativeRider":
+    def from_model(cls, model: WBTModel) -> GenerativeRider:
         c = lambda x, axis: np.cumsum(np.moveaxis(x, axis, -1), axis=-1)  # noqa: E731
         return cls(
             t0=np.cumsum(model.tensor("initial", "t[k-1]")),

@@ -206,7 +206,7 @@ def _bar(total: int, enabled: bool, desc: str):
     if not enabled:
         return None
     try:
-        from tqdm import tqdm   # the 'fit' extra; no bar without it
+        from tqdm import tqdm  # the 'fit' extra; no bar without it
     except ImportError:
         return None
     import sys
