@@ -19,11 +19,13 @@ import pytest
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
 
+from bag_readers import assert_rosbags_reads_like_us
 from wbt_ros.bags.golden_compare import rows_differ
 from wbt_ros.bags.live import InputPublisher, NodeBarrier, publish_lockstep, publish_timed, reset_node
 from wbt_ros.bags.mcap_io import read_bag
 from wbt_ros.bags.node_outputs import OutputWatcher
 from wbt_ros.bags.node_process import NodeProcess
+from wbt_ros.bags.recorder import recorded_topics
 from wbt_ros.bags.replay import input_messages, message_text, replay_offline
 from wbt_ros.bags.replay_table import read_golden
 from wbt_ros.bags.ros_session import RosSession
@@ -93,7 +95,7 @@ def received_streams(outputs):
 @pytest.mark.parametrize("name", ["demo", "rejected_inputs", "trip_mixed", "study_rU_sYU_iUY",
                                   "fig5_unyield_not_aligned"])
 def test_live_replay_through_the_node_equals_offline_replay_exactly(name, session, shipped_model):
-    bag = read_bag(BAG_DIR / f"{name}.mcap")
+    bag = read_bag(BAG_DIR / name)
     offline = replay_offline(bag, shipped_model)
     inputs, _ = input_messages(bag)
     publisher = InputPublisher(session, inputs)
@@ -106,7 +108,7 @@ def test_live_replay_through_the_node_equals_offline_replay_exactly(name, sessio
 
 
 def test_wbt_replay_live_drives_the_node_to_the_offline_result(session, shipped_model):
-    bag_path = BAG_DIR / "study_rY_sUY_iYU.mcap"
+    bag_path = BAG_DIR / "study_rY_sUY_iYU"
     offline = replay_offline(bag_path, shipped_model)
     want = expected_streams(offline.rows)
     fresh_outputs(session)
@@ -154,12 +156,13 @@ def _stop(proc, sig=signal.SIGINT, timeout=30):
 
 
 def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model):
-    """A real `wbt record` in namespace /rec1; a real rclpy publisher sends the demo bag there."""
-    out = tmp_path / "field_run.mcap"
+    """A real `wbt record` in namespace /rec1; a real rclpy publisher sends the demo bag there.
+    The bag folder it writes is also read with the independent `rosbags` library."""
+    out = tmp_path / "field_run"
     proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--namespace", "rec1")
     try:
-        _wait_for_text(log, "recording 5 topic(s)", proc, 60)
-        source = read_bag(BAG_DIR / "demo.mcap")
+        _wait_for_text(log, f"recording {len(recorded_topics(False))} topic(s)", proc, 60)
+        source = read_bag(BAG_DIR / "demo")
         inputs, _ = input_messages(source)
         s = RosSession("wbt_test_publisher")
         try:
@@ -169,19 +172,20 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
             assert publisher.wait_all_acked(10)
         finally:
             s.close()
-        assert not out.exists()  # only a complete file appears under the name
+        assert not out.exists()  # only a complete bag appears under the name
         assert _stop(proc) == 0, log.read_text()
     finally:
         _stop(proc, signal.SIGKILL)
         fh.close()
     assert "stopped (SIGINT); wrote 19 message(s)" in log.read_text()
     recorded = read_bag(out)
-    assert sorted(recorded.topics) == sorted(f"/rec1/{t}" for t in
-                                             ("interaction/contributor", "interaction/robot_action",
-                                              "interaction/rider_intention", "interaction/scooter_action",
-                                              "interaction/rider_report"))
+    assert sorted(recorded.topics) == sorted(f"/rec1/{t}" for t in recorded_topics(False))
+    assert {"interaction/contributor", "interaction/robot_action", "interaction/rider_intention",
+            "interaction/scooter_action", "interaction/rider_report"} <= set(recorded_topics(False))
     times = [m.log_time for m in recorded.messages]
     assert times == sorted(times) and times[0] > 1_700_000_000 * 10**9  # receive times, wall clock
+    assert sorted(p.name for p in out.iterdir()) == ["field_run_0.mcap", "metadata.yaml"]
+    assert_rosbags_reads_like_us(out)
     replayed = replay_offline(recorded, shipped_model)
     golden = read_golden(BAG_DIR / "demo.golden.json")["rows"]
     strip = lambda row: {k: v for k, v in row.items() if k != "time_s"}  # noqa: E731
@@ -190,26 +194,28 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
     assert replayed.namespace == "/rec1"
 
 
-def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_file(tmp_path):
-    out = tmp_path / "term.mcap"
+def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path):
+    out = tmp_path / "term"
     proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--outputs")
     try:
-        _wait_for_text(log, "recording 10 topic(s)", proc, 60)
+        _wait_for_text(log, f"recording {len(recorded_topics(True))} topic(s)", proc, 60)
         assert _stop(proc, signal.SIGTERM) == 0, log.read_text()
     finally:
         _stop(proc, signal.SIGKILL)
         fh.close()
     bag = read_bag(out)  # complete and indexed, even with nothing recorded
-    assert len(bag.topics) == 10 and "/diagnostics" in bag.topics
+    assert len(bag.topics) == len(recorded_topics(True)) and "/diagnostics" in bag.topics
+    assert_rosbags_reads_like_us(out)
     timed = subprocess.run([*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
                            capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
     assert timed.returncode == 0 and "stopped (duration)" in timed.stderr
-    assert read_bag(tmp_path / "d.mcap").messages is not None
-    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".mcap") == ["d.mcap", "term.mcap"]
+    assert read_bag(tmp_path / "d.mcap").messages is not None  # a name ending in .mcap: one MCAP file
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "record.log") == ["d.mcap", "term"]
 
 
-def test_recorder_refuses_to_overwrite_an_existing_file(tmp_path):
-    out = tmp_path / "keep.mcap"
+@pytest.mark.parametrize("name", ["keep.mcap", "keep_folder"])
+def test_recorder_refuses_to_overwrite_an_existing_bag(tmp_path, name):
+    out = tmp_path / name
     out.write_bytes(b"old")
     proc = subprocess.run([*WBT, "record", "--out", str(out), "--duration", "1"], capture_output=True, text=True,
                           timeout=60, cwd=REPO_ROOT)
@@ -231,7 +237,7 @@ def test_wbt_demo_runs_the_node_and_matches_the_offline_replay(node):
 
 
 def test_live_replay_with_no_node_listening_fails_in_one_line():
-    proc = subprocess.run([*WBT, "replay", str(BAG_DIR / "demo.mcap"), "--live", "--namespace", "nobody_here",
+    proc = subprocess.run([*WBT, "replay", str(BAG_DIR / "demo"), "--live", "--namespace", "nobody_here",
                            "--wait", "1"], capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
     assert proc.returncode == 2
     assert proc.stderr.startswith("wbt replay: error: no subscriber on /nobody_here/interaction/")
@@ -239,7 +245,7 @@ def test_live_replay_with_no_node_listening_fails_in_one_line():
 
 
 @pytest.mark.parametrize("args", [["record", "--out", "{tmp}/x.mcap", "--duration", "1"],
-                                  ["replay", str(BAG_DIR / "demo.mcap"), "--live", "--wait", "1"]])
+                                  ["replay", str(BAG_DIR / "demo"), "--live", "--wait", "1"]])
 def test_ros_start_failures_are_one_line_and_leave_no_file(tmp_path, args):
     env = dict(os.environ, ROS_DOMAIN_ID="not-a-number")
     proc = subprocess.run([*WBT, *[a.format(tmp=tmp_path) for a in args]], capture_output=True, text=True,
@@ -252,7 +258,7 @@ def test_ros_start_failures_are_one_line_and_leave_no_file(tmp_path, args):
 def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
     """Two subscribers per topic (here two recorders; in the field the node and a recorder):
     with --min-subscribers 2 neither misses the first messages of the replay."""
-    bag = BAG_DIR / "study_rY_sUY_iYU.mcap"
+    bag = BAG_DIR / "study_rY_sUY_iYU"
     short = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--min-subscribers", "0"],
                            capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
     assert short.returncode == 2 and "--min-subscribers must be >= 1" in short.stderr
@@ -261,7 +267,7 @@ def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
     procs = []
     try:
         procs.append(_start_recorder(first, "--out", str(first / "a.mcap"), "--namespace", "rec_min"))
-        _wait_for_text(first / "record.log", "recording 5 topic(s)", procs[0][0], 60)
+        _wait_for_text(first / "record.log", f"recording {len(recorded_topics(False))} topic(s)", procs[0][0], 60)
         lonely = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--wait", "2",
                                  "--min-subscribers", "2"], capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
         assert lonely.returncode == 2 and "fewer than 2 subscribers on /rec_min/interaction/" in lonely.stderr
@@ -269,7 +275,7 @@ def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
         second = tmp_path / "b"
         second.mkdir()
         procs.append(_start_recorder(second, "--out", str(second / "b.mcap"), "--namespace", "rec_min"))
-        _wait_for_text(second / "record.log", "recording 5 topic(s)", procs[1][0], 60)
+        _wait_for_text(second / "record.log", f"recording {len(recorded_topics(False))} topic(s)", procs[1][0], 60)
         sent = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--rate", "5",
                                "--wait", "30", "--min-subscribers", "2"], capture_output=True, text=True,
                               timeout=90, cwd=REPO_ROOT)

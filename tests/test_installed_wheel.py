@@ -74,7 +74,8 @@ def test_the_wheel_carries_the_shipped_files_and_one_version(installed):
     work, bin_dir, wheel = installed
     names = zipfile.ZipFile(wheel).namelist()
     for shipped in ("wbt_ros/shipped/params/default_model.yaml", "wbt_ros/shipped/params/scooter.yaml",
-                    "wbt_ros/shipped/bag_replays/demo.mcap", "wbt_ros/shipped/bag_replays/demo.golden.json"):
+                    "wbt_ros/shipped/bag_replays/demo/demo_0.mcap",
+                    "wbt_ros/shipped/bag_replays/demo/metadata.yaml", "wbt_ros/shipped/bag_replays/demo.golden.json"):
         assert shipped in names, shipped
     paths = _run([bin_dir / "python", "-m", "wbt_ros.paths"], work).stdout
     site = str(work / "venv")
@@ -94,7 +95,7 @@ def test_installed_wbt_replay_of_a_shipped_bag_matches_its_shipped_golden(instal
 
     work, bin_dir, _ = installed
     [bags] = (work / "venv").glob("lib/python3*/site-packages/wbt_ros/shipped/bag_replays")
-    _run([bin_dir / "wbt", "replay", bags / "trip_mixed.mcap", "--quiet", "--out", work / "trip.json"], work)
+    _run([bin_dir / "wbt", "replay", bags / "trip_mixed", "--quiet", "--out", work / "trip.json"], work)
     assert rows_differ(read_golden(work / "trip.json")["rows"], read_golden(bags / "trip_mixed.golden.json")["rows"]) == []
 
 

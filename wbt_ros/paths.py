@@ -36,7 +36,7 @@ PARAMS_DIR = shipped_dir("params")
 DEFAULT_MODEL = PARAMS_DIR / "default_model.yaml"
 PARAMS_FILE = PARAMS_DIR / "scooter.yaml"
 BAG_DIR = shipped_dir("bag_replays")
-DEMO_BAG = BAG_DIR / "demo.mcap"
+DEMO_BAG = BAG_DIR / "demo"  # a rosbag2 bag folder
 
 
 def study_data_dir(explicit: str | os.PathLike | None = None) -> Path | None:

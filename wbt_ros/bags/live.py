@@ -16,6 +16,7 @@ from __future__ import annotations
 import time
 from typing import Callable
 
+from .. import contract
 from .mcap_io import Bag
 from .replay import InputMessage, input_messages
 from .ros_session import RosSession, RosSessionError, ros_session
@@ -38,12 +39,9 @@ class InputPublisher:
     """One raw publisher per input topic of the bag."""
 
     def __init__(self, session: RosSession, inputs: list[InputMessage], namespace: str | None = None):
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
         from msg_adapters.ros_types import interface_class
 
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=INPUT_QOS_DEPTH,
-                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        qos = contract.qos_profile(contract.input_qos(INPUT_QOS_DEPTH))
         self.session, self.namespace = session, namespace
         self.publishers = {}
         for item in inputs:
@@ -68,8 +66,21 @@ class InputPublisher:
                                   "are the node and the recorder running with the same ROS_DOMAIN_ID and "
                                   "namespace?")
 
-    def publish(self, item: InputMessage) -> None:
-        self.publishers[target_topic(item, self.namespace)].publish(item.message.data)
+    def publish(self, item: InputMessage, stamp_shift_ns: int = 0) -> None:
+        """Typed events are re-stamped by ``stamp_shift_ns`` (recorded stamps would be too old for
+        the node's reorder window now), keeping their relative timing and order exactly."""
+        pub = self.publishers[target_topic(item, self.namespace)]
+        if item.relative_topic != contract.EVENTS or not stamp_shift_ns:
+            pub.publish(item.message.data)
+            return
+        from rclpy.serialization import deserialize_message
+
+        from msg_adapters.ros_types import interface_class
+
+        msg = deserialize_message(bytes(item.message.data), interface_class(item.message.type_name))
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec + stamp_shift_ns
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        pub.publish(msg)
 
     def wait_all_acked(self, timeout_s: float = 5.0) -> bool:
         from rclpy.duration import Duration
@@ -84,11 +95,15 @@ def publish_timed(session: RosSession, publisher: InputPublisher, inputs: list[I
         return 0
     start_log = inputs[0].message.log_time
     start = time.monotonic()
+    # Typed stamps move with the log times: recorded at log time L, now published at
+    # wall time start + (L - start_log) / rate.  (With rate != 1 their spacing is kept as
+    # recorded, so lateness within the window is preserved.)
+    shift = time.time_ns() - start_log
     for n, item in enumerate(inputs, 1):
         due = start + (item.message.log_time - start_log) / 1e9 / rate
         while (wait := due - time.monotonic()) > 0:
             session.spin_once(min(wait, 0.05))
-        publisher.publish(item)
+        publisher.publish(item, shift)
         if on_published is not None:
             on_published(n, item)
     return len(inputs)
@@ -122,12 +137,8 @@ def publish_bag(bag: Bag, rate: float = 1.0, namespace: str | None = None, wait_
         raise LiveReplayError(f"ROS error: {type(exc).__name__}: {exc}") from None
 
 
-NODE_NAME = "wbt_decision_support"
-
-
-def node_path(namespace: str | None, name: str = NODE_NAME) -> str:
-    ns = (namespace or "").strip("/")
-    return f"/{ns}/{name}" if ns else f"/{name}"
+NODE_NAME = contract.NODE_NAME
+node_path = contract.node_path
 
 
 class NodeBarrier:
@@ -175,7 +186,7 @@ def reset_node(session: RosSession, namespace: str | None, timeout_s: float = 10
     from msg_adapters.ros_types import TRIGGER_TYPE, interface_class
 
     trigger = interface_class(TRIGGER_TYPE)
-    client = session.node.create_client(trigger, node_path(namespace) + "/reset")
+    client = session.node.create_client(trigger, node_path(namespace) + "/" + contract.RESET_SERVICE_NAME)
     deadline = time.monotonic() + timeout_s
     try:
         if not session.spin_until(client.service_is_ready, timeout_s):
