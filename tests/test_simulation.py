@@ -10,7 +10,7 @@ from wbt_ros.cli import main
 from wbt_ros.engine import CompiledModel
 from wbt_ros.model import load_model
 from wbt_ros.model.model_file import random_model
-from wbt_ros.paths import DEFAULT_MODEL, REPO_ROOT
+from wbt_ros.paths import DEFAULT_MODEL
 from wbt_ros.simulation import Contributors, GenerativeRider, SimulationConfig, cost_sweep, simulate, simulate_trips
 from wbt_ros.simulation.rider import report_values
 
@@ -108,7 +108,8 @@ def test_contributors_from_a_bag_and_from_a_log(tmp_path, model):
     pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
     pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
     from wbt_ros.simulation.sources import contributors_from_bag, contributors_from_log
-    con = contributors_from_bag(REPO_ROOT / "bag_replays" / "demo.mcap")
+    from wbt_ros.paths import DEMO_BAG
+    con = contributors_from_bag(DEMO_BAG)
     assert con.mode == "fixed" and con.kinds.shape[0] == 1 and (con.kinds > 0).sum() > 2
     log = tmp_path / "events.csv"
     log.write_text("participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust\n"

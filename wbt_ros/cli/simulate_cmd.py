@@ -19,7 +19,7 @@ node's belief is the exact filter on what the node would see. Policies (--polici
   oracle                                   knows the true w, t, wO: the myopic best action (always run)
 Contributors (--contributors): alternating (robot first, as the study; --first scooter),
 random (scooter with probability --p-scooter), log:FILE (a tidy event log or the study folder:
-each participant's contributors and robot actions), bag:FILE.mcap (the bag's sequence).
+each participant's contributors and robot actions), bag:BAG (an MCAP file or a rosbag2 folder: the bag's sequence).
 Per policy: means of w, t, wO over the trip and at its end, yield rate, utility per event under
 --objective, gap to the oracle (paired), 95 % intervals over trips; look-ahead vs the CIM.
 All policies see the same simulated riders (common random numbers; --seed).
@@ -36,7 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trips", type=int, default=10_000, help="simulated trips per policy (default 10000)")
     p.add_argument("--events", type=int, default=10, help="events per trip (default 10; log/bag: their length)")
     p.add_argument("--contributors", default="alternating", metavar="SPEC",
-                   help="alternating | random | log:FILE | bag:FILE.mcap (default alternating)")
+                   help="alternating | random | log:FILE | bag:BAG (default alternating)")
     p.add_argument("--first", choices=("robot", "scooter"), default="robot", help="alternating: who acts first")
     p.add_argument("--p-scooter", type=float, default=0.5, help="random: P(the scooter acts) per event (0.5)")
     p.add_argument("--p-robot-yield", type=float, default=0.5,
