@@ -107,8 +107,8 @@ def test_cost_sweep_yields_less_as_yielding_costs_more(model):
 def test_contributors_from_a_bag_and_from_a_log(tmp_path, model):
     pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
     pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
-    from wbt_ros.simulation.sources import contributors_from_bag, contributors_from_log
     from wbt_ros.paths import DEMO_BAG
+    from wbt_ros.simulation.sources import contributors_from_bag, contributors_from_log
     con = contributors_from_bag(DEMO_BAG)
     assert con.mode == "fixed" and con.kinds.shape[0] == 1 and (con.kinds > 0).sum() > 2
     log = tmp_path / "events.csv"
