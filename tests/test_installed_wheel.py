@@ -80,7 +80,8 @@ def test_the_wheel_carries_the_shipped_files_and_one_version(installed):
         assert shipped in names, shipped
     paths = _run([bin_dir / "python", "-m", "wbt_ros.paths"], work).stdout
     site = str(work / "venv")
-    assert "(missing)" not in paths and paths.count(site) == 5, paths
+    lines = paths.splitlines()
+    assert len(lines) >= 6 and "(missing)" not in paths and all(site in line for line in lines), paths
     probe = ("import importlib.metadata as m, wbt_ros, wbt_ros.paths as p; "
              "print(wbt_ros.__file__); print(m.version('wbt_ros'), wbt_ros.__version__)")
     where, versions = _run([bin_dir / "python", "-c", probe], work).stdout.splitlines()
