@@ -48,8 +48,18 @@ class Manager:
         self.get = self.node.create_client(GetState, f"{namespace}/{NAME}/get_state")
 
     def state(self) -> str:
+        """get_state is idempotent, so a call whose response is lost is asked again.
+
+        Right after discovery the node's response writer may not yet match this client's reader
+        (a known DDS race for a fresh process under load): the request is served, the reply lost.
+        """
         assert self.get.wait_for_service(timeout_sec=WAIT_S)
-        return wait_future(self.get.call_async(GetState.Request())).current_state.label
+        for _ in range(3):
+            future = self.get.call_async(GetState.Request())
+            if wait_until(future.done, WAIT_S / 2):
+                return future.result().current_state.label
+            self.get.remove_pending_request(future)
+        raise AssertionError("get_state: no response to 3 calls")
 
     def transition(self, transition_id: int) -> bool:
         assert self.change.wait_for_service(timeout_sec=WAIT_S)
