@@ -440,6 +440,23 @@ def _positions(n_rows: int, rows: np.ndarray) -> np.ndarray:
     return out
 
 
+def _predict_fold(cm, ev: EventArrays, scored: ScoredRows, seq, kid, test_group: np.ndarray, row_groups,
+                  positions, preds: dict) -> None:
+    """Write ``cm``'s one-step and open-loop predictions for one fold's held-out riders into ``preds``.
+
+    ``test_group``: boolean per rider (in the test fold); ``row_groups``: the rider of each scored
+    w, t, i row; ``positions``: event row -> position among the scored w, t, i rows (-1 = not scored).
+    """
+    kernels = model_kernel_stack(cm)
+    mw, mt, mi = (np.flatnonzero(test_group[g]) for g in row_groups)
+    pw, pt, pi = one_step(cm, ev, scored.w[mw], scored.t[mt], scored.i[mi], kernels, kid)
+    preds["one_step"].w[mw], preds["one_step"].t[mt], preds["one_step"].i[mi] = pw, pt, pi
+    rows, ow, ot, oi = open_loop(cm, ev, np.flatnonzero(test_group), seq, kernels, kid)
+    for target, pos, values in zip("wti", positions, (ow, ot, oi)):
+        sel = pos[rows] >= 0
+        getattr(preds["open_loop"], target)[pos[rows[sel]]] = values[sel]
+
+
 def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dict:
     from ..engine.kernels import CompiledModel
     from . import baselines as BL
@@ -492,18 +509,8 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
         for f in range(config.folds):
             model = model_from_counts(train_counts[f], layout, config.prior)
             cm = CompiledModel.from_model(model)
-            kernels = model_kernel_stack(cm)
-            mw, mt, mi = (np.flatnonzero(fold_of_group[g] == f) for g in (row_fold_w, row_fold_t, row_fold_i))
-            pw, pt, pi = one_step(cm, ev, scored.w[mw], scored.t[mt], scored.i[mi], kernels, kid)
-            preds["one_step"].w[mw], preds["one_step"].t[mt], preds["one_step"].i[mi] = pw, pt, pi
-            groups = np.flatnonzero(fold_of_group == f)
-            rows, ow, ot, oi = open_loop(cm, ev, groups, seq, kernels, kid)
-            sel = pos_w[rows] >= 0
-            preds["open_loop"].w[pos_w[rows[sel]]] = ow[sel]
-            sel = pos_t[rows] >= 0
-            preds["open_loop"].t[pos_t[rows[sel]]] = ot[sel]
-            sel = pos_i[rows] >= 0
-            preds["open_loop"].i[pos_i[rows[sel]]] = oi[sel]
+            _predict_fold(cm, ev, scored, seq, kid, fold_of_group == f, (row_fold_w, row_fold_t, row_fold_i),
+                          (pos_w, pos_t, pos_i), preds)
             test_paper = paper_rows[fold_of_group[ev.group[paper_rows]] == f]
             acc = fold_accuracy(train_counts[f], layout, config.prior, cm, ev, test_paper, rng)
             for k in TARGETS:
@@ -602,17 +609,8 @@ def _evaluate_selected(ev, scored, seq, kid, folds_seen, config, store, pos_w, p
         preds = {s: Predictions.empty(scored) for s in SETTINGS}
         for f in range(n_folds):
             cm = CompiledModel.from_model(models[r * n_folds + f])
-            kernels = model_kernel_stack(cm)
-            mw, mt, mi = (np.flatnonzero(fold_of_group[row_fold[k]] == f) for k in ("w", "t", "i"))
-            pw, pt, pi = one_step(cm, ev, scored.w[mw], scored.t[mt], scored.i[mi], kernels, kid)
-            preds["one_step"].w[mw], preds["one_step"].t[mt], preds["one_step"].i[mi] = pw, pt, pi
-            rows, ow, ot, oi = open_loop(cm, ev, np.flatnonzero(fold_of_group == f), seq, kernels, kid)
-            sel = pos_w[rows] >= 0
-            preds["open_loop"].w[pos_w[rows[sel]]] = ow[sel]
-            sel = pos_t[rows] >= 0
-            preds["open_loop"].t[pos_t[rows[sel]]] = ot[sel]
-            sel = pos_i[rows] >= 0
-            preds["open_loop"].i[pos_i[rows[sel]]] = oi[sel]
+            _predict_fold(cm, ev, scored, seq, kid, fold_of_group == f, (row_fold["w"], row_fold["t"], row_fold["i"]),
+                          (pos_w, pos_t, pos_i), preds)
         fold_i = fold_of_group[row_fold["i"]]
         for setting in SETTINGS:
             for path, value in _flatten(score(preds[setting], ev, scored, fold_i)):
