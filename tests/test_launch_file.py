@@ -136,7 +136,7 @@ def test_autostart_configures_then_activates_the_managed_node_only(stand_in):
     assert evaluate(lifecycle="true", autostart="false") is False
 
 
-def test_readme_says_the_launch_file_was_not_run():
-    readme = (REPO_ROOT / "README.md").read_text()
-    assert "ros2 launch wbt_ros wbt.launch.py" in readme
-    assert "The launch file has not been run" in readme.split("ros2 launch wbt_ros wbt.launch.py", 1)[1][:3000]
+def test_the_node_doc_says_the_launch_file_was_not_run():
+    doc = (REPO_ROOT / "docs" / "node.md").read_text()
+    assert "ros2 launch wbt_ros wbt.launch.py" in doc
+    assert "The launch file has not been run" in doc.split("ros2 launch wbt_ros wbt.launch.py", 1)[1][:3000]

@@ -1,6 +1,6 @@
 """The node's parameters are documented three times: ``wbt_ros/node/parameters.py`` (the table the
 node's descriptors and checks are built from), the commented ``params/scooter.yaml`` users copy,
-and the README table.  These tests keep the three in agreement: names, types, defaults, ranges,
+and the parameter table in ``docs/node.md``.  These tests keep the three in agreement: names, types, defaults, ranges,
 choices and the read-only flag.  The code is the reference; fix the document a test names.
 """
 
@@ -16,11 +16,11 @@ from wbt_ros.node.parameters import SPEC_BY_NAME, SPECS, ParameterSpec
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS_FILE = REPO / "params" / "scooter.yaml"
-README = REPO / "README.md"
+NODE_DOC = REPO / "docs" / "node.md"
 SECTION = "/**/wbt_decision_support"
 #: Documented but deliberately commented out in scooter.yaml: the default is this installation's path.
 COMMENTED_OUT = {"model_file"}
-README_HEADER = "| parameter | type, default | range | run time | meaning |"
+TABLE_HEADER = "| parameter | type, default | range | run time | meaning |"
 
 
 def _choices(spec: ParameterSpec) -> list[str]:
@@ -92,16 +92,16 @@ def test_params_file_comments_state_each_range_choice_and_read_only_flag():
     assert not problems, f"{PARAMS_FILE} vs wbt_ros/node/parameters.py:\n" + "\n".join(problems)
 
 
-def _readme_rows() -> dict[str, list[str]]:
-    lines = README.read_text(encoding="utf-8").splitlines()
-    assert README_HEADER in lines, f"README.md: the parameter table (header {README_HEADER!r}) is gone"
+def _doc_rows() -> dict[str, list[str]]:
+    lines = NODE_DOC.read_text(encoding="utf-8").splitlines()
+    assert TABLE_HEADER in lines, f"docs/node.md: the parameter table (header {TABLE_HEADER!r}) is gone"
     rows: dict[str, list[str]] = {}
-    for line in lines[lines.index(README_HEADER) + 2 :]:
+    for line in lines[lines.index(TABLE_HEADER) + 2 :]:
         if not line.startswith("|"):
             break
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         name = re.fullmatch(r"`(\w+)`", cells[0])
-        assert name and len(cells) == 5, f"README.md parameter table: cannot read row {line!r}"
+        assert name and len(cells) == 5, f"docs/node.md parameter table: cannot read row {line!r}"
         rows[name.group(1)] = cells[1:]
     return rows
 
@@ -110,11 +110,11 @@ def _numbers(text: str) -> list[float]:
     return [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?", text)]
 
 
-def test_readme_table_lists_every_parameter_with_its_type_default_range_and_flag():
-    rows = _readme_rows()
+def test_node_doc_table_lists_every_parameter_with_its_type_default_range_and_flag():
+    rows = _doc_rows()
     missing, extra = set(SPEC_BY_NAME) - set(rows), set(rows) - set(SPEC_BY_NAME)
     assert not missing and not extra, (
-        f"README.md parameter table: missing {sorted(missing)}, not in parameters.py {sorted(extra)}"
+        f"docs/node.md parameter table: missing {sorted(missing)}, not in parameters.py {sorted(extra)}"
     )
     problems = []
     for spec in SPECS:
@@ -135,4 +135,4 @@ def test_readme_table_lists_every_parameter_with_its_type_default_range_and_flag
             problems.append(f"{spec.name}: choices {range_text!r}, parameters.py {choices}")
         if spec.read_only != (run_time == "read-only"):
             problems.append(f"{spec.name}: run time {run_time!r} but read_only={spec.read_only}")
-    assert not problems, "README.md parameter table vs wbt_ros/node/parameters.py:\n" + "\n".join(problems)
+    assert not problems, "docs/node.md parameter table vs wbt_ros/node/parameters.py:\n" + "\n".join(problems)
