@@ -72,11 +72,15 @@ def links(page: Path) -> list[tuple[int, str]]:
 
 
 def test_the_anchor_rule_matches_githubs_for_headings_with_code_punctuation_and_repeats(tmp_path):
-    assert github_anchor("Operator commands without ros2cli: `wbt node`") == "operator-commands-without-ros2cli-wbt-node"
+    assert (
+        github_anchor("Operator commands without ros2cli: `wbt node`") == "operator-commands-without-ros2cli-wbt-node"
+    )
     assert github_anchor("Several producers, time order (`--scene multi-producer`)") == (
-        "several-producers-time-order---scene-multi-producer")
+        "several-producers-time-order---scene-multi-producer"
+    )
     assert github_anchor("Model file (`params/default_model.yaml`, `wbt fit --out FILE`)") == (
-        "model-file-paramsdefault_modelyaml-wbt-fit---out-file")
+        "model-file-paramsdefault_modelyaml-wbt-fit---out-file"
+    )
     assert github_anchor("wbt_ros — rider well-being & trust") == "wbt_ros--rider-well-being--trust"
     page = tmp_path / "p.md"
     page.write_text("# A\n## Usage\n```\n## not a heading\n```\n## Usage\n", encoding="utf-8")
@@ -85,8 +89,7 @@ def test_the_anchor_rule_matches_githubs_for_headings_with_code_punctuation_and_
 
 def test_links_are_found_outside_code_only(tmp_path):
     page = tmp_path / "p.md"
-    page.write_text("see [`x`](a.md#b) and ![img](f/i.png)\n`[no](c.md)`\n```\n[no](d.md)\n```\n",
-                    encoding="utf-8")
+    page.write_text("see [`x`](a.md#b) and ![img](f/i.png)\n`[no](c.md)`\n```\n[no](d.md)\n```\n", encoding="utf-8")
     assert links(page) == [(1, "a.md#b"), (1, "f/i.png")]
 
 
