@@ -22,21 +22,28 @@ def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentP
     return next((a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction)), {})
 
 
+def _help(action: argparse.Action) -> str:
+    """The --help text of an argument, as a table cell would show it."""
+    return (action.help or "").replace("%(default)s", str(action.default)).replace("|", "\\|")
+
+
 def _walk(parser: argparse.ArgumentParser, path: str):
-    """(nested command paths below ``path``, option strings, positional names) of a subcommand."""
-    paths, options, positionals = [], set(), set()
+    """(nested command paths below ``path``, option string -> help, positional name -> help)."""
+    paths: list[str] = []
+    options: dict[str, str] = {}
+    positionals: dict[str, str] = {}
     for action in parser._actions:
         if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
             continue
         if action.option_strings:
-            options.update(action.option_strings)
+            options.update(dict.fromkeys(action.option_strings, _help(action)))
         else:
-            positionals.add(action.metavar or action.dest.upper())
+            positionals[action.metavar or action.dest.upper()] = _help(action)
     for name, sub in _subparsers(parser).items():
         sub_paths, sub_options, sub_positionals = _walk(sub, f"{path} {name}")
         paths += [f"{path} {name}", *sub_paths]
-        options |= sub_options
-        positionals |= sub_positionals
+        options = {**sub_options, **options}
+        positionals = {**sub_positionals, **positionals}
     return paths, options, positionals
 
 
@@ -104,13 +111,19 @@ def test_each_section_names_its_nested_subcommands_and_lists_exactly_its_options
             if not re.search(re.escape(f"`{p}") + r"[` ]", body)
         ]
         doc_options, doc_positionals = _option_cells(lines)
-        problems += [f"`wbt {name}`: option {o} not in its options table" for o in sorted(options - doc_options)]
-        problems += [f"`wbt {name}`: documents {o}, which it does not accept" for o in sorted(doc_options - options)]
         problems += [
-            f"`wbt {name}`: argument {p} not in its options table" for p in sorted(positionals - doc_positionals)
+            f"`wbt {name}`: option {o} not in its options table; add the row | `{o}` | {options[o]} |"
+            for o in sorted(set(options) - doc_options)
+        ]
+        problems += [
+            f"`wbt {name}`: documents {o}, which it does not accept" for o in sorted(doc_options - set(options))
+        ]
+        problems += [
+            f"`wbt {name}`: argument {p} not in its options table; add the row | `{p}` | {positionals[p]} |"
+            for p in sorted(set(positionals) - doc_positionals)
         ]
         problems += [
             f"`wbt {name}`: documents argument {p}, which it does not take"
-            for p in sorted(doc_positionals - positionals)
+            for p in sorted(doc_positionals - set(positionals))
         ]
     assert not problems, "docs/cli.md vs the wbt parser:\n" + "\n".join(problems)
