@@ -1,7 +1,8 @@
 """``docs/cli.md`` against the ``wbt`` parser: every subcommand has its section (``## `wbt NAME```)
 and its row in the overview table, every nested subcommand (``wbt node param set``) is named in
 its section, and the section's options table lists exactly the options and arguments the parser
-accepts -- no more, no fewer.  The parser is the reference; fix the page a test names.
+accepts -- no more, no fewer -- each row saying the argument's ``--help`` text.  The parser is
+the reference; fix the page a test names.
 """
 
 from __future__ import annotations
@@ -62,9 +63,10 @@ def _sections() -> dict[str, list[str]]:
     return sections
 
 
-def _option_cells(lines: list[str]) -> tuple[set[str], set[str]]:
-    """(option strings, positional names) in the first column of a section's options table."""
-    options, positionals = set(), set()
+def _option_cells(lines: list[str]) -> tuple[dict[str, str], dict[str, str]]:
+    """(option string -> meaning cell, positional name -> meaning cell) of a section's options table."""
+    options: dict[str, str] = {}
+    positionals: dict[str, str] = {}
     inside = False
     for line in lines:
         if line.strip() == "| option | meaning |":
@@ -74,10 +76,11 @@ def _option_cells(lines: list[str]) -> tuple[set[str], set[str]]:
             inside = False
         if not inside or set(line) <= set("|-: "):
             continue
-        first = _CELL_SPLIT.split(line.strip().strip("|"))[0]
+        first, *rest = _CELL_SPLIT.split(line.strip().strip("|"))
+        meaning = " ".join("|".join(rest).split())
         for name in re.findall(r"`([^`]+)`", first):
             name = name.replace("\\|", "|")
-            (options if name.startswith("-") else positionals).add(name)
+            (options if name.startswith("-") else positionals)[name] = meaning
     return options, positionals
 
 
@@ -97,7 +100,7 @@ def test_the_overview_table_names_every_subcommand_and_only_those():
     )
 
 
-def test_each_section_names_its_nested_subcommands_and_lists_exactly_its_options():
+def test_each_section_names_its_nested_commands_and_lists_exactly_its_options_with_their_help():
     subcommands = _subparsers(build_parser())
     sections = _sections()
     problems = []
@@ -113,17 +116,23 @@ def test_each_section_names_its_nested_subcommands_and_lists_exactly_its_options
         doc_options, doc_positionals = _option_cells(lines)
         problems += [
             f"`wbt {name}`: option {o} not in its options table; add the row | `{o}` | {options[o]} |"
-            for o in sorted(set(options) - doc_options)
+            for o in sorted(set(options) - set(doc_options))
         ]
         problems += [
-            f"`wbt {name}`: documents {o}, which it does not accept" for o in sorted(doc_options - set(options))
+            f"`wbt {name}`: documents {o}, which it does not accept" for o in sorted(set(doc_options) - set(options))
         ]
         problems += [
             f"`wbt {name}`: argument {p} not in its options table; add the row | `{p}` | {positionals[p]} |"
-            for p in sorted(set(positionals) - doc_positionals)
+            for p in sorted(set(positionals) - set(doc_positionals))
         ]
         problems += [
             f"`wbt {name}`: documents argument {p}, which it does not take"
-            for p in sorted(doc_positionals - set(positionals))
+            for p in sorted(set(doc_positionals) - set(positionals))
         ]
+        for documented, accepted in ((doc_options, options), (doc_positionals, positionals)):
+            problems += [
+                f"`wbt {name}`: the row of {arg} does not say its --help text {accepted[arg]!r}"
+                for arg in sorted(set(documented) & set(accepted))
+                if " ".join(accepted[arg].split()) not in documented[arg]
+            ]
     assert not problems, "docs/cli.md vs the wbt parser:\n" + "\n".join(problems)
