@@ -154,6 +154,79 @@ def test_non_mcap_and_empty_files_are_refused_in_one_line(tmp_path, content, rea
         read_bag(p)
 
 
+def write_raw_mcap(path: Path, compression: str = "NONE", dangling: str = "") -> Path:
+    """One String message written with the mcap library's own Writer, so that references the
+    reader must check can be made to dangle: ``dangling`` is "schema" or "channel"."""
+    from mcap.writer import CompressionType, Writer
+
+    with open(path, "wb") as fh:
+        w = Writer(fh, compression=CompressionType[compression], enable_data_crcs=True)
+        w.start(profile="ros2", library="test")
+        schema = w.register_schema(STRING, "ros2msg", full_definition(STRING).encode())
+        channel = w.register_channel("/x", "cdr", 99 if dangling == "schema" else schema)
+        w.add_message(99 if dangling == "channel" else channel, 1, b"\x00\x01\x00\x00\x06\x00\x00\x00robot\x00", 1)
+        w.add_metadata("note", {"where": "outside the chunks"})
+        w.finish()
+    return path
+
+
+@pytest.mark.parametrize("dangling, reason", [
+    ("schema", r"record 1 in chunk at byte \d+: channel '/x' refers to unknown schema id 99"),
+    ("channel", r"message 0 \(chunk at byte \d+\): message refers to unknown channel id 99"),
+])
+def test_dangling_schema_and_channel_references_are_named(tmp_path, dangling, reason):
+    path = write_raw_mcap(tmp_path / "d.mcap", dangling=dangling)
+    with pytest.raises(BagError, match=reason) as info:
+        read_bag(path)
+    assert "\n" not in str(info.value) and str(info.value).startswith(str(path))
+
+
+def test_a_file_without_a_header_record_is_refused(tmp_path):
+    """Magic, a footer, magic: framed correctly, but not a bag."""
+    import struct
+
+    footer = struct.pack("<BQQQI", 0x02, 20, 0, 0, 0)  # opcode, length, summary start, offset start, crc
+    path = tmp_path / "h.mcap"
+    path.write_bytes(b"\x89MCAP0\r\n" + footer + b"\x89MCAP0\r\n")
+    with pytest.raises(BagError, match="byte 8: no header record"):
+        read_bag(path)
+
+
+def test_a_flipped_byte_outside_the_chunks_fails_the_data_section_crc(tmp_path):
+    """Where the writer keeps a data-section CRC (rosbag2, like our BagWriter, does not by default)."""
+    data = bytearray(write_raw_mcap(tmp_path / "a.mcap").read_bytes())
+    pos = data.index(b"outside the chunks")  # the metadata record, after the chunk
+    data[pos] ^= 0x20
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(BagError, match=r"record \d+ at byte \d+: corrupt \(crc validation failed in DataEnd"):
+        read_bag(bad)
+
+
+@pytest.mark.parametrize("compression", ["ZSTD", "LZ4"])
+def test_a_damaged_compressed_chunk_is_named_not_a_decompressor_traceback(tmp_path, compression):
+    good = write_raw_mcap(tmp_path / "c.mcap", compression=compression)
+    assert read_bag(good).messages[0].value.data == "robot"
+    data = bytearray(good.read_bytes())
+    start = data.index(b"\x06", 8 + 1 + 8 + 20)  # the chunk's opcode, after the header record
+    for k in range(start + 60, start + 68):  # inside the compressed bytes
+        data[k] ^= 0xFF
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(BagError, match=r"chunk \(record \d+ at byte \d+\): corrupt") as info:
+        read_bag(bad)
+    assert "\n" not in str(info.value)
+
+
+def test_damaged_magic_at_either_end_is_not_an_mcap_file(tmp_path, good_bytes):
+    for name, data in [("head", b"\x89MCAP1" + good_bytes[6:]), ("tail", good_bytes[:-8] + b"\x89MCAP1\r\n")]:
+        bad = tmp_path / f"{name}.mcap"
+        bad.write_bytes(data)
+        where = "byte 0" if name == "head" else f"byte {len(good_bytes) - 8}"
+        with pytest.raises(BagError, match=f"{where}: not an MCAP file \\(bad magic\\)"):
+            read_bag(bad)
+
+
 def test_missing_file_and_directory_are_named(tmp_path):
     with pytest.raises(BagError, match="no such file"):
         read_bag(tmp_path / "nope.mcap")

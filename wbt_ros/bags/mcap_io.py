@@ -19,15 +19,21 @@ overwritten.
 from __future__ import annotations
 
 import io
+import itertools
 import os
 import shutil
 import struct
 import tempfile
-import zlib
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+from mcap import exceptions, stream_reader
+from mcap import records as mcap_records
+from mcap.writer import CompressionType, Writer
+from mcap_ros2._dynamic import serialize_dynamic  # what mcap_ros2.writer uses; pinned by tests/test_private_apis.py
+from mcap_ros2.decoder import DecoderFactory
 
 from . import rosbag2_metadata as r2
 from .ros2msg import UnknownMessageType, full_definition, offered_qos_profiles, qos_profile
@@ -37,6 +43,7 @@ PROFILE = "ros2"
 MESSAGE_ENCODING = "cdr"
 SCHEMA_ENCODING = "ros2msg"
 LIBRARY = "wbt_ros.bags"
+MAGIC = b"\x89MCAP0\r\n"
 
 
 class BagError(Exception):
@@ -96,24 +103,16 @@ class Bag:
 
 # --- reading -----------------------------------------------------------------------------
 
-def _mcap():
-    try:
-        from mcap import exceptions, records, stream_reader
-        from mcap_ros2.decoder import DecoderFactory
-    except ImportError as exc:  # pragma: no cover - the 'bags' extra is part of 'all'
-        raise BagError("<mcap>", "", f"the MCAP libraries are not installed ({exc}); "
-                       "install wbt_ros[bags]") from None
-    return exceptions, records, stream_reader, DecoderFactory
-
-
 def read_bag(path: str | os.PathLike, decode: bool | Callable[[str], bool] = True) -> Bag:
     """Read and check every record of ``path``; raise :class:`BagError` naming the first bad one.
 
-    The whole file is validated (magic, record framing, chunk and data CRCs, schema and
-    channel references, CDR decoding of every ``ros2msg`` message) before anything is
-    returned, so a caller never acts on the first half of a broken file.  ``decode`` may be
-    a predicate on the topic name: messages of other topics keep ``value=None`` and their
-    schemas need not be parseable (replay only reads the node's inputs).
+    The whole file is validated before anything is returned, so a caller never acts on the
+    first half of a broken file: the mcap library checks the magic, the record framing and the
+    chunk and data-section CRCs; this module adds what it leaves to its message readers (schema
+    and channel references, a header, one type per topic) and the CDR decoding of every
+    ``ros2msg`` message.  ``decode`` may be a predicate on the topic name: messages of other
+    topics keep ``value=None`` and their schemas need not be parseable (replay only reads the
+    node's inputs).
     """
     path = Path(path)
     if path.is_dir():
@@ -121,147 +120,193 @@ def read_bag(path: str | os.PathLike, decode: bool | Callable[[str], bool] = Tru
     return _read_file(path, decode)
 
 
-def _read_folder(path: Path, decode) -> Bag:
+def _read_folder(path: Path, decode: bool | Callable[[str], bool]) -> Bag:
     """A rosbag2 bag folder: ``metadata.yaml`` and every file it lists, checked against it."""
     try:
         meta = r2.read_metadata(path)
     except r2.MetadataError as exc:
         raise BagError(path, "", str(exc)) from None
-    topics: dict[str, TopicInfo] = {}
-    messages: list[BagMessage] = []
-    metadata: dict[str, dict[str, str]] = {}
-    profile = library = ""
+    meta_file = path / r2.METADATA_FILE
+    parts = []
     for name in meta["relative_file_paths"]:
         file_path = path / Path(name).name  # rosbag2 resolves them inside the folder
         if not file_path.is_file():
-            raise BagError(path / r2.METADATA_FILE, "relative_file_paths", f"lists {name}, which does not exist")
-        part = _read_file(file_path, decode)
-        profile, library = profile or part.profile, library or part.library
-        topics.update(part.topics)
-        metadata.update(part.metadata)
-        offset = len(messages)
-        messages += [BagMessage(m.index + offset, f"{file_path.name}: {m.where}", m.topic, m.type_name, m.log_time,
-                                m.publish_time, m.sequence, m.data, m.value) for m in part.messages]
+            raise BagError(meta_file, "relative_file_paths", f"lists {name}, which does not exist")
+        parts.append(_read_file(file_path, decode))
+    messages = [replace(m, index=m.index + offset, where=f"{part.path.name}: {m.where}")
+                for part, offset in zip(parts, _offsets(parts)) for m in part.messages]
     if len(messages) != meta["message_count"]:
-        raise BagError(path / r2.METADATA_FILE, "message_count",
+        raise BagError(meta_file, "message_count",
                        f"says {meta['message_count']} message(s), the files hold {len(messages)}")
+    topics = {name: info for part in parts for name, info in part.topics.items()}
     for entry in meta["topics_with_message_count"]:
         name = entry.get("topic_metadata", {}).get("name")
         if name not in topics:
-            raise BagError(path / r2.METADATA_FILE, f"topic {name!r}", "is in metadata.yaml but in no file")
+            raise BagError(meta_file, f"topic {name!r}", "is in metadata.yaml but in no file")
     messages.sort(key=lambda m: (m.log_time, m.index))
-    return Bag(path, profile, library, topics, messages, metadata)
+    profile = next((p.profile for p in parts if p.profile), "")
+    library = next((p.library for p in parts if p.library), "")
+    return Bag(path, profile, library, topics, messages, {k: v for p in parts for k, v in p.metadata.items()})
 
 
-def _read_file(path: Path, decode) -> Bag:
-    exceptions, records, stream_reader, DecoderFactory = _mcap()
+def _offsets(parts: list[Bag]) -> list[int]:
+    """Where each file's messages start in the folder's file-order numbering."""
+    offsets, total = [], 0
+    for part in parts:
+        offsets.append(total)
+        total += len(part.messages)
+    return offsets
+
+
+def _read_file(path: Path, decode: bool | Callable[[str], bool]) -> Bag:
+    content = _Content(path)
+    for where, record in _records(path, _file_bytes(path)):
+        content.add(where, record)
+    if content.header is None:
+        raise BagError(path, "byte 8", "no header record")
+    wanted = decode if callable(decode) else (lambda topic: True)
+    topics = _topics(path, content, wanted)
+    messages = _messages(content, _Decoders(path) if decode else None, wanted)
+    messages.sort(key=lambda m: (m.log_time, m.index))
+    return Bag(path, content.header.profile, content.header.library, topics, messages, content.metadata)
+
+
+def _file_bytes(path: Path) -> bytes:
     try:
-        raw = path.read_bytes()
+        return path.read_bytes()
     except FileNotFoundError:
         raise BagError(path, "", "no such file or folder") from None
     except OSError as exc:
         raise BagError(path, "", f"cannot read ({exc.strerror})") from None
-    if len(raw) < 8 or raw[:8] != b"\x89MCAP0\r\n":
-        raise BagError(path, "byte 0", "not an MCAP file (bad magic)")
 
+
+def _records(path: Path, raw: bytes) -> Iterator[tuple[str, Any]]:
+    """Every record with where it stands, chunks opened; the mcap library's faults as BagErrors.
+
+    Chunks are opened here (``emit_chunks``) rather than by the stream reader so that a record
+    inside one is named by its chunk's byte offset; the library still does the checking.
+    """
     stream = io.BytesIO(raw)
     reader = stream_reader.StreamReader(stream, emit_chunks=True, validate_crcs=True)
-    header = None
-    schemas: dict[int, Any] = {}
-    channels: dict[int, Any] = {}
-    raw_messages: list[tuple[int, str, Any]] = []
-    metadata: dict[str, dict[str, str]] = {}
-    saw_footer = False
-    record_no, offset = 0, 8
-
-    def add(rec, where):
-        nonlocal header
-        if isinstance(rec, records.Header):
-            header = rec
-        elif isinstance(rec, records.Schema):
-            schemas[rec.id] = rec
-        elif isinstance(rec, records.Channel):
-            if rec.schema_id != 0 and rec.schema_id not in schemas:
-                raise BagError(path, where, f"channel {rec.topic!r} refers to unknown schema id {rec.schema_id}")
-            channels[rec.id] = rec
-        elif isinstance(rec, records.Message):
-            if rec.channel_id not in channels:
-                raise BagError(path, where, f"message refers to unknown channel id {rec.channel_id}")
-            raw_messages.append((len(raw_messages), where, rec))
-        elif isinstance(rec, records.Metadata):
-            metadata[rec.name] = dict(rec.metadata)
-
-    it = reader.records
-    while True:
+    records = reader.records
+    n_messages = 0
+    for record_no in itertools.count():
+        offset = max(stream.tell(), len(MAGIC))
         where = f"record {record_no} at byte {offset}"
         try:
-            rec = next(it)
+            record = next(records)
         except StopIteration:
-            break
-        except (exceptions.EndOfFile, struct.error):  # a short read: the file stops mid-record
+            return
+        except (exceptions.EndOfFile, struct.error):  # a short read (of a field, or of nothing at all)
+            if len(raw) < len(MAGIC):
+                raise BagError(path, "byte 0", "not an MCAP file (shorter than the MCAP magic)") from None
             raise BagError(path, where, f"truncated (file ends at byte {len(raw)} inside this record; "
                            "was the recording interrupted?)") from None
-        except (exceptions.McapError, stream_reader.CRCValidationError, ValueError,
-                UnicodeDecodeError, zlib.error) as exc:
+        except exceptions.InvalidMagic:
+            raise BagError(path, f"byte {offset if record_no else 0}", "not an MCAP file (bad magic)") from None
+        except (exceptions.McapError, ValueError) as exc:  # CRC mismatch, bad lengths, bad UTF-8
             raise BagError(path, where, f"corrupt ({exc})") from None
-        if isinstance(rec, records.Chunk):
-            try:
-                inner = stream_reader.breakup_chunk(rec, validate_crc=True)
-            except (exceptions.McapError, stream_reader.CRCValidationError, struct.error, ValueError,
-                    UnicodeDecodeError) as exc:
-                raise BagError(path, f"chunk ({where})", f"corrupt ({exc})") from None
-            for k, chunk_rec in enumerate(inner):
-                add(chunk_rec, f"message {len(raw_messages)} (chunk at byte {offset})"
-                    if isinstance(chunk_rec, records.Message) else f"record {k} in chunk at byte {offset}")
-        else:
-            add(rec, where if not isinstance(rec, records.Message) else f"message {len(raw_messages)} ({where})")
-            saw_footer = saw_footer or isinstance(rec, records.Footer)
-        record_no += 1
-        offset = stream.tell()
-    if not saw_footer:  # pragma: no cover - StreamReader stops only at the footer
-        raise BagError(path, f"byte {offset}", "no footer (truncated)")
-    if header is None:
-        raise BagError(path, "byte 8", "no header record")
+        if not isinstance(record, mcap_records.Chunk):
+            if isinstance(record, mcap_records.Message):
+                where, n_messages = f"message {n_messages} ({where})", n_messages + 1
+            yield where, record
+            continue
+        try:
+            inner = stream_reader.breakup_chunk(record, validate_crc=True)
+        except Exception as exc:  # the library's faults and the zstd/lz4 decompressors' own errors
+            raise BagError(path, f"chunk ({where})", f"corrupt ({exc})") from None
+        for k, chunk_record in enumerate(inner):
+            if isinstance(chunk_record, mcap_records.Message):
+                yield f"message {n_messages} (chunk at byte {offset})", chunk_record
+                n_messages += 1
+            else:
+                yield f"record {k} in chunk at byte {offset}", chunk_record
 
-    factory = DecoderFactory() if decode else None
-    wanted = decode if callable(decode) else (lambda topic: True)
+
+class _Content:
+    """The records of one file by kind, with the references the mcap stream reader leaves to us."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.header: Any = None
+        self.schemas: dict[int, Any] = {}
+        self.channels: dict[int, Any] = {}
+        self.messages: list[tuple[int, str, Any]] = []  # (file order, where, record)
+        self.metadata: dict[str, dict[str, str]] = {}
+
+    def add(self, where: str, record: Any) -> None:
+        if isinstance(record, mcap_records.Header):
+            self.header = record
+        elif isinstance(record, mcap_records.Schema):
+            self.schemas[record.id] = record
+        elif isinstance(record, mcap_records.Channel):
+            if record.schema_id != 0 and record.schema_id not in self.schemas:
+                raise BagError(self.path, where,
+                               f"channel {record.topic!r} refers to unknown schema id {record.schema_id}")
+            self.channels[record.id] = record
+        elif isinstance(record, mcap_records.Message):
+            if record.channel_id not in self.channels:
+                raise BagError(self.path, where, f"message refers to unknown channel id {record.channel_id}")
+            self.messages.append((len(self.messages), where, record))
+        elif isinstance(record, mcap_records.Metadata):
+            self.metadata[record.name] = dict(record.metadata)
+
+    def schema_of(self, channel: Any) -> Any:
+        return self.schemas.get(channel.schema_id)
+
+
+def _topics(path: Path, content: _Content, wanted: Callable[[str], bool]) -> dict[str, TopicInfo]:
+    """One entry a topic; a wanted topic with channels of two types is refused (it would be read
+    with the wrong meaning, an Int32 taken for a String)."""
     topics: dict[str, TopicInfo] = {}
-    for ch in channels.values():
-        schema = schemas.get(ch.schema_id)
-        info = TopicInfo(ch.topic, schema.name if schema else "", ch.message_encoding,
-                         schema.encoding if schema else "", dict(ch.metadata))
-        seen = topics.get(ch.topic)
-        if seen is None:
-            topics[ch.topic] = info
-        elif (seen.type_name, seen.message_encoding, seen.schema_encoding) != \
-                (info.type_name, info.message_encoding, info.schema_encoding) and wanted(ch.topic):
-            # One topic, one type: a second channel of another type would be read with the
-            # wrong meaning (an Int32 taken for a String), so name both and stop.
-            raise BagError(path, f"topic {ch.topic!r}", f"has channels of two types, {seen.type_name or '(none)'} "
-                           f"and {info.type_name or '(none)'}; one topic must carry one type")
-    decoders: dict[int, Callable[[bytes], Any] | None] = {}
+    for channel in content.channels.values():
+        schema = content.schema_of(channel)
+        info = TopicInfo(channel.topic, schema.name if schema else "", channel.message_encoding,
+                         schema.encoding if schema else "", dict(channel.metadata))
+        seen = topics.setdefault(channel.topic, info)
+        kind = (info.type_name, info.message_encoding, info.schema_encoding)
+        if (seen.type_name, seen.message_encoding, seen.schema_encoding) != kind and wanted(channel.topic):
+            raise BagError(path, f"topic {channel.topic!r}", f"has channels of two types, "
+                           f"{seen.type_name or '(none)'} and {info.type_name or '(none)'}; "
+                           "one topic must carry one type")
+    return topics
+
+
+def _messages(content: _Content, decoders: _Decoders | None, wanted: Callable[[str], bool]) -> list[BagMessage]:
+    """The message records, decoded where ``decoders`` are given and the topic is wanted."""
     messages = []
-    for index, where, rec in raw_messages:
-        ch = channels[rec.channel_id]
-        schema = schemas.get(ch.schema_id)
+    for index, where, record in content.messages:
+        channel = content.channels[record.channel_id]
+        schema = content.schema_of(channel)
         value = None
-        if factory is not None and schema is not None and ch.message_encoding == MESSAGE_ENCODING \
-                and schema.encoding == SCHEMA_ENCODING and wanted(ch.topic):
-            if ch.schema_id not in decoders:
-                try:
-                    decoders[ch.schema_id] = factory.decoder_for(ch.message_encoding, schema)
-                except Exception as exc:  # the vendored msg parser raises assorted errors
-                    raise BagError(path, f"schema {schema.name!r} (topic {ch.topic!r})",
-                                   f"cannot parse ros2msg definition ({exc})") from None
+        if decoders is not None and schema is not None and channel.message_encoding == MESSAGE_ENCODING \
+                and schema.encoding == SCHEMA_ENCODING and wanted(channel.topic):
+            value = decoders.decode(channel, schema, where, record.data)
+        messages.append(BagMessage(index, where, channel.topic, schema.name if schema else "", record.log_time,
+                                   record.publish_time, record.sequence, bytes(record.data), value))
+    return messages
+
+
+class _Decoders:
+    """mcap_ros2's CDR decoders, one a schema, built on first use; faults as one-line BagErrors."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.factory = DecoderFactory()
+        self.by_schema: dict[int, Callable[[bytes], Any]] = {}
+
+    def decode(self, channel: Any, schema: Any, where: str, data: bytes) -> Any:
+        if schema.id not in self.by_schema:
             try:
-                value = decoders[ch.schema_id](rec.data)
-            except Exception as exc:  # CDR decoding of short/garbled data
-                raise BagError(path, f"{where} on {ch.topic!r}",
-                               f"cannot decode as {schema.name} ({type(exc).__name__}: {exc})") from None
-        messages.append(BagMessage(index, where, ch.topic, schema.name if schema else "", rec.log_time,
-                                   rec.publish_time, rec.sequence, bytes(rec.data), value))
-    messages.sort(key=lambda m: (m.log_time, m.index))
-    return Bag(path, header.profile, header.library, topics, messages, metadata)
+                self.by_schema[schema.id] = self.factory.decoder_for(channel.message_encoding, schema)
+            except Exception as exc:  # the vendored msg parser raises assorted errors
+                raise BagError(self.path, f"schema {schema.name!r} (topic {channel.topic!r})",
+                               f"cannot parse ros2msg definition ({exc})") from None
+        try:
+            return self.by_schema[schema.id](data)
+        except Exception as exc:  # CDR decoding of short/garbled data
+            raise BagError(self.path, f"{where} on {channel.topic!r}",
+                           f"cannot decode as {schema.name} ({type(exc).__name__}: {exc})") from None
 
 
 # --- writing -----------------------------------------------------------------------------
@@ -290,8 +335,6 @@ class BagWriter(_FinishedOnSuccess):
 
     def __init__(self, path: str | os.PathLike, library: str = LIBRARY, chunk_size: int = 1024 * 1024,
                  custom_data: dict[str, str] | None = None):
-        from mcap.writer import CompressionType, Writer
-
         self.path = Path(path)
         self.custom_data = dict(custom_data or {})
         self.stats = r2.FileStats(self.path.name)
@@ -333,8 +376,6 @@ class BagWriter(_FinishedOnSuccess):
 
     def _encoder(self, type_name: str) -> Callable[[Any], bytes]:
         if type_name not in self._encoders:
-            from mcap_ros2._dynamic import serialize_dynamic  # what mcap_ros2.writer uses
-
             self._encoders[type_name] = serialize_dynamic(type_name, full_definition(type_name))[type_name]
         return self._encoders[type_name]
 
