@@ -384,3 +384,15 @@ def test_damaged_bag_folder_is_refused_in_one_line(tmp_path, damage, reason):
     with pytest.raises(BagError, match=reason) as info:
         read_bag(folder)
     assert "\n" not in str(info.value)
+
+
+def test_without_the_mcap_libraries_reading_says_what_to_install_in_one_line(tmp_path):
+    """A light install (no 'bags' extra): the module still loads, and reading names the extra."""
+    import subprocess
+
+    probe = ("import sys; sys.modules['mcap'] = None\n"
+             "from wbt_ros.bags.mcap_io import BagError, read_bag\n"
+             f"try:\n    read_bag({str(tmp_path / 'a.mcap')!r})\n"
+             "except BagError as exc:\n    print(exc)\n")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.count("\n") == 1 and "the MCAP libraries are not installed" in out and "wbt_ros[bags]" in out

@@ -29,15 +29,21 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from mcap import exceptions, stream_reader
-from mcap import records as mcap_records
-from mcap.writer import CompressionType, Writer
-from mcap_ros2._dynamic import serialize_dynamic  # what mcap_ros2.writer uses; pinned by tests/test_private_apis.py
-from mcap_ros2.decoder import DecoderFactory
-
 from . import rosbag2_metadata as r2
 from .ros2msg import UnknownMessageType, full_definition, offered_qos_profiles, qos_profile
 from .type_hash import type_hash
+
+try:  # the optional 'bags' extra: without it this module still loads (callers catch BagError) and
+    # reading or writing a bag says what to install
+    from mcap import exceptions, stream_reader
+    from mcap import records as mcap_records
+    from mcap.writer import CompressionType, Writer
+    from mcap_ros2._dynamic import serialize_dynamic  # what mcap_ros2.writer uses; pinned by tests/test_private_apis.py
+    from mcap_ros2.decoder import DecoderFactory
+except ImportError as exc:
+    _MCAP_MISSING: str | None = str(exc)
+else:
+    _MCAP_MISSING = None
 
 PROFILE = "ros2"
 MESSAGE_ENCODING = "cdr"
@@ -158,7 +164,13 @@ def _offsets(parts: list[Bag]) -> list[int]:
     return offsets
 
 
+def _require_mcap(path: str | os.PathLike) -> None:
+    if _MCAP_MISSING is not None:
+        raise BagError(path, "", f"the MCAP libraries are not installed ({_MCAP_MISSING}); install wbt_ros[bags]")
+
+
 def _read_file(path: Path, decode: bool | Callable[[str], bool]) -> Bag:
+    _require_mcap(path)
     content = _Content(path)
     for where, record in _records(path, _file_bytes(path)):
         content.add(where, record)
@@ -335,6 +347,7 @@ class BagWriter(_FinishedOnSuccess):
 
     def __init__(self, path: str | os.PathLike, library: str = LIBRARY, chunk_size: int = 1024 * 1024,
                  custom_data: dict[str, str] | None = None):
+        _require_mcap(path)
         self.path = Path(path)
         self.custom_data = dict(custom_data or {})
         self.stats = r2.FileStats(self.path.name)
