@@ -30,7 +30,8 @@ def test_python_m_wbt_ros_paths_lists_them_from_a_plain_source_tree(tmp_path):
 
 def test_one_version_source():
     """setup.py reads wbt_ros.__version__ (pyproject has no [project] table: colcon could not
-    read it); package.xml must say the same (tests/test_colcon_package.py)."""
+    read it); package.xml must say the same (the copy ROS tools read; see
+    test_package_xml_and_changelog_agree_with_the_version)."""
     import tomllib
 
     doc = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())
@@ -39,3 +40,13 @@ def test_one_version_source():
     assert "version=VERSION" in setup_text and '__version__ = "([^"]+)"' in setup_text
     assert "version=\"" not in setup_text and "version='" not in setup_text
     assert re.fullmatch(r"\d+\.\d+\.\d+", wbt_ros.__version__)
+
+
+def test_package_xml_and_changelog_agree_with_the_version():
+    """The two places that must repeat the version: package.xml (colcon and rosdep cannot run
+    Python) and the CHANGELOG's newest release heading (entries since then sit under Unreleased)."""
+    from xml.etree import ElementTree
+
+    assert ElementTree.parse(REPO_ROOT / "package.xml").getroot().findtext("version") == wbt_ros.__version__
+    releases = re.findall(r"^## \[(\d+\.\d+\.\d+)\]", (REPO_ROOT / "CHANGELOG.md").read_text(), re.M)
+    assert releases and releases[0] == wbt_ros.__version__, f"newest CHANGELOG release {releases[:1]}"
