@@ -14,14 +14,11 @@ file + rename) and an existing output is refused unless ``force``.
 
 from __future__ import annotations
 
-import csv
-import io
-import os
 from pathlib import Path
 
 import numpy as np
 
-from ..files import atomic_path, write_atomic
+from ..figure_files import check_outputs, finish_figure, pyplot
 from ..model.definition import ACTION_STATES, BIN_VALUES, N_BINS
 from ..model.model_file import WBTModel
 
@@ -63,43 +60,6 @@ def policy_table(model: WBTModel, costs=DEFAULT_COSTS) -> list[dict]:
     return rows
 
 
-def csv_text(rows: list[dict]) -> str:
-    out = io.StringIO()
-    writer = csv.DictWriter(out, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
-    return out.getvalue()
-
-
-def outputs_for(png: str | os.PathLike) -> tuple[Path, Path]:
-    png = Path(png)
-    if png.suffix.lower() != ".png":
-        raise ValueError(f"{png}: the figure must be a .png file")
-    return png, png.with_suffix(".csv")
-
-
-def check_outputs(png: str | os.PathLike, force: bool) -> tuple[Path, Path]:
-    png, csv_path = outputs_for(png)
-    for p in (png, csv_path):
-        if p.exists() and not force:
-            raise FileExistsError(f"{p}: exists; pass --force to replace it")
-    return png, csv_path
-
-
-def _save_png(fig, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        # fixed metadata: the same model gives the same bytes (reviewable diffs of docs/figures)
-        fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})
-
-
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 STYLE = {(1, True): ("tab:green", "-"), (1, False): ("tab:green", "--"),
          (0, True): ("tab:red", "-"), (0, False): ("tab:red", "--")}
 
@@ -109,7 +69,7 @@ def plot_inference(model: WBTModel, out_png, n_events: int = 10, force: bool = F
     """Fig. 5: three panels (w, t, wO), four settings each; returns (png, csv)."""
     png, csv_path = check_outputs(out_png, force)
     rows = inference_curves(model, n_events)
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharex=True)
     for ax, (key, label) in zip(axes, (("w", "rider's well-being E[w]"), ("t", "trust E[t]"),
                                        ("wO", "other's well-being E[wO]"))):
@@ -125,11 +85,7 @@ def plot_inference(model: WBTModel, out_png, n_events: int = 10, force: bool = F
     axes[0].set_ylabel("expected value on [0, 1]")
     axes[2].legend(fontsize=7, loc="lower left")
     fig.suptitle(title or "Inferred states over consecutive scooter events (cf. paper Fig. 5)", fontsize=10)
-    fig.tight_layout()
-    _save_png(fig, png)
-    plt.close(fig)
-    write_atomic(csv_path, csv_text(rows))
-    return png, csv_path
+    return finish_figure(fig, png, csv_path, rows)
 
 
 def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = False,
@@ -144,7 +100,7 @@ def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = Fal
         grid[0, n] = 1.0 if at[0]["action"] == "yield" else 0.0
         for b in range(N_BINS):
             grid[b + 1, n] = 1.0 if at[b + 1]["action"] == "yield" else 0.0
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.colors import ListedColormap
     fig, ax = plt.subplots(figsize=(7, 3.6))
     step = costs[1] - costs[0] if len(costs) > 1 else 1.0
@@ -157,11 +113,7 @@ def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = Fal
     ax.legend(handles=[Patch(color="tab:green", label="yield"), Patch(color="tab:red", label="unyield")],
               fontsize=8, loc="upper right", framealpha=0.9)
     ax.set_title(title or "Optimal scooter action by cost and known w[k-1] (cf. paper Fig. 6)", fontsize=10)
-    fig.tight_layout()
-    _save_png(fig, png)
-    plt.close(fig)
-    write_atomic(csv_path, csv_text(rows))
-    return png, csv_path
+    return finish_figure(fig, png, csv_path, rows)
 
 
 def policy_facts(model: WBTModel, costs=DEFAULT_COSTS) -> dict:

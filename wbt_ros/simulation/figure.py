@@ -5,15 +5,14 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..fitting.figures import _pyplot, _save_png, check_outputs, csv_text
-from ..model.model_file import write_atomic
+from ..figure_files import check_outputs, finish_figure, pyplot
 
 
 def plot_tradeoff(rows: list[dict], out_png: str | os.PathLike, force: bool = False,
                   title: str | None = None) -> tuple[Path, Path]:
     """Mean w (x) against mean wO (y) over simulated trips, one point per (policy, C)."""
     png, csv_path = check_outputs(out_png, force)
-    plt = _pyplot()
+    plt = pyplot()
     fig, (ax_c, ax) = plt.subplots(1, 2, figsize=(11, 4.2))
     swept = [p for p in dict.fromkeys(r["policy"] for r in rows) if p.startswith(("cim-", "lookahead-"))]
     colours = ("tab:blue", "tab:purple")
@@ -25,7 +24,7 @@ def plot_tradeoff(rows: list[dict], out_png: str | os.PathLike, force: bool = Fa
         ax_c.plot(costs, [r["mean_wo"] for r in sel], "s--", color=colour, markersize=3, label=f"{name}: other wO")
         ax.plot([r["mean_w"] for r in sel], [r["mean_wo"] for r in sel], "o-", color=colour, markersize=4,
                 label=f"{name} over C")
-        seen = {}
+        seen: dict[tuple[float, float], list[float]] = {}
         for r in sel:  # label each distinct point once, with the range of C that lands there
             key = (round(r["mean_w"], 3), round(r["mean_wo"], 3))
             seen.setdefault(key, []).append(r["yield_cost"])
@@ -50,8 +49,4 @@ def plot_tradeoff(rows: list[dict], out_png: str | os.PathLike, force: bool = Fa
     ax.legend(fontsize=7, loc="best")
     ax.set_title("trade-off curve (each point: one C)", fontsize=9)
     fig.suptitle(title or "Trade-off objective U = w + wO - C per yield, simulated trips", fontsize=10)
-    fig.tight_layout()
-    _save_png(fig, png)
-    plt.close(fig)
-    write_atomic(csv_path, csv_text(rows))
-    return png, csv_path
+    return finish_figure(fig, png, csv_path, rows)
