@@ -88,6 +88,7 @@ def is_latched(topic: str) -> bool:
 
 def qos_profile(spec: QosSpec):
     """The ``rclpy.qos.QoSProfile`` for ``spec`` (imports rclpy)."""
+    # rclpy only here (the 'ros' extra): the rest of the contract is read by ROS-free offline tools
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth, reliability=ReliabilityPolicy.RELIABLE,

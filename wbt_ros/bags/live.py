@@ -15,6 +15,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
+
+from rcl_interfaces.srv import GetParameters
+from rclpy.duration import Duration
+from rclpy.serialization import deserialize_message
+
+from msg_adapters.ros_types import TRIGGER_TYPE, interface_class
 
 from .. import contract
 from .mcap_io import Bag
@@ -39,11 +46,9 @@ class InputPublisher:
     """One raw publisher per input topic of the bag."""
 
     def __init__(self, session: RosSession, inputs: list[InputMessage], namespace: str | None = None):
-        from msg_adapters.ros_types import interface_class
-
         qos = contract.qos_profile(contract.input_qos(INPUT_QOS_DEPTH))
         self.session, self.namespace = session, namespace
-        self.publishers = {}
+        self.publishers: dict[str, Any] = {}  # topic -> rclpy Publisher
         for item in inputs:
             topic = target_topic(item, namespace)
             if topic not in self.publishers:
@@ -73,9 +78,6 @@ class InputPublisher:
         if item.relative_topic != contract.EVENTS or not stamp_shift_ns:
             pub.publish(item.message.data)
             return
-        from rclpy.serialization import deserialize_message
-
-        from msg_adapters.ros_types import interface_class
 
         msg = deserialize_message(bytes(item.message.data), interface_class(item.message.type_name))
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec + stamp_shift_ns
@@ -83,8 +85,6 @@ class InputPublisher:
         pub.publish(msg)
 
     def wait_all_acked(self, timeout_s: float = 5.0) -> bool:
-        from rclpy.duration import Duration
-
         return all(p.wait_for_all_acked(Duration(seconds=timeout_s)) for p in self.publishers.values())
 
 
@@ -154,8 +154,6 @@ class NodeBarrier:
     """
 
     def __init__(self, session: RosSession, namespace: str | None = None):
-        from rcl_interfaces.srv import GetParameters
-
         self.session = session
         self.request = GetParameters.Request(names=["objective"])
         self.client = session.node.create_client(GetParameters, node_path(namespace) + "/get_parameters")
@@ -183,9 +181,7 @@ def reset_node(session: RosSession, namespace: str | None, timeout_s: float = 10
     ``watcher``, the republished outputs prove the reset happened, so the request is only sent
     again when neither a reply nor the outputs arrived.
     """
-    from msg_adapters.ros_types import TRIGGER_TYPE, interface_class
-
-    trigger = interface_class(TRIGGER_TYPE)
+    trigger: Any = interface_class(TRIGGER_TYPE)  # a generated service class
     client = session.node.create_client(trigger, node_path(namespace) + "/" + contract.RESET_SERVICE_NAME)
     deadline = time.monotonic() + timeout_s
     try:
@@ -194,10 +190,14 @@ def reset_node(session: RosSession, namespace: str | None, timeout_s: float = 10
         while (remaining := deadline - time.monotonic()) > 0:
             before = len(watcher.outputs.expected_utility) if watcher is not None else None
             future = client.call_async(trigger.Request())
-            republished = (lambda before=before: len(watcher.outputs.expected_utility) > before) \
-                if watcher is not None else (lambda: False)
-            session.spin_until(lambda future=future, republished=republished: future.done() or republished(),
-                               min(retry_s, remaining))
+
+            def republished(before: int | None = before) -> bool:
+                return watcher is not None and before is not None and len(watcher.outputs.expected_utility) > before
+
+            def answered(future: Any = future, republished: Callable[[], bool] = republished) -> bool:
+                return bool(future.done()) or republished()
+
+            session.spin_until(answered, min(retry_s, remaining))
             if future.done():
                 return future.result().message
             if republished():

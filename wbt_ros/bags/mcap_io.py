@@ -310,10 +310,13 @@ class _Decoders:
     def decode(self, channel: Any, schema: Any, where: str, data: bytes) -> Any:
         if schema.id not in self.by_schema:
             try:
-                self.by_schema[schema.id] = self.factory.decoder_for(channel.message_encoding, schema)
+                decoder = self.factory.decoder_for(channel.message_encoding, schema)
             except Exception as exc:  # the vendored msg parser raises assorted errors
                 raise BagError(self.path, f"schema {schema.name!r} (topic {channel.topic!r})",
                                f"cannot parse ros2msg definition ({exc})") from None
+            if decoder is None:  # only for encodings other than cdr/ros2msg, which are not decoded
+                raise BagError(self.path, f"schema {schema.name!r} (topic {channel.topic!r})", "no CDR decoder")
+            self.by_schema[schema.id] = decoder
         try:
             return self.by_schema[schema.id](data)
         except Exception as exc:  # CDR decoding of short/garbled data
@@ -325,6 +328,12 @@ class _Decoders:
 
 class _FinishedOnSuccess:
     """``with``: ``close()`` (put the bag in place) on success, ``abort()`` on an exception."""
+
+    def close(self) -> Path:
+        raise NotImplementedError
+
+    def abort(self) -> None:
+        raise NotImplementedError
 
     def __enter__(self):
         return self
@@ -351,7 +360,8 @@ class BagWriter(_FinishedOnSuccess):
         self.path = Path(path)
         self.custom_data = dict(custom_data or {})
         self.stats = r2.FileStats(self.path.name)
-        self._first = self._last = None
+        self._first: int | None = None  # log times (ns) of the earliest and latest message
+        self._last: int | None = None
         if self.path.exists():
             raise FileExistsError(f"{self.path} exists; refusing to overwrite it (choose another name "
                                   "or remove it first)")
@@ -420,7 +430,7 @@ class BagWriter(_FinishedOnSuccess):
         """rosbag2's BagMetadata for what has been written so far (this file alone)."""
         self.stats.message_count = self.message_count
         self.stats.starting_time = self._first or 0
-        self.stats.duration = (self._last - self._first) if self._first is not None else 0
+        self.stats.duration = (self._last - self._first) if self._first is not None and self._last is not None else 0
         return r2.bag_metadata(self.stats, self.custom_data)
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:

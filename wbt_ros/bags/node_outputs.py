@@ -12,6 +12,9 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from msg_adapters import outputs as out
+from msg_adapters.ros_types import interface_class
+
 from .. import contract
 from ..contract import BELIEF, EXPECTED_UTILITY, RECOMMENDED_ACTION, SUMMARY
 from .ros_session import RosSession
@@ -35,9 +38,6 @@ class NodeOutputs:
 
 class OutputWatcher:
     def __init__(self, session: RosSession, namespace: str | None = None, depth: int = 1000):
-        from msg_adapters import outputs as out
-        from msg_adapters.ros_types import interface_class
-
         self.session = session
         self.outputs = NodeOutputs()
         stream = contract.qos_profile(contract.stream_qos(depth))

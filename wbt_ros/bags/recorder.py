@@ -18,6 +18,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from msg_adapters.inputs import ALL_INPUT_TOPICS
+from msg_adapters.outputs import OUTPUT_TOPICS
+from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
+from msg_adapters.typed import BELIEF_STATE_TYPE, RECOMMENDATION_TYPE, available
+
 from .. import contract
 from ..contract import DIAGNOSTICS
 from .mcap_io import open_writer
@@ -37,17 +42,10 @@ class RecordingResult:
 
 def recorded_topics(with_outputs: bool) -> dict[str, tuple[str, bool]]:
     """Relative (or absolute) topic -> (ROS type, transient local)."""
-    from msg_adapters.inputs import ALL_INPUT_TOPICS as INPUT_TOPICS
-    from msg_adapters.outputs import OUTPUT_TOPICS
-    from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE
-    from msg_adapters.typed import available
-
-    topics = {t: (ty, False) for t, ty in INPUT_TOPICS.items() if available() or not ty.startswith("wbt_msgs/")}
+    topics = {t: (ty, False) for t, ty in ALL_INPUT_TOPICS.items() if available() or not ty.startswith("wbt_msgs/")}
     if with_outputs:
         topics.update({t: (ty, contract.is_latched(t)) for t, ty in OUTPUT_TOPICS.items()})
         if available():
-            from msg_adapters.typed import BELIEF_STATE_TYPE, RECOMMENDATION_TYPE
-
             topics[contract.RECOMMENDATION] = (RECOMMENDATION_TYPE, True)
             topics[contract.BELIEF_STATE] = (BELIEF_STATE_TYPE, False)
         topics[DIAGNOSTICS] = (DIAGNOSTIC_ARRAY_TYPE, False)
@@ -71,8 +69,6 @@ class Recorder:
         self._stop.set()
 
     def run(self) -> RecordingResult:
-        from msg_adapters.ros_types import interface_class
-
         writer = open_writer(self.out, custom_data={  # refuses an existing bag before anything else
             "recorder": "wbt record", "namespace": self.namespace or "/", "outputs": str(self.with_outputs).lower()})
         try:

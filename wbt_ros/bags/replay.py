@@ -28,9 +28,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from msg_adapters.inputs import ALL_INPUT_TOPICS, InvalidMessage, event_from_message, input_topic_of
+from msg_adapters.outputs import OUTPUT_TOPICS
+from msg_adapters.typed import describe, stamped_event_from_message
+
+from ..contract import EVENTS
 from ..engine import BeliefTracker, EventRejected, Outcome, ReportLikelihood
-from ..engine.timeline import StampedEvent, Timeline
+from ..engine.timeline import EventTooOld, StampedEvent, Timeline
 from ..model.model_file import WBTModel
+from ..node.parameters import SPEC_BY_NAME  # pure table, no rclpy
 from .mcap_io import Bag, BagError, BagMessage, read_bag
 
 ROW_FIELDS = ("index", "time_s", "topic", "value", "status", "reason", "mean_w", "sd_w", "mean_t", "sd_t",
@@ -107,14 +113,10 @@ class InputMessage:
 
 def read_input_bag(path: str | os.PathLike) -> Bag:
     """:func:`read_bag` decoding only the node's input topics (others may use any schema)."""
-    from msg_adapters.inputs import input_topic_of
-
     return read_bag(path, decode=lambda topic: input_topic_of(topic) is not None)
 
 
 def _output_topics() -> set[str]:
-    from msg_adapters.outputs import OUTPUT_TOPICS
-
     return set(OUTPUT_TOPICS) | {"diagnostics", "rosout", "parameter_events"}
 
 
@@ -127,9 +129,6 @@ def input_messages(bag: Bag, namespace: str | None = None) -> tuple[list[InputMe
 
     Raises BagError for an input topic of the wrong type or an ambiguous namespace.
     """
-    from msg_adapters.inputs import ALL_INPUT_TOPICS as INPUT_TOPICS
-    from msg_adapters.inputs import input_topic_of
-
     want_ns = None if namespace is None else ("/" + namespace.strip("/") if namespace.strip("/") else "")
     outputs = _output_topics()
     warnings, selected, namespaces = [], {}, set()
@@ -144,9 +143,9 @@ def input_messages(bag: Bag, namespace: str | None = None) -> tuple[list[InputMe
         ns = _split(name, relative)
         if want_ns is not None and ns != want_ns:
             continue
-        if info.type_name != INPUT_TOPICS[relative]:
+        if info.type_name != ALL_INPUT_TOPICS[relative]:
             raise BagError(bag.path, f"topic {name!r}",
-                           f"has type {info.type_name or '(none)'!r}, the node expects {INPUT_TOPICS[relative]}")
+                           f"has type {info.type_name or '(none)'!r}, the node expects {ALL_INPUT_TOPICS[relative]}")
         if info.message_encoding != "cdr" or info.schema_encoding != "ros2msg":
             raise BagError(bag.path, f"topic {name!r}", f"encoding {info.message_encoding!r} with schema "
                            f"{info.schema_encoding!r}; expected 'cdr' with 'ros2msg'")
@@ -166,8 +165,6 @@ def message_text(value: Any) -> str:
     """Content of an input message as text: the string, ``[w, t]`` for a report, or a typed
     event's kind, stamp, producer, trip and other road user."""
     if hasattr(value, "header") and hasattr(value, "kind"):
-        from msg_adapters.typed import describe
-
         return describe(value)
     data = getattr(value, "data", value)
     if isinstance(data, str):
@@ -189,8 +186,6 @@ def state_row(tracker: BeliefTracker, index: int, time_s: float, topic: str, val
 
 
 def _defaults() -> dict[str, Any]:
-    from ..node.parameters import SPEC_BY_NAME  # pure table, no rclpy
-
     return {name: SPEC_BY_NAME[name].default for name in ("reorder_window_s", "decision_timeout_s",
                                                            "max_other_agents")}
 
@@ -204,12 +199,6 @@ def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str
     Window, timeout and agent bound default to the node's parameter defaults.  Decision
     timeouts fire only when a later message's log time passes them (no timer offline).
     """
-    from msg_adapters.inputs import InvalidMessage, event_from_message
-    from msg_adapters.typed import stamped_event_from_message
-
-    from ..contract import EVENTS
-    from ..engine.timeline import EventTooOld
-
     if not isinstance(bag, Bag):
         bag = read_input_bag(bag)
     likelihood = ReportLikelihood() if report_sd_bins is None else ReportLikelihood(report_sd_bins)

@@ -14,6 +14,10 @@ describes the file format.
 from __future__ import annotations
 
 import re
+import sys
+from pathlib import Path
+
+from ..paths import REPO_ROOT
 
 #: ROS 2 type name -> the interface file's text (Jazzy).
 MESSAGE_DEFINITIONS: dict[str, str] = {
@@ -142,11 +146,6 @@ MESSAGE_DEFINITIONS: dict[str, str] = {
 
 def _interface_dirs() -> list:
     """Where the wbt_msgs .msg files are: the repository (the source) or an install prefix."""
-    import sys
-    from pathlib import Path
-
-    from ..paths import REPO_ROOT
-
     return [REPO_ROOT / "interfaces" / "wbt_msgs" / "msg", Path(sys.prefix) / "share" / "wbt_msgs" / "msg"]
 
 

@@ -12,6 +12,11 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
 from ..rcl_errors import rcl_reason
 
 
@@ -21,11 +26,6 @@ class RosSessionError(RuntimeError):
 
 class RosSession:
     def __init__(self, node_name: str, namespace: str = ""):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-
         self.context = Context()
         try:
             rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)

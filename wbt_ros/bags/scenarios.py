@@ -43,10 +43,21 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..contract import CONTRIBUTOR, ROBOT_ACTION, SCOOTER_ACTION
+from msg_adapters.inputs import INPUT_TOPICS, INTERACTION_EVENT_TYPE
+from msg_adapters.typed import interaction_event_fields
+
+from ..contract import CONTRIBUTOR, EVENTS, ROBOT_ACTION, SCOOTER_ACTION
 from ..contract import RIDER_INTENTION as INTENTION
 from ..contract import RIDER_REPORT as REPORT
+from ..engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
+from ..engine.timeline import StampedEvent
+from ..model import load_model
+from ..model.model_file import ModelFileError
 from ..paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
+from .golden_compare import goldens_match
+from .mcap_io import BagError, BagFolderWriter
+from .replay import replay_offline
+from .replay_table import json_text, read_golden
 
 START_NS = 1_735_689_600 * 10**9        # 2025-01-01T00:00:00Z
 EVENT_SPACING_NS = 1_000_000_000        # between events
@@ -151,18 +162,12 @@ MS = 1_000_000
 
 def _typed(*items) -> tuple:
     """(log ms, stamp ms, event, producer, other_id, trip_id) -> typed scene messages."""
-    from ..engine.timeline import StampedEvent
-
     return tuple((log * MS, StampedEvent(stamp * MS, ev, trip, other, producer))
                  for log, stamp, ev, producer, other, trip in items)
 
 
 def typed_scenarios() -> list[Scenario]:
-    from ..engine import Contributor as C
-    from ..engine import RiderIntention as I
-    from ..engine import RiderReport as R
-    from ..engine import RobotAction as O
-    from ..engine import ScooterAction as A
+    C, I, R, O, A = Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction  # noqa: E741 - the scene table's shorthand
 
     return [
         Scenario("typed_late_intention", "typed", "three producers; the HMI's intention arrives 30 ms after the "
@@ -217,13 +222,6 @@ def timed_messages(scenario: Scenario) -> list[tuple[int, str, object]]:
 
 
 def write_typed_bag(scenario: Scenario, path: Path) -> Path:
-    from msg_adapters.inputs import INTERACTION_EVENT_TYPE
-    from msg_adapters.typed import interaction_event_fields
-
-    from ..contract import EVENTS
-    from ..engine.timeline import StampedEvent
-    from .mcap_io import BagFolderWriter
-
     info = _info(scenario)
     with BagFolderWriter(path, custom_data={f"wbt_scenario.{k}": v for k, v in info.items()}) as writer:
         writer.add_topic("/" + EVENTS, INTERACTION_EVENT_TYPE)
@@ -241,10 +239,6 @@ def _info(scenario: Scenario) -> dict[str, str]:
 
 
 def write_scenario_bag(scenario: Scenario, path: Path) -> Path:
-    from msg_adapters.inputs import INPUT_TOPICS
-
-    from .mcap_io import BagFolderWriter
-
     if scenario.typed:
         return write_typed_bag(scenario, path)
     info = _info(scenario)
@@ -254,6 +248,7 @@ def write_scenario_bag(scenario: Scenario, path: Path) -> Path:
         for topic, type_name in scenario.extra_topics:
             writer.add_topic(topic, type_name)
         for seq, (t, topic, value) in enumerate(timed_messages(scenario)):
+            msg: dict[str, object]
             if isinstance(value, list):
                 msg = {"layout": {"dim": [], "data_offset": 0}, "data": value}
             else:
@@ -302,9 +297,6 @@ def _catalogue(scenarios: list[Scenario], goldens: dict[str, dict], model_path: 
 def _same_golden(fresh: Path, committed: Path) -> bool:
     """Floats within :mod:`.golden_compare`'s tolerance, everything else exact: another CPU's
     last-bit differences are not a change worth rewriting the committed golden for."""
-    from .golden_compare import goldens_match
-    from .replay_table import read_golden
-
     try:
         return goldens_match(read_golden(fresh), read_golden(committed))
     except ValueError:  # not a golden file (or not JSON): compare bytes only
@@ -313,10 +305,6 @@ def _same_golden(fresh: Path, committed: Path) -> bool:
 
 def generate(out_dir: Path, model_path: Path = DEFAULT_MODEL, check: bool = False) -> list[str]:
     """Build everything in a temp dir; copy what differs (or, with ``check``, list it)."""
-    from ..model import load_model
-    from .replay import replay_offline
-    from .replay_table import json_text, read_golden
-
     model = load_model(model_path)
     scenarios = all_scenarios()
     differing = []
@@ -361,8 +349,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--model", type=Path, default=DEFAULT_MODEL, help="model for the goldens (default: shipped)")
     p.add_argument("--check", action="store_true", help="only report files that would change; exit 1 if any")
     args = p.parse_args(argv)
-    from ..model.model_file import ModelFileError
-    from .mcap_io import BagError
 
     try:
         differing = generate(args.out, args.model, args.check)

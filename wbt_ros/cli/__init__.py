@@ -9,6 +9,8 @@ import argparse
 import importlib
 import sys
 
+from .. import __version__
+
 #: subcommand -> module (relative to this package)
 COMMANDS = {
     "run": "run_cmd",
@@ -41,7 +43,6 @@ class MissingSubcommand(RuntimeError):
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="wbt", description=(
         "Rider well-being/trust belief tracking and yield/unyield decision support."))
-    from .. import __version__
     parser.add_argument("--version", action="version", version=f"wbt_ros {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, module_name in COMMANDS.items():
@@ -71,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
+    # imported on use: keeps numpy out of `wbt --help`
     from ..engine.checkpoint import CheckpointError
     from ..model.model_file import ModelFileError
     try:

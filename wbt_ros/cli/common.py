@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 
 from ..objectives import OBJECTIVES
-from ..paths import DEFAULT_MODEL
+from ..paths import DEFAULT_MODEL, PARAMS_DIR, STUDY_DATA_ENV, study_data_dir
+from . import CLIError
 
 
 def add_model_argument(p: argparse.ArgumentParser) -> None:
@@ -28,9 +29,6 @@ def add_data_argument(p: argparse.ArgumentParser) -> None:
 
 def data_path(args):
     """``--data`` or ``$WBT_STUDY_DATA``; a one-line CLIError when neither is given."""
-    from ..paths import STUDY_DATA_ENV, study_data_dir
-    from . import CLIError
-
     path = study_data_dir(args.data)
     if path is None:
         raise CLIError(f"no data: give --data PATH or set ${STUDY_DATA_ENV}")
@@ -39,9 +37,9 @@ def data_path(args):
 
 def load_data(args):
     """(path, tidy event DataFrame) from ``--data``; loader faults become one-line CLIErrors."""
+    # imported on use: keeps numpy out of `wbt --help`
     from ..fitting.event_log import EventLogError
     from ..fitting.study_data import load_events
-    from . import CLIError
 
     path = data_path(args)
     try:
@@ -56,8 +54,6 @@ def load_data(args):
 def shipped_or_given(name) -> Path:
     """A file named on the command line; ``params/<file>`` falls back to the shipped params
     directory (the repository's, or the installed package data) when not found as given."""
-    from ..paths import PARAMS_DIR
-
     path = Path(name)
     if path.exists() or path.is_absolute():
         return path

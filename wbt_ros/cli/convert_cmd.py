@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+from . import CLIError
 from .common import add_data_argument, load_data
 
 HELP = "convert the study data to the tidy event log (one row per event)"
@@ -23,10 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    from pathlib import Path
-
+    # imported on use: keeps numpy out of `wbt --help`
     from ..fitting.event_log import write_event_log
-    from . import CLIError
 
     out = Path(args.out)
     if out.exists() and not args.force:

@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
+import random
+import sys
+
+from ..paths import BAG_DIR, DEFAULT_MODEL
+from . import CLIError
 
 HELP = "start the node, replay the demo bag into it live and print what it publishes"
 DESCRIPTION = HELP + """.
@@ -18,8 +24,6 @@ equal the offline replay of the same bag (bit for bit) and stops the node.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from ..paths import BAG_DIR, DEFAULT_MODEL
-
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.add_argument("--bag", default=str(BAG_DIR / "demo"), help="bag to replay (default: bag_replays/demo)")
     p.add_argument("--model", default=str(DEFAULT_MODEL), help="model file (default: params/default_model.yaml)")
@@ -29,18 +33,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    import os
-    import random
-    import sys
-
-    from . import CLIError
-
     if not args.rate > 0:
         raise CLIError(f"--rate must be > 0, got {args.rate}")
     if "ROS_DOMAIN_ID" not in os.environ:
         os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(101, 180))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
+    # imported on use: keeps numpy, rclpy ('ros' extra), mcap ('bags' extra) out of `wbt --help`
     from ..bags.live import InputPublisher, LiveReplayError, NodeBarrier, publish_lockstep, reset_node
     from ..bags.mcap_io import BagError
     from ..bags.node_outputs import OutputWatcher
@@ -83,7 +82,7 @@ def run(args) -> int:
             if not (watcher.wait_connected(args.timeout) and barrier.ready(args.timeout)):
                 raise CLIError(f"could not connect to the node's topics within {args.timeout:g} s")
             publisher.wait_for_subscribers(args.timeout)
-            session.spin_until(lambda: watcher.outputs.recommended_action, 5.0)  # the latched one
+            session.spin_until(lambda: bool(watcher.outputs.recommended_action), 5.0)  # the latched one
             reset_node(session, None, args.timeout)  # republishes the prior outputs to us
             o = watcher.outputs
             if not watcher.wait_counts(1, 1, args.timeout, 1):

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import shlex
+from pathlib import Path
 
-from .common import add_data_argument, load_data
+from . import CLIError
+from .common import add_data_argument, load_data, shipped_or_given
 
 HELP = "cross-validate the model by participant: paper protocol, honest per-event metrics, baselines, structures"
 DESCRIPTION = HELP + """.
@@ -37,8 +40,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def prior_from_args(args):
+    # imported on use: keeps numpy out of `wbt --help`
     from ..fitting.structures import Prior
-    from . import CLIError
 
     if args.prior == "bdeu" and args.alpha is not None:
         raise CLIError("--alpha applies to --prior dirichlet; use --ess with bdeu")
@@ -53,8 +56,6 @@ def prior_from_args(args):
 
 def canonical_command(args, data) -> str:
     """The command that reproduces this result (every setting spelled out)."""
-    import shlex
-
     parts = ["wbt", "evaluate", "--data", shlex.quote(str(data)), "--folds", str(args.folds),
              "--repeats", str(args.repeats), "--seed", str(args.seed), "--prior", args.prior]
     if args.ess is not None:
@@ -70,10 +71,9 @@ def canonical_command(args, data) -> str:
 
 def selected_choices(name):
     """The CPD families of ``--selected`` (None for 'none')."""
+    # imported on use: keeps numpy out of `wbt --help`
     from ..fitting.selection import choices_from_model
     from ..model import load_model
-    from . import CLIError
-    from .common import shipped_or_given
 
     if name is None or str(name).lower() == "none":
         return None
@@ -85,12 +85,11 @@ def selected_choices(name):
 
 
 def run(args) -> int:
+    # imported on use: keeps numpy, json (~2 ms each) out of `wbt --help`
     import json
-    from pathlib import Path
 
     from ..fitting.evaluate import EvaluationConfig, evaluate, format_summary
     from ..model.model_file import write_atomic
-    from . import CLIError
 
     if args.json and Path(args.json).exists() and not args.force:
         raise CLIError(f"{args.json}: exists; pass --force to replace it")

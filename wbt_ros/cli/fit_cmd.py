@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import shlex
+from pathlib import Path
 
+from .. import __version__
 from ..files import file_sha256
+from . import CLIError
 from .common import add_data_argument, load_data
 
 HELP = "fit the model's CPDs (pgmpy BayesianEstimator) and write a model file"
@@ -33,8 +37,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def canonical_command(args, data) -> str:
-    import shlex
-
     parts = ["wbt", "fit", "--data", str(data), "--out", str(args.out), "--prior", args.prior]
     if args.alpha is not None:
         parts += ["--alpha", f"{args.alpha:g}"]
@@ -46,16 +48,14 @@ def canonical_command(args, data) -> str:
 
 
 def run(args) -> int:
+    # imported on use: keeps numpy, datetime (~2 ms each) out of `wbt --help`
     import datetime
     from importlib.metadata import PackageNotFoundError, version
-    from pathlib import Path
 
-    from .. import __version__
     from ..fitting.fit import fit_model
     from ..fitting.study_data import data_source
     from ..fitting.transitions import transition_counts
     from ..model.model_file import save_model
-    from . import CLIError
 
     out = Path(args.out)
     if out.exists() and not args.force:

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from . import CLIError
 
 HELP = "validate a model file and print its summary, or export it to BIF/XMLBIF"
 DESCRIPTION = HELP + """.
@@ -31,6 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def summary_lines(model, path: str) -> list[str]:
     """The human-readable summary printed by ``wbt model check``."""
+    # imported on use: keeps numpy out of `wbt --help`
     from ..model.definition import SECTIONS
     from ..model.model_file import KIND
 
@@ -61,8 +65,7 @@ def summary_lines(model, path: str) -> list[str]:
 
 
 def run(args) -> int:
-    from pathlib import Path
-
+    # imported on use: keeps numpy out of `wbt --help`
     from ..model import load_model
 
     model = load_model(args.file)
@@ -71,11 +74,11 @@ def run(args) -> int:
         print("OK: valid model file")
         return 0
 
-    from ..model.pgmpy_export import write_bif, write_xmlbif
-    from . import CLIError
-    try:
-        import pgmpy  # noqa: F401
-    except ImportError:
+    try:  # pgmpy: the 'fit' extra (~1 s to import), only for export
+        from ..model.pgmpy_export import write_bif, write_xmlbif
+    except ImportError as exc:
+        if not (exc.name or "").startswith("pgmpy"):
+            raise
         raise CLIError("export needs pgmpy: pip install 'wbt_ros[fit]'") from None
     prefix = args.out if args.out else str(Path(args.file).with_suffix(""))
     writer = write_bif if args.format == "bif" else write_xmlbif

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
+
+from . import CLIError
 
 HELP = "operate a running node: status, reset, parameters, lifecycle transitions (no ros2cli needed)"
 DESCRIPTION = HELP + """.
@@ -59,13 +62,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    # imported on use: keeps numpy, rclpy ('ros' extra), json (~2 ms each) out of `wbt --help`
     import json
-    import sys
 
     from ..bags.ros_session import RosSessionError, ros_session
     from ..contract import NODE_NAME
     from ..node.remote import Refused, RemoteNode, Unreachable, node_name
-    from . import CLIError
 
     if not args.timeout > 0:
         raise CLIError(f"--timeout must be > 0, got {args.timeout}")

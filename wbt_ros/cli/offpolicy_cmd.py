@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from .common import add_data_argument, add_model_argument
+from . import CLIError
+from .common import add_data_argument, add_model_argument, load_data
 
 HELP = "off-policy evaluation on the study: w and t each policy would have produced (IS, WIS, DR)"
 DESCRIPTION = HELP + """.
@@ -34,16 +36,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    # imported on use: keeps numpy, json/wbt_ros.fitting (~2 ms each) out of `wbt --help`
     import json
-    from pathlib import Path
 
     from ..engine.lookahead import MAX_HORIZON
     from ..fitting.off_policy import OPEConfig, evaluate_policies
     from ..fitting.off_policy_report import findings, table_lines
     from ..model import load_model
     from ..model.model_file import write_atomic
-    from . import CLIError
-    from .common import load_data
 
     if args.json and Path(args.json).exists() and not args.force:
         raise CLIError(f"{args.json}: exists; pass --force to replace it")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from . import CLIError
 from .common import add_model_argument
 
 HELP = "plot the paper's Fig. 5 (inference over scooter events) or Fig. 6 (policy over yielding cost)"
@@ -29,9 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    # imported on use: keeps numpy out of `wbt --help`
     from ..fitting.figures import plot_inference, plot_policy
     from ..model import load_model
-    from . import CLIError
 
     if args.events < 1:
         raise CLIError(f"--events must be >= 1, got {args.events}")

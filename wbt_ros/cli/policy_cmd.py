@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+from . import CLIError
 from .common import add_decision_arguments, add_model_argument
 
 HELP = "print expected utilities, value of information and policy tables of a model"
@@ -32,6 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def policy_report(model, objective: str, yield_cost: float) -> dict:
     """Everything ``wbt policy`` prints, as plain JSON-ready data."""
+    # imported on use: keeps numpy out of `wbt --help`
     import numpy as np
 
     from ..engine import CompiledModel, prior
@@ -86,17 +89,16 @@ def report_lines(rep: dict, model_path: str) -> list[str]:
 
 
 def run(args) -> int:
+    # imported on use: keeps numpy, json (~2 ms each) out of `wbt --help`
     import json
-    from pathlib import Path
 
+    from ..engine.decision import check_objective
     from ..model import load_model
     from ..model.model_file import write_atomic
-    from . import CLIError
 
     if args.json and Path(args.json).exists() and not args.force:
         raise CLIError(f"{args.json}: exists; pass --force to replace it")
     try:
-        from ..engine.decision import check_objective
         check_objective(args.objective, args.yield_cost)
     except ValueError as exc:
         raise CLIError(str(exc)) from None

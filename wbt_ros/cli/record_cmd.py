@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+
+from . import CLIError
 
 HELP = "record the node's input topics (and optionally its outputs) into a rosbag2 bag (MCAP)"
 DESCRIPTION = HELP + """.
@@ -31,11 +35,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    import sys
-    from pathlib import Path
-
-    from . import CLIError
-
     out = Path(args.out)
     if not out.name or out.name in (".", ".."):
         raise CLIError(f"--out {args.out}: give the name of the bag folder to create")
@@ -46,6 +45,7 @@ def run(args) -> int:
     if args.duration is not None and not args.duration > 0:
         raise CLIError(f"--duration must be > 0, got {args.duration}")
 
+    # imported on use: keeps numpy, rclpy ('ros' extra), mcap ('bags' extra) out of `wbt --help`
     from ..bags.mcap_io import BagError
     from ..bags.recorder import record
     from ..bags.ros_session import RosSessionError

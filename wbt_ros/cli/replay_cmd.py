@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
+from . import CLIError
 from .common import add_decision_arguments, add_model_argument
 
 HELP = "replay a bag: offline through the engine (default) or --live onto the node's topics"
@@ -47,11 +49,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    import sys
-
+    # imported on use: keeps numpy, mcap ('bags' extra) out of `wbt --help`
     from ..bags.mcap_io import BagError
     from ..bags.replay import read_input_bag
-    from . import CLIError
 
     try:
         bag = read_input_bag(args.bag)
@@ -60,6 +60,7 @@ def run(args) -> int:
     if args.live:
         return _run_live(args, bag)
 
+    # imported on use: keeps numpy, mcap ('bags' extra) out of `wbt --help`
     from ..bags.replay import replay_offline
     from ..bags.replay_table import table, write_result
     from ..model import load_model
@@ -90,11 +91,9 @@ def run(args) -> int:
 
 
 def _run_live(args, bag) -> int:
-    import sys
-
+    # imported on use: keeps numpy, rclpy ('ros' extra), mcap ('bags' extra) out of `wbt --help`
     from ..bags.live import LiveReplayError, publish_bag
     from ..bags.mcap_io import BagError
-    from . import CLIError
 
     if not args.rate > 0:
         raise CLIError(f"--rate must be > 0, got {args.rate}")

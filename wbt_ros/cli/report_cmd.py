@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
+from pathlib import Path
 
-from .common import add_data_argument, load_data
+from ..paths import REPO_ROOT, STUDY_DATA_ENV
+from . import CLIError
+from .common import add_data_argument, add_model_argument, load_data, shipped_or_given
 
 HELP = "regenerate docs/REPRODUCTION.md and docs/figures/: every paper figure beside ours"
 DESCRIPTION = HELP + """.
@@ -16,9 +20,6 @@ sha256 and the seed. Existing outputs are refused unless --force.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from ..paths import REPO_ROOT
-    from .common import add_model_argument
-
     add_data_argument(p)
     add_model_argument(p)
     p.add_argument("--out", default=str(REPO_ROOT / "docs" / "REPRODUCTION.md"), metavar="MD",
@@ -34,8 +35,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _label(path, root) -> str:
-    from pathlib import Path
-
     path = Path(path).resolve()
     try:
         return str(path.relative_to(root))
@@ -44,15 +43,11 @@ def _label(path, root) -> str:
 
 
 def run(args) -> int:
-    import os
-    from pathlib import Path
-
+    # imported on use: keeps numpy out of `wbt --help`
     from ..fitting.evaluate import EvaluationConfig
     from ..fitting.report import make_report
     from ..fitting.structures import Prior
     from ..model import load_model
-    from ..paths import REPO_ROOT, STUDY_DATA_ENV
-    from . import CLIError
 
     data_label = f"${STUDY_DATA_ENV}" if args.data is None else str(args.data)
     if args.repeats < 1:
@@ -68,7 +63,6 @@ def run(args) -> int:
         command += f" --out {args.out}"
     selected_model = selected_label = None
     if str(args.selected).lower() != "none":
-        from .common import shipped_or_given
         sel_path = shipped_or_given(args.selected)
         selected_model = load_model(sel_path)
         selected_label = _label(sel_path, REPO_ROOT)

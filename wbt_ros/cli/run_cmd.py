@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from . import CLIError
 from .common import add_decision_arguments, add_model_argument
 
 HELP = "run an event sequence through the engine and print belief and recommendation per event"
@@ -29,15 +30,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def parse_event(spec: str):
+    # imported on use: keeps numpy out of `wbt --help`
     from ..engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
-    from . import CLIError
+    from ..engine.events import Event
     kind, _, rest = spec.partition(":")
     try:
         if kind == "robot":
             return [Contributor("robot"), RobotAction(ACTION[rest])]
         if kind == "scooter":
             action, _, intent = rest.partition("/intent=")
-            out = [Contributor("scooter")]
+            out: list[Event] = [Contributor("scooter")]
             if intent:
                 out.append(RiderIntention(ACTION[intent]))
             return out + [ScooterAction(ACTION[action])]
@@ -51,9 +53,9 @@ def parse_event(spec: str):
 
 
 def run(args) -> int:
+    # imported on use: keeps numpy out of `wbt --help`
     from ..engine import BeliefTracker, EventRejected
     from ..model import load_model
-    from . import CLIError
 
     tracker = BeliefTracker(load_model(args.model), args.objective, args.yield_cost)
     print(f"model: {args.model}\nobjective: {args.objective}  yield_cost: {args.yield_cost:g}\n")

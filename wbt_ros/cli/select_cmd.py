@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import shlex
+from pathlib import Path
 
+from .. import __version__
+from ..paths import DEFAULT_MODEL, REPO_ROOT
+from . import CLIError
 from .common import add_data_argument, load_data
 
 HELP = "choose structure x CPD family x prior by grouped held-out log-likelihood; write the chosen model"
@@ -21,8 +26,6 @@ selection settings; --table writes the whole comparison as JSON.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from ..paths import DEFAULT_MODEL
-
     add_data_argument(p)
     p.add_argument("--out", required=True, metavar="MODEL.yaml", help="model file to write")
     p.add_argument("--wo-model", default=str(DEFAULT_MODEL), metavar="MODEL.yaml",
@@ -36,19 +39,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    # imported on use: keeps numpy, pandas/pgmpy ('fit' extra), json (~2 ms each) out of `wbt --help`
     import json
-    import shlex
-    from pathlib import Path
 
     from threadpoolctl import threadpool_limits
 
-    from .. import __version__
     from ..fitting.evaluate import EventArrays, data_sha256
     from ..fitting.selection import choices_of, fit_chosen, select, selection_table
     from ..model import load_model
     from ..model.model_file import save_model, write_atomic
-    from ..paths import REPO_ROOT
-    from . import CLIError
 
     out = Path(args.out)
     outputs = [out] + ([Path(args.table)] if args.table else [])

@@ -3,8 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib.util
+import time
+from pathlib import Path
 
+from ..paths import REPO_ROOT
+from . import CLIError
 from .common import add_model_argument
+from .report_cmd import _label
 
 HELP = "simulate policies on the fitted model as a generative rider (trip means, yield rate, gap to an oracle)"
 DESCRIPTION = HELP + """.
@@ -63,9 +70,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def parse_costs(text: str) -> list[float]:
+    # imported on use: keeps numpy out of `wbt --help`
     import numpy as np
 
-    from . import CLIError
     try:
         if ":" in text:
             a, b, step = (float(x) for x in text.split(":"))
@@ -83,14 +90,15 @@ def parse_costs(text: str) -> list[float]:
 
 
 def contributors_of(args):
+    # imported on use: keeps numpy out of `wbt --help`
     from ..simulation import Contributors
-    from . import CLIError
     spec = args.contributors
     if spec in ("alternating", "random"):
         return Contributors(spec, p_scooter=args.p_scooter, first=args.first)
     kind, _, path = spec.partition(":")
     if kind not in ("log", "bag") or not path:
         raise CLIError(f"--contributors must be alternating, random, log:FILE or bag:FILE, got {spec!r}")
+    # imported on use: keeps numpy, mcap ('bags' extra) out of `wbt --help`
     from ..bags.mcap_io import BagError
     from ..fitting.event_log import EventLogError
     from ..simulation.sources import contributors_from_bag, contributors_from_log
@@ -124,12 +132,13 @@ def format_results(res: dict) -> list[str]:
 
 
 def run(args) -> int:
-    from pathlib import Path
-
+    # imported on use: keeps numpy out of `wbt --help`
+    from ..engine import batch
+    from ..engine.kernels import CompiledModel
     from ..engine.lookahead import MAX_HORIZON
     from ..model import load_model
     from ..simulation import SimulationConfig, policy_names
-    from . import CLIError
+    from ..simulation.policies import make_policy
 
     if args.trips < 2:
         raise CLIError(f"--trips must be >= 2, got {args.trips}")
@@ -152,7 +161,6 @@ def run(args) -> int:
         raise CLIError(f"{args.sweep}: the sweep figure must be a .png file")
     costs = parse_costs(args.sweep_costs) if args.sweep else None
     if args.sweep:
-        import importlib.util
         if importlib.util.find_spec("matplotlib") is None:
             raise CLIError("--sweep needs matplotlib (optional group 'fit': pip install 'wbt_ros[fit]')")
     model = load_model(args.model)
@@ -163,9 +171,6 @@ def run(args) -> int:
                            seed=args.seed, progress=not args.quiet)
     names = policy_names(args.horizon) if args.policies is None else [p.strip() for p in args.policies.split(",")]
     try:
-        from ..engine import batch
-        from ..engine.kernels import CompiledModel
-        from ..simulation.policies import make_policy
         cm = CompiledModel.from_model(model)
         batch.check_batchable(cm)
         for name in names:
@@ -178,26 +183,22 @@ def run(args) -> int:
 
 def _one_blas_thread():
     """threadpoolctl's limit when installed (it comes with the 'fit' extra), else nothing."""
-    import contextlib
     try:
-        from threadpoolctl import threadpool_limits
+        from threadpoolctl import threadpool_limits  # optional: the 'fit' extra
     except ImportError:
         return contextlib.nullcontext()
     return threadpool_limits(limits=1)
 
 
 def _run(args, model, names, cfg, costs) -> int:
+    # imported on use: keeps numpy, json (~2 ms each) out of `wbt --help`
     import json
-    import time
-    from pathlib import Path
 
     from ..model.model_file import write_atomic
     from ..simulation import cost_sweep, simulate
 
     started, cpu = time.perf_counter(), time.process_time()
     res = simulate(model, names, cfg)
-    from ..paths import REPO_ROOT
-    from .report_cmd import _label
     res["config"]["model"] = _label(args.model, REPO_ROOT)   # repository-relative when inside it
     seconds, cpu_s = time.perf_counter() - started, time.process_time() - cpu
     print("\n".join(format_results(res)))
@@ -206,6 +207,7 @@ def _run(args, model, names, cfg, costs) -> int:
         write_atomic(Path(args.json), json.dumps(res, indent=2) + "\n")
         print(f"\nwrote {args.json}")
     if args.sweep:
+        # imported on use: keeps numpy out of `wbt --help`
         from ..simulation.figure import plot_tradeoff
         started, cpu = time.perf_counter(), time.process_time()
         rows = cost_sweep(model, costs, cfg, lookahead=args.sweep_lookahead)

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+from . import CLIError
 from .common import add_data_argument, load_data
 
 HELP = "recompute the paper's significance tests (Welch t, Pearson r) beside the paper's figures"
@@ -24,12 +26,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    # imported on use: keeps numpy, json (~2 ms each) out of `wbt --help`
     import json
-    from pathlib import Path
 
     from ..fitting.stats import format_table, paper_tests
     from ..model.model_file import write_atomic
-    from . import CLIError
 
     if args.json and Path(args.json).exists() and not args.force:
         raise CLIError(f"{args.json}: exists; pass --force to replace it")

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from ..files import write_atomic  # re-exported: model, checkpoint and result writers use it
 from .definition import ALTERNATIVE_SPECS, SECTIONS, CPDSpec, fixed_cpd
@@ -200,8 +201,6 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
 
 def load_model(path: str | os.PathLike) -> WBTModel:
     """Read and validate a model file; every failure is one ModelFileError line."""
-    import yaml  # PyYAML; light, and only needed when a file is read
-
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -223,8 +222,6 @@ def yaml_problem(exc: Exception) -> str:
 
     A tag such as ``!!python/object/apply:os.system`` is valid YAML that the safe loader
     refuses on purpose (it would run code): say that, rather than "not valid YAML"."""
-    import yaml
-
     mark = getattr(exc, "problem_mark", None)
     at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
     problem = getattr(exc, "problem", "") or ""
@@ -237,8 +234,6 @@ def yaml_problem(exc: Exception) -> str:
 
 def save_model(model: WBTModel, path: str | os.PathLike, overwrite: bool = False) -> Path:
     """Write atomically (temp file, fsync, rename); refuse to replace a file unless asked."""
-    import yaml
-
     path = Path(path)
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path}: exists; pass overwrite=True (CLI: --force) to replace it")

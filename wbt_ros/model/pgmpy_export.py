@@ -29,6 +29,10 @@ import os
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from pgmpy.factors.discrete import TabularCPD
+from pgmpy.models import DiscreteBayesianNetwork
+from pgmpy.readwrite import BIFWriter, XMLBIFWriter
+
 from .definition import VARIABLES, CPDSpec, base_name
 from .model_file import WBTModel, write_atomic
 
@@ -61,8 +65,6 @@ def slice_namer(prev: str | int, new: str | int) -> Callable[[str], str]:
 
 def tabular_cpd(model: WBTModel, section: str, spec: CPDSpec, name: Callable[[str], str]):
     """One pgmpy ``TabularCPD`` of ``spec`` with its parents in the spec's order."""
-    from pgmpy.factors.discrete import TabularCPD
-
     variable = name(spec.variable)
     evidence = [name(p) for p in spec.parents]
     names = {variable: state_names(spec.variable)}
@@ -79,8 +81,6 @@ def section_cpds(model: WBTModel, section: str, name: Callable[[str], str]) -> l
     a uniform root of the slice: ``ip`` is always observed, so its prior never matters; set it
     as evidence (state names ``none``, ``unyield``, ``yield``).
     """
-    from pgmpy.factors.discrete import TabularCPD
-
     specs = model.specs(section)
     cpds = [tabular_cpd(model, section, spec, name) for spec in specs]
     if any("ip[k]" in spec.parents for spec in specs):
@@ -103,8 +103,6 @@ def two_slice_network(model: WBTModel, section: str):
     Slice k-1 carries the initial CPDs (so the network is a complete Bayesian network that
     any BN tool can open); slice k carries the section's transition CPDs.
     """
-    from pgmpy.models import DiscreteBayesianNetwork
-
     if section not in TWO_SLICE_SECTIONS:
         raise ValueError(f"section must be one of {TWO_SLICE_SECTIONS}, got {section!r}")
     network = DiscreteBayesianNetwork()
@@ -134,8 +132,6 @@ def unrolled_network(model: WBTModel, contributors: list[str]):
     adds slice ``k`` from the R-DBN if ``contributors[k-1] == 'scooter'`` or the O-DBN if it
     is ``'robot'``.  Returns a checked ``DiscreteBayesianNetwork``.
     """
-    from pgmpy.models import DiscreteBayesianNetwork
-
     network = DiscreteBayesianNetwork()
     network.name = "wbt_unrolled"
     _add_cpds(network, section_cpds(model, "initial", slice_namer(0, 0)))
@@ -162,10 +158,8 @@ def _write(model: WBTModel, prefix, fmt: str, overwrite: bool) -> dict[str, Path
     for section in paths:
         network = two_slice_network(model, section)
         if fmt == "bif":
-            from pgmpy.readwrite import BIFWriter
             texts[section] = str(BIFWriter(network))
         else:
-            from pgmpy.readwrite import XMLBIFWriter
             texts[section] = str(XMLBIFWriter(network))
     for section, path in paths.items():  # written only once both texts exist
         write_atomic(path, texts[section])

@@ -21,8 +21,17 @@ import os
 import sys
 import tempfile
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
 
+import yaml
+
+from ..model.model_file import yaml_problem
 from ..rcl_errors import rcl_reason
+from .params_sections import unmatched_file_warning
+
+if TYPE_CHECKING:  # the node classes need rclpy, imported in main() only
+    from .decision_node import DecisionNode
+    from .lifecycle_node import DecisionLifecycleNode
 
 PROG = "wbt-node"
 LIFECYCLE_PROG = "wbt-lifecycle-node"
@@ -60,8 +69,6 @@ def params_files(args: list[str]) -> list[str]:
 
 def check_params_file(path: str) -> str | None:
     """One line saying why ``path`` is not a usable ROS parameter file, or None."""
-    import yaml
-
     try:
         with open(path, encoding="utf-8") as fh:
             doc = yaml.safe_load(fh)
@@ -70,8 +77,6 @@ def check_params_file(path: str) -> str | None:
     except (OSError, UnicodeDecodeError) as exc:
         return f"parameter file {path}: cannot read ({exc.__class__.__name__}: {exc})"
     except yaml.YAMLError as exc:
-        from ..model.model_file import yaml_problem
-
         return f"parameter file {path}: {yaml_problem(exc)}"
     if not isinstance(doc, dict) or not doc:
         return f"parameter file {path}: expected a mapping of node names to 'ros__parameters'"
@@ -83,10 +88,6 @@ def check_params_file(path: str) -> str | None:
 
 def _warn_unmatched_params_files(node, paths: list[str]) -> None:
     """rcl ignores a section for another node name in silence: say so (names the sections)."""
-    import yaml
-
-    from .params_sections import unmatched_file_warning
-
     for path in paths:
         try:
             with open(path, encoding="utf-8") as fh:
@@ -128,6 +129,8 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
         args.remove("--lifecycle")
         lifecycle = True
     prog = LIFECYCLE_PROG if lifecycle else PROG
+    # rclpy (the 'ros' extra) only here: this package also holds the ROS-free parameter table
+    # that offline replay reads, and a lighter install has no rclpy
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.utilities import remove_ros_args
@@ -157,15 +160,16 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
     if captured:
         sys.stderr.write(captured)
 
-    from .decision_node import DecisionNode, StartupError
+    from .decision_node import DecisionNode, StartupError  # rclpy: see above
 
-    node = None
+    node: DecisionNode | DecisionLifecycleNode | None = None
+    managed: DecisionLifecycleNode | None = None  # the same node when it is the lifecycle one
     try:
         try:
             if lifecycle:
-                from .lifecycle_node import DecisionLifecycleNode
+                from .lifecycle_node import DecisionLifecycleNode  # rclpy: see above
 
-                node = DecisionLifecycleNode()
+                node = managed = DecisionLifecycleNode()
             else:
                 node = DecisionNode()
         except StartupError as exc:
@@ -173,7 +177,7 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
         _warn_unmatched_params_files(node, params_files(args))
         gc.freeze()  # start-up objects never need collecting: keeps GC pauses off the event path
         if node.get_parameter("executor").value == "events":
-            from rclpy.experimental import EventsExecutor
+            from rclpy.experimental import EventsExecutor  # rclpy: see above; experimental, only on request
 
             executor = EventsExecutor()
         else:
@@ -181,7 +185,7 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
         executor.add_node(node)
         while rclpy.ok():  # spin_once with a timeout: SIGINT/SIGTERM shut the context down
             executor.spin_once(timeout_sec=0.25)
-            if lifecycle and node.state_label == "finalized":
+            if managed is not None and managed.state_label == "finalized":
                 break  # the 'shutdown' transition ends the process
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

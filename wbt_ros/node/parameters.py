@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from ..engine.decision import OBJECTIVES
@@ -48,7 +49,6 @@ def _state_file(value: Any) -> str | None:
     would otherwise become a new tree, silently); the checkpoint's directory must exist."""
     if not value:
         return None
-    from pathlib import Path
 
     parent = Path(value).expanduser().parent
     if not parent.is_dir():

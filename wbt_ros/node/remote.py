@@ -16,6 +16,15 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
+from rclpy.parameter import Parameter, parameter_value_to_python
+from std_srvs.srv import Trigger
+
+from msg_adapters.diagnostics import status_from_message
+
 from ..bags.ros_session import RosSession
 from ..contract import DIAGNOSTICS, NODE_NAME, RESET_SERVICE_NAME, absolute
 
@@ -90,10 +99,6 @@ class RemoteNode:
     # -- status ---------------------------------------------------------------------------------
     def status(self) -> dict[str, Any]:
         """The node's next ``/diagnostics`` status (level, name, message, values)."""
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        from msg_adapters.diagnostics import status_from_message
-
         found: list[dict] = []
 
         def on_message(msg):
@@ -110,8 +115,6 @@ class RemoteNode:
 
     # -- ~/reset ----------------------------------------------------------------------------------
     def reset(self) -> str:
-        from std_srvs.srv import Trigger
-
         response = self._call(Trigger, RESET_SERVICE_NAME, Trigger.Request())
         if not response.success:
             raise Refused(f"{self.fqn}/reset: {response.message}")
@@ -119,15 +122,9 @@ class RemoteNode:
 
     # -- parameters ---------------------------------------------------------------------------------
     def list_parameters(self) -> list[str]:
-        from rcl_interfaces.srv import ListParameters
-
         return sorted(self._call(ListParameters, "list_parameters", ListParameters.Request()).result.names)
 
     def get_parameters(self, names: list[str]) -> dict[str, Any]:
-        from rcl_interfaces.msg import ParameterType
-        from rcl_interfaces.srv import GetParameters
-        from rclpy.parameter import parameter_value_to_python
-
         values = self._call(GetParameters, "get_parameters", GetParameters.Request(names=list(names))).values
         if len(values) != len(names):  # rclpy answers nothing at all if one name is not declared
             declared = set(self.list_parameters())
@@ -142,17 +139,12 @@ class RemoteNode:
         return out
 
     def describe_parameters(self, names: list[str]) -> list[Any]:
-        from rcl_interfaces.srv import DescribeParameters
-
         self.get_parameters(names)  # unknown names: one clear error, not an empty descriptor
         return list(self._call(DescribeParameters, "describe_parameters",
                                DescribeParameters.Request(names=list(names))).descriptors)
 
     def set_parameter(self, name: str, text: str) -> Any:
         """Set ``name`` from its text (converted to the parameter's type); the new value."""
-        from rcl_interfaces.srv import SetParameters
-        from rclpy.parameter import Parameter
-
         current = self.get_parameters([name])[name]
         value = parse_value(text, current)
         request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
@@ -163,21 +155,15 @@ class RemoteNode:
 
     # -- lifecycle ---------------------------------------------------------------------------------
     def lifecycle_state(self) -> str:
-        from lifecycle_msgs.srv import GetState
-
         return self._lifecycle_call(GetState, "get_state", GetState.Request()).current_state.label
 
     def available_transitions(self) -> list[str]:
-        from lifecycle_msgs.srv import GetAvailableTransitions
-
         response = self._lifecycle_call(GetAvailableTransitions, "get_available_transitions",
                                         GetAvailableTransitions.Request())
         return [t.transition.label for t in response.available_transitions]
 
     def transition(self, label: str) -> str:
         """Trigger ``label`` (configure, activate, deactivate, cleanup, shutdown); the new state."""
-        from lifecycle_msgs.srv import ChangeState
-
         before = self.lifecycle_state()
         available = self.available_transitions()
         if label not in available:

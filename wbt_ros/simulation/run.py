@@ -15,6 +15,7 @@ what the off-policy evaluation on the study (:mod:`wbt_ros.fitting.off_policy`) 
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -55,13 +56,20 @@ class Contributors:
         if self.mode == "fixed" and (self.kinds is None or self.kinds.ndim != 2 or len(self.kinds) == 0):
             raise ValueError("fixed contributors need a non-empty (sequences, events) kinds array")
 
+    def fixed_kinds(self) -> np.ndarray:
+        """``kinds`` of mode ``fixed`` (``__post_init__`` has refused a fixed mode without them)."""
+        if self.kinds is None:
+            raise ValueError(f"contributors of mode {self.mode!r} have no fixed sequences")
+        return self.kinds
+
     def planning(self) -> tuple[float, tuple[str, ...]]:
         """What a look-ahead planner is told about later contributors: (p_scooter, schedule)."""
         if self.mode == "alternating":
             return 0.5, ("robot", "scooter")   # after a scooter decision the robot acts, and so on
         if self.mode == "random":
             return self.p_scooter, ()
-        acting = self.kinds[self.kinds != batch.PAD]
+        kinds = self.fixed_kinds()
+        acting = kinds[kinds != batch.PAD]
         return float(np.mean(acting == batch.SCOOTER)) if len(acting) else 0.5, ()
 
     def describe(self) -> str:
@@ -69,7 +77,7 @@ class Contributors:
             return f"alternating, {self.first} first"
         if self.mode == "random":
             return f"random, P(scooter) = {self.p_scooter:g}"
-        return f"fixed sequences from {self.source or 'a log'} ({len(self.kinds)} sequence(s))"
+        return f"fixed sequences from {self.source or 'a log'} ({len(self.fixed_kinds())} sequence(s))"
 
 
 @dataclass(frozen=True)
@@ -94,7 +102,7 @@ class SimulationConfig:
                         "stated" if self.intentions_stated else "marginalised")
 
     def n_events(self) -> int:
-        return self.contributors.kinds.shape[1] if self.contributors.mode == "fixed" else self.events
+        return self.contributors.fixed_kinds().shape[1] if self.contributors.mode == "fixed" else self.events
 
 
 def interval(x: np.ndarray) -> dict[str, float]:
@@ -130,7 +138,7 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
     wt, wo_b = batch.prior(cm, n)
     k_max = cfg.n_events()
     con = cfg.contributors
-    rows_fixed = (np.arange(lo, lo + n) % len(con.kinds)) if con.mode == "fixed" else None
+    rows_fixed = (np.arange(lo, lo + n) % len(con.fixed_kinds())) if con.mode == "fixed" else None
     acc = {k: np.zeros(n) for k in ("w", "t", "wo", "u", "events", "decisions", "yields")}
     kernels = batch.scooter_kernels(cm)
     for k in range(k_max):
@@ -141,7 +149,7 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
         elif con.mode == "random":
             kind = np.where(u[0] < con.p_scooter, batch.SCOOTER, batch.ROBOT)
         else:
-            kind = con.kinds[rows_fixed, k]
+            kind = con.fixed_kinds()[rows_fixed, k]
         a_robot = (u[1] < cfg.p_robot_yield).astype(np.int64)
         if con.mode == "fixed" and con.robot_actions is not None:
             given = con.robot_actions[rows_fixed, k]
@@ -207,10 +215,9 @@ def _bar(total: int, enabled: bool, desc: str):
     if not enabled:
         return None
     try:
-        from tqdm import tqdm  # the 'fit' extra; no bar without it
+        from tqdm import tqdm  # optional (the 'fit' extra): no bar without it
     except ImportError:
         return None
-    import sys
     return tqdm(total=total, desc=desc, unit="trip", file=sys.stderr, unit_scale=True)
 
 
@@ -285,5 +292,6 @@ def _decision_share(cfg: SimulationConfig) -> float:
         return (k // 2 if con.first == "robot" else (k + 1) // 2) / k
     if con.mode == "random":
         return con.p_scooter
-    acting = con.kinds[con.kinds != batch.PAD]
+    kinds = con.fixed_kinds()
+    acting = kinds[kinds != batch.PAD]
     return float(np.mean(acting == batch.SCOOTER)) if len(acting) else 0.0

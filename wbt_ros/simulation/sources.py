@@ -11,7 +11,11 @@ import os
 
 import numpy as np
 
+from msg_adapters.inputs import InvalidMessage, event_from_message
+
+from ..bags.replay import input_messages, read_input_bag
 from ..engine import batch
+from ..engine.events import RobotAction, ScooterAction
 from .run import Contributors
 
 
@@ -31,7 +35,7 @@ def _fixed(sequences: list[list[tuple[int, int]]], source: str) -> Contributors:
 
 def contributors_from_log(path: str | os.PathLike) -> Contributors:
     """One sequence per participant of a tidy event log or the study folder/CSV."""
-    from ..fitting.study_data import load_events
+    from ..fitting.study_data import load_events  # pandas (the 'fit' extra): a bag source needs none
 
     df = load_events(path)
     sequences: dict[str, list] = {}
@@ -44,11 +48,6 @@ def contributors_from_log(path: str | os.PathLike) -> Contributors:
 def contributors_from_bag(path: str | os.PathLike, namespace: str | None = None) -> Contributors:
     """The bag's robot and scooter action messages with valid values, in log-time order (one sequence;
     protocol order is not checked: only who acted and the robot's action are used)."""
-    from msg_adapters.inputs import InvalidMessage, event_from_message
-
-    from ..bags.replay import input_messages, read_input_bag
-    from ..engine.events import RobotAction, ScooterAction
-
     bag = read_input_bag(path)
     inputs, _ = input_messages(bag, namespace)
     seq = []
