@@ -15,20 +15,15 @@ is shared: figures are from one run, say so beside them.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
+from engine_setup import one_blas_thread, parse_args, shipped_model, write_json
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from wbt_ros.engine import BeliefTracker, CompiledModel, Contributor, RiderIntention, RobotAction, ScooterAction  # noqa: E402,E501
-from wbt_ros.engine import batch as BT  # noqa: E402
-from wbt_ros.model import load_model  # noqa: E402
-from wbt_ros.paths import DEFAULT_MODEL  # noqa: E402
+from wbt_ros.engine import BeliefTracker, Contributor, RiderIntention, RobotAction, ScooterAction
+from wbt_ros.engine import batch as BT
 
 OBJECTIVE, YIELD_COST = "tradeoff", 0.1
 
@@ -60,16 +55,11 @@ def main() -> int:
     p.add_argument("--events", type=int, default=10, help="events per trip")
     p.add_argument("--tracker-trips", type=int, default=2000, help="trips timed through BeliefTracker")
     p.add_argument("--repeats", type=int, default=3, help="batched runs; the best is reported")
-    p.add_argument("--json", metavar="OUT")
-    args = p.parse_args()
-    from threadpoolctl import threadpool_limits
-
-    model = load_model(DEFAULT_MODEL)
-    cm = CompiledModel.from_model(model)
-    rng = np.random.default_rng(0)
+    args = parse_args(p)
+    model, cm, rng = shipped_model()
     ev = trips(rng, args.trips, args.events)
     tr = BeliefTracker(model, OBJECTIVE, YIELD_COST)
-    with threadpool_limits(limits=1):
+    with one_blas_thread():
         check = BT.filter_trips(cm, ev.take(np.arange(50)), OBJECTIVE, YIELD_COST)
         for row in range(50):
             tracker_trip(tr, ev, row)
@@ -96,8 +86,7 @@ def main() -> int:
     print(f"BeliefTracker        : {n_tr} trips x {args.events} events in {t_tracker:.3f} s "
           f"-> {tracker_rate:,.0f} events/s")
     print(f"speed-up             : {batch_rate / tracker_rate:.0f}x   (target: batched >= 1,000,000 events/s)")
-    if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
+    write_json(args.json, res)
     return 0
 
 

@@ -14,19 +14,14 @@ per recommendation at H = 3.  One run on a shared machine: say so beside the fig
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
+from engine_setup import one_blas_thread, parse_args, shipped_model, write_json
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from wbt_ros.engine import BeliefTracker, CompiledModel, Contributor, RobotAction, ScooterAction  # noqa: E402
-from wbt_ros.engine.lookahead import Planning, lookahead_utilities  # noqa: E402
-from wbt_ros.model import load_model  # noqa: E402
-from wbt_ros.paths import DEFAULT_MODEL  # noqa: E402
+from wbt_ros.engine import BeliefTracker, Contributor, RobotAction, ScooterAction
+from wbt_ros.engine.lookahead import Planning, lookahead_utilities
 
 
 def beliefs(model, rng, n):
@@ -47,17 +42,12 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--horizons", default="1,2,3,4")
     p.add_argument("--n", type=int, default=2000, help="recommendations timed per setting")
-    p.add_argument("--json", metavar="OUT")
-    args = p.parse_args()
-    from threadpoolctl import threadpool_limits
-
-    model = load_model(DEFAULT_MODEL)
-    cm = CompiledModel.from_model(model)
-    rng = np.random.default_rng(0)
+    args = parse_args(p)
+    model, cm, rng = shipped_model()
     bs = beliefs(model, rng, args.n)
     rows = []
     print(f"{'H':>2}  {'contributors':<22} {'later intentions':<16} {'median':>9} {'p99':>9}   batched (4096)")
-    with threadpool_limits(limits=1):
+    with one_blas_thread():
         for h in (int(x) for x in args.horizons.split(",")):
             for who, kw in (("random P(scooter)=0.5", {"p_scooter": 0.5}),
                             ("schedule robot,scooter", {"schedule": ("robot", "scooter")})):
@@ -84,8 +74,7 @@ def main() -> int:
                                  "batched_per_s": round(rate)})
                     print(f"{h:>2}  {who:<22} {intentions:<16} {med:7.3f} ms {p99:7.3f} ms   {rate:10,.0f}/s")
     print("target: <= 1 ms per recommendation at H = 3 (BLAS held to 1 thread)")
-    if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
+    write_json(args.json, rows)
     return 0
 
 
