@@ -11,6 +11,7 @@ import pytest
 
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
 
+from raw_mcap import ROBOT, write_raw_mcap
 from wbt_ros.bags.mcap_io import BagError, BagFolderWriter, BagWriter, read_bag
 from wbt_ros.bags.ros2msg import MESSAGE_DEFINITIONS, full_definition
 from wbt_ros.bags.type_hash import type_description, type_hash
@@ -70,12 +71,22 @@ def test_the_mcap_librarys_own_reader_decodes_our_files(tmp_path):
     assert list(decoded[0][3]) == [5.5, 0.0]
 
 
-def test_schema_text_is_rosbag2s_concatenation_of_the_installed_interface_files():
+def installed_share(probe: str, what: str) -> Path:
+    """This environment's ``share/`` of ROS interface packages; skips when ``probe`` is absent."""
     share = Path(sys.prefix) / "share"
-    if not (share / "std_msgs" / "msg" / "String.msg").exists():
-        pytest.skip(f"no ROS interface files under {share} to compare with")
-    for type_name in MESSAGE_DEFINITIONS:
-        pkg, _, name = type_name.split("/")
+    if not (share / probe).exists():
+        pytest.skip(f"no ROS {what} under {share} to compare with")
+    return share
+
+
+def known_types() -> list[tuple[str, str, str]]:
+    """(type name, package, message name) of every definition we ship."""
+    return [(type_name, *type_name.split("/")[::2]) for type_name in MESSAGE_DEFINITIONS]
+
+
+def test_schema_text_is_rosbag2s_concatenation_of_the_installed_interface_files():
+    share = installed_share("std_msgs/msg/String.msg", "interface files")
+    for type_name, pkg, name in known_types():
         installed = share / pkg / "msg" / f"{name}.msg"
         if pkg == "wbt_msgs" and not installed.exists():
             continue  # not built here: the definitions come from interfaces/wbt_msgs
@@ -154,28 +165,20 @@ def test_non_mcap_and_empty_files_are_refused_in_one_line(tmp_path, content, rea
         read_bag(p)
 
 
-def write_raw_mcap(path: Path, compression: str = "NONE", dangling: str = "") -> Path:
-    """One String message written with the mcap library's own Writer, so that references the
-    reader must check can be made to dangle: ``dangling`` is "schema" or "channel"."""
-    from mcap.writer import CompressionType, Writer
-
-    with open(path, "wb") as fh:
-        w = Writer(fh, compression=CompressionType[compression], enable_data_crcs=True)
-        w.start(profile="ros2", library="test")
-        schema = w.register_schema(STRING, "ros2msg", full_definition(STRING).encode())
-        channel = w.register_channel("/x", "cdr", 99 if dangling == "schema" else schema)
-        w.add_message(99 if dangling == "channel" else channel, 1, b"\x00\x01\x00\x00\x06\x00\x00\x00robot\x00", 1)
-        w.add_metadata("note", {"where": "outside the chunks"})
-        w.finish()
-    return path
+def one_string_message(path: Path, compression: str = "NONE", dangling: str = "") -> Path:
+    """One String message, a metadata record after the chunk, and optionally a dangling
+    reference: ``dangling`` is "schema" or "channel"."""
+    return write_raw_mcap(path, {STRING: None}, [("/x", 99 if dangling == "schema" else STRING)],
+                          [(199 if dangling == "channel" else 0, ROBOT)], compression,
+                          {"note": {"where": "outside the chunks"}})
 
 
 @pytest.mark.parametrize("dangling, reason", [
     ("schema", r"record 1 in chunk at byte \d+: channel '/x' refers to unknown schema id 99"),
-    ("channel", r"message 0 \(chunk at byte \d+\): message refers to unknown channel id 99"),
+    ("channel", r"message 0 \(chunk at byte \d+\): message refers to unknown channel id 199"),
 ])
 def test_dangling_schema_and_channel_references_are_named(tmp_path, dangling, reason):
-    path = write_raw_mcap(tmp_path / "d.mcap", dangling=dangling)
+    path = one_string_message(tmp_path / "d.mcap", dangling=dangling)
     with pytest.raises(BagError, match=reason) as info:
         read_bag(path)
     assert "\n" not in str(info.value) and str(info.value).startswith(str(path))
@@ -194,7 +197,7 @@ def test_a_file_without_a_header_record_is_refused(tmp_path):
 
 def test_a_flipped_byte_outside_the_chunks_fails_the_data_section_crc(tmp_path):
     """Where the writer keeps a data-section CRC (rosbag2, like our BagWriter, does not by default)."""
-    data = bytearray(write_raw_mcap(tmp_path / "a.mcap").read_bytes())
+    data = bytearray(one_string_message(tmp_path / "a.mcap").read_bytes())
     pos = data.index(b"outside the chunks")  # the metadata record, after the chunk
     data[pos] ^= 0x20
     bad = tmp_path / "bad.mcap"
@@ -205,7 +208,7 @@ def test_a_flipped_byte_outside_the_chunks_fails_the_data_section_crc(tmp_path):
 
 @pytest.mark.parametrize("compression", ["ZSTD", "LZ4"])
 def test_a_damaged_compressed_chunk_is_named_not_a_decompressor_traceback(tmp_path, compression):
-    good = write_raw_mcap(tmp_path / "c.mcap", compression=compression)
+    good = one_string_message(tmp_path / "c.mcap", compression=compression)
     assert read_bag(good).messages[0].value.data == "robot"
     data = bytearray(good.read_bytes())
     start = data.index(b"\x06", 8 + 1 + 8 + 20)  # the chunk's opcode, after the header record
@@ -275,11 +278,8 @@ def test_type_hashes_equal_the_ones_the_installed_jazzy_interfaces_ship():
     """RIHS01 computed from the .msg text == rosidl's, from share/<pkg>/msg/<Type>.json."""
     import json
 
-    share = Path(sys.prefix) / "share"
-    if not (share / "std_msgs" / "msg" / "String.json").exists():
-        pytest.skip(f"no ROS type description files under {share} to compare with")
-    for type_name in MESSAGE_DEFINITIONS:
-        pkg, _, name = type_name.split("/")
+    share = installed_share("std_msgs/msg/String.json", "type description files")
+    for type_name, pkg, name in known_types():
         if pkg == "wbt_msgs":
             continue  # ours: checked against its own build below
         shipped = json.loads((share / pkg / "msg" / f"{name}.json").read_text())

@@ -12,6 +12,7 @@ import pytest
 
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
 
+from raw_mcap import INT32_7, ROBOT, YIELD, write_raw_mcap
 from wbt_ros.bags import scenarios
 from wbt_ros.bags.golden_compare import ABS_TOL, REL_TOL, goldens_match, rows_differ, values_differ
 from wbt_ros.bags.mcap_io import BagError, BagWriter, read_bag
@@ -285,22 +286,11 @@ def test_cli_replay_warns_about_an_unrelated_topic_and_notes_rejections():
 
 def test_an_unrelated_topic_with_an_unreadable_schema_is_skipped_not_fatal(tmp_path, shipped_model):
     """Replay decodes only the node's inputs: a foreign topic need not even parse."""
-    from mcap.writer import CompressionType, Writer
-
-    path = tmp_path / "mixed.mcap"
-    with open(path, "wb") as fh:
-        w = Writer(fh, compression=CompressionType.NONE)
-        w.start(profile="ros2", library="test")
-        weird = w.register_schema("foo_msgs/msg/Weird", "ros2msg", b"this is :: not a msg definition [[[")
-        ch_weird = w.register_channel("/weird", "cdr", weird)
-        from wbt_ros.bags.ros2msg import full_definition
-        s = w.register_schema("std_msgs/msg/String", "ros2msg", full_definition("std_msgs/msg/String").encode())
-        ch_c = w.register_channel("/interaction/contributor", "cdr", s)
-        ch_a = w.register_channel("/interaction/robot_action", "cdr", s)
-        w.add_message(ch_weird, 1, b"\xde\xad\xbe\xef", 1)
-        w.add_message(ch_c, 2, b"\x00\x01\x00\x00\x06\x00\x00\x00robot\x00", 2)
-        w.add_message(ch_a, 3, b"\x00\x01\x00\x00\x06\x00\x00\x00yield\x00", 3)
-        w.finish()
+    weird, string = "foo_msgs/msg/Weird", "std_msgs/msg/String"
+    path = write_raw_mcap(tmp_path / "mixed.mcap", {weird: b"this is :: not a msg definition [[[", string: None},
+                          [("/weird", weird), ("/interaction/contributor", string),
+                           ("/interaction/robot_action", string)],
+                          [(0, b"\xde\xad\xbe\xef"), (1, ROBOT), (2, YIELD)])
     result = replay_offline(path, shipped_model)
     assert [r.value for r in result.rows[1:]] == ["robot", "yield"]
     assert any("'/weird'" in w for w in result.warnings)
@@ -342,23 +332,11 @@ def test_replay_reads_a_bag_folder_and_its_bare_mcap_file_alike(shipped_model):
 
 def test_an_input_topic_with_a_second_channel_of_another_type_is_an_error_naming_both(tmp_path):
     """An Int32 channel beside the String one on interaction/robot_action must not be read as Strings."""
-    from mcap.writer import CompressionType, Writer
-
-    from wbt_ros.bags.ros2msg import full_definition
-
-    path = tmp_path / "two_types.mcap"
-    with open(path, "wb") as fh:
-        w = Writer(fh, compression=CompressionType.NONE)
-        w.start(profile="ros2", library="test")
-        s = w.register_schema("std_msgs/msg/String", "ros2msg", full_definition("std_msgs/msg/String").encode())
-        i = w.register_schema("std_msgs/msg/Int32", "ros2msg", b"int32 data\n")
-        ch_c = w.register_channel("/interaction/contributor", "cdr", s)
-        ch_s = w.register_channel("/interaction/robot_action", "cdr", s)
-        ch_i = w.register_channel("/interaction/robot_action", "cdr", i)
-        w.add_message(ch_c, 1, b"\x00\x01\x00\x00\x06\x00\x00\x00robot\x00", 1)
-        w.add_message(ch_s, 2, b"\x00\x01\x00\x00\x06\x00\x00\x00yield\x00", 2)
-        w.add_message(ch_i, 3, b"\x00\x01\x00\x00\x07\x00\x00\x00", 3)
-        w.finish()
+    string, int32 = "std_msgs/msg/String", "std_msgs/msg/Int32"
+    path = write_raw_mcap(tmp_path / "two_types.mcap", {string: None, int32: b"int32 data\n"},
+                          [("/interaction/contributor", string), ("/interaction/robot_action", string),
+                           ("/interaction/robot_action", int32)],
+                          [(0, ROBOT), (1, YIELD), (2, INT32_7)])
     with pytest.raises(BagError, match=r"'/interaction/robot_action'.*two types, std_msgs/msg/String and "
                                        r"std_msgs/msg/Int32"):
         replay_offline(path, random_model(np.random.default_rng(0)))
