@@ -60,6 +60,11 @@ def unique_namespace(prefix: str = "t") -> str:
     return f"/{prefix}{os.getpid()}_{next(_names)}_{uuid.uuid4().hex[:6]}"
 
 
+def node_test_params(model_files, **params) -> dict:
+    """The first test model and diagnostics every 0.1 s (tests wait on them), then ``params``."""
+    return {"model_file": str(model_files[0][0]), "diagnostics_period_s": 0.1, **params}
+
+
 # --- model files --------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")

@@ -27,6 +27,7 @@ from ros_fixtures import (  # noqa: F401
     WAIT_S,
     engine_for,
     model_files,
+    node_test_params,
     probe_factory,
     ros,
     unique_namespace,
@@ -81,7 +82,7 @@ def managed(ros, model_files, probe_factory):
     def make(**params):
         ns = unique_namespace("lc")
         probe = probe_factory(ns)
-        params = {"model_file": str(model_files[0][0]), "diagnostics_period_s": 0.1, **params}
+        params = node_test_params(model_files, **params)
         node = ros.add(DecisionLifecycleNode(context=ros.context, namespace=ns, parameter_overrides=[
             Parameter(k, value=str(v) if not isinstance(v, (int, float, bool)) else v) for k, v in params.items()]))
         manager = Manager(ros, ns)

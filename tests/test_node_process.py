@@ -101,17 +101,22 @@ def test_rejections_warn_once_per_throttle_window_naming_topic_value_and_reason(
     assert f"{ns}/interaction/rider_report: rejected value [nan, 2.0]: wellbeing is NaN" in report[0]
 
 
+def _node_with_parameter_files(model_files, process_factory, probe_factory, ns, *files):
+    """A node process started with ``--params-file`` for each of ``files``, and a connected probe."""
+    probe = probe_factory(ns)
+    args = tuple(a for f in files for a in ("--params-file", str(f)))
+    node = process_factory(ns, extra_ros_args=args, model_file=model_files[0][0])
+    assert probe.connected()
+    return node, probe
+
+
 def test_shipped_parameter_file_is_accepted_and_its_values_apply(model_files, process_factory, probe_factory,
                                                                    tmp_path):
-    path, _ = model_files[0]
-    ns = unique_namespace("y")
-    probe = probe_factory(ns)
     custom = tmp_path / "custom.yaml"
     custom.write_text("/**/wbt_decision_support:\n  ros__parameters:\n    objective: trust\n    yield_cost: 0.25\n"
                       "    yeild_cost: 0.5\n")
-    node = process_factory(ns, extra_ros_args=("--params-file", str(REPO_ROOT / "params" / "scooter.yaml"),
-                                               "--params-file", str(custom)), model_file=path)
-    assert probe.connected()
+    node, probe = _node_with_parameter_files(model_files, process_factory, probe_factory, unique_namespace("y"),
+                                             REPO_ROOT / "params" / "scooter.yaml", custom)
     assert probe.get_parameter("objective") == "trust"
     assert probe.get_parameter("yield_cost") == 0.25
     assert probe.get_parameter("input_queue_depth") == 1000
@@ -167,13 +172,10 @@ def test_bad_parameter_file_at_start_up_exits_non_zero_with_one_line(text, words
 def test_a_parameter_file_for_a_misspelt_node_name_is_warned_about(model_files, process_factory, probe_factory,
                                                                   tmp_path):
     """rcl ignores the section in silence; the node names the sections it found instead."""
-    path, _ = model_files[0]
     ns = unique_namespace("m")
-    probe = probe_factory(ns)
     typo = tmp_path / "typo.yaml"
     typo.write_text("/**/wbt_decision_suport:\n  ros__parameters:\n    objective: trust\n")
-    node = process_factory(ns, extra_ros_args=("--params-file", str(typo)), model_file=path)
-    assert probe.connected()
+    node, probe = _node_with_parameter_files(model_files, process_factory, probe_factory, ns, typo)
     assert probe.get_parameter("objective") == "wellbeing"  # not applied (rcl's behaviour) ...
     warned = [line for line in node.log().splitlines() if "[WARN]" in line and str(typo) in line]
     assert len(warned) == 1, node.log()  # ... but no longer in silence

@@ -33,6 +33,7 @@ from ros_fixtures import (  # noqa: E402,F401
     engine_for,
     model_files,
     node_factory,
+    node_test_params,
     process_factory,
     ros,
     unique_namespace,
@@ -102,11 +103,11 @@ def typed_node(model_files, node_factory, ros):
     probes = []
 
     def make(**params):
-        path, model = model_files[0]
+        model = model_files[0][1]
         ns = unique_namespace("ty")
         probe = TypedProbe(ros, ns)
         probes.append(probe)
-        params = {"model_file": str(path), "diagnostics_period_s": 0.1, **params}
+        params = node_test_params(model_files, **params)
         node = node_factory(ns, **params)
         assert probe.connected(), "typed probe and node did not discover each other"
         return node, probe, model
