@@ -221,12 +221,14 @@ def test_a_damaged_compressed_chunk_is_named_not_a_decompressor_traceback(tmp_pa
     assert "\n" not in str(info.value)
 
 
-def test_damaged_magic_at_either_end_is_not_an_mcap_file(tmp_path, good_bytes):
-    for name, data in [("head", b"\x89MCAP1" + good_bytes[6:]), ("tail", good_bytes[:-8] + b"\x89MCAP1\r\n")]:
+def test_damaged_magic_at_either_end_is_named_with_its_byte_offset(tmp_path, good_bytes):
+    for name, data, reason in [
+        ("head", b"\x89MCAP1" + good_bytes[6:], r"byte 0: not an MCAP file \(bad magic\)"),
+        ("tail", good_bytes[:-8] + b"\x89MCAP1\r\n", f"byte {len(good_bytes) - 8}: bad closing magic after the footer"),
+    ]:
         bad = tmp_path / f"{name}.mcap"
         bad.write_bytes(data)
-        where = "byte 0" if name == "head" else f"byte {len(good_bytes) - 8}"
-        with pytest.raises(BagError, match=f"{where}: not an MCAP file \\(bad magic\\)"):
+        with pytest.raises(BagError, match=reason):
             read_bag(bad)
 
 

@@ -215,7 +215,9 @@ def _records(path: Path, raw: bytes) -> Iterator[tuple[str, Any]]:
             raise BagError(path, where, f"truncated (file ends at byte {len(raw)} inside this record; "
                            "was the recording interrupted?)") from None
         except exceptions.InvalidMagic:
-            raise BagError(path, f"byte {offset if record_no else 0}", "not an MCAP file (bad magic)") from None
+            if not record_no:
+                raise BagError(path, "byte 0", "not an MCAP file (bad magic)") from None
+            raise BagError(path, f"byte {offset}", "bad closing magic after the footer (damaged?)") from None
         except (exceptions.McapError, ValueError) as exc:  # CRC mismatch, bad lengths, bad UTF-8
             raise BagError(path, where, f"corrupt ({exc})") from None
         if not isinstance(record, mcap_records.Chunk):
