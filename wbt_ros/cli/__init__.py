@@ -1,6 +1,8 @@
 """The ``wbt`` command line.  Each subcommand lives in its own module under ``wbt_ros.cli``
-exposing ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``; modules keep heavy
-imports (pgmpy, pandas, rclpy, mcap) inside ``run`` so ``wbt --help`` stays instant.
+exposing ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.  ``wbt --help`` imports
+every subcommand module (to list them), so a module imports at its top only what is light (the
+standard library, ``paths``, ``common``); numpy and the engine, pandas/pgmpy, rclpy
+and mcap are imported inside the functions that use them, each group with a comment saying so.
 """
 
 from __future__ import annotations
