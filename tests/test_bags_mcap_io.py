@@ -11,6 +11,7 @@ import pytest
 
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
 
+from raw_mcap import ROBOT, write_raw_mcap
 from wbt_ros.bags.mcap_io import BagError, BagFolderWriter, BagWriter, read_bag
 from wbt_ros.bags.ros2msg import MESSAGE_DEFINITIONS, full_definition
 from wbt_ros.bags.type_hash import type_description, type_hash
@@ -70,12 +71,22 @@ def test_the_mcap_librarys_own_reader_decodes_our_files(tmp_path):
     assert list(decoded[0][3]) == [5.5, 0.0]
 
 
-def test_schema_text_is_rosbag2s_concatenation_of_the_installed_interface_files():
+def installed_share(probe: str, what: str) -> Path:
+    """This environment's ``share/`` of ROS interface packages; skips when ``probe`` is absent."""
     share = Path(sys.prefix) / "share"
-    if not (share / "std_msgs" / "msg" / "String.msg").exists():
-        pytest.skip(f"no ROS interface files under {share} to compare with")
-    for type_name in MESSAGE_DEFINITIONS:
-        pkg, _, name = type_name.split("/")
+    if not (share / probe).exists():
+        pytest.skip(f"no ROS {what} under {share} to compare with")
+    return share
+
+
+def known_types() -> list[tuple[str, str, str]]:
+    """(type name, package, message name) of every definition we ship."""
+    return [(type_name, *type_name.split("/")[::2]) for type_name in MESSAGE_DEFINITIONS]
+
+
+def test_schema_text_is_rosbag2s_concatenation_of_the_installed_interface_files():
+    share = installed_share("std_msgs/msg/String.msg", "interface files")
+    for type_name, pkg, name in known_types():
         installed = share / pkg / "msg" / f"{name}.msg"
         if pkg == "wbt_msgs" and not installed.exists():
             continue  # not built here: the definitions come from interfaces/wbt_msgs
@@ -154,6 +165,73 @@ def test_non_mcap_and_empty_files_are_refused_in_one_line(tmp_path, content, rea
         read_bag(p)
 
 
+def one_string_message(path: Path, compression: str = "NONE", dangling: str = "") -> Path:
+    """One String message, a metadata record after the chunk, and optionally a dangling
+    reference: ``dangling`` is "schema" or "channel"."""
+    return write_raw_mcap(path, {STRING: None}, [("/x", 99 if dangling == "schema" else STRING)],
+                          [(199 if dangling == "channel" else 0, ROBOT)], compression,
+                          {"note": {"where": "outside the chunks"}})
+
+
+@pytest.mark.parametrize("dangling, reason", [
+    ("schema", r"record 1 in chunk at byte \d+: channel '/x' refers to unknown schema id 99"),
+    ("channel", r"message 0 \(chunk at byte \d+\): message refers to unknown channel id 199"),
+])
+def test_dangling_schema_and_channel_references_are_named(tmp_path, dangling, reason):
+    path = one_string_message(tmp_path / "d.mcap", dangling=dangling)
+    with pytest.raises(BagError, match=reason) as info:
+        read_bag(path)
+    assert "\n" not in str(info.value) and str(info.value).startswith(str(path))
+
+
+def test_a_file_without_a_header_record_is_refused(tmp_path):
+    """Magic, a footer, magic: framed correctly, but not a bag."""
+    import struct
+
+    footer = struct.pack("<BQQQI", 0x02, 20, 0, 0, 0)  # opcode, length, summary start, offset start, crc
+    path = tmp_path / "h.mcap"
+    path.write_bytes(b"\x89MCAP0\r\n" + footer + b"\x89MCAP0\r\n")
+    with pytest.raises(BagError, match="byte 8: no header record"):
+        read_bag(path)
+
+
+def test_a_flipped_byte_outside_the_chunks_fails_the_data_section_crc(tmp_path):
+    """Where the writer keeps a data-section CRC (rosbag2, like our BagWriter, does not by default)."""
+    data = bytearray(one_string_message(tmp_path / "a.mcap").read_bytes())
+    pos = data.index(b"outside the chunks")  # the metadata record, after the chunk
+    data[pos] ^= 0x20
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(BagError, match=r"record \d+ at byte \d+: corrupt \(crc validation failed in DataEnd"):
+        read_bag(bad)
+
+
+@pytest.mark.parametrize("compression", ["ZSTD", "LZ4"])
+def test_a_damaged_compressed_chunk_is_named_not_a_decompressor_traceback(tmp_path, compression):
+    good = one_string_message(tmp_path / "c.mcap", compression=compression)
+    assert read_bag(good).messages[0].value.data == "robot"
+    data = bytearray(good.read_bytes())
+    start = data.index(b"\x06", 8 + 1 + 8 + 20)  # the chunk's opcode, after the header record
+    for k in range(start + 60, start + 68):  # inside the compressed bytes
+        data[k] ^= 0xFF
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(BagError, match=r"chunk \(record \d+ at byte \d+\): corrupt") as info:
+        read_bag(bad)
+    assert "\n" not in str(info.value)
+
+
+def test_damaged_magic_at_either_end_is_named_with_its_byte_offset(tmp_path, good_bytes):
+    for name, data, reason in [
+        ("head", b"\x89MCAP1" + good_bytes[6:], r"byte 0: not an MCAP file \(bad magic\)"),
+        ("tail", good_bytes[:-8] + b"\x89MCAP1\r\n", f"byte {len(good_bytes) - 8}: bad closing magic after the footer"),
+    ]:
+        bad = tmp_path / f"{name}.mcap"
+        bad.write_bytes(data)
+        with pytest.raises(BagError, match=reason):
+            read_bag(bad)
+
+
 def test_missing_file_and_directory_are_named(tmp_path):
     with pytest.raises(BagError, match="no such file"):
         read_bag(tmp_path / "nope.mcap")
@@ -202,11 +280,8 @@ def test_type_hashes_equal_the_ones_the_installed_jazzy_interfaces_ship():
     """RIHS01 computed from the .msg text == rosidl's, from share/<pkg>/msg/<Type>.json."""
     import json
 
-    share = Path(sys.prefix) / "share"
-    if not (share / "std_msgs" / "msg" / "String.json").exists():
-        pytest.skip(f"no ROS type description files under {share} to compare with")
-    for type_name in MESSAGE_DEFINITIONS:
-        pkg, _, name = type_name.split("/")
+    share = installed_share("std_msgs/msg/String.json", "type description files")
+    for type_name, pkg, name in known_types():
         if pkg == "wbt_msgs":
             continue  # ours: checked against its own build below
         shipped = json.loads((share / pkg / "msg" / f"{name}.json").read_text())
@@ -311,3 +386,15 @@ def test_damaged_bag_folder_is_refused_in_one_line(tmp_path, damage, reason):
     with pytest.raises(BagError, match=reason) as info:
         read_bag(folder)
     assert "\n" not in str(info.value)
+
+
+def test_without_the_mcap_libraries_reading_says_what_to_install_in_one_line(tmp_path):
+    """A light install (no 'bags' extra): the module still loads, and reading names the extra."""
+    import subprocess
+
+    probe = ("import sys; sys.modules['mcap'] = None\n"
+             "from wbt_ros.bags.mcap_io import BagError, read_bag\n"
+             f"try:\n    read_bag({str(tmp_path / 'a.mcap')!r})\n"
+             "except BagError as exc:\n    print(exc)\n")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.count("\n") == 1 and "the MCAP libraries are not installed" in out and "wbt_ros[bags]" in out
