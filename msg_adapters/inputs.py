@@ -1,6 +1,6 @@
 """Input messages -> engine events, with the input string policy.
 
-Policy (strict, documented in the README): action, intention and contributor strings must be
+Policy (strict, documented in docs/node.md, "Input policy"): action, intention and contributor strings must be
 exactly ``"yield"`` / ``"unyield"`` (``"robot"`` / ``"scooter"`` on ``interaction/contributor``),
 lowercase, with no surrounding whitespace.  ``"Yield"`` or ``"yield\\n"`` is rejected with a
 reason that shows the received value (``repr``, at most its first 80 characters and its

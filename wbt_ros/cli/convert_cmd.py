@@ -12,7 +12,7 @@ HELP = "convert the study data to the tidy event log (one row per event)"
 DESCRIPTION = HELP + """.
 
 Reads main_survey_done.csv (give the study folder or the file; default $WBT_STUDY_DATA) and
-writes the tidy event log described in the README (section "Data and fitting"). A tidy log is
+writes the tidy event log described in docs/fitting.md (section "Data and fitting"). A tidy log is
 accepted as input too (it is validated and rewritten). Refuses to replace OUT unless --force.
 """
 

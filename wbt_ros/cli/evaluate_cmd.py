@@ -17,7 +17,7 @@ $WBT_STUDY_DATA). Each repeat splits the participants into --folds groups (no ri
 train and test), refits every CPD on the training riders (count-based estimator, the same
 formula as pgmpy's BayesianEstimator, pinned in the tests) and scores the test riders. Every
 metric is printed as mean [2.5%, 97.5%] over repeats. JSON keys: see docs/REPRODUCTION.md and
-the README ("Evaluation").
+docs/fitting.md ("Evaluation").
 """
 
 

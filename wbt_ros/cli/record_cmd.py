@@ -12,7 +12,8 @@ HELP = "record the node's input topics (and optionally its outputs) into a rosba
 DESCRIPTION = HELP + """.
 
 Subscribes to interaction/{contributor,robot_action,rider_intention,scooter_action,rider_report}
-(and with --outputs, wellbeing_trust/* and /diagnostics) and writes every message with its
+and, when the wbt_msgs interfaces are built, interaction/events (with --outputs also
+wellbeing_trust/*, their typed counterparts and /diagnostics) and writes every message with its
 receive time, the way `ros2 bag record -s mcap` would: a rosbag2 bag folder NAME/ holding
 NAME_0.mcap and metadata.yaml (`ros2 bag info NAME`, `ros2 bag play NAME`), or a single MCAP
 file if NAME ends in .mcap.  Stops on Ctrl-C, SIGTERM or after --duration; the bag appears

@@ -13,7 +13,7 @@ DESCRIPTION = HELP + """.
 
 --data is the study folder / main_survey_done.csv or a tidy event log (default:
 $WBT_STUDY_DATA). Which events each test uses is documented in wbt_ros/fitting/stats.py and
-the README (section "Statistics"). --json OUT also writes the results as JSON (refuses to
+docs/fitting.md (section "Statistics"). --json OUT also writes the results as JSON (refuses to
 replace OUT unless --force).
 """
 

@@ -8,7 +8,7 @@ per trip-event.  ``tests/test_batch.py`` holds it equal to ``BeliefTracker`` per
 Everything here is a pure function of numpy arrays (no state, no pandas): a partitioned data set
 of trips (a Dask bag/DataFrame partition, a multiprocessing chunk) maps over
 :func:`filter_trips` unchanged, and the results of the partitions concatenate to the result of
-the whole (trips never interact).  See the README, "Many trips at once".
+the whole (trips never interact).  See docs/fitting.md, "Many trips at once".
 
 Encoding of a trip (one row of every ``(trips, events)`` array, padded on the right):
 

@@ -5,7 +5,7 @@ likelihood of true bin ``b`` is a discretised Gaussian on bin indices,
 ``P(j | b) = exp(-(j - b)^2 / (2 sd^2)) / Z_b`` (columns normalised over ``j``).  ``sd_bins``
 expresses how far a self-report may sit from the state the model tracks (answer noise,
 questionnaire granularity): 0 makes a report exact hard evidence, large values make it
-nearly uninformative.  The default, 0.5 bins, is an assumption, documented in the README.
+nearly uninformative.  The default, 0.5 bins, is an assumption, documented in docs/model.md.
 """
 
 from __future__ import annotations

@@ -38,7 +38,7 @@ LIFECYCLE_PROG = "wbt-lifecycle-node"
 USAGE = f"""usage: {PROG} [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NAMESPACE ...]
 
 Runs the wbt_decision_support node: live rider well-being/trust belief and yield/unyield
-recommendations. Parameters and topics: see params/scooter.yaml and the README 'node' section."""
+recommendations. Parameters and topics: see params/scooter.yaml and docs/node.md."""
 LIFECYCLE_USAGE = f"""usage: {LIFECYCLE_PROG} [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NAMESPACE ...]
 
 Runs wbt_decision_support as a managed (lifecycle) node: it starts unconfigured; 'configure'

@@ -1,7 +1,7 @@
 """The node's parameters: one table of names, defaults, meanings, ranges and checks.
 
 This table is the single source for the ParameterDescriptors the node declares, the checks
-its run-time callback applies, and (by hand) the README table and ``params/scooter.yaml``.
+its run-time callback applies, and (by hand) the table in docs/node.md (tests/test_parameter_docs.py checks all three) and ``params/scooter.yaml``.
 Validation here is pure (no rclpy); the node turns failures into start-up errors or
 ``SetParametersResult(successful=False, reason=...)``.
 """
