@@ -25,6 +25,7 @@ MODULE_MARKERS = {
     "test_bags_mcap_io": ("bags",),
     "test_bags_replay": ("bags",),
     "test_evaluate": ("fit",),
+    "test_fold_kernels": ("fit",),
     "test_event_log": ("fit",),
     "test_figures": ("fit",),
     "test_fit": ("fit",),

@@ -251,13 +251,19 @@ def fit_logistic_counts(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta
 
 
 def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta: np.ndarray | None = None,
-                       tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:
+                       tol: float = 1e-10, max_iter: int = 50, chord_counts: np.ndarray | None = None,
+                       chord_steps: int = 3) -> np.ndarray:
     """:func:`fit_logistic_counts` for several folds at once: ``counts`` is (folds, n, card).
 
     Every fold's rows are the same distinct inputs ``x`` (a fold's absent inputs have zero
     counts, which add nothing to its objective), so one batched Newton iteration serves all
     folds; each fold stops by its own criterion, exactly as a separate fit would.  Why: the
     3000 small fits of a 5 x 100 evaluation were dominated by per-call overhead.
+
+    ``chord_counts`` (1, n, card): the counts the common start ``theta`` was fitted on.  Then the
+    folds first take ``chord_steps`` steps with that fit's Hessian (inverted once for all folds;
+    a fold's counts differ from it by one 20 % removal, so the steps contract fast), which leaves
+    the Newton iterations (one ``(D K)^2`` solve per fold each) about half of their work.
     Returns ``theta`` (folds, n_features + 1, K).
     """
     n_folds, n, card = counts.shape
@@ -271,9 +277,11 @@ def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta:
     target = counts[:, :, 1:2] if card == 2 else counts
     seen = counts > 0
     ridge = np.diag(np.repeat(penal, k)) + 1e-9 * np.eye(n_feat * k)
+    pairs = _feature_pairs(xd) if card > 2 else None
 
     def probs(th):
-        z = xd[None] @ th                                        # (F, n, k)
+        # one (n, D) x (D, F K) product for all folds (not F small ones)
+        z = (xd @ th.transpose(1, 0, 2).reshape(n_feat, -1)).reshape(n, len(th), k).transpose(1, 0, 2)  # (F, n, k)
         if card == 2:
             p1 = 1.0 / (1.0 + np.exp(-z[:, :, 0]))
             return np.stack([1.0 - p1, p1], axis=2)
@@ -281,47 +289,91 @@ def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta:
         e = np.exp(z)
         return e / e.sum(axis=2, keepdims=True)
 
-    def objective(th):
-        logp = np.log(np.clip(probs(th), 1e-300, None), where=seen, out=np.zeros(counts.shape))
-        return -c * np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(penal[None, :, None] * th ** 2, axis=(1, 2))
+    def objective(th, cnt, sn):
+        logp = np.log(np.clip(probs(th), 1e-300, None), where=sn, out=np.zeros(cnt.shape))
+        return -c * np.sum(cnt * logp, axis=(1, 2)) + 0.5 * np.sum(penal[None, :, None] * th ** 2, axis=(1, 2))
 
-    value = objective(theta)
-    active = np.ones(n_folds, dtype=bool)
-    for _ in range(max_iter):
-        p = probs(theta)
-        pk = p[:, :, 1:2] if card == 2 else p
-        grad = c * (xd.T[None] @ (total[:, :, None] * pk - target)) + penal[None, :, None] * theta
+    def gradient(th, pk, tot, tgt):
+        r = (tot[:, :, None] * pk - tgt).transpose(1, 0, 2).reshape(n, -1)              # (n, F K)
+        return c * (xd.T @ r).reshape(n_feat, len(th), k).transpose(1, 0, 2) + penal[None, :, None] * th
+
+    def hessian(pk, tot):
+        n_act = len(pk)
         if card == 2:
-            w = total * pk[:, :, 0] * (1.0 - pk[:, :, 0])
-            hess = c * ((xd.T[None] * w[:, None, :]) @ xd[None])
-        else:
-            z = (xd[None, :, :, None] * pk[:, :, None, :]).reshape(n_folds, n, n_feat * k)
-            zw = z.transpose(0, 2, 1) * total[:, None, :]
-            hess = -zw @ z
-            blocks = (zw @ xd[None]).reshape(n_folds, n_feat, k, n_feat)
-            h4 = hess.reshape(n_folds, n_feat, k, n_feat, k)
-            for j in range(k):
-                h4[:, :, j, :, j] += blocks[:, :, j, :]
-            hess = c * hess
-        hess = hess + ridge[None]
-        step = np.linalg.solve(hess, grad.reshape(n_folds, -1, 1)).reshape(n_folds, n_feat, k)
-        t = np.ones(n_folds)
-        pending = active.copy()
-        candidate = theta.copy()
-        new_value = value.copy()
-        while pending.any():
-            trial = theta - t[:, None, None] * step
-            trial_value = objective(trial)
-            accept = pending & ((trial_value <= value) | (t < 1e-6))
-            candidate[accept], new_value[accept] = trial[accept], trial_value[accept]
-            pending &= ~accept
-            t[pending] *= 0.5
-        improvement = value - new_value
-        theta[active], value[active] = candidate[active], new_value[active]
-        active &= ~(improvement <= tol * np.maximum(1.0, np.abs(value)))
-        if not active.any():
+            w = tot * pk[:, :, 0] * (1.0 - pk[:, :, 0])
+            return c * ((xd.T[None] * w[:, None, :]) @ xd[None]) + ridge[None]
+        # sum_n N_n (x_n x_n^T) (x) (diag(p_n) - p_n p_n^T): the products x_nd x_ne are mostly
+        # zero (one-hot inputs), so the sum runs over the nonzero pairs only (sparse matmul)
+        m = pk[:, :, :, None] * -pk[:, :, None, :]                         # (A, n, K, K)
+        m[:, :, np.arange(k), np.arange(k)] += pk
+        m *= tot[:, :, None, None]
+        hs = pairs @ m.transpose(1, 0, 2, 3).reshape(n, n_act * k * k)      # (D*D, A*K*K)
+        hess = hs.reshape(n_feat, n_feat, n_act, k, k).transpose(2, 0, 3, 1, 4).reshape(n_act, n_feat * k, n_feat * k)
+        return c * hess + ridge[None]
+
+    def split(p):
+        return p[:, :, 1:2] if card == 2 else p
+
+    value = objective(theta, counts, seen)
+    if chord_counts is not None and chord_steps:
+        inv = np.linalg.inv(hessian(split(probs(theta[:1])), chord_counts.sum(axis=2))[0])
+        chord = theta
+        for _ in range(chord_steps):
+            grad = gradient(chord, split(probs(chord)), total, target)
+            chord = chord - (grad.reshape(n_folds, -1) @ inv.T).reshape(theta.shape)
+        with np.errstate(all="ignore"):
+            chord_value = objective(chord, counts, seen)
+        better = chord_value <= value          # a fold the shared Hessian does not suit keeps its start
+        theta[better], value[better] = chord[better], chord_value[better]
+    active = np.arange(n_folds)
+    for _ in range(max_iter):
+        # only the folds still moving are computed: each fold's arithmetic is the same as in a
+        # batch of all folds (or in a fit of its own), so the result does not depend on the batch
+        th, cnt, tot, tgt, sn = theta[active], counts[active], total[active], target[active], seen[active]
+        n_act = len(active)
+        pk = split(probs(th))
+        grad = gradient(th, pk, tot, tgt)
+        step = np.linalg.solve(hessian(pk, tot), grad.reshape(n_act, -1, 1)).reshape(n_act, n_feat, k)
+        old = value[active]
+        # Newton decrement^2 / 2 = the quadratic model's promised decrease: once it is below the
+        # tolerance the full step lands within rounding of the optimum (and the objective could
+        # not tell a better point from a worse one there, so no line search)
+        done = 0.5 * np.sum(grad.reshape(n_act, -1) * step.reshape(n_act, -1), axis=1) <= \
+            tol * np.maximum(1.0, np.abs(old))
+        t = np.ones(n_act)
+        pending = np.flatnonzero(~done)
+        candidate = th - step
+        new_value = old.copy()
+        while len(pending):
+            trial = th[pending] - t[pending, None, None] * step[pending]
+            trial_value = objective(trial, cnt[pending], sn[pending])
+            accept = (trial_value <= old[pending]) | (t[pending] < 1e-6)
+            candidate[pending[accept]], new_value[pending[accept]] = trial[accept], trial_value[accept]
+            t[pending[~accept]] *= 0.5
+            pending = pending[~accept]
+        improvement = old - new_value
+        theta[active], value[active] = candidate, new_value
+        active = active[~done & ~(improvement <= tol * np.maximum(1.0, np.abs(new_value)))]
+        if not len(active):
             break
     return theta
+
+
+def _feature_pairs(xd: np.ndarray):
+    """Sparse ``(D * D, n)`` matrix of the products ``x_nd * x_ne`` of a design's rows (nonzero only)."""
+    from scipy.sparse import csr_matrix
+
+    n, d = xd.shape
+    rows, cols = np.nonzero(xd)
+    pair_rows, pair_idx, values = [], [], []
+    for r in range(n):
+        nz = cols[rows == r]
+        de = (nz[:, None] * d + nz[None, :]).reshape(-1)
+        pair_rows.append(np.full(len(de), r))
+        pair_idx.append(de)
+        values.append((xd[r, nz][:, None] * xd[r, nz][None, :]).reshape(-1))
+    return csr_matrix((np.concatenate(values), (np.concatenate(pair_idx), np.concatenate(pair_rows))),
+                      shape=(d * d, n))
 
 
 def logistic_folds(x_distinct: np.ndarray, inverse: np.ndarray, y: np.ndarray, fold: np.ndarray, n_folds: int,
@@ -388,6 +440,21 @@ def _beta_bins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     shape = inner.shape[:-1]
     cdf = np.concatenate([np.zeros(shape + (1,)), inner, np.ones(shape + (1,))], axis=-1)
     return np.clip(np.diff(cdf, axis=-1), 1e-12, None)
+
+
+def _trial_beta_bins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`_beta_bins` of finite-difference trials ``(m, ...)``, trial 0 the unperturbed point.
+
+    A perturbed gain that does not apply to a group (``w_s`` where the group has no success)
+    leaves its ``(a, b)`` bit for bit those of trial 0: those bins are copied, not recomputed
+    (betainc is most of the Beta fit's time; the values are the same).
+    """
+    base = _beta_bins(a[0], b[0])
+    out = np.empty(a.shape + (N_BINS,))
+    out[:] = base
+    changed = (a[1:] != a[0]) | (b[1:] != b[0])
+    out[1:][changed] = _beta_bins(a[1:][changed], b[1:][changed])
+    return out
 
 
 #: scipy's L-BFGS-B finite-difference step (absolute, ``eps=1e-8``) and the bound on log-gains.
@@ -574,7 +641,7 @@ class BetaFolds:
 
             def nll(thetas, weight=weight, seen=seen, x=x, setting=setting):
                 a, b = self._ab(setting, thetas, x)                    # (m, F, G)
-                logp = np.log(_beta_bins(a, b), where=seen[None], out=np.zeros(a.shape + (N_BINS,)))
+                logp = np.log(_trial_beta_bins(a, b), where=seen[None], out=np.zeros(a.shape + (N_BINS,)))
                 return -np.sum(weight[None] * logp, axis=(2, 3))
             start = np.tile(self.theta[setting], (n_folds, 1)) if np.ndim(self.theta[setting]) == 1 \
                 else self.theta[setting]
@@ -651,6 +718,9 @@ class LogisticBaseline:
                 x = feats.one_hot_inputs(ev, rows[first], setting, key)
                 self.parts.append((key, setting, card, x, inverse.reshape(-1), truth[rows], ev.group[rows]))
         self.warm: dict = {}
+        #: chord steps before Newton, and the stopping tolerance (see :func:`fit_logistic_folds`)
+        self.chord_steps = 6
+        self.tol = 1e-14
 
     def predict_repeat(self, fold_of_group: np.ndarray, n_folds: int, store: dict, scored) -> None:
         _ensure_store(store, scored)
@@ -661,3 +731,67 @@ class LogisticBaseline:
                 target.i[:] = p[:, 1]
             else:
                 getattr(target, key)[:] = p
+
+    def fit_all(self, folds: list[np.ndarray], n_folds: int, chunk: int = 100) -> list[dict]:
+        """Every fold of every repeat fitted in a few batched Newton runs (``chunk`` folds each).
+
+        Returns per repeat ``{(key, setting): (rows, card) probabilities}``.  The same numbers as
+        :meth:`predict_repeat` repeat by repeat (every fold starts from the same common fit and
+        stops by its own criterion, and a fold's arithmetic does not depend on the batch), with
+        100x fewer Python-level Newton iterations.
+        """
+        n_rep = len(folds)
+        out: list[dict] = [{} for _ in range(n_rep)]
+        for key, setting, card, x, inverse, y, group in self.parts:
+            fold = np.stack([f[group] for f in folds])                       # (R, rows)
+            test = np.zeros((n_rep * n_folds, len(x), card))
+            slot = np.arange(n_rep)[:, None] * n_folds + fold
+            np.add.at(test, (slot.reshape(-1), np.tile(inverse, n_rep), np.tile(y, n_rep)), 1.0)
+            total = test[:n_folds].sum(axis=0, keepdims=True)               # every repeat's folds sum to it
+            train = total - test
+            wkey = (key, setting)
+            if wkey not in self.warm:
+                self.warm[wkey] = fit_logistic_folds(x, total * (n_folds - 1) / n_folds)
+            start = total * (n_folds - 1) / n_folds
+            theta = np.concatenate([
+                fit_logistic_folds(x, train[s:s + chunk], theta=np.repeat(self.warm[wkey], len(train[s:s + chunk]), axis=0),
+                                   tol=self.tol, chord_counts=start, chord_steps=self.chord_steps)
+                for s in range(0, len(train), chunk)])
+            xd = _design(x)
+            for r in range(n_rep):
+                p = np.empty((len(y), card))
+                for f in range(n_folds):
+                    rows = fold[r] == f
+                    p[rows] = _probs(xd, theta[r * n_folds + f], card)[inverse[rows]]
+                out[r][wkey] = (p + LR_FLOOR) / (1.0 + card * LR_FLOOR)
+        return out
+
+    @staticmethod
+    def fill(fitted: dict, store: dict) -> None:
+        """Write one repeat's :meth:`fit_all` probabilities into the prediction store."""
+        for (key, setting), p in fitted.items():
+            target = store[("logistic", setting)]
+            if key == "i":
+                target.i[:] = p[:, 1]
+            else:
+                getattr(target, key)[:] = p
+
+
+def repeat_predictions(feats: Features, ev, scored, folds: list[np.ndarray], n_folds: int):
+    """Every baseline's held-out predictions, repeat by repeat, for the fold assignments ``folds``.
+
+    Yields one store ``{(name, setting): PartialPredictions}`` per repeat (the store is reused:
+    score it before asking for the next).  The logistic regressions of all repeats are fitted
+    first, in batches (:meth:`LogisticBaseline.fit_all`); the Beta fits run repeat by repeat,
+    each starting from the previous repeat's optimum.
+    """
+    logistic = LogisticBaseline(feats, ev, scored)
+    fitted = logistic.fit_all(folds, n_folds)
+    beta = BetaFolds(feats, ev, scored)
+    store: dict = {}
+    for r, fold_of_group in enumerate(folds):
+        for f in range(n_folds):
+            predict_fold(feats, ev, scored, fold_of_group, f, store, None, {})
+        logistic.fill(fitted[r], store)
+        beta.predict_repeat(fold_of_group, n_folds, store, scored)
+        yield store

@@ -45,6 +45,7 @@ from .structures import (
     Prior,
     count_matrix,
     cpd_from_counts,
+    entry_logliks,
     loglik_from_counts,
 )
 
@@ -370,8 +371,7 @@ def score(pred: Predictions, ev: EventArrays, scored: ScoredRows, fold_i: np.nda
 
 def per_fold_auc(p_yes: np.ndarray, truth: np.ndarray, fold: np.ndarray) -> float:
     """Mean over folds of the AUC within each fold (folds with one class only are skipped)."""
-    values = [M.auc(p_yes[fold == f], truth[fold == f]) for f in np.unique(fold)]
-    values = [v for v in values if np.isfinite(v)]
+    values = [v for v in M.auc_by_group(p_yes, truth, fold)[1] if np.isfinite(v)]
     return float(np.mean(values)) if values else float("nan")
 
 
@@ -458,8 +458,8 @@ def _predict_fold(cm, ev: EventArrays, scored: ScoredRows, seq, kid, test_group:
 
 
 def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dict:
-    from ..engine.kernels import CompiledModel
     from . import baselines as BL
+    from . import fold_kernels as FK
     from .paper_protocol import fold_accuracy
 
     config = config or EvaluationConfig()
@@ -473,16 +473,13 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     seq = ev.sequence_matrix()
     kid = model_kernel_ids(ev)
     row_fold_w, row_fold_t, row_fold_i = (ev.group[r] for r in (scored.w, scored.t, scored.i))
-    features = BL.Features.of(ev) if config.baselines else None
-    logistic = BL.LogisticBaseline(features, ev, scored) if config.baselines else None
-    beta_folds = BL.BetaFolds(features, ev, scored) if config.baselines else None
-    beta, warm = None, {}   # BL.BetaReputation(): the same baseline fitted fold by fold (slower)
     # position of every event row inside the scored arrays (for the open-loop scatter)
     pos_w, pos_t, pos_i = (_positions(len(ev.group), rows) for rows in (scored.w, scored.t, scored.i))
     paper_rows = np.flatnonzero(ev.scooter & (ev.prev >= 0))
 
     metric_store: dict = {}
     folds_seen: list = []
+    tests_seen: list = []
     protocol_store: dict = {}
     loglik_store: dict = {}
     baseline_store: dict = {}
@@ -500,26 +497,18 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
         onehot[fold_of_group, np.arange(ev.n_groups)] = 1.0
         test_counts = onehot @ per_group
         train_counts = total[None, :] - test_counts
-        for name, keys in structure_keys.items():
-            _collect(loglik_store, (name,), float(loglik_from_counts(train_counts, test_counts, layout, keys,
-                                                                     config.prior).sum()))
+        tests_seen.append(test_counts)
         preds = {s: Predictions.empty(scored) for s in SETTINGS}
-        base_preds = {}
         fold_acc = {k: [] for k in TARGETS}
+        fold_kernels = FK.compile_folds(FK.count_tables(train_counts, layout, config.prior))
+        FK.predict_repeat(fold_kernels, 0, config.folds, fold_of_group, ev, scored, seq, kid, (pos_w, pos_t, pos_i),
+                          preds)
         for f in range(config.folds):
-            model = model_from_counts(train_counts[f], layout, config.prior)
-            cm = CompiledModel.from_model(model)
-            _predict_fold(cm, ev, scored, seq, kid, fold_of_group == f, (row_fold_w, row_fold_t, row_fold_i),
-                          (pos_w, pos_t, pos_i), preds)
+            cm = fold_kernels.fold(f)
             test_paper = paper_rows[fold_of_group[ev.group[paper_rows]] == f]
             acc = fold_accuracy(train_counts[f], layout, config.prior, cm, ev, test_paper, rng)
             for k in TARGETS:
                 fold_acc[k].append(acc[k])
-            if features is not None:
-                BL.predict_fold(features, ev, scored, fold_of_group, f, base_preds, beta, warm)
-        if logistic is not None:
-            logistic.predict_repeat(fold_of_group, config.folds, base_preds, scored)
-            beta_folds.predict_repeat(fold_of_group, config.folds, base_preds, scored)
         fold_i = fold_of_group[row_fold_i]
         folds_seen.append(fold_of_group)
         for setting in SETTINGS:
@@ -529,9 +518,21 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
             accs = np.asarray(fold_acc[k], dtype=float)
             _collect(protocol_store, (k,), float(accs[np.isfinite(accs)].mean()) if np.isfinite(accs).any()
                      else float("nan"))
-        for (name, setting), p in base_preds.items():
-            for path, value in _flatten(BL.score_partial(p, ev, scored, fold_i)):
-                _collect(baseline_store, (name, setting) + path, value)
+    # every structure's held-out log-likelihood, all repeats at once (each CPD's once)
+    test_all = np.concatenate(tests_seen)
+    per_entry = entry_logliks(total[None, :] - test_all, test_all, layout, config.prior)
+    for r in range(config.repeats):
+        fold_ll = {e: v[r * config.folds:(r + 1) * config.folds] for e, v in per_entry.items()}
+        for name, keys in structure_keys.items():
+            _collect(loglik_store, (name,), float(loglik_from_counts(None, test_all[:config.folds], layout, keys,
+                                                                     config.prior, fold_ll).sum()))
+    if config.baselines:
+        # all repeats' folds are drawn first: the logistic fits of all 500 folds run batched
+        repeats = BL.repeat_predictions(BL.Features.of(ev), ev, scored, folds_seen, config.folds)
+        for fold_of_group, base_preds in zip(folds_seen, repeats):
+            for (name, setting), p in base_preds.items():
+                for path, value in _flatten(BL.score_partial(p, ev, scored, fold_of_group[row_fold_i])):
+                    _collect(baseline_store, (name, setting) + path, value)
     selected_store: dict = {}
     if config.selected:
         _evaluate_selected(ev, scored, seq, kid, folds_seen, config, selected_store, pos_w, pos_t, pos_i)
@@ -588,7 +589,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
 def _evaluate_selected(ev, scored, seq, kid, folds_seen, config, store, pos_w, pos_t, pos_i) -> None:
     """Refit the selected families on every fold of every repeat (one batched fit per CPD) and
     score them exactly as the DBN: same folds, same events, same metrics."""
-    from ..engine.kernels import CompiledModel
+    from . import fold_kernels as FK
     from . import selection as SEL
     from .structures import count_matrix
 
@@ -603,14 +604,13 @@ def _evaluate_selected(ev, scored, seq, kid, folds_seen, config, store, pos_w, p
         tests.append(onehot @ per_group)
     test = np.concatenate(tests)
     train = total[None, :] - test
-    models, loglik = SEL.fold_models(train, layout, config.selected, test)
+    tables, loglik = SEL.fold_tables(train, layout, config.selected, test)
+    kernels = FK.compile_folds(tables)
     row_fold = {k: ev.group[getattr(scored, k)] for k in ("w", "t", "i")}
     for r, fold_of_group in enumerate(folds_seen):
         preds = {s: Predictions.empty(scored) for s in SETTINGS}
-        for f in range(n_folds):
-            cm = CompiledModel.from_model(models[r * n_folds + f])
-            _predict_fold(cm, ev, scored, seq, kid, fold_of_group == f, (row_fold["w"], row_fold["t"], row_fold["i"]),
-                          (pos_w, pos_t, pos_i), preds)
+        FK.predict_repeat(kernels, r * n_folds, n_folds, fold_of_group, ev, scored, seq, kid, (pos_w, pos_t, pos_i),
+                          preds)
         fold_i = fold_of_group[row_fold["i"]]
         for setting in SETTINGS:
             for path, value in _flatten(score(preds[setting], ev, scored, fold_i)):

@@ -76,6 +76,41 @@ def auc(score: np.ndarray, truth: np.ndarray) -> float:
     return float((rank_sum_pos - n_pos * (n_pos + 1) / 2.0) / (n_pos * n_neg))
 
 
+def auc_by_group(score: np.ndarray, truth: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`auc` of every group at once (e.g. the folds of a repeat): ``(groups, auc)``, sorted groups.
+
+    The same numbers as ``auc`` on each group's rows: mid-ranks are half-integers and their sums
+    are exact in float64, so summing them in another order changes nothing.  Why: a 5 x 100
+    evaluation asks for ~5000 per-fold AUCs.
+    """
+    score = np.asarray(score, dtype=float)
+    truth = np.asarray(truth)
+    group = np.asarray(group)
+    groups, g = np.unique(group, return_inverse=True)
+    g = g.reshape(-1)
+    if np.isnan(score).any():
+        return groups, np.array([auc(score[g == n], truth[g == n]) for n in range(len(groups))])
+    order = np.lexsort((score, g))
+    gs, ss = g[order], score[order]
+    new_run = np.concatenate([[True], (gs[1:] != gs[:-1]) | (ss[1:] != ss[:-1])]) if len(ss) else np.zeros(0, bool)
+    run_start = np.flatnonzero(new_run)
+    run_len = np.diff(np.concatenate([run_start, [len(ss)]]))
+    group_first = np.searchsorted(gs, np.arange(len(groups)))
+    mid = (run_start - group_first[gs[run_start]]) + (run_len + 1) / 2.0
+    ranks = np.empty(len(ss))
+    ranks[order] = np.repeat(mid, run_len)
+    pos = truth == 1
+    n_pos = np.bincount(g, weights=pos, minlength=len(groups)).astype(np.int64)
+    n_all = np.bincount(g, minlength=len(groups))
+    n_neg = n_all - n_pos
+    rank_sum = np.bincount(g[pos], weights=ranks[pos], minlength=len(groups))
+    out = np.full(len(groups), np.nan)
+    for n in range(len(groups)):
+        if n_pos[n] and n_neg[n]:
+            out[n] = float((rank_sum[n] - n_pos[n] * (n_pos[n] + 1) / 2.0) / (n_pos[n] * n_neg[n]))
+    return groups, out
+
+
 def bin_metrics(probs: np.ndarray, truth: np.ndarray) -> dict[str, float]:
     """The four metrics reported for well-being and trust."""
     return {

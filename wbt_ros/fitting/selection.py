@@ -199,15 +199,13 @@ def fit_chosen(ev, choices: dict[str, FAM.Candidate], other_wellbeing: WBTModel)
     return WBTModel(cpds=cpds, metadata={}, families=families)
 
 
-def fold_models(train: np.ndarray, layout: CountLayout, choices: dict[str, FAM.Candidate],
+def fold_tables(train: np.ndarray, layout: CountLayout, choices: dict[str, FAM.Candidate],
                 test: np.ndarray | None = None):
-    """One rider model per row of ``train`` (fold counts of :func:`selection_layout`), batched fits.
+    """The rider tables of one model per row of ``train`` (fold counts of :func:`selection_layout`),
+    batched fits: ``{(section, variable): (n, card, *parent_cards)}``.
 
-    wO tables are uniform (never evaluated), as in :func:`.evaluate.model_from_counts`.
     With ``test`` also returns the held-out log-likelihood per fold: ``{"total": (n,), cpd: (n,)}``.
     """
-    from ..model.definition import N_BINS
-
     n = train.shape[0]
     per = {}
     loglik = {}
@@ -227,18 +225,10 @@ def fold_models(train: np.ndarray, layout: CountLayout, choices: dict[str, FAM.C
             with np.errstate(divide="ignore"):
                 logp = np.log(tables.reshape(n, -1))
             loglik[f"{section}/{spec.variable}"] = np.where(t > 0, t * logp, 0.0).sum(axis=1)
-    models = []
-    for f in range(n):
-        cpds = {"initial": {"wO[k-1]": np.full(N_BINS, 1.0 / N_BINS)},
-                "r_dbn": {"wO[k]": np.full((N_BINS, N_BINS, 2), 1.0 / N_BINS)},
-                "o_dbn": {"wO[k]": np.full((N_BINS, N_BINS), 1.0 / N_BINS)}}
-        for (section, variable), tables in per.items():
-            cpds[section][variable] = tables[f]
-        models.append(WBTModel(cpds=cpds, metadata={"origin": "evaluation fold (selected families)"}))
     if test is None:
-        return models
+        return per
     loglik["total"] = sum(loglik.values())
-    return models, loglik
+    return per, loglik
 
 
 def choices_from_model(model: WBTModel) -> dict[str, FAM.Candidate]:

@@ -17,6 +17,7 @@ docs/REPRODUCTION.md) and is left out.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -51,12 +52,7 @@ class Prior:
 
     def pseudo_count(self, spec: CPDSpec) -> float:
         """The fitting helper's per-cell pseudo-count (``fit.pseudo_count``), so both agree by construction."""
-        from .fit import pseudo_count
-
-        if self.kind == "k2":
-            return 1.0
-        return pseudo_count(spec, self.kind, alpha=self.alpha if self.kind == "dirichlet" else None,
-                            ess=self.ess if self.kind == "bdeu" else None)
+        return _pseudo_count(self, spec)
 
     def describe(self) -> str:
         return {"bdeu": f"BDeu, equivalent sample size {self.ess:g}",
@@ -65,6 +61,17 @@ class Prior:
 
     def as_dict(self) -> dict:
         return {"kind": self.kind, "ess": self.ess, "alpha": self.alpha}
+
+
+@functools.lru_cache(maxsize=1024)
+def _pseudo_count(prior: Prior, spec: CPDSpec) -> float:
+    """Cached: a cross-validation asks for the same few (prior, CPD) pairs ~10^4 times."""
+    from .fit import pseudo_count
+
+    if prior.kind == "k2":
+        return 1.0
+    return pseudo_count(spec, prior.kind, alpha=prior.alpha if prior.kind == "dirichlet" else None,
+                        ess=prior.ess if prior.kind == "bdeu" else None)
 
 
 @dataclass(frozen=True)
@@ -201,18 +208,34 @@ def cpd_from_counts(counts: np.ndarray, spec: CPDSpec, prior: Prior) -> np.ndarr
     return cpd.reshape(*lead, *spec.tensor_shape)
 
 
-def loglik_from_counts(train: np.ndarray, test: np.ndarray, layout: CountLayout, keys, prior: Prior) -> np.ndarray:
-    """Held-out log-likelihood (nats) per fold of the ``keys`` entries: ``(n_folds,)``."""
+def loglik_from_counts(train: np.ndarray, test: np.ndarray, layout: CountLayout, keys, prior: Prior,
+                       entry_logliks: dict | None = None) -> np.ndarray:
+    """Held-out log-likelihood (nats) per fold of the ``keys`` entries: ``(n_folds,)``.
+
+    ``entry_logliks`` (from :func:`entry_logliks`): every entry's per-fold value computed once,
+    for scoring several structures that share CPDs on the same folds (the same numbers).
+    """
     offs = layout.offsets
-    total = np.zeros(train.shape[0])
+    total = np.zeros(test.shape[0])
     for n, entry in enumerate(layout.entries):
         if entry not in keys:
             continue
-        sl = slice(offs[n], offs[n + 1])
-        spec = entry[1]
-        cpd = cpd_from_counts(train[:, sl], spec, prior).reshape(train.shape[0], -1)
-        with np.errstate(divide="ignore"):
-            logp = np.log(cpd)
-        t = test[:, sl]
-        total += np.where(t > 0, t * logp, 0.0).sum(axis=1)
+        if entry_logliks is not None:
+            total += entry_logliks[entry]
+            continue
+        total += _entry_loglik(train[:, offs[n]:offs[n + 1]], test[:, offs[n]:offs[n + 1]], entry[1], prior)
     return total
+
+
+def _entry_loglik(train: np.ndarray, test: np.ndarray, spec: CPDSpec, prior: Prior) -> np.ndarray:
+    cpd = cpd_from_counts(train, spec, prior).reshape(train.shape[0], -1)
+    with np.errstate(divide="ignore"):
+        logp = np.log(cpd)
+    return np.where(test > 0, test * logp, 0.0).sum(axis=1)
+
+
+def entry_logliks(train: np.ndarray, test: np.ndarray, layout: CountLayout, prior: Prior, keys=None) -> dict:
+    """Per-fold held-out log-likelihood of every layout entry (or of those in ``keys``)."""
+    offs = layout.offsets
+    return {entry: _entry_loglik(train[:, offs[n]:offs[n + 1]], test[:, offs[n]:offs[n + 1]], entry[1], prior)
+            for n, entry in enumerate(layout.entries) if keys is None or entry in keys}
