@@ -719,7 +719,7 @@ class LogisticBaseline:
                 self.parts.append((key, setting, card, x, inverse.reshape(-1), truth[rows], ev.group[rows]))
         self.warm: dict = {}
         #: chord steps before Newton, and the stopping tolerance (see :func:`fit_logistic_folds`)
-        self.chord_steps = 6
+        self.chord_steps = 15
         self.tol = 1e-14
 
     def predict_repeat(self, fold_of_group: np.ndarray, n_folds: int, store: dict, scored) -> None:
