@@ -32,7 +32,8 @@ needs_study = pytest.mark.skipif(study_dir() is None,
                                  reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder")
 
 
-@pytest.mark.parametrize("family", ["ordinal", "sticky", "sticky_var", "ordinal_cat", "sticky_cat"])
+@pytest.mark.parametrize("family", ["ordinal", "sticky", "sticky_var", "ordinal_cat", "sticky_cat", "sticky_cat_var",
+                                    "sticky_stay_cat"])
 def test_family_jacobian_matches_central_differences(family):
     model = FAM.parametric_for(W_SPEC, FAM.Candidate(family, W_SPEC.parents, "l2", 1.0))
     phi = np.random.default_rng(0).normal(0, 0.5, (2, model.n_params))
@@ -170,7 +171,13 @@ def test_shipped_selected_model_records_families_that_reproduce_its_tables():
     parametric = 0
     for section, _, spec in SEL.TARGETS:
         record = model.families[f"{section}/{spec.variable}"]
-        if record["family"] in ("tabular", "shrunk_sticky"):   # count-based tables (with a parametric prior)
+        if record["family"] in FAM.SHRUNK:
+            # counts under a parametric prior mean: the record holds the mean's complete fit
+            inner = FAM.shrink_inner(choices[f"{section}/{spec.variable}"])
+            assert record["prior_mean"] == inner.as_dict()
+            assert len(record["parameters"]["stay_logit"]) == FAM.parametric_for(spec, inner).n_stay
+            continue
+        if record["family"] == "tabular":   # count-based tables
             continue
         parametric += 1
         stored = model.spec(section, spec.variable)

@@ -14,6 +14,12 @@ tests already use -- nothing downstream changes.
 * ``ordinal_cat`` / ``sticky_cat``: the same with a bin-valued parent entering the location as
   5 indicators (a free location per bin) instead of a linear term.
 * ``sticky_var``: ``sticky`` with ``logit(pi_u) = rho + gamma . x_u`` (penalised like ``beta``).
+* ``sticky_cat_var``: both -- a free location *and* a free stay logit per bin of a bin-valued
+  parent.  Why: held out, the answers' stay rate is U-shaped in the previous bin (trust: 0.51,
+  0.34, 0.41, 0.46, 0.56, 0.77 from bin 0 to 5), which a stay logit linear in the bin value
+  cannot follow; where it errs, the CPD's most likely bin leaves a bin the rider mostly keeps.
+* ``sticky_stay_cat``: ``sticky_var`` whose stay logit (only) takes a bin-valued parent as 5
+  indicators: the location stays linear, the stay probability is free per previous bin.
 * ``sticky``: ``pi * [X = X_prev] + (1 - pi) * ordinal``: the ordinal CPD mixed with "the
   answer stays in the same bin", which Likert answers often do (persistence is the best
   exact-bin predictor one step ahead).  ``pi = logistic(rho)`` is one more parameter.  Only for
@@ -36,18 +42,24 @@ import numpy as np
 
 from ..model.definition import CPDSpec, base_name, card
 
-FAMILIES = ("tabular", "ordinal", "sticky", "ordinal_cat", "sticky_cat", "sticky_var", "shrunk_sticky")
-#: ``shrunk_sticky``: the tabular posterior mean under a Dirichlet prior whose *mean* is a sticky
-#: ordinal fit (penalty :data:`SHRINK_INNER_LAM`) and whose strength is ``alpha`` pseudo-counts
-#: per column: dense columns follow their counts, sparse ones the parametric shape (empirical Bayes).
+FAMILIES = ("tabular", "ordinal", "sticky", "ordinal_cat", "sticky_cat", "sticky_var", "sticky_cat_var",
+            "sticky_stay_cat", "shrunk_sticky", "shrunk_sticky_var", "shrunk_stay_cat")
+#: ``shrunk_*``: the tabular posterior mean under a Dirichlet prior whose *mean* is a parametric
+#: fit (this inner family, penalty :data:`SHRINK_INNER_LAM`) and whose strength is ``alpha``
+#: pseudo-counts per column: dense columns follow their counts, sparse ones the parametric shape
+#: (empirical Bayes).
+SHRUNK = {"shrunk_sticky": "sticky", "shrunk_sticky_var": "sticky_var", "shrunk_stay_cat": "sticky_stay_cat"}
 SHRINK_INNER_LAM = 0.3
 #: Families whose location takes a bin-valued parent as 5 indicators (one per bin above the
 #: lowest) instead of one linear term: a location free per bin, still one shared shape.
-CATEGORICAL = ("ordinal_cat", "sticky_cat")
-STICKY = ("sticky", "sticky_cat", "sticky_var")
+CATEGORICAL = ("ordinal_cat", "sticky_cat", "sticky_cat_var")
+STICKY = ("sticky", "sticky_cat", "sticky_var", "sticky_cat_var", "sticky_stay_cat")
 #: Sticky families whose stay probability also varies with the parents (logit linear in the
 #: same location features): e.g. answers at the scale's ends may stay more often.
-VARYING_STAY = ("sticky_var",)
+VARYING_STAY = ("sticky_var", "sticky_cat_var", "sticky_stay_cat")
+#: Varying-stay families whose stay logit takes bin-valued parents as indicators while the
+#: location stays linear in them.
+CATEGORICAL_STAY = ("sticky_stay_cat",)
 SMALL_PENALTY = 1e-4
 
 
@@ -67,7 +79,7 @@ class Candidate:
     def __post_init__(self):
         if self.family not in FAMILIES:
             raise ValueError(f"family must be one of {FAMILIES}, got {self.family!r}")
-        ok = {"tabular": ("bdeu", "dirichlet"), "shrunk_sticky": ("column",)}.get(self.family, ("l2",))
+        ok = {"tabular": ("bdeu", "dirichlet"), **{f: ("column",) for f in SHRUNK}}.get(self.family, ("l2",))
         if self.prior_kind not in ok:
             raise ValueError(f"{self.family} CPDs take a prior in {ok}, got {self.prior_kind!r}")
         if not (self.strength > 0 and np.isfinite(self.strength)):
@@ -151,12 +163,18 @@ class Parametric:
     stay: np.ndarray | None     # (U,) stay bin per configuration (sticky) or None
     lam: float
     varying_stay: bool = False
+    #: (U, m_stay) features of the stay logit when it varies (default: the location's ``x``)
+    x_stay: np.ndarray | None = None
+
+    @property
+    def xs(self) -> np.ndarray:
+        return self.x if self.x_stay is None else self.x_stay
 
     @property
     def n_stay(self) -> int:
         if self.stay is None:
             return 0
-        return 1 + (self.x.shape[1] if self.varying_stay else 0)
+        return 1 + (self.xs.shape[1] if self.varying_stay else 0)
 
     @property
     def n_params(self) -> int:
@@ -177,7 +195,7 @@ class Parametric:
         if self.stay is not None:
             rho = phi[k - 1 + m:]
             out["stay_logit"] = rho.tolist()
-            out["stay_probability"] = (1.0 / (1.0 + np.exp(-(rho[0] + (self.x @ rho[1:] if len(rho) > 1 else 0.0))))
+            out["stay_probability"] = (1.0 / (1.0 + np.exp(-(rho[0] + (self.xs @ rho[1:] if len(rho) > 1 else 0.0))))
                                        ).tolist() if len(rho) > 1 else float(1.0 / (1.0 + np.exp(-rho[0])))
         return out
 
@@ -214,7 +232,7 @@ class Parametric:
         if self.stay is None:
             return q, jac
         rho = phi[:, k - 1 + m:]
-        logit = rho[:, :1] + (rho[:, 1:] @ self.x.T if self.varying_stay else 0.0)     # (F, U)
+        logit = rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0)    # (F, U)
         pi = expit(logit)[:, None, :]                                          # (F, 1, U)
         s = np.zeros((k, u))
         s[self.stay, np.arange(u)] = 1.0
@@ -223,7 +241,7 @@ class Parametric:
             d_rho = (pi * (1.0 - pi) * (s[None] - q))[..., None]               # (F, K, U, 1)
             parts = [(1.0 - pi)[..., None] * jac, d_rho]
             if self.varying_stay:
-                parts.append(d_rho * self.x[None, None, :, :])
+                parts.append(d_rho * self.xs[None, None, :, :])
             jac = np.concatenate(parts, axis=3)
         return p, jac
 
@@ -295,7 +313,8 @@ def parametric_for(spec: CPDSpec, cand: Candidate) -> Parametric:
         if prev is None or prev not in cand.parents:
             raise ValueError(f"sticky CPD {spec.variable} needs its previous state {prev} among the parents")
         stay = configurations(cand.parents)[:, cand.parents.index(prev)]
-    return Parametric(spec.card, x, stay, float(cand.strength), cand.family in VARYING_STAY)
+    x_stay = design(cand.parents, True) if cand.family in CATEGORICAL_STAY else None
+    return Parametric(spec.card, x, stay, float(cand.strength), cand.family in VARYING_STAY, x_stay)
 
 
 def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndarray | None = None):
@@ -304,8 +323,8 @@ def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndar
     Returns ``(tables (F, card, *parent_cards), params (F, n) or None)``.
     """
     reduced = reduce_counts(counts, spec, cand.parents)
-    if cand.family == "shrunk_sticky":
-        inner = Candidate("sticky", cand.parents, "l2", SHRINK_INNER_LAM)
+    if cand.family in SHRUNK:
+        inner = shrink_inner(cand)
         mean, phi = fit_tables(counts, spec, inner, warm)
         mean = _reduce_table(mean, spec, cand.parents)
         post = reduced + cand.strength * mean
@@ -327,6 +346,11 @@ def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndar
     phi = model.fit(reduced, warm)
     table, _ = model.probs_and_jacobian(phi, jacobian=False)
     return expand_table(table, spec, cand.parents), phi
+
+
+def shrink_inner(cand: Candidate) -> Candidate:
+    """The parametric fit a ``shrunk_*`` candidate's prior mean comes from."""
+    return Candidate(SHRUNK[cand.family], cand.parents, "l2", SHRINK_INNER_LAM)
 
 
 def _reduce_table(tables: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.ndarray:
@@ -362,11 +386,13 @@ def candidates_for(spec: CPDSpec, tabular_priors=(("bdeu", 1.0), ("bdeu", 5.0), 
         prev = stay_parent(spec)
         has_bins = any(card(p) > 3 for p in parents)
         for lam in penalties:
-            for family in ("ordinal", "sticky", "sticky_var") + (("ordinal_cat", "sticky_cat") if has_bins else ()):
+            for family in ("ordinal", "sticky", "sticky_var") + (
+                    ("ordinal_cat", "sticky_cat", "sticky_cat_var", "sticky_stay_cat") if has_bins else ()):
                 if family in STICKY and (prev is None or prev not in parents):
                     continue
                 out.append(Candidate(family, parents, "l2", lam))
         if prev is not None and prev in parents:
-            for alpha in shrink_strengths:
-                out.append(Candidate("shrunk_sticky", parents, "column", alpha))
+            for family in ("shrunk_sticky", "shrunk_sticky_var") + (("shrunk_stay_cat",) if has_bins else ()):
+                for alpha in shrink_strengths:
+                    out.append(Candidate(family, parents, "column", alpha))
     return out

@@ -191,7 +191,11 @@ def fit_chosen(ev, choices: dict[str, FAM.Candidate], other_wellbeing: WBTModel)
         cpds[section][spec.variable] = tables[0]
         record = cand.as_dict()
         if phi is not None:
-            record["parameters"] = FAM.parametric_for(target, cand).unpack(phi[0])
+            # a shrunk family's parameters are those of its prior mean's parametric fit
+            inner = FAM.shrink_inner(cand) if cand.family in FAM.SHRUNK else cand
+            record["parameters"] = FAM.parametric_for(target, inner).unpack(phi[0])
+            if inner is not cand:
+                record["prior_mean"] = inner.as_dict()
         families[f"{section}/{spec.variable}"] = record
     cpds["initial"]["wO[k-1]"] = other_wellbeing.tensor("initial", "wO[k-1]").copy()
     cpds["r_dbn"]["wO[k]"] = other_wellbeing.tensor("r_dbn", "wO[k]").copy()
