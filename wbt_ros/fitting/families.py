@@ -201,6 +201,12 @@ class Parametric:
 
     def probs_and_jacobian(self, phi: np.ndarray, jacobian: bool = True):
         """P (F, K, U) and dP/dphi (F, K, U, n_params) at parameters ``phi`` (F, n_params)."""
+        p, jac = self._probs_and_jacobian(phi, jacobian)
+        return p, (None if jac is None else np.moveaxis(jac, 1, 3))
+
+    def _probs_and_jacobian(self, phi: np.ndarray, jacobian: bool = True):
+        """:meth:`probs_and_jacobian` with the Jacobian parameter-major, (F, n_params, K, U): every
+        parameter's block is written contiguously (the fit's hot loop)."""
         from scipy.special import expit
 
         k, m = self.k, self.x.shape[1]
@@ -211,38 +217,45 @@ class Parametric:
         cum = expit(theta[:, :, None] - eta[:, None, :])                       # (F, K-1, U)
         pad = np.concatenate([np.zeros((n_f, 1, u)), cum, np.ones((n_f, 1, u))], axis=1)
         q = np.diff(pad, axis=1)                                               # (F, K, U)
-        if not jacobian and self.stay is None:
-            return q, None
-        jac = None
-        if jacobian:
-            dens = cum * (1.0 - cum)                                           # (F, K-1, U)
-            dpad = np.concatenate([np.zeros((n_f, 1, u)), dens, np.zeros((n_f, 1, u))], axis=1)
-            # Q_j = F(theta_j - eta) - F(theta_{j-1} - eta) with theta_t = a + sum_{l <= t} exp(d_l):
-            # dQ_j/da = dens_j - dens_{j-1}; dQ_j/dd_l = exp(d_l) (dens_j [j >= l] - dens_{j-1} [j > l])
-            # (dens_t = 0 beyond the ends; class j has upper threshold j, lower threshold j - 1)
-            upper, lower = dpad[:, 1:], dpad[:, :-1]                           # (F, K, U)
-            j_thr = np.empty((n_f, k, u, k - 1))
-            j_thr[..., 0] = upper - lower
-            cls = np.arange(k)[None, :, None]
-            for l_ in range(1, k - 1):
-                j_thr[..., l_] = steps[:, l_ - 1, None, None] * (upper * (cls >= l_) - lower * (cls > l_))
-            dq_deta = -(upper - lower)                                         # (F, K, U)
-            j_loc = dq_deta[..., None] * self.x[None, None, :, :]
-            jac = np.concatenate([j_thr, j_loc], axis=3)
-        if self.stay is None:
-            return q, jac
         rho = phi[:, k - 1 + m:]
-        logit = rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0)    # (F, U)
-        pi = expit(logit)[:, None, :]                                          # (F, 1, U)
-        s = np.zeros((k, u))
-        s[self.stay, np.arange(u)] = 1.0
-        p = pi * s[None] + (1.0 - pi) * q
-        if jacobian:
-            d_rho = (pi * (1.0 - pi) * (s[None] - q))[..., None]               # (F, K, U, 1)
-            parts = [(1.0 - pi)[..., None] * jac, d_rho]
+        sticky = self.stay is not None
+        if sticky:
+            logit = rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0)    # (F, U)
+            pi = expit(logit)[:, None, :]                                      # (F, 1, U)
+            s = np.zeros((k, u))
+            s[self.stay, np.arange(u)] = 1.0
+            p = pi * s[None] + (1.0 - pi) * q
+        else:
+            p = q
+        if not jacobian:
+            return p, None
+        # one array for the whole Jacobian, filled block by block (the same products as building
+        # the blocks and concatenating them: bit for bit, two full-size copies fewer)
+        jac = np.empty((n_f, self.n_params, k, u))
+        omp = (1.0 - pi)[:, None] if sticky else None                          # (F, 1, 1, U)
+
+        def put(rows, block):
+            jac[:, rows] = block * omp if sticky else block
+
+        dens = cum * (1.0 - cum)                                               # (F, K-1, U)
+        dpad = np.concatenate([np.zeros((n_f, 1, u)), dens, np.zeros((n_f, 1, u))], axis=1)
+        # Q_j = F(theta_j - eta) - F(theta_{j-1} - eta) with theta_t = a + sum_{l <= t} exp(d_l):
+        # dQ_j/da = dens_j - dens_{j-1}; dQ_j/dd_l = exp(d_l) (dens_j [j >= l] - dens_{j-1} [j > l])
+        # (dens_t = 0 beyond the ends; class j has upper threshold j, lower threshold j - 1)
+        upper, lower = dpad[:, 1:], dpad[:, :-1]                               # (F, K, U)
+        j_thr = np.empty((n_f, k - 1, k, u))
+        j_thr[:, 0] = upper - lower
+        cls = np.arange(k)[None, :, None]
+        for l_ in range(1, k - 1):
+            j_thr[:, l_] = steps[:, l_ - 1, None, None] * (upper * (cls >= l_) - lower * (cls > l_))
+        put(slice(0, k - 1), j_thr)
+        dq_deta = -(upper - lower)                                             # (F, K, U)
+        put(slice(k - 1, k - 1 + m), dq_deta[:, None] * self.x.T[None, :, None, :])
+        if sticky:
+            d_rho = (pi * (1.0 - pi) * (s[None] - q))[:, None]                 # (F, 1, K, U)
+            jac[:, k - 1 + m:k + m] = d_rho
             if self.varying_stay:
-                parts.append(d_rho * self.xs[None, None, :, :])
-            jac = np.concatenate(parts, axis=3)
+                jac[:, k + m:] = d_rho * self.xs.T[None, :, None, :]
         return p, jac
 
     def initial(self, counts: np.ndarray) -> np.ndarray:
@@ -278,12 +291,12 @@ class Parametric:
         n_u = counts.sum(axis=1)                                               # (F, U)
         for _ in range(max_iter):
             cur, c_act = phi[active], counts[active]
-            p, jac = self.probs_and_jacobian(cur)
+            p, jac = self._probs_and_jacobian(cur)
             p = np.clip(p, 1e-300, None)
-            flat = jac.reshape(len(cur), -1, jac.shape[3])                       # (A, K*U, P)
-            grad = -((c_act / p).reshape(len(cur), 1, -1) @ flat)[:, 0] + pen * cur
-            weighted = flat * (n_u[active][:, None, :] / p).reshape(len(cur), -1, 1)
-            info = weighted.transpose(0, 2, 1) @ flat + np.diag(pen)
+            flat = jac.reshape(len(cur), jac.shape[1], -1)                       # (A, P, K*U)
+            grad = -(flat @ (c_act / p).reshape(len(cur), -1, 1))[:, :, 0] + pen * cur
+            weighted = flat * (n_u[active][:, None, :] / p).reshape(len(cur), 1, -1)
+            info = weighted @ flat.transpose(0, 2, 1) + np.diag(pen)
             step = np.linalg.solve(info, grad[..., None])[..., 0]
             t = np.ones(len(cur))
             pending = np.ones(len(cur), dtype=bool)

@@ -14,6 +14,10 @@ import numpy as np
 from ..model.definition import BIN_VALUES
 
 EPS = 1e-10
+#: Scores are ranked after rounding to this many decimals: predictions that are equal in exact
+#: arithmetic but differ in the last bits (e.g. P(yield) of an intention CPD that ignores the
+#: belief, times a belief summing to 1 +- 1 ulp) must tie, not be ordered by rounding noise.
+AUC_DECIMALS = 12
 
 
 def accuracy(probs: np.ndarray, truth: np.ndarray) -> float:
@@ -56,10 +60,12 @@ def binary_accuracy(p_yes: np.ndarray, truth: np.ndarray) -> float:
 def auc(score: np.ndarray, truth: np.ndarray) -> float:
     """Area under the ROC curve (Mann-Whitney U with mid-ranks for ties); NaN if one class.
 
+    Scores are rounded to :data:`AUC_DECIMALS` decimals first (ties up to rounding noise tie).
+
     Equals ``sklearn.metrics.roc_auc_score(truth, score)``; written here so the evaluation's
     inner loop needs no sklearn call.
     """
-    score = np.asarray(score, dtype=float)
+    score = np.round(np.asarray(score, dtype=float), AUC_DECIMALS)
     truth = np.asarray(truth)
     n_pos = int(np.sum(truth == 1))
     n_neg = len(truth) - n_pos
@@ -83,7 +89,7 @@ def auc_by_group(score: np.ndarray, truth: np.ndarray, group: np.ndarray) -> tup
     are exact in float64, so summing them in another order changes nothing.  Why: a 5 x 100
     evaluation asks for ~5000 per-fold AUCs.
     """
-    score = np.asarray(score, dtype=float)
+    score = np.round(np.asarray(score, dtype=float), AUC_DECIMALS)
     truth = np.asarray(truth)
     group = np.asarray(group)
     groups, g = np.unique(group, return_inverse=True)
