@@ -17,7 +17,8 @@ The machine is shared, so expect noise: the load average is printed before and a
 the process's CPU time, which other users' load inflates far less than wall time (the work is
 single-threaded: BLAS is held to one thread).  ``--against DIR`` times another checkout's
 ``wbt_ros`` (e.g. main) in a subprocess, alternating with this one ``--rounds`` times, so both are
-measured under the same conditions, and prints the ratios.
+measured under the same conditions, and prints the ratios (each checkout refits its own
+``params/selected_model.yaml``).
 """
 
 from __future__ import annotations
@@ -66,7 +67,8 @@ def measure(args) -> dict:
     df, source = _load(args)
     out = {"source": source, "code": str(Path(sys.modules["wbt_ros"].__file__).parents[1]),
            "load": (time.perf_counter() - t0, time.process_time() - c0), "load_before": os.getloadavg()[0]}
-    choices = choices_from_model(load_model(ROOT / "params" / "selected_model.yaml"))
+    # each checkout's own second model (its families are what that checkout's evaluate refits)
+    choices = choices_from_model(load_model(Path(args.code or ROOT) / "params" / "selected_model.yaml"))
     for label, baselines, selected in zip(STAGES, (False, True, True), (None, None, choices)):
         t0, c0 = time.perf_counter(), time.process_time()
         result = evaluate(df, EvaluationConfig(folds=args.folds, repeats=args.repeats, seed=args.seed,
@@ -117,7 +119,10 @@ def main() -> int:
     runs: dict[str, list] = {"this": [], "against": []}
     for _ in range(args.rounds):
         for key, code in (("against", args.against), ("this", str(ROOT))):
-            line = subprocess.run(base + ["--code", code], check=True, capture_output=True, text=True).stdout
+            proc = subprocess.run(base + ["--code", code], capture_output=True, text=True)
+            if proc.returncode:
+                raise SystemExit(f"bench_evaluate: timing {code} failed:\n{proc.stderr.strip()}")
+            line = proc.stdout
             runs[key].append(json.loads(line.strip().splitlines()[-1]))
     for key, title in (("against", f"against {args.against}"), ("this", "this checkout")):
         for n, m in enumerate(runs[key]):
