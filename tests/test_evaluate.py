@@ -25,13 +25,13 @@ from wbt_ros.fitting.evaluate import (
     ScoredRows,
     count_layout,
     evaluate,
-    grouped_folds,
     model_from_counts,
     one_step,
     open_loop,
 )
 from wbt_ros.fitting.event_log import write_event_log
 from wbt_ros.fitting.fit import fit_counts, log_likelihood
+from wbt_ros.fitting.folds import grouped_folds
 from wbt_ros.fitting.structures import O_DBN, R_DBN, Prior, count_matrix, loglik_from_counts
 from wbt_ros.fitting.synthetic import sample_event_log
 from wbt_ros.model import load_model, random_model

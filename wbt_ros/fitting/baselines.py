@@ -35,10 +35,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..engine.kernel_layout import N_KERNELS
 from ..model.definition import N_BINS
 from . import metrics as M
 
-N_CONDITIONS = 8  # the kernel ids of evaluate.kernel_ids
+#: The "condition" input of majority and logistic regression: the event's transition kernel id
+#: (contributor, action, alignment or "intention not stated"; ``EventArrays.kernel_ids``).
+N_CONDITIONS = N_KERNELS
 LR_FLOOR = 1e-3
 CUTS = np.array([0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0])
 NAMES = ("persistence", "majority", "logistic", "beta_reputation")
@@ -48,7 +51,7 @@ NAMES = ("persistence", "majority", "logistic", "beta_reputation")
 class Features:
     """Per-event inputs of every baseline (arrays over all events of the log)."""
 
-    condition: np.ndarray        # 0..7 (evaluate.kernel_ids)
+    condition: np.ndarray        # 0..N_CONDITIONS-1 (EventArrays.kernel_ids)
     prev_condition: np.ndarray   # condition of the previous event, -1 for the first
     prev_intention: np.ndarray   # rider's last stated intention before this event, -1 none
     position: np.ndarray         # event index within the rider, capped at 9
@@ -62,9 +65,7 @@ class Features:
 
     @classmethod
     def of(cls, ev) -> Features:
-        from .evaluate import kernel_ids
-
-        cond = kernel_ids(ev)
+        cond = ev.kernel_ids()
         n = len(ev.group)
         prev_cond = np.where(ev.prev >= 0, cond[np.maximum(ev.prev, 0)], -1)
         seq = ev.sequence_matrix()
@@ -140,8 +141,7 @@ def score_partial(pred: PartialPredictions, ev, scored, fold_i=None) -> dict:
     if pred.i is not None and len(scored.i):
         out["intention"] = M.intention_metrics(pred.i, ev.intention[scored.i])
         if fold_i is not None:
-            from .evaluate import per_fold_auc
-            out["intention"]["auc_per_fold"] = per_fold_auc(pred.i, ev.intention[scored.i], fold_i)
+            out["intention"]["auc_per_fold"] = M.per_fold_auc(pred.i, ev.intention[scored.i], fold_i)
     return out
 
 

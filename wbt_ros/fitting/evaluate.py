@@ -30,10 +30,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..engine.kernel_layout import context_kernel_ids, context_kernel_stack, kernel_ids
 from ..files import file_sha256
 from ..model.definition import ALIGNED, N_BINS, NOT_ALIGNED
 from ..model.model_file import WBTModel
 from . import metrics as M
+from .folds import grouped_folds
 from .paper_figures import PAPER_ACCURACY, PAPER_LOGLIK
 from .structures import (
     ALL_STRUCTURES,
@@ -48,7 +50,6 @@ from .structures import (
     loglik_from_counts,
 )
 
-N_JOINT = N_BINS * N_BINS
 ROW_KEY = {"r_dbn": "r", "o_dbn": "o"}
 TARGETS = ("wellbeing", "trust", "intention")
 SETTINGS = ("one_step", "open_loop")
@@ -167,6 +168,14 @@ class EventArrays:
         rows_i = {"t[k-1]": self.t[first], "w[k-1]": self.w[first]}
         return {"initial": (rows_i, self.group[first]), "r": (rows_r, self.group[r]), "o": (rows_o, self.group[o])}
 
+    def kernel_ids(self) -> np.ndarray:
+        """Each event's transition in :func:`~wbt_ros.engine.kernel_layout.kernel_stack`."""
+        return kernel_ids(self.scooter, self.action, self.alignment)
+
+    def context_kernel_ids(self) -> np.ndarray:
+        """Each event's transition in :func:`~wbt_ros.engine.kernel_layout.context_kernel_stack`."""
+        return context_kernel_ids(self.scooter, self.action, self.alignment, self.prev_intention)
+
     def sequence_matrix(self) -> np.ndarray:
         """``(n_groups, max_events)`` row index of each rider's k-th event, -1 past its end."""
         n_max = int(self.event.max()) + 1 if len(self.event) else 0
@@ -185,15 +194,6 @@ def data_sha256(path: str | os.PathLike) -> str:
 
 # --------------------------------------------------------------------------------------------
 # Folds and per-fold models
-
-
-def grouped_folds(n_groups: int, folds: int, rng: np.random.Generator) -> np.ndarray:
-    """Fold index of every rider: a random balanced split (sizes differ by at most one)."""
-    if not 2 <= folds <= n_groups:
-        raise ValueError(f"folds must be between 2 and the number of participants ({n_groups}), got {folds}")
-    fold = np.empty(n_groups, dtype=np.int64)
-    fold[rng.permutation(n_groups)] = np.arange(n_groups) % folds
-    return fold
 
 
 def count_layout() -> CountLayout:
@@ -234,34 +234,6 @@ def _entry_bounds(layout: CountLayout, key: str, spec) -> tuple[int, int]:
     return int(offs[n]), int(offs[n + 1])
 
 
-def kernel_stack(cm) -> np.ndarray:
-    """All 36x36 rider transitions of a compiled model in one array, indexed by :func:`kernel_ids`.
-
-    0..3: scooter with action a and alignment al (id a*2+al); 4..5: scooter, intention not
-    asked (id 4+a); 6..7: robot with action a (id 6+a).
-    """
-    return np.concatenate([cm.r_joint.reshape(4, N_JOINT, N_JOINT), cm.r_joint_marg, cm.o_joint])
-
-
-def kernel_ids(ev: EventArrays) -> np.ndarray:
-    al = ev.alignment
-    return np.where(ev.scooter, np.where(al >= 0, ev.action * 2 + np.maximum(al, 0), 4 + ev.action), 6 + ev.action)
-
-
-def model_kernel_stack(cm) -> np.ndarray:
-    """:func:`kernel_stack` with the intention-marginalised scooter steps per previous-intention
-    context: 0..3 as there; 4 + ctx * 2 + a: scooter, intention not asked, ``ip`` state ctx;
-    10 + a: robot.  For a model whose intention ignores ``ip`` the contexts coincide."""
-    return np.concatenate([cm.r_joint.reshape(4, N_JOINT, N_JOINT),
-                           cm.r_joint_marg_by_context.reshape(6, N_JOINT, N_JOINT), cm.o_joint])
-
-
-def model_kernel_ids(ev: EventArrays) -> np.ndarray:
-    al = ev.alignment
-    return np.where(ev.scooter, np.where(al >= 0, ev.action * 2 + np.maximum(al, 0),
-                                         4 + ev.prev_intention * 2 + ev.action), 10 + ev.action)
-
-
 # --------------------------------------------------------------------------------------------
 # Predictions
 
@@ -296,8 +268,8 @@ class ScoredRows:
 
 def one_step(cm, ev: EventArrays, rows_w, rows_t, rows_i, kernels=None, kid=None):
     """P(w[k]), P(t[k]) given the measured previous state and this event; P(i[k]=yield | w[k-1])."""
-    kernels = model_kernel_stack(cm) if kernels is None else kernels
-    kid = model_kernel_ids(ev) if kid is None else kid
+    kernels = context_kernel_stack(cm) if kernels is None else kernels
+    kid = ev.context_kernel_ids() if kid is None else kid
     s_prev = ev.w_prev * N_BINS + ev.t_prev
     out = []
     for rows, axis in ((rows_w, 2), (rows_t, 1)):
@@ -314,8 +286,8 @@ def open_loop(cm, ev: EventArrays, groups: np.ndarray, seq: np.ndarray, kernels=
     (``rows``), the marginals of w and t after it and P(intention = yield) before it (NaN for
     robot events).  Event 0's state is the prior itself (the initial slice is fitted on it).
     """
-    kernels = model_kernel_stack(cm) if kernels is None else kernels
-    kid = model_kernel_ids(ev) if kid is None else kid
+    kernels = context_kernel_stack(cm) if kernels is None else kernels
+    kid = ev.context_kernel_ids() if kid is None else kid
     by_context = cm.intention_by_context                     # (ip, i, 36)
     belief = np.tile(cm.prior_wt, (len(groups), 1))
     sub = seq[groups]
@@ -364,15 +336,8 @@ def score(pred: Predictions, ev: EventArrays, scored: ScoredRows, fold_i: np.nda
     if len(scored.i):
         out["intention"] = M.intention_metrics(pred.i, ev.intention[scored.i])
         if fold_i is not None:
-            out["intention"]["auc_per_fold"] = per_fold_auc(pred.i, ev.intention[scored.i], fold_i)
+            out["intention"]["auc_per_fold"] = M.per_fold_auc(pred.i, ev.intention[scored.i], fold_i)
     return out
-
-
-def per_fold_auc(p_yes: np.ndarray, truth: np.ndarray, fold: np.ndarray) -> float:
-    """Mean over folds of the AUC within each fold (folds with one class only are skipped)."""
-    values = [M.auc(p_yes[fold == f], truth[fold == f]) for f in np.unique(fold)]
-    values = [v for v in values if np.isfinite(v)]
-    return float(np.mean(values)) if values else float("nan")
 
 
 # --------------------------------------------------------------------------------------------
@@ -447,7 +412,7 @@ def _predict_fold(cm, ev: EventArrays, scored: ScoredRows, seq, kid, test_group:
     ``test_group``: boolean per rider (in the test fold); ``row_groups``: the rider of each scored
     w, t, i row; ``positions``: event row -> position among the scored w, t, i rows (-1 = not scored).
     """
-    kernels = model_kernel_stack(cm)
+    kernels = context_kernel_stack(cm)
     mw, mt, mi = (np.flatnonzero(test_group[g]) for g in row_groups)
     pw, pt, pi = one_step(cm, ev, scored.w[mw], scored.t[mt], scored.i[mi], kernels, kid)
     preds["one_step"].w[mw], preds["one_step"].t[mt], preds["one_step"].i[mi] = pw, pt, pi
@@ -471,7 +436,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     total = per_group.sum(axis=0)
     scored = ScoredRows.of(ev)
     seq = ev.sequence_matrix()
-    kid = model_kernel_ids(ev)
+    kid = ev.context_kernel_ids()
     row_fold_w, row_fold_t, row_fold_i = (ev.group[r] for r in (scored.w, scored.t, scored.i))
     features = BL.Features.of(ev) if config.baselines else None
     logistic = BL.LogisticBaseline(features, ev, scored) if config.baselines else None

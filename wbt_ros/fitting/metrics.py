@@ -95,6 +95,17 @@ def intention_metrics(p_yield: np.ndarray, truth: np.ndarray) -> dict[str, float
     }
 
 
+def per_fold_auc(p_yes: np.ndarray, truth: np.ndarray, fold: np.ndarray) -> float:
+    """Mean over folds of the AUC within each fold (folds with one class only are skipped).
+
+    Why per fold: pooling the scores of different fold models on one scale biases a ranking
+    metric downwards.
+    """
+    values = [auc(p_yes[fold == f], truth[fold == f]) for f in np.unique(fold)]
+    values = [v for v in values if np.isfinite(v)]
+    return float(np.mean(values)) if values else float("nan")
+
+
 def interval(values, level: float = 0.95) -> dict[str, float]:
     """Mean and central percentile interval of a metric over CV repeats (NaNs ignored)."""
     arr = np.asarray(values, dtype=float)

@@ -29,6 +29,7 @@ import numpy as np
 from ..model.definition import INTENTION_WITH_PREVIOUS, CPDSpec
 from ..model.model_file import WBTModel
 from . import families as FAM
+from .folds import grouped_folds
 from .structures import CountLayout, count_matrix
 
 #: (model section, row-set key, the engine's spec) of every CPD the selection chooses.
@@ -78,8 +79,6 @@ def _loglik(tables: np.ndarray, test: np.ndarray) -> np.ndarray:
 
 def fold_counts(ev, folds: int, repeats: int, seed: int):
     """``(train, test)`` count matrices (repeats * folds, cells) of :func:`selection_layout`."""
-    from .evaluate import grouped_folds
-
     layout = selection_layout()
     per_group = count_matrix(layout, ev.row_sets(), ev.n_groups)
     rng = np.random.default_rng(seed)
