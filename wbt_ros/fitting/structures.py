@@ -8,6 +8,10 @@ of a fold is the sum of its riders' tables.  So every rider's tables are counted
 formula of pgmpy's ``BayesianEstimator`` (pinned against the fitting helper's pgmpy fit in
 ``tests/test_evaluate.py``).  Held-out log-likelihood is then ``sum(test_counts * log CPD)``.
 
+The paper's structures are not restated here: :data:`R_DBN`, :data:`O_DBN` and :data:`ROOTS`
+are the scored CPDs of ``wbt_ros/model/definition.py`` (the one definition the engine and node
+use), and every alternative is that structure with named edges removed or added.
+
 Scored variables are the rider's: the slice-(k-1) roots ``t[k-1]``, ``w[k-1] | t[k-1]``
 (fitted, as in the authors' scripts, on the states the transitions start from), ``i[k]``,
 ``t[k]`` and ``w[k]``.  ``aR``/``aO`` (fixed uniform roots) and ``al`` (deterministic) add
@@ -22,12 +26,10 @@ from functools import cached_property
 
 import numpy as np
 
-from ..model.definition import CPDSpec, card
+from ..model.definition import INITIAL_CPDS, O_DBN_CPDS, R_DBN_CPDS, CPDSpec, base_name, card
 
-#: Variables a transition row carries (all as integer state indices).
-ROW_VARIABLES = ("t[k-1]", "w[k-1]", "i[k]", "aR[k]", "al[k]", "aO[k]", "t[k]", "w[k]")
-
-ROOTS = (CPDSpec("t[k-1]", ()), CPDSpec("w[k-1]", ("t[k-1]",)))
+#: Variables the study never measures (the other road user's well-being).
+UNMEASURED = ("wO",)
 
 
 @dataclass(frozen=True)
@@ -77,43 +79,62 @@ class Structure:
     description: str
 
 
-def _swap(base: tuple[CPDSpec, ...], variable: str, parents: tuple[str, ...]) -> tuple[CPDSpec, ...]:
-    return tuple(CPDSpec(variable, parents) if s.variable == variable else s for s in base)
+def scored_cpds(specs: tuple[CPDSpec, ...]) -> tuple[CPDSpec, ...]:
+    """The CPDs of a model-definition section that the held-out score counts, in their order.
+
+    Fixed tables (action roots, deterministic alignment) add the same constant to every
+    structure; wO is never measured in the study, so nothing can score it.
+    """
+    return tuple(s for s in specs if s.fitted and base_name(s.variable) not in UNMEASURED)
 
 
-R_DBN = Structure("r_dbn", "r_dbn", ROOTS + (
-    CPDSpec("i[k]", ("w[k-1]",)),
-    CPDSpec("t[k]", ("t[k-1]", "aR[k]", "al[k]")),
-    CPDSpec("w[k]", ("w[k-1]", "al[k]", "t[k]")),
-), "the paper's scooter-contributor network")
-O_DBN = Structure("o_dbn", "o_dbn", ROOTS + (
-    CPDSpec("t[k]", ("t[k-1]",)),
-    CPDSpec("w[k]", ("w[k-1]", "aO[k]", "t[k]")),
-), "the paper's robot-contributor network")
+def edit_edges(base: tuple[CPDSpec, ...], remove: tuple[tuple[str, str], ...] = (),
+               add: tuple[tuple[str, str], ...] = ()) -> tuple[CPDSpec, ...]:
+    """``base`` with edges ``(parent, child)`` removed or added; an added parent goes last.
 
-#: Alternatives to the paper's selection, one changed assumption each.
+    Parent order fixes the count layout (and so the order of floating-point sums), so the
+    remaining parents keep theirs.
+    """
+    known = {(p, s.variable) for s in base for p in s.parents}
+    for edge in remove:
+        if edge not in known:
+            raise ValueError(f"edge {edge[0]} -> {edge[1]} is not in the structure")
+    out = []
+    for s in base:
+        parents = tuple(p for p in s.parents if (p, s.variable) not in remove)
+        parents += tuple(p for p, child in add if child == s.variable and p not in parents)
+        out.append(CPDSpec(s.variable, parents, s.fitted))
+    return tuple(out)
+
+
+#: Slice-(k-1) roots, fitted on the states the transitions start from (the model's initial slice).
+ROOTS = scored_cpds(INITIAL_CPDS)
+R_DBN = Structure("r_dbn", "r_dbn", ROOTS + scored_cpds(R_DBN_CPDS), "the paper's scooter-contributor network")
+O_DBN = Structure("o_dbn", "o_dbn", ROOTS + scored_cpds(O_DBN_CPDS), "the paper's robot-contributor network")
+
+
+def _r(name: str, description: str, remove=(), add=()) -> Structure:
+    return Structure(name, "r_dbn", edit_edges(R_DBN.cpds, remove, add), description)
+
+
+def _o(name: str, description: str, remove=(), add=()) -> Structure:
+    return Structure(name, "o_dbn", edit_edges(O_DBN.cpds, remove, add), description)
+
+
+#: Alternatives to the paper's selection, one changed assumption each (edges of the model definition's structures).
 ALTERNATIVES: tuple[Structure, ...] = (
-    Structure("r_no_t_to_w", "r_dbn", _swap(R_DBN.cpds, "w[k]", ("w[k-1]", "al[k]")),
-              "scooter network without the in-slice edge t[k] -> w[k]"),
-    Structure("r_no_al", "r_dbn", _swap(_swap(R_DBN.cpds, "w[k]", ("w[k-1]", "t[k]")),
-                                        "t[k]", ("t[k-1]", "aR[k]")),
-              "scooter network without alignment (al[k] -> w[k], al[k] -> t[k] removed)"),
-    Structure("r_no_al_to_w", "r_dbn", _swap(R_DBN.cpds, "w[k]", ("w[k-1]", "t[k]")),
-              "scooter network without al[k] -> w[k] (alignment reaches w only through t[k])"),
-    Structure("r_no_al_to_t", "r_dbn", _swap(R_DBN.cpds, "t[k]", ("t[k-1]", "aR[k]")),
-              "scooter network without al[k] -> t[k]"),
-    Structure("r_no_aR_to_t", "r_dbn", _swap(R_DBN.cpds, "t[k]", ("t[k-1]", "al[k]")),
-              "scooter network without the action edge aR[k] -> t[k]"),
-    Structure("r_aR_to_w", "r_dbn", _swap(R_DBN.cpds, "w[k]", ("w[k-1]", "al[k]", "t[k]", "aR[k]")),
-              "scooter network with an extra edge aR[k] -> w[k]"),
-    Structure("r_intention_root", "r_dbn", _swap(R_DBN.cpds, "i[k]", ()),
-              "scooter network with intention independent of w[k-1]"),
-    Structure("o_no_t_to_w", "o_dbn", _swap(O_DBN.cpds, "w[k]", ("w[k-1]", "aO[k]")),
-              "robot network without the in-slice edge t[k] -> w[k]"),
-    Structure("o_aO_to_t", "o_dbn", _swap(O_DBN.cpds, "t[k]", ("t[k-1]", "aO[k]")),
-              "robot network with an extra edge aO[k] -> t[k]"),
-    Structure("o_no_aO", "o_dbn", _swap(O_DBN.cpds, "w[k]", ("w[k-1]", "t[k]")),
-              "robot network without the action edge aO[k] -> w[k]"),
+    _r("r_no_t_to_w", "scooter network without the in-slice edge t[k] -> w[k]", remove=(("t[k]", "w[k]"),)),
+    _r("r_no_al", "scooter network without alignment (al[k] -> w[k], al[k] -> t[k] removed)",
+       remove=(("al[k]", "w[k]"), ("al[k]", "t[k]"))),
+    _r("r_no_al_to_w", "scooter network without al[k] -> w[k] (alignment reaches w only through t[k])",
+       remove=(("al[k]", "w[k]"),)),
+    _r("r_no_al_to_t", "scooter network without al[k] -> t[k]", remove=(("al[k]", "t[k]"),)),
+    _r("r_no_aR_to_t", "scooter network without the action edge aR[k] -> t[k]", remove=(("aR[k]", "t[k]"),)),
+    _r("r_aR_to_w", "scooter network with an extra edge aR[k] -> w[k]", add=(("aR[k]", "w[k]"),)),
+    _r("r_intention_root", "scooter network with intention independent of w[k-1]", remove=(("w[k-1]", "i[k]"),)),
+    _o("o_no_t_to_w", "robot network without the in-slice edge t[k] -> w[k]", remove=(("t[k]", "w[k]"),)),
+    _o("o_aO_to_t", "robot network with an extra edge aO[k] -> t[k]", add=(("aO[k]", "t[k]"),)),
+    _o("o_no_aO", "robot network without the action edge aO[k] -> w[k]", remove=(("aO[k]", "w[k]"),)),
 )
 ALL_STRUCTURES = (R_DBN, O_DBN) + ALTERNATIVES
 
