@@ -1,11 +1,12 @@
 """Text of the off-policy evaluation: the ``wbt off-policy`` table and the report's section.
 
-Kept apart from :mod:`.report` so the report only appends this section (and its JSON file).
+Kept apart from :mod:`.report` so the report only appends this section (and its JSON file); the
+section's prose is in the report's template (``templates/reproduction.md``).
 """
 
 from __future__ import annotations
 
-OFF_POLICY_JSON = "off_policy.json"
+from .report_text import blocks as report_blocks
 
 
 def _ci(e: dict, digits: int = 3, signed: bool = False) -> str:
@@ -66,53 +67,60 @@ def findings(res: dict) -> list[str]:
     return out
 
 
-def section(res: dict, command: str, json_rel: str) -> str:
+def _alignment_effect(res: dict, all_stated: bool) -> tuple[list[str], str]:
+    """The closing bullet and caveat clause, each said only when the numbers show it: following the
+    intention beats the random assignment on w and t per decision; the CIM (U = w, U = t) took
+    the same actions as following it; every decision came with a stated intention."""
+    p = res["policies"]
+    if "follow-intention" not in p:
+        return [], ""
+    vs = p["follow-intention"]["vs_study_random"]["per_decision_dr"]
+    beats = vs["wellbeing"]["ci_low"] > 0 and vs["trust"]["ci_low"] > 0
+    cims = [n for n in ("cim-wellbeing", "cim-trust") if n in p]
+    reduces = bool(cims) and all_stated and all(p[n].get("same_actions_as_follow_intention") for n in cims)
+    blocks = report_blocks()
+    bullet = []
+    if beats:
+        adds_nothing = blocks.text("off_policy_cim_adds_nothing") if reduces else ""
+        bullet = blocks.lines("off_policy_alignment_effect", cim_adds_nothing=adds_nothing)
+    return bullet, blocks.text("off_policy_cim_reduces") if reduces else ""
+
+
+def section(res: dict, command: str, json_rel: str, all_stated: bool = True) -> str:
+    """Section 8 of the report (prose: ``templates/reproduction.md``, blocks ``off_policy*``).
+
+    ``all_stated``: every logged scooter decision came with a stated intention.
+    """
+    if "error" in res:
+        return report_blocks().text("off_policy_impossible", error=res["error"]) + "\n"
     m = res["meta"]
-    lines = [
-        "",
-        "## 8. Off-policy evaluation: would the recommendation have helped the study's riders?",
-        "",
-        f"Made by: `{command}` (the same numbers: `wbt off-policy --data \"$WBT_STUDY_DATA\" --seed {m['seed']}`). "
-        f"Full results: [`{json_rel}`]({json_rel}). The paper reports no such figure; this is our own analysis.",
-        "",
-        f"The study assigned the scooter's action by design (balanced conditions; propensity P(yield) = "
-        f"{m['propensity']:g} for every decision, independent of the rider and of the stated intention; the data's "
-        f"share of yields is {100 * m['logged_yield_share']:.1f} % of {m['decisions']} decisions of {m['riders']} "
-        "riders). So the answers the riders gave after each scooter event can be reweighted to estimate what a "
-        "different policy would have produced: importance sampling (IS), its self-normalised form (WIS) and a "
-        "doubly robust estimate (DR: the held-out model's prediction from the rider's measured state, corrected by "
-        "the weighted residuals). **Per decision**: one decision changed, the rider's history as it happened. "
-        "**Trip end**: the answer after the rider's second scooter event with the policy taking both decisions "
-        "(IS weights 0 or 4: only riders whose two logged actions both match count; the sequential DR of Jiang and "
-        "Li (2016) rolls the model through the robot event and the next intention in between). Held out: "
-        f"{m['folds']}-fold by rider (seed {m['seed']}); the CIM policies and the outcome model for a rider are "
-        "fitted without that rider. Policies see what the node sees: its belief filtered on the logged actions and "
-        f"stated intentions (no self-reports) and the stated intention. C = {m['yield_cost']:g} for the trade-off "
-        f"CIM; the look-ahead plans H = {m['horizon']} events with the study's robot/scooter alternation and "
-        f"stated intentions. Outcomes on [0, 1] (bin values); intervals: {m['bootstrap']} bootstrap resamples of "
-        "riders (fold models fixed), 2.5-97.5 %. 'vs study' = paired difference (same resampled riders) to the "
-        "logged random assignment.",
-        "",
-        "Doubly robust estimates, on [0, 1]:",
-        "",
-        *table_lines(res),
-        "",
-        "Every estimator for some of the policies (all of them are in the JSON):",
-        "",
-        *[line for p in ("follow-intention", "always-yield", "study-random") if p in res["policies"]
-          for line in estimator_lines(res, p) + [""]],
-        "What it says:",
-        "",
-        *findings(res),
-        "* Following the stated intention beating the random assignment is the alignment effect the study "
-        "already shows (the summary table's Welch test: well-being and trust higher after aligned actions); in this "
-        "design, where every decision comes with a stated intention, the CIM adds nothing beyond it. What the "
-        "model would add without stated intentions cannot be estimated here (the study always asked).",
-        "* Caveats: these are effects of the *scooter's action* on the *next* answer, in an online study with "
-        "pictured scenarios; weights are large (0/2 per decision, 0/4 per trip), so intervals are wide; the "
-        "policies differ only through yield/unyield, and the CIM under U = w or U = t reduces to following the "
-        "intention whenever the intention is stated, as in every study decision. The shipped-model row is "
-        "in-sample (the shipped model was fitted on all riders).",
-        "",
+    e = float(m["propensity"])
+    bullet, cim_reduces = _alignment_effect(res, all_stated)
+    estimators = [
+        line
+        for p in ("follow-intention", "always-yield", "study-random")
+        if p in res["policies"]
+        for line in estimator_lines(res, p) + [""]
     ]
-    return "\n".join(lines) + "\n"
+    text = report_blocks().text(
+        "off_policy",
+        command=command,
+        seed=m["seed"],
+        json=json_rel,
+        propensity=f"{e:g}",
+        yield_share=f"{100 * m['logged_yield_share']:.1f}",
+        decisions=m["decisions"],
+        riders=m["riders"],
+        trip_weight=f"{1 / e**2:g}",
+        decision_weight=f"{1 / e:g}",
+        folds=m["folds"],
+        yield_cost=f"{m['yield_cost']:g}",
+        horizon=m["horizon"],
+        bootstrap=m["bootstrap"],
+        table=table_lines(res),
+        estimators=estimators,
+        findings=findings(res),
+        alignment_effect=bullet,
+        cim_reduces=cim_reduces,
+    )
+    return text + "\n"

@@ -1,0 +1,30 @@
+"""The files ``wbt report`` writes beside docs/REPRODUCTION.md (in its ``figures/`` folder).
+
+Named once here: the report links them, ``make_report`` writes them and refuses to overwrite
+them without ``--force``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+FIG5 = "fig5_inference.png"
+FIG6 = "fig6_policy.png"
+EVALUATION_JSON = "evaluation.json"
+OFF_POLICY_JSON = "off_policy.json"
+FIG5_SELECTED = "fig5_inference_selected.png"
+FIG6_SELECTED = "fig6_policy_selected.png"
+SELECTION_JSON = "selection.json"
+
+
+def csv_of(png: str) -> str:
+    """The numbers of a figure, written beside its PNG."""
+    return png.replace(".png", ".csv")
+
+
+def outputs(out_md: Path, figures_dir: Path, selected: bool = False) -> list[Path]:
+    """Every file one report writes (the selected model's only with ``selected``)."""
+    names = [FIG5, csv_of(FIG5), FIG6, csv_of(FIG6), EVALUATION_JSON, OFF_POLICY_JSON]
+    if selected:
+        names += [FIG5_SELECTED, csv_of(FIG5_SELECTED), FIG6_SELECTED, csv_of(FIG6_SELECTED), SELECTION_JSON]
+    return [out_md] + [figures_dir / n for n in names]
