@@ -114,3 +114,38 @@ def test_the_kernel_layout_lives_with_the_engine_and_knows_nothing_of_fitting():
     graph = import_graph()
     assert not any(m.startswith(FITTING) for m in graph["wbt_ros.engine.kernel_layout"])
     assert "wbt_ros.engine.kernel_layout" in graph["wbt_ros.fitting.evaluate"]
+
+
+def _local_imports_without_a_reason(path: Path) -> list[str]:
+    """Imports inside functions whose line, or the comment above its group of imports, gives no reason.
+
+    A reason is a comment saying ``local`` (e.g. ``# local: matplotlib only when drawing``).
+    """
+    lines = path.read_text(encoding="utf-8").splitlines()
+    found = []
+    for node in ast.walk(ast.parse("\n".join(lines))):
+        if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        for sub in ast.walk(node):
+            if not isinstance(sub, ast.Import | ast.ImportFrom):
+                continue
+            n = sub.lineno - 1
+            reason = "# local" in lines[n]
+            while not reason and n > 0:
+                n -= 1
+                above = lines[n].strip()
+                if above.startswith("#"):
+                    reason = "local" in above
+                elif not above.startswith(("import ", "from ")):
+                    break
+            if not reason:
+                found.append(f"{path.name}:{sub.lineno}: {lines[sub.lineno - 1].strip()}")
+    return found
+
+
+def test_fitting_modules_import_at_the_top_unless_a_comment_says_why_not():
+    fitting = PACKAGE_DIR / "fitting"
+    offenders = [hit for path in sorted(fitting.glob("*.py")) for hit in _local_imports_without_a_reason(path)]
+    assert offenders == [], "function-local imports without a reason:\n" + "\n".join(offenders)
+    dunder = [p.name for p in sorted(fitting.glob("*.py")) if "__import__(" in p.read_text(encoding="utf-8")]
+    assert dunder == []

@@ -34,6 +34,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize
+from scipy.special import betainc
 
 from ..engine.kernel_layout import N_KERNELS
 from ..model.definition import N_BINS
@@ -381,8 +383,6 @@ def logistic(x_train, y_train, x_test, card: int, codes_train, codes_test, warm:
 
 def _beta_bins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Beta(a, b) mass of each of the 6 bins, along a new last axis (floored at 1e-12)."""
-    from scipy.special import betainc
-
     # the CDF is exactly 0 at 0 and 1 at 1: only the 5 interior cuts need betainc
     inner = betainc(a[..., None], b[..., None], CUTS[1:-1])
     shape = inner.shape[:-1]
@@ -404,8 +404,6 @@ def _beta_fit(batched_nll, x0) -> np.ndarray:
     numerical gradient -- computed in one vectorised call instead of ``p + 1`` Python calls
     (the Beta fits were 16 of the evaluation's 39 s).
     """
-    from scipy.optimize import minimize
-
     p = len(x0)
 
     def fun_and_grad(x):
@@ -504,8 +502,6 @@ def _beta_fit_folds(batched_nll, x0: np.ndarray) -> np.ndarray:
     only moves its own fold's term, so the gradient of every fold's parameter ``i`` comes from
     one perturbed evaluation: ``p + 1`` evaluations per gradient, whatever F.
     """
-    from scipy.optimize import minimize
-
     n_f, p = x0.shape
 
     def fun_and_grad(x):

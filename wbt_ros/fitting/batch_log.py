@@ -21,16 +21,19 @@ rating HMI would see); otherwise the belief uses actions and stated intentions o
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from ..engine import batch
+from ..engine.kernels import CompiledModel
+from ..engine.report_likelihood import ReportLikelihood
+from ..model import WBTModel, load_model
+from ..paths import DEFAULT_MODEL
 
 COLUMNS = ("participant", "event", "mean_w", "mean_t", "mean_wo", "eu_unyield", "eu_yield", "recommended")
 
 
 def filter_log_meta():
     """Empty DataFrame with the columns and dtypes :func:`filter_log` returns (Dask's ``meta``)."""
-    import pandas as pd
-
     return pd.DataFrame({"participant": pd.Series([], dtype=object), "event": pd.Series([], dtype="int64"),
                          **{c: pd.Series([], dtype="float64") for c in COLUMNS[2:7]},
                          "recommended": pd.Series([], dtype=object)})
@@ -43,8 +46,6 @@ def log_matrices(df, width: int = 1) -> dict:
     the log sorted by (participant, event), ``kind`` (ROBOT/SCOOTER, PAD elsewhere), ``action``,
     ``intention`` (-1 = not stated) and the answers ``wellbeing``/``trust`` on 1..7 (NaN = none).
     """
-    import pandas as pd
-
     df = df.sort_values(["participant", "event"], kind="mergesort")
     pids, trip = np.unique(df["participant"].astype(str).to_numpy(), return_inverse=True)
     k = df["event"].to_numpy(dtype=np.int64)
@@ -87,12 +88,6 @@ def filter_log(df, model=None, objective: str = "wellbeing", yield_cost: float =
 
     ``model``: a model file path, a ``WBTModel`` or a ``CompiledModel`` (default: the shipped model).
     """
-    import pandas as pd
-
-    from ..engine.kernels import CompiledModel
-    from ..engine.report_likelihood import ReportLikelihood
-    from ..model import WBTModel, load_model
-    from ..paths import DEFAULT_MODEL
 
     if len(df) == 0:
         return filter_log_meta()

@@ -25,18 +25,27 @@ previous state, see :mod:`.transitions`), with the target measured:
 from __future__ import annotations
 
 import os
+import sys
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
+from threadpoolctl import threadpool_limits
+from tqdm import tqdm
 
 from ..engine.kernel_layout import context_kernel_ids, context_kernel_stack, kernel_ids
+from ..engine.kernels import CompiledModel
 from ..files import file_sha256
 from ..model.definition import ALIGNED, N_BINS, NOT_ALIGNED
+from ..model.discretize import likert_to_bins
 from ..model.model_file import WBTModel
+from . import baselines as BL
 from . import metrics as M
+from . import selection as SEL
 from .folds import grouped_folds
 from .paper_figures import PAPER_ACCURACY, PAPER_LOGLIK
+from .paper_protocol import fold_accuracy
 from .structures import (
     ALL_STRUCTURES,
     ALTERNATIVES,
@@ -49,6 +58,7 @@ from .structures import (
     cpd_from_counts,
     loglik_from_counts,
 )
+from .study_data import data_source
 
 ROW_KEY = {"r_dbn": "r", "o_dbn": "o"}
 TARGETS = ("wellbeing", "trust", "intention")
@@ -102,9 +112,6 @@ class EventArrays:
 
     @classmethod
     def from_log(cls, df) -> EventArrays:
-        import pandas as pd
-
-        from ..model.discretize import likert_to_bins
 
         df = df.sort_values(["participant", "event"], kind="mergesort").reset_index(drop=True)
         participants, group = np.unique(df["participant"].astype(str).to_numpy(), return_inverse=True)
@@ -186,8 +193,6 @@ class EventArrays:
 
 def data_sha256(path: str | os.PathLike) -> str:
     """SHA-256 of the data file actually read (``main_survey_done.csv`` for the study folder)."""
-    from .study_data import data_source
-
     file, _ = data_source(path)
     return file_sha256(file)
 
@@ -386,11 +391,10 @@ def evaluate(df, config: EvaluationConfig | None = None, data_path: str | None =
     BLAS is held to one thread: the work is thousands of tiny fits, for which a threaded BLAS
     spins more than it computes (measured: 10x slower on the shared 2-core machine).
     """
-    from threadpoolctl import threadpool_limits
-
     config = config or EvaluationConfig()
     if config.baselines:
-        # load every BLAS first: threadpool_limits only reaches libraries already loaded
+        # local imports, on purpose: load every BLAS first (threadpool_limits only reaches libraries
+        # already loaded), and only when baselines run -- sklearn alone takes ~2 s to import
         import scipy.optimize  # noqa: F401
         import scipy.special  # noqa: F401
         import sklearn.linear_model  # noqa: F401
@@ -423,10 +427,6 @@ def _predict_fold(cm, ev: EventArrays, scored: ScoredRows, seq, kid, test_group:
 
 
 def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dict:
-    from ..engine.kernels import CompiledModel
-    from . import baselines as BL
-    from .paper_protocol import fold_accuracy
-
     config = config or EvaluationConfig()
     started = time.perf_counter()
     ev = EventArrays.from_log(df)
@@ -457,8 +457,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
 
     iterator = range(config.repeats)
     if config.progress:
-        from tqdm import tqdm
-        iterator = tqdm(iterator, desc="wbt evaluate", unit="repeat", file=__import__("sys").stderr)
+        iterator = tqdm(iterator, desc="wbt evaluate", unit="repeat", file=sys.stderr)
     for _ in iterator:
         fold_of_group = grouped_folds(ev.n_groups, config.folds, rng)
         onehot = np.zeros((config.folds, ev.n_groups))
@@ -553,10 +552,6 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
 def _evaluate_selected(ev, scored, seq, kid, folds_seen, config, store, pos_w, pos_t, pos_i) -> None:
     """Refit the selected families on every fold of every repeat (one batched fit per CPD) and
     score them exactly as the DBN: same folds, same events, same metrics."""
-    from ..engine.kernels import CompiledModel
-    from . import selection as SEL
-    from .structures import count_matrix
-
     layout = SEL.selection_layout()
     per_group = count_matrix(layout, ev.row_sets(), ev.n_groups)
     total = per_group.sum(axis=0)

@@ -35,6 +35,11 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..model.definition import ACTION_STATES, LIKERT_MAX, LIKERT_MIN
+from ..model.model_file import write_atomic
+
+# PANDAS_LOCAL: pandas is imported inside the functions that build or read a frame, on purpose:
+# the CLI imports this module for EventLogError (cli/common.py, `wbt simulate`) also on an install
+# without the 'fit' extra, which has no pandas.
 
 COLUMNS = ("participant", "event", "contributor", "robot_action", "scooter_action", "intention",
            "wellbeing", "trust")
@@ -166,7 +171,7 @@ def _check_sequences(keys: Iterable[tuple[str, int]], lines: list[int], where: s
 
 
 def _frame(records: list[tuple]):
-    import pandas as pd
+    import pandas as pd  # local: see PANDAS_LOCAL
 
     cols = list(zip(*records)) if records else [()] * len(COLUMNS)
     data = {
@@ -190,7 +195,7 @@ def validate_events(df, where: str = "<events>"):
     ``LINE`` in errors is the 1-based data row position + 1 (the line it would have in the CSV).
     Accepts actions as 0/1 or "yield"/"unyield".
     """
-    import pandas as pd
+    import pandas as pd  # local: see PANDAS_LOCAL
 
     missing = [c for c in COLUMNS if c not in df.columns]
     if missing:
@@ -239,7 +244,7 @@ def validate_events(df, where: str = "<events>"):
 
 def format_event_log(df) -> str:
     """CSV text of an (in-memory, valid) event log; floats written with full precision."""
-    import pandas as pd
+    import pandas as pd  # local: see PANDAS_LOCAL
 
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
@@ -254,8 +259,6 @@ def format_event_log(df) -> str:
 
 def write_event_log(df, path: str | os.PathLike, overwrite: bool = False) -> Path:
     """Validate and write atomically; refuses to replace an existing file unless ``overwrite``."""
-    from ..model.model_file import write_atomic
-
     path = Path(path)
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path}: exists; pass overwrite=True (CLI: --force) to replace it")

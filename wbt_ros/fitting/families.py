@@ -33,8 +33,10 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import expit
 
 from ..model.definition import CPDSpec, base_name, card
+from .structures import Prior
 
 FAMILIES = ("tabular", "ordinal", "sticky", "ordinal_cat", "sticky_cat", "sticky_var", "shrunk_sticky")
 #: ``shrunk_sticky``: the tabular posterior mean under a Dirichlet prior whose *mean* is a sticky
@@ -183,8 +185,6 @@ class Parametric:
 
     def probs_and_jacobian(self, phi: np.ndarray, jacobian: bool = True):
         """P (F, K, U) and dP/dphi (F, K, U, n_params) at parameters ``phi`` (F, n_params)."""
-        from scipy.special import expit
-
         k, m = self.k, self.x.shape[1]
         n_f, u = phi.shape[0], self.x.shape[0]
         steps = np.exp(phi[:, 1:k - 1])                                        # (F, K-2)
@@ -312,8 +312,6 @@ def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndar
         table = post / post.sum(axis=1, keepdims=True)
         return expand_table(table, spec, cand.parents), phi
     if cand.family == "tabular":
-        from .structures import Prior
-
         used = CPDSpec(spec.variable, cand.parents)
         prior = Prior("bdeu", ess=cand.strength) if cand.prior_kind == "bdeu" else Prior("dirichlet", alpha=cand.strength)
         post = reduced + prior.pseudo_count(used)

@@ -21,6 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine import (
+    CompiledModel,
+    expected_utilities,
+    policy_by_bin,
+    policy_by_intention,
+    policy_cost_sweep,
+    prior,
+    recommend,
+    scooter_curve,
+)
+from ..engine.belief import condition_on_bin
 from ..files import atomic_path, write_atomic
 from ..model.definition import ACTION_STATES, BIN_VALUES, N_BINS
 from ..model.model_file import WBTModel
@@ -35,8 +46,6 @@ def setting_label(action: int, aligned: bool) -> str:
 
 def inference_curves(model: WBTModel, n_events: int = 10) -> list[dict]:
     """Rows ``{action, aligned, event, w, t, wO}``; event 0 is the prior."""
-    from ..engine import CompiledModel, scooter_curve
-
     cm = CompiledModel.from_model(model)
     rows = []
     for action, aligned in SETTINGS:
@@ -49,8 +58,6 @@ def inference_curves(model: WBTModel, n_events: int = 10) -> list[dict]:
 
 def policy_table(model: WBTModel, costs=DEFAULT_COSTS) -> list[dict]:
     """Rows ``{cost, evidence, w_prev, action}``: evidence ``none`` or ``w[k-1]`` (bin value)."""
-    from ..engine import CompiledModel, policy_cost_sweep, prior
-
     cm = CompiledModel.from_model(model)
     sweep = policy_cost_sweep(cm, prior(cm), costs)
     rows = []
@@ -94,9 +101,12 @@ def _save_png(fig, path: Path) -> None:
 
 
 def _pyplot():
+    # local imports, on purpose: the Agg backend is chosen only when we draw (importing this module
+    # must not switch the backend of a program that uses it for the numbers only), and pyplot
+    # must be imported after matplotlib.use
     import matplotlib
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # local: after matplotlib.use
     return plt
 
 
@@ -145,7 +155,7 @@ def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = Fal
         for b in range(N_BINS):
             grid[b + 1, n] = 1.0 if at[b + 1]["action"] == "yield" else 0.0
     plt = _pyplot()
-    from matplotlib.colors import ListedColormap
+    from matplotlib.colors import ListedColormap  # local: matplotlib only when drawing (see _pyplot)
     fig, ax = plt.subplots(figsize=(7, 3.6))
     step = costs[1] - costs[0] if len(costs) > 1 else 1.0
     ax.imshow(grid, aspect="auto", origin="lower", cmap=ListedColormap(["tab:red", "tab:green"]), vmin=0, vmax=1,
@@ -153,7 +163,7 @@ def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = Fal
     ax.set_yticks(range(N_BINS + 1))
     ax.set_yticklabels(["no evidence"] + [f"w[k-1] = {v:.1f}" for v in BIN_VALUES])
     ax.set_xlabel("yielding cost C (U = w + wO - C when yielding)")
-    from matplotlib.patches import Patch
+    from matplotlib.patches import Patch  # local: matplotlib only when drawing (see _pyplot)
     ax.legend(handles=[Patch(color="tab:green", label="yield"), Patch(color="tab:red", label="unyield")],
               fontsize=8, loc="upper right", framealpha=0.9)
     ax.set_title(title or "Optimal scooter action by cost and known w[k-1] (cf. paper Fig. 6)", fontsize=10)
@@ -166,8 +176,6 @@ def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = Fal
 
 def policy_facts(model: WBTModel, costs=DEFAULT_COSTS) -> dict:
     """The policy statements the paper makes, evaluated on ``model`` (for the report)."""
-    from ..engine import CompiledModel, policy_by_bin, policy_by_intention, policy_cost_sweep, prior, recommend
-
     cm = CompiledModel.from_model(model)
     b = prior(cm)
     facts = {
@@ -179,8 +187,6 @@ def policy_facts(model: WBTModel, costs=DEFAULT_COSTS) -> dict:
         "by_t_prev": {obj: [ACTION_STATES[a] if a >= 0 else "impossible" for a in policy_by_bin(cm, b, "t", obj)]
                       for obj in ("wellbeing", "trust")},
     }
-    from ..engine import expected_utilities
-    from ..engine.belief import condition_on_bin
     facts["eu_gap_by_w_prev"] = {  # EU(yield) - EU(unyield) knowing w[k-1] (positive: yield)
         obj: [float(np.diff(expected_utilities(cm, condition_on_bin(b, "w", x), obj))[0]) for x in range(N_BINS)]
         for obj in ("wellbeing", "trust")}

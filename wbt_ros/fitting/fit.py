@@ -97,6 +97,8 @@ def _pgmpy_cpd(rows, spec: CPDSpec, prior: str, alpha, ess) -> np.ndarray:
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)  # pgmpy 1.x deprecation notices
+        # local, on purpose: only fit_model needs pgmpy; every evaluation imports this module for
+        # fit_counts / pseudo_count (numpy, pinned to pgmpy in the tests) and need not load it
         from pgmpy.estimators import BayesianEstimator
         from pgmpy.models import DiscreteBayesianNetwork
 

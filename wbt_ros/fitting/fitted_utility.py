@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..engine import CompiledModel, prior
+from ..engine.belief import condition_on_bin
 from ..model.definition import ACTION_STATES, BIN_VALUES, N_BINS
 
 
@@ -39,9 +41,6 @@ def utility_counts(ev, rows: str = "all") -> np.ndarray:
 
 def policy_by_w_prev(model, utility: np.ndarray, variable: str = "w") -> dict:
     """Optimal action knowing w[k-1] when U = ``utility[bin of variable[k]]``; EU gaps per bin."""
-    from ..engine import CompiledModel, prior
-    from ..engine.belief import condition_on_bin
-
     cm = CompiledModel.from_model(model)
     b = prior(cm)
     u_state = np.repeat(utility, N_BINS) if variable == "w" else np.tile(utility, N_BINS)

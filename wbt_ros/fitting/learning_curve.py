@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .evaluate import EvaluationConfig, evaluate
+
 FRACTIONS = (0.25, 0.5, 0.75, 1.0)
 METRICS = (("wellbeing", "log_loss"), ("wellbeing", "accuracy"), ("trust", "log_loss"), ("trust", "accuracy"),
            ("intention", "log_loss"), ("intention", "accuracy"))
@@ -20,8 +22,6 @@ METHODS = ("selected", "logistic", "persistence")
 def learning_curve(df, choices: dict, fractions=FRACTIONS, subsets: int = 3, repeats: int = 4, folds: int = 5,
                    seed: int = 0) -> list[dict]:
     """Rows ``{riders, train_riders, method, target, metric, mean, sd}`` (one-step metrics)."""
-    from .evaluate import EvaluationConfig, evaluate
-
     riders = np.array(sorted(df["participant"].unique()))
     rng = np.random.default_rng(seed)
     store: dict = {}

@@ -38,7 +38,12 @@ from ..engine import batch
 from ..engine.kernels import T_OF_STATE, W_OF_STATE, CompiledModel
 from ..engine.lookahead import Planning
 from ..model.definition import BIN_VALUES, N_BINS
+from ..model.discretize import likert_to_bins
 from ..model.model_file import WBTModel
+from ..simulation.policies import DecisionContext, make_policy
+from .batch_log import log_matrices
+from .fit import fit_counts
+from .off_policy_trip import trip_end_dr
 
 STUDY_PROPENSITY = 0.5
 OUTCOMES = ("wellbeing", "trust")
@@ -89,9 +94,6 @@ class Decisions:
 
 def _arrays(df):
     """Trips of the tidy log as (trips, events) arrays, answers as bins (-1 = not measured)."""
-    from ..model.discretize import likert_to_bins
-    from .batch_log import log_matrices
-
     m = log_matrices(df)
     bins = {}
     for name in ("wellbeing", "trust"):
@@ -159,8 +161,6 @@ def outcome_model(cm: CompiledModel, dec: Decisions, rows: np.ndarray, wt: np.nd
 
 
 def _policy_actions(name: str, cm: CompiledModel, wt, wo, intention, cfg: OPEConfig) -> np.ndarray:
-    from ..simulation.policies import DecisionContext, make_policy
-
     n = len(intention)
     if name in ("shipped-cim-wellbeing",):
         name = "cim-wellbeing"
@@ -173,8 +173,6 @@ def _policy_actions(name: str, cm: CompiledModel, wt, wo, intention, cfg: OPECon
 
 def policy_probability(name: str, cm: CompiledModel, cfg: OPEConfig):
     """P(yield | node belief conditioned on the intention, wO belief, stated intention) of a policy."""
-    from ..simulation.policies import DecisionContext, make_policy
-
     if name == "study-random":
         return lambda wt, wo, i: np.full(len(i), 0.5)
     if name == "follow-intention":
@@ -197,9 +195,6 @@ def policy_probability(name: str, cm: CompiledModel, cfg: OPEConfig):
 def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEConfig(),
                       policies=None) -> dict:
     """Every policy's estimates, JSON-ready (see the module doc)."""
-    from .fit import fit_counts
-    from .off_policy_trip import trip_end_dr
-
     dec, (kind, action, intention) = decisions_of(df)
     _, _, _, _, w_bins, t_bins = _arrays(df)
     if len(dec.trip) == 0:

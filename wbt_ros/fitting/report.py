@@ -16,8 +16,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
+from ..engine import CompiledModel
 from ..model.model_file import WBTModel, write_atomic
+from .evaluate import EvaluationConfig, EventArrays, data_sha256, evaluate
+from .figures import inference_curves, plot_inference, plot_policy, policy_facts
+from .fitted_utility import fitted_utility_facts
+from .learning_curve import learning_curve
+from .metrics import auc
 from .off_policy import OPEConfig, decisions_of, evaluate_policies
 from .off_policy_report import section as off_policy_section
 from .report_files import (
@@ -31,6 +38,9 @@ from .report_files import (
     outputs,
 )
 from .report_text import render
+from .selection import choices_from_model, select, selection_table
+from .stats import paper_tests
+from .synthetic import sample_event_log
 
 #: Folds of the learning curves' cross-validation (as ``wbt evaluate``'s default).
 CURVE_FOLDS = 5
@@ -68,9 +78,6 @@ def register_section(render_lines) -> None:
 
 def in_sample_intention_auc(model: WBTModel, ev) -> float:
     """AUC of the model's P(i = yield | w[k-1]) on the very riders it was fitted on."""
-    from ..engine import CompiledModel
-    from .metrics import auc
-
     cm = CompiledModel.from_model(model)
     rows = np.flatnonzero(ev.scooter & (ev.prev >= 0) & (ev.intention >= 0) & (ev.w_prev >= 0))
     score = cm.p_intention_by_context[ev.prev_intention[rows], 1, ev.w_prev[rows]]
@@ -92,12 +99,6 @@ def selected_section_inputs(df, ev, evaluation: dict, model: WBTModel, selected_
                             figures_dir: Path, curve_repeats: int = 4) -> dict:
     """Everything section 7 needs: the selection re-run with the model's own settings, learning
     curves, the second model's figures, policies and the authors' fitted-utility lead."""
-    from threadpoolctl import threadpool_limits
-
-    from .figures import inference_curves, plot_inference, plot_policy, policy_facts
-    from .fitted_utility import fitted_utility_facts
-    from .learning_curve import learning_curve
-    from .selection import choices_from_model, select, selection_table
 
     meta = selected_model.metadata.get("selection", {})
     folds, repeats, seed = int(meta.get("folds", 5)), int(meta.get("repeats", 20)), int(meta.get("seed", 1))
@@ -127,9 +128,6 @@ def selected_section_inputs(df, ev, evaluation: dict, model: WBTModel, selected_
 
 def protocol_ceiling(model: WBTModel, n_riders: int, repeats: int, seed: int, prior) -> dict[str, float]:
     """The authors' protocol on data sampled from ``model`` itself (what a perfect model scores)."""
-    from .evaluate import EvaluationConfig, evaluate
-    from .synthetic import sample_event_log
-
     rng = np.random.default_rng(seed)
     df = sample_event_log(model, n_riders, rng, validate=False)
     res = evaluate(df, EvaluationConfig(repeats=repeats, seed=seed, prior=prior, baselines=False))
@@ -144,12 +142,7 @@ def make_report(df, data_path, data_label: str, model: WBTModel, model_label: st
     ``selected_model`` (a model written by ``wbt select``) adds section 7 and its rows in the
     tables: its families are refitted on the same folds as everything else.
     """
-    from .evaluate import data_sha256, evaluate
-    from .figures import inference_curves, plot_inference, plot_policy, policy_facts
-    from .stats import paper_tests
-
     if selected_model is not None:
-        from .selection import choices_from_model
         config.selected = choices_from_model(selected_model)
     paths = outputs(out_md, figures_dir, selected_model is not None)
     if not force:
@@ -169,7 +162,6 @@ def make_report(df, data_path, data_label: str, model: WBTModel, model_label: st
     write_atomic(figures_dir / EVALUATION_JSON, json.dumps(evaluation, indent=2, allow_nan=True) + "\n")
     evaluation["meta"]["seconds"] = timing
     rel = os.path.relpath(figures_dir, out_md.parent)
-    from .evaluate import EventArrays
     ev = EventArrays.from_log(df)
     low_w_rows = int(np.sum(ev.scooter & (ev.prev >= 0) & (ev.w_prev == 0)))
     selected = None

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.definition import INTENTION_WITH_PREVIOUS, CPDSpec
+from ..model.definition import INTENTION_WITH_PREVIOUS, N_BINS, CPDSpec
 from ..model.model_file import WBTModel
 from . import families as FAM
 from .folds import grouped_folds
@@ -205,8 +205,6 @@ def fold_models(train: np.ndarray, layout: CountLayout, choices: dict[str, FAM.C
     wO tables are uniform (never evaluated), as in :func:`.evaluate.model_from_counts`.
     With ``test`` also returns the held-out log-likelihood per fold: ``{"total": (n,), cpd: (n,)}``.
     """
-    from ..model.definition import N_BINS
-
     n = train.shape[0]
     per = {}
     loglik = {}

@@ -30,6 +30,9 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+import numpy as np
+from scipy import stats as scipy_stats
+
 
 @dataclass(frozen=True)
 class PaperFigure:
@@ -68,9 +71,6 @@ PAPER = {
 
 
 def _welch(name, description, values, groups, alternative="two-sided") -> SignificanceResult:
-    import numpy as np
-    from scipy import stats
-
     values = np.asarray(values, dtype=float)
     groups = np.asarray(groups)
     keep = ~np.isnan(values) & ~np.isnan(groups.astype(float))
@@ -78,16 +78,13 @@ def _welch(name, description, values, groups, alternative="two-sided") -> Signif
     if len(a) < 2 or len(b) < 2:
         nan = math.nan
         return SignificanceResult(name, description, "welch", alternative, len(a), len(b), nan, nan, nan, nan, nan, PAPER[name])
-    res = stats.ttest_ind(a, b, equal_var=False, alternative=alternative)
+    res = scipy_stats.ttest_ind(a, b, equal_var=False, alternative=alternative)
     return SignificanceResult(name, description, "welch", alternative, int(len(a)), int(len(b)), float(a.mean()),
                       float(b.mean()), float(res.statistic), float(res.df), float(res.pvalue), PAPER[name])
 
 
 def paper_tests(df) -> list[SignificanceResult]:
     """The paper's tests on tidy event log ``df`` (1..7 Likert scores, as measured)."""
-    import numpy as np
-    from scipy import stats
-
     df = df.reset_index(drop=True)
     prev_w = df.groupby("participant", sort=False)["wellbeing"].shift(1)
     robot = df[df["contributor"] == "robot"]
@@ -110,7 +107,7 @@ def paper_tests(df) -> list[SignificanceResult]:
     ]
     both = scooter[["wellbeing", "trust"]].dropna()
     if len(both) >= 3:
-        r = stats.pearsonr(both["trust"], both["wellbeing"])
+        r = scipy_stats.pearsonr(both["trust"], both["wellbeing"])
         stat, p = float(r.statistic), float(r.pvalue)
     else:
         stat = p = math.nan

@@ -27,6 +27,7 @@ from functools import cached_property
 import numpy as np
 
 from ..model.definition import INITIAL_CPDS, O_DBN_CPDS, R_DBN_CPDS, CPDSpec, base_name, card
+from .fit import pseudo_count
 
 #: Variables the study never measures (the other road user's well-being).
 UNMEASURED = ("wO",)
@@ -53,8 +54,6 @@ class Prior:
 
     def pseudo_count(self, spec: CPDSpec) -> float:
         """The fitting helper's per-cell pseudo-count (``fit.pseudo_count``), so both agree by construction."""
-        from .fit import pseudo_count
-
         if self.kind == "k2":
             return 1.0
         return pseudo_count(spec, self.kind, alpha=self.alpha if self.kind == "dirichlet" else None,

@@ -21,7 +21,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .event_log import EventLogError, validate_events
+import numpy as np
+import pandas as pd
+
+from .event_log import EventLogError, read_event_log, validate_events
 
 STUDY_CSV = "main_survey_done.csv"
 PROXY_CSV = "swap_action_3seq.csv"
@@ -50,8 +53,6 @@ def resolve_study_csv(path: str | os.PathLike) -> Path:
 
 def read_study_rides(path: str | os.PathLike):
     """The raw study CSV (one row per ride), ``drive_name`` read as str, with a ``_line`` column."""
-    import pandas as pd
-
     csv_path = resolve_study_csv(path)
     try:
         rides = pd.read_csv(csv_path, dtype={"drive_name": str, "mTurkID": str})
@@ -71,9 +72,6 @@ def load_study(path: str | os.PathLike):
     once each per participant, Likert scores on 1..7, ``*_total`` equal to the mean of Q1..Q7
     (when the item columns are present), intention 0/1.
     """
-    import numpy as np
-    import pandas as pd
-
     csv_path, rides = read_study_rides(path)
     items_present = all(f"{q}_{item}" in rides.columns for q in (1, 3) for item in WELLBEING_ITEMS)
     records = []
@@ -158,6 +156,5 @@ def load_events(path: str | os.PathLike):
     """Either source: a tidy event log CSV (its header says so) or the study folder/CSV."""
     file, kind = data_source(path)
     if kind == "event_log":
-        from .event_log import read_event_log
         return read_event_log(file)
     return load_study(file)

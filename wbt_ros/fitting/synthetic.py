@@ -21,9 +21,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import pandas as pd
 
 from ..model.definition import LIKERT_EDGES, LIKERT_MAX, LIKERT_MIN
 from ..model.model_file import WBTModel
+from .event_log import validate_events
 
 STUDY_SEQUENCE = ("robot", "scooter", "robot", "scooter")
 
@@ -97,8 +99,6 @@ def sample_event_log(model: WBTModel, n_participants: int, rng: np.random.Genera
     ``validate`` runs it through ``event_log.validate_events`` (row by row: skip it for very
     large logs; the columns are built in the validated dtypes either way).
     """
-    import pandas as pd
-
     s = sample_states(model, n_participants, rng, sequence)
     n, k_max = s["w"].shape
     flat = {key: v.reshape(-1) for key, v in s.items()}
@@ -121,6 +121,5 @@ def sample_event_log(model: WBTModel, n_participants: int, rng: np.random.Genera
     for col in ("participant", "contributor"):  # pandas 3 would infer its str dtype
         df[col] = df[col].astype(object)
     if validate:
-        from .event_log import validate_events
         df = validate_events(df, where="<synthetic>")
     return df

@@ -37,9 +37,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from ..model.definition import ALIGNED, BIN_VALUES, NOT_ALIGNED, SECTIONS, CPDSpec
 from ..model.discretize import likert_to_bin
+from .study_data import PROXY_CSV, StudyDataError
 
 R_COLUMNS = ("w[k-1]", "t[k-1]", "i[k]", "aR[k]", "al[k]", "t[k]", "w[k]")
 O_COLUMNS = ("w[k-1]", "t[k-1]", "aO[k]", "t[k]", "w[k]")
@@ -50,7 +52,6 @@ ID_COLUMNS = ("participant", "event")
 
 
 def _bins(values) -> list:
-    import pandas as pd
     return [pd.NA if pd.isna(v) else likert_to_bin(float(v)) for v in values]
 
 
@@ -63,7 +64,6 @@ def _pairs(df, contributor: str):
 
 
 def _table(columns: dict, ids, with_ids: bool, order: tuple[str, ...]):
-    import pandas as pd
     data = {}
     if with_ids:
         data["participant"] = list(ids["participant"])
@@ -78,7 +78,6 @@ def r_transitions(df, with_ids: bool = False):
     prev, cur = _pairs(df, "scooter")
     intention = list(cur["intention"])
     action = list(cur["scooter_action"])
-    import pandas as pd
     al = [pd.NA if pd.isna(i) else (ALIGNED if int(i) == int(a) else NOT_ALIGNED) for i, a in zip(intention, action)]
     cols = {"w[k-1]": _bins(prev["wellbeing"]), "t[k-1]": _bins(prev["trust"]), "i[k]": intention,
             "aR[k]": action, "al[k]": al, "t[k]": _bins(cur["trust"]), "w[k]": _bins(cur["wellbeing"])}
@@ -185,9 +184,6 @@ def proxy_other_tables(path: str | os.PathLike):
     transition, ``ror_ow1 -> ror_ow2`` the O-DBN one, ``ror_ow0`` the initial wO.  Returns
     ``(initial, r_other, o_other)`` DataFrames with our column names.
     """
-    import pandas as pd
-
-    from .study_data import PROXY_CSV, StudyDataError
 
     path = Path(path)
     if path.is_dir():
