@@ -7,6 +7,8 @@ import counts too: such an import only defers the cycle to the first call.
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1] / "wbt_ros"
@@ -149,3 +151,14 @@ def test_fitting_modules_import_at_the_top_unless_a_comment_says_why_not():
     assert offenders == [], "function-local imports without a reason:\n" + "\n".join(offenders)
     dunder = [p.name for p in sorted(fitting.glob("*.py")) if "__import__(" in p.read_text(encoding="utf-8")]
     assert dunder == []
+
+
+def test_what_a_light_install_imports_from_fitting_loads_neither_pandas_nor_matplotlib():
+    """cli/common.py and `wbt simulate` import these without the 'fit' extra (the reason for
+    event_log's and figures' local imports)."""
+    code = (
+        "import sys, wbt_ros.fitting.event_log, wbt_ros.simulation.figure, wbt_ros.cli.common; "
+        "print(sorted(m for m in ('pandas', 'matplotlib', 'scipy', 'pgmpy') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
