@@ -84,8 +84,7 @@ def _committed_counts() -> set[str]:
 
 def test_the_template_and_its_filler_write_no_count_or_paper_figure_by_hand():
     sources = {p: p.read_text(encoding="utf-8") for p in sorted(TEMPLATES.glob("*.md"))}
-    for name in ("report.py", "report_text.py"):
-        path = REPO / "wbt_ros" / "fitting" / name
+    for path in sorted((REPO / "wbt_ros" / "fitting").glob("*report*.py")):
         sources[path] = path.read_text(encoding="utf-8")
     paper = [f"{v:.2f}" for v in paper_figures.PAPER_LOGLIK.values()]
     paper += [f"{100 * v:.0f} %" for v in paper_figures.PAPER_ACCURACY.values()]

@@ -122,7 +122,8 @@ def test_the_papers_figures_are_written_in_one_module_only():
     literals = [re.escape(f"{v:.1f}") for v in PAPER_LOGLIK.values()]
     pattern = re.compile("|".join(rf"{lit}\d*" for lit in literals))
     offenders = []
-    for path in sorted((REPO / "wbt_ros").rglob("*.py")):
+    sources = sorted((REPO / "wbt_ros").rglob("*.py")) + sorted((REPO / "wbt_ros").rglob("templates/*.md"))
+    for path in sources:
         if path.name == "paper_figures.py":
             continue
         for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):

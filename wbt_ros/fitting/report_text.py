@@ -1,8 +1,8 @@
 """docs/REPRODUCTION.md's text: the results turned into the values of ``templates/reproduction.md``.
 
-The prose lives in the template; this module computes what it says -- every count from the
+The prose lives in the template; this module hands it what it says -- every count from the
 data actually read, every verdict ("beats", "the same", "not so", "k of n targets met") from a
-comparison of the numbers -- and formats the tables.  :func:`render` is a pure function of
+comparison of the numbers (:mod:`.report_findings`), the tables (:mod:`.report_tables`).  :func:`render` is a pure function of
 :class:`~.report.ReportInputs`.
 """
 
@@ -24,15 +24,37 @@ from .paper_figures import (
     PAPER_TRADEOFF_COST,
 )
 from .report_files import EVALUATION_JSON, FIG5, FIG6, SELECTION_JSON
+from .report_findings import (
+    TRADEOFF_TOLERANCE,
+    beats_on_all,
+    fig5_directions,
+    majority_share,
+    metric,
+    paper_low_w_bins,
+    rising,
+    targets_rows,
+    unyield_bins,
+)
+from .report_tables import (
+    bin_label,
+    cells,
+    ci,
+    curve_ends,
+    curve_summary,
+    last_event,
+    learning_curve_table,
+    loglik_table,
+    metric_table,
+    pct0,
+    protocol_rows,
+    stats_rows,
+)
 from .stats import PAPER as PAPER_TESTS
 
 TEMPLATE = "reproduction.md"
 #: The paper's Pearson r(df) over rides: df = rides - 2.
 PAPER_CORR_DF = int(PAPER_TESTS["trust_wellbeing_corr"].df)
 RIDES_IMPLIED_BY_PAPER = PAPER_CORR_DF + 2
-#: How close our no-evidence trade-off threshold must be to the paper's cost to count as the same.
-TRADEOFF_TOLERANCE = 0.02
-LOWER_BETTER = ("mae", "log_loss")
 NUMBER_WORDS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight", 9: "nine", 10: "ten"}
 
 _blocks: Blocks | None = None
@@ -53,75 +75,10 @@ def _t(block: str, **values) -> str:
 # --- number formats ---------------------------------------------------------------------------
 
 
-def ci(e: dict, digits: int = 3, pct: bool = False) -> str:
-    if pct:
-        return f"{100 * e['mean']:.1f} % [{100 * e['ci_low']:.1f}, {100 * e['ci_high']:.1f}]"
-    return f"{e['mean']:.{digits}f} [{e['ci_low']:.{digits}f}, {e['ci_high']:.{digits}f}]"
-
-
-def _p(p: float) -> str:
-    return "<0.0001" if p < 1e-4 else f"{p:.4f}"
-
-
-def _pct0(x: float) -> str:
-    return f"{100 * x:.0f} %"
-
-
-def _bin(k: int) -> str:
-    return f"{BIN_VALUES[k]:.1f}"
-
-
 # --- results looked up --------------------------------------------------------------------------
 
 
-def metric(ev: dict, method: str, setting: str, target: str, name: str):
-    """Mean of one metric of one method (``dbn``, ``selected`` or a baseline name), or None."""
-    label = "model (DBN)" if method == "dbn" else (SELECTED_LABEL if method == "selected" else method)
-    for m, st, tg, x in metric_rows(ev):
-        if m == label and st == setting and tg == target and name in x:
-            return x[name]["mean"]
-    return None
-
-
-def majority_share(ev: dict) -> float:
-    try:
-        return ev["baselines"]["majority"]["one_step"]["intention"]["accuracy"]["mean"]
-    except KeyError:
-        return float("nan")
-
-
-def beats_on_all(ev: dict, a: str, b: str, target: str) -> tuple[bool, list[str]]:
-    """Does ``a`` beat ``b`` on every one-step metric of ``target``; the metrics where it does not."""
-    worse = []
-    for name in ("accuracy", "within_one", "mae", "log_loss"):
-        x, y = metric(ev, a, "one_step", target, name), metric(ev, b, "one_step", target, name)
-        if x is None or y is None:
-            continue
-        better = x < y if name in LOWER_BETTER else x > y
-        if not better:
-            worse.append(name)
-    return not worse, worse
-
-
 # --- the summary and section 1 ---------------------------------------------------------------------
-
-
-def _stat_text(r) -> str:
-    sym = "r" if r.kind == "pearson" else "t"
-    return f"{sym}({r.df:.2f}) = {r.statistic:.3f}" if r.kind != "pearson" else f"r({int(r.df)}) = {r.statistic:.4f}"
-
-
-def stats_rows(stats, rides: int) -> list[str]:
-    rows = []
-    for r in stats:
-        if r.paper is None:
-            continue
-        sym = "r" if r.kind == "pearson" else "t"
-        rows.append(
-            f"| {r.description} | {sym}({r.paper.df:g}) = {r.paper.statistic:g}, p {r.paper.p} | {_stat_text(r)}, "
-            f"p {_p(r.p_value)} | {rides} rides |"
-        )
-    return rows
 
 
 def stats_gap(stats) -> str:
@@ -137,18 +94,6 @@ def paper_rides_note(rides: int) -> str:
     if rides == RIDES_IMPLIED_BY_PAPER:
         return _t("rides_as_paper", paper_corr_df=PAPER_CORR_DF)
     return _t("rides_unlike_paper", paper_corr_df=PAPER_CORR_DF, paper_rides=RIDES_IMPLIED_BY_PAPER)
-
-
-def protocol_rows(ev: dict, ceiling: dict) -> list[str]:
-    pp, one, base = ev["paper_protocol"], ev["one_step"], ev["baselines"]
-    rows = []
-    for k in ("wellbeing", "trust", "intention"):
-        maj = base.get("majority", {}).get("one_step", {}).get(k, {}).get("accuracy")
-        rows.append(
-            f"| {k} | {_pct0(PAPER_ACCURACY[k])} | {ci(pp[k], pct=True)} | {100 * ceiling[k]:.1f} % | "
-            f"{ci(one[k]['accuracy'], pct=True)} | {'-' if maj is None else ci(maj, pct=True)} |"
-        )
-    return rows
 
 
 def auc_per_fold(one: dict) -> str:
@@ -189,37 +134,12 @@ def intention_text(ev: dict, counts: dict) -> str:
         comparison=_t("intention_no_better" if acc <= maj + 0.005 else "intention_better"),
         pooled=f"{pooled['mean']:.2f}",
         per_fold=per_fold_text,
-        paper_acc=_pct0(PAPER_ACCURACY["intention"]),
+        paper_acc=pct0(PAPER_ACCURACY["intention"]),
         split=f"{100 * maj:.0f}/{100 * (1 - maj):.0f}",
     )
 
 
 # --- section 2 ------------------------------------------------------------------------------------
-
-
-def metric_table(evaluation: dict, target: str) -> list[str]:
-    if target == "intention":
-        names = (
-            ("accuracy", "accuracy"),
-            ("log_loss", "log-loss (nats)"),
-            ("auc", "AUC (pooled over folds)"),
-            ("auc_per_fold", "AUC (per fold, mean)"),
-        )
-    else:
-        names = (
-            ("accuracy", "exact bin"),
-            ("within_one", "within one bin"),
-            ("mae", "MAE of E[.] on [0, 1]"),
-            ("log_loss", "log-loss (nats)"),
-        )
-    lines = ["| method | setting | " + " | ".join(n for _, n in names) + " |", "|---|---|" + "---|" * len(names)]
-    for method, setting, tgt, m in metric_rows(evaluation):
-        if tgt != target:
-            continue
-        bold = "**" if method.startswith("model") else ""
-        cells = [f"{bold}{ci(m[k])}{bold}" if k in m else "-" for k, _ in names]
-        lines.append(f"| {bold}{method}{bold} | {setting.replace('_', '-')} | " + " | ".join(cells) + " |")
-    return lines
 
 
 def numbers_say(ev: dict) -> list[str]:
@@ -253,22 +173,6 @@ def numbers_say(ev: dict) -> list[str]:
 
 
 # --- section 3 ------------------------------------------------------------------------------------
-
-
-def loglik_table(ll: dict) -> list[str]:
-    lines = [
-        "| structure | network | held-out log-likelihood (nats) | vs the paper's structure | paper |",
-        "|---|---|---|---|---|",
-    ]
-    for name in ("r_dbn", "o_dbn"):
-        lines.append(
-            f"| **paper's {name.replace('_', '-').upper()}** | {name} | {ci(ll[name], 1)} | - | {ll[name]['paper']:.2f} |"
-        )
-    for name, e in ll["alternatives"].items():
-        lines.append(
-            f"| {name}: {e['description']} | {e['network']} | {ci(e, 1)} | {e['delta_vs_paper_structure']:+.1f} | - |"
-        )
-    return lines
 
 
 NETWORK_LABELS = (("r_dbn", "scooter"), ("o_dbn", "robot"))
@@ -313,63 +217,9 @@ def winner_text(ll: dict, counts: dict) -> str:
 # --- section 4: Fig. 5 ------------------------------------------------------------------------------
 
 
-def _last_event(curves: list) -> int:
-    return max(r["event"] for r in curves)
-
-
-def _curve_key(action: str, aligned: int) -> str:
-    return f"{action}, {'aligned' if aligned else 'not aligned'}"
-
-
-def curve_ends(curves: list) -> dict:
-    """``"yield, aligned"`` -> formatted E[w], E[t], E[wO] ``start -> end`` over the curve."""
-    last = _last_event(curves)
-    out = {}
-    for action in ("yield", "unyield"):
-        for aligned in (1, 0):
-            sel = [r for r in curves if r["action"] == action and r["aligned"] == aligned]
-            a, b = sel[0], [r for r in sel if r["event"] == last][0]
-            out[_curve_key(action, aligned)] = {k: f"{a[k]:.3f} -> {b[k]:.3f}" for k in ("w", "t", "wO")}
-    return out
-
-
-def curve_summary(curves: list) -> list[str]:
-    last = _last_event(curves)
-    lines = [
-        f"| scooter action, alignment | E[w] event 0 -> {last} | E[t] event 0 -> {last} | E[wO] event 0 -> {last} |",
-        "|---|---|---|---|",
-    ]
-    for key, e in curve_ends(curves).items():
-        lines.append(f"| {key} | {e['w']} | {e['t']} | {e['wO']} |")
-    return lines
-
-
-def curve_checks(curves: list) -> dict[str, bool]:
-    last = _last_event(curves)
-
-    def end(action, aligned, key):
-        return [r for r in curves if r["action"] == action and r["aligned"] == aligned and r["event"] == last][0][key]
-
-    start = curves[0]
-    return {
-        "w rises when aligned": all(end(a, 1, "w") > start["w"] for a in ("yield", "unyield")),
-        "w falls when not aligned": all(end(a, 0, "w") < start["w"] for a in ("yield", "unyield")),
-        "wO rises when the scooter yields": end("yield", 1, "wO") > start["wO"],
-        "wO falls when the scooter unyields": end("unyield", 1, "wO") < start["wO"],
-    }
-
-
-def fig5_directions(curves: list) -> tuple[bool, bool]:
-    """(w moves with alignment as in the paper, wO moves with the action as in the paper)."""
-    checks = curve_checks(curves)
-    w_ok = checks["w rises when aligned"] and checks["w falls when not aligned"]
-    o_ok = checks["wO rises when the scooter yields"] and checks["wO falls when the scooter unyields"]
-    return w_ok, o_ok
-
-
 def curve_text(curves: list) -> str:
     w_ok, o_ok = fig5_directions(curves)
-    last = _last_event(curves)
+    last = last_event(curves)
     ends = {(r["action"], r["aligned"]): r for r in curves if r["event"] == last}
     hi = max(ends, key=lambda k: ends[k]["t"])
     lo = min(ends, key=lambda k: ends[k]["t"])
@@ -397,21 +247,8 @@ def _yes(flag: bool) -> str:
     return "yes" if flag else "no"
 
 
-def _rising(values) -> bool:
-    return all(b > a for a, b in zip(values, values[1:]))
-
-
-def paper_low_w_bins() -> list[str]:
-    """The w[k-1] bins in which the paper's rule unyields."""
-    return [_bin(k) for k, v in enumerate(BIN_VALUES) if v <= PAPER_LOW_WELLBEING_UNYIELD]
-
-
-def unyield_bins(actions) -> list[str]:
-    return [_bin(k) for k, a in enumerate(actions) if a == "unyield"]
-
-
 def _bin_range(sep: str = "..") -> str:
-    return f"{_bin(0)}{sep}{_bin(len(BIN_VALUES) - 1)}"
+    return f"{bin_label(0)}{sep}{bin_label(len(BIN_VALUES) - 1)}"
 
 
 def policy_rows(facts: dict) -> list[str]:
@@ -444,7 +281,7 @@ def policy_rows(facts: dict) -> list[str]:
             else _t("switches_at", flips=str(flips))
         ),
         "same_tradeoff": _yes(len(flips) == 1 and abs(threshold - PAPER_TRADEOFF_COST) <= TRADEOFF_TOLERANCE),
-        "thresholds_by_bin": ", ".join(f"{_bin(k)}: {c:.3f}" for k, c in enumerate(thr)),
+        "thresholds_by_bin": ", ".join(f"{bin_label(k)}: {c:.3f}" for k, c in enumerate(thr)),
         "same_tradeoff_by_w": _tradeoff_by_w_verdict(thr),
     }
     for obj, u in (("wellbeing", "w"), ("trust", "t")):
@@ -462,7 +299,7 @@ def _tradeoff_by_w_verdict(thr) -> str:
     threshold rises with w[k-1] and spans the band; "partly": some bins' thresholds lie in the
     band; "no": none does."""
     band_low, band_high = PAPER_TRADEOFF_BAND
-    if _rising(thr) and min(thr) >= band_low - TRADEOFF_TOLERANCE and max(thr) >= band_high:
+    if rising(thr) and min(thr) >= band_low - TRADEOFF_TOLERANCE and max(thr) >= band_high:
         return "yes"
     if any(band_low - TRADEOFF_TOLERANCE <= c <= band_high for c in thr):
         return _t("partly")
@@ -486,11 +323,11 @@ def policy_text(facts: dict, low_w_rows: int | None = None) -> str:
     band_low, band_high = PAPER_TRADEOFF_BAND
     tradeoff = _t(
         "policy_tradeoff",
-        thr_trend=_t("rises_with" if _rising(thr) else "changes_with"),
+        thr_trend=_t("rises_with" if rising(thr) else "changes_with"),
         thr_low=f"{thr[0]:.3f}",
-        bin_low=_bin(0),
+        bin_low=bin_label(0),
         thr_high=f"{thr[-1]:.3f}",
-        bin_high=_bin(len(BIN_VALUES) - 1),
+        bin_high=bin_label(len(BIN_VALUES) - 1),
         thr_min=f"{min(thr):.2f}",
         thr_max=f"{max(thr):.2f}",
         paper_band_low=f"{band_low:g}",
@@ -553,74 +390,6 @@ def fitted_utility_lines(selected: dict | None) -> list[str]:
 # --- section 7: the selected model ---------------------------------------------------------------------
 
 
-def targets_rows(ev: dict) -> list[tuple[str, str, float | None, float | None, bool | None]]:
-    """(target, reference, selected value, reference value, met)."""
-    out = []
-
-    def add(label, ref_label, sel, ref, lower):
-        met = None if sel is None or ref is None else (sel < ref if lower else sel >= ref)
-        out.append((label, ref_label, sel, ref, met))
-
-    for target in ("wellbeing", "trust"):
-        add(
-            f"one-step log-loss, {target}",
-            "logistic regression",
-            metric(ev, "selected", "one_step", target, "log_loss"),
-            metric(ev, "logistic", "one_step", target, "log_loss"),
-            True,
-        )
-    add(
-        "one-step log-loss, intention",
-        "persistence",
-        metric(ev, "selected", "one_step", "intention", "log_loss"),
-        metric(ev, "persistence", "one_step", "intention", "log_loss"),
-        True,
-    )
-    for target in ("wellbeing", "trust", "intention"):
-        add(
-            f"one-step exact-bin accuracy, {target}",
-            "persistence (at least)",
-            metric(ev, "selected", "one_step", target, "accuracy"),
-            metric(ev, "persistence", "one_step", target, "accuracy"),
-            False,
-        )
-    for target in ("wellbeing", "trust", "intention"):
-        others = [
-            x["log_loss"]["mean"]
-            for m, st, tg, x in metric_rows(ev)
-            if tg == target and st == "open_loop" and m != SELECTED_LABEL
-        ]
-        add(
-            f"open-loop log-loss, {target}",
-            "best other method",
-            metric(ev, "selected", "open_loop", target, "log_loss"),
-            min(others) if others else None,
-            True,
-        )
-    return out
-
-
-def learning_curve_table(rows: list) -> list[str]:
-    sizes = sorted({r["riders"] for r in rows})
-    keys = [
-        ("wellbeing", "log_loss"),
-        ("wellbeing", "accuracy"),
-        ("trust", "log_loss"),
-        ("trust", "accuracy"),
-        ("intention", "accuracy"),
-    ]
-    head = "| riders (train) | " + " | ".join(f"{t} {m}: selected / logistic / persistence" for t, m in keys) + " |"
-    out = [head, "|---|" + "---|" * len(keys)]
-    for n in sizes:
-        cells = []
-        for t, m in keys:
-            v = {r["method"]: r["mean"] for r in rows if r["riders"] == n and r["target"] == t and r["metric"] == m}
-            cells.append(" / ".join(f"{v[k]:.3f}" if k in v else "-" for k in ("selected", "logistic", "persistence")))
-        train = [r["train_riders"] for r in rows if r["riders"] == n][0]
-        out.append(f"| {n} ({train}) | " + " | ".join(cells) + " |")
-    return out
-
-
 def learning_curve_gaps(rows: list) -> str:
     sizes = sorted({r["riders"] for r in rows})
 
@@ -640,10 +409,6 @@ def learning_curve_gaps(rows: list) -> str:
             continue
         parts.append(f"{t} {m.replace('_', '-')} (selected - {ref}) by size: " + ", ".join(f"{g:+.3f}" for g in gaps))
     return "; ".join(parts)
-
-
-def _cells(row: str) -> list[str]:
-    return [x.strip() for x in row.strip("|").split("|")]
 
 
 def selected_section(inp) -> list[str]:
@@ -686,7 +451,7 @@ def selected_section(inp) -> list[str]:
     curve_rows = [f"| {key} | {pa[key]['w']} | {sa[key]['w']} | {pa[key]['t']} | {sa[key]['t']} |" for key in pa]
     paired = []
     for rp, rs in zip(policy_rows(inp.facts)[2:], policy_rows(sel["facts"])[2:]):
-        cp, cs = _cells(rp), _cells(rs)
+        cp, cs = cells(rp), cells(rs)
         paired.append(f"| {cp[0]} (paper: {cp[1]}) | {cp[2]} | {cs[2]} |")
     meta = sel["selection_meta"]
     return blocks().lines(
@@ -711,7 +476,7 @@ def selected_section(inp) -> list[str]:
         fig6=sel["fig6"],
         fig5_csv=sel["fig5"].replace(".png", ".csv"),
         fig6_csv=sel["fig6"].replace(".png", ".csv"),
-        curve_events=_last_event(sel["curves"]),
+        curve_events=last_event(sel["curves"]),
         curve_rows=curve_rows,
         policy_rows=paired,
         policy_verdict=policy_verdict(sel["facts"]),
@@ -770,7 +535,7 @@ def render(inp, extra_sections: list[str] | None = None) -> str:
         "winner_r": ll["winner"]["r_dbn"],
         "winner_o": ll["winner"]["o_dbn"],
         "winner_text": winner_text(ll, c),
-        "curve_events": _last_event(inp.curves),
+        "curve_events": last_event(inp.curves),
         "fig5": FIG5,
         "fig5_csv": FIG5.replace(".png", ".csv"),
         "curve_summary": curve_summary(inp.curves),
@@ -785,7 +550,7 @@ def render(inp, extra_sections: list[str] | None = None) -> str:
         "extra_sections": extra_sections or [],
     }
     for k in ("wellbeing", "trust", "intention"):
-        values[f"paper_acc_{k}"] = _pct0(PAPER_ACCURACY[k])
+        values[f"paper_acc_{k}"] = pct0(PAPER_ACCURACY[k])
         values[f"protocol_{k}"] = ci(pp[k], pct=True)
         values[f"one_step_acc_{k}"] = f"{100 * one[k]['accuracy']['mean']:.1f} %"
     for target in ("wellbeing", "trust", "intention"):
