@@ -71,21 +71,24 @@ def prior_description(prior: str = DEFAULT_PRIOR, alpha: float | None = None, es
     return {"type": "bdeu", "equivalent_sample_size": DEFAULT_ESS if ess is None else float(ess)}
 
 
+def _fit_every_cpd(tables: dict, fit_one) -> dict[str, dict[str, np.ndarray]]:
+    """``fit_one(rows, spec)`` for every fitted CPD of the model definition, by section."""
+    return {section: {spec.variable: fit_one(tables[section][spec.variable], spec) for spec in specs if spec.fitted}
+            for section, specs in SECTIONS.items()}
+
+
 def fit_counts(df, prior: str = DEFAULT_PRIOR, alpha: float | None = None, ess: float | None = None,
                tables: dict | None = None) -> WBTModel:
     """Posterior-mean CPDs from counts (numpy only); ``df`` is a tidy event log."""
     prior = _check_prior(prior, alpha, ess)
     tables = training_tables(df) if tables is None else tables
-    cpds: dict[str, dict[str, np.ndarray]] = {}
-    for section, specs in SECTIONS.items():
-        cpds[section] = {}
-        for spec in specs:
-            if not spec.fitted:
-                continue
-            counts = count_tensor(tables[section][spec.variable], spec)
-            posterior = counts + pseudo_count(spec, prior, alpha, ess)
-            cpds[section][spec.variable] = posterior / posterior.sum(axis=0, keepdims=True)
-    return WBTModel(cpds=cpds, metadata={"prior": prior_description(prior, alpha, ess), "estimator": "counts"})
+
+    def fit_one(rows, spec):
+        posterior = count_tensor(rows, spec) + pseudo_count(spec, prior, alpha, ess)
+        return posterior / posterior.sum(axis=0, keepdims=True)
+
+    return WBTModel(cpds=_fit_every_cpd(tables, fit_one),
+                    metadata={"prior": prior_description(prior, alpha, ess), "estimator": "counts"})
 
 
 def _pgmpy_cpd(rows, spec: CPDSpec, prior: str, alpha, ess) -> np.ndarray:
@@ -137,12 +140,7 @@ def fit_model(df, prior: str = DEFAULT_PRIOR, alpha: float | None = None, ess: f
     prior = _check_prior(prior, alpha, ess)
     pseudo_count(SECTIONS["initial"][0], prior, alpha, ess)  # validates alpha / ess
     tables = training_tables(df) if tables is None else tables
-    cpds: dict[str, dict[str, np.ndarray]] = {}
-    for section, specs in SECTIONS.items():
-        cpds[section] = {}
-        for spec in specs:
-            if spec.fitted:
-                cpds[section][spec.variable] = _pgmpy_cpd(tables[section][spec.variable], spec, prior, alpha, ess)
+    cpds = _fit_every_cpd(tables, lambda rows, spec: _pgmpy_cpd(rows, spec, prior, alpha, ess))
     return WBTModel(cpds=cpds, metadata={"prior": prior_description(prior, alpha, ess),
                                          "estimator": "pgmpy.estimators.BayesianEstimator"})
 
