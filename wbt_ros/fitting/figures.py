@@ -100,15 +100,6 @@ def _save_png(fig, path: Path) -> None:
         fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})
 
 
-def finish_figure(plt, fig, png: Path, csv_path: Path, rows: list[dict]) -> tuple[Path, Path]:
-    """Lay out, write the PNG and the CSV of its numbers (both atomically), close the figure."""
-    fig.tight_layout()
-    _save_png(fig, png)
-    plt.close(fig)
-    write_atomic(csv_path, csv_text(rows))
-    return png, csv_path
-
-
 def _pyplot():
     # local imports, on purpose: the Agg backend is chosen only when we draw (importing this module
     # must not switch the backend of a program that uses it for the numbers only), and pyplot
@@ -144,7 +135,11 @@ def plot_inference(model: WBTModel, out_png, n_events: int = 10, force: bool = F
     axes[0].set_ylabel("expected value on [0, 1]")
     axes[2].legend(fontsize=7, loc="lower left")
     fig.suptitle(title or "Inferred states over consecutive scooter events (cf. paper Fig. 5)", fontsize=10)
-    return finish_figure(plt, fig, png, csv_path, rows)
+    fig.tight_layout()
+    _save_png(fig, png)
+    plt.close(fig)
+    write_atomic(csv_path, csv_text(rows))
+    return png, csv_path
 
 
 def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = False,
@@ -172,7 +167,11 @@ def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = Fal
     ax.legend(handles=[Patch(color="tab:green", label="yield"), Patch(color="tab:red", label="unyield")],
               fontsize=8, loc="upper right", framealpha=0.9)
     ax.set_title(title or "Optimal scooter action by cost and known w[k-1] (cf. paper Fig. 6)", fontsize=10)
-    return finish_figure(plt, fig, png, csv_path, rows)
+    fig.tight_layout()
+    _save_png(fig, png)
+    plt.close(fig)
+    write_atomic(csv_path, csv_text(rows))
+    return png, csv_path
 
 
 def policy_facts(model: WBTModel, costs=DEFAULT_COSTS) -> dict:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..fitting.figures import _pyplot, check_outputs, finish_figure
+from ..fitting.figures import _pyplot, _save_png, check_outputs, csv_text
+from ..model.model_file import write_atomic
 
 
 def plot_tradeoff(rows: list[dict], out_png: str | os.PathLike, force: bool = False,
@@ -49,4 +50,8 @@ def plot_tradeoff(rows: list[dict], out_png: str | os.PathLike, force: bool = Fa
     ax.legend(fontsize=7, loc="best")
     ax.set_title("trade-off curve (each point: one C)", fontsize=9)
     fig.suptitle(title or "Trade-off objective U = w + wO - C per yield, simulated trips", fontsize=10)
-    return finish_figure(plt, fig, png, csv_path, rows)
+    fig.tight_layout()
+    _save_png(fig, png)
+    plt.close(fig)
+    write_atomic(csv_path, csv_text(rows))
+    return png, csv_path
