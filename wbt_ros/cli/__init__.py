@@ -1,6 +1,8 @@
 """The ``wbt`` command line.  Each subcommand lives in its own module under ``wbt_ros.cli``
-exposing ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``; modules keep heavy
-imports (pgmpy, pandas, rclpy, mcap) inside ``run`` so ``wbt --help`` stays instant.
+exposing ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.  ``wbt --help`` imports
+every subcommand module (to list them), so a module imports at its top only what is light (the
+standard library, ``paths``, ``common``); numpy and the engine, pandas/pgmpy, rclpy
+and mcap are imported inside the functions that use them, each group with a comment saying so.
 """
 
 from __future__ import annotations
@@ -8,6 +10,8 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+
+from .. import __version__
 
 #: subcommand -> module (relative to this package)
 COMMANDS = {
@@ -41,7 +45,6 @@ class MissingSubcommand(RuntimeError):
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="wbt", description=(
         "Rider well-being/trust belief tracking and yield/unyield decision support."))
-    from .. import __version__
     parser.add_argument("--version", action="version", version=f"wbt_ros {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, module_name in COMMANDS.items():
@@ -71,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
+    # imported on use: keeps numpy out of `wbt --help`
     from ..engine.checkpoint import CheckpointError
     from ..model.model_file import ModelFileError
     try:

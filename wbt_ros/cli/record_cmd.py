@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+
+from . import CLIError
 
 HELP = "record the node's input topics (and optionally its outputs) into a rosbag2 bag (MCAP)"
 DESCRIPTION = HELP + """.
 
 Subscribes to interaction/{contributor,robot_action,rider_intention,scooter_action,rider_report}
-(and with --outputs, wellbeing_trust/* and /diagnostics) and writes every message with its
+and, when the wbt_msgs interfaces are built, interaction/events (with --outputs also
+wellbeing_trust/*, their typed counterparts and /diagnostics) and writes every message with its
 receive time, the way `ros2 bag record -s mcap` would: a rosbag2 bag folder NAME/ holding
 NAME_0.mcap and metadata.yaml (`ros2 bag info NAME`, `ros2 bag play NAME`), or a single MCAP
 file if NAME ends in .mcap.  Stops on Ctrl-C, SIGTERM or after --duration; the bag appears
@@ -31,11 +36,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    import sys
-    from pathlib import Path
-
-    from . import CLIError
-
     out = Path(args.out)
     if not out.name or out.name in (".", ".."):
         raise CLIError(f"--out {args.out}: give the name of the bag folder to create")
@@ -46,6 +46,7 @@ def run(args) -> int:
     if args.duration is not None and not args.duration > 0:
         raise CLIError(f"--duration must be > 0, got {args.duration}")
 
+    # imported on use: keeps numpy, rclpy ('ros' extra), mcap ('bags' extra) out of `wbt --help`
     from ..bags.mcap_io import BagError
     from ..bags.recorder import record
     from ..bags.ros_session import RosSessionError

@@ -1,7 +1,8 @@
 """The node's parameters: one table of names, defaults, meanings, ranges and checks.
 
 This table is the single source for the ParameterDescriptors the node declares, the checks
-its run-time callback applies, and (by hand) the README table and ``params/scooter.yaml``.
+its run-time callback applies, and (by hand) the table in docs/node.md and ``params/scooter.yaml``
+(tests/test_parameter_docs.py checks all three).
 Validation here is pure (no rclpy); the node turns failures into start-up errors or
 ``SetParametersResult(successful=False, reason=...)``.
 """
@@ -11,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from ..engine.decision import OBJECTIVES
@@ -48,7 +50,6 @@ def _state_file(value: Any) -> str | None:
     would otherwise become a new tree, silently); the checkpoint's directory must exist."""
     if not value:
         return None
-    from pathlib import Path
 
     parent = Path(value).expanduser().parent
     if not parent.is_dir():
