@@ -22,8 +22,10 @@ N_ALIGNMENTS = card("al[k]")
 N_STATED = card("aR[k]") * N_ALIGNMENTS
 #: Kernels of :func:`kernel_ids`: stated (action, alignment), then not stated (per action), then robot (per action).
 N_KERNELS = N_STATED + card("aR[k]") + card("aO[k]")
+#: Not-stated scooter kernels of :func:`context_kernel_ids`: one per (``ip`` context, action).
+N_CONTEXT_MARGINAL = card("ip[k]") * card("aR[k]")
 #: Kernels of :func:`context_kernel_ids`: as :data:`N_KERNELS` with "not stated" per ``ip`` context.
-N_CONTEXT_KERNELS = N_STATED + card("ip[k]") * card("aR[k]") + card("aO[k]")
+N_CONTEXT_KERNELS = N_STATED + N_CONTEXT_MARGINAL + card("aO[k]")
 
 
 def kernel_stack(cm: CompiledModel) -> np.ndarray:
@@ -51,11 +53,10 @@ def context_kernel_stack(cm: CompiledModel) -> np.ndarray:
     0..3 as there; 4 + ctx * 2 + a: scooter, intention not stated, ``ip`` state ctx; 10 + a:
     robot.  For a model whose intention ignores ``ip`` the contexts coincide.
     """
-    n_marg = card("ip[k]") * card("aR[k]")
     return np.concatenate(
         [
             cm.r_joint.reshape(N_STATED, N_JOINT, N_JOINT),
-            cm.r_joint_marg_by_context.reshape(n_marg, N_JOINT, N_JOINT),
+            cm.r_joint_marg_by_context.reshape(N_CONTEXT_MARGINAL, N_JOINT, N_JOINT),
             cm.o_joint,
         ]
     )
