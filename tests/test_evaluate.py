@@ -18,20 +18,15 @@ from wbt_ros.cli import main
 from wbt_ros.engine import BeliefTracker, CompiledModel
 from wbt_ros.engine import belief as B
 from wbt_ros.fitting import metrics as M
-from wbt_ros.fitting.evaluate import (
-    DOCUMENTED_KEYS,
-    EvaluationConfig,
-    EventArrays,
-    ScoredRows,
-    count_layout,
-    evaluate,
-    model_from_counts,
-    one_step,
-    open_loop,
-)
+from wbt_ros.fitting.evaluate import DOCUMENTED_KEYS, EvaluationConfig, evaluate
+from wbt_ros.fitting.event_arrays import EventArrays
 from wbt_ros.fitting.event_log import write_event_log
 from wbt_ros.fitting.fit import fit_counts, log_likelihood
+from wbt_ros.fitting.fold_models import count_layout, model_from_counts
 from wbt_ros.fitting.folds import grouped_folds
+from wbt_ros.fitting.one_step import one_step
+from wbt_ros.fitting.open_loop import open_loop
+from wbt_ros.fitting.predictions import ScoredRows
 from wbt_ros.fitting.structures import O_DBN, R_DBN, Prior, count_matrix, loglik_from_counts
 from wbt_ros.fitting.synthetic import sample_event_log
 from wbt_ros.model import load_model, random_model

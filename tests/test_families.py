@@ -13,7 +13,8 @@ import pytest
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.fitting import families as FAM
 from wbt_ros.fitting import selection as SEL
-from wbt_ros.fitting.evaluate import EvaluationConfig, EventArrays, evaluate
+from wbt_ros.fitting.evaluate import EvaluationConfig, evaluate
+from wbt_ros.fitting.event_arrays import EventArrays
 from wbt_ros.fitting.metrics import per_fold_auc
 from wbt_ros.fitting.synthetic import sample_event_log
 from wbt_ros.model import load_model, random_model

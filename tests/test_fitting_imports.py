@@ -104,7 +104,7 @@ def test_the_graph_sees_relative_and_function_local_imports():
     # module level, relative: baselines uses the engine's kernel numbering
     assert "wbt_ros.engine.kernel_layout" in graph["wbt_ros.fitting.baselines"]
     # ``from . import metrics as M`` names the module, not only the package
-    assert "wbt_ros.fitting.metrics" in graph["wbt_ros.fitting.evaluate"]
+    assert "wbt_ros.fitting.metrics" in graph["wbt_ros.fitting.scoring"]
 
 
 def test_fitting_modules_import_each_other_without_a_cycle():
@@ -115,7 +115,7 @@ def test_fitting_modules_import_each_other_without_a_cycle():
 def test_the_kernel_layout_lives_with_the_engine_and_knows_nothing_of_fitting():
     graph = import_graph()
     assert not any(m.startswith(FITTING) for m in graph["wbt_ros.engine.kernel_layout"])
-    assert "wbt_ros.engine.kernel_layout" in graph["wbt_ros.fitting.evaluate"]
+    assert "wbt_ros.engine.kernel_layout" in graph["wbt_ros.fitting.event_arrays"]
 
 
 def _local_imports_without_a_reason(path: Path) -> list[str]:

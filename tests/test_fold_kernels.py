@@ -18,18 +18,11 @@ from wbt_ros.fitting import baselines as BL
 from wbt_ros.fitting import fold_kernels as FK
 from wbt_ros.fitting import metrics as M
 from wbt_ros.fitting import selection as SEL
-from wbt_ros.fitting.evaluate import (
-    SETTINGS,
-    EventArrays,
-    Predictions,
-    ScoredRows,
-    _positions,
-    _predict_fold,
-    count_layout,
-    model_from_counts,
-)
+from wbt_ros.fitting.event_arrays import EventArrays
 from wbt_ros.fitting.families import Candidate
+from wbt_ros.fitting.fold_models import count_layout, model_from_counts
 from wbt_ros.fitting.folds import grouped_folds
+from wbt_ros.fitting.predictions import SETTINGS, Predictions, ScoredRows, predict_fold, scored_positions
 from wbt_ros.fitting.structures import Prior, count_matrix
 from wbt_ros.fitting.synthetic import sample_event_log
 from wbt_ros.model import random_model
@@ -117,7 +110,7 @@ def test_batched_compile_equals_compiled_model_for_a_previous_intention_model(lo
 def test_predictions_of_all_folds_at_once_equal_fold_by_fold(log_and_folds, with_ip):
     ev, folds = log_and_folds
     scored, seq, kid = ScoredRows.of(ev), ev.sequence_matrix(), ev.context_kernel_ids()
-    positions = tuple(_positions(len(ev.group), rows) for rows in (scored.w, scored.t, scored.i))
+    positions = tuple(scored_positions(len(ev.group), rows) for rows in (scored.w, scored.t, scored.i))
     row_groups = tuple(ev.group[rows] for rows in (scored.w, scored.t, scored.i))
     for fold_of_group in folds:
         if with_ip:
@@ -131,7 +124,7 @@ def test_predictions_of_all_folds_at_once_equal_fold_by_fold(log_and_folds, with
         FK.predict_repeat(kernels, 0, 5, fold_of_group, ev, scored, seq, kid, positions, batched)
         reference = {s: Predictions.empty(scored) for s in SETTINGS}
         for f, model in enumerate(_fold_models(tables, 5)):
-            _predict_fold(
+            predict_fold(
                 CompiledModel.from_model(model),
                 ev,
                 scored,

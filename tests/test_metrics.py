@@ -101,7 +101,8 @@ def test_sorted_match_count_equals_sorting_and_comparing(seed):
 def test_protocol_marginals_equal_brute_force_enumeration_of_the_scooter_network():
     """The protocol samples from P(w[k]), P(t[k]), P(i[k]) of the 2-slice network with aR uniform."""
     from wbt_ros.engine import CompiledModel
-    from wbt_ros.fitting.evaluate import EventArrays, count_layout
+    from wbt_ros.fitting.event_arrays import EventArrays
+    from wbt_ros.fitting.fold_models import count_layout
     from wbt_ros.fitting.paper_protocol import network_marginals
     from wbt_ros.fitting.structures import ROOTS, Prior, count_matrix, cpd_from_counts
     from wbt_ros.fitting.synthetic import sample_event_log

@@ -88,7 +88,8 @@ def run(args) -> int:
     # imported on use: keeps numpy, json (~2 ms each) out of `wbt --help`
     import json
 
-    from ..fitting.evaluate import EvaluationConfig, evaluate, format_summary
+    from ..fitting.evaluate import EvaluationConfig, evaluate
+    from ..fitting.evaluation_summary import format_summary
     from ..model.model_file import write_atomic
 
     if args.json and Path(args.json).exists() and not args.force:

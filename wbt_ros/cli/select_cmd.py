@@ -44,8 +44,9 @@ def run(args) -> int:
 
     from threadpoolctl import threadpool_limits
 
-    from ..fitting.evaluate import EventArrays, data_sha256
+    from ..fitting.event_arrays import EventArrays
     from ..fitting.selection import choices_of, fit_chosen, select, selection_table
+    from ..fitting.study_data import data_sha256
     from ..model import load_model
     from ..model.model_file import save_model, write_atomic
 

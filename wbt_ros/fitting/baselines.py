@@ -40,7 +40,6 @@ from scipy.special import betainc
 
 from ..engine.kernel_layout import N_KERNELS
 from ..model.definition import N_BINS
-from . import metrics as M
 
 #: The "condition" input of majority and logistic regression: the event's transition kernel id
 #: (contributor, action, alignment or "intention not stated"; ``EventArrays.kernel_ids``).
@@ -133,19 +132,6 @@ class PartialPredictions:
     w: np.ndarray | None
     t: np.ndarray | None
     i: np.ndarray | None
-
-
-def score_partial(pred: PartialPredictions, ev, scored, fold_i=None) -> dict:
-    out = {}
-    if pred.w is not None:
-        out["wellbeing"] = M.bin_metrics(pred.w, ev.w[scored.w])
-    if pred.t is not None:
-        out["trust"] = M.bin_metrics(pred.t, ev.t[scored.t])
-    if pred.i is not None and len(scored.i):
-        out["intention"] = M.intention_metrics(pred.i, ev.intention[scored.i])
-        if fold_i is not None:
-            out["intention"]["auc_per_fold"] = M.per_fold_auc(pred.i, ev.intention[scored.i], fold_i)
-    return out
 
 
 # --- the individual baselines -------------------------------------------------------------

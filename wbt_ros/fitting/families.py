@@ -36,7 +36,7 @@ import numpy as np
 from scipy.special import expit
 
 from ..model.definition import CPDSpec, base_name, card
-from .structures import Prior
+from .structures import Prior, loglik_of_tables
 
 FAMILIES = ("tabular", "ordinal", "sticky", "ordinal_cat", "sticky_cat", "sticky_var", "shrunk_sticky")
 #: ``shrunk_sticky``: the tabular posterior mean under a Dirichlet prior whose *mean* is a sticky
@@ -336,10 +336,7 @@ def _reduce_table(tables: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> n
 def heldout_loglik(train: np.ndarray, test: np.ndarray, spec: CPDSpec, cand: Candidate) -> np.ndarray:
     """Held-out log-likelihood (nats) per fold of ``test`` counts under the ``train`` fit."""
     tables, _ = fit_tables(train, spec, cand)
-    t = test.reshape(test.shape[0], -1)
-    with np.errstate(divide="ignore"):
-        logp = np.log(tables.reshape(tables.shape[0], -1))
-    return np.where(t > 0, t * logp, 0.0).sum(axis=1)
+    return loglik_of_tables(tables, test)
 
 
 def parent_subsets(spec: CPDSpec) -> list[tuple[str, ...]]:

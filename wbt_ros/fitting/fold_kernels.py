@@ -8,7 +8,7 @@ probabilities, one sum of two terms), so every fold's matrices are bit for bit t
 ``CompiledModel.from_model`` on that fold's model (``tests/test_fold_kernels.py``).
 
 Only what the evaluation reads is built: :class:`FoldView` has the attributes of a
-``CompiledModel`` that :mod:`.evaluate` and :mod:`.paper_protocol` use.
+``CompiledModel`` that :mod:`.predictions` and :mod:`.paper_protocol` use.
 """
 
 from __future__ import annotations
@@ -127,7 +127,7 @@ def compile_folds(tables: dict[tuple[str, str], np.ndarray]) -> FoldKernels:
 
 def count_tables(counts: np.ndarray, layout, prior) -> dict[tuple[str, str], np.ndarray]:
     """The paper structure's rider tables of every fold from its counts ``(n, layout.size)``:
-    the posterior means of :func:`.evaluate.model_from_counts`, fold axis first."""
+    the posterior means of :func:`.fold_models.model_from_counts`, fold axis first."""
 
     def cpd(key, spec):
         return cpd_from_counts(counts[:, layout.bounds(key, spec)], spec, prior)
@@ -168,7 +168,7 @@ def predict_repeat(
 
     Fold f's model is ``kernels`` row ``first + f``; ``fold_of_group`` the fold of every rider;
     ``positions``: event row -> position among the scored w, t, i rows (-1 = not scored).  The
-    same numbers as ``evaluate._predict_fold`` fold by fold: every row's arithmetic is the same
+    same numbers as ``predictions.predict_fold`` fold by fold: every row's arithmetic is the same
     (a matrix-vector product whose rounding depends on the batch -- P(yield) of a model without
     an ``ip`` context -- is taken fold by fold, on the same rows in the same order).
     """
@@ -178,14 +178,14 @@ def predict_repeat(
     by_context = repeat.intention_by_context  # (F, ip, i, 36)
     row_fold = fold_of_group[ev.group]
     gid = row_fold * N_CONTEXT_KERNELS + kid
-    # one step (evaluate.one_step)
+    # one step (one_step.one_step)
     s_prev = ev.w_prev * N_BINS + ev.t_prev
     for rows, axis, target in ((scored.w, 2, "w"), (scored.t, 1, "t")):
         joint = stack[gid[rows], s_prev[rows]].reshape(len(rows), N_BINS, N_BINS)
         getattr(preds["one_step"], target)[:] = joint.sum(axis=axis)
     ri = scored.i
     preds["one_step"].i[:] = p_ctx[row_fold[ri], ev.prev_intention[ri], 1, ev.w_prev[ri]]
-    # open loop (evaluate.open_loop), riders in order, each with its fold's model
+    # open loop (open_loop.open_loop), riders in order, each with its fold's model
     groups = np.arange(len(fold_of_group))
     gfold = fold_of_group[groups]
     belief = kernels.prior_wt[first + gfold].copy()

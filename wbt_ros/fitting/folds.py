@@ -17,3 +17,15 @@ def grouped_folds(n_groups: int, folds: int, rng: np.random.Generator) -> np.nda
     fold = np.empty(n_groups, dtype=np.int64)
     fold[rng.permutation(n_groups)] = np.arange(n_groups) % folds
     return fold
+
+
+def fold_test_counts(fold_of_group: np.ndarray, folds: int, per_group: np.ndarray) -> np.ndarray:
+    """``(folds, cells)``: each fold's test counts, the sum of its riders' rows of ``per_group``.
+
+    A fold's training counts are then ``total - test`` (:func:`.structures.count_matrix` counts
+    every rider once).
+    """
+    n_groups = len(fold_of_group)
+    onehot = np.zeros((folds, n_groups))
+    onehot[fold_of_group, np.arange(n_groups)] = 1.0
+    return onehot @ per_group

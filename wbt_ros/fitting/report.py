@@ -20,7 +20,8 @@ from threadpoolctl import threadpool_limits
 
 from ..engine import CompiledModel
 from ..model.model_file import WBTModel, write_atomic
-from .evaluate import EvaluationConfig, EventArrays, data_sha256, evaluate
+from .evaluate import EvaluationConfig, evaluate
+from .event_arrays import EventArrays
 from .figures import inference_curves, plot_inference, plot_policy, policy_facts
 from .fitted_utility import fitted_utility_facts
 from .learning_curve import learning_curve
@@ -40,6 +41,7 @@ from .report_files import (
 from .report_text import render
 from .selection import choices_from_model, select, selection_table
 from .stats import paper_tests
+from .study_data import data_sha256
 from .synthetic import sample_event_log
 
 #: Folds of the learning curves' cross-validation (as ``wbt evaluate``'s default).

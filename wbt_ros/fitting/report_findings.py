@@ -8,7 +8,7 @@ met -- so that a conclusion is never written by hand.
 from __future__ import annotations
 
 from ..model.definition import BIN_VALUES
-from .evaluate import SELECTED_LABEL, metric_rows
+from .evaluation_summary import SELECTED_LABEL, metric_rows
 from .paper_figures import PAPER_LOW_WELLBEING_UNYIELD
 from .report_tables import bin_label, last_event
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..model.definition import BIN_VALUES
-from .evaluate import metric_rows
+from .evaluation_summary import metric_rows
 from .paper_figures import PAPER_ACCURACY
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..model.definition import BIN_VALUES, R_DBN_CPDS
 from ..model.model_file import WBTModel
-from .evaluate import SELECTED_LABEL, metric_rows
+from .evaluation_summary import SELECTED_LABEL, metric_rows
 from .markdown_template import Blocks
 from .paper_figures import (
     PAPER_ACCURACY,

@@ -29,8 +29,8 @@ import numpy as np
 from ..model.definition import INTENTION_WITH_PREVIOUS, CPDSpec
 from ..model.model_file import WBTModel
 from . import families as FAM
-from .folds import grouped_folds
-from .structures import CountLayout, count_matrix
+from .folds import fold_test_counts, grouped_folds
+from .structures import CountLayout, count_matrix, loglik_of_tables
 
 #: (model section, row-set key, the engine's spec) of every CPD the selection chooses.
 TARGETS: tuple[tuple[str, str, CPDSpec], ...] = (
@@ -70,13 +70,6 @@ def predictive_w(t_tables: np.ndarray, w_tables: np.ndarray, section: str) -> np
     return np.einsum("fqt,fvwaq->fvwta", t_tables, w_tables)   # t: (F, t', t); w: (F, w', w, aO, t')
 
 
-def _loglik(tables: np.ndarray, test: np.ndarray) -> np.ndarray:
-    t = test.reshape(test.shape[0], -1)
-    with np.errstate(divide="ignore"):
-        logp = np.log(tables.reshape(tables.shape[0], -1))
-    return np.where(t > 0, t * logp, 0.0).sum(axis=1)
-
-
 def fold_counts(ev, folds: int, repeats: int, seed: int):
     """``(train, test)`` count matrices (repeats * folds, cells) of :func:`selection_layout`."""
     layout = selection_layout()
@@ -85,9 +78,7 @@ def fold_counts(ev, folds: int, repeats: int, seed: int):
     tests = []
     for _ in range(repeats):
         fold = grouped_folds(ev.n_groups, folds, rng)
-        onehot = np.zeros((folds, ev.n_groups))
-        onehot[fold, np.arange(ev.n_groups)] = 1.0
-        tests.append(onehot @ per_group)
+        tests.append(fold_test_counts(fold, folds, per_group))
     test = np.concatenate(tests)
     train = per_group.sum(axis=0)[None, :] - test
     return layout, train, test
@@ -132,12 +123,12 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
         scores, cpd_scores = [], {}
         for cand in cands:
             tables, _ = FAM.fit_tables(tr, spec, cand)
-            per_repeat = _loglik(tables, te).reshape(repeats, folds).sum(axis=1)
+            per_repeat = loglik_of_tables(tables, te).reshape(repeats, folds).sum(axis=1)
             cpd_scores[cand] = float(per_repeat.mean())
             if predictive:
                 pkey, pspec = PREDICTIVE[section]
                 pred = predictive_w(chosen_t[section], tables, section)
-                per_repeat = _loglik(pred, test[:, layout.bounds(pkey, pspec)]).reshape(repeats, folds).sum(axis=1)
+                per_repeat = loglik_of_tables(pred, test[:, layout.bounds(pkey, pspec)]).reshape(repeats, folds).sum(axis=1)
             scores.append((cand, *summary(per_repeat)))
         scores.sort(key=lambda row: -row[1])
         if spec.variable == "t[k]":

@@ -247,11 +247,20 @@ def loglik_from_counts(train: np.ndarray, test: np.ndarray, layout: CountLayout,
     return total
 
 
-def _entry_loglik(train: np.ndarray, test: np.ndarray, spec: CPDSpec, prior: Prior) -> np.ndarray:
-    cpd = cpd_from_counts(train, spec, prior).reshape(train.shape[0], -1)
+def loglik_of_tables(tables: np.ndarray, test: np.ndarray) -> np.ndarray:
+    """Held-out log-likelihood (nats) per fold: ``sum(test_counts * log CPD)`` over the cells.
+
+    ``tables``: each fold's fitted CPD, ``test``: its test counts (fold axis first, any cell
+    layout of the same size).  A cell the test never visits adds nothing, even where the CPD is 0.
+    """
+    t = test.reshape(test.shape[0], -1)
     with np.errstate(divide="ignore"):
-        logp = np.log(cpd)
-    return np.where(test > 0, test * logp, 0.0).sum(axis=1)
+        logp = np.log(tables.reshape(tables.shape[0], -1))
+    return np.where(t > 0, t * logp, 0.0).sum(axis=1)
+
+
+def _entry_loglik(train: np.ndarray, test: np.ndarray, spec: CPDSpec, prior: Prior) -> np.ndarray:
+    return loglik_of_tables(cpd_from_counts(train, spec, prior), test)
 
 
 def entry_logliks(train: np.ndarray, test: np.ndarray, layout: CountLayout, prior: Prior, keys=None) -> dict:

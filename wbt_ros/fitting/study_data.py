@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..files import file_sha256
 from .event_log import EventLogError, read_event_log, validate_events
 
 STUDY_CSV = "main_survey_done.csv"
@@ -158,3 +159,9 @@ def load_events(path: str | os.PathLike):
     if kind == "event_log":
         return read_event_log(file)
     return load_study(file)
+
+
+def data_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 of the data file actually read (``main_survey_done.csv`` for the study folder)."""
+    file, _ = data_source(path)
+    return file_sha256(file)
