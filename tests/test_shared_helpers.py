@@ -134,7 +134,7 @@ def test_the_papers_figures_are_written_in_one_module_only():
 
 def test_the_evaluation_records_the_papers_figures_from_that_module():
     pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
-    from wbt_ros.fitting import evaluate, paper_figures
+    from wbt_ros.fitting import evaluate, paper_figures, structure_loglik
 
-    assert evaluate.PAPER_LOGLIK is paper_figures.PAPER_LOGLIK
+    assert structure_loglik.PAPER_LOGLIK is paper_figures.PAPER_LOGLIK
     assert evaluate.PAPER_ACCURACY is paper_figures.PAPER_ACCURACY

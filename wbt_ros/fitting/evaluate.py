@@ -33,19 +33,16 @@ from . import baselines as BL
 from . import fold_kernels as FK
 from . import selection as SEL
 from .event_arrays import EventArrays
-from .fold_models import ROW_KEY, count_layout
+from .fold_models import count_layout
 from .folds import fold_test_counts, grouped_folds
-from .paper_figures import PAPER_ACCURACY, PAPER_LOGLIK
+from .paper_figures import PAPER_ACCURACY
 from .paper_protocol import fold_accuracy
 from .predictions import SETTINGS, TARGETS, Predictions, ScoredRows, scored_positions
 from .scoring import collect, flatten, score, summarise
+from .structure_loglik import structure_loglik
 from .structures import (
-    ALL_STRUCTURES,
-    ALTERNATIVES,
     Prior,
     count_matrix,
-    entry_logliks,
-    loglik_from_counts,
 )
 from .study_data import data_sha256
 
@@ -166,9 +163,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     folds_seen: list = []
     tests_seen: list = []
     protocol_store: dict = {}
-    loglik_store: dict = {}
     baseline_store: dict = {}
-    structure_keys = {s.name: [(ROW_KEY[s.network], spec) for spec in s.cpds] for s in ALL_STRUCTURES}
     rows_per_network = {"r_dbn": int(len(paper_rows)),
                         "o_dbn": int(np.sum(~ev.scooter & (ev.prev >= 0)))}
 
@@ -200,14 +195,6 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
             accs = np.asarray(fold_acc[k], dtype=float)
             collect(protocol_store, (k,), float(accs[np.isfinite(accs)].mean()) if np.isfinite(accs).any()
                      else float("nan"))
-    # every structure's held-out log-likelihood, all repeats at once (each CPD's once)
-    test_all = np.concatenate(tests_seen)
-    per_entry = entry_logliks(total[None, :] - test_all, test_all, layout, config.prior)
-    for r in range(config.repeats):
-        fold_ll = {e: v[r * config.folds:(r + 1) * config.folds] for e, v in per_entry.items()}
-        for name, keys in structure_keys.items():
-            collect(loglik_store, (name,), float(loglik_from_counts(None, test_all[:config.folds], layout, keys,
-                                                                     config.prior, fold_ll).sum()))
     if config.baselines:
         # all repeats' folds are drawn first: the logistic fits of all 500 folds run batched
         repeats = BL.repeat_predictions(BL.Features.of(ev), ev, scored, folds_seen, config.folds)
@@ -236,23 +223,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
         result["selected"] = {"one_step": sel["one_step"], "open_loop": sel["open_loop"],
                               "loglik": sel["loglik"],
                               "choices": {k: c.as_dict() for k, c in config.selected.items()}}
-    ll = summarise(loglik_store)
-    loglik = {"r_dbn": {**ll["r_dbn"], "paper": PAPER_LOGLIK["r_dbn"], "transitions": rows_per_network["r_dbn"]},
-              "o_dbn": {**ll["o_dbn"], "paper": PAPER_LOGLIK["o_dbn"], "transitions": rows_per_network["o_dbn"]},
-              "alternatives": {}}
-    for s in ALTERNATIVES:
-        loglik["alternatives"][s.name] = {**ll[s.name], "network": s.network, "description": s.description,
-                                          "delta_vs_paper_structure": ll[s.name]["mean"] - ll[s.network]["mean"]}
-    winners = {}
-    for network in ("r_dbn", "o_dbn"):
-        candidates = {network: ll[network]["mean"]}
-        candidates.update({s.name: ll[s.name]["mean"] for s in ALTERNATIVES if s.network == network})
-        winners[network] = max(candidates, key=candidates.get)
-    loglik["winner"] = winners
-    loglik["description"] = ("held-out log-likelihood (nats) of the rider variables (t[k-1], w[k-1] roots, i[k], "
-                             "t[k], w[k]) summed over the test folds of one repeat; mean and 95% interval over "
-                             "repeats")
-    result["loglik"] = loglik
+    result["loglik"] = structure_loglik(tests_seen, total, layout, config.prior, config.folds, rows_per_network)
     result["meta"] = {
         "seed": config.seed, "folds": config.folds, "repeats": config.repeats,
         "prior": config.prior.as_dict(), "prior_description": config.prior.describe(),
