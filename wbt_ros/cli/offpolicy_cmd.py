@@ -40,7 +40,7 @@ def run(args) -> int:
     import json
 
     from ..engine.lookahead import MAX_HORIZON
-    from ..fitting.off_policy import OPEConfig, evaluate_policies
+    from ..fitting.off_policy import OPEConfig, evaluate_policies, every_decision_stated
     from ..fitting.off_policy_report import findings, table_lines
     from ..model import load_model
     from ..model.model_file import write_atomic
@@ -71,7 +71,7 @@ def run(args) -> int:
           f"{m['bootstrap']} bootstrap resamples; outcomes on [0, 1]")
     print("\n".join(table_lines(res)))
     print()
-    print("\n".join(findings(res)))
+    print("\n".join(findings(res, every_decision_stated(df))))
     if args.json:
         write_atomic(Path(args.json), json.dumps(res, indent=2) + "\n")
         print(f"\nwrote {args.json}")

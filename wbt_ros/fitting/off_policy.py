@@ -120,6 +120,12 @@ def decisions_of(df) -> tuple[Decisions, tuple]:
     return dec, (kind, action, intention)
 
 
+def every_decision_stated(df) -> bool:
+    """Did every logged scooter decision come with a stated intention (as in the study, which asked)?"""
+    dec, _ = decisions_of(df)
+    return bool(np.all(dec.intention >= 0))
+
+
 def node_beliefs(cm: CompiledModel, kind, action, intention, dec: Decisions) -> tuple[np.ndarray, np.ndarray]:
     """The node's belief at every decision (conditioned on the stated intention), on the logged past."""
     n, k_max = kind.shape

@@ -42,28 +42,33 @@ def estimator_lines(res: dict, policy: str) -> list[str]:
 
 
 def _significant(e: dict) -> str:
-    return "higher than" if e["ci_low"] > 0 else "lower than" if e["ci_high"] < 0 else "not distinguishable from"
+    block = "higher_than" if e["ci_low"] > 0 else "lower_than" if e["ci_high"] < 0 else "not_distinguishable"
+    return report_blocks().text(block)
 
 
-def findings(res: dict) -> list[str]:
-    """What the numbers say, computed from them (no hand-written conclusions)."""
+def findings(res: dict, all_stated: bool) -> list[str]:
+    """What the numbers say, computed from them (the words: ``templates/reproduction.md``).
+
+    ``all_stated``: every logged scooter decision came with a stated intention
+    (:func:`.off_policy.every_decision_stated`).
+    """
+    blocks = report_blocks()
     p = res["policies"]
     out = []
     same = [n for n, r in p.items() if r.get("same_actions_as_follow_intention") and n != "follow-intention"]
     if same:
-        out.append(f"* {', '.join(same)} take the same action as *follow the stated intention* at every study "
-                   "decision (the study asked the intention before every decision, and these policies align with "
-                   "it), so their rows are identical to it.")
+        why = blocks.text("off_policy_same_actions_why") if all_stated else ""
+        out.append(blocks.text("off_policy_same_actions", policies=", ".join(same), why=why))
     for name in ("cim-wellbeing", "cim-trust", "cim-tradeoff", "lookahead", "always-yield", "always-unyield"):
         if name not in p:
             continue
         vs = p[name]["vs_study_random"]
-        te = vs["trip_end_dr"]
-        out.append(f"* {name}: well-being per decision {_significant(vs['per_decision_dr']['wellbeing'])} the "
-                   f"study's random assignment ({_ci(vs['per_decision_dr']['wellbeing'], signed=True)}), trust "
-                   f"{_significant(vs['per_decision_dr']['trust'])} it ({_ci(vs['per_decision_dr']['trust'], signed=True)}); "
-                   f"at the trip end w {_significant(te['wellbeing'])} it ({_ci(te['wellbeing'], signed=True)}), t "
-                   f"{_significant(te['trust'])} it ({_ci(te['trust'], signed=True)}).")
+        pd, te = vs["per_decision_dr"], vs["trip_end_dr"]
+        values = {}
+        for key, e in (("w_decision", pd["wellbeing"]), ("t_decision", pd["trust"]), ("w_trip", te["wellbeing"]),
+                       ("t_trip", te["trust"])):
+            values[key], values[f"{key}_ci"] = _significant(e), _ci(e, signed=True)
+        out.append(blocks.text("off_policy_vs_random", name=name, **values))
     return out
 
 
@@ -119,7 +124,7 @@ def section(res: dict, command: str, json_rel: str, all_stated: bool = True) -> 
         bootstrap=m["bootstrap"],
         table=table_lines(res),
         estimators=estimators,
-        findings=findings(res),
+        findings=findings(res, all_stated),
         alignment_effect=bullet,
         cim_reduces=cim_reduces,
     )

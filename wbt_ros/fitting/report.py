@@ -26,7 +26,7 @@ from .figures import inference_curves, plot_inference, plot_policy, policy_facts
 from .fitted_utility import fitted_utility_facts
 from .learning_curve import learning_curve
 from .metrics import auc
-from .off_policy import OPEConfig, decisions_of, evaluate_policies
+from .off_policy import OPEConfig, evaluate_policies, every_decision_stated
 from .off_policy_report import section as off_policy_section
 from .report_files import (
     EVALUATION_JSON,
@@ -184,8 +184,7 @@ def off_policy_part(df, model: WBTModel, figures_dir: Path, command: str, rel: s
     """Section 8 (off-policy evaluation, :mod:`.off_policy`) and its JSON file."""
     try:
         res = evaluate_policies(df, model, OPEConfig(seed=seed))
-        decisions, _ = decisions_of(df)
-        all_stated = bool(np.all(decisions.intention >= 0))
+        all_stated = every_decision_stated(df)
     except ValueError as exc:  # e.g. a log without scooter decisions
         res, all_stated = {"error": str(exc)}, False
     write_atomic(figures_dir / OFF_POLICY_JSON, json.dumps(res, indent=2, allow_nan=True) + "\n")
