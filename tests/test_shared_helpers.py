@@ -122,7 +122,8 @@ def test_the_papers_figures_are_written_in_one_module_only():
     literals = [re.escape(f"{v:.1f}") for v in PAPER_LOGLIK.values()]
     pattern = re.compile("|".join(rf"{lit}\d*" for lit in literals))
     offenders = []
-    for path in sorted((REPO / "wbt_ros").rglob("*.py")):
+    sources = sorted((REPO / "wbt_ros").rglob("*.py")) + sorted((REPO / "wbt_ros").rglob("templates/*.md"))
+    for path in sources:
         if path.name == "paper_figures.py":
             continue
         for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
@@ -133,7 +134,7 @@ def test_the_papers_figures_are_written_in_one_module_only():
 
 def test_the_evaluation_records_the_papers_figures_from_that_module():
     pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
-    from wbt_ros.fitting import evaluate, paper_figures
+    from wbt_ros.fitting import evaluate, paper_figures, structure_loglik
 
-    assert evaluate.PAPER_LOGLIK is paper_figures.PAPER_LOGLIK
+    assert structure_loglik.PAPER_LOGLIK is paper_figures.PAPER_LOGLIK
     assert evaluate.PAPER_ACCURACY is paper_figures.PAPER_ACCURACY

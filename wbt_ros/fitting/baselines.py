@@ -34,11 +34,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize
+from scipy.sparse import csr_matrix
+from scipy.special import betainc
 
+from ..engine.kernel_layout import N_KERNELS
 from ..model.definition import N_BINS
-from . import metrics as M
 
-N_CONDITIONS = 8  # the kernel ids of evaluate.kernel_ids
+#: The "condition" input of majority and logistic regression: the event's transition kernel id
+#: (contributor, action, alignment or "intention not stated"; ``EventArrays.kernel_ids``).
+N_CONDITIONS = N_KERNELS
 LR_FLOOR = 1e-3
 CUTS = np.array([0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0])
 NAMES = ("persistence", "majority", "logistic", "beta_reputation")
@@ -48,7 +53,7 @@ NAMES = ("persistence", "majority", "logistic", "beta_reputation")
 class Features:
     """Per-event inputs of every baseline (arrays over all events of the log)."""
 
-    condition: np.ndarray        # 0..7 (evaluate.kernel_ids)
+    condition: np.ndarray        # 0..N_CONDITIONS-1 (EventArrays.kernel_ids)
     prev_condition: np.ndarray   # condition of the previous event, -1 for the first
     prev_intention: np.ndarray   # rider's last stated intention before this event, -1 none
     position: np.ndarray         # event index within the rider, capped at 9
@@ -62,9 +67,7 @@ class Features:
 
     @classmethod
     def of(cls, ev) -> Features:
-        from .evaluate import kernel_ids
-
-        cond = kernel_ids(ev)
+        cond = ev.kernel_ids()
         n = len(ev.group)
         prev_cond = np.where(ev.prev >= 0, cond[np.maximum(ev.prev, 0)], -1)
         seq = ev.sequence_matrix()
@@ -129,20 +132,6 @@ class PartialPredictions:
     w: np.ndarray | None
     t: np.ndarray | None
     i: np.ndarray | None
-
-
-def score_partial(pred: PartialPredictions, ev, scored, fold_i=None) -> dict:
-    out = {}
-    if pred.w is not None:
-        out["wellbeing"] = M.bin_metrics(pred.w, ev.w[scored.w])
-    if pred.t is not None:
-        out["trust"] = M.bin_metrics(pred.t, ev.t[scored.t])
-    if pred.i is not None and len(scored.i):
-        out["intention"] = M.intention_metrics(pred.i, ev.intention[scored.i])
-        if fold_i is not None:
-            from .evaluate import per_fold_auc
-            out["intention"]["auc_per_fold"] = per_fold_auc(pred.i, ev.intention[scored.i], fold_i)
-    return out
 
 
 # --- the individual baselines -------------------------------------------------------------
@@ -361,8 +350,6 @@ def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta:
 
 def _feature_pairs(xd: np.ndarray):
     """Sparse ``(D * D, n)`` matrix of the products ``x_nd * x_ne`` of a design's rows (nonzero only)."""
-    from scipy.sparse import csr_matrix
-
     n, d = xd.shape
     rows, cols = np.nonzero(xd)
     pair_rows, pair_idx, values = [], [], []
@@ -433,8 +420,6 @@ def logistic(x_train, y_train, x_test, card: int, codes_train, codes_test, warm:
 
 def _beta_bins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Beta(a, b) mass of each of the 6 bins, along a new last axis (floored at 1e-12)."""
-    from scipy.special import betainc
-
     # the CDF is exactly 0 at 0 and 1 at 1: only the 5 interior cuts need betainc
     inner = betainc(a[..., None], b[..., None], CUTS[1:-1])
     shape = inner.shape[:-1]
@@ -471,8 +456,6 @@ def _beta_fit(batched_nll, x0) -> np.ndarray:
     numerical gradient -- computed in one vectorised call instead of ``p + 1`` Python calls
     (the Beta fits were 16 of the evaluation's 39 s).
     """
-    from scipy.optimize import minimize
-
     p = len(x0)
 
     def fun_and_grad(x):
@@ -571,8 +554,6 @@ def _beta_fit_folds(batched_nll, x0: np.ndarray) -> np.ndarray:
     only moves its own fold's term, so the gradient of every fold's parameter ``i`` comes from
     one perturbed evaluation: ``p + 1`` evaluations per gradient, whatever F.
     """
-    from scipy.optimize import minimize
-
     n_f, p = x0.shape
 
     def fun_and_grad(x):

@@ -39,8 +39,10 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import expit
 
 from ..model.definition import CPDSpec, base_name, card
+from .structures import Prior, loglik_of_tables
 
 FAMILIES = ("tabular", "ordinal", "sticky", "ordinal_cat", "sticky_cat", "sticky_var", "sticky_cat_var",
             "sticky_stay_cat", "shrunk_sticky", "shrunk_sticky_var", "shrunk_stay_cat")
@@ -207,8 +209,6 @@ class Parametric:
     def _probs_and_jacobian(self, phi: np.ndarray, jacobian: bool = True):
         """:meth:`probs_and_jacobian` with the Jacobian parameter-major, (F, n_params, K, U): every
         parameter's block is written contiguously (the fit's hot loop)."""
-        from scipy.special import expit
-
         k, m = self.k, self.x.shape[1]
         n_f, u = phi.shape[0], self.x.shape[0]
         steps = np.exp(phi[:, 1:k - 1])                                        # (F, K-2)
@@ -344,8 +344,6 @@ def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndar
         table = post / post.sum(axis=1, keepdims=True)
         return expand_table(table, spec, cand.parents), phi
     if cand.family == "tabular":
-        from .structures import Prior
-
         used = CPDSpec(spec.variable, cand.parents)
         prior = Prior("bdeu", ess=cand.strength) if cand.prior_kind == "bdeu" else Prior("dirichlet", alpha=cand.strength)
         post = reduced + prior.pseudo_count(used)
@@ -375,10 +373,7 @@ def _reduce_table(tables: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> n
 def heldout_loglik(train: np.ndarray, test: np.ndarray, spec: CPDSpec, cand: Candidate) -> np.ndarray:
     """Held-out log-likelihood (nats) per fold of ``test`` counts under the ``train`` fit."""
     tables, _ = fit_tables(train, spec, cand)
-    t = test.reshape(test.shape[0], -1)
-    with np.errstate(divide="ignore"):
-        logp = np.log(tables.reshape(tables.shape[0], -1))
-    return np.where(t > 0, t * logp, 0.0).sum(axis=1)
+    return loglik_of_tables(tables, test)
 
 
 def parent_subsets(spec: CPDSpec) -> list[tuple[str, ...]]:

@@ -18,6 +18,17 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine import (
+    CompiledModel,
+    expected_utilities,
+    policy_by_bin,
+    policy_by_intention,
+    policy_cost_sweep,
+    prior,
+    recommend,
+    scooter_curve,
+)
+from ..engine.belief import condition_on_bin
 from ..figure_files import check_outputs, finish_figure, pyplot
 from ..model.definition import ACTION_STATES, BIN_VALUES, N_BINS
 from ..model.model_file import WBTModel
@@ -32,8 +43,6 @@ def setting_label(action: int, aligned: bool) -> str:
 
 def inference_curves(model: WBTModel, n_events: int = 10) -> list[dict]:
     """Rows ``{action, aligned, event, w, t, wO}``; event 0 is the prior."""
-    from ..engine import CompiledModel, scooter_curve
-
     cm = CompiledModel.from_model(model)
     rows = []
     for action, aligned in SETTINGS:
@@ -46,8 +55,6 @@ def inference_curves(model: WBTModel, n_events: int = 10) -> list[dict]:
 
 def policy_table(model: WBTModel, costs=DEFAULT_COSTS) -> list[dict]:
     """Rows ``{cost, evidence, w_prev, action}``: evidence ``none`` or ``w[k-1]`` (bin value)."""
-    from ..engine import CompiledModel, policy_cost_sweep, prior
-
     cm = CompiledModel.from_model(model)
     sweep = policy_cost_sweep(cm, prior(cm), costs)
     rows = []
@@ -101,7 +108,7 @@ def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = Fal
         for b in range(N_BINS):
             grid[b + 1, n] = 1.0 if at[b + 1]["action"] == "yield" else 0.0
     plt = pyplot()
-    from matplotlib.colors import ListedColormap
+    from matplotlib.colors import ListedColormap  # local: matplotlib only when drawing (see figure_files.pyplot)
     fig, ax = plt.subplots(figsize=(7, 3.6))
     step = costs[1] - costs[0] if len(costs) > 1 else 1.0
     ax.imshow(grid, aspect="auto", origin="lower", cmap=ListedColormap(["tab:red", "tab:green"]), vmin=0, vmax=1,
@@ -109,7 +116,7 @@ def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = Fal
     ax.set_yticks(range(N_BINS + 1))
     ax.set_yticklabels(["no evidence"] + [f"w[k-1] = {v:.1f}" for v in BIN_VALUES])
     ax.set_xlabel("yielding cost C (U = w + wO - C when yielding)")
-    from matplotlib.patches import Patch
+    from matplotlib.patches import Patch  # local: matplotlib only when drawing (see figure_files.pyplot)
     ax.legend(handles=[Patch(color="tab:green", label="yield"), Patch(color="tab:red", label="unyield")],
               fontsize=8, loc="upper right", framealpha=0.9)
     ax.set_title(title or "Optimal scooter action by cost and known w[k-1] (cf. paper Fig. 6)", fontsize=10)
@@ -118,8 +125,6 @@ def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = Fal
 
 def policy_facts(model: WBTModel, costs=DEFAULT_COSTS) -> dict:
     """The policy statements the paper makes, evaluated on ``model`` (for the report)."""
-    from ..engine import CompiledModel, policy_by_bin, policy_by_intention, policy_cost_sweep, prior, recommend
-
     cm = CompiledModel.from_model(model)
     b = prior(cm)
     facts = {
@@ -131,8 +136,6 @@ def policy_facts(model: WBTModel, costs=DEFAULT_COSTS) -> dict:
         "by_t_prev": {obj: [ACTION_STATES[a] if a >= 0 else "impossible" for a in policy_by_bin(cm, b, "t", obj)]
                       for obj in ("wellbeing", "trust")},
     }
-    from ..engine import expected_utilities
-    from ..engine.belief import condition_on_bin
     facts["eu_gap_by_w_prev"] = {  # EU(yield) - EU(unyield) knowing w[k-1] (positive: yield)
         obj: [float(np.diff(expected_utilities(cm, condition_on_bin(b, "w", x), obj))[0]) for x in range(N_BINS)]
         for obj in ("wellbeing", "trust")}

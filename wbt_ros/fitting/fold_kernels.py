@@ -8,7 +8,7 @@ probabilities, one sum of two terms), so every fold's matrices are bit for bit t
 ``CompiledModel.from_model`` on that fold's model (``tests/test_fold_kernels.py``).
 
 Only what the evaluation reads is built: :class:`FoldView` has the attributes of a
-``CompiledModel`` that :mod:`.evaluate` and :mod:`.paper_protocol` use.
+``CompiledModel`` that :mod:`.predictions` and :mod:`.paper_protocol` use.
 """
 
 from __future__ import annotations
@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..engine.kernel_layout import N_CONTEXT_KERNELS, N_CONTEXT_MARGINAL, N_STATED
+from ..engine.kernels import N_JOINT
 from ..model.definition import N_BINS, alignment
-
-N_JOINT = N_BINS * N_BINS
+from .structures import O_DBN, R_DBN, ROOTS, cpd_from_counts
 
 
 @dataclass(frozen=True)
@@ -126,8 +127,7 @@ def compile_folds(tables: dict[tuple[str, str], np.ndarray]) -> FoldKernels:
 
 def count_tables(counts: np.ndarray, layout, prior) -> dict[tuple[str, str], np.ndarray]:
     """The paper structure's rider tables of every fold from its counts ``(n, layout.size)``:
-    the posterior means of :func:`.evaluate.model_from_counts`, fold axis first."""
-    from .structures import O_DBN, R_DBN, ROOTS, cpd_from_counts
+    the posterior means of :func:`.fold_models.model_from_counts`, fold axis first."""
 
     def cpd(key, spec):
         return cpd_from_counts(counts[:, layout.bounds(key, spec)], spec, prior)
@@ -139,17 +139,17 @@ def count_tables(counts: np.ndarray, layout, prior) -> dict[tuple[str, str], np.
 
 
 def kernel_stacks(kernels: FoldKernels) -> np.ndarray:
-    """``evaluate.model_kernel_stack`` of every fold, stacked: ``(n * 12, 36, 36)``; fold f's
-    kernel id k is row ``f * 12 + k``."""
+    """``kernel_layout.context_kernel_stack`` of every fold, stacked: ``(n * N_CONTEXT_KERNELS, 36,
+    36)``; fold f's kernel id k is row ``f * N_CONTEXT_KERNELS + k``."""
     n = len(kernels)
     return np.concatenate(
         [
-            kernels.r_joint.reshape(n, 4, N_JOINT, N_JOINT),
-            kernels.r_joint_marg_by_context.reshape(n, 6, N_JOINT, N_JOINT),
+            kernels.r_joint.reshape(n, N_STATED, N_JOINT, N_JOINT),
+            kernels.r_joint_marg_by_context.reshape(n, N_CONTEXT_MARGINAL, N_JOINT, N_JOINT),
             kernels.o_joint,
         ],
         axis=1,
-    ).reshape(n * 12, N_JOINT, N_JOINT)
+    ).reshape(n * N_CONTEXT_KERNELS, N_JOINT, N_JOINT)
 
 
 def predict_repeat(
@@ -168,7 +168,7 @@ def predict_repeat(
 
     Fold f's model is ``kernels`` row ``first + f``; ``fold_of_group`` the fold of every rider;
     ``positions``: event row -> position among the scored w, t, i rows (-1 = not scored).  The
-    same numbers as ``evaluate._predict_fold`` fold by fold: every row's arithmetic is the same
+    same numbers as ``predictions.predict_fold`` fold by fold: every row's arithmetic is the same
     (a matrix-vector product whose rounding depends on the batch -- P(yield) of a model without
     an ``ip`` context -- is taken fold by fold, on the same rows in the same order).
     """
@@ -177,15 +177,15 @@ def predict_repeat(
     p_ctx = repeat.p_intention_by_context  # (F, ip, i, w)
     by_context = repeat.intention_by_context  # (F, ip, i, 36)
     row_fold = fold_of_group[ev.group]
-    gid = row_fold * 12 + kid
-    # one step (evaluate.one_step)
+    gid = row_fold * N_CONTEXT_KERNELS + kid
+    # one step (one_step.one_step)
     s_prev = ev.w_prev * N_BINS + ev.t_prev
     for rows, axis, target in ((scored.w, 2, "w"), (scored.t, 1, "t")):
         joint = stack[gid[rows], s_prev[rows]].reshape(len(rows), N_BINS, N_BINS)
         getattr(preds["one_step"], target)[:] = joint.sum(axis=axis)
     ri = scored.i
     preds["one_step"].i[:] = p_ctx[row_fold[ri], ev.prev_intention[ri], 1, ev.w_prev[ri]]
-    # open loop (evaluate.open_loop), riders in order, each with its fold's model
+    # open loop (open_loop.open_loop), riders in order, each with its fold's model
     groups = np.arange(len(fold_of_group))
     gfold = fold_of_group[groups]
     belief = kernels.prior_wt[first + gfold].copy()
@@ -215,7 +215,7 @@ def predict_repeat(
                 lik = by_context[f_r[known], ctx[known], ev.intention[r[known]]]
                 post = b[known] * lik
                 b[known] = post / post.sum(axis=1, keepdims=True)
-        b = np.einsum("ni,nij->nj", b, stack[f_r * 12 + kid[r]])
+        b = np.einsum("ni,nij->nj", b, stack[f_r * N_CONTEXT_KERNELS + kid[r]])
         belief[live] = b
         joint = b.reshape(len(r), N_BINS, N_BINS)
         for target, pos, values in (
