@@ -1,6 +1,6 @@
 """Offline data, fitting and statistics (pandas, scipy; pgmpy imported lazily inside fit.py).
 
-Data and fitting (see README, "Data and fitting"):
+Data and fitting (see docs/fitting.md, "Data and fitting"):
 
 * ``study_data``  -- the 2023 study CSV -> tidy event log (``load_study``, ``load_events``);
 * ``event_log``   -- the tidy event log format: read / validate / write, ``EventLogError``;

@@ -47,7 +47,7 @@ from .structures import (
 from .study_data import data_sha256
 
 #: JSON keys every result has (dotted paths; ``{mean, ci_low, ci_high}`` below each metric).
-#: Documented in docs/REPRODUCTION.md and the README; tests check them.
+#: Documented in docs/REPRODUCTION.md and docs/fitting.md ("Evaluation"); tests check them.
 DOCUMENTED_KEYS = (
     "paper_protocol.wellbeing.mean", "paper_protocol.wellbeing.ci_low", "paper_protocol.wellbeing.ci_high",
     "paper_protocol.wellbeing.paper", "paper_protocol.trust.mean", "paper_protocol.intention.mean",

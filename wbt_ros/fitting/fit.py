@@ -191,7 +191,7 @@ def prior_cross_validation(df, candidates=(("bdeu", 20.0), ("dirichlet", 1.0)), 
     """Held-out log-likelihood per prior: participants split into ``folds`` groups, each fold
     fitted on the others with :func:`fit_counts` and scored with :func:`log_likelihood`; the sum
     over folds, averaged over ``repeats`` random splits.  ``candidates``: (prior, alpha or ess).
-    Used to document the default prior (README, "Data and fitting")."""
+    Used to document the default prior (docs/fitting.md, "Data and fitting")."""
     participants = np.array(sorted(df["participant"].unique()))
     rng = np.random.default_rng(seed)
     totals = {c: 0.0 for c in candidates}

@@ -10,7 +10,7 @@ events whose previous event exists; a CPD is fitted from the rows in which it an
 are all measured.  The initial slice ``P(t[k-1]) P(w[k-1] | t[k-1]) P(wO[k-1])`` is fitted
 from each participant's *first measurement* (after event 0).  Why: that measurement is exactly
 the "previous state" of the first transition that enters the fit, so the initial slice is the
-distribution the transition CPDs were conditioned on.  Caveat (documented in the README): in the
+distribution the transition CPDs were conditioned on.  Caveat (README, "What it does not know"): in the
 study the first measurement follows one robot event, so the prior is "a rider after a first
 encounter", not "a rider before any interaction".
 
