@@ -48,8 +48,7 @@ EXTRAS = {
 EXTRAS["all"] = sorted({req for reqs in EXTRAS.values() for req in reqs})
 
 #: folder -> glob patterns (relative to it) copied to wbt_ros/shipped/<folder>/, paths kept.
-SHIPPED = {"params": ("*.yaml",),
-           "bag_replays": ("*/metadata.yaml", "*/*.mcap", "*.golden.json", "README.md")}
+SHIPPED = {"params": ("*.yaml",), "bag_replays": ("*/metadata.yaml", "*/*.mcap", "*.golden.json", "README.md")}
 
 
 class BuildPyWithShippedData(build_py):
@@ -67,11 +66,12 @@ class BuildPyWithShippedData(build_py):
                 dst.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(src, dst)
 
+
 setup(
     name=PACKAGE,
     version=VERSION,
     description="Live rider well-being/trust belief and yield/unyield decision support for a "
-                "self-driving scooter (ROS 2)",
+    "self-driving scooter (ROS 2)",
     long_description=(HERE / "README.md").read_text(encoding="utf-8"),
     long_description_content_type="text/markdown",
     license="Apache-2.0",

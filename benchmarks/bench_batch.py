@@ -76,15 +76,28 @@ def main() -> int:
         t_tracker = time.perf_counter() - t0
     batch_rate = args.trips * args.events / best
     tracker_rate = n_tr * args.events / t_tracker
-    res = {"trips": args.trips, "events_per_trip": args.events, "batched_seconds": round(best, 4),
-           "batched_events_per_s": round(batch_rate), "tracker_trips": n_tr,
-           "tracker_seconds": round(t_tracker, 4), "tracker_events_per_s": round(tracker_rate),
-           "speedup": round(batch_rate / tracker_rate, 1), "blas_threads": 1,
-           "python": platform.python_version(), "numpy": np.__version__, "machine": platform.machine()}
-    print(f"batched filter_trips : {args.trips} trips x {args.events} events in {best:.3f} s "
-          f"-> {batch_rate:,.0f} events/s (best of {args.repeats}, 1 BLAS thread)")
-    print(f"BeliefTracker        : {n_tr} trips x {args.events} events in {t_tracker:.3f} s "
-          f"-> {tracker_rate:,.0f} events/s")
+    res = {
+        "trips": args.trips,
+        "events_per_trip": args.events,
+        "batched_seconds": round(best, 4),
+        "batched_events_per_s": round(batch_rate),
+        "tracker_trips": n_tr,
+        "tracker_seconds": round(t_tracker, 4),
+        "tracker_events_per_s": round(tracker_rate),
+        "speedup": round(batch_rate / tracker_rate, 1),
+        "blas_threads": 1,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "machine": platform.machine(),
+    }
+    print(
+        f"batched filter_trips : {args.trips} trips x {args.events} events in {best:.3f} s "
+        f"-> {batch_rate:,.0f} events/s (best of {args.repeats}, 1 BLAS thread)"
+    )
+    print(
+        f"BeliefTracker        : {n_tr} trips x {args.events} events in {t_tracker:.3f} s "
+        f"-> {tracker_rate:,.0f} events/s"
+    )
     print(f"speed-up             : {batch_rate / tracker_rate:.0f}x   (target: batched >= 1,000,000 events/s)")
     write_json(args.json, res)
     return 0

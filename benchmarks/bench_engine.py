@@ -146,9 +146,13 @@ def main(argv=None) -> int:
     ap.add_argument("--sequences", type=int, default=40, help="random sequences of 1..10 events (default 40)")
     ap.add_argument("--engine-repeats", type=int, default=100, help="engine passes over the sequences (default 100)")
     ap.add_argument("--bp-sequences", type=int, default=10, help="sequences timed with BeliefPropagation (default 10)")
-    ap.add_argument("--bp-max-events", type=int, default=3,
-                    help="BeliefPropagation only on each sequence's first N events (default 3): pgmpy's junction "
-                         "tree of the unrolled network grows with its length (16 variables per clique at 5 events)")
+    ap.add_argument(
+        "--bp-max-events",
+        type=int,
+        default=3,
+        help="BeliefPropagation only on each sequence's first N events (default 3): pgmpy's junction "
+        "tree of the unrolled network grows with its length (16 variables per clique at 5 events)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", metavar="OUT", help="also write the figures as JSON (refuses an existing file)")
     args = ap.parse_args(argv)
@@ -172,10 +176,14 @@ def main(argv=None) -> int:
     n_events = sum(map(len, sequences))
 
     print(f"model: {model_desc}")
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-          f"numpy {np.__version__}")
-    print(f"work per event: update + recommendation ({OBJECTIVE}, C = {YIELD_COST}); "
-          f"{args.sequences} sequences, {n_events} events\n")
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"numpy {np.__version__}"
+    )
+    print(
+        f"work per event: update + recommendation ({OBJECTIVE}, C = {YIELD_COST}); "
+        f"{args.sequences} sequences, {n_events} events\n"
+    )
 
     eng_us, eng_eus = time_engine(model, sequences, args.engine_repeats)
     ve_us = time_pgmpy(model, sequences, eng_eus, "VE")
@@ -185,8 +193,11 @@ def main(argv=None) -> int:
 
     res = {"engine": stats(eng_us), "pgmpy_ve": stats(ve_us), "pgmpy_bp": stats(bp_us)}
     print(f"{'implementation':<30} {'events':>7} {'median us':>11} {'p99 us':>11}")
-    for label, key in (("engine (BeliefTracker)", "engine"), (f"pgmpy {pgmpy.__version__} VariableElimination", "pgmpy_ve"),
-                       (f"pgmpy {pgmpy.__version__} BeliefPropagation", "pgmpy_bp")):
+    for label, key in (
+        ("engine (BeliefTracker)", "engine"),
+        (f"pgmpy {pgmpy.__version__} VariableElimination", "pgmpy_ve"),
+        (f"pgmpy {pgmpy.__version__} BeliefPropagation", "pgmpy_bp"),
+    ):
         s = res[key]
         print(f"{label:<30} {s['events']:>7} {s['median_us']:>11.1f} {s['p99_us']:>11.1f}")
     # Ratios over the same events: BP ran on the first events of the first sequences only.
@@ -194,16 +205,28 @@ def main(argv=None) -> int:
     eng_first = eng_us.reshape(args.engine_repeats, n_events)[:, mask]
     ratio_ve = res["pgmpy_ve"]["median_us"] / res["engine"]["median_us"]
     ratio_bp = res["pgmpy_bp"]["median_us"] / float(np.median(eng_first))
-    res.update(ratio_ve_over_engine=ratio_ve, ratio_bp_over_engine=ratio_bp, model=model_desc,
-               cores=os.cpu_count(), sequences=args.sequences, engine_repeats=args.engine_repeats,
-               bp_sequences=nb, bp_max_events=args.bp_max_events)
+    res.update(
+        ratio_ve_over_engine=ratio_ve,
+        ratio_bp_over_engine=ratio_bp,
+        model=model_desc,
+        cores=os.cpu_count(),
+        sequences=args.sequences,
+        engine_repeats=args.engine_repeats,
+        bp_sequences=nb,
+        bp_max_events=args.bp_max_events,
+    )
     print(f"\nmedian ratio pgmpy VE / engine: {ratio_ve:,.0f}x")
-    print(f"median ratio pgmpy BP / engine: {ratio_bp:,.0f}x (same events: first {args.bp_max_events} of {nb} sequences)")
+    print(
+        f"median ratio pgmpy BP / engine: {ratio_bp:,.0f}x (same events: first {args.bp_max_events} of {nb} sequences)"
+    )
     ok_abs, ok_rel = res["engine"]["median_us"] <= 20.0, ratio_ve >= 50.0
-    print(f"targets: engine median <= 20 us: {'met' if ok_abs else 'NOT met'}; "
-          f">= 50x faster than pgmpy VE: {'met' if ok_rel else 'NOT met'}")
+    print(
+        f"targets: engine median <= 20 us: {'met' if ok_abs else 'NOT met'}; "
+        f">= 50x faster than pgmpy VE: {'met' if ok_rel else 'NOT met'}"
+    )
     if args.json:
         from wbt_ros.model.model_file import write_atomic
+
         write_atomic(Path(args.json), json.dumps(res, indent=2) + "\n")
     return 0
 

@@ -48,7 +48,8 @@ def _load(args):
 
     rng = np.random.default_rng(0)
     return sample_event_log(random_model(rng), 299, rng), (
-        "synthetic (no --data / $WBT_STUDY_DATA): 299 riders x 4 events from a random model")
+        "synthetic (no --data / $WBT_STUDY_DATA): 299 riders x 4 events from a random model"
+    )
 
 
 def measure(args) -> dict:
@@ -65,14 +66,22 @@ def measure(args) -> dict:
 
     t0, c0 = time.perf_counter(), time.process_time()
     df, source = _load(args)
-    out = {"source": source, "code": str(Path(sys.modules["wbt_ros"].__file__).parents[1]),
-           "load": (time.perf_counter() - t0, time.process_time() - c0), "load_before": os.getloadavg()[0]}
+    out = {
+        "source": source,
+        "code": str(Path(sys.modules["wbt_ros"].__file__).parents[1]),
+        "load": (time.perf_counter() - t0, time.process_time() - c0),
+        "load_before": os.getloadavg()[0],
+    }
     # each checkout's own second model (its families are what that checkout's evaluate refits)
     choices = choices_from_model(load_model(Path(args.code or ROOT) / "params" / "selected_model.yaml"))
     for label, baselines, selected in zip(STAGES, (False, True, True), (None, None, choices)):
         t0, c0 = time.perf_counter(), time.process_time()
-        result = evaluate(df, EvaluationConfig(folds=args.folds, repeats=args.repeats, seed=args.seed,
-                                               baselines=baselines, selected=selected))
+        result = evaluate(
+            df,
+            EvaluationConfig(
+                folds=args.folds, repeats=args.repeats, seed=args.seed, baselines=baselines, selected=selected
+            ),
+        )
         out[label] = (time.perf_counter() - t0, time.process_time() - c0)
     out["participants"], out["events"] = result["meta"]["participants"], result["meta"]["events"]
     out["load_after"] = os.getloadavg()[0]
@@ -81,20 +90,26 @@ def measure(args) -> dict:
 
 def report(m: dict, args, title: str) -> None:
     print(f"{title}: {args.folds}-fold x {args.repeats} repeats, {m['source']}  [wbt_ros from {m['code']}]")
-    print(f"  {m['participants']} participants, {m['events']} events; python {platform.python_version()}, "
-          f"{os.cpu_count()} CPUs, load average {m['load_before']:.2f} before, {m['load_after']:.2f} after")
+    print(
+        f"  {m['participants']} participants, {m['events']} events; python {platform.python_version()}, "
+        f"{os.cpu_count()} CPUs, load average {m['load_before']:.2f} before, {m['load_after']:.2f} after"
+    )
     print(f"  load data            {m['load'][0]:7.2f} s wall, {m['load'][1]:6.2f} s CPU")
     previous = (0.0, 0.0)
     for label in STAGES:
         wall, cpu = m[label]
         per = wall / args.repeats
-        print(f"  {label:<20} {wall:7.2f} s wall, {cpu:6.2f} s CPU  ({per * 1000:.0f} ms per repeat); "
-              f"this stage alone {wall - previous[0]:6.2f} s wall, {cpu - previous[1]:6.2f} s CPU")
+        print(
+            f"  {label:<20} {wall:7.2f} s wall, {cpu:6.2f} s CPU  ({per * 1000:.0f} ms per repeat); "
+            f"this stage alone {wall - previous[0]:6.2f} s wall, {cpu - previous[1]:6.2f} s CPU"
+        )
         previous = (wall, cpu)
     total = m["load"][0] + m[STAGES[-1]][0]
     verdict = "OK" if total <= 10.0 else "OVER"
-    print(f"  total (load + full + families) {total:7.2f} s wall, {m['load'][1] + m[STAGES[-1]][1]:6.2f} s CPU; "
-          f"target <= 10 s wall: {verdict}")
+    print(
+        f"  total (load + full + families) {total:7.2f} s wall, {m['load'][1] + m[STAGES[-1]][1]:6.2f} s CPU; "
+        f"target <= 10 s wall: {verdict}"
+    )
 
 
 def main() -> int:
@@ -105,7 +120,7 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--against", metavar="DIR", help="another checkout to time alternately (e.g. main)")
     parser.add_argument("--rounds", type=int, default=2, help="alternations with --against (default 2)")
-    parser.add_argument("--code", metavar="DIR", help=argparse.SUPPRESS)   # where wbt_ros is imported from
+    parser.add_argument("--code", metavar="DIR", help=argparse.SUPPRESS)  # where wbt_ros is imported from
     parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.json:
@@ -114,8 +129,17 @@ def main() -> int:
     if not args.against:
         report(measure(args), args, "bench_evaluate")
         return 0
-    base = [sys.executable, __file__, "--json", "--folds", str(args.folds), "--repeats", str(args.repeats),
-            "--seed", str(args.seed)] + (["--data", args.data] if args.data else [])
+    base = [
+        sys.executable,
+        __file__,
+        "--json",
+        "--folds",
+        str(args.folds),
+        "--repeats",
+        str(args.repeats),
+        "--seed",
+        str(args.seed),
+    ] + (["--data", args.data] if args.data else [])
     runs: dict[str, list] = {"this": [], "against": []}
     for _ in range(args.rounds):
         for key, code in (("against", args.against), ("this", str(ROOT))):
@@ -130,8 +154,12 @@ def main() -> int:
     for label in STAGES:
         ratio_wall = [t[label][0] / a[label][0] for t, a in zip(runs["this"], runs["against"])]
         ratio_cpu = [t[label][1] / a[label][1] for t, a in zip(runs["this"], runs["against"])]
-        print(f"  ratio this / against, {label:<20} wall " + ", ".join(f"{r:.2f}" for r in ratio_wall)
-              + "; CPU " + ", ".join(f"{r:.2f}" for r in ratio_cpu))
+        print(
+            f"  ratio this / against, {label:<20} wall "
+            + ", ".join(f"{r:.2f}" for r in ratio_wall)
+            + "; CPU "
+            + ", ".join(f"{r:.2f}" for r in ratio_cpu)
+        )
     return 0
 
 

@@ -49,8 +49,10 @@ def main() -> int:
     print(f"{'H':>2}  {'contributors':<22} {'later intentions':<16} {'median':>9} {'p99':>9}   batched (4096)")
     with one_blas_thread():
         for h in (int(x) for x in args.horizons.split(",")):
-            for who, kw in (("random P(scooter)=0.5", {"p_scooter": 0.5}),
-                            ("schedule robot,scooter", {"schedule": ("robot", "scooter")})):
+            for who, kw in (
+                ("random P(scooter)=0.5", {"p_scooter": 0.5}),
+                ("schedule robot,scooter", {"schedule": ("robot", "scooter")}),
+            ):
                 for intentions in ("marginalised", "stated"):
                     if h == 1 and (intentions == "stated" or "schedule" in who):
                         continue  # identical to the myopic rule
@@ -69,9 +71,16 @@ def main() -> int:
                     lookahead_utilities(cm, wt, wo, "tradeoff", 0.1, None, plan)
                     rate = 4096 / (time.perf_counter() - t0)
                     med, p99 = np.median(times) * 1e3, np.percentile(times, 99) * 1e3
-                    rows.append({"horizon": h, "contributors": who, "intentions": intentions,
-                                 "median_ms": round(med, 4), "p99_ms": round(p99, 4),
-                                 "batched_per_s": round(rate)})
+                    rows.append(
+                        {
+                            "horizon": h,
+                            "contributors": who,
+                            "intentions": intentions,
+                            "median_ms": round(med, 4),
+                            "p99_ms": round(p99, 4),
+                            "batched_per_s": round(rate),
+                        }
+                    )
                     print(f"{h:>2}  {who:<22} {intentions:<16} {med:7.3f} ms {p99:7.3f} ms   {rate:10,.0f}/s")
     print("target: <= 1 ms per recommendation at H = 3 (BLAS held to 1 thread)")
     write_json(args.json, rows)

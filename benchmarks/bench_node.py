@@ -48,6 +48,7 @@ def now_ns() -> int:
 
 # --- roles (run in child processes) ------------------------------------------------------------
 
+
 class _Spinner:
     """One EventsExecutor for the process (``rclpy.spin_once(node)`` re-adds the node to the
     global executor on every call, which is slow enough to delay receipt stamps)."""
@@ -80,17 +81,21 @@ def role_subscriber(args) -> int:
     rclpy, node = _ros_node("bench_subscriber", args.namespace)
     times = {"action": [], "eu": []}
     deep = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
-    latched = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    latched = QoSProfile(
+        depth=100000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    )
     action_topic, eu_topic = "wellbeing_trust/recommended_action", "wellbeing_trust/expected_utility"
-    s_action = node.create_subscription(interface_class(OUTPUT_TOPICS[action_topic]), action_topic,
-                                        lambda m: times["action"].append(now_ns()), latched)
-    s_eu = node.create_subscription(interface_class(OUTPUT_TOPICS[eu_topic]), eu_topic,
-                                    lambda m: times["eu"].append(now_ns()), deep)
+    s_action = node.create_subscription(
+        interface_class(OUTPUT_TOPICS[action_topic]), action_topic, lambda m: times["action"].append(now_ns()), latched
+    )
+    s_eu = node.create_subscription(
+        interface_class(OUTPUT_TOPICS[eu_topic]), eu_topic, lambda m: times["eu"].append(now_ns()), deep
+    )
     print(json.dumps({"listening": True}), flush=True)
     deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and not (s_action.get_publisher_count() and s_eu.get_publisher_count()
-                                               and times["action"]):
+    while time.monotonic() < deadline and not (
+        s_action.get_publisher_count() and s_eu.get_publisher_count() and times["action"]
+    ):
         rclpy.spin_once(node, timeout_sec=0.01)
     first_action = times["action"][0] if times["action"] else None
     settle = time.monotonic() + 0.3
@@ -157,17 +162,25 @@ def role_echo(args) -> int:
 
     action_t = interface_class(OUTPUT_TOPICS["wellbeing_trust/recommended_action"])
     eu_t = interface_class(OUTPUT_TOPICS["wellbeing_trust/expected_utility"])
-    pub_action = node.create_publisher(action_t, "wellbeing_trust/recommended_action",
-                                       QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                                  durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    pub_eu = node.create_publisher(eu_t, "wellbeing_trust/expected_utility",
-                                   QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    pub_action = node.create_publisher(
+        action_t,
+        "wellbeing_trust/recommended_action",
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+    )
+    pub_eu = node.create_publisher(
+        eu_t, "wellbeing_trust/expected_utility", QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    )
 
     def answer(msg):
         pub_eu.publish(eu_t(data=[0.0, 1.0]))
         pub_action.publish(action_t(data=msg.data))
-    node.create_subscription(interface_class(INPUT_TOPICS["interaction/robot_action"]), "interaction/robot_action",
-                             answer, QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+
+    node.create_subscription(
+        interface_class(INPUT_TOPICS["interaction/robot_action"]),
+        "interaction/robot_action",
+        answer,
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+    )
     pub_action.publish(action_t(data="yield"))
     try:
         while rclpy.ok():
@@ -195,9 +208,13 @@ def role_mp_subscriber(args) -> int:
             st = status_from_message(msg)
             if st["hardware_id"] == contract.node_path(args.namespace):
                 diag.update(st["values"])
-    sub = node.create_subscription(Recommendation, contract.RECOMMENDATION,
-                                   lambda m: recs.append((int(m.decision_id), time.time_ns())),
-                                   contract.qos_profile(contract.latched_qos(100000)))
+
+    sub = node.create_subscription(
+        Recommendation,
+        contract.RECOMMENDATION,
+        lambda m: recs.append((int(m.decision_id), time.time_ns())),
+        contract.qos_profile(contract.latched_qos(100000)),
+    )
     node.create_subscription(interface_class(DIAGNOSTIC_ARRAY_TYPE), contract.DIAGNOSTICS, on_diag, 100)
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and not (sub.get_publisher_count() and recs and diag):
@@ -230,9 +247,13 @@ def multi_producer_plans(rate: float, duration: float, jitter_ms: float, seed: i
     k, t = 0, 0
     n_cycles = int(rate * duration) // 5
     for _cycle in range(n_cycles):
-        cycle = [("planner", {"kind": 1, "contributor": 0}), ("perception", {"kind": 2, "action": int(rng.integers(2))}),
-                 ("planner", {"kind": 1, "contributor": 1}), ("hmi", {"kind": 3, "action": int(rng.integers(2))}),
-                 ("planner", {"kind": 4, "action": int(rng.integers(2))})]
+        cycle = [
+            ("planner", {"kind": 1, "contributor": 0}),
+            ("perception", {"kind": 2, "action": int(rng.integers(2))}),
+            ("planner", {"kind": 1, "contributor": 1}),
+            ("hmi", {"kind": 3, "action": int(rng.integers(2))}),
+            ("planner", {"kind": 4, "action": int(rng.integers(2))}),
+        ]
         for role, fields in cycle:
             jitter = int(rng.integers(0, int(jitter_ms * 1e6) + 1))
             plans[role].append({"offset_ns": t, "jitter_ns": jitter, **fields})
@@ -245,10 +266,25 @@ def multi_producer_plans(rate: float, duration: float, jitter_ms: float, seed: i
 
 def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: bool) -> dict:
     plans, opens, n = multi_producer_plans(args.mp_rate, args.duration, args.jitter_ms)
-    node = subprocess.Popen([sys.executable, "-m", "wbt_ros.node", "--ros-args", "-r", f"__ns:={namespace}",
-                             "-p", f"model_file:={model}", "-p", "diagnostics_period_s:=1.0",
-                             "-p", f"executor:={args.executor}"],
-                            cwd=REPO_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    node = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "wbt_ros.node",
+            "--ros-args",
+            "-r",
+            f"__ns:={namespace}",
+            "-p",
+            f"model_file:={model}",
+            "-p",
+            "diagnostics_period_s:=1.0",
+            "-p",
+            f"executor:={args.executor}",
+        ],
+        cwd=REPO_ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     out = work / f"mp_{'std' if std_msgs else 'typed'}.json"
     sub = spawn_role("mp_subscriber", namespace, "--out", str(out), "--idle-s", "5")
     producers = []
@@ -259,11 +295,26 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
 
         for role, offsets in plans.items():
             plan = work / f"plan_{role}.json"
-            plan.write_text(json.dumps({"topic": f"{namespace}/{contract.EVENTS}", "namespace": namespace,
-                                        "producer": role, "std_msgs": std_msgs, "offsets": offsets}))
-            producers.append(subprocess.Popen([sys.executable, str(REPO_ROOT / "tests" / "event_producer.py"),
-                                               str(plan)], cwd=REPO_ROOT, text=True, stdin=subprocess.PIPE,
-                                              stdout=subprocess.PIPE))
+            plan.write_text(
+                json.dumps(
+                    {
+                        "topic": f"{namespace}/{contract.EVENTS}",
+                        "namespace": namespace,
+                        "producer": role,
+                        "std_msgs": std_msgs,
+                        "offsets": offsets,
+                    }
+                )
+            )
+            producers.append(
+                subprocess.Popen(
+                    [sys.executable, str(REPO_ROOT / "tests" / "event_producer.py"), str(plan)],
+                    cwd=REPO_ROOT,
+                    text=True,
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE,
+                )
+            )
         for p in producers:
             line = p.stdout.readline().strip()
             if line != "connected":
@@ -294,32 +345,47 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
     raw = [first[k + 1] - (start + off) for k, (off, _) in enumerate(opens) if k + 1 in first]
     d = got["diag"]
     accepted, rejected = int(d.get("inputs_accepted", 0)), int(d.get("inputs_rejected", 0))
-    return {"messages": n, "accepted": accepted, "rejected": rejected, "too_old": int(d.get("inputs_too_old", 0)),
-            "lost": n - accepted - rejected - int(d.get("duplicates_dropped", 0)), "decisions": len(opens),
-            "decisions_without_recommendation": len(opens) - sum(1 for k in range(len(opens)) if k + 1 in first),
-            "p50_ms": percentile_ms(latency, 50) if latency else float("nan"),
-            "p99_ms": percentile_ms(latency, 99) if latency else float("nan"),
-            "p99_from_stamp_ms": percentile_ms(raw, 99) if raw else float("nan"),
-            "rss_mb": rss, "last_rejection": d.get("last_rejection", "")}
+    return {
+        "messages": n,
+        "accepted": accepted,
+        "rejected": rejected,
+        "too_old": int(d.get("inputs_too_old", 0)),
+        "lost": n - accepted - rejected - int(d.get("duplicates_dropped", 0)),
+        "decisions": len(opens),
+        "decisions_without_recommendation": len(opens) - sum(1 for k in range(len(opens)) if k + 1 in first),
+        "p50_ms": percentile_ms(latency, 50) if latency else float("nan"),
+        "p99_ms": percentile_ms(latency, 99) if latency else float("nan"),
+        "p99_from_stamp_ms": percentile_ms(raw, 99) if raw else float("nan"),
+        "rss_mb": rss,
+        "last_rejection": d.get("last_rejection", ""),
+    }
 
 
 def scene_multi_producer(args, model: str, work: Path) -> int:
-    print(f"multi-producer scene: 3 producer processes (planner, perception, hmi), {args.mp_rate:.0f} messages/s "
-          f"combined, jitter 0..{args.jitter_ms:g} ms per message, {args.duration:g} s per run", flush=True)
+    print(
+        f"multi-producer scene: 3 producer processes (planner, perception, hmi), {args.mp_rate:.0f} messages/s "
+        f"combined, jitter 0..{args.jitter_ms:g} ms per message, {args.duration:g} s per run",
+        flush=True,
+    )
     for std_msgs in (False, True):
         what = "std_msgs topics (stamped on arrival)" if std_msgs else "typed interaction/events"
         r = run_multi_producer(f"{args.namespace}_{'std' if std_msgs else 'typed'}", model, args, work, std_msgs)
         # Decision ids count the decisions the node opened: once one contributor 'scooter' is
         # rejected they no longer name the k-th decision sent, so latency is only meaningful
         # when every decision got its recommendation.
-        timing = (f"send-to-recommendation p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms "
-                  f"(stamp-to-recommendation p99 {r['p99_from_stamp_ms']:.2f} ms)"
-                  if r["decisions_without_recommendation"] == 0 else "latency n/a (decisions lost)")
-        print(f"{what}: {r['messages']} messages, valid rejected {r['rejected']} (too old {r['too_old']}), "
-              f"never processed {r['lost']}; decisions {r['decisions']}, without a recommendation "
-              f"{r['decisions_without_recommendation']}; {timing}; "
-              f"node RSS {' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB; load average {os.getloadavg()[0]:.1f}",
-              flush=True)
+        timing = (
+            f"send-to-recommendation p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms "
+            f"(stamp-to-recommendation p99 {r['p99_from_stamp_ms']:.2f} ms)"
+            if r["decisions_without_recommendation"] == 0
+            else "latency n/a (decisions lost)"
+        )
+        print(
+            f"{what}: {r['messages']} messages, valid rejected {r['rejected']} (too old {r['too_old']}), "
+            f"never processed {r['lost']}; decisions {r['decisions']}, without a recommendation "
+            f"{r['decisions_without_recommendation']}; {timing}; "
+            f"node RSS {' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB; load average {os.getloadavg()[0]:.1f}",
+            flush=True,
+        )
         if r["rejected"]:
             print(f"  last rejection: {r['last_rejection']}", flush=True)
     return 0
@@ -327,9 +393,14 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
 
 # --- orchestration -------------------------------------------------------------------------------
 
+
 def spawn_role(role: str, namespace: str, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, __file__, "--role", role, "--namespace", namespace, *extra],
-                            stdout=subprocess.PIPE, text=True, cwd=REPO_ROOT)
+    return subprocess.Popen(
+        [sys.executable, __file__, "--role", role, "--namespace", namespace, *extra],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=REPO_ROOT,
+    )
 
 
 def wait_ready(proc: subprocess.Popen) -> dict:
@@ -366,13 +437,17 @@ def run_phase(namespace: str, rate: float, duration: float, work: Path) -> dict:
     received = json.loads(sub_out.read_text())
     achieved = (len(sent) - 1) / ((sent[-1] - sent[0]) / 1e9) if len(sent) > 1 else float("nan")
     lost = len(sent) - len(received["eu"])
-    result = {"rate": rate, "sent": len(sent), "achieved_rate": achieved, "lost": lost,
-              "actions_received": len(received["action"])}
+    result = {
+        "rate": rate,
+        "sent": len(sent),
+        "achieved_rate": achieved,
+        "lost": lost,
+        "actions_received": len(received["action"]),
+    }
     stream = received["action"] if len(received["action"]) == len(sent) else received["eu"]
     if len(stream) == len(sent):
         latency = [r - s for r, s in zip(stream, sent)]
-        result.update(p50_ms=percentile_ms(latency, 50), p99_ms=percentile_ms(latency, 99),
-                      max_ms=max(latency) / 1e6)
+        result.update(p50_ms=percentile_ms(latency, 50), p99_ms=percentile_ms(latency, 99), max_ms=max(latency) / 1e6)
     return result
 
 
@@ -393,9 +468,11 @@ def callback_cost(model: str, state_file: str = "", count: int = 5000) -> tuple[
     context = Context()
     rclpy.init(context=context)
     rclpy.logging.set_logger_level("bench_inprocess.wbt_decision_support", rclpy.logging.LoggingSeverity.WARN)
-    node = DecisionNode(context=context, namespace="/bench_inprocess",
-                        parameter_overrides=[Parameter("model_file", value=model),
-                                             Parameter("state_file", value=state_file)])
+    node = DecisionNode(
+        context=context,
+        namespace="/bench_inprocess",
+        parameter_overrides=[Parameter("model_file", value=model), Parameter("state_file", value=state_file)],
+    )
     msg_type = interface_class(INPUT_TOPICS["interaction/robot_action"])
     msgs = [msg_type(data="yield"), msg_type(data="unyield")]
     times = np.empty(count)
@@ -410,25 +487,37 @@ def callback_cost(model: str, state_file: str = "", count: int = 5000) -> tuple[
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--role", choices=("subscriber", "publisher", "echo", "mp_subscriber"),
-                        help=argparse.SUPPRESS)
+    parser.add_argument("--role", choices=("subscriber", "publisher", "echo", "mp_subscriber"), help=argparse.SUPPRESS)
     parser.add_argument("--namespace", default=f"/bench{os.getpid()}")
     parser.add_argument("--expect", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--idle-s", type=float, default=3.0, help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
     parser.add_argument("--rate", type=float, default=200.0, help=argparse.SUPPRESS)
     parser.add_argument("--count", type=int, default=0, help=argparse.SUPPRESS)
-    parser.add_argument("--model", help="model file (default: the shipped params/default_model.yaml if present, "
-                                        "else a random test model)")
+    parser.add_argument(
+        "--model",
+        help="model file (default: the shipped params/default_model.yaml if present, else a random test model)",
+    )
     parser.add_argument("--duration", type=float, default=10.0, help="seconds per offered rate (default 10)")
-    parser.add_argument("--rates", default="500,1000,1500,2000,3000,4000",
-                        help="offered event rates to try, ascending (default 500,...,4000)")
+    parser.add_argument(
+        "--rates",
+        default="500,1000,1500,2000,3000,4000",
+        help="offered event rates to try, ascending (default 500,...,4000)",
+    )
     parser.add_argument("--state-file", action="store_true", help="run the node with checkpoints enabled")
-    parser.add_argument("--executor", default="events", choices=("events", "single_threaded"),
-                        help="the node's executor parameter (default events)")
+    parser.add_argument(
+        "--executor",
+        default="events",
+        choices=("events", "single_threaded"),
+        help="the node's executor parameter (default events)",
+    )
     parser.add_argument("--quick", action="store_true", help="3 s per rate, rates 500,1000,2000")
-    parser.add_argument("--scene", choices=("rates", "multi-producer"), default="rates",
-                        help="rates: the one-topic scene (default); multi-producer: three producer processes")
+    parser.add_argument(
+        "--scene",
+        choices=("rates", "multi-producer"),
+        default="rates",
+        help="rates: the one-topic scene (default); multi-producer: three producer processes",
+    )
     parser.add_argument("--mp-rate", type=float, default=1000.0, help="multi-producer: messages/s combined")
     parser.add_argument("--jitter-ms", type=float, default=50.0, help="multi-producer: max delay after the stamp")
     args = parser.parse_args()
@@ -460,12 +549,27 @@ def main() -> int:
             from wbt_ros.model import random_model, save_model
 
             model = str(save_model(random_model(np.random.default_rng(0)), work / "random_model.yaml"))
-    node_args = [sys.executable, "-m", "wbt_ros.node", "--ros-args", "-r", f"__ns:={args.namespace}",
-                 "-p", f"model_file:={model}", "-p", "warn_throttle_s:=1.0", "-p", f"executor:={args.executor}"]
+    node_args = [
+        sys.executable,
+        "-m",
+        "wbt_ros.node",
+        "--ros-args",
+        "-r",
+        f"__ns:={args.namespace}",
+        "-p",
+        f"model_file:={model}",
+        "-p",
+        "warn_throttle_s:=1.0",
+        "-p",
+        f"executor:={args.executor}",
+    ]
     if args.state_file:
         node_args += ["-p", f"state_file:={work / 'belief.json'}"]
-    print(f"model: {model}; executor: {args.executor}; checkpoints: {'on' if args.state_file else 'off'}; "
-          f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}", flush=True)
+    print(
+        f"model: {model}; executor: {args.executor}; checkpoints: {'on' if args.state_file else 'off'}; "
+        f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}",
+        flush=True,
+    )
     if args.scene == "multi-producer":
         return scene_multi_producer(args, model, work)
 
@@ -482,15 +586,21 @@ def main() -> int:
         start_s = (ready["first_action_ns"] - spawned) / 1e9
         print(f"node start to first recommendation received: {start_s:.2f} s", flush=True)
         latency = run_phase(args.namespace, 200.0, 5.0 if not args.quick else 2.0, work)
-        print(f"latency at {latency['rate']:.0f} events/s ({latency['sent']} events, lost {latency['lost']}): "
-              f"p50 {latency.get('p50_ms', float('nan')):.2f} ms, p99 {latency.get('p99_ms', float('nan')):.2f} ms, "
-              f"max {latency.get('max_ms', float('nan')):.2f} ms", flush=True)
+        print(
+            f"latency at {latency['rate']:.0f} events/s ({latency['sent']} events, lost {latency['lost']}): "
+            f"p50 {latency.get('p50_ms', float('nan')):.2f} ms, p99 {latency.get('p99_ms', float('nan')):.2f} ms, "
+            f"max {latency.get('max_ms', float('nan')):.2f} ms",
+            flush=True,
+        )
         best = None
         for rate in (float(r) for r in args.rates.split(",")):
             res = run_phase(args.namespace, rate, args.duration, work)
-            print(f"offered {rate:6.0f}/s for {args.duration:g} s: achieved {res['achieved_rate']:7.0f}/s, "
-                  f"lost {res['lost']}, recommended_action received {res['actions_received']}/{res['sent']}, "
-                  f"p99 {res.get('p99_ms', float('nan')):.2f} ms", flush=True)
+            print(
+                f"offered {rate:6.0f}/s for {args.duration:g} s: achieved {res['achieved_rate']:7.0f}/s, "
+                f"lost {res['lost']}, recommended_action received {res['actions_received']}/{res['sent']}, "
+                f"p99 {res.get('p99_ms', float('nan')):.2f} ms",
+                flush=True,
+            )
             if res["lost"]:
                 break
             best = res["achieved_rate"]
@@ -499,17 +609,23 @@ def main() -> int:
                 break
         rss, peak = rss_mb(node.pid)
 
-        print(f"highest sustained rate with zero lost events over {args.duration:g} s: "
-              f"{best:.0f} events/s" if best else "no rate passed", flush=True)
+        print(
+            f"highest sustained rate with zero lost events over {args.duration:g} s: {best:.0f} events/s"
+            if best
+            else "no rate passed",
+            flush=True,
+        )
         print(f"node RSS: {rss:.0f} MB (peak {peak:.0f} MB)", flush=True)
         echo_ns = args.namespace + "_echo"
         echo = spawn_role("echo", echo_ns)
         try:
             for rate in (200.0, 1000.0):
                 base = run_phase(echo_ns, rate, 5.0 if not args.quick else 2.0, work)
-                print(f"transport baseline (echo node, no engine) at {rate:.0f}/s: lost {base['lost']}, "
-                      f"p50 {base.get('p50_ms', float('nan')):.2f} ms, p99 {base.get('p99_ms', float('nan')):.2f} ms",
-                      flush=True)
+                print(
+                    f"transport baseline (echo node, no engine) at {rate:.0f}/s: lost {base['lost']}, "
+                    f"p50 {base.get('p50_ms', float('nan')):.2f} ms, p99 {base.get('p99_ms', float('nan')):.2f} ms",
+                    flush=True,
+                )
         finally:
             echo.terminate()
             echo.wait(timeout=10)

@@ -46,29 +46,54 @@ def generate_launch_description():
 
     arguments = [
         DeclareLaunchArgument("namespace", default_value="", description="namespace of the node (one per scooter)"),
-        DeclareLaunchArgument("params_file", default_value=os.path.join(share, "params", "scooter.yaml"),
-                              description="ROS parameter file for wbt_decision_support"),
-        DeclareLaunchArgument("model_file", default_value=os.path.join(share, "params", "default_model.yaml"),
-                              description="fitted model file (overrides the params file's model_file)"),
-        DeclareLaunchArgument("lifecycle", default_value="false",
-                              description="start the managed (lifecycle) node wbt-lifecycle-node"),
-        DeclareLaunchArgument("autostart", default_value="false",
-                              description="lifecycle:=true only: configure and activate at once"),
+        DeclareLaunchArgument(
+            "params_file",
+            default_value=os.path.join(share, "params", "scooter.yaml"),
+            description="ROS parameter file for wbt_decision_support",
+        ),
+        DeclareLaunchArgument(
+            "model_file",
+            default_value=os.path.join(share, "params", "default_model.yaml"),
+            description="fitted model file (overrides the params file's model_file)",
+        ),
+        DeclareLaunchArgument(
+            "lifecycle", default_value="false", description="start the managed (lifecycle) node wbt-lifecycle-node"
+        ),
+        DeclareLaunchArgument(
+            "autostart", default_value="false", description="lifecycle:=true only: configure and activate at once"
+        ),
         DeclareLaunchArgument("log_level", default_value="info", description="rcl log level"),
     ]
-    common = dict(package=PACKAGE, name=NODE_NAME, namespace=namespace, output="screen",
-                  parameters=[params_file, {"model_file": model_file}],
-                  arguments=["--ros-args", "--log-level", log_level])
+    common = dict(
+        package=PACKAGE,
+        name=NODE_NAME,
+        namespace=namespace,
+        output="screen",
+        parameters=[params_file, {"model_file": model_file}],
+        arguments=["--ros-args", "--log-level", log_level],
+    )
 
     plain = Node(executable="wbt-node", condition=UnlessCondition(lifecycle), **common)
     managed = LifecycleNode(executable="wbt-lifecycle-node", condition=IfCondition(lifecycle), **common)
     autostarting = IfCondition(PythonExpression(["'", lifecycle, "' == 'true' and '", autostart, "' == 'true'"]))
-    configure = EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(managed),
-                                            transition_id=Transition.TRANSITION_CONFIGURE),
-                          condition=autostarting)
+    configure = EmitEvent(
+        event=ChangeState(
+            lifecycle_node_matcher=matches_action(managed), transition_id=Transition.TRANSITION_CONFIGURE
+        ),
+        condition=autostarting,
+    )
     activate_when_inactive = RegisterEventHandler(
-        OnStateTransition(target_lifecycle_node=managed, goal_state="inactive",
-                          entities=[EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(managed),
-                                                                transition_id=Transition.TRANSITION_ACTIVATE))]),
-        condition=autostarting)
+        OnStateTransition(
+            target_lifecycle_node=managed,
+            goal_state="inactive",
+            entities=[
+                EmitEvent(
+                    event=ChangeState(
+                        lifecycle_node_matcher=matches_action(managed), transition_id=Transition.TRANSITION_ACTIVATE
+                    )
+                )
+            ],
+        ),
+        condition=autostarting,
+    )
     return LaunchDescription([*arguments, plain, managed, activate_when_inactive, configure])

@@ -11,11 +11,17 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
 
 
-def diagnostic_array_msg(stamp: Any, name: str, hardware_id: str, level: str, message: str,
-                         values: Mapping[str, Any]) -> DiagnosticArray:
+def diagnostic_array_msg(
+    stamp: Any, name: str, hardware_id: str, level: str, message: str, values: Mapping[str, Any]
+) -> DiagnosticArray:
     """``level`` is ``"OK"``, ``"WARN"`` or ``"ERROR"``; values are shown as strings."""
-    status = DiagnosticStatus(level=LEVELS[level], name=name, message=message, hardware_id=hardware_id,
-                              values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
+    status = DiagnosticStatus(
+        level=LEVELS[level],
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+    )
     return DiagnosticArray(header=_header(stamp), status=[status])
 
 
@@ -30,5 +36,10 @@ def status_from_message(msg: Any) -> dict[str, Any]:
     status = msg.status[0]
     level = status.level if isinstance(status.level, int) else int.from_bytes(status.level, "little")
     names = {int.from_bytes(v, "little") if isinstance(v, bytes) else int(v): k for k, v in LEVELS.items()}
-    return {"level": names.get(level, str(level)), "name": status.name, "message": status.message,
-            "hardware_id": status.hardware_id, "values": {kv.key: kv.value for kv in status.values}}
+    return {
+        "level": names.get(level, str(level)),
+        "name": status.name,
+        "message": status.message,
+        "hardware_id": status.hardware_id,
+        "values": {kv.key: kv.value for kv in status.values},
+    }

@@ -58,10 +58,11 @@ def shown_value(value: Any) -> str:
         if len(value) <= SHOWN_VALUE_CHARS:
             return repr(value)
         return f"{value[:SHOWN_VALUE_CHARS]!r}... ({len(value)} characters)"
-    if isinstance(value, (list, tuple)) or (hasattr(value, "__len__") and hasattr(value, "__getitem__")
-                                            and not isinstance(value, (bytes, dict))):
+    if isinstance(value, (list, tuple)) or (
+        hasattr(value, "__len__") and hasattr(value, "__getitem__") and not isinstance(value, (bytes, dict))
+    ):
         try:
-            items = list(value[:SHOWN_ARRAY_ENTRIES + 1])
+            items = list(value[: SHOWN_ARRAY_ENTRIES + 1])
         except Exception:  # noqa: BLE001 -- showing must never raise
             items = None
         if items is not None:
@@ -73,7 +74,9 @@ def shown_value(value: Any) -> str:
 
 
 def _bounded(text: str) -> str:
-    return text if len(text) <= 2 * SHOWN_VALUE_CHARS else f"{text[:2 * SHOWN_VALUE_CHARS]}... ({len(text)} characters)"
+    return (
+        text if len(text) <= 2 * SHOWN_VALUE_CHARS else f"{text[: 2 * SHOWN_VALUE_CHARS]}... ({len(text)} characters)"
+    )
 
 
 class InvalidMessage(ValueError):

@@ -34,8 +34,9 @@ _SUMMARY_SPEC = dims_spec(SUMMARY_DIMS)
 
 
 def _layout(spec: list[tuple[str, int, int]]) -> MultiArrayLayout:
-    return MultiArrayLayout(dim=[MultiArrayDimension(label=label, size=s, stride=st) for label, s, st in spec],
-                            data_offset=0)
+    return MultiArrayLayout(
+        dim=[MultiArrayDimension(label=label, size=s, stride=st) for label, s, st in spec], data_offset=0
+    )
 
 
 # One layout object per output kind, shared by every message built here (building it per
@@ -50,6 +51,7 @@ def _array_msg(layout: MultiArrayLayout, values: np.ndarray) -> Float64MultiArra
 
 
 # --- builders: engine -> message -----------------------------------------------------------
+
 
 def recommended_action_msg(recommendation: Any) -> String:
     """``"yield"`` or ``"unyield"``: the action maximising expected utility."""
@@ -72,8 +74,18 @@ def belief_msg(belief: Any) -> Float64MultiArray:
 
 def summary_values(summary: Any) -> np.ndarray:
     """(7,) in :data:`~msg_adapters.layouts.SUMMARY_FIELDS` order, from an engine Summary."""
-    return np.array([summary.mean_w, summary.sd_w, summary.mean_t, summary.sd_t,
-                     summary.mean_wo, summary.sd_wo, summary.p_intention_yield], dtype=np.float64)
+    return np.array(
+        [
+            summary.mean_w,
+            summary.sd_w,
+            summary.mean_t,
+            summary.sd_t,
+            summary.mean_wo,
+            summary.sd_wo,
+            summary.p_intention_yield,
+        ],
+        dtype=np.float64,
+    )
 
 
 def summary_msg(summary: Any) -> Float64MultiArray:
@@ -81,6 +93,7 @@ def summary_msg(summary: Any) -> Float64MultiArray:
 
 
 # --- readers: message -> numbers -------------------------------------------------------------
+
 
 def _read_array(msg: Any, spec: list[tuple[str, int, int]], what: str) -> np.ndarray:
     try:

@@ -115,8 +115,10 @@ def describe(msg: Any) -> str:
     """A short readable form of an InteractionEvent for warnings."""
     try:
         kind = KIND_NAMES.get(int(msg.kind), str(msg.kind))
-        return (f"{kind} at {_stamp_ns(msg.header.stamp) / 1e9:.3f} s from {msg.producer!r} "
-                f"(trip {msg.trip_id!r}, other {msg.other_id!r})")
+        return (
+            f"{kind} at {_stamp_ns(msg.header.stamp) / 1e9:.3f} s from {msg.producer!r} "
+            f"(trip {msg.trip_id!r}, other {msg.other_id!r})"
+        )
     except Exception:  # noqa: BLE001 -- only for a message
         return repr(msg)
 
@@ -125,10 +127,20 @@ def interaction_event_fields(se: StampedEvent) -> dict[str, Any]:
     """The InteractionEvent of a stamped engine event as plain fields (no generated code needed:
     bag writers encode this dict)."""
     e = se.event
-    fields = {"header": {"stamp": {"sec": se.stamp_ns // 1_000_000_000, "nanosec": se.stamp_ns % 1_000_000_000},
-                         "frame_id": ""},
-              "trip_id": se.trip_id, "other_id": se.agent_id, "producer": se.producer, "kind": 0,
-              "contributor": 0, "action": 0, "wellbeing": NOT_REPORTED, "trust": NOT_REPORTED}
+    fields = {
+        "header": {
+            "stamp": {"sec": se.stamp_ns // 1_000_000_000, "nanosec": se.stamp_ns % 1_000_000_000},
+            "frame_id": "",
+        },
+        "trip_id": se.trip_id,
+        "other_id": se.agent_id,
+        "producer": se.producer,
+        "kind": 0,
+        "contributor": 0,
+        "action": 0,
+        "wellbeing": NOT_REPORTED,
+        "trust": NOT_REPORTED,
+    }
     if isinstance(e, Contributor):
         fields["kind"] = KIND_CONTRIBUTOR
         fields["contributor"] = CONTRIBUTOR_SCOOTER if e.who == "scooter" else CONTRIBUTOR_OTHER
@@ -158,42 +170,88 @@ def interaction_event_msg(se: StampedEvent):
 
 # --- outputs ---------------------------------------------------------------------------------
 
-def recommendation_msg(rec: Any, stamp_ns: int, trip_id: str, decision_id: int, decision_open: bool,
-                       other_id: str):
+
+def recommendation_msg(rec: Any, stamp_ns: int, trip_id: str, decision_id: int, decision_open: bool, other_id: str):
     """``rec``: an engine Recommendation (action, expected_utility, objective, yield_cost, intention_known)."""
     from wbt_msgs.msg import Recommendation
 
-    return Recommendation(header=_header(stamp_ns), trip_id=trip_id, decision_id=int(decision_id),
-                          decision_open=bool(decision_open), other_id=other_id, action=int(rec.action),
-                          expected_utility=[float(x) for x in rec.expected_utility], objective=rec.objective,
-                          yield_cost=float(rec.yield_cost), intention_known=bool(rec.intention_known))
+    return Recommendation(
+        header=_header(stamp_ns),
+        trip_id=trip_id,
+        decision_id=int(decision_id),
+        decision_open=bool(decision_open),
+        other_id=other_id,
+        action=int(rec.action),
+        expected_utility=[float(x) for x in rec.expected_utility],
+        objective=rec.objective,
+        yield_cost=float(rec.yield_cost),
+        intention_known=bool(rec.intention_known),
+    )
 
 
-def belief_state_msg(stamp_ns: int, trip_id: str, belief: Any, summary: Any, events_applied: int,
-                     focused: str, others: list[tuple[str, Any, float, float, int]]):
+def belief_state_msg(
+    stamp_ns: int,
+    trip_id: str,
+    belief: Any,
+    summary: Any,
+    events_applied: int,
+    focused: str,
+    others: list[tuple[str, Any, float, float, int]],
+):
     """``others``: (other_id, P(wO) (6,), mean, sd, last_seen_ns), the focused one first."""
     from wbt_msgs.msg import BeliefState, OtherBelief
 
     return BeliefState(
-        header=_header(stamp_ns), trip_id=trip_id, bin_values=[float(v) for v in BIN_VALUES],
-        p_wellbeing=[float(x) for x in belief.w], p_trust=[float(x) for x in belief.t],
-        mean_wellbeing=summary.mean_w, sd_wellbeing=summary.sd_w, mean_trust=summary.mean_t, sd_trust=summary.sd_t,
-        p_intention_yield=summary.p_intention_yield, events_applied=int(events_applied), focused_other_id=focused,
-        others=[OtherBelief(other_id=a, p_wellbeing=[float(x) for x in p], mean_wellbeing=float(m),
-                            sd_wellbeing=float(s), last_seen=_time_msg(int(seen))) for a, p, m, s, seen in others])
+        header=_header(stamp_ns),
+        trip_id=trip_id,
+        bin_values=[float(v) for v in BIN_VALUES],
+        p_wellbeing=[float(x) for x in belief.w],
+        p_trust=[float(x) for x in belief.t],
+        mean_wellbeing=summary.mean_w,
+        sd_wellbeing=summary.sd_w,
+        mean_trust=summary.mean_t,
+        sd_trust=summary.sd_t,
+        p_intention_yield=summary.p_intention_yield,
+        events_applied=int(events_applied),
+        focused_other_id=focused,
+        others=[
+            OtherBelief(
+                other_id=a,
+                p_wellbeing=[float(x) for x in p],
+                mean_wellbeing=float(m),
+                sd_wellbeing=float(s),
+                last_seen=_time_msg(int(seen)),
+            )
+            for a, p, m, s, seen in others
+        ],
+    )
 
 
 def recommendation_from_message(msg: Any) -> dict[str, Any]:
-    return {"stamp_ns": _stamp_ns(msg.header.stamp), "trip_id": msg.trip_id, "decision_id": int(msg.decision_id),
-            "decision_open": bool(msg.decision_open), "other_id": msg.other_id, "action": int(msg.action),
-            "expected_utility": [float(x) for x in msg.expected_utility], "objective": msg.objective,
-            "yield_cost": float(msg.yield_cost), "intention_known": bool(msg.intention_known)}
+    return {
+        "stamp_ns": _stamp_ns(msg.header.stamp),
+        "trip_id": msg.trip_id,
+        "decision_id": int(msg.decision_id),
+        "decision_open": bool(msg.decision_open),
+        "other_id": msg.other_id,
+        "action": int(msg.action),
+        "expected_utility": [float(x) for x in msg.expected_utility],
+        "objective": msg.objective,
+        "yield_cost": float(msg.yield_cost),
+        "intention_known": bool(msg.intention_known),
+    }
 
 
 def belief_state_from_message(msg: Any) -> dict[str, Any]:
-    return {"stamp_ns": _stamp_ns(msg.header.stamp), "trip_id": msg.trip_id,
-            "p_wellbeing": [float(x) for x in msg.p_wellbeing], "p_trust": [float(x) for x in msg.p_trust],
-            "mean_wellbeing": float(msg.mean_wellbeing), "mean_trust": float(msg.mean_trust),
-            "p_intention_yield": float(msg.p_intention_yield), "events_applied": int(msg.events_applied),
-            "focused_other_id": msg.focused_other_id,
-            "others": {o.other_id: [float(x) for x in o.p_wellbeing] for o in msg.others}}
+    return {
+        "stamp_ns": _stamp_ns(msg.header.stamp),
+        "trip_id": msg.trip_id,
+        "p_wellbeing": [float(x) for x in msg.p_wellbeing],
+        "p_trust": [float(x) for x in msg.p_trust],
+        "mean_wellbeing": float(msg.mean_wellbeing),
+        "mean_trust": float(msg.mean_trust),
+        "p_intention_yield": float(msg.p_intention_yield),
+        "events_applied": int(msg.events_applied),
+        "focused_other_id": msg.focused_other_id,
+        "others": {o.other_id: [float(x) for x in o.p_wellbeing] for o in msg.others},
+    }

@@ -34,8 +34,11 @@ def plain(value):
     if isinstance(value, bytes):
         return list(value)
     if dataclasses.is_dataclass(value):  # rosbags: message constants are UPPER_CASE (ROS naming rule), fields not
-        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)
-                if f.name != "__msgtype__" and not f.name.isupper()}
+        return {
+            f.name: plain(getattr(value, f.name))
+            for f in dataclasses.fields(value)
+            if f.name != "__msgtype__" and not f.name.isupper()
+        }
     if hasattr(value, "__slots__") and not isinstance(value, (str, int, float)):
         return {k: plain(getattr(value, k)) for k in value.__slots__}
     return value
@@ -73,8 +76,12 @@ def rosbags_messages(path: Path) -> tuple[list[tuple[str, str, int, object]], di
     out, topics = [], {}
     with Reader(path) as reader:
         for conn in reader.connections:
-            topics[conn.topic] = {"type": conn.msgtype, "digest": conn.digest, "count": conn.msgcount,
-                                  "qos": conn.ext.offered_qos_profiles}
+            topics[conn.topic] = {
+                "type": conn.msgtype,
+                "digest": conn.digest,
+                "count": conn.msgcount,
+                "qos": conn.ext.offered_qos_profiles,
+            }
         for conn, timestamp, raw in reader.messages():
             out.append((conn.topic, conn.msgtype, timestamp, store.deserialize_cdr(raw, conn.msgtype)))
     return out, topics
@@ -153,8 +160,13 @@ def foxglove_reader() -> Path:
     if not stamp.exists() or stamp.read_text() != " ".join(FOXGLOVE_PACKAGES):
         NPM_DIR.mkdir(parents=True, exist_ok=True)
         (NPM_DIR / "package.json").write_text('{"name": "wbt-foxglove-check", "private": true}\n')
-        result = subprocess.run([npm, "install", "--no-audit", "--no-fund", "--silent", *FOXGLOVE_PACKAGES],
-                                cwd=NPM_DIR, capture_output=True, text=True, timeout=600)
+        result = subprocess.run(
+            [npm, "install", "--no-audit", "--no-fund", "--silent", *FOXGLOVE_PACKAGES],
+            cwd=NPM_DIR,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         if result.returncode != 0:
             if os.environ.get("CI"):
                 raise AssertionError(f"npm install of {FOXGLOVE_PACKAGES} failed:\n{result.stderr}")
@@ -166,8 +178,12 @@ def foxglove_reader() -> Path:
 
 def foxglove_read(files: list[Path]) -> dict:
     directory = foxglove_reader()
-    result = subprocess.run(["node", str(directory / "read_bags.js"), *(str(Path(f).resolve()) for f in files)],
-                            cwd=directory,
-                            capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        ["node", str(directory / "read_bags.js"), *(str(Path(f).resolve()) for f in files)],
+        cwd=directory,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr
     return json.loads(result.stdout)

@@ -40,9 +40,16 @@ def main(plan_path: str) -> int:
     start = int(sys.stdin.readline())
     msgs = []
     for e in plan["offsets"]:
-        m = InteractionEvent(trip_id=e.get("trip_id", ""), other_id=e.get("other_id", ""), producer=plan["producer"],
-                             kind=e["kind"], contributor=e.get("contributor", 0), action=e.get("action", 0),
-                             wellbeing=float(e.get("wellbeing", 0.0)), trust=float(e.get("trust", 0.0)))
+        m = InteractionEvent(
+            trip_id=e.get("trip_id", ""),
+            other_id=e.get("other_id", ""),
+            producer=plan["producer"],
+            kind=e["kind"],
+            contributor=e.get("contributor", 0),
+            action=e.get("action", 0),
+            wellbeing=float(e.get("wellbeing", 0.0)),
+            trust=float(e.get("trust", 0.0)),
+        )
         stamp = start + int(e["offset_ns"])
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         msgs.append((stamp + int(e.get("jitter_ns", 0)), m))
@@ -83,11 +90,17 @@ def _std_msgs(plan, node, qos) -> int:
     from wbt_ros import contract
 
     ns = plan["namespace"].rstrip("/")
-    topic_of = {1: contract.CONTRIBUTOR, 2: contract.ROBOT_ACTION, 3: contract.RIDER_INTENTION,
-                4: contract.SCOOTER_ACTION, 5: contract.RIDER_REPORT}
+    topic_of = {
+        1: contract.CONTRIBUTOR,
+        2: contract.ROBOT_ACTION,
+        3: contract.RIDER_INTENTION,
+        4: contract.SCOOTER_ACTION,
+        5: contract.RIDER_REPORT,
+    }
     kinds = sorted({int(e["kind"]) for e in plan["offsets"]})
-    pubs = {k: node.create_publisher(Float64MultiArray if k == 5 else String, f"{ns}/{topic_of[k]}", qos)
-            for k in kinds}
+    pubs = {
+        k: node.create_publisher(Float64MultiArray if k == 5 else String, f"{ns}/{topic_of[k]}", qos) for k in kinds
+    }
     if not _connected(list(pubs.values())):
         return 1
     start = int(sys.stdin.readline())

@@ -87,13 +87,14 @@ class Driver:
         rec = self.tracker.recommend()
         assert out.action_from_message(self.probe.last(ACTION)) == rec.action
         if self.expected[1] and self.probe.last(EU) is not None:
-            np.testing.assert_array_equal(out.expected_utility_from_message(self.probe.last(EU)),
-                                          rec.expected_utility)
+            np.testing.assert_array_equal(out.expected_utility_from_message(self.probe.last(EU)), rec.expected_utility)
 
     def check_belief(self) -> None:
         rows = out.belief_from_message(self.probe.last(BELIEF))
         b = self.tracker.belief
         for name, expected in (("w", b.w), ("t", b.t), ("wO", b.wo)):
             np.testing.assert_array_equal(rows[name], expected, err_msg=name)
-        np.testing.assert_array_equal(list(out.summary_from_message(self.probe.last(SUMMARY)).values()),
-                                      out.summary_values(self.tracker.summary()))
+        np.testing.assert_array_equal(
+            list(out.summary_from_message(self.probe.last(SUMMARY)).values()),
+            out.summary_values(self.tracker.summary()),
+        )

@@ -35,8 +35,8 @@ class Checkpoint:
     event_index: int
     slice: int
     evidence: dict
-    decision_slice: str           # label of the scooter slice of the next decision
-    intention: int | None         # known intention of the open decision
+    decision_slice: str  # label of the scooter slice of the next decision
+    intention: int | None  # known intention of the open decision
 
 
 @dataclass
@@ -88,8 +88,16 @@ class Reference:
             add_event_slice(net, self.model, "scooter", k, f"p{k}")
         for node, parent in reports:
             net.add_edge(parent, node)
-            net.add_cpds(TabularCPD(node, N_BINS, self.report_matrix, evidence=[parent], evidence_card=[N_BINS],
-                                    state_names={node: BINS, parent: BINS}))
+            net.add_cpds(
+                TabularCPD(
+                    node,
+                    N_BINS,
+                    self.report_matrix,
+                    evidence=[parent],
+                    evidence_card=[N_BINS],
+                    state_names={node: BINS, parent: BINS},
+                )
+            )
         net.check_model()
         self.network = net
         self.ve = VariableElimination(net)
@@ -120,8 +128,7 @@ class Reference:
         for a in (0, 1):
             ev = {**cp.evidence, **(extra or {}), f"aR_{s}": ACTION_STATES[a]}
             p = self.joint([f"w_{s}", f"t_{s}", f"wO_{s}"], ev)
-            out[a] = [p.sum(axis=(1, 2)) @ BIN_VALUES, p.sum(axis=(0, 2)) @ BIN_VALUES,
-                      p.sum(axis=(0, 1)) @ BIN_VALUES]
+            out[a] = [p.sum(axis=(1, 2)) @ BIN_VALUES, p.sum(axis=(0, 2)) @ BIN_VALUES, p.sum(axis=(0, 1)) @ BIN_VALUES]
         return out
 
 
@@ -139,8 +146,13 @@ def best(eu: np.ndarray) -> int:
     return 1 if eu[1] >= eu[0] else 0
 
 
-def random_events(rng: np.random.Generator, n_events: int, p_known_intention: float = 0.5,
-                  p_report: float = 0.35, one_report_per_slice: bool = False) -> list:
+def random_events(
+    rng: np.random.Generator,
+    n_events: int,
+    p_known_intention: float = 0.5,
+    p_report: float = 0.35,
+    one_report_per_slice: bool = False,
+) -> list:
     """A valid protocol sequence of ``n_events`` robot/scooter events with optional reports.
 
     ``one_report_per_slice``: for exact (sd 0) reports, two reports of the same state may

@@ -67,6 +67,7 @@ def node_test_params(model_files, **params) -> dict:
 
 # --- model files --------------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def model_files(tmp_path_factory):
     """Two different random (test-only) model files, each with the model read back from it.
@@ -74,8 +75,10 @@ def model_files(tmp_path_factory):
     The engine is compared with the model *loaded from the file* the node loads: an in-memory
     random model has other array strides, which may change the last bit of a BLAS sum."""
     root = tmp_path_factory.mktemp("models")
-    paths = [save_model(random_model(np.random.default_rng(seed)), root / f"model_{k}.yaml")
-             for k, seed in enumerate((11, 12))]
+    paths = [
+        save_model(random_model(np.random.default_rng(seed)), root / f"model_{k}.yaml")
+        for k, seed in enumerate((11, 12))
+    ]
     return [(path, load_model(path)) for path in paths]
 
 
@@ -85,6 +88,7 @@ def engine_for(model, objective="wellbeing", yield_cost=0.0, report_sd_bins=0.5)
 
 # --- the ROS side ---------------------------------------------------------------------------------
 
+
 class RosSession:
     """One rclpy Context with a background executor thread."""
 
@@ -92,8 +96,9 @@ class RosSession:
         self.context = Context()
         rclpy.init(context=self.context)
         kind = os.environ.get("WBT_TEST_EXECUTOR", "events")
-        self.executor = (EventsExecutor(context=self.context) if kind == "events"
-                         else SingleThreadedExecutor(context=self.context))
+        self.executor = (
+            EventsExecutor(context=self.context) if kind == "events" else SingleThreadedExecutor(context=self.context)
+        )
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -142,8 +147,9 @@ class Probe:
 
     def __init__(self, session: RosSession, namespace: str):
         self.session, self.namespace = session, namespace
-        self.node = session.add(rclpy.create_node(f"probe_{uuid.uuid4().hex[:8]}", namespace=namespace,
-                                                  context=session.context))
+        self.node = session.add(
+            rclpy.create_node(f"probe_{uuid.uuid4().hex[:8]}", namespace=namespace, context=session.context)
+        )
         self.lock = threading.Lock()
         self.received: dict[str, list] = {topic: [] for topic in out.OUTPUT_TOPICS}
         self.diagnostics: list[dict] = []
@@ -153,12 +159,16 @@ class Probe:
         for topic, type_name in out.OUTPUT_TOPICS.items():
             qos = latched if contract.is_latched(topic) else reliable
             self.subs[topic] = self.node.create_subscription(
-                interface_class(type_name), topic, lambda msg, t=topic: self._record(t, msg), qos)
+                interface_class(type_name), topic, lambda msg, t=topic: self._record(t, msg), qos
+            )
         self.node.create_subscription(interface_class(DIAGNOSTIC_ARRAY_TYPE), contract.DIAGNOSTICS, self._on_diag, 100)
-        self.pubs = {topic: self.node.create_publisher(interface_class(type_name), topic, reliable)
-                     for topic, type_name in INPUT_TOPICS.items()}
-        self.reset_client = self.node.create_client(interface_class(TRIGGER_TYPE),
-                                                    f"{contract.node_path(namespace)}/{contract.RESET_SERVICE_NAME}")
+        self.pubs = {
+            topic: self.node.create_publisher(interface_class(type_name), topic, reliable)
+            for topic, type_name in INPUT_TOPICS.items()
+        }
+        self.reset_client = self.node.create_client(
+            interface_class(TRIGGER_TYPE), f"{contract.node_path(namespace)}/{contract.RESET_SERVICE_NAME}"
+        )
         self.params = AsyncParameterClient(self.node, contract.node_path(namespace))
 
     def _record(self, topic, msg):
@@ -196,8 +206,13 @@ class Probe:
 
     def connected(self, timeout: float = WAIT_S) -> bool:
         """Every input has the node as subscriber and every output has it as publisher."""
-        return wait_until(lambda: all(p.get_subscription_count() > 0 for p in self.pubs.values())
-                          and all(s.get_publisher_count() > 0 for s in self.subs.values()), timeout)
+        return wait_until(
+            lambda: (
+                all(p.get_subscription_count() > 0 for p in self.pubs.values())
+                and all(s.get_publisher_count() > 0 for s in self.subs.values())
+            ),
+            timeout,
+        )
 
     def send(self, topic: str, value) -> None:
         msg_type = interface_class(INPUT_TOPICS[topic])
@@ -217,6 +232,7 @@ class Probe:
         def found():
             with self.lock:
                 return next((d for d in self.diagnostics[start:] if predicate(d)), None)
+
         return wait_until(found, timeout)
 
     def set_parameters(self, **values):
@@ -244,6 +260,7 @@ def probe_factory(ros):
         probe = Probe(ros, namespace)
         made.append(probe)
         return probe
+
     try:
         yield make
     finally:
@@ -263,6 +280,7 @@ def node_factory(ros):
         node = DecisionNode(context=ros.context, namespace=namespace, parameter_overrides=overrides)
         made.append(ros.add(node))
         return node
+
     try:
         yield make
     finally:
@@ -272,19 +290,29 @@ def node_factory(ros):
 
 # --- subprocess nodes --------------------------------------------------------------------------
 
+
 class NodeProcess:
     """``python -m wbt_ros.node`` in a subprocess; stderr goes to a file for inspection."""
 
     def __init__(self, log_path: Path, namespace: str, params: dict, python_flags=(), extra_ros_args=()):
         self.log_path = log_path
-        args = [sys.executable, *python_flags, "-m", "wbt_ros.node", "--ros-args", "-r", f"__ns:={namespace}",
-                *extra_ros_args]
+        args = [
+            sys.executable,
+            *python_flags,
+            "-m",
+            "wbt_ros.node",
+            "--ros-args",
+            "-r",
+            f"__ns:={namespace}",
+            *extra_ros_args,
+        ]
         for name, value in params.items():
             args += ["-p", f"{name}:={value}"]
         self._log = open(log_path, "wb")
         self.started = time.monotonic()
-        self.proc = subprocess.Popen(args, cwd=REPO_ROOT, stdout=self._log, stderr=subprocess.STDOUT,
-                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        self.proc = subprocess.Popen(
+            args, cwd=REPO_ROOT, stdout=self._log, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"}
+        )
 
     def log(self) -> str:
         return self.log_path.read_text(errors="replace")
@@ -313,6 +341,7 @@ def process_factory(tmp_path):
         node = NodeProcess(tmp_path / f"node_{len(made)}.log", namespace, params, python_flags, extra_ros_args)
         made.append(node)
         return node
+
     try:
         yield make
     finally:

@@ -50,13 +50,24 @@ def test_metadata_has_every_field_rosbags_own_version_9_writer_writes(tmp_path):
 
     store = get_typestore(Stores.ROS2_JAZZY)
     forever = QosTime(9223372036, 854775807)
-    qos = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, forever, forever,
-              QosLiveliness.AUTOMATIC, forever, False)
+    qos = Qos(
+        QosHistory.KEEP_LAST,
+        10,
+        QosReliability.RELIABLE,
+        QosDurability.VOLATILE,
+        forever,
+        forever,
+        QosLiveliness.AUTOMATIC,
+        forever,
+        False,
+    )
     with Writer(tmp_path / "theirs", version=9) as writer:
-        conn = writer.add_connection("/interaction/contributor", "std_msgs/msg/String", typestore=store,
-                                     offered_qos_profiles=[qos])
-        writer.write(conn, 5, store.serialize_cdr(store.types["std_msgs/msg/String"](data="robot"),
-                                                   "std_msgs/msg/String"))
+        conn = writer.add_connection(
+            "/interaction/contributor", "std_msgs/msg/String", typestore=store, offered_qos_profiles=[qos]
+        )
+        writer.write(
+            conn, 5, store.serialize_cdr(store.types["std_msgs/msg/String"](data="robot"), "std_msgs/msg/String")
+        )
     with BagFolderWriter(tmp_path / "ours") as ours:
         ours.add_topic("/interaction/contributor", "std_msgs/msg/String")
         ours.write("/interaction/contributor", {"data": "robot"}, 5)

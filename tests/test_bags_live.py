@@ -93,8 +93,9 @@ def received_streams(outputs):
     return summaries, utilities, actions, beliefs
 
 
-@pytest.mark.parametrize("name", ["demo", "rejected_inputs", "trip_mixed", "study_rU_sYU_iUY",
-                                  "fig5_unyield_not_aligned"])
+@pytest.mark.parametrize(
+    "name", ["demo", "rejected_inputs", "trip_mixed", "study_rU_sYU_iUY", "fig5_unyield_not_aligned"]
+)
 def test_live_replay_through_the_node_equals_offline_replay_exactly(name, session, shipped_model):
     bag = read_bag(BAG_DIR / name)
     offline = replay_offline(bag, shipped_model)
@@ -113,8 +114,13 @@ def test_wbt_replay_live_drives_the_node_to_the_offline_result(session, shipped_
     offline = replay_offline(bag_path, shipped_model)
     want = expected_streams(offline.rows)
     fresh_outputs(session)
-    proc = subprocess.Popen([*WBT, "replay", str(bag_path), "--live", "--rate", "10", "--wait", "30"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO_ROOT)
+    proc = subprocess.Popen(
+        [*WBT, "replay", str(bag_path), "--live", "--rate", "10", "--wait", "30"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO_ROOT,
+    )
     try:
         got_all = session.watcher.wait_counts(len(want[1]), len(want[0]), 60, len(want[2]))
         session.barrier.sync(10)  # nothing further is on its way
@@ -172,8 +178,7 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
             # 20 ms apart within an event, each acknowledged by the recorder before the next: DDS
             # orders per topic only, and on a loaded machine a retransmitted sample of one topic
             # can be received after the next topic's (the recorder stamps receive times).
-            publish_timed(s, publisher, inputs, rate=5,
-                          on_published=lambda n, item: publisher.wait_all_acked(10))
+            publish_timed(s, publisher, inputs, rate=5, on_published=lambda n, item: publisher.wait_all_acked(10))
             assert publisher.wait_all_acked(10)
         finally:
             s.close()
@@ -185,8 +190,13 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
     assert "stopped (SIGINT); wrote 19 message(s)" in log.read_text()
     recorded = read_bag(out)
     assert sorted(recorded.topics) == sorted(f"/rec1/{t}" for t in recorded_topics(False))
-    assert {"interaction/contributor", "interaction/robot_action", "interaction/rider_intention",
-            "interaction/scooter_action", "interaction/rider_report"} <= set(recorded_topics(False))
+    assert {
+        "interaction/contributor",
+        "interaction/robot_action",
+        "interaction/rider_intention",
+        "interaction/scooter_action",
+        "interaction/rider_report",
+    } <= set(recorded_topics(False))
     times = [m.log_time for m in recorded.messages]
     assert times == sorted(times) and times[0] > 1_700_000_000 * 10**9  # receive times, wall clock
     assert sorted(p.name for p in out.iterdir()) == ["field_run_0.mcap", "metadata.yaml"]
@@ -211,8 +221,13 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path)
     bag = read_bag(out)  # complete and indexed, even with nothing recorded
     assert len(bag.topics) == len(recorded_topics(True)) and "/diagnostics" in bag.topics
     assert_rosbags_reads_like_us(out)
-    timed = subprocess.run([*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
-                           capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
+    timed = subprocess.run(
+        [*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=REPO_ROOT,
+    )
     assert timed.returncode == 0 and "stopped (duration)" in timed.stderr
     assert read_bag(tmp_path / "d.mcap").messages is not None  # a name ending in .mcap: one MCAP file
     assert sorted(p.name for p in tmp_path.iterdir() if p.name != "record.log") == ["d.mcap", "term"]
@@ -222,16 +237,22 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path)
 def test_recorder_refuses_to_overwrite_an_existing_bag(tmp_path, name):
     out = tmp_path / name
     out.write_bytes(b"old")
-    proc = subprocess.run([*WBT, "record", "--out", str(out), "--duration", "1"], capture_output=True, text=True,
-                          timeout=60, cwd=REPO_ROOT)
+    proc = subprocess.run(
+        [*WBT, "record", "--out", str(out), "--duration", "1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=REPO_ROOT,
+    )
     assert proc.returncode == 2 and "refusing to overwrite" in proc.stderr and "Traceback" not in proc.stderr
     assert out.read_bytes() == b"old"
 
 
 def test_wbt_demo_runs_the_node_and_matches_the_offline_replay(node):
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
-    proc = subprocess.run([*WBT, "demo", "--rate", "10"], capture_output=True, text=True, timeout=120,
-                          cwd=REPO_ROOT, env=env)
+    proc = subprocess.run(
+        [*WBT, "demo", "--rate", "10"], capture_output=True, text=True, timeout=120, cwd=REPO_ROOT, env=env
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     domain = int(proc.stdout.split("ROS_DOMAIN_ID=")[1].split(",")[0])
     assert 101 <= domain <= 180 and str(domain) != os.environ["ROS_DOMAIN_ID"]
@@ -242,19 +263,35 @@ def test_wbt_demo_runs_the_node_and_matches_the_offline_replay(node):
 
 
 def test_live_replay_with_no_node_listening_fails_in_one_line():
-    proc = subprocess.run([*WBT, "replay", str(BAG_DIR / "demo"), "--live", "--namespace", "nobody_here",
-                           "--wait", "1"], capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
+    proc = subprocess.run(
+        [*WBT, "replay", str(BAG_DIR / "demo"), "--live", "--namespace", "nobody_here", "--wait", "1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=REPO_ROOT,
+    )
     assert proc.returncode == 2
     assert proc.stderr.startswith("wbt replay: error: no subscriber on /nobody_here/interaction/")
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
 
 
-@pytest.mark.parametrize("args", [["record", "--out", "{tmp}/x.mcap", "--duration", "1"],
-                                  ["replay", str(BAG_DIR / "demo"), "--live", "--wait", "1"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["record", "--out", "{tmp}/x.mcap", "--duration", "1"],
+        ["replay", str(BAG_DIR / "demo"), "--live", "--wait", "1"],
+    ],
+)
 def test_ros_start_failures_are_one_line_and_leave_no_file(tmp_path, args):
     env = dict(os.environ, ROS_DOMAIN_ID="not-a-number")
-    proc = subprocess.run([*WBT, *[a.format(tmp=tmp_path) for a in args]], capture_output=True, text=True,
-                          timeout=60, cwd=REPO_ROOT, env=env)
+    proc = subprocess.run(
+        [*WBT, *[a.format(tmp=tmp_path) for a in args]],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=REPO_ROOT,
+        env=env,
+    )
     assert proc.returncode == 2 and "cannot start ROS: ROS_DOMAIN_ID is not an integral number" in proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert list(tmp_path.iterdir()) == []
@@ -264,8 +301,13 @@ def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
     """Two subscribers per topic (here two recorders; in the field the node and a recorder):
     with --min-subscribers 2 neither misses the first messages of the replay."""
     bag = BAG_DIR / "study_rY_sUY_iYU"
-    short = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--min-subscribers", "0"],
-                           capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
+    short = subprocess.run(
+        [*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--min-subscribers", "0"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=REPO_ROOT,
+    )
     assert short.returncode == 2 and "--min-subscribers must be >= 1" in short.stderr
     first = tmp_path / "a"
     first.mkdir()
@@ -273,17 +315,39 @@ def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
     try:
         procs.append(_start_recorder(first, "--out", str(first / "a.mcap"), "--namespace", "rec_min"))
         _wait_for_text(first / "record.log", f"recording {len(recorded_topics(False))} topic(s)", procs[0][0], 60)
-        lonely = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--wait", "2",
-                                 "--min-subscribers", "2"], capture_output=True, text=True, timeout=60, cwd=REPO_ROOT)
+        lonely = subprocess.run(
+            [*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--wait", "2", "--min-subscribers", "2"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            cwd=REPO_ROOT,
+        )
         assert lonely.returncode == 2 and "fewer than 2 subscribers on /rec_min/interaction/" in lonely.stderr
         assert lonely.stderr.count("\n") == 1
         second = tmp_path / "b"
         second.mkdir()
         procs.append(_start_recorder(second, "--out", str(second / "b.mcap"), "--namespace", "rec_min"))
         _wait_for_text(second / "record.log", f"recording {len(recorded_topics(False))} topic(s)", procs[1][0], 60)
-        sent = subprocess.run([*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--rate", "5",
-                               "--wait", "30", "--min-subscribers", "2"], capture_output=True, text=True,
-                              timeout=90, cwd=REPO_ROOT)
+        sent = subprocess.run(
+            [
+                *WBT,
+                "replay",
+                str(bag),
+                "--live",
+                "--namespace",
+                "rec_min",
+                "--rate",
+                "5",
+                "--wait",
+                "30",
+                "--min-subscribers",
+                "2",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=90,
+            cwd=REPO_ROOT,
+        )
         assert sent.returncode == 0, sent.stderr
         for proc, log, _ in procs:
             assert _stop(proc) == 0, log.read_text()
@@ -291,6 +355,7 @@ def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
         for proc, _, fh in procs:
             _stop(proc, signal.SIGKILL)
             fh.close()
+
     def contents(path):
         return sorted((m.relative_topic, message_text(m.message.value)) for m in input_messages(read_bag(path))[0])
 

@@ -65,8 +65,10 @@ def test_the_mcap_librarys_own_reader_decodes_our_files(tmp_path):
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         assert summary is not None and summary.statistics.message_count == 3  # indexed, with a summary
-        decoded = [(ch.topic, schema.name, msg.log_time, value.data)
-                   for schema, ch, msg, value in reader.iter_decoded_messages(log_time_order=True)]
+        decoded = [
+            (ch.topic, schema.name, msg.log_time, value.data)
+            for schema, ch, msg, value in reader.iter_decoded_messages(log_time_order=True)
+        ]
     assert decoded[1] == ("/interaction/contributor", STRING, 2_000, "scooter")
     assert list(decoded[0][3]) == [5.5, 0.0]
 
@@ -96,12 +98,17 @@ def test_schema_text_is_rosbag2s_concatenation_of_the_installed_interface_files(
     parts = text.split(sep)
     assert parts[0] == (share / "std_msgs/msg/Float64MultiArray.msg").read_text()
     assert parts[1] == "MSG: std_msgs/MultiArrayLayout\n" + (share / "std_msgs/msg/MultiArrayLayout.msg").read_text()
-    assert parts[2] == "MSG: std_msgs/MultiArrayDimension\n" + \
-        (share / "std_msgs/msg/MultiArrayDimension.msg").read_text()
+    assert (
+        parts[2] == "MSG: std_msgs/MultiArrayDimension\n" + (share / "std_msgs/msg/MultiArrayDimension.msg").read_text()
+    )
     diag = full_definition("diagnostic_msgs/msg/DiagnosticArray")
     headers = [line for line in diag.splitlines() if line.startswith("MSG: ")]
-    assert headers == ["MSG: diagnostic_msgs/DiagnosticStatus", "MSG: diagnostic_msgs/KeyValue",
-                       "MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
+    assert headers == [
+        "MSG: diagnostic_msgs/DiagnosticStatus",
+        "MSG: diagnostic_msgs/KeyValue",
+        "MSG: std_msgs/Header",
+        "MSG: builtin_interfaces/Time",
+    ]
 
 
 def test_writer_refuses_an_existing_file_and_leaves_it_alone(tmp_path):
@@ -156,8 +163,10 @@ def test_a_flipped_byte_inside_the_data_fails_the_chunk_crc(tmp_path, good_bytes
         read_bag(bad)
 
 
-@pytest.mark.parametrize("content, reason", [(b"", "not an MCAP file"), (b"hello world, not a bag", "not an MCAP"),
-                                             (b"\x89MCAP0\r\n", "truncated")])
+@pytest.mark.parametrize(
+    "content, reason",
+    [(b"", "not an MCAP file"), (b"hello world, not a bag", "not an MCAP"), (b"\x89MCAP0\r\n", "truncated")],
+)
 def test_non_mcap_and_empty_files_are_refused_in_one_line(tmp_path, content, reason):
     p = tmp_path / "x.mcap"
     p.write_bytes(content)
@@ -168,15 +177,23 @@ def test_non_mcap_and_empty_files_are_refused_in_one_line(tmp_path, content, rea
 def one_string_message(path: Path, compression: str = "NONE", dangling: str = "") -> Path:
     """One String message, a metadata record after the chunk, and optionally a dangling
     reference: ``dangling`` is "schema" or "channel"."""
-    return write_raw_mcap(path, {STRING: None}, [("/x", 99 if dangling == "schema" else STRING)],
-                          [(199 if dangling == "channel" else 0, ROBOT)], compression,
-                          {"note": {"where": "outside the chunks"}})
+    return write_raw_mcap(
+        path,
+        {STRING: None},
+        [("/x", 99 if dangling == "schema" else STRING)],
+        [(199 if dangling == "channel" else 0, ROBOT)],
+        compression,
+        {"note": {"where": "outside the chunks"}},
+    )
 
 
-@pytest.mark.parametrize("dangling, reason", [
-    ("schema", r"record 1 in chunk at byte \d+: channel '/x' refers to unknown schema id 99"),
-    ("channel", r"message 0 \(chunk at byte \d+\): message refers to unknown channel id 199"),
-])
+@pytest.mark.parametrize(
+    "dangling, reason",
+    [
+        ("schema", r"record 1 in chunk at byte \d+: channel '/x' refers to unknown schema id 99"),
+        ("channel", r"message 0 \(chunk at byte \d+\): message refers to unknown channel id 199"),
+    ],
+)
 def test_dangling_schema_and_channel_references_are_named(tmp_path, dangling, reason):
     path = one_string_message(tmp_path / "d.mcap", dangling=dangling)
     with pytest.raises(BagError, match=reason) as info:
@@ -271,8 +288,12 @@ def test_files_carry_jazzys_rosbag2_record_with_the_serialized_metadata(tmp_path
     assert by_topic["/interaction/rider_report"]["topic_metadata"]["type_description_hash"] == type_hash(ARRAY)
     qos = bag.topics["/interaction/contributor"].metadata["offered_qos_profiles"]
     (profile,) = yaml.safe_load(qos)
-    assert {k: profile[k] for k in ("history", "reliability", "durability", "liveliness")} == \
-        {"history": "keep_last", "reliability": "reliable", "durability": "volatile", "liveliness": "automatic"}
+    assert {k: profile[k] for k in ("history", "reliability", "durability", "liveliness")} == {
+        "history": "keep_last",
+        "reliability": "reliable",
+        "durability": "volatile",
+        "liveliness": "automatic",
+    }
     assert by_topic["/interaction/contributor"]["topic_metadata"]["offered_qos_profiles"] == [profile]
 
 
@@ -288,8 +309,10 @@ def test_type_hashes_equal_the_ones_the_installed_jazzy_interfaces_ship():
         (expected,) = [h["hash_string"] for h in shipped["type_hashes"] if h["type_name"] == type_name]
         assert type_hash(type_name) == expected, type_name
         ours = type_description(type_name)
-        for entry in (shipped["type_description_msg"]["type_description"],
-                      *shipped["type_description_msg"]["referenced_type_descriptions"]):
+        for entry in (
+            shipped["type_description_msg"]["type_description"],
+            *shipped["type_description_msg"]["referenced_type_descriptions"],
+        ):
             for f in entry["fields"]:
                 f.pop("default_value")
         assert ours == shipped["type_description_msg"], type_name
@@ -347,8 +370,11 @@ def test_bag_folder_has_metadata_yaml_listing_its_mcap_file(tmp_path):
     inner = read_bag(folder / "run1_0.mcap")  # the file alone carries the same metadata
     assert yaml.safe_load(inner.metadata["rosbag2"]["serialized_metadata"]) == meta
     bag = read_bag(folder)
-    assert [m.value.data if m.topic.endswith("contributor") else list(m.value.data) for m in bag.messages] == \
-        [[5.5, 0.0], "scooter", "robot"]
+    assert [m.value.data if m.topic.endswith("contributor") else list(m.value.data) for m in bag.messages] == [
+        [5.5, 0.0],
+        "scooter",
+        "robot",
+    ]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
 
 
@@ -363,13 +389,16 @@ def test_bag_folder_writer_refuses_an_existing_target_and_leaves_nothing_on_erro
     assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
 
 
-@pytest.mark.parametrize("damage, reason", [
-    ("remove_metadata", "no metadata.yaml: not a rosbag2 bag folder"),
-    ("remove_file", "lists f_0.mcap, which does not exist"),
-    ("wrong_count", r"says 4 message\(s\), the files hold 3"),
-    ("not_yaml", "not valid YAML"),
-    ("sqlite", "storage 'sqlite3' is not supported"),
-])
+@pytest.mark.parametrize(
+    "damage, reason",
+    [
+        ("remove_metadata", "no metadata.yaml: not a rosbag2 bag folder"),
+        ("remove_file", "lists f_0.mcap, which does not exist"),
+        ("wrong_count", r"says 4 message\(s\), the files hold 3"),
+        ("not_yaml", "not valid YAML"),
+        ("sqlite", "storage 'sqlite3' is not supported"),
+    ],
+)
 def test_damaged_bag_folder_is_refused_in_one_line(tmp_path, damage, reason):
     folder = write_small_folder(tmp_path / "f")
     meta = folder / "metadata.yaml"
@@ -392,9 +421,11 @@ def test_without_the_mcap_libraries_reading_says_what_to_install_in_one_line(tmp
     """A light install (no 'bags' extra): the module still loads, and reading names the extra."""
     import subprocess
 
-    probe = ("import sys; sys.modules['mcap'] = None\n"
-             "from wbt_ros.bags.mcap_io import BagError, read_bag\n"
-             f"try:\n    read_bag({str(tmp_path / 'a.mcap')!r})\n"
-             "except BagError as exc:\n    print(exc)\n")
+    probe = (
+        "import sys; sys.modules['mcap'] = None\n"
+        "from wbt_ros.bags.mcap_io import BagError, read_bag\n"
+        f"try:\n    read_bag({str(tmp_path / 'a.mcap')!r})\n"
+        "except BagError as exc:\n    print(exc)\n"
+    )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
     assert out.count("\n") == 1 and "the MCAP libraries are not installed" in out and "wbt_ros[bags]" in out

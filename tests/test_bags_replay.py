@@ -37,8 +37,15 @@ def shipped_model():
 def test_bag_catalogue_is_complete():
     names = {p.name for p in BAGS}
     assert len([n for n in names if n.startswith("study_")]) == 32
-    assert {"fig5_yield_aligned", "fig5_yield_not_aligned", "fig5_unyield_aligned", "fig5_unyield_not_aligned",
-            "trip_mixed", "demo", "rejected_inputs"} <= names
+    assert {
+        "fig5_yield_aligned",
+        "fig5_yield_not_aligned",
+        "fig5_unyield_aligned",
+        "fig5_unyield_not_aligned",
+        "trip_mixed",
+        "demo",
+        "rejected_inputs",
+    } <= names
     for p in BAGS:
         assert (BAG_DIR / f"{p.name}.golden.json").exists(), p.name
         assert sorted(f.name for f in p.iterdir()) == sorted([f"{p.name}_0.mcap", "metadata.yaml"]), p.name
@@ -49,8 +56,9 @@ def test_bag_catalogue_is_complete():
 @pytest.mark.parametrize("bag_path", BAGS, ids=[p.name for p in BAGS])
 def test_offline_replay_of_each_committed_bag_equals_its_golden(bag_path, shipped_model):
     golden = read_golden(BAG_DIR / f"{bag_path.name}.golden.json")
-    result = replay_offline(bag_path, shipped_model, golden["objective"], golden["yield_cost"],
-                            golden["report_sd_bins"])
+    result = replay_offline(
+        bag_path, shipped_model, golden["objective"], golden["yield_cost"], golden["report_sd_bins"]
+    )
     assert golden["model_fingerprint"] == shipped_model.fingerprint() == result.model_fingerprint
     assert golden["bag_sha256"] == file_sha256(bag_path)
     assert golden["columns"] == list(ROW_FIELDS)
@@ -67,8 +75,13 @@ def test_golden_comparison_fails_on_1e9_and_passes_on_1_ulp(shipped_model):
     assert rows_differ(got, golden["rows"]) == []
     for field in ("eu_unyield", "mean_w", "sd_t"):
         want = float(golden["rows"][7][field])
-        for nudge, fails in ((math.nextafter(want, 2.0) - want, False), (-math.ulp(want), False),
-                             (1e-9, True), (-1e-9, True), (10 * (ABS_TOL + REL_TOL * abs(want)), True)):
+        for nudge, fails in (
+            (math.nextafter(want, 2.0) - want, False),
+            (-math.ulp(want), False),
+            (1e-9, True),
+            (-1e-9, True),
+            (10 * (ABS_TOL + REL_TOL * abs(want)), True),
+        ):
             got[7][field] = want + nudge
             diff = rows_differ(got, golden["rows"])
             assert bool(diff) == fails, (field, nudge, diff)
@@ -106,8 +119,11 @@ def test_scenario_tool_regenerates_the_committed_files(tmp_path):
     """Bags and the catalogue byte for byte; goldens (floats from another CPU) within 1e-12."""
     scenarios.generate(tmp_path, DEFAULT_MODEL)
     produced = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
-    committed = sorted(p.relative_to(BAG_DIR) for p in BAG_DIR.rglob("*") if p.is_file()
-                       and not any(part.startswith(".") for part in p.relative_to(BAG_DIR).parts))
+    committed = sorted(
+        p.relative_to(BAG_DIR)
+        for p in BAG_DIR.rglob("*")
+        if p.is_file() and not any(part.startswith(".") for part in p.relative_to(BAG_DIR).parts)
+    )
     assert produced == committed
     for name in produced:
         if name.name.endswith(".golden.json"):
@@ -165,9 +181,11 @@ def _direct_events(scenario):
     return out
 
 
-@pytest.mark.parametrize("scenario", [s for s in scenarios.all_scenarios()
-                                      if s.group not in ("rejections", "typed")],  # typed: tests/test_bags_typed.py
-                         ids=lambda s: s.name)
+@pytest.mark.parametrize(
+    "scenario",
+    [s for s in scenarios.all_scenarios() if s.group not in ("rejections", "typed")],  # typed: tests/test_bags_typed.py
+    ids=lambda s: s.name,
+)
 def test_bag_replay_equals_the_engine_driven_directly_with_the_same_events(scenario, shipped_model):
     tracker = BeliefTracker(shipped_model)
     expected = []
@@ -218,19 +236,32 @@ def _bag_with(tmp_path, topics, messages, name="x.mcap"):
 
 
 def test_a_known_input_topic_with_another_type_is_an_error(tmp_path):
-    path = _bag_with(tmp_path, [("/interaction/robot_action", "std_msgs/msg/Float64MultiArray")],
-                     [("/interaction/robot_action", {"layout": {"dim": [], "data_offset": 0}, "data": [1.0]})])
+    path = _bag_with(
+        tmp_path,
+        [("/interaction/robot_action", "std_msgs/msg/Float64MultiArray")],
+        [("/interaction/robot_action", {"layout": {"dim": [], "data_offset": 0}, "data": [1.0]})],
+    )
     with pytest.raises(BagError, match=r"'/interaction/robot_action'.*expects std_msgs/msg/String"):
         replay_offline(path, random_model(np.random.default_rng(0)))
 
 
 def test_several_namespaces_need_a_choice_and_the_choice_selects_its_inputs(tmp_path):
     s = "std_msgs/msg/String"
-    path = _bag_with(tmp_path, [("/a/interaction/contributor", s), ("/a/interaction/robot_action", s),
-                                ("/b/interaction/contributor", s), ("/b/interaction/robot_action", s)],
-                     [("/a/interaction/contributor", {"data": "robot"}), ("/a/interaction/robot_action", {"data": "yield"}),
-                      ("/b/interaction/contributor", {"data": "robot"}),
-                      ("/b/interaction/robot_action", {"data": "unyield"})])
+    path = _bag_with(
+        tmp_path,
+        [
+            ("/a/interaction/contributor", s),
+            ("/a/interaction/robot_action", s),
+            ("/b/interaction/contributor", s),
+            ("/b/interaction/robot_action", s),
+        ],
+        [
+            ("/a/interaction/contributor", {"data": "robot"}),
+            ("/a/interaction/robot_action", {"data": "yield"}),
+            ("/b/interaction/contributor", {"data": "robot"}),
+            ("/b/interaction/robot_action", {"data": "unyield"}),
+        ],
+    )
     model = random_model(np.random.default_rng(1))
     with pytest.raises(BagError, match="several namespaces"):
         replay_offline(path, model)
@@ -250,10 +281,23 @@ def test_cli_replay_prints_one_row_per_message_and_writes_csv_and_json(tmp_path)
     proc = _run("replay", str(bag), "--out", str(tmp_path / "r.json"))
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.count("\n") >= 11 and "scooter_action: unyield" in proc.stdout
-    assert rows_differ(read_golden(tmp_path / "r.json")["rows"],
-                       read_golden(BAG_DIR / "study_rY_sYU_iYY.golden.json")["rows"]) == []
-    proc = _run("replay", str(bag), "--quiet", "--objective", "tradeoff", "--yield-cost", "0.3",
-                "--out", str(tmp_path / "r.csv"))
+    assert (
+        rows_differ(
+            read_golden(tmp_path / "r.json")["rows"], read_golden(BAG_DIR / "study_rY_sYU_iYY.golden.json")["rows"]
+        )
+        == []
+    )
+    proc = _run(
+        "replay",
+        str(bag),
+        "--quiet",
+        "--objective",
+        "tradeoff",
+        "--yield-cost",
+        "0.3",
+        "--out",
+        str(tmp_path / "r.csv"),
+    )
     assert proc.returncode == 0, proc.stderr
     lines = (tmp_path / "r.csv").read_text().splitlines()
     assert lines[0].split(",")[:3] == ["index", "time_s", "topic"] and len(lines) == 12
@@ -262,11 +306,14 @@ def test_cli_replay_prints_one_row_per_message_and_writes_csv_and_json(tmp_path)
     assert (tmp_path / "r.csv").read_text().splitlines() == lines
 
 
-@pytest.mark.parametrize("make, reason", [
-    (lambda p: p.write_bytes((BAG_DIR / "demo" / "demo_0.mcap").read_bytes()[:4000]), "truncated"),
-    (lambda p: p.write_text("name: not a bag\n"), "not an MCAP file"),
-    (lambda p: None, "no such file"),
-])
+@pytest.mark.parametrize(
+    "make, reason",
+    [
+        (lambda p: p.write_bytes((BAG_DIR / "demo" / "demo_0.mcap").read_bytes()[:4000]), "truncated"),
+        (lambda p: p.write_text("name: not a bag\n"), "not an MCAP file"),
+        (lambda p: None, "no such file"),
+    ],
+)
 def test_cli_replay_of_a_bad_file_prints_one_line_and_writes_no_output(tmp_path, make, reason):
     bag = tmp_path / "bad.mcap"
     make(bag)
@@ -287,10 +334,12 @@ def test_cli_replay_warns_about_an_unrelated_topic_and_notes_rejections():
 def test_an_unrelated_topic_with_an_unreadable_schema_is_skipped_not_fatal(tmp_path, shipped_model):
     """Replay decodes only the node's inputs: a foreign topic need not even parse."""
     weird, string = "foo_msgs/msg/Weird", "std_msgs/msg/String"
-    path = write_raw_mcap(tmp_path / "mixed.mcap", {weird: b"this is :: not a msg definition [[[", string: None},
-                          [("/weird", weird), ("/interaction/contributor", string),
-                           ("/interaction/robot_action", string)],
-                          [(0, b"\xde\xad\xbe\xef"), (1, ROBOT), (2, YIELD)])
+    path = write_raw_mcap(
+        tmp_path / "mixed.mcap",
+        {weird: b"this is :: not a msg definition [[[", string: None},
+        [("/weird", weird), ("/interaction/contributor", string), ("/interaction/robot_action", string)],
+        [(0, b"\xde\xad\xbe\xef"), (1, ROBOT), (2, YIELD)],
+    )
     result = replay_offline(path, shipped_model)
     assert [r.value for r in result.rows[1:]] == ["robot", "yield"]
     assert any("'/weird'" in w for w in result.warnings)
@@ -308,12 +357,21 @@ def test_demo_with_a_bad_bag_fails_in_one_line_before_starting_the_node(tmp_path
 
 def test_recorded_node_outputs_are_skipped_silently(tmp_path, shipped_model):
     s, a = "std_msgs/msg/String", "std_msgs/msg/Float64MultiArray"
-    path = _bag_with(tmp_path, [("/interaction/contributor", s), ("/wellbeing_trust/recommended_action", s),
-                                ("/wellbeing_trust/summary", a), ("/interaction/robot_action", s)],
-                     [("/wellbeing_trust/recommended_action", {"data": "yield"}),
-                      ("/interaction/contributor", {"data": "robot"}),
-                      ("/wellbeing_trust/summary", {"layout": {"dim": [], "data_offset": 0}, "data": [0.5] * 7}),
-                      ("/interaction/robot_action", {"data": "unyield"})])
+    path = _bag_with(
+        tmp_path,
+        [
+            ("/interaction/contributor", s),
+            ("/wellbeing_trust/recommended_action", s),
+            ("/wellbeing_trust/summary", a),
+            ("/interaction/robot_action", s),
+        ],
+        [
+            ("/wellbeing_trust/recommended_action", {"data": "yield"}),
+            ("/interaction/contributor", {"data": "robot"}),
+            ("/wellbeing_trust/summary", {"layout": {"dim": [], "data_offset": 0}, "data": [0.5] * 7}),
+            ("/interaction/robot_action", {"data": "unyield"}),
+        ],
+    )
     result = replay_offline(path, shipped_model)
     assert result.warnings == []
     assert [r.topic for r in result.rows[1:]] == ["interaction/contributor", "interaction/robot_action"]
@@ -333,12 +391,21 @@ def test_replay_reads_a_bag_folder_and_its_bare_mcap_file_alike(shipped_model):
 def test_an_input_topic_with_a_second_channel_of_another_type_is_an_error_naming_both(tmp_path):
     """An Int32 channel beside the String one on interaction/robot_action must not be read as Strings."""
     string, int32 = "std_msgs/msg/String", "std_msgs/msg/Int32"
-    path = write_raw_mcap(tmp_path / "two_types.mcap", {string: None, int32: b"int32 data\n"},
-                          [("/interaction/contributor", string), ("/interaction/robot_action", string),
-                           ("/interaction/robot_action", int32)],
-                          [(0, ROBOT), (1, YIELD), (2, INT32_7)])
-    with pytest.raises(BagError, match=r"'/interaction/robot_action'.*two types, std_msgs/msg/String and "
-                                       r"std_msgs/msg/Int32"):
+    path = write_raw_mcap(
+        tmp_path / "two_types.mcap",
+        {string: None, int32: b"int32 data\n"},
+        [
+            ("/interaction/contributor", string),
+            ("/interaction/robot_action", string),
+            ("/interaction/robot_action", int32),
+        ],
+        [(0, ROBOT), (1, YIELD), (2, INT32_7)],
+    )
+    with pytest.raises(
+        BagError,
+        match=r"'/interaction/robot_action'.*two types, std_msgs/msg/String and "
+        r"std_msgs/msg/Int32",
+    ):
         replay_offline(path, random_model(np.random.default_rng(0)))
     proc = _run("replay", str(path), "--quiet")
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1

@@ -53,12 +53,12 @@ def test_typed_scenes_show_what_they_claim(shipped_model):
     assert statuses["typed_stale_decision"][2:4] == ["held", "accepted"]
 
 
-@pytest.mark.parametrize("scenario", [s for s in TYPED if s.name != "typed_duplicates_too_old"],
-                         ids=lambda s: s.name)
+@pytest.mark.parametrize("scenario", [s for s in TYPED if s.name != "typed_duplicates_too_old"], ids=lambda s: s.name)
 def test_late_arrival_gives_exactly_the_in_order_final_state(scenario, shipped_model, tmp_path):
     """The same events arriving in stamp order (log time = stamp) end in the same state, bit for bit."""
-    in_order = dataclasses.replace(scenario, typed=tuple(sorted(((se.stamp_ns, se) for _, se in scenario.typed),
-                                                                key=lambda x: x[1].key())))
+    in_order = dataclasses.replace(
+        scenario, typed=tuple(sorted(((se.stamp_ns, se) for _, se in scenario.typed), key=lambda x: x[1].key()))
+    )
     late = replay_offline(scenarios.write_scenario_bag(scenario, tmp_path / "late"), shipped_model)
     ordered = replay_offline(scenarios.write_scenario_bag(in_order, tmp_path / "ordered"), shipped_model)
     a, b = late.rows[-1].as_dict(), ordered.rows[-1].as_dict()
@@ -123,17 +123,35 @@ def test_live_replay_of_a_typed_bag_restamps_and_drives_the_node_to_the_offline_
         session = RosSession(f"wbt_test_{name}", f"live_{name}")
         watcher = OutputWatcher(session, f"live_{name}")
         assert watcher.wait_connected(30)
-        replay = subprocess.run([sys.executable, "-m", "wbt_ros.cli", "replay", str(BAG_DIR / name),
-                                 "--live", "--namespace", f"live_{name}", "--wait", "30"],
-                                capture_output=True, text=True, cwd=REPO_ROOT, timeout=120)
+        replay = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "wbt_ros.cli",
+                "replay",
+                str(BAG_DIR / name),
+                "--live",
+                "--namespace",
+                f"live_{name}",
+                "--wait",
+                "30",
+            ],
+            capture_output=True,
+            text=True,
+            cwd=REPO_ROOT,
+            timeout=120,
+        )
         assert replay.returncode == 0, replay.stderr
         want = (list(final.p_w), list(final.p_t), list(final.p_wO))
 
         def arrived():
             b = watcher.outputs.belief[-1] if watcher.outputs.belief else None
             return b is not None and (b["w"].tolist(), b["t"].tolist(), b["wO"].tolist()) == want
-        assert session.spin_until(arrived, 30), \
-            (watcher.outputs.belief[-1] if watcher.outputs.belief else None, proc.log_text())
+
+        assert session.spin_until(arrived, 30), (
+            watcher.outputs.belief[-1] if watcher.outputs.belief else None,
+            proc.log_text(),
+        )
         last = watcher.outputs.belief[-1]
         assert last["t"].tolist() == list(final.p_t) and last["wO"].tolist() == list(final.p_wO)
     finally:

@@ -65,9 +65,9 @@ def test_batched_filter_equals_belief_tracker_per_trip(seed, objective, cost):
         tr, means, eus = tracker_run(model, ev, row, objective, cost, sd)
         np.testing.assert_allclose(out.wt[row], tr.belief.wt, rtol=0, atol=1e-12)
         np.testing.assert_allclose(out.wo[row], tr.belief.wo, rtol=0, atol=1e-12)
-        got = np.stack([out.mean_w[row], out.mean_t[row], out.mean_wo[row]], axis=1)[:len(means)]
+        got = np.stack([out.mean_w[row], out.mean_t[row], out.mean_wo[row]], axis=1)[: len(means)]
         np.testing.assert_allclose(got, np.array(means), rtol=0, atol=1e-12)
-        assert np.isnan(out.mean_w[row, len(means):]).all()
+        assert np.isnan(out.mean_w[row, len(means) :]).all()
         for k, eu in eus:
             np.testing.assert_allclose(out.eu[row, k], eu, rtol=0, atol=1e-12)
             assert out.recommended[row, k] == (1 if eu[1] >= eu[0] else 0)
@@ -82,8 +82,9 @@ def test_partitions_concatenate_to_the_whole_run():
     parts = [BT.filter_trips(cm, ev.take(idx), "tradeoff", 0.2) for idx in np.array_split(np.arange(101), 4)]
     for field in ("mean_w", "mean_t", "mean_wo", "eu", "wt", "wo"):
         # to rounding only: BLAS may block a product differently for another number of rows
-        np.testing.assert_allclose(np.concatenate([getattr(p, field) for p in parts]), getattr(whole, field),
-                                   rtol=0, atol=1e-14)
+        np.testing.assert_allclose(
+            np.concatenate([getattr(p, field) for p in parts]), getattr(whole, field), rtol=0, atol=1e-14
+        )
 
 
 def test_perturbing_one_cpd_breaks_the_equality():
@@ -109,7 +110,6 @@ def test_bad_encodings_are_refused_with_a_reason():
 
 def test_contradicting_exact_reports_name_the_trip():
     cm = CompiledModel.from_model(load_model(DEFAULT_MODEL))
-    ev = BT.TripEvents.build([[BT.REPORT, BT.REPORT], [BT.REPORT, BT.REPORT]],
-                             report_w=[[1.0, 7.0], [4.0, 4.0]])
+    ev = BT.TripEvents.build([[BT.REPORT, BT.REPORT], [BT.REPORT, BT.REPORT]], report_w=[[1.0, 7.0], [4.0, 4.0]])
     with pytest.raises(BT.BatchEvidenceError, match=r"trip\(s\) \[0\]"):
         BT.filter_trips(cm, ev, report_likelihood=ReportLikelihood(0.0))

@@ -39,8 +39,8 @@ def test_filter_log_equals_the_tracker_event_by_event():
     rng = np.random.default_rng(4)
     model = random_model(rng)
     df = sample_event_log(model, 25, rng, sequence=("robot", "scooter", "scooter", "robot", "scooter"))
-    df.loc[df.index[::3], "intention"] = pd.NA    # some intentions not asked
-    df = df.sample(frac=1.0, random_state=1)      # any row order
+    df.loc[df.index[::3], "intention"] = pd.NA  # some intentions not asked
+    df = df.sample(frac=1.0, random_state=1)  # any row order
     for reports in (False, True):
         got = filter_log(df, model, "tradeoff", 0.1, answers_as_reports=reports)
         want = tracker_rows(model, df, "tradeoff", 0.1, reports)
@@ -48,8 +48,9 @@ def test_filter_log_equals_the_tracker_event_by_event():
         assert len(got) == len(want)
         for row, w in zip(got.itertuples(index=False), want):
             assert (row.participant, row.event) == w[:2]
-            np.testing.assert_allclose([row.mean_w, row.mean_t, row.mean_wo, row.eu_unyield, row.eu_yield],
-                                       w[2:], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(
+                [row.mean_w, row.mean_t, row.mean_wo, row.eu_unyield, row.eu_yield], w[2:], rtol=0, atol=1e-12
+            )
 
 
 def test_partitions_of_whole_riders_give_the_whole_result():
@@ -60,7 +61,13 @@ def test_partitions_of_whole_riders_give_the_whole_result():
     pids = sorted(df["participant"].unique())
     parts = [filter_log(df[df["participant"].isin(chunk)], model) for chunk in np.array_split(pids, 3)]
     joined = pd.concat(parts, ignore_index=True)
-    assert (joined[["participant", "event", "recommended"]] == whole[["participant", "event", "recommended"]]).all().all()
-    np.testing.assert_allclose(joined[["mean_w", "mean_t", "mean_wo"]].to_numpy(),
-                               whole[["mean_w", "mean_t", "mean_wo"]].to_numpy(), rtol=0, atol=1e-14)
+    assert (
+        (joined[["participant", "event", "recommended"]] == whole[["participant", "event", "recommended"]]).all().all()
+    )
+    np.testing.assert_allclose(
+        joined[["mean_w", "mean_t", "mean_wo"]].to_numpy(),
+        whole[["mean_w", "mean_t", "mean_wo"]].to_numpy(),
+        rtol=0,
+        atol=1e-14,
+    )
     assert filter_log(df.iloc[:0], model).empty

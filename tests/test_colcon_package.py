@@ -29,15 +29,27 @@ pytestmark = pytest.mark.colcon
 REPO_ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 #: Not part of the package source (venvs, caches, earlier builds).
-IGNORED = shutil.ignore_patterns(".venv", ".git", "__pycache__", "*.egg-info", "build", "install", "log",
-                                 ".pytest_cache", "node_modules", ".npm-cache")
+IGNORED = shutil.ignore_patterns(
+    ".venv",
+    ".git",
+    "__pycache__",
+    "*.egg-info",
+    "build",
+    "install",
+    "log",
+    ".pytest_cache",
+    "node_modules",
+    ".npm-cache",
+)
 
 
 def colcon_executable() -> Path:
     colcon = VENV_BIN / "colcon"
     if not colcon.exists():
-        subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--disable-pip-version-check",
-                        "colcon-common-extensions"], check=True)
+        subprocess.run(
+            [sys.executable, "-m", "pip", "install", "-q", "--disable-pip-version-check", "colcon-common-extensions"],
+            check=True,
+        )
     assert colcon.exists(), f"{colcon} missing after installing colcon-common-extensions"
     return colcon
 
@@ -60,8 +72,7 @@ def bash(script: str, cwd: Path, timeout: float = 300.0) -> subprocess.Completed
     env = {**os.environ, "PATH": f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
     for name in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "PYTHONPATH"):
         env.pop(name, None)
-    return subprocess.run(["bash", "-c", script], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run(["bash", "-c", script], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
 
 
 #: The interface package (issue 9), built in the same workspace when present.
@@ -77,9 +88,13 @@ def build(colcon: Path, ws: Path, symlink: bool) -> Path:
     ``src/wbt_ros/interfaces``; ament_cmake and rosidl come from the venv's ROS wheels."""
     paths = "src/wbt_ros" + (" src/wbt_ros/interfaces" if with_wbt_msgs() else "")
     prefix = f"export AMENT_PREFIX_PATH='{sys.prefix}' CMAKE_PREFIX_PATH='{sys.prefix}'; "
-    result = bash(prefix + f"'{colcon}' build --event-handlers console_direct- --base-paths {paths} "
-                  f"{'--symlink-install' if symlink else ''} "
-                  f"--cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE='{sys.executable}'", ws, timeout=900)
+    result = bash(
+        prefix + f"'{colcon}' build --event-handlers console_direct- --base-paths {paths} "
+        f"{'--symlink-install' if symlink else ''} "
+        f"--cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE='{sys.executable}'",
+        ws,
+        timeout=900,
+    )
     assert result.returncode == 0, f"colcon build failed:\n{result.stdout}\n{result.stderr}"
     return ws / "install" / "wbt_ros"
 
@@ -109,8 +124,11 @@ def test_colcon_build_installs_a_runnable_node(colcon, tmp_path, symlink):
 
     # The sourced workspace imports the installed copies, not this checkout's editable install.
     modules = ["wbt_ros"] + (["wbt_msgs.msg"] if with_wbt_msgs() else [])
-    where = bash(". install/setup.bash && python -c 'import importlib, sys; "
-                 f"print(*(importlib.import_module(m).__file__ for m in {json.dumps(modules)}))'", ws)
+    where = bash(
+        ". install/setup.bash && python -c 'import importlib, sys; "
+        f"print(*(importlib.import_module(m).__file__ for m in {json.dumps(modules)}))'",
+        ws,
+    )
     assert where.returncode == 0, where.stderr
     for located in map(Path, where.stdout.split()):
         located = located.resolve()
@@ -125,11 +143,17 @@ def test_colcon_build_installs_a_runnable_node(colcon, tmp_path, symlink):
     log_path = tmp_path / "node.log"
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(
-            ["bash", "-c", f". install/setup.bash && exec '{prefix}/lib/wbt_ros/wbt-node' --ros-args "
-                           f"-r __ns:=/colcon_{os.getpid()}"],
-            cwd=ws, stdout=log, stderr=subprocess.STDOUT,
-            env={**os.environ, "PYTHONUNBUFFERED": "1",
-                 "PATH": f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"})
+            [
+                "bash",
+                "-c",
+                f". install/setup.bash && exec '{prefix}/lib/wbt_ros/wbt-node' --ros-args "
+                f"-r __ns:=/colcon_{os.getpid()}",
+            ],
+            cwd=ws,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env={**os.environ, "PYTHONUNBUFFERED": "1", "PATH": f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"},
+        )
     try:
         deadline = time.monotonic() + 60
         while "ready:" not in log_path.read_text(errors="replace") and time.monotonic() < deadline:

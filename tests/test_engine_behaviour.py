@@ -47,15 +47,23 @@ def model():
 def outputs(tracker: BeliefTracker) -> tuple:
     """Everything observable about a tracker, for exact comparisons."""
     r = tracker.recommend()
-    return (tracker.belief.wt.tobytes(), tracker.belief.wo.tobytes(), r.expected_utility.tobytes(), r.action,
-            tuple(tracker.summary().as_dict().values()), tracker.phase, tracker.intention, tracker.events_processed)
+    return (
+        tracker.belief.wt.tobytes(),
+        tracker.belief.wo.tobytes(),
+        r.expected_utility.tobytes(),
+        r.action,
+        tuple(tracker.summary().as_dict().values()),
+        tracker.phase,
+        tracker.intention,
+        tracker.events_processed,
+    )
 
 
 def test_known_intention_conditions_the_previous_wellbeing(model):
     tracker = BeliefTracker(model)
     p_t = model.tensor("initial", "t[k-1]")
-    p_w_t = model.tensor("initial", "w[k-1]")                 # [w, t]
-    p_i_w = model.tensor("r_dbn", "i[k]")                     # [i, w]
+    p_w_t = model.tensor("initial", "w[k-1]")  # [w, t]
+    p_i_w = model.tensor("r_dbn", "i[k]")  # [i, w]
     for intention in (UNYIELD, YIELD):
         tracker.reset()
         tracker.apply(Contributor("scooter"))
@@ -175,10 +183,21 @@ def test_failed_scooter_event_convenience_restores_the_state(model):
     assert outputs(tracker2) == before
 
 
-SEQUENCE_A = [Contributor("robot"), RobotAction(YIELD), RiderReport(wellbeing=3.5, trust=6.0),
-              Contributor("scooter"), RiderIntention(UNYIELD)]
-SEQUENCE_B = [ScooterAction(YIELD), Contributor("scooter"), ScooterAction(UNYIELD), RiderReport(trust=2.0),
-              Contributor("robot"), RobotAction(UNYIELD)]
+SEQUENCE_A = [
+    Contributor("robot"),
+    RobotAction(YIELD),
+    RiderReport(wellbeing=3.5, trust=6.0),
+    Contributor("scooter"),
+    RiderIntention(UNYIELD),
+]
+SEQUENCE_B = [
+    ScooterAction(YIELD),
+    Contributor("scooter"),
+    ScooterAction(UNYIELD),
+    RiderReport(trust=2.0),
+    Contributor("robot"),
+    RobotAction(UNYIELD),
+]
 
 
 def test_checkpoint_round_trip_reproduces_later_outputs_bit_for_bit(model, tmp_path):
@@ -211,8 +230,13 @@ def test_checkpoint_from_another_model_is_refused_and_changes_nothing(model):
 def test_corrupt_checkpoint_fields_are_refused(model):
     tracker = BeliefTracker(model)
     good = tracker.state_dict()
-    for field, value in (("wt", [0.5] * 36), ("wo", [1.0]), ("phase", "flying"), ("intention", 1),
-                         ("events_processed", -1)):
+    for field, value in (
+        ("wt", [0.5] * 36),
+        ("wo", [1.0]),
+        ("phase", "flying"),
+        ("intention", 1),
+        ("events_processed", -1),
+    ):
         state = copy.deepcopy(good)
         state[field] = value
         with pytest.raises(CheckpointError):
@@ -263,11 +287,11 @@ def test_scooter_curve_index_0_is_the_prior(model):
 def _action_blind_model(model):
     """A model in which the scooter's action and the alignment change nothing."""
     m = copy.deepcopy(model)
-    w = m.cpds["r_dbn"]["w[k]"]            # [w', w, al, t']
+    w = m.cpds["r_dbn"]["w[k]"]  # [w', w, al, t']
     w[:, :, 1, :] = w[:, :, 0, :]
-    t = m.cpds["r_dbn"]["t[k]"]            # [t', t, aR, al]
+    t = m.cpds["r_dbn"]["t[k]"]  # [t', t, aR, al]
     t[:, :, :, :] = t[:, :, :1, :1]
-    wo = m.cpds["r_dbn"]["wO[k]"]          # [wO', wO, aR]
+    wo = m.cpds["r_dbn"]["wO[k]"]  # [wO', wO, aR]
     wo[:, :, 1] = wo[:, :, 0]
     return m
 
@@ -315,7 +339,9 @@ def test_outcome_flags_say_when_a_recommendation_is_due(model):
 
 
 def test_importing_the_engine_pulls_in_neither_pgmpy_pandas_nor_rclpy():
-    code = ("import sys, wbt_ros.engine, wbt_ros.model; "
-            "print(sorted(m for m in ('pgmpy', 'pandas', 'rclpy') if m in sys.modules))")
+    code = (
+        "import sys, wbt_ros.engine, wbt_ros.model; "
+        "print(sorted(m for m in ('pgmpy', 'pandas', 'rclpy') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr

@@ -32,8 +32,15 @@ from wbt_ros.fitting.synthetic import sample_event_log
 from wbt_ros.model import load_model, random_model
 from wbt_ros.paths import DEFAULT_MODEL
 
-RIDER_CPDS = (("initial", "t[k-1]"), ("initial", "w[k-1]"), ("r_dbn", "i[k]"), ("r_dbn", "t[k]"),
-              ("r_dbn", "w[k]"), ("o_dbn", "t[k]"), ("o_dbn", "w[k]"))
+RIDER_CPDS = (
+    ("initial", "t[k-1]"),
+    ("initial", "w[k-1]"),
+    ("r_dbn", "i[k]"),
+    ("r_dbn", "t[k]"),
+    ("r_dbn", "w[k]"),
+    ("o_dbn", "t[k]"),
+    ("o_dbn", "w[k]"),
+)
 
 
 def study_dir() -> Path | None:
@@ -41,8 +48,9 @@ def study_dir() -> Path | None:
     return Path(value) if value and (Path(value) / "main_survey_done.csv").is_file() else None
 
 
-needs_study = pytest.mark.skipif(study_dir() is None,
-                                 reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder")
+needs_study = pytest.mark.skipif(
+    study_dir() is None, reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder"
+)
 
 
 def with_gaps(df: pd.DataFrame, rng: np.random.Generator, share: float = 0.08) -> pd.DataFrame:
@@ -62,6 +70,7 @@ def gappy_log():
 
 
 # --- folds ------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("n, folds", [(299, 5), (10, 3), (7, 7)])
 def test_grouped_folds_put_every_participant_in_exactly_one_balanced_fold(n, folds):
@@ -94,8 +103,13 @@ def test_fold_refit_sees_only_training_participants_and_equals_fit_counts(gappy_
             ours = model_from_counts(per_group[fold != f].sum(axis=0), layout, prior)
             theirs = fit_counts(train_df, prior=prior.kind, **kw)
             for section, variable in RIDER_CPDS:
-                np.testing.assert_allclose(ours.tensor(section, variable), theirs.tensor(section, variable),
-                                           rtol=0, atol=1e-12, err_msg=f"{section}/{variable} fold {f}")
+                np.testing.assert_allclose(
+                    ours.tensor(section, variable),
+                    theirs.tensor(section, variable),
+                    rtol=0,
+                    atol=1e-12,
+                    err_msg=f"{section}/{variable} fold {f}",
+                )
 
 
 def test_structure_loglik_equals_the_fitting_helpers_log_likelihood(gappy_log):
@@ -117,6 +131,7 @@ def test_structure_loglik_equals_the_fitting_helpers_log_likelihood(gappy_log):
 
 
 # --- predictions = engine ---------------------------------------------------------------
+
 
 def test_open_loop_batch_equals_a_belief_tracker_per_rider(gappy_log):
     model = random_model(np.random.default_rng(21))
@@ -173,6 +188,7 @@ def test_one_step_batch_equals_engine_steps_from_the_measured_state(gappy_log):
 
 # --- known answers on data sampled from a known model -----------------------------------
 
+
 @pytest.fixture(scope="module")
 def synthetic_run():
     rng = np.random.default_rng(7)
@@ -196,12 +212,15 @@ def test_one_step_accuracy_approaches_the_known_models_own_accuracy(synthetic_ru
     ev = EventArrays.from_log(df)
     scored = ScoredRows.of(ev)
     pw, pt, pi = one_step(CompiledModel.from_model(truth), ev, scored.w, scored.t, scored.i)
-    bayes = {"wellbeing": M.accuracy(pw, ev.w[scored.w]), "trust": M.accuracy(pt, ev.t[scored.t]),
-             "intention": M.binary_accuracy(pi, ev.intention[scored.i])}
+    bayes = {
+        "wellbeing": M.accuracy(pw, ev.w[scored.w]),
+        "trust": M.accuracy(pt, ev.t[scored.t]),
+        "intention": M.binary_accuracy(pi, ev.intention[scored.i]),
+    }
     for target, optimum in bayes.items():
         got = result["one_step"][target]["accuracy"]["mean"]
-        assert got <= optimum + 0.015, target      # cannot beat the generating model by more than noise
-        assert got >= optimum - 0.03, target       # and a fitted model gets close to it
+        assert got <= optimum + 0.015, target  # cannot beat the generating model by more than noise
+        assert got >= optimum - 0.03, target  # and a fitted model gets close to it
     # the generating model itself is far better than chance here (the check has teeth)
     assert bayes["wellbeing"] > 0.4 and bayes["trust"] > 0.4
 
@@ -216,6 +235,7 @@ def test_paper_protocol_is_near_perfect_on_data_from_the_model_itself(synthetic_
 
 # --- the CLI and its JSON ---------------------------------------------------------------
 
+
 def _get(doc, dotted):
     node = doc
     for part in dotted.split("."):
@@ -228,8 +248,20 @@ def test_wbt_evaluate_writes_json_with_the_documented_keys_and_refuses_to_overwr
     log = tmp_path / "events.csv"
     write_event_log(sample_event_log(random_model(rng), 60, rng), log)
     out = tmp_path / "eval.json"
-    argv = ["evaluate", "--data", str(log), "--folds", "3", "--repeats", "2", "--seed", "4", "--json", str(out),
-            "--quiet"]
+    argv = [
+        "evaluate",
+        "--data",
+        str(log),
+        "--folds",
+        "3",
+        "--repeats",
+        "2",
+        "--seed",
+        "4",
+        "--json",
+        str(out),
+        "--quiet",
+    ]
     assert main(argv) == 0
     doc = json.loads(out.read_text())
     for key in DOCUMENTED_KEYS:
@@ -261,6 +293,7 @@ def test_wbt_evaluate_bad_input_is_one_line(tmp_path, capsys):
 
 
 # --- the real study ---------------------------------------------------------------------
+
 
 @needs_study
 def test_study_evaluation_scores_every_event_with_a_previous_state_and_names_its_data():
@@ -311,8 +344,20 @@ def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp
     log = tmp_path / "events.csv"
     write_event_log(sample_event_log(model, 80, rng), log)
     out = tmp_path / "docs" / "REPRODUCTION.md"
-    argv = ["report", "--data", str(log), "--model", str(model_path), "--out", str(out), "--repeats", "2",
-            "--seed", "5", "--quiet"]
+    argv = [
+        "report",
+        "--data",
+        str(log),
+        "--model",
+        str(model_path),
+        "--out",
+        str(out),
+        "--repeats",
+        "2",
+        "--seed",
+        "5",
+        "--quiet",
+    ]
     assert main(argv) == 0
     text = out.read_text()
     assert f"wbt report --data {log}" in text and "--seed 5" in text

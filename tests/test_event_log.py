@@ -48,15 +48,18 @@ def test_reads_documented_columns_and_dtypes():
         assert str(df[col].dtype) == "Int64"
     assert df.loc[0, "robot_action"] == 1 and pd.isna(df.loc[0, "scooter_action"])
     assert df.loc[2, "robot_action"] == 0
-    assert pd.isna(df.loc[5, "intention"])          # b2 event 1: intention not asked
+    assert pd.isna(df.loc[5, "intention"])  # b2 event 1: intention not asked
     assert np.isnan(df.loc[3, "trust"]) and df.loc[5, "wellbeing"] == 4.5
 
 
-@pytest.mark.parametrize("fixture, line, words", [
-    ("events_bad_action.csv", 3, "scooter_action must be yield, unyield or empty"),
-    ("events_bad_order.csv", 4, "event 3, expected 2"),
-    ("events_bad_score.csv", 4, "wellbeing must be on 1..7"),
-])
+@pytest.mark.parametrize(
+    "fixture, line, words",
+    [
+        ("events_bad_action.csv", 3, "scooter_action must be yield, unyield or empty"),
+        ("events_bad_order.csv", 4, "event 3, expected 2"),
+        ("events_bad_score.csv", 4, "wellbeing must be on 1..7"),
+    ],
+)
 def test_bad_fixture_row_names_file_and_line(fixture, line, words):
     path = FIXTURES / fixture
     with pytest.raises(EventLogError) as err:
@@ -67,18 +70,21 @@ def test_bad_fixture_row_names_file_and_line(fixture, line, words):
     assert "\n" not in message
 
 
-@pytest.mark.parametrize("row, words", [
-    ("a1,0,robot,,,,5,6", "robot event without robot_action"),
-    ("a1,0,robot,yield,yield,,5,6", "robot event must leave scooter_action empty"),
-    ("a1,0,robot,yield,,yield,5,6", "robot event must leave intention empty"),
-    ("a1,0,scooter,yield,,,5,6", "scooter event without scooter_action"),
-    ("a1,0,bus,yield,,,5,6", "contributor must be robot or scooter"),
-    ("a1,x,robot,yield,,,5,6", "event must be a non-negative integer"),
-    ("a1,0,robot,yield,,,five,6", "wellbeing must be a number"),
-    ("a1,0,robot,yield,,,5,0.5", "trust must be on 1..7"),
-    ("a1,0,robot,yield,,,5", "7 fields, expected 8"),
-    (",0,robot,yield,,,5,6", "empty participant"),
-])
+@pytest.mark.parametrize(
+    "row, words",
+    [
+        ("a1,0,robot,,,,5,6", "robot event without robot_action"),
+        ("a1,0,robot,yield,yield,,5,6", "robot event must leave scooter_action empty"),
+        ("a1,0,robot,yield,,yield,5,6", "robot event must leave intention empty"),
+        ("a1,0,scooter,yield,,,5,6", "scooter event without scooter_action"),
+        ("a1,0,bus,yield,,,5,6", "contributor must be robot or scooter"),
+        ("a1,x,robot,yield,,,5,6", "event must be a non-negative integer"),
+        ("a1,0,robot,yield,,,five,6", "wellbeing must be a number"),
+        ("a1,0,robot,yield,,,5,0.5", "trust must be on 1..7"),
+        ("a1,0,robot,yield,,,5", "7 fields, expected 8"),
+        (",0,robot,yield,,,5,6", "empty participant"),
+    ],
+)
 def test_each_rule_rejects_its_row(row, words):
     with pytest.raises(EventLogError, match=words) as err:
         parse_event_log(f"{HEADER}\n{row}\n", where="log.csv")
@@ -128,6 +134,7 @@ def test_in_memory_validation_accepts_words_and_reports_row_line():
 # a1: e0 robot y (w5 t6) | e1 scooter y, i=y (w6 t7) | e2 robot u (w3 t4) | e3 scooter u, i=y (w2, t -)
 # b2: e0 robot u (w1 t1) | e1 scooter y, i=- (w4.5 t3) | e2 scooter u, i=u (w -, t2)
 
+
 def rows_of(table):
     return [tuple(None if pd.isna(v) else int(v) for v in row) for row in table.itertuples(index=False)]
 
@@ -136,27 +143,36 @@ def test_r_transitions_rows_by_hand():
     df = read_event_log(SMALL)
     # columns w[k-1], t[k-1], i[k], aR[k], al[k], t[k], w[k]
     assert rows_of(r_transitions(df)) == [
-        (3, 4, 1, 1, 1, 5, 4),              # a1 e1: aligned
-        (1, 2, 1, 0, 0, None, 0),           # a1 e3: not aligned, trust missing
-        (0, 0, None, 1, None, 1, 3),        # b2 e1: intention not asked -> alignment unknown
-        (3, 1, 0, 0, 1, 0, None),           # b2 e2: previous event is a scooter event; w missing
+        (3, 4, 1, 1, 1, 5, 4),  # a1 e1: aligned
+        (1, 2, 1, 0, 0, None, 0),  # a1 e3: not aligned, trust missing
+        (0, 0, None, 1, None, 1, 3),  # b2 e1: intention not asked -> alignment unknown
+        (3, 1, 0, 0, 1, 0, None),  # b2 e2: previous event is a scooter event; w missing
     ]
 
 
 def test_o_and_other_wellbeing_rows_by_hand():
     df = read_event_log(SMALL)
-    assert rows_of(o_transitions(df)) == [(4, 5, 0, 2, 1)]          # a1 e2 only (e0 has no previous)
-    assert rows_of(r_other_transitions(df)) == [(4, 0, 1)]          # rider's w in robot events, aO -> aR
+    assert rows_of(o_transitions(df)) == [(4, 5, 0, 2, 1)]  # a1 e2 only (e0 has no previous)
+    assert rows_of(r_other_transitions(df)) == [(4, 0, 1)]  # rider's w in robot events, aO -> aR
     assert rows_of(o_other_transitions(df)) == [(3, 4), (1, 0), (0, 3), (3, None)]
-    assert rows_of(initial_states(df)) == [(4, 3, 3), (0, 0, 0)]    # first measurements
+    assert rows_of(initial_states(df)) == [(4, 3, 3), (0, 0, 0)]  # first measurements
 
 
 def test_training_tables_count_only_fully_measured_rows():
     tables = training_tables(read_event_log(SMALL))
     sizes = {f"{s}/{v}": len(t) for s, d in tables.items() for v, t in d.items()}
-    assert sizes == {"initial/t[k-1]": 2, "initial/w[k-1]": 2, "initial/wO[k-1]": 2,
-                     "r_dbn/i[k]": 3, "r_dbn/t[k]": 2, "r_dbn/w[k]": 1, "r_dbn/wO[k]": 1,
-                     "o_dbn/t[k]": 1, "o_dbn/w[k]": 1, "o_dbn/wO[k]": 3}
+    assert sizes == {
+        "initial/t[k-1]": 2,
+        "initial/w[k-1]": 2,
+        "initial/wO[k-1]": 2,
+        "r_dbn/i[k]": 3,
+        "r_dbn/t[k]": 2,
+        "r_dbn/w[k]": 1,
+        "r_dbn/wO[k]": 1,
+        "o_dbn/t[k]": 1,
+        "o_dbn/w[k]": 1,
+        "o_dbn/wO[k]": 3,
+    }
     t_spec = spec("r_dbn", "t[k]")
     assert list(tables["r_dbn"]["t[k]"].columns) == ["t[k]", *t_spec.parents]
     counts = count_tensor(tables["r_dbn"]["t[k]"], t_spec)
@@ -166,12 +182,15 @@ def test_training_tables_count_only_fully_measured_rows():
     assert i_counts[:, 3].tolist() == [1, 1] and i_counts[:, 1].tolist() == [0, 1]
 
 
-@pytest.mark.parametrize("column, value, words", [
-    ("event", 1.5, "event must be a non-negative integer"),
-    ("trust", "high", "trust must be a number"),
-    ("participant", None, "empty participant"),
-    ("intention", 2, "intention must be yield, unyield or empty"),
-])
+@pytest.mark.parametrize(
+    "column, value, words",
+    [
+        ("event", 1.5, "event must be a non-negative integer"),
+        ("trust", "high", "trust must be a number"),
+        ("participant", None, "empty participant"),
+        ("intention", 2, "intention must be yield, unyield or empty"),
+    ],
+)
 def test_in_memory_validation_rejects_bad_cells(column, value, words):
     df = read_event_log(SMALL).astype({column: object})
     df.loc[1, column] = value

@@ -30,12 +30,14 @@ def study_dir() -> Path | None:
     return Path(value) if value and (Path(value) / "main_survey_done.csv").is_file() else None
 
 
-needs_study = pytest.mark.skipif(study_dir() is None,
-                                 reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder")
+needs_study = pytest.mark.skipif(
+    study_dir() is None, reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder"
+)
 
 
-@pytest.mark.parametrize("family", ["ordinal", "sticky", "sticky_var", "ordinal_cat", "sticky_cat", "sticky_cat_var",
-                                    "sticky_stay_cat"])
+@pytest.mark.parametrize(
+    "family", ["ordinal", "sticky", "sticky_var", "ordinal_cat", "sticky_cat", "sticky_cat_var", "sticky_stay_cat"]
+)
 def test_family_jacobian_matches_central_differences(family):
     model = FAM.parametric_for(W_SPEC, FAM.Candidate(family, W_SPEC.parents, "l2", 1.0))
     phi = np.random.default_rng(0).normal(0, 0.5, (2, model.n_params))
@@ -67,14 +69,16 @@ def test_sticky_fit_recovers_the_generating_parameters():
 def test_compiled_tables_are_constant_along_dropped_parents_and_normalised():
     rng = np.random.default_rng(2)
     counts = rng.integers(0, 5, size=(3, int(np.prod(W_SPEC.tensor_shape)))).astype(float)
-    for cand in (FAM.Candidate("ordinal", ("w[k-1]", "t[k]"), "l2", 1.0),
-                 FAM.Candidate("tabular", ("w[k-1]",), "bdeu", 5.0)):
+    for cand in (
+        FAM.Candidate("ordinal", ("w[k-1]", "t[k]"), "l2", 1.0),
+        FAM.Candidate("tabular", ("w[k-1]",), "bdeu", 5.0),
+    ):
         tables, _ = FAM.fit_tables(counts, W_SPEC, cand)
         assert tables.shape == (3, *W_SPEC.tensor_shape)
         assert np.allclose(tables.sum(axis=1), 1.0)
-        assert np.allclose(tables[:, :, :, 0, :], tables[:, :, :, 1, :])       # al dropped
+        assert np.allclose(tables[:, :, :, 0, :], tables[:, :, :, 1, :])  # al dropped
     tables, _ = FAM.fit_tables(counts, W_SPEC, FAM.Candidate("tabular", ("w[k-1]",), "bdeu", 5.0))
-    assert np.allclose(tables[:, :, :, :, 0], tables[:, :, :, :, 5])            # t[k] dropped too
+    assert np.allclose(tables[:, :, :, :, 0], tables[:, :, :, :, 5])  # t[k] dropped too
     with pytest.raises(ValueError, match="sticky"):
         FAM.fit_tables(counts, W_SPEC, FAM.Candidate("sticky", ("al[k]",), "l2", 1.0))
 
@@ -86,6 +90,7 @@ def test_per_fold_auc_is_the_mean_of_the_folds_own_aucs():
     fold = np.array([0, 0, 0, 0, 1, 1, 1, 1])
     assert per_fold_auc(p, y, fold) == 1.0
     from wbt_ros.fitting.metrics import auc
+
     assert auc(np.array([0.9, 0.1, 0.3, 0.2]), np.array([1, 1, 0, 0])) < 1.0
 
 
@@ -116,7 +121,7 @@ def test_tracker_uses_the_previous_stated_intention_and_keeps_it_in_checkpoints(
     assert tracker.previous_intention is None
     paper = BeliefTracker(load_model(DEFAULT_MODEL))
     paper.scooter_event(1, intention=1)
-    assert "previous_intention" not in paper.state_dict()   # old checkpoint form for the paper's model
+    assert "previous_intention" not in paper.state_dict()  # old checkpoint form for the paper's model
 
 
 def test_engine_with_previous_intention_equals_pgmpy_on_the_unrolled_network():
@@ -179,7 +184,7 @@ def test_shipped_selected_model_records_families_that_reproduce_its_tables():
             assert record["prior_mean"] == inner.as_dict()
             assert len(record["parameters"]["stay_logit"]) == FAM.parametric_for(spec, inner).n_stay
             continue
-        if record["family"] == "tabular":   # count-based tables
+        if record["family"] == "tabular":  # count-based tables
             continue
         parametric += 1
         stored = model.spec(section, spec.variable)
@@ -218,8 +223,14 @@ def test_selection_prefers_a_sticky_family_on_sticky_data():
         w[prev, prev] += 0.7
     df = sample_event_log(model, 200, rng)
     ev = EventArrays.from_log(df)
-    only_w = lambda spec: [c for c in FAM.candidates_for(spec, penalties=(0.3,))  # noqa: E731
-                           if spec.variable != "w[k]" or c.parents == spec.parents]
+
+    def only_w(spec):
+        return [
+            c
+            for c in FAM.candidates_for(spec, penalties=(0.3,))
+            if spec.variable != "w[k]" or c.parents == spec.parents
+        ]
+
     sel = SEL.select(ev, repeats=2, candidates=only_w)
     best = {f"{c.section}/{c.spec.variable}": c.best for c in sel["cpds"]}
     assert best["r_dbn/w[k]"].family in FAM.STICKY + ("shrunk_sticky",)
@@ -239,8 +250,9 @@ def test_fitted_utility_equals_pgmpy_bdeu_on_a_utility_column():
     data = pd.DataFrame({"w": w, "U": w})
     net = DiscreteBayesianNetwork([("w", "U")])
     cpd = BayesianEstimator(net, data, state_names={"w": list(range(6)), "U": list(range(6))}).estimate_cpd(
-        "U", prior_type="BDeu", equivalent_sample_size=20)
-    expected = (np.arange(6) / 5.0) @ cpd.values   # E[U | w] with U's states worth 0, 0.2, ..., 1
+        "U", prior_type="BDeu", equivalent_sample_size=20
+    )
+    expected = (np.arange(6) / 5.0) @ cpd.values  # E[U | w] with U's states worth 0, 0.2, ..., 1
     assert np.allclose(smoothed_utility(counts), expected, atol=1e-12)
 
 
@@ -265,7 +277,7 @@ def test_study_selected_model_beats_the_paper_cpds_held_out(tmp_path):
     rows = json.loads(table.read_text())["rows"]
     chosen = [r for r in rows if r["chosen"]]
     assert len(chosen) == len(SEL.TARGETS)
-    assert sum(r["delta_vs_paper"] for r in chosen) > 100.0   # nats per repeat
+    assert sum(r["delta_vs_paper"] for r in chosen) > 100.0  # nats per repeat
     model = load_model(out)
     assert model.uses_previous_intention or model.families["r_dbn/i[k]"]["parents"] == ["ip[k]"]
     assert main(["select", "--data", str(study_dir()), "--out", str(out), "--repeats", "2"]) == 2  # no overwrite
@@ -275,15 +287,20 @@ def test_w_cpds_are_scored_with_t_marginalised_and_predictive_tables_are_distrib
     rng = np.random.default_rng(8)
     df = sample_event_log(random_model(rng), 80, rng)
     ev = EventArrays.from_log(df)
-    few = lambda spec: [FAM.Candidate("tabular", spec.parents, "bdeu", 20.0),  # noqa: E731
-                        FAM.Candidate("ordinal", spec.parents, "l2", 1.0)]
+
+    def few(spec):
+        return [
+            FAM.Candidate("tabular", spec.parents, "bdeu", 20.0),
+            FAM.Candidate("ordinal", spec.parents, "l2", 1.0),
+        ]
+
     sel = SEL.select(ev, repeats=1, candidates=few)
     crit = {f"{c.section}/{c.spec.variable}": c.criterion for c in sel["cpds"]}
     assert crit["r_dbn/w[k]"] == crit["o_dbn/w[k]"] == "predictive"
     assert crit["r_dbn/t[k]"] == crit["r_dbn/i[k]"] == "cpd"
     w = next(c for c in sel["cpds"] if c.section == "r_dbn" and c.spec.variable == "w[k]")
     assert set(w.cpd_scores) == {row[0] for row in w.scores}
-    t_tab = rng.dirichlet(np.ones(6), size=(2, 6, 2, 2)).transpose(0, 4, 1, 2, 3)   # (F, t', t, aR, al)
-    w_tab = rng.dirichlet(np.ones(6), size=(2, 6, 2, 6)).transpose(0, 4, 1, 2, 3)   # (F, w', w, al, t')
+    t_tab = rng.dirichlet(np.ones(6), size=(2, 6, 2, 2)).transpose(0, 4, 1, 2, 3)  # (F, t', t, aR, al)
+    w_tab = rng.dirichlet(np.ones(6), size=(2, 6, 2, 6)).transpose(0, 4, 1, 2, 3)  # (F, w', w, al, t')
     pred = SEL.predictive_w(t_tab, w_tab, "r_dbn")
     assert pred.shape == (2, 6, 6, 6, 2, 2) and np.allclose(pred.sum(axis=1), 1.0)

@@ -29,8 +29,9 @@ def study_dir() -> Path | None:
     return Path(value) if value and (Path(value) / "main_survey_done.csv").is_file() else None
 
 
-needs_study = pytest.mark.skipif(study_dir() is None,
-                                 reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder")
+needs_study = pytest.mark.skipif(
+    study_dir() is None, reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder"
+)
 
 
 def fitted_pairs(a, b):
@@ -45,8 +46,10 @@ def small():
     return read_event_log(SMALL)
 
 
-@pytest.mark.parametrize("prior, kwargs", [("dirichlet", {"alpha": 1.0}), ("dirichlet", {"alpha": 0.37}),
-                                           ("bdeu", {"ess": 20.0}), ("bdeu", {"ess": 3.5})])
+@pytest.mark.parametrize(
+    "prior, kwargs",
+    [("dirichlet", {"alpha": 1.0}), ("dirichlet", {"alpha": 0.37}), ("bdeu", {"ess": 20.0}), ("bdeu", {"ess": 3.5})],
+)
 def test_pgmpy_and_counts_agree_on_every_cpd(small, prior, kwargs):
     tables = training_tables(small)
     ours = fit_counts(small, prior=prior, tables=tables, **kwargs)
@@ -77,7 +80,7 @@ def test_bdeu_spreads_ess_over_the_table(small):
 def test_state_order_matches_model_index_when_states_never_occur(small):
     """pgmpy sorts parents and only knows observed states unless told; a mix-up would move mass."""
     model = fit_model(small, prior="dirichlet", alpha=1.0)
-    w = model.tensor("r_dbn", "w[k]")      # (w[k], w[k-1], al[k], t[k]); one row: w 3 -> 4 with al 1, t 5
+    w = model.tensor("r_dbn", "w[k]")  # (w[k], w[k-1], al[k], t[k]); one row: w 3 -> 4 with al 1, t 5
     assert w.shape == (6, 6, 2, 6)
     column = w[:, 3, 1, 5]
     assert column.argmax() == 4 and column[4] == pytest.approx(2 / 7)
@@ -129,11 +132,14 @@ def test_wbt_fit_writes_valid_model_with_provenance(tmp_path, capsys):
     assert load_model(out).metadata["prior"] == {"type": "bdeu", "equivalent_sample_size": 20.0}
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--prior", "bdeu", "--alpha", "1"], "--alpha goes with --prior dirichlet"),
-    (["--prior", "dirichlet", "--ess", "1"], "--ess goes with --prior bdeu"),
-    (["--prior", "dirichlet", "--alpha", "-1"], "--alpha must be a positive number"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--prior", "bdeu", "--alpha", "1"], "--alpha goes with --prior dirichlet"),
+        (["--prior", "dirichlet", "--ess", "1"], "--ess goes with --prior bdeu"),
+        (["--prior", "dirichlet", "--alpha", "-1"], "--alpha must be a positive number"),
+    ],
+)
 def test_wbt_fit_refuses_inconsistent_prior_options(tmp_path, capsys, argv, words):
     out = tmp_path / "m.yaml"
     assert main(["fit", "--data", str(SMALL), "--out", str(out), *argv]) == 2
@@ -170,8 +176,9 @@ def test_pgmpy_and_counts_agree_on_the_study():
     df = load_study(study_dir())
     tables = training_tables(df)
     for prior, kw in (("bdeu", {"ess": 20.0}), ("dirichlet", {"alpha": 1.0})):
-        for section, spec, a, b in fitted_pairs(fit_counts(df, prior, tables=tables, **kw),
-                                                fit_model(df, prior, tables=tables, **kw)):
+        for section, spec, a, b in fitted_pairs(
+            fit_counts(df, prior, tables=tables, **kw), fit_model(df, prior, tables=tables, **kw)
+        ):
             np.testing.assert_allclose(a, b, atol=1e-12, err_msg=f"{prior} {section}/{spec.variable}")
 
 
@@ -180,12 +187,12 @@ def test_study_model_shows_the_papers_effects():
     """Sanity of the fit, not tuning: aligned scooter actions raise w, robot yields raise w."""
     model = load_model(DEFAULT_MODEL)
     values = np.linspace(0, 1, 6)
-    w = model.tensor("r_dbn", "w[k]")            # (w[k], w[k-1], al, t[k])
+    w = model.tensor("r_dbn", "w[k]")  # (w[k], w[k-1], al, t[k])
     mean_w = np.einsum("i,i...->...", values, w)  # E[w[k]] per (w[k-1], al, t[k])
-    assert mean_w[3, 1, 4] > mean_w[3, 0, 4]      # aligned > not aligned, mid w and high trust
-    wo = model.tensor("r_dbn", "wO[k]")          # (wO[k], wO[k-1], aR)
+    assert mean_w[3, 1, 4] > mean_w[3, 0, 4]  # aligned > not aligned, mid w and high trust
+    wo = model.tensor("r_dbn", "wO[k]")  # (wO[k], wO[k-1], aR)
     mean_wo = np.einsum("i,i...->...", values, wo)
-    assert (mean_wo[2:5, 1] > mean_wo[2:5, 0]).all()   # yielding raises the other's well-being
+    assert (mean_wo[2:5, 1] > mean_wo[2:5, 0]).all()  # yielding raises the other's well-being
 
 
 def test_authors_proxy_tables_are_read_by_hand():
@@ -229,12 +236,12 @@ def test_role_swap_wo_tables_agree_with_authors_proxy():
 def test_prior_cross_validation_scores_each_held_out_participant_group():
     from wbt_ros.fitting.fit import prior_cross_validation
 
-    df = read_event_log(FIXTURES / "study_small_expected_events.csv")   # 3 riders
+    df = read_event_log(FIXTURES / "study_small_expected_events.csv")  # 3 riders
     got = prior_cross_validation(df, (("dirichlet", 1.0), ("bdeu", 20.0)), folds=3, repeats=1, seed=0)
     for (prior, value), total in got.items():
         kw = {"alpha": value} if prior == "dirichlet" else {"ess": value}
         expected = 0.0
-        for rider in df["participant"].unique():              # 3 folds of 3 riders = leave one out
+        for rider in df["participant"].unique():  # 3 folds of 3 riders = leave one out
             train = df[df["participant"] != rider]
             expected += log_likelihood(fit_counts(train, prior, **kw), df[df["participant"] == rider]).total
         assert total == pytest.approx(expected)
@@ -243,11 +250,12 @@ def test_prior_cross_validation_scores_each_held_out_participant_group():
 def test_tables_without_rows_fall_back_to_the_prior():
     from wbt_ros.fitting.event_log import parse_event_log
 
-    one_event = parse_event_log("participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust\n"
-                                "a,0,robot,yield,,,5,6\n")
+    one_event = parse_event_log(
+        "participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust\na,0,robot,yield,,,5,6\n"
+    )
     model = fit_model(one_event, prior="bdeu", ess=20.0)
-    np.testing.assert_allclose(model.tensor("r_dbn", "w[k]"), 1 / 6)     # no transitions at all
-    t0 = model.tensor("initial", "t[k-1]")                                 # one first measurement: trust 6 -> bin 4
+    np.testing.assert_allclose(model.tensor("r_dbn", "w[k]"), 1 / 6)  # no transitions at all
+    t0 = model.tensor("initial", "t[k-1]")  # one first measurement: trust 6 -> bin 4
     assert t0.argmax() == 4 and t0[4] == pytest.approx((1 + 20 / 6) / (1 + 20))
 
 

@@ -23,8 +23,7 @@ import pytest
 REPO_ROOT = Path(__file__).resolve().parents[1]
 pytestmark = [pytest.mark.wheel, pytest.mark.slow]
 if not (os.environ.get("CI") == "true" or os.environ.get("WBT_WHEEL_TEST") == "1"):
-    pytest.skip("builds and installs a wheel (minutes): runs with CI=true or WBT_WHEEL_TEST=1",
-                allow_module_level=True)
+    pytest.skip("builds and installs a wheel (minutes): runs with CI=true or WBT_WHEEL_TEST=1", allow_module_level=True)
 
 
 def _env(**extra: str) -> dict[str, str]:
@@ -35,8 +34,9 @@ def _env(**extra: str) -> dict[str, str]:
 
 
 def _run(cmd, cwd, timeout=900, **kw):
-    proc = subprocess.run([str(c) for c in cmd], cwd=cwd, capture_output=True, text=True, timeout=timeout,
-                          env=_env(), **kw)
+    proc = subprocess.run(
+        [str(c) for c in cmd], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=_env(), **kw
+    )
     assert proc.returncode == 0, f"{cmd}: {proc.stdout[-2000:]}{proc.stderr[-2000:]}"
     return proc
 
@@ -46,8 +46,12 @@ def installed(tmp_path_factory):
     """(work dir, venv bin dir, wheel path); the work dir is outside the repository."""
     work = tmp_path_factory.mktemp("wheel_install").resolve()
     assert REPO_ROOT not in work.parents and work != REPO_ROOT
-    tracked = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-                             cwd=REPO_ROOT, capture_output=True, check=True).stdout
+    tracked = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        check=True,
+    ).stdout
     src = work / "src"
     for name in filter(None, tracked.decode().split("\0")):
         if (REPO_ROOT / name).is_file():
@@ -74,21 +78,29 @@ def test_the_wheel_carries_the_shipped_files_and_one_version(installed):
 
     work, bin_dir, wheel = installed
     names = zipfile.ZipFile(wheel).namelist()
-    for shipped in ("wbt_ros/shipped/params/default_model.yaml", "wbt_ros/shipped/params/selected_model.yaml",
-                    "wbt_ros/shipped/params/scooter.yaml", "wbt_ros/shipped/bag_replays/demo/demo_0.mcap",
-                    "wbt_ros/shipped/bag_replays/demo/metadata.yaml", "wbt_ros/shipped/bag_replays/demo.golden.json",
-                    "wbt_ros/fitting/templates/reproduction.md"):
+    for shipped in (
+        "wbt_ros/shipped/params/default_model.yaml",
+        "wbt_ros/shipped/params/selected_model.yaml",
+        "wbt_ros/shipped/params/scooter.yaml",
+        "wbt_ros/shipped/bag_replays/demo/demo_0.mcap",
+        "wbt_ros/shipped/bag_replays/demo/metadata.yaml",
+        "wbt_ros/shipped/bag_replays/demo.golden.json",
+        "wbt_ros/fitting/templates/reproduction.md",
+    ):
         assert shipped in names, shipped
     # the report template is found in site-packages, as wbt report reads it
-    probe_template = ("from wbt_ros.fitting.markdown_template import Blocks; "
-                      "print(len(Blocks.packaged('reproduction.md').names()))")
+    probe_template = (
+        "from wbt_ros.fitting.markdown_template import Blocks; print(len(Blocks.packaged('reproduction.md').names()))"
+    )
     assert int(_run([bin_dir / "python", "-c", probe_template], work).stdout) > 10
     paths = _run([bin_dir / "python", "-m", "wbt_ros.paths"], work).stdout
     site = str(work / "venv")
     lines = paths.splitlines()
     assert len(lines) >= 6 and "(missing)" not in paths and all(site in line for line in lines), paths
-    probe = ("import importlib.metadata as m, wbt_ros, wbt_ros.paths as p; "
-             "print(wbt_ros.__file__); print(m.version('wbt_ros'), wbt_ros.__version__)")
+    probe = (
+        "import importlib.metadata as m, wbt_ros, wbt_ros.paths as p; "
+        "print(wbt_ros.__file__); print(m.version('wbt_ros'), wbt_ros.__version__)"
+    )
     where, versions = _run([bin_dir / "python", "-c", probe], work).stdout.splitlines()
     assert where.startswith(site) and not where.startswith(str(REPO_ROOT))
     installed_version, module_version = versions.split()
@@ -103,7 +115,9 @@ def test_installed_wbt_replay_of_a_shipped_bag_matches_its_shipped_golden(instal
     work, bin_dir, _ = installed
     [bags] = (work / "venv").glob("lib/python3*/site-packages/wbt_ros/shipped/bag_replays")
     _run([bin_dir / "wbt", "replay", bags / "trip_mixed", "--quiet", "--out", work / "trip.json"], work)
-    assert rows_differ(read_golden(work / "trip.json")["rows"], read_golden(bags / "trip_mixed.golden.json")["rows"]) == []
+    assert (
+        rows_differ(read_golden(work / "trip.json")["rows"], read_golden(bags / "trip_mixed.golden.json")["rows"]) == []
+    )
 
 
 def test_installed_wbt_node_reaches_ready_on_the_shipped_model_and_stops_on_sigint(installed):
@@ -111,8 +125,7 @@ def test_installed_wbt_node_reaches_ready_on_the_shipped_model_and_stops_on_sigi
     env = _env(ROS_DOMAIN_ID=str(random.SystemRandom().randint(181, 230)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     log = work / "node.log"
     with open(log, "w") as fh:
-        proc = subprocess.Popen([str(bin_dir / "wbt-node")], cwd=work, stdout=fh, stderr=subprocess.STDOUT,
-                                env=env)
+        proc = subprocess.Popen([str(bin_dir / "wbt-node")], cwd=work, stdout=fh, stderr=subprocess.STDOUT, env=env)
     try:
         deadline = time.monotonic() + 120
         while "ready:" not in log.read_text() and time.monotonic() < deadline:
@@ -133,8 +146,9 @@ def test_installed_wbt_node_reaches_ready_on_the_shipped_model_and_stops_on_sigi
 def test_installed_wbt_demo_completes(installed):
     work, bin_dir, _ = installed
     env = {k: v for k, v in _env().items() if k != "ROS_DOMAIN_ID"}
-    proc = subprocess.run([str(bin_dir / "wbt"), "demo", "--rate", "10"], cwd=work, capture_output=True, text=True,
-                          timeout=300, env=env)
+    proc = subprocess.run(
+        [str(bin_dir / "wbt"), "demo", "--rate", "10"], cwd=work, capture_output=True, text=True, timeout=300, env=env
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "bit for bit" in proc.stdout and "Traceback" not in proc.stderr
     assert "scooter_action: unyield" in proc.stdout

@@ -47,11 +47,15 @@ def stand_in(monkeypatch, tmp_path):
         "launch.actions": {n: _kind(n) for n in ("DeclareLaunchArgument", "EmitEvent", "RegisterEventHandler")},
         "launch.conditions": {n: _kind(n) for n in ("IfCondition", "UnlessCondition")},
         "launch.events": {"matches_action": lambda action: ("matches", action)},
-        "launch.substitutions": {"LaunchConfiguration": LaunchConfiguration,
-                                 "PythonExpression": _kind("PythonExpression")},
-        "launch_ros": {}, "launch_ros.actions": {n: _kind(n) for n in ("Node", "LifecycleNode")},
+        "launch.substitutions": {
+            "LaunchConfiguration": LaunchConfiguration,
+            "PythonExpression": _kind("PythonExpression"),
+        },
+        "launch_ros": {},
+        "launch_ros.actions": {n: _kind(n) for n in ("Node", "LifecycleNode")},
         "launch_ros.event_handlers": {"OnStateTransition": _kind("OnStateTransition")},
-        "launch_ros.events": {}, "launch_ros.events.lifecycle": {"ChangeState": _kind("ChangeState")},
+        "launch_ros.events": {},
+        "launch_ros.events.lifecycle": {"ChangeState": _kind("ChangeState")},
         "ament_index_python": {},
         "ament_index_python.packages": {"get_package_share_directory": lambda pkg: str(tmp_path / "share" / pkg)},
     }
@@ -96,8 +100,10 @@ def test_launch_file_names_only_installed_executables_declared_parameters_and_it
             assert value.variable in declared
         assert kw["namespace"].variable in declared
         assert kw["condition"].args[0].variable == "lifecycle"
-    assert {type(n.kwargs["condition"]).__name__: n.kwargs["executable"] for n in nodes} == \
-        {"UnlessCondition": "wbt-node", "IfCondition": "wbt-lifecycle-node"}
+    assert {type(n.kwargs["condition"]).__name__: n.kwargs["executable"] for n in nodes} == {
+        "UnlessCondition": "wbt-node",
+        "IfCondition": "wbt-lifecycle-node",
+    }
 
     # Defaults point into the installed share/wbt_ros, at files setup.py installs there.
     assert declared["params_file"]["default_value"] == str(stand_in / "params" / "scooter.yaml")
@@ -131,6 +137,7 @@ def test_autostart_configures_then_activates_the_managed_node_only(stand_in):
     def evaluate(**values):
         text = "".join(values[p.variable] if isinstance(p, LaunchConfiguration) else p for p in expression)
         return eval(text, {})  # noqa: S307 -- our own launch file's expression
+
     assert evaluate(lifecycle="true", autostart="true") is True
     assert evaluate(lifecycle="false", autostart="true") is False
     assert evaluate(lifecycle="true", autostart="false") is False

@@ -17,6 +17,7 @@ from wbt_ros.paths import DEFAULT_MODEL
 
 # --- brute force: enumerate every policy tree, evaluate each by summing over all outcomes ---
 
+
 def utility(b, objective, cost, scooter_yield):
     if objective == "wellbeing":
         return float(b.w @ BIN_VALUES)
@@ -59,8 +60,11 @@ def evaluate(cm, tree, b, h, j, plan, objective, cost):
         if kind == "robot":
             q = plan.p_robot_yield if key == 1 else 1 - plan.p_robot_yield
             nb = B.robot_step(cm, b, key)
-            total += (1 - ps) * q * (utility(nb, objective, cost, False)
-                                     + evaluate(cm, sub, nb, h - 1, j + 1, plan, objective, cost))
+            total += (
+                (1 - ps)
+                * q
+                * (utility(nb, objective, cost, False) + evaluate(cm, sub, nb, h - 1, j + 1, plan, objective, cost))
+            )
         else:
             if key is None:
                 p, bi = 1.0, b
@@ -69,8 +73,14 @@ def evaluate(cm, tree, b, h, j, plan, objective, cost):
                 p = p_yes if key == 1 else 1 - p_yes
                 bi = B.condition_on_intention(cm, b, key)
             nb = B.scooter_step(cm, bi, action, key)
-            total += ps * p * (utility(nb, objective, cost, action == 1)
-                               + evaluate(cm, sub, nb, h - 1, j + 1, plan, objective, cost))
+            total += (
+                ps
+                * p
+                * (
+                    utility(nb, objective, cost, action == 1)
+                    + evaluate(cm, sub, nb, h - 1, j + 1, plan, objective, cost)
+                )
+            )
     return total
 
 
@@ -80,7 +90,8 @@ def brute_force_q(cm, b, objective, cost, intention, plan):
     for a in (0, 1):
         nb = B.scooter_step(cm, b, a, intention)
         q[a] = utility(nb, objective, cost, a == 1) + max(
-            evaluate(cm, t, nb, plan.horizon - 1, 1, plan, objective, cost) for t in trees)
+            evaluate(cm, t, nb, plan.horizon - 1, 1, plan, objective, cost) for t in trees
+        )
     return q
 
 
@@ -119,11 +130,13 @@ def test_batched_rows_equal_single_beliefs():
     cm = CompiledModel.from_model(random_model(rng))
     plan = L.Planning(3, p_scooter=0.5, intentions="stated")
     bs = [random_belief(rng) for _ in range(7)]
-    many = L.lookahead_utilities(cm, np.stack([b.wt for b in bs]), np.stack([b.wo for b in bs]), "tradeoff", 0.1,
-                                 None, plan)
+    many = L.lookahead_utilities(
+        cm, np.stack([b.wt for b in bs]), np.stack([b.wo for b in bs]), "tradeoff", 0.1, None, plan
+    )
     for row, b in enumerate(bs):
-        np.testing.assert_allclose(many[row], L.lookahead_utilities(cm, b.wt, b.wo, "tradeoff", 0.1, None, plan)[0],
-                                   rtol=0, atol=1e-13)
+        np.testing.assert_allclose(
+            many[row], L.lookahead_utilities(cm, b.wt, b.wo, "tradeoff", 0.1, None, plan)[0], rtol=0, atol=1e-13
+        )
 
 
 def test_horizon_one_is_todays_recommendation_bit_for_bit():
@@ -176,11 +189,18 @@ def test_longer_horizons_never_lose_to_committing_early():
         assert q[seq[0]] >= total - 1e-12
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    ({"horizon": 0}, "horizon"), ({"horizon": 2.0}, "horizon"), ({"horizon": 99}, "horizon"),
-    ({"p_scooter": 1.5}, "p_scooter"), ({"p_robot_yield": float("nan")}, "p_robot_yield"),
-    ({"schedule": ("bike",)}, "schedule"), ({"intentions": "known"}, "intentions"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"horizon": 0}, "horizon"),
+        ({"horizon": 2.0}, "horizon"),
+        ({"horizon": 99}, "horizon"),
+        ({"p_scooter": 1.5}, "p_scooter"),
+        ({"p_robot_yield": float("nan")}, "p_robot_yield"),
+        ({"schedule": ("bike",)}, "schedule"),
+        ({"intentions": "known"}, "intentions"),
+    ],
+)
 def test_bad_planning_settings_are_refused_with_a_reason(kwargs, match):
     with pytest.raises(ValueError, match=match):
         L.Planning(**kwargs)
@@ -201,6 +221,7 @@ def test_lookahead_and_batch_refuse_a_model_with_previous_intention_context():
     from wbt_ros.engine.tracker import BeliefTracker
     from wbt_ros.model import load_model
     from wbt_ros.paths import SELECTED_MODEL
+
     cm = CompiledModel.from_model(load_model(SELECTED_MODEL))
     if not cm.uses_previous_intention:
         pytest.skip("the shipped selected model does not use the previous intention")

@@ -20,11 +20,13 @@ def one_hot(bins, card=6):
     return out
 
 
-PROBS = np.array([
-    [0.1, 0.6, 0.3, 0.0, 0.0, 0.0],   # argmax 1, mean 0.2*0.6 + 0.4*0.3 = 0.24
-    [0.0, 0.0, 0.2, 0.2, 0.6, 0.0],   # argmax 4, mean 0.08 + 0.12 + 0.48 = 0.68
-    [0.5, 0.5, 0.0, 0.0, 0.0, 0.0],   # tie 0/1 -> lowest (0), mean 0.1
-])
+PROBS = np.array(
+    [
+        [0.1, 0.6, 0.3, 0.0, 0.0, 0.0],  # argmax 1, mean 0.2*0.6 + 0.4*0.3 = 0.24
+        [0.0, 0.0, 0.2, 0.2, 0.6, 0.0],  # argmax 4, mean 0.08 + 0.12 + 0.48 = 0.68
+        [0.5, 0.5, 0.0, 0.0, 0.0, 0.0],  # tie 0/1 -> lowest (0), mean 0.1
+    ]
+)
 TRUTH = np.array([1, 2, 3])
 
 
@@ -118,12 +120,12 @@ def test_protocol_marginals_equal_brute_force_enumeration_of_the_scooter_network
 
     def root(spec):
         n = layout.index_of("r", spec)
-        return cpd_from_counts(counts[layout.offsets[n]:layout.offsets[n + 1]], spec, prior)
+        return cpd_from_counts(counts[layout.offsets[n] : layout.offsets[n + 1]], spec, prior)
 
     p_t0, p_w0 = root(ROOTS[0]), root(ROOTS[1])
     p_i = model.tensor("r_dbn", "i[k]")
-    p_t = model.tensor("r_dbn", "t[k]")   # (t', t, a, al)
-    p_w = model.tensor("r_dbn", "w[k]")   # (w', w, al, t')
+    p_t = model.tensor("r_dbn", "t[k]")  # (t', t, a, al)
+    p_w = model.tensor("r_dbn", "w[k]")  # (w', w, al, t')
     pw, pt, pi = np.zeros(6), np.zeros(6), np.zeros(2)
     for t0 in range(6):
         for w0 in range(6):

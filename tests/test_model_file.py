@@ -51,6 +51,7 @@ def test_save_refuses_to_overwrite_and_leaves_the_file_alone(model, model_path):
 
 # --- every fault: ModelFileError, one line, naming the file (and the CPD when it is one) ---
 
+
 def _doc(path):
     return yaml.safe_load(path.read_text())
 
@@ -69,10 +70,17 @@ FAULTS = {
     "wrong schema version": (lambda d: d.update(schema_version=99), None, "schema_version"),
     "wrong kind": (lambda d: d.update(kind="something/else"), None, "kind"),
     "missing section": (lambda d: d["cpds"].pop("o_dbn"), "o_dbn", "missing section"),
-    "unknown CPD": (lambda d: d["cpds"]["r_dbn"].update({"x[k]": {"parents": [], "values": [[1.0]]}}), "x[k]", "unknown"),
+    "unknown CPD": (
+        lambda d: d["cpds"]["r_dbn"].update({"x[k]": {"parents": [], "values": [[1.0]]}}),
+        "x[k]",
+        "unknown",
+    ),
     "missing CPD": (lambda d: d["cpds"]["initial"].pop("wO[k-1]"), "wO[k-1]", "missing"),
-    "wrong parents order": (lambda d: d["cpds"]["r_dbn"]["t[k]"].update(parents=["aR[k]", "t[k-1]", "al[k]"]),
-                            "t[k]", "in this order"),
+    "wrong parents order": (
+        lambda d: d["cpds"]["r_dbn"]["t[k]"].update(parents=["aR[k]", "t[k-1]", "al[k]"]),
+        "t[k]",
+        "in this order",
+    ),
     "wrong shape": (lambda d: d["cpds"]["o_dbn"]["t[k]"].update(values=[[1 / 6] * 5] * 6), "t[k]", "shape"),
     "negative": (_negative, "w[k]", "negative"),
     "NaN": (lambda d: _set_value(d, "initial", "w[k-1]", 2, 1, float("nan")), "w[k-1]", "NaN"),
@@ -120,6 +128,7 @@ def test_yaml_that_is_not_a_mapping_is_refused(tmp_path):
 
 
 # --- wbt model check / export -----------------------------------------------------------
+
 
 def test_model_check_prints_sections_shapes_metadata_and_fingerprint(model, model_path, capsys):
     assert wbt(["model", "check", str(model_path)]) == 0
@@ -198,13 +207,18 @@ def test_unrolled_network_names_slices_by_event(model):
 
 # --- wbt policy --------------------------------------------------------------------------
 
+
 def test_policy_json_matches_the_engine_and_refuses_overwrite(model, model_path, tmp_path, capsys):
     from wbt_ros.engine import CompiledModel, prior
     from wbt_ros.engine import decision as D
 
     out = tmp_path / "policy.json"
-    assert wbt(["policy", "--model", str(model_path), "--objective", "tradeoff", "--yield-cost", "0.1",
-                "--json", str(out)]) == 0
+    assert (
+        wbt(
+            ["policy", "--model", str(model_path), "--objective", "tradeoff", "--yield-cost", "0.1", "--json", str(out)]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     assert "value of information" in printed and "w[k-1]" in printed
     rep = json.loads(out.read_text())

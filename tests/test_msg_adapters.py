@@ -26,23 +26,34 @@ def tracker():
     return tr
 
 
-@pytest.mark.parametrize("topic, value, expected", [
-    ("interaction/contributor", "robot", Contributor("robot")),
-    ("interaction/contributor", "scooter", Contributor("scooter")),
-    ("interaction/robot_action", "yield", RobotAction(1)),
-    ("interaction/robot_action", "unyield", RobotAction(0)),
-    ("interaction/rider_intention", "yield", RiderIntention(1)),
-    ("interaction/scooter_action", "unyield", ScooterAction(0)),
-    ("/scooter1/interaction/scooter_action", "yield", ScooterAction(1)),
-])
+@pytest.mark.parametrize(
+    "topic, value, expected",
+    [
+        ("interaction/contributor", "robot", Contributor("robot")),
+        ("interaction/contributor", "scooter", Contributor("scooter")),
+        ("interaction/robot_action", "yield", RobotAction(1)),
+        ("interaction/robot_action", "unyield", RobotAction(0)),
+        ("interaction/rider_intention", "yield", RiderIntention(1)),
+        ("interaction/scooter_action", "unyield", ScooterAction(0)),
+        ("/scooter1/interaction/scooter_action", "yield", ScooterAction(1)),
+    ],
+)
 def test_exact_lowercase_strings_become_engine_events(topic, value, expected):
     assert event_from_message(topic, String(data=value)) == expected
 
 
-@pytest.mark.parametrize("value, reason", [
-    ("Yield", "wrong case"), ("YIELD", "wrong case"), (" yield", "whitespace"), ("yield\n", "whitespace"),
-    ("", "empty"), ("maybe", "not one of"), ("robot", "not one of"),
-])
+@pytest.mark.parametrize(
+    "value, reason",
+    [
+        ("Yield", "wrong case"),
+        ("YIELD", "wrong case"),
+        (" yield", "whitespace"),
+        ("yield\n", "whitespace"),
+        ("", "empty"),
+        ("maybe", "not one of"),
+        ("robot", "not one of"),
+    ],
+)
 def test_wrong_case_whitespace_and_unknown_strings_are_rejected_showing_the_value(value, reason):
     with pytest.raises(InvalidMessage) as err:
         event_from_message("interaction/robot_action", String(data=value))
@@ -57,20 +68,31 @@ def test_contributor_accepts_only_robot_or_scooter():
         event_from_message("interaction/contributor", String(data="yield"))
 
 
-@pytest.mark.parametrize("data, expected", [
-    ([4.0, 0.0], RiderReport(wellbeing=4.0, trust=None)),
-    ([0.0, 7.0], RiderReport(wellbeing=None, trust=7.0)),
-    ([1.0, 5.5], RiderReport(wellbeing=1.0, trust=5.5)),
-])
+@pytest.mark.parametrize(
+    "data, expected",
+    [
+        ([4.0, 0.0], RiderReport(wellbeing=4.0, trust=None)),
+        ([0.0, 7.0], RiderReport(wellbeing=None, trust=7.0)),
+        ([1.0, 5.5], RiderReport(wellbeing=1.0, trust=5.5)),
+    ],
+)
 def test_rider_report_zero_means_not_reported(data, expected):
     assert event_from_message("interaction/rider_report", Float64MultiArray(data=data)) == expected
 
 
-@pytest.mark.parametrize("data, reason", [
-    ([0.0, 0.0], "neither"), ([math.nan, 3.0], "NaN"), ([3.0, 7.5], "out of range"), ([0.5, 3.0], "out of range"),
-    ([-1.0, 3.0], "out of range"), ([3.0], "expected 2 entries"), ([3.0, 3.0, 3.0], "expected 2 entries"),
-    ([math.inf, 2.0], "out of range"),
-])
+@pytest.mark.parametrize(
+    "data, reason",
+    [
+        ([0.0, 0.0], "neither"),
+        ([math.nan, 3.0], "NaN"),
+        ([3.0, 7.5], "out of range"),
+        ([0.5, 3.0], "out of range"),
+        ([-1.0, 3.0], "out of range"),
+        ([3.0], "expected 2 entries"),
+        ([3.0, 3.0, 3.0], "expected 2 entries"),
+        ([math.inf, 2.0], "out of range"),
+    ],
+)
 def test_bad_rider_reports_are_rejected_with_the_reason(data, reason):
     with pytest.raises(InvalidMessage, match=reason):
         event_from_message("interaction/rider_report", Float64MultiArray(data=data))
@@ -91,8 +113,9 @@ def test_outputs_read_back_to_the_engine_numbers_exactly(tracker):
     rec, summary, belief = tracker.recommend(), tracker.summary(), tracker.belief
     assert out.action_from_message(out.recommended_action_msg(rec)) == rec.action
     assert out.recommended_action_msg(rec).data in ("yield", "unyield")
-    np.testing.assert_array_equal(out.expected_utility_from_message(out.expected_utility_msg(rec)),
-                                  rec.expected_utility)
+    np.testing.assert_array_equal(
+        out.expected_utility_from_message(out.expected_utility_msg(rec)), rec.expected_utility
+    )
     rows = out.belief_from_message(out.belief_msg(belief))
     np.testing.assert_array_equal(rows["w"], belief.w)
     np.testing.assert_array_equal(rows["t"], belief.t)
@@ -135,7 +158,8 @@ def _mcap_round_trip(messages):
             "================================================================================\n"
             "MSG: std_msgs/MultiArrayLayout\nMultiArrayDimension[] dim\nuint32 data_offset\n"
             "================================================================================\n"
-            "MSG: std_msgs/MultiArrayDimension\nstring label\nuint32 size\nuint32 stride\n"),
+            "MSG: std_msgs/MultiArrayDimension\nstring label\nuint32 size\nuint32 stride\n"
+        ),
     }
     buf = io.BytesIO()
     writer = Writer(buf)

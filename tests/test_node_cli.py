@@ -27,8 +27,9 @@ WBT = [sys.executable, "-m", "wbt_ros.cli", "node"]
 
 
 def wbt_node(*args: str, timeout_s: float = 10.0) -> subprocess.CompletedProcess:
-    return subprocess.run([*WBT, *args, "--timeout", str(timeout_s)], capture_output=True, text=True,
-                          cwd=REPO_ROOT, timeout=120)
+    return subprocess.run(
+        [*WBT, *args, "--timeout", str(timeout_s)], capture_output=True, text=True, cwd=REPO_ROOT, timeout=120
+    )
 
 
 @pytest.fixture
@@ -93,8 +94,10 @@ def test_status_warn_exits_3_and_json_carries_the_values(model_files, process_fa
 def test_no_such_node_exits_1_in_one_line():
     result = wbt_node("status", "--namespace", "nobody_here", timeout_s=1.0)
     assert result.returncode == 1
-    assert result.stderr.strip() == ("wbt node: error: /nobody_here/wbt_decision_support: no status on "
-                                     "/diagnostics within 1 s (is the node running? check --namespace / --name)")
+    assert result.stderr.strip() == (
+        "wbt node: error: /nobody_here/wbt_decision_support: no status on "
+        "/diagnostics within 1 s (is the node running? check --namespace / --name)"
+    )
     reset = wbt_node("reset", "--namespace", "nobody_here", timeout_s=1.0)
     assert reset.returncode == 1 and "no such service" in reset.stderr
 
@@ -109,17 +112,37 @@ def test_lifecycle_transitions_of_the_managed_node(ros, model_files, tmp_path):
     ns = unique_namespace("clilc")
     log_path = tmp_path / "node.log"
     with open(log_path, "wb") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "wbt_ros.node", "--lifecycle", "--ros-args", "-r",
-                                 f"__ns:={ns}", "-p", f"model_file:={model_files[0][0]}",
-                                 "-p", "diagnostics_period_s:=0.2"],
-                                cwd=REPO_ROOT, stdout=log, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "wbt_ros.node",
+                "--lifecycle",
+                "--ros-args",
+                "-r",
+                f"__ns:={ns}",
+                "-p",
+                f"model_file:={model_files[0][0]}",
+                "-p",
+                "diagnostics_period_s:=0.2",
+            ],
+            cwd=REPO_ROOT,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
     try:
         assert wbt_node("lifecycle", "get", "--namespace", ns, timeout_s=30).stdout.strip() == "unconfigured"
         early = wbt_node("lifecycle", "activate", "--namespace", ns)
         assert early.returncode == 3
         assert "cannot activate from state unconfigured (possible: configure, shutdown)" in early.stderr
-        for transition, state in (("configure", "inactive"), ("activate", "active"), ("deactivate", "inactive"),
-                                  ("cleanup", "unconfigured"), ("configure", "inactive"), ("activate", "active")):
+        for transition, state in (
+            ("configure", "inactive"),
+            ("activate", "active"),
+            ("deactivate", "inactive"),
+            ("cleanup", "unconfigured"),
+            ("configure", "inactive"),
+            ("activate", "active"),
+        ):
             result = wbt_node("lifecycle", transition, "--namespace", ns)
             assert result.returncode == 0 and result.stdout.strip() == f"{transition}: now {state}", result.stderr
         status = wbt_node("status", "--namespace", ns)

@@ -21,17 +21,23 @@ FAST_DIAG = {"diagnostics_period_s": 0.1}
 @pytest.fixture
 def wired(model_files, node_factory, probe_factory):
     """``wire(**params)`` -> (node, driver) on a fresh namespace, driver started."""
+
     def wire(model_index=0, **params):
         path, model = model_files[model_index]
         ns = unique_namespace()
         probe = probe_factory(ns)
         params = {"model_file": str(path), **FAST_DIAG, **params}
         node = node_factory(ns, **params)
-        tracker = engine_for(model, params.get("objective", "wellbeing"), params.get("yield_cost", 0.0),
-                             params.get("report_sd_bins", 0.5))
+        tracker = engine_for(
+            model,
+            params.get("objective", "wellbeing"),
+            params.get("yield_cost", 0.0),
+            params.get("report_sd_bins", 0.5),
+        )
         driver = Driver(probe, tracker)
         driver.start()
         return node, driver
+
     return wire
 
 
@@ -75,13 +81,16 @@ def test_valid_parameter_change_republishes_the_recommendation_under_the_new_obj
     driver.run(script(np.random.default_rng(9), 3))
 
 
-@pytest.mark.parametrize("name, value, reason", [
-    ("objective", "happiness", "must be one of"),
-    ("yield_cost", -0.5, "range"),
-    ("yield_cost", 1, "type"),
-    ("input_queue_depth", 5, "read-only"),
-    ("warn_throttle_s", -1.0, "range"),
-])
+@pytest.mark.parametrize(
+    "name, value, reason",
+    [
+        ("objective", "happiness", "must be one of"),
+        ("yield_cost", -0.5, "range"),
+        ("yield_cost", 1, "type"),
+        ("input_queue_depth", 5, "read-only"),
+        ("warn_throttle_s", -1.0, "range"),
+    ],
+)
 def test_invalid_parameter_change_is_refused_with_the_reason_and_the_old_value_kept(wired, name, value, reason):
     node, driver = wired()
     old = driver.probe.get_parameter(name)
@@ -237,9 +246,14 @@ def test_bad_start_up_parameter_raises_one_line_startup_error(ros, model_files):
     from wbt_ros.node.decision_node import DecisionNode, StartupError
 
     with pytest.raises(StartupError) as err:
-        DecisionNode(context=ros.context, namespace=unique_namespace(),
-                     parameter_overrides=[Parameter("model_file", value=str(model_files[0][0])),
-                                          Parameter("report_sd_bins", value=-1.0)])
+        DecisionNode(
+            context=ros.context,
+            namespace=unique_namespace(),
+            parameter_overrides=[
+                Parameter("model_file", value=str(model_files[0][0])),
+                Parameter("report_sd_bins", value=-1.0),
+            ],
+        )
     assert str(err.value).startswith("parameter report_sd_bins must be in [0, 10]") and "\n" not in str(err.value)
 
 
@@ -265,8 +279,7 @@ def test_diagnostics_status_name_carries_the_namespace(wired):
     assert diag["name"] == f"{ns}/wbt_decision_support: belief and decision"
 
 
-def test_a_state_file_in_a_missing_directory_is_refused_and_no_directory_is_created(ros, model_files, wired,
-                                                                                    tmp_path):
+def test_a_state_file_in_a_missing_directory_is_refused_and_no_directory_is_created(ros, model_files, wired, tmp_path):
     """Directory policy: the node never creates directories (a typo must not become a new tree)."""
     from rclpy.parameter import Parameter
 
@@ -274,9 +287,14 @@ def test_a_state_file_in_a_missing_directory_is_refused_and_no_directory_is_crea
 
     missing = tmp_path / "no" / "such" / "dir" / "belief.json"
     with pytest.raises(StartupError) as err:
-        DecisionNode(context=ros.context, namespace=unique_namespace(),
-                     parameter_overrides=[Parameter("model_file", value=str(model_files[0][0])),
-                                          Parameter("state_file", value=str(missing))])
+        DecisionNode(
+            context=ros.context,
+            namespace=unique_namespace(),
+            parameter_overrides=[
+                Parameter("model_file", value=str(model_files[0][0])),
+                Parameter("state_file", value=str(missing)),
+            ],
+        )
     assert "state_file directory" in str(err.value) and "does not exist" in str(err.value)
     assert not (tmp_path / "no").exists()
     node, driver = wired()
@@ -292,6 +310,7 @@ def test_look_ahead_the_model_cannot_plan_exactly_is_refused_and_nothing_changes
     from wbt_ros.engine.kernels import CompiledModel
     from wbt_ros.model import load_model
     from wbt_ros.paths import SELECTED_MODEL
+
     if not CompiledModel.from_model(load_model(SELECTED_MODEL)).uses_previous_intention:
         pytest.skip("the shipped selected model does not use the previous intention")
     node, driver = wired()

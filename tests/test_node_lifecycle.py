@@ -83,11 +83,20 @@ def managed(ros, model_files, probe_factory):
         ns = unique_namespace("lc")
         probe = probe_factory(ns)
         params = node_test_params(model_files, **params)
-        node = ros.add(DecisionLifecycleNode(context=ros.context, namespace=ns, parameter_overrides=[
-            Parameter(k, value=str(v) if not isinstance(v, (int, float, bool)) else v) for k, v in params.items()]))
+        node = ros.add(
+            DecisionLifecycleNode(
+                context=ros.context,
+                namespace=ns,
+                parameter_overrides=[
+                    Parameter(k, value=str(v) if not isinstance(v, (int, float, bool)) else v)
+                    for k, v in params.items()
+                ],
+            )
+        )
         manager = Manager(ros, ns)
         made.append((node, manager))
         return node, manager, probe, ns
+
     try:
         yield make
     finally:
@@ -104,14 +113,16 @@ def test_full_cycle_unconfigured_inactive_active_inactive_unconfigured(managed, 
     node, manager, probe, ns = managed()
     model = model_files[0][1]
     assert manager.state() == "unconfigured"
-    assert probe.wait_diagnostics(lambda d: d["values"].get("lifecycle_state") == "unconfigured"
-                                  and "waiting for configure" in d["message"])
+    assert probe.wait_diagnostics(
+        lambda d: d["values"].get("lifecycle_state") == "unconfigured" and "waiting for configure" in d["message"]
+    )
     assert publishers_of(probe) == 0 and all(p.get_subscription_count() == 0 for p in probe.pubs.values())
 
     assert manager.transition(Transition.TRANSITION_CONFIGURE)
     assert manager.state() == "inactive"
-    assert wait_until(lambda: publishers_of(probe) == 4 and all(p.get_subscription_count() > 0
-                                                                 for p in probe.pubs.values()))
+    assert wait_until(
+        lambda: publishers_of(probe) == 4 and all(p.get_subscription_count() > 0 for p in probe.pubs.values())
+    )
     assert probe.settled_counts() == (0, 0, 0, 0)  # configured, nothing published while inactive
     assert not probe.reset().success
 
@@ -131,11 +142,13 @@ def test_full_cycle_unconfigured_inactive_active_inactive_unconfigured(managed, 
         from wbt_ros.engine import Contributor
         from wbt_ros.engine.timeline import StampedEvent
 
-        events = probe.node.create_publisher(interface_class(typed.INTERACTION_EVENT_TYPE), "interaction/events",
-                                             10)
+        events = probe.node.create_publisher(interface_class(typed.INTERACTION_EVENT_TYPE), "interaction/events", 10)
         assert wait_until(lambda: events.get_subscription_count() > 0)
-        events.publish(typed.interaction_event_msg(StampedEvent(node.get_clock().now().nanoseconds,
-                                                                Contributor("scooter"), producer="test")))
+        events.publish(
+            typed.interaction_event_msg(
+                StampedEvent(node.get_clock().now().nanoseconds, Contributor("scooter"), producer="test")
+            )
+        )
         dropped = 3
     assert probe.wait_diagnostics(lambda d: d["values"].get("inputs_dropped_inactive") == str(dropped))
     assert probe.settled_counts() == before
@@ -156,8 +169,7 @@ def test_full_cycle_unconfigured_inactive_active_inactive_unconfigured(managed, 
     assert manager.state() == "inactive"
 
 
-def test_failed_configure_stays_unconfigured_with_the_reason_then_succeeds_after_a_fix(managed, tmp_path,
-                                                                                     model_files):
+def test_failed_configure_stays_unconfigured_with_the_reason_then_succeeds_after_a_fix(managed, tmp_path, model_files):
     bad = tmp_path / "bad_model.yaml"
     bad.write_text("kind: [unclosed\n")
     node, manager, probe, ns = managed(model_file=bad)
@@ -174,7 +186,9 @@ def test_failed_configure_stays_unconfigured_with_the_reason_then_succeeds_after
     assert not refused[0].successful and "must be one of" in refused[0].reason
     assert manager.transition(Transition.TRANSITION_CONFIGURE)
     assert manager.state() == "inactive"
-    assert probe.wait_diagnostics(lambda d: d["level"] == "OK" and d["values"].get("model_file") == str(model_files[1][0]))
+    assert probe.wait_diagnostics(
+        lambda d: d["level"] == "OK" and d["values"].get("model_file") == str(model_files[1][0])
+    )
 
 
 def test_configure_restores_the_checkpoint_and_cleanup_keeps_it_on_disk(managed, model_files, tmp_path):
@@ -205,9 +219,12 @@ def test_wbt_lifecycle_node_process_exits_0_on_shutdown(ros, model_files, tmp_pa
     log_path = tmp_path / "node.log"
     executable = [sys.executable, "-m", "wbt_ros.node", "--lifecycle"]
     with open(log_path, "wb") as log:
-        proc = subprocess.Popen([*executable, "--ros-args", "-r", f"__ns:={ns}",
-                                 "-p", f"model_file:={model_files[0][0]}"],
-                                cwd=REPO_ROOT, stdout=log, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [*executable, "--ros-args", "-r", f"__ns:={ns}", "-p", f"model_file:={model_files[0][0]}"],
+            cwd=REPO_ROOT,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
     manager = Manager(ros, ns)
     try:
         assert manager.state() == "unconfigured"

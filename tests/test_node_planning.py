@@ -21,12 +21,18 @@ def planned(model_files, node_factory, probe_factory):
         tracker = engine_for(model, params.get("objective", "wellbeing"), params.get("yield_cost", 0.0))
         driver = Driver(probe, tracker)
         return node, driver
+
     return wire
 
 
 def test_node_publishes_the_look_ahead_recommendation_and_follows_run_time_changes(planned):
-    node, driver = planned(objective="tradeoff", yield_cost=0.1, planning_horizon=3, planning_schedule="robot,scooter",
-                           planning_intentions="stated")
+    node, driver = planned(
+        objective="tradeoff",
+        yield_cost=0.1,
+        planning_horizon=3,
+        planning_schedule="robot,scooter",
+        planning_intentions="stated",
+    )
     driver.tracker.set_planning(Planning(3, schedule=("robot", "scooter"), intentions="stated"))
     driver.start()
     driver.run(script(np.random.default_rng(11), 12))
@@ -44,13 +50,16 @@ def test_node_publishes_the_look_ahead_recommendation_and_follows_run_time_chang
     driver.run(script(np.random.default_rng(12), 6))
 
 
-@pytest.mark.parametrize("name, value, reason", [
-    ("planning_horizon", 0, "range"),
-    ("planning_horizon", 2.0, "type"),
-    ("planning_schedule", "robot,bus", "robot/scooter"),
-    ("planning_intentions", "known", "must be one of"),
-    ("planning_p_scooter", 1.5, "range"),
-])
+@pytest.mark.parametrize(
+    "name, value, reason",
+    [
+        ("planning_horizon", 0, "range"),
+        ("planning_horizon", 2.0, "type"),
+        ("planning_schedule", "robot,bus", "robot/scooter"),
+        ("planning_intentions", "known", "must be one of"),
+        ("planning_p_scooter", 1.5, "range"),
+    ],
+)
 def test_bad_planning_parameters_are_refused_and_the_old_value_kept(planned, name, value, reason):
     node, driver = planned()
     driver.start()

@@ -27,12 +27,12 @@ from wbt_ros.engine import RobotAction
 
 
 def test_subprocess_node_is_ready_fast_follows_the_engine_and_never_imports_pgmpy_or_pandas(
-        model_files, process_factory, probe_factory):
+    model_files, process_factory, probe_factory
+):
     path, model = model_files[0]
     ns = unique_namespace("p")
     probe = probe_factory(ns)
-    node = process_factory(ns, python_flags=("-X", "importtime"), model_file=path, objective="tradeoff",
-                           yield_cost=0.1)
+    node = process_factory(ns, python_flags=("-X", "importtime"), model_file=path, objective="tradeoff", yield_cost=0.1)
     driver = Driver(probe, engine_for(model, "tradeoff", 0.1))
     driver.start()
     driver.run(script(np.random.default_rng(30), 12))
@@ -46,13 +46,20 @@ def test_subprocess_node_is_ready_fast_follows_the_engine_and_never_imports_pgmp
 
 
 def test_kill_9_mid_sequence_then_restart_gives_the_uninterrupted_final_belief(
-        model_files, process_factory, probe_factory, tmp_path):
+    model_files, process_factory, probe_factory, tmp_path
+):
     path, model = model_files[0]
     state = tmp_path / "belief.json"
     steps = script(np.random.default_rng(31), 16)
     # Cut inside an open decision so the protocol state must survive too.
-    cut = next(k for k, (topic, value, _) in enumerate(steps) if topic == "interaction/contributor"
-               and value == "scooter" and k > len(steps) // 3) + 1
+    cut = (
+        next(
+            k
+            for k, (topic, value, _) in enumerate(steps)
+            if topic == "interaction/contributor" and value == "scooter" and k > len(steps) // 3
+        )
+        + 1
+    )
     ns = unique_namespace("k")
     engine = engine_for(model)  # the uninterrupted run
 
@@ -77,12 +84,14 @@ def test_kill_9_mid_sequence_then_restart_gives_the_uninterrupted_final_belief(
 
 
 def test_rejections_warn_once_per_throttle_window_naming_topic_value_and_reason(
-        model_files, process_factory, probe_factory, tmp_path):
+    model_files, process_factory, probe_factory, tmp_path
+):
     path, model = model_files[0]
     ns = unique_namespace("w")
     probe = probe_factory(ns)
-    node = process_factory(ns, model_file=path, warn_throttle_s=60.0, diagnostics_period_s=0.1,
-                           executor="single_threaded")  # the other executor than the default
+    node = process_factory(
+        ns, model_file=path, warn_throttle_s=60.0, diagnostics_period_s=0.1, executor="single_threaded"
+    )  # the other executor than the default
     driver = Driver(probe, engine_for(model))
     driver.start()
     for value in ("Yield", "YIELD", "yield "):
@@ -110,13 +119,20 @@ def _node_with_parameter_files(model_files, process_factory, probe_factory, ns, 
     return node, probe
 
 
-def test_shipped_parameter_file_is_accepted_and_its_values_apply(model_files, process_factory, probe_factory,
-                                                                   tmp_path):
+def test_shipped_parameter_file_is_accepted_and_its_values_apply(model_files, process_factory, probe_factory, tmp_path):
     custom = tmp_path / "custom.yaml"
-    custom.write_text("/**/wbt_decision_support:\n  ros__parameters:\n    objective: trust\n    yield_cost: 0.25\n"
-                      "    yeild_cost: 0.5\n")
-    node, probe = _node_with_parameter_files(model_files, process_factory, probe_factory, unique_namespace("y"),
-                                             REPO_ROOT / "params" / "scooter.yaml", custom)
+    custom.write_text(
+        "/**/wbt_decision_support:\n  ros__parameters:\n    objective: trust\n    yield_cost: 0.25\n"
+        "    yeild_cost: 0.5\n"
+    )
+    node, probe = _node_with_parameter_files(
+        model_files,
+        process_factory,
+        probe_factory,
+        unique_namespace("y"),
+        REPO_ROOT / "params" / "scooter.yaml",
+        custom,
+    )
     assert probe.get_parameter("objective") == "trust"
     assert probe.get_parameter("yield_cost") == 0.25
     assert probe.get_parameter("input_queue_depth") == 1000
@@ -153,24 +169,34 @@ def test_bad_model_file_at_start_up_exits_non_zero_with_one_line(case, tmp_path,
     _one_error_line(result, str(path), *words)
 
 
-@pytest.mark.parametrize("text, words", [
-    ("/**:\n  ros__parameters:\n    objective: [unclosed\n", ("not valid YAML",)),
-    ("just a string\n", ("expected a mapping",)),
-    ("/**:\n  ros__parameters:\n    yield_cost: 1\n", ("yield_cost must be a double",)),
-    ("/**:\n  ros__parameters:\n    objective: fastest\n", ("objective must be one of",)),
-    ("/**:\n  ros__parameters:\n    diagnostics_period_s: 0.0\n", ("diagnostics_period_s must be in",)),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("/**:\n  ros__parameters:\n    objective: [unclosed\n", ("not valid YAML",)),
+        ("just a string\n", ("expected a mapping",)),
+        ("/**:\n  ros__parameters:\n    yield_cost: 1\n", ("yield_cost must be a double",)),
+        ("/**:\n  ros__parameters:\n    objective: fastest\n", ("objective must be one of",)),
+        ("/**:\n  ros__parameters:\n    diagnostics_period_s: 0.0\n", ("diagnostics_period_s must be in",)),
+    ],
+)
 def test_bad_parameter_file_at_start_up_exits_non_zero_with_one_line(text, words, tmp_path, model_files):
     params = tmp_path / "params.yaml"
     params.write_text(text)
     wbt_node = Path(sys.executable).parent / "wbt-node"
-    result = run_node_cli("--ros-args", "--params-file", str(params), "-p", f"model_file:={model_files[0][0]}",
-                          executable=[str(wbt_node)] if wbt_node.exists() else None)
+    result = run_node_cli(
+        "--ros-args",
+        "--params-file",
+        str(params),
+        "-p",
+        f"model_file:={model_files[0][0]}",
+        executable=[str(wbt_node)] if wbt_node.exists() else None,
+    )
     _one_error_line(result, *words)
 
 
-def test_a_parameter_file_for_a_misspelt_node_name_is_warned_about(model_files, process_factory, probe_factory,
-                                                                  tmp_path):
+def test_a_parameter_file_for_a_misspelt_node_name_is_warned_about(
+    model_files, process_factory, probe_factory, tmp_path
+):
     """rcl ignores the section in silence; the node names the sections it found instead."""
     ns = unique_namespace("m")
     typo = tmp_path / "typo.yaml"
@@ -186,15 +212,24 @@ def test_a_parameter_file_for_a_misspelt_node_name_is_warned_about(model_files, 
 def test_matching_parameter_file_sections_follow_rcl_wildcards():
     from wbt_ros.node.params_sections import sections_for, unmatched_file_warning
 
-    doc = {"/**/wbt_decision_suport": {}, "wbt_decision_support": {}, "/*/wbt_decision_support": {},
-           "/scooter1/wbt_decision_support": {}, "/**": {}}
+    doc = {
+        "/**/wbt_decision_suport": {},
+        "wbt_decision_support": {},
+        "/*/wbt_decision_support": {},
+        "/scooter1/wbt_decision_support": {},
+        "/**": {},
+    }
     assert sections_for(doc, "/wbt_decision_support") == ["wbt_decision_support", "/**"]
-    assert sections_for(doc, "/scooter1/wbt_decision_support") == ["/*/wbt_decision_support",
-                                                                     "/scooter1/wbt_decision_support", "/**"]
+    assert sections_for(doc, "/scooter1/wbt_decision_support") == [
+        "/*/wbt_decision_support",
+        "/scooter1/wbt_decision_support",
+        "/**",
+    ]
     assert sections_for(doc, "/a/b/wbt_decision_support") == ["/**"]
     assert unmatched_file_warning("p.yaml", {"/**": {}}, "/x/wbt_decision_support") is None
     assert "sections found: 'wbt_decision_support'" in unmatched_file_warning(
-        "p.yaml", {"wbt_decision_support": {}}, "/x/wbt_decision_support")
+        "p.yaml", {"wbt_decision_support": {}}, "/x/wbt_decision_support"
+    )
 
 
 def test_malformed_ros_args_are_a_usage_error_with_status_2():
@@ -207,8 +242,11 @@ def test_malformed_ros_args_are_a_usage_error_with_status_2():
 def test_an_unsafe_yaml_tag_is_refused_as_not_allowed(where, tmp_path, model_files):
     bad = tmp_path / "evil.yaml"
     bad.write_text("/**:\n  ros__parameters:\n    objective: !!python/object/apply:os.system ['true']\n")
-    args = (("-p", f"model_file:={bad}") if where == "model"
-            else ("--params-file", str(bad), "-p", f"model_file:={model_files[0][0]}"))
+    args = (
+        ("-p", f"model_file:={bad}")
+        if where == "model"
+        else ("--params-file", str(bad), "-p", f"model_file:={model_files[0][0]}")
+    )
     result = run_node_cli("--ros-args", *args)
     _one_error_line(result, str(bad), "YAML tag '!!python/object/apply:os.system'", "is not allowed")
     assert "not valid YAML" not in result.stderr and result.returncode == 1

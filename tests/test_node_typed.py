@@ -17,8 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it "
-                                           "when cmake, make and g++ are on PATH)")
+pytest.importorskip(
+    "wbt_msgs.msg",
+    reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it when cmake, make and g++ are on PATH)",
+)
 
 import rclpy  # noqa: E402
 from wbt_msgs.msg import BeliefState, InteractionEvent, Recommendation  # noqa: E402
@@ -52,20 +54,24 @@ class TypedProbe:
 
     def __init__(self, session, namespace: str):
         self.namespace = namespace
-        self.node = session.add(rclpy.create_node(f"tprobe_{uuid.uuid4().hex[:8]}", namespace=namespace,
-                                                  context=session.context))
+        self.node = session.add(
+            rclpy.create_node(f"tprobe_{uuid.uuid4().hex[:8]}", namespace=namespace, context=session.context)
+        )
         self.session = session
         self.lock = threading.Lock()
         self.recs: list[dict] = []
         self.states: list[dict] = []
         self.diags: list[dict] = []
-        self.node.create_subscription(Recommendation, contract.RECOMMENDATION, self._rec,
-                                      contract.qos_profile(contract.latched_qos(1000)))
-        self.node.create_subscription(BeliefState, contract.BELIEF_STATE, self._state,
-                                      contract.qos_profile(contract.stream_qos(1000)))
+        self.node.create_subscription(
+            Recommendation, contract.RECOMMENDATION, self._rec, contract.qos_profile(contract.latched_qos(1000))
+        )
+        self.node.create_subscription(
+            BeliefState, contract.BELIEF_STATE, self._state, contract.qos_profile(contract.stream_qos(1000))
+        )
         self.node.create_subscription(interface_class(DIAGNOSTIC_ARRAY_TYPE), contract.DIAGNOSTICS, self._diag, 100)
-        self.pub = self.node.create_publisher(InteractionEvent, contract.EVENTS,
-                                              contract.qos_profile(contract.input_qos()))
+        self.pub = self.node.create_publisher(
+            InteractionEvent, contract.EVENTS, contract.qos_profile(contract.input_qos())
+        )
 
     def _rec(self, msg):
         with self.lock:
@@ -92,6 +98,7 @@ class TypedProbe:
         def found():
             with self.lock:
                 return next((d for d in reversed(self.diags) if predicate(d)), None)
+
         return wait_until(found, timeout)
 
     def close(self):
@@ -111,6 +118,7 @@ def typed_node(model_files, node_factory, ros):
         node = node_factory(ns, **params)
         assert probe.connected(), "typed probe and node did not discover each other"
         return node, probe, model
+
     yield make
     for probe in probes:
         probe.close()
@@ -135,14 +143,26 @@ def int_value(diag, key):
     return int(diag["values"][key])
 
 
-ROLE = {Contributor: "planner", ScooterAction: "planner", RobotAction: "perception", RiderIntention: "hmi",
-        RiderReport: "hmi"}
+ROLE = {
+    Contributor: "planner",
+    ScooterAction: "planner",
+    RobotAction: "perception",
+    RiderIntention: "hmi",
+    RiderReport: "hmi",
+}
 
 
 def event_fields(se: StampedEvent) -> dict:
     msg = typed.interaction_event_msg(se)
-    return {"trip_id": msg.trip_id, "other_id": msg.other_id, "kind": msg.kind, "contributor": msg.contributor,
-            "action": msg.action, "wellbeing": msg.wellbeing, "trust": msg.trust}
+    return {
+        "trip_id": msg.trip_id,
+        "other_id": msg.other_id,
+        "kind": msg.kind,
+        "contributor": msg.contributor,
+        "action": msg.action,
+        "wellbeing": msg.wellbeing,
+        "trust": msg.trust,
+    }
 
 
 def test_three_producer_processes_with_jitter_give_exactly_the_in_order_belief(typed_node, tmp_path):
@@ -159,11 +179,32 @@ def test_three_producer_processes_with_jitter_give_exactly_the_in_order_belief(t
     procs = []
     for role, items in by_role.items():
         plan = tmp_path / f"{role}.json"
-        plan.write_text(json.dumps({"topic": f"{probe.namespace}/{contract.EVENTS}", "producer": role,
-                                    "offsets": [{"offset_ns": off, "jitter_ns": int(rng.integers(0, jitter)),
-                                                 **event_fields(StampedEvent(S, ev))} for off, ev in items]}))
-        procs.append(subprocess.Popen([sys.executable, str(PRODUCER), str(plan)], cwd=REPO_ROOT, text=True,
-                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT))
+        plan.write_text(
+            json.dumps(
+                {
+                    "topic": f"{probe.namespace}/{contract.EVENTS}",
+                    "producer": role,
+                    "offsets": [
+                        {
+                            "offset_ns": off,
+                            "jitter_ns": int(rng.integers(0, jitter)),
+                            **event_fields(StampedEvent(S, ev)),
+                        }
+                        for off, ev in items
+                    ],
+                }
+            )
+        )
+        procs.append(
+            subprocess.Popen(
+                [sys.executable, str(PRODUCER), str(plan)],
+                cwd=REPO_ROOT,
+                text=True,
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+            )
+        )
     try:
         for p in procs:
             assert p.stdout.readline().strip() == "connected"
@@ -180,13 +221,23 @@ def test_three_producer_processes_with_jitter_give_exactly_the_in_order_belief(t
                 p.kill()
     events = [StampedEvent(start + off, ev, producer=ROLE[type(ev)]) for off, ev in offsets]
     expected = reference(model, events)
-    diag = probe.diagnostics_where(lambda d: int_value(d, "inputs_accepted") == len(events)
-                                   and int_value(d, "inputs_held") == 0
-                                   and int_value(d, "interaction_events") == expected.tracker.events_processed)
+    diag = probe.diagnostics_where(
+        lambda d: (
+            int_value(d, "inputs_accepted") == len(events)
+            and int_value(d, "inputs_held") == 0
+            and int_value(d, "interaction_events") == expected.tracker.events_processed
+        )
+    )
     assert diag, f"node did not take every event: {probe.diags[-1]['values'] if probe.diags else None}"
     assert int_value(diag, "inputs_rejected") == 0 and int_value(diag, "inputs_too_old") == 0
-    assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == expected.tracker.events_processed
-                      and probe.states[-1]["p_wellbeing"] == expected.tracker.belief.w.tolist(), WAIT_S)
+    assert wait_until(
+        lambda: (
+            probe.states
+            and probe.states[-1]["events_applied"] == expected.tracker.events_processed
+            and probe.states[-1]["p_wellbeing"] == expected.tracker.belief.w.tolist()
+        ),
+        WAIT_S,
+    )
     assert_state_equals(probe.states[-1], expected)
     rec = expected.tracker.recommend()
     assert wait_until(lambda: probe.recs[-1]["expected_utility"] == rec.expected_utility.tolist(), WAIT_S)
@@ -204,8 +255,9 @@ def test_too_late_and_duplicate_events_are_rejected_or_dropped_and_counted(typed
     fresh = StampedEvent(time.time_ns(), RobotAction(1), producer="perception")
     probe.send(fresh)
     probe.send(fresh)
-    diag = probe.diagnostics_where(lambda d: int_value(d, "duplicates_dropped") == 1
-                                   and int_value(d, "interaction_events") == 1)
+    diag = probe.diagnostics_where(
+        lambda d: int_value(d, "duplicates_dropped") == 1 and int_value(d, "interaction_events") == 1
+    )
     assert diag and int_value(diag, "inputs_accepted") == 1
     assert_state_equals(probe.states[-1], reference(model, [fresh]))
 
@@ -214,8 +266,13 @@ def test_stale_decision_is_closed_with_a_warning_and_later_robot_events_are_acce
     node, probe, model = typed_node(reorder_window_s=0.05, decision_timeout_s=0.5)
     opened = StampedEvent(time.time_ns(), Contributor("scooter"), agent_id="bot", producer="planner")
     probe.send(opened)
-    diag = probe.diagnostics_where(lambda d: int_value(d, "decision_timeouts") == 1 and d["level"] == "WARN"
-                                   and d["message"].startswith("stale decision: decision 1"))
+    diag = probe.diagnostics_where(
+        lambda d: (
+            int_value(d, "decision_timeouts") == 1
+            and d["level"] == "WARN"
+            and d["message"].startswith("stale decision: decision 1")
+        )
+    )
     assert diag and "'bot'" in diag["message"] and "marginalised" in diag["message"]
     robot = StampedEvent(time.time_ns(), RobotAction(0), agent_id="bot", producer="perception")
     probe.send(robot)
@@ -231,22 +288,37 @@ def test_stale_decision_is_closed_with_a_warning_and_later_robot_events_are_acce
 def test_several_other_road_users_trade_off_eviction_and_new_trip(typed_node):
     node, probe, model = typed_node(reorder_window_s=0.2, objective="tradeoff", yield_cost=0.2, max_other_agents=2)
     t = time.time_ns()
-    plan = [(Contributor("robot"), "bot1"), (RobotAction(0), "bot1"), (Contributor("robot"), "ped2"),
-            (RobotAction(1), "ped2"), (Contributor("scooter"), "bot1")]
-    events = [StampedEvent(t + k * 1_000_000, ev, trip_id="trip-1", agent_id=a, producer="p")
-              for k, (ev, a) in enumerate(plan)]
+    plan = [
+        (Contributor("robot"), "bot1"),
+        (RobotAction(0), "bot1"),
+        (Contributor("robot"), "ped2"),
+        (RobotAction(1), "ped2"),
+        (Contributor("scooter"), "bot1"),
+    ]
+    events = [
+        StampedEvent(t + k * 1_000_000, ev, trip_id="trip-1", agent_id=a, producer="p")
+        for k, (ev, a) in enumerate(plan)
+    ]
     for se in reversed(events):  # all out of order, within the window
         probe.send(se)
     expected = reference(model, events, "tradeoff", 0.2, max_agents=2)
     rec = expected.tracker.recommend()
-    assert wait_until(lambda: probe.recs and probe.recs[-1]["decision_id"] == 1
-                      and probe.recs[-1]["expected_utility"] == rec.expected_utility.tolist(), WAIT_S)
+    assert wait_until(
+        lambda: (
+            probe.recs
+            and probe.recs[-1]["decision_id"] == 1
+            and probe.recs[-1]["expected_utility"] == rec.expected_utility.tolist()
+        ),
+        WAIT_S,
+    )
     assert probe.recs[-1]["other_id"] == "bot1" and probe.recs[-1]["decision_open"]
     assert wait_until(lambda: set(probe.states[-1]["others"]) == {"bot1", "ped2"}, WAIT_S)
     assert_state_equals(probe.states[-1], expected)
     # close, then a third road user: ped2 (least recently seen) is evicted
-    more = [StampedEvent(t + 10_000_000, ScooterAction(1), trip_id="trip-1", agent_id="bot1", producer="p"),
-            StampedEvent(t + 11_000_000, RobotAction(1), trip_id="trip-1", agent_id="cyc3", producer="p")]
+    more = [
+        StampedEvent(t + 10_000_000, ScooterAction(1), trip_id="trip-1", agent_id="bot1", producer="p"),
+        StampedEvent(t + 11_000_000, RobotAction(1), trip_id="trip-1", agent_id="cyc3", producer="p"),
+    ]
     for se in more:
         probe.send(se)
     assert wait_until(lambda: set(probe.states[-1]["others"]) == {"bot1", "cyc3"}, WAIT_S)
@@ -259,14 +331,16 @@ def test_several_other_road_users_trade_off_eviction_and_new_trip(typed_node):
 
 
 def test_kill_9_in_the_middle_of_a_reordered_stream_then_restart_gives_the_uninterrupted_result(
-        model_files, process_factory, ros, tmp_path):
+    model_files, process_factory, ros, tmp_path
+):
     path, model = model_files[0]
     state = tmp_path / "belief.json"
     ns = unique_namespace("tk")
     rng = np.random.default_rng(5)
     t0 = time.time_ns()
-    events = [StampedEvent(t0 + k * 10_000_000, ev, producer=ROLE[type(ev)])
-              for k, (_, _, ev) in enumerate(script(rng, 24))]
+    events = [
+        StampedEvent(t0 + k * 10_000_000, ev, producer=ROLE[type(ev)]) for k, (_, _, ev) in enumerate(script(rng, 24))
+    ]
     order = list(rng.permutation(len(events)))
     cut = len(order) // 2
     params = dict(model_file=path, state_file=state, reorder_window_s=10.0, diagnostics_period_s=0.1)
@@ -290,10 +364,14 @@ def test_kill_9_in_the_middle_of_a_reordered_stream_then_restart_gives_the_unint
     second, probe2 = run(order[cut:], len(order) - cut)
     try:
         expected = reference(model, events)
-        assert wait_until(lambda: probe2.states and probe2.states[-1]["events_applied"]
-                          == expected.tracker.events_processed
-                          and probe2.states[-1]["p_wellbeing"] == expected.tracker.belief.w.tolist(), WAIT_S), \
-            (probe2.states[-1] if probe2.states else None, second.log())
+        assert wait_until(
+            lambda: (
+                probe2.states
+                and probe2.states[-1]["events_applied"] == expected.tracker.events_processed
+                and probe2.states[-1]["p_wellbeing"] == expected.tracker.belief.w.tolist()
+            ),
+            WAIT_S,
+        ), (probe2.states[-1] if probe2.states else None, second.log())
         assert_state_equals(probe2.states[-1], expected)
         assert "restored belief from" in second.log() and "history in the reorder window" in second.log()
     finally:
@@ -302,24 +380,37 @@ def test_kill_9_in_the_middle_of_a_reordered_stream_then_restart_gives_the_unint
 
 
 def test_generated_constants_match_the_adapters(typed_node=None):
-    assert (InteractionEvent.KIND_CONTRIBUTOR, InteractionEvent.KIND_OTHER_ACTION, InteractionEvent.KIND_RIDER_INTENTION,
-            InteractionEvent.KIND_SCOOTER_ACTION, InteractionEvent.KIND_RIDER_REPORT) == (1, 2, 3, 4, 5)
+    assert (
+        InteractionEvent.KIND_CONTRIBUTOR,
+        InteractionEvent.KIND_OTHER_ACTION,
+        InteractionEvent.KIND_RIDER_INTENTION,
+        InteractionEvent.KIND_SCOOTER_ACTION,
+        InteractionEvent.KIND_RIDER_REPORT,
+    ) == (1, 2, 3, 4, 5)
     assert (InteractionEvent.CONTRIBUTOR_OTHER, InteractionEvent.CONTRIBUTOR_SCOOTER) == (
-        typed.CONTRIBUTOR_OTHER, typed.CONTRIBUTOR_SCOOTER)
+        typed.CONTRIBUTOR_OTHER,
+        typed.CONTRIBUTOR_SCOOTER,
+    )
     assert InteractionEvent.NOT_REPORTED == typed.NOT_REPORTED
-    for se in [StampedEvent(5 * S + 7, Contributor("scooter"), "trip", "bot", "planner"),
-               StampedEvent(6 * S, RiderReport(3.0, None), "", "", "hmi"),
-               StampedEvent(7 * S, RiderIntention(1)), StampedEvent(8 * S, ScooterAction(0), agent_id="x")]:
+    for se in [
+        StampedEvent(5 * S + 7, Contributor("scooter"), "trip", "bot", "planner"),
+        StampedEvent(6 * S, RiderReport(3.0, None), "", "", "hmi"),
+        StampedEvent(7 * S, RiderIntention(1)),
+        StampedEvent(8 * S, ScooterAction(0), agent_id="x"),
+    ]:
         assert typed.stamped_event_from_message(typed.interaction_event_msg(se)) == se
 
 
-@pytest.mark.parametrize("fields, words", [
-    ({"kind": 9}, "kind 9: not one of"),
-    ({"kind": 2, "action": 3}, "action 3: must be ACTION_UNYIELD (0) or ACTION_YIELD (1)"),
-    ({"kind": 1, "contributor": 2}, "contributor 2"),
-    ({"kind": 5, "wellbeing": 9.0}, "wellbeing 9.0 is out of range"),
-    ({"kind": 5}, "neither wellbeing nor trust"),
-])
+@pytest.mark.parametrize(
+    "fields, words",
+    [
+        ({"kind": 9}, "kind 9: not one of"),
+        ({"kind": 2, "action": 3}, "action 3: must be ACTION_UNYIELD (0) or ACTION_YIELD (1)"),
+        ({"kind": 1, "contributor": 2}, "contributor 2"),
+        ({"kind": 5, "wellbeing": 9.0}, "wellbeing 9.0 is out of range"),
+        ({"kind": 5}, "neither wellbeing nor trust"),
+    ],
+)
 def test_malformed_events_are_refused_with_one_line(fields, words):
     msg = InteractionEvent(**fields)
     msg.header.stamp.sec = 100

@@ -17,16 +17,21 @@ from wbt_ros.model.definition import BIN_VALUES
 from wbt_ros.paths import DEFAULT_MODEL, study_data_dir
 
 STUDY = study_data_dir(None)
-needs_study = pytest.mark.skipif(STUDY is None or not os.path.isdir(STUDY),
-                                 reason="study data not available (set WBT_STUDY_DATA)")
+needs_study = pytest.mark.skipif(
+    STUDY is None or not os.path.isdir(STUDY), reason="study data not available (set WBT_STUDY_DATA)"
+)
 
 
 @pytest.fixture(scope="module")
 def synthetic():
     model = load_model(DEFAULT_MODEL)
     df = sample_event_log(model, 4000, np.random.default_rng(11), validate=False)
-    res = evaluate_policies(df, None, OPEConfig(bootstrap=200, seed=1),
-                            policies=("always-yield", "always-unyield", "follow-intention", "study-random"))
+    res = evaluate_policies(
+        df,
+        None,
+        OPEConfig(bootstrap=200, seed=1),
+        policies=("always-yield", "always-unyield", "follow-intention", "study-random"),
+    )
     return model, df, res
 
 
@@ -35,11 +40,14 @@ def test_estimates_recover_the_true_policy_value_on_data_from_a_known_model(synt
     dec, _ = decisions_of(df)
     cm = CompiledModel.from_model(model)
     q = outcome_model(cm, dec, np.arange(len(dec.trip)), np.zeros((len(dec.trip), 36)))
-    chosen = {"always-yield": np.ones(len(dec.trip), int), "always-unyield": np.zeros(len(dec.trip), int),
-              "follow-intention": dec.intention}
+    chosen = {
+        "always-yield": np.ones(len(dec.trip), int),
+        "always-unyield": np.zeros(len(dec.trip), int),
+        "follow-intention": dec.intention,
+    }
     for name, a in chosen.items():
         for outcome in ("wellbeing", "trust"):
-            truth = q[outcome][np.arange(len(a)), a].mean()   # E[Y | measured past, a = pi(h)] under the true model
+            truth = q[outcome][np.arange(len(a)), a].mean()  # E[Y | measured past, a = pi(h)] under the true model
             est = res["policies"][name]["per_decision"][outcome]
             for estimator in ("is", "wis", "dr"):
                 assert abs(est[estimator]["mean"] - truth) < 0.02, (name, outcome, estimator, est[estimator], truth)
@@ -61,12 +69,13 @@ def test_trip_end_weights_need_both_decisions_to_match(synthetic):
     dec, _ = decisions_of(df)
     both_yield = np.bincount(dec.trip, weights=(dec.action == 1).astype(float)) == 2
     ess = res["policies"]["always-yield"]["trip_end"]["effective_sample_size"]
-    assert ess == pytest.approx(both_yield.sum())   # weights 0 or 4: ESS = riders with both logged yields
+    assert ess == pytest.approx(both_yield.sum())  # weights 0 or 4: ESS = riders with both logged yields
 
 
 @needs_study
 def test_study_off_policy_runs_held_out_and_is_json_ready():
     from wbt_ros.fitting.study_data import load_events
+
     res = evaluate_policies(load_events(STUDY), load_model(DEFAULT_MODEL), OPEConfig(bootstrap=100))
     assert res["meta"]["riders"] == 299 and res["meta"]["decisions"] == 598
     json.dumps(res)
@@ -90,14 +99,17 @@ def test_report_appends_the_off_policy_section(tmp_path):
     pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
     from wbt_ros.fitting.event_log import write_event_log
     from wbt_ros.model.model_file import random_model, save_model
+
     rng = np.random.default_rng(8)
     model = random_model(rng)
     model_path = save_model(model, tmp_path / "m.yaml")
     log = tmp_path / "events.csv"
     write_event_log(sample_event_log(model, 60, rng), log)
     out = tmp_path / "docs" / "REPRODUCTION.md"
-    assert main(["report", "--data", str(log), "--model", str(model_path), "--out", str(out), "--repeats", "2",
-                 "--quiet"]) == 0
+    assert (
+        main(["report", "--data", str(log), "--model", str(model_path), "--out", str(out), "--repeats", "2", "--quiet"])
+        == 0
+    )
     text = out.read_text()
     assert "## 8. Off-policy evaluation" in text and "figures/off_policy.json" in text
     doc = json.loads((out.parent / "figures" / "off_policy.json").read_text())
@@ -111,6 +123,7 @@ def test_sequential_doubly_robust_trip_end_recovers_the_true_value(synthetic):
     from wbt_ros.engine import batch
     from wbt_ros.fitting.off_policy import _arrays, policy_probability
     from wbt_ros.fitting.off_policy_trip import _Trip
+
     model, df, res = synthetic
     cm = CompiledModel.from_model(model)
     _, kind, action, intention, w, t = _arrays(df)

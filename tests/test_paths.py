@@ -13,8 +13,13 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_shipped_files_exist_and_come_from_the_source_tree_when_not_installed():
-    for path in (paths.DEFAULT_MODEL, paths.PARAMS_FILE, paths.DEMO_BAG / "metadata.yaml",
-                 paths.DEMO_BAG / "demo_0.mcap", paths.BAG_DIR / "demo.golden.json"):
+    for path in (
+        paths.DEFAULT_MODEL,
+        paths.PARAMS_FILE,
+        paths.DEMO_BAG / "metadata.yaml",
+        paths.DEMO_BAG / "demo_0.mcap",
+        paths.BAG_DIR / "demo.golden.json",
+    ):
         assert path.is_file(), path
     if not (Path(wbt_ros.__file__).parent / paths.SHIPPED_PACKAGE_DIR).is_dir():  # source tree / editable
         assert paths.PARAMS_DIR == REPO_ROOT / "params" and paths.BAG_DIR == REPO_ROOT / "bag_replays"
@@ -22,8 +27,14 @@ def test_shipped_files_exist_and_come_from_the_source_tree_when_not_installed():
 
 def test_python_m_wbt_ros_paths_lists_them_from_a_plain_source_tree(tmp_path):
     """No install at all: PYTHONPATH pointing at the checkout, run from elsewhere."""
-    proc = subprocess.run([sys.executable, "-m", "wbt_ros.paths"], cwd=tmp_path, capture_output=True, text=True,
-                          env={"PYTHONPATH": str(REPO_ROOT), "PATH": "/usr/bin:/bin"}, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "wbt_ros.paths"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(REPO_ROOT), "PATH": "/usr/bin:/bin"},
+        timeout=60,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "(missing)" not in proc.stdout and f"{REPO_ROOT / 'params' / 'default_model.yaml'}" in proc.stdout
 
@@ -38,7 +49,7 @@ def test_one_version_source():
     assert "project" not in doc
     setup_text = (REPO_ROOT / "setup.py").read_text()
     assert "version=VERSION" in setup_text and '__version__ = "([^"]+)"' in setup_text
-    assert "version=\"" not in setup_text and "version='" not in setup_text
+    assert 'version="' not in setup_text and "version='" not in setup_text
     assert re.fullmatch(r"\d+\.\d+\.\d+", wbt_ros.__version__)
 
 

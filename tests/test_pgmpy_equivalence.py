@@ -52,10 +52,14 @@ def deviations(engine_model, reference_model, events, sd_bins: float) -> list[fl
         got = engine_outputs(tracker)
         wt, wo = ref.state(cp)
         eu = utilities(ref.outcome_means(cp), YIELD_COST)
-        devs.append(max(
-            np.abs(got["wt"] - wt).max(), np.abs(got["wo"] - wo).max(),
-            abs(got["p_yield"] - ref.p_intention_yield(cp)),
-            *(np.abs(got[o] - eu[o]).max() for o in D.OBJECTIVES)))
+        devs.append(
+            max(
+                np.abs(got["wt"] - wt).max(),
+                np.abs(got["wo"] - wo).max(),
+                abs(got["p_yield"] - ref.p_intention_yield(cp)),
+                *(np.abs(got[o] - eu[o]).max() for o in D.OBJECTIVES),
+            )
+        )
     return devs
 
 
@@ -68,8 +72,11 @@ def sequences(seed: int, count: int):
 
 def test_sequence_budget_covers_at_least_200_sequences_of_length_1_to_10():
     assert sum(count for *_, count in MODELS) >= 200
-    lengths = [sum(isinstance(e, (RobotAction, ScooterAction)) for e in ev)
-               for seed, _, count in MODELS for ev, _ in sequences(seed, count)]
+    lengths = [
+        sum(isinstance(e, (RobotAction, ScooterAction)) for e in ev)
+        for seed, _, count in MODELS
+        for ev, _ in sequences(seed, count)
+    ]
     assert min(lengths) == 1 and max(lengths) == 10
 
 
@@ -85,6 +92,7 @@ def test_engine_matches_pgmpy_variable_elimination_after_every_event(seed, conce
 
 
 # --- VOI and policy tables against brute force on pgmpy --------------------------------
+
 
 def _brute_force_policy(ref: Reference, cp, objective: str, cost: float):
     """VOI of w[k-1], t[k-1], i[k] and the best action per w[k-1] bin, per intention."""
@@ -110,8 +118,12 @@ def _brute_force_policy(ref: Reference, cp, objective: str, cost: float):
 def test_voi_and_policy_tables_match_brute_force_pgmpy(seed):
     rng = np.random.default_rng(seed)
     model = random_model(rng, concentration=0.5)
-    events = [Contributor("robot"), RobotAction(int(rng.integers(2))), Contributor("scooter"),
-              ScooterAction(int(rng.integers(2)))]
+    events = [
+        Contributor("robot"),
+        RobotAction(int(rng.integers(2))),
+        Contributor("scooter"),
+        ScooterAction(int(rng.integers(2))),
+    ]
     ref = Reference(model, events, ReportLikelihood().matrix())
     tracker = BeliefTracker(model)
     for ev in events:
@@ -134,6 +146,7 @@ def test_voi_and_policy_tables_match_brute_force_pgmpy(seed):
 
 # --- the comparison can fail: perturb one CPD on one side -------------------------------
 
+
 def _perturbed(model, section: str, variable: str, rng):
     out = copy.deepcopy(model)
     table = out.cpds[section][variable]
@@ -151,8 +164,17 @@ def test_perturbing_one_cpd_on_either_side_breaks_the_equivalence(section, varia
     rng = np.random.default_rng(11)
     model = random_model(rng)
     bad = _perturbed(model, section, variable, rng)
-    events = [Contributor("robot"), RobotAction(1), Contributor("scooter"), ScooterAction(0),
-              Contributor("scooter"), RiderIntention(1), ScooterAction(1), Contributor("robot"), RobotAction(0)]
+    events = [
+        Contributor("robot"),
+        RobotAction(1),
+        Contributor("scooter"),
+        ScooterAction(0),
+        Contributor("scooter"),
+        RiderIntention(1),
+        ScooterAction(1),
+        Contributor("robot"),
+        RobotAction(0),
+    ]
     assert max(deviations(model, model, events, 0.5)) < TOL
     assert max(deviations(bad, model, events, 0.5)) > 1e-4, "engine side perturbed, still equal"
     assert max(deviations(model, bad, events, 0.5)) > 1e-4, "pgmpy side perturbed, still equal"

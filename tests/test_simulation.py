@@ -32,9 +32,10 @@ def test_generative_rider_draws_from_the_model_cpds():
     assert (np.abs(joint - cm.prior_wt) < 5 * se + 1e-9).all()
     # one scooter step from a fixed state: yield with intention yield (aligned)
     w0, t0 = np.full(n, 2), np.full(n, 4)
-    w1, t1, _ = rider.scooter(w0, t0, np.zeros(n, dtype=int), np.ones(n, dtype=int), np.ones(n, dtype=int),
-                              rng.random((3, n)))
-    want = cm.r_joint[1, 1][2 * 6 + 4]          # P(w', t' | w=2, t=4, yield, aligned)
+    w1, t1, _ = rider.scooter(
+        w0, t0, np.zeros(n, dtype=int), np.ones(n, dtype=int), np.ones(n, dtype=int), rng.random((3, n))
+    )
+    want = cm.r_joint[1, 1][2 * 6 + 4]  # P(w', t' | w=2, t=4, yield, aligned)
     got = np.bincount(w1 * 6 + t1, minlength=36) / n
     assert (np.abs(got - want) < 5 * np.sqrt(want * (1 - want) / n) + 1e-9).all()
 
@@ -42,6 +43,7 @@ def test_generative_rider_draws_from_the_model_cpds():
 def test_self_reports_are_drawn_from_the_report_likelihood():
     from wbt_ros.engine import ReportLikelihood
     from wbt_ros.model import likert_to_bin
+
     m = ReportLikelihood(0.8).matrix()
     rng = np.random.default_rng(1)
     vals = report_values(np.full(100_000, 3), m, rng.random(100_000))
@@ -53,6 +55,7 @@ def test_the_filter_is_calibrated_on_its_own_riders(model):
     """Well-specified: the node's mean belief over trips equals the mean true state."""
     from wbt_ros.engine import batch
     from wbt_ros.simulation import run as R
+
     cfg = SimulationConfig(trips=60_000, events=6, contributors=Contributors("random", p_scooter=0.5), seed=3)
     cm, rider = CompiledModel.from_model(model), GenerativeRider.from_model(model)
     seen = {}
@@ -92,7 +95,7 @@ def test_summaries_and_oracle(model):
     assert p["always-yield"]["yield_rate"]["mean"] == 1.0 and p["always-unyield"]["yield_rate"]["mean"] == 0.0
     assert 0.45 < p["random"]["yield_rate"]["mean"] < 0.55
     assert p["oracle"]["gap_to_oracle"]["mean"] == 0.0
-    assert p["random"]["gap_to_oracle"]["ci_low"] > 0   # a coin is clearly worse than knowing the state
+    assert p["random"]["gap_to_oracle"]["ci_low"] > 0  # a coin is clearly worse than knowing the state
     for s in p.values():
         assert s["mean_w"]["ci_low"] <= s["mean_w"]["mean"] <= s["mean_w"]["ci_high"]
 
@@ -108,11 +111,14 @@ def test_contributors_from_a_bag_and_from_a_log(tmp_path, model):
     pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
     pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
     from wbt_ros.simulation.sources import contributors_from_bag, contributors_from_log
+
     con = contributors_from_bag(DEMO_BAG)
     assert con.mode == "fixed" and con.kinds.shape[0] == 1 and (con.kinds > 0).sum() > 2
     log = tmp_path / "events.csv"
-    log.write_text("participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust\n"
-                   "a,0,robot,yield,,,4,4\na,1,scooter,,unyield,yield,3,3\nb,0,scooter,,yield,,5,5\n")
+    log.write_text(
+        "participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust\n"
+        "a,0,robot,yield,,,4,4\na,1,scooter,,unyield,yield,3,3\nb,0,scooter,,yield,,5,5\n"
+    )
     con = contributors_from_log(log)
     assert con.kinds.tolist() == [[1, 2], [2, 0]] and con.robot_actions[0, 0] == 1
     res = simulate(model, ["always-yield"], SimulationConfig(trips=10, contributors=con))
@@ -122,25 +128,60 @@ def test_contributors_from_a_bag_and_from_a_log(tmp_path, model):
 def test_cli_simulate_writes_results_and_sweep(tmp_path, capsys):
     pytest.importorskip("matplotlib", reason="matplotlib (optional group 'fit') is not installed")
     out, png = tmp_path / "sim.json", tmp_path / "sweep.png"
-    rc = main(["simulate", "--trips", "500", "--events", "6", "--quiet", "--objective", "tradeoff", "--yield-cost",
-               "0.1", "--horizon", "2", "--json", str(out), "--sweep", str(png), "--sweep-costs", "0:0.3:0.15"])
+    rc = main(
+        [
+            "simulate",
+            "--trips",
+            "500",
+            "--events",
+            "6",
+            "--quiet",
+            "--objective",
+            "tradeoff",
+            "--yield-cost",
+            "0.1",
+            "--horizon",
+            "2",
+            "--json",
+            str(out),
+            "--sweep",
+            str(png),
+            "--sweep-costs",
+            "0:0.3:0.15",
+        ]
+    )
     assert rc == 0
     text = capsys.readouterr().out
     assert "lookahead-h2 - cim-tradeoff" in text and "gap to oracle" in text
     res = json.loads(out.read_text())
-    assert set(res["policies"]) >= {"cim-wellbeing", "cim-trust", "cim-tradeoff", "always-yield", "always-unyield",
-                                    "follow-intention", "random", "lookahead-h2", "oracle"}
+    assert set(res["policies"]) >= {
+        "cim-wellbeing",
+        "cim-trust",
+        "cim-tradeoff",
+        "always-yield",
+        "always-unyield",
+        "follow-intention",
+        "random",
+        "lookahead-h2",
+        "oracle",
+    }
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.with_suffix(".csv").read_text().startswith("yield_cost")
-    assert main(["simulate", "--trips", "10", "--quiet", "--json", str(out)]) == 2   # exists: refused
+    assert main(["simulate", "--trips", "10", "--quiet", "--json", str(out)]) == 2  # exists: refused
     assert "exists" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("args,match", [
-    (["--trips", "1"], "--trips"), (["--horizon", "0"], "--horizon"), (["--p-scooter", "2"], "--p-scooter"),
-    (["--contributors", "tram"], "--contributors"), (["--policies", "cim-happiness"], "unknown policy"),
-    (["--sweep", "x.png", "--sweep-costs", "1:0:0.1"], "--sweep-costs"),
-    (["--contributors", "log:/nonexistent/x.csv"], "not found"),
-])
+@pytest.mark.parametrize(
+    "args,match",
+    [
+        (["--trips", "1"], "--trips"),
+        (["--horizon", "0"], "--horizon"),
+        (["--p-scooter", "2"], "--p-scooter"),
+        (["--contributors", "tram"], "--contributors"),
+        (["--policies", "cim-happiness"], "unknown policy"),
+        (["--sweep", "x.png", "--sweep-costs", "1:0:0.1"], "--sweep-costs"),
+        (["--contributors", "log:/nonexistent/x.csv"], "not found"),
+    ],
+)
 def test_cli_simulate_bad_arguments_give_one_line(args, match, capsys, tmp_path, monkeypatch):
     if args[0] == "--contributors" and args[1].startswith("log:"):
         pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")

@@ -25,8 +25,9 @@ def study_dir() -> Path | None:
     return Path(value) if value and (Path(value) / "main_survey_done.csv").is_file() else None
 
 
-needs_study = pytest.mark.skipif(study_dir() is None,
-                                 reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder")
+needs_study = pytest.mark.skipif(
+    study_dir() is None, reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder"
+)
 
 # Four participants, two rides each; numbers chosen so every group has >= 2 members.
 LOG = """participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust
@@ -54,7 +55,7 @@ def welch(a, b):
     a, b = np.asarray(a, float), np.asarray(b, float)
     va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
     t = (a.mean() - b.mean()) / math.sqrt(va + vb)
-    df = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
+    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
     return t, df
 
 
@@ -84,6 +85,7 @@ def test_intention_test_uses_wellbeing_before_the_scooter_event_one_sided(result
     check(r, [6, 5, 1, 4], [2, 3, 7, 4])
     assert r.alternative == "greater"
     from scipy import stats
+
     assert r.p_value == pytest.approx(stats.t.sf(r.statistic, r.df))
 
 

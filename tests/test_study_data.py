@@ -23,8 +23,9 @@ def study_dir() -> Path | None:
     return Path(value) if value and (Path(value) / "main_survey_done.csv").is_file() else None
 
 
-needs_study = pytest.mark.skipif(study_dir() is None,
-                                 reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder")
+needs_study = pytest.mark.skipif(
+    study_dir() is None, reason="study data not available: set $WBT_STUDY_DATA to the study2023 folder"
+)
 
 
 def test_study_layout_becomes_four_events_per_participant_in_ride_order():
@@ -52,15 +53,18 @@ def edited(tmp_path, line: int, column: str, value: str) -> Path:
     return path
 
 
-@pytest.mark.parametrize("line, column, value, words", [
-    (3, "drive_name", "14x1", "drive_name must be 4 digits"),
-    (4, "drive_name", "3220", "drive_name must be 4 digits with 0/1"),
-    (5, "drive_index", "2", "drive_index must be 0 or 1"),
-    (7, "drive_index", "0", "ride 0 already given on line 6"),
-    (2, "3_trust2", "9", "3_trust2 must be on 1..7"),
-    (7, "2_Intention", "2", "2_Intention must be 0 or 1"),
-    (2, "1_total", "4.5", "1_total is 4.5 but the mean of Q1..Q7 is 4.0"),
-])
+@pytest.mark.parametrize(
+    "line, column, value, words",
+    [
+        (3, "drive_name", "14x1", "drive_name must be 4 digits"),
+        (4, "drive_name", "3220", "drive_name must be 4 digits with 0/1"),
+        (5, "drive_index", "2", "drive_index must be 0 or 1"),
+        (7, "drive_index", "0", "ride 0 already given on line 6"),
+        (2, "3_trust2", "9", "3_trust2 must be on 1..7"),
+        (7, "2_Intention", "2", "2_Intention must be 0 or 1"),
+        (2, "1_total", "4.5", "1_total is 4.5 but the mean of Q1..Q7 is 4.0"),
+    ],
+)
 def test_bad_study_row_names_file_and_line(tmp_path, line, column, value, words):
     path = edited(tmp_path, line, column, value)
     with pytest.raises(StudyDataError) as err:
@@ -74,7 +78,7 @@ def test_bad_study_row_names_file_and_line(tmp_path, line, column, value, words)
 def test_participant_with_one_ride_is_rejected(tmp_path):
     rows = STUDY_SMALL.read_text().splitlines()
     path = tmp_path / "main_survey_done.csv"
-    path.write_text("\n".join(rows[:-1]) + "\n")          # drop x9's second ride (line 7)
+    path.write_text("\n".join(rows[:-1]) + "\n")  # drop x9's second ride (line 7)
     with pytest.raises(StudyDataError, match=r":6: participant 'x9' has only ride \[0\]"):
         load_study(path)
 

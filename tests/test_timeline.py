@@ -35,8 +35,17 @@ def stamped(steps, spacing_ns=10_000_000, producer="p", **kw):
 
 def state(tl: Timeline) -> tuple:
     tr = tl.tracker
-    return (tr.belief.wt.tobytes(), tr.belief.wo.tobytes(), tr.phase, tr.intention, tr.events_processed, tr.agent,
-            {k: v.tobytes() for k, v in tr.others.items()}, tl.decision_id, tl.trip_id)
+    return (
+        tr.belief.wt.tobytes(),
+        tr.belief.wo.tobytes(),
+        tr.phase,
+        tr.intention,
+        tr.events_processed,
+        tr.agent,
+        {k: v.tobytes() for k, v in tr.others.items()},
+        tl.decision_id,
+        tl.trip_id,
+    )
 
 
 def test_in_order_stream_gives_exactly_the_trackers_belief_and_recommendations(model):
@@ -160,9 +169,15 @@ def test_a_new_trip_id_starts_from_the_prior_and_the_old_trips_events_are_then_r
 def test_each_other_road_user_has_its_own_wo_and_the_tradeoff_uses_the_decisions_one(model):
     tl = timeline(model, reorder_window_s=0.0)
     # bot1 is unyielded to twice; ped2 only announced: their wO must differ
-    for k, (ev, agent) in enumerate([(Contributor("robot"), "bot1"), (RobotAction(0), "bot1"),
-                                     (Contributor("scooter"), "bot1"), (ScooterAction(0), "bot1"),
-                                     (Contributor("scooter"), "ped2")]):
+    for k, (ev, agent) in enumerate(
+        [
+            (Contributor("robot"), "bot1"),
+            (RobotAction(0), "bot1"),
+            (Contributor("scooter"), "bot1"),
+            (ScooterAction(0), "bot1"),
+            (Contributor("scooter"), "ped2"),
+        ]
+    ):
         tl.insert(StampedEvent(T0 + k, ev, agent_id=agent), T0 + k)
     tr = tl.tracker
     assert tr.agent == "ped2" and set(tr.others) == {"bot1"}
@@ -172,6 +187,7 @@ def test_each_other_road_user_has_its_own_wo_and_the_tradeoff_uses_the_decisions
     assert np.array_equal(eu, expected_utilities(tr.compiled, tr.belief, "tradeoff", 0.3))
     # the same rider belief with bot1's wO gives another trade-off: the agent matters
     from wbt_ros.engine.belief import Belief
+
     with_bot1 = expected_utilities(tr.compiled, Belief(tr.belief.wt, tr.others["bot1"]), "tradeoff", 0.3)
     assert not np.allclose(eu, with_bot1)
     wrong = tl.insert(StampedEvent(T0 + 10, ScooterAction(1), agent_id="bot1"), T0 + 10)

@@ -48,9 +48,14 @@ def study_data_dir(explicit: str | os.PathLike | None = None) -> Path | None:
 
 
 def main() -> int:
-    for label, path in (("params", PARAMS_DIR), ("default model", DEFAULT_MODEL), ("selected model", SELECTED_MODEL),
-                        ("parameter file", PARAMS_FILE),
-                        ("bags", BAG_DIR), ("demo bag", DEMO_BAG)):
+    for label, path in (
+        ("params", PARAMS_DIR),
+        ("default model", DEFAULT_MODEL),
+        ("selected model", SELECTED_MODEL),
+        ("parameter file", PARAMS_FILE),
+        ("bags", BAG_DIR),
+        ("demo bag", DEMO_BAG),
+    ):
         print(f"{label + ':':<16}{path}{'' if path.exists() else '  (missing)'}")
     return 0 if DEFAULT_MODEL.exists() and DEMO_BAG.exists() else 1
 

@@ -32,8 +32,7 @@ REL_TOL = 1e-12
 ABS_TOL = 1e-12
 
 
-def values_differ(got: Any, want: Any, path: str = "", rel_tol: float = REL_TOL,
-                  abs_tol: float = ABS_TOL) -> list[str]:
+def values_differ(got: Any, want: Any, path: str = "", rel_tol: float = REL_TOL, abs_tol: float = ABS_TOL) -> list[str]:
     """Every difference between two JSON-like values, as ``path: got != want`` lines."""
     if isinstance(want, bool) or isinstance(got, bool) or isinstance(want, str) or want is None:
         return [] if got == want and type(got) is type(want) else [f"{path}: {got!r} != {want!r}"]
@@ -48,13 +47,15 @@ def values_differ(got: Any, want: Any, path: str = "", rel_tol: float = REL_TOL,
     if isinstance(want, Mapping) and isinstance(got, Mapping):
         if set(got) != set(want):
             return [f"{path}: keys {sorted(got)} != {sorted(want)}"]
-        return [d for k in want for d in values_differ(got[k], want[k], f"{path}.{k}" if path else str(k),
-                                                        rel_tol, abs_tol)]
+        return [
+            d for k in want for d in values_differ(got[k], want[k], f"{path}.{k}" if path else str(k), rel_tol, abs_tol)
+        ]
     if isinstance(want, (list, tuple)) and isinstance(got, (list, tuple)):
         if len(got) != len(want):
             return [f"{path}: {len(got)} items != {len(want)}"]
-        return [d for i, (g, w) in enumerate(zip(got, want)) for d in values_differ(g, w, f"{path}[{i}]",
-                                                                                     rel_tol, abs_tol)]
+        return [
+            d for i, (g, w) in enumerate(zip(got, want)) for d in values_differ(g, w, f"{path}[{i}]", rel_tol, abs_tol)
+        ]
     return [f"{path}: {got!r} != {want!r}"]
 
 

@@ -53,7 +53,8 @@ class InputPublisher:
             topic = target_topic(item, namespace)
             if topic not in self.publishers:
                 self.publishers[topic] = session.node.create_publisher(
-                    interface_class(item.message.type_name), topic, qos)
+                    interface_class(item.message.type_name), topic, qos
+                )
 
     def unmatched(self, min_subscribers: int = 1) -> list[str]:
         return [t for t, p in self.publishers.items() if p.get_subscription_count() < min_subscribers]
@@ -64,12 +65,16 @@ class InputPublisher:
         if not self.session.spin_until(lambda: not self.unmatched(min_subscribers), timeout_s):
             missing = self.unmatched(min_subscribers)
             if min_subscribers == 1:
-                raise LiveReplayError(f"no subscriber on {', '.join(missing)} after {timeout_s:g} s: is wbt-node "
-                                      "running with the same ROS_DOMAIN_ID and namespace?")
+                raise LiveReplayError(
+                    f"no subscriber on {', '.join(missing)} after {timeout_s:g} s: is wbt-node "
+                    "running with the same ROS_DOMAIN_ID and namespace?"
+                )
             counts = ", ".join(f"{t} ({self.publishers[t].get_subscription_count()})" for t in missing)
-            raise LiveReplayError(f"fewer than {min_subscribers} subscribers on {counts} after {timeout_s:g} s: "
-                                  "are the node and the recorder running with the same ROS_DOMAIN_ID and "
-                                  "namespace?")
+            raise LiveReplayError(
+                f"fewer than {min_subscribers} subscribers on {counts} after {timeout_s:g} s: "
+                "are the node and the recorder running with the same ROS_DOMAIN_ID and "
+                "namespace?"
+            )
 
     def publish(self, item: InputMessage, stamp_shift_ns: int = 0) -> None:
         """Typed events are re-stamped by ``stamp_shift_ns`` (recorded stamps would be too old for
@@ -88,8 +93,13 @@ class InputPublisher:
         return all(p.wait_for_all_acked(Duration(seconds=timeout_s)) for p in self.publishers.values())
 
 
-def publish_timed(session: RosSession, publisher: InputPublisher, inputs: list[InputMessage], rate: float,
-                  on_published: Callable[[int, InputMessage], None] | None = None) -> int:
+def publish_timed(
+    session: RosSession,
+    publisher: InputPublisher,
+    inputs: list[InputMessage],
+    rate: float,
+    on_published: Callable[[int, InputMessage], None] | None = None,
+) -> int:
     """Publish ``inputs`` with their recorded relative timing divided by ``rate``."""
     if not inputs:
         return 0
@@ -109,8 +119,14 @@ def publish_timed(session: RosSession, publisher: InputPublisher, inputs: list[I
     return len(inputs)
 
 
-def publish_bag(bag: Bag, rate: float = 1.0, namespace: str | None = None, wait_s: float = 10.0,
-                log: Callable[[str], None] = lambda line: None, min_subscribers: int = 1) -> int:
+def publish_bag(
+    bag: Bag,
+    rate: float = 1.0,
+    namespace: str | None = None,
+    wait_s: float = 10.0,
+    log: Callable[[str], None] = lambda line: None,
+    min_subscribers: int = 1,
+) -> int:
     """``wbt replay --live``: publish the bag's input messages; return how many were sent."""
     inputs, warnings = input_messages(bag)
     for w in warnings:
@@ -173,8 +189,9 @@ class NodeBarrier:
         return False
 
 
-def reset_node(session: RosSession, namespace: str | None, timeout_s: float = 10.0, watcher=None,
-               retry_s: float = 2.0) -> str:
+def reset_node(
+    session: RosSession, namespace: str | None, timeout_s: float = 10.0, watcher=None, retry_s: float = 2.0
+) -> str:
     """Call the node's ``~/reset`` (std_srvs/Trigger): belief back to the prior, outputs republished.
 
     A reply can be lost right after discovery (see :meth:`NodeBarrier.sync`); with a
@@ -209,9 +226,17 @@ def reset_node(session: RosSession, namespace: str | None, timeout_s: float = 10
         session.node.destroy_client(client)
 
 
-def publish_lockstep(session: RosSession, publisher: InputPublisher, watcher, barrier: NodeBarrier,
-                     inputs: list[InputMessage], rows, rate: float | None = None, timeout_s: float = 10.0,
-                     on_row: Callable | None = None) -> None:
+def publish_lockstep(
+    session: RosSession,
+    publisher: InputPublisher,
+    watcher,
+    barrier: NodeBarrier,
+    inputs: list[InputMessage],
+    rows,
+    rate: float | None = None,
+    timeout_s: float = 10.0,
+    on_row: Callable | None = None,
+) -> None:
     """Publish each input, then wait until the node has handled it before the next one.
 
     ``rows`` are the offline replay rows of the same inputs (row 0 = prior): each says what the

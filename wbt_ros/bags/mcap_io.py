@@ -109,6 +109,7 @@ class Bag:
 
 # --- reading -----------------------------------------------------------------------------
 
+
 def read_bag(path: str | os.PathLike, decode: bool | Callable[[str], bool] = True) -> Bag:
     """Read and check every record of ``path``; raise :class:`BagError` naming the first bad one.
 
@@ -139,11 +140,15 @@ def _read_folder(path: Path, decode: bool | Callable[[str], bool]) -> Bag:
         if not file_path.is_file():
             raise BagError(meta_file, "relative_file_paths", f"lists {name}, which does not exist")
         parts.append(_read_file(file_path, decode))
-    messages = [replace(m, index=m.index + offset, where=f"{part.path.name}: {m.where}")
-                for part, offset in zip(parts, _offsets(parts)) for m in part.messages]
+    messages = [
+        replace(m, index=m.index + offset, where=f"{part.path.name}: {m.where}")
+        for part, offset in zip(parts, _offsets(parts))
+        for m in part.messages
+    ]
     if len(messages) != meta["message_count"]:
-        raise BagError(meta_file, "message_count",
-                       f"says {meta['message_count']} message(s), the files hold {len(messages)}")
+        raise BagError(
+            meta_file, "message_count", f"says {meta['message_count']} message(s), the files hold {len(messages)}"
+        )
     topics = {name: info for part in parts for name, info in part.topics.items()}
     for entry in meta["topics_with_message_count"]:
         name = entry.get("topic_metadata", {}).get("name")
@@ -212,8 +217,11 @@ def _records(path: Path, raw: bytes) -> Iterator[tuple[str, Any]]:
         except (exceptions.EndOfFile, struct.error):  # a short read (of a field, or of nothing at all)
             if len(raw) < len(MAGIC):
                 raise BagError(path, "byte 0", "not an MCAP file (shorter than the MCAP magic)") from None
-            raise BagError(path, where, f"truncated (file ends at byte {len(raw)} inside this record; "
-                           "was the recording interrupted?)") from None
+            raise BagError(
+                path,
+                where,
+                f"truncated (file ends at byte {len(raw)} inside this record; was the recording interrupted?)",
+            ) from None
         except exceptions.InvalidMagic:
             if not record_no:
                 raise BagError(path, "byte 0", "not an MCAP file (bad magic)") from None
@@ -255,8 +263,9 @@ class _Content:
             self.schemas[record.id] = record
         elif isinstance(record, mcap_records.Channel):
             if record.schema_id != 0 and record.schema_id not in self.schemas:
-                raise BagError(self.path, where,
-                               f"channel {record.topic!r} refers to unknown schema id {record.schema_id}")
+                raise BagError(
+                    self.path, where, f"channel {record.topic!r} refers to unknown schema id {record.schema_id}"
+                )
             self.channels[record.id] = record
         elif isinstance(record, mcap_records.Message):
             if record.channel_id not in self.channels:
@@ -275,14 +284,23 @@ def _topics(path: Path, content: _Content, wanted: Callable[[str], bool]) -> dic
     topics: dict[str, TopicInfo] = {}
     for channel in content.channels.values():
         schema = content.schema_of(channel)
-        info = TopicInfo(channel.topic, schema.name if schema else "", channel.message_encoding,
-                         schema.encoding if schema else "", dict(channel.metadata))
+        info = TopicInfo(
+            channel.topic,
+            schema.name if schema else "",
+            channel.message_encoding,
+            schema.encoding if schema else "",
+            dict(channel.metadata),
+        )
         seen = topics.setdefault(channel.topic, info)
         kind = (info.type_name, info.message_encoding, info.schema_encoding)
         if (seen.type_name, seen.message_encoding, seen.schema_encoding) != kind and wanted(channel.topic):
-            raise BagError(path, f"topic {channel.topic!r}", f"has channels of two types, "
-                           f"{seen.type_name or '(none)'} and {info.type_name or '(none)'}; "
-                           "one topic must carry one type")
+            raise BagError(
+                path,
+                f"topic {channel.topic!r}",
+                f"has channels of two types, "
+                f"{seen.type_name or '(none)'} and {info.type_name or '(none)'}; "
+                "one topic must carry one type",
+            )
     return topics
 
 
@@ -293,11 +311,27 @@ def _messages(content: _Content, decoders: _Decoders | None, wanted: Callable[[s
         channel = content.channels[record.channel_id]
         schema = content.schema_of(channel)
         value = None
-        if decoders is not None and schema is not None and channel.message_encoding == MESSAGE_ENCODING \
-                and schema.encoding == SCHEMA_ENCODING and wanted(channel.topic):
+        if (
+            decoders is not None
+            and schema is not None
+            and channel.message_encoding == MESSAGE_ENCODING
+            and schema.encoding == SCHEMA_ENCODING
+            and wanted(channel.topic)
+        ):
             value = decoders.decode(channel, schema, where, record.data)
-        messages.append(BagMessage(index, where, channel.topic, schema.name if schema else "", record.log_time,
-                                   record.publish_time, record.sequence, bytes(record.data), value))
+        messages.append(
+            BagMessage(
+                index,
+                where,
+                channel.topic,
+                schema.name if schema else "",
+                record.log_time,
+                record.publish_time,
+                record.sequence,
+                bytes(record.data),
+                value,
+            )
+        )
     return messages
 
 
@@ -314,19 +348,26 @@ class _Decoders:
             try:
                 decoder = self.factory.decoder_for(channel.message_encoding, schema)
             except Exception as exc:  # the vendored msg parser raises assorted errors
-                raise BagError(self.path, f"schema {schema.name!r} (topic {channel.topic!r})",
-                               f"cannot parse ros2msg definition ({exc})") from None
+                raise BagError(
+                    self.path,
+                    f"schema {schema.name!r} (topic {channel.topic!r})",
+                    f"cannot parse ros2msg definition ({exc})",
+                ) from None
             if decoder is None:  # only for encodings other than cdr/ros2msg, which are not decoded
                 raise BagError(self.path, f"schema {schema.name!r} (topic {channel.topic!r})", "no CDR decoder")
             self.by_schema[schema.id] = decoder
         try:
             return self.by_schema[schema.id](data)
         except Exception as exc:  # CDR decoding of short/garbled data
-            raise BagError(self.path, f"{where} on {channel.topic!r}",
-                           f"cannot decode as {schema.name} ({type(exc).__name__}: {exc})") from None
+            raise BagError(
+                self.path,
+                f"{where} on {channel.topic!r}",
+                f"cannot decode as {schema.name} ({type(exc).__name__}: {exc})",
+            ) from None
 
 
 # --- writing -----------------------------------------------------------------------------
+
 
 class _FinishedOnSuccess:
     """``with``: ``close()`` (put the bag in place) on success, ``abort()`` on an exception."""
@@ -356,8 +397,13 @@ class BagWriter(_FinishedOnSuccess):
     exception inside ``with``) removes the temporary file.  Refuses an existing target.
     """
 
-    def __init__(self, path: str | os.PathLike, library: str = LIBRARY, chunk_size: int = 1024 * 1024,
-                 custom_data: dict[str, str] | None = None):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        library: str = LIBRARY,
+        chunk_size: int = 1024 * 1024,
+        custom_data: dict[str, str] | None = None,
+    ):
         _require_mcap(path)
         self.path = Path(path)
         self.custom_data = dict(custom_data or {})
@@ -365,8 +411,9 @@ class BagWriter(_FinishedOnSuccess):
         self._first: int | None = None  # log times (ns) of the earliest and latest message
         self._last: int | None = None
         if self.path.exists():
-            raise FileExistsError(f"{self.path} exists; refusing to overwrite it (choose another name "
-                                  "or remove it first)")
+            raise FileExistsError(
+                f"{self.path} exists; refusing to overwrite it (choose another name or remove it first)"
+            )
         if not self.path.parent.is_dir():
             raise BagError(self.path, "", f"directory {self.path.parent} does not exist")
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent)
@@ -394,8 +441,11 @@ class BagWriter(_FinishedOnSuccess):
             self._schema_ids[type_name] = self._writer.register_schema(type_name, SCHEMA_ENCODING, text.encode())
         digest = type_hash(type_name)
         channel_id = self._writer.register_channel(
-            topic, MESSAGE_ENCODING, self._schema_ids[type_name],
-            {"offered_qos_profiles": offered_qos_profiles(depth, transient_local), "topic_type_hash": digest})
+            topic,
+            MESSAGE_ENCODING,
+            self._schema_ids[type_name],
+            {"offered_qos_profiles": offered_qos_profiles(depth, transient_local), "topic_type_hash": digest},
+        )
         self._channels[topic] = (channel_id, type_name)
         self.stats.topics[topic] = r2.TopicStats(topic, type_name, [qos_profile(depth, transient_local)], digest)
 
@@ -404,8 +454,9 @@ class BagWriter(_FinishedOnSuccess):
             self._encoders[type_name] = serialize_dynamic(type_name, full_definition(type_name))[type_name]
         return self._encoders[type_name]
 
-    def write(self, topic: str, message: Any, log_time: int, publish_time: int | None = None,
-              sequence: int = 0) -> None:
+    def write(
+        self, topic: str, message: Any, log_time: int, publish_time: int | None = None, sequence: int = 0
+    ) -> None:
         """Encode ``message`` (object with the type's fields, or a dict) and append it."""
         if topic not in self._channels:
             raise BagError(self.path, f"topic {topic!r}", "add_topic() first")
@@ -415,14 +466,20 @@ class BagWriter(_FinishedOnSuccess):
             raise BagError(self.path, f"topic {topic!r}", f"cannot encode {message!r} ({exc})") from None
         self.write_raw(topic, data, log_time, publish_time, sequence)
 
-    def write_raw(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None,
-                  sequence: int = 0) -> None:
+    def write_raw(
+        self, topic: str, data: bytes, log_time: int, publish_time: int | None = None, sequence: int = 0
+    ) -> None:
         if not self._open:
             raise BagError(self.path, "", "writer is closed")
         if topic not in self._channels:
             raise BagError(self.path, f"topic {topic!r}", "add_topic() first")
-        self._writer.add_message(self._channels[topic][0], int(log_time), bytes(data),
-                                 int(log_time if publish_time is None else publish_time), int(sequence))
+        self._writer.add_message(
+            self._channels[topic][0],
+            int(log_time),
+            bytes(data),
+            int(log_time if publish_time is None else publish_time),
+            int(sequence),
+        )
         self.message_count += 1
         self.stats.topics[topic].message_count += 1
         self._first = int(log_time) if self._first is None else min(self._first, int(log_time))
@@ -481,8 +538,9 @@ class BagFolderWriter(_FinishedOnSuccess):
     def __init__(self, path: str | os.PathLike, library: str = LIBRARY, custom_data: dict[str, str] | None = None):
         self.path = Path(path)
         if self.path.exists():
-            raise FileExistsError(f"{self.path} exists; refusing to overwrite it (choose another name "
-                                  "or remove it first)")
+            raise FileExistsError(
+                f"{self.path} exists; refusing to overwrite it (choose another name or remove it first)"
+            )
         if not self.path.parent.is_dir():
             raise BagError(self.path, "", f"directory {self.path.parent} does not exist")
         self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent))

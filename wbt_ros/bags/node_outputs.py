@@ -26,7 +26,7 @@ _topic = contract.absolute
 class NodeOutputs:
     """Everything received so far, oldest first."""
 
-    expected_utility: list[Any] = field(default_factory=list)   # np.ndarray (2,)
+    expected_utility: list[Any] = field(default_factory=list)  # np.ndarray (2,)
     summary: list[dict[str, float]] = field(default_factory=list)
     belief: list[dict[str, Any]] = field(default_factory=list)
     recommended_action: list[int] = field(default_factory=list)  # 0 unyield, 1 yield
@@ -53,11 +53,16 @@ class OutputWatcher:
         self.topics = {rel: _topic(namespace, rel) for rel in readers}
         self._subs = []
         for rel, (reader, sink, qos) in readers.items():
+
             def callback(msg, reader=reader, sink=sink, rel=rel):
                 sink.append(reader(msg))
                 self.outputs.arrival.append((time.monotonic(), rel))
-            self._subs.append(session.node.create_subscription(
-                interface_class(out.OUTPUT_TOPICS[rel]), self.topics[rel], callback, qos))
+
+            self._subs.append(
+                session.node.create_subscription(
+                    interface_class(out.OUTPUT_TOPICS[rel]), self.topics[rel], callback, qos
+                )
+            )
 
     def connected(self) -> bool:
         """True once every output topic has a publisher (the node) matched."""
@@ -71,5 +76,11 @@ class OutputWatcher:
         messages and ``summary`` summary *and* belief messages have arrived."""
         o = self.outputs
         return self.session.spin_until(
-            lambda: len(o.expected_utility) >= eu and len(o.summary) >= summary and len(o.belief) >= summary
-            and len(o.recommended_action) >= actions, timeout_s)
+            lambda: (
+                len(o.expected_utility) >= eu
+                and len(o.summary) >= summary
+                and len(o.belief) >= summary
+                and len(o.recommended_action) >= actions
+            ),
+            timeout_s,
+        )

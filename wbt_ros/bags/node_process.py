@@ -41,21 +41,34 @@ def node_command() -> list[str]:
     return cmd
 
 
-def params_text(model_file: str | os.PathLike, objective: str = "wellbeing", yield_cost: float = 0.0,
-                report_sd_bins: float = 0.5, extra: dict[str, str] | None = None) -> str:
+def params_text(
+    model_file: str | os.PathLike,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    report_sd_bins: float = 0.5,
+    extra: dict[str, str] | None = None,
+) -> str:
     """``extra``: further parameters as YAML scalars (e.g. ``{"diagnostics_period_s": "0.5"}``)."""
-    return (f"/**/{NODE_NAME}:\n  ros__parameters:\n"
-            f"    model_file: {str(Path(model_file).resolve())!r}\n"
-            f"    objective: {objective}\n"
-            f"    yield_cost: {float(yield_cost)!r}\n"
-            f"    report_sd_bins: {float(report_sd_bins)!r}\n"
-            "    state_file: ''\n"
-            + "".join(f"    {k}: {v}\n" for k, v in (extra or {}).items()))
+    return (
+        f"/**/{NODE_NAME}:\n  ros__parameters:\n"
+        f"    model_file: {str(Path(model_file).resolve())!r}\n"
+        f"    objective: {objective}\n"
+        f"    yield_cost: {float(yield_cost)!r}\n"
+        f"    report_sd_bins: {float(report_sd_bins)!r}\n"
+        "    state_file: ''\n" + "".join(f"    {k}: {v}\n" for k, v in (extra or {}).items())
+    )
 
 
 class NodeProcess:
-    def __init__(self, model_file: str | os.PathLike, objective: str = "wellbeing", yield_cost: float = 0.0,
-                 report_sd_bins: float = 0.5, namespace: str = "", extra_params: dict[str, str] | None = None):
+    def __init__(
+        self,
+        model_file: str | os.PathLike,
+        objective: str = "wellbeing",
+        yield_cost: float = 0.0,
+        report_sd_bins: float = 0.5,
+        namespace: str = "",
+        extra_params: dict[str, str] | None = None,
+    ):
         self._dir = tempfile.TemporaryDirectory(prefix="wbt-node-")
         d = Path(self._dir.name)
         self.params_file = d / "params.yaml"
@@ -68,8 +81,7 @@ class NodeProcess:
         self.command = cmd
         self._log = open(self.log_file, "wb")
         env = dict(os.environ, PYTHONUNBUFFERED="1", RCUTILS_COLORIZED_OUTPUT="0")
-        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                     env=env)
+        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
 
     def log_text(self) -> str:
         try:
@@ -83,7 +95,7 @@ class NodeProcess:
         while time.monotonic() < deadline:
             for line in self.log_text().splitlines():
                 if READY_MARK in line:
-                    return line[line.index(READY_MARK):]
+                    return line[line.index(READY_MARK) :]
             if self.proc.poll() is not None:
                 lines = [line for line in self.log_text().splitlines() if line.strip()]
                 last = lines[-1] if lines else "(no output)"

@@ -55,8 +55,14 @@ def recorded_topics(with_outputs: bool) -> dict[str, tuple[str, bool]]:
 class Recorder:
     """Subscribes and writes; ``run()`` blocks until the duration passes or ``stop()`` is called."""
 
-    def __init__(self, out: str | Path, namespace: str = "", with_outputs: bool = False,
-                 duration_s: float | None = None, log: Callable[[str], None] = lambda line: None):
+    def __init__(
+        self,
+        out: str | Path,
+        namespace: str = "",
+        with_outputs: bool = False,
+        duration_s: float | None = None,
+        log: Callable[[str], None] = lambda line: None,
+    ):
         self.out, self.namespace, self.with_outputs = Path(out), namespace, with_outputs
         self.duration_s, self.log = duration_s, log
         self._stop = threading.Event()
@@ -69,15 +75,22 @@ class Recorder:
         self._stop.set()
 
     def run(self) -> RecordingResult:
-        writer = open_writer(self.out, custom_data={  # refuses an existing bag before anything else
-            "recorder": "wbt record", "namespace": self.namespace or "/", "outputs": str(self.with_outputs).lower()})
+        writer = open_writer(
+            self.out,
+            custom_data={  # refuses an existing bag before anything else
+                "recorder": "wbt record",
+                "namespace": self.namespace or "/",
+                "outputs": str(self.with_outputs).lower(),
+            },
+        )
         try:
             with ros_session("wbt_recorder", self.namespace) as session:
                 subs = []
                 for topic, (type_name, latched) in recorded_topics(self.with_outputs).items():
                     qos = contract.qos_profile(contract.QosSpec(RECORD_DEPTH, latched))
-                    sub = session.node.create_subscription(interface_class(type_name), topic, lambda m: None,
-                                                           qos, raw=True)
+                    sub = session.node.create_subscription(
+                        interface_class(type_name), topic, lambda m: None, qos, raw=True
+                    )
                     name = sub.topic_name  # fully qualified, as rosbag2 records it
                     writer.add_topic(name, type_name, depth=1 if latched else RECORD_DEPTH, transient_local=latched)
 
@@ -85,14 +98,23 @@ class Recorder:
                         received = int(info.get("received_timestamp") or 0) or time.time_ns()
                         source = int(info.get("source_timestamp") or 0) or received
                         writer.write_raw(name, data, received, source, writer.message_count)
+
                     sub.callback = on_message
                     subs.append(sub)
                     self.topic_names.append(name)
-                writer.add_metadata("wbt_recording", {"recorder": "wbt record", "namespace": self.namespace or "/",
-                                                      "outputs": str(self.with_outputs).lower()})
+                writer.add_metadata(
+                    "wbt_recording",
+                    {
+                        "recorder": "wbt record",
+                        "namespace": self.namespace or "/",
+                        "outputs": str(self.with_outputs).lower(),
+                    },
+                )
                 self.subscribed.set()
-                self.log(f"recording {len(subs)} topic(s) to {self.out} "
-                         + (f"for {self.duration_s:g} s" if self.duration_s else "until Ctrl-C"))
+                self.log(
+                    f"recording {len(subs)} topic(s) to {self.out} "
+                    + (f"for {self.duration_s:g} s" if self.duration_s else "until Ctrl-C")
+                )
                 started = time.monotonic()
                 deadline = None if self.duration_s is None else started + self.duration_s
                 while not self._stop.is_set():
@@ -121,8 +143,13 @@ def drain(session, count: Callable[[], int], idle_spins: int = 5, limit_s: float
         idle = idle + 1 if count() == before else 0
 
 
-def record(out: str | Path, namespace: str = "", with_outputs: bool = False, duration_s: float | None = None,
-           log: Callable[[str], None] = lambda line: None) -> RecordingResult:
+def record(
+    out: str | Path,
+    namespace: str = "",
+    with_outputs: bool = False,
+    duration_s: float | None = None,
+    log: Callable[[str], None] = lambda line: None,
+) -> RecordingResult:
     """Record until ``duration_s`` or SIGINT/SIGTERM (handlers installed for the duration)."""
     recorder = Recorder(out, namespace, with_outputs, duration_s, log)
     previous = {}

@@ -4,9 +4,10 @@ No ROS graph: messages are decoded from the file, turned into stamped engine eve
 ``msg_adapters`` (the same functions the node uses) and put into a
 :class:`~wbt_ros.engine.timeline.Timeline` exactly as the node does, with the message's log
 (receive) time as "now": std_msgs inputs are stamped with it, typed ``interaction/events``
-carry their own header stamps and are put in time order within ``reorder_window_s``.  One :class:`ReplayRow` per input message
-records what the node would hold after it: belief means and standard deviations (on [0, 1]),
-P(intention = yield), expected utilities of [unyield, yield] and the recommendation.
+carry their own header stamps and are put in time order within ``reorder_window_s``.  One
+:class:`ReplayRow` per input message records what the node would hold after it: belief means
+and standard deviations (on [0, 1]), P(intention = yield), expected
+utilities of [unyield, yield] and the recommendation.
 
 Bad-input policy (mirrors the node, so offline == live):
 
@@ -39,9 +40,29 @@ from ..model.model_file import WBTModel
 from ..node.parameters import SPEC_BY_NAME  # pure table, no rclpy
 from .mcap_io import Bag, BagError, BagMessage, read_bag
 
-ROW_FIELDS = ("index", "time_s", "topic", "value", "status", "reason", "mean_w", "sd_w", "mean_t", "sd_t",
-              "mean_wO", "sd_wO", "p_intention_yield", "eu_unyield", "eu_yield", "recommendation",
-              "belief_changed", "recommendation_due", "p_w", "p_t", "p_wO")
+ROW_FIELDS = (
+    "index",
+    "time_s",
+    "topic",
+    "value",
+    "status",
+    "reason",
+    "mean_w",
+    "sd_w",
+    "mean_t",
+    "sd_t",
+    "mean_wO",
+    "sd_wO",
+    "p_intention_yield",
+    "eu_unyield",
+    "eu_yield",
+    "recommendation",
+    "belief_changed",
+    "recommendation_due",
+    "p_w",
+    "p_t",
+    "p_wO",
+)
 
 
 @dataclass(frozen=True)
@@ -49,11 +70,11 @@ class ReplayRow:
     """The tracker's state after one input message (row 0: the prior, before any message)."""
 
     index: int
-    time_s: float           # log time since the bag's first input message, seconds
-    topic: str              # relative input topic, e.g. "interaction/robot_action"
-    value: str              # the message content as text
-    status: str             # "prior" | "accepted" | "reordered" | "rejected" | "duplicate" | "held"
-    reason: str             # why it was rejected ("" otherwise)
+    time_s: float  # log time since the bag's first input message, seconds
+    topic: str  # relative input topic, e.g. "interaction/robot_action"
+    value: str  # the message content as text
+    status: str  # "prior" | "accepted" | "reordered" | "rejected" | "duplicate" | "held"
+    reason: str  # why it was rejected ("" otherwise)
     mean_w: float
     sd_w: float
     mean_t: float
@@ -63,7 +84,7 @@ class ReplayRow:
     p_intention_yield: float
     eu_unyield: float
     eu_yield: float
-    recommendation: str     # "yield" | "unyield"
+    recommendation: str  # "yield" | "unyield"
     # What the node publishes after this message: belief + summary / expected_utility +
     # recommended_action (the engine's Outcome; both False for a rejected message).
     belief_changed: bool = False
@@ -137,18 +158,26 @@ def input_messages(bag: Bag, namespace: str | None = None) -> tuple[list[InputMe
         if relative is None:
             stripped = name.lstrip("/")
             if not any(stripped == o or stripped.endswith("/" + o) for o in outputs):
-                warnings.append(f"{bag.path}: topic {name!r} ({info.type_name or 'no schema'}) is not a "
-                                "node input; skipped")
+                warnings.append(
+                    f"{bag.path}: topic {name!r} ({info.type_name or 'no schema'}) is not a node input; skipped"
+                )
             continue
         ns = _split(name, relative)
         if want_ns is not None and ns != want_ns:
             continue
         if info.type_name != ALL_INPUT_TOPICS[relative]:
-            raise BagError(bag.path, f"topic {name!r}",
-                           f"has type {info.type_name or '(none)'!r}, the node expects {ALL_INPUT_TOPICS[relative]}")
+            raise BagError(
+                bag.path,
+                f"topic {name!r}",
+                f"has type {info.type_name or '(none)'!r}, the node expects {ALL_INPUT_TOPICS[relative]}",
+            )
         if info.message_encoding != "cdr" or info.schema_encoding != "ros2msg":
-            raise BagError(bag.path, f"topic {name!r}", f"encoding {info.message_encoding!r} with schema "
-                           f"{info.schema_encoding!r}; expected 'cdr' with 'ros2msg'")
+            raise BagError(
+                bag.path,
+                f"topic {name!r}",
+                f"encoding {info.message_encoding!r} with schema "
+                f"{info.schema_encoding!r}; expected 'cdr' with 'ros2msg'",
+            )
         selected[name] = relative
         namespaces.add(ns)
     if len(namespaces) > 1:
@@ -156,8 +185,11 @@ def input_messages(bag: Bag, namespace: str | None = None) -> tuple[list[InputMe
         raise BagError(bag.path, "", f"input topics of several namespaces ({listed}); choose one with --namespace")
     if want_ns is not None and not selected and any(input_topic_of(n) for n in bag.topics):
         raise BagError(bag.path, "", f"no input topics in namespace {namespace!r}")
-    out = [InputMessage(m, selected[m.topic], _split(m.topic, selected[m.topic]))
-           for m in bag.messages if m.topic in selected]
+    out = [
+        InputMessage(m, selected[m.topic], _split(m.topic, selected[m.topic]))
+        for m in bag.messages
+        if m.topic in selected
+    ]
     return out, warnings
 
 
@@ -175,25 +207,57 @@ def message_text(value: Any) -> str:
         return repr(data)
 
 
-def state_row(tracker: BeliefTracker, index: int, time_s: float, topic: str, value: str, status: str,
-              reason: str = "", outcome: Outcome | None = None) -> ReplayRow:
+def state_row(
+    tracker: BeliefTracker,
+    index: int,
+    time_s: float,
+    topic: str,
+    value: str,
+    status: str,
+    reason: str = "",
+    outcome: Outcome | None = None,
+) -> ReplayRow:
     s, rec, b = tracker.summary(), tracker.recommend(), tracker.belief
-    return ReplayRow(index, time_s, topic, value, status, reason, s.mean_w, s.sd_w, s.mean_t, s.sd_t,
-                     s.mean_wo, s.sd_wo, s.p_intention_yield, float(rec.expected_utility[0]),
-                     float(rec.expected_utility[1]), rec.action_name,
-                     bool(outcome and outcome.belief_changed), bool(outcome and outcome.recommendation_due),
-                     tuple(float(x) for x in b.w), tuple(float(x) for x in b.t), tuple(float(x) for x in b.wo))
+    return ReplayRow(
+        index,
+        time_s,
+        topic,
+        value,
+        status,
+        reason,
+        s.mean_w,
+        s.sd_w,
+        s.mean_t,
+        s.sd_t,
+        s.mean_wo,
+        s.sd_wo,
+        s.p_intention_yield,
+        float(rec.expected_utility[0]),
+        float(rec.expected_utility[1]),
+        rec.action_name,
+        bool(outcome and outcome.belief_changed),
+        bool(outcome and outcome.recommendation_due),
+        tuple(float(x) for x in b.w),
+        tuple(float(x) for x in b.t),
+        tuple(float(x) for x in b.wo),
+    )
 
 
 def _defaults() -> dict[str, Any]:
-    return {name: SPEC_BY_NAME[name].default for name in ("reorder_window_s", "decision_timeout_s",
-                                                           "max_other_agents")}
+    return {name: SPEC_BY_NAME[name].default for name in ("reorder_window_s", "decision_timeout_s", "max_other_agents")}
 
 
-def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str = "wellbeing",
-                   yield_cost: float = 0.0, report_sd_bins: float | None = None,
-                   namespace: str | None = None, reorder_window_s: float | None = None,
-                   decision_timeout_s: float | None = None, max_other_agents: int | None = None) -> ReplayResult:
+def replay_offline(
+    bag: Bag | str | os.PathLike,
+    model: WBTModel,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    report_sd_bins: float | None = None,
+    namespace: str | None = None,
+    reorder_window_s: float | None = None,
+    decision_timeout_s: float | None = None,
+    max_other_agents: int | None = None,
+) -> ReplayResult:
     """Feed the bag's input events through a fresh timeline; one row per input message.
 
     Window, timeout and agent bound default to the node's parameter defaults.  Decision
@@ -204,13 +268,23 @@ def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str
     likelihood = ReportLikelihood() if report_sd_bins is None else ReportLikelihood(report_sd_bins)
     tracker = BeliefTracker(model, objective, yield_cost, likelihood)
     d = _defaults()
-    timeline = Timeline(tracker, d["reorder_window_s"] if reorder_window_s is None else reorder_window_s,
-                        d["decision_timeout_s"] if decision_timeout_s is None else decision_timeout_s,
-                        d["max_other_agents"] if max_other_agents is None else max_other_agents)
+    timeline = Timeline(
+        tracker,
+        d["reorder_window_s"] if reorder_window_s is None else reorder_window_s,
+        d["decision_timeout_s"] if decision_timeout_s is None else decision_timeout_s,
+        d["max_other_agents"] if max_other_agents is None else max_other_agents,
+    )
     inputs, warnings = input_messages(bag, namespace)
     start = inputs[0].message.log_time if inputs else 0  # times count from the first input
-    result = ReplayResult(bag.path, inputs[0].namespace if inputs else "", tracker.compiled.fingerprint,
-                          objective, float(yield_cost), likelihood.sd_bins, warnings=warnings)
+    result = ReplayResult(
+        bag.path,
+        inputs[0].namespace if inputs else "",
+        tracker.compiled.fingerprint,
+        objective,
+        float(yield_cost),
+        likelihood.sd_bins,
+        warnings=warnings,
+    )
     result.rows.append(state_row(tracker, 0, 0.0, "", "", "prior", outcome=Outcome(True, True)))
     for n, item in enumerate(inputs, 1):
         msg = item.message
@@ -220,25 +294,39 @@ def replay_offline(bag: Bag | str | os.PathLike, model: WBTModel, objective: str
             if item.relative_topic == EVENTS:
                 se = stamped_event_from_message(msg.value)
             else:
-                se = StampedEvent(msg.log_time, event_from_message(item.relative_topic, msg.value),
-                                  producer=item.relative_topic)
+                se = StampedEvent(
+                    msg.log_time, event_from_message(item.relative_topic, msg.value), producer=item.relative_topic
+                )
             inserted = timeline.insert(se, msg.log_time)
         except (InvalidMessage, EventTooOld, EventRejected) as exc:
             result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "rejected", str(exc)))
             continue
         if inserted.duplicate:
-            result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "duplicate",
-                                         "same stamp, content and producer as an earlier event"))
+            result.rows.append(
+                state_row(
+                    tracker,
+                    n,
+                    time_s,
+                    item.relative_topic,
+                    text,
+                    "duplicate",
+                    "same stamp, content and producer as an earlier event",
+                )
+            )
         elif inserted.pending is not None:
             # std_msgs inputs are stamped with their log time: nothing later can go before them,
             # so not fitting is final (as before).  Typed ones are held: a late event may fix them.
             status = "held" if item.relative_topic == EVENTS else "rejected"
-            result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, status,
-                                         inserted.pending, outcome=inserted.outcome))
+            result.rows.append(
+                state_row(
+                    tracker, n, time_s, item.relative_topic, text, status, inserted.pending, outcome=inserted.outcome
+                )
+            )
         else:
             status = "reordered" if inserted.reordered else "accepted"
-            result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, status,
-                                         outcome=inserted.outcome))
+            result.rows.append(
+                state_row(tracker, n, time_s, item.relative_topic, text, status, outcome=inserted.outcome)
+            )
     if not inputs:
         result.warnings.append(f"{bag.path}: no messages on the node's input topics")
     return result

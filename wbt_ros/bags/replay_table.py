@@ -22,26 +22,43 @@ from .replay import ROW_FIELDS, ReplayResult, ReplayRow
 
 GOLDEN_FORMAT = "wbt_ros replay v1"
 
-HEADER = (f"{'#':>3} {'time s':>7}  {'event':<30} {'w mean+-sd':>12} {'t mean+-sd':>12} {'wO mean+-sd':>12} "
-          f"{'P(i=yield)':>10} {'EU unyield':>10} {'EU yield':>9}  recommend")
+HEADER = (
+    f"{'#':>3} {'time s':>7}  {'event':<30} {'w mean+-sd':>12} {'t mean+-sd':>12} {'wO mean+-sd':>12} "
+    f"{'P(i=yield)':>10} {'EU unyield':>10} {'EU yield':>9}  recommend"
+)
 
 
-def format_row(index: int | str, time_s: float | None, event: str, means: tuple[float, float, float],
-               sds: tuple[float, float, float], p_yield: float, eu: tuple[float, float], recommendation: str,
-               note: str = "") -> str:
+def format_row(
+    index: int | str,
+    time_s: float | None,
+    event: str,
+    means: tuple[float, float, float],
+    sds: tuple[float, float, float],
+    p_yield: float,
+    eu: tuple[float, float],
+    recommendation: str,
+    note: str = "",
+) -> str:
     """One table line (shared by ``wbt replay`` and ``wbt demo``)."""
     t = "" if time_s is None else f"{time_s:7.2f}"
     cells = " ".join(f"{m:.3f}+-{s:.3f}" for m, s in zip(means, sds))
-    line = (f"{index!s:>3} {t:>7}  {event:<30.30} {cells} {p_yield:10.3f} {eu[0]:10.4f} {eu[1]:9.4f}  "
-            f"{recommendation}")
+    line = f"{index!s:>3} {t:>7}  {event:<30.30} {cells} {p_yield:10.3f} {eu[0]:10.4f} {eu[1]:9.4f}  {recommendation}"
     return line + (f"  [{note}]" if note else "")
 
 
 def table_line(row: ReplayRow) -> str:
     note = f"rejected: {row.reason}" if row.status == "rejected" else ""
-    return format_row(row.index, row.time_s, row.event, (row.mean_w, row.mean_t, row.mean_wO),
-                      (row.sd_w, row.sd_t, row.sd_wO), row.p_intention_yield, (row.eu_unyield, row.eu_yield),
-                      row.recommendation, note)
+    return format_row(
+        row.index,
+        row.time_s,
+        row.event,
+        (row.mean_w, row.mean_t, row.mean_wO),
+        (row.sd_w, row.sd_t, row.sd_wO),
+        row.p_intention_yield,
+        (row.eu_unyield, row.eu_yield),
+        row.recommendation,
+        note,
+    )
 
 
 def table(result: ReplayResult) -> str:
@@ -103,7 +120,7 @@ def json_text(result: ReplayResult, bag_name: str | None = None) -> str:
     rows = doc.pop("rows")
     head = "".join(f" {json.dumps(k)}: {json.dumps(v)},\n" for k, v in doc.items())
     body = ",\n".join("  " + json.dumps(r) for r in rows)
-    return f"{{\n{head} \"rows\": [\n{body}\n ]\n}}\n"
+    return f'{{\n{head} "rows": [\n{body}\n ]\n}}\n'
 
 
 def read_golden(path: str | os.PathLike) -> dict[str, Any]:

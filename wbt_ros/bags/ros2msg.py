@@ -22,126 +22,122 @@ from ..paths import REPO_ROOT
 #: ROS 2 type name -> the interface file's text (Jazzy).
 MESSAGE_DEFINITIONS: dict[str, str] = {
     "std_msgs/msg/String": (
-        '# This was originally provided as an example message.\n'
-        '# It is deprecated as of Foxy\n'
-        '# It is recommended to create your own semantically meaningful message.\n'
-        '# However if you would like to continue using this please use the equivalent in example_msgs.\n'
-        '\n'
-        'string data\n'
+        "# This was originally provided as an example message.\n"
+        "# It is deprecated as of Foxy\n"
+        "# It is recommended to create your own semantically meaningful message.\n"
+        "# However if you would like to continue using this please use the equivalent in example_msgs.\n"
+        "\n"
+        "string data\n"
     ),
     "std_msgs/msg/Float64MultiArray": (
-        '# This was originally provided as an example message.\n'
-        '# It is deprecated as of Foxy\n'
-        '# It is recommended to create your own semantically meaningful message.\n'
-        '# However if you would like to continue using this please use the equivalent in example_msgs.\n'
-        '\n'
-        '# Please look at the MultiArrayLayout message definition for\n'
-        '# documentation on all multiarrays.\n'
-        '\n'
-        'MultiArrayLayout  layout        # specification of data layout\n'
-        'float64[]         data          # array of data\n'
+        "# This was originally provided as an example message.\n"
+        "# It is deprecated as of Foxy\n"
+        "# It is recommended to create your own semantically meaningful message.\n"
+        "# However if you would like to continue using this please use the equivalent in example_msgs.\n"
+        "\n"
+        "# Please look at the MultiArrayLayout message definition for\n"
+        "# documentation on all multiarrays.\n"
+        "\n"
+        "MultiArrayLayout  layout        # specification of data layout\n"
+        "float64[]         data          # array of data\n"
     ),
     "std_msgs/msg/MultiArrayLayout": (
-        '# This was originally provided as an example message.\n'
-        '# It is deprecated as of Foxy\n'
-        '# It is recommended to create your own semantically meaningful message.\n'
-        '# However if you would like to continue using this please use the equivalent in example_msgs.\n'
-        '\n'
-        '# The multiarray declares a generic multi-dimensional array of a\n'
-        '# particular data type.  Dimensions are ordered from outer most\n'
-        '# to inner most.\n'
-        '#\n'
-        '# Accessors should ALWAYS be written in terms of dimension stride\n'
-        '# and specified outer-most dimension first.\n'
-        '#\n'
-        '# multiarray(i,j,k) = data[data_offset + dim_stride[1]*i + dim_stride[2]*j + k]\n'
-        '#\n'
-        '# A standard, 3-channel 640x480 image with interleaved color channels\n'
-        '# would be specified as:\n'
-        '#\n'
+        "# This was originally provided as an example message.\n"
+        "# It is deprecated as of Foxy\n"
+        "# It is recommended to create your own semantically meaningful message.\n"
+        "# However if you would like to continue using this please use the equivalent in example_msgs.\n"
+        "\n"
+        "# The multiarray declares a generic multi-dimensional array of a\n"
+        "# particular data type.  Dimensions are ordered from outer most\n"
+        "# to inner most.\n"
+        "#\n"
+        "# Accessors should ALWAYS be written in terms of dimension stride\n"
+        "# and specified outer-most dimension first.\n"
+        "#\n"
+        "# multiarray(i,j,k) = data[data_offset + dim_stride[1]*i + dim_stride[2]*j + k]\n"
+        "#\n"
+        "# A standard, 3-channel 640x480 image with interleaved color channels\n"
+        "# would be specified as:\n"
+        "#\n"
         '# dim[0].label  = "height"\n'
-        '# dim[0].size   = 480\n'
-        '# dim[0].stride = 3*640*480 = 921600  (note dim[0] stride is just size of image)\n'
+        "# dim[0].size   = 480\n"
+        "# dim[0].stride = 3*640*480 = 921600  (note dim[0] stride is just size of image)\n"
         '# dim[1].label  = "width"\n'
-        '# dim[1].size   = 640\n'
-        '# dim[1].stride = 3*640 = 1920\n'
+        "# dim[1].size   = 640\n"
+        "# dim[1].stride = 3*640 = 1920\n"
         '# dim[2].label  = "channel"\n'
-        '# dim[2].size   = 3\n'
-        '# dim[2].stride = 3\n'
-        '#\n'
-        '# multiarray(i,j,k) refers to the ith row, jth column, and kth channel.\n'
-        '\n'
-        'MultiArrayDimension[] dim # Array of dimension properties\n'
-        'uint32 data_offset        # padding bytes at front of data\n'
+        "# dim[2].size   = 3\n"
+        "# dim[2].stride = 3\n"
+        "#\n"
+        "# multiarray(i,j,k) refers to the ith row, jth column, and kth channel.\n"
+        "\n"
+        "MultiArrayDimension[] dim # Array of dimension properties\n"
+        "uint32 data_offset        # padding bytes at front of data\n"
     ),
     "std_msgs/msg/MultiArrayDimension": (
-        '# This was originally provided as an example message.\n'
-        '# It is deprecated as of Foxy\n'
-        '# It is recommended to create your own semantically meaningful message.\n'
-        '# However if you would like to continue using this please use the equivalent in example_msgs.\n'
-        '\n'
-        'string label   # label of given dimension\n'
-        'uint32 size    # size of given dimension (in type units)\n'
-        'uint32 stride  # stride of given dimension\n'
+        "# This was originally provided as an example message.\n"
+        "# It is deprecated as of Foxy\n"
+        "# It is recommended to create your own semantically meaningful message.\n"
+        "# However if you would like to continue using this please use the equivalent in example_msgs.\n"
+        "\n"
+        "string label   # label of given dimension\n"
+        "uint32 size    # size of given dimension (in type units)\n"
+        "uint32 stride  # stride of given dimension\n"
     ),
     "std_msgs/msg/Header": (
-        '# Standard metadata for higher-level stamped data types.\n'
-        '# This is generally used to communicate timestamped data\n'
-        '# in a particular coordinate frame.\n'
-        '\n'
-        '# Two-integer timestamp that is expressed as seconds and nanoseconds.\n'
-        'builtin_interfaces/Time stamp\n'
-        '\n'
-        '# Transform frame with which this data is associated.\n'
-        'string frame_id\n'
+        "# Standard metadata for higher-level stamped data types.\n"
+        "# This is generally used to communicate timestamped data\n"
+        "# in a particular coordinate frame.\n"
+        "\n"
+        "# Two-integer timestamp that is expressed as seconds and nanoseconds.\n"
+        "builtin_interfaces/Time stamp\n"
+        "\n"
+        "# Transform frame with which this data is associated.\n"
+        "string frame_id\n"
     ),
     "builtin_interfaces/msg/Time": (
-        '# This message communicates ROS Time defined here:\n'
-        '# https://design.ros2.org/articles/clock_and_time.html\n'
-        '\n'
-        '# The seconds component, valid over all int32 values.\n'
-        'int32 sec\n'
-        '\n'
-        '# The nanoseconds component, valid in the range [0, 1e9), to be added to the seconds component. \n'
-        '# e.g.\n'
-        '# The time -1.7 seconds is represented as {sec: -2, nanosec: 3e8}\n'
-        '# The time 1.7 seconds is represented as {sec: 1, nanosec: 7e8}\n'
-        'uint32 nanosec\n'
+        "# This message communicates ROS Time defined here:\n"
+        "# https://design.ros2.org/articles/clock_and_time.html\n"
+        "\n"
+        "# The seconds component, valid over all int32 values.\n"
+        "int32 sec\n"
+        "\n"
+        "# The nanoseconds component, valid in the range [0, 1e9), to be added to the seconds component. \n"
+        "# e.g.\n"
+        "# The time -1.7 seconds is represented as {sec: -2, nanosec: 3e8}\n"
+        "# The time 1.7 seconds is represented as {sec: 1, nanosec: 7e8}\n"
+        "uint32 nanosec\n"
     ),
     "diagnostic_msgs/msg/DiagnosticArray": (
-        '# This message is used to send diagnostic information about the state of the robot.\n'
-        'std_msgs/Header header # for timestamp\n'
-        'DiagnosticStatus[] status # an array of components being reported on\n'
+        "# This message is used to send diagnostic information about the state of the robot.\n"
+        "std_msgs/Header header # for timestamp\n"
+        "DiagnosticStatus[] status # an array of components being reported on\n"
     ),
     "diagnostic_msgs/msg/DiagnosticStatus": (
-        '# This message holds the status of an individual component of the robot.\n'
-        '\n'
-        '# Possible levels of operations.\n'
-        'byte OK=0\n'
-        'byte WARN=1\n'
-        'byte ERROR=2\n'
-        'byte STALE=3\n'
-        '\n'
-        '# Level of operation enumerated above.\n'
-        'byte level\n'
-        '# A description of the test/component reporting.\n'
-        'string name\n'
-        '# A description of the status.\n'
-        'string message\n'
-        '# A hardware unique string.\n'
-        'string hardware_id\n'
-        '# An array of values associated with the status.\n'
-        'KeyValue[] values\n'
-        '\n'
+        "# This message holds the status of an individual component of the robot.\n"
+        "\n"
+        "# Possible levels of operations.\n"
+        "byte OK=0\n"
+        "byte WARN=1\n"
+        "byte ERROR=2\n"
+        "byte STALE=3\n"
+        "\n"
+        "# Level of operation enumerated above.\n"
+        "byte level\n"
+        "# A description of the test/component reporting.\n"
+        "string name\n"
+        "# A description of the status.\n"
+        "string message\n"
+        "# A hardware unique string.\n"
+        "string hardware_id\n"
+        "# An array of values associated with the status.\n"
+        "KeyValue[] values\n"
+        "\n"
     ),
     "diagnostic_msgs/msg/KeyValue": (
-        '# What to label this value when viewing.\n'
-        'string key\n'
-        '# A value to track over time.\n'
-        'string value\n'
+        "# What to label this value when viewing.\nstring key\n# A value to track over time.\nstring value\n"
     ),
 }
-
 
 
 def _interface_dirs() -> list:
@@ -160,8 +156,23 @@ def _load_wbt_msgs() -> None:
 
 _load_wbt_msgs()
 
-_PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-               "int32", "uint32", "int64", "uint64", "string", "wstring"}
+_PRIMITIVES = {
+    "bool",
+    "byte",
+    "char",
+    "float32",
+    "float64",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+    "string",
+    "wstring",
+}
 # rosbag2's MSG_FIELD_TYPE_REGEX: the type token at the start of a line ("pkg/Type[] name").
 _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
 _DELIMITER = "=" * 80 + "\n"
@@ -216,10 +227,17 @@ INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
 def qos_profile(depth: int = 10, transient_local: bool = False) -> dict:
     """One offered QoS profile as rosbag2's metadata version 9 holds it (string enums)."""
-    return {"history": "keep_last", "depth": int(depth), "reliability": "reliable",
-            "durability": "transient_local" if transient_local else "volatile",
-            "deadline": dict(INFINITE), "lifespan": dict(INFINITE), "liveliness": "automatic",
-            "liveliness_lease_duration": dict(INFINITE), "avoid_ros_namespace_conventions": False}
+    return {
+        "history": "keep_last",
+        "depth": int(depth),
+        "reliability": "reliable",
+        "durability": "transient_local" if transient_local else "volatile",
+        "deadline": dict(INFINITE),
+        "lifespan": dict(INFINITE),
+        "liveliness": "automatic",
+        "liveliness_lease_duration": dict(INFINITE),
+        "avoid_ros_namespace_conventions": False,
+    }
 
 
 def offered_qos_profiles(depth: int = 10, transient_local: bool = False) -> str:
@@ -233,7 +251,13 @@ def offered_qos_profiles(depth: int = 10, transient_local: bool = False) -> str:
 
     def duration(key):
         return f"  {key}:\n    sec: {p[key]['sec']}\n    nsec: {p[key]['nsec']}\n"
-    return (f"- history: {p['history']}\n  depth: {p['depth']}\n  reliability: {p['reliability']}\n"
-            f"  durability: {p['durability']}\n" + duration("deadline") + duration("lifespan")
-            + f"  liveliness: {p['liveliness']}\n" + duration("liveliness_lease_duration")
-            + "  avoid_ros_namespace_conventions: false")
+
+    return (
+        f"- history: {p['history']}\n  depth: {p['depth']}\n  reliability: {p['reliability']}\n"
+        f"  durability: {p['durability']}\n"
+        + duration("deadline")
+        + duration("lifespan")
+        + f"  liveliness: {p['liveliness']}\n"
+        + duration("liveliness_lease_duration")
+        + "  avoid_ros_namespace_conventions: false"
+    )

@@ -32,8 +32,9 @@ class RosSession:
         except Exception as exc:  # RCLError and friends
             raise RosSessionError(f"cannot start ROS: {rcl_reason(exc)}") from None
         try:
-            self.node = rclpy.create_node(node_name, namespace=namespace or "", context=self.context,
-                                          start_parameter_services=False)
+            self.node = rclpy.create_node(
+                node_name, namespace=namespace or "", context=self.context, start_parameter_services=False
+            )
             self.executor = SingleThreadedExecutor(context=self.context)
             self.executor.add_node(self.node)
         except BaseException as exc:

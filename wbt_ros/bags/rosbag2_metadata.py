@@ -59,16 +59,29 @@ def bag_metadata(file: FileStats, custom_data: dict[str, str] | None = None) -> 
         "starting_time": {"nanoseconds_since_epoch": int(file.starting_time)},
         "message_count": int(file.message_count),
         "topics_with_message_count": [
-            {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
-                                "offered_qos_profiles": t.offered_qos_profiles,
-                                "type_description_hash": t.type_description_hash},
-             "message_count": int(t.message_count)}
-            for t in file.topics.values()],
+            {
+                "topic_metadata": {
+                    "name": t.name,
+                    "type": t.type,
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": t.offered_qos_profiles,
+                    "type_description_hash": t.type_description_hash,
+                },
+                "message_count": int(t.message_count),
+            }
+            for t in file.topics.values()
+        ],
         "compression_format": "",
         "compression_mode": "",
         "relative_file_paths": [file.path],
-        "files": [{"path": file.path, "starting_time": {"nanoseconds_since_epoch": int(file.starting_time)},
-                   "duration": {"nanoseconds": int(file.duration)}, "message_count": int(file.message_count)}],
+        "files": [
+            {
+                "path": file.path,
+                "starting_time": {"nanoseconds_since_epoch": int(file.starting_time)},
+                "duration": {"nanoseconds": int(file.duration)},
+                "message_count": int(file.message_count),
+            }
+        ],
         "custom_data": {str(k): str(v) for k, v in (custom_data or {}).items()} or None,
         "ros_distro": ROS_DISTRO,
     }
@@ -94,8 +107,9 @@ def read_metadata(folder: str | os.PathLike) -> dict[str, Any]:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise MetadataError(f"no {METADATA_FILE}: not a rosbag2 bag folder (for a bare MCAP file, give the "
-                            ".mcap file itself)") from None
+        raise MetadataError(
+            f"no {METADATA_FILE}: not a rosbag2 bag folder (for a bare MCAP file, give the .mcap file itself)"
+        ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise MetadataError(f"{METADATA_FILE}: cannot read ({exc})") from None
     try:
@@ -107,13 +121,14 @@ def read_metadata(folder: str | os.PathLike) -> dict[str, Any]:
     if not isinstance(doc, dict) or not isinstance(doc.get(TOP_KEY), dict):
         raise MetadataError(f"{METADATA_FILE}: no '{TOP_KEY}' mapping")
     meta = doc[TOP_KEY]
-    for key in ("version", "storage_identifier", "relative_file_paths", "message_count",
-                "topics_with_message_count"):
+    for key in ("version", "storage_identifier", "relative_file_paths", "message_count", "topics_with_message_count"):
         if key not in meta:
             raise MetadataError(f"{METADATA_FILE}: '{TOP_KEY}' has no '{key}'")
     if meta["storage_identifier"] != STORAGE_IDENTIFIER:
-        raise MetadataError(f"{METADATA_FILE}: storage {meta['storage_identifier']!r} is not supported "
-                            f"(only {STORAGE_IDENTIFIER!r}; convert with `ros2 bag convert`)")
+        raise MetadataError(
+            f"{METADATA_FILE}: storage {meta['storage_identifier']!r} is not supported "
+            f"(only {STORAGE_IDENTIFIER!r}; convert with `ros2 bag convert`)"
+        )
     if meta.get("compression_mode") not in (None, "", "none", "NONE"):
         raise MetadataError(f"{METADATA_FILE}: compressed bags ({meta.get('compression_mode')}) are not supported")
     files = meta["relative_file_paths"]

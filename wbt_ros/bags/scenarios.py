@@ -59,9 +59,9 @@ from .mcap_io import BagError, BagFolderWriter
 from .replay import replay_offline
 from .replay_table import json_text, read_golden
 
-START_NS = 1_735_689_600 * 10**9        # 2025-01-01T00:00:00Z
-EVENT_SPACING_NS = 1_000_000_000        # between events
-MESSAGE_SPACING_NS = 100_000_000        # between the messages of one event
+START_NS = 1_735_689_600 * 10**9  # 2025-01-01T00:00:00Z
+EVENT_SPACING_NS = 1_000_000_000  # between events
+MESSAGE_SPACING_NS = 100_000_000  # between the messages of one event
 NAMES = {1: "yield", 0: "unyield"}
 LETTER = {1: "Y", 0: "U"}
 
@@ -102,11 +102,14 @@ def report(wellbeing: float, trust: float) -> tuple[Message, ...]:
 
 def study_scenarios() -> list[Scenario]:
     out = []
-    for r, (s1, s2), (i1, i2) in itertools.product((1, 0), itertools.product((1, 0), repeat=2),
-                                                  itertools.product((1, 0), repeat=2)):
+    for r, (s1, s2), (i1, i2) in itertools.product(
+        (1, 0), itertools.product((1, 0), repeat=2), itertools.product((1, 0), repeat=2)
+    ):
         name = f"study_r{LETTER[r]}_s{LETTER[s1]}{LETTER[s2]}_i{LETTER[i1]}{LETTER[i2]}"
-        desc = (f"robot {NAMES[r]} (both rides); scooter {NAMES[s1]} then {NAMES[s2]}; "
-                f"intention {NAMES[i1]} then {NAMES[i2]}")
+        desc = (
+            f"robot {NAMES[r]} (both rides); scooter {NAMES[s1]} then {NAMES[s2]}; "
+            f"intention {NAMES[i1]} then {NAMES[i2]}"
+        )
         out.append(Scenario(name, "study", desc, (robot(r), scooter(s1, i1), robot(r), scooter(s2, i2))))
     return out
 
@@ -116,45 +119,70 @@ def fig5_scenarios(n_events: int = 10) -> list[Scenario]:
     for action, aligned in itertools.product((1, 0), (True, False)):
         intention = action if aligned else 1 - action
         name = f"fig5_{NAMES[action]}_{'aligned' if aligned else 'not_aligned'}"
-        desc = (f"{n_events} scooter events, each {NAMES[action]} with intention {NAMES[intention]} "
-                f"({'aligned' if aligned else 'not aligned'}; paper Fig. 5)")
+        desc = (
+            f"{n_events} scooter events, each {NAMES[action]} with intention {NAMES[intention]} "
+            f"({'aligned' if aligned else 'not aligned'}; paper Fig. 5)"
+        )
         out.append(Scenario(name, "fig5", desc, tuple(scooter(action, intention) for _ in range(n_events))))
     return out
 
 
 def trip_scenario() -> Scenario:
-    events = (robot(1), scooter(1, 1), report(5.5, 6), robot(0), scooter(0), scooter(1, 0), report(0, 3),
-              robot(1), scooter(1, 1))
-    return Scenario("trip_mixed", "trip", "three rides: robot and scooter events, intentions sometimes "
-                    "unknown, a self-report after ride 1 (w 5.5, t 6) and a trust-only report (t 3)", events)
+    events = (
+        robot(1),
+        scooter(1, 1),
+        report(5.5, 6),
+        robot(0),
+        scooter(0),
+        scooter(1, 0),
+        report(0, 3),
+        robot(1),
+        scooter(1, 1),
+    )
+    return Scenario(
+        "trip_mixed",
+        "trip",
+        "three rides: robot and scooter events, intentions sometimes "
+        "unknown, a self-report after ride 1 (w 5.5, t 6) and a trust-only report (t 3)",
+        events,
+    )
 
 
 def rejected_scenario() -> Scenario:
     events = (
         robot(1),
-        ((SCOOTER_ACTION, "yield"),),                   # protocol: no open decision
+        ((SCOOTER_ACTION, "yield"),),  # protocol: no open decision
         ((CONTRIBUTOR, "scooter"),),
-        ((INTENTION, "Yield"),),                         # strict strings: wrong case
+        ((INTENTION, "Yield"),),  # strict strings: wrong case
         ((INTENTION, "yield"),),
-        ((INTENTION, "unyield"),),                       # protocol: second intention
-        ((ROBOT_ACTION, "unyield"),),                    # protocol: decision open
+        ((INTENTION, "unyield"),),  # protocol: second intention
+        ((ROBOT_ACTION, "unyield"),),  # protocol: decision open
         ((SCOOTER_ACTION, "yield"),),
-        ((REPORT, [9.0, 0.0]),),                          # out of range
-        ((REPORT, [0.0, 0.0]),),                          # reports nothing
-        ((ROBOT_ACTION, " yield"),),                     # whitespace
-        ((CONTRIBUTOR, "bus"),),                          # not a contributor
+        ((REPORT, [9.0, 0.0]),),  # out of range
+        ((REPORT, [0.0, 0.0]),),  # reports nothing
+        ((ROBOT_ACTION, " yield"),),  # whitespace
+        ((CONTRIBUTOR, "bus"),),  # not a contributor
         report(2, 2),
     )
-    return Scenario("rejected_inputs", "rejections", "invalid values and protocol errors, each rejected "
-                    "with the belief unchanged, among valid events; plus an unrelated /chatter topic "
-                    "(skipped with a warning)", events, extra_topics=(("/chatter", "std_msgs/msg/String"),))
+    return Scenario(
+        "rejected_inputs",
+        "rejections",
+        "invalid values and protocol errors, each rejected "
+        "with the belief unchanged, among valid events; plus an unrelated /chatter topic "
+        "(skipped with a warning)",
+        events,
+        extra_topics=(("/chatter", "std_msgs/msg/String"),),
+    )
 
 
 def demo_scenario() -> Scenario:
-    events = (robot(1), scooter(1, 1), robot(0), scooter(0, 1), report(4, 0), robot(1), scooter(1, 0),
-              scooter(1, 1))
-    return Scenario("demo", "demo", "the `wbt demo` bag: a short trip, aligned and not aligned scooter "
-                    "actions, and a well-being report", events)
+    events = (robot(1), scooter(1, 1), robot(0), scooter(0, 1), report(4, 0), robot(1), scooter(1, 0), scooter(1, 1))
+    return Scenario(
+        "demo",
+        "demo",
+        "the `wbt demo` bag: a short trip, aligned and not aligned scooter actions, and a well-being report",
+        events,
+    )
 
 
 MS = 1_000_000
@@ -162,54 +190,109 @@ MS = 1_000_000
 
 def _typed(*items) -> tuple:
     """(log ms, stamp ms, event, producer, other_id, trip_id) -> typed scene messages."""
-    return tuple((log * MS, StampedEvent(stamp * MS, ev, trip, other, producer))
-                 for log, stamp, ev, producer, other, trip in items)
+    return tuple(
+        (log * MS, StampedEvent(stamp * MS, ev, trip, other, producer))
+        for log, stamp, ev, producer, other, trip in items
+    )
 
 
 def typed_scenarios() -> list[Scenario]:
     C, I, R, O, A = Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction  # noqa: E741 - the scene table's shorthand
 
     return [
-        Scenario("typed_late_intention", "typed", "three producers; the HMI's intention arrives 30 ms after the "
-                 "planner's scooter action it precedes: put in its place, as if in order", (), typed=_typed(
-                     (0, 0, C("robot"), "planner", "bot1", "t1"), (8, 5, O(1), "perception", "bot1", "t1"),
-                     (1000, 1000, C("scooter"), "planner", "bot1", "t1"),
-                     (1025, 1020, A(1), "planner", "bot1", "t1"), (1040, 1010, I(0), "hmi", "", "t1"),
-                     (2000, 2000, C("scooter"), "planner", "bot1", "t1"), (2003, 2001, I(1), "hmi", "", "t1"),
-                     (2050, 2040, A(1), "planner", "bot1", "t1"), (2060, 2030, R(5.0, 6.0), "hmi", "", "t1"))),
-        Scenario("typed_duplicates_too_old", "typed", "a repeated event (dropped as a duplicate), the same "
-                 "content from another producer (kept), an event 0.5 s late (older than the window: rejected) and "
-                 "a scooter action before its contributor (held, then fitting when the late contributor comes)",
-                 (), typed=_typed(
-                     (0, 0, O(1), "perception", "", ""), (5, 0, O(1), "perception", "", ""),
-                     (6, 0, O(1), "planner", "", ""), (1000, 500, O(0), "perception", "", ""),
-                     (2010, 2005, A(0), "planner", "", ""), (2030, 2000, C("scooter"), "planner", "", ""))),
-        Scenario("typed_multi_agent", "typed", "three other road users (bot1, ped2, cyc3), each with its own "
-                 "wO; the rider's (w, t) follows every interaction", (), typed=_typed(
-                     (0, 0, C("robot"), "planner", "bot1", ""), (5, 2, O(0), "perception", "bot1", ""),
-                     (1000, 1000, C("robot"), "planner", "ped2", ""), (1004, 1002, O(1), "perception", "ped2", ""),
-                     (2000, 2000, C("scooter"), "planner", "bot1", ""), (2010, 2005, A(0), "planner", "bot1", ""),
-                     (3000, 3000, C("scooter"), "planner", "cyc3", ""), (3001, 3001, I(1), "hmi", "", ""),
-                     (3010, 3008, A(1), "planner", "cyc3", ""),
-                     (4000, 4000, C("scooter"), "planner", "ped2", ""))),
-        Scenario("typed_trips", "typed", "trip a, then trip b starts from the prior; a late event of trip a "
-                 "(stamped after b began) is rejected", (), typed=_typed(
-                     (0, 0, O(1), "perception", "", "a"), (1000, 1000, C("scooter"), "planner", "", "a"),
-                     (1010, 1005, A(1), "planner", "", "a"), (2000, 2000, O(0), "perception", "", "b"),
-                     (2050, 2020, O(1), "perception", "", "a"), (3000, 3000, O(1), "perception", "", ""))),
-        Scenario("typed_stale_decision", "typed", "a decision whose scooter action is lost: closed by the "
-                 "10 s decision timeout (action marginalised) when the next event arrives; robot events then "
-                 "accepted again", (), typed=_typed(
-                     (0, 0, C("scooter"), "planner", "bot1", ""), (1000, 1000, I(1), "hmi", "", ""),
-                     (5000, 5000, O(1), "perception", "bot1", ""), (12000, 12000, O(1), "perception", "bot1", ""),
-                     (13000, 13000, C("scooter"), "planner", "bot1", ""),
-                     (13010, 13005, A(1), "planner", "bot1", ""))),
+        Scenario(
+            "typed_late_intention",
+            "typed",
+            "three producers; the HMI's intention arrives 30 ms after the "
+            "planner's scooter action it precedes: put in its place, as if in order",
+            (),
+            typed=_typed(
+                (0, 0, C("robot"), "planner", "bot1", "t1"),
+                (8, 5, O(1), "perception", "bot1", "t1"),
+                (1000, 1000, C("scooter"), "planner", "bot1", "t1"),
+                (1025, 1020, A(1), "planner", "bot1", "t1"),
+                (1040, 1010, I(0), "hmi", "", "t1"),
+                (2000, 2000, C("scooter"), "planner", "bot1", "t1"),
+                (2003, 2001, I(1), "hmi", "", "t1"),
+                (2050, 2040, A(1), "planner", "bot1", "t1"),
+                (2060, 2030, R(5.0, 6.0), "hmi", "", "t1"),
+            ),
+        ),
+        Scenario(
+            "typed_duplicates_too_old",
+            "typed",
+            "a repeated event (dropped as a duplicate), the same "
+            "content from another producer (kept), an event 0.5 s late (older than the window: rejected) and "
+            "a scooter action before its contributor (held, then fitting when the late contributor comes)",
+            (),
+            typed=_typed(
+                (0, 0, O(1), "perception", "", ""),
+                (5, 0, O(1), "perception", "", ""),
+                (6, 0, O(1), "planner", "", ""),
+                (1000, 500, O(0), "perception", "", ""),
+                (2010, 2005, A(0), "planner", "", ""),
+                (2030, 2000, C("scooter"), "planner", "", ""),
+            ),
+        ),
+        Scenario(
+            "typed_multi_agent",
+            "typed",
+            "three other road users (bot1, ped2, cyc3), each with its own "
+            "wO; the rider's (w, t) follows every interaction",
+            (),
+            typed=_typed(
+                (0, 0, C("robot"), "planner", "bot1", ""),
+                (5, 2, O(0), "perception", "bot1", ""),
+                (1000, 1000, C("robot"), "planner", "ped2", ""),
+                (1004, 1002, O(1), "perception", "ped2", ""),
+                (2000, 2000, C("scooter"), "planner", "bot1", ""),
+                (2010, 2005, A(0), "planner", "bot1", ""),
+                (3000, 3000, C("scooter"), "planner", "cyc3", ""),
+                (3001, 3001, I(1), "hmi", "", ""),
+                (3010, 3008, A(1), "planner", "cyc3", ""),
+                (4000, 4000, C("scooter"), "planner", "ped2", ""),
+            ),
+        ),
+        Scenario(
+            "typed_trips",
+            "typed",
+            "trip a, then trip b starts from the prior; a late event of trip a (stamped after b began) is rejected",
+            (),
+            typed=_typed(
+                (0, 0, O(1), "perception", "", "a"),
+                (1000, 1000, C("scooter"), "planner", "", "a"),
+                (1010, 1005, A(1), "planner", "", "a"),
+                (2000, 2000, O(0), "perception", "", "b"),
+                (2050, 2020, O(1), "perception", "", "a"),
+                (3000, 3000, O(1), "perception", "", ""),
+            ),
+        ),
+        Scenario(
+            "typed_stale_decision",
+            "typed",
+            "a decision whose scooter action is lost: closed by the "
+            "10 s decision timeout (action marginalised) when the next event arrives; robot events then "
+            "accepted again",
+            (),
+            typed=_typed(
+                (0, 0, C("scooter"), "planner", "bot1", ""),
+                (1000, 1000, I(1), "hmi", "", ""),
+                (5000, 5000, O(1), "perception", "bot1", ""),
+                (12000, 12000, O(1), "perception", "bot1", ""),
+                (13000, 13000, C("scooter"), "planner", "bot1", ""),
+                (13010, 13005, A(1), "planner", "bot1", ""),
+            ),
+        ),
     ]
 
 
 def all_scenarios() -> list[Scenario]:
-    return (study_scenarios() + fig5_scenarios() + [trip_scenario(), rejected_scenario(), demo_scenario()]
-            + typed_scenarios())
+    return (
+        study_scenarios()
+        + fig5_scenarios()
+        + [trip_scenario(), rejected_scenario(), demo_scenario()]
+        + typed_scenarios()
+    )
 
 
 def timed_messages(scenario: Scenario) -> list[tuple[int, str, object]]:
@@ -234,8 +317,12 @@ def write_typed_bag(scenario: Scenario, path: Path) -> Path:
 
 def _info(scenario: Scenario) -> dict[str, str]:
     """What the bag is (its ``wbt_scenario`` record and, prefixed, metadata.yaml's custom_data)."""
-    return {"name": scenario.name, "group": scenario.group, "description": scenario.description,
-            "generator": "python -m wbt_ros.bags.scenarios"}
+    return {
+        "name": scenario.name,
+        "group": scenario.group,
+        "description": scenario.description,
+        "generator": "python -m wbt_ros.bags.scenarios",
+    }
 
 
 def write_scenario_bag(scenario: Scenario, path: Path) -> Path:
@@ -287,10 +374,16 @@ def _catalogue(scenarios: list[Scenario], goldens: dict[str, dict], model_path: 
         rows = goldens[sc.name]["rows"]
         last = rows[-1]
         rejected = sum(1 for r in rows if r["status"] == "rejected")
-        lines.append(f"| `{sc.filename}/` | {sc.description} | {len(rows) - 1} | {rejected} | "
-                     f"{last['mean_w']:.3f} | {last['mean_t']:.3f} | {last['recommendation']} |")
-    lines += ["", "Regenerate after the model changes: `python -m wbt_ros.bags.scenarios --out bag_replays`",
-              "(then review and commit the changed goldens).", ""]
+        lines.append(
+            f"| `{sc.filename}/` | {sc.description} | {len(rows) - 1} | {rejected} | "
+            f"{last['mean_w']:.3f} | {last['mean_t']:.3f} | {last['recommendation']} |"
+        )
+    lines += [
+        "",
+        "Regenerate after the model changes: `python -m wbt_ros.bags.scenarios --out bag_replays`",
+        "(then review and commit the changed goldens).",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -343,8 +436,11 @@ def generate(out_dir: Path, model_path: Path = DEFAULT_MODEL, check: bool = Fals
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m wbt_ros.bags.scenarios", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m wbt_ros.bags.scenarios",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--out", type=Path, default=BAG_DIR, help="output directory (default: bag_replays/)")
     p.add_argument("--model", type=Path, default=DEFAULT_MODEL, help="model for the goldens (default: shipped)")
     p.add_argument("--check", action="store_true", help="only report files that would change; exit 1 if any")

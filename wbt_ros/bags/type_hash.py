@@ -23,9 +23,22 @@ PREFIX = "RIHS01_"
 # type_description_interfaces/msg/FieldType: scalar ids; +48 fixed array, +96 bounded
 # sequence, +144 unbounded sequence.
 _SCALAR_IDS = {
-    "nested": 1, "int8": 2, "uint8": 3, "int16": 4, "uint16": 5, "int32": 6, "uint32": 7,
-    "int64": 8, "uint64": 9, "float32": 10, "float64": 11, "char": 3,  # msg 'char' is uint8 in IDL
-    "bool": 15, "byte": 16, "string": 17, "wstring": 18,
+    "nested": 1,
+    "int8": 2,
+    "uint8": 3,
+    "int16": 4,
+    "uint16": 5,
+    "int32": 6,
+    "uint32": 7,
+    "int64": 8,
+    "uint64": 9,
+    "float32": 10,
+    "float64": 11,
+    "char": 3,  # msg 'char' is uint8 in IDL
+    "bool": 15,
+    "byte": 16,
+    "string": 17,
+    "wstring": 18,
 }
 _BOUNDED_STRING = {"string": 21, "wstring": 22}
 _ARRAY, _BOUNDED_SEQUENCE, _SEQUENCE = 48, 96, 144
@@ -70,8 +83,17 @@ def _fields(type_name: str, definitions: Mapping[str, str]) -> list[dict]:
             else:
                 type_id += _ARRAY
                 capacity = int(inner)
-        fields.append({"name": name, "type": {"type_id": type_id, "capacity": capacity,
-                                              "string_capacity": string_capacity, "nested_type_name": nested}})
+        fields.append(
+            {
+                "name": name,
+                "type": {
+                    "type_id": type_id,
+                    "capacity": capacity,
+                    "string_capacity": string_capacity,
+                    "nested_type_name": nested,
+                },
+            }
+        )
     return fields
 
 
@@ -93,13 +115,22 @@ def type_description(type_name: str, definitions: Mapping[str, str] | None = Non
                     raise UnknownMessageType(nested)
                 referenced[nested] = _fields(nested, definitions)
                 pending.append(nested)
-    return {"type_description": {"type_name": type_name, "fields": _fields(type_name, definitions)},
-            "referenced_type_descriptions": [{"type_name": name, "fields": referenced[name]}
-                                             for name in sorted(referenced)]}
+    return {
+        "type_description": {"type_name": type_name, "fields": _fields(type_name, definitions)},
+        "referenced_type_descriptions": [
+            {"type_name": name, "fields": referenced[name]} for name in sorted(referenced)
+        ],
+    }
 
 
 def type_hash(type_name: str, definitions: Mapping[str, str] | None = None) -> str:
     """``RIHS01_...`` for ``type_name`` (e.g. ``std_msgs/msg/String``), as rosidl computes it."""
-    text = json.dumps(type_description(type_name, definitions), ensure_ascii=True, allow_nan=False, indent=None,
-                      separators=(", ", ": "), sort_keys=False)
+    text = json.dumps(
+        type_description(type_name, definitions),
+        ensure_ascii=True,
+        allow_nan=False,
+        indent=None,
+        separators=(", ", ": "),
+        sort_keys=False,
+    )
     return PREFIX + hashlib.sha256(text.encode("utf-8")).hexdigest()

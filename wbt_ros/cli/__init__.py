@@ -43,8 +43,9 @@ class MissingSubcommand(RuntimeError):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="wbt", description=(
-        "Rider well-being/trust belief tracking and yield/unyield decision support."))
+    parser = argparse.ArgumentParser(
+        prog="wbt", description=("Rider well-being/trust belief tracking and yield/unyield decision support.")
+    )
     parser.add_argument("--version", action="version", version=f"wbt_ros {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, module_name in COMMANDS.items():
@@ -53,8 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
         except ModuleNotFoundError as exc:
             if exc.name != f"{__name__}.{module_name}":
                 raise
-            raise MissingSubcommand(f"subcommand {name!r}: module {exc.name} is missing (a broken install? "
-                                    "reinstall wbt_ros)") from None
+            raise MissingSubcommand(
+                f"subcommand {name!r}: module {exc.name} is missing (a broken install? reinstall wbt_ros)"
+            ) from None
         missing = [attr for attr in ("HELP", "add_arguments", "run") if not hasattr(module, attr)]
         if missing:
             raise MissingSubcommand(f"subcommand {name!r}: module {module.__name__} lacks {', '.join(missing)}")
@@ -77,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     # imported on use: keeps numpy out of `wbt --help`
     from ..engine.checkpoint import CheckpointError
     from ..model.model_file import ModelFileError
+
     try:
         return int(args._run(args) or 0)
     except (CLIError, ModelFileError, CheckpointError, FileExistsError, FileNotFoundError) as exc:

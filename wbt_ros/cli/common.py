@@ -11,20 +11,36 @@ from . import CLIError
 
 
 def add_model_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", default=str(DEFAULT_MODEL),
-                   help="model file (default: the shipped fitted model, params/default_model.yaml)")
+    p.add_argument(
+        "--model",
+        default=str(DEFAULT_MODEL),
+        help="model file (default: the shipped fitted model, params/default_model.yaml)",
+    )
 
 
 def add_decision_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--objective", choices=OBJECTIVES, default="wellbeing",
-                   help="what the recommendation maximises (default: wellbeing)")
-    p.add_argument("--yield-cost", type=float, default=0.0, metavar="C",
-                   help="cost C >= 0 of yielding, used by --objective tradeoff (default 0)")
+    p.add_argument(
+        "--objective",
+        choices=OBJECTIVES,
+        default="wellbeing",
+        help="what the recommendation maximises (default: wellbeing)",
+    )
+    p.add_argument(
+        "--yield-cost",
+        type=float,
+        default=0.0,
+        metavar="C",
+        help="cost C >= 0 of yielding, used by --objective tradeoff (default 0)",
+    )
 
 
 def add_data_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--data", default=None, metavar="PATH",
-                   help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)")
+    p.add_argument(
+        "--data",
+        default=None,
+        metavar="PATH",
+        help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)",
+    )
 
 
 def data_path(args):

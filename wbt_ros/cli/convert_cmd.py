@@ -9,12 +9,15 @@ from . import CLIError
 from .common import add_data_argument, load_data
 
 HELP = "convert the study data to the tidy event log (one row per event)"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 Reads main_survey_done.csv (give the study folder or the file; default $WBT_STUDY_DATA) and
 writes the tidy event log described in docs/fitting.md (section "Data and fitting"). A tidy log is
 accepted as input too (it is validated and rewritten). Refuses to replace OUT unless --force.
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -11,7 +11,9 @@ from ..paths import BAG_DIR, DEFAULT_MODEL
 from . import CLIError
 
 HELP = "start the node, replay the demo bag into it live and print what it publishes"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 Starts wbt-node (shipped default model, objective wellbeing, C = 0, no checkpoint) on its own
 ROS domain (a random ROS_DOMAIN_ID unless you set one; ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
@@ -21,6 +23,7 @@ recorded timing and prints, per input message, what the node published in answer
 the expected utilities and the recommended action.  Finally checks that the node's numbers
 equal the offline replay of the same bag (bit for bit) and stops the node.
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -28,8 +31,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bag", default=str(BAG_DIR / "demo"), help="bag to replay (default: bag_replays/demo)")
     p.add_argument("--model", default=str(DEFAULT_MODEL), help="model file (default: params/default_model.yaml)")
     p.add_argument("--rate", type=float, default=1.0, metavar="R", help="replay speed factor (default 1)")
-    p.add_argument("--timeout", type=float, default=30.0, metavar="S",
-                   help="seconds to wait for the node to start and to answer each message (default 30)")
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="seconds to wait for the node to start and to answer each message (default 30)",
+    )
 
 
 def run(args) -> int:
@@ -64,10 +72,14 @@ def run(args) -> int:
     if not inputs:
         raise CLIError(f"{args.bag}: no messages on the node's input topics")
 
-    say(f"wbt demo: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
-        f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
-    say(f"starting wbt-node: model {args.model} (fingerprint {expected.model_fingerprint[:12]}), "
-        "objective wellbeing, yield_cost 0")
+    say(
+        f"wbt demo: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
+        f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}"
+    )
+    say(
+        f"starting wbt-node: model {args.model} (fingerprint {expected.model_fingerprint[:12]}), "
+        "objective wellbeing, yield_cost 0"
+    )
     node = NodeProcess(args.model)
     live_rows: list[tuple] = []
     try:
@@ -90,11 +102,24 @@ def run(args) -> int:
 
             def node_row(index, time_s, label, note=""):
                 s, eu, action = o.summary[-1], o.expected_utility[-1], o.recommended_action[-1]
-                values = (s["mean_w"], s["sd_w"], s["mean_t"], s["sd_t"], s["mean_wO"], s["sd_wO"],
-                          s["p_intention_yield"], float(eu[0]), float(eu[1]), ("unyield", "yield")[action])
+                values = (
+                    s["mean_w"],
+                    s["sd_w"],
+                    s["mean_t"],
+                    s["sd_t"],
+                    s["mean_wO"],
+                    s["sd_wO"],
+                    s["p_intention_yield"],
+                    float(eu[0]),
+                    float(eu[1]),
+                    ("unyield", "yield")[action],
+                )
                 live_rows.append(values)
-                say(format_row(index, time_s, label, values[0:6:2], values[1:6:2], values[6], values[7:9],
-                               values[9], note))
+                say(
+                    format_row(
+                        index, time_s, label, values[0:6:2], values[1:6:2], values[6], values[7:9], values[9], note
+                    )
+                )
 
             duration = (inputs[-1].message.log_time - inputs[0].message.log_time) / 1e9 / args.rate
             say(f"replaying {shown_bag}: {len(inputs)} messages over {duration:.1f} s; what the node publishes:\n")
@@ -111,21 +136,48 @@ def run(args) -> int:
                     note = ""
                 node_row(row.index, row.time_s, row.event, note)
 
-            publish_lockstep(session, publisher, watcher, barrier, inputs, expected.rows, rate=args.rate,
-                             timeout_s=args.timeout, on_row=on_row)
+            publish_lockstep(
+                session,
+                publisher,
+                watcher,
+                barrier,
+                inputs,
+                expected.rows,
+                rate=args.rate,
+                timeout_s=args.timeout,
+                on_row=on_row,
+            )
     except (LiveReplayError, RosSessionError) as exc:
         raise CLIError(str(exc)) from None
     finally:
         status = node.stop()
         node.cleanup()
-    offline = [(r.mean_w, r.sd_w, r.mean_t, r.sd_t, r.mean_wO, r.sd_wO, r.p_intention_yield, r.eu_unyield,
-                r.eu_yield, r.recommendation) for r in expected.rows]
+    offline = [
+        (
+            r.mean_w,
+            r.sd_w,
+            r.mean_t,
+            r.sd_t,
+            r.mean_wO,
+            r.sd_wO,
+            r.p_intention_yield,
+            r.eu_unyield,
+            r.eu_yield,
+            r.recommendation,
+        )
+        for r in expected.rows
+    ]
     same = sum(a == b for a, b in zip(live_rows, offline))
     say("")
     if same != len(offline) or len(live_rows) != len(offline):
-        print(f"wbt demo: error: the node's outputs differ from the offline replay in {len(offline) - same} of "
-              f"{len(offline)} rows", file=sys.stderr)
+        print(
+            f"wbt demo: error: the node's outputs differ from the offline replay in {len(offline) - same} of "
+            f"{len(offline)} rows",
+            file=sys.stderr,
+        )
         return 1
-    say(f"node stopped (exit status {status}). Its outputs equal the offline replay "
-        f"(`wbt replay {shown_bag}`) in all {len(offline)} rows, bit for bit.")
+    say(
+        f"node stopped (exit status {status}). Its outputs equal the offline replay "
+        f"(`wbt replay {shown_bag}`) in all {len(offline)} rows, bit for bit."
+    )
     return 0

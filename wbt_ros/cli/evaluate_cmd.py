@@ -10,7 +10,9 @@ from . import CLIError
 from .common import add_data_argument, load_data, shipped_or_given
 
 HELP = "cross-validate the model by participant: paper protocol, honest per-event metrics, baselines, structures"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 --data is the study folder / main_survey_done.csv or a tidy event log (default:
 $WBT_STUDY_DATA). Each repeat splits the participants into --folds groups (no rider in both
@@ -19,6 +21,7 @@ formula as pgmpy's BayesianEstimator, pinned in the tests) and scores the test r
 metric is printed as mean [2.5%, 97.5%] over repeats. JSON keys: see docs/REPRODUCTION.md and
 docs/fitting.md ("Evaluation").
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -26,14 +29,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--folds", type=int, default=5, help="folds per repeat (default 5)")
     p.add_argument("--repeats", type=int, default=100, help="cross-validation repeats (default 100)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the splits and protocol samples (default 0)")
-    p.add_argument("--prior", choices=("bdeu", "dirichlet"), default="bdeu",
-                   help="Dirichlet prior of the refits (default bdeu, as the shipped model)")
+    p.add_argument(
+        "--prior",
+        choices=("bdeu", "dirichlet"),
+        default="bdeu",
+        help="Dirichlet prior of the refits (default bdeu, as the shipped model)",
+    )
     p.add_argument("--ess", type=float, default=None, help="BDeu equivalent sample size (default 20)")
     p.add_argument("--alpha", type=float, default=None, help="uniform Dirichlet pseudo-count (default 1)")
     p.add_argument("--no-baselines", action="store_true", help="skip the baselines (faster)")
-    p.add_argument("--selected", default="params/selected_model.yaml", metavar="MODEL.yaml",
-                   help="also refit and score this model's CPD families on the same folds (a model written by "
-                        "`wbt select`; default params/selected_model.yaml; 'none' to skip)")
+    p.add_argument(
+        "--selected",
+        default="params/selected_model.yaml",
+        metavar="MODEL.yaml",
+        help="also refit and score this model's CPD families on the same folds (a model written by "
+        "`wbt select`; default params/selected_model.yaml; 'none' to skip)",
+    )
     p.add_argument("--json", default=None, metavar="OUT", help="also write the full results as JSON")
     p.add_argument("--force", action="store_true", help="replace the --json file if it exists")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -48,16 +59,29 @@ def prior_from_args(args):
     if args.prior == "dirichlet" and args.ess is not None:
         raise CLIError("--ess applies to --prior bdeu; use --alpha with dirichlet")
     try:
-        return Prior(args.prior, ess=20.0 if args.ess is None else args.ess,
-                     alpha=1.0 if args.alpha is None else args.alpha)
+        return Prior(
+            args.prior, ess=20.0 if args.ess is None else args.ess, alpha=1.0 if args.alpha is None else args.alpha
+        )
     except ValueError as exc:
         raise CLIError(str(exc)) from None
 
 
 def canonical_command(args, data) -> str:
     """The command that reproduces this result (every setting spelled out)."""
-    parts = ["wbt", "evaluate", "--data", shlex.quote(str(data)), "--folds", str(args.folds),
-             "--repeats", str(args.repeats), "--seed", str(args.seed), "--prior", args.prior]
+    parts = [
+        "wbt",
+        "evaluate",
+        "--data",
+        shlex.quote(str(data)),
+        "--folds",
+        str(args.folds),
+        "--repeats",
+        str(args.repeats),
+        "--seed",
+        str(args.seed),
+        "--prior",
+        args.prior,
+    ]
     if args.ess is not None:
         parts += ["--ess", f"{args.ess:g}"]
     if args.alpha is not None:
@@ -101,9 +125,15 @@ def run(args) -> int:
     n_participants = events["participant"].nunique()
     if not 2 <= args.folds <= n_participants:
         raise CLIError(f"--folds must be between 2 and the number of participants ({n_participants}), got {args.folds}")
-    config = EvaluationConfig(folds=args.folds, repeats=args.repeats, seed=args.seed, prior=prior,
-                              baselines=not args.no_baselines, progress=not args.quiet,
-                              selected=selected_choices(args.selected))
+    config = EvaluationConfig(
+        folds=args.folds,
+        repeats=args.repeats,
+        seed=args.seed,
+        prior=prior,
+        baselines=not args.no_baselines,
+        progress=not args.quiet,
+        selected=selected_choices(args.selected),
+    )
     result = evaluate(events, config, data_path=str(data))
     result["meta"]["command"] = canonical_command(args, data)
     print(format_summary(result))

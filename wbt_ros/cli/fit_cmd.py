@@ -12,7 +12,9 @@ from . import CLIError
 from .common import add_data_argument, load_data
 
 HELP = "fit the model's CPDs (pgmpy BayesianEstimator) and write a model file"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 --data is the study folder / main_survey_done.csv or a tidy event log (default:
 $WBT_STUDY_DATA). Prior: bdeu with --ess N (default 20, the authors' choice) or dirichlet with
@@ -20,19 +22,29 @@ a uniform --alpha A (default 1, paper eq. 8). The model's metadata records the c
 prior, the data file's name and sha256, participants and transitions, versions and the date.
 Refuses to replace OUT unless --force.
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     add_data_argument(p)
     p.add_argument("--out", required=True, metavar="MODEL.yaml", help="model file to write")
-    p.add_argument("--prior", choices=("bdeu", "dirichlet"), default="bdeu",
-                   help="parameter prior (default: bdeu)")
+    p.add_argument("--prior", choices=("bdeu", "dirichlet"), default="bdeu", help="parameter prior (default: bdeu)")
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--alpha", type=float, default=None, metavar="A",
-                       help="uniform Dirichlet pseudo-count per cell (with --prior dirichlet; default 1)")
-    group.add_argument("--ess", type=float, default=None, metavar="N",
-                       help="BDeu equivalent sample size (with --prior bdeu; default 20)")
+    group.add_argument(
+        "--alpha",
+        type=float,
+        default=None,
+        metavar="A",
+        help="uniform Dirichlet pseudo-count per cell (with --prior dirichlet; default 1)",
+    )
+    group.add_argument(
+        "--ess",
+        type=float,
+        default=None,
+        metavar="N",
+        help="BDeu equivalent sample size (with --prior bdeu; default 20)",
+    )
     p.add_argument("--force", action="store_true", help="replace OUT if it exists")
 
 
@@ -91,10 +103,10 @@ def run(args) -> int:
         "transitions": transition_counts(events),
         "assumptions": {
             "first_event": "no transition (previous state not measured); initial slice fitted from each "
-                           "participant's first measurement",
+            "participant's first measurement",
             "other_wellbeing": "role swap: R-DBN wO[k] | wO[k-1], aR[k]=a from riders' w transitions in robot "
-                               "events with aO=a; O-DBN wO[k] | wO[k-1] from riders' w transitions in scooter "
-                               "events; initial wO from the first-measurement w",
+            "events with aO=a; O-DBN wO[k] | wO[k-1] from riders' w transitions in scooter "
+            "events; initial wO from the first-measurement w",
             "discretisation": "Likert 1..7 -> 6 bins, right-closed edges 0.999 + i*7.001/6",
         },
         "versions": {"wbt_ros": __version__, "pgmpy": pgmpy_version},
@@ -102,7 +114,9 @@ def run(args) -> int:
     }
     save_model(model, out, overwrite=args.force)
     t = model.metadata["transitions"]
-    print(f"wrote {out}: prior {model.metadata['prior']}, {model.metadata['data']['participants']} participants, "
-          f"transitions r_dbn {t['r_dbn']}, o_dbn {t['o_dbn']}, wO {t['r_dbn_wO']}/{t['o_dbn_wO']}, "
-          f"initial {t['initial']}")
+    print(
+        f"wrote {out}: prior {model.metadata['prior']}, {model.metadata['data']['participants']} participants, "
+        f"transitions r_dbn {t['r_dbn']}, o_dbn {t['o_dbn']}, wO {t['r_dbn_wO']}/{t['o_dbn_wO']}, "
+        f"initial {t['initial']}"
+    )
     return 0

@@ -8,7 +8,9 @@ from pathlib import Path
 from . import CLIError
 
 HELP = "validate a model file and print its summary, or export it to BIF/XMLBIF"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
   wbt model check FILE                              validate and summarise (exit 2 if invalid)
   wbt model export FILE --format bif --out PREFIX   write PREFIX.r_dbn.bif and PREFIX.o_dbn.bif
@@ -17,6 +19,7 @@ DESCRIPTION = HELP + """.
 Each exported file is one complete two-slice network (initial CPDs on slice k-1, the R-DBN
 or O-DBN transition CPDs on slice k) that pgmpy, GeNIe, SamIam or bnlearn can open.
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,8 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     export = sub.add_parser("export", help="write both two-slice networks as BIF or XMLBIF files")
     export.add_argument("file", metavar="FILE", help="model file (YAML)")
     export.add_argument("--format", choices=("bif", "xmlbif"), default="bif", help="file format (default bif)")
-    export.add_argument("--out", metavar="PREFIX",
-                        help="output prefix (default: FILE without its extension)")
+    export.add_argument("--out", metavar="PREFIX", help="output prefix (default: FILE without its extension)")
     export.add_argument("--force", action="store_true", help="replace existing output files")
 
 
@@ -38,14 +40,20 @@ def summary_lines(model, path: str) -> list[str]:
     from ..model.definition import SECTIONS
     from ..model.model_file import KIND
 
-    lines = [f"model file: {path}", f"kind: {KIND}  schema_version: {model.schema_version}",
-             f"fingerprint: {model.fingerprint()}", "metadata:"]
+    lines = [
+        f"model file: {path}",
+        f"kind: {KIND}  schema_version: {model.schema_version}",
+        f"fingerprint: {model.fingerprint()}",
+        "metadata:",
+    ]
     meta = {k: v for k, v in model.metadata.items() if k != "source_file"}
     lines += [f"  {k}: {v}" for k, v in meta.items()] or ["  (none)"]
     lines.append("CPDs (rows = states, columns = parent configurations, last parent fastest):")
     for section, specs in SECTIONS.items():
         fitted = sum(s.fitted for s in specs)
-        lines.append(f"  [{section}] {fitted} fitted" + (f", {len(specs) - fitted} fixed" if fitted < len(specs) else ""))
+        lines.append(
+            f"  [{section}] {fitted} fitted" + (f", {len(specs) - fitted} fixed" if fitted < len(specs) else "")
+        )
         for spec in model.specs(section):
             given = f" | {', '.join(spec.parents)}" if spec.parents else ""
             label = f"P({spec.variable}{given})"

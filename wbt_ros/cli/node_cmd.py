@@ -8,7 +8,9 @@ import sys
 from . import CLIError
 
 HELP = "operate a running node: status, reset, parameters, lifecycle transitions (no ros2cli needed)"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 The node is /NAMESPACE/NAME (--namespace, --name wbt_decision_support) or --node /ns/name.
 
@@ -25,6 +27,7 @@ Exit status: 0 done (status: level OK); 1 the node or service did not answer wit
 --timeout; 2 usage error; 3 the node answered no (value refused, transition failed, reset
 refused) or its status is WARN/ERROR.
 """
+)
 
 EXIT_UNREACHABLE, EXIT_REFUSED = 1, 3
 TRANSITIONS = ("configure", "activate", "deactivate", "cleanup", "shutdown")
@@ -35,8 +38,9 @@ def _addressing() -> argparse.ArgumentParser:
     common.add_argument("--namespace", "-n", default="", metavar="NS", help="the node's namespace (e.g. scooter1)")
     common.add_argument("--name", default=None, metavar="NAME", help="node name (default wbt_decision_support)")
     common.add_argument("--node", default=None, metavar="/NS/NAME", help="fully qualified node name instead")
-    common.add_argument("--timeout", type=float, default=5.0, metavar="S",
-                        help="seconds to wait for the node (default 5)")
+    common.add_argument(
+        "--timeout", type=float, default=5.0, metavar="S", help="seconds to wait for the node (default 5)"
+    )
     return common
 
 
@@ -56,8 +60,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     a = psub.add_parser("set", parents=[common], help="set one parameter (the node validates it)")
     a.add_argument("param_name", metavar="NAME")
     a.add_argument("value", metavar="VALUE")
-    life = sub.add_parser("lifecycle", parents=[common],
-                          help="lifecycle state or transition (the managed node, wbt-lifecycle-node)")
+    life = sub.add_parser(
+        "lifecycle", parents=[common], help="lifecycle state or transition (the managed node, wbt-lifecycle-node)"
+    )
     life.add_argument("transition", choices=("get",) + TRANSITIONS, metavar="get|" + "|".join(TRANSITIONS))
 
 
@@ -119,15 +124,25 @@ def _do(args, remote, fqn: str, json) -> int:
             print(_describe(d))
     else:
         value = remote.set_parameter(args.param_name, args.value)
-        print(f"{args.param_name}: set to {value!r}" if isinstance(value, str) else f"{args.param_name}: set to {value}")
+        print(
+            f"{args.param_name}: set to {value!r}" if isinstance(value, str) else f"{args.param_name}: set to {value}"
+        )
     return 0
 
 
 def _describe(d) -> str:
-    types = {1: "bool", 2: "integer", 3: "double", 4: "string", 5: "byte array", 6: "bool array",
-             7: "integer array", 8: "double array", 9: "string array"}
-    lines = [f"{d.name} ({types.get(d.type, 'not set')}){' read-only' if d.read_only else ''}",
-             f"  {d.description}"]
+    types = {
+        1: "bool",
+        2: "integer",
+        3: "double",
+        4: "string",
+        5: "byte array",
+        6: "bool array",
+        7: "integer array",
+        8: "double array",
+        9: "string array",
+    }
+    lines = [f"{d.name} ({types.get(d.type, 'not set')}){' read-only' if d.read_only else ''}", f"  {d.description}"]
     if d.additional_constraints:
         lines.append(f"  constraints: {d.additional_constraints}")
     for r in d.floating_point_range:

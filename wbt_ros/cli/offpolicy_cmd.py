@@ -9,7 +9,9 @@ from . import CLIError
 from .common import add_data_argument, add_model_argument, load_data
 
 HELP = "off-policy evaluation on the study: w and t each policy would have produced (IS, WIS, DR)"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 The study assigned the scooter's actions at random by design (P(yield) = 1/2 per decision), so the
 riders' answers can be reweighted to estimate other policies: the CIM under each objective (fitted
@@ -18,6 +20,7 @@ the study's own assignment, and the CIM of --model (in-sample). Per decision (on
 changed) and at the trip end (the policy taking every decision); 95 % rider-bootstrap intervals
 and paired differences to the study's random assignment. The same section is in `wbt report`.
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,8 +30,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--folds", type=int, default=5, help="held-out folds by rider (default 5)")
     p.add_argument("--seed", type=int, default=0, help="fold assignment and bootstrap seed (default 0)")
     p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples of riders (default 2000)")
-    p.add_argument("--propensity", type=float, default=0.5,
-                   help="design P(scooter yields) of every logged decision (default 0.5, the study's)")
+    p.add_argument(
+        "--propensity",
+        type=float,
+        default=0.5,
+        help="design P(scooter yields) of every logged decision (default 0.5, the study's)",
+    )
     p.add_argument("--yield-cost", type=float, default=0.0, metavar="C", help="C of the trade-off CIM (default 0)")
     p.add_argument("--horizon", type=int, default=3, help="horizon of the look-ahead policy (default 3)")
     p.add_argument("--json", metavar="OUT", help="also write the results as JSON")
@@ -59,16 +66,24 @@ def run(args) -> int:
         raise CLIError(f"--yield-cost must be in [0, 2], got {args.yield_cost}")
     model = load_model(args.model)
     _, df = load_data(args)
-    cfg = OPEConfig(folds=args.folds, seed=args.seed, bootstrap=args.bootstrap, propensity=args.propensity,
-                    yield_cost=args.yield_cost, horizon=args.horizon)
+    cfg = OPEConfig(
+        folds=args.folds,
+        seed=args.seed,
+        bootstrap=args.bootstrap,
+        propensity=args.propensity,
+        yield_cost=args.yield_cost,
+        horizon=args.horizon,
+    )
     try:
         res = evaluate_policies(df, model, cfg)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     m = res["meta"]
-    print(f"{m['riders']} riders, {m['decisions']} scooter decisions; design propensity {m['propensity']:g} "
-          f"(logged yield share {m['logged_yield_share']:.3f}); {m['folds']}-fold held out, seed {m['seed']}, "
-          f"{m['bootstrap']} bootstrap resamples; outcomes on [0, 1]")
+    print(
+        f"{m['riders']} riders, {m['decisions']} scooter decisions; design propensity {m['propensity']:g} "
+        f"(logged yield share {m['logged_yield_share']:.3f}); {m['folds']}-fold held out, seed {m['seed']}, "
+        f"{m['bootstrap']} bootstrap resamples; outcomes on [0, 1]"
+    )
     print("\n".join(table_lines(res)))
     print()
     print("\n".join(findings(res, every_decision_stated(df))))

@@ -8,7 +8,9 @@ from . import CLIError
 from .common import add_model_argument
 
 HELP = "plot the paper's Fig. 5 (inference over scooter events) or Fig. 6 (policy over yielding cost)"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
   wbt plot inference --out F.png   expected w, t, wO over --events consecutive scooter events from
                                    the prior, for yield/unyield x aligned/not aligned (3 panels)
@@ -18,6 +20,7 @@ DESCRIPTION = HELP + """.
 The numbers behind each figure are written beside it as F.csv. Existing outputs are refused
 unless --force.
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

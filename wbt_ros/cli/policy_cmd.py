@@ -9,7 +9,9 @@ from . import CLIError
 from .common import add_decision_arguments, add_model_argument
 
 HELP = "print expected utilities, value of information and policy tables of a model"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 For the first scooter decision with no evidence (the model's initial state) it prints:
   * EU(unyield), EU(yield) and the recommended action for --objective / --yield-cost;
@@ -20,6 +22,7 @@ For the first scooter decision with no evidence (the model's initial state) it p
     the action with no evidence and per w[k-1] bin (the paper's Fig. 6).
 Ties recommend yield.
 """
+)
 
 COST_STEP = 0.05
 
@@ -52,27 +55,37 @@ def policy_report(model, objective: str, yield_cost: float) -> dict:
         "model_fingerprint": cm.fingerprint,
         "objective": objective,
         "yield_cost": float(yield_cost),
-        "no_evidence": {"expected_utility": {"unyield": float(rec.expected_utility[0]),
-                                             "yield": float(rec.expected_utility[1])},
-                        "action": rec.action_name},
+        "no_evidence": {
+            "expected_utility": {"unyield": float(rec.expected_utility[0]), "yield": float(rec.expected_utility[1])},
+            "action": rec.action_name,
+        },
         "value_of_information": D.value_of_information(cm, b, objective, yield_cost),
         "policy_by_w_bin": {bins[x]: name(a) for x, a in enumerate(D.policy_by_bin(cm, b, "w", objective, yield_cost))},
-        "policy_by_intention": {ACTION_STATES[i]: name(a)
-                                for i, a in D.policy_by_intention(cm, b, objective, yield_cost).items()},
+        "policy_by_intention": {
+            ACTION_STATES[i]: name(a) for i, a in D.policy_by_intention(cm, b, objective, yield_cost).items()
+        },
         "tradeoff_cost_sweep": [
-            {"yield_cost": float(c), "no_evidence": name(int(sweep["none"][n])),
-             "by_w_bin": {bins[x]: name(int(a)) for x, a in enumerate(sweep["by_w_bin"][n])}}
-            for n, c in enumerate(costs)],
+            {
+                "yield_cost": float(c),
+                "no_evidence": name(int(sweep["none"][n])),
+                "by_w_bin": {bins[x]: name(int(a)) for x, a in enumerate(sweep["by_w_bin"][n])},
+            }
+            for n, c in enumerate(costs)
+        ],
     }
 
 
 def report_lines(rep: dict, model_path: str) -> list[str]:
     eu = rep["no_evidence"]["expected_utility"]
-    lines = [f"model: {model_path}  (fingerprint {rep['model_fingerprint'][:12]})",
-             f"objective: {rep['objective']}  yield_cost: {rep['yield_cost']:g}", "",
-             "no evidence (first scooter decision):",
-             f"  EU(unyield) = {eu['unyield']:.6f}   EU(yield) = {eu['yield']:.6f}   -> {rep['no_evidence']['action']}",
-             "", "value of information (expected utility gain from observing before deciding):"]
+    lines = [
+        f"model: {model_path}  (fingerprint {rep['model_fingerprint'][:12]})",
+        f"objective: {rep['objective']}  yield_cost: {rep['yield_cost']:g}",
+        "",
+        "no evidence (first scooter decision):",
+        f"  EU(unyield) = {eu['unyield']:.6f}   EU(yield) = {eu['yield']:.6f}   -> {rep['no_evidence']['action']}",
+        "",
+        "value of information (expected utility gain from observing before deciding):",
+    ]
     lines += [f"  {var:<7} {v:.6f}" for var, v in rep["value_of_information"].items()]
     lines += ["", "optimal action given the previous well-being w[k-1]:"]
     lines += [f"  w[k-1] = {b}: {a}" for b, a in rep["policy_by_w_bin"].items()]
@@ -80,11 +93,16 @@ def report_lines(rep: dict, model_path: str) -> list[str]:
     lines += [f"  i[k] = {i}: {a}" for i, a in rep["policy_by_intention"].items()]
     bins = list(rep["policy_by_w_bin"])
     short = {"yield": "Y", "unyield": "U", "impossible": "-"}
-    lines += ["", "trade-off U = w + wO - C (C = cost of yielding); Y = yield, U = unyield:",
-              f"  {'C':>5}  {'none':>4}  " + " ".join(f"w={b}" for b in bins)]
+    lines += [
+        "",
+        "trade-off U = w + wO - C (C = cost of yielding); Y = yield, U = unyield:",
+        f"  {'C':>5}  {'none':>4}  " + " ".join(f"w={b}" for b in bins),
+    ]
     for row in rep["tradeoff_cost_sweep"]:
-        lines.append(f"  {row['yield_cost']:5.2f}  {short[row['no_evidence']]:>4}  "
-                     + " ".join(f"{short[row['by_w_bin'][b]]:>5}" for b in bins))
+        lines.append(
+            f"  {row['yield_cost']:5.2f}  {short[row['no_evidence']]:>4}  "
+            + " ".join(f"{short[row['by_w_bin'][b]]:>5}" for b in bins)
+        )
     return lines
 
 

@@ -9,7 +9,9 @@ from pathlib import Path
 from . import CLIError
 
 HELP = "record the node's input topics (and optionally its outputs) into a rosbag2 bag (MCAP)"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 Subscribes to interaction/{contributor,robot_action,rider_intention,scooter_action,rider_report}
 and, when the wbt_msgs interfaces are built, interaction/events (with --outputs also
@@ -24,12 +26,17 @@ Replay it offline with `wbt replay NAME`.
   wbt record --out scooter1_run --namespace scooter1 --outputs --duration 600
   wbt record --out field_run.mcap          # one MCAP file instead of a folder
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
-    p.add_argument("--out", required=True, metavar="NAME", help="bag folder to write, or NAME.mcap for one MCAP "
-                   "file (must not exist)")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="NAME",
+        help="bag folder to write, or NAME.mcap for one MCAP file (must not exist)",
+    )
     p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
     p.add_argument("--outputs", action="store_true", help="also record the node's outputs and /diagnostics")
     p.add_argument("--namespace", default="", metavar="NS", help="the node's namespace (e.g. scooter1)")
@@ -63,6 +70,8 @@ def run(args) -> int:
         raise
     except OSError as exc:  # disk full, directory removed while recording, ...
         raise CLIError(f"writing {out}: {exc.strerror or exc} (nothing was written under that name)") from None
-    log(f"stopped ({result.stopped_by}); wrote {result.message_count} message(s) over {result.duration_s:.1f} s "
-        f"to {result.path}")
+    log(
+        f"stopped ({result.stopped_by}); wrote {result.message_count} message(s) over {result.duration_s:.1f} s "
+        f"to {result.path}"
+    )
     return 0

@@ -9,7 +9,9 @@ from . import CLIError
 from .common import add_decision_arguments, add_model_argument
 
 HELP = "replay a bag: offline through the engine (default) or --live onto the node's topics"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 Offline (no ROS graph): the bag's input messages in log-time order through the same engine and
 message adapters the node uses; one row per message with the belief (means +- sd of w, t, wO on
@@ -22,6 +24,7 @@ node would reject (bad values, protocol errors) are shown as rejected and replay
   wbt replay bag_replays/demo --live --rate 2 --namespace scooter1
   wbt replay bag_replays/demo --live --min-subscribers 2   # node + a `wbt record` beside it
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -29,23 +32,51 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", help="rosbag2 bag folder (metadata.yaml + MCAP) or an MCAP file ('ros2' profile)")
     add_model_argument(p)
     add_decision_arguments(p)
-    p.add_argument("--report-sd", type=float, default=None, metavar="BINS",
-                   help="self-report likelihood sd in bins (default 0.5, as the node)")
-    p.add_argument("--namespace", default=None, metavar="NS",
-                   help="offline: which namespace's inputs to replay (needed when the bag has several); "
-                        "--live: publish under /NS instead of the bag's namespace")
-    p.add_argument("--out", default=None, metavar="FILE", help="also write the rows to FILE.csv or FILE.json "
-                   "(atomic; refuses an existing file unless --force)")
+    p.add_argument(
+        "--report-sd",
+        type=float,
+        default=None,
+        metavar="BINS",
+        help="self-report likelihood sd in bins (default 0.5, as the node)",
+    )
+    p.add_argument(
+        "--namespace",
+        default=None,
+        metavar="NS",
+        help="offline: which namespace's inputs to replay (needed when the bag has several); "
+        "--live: publish under /NS instead of the bag's namespace",
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="FILE",
+        help="also write the rows to FILE.csv or FILE.json (atomic; refuses an existing file unless --force)",
+    )
     p.add_argument("--force", action="store_true", help="overwrite --out")
     p.add_argument("--quiet", action="store_true", help="offline: do not print the table")
     p.add_argument("--live", action="store_true", help="publish the input messages to the ROS graph instead")
-    p.add_argument("--rate", type=float, default=1.0, metavar="R",
-                   help="--live: speed factor on the recorded timing (default 1; 2 = twice as fast)")
-    p.add_argument("--wait", type=float, default=10.0, metavar="S",
-                   help="--live: seconds to wait for the node's subscriptions before publishing (default 10)")
-    p.add_argument("--min-subscribers", type=int, default=1, metavar="N",
-                   help="--live: wait until every input topic has N subscribers (default 1, the node; "
-                        "2 = the node and a recorder, so that the recording misses nothing)")
+    p.add_argument(
+        "--rate",
+        type=float,
+        default=1.0,
+        metavar="R",
+        help="--live: speed factor on the recorded timing (default 1; 2 = twice as fast)",
+    )
+    p.add_argument(
+        "--wait",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="--live: seconds to wait for the node's subscriptions before publishing (default 10)",
+    )
+    p.add_argument(
+        "--min-subscribers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="--live: wait until every input topic has N subscribers (default 1, the node; "
+        "2 = the node and a recorder, so that the recording misses nothing)",
+    )
 
 
 def run(args) -> int:
@@ -77,13 +108,17 @@ def run(args) -> int:
     for warning in result.warnings:
         print(f"wbt replay: warning: {warning}", file=sys.stderr)
     if not args.quiet:
-        print(f"bag: {args.bag}  ({len(result.rows) - 1} input messages)\nmodel: {args.model} "
-              f"(fingerprint {result.model_fingerprint[:12]})\nobjective: {result.objective}  "
-              f"yield_cost: {result.yield_cost:g}  report sd: {result.report_sd_bins:g} bins\n")
+        print(
+            f"bag: {args.bag}  ({len(result.rows) - 1} input messages)\nmodel: {args.model} "
+            f"(fingerprint {result.model_fingerprint[:12]})\nobjective: {result.objective}  "
+            f"yield_cost: {result.yield_cost:g}  report sd: {result.report_sd_bins:g} bins\n"
+        )
         sys.stdout.write(table(result))
     if result.rejected:
-        print(f"wbt replay: note: {len(result.rejected)} message(s) rejected, as the node would "
-              "(see the status column)", file=sys.stderr)
+        print(
+            f"wbt replay: note: {len(result.rejected)} message(s) rejected, as the node would (see the status column)",
+            file=sys.stderr,
+        )
     if args.out:
         write_result(result, args.out, force=args.force)
         print(f"wrote {args.out}", file=sys.stderr)
@@ -100,8 +135,14 @@ def _run_live(args, bag) -> int:
     if args.min_subscribers < 1:
         raise CLIError(f"--min-subscribers must be >= 1, got {args.min_subscribers}")
     try:
-        sent = publish_bag(bag, rate=args.rate, namespace=args.namespace, wait_s=args.wait,
-                           log=lambda line: print(line, file=sys.stderr), min_subscribers=args.min_subscribers)
+        sent = publish_bag(
+            bag,
+            rate=args.rate,
+            namespace=args.namespace,
+            wait_s=args.wait,
+            log=lambda line: print(line, file=sys.stderr),
+            min_subscribers=args.min_subscribers,
+        )
     except (BagError, LiveReplayError) as exc:
         raise CLIError(str(exc)) from None
     print(f"published {sent} message(s) from {args.bag}", file=sys.stderr)

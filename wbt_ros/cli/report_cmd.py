@@ -11,25 +11,36 @@ from . import CLIError
 from .common import add_data_argument, add_model_argument, load_data, shipped_or_given
 
 HELP = "regenerate docs/REPRODUCTION.md and docs/figures/: every paper figure beside ours"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 Runs the evaluation (as `wbt evaluate`), the paper's statistics (as `wbt stats`), draws Figs. 5
 and 6 from --model (as `wbt plot`) and writes the report, which names this command, the data's
 sha256 and the seed. Existing outputs are refused unless --force.
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_data_argument(p)
     add_model_argument(p)
-    p.add_argument("--out", default=str(REPO_ROOT / "docs" / "REPRODUCTION.md"), metavar="MD",
-                   help="report file (default: docs/REPRODUCTION.md); figures go to its figures/ folder")
+    p.add_argument(
+        "--out",
+        default=str(REPO_ROOT / "docs" / "REPRODUCTION.md"),
+        metavar="MD",
+        help="report file (default: docs/REPRODUCTION.md); figures go to its figures/ folder",
+    )
     p.add_argument("--folds", type=int, default=5, help="folds per repeat (default 5)")
     p.add_argument("--repeats", type=int, default=100, help="cross-validation repeats (default 100)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--selected", default="params/selected_model.yaml", metavar="MODEL.yaml",
-                   help="second model (from `wbt select`) reported beside --model (default "
-                        "params/selected_model.yaml; 'none' to leave section 7 out)")
+    p.add_argument(
+        "--selected",
+        default="params/selected_model.yaml",
+        metavar="MODEL.yaml",
+        help="second model (from `wbt select`) reported beside --model (default "
+        "params/selected_model.yaml; 'none' to leave section 7 out)",
+    )
     p.add_argument("--force", action="store_true", help="replace an existing report and figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -57,8 +68,10 @@ def run(args) -> int:
     out_md = Path(args.out)
     model_label = _label(args.model, REPO_ROOT)
     data_arg = f'"${STUDY_DATA_ENV}"' if args.data is None else str(args.data)
-    command = (f"wbt report --data {data_arg} --model {model_label} --folds {args.folds} --repeats {args.repeats} "
-               f"--seed {args.seed}")
+    command = (
+        f"wbt report --data {data_arg} --model {model_label} --folds {args.folds} --repeats {args.repeats} "
+        f"--seed {args.seed}"
+    )
     if os.path.abspath(args.out) != str(REPO_ROOT / "docs" / "REPRODUCTION.md"):
         command += f" --out {args.out}"
     selected_model = selected_label = None
@@ -76,11 +89,24 @@ def run(args) -> int:
         prior = Prior("dirichlet", alpha=float(meta_prior.get("alpha", 1.0)))
     elif meta_prior.get("type") == "bdeu":
         prior = Prior("bdeu", ess=float(meta_prior.get("equivalent_sample_size", 20.0)))
-    config = EvaluationConfig(folds=args.folds, repeats=args.repeats, seed=args.seed, prior=prior,
-                              progress=not args.quiet)
+    config = EvaluationConfig(
+        folds=args.folds, repeats=args.repeats, seed=args.seed, prior=prior, progress=not args.quiet
+    )
     try:
-        paths = make_report(events, data, data_label, model, model_label, out_md, out_md.parent / "figures", config,
-                            command, force=args.force, selected_model=selected_model, selected_label=selected_label)
+        paths = make_report(
+            events,
+            data,
+            data_label,
+            model,
+            model_label,
+            out_md,
+            out_md.parent / "figures",
+            config,
+            command,
+            force=args.force,
+            selected_model=selected_model,
+            selected_label=selected_label,
+        )
     except ValueError as exc:
         if selected_model is None:
             raise

@@ -8,7 +8,9 @@ from . import CLIError
 from .common import add_decision_arguments, add_model_argument
 
 HELP = "run an event sequence through the engine and print belief and recommendation per event"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 Events (default: the study's robot, scooter, robot, scooter sequence):
   robot:yield  robot:unyield          the robot acts (O-DBN step)
@@ -16,9 +18,16 @@ Events (default: the study's robot, scooter, robot, scooter sequence):
   scooter:yield/intent=unyield        the scooter acts after the rider stated an intention
   report:w=5.5,t=6                    a rider self-report on 1..7
 """
+)
 
-DEFAULT_SEQUENCE = ["robot:yield", "scooter:yield/intent=yield", "robot:yield", "scooter:unyield/intent=yield",
-                    "robot:unyield", "scooter:unyield"]
+DEFAULT_SEQUENCE = [
+    "robot:yield",
+    "scooter:yield/intent=yield",
+    "robot:yield",
+    "scooter:unyield/intent=yield",
+    "robot:unyield",
+    "scooter:unyield",
+]
 ACTION = {"yield": 1, "unyield": 0}
 
 
@@ -33,6 +42,7 @@ def parse_event(spec: str):
     # imported on use: keeps numpy out of `wbt --help`
     from ..engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
     from ..engine.events import Event
+
     kind, _, rest = spec.partition(":")
     try:
         if kind == "robot":
@@ -45,8 +55,11 @@ def parse_event(spec: str):
             return out + [ScooterAction(ACTION[action])]
         if kind == "report":
             vals = dict(kv.split("=", 1) for kv in rest.split(","))
-            return [RiderReport(wellbeing=float(vals["w"]) if "w" in vals else None,
-                                trust=float(vals["t"]) if "t" in vals else None)]
+            return [
+                RiderReport(
+                    wellbeing=float(vals["w"]) if "w" in vals else None, trust=float(vals["t"]) if "t" in vals else None
+                )
+            ]
     except (KeyError, ValueError):
         pass
     raise CLIError(f"cannot parse event {spec!r} (see wbt run --help)")
@@ -59,16 +72,20 @@ def run(args) -> int:
 
     tracker = BeliefTracker(load_model(args.model), args.objective, args.yield_cost)
     print(f"model: {args.model}\nobjective: {args.objective}  yield_cost: {args.yield_cost:g}\n")
-    header = f"{'#':>2}  {'event':<28} {'E[w]':>5} {'sd':>5} {'E[t]':>5} {'sd':>5} {'E[wO]':>5} " \
-             f"{'P(i=y)':>6}  {'EU(unyield)':>11} {'EU(yield)':>9}  recommend"
+    header = (
+        f"{'#':>2}  {'event':<28} {'E[w]':>5} {'sd':>5} {'E[t]':>5} {'sd':>5} {'E[wO]':>5} "
+        f"{'P(i=y)':>6}  {'EU(unyield)':>11} {'EU(yield)':>9}  recommend"
+    )
     print(header)
     print("-" * len(header))
 
     def row(n, label):
         s, r = tracker.summary(), tracker.recommend()
-        print(f"{n:>2}  {label:<28} {s.mean_w:5.3f} {s.sd_w:5.3f} {s.mean_t:5.3f} {s.sd_t:5.3f} "
-              f"{s.mean_wo:5.3f} {s.p_intention_yield:6.3f}  {r.expected_utility[0]:11.4f} "
-              f"{r.expected_utility[1]:9.4f}  {r.action_name}")
+        print(
+            f"{n:>2}  {label:<28} {s.mean_w:5.3f} {s.sd_w:5.3f} {s.mean_t:5.3f} {s.sd_t:5.3f} "
+            f"{s.mean_wo:5.3f} {s.p_intention_yield:6.3f}  {r.expected_utility[0]:11.4f} "
+            f"{r.expected_utility[1]:9.4f}  {r.action_name}"
+        )
 
     row(0, "(prior)")
     for n, spec in enumerate(args.events, 1):

@@ -12,7 +12,9 @@ from . import CLIError
 from .common import add_data_argument, load_data
 
 HELP = "choose structure x CPD family x prior by grouped held-out log-likelihood; write the chosen model"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 Every CPD of the rider (initial t, w | t; scooter i, t, w; robot t, w) is scored over grouped
 cross-validation folds (riders never in both train and test) for every candidate: any subset of
@@ -23,17 +25,26 @@ the other road user's wO tables are copied from --wo-model (never measured, noth
 The model file records every CPD's family, parents used, prior and fitted parameters, and the
 selection settings; --table writes the whole comparison as JSON.
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_data_argument(p)
     p.add_argument("--out", required=True, metavar="MODEL.yaml", help="model file to write")
-    p.add_argument("--wo-model", default=str(DEFAULT_MODEL), metavar="MODEL.yaml",
-                   help="model whose wO tables are copied (default params/default_model.yaml)")
+    p.add_argument(
+        "--wo-model",
+        default=str(DEFAULT_MODEL),
+        metavar="MODEL.yaml",
+        help="model whose wO tables are copied (default params/default_model.yaml)",
+    )
     p.add_argument("--folds", type=int, default=5, help="folds per repeat (default 5)")
     p.add_argument("--repeats", type=int, default=20, help="cross-validation repeats (default 20)")
-    p.add_argument("--seed", type=int, default=1,
-                   help="random seed of the selection splits (default 1; the evaluation's default is 0)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=1,
+        help="random seed of the selection splits (default 1; the evaluation's default is 0)",
+    )
     p.add_argument("--table", metavar="JSON", help="also write every candidate's score to this JSON file")
     p.add_argument("--force", action="store_true", help="replace existing outputs")
 
@@ -74,30 +85,52 @@ def run(args) -> int:
         except ValueError:
             return str(path)
 
-    command = ["wbt", "select", "--data", str(data), "--out", label(out), "--folds", str(args.folds),
-               "--repeats", str(args.repeats), "--seed", str(args.seed)]
+    command = [
+        "wbt",
+        "select",
+        "--data",
+        str(data),
+        "--out",
+        label(out),
+        "--folds",
+        str(args.folds),
+        "--repeats",
+        str(args.repeats),
+        "--seed",
+        str(args.seed),
+    ]
     if args.table:
         command += ["--table", label(args.table)]
-    gains = {f"{c.section}/{c.spec.variable}": round(c.scores[0][1] - c.score_of(c.paper), 2)
-             for c in selection["cpds"]}
+    gains = {
+        f"{c.section}/{c.spec.variable}": round(c.scores[0][1] - c.score_of(c.paper), 2) for c in selection["cpds"]
+    }
     model.metadata = {
         "origin": "wbt select",
         "command": shlex.join(command),
-        "selection": {**selection["meta"], "criterion": "grouped held-out log-likelihood (nats), sum over a "
-                      "repeat's test folds, mean over repeats", "gain_vs_paper_cpd_nats": gains},
+        "selection": {
+            **selection["meta"],
+            "criterion": "grouped held-out log-likelihood (nats), sum over a repeat's test folds, mean over repeats",
+            "gain_vs_paper_cpd_nats": gains,
+        },
         "wo_tables_from": label(args.wo_model),
         "data": {"sha256": data_sha256(data), "participants": ev.n_groups, "events": int(len(ev.group))},
         "versions": {"wbt_ros": __version__},
     }
     save_model(model, out, overwrite=args.force)
     if args.table:
-        write_atomic(Path(args.table), json.dumps({"meta": selection["meta"], "rows": selection_table(selection)},
-                                                  indent=1) + "\n")
-    print(f"selection: {args.folds}-fold x {args.repeats} repeats, seed {args.seed}, "
-          f"{ev.n_groups} participants, {selection['meta']['seconds']:.1f} s")
+        write_atomic(
+            Path(args.table),
+            json.dumps({"meta": selection["meta"], "rows": selection_table(selection)}, indent=1) + "\n",
+        )
+    print(
+        f"selection: {args.folds}-fold x {args.repeats} repeats, seed {args.seed}, "
+        f"{ev.n_groups} participants, {selection['meta']['seconds']:.1f} s"
+    )
     for c in selection["cpds"]:
         best, mean = c.scores[0][0], c.scores[0][1]
-        print(f"  {c.section}/{c.spec.variable:<7} {best.label():<52} {mean:9.1f}  "
-              f"({mean - c.score_of(c.paper):+.1f} vs the paper's {c.paper.label()})")
+        print(
+            f"  {c.section}/{c.spec.variable:<7} {best.label():<52} {mean:9.1f}  "
+            f"({mean - c.score_of(c.paper):+.1f} vs the paper's {c.paper.label()})"
+        )
     print(f"wrote {out}" + (f" and {args.table}" if args.table else ""))
     return 0

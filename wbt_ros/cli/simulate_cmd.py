@@ -14,7 +14,9 @@ from .common import add_model_argument
 from .report_cmd import _label
 
 HELP = "simulate policies on the fitted model as a generative rider (trip means, yield rate, gap to an oracle)"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 The model is the rider: latent w, t and wO drawn from its initial slice and stepped through its
 CPDs, intentions drawn from P(i | w[k-1]) (stated before every decision unless --intentions
@@ -35,6 +37,7 @@ All policies see the same simulated riders (common random numbers; --seed).
 in --sweep-costs and draws rider well-being against the other's well-being (numbers in F.csv).
 Existing outputs are refused unless --force.
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -42,29 +45,53 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_model_argument(p)
     p.add_argument("--trips", type=int, default=10_000, help="simulated trips per policy (default 10000)")
     p.add_argument("--events", type=int, default=10, help="events per trip (default 10; log/bag: their length)")
-    p.add_argument("--contributors", default="alternating", metavar="SPEC",
-                   help="alternating | random | log:FILE | bag:BAG (default alternating)")
+    p.add_argument(
+        "--contributors",
+        default="alternating",
+        metavar="SPEC",
+        help="alternating | random | log:FILE | bag:BAG (default alternating)",
+    )
     p.add_argument("--first", choices=("robot", "scooter"), default="robot", help="alternating: who acts first")
     p.add_argument("--p-scooter", type=float, default=0.5, help="random: P(the scooter acts) per event (0.5)")
-    p.add_argument("--p-robot-yield", type=float, default=0.5,
-                   help="P(the robot yields) when not taken from a log or bag (default 0.5, the study's design)")
-    p.add_argument("--intentions", choices=("stated", "hidden"), default="stated",
-                   help="whether riders state their intention before each decision (default stated)")
-    p.add_argument("--report-probability", type=float, default=0.0,
-                   help="P(a self-report of w and t after an event) (default 0)")
+    p.add_argument(
+        "--p-robot-yield",
+        type=float,
+        default=0.5,
+        help="P(the robot yields) when not taken from a log or bag (default 0.5, the study's design)",
+    )
+    p.add_argument(
+        "--intentions",
+        choices=("stated", "hidden"),
+        default="stated",
+        help="whether riders state their intention before each decision (default stated)",
+    )
+    p.add_argument(
+        "--report-probability", type=float, default=0.0, help="P(a self-report of w and t after an event) (default 0)"
+    )
     p.add_argument("--report-sd", type=float, default=0.5, help="self-report likelihood width in bins (0.5)")
-    p.add_argument("--objective", choices=("wellbeing", "trust", "tradeoff"), default="wellbeing",
-                   help="utility the policies are judged by, and the look-ahead / oracle maximise (default wellbeing)")
+    p.add_argument(
+        "--objective",
+        choices=("wellbeing", "trust", "tradeoff"),
+        default="wellbeing",
+        help="utility the policies are judged by, and the look-ahead / oracle maximise (default wellbeing)",
+    )
     p.add_argument("--yield-cost", type=float, default=0.0, metavar="C", help="cost C of yielding (tradeoff)")
     p.add_argument("--horizon", type=int, default=3, help="planning horizon H of the look-ahead policy (default 3)")
     p.add_argument("--policies", default=None, help="comma-separated subset (default: all)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--json", metavar="OUT", help="also write the results as JSON")
     p.add_argument("--sweep", metavar="F.png", help="trade-off sweep over --sweep-costs: PNG + CSV")
-    p.add_argument("--sweep-costs", default="0:0.5:0.05", metavar="A:B:STEP",
-                   help="costs of the sweep, from A to B inclusive (default 0:0.5:0.05)")
-    p.add_argument("--sweep-lookahead", action="store_true",
-                   help="sweep the look-ahead policy (H = --horizon) beside the CIM (about 3x the time)")
+    p.add_argument(
+        "--sweep-costs",
+        default="0:0.5:0.05",
+        metavar="A:B:STEP",
+        help="costs of the sweep, from A to B inclusive (default 0:0.5:0.05)",
+    )
+    p.add_argument(
+        "--sweep-lookahead",
+        action="store_true",
+        help="sweep the look-ahead policy (H = --horizon) beside the CIM (about 3x the time)",
+    )
     p.add_argument("--force", action="store_true", help="replace existing outputs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -82,8 +109,9 @@ def parse_costs(text: str) -> list[float]:
         else:
             costs = [float(x) for x in text.split(",")]
     except ValueError:
-        raise CLIError(f"--sweep-costs must be A:B:STEP with STEP > 0 and B >= A, or a comma list, got {text!r}") \
-            from None
+        raise CLIError(
+            f"--sweep-costs must be A:B:STEP with STEP > 0 and B >= A, or a comma list, got {text!r}"
+        ) from None
     if any(not (0 <= c <= 2) for c in costs):
         raise CLIError("--sweep-costs must lie in [0, 2]")
     return costs
@@ -92,6 +120,7 @@ def parse_costs(text: str) -> list[float]:
 def contributors_of(args):
     # imported on use: keeps numpy out of `wbt --help`
     from ..simulation import Contributors
+
     spec = args.contributors
     if spec in ("alternating", "random"):
         return Contributors(spec, p_scooter=args.p_scooter, first=args.first)
@@ -102,6 +131,7 @@ def contributors_of(args):
     from ..bags.mcap_io import BagError
     from ..fitting.event_log import EventLogError
     from ..simulation.sources import contributors_from_bag, contributors_from_log
+
     try:
         return contributors_from_log(path) if kind == "log" else contributors_from_bag(path)
     except (EventLogError, BagError, ValueError) as exc:
@@ -110,24 +140,34 @@ def contributors_of(args):
 
 def format_results(res: dict) -> list[str]:
     cfg = res["config"]
-    lines = [f"{cfg['trips']} trips x {cfg['events']} events, contributors {cfg['contributors']}, "
-             f"P(robot yields) {cfg['p_robot_yield']:g}, intentions {cfg['intentions']}, reports "
-             f"P = {cfg['report_probability']:g}; seed {cfg['seed']}",
-             f"judged by objective {cfg['objective']} (C = {cfg['yield_cost']:g}); look-ahead: {cfg['planning']}",
-             "means over trips, [95 % interval]; w, t, wO on [0, 1] (bin values of the true simulated state)", ""]
-    head = (f"{'policy':<17} {'mean w':>7} {'mean t':>7} {'mean wO':>7} {'end w':>6} {'end t':>6} {'end wO':>6} "
-            f"{'yield':>6}  {'utility/event':<24} {'gap to oracle':<24}")
+    lines = [
+        f"{cfg['trips']} trips x {cfg['events']} events, contributors {cfg['contributors']}, "
+        f"P(robot yields) {cfg['p_robot_yield']:g}, intentions {cfg['intentions']}, reports "
+        f"P = {cfg['report_probability']:g}; seed {cfg['seed']}",
+        f"judged by objective {cfg['objective']} (C = {cfg['yield_cost']:g}); look-ahead: {cfg['planning']}",
+        "means over trips, [95 % interval]; w, t, wO on [0, 1] (bin values of the true simulated state)",
+        "",
+    ]
+    head = (
+        f"{'policy':<17} {'mean w':>7} {'mean t':>7} {'mean wO':>7} {'end w':>6} {'end t':>6} {'end wO':>6} "
+        f"{'yield':>6}  {'utility/event':<24} {'gap to oracle':<24}"
+    )
     lines.append(head)
     for name, s in res["policies"].items():
         u, g = s["utility"], s["gap_to_oracle"]
-        lines.append(f"{name:<17} {s['mean_w']['mean']:7.4f} {s['mean_t']['mean']:7.4f} {s['mean_wo']['mean']:7.4f} "
-                     f"{s['end_w']['mean']:6.3f} {s['end_t']['mean']:6.3f} {s['end_wo']['mean']:6.3f} "
-                     f"{s['yield_rate']['mean']:6.3f}  {u['mean']:.4f} [{u['ci_low']:.4f}, {u['ci_high']:.4f}]"
-                     f"  {g['mean']:+.4f} [{g['ci_low']:+.4f}, {g['ci_high']:+.4f}]")
+        lines.append(
+            f"{name:<17} {s['mean_w']['mean']:7.4f} {s['mean_t']['mean']:7.4f} {s['mean_wo']['mean']:7.4f} "
+            f"{s['end_w']['mean']:6.3f} {s['end_t']['mean']:6.3f} {s['end_wo']['mean']:6.3f} "
+            f"{s['yield_rate']['mean']:6.3f}  {u['mean']:.4f} [{u['ci_low']:.4f}, {u['ci_high']:.4f}]"
+            f"  {g['mean']:+.4f} [{g['ci_low']:+.4f}, {g['ci_high']:+.4f}]"
+        )
     for name, c in res["comparisons"].items():
-        verdict = ("better" if c["ci_low"] > 0 else "worse" if c["ci_high"] < 0 else "no difference resolved")
-        lines += ["", f"{name}: utility per event {c['mean']:+.5f} [{c['ci_low']:+.5f}, {c['ci_high']:+.5f}] "
-                      f"(paired over trips): {verdict}"]
+        verdict = "better" if c["ci_low"] > 0 else "worse" if c["ci_high"] < 0 else "no difference resolved"
+        lines += [
+            "",
+            f"{name}: utility per event {c['mean']:+.5f} [{c['ci_low']:+.5f}, {c['ci_high']:+.5f}] "
+            f"(paired over trips): {verdict}",
+        ]
     return lines
 
 
@@ -164,11 +204,20 @@ def run(args) -> int:
         if importlib.util.find_spec("matplotlib") is None:
             raise CLIError("--sweep needs matplotlib (optional group 'fit': pip install 'wbt_ros[fit]')")
     model = load_model(args.model)
-    cfg = SimulationConfig(trips=args.trips, events=args.events, contributors=contributors_of(args),
-                           p_robot_yield=args.p_robot_yield, intentions_stated=args.intentions == "stated",
-                           report_probability=args.report_probability, report_sd_bins=args.report_sd,
-                           objective=args.objective, yield_cost=args.yield_cost, horizon=args.horizon,
-                           seed=args.seed, progress=not args.quiet)
+    cfg = SimulationConfig(
+        trips=args.trips,
+        events=args.events,
+        contributors=contributors_of(args),
+        p_robot_yield=args.p_robot_yield,
+        intentions_stated=args.intentions == "stated",
+        report_probability=args.report_probability,
+        report_sd_bins=args.report_sd,
+        objective=args.objective,
+        yield_cost=args.yield_cost,
+        horizon=args.horizon,
+        seed=args.seed,
+        progress=not args.quiet,
+    )
     names = policy_names(args.horizon) if args.policies is None else [p.strip() for p in args.policies.split(",")]
     try:
         cm = CompiledModel.from_model(model)
@@ -199,7 +248,7 @@ def _run(args, model, names, cfg, costs) -> int:
 
     started, cpu = time.perf_counter(), time.process_time()
     res = simulate(model, names, cfg)
-    res["config"]["model"] = _label(args.model, REPO_ROOT)   # repository-relative when inside it
+    res["config"]["model"] = _label(args.model, REPO_ROOT)  # repository-relative when inside it
     seconds, cpu_s = time.perf_counter() - started, time.process_time() - cpu
     print("\n".join(format_results(res)))
     print(f"({len(res['policies'])} policies x {cfg.trips} trips in {seconds:.1f} s, {cpu_s:.1f} s CPU)")
@@ -209,16 +258,21 @@ def _run(args, model, names, cfg, costs) -> int:
     if args.sweep:
         # imported on use: keeps numpy out of `wbt --help`
         from ..simulation.figure import plot_tradeoff
+
         started, cpu = time.perf_counter(), time.process_time()
         rows = cost_sweep(model, costs, cfg, lookahead=args.sweep_lookahead)
         sweep_s, sweep_cpu = time.perf_counter() - started, time.process_time() - cpu
         png, csv_path = plot_tradeoff(rows, args.sweep, force=args.force)
-        print(f"\ntrade-off sweep over C = {costs[0]:g} .. {costs[-1]:g} ({len(costs)} costs, {cfg.trips} trips each, "
-              f"{sweep_s:.1f} s, {sweep_cpu:.1f} s CPU):")
+        print(
+            f"\ntrade-off sweep over C = {costs[0]:g} .. {costs[-1]:g} ({len(costs)} costs, {cfg.trips} trips each, "
+            f"{sweep_s:.1f} s, {sweep_cpu:.1f} s CPU):"
+        )
         print(f"  {'C':>5}  {'policy':<16} {'mean w':>7} {'mean wO':>7} {'yield':>6}")
         for r in rows:
             if r["policy"].startswith(("cim-", "lookahead-")):
-                print(f"  {r['yield_cost']:5.2f}  {r['policy']:<16} {r['mean_w']:7.4f} {r['mean_wo']:7.4f} "
-                      f"{r['yield_rate']:6.3f}")
+                print(
+                    f"  {r['yield_cost']:5.2f}  {r['policy']:<16} {r['mean_w']:7.4f} {r['mean_wo']:7.4f} "
+                    f"{r['yield_rate']:6.3f}"
+                )
         print(f"wrote {png}\nwrote {csv_path}")
     return 0

@@ -9,13 +9,16 @@ from . import CLIError
 from .common import add_data_argument, load_data
 
 HELP = "recompute the paper's significance tests (Welch t, Pearson r) beside the paper's figures"
-DESCRIPTION = HELP + """.
+DESCRIPTION = (
+    HELP
+    + """.
 
 --data is the study folder / main_survey_done.csv or a tidy event log (default:
 $WBT_STUDY_DATA). Which events each test uses is documented in wbt_ros/fitting/stats.py and
 docs/fitting.md (section "Statistics"). --json OUT also writes the results as JSON (refuses to
 replace OUT unless --force).
 """
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -39,8 +42,12 @@ def run(args) -> int:
     print(f"data: {data} ({events['participant'].nunique()} participants, {len(events)} events)\n")
     print(format_table(results))
     if args.json:
-        doc = {"data": str(data), "participants": int(events["participant"].nunique()),
-               "events": int(len(events)), "tests": [r.as_dict() for r in results]}
+        doc = {
+            "data": str(data),
+            "participants": int(events["participant"].nunique()),
+            "events": int(len(events)),
+            "tests": [r.as_dict() for r in results],
+        }
         text = json.dumps(doc, indent=2, allow_nan=True) + "\n"
         write_atomic(Path(args.json), text)
         print(f"\nwrote {args.json}")

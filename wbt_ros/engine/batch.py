@@ -57,8 +57,13 @@ class TripEvents:
             raise ValueError(f"kind must be a (trips, events) array, got shape {kind.shape}")
         shape = kind.shape
         full = lambda x, fill, dt: np.full(shape, fill, dtype=dt) if x is None else np.asarray(x, dtype=dt)  # noqa: E731
-        ev = cls(kind, full(action, 0, np.int64), full(intention, -1, np.int64),
-                 full(report_w, np.nan, float), full(report_t, np.nan, float))
+        ev = cls(
+            kind,
+            full(action, 0, np.int64),
+            full(intention, -1, np.int64),
+            full(report_w, np.nan, float),
+            full(report_t, np.nan, float),
+        )
         ev.validate()
         return ev
 
@@ -92,6 +97,7 @@ class TripEvents:
 
 
 # --- pure steps on (trips, 36) / (trips, 6) arrays ---------------------------------------
+
 
 def prior(cm: CompiledModel, n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.tile(cm.prior_wt, (n, 1)), np.tile(cm.prior_wo, (n, 1))
@@ -154,15 +160,15 @@ def scooter_kernels(cm: CompiledModel) -> np.ndarray:
     return np.concatenate([cm.r_joint.reshape(4, N_JOINT, N_JOINT), cm.r_joint_marg])
 
 
-def scooter_step(cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, action, intention,
-                 kernels: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def scooter_step(
+    cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, action, intention, kernels: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """R-DBN event.  Rows with a stated intention must already be conditioned on it."""
     n = wt.shape[0]
     action = np.broadcast_to(np.asarray(action, dtype=np.int64), (n,))
     intention = np.broadcast_to(np.asarray(intention, dtype=np.int64), (n,))
     kernels = scooter_kernels(cm) if kernels is None else kernels
-    return (_grouped_product(wt, _scooter_ids(action, intention), kernels),
-            _grouped_product(wo, action, cm.r_other))
+    return (_grouped_product(wt, _scooter_ids(action, intention), kernels), _grouped_product(wo, action, cm.r_other))
 
 
 def report_likelihoods(report_w: np.ndarray, report_t: np.ndarray, matrix: np.ndarray) -> np.ndarray:
@@ -175,7 +181,7 @@ def report_likelihoods(report_w: np.ndarray, report_t: np.ndarray, matrix: np.nd
         if not have.any():
             continue
         bins = np.digitize(scores[have], LIKERT_EDGES[1:-1], right=True)
-        rows = matrix[bins]                               # (m, 6) over the true bin
+        rows = matrix[bins]  # (m, 6) over the true bin
         lik[have] *= rows[:, :, None] if axis == 0 else rows[:, None, :]
     return lik.reshape(n, N_JOINT)
 
@@ -188,15 +194,25 @@ def condition_on_reports(wt: np.ndarray, report_w, report_t, matrix: np.ndarray)
 def utility_vectors(cm: CompiledModel, objective: str) -> dict[str, np.ndarray]:
     """Per-state expected utilities of the next scooter event, the terms of EU(a) = b . v."""
     u = T_OF_STATE if objective == "trust" else W_OF_STATE
-    marg = np.stack([cm.r_joint_marg[a] @ u for a in (UNYIELD, YIELD)])                      # (2, 36)
+    marg = np.stack([cm.r_joint_marg[a] @ u for a in (UNYIELD, YIELD)])  # (2, 36)
     known = np.stack([[cm.r_joint[a, al] @ u for al in (0, 1)] for a in (UNYIELD, YIELD)])  # (2 a, 2 al, 36)
-    return {"marg": marg, "known": known,
-            "columns": np.concatenate([marg, known.reshape(4, N_JOINT)]).T,                  # (36, 6)
-            "other": np.stack([cm.r_other[a] @ BIN_VALUES for a in (UNYIELD, YIELD)])}      # (2, 6)
+    return {
+        "marg": marg,
+        "known": known,
+        "columns": np.concatenate([marg, known.reshape(4, N_JOINT)]).T,  # (36, 6)
+        "other": np.stack([cm.r_other[a] @ BIN_VALUES for a in (UNYIELD, YIELD)]),
+    }  # (2, 6)
 
 
-def expected_utilities(cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, objective: str = "wellbeing",
-                       yield_cost: float = 0.0, intention=None, vectors: dict | None = None) -> np.ndarray:
+def expected_utilities(
+    cm: CompiledModel,
+    wt: np.ndarray,
+    wo: np.ndarray,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    intention=None,
+    vectors: dict | None = None,
+) -> np.ndarray:
     """(trips, 2) EU of [unyield, yield], as :func:`~wbt_ros.engine.decision.expected_utilities` per row.
 
     Rows with a stated ``intention`` (0/1; -1 = none) must already be conditioned on it.
@@ -204,7 +220,7 @@ def expected_utilities(cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, object
     check_objective(objective, yield_cost)
     v = utility_vectors(cm, objective) if vectors is None else vectors
     n = wt.shape[0]
-    cols = wt @ v["columns"]                       # EU terms: marg a=0, a=1, then a*2+al
+    cols = wt @ v["columns"]  # EU terms: marg a=0, a=1, then a*2+al
     eu = cols[:, :2].copy()
     if intention is not None:
         intention = np.broadcast_to(np.asarray(intention, dtype=np.int64), (n,))
@@ -212,8 +228,8 @@ def expected_utilities(cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, object
         if known.any():
             r = np.flatnonzero(known) if not known.all() else slice(None)
             i = intention[r]
-            eu[r, UNYIELD] = np.where(i == UNYIELD, cols[r, 3], cols[r, 2])   # a = 0: column 2 + al
-            eu[r, YIELD] = np.where(i == YIELD, cols[r, 5], cols[r, 4])       # a = 1: column 4 + al
+            eu[r, UNYIELD] = np.where(i == UNYIELD, cols[r, 3], cols[r, 2])  # a = 0: column 2 + al
+            eu[r, YIELD] = np.where(i == YIELD, cols[r, 5], cols[r, 4])  # a = 1: column 4 + al
     if objective == "tradeoff":
         eu += wo @ v["other"].T
         eu[:, YIELD] -= yield_cost
@@ -231,6 +247,7 @@ def means(wt: np.ndarray, wo: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 # --- whole trips -------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class TripBeliefs:
@@ -269,13 +286,22 @@ def check_batchable(cm: CompiledModel) -> None:
     silently treat every decision as the rider's first.  ``BeliefTracker`` handles it exactly.
     """
     if cm.uses_previous_intention:
-        raise ValueError("the batched engine (simulation, batch replay) does not support a model whose intention "
-                         "depends on the previous stated intention (ip[k], e.g. params/selected_model.yaml) yet; "
-                         "use the paper's model here, or BeliefTracker (wbt replay, the node) for this one")
+        raise ValueError(
+            "the batched engine (simulation, batch replay) does not support a model whose intention "
+            "depends on the previous stated intention (ip[k], e.g. params/selected_model.yaml) yet; "
+            "use the paper's model here, or BeliefTracker (wbt replay, the node) for this one"
+        )
 
 
-def filter_trips(cm: CompiledModel, events: TripEvents, objective: str = "wellbeing", yield_cost: float = 0.0,
-                 report_likelihood: ReportLikelihood | None = None, start=None, chunk: int = CHUNK) -> TripBeliefs:
+def filter_trips(
+    cm: CompiledModel,
+    events: TripEvents,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    report_likelihood: ReportLikelihood | None = None,
+    start=None,
+    chunk: int = CHUNK,
+) -> TripBeliefs:
     """Run every trip through the filter from the prior (or ``start = (wt, wo)``).
 
     Pure: depends on its arguments only, so ``filter_trips(cm, ev.take(part))`` over any
@@ -287,30 +313,41 @@ def filter_trips(cm: CompiledModel, events: TripEvents, objective: str = "wellbe
     n = events.shape[0]
     matrix = (report_likelihood or ReportLikelihood()).matrix()
     wt, wo = prior(cm, n) if start is None else (np.array(start[0], dtype=float), np.array(start[1], dtype=float))
-    parts = [_filter_chunk(cm, events.take(slice(lo, lo + chunk)), objective, yield_cost, matrix,
-                           wt[lo:lo + chunk].copy(), wo[lo:lo + chunk].copy())
-             for lo in range(0, max(n, 1), chunk)]
+    parts = [
+        _filter_chunk(
+            cm,
+            events.take(slice(lo, lo + chunk)),
+            objective,
+            yield_cost,
+            matrix,
+            wt[lo : lo + chunk].copy(),
+            wo[lo : lo + chunk].copy(),
+        )
+        for lo in range(0, max(n, 1), chunk)
+    ]
     if len(parts) == 1:
         return parts[0]
-    return TripBeliefs(*(np.concatenate([getattr(p, f) for p in parts])
-                         for f in ("mean_w", "mean_t", "mean_wo", "eu", "wt", "wo")))
+    return TripBeliefs(
+        *(np.concatenate([getattr(p, f) for p in parts]) for f in ("mean_w", "mean_t", "mean_wo", "eu", "wt", "wo"))
+    )
 
 
 def _filter_chunk(cm, events, objective, yield_cost, matrix, wt, wo) -> TripBeliefs:
     """Intention evidence is folded into the kernels: ``(b * lik / Z) @ K == (b @ diag(lik) K) / Z``,
     so a stated intention costs no extra pass over the beliefs."""
     n, k_max = events.shape
-    lik = cm.intention_by_state                                          # (2 i, 36)
+    lik = cm.intention_by_state  # (2 i, 36)
     # rider steps: 0..3 scooter with stated intention i*2+a (likelihood folded in), 4..5 not stated, 6..7 robot
     folded = np.stack([lik[i][:, None] * cm.r_joint[a, int(i == a)] for i in (0, 1) for a in (0, 1)])
     rider_k = np.concatenate([folded, cm.r_joint_marg, cm.o_joint])
-    other_k = np.concatenate([cm.r_other, cm.o_other[None]])         # 0..1 scooter a, 2 robot
-    other_cat = np.concatenate(list(other_k), axis=1)                  # (6, 18): all three at once
+    other_k = np.concatenate([cm.r_other, cm.o_other[None]])  # 0..1 scooter a, 2 robot
+    other_cat = np.concatenate(list(other_k), axis=1)  # (6, 18): all three at once
     v = utility_vectors(cm, objective)
     # EU terms: not stated a = 0, 1; stated intention i, action a at 2 + i*2 + a (likelihood folded in)
-    eu_cols = np.concatenate([v["marg"], np.stack([lik[i] * v["known"][a, int(i == a)]
-                                                   for i in (0, 1) for a in (0, 1)])]).T       # (36, 6)
-    z_cols = np.concatenate([np.ones((1, N_JOINT)), lik]).T            # (36, 3): 1, P(i=0|.), P(i=1|.)
+    eu_cols = np.concatenate(
+        [v["marg"], np.stack([lik[i] * v["known"][a, int(i == a)] for i in (0, 1) for a in (0, 1)])]
+    ).T  # (36, 6)
+    z_cols = np.concatenate([np.ones((1, N_JOINT)), lik]).T  # (36, 3): 1, P(i=0|.), P(i=1|.)
     state_u = np.stack([W_OF_STATE, T_OF_STATE], axis=1)
     mw, mt, mo = (np.full((n, k_max), np.nan) for _ in range(3))
     eu_all = np.full((n, k_max, 2), np.nan)
@@ -322,10 +359,12 @@ def _filter_chunk(cm, events, objective, yield_cost, matrix, wt, wo) -> TripBeli
         acting = (kind == ROBOT) | scooter
         z = None
         if stated.any():
-            z = (wt @ z_cols)[rows_n, np.where(stated, inten + 1, 0)]    # P(stated intention), 1 elsewhere
+            z = (wt @ z_cols)[rows_n, np.where(stated, inten + 1, 0)]  # P(stated intention), 1 elsewhere
             bad = ~(z > 0.0)
             if bad.any():
-                raise BatchEvidenceError(f"this intention has probability 0 in trip(s) {np.flatnonzero(bad)[:10].tolist()}")
+                raise BatchEvidenceError(
+                    f"this intention has probability 0 in trip(s) {np.flatnonzero(bad)[:10].tolist()}"
+                )
         sc = np.flatnonzero(scooter)
         if len(sc):
             cols = wt[sc] @ eu_cols

@@ -130,5 +130,15 @@ def summarise(cm: CompiledModel, b: Belief, p_yield: float | None = None, contex
     """``p_yield`` overrides P(intention = yield) when the intention is already observed."""
     pw, pt = b.w, b.t
     (mw, sw), (mt, st), (mo, so) = _moments(pw), _moments(pt), _moments(b.wo)
-    return Summary(mw, mt, mo, sw, st, so, int(np.argmax(pw)), int(np.argmax(pt)), int(np.argmax(b.wo)),
-                   p_intention_yield(cm, b, context) if p_yield is None else float(p_yield))
+    return Summary(
+        mw,
+        mt,
+        mo,
+        sw,
+        st,
+        so,
+        int(np.argmax(pw)),
+        int(np.argmax(pt)),
+        int(np.argmax(b.wo)),
+        p_intention_yield(cm, b, context) if p_yield is None else float(p_yield),
+    )

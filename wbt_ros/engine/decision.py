@@ -51,8 +51,14 @@ def _rider_utility(objective: str) -> np.ndarray:
     return T_OF_STATE if objective == "trust" else W_OF_STATE
 
 
-def expected_utilities(cm: CompiledModel, b: Belief, objective: str = "wellbeing",
-                       yield_cost: float = 0.0, intention: int | None = None, context: int = 0) -> np.ndarray:
+def expected_utilities(
+    cm: CompiledModel,
+    b: Belief,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    intention: int | None = None,
+    context: int = 0,
+) -> np.ndarray:
     """EU of [unyield, yield] for the next scooter event.
 
     ``b`` is the belief over the state before the event (w[k-1], t[k-1], wO[k-1]); when
@@ -75,13 +81,20 @@ def best_action(eu: np.ndarray) -> int:
     return YIELD if eu[YIELD] >= eu[UNYIELD] else UNYIELD
 
 
-def recommend(cm: CompiledModel, b: Belief, objective: str = "wellbeing", yield_cost: float = 0.0,
-              intention: int | None = None, context: int = 0) -> Recommendation:
+def recommend(
+    cm: CompiledModel,
+    b: Belief,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    intention: int | None = None,
+    context: int = 0,
+) -> Recommendation:
     eu = expected_utilities(cm, b, objective, yield_cost, intention, context)
     return Recommendation(objective, float(yield_cost), eu, best_action(eu), intention is not None)
 
 
 # --- value of information and policy tables ---------------------------------------------
+
 
 def _outcomes(cm: CompiledModel, b: Belief, variable: str, intention: int | None, context: int = 0):
     """(probability, conditioned belief, intention) for each value of an observable."""
@@ -96,24 +109,32 @@ def _outcomes(cm: CompiledModel, b: Belief, variable: str, intention: int | None
         return out
     name = variable.split("[", 1)[0]
     marginal = b.w if name == "w" else b.t
-    return [(float(marginal[x]), condition_on_bin(b, name, x), intention)
-            for x in range(N_BINS) if marginal[x] > 0]
+    return [(float(marginal[x]), condition_on_bin(b, name, x), intention) for x in range(N_BINS) if marginal[x] > 0]
 
 
-def value_of_information(cm: CompiledModel, b: Belief, objective: str = "wellbeing",
-                         yield_cost: float = 0.0, intention: int | None = None, context: int = 0) -> dict[str, float]:
+def value_of_information(
+    cm: CompiledModel,
+    b: Belief,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    intention: int | None = None,
+    context: int = 0,
+) -> dict[str, float]:
     """Expected gain in utility from observing each of w[k-1], t[k-1], i[k] before deciding."""
     base = expected_utilities(cm, b, objective, yield_cost, intention, context).max()
     voi = {}
     for var in VOI_VARIABLES:
-        informed = sum(p * expected_utilities(cm, bx, objective, yield_cost, ix, context).max()
-                       for p, bx, ix in _outcomes(cm, b, var, intention, context))
+        informed = sum(
+            p * expected_utilities(cm, bx, objective, yield_cost, ix, context).max()
+            for p, bx, ix in _outcomes(cm, b, var, intention, context)
+        )
         voi[var] = float(informed - base)
     return voi
 
 
-def policy_by_bin(cm: CompiledModel, b: Belief, variable: str = "w", objective: str = "wellbeing",
-                  yield_cost: float = 0.0) -> list[int]:
+def policy_by_bin(
+    cm: CompiledModel, b: Belief, variable: str = "w", objective: str = "wellbeing", yield_cost: float = 0.0
+) -> list[int]:
     """Optimal action for each known bin of w[k-1] (or t[k-1]); NaN-free: -1 if impossible."""
     out = []
     for x in range(N_BINS):
@@ -125,11 +146,14 @@ def policy_by_bin(cm: CompiledModel, b: Belief, variable: str = "w", objective: 
     return out
 
 
-def policy_by_intention(cm: CompiledModel, b: Belief, objective: str = "wellbeing",
-                        yield_cost: float = 0.0) -> dict[int, int]:
+def policy_by_intention(
+    cm: CompiledModel, b: Belief, objective: str = "wellbeing", yield_cost: float = 0.0
+) -> dict[int, int]:
     """Optimal action for each known intention (the paper: align with it)."""
-    return {i: best_action(expected_utilities(cm, condition_on_intention(cm, b, i), objective, yield_cost, i))
-            for i in (UNYIELD, YIELD)}
+    return {
+        i: best_action(expected_utilities(cm, condition_on_intention(cm, b, i), objective, yield_cost, i))
+        for i in (UNYIELD, YIELD)
+    }
 
 
 def policy_cost_sweep(cm: CompiledModel, b: Belief, costs) -> dict[str, np.ndarray]:

@@ -34,22 +34,22 @@ class CompiledModel:
     """Transition matrices of both networks; rows are "from", columns "to"."""
 
     model: WBTModel
-    prior_wt: np.ndarray          # (36,) P(w[k-1], t[k-1]) of the initial slice
-    prior_wo: np.ndarray          # (6,)
-    p_intention: np.ndarray       # (2, 6): P(i[k] | w[k-1]) with no previous stated intention
+    prior_wt: np.ndarray  # (36,) P(w[k-1], t[k-1]) of the initial slice
+    prior_wo: np.ndarray  # (6,)
+    p_intention: np.ndarray  # (2, 6): P(i[k] | w[k-1]) with no previous stated intention
     intention_by_state: np.ndarray  # (2, 36): P(i | w) repeated over t (no previous intention)
-    r_joint: np.ndarray           # (2 aR, 2 al, 36, 36): rider step given action and alignment
-    r_joint_marg: np.ndarray      # (2 aR, 36, 36): intention marginalised through P(i | w[k-1])
-    r_other: np.ndarray           # (2 aR, 6, 6): wO step of a scooter event
-    o_joint: np.ndarray           # (2 aO, 36, 36)
-    o_other: np.ndarray           # (6, 6): wO step of a robot event
+    r_joint: np.ndarray  # (2 aR, 2 al, 36, 36): rider step given action and alignment
+    r_joint_marg: np.ndarray  # (2 aR, 36, 36): intention marginalised through P(i | w[k-1])
+    r_other: np.ndarray  # (2 aR, 6, 6): wO step of a scooter event
+    o_joint: np.ndarray  # (2 aO, 36, 36)
+    o_other: np.ndarray  # (6, 6): wO step of a robot event
     fingerprint: str
     #: By previous stated intention ``ip`` (0 none, 1 unyield, 2 yield; see
     #: ``definition.previous_intention_state``): the same three tables per context.  For a model
     #: whose intention ignores ``ip`` (the paper's) the three contexts are identical.
-    p_intention_by_context: np.ndarray        # (3, 2, 6)
-    intention_by_context: np.ndarray          # (3, 2, 36)
-    r_joint_marg_by_context: np.ndarray       # (3, 2 aR, 36, 36)
+    p_intention_by_context: np.ndarray  # (3, 2, 6)
+    intention_by_context: np.ndarray  # (3, 2, 36)
+    r_joint_marg_by_context: np.ndarray  # (3, 2 aR, 36, 36)
     uses_previous_intention: bool = False
 
     def intention_table(self, context: int = 0) -> np.ndarray:
@@ -58,19 +58,19 @@ class CompiledModel:
 
     @classmethod
     def from_model(cls, model: WBTModel) -> CompiledModel:
-        p_t0 = model.tensor("initial", "t[k-1]")                  # (6,)
-        p_w0 = model.tensor("initial", "w[k-1]")                  # (w, t)
+        p_t0 = model.tensor("initial", "t[k-1]")  # (6,)
+        p_w0 = model.tensor("initial", "w[k-1]")  # (w, t)
         prior_wt = (p_w0 * p_t0[None, :]).reshape(N_JOINT)
         prior_wo = model.tensor("initial", "wO[k-1]").copy()
 
-        p_i_ctx = model.tensor("r_dbn", "i[k]")                   # (i, w) or (i, w, ip)
+        p_i_ctx = model.tensor("r_dbn", "i[k]")  # (i, w) or (i, w, ip)
         uses_ip = p_i_ctx.ndim == 3
         if not uses_ip:
             p_i_ctx = np.repeat(p_i_ctx[:, :, None], 3, axis=2)
         p_i = p_i_ctx[:, :, 0]
-        p_t_r = model.tensor("r_dbn", "t[k]")                     # (t', t, aR, al)
-        p_w_r = model.tensor("r_dbn", "w[k]")                     # (w', w, al, t')
-        p_wo_r = model.tensor("r_dbn", "wO[k]")                   # (wO', wO, aR)
+        p_t_r = model.tensor("r_dbn", "t[k]")  # (t', t, aR, al)
+        p_w_r = model.tensor("r_dbn", "w[k]")  # (w', w, al, t')
+        p_wo_r = model.tensor("r_dbn", "wO[k]")  # (wO', wO, aR)
         r_joint = np.empty((2, 2, N_JOINT, N_JOINT))
         for a in range(2):
             for al in range(2):
@@ -79,22 +79,32 @@ class CompiledModel:
         r_joint_marg_by_context = np.empty((3, 2, N_JOINT, N_JOINT))
         for c in range(3):
             for a in range(2):
-                r_joint_marg_by_context[c, a] = sum(intention_by_context[c, i][:, None] * r_joint[a, alignment(i, a)]
-                                                    for i in range(2))
+                r_joint_marg_by_context[c, a] = sum(
+                    intention_by_context[c, i][:, None] * r_joint[a, alignment(i, a)] for i in range(2)
+                )
         intention_by_state = intention_by_context[0].copy()
         r_joint_marg = r_joint_marg_by_context[0].copy()
         r_other = np.stack([p_wo_r[:, :, a].T for a in range(2)])
 
-        p_t_o = model.tensor("o_dbn", "t[k]")                     # (t', t)
-        p_w_o = model.tensor("o_dbn", "w[k]")                     # (w', w, aO, t')
+        p_t_o = model.tensor("o_dbn", "t[k]")  # (t', t)
+        p_w_o = model.tensor("o_dbn", "w[k]")  # (w', w, aO, t')
         o_joint = np.stack([_joint_kernel(p_t_o, p_w_o[:, :, a, :]) for a in range(2)])
         o_other = model.tensor("o_dbn", "wO[k]").T.copy()
 
-        arrays = dict(prior_wt=prior_wt, prior_wo=prior_wo, p_intention=p_i.copy(),
-                      intention_by_state=intention_by_state, r_joint=r_joint,
-                      r_joint_marg=r_joint_marg, r_other=r_other, o_joint=o_joint, o_other=o_other,
-                      p_intention_by_context=np.moveaxis(p_i_ctx, 2, 0).copy(),
-                      intention_by_context=intention_by_context, r_joint_marg_by_context=r_joint_marg_by_context)
+        arrays = dict(
+            prior_wt=prior_wt,
+            prior_wo=prior_wo,
+            p_intention=p_i.copy(),
+            intention_by_state=intention_by_state,
+            r_joint=r_joint,
+            r_joint_marg=r_joint_marg,
+            r_other=r_other,
+            o_joint=o_joint,
+            o_other=o_other,
+            p_intention_by_context=np.moveaxis(p_i_ctx, 2, 0).copy(),
+            intention_by_context=intention_by_context,
+            r_joint_marg_by_context=r_joint_marg_by_context,
+        )
         for arr in arrays.values():
             arr.setflags(write=False)
         return cls(model=model, fingerprint=model.fingerprint(), uses_previous_intention=uses_ip, **arrays)

@@ -67,10 +67,12 @@ class Planning:
     def describe(self) -> str:
         if self.horizon == 1:
             return "H = 1 (myopic, the paper's CIM)"
-        who = (f"schedule {','.join(self.schedule)} (cyclic)" if self.schedule
-               else f"P(scooter next) = {self.p_scooter:g}")
-        return (f"H = {self.horizon}, {who}, P(robot yields) = {self.p_robot_yield:g}, "
-                f"later intentions {self.intentions}")
+        who = (
+            f"schedule {','.join(self.schedule)} (cyclic)" if self.schedule else f"P(scooter next) = {self.p_scooter:g}"
+        )
+        return (
+            f"H = {self.horizon}, {who}, P(robot yields) = {self.p_robot_yield:g}, later intentions {self.intentions}"
+        )
 
 
 def planning_problem(horizon, p_scooter, p_robot_yield, schedule, intentions) -> str | None:
@@ -100,15 +102,15 @@ def parse_schedule(text: str) -> tuple[str, ...]:
 class _Level:
     """The branches of one future event, every matrix stacked over branches ``c``."""
 
-    k_cat: np.ndarray      # (36, C*36) rider kernels (intention likelihood folded in)
-    mass: np.ndarray       # (36, C) row sums: P(intention) factor (1 when none)
-    u_rider: np.ndarray    # (36, C) expected rider utility after the branch
-    wo_cat: np.ndarray     # (6, C*6)
-    wo_u: np.ndarray       # (6, C) expected wO after the branch
-    cost: np.ndarray       # (C,) yield cost paid (tradeoff)
-    singles: np.ndarray    # chance children (robot actions), indices
+    k_cat: np.ndarray  # (36, C*36) rider kernels (intention likelihood folded in)
+    mass: np.ndarray  # (36, C) row sums: P(intention) factor (1 when none)
+    u_rider: np.ndarray  # (36, C) expected rider utility after the branch
+    wo_cat: np.ndarray  # (6, C*6)
+    wo_u: np.ndarray  # (6, C) expected wO after the branch
+    cost: np.ndarray  # (C,) yield cost paid (tradeoff)
+    singles: np.ndarray  # chance children (robot actions), indices
     single_w: np.ndarray
-    pairs: np.ndarray      # (G, 2) decision groups [unyield child, yield child]
+    pairs: np.ndarray  # (G, 2) decision groups [unyield child, yield child]
     pair_w: np.ndarray
 
     @property
@@ -126,8 +128,11 @@ def _tables(cm: CompiledModel, objective: str, yield_cost: float, plan: Planning
     hit = _CACHE.get(key)
     if hit is not None and hit[0] is cm:
         return hit[1]
-    tables = (_build_levels(cm, objective, yield_cost, plan), batch.utility_vectors(cm, objective),
-              batch.scooter_kernels(cm))
+    tables = (
+        _build_levels(cm, objective, yield_cost, plan),
+        batch.utility_vectors(cm, objective),
+        batch.scooter_kernels(cm),
+    )
     if len(_CACHE) >= _CACHE_SIZE:
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = (cm, tables)
@@ -139,12 +144,12 @@ def _build_levels(cm: CompiledModel, objective: str, yield_cost: float, plan: Pl
     out = []
     for j in range(1, plan.horizon):
         ps = plan.p_scooter_at(j)
-        kern: list[np.ndarray] = []      # one rider kernel per branch
-        wok: list[np.ndarray] = []       # its wO kernel
+        kern: list[np.ndarray] = []  # one rider kernel per branch
+        wok: list[np.ndarray] = []  # its wO kernel
         cost: list[float] = []
-        singles: list[int] = []          # chance branches (robot actions) and their weights
+        singles: list[int] = []  # chance branches (robot actions) and their weights
         single_w: list[float] = []
-        pairs: list[list[int]] = []      # decision groups [unyield branch, yield branch] and their weights
+        pairs: list[list[int]] = []  # decision groups [unyield branch, yield branch] and their weights
         pair_w: list[float] = []
         if ps < 1.0:
             for a, q in ((UNYIELD, 1.0 - plan.p_robot_yield), (YIELD, plan.p_robot_yield)):
@@ -168,11 +173,20 @@ def _build_levels(cm: CompiledModel, objective: str, yield_cost: float, plan: Pl
                     wok.append(cm.r_other[a])
                     cost.append(yield_cost if a == YIELD else 0.0)
         kernels, wo_kernels = np.stack(kern), np.stack(wok)
-        out.append(_Level(
-            k_cat=np.concatenate(kern, axis=1), mass=kernels.sum(axis=2).T, u_rider=(kernels @ u).T,
-            wo_cat=np.concatenate(wok, axis=1), wo_u=(wo_kernels @ BIN_VALUES).T, cost=np.array(cost),
-            singles=np.array(singles, dtype=np.int64), single_w=np.array(single_w),
-            pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2), pair_w=np.array(pair_w)))
+        out.append(
+            _Level(
+                k_cat=np.concatenate(kern, axis=1),
+                mass=kernels.sum(axis=2).T,
+                u_rider=(kernels @ u).T,
+                wo_cat=np.concatenate(wok, axis=1),
+                wo_u=(wo_kernels @ BIN_VALUES).T,
+                cost=np.array(cost),
+                singles=np.array(singles, dtype=np.int64),
+                single_w=np.array(single_w),
+                pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2),
+                pair_w=np.array(pair_w),
+            )
+        )
     return out
 
 
@@ -201,8 +215,15 @@ def _rows_per_chunk(levels: list[_Level]) -> int:
     return max(1, (1 << 21) // (nodes * N_JOINT))
 
 
-def lookahead_utilities(cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, objective: str = "wellbeing",
-                        yield_cost: float = 0.0, intention=None, plan: Planning = Planning()) -> np.ndarray:
+def lookahead_utilities(
+    cm: CompiledModel,
+    wt: np.ndarray,
+    wo: np.ndarray,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    intention=None,
+    plan: Planning = Planning(),
+) -> np.ndarray:
     """(n, 2) expected utility summed over this and the next ``H - 1`` events, [unyield, yield].
 
     ``wt`` (n, 36), ``wo`` (n, 6) the beliefs before the open decision; rows with a stated
@@ -212,8 +233,11 @@ def lookahead_utilities(cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, objec
     check_objective(objective, yield_cost)
     wt, wo = np.atleast_2d(np.asarray(wt, dtype=float)), np.atleast_2d(np.asarray(wo, dtype=float))
     n = wt.shape[0]
-    intention = np.full(n, -1, dtype=np.int64) if intention is None else \
-        np.broadcast_to(np.asarray(intention, dtype=np.int64), (n,))
+    intention = (
+        np.full(n, -1, dtype=np.int64)
+        if intention is None
+        else np.broadcast_to(np.asarray(intention, dtype=np.int64), (n,))
+    )
     levels, vectors, kernels = _tables(cm, objective, yield_cost, plan)
     q = batch.expected_utilities(cm, wt, wo, objective, yield_cost, intention, vectors)
     if plan.horizon == 1:
@@ -228,11 +252,18 @@ def lookahead_utilities(cm: CompiledModel, wt: np.ndarray, wo: np.ndarray, objec
     return q
 
 
-def recommend_ahead(cm: CompiledModel, b: Belief, objective: str = "wellbeing", yield_cost: float = 0.0,
-                    intention: int | None = None, plan: Planning = Planning()) -> Recommendation:
+def recommend_ahead(
+    cm: CompiledModel,
+    b: Belief,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    intention: int | None = None,
+    plan: Planning = Planning(),
+) -> Recommendation:
     """The tracker's recommendation under ``plan``; ``expected_utility`` holds the H-event sums."""
     if plan.horizon == 1:
         return recommend(cm, b, objective, yield_cost, intention)
-    q = lookahead_utilities(cm, b.wt[None, :], b.wo[None, :], objective, yield_cost,
-                            -1 if intention is None else intention, plan)[0]
+    q = lookahead_utilities(
+        cm, b.wt[None, :], b.wo[None, :], objective, yield_cost, -1 if intention is None else intention, plan
+    )[0]
     return Recommendation(objective, float(yield_cost), q, best_action(q), intention is not None)

@@ -32,8 +32,9 @@ def predict(cm: CompiledModel, b: Belief, future: Iterable[PlannedEvent]) -> lis
     return out
 
 
-def scooter_curve(cm: CompiledModel, action: int, aligned: bool, n_events: int = 10,
-                  start: Belief | None = None) -> dict[str, np.ndarray]:
+def scooter_curve(
+    cm: CompiledModel, action: int, aligned: bool, n_events: int = 10, start: Belief | None = None
+) -> dict[str, np.ndarray]:
     """Expected w, t, wO over ``n_events`` consecutive scooter events (paper Fig. 5).
 
     Action and alignment are fixed evidence at every event; alignment with a known action

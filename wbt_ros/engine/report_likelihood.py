@@ -34,7 +34,7 @@ class ReportLikelihood:
         idx = np.arange(N_BINS)
         if self.sd_bins == 0:
             return np.eye(N_BINS)
-        m = np.exp(-((idx[:, None] - idx[None, :]) ** 2) / (2.0 * self.sd_bins ** 2))
+        m = np.exp(-((idx[:, None] - idx[None, :]) ** 2) / (2.0 * self.sd_bins**2))
         return m / m.sum(axis=0, keepdims=True)
 
     def likelihood(self, score: float) -> np.ndarray:

@@ -43,8 +43,7 @@ from .events import Contributor, DecisionTimeout, Event, RiderIntention, RiderRe
 from .tracker import DEFAULT_AGENT, BeliefTracker, EventRejected, Outcome
 
 #: Tie-break between events with the same stamp: the protocol's natural order.
-KIND_RANK = {Contributor: 0, RiderIntention: 1, RobotAction: 2, ScooterAction: 3, RiderReport: 4,
-             DecisionTimeout: 5}
+KIND_RANK = {Contributor: 0, RiderIntention: 1, RobotAction: 2, ScooterAction: 3, RiderReport: 4, DecisionTimeout: 5}
 #: Producer name of the synthetic timeout entries.
 TIMEOUT_PRODUCER = "wbt/decision_timeout"
 
@@ -69,13 +68,25 @@ class StampedEvent:
 
     def key(self) -> tuple:
         """Total order independent of arrival; equal keys = the same event (a duplicate)."""
-        return (self.stamp_ns, KIND_RANK[type(self.event)], self.producer, self.agent_id, self.trip_id,
-                repr(self.event))
+        return (
+            self.stamp_ns,
+            KIND_RANK[type(self.event)],
+            self.producer,
+            self.agent_id,
+            self.trip_id,
+            repr(self.event),
+        )
 
     def to_dict(self) -> dict[str, Any]:
         e = self.event
-        d = {"stamp_ns": self.stamp_ns, "kind": type(e).__name__, "trip_id": self.trip_id,
-             "agent_id": self.agent_id, "producer": self.producer, "source": self.source}
+        d = {
+            "stamp_ns": self.stamp_ns,
+            "kind": type(e).__name__,
+            "trip_id": self.trip_id,
+            "agent_id": self.agent_id,
+            "producer": self.producer,
+            "source": self.source,
+        }
         d.update(e.__dict__)
         return d
 
@@ -84,8 +95,14 @@ class StampedEvent:
         kinds = {k.__name__: k for k in KIND_RANK}
         kind = kinds[d["kind"]]
         values = {f.name: d[f.name] for f in fields(kind)}
-        return cls(int(d["stamp_ns"]), kind(**values), str(d["trip_id"]), str(d["agent_id"]), str(d["producer"]),
-                   str(d.get("source", "")))
+        return cls(
+            int(d["stamp_ns"]),
+            kind(**values),
+            str(d["trip_id"]),
+            str(d["agent_id"]),
+            str(d["producer"]),
+            str(d.get("source", "")),
+        )
 
 
 class _Fold:
@@ -93,19 +110,28 @@ class _Fold:
     :meth:`Timeline._apply` copies it before changing it (most events do not), so snapshots
     share it for free."""
 
-    __slots__ = ("trip_id", "ended_trips", "decisions", "open_ns", "last_seen", "timeouts", "last_timeout",
-                 "trips", "evicted")
+    __slots__ = (
+        "trip_id",
+        "ended_trips",
+        "decisions",
+        "open_ns",
+        "last_seen",
+        "timeouts",
+        "last_timeout",
+        "trips",
+        "evicted",
+    )
 
     def __init__(self):
         self.trip_id = ""
         self.ended_trips: frozenset = frozenset()
-        self.decisions = 0          # decision ids are 1, 2, ... over the node's life
+        self.decisions = 0  # decision ids are 1, 2, ... over the node's life
         self.open_ns: int | None = None
         self.last_seen: dict[str, int] = {}
         self.timeouts = 0
         self.last_timeout = ""
         self.trips = 0
-        self.evicted: tuple = ()   # (agent, stamp_ns) of every eviction, oldest first
+        self.evicted: tuple = ()  # (agent, stamp_ns) of every eviction, oldest first
 
     def copy(self) -> _Fold:
         f = _Fold.__new__(_Fold)
@@ -115,10 +141,17 @@ class _Fold:
         return f
 
     def to_dict(self) -> dict[str, Any]:
-        return {"trip_id": self.trip_id, "ended_trips": sorted(self.ended_trips), "decisions": self.decisions,
-                "open_ns": self.open_ns, "last_seen": dict(sorted(self.last_seen.items())),
-                "timeouts": self.timeouts, "last_timeout": self.last_timeout, "trips": self.trips,
-                "evicted": [list(x) for x in self.evicted]}
+        return {
+            "trip_id": self.trip_id,
+            "ended_trips": sorted(self.ended_trips),
+            "decisions": self.decisions,
+            "open_ns": self.open_ns,
+            "last_seen": dict(sorted(self.last_seen.items())),
+            "timeouts": self.timeouts,
+            "last_timeout": self.last_timeout,
+            "trips": self.trips,
+            "evicted": [list(x) for x in self.evicted],
+        }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> _Fold:
@@ -136,7 +169,7 @@ class _Entry:
 
     def __init__(self, event: StampedEvent, key: tuple):
         self.event, self.key = event, key
-        self.before: tuple | None = None   # (tracker snapshot, fold) before this entry
+        self.before: tuple | None = None  # (tracker snapshot, fold) before this entry
         self.rejection: str | None = None  # why it does not fit (None = applied)
 
 
@@ -146,18 +179,23 @@ class InsertResult:
 
     outcome: Outcome = Outcome(False, False)
     duplicate: bool = False
-    reordered: bool = False            # inserted before later entries (a rewind)
-    pending: str | None = None         # held: does not fit the protocol at its place (yet)
-    rejected: list = field(default_factory=list)   # (StampedEvent, reason): final rejections committed now
-    timeouts: int = 0                  # decisions closed by the timeout rule in this call
-    evicted: list = field(default_factory=list)    # (agent, stamp_ns) newly evicted
+    reordered: bool = False  # inserted before later entries (a rewind)
+    pending: str | None = None  # held: does not fit the protocol at its place (yet)
+    rejected: list = field(default_factory=list)  # (StampedEvent, reason): final rejections committed now
+    timeouts: int = 0  # decisions closed by the timeout rule in this call
+    evicted: list = field(default_factory=list)  # (agent, stamp_ns) newly evicted
 
 
 class Timeline:
     """The history around a BeliefTracker; ``tracker`` always holds the state after every entry."""
 
-    def __init__(self, tracker: BeliefTracker, reorder_window_s: float = 0.1, decision_timeout_s: float = 10.0,
-                 max_agents: int = 8):
+    def __init__(
+        self,
+        tracker: BeliefTracker,
+        reorder_window_s: float = 0.1,
+        decision_timeout_s: float = 10.0,
+        max_agents: int = 8,
+    ):
         self.tracker = tracker
         self.configure(reorder_window_s, decision_timeout_s, max_agents)
         self.horizon_ns: int | None = None
@@ -237,15 +275,19 @@ class Timeline:
                 raise EventRejected("void: the decision was closed in time")
             outcome = tr.close_unknown()
             fold.timeouts += 1
-            fold.last_timeout = (f"decision {fold.decisions} (other road user {tr.agent or 'default'!r}, opened at "
-                                 f"{e.opened_ns / 1e9:.3f} s) closed after {(se.stamp_ns - e.opened_ns) / 1e9:g} s "
-                                 "without a scooter_action: action marginalised")
+            fold.last_timeout = (
+                f"decision {fold.decisions} (other road user {tr.agent or 'default'!r}, opened at "
+                f"{e.opened_ns / 1e9:.3f} s) closed after {(se.stamp_ns - e.opened_ns) / 1e9:g} s "
+                "without a scooter_action: action marginalised"
+            )
             fold.open_ns = None
             return outcome
         if isinstance(e, (Contributor, RobotAction, ScooterAction)):
             if tr.decision_open and tr.agent is not None and se.agent_id != tr.agent:
-                raise EventRejected(f"names other road user {se.agent_id or 'default'!r} while the open decision "
-                                    f"concerns {tr.agent or 'default'!r}")
+                raise EventRejected(
+                    f"names other road user {se.agent_id or 'default'!r} while the open decision "
+                    f"concerns {tr.agent or 'default'!r}"
+                )
             refocused = tr.agent is not None and tr.agent != se.agent_id
             tr.focus(se.agent_id)
             last_seen = dict(fold.last_seen)
@@ -295,8 +337,10 @@ class Timeline:
         if se.stamp_ns < limit:
             self.too_old += 1
             age = (now_ns - se.stamp_ns) / 1e9
-            raise EventTooOld(f"stamped {age:.3f} s before now, older than the reorder window "
-                              f"({self.window_ns / 1e9:g} s): too late to put in order")
+            raise EventTooOld(
+                f"stamped {age:.3f} s before now, older than the reorder window "
+                f"({self.window_ns / 1e9:g} s): too late to put in order"
+            )
         result = InsertResult()
         key = se.key()
         idx = bisect.bisect_left(self.keys, key)
@@ -335,8 +379,9 @@ class Timeline:
             self._refold(idx)
             self.reorders += 1
             result.reordered = True
-            result.outcome = Outcome(not _same_belief(before_belief, self.tracker.belief),
-                                     before_rec != self._rec_signature())
+            result.outcome = Outcome(
+                not _same_belief(before_belief, self.tracker.belief), before_rec != self._rec_signature()
+            )
         result.pending = entry.rejection
         return entry
 
@@ -344,21 +389,30 @@ class Timeline:
         """What the recommendation is a function of (objective and cost aside): compared instead
         of computing it twice per rewind."""
         tr = self.tracker
-        return (tr.belief.wt.tobytes(), tr.belief.wo.tobytes(), tr.intention, tr.phase, self.fold.decisions,
-                tr.agent)
+        return (tr.belief.wt.tobytes(), tr.belief.wo.tobytes(), tr.intention, tr.phase, self.fold.decisions, tr.agent)
 
     def _advance(self, now_ns: int, result: InsertResult) -> None:
         # Timeouts first: their stamps are after the previous horizon (see module docstring).
-        while self.timeout_ns and self.tracker.decision_open and self.fold.open_ns is not None \
-                and now_ns >= self.fold.open_ns + self.timeout_ns:
+        while (
+            self.timeout_ns
+            and self.tracker.decision_open
+            and self.fold.open_ns is not None
+            and now_ns >= self.fold.open_ns + self.timeout_ns
+        ):
             opened = self.fold.open_ns
             stamp = opened + self.timeout_ns
             if self.horizon_ns is not None:
                 stamp = max(stamp, self.horizon_ns)
             # DecisionTimeout is the timeline's own event (not in engine.events.Event); the agent is
             # the open decision's. Left for the timeline's owner to type (issue 13 lint landing).
-            se = StampedEvent(stamp, DecisionTimeout(opened), self.fold.trip_id,  # type: ignore[arg-type]
-                              self.tracker.agent, TIMEOUT_PRODUCER, "decision_timeout_s")  # type: ignore[arg-type]
+            se = StampedEvent(
+                stamp,
+                DecisionTimeout(opened),  # type: ignore[arg-type]
+                self.fold.trip_id,
+                self.tracker.agent,  # type: ignore[arg-type]
+                TIMEOUT_PRODUCER,
+                "decision_timeout_s",
+            )
             key = se.key()
             idx = bisect.bisect_left(self.keys, key)
             if idx < len(self.keys) and self.keys[idx] == key:
@@ -366,8 +420,10 @@ class Timeline:
             before = self.fold.timeouts
             sub = InsertResult()
             self._place(se, key, idx, sub)
-            result.outcome = Outcome(result.outcome.belief_changed or sub.outcome.belief_changed,
-                                     result.outcome.recommendation_due or sub.outcome.recommendation_due)
+            result.outcome = Outcome(
+                result.outcome.belief_changed or sub.outcome.belief_changed,
+                result.outcome.recommendation_due or sub.outcome.recommendation_due,
+            )
             result.timeouts += self.fold.timeouts - before
             if self.fold.timeouts == before:
                 break
@@ -386,7 +442,7 @@ class Timeline:
             del self.keys[:n]
         evicted = self.fold.evicted
         if len(evicted) > self._reported_evictions:
-            result.evicted.extend(evicted[self._reported_evictions:])
+            result.evicted.extend(evicted[self._reported_evictions :])
             self._reported_evictions = len(evicted)
 
     # -- persistence --------------------------------------------------------------------
@@ -407,11 +463,20 @@ class Timeline:
             self.tracker.restore(live)
         else:
             base, fold = current, self.fold
-        return {**current, "timeline": {"base": base, "fold": fold.to_dict(), "horizon_ns": self.horizon_ns,
-                                     "history": [e.event.to_dict() for e in self.entries],
-                                     "duplicates": self.duplicates, "reorders": self.reorders,
-                                     "too_old": self.too_old, "reported_evictions": self._reported_evictions,
-                                     "latest_stamp_ns": self.latest_stamp_ns}}
+        return {
+            **current,
+            "timeline": {
+                "base": base,
+                "fold": fold.to_dict(),
+                "horizon_ns": self.horizon_ns,
+                "history": [e.event.to_dict() for e in self.entries],
+                "duplicates": self.duplicates,
+                "reorders": self.reorders,
+                "too_old": self.too_old,
+                "reported_evictions": self._reported_evictions,
+                "latest_stamp_ns": self.latest_stamp_ns,
+            },
+        }
 
     def load_state(self, state: dict[str, Any], where: str = "checkpoint") -> None:
         """Restore base state and history, re-applying the history (exact); CheckpointError if bad."""

@@ -64,16 +64,23 @@ def check_planning(compiled: CompiledModel, planning: Planning) -> None:
     (``ip[k]``, e.g. ``params/selected_model.yaml``) that would be wrong, so it is refused.
     """
     if planning.horizon > 1 and compiled.uses_previous_intention:
-        raise ValueError(f"planning_horizon {planning.horizon} is not supported for a model whose intention "
-                         "depends on the previous stated intention (ip[k]); use planning_horizon 1 with it")
+        raise ValueError(
+            f"planning_horizon {planning.horizon} is not supported for a model whose intention "
+            "depends on the previous stated intention (ip[k]); use planning_horizon 1 with it"
+        )
 
 
 class BeliefTracker:
     """Live belief over (w, t) jointly and wO, for one rider and one other road user."""
 
-    def __init__(self, model: WBTModel | CompiledModel, objective: str = "wellbeing",
-                 yield_cost: float = 0.0, report_likelihood: ReportLikelihood | None = None,
-                 planning: Planning | None = None):
+    def __init__(
+        self,
+        model: WBTModel | CompiledModel,
+        objective: str = "wellbeing",
+        yield_cost: float = 0.0,
+        report_likelihood: ReportLikelihood | None = None,
+        planning: Planning | None = None,
+    ):
         self.compiled = model if isinstance(model, CompiledModel) else CompiledModel.from_model(model)
         check_objective(objective, yield_cost)
         self.objective = objective
@@ -172,8 +179,9 @@ class BeliefTracker:
         if who not in CONTRIBUTORS:
             raise EventRejected(f"contributor must be one of {CONTRIBUTORS}, got {who!r}")
         if self.phase == DECISION_OPEN:
-            raise EventRejected(f"contributor {who!r} while a scooter decision is open "
-                                "(its scooter_action must come first)")
+            raise EventRejected(
+                f"contributor {who!r} while a scooter decision is open (its scooter_action must come first)"
+            )
         if who == "scooter":
             self.phase = DECISION_OPEN
             self.intention = None
@@ -195,8 +203,7 @@ class BeliefTracker:
         if self.phase != DECISION_OPEN:
             raise EventRejected("rider intention with no open decision (contributor 'scooter' first)")
         if self.intention is not None:
-            raise EventRejected(f"second rider intention for this decision (already "
-                                f"{ACTION_STATES[self.intention]!r})")
+            raise EventRejected(f"second rider intention for this decision (already {ACTION_STATES[self.intention]!r})")
         try:
             new = B.condition_on_intention(self.compiled, self.belief, intention, self.context)
         except B.ImpossibleEvidence as exc:
@@ -222,8 +229,12 @@ class BeliefTracker:
         for name, score, axis in (("well-being", wellbeing, 0), ("trust", trust, 1)):
             if score is None:
                 continue
-            if isinstance(score, bool) or not isinstance(score, (int, float)) or not math.isfinite(score) \
-                    or not 1.0 <= score <= 7.0:
+            if (
+                isinstance(score, bool)
+                or not isinstance(score, (int, float))
+                or not math.isfinite(score)
+                or not 1.0 <= score <= 7.0
+            ):
                 raise EventRejected(f"{name} report must be a number in [1, 7], got {score!r}")
             row = self._report_matrix[likert_to_bin(float(score))]
             lik *= row[:, None] if axis == 0 else row[None, :]
@@ -264,8 +275,9 @@ class BeliefTracker:
     def recommend(self) -> Recommendation:
         """Recommendation for the open (or the next) scooter decision (see :attr:`planning`)."""
         if self.planning.horizon > 1:
-            return recommend_ahead(self.compiled, self.belief, self.objective, self.yield_cost, self.intention,
-                                   self.planning)
+            return recommend_ahead(
+                self.compiled, self.belief, self.objective, self.yield_cost, self.intention, self.planning
+            )
         return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention, self.context)
 
     def other_summaries(self) -> list[tuple[str, np.ndarray, float, float]]:
@@ -281,12 +293,26 @@ class BeliefTracker:
     # -- persistence --------------------------------------------------------------------
     def snapshot(self) -> tuple:
         """Cheap and complete: beliefs are immutable, ``others`` is replaced, never mutated."""
-        return (self.belief, self.phase, self.intention, self.events_processed, self.agent, self.others,
-                self.previous_intention)
+        return (
+            self.belief,
+            self.phase,
+            self.intention,
+            self.events_processed,
+            self.agent,
+            self.others,
+            self.previous_intention,
+        )
 
     def restore(self, snap: tuple) -> None:
-        (self.belief, self.phase, self.intention, self.events_processed, self.agent, self.others,
-         self.previous_intention) = snap
+        (
+            self.belief,
+            self.phase,
+            self.intention,
+            self.events_processed,
+            self.agent,
+            self.others,
+            self.previous_intention,
+        ) = snap
 
     def state_dict(self) -> dict[str, Any]:
         """JSON-ready state: restoring it reproduces every later output exactly.
@@ -322,13 +348,21 @@ class BeliefTracker:
         for name, arr, size in (("wt", wt, N_JOINT), ("wo", wo, N_BINS)):
             if arr.shape != (size,) or not np.isfinite(arr).all() or (arr < 0).any() or abs(arr.sum() - 1) > 1e-9:
                 raise CheckpointError(f"{where}: belief '{name}' is not a probability vector of length {size}")
-        if phase not in (IDLE, ROBOT_TURN, DECISION_OPEN) or intention not in (None, 0, 1) \
-                or (intention is not None and phase != DECISION_OPEN) \
-                or not isinstance(count, int) or count < 0 or previous not in (None, 0, 1):
+        if (
+            phase not in (IDLE, ROBOT_TURN, DECISION_OPEN)
+            or intention not in (None, 0, 1)
+            or (intention is not None and phase != DECISION_OPEN)
+            or not isinstance(count, int)
+            or count < 0
+            or previous not in (None, 0, 1)
+        ):
             raise CheckpointError(f"{where}: inconsistent protocol state")
         agent, others_raw = state.get("agent", DEFAULT_AGENT), state.get("others", {})
-        if not (agent is None or isinstance(agent, str)) or not isinstance(others_raw, dict) \
-                or (agent is None and others_raw):
+        if (
+            not (agent is None or isinstance(agent, str))
+            or not isinstance(others_raw, dict)
+            or (agent is None and others_raw)
+        ):
             raise CheckpointError(f"{where}: malformed agent table")
         others = {}
         for name, vec in others_raw.items():
@@ -336,8 +370,14 @@ class BeliefTracker:
                 arr = np.asarray(vec, dtype=float)
             except (TypeError, ValueError):
                 arr = np.zeros(0)
-            if not isinstance(name, str) or name == agent or arr.shape != (N_BINS,) or not np.isfinite(arr).all() \
-                    or (arr < 0).any() or abs(arr.sum() - 1) > 1e-9:
+            if (
+                not isinstance(name, str)
+                or name == agent
+                or arr.shape != (N_BINS,)
+                or not np.isfinite(arr).all()
+                or (arr < 0).any()
+                or abs(arr.sum() - 1) > 1e-9
+            ):
                 raise CheckpointError(f"{where}: wO of agent {name!r} is not a probability vector of length {N_BINS}")
             others[name] = arr
         self.belief = B.Belief(wt, wo)

@@ -53,16 +53,16 @@ NAMES = ("persistence", "majority", "logistic", "beta_reputation")
 class Features:
     """Per-event inputs of every baseline (arrays over all events of the log)."""
 
-    condition: np.ndarray        # 0..N_CONDITIONS-1 (EventArrays.kernel_ids)
-    prev_condition: np.ndarray   # condition of the previous event, -1 for the first
-    prev_intention: np.ndarray   # rider's last stated intention before this event, -1 none
-    position: np.ndarray         # event index within the rider, capped at 9
-    robot_yields: np.ndarray     # counts before this event (inclusive for this event's own step)
-    aligned_so_far: np.ndarray   # aligned scooter events up to and including this one
+    condition: np.ndarray  # 0..N_CONDITIONS-1 (EventArrays.kernel_ids)
+    prev_condition: np.ndarray  # condition of the previous event, -1 for the first
+    prev_intention: np.ndarray  # rider's last stated intention before this event, -1 none
+    position: np.ndarray  # event index within the rider, capped at 9
+    robot_yields: np.ndarray  # counts before this event (inclusive for this event's own step)
+    aligned_so_far: np.ndarray  # aligned scooter events up to and including this one
     misaligned_so_far: np.ndarray
-    one_step_code: np.ndarray    # categorical code of the one-step inputs (w/t)
+    one_step_code: np.ndarray  # categorical code of the one-step inputs (w/t)
     one_step_i_code: np.ndarray  # ... of the intention inputs
-    open_code: np.ndarray        # ... of the open-loop inputs (w/t)
+    open_code: np.ndarray  # ... of the open-loop inputs (w/t)
     open_i_code: np.ndarray
 
     @classmethod
@@ -107,10 +107,12 @@ class Features:
     def one_hot_inputs(self, ev, rows: np.ndarray, setting: str, target: str) -> np.ndarray:
         """Design matrix (one-hot blocks, plus the history counts for open loop)."""
         blocks = []
+
         def hot(values, size):
             out = np.zeros((len(rows), size))
             out[np.arange(len(rows)), values] = 1.0
             return out
+
         if setting == "one_step":
             blocks += [hot(np.maximum(ev.w_prev[rows], 0), N_BINS), hot(np.maximum(ev.t_prev[rows], 0), N_BINS)]
         else:
@@ -118,8 +120,12 @@ class Features:
             if target == "i":  # predicted before it is stated: not this event's own alignment
                 al = ev.alignment[rows]
                 ali, mis = ali - (ev.scooter[rows] & (al == 1)), mis - (ev.scooter[rows] & (al == 0))
-            blocks += [hot(self.position[rows], 10), self.robot_yields[rows, None].astype(float),
-                       ali[:, None].astype(float), mis[:, None].astype(float)]
+            blocks += [
+                hot(self.position[rows], 10),
+                self.robot_yields[rows, None].astype(float),
+                ali[:, None].astype(float),
+                mis[:, None].astype(float),
+            ]
         if target == "i":
             blocks.append(hot(self.prev_condition[rows] + 1, N_CONDITIONS + 1))
         else:
@@ -135,6 +141,7 @@ class PartialPredictions:
 
 
 # --- the individual baselines -------------------------------------------------------------
+
 
 def persistence_bins(prev_bins: np.ndarray, train_prev: np.ndarray, train_truth: np.ndarray) -> np.ndarray:
     same = float(np.mean(train_prev == train_truth)) if len(train_truth) else 1.0
@@ -162,8 +169,16 @@ def _design(x: np.ndarray) -> np.ndarray:
     return np.hstack([x, np.ones((len(x), 1))])
 
 
-def fit_logistic(x: np.ndarray, y: np.ndarray, weight: np.ndarray, card: int, c: float = 1.0,
-                 theta: np.ndarray | None = None, tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:
+def fit_logistic(
+    x: np.ndarray,
+    y: np.ndarray,
+    weight: np.ndarray,
+    card: int,
+    c: float = 1.0,
+    theta: np.ndarray | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 50,
+) -> np.ndarray:
     """scikit-learn's ``LogisticRegression(C=c)`` objective, solved by damped Newton in numpy.
 
     Minimises ``c * sum_i weight_i * (-log p_i[y_i]) + 0.5 * ||coef||^2`` (intercepts not
@@ -178,8 +193,14 @@ def fit_logistic(x: np.ndarray, y: np.ndarray, weight: np.ndarray, card: int, c:
     return fit_logistic_counts(x, counts, c, theta, tol, max_iter)
 
 
-def fit_logistic_counts(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta: np.ndarray | None = None,
-                        tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:
+def fit_logistic_counts(
+    x: np.ndarray,
+    counts: np.ndarray,
+    c: float = 1.0,
+    theta: np.ndarray | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 50,
+) -> np.ndarray:
     """:func:`fit_logistic` on rows of distinct inputs ``x`` with class counts ``counts`` (n, card).
 
     The same objective as one row per (input, class) with its count as weight, with fewer rows:
@@ -199,7 +220,7 @@ def fit_logistic_counts(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta
     def objective(th):
         p = _probs(xd, th, card)
         logp = np.log(np.clip(p, 1e-300, None), where=seen, out=np.zeros_like(p))
-        return -c * np.sum(counts * logp) + 0.5 * np.sum(penal[:, None] * th ** 2)
+        return -c * np.sum(counts * logp) + 0.5 * np.sum(penal[:, None] * th**2)
 
     value = objective(theta)
     for _ in range(max_iter):
@@ -211,10 +232,10 @@ def fit_logistic_counts(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta
             hess = c * (xd.T * w) @ xd + np.diag(penal)
         else:
             # sum_n N_n (diag(p_n) - p_n p_n^T) (x) x_n x_n^T without an (n, D*K*K) intermediate
-            z = (xd[:, :, None] * pk[:, None, :]).reshape(len(xd), n_feat * k)          # (n, D*K)
+            z = (xd[:, :, None] * pk[:, None, :]).reshape(len(xd), n_feat * k)  # (n, D*K)
             zw = z.T * total
             hess = -zw @ z
-            blocks = (zw @ xd).reshape(n_feat, k, n_feat)                                # [d, k, e]
+            blocks = (zw @ xd).reshape(n_feat, k, n_feat)  # [d, k, e]
             h4 = hess.reshape(n_feat, k, n_feat, k)
             for j in range(k):
                 h4[:, j, :, j] += blocks[:, j, :]
@@ -239,9 +260,16 @@ def fit_logistic_counts(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta
     return theta
 
 
-def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta: np.ndarray | None = None,
-                       tol: float = 1e-10, max_iter: int = 50, chord_counts: np.ndarray | None = None,
-                       chord_steps: int = 3) -> np.ndarray:
+def fit_logistic_folds(
+    x: np.ndarray,
+    counts: np.ndarray,
+    c: float = 1.0,
+    theta: np.ndarray | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 50,
+    chord_counts: np.ndarray | None = None,
+    chord_steps: int = 3,
+) -> np.ndarray:
     """:func:`fit_logistic_counts` for several folds at once: ``counts`` is (folds, n, card).
 
     Every fold's rows are the same distinct inputs ``x`` (a fold's absent inputs have zero
@@ -262,7 +290,7 @@ def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta:
     penal = np.ones(n_feat)
     penal[-1] = 0.0
     theta = np.zeros((n_folds, n_feat, k)) if theta is None else theta.copy()
-    total = counts.sum(axis=2)                                   # (F, n)
+    total = counts.sum(axis=2)  # (F, n)
     target = counts[:, :, 1:2] if card == 2 else counts
     seen = counts > 0
     ridge = np.diag(np.repeat(penal, k)) + 1e-9 * np.eye(n_feat * k)
@@ -280,10 +308,10 @@ def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta:
 
     def objective(th, cnt, sn):
         logp = np.log(np.clip(probs(th), 1e-300, None), where=sn, out=np.zeros(cnt.shape))
-        return -c * np.sum(cnt * logp, axis=(1, 2)) + 0.5 * np.sum(penal[None, :, None] * th ** 2, axis=(1, 2))
+        return -c * np.sum(cnt * logp, axis=(1, 2)) + 0.5 * np.sum(penal[None, :, None] * th**2, axis=(1, 2))
 
     def gradient(th, pk, tot, tgt):
-        r = (tot[:, :, None] * pk - tgt).transpose(1, 0, 2).reshape(n, -1)              # (n, F K)
+        r = (tot[:, :, None] * pk - tgt).transpose(1, 0, 2).reshape(n, -1)  # (n, F K)
         return c * (xd.T @ r).reshape(n_feat, len(th), k).transpose(1, 0, 2) + penal[None, :, None] * th
 
     def hessian(pk, tot):
@@ -293,10 +321,10 @@ def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta:
             return c * ((xd.T[None] * w[:, None, :]) @ xd[None]) + ridge[None]
         # sum_n N_n (x_n x_n^T) (x) (diag(p_n) - p_n p_n^T): the products x_nd x_ne are mostly
         # zero (one-hot inputs), so the sum runs over the nonzero pairs only (sparse matmul)
-        m = pk[:, :, :, None] * -pk[:, :, None, :]                         # (A, n, K, K)
+        m = pk[:, :, :, None] * -pk[:, :, None, :]  # (A, n, K, K)
         m[:, :, np.arange(k), np.arange(k)] += pk
         m *= tot[:, :, None, None]
-        hs = pairs @ m.transpose(1, 0, 2, 3).reshape(n, n_act * k * k)      # (D*D, A*K*K)
+        hs = pairs @ m.transpose(1, 0, 2, 3).reshape(n, n_act * k * k)  # (D*D, A*K*K)
         hess = hs.reshape(n_feat, n_feat, n_act, k, k).transpose(2, 0, 3, 1, 4).reshape(n_act, n_feat * k, n_feat * k)
         return c * hess + ridge[None]
 
@@ -312,7 +340,7 @@ def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta:
             chord = chord - (grad.reshape(n_folds, -1) @ inv.T).reshape(theta.shape)
         with np.errstate(all="ignore"):
             chord_value = objective(chord, counts, seen)
-        better = chord_value <= value          # a fold the shared Hessian does not suit keeps its start
+        better = chord_value <= value  # a fold the shared Hessian does not suit keeps its start
         theta[better], value[better] = chord[better], chord_value[better]
     active = np.arange(n_folds)
     for _ in range(max_iter):
@@ -327,8 +355,9 @@ def fit_logistic_folds(x: np.ndarray, counts: np.ndarray, c: float = 1.0, theta:
         # Newton decrement^2 / 2 = the quadratic model's promised decrease: once it is below the
         # tolerance the full step lands within rounding of the optimum (and the objective could
         # not tell a better point from a worse one there, so no line search)
-        done = 0.5 * np.sum(grad.reshape(n_act, -1) * step.reshape(n_act, -1), axis=1) <= \
-            tol * np.maximum(1.0, np.abs(old))
+        done = 0.5 * np.sum(grad.reshape(n_act, -1) * step.reshape(n_act, -1), axis=1) <= tol * np.maximum(
+            1.0, np.abs(old)
+        )
         t = np.ones(n_act)
         pending = np.flatnonzero(~done)
         candidate = th - step
@@ -359,12 +388,19 @@ def _feature_pairs(xd: np.ndarray):
         pair_rows.append(np.full(len(de), r))
         pair_idx.append(de)
         values.append((xd[r, nz][:, None] * xd[r, nz][None, :]).reshape(-1))
-    return csr_matrix((np.concatenate(values), (np.concatenate(pair_idx), np.concatenate(pair_rows))),
-                      shape=(d * d, n))
+    return csr_matrix((np.concatenate(values), (np.concatenate(pair_idx), np.concatenate(pair_rows))), shape=(d * d, n))
 
 
-def logistic_folds(x_distinct: np.ndarray, inverse: np.ndarray, y: np.ndarray, fold: np.ndarray, n_folds: int,
-                   card: int, warm: dict | None = None, key=None) -> np.ndarray:
+def logistic_folds(
+    x_distinct: np.ndarray,
+    inverse: np.ndarray,
+    y: np.ndarray,
+    fold: np.ndarray,
+    n_folds: int,
+    card: int,
+    warm: dict | None = None,
+    key=None,
+) -> np.ndarray:
     """Every fold's logistic regression fitted on the other folds, predicting its own rows.
 
     ``x_distinct``: the distinct inputs of all rows; ``inverse``: each row's input; ``y``:
@@ -399,8 +435,9 @@ def _probs(xd: np.ndarray, theta: np.ndarray, card: int) -> np.ndarray:
     return e / e.sum(axis=1, keepdims=True)
 
 
-def logistic(x_train, y_train, x_test, card: int, codes_train, codes_test, warm: dict | None = None,
-             key=None) -> np.ndarray:
+def logistic(
+    x_train, y_train, x_test, card: int, codes_train, codes_test, warm: dict | None = None, key=None
+) -> np.ndarray:
     """Multinomial LR fitted on the distinct inputs with their class counts.
 
     ``warm[key]`` keeps the previous fold's coefficients to start the next fit (same optimum,
@@ -465,8 +502,14 @@ def _beta_fit(batched_nll, x0) -> np.ndarray:
         values = batched_nll(np.vstack([x[None, :], x[None, :] + np.diag(h)]))
         return values[0], (values[1:] - values[0]) / np.diag(steps)
 
-    res = minimize(fun_and_grad, x0, jac=True, method="L-BFGS-B", bounds=[(-LOG_BOUND, LOG_BOUND)] * p,
-                   options={"ftol": 1e-8, "gtol": 1e-4})
+    res = minimize(
+        fun_and_grad,
+        x0,
+        jac=True,
+        method="L-BFGS-B",
+        bounds=[(-LOG_BOUND, LOG_BOUND)] * p,
+        options={"ftol": 1e-8, "gtol": 1e-4},
+    )
     return res.x
 
 
@@ -480,8 +523,8 @@ class BetaReputation:
     """Guo-and-Yang-style Beta trust; ``theta`` are log-parameters (kept for warm starts)."""
 
     def __init__(self):
-        self.theta_open = np.log([2.0, 1.0, 1.0, 1.0])   # alpha0, beta0, w_s, w_f
-        self.theta_one = np.log([5.0, 1.0, 1.0])         # s, w_s, w_f
+        self.theta_open = np.log([2.0, 1.0, 1.0, 1.0])  # alpha0, beta0, w_s, w_f
+        self.theta_one = np.log([5.0, 1.0, 1.0])  # s, w_s, w_f
 
     @staticmethod
     def _open_ab(theta, succ, fail):
@@ -528,6 +571,7 @@ class BetaReputation:
             def nll(thetas):
                 a, b = self._open_ab_many(thetas, S[g_rows], F[g_rows])
                 return _grouped_nll(a, b, group, y[r], w)
+
             self.theta_open = _beta_fit(nll, self.theta_open)
             a, b = self._open_ab(self.theta_open, S[test_rows], F[test_rows])
             return _beta_bins(a, b)
@@ -542,6 +586,7 @@ class BetaReputation:
         def nll(thetas):
             a, b = self._one_ab_many(thetas, tp[g_rows], succ[g_rows], fail[g_rows])
             return _grouped_nll(a, b, group, y[r], w)
+
         self.theta_one = _beta_fit(nll, self.theta_one)
         a, b = self._one_ab(self.theta_one, tp[test_rows], succ[test_rows], fail[test_rows])
         return _beta_bins(a, b)
@@ -563,13 +608,19 @@ def _beta_fit_folds(batched_nll, x0: np.ndarray) -> np.ndarray:
         trials = np.repeat(x[None], p + 1, axis=0)
         for i in range(p):
             trials[i + 1, :, i] += h[:, i]
-        values = batched_nll(trials)                                   # (p + 1, F)
+        values = batched_nll(trials)  # (p + 1, F)
         dx = (x + h) - x
-        grad = (values[1:] - values[0]).T / dx                         # (F, p)
+        grad = (values[1:] - values[0]).T / dx  # (F, p)
         return float(values[0].sum()), grad.reshape(-1)
 
-    res = minimize(fun_and_grad, x0.reshape(-1), jac=True, method="L-BFGS-B",
-                   bounds=[(-LOG_BOUND, LOG_BOUND)] * (n_f * p), options={"ftol": 1e-8, "gtol": 1e-4})
+    res = minimize(
+        fun_and_grad,
+        x0.reshape(-1),
+        jac=True,
+        method="L-BFGS-B",
+        bounds=[(-LOG_BOUND, LOG_BOUND)] * (n_f * p),
+        options={"ftol": 1e-8, "gtol": 1e-4},
+    )
     return res.x.reshape(n_f, p)
 
 
@@ -602,7 +653,7 @@ class BetaFolds:
         self.theta = {"open_loop": np.log([2.0, 1.0, 1.0, 1.0]), "one_step": np.log([5.0, 1.0, 1.0])}
 
     def _ab(self, setting, thetas, x):
-        g = np.exp(thetas)                                             # (..., p)
+        g = np.exp(thetas)  # (..., p)
         if setting == "open_loop":
             S, F = x
             return g[..., :1] + g[..., 2:3] * S, g[..., 1:2] + g[..., 3:4] * F
@@ -617,23 +668,26 @@ class BetaFolds:
             n_groups = len(x[0])
             test = np.zeros((n_folds, n_groups, N_BINS))
             np.add.at(test, (fold, inverse, self.y), 1.0)
-            weight = test.sum(axis=0, keepdims=True) - test            # (F, G, 6) training counts
+            weight = test.sum(axis=0, keepdims=True) - test  # (F, G, 6) training counts
             seen = weight > 0
 
             def nll(thetas, weight=weight, seen=seen, x=x, setting=setting):
-                a, b = self._ab(setting, thetas, x)                    # (m, F, G)
+                a, b = self._ab(setting, thetas, x)  # (m, F, G)
                 logp = np.log(_trial_beta_bins(a, b), where=seen[None], out=np.zeros(a.shape + (N_BINS,)))
                 return -np.sum(weight[None] * logp, axis=(2, 3))
-            start = np.tile(self.theta[setting], (n_folds, 1)) if np.ndim(self.theta[setting]) == 1 \
-                else self.theta[setting]
+
+            start = (
+                np.tile(self.theta[setting], (n_folds, 1)) if np.ndim(self.theta[setting]) == 1 else self.theta[setting]
+            )
             theta = _beta_fit_folds(nll, start)
             self.theta[setting] = theta
-            a, b = self._ab(setting, theta[fold], tuple(v[inverse][:, None] for v in x))   # (rows, 1)
+            a, b = self._ab(setting, theta[fold], tuple(v[inverse][:, None] for v in x))  # (rows, 1)
             store[("beta_reputation", setting)].t[:] = _beta_bins(a, b)[:, 0]
 
 
-def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int, store: dict,
-                 beta: BetaReputation, warm: dict) -> None:
+def predict_fold(
+    feats: Features, ev, scored, fold_of_group: np.ndarray, f: int, store: dict, beta: BetaReputation, warm: dict
+) -> None:
     """Fit every baseline but the logistic regression (:class:`LogisticBaseline`, all folds at
     once) on the riders outside fold ``f`` and predict its scored events.
 
@@ -659,7 +713,8 @@ def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int,
     y = ev.intention
     if len(rows):
         store[("persistence", "one_step")].i[mask] = persistence_intention(
-            feats.prev_intention[test], feats.prev_intention[train], y[train])
+            feats.prev_intention[test], feats.prev_intention[train], y[train]
+        )
         cond_te, cond_tr = feats.prev_condition[test] + 1, feats.prev_condition[train] + 1
         freq = frequency_by_condition(cond_te, cond_tr, y[train], N_CONDITIONS + 1, 2)[:, 1]
         store[("majority", "one_step")].i[mask] = freq
@@ -668,14 +723,19 @@ def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int,
 
 def _ensure_store(store: dict, scored) -> None:
     if not store:
-        for name, settings in (("persistence", ("one_step",)), ("majority", ("one_step", "open_loop")),
-                               ("logistic", ("one_step", "open_loop")), ("beta_reputation", ("one_step", "open_loop"))):
+        for name, settings in (
+            ("persistence", ("one_step",)),
+            ("majority", ("one_step", "open_loop")),
+            ("logistic", ("one_step", "open_loop")),
+            ("beta_reputation", ("one_step", "open_loop")),
+        ):
             for s in settings:
                 trust_only = name == "beta_reputation"
                 store[(name, s)] = PartialPredictions(
                     None if trust_only else np.zeros((len(scored.w), N_BINS)),
                     np.zeros((len(scored.t), N_BINS)),
-                    None if trust_only else np.zeros(len(scored.i)))
+                    None if trust_only else np.zeros(len(scored.i)),
+                )
 
 
 class LogisticBaseline:
@@ -687,10 +747,11 @@ class LogisticBaseline:
 
     def __init__(self, feats: Features, ev, scored):
         self.parts = []
-        for key, truth, card, codes in (("w", ev.w, N_BINS, {"one_step": feats.one_step_code, "open_loop": feats.open_code}),
-                                        ("t", ev.t, N_BINS, {"one_step": feats.one_step_code, "open_loop": feats.open_code}),
-                                        ("i", ev.intention, 2, {"one_step": feats.one_step_i_code,
-                                                                "open_loop": feats.open_i_code})):
+        for key, truth, card, codes in (
+            ("w", ev.w, N_BINS, {"one_step": feats.one_step_code, "open_loop": feats.open_code}),
+            ("t", ev.t, N_BINS, {"one_step": feats.one_step_code, "open_loop": feats.open_code}),
+            ("i", ev.intention, 2, {"one_step": feats.one_step_i_code, "open_loop": feats.open_i_code}),
+        ):
             rows = getattr(scored, key)
             if not len(rows):
                 continue
@@ -724,20 +785,29 @@ class LogisticBaseline:
         n_rep = len(folds)
         out: list[dict] = [{} for _ in range(n_rep)]
         for key, setting, card, x, inverse, y, group in self.parts:
-            fold = np.stack([f[group] for f in folds])                       # (R, rows)
+            fold = np.stack([f[group] for f in folds])  # (R, rows)
             test = np.zeros((n_rep * n_folds, len(x), card))
             slot = np.arange(n_rep)[:, None] * n_folds + fold
             np.add.at(test, (slot.reshape(-1), np.tile(inverse, n_rep), np.tile(y, n_rep)), 1.0)
-            total = test[:n_folds].sum(axis=0, keepdims=True)               # every repeat's folds sum to it
+            total = test[:n_folds].sum(axis=0, keepdims=True)  # every repeat's folds sum to it
             train = total - test
             wkey = (key, setting)
             if wkey not in self.warm:
                 self.warm[wkey] = fit_logistic_folds(x, total * (n_folds - 1) / n_folds)
             start = total * (n_folds - 1) / n_folds
-            theta = np.concatenate([
-                fit_logistic_folds(x, train[s:s + chunk], theta=np.repeat(self.warm[wkey], len(train[s:s + chunk]), axis=0),
-                                   tol=self.tol, chord_counts=start, chord_steps=self.chord_steps)
-                for s in range(0, len(train), chunk)])
+            theta = np.concatenate(
+                [
+                    fit_logistic_folds(
+                        x,
+                        train[s : s + chunk],
+                        theta=np.repeat(self.warm[wkey], len(train[s : s + chunk]), axis=0),
+                        tol=self.tol,
+                        chord_counts=start,
+                        chord_steps=self.chord_steps,
+                    )
+                    for s in range(0, len(train), chunk)
+                ]
+            )
             xd = _design(x)
             for r in range(n_rep):
                 p = np.empty((len(y), card))

@@ -34,9 +34,14 @@ COLUMNS = ("participant", "event", "mean_w", "mean_t", "mean_wo", "eu_unyield", 
 
 def filter_log_meta():
     """Empty DataFrame with the columns and dtypes :func:`filter_log` returns (Dask's ``meta``)."""
-    return pd.DataFrame({"participant": pd.Series([], dtype=object), "event": pd.Series([], dtype="int64"),
-                         **{c: pd.Series([], dtype="float64") for c in COLUMNS[2:7]},
-                         "recommended": pd.Series([], dtype=object)})
+    return pd.DataFrame(
+        {
+            "participant": pd.Series([], dtype=object),
+            "event": pd.Series([], dtype="int64"),
+            **{c: pd.Series([], dtype="float64") for c in COLUMNS[2:7]},
+            "recommended": pd.Series([], dtype=object),
+        }
+    )
 
 
 def log_matrices(df, width: int = 1) -> dict:
@@ -50,15 +55,24 @@ def log_matrices(df, width: int = 1) -> dict:
     pids, trip = np.unique(df["participant"].astype(str).to_numpy(), return_inverse=True)
     k = df["event"].to_numpy(dtype=np.int64)
     shape = (len(pids), (int(k.max()) + 1) * width if len(k) else 0)
-    out = {"participants": list(pids), "trip": trip, "column": k * width,
-           "kind": np.zeros(shape, dtype=np.int64), "action": np.zeros(shape, dtype=np.int64),
-           "intention": np.full(shape, -1, dtype=np.int64),
-           "wellbeing": np.full(shape, np.nan), "trust": np.full(shape, np.nan)}
+    out = {
+        "participants": list(pids),
+        "trip": trip,
+        "column": k * width,
+        "kind": np.zeros(shape, dtype=np.int64),
+        "action": np.zeros(shape, dtype=np.int64),
+        "intention": np.full(shape, -1, dtype=np.int64),
+        "wellbeing": np.full(shape, np.nan),
+        "trust": np.full(shape, np.nan),
+    }
     col = out["column"]
     scooter = (df["contributor"] == "scooter").to_numpy()
     out["kind"][trip, col] = np.where(scooter, batch.SCOOTER, batch.ROBOT)
-    act = np.where(scooter, pd.to_numeric(df["scooter_action"]).to_numpy(dtype=float, na_value=np.nan),
-                   pd.to_numeric(df["robot_action"]).to_numpy(dtype=float, na_value=np.nan))
+    act = np.where(
+        scooter,
+        pd.to_numeric(df["scooter_action"]).to_numpy(dtype=float, na_value=np.nan),
+        pd.to_numeric(df["robot_action"]).to_numpy(dtype=float, na_value=np.nan),
+    )
     out["action"][trip, col] = act.astype(np.int64)
     inten = pd.to_numeric(df["intention"]).to_numpy(dtype=float, na_value=np.nan)
     out["intention"][trip, col] = np.where(np.isnan(inten), -1, inten).astype(np.int64)
@@ -82,8 +96,14 @@ def trips_from_log(df, answers_as_reports: bool = False):
     return m["participants"], col, trip, batch.TripEvents.build(kind, m["action"], m["intention"], rw, rt)
 
 
-def filter_log(df, model=None, objective: str = "wellbeing", yield_cost: float = 0.0,
-               answers_as_reports: bool = False, report_sd_bins: float = 0.5):
+def filter_log(
+    df,
+    model=None,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    answers_as_reports: bool = False,
+    report_sd_bins: float = 0.5,
+):
     """One row per event: belief means after it, the decision's EU (scooter events) and recommendation.
 
     ``model``: a model file path, a ``WBTModel`` or a ``CompiledModel`` (default: the shipped model).
@@ -96,16 +116,21 @@ def filter_log(df, model=None, objective: str = "wellbeing", yield_cost: float =
     cm = m if isinstance(m, CompiledModel) else CompiledModel.from_model(m)
     pids, col, trip, ev = trips_from_log(df, answers_as_reports)
     out = batch.filter_trips(cm, ev, objective, yield_cost, ReportLikelihood(report_sd_bins))
-    last = col + (1 if answers_as_reports else 0)   # the belief after the event (and its report)
+    last = col + (1 if answers_as_reports else 0)  # the belief after the event (and its report)
     if answers_as_reports:  # a PAD report column: the belief after the event itself
         pad = ev.kind[trip, last] == batch.PAD
         last = np.where(pad, col, last)
     rec = out.recommended[trip, col]
-    res = pd.DataFrame({
-        "participant": np.asarray(pids, dtype=object)[trip],
-        "event": col // (2 if answers_as_reports else 1),
-        "mean_w": out.mean_w[trip, last], "mean_t": out.mean_t[trip, last], "mean_wo": out.mean_wo[trip, last],
-        "eu_unyield": out.eu[trip, col, 0], "eu_yield": out.eu[trip, col, 1],
-        "recommended": np.where(rec == 1, "yield", np.where(rec == 0, "unyield", "")).astype(object),
-    })
+    res = pd.DataFrame(
+        {
+            "participant": np.asarray(pids, dtype=object)[trip],
+            "event": col // (2 if answers_as_reports else 1),
+            "mean_w": out.mean_w[trip, last],
+            "mean_t": out.mean_t[trip, last],
+            "mean_wo": out.mean_wo[trip, last],
+            "eu_unyield": out.eu[trip, col, 0],
+            "eu_yield": out.eu[trip, col, 1],
+            "recommended": np.where(rec == 1, "yield", np.where(rec == 0, "unyield", "")).astype(object),
+        }
+    )
     return res.sort_values(["participant", "event"], kind="mergesort").reset_index(drop=True)

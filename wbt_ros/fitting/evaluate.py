@@ -49,21 +49,47 @@ from .study_data import data_sha256
 #: JSON keys every result has (dotted paths; ``{mean, ci_low, ci_high}`` below each metric).
 #: Documented in docs/REPRODUCTION.md and docs/fitting.md ("Evaluation"); tests check them.
 DOCUMENTED_KEYS = (
-    "paper_protocol.wellbeing.mean", "paper_protocol.wellbeing.ci_low", "paper_protocol.wellbeing.ci_high",
-    "paper_protocol.wellbeing.paper", "paper_protocol.trust.mean", "paper_protocol.intention.mean",
-    "one_step.wellbeing.accuracy.mean", "one_step.wellbeing.within_one.mean", "one_step.wellbeing.mae.mean",
-    "one_step.wellbeing.log_loss.mean", "one_step.trust.accuracy.mean", "one_step.intention.accuracy.mean",
-    "one_step.intention.log_loss.mean", "one_step.intention.auc.mean",
-    "open_loop.wellbeing.accuracy.mean", "open_loop.trust.log_loss.mean", "open_loop.intention.auc.mean",
-    "baselines.persistence.one_step.wellbeing.accuracy.mean", "baselines.majority.one_step.trust.accuracy.mean",
-    "baselines.majority.open_loop.intention.auc.mean", "baselines.logistic.one_step.wellbeing.log_loss.mean",
-    "baselines.logistic.open_loop.trust.mae.mean", "baselines.beta_reputation.one_step.trust.accuracy.mean",
+    "paper_protocol.wellbeing.mean",
+    "paper_protocol.wellbeing.ci_low",
+    "paper_protocol.wellbeing.ci_high",
+    "paper_protocol.wellbeing.paper",
+    "paper_protocol.trust.mean",
+    "paper_protocol.intention.mean",
+    "one_step.wellbeing.accuracy.mean",
+    "one_step.wellbeing.within_one.mean",
+    "one_step.wellbeing.mae.mean",
+    "one_step.wellbeing.log_loss.mean",
+    "one_step.trust.accuracy.mean",
+    "one_step.intention.accuracy.mean",
+    "one_step.intention.log_loss.mean",
+    "one_step.intention.auc.mean",
+    "open_loop.wellbeing.accuracy.mean",
+    "open_loop.trust.log_loss.mean",
+    "open_loop.intention.auc.mean",
+    "baselines.persistence.one_step.wellbeing.accuracy.mean",
+    "baselines.majority.one_step.trust.accuracy.mean",
+    "baselines.majority.open_loop.intention.auc.mean",
+    "baselines.logistic.one_step.wellbeing.log_loss.mean",
+    "baselines.logistic.open_loop.trust.mae.mean",
+    "baselines.beta_reputation.one_step.trust.accuracy.mean",
     "baselines.beta_reputation.open_loop.trust.log_loss.mean",
-    "loglik.r_dbn.mean", "loglik.r_dbn.paper", "loglik.o_dbn.mean", "loglik.o_dbn.paper",
-    "loglik.alternatives.r_no_t_to_w.mean", "loglik.alternatives.r_no_al.mean",
-    "loglik.alternatives.o_aO_to_t.mean", "loglik.winner.r_dbn", "loglik.winner.o_dbn",
-    "meta.seed", "meta.folds", "meta.repeats", "meta.data_sha256", "meta.seconds", "meta.prior",
-    "meta.participants", "meta.scored_events",
+    "loglik.r_dbn.mean",
+    "loglik.r_dbn.paper",
+    "loglik.o_dbn.mean",
+    "loglik.o_dbn.paper",
+    "loglik.alternatives.r_no_t_to_w.mean",
+    "loglik.alternatives.r_no_al.mean",
+    "loglik.alternatives.o_aO_to_t.mean",
+    "loglik.winner.r_dbn",
+    "loglik.winner.o_dbn",
+    "meta.seed",
+    "meta.folds",
+    "meta.repeats",
+    "meta.data_sha256",
+    "meta.seconds",
+    "meta.prior",
+    "meta.participants",
+    "meta.scored_events",
 )
 
 
@@ -71,32 +97,12 @@ DOCUMENTED_KEYS = (
 # The event log as flat arrays
 
 
-
-
-
-
 # --------------------------------------------------------------------------------------------
 # Folds and per-fold models
 
 
-
-
-
-
-
-
 # --------------------------------------------------------------------------------------------
 # Predictions
-
-
-
-
-
-
-
-
-
-
 
 
 # --------------------------------------------------------------------------------------------
@@ -116,12 +122,6 @@ class EvaluationConfig:
     selected: dict | None = None
 
 
-
-
-
-
-
-
 def evaluate(df, config: EvaluationConfig | None = None, data_path: str | None = None) -> dict:
     """Run the whole evaluation on a tidy event log; returns the JSON-ready result dict.
 
@@ -137,10 +137,6 @@ def evaluate(df, config: EvaluationConfig | None = None, data_path: str | None =
         import sklearn.linear_model  # noqa: F401
     with threadpool_limits(limits=1):
         return _evaluate(df, config, data_path)
-
-
-
-
 
 
 def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dict:
@@ -164,8 +160,7 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     tests_seen: list = []
     protocol_store: dict = {}
     baseline_store: dict = {}
-    rows_per_network = {"r_dbn": int(len(paper_rows)),
-                        "o_dbn": int(np.sum(~ev.scooter & (ev.prev >= 0)))}
+    rows_per_network = {"r_dbn": int(len(paper_rows)), "o_dbn": int(np.sum(~ev.scooter & (ev.prev >= 0)))}
 
     iterator = range(config.repeats)
     if config.progress:
@@ -178,8 +173,9 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
         preds = {s: Predictions.empty(scored) for s in SETTINGS}
         fold_acc = {k: [] for k in TARGETS}
         fold_kernels = FK.compile_folds(FK.count_tables(train_counts, layout, config.prior))
-        FK.predict_repeat(fold_kernels, 0, config.folds, fold_of_group, ev, scored, seq, kid, (pos_w, pos_t, pos_i),
-                          preds)
+        FK.predict_repeat(
+            fold_kernels, 0, config.folds, fold_of_group, ev, scored, seq, kid, (pos_w, pos_t, pos_i), preds
+        )
         for f in range(config.folds):
             cm = fold_kernels.fold(f)
             test_paper = paper_rows[fold_of_group[ev.group[paper_rows]] == f]
@@ -193,8 +189,9 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
                 collect(metric_store, (setting,) + path, value)
         for k in TARGETS:
             accs = np.asarray(fold_acc[k], dtype=float)
-            collect(protocol_store, (k,), float(accs[np.isfinite(accs)].mean()) if np.isfinite(accs).any()
-                     else float("nan"))
+            collect(
+                protocol_store, (k,), float(accs[np.isfinite(accs)].mean()) if np.isfinite(accs).any() else float("nan")
+            )
     if config.baselines:
         # all repeats' folds are drawn first: the logistic fits of all 500 folds run batched
         repeats = BL.repeat_predictions(BL.Features.of(ev), ev, scored, folds_seen, config.folds)
@@ -213,25 +210,36 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
     protocol["description"] = (
         "the authors' protocol: forward-sample the fitted scooter network with no evidence, as many "
         "samples as the test fold has scooter events; sort samples and test values per column and count "
-        "equal bins (a match of marginal distributions, not per-event prediction)")
+        "equal bins (a match of marginal distributions, not per-event prediction)"
+    )
     result["paper_protocol"] = protocol
     summary = summarise(metric_store)
     result["one_step"], result["open_loop"] = summary["one_step"], summary["open_loop"]
     result["baselines"] = summarise(baseline_store) if config.baselines else {}
     if config.selected:
         sel = summarise(selected_store)
-        result["selected"] = {"one_step": sel["one_step"], "open_loop": sel["open_loop"],
-                              "loglik": sel["loglik"],
-                              "choices": {k: c.as_dict() for k, c in config.selected.items()}}
+        result["selected"] = {
+            "one_step": sel["one_step"],
+            "open_loop": sel["open_loop"],
+            "loglik": sel["loglik"],
+            "choices": {k: c.as_dict() for k, c in config.selected.items()},
+        }
     result["loglik"] = structure_loglik(tests_seen, total, layout, config.prior, config.folds, rows_per_network)
     result["meta"] = {
-        "seed": config.seed, "folds": config.folds, "repeats": config.repeats,
-        "prior": config.prior.as_dict(), "prior_description": config.prior.describe(),
+        "seed": config.seed,
+        "folds": config.folds,
+        "repeats": config.repeats,
+        "prior": config.prior.as_dict(),
+        "prior_description": config.prior.describe(),
         "data": str(data_path) if data_path is not None else None,
         "data_sha256": data_sha256(data_path) if data_path is not None else None,
-        "participants": ev.n_groups, "events": int(len(ev.group)),
-        "scored_events": {"wellbeing": int(len(scored.w)), "trust": int(len(scored.t)),
-                          "intention": int(len(scored.i))},
+        "participants": ev.n_groups,
+        "events": int(len(ev.group)),
+        "scored_events": {
+            "wellbeing": int(len(scored.w)),
+            "trust": int(len(scored.t)),
+            "intention": int(len(scored.i)),
+        },
         "estimator": "count-based posterior mean (= pgmpy BayesianEstimator, pinned in tests)",
         "interval": "2.5th-97.5th percentile over repeats",
         "seconds": round(time.perf_counter() - started, 3),
@@ -256,23 +264,16 @@ def _evaluate_selected(ev, scored, seq, kid, folds_seen, config, store, pos_w, p
     row_fold = {k: ev.group[getattr(scored, k)] for k in ("w", "t", "i")}
     for r, fold_of_group in enumerate(folds_seen):
         preds = {s: Predictions.empty(scored) for s in SETTINGS}
-        FK.predict_repeat(kernels, r * n_folds, n_folds, fold_of_group, ev, scored, seq, kid, (pos_w, pos_t, pos_i),
-                          preds)
+        FK.predict_repeat(
+            kernels, r * n_folds, n_folds, fold_of_group, ev, scored, seq, kid, (pos_w, pos_t, pos_i), preds
+        )
         fold_i = fold_of_group[row_fold["i"]]
         for setting in SETTINGS:
             for path, value in flatten(score(preds[setting], ev, scored, fold_i)):
                 collect(store, (setting,) + path, value)
         for name, values in loglik.items():
-            collect(store, ("loglik", name), float(values[r * n_folds:(r + 1) * n_folds].sum()))
+            collect(store, ("loglik", name), float(values[r * n_folds : (r + 1) * n_folds].sum()))
 
 
 # --------------------------------------------------------------------------------------------
 # Text output
-
-
-
-
-
-
-
-

@@ -41,8 +41,7 @@ from ..model.model_file import write_atomic
 # the CLI imports this module for EventLogError (cli/common.py, `wbt simulate`) also on an install
 # without the 'fit' extra, which has no pandas.
 
-COLUMNS = ("participant", "event", "contributor", "robot_action", "scooter_action", "intention",
-           "wellbeing", "trust")
+COLUMNS = ("participant", "event", "contributor", "robot_action", "scooter_action", "intention", "wellbeing", "trust")
 CONTRIBUTORS = ("robot", "scooter")
 ACTION_CODE = {name: index for index, name in enumerate(ACTION_STATES)}  # unyield 0, yield 1
 ACTION_COLUMNS = ("robot_action", "scooter_action", "intention")
@@ -75,8 +74,9 @@ def _parse_score(text: str, column: str, where: str) -> float:
     return value
 
 
-def _check_row_semantics(contributor: str, robot: int | None, scooter: int | None,
-                         intention: int | None, where: str) -> None:
+def _check_row_semantics(
+    contributor: str, robot: int | None, scooter: int | None, intention: int | None, where: str
+) -> None:
     if contributor not in CONTRIBUTORS:
         raise EventLogError(f"{where}: contributor must be robot or scooter, got {contributor!r}")
     if contributor == "robot":
@@ -142,8 +142,18 @@ def parse_event_log(text: str, where: str = "<events>"):
             s = _parse_action(scooter, "scooter_action", loc)
             i = _parse_action(intention, "intention", loc)
             _check_row_semantics(contributor, r, s, i, loc)
-            records.append((participant, event_index, contributor, r, s, i,
-                            _parse_score(wellbeing, "wellbeing", loc), _parse_score(trust, "trust", loc)))
+            records.append(
+                (
+                    participant,
+                    event_index,
+                    contributor,
+                    r,
+                    s,
+                    i,
+                    _parse_score(wellbeing, "wellbeing", loc),
+                    _parse_score(trust, "trust", loc),
+                )
+            )
             lines.append(line)
     except csv.Error as exc:
         raise EventLogError(f"{where}:{reader.line_num}: not valid CSV ({exc})") from None
@@ -160,12 +170,16 @@ def _check_sequences(keys: Iterable[tuple[str, int]], lines: list[int], where: s
         if participant != previous and previous is not None:
             finished.add(previous)
         if participant in finished and participant != previous:
-            raise EventLogError(f"{where}:{line}: participant {participant!r} appears again after other participants "
-                                f"(keep each participant's events together)")
+            raise EventLogError(
+                f"{where}:{line}: participant {participant!r} appears again after other participants "
+                f"(keep each participant's events together)"
+            )
         want = expected.get(participant, 0)
         if event != want:
-            raise EventLogError(f"{where}:{line}: participant {participant!r}: event {event}, expected {want} "
-                                f"(events are 0-based, contiguous, in order)")
+            raise EventLogError(
+                f"{where}:{line}: participant {participant!r}: event {event}, expected {want} "
+                f"(events are 0-based, contiguous, in order)"
+            )
         expected[participant] = want + 1
         previous = participant
 
@@ -225,8 +239,11 @@ def validate_events(df, where: str = "<events>"):
                 scores.append(_parse_score(value, name, loc))
             else:
                 scores.append(_parse_score("" if pd.isna(value) else repr(float(value)), name, loc))
-        participant = "" if participant is None or (not isinstance(participant, str) and pd.isna(participant)) \
+        participant = (
+            ""
+            if participant is None or (not isinstance(participant, str) and pd.isna(participant))
             else str(participant).strip()
+        )
         if not participant:
             raise EventLogError(f"{loc}: empty participant")
         try:

@@ -44,8 +44,19 @@ from scipy.special import expit
 from ..model.definition import CPDSpec, base_name, card
 from .structures import Prior, loglik_of_tables
 
-FAMILIES = ("tabular", "ordinal", "sticky", "ordinal_cat", "sticky_cat", "sticky_var", "sticky_cat_var",
-            "sticky_stay_cat", "shrunk_sticky", "shrunk_sticky_var", "shrunk_stay_cat")
+FAMILIES = (
+    "tabular",
+    "ordinal",
+    "sticky",
+    "ordinal_cat",
+    "sticky_cat",
+    "sticky_var",
+    "sticky_cat_var",
+    "sticky_stay_cat",
+    "shrunk_sticky",
+    "shrunk_sticky_var",
+    "shrunk_stay_cat",
+)
 #: ``shrunk_*``: the tabular posterior mean under a Dirichlet prior whose *mean* is a parametric
 #: fit (this inner family, penalty :data:`SHRINK_INNER_LAM`) and whose strength is ``alpha``
 #: pseudo-counts per column: dense columns follow their counts, sparse ones the parametric shape
@@ -90,12 +101,17 @@ class Candidate:
     def label(self) -> str:
         parents = ", ".join(self.parents) if self.parents else "no parents"
         prior = {"bdeu": "BDeu ESS", "dirichlet": "alpha", "l2": "lam", "column": "pseudo-counts per column"}[
-            self.prior_kind]
+            self.prior_kind
+        ]
         return f"{self.family} on {parents}, {prior} {self.strength:g}"
 
     def as_dict(self) -> dict:
-        return {"family": self.family, "parents": list(self.parents), "prior": self.prior_kind,
-                "strength": float(self.strength)}
+        return {
+            "family": self.family,
+            "parents": list(self.parents),
+            "prior": self.prior_kind,
+            "strength": float(self.strength),
+        }
 
     @classmethod
     def from_dict(cls, d: dict) -> Candidate:
@@ -113,13 +129,13 @@ def stay_parent(spec: CPDSpec) -> str | None:
 def feature_columns(parent: str, categorical: bool = False) -> np.ndarray:
     """Location features of one parent's states: (card, n_features)."""
     c = card(parent)
-    if base_name(parent) == "ip":          # none / unyield / yield -> two indicators
+    if base_name(parent) == "ip":  # none / unyield / yield -> two indicators
         return np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     if c == 2:
         return np.array([[0.0], [1.0]])
     if categorical:
         return np.eye(c)[:, 1:]
-    return (np.arange(c, dtype=float) / (c - 1))[:, None]    # bin value on [0, 1]
+    return (np.arange(c, dtype=float) / (c - 1))[:, None]  # bin value on [0, 1]
 
 
 def configurations(parents: tuple[str, ...]) -> np.ndarray:
@@ -140,7 +156,7 @@ def design(parents: tuple[str, ...], categorical: bool = False) -> np.ndarray:
 def reduce_counts(counts: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.ndarray:
     """(F, card, *parent_cards) or (F, cells) counts of ``spec`` -> (F, card, n_used_configs)."""
     counts = counts.reshape(counts.shape[0], *spec.tensor_shape)
-    drop = tuple(2 + n for n, p in enumerate(spec.parents) if p not in used)   # axes: fold, state, parents
+    drop = tuple(2 + n for n, p in enumerate(spec.parents) if p not in used)  # axes: fold, state, parents
     reduced = counts.sum(axis=drop) if drop else counts
     return reduced.reshape(counts.shape[0], spec.card, -1)
 
@@ -160,9 +176,9 @@ def expand_table(table: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.
 class Parametric:
     """The fixed parts of one parametric CPD: classes, design, stay bins, penalties."""
 
-    k: int                      # number of classes
-    x: np.ndarray               # (U, m) design
-    stay: np.ndarray | None     # (U,) stay bin per configuration (sticky) or None
+    k: int  # number of classes
+    x: np.ndarray  # (U, m) design
+    stay: np.ndarray | None  # (U,) stay bin per configuration (sticky) or None
     lam: float
     varying_stay: bool = False
     #: (U, m_stay) features of the stay logit when it varies (default: the location's ``x``)
@@ -184,21 +200,24 @@ class Parametric:
 
     def penalty(self) -> np.ndarray:
         pen = np.full(self.n_params, SMALL_PENALTY)
-        pen[self.k - 1:self.k - 1 + self.x.shape[1]] = self.lam
+        pen[self.k - 1 : self.k - 1 + self.x.shape[1]] = self.lam
         if self.varying_stay:
-            pen[self.k + self.x.shape[1]:] = self.lam
+            pen[self.k + self.x.shape[1] :] = self.lam
         return pen
 
     def unpack(self, phi: np.ndarray) -> dict:
         """Named parameters of one fit (for the model file)."""
         k, m = self.k, self.x.shape[1]
-        theta = phi[0] + np.concatenate([[0.0], np.cumsum(np.exp(phi[1:k - 1]))])
-        out = {"thresholds": theta.tolist(), "location": phi[k - 1:k - 1 + m].tolist()}
+        theta = phi[0] + np.concatenate([[0.0], np.cumsum(np.exp(phi[1 : k - 1]))])
+        out = {"thresholds": theta.tolist(), "location": phi[k - 1 : k - 1 + m].tolist()}
         if self.stay is not None:
-            rho = phi[k - 1 + m:]
+            rho = phi[k - 1 + m :]
             out["stay_logit"] = rho.tolist()
-            out["stay_probability"] = (1.0 / (1.0 + np.exp(-(rho[0] + (self.xs @ rho[1:] if len(rho) > 1 else 0.0))))
-                                       ).tolist() if len(rho) > 1 else float(1.0 / (1.0 + np.exp(-rho[0])))
+            out["stay_probability"] = (
+                (1.0 / (1.0 + np.exp(-(rho[0] + (self.xs @ rho[1:] if len(rho) > 1 else 0.0))))).tolist()
+                if len(rho) > 1
+                else float(1.0 / (1.0 + np.exp(-rho[0])))
+            )
         return out
 
     def probs_and_jacobian(self, phi: np.ndarray, jacobian: bool = True):
@@ -211,17 +230,17 @@ class Parametric:
         parameter's block is written contiguously (the fit's hot loop)."""
         k, m = self.k, self.x.shape[1]
         n_f, u = phi.shape[0], self.x.shape[0]
-        steps = np.exp(phi[:, 1:k - 1])                                        # (F, K-2)
+        steps = np.exp(phi[:, 1 : k - 1])  # (F, K-2)
         theta = phi[:, :1] + np.concatenate([np.zeros((n_f, 1)), np.cumsum(steps, axis=1)], axis=1)
-        eta = phi[:, k - 1:k - 1 + m] @ self.x.T                               # (F, U)
-        cum = expit(theta[:, :, None] - eta[:, None, :])                       # (F, K-1, U)
+        eta = phi[:, k - 1 : k - 1 + m] @ self.x.T  # (F, U)
+        cum = expit(theta[:, :, None] - eta[:, None, :])  # (F, K-1, U)
         pad = np.concatenate([np.zeros((n_f, 1, u)), cum, np.ones((n_f, 1, u))], axis=1)
-        q = np.diff(pad, axis=1)                                               # (F, K, U)
-        rho = phi[:, k - 1 + m:]
+        q = np.diff(pad, axis=1)  # (F, K, U)
+        rho = phi[:, k - 1 + m :]
         sticky = self.stay is not None
         if sticky:
-            logit = rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0)    # (F, U)
-            pi = expit(logit)[:, None, :]                                      # (F, 1, U)
+            logit = rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0)  # (F, U)
+            pi = expit(logit)[:, None, :]  # (F, 1, U)
             s = np.zeros((k, u))
             s[self.stay, np.arange(u)] = 1.0
             p = pi * s[None] + (1.0 - pi) * q
@@ -232,30 +251,30 @@ class Parametric:
         # one array for the whole Jacobian, filled block by block (the same products as building
         # the blocks and concatenating them: bit for bit, two full-size copies fewer)
         jac = np.empty((n_f, self.n_params, k, u))
-        omp = (1.0 - pi)[:, None] if sticky else None                          # (F, 1, 1, U)
+        omp = (1.0 - pi)[:, None] if sticky else None  # (F, 1, 1, U)
 
         def put(rows, block):
             jac[:, rows] = block * omp if sticky else block
 
-        dens = cum * (1.0 - cum)                                               # (F, K-1, U)
+        dens = cum * (1.0 - cum)  # (F, K-1, U)
         dpad = np.concatenate([np.zeros((n_f, 1, u)), dens, np.zeros((n_f, 1, u))], axis=1)
         # Q_j = F(theta_j - eta) - F(theta_{j-1} - eta) with theta_t = a + sum_{l <= t} exp(d_l):
         # dQ_j/da = dens_j - dens_{j-1}; dQ_j/dd_l = exp(d_l) (dens_j [j >= l] - dens_{j-1} [j > l])
         # (dens_t = 0 beyond the ends; class j has upper threshold j, lower threshold j - 1)
-        upper, lower = dpad[:, 1:], dpad[:, :-1]                               # (F, K, U)
+        upper, lower = dpad[:, 1:], dpad[:, :-1]  # (F, K, U)
         j_thr = np.empty((n_f, k - 1, k, u))
         j_thr[:, 0] = upper - lower
         cls = np.arange(k)[None, :, None]
         for l_ in range(1, k - 1):
             j_thr[:, l_] = steps[:, l_ - 1, None, None] * (upper * (cls >= l_) - lower * (cls > l_))
         put(slice(0, k - 1), j_thr)
-        dq_deta = -(upper - lower)                                             # (F, K, U)
+        dq_deta = -(upper - lower)  # (F, K, U)
         put(slice(k - 1, k - 1 + m), dq_deta[:, None] * self.x.T[None, :, None, :])
         if sticky:
-            d_rho = (pi * (1.0 - pi) * (s[None] - q))[:, None]                 # (F, 1, K, U)
-            jac[:, k - 1 + m:k + m] = d_rho
+            d_rho = (pi * (1.0 - pi) * (s[None] - q))[:, None]  # (F, 1, K, U)
+            jac[:, k - 1 + m : k + m] = d_rho
             if self.varying_stay:
-                jac[:, k + m:] = d_rho * self.xs.T[None, :, None, :]
+                jac[:, k + m :] = d_rho * self.xs.T[None, :, None, :]
         return p, jac
 
     def initial(self, counts: np.ndarray) -> np.ndarray:
@@ -267,7 +286,7 @@ class Parametric:
         phi = np.zeros(self.n_params)
         phi[0] = theta[0]
         if self.k > 2:
-            phi[1:self.k - 1] = np.log(np.maximum(np.diff(theta), 1e-3))
+            phi[1 : self.k - 1] = np.log(np.maximum(np.diff(theta), 1e-3))
         if self.stay is not None:
             phi[self.k - 1 + self.x.shape[1]] = np.log(0.3 / 0.7)
         return np.tile(phi, (n_f, 1))
@@ -276,10 +295,11 @@ class Parametric:
         p, _ = self.probs_and_jacobian(phi, jacobian=False)
         with np.errstate(divide="ignore"):
             logp = np.log(np.clip(p, 1e-300, None))
-        return -np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(self.penalty() * phi ** 2, axis=1)
+        return -np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(self.penalty() * phi**2, axis=1)
 
-    def fit(self, counts: np.ndarray, phi: np.ndarray | None = None, tol: float = 1e-10,
-            max_iter: int = 100) -> np.ndarray:
+    def fit(
+        self, counts: np.ndarray, phi: np.ndarray | None = None, tol: float = 1e-10, max_iter: int = 100
+    ) -> np.ndarray:
         """Penalised ML for every fold: ``counts`` (F, K, U) -> ``phi`` (F, n_params).
 
         Each fold stops by its own criterion; only the folds still moving are computed.
@@ -288,12 +308,12 @@ class Parametric:
         pen = self.penalty()
         value = self.objective(phi, counts)
         active = np.arange(len(phi))
-        n_u = counts.sum(axis=1)                                               # (F, U)
+        n_u = counts.sum(axis=1)  # (F, U)
         for _ in range(max_iter):
             cur, c_act = phi[active], counts[active]
             p, jac = self._probs_and_jacobian(cur)
             p = np.clip(p, 1e-300, None)
-            flat = jac.reshape(len(cur), jac.shape[1], -1)                       # (A, P, K*U)
+            flat = jac.reshape(len(cur), jac.shape[1], -1)  # (A, P, K*U)
             grad = -(flat @ (c_act / p).reshape(len(cur), -1, 1))[:, :, 0] + pen * cur
             weighted = flat * (n_u[active][:, None, :] / p).reshape(len(cur), 1, -1)
             info = weighted @ flat.transpose(0, 2, 1) + np.diag(pen)
@@ -345,7 +365,9 @@ def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndar
         return expand_table(table, spec, cand.parents), phi
     if cand.family == "tabular":
         used = CPDSpec(spec.variable, cand.parents)
-        prior = Prior("bdeu", ess=cand.strength) if cand.prior_kind == "bdeu" else Prior("dirichlet", alpha=cand.strength)
+        prior = (
+            Prior("bdeu", ess=cand.strength) if cand.prior_kind == "bdeu" else Prior("dirichlet", alpha=cand.strength)
+        )
         post = reduced + prior.pseudo_count(used)
         table = post / post.sum(axis=1, keepdims=True)
         return expand_table(table, spec, cand.parents), None
@@ -384,8 +406,12 @@ def parent_subsets(spec: CPDSpec) -> list[tuple[str, ...]]:
     return out
 
 
-def candidates_for(spec: CPDSpec, tabular_priors=(("bdeu", 1.0), ("bdeu", 5.0), ("bdeu", 20.0), ("dirichlet", 0.5)),
-                   penalties=(0.03, 0.3, 3.0), shrink_strengths=(3.0, 10.0, 30.0)) -> list[Candidate]:
+def candidates_for(
+    spec: CPDSpec,
+    tabular_priors=(("bdeu", 1.0), ("bdeu", 5.0), ("bdeu", 20.0), ("dirichlet", 0.5)),
+    penalties=(0.03, 0.3, 3.0),
+    shrink_strengths=(3.0, 10.0, 30.0),
+) -> list[Candidate]:
     """The search space of one CPD: parent subsets x families x priors."""
     out = []
     for parents in parent_subsets(spec):
@@ -395,7 +421,8 @@ def candidates_for(spec: CPDSpec, tabular_priors=(("bdeu", 1.0), ("bdeu", 5.0), 
         has_bins = any(card(p) > 3 for p in parents)
         for lam in penalties:
             for family in ("ordinal", "sticky", "sticky_var") + (
-                    ("ordinal_cat", "sticky_cat", "sticky_cat_var", "sticky_stay_cat") if has_bins else ()):
+                ("ordinal_cat", "sticky_cat", "sticky_cat_var", "sticky_stay_cat") if has_bins else ()
+            ):
                 if family in STICKY and (prev is None or prev not in parents):
                     continue
                 out.append(Candidate(family, parents, "l2", lam))

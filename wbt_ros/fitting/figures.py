@@ -48,8 +48,16 @@ def inference_curves(model: WBTModel, n_events: int = 10) -> list[dict]:
     for action, aligned in SETTINGS:
         curve = scooter_curve(cm, action, aligned, n_events)
         for k in range(n_events + 1):
-            rows.append({"action": ACTION_STATES[action], "aligned": int(aligned), "event": int(curve["event"][k]),
-                         "w": float(curve["w"][k]), "t": float(curve["t"][k]), "wO": float(curve["wO"][k])})
+            rows.append(
+                {
+                    "action": ACTION_STATES[action],
+                    "aligned": int(aligned),
+                    "event": int(curve["event"][k]),
+                    "w": float(curve["w"][k]),
+                    "t": float(curve["t"][k]),
+                    "wO": float(curve["wO"][k]),
+                }
+            )
     return rows
 
 
@@ -59,32 +67,53 @@ def policy_table(model: WBTModel, costs=DEFAULT_COSTS) -> list[dict]:
     sweep = policy_cost_sweep(cm, prior(cm), costs)
     rows = []
     for n, c in enumerate(sweep["costs"]):
-        rows.append({"cost": float(c), "evidence": "none", "w_prev": "", "action": ACTION_STATES[int(sweep["none"][n])]})
+        rows.append(
+            {"cost": float(c), "evidence": "none", "w_prev": "", "action": ACTION_STATES[int(sweep["none"][n])]}
+        )
         for b in range(N_BINS):
             a = int(sweep["by_w_bin"][n, b])
-            rows.append({"cost": float(c), "evidence": "w[k-1]", "w_prev": f"{BIN_VALUES[b]:.1f}",
-                         "action": ACTION_STATES[a] if a >= 0 else "impossible"})
+            rows.append(
+                {
+                    "cost": float(c),
+                    "evidence": "w[k-1]",
+                    "w_prev": f"{BIN_VALUES[b]:.1f}",
+                    "action": ACTION_STATES[a] if a >= 0 else "impossible",
+                }
+            )
     return rows
 
 
-STYLE = {(1, True): ("tab:green", "-"), (1, False): ("tab:green", "--"),
-         (0, True): ("tab:red", "-"), (0, False): ("tab:red", "--")}
+STYLE = {
+    (1, True): ("tab:green", "-"),
+    (1, False): ("tab:green", "--"),
+    (0, True): ("tab:red", "-"),
+    (0, False): ("tab:red", "--"),
+}
 
 
-def plot_inference(model: WBTModel, out_png, n_events: int = 10, force: bool = False,
-                   title: str | None = None) -> tuple[Path, Path]:
+def plot_inference(
+    model: WBTModel, out_png, n_events: int = 10, force: bool = False, title: str | None = None
+) -> tuple[Path, Path]:
     """Fig. 5: three panels (w, t, wO), four settings each; returns (png, csv)."""
     png, csv_path = check_outputs(out_png, force)
     rows = inference_curves(model, n_events)
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharex=True)
-    for ax, (key, label) in zip(axes, (("w", "rider's well-being E[w]"), ("t", "trust E[t]"),
-                                       ("wO", "other's well-being E[wO]"))):
+    for ax, (key, label) in zip(
+        axes, (("w", "rider's well-being E[w]"), ("t", "trust E[t]"), ("wO", "other's well-being E[wO]"))
+    ):
         for action, aligned in SETTINGS:
             sel = [r for r in rows if r["action"] == ACTION_STATES[action] and r["aligned"] == int(aligned)]
             colour, line = STYLE[(action, aligned)]
-            ax.plot([r["event"] for r in sel], [r[key] for r in sel], line, color=colour, marker="o", markersize=3,
-                    label=f"scooter {setting_label(action, aligned)}")
+            ax.plot(
+                [r["event"] for r in sel],
+                [r[key] for r in sel],
+                line,
+                color=colour,
+                marker="o",
+                markersize=3,
+                label=f"scooter {setting_label(action, aligned)}",
+            )
         ax.set_title(label)
         ax.set_xlabel("scooter event")
         ax.set_ylim(0.0, 1.0)
@@ -95,8 +124,9 @@ def plot_inference(model: WBTModel, out_png, n_events: int = 10, force: bool = F
     return finish_figure(fig, png, csv_path, rows)
 
 
-def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = False,
-                title: str | None = None) -> tuple[Path, Path]:
+def plot_policy(
+    model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = False, title: str | None = None
+) -> tuple[Path, Path]:
     """Fig. 6: optimal action over the yielding cost C, with no evidence and per w[k-1] bin."""
     png, csv_path = check_outputs(out_png, force)
     rows = policy_table(model, costs)
@@ -109,16 +139,30 @@ def plot_policy(model: WBTModel, out_png, costs=DEFAULT_COSTS, force: bool = Fal
             grid[b + 1, n] = 1.0 if at[b + 1]["action"] == "yield" else 0.0
     plt = pyplot()
     from matplotlib.colors import ListedColormap  # local: matplotlib only when drawing (see figure_files.pyplot)
+
     fig, ax = plt.subplots(figsize=(7, 3.6))
     step = costs[1] - costs[0] if len(costs) > 1 else 1.0
-    ax.imshow(grid, aspect="auto", origin="lower", cmap=ListedColormap(["tab:red", "tab:green"]), vmin=0, vmax=1,
-              extent=(costs[0] - step / 2, costs[-1] + step / 2, -0.5, N_BINS + 0.5), interpolation="nearest")
+    ax.imshow(
+        grid,
+        aspect="auto",
+        origin="lower",
+        cmap=ListedColormap(["tab:red", "tab:green"]),
+        vmin=0,
+        vmax=1,
+        extent=(costs[0] - step / 2, costs[-1] + step / 2, -0.5, N_BINS + 0.5),
+        interpolation="nearest",
+    )
     ax.set_yticks(range(N_BINS + 1))
     ax.set_yticklabels(["no evidence"] + [f"w[k-1] = {v:.1f}" for v in BIN_VALUES])
     ax.set_xlabel("yielding cost C (U = w + wO - C when yielding)")
     from matplotlib.patches import Patch  # local: matplotlib only when drawing (see figure_files.pyplot)
-    ax.legend(handles=[Patch(color="tab:green", label="yield"), Patch(color="tab:red", label="unyield")],
-              fontsize=8, loc="upper right", framealpha=0.9)
+
+    ax.legend(
+        handles=[Patch(color="tab:green", label="yield"), Patch(color="tab:red", label="unyield")],
+        fontsize=8,
+        loc="upper right",
+        framealpha=0.9,
+    )
     ax.set_title(title or "Optimal scooter action by cost and known w[k-1] (cf. paper Fig. 6)", fontsize=10)
     return finish_figure(fig, png, csv_path, rows)
 
@@ -129,30 +173,44 @@ def policy_facts(model: WBTModel, costs=DEFAULT_COSTS) -> dict:
     b = prior(cm)
     facts = {
         "no_evidence": {obj: ACTION_STATES[recommend(cm, b, obj).action] for obj in ("wellbeing", "trust")},
-        "by_intention": {obj: {ACTION_STATES[i]: ACTION_STATES[a] for i, a in policy_by_intention(cm, b, obj).items()}
-                         for obj in ("wellbeing", "trust")},
-        "by_w_prev": {obj: [ACTION_STATES[a] if a >= 0 else "impossible" for a in policy_by_bin(cm, b, "w", obj)]
-                      for obj in ("wellbeing", "trust")},
-        "by_t_prev": {obj: [ACTION_STATES[a] if a >= 0 else "impossible" for a in policy_by_bin(cm, b, "t", obj)]
-                      for obj in ("wellbeing", "trust")},
+        "by_intention": {
+            obj: {ACTION_STATES[i]: ACTION_STATES[a] for i, a in policy_by_intention(cm, b, obj).items()}
+            for obj in ("wellbeing", "trust")
+        },
+        "by_w_prev": {
+            obj: [ACTION_STATES[a] if a >= 0 else "impossible" for a in policy_by_bin(cm, b, "w", obj)]
+            for obj in ("wellbeing", "trust")
+        },
+        "by_t_prev": {
+            obj: [ACTION_STATES[a] if a >= 0 else "impossible" for a in policy_by_bin(cm, b, "t", obj)]
+            for obj in ("wellbeing", "trust")
+        },
     }
     facts["eu_gap_by_w_prev"] = {  # EU(yield) - EU(unyield) knowing w[k-1] (positive: yield)
         obj: [float(np.diff(expected_utilities(cm, condition_on_bin(b, "w", x), obj))[0]) for x in range(N_BINS)]
-        for obj in ("wellbeing", "trust")}
-    facts["eu_gap_no_evidence"] = {obj: float(np.diff(expected_utilities(cm, b, obj))[0])
-                                   for obj in ("wellbeing", "trust")}
+        for obj in ("wellbeing", "trust")
+    }
+    facts["eu_gap_no_evidence"] = {
+        obj: float(np.diff(expected_utilities(cm, b, obj))[0]) for obj in ("wellbeing", "trust")
+    }
     facts["p_intention_yield_by_w_prev"] = [float(v) for v in cm.p_intention[1]]
     # exact trade-off thresholds: yielding pays while C < EU(yield | C = 0) - EU(unyield)
     facts["tradeoff_threshold"] = {
         "none": float(np.diff(expected_utilities(cm, b, "tradeoff", 0.0))[0]),
-        "by_w_prev": [float(np.diff(expected_utilities(cm, condition_on_bin(b, "w", x), "tradeoff", 0.0))[0])
-                      for x in range(N_BINS)]}
+        "by_w_prev": [
+            float(np.diff(expected_utilities(cm, condition_on_bin(b, "w", x), "tradeoff", 0.0))[0])
+            for x in range(N_BINS)
+        ],
+    }
     sweep = policy_cost_sweep(cm, b, costs)
     none = sweep["none"]
     flips = [float(costs[n]) for n in range(1, len(costs)) if none[n] != none[n - 1]]
-    facts["tradeoff"] = {"no_evidence_at_zero_cost": ACTION_STATES[int(none[0])],
-                         "no_evidence_switch_costs": flips,
-                         "by_w_prev_switch_costs": [
-                             [float(costs[n]) for n in range(1, len(costs))
-                              if sweep["by_w_bin"][n, k] != sweep["by_w_bin"][n - 1, k]] for k in range(N_BINS)]}
+    facts["tradeoff"] = {
+        "no_evidence_at_zero_cost": ACTION_STATES[int(none[0])],
+        "no_evidence_switch_costs": flips,
+        "by_w_prev_switch_costs": [
+            [float(costs[n]) for n in range(1, len(costs)) if sweep["by_w_bin"][n, k] != sweep["by_w_bin"][n - 1, k]]
+            for k in range(N_BINS)
+        ],
+    }
     return facts

@@ -73,12 +73,15 @@ def prior_description(prior: str = DEFAULT_PRIOR, alpha: float | None = None, es
 
 def _fit_every_cpd(tables: dict, fit_one) -> dict[str, dict[str, np.ndarray]]:
     """``fit_one(rows, spec)`` for every fitted CPD of the model definition, by section."""
-    return {section: {spec.variable: fit_one(tables[section][spec.variable], spec) for spec in specs if spec.fitted}
-            for section, specs in SECTIONS.items()}
+    return {
+        section: {spec.variable: fit_one(tables[section][spec.variable], spec) for spec in specs if spec.fitted}
+        for section, specs in SECTIONS.items()
+    }
 
 
-def fit_counts(df, prior: str = DEFAULT_PRIOR, alpha: float | None = None, ess: float | None = None,
-               tables: dict | None = None) -> WBTModel:
+def fit_counts(
+    df, prior: str = DEFAULT_PRIOR, alpha: float | None = None, ess: float | None = None, tables: dict | None = None
+) -> WBTModel:
     """Posterior-mean CPDs from counts (numpy only); ``df`` is a tidy event log."""
     prior = _check_prior(prior, alpha, ess)
     tables = training_tables(df) if tables is None else tables
@@ -87,8 +90,10 @@ def fit_counts(df, prior: str = DEFAULT_PRIOR, alpha: float | None = None, ess: 
         posterior = count_tensor(rows, spec) + pseudo_count(spec, prior, alpha, ess)
         return posterior / posterior.sum(axis=0, keepdims=True)
 
-    return WBTModel(cpds=_fit_every_cpd(tables, fit_one),
-                    metadata={"prior": prior_description(prior, alpha, ess), "estimator": "counts"})
+    return WBTModel(
+        cpds=_fit_every_cpd(tables, fit_one),
+        metadata={"prior": prior_description(prior, alpha, ess), "estimator": "counts"},
+    )
 
 
 def _pgmpy_cpd(rows, spec: CPDSpec, prior: str, alpha, ess) -> np.ndarray:
@@ -113,11 +118,13 @@ def _pgmpy_cpd(rows, spec: CPDSpec, prior: str, alpha, ess) -> np.ndarray:
         warnings.simplefilter("ignore", FutureWarning)
         estimator = BayesianEstimator(network, rows[nodes], state_names=states)
     if prior == "dirichlet":
-        cpd = estimator.estimate_cpd(spec.variable, prior_type="dirichlet",
-                                     pseudo_counts=pseudo_count(spec, prior, alpha, ess))
+        cpd = estimator.estimate_cpd(
+            spec.variable, prior_type="dirichlet", pseudo_counts=pseudo_count(spec, prior, alpha, ess)
+        )
     else:
-        cpd = estimator.estimate_cpd(spec.variable, prior_type="BDeu",
-                                     equivalent_sample_size=DEFAULT_ESS if ess is None else float(ess))
+        cpd = estimator.estimate_cpd(
+            spec.variable, prior_type="BDeu", equivalent_sample_size=DEFAULT_ESS if ess is None else float(ess)
+        )
     if spec.parents:
         cpd.reorder_parents(list(spec.parents), inplace=True)
     got_order = list(cpd.variables)
@@ -129,8 +136,9 @@ def _pgmpy_cpd(rows, spec: CPDSpec, prior: str, alpha, ess) -> np.ndarray:
     return np.asarray(cpd.values, dtype=float).reshape(spec.tensor_shape)
 
 
-def fit_model(df, prior: str = DEFAULT_PRIOR, alpha: float | None = None, ess: float | None = None,
-              tables: dict | None = None) -> WBTModel:
+def fit_model(
+    df, prior: str = DEFAULT_PRIOR, alpha: float | None = None, ess: float | None = None, tables: dict | None = None
+) -> WBTModel:
     """Fit every CPD with pgmpy's ``BayesianEstimator`` (``df``: tidy event log).
 
     ``alpha`` is the uniform Dirichlet pseudo-count (``prior="dirichlet"``, default 1);
@@ -141,8 +149,10 @@ def fit_model(df, prior: str = DEFAULT_PRIOR, alpha: float | None = None, ess: f
     pseudo_count(SECTIONS["initial"][0], prior, alpha, ess)  # validates alpha / ess
     tables = training_tables(df) if tables is None else tables
     cpds = _fit_every_cpd(tables, lambda rows, spec: _pgmpy_cpd(rows, spec, prior, alpha, ess))
-    return WBTModel(cpds=cpds, metadata={"prior": prior_description(prior, alpha, ess),
-                                         "estimator": "pgmpy.estimators.BayesianEstimator"})
+    return WBTModel(
+        cpds=cpds,
+        metadata={"prior": prior_description(prior, alpha, ess), "estimator": "pgmpy.estimators.BayesianEstimator"},
+    )
 
 
 @dataclass(frozen=True)
@@ -157,7 +167,7 @@ class LogLikelihood:
     """
 
     total: float
-    by_cpd: dict[str, float] = field(default_factory=dict)   # "section/variable" -> sum
+    by_cpd: dict[str, float] = field(default_factory=dict)  # "section/variable" -> sum
     rows: dict[str, int] = field(default_factory=dict)
     by_section: dict[str, float] = field(default_factory=dict)
 
@@ -186,8 +196,9 @@ def log_likelihood(model: WBTModel, df, tables: dict | None = None) -> LogLikeli
     return LogLikelihood(total=float(sum(by_section.values())), by_cpd=by_cpd, rows=rows, by_section=by_section)
 
 
-def prior_cross_validation(df, candidates=(("bdeu", 20.0), ("dirichlet", 1.0)), folds: int = 5,
-                           repeats: int = 3, seed: int = 0) -> dict[tuple[str, float], float]:
+def prior_cross_validation(
+    df, candidates=(("bdeu", 20.0), ("dirichlet", 1.0)), folds: int = 5, repeats: int = 3, seed: int = 0
+) -> dict[tuple[str, float], float]:
     """Held-out log-likelihood per prior: participants split into ``folds`` groups, each fold
     fitted on the others with :func:`fit_counts` and scored with :func:`log_likelihood`; the sum
     over folds, averaged over ``repeats`` random splits.  ``candidates``: (prior, alpha or ess).

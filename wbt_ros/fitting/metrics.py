@@ -153,5 +153,8 @@ def interval(values, level: float = 0.95) -> dict[str, float]:
     if arr.size == 0:
         return {"mean": float("nan"), "ci_low": float("nan"), "ci_high": float("nan")}
     tail = (1.0 - level) / 2.0 * 100.0
-    return {"mean": float(arr.mean()), "ci_low": float(np.percentile(arr, tail)),
-            "ci_high": float(np.percentile(arr, 100.0 - tail))}
+    return {
+        "mean": float(arr.mean()),
+        "ci_low": float(np.percentile(arr, tail)),
+        "ci_high": float(np.percentile(arr, 100.0 - tail)),
+    }

@@ -80,15 +80,15 @@ POLICIES = (
 class Decisions:
     """The study's scooter decisions, one entry per decision (trip = rider)."""
 
-    trip: np.ndarray        # rider index 0..R-1
-    k: np.ndarray           # event index
-    action: np.ndarray      # logged scooter action
-    intention: np.ndarray   # stated intention, -1 = not stated
-    w_prev: np.ndarray      # measured bins before the decision (-1 = not measured)
+    trip: np.ndarray  # rider index 0..R-1
+    k: np.ndarray  # event index
+    action: np.ndarray  # logged scooter action
+    intention: np.ndarray  # stated intention, -1 = not stated
+    w_prev: np.ndarray  # measured bins before the decision (-1 = not measured)
     t_prev: np.ndarray
-    y_w: np.ndarray         # measured outcome bins after it (-1 = not measured)
+    y_w: np.ndarray  # measured outcome bins after it (-1 = not measured)
     y_t: np.ndarray
-    last: np.ndarray        # True for each rider's last scooter decision
+    last: np.ndarray  # True for each rider's last scooter decision
     n_trips: int
 
 
@@ -115,8 +115,18 @@ def decisions_of(df) -> tuple[Decisions, tuple]:
     last = np.zeros(len(rows), dtype=bool)
     if len(rows):
         last[np.r_[np.flatnonzero(np.diff(rows)), len(rows) - 1]] = True
-    dec = Decisions(rows, cols, action[rows, cols], intention[rows, cols], w_prev, t_prev, w[rows, cols],
-                    t[rows, cols], last, len(pids))
+    dec = Decisions(
+        rows,
+        cols,
+        action[rows, cols],
+        intention[rows, cols],
+        w_prev,
+        t_prev,
+        w[rows, cols],
+        t[rows, cols],
+        last,
+        len(pids),
+    )
     return dec, (kind, action, intention)
 
 
@@ -156,7 +166,7 @@ def outcome_model(cm: CompiledModel, dec: Decisions, rows: np.ndarray, wt: np.nd
     i = dec.intention[rows]
     for o, u in (("wellbeing", W_OF_STATE), ("trust", T_OF_STATE)):
         for a in (0, 1):
-            known = np.stack([cm.r_joint[a, al] @ u for al in (0, 1)])      # (al, 36)
+            known = np.stack([cm.r_joint[a, al] @ u for al in (0, 1)])  # (al, 36)
             marg = cm.r_joint_marg[a] @ u
             al = (i == a).astype(np.int64)
             lik = np.where((i >= 0)[:, None], cm.intention_by_state[np.maximum(i, 0)], 1.0)
@@ -187,19 +197,20 @@ def policy_probability(name: str, cm: CompiledModel, cfg: OPEConfig):
         return lambda wt, wo, i: np.ones(len(i))
     if name == "always-unyield":
         return lambda wt, wo, i: np.zeros(len(i))
-    base = name[len("shipped-"):] if name.startswith("shipped-") else name
+    base = name[len("shipped-") :] if name.startswith("shipped-") else name
     plan = Planning(cfg.horizon, schedule=("robot", "scooter"), intentions="stated")
-    pol = make_policy(f"lookahead-h{cfg.horizon}" if base == "lookahead" else base, cm, "wellbeing",
-                      cfg.yield_cost, plan)
+    pol = make_policy(
+        f"lookahead-h{cfg.horizon}" if base == "lookahead" else base, cm, "wellbeing", cfg.yield_cost, plan
+    )
 
     def prob(wt, wo, i):
         z = np.zeros(len(i), dtype=np.int64)
         return pol(DecisionContext(wt, wo, i, z, z, z, np.maximum(i, 0), np.zeros(len(i)))).astype(float)
+
     return prob
 
 
-def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEConfig(),
-                      policies=None) -> dict:
+def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEConfig(), policies=None) -> dict:
     """Every policy's estimates, JSON-ready (see the module doc)."""
     dec, (kind, action, intention) = decisions_of(df)
     _, _, _, _, w_bins, t_bins = _arrays(df)
@@ -228,16 +239,34 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
             if p.startswith(("cim-", "lookahead")):
                 chosen[p][rows] = _policy_actions(p, cm, wt[rows], wo[rows], dec.intention[rows], cfg)
             if not p.startswith("shipped-"):
-                dr_end[p][test_trips] = trip_end_dr(cm, policy_probability(p, cm, cfg), kind, action, intention,
-                                                    w_bins, t_bins, test_trips, cfg.propensity)
+                dr_end[p][test_trips] = trip_end_dr(
+                    cm,
+                    policy_probability(p, cm, cfg),
+                    kind,
+                    action,
+                    intention,
+                    w_bins,
+                    t_bins,
+                    test_trips,
+                    cfg.propensity,
+                )
     if shipped is not None and any(p.startswith("shipped-") for p in names):
         cm = CompiledModel.from_model(shipped)
         wt, wo = node_beliefs(cm, kind, action, intention, dec)
         for p in names:
             if p.startswith("shipped-"):
                 chosen[p] = _policy_actions(p, cm, wt, wo, dec.intention, cfg)
-                dr_end[p] = trip_end_dr(cm, policy_probability(p, cm, cfg), kind, action, intention, w_bins,
-                                        t_bins, np.arange(dec.n_trips), cfg.propensity)
+                dr_end[p] = trip_end_dr(
+                    cm,
+                    policy_probability(p, cm, cfg),
+                    kind,
+                    action,
+                    intention,
+                    w_bins,
+                    t_bins,
+                    np.arange(dec.n_trips),
+                    cfg.propensity,
+                )
     for p in names:
         if p == "follow-intention":
             chosen[p] = np.where(dec.intention >= 0, dec.intention, 1)
@@ -248,7 +277,7 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
     e = cfg.propensity
     p_logged = np.where(dec.action == 1, e, 1 - e)
     boot = np.random.default_rng([cfg.seed, 1]).integers(0, dec.n_trips, size=(cfg.bootstrap, dec.n_trips))
-    boot_counts = np.stack([np.bincount(b, minlength=dec.n_trips) for b in boot])    # (B, trips)
+    boot_counts = np.stack([np.bincount(b, minlength=dec.n_trips) for b in boot])  # (B, trips)
     results = {}
     for p in names:
         if p == "study-random":
@@ -262,29 +291,38 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
         for n_o, o in enumerate(OUTCOMES):
             v = dr_end[p][:, n_o]
             ok = ~np.isnan(v)
-            results[p]["trip_end"][o]["dr"] = _ratio_with_ci(np.arange(dec.n_trips), np.where(ok, v, 0.0),
-                                                             ok.astype(float), boot_counts, dec.n_trips)
+            results[p]["trip_end"][o]["dr"] = _ratio_with_ci(
+                np.arange(dec.n_trips), np.where(ok, v, 0.0), ok.astype(float), boot_counts, dec.n_trips
+            )
         results[p]["yield_share"] = float(pi_yield.mean())
         results[p]["agreement_with_logged"] = float(np.mean(pi_logged))
         results[p]["description"] = dict(POLICIES).get(p, p).replace("H events", f"H = {cfg.horizon}")
         if "follow-intention" in chosen and p != "study-random":
             results[p]["same_actions_as_follow_intention"] = bool((chosen[p] == chosen["follow-intention"]).all())
-    if "study-random" in results:   # paired differences against the logged (random) policy
+    if "study-random" in results:  # paired differences against the logged (random) policy
         base = results["study-random"]
         for r in results.values():
             r["vs_study_random"] = {
-                "per_decision_dr": {o: _difference(r["per_decision"][o]["dr"], base["per_decision"][o]["dr"])
-                                    for o in OUTCOMES},
-                "trip_end_wis": {o: _difference(r["trip_end"][o]["wis"], base["trip_end"][o]["wis"])
-                                 for o in OUTCOMES},
-                "trip_end_dr": {o: _difference(r["trip_end"][o]["dr"], base["trip_end"][o]["dr"])
-                                for o in OUTCOMES}}
+                "per_decision_dr": {
+                    o: _difference(r["per_decision"][o]["dr"], base["per_decision"][o]["dr"]) for o in OUTCOMES
+                },
+                "trip_end_wis": {o: _difference(r["trip_end"][o]["wis"], base["trip_end"][o]["wis"]) for o in OUTCOMES},
+                "trip_end_dr": {o: _difference(r["trip_end"][o]["dr"], base["trip_end"][o]["dr"]) for o in OUTCOMES},
+            }
     results = _strip(results)
-    meta = {"riders": int(dec.n_trips), "decisions": int(len(dec.trip)), "propensity": e,
-            "logged_yield_share": float(np.mean(dec.action == 1)),
-            "folds": cfg.folds, "seed": cfg.seed, "bootstrap": cfg.bootstrap, "yield_cost": cfg.yield_cost,
-            "horizon": cfg.horizon, "prior": {"type": cfg.prior, "ess": cfg.ess, "alpha": cfg.alpha},
-            "outcome_scale": "bin value on [0, 1] of the answer after the scooter event"}
+    meta = {
+        "riders": int(dec.n_trips),
+        "decisions": int(len(dec.trip)),
+        "propensity": e,
+        "logged_yield_share": float(np.mean(dec.action == 1)),
+        "folds": cfg.folds,
+        "seed": cfg.seed,
+        "bootstrap": cfg.bootstrap,
+        "yield_cost": cfg.yield_cost,
+        "horizon": cfg.horizon,
+        "prior": {"type": cfg.prior, "ess": cfg.ess, "alpha": cfg.alpha},
+        "outcome_scale": "bin value on [0, 1] of the answer after the scooter event",
+    }
     return {"policies": results, "meta": meta}
 
 
@@ -293,9 +331,9 @@ def _estimates(dec: Decisions, rho, pi_yield, q, boot_counts) -> dict:
     n_trips = dec.n_trips
     out: dict = {"per_decision": {}, "trip_end": {}}
     seq = np.ones(len(dec.trip))
-    for j in range(len(dec.trip)):    # product of the trip's weights up to and including decision j
+    for j in range(len(dec.trip)):  # product of the trip's weights up to and including decision j
         seq[j] = rho[j] * (seq[j - 1] if j > 0 and dec.trip[j - 1] == dec.trip[j] else 1.0)
-    ess = float(rho.sum() ** 2 / (rho ** 2).sum()) if (rho > 0).any() else 0.0
+    ess = float(rho.sum() ** 2 / (rho**2).sum()) if (rho > 0).any() else 0.0
     out["effective_sample_size"] = ess
     for o, ycol in (("wellbeing", dec.y_w), ("trust", dec.y_t)):
         ok = ycol >= 0
@@ -318,8 +356,9 @@ def _estimates(dec: Decisions, rho, pi_yield, q, boot_counts) -> dict:
             "is": _ratio_with_ci(dec.trip, seq * y * end, end.astype(float), boot_counts, n_trips),
             "wis": _ratio_with_ci(dec.trip, seq * y * end, seq * end, boot_counts, n_trips),
         }
-    out["trip_end"]["effective_sample_size"] = float((seq[dec.last]).sum() ** 2 / (seq[dec.last] ** 2).sum()) \
-        if (seq[dec.last] > 0).any() else 0.0
+    out["trip_end"]["effective_sample_size"] = (
+        float((seq[dec.last]).sum() ** 2 / (seq[dec.last] ** 2).sum()) if (seq[dec.last] > 0).any() else 0.0
+    )
     return out
 
 
@@ -332,7 +371,7 @@ def _ratio_with_ci(trip, num, den, boot_counts, n_trips) -> dict:
     with np.errstate(invalid="ignore", divide="ignore"):
         vals = bn / bd
     vals = vals[np.isfinite(vals)]
-    lo, hi = (np.percentile(vals, [2.5, 97.5]) if len(vals) else (np.nan, np.nan))
+    lo, hi = np.percentile(vals, [2.5, 97.5]) if len(vals) else (np.nan, np.nan)
     return {"mean": est, "ci_low": float(lo), "ci_high": float(hi), "_replicates": bn / np.where(bd > 0, bd, np.nan)}
 
 

@@ -16,17 +16,21 @@ def _ci(e: dict, digits: int = 3, signed: bool = False) -> str:
 
 def table_lines(res: dict) -> list[str]:
     """Markdown table: one row per policy (doubly robust estimates; IS and WIS are in the JSON)."""
-    lines = ["| policy | yields | agrees with logged | w per decision | t per decision | w at trip end | "
-             "t at trip end | w vs study: per decision / trip end | t vs study: per decision / trip end |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| policy | yields | agrees with logged | w per decision | t per decision | w at trip end | "
+        "t at trip end | w vs study: per decision / trip end | t vs study: per decision / trip end |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for name, r in res["policies"].items():
         pd, te, vs = r["per_decision"], r["trip_end"], r["vs_study_random"]
-        lines.append(f"| {name}: {r['description']} | {100 * r['yield_share']:.0f} % | "
-                     f"{100 * r['agreement_with_logged']:.0f} % | {_ci(pd['wellbeing']['dr'])} | "
-                     f"{_ci(pd['trust']['dr'])} | {_ci(te['wellbeing']['dr'])} | {_ci(te['trust']['dr'])} | "
-                     f"{_ci(vs['per_decision_dr']['wellbeing'], signed=True)} / "
-                     f"{_ci(vs['trip_end_dr']['wellbeing'], signed=True)} | "
-                     f"{_ci(vs['per_decision_dr']['trust'], signed=True)} / {_ci(vs['trip_end_dr']['trust'], signed=True)} |")
+        lines.append(
+            f"| {name}: {r['description']} | {100 * r['yield_share']:.0f} % | "
+            f"{100 * r['agreement_with_logged']:.0f} % | {_ci(pd['wellbeing']['dr'])} | "
+            f"{_ci(pd['trust']['dr'])} | {_ci(te['wellbeing']['dr'])} | {_ci(te['trust']['dr'])} | "
+            f"{_ci(vs['per_decision_dr']['wellbeing'], signed=True)} / "
+            f"{_ci(vs['trip_end_dr']['wellbeing'], signed=True)} | "
+            f"{_ci(vs['per_decision_dr']['trust'], signed=True)} / {_ci(vs['trip_end_dr']['trust'], signed=True)} |"
+        )
     return lines
 
 
@@ -65,8 +69,12 @@ def findings(res: dict, all_stated: bool) -> list[str]:
         vs = p[name]["vs_study_random"]
         pd, te = vs["per_decision_dr"], vs["trip_end_dr"]
         values = {}
-        for key, e in (("w_decision", pd["wellbeing"]), ("t_decision", pd["trust"]), ("w_trip", te["wellbeing"]),
-                       ("t_trip", te["trust"])):
+        for key, e in (
+            ("w_decision", pd["wellbeing"]),
+            ("t_decision", pd["trust"]),
+            ("w_trip", te["wellbeing"]),
+            ("t_trip", te["trust"]),
+        ):
             values[key], values[f"{key}_ci"] = _significant(e), _ci(e, signed=True)
         out.append(blocks.text("off_policy_vs_random", name=name, **values))
     return out

@@ -27,7 +27,7 @@ from ..model.definition import BIN_VALUES, N_BINS
 #: belief and the stated intention (-1 = none); arrays of one row.
 PolicyProb = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
-U_BOTH = np.stack([W_OF_STATE, T_OF_STATE], axis=1)   # (36, 2): E[w], E[t] of a state distribution
+U_BOTH = np.stack([W_OF_STATE, T_OF_STATE], axis=1)  # (36, 2): E[w], E[t] of a state distribution
 
 
 def _cond(cm: CompiledModel, s: np.ndarray, i: int) -> tuple[np.ndarray, float]:
@@ -52,10 +52,10 @@ class _Trip:
         wt, wo = cm.prior_wt[None, :].copy(), cm.prior_wo[None, :].copy()
         for k in range(self.ks[j]):
             if self.kind[k] == batch.ROBOT:
-                wt, wo = batch.robot_step(cm, wt, wo, self.action[k:k + 1])
+                wt, wo = batch.robot_step(cm, wt, wo, self.action[k : k + 1])
             elif self.kind[k] == batch.SCOOTER:
                 a = (actions_override or {}).get(k, self.action[k])
-                i = self.intention[k:k + 1]
+                i = self.intention[k : k + 1]
                 b = batch.condition_on_intention(cm, wt, i)
                 wt, wo = batch.scooter_step(cm, b, wo, np.array([a]), i)
         return wt, wo
@@ -73,10 +73,10 @@ class _Trip:
             return s2 @ U_BOTH
         ii = np.array([i])
         wt2, wo2 = batch.scooter_step(cm, batch.condition_on_intention(cm, wt, ii), wo, np.array([a]), ii)
-        for k in range(self.ks[j] + 1, self.ks[j + 1]):   # robot events in between, as logged
+        for k in range(self.ks[j] + 1, self.ks[j + 1]):  # robot events in between, as logged
             if self.kind[k] == batch.ROBOT:
                 s2 = s2 @ cm.o_joint[self.action[k]]
-                wt2, wo2 = batch.robot_step(cm, wt2, wo2, self.action[k:k + 1])
+                wt2, wo2 = batch.robot_step(cm, wt2, wo2, self.action[k : k + 1])
         i_next = int(self.intention[self.ks[j + 1]])
         branches = [(1.0, -1)] if i_next < 0 else [(float(s2 @ cm.intention_by_state[x]), x) for x in (0, 1)]
         out = np.zeros(2)
@@ -90,8 +90,17 @@ class _Trip:
         return out
 
 
-def trip_end_dr(cm: CompiledModel, pi: PolicyProb, kind: np.ndarray, action: np.ndarray, intention: np.ndarray,
-                w: np.ndarray, t: np.ndarray, trips, propensity: float) -> np.ndarray:
+def trip_end_dr(
+    cm: CompiledModel,
+    pi: PolicyProb,
+    kind: np.ndarray,
+    action: np.ndarray,
+    intention: np.ndarray,
+    w: np.ndarray,
+    t: np.ndarray,
+    trips,
+    propensity: float,
+) -> np.ndarray:
     """(len(trips), 2) sequential DR values of (w, t) after each trip's last scooter decision (NaN: not measured)."""
     out = np.full((len(trips), 2), np.nan)
     for n, r in enumerate(trips):

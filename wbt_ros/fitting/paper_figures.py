@@ -1,7 +1,8 @@
 """The figures the IJCAI-25 paper reports for its fitted DBNs (what our evaluation is set beside).
 
-Written once here; :mod:`.evaluate` and :mod:`.structure_loglik` record them in the evaluation result (``.paper`` keys) and
-:mod:`.report_text` prints them.  The significance tests' figures live with the tests in :mod:`.stats`.
+Written once here; :mod:`.evaluate` and :mod:`.structure_loglik` record them in the evaluation
+result (``.paper`` keys) and :mod:`.report_text` prints them.  The significance tests' figures
+live with the tests in :mod:`.stats`.
 """
 
 from __future__ import annotations

@@ -49,26 +49,33 @@ def sorted_match_accuracy(samples: np.ndarray, values: np.ndarray) -> float:
 
 def network_marginals(train_counts: np.ndarray, layout: CountLayout, prior: Prior, cm) -> dict[str, np.ndarray]:
     """Exact no-evidence marginals of w[k], t[k] and i[k] of the fold's scooter network."""
+
     def entry(spec):
         n = layout.index_of("r", spec)
-        return cpd_from_counts(train_counts[layout.offsets[n]:layout.offsets[n + 1]], spec, prior)
+        return cpd_from_counts(train_counts[layout.offsets[n] : layout.offsets[n + 1]], spec, prior)
 
-    p_t0 = entry(ROOTS[0])                      # (t,)
-    p_w0 = entry(ROOTS[1])                      # (w, t)
-    joint_prev = (p_w0 * p_t0[None, :]).reshape(-1)   # index w * 6 + t
+    p_t0 = entry(ROOTS[0])  # (t,)
+    p_w0 = entry(ROOTS[1])  # (w, t)
+    joint_prev = (p_w0 * p_t0[None, :]).reshape(-1)  # index w * 6 + t
     step = 0.5 * (cm.r_joint_marg[0] + cm.r_joint_marg[1])
     joint_next = (joint_prev @ step).reshape(N_BINS, N_BINS)
     p_yes = float(joint_prev @ cm.intention_by_state[1])
-    return {"wellbeing": joint_next.sum(axis=1), "trust": joint_next.sum(axis=0),
-            "intention": np.array([1.0 - p_yes, p_yes])}
+    return {
+        "wellbeing": joint_next.sum(axis=1),
+        "trust": joint_next.sum(axis=0),
+        "intention": np.array([1.0 - p_yes, p_yes]),
+    }
 
 
 def fold_accuracy(train_counts, layout, prior, cm, ev, test_rows, rng) -> dict[str, float]:
     """Protocol accuracy per column on one test fold (NaN if the fold has no such values)."""
     marg = network_marginals(train_counts, layout, prior, cm)
     out = {}
-    for name, values, card in (("wellbeing", ev.w[test_rows], N_BINS), ("trust", ev.t[test_rows], N_BINS),
-                               ("intention", ev.intention[test_rows], 2)):
+    for name, values, card in (
+        ("wellbeing", ev.w[test_rows], N_BINS),
+        ("trust", ev.t[test_rows], N_BINS),
+        ("intention", ev.intention[test_rows], 2),
+    ):
         values = values[values >= 0]
         if len(values) == 0:
             out[name] = float("nan")

@@ -51,18 +51,18 @@ CURVE_FOLDS = 5
 @dataclass
 class ReportInputs:
     command: str
-    data_label: str          # how the command names the data (e.g. "$WBT_STUDY_DATA")
+    data_label: str  # how the command names the data (e.g. "$WBT_STUDY_DATA")
     data_sha256: str
     model_label: str
     model: WBTModel
     evaluation: dict
-    stats: list              # stats.SignificanceResult
-    facts: dict              # figures.policy_facts
-    curves: list             # figures.inference_curves rows
-    protocol_ceiling: dict   # paper protocol on data sampled from the model itself
-    figures_rel: str         # figures folder relative to the report
+    stats: list  # stats.SignificanceResult
+    facts: dict  # figures.policy_facts
+    curves: list  # figures.inference_curves rows
+    protocol_ceiling: dict  # paper protocol on data sampled from the model itself
+    figures_rel: str  # figures folder relative to the report
     low_w_rows: int | None = None  # scooter transitions starting in the lowest w bin
-    counts: dict = field(default_factory=dict)      # data_counts(): rides, riders, transitions, in-sample AUC
+    counts: dict = field(default_factory=dict)  # data_counts(): rides, riders, transitions, in-sample AUC
     selected: dict | None = None  # selected_section_inputs(): second model, selection, curves
 
 
@@ -89,16 +89,27 @@ def in_sample_intention_auc(model: WBTModel, ev) -> float:
 def data_counts(ev, evaluation: dict) -> dict:
     """Every count the report prints, from the data actually read (never literals)."""
     meta = evaluation["meta"]
-    return {"riders": int(meta["participants"]), "events": int(meta["events"]),
-            "rides": int(np.sum(ev.scooter)),   # one scooter event per ride in the study design
-            "r_transitions": int(evaluation["loglik"]["r_dbn"]["transitions"]),
-            "o_transitions": int(evaluation["loglik"]["o_dbn"]["transitions"]),
-            "scored_wt": int(meta["scored_events"]["wellbeing"]),
-            "scored_i": int(meta["scored_events"]["intention"])}
+    return {
+        "riders": int(meta["participants"]),
+        "events": int(meta["events"]),
+        "rides": int(np.sum(ev.scooter)),  # one scooter event per ride in the study design
+        "r_transitions": int(evaluation["loglik"]["r_dbn"]["transitions"]),
+        "o_transitions": int(evaluation["loglik"]["o_dbn"]["transitions"]),
+        "scored_wt": int(meta["scored_events"]["wellbeing"]),
+        "scored_i": int(meta["scored_events"]["intention"]),
+    }
 
 
-def selected_section_inputs(df, ev, evaluation: dict, model: WBTModel, selected_model: WBTModel, selected_label: str,
-                            figures_dir: Path, curve_repeats: int = 4) -> dict:
+def selected_section_inputs(
+    df,
+    ev,
+    evaluation: dict,
+    model: WBTModel,
+    selected_model: WBTModel,
+    selected_label: str,
+    figures_dir: Path,
+    curve_repeats: int = 4,
+) -> dict:
     """Everything section 7 needs: the selection re-run with the model's own settings, learning
     curves, the second model's figures, policies and the authors' fitted-utility lead."""
 
@@ -110,22 +121,41 @@ def selected_section_inputs(df, ev, evaluation: dict, model: WBTModel, selected_
     chosen = []
     for c in selection["cpds"]:
         best = c.scores[0]
-        chosen.append({"cpd": f"{c.section}/{c.spec.variable}", "label": best[0].label(), "loglik": best[1],
-                       "paper_label": c.paper.label(), "paper_loglik": c.score_of(c.paper),
-                       "gain": best[1] - c.score_of(c.paper)})
-    meta_out = {k: v for k, v in selection["meta"].items() if k != "seconds"}   # regenerates identically
-    write_atomic(figures_dir / SELECTION_JSON, json.dumps({"meta": meta_out, "rows": selection_table(selection),
-                                                          "learning_curve": curve}, indent=1) + "\n")
+        chosen.append(
+            {
+                "cpd": f"{c.section}/{c.spec.variable}",
+                "label": best[0].label(),
+                "loglik": best[1],
+                "paper_label": c.paper.label(),
+                "paper_loglik": c.score_of(c.paper),
+                "gain": best[1] - c.score_of(c.paper),
+            }
+        )
+    meta_out = {k: v for k, v in selection["meta"].items() if k != "seconds"}  # regenerates identically
+    write_atomic(
+        figures_dir / SELECTION_JSON,
+        json.dumps({"meta": meta_out, "rows": selection_table(selection), "learning_curve": curve}, indent=1) + "\n",
+    )
     plot_inference(selected_model, figures_dir / FIG5_SELECTED, force=True)
     plot_policy(selected_model, figures_dir / FIG6_SELECTED, force=True)
-    return {"model_label": selected_label, "model_command": selected_model.metadata.get("command", "?"),
-            "selection_meta": {"folds": folds, "repeats": repeats, "seed": seed}, "chosen": chosen,
-            "table": selection_table(selection), "learning_curve": curve, "curve_repeats": curve_repeats,
-            "curve_folds": CURVE_FOLDS,
-            "fig5": FIG5_SELECTED, "fig6": FIG6_SELECTED, "facts": policy_facts(selected_model),
-            "curves": inference_curves(selected_model),
-            "fitted_utility": {"default": fitted_utility_facts(model, ev),
-                               "selected": fitted_utility_facts(selected_model, ev)}}
+    return {
+        "model_label": selected_label,
+        "model_command": selected_model.metadata.get("command", "?"),
+        "selection_meta": {"folds": folds, "repeats": repeats, "seed": seed},
+        "chosen": chosen,
+        "table": selection_table(selection),
+        "learning_curve": curve,
+        "curve_repeats": curve_repeats,
+        "curve_folds": CURVE_FOLDS,
+        "fig5": FIG5_SELECTED,
+        "fig6": FIG6_SELECTED,
+        "facts": policy_facts(selected_model),
+        "curves": inference_curves(selected_model),
+        "fitted_utility": {
+            "default": fitted_utility_facts(model, ev),
+            "selected": fitted_utility_facts(selected_model, ev),
+        },
+    }
 
 
 def protocol_ceiling(model: WBTModel, n_riders: int, repeats: int, seed: int, prior) -> dict[str, float]:
@@ -136,9 +166,20 @@ def protocol_ceiling(model: WBTModel, n_riders: int, repeats: int, seed: int, pr
     return {k: res["paper_protocol"][k]["mean"] for k in ("wellbeing", "trust", "intention")}
 
 
-def make_report(df, data_path, data_label: str, model: WBTModel, model_label: str, out_md: Path,
-                figures_dir: Path, config, command: str, force: bool = False,
-                selected_model: WBTModel | None = None, selected_label: str | None = None) -> list[Path]:
+def make_report(
+    df,
+    data_path,
+    data_label: str,
+    model: WBTModel,
+    model_label: str,
+    out_md: Path,
+    figures_dir: Path,
+    config,
+    command: str,
+    force: bool = False,
+    selected_model: WBTModel | None = None,
+    selected_label: str | None = None,
+) -> list[Path]:
     """Evaluate, draw the figures and write the report; refuses existing outputs unless ``force``.
 
     ``selected_model`` (a model written by ``wbt select``) adds section 7 and its rows in the
@@ -168,12 +209,27 @@ def make_report(df, data_path, data_label: str, model: WBTModel, model_label: st
     low_w_rows = int(np.sum(ev.scooter & (ev.prev >= 0) & (ev.w_prev == 0)))
     selected = None
     if selected_model is not None:
-        selected = selected_section_inputs(df, ev, evaluation, model, selected_model, selected_label or "?",
-                                           figures_dir)
+        selected = selected_section_inputs(
+            df, ev, evaluation, model, selected_model, selected_label or "?", figures_dir
+        )
     counts = data_counts(ev, evaluation)
     counts["in_sample_auc"] = in_sample_intention_auc(model, ev)
-    inputs = ReportInputs(command, data_label, data_sha256(data_path), model_label, model, evaluation, stats,
-                          facts, curves, ceiling, rel, low_w_rows, counts, selected)
+    inputs = ReportInputs(
+        command,
+        data_label,
+        data_sha256(data_path),
+        model_label,
+        model,
+        evaluation,
+        stats,
+        facts,
+        curves,
+        ceiling,
+        rel,
+        low_w_rows,
+        counts,
+        selected,
+    )
     text = render(inputs, [line for section in EXTRA_SECTIONS for line in section(inputs)])
     text += off_policy_part(df, model, figures_dir, command, rel, config.seed)
     write_atomic(out_md, text)

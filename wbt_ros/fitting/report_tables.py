@@ -86,9 +86,8 @@ def loglik_table(ll: dict) -> list[str]:
         "|---|---|---|---|---|",
     ]
     for name in ("r_dbn", "o_dbn"):
-        lines.append(
-            f"| **paper's {name.replace('_', '-').upper()}** | {name} | {ci(ll[name], 1)} | - | {ll[name]['paper']:.2f} |"
-        )
+        label = name.replace("_", "-").upper()
+        lines.append(f"| **paper's {label}** | {name} | {ci(ll[name], 1)} | - | {ll[name]['paper']:.2f} |")
     for name, e in ll["alternatives"].items():
         lines.append(
             f"| {name}: {e['description']} | {e['network']} | {ci(e, 1)} | {e['delta_vs_paper_structure']:+.1f} | - |"

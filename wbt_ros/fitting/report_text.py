@@ -2,8 +2,8 @@
 
 The prose lives in the template; this module hands it what it says -- every count from the
 data actually read, every verdict ("beats", "the same", "not so", "k of n targets met") from a
-comparison of the numbers (:mod:`.report_findings`), the tables (:mod:`.report_tables`).  :func:`render` is a pure function of
-:class:`~.report.ReportInputs`.
+comparison of the numbers (:mod:`.report_findings`), the tables (:mod:`.report_tables`).
+:func:`render` is a pure function of :class:`~.report.ReportInputs`.
 """
 
 from __future__ import annotations

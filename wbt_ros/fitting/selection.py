@@ -65,9 +65,9 @@ def selection_layout() -> CountLayout:
 def predictive_w(t_tables: np.ndarray, w_tables: np.ndarray, section: str) -> np.ndarray:
     """P(w[k] | w[k-1], t[k-1], action[, al]) = sum over t[k] of P(t[k] | ...) P(w[k] | ..., t[k]),
     in the layout of :data:`PREDICTIVE` (fold axis first)."""
-    if section == "r_dbn":   # t: (F, t', t, aR, al); w: (F, w', w, al, t')
+    if section == "r_dbn":  # t: (F, t', t, aR, al); w: (F, w', w, al, t')
         return np.einsum("fqtra,fvwaq->fvwtra", t_tables, w_tables)
-    return np.einsum("fqt,fvwaq->fvwta", t_tables, w_tables)   # t: (F, t', t); w: (F, w', w, aO, t')
+    return np.einsum("fqt,fvwaq->fvwta", t_tables, w_tables)  # t: (F, t', t); w: (F, w', w, aO, t')
 
 
 def fold_counts(ev, folds: int, repeats: int, seed: int):
@@ -128,15 +128,31 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
             if predictive:
                 pkey, pspec = PREDICTIVE[section]
                 pred = predictive_w(chosen_t[section], tables, section)
-                per_repeat = loglik_of_tables(pred, test[:, layout.bounds(pkey, pspec)]).reshape(repeats, folds).sum(axis=1)
+                per_repeat = (
+                    loglik_of_tables(pred, test[:, layout.bounds(pkey, pspec)]).reshape(repeats, folds).sum(axis=1)
+                )
             scores.append((cand, *summary(per_repeat)))
         scores.sort(key=lambda row: -row[1])
         if spec.variable == "t[k]":
             chosen_t[section] = FAM.fit_tables(tr, spec, scores[0][0])[0]
-        out.append(CPDSelection(section, spec, scores, scores[0][0], paper,
-                                "predictive" if predictive else "cpd", cpd_scores if predictive else None))
-    meta = {"folds": folds, "repeats": repeats, "seed": seed, "participants": ev.n_groups,
-            "seconds": round(time.perf_counter() - started, 2)}
+        out.append(
+            CPDSelection(
+                section,
+                spec,
+                scores,
+                scores[0][0],
+                paper,
+                "predictive" if predictive else "cpd",
+                cpd_scores if predictive else None,
+            )
+        )
+    meta = {
+        "folds": folds,
+        "repeats": repeats,
+        "seed": seed,
+        "participants": ev.n_groups,
+        "seconds": round(time.perf_counter() - started, 2),
+    }
     return {"cpds": out, "meta": meta}
 
 
@@ -150,11 +166,21 @@ def selection_table(selection: dict) -> list[dict]:
     rows = []
     for c in selection["cpds"]:
         for cand, mean, lo, hi in c.scores:
-            rows.append({"cpd": f"{c.section}/{c.spec.variable}", **cand.as_dict(), "label": cand.label(),
-                         "criterion": c.criterion, "loglik": mean, "ci_low": lo, "ci_high": hi,
-                         "cpd_loglik": c.cpd_scores[cand] if c.cpd_scores else mean,
-                         "delta_vs_paper": mean - c.score_of(c.paper), "chosen": cand == c.best,
-                         "paper": cand == c.paper})
+            rows.append(
+                {
+                    "cpd": f"{c.section}/{c.spec.variable}",
+                    **cand.as_dict(),
+                    "label": cand.label(),
+                    "criterion": c.criterion,
+                    "loglik": mean,
+                    "ci_low": lo,
+                    "ci_high": hi,
+                    "cpd_loglik": c.cpd_scores[cand] if c.cpd_scores else mean,
+                    "delta_vs_paper": mean - c.score_of(c.paper),
+                    "chosen": cand == c.best,
+                    "paper": cand == c.paper,
+                }
+            )
     return rows
 
 
@@ -193,8 +219,9 @@ def fit_chosen(ev, choices: dict[str, FAM.Candidate], other_wellbeing: WBTModel)
     return WBTModel(cpds=cpds, metadata={}, families=families)
 
 
-def fold_tables(train: np.ndarray, layout: CountLayout, choices: dict[str, FAM.Candidate],
-                test: np.ndarray | None = None):
+def fold_tables(
+    train: np.ndarray, layout: CountLayout, choices: dict[str, FAM.Candidate], test: np.ndarray | None = None
+):
     """The rider tables of one model per row of ``train`` (fold counts of :func:`selection_layout`),
     batched fits: ``{(section, variable): (n, card, *parent_cards)}``.
 

@@ -45,13 +45,13 @@ class PaperFigure:
 class SignificanceResult:
     name: str
     description: str
-    kind: str            # "welch" | "pearson"
-    alternative: str     # "two-sided" | "greater"
-    n_a: int             # group sizes (yield/aligned first); pearson: n_a = n, n_b = 0
+    kind: str  # "welch" | "pearson"
+    alternative: str  # "two-sided" | "greater"
+    n_a: int  # group sizes (yield/aligned first); pearson: n_a = n, n_b = 0
     n_b: int
     mean_a: float
     mean_b: float
-    statistic: float     # t or r
+    statistic: float  # t or r
     df: float
     p_value: float
     paper: PaperFigure | None
@@ -77,10 +77,24 @@ def _welch(name, description, values, groups, alternative="two-sided") -> Signif
     a, b = values[keep & (groups == 1)], values[keep & (groups == 0)]
     if len(a) < 2 or len(b) < 2:
         nan = math.nan
-        return SignificanceResult(name, description, "welch", alternative, len(a), len(b), nan, nan, nan, nan, nan, PAPER[name])
+        return SignificanceResult(
+            name, description, "welch", alternative, len(a), len(b), nan, nan, nan, nan, nan, PAPER[name]
+        )
     res = scipy_stats.ttest_ind(a, b, equal_var=False, alternative=alternative)
-    return SignificanceResult(name, description, "welch", alternative, int(len(a)), int(len(b)), float(a.mean()),
-                      float(b.mean()), float(res.statistic), float(res.df), float(res.pvalue), PAPER[name])
+    return SignificanceResult(
+        name,
+        description,
+        "welch",
+        alternative,
+        int(len(a)),
+        int(len(b)),
+        float(a.mean()),
+        float(b.mean()),
+        float(res.statistic),
+        float(res.df),
+        float(res.pvalue),
+        PAPER[name],
+    )
 
 
 def paper_tests(df) -> list[SignificanceResult]:
@@ -93,17 +107,29 @@ def paper_tests(df) -> list[SignificanceResult]:
     s_intent = scooter["intention"].astype("float64").to_numpy()
     aligned = np.where(np.isnan(s_intent), np.nan, (s_intent == s_action).astype(float))
     out = [
-        _welch("wellbeing_by_robot", "well-being after robot events: robot yields vs unyields",
-               robot["wellbeing"], robot["robot_action"].astype("float64")),
-        _welch("trust_by_scooter", "trust after scooter events: scooter yields vs unyields",
-               scooter["trust"], s_action),
-        _welch("wellbeing_by_intention",
-               "well-being before scooter events (after the previous event): intention yield vs unyield, one-sided",
-               prev_w[scooter.index], s_intent, alternative="greater"),
-        _welch("wellbeing_by_alignment", "well-being after scooter events: aligned vs not aligned",
-               scooter["wellbeing"], aligned),
-        _welch("trust_by_alignment", "trust after scooter events: aligned vs not aligned",
-               scooter["trust"], aligned),
+        _welch(
+            "wellbeing_by_robot",
+            "well-being after robot events: robot yields vs unyields",
+            robot["wellbeing"],
+            robot["robot_action"].astype("float64"),
+        ),
+        _welch(
+            "trust_by_scooter", "trust after scooter events: scooter yields vs unyields", scooter["trust"], s_action
+        ),
+        _welch(
+            "wellbeing_by_intention",
+            "well-being before scooter events (after the previous event): intention yield vs unyield, one-sided",
+            prev_w[scooter.index],
+            s_intent,
+            alternative="greater",
+        ),
+        _welch(
+            "wellbeing_by_alignment",
+            "well-being after scooter events: aligned vs not aligned",
+            scooter["wellbeing"],
+            aligned,
+        ),
+        _welch("trust_by_alignment", "trust after scooter events: aligned vs not aligned", scooter["trust"], aligned),
     ]
     both = scooter[["wellbeing", "trust"]].dropna()
     if len(both) >= 3:
@@ -111,9 +137,22 @@ def paper_tests(df) -> list[SignificanceResult]:
         stat, p = float(r.statistic), float(r.pvalue)
     else:
         stat = p = math.nan
-    out.append(SignificanceResult("trust_wellbeing_corr", "Pearson r of trust and well-being after scooter events",
-                          "pearson", "two-sided", int(len(both)), 0, float(both["wellbeing"].mean()),
-                          float(both["trust"].mean()), stat, float(len(both) - 2), p, PAPER["trust_wellbeing_corr"]))
+    out.append(
+        SignificanceResult(
+            "trust_wellbeing_corr",
+            "Pearson r of trust and well-being after scooter events",
+            "pearson",
+            "two-sided",
+            int(len(both)),
+            0,
+            float(both["wellbeing"].mean()),
+            float(both["trust"].mean()),
+            stat,
+            float(len(both) - 2),
+            p,
+            PAPER["trust_wellbeing_corr"],
+        )
+    )
     return out
 
 
@@ -129,15 +168,18 @@ def format_table(results: list[SignificanceResult]) -> str:
     lines = [header, "-" * len(header)]
     for r in results:
         sym = "r" if r.kind == "pearson" else "t"
-        ours = (f"r({r.df:.0f}) = {r.statistic:.4f}" if r.kind == "pearson"
-                else f"t({r.df:.2f}) = {r.statistic:.3f}")
+        ours = f"r({r.df:.0f}) = {r.statistic:.4f}" if r.kind == "pearson" else f"t({r.df:.2f}) = {r.statistic:.3f}"
         n = f"{r.n_a}" if r.kind == "pearson" else f"{r.n_a}/{r.n_b}"
         paper = f"{sym}({r.paper.df:g}) = {r.paper.statistic:g}" if r.paper else "-"
         pp = r.paper.p if r.paper else ""
         name = r.name + (" (1-sided)" if r.alternative == "greater" else "")
-        lines.append(f"{name:<32} {n:>9} {r.mean_a:7.3f} {r.mean_b:7.3f} {ours:>22} {format_p(r.p_value):>8}   "
-                     f"{paper:>22} {pp:>8}")
+        lines.append(
+            f"{name:<32} {n:>9} {r.mean_a:7.3f} {r.mean_b:7.3f} {ours:>22} {format_p(r.p_value):>8}   "
+            f"{paper:>22} {pp:>8}"
+        )
     lines.append("")
-    lines.append("a/b: yield/unyield (intention yield/unyield; aligned/not aligned); Pearson means: w, t. "
-                 "Scores on the 1..7 Likert scale.")
+    lines.append(
+        "a/b: yield/unyield (intention yield/unyield; aligned/not aligned); Pearson means: w, t. "
+        "Scores on the 1..7 Likert scale."
+    )
     return "\n".join(lines)

@@ -58,9 +58,11 @@ class Prior:
         return _pseudo_count(self, spec)
 
     def describe(self) -> str:
-        return {"bdeu": f"BDeu, equivalent sample size {self.ess:g}",
-                "dirichlet": f"Dirichlet, alpha = {self.alpha:g} per cell",
-                "k2": "K2 (alpha = 1 per cell)"}[self.kind]
+        return {
+            "bdeu": f"BDeu, equivalent sample size {self.ess:g}",
+            "dirichlet": f"Dirichlet, alpha = {self.alpha:g} per cell",
+            "k2": "K2 (alpha = 1 per cell)",
+        }[self.kind]
 
     def as_dict(self) -> dict:
         return {"kind": self.kind, "ess": self.ess, "alpha": self.alpha}
@@ -71,8 +73,12 @@ def _pseudo_count(prior: Prior, spec: CPDSpec) -> float:
     """Cached: a cross-validation asks for the same few (prior, CPD) pairs ~10^4 times."""
     if prior.kind == "k2":
         return 1.0
-    return pseudo_count(spec, prior.kind, alpha=prior.alpha if prior.kind == "dirichlet" else None,
-                        ess=prior.ess if prior.kind == "bdeu" else None)
+    return pseudo_count(
+        spec,
+        prior.kind,
+        alpha=prior.alpha if prior.kind == "dirichlet" else None,
+        ess=prior.ess if prior.kind == "bdeu" else None,
+    )
 
 
 @dataclass(frozen=True)
@@ -94,8 +100,9 @@ def scored_cpds(specs: tuple[CPDSpec, ...]) -> tuple[CPDSpec, ...]:
     return tuple(s for s in specs if s.fitted and base_name(s.variable) not in UNMEASURED)
 
 
-def edit_edges(base: tuple[CPDSpec, ...], remove: tuple[tuple[str, str], ...] = (),
-               add: tuple[tuple[str, str], ...] = ()) -> tuple[CPDSpec, ...]:
+def edit_edges(
+    base: tuple[CPDSpec, ...], remove: tuple[tuple[str, str], ...] = (), add: tuple[tuple[str, str], ...] = ()
+) -> tuple[CPDSpec, ...]:
     """``base`` with edges ``(parent, child)`` removed or added; an added parent goes last.
 
     Parent order fixes the count layout (and so the order of floating-point sums), so the
@@ -130,10 +137,16 @@ def _o(name: str, description: str, remove=(), add=()) -> Structure:
 #: Alternatives to the paper's selection, one changed assumption each (edges of the model definition's structures).
 ALTERNATIVES: tuple[Structure, ...] = (
     _r("r_no_t_to_w", "scooter network without the in-slice edge t[k] -> w[k]", remove=(("t[k]", "w[k]"),)),
-    _r("r_no_al", "scooter network without alignment (al[k] -> w[k], al[k] -> t[k] removed)",
-       remove=(("al[k]", "w[k]"), ("al[k]", "t[k]"))),
-    _r("r_no_al_to_w", "scooter network without al[k] -> w[k] (alignment reaches w only through t[k])",
-       remove=(("al[k]", "w[k]"),)),
+    _r(
+        "r_no_al",
+        "scooter network without alignment (al[k] -> w[k], al[k] -> t[k] removed)",
+        remove=(("al[k]", "w[k]"), ("al[k]", "t[k]")),
+    ),
+    _r(
+        "r_no_al_to_w",
+        "scooter network without al[k] -> w[k] (alignment reaches w only through t[k])",
+        remove=(("al[k]", "w[k]"),),
+    ),
     _r("r_no_al_to_t", "scooter network without al[k] -> t[k]", remove=(("al[k]", "t[k]"),)),
     _r("r_no_aR_to_t", "scooter network without the action edge aR[k] -> t[k]", remove=(("aR[k]", "t[k]"),)),
     _r("r_aR_to_w", "scooter network with an extra edge aR[k] -> w[k]", add=(("aR[k]", "w[k]"),)),
@@ -194,8 +207,9 @@ def cell_index(rows: dict[str, np.ndarray], spec: CPDSpec) -> np.ndarray:
     return idx
 
 
-def count_matrix(layout: CountLayout, row_sets: dict[str, tuple[dict[str, np.ndarray], np.ndarray]],
-                 n_groups: int) -> np.ndarray:
+def count_matrix(
+    layout: CountLayout, row_sets: dict[str, tuple[dict[str, np.ndarray], np.ndarray]], n_groups: int
+) -> np.ndarray:
     """Counts per group (rider) and cell: shape ``(n_groups, layout.size)``.
 
     ``row_sets[key] = (rows, group)``: the rows of one kind (e.g. scooter transitions) and
@@ -215,7 +229,7 @@ def count_matrix(layout: CountLayout, row_sets: dict[str, tuple[dict[str, np.nda
         cells = cell_index(rows, spec)[measured]
         width = offs[n + 1] - offs[n]
         flat = np.bincount(np.asarray(group)[measured] * width + cells, minlength=n_groups * width)
-        out[:, offs[n]:offs[n + 1]] = flat.reshape(n_groups, width)
+        out[:, offs[n] : offs[n + 1]] = flat.reshape(n_groups, width)
     return out
 
 
@@ -228,8 +242,9 @@ def cpd_from_counts(counts: np.ndarray, spec: CPDSpec, prior: Prior) -> np.ndarr
     return cpd.reshape(*lead, *spec.tensor_shape)
 
 
-def loglik_from_counts(train: np.ndarray, test: np.ndarray, layout: CountLayout, keys, prior: Prior,
-                       entry_logliks: dict | None = None) -> np.ndarray:
+def loglik_from_counts(
+    train: np.ndarray, test: np.ndarray, layout: CountLayout, keys, prior: Prior, entry_logliks: dict | None = None
+) -> np.ndarray:
     """Held-out log-likelihood (nats) per fold of the ``keys`` entries: ``(n_folds,)``.
 
     ``entry_logliks`` (from :func:`entry_logliks`): every entry's per-fold value computed once,
@@ -243,7 +258,7 @@ def loglik_from_counts(train: np.ndarray, test: np.ndarray, layout: CountLayout,
         if entry_logliks is not None:
             total += entry_logliks[entry]
             continue
-        total += _entry_loglik(train[:, offs[n]:offs[n + 1]], test[:, offs[n]:offs[n + 1]], entry[1], prior)
+        total += _entry_loglik(train[:, offs[n] : offs[n + 1]], test[:, offs[n] : offs[n + 1]], entry[1], prior)
     return total
 
 
@@ -266,5 +281,8 @@ def _entry_loglik(train: np.ndarray, test: np.ndarray, spec: CPDSpec, prior: Pri
 def entry_logliks(train: np.ndarray, test: np.ndarray, layout: CountLayout, prior: Prior, keys=None) -> dict:
     """Per-fold held-out log-likelihood of every layout entry (or of those in ``keys``)."""
     offs = layout.offsets
-    return {entry: _entry_loglik(train[:, offs[n]:offs[n + 1]], test[:, offs[n]:offs[n + 1]], entry[1], prior)
-            for n, entry in enumerate(layout.entries) if keys is None or entry in keys}
+    return {
+        entry: _entry_loglik(train[:, offs[n] : offs[n + 1]], test[:, offs[n] : offs[n + 1]], entry[1], prior)
+        for n, entry in enumerate(layout.entries)
+        if keys is None or entry in keys
+    }

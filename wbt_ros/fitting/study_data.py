@@ -31,11 +31,9 @@ STUDY_CSV = "main_survey_done.csv"
 PROXY_CSV = "swap_action_3seq.csv"
 
 #: Columns the conversion reads.  Everything else in the study CSV is ignored.
-REQUIRED_COLUMNS = ("mTurkID", "drive_name", "drive_index", "1_total", "1_trust2", "2_Intention",
-                    "3_total", "3_trust2")
+REQUIRED_COLUMNS = ("mTurkID", "drive_name", "drive_index", "1_total", "1_trust2", "2_Intention", "3_total", "3_trust2")
 #: Q1..Q7 of each questionnaire; ``*_total`` must be their mean (checked, README says exact).
-WELLBEING_ITEMS = ("positive1", "positive2", "satisfaction1", "satisfaction2", "satisfaction3",
-                   "wellbeing", "trust1")
+WELLBEING_ITEMS = ("positive1", "positive2", "satisfaction1", "satisfaction2", "satisfaction3", "wellbeing", "trust1")
 
 
 class StudyDataError(EventLogError):
@@ -108,13 +106,23 @@ def load_study(path: str | os.PathLike):
             for q in (1, 3):
                 mean = float(np.mean([float(row[f"{q}_{item}"]) for item in WELLBEING_ITEMS]))
                 if abs(mean - scores[f"{q}_total"]) > 1e-9:
-                    raise StudyDataError(f"{loc}: {q}_total is {scores[f'{q}_total']!r} but the mean of "
-                                         f"Q1..Q7 is {mean!r}")
+                    raise StudyDataError(
+                        f"{loc}: {q}_total is {scores[f'{q}_total']!r} but the mean of Q1..Q7 is {mean!r}"
+                    )
         intention = row["2_Intention"]
         if pd.isna(intention) or float(intention) not in (0.0, 1.0):
             raise StudyDataError(f"{loc}: 2_Intention must be 0 or 1, got {intention!r}")
-        records.append({"pid": pid, "ride": ride, "line": row["_line"], "robot": int(name[2]),
-                        "scooter": int(name[3]), "intention": int(intention), **scores})
+        records.append(
+            {
+                "pid": pid,
+                "ride": ride,
+                "line": row["_line"],
+                "robot": int(name[2]),
+                "scooter": int(name[3]),
+                "intention": int(intention),
+                **scores,
+            }
+        )
     by_pid: dict[str, dict[int, dict]] = {}
     for rec in records:
         by_pid.setdefault(rec["pid"], {})[rec["ride"]] = rec
@@ -123,15 +131,29 @@ def load_study(path: str | os.PathLike):
         got = by_pid[pid]
         if set(got) != {0, 1}:
             only = next(iter(got.values()))
-            raise StudyDataError(f"{csv_path}:{only['line']}: participant {pid!r} has only ride "
-                                 f"{sorted(got)} (each participant rides twice)")
+            raise StudyDataError(
+                f"{csv_path}:{only['line']}: participant {pid!r} has only ride "
+                f"{sorted(got)} (each participant rides twice)"
+            )
         for ride in (0, 1):
             rec = got[ride]
             events.append((pid, 2 * ride, "robot", rec["robot"], pd.NA, pd.NA, rec["1_total"], rec["1_trust2"]))
-            events.append((pid, 2 * ride + 1, "scooter", pd.NA, rec["scooter"], rec["intention"],
-                           rec["3_total"], rec["3_trust2"]))
-    df = pd.DataFrame(events, columns=["participant", "event", "contributor", "robot_action",
-                                       "scooter_action", "intention", "wellbeing", "trust"])
+            events.append(
+                (pid, 2 * ride + 1, "scooter", pd.NA, rec["scooter"], rec["intention"], rec["3_total"], rec["3_trust2"])
+            )
+    df = pd.DataFrame(
+        events,
+        columns=[
+            "participant",
+            "event",
+            "contributor",
+            "robot_action",
+            "scooter_action",
+            "intention",
+            "wellbeing",
+            "trust",
+        ],
+    )
     return validate_events(df, where=str(csv_path))
 
 

@@ -46,8 +46,9 @@ def _draw(p_columns: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return np.minimum((u > cum).sum(axis=1), p_columns.shape[1] - 1)
 
 
-def sample_states(model: WBTModel, n_participants: int, rng: np.random.Generator,
-                  sequence: Sequence[str] = STUDY_SEQUENCE) -> dict[str, np.ndarray]:
+def sample_states(
+    model: WBTModel, n_participants: int, rng: np.random.Generator, sequence: Sequence[str] = STUDY_SEQUENCE
+) -> dict[str, np.ndarray]:
     """Sampled bins and actions, arrays of shape ``(n_participants, len(sequence))``.
 
     Keys: ``w``, ``t`` (bins after each event), ``action`` (0/1), ``intention`` (0/1, -1 for
@@ -64,12 +65,12 @@ def sample_states(model: WBTModel, n_participants: int, rng: np.random.Generator
     scooter = np.array([who == "scooter" for who in sequence])
 
     p_t0 = model.tensor("initial", "t[k-1]")
-    p_w0 = model.tensor("initial", "w[k-1]")          # (w, t)
-    p_i = model.tensor("r_dbn", "i[k]")               # (i, w)
-    p_t_r = model.tensor("r_dbn", "t[k]")             # (t', t, aR, al)
-    p_w_r = model.tensor("r_dbn", "w[k]")             # (w', w, al, t')
-    p_t_o = model.tensor("o_dbn", "t[k]")             # (t', t)
-    p_w_o = model.tensor("o_dbn", "w[k]")             # (w', w, aO, t')
+    p_w0 = model.tensor("initial", "w[k-1]")  # (w, t)
+    p_i = model.tensor("r_dbn", "i[k]")  # (i, w)
+    p_t_r = model.tensor("r_dbn", "t[k]")  # (t', t, aR, al)
+    p_w_r = model.tensor("r_dbn", "w[k]")  # (w', w, al, t')
+    p_t_o = model.tensor("o_dbn", "t[k]")  # (t', t)
+    p_w_o = model.tensor("o_dbn", "w[k]")  # (w', w, aO, t')
 
     t[:, 0] = _draw(np.tile(p_t0, (n, 1)), rng)
     w[:, 0] = _draw(p_w0[:, t[:, 0]].T, rng)
@@ -87,12 +88,17 @@ def sample_states(model: WBTModel, n_participants: int, rng: np.random.Generator
         else:
             t[:, k] = _draw(p_t_o[:, tp].T, rng)
             w[:, k] = _draw(p_w_o[:, wp, a, t[:, k]].T, rng)
-    return {"w": w, "t": t, "action": action, "intention": intention,
-            "scooter": np.tile(scooter, (n, 1))}
+    return {"w": w, "t": t, "action": action, "intention": intention, "scooter": np.tile(scooter, (n, 1))}
 
 
-def sample_event_log(model: WBTModel, n_participants: int, rng: np.random.Generator,
-                     sequence: Sequence[str] = STUDY_SEQUENCE, prefix: str = "s", validate: bool = True):
+def sample_event_log(
+    model: WBTModel,
+    n_participants: int,
+    rng: np.random.Generator,
+    sequence: Sequence[str] = STUDY_SEQUENCE,
+    prefix: str = "s",
+    validate: bool = True,
+):
     """A tidy event log (the fitting helper's in-memory format) sampled from ``model``.
 
     Participant ids are ``f"{prefix}{number:05d}"`` so that sorting keeps sampling order.
@@ -108,16 +114,18 @@ def sample_event_log(model: WBTModel, n_participants: int, rng: np.random.Genera
     def nullable(values, present):
         return pd.array([int(v) if p else pd.NA for v, p in zip(values, present)], dtype="Int64")
 
-    df = pd.DataFrame({
-        "participant": np.repeat([f"{prefix}{p:05d}" for p in range(n)], k_max).astype(object),
-        "event": np.tile(np.arange(k_max), n).astype(np.int64),
-        "contributor": np.where(scooter, "scooter", "robot").astype(object),
-        "robot_action": nullable(act, ~scooter),
-        "scooter_action": nullable(act, scooter),
-        "intention": nullable(flat["intention"], flat["intention"] >= 0),
-        "wellbeing": likert_in_bin(flat["w"], rng),
-        "trust": likert_in_bin(flat["t"], rng),
-    })
+    df = pd.DataFrame(
+        {
+            "participant": np.repeat([f"{prefix}{p:05d}" for p in range(n)], k_max).astype(object),
+            "event": np.tile(np.arange(k_max), n).astype(np.int64),
+            "contributor": np.where(scooter, "scooter", "robot").astype(object),
+            "robot_action": nullable(act, ~scooter),
+            "scooter_action": nullable(act, scooter),
+            "intention": nullable(flat["intention"], flat["intention"] >= 0),
+            "wellbeing": likert_in_bin(flat["w"], rng),
+            "trust": likert_in_bin(flat["t"], rng),
+        }
+    )
     for col in ("participant", "contributor"):  # pandas 3 would infer its str dtype
         df[col] = df[col].astype(object)
     if validate:

@@ -79,16 +79,28 @@ def r_transitions(df, with_ids: bool = False):
     intention = list(cur["intention"])
     action = list(cur["scooter_action"])
     al = [pd.NA if pd.isna(i) else (ALIGNED if int(i) == int(a) else NOT_ALIGNED) for i, a in zip(intention, action)]
-    cols = {"w[k-1]": _bins(prev["wellbeing"]), "t[k-1]": _bins(prev["trust"]), "i[k]": intention,
-            "aR[k]": action, "al[k]": al, "t[k]": _bins(cur["trust"]), "w[k]": _bins(cur["wellbeing"])}
+    cols = {
+        "w[k-1]": _bins(prev["wellbeing"]),
+        "t[k-1]": _bins(prev["trust"]),
+        "i[k]": intention,
+        "aR[k]": action,
+        "al[k]": al,
+        "t[k]": _bins(cur["trust"]),
+        "w[k]": _bins(cur["wellbeing"]),
+    }
     return _table(cols, cur, with_ids, R_COLUMNS)
 
 
 def o_transitions(df, with_ids: bool = False):
     """One row per robot event with a previous event: the O-DBN's w, t, aO columns."""
     prev, cur = _pairs(df, "robot")
-    cols = {"w[k-1]": _bins(prev["wellbeing"]), "t[k-1]": _bins(prev["trust"]), "aO[k]": list(cur["robot_action"]),
-            "t[k]": _bins(cur["trust"]), "w[k]": _bins(cur["wellbeing"])}
+    cols = {
+        "w[k-1]": _bins(prev["wellbeing"]),
+        "t[k-1]": _bins(prev["trust"]),
+        "aO[k]": list(cur["robot_action"]),
+        "t[k]": _bins(cur["trust"]),
+        "w[k]": _bins(cur["wellbeing"]),
+    }
     return _table(cols, cur, with_ids, O_COLUMNS)
 
 
@@ -199,8 +211,13 @@ def proxy_other_tables(path: str | os.PathLike):
             raise StudyDataError(f"{path}:{pos + 2}: a_1 must be 0/1 and ror_ow0..2 on 1..7")
     b0, b1, b2 = (_bins(swap[c]) for c in ("ror_ow0", "ror_ow1", "ror_ow2"))
     initial = pd.DataFrame({"wO[k-1]": pd.array(b0, dtype="Int64")})
-    r_other = pd.DataFrame({"wO[k-1]": pd.array(b0, dtype="Int64"), "aR[k]": pd.array(list(swap["a_1"]), dtype="Int64"),
-                            "wO[k]": pd.array(b1, dtype="Int64")})
+    r_other = pd.DataFrame(
+        {
+            "wO[k-1]": pd.array(b0, dtype="Int64"),
+            "aR[k]": pd.array(list(swap["a_1"]), dtype="Int64"),
+            "wO[k]": pd.array(b1, dtype="Int64"),
+        }
+    )
     o_other = pd.DataFrame({"wO[k-1]": pd.array(b1, dtype="Int64"), "wO[k]": pd.array(b2, dtype="Int64")})
     return initial, r_other, o_other
 
@@ -213,7 +230,7 @@ class TableAgreement:
     variable: str
     rows_ours: int
     rows_authors: int
-    counts_ours: np.ndarray      # tensor layout (card, *parent_cards)
+    counts_ours: np.ndarray  # tensor layout (card, *parent_cards)
     counts_authors: np.ndarray
     #: Mean over parent configurations seen by both of the total-variation distance between the
     #: maximum-likelihood columns (0 = identical conditionals, 1 = disjoint support).
@@ -226,10 +243,17 @@ class TableAgreement:
     mean_expected_gap: float
 
     def as_dict(self) -> dict:
-        return {"section": self.section, "variable": self.variable, "rows_ours": self.rows_ours,
-                "rows_authors": self.rows_authors, "mean_tv_distance": self.mean_tv_distance,
-                "count_mismatch": self.count_mismatch, "mean_expected_gap": self.mean_expected_gap,
-                "counts_ours": self.counts_ours.tolist(), "counts_authors": self.counts_authors.tolist()}
+        return {
+            "section": self.section,
+            "variable": self.variable,
+            "rows_ours": self.rows_ours,
+            "rows_authors": self.rows_authors,
+            "mean_tv_distance": self.mean_tv_distance,
+            "count_mismatch": self.count_mismatch,
+            "mean_expected_gap": self.mean_expected_gap,
+            "counts_ours": self.counts_ours.tolist(),
+            "counts_authors": self.counts_authors.tolist(),
+        }
 
 
 def _agreement(section: str, spec: CPDSpec, ours, theirs) -> TableAgreement:
@@ -243,9 +267,17 @@ def _agreement(section: str, spec: CPDSpec, ours, theirs) -> TableAgreement:
     gap = np.abs(BIN_VALUES @ pa - BIN_VALUES @ pb)
     scale = a.sum() / b.sum() if b.sum() else 0.0
     mismatch = 0.5 * np.abs(a - b * scale).sum() / a.sum() if a.sum() else float("nan")
-    return TableAgreement(section, spec.variable, int(a.sum()), int(b.sum()), a, b,
-                          float(tv.mean()) if tv.size else float("nan"), float(mismatch),
-                          float(gap.mean()) if gap.size else float("nan"))
+    return TableAgreement(
+        section,
+        spec.variable,
+        int(a.sum()),
+        int(b.sum()),
+        a,
+        b,
+        float(tv.mean()) if tv.size else float("nan"),
+        float(mismatch),
+        float(gap.mean()) if gap.size else float("nan"),
+    )
 
 
 def compare_other_wellbeing(df, proxy_path: str | os.PathLike) -> list[TableAgreement]:

@@ -45,19 +45,35 @@ VARIABLES: dict[str, tuple[int, tuple[str, ...], str]] = {
     "aR": (2, ACTION_STATES, "scooter (AV) action"),
     "aO": (2, ACTION_STATES, "other road user's (robot's) action"),
     "al": (2, ALIGNMENT_STATES, "alignment: 1 exactly when aR == i (deterministic)"),
-    "ip": (3, PREVIOUS_INTENTION_STATES, "the rider's last stated intention before this scooter event "
-                                          "(observed by the node; 'none' before the first)"),
+    "ip": (
+        3,
+        PREVIOUS_INTENTION_STATES,
+        "the rider's last stated intention before this scooter event (observed by the node; 'none' before the first)",
+    ),
 }
 
 #: Two-slice edge lists, exactly the paper's final structures.
 R_DBN_EDGES: tuple[tuple[str, str], ...] = (
-    ("t[k-1]", "t[k]"), ("w[k-1]", "w[k]"), ("wO[k-1]", "wO[k]"), ("w[k-1]", "i[k]"),
-    ("aR[k]", "wO[k]"), ("aR[k]", "t[k]"), ("i[k]", "al[k]"), ("aR[k]", "al[k]"),
-    ("al[k]", "w[k]"), ("al[k]", "t[k]"), ("t[k-1]", "w[k-1]"), ("t[k]", "w[k]"),
+    ("t[k-1]", "t[k]"),
+    ("w[k-1]", "w[k]"),
+    ("wO[k-1]", "wO[k]"),
+    ("w[k-1]", "i[k]"),
+    ("aR[k]", "wO[k]"),
+    ("aR[k]", "t[k]"),
+    ("i[k]", "al[k]"),
+    ("aR[k]", "al[k]"),
+    ("al[k]", "w[k]"),
+    ("al[k]", "t[k]"),
+    ("t[k-1]", "w[k-1]"),
+    ("t[k]", "w[k]"),
 )
 O_DBN_EDGES: tuple[tuple[str, str], ...] = (
-    ("t[k-1]", "t[k]"), ("w[k-1]", "w[k]"), ("wO[k-1]", "wO[k]"), ("aO[k]", "w[k]"),
-    ("t[k-1]", "w[k-1]"), ("t[k]", "w[k]"),
+    ("t[k-1]", "t[k]"),
+    ("w[k-1]", "w[k]"),
+    ("wO[k-1]", "wO[k]"),
+    ("aO[k]", "w[k]"),
+    ("t[k-1]", "w[k-1]"),
+    ("t[k]", "w[k]"),
 )
 
 
@@ -168,7 +184,7 @@ def _check_edges() -> None:
         from_specs = {(p, s.variable) for s in cpds for p in s.parents}
         mentioned = {n for e in edges for n in e}
         from_specs = {e for e in from_specs if e[0] in mentioned and e[1] in mentioned}
-        assert from_specs == set(edges), (sorted(from_specs ^ set(edges)))
+        assert from_specs == set(edges), sorted(from_specs ^ set(edges))
 
 
 _check_edges()

@@ -89,8 +89,9 @@ class WBTModel:
 
     @property
     def schema_version(self) -> int:
-        extended = self.families or any(self.spec(sec, s.variable) != s
-                                        for sec, specs in SECTIONS.items() for s in specs if s.fitted)
+        extended = self.families or any(
+            self.spec(sec, s.variable) != s for sec, specs in SECTIONS.items() for s in specs if s.fitted
+        )
         return 2 if extended else 1
 
     def to_dict(self) -> dict[str, Any]:
@@ -129,7 +130,8 @@ def validate_tensor(where: str, spec: CPDSpec, values: Any) -> np.ndarray:
     if arr.shape != spec.table_shape:
         raise ModelFileError(
             f"{where}: CPD {spec.variable}: shape {arr.shape}, expected {spec.table_shape} "
-            f"(card {spec.card} x parents {list(spec.parents)})")
+            f"(card {spec.card} x parents {list(spec.parents)})"
+        )
     if not np.isfinite(arr).all():
         raise ModelFileError(f"{where}: CPD {spec.variable}: contains NaN or infinity")
     if (arr < 0).any():
@@ -139,7 +141,8 @@ def validate_tensor(where: str, spec: CPDSpec, values: Any) -> np.ndarray:
     if bad.size:
         raise ModelFileError(
             f"{where}: CPD {spec.variable}: column {int(bad[0])} sums to {sums[bad[0]]:.9g}, not 1 "
-            f"(tolerance {COLUMN_TOLERANCE:g})")
+            f"(tolerance {COLUMN_TOLERANCE:g})"
+        )
     return arr.reshape(spec.tensor_shape)
 
 
@@ -151,8 +154,10 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
         raise ModelFileError(f"{where}: not a wbt_ros model file (kind is {data.get('kind')!r}, expected {KIND!r})")
     version = data.get("schema_version")
     if version not in READABLE_VERSIONS or isinstance(version, bool):
-        raise ModelFileError(f"{where}: unsupported schema_version {version!r} (this wbt_ros reads "
-                             f"{', '.join(map(str, READABLE_VERSIONS))})")
+        raise ModelFileError(
+            f"{where}: unsupported schema_version {version!r} (this wbt_ros reads "
+            f"{', '.join(map(str, READABLE_VERSIONS))})"
+        )
     metadata = data.get("metadata") or {}
     if not isinstance(metadata, Mapping):
         raise ModelFileError(f"{where}: metadata must be a mapping")
@@ -185,16 +190,20 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
             chosen = next((s for s in allowed if list(parents or []) == list(s.parents)), None)
             if chosen is None:
                 expected_parents = " or ".join(str(list(s.parents)) for s in allowed)
-                raise ModelFileError(f"{loc}: CPD {spec.variable}: parents {list(parents or [])}, "
-                                     f"expected {expected_parents} in this order")
+                raise ModelFileError(
+                    f"{loc}: CPD {spec.variable}: parents {list(parents or [])}, "
+                    f"expected {expected_parents} in this order"
+                )
             if "values" not in entry:
                 raise ModelFileError(f"{loc}: CPD {spec.variable}: missing 'values'")
             cpds[section][spec.variable] = validate_tensor(loc, chosen, entry["values"])
             if "family" in entry:
                 family = entry["family"]
                 if version < 2 or not isinstance(family, Mapping) or not isinstance(family.get("family"), str):
-                    raise ModelFileError(f"{loc}: CPD {spec.variable}: 'family' must be a mapping with a 'family' "
-                                         "name (schema_version 2)")
+                    raise ModelFileError(
+                        f"{loc}: CPD {spec.variable}: 'family' must be a mapping with a 'family' "
+                        "name (schema_version 2)"
+                    )
                 families[f"{section}/{spec.variable}"] = dict(family)
     return WBTModel(cpds=cpds, metadata=dict(metadata), families=families)
 
@@ -241,8 +250,10 @@ def save_model(model: WBTModel, path: str | os.PathLike, overwrite: bool = False
     doc["metadata"] = {k: v for k, v in doc["metadata"].items() if k != "source_file"}
     # Metadata must be plain YAML; JSON round-trip turns numpy scalars etc. into plain types.
     doc["metadata"] = json.loads(json.dumps(doc["metadata"], default=str))
-    text = "# wbt_ros model file: fitted CPDs, pgmpy layout (rows = states, columns = parent\n" \
-           "# configurations with the last parent varying fastest). Validate: wbt model check FILE\n"
+    text = (
+        "# wbt_ros model file: fitted CPDs, pgmpy layout (rows = states, columns = parent\n"
+        "# configurations with the last parent varying fastest). Validate: wbt model check FILE\n"
+    )
     text += yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=120)
     write_atomic(path, text)
     return path

@@ -69,9 +69,14 @@ def tabular_cpd(model: WBTModel, section: str, spec: CPDSpec, name: Callable[[st
     evidence = [name(p) for p in spec.parents]
     names = {variable: state_names(spec.variable)}
     names.update({name(p): state_names(p) for p in spec.parents})
-    return TabularCPD(variable, spec.card, model.table(section, spec.variable),
-                      evidence=evidence or None, evidence_card=list(spec.parent_cards) or None,
-                      state_names=names)
+    return TabularCPD(
+        variable,
+        spec.card,
+        model.table(section, spec.variable),
+        evidence=evidence or None,
+        evidence_card=list(spec.parent_cards) or None,
+        state_names=names,
+    )
 
 
 def section_cpds(model: WBTModel, section: str, name: Callable[[str], str]) -> list:

@@ -125,7 +125,7 @@ def lifecycle_main(argv: list[str] | None = None) -> int:
 
 def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
     args = list(sys.argv if argv is None else argv)
-    if "--lifecycle" in args[1:args.index("--ros-args") if "--ros-args" in args else len(args)]:
+    if "--lifecycle" in args[1 : args.index("--ros-args") if "--ros-args" in args else len(args)]:
         args.remove("--lifecycle")
         lifecycle = True
     prog = LIFECYCLE_PROG if lifecycle else PROG
@@ -149,8 +149,10 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
             failed = exc
         captured = held()
     if failed is not None:  # a malformed --ros-args is a usage error (2), like an unexpected argument
-        usage = type(failed).__name__ in ("UnknownROSArgsError", "RCLInvalidROSArgsError") \
-            or "parse ROS arguments" in str(failed)
+        usage = type(failed).__name__ in (
+            "UnknownROSArgsError",
+            "RCLInvalidROSArgsError",
+        ) or "parse ROS arguments" in str(failed)
         return _fail(_rcl_reason(failed), 2 if usage else 1, prog)
     if any(a in ("-h", "--help") for a in rest):
         print(LIFECYCLE_USAGE if lifecycle else USAGE)

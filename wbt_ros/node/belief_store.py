@@ -56,8 +56,10 @@ class BeliefStore:
             return f"{exc}; moved it to {self.quarantined_to}; started from the prior"
         self.restored_from = str(self.path)
         tr = timeline.tracker
-        return (f"restored belief from {self.path} ({tr.events_processed} interaction events, phase {tr.phase}, "
-                f"{len(timeline.entries)} event(s) of history in the reorder window)")
+        return (
+            f"restored belief from {self.path} ({tr.events_processed} interaction events, phase {tr.phase}, "
+            f"{len(timeline.entries)} event(s) of history in the reorder window)"
+        )
 
     def save(self, timeline: Timeline) -> bool:
         """Atomic write of the timeline state (belief + reorder history); False (and ``last_error``) on failure."""

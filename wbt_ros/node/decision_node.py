@@ -75,11 +75,13 @@ def stream_qos(depth: int):
 
 
 def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=spec.description, additional_constraints=spec.constraints,
-                            read_only=spec.read_only)
+    d = ParameterDescriptor(
+        description=spec.description, additional_constraints=spec.constraints, read_only=spec.read_only
+    )
     if spec.float_range is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=spec.float_range[0],
-                                                     to_value=spec.float_range[1], step=0.0)]
+        d.floating_point_range = [
+            FloatingPointRange(from_value=spec.float_range[0], to_value=spec.float_range[1], step=0.0)
+        ]
     if spec.int_range is not None:
         d.integer_range = [IntegerRange(from_value=spec.int_range[0], to_value=spec.int_range[1], step=1)]
     return d
@@ -104,8 +106,9 @@ class DecisionNode(Node):
             self.destroy_node()  # nothing half-built stays on the graph
             raise
         self._open_interfaces(values, self.create_publisher)
-        self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS,
-                                               contract.DIAGNOSTICS_DEPTH)
+        self._pub_diag = self.create_publisher(
+            interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, contract.DIAGNOSTICS_DEPTH
+        )
         self._diag_timer = self.create_timer(values["diagnostics_period_s"], self.publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -123,16 +126,23 @@ class DecisionNode(Node):
     def _start_tracking(self, values: dict[str, Any], compiled: CompiledModel) -> None:
         """The belief (restored from the checkpoint if there is one) and the input counters."""
         try:
-            tracker = BeliefTracker(compiled, values["objective"], values["yield_cost"],
-                                    ReportLikelihood(values["report_sd_bins"]), planning_from(values))
+            tracker = BeliefTracker(
+                compiled,
+                values["objective"],
+                values["yield_cost"],
+                ReportLikelihood(values["report_sd_bins"]),
+                planning_from(values),
+            )
         except ValueError as exc:  # e.g. a look-ahead this model does not support
             raise StartupError(f"parameter {exc}") from None
-        self.timeline = Timeline(tracker, values["reorder_window_s"], values["decision_timeout_s"],
-                                 values["max_other_agents"])
+        self.timeline = Timeline(
+            tracker, values["reorder_window_s"], values["decision_timeout_s"], values["max_other_agents"]
+        )
         self.store = BeliefStore(values["state_file"] or None)
         restore_line = self.store.restore(self.timeline)
-        (self.get_logger().warning if self.store.quarantined_to or self.store.last_error
-         else self.get_logger().info)(restore_line)
+        (self.get_logger().warning if self.store.quarantined_to or self.store.last_error else self.get_logger().info)(
+            restore_line
+        )
         self.counters = InputCounters()
         self._warn_throttle_s = values["warn_throttle_s"]
         self._last_warning: dict[str, float] = {}
@@ -143,33 +153,46 @@ class DecisionNode(Node):
         """Output publishers (made by ``create_publisher``: the lifecycle node passes its
         lifecycle publisher factory), input subscriptions, the advance timer and ``~/reset``."""
         depth_out = values["output_queue_depth"]
-        self._pub_action = create_publisher(interface_class(out.OUTPUT_TOPICS[RECOMMENDED_ACTION]),
-                                            RECOMMENDED_ACTION, latched_qos())
-        self._pub_eu = create_publisher(interface_class(out.OUTPUT_TOPICS[EXPECTED_UTILITY]),
-                                        EXPECTED_UTILITY, stream_qos(depth_out))
-        self._pub_belief = create_publisher(interface_class(out.OUTPUT_TOPICS[BELIEF]), BELIEF,
-                                            stream_qos(depth_out))
-        self._pub_summary = create_publisher(interface_class(out.OUTPUT_TOPICS[SUMMARY]), SUMMARY,
-                                             stream_qos(depth_out))
+        self._pub_action = create_publisher(
+            interface_class(out.OUTPUT_TOPICS[RECOMMENDED_ACTION]), RECOMMENDED_ACTION, latched_qos()
+        )
+        self._pub_eu = create_publisher(
+            interface_class(out.OUTPUT_TOPICS[EXPECTED_UTILITY]), EXPECTED_UTILITY, stream_qos(depth_out)
+        )
+        self._pub_belief = create_publisher(interface_class(out.OUTPUT_TOPICS[BELIEF]), BELIEF, stream_qos(depth_out))
+        self._pub_summary = create_publisher(
+            interface_class(out.OUTPUT_TOPICS[SUMMARY]), SUMMARY, stream_qos(depth_out)
+        )
         self.typed = typed.available()
         self._pub_rec = self._pub_state = None
         if self.typed:
-            self._pub_rec = create_publisher(interface_class(typed.RECOMMENDATION_TYPE),
-                                             contract.RECOMMENDATION, latched_qos())
-            self._pub_state = create_publisher(interface_class(typed.BELIEF_STATE_TYPE),
-                                               contract.BELIEF_STATE, stream_qos(depth_out))
+            self._pub_rec = create_publisher(
+                interface_class(typed.RECOMMENDATION_TYPE), contract.RECOMMENDATION, latched_qos()
+            )
+            self._pub_state = create_publisher(
+                interface_class(typed.BELIEF_STATE_TYPE), contract.BELIEF_STATE, stream_qos(depth_out)
+            )
         self._subscriptions_by_topic = {}
         for topic, type_name in INPUT_TOPICS.items():
-            sub = self.create_subscription(interface_class(type_name), topic, partial(self._on_input, topic),
-                                           input_qos(values["input_queue_depth"]))
+            sub = self.create_subscription(
+                interface_class(type_name),
+                topic,
+                partial(self._on_input, topic),
+                input_qos(values["input_queue_depth"]),
+            )
             self._subscriptions_by_topic[topic] = sub
         if self.typed:
             self._subscriptions_by_topic[contract.EVENTS] = self.create_subscription(
-                interface_class(typed.INTERACTION_EVENT_TYPE), contract.EVENTS, self._on_event,
-                input_qos(values["input_queue_depth"]))
+                interface_class(typed.INTERACTION_EVENT_TYPE),
+                contract.EVENTS,
+                self._on_event,
+                input_qos(values["input_queue_depth"]),
+            )
         else:
-            self.get_logger().warning(f"wbt_msgs is not built here: {contract.EVENTS}, {contract.RECOMMENDATION} "
-                                      f"and {contract.BELIEF_STATE} are not served (std_msgs topics only)")
+            self.get_logger().warning(
+                f"wbt_msgs is not built here: {contract.EVENTS}, {contract.RECOMMENDATION} "
+                f"and {contract.BELIEF_STATE} are not served (std_msgs topics only)"
+            )
         self._resolved = {topic: sub.topic_name for topic, sub in self._subscriptions_by_topic.items()}
         self._logged_timeouts = self.timeline.fold.timeouts
         self._timeouts_since_report = 0
@@ -178,10 +201,12 @@ class DecisionNode(Node):
         self._reset_srv = self.create_service(interface_class(TRIGGER_TYPE), RESET_SERVICE, self._on_reset)
 
     def _ready_line(self, started: float) -> str:
-        return (f"{READY_PREFIX} model {self._model_path} (fingerprint {self.tracker.compiled.fingerprint[:12]}), "
-                f"objective {self.tracker.objective}, yield_cost {self.tracker.yield_cost:g}; recommending "
-                f"{self.tracker.recommend().action_name!r} on {self._pub_action.topic_name} "
-                f"({(time.monotonic() - started) * 1e3:.0f} ms)")
+        return (
+            f"{READY_PREFIX} model {self._model_path} (fingerprint {self.tracker.compiled.fingerprint[:12]}), "
+            f"objective {self.tracker.objective}, yield_cost {self.tracker.yield_cost:g}; recommending "
+            f"{self.tracker.recommend().action_name!r} on {self._pub_action.topic_name} "
+            f"({(time.monotonic() - started) * 1e3:.0f} ms)"
+        )
 
     # -- parameters at start-up --------------------------------------------------------
     def _declare_parameters(self) -> dict[str, Any]:
@@ -201,11 +226,13 @@ class DecisionNode(Node):
             check_objective(values["objective"], values["yield_cost"])
         except ValueError as exc:
             raise StartupError(f"parameter {exc}") from None
-        unknown = sorted(set(parameter_overrides.given_parameters(self)) - set(SPEC_BY_NAME)
-                         - set(ROS_BUILTIN_PARAMETERS))
+        unknown = sorted(
+            set(parameter_overrides.given_parameters(self)) - set(SPEC_BY_NAME) - set(ROS_BUILTIN_PARAMETERS)
+        )
         if unknown:
-            self.get_logger().warning(f"unknown parameter(s) ignored: {', '.join(unknown)} "
-                                      f"(known: {', '.join(SPEC_BY_NAME)})")
+            self.get_logger().warning(
+                f"unknown parameter(s) ignored: {', '.join(unknown)} (known: {', '.join(SPEC_BY_NAME)})"
+            )
         return values
 
     # -- inputs -----------------------------------------------------------------------------
@@ -227,8 +254,12 @@ class DecisionNode(Node):
         except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
             self._reject(topic, f"value {_shown(msg)}: internal error {exc.__class__.__name__}: {exc}")
             return
-        self._insert(StampedEvent(now, event, producer=topic, source=f"{topic}\0value {_shown(msg)}"), now,
-                     topic, f"value {_shown(msg)}")
+        self._insert(
+            StampedEvent(now, event, producer=topic, source=f"{topic}\0value {_shown(msg)}"),
+            now,
+            topic,
+            f"value {_shown(msg)}",
+        )
 
     def _on_event(self, msg: Any) -> None:
         """Typed input: stamped by its producer."""
@@ -243,8 +274,12 @@ class DecisionNode(Node):
             self._reject(topic, f"{typed.describe(msg)}: internal error {exc.__class__.__name__}: {exc}")
             return
         shown = typed.describe(msg)
-        self._insert(StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer,
-                                  f"{topic}\0{shown}"), now, topic, shown)
+        self._insert(
+            StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer, f"{topic}\0{shown}"),
+            now,
+            topic,
+            shown,
+        )
 
     def _insert(self, se: StampedEvent, now: int, topic: str, shown: str) -> None:
         try:
@@ -266,8 +301,13 @@ class DecisionNode(Node):
 
     def _on_advance(self) -> None:
         result = self.timeline.advance(self._now_ns())
-        if result.rejected or result.timeouts or result.evicted or result.outcome.belief_changed \
-                or result.outcome.recommendation_due:
+        if (
+            result.rejected
+            or result.timeouts
+            or result.evicted
+            or result.outcome.belief_changed
+            or result.outcome.recommendation_due
+        ):
             self._handle(result)
 
     def _handle(self, result: InsertResult) -> None:
@@ -278,8 +318,10 @@ class DecisionNode(Node):
             self.counters.accepted -= 1  # counted when it arrived; it is a rejection after all
             self._reject(topic, f"{shown or se.event}: {reason}")
         for agent, stamp in result.evicted:
-            self.get_logger().info(f"other road user {agent!r} forgotten (max_other_agents = "
-                                   f"{self.timeline.max_agents}; least recently seen) at stamp {stamp / 1e9:.3f} s")
+            self.get_logger().info(
+                f"other road user {agent!r} forgotten (max_other_agents = "
+                f"{self.timeline.max_agents}; least recently seen) at stamp {stamp / 1e9:.3f} s"
+            )
         if result.timeouts:
             self._timeouts_since_report += result.timeouts
             self.get_logger().warning(f"decision timeout: {self.timeline.fold.last_timeout}")
@@ -316,8 +358,11 @@ class DecisionNode(Node):
                 self._pub_eu.publish(out.expected_utility_msg(rec))
             self._pub_action.publish(out.recommended_action_msg(rec))
             if self._pub_rec is not None:
-                self._pub_rec.publish(typed.recommendation_msg(rec, tl.latest_stamp_ns, tl.trip_id, tl.decision_id,
-                                                               tr.decision_open, tr.agent or ""))
+                self._pub_rec.publish(
+                    typed.recommendation_msg(
+                        rec, tl.latest_stamp_ns, tl.trip_id, tl.decision_id, tr.decision_open, tr.agent or ""
+                    )
+                )
         if belief_changed:
             summary = tr.summary()
             if self._pub_belief.get_subscription_count():
@@ -327,8 +372,11 @@ class DecisionNode(Node):
             if self._pub_state is not None and self._pub_state.get_subscription_count():
                 seen = tl.fold.last_seen
                 others = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in tr.other_summaries()]
-                self._pub_state.publish(typed.belief_state_msg(tl.latest_stamp_ns, tl.trip_id, tr.belief, summary,
-                                                               tr.events_processed, tr.agent or "", others))
+                self._pub_state.publish(
+                    typed.belief_state_msg(
+                        tl.latest_stamp_ns, tl.trip_id, tr.belief, summary, tr.events_processed, tr.agent or "", others
+                    )
+                )
 
     # -- service ----------------------------------------------------------------------------
     def _on_reset(self, request: Any, response: Any) -> Any:
@@ -337,8 +385,9 @@ class DecisionNode(Node):
         self._save()
         self._publish(belief_changed=True, recommendation_due=True)
         response.success = True
-        response.message = (f"belief reset to the prior of {self._model_path} "
-                            f"(fingerprint {self.tracker.compiled.fingerprint[:12]})")
+        response.message = (
+            f"belief reset to the prior of {self._model_path} (fingerprint {self.tracker.compiled.fingerprint[:12]})"
+        )
         self.get_logger().info(response.message)
         return response
 
@@ -370,34 +419,45 @@ class DecisionNode(Node):
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         new_store = None
-        if "state_file" in changes and (changes["state_file"] or None) != (str(self.store.path) if self.store.path
-                                                                            else None):
+        if "state_file" in changes and (changes["state_file"] or None) != (
+            str(self.store.path) if self.store.path else None
+        ):
             target = changes["state_file"]
             if target and Path(target).exists():
                 return SetParametersResult(
-                    successful=False, reason=f"state_file not changed: {target} exists (restart the node with "
-                                             "it to restore from it, or choose a new path)")
+                    successful=False,
+                    reason=f"state_file not changed: {target} exists (restart the node with "
+                    "it to restore from it, or choose a new path)",
+                )
             new_store = BeliefStore(target or None)
             if not new_store.save(self.timeline):
                 return SetParametersResult(successful=False, reason=f"state_file not changed: {new_store.last_error}")
 
         objective = changes.get("objective", self.tracker.objective)
         yield_cost = changes.get("yield_cost", self.tracker.yield_cost)
-        decision_changed = objective != self.tracker.objective or yield_cost != self.tracker.yield_cost \
+        decision_changed = (
+            objective != self.tracker.objective
+            or yield_cost != self.tracker.yield_cost
             or planning != self.tracker.planning
+        )
         if new_store is not None:
             self.store = new_store
         if new_path is not None:
             self._model_path = new_path
         if new_model is not None:
             old = self.timeline
-            self.timeline = Timeline(BeliefTracker(new_model, objective, yield_cost, self.tracker.report_likelihood,
-                                                  planning),
-                                     old.window_ns / 1e9, old.timeout_ns / 1e9, old.max_agents)
+            self.timeline = Timeline(
+                BeliefTracker(new_model, objective, yield_cost, self.tracker.report_likelihood, planning),
+                old.window_ns / 1e9,
+                old.timeout_ns / 1e9,
+                old.max_agents,
+            )
             self.timeline.horizon_ns = old.horizon_ns
             self._save()
-            self.get_logger().info(f"model_file: now {self._model_path} (fingerprint "
-                                   f"{new_model.fingerprint[:12]}); belief reset to its prior")
+            self.get_logger().info(
+                f"model_file: now {self._model_path} (fingerprint "
+                f"{new_model.fingerprint[:12]}); belief reset to its prior"
+            )
         elif decision_changed:
             self.tracker.set_decision(objective, yield_cost)
             self.tracker.set_planning(planning)
@@ -405,9 +465,11 @@ class DecisionNode(Node):
             self.tracker.set_report_likelihood(ReportLikelihood(changes["report_sd_bins"]))
         if {"reorder_window_s", "decision_timeout_s", "max_other_agents"} & set(changes):
             tl = self.timeline
-            tl.configure(changes.get("reorder_window_s", tl.window_ns / 1e9),
-                         changes.get("decision_timeout_s", tl.timeout_ns / 1e9),
-                         changes.get("max_other_agents", tl.max_agents))
+            tl.configure(
+                changes.get("reorder_window_s", tl.window_ns / 1e9),
+                changes.get("decision_timeout_s", tl.timeout_ns / 1e9),
+                changes.get("max_other_agents", tl.max_agents),
+            )
         if "warn_throttle_s" in changes:
             self._warn_throttle_s = changes["warn_throttle_s"]
         if "diagnostics_period_s" in changes:
@@ -447,14 +509,26 @@ class DecisionNode(Node):
         }
 
     def publish_diagnostics(self) -> None:
-        level, message = health(self.counters, self.store.last_error, self.store.quarantined_to is not None,
-                                self._timeouts_since_report, self.timeline.fold.last_timeout)
+        level, message = health(
+            self.counters,
+            self.store.last_error,
+            self.store.quarantined_to is not None,
+            self._timeouts_since_report,
+            self.timeline.fold.last_timeout,
+        )
         values = self.status_values()
         self.counters.rejected_since_report = 0
         self._timeouts_since_report = 0
-        self._pub_diag.publish(diagnostic_array_msg(
-            self.get_clock().now().to_msg(), diagnostic_status_name(self.get_fully_qualified_name()),
-            self.get_fully_qualified_name(), level, message, values))
+        self._pub_diag.publish(
+            diagnostic_array_msg(
+                self.get_clock().now().to_msg(),
+                diagnostic_status_name(self.get_fully_qualified_name()),
+                self.get_fully_qualified_name(),
+                level,
+                message,
+                values,
+            )
+        )
 
 
 def diagnostic_status_name(fully_qualified_name: str) -> str:

@@ -32,8 +32,13 @@ class InputCounters:
         self.last_rejection = f"{topic}: {reason}"
 
 
-def health(counters: InputCounters, checkpoint_error: str | None, quarantined: bool,
-           timeouts_since_report: int = 0, last_timeout: str = "") -> tuple[str, str]:
+def health(
+    counters: InputCounters,
+    checkpoint_error: str | None,
+    quarantined: bool,
+    timeouts_since_report: int = 0,
+    last_timeout: str = "",
+) -> tuple[str, str]:
     """(level, message) for the status."""
     if checkpoint_error:
         return "ERROR", f"checkpoint: {checkpoint_error}"

@@ -91,12 +91,12 @@ class DecisionLifecycleNode(LifecycleNode):
         self._dropped_inactive = 0
         self._dropped_logged = False
         self._model_path = str(values["model_file"])
-        self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS,
-                                               DIAGNOSTICS_DEPTH)
+        self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, DIAGNOSTICS_DEPTH)
         self._diag_timer = self.create_timer(values["diagnostics_period_s"], self.publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.get_logger().info(f"{WAITING_PREFIX} waiting for 'configure' on "
-                               f"{self.get_fully_qualified_name()}/change_state")
+        self.get_logger().info(
+            f"{WAITING_PREFIX} waiting for 'configure' on {self.get_fully_qualified_name()}/change_state"
+        )
 
     @property
     def state_label(self) -> str:
@@ -116,9 +116,11 @@ class DecisionLifecycleNode(LifecycleNode):
             return self._configure_failed(f"internal error {exc.__class__.__name__}: {exc}")
         self._configure_error = None
         self._dropped_inactive = 0
-        self.get_logger().info(f"configured: model {self._model_path} (fingerprint "
-                               f"{compiled.fingerprint[:12]}) in {(time.monotonic() - started) * 1e3:.0f} ms; "
-                               "inactive until 'activate'")
+        self.get_logger().info(
+            f"configured: model {self._model_path} (fingerprint "
+            f"{compiled.fingerprint[:12]}) in {(time.monotonic() - started) * 1e3:.0f} ms; "
+            "inactive until 'activate'"
+        )
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -135,8 +137,9 @@ class DecisionLifecycleNode(LifecycleNode):
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._active = False
         self._dropped_logged = False
-        self.get_logger().info("deactivated: inputs are dropped (counted in /diagnostics) and nothing is "
-                               "published until 'activate'")
+        self.get_logger().info(
+            "deactivated: inputs are dropped (counted in /diagnostics) and nothing is published until 'activate'"
+        )
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -215,8 +218,10 @@ class DecisionLifecycleNode(LifecycleNode):
         self._dropped_inactive += 1
         if not self._dropped_logged:
             self._dropped_logged = True
-            self.get_logger().info(f"{self._resolved.get(topic, topic)}: input dropped (node is "
-                                   f"{self.state_label}; inputs are not queued while inactive)")
+            self.get_logger().info(
+                f"{self._resolved.get(topic, topic)}: input dropped (node is "
+                f"{self.state_label}; inputs are not queued while inactive)"
+            )
 
     def _on_reset(self, request: Any, response: Any) -> Any:
         if not self._active:
@@ -255,8 +260,13 @@ class DecisionLifecycleNode(LifecycleNode):
             return
         state = self.state_label
         if self.timeline is not None:
-            level, message = health(self.counters, self.store.last_error, self.store.quarantined_to is not None,
-                                    self._timeouts_since_report, self.timeline.fold.last_timeout)
+            level, message = health(
+                self.counters,
+                self.store.last_error,
+                self.store.quarantined_to is not None,
+                self._timeouts_since_report,
+                self.timeline.fold.last_timeout,
+            )
             if not self._active:
                 message = f"{state}: inputs dropped, nothing published; {message}"
         elif self._configure_error:
@@ -267,9 +277,16 @@ class DecisionLifecycleNode(LifecycleNode):
         if self.timeline is not None:
             self.counters.rejected_since_report = 0
             self._timeouts_since_report = 0
-        self._pub_diag.publish(diagnostic_array_msg(
-            self.get_clock().now().to_msg(), diagnostic_status_name(self.get_fully_qualified_name()),
-            self.get_fully_qualified_name(), level, message, values))
+        self._pub_diag.publish(
+            diagnostic_array_msg(
+                self.get_clock().now().to_msg(),
+                diagnostic_status_name(self.get_fully_qualified_name()),
+                self.get_fully_qualified_name(),
+                level,
+                message,
+                values,
+            )
+        )
 
 
 __all__ = ["DecisionLifecycleNode", "READY_PREFIX", "WAITING_PREFIX"]

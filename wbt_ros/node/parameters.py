@@ -53,70 +53,120 @@ def _state_file(value: Any) -> str | None:
 
     parent = Path(value).expanduser().parent
     if not parent.is_dir():
-        return (f"directory {str(parent)!r} does not exist (the node does not create directories: "
-                f"create it first), got {value!r}")
+        return (
+            f"directory {str(parent)!r} does not exist (the node does not create directories: "
+            f"create it first), got {value!r}"
+        )
     return None
 
 
 SPECS: tuple[ParameterSpec, ...] = (
-    ParameterSpec("model_file", str(DEFAULT_MODEL),
-                  "Fitted model (YAML, 'wbt model check FILE'). Setting it at run time loads and "
-                  "validates the file first (refused with the reason if invalid); if its CPDs differ "
-                  "(fingerprint) the belief is reset to the new model's prior, else it is kept.",
-                  "path to a wbt_ros model file; relative paths are relative to the working directory",
-                  check=_non_empty),
-    ParameterSpec("objective", "wellbeing",
-                  "What the recommendation maximises: wellbeing (rider w), trust (rider t) or "
-                  "tradeoff (w + wO - yield_cost when yielding).",
-                  "one of: " + ", ".join(OBJECTIVES), check=_objective),
-    ParameterSpec("yield_cost", 0.0,
-                  "Cost C of yielding in the tradeoff objective, in utility units (w and wO are on "
-                  "[0, 1], so C >= 2 always recommends unyield). Ignored by the other objectives.",
-                  "0.0 <= yield_cost <= 2.0", float_range=(0.0, 2.0)),
-    ParameterSpec("report_sd_bins", DEFAULT_SD_BINS,
-                  "Width (standard deviation, in bins) of the self-report likelihood: how far a "
-                  "1..7 rider report may sit from the tracked state. 0 = exact evidence.",
-                  "0.0 <= report_sd_bins <= 10.0", float_range=(0.0, 10.0)),
-    ParameterSpec("state_file", "",
-                  "Belief checkpoint (JSON). Empty = no checkpoints. When set, the node restores "
-                  "from it at start-up (a corrupt or foreign file is moved aside to "
-                  "<name>.bad-<time>) and rewrites it atomically after every accepted input. At "
-                  "run time it may be pointed at a new file that does not exist yet. Its "
-                  "directory must exist: the node does not create directories.",
-                  "path in an existing directory, or empty", check=_state_file),
-    ParameterSpec("warn_throttle_s", 1.0,
-                  "At most one 'rejected input' warning per input topic per this many seconds; "
-                  "suppressed rejections are still counted in /diagnostics.",
-                  "0.0 <= warn_throttle_s <= 3600.0 (0 = warn on every rejection)",
-                  float_range=(0.0, 3600.0)),
-    ParameterSpec("diagnostics_period_s", 1.0,
-                  "Period of the /diagnostics status, in seconds.",
-                  "0.1 <= diagnostics_period_s <= 60.0", float_range=(0.1, 60.0)),
-    ParameterSpec("reorder_window_s", 0.25,
-                  "How late (by header stamp, against the node's clock) an input may arrive and still "
-                  "be put in its place in time: the belief is rewound to before its stamp and the later "
-                  "events re-applied (exact). Older inputs are rejected, naming their age. An input that "
-                  "does not fit the protocol is held this long (a late event may still make it fit) "
-                  "before it is reported as rejected. 0 = strict arrival order.",
-                  "0.0 <= reorder_window_s <= 10.0", float_range=(0.0, 10.0)),
-    ParameterSpec("decision_timeout_s", 10.0,
-                  "A decision still open this long after its contributor 'scooter' stamp is closed "
-                  "with the scooter action unknown (both actions weighted 1/2), with a WARN in "
-                  "/diagnostics naming it. A real scooter_action stamped earlier and arriving within "
-                  "reorder_window_s still wins. 0 = never (a lost scooter_action then blocks robot events).",
-                  "0.0 <= decision_timeout_s <= 3600.0", float_range=(0.0, 3600.0)),
-    ParameterSpec("max_other_agents", 8,
-                  "Most other road users (other_id) tracked at once, each with its own P(wO); beyond it "
-                  "the least recently seen one is forgotten (logged).",
-                  "1..1000", int_range=(1, 1000)),
-    ParameterSpec("input_queue_depth", 1000,
-                  "History depth of the input subscriptions (reliable): bursts up to this many "
-                  "messages per topic are queued, not dropped (1 s of input at 1000 events/s).",
-                  "1..10000; read-only (set at start-up)", int_range=(1, 10000), read_only=True),
-    ParameterSpec("output_queue_depth", 1000,
-                  "History depth of the streaming outputs (expected_utility, belief, summary). "
-                  "recommended_action always has depth 1 (latched).",
-                  "1..10000; read-only (set at start-up)", int_range=(1, 10000), read_only=True),
+    ParameterSpec(
+        "model_file",
+        str(DEFAULT_MODEL),
+        "Fitted model (YAML, 'wbt model check FILE'). Setting it at run time loads and "
+        "validates the file first (refused with the reason if invalid); if its CPDs differ "
+        "(fingerprint) the belief is reset to the new model's prior, else it is kept.",
+        "path to a wbt_ros model file; relative paths are relative to the working directory",
+        check=_non_empty,
+    ),
+    ParameterSpec(
+        "objective",
+        "wellbeing",
+        "What the recommendation maximises: wellbeing (rider w), trust (rider t) or "
+        "tradeoff (w + wO - yield_cost when yielding).",
+        "one of: " + ", ".join(OBJECTIVES),
+        check=_objective,
+    ),
+    ParameterSpec(
+        "yield_cost",
+        0.0,
+        "Cost C of yielding in the tradeoff objective, in utility units (w and wO are on "
+        "[0, 1], so C >= 2 always recommends unyield). Ignored by the other objectives.",
+        "0.0 <= yield_cost <= 2.0",
+        float_range=(0.0, 2.0),
+    ),
+    ParameterSpec(
+        "report_sd_bins",
+        DEFAULT_SD_BINS,
+        "Width (standard deviation, in bins) of the self-report likelihood: how far a "
+        "1..7 rider report may sit from the tracked state. 0 = exact evidence.",
+        "0.0 <= report_sd_bins <= 10.0",
+        float_range=(0.0, 10.0),
+    ),
+    ParameterSpec(
+        "state_file",
+        "",
+        "Belief checkpoint (JSON). Empty = no checkpoints. When set, the node restores "
+        "from it at start-up (a corrupt or foreign file is moved aside to "
+        "<name>.bad-<time>) and rewrites it atomically after every accepted input. At "
+        "run time it may be pointed at a new file that does not exist yet. Its "
+        "directory must exist: the node does not create directories.",
+        "path in an existing directory, or empty",
+        check=_state_file,
+    ),
+    ParameterSpec(
+        "warn_throttle_s",
+        1.0,
+        "At most one 'rejected input' warning per input topic per this many seconds; "
+        "suppressed rejections are still counted in /diagnostics.",
+        "0.0 <= warn_throttle_s <= 3600.0 (0 = warn on every rejection)",
+        float_range=(0.0, 3600.0),
+    ),
+    ParameterSpec(
+        "diagnostics_period_s",
+        1.0,
+        "Period of the /diagnostics status, in seconds.",
+        "0.1 <= diagnostics_period_s <= 60.0",
+        float_range=(0.1, 60.0),
+    ),
+    ParameterSpec(
+        "reorder_window_s",
+        0.25,
+        "How late (by header stamp, against the node's clock) an input may arrive and still "
+        "be put in its place in time: the belief is rewound to before its stamp and the later "
+        "events re-applied (exact). Older inputs are rejected, naming their age. An input that "
+        "does not fit the protocol is held this long (a late event may still make it fit) "
+        "before it is reported as rejected. 0 = strict arrival order.",
+        "0.0 <= reorder_window_s <= 10.0",
+        float_range=(0.0, 10.0),
+    ),
+    ParameterSpec(
+        "decision_timeout_s",
+        10.0,
+        "A decision still open this long after its contributor 'scooter' stamp is closed "
+        "with the scooter action unknown (both actions weighted 1/2), with a WARN in "
+        "/diagnostics naming it. A real scooter_action stamped earlier and arriving within "
+        "reorder_window_s still wins. 0 = never (a lost scooter_action then blocks robot events).",
+        "0.0 <= decision_timeout_s <= 3600.0",
+        float_range=(0.0, 3600.0),
+    ),
+    ParameterSpec(
+        "max_other_agents",
+        8,
+        "Most other road users (other_id) tracked at once, each with its own P(wO); beyond it "
+        "the least recently seen one is forgotten (logged).",
+        "1..1000",
+        int_range=(1, 1000),
+    ),
+    ParameterSpec(
+        "input_queue_depth",
+        1000,
+        "History depth of the input subscriptions (reliable): bursts up to this many "
+        "messages per topic are queued, not dropped (1 s of input at 1000 events/s).",
+        "1..10000; read-only (set at start-up)",
+        int_range=(1, 10000),
+        read_only=True,
+    ),
+    ParameterSpec(
+        "output_queue_depth",
+        1000,
+        "History depth of the streaming outputs (expected_utility, belief, summary). "
+        "recommended_action always has depth 1 (latched).",
+        "1..10000; read-only (set at start-up)",
+        int_range=(1, 10000),
+        read_only=True,
+    ),
 )
 
 EXECUTORS = ("single_threaded", "events")
@@ -127,13 +177,18 @@ def _executor(value: Any) -> str | None:
 
 
 SPECS += (
-    ParameterSpec("executor", "events",
-                  "rclpy executor that runs the node's callbacks (wbt-node only): events = "
-                  "rclpy.experimental.EventsExecutor (C++ event queue, higher zero-loss rate), "
-                  "single_threaded = rclpy's classic SingleThreadedExecutor.",
-                  "one of: " + ", ".join(EXECUTORS) + "; read-only (set at start-up)", read_only=True,
-                  check=_executor),
+    ParameterSpec(
+        "executor",
+        "events",
+        "rclpy executor that runs the node's callbacks (wbt-node only): events = "
+        "rclpy.experimental.EventsExecutor (C++ event queue, higher zero-loss rate), "
+        "single_threaded = rclpy's classic SingleThreadedExecutor.",
+        "one of: " + ", ".join(EXECUTORS) + "; read-only (set at start-up)",
+        read_only=True,
+        check=_executor,
+    ),
 )
+
 
 def _intentions(value: Any) -> str | None:
     return None if value in INTENTION_MODELS else f"must be one of {', '.join(INTENTION_MODELS)}, got {value!r}"
@@ -150,37 +205,68 @@ def _schedule(value: Any) -> str | None:
 
 
 SPECS += (
-    ParameterSpec("planning_horizon", 1,
-                  "Events the recommendation looks ahead: 1 = the paper's myopic CIM (utility right "
-                  "after this scooter action); H > 1 = the action maximising the expected utility summed "
-                  "over this and the next H-1 events, later scooter decisions taken optimally (exact "
-                  "expectimax). expected_utility then carries those sums.",
-                  f"1..{MAX_HORIZON}", int_range=(1, MAX_HORIZON)),
-    ParameterSpec("planning_p_scooter", 0.5,
-                  "Look-ahead only: probability that a later event is the scooter's (else the robot's), "
-                  "used when planning_schedule is empty.", "0.0 <= planning_p_scooter <= 1.0",
-                  float_range=(0.0, 1.0)),
-    ParameterSpec("planning_schedule", "",
-                  "Look-ahead only: known contributors of the events after this decision, comma-separated, "
-                  "repeated cyclically (e.g. 'robot,scooter' = the study's alternation). Empty = use "
-                  "planning_p_scooter.", "empty or e.g. robot,scooter", check=_schedule),
-    ParameterSpec("planning_p_robot_yield", 0.5,
-                  "Look-ahead only: probability that the robot yields at a later robot event.",
-                  "0.0 <= planning_p_robot_yield <= 1.0", float_range=(0.0, 1.0)),
-    ParameterSpec("planning_intentions", "marginalised",
-                  "Look-ahead only: marginalised = later intentions are not stated (summed out, as the "
-                  "tracker does without one); stated = the rider will state one before each later decision.",
-                  "one of: " + ", ".join(INTENTION_MODELS), check=_intentions),
+    ParameterSpec(
+        "planning_horizon",
+        1,
+        "Events the recommendation looks ahead: 1 = the paper's myopic CIM (utility right "
+        "after this scooter action); H > 1 = the action maximising the expected utility summed "
+        "over this and the next H-1 events, later scooter decisions taken optimally (exact "
+        "expectimax). expected_utility then carries those sums.",
+        f"1..{MAX_HORIZON}",
+        int_range=(1, MAX_HORIZON),
+    ),
+    ParameterSpec(
+        "planning_p_scooter",
+        0.5,
+        "Look-ahead only: probability that a later event is the scooter's (else the robot's), "
+        "used when planning_schedule is empty.",
+        "0.0 <= planning_p_scooter <= 1.0",
+        float_range=(0.0, 1.0),
+    ),
+    ParameterSpec(
+        "planning_schedule",
+        "",
+        "Look-ahead only: known contributors of the events after this decision, comma-separated, "
+        "repeated cyclically (e.g. 'robot,scooter' = the study's alternation). Empty = use "
+        "planning_p_scooter.",
+        "empty or e.g. robot,scooter",
+        check=_schedule,
+    ),
+    ParameterSpec(
+        "planning_p_robot_yield",
+        0.5,
+        "Look-ahead only: probability that the robot yields at a later robot event.",
+        "0.0 <= planning_p_robot_yield <= 1.0",
+        float_range=(0.0, 1.0),
+    ),
+    ParameterSpec(
+        "planning_intentions",
+        "marginalised",
+        "Look-ahead only: marginalised = later intentions are not stated (summed out, as the "
+        "tracker does without one); stated = the rider will state one before each later decision.",
+        "one of: " + ", ".join(INTENTION_MODELS),
+        check=_intentions,
+    ),
 )
 
-PLANNING_PARAMETERS = ("planning_horizon", "planning_p_scooter", "planning_schedule", "planning_p_robot_yield",
-                       "planning_intentions")
+PLANNING_PARAMETERS = (
+    "planning_horizon",
+    "planning_p_scooter",
+    "planning_schedule",
+    "planning_p_robot_yield",
+    "planning_intentions",
+)
 
 
 def planning_from(values: dict) -> Planning:
     """The engine's look-ahead settings from (validated) parameter values."""
-    return Planning(values["planning_horizon"], values["planning_p_scooter"], values["planning_p_robot_yield"],
-                    parse_schedule(values["planning_schedule"]), values["planning_intentions"])
+    return Planning(
+        values["planning_horizon"],
+        values["planning_p_scooter"],
+        values["planning_p_robot_yield"],
+        parse_schedule(values["planning_schedule"]),
+        values["planning_intentions"],
+    )
 
 
 SPEC_BY_NAME = {spec.name: spec for spec in SPECS}

@@ -35,6 +35,8 @@ def unmatched_file_warning(path: str, doc: dict, fully_qualified_name: str) -> s
     if not isinstance(doc, dict) or sections_for(doc, fully_qualified_name):
         return None
     found = ", ".join(repr(str(k)) for k in doc)
-    return (f"parameter file {path}: no section applies to this node {fully_qualified_name} "
-            f"(sections found: {found}); none of its parameters are used -- is the node name or "
-            f"namespace misspelt? (use '/**/{fully_qualified_name.rsplit('/', 1)[-1]}:' for any namespace)")
+    return (
+        f"parameter file {path}: no section applies to this node {fully_qualified_name} "
+        f"(sections found: {found}); none of its parameters are used -- is the node name or "
+        f"namespace misspelt? (use '/**/{fully_qualified_name.rsplit('/', 1)[-1]}:' for any namespace)"
+    )

@@ -84,8 +84,10 @@ class RemoteNode:
         client = self.session.node.create_client(srv_type, name)
         try:
             if not self.session.spin_until(client.service_is_ready, self.timeout_s):
-                raise Unreachable(f"{name}: no such service after {self.timeout_s:g} s (is the node running? "
-                                  "check --namespace / --name)")
+                raise Unreachable(
+                    f"{name}: no such service after {self.timeout_s:g} s (is the node running? "
+                    "check --namespace / --name)"
+                )
             deadline = time.monotonic() + self.timeout_s
             while (remaining := deadline - time.monotonic()) > 0:
                 future = client.call_async(request)
@@ -104,11 +106,14 @@ class RemoteNode:
         def on_message(msg):
             if msg.status and msg.status[0].hardware_id == self.fqn and not found:
                 found.append(status_from_message(msg))
+
         sub = self.session.node.create_subscription(DiagnosticArray, DIAGNOSTICS, on_message, 10)
         try:
             if not self.session.spin_until(lambda: bool(found), self.timeout_s):
-                raise Unreachable(f"{self.fqn}: no status on {DIAGNOSTICS} within {self.timeout_s:g} s (is the "
-                                  "node running? check --namespace / --name)")
+                raise Unreachable(
+                    f"{self.fqn}: no status on {DIAGNOSTICS} within {self.timeout_s:g} s (is the "
+                    "node running? check --namespace / --name)"
+                )
             return found[0]
         finally:
             self.session.node.destroy_subscription(sub)
@@ -129,8 +134,7 @@ class RemoteNode:
         if len(values) != len(names):  # rclpy answers nothing at all if one name is not declared
             declared = set(self.list_parameters())
             unknown = [n for n in names if n not in declared] or list(names)
-            raise Refused(f"{self.fqn}: parameter(s) not declared: {', '.join(unknown)} "
-                          "(see `wbt node param list`)")
+            raise Refused(f"{self.fqn}: parameter(s) not declared: {', '.join(unknown)} (see `wbt node param list`)")
         out = {}
         for name, value in zip(names, values):
             if value.type == ParameterType.PARAMETER_NOT_SET:
@@ -140,8 +144,11 @@ class RemoteNode:
 
     def describe_parameters(self, names: list[str]) -> list[Any]:
         self.get_parameters(names)  # unknown names: one clear error, not an empty descriptor
-        return list(self._call(DescribeParameters, "describe_parameters",
-                               DescribeParameters.Request(names=list(names))).descriptors)
+        return list(
+            self._call(
+                DescribeParameters, "describe_parameters", DescribeParameters.Request(names=list(names))
+            ).descriptors
+        )
 
     def set_parameter(self, name: str, text: str) -> Any:
         """Set ``name`` from its text (converted to the parameter's type); the new value."""
@@ -158,8 +165,9 @@ class RemoteNode:
         return self._lifecycle_call(GetState, "get_state", GetState.Request()).current_state.label
 
     def available_transitions(self) -> list[str]:
-        response = self._lifecycle_call(GetAvailableTransitions, "get_available_transitions",
-                                        GetAvailableTransitions.Request())
+        response = self._lifecycle_call(
+            GetAvailableTransitions, "get_available_transitions", GetAvailableTransitions.Request()
+        )
         return [t.transition.label for t in response.available_transitions]
 
     def transition(self, label: str) -> str:
@@ -175,8 +183,7 @@ class RemoteNode:
             return "finalized"  # wbt-lifecycle-node exits: nothing left to ask
         after = self.lifecycle_state()
         if not ok:
-            raise Refused(f"{self.fqn}: {label} failed; the node is {after} (its log and `wbt node status` "
-                          "say why)")
+            raise Refused(f"{self.fqn}: {label} failed; the node is {after} (its log and `wbt node status` say why)")
         return after
 
     def _lifecycle_call(self, srv_type, service: str, request) -> Any:
@@ -184,6 +191,7 @@ class RemoteNode:
             return self._call(srv_type, service, request)
         except Unreachable as exc:
             if "no such service" in str(exc):
-                raise Unreachable(f"{exc}; a managed node has it: is this node started as wbt-lifecycle-node?") \
-                    from None
+                raise Unreachable(
+                    f"{exc}; a managed node has it: is this node started as wbt-lifecycle-node?"
+                ) from None
             raise

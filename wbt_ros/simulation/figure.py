@@ -8,8 +8,9 @@ from pathlib import Path
 from ..figure_files import check_outputs, finish_figure, pyplot
 
 
-def plot_tradeoff(rows: list[dict], out_png: str | os.PathLike, force: bool = False,
-                  title: str | None = None) -> tuple[Path, Path]:
+def plot_tradeoff(
+    rows: list[dict], out_png: str | os.PathLike, force: bool = False, title: str | None = None
+) -> tuple[Path, Path]:
     """Mean w (x) against mean wO (y) over simulated trips, one point per (policy, C)."""
     png, csv_path = check_outputs(out_png, force)
     plt = pyplot()
@@ -22,22 +23,35 @@ def plot_tradeoff(rows: list[dict], out_png: str | os.PathLike, force: bool = Fa
         costs = [r["yield_cost"] for r in sel]
         ax_c.plot(costs, [r["mean_w"] for r in sel], "o-", color=colour, markersize=3, label=f"{name}: rider w")
         ax_c.plot(costs, [r["mean_wo"] for r in sel], "s--", color=colour, markersize=3, label=f"{name}: other wO")
-        ax.plot([r["mean_w"] for r in sel], [r["mean_wo"] for r in sel], "o-", color=colour, markersize=4,
-                label=f"{name} over C")
+        ax.plot(
+            [r["mean_w"] for r in sel],
+            [r["mean_wo"] for r in sel],
+            "o-",
+            color=colour,
+            markersize=4,
+            label=f"{name} over C",
+        )
         seen: dict[tuple[float, float], list[float]] = {}
         for r in sel:  # label each distinct point once, with the range of C that lands there
             key = (round(r["mean_w"], 3), round(r["mean_wo"], 3))
             seen.setdefault(key, []).append(r["yield_cost"])
         for (x, y), cs in seen.items():
             text = f"C={cs[0]:g}" if len(cs) == 1 else f"C={cs[0]:g}..{cs[-1]:g}"
-            ax.annotate(text, (x, y), fontsize=7, xytext=(5, -10 if n else 4), textcoords="offset points",
-                        color=colour)
+            ax.annotate(text, (x, y), fontsize=7, xytext=(5, -10 if n else 4), textcoords="offset points", color=colour)
     first_cost = rows[0]["yield_cost"]
     for name, marker in (("always-yield", "^"), ("always-unyield", "v"), ("follow-intention", "D")):
         sel = [r for r in rows if r["policy"] == name and r["yield_cost"] == first_cost]
         if sel:
-            ax.plot(sel[0]["mean_w"], sel[0]["mean_wo"], marker, color="black", markersize=6, label=name,
-                    linestyle="none", fillstyle="none")
+            ax.plot(
+                sel[0]["mean_w"],
+                sel[0]["mean_wo"],
+                marker,
+                color="black",
+                markersize=6,
+                label=name,
+                linestyle="none",
+                fillstyle="none",
+            )
     ax_c.set_xlabel("yield cost C")
     ax_c.set_ylabel("mean over the trip (simulated), on [0, 1]")
     ax_c.grid(alpha=0.3)

@@ -23,14 +23,14 @@ from ..model.definition import N_BINS
 class DecisionContext:
     """Open decisions of ``n`` trips (rows)."""
 
-    wt: np.ndarray          # (n, 36) belief, conditioned on the stated intention
-    wo: np.ndarray          # (n, 6)
-    stated: np.ndarray      # (n,) stated intention 0/1, -1 = not stated
-    true_w: np.ndarray      # (n,) true bins (oracle only)
+    wt: np.ndarray  # (n, 36) belief, conditioned on the stated intention
+    wo: np.ndarray  # (n, 6)
+    stated: np.ndarray  # (n,) stated intention 0/1, -1 = not stated
+    true_w: np.ndarray  # (n,) true bins (oracle only)
     true_t: np.ndarray
     true_wo: np.ndarray
     true_intention: np.ndarray  # (n,) the rider's intention, stated or not
-    u: np.ndarray           # (n,) uniforms for randomised policies
+    u: np.ndarray  # (n,) uniforms for randomised policies
 
 
 Policy = Callable[[DecisionContext], np.ndarray]
@@ -43,14 +43,17 @@ def cim(cm: CompiledModel, objective: str, yield_cost: float) -> Policy:
     vectors = batch.utility_vectors(cm, objective)
 
     def act(ctx: DecisionContext) -> np.ndarray:
-        return batch.best_actions(batch.expected_utilities(cm, ctx.wt, ctx.wo, objective, yield_cost, ctx.stated,
-                                                           vectors))
+        return batch.best_actions(
+            batch.expected_utilities(cm, ctx.wt, ctx.wo, objective, yield_cost, ctx.stated, vectors)
+        )
+
     return act
 
 
 def lookahead(cm: CompiledModel, objective: str, yield_cost: float, plan: Planning) -> Policy:
     def act(ctx: DecisionContext) -> np.ndarray:
         return batch.best_actions(lookahead_utilities(cm, ctx.wt, ctx.wo, objective, yield_cost, ctx.stated, plan))
+
     return act
 
 
@@ -69,6 +72,7 @@ def oracle(cm: CompiledModel, objective: str, yield_cost: float) -> Policy:
         wo = np.zeros((n, N_BINS))
         wo[np.arange(n), ctx.true_wo] = 1.0
         return batch.best_actions(batch.expected_utilities(cm, wt, wo, objective, yield_cost, ctx.stated, vectors))
+
     return act
 
 
@@ -94,11 +98,16 @@ def make_policy(name: str, cm: CompiledModel, objective: str, yield_cost: float,
     if name.startswith("cim-") and name[4:] in OBJECTIVES:
         return cim(cm, name[4:], yield_cost)
     if name.startswith("lookahead-h") and name[11:].isdigit():
-        return lookahead(cm, objective, yield_cost, Planning(int(name[11:]), plan.p_scooter, plan.p_robot_yield,
-                                                             plan.schedule, plan.intentions))
+        return lookahead(
+            cm,
+            objective,
+            yield_cost,
+            Planning(int(name[11:]), plan.p_scooter, plan.p_robot_yield, plan.schedule, plan.intentions),
+        )
     if name == "oracle":
         return oracle(cm, objective, yield_cost)
     if name in RULES:
         return rule(name)
-    raise ValueError(f"unknown policy {name!r} (cim-wellbeing, cim-trust, cim-tradeoff, lookahead-hH, oracle, "
-                     f"{', '.join(RULES)})")
+    raise ValueError(
+        f"unknown policy {name!r} (cim-wellbeing, cim-trust, cim-tradeoff, lookahead-hH, oracle, {', '.join(RULES)})"
+    )

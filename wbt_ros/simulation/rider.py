@@ -32,16 +32,16 @@ def draw(cum_rows: np.ndarray, u: np.ndarray) -> np.ndarray:
 class GenerativeRider:
     """Cumulative CPD tables of a model, indexed by parents, last axis = the drawn variable."""
 
-    t0: np.ndarray     # (6,)
-    w0: np.ndarray     # (t, w)
-    wo0: np.ndarray    # (6,)
+    t0: np.ndarray  # (6,)
+    w0: np.ndarray  # (t, w)
+    wo0: np.ndarray  # (6,)
     p_yield: np.ndarray  # (w,) P(i = yield | w[k-1])
-    t_r: np.ndarray    # (t, aR, al, t')
-    w_r: np.ndarray    # (w, al, t', w')
-    wo_r: np.ndarray   # (wO, aR, wO')
-    t_o: np.ndarray    # (t, t')
-    w_o: np.ndarray    # (w, aO, t', w')
-    wo_o: np.ndarray   # (wO, wO')
+    t_r: np.ndarray  # (t, aR, al, t')
+    w_r: np.ndarray  # (w, al, t', w')
+    wo_r: np.ndarray  # (wO, aR, wO')
+    t_o: np.ndarray  # (t, t')
+    w_o: np.ndarray  # (w, aO, t', w')
+    wo_o: np.ndarray  # (wO, wO')
 
     @classmethod
     def from_model(cls, model: WBTModel) -> GenerativeRider:
@@ -87,5 +87,5 @@ class GenerativeRider:
 
 def report_values(true_bins: np.ndarray, matrix: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Likert 1..7 self-reports of ``true_bins`` drawn from ``matrix[j, b]`` (columns sum to 1)."""
-    cum = np.cumsum(matrix.T, axis=1)          # (true bin, reported bin)
+    cum = np.cumsum(matrix.T, axis=1)  # (true bin, reported bin)
     return BIN_LIKERT[draw(cum[true_bins], u)]

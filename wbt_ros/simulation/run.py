@@ -65,7 +65,7 @@ class Contributors:
     def planning(self) -> tuple[float, tuple[str, ...]]:
         """What a look-ahead planner is told about later contributors: (p_scooter, schedule)."""
         if self.mode == "alternating":
-            return 0.5, ("robot", "scooter")   # after a scooter decision the robot acts, and so on
+            return 0.5, ("robot", "scooter")  # after a scooter decision the robot acts, and so on
         if self.mode == "random":
             return self.p_scooter, ()
         kinds = self.fixed_kinds()
@@ -89,7 +89,7 @@ class SimulationConfig:
     intentions_stated: bool = True
     report_probability: float = 0.0
     report_sd_bins: float = 0.5
-    objective: str = "wellbeing"    # the utility policies are judged by (and look-ahead / oracle use)
+    objective: str = "wellbeing"  # the utility policies are judged by (and look-ahead / oracle use)
     yield_cost: float = 0.0
     horizon: int = 3
     seed: int = 0
@@ -98,8 +98,13 @@ class SimulationConfig:
 
     def planning(self) -> Planning:
         p, schedule = self.contributors.planning()
-        return Planning(max(1, self.horizon), p, self.p_robot_yield, schedule,
-                        "stated" if self.intentions_stated else "marginalised")
+        return Planning(
+            max(1, self.horizon),
+            p,
+            self.p_robot_yield,
+            schedule,
+            "stated" if self.intentions_stated else "marginalised",
+        )
 
     def n_events(self) -> int:
         return self.contributors.fixed_kinds().shape[1] if self.contributors.mode == "fixed" else self.events
@@ -185,10 +190,16 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
         acc["u"] += lv * _utility(cfg.objective, w, t, wo, yielded, cfg.yield_cost)
         acc["events"] += lv
     ev = np.where(acc["events"] > 0, acc["events"], np.nan)
-    return {"mean_w": acc["w"] / ev, "mean_t": acc["t"] / ev, "mean_wo": acc["wo"] / ev,
-            "end_w": BIN_VALUES[w], "end_t": BIN_VALUES[t], "end_wo": BIN_VALUES[wo],
-            "yield_rate": np.where(acc["decisions"] > 0, acc["yields"] / np.maximum(acc["decisions"], 1), np.nan),
-            "utility": acc["u"] / ev}
+    return {
+        "mean_w": acc["w"] / ev,
+        "mean_t": acc["t"] / ev,
+        "mean_wo": acc["wo"] / ev,
+        "end_w": BIN_VALUES[w],
+        "end_t": BIN_VALUES[t],
+        "end_wo": BIN_VALUES[wo],
+        "yield_rate": np.where(acc["decisions"] > 0, acc["yields"] / np.maximum(acc["decisions"], 1), np.nan),
+        "utility": acc["u"] / ev,
+    }
 
 
 def simulate_trips(model: WBTModel, names, cfg: SimulationConfig, bar=None) -> dict[str, dict[str, np.ndarray]]:
@@ -248,16 +259,29 @@ def simulate(model: WBTModel, names, cfg: SimulationConfig) -> dict:
 
 
 def describe_config(cfg: SimulationConfig) -> dict:
-    return {"trips": cfg.trips, "events": cfg.n_events(), "contributors": cfg.contributors.describe(),
-            "p_robot_yield": cfg.p_robot_yield, "intentions": "stated" if cfg.intentions_stated else "not stated",
-            "report_probability": cfg.report_probability, "report_sd_bins": cfg.report_sd_bins,
-            "objective": cfg.objective, "yield_cost": cfg.yield_cost, "horizon": cfg.horizon,
-            "planning": cfg.planning().describe(), "seed": cfg.seed}
+    return {
+        "trips": cfg.trips,
+        "events": cfg.n_events(),
+        "contributors": cfg.contributors.describe(),
+        "p_robot_yield": cfg.p_robot_yield,
+        "intentions": "stated" if cfg.intentions_stated else "not stated",
+        "report_probability": cfg.report_probability,
+        "report_sd_bins": cfg.report_sd_bins,
+        "objective": cfg.objective,
+        "yield_cost": cfg.yield_cost,
+        "horizon": cfg.horizon,
+        "planning": cfg.planning().describe(),
+        "seed": cfg.seed,
+    }
 
 
-def cost_sweep(model: WBTModel, costs, cfg: SimulationConfig, reference=("always-yield", "always-unyield",
-                                                                        "follow-intention"),
-               lookahead: bool = False) -> list[dict]:
+def cost_sweep(
+    model: WBTModel,
+    costs,
+    cfg: SimulationConfig,
+    reference=("always-yield", "always-unyield", "follow-intention"),
+    lookahead: bool = False,
+) -> list[dict]:
     """The trade-off CIM (and, with ``lookahead``, the look-ahead of ``cfg.horizon``) at each yield cost C.
 
     One row per (C, policy): means over trips of w, wO, t, the yield rate, and the utility
@@ -274,11 +298,21 @@ def cost_sweep(model: WBTModel, costs, cfg: SimulationConfig, reference=("always
         for name, m in list(got.items()) + list(ref.items()):
             s = {k: interval(m[k]) for k in ("mean_w", "mean_wo", "mean_t", "yield_rate")}
             utility = m["mean_w"] + m["mean_wo"] - c * m["yield_rate"] * _decision_share(cfg)
-            rows.append({"yield_cost": c, "policy": name, "mean_w": s["mean_w"]["mean"],
-                         "mean_w_ci_low": s["mean_w"]["ci_low"], "mean_w_ci_high": s["mean_w"]["ci_high"],
-                         "mean_wo": s["mean_wo"]["mean"], "mean_wo_ci_low": s["mean_wo"]["ci_low"],
-                         "mean_wo_ci_high": s["mean_wo"]["ci_high"], "mean_t": s["mean_t"]["mean"],
-                         "yield_rate": s["yield_rate"]["mean"], "utility_per_event": float(np.nanmean(utility))})
+            rows.append(
+                {
+                    "yield_cost": c,
+                    "policy": name,
+                    "mean_w": s["mean_w"]["mean"],
+                    "mean_w_ci_low": s["mean_w"]["ci_low"],
+                    "mean_w_ci_high": s["mean_w"]["ci_high"],
+                    "mean_wo": s["mean_wo"]["mean"],
+                    "mean_wo_ci_low": s["mean_wo"]["ci_low"],
+                    "mean_wo_ci_high": s["mean_wo"]["ci_high"],
+                    "mean_t": s["mean_t"]["mean"],
+                    "yield_rate": s["yield_rate"]["mean"],
+                    "utility_per_event": float(np.nanmean(utility)),
+                }
+            )
     if bar is not None:
         bar.close()
     return rows
