@@ -186,7 +186,14 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
             executor = SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok():  # spin_once with a timeout: SIGINT/SIGTERM shut the context down
-            executor.spin_once(timeout_sec=0.25)
+            try:
+                executor.spin_once(timeout_sec=0.25)
+            except Exception:
+                # A signal can shut the context down while spin_once builds its wait set: rclpy then
+                # raises RCLError ("the given context is not valid"). That is the shutdown, not a fault.
+                if rclpy.ok():
+                    raise
+                break
             if managed is not None and managed.state_label == "finalized":
                 break  # the 'shutdown' transition ends the process
     except (KeyboardInterrupt, ExternalShutdownException):
