@@ -132,7 +132,7 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
     # rclpy (the 'ros' extra) only here: this package also holds the ROS-free parameter table
     # that offline replay reads, and a lighter install has no rclpy
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
     from rclpy.utilities import remove_ros_args
 
     for path in params_files(args):
@@ -165,6 +165,7 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
     from .decision_node import DecisionNode, StartupError  # rclpy: see above
 
     node: DecisionNode | DecisionLifecycleNode | None = None
+    executor: Executor | None = None
     managed: DecisionLifecycleNode | None = None  # the same node when it is the lifecycle one
     try:
         try:
@@ -199,6 +200,13 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if executor is not None:
+            # Before destroy_node: the EventsExecutor's C++ callback manager aborts the process
+            # ("Destroying callback manager with callbacks remaining") if it is collected at exit
+            # still holding the node's callbacks. Seen once on SIGINT under load.
+            if node is not None:
+                executor.remove_node(node)
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
