@@ -316,7 +316,7 @@ def test_study_evaluation_scores_every_event_with_a_previous_state_and_names_its
 def test_numpy_logistic_baseline_equals_scikit_learn(card):
     from sklearn.linear_model import LogisticRegression
 
-    from wbt_ros.fitting.baselines import _design, _probs, fit_logistic
+    from wbt_ros.fitting.baseline_logistic import _design, _probs, fit_logistic
 
     rng = np.random.default_rng(card)
     n = 150

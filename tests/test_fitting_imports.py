@@ -101,8 +101,8 @@ def test_the_cycle_finder_finds_a_cycle_through_three_modules_and_ignores_a_chai
 
 def test_the_graph_sees_relative_and_function_local_imports():
     graph = import_graph()
-    # module level, relative: baselines uses the engine's kernel numbering
-    assert "wbt_ros.engine.kernel_layout" in graph["wbt_ros.fitting.baselines"]
+    # module level, relative: the baselines' features use the engine's kernel numbering
+    assert "wbt_ros.engine.kernel_layout" in graph["wbt_ros.fitting.baseline_features"]
     # ``from . import metrics as M`` names the module, not only the package
     assert "wbt_ros.fitting.metrics" in graph["wbt_ros.fitting.scoring"]
 

@@ -14,6 +14,8 @@ pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not insta
 pytest.importorskip("scipy", reason="scipy (optional group 'fit') is not installed")
 
 from wbt_ros.engine import CompiledModel
+from wbt_ros.fitting import baseline_beta_reputation as BR
+from wbt_ros.fitting import baseline_logistic as LG
 from wbt_ros.fitting import baselines as BL
 from wbt_ros.fitting import fold_kernels as FK
 from wbt_ros.fitting import metrics as M
@@ -162,7 +164,7 @@ def test_beta_trial_bins_equal_bins_of_every_trial():
     a[2, :, :3], b[2, :, :3] = a[0, :, :3], b[0, :, :3]  # trials that leave some groups unchanged
     b[3, :, 4:] = b[0, :, 4:]
     a[3, :, 4:] = a[0, :, 4:]
-    np.testing.assert_array_equal(BL._trial_beta_bins(a, b), BL._beta_bins(a, b))
+    np.testing.assert_array_equal(BR._trial_beta_bins(a, b), BR._beta_bins(a, b))
 
 
 def test_logistic_of_all_repeats_at_once_matches_repeat_by_repeat_and_is_converged(log_and_folds):
@@ -191,10 +193,10 @@ def test_logistic_of_all_repeats_at_once_matches_repeat_by_repeat_and_is_converg
         chord_counts=test.sum(axis=0, keepdims=True) * 4 / 5,
         chord_steps=6,
     )
-    xd = BL._design(x)
+    xd = LG._design(x)
     penal = np.ones(xd.shape[1])
     penal[-1] = 0.0
     for f in range(5):
-        p = BL._probs(xd, theta[f], card)
+        p = LG._probs(xd, theta[f], card)
         grad = xd.T @ (train[f].sum(axis=1)[:, None] * p - train[f]) + penal[:, None] * theta[f]
         assert np.abs(grad).max() < 1e-8

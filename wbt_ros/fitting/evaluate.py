@@ -10,8 +10,9 @@ The pieces, each in its module: the event log as arrays (:mod:`.event_arrays`), 
 count tables and models (:mod:`.fold_models`, batched in :mod:`.fold_kernels`), the held-out
 predictions (:mod:`.predictions`: :mod:`.one_step`, :mod:`.open_loop`), the authors' protocol
 (:mod:`.paper_protocol`), the structures' held-out log-likelihood (:mod:`.structures`), the
-baselines (:mod:`.baselines`) and the text of the result (:mod:`.evaluation_summary`).  This
-module draws the folds, runs every piece on them and assembles the JSON-ready result.
+baselines (:mod:`.baselines`, one ``baseline_*`` module per baseline) and the text of the
+result (:mod:`.evaluation_summary`).  This module draws the folds, runs every piece on them and
+assembles the JSON-ready result.
 
 Speed (5 folds x 100 repeats in seconds): the model is refitted with the count-based
 estimator (fold counts = total - test counts, the formula of pgmpy's ``BayesianEstimator``;

@@ -20,7 +20,7 @@ def score(pred, ev: EventArrays, scored: ScoredRows, fold_i: np.ndarray | None =
     models biases a ranking metric).
 
     ``pred``: a :class:`~.predictions.Predictions`, or a baseline's
-    :class:`~.baselines.PartialPredictions` whose missing targets (None) are left out.
+    :class:`~.baseline_store.PartialPredictions` whose missing targets (None) are left out.
     """
     out = {}
     if pred.w is not None:
