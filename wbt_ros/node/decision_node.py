@@ -509,16 +509,24 @@ class DecisionNode(Node):
         }
 
     def publish_diagnostics(self) -> None:
-        level, message = health(
+        level, message = self._health()
+        values = self.status_values()
+        self.counters.rejected_since_report = 0
+        self._timeouts_since_report = 0
+        self._send_diagnostics(level, message, values)
+
+    def _health(self) -> tuple[str, str]:
+        """The diagnostic level and message from the counters since the last report."""
+        return health(
             self.counters,
             self.store.last_error,
             self.store.quarantined_to is not None,
             self._timeouts_since_report,
             self.timeline.fold.last_timeout,
         )
-        values = self.status_values()
-        self.counters.rejected_since_report = 0
-        self._timeouts_since_report = 0
+
+    def _send_diagnostics(self, level: str, message: str, values: dict) -> None:
+        """One DiagnosticArray on /diagnostics (shared with the lifecycle node)."""
         self._pub_diag.publish(
             diagnostic_array_msg(
                 self.get_clock().now().to_msg(),

@@ -40,12 +40,10 @@ from typing import Any
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from msg_adapters.diagnostics import diagnostic_array_msg
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
 
 from ..contract import DIAGNOSTICS, DIAGNOSTICS_DEPTH, EVENTS, NODE_NAME
-from .decision_node import READY_PREFIX, DecisionNode, StartupError, diagnostic_status_name
-from .diagnostics import health
+from .decision_node import READY_PREFIX, DecisionNode, StartupError
 from .parameters import SPEC_BY_NAME, SPECS, check_value
 
 #: Logged at start-up: the node waits for a lifecycle manager (or ``wbt node lifecycle``).
@@ -76,6 +74,8 @@ class DecisionLifecycleNode(LifecycleNode):
     _status_when_configured = DecisionNode.status_values
     _process_input = DecisionNode._on_input
     _reset = DecisionNode._on_reset
+    _health = DecisionNode._health
+    _send_diagnostics = DecisionNode._send_diagnostics
 
     def __init__(self, **node_kwargs: Any):
         super().__init__(NODE_NAME, **node_kwargs)
@@ -260,13 +260,7 @@ class DecisionLifecycleNode(LifecycleNode):
             return
         state = self.state_label
         if self.timeline is not None:
-            level, message = health(
-                self.counters,
-                self.store.last_error,
-                self.store.quarantined_to is not None,
-                self._timeouts_since_report,
-                self.timeline.fold.last_timeout,
-            )
+            level, message = self._health()
             if not self._active:
                 message = f"{state}: inputs dropped, nothing published; {message}"
         elif self._configure_error:
@@ -277,16 +271,7 @@ class DecisionLifecycleNode(LifecycleNode):
         if self.timeline is not None:
             self.counters.rejected_since_report = 0
             self._timeouts_since_report = 0
-        self._pub_diag.publish(
-            diagnostic_array_msg(
-                self.get_clock().now().to_msg(),
-                diagnostic_status_name(self.get_fully_qualified_name()),
-                self.get_fully_qualified_name(),
-                level,
-                message,
-                values,
-            )
-        )
+        self._send_diagnostics(level, message, values)
 
 
 __all__ = ["DecisionLifecycleNode", "READY_PREFIX", "WAITING_PREFIX"]
