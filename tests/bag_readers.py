@@ -101,8 +101,28 @@ def assert_rosbags_reads_like_us(path: Path) -> int:
     for topic, info in topics.items():
         assert info["digest"] == ours.topics[topic].metadata["topic_type_hash"] == store.hash_rihs01(info["type"])
         assert info["count"] == sum(1 for m in ours.messages if m.topic == topic)
-        assert len(info["qos"]) == 1 and info["qos"][0].reliability.name == "RELIABLE"
+        assert info["qos"] == _our_qos(ours.topics[topic].metadata["offered_qos_profiles"]), (path, topic)
     return len(theirs)
+
+
+def _our_qos(text: str) -> list:
+    """Our channel's offered_qos_profiles YAML as rosbags' Qos tuples (what its reader gives)."""
+    import yaml
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    enums = {
+        "history": QosHistory,
+        "reliability": QosReliability,
+        "durability": QosDurability,
+        "liveliness": QosLiveliness,
+    }
+    out = []
+    for p in yaml.safe_load(text) or []:
+        fields = {k: enums[k][v.upper()] if k in enums else v for k, v in p.items()}
+        for k in ("deadline", "lifespan", "liveliness_lease_duration"):
+            fields[k] = QosTime(fields[k]["sec"], fields[k]["nsec"])
+        out.append(Qos(**fields))
+    return out
 
 
 # --- Foxglove's JavaScript libraries ----------------------------------------------------------

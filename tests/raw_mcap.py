@@ -8,7 +8,7 @@ from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 
-from wbt_ros.bags.ros2msg import full_definition
+from wbt_ros.bags.message_types import schema_text
 
 #: CDR of std_msgs/String "robot" and "yield", and of std_msgs/Int32 7
 ROBOT = b"\x00\x01\x00\x00\x06\x00\x00\x00robot\x00"
@@ -32,7 +32,7 @@ def write_raw_mcap(
         w = Writer(fh, compression=CompressionType[compression], enable_data_crcs=True)
         w.start(profile="ros2", library="test")
         schema_ids = {
-            name: w.register_schema(name, "ros2msg", text if text is not None else full_definition(name).encode())
+            name: w.register_schema(name, "ros2msg", text if text is not None else schema_text(name).encode())
             for name, text in schemas.items()
         }
         channel_ids = [

@@ -1,7 +1,7 @@
 """Our bags as other tools read them (rosbag2 and Foxglove Studio cannot run here): the
 ``rosbags`` library opens every committed bag folder and decodes every message; Foxglove's
 own JavaScript libraries decode every message of every committed MCAP file (skipped, with the
-reason, without node/npm); the metadata has the fields rosbags' own version-9 writer writes.
+reason, without node/npm); our MCAP storage gives the metadata rosbags' own MCAP plugin gives.
 ``wbt record`` outputs are checked the same way in tests/test_bags_live.py."""
 
 from __future__ import annotations
@@ -10,12 +10,12 @@ import pytest
 import yaml
 
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
-pytest.importorskip("rosbags", reason="rosbags (optional group 'interop') is not installed")
+pytest.importorskip("rosbags", reason="rosbags (optional group 'bags') is not installed")
 
 from bag_readers import _same, assert_rosbags_reads_like_us, foxglove_read, plain
-from wbt_ros.bags.mcap_io import BagFolderWriter, read_bag
-from wbt_ros.bags.rosbag2_metadata import serialized_metadata
-from wbt_ros.bags.type_hash import type_hash
+from wbt_ros.bags.bag_writer import BagFolderWriter, qos_profile
+from wbt_ros.bags.mcap_io import read_bag
+from wbt_ros.bags.message_types import type_hash
 from wbt_ros.paths import BAG_DIR
 
 FOLDERS = sorted(p for p in BAG_DIR.iterdir() if p.is_dir() and not p.name.startswith("."))
@@ -43,27 +43,16 @@ def _keys(node, prefix=""):
     return set()
 
 
-def test_metadata_has_every_field_rosbags_own_version_9_writer_writes(tmp_path):
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-    from rosbags.rosbag2 import Writer
+def test_our_mcap_storage_gives_the_metadata_rosbags_own_mcap_plugin_gives(tmp_path):
+    """The same bag through rosbags' writer with its own MCAP plugin and with ours: the same
+    metadata.yaml but for the storage file's name (rosbag2's ``NAME_0.mcap``)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
-    forever = QosTime(9223372036, 854775807)
-    qos = Qos(
-        QosHistory.KEEP_LAST,
-        10,
-        QosReliability.RELIABLE,
-        QosDurability.VOLATILE,
-        forever,
-        forever,
-        QosLiveliness.AUTOMATIC,
-        forever,
-        False,
-    )
-    with Writer(tmp_path / "theirs", version=9) as writer:
+    with Writer(tmp_path / "theirs", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conn = writer.add_connection(
-            "/interaction/contributor", "std_msgs/msg/String", typestore=store, offered_qos_profiles=[qos]
+            "/interaction/contributor", "std_msgs/msg/String", typestore=store, offered_qos_profiles=[qos_profile()]
         )
         writer.write(
             conn, 5, store.serialize_cdr(store.types["std_msgs/msg/String"](data="robot"), "std_msgs/msg/String")
@@ -71,15 +60,16 @@ def test_metadata_has_every_field_rosbags_own_version_9_writer_writes(tmp_path):
     with BagFolderWriter(tmp_path / "ours") as ours:
         ours.add_topic("/interaction/contributor", "std_msgs/msg/String")
         ours.write("/interaction/contributor", {"data": "robot"}, 5)
-    theirs_meta = yaml.safe_load((tmp_path / "theirs" / "metadata.yaml").read_text())
-    ours_meta = yaml.safe_load((tmp_path / "ours" / "metadata.yaml").read_text())
-    assert _keys(theirs_meta) <= _keys(ours_meta)
-    info = ours_meta["rosbag2_bagfile_information"]
-    assert info["version"] == theirs_meta["rosbag2_bagfile_information"]["version"] == 9
-    topic_theirs = theirs_meta["rosbag2_bagfile_information"]["topics_with_message_count"][0]["topic_metadata"]
-    topic_ours = info["topics_with_message_count"][0]["topic_metadata"]
-    assert topic_ours["offered_qos_profiles"] == topic_theirs["offered_qos_profiles"]  # same QoS, same YAML
-    assert topic_ours["type_description_hash"] == store.hash_rihs01("std_msgs/msg/String")
+    theirs_meta = yaml.safe_load((tmp_path / "theirs" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    ours_meta = yaml.safe_load((tmp_path / "ours" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert _keys(theirs_meta) == _keys(ours_meta) and ours_meta["version"] == 9
+    assert ours_meta["relative_file_paths"] == ["ours_0.mcap"] and theirs_meta["relative_file_paths"] == ["theirs.mcap"]
+    for meta in (theirs_meta, ours_meta):
+        meta.pop("relative_file_paths")
+        meta["files"][0].pop("path")
+    assert ours_meta == theirs_meta
+    topic = ours_meta["topics_with_message_count"][0]["topic_metadata"]
+    assert topic["type_description_hash"] == store.hash_rihs01("std_msgs/msg/String")
 
 
 def test_foxglove_libraries_decode_every_message_of_every_committed_bag():
@@ -98,7 +88,6 @@ def test_foxglove_libraries_decode_every_message_of_every_committed_bag():
             assert metadata["topic_type_hash"] == type_hash(ours.topics[topic].type_name)
             assert yaml.safe_load(metadata["offered_qos_profiles"])[0]["reliability"] == "reliable"
         meta = yaml.safe_load(theirs["metadata"]["rosbag2"]["serialized_metadata"])
-        assert theirs["metadata"]["rosbag2"]["serialized_metadata"] == serialized_metadata(meta)
         assert meta == yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
         total += len(theirs["messages"])
     assert total == sum(len(read_bag(f).messages) for f in FOLDERS) >= 493

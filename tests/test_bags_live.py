@@ -29,9 +29,9 @@ from wbt_ros.bags.node_process import NodeProcess
 from wbt_ros.bags.recorder import recorded_topics
 from wbt_ros.bags.replay import input_messages, message_text, replay_offline
 from wbt_ros.bags.replay_table import read_golden
-from wbt_ros.bags.ros_session import RosSession
 from wbt_ros.model import load_model
 from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
+from wbt_ros.ros_session import RosSession
 
 WBT = [sys.executable, "-m", "wbt_ros.cli"]
 SUMMARY_KEYS = ("mean_w", "sd_w", "mean_t", "sd_t", "mean_wO", "sd_wO", "p_intention_yield")

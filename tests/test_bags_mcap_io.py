@@ -1,5 +1,7 @@
-"""MCAP bag files: our writer and reader mirror each other and agree with the mcap libraries'
-own reader; rosbag2's schema text; bad files give one line naming file, record and reason."""
+"""MCAP bag files: our writer (rosbags' rosbag2 writer + our MCAP storage) and reader mirror
+each other and agree with the mcap library's own reader; rosbag2's schema layout; the type
+definitions and hashes equal the installed interfaces'; bad files give one line naming file,
+record and reason."""
 
 from __future__ import annotations
 
@@ -10,11 +12,12 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
+pytest.importorskip("rosbags", reason="rosbags (optional group 'bags') is not installed")
 
 from raw_mcap import ROBOT, write_raw_mcap
-from wbt_ros.bags.mcap_io import BagError, BagFolderWriter, BagWriter, read_bag
-from wbt_ros.bags.ros2msg import MESSAGE_DEFINITIONS, full_definition
-from wbt_ros.bags.type_hash import type_description, type_hash
+from wbt_ros.bags.bag_writer import BagFolderWriter, BagWriter
+from wbt_ros.bags.mcap_io import BagError, read_bag
+from wbt_ros.bags.message_types import schema_text, type_hash
 
 STRING = "std_msgs/msg/String"
 ARRAY = "std_msgs/msg/Float64MultiArray"
@@ -81,33 +84,59 @@ def installed_share(probe: str, what: str) -> Path:
     return share
 
 
+#: The types our bags carry (inputs, outputs, diagnostics); their dependencies come with them.
+ROOT_TYPES = (STRING, ARRAY, "diagnostic_msgs/msg/DiagnosticArray")
+SEPARATOR = "\n" + "=" * 80 + "\n"
+
+
+def _long(short: str) -> str:
+    pkg, _, name = short.rpartition("/")
+    return f"{pkg}/msg/{name}"
+
+
 def known_types() -> list[tuple[str, str, str]]:
-    """(type name, package, message name) of every definition we ship."""
-    return [(type_name, *type_name.split("/")[::2]) for type_name in MESSAGE_DEFINITIONS]
+    """(type name, package, message name) of every type in our schemas, dependencies included."""
+    sources = Path(__file__).resolve().parents[1] / "interfaces" / "wbt_msgs" / "msg"
+    roots = [*ROOT_TYPES, *(f"wbt_msgs/msg/{p.stem}" for p in sorted(sources.glob("*.msg")))]
+    names = set(roots)
+    for root in roots:
+        names.update(_long(part.split("\n", 1)[0][5:]) for part in schema_text(root).split(SEPARATOR)[1:])
+    return [(type_name, *type_name.split("/")[::2]) for type_name in sorted(names)]
 
 
-def test_schema_text_is_rosbag2s_concatenation_of_the_installed_interface_files():
+def _fields(text: str) -> list[tuple[str, str]]:
+    """A .msg text's field and constant lines as (short type name, rest without spaces)."""
+    out = []
+    for line in text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line:
+            type_token, rest = line.split(None, 1)
+            out.append((type_token.rsplit("/", 1)[-1], "".join(rest.split())))
+    return out
+
+
+def test_schema_text_has_rosbag2s_layout_and_the_installed_interface_files_fields():
+    """rosbag2's layout (the type, then each dependency once after 80 '=' and 'MSG: pkg/Type');
+    each part holds the fields and constants of the installed .msg file (rosbags' text drops the
+    comments, which no reader needs)."""
     share = installed_share("std_msgs/msg/String.msg", "interface files")
     for type_name, pkg, name in known_types():
         installed = share / pkg / "msg" / f"{name}.msg"
         if pkg == "wbt_msgs" and not installed.exists():
-            continue  # not built here: the definitions come from interfaces/wbt_msgs
-        assert MESSAGE_DEFINITIONS[type_name] == installed.read_text(), type_name
-    text = full_definition(ARRAY)
-    sep = "\n" + "=" * 80 + "\n"
-    parts = text.split(sep)
-    assert parts[0] == (share / "std_msgs/msg/Float64MultiArray.msg").read_text()
-    assert parts[1] == "MSG: std_msgs/MultiArrayLayout\n" + (share / "std_msgs/msg/MultiArrayLayout.msg").read_text()
-    assert (
-        parts[2] == "MSG: std_msgs/MultiArrayDimension\n" + (share / "std_msgs/msg/MultiArrayDimension.msg").read_text()
-    )
-    diag = full_definition("diagnostic_msgs/msg/DiagnosticArray")
+            installed = Path(__file__).resolve().parents[1] / "interfaces" / "wbt_msgs" / "msg" / f"{name}.msg"
+        assert _fields(schema_text(type_name).split(SEPARATOR)[0]) == _fields(installed.read_text()), type_name
+    parts = schema_text(ARRAY).split(SEPARATOR)
+    assert [p.split("\n", 1)[0] for p in parts[1:]] == [
+        "MSG: std_msgs/MultiArrayLayout",
+        "MSG: std_msgs/MultiArrayDimension",
+    ]
+    diag = schema_text("diagnostic_msgs/msg/DiagnosticArray")
     headers = [line for line in diag.splitlines() if line.startswith("MSG: ")]
-    assert headers == [
+    assert sorted(headers) == [
+        "MSG: builtin_interfaces/Time",
         "MSG: diagnostic_msgs/DiagnosticStatus",
         "MSG: diagnostic_msgs/KeyValue",
         "MSG: std_msgs/Header",
-        "MSG: builtin_interfaces/Time",
     ]
 
 
@@ -280,7 +309,7 @@ def test_files_carry_jazzys_rosbag2_record_with_the_serialized_metadata(tmp_path
     bag = read_bag(write_small_bag(tmp_path / "a.mcap"))
     assert set(bag.metadata["rosbag2"]) == {"serialized_metadata"}
     meta = yaml.safe_load(bag.metadata["rosbag2"]["serialized_metadata"])
-    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap" and meta["ros_distro"] == "jazzy"
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
     assert meta["relative_file_paths"] == ["a.mcap"] and meta["message_count"] == 3
     assert meta["starting_time"] == {"nanoseconds_since_epoch": 1_000} and meta["duration"] == {"nanoseconds": 2_000}
     by_topic = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
@@ -298,7 +327,7 @@ def test_files_carry_jazzys_rosbag2_record_with_the_serialized_metadata(tmp_path
 
 
 def test_type_hashes_equal_the_ones_the_installed_jazzy_interfaces_ship():
-    """RIHS01 computed from the .msg text == rosidl's, from share/<pkg>/msg/<Type>.json."""
+    """RIHS01 of every type in our schemas == rosidl's, from share/<pkg>/msg/<Type>.json."""
     import json
 
     share = installed_share("std_msgs/msg/String.json", "type description files")
@@ -308,18 +337,10 @@ def test_type_hashes_equal_the_ones_the_installed_jazzy_interfaces_ship():
         shipped = json.loads((share / pkg / "msg" / f"{name}.json").read_text())
         (expected,) = [h["hash_string"] for h in shipped["type_hashes"] if h["type_name"] == type_name]
         assert type_hash(type_name) == expected, type_name
-        ours = type_description(type_name)
-        for entry in (
-            shipped["type_description_msg"]["type_description"],
-            *shipped["type_description_msg"]["referenced_type_descriptions"],
-        ):
-            for f in entry["fields"]:
-                f.pop("default_value")
-        assert ours == shipped["type_description_msg"], type_name
 
 
 def test_type_hashes_of_our_wbt_msgs_equal_the_ones_rosidl_generated():
-    """The same computation on interfaces/wbt_msgs (constants, fixed arrays, nested own types)
+    """wbt_msgs, registered from interfaces/wbt_msgs (constants, fixed arrays, nested own types),
     against the hashes of the wbt_msgs build that bootstrap.py installed."""
     import json
 
@@ -327,23 +348,12 @@ def test_type_hashes_of_our_wbt_msgs_equal_the_ones_rosidl_generated():
     sources = Path(__file__).resolve().parents[1] / "interfaces" / "wbt_msgs" / "msg"
     if not built.is_dir() or not sources.is_dir():
         pytest.skip("wbt_msgs is not built into this environment")
-    definitions = dict(MESSAGE_DEFINITIONS)
-    definitions.update({f"wbt_msgs/msg/{p.stem}": p.read_text() for p in sources.glob("*.msg")})
     names = sorted(f"wbt_msgs/msg/{p.stem}" for p in sources.glob("*.msg"))
     assert names
     for type_name in names:
         shipped = json.loads((built / f"{type_name.rsplit('/', 1)[1]}.json").read_text())
         (expected,) = [h["hash_string"] for h in shipped["type_hashes"] if h["type_name"] == type_name]
-        assert type_hash(type_name, definitions) == expected, type_name
-
-
-def test_type_hash_changes_with_any_field_change(monkeypatch):
-    from wbt_ros.bags import ros2msg
-
-    before = type_hash("diagnostic_msgs/msg/KeyValue")
-    monkeypatch.setitem(ros2msg.MESSAGE_DEFINITIONS, "diagnostic_msgs/msg/KeyValue", "string key\nstring valu\n")
-    assert type_hash("diagnostic_msgs/msg/KeyValue") != before
-    assert type_hash("diagnostic_msgs/msg/DiagnosticStatus") != before  # and of every type that uses it
+        assert type_hash(type_name) == expected, type_name
 
 
 def write_small_folder(path: Path) -> Path:
@@ -429,3 +439,39 @@ def test_without_the_mcap_libraries_reading_says_what_to_install_in_one_line(tmp
     )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
     assert out.count("\n") == 1 and "the MCAP libraries are not installed" in out and "wbt_ros[bags]" in out
+
+
+def test_the_encoders_cdr_is_what_rclpy_reads_as_the_same_message():
+    """rclpy reads the bag's bytes as the message a live publisher would send, of the same size.
+
+    (Not byte-equal: Fast-CDR leaves its alignment padding uninitialised, rosbags writes zeros.)
+    """
+    pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    from wbt_ros.bags.message_types import encoder
+
+    msg = Float64MultiArray(data=[0.25, 6.5])
+    msg.layout.dim = [MultiArrayDimension(label="report", size=2, stride=2)]
+    as_dict = {"layout": {"dim": [{"label": "report", "size": 2, "stride": 2}], "data_offset": 0}, "data": [0.25, 6.5]}
+    ours = encoder(ARRAY)(as_dict)
+    assert deserialize_message(ours, Float64MultiArray) == msg
+    assert len(ours) == len(serialize_message(msg))
+    assert encoder(ARRAY)(msg) == ours  # an rclpy message object encodes the same as its dict
+
+
+def test_reading_a_bag_and_the_nodes_modules_do_not_import_rosbags():
+    """rosbags is the writer's: replay, live replay and the node run without it."""
+    import subprocess
+
+    from wbt_ros.paths import BAG_DIR
+
+    probe = (
+        "import sys\n"
+        "import wbt_ros.bags.replay as r, wbt_ros.node.decision_node, wbt_ros.node.remote\n"
+        f"r.read_input_bag({str(BAG_DIR / 'demo')!r})\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rosbags'))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

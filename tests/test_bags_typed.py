@@ -111,8 +111,8 @@ def test_live_replay_of_a_typed_bag_restamps_and_drives_the_node_to_the_offline_
 
     from wbt_ros.bags.node_outputs import OutputWatcher
     from wbt_ros.bags.node_process import NodeProcess
-    from wbt_ros.bags.ros_session import RosSession
     from wbt_ros.paths import REPO_ROOT
+    from wbt_ros.ros_session import RosSession
 
     offline = replay_offline(BAG_DIR / name, shipped_model)
     final = offline.rows[-1]

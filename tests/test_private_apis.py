@@ -3,17 +3,16 @@ with the place to fix, instead of somewhere downstream (or silently).
 
 * rclpy ``Node._parameter_overrides`` (read by :mod:`wbt_ros.node.parameter_overrides`): the
   values given at start-up; rclpy has no public accessor.  Bounded by the ``ros`` extra (<8).
-* ``mcap_ros2._dynamic.serialize_dynamic`` (used by :class:`wbt_ros.bags.mcap_io.BagWriter`):
-  the CDR encoder behind mcap_ros2's public ``Writer``, which cannot attach the
-  ``offered_qos_profiles`` channel metadata rosbag2 needs.  Bounded by the ``bags`` extra (<0.7).
+* ``rosbags.rosbag2.Writer``'s storage-plugin interface (used by :mod:`wbt_ros.bags.bag_writer`
+  with our :class:`~wbt_ros.bags.mcap_storage.McapStorage` set as its ``storage``): the calls
+  it makes on a plugin (``add_msgtype``, ``add_connection``, ``write``, ``close(version,
+  metadata)``) are typed but not documented.  Bounded by the ``bags`` extra (<0.12).
 * ``rclpy.experimental.EventsExecutor`` (the node's default executor): public but marked
   experimental, so its presence and base class are pinned too.
 """
 
 from __future__ import annotations
 
-import io
-import struct
 import sys
 from importlib.metadata import version
 from pathlib import Path
@@ -105,87 +104,33 @@ def test_rclpy_experimental_events_executor_runs_a_node_like_an_executor():
         context.try_shutdown()
 
 
-# -- mcap_ros2 -----------------------------------------------------------------------------------
-
-CDR_LE = b"\x00\x01\x00\x00"  # encapsulation header: plain CDR, little endian
+# -- rosbags --------------------------------------------------------------------------------------
 
 
-def _serializer(type_name: str):
-    pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
-    from wbt_ros.bags.ros2msg import full_definition
+@pytest.mark.bags
+def test_rosbags_writer_drives_our_storage_plugin(tmp_path):
+    """rosbags' Writer calls our plugin as bag_writer expects and writes metadata.yaml itself."""
+    pytest.importorskip("rosbags", reason="rosbags (optional group 'bags') is not installed")
+    pytest.importorskip("mcap", reason="the MCAP libraries (optional group 'bags') are not installed")
+    import yaml
 
-    what = f"mcap-ros2-support {version('mcap-ros2-support')}: mcap_ros2._dynamic.serialize_dynamic"
-    where = "wbt_ros/bags/mcap_io.py (BagWriter._encoder)"
+    from wbt_ros.bags.bag_writer import BagFolderWriter
+    from wbt_ros.bags.mcap_io import read_bag
+
+    what = f"rosbags {version('rosbags')}: rosbag2.Writer's storage plugin calls"
+    where = "wbt_ros/bags/bag_writer.py (_AtomicBag) and wbt_ros/bags/mcap_storage.py"
     try:
-        from mcap_ros2._dynamic import serialize_dynamic
-
-        return serialize_dynamic(type_name, full_definition(type_name))[type_name]
-    except (ImportError, AttributeError, KeyError, TypeError) as exc:
+        with BagFolderWriter(tmp_path / "b") as w:
+            w.add_topic("/t", "std_msgs/msg/String")
+            w.write("/t", {"data": "x"}, 5, publish_time=4, sequence=2)
+        meta = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        (message,) = read_bag(tmp_path / "b").messages
+    except Exception as exc:  # noqa: BLE001 -- any change of the interface lands here
         pytest.fail(_changed(what, where, exc))
-
-
-@pytest.mark.bags
-def test_mcap_ros2_dynamic_serializer_writes_the_cdr_bytes_of_a_string():
-    encode = _serializer("std_msgs/msg/String")
-    text = "robot"
-    # uint32 length including the NUL, the bytes, the NUL
-    expected = CDR_LE + struct.pack("<I", len(text) + 1) + text.encode() + b"\x00"
-    got = encode({"data": text})
-    assert got[: len(expected)] == expected and set(got[len(expected) :]) <= {0}, _changed(
-        "the CDR bytes of mcap_ros2._dynamic.serialize_dynamic", "wbt_ros/bags/mcap_io.py"
+    assert meta["relative_file_paths"] == ["b_0.mcap"] and meta["message_count"] == 1, _changed(what, where)
+    assert (message.value.data, message.log_time, message.publish_time, message.sequence) == ("x", 5, 4, 2), _changed(
+        what, where
     )
-
-
-@pytest.mark.bags
-def test_mcap_ros2_dynamic_serializer_matches_the_public_writer_and_decoder():
-    """The private encoder gives what mcap_ros2's public Writer writes and its decoder reads."""
-    encode = _serializer("std_msgs/msg/Float64MultiArray")
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-    from mcap_ros2.writer import Writer
-
-    from wbt_ros.bags.ros2msg import full_definition
-
-    message = {"layout": {"dim": [{"label": "report", "size": 2, "stride": 2}], "data_offset": 0}, "data": [0.25, 6.5]}
-    buf = io.BytesIO()
-    writer = Writer(buf)
-    schema = writer.register_msgdef("std_msgs/msg/Float64MultiArray", full_definition("std_msgs/msg/Float64MultiArray"))
-    writer.write_message("t", schema, message, log_time=1)
-    writer.finish()
-    buf.seek(0)
-    [(schema_record, _, raw, decoded)] = [
-        (s, c, m.data, d)
-        for s, c, m, d in make_reader(buf, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
-    ]
-    where = "wbt_ros/bags/mcap_io.py (BagWriter._encoder)"
-    assert encode(message) == raw, _changed("mcap_ros2._dynamic vs mcap_ros2.writer.Writer", where)
-    assert list(decoded.data) == [0.25, 6.5] and decoded.layout.dim[0].label == "report", _changed(
-        "mcap_ros2 decoding of what _dynamic encodes", where
-    )
-    assert schema_record.name == "std_msgs/msg/Float64MultiArray"
-
-
-@pytest.mark.bags
-@pytest.mark.ros
-def test_mcap_ros2_dynamic_serializer_writes_what_a_ros_publisher_sends():
-    """rclpy reads the bag's bytes as the message a live publisher would send, of the same size.
-
-    (Not byte-equal: Fast-CDR leaves its alignment padding uninitialised, mcap_ros2 writes zeros.)
-    """
-    encode = _serializer("std_msgs/msg/Float64MultiArray")
-    pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
-    from rclpy.serialization import deserialize_message, serialize_message
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-
-    msg = Float64MultiArray(data=[0.25, 6.5])
-    msg.layout.dim = [MultiArrayDimension(label="report", size=2, stride=2)]
-    as_dict = {"layout": {"dim": [{"label": "report", "size": 2, "stride": 2}], "data_offset": 0}, "data": [0.25, 6.5]}
-    ours = encode(as_dict)
-    where = "wbt_ros/bags/mcap_io.py (BagWriter._encoder)"
-    assert deserialize_message(ours, Float64MultiArray) == msg, _changed(
-        "mcap_ros2._dynamic's CDR (rclpy reads it as another message)", where
-    )
-    assert len(ours) == len(serialize_message(msg)), _changed("mcap_ros2._dynamic's CDR size", where)
 
 
 @pytest.mark.ros

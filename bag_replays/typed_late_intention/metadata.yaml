@@ -1,48 +1,50 @@
 rosbag2_bagfile_information:
-  version: 9
-  storage_identifier: mcap
-  duration:
-    nanoseconds: 2060000000
-  starting_time:
-    nanoseconds_since_epoch: 1735689600000000000
-  message_count: 9
-  topics_with_message_count:
-  - topic_metadata:
-      name: /interaction/events
-      type: wbt_msgs/msg/InteractionEvent
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: keep_last
-        depth: 10
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_8cae883664ba1356caa57885e386b974cd032fd98415e4124ef9d12e8a441c96
-    message_count: 9
   compression_format: ''
   compression_mode: ''
-  relative_file_paths:
-  - typed_late_intention_0.mcap
+  custom_data:
+    wbt_scenario.description: "three producers; the HMI's intention arrives 30 ms
+      after the planner's scooter action it precedes: put in its place, as if in order"
+    wbt_scenario.generator: python -m wbt_ros.bags.scenarios
+    wbt_scenario.group: typed
+    wbt_scenario.name: typed_late_intention
+  duration:
+    nanoseconds: 2060000000
   files:
-  - path: typed_late_intention_0.mcap
-    starting_time:
-      nanoseconds_since_epoch: 1735689600000000000
-    duration:
+  - duration:
       nanoseconds: 2060000000
     message_count: 9
-  custom_data:
-    wbt_scenario.name: typed_late_intention
-    wbt_scenario.group: typed
-    wbt_scenario.description: 'three producers; the HMI''s intention arrives 30 ms after the planner''s scooter action it precedes: put in its place, as if in order'
-    wbt_scenario.generator: python -m wbt_ros.bags.scenarios
-  ros_distro: jazzy
+    path: typed_late_intention_0.mcap
+    starting_time:
+      nanoseconds_since_epoch: 1735689600000000000
+  message_count: 9
+  relative_file_paths:
+  - typed_late_intention_0.mcap
+  ros_distro: rosbags
+  starting_time:
+    nanoseconds_since_epoch: 1735689600000000000
+  storage_identifier: mcap
+  topics_with_message_count:
+  - message_count: 9
+    topic_metadata:
+      name: /interaction/events
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 10
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: wbt_msgs/msg/InteractionEvent
+      type_description_hash: 
+        RIHS01_8cae883664ba1356caa57885e386b974cd032fd98415e4124ef9d12e8a441c96
+  version: 9

@@ -1,19 +1,14 @@
-"""Reading and writing ROS 2 bags in MCAP, the format rosbag2 writes by default.
+"""Reading ROS 2 bags in MCAP, the format rosbag2 writes by default.
 
-The writer and the reader mirror each other: :class:`BagWriter` writes one MCAP file as
-Jazzy's rosbag2 does: the ``ros2`` profile, ``cdr`` messages, ``ros2msg`` schemas (full
-rosbag2 dependency text, see :mod:`.ros2msg`), per channel the ``offered_qos_profiles`` and
-``topic_type_hash`` (RIHS01, :mod:`.type_hash`) metadata, and the ``rosbag2`` record with the
-bag's ``serialized_metadata``; :class:`BagFolderWriter` writes a rosbag2 bag *folder*
-(``NAME/NAME_0.mcap`` + ``metadata.yaml``, :mod:`.rosbag2_metadata`).  :func:`read_bag`
-reads a bag folder or a bare MCAP file of that profile (ours, ``ros2 bag record -s mcap``,
-Foxglove) into plain dataclasses.
+:func:`read_bag` reads a rosbag2 bag folder (``NAME/metadata.yaml`` + the files it lists,
+:mod:`.rosbag2_metadata`) or a bare MCAP file of the ``ros2`` profile (ours,
+``ros2 bag record -s mcap``, Foxglove) into plain dataclasses, with the ``mcap`` library and
+``mcap_ros2``'s CDR decoders.  Writing is :mod:`.bag_writer` (on ``rosbags``);
+``BagWriter``, ``BagFolderWriter`` and ``open_writer`` are importable from here too, loaded
+on first use so that reading never imports rosbags.
 
 Errors are :class:`BagError`: one line naming the file, the record (index and byte offset)
-and what is wrong.  Reading never needs a ROS graph or rclpy.  Writing goes to a temporary
-file beside the target and is linked into place only when the file is complete, so a crash
-never leaves a half-written bag under the requested name and an existing file is never
-overwritten.
+and what is wrong.  Reading never needs a ROS graph or rclpy.
 """
 
 from __future__ import annotations
@@ -21,35 +16,37 @@ from __future__ import annotations
 import io
 import itertools
 import os
-import shutil
 import struct
-import tempfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from . import rosbag2_metadata as r2
-from .ros2msg import UnknownMessageType, full_definition, offered_qos_profiles, qos_profile
-from .type_hash import type_hash
 
 try:  # the optional 'bags' extra: without it this module still loads (callers catch BagError) and
     # reading or writing a bag says what to install
     from mcap import exceptions, stream_reader
     from mcap import records as mcap_records
-    from mcap.writer import CompressionType, Writer
-    from mcap_ros2._dynamic import serialize_dynamic  # what mcap_ros2.writer uses; pinned by tests/test_private_apis.py
     from mcap_ros2.decoder import DecoderFactory
 except ImportError as exc:
     _MCAP_MISSING: str | None = str(exc)
 else:
     _MCAP_MISSING = None
 
-PROFILE = "ros2"
 MESSAGE_ENCODING = "cdr"
 SCHEMA_ENCODING = "ros2msg"
-LIBRARY = "wbt_ros.bags"
 MAGIC = b"\x89MCAP0\r\n"
+#: The writer's names, re-exported on first use (they import rosbags; reading does not).
+_WRITER_NAMES = ("BagWriter", "BagFolderWriter", "open_writer")
+
+
+def __getattr__(name: str) -> Any:
+    if name in _WRITER_NAMES:
+        from . import bag_writer
+
+        return getattr(bag_writer, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class BagError(Exception):
@@ -364,228 +361,3 @@ class _Decoders:
                 f"{where} on {channel.topic!r}",
                 f"cannot decode as {schema.name} ({type(exc).__name__}: {exc})",
             ) from None
-
-
-# --- writing -----------------------------------------------------------------------------
-
-
-class _FinishedOnSuccess:
-    """``with``: ``close()`` (put the bag in place) on success, ``abort()`` on an exception."""
-
-    def close(self) -> Path:
-        raise NotImplementedError
-
-    def abort(self) -> None:
-        raise NotImplementedError
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
-
-
-class BagWriter(_FinishedOnSuccess):
-    """Write a rosbag2-compatible MCAP file atomically.
-
-    ``add_topic`` once per topic, then ``write`` (a message object or dict, encoded to CDR
-    here) or ``write_raw`` (CDR bytes as received by a raw rclpy subscription).  ``close()``
-    finishes the summary/index, fsyncs and links the file into place; ``abort()`` (or an
-    exception inside ``with``) removes the temporary file.  Refuses an existing target.
-    """
-
-    def __init__(
-        self,
-        path: str | os.PathLike,
-        library: str = LIBRARY,
-        chunk_size: int = 1024 * 1024,
-        custom_data: dict[str, str] | None = None,
-    ):
-        _require_mcap(path)
-        self.path = Path(path)
-        self.custom_data = dict(custom_data or {})
-        self.stats = r2.FileStats(self.path.name)
-        self._first: int | None = None  # log times (ns) of the earliest and latest message
-        self._last: int | None = None
-        if self.path.exists():
-            raise FileExistsError(
-                f"{self.path} exists; refusing to overwrite it (choose another name or remove it first)"
-            )
-        if not self.path.parent.is_dir():
-            raise BagError(self.path, "", f"directory {self.path.parent} does not exist")
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent)
-        self._tmp = Path(tmp)
-        self._file = os.fdopen(fd, "wb")
-        # rosbag2's defaults: chunked and indexed, no compression.
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.NONE)
-        self._writer.start(profile=PROFILE, library=library)
-        self._schema_ids: dict[str, int] = {}
-        self._channels: dict[str, tuple[int, str]] = {}
-        self._encoders: dict[str, Callable[[Any], bytes]] = {}
-        self._open = True
-        self.message_count = 0
-
-    def add_topic(self, topic: str, type_name: str, depth: int = 10, transient_local: bool = False) -> None:
-        if topic in self._channels:
-            if self._channels[topic][1] != type_name:
-                raise BagError(self.path, f"topic {topic!r}", f"already added with type {self._channels[topic][1]}")
-            return
-        if type_name not in self._schema_ids:
-            try:
-                text = full_definition(type_name)
-            except UnknownMessageType:
-                raise BagError(self.path, f"topic {topic!r}", f"no ros2msg definition known for {type_name}") from None
-            self._schema_ids[type_name] = self._writer.register_schema(type_name, SCHEMA_ENCODING, text.encode())
-        digest = type_hash(type_name)
-        channel_id = self._writer.register_channel(
-            topic,
-            MESSAGE_ENCODING,
-            self._schema_ids[type_name],
-            {"offered_qos_profiles": offered_qos_profiles(depth, transient_local), "topic_type_hash": digest},
-        )
-        self._channels[topic] = (channel_id, type_name)
-        self.stats.topics[topic] = r2.TopicStats(topic, type_name, [qos_profile(depth, transient_local)], digest)
-
-    def _encoder(self, type_name: str) -> Callable[[Any], bytes]:
-        if type_name not in self._encoders:
-            self._encoders[type_name] = serialize_dynamic(type_name, full_definition(type_name))[type_name]
-        return self._encoders[type_name]
-
-    def write(
-        self, topic: str, message: Any, log_time: int, publish_time: int | None = None, sequence: int = 0
-    ) -> None:
-        """Encode ``message`` (object with the type's fields, or a dict) and append it."""
-        if topic not in self._channels:
-            raise BagError(self.path, f"topic {topic!r}", "add_topic() first")
-        try:
-            data = self._encoder(self._channels[topic][1])(message)
-        except Exception as exc:
-            raise BagError(self.path, f"topic {topic!r}", f"cannot encode {message!r} ({exc})") from None
-        self.write_raw(topic, data, log_time, publish_time, sequence)
-
-    def write_raw(
-        self, topic: str, data: bytes, log_time: int, publish_time: int | None = None, sequence: int = 0
-    ) -> None:
-        if not self._open:
-            raise BagError(self.path, "", "writer is closed")
-        if topic not in self._channels:
-            raise BagError(self.path, f"topic {topic!r}", "add_topic() first")
-        self._writer.add_message(
-            self._channels[topic][0],
-            int(log_time),
-            bytes(data),
-            int(log_time if publish_time is None else publish_time),
-            int(sequence),
-        )
-        self.message_count += 1
-        self.stats.topics[topic].message_count += 1
-        self._first = int(log_time) if self._first is None else min(self._first, int(log_time))
-        self._last = int(log_time) if self._last is None else max(self._last, int(log_time))
-
-    def bag_metadata(self) -> dict[str, Any]:
-        """rosbag2's BagMetadata for what has been written so far (this file alone)."""
-        self.stats.message_count = self.message_count
-        self.stats.starting_time = self._first or 0
-        self.stats.duration = (self._last - self._first) if self._first is not None and self._last is not None else 0
-        return r2.bag_metadata(self.stats, self.custom_data)
-
-    def add_metadata(self, name: str, data: dict[str, str]) -> None:
-        self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
-
-    def close(self) -> Path:
-        """Finish the file and put it in place (refusing a target that appeared meanwhile)."""
-        if not self._open:
-            return self.path
-        self._open = False
-        try:
-            self._writer.add_metadata(r2.RECORD_NAME, {r2.RECORD_KEY: r2.serialized_metadata(self.bag_metadata())})
-            self._writer.finish()
-            self._file.flush()
-            os.fsync(self._file.fileno())
-            self._file.close()
-            os.chmod(self._tmp, 0o644)
-            os.link(self._tmp, self.path)  # fails if the target exists: never overwrites
-        except BaseException:
-            self._discard()
-            raise
-        self._tmp.unlink()
-        return self.path
-
-    def _discard(self) -> None:
-        try:
-            self._file.close()
-        except OSError:
-            pass
-        self._tmp.unlink(missing_ok=True)
-
-    def abort(self) -> None:
-        if self._open:
-            self._open = False
-            self._discard()
-
-
-class BagFolderWriter(_FinishedOnSuccess):
-    """Write a rosbag2 bag folder ``NAME/`` (``NAME_0.mcap`` + ``metadata.yaml``) atomically.
-
-    Same interface as :class:`BagWriter`.  Everything is written into a hidden temporary
-    folder beside the target, which is renamed to ``NAME`` only when complete; an existing
-    ``NAME`` (file or folder) is refused and never overwritten.
-    """
-
-    def __init__(self, path: str | os.PathLike, library: str = LIBRARY, custom_data: dict[str, str] | None = None):
-        self.path = Path(path)
-        if self.path.exists():
-            raise FileExistsError(
-                f"{self.path} exists; refusing to overwrite it (choose another name or remove it first)"
-            )
-        if not self.path.parent.is_dir():
-            raise BagError(self.path, "", f"directory {self.path.parent} does not exist")
-        self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent))
-        try:
-            self._file = BagWriter(self._tmp / f"{self.path.name}_0.mcap", library, custom_data=custom_data)
-        except BaseException:
-            shutil.rmtree(self._tmp, ignore_errors=True)
-            raise
-        self.add_topic, self.write, self.write_raw = self._file.add_topic, self._file.write, self._file.write_raw
-        self.add_metadata = self._file.add_metadata
-        self._open = True
-
-    @property
-    def message_count(self) -> int:
-        return self._file.message_count
-
-    def close(self) -> Path:
-        if not self._open:
-            return self.path
-        self._open = False
-        try:
-            self._file.close()
-            meta = self._tmp / r2.METADATA_FILE
-            with open(meta, "w", encoding="utf-8") as fh:
-                fh.write(r2.metadata_yaml(self._file.bag_metadata()))
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.chmod(self._tmp, 0o755)
-            if self.path.exists():
-                raise FileExistsError(f"{self.path} appeared while recording; the bag is left in {self._tmp}")
-            os.rename(self._tmp, self.path)
-        except FileExistsError:
-            raise
-        except BaseException:
-            shutil.rmtree(self._tmp, ignore_errors=True)
-            raise
-        return self.path
-
-    def abort(self) -> None:
-        if self._open:
-            self._open = False
-            self._file.abort()
-            shutil.rmtree(self._tmp, ignore_errors=True)
-
-
-def open_writer(path: str | os.PathLike, **kwargs) -> BagWriter | BagFolderWriter:
-    """A bare MCAP file for a name ending in ``.mcap``, else a rosbag2 bag folder."""
-    return BagWriter(path, **kwargs) if str(path).endswith(".mcap") else BagFolderWriter(path, **kwargs)

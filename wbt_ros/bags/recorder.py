@@ -7,6 +7,11 @@ or a bare MCAP file when the name ends in ``.mcap``.  It is written to a tempora
 folder and moved into place only when recording stops cleanly -- after ``duration_s``, on
 SIGINT (Ctrl-C) or on SIGTERM -- so the named bag is always complete and indexed; an existing
 one is never overwritten.
+
+Each topic's ``offered_qos_profiles`` are what its publishers offer, as rosbag2 records them:
+one profile per publisher the ROS graph shows when the topic's first message arrives (or, for
+a topic that got none, when recording stops; none seen: an empty list).  Discovery does not
+carry a publisher's history or depth, so those are ``unknown`` and 0, as in rosbag2's bags.
 """
 
 from __future__ import annotations
@@ -18,6 +23,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
 from msg_adapters.inputs import ALL_INPUT_TOPICS
 from msg_adapters.outputs import OUTPUT_TOPICS
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
@@ -25,8 +32,8 @@ from msg_adapters.typed import BELIEF_STATE_TYPE, RECOMMENDATION_TYPE, available
 
 from .. import contract
 from ..contract import DIAGNOSTICS
-from .mcap_io import open_writer
-from .ros_session import ros_session
+from ..ros_session import RosSession, ros_session
+from .bag_writer import BagFolderWriter, BagWriter, open_writer
 
 #: History depth of the recorder's subscriptions (what it can queue between spins).
 RECORD_DEPTH = 100
@@ -75,44 +82,14 @@ class Recorder:
         self._stop.set()
 
     def run(self) -> RecordingResult:
-        writer = open_writer(
-            self.out,
-            custom_data={  # refuses an existing bag before anything else
-                "recorder": "wbt record",
-                "namespace": self.namespace or "/",
-                "outputs": str(self.with_outputs).lower(),
-            },
-        )
+        writer = open_writer(self.out, custom_data=self._info())  # refuses an existing bag before anything else
         try:
             with ros_session("wbt_recorder", self.namespace) as session:
-                subs = []
-                for topic, (type_name, latched) in recorded_topics(self.with_outputs).items():
-                    qos = contract.qos_profile(contract.QosSpec(RECORD_DEPTH, latched))
-                    sub = session.node.create_subscription(
-                        interface_class(type_name), topic, lambda m: None, qos, raw=True
-                    )
-                    name = sub.topic_name  # fully qualified, as rosbag2 records it
-                    writer.add_topic(name, type_name, depth=1 if latched else RECORD_DEPTH, transient_local=latched)
-
-                    def on_message(data, info, name=name):
-                        received = int(info.get("received_timestamp") or 0) or time.time_ns()
-                        source = int(info.get("source_timestamp") or 0) or received
-                        writer.write_raw(name, data, received, source, writer.message_count)
-
-                    sub.callback = on_message
-                    subs.append(sub)
-                    self.topic_names.append(name)
-                writer.add_metadata(
-                    "wbt_recording",
-                    {
-                        "recorder": "wbt record",
-                        "namespace": self.namespace or "/",
-                        "outputs": str(self.with_outputs).lower(),
-                    },
-                )
+                types = self._subscribe(session, writer)
+                writer.add_metadata("wbt_recording", self._info())
                 self.subscribed.set()
                 self.log(
-                    f"recording {len(subs)} topic(s) to {self.out} "
+                    f"recording {len(types)} topic(s) to {self.out} "
                     + (f"for {self.duration_s:g} s" if self.duration_s else "until Ctrl-C")
                 )
                 started = time.monotonic()
@@ -123,11 +100,67 @@ class Recorder:
                     session.spin_once(0.05)
                 drain(session, lambda: writer.message_count)
                 elapsed = time.monotonic() - started
+                for name, type_name in types.items():  # topics that got no message: their publishers now
+                    if not writer.has_topic(name):
+                        writer.add_topic(name, type_name, offered_qos=offered_qos(session, name))
         except BaseException:
             writer.abort()
             raise
         path = writer.close()
         return RecordingResult(path, writer.message_count, elapsed, self._stopped_by)
+
+    def _info(self) -> dict[str, str]:
+        """What the bag is (metadata.yaml's custom_data and the ``wbt_recording`` record)."""
+        return {
+            "recorder": "wbt record",
+            "namespace": self.namespace or "/",
+            "outputs": str(self.with_outputs).lower(),
+        }
+
+    def _subscribe(self, session: RosSession, writer: BagWriter | BagFolderWriter) -> dict[str, str]:
+        """A raw subscription a topic; its channel is added at its first message, with the QoS its
+        publishers offer then.  Returns fully qualified topic -> type."""
+        types = {}
+        for topic, (type_name, latched) in recorded_topics(self.with_outputs).items():
+            qos = contract.qos_profile(contract.QosSpec(RECORD_DEPTH, latched))
+            sub = session.node.create_subscription(interface_class(type_name), topic, lambda m: None, qos, raw=True)
+            name = sub.topic_name  # fully qualified, as rosbag2 records it
+
+            def on_message(data, info, name=name, type_name=type_name):
+                if not writer.has_topic(name):
+                    writer.add_topic(name, type_name, offered_qos=offered_qos(session, name))
+                received = int(info.get("received_timestamp") or 0) or time.time_ns()
+                source = int(info.get("source_timestamp") or 0) or received
+                writer.write_raw(name, data, received, source, writer.message_count)
+
+            sub.callback = on_message
+            types[name] = type_name
+            self.topic_names.append(name)
+        return types
+
+
+def offered_qos(session: RosSession, topic: str) -> list[Qos]:
+    """The QoS each publisher of ``topic`` offers, as the ROS graph shows them (rosbag2 records these)."""
+    return [_qos(info.qos_profile) for info in session.node.get_publishers_info_by_topic(topic)]
+
+
+def _qos(profile) -> Qos:
+    """An rclpy QoSProfile as rosbags' Qos (the enums' values are rmw's in both)."""
+
+    def duration(d) -> QosTime:
+        return QosTime(*divmod(int(d.nanoseconds), 1_000_000_000))
+
+    return Qos(
+        QosHistory(int(profile.history)),
+        int(profile.depth),
+        QosReliability(int(profile.reliability)),
+        QosDurability(int(profile.durability)),
+        duration(profile.deadline),
+        duration(profile.lifespan),
+        QosLiveliness(int(profile.liveliness)),
+        duration(profile.liveliness_lease_duration),
+        bool(profile.avoid_ros_namespace_conventions),
+    )
 
 
 def drain(session, count: Callable[[], int], idle_spins: int = 5, limit_s: float = 3.0) -> None:

@@ -54,8 +54,9 @@ from ..engine.timeline import StampedEvent
 from ..model import load_model
 from ..model.model_file import ModelFileError
 from ..paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
+from .bag_writer import BagFolderWriter
 from .golden_compare import goldens_match
-from .mcap_io import BagError, BagFolderWriter
+from .mcap_io import BagError
 from .replay import replay_offline
 from .replay_table import json_text, read_golden
 

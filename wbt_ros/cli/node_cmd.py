@@ -70,9 +70,9 @@ def run(args) -> int:
     # imported on use: keeps numpy, rclpy ('ros' extra), json (~2 ms each) out of `wbt --help`
     import json
 
-    from ..bags.ros_session import RosSessionError, ros_session
     from ..contract import NODE_NAME
     from ..node.remote import Refused, RemoteNode, Unreachable, node_name
+    from ..ros_session import RosSessionError, ros_session
 
     if not args.timeout > 0:
         raise CLIError(f"--timeout must be > 0, got {args.timeout}")

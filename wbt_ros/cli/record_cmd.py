@@ -56,7 +56,7 @@ def run(args) -> int:
     # imported on use: keeps numpy, rclpy ('ros' extra), mcap ('bags' extra) out of `wbt --help`
     from ..bags.mcap_io import BagError
     from ..bags.recorder import record
-    from ..bags.ros_session import RosSessionError
+    from ..ros_session import RosSessionError
 
     def log(line: str) -> None:
         print(f"wbt record: {line}", file=sys.stderr, flush=True)

@@ -25,8 +25,8 @@ from std_srvs.srv import Trigger
 
 from msg_adapters.diagnostics import status_from_message
 
-from ..bags.ros_session import RosSession
 from ..contract import DIAGNOSTICS, NODE_NAME, RESET_SERVICE_NAME, absolute
+from ..ros_session import RosSession
 
 #: How often an unanswered request is sent again: right after discovery a reply can be lost
 #: (a known ROS 2 service race; see bags.live.NodeBarrier).
