@@ -119,7 +119,9 @@ def test_contributors_from_a_bag_and_from_a_log(tmp_path, model):
         "participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust\n"
         "a,0,robot,yield,,,4,4\na,1,scooter,,unyield,yield,3,3\nb,0,scooter,,yield,,5,5\n"
     )
-    con = contributors_from_log(log)
+    from wbt_ros.fitting.study_data import load_events
+
+    con = contributors_from_log(load_events(log), str(log))
     assert con.kinds.tolist() == [[1, 2], [2, 0]] and con.robot_actions[0, 0] == 1
     res = simulate(model, ["always-yield"], SimulationConfig(trips=10, contributors=con))
     assert res["config"]["events"] == 2

@@ -130,10 +130,11 @@ def contributors_of(args):
     # imported on use: keeps numpy, mcap ('bags' extra) out of `wbt --help`
     from ..bags.mcap_io import BagError
     from ..fitting.event_log import EventLogError
+    from ..fitting.study_data import load_events  # pandas (the 'fit' extra): a bag source needs none
     from ..simulation.sources import contributors_from_bag, contributors_from_log
 
     try:
-        return contributors_from_log(path) if kind == "log" else contributors_from_bag(path)
+        return contributors_from_log(load_events(path), path) if kind == "log" else contributors_from_bag(path)
     except (EventLogError, BagError, ValueError) as exc:
         raise CLIError(str(exc)) from None
 

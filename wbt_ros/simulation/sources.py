@@ -1,13 +1,16 @@
 """Contributor sequences taken from recorded data: a tidy event log (or the study) or an MCAP bag.
 
 Only *who acts* and *what the robot did* are taken; the scooter's actions are the simulated
-policy's, the rider's states and intentions the generative rider's.  pandas / mcap are
-imported here only (never on the node's path).
+policy's, the rider's states and intentions the generative rider's.  An event log comes in
+already loaded (its columns): loading it is the offline side's (``fitting``, pandas), which
+sits above the simulation, so the caller (``wbt simulate``) loads it.  mcap is imported here
+only (never on the node's path).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 
@@ -33,16 +36,14 @@ def _fixed(sequences: list[list[tuple[int, int]]], source: str) -> Contributors:
     return Contributors("fixed", kinds=kinds, robot_actions=robot, source=source)
 
 
-def contributors_from_log(path: str | os.PathLike) -> Contributors:
-    """One sequence per participant of a tidy event log or the study folder/CSV."""
-    from ..fitting.study_data import load_events  # pandas (the 'fit' extra): a bag source needs none
-
-    df = load_events(path)
+def contributors_from_log(events: Mapping[str, Iterable], source: str) -> Contributors:
+    """One sequence per participant of a tidy event log (a DataFrame, or any mapping of its
+    ``participant``, ``contributor`` and ``robot_action`` columns) read from ``source``."""
     sequences: dict[str, list] = {}
-    for pid, who, robot in zip(df["participant"], df["contributor"], df["robot_action"]):
+    for pid, who, robot in zip(events["participant"], events["contributor"], events["robot_action"]):
         kind = batch.SCOOTER if who == "scooter" else batch.ROBOT
         sequences.setdefault(str(pid), []).append((kind, -1 if kind == batch.SCOOTER else int(robot)))
-    return _fixed(list(sequences.values()), str(path))
+    return _fixed(list(sequences.values()), source)
 
 
 def contributors_from_bag(path: str | os.PathLike, namespace: str | None = None) -> Contributors:
