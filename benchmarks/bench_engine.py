@@ -35,13 +35,11 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from engine_setup import model_or_random  # puts the repository on sys.path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from wbt_ros.engine import BeliefTracker, Contributor, RiderIntention, RobotAction, ScooterAction  # noqa: E402
-from wbt_ros.model import BIN_VALUES, load_model, random_model  # noqa: E402
-from wbt_ros.model.definition import ACTION_STATES  # noqa: E402
-from wbt_ros.paths import DEFAULT_MODEL  # noqa: E402
+from wbt_ros.engine import BeliefTracker, Contributor, RiderIntention, RobotAction, ScooterAction
+from wbt_ros.model import BIN_VALUES
+from wbt_ros.model.definition import ACTION_STATES
 
 OBJECTIVE, YIELD_COST = "tradeoff", 0.1
 
@@ -140,7 +138,32 @@ def stats(us: np.ndarray) -> dict:
     return {"events": int(us.size), "median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99))}
 
 
-def main(argv=None) -> int:
+def report(res: dict) -> None:
+    """The table, the ratios and the targets."""
+    import pgmpy
+
+    print(f"{'implementation':<30} {'events':>7} {'median us':>11} {'p99 us':>11}")
+    for label, key in (
+        ("engine (BeliefTracker)", "engine"),
+        (f"pgmpy {pgmpy.__version__} VariableElimination", "pgmpy_ve"),
+        (f"pgmpy {pgmpy.__version__} BeliefPropagation", "pgmpy_bp"),
+    ):
+        s = res[key]
+        print(f"{label:<30} {s['events']:>7} {s['median_us']:>11.1f} {s['p99_us']:>11.1f}")
+    ratio_ve, ratio_bp = res["ratio_ve_over_engine"], res["ratio_bp_over_engine"]
+    print(f"\nmedian ratio pgmpy VE / engine: {ratio_ve:,.0f}x")
+    print(
+        f"median ratio pgmpy BP / engine: {ratio_bp:,.0f}x "
+        f"(same events: first {res['bp_max_events']} of {res['bp_sequences']} sequences)"
+    )
+    ok_abs, ok_rel = res["engine"]["median_us"] <= 20.0, ratio_ve >= 50.0
+    print(
+        f"targets: engine median <= 20 us: {'met' if ok_abs else 'NOT met'}; "
+        f">= 50x faster than pgmpy VE: {'met' if ok_rel else 'NOT met'}; load average {res['load_average']:.1f}"
+    )
+
+
+def parse_args(argv) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", help="model file (default: params/default_model.yaml if present, else random)")
     ap.add_argument("--sequences", type=int, default=40, help="random sequences of 1..10 events (default 40)")
@@ -155,7 +178,11 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", metavar="OUT", help="also write the figures as JSON (refuses an existing file)")
-    args = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
     if args.json and Path(args.json).exists():
         print(f"bench_engine: error: {args.json}: exists", file=sys.stderr)
         return 2
@@ -164,14 +191,7 @@ def main(argv=None) -> int:
     warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"pgmpy\.")
 
     rng = np.random.default_rng(args.seed)
-    model_path = Path(args.model) if args.model else DEFAULT_MODEL
-    if model_path.exists():
-        model, model_desc = load_model(model_path), str(model_path)
-    elif args.model:
-        print(f"bench_engine: error: {model_path}: not found", file=sys.stderr)
-        return 2
-    else:
-        model, model_desc = random_model(rng), f"random model (seed {args.seed}; {DEFAULT_MODEL.name} not found)"
+    model, model_desc = model_or_random(args.model, rng, "bench_engine")
     sequences = random_sequences(rng, args.sequences)
     n_events = sum(map(len, sequences))
 
@@ -189,41 +209,22 @@ def main(argv=None) -> int:
     ve_us = time_pgmpy(model, sequences, eng_eus, "VE")
     nb = min(args.bp_sequences, len(sequences))
     bp_us = time_pgmpy(model, sequences[:nb], eng_eus[:nb], "BP", args.bp_max_events)
-    import pgmpy
-
     res = {"engine": stats(eng_us), "pgmpy_ve": stats(ve_us), "pgmpy_bp": stats(bp_us)}
-    print(f"{'implementation':<30} {'events':>7} {'median us':>11} {'p99 us':>11}")
-    for label, key in (
-        ("engine (BeliefTracker)", "engine"),
-        (f"pgmpy {pgmpy.__version__} VariableElimination", "pgmpy_ve"),
-        (f"pgmpy {pgmpy.__version__} BeliefPropagation", "pgmpy_bp"),
-    ):
-        s = res[key]
-        print(f"{label:<30} {s['events']:>7} {s['median_us']:>11.1f} {s['p99_us']:>11.1f}")
     # Ratios over the same events: BP ran on the first events of the first sequences only.
     mask = np.concatenate([np.arange(len(s)) < (args.bp_max_events if n < nb else 0) for n, s in enumerate(sequences)])
     eng_first = eng_us.reshape(args.engine_repeats, n_events)[:, mask]
-    ratio_ve = res["pgmpy_ve"]["median_us"] / res["engine"]["median_us"]
-    ratio_bp = res["pgmpy_bp"]["median_us"] / float(np.median(eng_first))
     res.update(
-        ratio_ve_over_engine=ratio_ve,
-        ratio_bp_over_engine=ratio_bp,
+        ratio_ve_over_engine=res["pgmpy_ve"]["median_us"] / res["engine"]["median_us"],
+        ratio_bp_over_engine=res["pgmpy_bp"]["median_us"] / float(np.median(eng_first)),
         model=model_desc,
         cores=os.cpu_count(),
         sequences=args.sequences,
         engine_repeats=args.engine_repeats,
         bp_sequences=nb,
         bp_max_events=args.bp_max_events,
+        load_average=os.getloadavg()[0],
     )
-    print(f"\nmedian ratio pgmpy VE / engine: {ratio_ve:,.0f}x")
-    print(
-        f"median ratio pgmpy BP / engine: {ratio_bp:,.0f}x (same events: first {args.bp_max_events} of {nb} sequences)"
-    )
-    ok_abs, ok_rel = res["engine"]["median_us"] <= 20.0, ratio_ve >= 50.0
-    print(
-        f"targets: engine median <= 20 us: {'met' if ok_abs else 'NOT met'}; "
-        f">= 50x faster than pgmpy VE: {'met' if ok_rel else 'NOT met'}"
-    )
+    report(res)
     if args.json:
         from wbt_ros.model.model_file import write_atomic
 

@@ -19,7 +19,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from wbt_ros.engine import CompiledModel  # noqa: E402
-from wbt_ros.model import WBTModel, load_model  # noqa: E402
+from wbt_ros.model import WBTModel, load_model, random_model  # noqa: E402
 from wbt_ros.paths import DEFAULT_MODEL  # noqa: E402
 
 
@@ -33,6 +33,17 @@ def shipped_model(seed: int = 0) -> tuple[WBTModel, CompiledModel, np.random.Gen
     """The shipped fitted model, compiled once, and ``default_rng(seed)`` for the inputs."""
     model = load_model(DEFAULT_MODEL)
     return model, CompiledModel.from_model(model), np.random.default_rng(seed)
+
+
+def model_or_random(path: str | None, rng: np.random.Generator, script: str) -> tuple[WBTModel, str]:
+    """The model at ``path`` (default: the shipped one) and how to name it; without the shipped
+    file, a random model from ``rng``.  A ``path`` given but missing ends the script (exit 2)."""
+    model_path = Path(path) if path else DEFAULT_MODEL
+    if model_path.exists():
+        return load_model(model_path), str(model_path)
+    if path:
+        raise SystemExit(f"{script}: error: {model_path}: not found")
+    return random_model(rng), f"random model ({DEFAULT_MODEL.name} not found)"
 
 
 def one_blas_thread() -> AbstractContextManager:
