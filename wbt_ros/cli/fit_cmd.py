@@ -59,6 +59,20 @@ def canonical_command(args, data) -> str:
     return shlex.join(parts)
 
 
+def check_options(args, out: Path) -> None:
+    """The output may not exist (unless --force); each prior takes its own strength option."""
+    if out.exists() and not args.force:
+        raise CLIError(f"{out}: exists; pass --force to replace it")
+    if args.prior == "bdeu" and args.alpha is not None:
+        raise CLIError("--alpha goes with --prior dirichlet (bdeu takes --ess)")
+    if args.prior == "dirichlet" and args.ess is not None:
+        raise CLIError("--ess goes with --prior bdeu (dirichlet takes --alpha)")
+    for name in ("alpha", "ess"):
+        value = getattr(args, name)
+        if value is not None and not (value > 0 and value < float("inf")):
+            raise CLIError(f"--{name} must be a positive number, got {value:g}")
+
+
 def run(args) -> int:
     # imported on use: keeps numpy, datetime (~2 ms each) out of `wbt --help`
     import datetime
@@ -70,16 +84,7 @@ def run(args) -> int:
     from ..model.model_file import save_model
 
     out = Path(args.out)
-    if out.exists() and not args.force:
-        raise CLIError(f"{out}: exists; pass --force to replace it")
-    if args.prior == "bdeu" and args.alpha is not None:
-        raise CLIError("--alpha goes with --prior dirichlet (bdeu takes --ess)")
-    if args.prior == "dirichlet" and args.ess is not None:
-        raise CLIError("--ess goes with --prior bdeu (dirichlet takes --alpha)")
-    for name in ("alpha", "ess"):
-        value = getattr(args, name)
-        if value is not None and not (value > 0 and value < float("inf")):
-            raise CLIError(f"--{name} must be a positive number, got {value:g}")
+    check_options(args, out)
     data, events = load_data(args)
     data_file, kind = data_source(data)
     is_log = kind == "event_log"

@@ -53,6 +53,27 @@ def _label(path, root) -> str:
         return str(path)
 
 
+def _command_and_selected(args, model_label: str):
+    """The ``wbt report`` command line the report prints, the selected model (None for
+    ``--selected none``) and its label."""
+    from ..model import load_model
+
+    data_arg = f'"${STUDY_DATA_ENV}"' if args.data is None else str(args.data)
+    command = (
+        f"wbt report --data {data_arg} --model {model_label} --folds {args.folds} --repeats {args.repeats} "
+        f"--seed {args.seed}"
+    )
+    if os.path.abspath(args.out) != str(REPO_ROOT / "docs" / "REPRODUCTION.md"):
+        command += f" --out {args.out}"
+    if str(args.selected).lower() == "none":
+        return command + " --selected none", None, None
+    sel_path = shipped_or_given(args.selected)
+    selected_label = _label(sel_path, REPO_ROOT)
+    if selected_label != "params/selected_model.yaml":
+        command += f" --selected {selected_label}"
+    return command, load_model(sel_path), selected_label
+
+
 def run(args) -> int:
     # imported on use: keeps numpy out of `wbt --help`
     from ..fitting.evaluate import EvaluationConfig
@@ -67,22 +88,7 @@ def run(args) -> int:
     data, events = load_data(args)
     out_md = Path(args.out)
     model_label = _label(args.model, REPO_ROOT)
-    data_arg = f'"${STUDY_DATA_ENV}"' if args.data is None else str(args.data)
-    command = (
-        f"wbt report --data {data_arg} --model {model_label} --folds {args.folds} --repeats {args.repeats} "
-        f"--seed {args.seed}"
-    )
-    if os.path.abspath(args.out) != str(REPO_ROOT / "docs" / "REPRODUCTION.md"):
-        command += f" --out {args.out}"
-    selected_model = selected_label = None
-    if str(args.selected).lower() != "none":
-        sel_path = shipped_or_given(args.selected)
-        selected_model = load_model(sel_path)
-        selected_label = _label(sel_path, REPO_ROOT)
-        if selected_label != "params/selected_model.yaml":
-            command += f" --selected {selected_label}"
-    else:
-        command += " --selected none"
+    command, selected_model, selected_label = _command_and_selected(args, model_label)
     prior = Prior("bdeu", ess=20.0)
     meta_prior = model.metadata.get("prior") or {}
     if meta_prior.get("type") == "dirichlet":

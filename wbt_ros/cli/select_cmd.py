@@ -78,29 +78,7 @@ def run(args) -> int:
     choices = choices_of(selection)
     model = fit_chosen(ev, choices, wo_model)
 
-    def label(path) -> str:
-        path = Path(path).resolve()
-        try:
-            return str(path.relative_to(REPO_ROOT))
-        except ValueError:
-            return str(path)
-
-    command = [
-        "wbt",
-        "select",
-        "--data",
-        str(data),
-        "--out",
-        label(out),
-        "--folds",
-        str(args.folds),
-        "--repeats",
-        str(args.repeats),
-        "--seed",
-        str(args.seed),
-    ]
-    if args.table:
-        command += ["--table", label(args.table)]
+    command = _command(args, data, out)
     gains = {
         f"{c.section}/{c.spec.variable}": round(c.scores[0][1] - c.score_of(c.paper), 2) for c in selection["cpds"]
     }
@@ -112,7 +90,7 @@ def run(args) -> int:
             "criterion": "grouped held-out log-likelihood (nats), sum over a repeat's test folds, mean over repeats",
             "gain_vs_paper_cpd_nats": gains,
         },
-        "wo_tables_from": label(args.wo_model),
+        "wo_tables_from": _label(args.wo_model),
         "data": {"sha256": data_sha256(data), "participants": ev.n_groups, "events": int(len(ev.group))},
         "versions": {"wbt_ros": __version__},
     }
@@ -122,9 +100,46 @@ def run(args) -> int:
             Path(args.table),
             json.dumps({"meta": selection["meta"], "rows": selection_table(selection)}, indent=1) + "\n",
         )
+    _print_selection(args, ev.n_groups, selection)
+    print(f"wrote {out}" + (f" and {args.table}" if args.table else ""))
+    return 0
+
+
+def _label(path) -> str:
+    """A path as the model's metadata records it: relative to the repository when inside it."""
+    path = Path(path).resolve()
+    try:
+        return str(path.relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)
+
+
+def _command(args, data, out: Path) -> list[str]:
+    """The ``wbt select`` command line that reproduces this model (its metadata's ``command``)."""
+    command = [
+        "wbt",
+        "select",
+        "--data",
+        str(data),
+        "--out",
+        _label(out),
+        "--folds",
+        str(args.folds),
+        "--repeats",
+        str(args.repeats),
+        "--seed",
+        str(args.seed),
+    ]
+    if args.table:
+        command += ["--table", _label(args.table)]
+    return command
+
+
+def _print_selection(args, participants: int, selection: dict) -> None:
+    """Each CPD's chosen family with its held-out log-likelihood and its gain over the paper's."""
     print(
         f"selection: {args.folds}-fold x {args.repeats} repeats, seed {args.seed}, "
-        f"{ev.n_groups} participants, {selection['meta']['seconds']:.1f} s"
+        f"{participants} participants, {selection['meta']['seconds']:.1f} s"
     )
     for c in selection["cpds"]:
         best, mean = c.scores[0][0], c.scores[0][1]
@@ -132,5 +147,3 @@ def run(args) -> int:
             f"  {c.section}/{c.spec.variable:<7} {best.label():<52} {mean:9.1f}  "
             f"({mean - c.score_of(c.paper):+.1f} vs the paper's {c.paper.label()})"
         )
-    print(f"wrote {out}" + (f" and {args.table}" if args.table else ""))
-    return 0

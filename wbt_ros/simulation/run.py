@@ -137,6 +137,24 @@ def _rows(mask: np.ndarray):
     return rows if len(rows) else None
 
 
+def _turn(cfg: SimulationConfig, k: int, u: np.ndarray, rows_fixed) -> tuple[np.ndarray, np.ndarray]:
+    """Who acts at event ``k`` of each trip (batch.ROBOT, SCOOTER or PAD) and the robot's action
+    (1 yield, 0 unyield) where it acts; ``u`` holds the step's uniform draws (rows 0 and 1 used)."""
+    con, n = cfg.contributors, u.shape[1]
+    if con.mode == "alternating":
+        scooter_turn = (k % 2 == 1) == (con.first == "robot")
+        kind = np.full(n, batch.SCOOTER if scooter_turn else batch.ROBOT)
+    elif con.mode == "random":
+        kind = np.where(u[0] < con.p_scooter, batch.SCOOTER, batch.ROBOT)
+    else:
+        kind = con.fixed_kinds()[rows_fixed, k]
+    a_robot = (u[1] < cfg.p_robot_yield).astype(np.int64)
+    if con.mode == "fixed" and con.robot_actions is not None:
+        given = con.robot_actions[rows_fixed, k]
+        a_robot = np.where(given >= 0, given, a_robot)
+    return kind, a_robot
+
+
 def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_index: int, matrix) -> dict:
     rng = np.random.default_rng([cfg.seed, chunk_index])
     w, t, wo = rider.initial(rng.random((3, n)))
@@ -148,17 +166,7 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
     kernels = batch.scooter_kernels(cm)
     for k in range(k_max):
         u = rng.random((10, n))
-        if con.mode == "alternating":
-            scooter_turn = (k % 2 == 1) == (con.first == "robot")
-            kind = np.full(n, batch.SCOOTER if scooter_turn else batch.ROBOT)
-        elif con.mode == "random":
-            kind = np.where(u[0] < con.p_scooter, batch.SCOOTER, batch.ROBOT)
-        else:
-            kind = con.fixed_kinds()[rows_fixed, k]
-        a_robot = (u[1] < cfg.p_robot_yield).astype(np.int64)
-        if con.mode == "fixed" and con.robot_actions is not None:
-            given = con.robot_actions[rows_fixed, k]
-            a_robot = np.where(given >= 0, given, a_robot)
+        kind, a_robot = _turn(cfg, k, u, rows_fixed)
         yielded = np.zeros(n)
         rob = _rows(kind == batch.ROBOT)
         if rob is not None:
