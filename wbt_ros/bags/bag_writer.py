@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from .mcap_io import BagError
+from .rosbag2_metadata import METADATA_FILE
 
 try:  # the optional 'bags' extra: without it this module still loads and writing says what to install
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
@@ -33,7 +34,6 @@ else:
     _MISSING = None
 
 LIBRARY = "wbt_ros.bags"
-METADATA_FILE = "metadata.yaml"
 #: RMW_DURATION_INFINITE as rosbag2 writes it (what a publisher with default QoS offers): (sec, nsec).
 INFINITE = (9223372036, 854775807)
 
