@@ -19,6 +19,7 @@ os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
 MODULE_MARKERS = {
     "test_bags_interop": ("bags",),
     "test_bags_live": ("ros", "bags", "slow"),
+    "test_bags_record_qos": ("ros", "bags", "slow"),
     "test_colcon_package": ("ros", "slow"),
     "test_node_cli": ("ros", "slow"),
     "test_node_lifecycle": ("ros", "slow"),

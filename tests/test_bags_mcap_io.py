@@ -475,3 +475,19 @@ def test_reading_a_bag_and_the_nodes_modules_do_not_import_rosbags():
     )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_without_rosbags_writing_says_what_to_install_in_one_line(tmp_path):
+    """rosbags (the 'bags' extra) missing: the writer module still loads, writing names the extra."""
+    import subprocess
+
+    probe = (
+        "import sys; sys.modules['rosbags'] = None\n"
+        "from wbt_ros.bags.bag_writer import BagFolderWriter\n"
+        "from wbt_ros.bags.mcap_io import BagError\n"
+        f"try:\n    BagFolderWriter({str(tmp_path / 'b')!r})\n"
+        "except BagError as exc:\n    print(exc)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.count("\n") == 1 and "not installed" in out and "wbt_ros[bags]" in out
+    assert list(tmp_path.iterdir()) == []

@@ -22,8 +22,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from typing import Any
 
 from msg_adapters.inputs import ALL_INPUT_TOPICS
 from msg_adapters.outputs import OUTPUT_TOPICS
@@ -139,13 +138,15 @@ class Recorder:
         return types
 
 
-def offered_qos(session: RosSession, topic: str) -> list[Qos]:
+def offered_qos(session: RosSession, topic: str) -> list[Any]:
     """The QoS each publisher of ``topic`` offers, as the ROS graph shows them (rosbag2 records these)."""
     return [_qos(info.qos_profile) for info in session.node.get_publishers_info_by_topic(topic)]
 
 
-def _qos(profile) -> Qos:
+def _qos(profile) -> Any:
     """An rclpy QoSProfile as rosbags' Qos (the enums' values are rmw's in both)."""
+    # rosbags (the 'bags' extra) on use: without it open_writer has already said what to install
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
     def duration(d) -> QosTime:
         return QosTime(*divmod(int(d.nanoseconds), 1_000_000_000))
