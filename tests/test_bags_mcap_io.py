@@ -491,3 +491,17 @@ def test_without_rosbags_writing_says_what_to_install_in_one_line(tmp_path):
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
     assert out.count("\n") == 1 and "not installed" in out and "wbt_ros[bags]" in out
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("name", ["late.mcap", "late_folder"])
+def test_a_target_that_appears_while_writing_is_left_alone_and_the_bag_kept_aside(tmp_path, name):
+    target = tmp_path / name
+    writer = BagWriter(target) if name.endswith(".mcap") else BagFolderWriter(target)
+    writer.add_topic("/x", STRING)
+    writer.write("/x", {"data": "a"}, 1)
+    target.write_text("someone else's")
+    with pytest.raises(FileExistsError, match="appeared while recording; the bag is left in"):
+        writer.close()
+    assert target.read_text() == "someone else's"
+    (left,) = [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    assert len(read_bag(next(left.rglob("*.mcap"))).messages) == 1

@@ -221,7 +221,12 @@ class BagWriter(_AtomicBag):
         super().__init__(path, path.name, library, chunk_size, custom_data)
 
     def _place(self, finished: Path) -> None:
-        os.link(finished / self.path.name, self.path)  # fails if the target exists: never overwrites
+        try:
+            os.link(finished / self.path.name, self.path)  # fails if the target exists: never overwrites
+        except FileExistsError:
+            raise FileExistsError(
+                f"{self.path} appeared while recording; the bag is left in {finished / self.path.name}"
+            ) from None
 
 
 def open_writer(path: str | os.PathLike, **kwargs) -> BagWriter | BagFolderWriter:
