@@ -79,9 +79,9 @@ def test_rcl_reason_drops_rcl_prefixes_and_c_source_locations(message, reason):
 
 
 def test_node_and_bag_tools_use_the_one_rcl_reason():
-    for path in ("wbt_ros/node/__init__.py", "wbt_ros/ros_session.py"):
+    for path, dots in (("wbt_ros/node/__init__.py", ".."), ("wbt_ros/ros_session.py", ".")):
         text = (REPO / path).read_text()
-        assert "from ..rcl_errors import rcl_reason" in text and ", at /" not in text, path
+        assert f"from {dots}rcl_errors import rcl_reason" in text and ", at /" not in text, path
 
 
 def test_the_command_line_offers_the_engines_objectives_without_importing_numpy():
