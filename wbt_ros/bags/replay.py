@@ -30,9 +30,9 @@ from pathlib import Path
 from typing import Any
 
 from msg_adapters.inputs import ALL_INPUT_TOPICS, InvalidMessage, event_from_message, input_topic_of
-from msg_adapters.outputs import OUTPUT_TOPICS
 from msg_adapters.typed import describe, stamped_event_from_message
 
+from .. import contract
 from ..contract import EVENTS
 from ..engine import BeliefTracker, EventRejected, Outcome, ReportLikelihood
 from ..engine.timeline import EventTooOld, StampedEvent, Timeline
@@ -117,6 +117,8 @@ class ReplayResult:
     report_sd_bins: float
     rows: list[ReplayRow] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    # The input messages behind rows[1:] (not in the golden files; the trip figure reads them).
+    inputs: list[InputMessage] = field(default_factory=list)
 
     @property
     def rejected(self) -> list[ReplayRow]:
@@ -138,7 +140,11 @@ def read_input_bag(path: str | os.PathLike) -> Bag:
 
 
 def _output_topics() -> set[str]:
-    return set(OUTPUT_TOPICS) | {"diagnostics", "rosout", "parameter_events"}
+    """The node's outputs and ROS's own topics (from the contract: msg_adapters.outputs would
+    import std_msgs, and offline replay needs no ROS install)."""
+    outputs = (contract.RECOMMENDED_ACTION, contract.EXPECTED_UTILITY, contract.BELIEF, contract.SUMMARY)
+    typed = (contract.RECOMMENDATION, contract.BELIEF_STATE)
+    return set(outputs + typed) | {"diagnostics", "rosout", "parameter_events"}
 
 
 def _split(name: str, relative: str) -> str:
@@ -284,6 +290,7 @@ def replay_offline(
         float(yield_cost),
         likelihood.sd_bins,
         warnings=warnings,
+        inputs=inputs,
     )
     result.rows.append(state_row(tracker, 0, 0.0, "", "", "prior", outcome=Outcome(True, True)))
     for n, item in enumerate(inputs, 1):

@@ -85,6 +85,14 @@ def main(argv: list[str] | None = None) -> int:
     except (CLIError, ModelFileError, CheckpointError, FileExistsError, FileNotFoundError) as exc:
         print(f"wbt {args._name}: error: {exc}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as exc:  # an optional extra that this install lacks: say which
+        from ..extras import missing_module_line
+
+        line = missing_module_line(exc)
+        if line is None:
+            raise
+        print(f"wbt {args._name}: error: {line}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"wbt {args._name}: interrupted", file=sys.stderr)
         return 130

@@ -131,9 +131,14 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
     prog = LIFECYCLE_PROG if lifecycle else PROG
     # rclpy (the 'ros' extra) only here: this package also holds the ROS-free parameter table
     # that offline replay reads, and a lighter install has no rclpy
-    import rclpy
-    from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.utilities import remove_ros_args
+    try:
+        import rclpy
+        from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+        from rclpy.utilities import remove_ros_args
+    except ModuleNotFoundError as exc:
+        from ..extras import missing_module_line
+
+        return _fail(missing_module_line(exc) or f"cannot import {exc.name}: {exc}", prog=prog)
 
     for path in params_files(args):
         problem = check_params_file(path)
