@@ -7,6 +7,10 @@ reliable and volatile like the node's subscriptions; replay waits until every in
 the bag has a matched subscriber before the first message, and until every message is
 acknowledged before returning, so nothing is lost at either end.
 
+With ``--clock`` (:mod:`.playback_clock`) the recorded stamps are kept and the bag's time is
+published on ``/clock`` for a node with ``use_sim_time:=true``, as ``ros2 bag play --clock`` does;
+without it typed stamps are shifted to now, keeping their spacing.
+
 Only input topics are published (the policy of :func:`.replay.input_messages`); recorded
 outputs are never replayed into a live graph.
 """
@@ -25,6 +29,7 @@ from msg_adapters.ros_types import TRIGGER_TYPE, interface_class
 
 from .. import contract
 from .mcap_io import Bag
+from .playback_clock import CLOCK_TOPIC, PlaybackClock, check_clock_hz
 from .replay import InputMessage, input_messages
 from .ros_session import RosSession, RosSessionError, ros_session
 
@@ -99,20 +104,32 @@ def publish_timed(
     inputs: list[InputMessage],
     rate: float,
     on_published: Callable[[int, InputMessage], None] | None = None,
+    clock: PlaybackClock | None = None,
 ) -> int:
-    """Publish ``inputs`` with their recorded relative timing divided by ``rate``."""
+    """Publish ``inputs`` with their recorded relative timing divided by ``rate``.
+
+    Without ``clock`` typed stamps move with the log times: recorded at log time L, now
+    published at wall time start + (L - start_log) / rate (with rate != 1 their spacing is kept
+    as recorded, so lateness within the window is preserved).  With ``clock`` (``--clock``)
+    every message is published as recorded and the bag's time goes out on ``/clock``.
+    """
     if not inputs:
         return 0
     start_log = inputs[0].message.log_time
     start = time.monotonic()
-    # Typed stamps move with the log times: recorded at log time L, now published at
-    # wall time start + (L - start_log) / rate.  (With rate != 1 their spacing is kept as
-    # recorded, so lateness within the window is preserved.)
-    shift = time.time_ns() - start_log
+    shift = 0 if clock is not None else time.time_ns() - start_log
+    if clock is not None:
+        clock.restart()
     for n, item in enumerate(inputs, 1):
-        due = start + (item.message.log_time - start_log) / 1e9 / rate
+        log_time = item.message.log_time
+        due = start + (log_time - start_log) / 1e9 / rate
         while (wait := due - time.monotonic()) > 0:
+            if clock is not None:
+                clock.tick(log_time)
+                wait = min(wait, clock.seconds_to_tick())
             session.spin_once(min(wait, 0.05))
+        if clock is not None:
+            clock.publish(log_time)  # the node's clock reaches the message's time first
         publisher.publish(item, shift)
         if on_published is not None:
             on_published(n, item)
@@ -126,20 +143,41 @@ def publish_bag(
     wait_s: float = 10.0,
     log: Callable[[str], None] = lambda line: None,
     min_subscribers: int = 1,
+    clock_hz: float | None = None,
 ) -> int:
-    """``wbt replay --live``: publish the bag's input messages; return how many were sent."""
+    """``wbt replay --live``: publish the bag's input messages; return how many were sent.
+
+    ``clock_hz`` (``--clock``): keep the recorded stamps and publish the bag's time on
+    ``/clock`` at that rate (:mod:`.playback_clock`), for a node with ``use_sim_time:=true``.
+    """
     inputs, warnings = input_messages(bag)
     for w in warnings:
         log(f"wbt replay: warning: {w}")
     if not inputs:
         raise LiveReplayError(f"{bag.path}: no messages on the node's input topics")
+    if clock_hz is not None:
+        try:
+            check_clock_hz(clock_hz)
+        except ValueError as exc:
+            raise LiveReplayError(str(exc)) from None
     try:
         with ros_session("wbt_replay") as session:
             publisher = InputPublisher(session, inputs, namespace)
+            clock = None
+            if clock_hz is not None:
+                clock = PlaybackClock(session.node, inputs[0].message.log_time, rate, clock_hz)
             publisher.wait_for_subscribers(wait_s, min_subscribers)
+            if clock is not None and not clock.wait_for_subscriber(session, wait_s):
+                raise LiveReplayError(
+                    f"no subscriber on {CLOCK_TOPIC} after {wait_s:g} s: is the node running with "
+                    "use_sim_time:=true? (without it the recorded stamps are too old for its reorder window)"
+                )
             duration = (inputs[-1].message.log_time - inputs[0].message.log_time) / 1e9 / rate
-            log(f"publishing {len(inputs)} message(s) on {len(publisher.publishers)} topic(s) over {duration:.1f} s")
-            sent = publish_timed(session, publisher, inputs, rate)
+            log(
+                f"publishing {len(inputs)} message(s) on {len(publisher.publishers)} topic(s) over {duration:.1f} s"
+                + (f", /clock at {clock_hz:g} Hz from the bag's time (recorded stamps kept)" if clock else "")
+            )
+            sent = publish_timed(session, publisher, inputs, rate, clock=clock)
             if not publisher.wait_all_acked():
                 raise LiveReplayError("not every message was acknowledged by the subscribers within 5 s")
             return sent

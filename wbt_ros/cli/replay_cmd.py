@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from . import CLIError
 from .common import add_decision_arguments, add_model_argument
+
+#: ``ros2 bag play --clock`` without a value: 40 Hz (wbt_ros.bags.playback_clock, kept light here)
+DEFAULT_CLOCK_HZ = 40.0
 
 HELP = "replay a bag: offline through the engine (default) or --live onto the node's topics"
 DESCRIPTION = (
@@ -23,6 +27,10 @@ node would reject (bad values, protocol errors) are shown as rejected and replay
   wbt replay bag_replays/demo/demo_0.mcap          # a bare MCAP file works too
   wbt replay bag_replays/demo --live --rate 2 --namespace scooter1
   wbt replay bag_replays/demo --live --min-subscribers 2   # node + a `wbt record` beside it
+  wbt replay bag_replays/typed_trips --live --clock        # recorded stamps + /clock, as
+                                                           # `ros2 bag play --clock`; the node
+                                                           # runs with use_sim_time:=true
+  wbt replay bag_replays/trip_mixed --plot trip.png        # the trip as a figure (+ trip.csv)
 """
 )
 
@@ -52,7 +60,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="also write the rows to FILE.csv or FILE.json (atomic; refuses an existing file unless --force)",
     )
-    p.add_argument("--force", action="store_true", help="overwrite --out")
+    p.add_argument(
+        "--plot",
+        default=None,
+        metavar="F.png",
+        help="offline: also draw the trip (means +- sd of w, t, wO per message, the events and "
+        "stated intentions, each recommendation with its expected-utility gap) to F.png, its "
+        "numbers to F.csv (needs the 'fit' extra for matplotlib)",
+    )
+    p.add_argument("--force", action="store_true", help="overwrite --out and --plot")
     p.add_argument("--quiet", action="store_true", help="offline: do not print the table")
     p.add_argument("--live", action="store_true", help="publish the input messages to the ROS graph instead")
     p.add_argument(
@@ -70,6 +86,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="--live: seconds to wait for the node's subscriptions before publishing (default 10)",
     )
     p.add_argument(
+        "--clock",
+        type=float,
+        nargs="?",
+        const=DEFAULT_CLOCK_HZ,
+        default=None,
+        metavar="HZ",
+        help="--live: keep the recorded stamps and publish the bag's time on /clock at HZ "
+        f"(default {DEFAULT_CLOCK_HZ:g}) and before each message, as ros2 bag play --clock; "
+        "the node must run with use_sim_time:=true",
+    )
+    p.add_argument(
         "--min-subscribers",
         type=int,
         default=1,
@@ -80,6 +107,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    if args.live and args.plot:
+        raise CLIError("--plot draws the offline replay; it cannot be combined with --live")
+    if args.clock is not None and not args.live:
+        raise CLIError("--clock publishes /clock while replaying live; it needs --live")
+    if args.plot and not args.plot.lower().endswith(".png"):
+        raise CLIError(f"--plot {args.plot}: must end in .png")
     # imported on use: keeps numpy, mcap ('bags' extra) out of `wbt --help`
     from ..bags.mcap_io import BagError
     from ..bags.replay import read_input_bag
@@ -99,6 +132,13 @@ def run(args) -> int:
     model = load_model(args.model)
     if args.out and not args.out.lower().endswith((".csv", ".json")):
         raise CLIError(f"--out {args.out}: must end in .csv or .json")
+    if args.plot:  # refuse existing figure files, and say a missing 'fit' extra, before replaying
+        from ..figure_files import check_outputs, pyplot
+
+        png, csv_path = check_outputs(args.plot, args.force)
+        pyplot()
+        if args.out and Path(args.out).resolve() == csv_path.resolve():
+            raise CLIError(f"--out {args.out} is the CSV that --plot {args.plot} writes; choose another name")
     try:
         result = replay_offline(bag, model, args.objective, args.yield_cost, args.report_sd, args.namespace)
     except BagError as exc:
@@ -122,6 +162,12 @@ def run(args) -> int:
     if args.out:
         write_result(result, args.out, force=args.force)
         print(f"wrote {args.out}", file=sys.stderr)
+    if args.plot:
+        # imported on use: matplotlib ('fit' extra) only when a figure is drawn
+        from ..bags.trip_figure import plot_trip
+
+        for path in plot_trip(result, args.plot, force=args.force):
+            print(f"wrote {path}", file=sys.stderr)
     return 0
 
 
@@ -142,6 +188,7 @@ def _run_live(args, bag) -> int:
             wait_s=args.wait,
             log=lambda line: print(line, file=sys.stderr),
             min_subscribers=args.min_subscribers,
+            clock_hz=args.clock,
         )
     except (BagError, LiveReplayError) as exc:
         raise CLIError(str(exc)) from None
