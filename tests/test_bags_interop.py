@@ -18,7 +18,8 @@ from wbt_ros.bags.rosbag2_metadata import serialized_metadata
 from wbt_ros.bags.type_hash import type_hash
 from wbt_ros.paths import BAG_DIR
 
-FOLDERS = sorted(p for p in BAG_DIR.iterdir() if p.is_dir() and not p.name.startswith("."))
+# scenario bags; recorded/ (recordings of the node) is read in tests/test_bags_node_outputs.py
+FOLDERS = sorted(p for p in BAG_DIR.iterdir() if p.is_dir() and not p.name.startswith(".") and p.name != "recorded")
 
 
 @pytest.mark.parametrize("folder", FOLDERS, ids=[p.name for p in FOLDERS])

@@ -25,7 +25,9 @@ from wbt_ros.model import load_model
 from wbt_ros.model.model_file import random_model
 from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
 
-BAGS = sorted(p for p in BAG_DIR.iterdir() if p.is_dir() and not p.name.startswith("."))  # rosbag2 folders
+# scenario bags (rosbag2 folders); recorded/ holds recordings of the node (tests/test_bags_node_outputs.py)
+RECORDED = "recorded"
+BAGS = sorted(p for p in BAG_DIR.iterdir() if p.is_dir() and not p.name.startswith(".") and p.name != RECORDED)
 WBT = [sys.executable, "-m", "wbt_ros.cli"]
 
 
@@ -122,7 +124,9 @@ def test_scenario_tool_regenerates_the_committed_files(tmp_path):
     committed = sorted(
         p.relative_to(BAG_DIR)
         for p in BAG_DIR.rglob("*")
-        if p.is_file() and not any(part.startswith(".") for part in p.relative_to(BAG_DIR).parts)
+        if p.is_file()
+        and not any(part.startswith(".") for part in p.relative_to(BAG_DIR).parts)
+        and p.relative_to(BAG_DIR).parts[0] != RECORDED
     )
     assert produced == committed
     for name in produced:

@@ -1,0 +1,165 @@
+"""Bags the ROS way: ``wbt replay --live --clock`` keeps the recorded stamps and publishes the
+bag's time on ``/clock`` (as ``ros2 bag play --clock``); the real node, started with
+``use_sim_time:=true``, takes its clock from it and ends exactly where offline replay ends
+(same machine: bit for bit).  Without /clock, a node on wall time rejects every recorded typed
+event as older than its reorder window -- which is why ``--live`` without ``--clock`` re-stamps.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
+pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
+pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
+
+from wbt_ros.bags.live import InputPublisher, NodeBarrier
+from wbt_ros.bags.node_outputs import OutputWatcher
+from wbt_ros.bags.node_process import NodeProcess
+from wbt_ros.bags.playback_clock import check_clock_hz
+from wbt_ros.bags.replay import input_messages, read_input_bag, replay_offline
+from wbt_ros.bags.ros_session import RosSession
+from wbt_ros.model import load_model
+from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
+
+WBT = [sys.executable, "-m", "wbt_ros.cli"]
+
+
+@pytest.fixture(scope="module")
+def shipped_model():
+    return load_model(DEFAULT_MODEL)
+
+
+def final_belief(row):
+    return (list(row.p_w), list(row.p_t), list(row.p_wO))
+
+
+@pytest.mark.parametrize("name", ["typed_late_intention", "typed_duplicates_too_old", "typed_stale_decision"])
+def test_typed_bag_with_clock_and_use_sim_time_ends_at_the_offline_belief(name, shipped_model):
+    """Late events put in order, a too-old one rejected and a decision timeout fired, all on the
+    bag's own time: the node's last belief equals offline replay's, bit for bit."""
+    offline = replay_offline(BAG_DIR / name, shipped_model)
+    want = final_belief(offline.rows[-1])
+    ns = f"clock_{name}"
+    proc = NodeProcess(DEFAULT_MODEL, namespace=ns, extra_params={"use_sim_time": "true"})
+    session = None
+    try:
+        proc.wait_ready(60)
+        session = RosSession(f"wbt_test_{name}", ns)
+        watcher = OutputWatcher(session, ns)
+        assert watcher.wait_connected(30)
+        replay = subprocess.run(
+            [
+                *WBT,
+                "replay",
+                str(BAG_DIR / name),
+                "--live",
+                "--clock",
+                "--rate",
+                "4",
+                "--namespace",
+                ns,
+                "--wait",
+                "30",
+            ],
+            capture_output=True,
+            text=True,
+            cwd=REPO_ROOT,
+            timeout=180,
+        )
+        assert replay.returncode == 0, replay.stderr
+        assert "/clock at 40 Hz" in replay.stderr, replay.stderr
+
+        def arrived():
+            b = watcher.outputs.belief[-1] if watcher.outputs.belief else None
+            return b is not None and (b["w"].tolist(), b["t"].tolist(), b["wO"].tolist()) == want
+
+        assert session.spin_until(arrived, 30), (watcher.outputs.belief[-1:], proc.log_text())
+        log = proc.log_text()
+        too_old = [r for r in offline.rows if "older than the reorder window" in r.reason]
+        assert ("older than the reorder window" in log) == bool(too_old), log
+        if name == "typed_stale_decision":
+            assert "decision timeout" in log, log
+    finally:
+        if session is not None:
+            session.close()
+        proc.cleanup()
+
+
+def test_without_clock_a_wall_time_node_rejects_every_recorded_typed_event_as_too_old(tmp_path):
+    """What ``ros2 bag play`` (no --clock) does to a node without use_sim_time: the recorded
+    stamps are from 2025, the node's clock says now, so every event is older than the window."""
+    ns = "clock_none"
+    bag = read_input_bag(BAG_DIR / "typed_late_intention")
+    inputs, _ = input_messages(bag)
+    proc = NodeProcess(DEFAULT_MODEL, namespace=ns, extra_params={"diagnostics_period_s": "0.2"})
+    session = None
+    try:
+        proc.wait_ready(60)
+        session = RosSession("wbt_test_clock_none", ns)
+        watcher = OutputWatcher(session, ns)
+        barrier = NodeBarrier(session, ns)
+        publisher = InputPublisher(session, inputs, ns)
+        assert watcher.wait_connected(30) and barrier.ready(30)
+        publisher.wait_for_subscribers(30)
+        for item in inputs:
+            publisher.publish(item)  # the recorded bytes, stamps untouched
+        assert publisher.wait_all_acked() and barrier.sync(30)
+        assert watcher.outputs.belief == [] and watcher.outputs.expected_utility == []  # belief unchanged
+        status = subprocess.run(
+            [*WBT, "node", "status", "--namespace", ns, "--json", "--timeout", "30"],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+            timeout=60,
+        )
+        values = json.loads(status.stdout)["values"]
+        assert int(values["inputs_too_old"]) == len(inputs) == 9, values
+        assert int(values["inputs_accepted"]) == 0, values
+        assert "older than the reorder window" in proc.log_text()
+    finally:
+        if session is not None:
+            session.close()
+        proc.cleanup()
+
+
+def test_clock_refuses_a_node_without_use_sim_time_in_one_line():
+    """No /clock subscriber means the node is on wall time: refused, naming the fix."""
+    ns = "clock_wall"
+    proc = NodeProcess(DEFAULT_MODEL, namespace=ns)
+    try:
+        proc.wait_ready(60)
+        replay = subprocess.run(
+            [*WBT, "replay", str(BAG_DIR / "typed_trips"), "--live", "--clock", "--namespace", ns, "--wait", "3"],
+            capture_output=True,
+            text=True,
+            cwd=REPO_ROOT,
+            timeout=120,
+        )
+        assert replay.returncode == 2
+        lines = replay.stderr.strip().splitlines()
+        assert "no subscriber on /clock" in lines[-1] and "use_sim_time:=true" in lines[-1], replay.stderr
+    finally:
+        proc.cleanup()
+
+
+@pytest.mark.parametrize("hz", [0.5, 1001.0, float("nan"), float("inf")])
+def test_clock_rate_out_of_bounds_is_refused(hz):
+    with pytest.raises(ValueError, match="--clock must be between 1 and 1000 Hz"):
+        check_clock_hz(hz)
+
+
+def test_clock_without_live_and_plot_with_live_are_usage_errors():
+    for args in (["--clock"], ["--live", "--plot", "x.png"], ["--live", "--clock", "0.1"]):
+        proc = subprocess.run(
+            [*WBT, "replay", str(BAG_DIR / "demo"), *args, "--wait", "1"],
+            capture_output=True,
+            text=True,
+            cwd=REPO_ROOT,
+            timeout=60,
+        )
+        assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, (args, proc.stderr)

@@ -1,0 +1,207 @@
+"""The committed recording of the node's outputs (bag_replays/recorded/trip_mixed_node): made the
+ROS way (``use_sim_time`` node, ``wbt replay --live --clock``, ``wbt record --outputs``), checked
+against its golden and against the offline replay of its own inputs (floats within
+golden_compare's tolerance: it was recorded on another machine); re-recorded live and compared
+again; and the shipped Foxglove layout's every topic and message path resolved in it.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
+
+from wbt_ros import contract
+from wbt_ros.bags.golden_compare import rows_differ, values_differ
+from wbt_ros.bags.mcap_io import read_bag
+from wbt_ros.bags.output_recording import NAME, RECORDED_DIR, golden_path, recorded_outputs
+from wbt_ros.bags.replay import replay_offline
+from wbt_ros.bags.replay_table import read_golden
+from wbt_ros.model import load_model
+from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
+
+BAG = RECORDED_DIR / NAME
+LAYOUT = REPO_ROOT / "docs" / "foxglove" / "wbt_decision_support.json"
+SUMMARY_KEYS = ("mean_w", "sd_w", "mean_t", "sd_t", "mean_wO", "sd_wO", "p_intention_yield")
+
+
+@pytest.fixture(scope="module")
+def rows():
+    return replay_offline(BAG, load_model(DEFAULT_MODEL)).rows
+
+
+def test_the_recording_holds_every_output_type_and_the_diagnostics():
+    bag = read_bag(BAG)
+    types = {info.type_name for t, info in bag.topics.items() if any(m.topic == t for m in bag.messages)}
+    assert {
+        "wbt_msgs/msg/Recommendation",
+        "wbt_msgs/msg/BeliefState",
+        "diagnostic_msgs/msg/DiagnosticArray",
+        "std_msgs/msg/String",
+        "std_msgs/msg/Float64MultiArray",
+    } <= types
+    assert bag.metadata["wbt_recording"]["outputs"] == "true"
+
+
+def test_the_recorded_outputs_equal_their_golden():
+    golden = json.loads(golden_path(BAG).read_text(encoding="utf-8"))
+    assert values_differ(recorded_outputs(BAG), golden) == []
+
+
+def test_the_recorded_inputs_replay_to_the_source_bags_golden(rows):
+    """The recorder missed nothing and changed nothing (times are its receive times: not compared)."""
+    golden = read_golden(BAG_DIR / "trip_mixed.golden.json")["rows"]
+    got = [{k: v for k, v in r.as_dict().items() if k != "time_s"} for r in rows]
+    assert rows_differ(got, [{k: v for k, v in r.items() if k != "time_s"} for r in golden]) == []
+
+
+def test_the_recorded_outputs_are_what_offline_replay_says_the_node_publishes(rows):
+    topics = recorded_outputs(BAG)["topics"]
+    changed = [r for r in rows[1:] if r.belief_changed]
+    due = [r for r in rows[1:] if r.recommendation_due]
+    want = {
+        "/" + contract.SUMMARY: [{k: getattr(r, k) for k in SUMMARY_KEYS} for r in changed],
+        "/" + contract.BELIEF: [{"w": list(r.p_w), "t": list(r.p_t), "wO": list(r.p_wO)} for r in changed],
+        "/" + contract.EXPECTED_UTILITY: [[r.eu_unyield, r.eu_yield] for r in due],
+        # the latched start-up recommendation (the prior's), then one per due row
+        "/" + contract.RECOMMENDED_ACTION: [rows[0].recommendation] + [r.recommendation for r in due],
+    }
+    for topic, values in want.items():
+        assert values_differ(topics[topic], values, topic) == []
+    typed = topics["/" + contract.BELIEF_STATE]
+    assert len(typed) == len(changed)
+    for msg, r in zip(typed, changed):
+        assert (
+            values_differ(
+                [
+                    msg["mean_wellbeing"],
+                    msg["mean_trust"],
+                    msg["p_intention_yield"],
+                    msg["p_wellbeing"],
+                    msg["p_trust"],
+                ],
+                [r.mean_w, r.mean_t, r.p_intention_yield, list(r.p_w), list(r.p_t)],
+            )
+            == []
+        )
+    recs = topics["/" + contract.RECOMMENDATION]
+    assert [("unyield", "yield")[m["action"]] for m in recs] == want["/" + contract.RECOMMENDED_ACTION]
+    assert values_differ([m["expected_utility"] for m in recs[1:]], want["/" + contract.EXPECTED_UTILITY]) == []
+
+
+def test_the_diagnostics_are_ok_and_count_up_to_the_accepted_inputs(rows):
+    from msg_adapters.diagnostics import status_from_message
+
+    bag = read_bag(BAG)
+    statuses = [status_from_message(m.value) for m in bag.messages if m.topic == contract.DIAGNOSTICS]
+    accepted = [int(s["values"]["inputs_accepted"]) for s in statuses]
+    assert len(statuses) >= 2 and {s["level"] for s in statuses} == {"OK"}
+    assert accepted == sorted(accepted) and accepted[-1] <= len(rows) - 1 and accepted[-1] > 0
+
+
+def test_rosbags_reads_the_recording_like_we_do():
+    pytest.importorskip("rosbags", reason="rosbags (optional group 'interop') is not installed")
+    from bag_readers import assert_rosbags_reads_like_us
+
+    assert assert_rosbags_reads_like_us(BAG) == len(read_bag(BAG).messages)
+
+
+def test_recording_again_live_gives_the_golden(tmp_path):
+    """The tool that made the committed bag, run again: node + recorder + --live --clock."""
+    pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
+    pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here")
+    from wbt_ros.bags.output_recording import record_node_outputs
+
+    bag = record_node_outputs(tmp_path / NAME)
+    golden = json.loads(golden_path(BAG).read_text(encoding="utf-8"))
+    assert values_differ(recorded_outputs(bag), golden) == []
+
+
+# --- the Foxglove layout -------------------------------------------------------------------
+_SEGMENT = re.compile(r"^([A-Za-z_]\w*)((?:\[\d+\])*)$")
+
+
+#: what a panel's path must lead to: a number to plot, a scalar (states: strings too), anything
+LEAF_TYPES = {"Plot": (int, float), "StateTransitions": (int, float, str), "RawMessages": (object,)}
+
+
+def layout_paths(layout: dict) -> list[tuple[str, str, tuple]]:
+    """(panel id, message path, the types its value may have) for every panel of the layout."""
+    out = []
+    for panel, cfg in layout["configById"].items():
+        kind = panel.split("!")[0]
+        if kind in ("Plot", "StateTransitions"):
+            out += [(panel, p["value"], LEAF_TYPES[kind]) for p in cfg["paths"]]
+        elif kind == "RawMessages":
+            out.append((panel, cfg["topicPath"], LEAF_TYPES[kind]))
+        elif kind == "DiagnosticSummary":
+            out.append((panel, cfg["topicToRender"], (object,)))
+        else:
+            raise AssertionError(f"{panel}: a panel type this test does not check")
+    return out
+
+
+def resolve(value, fields: str):
+    """Follow ``.a[0].b`` on a decoded message; KeyError/IndexError/AttributeError if absent."""
+    for segment in filter(None, fields.split(".")):
+        m = _SEGMENT.match(segment)
+        assert m, f"not a field segment: {segment!r}"
+        value = getattr(value, m.group(1))
+        for index in re.findall(r"\[(\d+)\]", m.group(2)):
+            value = value[int(index)]
+    return value
+
+
+def _leaves(node):
+    """Panel ids of a mosaic layout tree (``{"first", "second", "direction", ...}`` or a panel id)."""
+    if isinstance(node, dict):
+        assert node["direction"] in ("row", "column") and 0 < node["splitPercentage"] < 100, node
+        yield from (leaf for key in ("first", "second") for leaf in _leaves(node[key]))
+    else:
+        yield node
+
+
+def test_the_foxglove_layout_is_one_well_formed_layout():
+    layout = json.loads(LAYOUT.read_text(encoding="utf-8"))
+    assert set(layout) >= {"configById", "layout", "globalVariables", "userNodes", "playbackConfig"}
+    leaves = list(_leaves(layout["layout"]))
+    assert sorted(leaves) == sorted(layout["configById"]), "every panel placed once, and only those"
+    assert all(re.fullmatch(r"[A-Za-z ]+![a-z0-9]+", p) for p in leaves)
+
+
+def test_every_topic_and_field_path_of_the_foxglove_layout_exists_in_the_recorded_bag():
+    layout = json.loads(LAYOUT.read_text(encoding="utf-8"))
+    bag = read_bag(BAG)
+    paths = layout_paths(layout)
+    assert len(paths) >= 10
+    for panel, path, leaf_types in paths:
+        topic, _, fields = path.partition(".")
+        messages = [m.value for m in bag.messages if m.topic == topic]
+        assert messages, f"{panel}: topic {topic} has no message in {BAG.name}"
+        for value in messages:
+            try:
+                leaf = resolve(value, fields)
+            except (AttributeError, IndexError) as exc:
+                raise AssertionError(f"{panel}: {path} does not resolve in {topic}: {exc}") from None
+            # a plot needs a number (bool and int included), not a message or an array
+            assert isinstance(leaf, leaf_types), (panel, path, leaf)
+
+
+def test_the_layout_check_catches_a_wrong_field_and_a_wrong_topic():
+    bag = read_bag(BAG)
+    belief = next(m.value for m in bag.messages if m.topic == "/" + contract.BELIEF_STATE)
+    assert isinstance(resolve(belief, "mean_wellbeing"), float)
+    with pytest.raises(AttributeError):
+        resolve(belief, "mean_wellbeeing")
+    summary = next(m.value for m in bag.messages if m.topic == "/" + contract.SUMMARY)
+    with pytest.raises(IndexError):
+        resolve(summary, "data[7]")
+    assert not [m for m in bag.messages if m.topic == "/wellbeing_trust/beliefstate"]
+
+
+def test_the_layout_is_shipped_beside_the_docs():
+    assert LAYOUT.is_file() and Path(LAYOUT).stat().st_size < 64_000
