@@ -146,11 +146,17 @@ def layout_paths(layout: dict) -> list[tuple[str, str, tuple]]:
 
 
 def resolve(value, fields: str):
-    """Follow ``.a[0].b`` on a decoded message; KeyError/IndexError/AttributeError if absent."""
+    """Follow ``.a[0].b`` on a decoded message (attributes, or the dicts Foxglove's decoder
+    gives); AttributeError/IndexError if absent."""
     for segment in filter(None, fields.split(".")):
         m = _SEGMENT.match(segment)
         assert m, f"not a field segment: {segment!r}"
-        value = getattr(value, m.group(1))
+        if isinstance(value, dict):
+            if m.group(1) not in value:
+                raise AttributeError(f"no field {m.group(1)!r}")
+            value = value[m.group(1)]
+        else:
+            value = getattr(value, m.group(1))
         for index in re.findall(r"\[(\d+)\]", m.group(2)):
             value = value[int(index)]
     return value
@@ -189,6 +195,21 @@ def test_every_topic_and_field_path_of_the_foxglove_layout_exists_in_the_recorde
                 raise AssertionError(f"{panel}: {path} does not resolve in {topic}: {exc}") from None
             # a plot needs a number (bool and int included), not a message or an array
             assert isinstance(leaf, leaf_types), (panel, path, leaf)
+
+
+def test_every_layout_path_resolves_in_what_foxglove_libraries_decode():
+    """The same paths on the messages as Foxglove's own decoder (@foxglove/rosmsg2-serialization)
+    gives them to its panels (skipped without node/npm)."""
+    from bag_readers import foxglove_read
+
+    mcap = (BAG / f"{NAME}_0.mcap").resolve()
+    decoded = foxglove_read([mcap])[str(mcap)]["messages"]
+    for panel, path, leaf_types in layout_paths(json.loads(LAYOUT.read_text(encoding="utf-8"))):
+        topic, _, fields = path.partition(".")
+        values = [value for t, _, value in decoded if t == topic]
+        assert values, f"{panel}: Foxglove finds no message on {topic}"
+        for value in values:
+            assert isinstance(resolve(value, fields), leaf_types), (panel, path)
 
 
 def test_the_layout_check_catches_a_wrong_field_and_a_wrong_topic():
