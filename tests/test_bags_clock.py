@@ -153,6 +153,15 @@ def test_clock_rate_out_of_bounds_is_refused(hz):
         check_clock_hz(hz)
 
 
+def test_the_cli_default_clock_rate_is_the_players():
+    """``--clock`` alone means 40 Hz, as ``ros2 bag play --clock``; the CLI keeps its own copy
+    (it must not import rclpy for ``wbt --help``)."""
+    from wbt_ros.bags import playback_clock
+    from wbt_ros.cli import replay_cmd
+
+    assert replay_cmd.DEFAULT_CLOCK_HZ == playback_clock.DEFAULT_CLOCK_HZ == 40.0
+
+
 def test_clock_without_live_and_plot_with_live_are_usage_errors():
     for args in (["--clock"], ["--live", "--plot", "x.png"], ["--live", "--clock", "0.1"]):
         proc = subprocess.run(
