@@ -92,6 +92,13 @@ def test_figures_without_matplotlib_name_the_fit_extra_before_doing_anything(arg
     assert proc.stdout == "" and sorted(p.name for p in tmp_path.iterdir()) == ["block"]
 
 
+@pytest.mark.parametrize("command", ["fit", "convert", "stats", "evaluate", "off-policy"])
+def test_fitting_commands_without_pandas_or_scipy_name_the_fit_extra(command, tmp_path):
+    args = [command, "--data", str(tmp_path / "no_data")] + (["--out", "x"] if command in ("fit", "convert") else [])
+    proc = run_without(("pandas", "pgmpy", "scipy", "sklearn"), WBT + args, tmp_path)
+    assert_one_line_naming(proc, f"wbt {command}", "fit")
+
+
 def test_missing_module_line_maps_submodules_and_leaves_unknown_modules_alone():
     assert "'ros' extra" in missing_module_line(ModuleNotFoundError("x", name="rclpy.duration"))
     assert "'bags' extra" in missing_module_line(ModuleNotFoundError("x", name="mcap_ros2.decoder"))
