@@ -67,8 +67,7 @@ def test_the_recorded_outputs_are_what_offline_replay_says_the_node_publishes(ro
         "/" + contract.SUMMARY: [{k: getattr(r, k) for k in SUMMARY_KEYS} for r in changed],
         "/" + contract.BELIEF: [{"w": list(r.p_w), "t": list(r.p_t), "wO": list(r.p_wO)} for r in changed],
         "/" + contract.EXPECTED_UTILITY: [[r.eu_unyield, r.eu_yield] for r in due],
-        # the latched start-up recommendation (the prior's), then one per due row
-        "/" + contract.RECOMMENDED_ACTION: [rows[0].recommendation] + [r.recommendation for r in due],
+        "/" + contract.RECOMMENDED_ACTION: [r.recommendation for r in due],
     }
     for topic, values in want.items():
         assert values_differ(topics[topic], values, topic) == []
@@ -90,7 +89,21 @@ def test_the_recorded_outputs_are_what_offline_replay_says_the_node_publishes(ro
         )
     recs = topics["/" + contract.RECOMMENDATION]
     assert [("unyield", "yield")[m["action"]] for m in recs] == want["/" + contract.RECOMMENDED_ACTION]
-    assert values_differ([m["expected_utility"] for m in recs[1:]], want["/" + contract.EXPECTED_UTILITY]) == []
+    assert values_differ([m["expected_utility"] for m in recs], want["/" + contract.EXPECTED_UTILITY]) == []
+
+
+def test_the_latched_start_up_recommendation_is_recorded_but_not_in_the_golden(rows):
+    """The recorder joined before the first input and got the prior's recommendation (transient
+    local); when it joins depends on discovery, so the golden keeps only the answers to inputs."""
+    bag = read_bag(BAG)
+    first_input = min(m.log_time for m in bag.messages if m.topic.startswith("/interaction/"))
+    early = [m for m in bag.messages if m.log_time < first_input and m.topic.startswith("/wellbeing_trust/")]
+    assert {m.topic for m in early} <= {"/" + contract.RECOMMENDED_ACTION, "/" + contract.RECOMMENDATION}
+    assert all(
+        ("unyield", "yield").index(rows[0].recommendation) == m.value.action
+        for m in early
+        if hasattr(m.value, "action")
+    )
 
 
 def test_the_diagnostics_are_ok_and_count_up_to_the_accepted_inputs(rows):

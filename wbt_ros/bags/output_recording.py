@@ -38,6 +38,9 @@ RECORDED_DIR = BAG_DIR / "recorded"
 SOURCE = "trip_mixed"
 NAME = "trip_mixed_node"
 GOLDEN_FORMAT = "wbt_ros node outputs v1"
+#: Seconds the recorder gets after the node's last output reached our watcher (not a test wait:
+#: the recording is then checked message by message against the offline replay).
+SETTLE_S = 2.0
 #: Diagnostic values that do not depend on when the node's timer fired.
 STATIC_DIAGNOSTICS = ("model_fingerprint", "objective", "yield_cost", "report_sd_bins", "typed_interface")
 
@@ -85,19 +88,25 @@ def diagnostics_summary(statuses: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def recorded_outputs(bag_path: str | os.PathLike) -> dict[str, Any]:
-    """The golden document of a recorded bag: its outputs decoded, per topic, in log-time order."""
+    """The golden document of a recorded bag: the outputs the node published in answer to the
+    bag's input messages, decoded, per topic, in log-time order."""
     from msg_adapters.diagnostics import status_from_message
 
     from .. import contract
     from .mcap_io import read_bag
 
+    from msg_adapters.inputs import input_topic_of
+
     bag = read_bag(bag_path)
     outputs = {contract.RECOMMENDED_ACTION, contract.EXPECTED_UTILITY, contract.SUMMARY, contract.BELIEF}
     outputs |= {contract.RECOMMENDATION, contract.BELIEF_STATE}
+    first_input = min((m.log_time for m in bag.messages if input_topic_of(m.topic)), default=0)
     topics: dict[str, list[Any]] = {}
     statuses = []
     for m in bag.messages:
         if m.topic.lstrip("/") in outputs:
+            if m.log_time < first_input:
+                continue  # the latched value the recorder got on joining: depends on when it joined
             topics.setdefault(m.topic, []).append(_plain(m.topic, m.value))
         elif m.topic == contract.DIAGNOSTICS:
             statuses.append(status_from_message(m.value))
@@ -121,6 +130,7 @@ def golden_text(doc: dict[str, Any]) -> str:
 
 def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float = 4.0, timeout_s: float = 60.0) -> Path:
     """Run node + recorder + ``--live --clock`` replay of ``source``; return the bag written to ``out``."""
+    from .. import contract
     from ..model import load_model
     from .live import LiveReplayError, publish_bag
     from .node_outputs import OutputWatcher
@@ -129,6 +139,8 @@ def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float 
     from .replay import read_input_bag, replay_offline
     from .ros_session import ros_session
 
+    if out.exists():
+        raise FileExistsError(f"{out}: exists; remove it first (a recording is never overwritten)")
     rows = replay_offline(source, load_model(DEFAULT_MODEL)).rows
     due = sum(r.recommendation_due for r in rows[1:])
     changed = sum(r.belief_changed for r in rows[1:])
@@ -148,18 +160,31 @@ def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float 
         try:
             with ros_session("wbt_output_recording") as session:
                 watcher = OutputWatcher(session)
-                if not (recorder.subscribed.wait(timeout_s) and watcher.wait_connected(timeout_s)):
-                    raise LiveReplayError("the recorder or the watcher did not connect to the node")
+                if not session.spin_until(lambda: recorder.subscribed.is_set() or not thread.is_alive(), timeout_s):
+                    raise LiveReplayError(f"the recorder did not subscribe within {timeout_s:g} s")
+                if "error" in result:
+                    raise result["error"]
+                if not watcher.wait_connected(timeout_s):
+                    raise LiveReplayError("the watcher did not connect to the node")
                 publish_bag(read_input_bag(source), rate=rate, wait_s=timeout_s, min_subscribers=2, clock_hz=40.0)
                 # everything the node publishes for the bag, after its latched start-up recommendation
                 if not watcher.wait_counts(due, changed, timeout_s, 1 + due):
                     raise LiveReplayError(f"the node did not answer every message: {watcher.outputs.counts()}")
+                # The watcher has everything; the recorder, another executor on this loaded
+                # machine, may be a little behind: give it time before it stops and drains.
+                session.spin_for(SETTLE_S)
         finally:
             recorder.stop()
             thread.join(timeout_s)
     if "error" in result:
         raise result["error"]
-    return result["recording"].path
+    path = result["recording"].path
+    got = {t: len(v) for t, v in recorded_outputs(path)["topics"].items()}
+    want = {f"/{t}": due for t in (contract.RECOMMENDED_ACTION, contract.EXPECTED_UTILITY, contract.RECOMMENDATION)}
+    want |= {f"/{t}": changed for t in (contract.SUMMARY, contract.BELIEF, contract.BELIEF_STATE)}
+    if got != want:
+        raise LiveReplayError(f"{path}: the recorder missed outputs: recorded {got}, the node published {want}")
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
