@@ -172,3 +172,38 @@ def test_clock_without_live_and_plot_with_live_are_usage_errors():
             timeout=60,
         )
         assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, (args, proc.stderr)
+
+
+def test_the_playback_clock_never_runs_past_the_next_message_nor_back():
+    """Real /clock messages: ticks at the playback time, capped at the next message's log
+    time; an earlier time than the last published one is published as the last one."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from msg_adapters.ros_types import interface_class
+    from wbt_ros.bags.playback_clock import CLOCK_TOPIC, CLOCK_TYPE, PlaybackClock
+
+    start = 1_735_689_600_000_000_000
+    limit = start + 200_000_000  # the next message: 0.2 s of bag time later
+    publisher_side, listener = RosSession("wbt_test_clock_pub"), RosSession("wbt_test_clock_sub")
+    try:
+        seen = []
+        listener.node.create_subscription(
+            interface_class(CLOCK_TYPE),
+            CLOCK_TOPIC,
+            lambda m: seen.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec),
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT),
+        )
+        clock = PlaybackClock(publisher_side.node, start, rate=10.0, hz=200.0)
+        assert clock.wait_for_subscriber(publisher_side, 30)
+        clock.restart()
+        for _ in range(200):  # ~0.4 s of wall time = 4 s of bag time at rate 10, capped at 0.2 s
+            clock.tick(limit)
+            publisher_side.spin_once(clock.seconds_to_tick())
+            listener.spin_once(0)
+        clock.publish(start)  # earlier than the last: the clock does not run back
+        assert listener.spin_until(lambda: seen and seen[-1] == limit and len(seen) >= 10, 10), seen[-5:]
+        assert seen == sorted(seen) and max(seen) == limit and min(seen) >= start
+        assert clock.last_ns == limit
+    finally:
+        publisher_side.close()
+        listener.close()
