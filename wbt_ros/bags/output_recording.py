@@ -91,11 +91,10 @@ def recorded_outputs(bag_path: str | os.PathLike) -> dict[str, Any]:
     """The golden document of a recorded bag: the outputs the node published in answer to the
     bag's input messages, decoded, per topic, in log-time order."""
     from msg_adapters.diagnostics import status_from_message
+    from msg_adapters.inputs import input_topic_of
 
     from .. import contract
     from .mcap_io import read_bag
-
-    from msg_adapters.inputs import input_topic_of
 
     bag = read_bag(bag_path)
     outputs = {contract.RECOMMENDED_ACTION, contract.EXPECTED_UTILITY, contract.SUMMARY, contract.BELIEF}
