@@ -2,7 +2,11 @@
 
 Why YAML: a deployment engineer diffs and reviews it; every table carries its variable and
 parents so it cannot be read the wrong way round.  Loading validates everything and raises
-:class:`ModelFileError` with one line naming the file, the CPD and the fault.
+:class:`ModelFileError` with one line naming the file, the CPD and the fault.  What is read is
+bounded before it is built: a regular file of at most :data:`MAX_MODEL_FILE_BYTES` (a FIFO or
+``/dev/zero`` is refused without reading it), plain YAML (no tags, no aliases, nesting at most
+``plain_yaml.MAX_DEPTH``), and each table's nested-list shape checked against its CPD's before
+an array is made of it.
 """
 
 from __future__ import annotations
@@ -18,7 +22,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..files import write_atomic  # re-exported: model, checkpoint and result writers use it
+from ..files import FileRefused, read_regular_file, write_atomic  # write_atomic re-exported: result writers use it
+from ..plain_yaml import PlainYAMLError, load_plain_yaml
 from .definition import ALTERNATIVE_SPECS, SECTIONS, CPDSpec, fixed_cpd
 
 #: Version 2 adds, compatibly, CPDs with alternative parents (``ALTERNATIVE_SPECS``) and a
@@ -28,6 +33,9 @@ SCHEMA_VERSION = 2
 READABLE_VERSIONS = (1, 2)
 KIND = "wbt_ros/model"
 COLUMN_TOLERANCE = 1e-6
+#: Largest model file read (bytes).  The shipped models are 29 and 35 kB; a model's tables are
+#: fixed by the definition, so only metadata can make it larger.
+MAX_MODEL_FILE_BYTES = 8 << 20
 
 
 class ModelFileError(ValueError):
@@ -117,11 +125,35 @@ def spec_for(section: str, variable: str) -> CPDSpec:
     raise KeyError(f"no CPD {variable} in section {section}")
 
 
+def nested_shape(values: Any) -> tuple[int, ...]:
+    """Shape of a nested list as its first elements say (``[[1, 2], [3, 4]]`` -> (2, 2)).
+
+    Cheap and bounded (one walk down the first elements): the full table is only made into an
+    array once this shape is one the CPD allows, so a huge or ragged list is refused unbuilt."""
+    shape: list[int] = []
+    while isinstance(values, list):
+        shape.append(len(values))
+        if not values or len(shape) > 8:
+            break
+        values = values[0]
+    return tuple(shape)
+
+
 def validate_tensor(where: str, spec: CPDSpec, values: Any) -> np.ndarray:
-    """Check shape, finiteness, non-negativity and column sums; return the tensor."""
+    """Check shape (before building the array), types, finiteness, non-negativity and column sums."""
+    allowed = {spec.tensor_shape, spec.table_shape} | ({(spec.card,)} if spec.table_shape[1] == 1 else set())
+    shape = nested_shape(values)
+    if shape not in allowed:
+        raise ModelFileError(
+            f"{where}: CPD {spec.variable}: shape {shape}, expected {spec.table_shape} "
+            f"(card {spec.card} x parents {list(spec.parents)})"
+        )
     try:
+        cells = np.asarray(values, dtype=object)  # bounded: the shape above is the CPD's
+        if cells.shape != shape or any(isinstance(v, (str, bytes, bool)) for v in cells.ravel()):
+            raise TypeError("ragged, or text in a numeric table")
         arr = np.asarray(values, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ModelFileError(f"{where}: CPD {spec.variable}: values are not a numeric table") from None
     if arr.shape == spec.tensor_shape:
         arr = arr.reshape(spec.table_shape)
@@ -166,7 +198,7 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
         raise ModelFileError(f"{where}: missing 'cpds' mapping")
     unknown = set(sections) - set(SECTIONS)
     if unknown:
-        raise ModelFileError(f"{where}: unknown section(s) {sorted(unknown)} (expected {list(SECTIONS)})")
+        raise ModelFileError(f"{where}: unknown section(s) {_names(unknown)} (expected {list(SECTIONS)})")
     cpds: dict[str, dict[str, np.ndarray]] = {}
     families: dict[str, dict] = {}
     for section, specs in SECTIONS.items():
@@ -176,7 +208,7 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
         expected = {s.variable for s in specs if s.fitted}
         extra = set(given) - expected
         if extra:
-            raise ModelFileError(f"{where}: {section}: unknown CPD(s) {sorted(extra)} (expected {sorted(expected)})")
+            raise ModelFileError(f"{where}: {section}: unknown CPD(s) {_names(extra)} (expected {sorted(expected)})")
         cpds[section] = {}
         for spec in specs:
             if not spec.fitted:
@@ -185,14 +217,14 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
             loc = f"{where}: {section}"
             if not isinstance(entry, Mapping):
                 raise ModelFileError(f"{loc}: missing CPD {spec.variable}")
-            parents = entry.get("parents", [])
+            parents = entry.get("parents", []) or []
             allowed = (spec,) + (ALTERNATIVE_SPECS.get((section, spec.variable), ()) if version >= 2 else ())
-            chosen = next((s for s in allowed if list(parents or []) == list(s.parents)), None)
+            chosen = next((s for s in allowed if isinstance(parents, list) and parents == list(s.parents)), None)
             if chosen is None:
                 expected_parents = " or ".join(str(list(s.parents)) for s in allowed)
+                given = parents if isinstance(parents, list) else type(parents).__name__
                 raise ModelFileError(
-                    f"{loc}: CPD {spec.variable}: parents {list(parents or [])}, "
-                    f"expected {expected_parents} in this order"
+                    f"{loc}: CPD {spec.variable}: parents {str(given)[:200]}, expected {expected_parents} in this order"
                 )
             if "values" not in entry:
                 raise ModelFileError(f"{loc}: CPD {spec.variable}: missing 'values'")
@@ -208,37 +240,41 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
     return WBTModel(cpds=cpds, metadata=dict(metadata), families=families)
 
 
+def _names(keys) -> str:
+    """Unknown keys for a reason: any types (a YAML key may be an int), bounded."""
+    return str(sorted(str(k)[:40] for k in keys)[:10])
+
+
+def read_model_text(path: Path) -> str:
+    """The file's text, refused (ModelFileError) if it is not a regular UTF-8 file within the bound."""
+    try:
+        return read_regular_file(path, MAX_MODEL_FILE_BYTES).decode("utf-8")
+    except FileNotFoundError:
+        raise ModelFileError(f"{path}: model file not found") from None
+    except FileRefused as exc:
+        raise ModelFileError(f"{exc}: refused as a model file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = " ".join(str(exc).split())[:200]
+        raise ModelFileError(f"{path}: cannot read model file ({exc.__class__.__name__}: {reason})") from None
+
+
 def load_model(path: str | os.PathLike) -> WBTModel:
     """Read and validate a model file; every failure is one ModelFileError line."""
     path = Path(path)
+    text = read_model_text(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ModelFileError(f"{path}: model file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelFileError(f"{path}: cannot read model file ({exc.__class__.__name__}: {exc})") from None
+        data = load_plain_yaml(text)
+    except PlainYAMLError as exc:
+        raise ModelFileError(f"{path}: {exc}") from None
     try:
-        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
-    except yaml.YAMLError as exc:
-        raise ModelFileError(f"{path}: {yaml_problem(exc)}") from None
-    model = model_from_dict(data, where=str(path))
+        model = model_from_dict(data, where=str(path))
+    except ModelFileError:
+        raise
+    except Exception as exc:  # noqa: BLE001 -- a fault the checks above missed is still one line
+        reason = " ".join(str(exc).split())[:200]
+        raise ModelFileError(f"{path}: invalid model file ({exc.__class__.__name__}: {reason})") from None
     model.metadata.setdefault("source_file", str(path))
     return model
-
-
-def yaml_problem(exc: Exception) -> str:
-    """Why safe YAML loading failed, in a few words with the position.
-
-    A tag such as ``!!python/object/apply:os.system`` is valid YAML that the safe loader
-    refuses on purpose (it would run code): say that, rather than "not valid YAML"."""
-    mark = getattr(exc, "problem_mark", None)
-    at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-    problem = getattr(exc, "problem", "") or ""
-    if isinstance(exc, yaml.constructor.ConstructorError) and "for the tag" in problem:
-        tag = problem.split("for the tag", 1)[1].strip().strip("'\"")
-        tag = tag.replace("tag:yaml.org,2002:", "!!")
-        return f"YAML tag {tag!r}{at} is not allowed (plain YAML only: no Python or custom tags)"
-    return f"not valid YAML{at}"
 
 
 def save_model(model: WBTModel, path: str | os.PathLike, overwrite: bool = False) -> Path:
@@ -254,9 +290,16 @@ def save_model(model: WBTModel, path: str | os.PathLike, overwrite: bool = False
         "# wbt_ros model file: fitted CPDs, pgmpy layout (rows = states, columns = parent\n"
         "# configurations with the last parent varying fastest). Validate: wbt model check FILE\n"
     )
-    text += yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=120)
+    text += yaml.dump(doc, Dumper=_PlainDumper, sort_keys=False, default_flow_style=None, width=120)
     write_atomic(path, text)
     return path
+
+
+class _PlainDumper(yaml.SafeDumper):
+    """Writes an object met twice in full instead of as an anchor and alias: the loader refuses aliases."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
 
 
 def random_model(rng: np.random.Generator, concentration: float = 1.0) -> WBTModel:

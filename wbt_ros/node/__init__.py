@@ -23,9 +23,8 @@ import tempfile
 from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
-import yaml
-
-from ..model.model_file import yaml_problem
+from ..files import FileRefused, read_regular_file
+from ..plain_yaml import PlainYAMLError, load_plain_yaml
 from ..rcl_errors import rcl_reason
 from .params_sections import unmatched_file_warning
 
@@ -67,32 +66,44 @@ def params_files(args: list[str]) -> list[str]:
     return files
 
 
+#: Largest parameter file read (bytes; the shipped params/scooter.yaml is 5 kB).  Checked here,
+#: before rcl reads the file itself: rcl would block on a FIFO and follows YAML aliases.
+MAX_PARAMS_FILE_BYTES = 1 << 20
+
+
+def read_params_file(path: str) -> tuple[object, str | None]:
+    """(document, None), or (None, one line saying why ``path`` cannot be read as plain YAML)."""
+    try:
+        return load_plain_yaml(read_regular_file(path, MAX_PARAMS_FILE_BYTES).decode("utf-8")), None
+    except FileNotFoundError:
+        return None, f"parameter file {path}: not found"
+    except FileRefused as exc:
+        return None, f"parameter file {exc}"
+    except PlainYAMLError as exc:
+        return None, f"parameter file {path}: {exc}"
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = " ".join(str(exc).split())[:200]
+        return None, f"parameter file {path}: cannot read ({exc.__class__.__name__}: {reason})"
+
+
 def check_params_file(path: str) -> str | None:
     """One line saying why ``path`` is not a usable ROS parameter file, or None."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            doc = yaml.safe_load(fh)
-    except FileNotFoundError:
-        return f"parameter file {path}: not found"
-    except (OSError, UnicodeDecodeError) as exc:
-        return f"parameter file {path}: cannot read ({exc.__class__.__name__}: {exc})"
-    except yaml.YAMLError as exc:
-        return f"parameter file {path}: {yaml_problem(exc)}"
+    doc, problem = read_params_file(path)
+    if problem:
+        return problem
     if not isinstance(doc, dict) or not doc:
         return f"parameter file {path}: expected a mapping of node names to 'ros__parameters'"
     for node, body in doc.items():
         if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
-            return f"parameter file {path}: entry {node!r} has no 'ros__parameters' mapping"
+            return f"parameter file {path}: entry {str(node)[:80]!r} has no 'ros__parameters' mapping"
     return None
 
 
 def _warn_unmatched_params_files(node, paths: list[str]) -> None:
     """rcl ignores a section for another node name in silence: say so (names the sections)."""
     for path in paths:
-        try:
-            with open(path, encoding="utf-8") as fh:
-                doc = yaml.safe_load(fh)
-        except (OSError, yaml.YAMLError):
+        doc, problem = read_params_file(path)
+        if problem:
             continue  # check_params_file has already refused what cannot be read
         warning = unmatched_file_warning(path, doc, node.get_fully_qualified_name())
         if warning:

@@ -32,17 +32,18 @@ from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, TRIGGER_TYPE, interfac
 
 from .. import contract
 from ..contract import BELIEF, DIAGNOSTICS, EXPECTED_UTILITY, NODE_NAME, RECOMMENDED_ACTION, RESET_SERVICE, SUMMARY
+from ..engine.checkpoint import one_line
 from ..engine.decision import check_objective
 from ..engine.kernels import CompiledModel
 from ..engine.report_likelihood import ReportLikelihood
 from ..engine.timeline import EventTooOld, InsertResult, StampedEvent, Timeline
-from ..engine.tracker import BeliefTracker, EventRejected, check_planning
-from ..model.model_file import ModelFileError, load_model
+from ..engine.tracker import BeliefTracker, EventRejected
+from ..model.model_file import ModelFileError
 from . import parameter_overrides
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters, health
+from .parameter_changes import apply_parameter_changes, fail_on_error, load_compiled, refuse_on_error
 from .parameters import (
-    PLANNING_PARAMETERS,
     ROS_BUILTIN_PARAMETERS,
     SPEC_BY_NAME,
     SPECS,
@@ -87,11 +88,6 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     return d
 
 
-def load_compiled(path: str) -> CompiledModel:
-    """Read, validate and compile a model file (ModelFileError: one line)."""
-    return CompiledModel.from_model(load_model(Path(path).expanduser()))
-
-
 class DecisionNode(Node):
     """Subscribes to the interaction inputs; publishes belief, summary and recommendations."""
 
@@ -122,6 +118,8 @@ class DecisionNode(Node):
             return load_compiled(self._model_path)
         except ModelFileError as exc:
             raise StartupError(str(exc)) from None
+        except Exception as exc:  # noqa: BLE001 -- e.g. a model that validates but cannot compile
+            raise StartupError(f"{self._model_path}: cannot use this model ({one_line(exc)})") from None
 
     def _start_tracking(self, values: dict[str, Any], compiled: CompiledModel) -> None:
         """The belief (restored from the checkpoint if there is one) and the input counters."""
@@ -379,6 +377,7 @@ class DecisionNode(Node):
                 )
 
     # -- service ----------------------------------------------------------------------------
+    @fail_on_error
     def _on_reset(self, request: Any, response: Any) -> Any:
         self.timeline.reset()
         self.store.quarantined_to = None
@@ -392,92 +391,10 @@ class DecisionNode(Node):
         return response
 
     # -- parameters -------------------------------------------------------------------------
+    @refuse_on_error
     def _on_set_parameters(self, params: list) -> SetParametersResult:
-        """Validate the whole batch first; apply only if every change is acceptable."""
-        changes = {p.name: p.value for p in params if p.name in SPEC_BY_NAME}
-        for name, value in changes.items():
-            if SPEC_BY_NAME[name].read_only:
-                return SetParametersResult(successful=False, reason=f"{name} is read-only (set it at start-up)")
-            problem = check_value(name, value)
-            if problem:
-                return SetParametersResult(successful=False, reason=problem)
-        new_model, new_path = None, None
-        if "model_file" in changes:  # (re)load even for the same path: the file may have been re-fitted
-            try:
-                loaded = load_compiled(changes["model_file"])
-            except ModelFileError as exc:
-                return SetParametersResult(successful=False, reason=f"model_file not changed: {exc}")
-            new_path = str(Path(changes["model_file"]).expanduser())
-            if loaded.fingerprint != self.tracker.compiled.fingerprint:
-                new_model = loaded  # same numbers (fingerprint) keep the belief; new numbers reset it
-        planning = self.tracker.planning
-        if any(name in changes for name in PLANNING_PARAMETERS):
-            current = {name: self.get_parameter(name).value for name in PLANNING_PARAMETERS}
-            planning = planning_from({**current, **changes})
-        try:  # before anything is written: a refused batch changes nothing
-            check_planning(new_model or self.tracker.compiled, planning)
-        except ValueError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        new_store = None
-        if "state_file" in changes and (changes["state_file"] or None) != (
-            str(self.store.path) if self.store.path else None
-        ):
-            target = changes["state_file"]
-            if target and Path(target).exists():
-                return SetParametersResult(
-                    successful=False,
-                    reason=f"state_file not changed: {target} exists (restart the node with "
-                    "it to restore from it, or choose a new path)",
-                )
-            new_store = BeliefStore(target or None)
-            if not new_store.save(self.timeline):
-                return SetParametersResult(successful=False, reason=f"state_file not changed: {new_store.last_error}")
-
-        objective = changes.get("objective", self.tracker.objective)
-        yield_cost = changes.get("yield_cost", self.tracker.yield_cost)
-        decision_changed = (
-            objective != self.tracker.objective
-            or yield_cost != self.tracker.yield_cost
-            or planning != self.tracker.planning
-        )
-        if new_store is not None:
-            self.store = new_store
-        if new_path is not None:
-            self._model_path = new_path
-        if new_model is not None:
-            old = self.timeline
-            self.timeline = Timeline(
-                BeliefTracker(new_model, objective, yield_cost, self.tracker.report_likelihood, planning),
-                old.window_ns / 1e9,
-                old.timeout_ns / 1e9,
-                old.max_agents,
-            )
-            self.timeline.horizon_ns = old.horizon_ns
-            self._save()
-            self.get_logger().info(
-                f"model_file: now {self._model_path} (fingerprint "
-                f"{new_model.fingerprint[:12]}); belief reset to its prior"
-            )
-        elif decision_changed:
-            self.tracker.set_decision(objective, yield_cost)
-            self.tracker.set_planning(planning)
-        if "report_sd_bins" in changes:
-            self.tracker.set_report_likelihood(ReportLikelihood(changes["report_sd_bins"]))
-        if {"reorder_window_s", "decision_timeout_s", "max_other_agents"} & set(changes):
-            tl = self.timeline
-            tl.configure(
-                changes.get("reorder_window_s", tl.window_ns / 1e9),
-                changes.get("decision_timeout_s", tl.timeout_ns / 1e9),
-                changes.get("max_other_agents", tl.max_agents),
-            )
-        if "warn_throttle_s" in changes:
-            self._warn_throttle_s = changes["warn_throttle_s"]
-        if "diagnostics_period_s" in changes:
-            self._diag_timer.timer_period_ns = int(changes["diagnostics_period_s"] * 1e9)
-            self._diag_timer.reset()
-        if new_model is not None or decision_changed:
-            self._publish(belief_changed=new_model is not None, recommendation_due=True)
-        return SetParametersResult(successful=True)
+        """Run-time parameter changes: :func:`.parameter_changes.apply_parameter_changes`."""
+        return apply_parameter_changes(self, params)
 
     # -- diagnostics ------------------------------------------------------------------------
     def status_values(self) -> dict[str, Any]:

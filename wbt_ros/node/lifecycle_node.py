@@ -44,6 +44,7 @@ from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
 
 from ..contract import DIAGNOSTICS, DIAGNOSTICS_DEPTH, EVENTS, NODE_NAME
 from .decision_node import READY_PREFIX, DecisionNode, StartupError
+from .parameter_changes import fail_on_error, refuse_on_error
 from .parameters import SPEC_BY_NAME, SPECS, check_value
 
 #: Logged at start-up: the node waits for a lifecycle manager (or ``wbt node lifecycle``).
@@ -223,6 +224,7 @@ class DecisionLifecycleNode(LifecycleNode):
                 f"{self.state_label}; inputs are not queued while inactive)"
             )
 
+    @fail_on_error
     def _on_reset(self, request: Any, response: Any) -> Any:
         if not self._active:
             response.success = False
@@ -230,6 +232,7 @@ class DecisionLifecycleNode(LifecycleNode):
             return response
         return self._reset(request, response)
 
+    @refuse_on_error
     def _on_set_parameters(self, params: list) -> SetParametersResult:
         if self.timeline is not None:
             return self._apply_parameters(params)

@@ -18,6 +18,7 @@ from typing import Any
 from ..engine.decision import OBJECTIVES
 from ..engine.lookahead import INTENTION_MODELS, MAX_HORIZON, Planning, parse_schedule
 from ..engine.report_likelihood import DEFAULT_SD_BINS
+from ..files import regular_file_problem
 from ..paths import DEFAULT_MODEL
 
 
@@ -41,8 +42,13 @@ def _objective(value: Any) -> str | None:
     return None if value in OBJECTIVES else f"must be one of {', '.join(OBJECTIVES)}, got {value!r}"
 
 
-def _non_empty(value: Any) -> str | None:
-    return None if isinstance(value, str) and value.strip() else "must be a non-empty path"
+def _model_file(value: Any) -> str | None:
+    """A non-empty path that is not a FIFO, device or directory (``os.stat`` only: never blocks).
+    Whether it exists and is a valid model is the model loader's to say."""
+    if not (isinstance(value, str) and value.strip()):
+        return "must be a non-empty path"
+    problem = regular_file_problem(Path(value).expanduser())
+    return f"must be a regular file: {problem}" if problem else None
 
 
 def _state_file(value: Any) -> str | None:
@@ -50,11 +56,13 @@ def _state_file(value: Any) -> str | None:
     would otherwise become a new tree, silently); the checkpoint's directory must exist."""
     if not value:
         return None
-
-    parent = Path(value).expanduser().parent
-    if not parent.is_dir():
+    path = Path(value).expanduser()
+    problem = regular_file_problem(path)
+    if problem:  # never read (a FIFO would block) nor moved aside (it may be /dev/null)
+        return f"must be a regular file or a new path: {problem}"
+    if not path.parent.is_dir():
         return (
-            f"directory {str(parent)!r} does not exist (the node does not create directories: "
+            f"directory {str(path.parent)!r} does not exist (the node does not create directories: "
             f"create it first), got {value!r}"
         )
     return None
@@ -68,7 +76,7 @@ SPECS: tuple[ParameterSpec, ...] = (
         "validates the file first (refused with the reason if invalid); if its CPDs differ "
         "(fingerprint) the belief is reset to the new model's prior, else it is kept.",
         "path to a wbt_ros model file; relative paths are relative to the working directory",
-        check=_non_empty,
+        check=_model_file,
     ),
     ParameterSpec(
         "objective",
