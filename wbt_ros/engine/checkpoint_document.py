@@ -174,10 +174,13 @@ def check_restored(doc: Mapping[str, Any], restored: Mapping[str, Any], where: s
         if name in ("wt", "wo"):
             same = np.allclose(np.asarray(given, dtype=float), value, rtol=0.0, atol=RESTORE_TOLERANCE)
         elif name == "others":
-            same = isinstance(given, Mapping) and set(given) == set(value)
-            same = same and all(
-                np.allclose(np.asarray(given[k], dtype=float), v, rtol=0.0, atol=RESTORE_TOLERANCE)
-                for k, v in value.items()
+            same = (
+                isinstance(given, Mapping)
+                and set(given) == set(value)
+                and all(
+                    np.allclose(np.asarray(given[k], dtype=float), v, rtol=0.0, atol=RESTORE_TOLERANCE)
+                    for k, v in value.items()
+                )
             )
         else:
             same = given == value and type(given) is type(value)

@@ -103,7 +103,7 @@ def _warn_unmatched_params_files(node, paths: list[str]) -> None:
     """rcl ignores a section for another node name in silence: say so (names the sections)."""
     for path in paths:
         doc, problem = read_params_file(path)
-        if problem:
+        if problem or not isinstance(doc, dict):
             continue  # check_params_file has already refused what cannot be read
         warning = unmatched_file_warning(path, doc, node.get_fully_qualified_name())
         if warning:

@@ -142,6 +142,10 @@ class DecisionNode(Node):
             restore_line
         )
         self.counters = InputCounters()
+        # Inputs this process counts as accepted are its own: entries restored from the checkpoint
+        # that turn out rejected at commit were counted by the process that wrote it (so
+        # ``inputs_accepted`` never goes negative after a restart or a lifecycle cleanup).
+        self._restored_keys = {entry.event.key() for entry in self.timeline.entries}
         self._warn_throttle_s = values["warn_throttle_s"]
         self._last_warning: dict[str, float] = {}
         self._suppressed: dict[str, int] = {}
@@ -313,7 +317,10 @@ class DecisionNode(Node):
         for se, reason in result.rejected:
             topic, _, shown = se.source.partition("\0")
             topic = topic if topic in self._resolved else contract.EVENTS
-            self.counters.accepted -= 1  # counted when it arrived; it is a rejection after all
+            if self._restored_keys and se.key() in self._restored_keys:
+                self._restored_keys.discard(se.key())  # counted by the process that wrote the checkpoint
+            else:
+                self.counters.accepted -= 1  # counted when it arrived; it is a rejection after all
             self._reject(topic, f"{shown or se.event}: {reason}")
         for agent, stamp in result.evicted:
             self.get_logger().info(
@@ -380,6 +387,7 @@ class DecisionNode(Node):
     @fail_on_error
     def _on_reset(self, request: Any, response: Any) -> Any:
         self.timeline.reset()
+        self._restored_keys = set()
         self.store.quarantined_to = None
         self._save()
         self._publish(belief_changed=True, recommendation_due=True)

@@ -149,6 +149,7 @@ def apply_parameter_changes(node: Any, params: list) -> SetParametersResult:
             old.max_agents,
         )
         node.timeline.horizon_ns = old.horizon_ns
+        node._restored_keys = set()  # the restored history is gone with the old timeline
         node._save()
         node.get_logger().info(
             f"model_file: now {node._model_path} (fingerprint "

@@ -1,0 +1,244 @@
+"""Checkpoints that always restore or quarantine (issue 17, item 5): every malformed file is
+moved aside with one line and the belief starts from the prior; a valid one restores exactly.
+Random mutations of a valid checkpoint (hypothesis) either restore or are quarantined, never
+raise, and never leave the belief outside its bounds."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+from node_driver import script
+from wbt_ros.engine import BeliefTracker
+from wbt_ros.engine.checkpoint import CHECKPOINT_KIND
+from wbt_ros.engine.timeline import StampedEvent, Timeline
+from wbt_ros.model import load_model, random_model
+from wbt_ros.node.belief_store import BeliefStore
+from wbt_ros.paths import DEFAULT_MODEL
+
+hypothesis = pytest.importorskip("hypothesis", reason="hypothesis (the 'test' extra) runs the property tests")
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+T0 = 1_700_000_000_000_000_000
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(DEFAULT_MODEL)
+
+
+def fresh(model) -> Timeline:
+    return Timeline(BeliefTracker(model, "tradeoff", 0.3), reorder_window_s=10.0)
+
+
+def valid_document(model) -> dict:
+    """A checkpoint with history in the window, a decision open, two other road users."""
+    tl = fresh(model)
+    steps = script(np.random.default_rng(7), 6)
+    for k, (_, _, event) in enumerate(steps):
+        agent = ("bike", "walker")[k % 2]
+        tl.insert(StampedEvent(T0 + k * 10_000_000, event, "trip1", agent, "p"), T0 + k * 10_000_000)
+    assert tl.entries and tl.tracker.others, "the document must exercise history and agents"
+    return {"kind": CHECKPOINT_KIND, "schema_version": 1, **tl.state_dict()}
+
+
+@pytest.fixture(scope="module")
+def document(model):
+    return valid_document(model)
+
+
+def restore(model, tmp_path, doc=None, text=None) -> tuple[BeliefStore, Timeline, str]:
+    path = tmp_path / "belief.json"
+    if text is None:
+        text = json.dumps(doc, allow_nan=True)
+    path.write_text(text)
+    store, tl = BeliefStore(path), fresh(model)
+    line = store.restore(tl)
+    return store, tl, line
+
+
+def assert_quarantined(model, tmp_path, store, tl, line, *words):
+    assert "\n" not in line and len(line) < 600, line
+    assert store.quarantined_to is not None and store.quarantined_to.exists(), line
+    assert "started from the prior" in line and all(w in line for w in words), line
+    prior = fresh(model)
+    assert np.array_equal(tl.tracker.belief.wt, prior.tracker.belief.wt)
+    assert tl.entries == [] and tl.tracker.events_processed == 0 and tl.duplicates == 0
+    assert tl.horizon_ns is None and tl.latest_stamp_ns == 0
+    assert json.loads((tmp_path / "belief.json").read_text())["events_processed"] == 0  # the prior, rewritten
+
+
+def test_a_valid_checkpoint_restores_exactly(model, document, tmp_path):
+    store, tl, line = restore(model, tmp_path, document)
+    assert store.quarantined_to is None and line.startswith("restored belief"), line
+    assert tl.state_dict() == {k: v for k, v in document.items() if k not in ("kind", "schema_version")}
+
+
+def _set(doc, path, value):
+    target = doc
+    for key in path[:-1]:
+        target = target[key]
+    target[path[-1]] = value
+    return doc
+
+
+MALFORMED = {  # name -> (mutation of a valid document, words the one line must hold)
+    "timeline.fold.last_seen is a list": (lambda d: _set(d, ("timeline", "fold", "last_seen"), []), ()),
+    "an action 'yes' in the history": (
+        lambda d: _set(d, ("timeline", "history", _first(d, "RobotAction", "ScooterAction"), "action"), "yes"),
+        ("'yes' is not a valid",),
+    ),
+    "belief NaN": (lambda d: _set(d, ("wt", 0), float("nan")), ("NaN",)),  # json writes NaN: not JSON
+    "belief entry as text": (lambda d: _set(d, ("timeline", "base", "wt", 0), "0.1"), ("timeline.base.wt",)),
+    "belief not normalised": (lambda d: _set(d, ("wo", 0), d["wo"][0] + 0.5), ("wo", "sums to")),
+    "a foreign model's fingerprint": (lambda d: _set(d, ("model_fingerprint",), "0" * 64), ("another model",)),
+    "negative events_processed": (lambda d: _set(d, ("events_processed",), -3), ("events_processed",)),
+    "negative counter in the timeline": (lambda d: _set(d, ("timeline", "duplicates"), -1), ("duplicates",)),
+    "top-level state the history does not give": (
+        lambda d: _set(d, ("events_processed",), d["events_processed"] + 1),
+        ("inconsistent",),
+    ),
+    "a boolean count": (lambda d: _set(d, ("timeline", "base", "events_processed"), True), ("events_processed",)),
+    "history is a mapping": (lambda d: _set(d, ("timeline", "history"), {}), ("history",)),
+    "other road user's wO of the wrong length": (lambda d: _set(d, ("others", "bike"), [1.0]), ("others",)),
+}
+
+
+def _first(doc, *kinds) -> int:
+    return next(i for i, e in enumerate(doc["timeline"]["history"]) if e["kind"] in kinds)
+
+
+@pytest.mark.parametrize("name", list(MALFORMED))
+def test_each_malformed_checkpoint_is_quarantined_with_one_line(name, model, document, tmp_path):
+    mutate, words = MALFORMED[name]
+    doc = mutate(copy.deepcopy(document))
+    store, tl, line = restore(model, tmp_path, doc)
+    assert_quarantined(model, tmp_path, store, tl, line, *words)
+
+
+def test_a_report_w9_in_the_history_is_refused(model, document, tmp_path):
+    doc = copy.deepcopy(document)
+    last = doc["timeline"]["history"][-1]
+    report = {k: last[k] for k in ("trip_id", "agent_id", "producer", "source")}
+    doc["timeline"]["history"].append(
+        {"stamp_ns": last["stamp_ns"] + 1, "kind": "RiderReport", **report, "wellbeing": 9.0, "trust": None}
+    )
+    store, tl, line = restore(model, tmp_path, doc)
+    assert_quarantined(model, tmp_path, store, tl, line, "wellbeing", "9.0")
+
+
+@pytest.mark.parametrize("depth", [100, 100_000])
+def test_deeply_nested_json_is_quarantined_not_a_recursion_crash(depth, model, tmp_path):
+    store, tl, line = restore(model, tmp_path, text="[" * depth + "]" * depth)
+    assert_quarantined(model, tmp_path, store, tl, line)
+
+
+def test_an_infinite_belief_entry_is_quarantined(model, document, tmp_path):
+    text = json.dumps(document).replace(json.dumps(document["wo"][0]), "1e400", 1)  # parses as inf
+    store, tl, line = restore(model, tmp_path, text=text)
+    assert_quarantined(model, tmp_path, store, tl, line, "finite")
+
+
+def test_a_checkpoint_of_another_model_is_quarantined(tmp_path, model):
+    other = random_model(np.random.default_rng(3))
+    store, tl, line = restore(model, tmp_path, valid_document(other))
+    assert_quarantined(model, tmp_path, store, tl, line, "another model")
+
+
+def test_a_fifo_swapped_in_as_the_checkpoint_is_neither_read_nor_moved(model, tmp_path):
+    path = tmp_path / "belief.json"
+    os.mkfifo(path)
+    store, tl = BeliefStore(path), fresh(model)
+    line = store.restore(tl)  # never opens it for a blocking read: no writer ever comes
+    assert "FIFO" in line and "checkpoints disabled" in line and "\n" not in line
+    assert path.exists() and not store.enabled and store.quarantined_to is None
+
+
+# --- property: random mutations restore or quarantine, never raise ---------------------------------
+
+JSON_VALUES = st.recursive(
+    st.none()
+    | st.booleans()
+    | st.integers(min_value=-(2**70), max_value=2**70)
+    | st.floats(allow_nan=True, allow_infinity=True)
+    | st.text(max_size=8),
+    lambda children: st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=6), children, max_size=4),
+    max_leaves=12,
+)
+
+
+def _paths(doc, prefix=()):
+    """Every (path) to a value in the document, containers included."""
+    yield prefix
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc):
+            yield from _paths(v, (*prefix, i))
+
+
+@st.composite
+def mutated(draw, doc):
+    doc = copy.deepcopy(doc)
+    for _ in range(draw(st.integers(1, 3))):
+        paths = [p for p in _paths(doc) if p]
+        path = draw(st.sampled_from(paths))
+        parent = doc
+        for key in path[:-1]:
+            parent = parent[key]
+        action = draw(st.sampled_from(["replace", "delete", "nudge"]))
+        if action == "delete":
+            del parent[path[-1]]
+        elif (
+            action == "nudge" and isinstance(parent[path[-1]], (int, float)) and not isinstance(parent[path[-1]], bool)
+        ):
+            parent[path[-1]] = parent[path[-1]] + draw(st.sampled_from([-1, 1, 1e-6, -(2**40), 0.5]))
+        else:
+            parent[path[-1]] = draw(JSON_VALUES)
+    return doc
+
+
+def _check_bounded(tl: Timeline) -> None:
+    tr = tl.tracker
+    for vec in (tr.belief.wt, tr.belief.wo, *tr.others.values()):
+        assert np.isfinite(vec).all() and (vec >= 0).all() and math.isclose(vec.sum(), 1.0, abs_tol=1e-9)
+    assert tr.events_processed >= 0 and tl.duplicates >= 0 and tl.reorders >= 0 and tl.too_old >= 0
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_random_mutations_of_a_checkpoint_restore_or_quarantine_never_raise(data, model, document, tmp_path_factory):
+    doc = data.draw(mutated(document))
+    tmp_path = tmp_path_factory.mktemp("mut")
+    store, tl, line = restore(model, tmp_path, doc)
+    assert "\n" not in line and len(line) < 600, line
+    assert line.startswith("restored belief") or store.quarantined_to is not None, line
+    _check_bounded(tl)
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_random_byte_edits_of_a_checkpoint_restore_or_quarantine_never_raise(data, model, document, tmp_path_factory):
+    raw = bytearray(json.dumps(document).encode())
+    for _ in range(data.draw(st.integers(1, 4))):
+        at = data.draw(st.integers(0, len(raw) - 1))
+        op = data.draw(st.sampled_from(["flip", "delete", "insert"]))
+        if op == "flip":
+            raw[at] = data.draw(st.integers(0, 255))
+        elif op == "delete":
+            del raw[at]
+        else:
+            raw[at:at] = data.draw(st.binary(min_size=1, max_size=4))
+    tmp_path = tmp_path_factory.mktemp("bytes")
+    (tmp_path / "belief.json").write_bytes(bytes(raw))
+    store, tl = BeliefStore(tmp_path / "belief.json"), fresh(model)
+    line = store.restore(tl)
+    assert "\n" not in line and (line.startswith("restored belief") or store.quarantined_to is not None), line
+    _check_bounded(tl)
