@@ -1,13 +1,11 @@
 """Checkpoints that always restore or quarantine (issue 17, item 5): every malformed file is
 moved aside with one line and the belief starts from the prior; a valid one restores exactly.
-Random mutations of a valid checkpoint (hypothesis) either restore or are quarantined, never
-raise, and never leave the belief outside its bounds."""
+The random mutations are tests/test_file_properties.py's."""
 
 from __future__ import annotations
 
 import copy
 import json
-import math
 import os
 
 import numpy as np
@@ -20,10 +18,6 @@ from wbt_ros.engine.timeline import StampedEvent, Timeline
 from wbt_ros.model import load_model, random_model
 from wbt_ros.node.belief_store import BeliefStore
 from wbt_ros.paths import DEFAULT_MODEL
-
-hypothesis = pytest.importorskip("hypothesis", reason="hypothesis (the 'test' extra) runs the property tests")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
 
 T0 = 1_700_000_000_000_000_000
 
@@ -158,87 +152,3 @@ def test_a_fifo_swapped_in_as_the_checkpoint_is_neither_read_nor_moved(model, tm
     line = store.restore(tl)  # never opens it for a blocking read: no writer ever comes
     assert "FIFO" in line and "checkpoints disabled" in line and "\n" not in line
     assert path.exists() and not store.enabled and store.quarantined_to is None
-
-
-# --- property: random mutations restore or quarantine, never raise ---------------------------------
-
-JSON_VALUES = st.recursive(
-    st.none()
-    | st.booleans()
-    | st.integers(min_value=-(2**70), max_value=2**70)
-    | st.floats(allow_nan=True, allow_infinity=True)
-    | st.text(max_size=8),
-    lambda children: st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=6), children, max_size=4),
-    max_leaves=12,
-)
-
-
-def _paths(doc, prefix=()):
-    """Every (path) to a value in the document, containers included."""
-    yield prefix
-    if isinstance(doc, dict):
-        for k, v in doc.items():
-            yield from _paths(v, (*prefix, k))
-    elif isinstance(doc, list):
-        for i, v in enumerate(doc):
-            yield from _paths(v, (*prefix, i))
-
-
-@st.composite
-def mutated(draw, doc):
-    doc = copy.deepcopy(doc)
-    for _ in range(draw(st.integers(1, 3))):
-        paths = [p for p in _paths(doc) if p]
-        path = draw(st.sampled_from(paths))
-        parent = doc
-        for key in path[:-1]:
-            parent = parent[key]
-        action = draw(st.sampled_from(["replace", "delete", "nudge"]))
-        if action == "delete":
-            del parent[path[-1]]
-        elif (
-            action == "nudge" and isinstance(parent[path[-1]], (int, float)) and not isinstance(parent[path[-1]], bool)
-        ):
-            parent[path[-1]] = parent[path[-1]] + draw(st.sampled_from([-1, 1, 1e-6, -(2**40), 0.5]))
-        else:
-            parent[path[-1]] = draw(JSON_VALUES)
-    return doc
-
-
-def _check_bounded(tl: Timeline) -> None:
-    tr = tl.tracker
-    for vec in (tr.belief.wt, tr.belief.wo, *tr.others.values()):
-        assert np.isfinite(vec).all() and (vec >= 0).all() and math.isclose(vec.sum(), 1.0, abs_tol=1e-9)
-    assert tr.events_processed >= 0 and tl.duplicates >= 0 and tl.reorders >= 0 and tl.too_old >= 0
-
-
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(data=st.data())
-def test_random_mutations_of_a_checkpoint_restore_or_quarantine_never_raise(data, model, document, tmp_path_factory):
-    doc = data.draw(mutated(document))
-    tmp_path = tmp_path_factory.mktemp("mut")
-    store, tl, line = restore(model, tmp_path, doc)
-    assert "\n" not in line and len(line) < 600, line
-    assert line.startswith("restored belief") or store.quarantined_to is not None, line
-    _check_bounded(tl)
-
-
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(data=st.data())
-def test_random_byte_edits_of_a_checkpoint_restore_or_quarantine_never_raise(data, model, document, tmp_path_factory):
-    raw = bytearray(json.dumps(document).encode())
-    for _ in range(data.draw(st.integers(1, 4))):
-        at = data.draw(st.integers(0, len(raw) - 1))
-        op = data.draw(st.sampled_from(["flip", "delete", "insert"]))
-        if op == "flip":
-            raw[at] = data.draw(st.integers(0, 255))
-        elif op == "delete":
-            del raw[at]
-        else:
-            raw[at:at] = data.draw(st.binary(min_size=1, max_size=4))
-    tmp_path = tmp_path_factory.mktemp("bytes")
-    (tmp_path / "belief.json").write_bytes(bytes(raw))
-    store, tl = BeliefStore(tmp_path / "belief.json"), fresh(model)
-    line = store.restore(tl)
-    assert "\n" not in line and (line.startswith("restored belief") or store.quarantined_to is not None), line
-    _check_bounded(tl)

@@ -75,7 +75,7 @@ SPECS: tuple[ParameterSpec, ...] = (
         "Fitted model (YAML, 'wbt model check FILE'). Setting it at run time loads and "
         "validates the file first (refused with the reason if invalid); if its CPDs differ "
         "(fingerprint) the belief is reset to the new model's prior, else it is kept.",
-        "path to a wbt_ros model file; relative paths are relative to the working directory",
+        "regular file (at most 8 MiB) holding a wbt_ros model; relative paths are relative to the working directory",
         check=_model_file,
     ),
     ParameterSpec(
@@ -110,7 +110,7 @@ SPECS: tuple[ParameterSpec, ...] = (
         "<name>.bad-<time>) and rewrites it atomically after every accepted input. At "
         "run time it may be pointed at a new file that does not exist yet. Its "
         "directory must exist: the node does not create directories.",
-        "path in an existing directory, or empty",
+        "regular file or new path in an existing directory, or empty",
         check=_state_file,
     ),
     ParameterSpec(
