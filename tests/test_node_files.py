@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 import time
 
 import numpy as np
@@ -26,7 +25,7 @@ from ros_fixtures import (  # noqa: F401
     run_node_cli,
     unique_namespace,
 )
-from test_input_files import alias_bomb
+from test_input_files import alias_bomb, fifo  # noqa: F401 -- fifo: a fixture
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.checkpoint import CHECKPOINT_KIND
 from wbt_ros.engine.timeline import StampedEvent, Timeline
@@ -46,13 +45,6 @@ def wired(model_files, node_factory, probe_factory):
         return node, driver
 
     return wire
-
-
-@pytest.fixture
-def fifo(tmp_path):
-    path = tmp_path / "pipe"
-    os.mkfifo(path)
-    return path
 
 
 # --- run-time model_file and state_file --------------------------------------------------------
