@@ -26,6 +26,7 @@ from ros_fixtures import (  # noqa: F401
     unique_namespace,
 )
 from test_input_files import alias_bomb, fifo  # noqa: F401 -- fifo: a fixture
+from test_node_lifecycle import managed  # noqa: F401 -- a fixture
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.checkpoint import CHECKPOINT_KIND
 from wbt_ros.engine.timeline import StampedEvent, Timeline
@@ -162,3 +163,34 @@ def test_a_fifo_at_start_up_is_one_error_line_not_a_hang(which, fifo, model_file
     result = run_node_cli("--ros-args", *args)
     _one_error_line(result, str(fifo), "FIFO")
     assert fifo.exists()  # not moved aside either
+
+
+# --- the lifecycle node ----------------------------------------------------------------------
+
+
+def test_lifecycle_node_refuses_fifo_files_while_unconfigured_and_configures_after(managed, fifo):
+    from lifecycle_msgs.msg import Transition
+
+    node, manager, probe, ns = managed()
+    [model_result] = probe.set_parameters(model_file=str(fifo))
+    assert not model_result.successful and "FIFO" in model_result.reason
+    [state_result] = probe.set_parameters(state_file=str(fifo))
+    assert not state_result.successful and "FIFO" in state_result.reason
+    assert probe.get_parameter("state_file") == "" and probe.get_parameter("model_file") != str(fifo)
+    assert manager.transition(Transition.TRANSITION_CONFIGURE)
+
+
+def test_inputs_accepted_is_never_negative_after_a_lifecycle_cleanup(managed, tmp_path):
+    from lifecycle_msgs.msg import Transition
+
+    state = tmp_path / "belief.json"
+    node, manager, probe, ns = managed(state_file=state, reorder_window_s=1.0)
+    assert manager.transition(Transition.TRANSITION_CONFIGURE)
+    assert manager.transition(Transition.TRANSITION_ACTIVATE)
+    assert probe.connected()
+    probe.send("interaction/scooter_action", "yield")  # no open decision: held in the window
+    assert probe.wait_diagnostics(lambda d: d["values"].get("inputs_held") == "1")
+    for transition in ("DEACTIVATE", "CLEANUP", "CONFIGURE", "ACTIVATE"):
+        assert manager.transition(getattr(Transition, f"TRANSITION_{transition}")), transition
+    diag = probe.wait_diagnostics(lambda d: int(d["values"].get("inputs_rejected", 0)) == 1)
+    assert diag and int(diag["values"]["inputs_accepted"]) == 0
