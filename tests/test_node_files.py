@@ -194,3 +194,31 @@ def test_inputs_accepted_is_never_negative_after_a_lifecycle_cleanup(managed, tm
         assert manager.transition(getattr(Transition, f"TRANSITION_{transition}")), transition
     diag = probe.wait_diagnostics(lambda d: int(d["values"].get("inputs_rejected", 0)) == 1)
     assert diag and int(diag["values"]["inputs_accepted"]) == 0
+
+
+def test_the_callback_boundaries_turn_any_exception_into_a_refusal_and_one_line(ros):
+    """What no check foresaw still never reaches rclpy's executor (a real node for the logger)."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from std_srvs.srv import Trigger
+
+    from wbt_ros.node.parameter_changes import fail_on_error, refuse_on_error
+
+    node = rclpy.create_node(f"boundary_{unique_namespace('b').strip('/')}", context=ros.context)
+    try:
+
+        @refuse_on_error
+        def broken_parameters(_node, params):
+            raise KeyError("x" * 10_000)
+
+        @fail_on_error
+        def broken_service(_node, request, response):
+            raise RecursionError("deep")
+
+        result = broken_parameters(node, [Parameter("objective", value="trust")])
+        assert not result.successful and "objective" in result.reason and "KeyError" in result.reason
+        assert len(result.reason) < 400 and "\n" not in result.reason
+        response = broken_service(node, Trigger.Request(), Trigger.Response())
+        assert not response.success and "RecursionError: deep" in response.message
+    finally:
+        node.destroy_node()

@@ -34,6 +34,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     export.add_argument("--force", action="store_true", help="replace existing output files")
 
 
+#: Longest metadata line printed (a model file may hold megabytes of metadata in one value).
+METADATA_LINE_CHARS = 300
+
+
+def _bounded(line: str) -> str:
+    line = " ".join(line.split()) if "\n" in line else line
+    if len(line) <= METADATA_LINE_CHARS:
+        return line
+    return f"{line[:METADATA_LINE_CHARS]}... ({len(line)} characters)"
+
+
 def summary_lines(model, path: str) -> list[str]:
     """The human-readable summary printed by ``wbt model check``."""
     # imported on use: keeps numpy out of `wbt --help`
@@ -47,7 +58,7 @@ def summary_lines(model, path: str) -> list[str]:
         "metadata:",
     ]
     meta = {k: v for k, v in model.metadata.items() if k != "source_file"}
-    lines += [f"  {k}: {v}" for k, v in meta.items()] or ["  (none)"]
+    lines += [_bounded(f"  {k}: {v}") for k, v in meta.items()] or ["  (none)"]
     lines.append("CPDs (rows = states, columns = parent configurations, last parent fastest):")
     for section, specs in SECTIONS.items():
         fitted = sum(s.fitted for s in specs)
