@@ -39,7 +39,7 @@ METADATA_LINE_CHARS = 300
 
 
 def _bounded(line: str) -> str:
-    line = " ".join(line.split()) if "\n" in line else line
+    line = line.replace("\n", " ")
     if len(line) <= METADATA_LINE_CHARS:
         return line
     return f"{line[:METADATA_LINE_CHARS]}... ({len(line)} characters)"
