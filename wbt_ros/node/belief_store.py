@@ -49,7 +49,8 @@ class BeliefStore:
         if self.path is None:
             return "checkpoints disabled (state_file is empty)"
         where = str(self.path)
-        before = dict(vars(timeline))
+        attributes = getattr(timeline, "__dict__", None)  # a Timeline with __slots__ has none: reset() only
+        before = dict(attributes) if attributes is not None else None
         try:
             doc = read_checkpoint(self.path)
             state = validate_checkpoint(doc, timeline.tracker.compiled.fingerprint, where)
@@ -59,8 +60,9 @@ class BeliefStore:
             self.save(timeline)
             return f"no checkpoint at {self.path}; started from the prior"
         except Exception as exc:  # noqa: BLE001 -- see the module docstring: restore or quarantine
-            vars(timeline).clear()
-            vars(timeline).update(before)
+            if attributes is not None and before is not None:
+                attributes.clear()
+                attributes.update(before)
             timeline.reset()
             reason = str(exc) if isinstance(exc, CheckpointError) else f"{where}: bad checkpoint ({one_line(exc)})"
             return self._quarantine(timeline, reason[:400])
