@@ -140,3 +140,23 @@ def test_random_byte_edits_of_a_model_file_load_or_are_one_line(data, model_doc,
     target = tmp_path_factory.mktemp("bytes") / "model.yaml"
     target.write_bytes(edited(data, yaml.safe_dump(model_doc).encode(), YAML_TROUBLE))
     _one_line_or_model(target)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_wbt_model_check_of_a_mutated_model_is_a_summary_or_one_line(data, model_doc, tmp_path_factory, capsys):
+    """The summary printer walks what the loader accepted (families, metadata): never a traceback."""
+    from wbt_ros.cli import main as wbt
+
+    doc = copy.deepcopy(model_doc)
+    doc["schema_version"] = 2
+    entry = doc["cpds"]["r_dbn"]["w[k]"]
+    entry["family"] = {"family": "dirichlet", "parents": data.draw(VALUES)}
+    doc["metadata"] = data.draw(st.dictionaries(st.text(max_size=6), VALUES, max_size=3))
+    doc = data.draw(mutated(doc))
+    target = tmp_path_factory.mktemp("check") / "model.yaml"
+    target.write_text(yaml.safe_dump(doc))
+    status = wbt(["model", "check", str(target)])
+    out, err = capsys.readouterr()
+    assert status in (0, 2) and "Traceback" not in out + err
+    assert (status == 0 and "OK: valid model file" in out) or len(err.strip().splitlines()) == 1

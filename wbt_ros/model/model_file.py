@@ -231,10 +231,16 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
             cpds[section][spec.variable] = validate_tensor(loc, chosen, entry["values"])
             if "family" in entry:
                 family = entry["family"]
-                if version < 2 or not isinstance(family, Mapping) or not isinstance(family.get("family"), str):
+                used = family.get("parents", []) if isinstance(family, Mapping) else None
+                if (
+                    version < 2
+                    or not isinstance(family, Mapping)
+                    or not isinstance(family.get("family"), str)
+                    or not (isinstance(used, list) and all(isinstance(p, str) for p in used))
+                ):
                     raise ModelFileError(
                         f"{loc}: CPD {spec.variable}: 'family' must be a mapping with a 'family' "
-                        "name (schema_version 2)"
+                        "name and, if given, a list of 'parents' names (schema_version 2)"
                     )
                 families[f"{section}/{spec.variable}"] = dict(family)
     return WBTModel(cpds=cpds, metadata=dict(metadata), families=families)
