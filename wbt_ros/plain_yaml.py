@@ -4,7 +4,8 @@ alias expansion, bounded nesting, and every failure one line.
 YAML aliases let a 566-byte file stand for gigabytes once a reader walks it (the "billion
 laughs": each ``*alias`` repeats a whole list), and deep nesting is worse still for libyaml:
 its composer recurses in C (100,000 nested ``[`` crashed the interpreter with SIGSEGV) and its
-parser slows quadratically with depth (the same file took 5 minutes).  So the text is first
+parser slows quadratically with depth (the same file took 5 minutes to parse; PyYAML 6.0.3 with
+libyaml, tried once on the development machine).  So the text is first
 streamed through the parser's *events*, counting the nodes it stands for with every alias
 expanded; it stops at the first node deeper than :data:`MAX_DEPTH`, at the first alias of an
 anchor still open (a recursive structure) and as soon as the expanded count passes
