@@ -80,7 +80,7 @@ setup(
     python_requires=">=3.11",
     packages=find_packages(include=["wbt_ros", "wbt_ros.*", "msg_adapters", "msg_adapters.*"]),
     # the report's prose (wbt report), read with importlib.resources like wbt_ros/shipped/
-    package_data={"wbt_ros.fitting": ["templates/*.md"]},
+    package_data={"wbt_ros.fitting.report": ["templates/*.md"]},
     install_requires=["numpy>=1.26", "PyYAML>=6"],  # the engine's runtime needs only these two
     extras_require=EXTRAS,
     data_files=[

@@ -40,10 +40,10 @@ STAGES = ("model only", "model + baselines", "+ selected families")
 
 def _load(args):
     if args.data:
-        from wbt_ros.fitting.study_data import load_events
+        from wbt_ros.fitting.data.study_data import load_events
 
         return load_events(args.data), f"study data {args.data}"
-    from wbt_ros.fitting.synthetic import sample_event_log
+    from wbt_ros.fitting.data.synthetic import sample_event_log
     from wbt_ros.model import random_model
 
     rng = np.random.default_rng(0)
@@ -60,8 +60,8 @@ def measure(args) -> dict:
     import scipy.special  # noqa: F401
     import sklearn.linear_model  # noqa: F401
 
-    from wbt_ros.fitting.evaluate import EvaluationConfig, evaluate
-    from wbt_ros.fitting.selection import choices_from_model
+    from wbt_ros.fitting.evaluation.evaluate import EvaluationConfig, evaluate
+    from wbt_ros.fitting.selection.cpd_selection import choices_from_model
     from wbt_ros.model import load_model
 
     t0, c0 = time.perf_counter(), time.process_time()

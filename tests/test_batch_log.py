@@ -8,8 +8,8 @@ import pandas as pd  # noqa: E402 -- after the importorskip
 
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
-from wbt_ros.fitting.batch_log import filter_log, filter_log_meta
-from wbt_ros.fitting.synthetic import sample_event_log
+from wbt_ros.fitting.data.batch_log import filter_log, filter_log_meta
+from wbt_ros.fitting.data.synthetic import sample_event_log
 from wbt_ros.model.model_file import random_model
 
 

@@ -17,18 +17,18 @@ import pandas as pd  # noqa: E402 -- after the importorskip
 from wbt_ros.cli import main
 from wbt_ros.engine import BeliefTracker, CompiledModel
 from wbt_ros.engine import belief as B
-from wbt_ros.fitting import metrics as M
-from wbt_ros.fitting.evaluate import DOCUMENTED_KEYS, EvaluationConfig, evaluate
-from wbt_ros.fitting.event_arrays import EventArrays
-from wbt_ros.fitting.event_log import write_event_log
-from wbt_ros.fitting.fit import fit_counts, log_likelihood
-from wbt_ros.fitting.fold_models import count_layout, model_from_counts
-from wbt_ros.fitting.folds import grouped_folds
-from wbt_ros.fitting.one_step import one_step
-from wbt_ros.fitting.open_loop import open_loop
-from wbt_ros.fitting.predictions import ScoredRows
-from wbt_ros.fitting.structures import O_DBN, R_DBN, Prior, count_matrix, loglik_from_counts
-from wbt_ros.fitting.synthetic import sample_event_log
+from wbt_ros.fitting.crossval import metrics as M
+from wbt_ros.fitting.crossval.fold_models import count_layout, model_from_counts
+from wbt_ros.fitting.crossval.folds import grouped_folds
+from wbt_ros.fitting.crossval.one_step import one_step
+from wbt_ros.fitting.crossval.open_loop import open_loop
+from wbt_ros.fitting.crossval.predictions import ScoredRows
+from wbt_ros.fitting.data.event_arrays import EventArrays
+from wbt_ros.fitting.data.event_log import write_event_log
+from wbt_ros.fitting.data.synthetic import sample_event_log
+from wbt_ros.fitting.estimators.fit import fit_counts, log_likelihood
+from wbt_ros.fitting.estimators.structures import O_DBN, R_DBN, Prior, count_matrix, loglik_from_counts
+from wbt_ros.fitting.evaluation.evaluate import DOCUMENTED_KEYS, EvaluationConfig, evaluate
 from wbt_ros.model import load_model, random_model
 from wbt_ros.paths import DEFAULT_MODEL
 
@@ -297,7 +297,7 @@ def test_wbt_evaluate_bad_input_is_one_line(tmp_path, capsys):
 
 @needs_study
 def test_study_evaluation_scores_every_event_with_a_previous_state_and_names_its_data():
-    from wbt_ros.fitting.study_data import load_study
+    from wbt_ros.fitting.data.study_data import load_study
 
     df = load_study(study_dir())
     result = evaluate(df, EvaluationConfig(repeats=3, seed=0), data_path=str(study_dir()))
@@ -316,7 +316,7 @@ def test_study_evaluation_scores_every_event_with_a_previous_state_and_names_its
 def test_numpy_logistic_baseline_equals_scikit_learn(card):
     from sklearn.linear_model import LogisticRegression
 
-    from wbt_ros.fitting.baseline_logistic import _design, _probs, fit_logistic
+    from wbt_ros.fitting.baselines.logistic import _design, _probs, fit_logistic
 
     rng = np.random.default_rng(card)
     n = 150

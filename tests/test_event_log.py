@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 import pandas as pd  # noqa: E402 -- after the importorskip
 
-from wbt_ros.fitting.event_log import (
+from wbt_ros.fitting.data.event_log import (
     COLUMNS,
     EventLogError,
     format_event_log,
@@ -19,7 +19,7 @@ from wbt_ros.fitting.event_log import (
     validate_events,
     write_event_log,
 )
-from wbt_ros.fitting.transitions import (
+from wbt_ros.fitting.estimators.transitions import (
     count_tensor,
     initial_states,
     o_other_transitions,

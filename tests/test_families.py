@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from wbt_ros.engine import BeliefTracker
-from wbt_ros.fitting import families as FAM
-from wbt_ros.fitting import selection as SEL
-from wbt_ros.fitting.evaluate import EvaluationConfig, evaluate
-from wbt_ros.fitting.event_arrays import EventArrays
-from wbt_ros.fitting.metrics import per_fold_auc
-from wbt_ros.fitting.synthetic import sample_event_log
+from wbt_ros.fitting.crossval.metrics import per_fold_auc
+from wbt_ros.fitting.data.event_arrays import EventArrays
+from wbt_ros.fitting.data.synthetic import sample_event_log
+from wbt_ros.fitting.estimators import families as FAM
+from wbt_ros.fitting.evaluation.evaluate import EvaluationConfig, evaluate
+from wbt_ros.fitting.selection import cpd_selection as SEL
 from wbt_ros.model import load_model, random_model
 from wbt_ros.model.definition import CPDSpec
 from wbt_ros.model.model_file import ModelFileError, WBTModel, model_from_dict
@@ -89,7 +89,7 @@ def test_per_fold_auc_is_the_mean_of_the_folds_own_aucs():
     y = np.array([1, 1, 0, 0, 1, 1, 0, 0])
     fold = np.array([0, 0, 0, 0, 1, 1, 1, 1])
     assert per_fold_auc(p, y, fold) == 1.0
-    from wbt_ros.fitting.metrics import auc
+    from wbt_ros.fitting.crossval.metrics import auc
 
     assert auc(np.array([0.9, 0.1, 0.3, 0.2]), np.array([1, 1, 0, 0])) < 1.0
 
@@ -243,7 +243,7 @@ def test_fitted_utility_equals_pgmpy_bdeu_on_a_utility_column():
     from pgmpy.estimators import BayesianEstimator
     from pgmpy.models import DiscreteBayesianNetwork
 
-    from wbt_ros.fitting.fitted_utility import smoothed_utility
+    from wbt_ros.fitting.estimators.fitted_utility import smoothed_utility
 
     counts = np.array([3, 23, 71, 98, 86, 18])
     w = np.repeat(np.arange(6), counts)
@@ -258,8 +258,8 @@ def test_fitted_utility_equals_pgmpy_bdeu_on_a_utility_column():
 
 @needs_study
 def test_on_the_study_the_fitted_utility_reproduces_the_lowest_bin_exception():
-    from wbt_ros.fitting.fitted_utility import fitted_utility_facts
-    from wbt_ros.fitting.study_data import load_events
+    from wbt_ros.fitting.data.study_data import load_events
+    from wbt_ros.fitting.estimators.fitted_utility import fitted_utility_facts
 
     ev = EventArrays.from_log(load_events(study_dir()))
     facts = fitted_utility_facts(load_model(DEFAULT_MODEL), ev)

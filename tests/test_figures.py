@@ -11,7 +11,7 @@ pytest.importorskip("matplotlib", reason="matplotlib (optional group 'fit') is n
 
 from wbt_ros.cli import main
 from wbt_ros.engine import CompiledModel, policy_cost_sweep, prior, scooter_curve
-from wbt_ros.fitting.figures import DEFAULT_COSTS, plot_inference, plot_policy, policy_facts
+from wbt_ros.fitting.report.figures import DEFAULT_COSTS, plot_inference, plot_policy, policy_facts
 from wbt_ros.model import random_model, save_model
 from wbt_ros.model.definition import ACTION_STATES
 

@@ -13,9 +13,9 @@ pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not insta
 pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
 
 from wbt_ros.cli import main
-from wbt_ros.fitting.event_log import read_event_log
-from wbt_ros.fitting.fit import fit_counts, fit_model, log_likelihood
-from wbt_ros.fitting.transitions import training_tables
+from wbt_ros.fitting.data.event_log import read_event_log
+from wbt_ros.fitting.estimators.fit import fit_counts, fit_model, log_likelihood
+from wbt_ros.fitting.estimators.transitions import training_tables
 from wbt_ros.model import load_model
 from wbt_ros.model.definition import SECTIONS
 from wbt_ros.paths import DEFAULT_MODEL
@@ -156,7 +156,7 @@ def test_wbt_fit_bad_log_is_one_line(tmp_path, capsys):
 @needs_study
 def test_shipped_default_model_is_reproduced_by_fitting_the_study():
     """params/default_model.yaml must be what `wbt fit` gives on the study data (not stale)."""
-    from wbt_ros.fitting.study_data import load_study
+    from wbt_ros.fitting.data.study_data import load_study
 
     shipped = load_model(DEFAULT_MODEL)
     meta = shipped.metadata
@@ -171,7 +171,7 @@ def test_shipped_default_model_is_reproduced_by_fitting_the_study():
 
 @needs_study
 def test_pgmpy_and_counts_agree_on_the_study():
-    from wbt_ros.fitting.study_data import load_study
+    from wbt_ros.fitting.data.study_data import load_study
 
     df = load_study(study_dir())
     tables = training_tables(df)
@@ -196,7 +196,7 @@ def test_study_model_shows_the_papers_effects():
 
 
 def test_authors_proxy_tables_are_read_by_hand():
-    from wbt_ros.fitting.transitions import proxy_other_tables
+    from wbt_ros.fitting.estimators.transitions import proxy_other_tables
 
     initial, r_other, o_other = proxy_other_tables(FIXTURES / "swap_small.csv")
     # ror_ow0, ror_ow1, ror_ow2 -> bins: (5, 6, 7) -> (3, 4, 5); (1, 1, 4.5) -> (0, 0, 3); (5, 6, 2) -> (3, 4, 0)
@@ -207,7 +207,7 @@ def test_authors_proxy_tables_are_read_by_hand():
 
 def test_compare_with_proxy_reports_identical_tables_as_zero_distance(tmp_path, small):
     """Our role-swap rows written as a proxy file must agree with themselves exactly."""
-    from wbt_ros.fitting.transitions import compare_other_wellbeing
+    from wbt_ros.fitting.estimators.transitions import compare_other_wellbeing
 
     # events_small: initial wO bins (3, 0); r_other (4, aR 0, 1); o_other has 3 rows -> only the
     # R-DBN table can be written as one proxy row per participant; use it and check the counts
@@ -222,8 +222,8 @@ def test_compare_with_proxy_reports_identical_tables_as_zero_distance(tmp_path, 
 
 @needs_study
 def test_role_swap_wo_tables_agree_with_authors_proxy():
-    from wbt_ros.fitting.study_data import load_study
-    from wbt_ros.fitting.transitions import compare_other_wellbeing
+    from wbt_ros.fitting.data.study_data import load_study
+    from wbt_ros.fitting.estimators.transitions import compare_other_wellbeing
 
     got = {a.section: a for a in compare_other_wellbeing(load_study(study_dir()), study_dir())}
     r = got["r_dbn"]
@@ -234,7 +234,7 @@ def test_role_swap_wo_tables_agree_with_authors_proxy():
 
 
 def test_prior_cross_validation_scores_each_held_out_participant_group():
-    from wbt_ros.fitting.fit import prior_cross_validation
+    from wbt_ros.fitting.estimators.fit import prior_cross_validation
 
     df = read_event_log(FIXTURES / "study_small_expected_events.csv")  # 3 riders
     got = prior_cross_validation(df, (("dirichlet", 1.0), ("bdeu", 20.0)), folds=3, repeats=1, seed=0)
@@ -248,7 +248,7 @@ def test_prior_cross_validation_scores_each_held_out_participant_group():
 
 
 def test_tables_without_rows_fall_back_to_the_prior():
-    from wbt_ros.fitting.event_log import parse_event_log
+    from wbt_ros.fitting.data.event_log import parse_event_log
 
     one_event = parse_event_log(
         "participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust\na,0,robot,yield,,,5,6\n"

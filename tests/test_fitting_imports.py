@@ -102,9 +102,9 @@ def test_the_cycle_finder_finds_a_cycle_through_three_modules_and_ignores_a_chai
 def test_the_graph_sees_relative_and_function_local_imports():
     graph = import_graph()
     # module level, relative: the baselines' features use the engine's kernel numbering
-    assert "wbt_ros.engine.kernel_layout" in graph["wbt_ros.fitting.baseline_features"]
+    assert "wbt_ros.engine.kernel_layout" in graph["wbt_ros.fitting.baselines.features"]
     # ``from . import metrics as M`` names the module, not only the package
-    assert "wbt_ros.fitting.metrics" in graph["wbt_ros.fitting.scoring"]
+    assert "wbt_ros.fitting.crossval.metrics" in graph["wbt_ros.fitting.crossval.scoring"]
 
 
 def test_fitting_modules_import_each_other_without_a_cycle():
@@ -115,7 +115,7 @@ def test_fitting_modules_import_each_other_without_a_cycle():
 def test_the_kernel_layout_lives_with_the_engine_and_knows_nothing_of_fitting():
     graph = import_graph()
     assert not any(m.startswith(FITTING) for m in graph["wbt_ros.engine.kernel_layout"])
-    assert "wbt_ros.engine.kernel_layout" in graph["wbt_ros.fitting.event_arrays"]
+    assert "wbt_ros.engine.kernel_layout" in graph["wbt_ros.fitting.data.event_arrays"]
 
 
 def _local_imports_without_a_reason(path: Path) -> list[str]:
@@ -157,7 +157,7 @@ def test_what_a_light_install_imports_from_fitting_loads_neither_pandas_nor_matp
     """cli/common.py and `wbt simulate` import these without the 'fit' extra (the reason for
     event_log's and figures' local imports)."""
     code = (
-        "import sys, wbt_ros.fitting.event_log, wbt_ros.simulation.figure, wbt_ros.cli.common; "
+        "import sys, wbt_ros.fitting.data.event_log, wbt_ros.simulation.figure, wbt_ros.cli.common; "
         "print(sorted(m for m in ('pandas', 'matplotlib', 'scipy', 'pgmpy') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

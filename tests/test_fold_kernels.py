@@ -14,19 +14,19 @@ pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not insta
 pytest.importorskip("scipy", reason="scipy (optional group 'fit') is not installed")
 
 from wbt_ros.engine import CompiledModel
-from wbt_ros.fitting import baseline_beta_reputation as BR
-from wbt_ros.fitting import baseline_logistic as LG
-from wbt_ros.fitting import baselines as BL
-from wbt_ros.fitting import fold_kernels as FK
-from wbt_ros.fitting import metrics as M
-from wbt_ros.fitting import selection as SEL
-from wbt_ros.fitting.event_arrays import EventArrays
-from wbt_ros.fitting.families import Candidate
-from wbt_ros.fitting.fold_models import count_layout, model_from_counts
-from wbt_ros.fitting.folds import grouped_folds
-from wbt_ros.fitting.predictions import SETTINGS, Predictions, ScoredRows, predict_fold, scored_positions
-from wbt_ros.fitting.structures import Prior, count_matrix
-from wbt_ros.fitting.synthetic import sample_event_log
+from wbt_ros.fitting.baselines import beta_reputation as BR
+from wbt_ros.fitting.baselines import held_out as BL
+from wbt_ros.fitting.baselines import logistic as LG
+from wbt_ros.fitting.crossval import fold_kernels as FK
+from wbt_ros.fitting.crossval import metrics as M
+from wbt_ros.fitting.crossval.fold_models import count_layout, model_from_counts
+from wbt_ros.fitting.crossval.folds import grouped_folds
+from wbt_ros.fitting.crossval.predictions import SETTINGS, Predictions, ScoredRows, predict_fold, scored_positions
+from wbt_ros.fitting.data.event_arrays import EventArrays
+from wbt_ros.fitting.data.synthetic import sample_event_log
+from wbt_ros.fitting.estimators.families import Candidate
+from wbt_ros.fitting.estimators.structures import Prior, count_matrix
+from wbt_ros.fitting.selection import cpd_selection as SEL
 from wbt_ros.model import random_model
 from wbt_ros.model.model_file import WBTModel
 

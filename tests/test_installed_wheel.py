@@ -85,12 +85,13 @@ def test_the_wheel_carries_the_shipped_files_and_one_version(installed):
         "wbt_ros/shipped/bag_replays/demo/demo_0.mcap",
         "wbt_ros/shipped/bag_replays/demo/metadata.yaml",
         "wbt_ros/shipped/bag_replays/demo.golden.json",
-        "wbt_ros/fitting/templates/reproduction.md",
+        "wbt_ros/fitting/report/templates/reproduction.md",
     ):
         assert shipped in names, shipped
     # the report template is found in site-packages, as wbt report reads it
     probe_template = (
-        "from wbt_ros.fitting.markdown_template import Blocks; print(len(Blocks.packaged('reproduction.md').names()))"
+        "from wbt_ros.fitting.report.markdown_template import Blocks; "
+        "print(len(Blocks.packaged('reproduction.md').names()))"
     )
     assert int(_run([bin_dir / "python", "-c", probe_template], work).stdout) > 10
     paths = _run([bin_dir / "python", "-m", "wbt_ros.paths"], work).stdout

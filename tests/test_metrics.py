@@ -10,8 +10,8 @@ import pytest
 pytest.importorskip("sklearn", reason="scikit-learn (optional group 'fit') is not installed")
 from sklearn.metrics import roc_auc_score
 
-from wbt_ros.fitting import metrics as M
-from wbt_ros.fitting.paper_protocol import sorted_match_accuracy, sorted_match_count
+from wbt_ros.fitting.crossval import metrics as M
+from wbt_ros.fitting.paper.protocol import sorted_match_accuracy, sorted_match_count
 
 
 def one_hot(bins, card=6):
@@ -103,11 +103,11 @@ def test_sorted_match_count_equals_sorting_and_comparing(seed):
 def test_protocol_marginals_equal_brute_force_enumeration_of_the_scooter_network():
     """The protocol samples from P(w[k]), P(t[k]), P(i[k]) of the 2-slice network with aR uniform."""
     from wbt_ros.engine import CompiledModel
-    from wbt_ros.fitting.event_arrays import EventArrays
-    from wbt_ros.fitting.fold_models import count_layout
-    from wbt_ros.fitting.paper_protocol import network_marginals
-    from wbt_ros.fitting.structures import ROOTS, Prior, count_matrix, cpd_from_counts
-    from wbt_ros.fitting.synthetic import sample_event_log
+    from wbt_ros.fitting.crossval.fold_models import count_layout
+    from wbt_ros.fitting.data.event_arrays import EventArrays
+    from wbt_ros.fitting.data.synthetic import sample_event_log
+    from wbt_ros.fitting.estimators.structures import ROOTS, Prior, count_matrix, cpd_from_counts
+    from wbt_ros.fitting.paper.protocol import network_marginals
     from wbt_ros.model import random_model
 
     rng = np.random.default_rng(3)

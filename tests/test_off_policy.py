@@ -10,8 +10,8 @@ pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not insta
 
 from wbt_ros.cli import main
 from wbt_ros.engine import CompiledModel
-from wbt_ros.fitting.off_policy import OPEConfig, decisions_of, evaluate_policies, outcome_model
-from wbt_ros.fitting.synthetic import sample_event_log
+from wbt_ros.fitting.data.synthetic import sample_event_log
+from wbt_ros.fitting.off_policy.estimates import OPEConfig, decisions_of, evaluate_policies, outcome_model
 from wbt_ros.model import load_model
 from wbt_ros.model.definition import BIN_VALUES
 from wbt_ros.paths import DEFAULT_MODEL, study_data_dir
@@ -74,7 +74,7 @@ def test_trip_end_weights_need_both_decisions_to_match(synthetic):
 
 @needs_study
 def test_study_off_policy_runs_held_out_and_is_json_ready():
-    from wbt_ros.fitting.study_data import load_events
+    from wbt_ros.fitting.data.study_data import load_events
 
     res = evaluate_policies(load_events(STUDY), load_model(DEFAULT_MODEL), OPEConfig(bootstrap=100))
     assert res["meta"]["riders"] == 299 and res["meta"]["decisions"] == 598
@@ -97,7 +97,7 @@ def test_cli_off_policy(tmp_path, capsys):
 def test_report_appends_the_off_policy_section(tmp_path):
     pytest.importorskip("matplotlib", reason="matplotlib (optional group 'fit') is not installed")
     pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
-    from wbt_ros.fitting.event_log import write_event_log
+    from wbt_ros.fitting.data.event_log import write_event_log
     from wbt_ros.model.model_file import random_model, save_model
 
     rng = np.random.default_rng(8)
@@ -121,8 +121,8 @@ def test_report_appends_the_off_policy_section(tmp_path):
 def test_sequential_doubly_robust_trip_end_recovers_the_true_value(synthetic):
     """Truth: the true model rolled from each rider's measured state through both decisions."""
     from wbt_ros.engine import batch
-    from wbt_ros.fitting.off_policy import _arrays, policy_probability
-    from wbt_ros.fitting.off_policy_trip import _Trip
+    from wbt_ros.fitting.off_policy.estimates import _arrays, policy_probability
+    from wbt_ros.fitting.off_policy.trip import _Trip
 
     model, df, res = synthetic
     cm = CompiledModel.from_model(model)

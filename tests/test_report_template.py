@@ -1,4 +1,4 @@
-"""The report template and its renderer (wbt_ros/fitting/markdown_template.py, templates/).
+"""The report template and its renderer (wbt_ros/fitting/report/markdown_template.py, report/templates/).
 
 The report's text itself is pinned by regenerating docs/REPRODUCTION.md byte for byte
 (`wbt report --force`), and its data-dependence by tests/test_evaluate.py (another data set,
@@ -13,11 +13,11 @@ from pathlib import Path
 
 import pytest
 
-from wbt_ros.fitting import paper_figures
-from wbt_ros.fitting.markdown_template import Blocks, TemplateError
+from wbt_ros.fitting.paper import reported
+from wbt_ros.fitting.report.markdown_template import Blocks, TemplateError
 
 REPO = Path(__file__).resolve().parents[1]
-TEMPLATES = REPO / "wbt_ros" / "fitting" / "templates"
+TEMPLATES = REPO / "wbt_ros" / "fitting" / "report" / "templates"
 
 SOURCE = """::: # a comment, dropped
 ::: head
@@ -86,9 +86,9 @@ def test_the_template_and_its_filler_write_no_count_or_paper_figure_by_hand():
     sources = {p: p.read_text(encoding="utf-8") for p in sorted(TEMPLATES.glob("*.md"))}
     for path in sorted((REPO / "wbt_ros" / "fitting").glob("*report*.py")):
         sources[path] = path.read_text(encoding="utf-8")
-    paper = [f"{v:.2f}" for v in paper_figures.PAPER_LOGLIK.values()]
-    paper += [f"{100 * v:.0f} %" for v in paper_figures.PAPER_ACCURACY.values()]
-    paper += [f"{paper_figures.PAPER_LOW_WELLBEING_UNYIELD:g}"]
+    paper = [f"{v:.2f}" for v in reported.PAPER_LOGLIK.values()]
+    paper += [f"{100 * v:.0f} %" for v in reported.PAPER_ACCURACY.values()]
+    paper += [f"{reported.PAPER_LOW_WELLBEING_UNYIELD:g}"]
     counts = _committed_counts()
     assert counts, "no counts read"
     offenders = []
@@ -107,8 +107,8 @@ def test_a_report_without_the_selected_model_leaves_no_trace_of_its_sections(tmp
     import numpy as np
 
     from wbt_ros.cli import main
-    from wbt_ros.fitting.event_log import write_event_log
-    from wbt_ros.fitting.synthetic import sample_event_log
+    from wbt_ros.fitting.data.event_log import write_event_log
+    from wbt_ros.fitting.data.synthetic import sample_event_log
     from wbt_ros.model import random_model, save_model
 
     rng = np.random.default_rng(12)

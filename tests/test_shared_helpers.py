@@ -1,4 +1,4 @@
-"""Helpers written once (wbt_ros/files.py, wbt_ros/rcl_errors.py, fitting/paper_figures.py,
+"""Helpers written once (wbt_ros/files.py, wbt_ros/rcl_errors.py, fitting/paper/reported.py,
 the engine's objectives) and guards that keep them that way."""
 
 from __future__ import annotations
@@ -116,15 +116,15 @@ def test_cli_objective_choices_are_the_engines(capsys):
 
 
 def test_the_papers_figures_are_written_in_one_module_only():
-    """Literal copies elsewhere drift; use wbt_ros.fitting.paper_figures (PAPER_LOGLIK, PAPER_ACCURACY)."""
-    from wbt_ros.fitting.paper_figures import PAPER_LOGLIK
+    """Literal copies elsewhere drift; use wbt_ros.fitting.paper.reported (PAPER_LOGLIK, PAPER_ACCURACY)."""
+    from wbt_ros.fitting.paper.reported import PAPER_LOGLIK
 
     literals = [re.escape(f"{v:.1f}") for v in PAPER_LOGLIK.values()]
     pattern = re.compile("|".join(rf"{lit}\d*" for lit in literals))
     offenders = []
     sources = sorted((REPO / "wbt_ros").rglob("*.py")) + sorted((REPO / "wbt_ros").rglob("templates/*.md"))
     for path in sources:
-        if path.name == "paper_figures.py":
+        if path.relative_to(REPO).as_posix() == "wbt_ros/fitting/paper/reported.py":
             continue
         for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
             if pattern.search(line):
@@ -134,7 +134,9 @@ def test_the_papers_figures_are_written_in_one_module_only():
 
 def test_the_evaluation_records_the_papers_figures_from_that_module():
     pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
-    from wbt_ros.fitting import evaluate, paper_figures, structure_loglik
+    from wbt_ros.fitting.evaluation import evaluate
+    from wbt_ros.fitting.paper import reported
+    from wbt_ros.fitting.selection import structure_loglik
 
-    assert structure_loglik.PAPER_LOGLIK is paper_figures.PAPER_LOGLIK
-    assert evaluate.PAPER_ACCURACY is paper_figures.PAPER_ACCURACY
+    assert structure_loglik.PAPER_LOGLIK is reported.PAPER_LOGLIK
+    assert evaluate.PAPER_ACCURACY is reported.PAPER_ACCURACY

@@ -14,8 +14,8 @@ pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not insta
 pytest.importorskip("scipy", reason="scipy (optional group 'fit') is not installed")
 
 from wbt_ros.cli import main
-from wbt_ros.fitting.event_log import parse_event_log
-from wbt_ros.fitting.stats import format_table, paper_tests
+from wbt_ros.fitting.data.event_log import parse_event_log
+from wbt_ros.fitting.paper.stats import format_table, paper_tests
 
 FIXTURES = Path(__file__).parent / "fixtures"
 
@@ -111,7 +111,7 @@ def test_table_puts_ours_beside_the_papers(results):
 
 @needs_study
 def test_study_figures_come_close_to_the_papers():
-    from wbt_ros.fitting.study_data import load_study
+    from wbt_ros.fitting.data.study_data import load_study
 
     results = paper_tests(load_study(study_dir()))
     for r in results:

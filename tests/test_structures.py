@@ -1,6 +1,6 @@
 """The scored structures of the evaluation are the model definition's, i.e. the paper's.
 
-``wbt_ros/fitting/structures.py`` derives them from ``wbt_ros/model/definition.py``; this test
+``wbt_ros/fitting/estimators/structures.py`` derives them from ``wbt_ros/model/definition.py``; this test
 states the paper's final structures once more (IJCAI-25, the two 2-slice DBNs) so that a change
 of the definition cannot pass unnoticed.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pytest
 
-from wbt_ros.fitting.structures import ALTERNATIVES, O_DBN, R_DBN, ROOTS, edit_edges
+from wbt_ros.fitting.estimators.structures import ALTERNATIVES, O_DBN, R_DBN, ROOTS, edit_edges
 from wbt_ros.model.definition import CPDSpec
 
 PAPER_ROOTS = (CPDSpec("t[k-1]", ()), CPDSpec("w[k-1]", ("t[k-1]",)))

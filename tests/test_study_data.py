@@ -11,8 +11,8 @@ pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not insta
 import pandas as pd  # noqa: E402 -- after the importorskip
 
 from wbt_ros.cli import main
-from wbt_ros.fitting.event_log import EventLogError, read_event_log
-from wbt_ros.fitting.study_data import StudyDataError, load_events, load_study
+from wbt_ros.fitting.data.event_log import EventLogError, read_event_log
+from wbt_ros.fitting.data.study_data import StudyDataError, load_events, load_study
 
 FIXTURES = Path(__file__).parent / "fixtures"
 STUDY_SMALL = FIXTURES / "study_small.csv"

@@ -7,9 +7,9 @@ import pytest
 
 pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 
-from wbt_ros.fitting.event_log import format_event_log, parse_event_log
-from wbt_ros.fitting.fit import fit_counts
-from wbt_ros.fitting.synthetic import likert_in_bin, sample_event_log, sample_states
+from wbt_ros.fitting.data.event_log import format_event_log, parse_event_log
+from wbt_ros.fitting.data.synthetic import likert_in_bin, sample_event_log, sample_states
+from wbt_ros.fitting.estimators.fit import fit_counts
 from wbt_ros.model import likert_to_bins, random_model
 from wbt_ros.model.definition import LIKERT_EDGES
 

@@ -1,6 +1,6 @@
 """The files a figure command writes: a PNG and, beside it, the CSV of the plotted numbers.
 
-Shared by the paper figures (``wbt plot``, :mod:`wbt_ros.fitting.figures`) and the trade-off
+Shared by the paper figures (``wbt plot``, :mod:`wbt_ros.fitting.report.figures`) and the trade-off
 curve (``wbt simulate --sweep``, :mod:`wbt_ros.simulation.figure`).  Both files are written
 atomically and an existing one is replaced only with ``force``; the PNG carries fixed metadata,
 so the same numbers give the same bytes (reviewable diffs of docs/figures).  matplotlib (the

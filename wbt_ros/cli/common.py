@@ -54,8 +54,8 @@ def data_path(args):
 def load_data(args):
     """(path, tidy event DataFrame) from ``--data``; loader faults become one-line CLIErrors."""
     # imported on use: keeps numpy out of `wbt --help`
-    from ..fitting.event_log import EventLogError
-    from ..fitting.study_data import load_events
+    from ..fitting.data.event_log import EventLogError
+    from ..fitting.data.study_data import load_events
 
     path = data_path(args)
     try:

@@ -29,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     # imported on use: keeps numpy out of `wbt --help`
-    from ..fitting.event_log import write_event_log
+    from ..fitting.data.event_log import write_event_log
 
     out = Path(args.out)
     if out.exists() and not args.force:

@@ -52,7 +52,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def prior_from_args(args):
     # imported on use: keeps numpy out of `wbt --help`
-    from ..fitting.structures import Prior
+    from ..fitting.estimators.structures import Prior
 
     if args.prior == "bdeu" and args.alpha is not None:
         raise CLIError("--alpha applies to --prior dirichlet; use --ess with bdeu")
@@ -96,7 +96,7 @@ def canonical_command(args, data) -> str:
 def selected_choices(name):
     """The CPD families of ``--selected`` (None for 'none')."""
     # imported on use: keeps numpy out of `wbt --help`
-    from ..fitting.selection import choices_from_model
+    from ..fitting.selection.cpd_selection import choices_from_model
     from ..model import load_model
 
     if name is None or str(name).lower() == "none":
@@ -112,8 +112,8 @@ def run(args) -> int:
     # imported on use: keeps numpy, json (~2 ms each) out of `wbt --help`
     import json
 
-    from ..fitting.evaluate import EvaluationConfig, evaluate
-    from ..fitting.evaluation_summary import format_summary
+    from ..fitting.evaluation.evaluate import EvaluationConfig, evaluate
+    from ..fitting.evaluation.summary import format_summary
     from ..model.model_file import write_atomic
 
     if args.json and Path(args.json).exists() and not args.force:

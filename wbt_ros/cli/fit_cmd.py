@@ -64,9 +64,9 @@ def run(args) -> int:
     import datetime
     from importlib.metadata import PackageNotFoundError, version
 
-    from ..fitting.fit import fit_model
-    from ..fitting.study_data import data_source
-    from ..fitting.transitions import transition_counts
+    from ..fitting.data.study_data import data_source
+    from ..fitting.estimators.fit import fit_model
+    from ..fitting.estimators.transitions import transition_counts
     from ..model.model_file import save_model
 
     out = Path(args.out)

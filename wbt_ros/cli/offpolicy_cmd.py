@@ -47,8 +47,8 @@ def run(args) -> int:
     import json
 
     from ..engine.lookahead import MAX_HORIZON
-    from ..fitting.off_policy import OPEConfig, evaluate_policies, every_decision_stated
-    from ..fitting.off_policy_report import findings, table_lines
+    from ..fitting.off_policy.estimates import OPEConfig, evaluate_policies, every_decision_stated
+    from ..fitting.report.off_policy_section import findings, table_lines
     from ..model import load_model
     from ..model.model_file import write_atomic
 

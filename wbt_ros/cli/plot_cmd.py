@@ -34,7 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     # imported on use: keeps numpy out of `wbt --help`
-    from ..fitting.figures import plot_inference, plot_policy
+    from ..fitting.report.figures import plot_inference, plot_policy
     from ..model import load_model
 
     if args.events < 1:

@@ -55,9 +55,9 @@ def _label(path, root) -> str:
 
 def run(args) -> int:
     # imported on use: keeps numpy out of `wbt --help`
-    from ..fitting.evaluate import EvaluationConfig
-    from ..fitting.report import make_report
-    from ..fitting.structures import Prior
+    from ..fitting.estimators.structures import Prior
+    from ..fitting.evaluation.evaluate import EvaluationConfig
+    from ..fitting.report.reproduction import make_report
     from ..model import load_model
 
     data_label = f"${STUDY_DATA_ENV}" if args.data is None else str(args.data)

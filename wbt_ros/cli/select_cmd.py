@@ -55,9 +55,9 @@ def run(args) -> int:
 
     from threadpoolctl import threadpool_limits
 
-    from ..fitting.event_arrays import EventArrays
-    from ..fitting.selection import choices_of, fit_chosen, select, selection_table
-    from ..fitting.study_data import data_sha256
+    from ..fitting.data.event_arrays import EventArrays
+    from ..fitting.data.study_data import data_sha256
+    from ..fitting.selection.cpd_selection import choices_of, fit_chosen, select, selection_table
     from ..model import load_model
     from ..model.model_file import save_model, write_atomic
 

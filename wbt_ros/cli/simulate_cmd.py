@@ -129,7 +129,7 @@ def contributors_of(args):
         raise CLIError(f"--contributors must be alternating, random, log:FILE or bag:FILE, got {spec!r}")
     # imported on use: keeps numpy, mcap ('bags' extra) out of `wbt --help`
     from ..bags.mcap_io import BagError
-    from ..fitting.event_log import EventLogError
+    from ..fitting.data.event_log import EventLogError
     from ..simulation.sources import contributors_from_bag, contributors_from_log
 
     try:

@@ -32,7 +32,7 @@ def run(args) -> int:
     # imported on use: keeps numpy, json (~2 ms each) out of `wbt --help`
     import json
 
-    from ..fitting.stats import format_table, paper_tests
+    from ..fitting.paper.stats import format_table, paper_tests
     from ..model.model_file import write_atomic
 
     if args.json and Path(args.json).exists() and not args.force:

@@ -1,6 +1,6 @@
 """The fitted model as a generative rider: latent w, t, wO, intentions and self-reports.
 
-The story is the one the model was fitted on (and :mod:`wbt_ros.fitting.synthetic` samples):
+The story is the one the model was fitted on (and :mod:`wbt_ros.fitting.data.synthetic` samples):
 the state before the first event is drawn from the initial slice; a scooter event draws the
 intention from ``P(i | w[k-1])``, then ``t[k] | t[k-1], aR, al`` and ``w[k] | w[k-1], al, t[k]``
 and ``wO[k] | wO[k-1], aR``; a robot event draws ``t[k] | t[k-1]``, ``w[k] | w[k-1], aO, t[k]``

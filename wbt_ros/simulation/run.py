@@ -9,7 +9,7 @@ would believe; the rider is the model itself (:mod:`.rider`).
 
 What this measures and what not: the simulated rider *is* the fitted model, so the results
 say what each policy does if the model is right.  Whether the model is right about riders is
-what the off-policy evaluation on the study (:mod:`wbt_ros.fitting.off_policy`) asks.
+what the off-policy evaluation on the study (:mod:`wbt_ros.fitting.off_policy.estimates`) asks.
 """
 
 from __future__ import annotations

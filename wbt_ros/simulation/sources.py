@@ -35,7 +35,7 @@ def _fixed(sequences: list[list[tuple[int, int]]], source: str) -> Contributors:
 
 def contributors_from_log(path: str | os.PathLike) -> Contributors:
     """One sequence per participant of a tidy event log or the study folder/CSV."""
-    from ..fitting.study_data import load_events  # pandas (the 'fit' extra): a bag source needs none
+    from ..fitting.data.study_data import load_events  # pandas (the 'fit' extra): a bag source needs none
 
     df = load_events(path)
     sequences: dict[str, list] = {}

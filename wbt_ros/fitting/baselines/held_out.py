@@ -1,0 +1,113 @@
+"""Baselines scored on the same folds, events and metrics as the model: the drivers, and the index.
+
+The baselines, each in its own module (definitions and why they are built as they are):
+
+* ``persistence`` and ``majority`` (per condition): :mod:`.simple`;
+* ``logistic`` (multinomial logistic regression, solved in numpy): :mod:`.logistic`;
+* ``beta_reputation`` (trust only, after Guo and Yang 2020): :mod:`.beta_reputation`;
+
+with their shared inputs in :mod:`.features` and the prediction store they fill in
+:mod:`.store`.  This module fits them on each fold's training riders and yields a
+repeat's held-out predictions (:func:`repeat_predictions`, what the evaluation calls), and
+re-exports the public names above, so ``baselines.X`` names every baseline's parts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...model.definition import N_BINS
+from .beta_reputation import CUTS, FD_STEP, LOG_BOUND, BetaFolds, BetaReputation
+from .features import N_CONDITIONS, Features
+from .logistic import (
+    LR_FLOOR,
+    LogisticBaseline,
+    fit_logistic,
+    fit_logistic_counts,
+    fit_logistic_folds,
+    logistic,
+    logistic_folds,
+)
+from .simple import frequency_by_condition, persistence_bins, persistence_intention
+from .store import NAMES, PartialPredictions, ensure_store
+
+__all__ = [
+    "CUTS",
+    "FD_STEP",
+    "LOG_BOUND",
+    "LR_FLOOR",
+    "NAMES",
+    "N_CONDITIONS",
+    "BetaFolds",
+    "BetaReputation",
+    "Features",
+    "LogisticBaseline",
+    "PartialPredictions",
+    "ensure_store",
+    "fit_logistic",
+    "fit_logistic_counts",
+    "fit_logistic_folds",
+    "frequency_by_condition",
+    "logistic",
+    "logistic_folds",
+    "persistence_bins",
+    "persistence_intention",
+    "predict_fold",
+    "repeat_predictions",
+]
+
+
+def predict_fold(
+    feats: Features, ev, scored, fold_of_group: np.ndarray, f: int, store: dict, beta: BetaReputation, warm: dict
+) -> None:
+    """Fit every baseline but the logistic regression (:class:`LogisticBaseline`, all folds at
+    once) on the riders outside fold ``f`` and predict its scored events.
+
+    ``store[(name, setting)]`` is a :class:`PartialPredictions` over the scored rows, filled
+    in place fold by fold.
+    """
+    in_test = {k: fold_of_group[ev.group[getattr(scored, k)]] == f for k in ("w", "t", "i")}
+    ensure_store(store, scored)
+    for key, truth, prev in (("w", ev.w, ev.w_prev), ("t", ev.t, ev.t_prev)):
+        rows = getattr(scored, key)
+        test, train = rows[in_test[key]], rows[~in_test[key]]
+        mask = in_test[key]
+        getattr(store[("persistence", "one_step")], key)[mask] = persistence_bins(prev[test], prev[train], truth[train])
+        freq = frequency_by_condition(feats.condition[test], feats.condition[train], truth[train], N_CONDITIONS, N_BINS)
+        getattr(store[("majority", "one_step")], key)[mask] = freq
+        getattr(store[("majority", "open_loop")], key)[mask] = freq
+        if key == "t" and beta is not None:
+            for setting in ("one_step", "open_loop"):
+                store[("beta_reputation", setting)].t[mask] = beta.fit_predict(ev, feats, train, test, setting)
+    rows = scored.i
+    mask = in_test["i"]
+    test, train = rows[mask], rows[~mask]
+    y = ev.intention
+    if len(rows):
+        store[("persistence", "one_step")].i[mask] = persistence_intention(
+            feats.prev_intention[test], feats.prev_intention[train], y[train]
+        )
+        cond_te, cond_tr = feats.prev_condition[test] + 1, feats.prev_condition[train] + 1
+        freq = frequency_by_condition(cond_te, cond_tr, y[train], N_CONDITIONS + 1, 2)[:, 1]
+        store[("majority", "one_step")].i[mask] = freq
+        store[("majority", "open_loop")].i[mask] = freq
+
+
+def repeat_predictions(feats: Features, ev, scored, folds: list[np.ndarray], n_folds: int):
+    """Every baseline's held-out predictions, repeat by repeat, for the fold assignments ``folds``.
+
+    Yields one store ``{(name, setting): PartialPredictions}`` per repeat (the store is reused:
+    score it before asking for the next).  The logistic regressions of all repeats are fitted
+    first, in batches (:meth:`LogisticBaseline.fit_all`); the Beta fits run repeat by repeat,
+    each starting from the previous repeat's optimum.
+    """
+    logistic = LogisticBaseline(feats, ev, scored)
+    fitted = logistic.fit_all(folds, n_folds)
+    beta = BetaFolds(feats, ev, scored)
+    store: dict = {}
+    for r, fold_of_group in enumerate(folds):
+        for f in range(n_folds):
+            predict_fold(feats, ev, scored, fold_of_group, f, store, None, {})
+        logistic.fill(fitted[r], store)
+        beta.predict_repeat(fold_of_group, n_folds, store, scored)
+        yield store

@@ -1,0 +1,270 @@
+"""Held-out selection of structure x family x prior, CPD by CPD, and the model it picks.
+
+Why CPD by CPD: with every variable of a transition measured, the log-likelihood of a
+two-slice network is a sum over its CPDs, and each CPD is fitted on its own; so the best
+network under grouped cross-validation is the best candidate of every CPD.  Candidates
+(:func:`wbt_ros.fitting.estimators.families.candidates_for`) drop any subset of the engine's parents (a sub-structure of
+the paper's networks, compiled into the same table shape), use one of three families and one
+of several priors; the intention may also depend on the rider's previous stated intention
+``ip[k]`` (:data:`~wbt_ros.model.definition.INTENTION_WITH_PREVIOUS`).
+
+Folds are grouped by rider (no rider in both train and test), ``folds`` x ``repeats`` random
+splits; the score of a candidate is its held-out log-likelihood summed over a repeat's test
+folds, averaged over repeats.  For ``w[k]`` that is the log-likelihood of the measured w[k]
+given what the node knows before it sees t[k] (t[k] marginalised through the t[k] CPD chosen
+first, :data:`PREDICTIVE`): the CPD-level score given the measured t[k] rewards dropping
+parents (e.g. alignment) whose effect the node then misses when it predicts w[k] -- both are
+reported.  Caveat, said in the report: the model is then evaluated on
+splits of the same riders, so its held-out scores carry a small selection optimism (the best
+of ~20-70 low-dimensional candidates per CPD).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...model.definition import INTENTION_WITH_PREVIOUS, CPDSpec
+from ...model.model_file import WBTModel
+from ..crossval.folds import fold_test_counts, grouped_folds
+from ..estimators import families as FAM
+from ..estimators.structures import CountLayout, count_matrix, loglik_of_tables
+
+#: (model section, row-set key, the engine's spec) of every CPD the selection chooses.
+TARGETS: tuple[tuple[str, str, CPDSpec], ...] = (
+    ("initial", "initial", CPDSpec("t[k-1]", ())),
+    ("initial", "initial", CPDSpec("w[k-1]", ("t[k-1]",))),
+    ("r_dbn", "r", INTENTION_WITH_PREVIOUS),
+    ("r_dbn", "r", CPDSpec("t[k]", ("t[k-1]", "aR[k]", "al[k]"))),
+    ("r_dbn", "r", CPDSpec("w[k]", ("w[k-1]", "al[k]", "t[k]"))),
+    ("o_dbn", "o", CPDSpec("t[k]", ("t[k-1]",))),
+    ("o_dbn", "o", CPDSpec("w[k]", ("w[k-1]", "aO[k]", "t[k]"))),
+)
+#: Counts of w[k] against everything the node knows *before* it observes t[k] (the previous
+#: measured state and the event): the w[k] CPDs are chosen by the held-out log-likelihood of
+#: these rows with t[k] marginalised through the chosen t[k] CPD -- the quantity the node
+#: predicts and decides on -- rather than given the measured t[k].
+PREDICTIVE: dict[str, tuple[str, CPDSpec]] = {
+    "r_dbn": ("r", CPDSpec("w[k]", ("w[k-1]", "t[k-1]", "aR[k]", "al[k]"))),
+    "o_dbn": ("o", CPDSpec("w[k]", ("w[k-1]", "t[k-1]", "aO[k]"))),
+}
+#: The paper's choice per CPD (tabular, all its parents, BDeu ESS 20; intention without ip).
+PAPER_PARENTS = {("r_dbn", "i[k]"): ("w[k-1]",)}
+
+
+def paper_candidate(section: str, spec: CPDSpec, ess: float = 20.0) -> FAM.Candidate:
+    return FAM.Candidate("tabular", PAPER_PARENTS.get((section, spec.variable), spec.parents), "bdeu", ess)
+
+
+def selection_layout() -> CountLayout:
+    return CountLayout(tuple((key, spec) for _, key, spec in TARGETS) + tuple(PREDICTIVE.values()))
+
+
+def predictive_w(t_tables: np.ndarray, w_tables: np.ndarray, section: str) -> np.ndarray:
+    """P(w[k] | w[k-1], t[k-1], action[, al]) = sum over t[k] of P(t[k] | ...) P(w[k] | ..., t[k]),
+    in the layout of :data:`PREDICTIVE` (fold axis first)."""
+    if section == "r_dbn":  # t: (F, t', t, aR, al); w: (F, w', w, al, t')
+        return np.einsum("fqtra,fvwaq->fvwtra", t_tables, w_tables)
+    return np.einsum("fqt,fvwaq->fvwta", t_tables, w_tables)  # t: (F, t', t); w: (F, w', w, aO, t')
+
+
+def fold_counts(ev, folds: int, repeats: int, seed: int):
+    """``(train, test)`` count matrices (repeats * folds, cells) of :func:`selection_layout`."""
+    layout = selection_layout()
+    per_group = count_matrix(layout, ev.row_sets(), ev.n_groups)
+    rng = np.random.default_rng(seed)
+    tests = []
+    for _ in range(repeats):
+        fold = grouped_folds(ev.n_groups, folds, rng)
+        tests.append(fold_test_counts(fold, folds, per_group))
+    test = np.concatenate(tests)
+    train = per_group.sum(axis=0)[None, :] - test
+    return layout, train, test
+
+
+@dataclass
+class CPDSelection:
+    section: str
+    spec: CPDSpec
+    #: (candidate, mean over repeats of the summed held-out log-likelihood, 2.5 %, 97.5 %)
+    scores: list
+    best: FAM.Candidate
+    paper: FAM.Candidate
+    #: what ``scores`` rank by: "cpd" (the CPD's own held-out log-likelihood) or "predictive"
+    #: (w[k] with t[k] marginalised, see :data:`PREDICTIVE`)
+    criterion: str = "cpd"
+    #: for "predictive": candidate -> its CPD-level held-out log-likelihood (shown beside)
+    cpd_scores: dict = None
+
+    def score_of(self, cand: FAM.Candidate) -> float:
+        for c, mean, _, _ in self.scores:
+            if c == cand:
+                return mean
+        raise KeyError(cand)
+
+
+def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None) -> dict:
+    """Score every candidate of every CPD; returns ``{"cpds": [CPDSelection], "meta": {...}}``."""
+    started = time.perf_counter()
+    layout, train, test = fold_counts(ev, folds, repeats, seed)
+    out = []
+    chosen_t: dict[str, np.ndarray] = {}
+    summary = lambda v: (float(v.mean()), float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5)))  # noqa: E731
+    for section, key, spec in TARGETS:
+        sl = layout.bounds(key, spec)
+        tr, te = train[:, sl], test[:, sl]
+        cands = list(candidates(spec) if candidates else FAM.candidates_for(spec))
+        paper = paper_candidate(section, spec)
+        if paper not in cands:
+            cands.append(paper)
+        predictive = spec.variable == "w[k]" and section in chosen_t
+        scores, cpd_scores = [], {}
+        for cand in cands:
+            tables, _ = FAM.fit_tables(tr, spec, cand)
+            per_repeat = loglik_of_tables(tables, te).reshape(repeats, folds).sum(axis=1)
+            cpd_scores[cand] = float(per_repeat.mean())
+            if predictive:
+                pkey, pspec = PREDICTIVE[section]
+                pred = predictive_w(chosen_t[section], tables, section)
+                per_repeat = (
+                    loglik_of_tables(pred, test[:, layout.bounds(pkey, pspec)]).reshape(repeats, folds).sum(axis=1)
+                )
+            scores.append((cand, *summary(per_repeat)))
+        scores.sort(key=lambda row: -row[1])
+        if spec.variable == "t[k]":
+            chosen_t[section] = FAM.fit_tables(tr, spec, scores[0][0])[0]
+        out.append(
+            CPDSelection(
+                section,
+                spec,
+                scores,
+                scores[0][0],
+                paper,
+                "predictive" if predictive else "cpd",
+                cpd_scores if predictive else None,
+            )
+        )
+    meta = {
+        "folds": folds,
+        "repeats": repeats,
+        "seed": seed,
+        "participants": ev.n_groups,
+        "seconds": round(time.perf_counter() - started, 2),
+    }
+    return {"cpds": out, "meta": meta}
+
+
+def choices_of(selection: dict) -> dict[str, FAM.Candidate]:
+    """``"section/variable"`` -> the chosen candidate."""
+    return {f"{c.section}/{c.spec.variable}": c.best for c in selection["cpds"]}
+
+
+def selection_table(selection: dict) -> list[dict]:
+    """JSON-ready rows of the whole comparison (every candidate of every CPD)."""
+    rows = []
+    for c in selection["cpds"]:
+        for cand, mean, lo, hi in c.scores:
+            rows.append(
+                {
+                    "cpd": f"{c.section}/{c.spec.variable}",
+                    **cand.as_dict(),
+                    "label": cand.label(),
+                    "criterion": c.criterion,
+                    "loglik": mean,
+                    "ci_low": lo,
+                    "ci_high": hi,
+                    "cpd_loglik": c.cpd_scores[cand] if c.cpd_scores else mean,
+                    "delta_vs_paper": mean - c.score_of(c.paper),
+                    "chosen": cand == c.best,
+                    "paper": cand == c.paper,
+                }
+            )
+    return rows
+
+
+def fit_chosen(ev, choices: dict[str, FAM.Candidate], other_wellbeing: WBTModel) -> WBTModel:
+    """The model with every rider CPD fitted on all riders by its chosen candidate.
+
+    ``other_wellbeing``: a model whose wO tables (role swap, see :mod:`wbt_ros.fitting.estimators.transitions`) are
+    copied unchanged -- wO is never measured, so nothing can be selected for it.
+    """
+    layout = selection_layout()
+    total = count_matrix(layout, ev.row_sets(), ev.n_groups).sum(axis=0)[None, :]
+    cpds = {"initial": {}, "r_dbn": {}, "o_dbn": {}}
+    families = {}
+    for section, key, spec in TARGETS:
+        cand = choices[f"{section}/{spec.variable}"]
+        # the paper's intention CPD has no ip parent: store it in the definition's layout
+        target = spec
+        if spec == INTENTION_WITH_PREVIOUS and "ip[k]" not in cand.parents:
+            target = CPDSpec("i[k]", ("w[k-1]",))
+        counts = total[:, layout.bounds(key, spec)]
+        if target is not spec:
+            counts = FAM.reduce_counts(counts, spec, target.parents).reshape(1, -1)
+        tables, phi = FAM.fit_tables(counts, target, cand)
+        cpds[section][spec.variable] = tables[0]
+        record = cand.as_dict()
+        if phi is not None:
+            # a shrunk family's parameters are those of its prior mean's parametric fit
+            inner = FAM.shrink_inner(cand) if cand.family in FAM.SHRUNK else cand
+            record["parameters"] = FAM.parametric_for(target, inner).unpack(phi[0])
+            if inner is not cand:
+                record["prior_mean"] = inner.as_dict()
+        families[f"{section}/{spec.variable}"] = record
+    cpds["initial"]["wO[k-1]"] = other_wellbeing.tensor("initial", "wO[k-1]").copy()
+    cpds["r_dbn"]["wO[k]"] = other_wellbeing.tensor("r_dbn", "wO[k]").copy()
+    cpds["o_dbn"]["wO[k]"] = other_wellbeing.tensor("o_dbn", "wO[k]").copy()
+    return WBTModel(cpds=cpds, metadata={}, families=families)
+
+
+def fold_tables(
+    train: np.ndarray, layout: CountLayout, choices: dict[str, FAM.Candidate], test: np.ndarray | None = None
+):
+    """The rider tables of one model per row of ``train`` (fold counts of :func:`selection_layout`),
+    batched fits: ``{(section, variable): (n, card, *parent_cards)}``.
+
+    With ``test`` also returns the held-out log-likelihood per fold: ``{"total": (n,), cpd: (n,)}``.
+    """
+    n = train.shape[0]
+    per = {}
+    loglik = {}
+    for section, key, spec in TARGETS:
+        cand = choices[f"{section}/{spec.variable}"]
+        target = spec
+        counts = train[:, layout.bounds(key, spec)]
+        if spec == INTENTION_WITH_PREVIOUS and "ip[k]" not in cand.parents:
+            target = CPDSpec("i[k]", ("w[k-1]",))
+            counts = FAM.reduce_counts(counts, spec, target.parents).reshape(n, -1)
+        tables = FAM.fit_tables(counts, target, cand)[0]
+        per[(section, spec.variable)] = tables
+        if test is not None:
+            t = test[:, layout.bounds(key, spec)]
+            if target is not spec:
+                t = FAM.reduce_counts(t, spec, target.parents).reshape(n, -1)
+            with np.errstate(divide="ignore"):
+                logp = np.log(tables.reshape(n, -1))
+            loglik[f"{section}/{spec.variable}"] = np.where(t > 0, t * logp, 0.0).sum(axis=1)
+    if test is None:
+        return per
+    loglik["total"] = sum(loglik.values())
+    return per, loglik
+
+
+def choices_from_model(model: WBTModel) -> dict[str, FAM.Candidate]:
+    """The candidates recorded in a model file's ``family`` entries (a model from ``wbt select``).
+
+    Raises ValueError naming the first rider CPD without a family record.
+    """
+    out = {}
+    for section, _, spec in TARGETS:
+        key = f"{section}/{spec.variable}"
+        record = model.families.get(key)
+        if not record:
+            raise ValueError(f"CPD {key} has no family record (not a model written by `wbt select`)")
+        try:
+            out[key] = FAM.Candidate.from_dict(record)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"CPD {key}: bad family record ({exc})") from None
+    return out
