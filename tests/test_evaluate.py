@@ -14,11 +14,12 @@ pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not insta
 pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
 import pandas as pd  # noqa: E402 -- after the importorskip
 
+from fold_reference import model_from_counts
 from wbt_ros.cli import main
 from wbt_ros.engine import BeliefTracker, CompiledModel
 from wbt_ros.engine import belief as B
 from wbt_ros.fitting.crossval import metrics as M
-from wbt_ros.fitting.crossval.fold_models import count_layout, model_from_counts
+from wbt_ros.fitting.crossval.fold_models import count_layout
 from wbt_ros.fitting.crossval.folds import grouped_folds
 from wbt_ros.fitting.crossval.one_step import one_step
 from wbt_ros.fitting.crossval.open_loop import open_loop
@@ -316,7 +317,7 @@ def test_study_evaluation_scores_every_event_with_a_previous_state_and_names_its
 def test_numpy_logistic_baseline_equals_scikit_learn(card):
     from sklearn.linear_model import LogisticRegression
 
-    from wbt_ros.fitting.baselines.logistic import _design, _probs, fit_logistic
+    from wbt_ros.fitting.baselines.logistic_solver import class_probs, fit_logistic_folds, with_intercept
 
     rng = np.random.default_rng(card)
     n = 150
@@ -326,11 +327,13 @@ def test_numpy_logistic_baseline_equals_scikit_learn(card):
     y = (rng.integers(0, card, n) + (x[:, 0] > 0) * 1) % card  # some signal in feature 0
     weight = rng.integers(1, 6, n).astype(float)
     reference = LogisticRegression(C=1.0, tol=1e-12, max_iter=20000).fit(x, y, sample_weight=weight)
-    theta = fit_logistic(x, y, weight, card)
-    np.testing.assert_allclose(_probs(_design(x), theta, card), reference.predict_proba(x), atol=2e-6)
+    counts = np.zeros((1, n, card))  # one fold; rows as they are (repeated inputs are fine)
+    counts[0, np.arange(n), y] = weight
+    theta = fit_logistic_folds(x, counts)
+    np.testing.assert_allclose(class_probs(with_intercept(x), theta[0], card), reference.predict_proba(x), atol=2e-6)
     # a warm start from another solution reaches the same optimum
-    again = fit_logistic(x, y, weight, card, theta=theta + rng.normal(0, 0.5, theta.shape))
-    np.testing.assert_allclose(_probs(_design(x), again, card), reference.predict_proba(x), atol=2e-6)
+    again = fit_logistic_folds(x, counts, theta=theta + rng.normal(0, 0.5, theta.shape))
+    np.testing.assert_allclose(class_probs(with_intercept(x), again[0], card), reference.predict_proba(x), atol=2e-6)
 
 
 def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp_path, capsys):

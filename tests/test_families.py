@@ -15,6 +15,8 @@ from wbt_ros.fitting.crossval.metrics import per_fold_auc
 from wbt_ros.fitting.data.event_arrays import EventArrays
 from wbt_ros.fitting.data.synthetic import sample_event_log
 from wbt_ros.fitting.estimators import families as FAM
+from wbt_ros.fitting.estimators.family_tables import expand_table, fit_tables
+from wbt_ros.fitting.estimators.parametric import parametric_for
 from wbt_ros.fitting.evaluation.evaluate import EvaluationConfig, evaluate
 from wbt_ros.fitting.selection import cpd_selection as SEL
 from wbt_ros.model import load_model, random_model
@@ -39,7 +41,7 @@ needs_study = pytest.mark.skipif(
     "family", ["ordinal", "sticky", "sticky_var", "ordinal_cat", "sticky_cat", "sticky_cat_var", "sticky_stay_cat"]
 )
 def test_family_jacobian_matches_central_differences(family):
-    model = FAM.parametric_for(W_SPEC, FAM.Candidate(family, W_SPEC.parents, "l2", 1.0))
+    model = parametric_for(W_SPEC, FAM.Candidate(family, W_SPEC.parents, "l2", 1.0))
     phi = np.random.default_rng(0).normal(0, 0.5, (2, model.n_params))
     p, jac = model.probs_and_jacobian(phi)
     assert np.allclose(p.sum(axis=1), 1.0)
@@ -55,7 +57,7 @@ def test_sticky_fit_recovers_the_generating_parameters():
     """Counts drawn from a known sticky ordinal CPD: penalised ML (tiny lam) finds it again."""
     rng = np.random.default_rng(1)
     cand = FAM.Candidate("sticky", W_SPEC.parents, "l2", 1e-3)
-    model = FAM.parametric_for(W_SPEC, cand)
+    model = parametric_for(W_SPEC, cand)
     truth = np.array([-2.0, 0.0, 0.0, 0.0, 0.0, 3.0, 0.5, 1.0, -0.8])[None, :]
     truth[0, 1:5] = np.log([0.8, 0.9, 1.0, 1.1])
     p, _ = model.probs_and_jacobian(truth, False)
@@ -73,14 +75,14 @@ def test_compiled_tables_are_constant_along_dropped_parents_and_normalised():
         FAM.Candidate("ordinal", ("w[k-1]", "t[k]"), "l2", 1.0),
         FAM.Candidate("tabular", ("w[k-1]",), "bdeu", 5.0),
     ):
-        tables, _ = FAM.fit_tables(counts, W_SPEC, cand)
+        tables, _ = fit_tables(counts, W_SPEC, cand)
         assert tables.shape == (3, *W_SPEC.tensor_shape)
         assert np.allclose(tables.sum(axis=1), 1.0)
         assert np.allclose(tables[:, :, :, 0, :], tables[:, :, :, 1, :])  # al dropped
-    tables, _ = FAM.fit_tables(counts, W_SPEC, FAM.Candidate("tabular", ("w[k-1]",), "bdeu", 5.0))
+    tables, _ = fit_tables(counts, W_SPEC, FAM.Candidate("tabular", ("w[k-1]",), "bdeu", 5.0))
     assert np.allclose(tables[:, :, :, :, 0], tables[:, :, :, :, 5])  # t[k] dropped too
     with pytest.raises(ValueError, match="sticky"):
-        FAM.fit_tables(counts, W_SPEC, FAM.Candidate("sticky", ("al[k]",), "l2", 1.0))
+        fit_tables(counts, W_SPEC, FAM.Candidate("sticky", ("al[k]",), "l2", 1.0))
 
 
 def test_per_fold_auc_is_the_mean_of_the_folds_own_aucs():
@@ -182,18 +184,18 @@ def test_shipped_selected_model_records_families_that_reproduce_its_tables():
             # counts under a parametric prior mean: the record holds the mean's complete fit
             inner = FAM.shrink_inner(choices[f"{section}/{spec.variable}"])
             assert record["prior_mean"] == inner.as_dict()
-            assert len(record["parameters"]["stay_logit"]) == FAM.parametric_for(spec, inner).n_stay
+            assert len(record["parameters"]["stay_logit"]) == parametric_for(spec, inner).n_stay
             continue
         if record["family"] == "tabular":  # count-based tables
             continue
         parametric += 1
         stored = model.spec(section, spec.variable)
-        pm = FAM.parametric_for(stored, choices[f"{section}/{spec.variable}"])
+        pm = parametric_for(stored, choices[f"{section}/{spec.variable}"])
         par = record["parameters"]
         theta = np.asarray(par["thresholds"])
         phi = np.concatenate([[theta[0]], np.log(np.diff(theta)), par["location"], par.get("stay_logit", [])])
         table, _ = pm.probs_and_jacobian(phi[None], False)
-        full = FAM.expand_table(table, stored, choices[f"{section}/{spec.variable}"].parents)[0]
+        full = expand_table(table, stored, choices[f"{section}/{spec.variable}"].parents)[0]
         assert np.abs(full - model.tensor(section, spec.variable)).max() < 1e-9
     assert parametric >= 3
     with pytest.raises(ValueError, match="family record"):

@@ -13,15 +13,17 @@ import pytest
 pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 pytest.importorskip("scipy", reason="scipy (optional group 'fit') is not installed")
 
+from fold_reference import logistic_repeat, model_from_counts, predict_fold
 from wbt_ros.engine import CompiledModel
 from wbt_ros.fitting.baselines import beta_reputation as BR
-from wbt_ros.fitting.baselines import held_out as BL
-from wbt_ros.fitting.baselines import logistic as LG
+from wbt_ros.fitting.baselines import logistic_solver as LS
+from wbt_ros.fitting.baselines.features import Features
+from wbt_ros.fitting.baselines.logistic import LogisticBaseline
 from wbt_ros.fitting.crossval import fold_kernels as FK
 from wbt_ros.fitting.crossval import metrics as M
-from wbt_ros.fitting.crossval.fold_models import count_layout, model_from_counts
+from wbt_ros.fitting.crossval.fold_models import count_layout
 from wbt_ros.fitting.crossval.folds import grouped_folds
-from wbt_ros.fitting.crossval.predictions import SETTINGS, Predictions, ScoredRows, predict_fold, scored_positions
+from wbt_ros.fitting.crossval.predictions import SETTINGS, Predictions, ScoredRows, scored_positions
 from wbt_ros.fitting.data.event_arrays import EventArrays
 from wbt_ros.fitting.data.synthetic import sample_event_log
 from wbt_ros.fitting.estimators.families import Candidate
@@ -170,22 +172,21 @@ def test_beta_trial_bins_equal_bins_of_every_trial():
 def test_logistic_of_all_repeats_at_once_matches_repeat_by_repeat_and_is_converged(log_and_folds):
     ev, folds = log_and_folds
     scored = ScoredRows.of(ev)
-    feats = BL.Features.of(ev)
-    batched = BL.LogisticBaseline(feats, ev, scored).fit_all(folds, 5, chunk=4)
-    one_by_one = BL.LogisticBaseline(feats, ev, scored)
+    feats = Features.of(ev)
+    batched = LogisticBaseline(feats, ev, scored).fit_all(folds, 5, chunk=4)
+    one_by_one = LogisticBaseline(feats, ev, scored)
     for r, fold_of_group in enumerate(folds):
-        store: dict = {}
-        one_by_one.predict_repeat(fold_of_group, 5, store, scored)
+        reference = logistic_repeat(one_by_one, fold_of_group, 5)
+        assert set(reference) == set(batched[r])
         for (key, setting), p in batched[r].items():
-            ref = getattr(store[("logistic", setting)], key)
-            np.testing.assert_allclose(p[:, 1] if key == "i" else p, ref, atol=1e-7, err_msg=f"{key} {setting}")
+            np.testing.assert_allclose(p, reference[(key, setting)], atol=1e-7, err_msg=f"{key} {setting}")
     # the batched fit's optimum: the objective's gradient vanishes (to rounding) on every fold
-    key, setting, card, x, inverse, y, group = BL.LogisticBaseline(feats, ev, scored).parts[0]
+    key, setting, card, x, inverse, y, group = LogisticBaseline(feats, ev, scored).parts[0]
     test = np.zeros((5, len(x), card))
     np.add.at(test, (folds[0][group], inverse, y), 1.0)
     train = test.sum(axis=0, keepdims=True) - test
-    start = BL.fit_logistic_folds(x, test.sum(axis=0, keepdims=True) * 4 / 5)
-    theta = BL.fit_logistic_folds(
+    start = LS.fit_logistic_folds(x, test.sum(axis=0, keepdims=True) * 4 / 5)
+    theta = LS.fit_logistic_folds(
         x,
         train,
         theta=np.repeat(start, 5, axis=0),
@@ -193,10 +194,10 @@ def test_logistic_of_all_repeats_at_once_matches_repeat_by_repeat_and_is_converg
         chord_counts=test.sum(axis=0, keepdims=True) * 4 / 5,
         chord_steps=6,
     )
-    xd = LG._design(x)
+    xd = LS.with_intercept(x)
     penal = np.ones(xd.shape[1])
     penal[-1] = 0.0
     for f in range(5):
-        p = LG._probs(xd, theta[f], card)
+        p = LS.class_probs(xd, theta[f], card)
         grad = xd.T @ (train[f].sum(axis=1)[:, None] * p - train[f]) + penal[:, None] * theta[f]
         assert np.abs(grad).max() < 1e-8

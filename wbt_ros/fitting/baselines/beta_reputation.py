@@ -1,4 +1,4 @@
-"""The Beta-reputation trust baseline (fold by fold, and all folds of a repeat at once).
+"""The Beta-reputation trust baseline, all folds of a repeat at once.
 
 ``beta_reputation`` (trust only), in the style of Guo and Yang (2020, "Modeling and
 predicting trust dynamics in human-robot teaming: a Bayesian inference approach"): trust
@@ -56,120 +56,16 @@ FD_STEP = 1e-8
 LOG_BOUND = 6.0
 
 
-def _beta_fit(batched_nll, x0) -> np.ndarray:
-    """L-BFGS-B on a negative log-likelihood with the gradient scipy would approximate itself.
-
-    ``batched_nll(thetas)`` takes ``(m, p)`` parameter vectors and returns ``(m,)`` values.
-    The forward differences use scipy's own steps (``eps = 1e-8``, flipped inside the bounds),
-    so the iterates are those of ``minimize(nll, x0, method="L-BFGS-B")`` with its default
-    numerical gradient -- computed in one vectorised call instead of ``p + 1`` Python calls
-    (the Beta fits were 16 of the evaluation's 39 s).
-    """
-    p = len(x0)
-
-    def fun_and_grad(x):
-        h = np.full(p, FD_STEP)
-        h = np.where(x + h > LOG_BOUND, -h, h)
-        steps = np.diag((x + h) - x)
-        values = batched_nll(np.vstack([x[None, :], x[None, :] + np.diag(h)]))
-        return values[0], (values[1:] - values[0]) / np.diag(steps)
-
-    res = minimize(
-        fun_and_grad,
-        x0,
-        jac=True,
-        method="L-BFGS-B",
-        bounds=[(-LOG_BOUND, LOG_BOUND)] * p,
-        options={"ftol": 1e-8, "gtol": 1e-4},
-    )
-    return res.x
-
-
-def _grouped_nll(a: np.ndarray, b: np.ndarray, group: np.ndarray, y: np.ndarray, weight: np.ndarray) -> np.ndarray:
-    """``-sum(weight * log P(y))`` per parameter vector; ``a, b``: (m, groups), rows index groups."""
-    probs = _beta_bins(a, b)[:, group, y]
-    return -np.sum(weight * np.log(probs), axis=1)
-
-
-class BetaReputation:
-    """Guo-and-Yang-style Beta trust; ``theta`` are log-parameters (kept for warm starts)."""
-
-    def __init__(self):
-        self.theta_open = np.log([2.0, 1.0, 1.0, 1.0])  # alpha0, beta0, w_s, w_f
-        self.theta_one = np.log([5.0, 1.0, 1.0])  # s, w_s, w_f
-
-    @staticmethod
-    def _open_ab(theta, succ, fail):
-        a0, b0, ws, wf = np.exp(theta)
-        return a0 + ws * succ, b0 + wf * fail
-
-    @staticmethod
-    def _one_ab(theta, t_prev, succ, fail):
-        s, ws, wf = np.exp(theta)
-        m = (t_prev + 0.5) / N_BINS
-        return m * s + ws * succ, (1 - m) * s + wf * fail
-
-    @staticmethod
-    def _open_ab_many(thetas, succ, fail):
-        g = np.exp(thetas)
-        return g[:, :1] + g[:, 2:3] * succ[None, :], g[:, 1:2] + g[:, 3:4] * fail[None, :]
-
-    @staticmethod
-    def _one_ab_many(thetas, t_prev, succ, fail):
-        g = np.exp(thetas)
-        s, ws, wf = g[:, :1], g[:, 1:2], g[:, 2:3]
-        m = (t_prev[None, :] + 0.5) / N_BINS
-        return m * s + ws * succ[None, :], (1 - m) * s + wf * fail[None, :]
-
-    def fit_predict(self, ev, feats: Features, train_rows, test_rows, setting: str) -> np.ndarray:
-        """Fit on the aggregated training rows, predict the test rows' bin distributions.
-
-        Rows with the same Beta inputs share one Beta (its 6 bin masses are computed once):
-        the likelihood is the same sum as over the rows themselves.
-        """
-        al = ev.alignment
-        succ = (ev.scooter & (al == 1)).astype(float)
-        fail = (ev.scooter & (al == 0)).astype(float)
-        y = ev.t
-        if setting == "open_loop":
-            S, F = feats.aligned_so_far.astype(float), feats.misaligned_so_far.astype(float)
-            inputs = np.minimum(feats.aligned_so_far, 50) * 51 + np.minimum(feats.misaligned_so_far, 50)
-            code = inputs * N_BINS + y
-            u, first, w = np.unique(code[train_rows], return_index=True, return_counts=True)
-            r = train_rows[first]
-            _, rep, group = np.unique(inputs[r], return_index=True, return_inverse=True)
-            g_rows = r[rep]
-
-            def nll(thetas):
-                a, b = self._open_ab_many(thetas, S[g_rows], F[g_rows])
-                return _grouped_nll(a, b, group, y[r], w)
-
-            self.theta_open = _beta_fit(nll, self.theta_open)
-            a, b = self._open_ab(self.theta_open, S[test_rows], F[test_rows])
-            return _beta_bins(a, b)
-        tp = ev.t_prev
-        inputs = tp * 3 + (succ + 2 * fail).astype(np.int64)
-        code = inputs * N_BINS + y
-        u, first, w = np.unique(code[train_rows], return_index=True, return_counts=True)
-        r = train_rows[first]
-        _, rep, group = np.unique(inputs[r], return_index=True, return_inverse=True)
-        g_rows = r[rep]
-
-        def nll(thetas):
-            a, b = self._one_ab_many(thetas, tp[g_rows], succ[g_rows], fail[g_rows])
-            return _grouped_nll(a, b, group, y[r], w)
-
-        self.theta_one = _beta_fit(nll, self.theta_one)
-        a, b = self._one_ab(self.theta_one, tp[test_rows], succ[test_rows], fail[test_rows])
-        return _beta_bins(a, b)
-
-
 def _beta_fit_folds(batched_nll, x0: np.ndarray) -> np.ndarray:
-    """:func:`_beta_fit` for F independent folds at once: one L-BFGS-B run on the sum of the
-    folds' objectives over all ``F * p`` parameters (separable, so each fold's block reaches its
-    own optimum).  ``batched_nll(thetas (m, F, p)) -> (m, F)``.  A component's forward difference
-    only moves its own fold's term, so the gradient of every fold's parameter ``i`` comes from
-    one perturbed evaluation: ``p + 1`` evaluations per gradient, whatever F.
+    """L-BFGS-B for F independent folds at once: one run on the sum of the folds' objectives over
+    all ``F * p`` parameters (separable, so each fold's block reaches its own optimum).
+
+    The gradient is the one scipy would approximate itself (forward differences with its own
+    steps, ``eps = 1e-8``, flipped inside the bounds), computed in one vectorised call instead of
+    one Python call per parameter (the Beta fits were 16 of the evaluation's 39 s).
+    ``batched_nll(thetas (m, F, p)) -> (m, F)``.  A component's forward difference only moves its
+    own fold's term, so the gradient of every fold's parameter ``i`` comes from one perturbed
+    evaluation: ``p + 1`` evaluations per gradient, whatever F.
     """
     n_f, p = x0.shape
 
@@ -197,7 +93,7 @@ def _beta_fit_folds(batched_nll, x0: np.ndarray) -> np.ndarray:
 
 
 class BetaFolds:
-    """The Beta-reputation baseline of all folds of a repeat at once (see :class:`BetaReputation`).
+    """The Beta-reputation baseline of all folds of a repeat at once (the model: the module docstring).
 
     Distinct Beta inputs of the scored trust rows are found once; per repeat only the folds'
     training counts change, and one L-BFGS-B run fits all folds (:func:`_beta_fit_folds`).

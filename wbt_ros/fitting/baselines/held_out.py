@@ -1,15 +1,12 @@
-"""Baselines scored on the same folds, events and metrics as the model: the drivers, and the index.
+"""The baselines fitted on each fold's training riders: a repeat's held-out predictions.
 
-The baselines, each in its own module (definitions and why they are built as they are):
-
-* ``persistence`` and ``majority`` (per condition): :mod:`.simple`;
-* ``logistic`` (multinomial logistic regression, solved in numpy): :mod:`.logistic`;
-* ``beta_reputation`` (trust only, after Guo and Yang 2020): :mod:`.beta_reputation`;
-
-with their shared inputs in :mod:`.features` and the prediction store they fill in
-:mod:`.store`.  This module fits them on each fold's training riders and yields a
-repeat's held-out predictions (:func:`repeat_predictions`, what the evaluation calls), and
-re-exports the public names above, so ``baselines.X`` names every baseline's parts.
+The baselines, each in its own module of this subpackage (definitions and why they are built
+as they are): ``persistence`` and ``majority`` (per condition) in :mod:`.simple`; ``logistic``
+(multinomial logistic regression, solved in numpy) in :mod:`.logistic`; ``beta_reputation``
+(trust only, after Guo and Yang 2020) in :mod:`.beta_reputation`; their shared inputs in
+:mod:`.features` and the prediction store they fill in :mod:`.store`.  This module fits them
+on each fold's training riders and yields a repeat's held-out predictions
+(:func:`repeat_predictions`, what the evaluation calls).
 """
 
 from __future__ import annotations
@@ -17,53 +14,18 @@ from __future__ import annotations
 import numpy as np
 
 from ...model.definition import N_BINS
-from .beta_reputation import CUTS, FD_STEP, LOG_BOUND, BetaFolds, BetaReputation
+from .beta_reputation import BetaFolds
 from .features import N_CONDITIONS, Features
-from .logistic import (
-    LR_FLOOR,
-    LogisticBaseline,
-    fit_logistic,
-    fit_logistic_counts,
-    fit_logistic_folds,
-    logistic,
-    logistic_folds,
-)
+from .logistic import LogisticBaseline
 from .simple import frequency_by_condition, persistence_bins, persistence_intention
-from .store import NAMES, PartialPredictions, ensure_store
-
-__all__ = [
-    "CUTS",
-    "FD_STEP",
-    "LOG_BOUND",
-    "LR_FLOOR",
-    "NAMES",
-    "N_CONDITIONS",
-    "BetaFolds",
-    "BetaReputation",
-    "Features",
-    "LogisticBaseline",
-    "PartialPredictions",
-    "ensure_store",
-    "fit_logistic",
-    "fit_logistic_counts",
-    "fit_logistic_folds",
-    "frequency_by_condition",
-    "logistic",
-    "logistic_folds",
-    "persistence_bins",
-    "persistence_intention",
-    "predict_fold",
-    "repeat_predictions",
-]
+from .store import ensure_store
 
 
-def predict_fold(
-    feats: Features, ev, scored, fold_of_group: np.ndarray, f: int, store: dict, beta: BetaReputation, warm: dict
-) -> None:
-    """Fit every baseline but the logistic regression (:class:`LogisticBaseline`, all folds at
-    once) on the riders outside fold ``f`` and predict its scored events.
+def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int, store: dict) -> None:
+    """Fit the frequency baselines (persistence, majority; the logistic regression and the Beta
+    reputation fit all folds at once) on the riders outside fold ``f`` and predict its scored events.
 
-    ``store[(name, setting)]`` is a :class:`PartialPredictions` over the scored rows, filled
+    ``store[(name, setting)]`` is a :class:`.store.PartialPredictions` over the scored rows, filled
     in place fold by fold.
     """
     in_test = {k: fold_of_group[ev.group[getattr(scored, k)]] == f for k in ("w", "t", "i")}
@@ -76,9 +38,6 @@ def predict_fold(
         freq = frequency_by_condition(feats.condition[test], feats.condition[train], truth[train], N_CONDITIONS, N_BINS)
         getattr(store[("majority", "one_step")], key)[mask] = freq
         getattr(store[("majority", "open_loop")], key)[mask] = freq
-        if key == "t" and beta is not None:
-            for setting in ("one_step", "open_loop"):
-                store[("beta_reputation", setting)].t[mask] = beta.fit_predict(ev, feats, train, test, setting)
     rows = scored.i
     mask = in_test["i"]
     test, train = rows[mask], rows[~mask]
@@ -107,7 +66,7 @@ def repeat_predictions(feats: Features, ev, scored, folds: list[np.ndarray], n_f
     store: dict = {}
     for r, fold_of_group in enumerate(folds):
         for f in range(n_folds):
-            predict_fold(feats, ev, scored, fold_of_group, f, store, None, {})
+            predict_fold(feats, ev, scored, fold_of_group, f, store)
         logistic.fill(fitted[r], store)
         beta.predict_repeat(fold_of_group, n_folds, store, scored)
         yield store

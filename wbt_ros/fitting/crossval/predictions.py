@@ -1,9 +1,10 @@
-"""Held-out predictions of the scored events, filled fold by fold.
+"""Held-out predictions of the scored events: which events are scored, and where their predictions go.
 
 Scored events are those with a previous event and a measured previous state (the first event
 of a rider has no measured previous state, see :mod:`wbt_ros.fitting.estimators.transitions`), with the target measured.
 Each fold's model predicts its test riders' events in both settings (:mod:`.one_step`,
-:mod:`.open_loop`); a repeat's predictions cover every scored event exactly once.
+:mod:`.open_loop`; for all folds of a repeat at once, :mod:`.fold_kernels`); a repeat's
+predictions cover every scored event exactly once.
 """
 
 from __future__ import annotations
@@ -12,11 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...engine.kernel_layout import context_kernel_stack
 from ...model.definition import N_BINS
 from ..data.event_arrays import EventArrays
-from .one_step import one_step
-from .open_loop import open_loop
 
 TARGETS = ("wellbeing", "trust", "intention")
 SETTINGS = ("one_step", "open_loop")
@@ -58,21 +56,3 @@ def scored_positions(n_rows: int, rows: np.ndarray) -> np.ndarray:
     out = np.full(n_rows, -1)
     out[rows] = np.arange(len(rows))
     return out
-
-
-def predict_fold(
-    cm, ev: EventArrays, scored: ScoredRows, seq, kid, test_group: np.ndarray, row_groups, positions, preds: dict
-) -> None:
-    """Write ``cm``'s one-step and open-loop predictions for one fold's held-out riders into ``preds``.
-
-    ``test_group``: boolean per rider (in the test fold); ``row_groups``: the rider of each scored
-    w, t, i row; ``positions``: event row -> position among the scored w, t, i rows (-1 = not scored).
-    """
-    kernels = context_kernel_stack(cm)
-    mw, mt, mi = (np.flatnonzero(test_group[g]) for g in row_groups)
-    pw, pt, pi = one_step(cm, ev, scored.w[mw], scored.t[mt], scored.i[mi], kernels, kid)
-    preds["one_step"].w[mw], preds["one_step"].t[mt], preds["one_step"].i[mi] = pw, pt, pi
-    rows, ow, ot, oi = open_loop(cm, ev, np.flatnonzero(test_group), seq, kernels, kid)
-    for target, pos, values in zip("wti", positions, (ow, ot, oi)):
-        sel = pos[rows] >= 0
-        getattr(preds["open_loop"], target)[pos[rows[sel]]] = values[sel]

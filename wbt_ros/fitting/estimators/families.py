@@ -1,4 +1,4 @@
-"""Parsimonious CPD families, fitted by penalised maximum likelihood and compiled into tables.
+"""Parsimonious CPD families, and the candidates a selection searches.
 
 Why: a tabular CPD such as ``w[k] | w[k-1], al[k], t[k]`` has 72 columns of 5 free numbers
 each to fill from 598 transitions; held out, a rider pays for every sparse column.  The
@@ -25,12 +25,12 @@ tests already use -- nothing downstream changes.
   exact-bin predictor one step ahead).  ``pi = logistic(rho)`` is one more parameter.  Only for
   ``w[k]`` and ``t[k]`` with their own previous state among the parents.
 
-Penalised ML: ``-sum N log P + 0.5 * lam * |beta|^2`` (plus ``1e-4`` on the other parameters so
-that a bin never seen in a fold keeps finite thresholds), solved by Fisher scoring with a
-backtracking line search, batched over folds (``counts`` has a leading fold axis).
-
 A candidate may also *drop* parents of the engine's CPD (a sub-structure of the paper's
 networks): its table is then constant along the dropped parents' axes.
+
+This module is the catalogue (the families, one :class:`Candidate` per way to fit a CPD, and
+the search space of each CPD); :mod:`.parametric` fits the parametric families,
+:mod:`.family_tables` turns any candidate into fitted tables.
 """
 
 from __future__ import annotations
@@ -39,10 +39,8 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import expit
 
 from ...model.definition import CPDSpec, base_name, card
-from .structures import Prior, loglik_of_tables
 
 FAMILIES = (
     "tabular",
@@ -73,7 +71,6 @@ VARYING_STAY = ("sticky_var", "sticky_cat_var", "sticky_stay_cat")
 #: Varying-stay families whose stay logit takes bin-valued parents as indicators while the
 #: location stays linear in them.
 CATEGORICAL_STAY = ("sticky_stay_cat",)
-SMALL_PENALTY = 1e-4
 
 
 @dataclass(frozen=True)
@@ -126,276 +123,9 @@ def stay_parent(spec: CPDSpec) -> str | None:
     return prev if prev in spec.parents else None
 
 
-def feature_columns(parent: str, categorical: bool = False) -> np.ndarray:
-    """Location features of one parent's states: (card, n_features)."""
-    c = card(parent)
-    if base_name(parent) == "ip":  # none / unyield / yield -> two indicators
-        return np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    if c == 2:
-        return np.array([[0.0], [1.0]])
-    if categorical:
-        return np.eye(c)[:, 1:]
-    return (np.arange(c, dtype=float) / (c - 1))[:, None]  # bin value on [0, 1]
-
-
-def configurations(parents: tuple[str, ...]) -> np.ndarray:
-    """States of every parent configuration, last parent fastest: (n_configs, n_parents)."""
-    cards = [card(p) for p in parents]
-    if not cards:
-        return np.zeros((1, 0), dtype=np.int64)
-    return np.array(list(itertools.product(*[range(c) for c in cards])), dtype=np.int64)
-
-
-def design(parents: tuple[str, ...], categorical: bool = False) -> np.ndarray:
-    """(n_configs, n_features) location design of the configurations of ``parents``."""
-    conf = configurations(parents)
-    blocks = [feature_columns(p, categorical)[conf[:, n]] for n, p in enumerate(parents)]
-    return np.hstack(blocks) if blocks else np.zeros((len(conf), 0))
-
-
-def reduce_counts(counts: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.ndarray:
-    """(F, card, *parent_cards) or (F, cells) counts of ``spec`` -> (F, card, n_used_configs)."""
-    counts = counts.reshape(counts.shape[0], *spec.tensor_shape)
-    drop = tuple(2 + n for n, p in enumerate(spec.parents) if p not in used)  # axes: fold, state, parents
-    reduced = counts.sum(axis=drop) if drop else counts
-    return reduced.reshape(counts.shape[0], spec.card, -1)
-
-
-def expand_table(table: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.ndarray:
-    """(F, card, n_used_configs) -> (F, card, *parent_cards): constant along dropped parents."""
-    shape = [table.shape[0], spec.card] + [card(p) if p in used else 1 for p in spec.parents]
-    out = table.reshape(shape)
-    return np.ascontiguousarray(np.broadcast_to(out, (table.shape[0], *spec.tensor_shape)))
-
-
-# --------------------------------------------------------------------------------------------
-# The parametric families
-
-
-@dataclass(frozen=True)
-class Parametric:
-    """The fixed parts of one parametric CPD: classes, design, stay bins, penalties."""
-
-    k: int  # number of classes
-    x: np.ndarray  # (U, m) design
-    stay: np.ndarray | None  # (U,) stay bin per configuration (sticky) or None
-    lam: float
-    varying_stay: bool = False
-    #: (U, m_stay) features of the stay logit when it varies (default: the location's ``x``)
-    x_stay: np.ndarray | None = None
-
-    @property
-    def xs(self) -> np.ndarray:
-        return self.x if self.x_stay is None else self.x_stay
-
-    @property
-    def n_stay(self) -> int:
-        if self.stay is None:
-            return 0
-        return 1 + (self.xs.shape[1] if self.varying_stay else 0)
-
-    @property
-    def n_params(self) -> int:
-        return (self.k - 1) + self.x.shape[1] + self.n_stay
-
-    def penalty(self) -> np.ndarray:
-        pen = np.full(self.n_params, SMALL_PENALTY)
-        pen[self.k - 1 : self.k - 1 + self.x.shape[1]] = self.lam
-        if self.varying_stay:
-            pen[self.k + self.x.shape[1] :] = self.lam
-        return pen
-
-    def unpack(self, phi: np.ndarray) -> dict:
-        """Named parameters of one fit (for the model file)."""
-        k, m = self.k, self.x.shape[1]
-        theta = phi[0] + np.concatenate([[0.0], np.cumsum(np.exp(phi[1 : k - 1]))])
-        out = {"thresholds": theta.tolist(), "location": phi[k - 1 : k - 1 + m].tolist()}
-        if self.stay is not None:
-            rho = phi[k - 1 + m :]
-            out["stay_logit"] = rho.tolist()
-            out["stay_probability"] = (
-                (1.0 / (1.0 + np.exp(-(rho[0] + (self.xs @ rho[1:] if len(rho) > 1 else 0.0))))).tolist()
-                if len(rho) > 1
-                else float(1.0 / (1.0 + np.exp(-rho[0])))
-            )
-        return out
-
-    def probs_and_jacobian(self, phi: np.ndarray, jacobian: bool = True):
-        """P (F, K, U) and dP/dphi (F, K, U, n_params) at parameters ``phi`` (F, n_params)."""
-        p, jac = self._probs_and_jacobian(phi, jacobian)
-        return p, (None if jac is None else np.moveaxis(jac, 1, 3))
-
-    def _probs_and_jacobian(self, phi: np.ndarray, jacobian: bool = True):
-        """:meth:`probs_and_jacobian` with the Jacobian parameter-major, (F, n_params, K, U): every
-        parameter's block is written contiguously (the fit's hot loop)."""
-        k, m = self.k, self.x.shape[1]
-        n_f, u = phi.shape[0], self.x.shape[0]
-        steps = np.exp(phi[:, 1 : k - 1])  # (F, K-2)
-        theta = phi[:, :1] + np.concatenate([np.zeros((n_f, 1)), np.cumsum(steps, axis=1)], axis=1)
-        eta = phi[:, k - 1 : k - 1 + m] @ self.x.T  # (F, U)
-        cum = expit(theta[:, :, None] - eta[:, None, :])  # (F, K-1, U)
-        pad = np.concatenate([np.zeros((n_f, 1, u)), cum, np.ones((n_f, 1, u))], axis=1)
-        q = np.diff(pad, axis=1)  # (F, K, U)
-        rho = phi[:, k - 1 + m :]
-        sticky = self.stay is not None
-        if sticky:
-            logit = rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0)  # (F, U)
-            pi = expit(logit)[:, None, :]  # (F, 1, U)
-            s = np.zeros((k, u))
-            s[self.stay, np.arange(u)] = 1.0
-            p = pi * s[None] + (1.0 - pi) * q
-        else:
-            p = q
-        if not jacobian:
-            return p, None
-        # one array for the whole Jacobian, filled block by block (the same products as building
-        # the blocks and concatenating them: bit for bit, two full-size copies fewer)
-        jac = np.empty((n_f, self.n_params, k, u))
-        omp = (1.0 - pi)[:, None] if sticky else None  # (F, 1, 1, U)
-
-        def put(rows, block):
-            jac[:, rows] = block * omp if sticky else block
-
-        dens = cum * (1.0 - cum)  # (F, K-1, U)
-        dpad = np.concatenate([np.zeros((n_f, 1, u)), dens, np.zeros((n_f, 1, u))], axis=1)
-        # Q_j = F(theta_j - eta) - F(theta_{j-1} - eta) with theta_t = a + sum_{l <= t} exp(d_l):
-        # dQ_j/da = dens_j - dens_{j-1}; dQ_j/dd_l = exp(d_l) (dens_j [j >= l] - dens_{j-1} [j > l])
-        # (dens_t = 0 beyond the ends; class j has upper threshold j, lower threshold j - 1)
-        upper, lower = dpad[:, 1:], dpad[:, :-1]  # (F, K, U)
-        j_thr = np.empty((n_f, k - 1, k, u))
-        j_thr[:, 0] = upper - lower
-        cls = np.arange(k)[None, :, None]
-        for l_ in range(1, k - 1):
-            j_thr[:, l_] = steps[:, l_ - 1, None, None] * (upper * (cls >= l_) - lower * (cls > l_))
-        put(slice(0, k - 1), j_thr)
-        dq_deta = -(upper - lower)  # (F, K, U)
-        put(slice(k - 1, k - 1 + m), dq_deta[:, None] * self.x.T[None, :, None, :])
-        if sticky:
-            d_rho = (pi * (1.0 - pi) * (s[None] - q))[:, None]  # (F, 1, K, U)
-            jac[:, k - 1 + m : k + m] = d_rho
-            if self.varying_stay:
-                jac[:, k + m :] = d_rho * self.xs.T[None, :, None, :]
-        return p, jac
-
-    def initial(self, counts: np.ndarray) -> np.ndarray:
-        """Start: thresholds of the pooled marginal, zero location, pi = 0.3."""
-        n_f = counts.shape[0]
-        marg = counts.sum(axis=(0, 2)) + 0.5
-        cum = np.cumsum(marg)[:-1] / marg.sum()
-        theta = np.log(cum / (1.0 - cum))
-        phi = np.zeros(self.n_params)
-        phi[0] = theta[0]
-        if self.k > 2:
-            phi[1 : self.k - 1] = np.log(np.maximum(np.diff(theta), 1e-3))
-        if self.stay is not None:
-            phi[self.k - 1 + self.x.shape[1]] = np.log(0.3 / 0.7)
-        return np.tile(phi, (n_f, 1))
-
-    def objective(self, phi: np.ndarray, counts: np.ndarray) -> np.ndarray:
-        p, _ = self.probs_and_jacobian(phi, jacobian=False)
-        with np.errstate(divide="ignore"):
-            logp = np.log(np.clip(p, 1e-300, None))
-        return -np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(self.penalty() * phi**2, axis=1)
-
-    def fit(
-        self, counts: np.ndarray, phi: np.ndarray | None = None, tol: float = 1e-10, max_iter: int = 100
-    ) -> np.ndarray:
-        """Penalised ML for every fold: ``counts`` (F, K, U) -> ``phi`` (F, n_params).
-
-        Each fold stops by its own criterion; only the folds still moving are computed.
-        """
-        phi = self.initial(counts) if phi is None else phi.copy()
-        pen = self.penalty()
-        value = self.objective(phi, counts)
-        active = np.arange(len(phi))
-        n_u = counts.sum(axis=1)  # (F, U)
-        for _ in range(max_iter):
-            cur, c_act = phi[active], counts[active]
-            p, jac = self._probs_and_jacobian(cur)
-            p = np.clip(p, 1e-300, None)
-            flat = jac.reshape(len(cur), jac.shape[1], -1)  # (A, P, K*U)
-            grad = -(flat @ (c_act / p).reshape(len(cur), -1, 1))[:, :, 0] + pen * cur
-            weighted = flat * (n_u[active][:, None, :] / p).reshape(len(cur), 1, -1)
-            info = weighted @ flat.transpose(0, 2, 1) + np.diag(pen)
-            step = np.linalg.solve(info, grad[..., None])[..., 0]
-            t = np.ones(len(cur))
-            pending = np.ones(len(cur), dtype=bool)
-            new_phi, new_value = cur.copy(), value[active].copy()
-            old_value = value[active]
-            while pending.any():
-                idx = np.flatnonzero(pending)
-                trial = cur[idx] - t[idx, None] * step[idx]
-                trial_value = self.objective(trial, c_act[idx])
-                accept = (trial_value <= old_value[idx]) | (t[idx] < 1e-8)
-                new_phi[idx[accept]], new_value[idx[accept]] = trial[accept], trial_value[accept]
-                pending[idx[accept]] = False
-                t[idx[~accept]] *= 0.5
-            improvement = old_value - new_value
-            phi[active], value[active] = new_phi, new_value
-            active = active[~(improvement <= tol * np.maximum(1.0, np.abs(new_value)))]
-            if not len(active):
-                break
-        return phi
-
-
-def parametric_for(spec: CPDSpec, cand: Candidate) -> Parametric:
-    x = design(cand.parents, cand.family in CATEGORICAL)
-    stay = None
-    if cand.family in STICKY:
-        prev = stay_parent(spec)
-        if prev is None or prev not in cand.parents:
-            raise ValueError(f"sticky CPD {spec.variable} needs its previous state {prev} among the parents")
-        stay = configurations(cand.parents)[:, cand.parents.index(prev)]
-    x_stay = design(cand.parents, True) if cand.family in CATEGORICAL_STAY else None
-    return Parametric(spec.card, x, stay, float(cand.strength), cand.family in VARYING_STAY, x_stay)
-
-
-def fit_tables(counts: np.ndarray, spec: CPDSpec, cand: Candidate, warm: np.ndarray | None = None):
-    """Fit ``cand`` on every fold's counts of ``spec`` (F, cells) and compile to full tables.
-
-    Returns ``(tables (F, card, *parent_cards), params (F, n) or None)``.
-    """
-    reduced = reduce_counts(counts, spec, cand.parents)
-    if cand.family in SHRUNK:
-        inner = shrink_inner(cand)
-        mean, phi = fit_tables(counts, spec, inner, warm)
-        mean = _reduce_table(mean, spec, cand.parents)
-        post = reduced + cand.strength * mean
-        table = post / post.sum(axis=1, keepdims=True)
-        return expand_table(table, spec, cand.parents), phi
-    if cand.family == "tabular":
-        used = CPDSpec(spec.variable, cand.parents)
-        prior = (
-            Prior("bdeu", ess=cand.strength) if cand.prior_kind == "bdeu" else Prior("dirichlet", alpha=cand.strength)
-        )
-        post = reduced + prior.pseudo_count(used)
-        table = post / post.sum(axis=1, keepdims=True)
-        return expand_table(table, spec, cand.parents), None
-    model = parametric_for(spec, cand)
-    if warm is None and reduced.shape[0] > 1:
-        # every fold starts from the fit on all folds' counts pooled (close to each fold's optimum)
-        pooled = model.fit(reduced.mean(axis=0, keepdims=True))
-        warm = np.repeat(pooled, reduced.shape[0], axis=0)
-    phi = model.fit(reduced, warm)
-    table, _ = model.probs_and_jacobian(phi, jacobian=False)
-    return expand_table(table, spec, cand.parents), phi
-
-
 def shrink_inner(cand: Candidate) -> Candidate:
     """The parametric fit a ``shrunk_*`` candidate's prior mean comes from."""
     return Candidate(SHRUNK[cand.family], cand.parents, "l2", SHRINK_INNER_LAM)
-
-
-def _reduce_table(tables: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.ndarray:
-    """(F, card, *parent_cards) tables constant along dropped parents -> (F, card, n_used_configs)."""
-    index = tuple([slice(None), slice(None)] + [slice(None) if p in used else 0 for p in spec.parents])
-    return tables[index].reshape(tables.shape[0], spec.card, -1)
-
-
-def heldout_loglik(train: np.ndarray, test: np.ndarray, spec: CPDSpec, cand: Candidate) -> np.ndarray:
-    """Held-out log-likelihood (nats) per fold of ``test`` counts under the ``train`` fit."""
-    tables, _ = fit_tables(train, spec, cand)
-    return loglik_of_tables(tables, test)
 
 
 def parent_subsets(spec: CPDSpec) -> list[tuple[str, ...]]:

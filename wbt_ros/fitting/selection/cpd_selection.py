@@ -30,6 +30,8 @@ from ...model.definition import INTENTION_WITH_PREVIOUS, CPDSpec
 from ...model.model_file import WBTModel
 from ..crossval.folds import fold_test_counts, grouped_folds
 from ..estimators import families as FAM
+from ..estimators.family_tables import fit_tables, reduce_counts
+from ..estimators.parametric import parametric_for
 from ..estimators.structures import CountLayout, count_matrix, loglik_of_tables
 
 #: (model section, row-set key, the engine's spec) of every CPD the selection chooses.
@@ -122,7 +124,7 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
         predictive = spec.variable == "w[k]" and section in chosen_t
         scores, cpd_scores = [], {}
         for cand in cands:
-            tables, _ = FAM.fit_tables(tr, spec, cand)
+            tables, _ = fit_tables(tr, spec, cand)
             per_repeat = loglik_of_tables(tables, te).reshape(repeats, folds).sum(axis=1)
             cpd_scores[cand] = float(per_repeat.mean())
             if predictive:
@@ -134,7 +136,7 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
             scores.append((cand, *summary(per_repeat)))
         scores.sort(key=lambda row: -row[1])
         if spec.variable == "t[k]":
-            chosen_t[section] = FAM.fit_tables(tr, spec, scores[0][0])[0]
+            chosen_t[section] = fit_tables(tr, spec, scores[0][0])[0]
         out.append(
             CPDSelection(
                 section,
@@ -202,14 +204,14 @@ def fit_chosen(ev, choices: dict[str, FAM.Candidate], other_wellbeing: WBTModel)
             target = CPDSpec("i[k]", ("w[k-1]",))
         counts = total[:, layout.bounds(key, spec)]
         if target is not spec:
-            counts = FAM.reduce_counts(counts, spec, target.parents).reshape(1, -1)
-        tables, phi = FAM.fit_tables(counts, target, cand)
+            counts = reduce_counts(counts, spec, target.parents).reshape(1, -1)
+        tables, phi = fit_tables(counts, target, cand)
         cpds[section][spec.variable] = tables[0]
         record = cand.as_dict()
         if phi is not None:
             # a shrunk family's parameters are those of its prior mean's parametric fit
             inner = FAM.shrink_inner(cand) if cand.family in FAM.SHRUNK else cand
-            record["parameters"] = FAM.parametric_for(target, inner).unpack(phi[0])
+            record["parameters"] = parametric_for(target, inner).unpack(phi[0])
             if inner is not cand:
                 record["prior_mean"] = inner.as_dict()
         families[f"{section}/{spec.variable}"] = record
@@ -236,13 +238,13 @@ def fold_tables(
         counts = train[:, layout.bounds(key, spec)]
         if spec == INTENTION_WITH_PREVIOUS and "ip[k]" not in cand.parents:
             target = CPDSpec("i[k]", ("w[k-1]",))
-            counts = FAM.reduce_counts(counts, spec, target.parents).reshape(n, -1)
-        tables = FAM.fit_tables(counts, target, cand)[0]
+            counts = reduce_counts(counts, spec, target.parents).reshape(n, -1)
+        tables = fit_tables(counts, target, cand)[0]
         per[(section, spec.variable)] = tables
         if test is not None:
             t = test[:, layout.bounds(key, spec)]
             if target is not spec:
-                t = FAM.reduce_counts(t, spec, target.parents).reshape(n, -1)
+                t = reduce_counts(t, spec, target.parents).reshape(n, -1)
             with np.errstate(divide="ignore"):
                 logp = np.log(tables.reshape(n, -1))
             loglik[f"{section}/{spec.variable}"] = np.where(t > 0, t * logp, 0.0).sum(axis=1)
