@@ -6,7 +6,7 @@ section's prose is in the report's template (``templates/reproduction.md``).
 
 from __future__ import annotations
 
-from .text import blocks as report_blocks
+from .prose import blocks as report_blocks
 
 
 def _ci(e: dict, digits: int = 3, signed: bool = False) -> str:
