@@ -11,7 +11,10 @@ pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not insta
 from wbt_ros.cli import main
 from wbt_ros.engine import CompiledModel
 from wbt_ros.fitting.data.synthetic import sample_event_log
-from wbt_ros.fitting.off_policy.estimates import OPEConfig, decisions_of, evaluate_policies, outcome_model
+from wbt_ros.fitting.off_policy.config import OPEConfig
+from wbt_ros.fitting.off_policy.decisions import decisions_of
+from wbt_ros.fitting.off_policy.estimates import evaluate_policies
+from wbt_ros.fitting.off_policy.outcome import outcome_model
 from wbt_ros.model import load_model
 from wbt_ros.model.definition import BIN_VALUES
 from wbt_ros.paths import DEFAULT_MODEL, study_data_dir
@@ -121,12 +124,13 @@ def test_report_appends_the_off_policy_section(tmp_path):
 def test_sequential_doubly_robust_trip_end_recovers_the_true_value(synthetic):
     """Truth: the true model rolled from each rider's measured state through both decisions."""
     from wbt_ros.engine import batch
-    from wbt_ros.fitting.off_policy.estimates import _arrays, policy_probability
+    from wbt_ros.fitting.off_policy.decisions import log_arrays
+    from wbt_ros.fitting.off_policy.policies import policy_probability
     from wbt_ros.fitting.off_policy.trip import _Trip
 
     model, df, res = synthetic
     cm = CompiledModel.from_model(model)
-    _, kind, action, intention, w, t = _arrays(df)
+    _, kind, action, intention, w, t = log_arrays(df)
     for name in ("always-yield", "always-unyield", "follow-intention"):
         pi = policy_probability(name, cm, OPEConfig())
         truth = []

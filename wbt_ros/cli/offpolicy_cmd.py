@@ -47,7 +47,9 @@ def run(args) -> int:
     import json
 
     from ..engine.lookahead import MAX_HORIZON
-    from ..fitting.off_policy.estimates import OPEConfig, evaluate_policies, every_decision_stated
+    from ..fitting.off_policy.config import OPEConfig
+    from ..fitting.off_policy.decisions import every_decision_stated
+    from ..fitting.off_policy.estimates import evaluate_policies
     from ..fitting.report.off_policy_section import findings, table_lines
     from ..model import load_model
     from ..model.model_file import write_atomic

@@ -26,199 +26,53 @@ previous w and t, the action and the stated intention.  The policies see what th
 its belief filtered from the prior on the logged robot and scooter actions and intentions so
 far (no self-reports), and the stated intention.  Intervals: 2.5-97.5 percentiles of a
 bootstrap over riders (fold models held fixed).
+
+The parts: the logged decisions (:mod:`.decisions`), the node's beliefs and the outcome model
+(:mod:`.outcome`), the policies (:mod:`.policies`), the settings (:mod:`.config`) and the
+sequential doubly robust estimate at the trip end (:mod:`.trip`); this module fits the fold
+models, runs the estimators and assembles the JSON-ready result.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from ...engine import batch
-from ...engine.kernels import T_OF_STATE, W_OF_STATE, CompiledModel
-from ...engine.lookahead import Planning
-from ...model.definition import BIN_VALUES, N_BINS
-from ...model.discretize import likert_to_bins
+from ...engine.kernels import CompiledModel
+from ...model.definition import BIN_VALUES
 from ...model.model_file import WBTModel
-from ...simulation.policies import DecisionContext, make_policy
-from ..data.batch_log import log_matrices
 from ..estimators.fit import fit_counts
+from .config import POLICIES, OPEConfig
+from .decisions import Decisions, decisions_of, log_arrays
+from .outcome import OUTCOMES, node_beliefs, outcome_model
+from .policies import policy_actions, policy_probability
 from .trip import trip_end_dr
 
-STUDY_PROPENSITY = 0.5
-OUTCOMES = ("wellbeing", "trust")
 
-
-@dataclass(frozen=True)
-class OPEConfig:
-    folds: int = 5
-    seed: int = 0
-    bootstrap: int = 2000
-    propensity: float = STUDY_PROPENSITY
-    yield_cost: float = 0.0
-    horizon: int = 3
-    prior: str = "bdeu"
-    ess: float = 20.0
-    alpha: float | None = None
-
-
-#: (name, description) of every policy evaluated, in report order.
-POLICIES = (
-    ("cim-wellbeing", "CIM, U = w (held-out model)"),
-    ("cim-trust", "CIM, U = t (held-out model)"),
-    ("cim-tradeoff", "CIM, U = w + wO - C (held-out model)"),
-    ("lookahead", "look-ahead H events, U = w, study alternation, intentions stated (held-out model)"),
-    ("follow-intention", "follow the stated intention"),
-    ("always-yield", "always yield"),
-    ("always-unyield", "always unyield"),
-    ("study-random", "the study's own random assignment (P(yield) = 1/2): the logged data"),
-    ("shipped-cim-wellbeing", "CIM, U = w, shipped model (fitted on all riders: in-sample)"),
-)
-
-
-@dataclass
-class Decisions:
-    """The study's scooter decisions, one entry per decision (trip = rider)."""
-
-    trip: np.ndarray  # rider index 0..R-1
-    k: np.ndarray  # event index
-    action: np.ndarray  # logged scooter action
-    intention: np.ndarray  # stated intention, -1 = not stated
-    w_prev: np.ndarray  # measured bins before the decision (-1 = not measured)
-    t_prev: np.ndarray
-    y_w: np.ndarray  # measured outcome bins after it (-1 = not measured)
-    y_t: np.ndarray
-    last: np.ndarray  # True for each rider's last scooter decision
-    n_trips: int
-
-
-def _arrays(df):
-    """Trips of the tidy log as (trips, events) arrays, answers as bins (-1 = not measured)."""
-    m = log_matrices(df)
-    bins = {}
-    for name in ("wellbeing", "trust"):
-        v = m[name]
-        out = np.full(v.shape, -1, dtype=np.int64)
-        ok = ~np.isnan(v)
-        out[ok] = likert_to_bins(v[ok])
-        bins[name] = out
-    return m["participants"], m["kind"], m["action"], m["intention"], bins["wellbeing"], bins["trust"]
-
-
-def decisions_of(df) -> tuple[Decisions, tuple]:
-    pids, kind, action, intention, w, t = _arrays(df)
-    rows, cols = np.nonzero(kind == batch.SCOOTER)
-    prev = cols - 1
-    has_prev = prev >= 0
-    w_prev = np.where(has_prev, w[rows, np.maximum(prev, 0)], -1)
-    t_prev = np.where(has_prev, t[rows, np.maximum(prev, 0)], -1)
-    last = np.zeros(len(rows), dtype=bool)
-    if len(rows):
-        last[np.r_[np.flatnonzero(np.diff(rows)), len(rows) - 1]] = True
-    dec = Decisions(
-        rows,
-        cols,
-        action[rows, cols],
-        intention[rows, cols],
-        w_prev,
-        t_prev,
-        w[rows, cols],
-        t[rows, cols],
-        last,
-        len(pids),
-    )
-    return dec, (kind, action, intention)
-
-
-def every_decision_stated(df) -> bool:
-    """Did every logged scooter decision come with a stated intention (as in the study, which asked)?"""
-    dec, _ = decisions_of(df)
-    return bool(np.all(dec.intention >= 0))
-
-
-def node_beliefs(cm: CompiledModel, kind, action, intention, dec: Decisions) -> tuple[np.ndarray, np.ndarray]:
-    """The node's belief at every decision (conditioned on the stated intention), on the logged past."""
-    n, k_max = kind.shape
-    wt, wo = batch.prior(cm, n)
-    out_wt = np.zeros((len(dec.trip), wt.shape[1]))
-    out_wo = np.zeros((len(dec.trip), N_BINS))
-    pos = {(r, k): j for j, (r, k) in enumerate(zip(dec.trip, dec.k))}
-    for k in range(k_max):
-        rob = np.flatnonzero(kind[:, k] == batch.ROBOT)
-        if len(rob):
-            wt[rob], wo[rob] = batch.robot_step(cm, wt[rob], wo[rob], action[rob, k])
-        sc = np.flatnonzero(kind[:, k] == batch.SCOOTER)
-        if len(sc):
-            b = batch.condition_on_intention(cm, wt[sc], intention[sc, k])
-            idx = [pos[(r, k)] for r in sc]
-            out_wt[idx], out_wo[idx] = b, wo[sc]
-            wt[sc], wo[sc] = batch.scooter_step(cm, b, wo[sc], action[sc, k], intention[sc, k])
-    return out_wt, out_wo
-
-
-def outcome_model(cm: CompiledModel, dec: Decisions, rows: np.ndarray, wt: np.ndarray) -> dict[str, np.ndarray]:
-    """``Q[outcome]`` (len(rows), 2): E[Y | measured previous state (else the belief), intention, a]."""
-    out = {o: np.zeros((len(rows), 2)) for o in OUTCOMES}
-    measured = (dec.w_prev[rows] >= 0) & (dec.t_prev[rows] >= 0)
-    start = np.where(measured[:, None], 0.0, wt)
-    s_prev = dec.w_prev[rows] * N_BINS + dec.t_prev[rows]
-    start[np.flatnonzero(measured), s_prev[measured]] = 1.0
-    i = dec.intention[rows]
-    for o, u in (("wellbeing", W_OF_STATE), ("trust", T_OF_STATE)):
-        for a in (0, 1):
-            known = np.stack([cm.r_joint[a, al] @ u for al in (0, 1)])  # (al, 36)
-            marg = cm.r_joint_marg[a] @ u
-            al = (i == a).astype(np.int64)
-            lik = np.where((i >= 0)[:, None], cm.intention_by_state[np.maximum(i, 0)], 1.0)
-            b = start * lik
-            b = b / b.sum(axis=1, keepdims=True)
-            out[o][:, a] = np.where(i >= 0, np.einsum("nj,nj->n", b, known[al]), b @ marg)
-    return out
-
-
-def _policy_actions(name: str, cm: CompiledModel, wt, wo, intention, cfg: OPEConfig) -> np.ndarray:
-    n = len(intention)
-    if name in ("shipped-cim-wellbeing",):
-        name = "cim-wellbeing"
-    plan = Planning(cfg.horizon, schedule=("robot", "scooter"), intentions="stated")
-    policy_name = f"lookahead-h{cfg.horizon}" if name == "lookahead" else name
-    pol = make_policy(policy_name, cm, "wellbeing" if name == "lookahead" else "tradeoff", cfg.yield_cost, plan)
-    zeros = np.zeros(n, dtype=np.int64)
-    return pol(DecisionContext(wt, wo, intention, zeros, zeros, zeros, np.maximum(intention, 0), np.zeros(n)))
-
-
-def policy_probability(name: str, cm: CompiledModel, cfg: OPEConfig):
-    """P(yield | node belief conditioned on the intention, wO belief, stated intention) of a policy."""
-    if name == "study-random":
-        return lambda wt, wo, i: np.full(len(i), 0.5)
-    if name == "follow-intention":
-        return lambda wt, wo, i: np.where(i >= 0, i, 1).astype(float)
-    if name == "always-yield":
-        return lambda wt, wo, i: np.ones(len(i))
-    if name == "always-unyield":
-        return lambda wt, wo, i: np.zeros(len(i))
-    base = name[len("shipped-") :] if name.startswith("shipped-") else name
-    plan = Planning(cfg.horizon, schedule=("robot", "scooter"), intentions="stated")
-    pol = make_policy(
-        f"lookahead-h{cfg.horizon}" if base == "lookahead" else base, cm, "wellbeing", cfg.yield_cost, plan
-    )
-
-    def prob(wt, wo, i):
-        z = np.zeros(len(i), dtype=np.int64)
-        return pol(DecisionContext(wt, wo, i, z, z, z, np.maximum(i, 0), np.zeros(len(i)))).astype(float)
-
-    return prob
-
-
-def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEConfig(), policies=None) -> dict:
-    """Every policy's estimates, JSON-ready (see the module doc)."""
-    dec, (kind, action, intention) = decisions_of(df)
-    _, _, _, _, w_bins, t_bins = _arrays(df)
+def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig | None = None, policies=None) -> dict:
+    """Every policy's estimates, JSON-ready (see the module doc); ``cfg`` defaults to ``OPEConfig()``."""
+    cfg = OPEConfig() if cfg is None else cfg
+    dec, logged = decisions_of(df)
+    _, _, _, _, w_bins, t_bins = log_arrays(df)
     if len(dec.trip) == 0:
         raise ValueError("off-policy evaluation: the log has no scooter decisions")
     names = [p for p, _ in POLICIES] if policies is None else list(policies)
     if shipped is None:
         names = [p for p in names if not p.startswith("shipped-")]
+    answers = (w_bins, t_bins)
+    chosen, q, dr_end = _held_out(df, dec, logged, answers, names, cfg)
+    if shipped is not None and any(p.startswith("shipped-") for p in names):
+        _in_sample(shipped, dec, logged, answers, names, cfg, chosen, dr_end)
+    _fixed_actions(names, dec, chosen)
+    results = _policy_results(names, dec, chosen, q, dr_end, cfg)
+    if "study-random" in results:
+        _paired_differences(results)
+    return {"policies": _strip(results), "meta": _meta(dec, cfg)}
+
+
+def _held_out(df, dec: Decisions, logged, answers, names, cfg: OPEConfig):
+    """Fold by fold, a model fitted without the fold's riders: their model-based policies' actions,
+    the outcome model ``Q`` and the trip-end doubly robust estimate of every policy."""
+    kind, action, intention = logged
     rng = np.random.default_rng(cfg.seed)
     fold_of_trip = np.empty(dec.n_trips, dtype=np.int64)
     fold_of_trip[rng.permutation(dec.n_trips)] = np.arange(dec.n_trips) % cfg.folds
@@ -237,36 +91,28 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
             q[o][rows] = qf[o]
         for p in names:
             if p.startswith(("cim-", "lookahead")):
-                chosen[p][rows] = _policy_actions(p, cm, wt[rows], wo[rows], dec.intention[rows], cfg)
+                chosen[p][rows] = policy_actions(p, cm, wt[rows], wo[rows], dec.intention[rows], cfg)
             if not p.startswith("shipped-"):
                 dr_end[p][test_trips] = trip_end_dr(
-                    cm,
-                    policy_probability(p, cm, cfg),
-                    kind,
-                    action,
-                    intention,
-                    w_bins,
-                    t_bins,
-                    test_trips,
-                    cfg.propensity,
+                    cm, policy_probability(p, cm, cfg), *logged, *answers, test_trips, cfg.propensity
                 )
-    if shipped is not None and any(p.startswith("shipped-") for p in names):
-        cm = CompiledModel.from_model(shipped)
-        wt, wo = node_beliefs(cm, kind, action, intention, dec)
-        for p in names:
-            if p.startswith("shipped-"):
-                chosen[p] = _policy_actions(p, cm, wt, wo, dec.intention, cfg)
-                dr_end[p] = trip_end_dr(
-                    cm,
-                    policy_probability(p, cm, cfg),
-                    kind,
-                    action,
-                    intention,
-                    w_bins,
-                    t_bins,
-                    np.arange(dec.n_trips),
-                    cfg.propensity,
-                )
+    return chosen, q, dr_end
+
+
+def _in_sample(shipped: WBTModel, dec: Decisions, logged, answers, names, cfg: OPEConfig, chosen, dr_end) -> None:
+    """The ``shipped-*`` policies: the shipped model (fitted on every rider) on every trip."""
+    cm = CompiledModel.from_model(shipped)
+    wt, wo = node_beliefs(cm, *logged, dec)
+    for p in names:
+        if p.startswith("shipped-"):
+            chosen[p] = policy_actions(p, cm, wt, wo, dec.intention, cfg)
+            dr_end[p] = trip_end_dr(
+                cm, policy_probability(p, cm, cfg), *logged, *answers, np.arange(dec.n_trips), cfg.propensity
+            )
+
+
+def _fixed_actions(names, dec: Decisions, chosen) -> None:
+    """The actions of the policies that need no model."""
     for p in names:
         if p == "follow-intention":
             chosen[p] = np.where(dec.intention >= 0, dec.intention, 1)
@@ -274,6 +120,10 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
             chosen[p] = np.ones(len(dec.trip), dtype=np.int64)
         elif p == "always-unyield":
             chosen[p] = np.zeros(len(dec.trip), dtype=np.int64)
+
+
+def _policy_results(names, dec: Decisions, chosen, q, dr_end, cfg: OPEConfig) -> dict:
+    """Per policy: the estimates with rider-bootstrap intervals, its yield share and agreement."""
     e = cfg.propensity
     p_logged = np.where(dec.action == 1, e, 1 - e)
     boot = np.random.default_rng([cfg.seed, 1]).integers(0, dec.n_trips, size=(cfg.bootstrap, dec.n_trips))
@@ -299,21 +149,27 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
         results[p]["description"] = dict(POLICIES).get(p, p).replace("H events", f"H = {cfg.horizon}")
         if "follow-intention" in chosen and p != "study-random":
             results[p]["same_actions_as_follow_intention"] = bool((chosen[p] == chosen["follow-intention"]).all())
-    if "study-random" in results:  # paired differences against the logged (random) policy
-        base = results["study-random"]
-        for r in results.values():
-            r["vs_study_random"] = {
-                "per_decision_dr": {
-                    o: _difference(r["per_decision"][o]["dr"], base["per_decision"][o]["dr"]) for o in OUTCOMES
-                },
-                "trip_end_wis": {o: _difference(r["trip_end"][o]["wis"], base["trip_end"][o]["wis"]) for o in OUTCOMES},
-                "trip_end_dr": {o: _difference(r["trip_end"][o]["dr"], base["trip_end"][o]["dr"]) for o in OUTCOMES},
-            }
-    results = _strip(results)
-    meta = {
+    return results
+
+
+def _paired_differences(results: dict) -> None:
+    """Every policy against the logged (random) one, on the same resampled riders."""
+    base = results["study-random"]
+    for r in results.values():
+        r["vs_study_random"] = {
+            "per_decision_dr": {
+                o: _difference(r["per_decision"][o]["dr"], base["per_decision"][o]["dr"]) for o in OUTCOMES
+            },
+            "trip_end_wis": {o: _difference(r["trip_end"][o]["wis"], base["trip_end"][o]["wis"]) for o in OUTCOMES},
+            "trip_end_dr": {o: _difference(r["trip_end"][o]["dr"], base["trip_end"][o]["dr"]) for o in OUTCOMES},
+        }
+
+
+def _meta(dec: Decisions, cfg: OPEConfig) -> dict:
+    return {
         "riders": int(dec.n_trips),
         "decisions": int(len(dec.trip)),
-        "propensity": e,
+        "propensity": cfg.propensity,
         "logged_yield_share": float(np.mean(dec.action == 1)),
         "folds": cfg.folds,
         "seed": cfg.seed,
@@ -323,7 +179,6 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
         "prior": {"type": cfg.prior, "ess": cfg.ess, "alpha": cfg.alpha},
         "outcome_scale": "bin value on [0, 1] of the answer after the scooter event",
     }
-    return {"policies": results, "meta": meta}
 
 
 def _estimates(dec: Decisions, rho, pi_yield, q, boot_counts) -> dict:

@@ -54,7 +54,7 @@ def findings(res: dict, all_stated: bool) -> list[str]:
     """What the numbers say, computed from them (the words: ``templates/reproduction.md``).
 
     ``all_stated``: every logged scooter decision came with a stated intention
-    (:func:`wbt_ros.fitting.off_policy.estimates.every_decision_stated`).
+    (:func:`wbt_ros.fitting.off_policy.decisions.every_decision_stated`).
     """
     blocks = report_blocks()
     p = res["policies"]

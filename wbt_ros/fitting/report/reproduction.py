@@ -27,7 +27,9 @@ from ..data.synthetic import sample_event_log
 from ..estimators.fitted_utility import fitted_utility_facts
 from ..evaluation.evaluate import EvaluationConfig, evaluate
 from ..evaluation.learning_curve import learning_curve
-from ..off_policy.estimates import OPEConfig, evaluate_policies, every_decision_stated
+from ..off_policy.config import OPEConfig
+from ..off_policy.decisions import every_decision_stated
+from ..off_policy.estimates import evaluate_policies
 from ..paper.stats import paper_tests
 from ..selection.cpd_selection import choices_from_model, select, selection_table
 from .figures import inference_curves, plot_inference, plot_policy, policy_facts

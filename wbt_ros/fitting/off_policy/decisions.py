@@ -1,0 +1,75 @@
+"""The study's logged scooter decisions: what each policy is weighed against.
+
+One entry per scooter decision of the tidy log (a trip = a rider): the logged action, the
+stated intention, the measured state before it and the answers after it, as bins.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...engine import batch
+from ...model.discretize import likert_to_bins
+from ..data.batch_log import log_matrices
+
+
+@dataclass
+class Decisions:
+    """The study's scooter decisions, one entry per decision (trip = rider)."""
+
+    trip: np.ndarray  # rider index 0..R-1
+    k: np.ndarray  # event index
+    action: np.ndarray  # logged scooter action
+    intention: np.ndarray  # stated intention, -1 = not stated
+    w_prev: np.ndarray  # measured bins before the decision (-1 = not measured)
+    t_prev: np.ndarray
+    y_w: np.ndarray  # measured outcome bins after it (-1 = not measured)
+    y_t: np.ndarray
+    last: np.ndarray  # True for each rider's last scooter decision
+    n_trips: int
+
+
+def log_arrays(df):
+    """Trips of the tidy log as (trips, events) arrays, answers as bins (-1 = not measured)."""
+    m = log_matrices(df)
+    bins = {}
+    for name in ("wellbeing", "trust"):
+        v = m[name]
+        out = np.full(v.shape, -1, dtype=np.int64)
+        ok = ~np.isnan(v)
+        out[ok] = likert_to_bins(v[ok])
+        bins[name] = out
+    return m["participants"], m["kind"], m["action"], m["intention"], bins["wellbeing"], bins["trust"]
+
+
+def decisions_of(df) -> tuple[Decisions, tuple]:
+    pids, kind, action, intention, w, t = log_arrays(df)
+    rows, cols = np.nonzero(kind == batch.SCOOTER)
+    prev = cols - 1
+    has_prev = prev >= 0
+    w_prev = np.where(has_prev, w[rows, np.maximum(prev, 0)], -1)
+    t_prev = np.where(has_prev, t[rows, np.maximum(prev, 0)], -1)
+    last = np.zeros(len(rows), dtype=bool)
+    if len(rows):
+        last[np.r_[np.flatnonzero(np.diff(rows)), len(rows) - 1]] = True
+    dec = Decisions(
+        rows,
+        cols,
+        action[rows, cols],
+        intention[rows, cols],
+        w_prev,
+        t_prev,
+        w[rows, cols],
+        t[rows, cols],
+        last,
+        len(pids),
+    )
+    return dec, (kind, action, intention)
+
+
+def every_decision_stated(df) -> bool:
+    """Did every logged scooter decision come with a stated intention (as in the study, which asked)?"""
+    dec, _ = decisions_of(df)
+    return bool(np.all(dec.intention >= 0))
