@@ -168,26 +168,35 @@ def predict_repeat(
 
     Fold f's model is ``kernels`` row ``first + f``; ``fold_of_group`` the fold of every rider;
     ``positions``: event row -> position among the scored w, t, i rows (-1 = not scored).  The
-    same numbers as ``predictions.predict_fold`` fold by fold: every row's arithmetic is the same
-    (a matrix-vector product whose rounding depends on the batch -- P(yield) of a model without
-    an ``ip`` context -- is taken fold by fold, on the same rows in the same order).
+    same numbers as the engine's models fold by fold (``tests/fold_reference.py``): every row's
+    arithmetic is the same (a matrix-vector product whose rounding depends on the batch --
+    P(yield) of a model without an ``ip`` context -- is taken fold by fold, on the same rows in
+    the same order).
     """
     repeat = kernels.rows(first, n_folds)
     stack = kernel_stacks(repeat)
-    p_ctx = repeat.p_intention_by_context  # (F, ip, i, w)
-    by_context = repeat.intention_by_context  # (F, ip, i, 36)
+    _one_step_repeat(repeat, stack, fold_of_group, ev, scored, kid, preds["one_step"])
+    _open_loop_repeat(
+        kernels, first, n_folds, stack, repeat, fold_of_group, ev, seq, kid, positions, preds["open_loop"]
+    )
+
+
+def _one_step_repeat(repeat: FoldKernels, stack, fold_of_group, ev, scored, kid, out) -> None:
+    """:func:`wbt_ros.fitting.crossval.one_step.one_step` of every fold's test riders at once."""
     row_fold = fold_of_group[ev.group]
     gid = row_fold * N_CONTEXT_KERNELS + kid
-    # one step (one_step.one_step)
     s_prev = ev.w_prev * N_BINS + ev.t_prev
     for rows, axis, target in ((scored.w, 2, "w"), (scored.t, 1, "t")):
         joint = stack[gid[rows], s_prev[rows]].reshape(len(rows), N_BINS, N_BINS)
-        getattr(preds["one_step"], target)[:] = joint.sum(axis=axis)
+        getattr(out, target)[:] = joint.sum(axis=axis)
     ri = scored.i
-    preds["one_step"].i[:] = p_ctx[row_fold[ri], ev.prev_intention[ri], 1, ev.w_prev[ri]]
-    # open loop (open_loop.open_loop), riders in order, each with its fold's model
-    groups = np.arange(len(fold_of_group))
-    gfold = fold_of_group[groups]
+    out.i[:] = repeat.p_intention_by_context[row_fold[ri], ev.prev_intention[ri], 1, ev.w_prev[ri]]
+
+
+def _open_loop_repeat(kernels, first, n_folds, stack, repeat, fold_of_group, ev, seq, kid, positions, out) -> None:
+    """:func:`wbt_ros.fitting.crossval.open_loop.open_loop` of every rider, each with its fold's model."""
+    by_context = repeat.intention_by_context  # (F, ip, i, 36)
+    gfold = fold_of_group[np.arange(len(fold_of_group))]
     belief = kernels.prior_wt[first + gfold].copy()
     uses_ip = kernels.uses_previous_intention
     pos_w, pos_t, pos_i = positions
@@ -224,4 +233,4 @@ def predict_repeat(
             ("i", pos_i, p_yes),
         ):
             sel = pos[r] >= 0
-            getattr(preds["open_loop"], target)[pos[r[sel]]] = values[sel]
+            getattr(out, target)[pos[r[sel]]] = values[sel]

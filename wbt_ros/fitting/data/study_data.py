@@ -73,56 +73,68 @@ def load_study(path: str | os.PathLike):
     """
     csv_path, rides = read_study_rides(path)
     items_present = all(f"{q}_{item}" in rides.columns for q in (1, 3) for item in WELLBEING_ITEMS)
-    records = []
     seen: dict[tuple[str, int], int] = {}
-    for row in rides.to_dict("records"):
-        loc = f"{csv_path}:{row['_line']}"
-        pid = str(row["mTurkID"]).strip() if not pd.isna(row["mTurkID"]) else ""
-        if not pid:
-            raise StudyDataError(f"{loc}: empty mTurkID")
-        name = "" if pd.isna(row["drive_name"]) else str(row["drive_name"]).strip()
-        if len(name) != 4 or not name.isdigit() or name[2] not in "01" or name[3] not in "01":
-            raise StudyDataError(f"{loc}: drive_name must be 4 digits with 0/1 in positions 2 and 3, got {name!r}")
+    records = [_ride_record(row, f"{csv_path}:{row['_line']}", items_present, seen) for row in rides.to_dict("records")]
+    return validate_events(_events_of(records, csv_path), where=str(csv_path))
+
+
+def _ride_record(row: dict, loc: str, items_present: bool, seen: dict) -> dict:
+    """One ride of the study CSV, checked: participant, ride, both actions, intention, the four scores.
+
+    ``seen`` maps (participant, ride) to the line that gave it (a second one is an error).
+    """
+    pid = str(row["mTurkID"]).strip() if not pd.isna(row["mTurkID"]) else ""
+    if not pid:
+        raise StudyDataError(f"{loc}: empty mTurkID")
+    name = "" if pd.isna(row["drive_name"]) else str(row["drive_name"]).strip()
+    if len(name) != 4 or not name.isdigit() or name[2] not in "01" or name[3] not in "01":
+        raise StudyDataError(f"{loc}: drive_name must be 4 digits with 0/1 in positions 2 and 3, got {name!r}")
+    try:
+        ride = int(row["drive_index"])
+    except (TypeError, ValueError):
+        raise StudyDataError(f"{loc}: drive_index must be 0 or 1, got {row['drive_index']!r}") from None
+    if ride not in (0, 1) or float(row["drive_index"]) != ride:
+        raise StudyDataError(f"{loc}: drive_index must be 0 or 1, got {row['drive_index']!r}")
+    if (pid, ride) in seen:
+        raise StudyDataError(f"{loc}: participant {pid!r} ride {ride} already given on line {seen[(pid, ride)]}")
+    seen[(pid, ride)] = row["_line"]
+    scores = _ride_scores(row, loc, items_present)
+    intention = row["2_Intention"]
+    if pd.isna(intention) or float(intention) not in (0.0, 1.0):
+        raise StudyDataError(f"{loc}: 2_Intention must be 0 or 1, got {intention!r}")
+    return {
+        "pid": pid,
+        "ride": ride,
+        "line": row["_line"],
+        "robot": int(name[2]),
+        "scooter": int(name[3]),
+        "intention": int(intention),
+        **scores,
+    }
+
+
+def _ride_scores(row: dict, loc: str, items_present: bool) -> dict[str, float]:
+    """The ride's well-being and trust after each event (1..7), ``*_total`` checked against Q1..Q7."""
+    scores = {}
+    for col in ("1_total", "1_trust2", "3_total", "3_trust2"):
+        value = row[col]
         try:
-            ride = int(row["drive_index"])
+            value = float(value)
         except (TypeError, ValueError):
-            raise StudyDataError(f"{loc}: drive_index must be 0 or 1, got {row['drive_index']!r}") from None
-        if ride not in (0, 1) or float(row["drive_index"]) != ride:
-            raise StudyDataError(f"{loc}: drive_index must be 0 or 1, got {row['drive_index']!r}")
-        if (pid, ride) in seen:
-            raise StudyDataError(f"{loc}: participant {pid!r} ride {ride} already given on line {seen[(pid, ride)]}")
-        seen[(pid, ride)] = row["_line"]
-        scores = {}
-        for col in ("1_total", "1_trust2", "3_total", "3_trust2"):
-            value = row[col]
-            try:
-                value = float(value)
-            except (TypeError, ValueError):
-                raise StudyDataError(f"{loc}: {col} must be a number on 1..7, got {value!r}") from None
-            if not (1.0 <= value <= 7.0):
-                raise StudyDataError(f"{loc}: {col} must be on 1..7, got {row[col]!r}")
-            scores[col] = value
-        if items_present:
-            for q in (1, 3):
-                mean = float(np.mean([float(row[f"{q}_{item}"]) for item in WELLBEING_ITEMS]))
-                if abs(mean - scores[f"{q}_total"]) > 1e-9:
-                    raise StudyDataError(
-                        f"{loc}: {q}_total is {scores[f'{q}_total']!r} but the mean of Q1..Q7 is {mean!r}"
-                    )
-        intention = row["2_Intention"]
-        if pd.isna(intention) or float(intention) not in (0.0, 1.0):
-            raise StudyDataError(f"{loc}: 2_Intention must be 0 or 1, got {intention!r}")
-        records.append(
-            {
-                "pid": pid,
-                "ride": ride,
-                "line": row["_line"],
-                "robot": int(name[2]),
-                "scooter": int(name[3]),
-                "intention": int(intention),
-                **scores,
-            }
-        )
+            raise StudyDataError(f"{loc}: {col} must be a number on 1..7, got {value!r}") from None
+        if not (1.0 <= value <= 7.0):
+            raise StudyDataError(f"{loc}: {col} must be on 1..7, got {row[col]!r}")
+        scores[col] = value
+    if items_present:
+        for q in (1, 3):
+            mean = float(np.mean([float(row[f"{q}_{item}"]) for item in WELLBEING_ITEMS]))
+            if abs(mean - scores[f"{q}_total"]) > 1e-9:
+                raise StudyDataError(f"{loc}: {q}_total is {scores[f'{q}_total']!r} but the mean of Q1..Q7 is {mean!r}")
+    return scores
+
+
+def _events_of(records: list[dict], csv_path) -> pd.DataFrame:
+    """The rides as the tidy log's four events per participant (robot, scooter; ride 0, ride 1)."""
     by_pid: dict[str, dict[int, dict]] = {}
     for rec in records:
         by_pid.setdefault(rec["pid"], {})[rec["ride"]] = rec
@@ -141,20 +153,17 @@ def load_study(path: str | os.PathLike):
             events.append(
                 (pid, 2 * ride + 1, "scooter", pd.NA, rec["scooter"], rec["intention"], rec["3_total"], rec["3_trust2"])
             )
-    df = pd.DataFrame(
-        events,
-        columns=[
-            "participant",
-            "event",
-            "contributor",
-            "robot_action",
-            "scooter_action",
-            "intention",
-            "wellbeing",
-            "trust",
-        ],
-    )
-    return validate_events(df, where=str(csv_path))
+    columns = [
+        "participant",
+        "event",
+        "contributor",
+        "robot_action",
+        "scooter_action",
+        "intention",
+        "wellbeing",
+        "trust",
+    ]
+    return pd.DataFrame(events, columns=columns)
 
 
 def _participant_sort_key(pid: str):

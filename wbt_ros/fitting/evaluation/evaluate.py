@@ -143,49 +143,82 @@ def evaluate(df, config: EvaluationConfig | None = None, data_path: str | None =
         return _evaluate(df, config, data_path)
 
 
+@dataclass
+class _Events:
+    """What every repeat reads: the log as arrays, its count tables, the scored rows and their positions."""
+
+    ev: EventArrays
+    layout: object
+    per_group: np.ndarray
+    total: np.ndarray
+    scored: ScoredRows
+    seq: np.ndarray
+    kid: np.ndarray
+    positions: tuple
+    paper_rows: np.ndarray
+
+    @classmethod
+    def of(cls, df) -> _Events:
+        ev = EventArrays.from_log(df)
+        layout = count_layout()
+        per_group = count_matrix(layout, ev.row_sets(), ev.n_groups)
+        scored = ScoredRows.of(ev)
+        # position of every event row inside the scored arrays (for the open-loop scatter)
+        positions = tuple(scored_positions(len(ev.group), rows) for rows in (scored.w, scored.t, scored.i))
+        paper_rows = np.flatnonzero(ev.scooter & (ev.prev >= 0))
+        return cls(
+            ev,
+            layout,
+            per_group,
+            per_group.sum(axis=0),
+            scored,
+            ev.sequence_matrix(),
+            ev.context_kernel_ids(),
+            positions,
+            paper_rows,
+        )
+
+
 def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dict:
     config = config or EvaluationConfig()
     started = time.perf_counter()
-    ev = EventArrays.from_log(df)
-    rng = np.random.default_rng(config.seed)
-    layout = count_layout()
-    per_group = count_matrix(layout, ev.row_sets(), ev.n_groups)
-    total = per_group.sum(axis=0)
-    scored = ScoredRows.of(ev)
-    seq = ev.sequence_matrix()
-    kid = ev.context_kernel_ids()
-    row_fold_w, row_fold_t, row_fold_i = (ev.group[r] for r in (scored.w, scored.t, scored.i))
-    # position of every event row inside the scored arrays (for the open-loop scatter)
-    pos_w, pos_t, pos_i = (scored_positions(len(ev.group), rows) for rows in (scored.w, scored.t, scored.i))
-    paper_rows = np.flatnonzero(ev.scooter & (ev.prev >= 0))
-
+    d = _Events.of(df)
     metric_store: dict = {}
+    protocol_store: dict = {}
+    folds_seen, tests_seen = _model_repeats(d, config, metric_store, protocol_store)
+    baseline_store = _baseline_scores(d, folds_seen, config) if config.baselines else {}
+    selected_store: dict = {}
+    if config.selected:
+        pos_w, pos_t, pos_i = d.positions
+        _evaluate_selected(d.ev, d.scored, d.seq, d.kid, folds_seen, config, selected_store, pos_w, pos_t, pos_i)
+    result = _result(config, protocol_store, metric_store, baseline_store, selected_store)
+    rows_per_network = {"r_dbn": int(len(d.paper_rows)), "o_dbn": int(np.sum(~d.ev.scooter & (d.ev.prev >= 0)))}
+    result["loglik"] = structure_loglik(tests_seen, d.total, d.layout, config.prior, config.folds, rows_per_network)
+    result["meta"] = _meta(d, config, data_path, started)
+    return result
+
+
+def _model_repeats(d: _Events, config: EvaluationConfig, metric_store: dict, protocol_store: dict):
+    """Every repeat: draw the folds, refit and predict all folds at once, score; the paper's protocol
+    per fold.  Returns the folds and test counts of every repeat (the baselines and the structures
+    are scored on the same ones)."""
+    ev, scored = d.ev, d.scored
+    rng = np.random.default_rng(config.seed)
+    row_fold_i = ev.group[scored.i]
     folds_seen: list = []
     tests_seen: list = []
-    protocol_store: dict = {}
-    baseline_store: dict = {}
-    rows_per_network = {"r_dbn": int(len(paper_rows)), "o_dbn": int(np.sum(~ev.scooter & (ev.prev >= 0)))}
-
     iterator = range(config.repeats)
     if config.progress:
         iterator = tqdm(iterator, desc="wbt evaluate", unit="repeat", file=sys.stderr)
     for _ in iterator:
         fold_of_group = grouped_folds(ev.n_groups, config.folds, rng)
-        test_counts = fold_test_counts(fold_of_group, config.folds, per_group)
-        train_counts = total[None, :] - test_counts
+        test_counts = fold_test_counts(fold_of_group, config.folds, d.per_group)
+        train_counts = d.total[None, :] - test_counts
         tests_seen.append(test_counts)
         preds = {s: Predictions.empty(scored) for s in SETTINGS}
-        fold_acc = {k: [] for k in TARGETS}
-        fold_kernels = FK.compile_folds(FK.count_tables(train_counts, layout, config.prior))
-        FK.predict_repeat(
-            fold_kernels, 0, config.folds, fold_of_group, ev, scored, seq, kid, (pos_w, pos_t, pos_i), preds
-        )
-        for f in range(config.folds):
-            cm = fold_kernels.fold(f)
-            test_paper = paper_rows[fold_of_group[ev.group[paper_rows]] == f]
-            acc = fold_accuracy(train_counts[f], layout, config.prior, cm, ev, test_paper, rng)
-            for k in TARGETS:
-                fold_acc[k].append(acc[k])
+        fold_kernels = FK.compile_folds(FK.count_tables(train_counts, d.layout, config.prior))
+        FK.predict_repeat(fold_kernels, 0, config.folds, fold_of_group, ev, scored, d.seq, d.kid, d.positions, preds)
+        fold_acc = _protocol_accuracy(d, config, fold_kernels, fold_of_group, train_counts, rng)
         fold_i = fold_of_group[row_fold_i]
         folds_seen.append(fold_of_group)
         for setting in SETTINGS:
@@ -196,17 +229,36 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
             collect(
                 protocol_store, (k,), float(accs[np.isfinite(accs)].mean()) if np.isfinite(accs).any() else float("nan")
             )
-    if config.baselines:
-        # all repeats' folds are drawn first: the logistic fits of all 500 folds run batched
-        repeats = repeat_predictions(Features.of(ev), ev, scored, folds_seen, config.folds)
-        for fold_of_group, base_preds in zip(folds_seen, repeats):
-            for (name, setting), p in base_preds.items():
-                for path, value in flatten(score(p, ev, scored, fold_of_group[row_fold_i])):
-                    collect(baseline_store, (name, setting) + path, value)
-    selected_store: dict = {}
-    if config.selected:
-        _evaluate_selected(ev, scored, seq, kid, folds_seen, config, selected_store, pos_w, pos_t, pos_i)
+    return folds_seen, tests_seen
 
+
+def _protocol_accuracy(d: _Events, config, fold_kernels, fold_of_group, train_counts, rng) -> dict:
+    """The paper's accuracy protocol on each fold of one repeat (target -> per-fold accuracies)."""
+    fold_acc: dict = {k: [] for k in TARGETS}
+    for f in range(config.folds):
+        cm = fold_kernels.fold(f)
+        test_paper = d.paper_rows[fold_of_group[d.ev.group[d.paper_rows]] == f]
+        acc = fold_accuracy(train_counts[f], d.layout, config.prior, cm, d.ev, test_paper, rng)
+        for k in TARGETS:
+            fold_acc[k].append(acc[k])
+    return fold_acc
+
+
+def _baseline_scores(d: _Events, folds_seen: list, config: EvaluationConfig) -> dict:
+    """Every baseline scored on the model's folds and events."""
+    store: dict = {}
+    row_fold_i = d.ev.group[d.scored.i]
+    # all repeats' folds are drawn first: the logistic fits of all 500 folds run batched
+    repeats = repeat_predictions(Features.of(d.ev), d.ev, d.scored, folds_seen, config.folds)
+    for fold_of_group, base_preds in zip(folds_seen, repeats):
+        for (name, setting), p in base_preds.items():
+            for path, value in flatten(score(p, d.ev, d.scored, fold_of_group[row_fold_i])):
+                collect(store, (name, setting) + path, value)
+    return store
+
+
+def _result(config: EvaluationConfig, protocol_store, metric_store, baseline_store, selected_store) -> dict:
+    """The summaries over repeats, JSON-ready (the structures' log-likelihood and meta are added after)."""
     result: dict = {}
     protocol = summarise(protocol_store)
     for k in TARGETS:
@@ -228,8 +280,12 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
             "loglik": sel["loglik"],
             "choices": {k: c.as_dict() for k, c in config.selected.items()},
         }
-    result["loglik"] = structure_loglik(tests_seen, total, layout, config.prior, config.folds, rows_per_network)
-    result["meta"] = {
+    return result
+
+
+def _meta(d: _Events, config: EvaluationConfig, data_path, started: float) -> dict:
+    ev, scored = d.ev, d.scored
+    return {
         "seed": config.seed,
         "folds": config.folds,
         "repeats": config.repeats,
@@ -248,7 +304,6 @@ def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dic
         "interval": "2.5th-97.5th percentile over repeats",
         "seconds": round(time.perf_counter() - started, 3),
     }
-    return result
 
 
 def _evaluate_selected(ev, scored, seq, kid, folds_seen, config, store, pos_w, pos_t, pos_i) -> None:

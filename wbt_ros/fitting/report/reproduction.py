@@ -191,24 +191,18 @@ def make_report(
         config.selected = choices_from_model(selected_model)
     paths = outputs(out_md, figures_dir, selected_model is not None)
     if not force:
-        for p in paths:
-            if p.exists():
-                raise FileExistsError(f"{p}: exists; pass --force to regenerate the report")
-    evaluation = evaluate(df, config, data_path=str(data_path))
-    evaluation["meta"]["command"] = command
-    evaluation["meta"]["data"] = data_label
+        _refuse_existing(paths)
+    evaluation = _evaluation(df, data_path, data_label, config, command)
     stats = paper_tests(df)
     facts = policy_facts(model)
     curves = inference_curves(model)
     ceiling = protocol_ceiling(model, int(evaluation["meta"]["participants"]), 20, config.seed, config.prior)
     plot_inference(model, figures_dir / FIG5, force=True)
     plot_policy(model, figures_dir / FIG6, force=True)
-    timing = evaluation["meta"].pop("seconds")
-    write_atomic(figures_dir / EVALUATION_JSON, json.dumps(evaluation, indent=2, allow_nan=True) + "\n")
-    evaluation["meta"]["seconds"] = timing
+    _write_evaluation_json(evaluation, figures_dir)
     rel = os.path.relpath(figures_dir, out_md.parent)
     ev = EventArrays.from_log(df)
-    low_w_rows = int(np.sum(ev.scooter & (ev.prev >= 0) & (ev.w_prev == 0)))
+    low_w_rows = _low_wellbeing_decisions(ev)
     selected = None
     if selected_model is not None:
         selected = selected_section_inputs(
@@ -236,6 +230,32 @@ def make_report(
     text += off_policy_part(df, model, figures_dir, command, rel, config.seed)
     write_atomic(out_md, text)
     return paths
+
+
+def _refuse_existing(paths: list[Path]) -> None:
+    for p in paths:
+        if p.exists():
+            raise FileExistsError(f"{p}: exists; pass --force to regenerate the report")
+
+
+def _low_wellbeing_decisions(ev: EventArrays) -> int:
+    """Scooter decisions after a measured well-being in the lowest bin (the policy text cites them)."""
+    return int(np.sum(ev.scooter & (ev.prev >= 0) & (ev.w_prev == 0)))
+
+
+def _evaluation(df, data_path, data_label: str, config, command: str) -> dict:
+    """``wbt evaluate``'s result, its meta naming the report's command and the data as given."""
+    evaluation = evaluate(df, config, data_path=str(data_path))
+    evaluation["meta"]["command"] = command
+    evaluation["meta"]["data"] = data_label
+    return evaluation
+
+
+def _write_evaluation_json(evaluation: dict, figures_dir: Path) -> None:
+    """The evaluation's JSON file, without the run time (so the file is a function of its inputs)."""
+    timing = evaluation["meta"].pop("seconds")
+    write_atomic(figures_dir / EVALUATION_JSON, json.dumps(evaluation, indent=2, allow_nan=True) + "\n")
+    evaluation["meta"]["seconds"] = timing
 
 
 def off_policy_part(df, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:
