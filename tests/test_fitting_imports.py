@@ -298,3 +298,18 @@ def test_what_a_light_install_imports_from_fitting_loads_neither_pandas_nor_matp
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_no_fitting_file_passes_400_lines_and_no_function_60():
+    """The house rule (docs/contributing.md: split by idea), held for the offline side."""
+    too_long = []
+    for path in sorted(FITTING_DIR.rglob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        if len(text.splitlines()) > 400:
+            too_long.append(f"{path.relative_to(REPO)}: {len(text.splitlines())} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno - node.lineno >= 60:
+                too_long.append(
+                    f"{path.relative_to(REPO)}:{node.lineno}: {node.name} {node.end_lineno - node.lineno + 1} lines"
+                )
+    assert too_long == [], "split by idea:\n" + "\n".join(too_long)

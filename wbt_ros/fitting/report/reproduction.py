@@ -202,14 +202,12 @@ def make_report(
     _write_evaluation_json(evaluation, figures_dir)
     rel = os.path.relpath(figures_dir, out_md.parent)
     ev = EventArrays.from_log(df)
-    low_w_rows = _low_wellbeing_decisions(ev)
     selected = None
     if selected_model is not None:
         selected = selected_section_inputs(
             df, ev, evaluation, model, selected_model, selected_label or "?", figures_dir
         )
-    counts = data_counts(ev, evaluation)
-    counts["in_sample_auc"] = in_sample_intention_auc(model, ev)
+    counts = data_counts(ev, evaluation) | {"in_sample_auc": in_sample_intention_auc(model, ev)}
     inputs = ReportInputs(
         command,
         data_label,
@@ -222,7 +220,7 @@ def make_report(
         curves,
         ceiling,
         rel,
-        low_w_rows,
+        _low_wellbeing_decisions(ev),
         counts,
         selected,
     )
