@@ -1,5 +1,18 @@
 """Build script for both pip (``pip install .``, ``bootstrap.py``) and colcon (ament_python).
 
+One script, two places it runs from:
+
+* pip runs it from the repository root (``pyproject.toml`` is there);
+* colcon runs it from ``ros/wbt_ros/``, the ROS package folder (``package.xml``, ``setup.cfg``,
+  ``resource/``, ``launch/``), where ``setup.py`` is a symlink to this file and ``wbt_ros``,
+  ``msg_adapters``, ``params`` and ``tests`` are symlinks to the repository's folders.  The
+  repository root holds no ``package.xml``: colcon's crawl and ``catkin_pkg`` stop descending
+  at a folder that has one, and ``interfaces/wbt_msgs`` must stay visible to both.
+
+setuptools resolves ``packages`` and ``data_files`` against the working directory, so the
+data files are named relative to whichever of the two it is (``PACKAGE_FOLDER``); the files
+read here (version, README, shipped data) are found from this file's real location.
+
 The package metadata lives here, not in ``pyproject.toml``'s ``[project]`` table: colcon's
 ament_python build reads ``setup()``'s keyword arguments by running this file, and cannot
 read metadata that setuptools takes from ``pyproject.toml`` (it fails on the
@@ -9,15 +22,15 @@ setuptools' automatic discovery refuses this flat layout under ``colcon build
 
 ``data_files`` put what ``ros2 run`` / ``ros2 launch`` look for into the install prefix:
 the ament index marker, ``package.xml``, the parameter file, the default model and the
-launch file under ``share/wbt_ros/``.  ``setup.cfg`` sends the executables to
+launch file under ``share/wbt_ros/``.  ``ros/wbt_ros/setup.cfg`` sends the executables to
 ``lib/wbt_ros/`` (where ``ros2 run wbt_ros wbt-node`` looks) for colcon builds.
 
-The build hook ships ``params/`` and ``bag_replays/`` (bag folders, goldens, catalogue) as
-package data: they stay at the top of the repository (the node's users, colcon and the
-scenario tool know them there); a wheel -- and a plain ``colcon build`` -- carries a copy
-under ``wbt_ros/shipped/`` where ``wbt_ros.paths`` finds it with importlib.resources.  An
-editable install (and ``colcon build --symlink-install``) gets no copy and reads the
-repository's directories instead.
+The build hook ships ``params/``, ``bag_replays/`` (bag folders, goldens, catalogue) and
+``interfaces/wbt_msgs`` (for ``wbt build-msgs``) as package data: they stay at the top of the
+repository (the node's users, colcon and the scenario tool know them there); a wheel -- and a
+plain ``colcon build`` -- carries a copy under ``wbt_ros/shipped/`` where ``wbt_ros.paths``
+finds it with importlib.resources.  An editable install (and ``colcon build
+--symlink-install``) gets no copy and reads the repository's directories instead.
 """
 
 import re
@@ -28,8 +41,13 @@ from pathlib import Path
 from setuptools import find_packages, setup
 from setuptools.command.build_py import build_py
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parent  # the repository root, through colcon's symlink too
 PACKAGE = "wbt_ros"
+#: The ROS package folder, relative to the working directory: "." when colcon runs this file
+#: there (or in its build folder, where it symlinks the data files), else ros/wbt_ros.
+PACKAGE_FOLDER = Path(".") if Path("package.xml").is_file() else Path("ros", PACKAGE)
+#: params/ as seen from there (a symlink in ros/wbt_ros/; an sdist has no symlinks).
+PARAMS = PACKAGE_FOLDER / "params" if PACKAGE_FOLDER == Path(".") else Path("params")
 VERSION = re.search(r'^__version__ = "([^"]+)"', (HERE / PACKAGE / "__init__.py").read_text(), re.M).group(1)
 
 EXTRAS = {
@@ -48,7 +66,12 @@ EXTRAS = {
 EXTRAS["all"] = sorted({req for reqs in EXTRAS.values() for req in reqs})
 
 #: folder -> glob patterns (relative to it) copied to wbt_ros/shipped/<folder>/, paths kept.
-SHIPPED = {"params": ("*.yaml",), "bag_replays": ("*/metadata.yaml", "*/*.mcap", "*.golden.json", "README.md")}
+SHIPPED = {
+    "params": ("*.yaml",),
+    "bag_replays": ("*/metadata.yaml", "*/*.mcap", "*.golden.json", "README.md"),
+    # what `wbt build-msgs` builds in a pip user's venv
+    "interfaces": ("wbt_msgs/package.xml", "wbt_msgs/CMakeLists.txt", "wbt_msgs/msg/*.msg"),
+}
 
 
 class BuildPyWithShippedData(build_py):
@@ -84,10 +107,10 @@ setup(
     install_requires=["numpy>=1.26", "PyYAML>=6"],  # the engine's runtime needs only these two
     extras_require=EXTRAS,
     data_files=[
-        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
-        ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/params", sorted(glob("params/*.yaml"))),
-        ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.launch.py"))),
+        ("share/ament_index/resource_index/packages", [str(PACKAGE_FOLDER / "resource" / PACKAGE)]),
+        ("share/" + PACKAGE, [str(PACKAGE_FOLDER / "package.xml")]),
+        ("share/" + PACKAGE + "/params", sorted(glob(str(PARAMS / "*.yaml")))),
+        ("share/" + PACKAGE + "/launch", sorted(glob(str(PACKAGE_FOLDER / "launch" / "*.launch.py")))),
     ],
     cmdclass={"build_py": BuildPyWithShippedData},
     zip_safe=False,

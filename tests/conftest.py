@@ -20,6 +20,7 @@ MODULE_MARKERS = {
     "test_bags_interop": ("bags",),
     "test_bags_live": ("ros", "bags", "slow"),
     "test_colcon_package": ("ros", "slow"),
+    "test_launch_file": ("ros", "slow"),
     "test_node_cli": ("ros", "slow"),
     "test_node_lifecycle": ("ros", "slow"),
     "test_bags_mcap_io": ("bags",),

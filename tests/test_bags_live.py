@@ -200,13 +200,15 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
     times = [m.log_time for m in recorded.messages]
     assert times == sorted(times) and times[0] > 1_700_000_000 * 10**9  # receive times, wall clock
     assert sorted(p.name for p in out.iterdir()) == ["field_run_0.mcap", "metadata.yaml"]
-    assert_rosbags_reads_like_us(out)
     replayed = replay_offline(recorded, shipped_model)
     golden = read_golden(BAG_DIR / "demo.golden.json")["rows"]
     strip = lambda row: {k: v for k, v in row.items() if k != "time_s"}  # noqa: E731
     # the golden was written on another machine: floats within 1e-12, the rest exact
     assert rows_differ([strip(r.as_dict()) for r in replayed.rows], [strip(r) for r in golden]) == []
     assert replayed.namespace == "/rec1"
+    # last: the independent reader is optional (extra 'interop'); everything above ran without it
+    pytest.importorskip("rosbags", reason="rosbags (optional group 'interop') is not installed: no independent read")
+    assert_rosbags_reads_like_us(out)
 
 
 def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path):
@@ -220,7 +222,6 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path)
         fh.close()
     bag = read_bag(out)  # complete and indexed, even with nothing recorded
     assert len(bag.topics) == len(recorded_topics(True)) and "/diagnostics" in bag.topics
-    assert_rosbags_reads_like_us(out)
     timed = subprocess.run(
         [*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
         capture_output=True,
@@ -231,6 +232,9 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path)
     assert timed.returncode == 0 and "stopped (duration)" in timed.stderr
     assert read_bag(tmp_path / "d.mcap").messages is not None  # a name ending in .mcap: one MCAP file
     assert sorted(p.name for p in tmp_path.iterdir() if p.name != "record.log") == ["d.mcap", "term"]
+    # last: the independent reader is optional (extra 'interop'); everything above ran without it
+    pytest.importorskip("rosbags", reason="rosbags (optional group 'interop') is not installed: no independent read")
+    assert_rosbags_reads_like_us(out)
 
 
 @pytest.mark.parametrize("name", ["keep.mcap", "keep_folder"])

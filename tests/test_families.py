@@ -10,17 +10,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wbt_ros.engine import BeliefTracker
-from wbt_ros.fitting import families as FAM
-from wbt_ros.fitting import selection as SEL
-from wbt_ros.fitting.evaluate import EvaluationConfig, evaluate
-from wbt_ros.fitting.event_arrays import EventArrays
-from wbt_ros.fitting.metrics import per_fold_auc
-from wbt_ros.fitting.synthetic import sample_event_log
-from wbt_ros.model import load_model, random_model
-from wbt_ros.model.definition import CPDSpec
-from wbt_ros.model.model_file import ModelFileError, WBTModel, model_from_dict
-from wbt_ros.paths import DEFAULT_MODEL, SELECTED_MODEL
+pytest.importorskip("scipy", reason="scipy (optional group 'fit') is not installed")
+pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
+
+from wbt_ros.engine import BeliefTracker  # noqa: E402 -- after the importorskips
+from wbt_ros.fitting import families as FAM  # noqa: E402
+from wbt_ros.fitting import selection as SEL  # noqa: E402
+from wbt_ros.fitting.evaluate import EvaluationConfig, evaluate  # noqa: E402
+from wbt_ros.fitting.event_arrays import EventArrays  # noqa: E402
+from wbt_ros.fitting.metrics import per_fold_auc  # noqa: E402
+from wbt_ros.fitting.synthetic import sample_event_log  # noqa: E402
+from wbt_ros.model import load_model, random_model  # noqa: E402
+from wbt_ros.model.definition import CPDSpec  # noqa: E402
+from wbt_ros.model.model_file import ModelFileError, WBTModel, model_from_dict  # noqa: E402
+from wbt_ros.paths import DEFAULT_MODEL, SELECTED_MODEL  # noqa: E402
 
 W_SPEC = CPDSpec("w[k]", ("w[k-1]", "al[k]", "t[k]"))
 

@@ -58,6 +58,6 @@ def test_package_xml_and_changelog_agree_with_the_version():
     Python) and the CHANGELOG's newest release heading (entries since then sit under Unreleased)."""
     from xml.etree import ElementTree
 
-    assert ElementTree.parse(REPO_ROOT / "package.xml").getroot().findtext("version") == wbt_ros.__version__
+    assert ElementTree.parse(REPO_ROOT / "ros" / "wbt_ros" / "package.xml").getroot().findtext("version") == wbt_ros.__version__
     releases = re.findall(r"^## \[(\d+\.\d+\.\d+)\]", (REPO_ROOT / "CHANGELOG.md").read_text(), re.M)
     assert releases and releases[0] == wbt_ros.__version__, f"newest CHANGELOG release {releases[:1]}"

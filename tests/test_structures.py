@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import pytest
 
-from wbt_ros.fitting.structures import ALTERNATIVES, O_DBN, R_DBN, ROOTS, edit_edges
-from wbt_ros.model.definition import CPDSpec
+pytest.importorskip("scipy", reason="scipy (optional group 'fit') is not installed")
+pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
+
+from wbt_ros.fitting.structures import ALTERNATIVES, O_DBN, R_DBN, ROOTS, edit_edges  # noqa: E402
+from wbt_ros.model.definition import CPDSpec  # noqa: E402
 
 PAPER_ROOTS = (CPDSpec("t[k-1]", ()), CPDSpec("w[k-1]", ("t[k-1]",)))
 PAPER_R_DBN = PAPER_ROOTS + (

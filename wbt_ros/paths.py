@@ -1,5 +1,6 @@
-"""Where the shipped files live: the default model and parameter file (``params/``) and the
-bags with their goldens (``bag_replays/``).
+"""Where the shipped files live: the default model and parameter file (``params/``), the
+bags with their goldens (``bag_replays/``) and the sources of the ``wbt_msgs`` interface
+package (``interfaces/``, which ``wbt build-msgs`` builds).
 
 Installed from a wheel or an sdist, they are package data under ``wbt_ros/shipped/`` (the
 build copies the repository's top-level ``params/`` and ``bag_replays/`` there, see
@@ -25,7 +26,7 @@ STUDY_DATA_ENV = "WBT_STUDY_DATA"
 
 
 def shipped_dir(name: str) -> Path:
-    """``params`` or ``bag_replays``: the installed package data if present, else the source tree's."""
+    """``params``, ``bag_replays`` or ``interfaces``: the installed package data if present, else the source tree's."""
     packaged = resources.files("wbt_ros").joinpath(SHIPPED_PACKAGE_DIR, name)
     if packaged.is_dir():
         return Path(str(packaged))  # a regular (unzipped) install: a real directory
@@ -39,6 +40,7 @@ SELECTED_MODEL = PARAMS_DIR / "selected_model.yaml"
 PARAMS_FILE = PARAMS_DIR / "scooter.yaml"
 BAG_DIR = shipped_dir("bag_replays")
 DEMO_BAG = BAG_DIR / "demo"  # a rosbag2 bag folder
+INTERFACES_DIR = shipped_dir("interfaces")  # interfaces/wbt_msgs: package.xml, CMakeLists.txt, msg/
 
 
 def study_data_dir(explicit: str | os.PathLike | None = None) -> Path | None:
@@ -55,6 +57,7 @@ def main() -> int:
         ("parameter file", PARAMS_FILE),
         ("bags", BAG_DIR),
         ("demo bag", DEMO_BAG),
+        ("wbt_msgs src", INTERFACES_DIR / "wbt_msgs"),
     ):
         print(f"{label + ':':<16}{path}{'' if path.exists() else '  (missing)'}")
     return 0 if DEFAULT_MODEL.exists() and DEMO_BAG.exists() else 1

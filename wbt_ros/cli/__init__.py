@@ -29,6 +29,7 @@ COMMANDS = {
     "record": "record_cmd",
     "replay": "replay_cmd",
     "node": "node_cmd",
+    "build-msgs": "build_msgs_cmd",
     "simulate": "simulate_cmd",
     "off-policy": "offpolicy_cmd",
 }

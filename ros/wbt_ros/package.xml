@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypenamespace="http://www.w3.org/2001/XMLSchema"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>wbt_ros</name>
   <version>0.1.0</version>
@@ -7,6 +7,9 @@
     self-driving scooter: a Bayesian filter over two dynamic Bayesian networks (IJCAI-25) as a ROS 2 node.</description>
   <maintainer email="dev@wbt.invalid">wbt_ros developers</maintainer>
   <license>Apache-2.0</license>
+
+  <!-- This folder is the ROS package; the Python code is the repository's (wbt_ros/,
+       msg_adapters/, params/, tests/ are symlinks to the root's folders, setup.py to its setup.py). -->
 
   <!-- The node and the bag tools (runtime). -->
   <exec_depend>rclpy</exec_depend>
@@ -26,7 +29,17 @@
   <!-- `wbt record` / `wbt replay` (pip: mcap, mcap-ros2-support; no rosdep keys in Jazzy). -->
   <!-- Offline fitting and evaluation (`wbt fit`, `wbt evaluate`) need pgmpy and pandas from pip:
        pip install "wbt_ros[fit]"; the node never imports them. -->
+
+  <!-- `colcon test` runs tests/ with these; the tests of what has no rosdep key (mcap, rosbags,
+       pgmpy and the fitting stack: pip extras bags, interop, fit) skip with the reason. -->
   <test_depend>python3-pytest</test_depend>
+  <test_depend>ros2cli</test_depend>
+  <test_depend>ros2launch</test_depend>
+  <test_depend>ros2param</test_depend>
+  <test_depend>ros2service</test_depend>
+  <test_depend>ros2topic</test_depend>
+  <test_depend>ros2lifecycle</test_depend>
+  <test_depend>ros2interface</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
