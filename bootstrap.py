@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parent
 VENV = Path(os.environ.get("WBT_VENV", ROOT / ".venv"))
 BIN = VENV / "bin"
 #: What the installation depends on: a change to any of them reinstalls.
-INSTALL_INPUTS = ("pyproject.toml", "setup.py", "ros/wbt_ros/setup.cfg")
+INSTALL_INPUTS = ("pyproject.toml", "ros/pip_backend.py", "ros/wbt_ros/setup.py", "ros/wbt_ros/setup.cfg")
 INTERFACES = ROOT / "interfaces"
 #: The interface packages built into the venv, in dependency order.
 INTERFACE_PACKAGES = ("wbt_msgs",)
@@ -43,7 +43,7 @@ INTERFACE_PACKAGES = ("wbt_msgs",)
 ROS_SRC = Path(os.environ.get("WBT_ROS_SRC", ROOT.parent / "shared" / "ros-src"))
 #: Its pure-Python packages (pip, --no-deps) and what they need from the package index.
 #: Not launch_testing(_ros): their pytest plugin (an entry point every pytest run loads) uses a
-#: hook argument pytest 8 removed and stops the whole suite from starting.
+#: hook argument pytest 9 rejects and stops the whole suite from starting.
 ROS_TOOLS = (
     "rosidl_runtime_py",
     "launch",

@@ -78,7 +78,7 @@ def ros2(command: str, env: dict[str, str], timeout: float = 60.0) -> subprocess
 
 
 #: What ros2cli prints before the daemon knows the node or its service.
-NOT_FOUND = ("Node not found", "not found", "waiting for service to become available", "could not be found")
+NOT_FOUND = ("Node not found", "not found", "Unknown topic", "waiting for service to become available")
 
 
 def ros2_until(command: str, env: dict[str, str], expected: str, deadline_s: float = 60.0) -> str:

@@ -1,12 +1,19 @@
-"""The repository as a ROS 2 package: ``colcon build`` (plain and ``--symlink-install``) of a
-workspace holding a copy of this checkout, then the installed node started the way
-``ros2 run wbt_ros wbt-node`` starts it (``install/setup.bash`` sourced, the executable from
-``lib/wbt_ros/``) up to its ready line.
+"""The repository as ROS 2 packages: a plain ``colcon build`` of a fresh workspace holding a
+copy of this checkout's files (what ``git clone`` gives) in ``src/`` finds and builds both
+``wbt_ros`` (``ros/wbt_ros``, ament_python) and ``wbt_msgs`` (``interfaces/wbt_msgs``,
+ament_cmake/rosidl) -- as ``catkin_pkg`` (rosdep's crawl) finds them -- and ``colcon test``
+passes; the installed node, started by ``ros2 run`` (or ``ros2 launch``) from the sourced
+workspace, serves the typed topics.  ``--symlink-install`` is built too.
 
 colcon comes from pip (``colcon-common-extensions``, in the ``interop`` extra that
 ``bootstrap.py`` installs); if it is missing it is installed into the running venv first.
-ros2cli is not installable here, so the executable is run directly from where ``ros2 run``
-finds it (``<prefix>/lib/<package>/<executable>``).
+ament_cmake and rosidl are the venv's ROS wheels, as a pip-installed ROS would have them
+(``bootstrap.py``/``wbt build-msgs --patch-cmake-only`` has applied their CMake fix).  ros2cli
+comes from ``../shared/ros-src`` (tests/ros2_tools.py); without it the executable is run
+from where ``ros2 run`` would find it.
+
+Also here: the suite collects, and skips with a reason, when only what ``package.xml``
+declares is installed (the pip-only extras made unimportable by tests/import_blocker.py).
 """
 
 from __future__ import annotations
@@ -23,24 +30,19 @@ from xml.etree import ElementTree
 
 import pytest
 
+from ros2_tools import ROS2, ros2_until, stop_daemon
 from wbt_ros import __version__
 
 pytestmark = pytest.mark.colcon
 REPO_ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
-#: Not part of the package source (venvs, caches, earlier builds).
-IGNORED = shutil.ignore_patterns(
-    ".venv",
-    ".git",
-    "__pycache__",
-    "*.egg-info",
-    "build",
-    "install",
-    "log",
-    ".pytest_cache",
-    "node_modules",
-    ".npm-cache",
-)
+PACKAGE_FOLDER = REPO_ROOT / "ros" / "wbt_ros"
+WBT_MSGS = REPO_ROOT / "interfaces" / "wbt_msgs"
+#: What package.xml cannot declare (no rosdep keys: the Python modules of the pip extras fit, bags, interop).
+PIP_ONLY = (
+    "pgmpy", "pandas", "scipy", "sklearn", "matplotlib", "statsmodels", "tqdm", "threadpoolctl",
+    "mcap", "mcap_ros2", "rosbags",
+)  # fmt: skip
 
 
 def colcon_executable() -> Path:
@@ -60,58 +62,116 @@ def colcon():
     return colcon_executable()
 
 
+def can_build_wbt_msgs() -> bool:
+    return all(shutil.which(t) for t in ("cmake", "make", "c++"))
+
+
+def repository_files() -> list[str]:
+    """The checkout's files as a clone has them: tracked, plus new ones not ignored."""
+    out = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        check=True,
+    ).stdout
+    return [name for name in out.decode().split("\0") if name and os.path.lexists(REPO_ROOT / name)]
+
+
 def workspace(root: Path) -> Path:
-    """A colcon workspace with this checkout copied to ``src/wbt_ros``."""
-    src = root / "src"
-    src.mkdir(parents=True)
-    shutil.copytree(REPO_ROOT, src / "wbt_ros", ignore=IGNORED, symlinks=True)
+    """A colcon workspace with this checkout's files (symlinks kept) in ``src/wbt_ros``."""
+    if not (REPO_ROOT / ".git").exists():
+        pytest.skip("not a git checkout: the clone's file list comes from git ls-files")
+    clone = root / "src" / "wbt_ros"
+    for name in repository_files():
+        source, target = REPO_ROOT / name, clone / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if source.is_symlink():
+            target.symlink_to(os.readlink(source))
+        else:
+            shutil.copy2(source, target)
     return root
 
 
 def bash(script: str, cwd: Path, timeout: float = 300.0) -> subprocess.CompletedProcess:
+    """A shell with the venv as the ROS underlay (as a sourced pip-installed ROS would be)."""
     env = {**os.environ, "PATH": f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
-    for name in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "PYTHONPATH"):
+    for name in ("COLCON_PREFIX_PATH", "PYTHONPATH"):
         env.pop(name, None)
+    env["AMENT_PREFIX_PATH"] = env["CMAKE_PREFIX_PATH"] = sys.prefix
     return subprocess.run(["bash", "-c", script], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
 
 
-#: The interface package (issue 9), built in the same workspace when present.
-WBT_MSGS = REPO_ROOT / "interfaces" / "wbt_msgs"
-
-
-def with_wbt_msgs() -> bool:
-    return (WBT_MSGS / "package.xml").exists() and all(shutil.which(t) for t in ("cmake", "make", "c++"))
-
-
 def build(colcon: Path, ws: Path, symlink: bool) -> Path:
-    """``colcon build`` of the workspace: wbt_ros, and wbt_msgs (ament_cmake, rosidl) from
-    ``src/wbt_ros/interfaces``; ament_cmake and rosidl come from the venv's ROS wheels."""
-    paths = "src/wbt_ros" + (" src/wbt_ros/interfaces" if with_wbt_msgs() else "")
-    prefix = f"export AMENT_PREFIX_PATH='{sys.prefix}' CMAKE_PREFIX_PATH='{sys.prefix}'; "
+    """``colcon build`` in the workspace, no paths or package names given (BUILD_TESTING on)."""
     result = bash(
-        prefix + f"'{colcon}' build --event-handlers console_direct- --base-paths {paths} "
-        f"{'--symlink-install' if symlink else ''} "
-        f"--cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE='{sys.executable}'",
-        ws,
-        timeout=900,
+        f"'{colcon}' build --event-handlers console_direct- {'--symlink-install' if symlink else ''}", ws, timeout=900
     )
     assert result.returncode == 0, f"colcon build failed:\n{result.stdout}\n{result.stderr}"
+    assert "Summary: 2 packages finished" in result.stdout, result.stdout
     return ws / "install" / "wbt_ros"
 
 
-def test_package_xml_is_format_3_and_matches_the_python_version():
-    root = ElementTree.parse(REPO_ROOT / "package.xml").getroot()
+def test_package_xml_files_are_format_3_with_the_standard_schema_and_one_version():
+    root = ElementTree.parse(PACKAGE_FOLDER / "package.xml").getroot()
     assert root.get("format") == "3"
     assert root.findtext("name") == "wbt_ros"
     assert root.findtext("version") == __version__  # one version, as colcon and pip see it
     assert root.find("export/build_type").text == "ament_python"
     depends = {e.text for e in root.iter("exec_depend")}
-    assert {"rclpy", "std_msgs", "std_srvs", "diagnostic_msgs", "lifecycle_msgs"} <= depends
-    assert (REPO_ROOT / "resource" / "wbt_ros").is_file()
+    assert {"rclpy", "std_msgs", "std_srvs", "diagnostic_msgs", "lifecycle_msgs", "wbt_msgs"} <= depends
+    assert {"python3-pytest", "ros2launch", "ros2param", "ros2lifecycle"} <= {e.text for e in root.iter("test_depend")}
+    assert (PACKAGE_FOLDER / "resource" / "wbt_ros").is_file()
+    for manifest in (PACKAGE_FOLDER / "package.xml", WBT_MSGS / "package.xml"):
+        head = manifest.read_text().split("<package", 1)[0]
+        # REP 149's schema declaration: "schematypens" (a misspelt attribute makes xmllint skip it)
+        assert 'schematypens="http://www.w3.org/2001/XMLSchema"' in head, manifest
+        assert "package_format3.xsd" in head, manifest
+    assert not (REPO_ROOT / "package.xml").exists()  # it would hide interfaces/ from the crawl
+
+
+def test_catkin_pkg_and_colcon_find_both_packages(colcon, tmp_path):
+    """rosdep install --from-paths src crawls with catkin_pkg; colcon with its own crawl."""
+    find_packages = pytest.importorskip("catkin_pkg.packages", reason="catkin_pkg is not installed").find_packages
+    ws = workspace(tmp_path / "ws")
+    found = {path: package.name for path, package in find_packages(str(ws / "src")).items()}
+    assert found == {"wbt_ros/ros/wbt_ros": "wbt_ros", "wbt_ros/interfaces/wbt_msgs": "wbt_msgs"}
+    listed = bash(f"'{colcon}' list", ws)
+    assert listed.returncode == 0, listed.stderr
+    rows = sorted(line.split("\t")[:3] for line in listed.stdout.splitlines())
+    assert rows == [
+        ["wbt_msgs", "src/wbt_ros/interfaces/wbt_msgs", "(ros.ament_cmake)"],
+        ["wbt_ros", "src/wbt_ros/ros/wbt_ros", "(ros.ament_python)"],
+    ]
+
+
+def start_installed_node(ws: Path, prefix: Path, namespace: str, log_path: Path) -> subprocess.Popen:
+    """``ros2 run wbt_ros wbt-node`` from the sourced workspace (the file it runs, without ros2cli)."""
+    command = "ros2 run wbt_ros wbt-node" if ROS2.exists() else f"exec '{prefix}/lib/wbt_ros/wbt-node'"
+    with open(log_path, "wb") as log:
+        return subprocess.Popen(
+            ["bash", "-c", f". install/setup.bash && exec {command} --ros-args -r __ns:=/{namespace}"],
+            cwd=ws,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env={**os.environ, "PYTHONUNBUFFERED": "1", "PATH": f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"},
+            start_new_session=True,
+        )
+
+
+def stop(proc: subprocess.Popen) -> int:
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+    try:
+        return proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        return proc.wait()
 
 
 @pytest.mark.parametrize("symlink", [False, True], ids=["plain", "symlink-install"])
-def test_colcon_build_installs_a_runnable_node(colcon, tmp_path, symlink):
+def test_plain_colcon_build_installs_both_packages_and_a_node_serving_the_typed_topics(colcon, tmp_path, symlink):
+    if not can_build_wbt_msgs():
+        pytest.skip("cmake, make or c++ is missing: wbt_msgs cannot be built here")
     ws = workspace(tmp_path / "ws")
     prefix = build(colcon, ws, symlink)
     share = prefix / "share" / "wbt_ros"
@@ -121,9 +181,10 @@ def test_colcon_build_installs_a_runnable_node(colcon, tmp_path, symlink):
         assert (share / name).exists(), name
     executables = {p.name for p in (prefix / "lib" / "wbt_ros").iterdir()}
     assert {"wbt", "wbt-node", "wbt-lifecycle-node"} <= executables
+    assert (ws / "install" / "wbt_msgs" / "share" / "wbt_msgs" / "msg" / "InteractionEvent.msg").exists()
 
     # The sourced workspace imports the installed copies, not this checkout's editable install.
-    modules = ["wbt_ros"] + (["wbt_msgs.msg"] if with_wbt_msgs() else [])
+    modules = ["wbt_ros", "wbt_msgs.msg"]
     where = bash(
         ". install/setup.bash && python -c 'import importlib, sys; "
         f"print(*(importlib.import_module(m).__file__ for m in {json.dumps(modules)}))'",
@@ -134,42 +195,85 @@ def test_colcon_build_installs_a_runnable_node(colcon, tmp_path, symlink):
         located = located.resolve()
         assert REPO_ROOT not in located.parents, located
         assert ws.resolve() in located.parents, located
-    if with_wbt_msgs():
-        assert (ws / "install" / "wbt_msgs" / "share" / "wbt_msgs" / "msg" / "InteractionEvent.msg").exists()
 
-    # Started as `ros2 run wbt_ros wbt-node` would, with no parameters: it must find its
-    # default model in the workspace (package data of the install; the source tree under
-    # --symlink-install), not in this checkout.
+    # Started with no parameters: it finds its default model in the workspace (package data of
+    # the install; the source tree under --symlink-install), not in this checkout.
+    namespace = f"colcon_{os.getpid()}_{int(symlink)}"
     log_path = tmp_path / "node.log"
-    with open(log_path, "wb") as log:
-        proc = subprocess.Popen(
-            [
-                "bash",
-                "-c",
-                f". install/setup.bash && exec '{prefix}/lib/wbt_ros/wbt-node' --ros-args "
-                f"-r __ns:=/colcon_{os.getpid()}",
-            ],
-            cwd=ws,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            env={**os.environ, "PYTHONUNBUFFERED": "1", "PATH": f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"},
-        )
+    proc = start_installed_node(ws, prefix, namespace, log_path)
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 90
         while "ready:" not in log_path.read_text(errors="replace") and time.monotonic() < deadline:
             assert proc.poll() is None, f"installed node exited early:\n{log_path.read_text()}"
             time.sleep(0.05)
         text = log_path.read_text(errors="replace")
         assert "ready:" in text, text
+        assert "typed topics are not served" not in text and "wbt_msgs" not in text.split("ready:")[0], text
         model = Path(text.split("ready: model ", 1)[1].split(" (fingerprint", 1)[0])
         assert model.name == "default_model.yaml" and ws.resolve() in model.resolve().parents, text
         assert REPO_ROOT not in model.resolve().parents, text
+        if ROS2.exists():  # the typed input is served with the workspace's wbt_msgs
+            env = {**os.environ, "AMENT_PREFIX_PATH": f"{ws / 'install' / 'wbt_msgs'}{os.pathsep}{sys.prefix}"}
+            env["PATH"] = f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"
+            try:
+                info = ros2_until(f"ros2 topic info /{namespace}/interaction/events", env, "Subscription count: 1")
+                assert "Type: wbt_msgs/msg/InteractionEvent" in info
+            finally:
+                stop_daemon(env)
     finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-        try:
-            rc = proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            rc = proc.wait()
+        rc = stop(proc)
     assert rc == 0, log_path.read_text()
+
+    if not symlink:
+        # colcon test: wbt_msgs' own test (ctest), and wbt_ros's pytest run from the package
+        # folder (a few files of the suite: the whole suite is what CI runs anyway)
+        tested = bash(
+            f"'{colcon}' test --event-handlers console_direct- --ctest-args --output-on-failure "
+            "--pytest-args tests/test_paths.py tests/test_launch_file.py::test_launch_file_compiles "
+            f"&& '{colcon}' test-result --verbose",
+            ws,
+            timeout=900,
+        )
+        assert tested.returncode == 0, f"{tested.stdout}\n{tested.stderr}"
+        results = {p.parent.name: p.read_text() for p in (ws / "build").glob("*/pytest.xml")}
+        assert set(results) == {"wbt_ros"} and 'failures="0"' in results["wbt_ros"], results
+        assert 'errors="0"' in results["wbt_ros"] and 'tests="0"' not in results["wbt_ros"], results
+        ctest = list((ws / "build" / "wbt_msgs" / "test_results" / "wbt_msgs").glob("test_wbt_msgs.xunit.xml"))
+        assert ctest and 'failures="0"' in ctest[0].read_text() and 'tests="3"' in ctest[0].read_text(), ctest
+
+
+def test_the_suite_collects_without_what_package_xml_cannot_declare(tmp_path):
+    """The pip-only extras made unimportable: collection has no errors (modules skip instead)."""
+    env = {**os.environ, "WBT_BLOCK_IMPORTS": ",".join(PIP_ONLY), "PYTHONPATH": str(REPO_ROOT / "tests")}
+    result = subprocess.run(
+        [sys.executable, "-m", "pytest", "-p", "import_blocker", "--collect-only", "-q", "-rs", "tests"],
+        cwd=REPO_ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]
+    assert "error" not in result.stdout.lower().split("short test summary")[-1], result.stdout[-4000:]
+    for module in ("test_families.py", "test_structures.py", "test_fit.py", "test_bags_replay.py"):
+        assert f"tests/{module}" in result.stdout and "is not installed" in result.stdout, result.stdout[-4000:]
+
+
+def test_the_live_bag_tests_skip_their_rosbags_check_without_rosbags(tmp_path):
+    pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
+    pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
+    env = {**os.environ, "WBT_BLOCK_IMPORTS": "rosbags", "PYTHONPATH": str(REPO_ROOT / "tests")}
+    tests = [
+        "tests/test_bags_live.py::test_record_then_replay_round_trips_the_same_events",
+        "tests/test_bags_live.py::test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag",
+    ]
+    result = subprocess.run(
+        [sys.executable, "-m", "pytest", "-p", "import_blocker", "-q", "-rs", *tests],
+        cwd=REPO_ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stdout[-4000:]
+    assert "2 skipped" in result.stdout and "rosbags (optional group 'interop') is not installed" in result.stdout

@@ -64,7 +64,13 @@ def installed(tmp_path_factory):
     pip = [py, "-m", "pip", "--disable-pip-version-check", "-q"]
     _run([*pip, "install", "setuptools>=68"], work)
     dist = work / "dist"
-    _run([py, "-c", f"from setuptools import build_meta as b; print(b.build_sdist({str(dist)!r}))"], src)
+    # the sdist through the project's own PEP 517 backend, as a build frontend calls it
+    frontend = (
+        "import importlib, sys, tomllib; c = tomllib.load(open('pyproject.toml', 'rb'))['build-system']; "
+        "sys.path[:0] = c.get('backend-path', []); "
+        f"print(importlib.import_module(c['build-backend']).build_sdist({str(dist)!r}))"
+    )
+    _run([py, "-c", frontend], src)
     [sdist] = dist.glob("wbt_ros-*.tar.gz")
     _run([*pip, "wheel", "--no-deps", "-w", dist, sdist], work)  # the wheel built from the sdist
     [wheel] = dist.glob("wbt_ros-*.whl")
@@ -86,6 +92,9 @@ def test_the_wheel_carries_the_shipped_files_and_one_version(installed):
         "wbt_ros/shipped/bag_replays/demo/metadata.yaml",
         "wbt_ros/shipped/bag_replays/demo.golden.json",
         "wbt_ros/fitting/templates/reproduction.md",
+        "wbt_ros/shipped/interfaces/wbt_msgs/package.xml",
+        "wbt_ros/shipped/interfaces/wbt_msgs/CMakeLists.txt",
+        "wbt_ros/shipped/interfaces/wbt_msgs/msg/InteractionEvent.msg",
     ):
         assert shipped in names, shipped
     # the report template is found in site-packages, as wbt report reads it
@@ -152,3 +161,18 @@ def test_installed_wbt_demo_completes(installed):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "bit for bit" in proc.stdout and "Traceback" not in proc.stderr
     assert "scooter_action: unyield" in proc.stdout
+
+
+def test_installed_wbt_build_msgs_builds_wbt_msgs_into_the_venv_from_the_wheel(installed):
+    """What a pip user runs for the typed interface: the wheel's copy of interfaces/wbt_msgs,
+    built with the machine's cmake/g++ into the wheel's venv, then cached."""
+    if not all(shutil.which(tool) for tool in ("cmake", "make", "c++")):
+        pytest.skip("cmake, make or c++ is missing: wbt_msgs cannot be built here")
+    work, bin_dir, _ = installed
+    probe = [bin_dir / "python", "-c", "import wbt_msgs.msg as m; print(m.__file__)"]
+    assert subprocess.run(probe, cwd=work, capture_output=True).returncode != 0  # not in the wheel
+    first = _run([bin_dir / "wbt", "build-msgs"], work, timeout=1200)
+    assert "wbt_msgs built and installed in" in first.stdout, first.stdout
+    assert _run(probe, work).stdout.startswith(str(work / "venv"))
+    again = _run([bin_dir / "wbt", "build-msgs"], work, timeout=600)
+    assert "wbt_msgs already built" in again.stdout, again.stdout

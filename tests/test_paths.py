@@ -47,7 +47,7 @@ def test_one_version_source():
 
     doc = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())
     assert "project" not in doc
-    setup_text = (REPO_ROOT / "setup.py").read_text()
+    setup_text = (REPO_ROOT / "ros" / "wbt_ros" / "setup.py").read_text()
     assert "version=VERSION" in setup_text and '__version__ = "([^"]+)"' in setup_text
     assert 'version="' not in setup_text and "version='" not in setup_text
     assert re.fullmatch(r"\d+\.\d+\.\d+", wbt_ros.__version__)
@@ -58,6 +58,9 @@ def test_package_xml_and_changelog_agree_with_the_version():
     Python) and the CHANGELOG's newest release heading (entries since then sit under Unreleased)."""
     from xml.etree import ElementTree
 
-    assert ElementTree.parse(REPO_ROOT / "ros" / "wbt_ros" / "package.xml").getroot().findtext("version") == wbt_ros.__version__
+    assert (
+        ElementTree.parse(REPO_ROOT / "ros" / "wbt_ros" / "package.xml").getroot().findtext("version")
+        == wbt_ros.__version__
+    )
     releases = re.findall(r"^## \[(\d+\.\d+\.\d+)\]", (REPO_ROOT / "CHANGELOG.md").read_text(), re.M)
     assert releases and releases[0] == wbt_ros.__version__, f"newest CHANGELOG release {releases[:1]}"

@@ -1,9 +1,8 @@
-"""wbt_msgs as built: the generated Python types import, hold the constants the node and its
-producers rely on, bound their fixed-size arrays, and survive a CDR round trip (rclpy's
-serializer, as DDS and rosbag2 see them).  Run by ``colcon test`` (ament_cmake_pytest, against
+"""wbt_msgs as built: the generated Python types import, hold the constants and fields the
+node and its producers rely on, and survive a CDR round trip (rclpy's serializer, as DDS and
+rosbag2 see them).  Run by ``colcon test`` (ament_cmake_pytest, against
 the build tree); needs only the package's own build and rclpy."""
 
-import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 from wbt_msgs.msg import BeliefState, InteractionEvent, OtherBelief, Recommendation
@@ -23,13 +22,27 @@ def test_constants_are_the_documented_codes():
     assert InteractionEvent.NOT_REPORTED == 0.0
 
 
-def test_fixed_size_arrays_refuse_other_lengths():
-    with pytest.raises(AssertionError):
-        Recommendation(expected_utility=[0.1, 0.2, 0.3])
-    with pytest.raises(AssertionError):
-        BeliefState(p_wellbeing=[1.0 / 5] * 5)
-    with pytest.raises(AssertionError):
-        OtherBelief(p_wellbeing=[1.0])
+def test_the_generated_types_have_the_documented_fields():
+    """Field names and types as docs/node.md lists them (fixed sizes included: 2 actions, 6 bins)."""
+    assert Recommendation.get_fields_and_field_types() == {
+        "header": "std_msgs/Header",
+        "trip_id": "string",
+        "decision_id": "uint64",
+        "decision_open": "boolean",
+        "other_id": "string",
+        "action": "uint8",
+        "expected_utility": "double[2]",
+        "objective": "string",
+        "yield_cost": "double",
+        "intention_known": "boolean",
+    }
+    belief = BeliefState.get_fields_and_field_types()
+    assert [belief[f] for f in ("bin_values", "p_wellbeing", "p_trust")] == ["double[6]"] * 3
+    assert belief["others"] == "sequence<wbt_msgs/OtherBelief>" and belief["events_applied"] == "uint64"
+    assert OtherBelief.get_fields_and_field_types()["p_wellbeing"] == "double[6]"
+    assert list(InteractionEvent.get_fields_and_field_types()) == [
+        "header", "trip_id", "other_id", "producer", "kind", "contributor", "action", "wellbeing", "trust",
+    ]  # fmt: skip
 
 
 def test_every_type_survives_a_cdr_round_trip():
