@@ -133,7 +133,7 @@ def build_interfaces() -> bool:
     return True
 
 
-def install_ros_tools() -> bool:
+def install_ros_tools(interfaces_built: bool) -> bool:
     """The upstream launch/ros2cli tools from ROS_SRC into the venv (cached); False if absent here."""
     if not (ROS_SRC / "launch" / "package.xml").is_file():
         say(f"no ROS 2 tool sources at {ROS_SRC}: the ros2 launch/ros2cli tests will be skipped")
@@ -161,6 +161,7 @@ def install_ros_tools() -> bool:
             prefix=VENV,
             stamp=ROS_TOOLS_STAMP + "-interfaces",
             import_check="composition_interfaces.srv",
+            install_requirements=not interfaces_built,  # the wbt_msgs build has just installed them
             say=say,
         )
     except build.InterfaceBuildError as exc:
@@ -174,9 +175,9 @@ def main() -> int:
         return 2
     cmd, rest = sys.argv[1], sys.argv[2:]
     setup()
-    build_interfaces()
+    built = build_interfaces()
     if cmd in ("setup", "test"):
-        install_ros_tools()  # test dependencies only
+        install_ros_tools(built)  # test dependencies only
     if cmd == "setup":
         return 0
     if cmd == "demo":
