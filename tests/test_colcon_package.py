@@ -277,3 +277,20 @@ def test_the_live_bag_tests_skip_their_rosbags_check_without_rosbags(tmp_path):
     )
     assert result.returncode == 0, result.stdout[-4000:]
     assert "2 skipped" in result.stdout and "rosbags (optional group 'interop') is not installed" in result.stdout
+
+
+def test_the_wheels_cmake_fix_is_a_command_and_leaves_no_build_machine_path():
+    """What a colcon build on a pip-installed ROS needs first (docs/node.md): idempotent."""
+    from wbt_ros.interface_build import WHEEL_BUILD_INCLUDES
+
+    result = subprocess.run(
+        [str(VENV_BIN / "wbt"), "build-msgs", "--patch-cmake-only"], capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0 and "wbt build-msgs: pointed" in result.stdout, result.stdout + result.stderr
+    for path in (Path(sys.prefix) / "share").rglob("*.cmake"):
+        text = path.read_text(errors="replace")
+        assert not any(old in text for old, _ in WHEEL_BUILD_INCLUDES), path
+    again = subprocess.run(
+        [str(VENV_BIN / "wbt"), "build-msgs", "--patch-cmake-only"], capture_output=True, text=True, timeout=120
+    )
+    assert "pointed 0 CMake file(s)" in again.stdout, again.stdout
