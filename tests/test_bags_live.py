@@ -19,6 +19,7 @@ import pytest
 
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
+pytest.importorskip("rosbags", reason="rosbags (optional group 'bags') is not installed: it writes and reads the bags")
 
 from bag_readers import assert_rosbags_reads_like_us
 from wbt_ros.bags.golden_compare import rows_differ
@@ -29,9 +30,9 @@ from wbt_ros.bags.node_process import NodeProcess
 from wbt_ros.bags.recorder import recorded_topics
 from wbt_ros.bags.replay import input_messages, message_text, replay_offline
 from wbt_ros.bags.replay_table import read_golden
-from wbt_ros.bags.ros_session import RosSession
 from wbt_ros.model import load_model
 from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
+from wbt_ros.ros_session import RosSession
 
 WBT = [sys.executable, "-m", "wbt_ros.cli"]
 SUMMARY_KEYS = ("mean_w", "sd_w", "mean_t", "sd_t", "mean_wO", "sd_wO", "p_intention_yield")
@@ -200,15 +201,13 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
     times = [m.log_time for m in recorded.messages]
     assert times == sorted(times) and times[0] > 1_700_000_000 * 10**9  # receive times, wall clock
     assert sorted(p.name for p in out.iterdir()) == ["field_run_0.mcap", "metadata.yaml"]
+    assert_rosbags_reads_like_us(out)
     replayed = replay_offline(recorded, shipped_model)
     golden = read_golden(BAG_DIR / "demo.golden.json")["rows"]
     strip = lambda row: {k: v for k, v in row.items() if k != "time_s"}  # noqa: E731
     # the golden was written on another machine: floats within 1e-12, the rest exact
     assert rows_differ([strip(r.as_dict()) for r in replayed.rows], [strip(r) for r in golden]) == []
     assert replayed.namespace == "/rec1"
-    # last: the independent reader is optional (extra 'interop'); everything above ran without it
-    pytest.importorskip("rosbags", reason="rosbags (optional group 'interop') is not installed: no independent read")
-    assert_rosbags_reads_like_us(out)
 
 
 def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path):
@@ -222,6 +221,7 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path)
         fh.close()
     bag = read_bag(out)  # complete and indexed, even with nothing recorded
     assert len(bag.topics) == len(recorded_topics(True)) and "/diagnostics" in bag.topics
+    assert_rosbags_reads_like_us(out)
     timed = subprocess.run(
         [*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
         capture_output=True,
@@ -232,9 +232,6 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path)
     assert timed.returncode == 0 and "stopped (duration)" in timed.stderr
     assert read_bag(tmp_path / "d.mcap").messages is not None  # a name ending in .mcap: one MCAP file
     assert sorted(p.name for p in tmp_path.iterdir() if p.name != "record.log") == ["d.mcap", "term"]
-    # last: the independent reader is optional (extra 'interop'); everything above ran without it
-    pytest.importorskip("rosbags", reason="rosbags (optional group 'interop') is not installed: no independent read")
-    assert_rosbags_reads_like_us(out)
 
 
 @pytest.mark.parametrize("name", ["keep.mcap", "keep_folder"])

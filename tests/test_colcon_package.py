@@ -38,7 +38,7 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 PACKAGE_FOLDER = REPO_ROOT / "ros" / "wbt_ros"
 WBT_MSGS = REPO_ROOT / "interfaces" / "wbt_msgs"
-#: What package.xml cannot declare (no rosdep keys: the Python modules of the pip extras fit, bags, interop).
+#: What package.xml cannot declare (no rosdep keys: the Python modules of the pip extras fit and bags).
 PIP_ONLY = (
     "pgmpy", "pandas", "scipy", "sklearn", "matplotlib", "statsmodels", "tqdm", "threadpoolctl",
     "mcap", "mcap_ros2", "rosbags",
@@ -255,28 +255,8 @@ def test_the_suite_collects_without_what_package_xml_cannot_declare(tmp_path):
     )
     assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]
     assert "error" not in result.stdout.lower().split("short test summary")[-1], result.stdout[-4000:]
-    for module in ("test_families.py", "test_structures.py", "test_fit.py", "test_bags_replay.py"):
+    for module in ("test_families.py", "test_structures.py", "test_fit.py", "test_bags_replay.py", "test_bags_live.py"):
         assert f"tests/{module}" in result.stdout and "is not installed" in result.stdout, result.stdout[-4000:]
-
-
-def test_the_live_bag_tests_skip_their_rosbags_check_without_rosbags(tmp_path):
-    pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
-    pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
-    env = {**os.environ, "WBT_BLOCK_IMPORTS": "rosbags", "PYTHONPATH": str(REPO_ROOT / "tests")}
-    tests = [
-        "tests/test_bags_live.py::test_record_then_replay_round_trips_the_same_events",
-        "tests/test_bags_live.py::test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag",
-    ]
-    result = subprocess.run(
-        [sys.executable, "-m", "pytest", "-p", "import_blocker", "-q", "-rs", *tests],
-        cwd=REPO_ROOT,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert result.returncode == 0, result.stdout[-4000:]
-    assert "2 skipped" in result.stdout and "rosbags (optional group 'interop') is not installed" in result.stdout
 
 
 def test_the_wheels_cmake_fix_is_a_command_and_leaves_no_build_machine_path():
