@@ -7,6 +7,8 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+from wbt_ros.engine.text_bounds import bounded
+
 #: Diagnostic levels by name (DiagnosticStatus constants are bytes in rclpy).
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
 
@@ -14,13 +16,14 @@ LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": Dia
 def diagnostic_array_msg(
     stamp: Any, name: str, hardware_id: str, level: str, message: str, values: Mapping[str, Any]
 ) -> DiagnosticArray:
-    """``level`` is ``"OK"``, ``"WARN"`` or ``"ERROR"``; values are shown as strings."""
+    """``level`` is ``"OK"``, ``"WARN"`` or ``"ERROR"``; values are shown as strings, the
+    message and every value bounded (``engine.text_bounds.bounded``: they may carry input)."""
     status = DiagnosticStatus(
         level=LEVELS[level],
         name=name,
-        message=message,
+        message=bounded(message),
         hardware_id=hardware_id,
-        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+        values=[KeyValue(key=str(k), value=bounded(v)) for k, v in values.items()],
     )
     return DiagnosticArray(header=_header(stamp), status=[status])
 

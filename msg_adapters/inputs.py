@@ -4,7 +4,7 @@ Policy (strict, documented in docs/node.md, "Input policy"): action, intention a
 exactly ``"yield"`` / ``"unyield"`` (``"robot"`` / ``"scooter"`` on ``interaction/contributor``),
 lowercase, with no surrounding whitespace.  ``"Yield"`` or ``"yield\\n"`` is rejected with a
 reason that shows the received value (``repr``, at most its first 80 characters and its
-length, see :func:`shown_value`) and what is wrong with it, rather than being
+length, see :func:`wbt_ros.engine.text_bounds.shown_value`) and what is wrong with it, rather than being
 normalised: a publisher that sends them has a bug worth seeing, and a recorded bag then
 replays to the same belief whatever tool reads it.
 
@@ -22,6 +22,11 @@ from typing import Any
 
 from wbt_ros import contract
 from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderReport, RobotAction, ScooterAction
+from wbt_ros.engine.text_bounds import (  # noqa: F401 -- re-exported: the one helper that bounds shown input
+    SHOWN_ARRAY_ENTRIES,
+    SHOWN_VALUE_CHARS,
+    shown_value,
+)
 from wbt_ros.model.definition import ACTION_STATES, LIKERT_MAX, LIKERT_MIN
 
 STRING_TYPE = "std_msgs/msg/String"
@@ -43,40 +48,6 @@ ALL_INPUT_TOPICS: dict[str, str] = {**INPUT_TOPICS, contract.EVENTS: INTERACTION
 CONTRIBUTOR_VALUES = ("robot", "scooter")
 #: Value of a rider-report entry that means "not reported".
 NOT_REPORTED = 0.0
-
-
-#: At most this many characters of a received value are shown in a rejection reason (logs,
-#: /diagnostics): a 1 MB string must not become a 1 MB warning repeated at 1 Hz.
-SHOWN_VALUE_CHARS = 80
-SHOWN_ARRAY_ENTRIES = 8
-
-
-def shown_value(value: Any) -> str:
-    """``repr`` of a received value, bounded: the first 80 characters (or 8 array entries)
-    and the total length, e.g. ``'yyyy...' (1000000 characters)``."""
-    if isinstance(value, str):
-        if len(value) <= SHOWN_VALUE_CHARS:
-            return repr(value)
-        return f"{value[:SHOWN_VALUE_CHARS]!r}... ({len(value)} characters)"
-    if isinstance(value, (list, tuple)) or (
-        hasattr(value, "__len__") and hasattr(value, "__getitem__") and not isinstance(value, (bytes, dict))
-    ):
-        try:
-            items = list(value[: SHOWN_ARRAY_ENTRIES + 1])
-        except Exception:  # noqa: BLE001 -- showing must never raise
-            items = None
-        if items is not None:
-            items = [float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else x for x in items]
-            if len(value) <= SHOWN_ARRAY_ENTRIES:
-                return _bounded(repr(items))
-            return _bounded(f"{repr(items[:SHOWN_ARRAY_ENTRIES])[:-1]}, ...] ({len(value)} entries)")
-    return _bounded(repr(value))
-
-
-def _bounded(text: str) -> str:
-    return (
-        text if len(text) <= 2 * SHOWN_VALUE_CHARS else f"{text[: 2 * SHOWN_VALUE_CHARS]}... ({len(text)} characters)"
-    )
 
 
 class InvalidMessage(ValueError):

@@ -20,6 +20,8 @@ from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderRepor
 from wbt_ros.engine.timeline import StampedEvent
 from wbt_ros.model.definition import BIN_VALUES, LIKERT_MAX, LIKERT_MIN
 
+from wbt_ros.engine.text_bounds import identity_problem, shown_value
+
 from .inputs import (
     INTERACTION_EVENT_TYPE,  # noqa: F401 -- re-exported: the node reads typed.INTERACTION_EVENT_TYPE
     InvalidMessage,
@@ -34,6 +36,8 @@ KIND_CONTRIBUTOR, KIND_OTHER_ACTION, KIND_RIDER_INTENTION, KIND_SCOOTER_ACTION, 
 KIND_NAMES = {1: "contributor", 2: "other_action", 3: "rider_intention", 4: "scooter_action", 5: "rider_report"}
 CONTRIBUTOR_OTHER, CONTRIBUTOR_SCOOTER = 0, 1
 NOT_REPORTED = 0.0
+#: Largest ``sec`` of a builtin_interfaces/Time (int32).
+MAX_SEC = 2**31 - 1
 
 
 def available() -> bool:
@@ -47,6 +51,25 @@ def available() -> bool:
 
 def _stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def checked_stamp_ns(stamp: Any, what: str = "header.stamp") -> int:
+    """A ``builtin_interfaces/Time`` as ns since the epoch; InvalidMessage naming each fault
+    (negative ``sec``, ``nanosec`` not below 1e9, zero, not integers)."""
+    sec, nanosec = getattr(stamp, "sec", None), getattr(stamp, "nanosec", None)
+    for name, value in (("sec", sec), ("nanosec", nanosec)):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InvalidMessage(f"{what}.{name} {shown_value(value)} is not an integer")
+    assert isinstance(sec, int) and isinstance(nanosec, int)
+    if not 0 <= nanosec < 1_000_000_000:
+        raise InvalidMessage(f"{what}.nanosec {nanosec} is not in [0, 1e9): not a valid time")
+    if sec < 0:
+        raise InvalidMessage(f"{what}.sec {sec} is negative (before 1970): stamp the event with when it happened")
+    if sec > MAX_SEC:
+        raise InvalidMessage(f"{what}.sec {sec} is beyond builtin_interfaces/Time's int32 range")
+    if sec == 0 and nanosec == 0:
+        raise InvalidMessage(f"{what} is zero: stamp the event with when it happened")
+    return sec * 1_000_000_000 + nanosec
 
 
 def _time_msg(ns: int):
@@ -82,13 +105,15 @@ def _report_value(value: Any, name: str) -> float | None:
 def stamped_event_from_message(msg: Any) -> StampedEvent:
     """The stamped engine event of an InteractionEvent; InvalidMessage (one line) if malformed."""
     try:
-        stamp_ns = _stamp_ns(msg.header.stamp)
-        kind = int(msg.kind)
-        trip, other, producer = str(msg.trip_id), str(msg.other_id), str(msg.producer)
+        header, kind = msg.header, int(msg.kind)
+        trip, other, producer = msg.trip_id, msg.other_id, msg.producer
     except (AttributeError, TypeError, ValueError) as exc:
-        raise InvalidMessage(f"not an InteractionEvent ({exc})") from None
-    if stamp_ns <= 0:
-        raise InvalidMessage("header.stamp is zero: stamp the event with when it happened")
+        raise InvalidMessage(f"not an InteractionEvent ({shown_value(str(exc))})") from None
+    stamp_ns = checked_stamp_ns(getattr(header, "stamp", None))
+    for name, value in (("trip_id", trip), ("other_id", other), ("producer", producer)):
+        problem = identity_problem(value, name)
+        if problem:
+            raise InvalidMessage(problem)
     event: Event
     if kind == KIND_CONTRIBUTOR:
         who = int(msg.contributor)
@@ -112,15 +137,20 @@ def stamped_event_from_message(msg: Any) -> StampedEvent:
 
 
 def describe(msg: Any) -> str:
-    """A short readable form of an InteractionEvent for warnings."""
+    """A short readable form of an InteractionEvent for warnings (every field shown bounded)."""
     try:
-        kind = KIND_NAMES.get(int(msg.kind), str(msg.kind))
+        kind = KIND_NAMES.get(msg.kind, shown_value(msg.kind)) if isinstance(msg.kind, int) else shown_value(msg.kind)
+        stamp = msg.header.stamp
+        try:
+            when = f"{checked_stamp_ns(stamp) / 1e9:.3f} s"
+        except InvalidMessage:
+            when = f"stamp ({shown_value(getattr(stamp, 'sec', None))}, {shown_value(getattr(stamp, 'nanosec', None))})"
         return (
-            f"{kind} at {_stamp_ns(msg.header.stamp) / 1e9:.3f} s from {msg.producer!r} "
-            f"(trip {msg.trip_id!r}, other {msg.other_id!r})"
+            f"{kind} at {when} from {shown_value(msg.producer)} "
+            f"(trip {shown_value(msg.trip_id)}, other {shown_value(msg.other_id)})"
         )
     except Exception:  # noqa: BLE001 -- only for a message
-        return repr(msg)
+        return shown_value(msg)
 
 
 def interaction_event_fields(se: StampedEvent) -> dict[str, Any]:

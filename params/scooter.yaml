@@ -69,6 +69,12 @@
     # order. Range [0.0, 10.0]. Producers' clocks must agree with the node's well within it.
     reorder_window_s: 0.25
 
+    # How far ahead of the node's clock an input may be stamped (s). Further ahead is rejected,
+    # naming its lead ("stamped 3600.000 s after now, beyond max_future_s (0.5 s)"); within it
+    # the input waits, not applied, until the clock reaches its stamp. NTP keeps hosts within
+    # milliseconds to tens of milliseconds of each other: 0.5 s is ten times that. Range [0.0, 60.0].
+    max_future_s: 0.5
+
     # A decision still open this long after its contributor 'scooter' stamp is closed with the
     # scooter action unknown (both actions weighted 1/2); WARN in /diagnostics names it.
     # 0.0 = never (a lost scooter_action then blocks every later robot event). Range [0.0, 3600.0].

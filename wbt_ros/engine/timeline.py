@@ -21,156 +21,80 @@ Rules (all times are nanoseconds of the stamps' clock; ``now_ns`` is the receive
   decision still open, a :class:`DecisionTimeout` entry is inserted at that stamp: the
   scooter action is marginalised (``BeliefTracker.close_unknown``).  A real scooter action
   stamped before it, arriving within the window, still wins (the timeout then does nothing).
+* **Clock skew.**  An event stamped more than ``max_future_s`` after ``now_ns`` is rejected
+  (:class:`EventTooNew`, naming its lead).  One stamped after ``now_ns`` but within the bound
+  is *scheduled*: kept aside, not applied, until ``now_ns`` reaches its stamp, so nothing
+  stamped ahead can change the outputs of events before it, and :attr:`Timeline.latest_stamp_ns`
+  (the header stamp of the outputs) is never ahead of the clock.
+* **Bounded history.**  At most :data:`MAX_HISTORY_ENTRIES` entries are kept for rewinding
+  (beyond, the oldest are committed early: the horizon moves past them) and at most
+  :data:`MAX_SCHEDULED_ENTRIES` scheduled ones (beyond, an event stamped ahead is rejected).
 * **Trips.**  An event naming a trip id other than the current one starts a new trip from
   the prior (every agent forgotten); the old trip is ended and its later events are
-  rejected.  An empty trip id means "the current trip".
+  rejected (the last ``fold_state.ENDED_TRIPS_KEPT`` ended trips are remembered).  An empty
+  trip id means "the current trip".
 * **Agents.**  Each event that names an agent (contributor, other's action, scooter action)
   focuses that agent's wO; at most ``max_agents`` are tracked, the least recently seen (by
-  stamp) being evicted first (never the focused one).
+  stamp) being evicted first (never the focused one).  Per-agent state is changed in place and
+  rewound (``agent_table``), never copied per event.
+
+Persistence (``state_dict`` / ``load_state``, strict) is in :mod:`.timeline_state`; the
+stamped event and its checked JSON form in :mod:`.stamped_event`; the fold's own state in
+:mod:`.fold_state`.
 """
 
 from __future__ import annotations
 
 import bisect
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from .belief import Belief
-from .checkpoint import CheckpointError
-from .events import Contributor, DecisionTimeout, Event, RiderIntention, RiderReport, RobotAction, ScooterAction
-from .tracker import DEFAULT_AGENT, BeliefTracker, EventRejected, Outcome
+from .events import DecisionTimeout
+from .fold_rules import apply_event
+from .fold_state import FoldState
+from .stamped_event import KIND_RANK, TIMEOUT_PRODUCER, StampedEvent
+from .tracker import BeliefTracker, EventRejected, Outcome
 
-#: Tie-break between events with the same stamp: the protocol's natural order.
-KIND_RANK = {Contributor: 0, RiderIntention: 1, RobotAction: 2, ScooterAction: 3, RiderReport: 4, DecisionTimeout: 5}
-#: Producer name of the synthetic timeout entries.
-TIMEOUT_PRODUCER = "wbt/decision_timeout"
+__all__ = [
+    "DEFAULT_MAX_FUTURE_S",
+    "KIND_RANK",
+    "MAX_HISTORY_ENTRIES",
+    "MAX_SCHEDULED_ENTRIES",
+    "TIMEOUT_PRODUCER",
+    "EventTooNew",
+    "EventTooOld",
+    "InsertResult",
+    "StampedEvent",
+    "Timeline",
+]
+
+#: Default bound on how far ahead of the receiver's clock a stamp may be (s): see docs/node.md.
+DEFAULT_MAX_FUTURE_S = 0.5
+#: Most entries kept for rewinding (the reorder window's events; more are committed early).
+MAX_HISTORY_ENTRIES = 4096
+#: Most events kept aside because they are stamped ahead of the clock.
+MAX_SCHEDULED_ENTRIES = 1024
 
 
 class EventTooOld(EventRejected):
     """Stamped before the reorder horizon: it can no longer be put in its place."""
 
 
-@dataclass(frozen=True)
-class StampedEvent:
-    """An engine event with when it happened and whom it concerns.
-
-    ``source`` (where it came from, for messages) is not part of its identity.
-    """
-
-    stamp_ns: int
-    event: Event
-    trip_id: str = ""
-    agent_id: str = DEFAULT_AGENT
-    producer: str = ""
-    source: str = field(default="", compare=False)
-
-    def key(self) -> tuple:
-        """Total order independent of arrival; equal keys = the same event (a duplicate)."""
-        return (
-            self.stamp_ns,
-            KIND_RANK[type(self.event)],
-            self.producer,
-            self.agent_id,
-            self.trip_id,
-            repr(self.event),
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        e = self.event
-        d = {
-            "stamp_ns": self.stamp_ns,
-            "kind": type(e).__name__,
-            "trip_id": self.trip_id,
-            "agent_id": self.agent_id,
-            "producer": self.producer,
-            "source": self.source,
-        }
-        d.update(e.__dict__)
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> StampedEvent:
-        kinds = {k.__name__: k for k in KIND_RANK}
-        kind = kinds[d["kind"]]
-        values = {f.name: d[f.name] for f in fields(kind)}
-        return cls(
-            int(d["stamp_ns"]),
-            kind(**values),
-            str(d["trip_id"]),
-            str(d["agent_id"]),
-            str(d["producer"]),
-            str(d.get("source", "")),
-        )
-
-
-class _Fold:
-    """Timeline state beyond the tracker's.  Treated as immutable once stored in a snapshot:
-    :meth:`Timeline._apply` copies it before changing it (most events do not), so snapshots
-    share it for free."""
-
-    __slots__ = (
-        "trip_id",
-        "ended_trips",
-        "decisions",
-        "open_ns",
-        "last_seen",
-        "timeouts",
-        "last_timeout",
-        "trips",
-        "evicted",
-    )
-
-    def __init__(self):
-        self.trip_id = ""
-        self.ended_trips: frozenset = frozenset()
-        self.decisions = 0  # decision ids are 1, 2, ... over the node's life
-        self.open_ns: int | None = None
-        self.last_seen: dict[str, int] = {}
-        self.timeouts = 0
-        self.last_timeout = ""
-        self.trips = 0
-        self.evicted: tuple = ()  # (agent, stamp_ns) of every eviction, oldest first
-
-    def copy(self) -> _Fold:
-        f = _Fold.__new__(_Fold)
-        f.trip_id, f.ended_trips, f.decisions, f.open_ns = self.trip_id, self.ended_trips, self.decisions, self.open_ns
-        f.last_seen, f.timeouts, f.last_timeout = self.last_seen, self.timeouts, self.last_timeout
-        f.trips, f.evicted = self.trips, self.evicted
-        return f
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "trip_id": self.trip_id,
-            "ended_trips": sorted(self.ended_trips),
-            "decisions": self.decisions,
-            "open_ns": self.open_ns,
-            "last_seen": dict(sorted(self.last_seen.items())),
-            "timeouts": self.timeouts,
-            "last_timeout": self.last_timeout,
-            "trips": self.trips,
-            "evicted": [list(x) for x in self.evicted],
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> _Fold:
-        f = cls()
-        f.trip_id, f.ended_trips, f.decisions = str(d["trip_id"]), frozenset(d["ended_trips"]), int(d["decisions"])
-        f.open_ns = None if d["open_ns"] is None else int(d["open_ns"])
-        f.last_seen = {str(k): int(v) for k, v in d["last_seen"].items()}
-        f.timeouts, f.last_timeout, f.trips = int(d["timeouts"]), str(d["last_timeout"]), int(d["trips"])
-        f.evicted = tuple((str(a), int(s)) for a, s in d["evicted"])
-        return f
+class EventTooNew(EventRejected):
+    """Stamped further ahead of the receiver's clock than ``max_future_s``."""
 
 
 class _Entry:
-    __slots__ = ("event", "key", "before", "rejection")
+    __slots__ = ("event", "key", "before", "rejection", "restored")
 
-    def __init__(self, event: StampedEvent, key: tuple):
+    def __init__(self, event: StampedEvent, key: tuple, restored: bool = False):
         self.event, self.key = event, key
-        self.before: tuple | None = None  # (tracker snapshot, fold) before this entry
+        self.before: tuple | None = None  # (tracker snapshot, fold, fold.last_seen mark) before this entry
         self.rejection: str | None = None  # why it does not fit (None = applied)
+        self.restored = restored  # came from a checkpoint (not inserted by this process)
 
 
 @dataclass
@@ -180,14 +104,19 @@ class InsertResult:
     outcome: Outcome = Outcome(False, False)
     duplicate: bool = False
     reordered: bool = False  # inserted before later entries (a rewind)
+    scheduled: bool = False  # stamped ahead of the clock: kept aside until the clock gets there
     pending: str | None = None  # held: does not fit the protocol at its place (yet)
     rejected: list = field(default_factory=list)  # (StampedEvent, reason): final rejections committed now
+    #: how many of ``rejected`` were restored from a checkpoint (not inserted by this process)
+    rejected_restored: int = 0
     timeouts: int = 0  # decisions closed by the timeout rule in this call
-    evicted: list = field(default_factory=list)  # (agent, stamp_ns) newly evicted
+    evicted: list = field(default_factory=list)  # (agent, stamp_ns) newly evicted (the last few)
+    evictions: int = 0  # how many were evicted in this call (``evicted`` lists at most the last 16)
 
 
 class Timeline:
-    """The history around a BeliefTracker; ``tracker`` always holds the state after every entry."""
+    """The history around a BeliefTracker; ``tracker`` always holds the state after every
+    applied entry (every entry stamped at or before the clock)."""
 
     def __init__(
         self,
@@ -195,32 +124,48 @@ class Timeline:
         reorder_window_s: float = 0.1,
         decision_timeout_s: float = 10.0,
         max_agents: int = 8,
+        max_future_s: float = DEFAULT_MAX_FUTURE_S,
     ):
         self.tracker = tracker
-        self.configure(reorder_window_s, decision_timeout_s, max_agents)
+        self.future_ns = int(round(DEFAULT_MAX_FUTURE_S * 1e9))
+        self.configure(reorder_window_s, decision_timeout_s, max_agents, max_future_s)
         self.horizon_ns: int | None = None
         self.duplicates = 0
         self.reorders = 0
         self.too_old = 0
-        #: Largest stamp inserted so far (0 before any): the time of the state outputs describe.
-        self.latest_stamp_ns = 0
+        self.too_new = 0
+        #: Clock reading (ns) a checkpoint is checked against by :meth:`load_state` when it is
+        #: not given one (the node sets it before restoring); None = not checked.
+        self.restore_now_ns: int | None = None
         self._reset_history()
 
-    def configure(self, reorder_window_s: float, decision_timeout_s: float, max_agents: int) -> None:
-        if not reorder_window_s >= 0 or not decision_timeout_s >= 0 or max_agents < 1:
-            raise ValueError("reorder_window_s, decision_timeout_s must be >= 0 and max_agents >= 1")
+    def configure(
+        self, reorder_window_s: float, decision_timeout_s: float, max_agents: int, max_future_s: float | None = None
+    ) -> None:
+        """Change the rules (``max_future_s`` None = keep it)."""
+        if max_future_s is None:
+            max_future_s = self.future_ns / 1e9
+        if not reorder_window_s >= 0 or not decision_timeout_s >= 0 or max_agents < 1 or not max_future_s >= 0:
+            raise ValueError("reorder_window_s, decision_timeout_s, max_future_s must be >= 0 and max_agents >= 1")
         self.window_ns = int(round(reorder_window_s * 1e9))
         self.timeout_ns = int(round(decision_timeout_s * 1e9))
         self.max_agents = int(max_agents)
+        self.future_ns = int(round(max_future_s * 1e9))
 
     def _reset_history(self) -> None:
-        self.fold = _Fold()
+        self.fold = FoldState()
         self.entries: list[_Entry] = []
         self.keys: list[tuple] = []
+        self.scheduled: list[_Entry] = []  # stamped ahead of the clock, in key order
+        self.scheduled_keys: list[tuple] = []
         self._reported_evictions = 0
+        #: Largest stamp applied (0 before any): the time of the state the outputs describe.
+        self.latest_stamp_ns = 0
 
     def reset(self) -> None:
-        """Back to the prior, history dropped; the horizon is kept (older stamps stay too old)."""
+        """Back to the prior; every stamp-derived state dropped (history, scheduled events,
+        trip, decisions, last seen, latest stamp).  The horizon is the clock's, not the
+        stamps': it is kept (older stamps stay too old)."""
         self.tracker.reset()
         self._reset_history()
 
@@ -247,74 +192,17 @@ class Timeline:
 
     # -- the fold -----------------------------------------------------------------------
     def _snapshot(self) -> tuple:
-        return (self.tracker.snapshot(), self.fold)
+        return (self.tracker.snapshot(), self.fold, self.fold.last_seen.mark())
 
     def _restore(self, snap: tuple) -> None:
         self.tracker.restore(snap[0])
         self.fold = snap[1]
+        self.fold.last_seen.undo_to(snap[2])
 
     def _apply(self, se: StampedEvent) -> Outcome:
         """Apply one entry at the end of the fold; EventRejected leaves the caller to restore."""
-        tr, fold, e = self.tracker, self.fold, se.event
-        changed_trip = False
-        if se.trip_id and se.trip_id != fold.trip_id:
-            if se.trip_id in fold.ended_trips:
-                raise EventRejected(f"trip {se.trip_id!r} already ended (trip {fold.trip_id!r} started since)")
-            ended = fold.ended_trips | {fold.trip_id} if fold.trip_id else fold.ended_trips
-            decisions, timeouts, last_timeout, evicted = fold.decisions, fold.timeouts, fold.last_timeout, fold.evicted
-            tr.reset()
-            self.fold = fold = _Fold()
-            fold.ended_trips, fold.decisions, fold.trip_id = ended, decisions, se.trip_id
-            fold.timeouts, fold.last_timeout, fold.evicted = timeouts, last_timeout, evicted
-            fold.trips = len(ended) + 1
-            changed_trip = True
-        elif isinstance(e, (DecisionTimeout, Contributor, RobotAction, ScooterAction)):
-            self.fold = fold = fold.copy()  # these change it; never mutate a stored snapshot's
-        if isinstance(e, DecisionTimeout):
-            if not tr.decision_open or fold.open_ns != e.opened_ns:
-                raise EventRejected("void: the decision was closed in time")
-            outcome = tr.close_unknown()
-            fold.timeouts += 1
-            fold.last_timeout = (
-                f"decision {fold.decisions} (other road user {tr.agent or 'default'!r}, opened at "
-                f"{e.opened_ns / 1e9:.3f} s) closed after {(se.stamp_ns - e.opened_ns) / 1e9:g} s "
-                "without a scooter_action: action marginalised"
-            )
-            fold.open_ns = None
-            return outcome
-        if isinstance(e, (Contributor, RobotAction, ScooterAction)):
-            if tr.decision_open and tr.agent is not None and se.agent_id != tr.agent:
-                raise EventRejected(
-                    f"names other road user {se.agent_id or 'default'!r} while the open decision "
-                    f"concerns {tr.agent or 'default'!r}"
-                )
-            refocused = tr.agent is not None and tr.agent != se.agent_id
-            tr.focus(se.agent_id)
-            last_seen = dict(fold.last_seen)
-            last_seen[se.agent_id] = se.stamp_ns
-            fold.last_seen = last_seen
-            outcome = tr.apply(e)
-            self._evict(se.stamp_ns)
-            if isinstance(e, Contributor) and e.who == "scooter":
-                fold.decisions += 1
-                fold.open_ns = se.stamp_ns
-            elif isinstance(e, ScooterAction):
-                fold.open_ns = None
-            if refocused:  # the published wO is now another road user's
-                outcome = Outcome(True, True)
-        else:
-            outcome = tr.apply(e)
-        if changed_trip:
-            outcome = Outcome(True, True)
+        self.fold, outcome = apply_event(self.tracker, self.fold, se, self.max_agents)
         return outcome
-
-    def _evict(self, stamp_ns: int) -> None:
-        tr, fold = self.tracker, self.fold
-        while len(tr.others) + 1 > self.max_agents:
-            victim = min(tr.others, key=lambda a: (fold.last_seen.get(a, -1), a))
-            tr.forget(victim)
-            fold.last_seen = {k: v for k, v in fold.last_seen.items() if k != victim}
-            fold.evicted = fold.evicted + ((victim, stamp_ns),)
 
     def _refold(self, start: int) -> None:
         """Re-apply entries[start:] from the state before entries[start]."""
@@ -332,41 +220,67 @@ class Timeline:
 
     # -- input --------------------------------------------------------------------------
     def insert(self, se: StampedEvent, now_ns: int) -> InsertResult:
-        """Put ``se`` in its place in time; EventTooOld if it is before the horizon."""
-        limit = now_ns - self.window_ns if self.horizon_ns is None else max(self.horizon_ns, now_ns - self.window_ns)
-        if se.stamp_ns < limit:
-            self.too_old += 1
-            age = (now_ns - se.stamp_ns) / 1e9
-            raise EventTooOld(
-                f"stamped {age:.3f} s before now, older than the reorder window "
-                f"({self.window_ns / 1e9:g} s): too late to put in order"
-            )
+        """Put ``se`` in its place in time; EventTooOld / EventTooNew outside the window / bound."""
+        self._check_time(se, now_ns)
         result = InsertResult()
         key = se.key()
-        idx = bisect.bisect_left(self.keys, key)
-        if idx < len(self.keys) and self.keys[idx] == key:
+        if self._is_duplicate(key):
             self.duplicates += 1
             result.duplicate = True
             return result
-        entry = self._place(se, key, idx, result)
+        if se.stamp_ns > now_ns:
+            if len(self.scheduled) >= MAX_SCHEDULED_ENTRIES:
+                raise EventRejected(
+                    f"{MAX_SCHEDULED_ENTRIES} events stamped ahead of the clock are already waiting: not kept"
+                )
+            idx = bisect.bisect_left(self.scheduled_keys, key)
+            self.scheduled.insert(idx, _Entry(se, key))
+            self.scheduled_keys.insert(idx, key)
+            result.scheduled = True
+            self._advance(now_ns, result)
+            return result
+        entry = self._place(se, key, bisect.bisect_left(self.keys, key), result)
         self.latest_stamp_ns = max(self.latest_stamp_ns, se.stamp_ns)
         self._advance(now_ns, result)
         result.pending = entry.rejection  # a timeout fired just now may have made it fit
         return result
 
+    def _check_time(self, se: StampedEvent, now_ns: int) -> None:
+        if se.stamp_ns > now_ns + self.future_ns:
+            self.too_new += 1
+            raise EventTooNew(
+                f"stamped {(se.stamp_ns - now_ns) / 1e9:.3f} s after now, beyond max_future_s "
+                f"({self.future_ns / 1e9:g} s): the producer's clock is ahead of this node's"
+            )
+        limit = now_ns - self.window_ns if self.horizon_ns is None else max(self.horizon_ns, now_ns - self.window_ns)
+        if se.stamp_ns < limit:
+            self.too_old += 1
+            raise EventTooOld(
+                f"stamped {(now_ns - se.stamp_ns) / 1e9:.3f} s before now, older than the reorder window "
+                f"({self.window_ns / 1e9:g} s): too late to put in order"
+            )
+
+    def _is_duplicate(self, key: tuple) -> bool:
+        for keys in (self.keys, self.scheduled_keys):
+            idx = bisect.bisect_left(keys, key)
+            if idx < len(keys) and keys[idx] == key:
+                return True
+        return False
+
     def advance(self, now_ns: int) -> InsertResult:
-        """Let time pass with no input: decision timeouts fire, old entries are committed."""
+        """Let time pass with no input: scheduled events come due, decision timeouts fire,
+        old entries are committed."""
         result = InsertResult()
         self._advance(now_ns, result)
         return result
 
-    def _place(self, se: StampedEvent, key: tuple, idx: int, result: InsertResult) -> _Entry:
+    def _place(self, se: StampedEvent, key: tuple, idx: int, result: InsertResult, restored: bool = False) -> _Entry:
         before_belief, before_rec = self.tracker.belief, self._rec_signature()
-        entry = _Entry(se, key)
+        entry = _Entry(se, key, restored)
         if idx == len(self.entries):
             entry.before = self._snapshot()
             try:
-                result.outcome = self._apply(se)
+                result.outcome = _merged(result.outcome, self._apply(se))
             except EventRejected as exc:
                 self._restore(entry.before)
                 entry.rejection = str(exc)
@@ -379,9 +293,8 @@ class Timeline:
             self._refold(idx)
             self.reorders += 1
             result.reordered = True
-            result.outcome = Outcome(
-                not _same_belief(before_belief, self.tracker.belief), before_rec != self._rec_signature()
-            )
+            changed = Outcome(not _same_belief(before_belief, self.tracker.belief), before_rec != self._rec_signature())
+            result.outcome = _merged(result.outcome, changed)
         result.pending = entry.rejection
         return entry
 
@@ -392,7 +305,31 @@ class Timeline:
         return (tr.belief.wt.tobytes(), tr.belief.wo.tobytes(), tr.intention, tr.phase, self.fold.decisions, tr.agent)
 
     def _advance(self, now_ns: int, result: InsertResult) -> None:
-        # Timeouts first: their stamps are after the previous horizon (see module docstring).
+        self._apply_due(now_ns, result)
+        self._fire_timeouts(now_ns, result)
+        horizon = now_ns - self.window_ns
+        if self.horizon_ns is None or horizon > self.horizon_ns:
+            self.horizon_ns = horizon
+        if len(self.entries) > MAX_HISTORY_ENTRIES:  # keep the history bounded whatever the clock does
+            forced = self.entries[len(self.entries) - MAX_HISTORY_ENTRIES - 1].event.stamp_ns + 1
+            self.horizon_ns = max(self.horizon_ns, forced)
+        self._commit(result)
+
+    def _apply_due(self, now_ns: int, result: InsertResult) -> None:
+        """Scheduled events whose stamp the clock has reached are put in their place."""
+        n = 0
+        while n < len(self.scheduled) and self.scheduled[n].event.stamp_ns <= now_ns:
+            n += 1
+        due, self.scheduled, self.scheduled_keys = self.scheduled[:n], self.scheduled[n:], self.scheduled_keys[n:]
+        for entry in due:
+            sub = InsertResult()
+            self._place(entry.event, entry.key, bisect.bisect_left(self.keys, entry.key), sub, entry.restored)
+            self.latest_stamp_ns = max(self.latest_stamp_ns, entry.event.stamp_ns)
+            result.outcome = _merged(result.outcome, sub.outcome)
+            result.reordered = result.reordered or sub.reordered
+
+    def _fire_timeouts(self, now_ns: int, result: InsertResult) -> None:
+        # Their stamps are after the previous horizon (see module docstring).
         while (
             self.timeout_ns
             and self.tracker.decision_open
@@ -403,13 +340,11 @@ class Timeline:
             stamp = opened + self.timeout_ns
             if self.horizon_ns is not None:
                 stamp = max(stamp, self.horizon_ns)
-            # DecisionTimeout is the timeline's own event (not in engine.events.Event); the agent is
-            # the open decision's. Left for the timeline's owner to type (issue 13 lint landing).
             se = StampedEvent(
                 stamp,
-                DecisionTimeout(opened),  # type: ignore[arg-type]
+                DecisionTimeout(opened),
                 self.fold.trip_id,
-                self.tracker.agent,  # type: ignore[arg-type]
+                self.tracker.agent or "",
                 TIMEOUT_PRODUCER,
                 "decision_timeout_s",
             )
@@ -420,17 +355,10 @@ class Timeline:
             before = self.fold.timeouts
             sub = InsertResult()
             self._place(se, key, idx, sub)
-            result.outcome = Outcome(
-                result.outcome.belief_changed or sub.outcome.belief_changed,
-                result.outcome.recommendation_due or sub.outcome.recommendation_due,
-            )
+            result.outcome = _merged(result.outcome, sub.outcome)
             result.timeouts += self.fold.timeouts - before
             if self.fold.timeouts == before:
                 break
-        horizon = now_ns - self.window_ns
-        if self.horizon_ns is None or horizon > self.horizon_ns:
-            self.horizon_ns = horizon
-        self._commit(result)
 
     def _commit(self, result: InsertResult) -> None:
         n = bisect.bisect_left(self.keys, (self.horizon_ns,))
@@ -438,78 +366,49 @@ class Timeline:
             for entry in self.entries[:n]:
                 if entry.rejection is not None and not entry.rejection.startswith("void"):
                     result.rejected.append((entry.event, entry.rejection))
+                    result.rejected_restored += entry.restored
             del self.entries[:n]
             del self.keys[:n]
-        evicted = self.fold.evicted
-        if len(evicted) > self._reported_evictions:
-            result.evicted.extend(evicted[self._reported_evictions :])
-            self._reported_evictions = len(evicted)
+            self._forget_journal()
+        evictions = self.fold.evictions
+        if evictions > self._reported_evictions:
+            new = evictions - self._reported_evictions
+            result.evictions += new
+            result.evicted.extend(self.fold.recent_evictions[-new:])
+        self._reported_evictions = evictions
 
-    # -- persistence --------------------------------------------------------------------
-    def state_dict(self) -> dict[str, Any]:
-        """Everything a restart needs to stay exact.
-
-        Top level: the current state (what the outputs show).  ``timeline.base``: the state
-        before the retained history, which a restart re-applies.
-        """
-        current = self.tracker.state_dict()
+    def _forget_journal(self) -> None:
+        """Drop what no retained entry can be rewound to (keeps the agent tables' journals bounded)."""
         if self.entries:
-            before = self.entries[0].before
-            assert before is not None, "every retained entry records the state before it"
-            snap, fold = before
-            live = self.tracker.snapshot()
-            self.tracker.restore(snap)
-            base = self.tracker.state_dict()
-            self.tracker.restore(live)
+            (tracker_snap, fold, fold_mark) = self.entries[0].before  # type: ignore[misc]
+            table, mark = tracker_snap[5]
+            table.forget_before(mark)
+            fold.last_seen.forget_before(fold_mark)
         else:
-            base, fold = current, self.fold
-        return {
-            **current,
-            "timeline": {
-                "base": base,
-                "fold": fold.to_dict(),
-                "horizon_ns": self.horizon_ns,
-                "history": [e.event.to_dict() for e in self.entries],
-                "duplicates": self.duplicates,
-                "reorders": self.reorders,
-                "too_old": self.too_old,
-                "reported_evictions": self._reported_evictions,
-                "latest_stamp_ns": self.latest_stamp_ns,
-            },
-        }
+            self.tracker.others.forget_before(self.tracker.others.mark())
+            self.fold.last_seen.forget_before(self.fold.last_seen.mark())
 
-    def load_state(self, state: dict[str, Any], where: str = "checkpoint") -> None:
-        """Restore base state and history, re-applying the history (exact); CheckpointError if bad."""
-        doc = state.get("timeline")
-        if doc is None:  # a checkpoint from before the timeline: its belief is the base
-            self.tracker.load_state(state, where)
-            self._reset_history()
-            return
-        if not isinstance(doc, dict) or not isinstance(doc.get("base"), dict):
-            raise CheckpointError(f"{where}: malformed timeline (no base state)")
-        self.tracker.load_state(doc["base"], where)
-        self._reset_history()
-        try:
-            self.fold = _Fold.from_dict(doc["fold"])
-            self.horizon_ns = None if doc["horizon_ns"] is None else int(doc["horizon_ns"])
-            events = [StampedEvent.from_dict(d) for d in doc["history"]]
-            self.duplicates, self.reorders = int(doc["duplicates"]), int(doc["reorders"])
-            self.too_old, self._reported_evictions = int(doc["too_old"]), int(doc["reported_evictions"])
-            self.latest_stamp_ns = int(doc["latest_stamp_ns"])
-        except (KeyError, TypeError, ValueError) as exc:
-            self.tracker.reset()
-            self._reset_history()
-            raise CheckpointError(f"{where}: malformed timeline ({exc.__class__.__name__}: {exc})") from None
-        for se in sorted(events, key=StampedEvent.key):
-            entry = _Entry(se, se.key())
-            entry.before = self._snapshot()
-            try:
-                self._apply(se)
-            except EventRejected as exc:
-                self._restore(entry.before)
-                entry.rejection = str(exc)
-            self.entries.append(entry)
-            self.keys.append(entry.key)
+    # -- persistence (timeline_state.py) -----------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        """Everything a restart needs to stay exact (see :func:`.timeline_state.state_dict`)."""
+        from .timeline_state import state_dict
+
+        return state_dict(self)
+
+    def load_state(self, state: dict[str, Any], where: str = "checkpoint", now_ns: int | None = None) -> None:
+        """Restore base state and history, re-applying the history (exact).
+
+        Strict: every field at every level is checked (types, ranges, identities, stamps within
+        ``max_future_s`` of ``now_ns``, or of :attr:`restore_now_ns` when not given); anything
+        wrong raises :class:`~.checkpoint.CheckpointError` with one line, and the timeline is
+        then back at the prior with no history."""
+        from .timeline_state import load_state
+
+        load_state(self, state, where, self.restore_now_ns if now_ns is None else now_ns)
+
+
+def _merged(a: Outcome, b: Outcome) -> Outcome:
+    return Outcome(a.belief_changed or b.belief_changed, a.recommendation_due or b.recommendation_due)
 
 
 def _same_belief(a: Belief, b: Belief) -> bool:

@@ -26,12 +26,14 @@ from ..model.definition import ACTION_STATES, N_BINS, YIELD, previous_intention_
 from ..model.discretize import likert_to_bin
 from ..model.model_file import WBTModel
 from . import belief as B
+from .agent_table import AgentTable
 from .checkpoint import CheckpointError
 from .decision import Recommendation, check_objective, recommend
 from .events import CONTRIBUTORS, Contributor, Event, Reset, RiderIntention, RiderReport, RobotAction, ScooterAction
 from .kernels import N_JOINT, CompiledModel
 from .lookahead import Planning, recommend_ahead
 from .report_likelihood import ReportLikelihood
+from .text_bounds import identity_problem
 
 IDLE, ROBOT_TURN, DECISION_OPEN = "idle", "robot_turn", "decision_open"
 #: Agent id of the other road user when a producer names none (the dyadic case).
@@ -103,7 +105,7 @@ class BeliefTracker:
         #: prior, or what unnamed events made of it, and becomes the first named agent's).
         self.agent: str | None = None
         #: wO of every agent other than the focused one (its wO is ``belief.wo``).
-        self.others: dict[str, np.ndarray] = {}
+        self.others: AgentTable = AgentTable()
 
     @property
     def agent_ids(self) -> list[str]:
@@ -116,16 +118,18 @@ class BeliefTracker:
         return self.others.get(agent, self.compiled.prior_wo)
 
     def focus(self, agent: str) -> None:
-        """Make ``agent`` the focused other road user (a new one starts from the prior wO)."""
+        """Make ``agent`` the focused other road user (a new one starts from the prior wO).
+
+        ``others`` is changed in place (journaled, see :mod:`.agent_table`): O(1) whatever the
+        number of road users tracked."""
         if agent == self.agent:
             return
         if self.agent is None:
             self.agent = agent
             return
-        others = dict(self.others)
+        others = self.others
         others[self.agent] = self.belief.wo
         wo = others.pop(agent, None)
-        self.others = others
         self.belief = B.Belief(self.belief.wt, self.compiled.prior_wo.copy() if wo is None else wo)
         self.agent = agent
 
@@ -133,7 +137,7 @@ class BeliefTracker:
         """Stop tracking ``agent`` (not the focused one)."""
         if agent == self.agent:
             raise ValueError("cannot forget the focused agent")
-        self.others = {k: v for k, v in self.others.items() if k != agent}
+        self.others.pop(agent, None)
 
     @property
     def context(self) -> int:
@@ -292,14 +296,15 @@ class BeliefTracker:
 
     # -- persistence --------------------------------------------------------------------
     def snapshot(self) -> tuple:
-        """Cheap and complete: beliefs are immutable, ``others`` is replaced, never mutated."""
+        """Cheap and complete: beliefs are immutable; ``others`` is kept as (table, mark) and
+        rewound by :meth:`restore` (restore only ever goes back in time)."""
         return (
             self.belief,
             self.phase,
             self.intention,
             self.events_processed,
             self.agent,
-            self.others,
+            (self.others, self.others.mark()),
             self.previous_intention,
         )
 
@@ -310,77 +315,96 @@ class BeliefTracker:
             self.intention,
             self.events_processed,
             self.agent,
-            self.others,
+            (others, mark),
             self.previous_intention,
         ) = snap
+        others.undo_to(mark)
+        self.others = others
 
-    def state_dict(self) -> dict[str, Any]:
-        """JSON-ready state: restoring it reproduces every later output exactly.
+    def state_dict(self, snap: tuple | None = None) -> dict[str, Any]:
+        """JSON-ready state (of ``snap``, an earlier :meth:`snapshot`, if given; the tracker is
+        unchanged): restoring it reproduces every later output exactly.
 
         ``previous_intention`` is written only for models whose intention depends on it, so
         checkpoints of the paper's model keep their old form.
         """
+        belief, phase, intention, count, agent, (table, mark), previous = snap or self.snapshot()
+        others = table.as_of(mark)
         out = {
             "model_fingerprint": self.compiled.fingerprint,
-            "wt": self.belief.wt.tolist(),  # repr round-trips float64 exactly
-            "wo": self.belief.wo.tolist(),
-            "phase": self.phase,
-            "intention": self.intention,
-            "events_processed": self.events_processed,
-            "agent": self.agent,
-            "others": {k: v.tolist() for k, v in sorted(self.others.items())},
+            "wt": belief.wt.tolist(),  # repr round-trips float64 exactly
+            "wo": belief.wo.tolist(),
+            "phase": phase,
+            "intention": intention,
+            "events_processed": count,
+            "agent": agent,
+            "others": {k: v.tolist() for k, v in sorted(others.items())},
         }
         if self.compiled.uses_previous_intention:
-            out["previous_intention"] = self.previous_intention
+            out["previous_intention"] = previous
         return out
 
-    def load_state(self, state: dict[str, Any], where: str = "checkpoint") -> None:
+    def load_state(self, state: dict[str, Any], where: str = "checkpoint", max_agents: int | None = None) -> None:
         """Validate fully, then commit; raise CheckpointError naming the fault."""
+        belief, phase, intention, count, agent, others, previous = self.parse_state(state, where, max_agents)
+        self.belief = belief
+        self.phase, self.intention, self.events_processed = phase, intention, count
+        self.agent, self.others = agent, AgentTable(others)
+        self.previous_intention = previous
+
+    def parse_state(self, state: Any, where: str = "checkpoint", max_agents: int | None = None) -> tuple:
+        """The checked values of a :meth:`state_dict` (nothing is changed); CheckpointError if bad."""
+        if not isinstance(state, dict):
+            raise CheckpointError(f"{where}: belief state is not a mapping")
         if state.get("model_fingerprint") != self.compiled.fingerprint:
             raise CheckpointError(f"{where}: written for another model (fingerprint mismatch)")
         try:
-            wt = np.asarray(state["wt"], dtype=float)
-            wo = np.asarray(state["wo"], dtype=float)
+            wt = _probability_vector(state["wt"], N_JOINT, "wt", where)
+            wo = _probability_vector(state["wo"], N_BINS, "wo", where)
             phase, intention, count = state["phase"], state["intention"], state["events_processed"]
             previous = state.get("previous_intention")
-        except (KeyError, TypeError, ValueError) as exc:
-            raise CheckpointError(f"{where}: missing or malformed field ({exc})") from None
-        for name, arr, size in (("wt", wt, N_JOINT), ("wo", wo, N_BINS)):
-            if arr.shape != (size,) or not np.isfinite(arr).all() or (arr < 0).any() or abs(arr.sum() - 1) > 1e-9:
-                raise CheckpointError(f"{where}: belief '{name}' is not a probability vector of length {size}")
+        except KeyError as exc:
+            raise CheckpointError(f"{where}: missing field {exc}") from None
         if (
             phase not in (IDLE, ROBOT_TURN, DECISION_OPEN)
-            or intention not in (None, 0, 1)
+            or not _is_index_or_none(intention)
             or (intention is not None and phase != DECISION_OPEN)
-            or not isinstance(count, int)
-            or count < 0
-            or previous not in (None, 0, 1)
+            or not _is_count(count)
+            or not _is_index_or_none(previous)
         ):
             raise CheckpointError(f"{where}: inconsistent protocol state")
         agent, others_raw = state.get("agent", DEFAULT_AGENT), state.get("others", {})
         if (
-            not (agent is None or isinstance(agent, str))
+            not (agent is None or identity_problem(agent, "agent") is None)
             or not isinstance(others_raw, dict)
             or (agent is None and others_raw)
+            or (max_agents is not None and len(others_raw) + 1 > max_agents)
         ):
             raise CheckpointError(f"{where}: malformed agent table")
         others = {}
         for name, vec in others_raw.items():
-            try:
-                arr = np.asarray(vec, dtype=float)
-            except (TypeError, ValueError):
-                arr = np.zeros(0)
-            if (
-                not isinstance(name, str)
-                or name == agent
-                or arr.shape != (N_BINS,)
-                or not np.isfinite(arr).all()
-                or (arr < 0).any()
-                or abs(arr.sum() - 1) > 1e-9
-            ):
-                raise CheckpointError(f"{where}: wO of agent {name!r} is not a probability vector of length {N_BINS}")
-            others[name] = arr
-        self.belief = B.Belief(wt, wo)
-        self.phase, self.intention, self.events_processed = phase, intention, count
-        self.agent, self.others = agent, others
-        self.previous_intention = previous
+            problem = identity_problem(name, "other road user")
+            if problem or name == agent:
+                raise CheckpointError(f"{where}: agent table: {problem or f'{name!r} is also the focused one'}")
+            others[name] = _probability_vector(vec, N_BINS, f"wO of agent {name!r}", where)
+        return B.Belief(wt, wo), phase, intention, count, agent, others, previous
+
+
+def _is_count(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _is_index_or_none(value: Any) -> bool:
+    return value is None or (isinstance(value, int) and not isinstance(value, bool) and value in (0, 1))
+
+
+def _probability_vector(value: Any, size: int, name: str, where: str) -> np.ndarray:
+    """A float64 probability vector of length ``size`` from JSON (a list of numbers), or CheckpointError."""
+    if not isinstance(value, list) or len(value) != size or any(
+        isinstance(x, bool) or not isinstance(x, (int, float)) for x in value
+    ):
+        raise CheckpointError(f"{where}: belief '{name}' is not a list of {size} numbers")
+    arr = np.asarray(value, dtype=float)
+    if not np.isfinite(arr).all() or (arr < 0).any() or abs(arr.sum() - 1) > 1e-9:
+        raise CheckpointError(f"{where}: belief '{name}' is not a probability vector of length {size}")
+    return arr

@@ -24,10 +24,11 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
+from rclpy.clock import Clock, ClockType
+
 from msg_adapters import outputs as out
 from msg_adapters import typed
-from msg_adapters.diagnostics import diagnostic_array_msg
-from msg_adapters.inputs import INPUT_TOPICS, InvalidMessage, event_from_message, shown_value
+from msg_adapters.inputs import INPUT_TOPICS
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, TRIGGER_TYPE, interface_class
 
 from .. import contract
@@ -35,12 +36,14 @@ from ..contract import BELIEF, DIAGNOSTICS, EXPECTED_UTILITY, NODE_NAME, RECOMME
 from ..engine.decision import check_objective
 from ..engine.kernels import CompiledModel
 from ..engine.report_likelihood import ReportLikelihood
-from ..engine.timeline import EventTooOld, InsertResult, StampedEvent, Timeline
-from ..engine.tracker import BeliefTracker, EventRejected, check_planning
+from ..engine.timeline import Timeline
+from ..engine.tracker import BeliefTracker, check_planning
 from ..model.model_file import ModelFileError, load_model
 from . import parameter_overrides
 from .belief_store import BeliefStore
-from .diagnostics import InputCounters, health
+from .diagnostics import InputCounters
+from .input_path import InputPath, LogThrottle
+from .output_path import OutputPath, diagnostic_status_name
 from .parameters import (
     PLANNING_PARAMETERS,
     ROS_BUILTIN_PARAMETERS,
@@ -92,8 +95,17 @@ def load_compiled(path: str) -> CompiledModel:
     return CompiledModel.from_model(load_model(Path(path).expanduser()))
 
 
-class DecisionNode(Node):
-    """Subscribes to the interaction inputs; publishes belief, summary and recommendations."""
+def steady_clock() -> Clock:
+    """The clock of the node's own timers (diagnostics, advance): they keep running with
+    ``use_sim_time`` and no ``/clock`` (a ROS-time timer would never fire)."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+class DecisionNode(InputPath, OutputPath, Node):
+    """Subscribes to the interaction inputs; publishes belief, summary and recommendations.
+
+    The input path is :class:`~.input_path.InputPath`, the outputs and diagnostics
+    :class:`~.output_path.OutputPath`; start-up, ``~/reset`` and parameters are here."""
 
     def __init__(self, **node_kwargs: Any):
         super().__init__(NODE_NAME, **node_kwargs)
@@ -109,7 +121,9 @@ class DecisionNode(Node):
         self._pub_diag = self.create_publisher(
             interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, contract.DIAGNOSTICS_DEPTH
         )
-        self._diag_timer = self.create_timer(values["diagnostics_period_s"], self.publish_diagnostics)
+        self._diag_timer = self.create_timer(
+            values["diagnostics_period_s"], self.publish_diagnostics, clock=steady_clock()
+        )
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._publish(belief_changed=True, recommendation_due=True)
@@ -136,8 +150,13 @@ class DecisionNode(Node):
         except ValueError as exc:  # e.g. a look-ahead this model does not support
             raise StartupError(f"parameter {exc}") from None
         self.timeline = Timeline(
-            tracker, values["reorder_window_s"], values["decision_timeout_s"], values["max_other_agents"]
+            tracker,
+            values["reorder_window_s"],
+            values["decision_timeout_s"],
+            values["max_other_agents"],
+            values["max_future_s"],
         )
+        self.timeline.restore_now_ns = self._now_ns()  # a checkpoint's stamps are bounded by this clock
         self.store = BeliefStore(values["state_file"] or None)
         restore_line = self.store.restore(self.timeline)
         (self.get_logger().warning if self.store.quarantined_to or self.store.last_error else self.get_logger().info)(
@@ -145,8 +164,7 @@ class DecisionNode(Node):
         )
         self.counters = InputCounters()
         self._warn_throttle_s = values["warn_throttle_s"]
-        self._last_warning: dict[str, float] = {}
-        self._suppressed: dict[str, int] = {}
+        self._throttle = LogThrottle(lambda: self._warn_throttle_s)
         self._save_failures_logged = 0.0
 
     def _open_interfaces(self, values: dict[str, Any], create_publisher) -> None:
@@ -195,9 +213,11 @@ class DecisionNode(Node):
             )
         self._resolved = {topic: sub.topic_name for topic, sub in self._subscriptions_by_topic.items()}
         self._logged_timeouts = self.timeline.fold.timeouts
+        self._logged_trip = self.timeline.trip_id
         self._timeouts_since_report = 0
-        # Commits held inputs and fires decision timeouts while no input arrives.
-        self._advance_timer = self.create_timer(ADVANCE_PERIOD_S, self._on_advance)
+        # Commits held inputs, applies scheduled ones and fires decision timeouts while no input
+        # arrives; on the steady clock (it reads the ROS clock itself, see input_path).
+        self._advance_timer = self.create_timer(ADVANCE_PERIOD_S, self._on_advance, clock=steady_clock())
         self._reset_srv = self.create_service(interface_class(TRIGGER_TYPE), RESET_SERVICE, self._on_reset)
 
     def _ready_line(self, started: float) -> str:
@@ -234,149 +254,6 @@ class DecisionNode(Node):
                 f"unknown parameter(s) ignored: {', '.join(unknown)} (known: {', '.join(SPEC_BY_NAME)})"
             )
         return values
-
-    # -- inputs -----------------------------------------------------------------------------
-    @property
-    def tracker(self) -> BeliefTracker:
-        return self.timeline.tracker
-
-    def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
-
-    def _on_input(self, topic: str, msg: Any) -> None:
-        """std_msgs compatibility input: stamped with its arrival time, producer = the topic."""
-        now = self._now_ns()
-        try:
-            event = event_from_message(topic, msg)
-        except InvalidMessage as exc:
-            self._reject(topic, str(exc))
-            return
-        except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
-            self._reject(topic, f"value {_shown(msg)}: internal error {exc.__class__.__name__}: {exc}")
-            return
-        self._insert(
-            StampedEvent(now, event, producer=topic, source=f"{topic}\0value {_shown(msg)}"),
-            now,
-            topic,
-            f"value {_shown(msg)}",
-        )
-
-    def _on_event(self, msg: Any) -> None:
-        """Typed input: stamped by its producer."""
-        now = self._now_ns()
-        topic = contract.EVENTS
-        try:
-            se = typed.stamped_event_from_message(msg)
-        except InvalidMessage as exc:
-            self._reject(topic, f"{typed.describe(msg)}: {exc}")
-            return
-        except Exception as exc:  # noqa: BLE001
-            self._reject(topic, f"{typed.describe(msg)}: internal error {exc.__class__.__name__}: {exc}")
-            return
-        shown = typed.describe(msg)
-        self._insert(
-            StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer, f"{topic}\0{shown}"),
-            now,
-            topic,
-            shown,
-        )
-
-    def _insert(self, se: StampedEvent, now: int, topic: str, shown: str) -> None:
-        try:
-            result = self.timeline.insert(se, now)
-        except EventTooOld as exc:
-            self._reject(topic, f"{shown}: {exc}")
-            return
-        except EventRejected as exc:
-            self._reject(topic, f"{shown}: {exc}")
-            return
-        except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
-            self._reject(topic, f"{shown}: internal error {exc.__class__.__name__}: {exc}")
-            return
-        if result.duplicate:
-            self.counters.duplicates += 1
-            return
-        self.counters.accepted += 1
-        self._handle(result)
-
-    def _on_advance(self) -> None:
-        result = self.timeline.advance(self._now_ns())
-        if (
-            result.rejected
-            or result.timeouts
-            or result.evicted
-            or result.outcome.belief_changed
-            or result.outcome.recommendation_due
-        ):
-            self._handle(result)
-
-    def _handle(self, result: InsertResult) -> None:
-        """Report what the timeline committed, save, publish."""
-        for se, reason in result.rejected:
-            topic, _, shown = se.source.partition("\0")
-            topic = topic if topic in self._resolved else contract.EVENTS
-            self.counters.accepted -= 1  # counted when it arrived; it is a rejection after all
-            self._reject(topic, f"{shown or se.event}: {reason}")
-        for agent, stamp in result.evicted:
-            self.get_logger().info(
-                f"other road user {agent!r} forgotten (max_other_agents = "
-                f"{self.timeline.max_agents}; least recently seen) at stamp {stamp / 1e9:.3f} s"
-            )
-        if result.timeouts:
-            self._timeouts_since_report += result.timeouts
-            self.get_logger().warning(f"decision timeout: {self.timeline.fold.last_timeout}")
-        self._save()
-        self._publish(result.outcome.belief_changed, result.outcome.recommendation_due)
-
-    def _reject(self, topic: str, reason: str) -> None:
-        name = self._resolved.get(topic, topic)
-        self.counters.reject(name, reason)
-        now = time.monotonic()
-        last = self._last_warning.get(topic)
-        if last is not None and now - last < self._warn_throttle_s:
-            self._suppressed[topic] = self._suppressed.get(topic, 0) + 1
-            return
-        suppressed = self._suppressed.pop(topic, 0)
-        more = f" ({suppressed} more rejected on this topic since the last warning)" if suppressed else ""
-        self._last_warning[topic] = now
-        self.get_logger().warning(f"{name}: rejected {reason}; belief unchanged{more}")
-
-    def _save(self) -> None:
-        if self.store.enabled and not self.store.save(self.timeline):
-            now = time.monotonic()
-            if now - self._save_failures_logged >= max(self._warn_throttle_s, 1e-9):
-                self._save_failures_logged = now
-                self.get_logger().error(f"checkpoint: {self.store.last_error}")
-
-    def _publish(self, belief_changed: bool, recommendation_due: bool) -> None:
-        # Latched topics are always published (a late joiner must get the current value); the
-        # volatile streams only when someone listens (nobody could receive them otherwise).
-        tl, tr = self.timeline, self.timeline.tracker
-        if recommendation_due:
-            rec = tr.recommend()
-            if self._pub_eu.get_subscription_count():
-                self._pub_eu.publish(out.expected_utility_msg(rec))
-            self._pub_action.publish(out.recommended_action_msg(rec))
-            if self._pub_rec is not None:
-                self._pub_rec.publish(
-                    typed.recommendation_msg(
-                        rec, tl.latest_stamp_ns, tl.trip_id, tl.decision_id, tr.decision_open, tr.agent or ""
-                    )
-                )
-        if belief_changed:
-            summary = tr.summary()
-            if self._pub_belief.get_subscription_count():
-                self._pub_belief.publish(out.belief_msg(tr.belief))
-            if self._pub_summary.get_subscription_count():
-                self._pub_summary.publish(out.summary_msg(summary))
-            if self._pub_state is not None and self._pub_state.get_subscription_count():
-                seen = tl.fold.last_seen
-                others = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in tr.other_summaries()]
-                self._pub_state.publish(
-                    typed.belief_state_msg(
-                        tl.latest_stamp_ns, tl.trip_id, tr.belief, summary, tr.events_processed, tr.agent or "", others
-                    )
-                )
 
     # -- service ----------------------------------------------------------------------------
     def _on_reset(self, request: Any, response: Any) -> Any:
@@ -451,6 +328,7 @@ class DecisionNode(Node):
                 old.window_ns / 1e9,
                 old.timeout_ns / 1e9,
                 old.max_agents,
+                old.future_ns / 1e9,
             )
             self.timeline.horizon_ns = old.horizon_ns
             self._save()
@@ -463,12 +341,13 @@ class DecisionNode(Node):
             self.tracker.set_planning(planning)
         if "report_sd_bins" in changes:
             self.tracker.set_report_likelihood(ReportLikelihood(changes["report_sd_bins"]))
-        if {"reorder_window_s", "decision_timeout_s", "max_other_agents"} & set(changes):
+        if {"reorder_window_s", "decision_timeout_s", "max_other_agents", "max_future_s"} & set(changes):
             tl = self.timeline
             tl.configure(
                 changes.get("reorder_window_s", tl.window_ns / 1e9),
                 changes.get("decision_timeout_s", tl.timeout_ns / 1e9),
                 changes.get("max_other_agents", tl.max_agents),
+                changes.get("max_future_s", tl.future_ns / 1e9),
             )
         if "warn_throttle_s" in changes:
             self._warn_throttle_s = changes["warn_throttle_s"]
@@ -478,74 +357,3 @@ class DecisionNode(Node):
         if new_model is not None or decision_changed:
             self._publish(belief_changed=new_model is not None, recommendation_due=True)
         return SetParametersResult(successful=True)
-
-    # -- diagnostics ------------------------------------------------------------------------
-    def status_values(self) -> dict[str, Any]:
-        c, tr = self.counters, self.tracker
-        return {
-            "inputs_accepted": c.accepted,
-            "interaction_events": tr.events_processed,
-            "inputs_rejected": c.rejected,
-            "inputs_rejected_since_last_report": c.rejected_since_report,
-            "last_rejection": c.last_rejection or "none",
-            "duplicates_dropped": c.duplicates,
-            "inputs_reordered": self.timeline.reorders,
-            "inputs_too_old": self.timeline.too_old,
-            "inputs_held": self.timeline.pending,
-            "decision_timeouts": self.timeline.fold.timeouts,
-            "last_decision_timeout": self.timeline.fold.last_timeout or "none",
-            "trip_id": self.timeline.trip_id,
-            "decision_id": self.timeline.decision_id,
-            "other_road_users": ",".join(repr(a) for a in tr.agent_ids) or "none",
-            "typed_interface": "wbt_msgs" if self.typed else "not built (std_msgs only)",
-            "decision_open": tr.decision_open,
-            "recommended_action": tr.recommend().action_name,
-            "model_file": self._model_path,
-            "model_fingerprint": tr.compiled.fingerprint,
-            "objective": tr.objective,
-            "yield_cost": tr.yield_cost,
-            "report_sd_bins": tr.report_likelihood.sd_bins,
-            "checkpoint": self.store.describe(),
-        }
-
-    def publish_diagnostics(self) -> None:
-        level, message = self._health()
-        values = self.status_values()
-        self.counters.rejected_since_report = 0
-        self._timeouts_since_report = 0
-        self._send_diagnostics(level, message, values)
-
-    def _health(self) -> tuple[str, str]:
-        """The diagnostic level and message from the counters since the last report."""
-        return health(
-            self.counters,
-            self.store.last_error,
-            self.store.quarantined_to is not None,
-            self._timeouts_since_report,
-            self.timeline.fold.last_timeout,
-        )
-
-    def _send_diagnostics(self, level: str, message: str, values: dict) -> None:
-        """One DiagnosticArray on /diagnostics (shared with the lifecycle node)."""
-        self._pub_diag.publish(
-            diagnostic_array_msg(
-                self.get_clock().now().to_msg(),
-                diagnostic_status_name(self.get_fully_qualified_name()),
-                self.get_fully_qualified_name(),
-                level,
-                message,
-                values,
-            )
-        )
-
-
-def diagnostic_status_name(fully_qualified_name: str) -> str:
-    """``scooter1/wbt_decision_support: belief and decision``: with the namespace, so that
-    aggregators keying on the name (diagnostic_aggregator, rqt_robot_monitor) keep two
-    scooters apart; in the root namespace it is ``wbt_decision_support: belief and decision``."""
-    return f"{fully_qualified_name.lstrip('/')}: belief and decision"
-
-
-def _shown(msg: Any) -> str:
-    """The message's value for a rejection reason, bounded (a 1 MB string is not logged in full)."""
-    return shown_value(getattr(msg, "data", msg))

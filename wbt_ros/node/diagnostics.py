@@ -3,6 +3,7 @@
 Levels:
 
 * ERROR: the last checkpoint write failed (the belief would not survive a restart).
+* WARN:  ``use_sim_time`` is true and no ``/clock`` has been received (every input is rejected).
 * WARN:  inputs were rejected, or a decision was closed by ``decision_timeout_s``, since the
   previous diagnostics message, or a bad checkpoint was quarantined at start-up (until the
   next ``~/reset``).
@@ -16,7 +17,12 @@ from dataclasses import dataclass, field
 
 @dataclass
 class InputCounters:
-    """Counts since start-up; ``rejected_since_report`` is cleared by each diagnostics message."""
+    """Counts of this process since start-up (the lifecycle node: since ``configure``), not of
+    the checkpoint's life; ``rejected_since_report`` is cleared by each diagnostics message.
+
+    ``accepted`` counts inputs this process accepted, less those of them rejected later (held,
+    then not fitting): never negative, since events restored from a checkpoint that are
+    rejected later count as rejections only."""
 
     accepted: int = 0
     rejected: int = 0
@@ -38,10 +44,13 @@ def health(
     quarantined: bool,
     timeouts_since_report: int = 0,
     last_timeout: str = "",
+    clock_problem: str | None = None,
 ) -> tuple[str, str]:
     """(level, message) for the status."""
     if checkpoint_error:
         return "ERROR", f"checkpoint: {checkpoint_error}"
+    if clock_problem:
+        return "WARN", f"{clock_problem}; every input is rejected until one arrives"
     if timeouts_since_report:
         return "WARN", f"stale decision: {last_timeout}"
     if counters.rejected_since_report:

@@ -43,7 +43,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
 
 from ..contract import DIAGNOSTICS, DIAGNOSTICS_DEPTH, EVENTS, NODE_NAME
-from .decision_node import READY_PREFIX, DecisionNode, StartupError
+from .decision_node import READY_PREFIX, DecisionNode, StartupError, steady_clock
 from .parameters import SPEC_BY_NAME, SPECS, check_value
 
 #: Logged at start-up: the node waits for a lifecycle manager (or ``wbt node lifecycle``).
@@ -76,6 +76,8 @@ class DecisionLifecycleNode(LifecycleNode):
     _reset = DecisionNode._on_reset
     _health = DecisionNode._health
     _send_diagnostics = DecisionNode._send_diagnostics
+    _log_evictions = DecisionNode._log_evictions
+    _clock_label = DecisionNode._clock_label
 
     def __init__(self, **node_kwargs: Any):
         super().__init__(NODE_NAME, **node_kwargs)
@@ -92,7 +94,9 @@ class DecisionLifecycleNode(LifecycleNode):
         self._dropped_logged = False
         self._model_path = str(values["model_file"])
         self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, DIAGNOSTICS_DEPTH)
-        self._diag_timer = self.create_timer(values["diagnostics_period_s"], self.publish_diagnostics)
+        self._diag_timer = self.create_timer(
+            values["diagnostics_period_s"], self.publish_diagnostics, clock=steady_clock()
+        )
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
             f"{WAITING_PREFIX} waiting for 'configure' on {self.get_fully_qualified_name()}/change_state"

@@ -132,6 +132,16 @@ SPECS: tuple[ParameterSpec, ...] = (
         float_range=(0.0, 10.0),
     ),
     ParameterSpec(
+        "max_future_s",
+        0.5,
+        "How far ahead of the node's clock (by header stamp) an input may be stamped. Further "
+        "ahead is rejected, naming its lead (a producer clock ahead, or a bad stamp); within it "
+        "the input waits, not applied, until the clock reaches its stamp, so nothing stamped "
+        "ahead changes earlier outputs. Assumes NTP-synchronised clocks (docs/node.md).",
+        "0.0 <= max_future_s <= 60.0",
+        float_range=(0.0, 60.0),
+    ),
+    ParameterSpec(
         "decision_timeout_s",
         10.0,
         "A decision still open this long after its contributor 'scooter' stamp is closed "

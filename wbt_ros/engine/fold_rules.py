@@ -1,0 +1,81 @@
+"""How one stamped event changes the tracker and the fold state: trips, named road users,
+eviction, decision timeouts (the rules of :mod:`.timeline`, applied at the end of the fold).
+
+:func:`apply_event` raises :class:`~.tracker.EventRejected` when the event does not fit; the
+timeline then restores the state before it (the tracker's and the agent tables' changes are
+undone, the fold state returned is discarded).
+"""
+
+from __future__ import annotations
+
+from .events import Contributor, DecisionTimeout, RobotAction, ScooterAction
+from .fold_state import FoldState
+from .stamped_event import StampedEvent
+from .tracker import BeliefTracker, EventRejected, Outcome
+
+
+def apply_event(tr: BeliefTracker, fold: FoldState, se: StampedEvent, max_agents: int) -> tuple[FoldState, Outcome]:
+    """(the fold state after ``se``, what it did); EventRejected if it does not fit."""
+    e = se.event
+    changed_trip = False
+    if se.trip_id and se.trip_id != fold.trip_id:
+        if se.trip_id in fold.ended_trips:
+            raise EventRejected(f"trip {se.trip_id!r} already ended (trip {fold.trip_id!r} started since)")
+        tr.reset()
+        fold = fold.next_trip(se.trip_id)
+        changed_trip = True
+    elif isinstance(e, (DecisionTimeout, Contributor, RobotAction, ScooterAction)):
+        fold = fold.copy()  # these change it; never mutate a stored snapshot's
+    if isinstance(e, DecisionTimeout):
+        return fold, _apply_timeout(tr, fold, se, e)
+    if isinstance(e, (Contributor, RobotAction, ScooterAction)):
+        outcome = _apply_named(tr, fold, se, max_agents)
+    else:
+        outcome = tr.apply(e)
+    return fold, Outcome(True, True) if changed_trip else outcome
+
+
+def _apply_timeout(tr: BeliefTracker, fold: FoldState, se: StampedEvent, e: DecisionTimeout) -> Outcome:
+    if not tr.decision_open or fold.open_ns != e.opened_ns:
+        raise EventRejected("void: the decision was closed in time")
+    outcome = tr.close_unknown()
+    fold.timeouts += 1
+    fold.last_timeout = (
+        f"decision {fold.decisions} (other road user {tr.agent or 'default'!r}, opened at "
+        f"{e.opened_ns / 1e9:.3f} s) closed after {(se.stamp_ns - e.opened_ns) / 1e9:g} s "
+        "without a scooter_action: action marginalised"
+    )
+    fold.open_ns = None
+    return outcome
+
+
+def _apply_named(tr: BeliefTracker, fold: FoldState, se: StampedEvent, max_agents: int) -> Outcome:
+    """An event that names an other road user: focus it, apply, evict beyond ``max_agents``."""
+    e = se.event
+    assert isinstance(e, (Contributor, RobotAction, ScooterAction))
+    if tr.decision_open and tr.agent is not None and se.agent_id != tr.agent:
+        raise EventRejected(
+            f"names other road user {se.agent_id or 'default'!r} while the open decision "
+            f"concerns {tr.agent or 'default'!r}"
+        )
+    refocused = tr.agent is not None and tr.agent != se.agent_id
+    tr.focus(se.agent_id)  # in place (journaled): a rejection is undone by the caller's restore
+    outcome = tr.apply(e)
+    fold.last_seen[se.agent_id] = se.stamp_ns
+    _evict(tr, fold, se.stamp_ns, max_agents)
+    if isinstance(e, Contributor) and e.who == "scooter":
+        fold.decisions += 1
+        fold.open_ns = se.stamp_ns
+    elif isinstance(e, ScooterAction):
+        fold.open_ns = None
+    return Outcome(True, True) if refocused else outcome  # refocused: the published wO is another's
+
+
+def _evict(tr: BeliefTracker, fold: FoldState, stamp_ns: int, max_agents: int) -> None:
+    """Forget the least recently seen (by stamp; ties by id) beyond ``max_agents``: a scan of the
+    tracked road users, only when a new one arrives with the table full."""
+    while len(tr.others) + 1 > max_agents:
+        victim = min(tr.others, key=lambda a: (fold.last_seen.get(a, -1), a))
+        tr.forget(victim)
+        fold.last_seen.pop(victim, None)
+        fold.evicted(victim, stamp_ns)

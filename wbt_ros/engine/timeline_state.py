@@ -1,0 +1,173 @@
+"""The timeline's checkpoint form: :func:`state_dict` and the strict :func:`load_state`.
+
+A checkpoint is input like any other: a file can hold anything.  :func:`load_state` checks
+every field at every level (types, ranges, identities, bounded lengths, counters that agree,
+stamps within ``max_future_s`` of the clock) before anything is committed, and raises only
+:class:`~.checkpoint.CheckpointError` with one bounded line, whatever is wrong (a deeply
+nested value, a wrong type anywhere, an exception of any kind while re-applying): the node's
+restore path quarantines the file on it and starts from the prior.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from .checkpoint import CheckpointError
+from .fold_state import FoldState
+from .stamped_event import MAX_STAMP_NS, StampedEvent
+from .text_bounds import bounded
+from .tracker import EventRejected
+
+if TYPE_CHECKING:
+    from .timeline import Timeline
+
+_COUNTERS = ("duplicates", "reorders", "too_old", "reported_evictions")
+
+
+def state_dict(tl: Timeline) -> dict[str, Any]:
+    """Everything a restart needs to stay exact.
+
+    Top level: the current state (what the outputs show).  ``timeline.base``: the state
+    before the retained history, which a restart re-applies; ``timeline.scheduled``: events
+    stamped ahead of the clock, not applied yet.
+    """
+    current = tl.tracker.state_dict()
+    if tl.entries:
+        before = tl.entries[0].before
+        assert before is not None, "every retained entry records the state before it"
+        snap, fold, fold_mark = before
+        base, fold_doc = tl.tracker.state_dict(snap), fold.to_dict(fold_mark)
+    else:
+        base, fold_doc = current, tl.fold.to_dict()
+    return {
+        **current,
+        "timeline": {
+            "base": base,
+            "fold": fold_doc,
+            "horizon_ns": tl.horizon_ns,
+            "history": [e.event.to_dict() for e in tl.entries],
+            "scheduled": [e.event.to_dict() for e in tl.scheduled],
+            "duplicates": tl.duplicates,
+            "reorders": tl.reorders,
+            "too_old": tl.too_old,
+            "too_new": tl.too_new,
+            "reported_evictions": tl._reported_evictions,
+            "latest_stamp_ns": tl.latest_stamp_ns,
+        },
+    }
+
+
+def load_state(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
+    """Restore ``tl`` from ``state`` (see the module docstring); ``now_ns`` None or 0 (no clock
+    yet) = the stamps are not checked against the clock."""
+    try:
+        _load(tl, state, where, now_ns)
+    except CheckpointError as exc:
+        tl.reset()
+        raise CheckpointError(bounded(exc)) from None
+    except Exception as exc:  # noqa: BLE001 -- any fault of a file is a bad checkpoint, never a crash
+        tl.reset()
+        raise CheckpointError(f"{where}: malformed timeline ({exc.__class__.__name__}: {bounded(exc, 200)})") from None
+
+
+def _load(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
+    from .timeline import MAX_HISTORY_ENTRIES, MAX_SCHEDULED_ENTRIES, _Entry
+
+    if not isinstance(state, dict):
+        raise CheckpointError(f"{where}: not a mapping")
+    tl.tracker.parse_state(state, where, tl.max_agents)  # the top level (current state) must be valid too
+    doc = state.get("timeline")
+    if doc is None:  # a checkpoint from before the timeline: its belief is the base
+        tl.tracker.load_state(state, where, tl.max_agents)
+        tl._reset_history()
+        return
+    if not isinstance(doc, dict) or not isinstance(doc.get("base"), dict):
+        raise CheckpointError(f"{where}: malformed timeline (no base state)")
+    tl.tracker.parse_state(doc["base"], f"{where}: timeline.base", tl.max_agents)
+    try:
+        fold = FoldState.from_dict(doc.get("fold"), tl.max_agents)
+        history = _events(doc.get("history"), MAX_HISTORY_ENTRIES, "history")
+        scheduled = _events(doc.get("scheduled", []), MAX_SCHEDULED_ENTRIES, "scheduled")
+        counters = {name: _count(doc.get(name), name) for name in _COUNTERS}
+        too_new = _count(doc.get("too_new", 0), "too_new")
+        latest = _count(doc.get("latest_stamp_ns"), "latest_stamp_ns")
+        horizon = doc.get("horizon_ns")
+        if horizon is not None and (not _is_int(horizon) or not -MAX_STAMP_NS <= horizon <= MAX_STAMP_NS):
+            raise ValueError(f"horizon_ns {horizon!r} is not a stamp")
+        _check_times(tl, fold, history, scheduled, latest, horizon, now_ns)
+    except ValueError as exc:
+        raise CheckpointError(f"{where}: malformed timeline ({bounded(exc, 300)})") from None
+    tl.tracker.load_state(doc["base"], where, tl.max_agents)
+    tl._reset_history()
+    tl.fold, tl.horizon_ns, tl.latest_stamp_ns, tl.too_new = fold, horizon, latest, too_new
+    tl.duplicates, tl.reorders, tl.too_old = counters["duplicates"], counters["reorders"], counters["too_old"]
+    for se in history:  # sorted and unique (checked)
+        entry = _Entry(se, se.key(), restored=True)
+        entry.before = tl._snapshot()
+        try:
+            tl._apply(se)
+        except EventRejected as exc:
+            tl._restore(entry.before)
+            entry.rejection = str(exc)
+        tl.entries.append(entry)
+        tl.keys.append(entry.key)
+    for se in scheduled:
+        tl.scheduled.append(_Entry(se, se.key(), restored=True))
+        tl.scheduled_keys.append(se.key())
+    if counters["reported_evictions"] > tl.fold.evictions:
+        raise CheckpointError(f"{where}: reported_evictions is larger than the evictions in the timeline")
+    tl._reported_evictions = counters["reported_evictions"]
+
+
+def _events(raw: Any, limit: int, name: str) -> list[StampedEvent]:
+    """Checked events in key order, no two the same; ValueError if not."""
+    if not isinstance(raw, list) or len(raw) > limit:
+        raise ValueError(f"{name} is not a list of at most {limit} events")
+    events = sorted((StampedEvent.from_dict(d) for d in raw), key=StampedEvent.key)
+    keys = [se.key() for se in events]
+    if any(a == b for a, b in zip(keys, keys[1:])):
+        raise ValueError(f"{name} holds the same event twice")
+    return events
+
+
+def _check_times(
+    tl: Timeline,
+    fold: FoldState,
+    history: list[StampedEvent],
+    scheduled: list[StampedEvent],
+    latest: int,
+    horizon: int | None,
+    now_ns: int | None,
+) -> None:
+    """Stamps that agree with each other and, when the clock is known, lie within max_future_s of it."""
+    if history and latest < history[-1].stamp_ns:
+        raise ValueError("latest_stamp_ns is before the last event of the history")
+    if horizon is not None and history and history[0].stamp_ns < horizon:
+        raise ValueError("a history event is stamped before the horizon (it should have been committed)")
+    if history and scheduled and scheduled[0].key() <= history[-1].key():
+        raise ValueError("a scheduled event is not after the history")
+    if not now_ns:
+        return
+    limit = now_ns + tl.future_ns
+    stamps = [("latest_stamp_ns", latest), ("fold.open_ns", fold.open_ns or 0)]
+    stamps += [("horizon_ns", horizon or 0)] + [(f"{se.event.__class__.__name__} entry", se.stamp_ns) for se in history]
+    stamps += [(f"scheduled {se.event.__class__.__name__} entry", se.stamp_ns) for se in scheduled]
+    stamps += [(f"last_seen of {a!r}", s) for a, s in fold.last_seen.items()]
+    for what, stamp in stamps:
+        if stamp > limit:
+            raise ValueError(
+                f"{what} stamped {(stamp - now_ns) / 1e9:.3f} s after now, beyond max_future_s ({tl.future_ns / 1e9:g} s)"
+            )
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _count(value: Any, what: str) -> int:
+    if not _is_int(value) or value < 0:
+        raise ValueError(f"{what} {value!r} is not a non-negative integer")
+    return value
+
+
+__all__ = ["load_state", "state_dict"]
