@@ -106,7 +106,9 @@ class FoldState:
         seen = d.get("last_seen")
         if not isinstance(seen, dict) or len(seen) > max_agents:
             raise ValueError(f"fold.last_seen is not a mapping of at most {max_agents} road users")
-        f.last_seen = AgentTable({_identity(k, "fold.last_seen key"): _count(v, "fold.last_seen") for k, v in seen.items()})
+        f.last_seen = AgentTable(
+            {_identity(k, "fold.last_seen key"): _count(v, "fold.last_seen") for k, v in seen.items()}
+        )
         last = d.get("last_timeout")
         if not isinstance(last, str) or len(last) > MAX_LINE_CHARS:
             raise ValueError(f"fold.last_timeout is not a string of at most {MAX_LINE_CHARS} characters")

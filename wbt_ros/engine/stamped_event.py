@@ -10,10 +10,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeGuard
 
-from .events import CONTRIBUTORS, Contributor, DecisionTimeout, Event, RiderIntention, RiderReport, RobotAction
-from .events import ScooterAction
+from .events import (
+    CONTRIBUTORS,
+    Contributor,
+    DecisionTimeout,
+    Event,
+    RiderIntention,
+    RiderReport,
+    RobotAction,
+    ScooterAction,
+)
 from .text_bounds import MAX_LINE_CHARS, identity_problem, shown_value
 from .tracker import DEFAULT_AGENT
 
@@ -69,7 +77,8 @@ class StampedEvent:
         """The event of :meth:`to_dict`, every field checked; ValueError (one line) if not valid."""
         if not isinstance(d, dict):
             raise ValueError(f"history entry is {type(d).__name__}, not a mapping")
-        kind = KINDS.get(d.get("kind")) if isinstance(d.get("kind"), str) else None
+        name = d.get("kind")
+        kind = KINDS.get(name) if isinstance(name, str) else None
         if kind is None:
             raise ValueError(f"history entry of unknown kind {shown_value(d.get('kind'))}")
         stamp = d.get("stamp_ns")
@@ -85,7 +94,7 @@ class StampedEvent:
         return cls(stamp, _event_of(kind, d), d["trip_id"], d["agent_id"], d["producer"], source)
 
 
-def _is_int(value: Any) -> bool:
+def _is_int(value: Any) -> TypeGuard[int]:
     return isinstance(value, int) and not isinstance(value, bool)
 
 

@@ -156,7 +156,8 @@ def _check_times(
     for what, stamp in stamps:
         if stamp > limit:
             raise ValueError(
-                f"{what} stamped {(stamp - now_ns) / 1e9:.3f} s after now, beyond max_future_s ({tl.future_ns / 1e9:g} s)"
+                f"{what} stamped {(stamp - now_ns) / 1e9:.3f} s after now, "
+                f"beyond max_future_s ({tl.future_ns / 1e9:g} s)"
             )
 
 

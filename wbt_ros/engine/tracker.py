@@ -400,8 +400,10 @@ def _is_index_or_none(value: Any) -> bool:
 
 def _probability_vector(value: Any, size: int, name: str, where: str) -> np.ndarray:
     """A float64 probability vector of length ``size`` from JSON (a list of numbers), or CheckpointError."""
-    if not isinstance(value, list) or len(value) != size or any(
-        isinstance(x, bool) or not isinstance(x, (int, float)) for x in value
+    if (
+        not isinstance(value, list)
+        or len(value) != size
+        or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in value)
     ):
         raise CheckpointError(f"{where}: belief '{name}' is not a list of {size} numbers")
     arr = np.asarray(value, dtype=float)

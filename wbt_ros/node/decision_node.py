@@ -21,10 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
-
-from rclpy.clock import Clock, ClockType
 
 from msg_adapters import outputs as out
 from msg_adapters import typed
@@ -43,7 +42,7 @@ from . import parameter_overrides
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters
 from .input_path import InputPath, LogThrottle
-from .output_path import OutputPath, diagnostic_status_name
+from .output_path import OutputPath
 from .parameters import (
     PLANNING_PARAMETERS,
     ROS_BUILTIN_PARAMETERS,
