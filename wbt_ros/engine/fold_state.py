@@ -25,6 +25,9 @@ from .text_bounds import MAX_LINE_CHARS, identity_problem
 ENDED_TRIPS_KEPT = 64
 #: Evictions kept for the node's log (the count is kept in full).
 RECENT_EVICTIONS_KEPT = 16
+#: Most road users a checkpoint may hold (the upper end of ``max_other_agents``' range: a
+#: checkpoint written before the parameter was lowered still restores; eviction follows).
+MAX_TRACKED_AGENTS = 1000
 
 
 class FoldState:

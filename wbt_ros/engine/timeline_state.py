@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from .checkpoint import CheckpointError
-from .fold_state import FoldState
+from .fold_state import MAX_TRACKED_AGENTS, FoldState
 from .stamped_event import MAX_STAMP_NS, StampedEvent
 from .text_bounds import bounded
 from .tracker import EventRejected
@@ -71,21 +71,22 @@ def load_state(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None
 
 
 def _load(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
-    from .timeline import MAX_HISTORY_ENTRIES, MAX_SCHEDULED_ENTRIES, _Entry
+    from .timeline import MAX_HISTORY_ENTRIES, MAX_SCHEDULED_ENTRIES
+    from .timeline_entries import _Entry
 
     if not isinstance(state, dict):
         raise CheckpointError(f"{where}: not a mapping")
-    tl.tracker.parse_state(state, where, tl.max_agents)  # the top level (current state) must be valid too
+    tl.tracker.parse_state(state, where, MAX_TRACKED_AGENTS)  # the top level (current state) must be valid too
     doc = state.get("timeline")
     if doc is None:  # a checkpoint from before the timeline: its belief is the base
-        tl.tracker.load_state(state, where, tl.max_agents)
+        tl.tracker.load_state(state, where, MAX_TRACKED_AGENTS)
         tl._reset_history()
         return
     if not isinstance(doc, dict) or not isinstance(doc.get("base"), dict):
         raise CheckpointError(f"{where}: malformed timeline (no base state)")
-    tl.tracker.parse_state(doc["base"], f"{where}: timeline.base", tl.max_agents)
+    tl.tracker.parse_state(doc["base"], f"{where}: timeline.base", MAX_TRACKED_AGENTS)
     try:
-        fold = FoldState.from_dict(doc.get("fold"), tl.max_agents)
+        fold = FoldState.from_dict(doc.get("fold"), MAX_TRACKED_AGENTS)
         history = _events(doc.get("history"), MAX_HISTORY_ENTRIES, "history")
         scheduled = _events(doc.get("scheduled", []), MAX_SCHEDULED_ENTRIES, "scheduled")
         counters = {name: _count(doc.get(name), name) for name in _COUNTERS}
@@ -97,7 +98,7 @@ def _load(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
         _check_times(tl, fold, history, scheduled, latest, horizon, now_ns)
     except ValueError as exc:
         raise CheckpointError(f"{where}: malformed timeline ({bounded(exc, 300)})") from None
-    tl.tracker.load_state(doc["base"], where, tl.max_agents)
+    tl.tracker.load_state(doc["base"], where, MAX_TRACKED_AGENTS)
     tl._reset_history()
     tl.fold, tl.horizon_ns, tl.latest_stamp_ns, tl.too_new = fold, horizon, latest, too_new
     tl.duplicates, tl.reorders, tl.too_old = counters["duplicates"], counters["reorders"], counters["too_old"]

@@ -271,6 +271,15 @@ class DecisionNode(InputPath, OutputPath, Node):
     def _on_set_parameters(self, params: list) -> SetParametersResult:
         """Validate the whole batch first; apply only if every change is acceptable."""
         changes = {p.name: p.value for p in params if p.name in SPEC_BY_NAME}
+        prepared = self._prepare_parameter_change(changes)
+        if isinstance(prepared, SetParametersResult):
+            return prepared
+        self._commit_parameter_change(changes, *prepared)
+        return SetParametersResult(successful=True)
+
+    def _prepare_parameter_change(self, changes: dict[str, Any]) -> SetParametersResult | tuple:
+        """A refusal, or what the batch needs (new model, its path, planning, new store):
+        nothing is changed here, so a refused batch changes nothing."""
         for name, value in changes.items():
             if SPEC_BY_NAME[name].read_only:
                 return SetParametersResult(successful=False, reason=f"{name} is read-only (set it at start-up)")
@@ -308,7 +317,11 @@ class DecisionNode(InputPath, OutputPath, Node):
             new_store = BeliefStore(target or None)
             if not new_store.save(self.timeline):
                 return SetParametersResult(successful=False, reason=f"state_file not changed: {new_store.last_error}")
+        return new_model, new_path, planning, new_store
 
+    def _commit_parameter_change(
+        self, changes: dict[str, Any], new_model: Any, new_path: str | None, planning: Any, new_store: Any
+    ) -> None:
         objective = changes.get("objective", self.tracker.objective)
         yield_cost = changes.get("yield_cost", self.tracker.yield_cost)
         decision_changed = (
@@ -355,4 +368,3 @@ class DecisionNode(InputPath, OutputPath, Node):
             self._diag_timer.reset()
         if new_model is not None or decision_changed:
             self._publish(belief_changed=new_model is not None, recommendation_due=True)
-        return SetParametersResult(successful=True)

@@ -71,6 +71,8 @@ class DecisionLifecycleNode(LifecycleNode):
     _process_event = DecisionNode._on_event
     _process_advance = DecisionNode._on_advance
     _apply_parameters = DecisionNode._on_set_parameters
+    _prepare_parameter_change = DecisionNode._prepare_parameter_change
+    _commit_parameter_change = DecisionNode._commit_parameter_change
     _status_when_configured = DecisionNode.status_values
     _process_input = DecisionNode._on_input
     _reset = DecisionNode._on_reset
