@@ -9,7 +9,7 @@ one bounded line: a checkpoint's history is input like any other.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, TypeGuard
 
 from .events import (
@@ -32,6 +32,7 @@ KINDS = {k.__name__: k for k in KIND_RANK}
 TIMEOUT_PRODUCER = "wbt/decision_timeout"
 #: Largest stamp a checkpoint may hold (ns): ``builtin_interfaces/Time`` with sec = 2^31 - 1.
 MAX_STAMP_NS = (2**31 - 1) * 1_000_000_000 + 999_999_999
+_COMMON_FIELDS = {"stamp_ns", "kind", "trip_id", "agent_id", "producer", "source"}
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,9 @@ class StampedEvent:
         kind = KINDS.get(name) if isinstance(name, str) else None
         if kind is None:
             raise ValueError(f"history entry of unknown kind {shown_value(d.get('kind'))}")
+        extra = set(d) - _COMMON_FIELDS - {f.name for f in fields(kind)}
+        if extra:
+            raise ValueError(f"{kind.__name__} entry: unknown field(s) {shown_value(sorted(map(str, extra)))}")
         stamp = d.get("stamp_ns")
         if not _is_int(stamp) or not 0 < stamp <= MAX_STAMP_NS:
             raise ValueError(f"{kind.__name__} entry: stamp_ns {shown_value(stamp)} is not a valid stamp")

@@ -55,6 +55,7 @@ from .events import DecisionTimeout
 from .fold_rules import apply_event
 from .fold_state import FoldState
 from .stamped_event import KIND_RANK, TIMEOUT_PRODUCER, StampedEvent
+from .text_bounds import identity_problem
 from .timeline_entries import EventTooNew, EventTooOld, InsertResult, _Entry
 from .tracker import BeliefTracker, EventRejected, Outcome
 
@@ -211,6 +212,13 @@ class Timeline:
         return result
 
     def _check_time(self, se: StampedEvent, now_ns: int) -> None:
+        """Identities within their bounds, then the stamp within the window and max_future_s."""
+        for name, value in (("trip_id", se.trip_id), ("other_id", se.agent_id), ("producer", se.producer)):
+            problem = identity_problem(value, name)
+            if problem:
+                raise EventRejected(problem)
+        if not isinstance(se.stamp_ns, int) or isinstance(se.stamp_ns, bool):
+            raise EventRejected(f"stamp {se.stamp_ns!r} is not an integer number of nanoseconds")
         if se.stamp_ns > now_ns + self.future_ns:
             self.too_new += 1
             raise EventTooNew(
@@ -220,6 +228,11 @@ class Timeline:
         limit = now_ns - self.window_ns if self.horizon_ns is None else max(self.horizon_ns, now_ns - self.window_ns)
         if se.stamp_ns < limit:
             self.too_old += 1
+            if se.stamp_ns >= now_ns - self.window_ns:  # the horizon ran ahead: the history was full
+                raise EventTooOld(
+                    f"stamped {(now_ns - se.stamp_ns) / 1e9:.3f} s before now, before events committed early "
+                    f"(the history holds at most {MAX_HISTORY_ENTRIES} events): too late to put in order"
+                )
             raise EventTooOld(
                 f"stamped {(now_ns - se.stamp_ns) / 1e9:.3f} s before now, older than the reorder window "
                 f"({self.window_ns / 1e9:g} s): too late to put in order"
