@@ -58,8 +58,9 @@ class FoldState:
 
     def copy(self) -> FoldState:
         f = FoldState.__new__(FoldState)
-        for name in FoldState.__slots__:
-            setattr(f, name, getattr(self, name))
+        f.trip_id, f.ended_trips, f.decisions, f.open_ns = self.trip_id, self.ended_trips, self.decisions, self.open_ns
+        f.last_seen, f.timeouts, f.last_timeout, f.trips = self.last_seen, self.timeouts, self.last_timeout, self.trips
+        f.evictions, f.recent_evictions = self.evictions, self.recent_evictions
         return f
 
     def next_trip(self, trip_id: str) -> FoldState:

@@ -1,0 +1,212 @@
+#!/usr/bin/env python3
+"""Cost per event and memory against the number of road users and trips ever seen (issue 17).
+
+    .venv/bin/python benchmarks/bench_identities.py [--ids 100000] [--trips 50000] [--json OUT]
+
+Four runs, each printing the mean and p99 µs per event of the first and the last 10 % of its
+events and the process's resident memory (RSS, MB) after the first 10 % and at the end: flat
+figures mean the cost and the memory do not grow with what was ever seen.
+
+* engine, distinct ids: ``Timeline.insert`` of ``--ids`` robot events, each naming a new
+  ``other_id`` (``max_other_agents`` 8: every event evicts one), 2 ms apart, each arriving
+  with a random delay within the 0.25 s reorder window (so rewinds happen);
+* engine, trips: ``--trips`` trips of two events each, every trip a new ``trip_id``;
+* engine, tracked: 20,000 events over 1,000 road users tracked at once (``max_other_agents``
+  1000) against 8, one in ten events arriving late (a rewind re-applies the later ones): the
+  cost per event must not grow with the number tracked (no per-event copy of per-agent state);
+* node: the same distinct ids and trips through a real ``DecisionNode`` (rclpy, in-process),
+  each a real ``wbt_msgs/InteractionEvent`` stamped when sent and handed to its subscription
+  callback (the DDS hop is not timed: it does not depend on the ids), with a checkpoint file
+  written after every input (on tmpfs, ``/dev/shm``, when there is one); its size is printed.
+
+The machine is shared: the 1-minute load average is printed beside the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from engine_setup import one_blas_thread, write_json  # noqa: E402
+
+from wbt_ros.engine import BeliefTracker, RobotAction  # noqa: E402
+from wbt_ros.engine.timeline import StampedEvent, Timeline  # noqa: E402
+from wbt_ros.model import load_model  # noqa: E402
+from wbt_ros.paths import DEFAULT_MODEL  # noqa: E402
+
+S = 1_000_000_000
+T0 = 1_800_000_000 * S
+
+
+def rss_mb() -> float:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def summary(name: str, times_ns: list[int], rss: tuple[float, float]) -> dict:
+    tenth = max(len(times_ns) // 10, 1)
+    first, last = np.array(times_ns[:tenth]) / 1e3, np.array(times_ns[-tenth:]) / 1e3
+    row = {
+        "run": name,
+        "events": len(times_ns),
+        "first_10pct_mean_us": float(first.mean()),
+        "last_10pct_mean_us": float(last.mean()),
+        "first_10pct_p99_us": float(np.percentile(first, 99)),
+        "last_10pct_p99_us": float(np.percentile(last, 99)),
+        "rss_after_10pct_mb": rss[0],
+        "rss_end_mb": rss[1],
+        "load_1min": os.getloadavg()[0],
+    }
+    print(
+        f"{name:34s} {len(times_ns):7d} events  mean {row['first_10pct_mean_us']:7.1f} -> "
+        f"{row['last_10pct_mean_us']:7.1f} us  p99 {row['first_10pct_p99_us']:7.1f} -> "
+        f"{row['last_10pct_p99_us']:7.1f} us  RSS {rss[0]:6.1f} -> {rss[1]:6.1f} MB  (load {row['load_1min']:.2f})",
+        flush=True,
+    )
+    return row
+
+
+def timed(events: list, insert, prepare=None) -> tuple[list[int], tuple[float, float]]:
+    """Time ``insert(se, now)`` per (now, se) in order (``prepare(se)`` first, not timed); RSS
+    after 10 % and at the end."""
+    times, tenth, rss_10 = [], max(len(events) // 10, 1), 0.0
+    clock = time.perf_counter_ns
+    for k, (now, se) in enumerate(events):
+        if prepare is not None:
+            prepare(se)
+        t = clock()
+        insert(se, now)
+        times.append(clock() - t)
+        if k + 1 == tenth:
+            rss_10 = rss_mb()
+    return times, (rss_10, rss_mb())
+
+
+def arrivals(
+    events: list[StampedEvent], rng: np.random.Generator, late_every: int = 0
+) -> list[tuple[int, StampedEvent]]:
+    """(arrival, event): a random delay within the window, or every ``late_every``-th 30 ms late."""
+    out = []
+    for k, se in enumerate(events):
+        delay = 30_000_000 if late_every and k % late_every == 0 else int(rng.integers(0, 2_000_000))
+        out.append((se.stamp_ns + delay, se))
+    return sorted(out, key=lambda x: x[0])
+
+
+def distinct_ids(n: int) -> list[StampedEvent]:
+    return [StampedEvent(T0 + k * 2_000_000, RobotAction(k % 2), agent_id=f"ped{k}", producer="p") for k in range(n)]
+
+
+def many_trips(n: int) -> list[StampedEvent]:
+    return [
+        StampedEvent(T0 + k * 2_000_000, RobotAction(k % 2), trip_id=f"trip{k // 2}", producer="p")
+        for k in range(2 * n)
+    ]
+
+
+def engine_runs(model, rng, n_ids: int, n_trips: int) -> list[dict]:
+    rows = []
+    for name, events, agents in (
+        (f"engine: {n_ids} distinct ids", distinct_ids(n_ids), 8),
+        (f"engine: {n_trips} trips", many_trips(n_trips), 8),
+    ):
+        tl = Timeline(BeliefTracker(model, "tradeoff", 0.1), 0.25, 10.0, agents)
+        times, rss = timed(arrivals(events, rng), tl.insert)
+        rows.append(summary(name, times, rss))
+    for agents in (8, 1000):
+        events = [
+            StampedEvent(T0 + k * 2_000_000, RobotAction(k % 2), agent_id=f"bot{k % 1000}", producer="p")
+            for k in range(20_000)
+        ]
+        tl = Timeline(BeliefTracker(model, "tradeoff", 0.1), 0.25, 10.0, agents)
+        times, rss = timed(arrivals(events, rng, late_every=10), tl.insert)
+        rows.append(summary(f"engine: 1000 ids, max_other_agents {agents}", times, rss))
+    return rows
+
+
+def node_runs(n_ids: int, n_trips: int) -> list[dict]:
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from wbt_msgs.msg import InteractionEvent
+
+    from msg_adapters import typed
+    from wbt_ros.node.decision_node import DecisionNode
+
+    context = Context()
+    rclpy.init(context=context)
+    rows = []
+    try:
+        for name, make in ((f"node: {n_ids} distinct ids", distinct_ids), (f"node: {n_trips} trips", many_trips)):
+            # tmpfs when there is one: the checkpoint is written after every input, and a disk's
+            # fsync (milliseconds, noisy on a shared machine) would hide what this measures
+            with tempfile.TemporaryDirectory(dir="/dev/shm" if Path("/dev/shm").is_dir() else None) as tmp:
+                state = Path(tmp) / "belief.json"
+                node = DecisionNode(
+                    context=context,
+                    namespace=f"/bench{os.getpid()}",
+                    parameter_overrides=[Parameter("state_file", value=str(state))],
+                )
+                try:
+                    count = n_ids if "ids" in name else n_trips
+                    msgs = [typed.interaction_event_msg(se) for se in make(count)]
+                    assert isinstance(msgs[0], InteractionEvent)
+
+                    def stamp_now(m):  # stamped when sent, as a producer would (not timed)
+                        m.header.stamp.sec, m.header.stamp.nanosec = divmod(time.time_ns(), S)
+
+                    times, rss = timed([(0, m) for m in msgs], _callback(node), stamp_now)
+                    row = summary(name, times, rss)
+                    row["checkpoint_bytes"] = state.stat().st_size
+                    row["inputs_accepted"] = node.counters.accepted
+                    row["inputs_rejected"] = node.counters.rejected
+                    print(
+                        f"{'':34s} checkpoint {row['checkpoint_bytes']} bytes, accepted {row['inputs_accepted']}, "
+                        f"rejected {row['inputs_rejected']}",
+                        flush=True,
+                    )
+                    rows.append(row)
+                finally:
+                    node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    return rows
+
+
+def _callback(node):
+    """``insert(msg, now)`` for :func:`timed`: the node's typed subscription callback."""
+    return lambda msg, _now: node._on_event(msg)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--ids", type=int, default=100_000, help="distinct other_ids (default 100000)")
+    ap.add_argument("--trips", type=int, default=50_000, help="distinct trip_ids (default 50000)")
+    ap.add_argument("--no-node", action="store_true", help="engine runs only (no rclpy / wbt_msgs needed)")
+    ap.add_argument("--json", metavar="OUT", help="also write the figures to this JSON file")
+    args = ap.parse_args()
+    model = load_model(DEFAULT_MODEL)
+    rng = np.random.default_rng(0)
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, load {os.getloadavg()}", flush=True)
+    with one_blas_thread():
+        rows = engine_runs(model, rng, args.ids, args.trips)
+        if not args.no_node:
+            rows += node_runs(args.ids, args.trips)
+    write_json(args.json, {"runs": rows, "median_load_1min": statistics.median(r["load_1min"] for r in rows)})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
