@@ -83,56 +83,54 @@ def timed(events: list, insert, prepare=None) -> tuple[list[int], tuple[float, f
     after 10 % and at the end."""
     times, tenth, rss_10 = [], max(len(events) // 10, 1), 0.0
     clock = time.perf_counter_ns
-    for k, (now, se) in enumerate(events):
+    for k, (now, item) in enumerate(events):
         if prepare is not None:
-            prepare(se)
+            prepare(item)
         t = clock()
-        insert(se, now)
+        insert(item, now)
         times.append(clock() - t)
         if k + 1 == tenth:
             rss_10 = rss_mb()
     return times, (rss_10, rss_mb())
 
 
-def arrivals(
-    events: list[StampedEvent], rng: np.random.Generator, late_every: int = 0
-) -> list[tuple[int, StampedEvent]]:
-    """(arrival, event): a random delay within the window, or every ``late_every``-th 30 ms late."""
+def arrivals(n: int, rng: np.random.Generator, late_every: int = 0) -> list[tuple[int, int]]:
+    """(arrival ns, event index k) in arrival order for events stamped ``T0 + 2 ms * k``: a
+    random delay within 2 ms, or every ``late_every``-th 30 ms late (a rewind).  Indices, not
+    events: the inputs held in memory stay small, so RSS shows the timeline's state."""
     out = []
-    for k, se in enumerate(events):
+    for k in range(n):
         delay = 30_000_000 if late_every and k % late_every == 0 else int(rng.integers(0, 2_000_000))
-        out.append((se.stamp_ns + delay, se))
-    return sorted(out, key=lambda x: x[0])
+        out.append((T0 + k * 2_000_000 + delay, k))
+    out.sort()
+    return out
 
 
-def distinct_ids(n: int) -> list[StampedEvent]:
-    return [StampedEvent(T0 + k * 2_000_000, RobotAction(k % 2), agent_id=f"ped{k}", producer="p") for k in range(n)]
+def distinct_id(k: int) -> StampedEvent:
+    return StampedEvent(T0 + k * 2_000_000, RobotAction(k % 2), agent_id=f"ped{k}", producer="p")
 
 
-def many_trips(n: int) -> list[StampedEvent]:
-    return [
-        StampedEvent(T0 + k * 2_000_000, RobotAction(k % 2), trip_id=f"trip{k // 2}", producer="p")
-        for k in range(2 * n)
-    ]
+def trip_event(k: int) -> StampedEvent:
+    """Two events per trip, every trip a new trip_id."""
+    return StampedEvent(T0 + k * 2_000_000, RobotAction(k % 2), trip_id=f"trip{k // 2}", producer="p")
+
+
+def tracked_id(k: int) -> StampedEvent:
+    return StampedEvent(T0 + k * 2_000_000, RobotAction(k % 2), agent_id=f"bot{k % 1000}", producer="p")
 
 
 def engine_runs(model, rng, n_ids: int, n_trips: int) -> list[dict]:
     rows = []
-    for name, events, agents in (
-        (f"engine: {n_ids} distinct ids", distinct_ids(n_ids), 8),
-        (f"engine: {n_trips} trips", many_trips(n_trips), 8),
-    ):
+    runs = [
+        (f"engine: {n_ids} distinct ids", distinct_id, n_ids, 8, 0),
+        (f"engine: {n_trips} trips", trip_event, 2 * n_trips, 8, 0),
+        ("engine: 1000 ids, max_other_agents 8", tracked_id, 20_000, 8, 10),
+        ("engine: 1000 ids, max_other_agents 1000", tracked_id, 20_000, 1000, 10),
+    ]
+    for name, make, n, agents, late_every in runs:
         tl = Timeline(BeliefTracker(model, "tradeoff", 0.1), 0.25, 10.0, agents)
-        times, rss = timed(arrivals(events, rng), tl.insert)
+        times, rss = timed(arrivals(n, rng, late_every), lambda k, now, make=make, tl=tl: tl.insert(make(k), now))
         rows.append(summary(name, times, rss))
-    for agents in (8, 1000):
-        events = [
-            StampedEvent(T0 + k * 2_000_000, RobotAction(k % 2), agent_id=f"bot{k % 1000}", producer="p")
-            for k in range(20_000)
-        ]
-        tl = Timeline(BeliefTracker(model, "tradeoff", 0.1), 0.25, 10.0, agents)
-        times, rss = timed(arrivals(events, rng, late_every=10), tl.insert)
-        rows.append(summary(f"engine: 1000 ids, max_other_agents {agents}", times, rss))
     return rows
 
 
@@ -149,7 +147,10 @@ def node_runs(n_ids: int, n_trips: int) -> list[dict]:
     rclpy.init(context=context)
     rows = []
     try:
-        for name, make in ((f"node: {n_ids} distinct ids", distinct_ids), (f"node: {n_trips} trips", many_trips)):
+        for name, make, n in (
+            (f"node: {n_ids} distinct ids", distinct_id, n_ids),
+            (f"node: {n_trips} trips", trip_event, 2 * n_trips),
+        ):
             # tmpfs when there is one: the checkpoint is written after every input, and a disk's
             # fsync (milliseconds, noisy on a shared machine) would hide what this measures
             with tempfile.TemporaryDirectory(dir="/dev/shm" if Path("/dev/shm").is_dir() else None) as tmp:
@@ -160,14 +161,15 @@ def node_runs(n_ids: int, n_trips: int) -> list[dict]:
                     parameter_overrides=[Parameter("state_file", value=str(state))],
                 )
                 try:
-                    count = n_ids if "ids" in name else n_trips
-                    msgs = [typed.interaction_event_msg(se) for se in make(count)]
-                    assert isinstance(msgs[0], InteractionEvent)
+                    msg = typed.interaction_event_msg(make(0))
+                    assert isinstance(msg, InteractionEvent)
 
-                    def stamp_now(m):  # stamped when sent, as a producer would (not timed)
-                        m.header.stamp.sec, m.header.stamp.nanosec = divmod(time.time_ns(), S)
+                    def stamp_now(k, msg=msg, make=make):  # the k-th event, stamped when sent (not timed)
+                        se = make(k)
+                        msg.trip_id, msg.other_id, msg.action = se.trip_id, se.agent_id, se.event.action
+                        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(time.time_ns(), S)
 
-                    times, rss = timed([(0, m) for m in msgs], _callback(node), stamp_now)
+                    times, rss = timed([(0, k) for k in range(n)], _callback(node, msg), stamp_now)
                     row = summary(name, times, rss)
                     row["checkpoint_bytes"] = state.stat().st_size
                     row["inputs_accepted"] = node.counters.accepted
@@ -185,9 +187,10 @@ def node_runs(n_ids: int, n_trips: int) -> list[dict]:
     return rows
 
 
-def _callback(node):
-    """``insert(msg, now)`` for :func:`timed`: the node's typed subscription callback."""
-    return lambda msg, _now: node._on_event(msg)
+def _callback(node, msg):
+    """``insert(k, now)`` for :func:`timed`: the node's typed subscription callback on ``msg``
+    (one message object, refilled by ``stamp_now`` before each call: the node keeps no reference)."""
+    return lambda _k, _now: node._on_event(msg)
 
 
 def main() -> int:
