@@ -55,9 +55,9 @@ def rss_mb() -> float:
     return float("nan")
 
 
-def summary(name: str, times_ns: list[int], rss: tuple[float, float]) -> dict:
+def summary(name: str, times_ns: np.ndarray, rss: tuple[float, float]) -> dict:
     tenth = max(len(times_ns) // 10, 1)
-    first, last = np.array(times_ns[:tenth]) / 1e3, np.array(times_ns[-tenth:]) / 1e3
+    first, last = times_ns[:tenth] / 1e3, times_ns[-tenth:] / 1e3
     row = {
         "run": name,
         "events": len(times_ns),
@@ -78,17 +78,18 @@ def summary(name: str, times_ns: list[int], rss: tuple[float, float]) -> dict:
     return row
 
 
-def timed(events: list, insert, prepare=None) -> tuple[list[int], tuple[float, float]]:
+def timed(events: list, insert, prepare=None) -> tuple[np.ndarray, tuple[float, float]]:
     """Time ``insert(se, now)`` per (now, se) in order (``prepare(se)`` first, not timed); RSS
     after 10 % and at the end."""
-    times, tenth, rss_10 = [], max(len(events) // 10, 1), 0.0
+    # preallocated: a growing list of Python ints would itself add ~36 bytes per event to RSS
+    times, tenth, rss_10 = np.zeros(len(events), dtype=np.int64), max(len(events) // 10, 1), 0.0
     clock = time.perf_counter_ns
     for k, (now, item) in enumerate(events):
         if prepare is not None:
             prepare(item)
         t = clock()
         insert(item, now)
-        times.append(clock() - t)
+        times[k] = clock() - t
         if k + 1 == tenth:
             rss_10 = rss_mb()
     return times, (rss_10, rss_mb())

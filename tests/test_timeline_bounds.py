@@ -252,3 +252,20 @@ def test_the_valid_checkpoint_itself_restores(model, checkpoint):
     tl = timeline(model, reorder_window_s=5.0)
     tl.load_state(copy.deepcopy(checkpoint), "belief.json", now_ns=T0 + S)
     assert tl.entries and tl.trip_id == "t1"
+
+
+def test_re_applied_events_change_the_agent_tables_in_place_never_copying_them(model):
+    tl = timeline(model, reorder_window_s=1.0, max_agents=1000)
+    for k in range(300):  # 300 road users tracked at once
+        tl.insert(StampedEvent(T0 + k * 1000, RobotAction(k % 2), agent_id=f"bot{k}"), T0 + k * 1000)
+    others, seen = tl.tracker.others, tl.fold.last_seen
+    late = StampedEvent(T0 + 500, Contributor("robot"), agent_id="bot7")  # rewinds ~300 events
+    assert tl.insert(late, T0 + 400_000).reordered
+    assert tl.tracker.others is others and tl.fold.last_seen is seen
+    control = timeline(model, reorder_window_s=1.0, max_agents=1000)
+    for se in sorted([late, *(e.event for e in tl.entries if e.event is not late)], key=StampedEvent.key):
+        control.insert(se, se.stamp_ns)
+    assert beliefs(tl) == beliefs(control)
+    assert {k: v.tobytes() for k, v in tl.tracker.others.items()} == {
+        k: v.tobytes() for k, v in control.tracker.others.items()
+    }
