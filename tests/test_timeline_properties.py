@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from msg_adapters import typed
 from node_driver import script
+from test_timeline import state as timeline_state
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.fold_state import ENDED_TRIPS_KEPT, RECENT_EVICTIONS_KEPT
 from wbt_ros.engine.text_bounds import MAX_ID_CHARS
@@ -35,19 +36,8 @@ def timeline(**kw) -> Timeline:
 
 
 def state(tl: Timeline) -> tuple:
-    tr = tl.tracker
-    return (
-        tr.belief.wt.tobytes(),
-        tr.belief.wo.tobytes(),
-        tr.phase,
-        tr.intention,
-        tr.events_processed,
-        tr.agent,
-        sorted((k, v.tobytes()) for k, v in tr.others.items()),
-        tl.decision_id,
-        tl.trip_id,
-        tl.fold.evictions,
-    )
+    """test_timeline's exact state, and how many road users were evicted."""
+    return (*timeline_state(tl), tl.fold.evictions)
 
 
 @SETTINGS

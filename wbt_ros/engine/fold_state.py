@@ -19,7 +19,8 @@ from __future__ import annotations
 from typing import Any
 
 from .agent_table import AgentTable
-from .text_bounds import MAX_LINE_CHARS, identity_problem
+from .json_checks import count, identity
+from .text_bounds import MAX_LINE_CHARS
 
 #: Ended trips remembered to reject their stragglers.
 ENDED_TRIPS_KEPT = 64
@@ -98,20 +99,20 @@ class FoldState:
         if not isinstance(d, dict):
             raise ValueError("fold is not a mapping")
         f = cls()
-        f.trip_id = _identity(d.get("trip_id"), "fold.trip_id")
+        f.trip_id = identity(d.get("trip_id"), "fold.trip_id")
         ended = d.get("ended_trips")
         if not isinstance(ended, list) or len(ended) > ENDED_TRIPS_KEPT:
             raise ValueError(f"fold.ended_trips is not a list of at most {ENDED_TRIPS_KEPT} trip ids")
-        f.ended_trips = tuple(_identity(t, "fold.ended_trips entry") for t in ended)
+        f.ended_trips = tuple(identity(t, "fold.ended_trips entry") for t in ended)
         f.decisions, f.timeouts, f.trips, f.evictions = (
-            _count(d.get(k), f"fold.{k}") for k in ("decisions", "timeouts", "trips", "evictions")
+            count(d.get(k), f"fold.{k}") for k in ("decisions", "timeouts", "trips", "evictions")
         )
-        f.open_ns = None if d.get("open_ns") is None else _count(d.get("open_ns"), "fold.open_ns")
+        f.open_ns = None if d.get("open_ns") is None else count(d.get("open_ns"), "fold.open_ns")
         seen = d.get("last_seen")
         if not isinstance(seen, dict) or len(seen) > max_agents:
             raise ValueError(f"fold.last_seen is not a mapping of at most {max_agents} road users")
         f.last_seen = AgentTable(
-            {_identity(k, "fold.last_seen key"): _count(v, "fold.last_seen") for k, v in seen.items()}
+            {identity(k, "fold.last_seen key"): count(v, "fold.last_seen") for k, v in seen.items()}
         )
         last = d.get("last_timeout")
         if not isinstance(last, str) or len(last) > MAX_LINE_CHARS:
@@ -124,21 +125,8 @@ class FoldState:
         for pair in recent:
             if not isinstance(pair, list) or len(pair) != 2:
                 raise ValueError("fold.recent_evictions entry is not [agent, stamp_ns]")
-            pairs.append((_identity(pair[0], "evicted agent"), _count(pair[1], "eviction stamp")))
+            pairs.append((identity(pair[0], "evicted agent"), count(pair[1], "eviction stamp")))
         f.recent_evictions = tuple(pairs)
         if f.evictions < len(pairs):
             raise ValueError("fold.evictions is smaller than the evictions listed")
         return f
-
-
-def _identity(value: Any, what: str) -> str:
-    problem = identity_problem(value, what)
-    if problem:
-        raise ValueError(problem)
-    return value
-
-
-def _count(value: Any, what: str) -> int:
-    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-        raise ValueError(f"{what} is not a non-negative integer")
-    return value

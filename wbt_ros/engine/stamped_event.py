@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any, TypeGuard
+from typing import Any
 
 from .events import (
     CONTRIBUTORS,
@@ -22,6 +22,7 @@ from .events import (
     RobotAction,
     ScooterAction,
 )
+from .json_checks import is_int
 from .text_bounds import MAX_LINE_CHARS, identity_problem, shown_value
 from .tracker import DEFAULT_AGENT
 
@@ -86,7 +87,7 @@ class StampedEvent:
         if extra:
             raise ValueError(f"{kind.__name__} entry: unknown field(s) {shown_value(sorted(map(str, extra)))}")
         stamp = d.get("stamp_ns")
-        if not _is_int(stamp) or not 0 < stamp <= MAX_STAMP_NS:
+        if not is_int(stamp) or not 0 < stamp <= MAX_STAMP_NS:
             raise ValueError(f"{kind.__name__} entry: stamp_ns {shown_value(stamp)} is not a valid stamp")
         for name in ("trip_id", "agent_id", "producer"):
             problem = identity_problem(d.get(name), name)
@@ -98,10 +99,6 @@ class StampedEvent:
         return cls(stamp, _event_of(kind, d), d["trip_id"], d["agent_id"], d["producer"], source)
 
 
-def _is_int(value: Any) -> TypeGuard[int]:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
 def _event_of(kind: type, d: dict) -> Event | DecisionTimeout:
     """The engine event of a history entry, its fields checked as the adapters check messages."""
     where = f"{kind.__name__} entry"
@@ -111,7 +108,7 @@ def _event_of(kind: type, d: dict) -> Event | DecisionTimeout:
         return Contributor(d["who"])
     if kind is DecisionTimeout:
         opened = d.get("opened_ns")
-        if not _is_int(opened) or not 0 < opened <= MAX_STAMP_NS:
+        if not is_int(opened) or not 0 < opened <= MAX_STAMP_NS:
             raise ValueError(f"{where}: opened_ns {shown_value(opened)} is not a valid stamp")
         return DecisionTimeout(opened)
     if kind is RiderReport:
@@ -126,6 +123,6 @@ def _event_of(kind: type, d: dict) -> Event | DecisionTimeout:
         return RiderReport(*values)
     name = "intention" if kind is RiderIntention else "action"
     value = d.get(name)
-    if not _is_int(value) or value not in (0, 1):
+    if not is_int(value) or value not in (0, 1):
         raise ValueError(f"{where}: {name} {shown_value(value)} is not 0 (unyield) or 1 (yield)")
     return kind(value)

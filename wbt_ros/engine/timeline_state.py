@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 from .checkpoint import CheckpointError
 from .fold_state import MAX_TRACKED_AGENTS, FoldState
+from .json_checks import count, is_int
 from .stamped_event import MAX_STAMP_NS, StampedEvent
 from .text_bounds import bounded
 from .tracker import EventRejected
@@ -89,11 +90,11 @@ def _load(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
         fold = FoldState.from_dict(doc.get("fold"), MAX_TRACKED_AGENTS)
         history = _events(doc.get("history"), MAX_HISTORY_ENTRIES, "history")
         scheduled = _events(doc.get("scheduled", []), MAX_SCHEDULED_ENTRIES, "scheduled")
-        counters = {name: _count(doc.get(name), name) for name in _COUNTERS}
-        too_new = _count(doc.get("too_new", 0), "too_new")
-        latest = _count(doc.get("latest_stamp_ns"), "latest_stamp_ns")
+        counters = {name: count(doc.get(name), name) for name in _COUNTERS}
+        too_new = count(doc.get("too_new", 0), "too_new")
+        latest = count(doc.get("latest_stamp_ns"), "latest_stamp_ns")
         horizon = doc.get("horizon_ns")
-        if horizon is not None and (not _is_int(horizon) or not -MAX_STAMP_NS <= horizon <= MAX_STAMP_NS):
+        if horizon is not None and (not is_int(horizon) or not -MAX_STAMP_NS <= horizon <= MAX_STAMP_NS):
             raise ValueError(f"horizon_ns {horizon!r} is not a stamp")
         _check_times(tl, fold, history, scheduled, latest, horizon, now_ns)
     except ValueError as exc:
@@ -160,16 +161,6 @@ def _check_times(
                 f"{what} stamped {(stamp - now_ns) / 1e9:.3f} s after now, "
                 f"beyond max_future_s ({tl.future_ns / 1e9:g} s)"
             )
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def _count(value: Any, what: str) -> int:
-    if not _is_int(value) or value < 0:
-        raise ValueError(f"{what} {value!r} is not a non-negative integer")
-    return value
 
 
 __all__ = ["load_state", "state_dict"]

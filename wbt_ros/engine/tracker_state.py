@@ -14,6 +14,7 @@ import numpy as np
 from ..model.definition import N_BINS
 from . import belief as B
 from .checkpoint import CheckpointError
+from .json_checks import is_int
 from .kernels import N_JOINT
 from .text_bounds import identity_problem
 
@@ -42,7 +43,7 @@ def parse_tracker_state(
         phase not in (IDLE, ROBOT_TURN, DECISION_OPEN)
         or not _is_index_or_none(intention)
         or (intention is not None and phase != DECISION_OPEN)
-        or not _is_count(count)
+        or not (is_int(count) and count >= 0)
         or not _is_index_or_none(previous)
     ):
         raise CheckpointError(f"{where}: inconsistent protocol state")
@@ -63,12 +64,8 @@ def parse_tracker_state(
     return B.Belief(wt, wo), phase, intention, count, agent, others, previous
 
 
-def _is_count(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
-
-
 def _is_index_or_none(value: Any) -> bool:
-    return value is None or (isinstance(value, int) and not isinstance(value, bool) and value in (0, 1))
+    return value is None or (is_int(value) and value in (0, 1))
 
 
 def _probability_vector(value: Any, size: int, name: str, where: str) -> np.ndarray:
