@@ -59,17 +59,8 @@ def canonical_command(args, data) -> str:
     return shlex.join(parts)
 
 
-def run(args) -> int:
-    # imported on use: keeps numpy, datetime (~2 ms each) out of `wbt --help`
-    import datetime
-    from importlib.metadata import PackageNotFoundError, version
-
-    from ..fitting.fit import fit_model
-    from ..fitting.study_data import data_source
-    from ..fitting.transitions import transition_counts
-    from ..model.model_file import save_model
-
-    out = Path(args.out)
+def check_options(args, out: Path) -> None:
+    """The output may not exist (unless --force); each prior takes its own strength option."""
     if out.exists() and not args.force:
         raise CLIError(f"{out}: exists; pass --force to replace it")
     if args.prior == "bdeu" and args.alpha is not None:
@@ -80,6 +71,20 @@ def run(args) -> int:
         value = getattr(args, name)
         if value is not None and not (value > 0 and value < float("inf")):
             raise CLIError(f"--{name} must be a positive number, got {value:g}")
+
+
+def run(args) -> int:
+    # imported on use: keeps numpy, datetime (~2 ms each) out of `wbt --help`
+    import datetime
+    from importlib.metadata import PackageNotFoundError, version
+
+    from ..fitting.data.study_data import data_source
+    from ..fitting.estimators.fit import fit_model
+    from ..fitting.estimators.transitions import transition_counts
+    from ..model.model_file import save_model
+
+    out = Path(args.out)
+    check_options(args, out)
     data, events = load_data(args)
     data_file, kind = data_source(data)
     is_log = kind == "event_log"

@@ -129,11 +129,12 @@ def contributors_of(args):
         raise CLIError(f"--contributors must be alternating, random, log:FILE or bag:FILE, got {spec!r}")
     # imported on use: keeps numpy, mcap ('bags' extra) out of `wbt --help`
     from ..bags.mcap_io import BagError
-    from ..fitting.event_log import EventLogError
+    from ..fitting.data.event_log import EventLogError
+    from ..fitting.data.study_data import load_events  # pandas (the 'fit' extra): a bag source needs none
     from ..simulation.sources import contributors_from_bag, contributors_from_log
 
     try:
-        return contributors_from_log(path) if kind == "log" else contributors_from_bag(path)
+        return contributors_from_log(load_events(path), path) if kind == "log" else contributors_from_bag(path)
     except (EventLogError, BagError, ValueError) as exc:
         raise CLIError(str(exc)) from None
 
