@@ -21,7 +21,7 @@ import os
 import sys
 import tempfile
 from contextlib import contextmanager
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..files import FileRefused, read_regular_file
 from ..plain_yaml import PlainYAMLError, load_plain_yaml
@@ -143,13 +143,24 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
     # rclpy (the 'ros' extra) only here: this package also holds the ROS-free parameter table
     # that offline replay reads, and a lighter install has no rclpy
     try:
-        import rclpy
-        from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
-        from rclpy.utilities import remove_ros_args
+        import rclpy  # noqa: F401 -- imported here to say in one line when the 'ros' extra is missing
+        from rclpy.utilities import remove_ros_args  # noqa: F401
     except ModuleNotFoundError as exc:
         from ..extras import missing_module_line
 
         return _fail(missing_module_line(exc) or f"cannot import {exc.name}: {exc}", prog=prog)
+
+    status = _init_rclpy(args, lifecycle, prog)
+    if status is not None:
+        return status
+    return _run(args, lifecycle, prog)
+
+
+def _init_rclpy(args: list[str], lifecycle: bool, prog: str) -> int | None:
+    """Check the parameter files and initialise rclpy with ``args``; the exit status when the
+    process must end here (an error, ``--help``), else None."""
+    import rclpy
+    from rclpy.utilities import remove_ros_args
 
     for path in params_files(args):
         problem = check_params_file(path)
@@ -177,6 +188,14 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
         return _fail(f"unexpected argument {rest[0]!r} (ROS options go after --ros-args; see --help)", 2, prog)
     if captured:
         sys.stderr.write(captured)
+    return None
+
+
+def _run(args: list[str], lifecycle: bool, prog: str) -> int:
+    """Create the node, spin it until shutdown (SIGINT/SIGTERM, or the lifecycle's 'shutdown'),
+    release everything; 1 on a start-up error."""
+    import rclpy
+    from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 
     from .decision_node import DecisionNode, StartupError  # rclpy: see above
 
@@ -202,17 +221,7 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
         else:
             executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok():  # spin_once with a timeout: SIGINT/SIGTERM shut the context down
-            try:
-                executor.spin_once(timeout_sec=0.25)
-            except Exception:
-                # A signal can shut the context down while spin_once builds its wait set: rclpy then
-                # raises RCLError ("the given context is not valid"). That is the shutdown, not a fault.
-                if rclpy.ok():
-                    raise
-                break
-            if managed is not None and managed.state_label == "finalized":
-                break  # the 'shutdown' transition ends the process
+        _spin(executor, managed)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -227,3 +236,21 @@ def main(argv: list[str] | None = None, lifecycle: bool = False) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _spin(executor: Any, managed: Any) -> None:
+    """spin_once with a timeout until the context is shut down (SIGINT/SIGTERM) or the managed
+    node is finalized."""
+    import rclpy
+
+    while rclpy.ok():  # spin_once with a timeout: SIGINT/SIGTERM shut the context down
+        try:
+            executor.spin_once(timeout_sec=0.25)
+        except Exception:
+            # A signal can shut the context down while spin_once builds its wait set: rclpy then
+            # raises RCLError ("the given context is not valid"). That is the shutdown, not a fault.
+            if rclpy.ok():
+                raise
+            break
+        if managed is not None and managed.state_label == "finalized":
+            break  # the 'shutdown' transition ends the process
