@@ -147,9 +147,9 @@ def apply_parameter_changes(node: Any, params: list) -> SetParametersResult:
             old.window_ns / 1e9,
             old.timeout_ns / 1e9,
             old.max_agents,
+            old.future_ns / 1e9,
         )
         node.timeline.horizon_ns = old.horizon_ns
-        node._restored_keys = set()  # the restored history is gone with the old timeline
         node._save()
         node.get_logger().info(
             f"model_file: now {node._model_path} (fingerprint "
@@ -168,12 +168,13 @@ def _apply_settings(node: Any, changes: dict[str, Any]) -> None:
     """The changes that need no check beyond their value's (likelihood, windows, throttles, timer)."""
     if "report_sd_bins" in changes:
         node.tracker.set_report_likelihood(ReportLikelihood(changes["report_sd_bins"]))
-    if {"reorder_window_s", "decision_timeout_s", "max_other_agents"} & set(changes):
+    if {"reorder_window_s", "decision_timeout_s", "max_other_agents", "max_future_s"} & set(changes):
         tl = node.timeline
         tl.configure(
             changes.get("reorder_window_s", tl.window_ns / 1e9),
             changes.get("decision_timeout_s", tl.timeout_ns / 1e9),
             changes.get("max_other_agents", tl.max_agents),
+            changes.get("max_future_s", tl.future_ns / 1e9),
         )
     if "warn_throttle_s" in changes:
         node._warn_throttle_s = changes["warn_throttle_s"]
