@@ -41,6 +41,8 @@ EXTRAS = {
     # Independent checks of our packaging and bags: colcon builds the workspace, rosbags reads
     # the bag folders (rosbag2 and ros2cli have no wheels).
     "interop": ["colcon-common-extensions", "rosbags>=0.10"],
+    # Fleet scale (wbt_ros/fleet, --dask): Dask's scheduler and Parquet partitions.
+    "fleet": ["dask[distributed]>=2026.1", "pyarrow>=20"],
     "test": ["pytest>=8"],
     # Lint and type check (.ci/lint, run by .ci/run before the tests); pinned so a release cannot fail CI.
     "dev": ["ruff==0.17.7", "mypy==2.4.1", "types-PyYAML==6.0.12.20261206"],

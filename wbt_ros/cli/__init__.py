@@ -23,6 +23,7 @@ COMMANDS = {
     "fit": "fit_cmd",
     "select": "select_cmd",
     "evaluate": "evaluate_cmd",
+    "filter": "filter_cmd",
     "stats": "stats_cmd",
     "plot": "plot_cmd",
     "report": "report_cmd",

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from . import CLIError
 from .common import add_data_argument, load_data, shipped_or_given
+from .dask_option import add_dask_argument
 
 HELP = "cross-validate the model by participant: paper protocol, honest per-event metrics, baselines, structures"
 DESCRIPTION = (
@@ -20,6 +21,10 @@ train and test), refits every CPD on the training riders (count-based estimator,
 formula as pgmpy's BayesianEstimator, pinned in the tests) and scores the test riders. Every
 metric is printed as mean [2.5%, 97.5%] over repeats. JSON keys: see docs/REPRODUCTION.md and
 docs/fitting.md ("Evaluation").
+
+--dask runs every repeat as its own task, repeat r seeded by (--seed, r): the result depends
+on the seed only, not on the number of workers (it equals --dask serial, not the one-stream
+serial run: the same distribution over other folds).
 """
 )
 
@@ -48,6 +53,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", default=None, metavar="OUT", help="also write the full results as JSON")
     p.add_argument("--force", action="store_true", help="replace the --json file if it exists")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_dask_argument(p)
 
 
 def prior_from_args(args):
@@ -90,6 +96,8 @@ def canonical_command(args, data) -> str:
         parts.append("--no-baselines")
     if args.selected != "params/selected_model.yaml":
         parts += ["--selected", shlex.quote(str(args.selected))]
+    if args.dask is not None:
+        parts += ["--dask", shlex.quote(args.dask)]
     return " ".join(parts)
 
 
@@ -134,7 +142,13 @@ def run(args) -> int:
         progress=not args.quiet,
         selected=selected_choices(args.selected),
     )
-    result = evaluate(events, config, data_path=str(data))
+    if args.dask is not None:
+        # imported on use: keeps dask ('fleet' extra) out of `wbt --help`
+        from .fleet_runs import fleet_evaluate
+
+        result = fleet_evaluate(args, events, config, data)
+    else:
+        result = evaluate(events, config, data_path=str(data))
     result["meta"]["command"] = canonical_command(args, data)
     print(format_summary(result))
     if args.json:

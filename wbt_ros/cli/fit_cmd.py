@@ -10,6 +10,7 @@ from .. import __version__
 from ..files import file_sha256
 from . import CLIError
 from .common import add_data_argument, load_data
+from .dask_option import add_dask_argument
 
 HELP = "fit the model's CPDs (pgmpy BayesianEstimator) and write a model file"
 DESCRIPTION = (
@@ -21,6 +22,10 @@ $WBT_STUDY_DATA). Prior: bdeu with --ess N (default 20, the authors' choice) or 
 a uniform --alpha A (default 1, paper eq. 8). The model's metadata records the command, the
 prior, the data file's name and sha256, participants and transitions, versions and the date.
 Refuses to replace OUT unless --force.
+
+--dask: --data is a fleet log (a directory or glob of Parquet/CSV partitions, each trip in
+one partition); every partition is counted on a Dask worker, the counts summed and the model
+fitted once from them: bit for bit the model a serial fit of the whole log gives.
 """
 )
 
@@ -46,6 +51,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="BDeu equivalent sample size (with --prior bdeu; default 20)",
     )
     p.add_argument("--force", action="store_true", help="replace OUT if it exists")
+    add_dask_argument(p)
 
 
 def canonical_command(args, data) -> str:
@@ -56,6 +62,8 @@ def canonical_command(args, data) -> str:
         parts += ["--ess", f"{args.ess:g}"]
     if args.force:
         parts.append("--force")
+    if args.dask is not None:
+        parts += ["--dask", args.dask]
     return shlex.join(parts)
 
 
@@ -64,9 +72,6 @@ def run(args) -> int:
     import datetime
     from importlib.metadata import PackageNotFoundError, version
 
-    from ..fitting.fit import fit_model
-    from ..fitting.study_data import data_source
-    from ..fitting.transitions import transition_counts
     from ..model.model_file import save_model
 
     out = Path(args.out)
@@ -80,27 +85,24 @@ def run(args) -> int:
         value = getattr(args, name)
         if value is not None and not (value > 0 and value < float("inf")):
             raise CLIError(f"--{name} must be a positive number, got {value:g}")
-    data, events = load_data(args)
-    data_file, kind = data_source(data)
-    is_log = kind == "event_log"
-    model = fit_model(events, prior=args.prior, alpha=args.alpha, ess=args.ess)
+    if args.dask is not None:
+        # imported on use: keeps dask ('fleet' extra) out of `wbt --help`
+        from .fleet_runs import fleet_fit
+
+        data, model, data_meta, transitions = fleet_fit(args)
+    else:
+        data, model, data_meta, transitions = _serial_fit(args)
     try:
         pgmpy_version = version("pgmpy")
-    except PackageNotFoundError:  # pragma: no cover - fit_model would have failed first
+    except PackageNotFoundError:  # pragma: no cover - pgmpy is in the 'fit' extra with pandas
         pgmpy_version = "unknown"
     model.metadata = {
         "origin": "wbt fit",
         "command": canonical_command(args, data),
         "prior": model.metadata["prior"],
         "estimator": model.metadata["estimator"],
-        "data": {
-            "file": data_file.name,
-            "sha256": file_sha256(data_file),
-            "format": "tidy event log" if is_log else "study (main_survey_done.csv)",
-            "participants": int(events["participant"].nunique()),
-            "events": int(len(events)),
-        },
-        "transitions": transition_counts(events),
+        "data": data_meta,
+        "transitions": transitions,
         "assumptions": {
             "first_event": "no transition (previous state not measured); initial slice fitted from each "
             "participant's first measurement",
@@ -120,3 +122,23 @@ def run(args) -> int:
         f"initial {t['initial']}"
     )
     return 0
+
+
+def _serial_fit(args):
+    """(data path, model, metadata of the data, training-table rows): pgmpy on the whole log."""
+    # imported on use: keeps numpy, pandas, pgmpy out of `wbt --help`
+    from ..fitting.fit import fit_model
+    from ..fitting.study_data import data_source
+    from ..fitting.transitions import transition_counts
+
+    data, events = load_data(args)
+    data_file, kind = data_source(data)
+    model = fit_model(events, prior=args.prior, alpha=args.alpha, ess=args.ess)
+    data_meta = {
+        "file": data_file.name,
+        "sha256": file_sha256(data_file),
+        "format": "tidy event log" if kind == "event_log" else "study (main_survey_done.csv)",
+        "participants": int(events["participant"].nunique()),
+        "events": int(len(events)),
+    }
+    return data, model, data_meta, transition_counts(events)

@@ -11,6 +11,7 @@ from pathlib import Path
 from ..paths import REPO_ROOT
 from . import CLIError
 from .common import add_model_argument
+from .dask_option import add_dask_argument
 from .report_cmd import _label
 
 HELP = "simulate policies on the fitted model as a generative rider (trip means, yield rate, gap to an oracle)"
@@ -36,6 +37,10 @@ All policies see the same simulated riders (common random numbers; --seed).
 --sweep F.png runs the trade-off CIM (with --sweep-lookahead also the look-ahead) at each cost
 in --sweep-costs and draws rider well-being against the other's well-being (numbers in F.csv).
 Existing outputs are refused unless --force.
+
+--dask simulates the trips in blocks of --block-trips, block b seeded by (--seed, b): the
+result depends on the seed and the block size only, not on the number of workers (it equals
+--dask serial; the one-stream serial run draws other riders from the same distribution).
 """
 )
 
@@ -94,6 +99,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--force", action="store_true", help="replace existing outputs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_dask_argument(p)
+    p.add_argument(
+        "--block-trips",
+        type=int,
+        default=50_000,
+        metavar="N",
+        help="with --dask: trips per task, each block its own seed (default 50000)",
+    )
 
 
 def parse_costs(text: str) -> list[float]:
@@ -247,7 +260,13 @@ def _run(args, model, names, cfg, costs) -> int:
     from ..simulation import cost_sweep, simulate
 
     started, cpu = time.perf_counter(), time.process_time()
-    res = simulate(model, names, cfg)
+    if args.dask is not None:
+        # imported on use: keeps dask ('fleet' extra) out of `wbt --help`
+        from .fleet_runs import fleet_simulate
+
+        res = fleet_simulate(args, model, names, cfg)
+    else:
+        res = simulate(model, names, cfg)
     res["config"]["model"] = _label(args.model, REPO_ROOT)  # repository-relative when inside it
     seconds, cpu_s = time.perf_counter() - started, time.process_time() - cpu
     print("\n".join(format_results(res)))

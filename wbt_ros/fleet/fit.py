@@ -1,0 +1,125 @@
+"""The fleet fit: count every CPD per partition, sum the counts, fit once.
+
+Every CPD's posterior mean depends on the data only through its counts ``N[x, u]``
+(docs/fitting.md, "Priors"), and a transition never crosses a partition (each participant
+lies in one), so the counts of the whole log are the sums of the partitions' counts.  Counts
+are integers, held exactly in float64 up to 2**53, so the sum is exact in any order and the
+fitted model is bit for bit the serial fit's (``tests/test_fleet.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..files import file_sha256
+from ..fitting.fit import _check_prior, prior_description, pseudo_count
+from ..fitting.transitions import count_tensor, training_tables, transition_counts
+from ..model.definition import SECTIONS
+from ..model.model_file import WBTModel
+from .partitions import Partition, PartitionError, read_partition
+
+
+@dataclass
+class FleetCounts:
+    """Counts of every fitted CPD (``counts[section][variable]``, the CPD's tensor layout),
+    training-table rows (``transitions``), events and the participants seen."""
+
+    counts: dict[str, dict[str, np.ndarray]]
+    transitions: dict[str, int]
+    events: int
+    participants: np.ndarray = field(repr=False)
+    files: list[tuple[str, str]] = field(default_factory=list)  # (sha256, path) per partition
+
+    def add(self, other: FleetCounts) -> None:
+        """Add ``other`` in place (exact: integer counts)."""
+        for section, by_var in other.counts.items():
+            for variable, tensor in by_var.items():
+                self.counts[section][variable] += tensor
+        for key, value in other.transitions.items():
+            self.transitions[key] += value
+        self.events += other.events
+        self.participants = np.concatenate([self.participants, other.participants])
+        self.files += other.files
+
+
+def partition_counts(partition: Partition) -> FleetCounts:
+    """The counts of one partition (read, validated, counted; only the counts leave the worker)."""
+    df = read_partition(partition)
+    tables = training_tables(df)
+    counts = {
+        section: {spec.variable: count_tensor(tables[section][spec.variable], spec) for spec in specs if spec.fitted}
+        for section, specs in SECTIONS.items()
+    }
+    pids = np.unique(df["participant"].astype(str).to_numpy())
+    files = [(file_sha256(partition.path), partition.path)]
+    return FleetCounts(counts, transition_counts(df), int(len(df)), pids, files)
+
+
+def sum_counts(parts: list[FleetCounts], paths: list[str] | None = None) -> FleetCounts:
+    """The partitions' counts summed in partition order; a participant in two partitions is
+    refused (its transitions across the boundary would be lost)."""
+    if not parts:
+        raise PartitionError("no partitions to sum")
+    first = parts[0]
+    total = FleetCounts(
+        {s: {v: t.copy() for v, t in by_var.items()} for s, by_var in first.counts.items()},
+        dict(first.transitions),
+        first.events,
+        first.participants.copy(),
+        list(first.files),
+    )
+    for part in parts[1:]:
+        total.add(part)
+    ids, seen = np.unique(total.participants, return_counts=True)
+    if (seen > 1).any():
+        pid = ids[np.argmax(seen > 1)]
+        where = ""
+        if paths is not None:
+            where = ": " + ", ".join(p for p, part in zip(paths, parts) if pid in set(part.participants.tolist()))
+        raise PartitionError(f"participant {pid!r} appears in {int(seen.max())} partitions{where} (keep each trip in one)")
+    total.participants = ids
+    return total
+
+
+def model_from_counts(
+    counts: dict[str, dict[str, np.ndarray]], prior: str = "bdeu", alpha: float | None = None, ess: float | None = None
+) -> WBTModel:
+    """Posterior-mean CPDs from counts: ``fit.fit_counts``'s formula, term for term."""
+    prior = _check_prior(prior, alpha, ess)
+    cpds = {}
+    for section, specs in SECTIONS.items():
+        cpds[section] = {}
+        for spec in specs:
+            if spec.fitted:
+                posterior = counts[section][spec.variable] + pseudo_count(spec, prior, alpha, ess)
+                cpds[section][spec.variable] = posterior / posterior.sum(axis=0, keepdims=True)
+    return WBTModel(cpds=cpds, metadata={"prior": prior_description(prior, alpha, ess), "estimator": "counts"})
+
+
+def fit_fleet(
+    partitions: list[Partition],
+    prior: str = "bdeu",
+    alpha: float | None = None,
+    ess: float | None = None,
+    client=None,
+    progress: bool = False,
+) -> tuple[WBTModel, FleetCounts]:
+    """Map :func:`partition_counts` over ``partitions`` (on ``client``, or here), reduce, fit once."""
+    from .cluster import map_partitions
+
+    tables = [p for p in partitions if p.kind != "bag"]
+    if len(tables) != len(partitions):
+        raise PartitionError("wbt fit reads tidy event logs (Parquet/CSV); a bag holds no measured answers")
+    parts = map_partitions(partition_counts, tables, client, progress, "wbt fit")
+    total = sum_counts(parts, [p.path for p in tables])
+    return model_from_counts(total.counts, prior, alpha, ess), total
+
+
+def data_sha256(files: list[tuple[str, str]]) -> str:
+    """sha256 of the ``sha256sum``-style listing of the partitions (one line each, path order)."""
+    import hashlib
+
+    listing = "".join(f"{digest}  {path}\n" for digest, path in sorted(files, key=lambda f: f[1]))
+    return hashlib.sha256(listing.encode("utf-8")).hexdigest()
