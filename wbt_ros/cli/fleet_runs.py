@@ -7,6 +7,7 @@ does serially.
 
 from __future__ import annotations
 
+import sys
 from collections import Counter
 
 from . import CLIError
@@ -24,7 +25,8 @@ def fleet_fit(args):
     try:
         partitions = find_partitions(args.data, kinds=TABLE_KINDS)
         with dask_client(args.dask) as client:
-            model, total = fit_fleet(partitions, args.prior, args.alpha, args.ess, client, progress=True)
+            bar = sys.stderr.isatty()  # a progress bar at a terminal only
+            model, total = fit_fleet(partitions, args.prior, args.alpha, args.ess, client, progress=bar)
     except fleet_errors() as exc:
         raise CLIError(str(exc)) from None
     kinds = Counter(p.kind for p in partitions)

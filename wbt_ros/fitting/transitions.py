@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 from ..model.definition import ALIGNED, BIN_VALUES, NOT_ALIGNED, SECTIONS, CPDSpec
-from ..model.discretize import likert_to_bin
+from ..model.discretize import likert_to_bins
 from .study_data import PROXY_CSV, StudyDataError
 
 R_COLUMNS = ("w[k-1]", "t[k-1]", "i[k]", "aR[k]", "al[k]", "t[k]", "w[k]")
@@ -51,8 +51,13 @@ O_OTHER_COLUMNS = ("wO[k-1]", "wO[k]")
 ID_COLUMNS = ("participant", "event")
 
 
-def _bins(values) -> list:
-    return [pd.NA if pd.isna(v) else likert_to_bin(float(v)) for v in values]
+def _bins(values):
+    """Bin of every score, ``pd.NA`` where not measured (vectorised: a fleet log has millions)."""
+    scores = pd.to_numeric(pd.Series(values, dtype=object)).to_numpy(dtype=float, na_value=np.nan)
+    missing = np.isnan(scores)
+    bins = np.zeros(len(scores), dtype=np.int64)
+    bins[~missing] = likert_to_bins(scores[~missing])
+    return pd.arrays.IntegerArray(bins, missing)
 
 
 def _pairs(df, contributor: str):

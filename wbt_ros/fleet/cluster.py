@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import logging
 import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
@@ -29,7 +30,7 @@ class ClusterError(RuntimeError):
 @contextlib.contextmanager
 def fleet_client(address: str | None = LOCAL, workers: int | None = None, processes: bool = True) -> Iterator:
     """A ``distributed.Client``: a LocalCluster (``address`` None or ``"local"``; ``workers``
-    processes, default one per core, one thread each, no dashboard) or the scheduler at ``address``."""
+    processes, default one per core, one thread each, the dashboard on a free port) or the scheduler at ``address``."""
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -38,7 +39,7 @@ def fleet_client(address: str | None = LOCAL, workers: int | None = None, proces
         n = workers or os.cpu_count() or 1
         with (
             LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=processes, dashboard_address=None, silence_logs="error"
+                n_workers=n, threads_per_worker=1, processes=processes, dashboard_address=":0", silence_logs=logging.ERROR
             ) as cluster,
             Client(cluster) as client,
         ):

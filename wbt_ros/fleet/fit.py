@@ -15,7 +15,7 @@ import numpy as np
 
 from ..files import file_sha256
 from ..fitting.fit import _check_prior, prior_description, pseudo_count
-from ..fitting.transitions import count_tensor, training_tables, transition_counts
+from ..fitting import transitions as tr
 from ..model.definition import SECTIONS
 from ..model.model_file import WBTModel
 from .partitions import Partition, PartitionError, read_partition
@@ -24,7 +24,8 @@ from .partitions import Partition, PartitionError, read_partition
 @dataclass
 class FleetCounts:
     """Counts of every fitted CPD (``counts[section][variable]``, the CPD's tensor layout),
-    training-table rows (``transitions``), events and the participants seen."""
+    training-table rows (``transitions``), events, the participants seen (their 64-bit hashes,
+    :func:`participant_hashes`) and each partition's (sha256, path)."""
 
     counts: dict[str, dict[str, np.ndarray]]
     transitions: dict[str, int]
@@ -47,14 +48,36 @@ class FleetCounts:
 def partition_counts(partition: Partition) -> FleetCounts:
     """The counts of one partition (read, validated, counted; only the counts leave the worker)."""
     df = read_partition(partition)
-    tables = training_tables(df)
+    built = {builder: builder(df) for builder in dict.fromkeys(tr.SOURCES.values())}  # each table once
     counts = {
-        section: {spec.variable: count_tensor(tables[section][spec.variable], spec) for spec in specs if spec.fitted}
+        section: {
+            spec.variable: tr.count_tensor(tr.cpd_rows(built[tr.SOURCES[(section, spec.variable)]], spec), spec)
+            for spec in specs
+            if spec.fitted
+        }
         for section, specs in SECTIONS.items()
     }
-    pids = np.unique(df["participant"].astype(str).to_numpy())
+    measured = {  # transitions.transition_counts, from the tables built above
+        "initial": (tr.initial_states, tr.INITIAL_COLUMNS),
+        "r_dbn": (tr.r_transitions, tr.R_COLUMNS),
+        "o_dbn": (tr.o_transitions, tr.O_COLUMNS),
+        "r_dbn_wO": (tr.r_other_transitions, tr.R_OTHER_COLUMNS),
+        "o_dbn_wO": (tr.o_other_transitions, tr.O_OTHER_COLUMNS),
+    }
+    transitions = {k: int(built[b][list(cols)].notna().all(axis=1).sum()) for k, (b, cols) in measured.items()}
+    pids = np.unique(participant_hashes(df["participant"]))
     files = [(file_sha256(partition.path), partition.path)]
-    return FleetCounts(counts, transition_counts(df), int(len(df)), pids, files)
+    return FleetCounts(counts, transitions, int(len(df)), pids, files)
+
+
+def participant_hashes(ids) -> np.ndarray:
+    """64-bit hashes of participant ids (pandas' stable hash_array): what the workers send back
+    for the one-partition-per-participant check instead of the ids themselves (8 bytes each).
+    Two different ids share a hash with probability about n**2 / 2**65 (n = participants; 2e-7
+    for 2.5 M), which would refuse a valid log, never accept an invalid one."""
+    import pandas as pd
+
+    return pd.util.hash_array(np.asarray(ids, dtype=object).astype(str).astype(object))
 
 
 def sum_counts(parts: list[FleetCounts], paths: list[str] | None = None) -> FleetCounts:
@@ -77,8 +100,8 @@ def sum_counts(parts: list[FleetCounts], paths: list[str] | None = None) -> Flee
         pid = ids[np.argmax(seen > 1)]
         where = ""
         if paths is not None:
-            where = ": " + ", ".join(p for p, part in zip(paths, parts) if pid in set(part.participants.tolist()))
-        raise PartitionError(f"participant {pid!r} appears in {int(seen.max())} partitions{where} (keep each trip in one)")
+            where = ": " + ", ".join(p for p, part in zip(paths, parts) if np.isin(pid, part.participants))
+        raise PartitionError(f"a participant appears in {int(seen[seen > 1][0])} partitions{where} (keep each trip in one)")
     total.participants = ids
     return total
 

@@ -101,7 +101,77 @@ def read_partition(partition: Partition):
         table = pq.read_table(partition.path, columns=list(COLUMNS))
     except (OSError, ValueError, KeyError) as exc:  # pyarrow's ArrowInvalid is a ValueError
         raise EventLogError(f"{partition.path}:0: cannot read Parquet ({str(exc).splitlines()[0]})") from None
-    return validate_events(table.to_pandas(), where=partition.path)
+    return normalise_events(table.to_pandas(), where=partition.path)
+
+
+def _codes(values):
+    """0/1 codes (-1 = empty) of an action column read from Parquet, or None if any value is
+    not 0, 1, yield, unyield or empty (the row-by-row validator then names the bad row)."""
+    import numpy as np
+    import pandas as pd
+
+    if pd.api.types.is_numeric_dtype(values.dtype):
+        x = pd.to_numeric(values).to_numpy(dtype=float, na_value=np.nan)
+        ok = np.isnan(x) | (x == 0) | (x == 1)
+        return np.where(np.isnan(x), -1, x).astype(np.int64) if ok.all() else None
+    mapped = values.map({"yield": 1, "unyield": 0, "": -1}, na_action="ignore")
+    mapped = mapped.where(values.notna(), -1)
+    return None if mapped.isna().any() else mapped.to_numpy(dtype=np.int64)
+
+
+def normalise_events(df, where: str):
+    """``event_log.validate_events(df, where)``, vectorised for well-formed partitions.
+
+    Checks what the validator checks (columns, participants, events 0..n-1 in order with each
+    participant's rows together, contributors, which action columns are filled, scores on 1..7)
+    on whole columns; if any check fails it hands the frame to ``validate_events``, which raises
+    the documented one-line error naming the first bad row.  Same result, same dtypes
+    (``tests/test_fleet.py`` pins it to the validator).
+    """
+    import numpy as np
+    import pandas as pd
+
+    from ..fitting.event_log import ACTION_COLUMNS, SCORE_COLUMNS
+
+    slow = lambda: validate_events(df, where=where)  # noqa: E731 - the exact error path
+    if any(c not in df.columns for c in COLUMNS) or len(df) == 0:
+        return slow()
+    pid = df["participant"]
+    if not all(isinstance(v, str) for v in pid.tolist()):
+        return slow()
+    pid = pid.str.strip()
+    event = pd.to_numeric(df["event"], errors="coerce").to_numpy(dtype=float, na_value=np.nan)
+    who = df["contributor"].astype(object).to_numpy()
+    codes = [_codes(df[c]) for c in ACTION_COLUMNS]
+    scores = [pd.to_numeric(df[c], errors="coerce").to_numpy(dtype=float, na_value=np.nan) for c in SCORE_COLUMNS]
+    if any(c is None for c in codes) or (pid == "").any() or np.isnan(event).any():
+        return slow()
+    robot, scooter, intention = codes
+    is_robot, is_scooter = who == "robot", who == "scooter"
+    bad = ~(is_robot | is_scooter) | (event < 0) | (event != np.floor(event))
+    bad |= is_robot & ((robot < 0) | (scooter >= 0) | (intention >= 0))
+    bad |= is_scooter & ((scooter < 0) | (robot >= 0))
+    for c, x in zip(SCORE_COLUMNS, scores):
+        text_ok = df[c].isna() | pd.api.types.is_numeric_dtype(df[c].dtype)
+        bad |= ~text_ok.to_numpy() | (~np.isnan(x) & ((x < 1) | (x > 7)))
+    ids = pid.to_numpy(dtype=object)
+    start = np.r_[True, ids[1:] != ids[:-1]]
+    run_start = np.maximum.accumulate(np.where(start, np.arange(len(ids)), 0))
+    if bad.any() or (event != np.arange(len(ids)) - run_start).any() or start.sum() != len(pd.unique(ids)):
+        return slow()
+    out = pd.DataFrame(
+        {
+            "participant": pd.array(ids, dtype=object),
+            "event": event.astype(np.int64),
+            "contributor": pd.array(who, dtype=object),
+            **{c: pd.arrays.IntegerArray(np.maximum(x, 0), x < 0) for c, x in zip(ACTION_COLUMNS, codes)},
+            **dict(zip(SCORE_COLUMNS, scores)),
+        },
+        columns=list(COLUMNS),
+    )
+    for col in ("participant", "contributor"):  # pandas 3 would infer its str dtype
+        out[col] = out[col].astype(object)
+    return out
 
 
 def write_partition(df, path: str | os.PathLike) -> Path:
