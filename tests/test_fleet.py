@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import shutil
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -36,7 +37,8 @@ from wbt_ros.fleet.partitions import (  # noqa: E402
     read_partition,
     write_partition,
 )
-from wbt_ros.fleet.simulate import simulate_block, simulate_fleet  # noqa: E402
+from wbt_ros.fleet.seeds import block_seed  # noqa: E402
+from wbt_ros.fleet.simulate import SimulationBlock, simulate_block, simulate_fleet  # noqa: E402
 from wbt_ros.model import load_model  # noqa: E402
 from wbt_ros.paths import DEFAULT_MODEL, REPO_ROOT  # noqa: E402
 from wbt_ros.simulation import Contributors, SimulationConfig  # noqa: E402
@@ -122,10 +124,10 @@ def test_fleet_fit_on_dask_is_the_serial_pgmpy_fit_bit_for_bit(fleet, client, tm
     assert _same_cpds(on_dask, serial)
     assert total.events == len(whole) and len(total.participants) == whole["participant"].nunique()
     for prior in (["--prior", "bdeu", "--ess", "7"], ["--prior", "dirichlet", "--alpha", "0.5"]):
-        base = ["fit", "--out", str(tmp_path / "a.yaml"), "--force", *prior]
-        assert main([*base[:2], str(tmp_path / "a.yaml"), "--force", "--data", str(root / "whole.csv"), *prior]) == 0
-        assert main(["fit", "--out", str(tmp_path / "b.yaml"), "--force", "--data", str(root / "logs"), *prior,
-                     "--dask", client.scheduler.address]) == 0  # fmt: skip
+        serial_cmd = ["fit", "--out", str(tmp_path / "a.yaml"), "--force", "--data", str(root / "whole.csv")]
+        dask_cmd = ["fit", "--out", str(tmp_path / "b.yaml"), "--force", "--data", str(root / "logs")]
+        assert main([*serial_cmd, *prior]) == 0
+        assert main([*dask_cmd, *prior, "--dask", client.scheduler.address]) == 0
         a, b = load_model(tmp_path / "a.yaml"), load_model(tmp_path / "b.yaml")
         assert _same_cpds(a, b)
         assert a.metadata["transitions"] == b.metadata["transitions"]
@@ -202,22 +204,16 @@ def test_block_moments_equal_one_pass_over_the_same_trips_to_1e12():
     names = ["cim-wellbeing", "random"]
     got = simulate_fleet(MODEL, names, cfg, block_trips=200)
     blocks = [(b, min(200, 700 - lo), lo) for b, lo in enumerate(range(0, 700, 200))]
-    from dataclasses import replace
-
-    from wbt_ros.fleet.seeds import block_seed
-
-    per = [simulate_trips(MODEL, names + ["oracle"], replace(cfg, trips=n, seed=block_seed(3, b))) for b, n, _ in blocks]
+    per = [
+        simulate_trips(MODEL, names + ["oracle"], replace(cfg, trips=n, seed=block_seed(3, b))) for b, n, _ in blocks
+    ]
     for name in names:
         for metric in ("mean_w", "utility", "yield_rate"):
             values = np.concatenate([p[name][metric] for p in per])
             want, have = interval(values), got["policies"][name][metric]
             for key in ("mean", "ci_low", "ci_high"):
                 assert math.isclose(have[key], want[key], rel_tol=1e-12, abs_tol=1e-15), (name, metric, key)
-    first = simulate_block(
-        __import__("wbt_ros.fleet.simulate", fromlist=["SimulationBlock"]).SimulationBlock(
-            0, 200, 0, MODEL, tuple(names + ["oracle"]), cfg
-        )
-    )
+    first = simulate_block(SimulationBlock(0, 200, 0, MODEL, tuple(names + ["oracle"]), cfg))
     assert first[("policies", "random", "mean_w")][0] == 200
 
 
@@ -237,7 +233,9 @@ def test_wbt_evaluate_on_dask_equals_the_serial_per_repeat_run(fleet, client, tm
     assert json.dumps(serial, sort_keys=True) == json.dumps(dask, sort_keys=True)  # NaN-safe equality
 
     def keys(d, prefix=()):
-        return {k for key, v in d.items() for k in (keys(v, prefix + (key,)) if isinstance(v, dict) else {prefix + (key,)})}
+        return {
+            k for key, v in d.items() for k in (keys(v, prefix + (key,)) if isinstance(v, dict) else {prefix + (key,)})
+        }
 
     assert keys(dask) - keys(plain) == {("meta", "repeat_seeds")} and not keys(plain) - keys(dask)
     assert dask["meta"]["repeats"] == 3

@@ -39,7 +39,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--report-sd", type=float, default=0.5, help="self-report likelihood width in bins (0.5)")
     p.add_argument(
-        "--format", choices=("parquet", "csv"), default="parquet", help="table format of log partitions (default parquet)"
+        "--format",
+        choices=("parquet", "csv"),
+        default="parquet",
+        help="table format of log partitions (default parquet)",
     )
     add_dask_argument(p)
     p.add_argument("--force", action="store_true", help="write into a non-empty OUT (same-named files are replaced)")
@@ -62,7 +65,12 @@ def run(args) -> int:
     if not Path(args.model).is_file():
         raise CLIError(f"{args.model}: model file not found")
     settings = FilterSettings(
-        str(Path(args.model).resolve()), args.objective, args.yield_cost, args.answers_as_reports, args.report_sd, args.format
+        str(Path(args.model).resolve()),
+        args.objective,
+        args.yield_cost,
+        args.answers_as_reports,
+        args.report_sd,
+        args.format,
     )
     try:
         partitions = find_partitions(args.data)

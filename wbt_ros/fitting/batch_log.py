@@ -3,17 +3,11 @@
 Why: scoring or replaying thousands of recorded trips (a fleet's logs, a simulated study) one
 ``BeliefTracker`` at a time costs ~30 us per event; :func:`filter_log` runs them all through
 :func:`wbt_ros.engine.batch.filter_trips` (about 1 us per event).  It is a pure function of one
-pandas DataFrame, so a partitioned data set maps over it unchanged, e.g. with Dask::
-
-    import dask.dataframe as dd
-    from wbt_ros.fitting.batch_log import filter_log, filter_log_meta
-
-    logs = dd.read_csv("logs/*.csv", blocksize=None)       # one partition per file: riders stay whole
-    beliefs = logs.map_partitions(filter_log, model="params/default_model.yaml", meta=filter_log_meta())
-    beliefs.to_csv("beliefs-*.csv")
-
-Every participant's events must sit in one partition (trips never interact, so the result is
-the concatenation of the partitions' results).  With ``answers_as_reports`` the measured
+pandas DataFrame, so a partitioned data set maps over it: ``wbt filter`` (:mod:`wbt_ros.fleet.filter`)
+runs it per partition of a fleet log, serially or on Dask.  Every participant's events must sit
+in one partition.  The partitions' results equal one run over the whole set to rounding only
+(a few ulp: the batched products are blocked by the number of trips and the BLAS threads; see
+docs/fitting.md, "Fleet scale on Dask").  With ``answers_as_reports`` the measured
 well-being/trust after each event are fed back as rider self-reports (what a node with a
 rating HMI would see); otherwise the belief uses actions and stated intentions only.
 """

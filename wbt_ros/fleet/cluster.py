@@ -34,12 +34,18 @@ def fleet_client(address: str | None = LOCAL, workers: int | None = None, proces
     try:
         from distributed import Client, LocalCluster
     except ImportError:
-        raise ClusterError("--dask needs dask and distributed (optional group 'fleet': pip install 'wbt_ros[fleet]')") from None
+        raise ClusterError(
+            "--dask needs dask and distributed (optional group 'fleet': pip install 'wbt_ros[fleet]')"
+        ) from None
     if address in (None, LOCAL):
         n = workers or os.cpu_count() or 1
         with (
             LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=processes, dashboard_address=":0", silence_logs=logging.ERROR
+                n_workers=n,
+                threads_per_worker=1,
+                processes=processes,
+                dashboard_address=":0",
+                silence_logs=logging.ERROR,
             ) as cluster,
             Client(cluster) as client,
         ):

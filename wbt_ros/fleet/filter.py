@@ -67,7 +67,9 @@ def filter_partition(job: FilterJob) -> tuple[int, str]:
         return len(result.rows), name
     from ..fitting.batch_log import filter_log
 
-    table = filter_log(read_partition(job.partition), cm, s.objective, s.yield_cost, s.answers_as_reports, s.report_sd_bins)
+    table = filter_log(
+        read_partition(job.partition), cm, s.objective, s.yield_cost, s.answers_as_reports, s.report_sd_bins
+    )
     name = f"part-{job.index:06d}.{s.fmt}"
     if s.fmt == "csv":
         write_atomic(out / name, table.to_csv(index=False, lineterminator="\n"))

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..files import file_sha256
-from ..fitting.fit import _check_prior, prior_description, pseudo_count
 from ..fitting import transitions as tr
+from ..fitting.fit import _check_prior, prior_description, pseudo_count
 from ..model.definition import SECTIONS
 from ..model.model_file import WBTModel
 from .partitions import Partition, PartitionError, read_partition
@@ -101,7 +101,9 @@ def sum_counts(parts: list[FleetCounts], paths: list[str] | None = None) -> Flee
         where = ""
         if paths is not None:
             where = ": " + ", ".join(p for p, part in zip(paths, parts) if np.isin(pid, part.participants))
-        raise PartitionError(f"a participant appears in {int(seen[seen > 1][0])} partitions{where} (keep each trip in one)")
+        raise PartitionError(
+            f"a participant appears in {int(seen[seen > 1][0])} partitions{where} (keep each trip in one)"
+        )
     total.participants = ids
     return total
 

@@ -80,7 +80,9 @@ def find_partitions(spec: str | os.PathLike, kinds=TABLE_KINDS + (BAG_KIND,)) ->
         if kind is None or kind not in kinds:
             continue
         if path.is_file() and path.stat().st_size > MAX_PARTITION_BYTES:
-            raise PartitionError(f"{path}: {path.stat().st_size} bytes, above the {MAX_PARTITION_BYTES}-byte partition bound")
+            raise PartitionError(
+                f"{path}: {path.stat().st_size} bytes, above the {MAX_PARTITION_BYTES}-byte partition bound"
+            )
         found.append(Partition(str(path), kind))
         if len(found) > MAX_PARTITIONS:
             raise PartitionError(f"{text}: more than {MAX_PARTITIONS} partitions")

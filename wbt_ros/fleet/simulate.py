@@ -71,7 +71,9 @@ def simulate_block(block: SimulationBlock) -> dict[tuple[str, ...], tuple[int, f
     if con.mode == "fixed":  # this block's trips take the sequences the serial run's would
         shift = -(block.first_trip % len(con.fixed_kinds()))
         robot = None if con.robot_actions is None else np.roll(con.robot_actions, shift, axis=0)
-        cfg = replace(cfg, contributors=replace(con, kinds=np.roll(con.fixed_kinds(), shift, axis=0), robot_actions=robot))
+        cfg = replace(
+            cfg, contributors=replace(con, kinds=np.roll(con.fixed_kinds(), shift, axis=0), robot_actions=robot)
+        )
     per_trip = simulate_trips(block.model, list(block.names), cfg)
     out = {}
     oracle_u = per_trip["oracle"]["utility"]
@@ -110,5 +112,9 @@ def simulate_fleet(
             node = node[k]
         node[key[-1]] = _interval(m)
     res["config"] = describe_config(cfg)
-    res["config"]["blocks"] = {"trips_per_block": block_trips, "blocks": len(blocks), "seeds": "SeedSequence([seed, block])"}
+    res["config"]["blocks"] = {
+        "trips_per_block": block_trips,
+        "blocks": len(blocks),
+        "seeds": "SeedSequence([seed, block])",
+    }
     return res
