@@ -9,9 +9,11 @@ sequence, 4 events per rider) as ``--partitions`` Parquet files ``scooter=SSS/da
 one partition generated and written at a time.  Then four phases, each in a fresh process:
 the fleet fit (count per partition, sum, fit once) and the fleet filter (the batched engine per
 partition, one Parquet table per partition), each serially in one process and on a
-LocalCluster of ``--workers`` worker processes (one thread each).  Per phase: wall and CPU time,
-events/s, seconds per partition, the peak resident memory of the process (serial) or of each
-worker and of the client (Dask).  The partitions are streamed: a process holds one partition
+LocalCluster of ``--workers`` worker processes (one thread each).  Per phase: wall time,
+events/s, seconds per partition per worker, CPU seconds per partition (the process's, or the
+workers' summed: what a partition costs on an idle core), the tasks' own wall times (Dask's
+task stream), the peak resident memory of the process (serial) or of each worker and of the
+client (Dask).  The partitions are streamed: a process holds one partition
 (plus its result) at a time, never the whole set.  Checks: the Dask model equals the serial one
 bit for bit, and every Dask table equals the serial table byte for byte.  Last, the exactness
 figures of docs/fitting.md: the first 8 partitions filtered as one whole frame against their
@@ -43,6 +45,10 @@ sys.path.insert(0, str(ROOT))
 
 PHASES = ("serial-fit", "dask-fit", "serial-filter", "dask-filter")
 EVENTS_PER_RIDER = 4  # the study's sequence (fitting.synthetic.STUDY_SEQUENCE)
+
+
+def _cpu_s() -> float:
+    return time.process_time()
 
 
 def _rss_mb() -> float:
@@ -101,14 +107,21 @@ def phase(name: str, root: Path, workers: int) -> dict:
         res["events"] = work(None)
         res["seconds"] = time.perf_counter() - wall
         res["peak_rss_mb"] = {"process": _rss_mb()}
+        res["cpu_s_per_partition"] = (time.process_time() - cpu) / len(parts)
     else:
+        from distributed import get_task_stream
+
         with fleet_client(workers=workers) as client:
             res["startup_s"] = time.perf_counter() - wall
-            base = client.run(_rss_mb)
+            base, cpu0 = client.run(_rss_mb), client.run(_cpu_s)
             started = time.perf_counter()
-            res["events"] = work(client)
+            with get_task_stream(client) as stream:
+                res["events"] = work(client)
             res["seconds"] = time.perf_counter() - started
-            peaks = client.run(_rss_mb)
+            peaks, cpu1 = client.run(_rss_mb), client.run(_cpu_s)
+        compute = [ss["stop"] - ss["start"] for t in stream.data for ss in t["startstops"] if ss["action"] == "compute"]
+        res["task_wall_s"] = {"median": float(np.median(compute)), "sum": float(np.sum(compute)), "n": len(compute)}
+        res["cpu_s_per_partition"] = sum(cpu1[w] - cpu0[w] for w in cpu1) / len(parts)
         res["peak_rss_mb"] = {
             "workers": sorted(peaks.values()),
             "workers_at_start": sorted(base.values()),
@@ -186,6 +199,7 @@ def main() -> int:
         )
         results[name] = res
         extra = f", start-up {res['startup_s']:.1f} s" if "startup_s" in res else ""
+        extra += f", CPU {res['cpu_s_per_partition']:.2f} s per partition"
         print(
             f"{name:<14} {res['events']} events in {res['seconds']:.1f} s ({res['events_per_s']:,.0f} events/s, "
             f"{res['seconds_per_partition']:.2f} s per partition per worker{extra}); peak RSS MB {res['peak_rss_mb']}"

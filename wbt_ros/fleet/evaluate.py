@@ -64,7 +64,7 @@ def merge_repeats(results: list[dict], seed: int) -> dict:
         for network in loglik["winner"]:
             candidates = {network: loglik[network]["mean"]}
             candidates.update({n: a["mean"] for n, a in loglik["alternatives"].items() if a["network"] == network})
-            loglik["winner"][network] = max(candidates, key=candidates.get)
+            loglik["winner"][network] = max(candidates, key=lambda name: candidates[name])
     meta = merged["meta"]
     meta["seed"], meta["repeats"] = seed, len(results)
     meta["seconds"] = round(sum(r["meta"]["seconds"] for r in results), 3)

@@ -34,14 +34,14 @@ class FleetCounts:
     files: list[tuple[str, str]] = field(default_factory=list)  # (sha256, path) per partition
 
     def add(self, other: FleetCounts) -> None:
-        """Add ``other`` in place (exact: integer counts)."""
+        """Add ``other``'s counts, rows, events and files in place (exact: integer counts); the
+        participants are joined once by :func:`sum_counts` (not here: that would copy them per add)."""
         for section, by_var in other.counts.items():
             for variable, tensor in by_var.items():
                 self.counts[section][variable] += tensor
         for key, value in other.transitions.items():
             self.transitions[key] += value
         self.events += other.events
-        self.participants = np.concatenate([self.participants, other.participants])
         self.files += other.files
 
 
@@ -90,12 +90,13 @@ def sum_counts(parts: list[FleetCounts], paths: list[str] | None = None) -> Flee
         {s: {v: t.copy() for v, t in by_var.items()} for s, by_var in first.counts.items()},
         dict(first.transitions),
         first.events,
-        first.participants.copy(),
+        first.participants,
         list(first.files),
     )
     for part in parts[1:]:
         total.add(part)
-    ids, seen = np.unique(total.participants, return_counts=True)
+    # every partition's hashes at once: 8 bytes per participant in the client (20 MB for 2.5 M)
+    ids, seen = np.unique(np.concatenate([part.participants for part in parts]), return_counts=True)
     if (seen > 1).any():
         pid = ids[np.argmax(seen > 1)]
         where = ""
@@ -113,7 +114,7 @@ def model_from_counts(
 ) -> WBTModel:
     """Posterior-mean CPDs from counts: ``fit.fit_counts``'s formula, term for term."""
     prior = _check_prior(prior, alpha, ess)
-    cpds = {}
+    cpds: dict[str, dict[str, np.ndarray]] = {}
     for section, specs in SECTIONS.items():
         cpds[section] = {}
         for spec in specs:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import glob
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,7 +49,7 @@ def _kind(path: Path) -> str | None:
     return _SUFFIX_KIND.get(path.suffix.lower())
 
 
-def _walk(root: Path):
+def _walk(root: Path) -> Iterator[Path]:
     """Partition paths under ``root`` (a rosbag2 folder is one partition: not descended into)."""
     for here, dirs, files in os.walk(root):
         base = Path(here)
@@ -66,6 +67,7 @@ def find_partitions(spec: str | os.PathLike, kinds=TABLE_KINDS + (BAG_KIND,)) ->
     (``**`` allowed), sorted by path; only ``kinds`` are kept (others are ignored)."""
     text = os.fspath(spec)
     root = Path(text)
+    candidates: Iterator[Path]
     if any(c in text for c in "*?["):
         candidates = (Path(p) for p in glob.iglob(text, recursive=True))
     elif root.is_dir() and not (root / "metadata.yaml").is_file():

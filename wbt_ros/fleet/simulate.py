@@ -75,7 +75,7 @@ def simulate_block(block: SimulationBlock) -> dict[tuple[str, ...], tuple[int, f
             cfg, contributors=replace(con, kinds=np.roll(con.fixed_kinds(), shift, axis=0), robot_actions=robot)
         )
     per_trip = simulate_trips(block.model, list(block.names), cfg)
-    out = {}
+    out: dict[tuple[str, ...], tuple[int, float, float]] = {}
     oracle_u = per_trip["oracle"]["utility"]
     cim_name = f"cim-{cfg.objective}"
     for name, m in per_trip.items():
