@@ -67,14 +67,8 @@ def canonical_command(args, data) -> str:
     return shlex.join(parts)
 
 
-def run(args) -> int:
-    # imported on use: keeps numpy, datetime (~2 ms each) out of `wbt --help`
-    import datetime
-    from importlib.metadata import PackageNotFoundError, version
-
-    from ..model.model_file import save_model
-
-    out = Path(args.out)
+def check_options(args, out: Path) -> None:
+    """The output may not exist (unless --force); each prior takes its own strength option."""
     if out.exists() and not args.force:
         raise CLIError(f"{out}: exists; pass --force to replace it")
     if args.prior == "bdeu" and args.alpha is not None:
@@ -85,6 +79,17 @@ def run(args) -> int:
         value = getattr(args, name)
         if value is not None and not (value > 0 and value < float("inf")):
             raise CLIError(f"--{name} must be a positive number, got {value:g}")
+
+
+def run(args) -> int:
+    # imported on use: keeps numpy, datetime (~2 ms each) out of `wbt --help`
+    import datetime
+    from importlib.metadata import PackageNotFoundError, version
+
+    from ..model.model_file import save_model
+
+    out = Path(args.out)
+    check_options(args, out)
     if args.dask is not None:
         # imported on use: keeps dask ('fleet' extra) out of `wbt --help`
         from .fleet_runs import fleet_fit
