@@ -37,22 +37,14 @@ EXTRAS = {
     # Upper bounds: private APIs in use (rclpy Node._parameter_overrides, rosbags' storage plugins), pinned
     # by tests/test_private_apis.py; raise a bound only after that test passes on the new version.
     "ros": ["ros-jazzy-rclpy[fastrtps]>=7.1,<8", "ros-jazzy-common-interfaces"],
-<<<<<<< HEAD
-    "bags": ["mcap>=1.1", "mcap-ros2-support>=0.5,<0.7"],
-    # Independent checks of our packaging and bags: colcon builds the workspace, rosbags reads
-    # the bag folders (rosbag2 and ros2cli have no wheels).
-    "interop": ["colcon-common-extensions", "rosbags>=0.10"],
-    # Fleet scale (wbt_ros/fleet, --dask): Dask's scheduler and Parquet partitions.
-    "fleet": ["dask[distributed]>=2026.1", "pyarrow>=20"],
-    "test": ["pytest>=8"],
-=======
     # bags: mcap + mcap_ros2 read them; rosbags writes them (rosbag2 folder, metadata, types, hashes).
     "bags": ["mcap>=1.1", "mcap-ros2-support>=0.5", "rosbags>=0.11,<0.12"],
     # Independent checks of our packaging: colcon builds the workspace (rosbag2 and ros2cli have no
     # wheels; rosbags, which the bag tests also read the bags with, comes with 'bags').
     "interop": ["colcon-common-extensions"],
+    # Fleet scale (wbt_ros/fleet, --dask): Dask's scheduler and Parquet partitions.
+    "fleet": ["dask[distributed]>=2026.1", "pyarrow>=20"],
     "test": ["pytest>=8", "hypothesis>=6"],
->>>>>>> main
     # Lint and type check (.ci/lint, run by .ci/run before the tests); pinned so a release cannot fail CI.
     "dev": ["ruff==0.17.7", "mypy==2.4.1", "types-PyYAML==6.0.12.20261206"],
 }
