@@ -240,3 +240,15 @@ def test_wbt_evaluate_on_dask_equals_the_serial_per_repeat_run(fleet, client, tm
     assert keys(dask) - keys(plain) == {("meta", "repeat_seeds")} and not keys(plain) - keys(dask)
     assert dask["meta"]["repeats"] == 3
     capsys.readouterr()
+
+
+def test_blocks_take_the_contributor_sequences_of_their_place_in_the_serial_run():
+    """Trip n of a run uses fixed sequence n % m; block b's trip j is trip b * block_trips + j."""
+    from wbt_ros.engine import batch
+
+    kinds = np.array([[batch.ROBOT, batch.ROBOT], [batch.ROBOT, batch.SCOOTER]])  # A: no decision, B: one
+    con = Contributors("fixed", kinds=kinds, robot_actions=np.full(kinds.shape, -1))
+    cfg = SimulationConfig(trips=6, events=2, contributors=con, seed=1)
+    got = simulate_fleet(MODEL, ["always-yield"], cfg, block_trips=3)  # blocks A,B,A and B,A,B
+    assert got["policies"]["always-yield"]["yield_rate"]["n"] == 3  # trips with a decision, as serially
+    assert got["policies"]["always-yield"]["yield_rate"]["mean"] == 1.0
