@@ -15,7 +15,7 @@ import numpy as np
 
 from ..files import file_sha256
 from ..fitting import transitions as tr
-from ..fitting.fit import _check_prior, prior_description, pseudo_count
+from ..fitting.fit import prior_description, pseudo_count
 from ..model.definition import SECTIONS
 from ..model.model_file import WBTModel
 from .partitions import Partition, PartitionError, read_partition
@@ -113,7 +113,8 @@ def model_from_counts(
     counts: dict[str, dict[str, np.ndarray]], prior: str = "bdeu", alpha: float | None = None, ess: float | None = None
 ) -> WBTModel:
     """Posterior-mean CPDs from counts: ``fit.fit_counts``'s formula, term for term."""
-    prior = _check_prior(prior, alpha, ess)
+    description = prior_description(prior, alpha, ess)  # validates the prior and its strength
+    prior = description["type"]
     cpds: dict[str, dict[str, np.ndarray]] = {}
     for section, specs in SECTIONS.items():
         cpds[section] = {}
@@ -121,7 +122,7 @@ def model_from_counts(
             if spec.fitted:
                 posterior = counts[section][spec.variable] + pseudo_count(spec, prior, alpha, ess)
                 cpds[section][spec.variable] = posterior / posterior.sum(axis=0, keepdims=True)
-    return WBTModel(cpds=cpds, metadata={"prior": prior_description(prior, alpha, ess), "estimator": "counts"})
+    return WBTModel(cpds=cpds, metadata={"prior": description, "estimator": "counts"})
 
 
 def fit_fleet(
