@@ -20,8 +20,17 @@ HELP = (
 )
 
 
-def add_dask_argument(p: argparse.ArgumentParser) -> None:
+def add_dask_argument(p: argparse.ArgumentParser, block_trips: bool = False) -> None:
+    """``--dask [ADDRESS]``; with ``block_trips`` also ``--block-trips N`` (``wbt simulate``)."""
     p.add_argument("--dask", nargs="?", const="local", default=None, metavar="ADDRESS", help=HELP)
+    if block_trips:
+        p.add_argument(
+            "--block-trips",
+            type=int,
+            default=50_000,
+            metavar="N",
+            help="with --dask: trips per task, each block its own seed (default 50000)",
+        )
 
 
 @contextlib.contextmanager

@@ -99,14 +99,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--force", action="store_true", help="replace existing outputs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_dask_argument(p)
-    p.add_argument(
-        "--block-trips",
-        type=int,
-        default=50_000,
-        metavar="N",
-        help="with --dask: trips per task, each block its own seed (default 50000)",
-    )
+    add_dask_argument(p, block_trips=True)
 
 
 def parse_costs(text: str) -> list[float]:
