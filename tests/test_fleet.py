@@ -252,3 +252,15 @@ def test_blocks_take_the_contributor_sequences_of_their_place_in_the_serial_run(
     got = simulate_fleet(MODEL, ["always-yield"], cfg, block_trips=3)  # blocks A,B,A and B,A,B
     assert got["policies"]["always-yield"]["yield_rate"]["n"] == 3  # trips with a decision, as serially
     assert got["policies"]["always-yield"]["yield_rate"]["mean"] == 1.0
+
+
+def test_a_failed_filter_run_changes_nothing(fleet, tmp_path, capsys):
+    root, whole = fleet
+    shutil.copytree(root / "logs", tmp_path / "logs")
+    broken = whole[whole["participant"].str.startswith("s1d1-")].copy()
+    broken.loc[broken.index[4], "wellbeing"] = 9.0
+    write_partition(broken, tmp_path / "logs" / "scooter=s1" / "day=1.parquet")
+    code = main(["filter", "--data", str(tmp_path / "logs"), "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "day=1.parquet:6: wellbeing must be on 1..7" in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["logs"]  # no OUT, no partial folder

@@ -5,7 +5,8 @@ engine: one belief row per event); a bag partition through
 :func:`wbt_ros.bags.replay.replay_offline` (one row per input message, ``wbt replay``'s CSV).
 Each worker writes its partition's table itself and returns only the row count, so no process
 ever holds more than one partition: the output is ``OUT/part-NNNNNN.parquet|csv`` plus
-``OUT/manifest.csv`` (partition index, source, rows, output file) written by the client.
+``OUT/manifest.csv`` (partition index, source, rows, output file) written by the client; a
+failed run changes nothing in ``OUT`` (:func:`filter_fleet`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,9 @@ from __future__ import annotations
 import csv
 import functools
 import io
+import os
+import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -85,13 +89,25 @@ def filter_partition(job: FilterJob) -> tuple[int, str]:
 def filter_fleet(
     partitions: list[Partition], out_dir, settings: FilterSettings, client=None, progress: bool = False
 ) -> list[dict]:
-    """Map :func:`filter_partition` over ``partitions``; writes the manifest; returns its rows."""
+    """Map :func:`filter_partition` over ``partitions``; writes the manifest; returns its rows.
+
+    The tables are written into a hidden ``.OUT.partial-*`` folder beside ``OUT`` and moved into
+    ``OUT`` only when every partition has succeeded: a failed run (a bad partition, a lost
+    worker) leaves ``OUT`` as it was and removes the partial folder.
+    """
     from .cluster import map_partitions
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    jobs = [FilterJob(i, p, str(out), settings) for i, p in enumerate(partitions)]
-    results = map_partitions(filter_partition, jobs, client, progress, "wbt filter")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        jobs = [FilterJob(i, p, str(staging), settings) for i, p in enumerate(partitions)]
+        results = map_partitions(filter_partition, jobs, client, progress, "wbt filter")
+        out.mkdir(exist_ok=True)
+        for _, name in results:
+            os.replace(staging / name, out / name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     manifest = [
         {"partition": job.index, "source": job.partition.path, "kind": job.partition.kind, "rows": rows, "file": name}
         for job, (rows, name) in zip(jobs, results)
