@@ -103,6 +103,7 @@ def test_missing_module_line_maps_submodules_and_leaves_unknown_modules_alone():
     assert "'ros' extra" in missing_module_line(ModuleNotFoundError("x", name="rclpy.duration"))
     assert "'bags' extra" in missing_module_line(ModuleNotFoundError("x", name="mcap_ros2.decoder"))
     assert "wbt_msgs" in missing_module_line(ModuleNotFoundError("x", name="wbt_msgs.msg"))
+    assert "'fleet' extra" in missing_module_line(ModuleNotFoundError("x", name="pyarrow.parquet"))
     assert missing_module_line(ModuleNotFoundError("x", name="wbt_ros.nothing_here")) is None
     assert missing_module_line(ModuleNotFoundError("x")) is None
     assert {MODULE_EXTRA[m] for m in ("rclpy", "std_msgs", "mcap", "matplotlib", "pandas")} == {"ros", "bags", "fit"}

@@ -31,6 +31,7 @@ EXTRA_MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
     "bags": ("the MCAP libraries", ("mcap", "mcap_ros2")),
     "fit": ("the fitting and figure libraries", ("pgmpy", "pandas", "scipy", "sklearn", "matplotlib", "tqdm")),
     "interop": ("the independent readers", ("rosbags",)),
+    "fleet": ("Dask and Parquet (--dask, wbt filter)", ("dask", "distributed", "pyarrow")),
 }
 #: top-level module -> extra
 MODULE_EXTRA = {module: extra for extra, (_, modules) in EXTRA_MODULES.items() for module in modules}
