@@ -44,7 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 PHASES = ("serial-fit", "dask-fit", "serial-filter", "dask-filter")
-EVENTS_PER_RIDER = 4  # the study's sequence (fitting.synthetic.STUDY_SEQUENCE)
+EVENTS_PER_RIDER = 4  # the study's sequence (fitting.data.synthetic.STUDY_SEQUENCE)
 
 
 def _cpu_s() -> float:
@@ -57,7 +57,7 @@ def _rss_mb() -> float:
 
 def generate(root: Path, events: int, partitions: int) -> float:
     """Write the partitions (skipped when a matching set is there); returns the seconds taken."""
-    from wbt_ros.fitting.synthetic import sample_event_log
+    from wbt_ros.fitting.data.synthetic import sample_event_log
     from wbt_ros.fleet.partitions import write_partition
     from wbt_ros.fleet.seeds import block_seed
     from wbt_ros.model import load_model
@@ -142,7 +142,7 @@ def exactness(root: Path, first: int = 8) -> dict:
     import pandas as pd
     from threadpoolctl import threadpool_info, threadpool_limits
 
-    from wbt_ros.fitting.batch_log import filter_log
+    from wbt_ros.fitting.data.batch_log import filter_log
     from wbt_ros.fleet.partitions import find_partitions, read_partition
     from wbt_ros.model import load_model
     from wbt_ros.paths import DEFAULT_MODEL

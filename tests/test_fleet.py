@@ -23,10 +23,10 @@ pytest.importorskip("pyarrow")
 pytest.importorskip("pgmpy")
 
 from wbt_ros.cli import main  # noqa: E402
-from wbt_ros.fitting.batch_log import filter_log  # noqa: E402
-from wbt_ros.fitting.event_log import EventLogError, validate_events, write_event_log  # noqa: E402
-from wbt_ros.fitting.fit import fit_model  # noqa: E402
-from wbt_ros.fitting.synthetic import sample_event_log  # noqa: E402
+from wbt_ros.fitting.data.batch_log import filter_log  # noqa: E402
+from wbt_ros.fitting.data.event_log import EventLogError, validate_events, write_event_log  # noqa: E402
+from wbt_ros.fitting.data.synthetic import sample_event_log  # noqa: E402
+from wbt_ros.fitting.estimators.fit import fit_model  # noqa: E402
 from wbt_ros.fleet.cluster import fleet_client  # noqa: E402
 from wbt_ros.fleet.fit import fit_fleet  # noqa: E402
 from wbt_ros.fleet.partitions import (  # noqa: E402

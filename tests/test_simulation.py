@@ -119,7 +119,7 @@ def test_contributors_from_a_bag_and_from_a_log(tmp_path, model):
         "participant,event,contributor,robot_action,scooter_action,intention,wellbeing,trust\n"
         "a,0,robot,yield,,,4,4\na,1,scooter,,unyield,yield,3,3\nb,0,scooter,,yield,,5,5\n"
     )
-    from wbt_ros.fitting.study_data import load_events
+    from wbt_ros.fitting.data.study_data import load_events
 
     con = contributors_from_log(load_events(log), str(log))
     assert con.kinds.tolist() == [[1, 2], [2, 0]] and con.robot_actions[0, 0] == 1

@@ -52,7 +52,7 @@ def dask_client(address: str | None):
 
 def fleet_errors():
     """The exceptions of a fleet run that are the user's input (shown as one line)."""
-    from ..fitting.event_log import EventLogError
+    from ..fitting.data.event_log import EventLogError
     from ..fleet.partitions import PartitionError
 
     return (EventLogError, PartitionError)

@@ -132,9 +132,9 @@ def run(args) -> int:
 def _serial_fit(args):
     """(data path, model, metadata of the data, training-table rows): pgmpy on the whole log."""
     # imported on use: keeps numpy, pandas, pgmpy out of `wbt --help`
-    from ..fitting.fit import fit_model
-    from ..fitting.study_data import data_source
-    from ..fitting.transitions import transition_counts
+    from ..fitting.data.study_data import data_source
+    from ..fitting.estimators.fit import fit_model
+    from ..fitting.estimators.transitions import transition_counts
 
     data, events = load_data(args)
     data_file, kind = data_source(data)

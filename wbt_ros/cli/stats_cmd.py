@@ -14,7 +14,7 @@ DESCRIPTION = (
     + """.
 
 --data is the study folder / main_survey_done.csv or a tidy event log (default:
-$WBT_STUDY_DATA). Which events each test uses is documented in wbt_ros/fitting/stats.py and
+$WBT_STUDY_DATA). Which events each test uses is documented in wbt_ros/fitting/paper/stats.py and
 docs/fitting.md (section "Statistics"). --json OUT also writes the results as JSON (refuses to
 replace OUT unless --force).
 """
@@ -32,7 +32,7 @@ def run(args) -> int:
     # imported on use: keeps numpy, json (~2 ms each) out of `wbt --help`
     import json
 
-    from ..fitting.stats import format_table, paper_tests
+    from ..fitting.paper.stats import format_table, paper_tests
     from ..model.model_file import write_atomic
 
     if args.json and Path(args.json).exists() and not args.force:

@@ -4,7 +4,7 @@ Repeat ``r`` is a whole one-repeat evaluation (its own folds, refits, protocol s
 baselines and selected model) seeded by :func:`.seeds.block_seed` ``(seed, r)``; the client
 gathers each repeat's value of every metric (a one-repeat evaluation reports it as the
 ``mean``) and summarises them over repeats exactly as the serial evaluation does (mean and
-2.5-97.5 percentile interval, ``fitting.scoring.summarise``), in repeat order.  The result
+2.5-97.5 percentile interval, ``fitting.crossval.scoring.summarise``), in repeat order.  The result
 depends on the seed only, not on the number of workers; it is not the serial ``wbt evaluate
 --seed S`` result, which draws every repeat from one stream (same distribution, other folds).
 """
@@ -14,8 +14,8 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass, replace
 
-from ..fitting.evaluate import EvaluationConfig, evaluate
-from ..fitting.scoring import collect, summarise
+from ..fitting.crossval.scoring import collect, summarise
+from ..fitting.evaluation.evaluate import EvaluationConfig, evaluate
 from .seeds import block_seed
 
 INTERVAL_KEYS = {"mean", "ci_low", "ci_high"}

@@ -1,6 +1,6 @@
 """Filter or replay every partition of a fleet log to a table, one output file per partition.
 
-A tidy-log partition goes through :func:`wbt_ros.fitting.batch_log.filter_log` (the batched
+A tidy-log partition goes through :func:`wbt_ros.fitting.data.batch_log.filter_log` (the batched
 engine: one belief row per event); a bag partition through
 :func:`wbt_ros.bags.replay.replay_offline` (one row per input message, ``wbt replay``'s CSV).
 Each worker writes its partition's table itself and returns only the row count, so no process
@@ -69,7 +69,7 @@ def filter_partition(job: FilterJob) -> tuple[int, str]:
         name = f"part-{job.index:06d}.csv"
         write_atomic(out / name, csv_text(result))
         return len(result.rows), name
-    from ..fitting.batch_log import filter_log
+    from ..fitting.data.batch_log import filter_log
 
     table = filter_log(
         read_partition(job.partition), cm, s.objective, s.yield_cost, s.answers_as_reports, s.report_sd_bins

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..files import file_sha256
-from ..fitting import transitions as tr
-from ..fitting.fit import prior_description, pseudo_count
+from ..fitting.estimators import transitions as tr
+from ..fitting.estimators.fit import prior_description, pseudo_count
 from ..model.definition import SECTIONS
 from ..model.model_file import WBTModel
 from .partitions import Partition, PartitionError, read_partition

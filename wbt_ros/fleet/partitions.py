@@ -22,7 +22,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..fitting.event_log import COLUMNS, EventLogError, read_event_log, validate_events
+from ..fitting.data.event_log import COLUMNS, EventLogError, read_event_log, validate_events
 
 MAX_PARTITIONS = 100_000
 MAX_PARTITION_BYTES = 1 << 30  # 1 GiB: ~20 M events as CSV, more as Parquet
@@ -135,7 +135,7 @@ def normalise_events(df, where: str):
     import numpy as np
     import pandas as pd
 
-    from ..fitting.event_log import ACTION_COLUMNS, SCORE_COLUMNS
+    from ..fitting.data.event_log import ACTION_COLUMNS, SCORE_COLUMNS
 
     slow = lambda: validate_events(df, where=where)  # noqa: E731 - the exact error path
     if any(c not in df.columns for c in COLUMNS) or len(df) == 0:
@@ -183,7 +183,7 @@ def write_partition(df, path: str | os.PathLike) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".csv":
-        from ..fitting.event_log import write_event_log
+        from ..fitting.data.event_log import write_event_log
 
         return write_event_log(df, path)
     import pyarrow as pa  # the 'fleet' extra
