@@ -19,6 +19,7 @@ import pytest
 
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
+pytest.importorskip("rosbags", reason="rosbags (optional group 'bags') is not installed: it writes and reads the bags")
 
 from bag_readers import assert_rosbags_reads_like_us
 from wbt_ros.bags.golden_compare import rows_differ
