@@ -31,6 +31,7 @@ COMMANDS = {
     "node": "node_cmd",
     "simulate": "simulate_cmd",
     "off-policy": "offpolicy_cmd",
+    "riders": "riders_cmd",
 }
 
 

@@ -1,0 +1,60 @@
+"""``wbt riders list|show|forget|export`` on a real store file."""
+
+from __future__ import annotations
+
+import json
+import stat
+
+import pytest
+
+from wbt_ros.cli import main
+from wbt_ros.engine import CompiledModel
+from wbt_ros.model import load_model
+from wbt_ros.paths import DEFAULT_MODEL
+from wbt_ros.riders import ROBOT, SCOOTER, Trip, TripStep, bins_likelihood, smooth_trip
+from wbt_ros.riders.store import RiderStore
+
+
+@pytest.fixture
+def store_path(tmp_path):
+    model = load_model(DEFAULT_MODEL)
+    counts = smooth_trip(
+        CompiledModel.from_model(model), Trip((TripStep(ROBOT, 1, after=bins_likelihood(4, 4)), TripStep(SCOOTER, 0)))
+    ).counts
+    path = tmp_path / "riders.db"
+    with RiderStore(path) as store:
+        store.record_trip("alice", "trip-1", counts, model)
+        store.record_trip("alice", "trip-2", counts, model)
+        store.record_trip("bob", "trip-9", counts, model)
+    return path
+
+
+def test_list_show_export_forget(store_path, tmp_path, capsys):
+    assert main(["riders", "--store", str(store_path), "list"]) == 0
+    out = capsys.readouterr().out
+    assert "alice" in out and "bob" in out and "2 riders, 2 rows" in out
+    assert main(["riders", "--store", str(store_path), "show", "alice", "--counts"]) == 0
+    (row,) = json.loads(capsys.readouterr().out)
+    assert row["trips"] == 2 and row["last_trip_id"] == "trip-2"
+    assert sum(sum(x) for x in row["expected_counts"]["initial/w[k-1]"]) == pytest.approx(2.0)
+    out_file = tmp_path / "export.json"
+    assert main(["riders", "--store", str(store_path), "export", "--out", str(out_file)]) == 0
+    assert stat.S_IMODE(out_file.stat().st_mode) == 0o600
+    document = json.loads(out_file.read_text())
+    assert [r["rider_id"] for r in document["riders"]] == ["alice", "bob"]
+    assert main(["riders", "--store", str(store_path), "export", "--out", str(out_file)]) == 2  # exists, no --force
+    capsys.readouterr()
+    assert main(["riders", "--store", str(store_path), "forget", "alice"]) == 0
+    assert "1 rows deleted" in capsys.readouterr().out
+    assert main(["riders", "--store", str(store_path), "show", "alice"]) == 2
+    assert "no rider alice" in capsys.readouterr().err
+
+
+def test_bad_stores_and_ids_give_one_line(tmp_path, store_path, capsys):
+    assert main(["riders", "--store", str(tmp_path / "absent.db"), "list"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no rider store" in err
+    assert not (tmp_path / "absent.db").exists()
+    assert main(["riders", "--store", str(store_path), "forget", "a b"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "only ASCII letters" in err
