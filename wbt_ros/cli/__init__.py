@@ -32,6 +32,7 @@ COMMANDS = {
     "simulate": "simulate_cmd",
     "off-policy": "offpolicy_cmd",
     "riders": "riders_cmd",
+    "personalise": "personalise_cmd",
 }
 
 

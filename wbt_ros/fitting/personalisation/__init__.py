@@ -1,0 +1,1 @@
+"""Per-rider personalisation measured offline: on the study (``study.py``), held out by rider."""
