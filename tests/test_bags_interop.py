@@ -18,7 +18,8 @@ from wbt_ros.bags.mcap_io import read_bag
 from wbt_ros.bags.message_types import type_hash
 from wbt_ros.paths import BAG_DIR
 
-FOLDERS = sorted(p for p in BAG_DIR.iterdir() if p.is_dir() and not p.name.startswith("."))
+# scenario bags; recorded/ (recordings of the node) is read in tests/test_bags_node_outputs.py
+FOLDERS = sorted(p for p in BAG_DIR.iterdir() if p.is_dir() and not p.name.startswith(".") and p.name != "recorded")
 
 
 @pytest.mark.parametrize("folder", FOLDERS, ids=[p.name for p in FOLDERS])
