@@ -252,3 +252,15 @@ def test_importing_the_rider_maths_and_store_pulls_in_neither_pgmpy_pandas_nor_r
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_a_trip_under_a_riders_model_gives_counts_of_the_population_model():
+    population = load_model(DEFAULT_MODEL)
+    trip = Trip((TripStep(ROBOT, 1, after=bins_likelihood(5, 5)), TripStep(SCOOTER, 1, 1)))
+    first = smooth_trip(CompiledModel.from_model(population), trip).counts
+    personal = rider_model(population, first, 2.0)
+    second = smooth_trip(CompiledModel.from_model(personal), trip).counts
+    assert second.fingerprint == first.fingerprint == population.fingerprint()
+    both = first.add(second)
+    assert both.trips == 2
+    rider_model(population, both, 2.0)

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from ..paths import REPO_ROOT
-from . import CLIError
+from . import CLIError, simulate_riders
 from .common import add_model_argument
 from .report_cmd import _label
 
@@ -94,6 +94,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--force", action="store_true", help="replace existing outputs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    simulate_riders.add_arguments(p)
 
 
 def parse_costs(text: str) -> list[float]:
@@ -181,6 +182,8 @@ def run(args) -> int:
     from ..simulation import SimulationConfig, policy_names
     from ..simulation.policies import make_policy
 
+    if args.riders:  # riders who differ: personalisation learning curves (cli/simulate_riders.py)
+        return simulate_riders.run(args)
     if args.trips < 2:
         raise CLIError(f"--trips must be >= 2, got {args.trips}")
     if args.events < 1:

@@ -55,6 +55,8 @@ def _pieces(cm: CompiledModel, step: TripStep) -> list[tuple[int | None, np.ndar
 def smooth_trip(cm: CompiledModel, trip: Trip) -> TripSmoothing:
     """The trip's expected counts, evidence and smoothed slices under ``cm``.
 
+    The counts belong to the population model: ``cm``'s own, or, for a rider's model made by
+    :func:`~wbt_ros.riders.posterior.rider_model`, the population model it was made from.
     Raises ``ImpossibleEvidence`` when what was seen has probability 0 under the model.
     """
     n = len(trip.steps)
@@ -76,6 +78,7 @@ def smooth_trip(cm: CompiledModel, trip: Trip) -> TripSmoothing:
     for k in range(n, 0, -1):
         beta[k - 1] = sum(t for _, t in transitions[k - 1]) @ (likelihoods[k] * beta[k]) / scale[k]
     counts = zero_counts(cm.model)
+    counts.fingerprint = population_fingerprint(cm)
     counts.trips = 1
     _add_initial(counts, alpha[0] * beta[0])
     for k, step in enumerate(trip.steps, start=1):
@@ -83,6 +86,14 @@ def smooth_trip(cm: CompiledModel, trip: Trip) -> TripSmoothing:
         for intention, t in transitions[k - 1]:
             _add_step(counts, step, intention, alpha[k - 1][:, None] * t * right[None, :])
     return TripSmoothing(counts, float(np.log(scale).sum()), alpha * beta)
+
+
+def population_fingerprint(cm: CompiledModel) -> str:
+    """The fingerprint of the population model behind ``cm`` (its own unless a rider's model)."""
+    rider = cm.model.metadata.get("rider")
+    if isinstance(rider, dict) and isinstance(rider.get("population_fingerprint"), str):
+        return rider["population_fingerprint"]
+    return cm.fingerprint
 
 
 def _add_initial(counts: RiderCounts, gamma: np.ndarray) -> None:
