@@ -23,7 +23,18 @@ FITTING = "wbt_ros.fitting"
 FITTING_DIR = PACKAGE_DIR / "fitting"
 #: The subpackages of wbt_ros/fitting/, lowest layer first: each may import from itself and the
 #: ones before it, never from one after it.
-LAYERS = ("data", "estimators", "crossval", "baselines", "paper", "selection", "evaluation", "off_policy", "report")
+LAYERS = (
+    "data",
+    "estimators",
+    "crossval",
+    "baselines",
+    "paper",
+    "selection",
+    "evaluation",
+    "off_policy",
+    "personalisation",
+    "report",
+)
 #: What the offline side never imports: the node, its bags and its command line sit above it.
 NOT_FROM_FITTING = ("wbt_ros.node", "wbt_ros.bags", "wbt_ros.cli", "msg_adapters")
 
