@@ -15,6 +15,8 @@ OFF_POLICY_JSON = "off_policy.json"
 FIG5_SELECTED = "fig5_inference_selected.png"
 FIG6_SELECTED = "fig6_policy_selected.png"
 SELECTION_JSON = "selection.json"
+PERSONALISATION_FIG = "personalisation_study.png"
+PERSONALISATION_JSON = "personalisation_study.json"
 
 
 def csv_of(png: str) -> str:
@@ -25,6 +27,7 @@ def csv_of(png: str) -> str:
 def outputs(out_md: Path, figures_dir: Path, selected: bool = False) -> list[Path]:
     """Every file one report writes (the selected model's only with ``selected``)."""
     names = [FIG5, csv_of(FIG5), FIG6, csv_of(FIG6), EVALUATION_JSON, OFF_POLICY_JSON]
+    names += [PERSONALISATION_FIG, csv_of(PERSONALISATION_FIG), PERSONALISATION_JSON]
     if selected:
         names += [FIG5_SELECTED, csv_of(FIG5_SELECTED), FIG6_SELECTED, csv_of(FIG6_SELECTED), SELECTION_JSON]
     return [out_md] + [figures_dir / n for n in names]

@@ -44,6 +44,7 @@ from .files import (
     outputs,
 )
 from .off_policy_section import section as off_policy_section
+from .personalisation_section import personalisation_part
 from .text import render
 
 #: Folds of the learning curves' cross-validation (as ``wbt evaluate``'s default).
@@ -225,7 +226,7 @@ def make_report(
         selected,
     )
     text = render(inputs, [line for section in EXTRA_SECTIONS for line in section(inputs)])
-    text += off_policy_part(df, model, figures_dir, command, rel, config.seed)
+    text += appended_parts(df, model, figures_dir, command, rel, config.seed)
     write_atomic(out_md, text)
     return paths
 
@@ -254,6 +255,13 @@ def _write_evaluation_json(evaluation: dict, figures_dir: Path) -> None:
     timing = evaluation["meta"].pop("seconds")
     write_atomic(figures_dir / EVALUATION_JSON, json.dumps(evaluation, indent=2, allow_nan=True) + "\n")
     evaluation["meta"]["seconds"] = timing
+
+
+def appended_parts(df, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:
+    """The sections after the JSON keys: 8 (off-policy evaluation) and 9 (per-rider personalisation)."""
+    return off_policy_part(df, model, figures_dir, command, rel, seed) + personalisation_part(
+        df, figures_dir, command, rel, seed
+    )
 
 
 def off_policy_part(df, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:
