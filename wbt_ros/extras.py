@@ -44,7 +44,7 @@ def missing_module_line(exc: ModuleNotFoundError) -> str | None:
     if top == TYPED_MESSAGES_MODULE:
         return (
             "the typed messages (wbt_msgs) are not built in this Python environment; build them "
-            "from interfaces/wbt_msgs (docs/node.md, 'Typed interface') or use the std_msgs topics"
+            "with `wbt build-msgs` (docs/node.md, 'Typed interface') or use the std_msgs topics"
         )
     extra = MODULE_EXTRA.get(top)
     if extra is None:
