@@ -58,3 +58,25 @@ def test_bad_stores_and_ids_give_one_line(tmp_path, store_path, capsys):
     assert main(["riders", "--store", str(store_path), "forget", "a b"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "only ASCII letters" in err
+
+
+def test_wbt_personalise_study_on_a_tidy_log(tmp_path, capsys):
+    pytest.importorskip("pandas")
+    pytest.importorskip("matplotlib")
+    import numpy as np
+
+    from wbt_ros.fitting.data.event_log import write_event_log
+    from wbt_ros.fitting.data.synthetic import sample_event_log
+
+    log = tmp_path / "events.csv"
+    write_event_log(sample_event_log(load_model(DEFAULT_MODEL), 20, np.random.default_rng(0)), log)
+    out_json, fig = tmp_path / "study.json", tmp_path / "study.png"
+    args = ["personalise", "study", "--data", str(log), "--folds", "2", "--inner-folds", "2", "--bootstrap", "20"]
+    assert main(args + ["--json", str(out_json), "--figure", str(fig), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "| personalised_measured |" in out and "strength chosen per outer fold" in out
+    document = json.loads(out_json.read_text())
+    assert document["riders"] == 20 and set(document["metrics"]) >= {"population", "persistence"}
+    assert fig.exists() and fig.with_suffix(".csv").exists()
+    assert main(args + ["--json", str(out_json), "--quiet"]) == 2  # exists, no --force
+    assert main(args[:4] + ["--folds", "1"]) == 2
