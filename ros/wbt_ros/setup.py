@@ -63,6 +63,8 @@ EXTRAS = {
     # Independent checks of our packaging: colcon builds the workspace (rosbag2 and ros2cli have no
     # wheels; rosbags, which the bag tests also read the bags with, comes with 'bags').
     "interop": ["colcon-common-extensions"],
+    # Fleet scale (wbt_ros/fleet, --dask): Dask's scheduler and Parquet partitions.
+    "fleet": ["dask[distributed]>=2026.1", "pyarrow>=20"],
     "test": ["pytest>=8", "hypothesis>=6"],
     # Lint and type check (.ci/lint, run by .ci/run before the tests); pinned so a release cannot fail CI.
     "dev": ["ruff==0.17.7", "mypy==2.4.1", "types-PyYAML==6.0.12.20261206"],
