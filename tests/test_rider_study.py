@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip("pandas")
 
-from wbt_ros.fitting.personalisation.study import STRENGTH_GRID, per_rider_scores, summarise  # noqa: E402
 from wbt_ros.fitting.data.synthetic import sample_event_log  # noqa: E402
+from wbt_ros.fitting.personalisation.study import STRENGTH_GRID, per_rider_scores, summarise  # noqa: E402
 from wbt_ros.model import load_model, random_model  # noqa: E402
 from wbt_ros.paths import DEFAULT_MODEL  # noqa: E402
 

@@ -28,8 +28,8 @@ from ...model.definition import N_BINS, alignment
 from ...riders.posterior import rider_model
 from ...riders.smoothing import smooth_trip
 from ..baselines.simple import persistence_bins, persistence_intention
-from ..estimators.fit import fit_counts
 from ..crossval.folds import grouped_folds
+from ..estimators.fit import fit_counts
 from .study_riders import SETTINGS, StudyRiders, study_riders
 
 #: Strengths tried (pseudo-counts per CPD column); inf = the population model.
