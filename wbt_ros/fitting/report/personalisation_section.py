@@ -76,11 +76,13 @@ def findings(summary: dict) -> list[str]:
     return out
 
 
+def _strength(s: float | None) -> str:
+    """None (the JSON's inf) and inf as ``inf``."""
+    return "inf" if s is None or math.isinf(s) else f"{s:g}"
+
+
 def _strengths(summary: dict) -> str:
-    return "; ".join(
-        f"{setting}: {', '.join('inf' if s is None or (isinstance(s, float) and math.isinf(s)) else f'{s:g}' for s in v)}"
-        for setting, v in summary["strengths"].items()
-    )
+    return "; ".join(f"{setting}: {', '.join(map(_strength, v))}" for setting, v in summary["strengths"].items())
 
 
 def personalisation_part(df, figures_dir: Path, command: str, rel: str, seed: int) -> str:
