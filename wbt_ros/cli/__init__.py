@@ -33,6 +33,8 @@ COMMANDS = {
     "build-msgs": "build_msgs_cmd",
     "simulate": "simulate_cmd",
     "off-policy": "offpolicy_cmd",
+    "riders": "riders_cmd",
+    "personalise": "personalise_cmd",
 }
 
 
