@@ -1,0 +1,216 @@
+#!/usr/bin/env python3
+"""How to keep the node's state durable: our framed journal against SQLite in WAL mode.
+
+    .venv/bin/python benchmarks/bench_journal.py                # 10 s per store
+    .venv/bin/python benchmarks/bench_journal.py --duration 3
+
+The node's write pattern: ~1,000 accepted inputs/s, each a ~250-byte record (an event dict of
+``StampedEvent.to_dict()`` plus the receive time), committed in groups of 5-20 (one executor
+wake-up each) with one flush to disk per group, paced in real time.  Stores:
+
+* ``journal``: ``wbt_ros.durable.DurableState`` (length + CRC32 framed records, one
+  ``pwrite`` + ``fdatasync`` per commit, the file growing with each commit);
+* ``journal, prealloc``: the same into space preallocated with zeros 256 KiB at a time;
+* ``sqlite FULL``: SQLite (standard library) in WAL mode, ``synchronous=FULL`` (the WAL is
+  fsynced at each commit: as durable as the journal), one transaction per group;
+* ``sqlite NORMAL``: the same with ``synchronous=NORMAL`` (no fsync at commit: survives a
+  process kill, not a power loss), for reference.
+
+Prints, per store: µs per commit (p50, p99, max), records/s achieved, bytes the process
+handed to ``write`` and bytes it caused to be written to storage (``/proc/self/io``), per
+record; then the cost of one snapshot of a 250-entry reorder history (a real
+``Timeline.state_dict()``), written and the journal truncated (SQLite: one transaction), over
+``--snapshots`` repetitions.  Stores alternate ``--rounds`` times (the machine is shared).
+The load average is printed before and after.  Not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sqlite3
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from wbt_ros.durable import DurableState, Limits  # noqa: E402
+
+
+def _io() -> tuple[int, int]:
+    """(bytes passed to write(2), bytes sent to storage) by this process so far."""
+    f = dict(line.split(": ") for line in Path("/proc/self/io").read_text().splitlines())
+    return int(f["wchar"]), int(f["write_bytes"])
+
+
+def _event_records(n: int, rng: np.random.Generator) -> list[dict]:
+    """Records as the node would journal them: an event's dict and the receive time (ns)."""
+    from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction
+    from wbt_ros.engine.timeline import StampedEvent
+
+    kinds = [Contributor("robot"), RobotAction(1), Contributor("scooter"), RiderIntention(0), ScooterAction(1)]
+    t0 = time.time_ns()
+    out = []
+    for k in range(n):
+        se = StampedEvent(t0 + k * 1_000_000, kinds[k % 5], "trip-0001", "other-7", "planner", "interaction/events")
+        out.append({"event": se.to_dict(), "now_ns": t0 + k * 1_000_000 + int(rng.integers(0, 50_000_000))})
+    return out
+
+
+class _Journal:
+    def __init__(self, work: Path, preallocate: bool = True):
+        self.name = "journal, prealloc" if preallocate else "journal"
+        self.store = DurableState(work / "state.json", Limits(preallocate_bytes=256 * 1024 if preallocate else 0))
+        self.store.recover()
+
+    def commit(self, records: list[dict]) -> None:
+        self.store.append(*records)
+        self.store.commit()
+
+    def snapshot(self, state: dict) -> None:
+        self.store.snapshot(state)
+
+    def close(self) -> None:
+        self.store.close()
+
+
+class _Sqlite:
+    def __init__(self, work: Path, synchronous: str):
+        self.name = f"sqlite {synchronous}"
+        self.db = sqlite3.connect(work / f"state_{synchronous}.db", isolation_level=None)
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute(f"PRAGMA synchronous={synchronous}")
+        self.db.execute("CREATE TABLE journal (seq INTEGER PRIMARY KEY, record BLOB NOT NULL)")
+        self.db.execute("CREATE TABLE snapshot (id INTEGER PRIMARY KEY CHECK (id = 0), state BLOB NOT NULL)")
+
+    def commit(self, records: list[dict]) -> None:
+        rows = [(json.dumps(r, separators=(",", ":")).encode(),) for r in records]
+        self.db.execute("BEGIN")
+        self.db.executemany("INSERT INTO journal (record) VALUES (?)", rows)
+        self.db.execute("COMMIT")
+
+    def snapshot(self, state: dict) -> None:
+        body = json.dumps(state, separators=(",", ":")).encode()
+        self.db.execute("BEGIN")
+        self.db.execute("INSERT OR REPLACE INTO snapshot (id, state) VALUES (0, ?)", (body,))
+        self.db.execute("DELETE FROM journal")
+        self.db.execute("COMMIT")
+
+    def close(self) -> None:
+        self.db.close()
+
+
+def run_commits(store, records: list[dict], rate: float, rng: np.random.Generator) -> dict:
+    """Commit groups of 5-20 records paced to ``rate`` records/s; time each commit."""
+    times, done, pos = [], 0, 0
+    w0, s0 = _io()
+    start = time.perf_counter()
+    while pos < len(records):
+        group = records[pos : pos + int(rng.integers(5, 21))]
+        due = start + (pos + len(group)) / rate
+        pause = due - time.perf_counter()
+        if pause > 0:
+            time.sleep(pause)
+        t = time.perf_counter_ns()
+        store.commit(group)
+        times.append(time.perf_counter_ns() - t)
+        pos += len(group)
+        done += len(group)
+    wall = time.perf_counter() - start
+    w1, s1 = _io()
+    us = np.asarray(times) / 1e3
+    return {
+        "commits": len(times),
+        "records_per_s": done / wall,
+        "p50_us": float(np.percentile(us, 50)),
+        "p99_us": float(np.percentile(us, 99)),
+        "max_us": float(us.max()),
+        "write_bytes_per_record": (w1 - w0) / done,
+        "storage_bytes_per_record": (s1 - s0) / done,
+    }
+
+
+def history_state(n: int = 250) -> dict:
+    """A real ``Timeline.state_dict()`` with ``n`` events in the reorder history."""
+    from wbt_ros.engine import BeliefTracker, CompiledModel
+    from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction
+    from wbt_ros.engine.timeline import StampedEvent, Timeline
+    from wbt_ros.model import load_model, random_model
+    from wbt_ros.paths import DEFAULT_MODEL
+
+    model = load_model(DEFAULT_MODEL) if DEFAULT_MODEL.exists() else random_model(np.random.default_rng(0))
+    tl = Timeline(BeliefTracker(CompiledModel.from_model(model)), reorder_window_s=1e6)
+    kinds = [Contributor("robot"), RobotAction(1), Contributor("scooter"), RiderIntention(0), ScooterAction(1)]
+    t0 = 10**18
+    for k in range(n):
+        tl.insert(StampedEvent(t0 + k * 1_000_000, kinds[k % 5], "trip-0001", "other-7", "planner"), t0)
+    assert len(tl.entries) == n
+    return tl.state_dict()
+
+
+def time_snapshots(store, state: dict, n: int) -> dict:
+    times = []
+    w0, s0 = _io()
+    for _ in range(n):
+        t = time.perf_counter_ns()
+        store.snapshot(state)
+        times.append(time.perf_counter_ns() - t)
+    w1, s1 = _io()
+    ms = np.asarray(times) / 1e6
+    return {
+        "p50_ms": float(np.percentile(ms, 50)),
+        "max_ms": float(ms.max()),
+        "write_bytes": (w1 - w0) / n,
+        "storage_bytes": (s1 - s0) / n,
+    }
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--duration", type=float, default=10.0, help="seconds of commits per store (default 10)")
+    p.add_argument("--rate", type=float, default=1000.0, help="records/s (default 1000)")
+    p.add_argument("--rounds", type=int, default=2, help="each store this many times, alternating (default 2)")
+    p.add_argument("--snapshots", type=int, default=50, help="snapshots timed per store (default 50)")
+    p.add_argument("--dir", help="where to write (default: a new temporary directory; same disk as /tmp)")
+    args = p.parse_args()
+    rng = np.random.default_rng(0)
+    records = _event_records(int(args.rate * args.duration), rng)
+    size = np.mean([len(json.dumps(r, separators=(",", ":"))) for r in records])
+    state = history_state()
+    state_bytes = len(json.dumps(state, separators=(",", ":")))
+    print(
+        f"{len(records)} records of {size:.0f} bytes (JSON) at {args.rate:.0f}/s in groups of 5-20, "
+        f"one flush per group; snapshot of a 250-entry history: {state_bytes} bytes; "
+        f"Python {sys.version.split()[0]}, SQLite {sqlite3.sqlite_version}; load average {_load()}",
+        flush=True,
+    )
+    stores = (lambda w: _Journal(w, False), _Journal, lambda w: _Sqlite(w, "FULL"), lambda w: _Sqlite(w, "NORMAL"))
+    for make in stores * args.rounds:
+        with tempfile.TemporaryDirectory(dir=args.dir) as work:
+            store = make(Path(work))
+            r = run_commits(store, records, args.rate, np.random.default_rng(1))
+            s = time_snapshots(store, state, args.snapshots)
+            store.close()
+        print(
+            f"{store.name:>14}: {r['commits']} commits, {r['records_per_s']:.0f} records/s; per commit "
+            f"p50 {r['p50_us']:.0f} us, p99 {r['p99_us']:.0f} us, max {r['max_us']:.0f} us; per record "
+            f"{r['write_bytes_per_record']:.0f} bytes written, {r['storage_bytes_per_record']:.0f} to storage; "
+            f"snapshot p50 {s['p50_ms']:.2f} ms (max {s['max_ms']:.2f}), {s['write_bytes']:.0f} bytes written, "
+            f"{s['storage_bytes']:.0f} to storage",
+            flush=True,
+        )
+    print(f"load average after: {_load()}", flush=True)
+    return 0
+
+
+def _load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
