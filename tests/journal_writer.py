@@ -1,6 +1,6 @@
 """A journal writer process for the kill -9 tests of ``wbt_ros.durable``.
 
-    python tests/journal_writer.py STATE_FILE SEED
+    python tests/journal_writer.py STATE_FILE SEED [PREALLOCATE_BYTES]
 
 Recovers ``STATE_FILE`` (snapshot + journal), then for ever: appends a group of 1-20 records
 ``{"seq": n, "pad": ...}`` continuing from the last recovered seq, commits it, and prints
@@ -30,9 +30,9 @@ def last_seq(state: DurableState) -> int:
     return upto
 
 
-def main(path: str, seed: int) -> int:
+def main(path: str, seed: int, preallocate: int = 0) -> int:
     rng = random.Random(seed)
-    state = DurableState(path, Limits(snapshot_every_bytes=1 << 30))
+    state = DurableState(path, Limits(snapshot_every_bytes=1 << 30, preallocate_bytes=preallocate))
     seq = last_seq(state) + 1
     groups = 0
     print(f"recovered {seq - 1}", flush=True)
@@ -48,4 +48,4 @@ def main(path: str, seed: int) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1], int(sys.argv[2])))
+    sys.exit(main(sys.argv[1], int(sys.argv[2]), *map(int, sys.argv[3:4])))

@@ -275,9 +275,9 @@ def test_snapshot_due_by_size(tmp_path):
     store.close()
 
 
-def _check_prefix(path: Path, committed: int) -> int:
+def _check_prefix(path: Path, committed: int, limits: Limits) -> int:
     """The reopened state is seq 0..m in order, m >= every seq reported committed; returns m."""
-    store, got = _reopen(path)
+    store, got = _reopen(path, limits)
     store.close()
     upto = -1 if got.snapshot is None else got.snapshot["upto"]
     seqs = [r["seq"] for r in got.records]
@@ -287,13 +287,14 @@ def _check_prefix(path: Path, committed: int) -> int:
     return last
 
 
-def test_kill_9_at_random_points_never_loses_a_committed_record(tmp_path):
+@pytest.mark.parametrize("preallocate", [0, 4096])
+def test_kill_9_at_random_points_never_loses_a_committed_record(tmp_path, preallocate):
     path = tmp_path / "state.json"
     rng = random.Random(18)
     committed, kills = -1, 0
     for round_ in range(30):
         proc = subprocess.Popen(
-            [sys.executable, str(WRITER), str(path), str(round_)], stdout=subprocess.PIPE, text=True
+            [sys.executable, str(WRITER), str(path), str(round_), str(preallocate)], stdout=subprocess.PIPE, text=True
         )
         assert proc.stdout is not None
         first = proc.stdout.readline().split()
@@ -310,7 +311,7 @@ def test_kill_9_at_random_points_never_loses_a_committed_record(tmp_path):
                 committed = int(line.split()[1])
         proc.wait()
         kills += proc.returncode == -signal.SIGKILL
-        last = _check_prefix(path, committed)
+        last = _check_prefix(path, committed, Limits(preallocate_bytes=preallocate))
         committed = max(committed, last)
     assert kills == 30 and committed > 100
 
@@ -327,3 +328,29 @@ def test_journal_record_is_plain_json_of_the_event_dict(tmp_path):
     _, got = _reopen(tmp_path / "s.json")
     assert StampedEvent.from_dict(got.records[0]["event"]) == se
     assert json.loads(json.dumps(got.records[0])) == got.records[0]
+
+
+def test_preallocated_journal_round_trip_and_torn_tail(tmp_path):
+    limits = Limits(preallocate_bytes=4096)
+    path = tmp_path / "state.json"
+    store, _ = _reopen(path, limits)
+    for k in range(40):  # grows past several 4 KiB steps
+        store.append(*_records(k * 5, 5))
+        store.commit()
+    end = store.journal_bytes
+    store.close()
+    journal = path.with_name("state.json.journal")
+    assert journal.stat().st_size > end  # zeros ahead of the records
+    data = bytearray(journal.read_bytes())
+    data[end - 20 : end] = b"\0" * 20  # the last record's end never reached the disk
+    journal.write_bytes(bytes(data))
+    store, got = _reopen(path, limits)
+    assert got.records == _records(0, 199) and got.torn_bytes > 0
+    store.append(*_records(199, 1))
+    store.commit()
+    store.snapshot({"upto": 199})
+    store.append(*_records(200, 1))
+    store.commit()
+    store.close()
+    _, got = _reopen(path, limits)
+    assert got.snapshot == {"upto": 199} and got.records == _records(200, 1) and got.torn_bytes == 0
