@@ -25,6 +25,18 @@ interaction cycles at a combined ``--rate`` messages/s, each message delayed by 
 events rejected or lost, decisions without a recommendation, p50/p99 from each decision's
 opening message being sent (its stamp + its jitter) to its first recommendation received,
 and the node's RSS over the run.  Targets: zero rejected or lost, p99 <= 5 ms, RSS flat.
+
+    python benchmarks/bench_node.py --scene multi-producer --interfaces typed --state-file --cpu-hog 1
+    python benchmarks/bench_node.py --scene multi-producer --interfaces typed --against ../main --rounds 2
+
+Also in that scene: ``--state-file`` (a fresh state file per run, really passed to the node:
+the run stops unless the node's ``get_parameters`` service and its /diagnostics "checkpoint"
+value say so), ``--cpu-hog N`` (N busy-loop processes for the whole run, killed at the end),
+``--interfaces`` (typed, std or both), ``--against DIR`` (DIR's node, i.e. its ``wbt_ros``
+first on the path, run alternately with this checkout's, ``--rounds`` times each).  Each run
+prints the node process's CPU time per message sent (/proc/<pid>/stat, user + system),
+stamp-to-recommendation p50/p99 and the load average before and after.  The node does not
+expose its callback time yet (said so in the output).
 """
 
 from __future__ import annotations
@@ -73,6 +85,15 @@ def parse_args() -> argparse.Namespace:
     )
     parser.add_argument("--mp-rate", type=float, default=1000.0, help="multi-producer: messages/s combined")
     parser.add_argument("--jitter-ms", type=float, default=50.0, help="multi-producer: max delay after the stamp")
+    parser.add_argument("--cpu-hog", type=int, default=0, metavar="N", help="multi-producer: N busy-loop processes")
+    parser.add_argument(
+        "--interfaces",
+        choices=("typed", "std", "both"),
+        default="both",
+        help="multi-producer: typed interaction/events, the std_msgs topics, or both (default)",
+    )
+    parser.add_argument("--against", metavar="DIR", help="multi-producer: also run DIR's node, alternately")
+    parser.add_argument("--rounds", type=int, default=1, help="multi-producer: runs of each node (default 1)")
     args = parser.parse_args()
     if args.scene == "multi-producer" and "--duration" not in sys.argv:
         args.duration = 60.0

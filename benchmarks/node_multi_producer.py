@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+from node_contention import cpu_hogs, cpu_seconds, load_average
 from node_setup import REPO_ROOT, node_command, percentile_ms, rss_mb, spawn_role, wait_ready
 
 
@@ -96,29 +97,59 @@ def _run_producers(producers: list[subprocess.Popen], node_pid: int, duration: f
     return start, rss
 
 
-def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: bool) -> dict:
+def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: bool, code: Path = REPO_ROOT) -> dict:
+    """One run of the scene against the node of checkout ``code`` (its ``wbt_ros`` first on the
+    path), with a fresh ``state_file`` when ``args.state_file``; the node's CPU time is read
+    from /proc just before and after the producers send."""
     plans, opens, n = multi_producer_plans(args.mp_rate, args.duration, args.jitter_ms)
+    state_file = str(work / f"state_{namespace.strip('/')}.json") if args.state_file else ""
+    params = ["diagnostics_period_s:=1.0"] + ([f"state_file:={state_file}"] if state_file else [])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(code), os.environ.get("PYTHONPATH")]))}
     node = subprocess.Popen(
-        node_command(namespace, model, args.executor, "diagnostics_period_s:=1.0"),
-        cwd=REPO_ROOT,
+        node_command(namespace, model, args.executor, *params),
+        cwd=code,
+        env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    out = work / f"mp_{'std' if std_msgs else 'typed'}.json"
+    out = work / f"mp_{namespace.strip('/')}.json"
     sub = spawn_role("mp_subscriber", namespace, "--out", str(out), "--idle-s", "5")
     producers: list[subprocess.Popen] = []
+    load_before = load_average()
     try:
         wait_ready(sub)
         producers = _start_producers(plans, namespace, std_msgs, work)
+        cpu0 = cpu_seconds(node.pid)
         start, rss = _run_producers(producers, node.pid, args.duration)
         sub.wait(timeout=120)
+        cpu = cpu_seconds(node.pid) - cpu0
     finally:
         for p in producers:
             if p.poll() is None:
                 p.kill()
         node.terminate()
         node.wait(timeout=10)
-    return _results(json.loads(out.read_text()), opens, start, n, rss)
+    got = json.loads(out.read_text())
+    _check_node_ran_with(got, model, args.executor, state_file)
+    r = _results(got, opens, start, n, rss)
+    r.update(cpu_s=cpu, cpu_us_per_input=cpu / n * 1e6, load_before=load_before, load_after=load_average())
+    r["checkpoint"] = got["diag"].get("checkpoint", "")
+    return r
+
+
+def _check_node_ran_with(got: dict, model: str, executor: str, state_file: str) -> None:
+    """What the bench prints must be what the node ran with: its parameters (from its
+    get_parameters service) and its /diagnostics "checkpoint" and "model_file" values."""
+    params, diag = got.get("params", {}), got["diag"]
+    want = {"executor": executor, "state_file": state_file, "model_file": model}
+    if params != want:
+        raise SystemExit(f"bench_node: the node runs with {params}, not {want}")
+    checkpoint = str(diag.get("checkpoint", ""))
+    ok = checkpoint.startswith(f"ok: {state_file} ") if state_file else checkpoint == "disabled"
+    if not ok or diag.get("model_file") != model:
+        raise SystemExit(
+            f"bench_node: the node's diagnostics say checkpoint {checkpoint!r}, model {diag.get('model_file')!r}"
+        )
 
 
 def _results(got: dict, opens: list, start: int, n: int, rss: list[float]) -> dict:
@@ -140,6 +171,7 @@ def _results(got: dict, opens: list, start: int, n: int, rss: list[float]) -> di
         "decisions_without_recommendation": len(opens) - sum(1 for k in range(len(opens)) if k + 1 in first),
         "p50_ms": percentile_ms(latency, 50) if latency else float("nan"),
         "p99_ms": percentile_ms(latency, 99) if latency else float("nan"),
+        "p50_from_stamp_ms": percentile_ms(raw, 50) if raw else float("nan"),
         "p99_from_stamp_ms": percentile_ms(raw, 99) if raw else float("nan"),
         "rss_mb": rss,
         "last_rejection": d.get("last_rejection", ""),
@@ -147,30 +179,46 @@ def _results(got: dict, opens: list, start: int, n: int, rss: list[float]) -> di
 
 
 def scene_multi_producer(args, model: str, work: Path) -> int:
+    codes = [("this checkout", REPO_ROOT)] + ([("--against", Path(args.against).resolve())] if args.against else [])
     print(
         f"multi-producer scene: 3 producer processes (planner, perception, hmi), {args.mp_rate:.0f} messages/s "
-        f"combined, jitter 0..{args.jitter_ms:g} ms per message, {args.duration:g} s per run",
+        f"combined, jitter 0..{args.jitter_ms:g} ms per message, {args.duration:g} s per run; "
+        f"state file: {'on' if args.state_file else 'off'}; CPU hogs: {args.cpu_hog}; "
+        f"node callback p99: not exposed by the node yet; load average {load_average()}",
         flush=True,
     )
-    for std_msgs in (False, True):
-        what = "std_msgs topics (stamped on arrival)" if std_msgs else "typed interaction/events"
-        r = run_multi_producer(f"{args.namespace}_{'std' if std_msgs else 'typed'}", model, args, work, std_msgs)
-        # Decision ids count the decisions the node opened: once one contributor 'scooter' is
-        # rejected they no longer name the k-th decision sent, so latency is only meaningful
-        # when every decision got its recommendation.
-        timing = (
-            f"send-to-recommendation p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms "
-            f"(stamp-to-recommendation p99 {r['p99_from_stamp_ms']:.2f} ms)"
-            if r["decisions_without_recommendation"] == 0
-            else "latency n/a (decisions lost)"
-        )
-        print(
-            f"{what}: {r['messages']} messages, valid rejected {r['rejected']} (too old {r['too_old']}), "
-            f"never processed {r['lost']}; decisions {r['decisions']}, without a recommendation "
-            f"{r['decisions_without_recommendation']}; {timing}; "
-            f"node RSS {' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB; load average {os.getloadavg()[0]:.1f}",
-            flush=True,
-        )
-        if r["rejected"]:
-            print(f"  last rejection: {r['last_rejection']}", flush=True)
+    interfaces = {"typed": (False,), "std": (True,), "both": (False, True)}[args.interfaces]
+    with cpu_hogs(args.cpu_hog):
+        for round_ in range(args.rounds):
+            for label, code in codes:
+                for std_msgs in interfaces:
+                    ns = f"{args.namespace}_{'std' if std_msgs else 'typed'}_{round_}_{len(label)}"
+                    r = run_multi_producer(ns, model, args, work, std_msgs, code)
+                    _print_run(r, std_msgs, label if args.against else "", code)
     return 0
+
+
+def _print_run(r: dict, std_msgs: bool, label: str, code: Path) -> None:
+    what = "std_msgs topics (stamped on arrival)" if std_msgs else "typed interaction/events"
+    if label:
+        what = f"[{label}: {code}] {what}"
+    # Decision ids count the decisions the node opened: once one contributor 'scooter' is
+    # rejected they no longer name the k-th decision sent, so latency is only meaningful
+    # when every decision got its recommendation.
+    timing = (
+        f"send-to-recommendation p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms; "
+        f"stamp-to-recommendation p50 {r['p50_from_stamp_ms']:.2f} ms, p99 {r['p99_from_stamp_ms']:.2f} ms"
+        if r["decisions_without_recommendation"] == 0
+        else "latency n/a (decisions lost)"
+    )
+    print(
+        f"{what}: {r['messages']} messages, valid rejected {r['rejected']} (too old {r['too_old']}), "
+        f"never processed {r['lost']}; decisions {r['decisions']}, without a recommendation "
+        f"{r['decisions_without_recommendation']}; {timing}; node CPU {r['cpu_s']:.1f} s = "
+        f"{r['cpu_us_per_input']:.0f} us per input; node RSS {' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB; "
+        f"checkpoint (node's diagnostics): {r['checkpoint']}; load average before {r['load_before']}, "
+        f"after {r['load_after']}",
+        flush=True,
+    )
+    if r["rejected"]:
+        print(f"  last rejection: {r['last_rejection']}", flush=True)

@@ -182,6 +182,9 @@ def role_mp_subscriber(args) -> int:
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and not (sub.get_publisher_count() and recs and diag):
         spinner.spin_once(timeout_sec=0.01)
+    params = _node_parameters(
+        node, spinner, contract.node_path(args.namespace), ("executor", "state_file", "model_file")
+    )
     print(json.dumps({"ready": True}), flush=True)
     recs.clear()
     last, count = time.monotonic() + 60, 0
@@ -192,10 +195,28 @@ def role_mp_subscriber(args) -> int:
     settle = time.monotonic() + 2.5  # two more diagnostics periods: the final counters
     while time.monotonic() < settle:
         spinner.spin_once(timeout_sec=0.05)
-    Path(args.out).write_text(json.dumps({"recs": recs, "diag": diag}))
+    Path(args.out).write_text(json.dumps({"recs": recs, "diag": diag, "params": params}))
     node.destroy_node()
     _rclpy.try_shutdown()
     return 0
+
+
+def _node_parameters(node, spinner, node_path: str, names: tuple[str, ...]) -> dict:
+    """The values the running node holds for ``names``, from its ``get_parameters`` service
+    (what the bench prints is then what the node runs with, not what it was asked for)."""
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    client = node.create_client(GetParameters, f"{node_path}/get_parameters")
+    deadline = time.monotonic() + 30
+    while not client.service_is_ready() and time.monotonic() < deadline:
+        spinner.spin_once(timeout_sec=0.05)
+    future = client.call_async(GetParameters.Request(names=list(names)))
+    while not future.done() and time.monotonic() < deadline:
+        spinner.spin_once(timeout_sec=0.05)
+    if not future.done():
+        return {}
+    return {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)}
 
 
 ROLES = {

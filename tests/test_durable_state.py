@@ -168,24 +168,32 @@ def test_legacy_checkpoint_is_migrated_as_the_first_snapshot(tmp_path):
     path = tmp_path / "belief.json"
     state = {"belief_wt": [0.5, 0.5], "timeline": {"history": []}}
     write_checkpoint(path, state)
+    legacy = {"kind": "wbt_ros/belief_checkpoint", "schema_version": 1, **state}  # returned as parsed
     store, got = _reopen(path)
-    assert got.migrated and got.snapshot == state and got.records == []
+    assert got.migrated and got.snapshot == legacy and got.records == []
     store.append(*_records(0, 3))
     store.commit()
     store.close()
     store, got = _reopen(path)  # still the legacy file, plus the journal after it
-    assert got.migrated and got.snapshot == state and got.records == _records(0, 3)
-    store.snapshot({**state, "n": 3})
+    assert got.migrated and got.snapshot == legacy and got.records == _records(0, 3)
+    store.snapshot({**legacy, "n": 3})
     store.close()
     store, got = _reopen(path)
-    assert not got.migrated and got.snapshot == {**state, "n": 3} and got.records == []
+    assert not got.migrated and got.snapshot == {**legacy, "n": 3} and got.records == []
     store.close()
     assert path.read_bytes().startswith(b'{"kind":"wbt_ros/durable_snapshot"')
 
 
 @pytest.mark.parametrize(
     "content",
-    [b"not json", b'{"kind": "something else"}', b'{"kind": "wbt_ros/belief_checkpoint", "schema_version": 9}', b"[1]"],
+    [
+        b"not json",
+        b'{"kind": "something else"}',
+        b'{"kind": "wbt_ros/belief_checkpoint", "schema_version": 9}',
+        b"[1]",
+        b'{"kind": "wbt_ros/belief_checkpoint", "schema_version": 1, "x": NaN}',
+        b"[" * 100000 + b"]" * 100000,
+    ],
 )
 def test_a_foreign_state_file_is_refused_with_one_line(tmp_path, content):
     path = tmp_path / "state.json"

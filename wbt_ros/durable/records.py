@@ -66,6 +66,19 @@ def encode_payload(record: dict[str, Any], max_bytes: int = MAX_RECORD_BYTES) ->
     return FRAME.pack(len(payload), zlib.crc32(length + payload)) + payload
 
 
+def _not_json(name: str) -> Any:
+    raise ValueError(f"{name} is not JSON")
+
+
+def parse_json(data: bytes) -> Any:
+    """Strict JSON (no NaN/Infinity, which ``json.dumps(allow_nan=False)`` never writes);
+    ValueError with the type and a bounded message for anything else, deep nesting included."""
+    try:
+        return json.loads(data.decode("utf-8"), parse_constant=_not_json)
+    except Exception as exc:  # noqa: BLE001 -- RecursionError, UnicodeDecodeError, ...: all "not JSON"
+        raise ValueError(f"{exc.__class__.__name__}: {' '.join(str(exc).split())[:200]}") from None
+
+
 @dataclass
 class Scan:
     """What :func:`scan` found: the parsed records, where the valid part ends, and how many
@@ -92,8 +105,8 @@ def scan(data: bytes, where: str, max_bytes: int = MAX_RECORD_BYTES, max_tail: i
             length = FRAME.unpack_from(data, pos)[0]
             body = data[pos + FRAME_BYTES : pos + FRAME_BYTES + length]
             try:
-                records.append(json.loads(body))
-            except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+                records.append(parse_json(body))
+            except ValueError as exc:
                 raise JournalCorrupt(
                     f"{where}: record {len(records)} at byte {pos} checks but is not JSON ({exc})"
                 ) from None

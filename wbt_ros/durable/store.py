@@ -23,8 +23,10 @@ applied twice.  A crash before the snapshot's rename leaves the old snapshot and
 journal, both intact.  Restart = snapshot + the records of the journal after it.
 
 Migration: a ``PATH`` holding the single-file checkpoint of ``engine/checkpoint.py`` (kind
-``wbt_ros/belief_checkpoint``) is read as the first snapshot (generation -1): its document,
-less ``kind`` and ``schema_version``, is exactly the state dict a snapshot holds.  It is
+``wbt_ros/belief_checkpoint``) is read as the first snapshot (generation -1), its document
+returned as parsed.  The node's snapshots are that same document (``{"kind":
+"wbt_ros/belief_checkpoint", "schema_version": 1, **Timeline.state_dict()}``), so one
+validation (``engine.checkpoint_document.validate_checkpoint``) serves both.  It is
 rewritten in the new format at the first :meth:`DurableState.snapshot`.
 
 This layer checks bytes, not meaning: it returns parsed documents and records, and the
@@ -45,7 +47,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .records import HEADER_BYTES, MAX_RECORD_BYTES, JournalCorrupt, decode_header, encode_header, encode_payload, scan
+from .records import (
+    HEADER_BYTES,
+    MAX_RECORD_BYTES,
+    JournalCorrupt,
+    decode_header,
+    encode_header,
+    encode_payload,
+    parse_json,
+    scan,
+)
 
 SNAPSHOT_KIND = "wbt_ros/durable_snapshot"
 SNAPSHOT_SCHEMA = 1
@@ -161,20 +172,20 @@ class DurableState:
         where = str(self.path)
         line, sep, body = data.partition(b"\n")
         try:
-            head = json.loads(line) if sep else None
-        except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+            head = parse_json(line) if sep else None
+        except ValueError:
             head = None
         if isinstance(head, dict) and head.get("kind") == SNAPSHOT_KIND:
             return self._snapshot_body(head, body, where), head["covers_generation"], False
         try:
-            legacy = json.loads(data)
-        except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-            raise JournalCorrupt(f"{where}: neither a snapshot nor a checkpoint ({exc.__class__.__name__})") from None
+            legacy = parse_json(data)
+        except ValueError as exc:
+            raise JournalCorrupt(f"{where}: neither a snapshot nor a checkpoint ({exc})") from None
         if not isinstance(legacy, dict) or legacy.get("kind") != LEGACY_CHECKPOINT_KIND:
             raise JournalCorrupt(f"{where}: neither a wbt_ros snapshot nor a wbt_ros belief checkpoint")
         if legacy.get("schema_version") != 1:
             raise JournalCorrupt(f"{where}: checkpoint schema {legacy.get('schema_version')!r}, expected 1")
-        return {k: v for k, v in legacy.items() if k not in ("kind", "schema_version")}, -1, True
+        return legacy, -1, True
 
     def _snapshot_body(self, head: dict, body: bytes, where: str) -> dict[str, Any]:
         if head.get("schema_version") != SNAPSHOT_SCHEMA:
@@ -185,9 +196,9 @@ class DurableState:
         if len(body) != fields[1] or zlib.crc32(body) != fields[2]:
             raise JournalCorrupt(f"{where}: snapshot body does not match its header (length or checksum)")
         try:
-            state = json.loads(body)
-        except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-            raise JournalCorrupt(f"{where}: snapshot body is not JSON ({exc.__class__.__name__})") from None
+            state = parse_json(body)
+        except ValueError as exc:
+            raise JournalCorrupt(f"{where}: snapshot body is not JSON ({exc})") from None
         if not isinstance(state, dict):
             raise JournalCorrupt(f"{where}: snapshot body is not a JSON object")
         return state
