@@ -204,19 +204,26 @@ class DurableState:
         return state
 
     # -- writing --------------------------------------------------------------------------
+    def encode(self, records: list[dict[str, Any]]) -> bytes:
+        """The framed bytes of ``records`` (thread-free: a caller may encode on its own thread
+        and hand the bytes to :meth:`append_encoded`); ValueError (one line) if one is not plain
+        JSON or exceeds ``max_record_bytes``."""
+        return b"".join(encode_payload(r, self.limits.max_record_bytes) for r in records)
+
     def append(self, *records: dict[str, Any]) -> None:
         """Buffer ``records`` for the next :meth:`commit`.  All or none: ValueError (one line)
         if one is not plain JSON or exceeds a bound, and nothing is buffered."""
-        frames = [encode_payload(r, self.limits.max_record_bytes) for r in records]
-        size = sum(len(f) for f in frames)
-        if len(self._pending) + size > self.limits.max_pending_bytes:
+        self.append_encoded(self.encode(list(records)), len(records))
+
+    def append_encoded(self, frames: bytes, count: int) -> None:
+        """Buffer ``count`` records framed by :meth:`encode`; ValueError past ``max_pending_bytes``."""
+        if len(self._pending) + len(frames) > self.limits.max_pending_bytes:
             raise ValueError(
-                f"journal: {len(self._pending) + size} bytes appended without a commit, cap "
+                f"journal: {len(self._pending) + len(frames)} bytes appended without a commit, cap "
                 f"{self.limits.max_pending_bytes}"
             )
-        for f in frames:
-            self._pending += f
-        self._pending_records += len(frames)
+        self._pending += frames
+        self._pending_records += count
 
     def commit(self) -> int:
         """One write + fdatasync of everything appended since the last commit (group commit).
