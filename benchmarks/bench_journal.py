@@ -20,8 +20,10 @@ Prints, per store: µs per commit (p50, p99, max), records/s achieved, bytes the
 handed to ``write`` and bytes it caused to be written to storage (``/proc/self/io``), per
 record; then the cost of one snapshot of a 250-entry reorder history (a real
 ``Timeline.state_dict()``), written and the journal truncated (SQLite: one transaction), over
-``--snapshots`` repetitions.  Stores alternate ``--rounds`` times (the machine is shared).
-The load average is printed before and after.  Not a test.
+``--snapshots`` repetitions; then the journal behind ``GroupCommitter`` (its own thread): the
+caller's cost per group and the time until the group is durable.  Stores alternate
+``--rounds`` times (the machine is shared).  The load average is printed before and after.
+Not a test.
 """
 
 from __future__ import annotations
@@ -135,6 +137,37 @@ def run_commits(store, records: list[dict], rate: float, rng: np.random.Generato
     }
 
 
+def run_committer(work: Path, records: list[dict], rate: float, rng: np.random.Generator) -> dict:
+    """The same groups through ``GroupCommitter``: what the executor pays per wake-up (framing
+    and queueing: ``submit``) and how long until the group is durable (its ``then`` runs)."""
+    from wbt_ros.durable import GroupCommitter
+
+    store = DurableState(work / "state.json")
+    store.recover()
+    committer = GroupCommitter(store, max_queued_bytes=8 << 20)
+    submit_ns, durable_ns = [], []
+    pos, start = 0, time.perf_counter()
+    while pos < len(records):
+        group = records[pos : pos + int(rng.integers(5, 21))]
+        pause = start + (pos + len(group)) / rate - time.perf_counter()
+        if pause > 0:
+            time.sleep(pause)
+        t = time.perf_counter_ns()
+        committer.submit(group, lambda ok, t=t: durable_ns.append(time.perf_counter_ns() - t))
+        submit_ns.append(time.perf_counter_ns() - t)
+        pos += len(group)
+    committer.close()
+    sub, dur = np.asarray(submit_ns) / 1e3, np.asarray(durable_ns) / 1e6
+    return {
+        "groups": len(submit_ns),
+        "flushes": store.commits,
+        "submit_p50_us": float(np.percentile(sub, 50)),
+        "submit_p99_us": float(np.percentile(sub, 99)),
+        "durable_p50_ms": float(np.percentile(dur, 50)),
+        "durable_p99_ms": float(np.percentile(dur, 99)),
+    }
+
+
 def history_state(n: int = 250) -> dict:
     """A real ``Timeline.state_dict()`` with ``n`` events in the reorder history."""
     from wbt_ros.engine import BeliefTracker, CompiledModel
@@ -202,6 +235,15 @@ def main() -> int:
             f"{r['write_bytes_per_record']:.0f} bytes written, {r['storage_bytes_per_record']:.0f} to storage; "
             f"snapshot p50 {s['p50_ms']:.2f} ms (max {s['max_ms']:.2f}), {s['write_bytes']:.0f} bytes written, "
             f"{s['storage_bytes']:.0f} to storage",
+            flush=True,
+        )
+    for _ in range(args.rounds):
+        with tempfile.TemporaryDirectory(dir=args.dir) as work:
+            c = run_committer(Path(work), records, args.rate, np.random.default_rng(1))
+        print(
+            f"journal + GroupCommitter: {c['groups']} groups in {c['flushes']} flushes; the caller's "
+            f"submit p50 {c['submit_p50_us']:.0f} us, p99 {c['submit_p99_us']:.0f} us per group; submit to "
+            f"durable p50 {c['durable_p50_ms']:.2f} ms, p99 {c['durable_p99_ms']:.2f} ms",
             flush=True,
         )
     print(f"load average after: {_load()}", flush=True)
