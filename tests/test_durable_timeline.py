@@ -1,0 +1,125 @@
+"""Restart = snapshot + journal gives the uninterrupted run's timeline bit for bit: a
+node-like writer process (tests/timeline_writer.py) driving a reordered stream is killed with
+SIGKILL at 20 random points; after each restart the state equals an in-process run of the same
+inputs, and every input reported committed is there.  (The same through the ROS node, real
+rclpy, is issue 18 item 4, once the node journals.)"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from wbt_ros.durable import DurableState, JournalCorrupt, Recovered
+from wbt_ros.durable.timeline_log import advance_record, apply_record, insert_record, restore, snapshot_document
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timeline_writer import fresh_timeline, stream  # noqa: E402
+
+WRITER = Path(__file__).resolve().parent / "timeline_writer.py"
+
+
+def _reference(n: int):
+    """The uninterrupted run over the first ``n`` inputs (in process)."""
+    tl = fresh_timeline()
+    for se, now_ns in stream()[:n]:
+        apply_record(tl, insert_record(se, now_ns))
+    return tl
+
+
+def _state(tl) -> str:
+    return json.dumps(tl.state_dict(), sort_keys=True)  # floats by repr: equal text = equal bits
+
+
+def _recovered(path: Path):
+    store = DurableState(path)
+    got = store.recover()
+    store.close()
+    tl = fresh_timeline()
+    restore(tl, got, str(path))
+    n = got.records[-1]["i"] + 1 if got.records else (got.snapshot or {}).get("test_inputs", 0)
+    return tl, n, got
+
+
+def test_kill_9_at_20_points_of_a_reordered_stream_restarts_bit_identical(tmp_path):
+    path = tmp_path / "state.json"
+    rng = random.Random(20)
+    committed, snapshots_seen, mid_stream = 0, 0, 0
+    for kill in range(20):
+        proc = subprocess.Popen([sys.executable, str(WRITER), str(path)], stdout=subprocess.PIPE, text=True)
+        assert proc.stdout is not None
+        assert int(proc.stdout.readline().split()[1]) >= committed
+        deadline = time.monotonic() + rng.uniform(0.05, 0.4)
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line or line.startswith("done"):
+                break
+            committed = int(line.split()[1])
+        os.kill(proc.pid, signal.SIGKILL)
+        for line in proc.stdout:
+            if line.startswith("committed"):
+                committed = int(line.split()[1])
+        proc.wait()
+        tl, n, got = _recovered(path)
+        snapshots_seen += got.snapshot is not None
+        mid_stream += 0 < n < len(stream())
+        assert n >= committed, f"kill {kill}: input {committed - 1} was committed, restart has {n}"
+        assert _state(tl) == _state(_reference(n)), f"kill {kill}: restart after {n} inputs differs"
+        committed = n
+        if n == len(stream()):
+            break
+    proc = subprocess.run([sys.executable, str(WRITER), str(path)], capture_output=True, text=True, timeout=300)
+    assert proc.stdout.strip().endswith("done")
+    tl, n, _ = _recovered(path)
+    assert n == len(stream()) and snapshots_seen > 0 and mid_stream >= 5
+    final = _reference(n)
+    assert tl.tracker.belief.wt.tobytes() == final.tracker.belief.wt.tobytes()
+    assert tl.tracker.belief.wo.tobytes() == final.tracker.belief.wo.tobytes()
+    assert tl.reorders == final.reorders > 0  # the stream really was reordered
+
+
+def test_advance_and_reset_records_replay(tmp_path):
+    inputs = stream(200)
+    live = fresh_timeline()
+    records = []
+    for k, (se, now_ns) in enumerate(inputs):
+        rec = insert_record(se, now_ns)
+        apply_record(live, rec)
+        records.append(rec)
+        if k == 120:
+            records.append({"op": "reset"})
+            apply_record(live, records[-1])
+    records.append(advance_record(inputs[-1][1] + 20 * 10**9))  # a decision timeout fires
+    apply_record(live, records[-1])
+    again = fresh_timeline()
+    restore(again, Recovered(None, records), "test")
+    assert _state(again) == _state(live) and live.fold.timeouts + live.tracker.events_processed > 0
+
+
+@pytest.mark.parametrize(
+    "bad", [{"op": "frob"}, {"op": "insert"}, {"op": "insert", "event": {"kind": "X"}, "now_ns": 1}]
+)
+def test_a_record_that_cannot_be_replayed_is_one_line(bad):
+    tl = fresh_timeline()
+    with pytest.raises(JournalCorrupt) as exc:
+        restore(tl, Recovered(None, [insert_record(*stream(1)[0]), bad]), "state.json.journal")
+    assert "record 1 cannot be replayed" in str(exc.value) and "\n" not in str(exc.value)
+    assert tl.tracker.events_processed == 0
+
+
+def test_the_snapshot_is_the_checkpoint_document():
+    from wbt_ros.engine.checkpoint import CHECKPOINT_KIND
+
+    tl = _reference(100)
+    doc = snapshot_document(tl)
+    assert doc["kind"] == CHECKPOINT_KIND and doc["schema_version"] == 1
+    again = fresh_timeline()
+    again.load_state(doc)
+    assert _state(again) == _state(tl)
