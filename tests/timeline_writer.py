@@ -4,7 +4,7 @@
 
 Drives a ``Timeline`` with :func:`stream` (a reordered stream: stamps 1 ms apart, arrival up
 to 50 ms late, the receive clock = arrival), as the node would: per wake-up of 1-20 inputs,
-insert each, journal each call, one commit; a snapshot every 25 wake-ups.  On start it
+insert each, journal each call, one commit (paced at ~1,000 inputs/s); a snapshot every 150 inputs.  On start it
 restores snapshot + journal and continues with the next input.  Prints ``committed N`` (inputs
 0..N-1 durable) after every commit and ``done`` at the end of the stream.
 """
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import random
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -62,9 +63,10 @@ def main(path: str) -> int:
     restore(timeline, got, path)
     done = got.records[-1]["i"] + 1 if got.records else (got.snapshot or {}).get("test_inputs", 0)
     print(f"recovered {done}", flush=True)
-    rng, inputs, wakeups = random.Random(done), stream(), 0
+    rng, inputs = random.Random(done), stream()
     while done < len(inputs):
         group = inputs[done : done + rng.randrange(1, 21)]
+        time.sleep(len(group) / 1000)  # the inputs of one wake-up arrive at ~1,000/s
         records = []
         for k, (se, now_ns) in enumerate(group):
             try:
@@ -76,8 +78,7 @@ def main(path: str) -> int:
         store.commit()
         done += len(group)
         print(f"committed {done}", flush=True)  # the node would publish the group's outputs here
-        wakeups += 1
-        if wakeups % 25 == 0:
+        if done // 150 != (done - len(group)) // 150:  # every 150 inputs, whichever process
             store.snapshot({**snapshot_document(timeline), "test_inputs": done})
     print("done", flush=True)
     return 0
