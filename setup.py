@@ -42,7 +42,7 @@ EXTRAS = {
     # Independent checks of our packaging: colcon builds the workspace (rosbag2 and ros2cli have no
     # wheels; rosbags, which the bag tests also read the bags with, comes with 'bags').
     "interop": ["colcon-common-extensions"],
-    "test": ["pytest>=8"],
+    "test": ["pytest>=8", "hypothesis>=6"],
     # Lint and type check (.ci/lint, run by .ci/run before the tests); pinned so a release cannot fail CI.
     "dev": ["ruff==0.17.7", "mypy==2.4.1", "types-PyYAML==6.0.12.20261206"],
 }
@@ -81,7 +81,7 @@ setup(
     python_requires=">=3.11",
     packages=find_packages(include=["wbt_ros", "wbt_ros.*", "msg_adapters", "msg_adapters.*"]),
     # the report's prose (wbt report), read with importlib.resources like wbt_ros/shipped/
-    package_data={"wbt_ros.fitting": ["templates/*.md"]},
+    package_data={"wbt_ros.fitting.report": ["templates/*.md"]},
     install_requires=["numpy>=1.26", "PyYAML>=6"],  # the engine's runtime needs only these two
     extras_require=EXTRAS,
     data_files=[
