@@ -123,3 +123,30 @@ def test_the_snapshot_is_the_checkpoint_document():
     again = fresh_timeline()
     again.load_state(doc)
     assert _state(again) == _state(tl)
+
+
+def test_snapshots_and_legacy_checkpoints_pass_the_checkpoint_validation(tmp_path):
+    from wbt_ros.engine.checkpoint import write_checkpoint
+    from wbt_ros.engine.checkpoint_document import validate_checkpoint
+
+    live = _reference(300)
+    fp = live.tracker.compiled.fingerprint
+    legacy = tmp_path / "belief.json"
+    write_checkpoint(legacy, live.state_dict())  # the single-file checkpoint of today's node
+    store = DurableState(legacy)
+    got = store.recover()
+    assert got.migrated
+    records = [insert_record(se, now) for se, now in stream()[300:400]]
+    store.append(*records)
+    store.commit()
+    store.snapshot(snapshot_document(_reference(400)))
+    store.close()
+    for_each = []
+    for recovered in (got, DurableState(legacy).recover()):
+        tl = fresh_timeline()
+        restore(tl, recovered, str(legacy), lambda doc: validate_checkpoint(doc, fp, str(legacy)))
+        if recovered is got:
+            for rec in records:
+                apply_record(tl, rec)
+        for_each.append(_state(tl))
+    assert for_each == [_state(_reference(400))] * 2
