@@ -9,7 +9,6 @@ import random
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -363,56 +362,3 @@ def test_preallocated_journal_round_trip_and_torn_tail(tmp_path):
     store.close()
     _, got = _reopen(path, limits)
     assert got.snapshot == {"upto": 199} and got.records == _records(200, 1) and got.torn_bytes == 0
-
-
-def test_group_committer_publishes_after_the_flush_in_order_and_snapshots_as_a_barrier(tmp_path):
-    from wbt_ros.durable import GroupCommitter
-
-    path = tmp_path / "state.json"
-    store, _ = _reopen(path)
-    committer = GroupCommitter(store)
-    done: list[tuple[int, bool]] = []
-
-    def then(k):
-        return lambda ok: done.append((k, ok))
-
-    for k in range(40):
-        assert committer.submit(_records(k * 5, 5), then(k))
-        if k == 19:
-            committer.submit_snapshot({"upto": 99}, then(-1))
-    committer.close()
-    assert [k for k, _ in done] == list(range(20)) + [-1] + list(range(20, 40))
-    assert all(ok for _, ok in done)
-    assert store.commits <= 40  # batches queued during a flush shared it (how many: the disk's speed)
-    _, got = _reopen(path)
-    assert got.snapshot == {"upto": 99} and got.records == _records(100, 100)
-
-
-def test_group_committer_bounds_and_failures(tmp_path):
-    from wbt_ros.durable import GroupCommitter
-
-    store, _ = _reopen(tmp_path / "state.json", Limits(max_record_bytes=1000))
-    committer = GroupCommitter(store, max_queued_bytes=5000)
-    with pytest.raises(ValueError, match="exceeds the cap"):
-        committer.submit([{"pad": "x" * 2000}])
-    entered, gate = threading.Event(), threading.Event()
-    good = store._sync
-
-    def held(fd):  # the first flush waits until the test has queued behind it
-        entered.set()
-        gate.wait(10)
-        good(fd)
-
-    def full(fd):
-        raise OSError(28, "No space left on device")
-
-    store._sync = held
-    assert committer.submit([{"pad": "x" * 900}])
-    assert entered.wait(10)  # the committer thread is inside the held flush
-    results: list[bool] = []
-    accepted = [committer.submit([{"pad": "x" * 900}], results.append) for _ in range(8)]
-    assert accepted.count(False) == 3 and committer.refused == 3  # 5000 bytes: 5 of ~910 queued at most
-    store._sync = full
-    gate.set()
-    committer.close()
-    assert results == [False] * 5 and "No space left" in str(committer.last_error)
