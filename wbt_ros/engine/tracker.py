@@ -26,16 +26,13 @@ from ..model.definition import ACTION_STATES, N_BINS, YIELD, previous_intention_
 from ..model.discretize import likert_to_bin
 from ..model.model_file import WBTModel
 from . import belief as B
-from .checkpoint import CheckpointError
+from .agent_table import AgentTable
 from .decision import Recommendation, check_objective, recommend
 from .events import CONTRIBUTORS, Contributor, Event, Reset, RiderIntention, RiderReport, RobotAction, ScooterAction
 from .kernels import N_JOINT, CompiledModel
 from .lookahead import Planning, recommend_ahead
 from .report_likelihood import ReportLikelihood
-
-IDLE, ROBOT_TURN, DECISION_OPEN = "idle", "robot_turn", "decision_open"
-#: Agent id of the other road user when a producer names none (the dyadic case).
-DEFAULT_AGENT = ""
+from .tracker_state import DECISION_OPEN, DEFAULT_AGENT, IDLE, ROBOT_TURN, parse_tracker_state  # noqa: F401 -- re-exported
 
 
 class EventRejected(ValueError):
@@ -103,7 +100,7 @@ class BeliefTracker:
         #: prior, or what unnamed events made of it, and becomes the first named agent's).
         self.agent: str | None = None
         #: wO of every agent other than the focused one (its wO is ``belief.wo``).
-        self.others: dict[str, np.ndarray] = {}
+        self.others: AgentTable = AgentTable()
 
     @property
     def agent_ids(self) -> list[str]:
@@ -116,16 +113,18 @@ class BeliefTracker:
         return self.others.get(agent, self.compiled.prior_wo)
 
     def focus(self, agent: str) -> None:
-        """Make ``agent`` the focused other road user (a new one starts from the prior wO)."""
+        """Make ``agent`` the focused other road user (a new one starts from the prior wO).
+
+        ``others`` is changed in place (journaled, see :mod:`.agent_table`): O(1) whatever the
+        number of road users tracked."""
         if agent == self.agent:
             return
         if self.agent is None:
             self.agent = agent
             return
-        others = dict(self.others)
+        others = self.others
         others[self.agent] = self.belief.wo
         wo = others.pop(agent, None)
-        self.others = others
         self.belief = B.Belief(self.belief.wt, self.compiled.prior_wo.copy() if wo is None else wo)
         self.agent = agent
 
@@ -133,7 +132,7 @@ class BeliefTracker:
         """Stop tracking ``agent`` (not the focused one)."""
         if agent == self.agent:
             raise ValueError("cannot forget the focused agent")
-        self.others = {k: v for k, v in self.others.items() if k != agent}
+        self.others.pop(agent, None)
 
     @property
     def context(self) -> int:
@@ -292,14 +291,15 @@ class BeliefTracker:
 
     # -- persistence --------------------------------------------------------------------
     def snapshot(self) -> tuple:
-        """Cheap and complete: beliefs are immutable, ``others`` is replaced, never mutated."""
+        """Cheap and complete: beliefs are immutable; ``others`` is kept as (table, mark) and
+        rewound by :meth:`restore` (restore only ever goes back in time)."""
         return (
             self.belief,
             self.phase,
             self.intention,
             self.events_processed,
             self.agent,
-            self.others,
+            (self.others, self.others.mark()),
             self.previous_intention,
         )
 
@@ -310,77 +310,43 @@ class BeliefTracker:
             self.intention,
             self.events_processed,
             self.agent,
-            self.others,
+            (others, mark),
             self.previous_intention,
         ) = snap
+        others.undo_to(mark)
+        self.others = others
 
-    def state_dict(self) -> dict[str, Any]:
-        """JSON-ready state: restoring it reproduces every later output exactly.
+    def state_dict(self, snap: tuple | None = None) -> dict[str, Any]:
+        """JSON-ready state (of ``snap``, an earlier :meth:`snapshot`, if given; the tracker is
+        unchanged): restoring it reproduces every later output exactly.
 
         ``previous_intention`` is written only for models whose intention depends on it, so
         checkpoints of the paper's model keep their old form.
         """
+        belief, phase, intention, count, agent, (table, mark), previous = snap or self.snapshot()
+        others = table.as_of(mark)
         out = {
             "model_fingerprint": self.compiled.fingerprint,
-            "wt": self.belief.wt.tolist(),  # repr round-trips float64 exactly
-            "wo": self.belief.wo.tolist(),
-            "phase": self.phase,
-            "intention": self.intention,
-            "events_processed": self.events_processed,
-            "agent": self.agent,
-            "others": {k: v.tolist() for k, v in sorted(self.others.items())},
+            "wt": belief.wt.tolist(),  # repr round-trips float64 exactly
+            "wo": belief.wo.tolist(),
+            "phase": phase,
+            "intention": intention,
+            "events_processed": count,
+            "agent": agent,
+            "others": {k: v.tolist() for k, v in sorted(others.items())},
         }
         if self.compiled.uses_previous_intention:
-            out["previous_intention"] = self.previous_intention
+            out["previous_intention"] = previous
         return out
 
-    def load_state(self, state: dict[str, Any], where: str = "checkpoint") -> None:
+    def load_state(self, state: dict[str, Any], where: str = "checkpoint", max_agents: int | None = None) -> None:
         """Validate fully, then commit; raise CheckpointError naming the fault."""
-        if state.get("model_fingerprint") != self.compiled.fingerprint:
-            raise CheckpointError(f"{where}: written for another model (fingerprint mismatch)")
-        try:
-            wt = np.asarray(state["wt"], dtype=float)
-            wo = np.asarray(state["wo"], dtype=float)
-            phase, intention, count = state["phase"], state["intention"], state["events_processed"]
-            previous = state.get("previous_intention")
-        except (KeyError, TypeError, ValueError) as exc:
-            raise CheckpointError(f"{where}: missing or malformed field ({exc})") from None
-        for name, arr, size in (("wt", wt, N_JOINT), ("wo", wo, N_BINS)):
-            if arr.shape != (size,) or not np.isfinite(arr).all() or (arr < 0).any() or abs(arr.sum() - 1) > 1e-9:
-                raise CheckpointError(f"{where}: belief '{name}' is not a probability vector of length {size}")
-        if (
-            phase not in (IDLE, ROBOT_TURN, DECISION_OPEN)
-            or intention not in (None, 0, 1)
-            or (intention is not None and phase != DECISION_OPEN)
-            or not isinstance(count, int)
-            or count < 0
-            or previous not in (None, 0, 1)
-        ):
-            raise CheckpointError(f"{where}: inconsistent protocol state")
-        agent, others_raw = state.get("agent", DEFAULT_AGENT), state.get("others", {})
-        if (
-            not (agent is None or isinstance(agent, str))
-            or not isinstance(others_raw, dict)
-            or (agent is None and others_raw)
-        ):
-            raise CheckpointError(f"{where}: malformed agent table")
-        others = {}
-        for name, vec in others_raw.items():
-            try:
-                arr = np.asarray(vec, dtype=float)
-            except (TypeError, ValueError):
-                arr = np.zeros(0)
-            if (
-                not isinstance(name, str)
-                or name == agent
-                or arr.shape != (N_BINS,)
-                or not np.isfinite(arr).all()
-                or (arr < 0).any()
-                or abs(arr.sum() - 1) > 1e-9
-            ):
-                raise CheckpointError(f"{where}: wO of agent {name!r} is not a probability vector of length {N_BINS}")
-            others[name] = arr
-        self.belief = B.Belief(wt, wo)
+        belief, phase, intention, count, agent, others, previous = self.parse_state(state, where, max_agents)
+        self.belief = belief
         self.phase, self.intention, self.events_processed = phase, intention, count
-        self.agent, self.others = agent, others
+        self.agent, self.others = agent, AgentTable(others)
         self.previous_intention = previous
+
+    def parse_state(self, state: Any, where: str = "checkpoint", max_agents: int | None = None) -> tuple:
+        """The checked values of a :meth:`state_dict` (nothing is changed); CheckpointError if bad."""
+        return parse_tracker_state(self.compiled.fingerprint, state, where, max_agents)
