@@ -59,8 +59,11 @@ def test_typed_bag_with_clock_and_use_sim_time_ends_at_the_offline_belief(name, 
                 str(BAG_DIR / name),
                 "--live",
                 "--clock",
+                # at rate 1 the reorder window (0.25 s of bag time) is 0.25 s of wall time: a
+                # message the loaded machine delivers after a later /clock tick still fits in it
+                # (at rate 4 it was 62 ms of wall time; one CI run under load missed it by 0.051 s of bag time)
                 "--rate",
-                "4",
+                "1",
                 "--namespace",
                 ns,
                 "--wait",

@@ -129,7 +129,9 @@ def test_recording_again_live_gives_the_golden(tmp_path):
     pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here")
     from wbt_ros.bags.output_recording import record_node_outputs
 
-    bag = record_node_outputs(tmp_path / NAME)
+    # rate 1: the bag's 0.25 s reorder window is 0.25 s of wall time, room for a loaded machine's
+    # delivery lag behind /clock (the committed recording was made at the tool's default, 4)
+    bag = record_node_outputs(tmp_path / NAME, rate=1.0)
     golden = json.loads(golden_path(BAG).read_text(encoding="utf-8"))
     assert values_differ(recorded_outputs(bag), golden) == []
 
