@@ -294,46 +294,32 @@ def replay_offline(
     )
     result.rows.append(state_row(tracker, 0, 0.0, "", "", "prior", outcome=Outcome(True, True)))
     for n, item in enumerate(inputs, 1):
-        msg = item.message
-        text = message_text(msg.value)
-        time_s = (msg.log_time - start) / 1e9
-        try:
-            if item.relative_topic == EVENTS:
-                se = stamped_event_from_message(msg.value)
-            else:
-                se = StampedEvent(
-                    msg.log_time, event_from_message(item.relative_topic, msg.value), producer=item.relative_topic
-                )
-            inserted = timeline.insert(se, msg.log_time)
-        except (InvalidMessage, EventTooOld, EventRejected) as exc:
-            result.rows.append(state_row(tracker, n, time_s, item.relative_topic, text, "rejected", str(exc)))
-            continue
-        if inserted.duplicate:
-            result.rows.append(
-                state_row(
-                    tracker,
-                    n,
-                    time_s,
-                    item.relative_topic,
-                    text,
-                    "duplicate",
-                    "same stamp, content and producer as an earlier event",
-                )
-            )
-        elif inserted.pending is not None:
-            # std_msgs inputs are stamped with their log time: nothing later can go before them,
-            # so not fitting is final (as before).  Typed ones are held: a late event may fix them.
-            status = "held" if item.relative_topic == EVENTS else "rejected"
-            result.rows.append(
-                state_row(
-                    tracker, n, time_s, item.relative_topic, text, status, inserted.pending, outcome=inserted.outcome
-                )
-            )
-        else:
-            status = "reordered" if inserted.reordered else "accepted"
-            result.rows.append(
-                state_row(tracker, n, time_s, item.relative_topic, text, status, outcome=inserted.outcome)
-            )
+        result.rows.append(_replay_one(timeline, tracker, n, item, (item.message.log_time - start) / 1e9))
     if not inputs:
         result.warnings.append(f"{bag.path}: no messages on the node's input topics")
     return result
+
+
+def _replay_one(timeline: Timeline, tracker: BeliefTracker, n: int, item: Any, time_s: float) -> ReplayRow:
+    """Insert one input message at its log time; the row saying what became of it (s from the first input)."""
+    msg = item.message
+    text = message_text(msg.value)
+    topic = item.relative_topic
+    try:
+        if topic == EVENTS:
+            se = stamped_event_from_message(msg.value)
+        else:
+            se = StampedEvent(msg.log_time, event_from_message(topic, msg.value), producer=topic)
+        inserted = timeline.insert(se, msg.log_time)
+    except (InvalidMessage, EventTooOld, EventRejected) as exc:
+        return state_row(tracker, n, time_s, topic, text, "rejected", str(exc))
+    if inserted.duplicate:
+        why = "same stamp, content and producer as an earlier event"
+        return state_row(tracker, n, time_s, topic, text, "duplicate", why)
+    if inserted.pending is not None:
+        # std_msgs inputs are stamped with their log time: nothing later can go before them,
+        # so not fitting is final (as before).  Typed ones are held: a late event may fix them.
+        status = "held" if topic == EVENTS else "rejected"
+        return state_row(tracker, n, time_s, topic, text, status, inserted.pending, outcome=inserted.outcome)
+    status = "reordered" if inserted.reordered else "accepted"
+    return state_row(tracker, n, time_s, topic, text, status, outcome=inserted.outcome)

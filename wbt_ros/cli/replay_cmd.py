@@ -70,6 +70,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--force", action="store_true", help="overwrite --out and --plot")
     p.add_argument("--quiet", action="store_true", help="offline: do not print the table")
+    _add_live_arguments(p)
+
+
+def _add_live_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``--live`` (publishing to a running node)."""
     p.add_argument("--live", action="store_true", help="publish the input messages to the ROS graph instead")
     p.add_argument(
         "--rate",
@@ -124,9 +129,13 @@ def run(args) -> int:
     if args.live:
         return _run_live(args, bag)
 
+    return _run_offline(args, bag)
+
+
+def _run_offline(args, bag) -> int:
     # imported on use: keeps numpy, mcap ('bags' extra) out of `wbt --help`
+    from ..bags.mcap_io import BagError
     from ..bags.replay import replay_offline
-    from ..bags.replay_table import table, write_result
     from ..model import load_model
 
     model = load_model(args.model)
@@ -145,6 +154,15 @@ def run(args) -> int:
         raise CLIError(str(exc)) from None
     except ValueError as exc:  # decision settings
         raise CLIError(str(exc)) from None
+    _write_outputs(args, result)
+    return 0
+
+
+def _write_outputs(args, result) -> None:
+    """The table (unless --quiet), the notes, --out and --plot of an offline replay."""
+    # imported on use: keeps numpy out of `wbt --help`
+    from ..bags.replay_table import table, write_result
+
     for warning in result.warnings:
         print(f"wbt replay: warning: {warning}", file=sys.stderr)
     if not args.quiet:
@@ -168,7 +186,6 @@ def run(args) -> int:
 
         for path in plot_trip(result, args.plot, force=args.force):
             print(f"wrote {path}", file=sys.stderr)
-    return 0
 
 
 def _run_live(args, bag) -> int:

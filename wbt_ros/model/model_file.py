@@ -180,6 +180,30 @@ def validate_tensor(where: str, spec: CPDSpec, values: Any) -> np.ndarray:
 
 def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
     """Validate a parsed model document and build the model (raises ModelFileError)."""
+    version, metadata, sections = _check_header(data, where)
+    cpds: dict[str, dict[str, np.ndarray]] = {}
+    families: dict[str, dict] = {}
+    for section, specs in SECTIONS.items():
+        given = sections.get(section)
+        if not isinstance(given, Mapping):
+            raise ModelFileError(f"{where}: missing section '{section}'")
+        expected = {s.variable for s in specs if s.fitted}
+        extra = set(given) - expected
+        if extra:
+            raise ModelFileError(f"{where}: {section}: unknown CPD(s) {_names(extra)} (expected {sorted(expected)})")
+        cpds[section] = {}
+        for spec in specs:
+            if not spec.fitted:
+                continue
+            table, family = _read_cpd(f"{where}: {section}", section, spec, given.get(spec.variable), version)
+            cpds[section][spec.variable] = table
+            if family is not None:
+                families[f"{section}/{spec.variable}"] = family
+    return WBTModel(cpds=cpds, metadata=dict(metadata), families=families)
+
+
+def _check_header(data: Any, where: str) -> tuple[int, Mapping, Mapping]:
+    """The document's kind and schema version, its metadata and its ``cpds`` sections, checked."""
     if not isinstance(data, Mapping):
         raise ModelFileError(f"{where}: not a model file (top level is not a mapping)")
     if data.get("kind") != KIND:
@@ -199,51 +223,40 @@ def model_from_dict(data: Any, where: str = "<model>") -> WBTModel:
     unknown = set(sections) - set(SECTIONS)
     if unknown:
         raise ModelFileError(f"{where}: unknown section(s) {_names(unknown)} (expected {list(SECTIONS)})")
-    cpds: dict[str, dict[str, np.ndarray]] = {}
-    families: dict[str, dict] = {}
-    for section, specs in SECTIONS.items():
-        given = sections.get(section)
-        if not isinstance(given, Mapping):
-            raise ModelFileError(f"{where}: missing section '{section}'")
-        expected = {s.variable for s in specs if s.fitted}
-        extra = set(given) - expected
-        if extra:
-            raise ModelFileError(f"{where}: {section}: unknown CPD(s) {_names(extra)} (expected {sorted(expected)})")
-        cpds[section] = {}
-        for spec in specs:
-            if not spec.fitted:
-                continue
-            entry = given.get(spec.variable)
-            loc = f"{where}: {section}"
-            if not isinstance(entry, Mapping):
-                raise ModelFileError(f"{loc}: missing CPD {spec.variable}")
-            parents = entry.get("parents", []) or []
-            allowed = (spec,) + (ALTERNATIVE_SPECS.get((section, spec.variable), ()) if version >= 2 else ())
-            chosen = next((s for s in allowed if isinstance(parents, list) and parents == list(s.parents)), None)
-            if chosen is None:
-                expected_parents = " or ".join(str(list(s.parents)) for s in allowed)
-                given = parents if isinstance(parents, list) else type(parents).__name__
-                raise ModelFileError(
-                    f"{loc}: CPD {spec.variable}: parents {str(given)[:200]}, expected {expected_parents} in this order"
-                )
-            if "values" not in entry:
-                raise ModelFileError(f"{loc}: CPD {spec.variable}: missing 'values'")
-            cpds[section][spec.variable] = validate_tensor(loc, chosen, entry["values"])
-            if "family" in entry:
-                family = entry["family"]
-                used = family.get("parents", []) if isinstance(family, Mapping) else None
-                if (
-                    version < 2
-                    or not isinstance(family, Mapping)
-                    or not isinstance(family.get("family"), str)
-                    or not (isinstance(used, list) and all(isinstance(p, str) for p in used))
-                ):
-                    raise ModelFileError(
-                        f"{loc}: CPD {spec.variable}: 'family' must be a mapping with a 'family' "
-                        "name and, if given, a list of 'parents' names (schema_version 2)"
-                    )
-                families[f"{section}/{spec.variable}"] = dict(family)
-    return WBTModel(cpds=cpds, metadata=dict(metadata), families=families)
+    return int(version), metadata, sections
+
+
+def _read_cpd(loc: str, section: str, spec: Any, entry: Any, version: int) -> tuple[np.ndarray, dict | None]:
+    """One CPD entry: its table (parents in one of the allowed orders) and its family record, if any."""
+    if not isinstance(entry, Mapping):
+        raise ModelFileError(f"{loc}: missing CPD {spec.variable}")
+    parents = entry.get("parents", []) or []
+    allowed = (spec,) + (ALTERNATIVE_SPECS.get((section, spec.variable), ()) if version >= 2 else ())
+    chosen = next((s for s in allowed if isinstance(parents, list) and parents == list(s.parents)), None)
+    if chosen is None:
+        expected_parents = " or ".join(str(list(s.parents)) for s in allowed)
+        shown = parents if isinstance(parents, list) else type(parents).__name__
+        raise ModelFileError(
+            f"{loc}: CPD {spec.variable}: parents {str(shown)[:200]}, expected {expected_parents} in this order"
+        )
+    if "values" not in entry:
+        raise ModelFileError(f"{loc}: CPD {spec.variable}: missing 'values'")
+    table = validate_tensor(loc, chosen, entry["values"])
+    if "family" not in entry:
+        return table, None
+    family = entry["family"]
+    used = family.get("parents", []) if isinstance(family, Mapping) else None
+    if (
+        version < 2
+        or not isinstance(family, Mapping)
+        or not isinstance(family.get("family"), str)
+        or not (isinstance(used, list) and all(isinstance(p, str) for p in used))
+    ):
+        raise ModelFileError(
+            f"{loc}: CPD {spec.variable}: 'family' must be a mapping with a 'family' "
+            "name and, if given, a list of 'parents' names (schema_version 2)"
+        )
+    return table, dict(family)
 
 
 def _names(keys) -> str:
