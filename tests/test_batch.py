@@ -8,7 +8,7 @@ from wbt_ros.engine import batch as BT
 from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.model import load_model
 from wbt_ros.model.model_file import random_model
-from wbt_ros.paths import DEFAULT_MODEL
+from wbt_ros.paths import DEFAULT_MODEL, SELECTED_MODEL
 
 
 def random_trips(rng, n, k_max, p_report=0.2, p_intention=0.5):
@@ -47,13 +47,29 @@ def tracker_run(model, ev, row, objective, cost, sd):
     return tr, means, eus
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def ip_model(rng, concentration=0.7):
+    """A random model whose intention depends on the previous stated intention (schema 2)."""
+    model = random_model(rng, concentration=concentration)
+    model.cpds["r_dbn"]["i[k]"] = rng.dirichlet(np.full(2, concentration), size=(6, 3)).transpose(2, 0, 1)
+    return model
+
+
+def model_for(seed, rng):
+    """Seed 0: the paper's model; 1-3 random; 4-5 random with ip; 6 the shipped selected model."""
+    if seed == 0:
+        return load_model(DEFAULT_MODEL)
+    if seed == 6:
+        return load_model(SELECTED_MODEL)
+    return ip_model(rng) if seed in (4, 5) else random_model(rng, concentration=0.7)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5, 6])
 @pytest.mark.parametrize("objective,cost", [("wellbeing", 0.0), ("trust", 0.0), ("tradeoff", 0.13)])
 def test_batched_filter_equals_belief_tracker_per_trip(seed, objective, cost):
     rng = np.random.default_rng(seed)
-    model = random_model(rng, concentration=0.7) if seed else load_model(DEFAULT_MODEL)
+    model = model_for(seed, rng)
     cm = CompiledModel.from_model(model)
-    sd = [0.5, 0.0, 1.3, 0.5][seed]
+    sd = [0.5, 0.0, 1.3, 0.5, 0.7, 0.0, 0.5][seed]
     ev = random_trips(rng, 40, 12)
     if sd == 0.0:  # exact reports may contradict each other: at most one report per trip
         rep = ev.kind == BT.REPORT
@@ -65,6 +81,7 @@ def test_batched_filter_equals_belief_tracker_per_trip(seed, objective, cost):
         tr, means, eus = tracker_run(model, ev, row, objective, cost, sd)
         np.testing.assert_allclose(out.wt[row], tr.belief.wt, rtol=0, atol=1e-12)
         np.testing.assert_allclose(out.wo[row], tr.belief.wo, rtol=0, atol=1e-12)
+        assert out.context[row] == (tr.context if cm.uses_previous_intention else 0)
         got = np.stack([out.mean_w[row], out.mean_t[row], out.mean_wo[row]], axis=1)[: len(means)]
         np.testing.assert_allclose(got, np.array(means), rtol=0, atol=1e-12)
         assert np.isnan(out.mean_w[row, len(means) :]).all()
@@ -80,7 +97,7 @@ def test_partitions_concatenate_to_the_whole_run():
     ev = random_trips(rng, 101, 9)
     whole = BT.filter_trips(cm, ev, "tradeoff", 0.2)
     parts = [BT.filter_trips(cm, ev.take(idx), "tradeoff", 0.2) for idx in np.array_split(np.arange(101), 4)]
-    for field in ("mean_w", "mean_t", "mean_wo", "eu", "wt", "wo"):
+    for field in ("mean_w", "mean_t", "mean_wo", "eu", "wt", "wo", "context"):
         # to rounding only: BLAS may block a product differently for another number of rows
         np.testing.assert_allclose(
             np.concatenate([getattr(p, field) for p in parts]), getattr(whole, field), rtol=0, atol=1e-14
@@ -113,3 +130,53 @@ def test_contradicting_exact_reports_name_the_trip():
     ev = BT.TripEvents.build([[BT.REPORT, BT.REPORT], [BT.REPORT, BT.REPORT]], report_w=[[1.0, 7.0], [4.0, 4.0]])
     with pytest.raises(BT.BatchEvidenceError, match=r"trip\(s\) \[0\]"):
         BT.filter_trips(cm, ev, report_likelihood=ReportLikelihood(0.0))
+
+
+def test_batched_steps_with_a_previous_intention_equal_the_trackers_steps():
+    """condition_on_intention, scooter_step, expected_utilities and next_context per row, ip states 0..2."""
+    from wbt_ros.engine import belief as B
+    from wbt_ros.engine.decision import expected_utilities
+
+    rng = np.random.default_rng(31)
+    cm = CompiledModel.from_model(ip_model(rng))
+    n = 30
+    wt, wo = rng.dirichlet(np.ones(36), size=n), rng.dirichlet(np.ones(6), size=n)
+    ctx, inten, act = rng.integers(0, 3, n), rng.integers(-1, 2, n), rng.integers(0, 2, n)
+    b = BT.condition_on_intention(cm, wt, inten, ctx)
+    eu = BT.expected_utilities(cm, b, wo, "tradeoff", 0.2, inten, None, ctx)
+    nwt, nwo = BT.scooter_step(cm, b, wo, act, inten, None, ctx)
+    after = BT.next_context(cm, ctx, inten)
+    for r in range(n):
+        i = None if inten[r] < 0 else int(inten[r])
+        one = B.Belief(wt[r], wo[r])
+        if i is not None:
+            one = B.condition_on_intention(cm, one, i, int(ctx[r]))
+        np.testing.assert_allclose(b[r], one.wt, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(eu[r], expected_utilities(cm, one, "tradeoff", 0.2, i, int(ctx[r])), atol=1e-15)
+        step = B.scooter_step(cm, one, int(act[r]), i, int(ctx[r]))
+        np.testing.assert_allclose(nwt[r], step.wt, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(nwo[r], step.wo, rtol=0, atol=1e-15)
+        assert after[r] == (ctx[r] if i is None else i + 1)
+    paper = CompiledModel.from_model(load_model(DEFAULT_MODEL))
+    assert (BT.next_context(paper, ctx, inten) == 0).all()  # one context: the paper's products unchanged
+
+
+def test_a_start_context_is_the_trips_previous_intention():
+    """filter_trips from (wt, wo, ip) equals the tracker that has seen that intention stated."""
+    rng = np.random.default_rng(8)
+    model = ip_model(rng)
+    cm = CompiledModel.from_model(model)
+    ev = BT.TripEvents.build([[BT.SCOOTER, BT.ROBOT, BT.SCOOTER]], [[1, 0, 0]], [[-1, -1, 1]])
+    tr = BeliefTracker(model)
+    tr.scooter_event(0, intention=1)  # ip = yield
+    start = (tr.belief.wt[None], tr.belief.wo[None], np.array([tr.context]))
+    out = BT.filter_trips(cm, ev, start=start)
+    tr2, _, eus = tracker_run(model, ev, 0, "wellbeing", 0.0, 0.5)
+    for e in (Contributor("scooter"), ScooterAction(1), Contributor("robot"), RobotAction(0)):
+        tr.apply(e)
+    tr.apply(Contributor("scooter"))
+    tr.apply(RiderIntention(1))
+    np.testing.assert_allclose(out.eu[0, 2], tr.recommend().expected_utility, rtol=0, atol=1e-12)
+    assert not np.allclose(out.eu[0, 2], eus[-1][1])  # from "none" it differs: the start context counts
+    with pytest.raises(ValueError, match="start context"):
+        BT.filter_trips(cm, ev, start=(*start[:2], np.array([3])))

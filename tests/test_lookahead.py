@@ -1,4 +1,5 @@
-"""Look-ahead decisions: exact against brute-force enumeration of every policy tree; H = 1 is today's rule."""
+"""Look-ahead decisions: exact against brute-force enumeration of every policy tree (models with and
+without the previous stated intention ``ip``); H = 1 is today's rule."""
 
 import itertools
 
@@ -11,7 +12,7 @@ from wbt_ros.engine import lookahead as L
 from wbt_ros.engine.decision import recommend
 from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction
 from wbt_ros.model import load_model
-from wbt_ros.model.definition import BIN_VALUES
+from wbt_ros.model.definition import BIN_VALUES, previous_intention_state
 from wbt_ros.model.model_file import random_model
 from wbt_ros.paths import DEFAULT_MODEL
 
@@ -51,7 +52,8 @@ def policy_trees(plan, h, j):
         yield dict(zip(keys, choice))
 
 
-def evaluate(cm, tree, b, h, j, plan, objective, cost):
+def evaluate(cm, tree, b, h, j, plan, objective, cost, ctx=0):
+    """Expected utility of ``tree`` from belief ``b`` whose previous stated intention is ``ctx`` (ip state)."""
     if h == 0:
         return 0.0
     ps = plan.p_scooter_at(j)
@@ -63,36 +65,49 @@ def evaluate(cm, tree, b, h, j, plan, objective, cost):
             total += (
                 (1 - ps)
                 * q
-                * (utility(nb, objective, cost, False) + evaluate(cm, sub, nb, h - 1, j + 1, plan, objective, cost))
+                * (
+                    utility(nb, objective, cost, False)
+                    + evaluate(cm, sub, nb, h - 1, j + 1, plan, objective, cost, ctx)
+                )
             )
         else:
             if key is None:
                 p, bi = 1.0, b
             else:
-                p_yes = B.p_intention_yield(cm, b)
+                p_yes = B.p_intention_yield(cm, b, ctx)
                 p = p_yes if key == 1 else 1 - p_yes
-                bi = B.condition_on_intention(cm, b, key)
-            nb = B.scooter_step(cm, bi, action, key)
+                bi = B.condition_on_intention(cm, b, key, ctx)
+            nb = B.scooter_step(cm, bi, action, key, ctx)
+            nctx = ctx if key is None else previous_intention_state(key)
             total += (
                 ps
                 * p
                 * (
                     utility(nb, objective, cost, action == 1)
-                    + evaluate(cm, sub, nb, h - 1, j + 1, plan, objective, cost)
+                    + evaluate(cm, sub, nb, h - 1, j + 1, plan, objective, cost, nctx)
                 )
             )
     return total
 
 
-def brute_force_q(cm, b, objective, cost, intention, plan):
+def brute_force_q(cm, b, objective, cost, intention, plan, ctx=0):
     q = np.zeros(2)
     trees = list(policy_trees(plan, plan.horizon - 1, 1))
+    after = ctx if intention is None else previous_intention_state(intention)
     for a in (0, 1):
-        nb = B.scooter_step(cm, b, a, intention)
+        nb = B.scooter_step(cm, b, a, intention, ctx)
         q[a] = utility(nb, objective, cost, a == 1) + max(
-            evaluate(cm, t, nb, plan.horizon - 1, 1, plan, objective, cost) for t in trees
+            evaluate(cm, t, nb, plan.horizon - 1, 1, plan, objective, cost, after) for t in trees
         )
     return q
+
+
+def ip_model(rng, concentration=0.8):
+    """A random model whose intention depends on the previous stated intention (schema 2)."""
+    model = random_model(rng, concentration=concentration)
+    model.cpds["r_dbn"]["i[k]"] = rng.dirichlet(np.full(2, concentration), size=(6, 3)).transpose(2, 0, 1)
+    assert model.uses_previous_intention
+    return model
 
 
 def random_belief(rng):
@@ -109,20 +124,54 @@ PLANS = [
 ]
 
 
+@pytest.mark.parametrize("ip", [False, True], ids=["paper-intention", "ip-intention"])
 @pytest.mark.parametrize("plan", PLANS, ids=lambda p: p.describe())
 @pytest.mark.parametrize("objective,cost", [("wellbeing", 0.0), ("trust", 0.0), ("tradeoff", 0.17)])
-def test_expectimax_equals_brute_force_over_every_policy_tree(plan, objective, cost):
-    rng = np.random.default_rng(hash((plan.horizon, plan.intentions, objective, plan.schedule)) % 2**32)
-    cm = CompiledModel.from_model(random_model(rng, concentration=0.8))
-    for intention in (None, 0, 1):
-        b = random_belief(rng)
+def test_expectimax_equals_brute_force_over_every_policy_tree(plan, objective, cost, ip):
+    rng = np.random.default_rng(hash((plan.horizon, plan.intentions, objective, plan.schedule, ip)) % 2**32)
+    cm = CompiledModel.from_model(ip_model(rng) if ip else random_model(rng, concentration=0.8))
+    for ctx in (0, 1, 2) if ip else (0,):
+        for intention in (None, 0, 1):
+            b = random_belief(rng)
+            if intention is not None:
+                b = B.condition_on_intention(cm, b, intention, ctx)
+            want = brute_force_q(cm, b, objective, cost, intention, plan, ctx)
+            i = -1 if intention is None else intention
+            got = L.lookahead_utilities(cm, b.wt, b.wo, objective, cost, i, plan, ctx)[0]
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+            rec = L.recommend_ahead(cm, b, objective, cost, intention, plan, ctx)
+            assert rec.action == (1 if want[1] >= want[0] else 0)
+
+
+def test_the_previous_intention_changes_the_plan_of_an_ip_model():
+    """The ip context is used, not ignored: the same belief under another ip state plans differently."""
+    rng = np.random.default_rng(17)
+    cm = CompiledModel.from_model(ip_model(rng, concentration=0.5))
+    plan = L.Planning(3, p_scooter=0.5, intentions="marginalised")
+    b = random_belief(rng)
+    qs = [L.lookahead_utilities(cm, b.wt, b.wo, "wellbeing", 0.0, -1, plan, c)[0] for c in (0, 1, 2)]
+    assert np.abs(qs[1] - qs[2]).max() > 1e-4 and np.abs(qs[0] - qs[1]).max() > 1e-4
+
+
+@pytest.mark.parametrize("intentions", ["marginalised", "stated"])
+def test_tracker_plans_with_its_previous_stated_intention(intentions):
+    """H > 1 on an ip model in the tracker: its recommendation is the brute force from its own ip state."""
+    rng = np.random.default_rng(23)
+    model = ip_model(rng)
+    cm = CompiledModel.from_model(model)
+    plan = L.Planning(3, schedule=("robot", "scooter"), p_robot_yield=0.4, intentions=intentions)
+    tr = BeliefTracker(model, "tradeoff", 0.1, planning=plan)
+    for step in range(8):
+        tr.apply(Contributor("scooter"))
+        intention = None if step % 3 == 2 else int(rng.integers(2))
         if intention is not None:
-            b = B.condition_on_intention(cm, b, intention)
-        want = brute_force_q(cm, b, objective, cost, intention, plan)
-        got = L.lookahead_utilities(cm, b.wt, b.wo, objective, cost, -1 if intention is None else intention, plan)[0]
-        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
-        rec = L.recommend_ahead(cm, b, objective, cost, intention, plan)
-        assert rec.action == (1 if want[1] >= want[0] else 0)
+            tr.apply(RiderIntention(intention))
+        want = brute_force_q(cm, tr.belief, "tradeoff", 0.1, intention, plan, tr.context)
+        np.testing.assert_allclose(tr.recommend().expected_utility, want, rtol=0, atol=1e-12)
+        tr.apply(ScooterAction(int(rng.integers(2))))
+        tr.apply(Contributor("robot"))
+        tr.apply(RobotAction(int(rng.integers(2))))
+    assert tr.context != 0
 
 
 def test_batched_rows_equal_single_beliefs():
@@ -213,22 +262,16 @@ def test_schedule_text():
         L.parse_schedule("robot,bus")
 
 
-def test_lookahead_and_batch_refuse_a_model_with_previous_intention_context():
-    """The expectimax and the batched filter carry no ip[k] state: refused, not silently wrong."""
-    from wbt_ros.engine import batch
-    from wbt_ros.engine.kernels import CompiledModel
-    from wbt_ros.engine.lookahead import Planning
-    from wbt_ros.engine.tracker import BeliefTracker
-    from wbt_ros.model import load_model
+def test_the_shipped_models_plan_ahead():
+    """Every shipped model runs wherever the paper's does: H = 3 in the tracker, from every ip state."""
     from wbt_ros.paths import SELECTED_MODEL
 
-    cm = CompiledModel.from_model(load_model(SELECTED_MODEL))
-    if not cm.uses_previous_intention:
-        pytest.skip("the shipped selected model does not use the previous intention")
-    BeliefTracker(cm)  # horizon 1 works
-    with pytest.raises(ValueError, match="previous stated intention"):
-        BeliefTracker(cm, planning=Planning(horizon=2))
-    with pytest.raises(ValueError, match="previous stated intention"):
-        BeliefTracker(cm).set_planning(Planning(horizon=3))
-    with pytest.raises(ValueError, match="previous stated intention"):
-        batch.check_batchable(cm)
+    for path in (DEFAULT_MODEL, SELECTED_MODEL):
+        model = load_model(path)
+        cm = CompiledModel.from_model(model)
+        plan = L.Planning(3, schedule=("robot", "scooter"), intentions="stated")
+        tr = BeliefTracker(model, "wellbeing", planning=plan)
+        tr.scooter_event(0, intention=0)
+        tr.apply(Contributor("scooter"))
+        want = brute_force_q(cm, tr.belief, "wellbeing", 0.0, None, plan, tr.context)
+        np.testing.assert_allclose(tr.recommend().expected_utility, want, rtol=0, atol=1e-12)

@@ -303,19 +303,15 @@ def test_a_state_file_in_a_missing_directory_is_refused_and_no_directory_is_crea
     assert not (tmp_path / "no").exists()
 
 
-def test_look_ahead_the_model_cannot_plan_exactly_is_refused_and_nothing_changes(wired, tmp_path):
+def test_look_ahead_with_the_selected_model_is_accepted(wired, tmp_path):
     """planning_horizon > 1 with a model whose intention depends on the previous stated intention
-    (the shipped selected model) is refused with the reason, and so is switching to that model
-    while a look-ahead is set; the old settings and the belief stay."""
-    from wbt_ros.engine.kernels import CompiledModel
-    from wbt_ros.model import load_model
+    (the shipped selected model): accepted at run time, both orders (tests/test_node_planning.py
+    checks its outputs against the engine)."""
     from wbt_ros.paths import SELECTED_MODEL
 
-    if not CompiledModel.from_model(load_model(SELECTED_MODEL)).uses_previous_intention:
-        pytest.skip("the shipped selected model does not use the previous intention")
     node, driver = wired()
     [result] = driver.probe.set_parameters(model_file=str(SELECTED_MODEL))
     assert result.successful
     [result] = driver.probe.set_parameters(planning_horizon=2)
-    assert not result.successful and "previous stated intention" in result.reason
-    assert node.get_parameter("planning_horizon").value == 1 and node.tracker.planning.horizon == 1
+    assert result.successful and node.tracker.planning.horizon == 2
+    assert node.tracker.compiled.uses_previous_intention

@@ -74,3 +74,31 @@ def test_planning_parameter_checks_are_pure():
     assert check_value("planning_horizon", 3) is None
     assert "must be in [1, 6]" in check_value("planning_horizon", 9)
     assert check_value("planning_schedule", "scooter") is None
+
+
+def test_the_selected_model_plans_ahead_in_the_node(node_factory, probe_factory):
+    """The shipped second model (its intention depends on the previous stated intention) with
+    planning_horizon 3: the node publishes exactly the engine's look-ahead, from its own ip state."""
+    from ros_fixtures import engine_for
+
+    from wbt_ros.model import load_model
+    from wbt_ros.paths import SELECTED_MODEL
+
+    model = load_model(SELECTED_MODEL)
+    ns = unique_namespace()
+    probe = probe_factory(ns)
+    node_factory(
+        ns,
+        model_file=str(SELECTED_MODEL),
+        diagnostics_period_s=0.1,
+        planning_horizon=3,
+        planning_schedule="robot,scooter",
+        planning_intentions="stated",
+    )
+    tracker = engine_for(model)
+    tracker.set_planning(Planning(3, schedule=("robot", "scooter"), intentions="stated"))
+    driver = Driver(probe, tracker)
+    driver.start()
+    driver.run(script(np.random.default_rng(21), 14))
+    driver.check_recommendation()
+    assert tracker.context != 0  # the run stated intentions: the ip state was in play

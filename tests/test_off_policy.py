@@ -10,6 +10,7 @@ pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not insta
 
 from wbt_ros.cli import main
 from wbt_ros.engine import CompiledModel
+from wbt_ros.engine.events import Contributor, RiderIntention
 from wbt_ros.fitting.off_policy import OPEConfig, decisions_of, evaluate_policies, outcome_model
 from wbt_ros.fitting.synthetic import sample_event_log
 from wbt_ros.model import load_model
@@ -146,3 +147,90 @@ def test_sequential_doubly_robust_trip_end_recovers_the_true_value(synthetic):
             assert abs(est["wis"]["mean"] - truth[n]) < 0.03, (name, outcome, est["wis"], truth[n])
             # DR uses the model where IS only reweights: its interval is the narrower
             assert est["dr"]["ci_high"] - est["dr"]["ci_low"] < est["is"]["ci_high"] - est["is"]["ci_low"]
+
+
+def _ip_model(seed):
+    from wbt_ros.model.model_file import random_model
+
+    rng = np.random.default_rng(seed)
+    model = random_model(rng, concentration=0.7)
+    model.cpds["r_dbn"]["i[k]"] = rng.dirichlet(np.full(2, 0.7), size=(6, 3)).transpose(2, 0, 1)
+    assert model.uses_previous_intention
+    return model
+
+
+def test_off_policy_paths_carry_the_previous_stated_intention(synthetic):
+    """Node beliefs, the outcome model and the policies' inputs of a model with ip equal the tracker's."""
+    from wbt_ros.engine import BeliefTracker
+    from wbt_ros.engine import belief as B
+    from wbt_ros.engine.decision import expected_utilities
+    from wbt_ros.fitting.off_policy import model_contexts, node_beliefs
+
+    _, df, _ = synthetic
+    df = df[df["participant"].isin(df["participant"].unique()[:40])]
+    model = _ip_model(3)
+    cm = CompiledModel.from_model(model)
+    dec, (kind, action, intention) = decisions_of(df)
+    wt, wo = node_beliefs(cm, kind, action, intention, dec)
+    ctx = model_contexts(cm, dec)
+    assert (ctx > 0).any()
+    q = outcome_model(cm, dec, np.arange(len(dec.trip)), wt)
+    for j in range(len(dec.trip)):
+        r, k = dec.trip[j], dec.k[j]
+        tr = BeliefTracker(model)
+        for kk in range(k + 1):
+            if kind[r, kk] == 1:
+                tr.robot_action(int(action[r, kk]))
+            elif kind[r, kk] == 2 and kk < k:
+                tr.scooter_event(int(action[r, kk]), None if intention[r, kk] < 0 else int(intention[r, kk]))
+        assert tr.context == ctx[j]
+        i = None if intention[r, k] < 0 else int(intention[r, k])
+        tr.apply(Contributor("scooter"))
+        if i is not None:
+            tr.apply(RiderIntention(i))
+        np.testing.assert_allclose(wt[j], tr.belief.wt, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(wo[j], tr.belief.wo, rtol=0, atol=1e-12)
+        if dec.w_prev[j] >= 0 and dec.t_prev[j] >= 0:
+            s = np.zeros(36)
+            s[dec.w_prev[j] * 6 + dec.t_prev[j]] = 1.0
+            b = B.Belief(s, wo[j])
+            if i is not None:
+                b = B.condition_on_intention(cm, b, i, int(ctx[j]))
+            want = expected_utilities(cm, b, "wellbeing", 0.0, i, int(ctx[j]))
+            np.testing.assert_allclose(q["wellbeing"][j], want, rtol=0, atol=1e-12)
+
+
+def test_trip_end_model_of_an_ip_model_rolls_the_intention_forward_with_its_context(synthetic):
+    """_Trip.q for always-yield on a two-decision trip against the belief steps by hand."""
+    from wbt_ros.engine import batch
+    from wbt_ros.engine import belief as B
+    from wbt_ros.fitting.off_policy import _arrays, policy_probability
+    from wbt_ros.fitting.off_policy_trip import _Trip
+
+    _, df, _ = synthetic
+    model = _ip_model(4)
+    cm = CompiledModel.from_model(model)
+    _, kind, action, intention, w, t = _arrays(df)
+    pi = policy_probability("always-yield", cm, OPEConfig())
+    checked = 0
+    for r in range(30):
+        ks = np.flatnonzero(kind[r] == batch.SCOOTER)
+        if len(ks) != 2 or intention[r, ks[0]] < 0 or intention[r, ks[1]] < 0:
+            continue
+        trip = _Trip(cm, pi, kind[r], action[r], intention[r], ks)
+        s = np.random.default_rng(r).dirichlet(np.ones(36))
+        wt, wo = trip.node_belief_before(0)
+        i0 = int(intention[r, ks[0]])
+        got = trip.q(0, s, wt, wo, i0, 1)
+        x = B.scooter_step(cm, B.condition_on_intention(cm, B.Belief(s, wo[0]), i0, 0), 1, i0, 0)
+        for k in range(ks[0] + 1, ks[1]):
+            x = B.robot_step(cm, x, int(action[r, k]))
+        ctx1 = i0 + 1
+        want = np.zeros(2)
+        for i1 in (0, 1):
+            p = B.p_intention_yield(cm, x, ctx1) if i1 == 1 else 1 - B.p_intention_yield(cm, x, ctx1)
+            y = B.scooter_step(cm, B.condition_on_intention(cm, x, i1, ctx1), 1, i1, ctx1)
+            want += p * np.array([y.w @ BIN_VALUES, y.t @ BIN_VALUES])
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+        checked += 1
+    assert checked > 5

@@ -189,3 +189,89 @@ def test_cli_simulate_bad_arguments_give_one_line(args, match, capsys, tmp_path,
     assert main(["simulate", "--quiet", *args]) == 2
     err = capsys.readouterr().err.strip()
     assert match in err and len(err.splitlines()) == 1
+
+
+def _exact_trip_means(model, objective, plan, n_events, p_robot_yield):
+    """Exact E[mean w over the trip], E[w at the end] and E[yield rate] by enumerating every observable
+    history (robot actions, stated intentions) with the tracker: alternating contributors, robot first.
+
+    The simulated rider is the model and the policy a function of what the node saw, so the node's
+    belief after a history is the exact posterior and its mean the rider's expected state."""
+    from wbt_ros.engine import BeliefTracker
+    from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction
+
+    tracker = BeliefTracker(model, objective, 0.0, planning=plan)
+    totals = {"mean_w": 0.0, "end_w": 0.0, "yields": 0.0}
+
+    def walk(k, p):
+        if k == n_events:
+            totals["end_w"] += p * tracker.summary().mean_w
+            return
+        saved = tracker.snapshot()
+        if k % 2 == 0:
+            for a, q in ((0, 1 - p_robot_yield), (1, p_robot_yield)):
+                tracker.restore(saved)
+                tracker.apply(Contributor("robot"))
+                tracker.apply(RobotAction(a))
+                totals["mean_w"] += p * q * tracker.summary().mean_w / n_events
+                walk(k + 1, p * q)
+        else:
+            tracker.apply(Contributor("scooter"))
+            p_yes = tracker.summary().p_intention_yield
+            opened = tracker.snapshot()
+            for i, q in ((0, 1 - p_yes), (1, p_yes)):
+                tracker.restore(opened)
+                tracker.apply(RiderIntention(i))
+                action = tracker.recommend().action
+                tracker.apply(ScooterAction(action))
+                totals["yields"] += p * q * action / (n_events // 2)
+                totals["mean_w"] += p * q * tracker.summary().mean_w / n_events
+                walk(k + 1, p * q)
+        tracker.restore(saved)
+
+    walk(0, 1.0)
+    return totals
+
+
+def _ip_random_model(seed):
+    model = random_model(np.random.default_rng(seed), concentration=0.6)
+    p_yield = np.array([[0.5, 0.1, 0.9]] * 6) + np.linspace(-0.05, 0.05, 6)[:, None]
+    model.cpds["r_dbn"]["i[k]"] = np.stack([1 - p_yield, p_yield])
+    return model
+
+
+@pytest.mark.parametrize(
+    "which,policy,objective",
+    [
+        ("selected", "lookahead-h3", "wellbeing"),
+        ("selected", "cim-wellbeing", "wellbeing"),
+        ("ip-random", "lookahead-h2", "trust"),
+        ("paper", "lookahead-h3", "wellbeing"),
+    ],
+)
+def test_simulation_equals_exact_enumeration_of_every_history(which, policy, objective):
+    """Rider, filter, ip state and policy together: 60k simulated trips against the exact expectation."""
+    from wbt_ros.engine.lookahead import Planning
+    from wbt_ros.paths import SELECTED_MODEL
+
+    model = {"selected": lambda: load_model(SELECTED_MODEL), "paper": lambda: load_model(DEFAULT_MODEL)}.get(
+        which, lambda: _ip_random_model(4)
+    )()
+    cfg = SimulationConfig(trips=60_000, events=6, p_robot_yield=0.3, objective=objective, horizon=3, seed=2)
+    h = int(policy.rsplit("h", 1)[1]) if policy.startswith("lookahead") else 1
+    plan = Planning(h, 0.5, 0.3, ("robot", "scooter"), "stated")
+    want = _exact_trip_means(model, objective, plan, cfg.events, cfg.p_robot_yield)
+    got = simulate_trips(model, [policy], cfg)[policy]
+    for metric, key in (("mean_w", "mean_w"), ("end_w", "end_w"), ("yield_rate", "yields")):
+        x = got[metric]
+        assert abs(x.mean() - want[key]) < 4.5 * x.std() / np.sqrt(len(x)) + 1e-12, (metric, x.mean(), want[key])
+
+
+def test_the_simulated_rider_draws_its_intention_given_the_previous_stated_one():
+    rider = GenerativeRider.from_model(_ip_random_model(5))
+    rng = np.random.default_rng(0)
+    n = 100_000
+    w = np.full(n, 3)
+    for ctx, p in ((0, 0.5), (1, 0.1), (2, 0.9)):
+        got = rider.intention(w, rng.random(n), np.full(n, ctx)).mean()
+        assert abs(got - (p + np.linspace(-0.05, 0.05, 6)[3])) < 0.01

@@ -173,7 +173,6 @@ def format_results(res: dict) -> list[str]:
 
 def run(args) -> int:
     # imported on use: keeps numpy out of `wbt --help`
-    from ..engine import batch
     from ..engine.kernels import CompiledModel
     from ..engine.lookahead import MAX_HORIZON
     from ..model import load_model
@@ -221,7 +220,6 @@ def run(args) -> int:
     names = policy_names(args.horizon) if args.policies is None else [p.strip() for p in args.policies.split(",")]
     try:
         cm = CompiledModel.from_model(model)
-        batch.check_batchable(cm)
         for name in names:
             make_policy(name, cm, args.objective, args.yield_cost, cfg.planning())
     except ValueError as exc:

@@ -13,14 +13,20 @@ will be known then -- exact expectimax over the belief:
   ``P(i | w[k-1])`` as the tracker does without an intention) or ``stated`` (the rider will
   state one before each later decision: a chance node, and the decision sees it);
 * utilities per event as the objective: ``w``, ``t``, or ``w + wO`` minus ``C`` for every
-  scooter yield (robot events have no cost).  Self-reports are not anticipated.
+  scooter yield (robot events have no cost).  Self-reports are not anticipated;
+* **the previous stated intention** (``ip``, for a model whose intention depends on it, e.g.
+  ``params/selected_model.yaml``): every node of the tree knows it exactly -- it is the last
+  intention stated on the path to it (the open decision's, if stated, else the tracker's), so
+  each node carries its ``ip`` state and its intention likelihoods and not-stated kernels are
+  those of that state.  A model whose intention ignores ``ip`` keeps one context throughout.
 
 Exactness without renormalising: beliefs are carried unnormalised (``P(i) * P(. | i)`` is the
 intention-conditioned belief times its probability) and a value is homogeneous of degree one
 in that mass, so chance nodes are sums and decision nodes maxima of linear terms.  Levels are
 expanded breadth-first with one matrix product per level, so ``H = 3`` costs a handful of
 numpy calls.  ``tests/test_lookahead.py`` checks it against brute-force enumeration of every
-policy tree for ``H = 2, 3``; ``H = 1`` is routed to the myopic rule itself, bit for bit.
+policy tree for ``H = 2, 3`` (random models with and without ``ip``); ``H = 1`` is routed to the
+myopic rule itself, bit for bit.
 """
 
 from __future__ import annotations
@@ -100,11 +106,14 @@ def parse_schedule(text: str) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class _Level:
-    """The branches of one future event, every matrix stacked over branches ``c``."""
+    """The branches of one future event, every matrix stacked over branches ``c``; the rider's
+    matrices have a leading axis over the node's ``ip`` context (length 1 for a model whose
+    intention ignores it)."""
 
-    k_cat: np.ndarray  # (36, C*36) rider kernels (intention likelihood folded in)
-    mass: np.ndarray  # (36, C) row sums: P(intention) factor (1 when none)
-    u_rider: np.ndarray  # (36, C) expected rider utility after the branch
+    k_cat: np.ndarray  # (X, 36, C*36) rider kernels (intention likelihood folded in)
+    mass: np.ndarray  # (X, 36, C) row sums: P(intention) factor (1 when none)
+    u_rider: np.ndarray  # (X, 36, C) expected rider utility after the branch
+    child_ctx: np.ndarray  # (X, C) the ip context of each branch's child
     wo_cat: np.ndarray  # (6, C*6)
     wo_u: np.ndarray  # (6, C) expected wO after the branch
     cost: np.ndarray  # (C,) yield cost paid (tradeoff)
@@ -141,11 +150,13 @@ def _tables(cm: CompiledModel, objective: str, yield_cost: float, plan: Planning
 
 def _build_levels(cm: CompiledModel, objective: str, yield_cost: float, plan: Planning) -> list[_Level]:
     u = T_OF_STATE if objective == "trust" else W_OF_STATE
+    n_ctx = 3 if cm.uses_previous_intention else 1
     out = []
     for j in range(1, plan.horizon):
         ps = plan.p_scooter_at(j)
-        kern: list[np.ndarray] = []  # one rider kernel per branch
-        wok: list[np.ndarray] = []  # its wO kernel
+        kern: list[list[np.ndarray]] = [[] for _ in range(n_ctx)]  # per context: one rider kernel per branch
+        child: list[list[int]] = [[] for _ in range(n_ctx)]  # per context: the ip context after the branch
+        wok: list[np.ndarray] = []  # the branch's wO kernel
         cost: list[float] = []
         singles: list[int] = []  # chance branches (robot actions) and their weights
         single_w: list[float] = []
@@ -154,30 +165,36 @@ def _build_levels(cm: CompiledModel, objective: str, yield_cost: float, plan: Pl
         if ps < 1.0:
             for a, q in ((UNYIELD, 1.0 - plan.p_robot_yield), (YIELD, plan.p_robot_yield)):
                 if q > 0.0:
-                    singles.append(len(kern))
+                    singles.append(len(wok))
                     single_w.append((1.0 - ps) * q)
-                    kern.append(cm.o_joint[a])
+                    for c in range(n_ctx):
+                        kern[c].append(cm.o_joint[a])
+                        child[c].append(c)
                     wok.append(cm.o_other)
                     cost.append(0.0)
         if ps > 0.0:
             groups = [None] if plan.intentions == "marginalised" else [UNYIELD, YIELD]
             for i in groups:
-                pairs.append([len(kern), len(kern) + 1])
+                pairs.append([len(wok), len(wok) + 1])
                 pair_w.append(ps)
                 for a in (UNYIELD, YIELD):
-                    if i is None:
-                        k = cm.r_joint_marg[a]
-                    else:
-                        k = cm.intention_by_state[i][:, None] * cm.r_joint[a, int(i == a)]
-                    kern.append(k)
+                    for c in range(n_ctx):
+                        if i is None:
+                            kern[c].append(cm.r_joint_marg_by_context[c, a])
+                            child[c].append(c)
+                        else:
+                            kern[c].append(cm.intention_by_context[c, i][:, None] * cm.r_joint[a, int(i == a)])
+                            child[c].append(i + 1 if n_ctx > 1 else 0)
                     wok.append(cm.r_other[a])
                     cost.append(yield_cost if a == YIELD else 0.0)
-        kernels, wo_kernels = np.stack(kern), np.stack(wok)
+        kernels = np.stack([np.stack(k) for k in kern])  # (X, C, 36, 36)
+        wo_kernels = np.stack(wok)
         out.append(
             _Level(
-                k_cat=np.concatenate(kern, axis=1),
-                mass=kernels.sum(axis=2).T,
-                u_rider=(kernels @ u).T,
+                k_cat=np.stack([np.concatenate(k, axis=1) for k in kern]),
+                mass=np.swapaxes(kernels.sum(axis=3), 1, 2),
+                u_rider=np.swapaxes(kernels @ u, 1, 2),
+                child_ctx=np.array(child, dtype=np.int64),
                 wo_cat=np.concatenate(wok, axis=1),
                 wo_u=(wo_kernels @ BIN_VALUES).T,
                 cost=np.array(cost),
@@ -190,18 +207,34 @@ def _build_levels(cm: CompiledModel, objective: str, yield_cost: float, plan: Pl
     return out
 
 
-def _value(levels: list[_Level], j: int, wt: np.ndarray, wo: np.ndarray, tradeoff: bool) -> np.ndarray:
-    """Optimal expected utility of the events j+1 .. H-1 from (unnormalised) ``wt`` and ``wo``."""
+def _by_context(x: np.ndarray, ctx: np.ndarray, mats: np.ndarray) -> np.ndarray:
+    """``out[r] = x[r] @ mats[ctx[r]]``; one product when every row has the same context."""
+    if len(mats) == 1:
+        return x @ mats[0]
+    first = ctx[0] if len(ctx) else 0
+    if (ctx == first).all():
+        return x @ mats[first]
+    out = np.empty((x.shape[0], mats.shape[2]))
+    for c in np.unique(ctx):
+        r = np.flatnonzero(ctx == c)
+        out[r] = x[r] @ mats[c]
+    return out
+
+
+def _value(levels: list[_Level], j: int, wt: np.ndarray, wo: np.ndarray, ctx: np.ndarray, tradeoff: bool) -> np.ndarray:
+    """Optimal expected utility of the events j+1 .. H-1 from (unnormalised) ``wt`` and ``wo``
+    of nodes whose previous stated intention is ``ctx`` (ip states)."""
     lv = levels[j]
     n, c = wt.shape[0], lv.width
-    v = wt @ lv.u_rider
+    v = _by_context(wt, ctx, lv.u_rider)
     if tradeoff:
-        mass = wt @ lv.mass
+        mass = _by_context(wt, ctx, lv.mass)
         v += mass * (wo @ lv.wo_u - lv.cost)
     if j + 1 < len(levels):
-        child_wt = (wt @ lv.k_cat).reshape(n * c, N_JOINT)
+        child_wt = _by_context(wt, ctx, lv.k_cat).reshape(n * c, N_JOINT)
         child_wo = (wo @ lv.wo_cat).reshape(n * c, N_BINS)
-        v += _value(levels, j + 1, child_wt, child_wo, tradeoff).reshape(n, c)
+        child_ctx = lv.child_ctx[ctx].reshape(n * c)
+        v += _value(levels, j + 1, child_wt, child_wo, child_ctx, tradeoff).reshape(n, c)
     out = v[:, lv.singles] @ lv.single_w if len(lv.singles) else np.zeros(n)
     if len(lv.pairs):
         out = out + np.maximum(v[:, lv.pairs[:, 0]], v[:, lv.pairs[:, 1]]) @ lv.pair_w
@@ -223,11 +256,13 @@ def lookahead_utilities(
     yield_cost: float = 0.0,
     intention=None,
     plan: Planning = Planning(),
+    context=None,
 ) -> np.ndarray:
     """(n, 2) expected utility summed over this and the next ``H - 1`` events, [unyield, yield].
 
     ``wt`` (n, 36), ``wo`` (n, 6) the beliefs before the open decision; rows with a stated
     ``intention`` (0/1, -1 = none) must already be conditioned on it (as the tracker does).
+    ``context``: each row's previous stated intention as an ``ip`` state (None = none yet).
     ``H = 1`` returns the myopic expected utilities themselves.
     """
     check_objective(objective, yield_cost)
@@ -238,17 +273,19 @@ def lookahead_utilities(
         if intention is None
         else np.broadcast_to(np.asarray(intention, dtype=np.int64), (n,))
     )
+    ctx = np.zeros(n, dtype=np.int64) if context is None else np.broadcast_to(np.asarray(context, np.int64), (n,))
     levels, vectors, kernels = _tables(cm, objective, yield_cost, plan)
-    q = batch.expected_utilities(cm, wt, wo, objective, yield_cost, intention, vectors)
+    q = batch.expected_utilities(cm, wt, wo, objective, yield_cost, intention, vectors, ctx)
     if plan.horizon == 1:
         return q
     tradeoff = objective == "tradeoff"
     step = _rows_per_chunk(levels)
+    after = batch.next_context(cm, ctx, intention)  # the ip state after the open decision
     for lo in range(0, n, step):
         sl = slice(lo, lo + step)
         for a in (UNYIELD, YIELD):
-            child_wt, child_wo = batch.scooter_step(cm, wt[sl], wo[sl], a, intention[sl], kernels)
-            q[sl, a] += _value(levels, 0, child_wt, child_wo, tradeoff)
+            child_wt, child_wo = batch.scooter_step(cm, wt[sl], wo[sl], a, intention[sl], kernels, ctx[sl])
+            q[sl, a] += _value(levels, 0, child_wt, child_wo, after[sl], tradeoff)
     return q
 
 
@@ -259,11 +296,14 @@ def recommend_ahead(
     yield_cost: float = 0.0,
     intention: int | None = None,
     plan: Planning = Planning(),
+    context: int = 0,
 ) -> Recommendation:
-    """The tracker's recommendation under ``plan``; ``expected_utility`` holds the H-event sums."""
+    """The tracker's recommendation under ``plan``; ``expected_utility`` holds the H-event sums.
+
+    ``context``: the rider's previous stated intention as an ``ip`` state (0 = none)."""
     if plan.horizon == 1:
-        return recommend(cm, b, objective, yield_cost, intention)
+        return recommend(cm, b, objective, yield_cost, intention, context)
     q = lookahead_utilities(
-        cm, b.wt[None, :], b.wo[None, :], objective, yield_cost, -1 if intention is None else intention, plan
+        cm, b.wt[None, :], b.wo[None, :], objective, yield_cost, -1 if intention is None else intention, plan, context
     )[0]
     return Recommendation(objective, float(yield_cost), q, best_action(q), intention is not None)

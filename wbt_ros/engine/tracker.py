@@ -56,20 +56,6 @@ def _check_binary(value: Any, what: str) -> int:
     return int(value)
 
 
-def check_planning(compiled: CompiledModel, planning: Planning) -> None:
-    """Refuse a look-ahead the planner cannot compute exactly.
-
-    The expectimax (``lookahead.py``) rolls future decisions forward with the intention CPD of
-    a rider with no previous stated intention; for a model whose intention depends on it
-    (``ip[k]``, e.g. ``params/selected_model.yaml``) that would be wrong, so it is refused.
-    """
-    if planning.horizon > 1 and compiled.uses_previous_intention:
-        raise ValueError(
-            f"planning_horizon {planning.horizon} is not supported for a model whose intention "
-            "depends on the previous stated intention (ip[k]); use planning_horizon 1 with it"
-        )
-
-
 class BeliefTracker:
     """Live belief over (w, t) jointly and wO, for one rider and one other road user."""
 
@@ -88,7 +74,6 @@ class BeliefTracker:
         self.report_likelihood = report_likelihood or ReportLikelihood()
         self._report_matrix = self.report_likelihood.matrix()
         self.planning = planning or Planning()
-        check_planning(self.compiled, self.planning)
         self.reset()
 
     # -- state --------------------------------------------------------------------------
@@ -150,7 +135,6 @@ class BeliefTracker:
 
     def set_planning(self, planning: Planning) -> None:
         """Look-ahead settings of later recommendations (horizon 1 = the paper's myopic rule)."""
-        check_planning(self.compiled, planning)
         self.planning = planning
 
     def set_report_likelihood(self, likelihood: ReportLikelihood) -> None:
@@ -253,8 +237,10 @@ class BeliefTracker:
         """
         if self.phase != DECISION_OPEN:
             raise EventRejected("decision timeout with no open decision")
-        steps = [B.scooter_step(self.compiled, self.belief, a, self.intention) for a in (0, 1)]
+        steps = [B.scooter_step(self.compiled, self.belief, a, self.intention, self.context) for a in (0, 1)]
         self.belief = B.Belief(0.5 * (steps[0].wt + steps[1].wt), 0.5 * (steps[0].wo + steps[1].wo))
+        if self.intention is not None:  # stated, whatever the scooter did: the next decision's ip
+            self.previous_intention = self.intention
         self.phase, self.intention = IDLE, None
         self.events_processed += 1
         return Outcome(True, True)
@@ -276,7 +262,7 @@ class BeliefTracker:
         """Recommendation for the open (or the next) scooter decision (see :attr:`planning`)."""
         if self.planning.horizon > 1:
             return recommend_ahead(
-                self.compiled, self.belief, self.objective, self.yield_cost, self.intention, self.planning
+                self.compiled, self.belief, self.objective, self.yield_cost, self.intention, self.planning, self.context
             )
         return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention, self.context)
 

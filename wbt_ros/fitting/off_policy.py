@@ -90,6 +90,7 @@ class Decisions:
     y_t: np.ndarray
     last: np.ndarray  # True for each rider's last scooter decision
     n_trips: int
+    context: np.ndarray  # the rider's previous stated intention before it, as an ip state (0 = none)
 
 
 def _arrays(df):
@@ -115,6 +116,11 @@ def decisions_of(df) -> tuple[Decisions, tuple]:
     last = np.zeros(len(rows), dtype=bool)
     if len(rows):
         last[np.r_[np.flatnonzero(np.diff(rows)), len(rows) - 1]] = True
+    context = np.zeros(len(rows), dtype=np.int64)
+    for j in range(1, len(rows)):  # ip: the last intention stated at an earlier decision of the trip
+        if rows[j] == rows[j - 1]:
+            i_prev = intention[rows[j - 1], cols[j - 1]]
+            context[j] = i_prev + 1 if i_prev >= 0 else context[j - 1]
     dec = Decisions(
         rows,
         cols,
@@ -126,8 +132,14 @@ def decisions_of(df) -> tuple[Decisions, tuple]:
         t[rows, cols],
         last,
         len(pids),
+        context,
     )
     return dec, (kind, action, intention)
+
+
+def model_contexts(cm: CompiledModel, dec: Decisions) -> np.ndarray:
+    """The decisions' ip states as ``cm`` uses them: 0 throughout for a model whose intention ignores ip."""
+    return dec.context if cm.uses_previous_intention else np.zeros(len(dec.context), dtype=np.int64)
 
 
 def every_decision_stated(df) -> bool:
@@ -137,9 +149,11 @@ def every_decision_stated(df) -> bool:
 
 
 def node_beliefs(cm: CompiledModel, kind, action, intention, dec: Decisions) -> tuple[np.ndarray, np.ndarray]:
-    """The node's belief at every decision (conditioned on the stated intention), on the logged past."""
+    """The node's belief at every decision (conditioned on the stated intention), on the logged past
+    (with the rider's previous stated intention for a model whose intention depends on it)."""
     n, k_max = kind.shape
     wt, wo = batch.prior(cm, n)
+    ctx = np.zeros(n, dtype=np.int64)
     out_wt = np.zeros((len(dec.trip), wt.shape[1]))
     out_wo = np.zeros((len(dec.trip), N_BINS))
     pos = {(r, k): j for j, (r, k) in enumerate(zip(dec.trip, dec.k))}
@@ -149,10 +163,11 @@ def node_beliefs(cm: CompiledModel, kind, action, intention, dec: Decisions) -> 
             wt[rob], wo[rob] = batch.robot_step(cm, wt[rob], wo[rob], action[rob, k])
         sc = np.flatnonzero(kind[:, k] == batch.SCOOTER)
         if len(sc):
-            b = batch.condition_on_intention(cm, wt[sc], intention[sc, k])
+            b = batch.condition_on_intention(cm, wt[sc], intention[sc, k], ctx[sc])
             idx = [pos[(r, k)] for r in sc]
             out_wt[idx], out_wo[idx] = b, wo[sc]
-            wt[sc], wo[sc] = batch.scooter_step(cm, b, wo[sc], action[sc, k], intention[sc, k])
+            wt[sc], wo[sc] = batch.scooter_step(cm, b, wo[sc], action[sc, k], intention[sc, k], None, ctx[sc])
+            ctx[sc] = batch.next_context(cm, ctx[sc], intention[sc, k])
     return out_wt, out_wo
 
 
@@ -164,19 +179,20 @@ def outcome_model(cm: CompiledModel, dec: Decisions, rows: np.ndarray, wt: np.nd
     s_prev = dec.w_prev[rows] * N_BINS + dec.t_prev[rows]
     start[np.flatnonzero(measured), s_prev[measured]] = 1.0
     i = dec.intention[rows]
+    ctx = model_contexts(cm, dec)[rows]
     for o, u in (("wellbeing", W_OF_STATE), ("trust", T_OF_STATE)):
         for a in (0, 1):
             known = np.stack([cm.r_joint[a, al] @ u for al in (0, 1)])  # (al, 36)
-            marg = cm.r_joint_marg[a] @ u
+            marg = np.stack([cm.r_joint_marg_by_context[c, a] @ u for c in range(3)])  # (ip, 36)
             al = (i == a).astype(np.int64)
-            lik = np.where((i >= 0)[:, None], cm.intention_by_state[np.maximum(i, 0)], 1.0)
+            lik = np.where((i >= 0)[:, None], cm.intention_by_context[ctx, np.maximum(i, 0)], 1.0)
             b = start * lik
             b = b / b.sum(axis=1, keepdims=True)
-            out[o][:, a] = np.where(i >= 0, np.einsum("nj,nj->n", b, known[al]), b @ marg)
+            out[o][:, a] = np.where(i >= 0, np.einsum("nj,nj->n", b, known[al]), np.einsum("nj,nj->n", b, marg[ctx]))
     return out
 
 
-def _policy_actions(name: str, cm: CompiledModel, wt, wo, intention, cfg: OPEConfig) -> np.ndarray:
+def _policy_actions(name: str, cm: CompiledModel, wt, wo, intention, cfg: OPEConfig, context=None) -> np.ndarray:
     n = len(intention)
     if name in ("shipped-cim-wellbeing",):
         name = "cim-wellbeing"
@@ -184,28 +200,28 @@ def _policy_actions(name: str, cm: CompiledModel, wt, wo, intention, cfg: OPECon
     policy_name = f"lookahead-h{cfg.horizon}" if name == "lookahead" else name
     pol = make_policy(policy_name, cm, "wellbeing" if name == "lookahead" else "tradeoff", cfg.yield_cost, plan)
     zeros = np.zeros(n, dtype=np.int64)
-    return pol(DecisionContext(wt, wo, intention, zeros, zeros, zeros, np.maximum(intention, 0), np.zeros(n)))
+    return pol(DecisionContext(wt, wo, intention, zeros, zeros, zeros, np.maximum(intention, 0), np.zeros(n), context))
 
 
 def policy_probability(name: str, cm: CompiledModel, cfg: OPEConfig):
-    """P(yield | node belief conditioned on the intention, wO belief, stated intention) of a policy."""
+    """P(yield | node belief conditioned on the intention, wO belief, stated intention, ip state) of a policy."""
     if name == "study-random":
-        return lambda wt, wo, i: np.full(len(i), 0.5)
+        return lambda wt, wo, i, ctx=None: np.full(len(i), 0.5)
     if name == "follow-intention":
-        return lambda wt, wo, i: np.where(i >= 0, i, 1).astype(float)
+        return lambda wt, wo, i, ctx=None: np.where(i >= 0, i, 1).astype(float)
     if name == "always-yield":
-        return lambda wt, wo, i: np.ones(len(i))
+        return lambda wt, wo, i, ctx=None: np.ones(len(i))
     if name == "always-unyield":
-        return lambda wt, wo, i: np.zeros(len(i))
+        return lambda wt, wo, i, ctx=None: np.zeros(len(i))
     base = name[len("shipped-") :] if name.startswith("shipped-") else name
     plan = Planning(cfg.horizon, schedule=("robot", "scooter"), intentions="stated")
     pol = make_policy(
         f"lookahead-h{cfg.horizon}" if base == "lookahead" else base, cm, "wellbeing", cfg.yield_cost, plan
     )
 
-    def prob(wt, wo, i):
+    def prob(wt, wo, i, ctx=None):
         z = np.zeros(len(i), dtype=np.int64)
-        return pol(DecisionContext(wt, wo, i, z, z, z, np.maximum(i, 0), np.zeros(len(i)))).astype(float)
+        return pol(DecisionContext(wt, wo, i, z, z, z, np.maximum(i, 0), np.zeros(len(i)), ctx)).astype(float)
 
     return prob
 
@@ -237,7 +253,8 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
             q[o][rows] = qf[o]
         for p in names:
             if p.startswith(("cim-", "lookahead")):
-                chosen[p][rows] = _policy_actions(p, cm, wt[rows], wo[rows], dec.intention[rows], cfg)
+                ctx = model_contexts(cm, dec)[rows]
+                chosen[p][rows] = _policy_actions(p, cm, wt[rows], wo[rows], dec.intention[rows], cfg, ctx)
             if not p.startswith("shipped-"):
                 dr_end[p][test_trips] = trip_end_dr(
                     cm,
@@ -255,7 +272,7 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
         wt, wo = node_beliefs(cm, kind, action, intention, dec)
         for p in names:
             if p.startswith("shipped-"):
-                chosen[p] = _policy_actions(p, cm, wt, wo, dec.intention, cfg)
+                chosen[p] = _policy_actions(p, cm, wt, wo, dec.intention, cfg, model_contexts(cm, dec))
                 dr_end[p] = trip_end_dr(
                     cm,
                     policy_probability(p, cm, cfg),

@@ -36,7 +36,7 @@ from ..engine.decision import check_objective
 from ..engine.kernels import CompiledModel
 from ..engine.report_likelihood import ReportLikelihood
 from ..engine.timeline import EventTooOld, InsertResult, StampedEvent, Timeline
-from ..engine.tracker import BeliefTracker, EventRejected, check_planning
+from ..engine.tracker import BeliefTracker, EventRejected
 from ..model.model_file import ModelFileError, load_model
 from . import parameter_overrides
 from .belief_store import BeliefStore
@@ -414,10 +414,6 @@ class DecisionNode(Node):
         if any(name in changes for name in PLANNING_PARAMETERS):
             current = {name: self.get_parameter(name).value for name in PLANNING_PARAMETERS}
             planning = planning_from({**current, **changes})
-        try:  # before anything is written: a refused batch changes nothing
-            check_planning(new_model or self.tracker.compiled, planning)
-        except ValueError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
         new_store = None
         if "state_file" in changes and (changes["state_file"] or None) != (
             str(self.store.path) if self.store.path else None

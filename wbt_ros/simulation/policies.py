@@ -31,6 +31,9 @@ class DecisionContext:
     true_wo: np.ndarray
     true_intention: np.ndarray  # (n,) the rider's intention, stated or not
     u: np.ndarray  # (n,) uniforms for randomised policies
+    #: (n,) the rider's previous stated intention as ``ip`` states (0 none, 1 unyield, 2 yield);
+    #: None = none stated yet.  What the node knows too; used by models whose intention depends on it.
+    context: np.ndarray | None = None
 
 
 Policy = Callable[[DecisionContext], np.ndarray]
@@ -44,7 +47,7 @@ def cim(cm: CompiledModel, objective: str, yield_cost: float) -> Policy:
 
     def act(ctx: DecisionContext) -> np.ndarray:
         return batch.best_actions(
-            batch.expected_utilities(cm, ctx.wt, ctx.wo, objective, yield_cost, ctx.stated, vectors)
+            batch.expected_utilities(cm, ctx.wt, ctx.wo, objective, yield_cost, ctx.stated, vectors, ctx.context)
         )
 
     return act
@@ -52,7 +55,8 @@ def cim(cm: CompiledModel, objective: str, yield_cost: float) -> Policy:
 
 def lookahead(cm: CompiledModel, objective: str, yield_cost: float, plan: Planning) -> Policy:
     def act(ctx: DecisionContext) -> np.ndarray:
-        return batch.best_actions(lookahead_utilities(cm, ctx.wt, ctx.wo, objective, yield_cost, ctx.stated, plan))
+        q = lookahead_utilities(cm, ctx.wt, ctx.wo, objective, yield_cost, ctx.stated, plan, ctx.context)
+        return batch.best_actions(q)
 
     return act
 
@@ -71,7 +75,8 @@ def oracle(cm: CompiledModel, objective: str, yield_cost: float) -> Policy:
         wt[np.arange(n), ctx.true_w * N_BINS + ctx.true_t] = 1.0
         wo = np.zeros((n, N_BINS))
         wo[np.arange(n), ctx.true_wo] = 1.0
-        return batch.best_actions(batch.expected_utilities(cm, wt, wo, objective, yield_cost, ctx.stated, vectors))
+        eu = batch.expected_utilities(cm, wt, wo, objective, yield_cost, ctx.stated, vectors, ctx.context)
+        return batch.best_actions(eu)
 
     return act
 

@@ -2,12 +2,14 @@
 
 The story is the one the model was fitted on (and :mod:`wbt_ros.fitting.synthetic` samples):
 the state before the first event is drawn from the initial slice; a scooter event draws the
-intention from ``P(i | w[k-1])``, then ``t[k] | t[k-1], aR, al`` and ``w[k] | w[k-1], al, t[k]``
-and ``wO[k] | wO[k-1], aR``; a robot event draws ``t[k] | t[k-1]``, ``w[k] | w[k-1], aO, t[k]``
-and ``wO[k] | wO[k-1]``.  A self-report of a true bin ``b`` is bin ``j`` with probability
-``M[j, b]`` of the report likelihood (the node's own assumption), given as a Likert value
-inside bin ``j``.  Every draw takes its uniform number from the caller, so policies compared
-on the same uniforms see the same riders (common random numbers).  numpy only.
+intention from ``P(i | w[k-1])`` (``P(i | w[k-1], ip)`` for a model whose intention depends on
+the rider's previous stated intention ``ip``, which the caller carries), then
+``t[k] | t[k-1], aR, al``, ``w[k] | w[k-1], al, t[k]`` and ``wO[k] | wO[k-1], aR``; a robot
+event draws ``t[k] | t[k-1]``, ``w[k] | w[k-1], aO, t[k]`` and ``wO[k] | wO[k-1]``.  A
+self-report of a true bin ``b`` is bin ``j`` with probability ``M[j, b]`` of the report
+likelihood (the node's own assumption), given as a Likert value inside bin ``j``.  Every draw
+takes its uniform number from the caller, so policies compared on the same uniforms see the
+same riders (common random numbers).  numpy only.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ class GenerativeRider:
     t0: np.ndarray  # (6,)
     w0: np.ndarray  # (t, w)
     wo0: np.ndarray  # (6,)
-    p_yield: np.ndarray  # (w,) P(i = yield | w[k-1])
+    p_yield: np.ndarray  # (w, ip) P(i = yield | w[k-1], ip); the three ip columns equal without ip
     t_r: np.ndarray  # (t, aR, al, t')
     w_r: np.ndarray  # (w, al, t', w')
     wo_r: np.ndarray  # (wO, aR, wO')
@@ -50,7 +52,7 @@ class GenerativeRider:
             t0=np.cumsum(model.tensor("initial", "t[k-1]")),
             w0=c(model.tensor("initial", "w[k-1]"), 0),
             wo0=np.cumsum(model.tensor("initial", "wO[k-1]")),
-            p_yield=model.tensor("r_dbn", "i[k]")[1].copy(),
+            p_yield=_p_yield_by_context(model.tensor("r_dbn", "i[k]")),
             t_r=c(model.tensor("r_dbn", "t[k]"), 0),
             w_r=c(model.tensor("r_dbn", "w[k]"), 0),
             wo_r=c(model.tensor("r_dbn", "wO[k]"), 0),
@@ -67,8 +69,10 @@ class GenerativeRider:
         wo = draw(np.broadcast_to(self.wo0, (n, N_BINS)), u[2])
         return w, t, wo
 
-    def intention(self, w: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return (u < self.p_yield[w]).astype(np.int64)
+    def intention(self, w: np.ndarray, u: np.ndarray, context=None) -> np.ndarray:
+        """The rider's intention (0/1) given w[k-1] bins and ``context``, the ``ip`` states (None = none)."""
+        ctx = np.zeros(len(w), dtype=np.int64) if context is None else np.asarray(context, dtype=np.int64)
+        return (u < self.p_yield[w, ctx]).astype(np.int64)
 
     def scooter(self, w, t, wo, action, intention, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Next (w, t, wO) after the scooter's ``action``; ``u`` (3, n) uniforms for t, w, wO."""
@@ -83,6 +87,12 @@ class GenerativeRider:
         w2 = draw(self.w_o[w, action, t2], u[1])
         wo2 = draw(self.wo_o[wo], u[2])
         return w2, t2, wo2
+
+
+def _p_yield_by_context(p_i: np.ndarray) -> np.ndarray:
+    """(6, 3) P(i = yield | w[k-1], ip) from an intention tensor (i, w) or (i, w, ip)."""
+    p = p_i[1]
+    return np.repeat(p[:, None], 3, axis=1) if p.ndim == 1 else p.copy()
 
 
 def report_values(true_bins: np.ndarray, matrix: np.ndarray, u: np.ndarray) -> np.ndarray:

@@ -146,6 +146,7 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
     rows_fixed = (np.arange(lo, lo + n) % len(con.fixed_kinds())) if con.mode == "fixed" else None
     acc = {k: np.zeros(n) for k in ("w", "t", "wo", "u", "events", "decisions", "yields")}
     kernels = batch.scooter_kernels(cm)
+    ip = np.zeros(n, dtype=np.int64)  # the rider's previous stated intention (ip state), known to the node too
     for k in range(k_max):
         u = rng.random((10, n))
         if con.mode == "alternating":
@@ -166,13 +167,14 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
             wt[rob], wo_b[rob] = batch.robot_step(cm, wt[rob], wo_b[rob], a_robot[rob])
         sc = _rows(kind == batch.SCOOTER)
         if sc is not None:
-            intention = rider.intention(w[sc], u[5, sc])
+            intention = rider.intention(w[sc], u[5, sc], ip[sc])
             stated = intention if cfg.intentions_stated else np.full(len(intention), -1, dtype=np.int64)
-            b = batch.condition_on_intention(cm, wt[sc], stated)
-            ctx = DecisionContext(b, wo_b[sc], stated, w[sc], t[sc], wo[sc], intention, u[6, sc])
+            b = batch.condition_on_intention(cm, wt[sc], stated, ip[sc])
+            ctx = DecisionContext(b, wo_b[sc], stated, w[sc], t[sc], wo[sc], intention, u[6, sc], ip[sc])
             action = np.asarray(policy(ctx), dtype=np.int64)
             w[sc], t[sc], wo[sc] = rider.scooter(w[sc], t[sc], wo[sc], action, intention, u[2:5, sc])
-            wt[sc], wo_b[sc] = batch.scooter_step(cm, b, wo_b[sc], action, stated, kernels)
+            wt[sc], wo_b[sc] = batch.scooter_step(cm, b, wo_b[sc], action, stated, kernels, ip[sc])
+            ip[sc] = batch.next_context(cm, ip[sc], stated)
             yielded[sc] = action == YIELD
             acc["decisions"][sc] += 1
             acc["yields"][sc] += action == YIELD
@@ -205,7 +207,6 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
 def simulate_trips(model: WBTModel, names, cfg: SimulationConfig, bar=None) -> dict[str, dict[str, np.ndarray]]:
     """Per-trip metrics (arrays of length ``cfg.trips``) of every named policy."""
     cm = CompiledModel.from_model(model)
-    batch.check_batchable(cm)
     rider = GenerativeRider.from_model(model)
     matrix = ReportLikelihood(cfg.report_sd_bins).matrix()
     plan = cfg.planning()
