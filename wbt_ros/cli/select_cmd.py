@@ -24,6 +24,13 @@ candidate of each CPD is refitted on all riders and compiled into the engine's 6
 the other road user's wO tables are copied from --wo-model (never measured, nothing to select).
 The model file records every CPD's family, parents used, prior and fitted parameters, and the
 selection settings; --table writes the whole comparison as JSON.
+
+--nested JSON also runs nested cross-validation: the whole selection (the same --folds x
+--repeats inside) repeated on the training riders of every outer fold, the outer test riders
+scored one step ahead against logistic regression, persistence and the paper's DBN -- the
+honest estimate of how well the selected model predicts new riders (the selection's own scores
+are optimistic). It reruns the selection outer-folds x outer-repeats times (about a minute each
+on the study: ~17 minutes with the defaults).
 """
 )
 
@@ -46,6 +53,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="random seed of the selection splits (default 1; the evaluation's default is 0)",
     )
     p.add_argument("--table", metavar="JSON", help="also write every candidate's score to this JSON file")
+    p.add_argument(
+        "--nested",
+        metavar="JSON",
+        help="also run nested cross-validation (the selection repeated inside every outer fold) and write it as JSON",
+    )
+    p.add_argument("--outer-folds", type=int, default=5, help="outer folds of --nested (default 5)")
+    p.add_argument("--outer-repeats", type=int, default=3, help="outer repeats of --nested (default 3)")
     p.add_argument("--force", action="store_true", help="replace existing outputs")
 
 
@@ -62,7 +76,7 @@ def run(args) -> int:
     from ..model.model_file import save_model, write_atomic
 
     out = Path(args.out)
-    outputs = [out] + ([Path(args.table)] if args.table else [])
+    outputs = [out] + [Path(x) for x in (args.table, args.nested) if x]
     for path in outputs:
         if path.exists() and not args.force:
             raise CLIError(f"{path}: exists; pass --force to replace it")
@@ -133,4 +147,31 @@ def run(args) -> int:
             f"({mean - c.score_of(c.paper):+.1f} vs the paper's {c.paper.label()})"
         )
     print(f"wrote {out}" + (f" and {args.table}" if args.table else ""))
+    if args.nested:
+        _nested(args, events, choices, command)
     return 0
+
+
+def _nested(args, events, choices, command) -> None:
+    """``--nested``: the selection inside every outer fold; the shipped choices as the optimistic row."""
+    import json
+
+    from ..fitting.nested_selection import NestedConfig, nested_selection, summary_lines
+    from ..model.model_file import write_atomic
+
+    cfg = NestedConfig(
+        outer_folds=args.outer_folds,
+        outer_repeats=args.outer_repeats,
+        inner_folds=args.folds,
+        inner_repeats=args.repeats,
+        inner_seed=args.seed,
+        progress=True,
+    )
+    problem = cfg.problem()
+    if problem:
+        raise CLIError(f"--nested: {problem}")
+    res = nested_selection(events, cfg, choices)
+    res["meta"]["command"] = shlex.join(command + ["--nested", args.nested])
+    write_atomic(Path(args.nested), json.dumps(res, indent=1) + "\n")
+    print("\n".join(summary_lines(res)))
+    print(f"wrote {args.nested}")

@@ -1,0 +1,136 @@
+"""Nested selection: the inner selection never sees an outer test rider; its other rows are exactly
+what ``wbt evaluate`` scores on the same folds; the CLI writes and refuses as documented."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
+pytest.importorskip("sklearn", reason="scikit-learn (optional group 'fit') is not installed")
+
+from wbt_ros.fitting import families as FAM
+from wbt_ros.fitting import nested_selection as NS
+from wbt_ros.fitting import selection as SEL
+from wbt_ros.fitting.evaluate import EvaluationConfig, evaluate
+from wbt_ros.fitting.event_arrays import EventArrays
+from wbt_ros.fitting.folds import grouped_folds
+from wbt_ros.fitting.synthetic import sample_event_log
+from wbt_ros.model import load_model
+from wbt_ros.paths import DEFAULT_MODEL, SELECTED_MODEL
+
+CFG = NS.NestedConfig(outer_folds=3, outer_repeats=1, inner_folds=2, inner_repeats=1, seed=4, bootstrap=50)
+
+
+def few_candidates(spec):
+    """Two priors and the parents dropped or not: enough for choices to differ, quick to fit."""
+    return [
+        FAM.Candidate("tabular", spec.parents, "bdeu", 20.0),
+        FAM.Candidate("tabular", spec.parents, "bdeu", 2.0),
+        FAM.Candidate("tabular", spec.parents[:1], "bdeu", 5.0),
+    ]
+
+
+@pytest.fixture(scope="module")
+def log():
+    return sample_event_log(load_model(DEFAULT_MODEL), 60, np.random.default_rng(2))
+
+
+@pytest.fixture(scope="module")
+def run(log):
+    seen = []
+    real = SEL.select
+
+    def spy(ev, *args, **kwargs):
+        seen.append(set(ev.participants))
+        return real(ev, *args, **kwargs)
+
+    NS.SEL.select = spy
+    try:
+        res = NS.nested_selection(log, CFG, SEL.choices_from_model(load_model(SELECTED_MODEL)), few_candidates)
+    finally:
+        NS.SEL.select = real
+    return res, seen
+
+
+def test_the_inner_selection_sees_only_the_outer_training_riders(log, run):
+    res, seen = run
+    ev = EventArrays.from_log(log)
+    fold = grouped_folds(ev.n_groups, CFG.outer_folds, np.random.default_rng(CFG.seed))
+    assert len(seen) == CFG.outer_folds
+    for f, riders in enumerate(seen):
+        assert riders == {p for g, p in enumerate(ev.participants) if fold[g] != f}
+    assert len(res["choices"]) == CFG.outer_folds
+    assert sum(s["counts"][k] for s in res["spread"].values() for k in s["counts"]) == 7 * CFG.outer_folds
+
+
+def test_the_other_rows_are_what_wbt_evaluate_scores_on_the_same_folds(log, run):
+    """One outer repeat with the same seed: the same folds as `wbt evaluate`'s first repeat."""
+    res, _ = run
+    shipped = SEL.choices_from_model(load_model(SELECTED_MODEL))
+    want = evaluate(
+        log, EvaluationConfig(folds=CFG.outer_folds, repeats=1, seed=CFG.seed, selected=shipped, progress=False)
+    )
+    m = res["models"]
+    for target in ("wellbeing", "trust", "intention"):
+        got = {
+            "paper DBN": m["paper DBN"][target]["log_loss"],
+            "logistic": m["logistic"][target]["log_loss"],
+            "optimistic": m["selected (not nested, optimistic)"][target]["log_loss"],
+        }
+        assert got["paper DBN"] == pytest.approx(want["one_step"][target]["log_loss"]["mean"], abs=1e-9)
+        assert got["logistic"] == pytest.approx(
+            want["baselines"]["logistic"]["one_step"][target]["log_loss"]["mean"], abs=1e-9
+        )
+        assert got["optimistic"] == pytest.approx(want["selected"]["one_step"][target]["log_loss"]["mean"], abs=1e-9)
+    assert m["persistence"]["intention"]["log_loss"] == pytest.approx(
+        want["baselines"]["persistence"]["one_step"]["intention"]["log_loss"]["mean"], abs=1e-9
+    )
+
+
+def test_claims_are_paired_differences_with_rider_intervals(run):
+    res, _ = run
+    rows = {(c["target"], c["model"]): c for c in res["claims"]}
+    for target, base in NS.CLAIMS:
+        c = rows[(target, "selected (nested)")]
+        a, b = res["models"]["selected (nested)"][target], res["models"][base][target]
+        assert c["difference"] == pytest.approx(a["log_loss"] - b["log_loss"], abs=1e-12)
+        assert c["ci_low"] <= c["difference"] <= c["ci_high"]
+        assert c["beats_baseline"] == (c["difference"] < 0)
+    json.dumps(res)
+    assert any("nested selection" in line for line in NS.summary_lines(res))
+
+
+@pytest.mark.parametrize(
+    "field,value", [("outer_folds", 1), ("inner_repeats", 0), ("outer_repeats", 101), ("bootstrap", 5)]
+)
+def test_bad_settings_are_refused_with_the_setting_named(field, value):
+    from dataclasses import replace
+
+    with pytest.raises(ValueError, match=field):
+        NS.nested_selection(None, replace(CFG, **{field: value}))
+
+
+def test_wbt_select_nested_writes_json_and_refuses_to_overwrite(tmp_path, log, capsys, monkeypatch):
+    from wbt_ros.cli import main
+    from wbt_ros.fitting.event_log import write_event_log
+
+    small = log[log["participant"].isin(log["participant"].unique()[:30])]
+    path = tmp_path / "events.csv"
+    write_event_log(small, path)
+    real = SEL.select
+
+    def quick(ev, folds=5, repeats=20, seed=1, candidates=None):
+        return real(ev, folds, repeats, seed, few_candidates)
+
+    monkeypatch.setattr(NS.SEL, "select", quick)
+    out, nested = tmp_path / "m.yaml", tmp_path / "nested.json"
+    argv = ["select", "--data", str(path), "--out", str(out), "--folds", "2", "--repeats", "1"]
+    assert main([*argv, "--nested", str(nested), "--outer-folds", "2", "--outer-repeats", "1"]) == 0
+    doc = json.loads(nested.read_text())
+    assert doc["meta"]["outer_folds"] == 2 and "--nested" in doc["meta"]["command"]
+    assert "selected (nested) - logistic, wellbeing" in capsys.readouterr().out
+    assert main([*argv, "--nested", str(nested)]) == 2  # outputs exist: refused
+    assert "exists" in capsys.readouterr().err

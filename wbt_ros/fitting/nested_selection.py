@@ -1,0 +1,287 @@
+"""Nested cross-validation of ``wbt select``: the selection repeated inside every outer fold.
+
+Why: ``wbt select`` chooses each CPD's family, parents and prior by held-out log-likelihood on
+splits of *all* riders, and ``wbt evaluate`` then scores the chosen model on splits of the same
+riders -- the test riders helped choose, so that score is optimistic (the best of ~20-70
+candidates per CPD).  Here the outer folds hold riders out of the selection too: for every outer
+fold the whole selection (inner grouped folds x repeats, the same settings as ``wbt select``)
+runs on the outer-training riders only, the chosen families are fitted on those riders, and the
+outer test riders are scored one step ahead -- the honest estimate of what the *procedure*
+delivers on new riders.  On the same outer folds it scores the baselines the README compares
+with (logistic regression for w and t, persistence of the stated intention for the intention),
+the paper's DBN, and the shipped selection's families refitted per fold (the non-nested,
+optimistic figure), and it records which family every outer fold chose (the spread).
+
+Intervals: for a difference (nested selection minus a baseline) the per-row log-losses are
+averaged over the outer repeats (every scored row is tested once per repeat), then riders are
+resampled (bootstrap, 2.5-97.5 percentiles).  Per-repeat values are reported beside them.
+Log-losses in nats per scored event (lower is better).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from . import baselines as BL
+from . import fold_kernels as FK
+from . import selection as SEL
+from .event_arrays import EventArrays
+from .fold_models import count_layout
+from .folds import fold_test_counts, grouped_folds
+from .metrics import EPS
+from .predictions import SETTINGS, Predictions, ScoredRows, scored_positions
+from .structures import Prior, count_matrix
+
+#: (target, the baseline the README's claim is against) of the headline comparison.
+CLAIMS = (("wellbeing", "logistic"), ("trust", "logistic"), ("intention", "persistence"))
+SETTING = "one_step"
+
+
+@dataclass(frozen=True)
+class NestedConfig:
+    """Outer folds x repeats; the inner selection's folds x repeats (``wbt select``'s defaults)."""
+
+    outer_folds: int = 5
+    outer_repeats: int = 3
+    inner_folds: int = 5
+    inner_repeats: int = 20
+    seed: int = 0
+    inner_seed: int = 1
+    bootstrap: int = 2000
+    progress: bool = False
+
+    def problem(self) -> str | None:
+        for name in ("outer_folds", "inner_folds"):
+            if not 2 <= getattr(self, name) <= 20:
+                return f"{name} must be in [2, 20], got {getattr(self, name)}"
+        for name in ("outer_repeats", "inner_repeats"):
+            if not 1 <= getattr(self, name) <= 100:
+                return f"{name} must be in [1, 100], got {getattr(self, name)}"
+        if not 10 <= self.bootstrap <= 100_000:
+            return f"bootstrap must be in [10, 100000], got {self.bootstrap}"
+        return None
+
+
+def _row_losses(pred, ev, scored) -> dict[str, np.ndarray]:
+    """Negative log-probability (nats) of every scored row's observed value, per target."""
+    out = {}
+    if pred.w is not None:
+        out["wellbeing"] = -np.log(np.clip(pred.w[np.arange(len(scored.w)), ev.w[scored.w]], EPS, 1.0))
+    if pred.t is not None:
+        out["trust"] = -np.log(np.clip(pred.t[np.arange(len(scored.t)), ev.t[scored.t]], EPS, 1.0))
+    if pred.i is not None:
+        y = ev.intention[scored.i]
+        out["intention"] = -np.log(np.clip(np.where(y == 1, pred.i, 1.0 - pred.i), EPS, 1.0))
+    return out
+
+
+def _with_ip_axis(tables: dict) -> dict:
+    """The intention table with the ``ip`` axis (repeated when a fold's choice has no ip parent), so
+    folds that chose differently stack into one batch."""
+    out = dict(tables)
+    p_i = out[("r_dbn", "i[k]")]
+    if p_i.ndim == 3:  # (n, i, w)
+        out[("r_dbn", "i[k]")] = np.repeat(p_i[..., None], 3, axis=-1)
+    return out
+
+
+def _stack(per_fold: list[dict]) -> dict:
+    return {k: np.concatenate([t[k] for t in per_fold]) for k in per_fold[0]}
+
+
+def _inner_events(df, ev: EventArrays, groups: np.ndarray) -> EventArrays:
+    keep = {ev.participants[g] for g in groups}
+    return EventArrays.from_log(df[df["participant"].astype(str).isin(keep)])
+
+
+def _predict(kernels, fold_of_group, n_folds, ev, scored, seq, kid, positions):
+    preds = {s: Predictions.empty(scored) for s in SETTINGS}
+    FK.predict_repeat(kernels, 0, n_folds, fold_of_group, ev, scored, seq, kid, positions, preds)
+    return preds[SETTING]
+
+
+def nested_selection(
+    df, cfg: NestedConfig = NestedConfig(), shipped_choices: dict | None = None, candidates=None
+) -> dict:
+    """Run the nested evaluation on a tidy event log; JSON-ready (see the module doc).
+
+    ``shipped_choices``: the selection made on all riders (``params/selected_model.yaml``'s
+    families), refitted per outer fold as the non-nested, optimistic row; ``candidates``: as
+    :func:`.selection.select` (None = every candidate of :func:`.families.candidates_for`).
+    """
+    problem = cfg.problem()
+    if problem:
+        raise ValueError(problem)
+    with threadpool_limits(limits=1):  # thousands of tiny fits: a threaded BLAS spins more than it computes
+        return _nested(df, cfg, shipped_choices, candidates)
+
+
+def _nested(df, cfg: NestedConfig, shipped_choices: dict | None, candidates) -> dict:
+    started = time.perf_counter()
+    ev = EventArrays.from_log(df)
+    scored = ScoredRows.of(ev)
+    seq, kid = ev.sequence_matrix(), ev.context_kernel_ids()
+    positions = tuple(scored_positions(len(ev.group), rows) for rows in (scored.w, scored.t, scored.i))
+    sel_layout = SEL.selection_layout()
+    sel_groups = count_matrix(sel_layout, ev.row_sets(), ev.n_groups)
+    paper_layout = count_layout()
+    paper_groups = count_matrix(paper_layout, ev.row_sets(), ev.n_groups)
+    rng = np.random.default_rng(cfg.seed)
+    losses: dict[str, dict[str, list[np.ndarray]]] = {}
+    chosen: list[dict] = []
+    folds_seen = []
+    selection_seconds = []
+
+    def keep(name, pred):
+        for target, v in _row_losses(pred, ev, scored).items():
+            losses.setdefault(name, {}).setdefault(target, []).append(v)
+
+    for r in range(cfg.outer_repeats):
+        fold_of_group = grouped_folds(ev.n_groups, cfg.outer_folds, rng)
+        folds_seen.append(fold_of_group)
+        test = fold_test_counts(fold_of_group, cfg.outer_folds, sel_groups)
+        train = sel_groups.sum(axis=0)[None, :] - test
+        per_fold = []
+        for f in range(cfg.outer_folds):
+            t0 = time.perf_counter()
+            inner = _inner_events(df, ev, np.flatnonzero(fold_of_group != f))
+            choices = SEL.choices_of(SEL.select(inner, cfg.inner_folds, cfg.inner_repeats, cfg.inner_seed, candidates))
+            selection_seconds.append(time.perf_counter() - t0)
+            chosen.append({"repeat": r, "fold": f, **{k: c.label() for k, c in choices.items()}})
+            per_fold.append(_with_ip_axis(SEL.fold_tables(train[f : f + 1], sel_layout, choices)))
+            if cfg.progress:
+                print(
+                    f"nested selection: repeat {r + 1}/{cfg.outer_repeats}, fold {f + 1}/{cfg.outer_folds}, "
+                    f"{selection_seconds[-1]:.0f} s",
+                    file=sys.stderr,
+                )
+        keep(
+            "selected (nested)",
+            _predict(
+                FK.compile_folds(_stack(per_fold)), fold_of_group, cfg.outer_folds, ev, scored, seq, kid, positions
+            ),
+        )
+        if shipped_choices:
+            tables = _with_ip_axis(SEL.fold_tables(train, sel_layout, shipped_choices))
+            keep(
+                "selected (not nested, optimistic)",
+                _predict(FK.compile_folds(tables), fold_of_group, cfg.outer_folds, ev, scored, seq, kid, positions),
+            )
+        p_test = fold_test_counts(fold_of_group, cfg.outer_folds, paper_groups)
+        p_train = paper_groups.sum(axis=0)[None, :] - p_test
+        kernels = FK.compile_folds(FK.count_tables(p_train, paper_layout, Prior()))
+        keep("paper DBN", _predict(kernels, fold_of_group, cfg.outer_folds, ev, scored, seq, kid, positions))
+    for store in BL.repeat_predictions(BL.Features.of(ev), ev, scored, folds_seen, cfg.outer_folds):
+        for name in ("logistic", "persistence"):
+            keep(name, store[(name, SETTING)])
+    return _summary(ev, scored, losses, chosen, cfg, selection_seconds, time.perf_counter() - started)
+
+
+def _rows_group(ev, scored) -> dict[str, np.ndarray]:
+    return {"wellbeing": ev.group[scored.w], "trust": ev.group[scored.t], "intention": ev.group[scored.i]}
+
+
+def _bootstrap_mean(values: np.ndarray, group: np.ndarray, n_groups: int, boot: np.ndarray) -> tuple[float, float]:
+    """2.5-97.5 percentiles of the mean of ``values`` over rider resamples (``boot``: (B, riders) counts)."""
+    s = np.bincount(group, weights=values, minlength=n_groups)
+    c = np.bincount(group, minlength=n_groups).astype(float)
+    reps = (boot @ s) / (boot @ c)
+    lo, hi = np.percentile(reps, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def _summary(ev, scored, losses, chosen, cfg, selection_seconds, seconds) -> dict:
+    groups = _rows_group(ev, scored)
+    rng = np.random.default_rng([cfg.seed, 7])
+    draws = rng.integers(0, ev.n_groups, size=(cfg.bootstrap, ev.n_groups))
+    boot = np.stack([np.bincount(d, minlength=ev.n_groups) for d in draws]).astype(float)
+    models = {}
+    for name, per_target in losses.items():
+        models[name] = {}
+        for target, reps in per_target.items():
+            mean_rows = np.mean(reps, axis=0)
+            lo, hi = _bootstrap_mean(mean_rows, groups[target], ev.n_groups, boot)
+            models[name][target] = {
+                "log_loss": float(mean_rows.mean()),
+                "ci_low": lo,
+                "ci_high": hi,
+                "per_repeat": [float(v.mean()) for v in reps],
+            }
+    claims = []
+    for target, base in CLAIMS:
+        for name in ("selected (nested)", "selected (not nested, optimistic)"):
+            if name not in losses or target not in losses[name] or target not in losses.get(base, {}):
+                continue
+            diff = [a - b for a, b in zip(losses[name][target], losses[base][target])]
+            mean_rows = np.mean(diff, axis=0)
+            lo, hi = _bootstrap_mean(mean_rows, groups[target], ev.n_groups, boot)
+            per_repeat = [float(d.mean()) for d in diff]
+            claims.append(
+                {
+                    "target": target,
+                    "model": name,
+                    "baseline": base,
+                    "difference": float(mean_rows.mean()),
+                    "ci_low": lo,
+                    "ci_high": hi,
+                    "per_repeat": per_repeat,
+                    "better_in_repeats": int(sum(d < 0 for d in per_repeat)),
+                    "beats_baseline": bool(mean_rows.mean() < 0),
+                }
+            )
+    spread = {}
+    for key in sorted({k for row in chosen for k in row if k not in ("repeat", "fold")}):
+        counts = Counter(row[key] for row in chosen)
+        spread[key] = {"distinct": len(counts), "counts": dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))}
+    return {
+        "models": models,
+        "claims": claims,
+        "choices": chosen,
+        "spread": spread,
+        "meta": {
+            "outer_folds": cfg.outer_folds,
+            "outer_repeats": cfg.outer_repeats,
+            "inner_folds": cfg.inner_folds,
+            "inner_repeats": cfg.inner_repeats,
+            "seed": cfg.seed,
+            "inner_seed": cfg.inner_seed,
+            "bootstrap": cfg.bootstrap,
+            "participants": ev.n_groups,
+            "setting": SETTING,
+            "unit": "nats per scored event (lower is better)",
+            "interval": "2.5-97.5 percentiles of a rider bootstrap of the repeat-averaged per-row losses",
+            "seconds": round(seconds, 1),
+            "seconds_per_selection": round(float(np.mean(selection_seconds)), 1) if selection_seconds else None,
+        },
+    }
+
+
+def summary_lines(res: dict) -> list[str]:
+    """Plain-text lines of a nested run (the CLI prints them)."""
+    m = res["meta"]
+    lines = [
+        f"nested selection: {m['outer_folds']}-fold x {m['outer_repeats']} outer repeats (seed {m['seed']}), "
+        f"inner {m['inner_folds']}-fold x {m['inner_repeats']} (seed {m['inner_seed']}), {m['participants']} riders; "
+        f"{m['seconds']:.0f} s ({m['seconds_per_selection']} s per selection); one-step log-loss, nats, "
+        "95 % rider-bootstrap intervals",
+    ]
+    for name, per_target in res["models"].items():
+        parts = [f"{t} {v['log_loss']:.3f} [{v['ci_low']:.3f}, {v['ci_high']:.3f}]" for t, v in per_target.items()]
+        lines.append(f"  {name}: " + "; ".join(parts))
+    for c in res["claims"]:
+        verdict = "better" if c["beats_baseline"] else "NOT better"
+        lines.append(
+            f"  {c['model']} - {c['baseline']}, {c['target']}: {c['difference']:+.4f} "
+            f"[{c['ci_low']:+.4f}, {c['ci_high']:+.4f}] ({verdict}; better in {c['better_in_repeats']} of "
+            f"{len(c['per_repeat'])} repeats)"
+        )
+    for key, s in res["spread"].items():
+        top = ", ".join(f"{label} x{n}" for label, n in list(s["counts"].items())[:3])
+        lines.append(f"  chosen for {key}: {s['distinct']} distinct over {len(res['choices'])} outer folds ({top})")
+    return lines
