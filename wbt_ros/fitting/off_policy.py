@@ -316,10 +316,13 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig = OPEC
         results[p]["description"] = dict(POLICIES).get(p, p).replace("H events", f"H = {cfg.horizon}")
         if "follow-intention" in chosen and p != "study-random":
             results[p]["same_actions_as_follow_intention"] = bool((chosen[p] == chosen["follow-intention"]).all())
-    if "study-random" in results:  # paired differences against the logged (random) policy
-        base = results["study-random"]
+    # paired differences (same resampled riders) against the logged random policy and against always-yield
+    for base_name, key in (("study-random", "vs_study_random"), ("always-yield", "vs_always_yield")):
+        if base_name not in results:
+            continue
+        base = results[base_name]
         for r in results.values():
-            r["vs_study_random"] = {
+            r[key] = {
                 "per_decision_dr": {
                     o: _difference(r["per_decision"][o]["dr"], base["per_decision"][o]["dr"]) for o in OUTCOMES
                 },
