@@ -62,8 +62,9 @@ def test_the_inner_selection_sees_only_the_outer_training_riders(log, run):
     assert len(seen) == CFG.outer_folds
     for f, riders in enumerate(seen):
         assert riders == {p for g, p in enumerate(ev.participants) if fold[g] != f}
-    assert len(res["choices"]) == CFG.outer_folds
-    assert sum(s["counts"][k] for s in res["spread"].values() for k in s["counts"]) == 7 * CFG.outer_folds
+    assert len(res["choices"]) == len(NS.RULES) * CFG.outer_folds
+    for per_cpd in res["spread"].values():
+        assert sum(n for s in per_cpd.values() for n in s["counts"].values()) == 7 * CFG.outer_folds
 
 
 def test_the_other_rows_are_what_wbt_evaluate_scores_on_the_same_folds(log, run):
@@ -93,9 +94,10 @@ def test_the_other_rows_are_what_wbt_evaluate_scores_on_the_same_folds(log, run)
 def test_claims_are_paired_differences_with_rider_intervals(run):
     res, _ = run
     rows = {(c["target"], c["model"]): c for c in res["claims"]}
-    for target, base in NS.CLAIMS:
-        c = rows[(target, "selected (nested)")]
-        a, b = res["models"]["selected (nested)"][target], res["models"][base][target]
+    for (target, base), rule in zip(NS.CLAIMS, ["best", "toward paper", "best"]):
+        name = NS.nested_name(rule)
+        c = rows[(target, name)]
+        a, b = res["models"][name][target], res["models"][base][target]
         assert c["difference"] == pytest.approx(a["log_loss"] - b["log_loss"], abs=1e-12)
         assert c["ci_low"] <= c["difference"] <= c["ci_high"]
         assert c["beats_baseline"] == (c["difference"] < 0)
@@ -134,3 +136,20 @@ def test_wbt_select_nested_writes_json_and_refuses_to_overwrite(tmp_path, log, c
     assert "selected (nested) - logistic, wellbeing" in capsys.readouterr().out
     assert main([*argv, "--nested", str(nested)]) == 2  # outputs exist: refused
     assert "exists" in capsys.readouterr().err
+
+
+def test_the_rule_toward_the_paper_keeps_its_cpd_unless_the_best_is_clearly_better():
+    from wbt_ros.model.definition import CPDSpec
+
+    spec = CPDSpec("t[k]", ("t[k-1]",))
+    paper = SEL.paper_candidate("o_dbn", spec)
+    other = FAM.Candidate("tabular", (), "bdeu", 5.0)
+    sd = 2.0 / (2 * NS.Z95)  # percentile spread 2 nats
+
+    def selection(gain):
+        scores = [(other, -100.0 + gain, -101.0 + gain, -99.0 + gain), (paper, -100.0, -101.0, -99.0)]
+        return {"cpds": [SEL.CPDSelection("o_dbn", spec, scores, other, paper, "cpd", None)]}
+
+    assert NS.toward_paper_rule(selection(0.5 * sd))["o_dbn/t[k]"] == paper
+    assert NS.toward_paper_rule(selection(1.5 * sd))["o_dbn/t[k]"] == other
+    assert NS.best_rule(selection(0.5 * sd))["o_dbn/t[k]"] == other

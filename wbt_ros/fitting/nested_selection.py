@@ -41,6 +41,35 @@ from .structures import Prior, count_matrix
 #: (target, the baseline the README's claim is against) of the headline comparison.
 CLAIMS = (("wellbeing", "logistic"), ("trust", "logistic"), ("intention", "persistence"))
 SETTING = "one_step"
+#: z of the 2.5-97.5 percentile spread over repeats (spread / (2 z) = one standard deviation).
+Z95 = 1.959963984540054
+
+
+def best_rule(selection: dict) -> dict:
+    """``wbt select``'s rule: every CPD's best held-out candidate."""
+    return SEL.choices_of(selection)
+
+
+def toward_paper_rule(selection: dict) -> dict:
+    """Keep the paper's CPD unless the best candidate beats it by more than one standard deviation
+    of the best's score over the selection's repeats (a one-SD rule toward the paper's CPD).
+
+    Applied to the scores as selected (w[k]'s are those given the best t[k] table)."""
+    out = {}
+    for c in selection["cpds"]:
+        best, mean, lo, hi = c.scores[0]
+        sd = (hi - lo) / (2 * Z95)
+        out[f"{c.section}/{c.spec.variable}"] = c.paper if c.score_of(c.paper) >= mean - sd else best
+    return out
+
+
+#: Choice rules applied to the same inner selection of every outer fold (name -> rule).
+RULES = {"best": best_rule, "toward paper": toward_paper_rule}
+NESTED = "selected (nested)"
+
+
+def nested_name(rule: str) -> str:
+    return NESTED if rule == "best" else f"{NESTED}, {rule}"
 
 
 @dataclass(frozen=True)
@@ -147,26 +176,25 @@ def _nested(df, cfg: NestedConfig, shipped_choices: dict | None, candidates) -> 
         folds_seen.append(fold_of_group)
         test = fold_test_counts(fold_of_group, cfg.outer_folds, sel_groups)
         train = sel_groups.sum(axis=0)[None, :] - test
-        per_fold = []
+        per_fold: dict[str, list] = {rule: [] for rule in RULES}
         for f in range(cfg.outer_folds):
             t0 = time.perf_counter()
             inner = _inner_events(df, ev, np.flatnonzero(fold_of_group != f))
-            choices = SEL.choices_of(SEL.select(inner, cfg.inner_folds, cfg.inner_repeats, cfg.inner_seed, candidates))
+            selection = SEL.select(inner, cfg.inner_folds, cfg.inner_repeats, cfg.inner_seed, candidates)
             selection_seconds.append(time.perf_counter() - t0)
-            chosen.append({"repeat": r, "fold": f, **{k: c.label() for k, c in choices.items()}})
-            per_fold.append(_with_ip_axis(SEL.fold_tables(train[f : f + 1], sel_layout, choices)))
+            for rule, choose in RULES.items():
+                choices = choose(selection)
+                chosen.append({"rule": rule, "repeat": r, "fold": f, **{k: c.label() for k, c in choices.items()}})
+                per_fold[rule].append(_with_ip_axis(SEL.fold_tables(train[f : f + 1], sel_layout, choices)))
             if cfg.progress:
                 print(
                     f"nested selection: repeat {r + 1}/{cfg.outer_repeats}, fold {f + 1}/{cfg.outer_folds}, "
                     f"{selection_seconds[-1]:.0f} s",
                     file=sys.stderr,
                 )
-        keep(
-            "selected (nested)",
-            _predict(
-                FK.compile_folds(_stack(per_fold)), fold_of_group, cfg.outer_folds, ev, scored, seq, kid, positions
-            ),
-        )
+        for rule in RULES:
+            kernels = FK.compile_folds(_stack(per_fold[rule]))
+            keep(nested_name(rule), _predict(kernels, fold_of_group, cfg.outer_folds, ev, scored, seq, kid, positions))
         if shipped_choices:
             tables = _with_ip_axis(SEL.fold_tables(train, sel_layout, shipped_choices))
             keep(
@@ -215,7 +243,7 @@ def _summary(ev, scored, losses, chosen, cfg, selection_seconds, seconds) -> dic
             }
     claims = []
     for target, base in CLAIMS:
-        for name in ("selected (nested)", "selected (not nested, optimistic)"):
+        for name in [nested_name(rule) for rule in RULES] + ["selected (not nested, optimistic)"]:
             if name not in losses or target not in losses[name] or target not in losses.get(base, {}):
                 continue
             diff = [a - b for a, b in zip(losses[name][target], losses[base][target])]
@@ -235,10 +263,14 @@ def _summary(ev, scored, losses, chosen, cfg, selection_seconds, seconds) -> dic
                     "beats_baseline": bool(mean_rows.mean() < 0),
                 }
             )
-    spread = {}
-    for key in sorted({k for row in chosen for k in row if k not in ("repeat", "fold")}):
-        counts = Counter(row[key] for row in chosen)
-        spread[key] = {"distinct": len(counts), "counts": dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))}
+    spread: dict = {}
+    for rule in RULES:
+        rows = [row for row in chosen if row["rule"] == rule]
+        spread[rule] = {}
+        for key in sorted({k for row in rows for k in row if k not in ("rule", "repeat", "fold")}):
+            counts = Counter(row[key] for row in rows)
+            ordered = dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
+            spread[rule][key] = {"distinct": len(counts), "counts": ordered}
     return {
         "models": models,
         "claims": claims,
@@ -281,7 +313,9 @@ def summary_lines(res: dict) -> list[str]:
             f"[{c['ci_low']:+.4f}, {c['ci_high']:+.4f}] ({verdict}; better in {c['better_in_repeats']} of "
             f"{len(c['per_repeat'])} repeats)"
         )
-    for key, s in res["spread"].items():
-        top = ", ".join(f"{label} x{n}" for label, n in list(s["counts"].items())[:3])
-        lines.append(f"  chosen for {key}: {s['distinct']} distinct over {len(res['choices'])} outer folds ({top})")
+    for rule, per_cpd in res["spread"].items():
+        n = sum(1 for row in res["choices"] if row["rule"] == rule)
+        for key, s in per_cpd.items():
+            top = ", ".join(f"{label} x{c}" for label, c in list(s["counts"].items())[:3])
+            lines.append(f"  rule {rule!r}, chosen for {key}: {s['distinct']} distinct over {n} outer folds ({top})")
     return lines
