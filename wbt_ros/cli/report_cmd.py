@@ -41,6 +41,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="second model (from `wbt select`) reported beside --model (default "
         "params/selected_model.yaml; 'none' to leave section 7 out)",
     )
+    p.add_argument(
+        "--nested",
+        action="store_true",
+        help="also run the nested selection (the selection repeated inside 5 outer folds x 3 repeats; "
+        "about 15-20 minutes on the study) and lead section 7 with it",
+    )
     p.add_argument("--force", action="store_true", help="replace an existing report and figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -83,6 +89,8 @@ def run(args) -> int:
             command += f" --selected {selected_label}"
     else:
         command += " --selected none"
+    if args.nested:
+        command += " --nested"
     prior = Prior("bdeu", ess=20.0)
     meta_prior = model.metadata.get("prior") or {}
     if meta_prior.get("type") == "dirichlet":
@@ -106,6 +114,7 @@ def run(args) -> int:
             force=args.force,
             selected_model=selected_model,
             selected_label=selected_label,
+            nested=_nested_config(args, selected_model),
         )
     except ValueError as exc:
         if selected_model is None:
@@ -114,3 +123,19 @@ def run(args) -> int:
     for p in paths:
         print(f"wrote {p}")
     return 0
+
+
+def _nested_config(args, selected_model):
+    """The nested selection's settings: the selected model's own selection settings inside."""
+    if not args.nested or selected_model is None:
+        return None
+    from ..fitting.nested_selection import NestedConfig
+
+    meta = selected_model.metadata.get("selection", {})
+    return NestedConfig(
+        inner_folds=int(meta.get("folds", 5)),
+        inner_repeats=int(meta.get("repeats", 20)),
+        inner_seed=int(meta.get("seed", 1)),
+        seed=args.seed,
+        progress=not args.quiet,
+    )

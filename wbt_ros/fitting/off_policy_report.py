@@ -34,6 +34,25 @@ def table_lines(res: dict) -> list[str]:
     return lines
 
 
+def gains_lines(res: dict, base: str = "always_yield") -> list[str]:
+    """Markdown table of every policy's paired gain over ``always yield``, per decision and at the
+    trip's end (doubly robust; the same resampled riders for both policies), each with its interval."""
+    key = f"vs_{base}"
+    lines = [
+        "| policy | w per decision | w at trip end | t per decision | t at trip end |",
+        "|---|---|---|---|---|",
+    ]
+    for name, r in res["policies"].items():
+        if key not in r or name == base.replace("_", "-"):
+            continue
+        pd, te = r[key]["per_decision_dr"], r[key]["trip_end_dr"]
+        lines.append(
+            f"| {name} | {_ci(pd['wellbeing'], signed=True)} | {_ci(te['wellbeing'], signed=True)} | "
+            f"{_ci(pd['trust'], signed=True)} | {_ci(te['trust'], signed=True)} |"
+        )
+    return lines
+
+
 def estimator_lines(res: dict, policy: str) -> list[str]:
     """All estimators side by side for one policy (how much the estimate depends on the estimator)."""
     r = res["policies"][policy]
@@ -131,6 +150,7 @@ def section(res: dict, command: str, json_rel: str, all_stated: bool = True) -> 
         horizon=m["horizon"],
         bootstrap=m["bootstrap"],
         table=table_lines(res),
+        gains=gains_lines(res),
         estimators=estimators,
         findings=findings(res, all_stated),
         alignment_effect=bullet,

@@ -23,23 +23,26 @@ from ..model.model_file import WBTModel, write_atomic
 from .evaluate import EvaluationConfig, evaluate
 from .event_arrays import EventArrays
 from .figures import inference_curves, plot_inference, plot_policy, policy_facts
-from .fitted_utility import fitted_utility_facts
 from .learning_curve import learning_curve
 from .metrics import auc
+from .nested_selection import NestedConfig, nested_selection
 from .off_policy import OPEConfig, evaluate_policies, every_decision_stated
 from .off_policy_report import section as off_policy_section
+from .paper_rule import decomposition
 from .report_files import (
     EVALUATION_JSON,
     FIG5,
     FIG5_SELECTED,
     FIG6,
     FIG6_SELECTED,
+    NESTED_JSON,
     OFF_POLICY_JSON,
     SELECTION_JSON,
     outputs,
 )
 from .report_text import render
 from .selection import choices_from_model, select, selection_table
+from .shipped_policies import policy_table
 from .stats import paper_tests
 from .study_data import data_sha256
 from .synthetic import sample_event_log
@@ -64,6 +67,7 @@ class ReportInputs:
     low_w_rows: int | None = None  # scooter transitions starting in the lowest w bin
     counts: dict = field(default_factory=dict)  # data_counts(): rides, riders, transitions, in-sample AUC
     selected: dict | None = None  # selected_section_inputs(): second model, selection, curves
+    nested: dict | None = None  # nested_selection.nested_selection() of the selected model's procedure
 
 
 #: Extra report sections: callables ``(ReportInputs) -> list[str]`` (markdown lines) appended
@@ -111,7 +115,8 @@ def selected_section_inputs(
     curve_repeats: int = 4,
 ) -> dict:
     """Everything section 7 needs: the selection re-run with the model's own settings, learning
-    curves, the second model's figures, policies and the authors' fitted-utility lead."""
+    curves, the second model's figures and policies (per previous stated intention), and the
+    decomposition of the paper's low-well-being rule."""
 
     meta = selected_model.metadata.get("selection", {})
     folds, repeats, seed = int(meta.get("folds", 5)), int(meta.get("repeats", 20)), int(meta.get("seed", 1))
@@ -151,10 +156,8 @@ def selected_section_inputs(
         "fig6": FIG6_SELECTED,
         "facts": policy_facts(selected_model),
         "curves": inference_curves(selected_model),
-        "fitted_utility": {
-            "default": fitted_utility_facts(model, ev),
-            "selected": fitted_utility_facts(selected_model, ev),
-        },
+        "paper_rule": decomposition(model, ev),
+        "policy_tables": {"paper model": policy_table(model), "selected model": policy_table(selected_model)},
     }
 
 
@@ -179,15 +182,17 @@ def make_report(
     force: bool = False,
     selected_model: WBTModel | None = None,
     selected_label: str | None = None,
+    nested: NestedConfig | None = None,
 ) -> list[Path]:
     """Evaluate, draw the figures and write the report; refuses existing outputs unless ``force``.
 
     ``selected_model`` (a model written by ``wbt select``) adds section 7 and its rows in the
-    tables: its families are refitted on the same folds as everything else.
+    tables: its families are refitted on the same folds as everything else.  ``nested`` (with a
+    selected model) also runs the nested selection, the honest estimate section 7 leads with.
     """
     if selected_model is not None:
         config.selected = choices_from_model(selected_model)
-    paths = outputs(out_md, figures_dir, selected_model is not None)
+    paths = outputs(out_md, figures_dir, selected_model is not None, nested is not None)
     if not force:
         for p in paths:
             if p.exists():
@@ -212,6 +217,11 @@ def make_report(
         selected = selected_section_inputs(
             df, ev, evaluation, model, selected_model, selected_label or "?", figures_dir
         )
+    nested_res = None
+    if selected_model is not None and nested is not None:
+        nested_res = nested_selection(df, nested, choices_from_model(selected_model))
+        stable = {k: v for k, v in nested_res["meta"].items() if not k.startswith("seconds")}  # regenerates identically
+        write_atomic(figures_dir / NESTED_JSON, json.dumps({**nested_res, "meta": stable}, indent=1) + "\n")
     counts = data_counts(ev, evaluation)
     counts["in_sample_auc"] = in_sample_intention_auc(model, ev)
     inputs = ReportInputs(
@@ -229,6 +239,7 @@ def make_report(
         low_w_rows,
         counts,
         selected,
+        nested_res,
     )
     text = render(inputs, [line for section in EXTRA_SECTIONS for line in section(inputs)])
     text += off_policy_part(df, model, figures_dir, command, rel, config.seed)

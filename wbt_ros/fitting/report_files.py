@@ -15,6 +15,7 @@ OFF_POLICY_JSON = "off_policy.json"
 FIG5_SELECTED = "fig5_inference_selected.png"
 FIG6_SELECTED = "fig6_policy_selected.png"
 SELECTION_JSON = "selection.json"
+NESTED_JSON = "nested_selection.json"
 
 
 def csv_of(png: str) -> str:
@@ -22,9 +23,12 @@ def csv_of(png: str) -> str:
     return png.replace(".png", ".csv")
 
 
-def outputs(out_md: Path, figures_dir: Path, selected: bool = False) -> list[Path]:
-    """Every file one report writes (the selected model's only with ``selected``)."""
+def outputs(out_md: Path, figures_dir: Path, selected: bool = False, nested: bool = False) -> list[Path]:
+    """Every file one report writes (the selected model's only with ``selected``, the nested
+    selection's only with ``nested``)."""
     names = [FIG5, csv_of(FIG5), FIG6, csv_of(FIG6), EVALUATION_JSON, OFF_POLICY_JSON]
     if selected:
         names += [FIG5_SELECTED, csv_of(FIG5_SELECTED), FIG6_SELECTED, csv_of(FIG6_SELECTED), SELECTION_JSON]
+    if selected and nested:
+        names.append(NESTED_JSON)
     return [out_md] + [figures_dir / n for n in names]

@@ -16,6 +16,7 @@ from ..model.definition import BIN_VALUES, R_DBN_CPDS
 from ..model.model_file import WBTModel
 from .evaluation_summary import SELECTED_LABEL, metric_rows
 from .markdown_template import Blocks
+from .nested_selection import CLAIMS, RULES, nested_name
 from .paper_figures import (
     PAPER_ACCURACY,
     PAPER_LOGLIK,
@@ -23,7 +24,7 @@ from .paper_figures import (
     PAPER_TRADEOFF_BAND,
     PAPER_TRADEOFF_COST,
 )
-from .report_files import EVALUATION_JSON, FIG5, FIG6, SELECTION_JSON
+from .report_files import EVALUATION_JSON, FIG5, FIG6, NESTED_JSON, SELECTION_JSON
 from .report_findings import (
     TRADEOFF_TOLERANCE,
     beats_on_all,
@@ -49,6 +50,7 @@ from .report_tables import (
     protocol_rows,
     stats_rows,
 )
+from .shipped_policies import table_lines as shipped_policy_table
 from .stats import PAPER as PAPER_TESTS
 
 TEMPLATE = "reproduction.md"
@@ -353,38 +355,61 @@ def policy_text(facts: dict, low_w_rows: int | None = None) -> str:
 
 
 def fitted_utility_lines(selected: dict | None) -> list[str]:
-    """The authors' fitted-utility construction (present when a selected model is reported)."""
-    fu = (selected or {}).get("fitted_utility", {}).get("default")
-    if not fu:
+    """Where the paper's w[k-1] rule comes from: the four-row decomposition (:mod:`.paper_rule`),
+    present when a selected model is reported (its inputs carry the data's event arrays)."""
+    d = (selected or {}).get("paper_rule")
+    if not d:
         return []
     rows = []
-    for key in ("identity", "all", "ride0"):
-        f = fu[key]
-        rows.append(
-            f"| {_t('fitted_utility_' + key)} | {', '.join(f'{v:.3f}' for v in f['utility'])} | "
-            f"{', '.join(map(str, f['counts'])) if 'counts' in f else '-'} | "
-            f"{', '.join(f'{g:+.4f}' for g in f['eu_gap'])} | {', '.join(unyield_bins(f['actions'])) or _t('never')} |"
+    for r in d["rows"]:
+        gaps = ", ".join(f"{g:+.4f}" for g in r["eu_gap"])
+        rows.append(f"| {r['row']} | {gaps} | {', '.join(unyield_bins(r['actions'])) or _t('never')} |")
+    g = [r["eu_gap"][0] for r in d["rows"]]  # the lowest bin: full, their transitions, their table, hybrid, ours
+    if g[1] < 0 and g[2] < 0 and g[4] >= 0:
+        verdict = _t(
+            "paper_rule_table",
+            g_full=f"{g[0]:+.4f}",
+            g_transitions=f"{g[1]:+.4f}",
+            g_table=f"{g[2]:+.4f}",
+            g_hybrid=f"{g[3]:+.4f}",
+            g_ours=f"{g[4]:+.4f}",
+            share=f"{abs(g[3]) / max(abs(g[2]), 1e-12):.0%}",
+            low=d["authors_rows_lowest_bin"],
         )
-    ride0 = fu["ride0"]
-    reproduces = unyield_bins(ride0["actions"]) == paper_low_w_bins()
-    smoothed_up = ride0["utility"][0] > ride0["utility"][1]
-    why = "."
-    if reproduces and smoothed_up:
-        why = _t(
-            "smoothing_artefact",
-            margin=f"{ride0['eu_gap'][0]:+.4f}",
-            count=ride0["counts"][0],
-            u_low=f"{ride0['utility'][0]:.3f}",
-            u_next=f"{ride0['utility'][1]:.3f}",
-        )
+    else:
+        verdict = _t("paper_rule_unattributed", g_full=f"{g[0]:+.4f}", g_hybrid=f"{g[3]:+.4f}", g_ours=f"{g[4]:+.4f}")
     return blocks().lines(
         "fitted_utility",
         bin_range_spaced=_bin_range(" .. "),
         rows=rows,
-        reproduces=_t("reproduces" if reproduces else "does_not_reproduce"),
         paper_low_w=f"{PAPER_LOW_WELLBEING_UNYIELD:g}",
-        why=why,
+        authors_rows=d["authors_rows"],
+        authors_low=d["authors_rows_lowest_bin"],
+        ess=f"{d['ess']:g}",
+        utility=", ".join(f"{u:.3f}" for u in d["their_utility"]),
+        verdict=verdict,
     )
+
+
+def shipped_policy_lines(selected: dict | None) -> list[str]:
+    """Every shipped model's policies per objective and previous stated intention, and what differs."""
+    tables = (selected or {}).get("policy_tables")
+    if not tables:
+        return []
+    notes = []
+    for label, rows in tables.items():
+        for r in rows:
+            if r["previous_intention"] != "any" and r["none"]["action"] != "yield":
+                notes.append(
+                    _t(
+                        "policy_ip_unyield",
+                        model=label,
+                        ip=r["previous_intention"],
+                        u="w" if r["objective"] == "wellbeing" else "t",
+                        gap=f"{r['none']['gap']:+.4f}",
+                    )
+                )
+    return blocks().lines("shipped_policies", table=shipped_policy_table(tables), notes=notes or [_t("policy_ip_none")])
 
 
 # --- section 7: the selected model ---------------------------------------------------------------------
@@ -409,6 +434,56 @@ def learning_curve_gaps(rows: list) -> str:
             continue
         parts.append(f"{t} {m.replace('_', '-')} (selected - {ref}) by size: " + ", ".join(f"{g:+.3f}" for g in gaps))
     return "; ".join(parts)
+
+
+def nested_lines(nested: dict | None, fig: str) -> list[str]:
+    """Section 7's headline: the nested selection (:mod:`.nested_selection`) against the baselines."""
+    if not nested:
+        return []
+    m = nested["meta"]
+    claims = {(c["target"], c["model"]): c for c in nested["claims"]}
+    rows, misses, n_claims = [], [], 0
+    for rule in RULES:
+        name = nested_name(rule)
+        for target, base in CLAIMS:
+            c = claims.get((target, name))
+            if c is None:
+                continue
+            opt = claims.get((target, "selected (not nested, optimistic)"))
+            mine, ref = nested["models"][name][target], nested["models"][base][target]
+            rows.append(
+                f"| {target} | {rule} | {mine['log_loss']:.3f} [{mine['ci_low']:.3f}, {mine['ci_high']:.3f}] | {base} "
+                f"{ref['log_loss']:.3f} | {c['difference']:+.4f} [{c['ci_low']:+.4f}, {c['ci_high']:+.4f}] | "
+                f"{c['better_in_repeats']} of {len(c['per_repeat'])} | {_yes(c['beats_baseline'])} | "
+                f"{'-' if opt is None else format(opt['difference'], '+.4f')} |"
+            )
+            if rule == "best":
+                n_claims += 1
+                if not c["beats_baseline"]:
+                    interval = f"[{c['ci_low']:+.4f}, {c['ci_high']:+.4f}]"
+                    misses.append(f"{target} ({c['difference']:+.4f} {interval} nats against {base})")
+    spread = "; ".join(f"{key} {s['distinct']}" for key, s in nested["spread"].get("best", {}).items())
+    verdict = (
+        _t("nested_all_met", n=n_claims)
+        if not misses
+        else _t("nested_missed", met=n_claims - len(misses), n=n_claims, misses="; ".join(misses))
+    )
+    return blocks().lines(
+        "nested",
+        inner_folds=m["inner_folds"],
+        inner_repeats=m["inner_repeats"],
+        inner_seed=m["inner_seed"],
+        outer_folds=m["outer_folds"],
+        outer_repeats=m["outer_repeats"],
+        seed=m["seed"],
+        bootstrap=m["bootstrap"],
+        fig=fig,
+        nested_json=NESTED_JSON,
+        rows=rows,
+        verdict=verdict,
+        n_outer=m["outer_folds"] * m["outer_repeats"],
+        spread=spread,
+    )
 
 
 def selected_section(inp) -> list[str]:
@@ -480,6 +555,9 @@ def selected_section(inp) -> list[str]:
         curve_rows=curve_rows,
         policy_rows=paired,
         policy_verdict=policy_verdict(sel["facts"]),
+        shipped_policies=shipped_policy_lines(sel),
+        nested=nested_lines(inp.nested, inp.figures_rel),
+        optimism=_t("selection_optimism_nested" if inp.nested else "selection_optimism_plain"),
     )
 
 
