@@ -153,3 +153,16 @@ def test_the_rule_toward_the_paper_keeps_its_cpd_unless_the_best_is_clearly_bett
     assert NS.toward_paper_rule(selection(0.5 * sd))["o_dbn/t[k]"] == paper
     assert NS.toward_paper_rule(selection(1.5 * sd))["o_dbn/t[k]"] == other
     assert NS.best_rule(selection(0.5 * sd))["o_dbn/t[k]"] == other
+
+
+def test_the_report_leads_section_7_with_the_nested_rows_and_says_what_is_missed(run):
+    from wbt_ros.fitting.report_text import nested_lines
+
+    res, _ = run
+    text = "\n".join(nested_lines(res, "figures"))
+    assert "nested cross-validation (the headline)" in text and "$" not in text
+    for c in res["claims"]:
+        if c["model"] == "selected (nested)":
+            assert f"{c['difference']:+.4f}" in text
+            assert (f"{c['target']} ({c['difference']:+.4f}" in text) == (not c["beats_baseline"])
+    assert nested_lines(None, "figures") == []
