@@ -166,3 +166,16 @@ def test_the_report_leads_section_7_with_the_nested_rows_and_says_what_is_missed
             assert f"{c['difference']:+.4f}" in text
             assert (f"{c['target']} ({c['difference']:+.4f}" in text) == (not c["beats_baseline"])
     assert nested_lines(None, "figures") == []
+
+
+def test_a_rerun_with_the_same_seeds_gives_the_same_json_except_its_timing(log, run):
+    """What `wbt report --nested` relies on to stay byte-identical (it writes the JSON without timings)."""
+    res, _ = run
+    real = SEL.select
+    again = NS.nested_selection(log, CFG, SEL.choices_from_model(load_model(SELECTED_MODEL)), few_candidates)
+    assert SEL.select is real
+
+    def stable(doc):
+        return json.dumps({**doc, "meta": {k: v for k, v in doc["meta"].items() if not k.startswith("seconds")}})
+
+    assert stable(again) == stable(res)
