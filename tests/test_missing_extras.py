@@ -109,5 +109,5 @@ def test_missing_module_line_maps_submodules_and_leaves_unknown_modules_alone():
 
 
 def test_every_extra_named_exists_in_setup_py():
-    text = (REPO_ROOT / "setup.py").read_text()
+    text = (REPO_ROOT / "ros" / "wbt_ros" / "setup.py").read_text()
     assert all(f'"{extra}":' in text for extra in set(MODULE_EXTRA.values()))

@@ -11,13 +11,13 @@ import pytest
 pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 pytest.importorskip("sklearn", reason="scikit-learn (optional group 'fit') is not installed")
 
-from wbt_ros.fitting import families as FAM
-from wbt_ros.fitting import nested_selection as NS
-from wbt_ros.fitting import selection as SEL
-from wbt_ros.fitting.evaluate import EvaluationConfig, evaluate
-from wbt_ros.fitting.event_arrays import EventArrays
-from wbt_ros.fitting.folds import grouped_folds
-from wbt_ros.fitting.synthetic import sample_event_log
+from wbt_ros.fitting.crossval.folds import grouped_folds
+from wbt_ros.fitting.data.event_arrays import EventArrays
+from wbt_ros.fitting.data.synthetic import sample_event_log
+from wbt_ros.fitting.estimators import families as FAM
+from wbt_ros.fitting.evaluation.evaluate import EvaluationConfig, evaluate
+from wbt_ros.fitting.selection import cpd_selection as SEL
+from wbt_ros.fitting.selection import nested as NS
 from wbt_ros.model import load_model
 from wbt_ros.paths import DEFAULT_MODEL, SELECTED_MODEL
 
@@ -117,7 +117,7 @@ def test_bad_settings_are_refused_with_the_setting_named(field, value):
 
 def test_wbt_select_nested_writes_json_and_refuses_to_overwrite(tmp_path, log, capsys, monkeypatch):
     from wbt_ros.cli import main
-    from wbt_ros.fitting.event_log import write_event_log
+    from wbt_ros.fitting.data.event_log import write_event_log
 
     small = log[log["participant"].isin(log["participant"].unique()[:30])]
     path = tmp_path / "events.csv"
@@ -156,7 +156,7 @@ def test_the_rule_toward_the_paper_keeps_its_cpd_unless_the_best_is_clearly_bett
 
 
 def test_the_report_leads_section_7_with_the_nested_rows_and_says_what_is_missed(run):
-    from wbt_ros.fitting.report_text import nested_lines
+    from wbt_ros.fitting.report.science_text import nested_lines
 
     res, _ = run
     text = "\n".join(nested_lines(res, "figures"))

@@ -80,7 +80,6 @@ def test_the_selected_model_plans_ahead_in_the_node(node_factory, probe_factory)
     """The shipped second model (its intention depends on the previous stated intention) with
     planning_horizon 3: the node publishes exactly the engine's look-ahead, from its own ip state."""
     from ros_fixtures import engine_for
-
     from wbt_ros.model import load_model
     from wbt_ros.paths import SELECTED_MODEL
 

@@ -8,8 +8,8 @@ import os
 import numpy as np
 import pytest
 
-from wbt_ros.fitting import paper_rule as PR
-from wbt_ros.fitting.fitted_utility import policy_by_w_prev
+from wbt_ros.fitting.estimators.fitted_utility import policy_by_w_prev
+from wbt_ros.fitting.paper import rule_decomposition as PR
 from wbt_ros.model import load_model, random_model
 from wbt_ros.model.definition import BIN_VALUES, CPDSpec
 from wbt_ros.paths import DEFAULT_MODEL, study_data_dir
@@ -47,7 +47,7 @@ def test_network_eu_with_deterministic_alignment_equals_the_engine(seed):
 
 
 def test_fits_are_bdeu_posterior_means():
-    from wbt_ros.fitting.structures import Prior, cpd_from_counts
+    from wbt_ros.fitting.estimators.structures import Prior, cpd_from_counts
 
     rng = np.random.default_rng(3)
     child, parent = rng.integers(-1, 6, 200), rng.integers(0, 2, 200)
@@ -74,8 +74,8 @@ def test_replacing_the_w_table_changes_only_that_cpd():
 def test_on_the_study_the_rule_follows_the_authors_w_table_not_the_utility():
     """The attribution the report states: rows 1-3 unyield in the lowest bin, row 4 and ours do not
     flip it by the utility alone (row 4's margin is far smaller than rows 1-3's)."""
-    from wbt_ros.fitting.event_arrays import EventArrays
-    from wbt_ros.fitting.study_data import load_events
+    from wbt_ros.fitting.data.event_arrays import EventArrays
+    from wbt_ros.fitting.data.study_data import load_events
 
     ev = EventArrays.from_log(load_events(STUDY))
     d = PR.decomposition(load_model(DEFAULT_MODEL), ev)

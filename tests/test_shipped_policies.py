@@ -7,7 +7,7 @@ import pytest
 
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.events import Contributor, RiderIntention
-from wbt_ros.fitting.shipped_policies import policy_table, table_lines
+from wbt_ros.fitting.evaluation.shipped_policies import policy_table, table_lines
 from wbt_ros.model import load_model, random_model
 from wbt_ros.paths import DEFAULT_MODEL, SELECTED_MODEL
 

@@ -82,9 +82,9 @@ def _command_and_selected(args, model_label: str):
 
 def run(args) -> int:
     # imported on use: keeps numpy out of `wbt --help`
-    from ..fitting.evaluate import EvaluationConfig
-    from ..fitting.report import make_report
-    from ..fitting.structures import Prior
+    from ..fitting.estimators.structures import Prior
+    from ..fitting.evaluation.evaluate import EvaluationConfig
+    from ..fitting.report.reproduction import make_report
     from ..model import load_model
 
     data_label = f"${STUDY_DATA_ENV}" if args.data is None else str(args.data)
@@ -135,7 +135,7 @@ def _nested_config(args, selected_model):
     """The nested selection's settings: the selected model's own selection settings inside."""
     if not args.nested or selected_model is None:
         return None
-    from ..fitting.nested_selection import NestedConfig
+    from ..fitting.selection.nested import NestedConfig
 
     meta = selected_model.metadata.get("selection", {})
     return NestedConfig(

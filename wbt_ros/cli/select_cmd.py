@@ -69,9 +69,9 @@ def run(args) -> int:
 
     from threadpoolctl import threadpool_limits
 
-    from ..fitting.event_arrays import EventArrays
-    from ..fitting.selection import choices_of, fit_chosen, select, selection_table
-    from ..fitting.study_data import data_sha256
+    from ..fitting.data.event_arrays import EventArrays
+    from ..fitting.data.study_data import data_sha256
+    from ..fitting.selection.cpd_selection import choices_of, fit_chosen, select, selection_table
     from ..model import load_model
     from ..model.model_file import save_model, write_atomic
 
@@ -125,7 +125,7 @@ def _nested(args, events, choices, command) -> None:
     """``--nested``: the selection inside every outer fold; the shipped choices as the optimistic row."""
     import json
 
-    from ..fitting.nested_selection import NestedConfig, nested_selection, summary_lines
+    from ..fitting.selection.nested import NestedConfig, nested_selection, summary_lines
     from ..model.model_file import write_atomic
 
     cfg = NestedConfig(

@@ -129,8 +129,8 @@ def contributors_of(args):
         raise CLIError(f"--contributors must be alternating, random, log:FILE or bag:FILE, got {spec!r}")
     # imported on use: keeps numpy, mcap ('bags' extra) out of `wbt --help`
     from ..bags.mcap_io import BagError
-    from ..fitting.event_log import EventLogError
-    from ..fitting.study_data import load_events  # pandas (the 'fit' extra): a bag source needs none
+    from ..fitting.data.event_log import EventLogError
+    from ..fitting.data.study_data import load_events  # pandas (the 'fit' extra): a bag source needs none
     from ..simulation.sources import contributors_from_bag, contributors_from_log
 
     try:

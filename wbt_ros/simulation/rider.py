@@ -1,6 +1,6 @@
 """The fitted model as a generative rider: latent w, t, wO, intentions and self-reports.
 
-The story is the one the model was fitted on (and :mod:`wbt_ros.fitting.synthetic` samples):
+The story is the one the model was fitted on (and :mod:`wbt_ros.fitting.data.synthetic` samples):
 the state before the first event is drawn from the initial slice; a scooter event draws the
 intention from ``P(i | w[k-1])`` (``P(i | w[k-1], ip)`` for a model whose intention depends on
 the rider's previous stated intention ``ip``, which the caller carries), then
