@@ -24,7 +24,7 @@ from ..engine.kernels import CompiledModel
 from ..engine.lookahead import Planning
 from ..engine.report_likelihood import ReportLikelihood
 from ..engine.timeline import Timeline
-from ..engine.tracker import BeliefTracker, check_planning
+from ..engine.tracker import BeliefTracker
 from ..model.model_file import load_model
 from .belief_store import BeliefStore
 from .parameters import PLANNING_PARAMETERS, SPEC_BY_NAME, check_value, planning_from
@@ -102,10 +102,6 @@ def _prepare(node: Any, changes: dict[str, Any]) -> _Plan | SetParametersResult:
     if any(name in changes for name in PLANNING_PARAMETERS):
         current = {name: node.get_parameter(name).value for name in PLANNING_PARAMETERS}
         planning = planning_from({**current, **changes})
-    try:  # before anything is written: a refused batch changes nothing
-        check_planning(new_model or node.tracker.compiled, planning)
-    except ValueError as exc:
-        return _refused(str(exc))
     new_store = None
     current_state = str(node.store.path) if node.store.path else None
     if "state_file" in changes and (changes["state_file"] or None) != current_state:

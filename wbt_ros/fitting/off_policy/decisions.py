@@ -29,6 +29,7 @@ class Decisions:
     y_t: np.ndarray
     last: np.ndarray  # True for each rider's last scooter decision
     n_trips: int
+    context: np.ndarray  # the rider's previous stated intention before it, as an ip state (0 = none)
 
 
 def log_arrays(df):
@@ -54,6 +55,11 @@ def decisions_of(df) -> tuple[Decisions, tuple]:
     last = np.zeros(len(rows), dtype=bool)
     if len(rows):
         last[np.r_[np.flatnonzero(np.diff(rows)), len(rows) - 1]] = True
+    context = np.zeros(len(rows), dtype=np.int64)
+    for j in range(1, len(rows)):  # ip: the last intention stated at an earlier decision of the trip
+        if rows[j] == rows[j - 1]:
+            i_prev = intention[rows[j - 1], cols[j - 1]]
+            context[j] = i_prev + 1 if i_prev >= 0 else context[j - 1]
     dec = Decisions(
         rows,
         cols,
@@ -65,8 +71,15 @@ def decisions_of(df) -> tuple[Decisions, tuple]:
         t[rows, cols],
         last,
         len(pids),
+        context,
     )
     return dec, (kind, action, intention)
+
+
+def model_contexts(cm, dec: Decisions) -> np.ndarray:
+    """The decisions' ip states as the compiled model ``cm`` uses them: 0 throughout for a model
+    whose intention ignores ip."""
+    return dec.context if cm.uses_previous_intention else np.zeros(len(dec.context), dtype=np.int64)
 
 
 def every_decision_stated(df) -> bool:

@@ -42,7 +42,7 @@ from ...model.definition import BIN_VALUES
 from ...model.model_file import WBTModel
 from ..estimators.fit import fit_counts
 from .config import POLICIES, OPEConfig
-from .decisions import Decisions, decisions_of, log_arrays
+from .decisions import Decisions, decisions_of, log_arrays, model_contexts
 from .outcome import OUTCOMES, node_beliefs, outcome_model
 from .policies import policy_actions, policy_probability
 from .trip import trip_end_dr
@@ -64,8 +64,7 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig | None
         _in_sample(shipped, dec, logged, answers, names, cfg, chosen, dr_end)
     _fixed_actions(names, dec, chosen)
     results = _policy_results(names, dec, chosen, q, dr_end, cfg)
-    if "study-random" in results:
-        _paired_differences(results)
+    _paired_differences(results)
     return {"policies": _strip(results), "meta": _meta(dec, cfg)}
 
 
@@ -91,7 +90,8 @@ def _held_out(df, dec: Decisions, logged, answers, names, cfg: OPEConfig):
             q[o][rows] = qf[o]
         for p in names:
             if p.startswith(("cim-", "lookahead")):
-                chosen[p][rows] = policy_actions(p, cm, wt[rows], wo[rows], dec.intention[rows], cfg)
+                ctx = model_contexts(cm, dec)[rows]
+                chosen[p][rows] = policy_actions(p, cm, wt[rows], wo[rows], dec.intention[rows], cfg, ctx)
             if not p.startswith("shipped-"):
                 dr_end[p][test_trips] = trip_end_dr(
                     cm, policy_probability(p, cm, cfg), *logged, *answers, test_trips, cfg.propensity
@@ -105,7 +105,7 @@ def _in_sample(shipped: WBTModel, dec: Decisions, logged, answers, names, cfg: O
     wt, wo = node_beliefs(cm, *logged, dec)
     for p in names:
         if p.startswith("shipped-"):
-            chosen[p] = policy_actions(p, cm, wt, wo, dec.intention, cfg)
+            chosen[p] = policy_actions(p, cm, wt, wo, dec.intention, cfg, model_contexts(cm, dec))
             dr_end[p] = trip_end_dr(
                 cm, policy_probability(p, cm, cfg), *logged, *answers, np.arange(dec.n_trips), cfg.propensity
             )
@@ -153,16 +153,19 @@ def _policy_results(names, dec: Decisions, chosen, q, dr_end, cfg: OPEConfig) ->
 
 
 def _paired_differences(results: dict) -> None:
-    """Every policy against the logged (random) one, on the same resampled riders."""
-    base = results["study-random"]
-    for r in results.values():
-        r["vs_study_random"] = {
-            "per_decision_dr": {
-                o: _difference(r["per_decision"][o]["dr"], base["per_decision"][o]["dr"]) for o in OUTCOMES
-            },
-            "trip_end_wis": {o: _difference(r["trip_end"][o]["wis"], base["trip_end"][o]["wis"]) for o in OUTCOMES},
-            "trip_end_dr": {o: _difference(r["trip_end"][o]["dr"], base["trip_end"][o]["dr"]) for o in OUTCOMES},
-        }
+    """Every policy against the logged (random) one and against always-yield, on the same resampled riders."""
+    for base_name, key in (("study-random", "vs_study_random"), ("always-yield", "vs_always_yield")):
+        if base_name not in results:
+            continue
+        base = results[base_name]
+        for r in results.values():
+            r[key] = {
+                "per_decision_dr": {
+                    o: _difference(r["per_decision"][o]["dr"], base["per_decision"][o]["dr"]) for o in OUTCOMES
+                },
+                "trip_end_wis": {o: _difference(r["trip_end"][o]["wis"], base["trip_end"][o]["wis"]) for o in OUTCOMES},
+                "trip_end_dr": {o: _difference(r["trip_end"][o]["dr"], base["trip_end"][o]["dr"]) for o in OUTCOMES},
+            }
 
 
 def _meta(dec: Decisions, cfg: OPEConfig) -> dict:

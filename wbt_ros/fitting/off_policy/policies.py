@@ -15,7 +15,8 @@ from ...simulation.policies import DecisionContext, make_policy
 from .config import OPEConfig
 
 
-def policy_actions(name: str, cm: CompiledModel, wt, wo, intention, cfg: OPEConfig) -> np.ndarray:
+def policy_actions(name: str, cm: CompiledModel, wt, wo, intention, cfg: OPEConfig, context=None) -> np.ndarray:
+    """Actions at every decision; ``context``: the decisions' ip states (None = none stated yet)."""
     n = len(intention)
     if name in ("shipped-cim-wellbeing",):
         name = "cim-wellbeing"
@@ -23,27 +24,27 @@ def policy_actions(name: str, cm: CompiledModel, wt, wo, intention, cfg: OPEConf
     policy_name = f"lookahead-h{cfg.horizon}" if name == "lookahead" else name
     pol = make_policy(policy_name, cm, "wellbeing" if name == "lookahead" else "tradeoff", cfg.yield_cost, plan)
     zeros = np.zeros(n, dtype=np.int64)
-    return pol(DecisionContext(wt, wo, intention, zeros, zeros, zeros, np.maximum(intention, 0), np.zeros(n)))
+    return pol(DecisionContext(wt, wo, intention, zeros, zeros, zeros, np.maximum(intention, 0), np.zeros(n), context))
 
 
 def policy_probability(name: str, cm: CompiledModel, cfg: OPEConfig):
-    """P(yield | node belief conditioned on the intention, wO belief, stated intention) of a policy."""
+    """P(yield | node belief conditioned on the intention, wO belief, stated intention, ip state) of a policy."""
     if name == "study-random":
-        return lambda wt, wo, i: np.full(len(i), 0.5)
+        return lambda wt, wo, i, ctx=None: np.full(len(i), 0.5)
     if name == "follow-intention":
-        return lambda wt, wo, i: np.where(i >= 0, i, 1).astype(float)
+        return lambda wt, wo, i, ctx=None: np.where(i >= 0, i, 1).astype(float)
     if name == "always-yield":
-        return lambda wt, wo, i: np.ones(len(i))
+        return lambda wt, wo, i, ctx=None: np.ones(len(i))
     if name == "always-unyield":
-        return lambda wt, wo, i: np.zeros(len(i))
+        return lambda wt, wo, i, ctx=None: np.zeros(len(i))
     base = name[len("shipped-") :] if name.startswith("shipped-") else name
     plan = Planning(cfg.horizon, schedule=("robot", "scooter"), intentions="stated")
     pol = make_policy(
         f"lookahead-h{cfg.horizon}" if base == "lookahead" else base, cm, "wellbeing", cfg.yield_cost, plan
     )
 
-    def prob(wt, wo, i):
+    def prob(wt, wo, i, ctx=None):
         z = np.zeros(len(i), dtype=np.int64)
-        return pol(DecisionContext(wt, wo, i, z, z, z, np.maximum(i, 0), np.zeros(len(i)))).astype(float)
+        return pol(DecisionContext(wt, wo, i, z, z, z, np.maximum(i, 0), np.zeros(len(i)), ctx)).astype(float)
 
     return prob

@@ -18,7 +18,7 @@ def yes_no(flag: bool) -> str:
     return "yes" if flag else "no"
 
 
-def _bin_range(sep: str = "..") -> str:
+def bin_range(sep: str = "..") -> str:
     return f"{bin_label(0)}{sep}{bin_label(len(BIN_VALUES) - 1)}"
 
 
@@ -38,7 +38,7 @@ def policy_rows(facts: dict) -> list[str]:
         "paper_cost": f"{PAPER_TRADEOFF_COST:g}",
         "paper_band_low": f"{band_low:g}",
         "paper_band_high": f"{band_high:g}",
-        "bin_range": _bin_range(),
+        "bin_range": bin_range(),
         "ours_low_w": fill("unyield_when", bins=", ".join(low)) if low else fill("always_yield"),
         "gaps_w": ", ".join(f"{g:+.3f}" for g in f["eu_gap_by_w_prev"]["wellbeing"]),
         "same_low_w": yes_no(low == paper_low_w_bins()),
@@ -121,39 +121,3 @@ def policy_text(facts: dict, low_w_rows: int | None = None) -> str:
             tradeoff=tradeoff,
         )
     return fill("policy_text_reproduced", tradeoff=tradeoff)
-
-
-def fitted_utility_lines(selected: dict | None) -> list[str]:
-    """The authors' fitted-utility construction (present when a selected model is reported)."""
-    fu = (selected or {}).get("fitted_utility", {}).get("default")
-    if not fu:
-        return []
-    rows = []
-    for key in ("identity", "all", "ride0"):
-        f = fu[key]
-        rows.append(
-            f"| {fill('fitted_utility_' + key)} | {', '.join(f'{v:.3f}' for v in f['utility'])} | "
-            f"{', '.join(map(str, f['counts'])) if 'counts' in f else '-'} | "
-            f"{', '.join(f'{g:+.4f}' for g in f['eu_gap'])} | "
-            f"{', '.join(unyield_bins(f['actions'])) or fill('never')} |"
-        )
-    ride0 = fu["ride0"]
-    reproduces = unyield_bins(ride0["actions"]) == paper_low_w_bins()
-    smoothed_up = ride0["utility"][0] > ride0["utility"][1]
-    why = "."
-    if reproduces and smoothed_up:
-        why = fill(
-            "smoothing_artefact",
-            margin=f"{ride0['eu_gap'][0]:+.4f}",
-            count=ride0["counts"][0],
-            u_low=f"{ride0['utility'][0]:.3f}",
-            u_next=f"{ride0['utility'][1]:.3f}",
-        )
-    return blocks().lines(
-        "fitted_utility",
-        bin_range_spaced=_bin_range(" .. "),
-        rows=rows,
-        reproduces=fill("reproduces" if reproduces else "does_not_reproduce"),
-        paper_low_w=f"{PAPER_LOW_WELLBEING_UNYIELD:g}",
-        why=why,
-    )

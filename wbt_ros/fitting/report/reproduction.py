@@ -24,14 +24,16 @@ from ..crossval.metrics import auc
 from ..data.event_arrays import EventArrays
 from ..data.study_data import data_sha256
 from ..data.synthetic import sample_event_log
-from ..estimators.fitted_utility import fitted_utility_facts
 from ..evaluation.evaluate import EvaluationConfig, evaluate
 from ..evaluation.learning_curve import learning_curve
+from ..evaluation.shipped_policies import policy_table
 from ..off_policy.config import OPEConfig
 from ..off_policy.decisions import every_decision_stated
 from ..off_policy.estimates import evaluate_policies
+from ..paper.rule_decomposition import decomposition
 from ..paper.stats import paper_tests
 from ..selection.cpd_selection import choices_from_model, select, selection_table
+from ..selection.nested import NestedConfig, nested_selection
 from .figures import inference_curves, plot_inference, plot_policy, policy_facts
 from .files import (
     EVALUATION_JSON,
@@ -39,6 +41,7 @@ from .files import (
     FIG5_SELECTED,
     FIG6,
     FIG6_SELECTED,
+    NESTED_JSON,
     OFF_POLICY_JSON,
     SELECTION_JSON,
     outputs,
@@ -67,6 +70,7 @@ class ReportInputs:
     low_w_rows: int | None = None  # scooter transitions starting in the lowest w bin
     counts: dict = field(default_factory=dict)  # data_counts(): rides, riders, transitions, in-sample AUC
     selected: dict | None = None  # selected_section_inputs(): second model, selection, curves
+    nested: dict | None = None  # selection.nested.nested_selection() of the selected model's procedure
 
 
 #: Extra report sections: callables ``(ReportInputs) -> list[str]`` (markdown lines) appended
@@ -114,7 +118,8 @@ def selected_section_inputs(
     curve_repeats: int = 4,
 ) -> dict:
     """Everything section 7 needs: the selection re-run with the model's own settings, learning
-    curves, the second model's figures, policies and the authors' fitted-utility lead."""
+    curves, the second model's figures and policies (per previous stated intention), and the
+    decomposition of the paper's low-well-being rule."""
 
     meta = selected_model.metadata.get("selection", {})
     folds, repeats, seed = int(meta.get("folds", 5)), int(meta.get("repeats", 20)), int(meta.get("seed", 1))
@@ -154,10 +159,8 @@ def selected_section_inputs(
         "fig6": FIG6_SELECTED,
         "facts": policy_facts(selected_model),
         "curves": inference_curves(selected_model),
-        "fitted_utility": {
-            "default": fitted_utility_facts(model, ev),
-            "selected": fitted_utility_facts(selected_model, ev),
-        },
+        "paper_rule": decomposition(model, ev),
+        "policy_tables": {"paper model": policy_table(model), "selected model": policy_table(selected_model)},
     }
 
 
@@ -182,15 +185,15 @@ def make_report(
     force: bool = False,
     selected_model: WBTModel | None = None,
     selected_label: str | None = None,
+    nested: NestedConfig | None = None,
 ) -> list[Path]:
     """Evaluate, draw the figures and write the report; refuses existing outputs unless ``force``.
 
-    ``selected_model`` (a model written by ``wbt select``) adds section 7 and its rows in the
-    tables: its families are refitted on the same folds as everything else.
-    """
+    ``selected_model`` (from ``wbt select``) adds section 7, refitted on the same folds as the
+    rest; ``nested`` (with it) adds the nested selection section 7 leads with."""
     if selected_model is not None:
         config.selected = choices_from_model(selected_model)
-    paths = outputs(out_md, figures_dir, selected_model is not None)
+    paths = outputs(out_md, figures_dir, selected_model is not None, nested is not None)
     if not force:
         _refuse_existing(paths)
     evaluation = _evaluation(df, data_path, data_label, config, command)
@@ -198,16 +201,15 @@ def make_report(
     facts = policy_facts(model)
     curves = inference_curves(model)
     ceiling = protocol_ceiling(model, int(evaluation["meta"]["participants"]), 20, config.seed, config.prior)
-    plot_inference(model, figures_dir / FIG5, force=True)
-    plot_policy(model, figures_dir / FIG6, force=True)
+    plot_inference(model, figures_dir / FIG5, force=True), plot_policy(model, figures_dir / FIG6, force=True)
     _write_evaluation_json(evaluation, figures_dir)
     rel = os.path.relpath(figures_dir, out_md.parent)
     ev = EventArrays.from_log(df)
-    selected = None
-    if selected_model is not None:
-        selected = selected_section_inputs(
-            df, ev, evaluation, model, selected_model, selected_label or "?", figures_dir
-        )
+    selected = (
+        None
+        if selected_model is None
+        else selected_section_inputs(df, ev, evaluation, model, selected_model, selected_label or "?", figures_dir)
+    )
     counts = data_counts(ev, evaluation) | {"in_sample_auc": in_sample_intention_auc(model, ev)}
     inputs = ReportInputs(
         command,
@@ -224,6 +226,7 @@ def make_report(
         _low_wellbeing_decisions(ev),
         counts,
         selected,
+        nested_part(df, nested, selected_model, figures_dir),
     )
     text = render(inputs, [line for section in EXTRA_SECTIONS for line in section(inputs)])
     text += appended_parts(df, model, figures_dir, command, rel, config.seed)
@@ -262,6 +265,17 @@ def appended_parts(df, model: WBTModel, figures_dir: Path, command: str, rel: st
     return off_policy_part(df, model, figures_dir, command, rel, seed) + personalisation_part(
         df, figures_dir, command, rel, seed
     )
+
+
+def nested_part(df, nested: NestedConfig | None, selected_model: WBTModel | None, figures_dir: Path) -> dict | None:
+    """Section 7's nested selection (with a selected model and ``nested``) and its JSON file (without
+    its timing, so the report regenerates identically)."""
+    if selected_model is None or nested is None:
+        return None
+    res = nested_selection(df, nested, choices_from_model(selected_model))
+    stable = {k: v for k, v in res["meta"].items() if not k.startswith("seconds")}
+    write_atomic(figures_dir / NESTED_JSON, json.dumps({**res, "meta": stable}, indent=1) + "\n")
+    return res
 
 
 def off_policy_part(df, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:

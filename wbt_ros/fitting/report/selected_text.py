@@ -11,7 +11,8 @@ import numpy as np
 from .files import SELECTION_JSON
 from .findings import targets_rows
 from .policy_text import policy_rows, policy_verdict
-from .prose import blocks
+from .prose import blocks, fill
+from .science_text import nested_lines, shipped_policy_lines
 from .tables import cells, curve_ends, last_event, learning_curve_table
 
 
@@ -129,4 +130,7 @@ def selected_section(inp) -> list[str]:
         curve_rows=curve_rows,
         policy_rows=policies,
         policy_verdict=policy_verdict(sel["facts"]),
+        shipped_policies=shipped_policy_lines(sel),
+        nested=nested_lines(inp.nested, inp.figures_rel),
+        optimism=fill("selection_optimism_nested" if inp.nested else "selection_optimism_plain"),
     )

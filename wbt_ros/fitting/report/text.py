@@ -15,7 +15,7 @@ from ..evaluation.summary import SELECTED_LABEL
 from ..paper.reported import PAPER_ACCURACY, PAPER_LOGLIK
 from .files import EVALUATION_JSON, FIG5, FIG6
 from .findings import fig5_directions, majority_share
-from .policy_text import fitted_utility_lines, policy_rows, policy_text, policy_verdict, yes_no
+from .policy_text import policy_rows, policy_text, policy_verdict, yes_no
 from .prose import blocks
 from .results_text import (
     auc_per_fold,
@@ -27,6 +27,7 @@ from .results_text import (
     winner_summary,
     winner_text,
 )
+from .science_text import fitted_utility_lines
 from .selected_text import selected_section
 from .tables import ci, curve_summary, last_event, loglik_table, metric_table, pct0, protocol_rows, stats_rows
 
