@@ -280,17 +280,7 @@ def _filter_chunk(cm, events, objective, yield_cost, matrix, wt, wo, ctx) -> Tri
                 )
         sc = np.flatnonzero(scooter)
         if len(sc):
-            cols = wt[sc] @ eu_cols
-            i_sc = inten[sc]
-            known = i_sc >= 0
-            base = 6 * ctx[sc] + np.where(known, 2 + 2 * np.maximum(i_sc, 0), 0)
-            eu = cols[np.arange(len(sc))[:, None], base[:, None] + np.arange(2)]
-            if z is not None:
-                eu = eu / z[sc, None]
-            if objective == "tradeoff":
-                eu = eu + wo[sc] @ tab["other_u"].T
-                eu[:, YIELD] -= yield_cost
-            eu_all[sc, k] = eu
+            eu_all[sc, k] = _scooter_eus(sc, wt, wo, ctx, inten, z, eu_cols, tab, objective, yield_cost)
         n_folded = 4 * n_ctx
         ids = np.where(
             scooter,
@@ -314,12 +304,32 @@ def _filter_chunk(cm, events, objective, yield_cost, matrix, wt, wo, ctx) -> Tri
         rep = np.flatnonzero(kind == REPORT)
         if len(rep):
             wt[rep] = condition_on_reports(wt[rep], events.report_w[rep, k], events.report_t[rep, k], matrix)
-        live = kind != PAD
-        if live.all():
-            m = wt @ state_u
-            mw[:, k], mt[:, k], mo[:, k] = m[:, 0], m[:, 1], wo @ BIN_VALUES
-        elif live.any():
-            r = np.flatnonzero(live)
-            m = wt[r] @ state_u
-            mw[r, k], mt[r, k], mo[r, k] = m[:, 0], m[:, 1], wo[r] @ BIN_VALUES
+        _record_means(kind != PAD, k, wt, wo, state_u, mw, mt, mo)
     return TripBeliefs(mw, mt, mo, eu_all, wt, wo, ctx)
+
+
+def _scooter_eus(sc, wt, wo, ctx, inten, z, eu_cols, tab, objective, yield_cost) -> np.ndarray:
+    """EU(unyield), EU(yield) of the trips ``sc`` whose step is a scooter decision, before it is taken:
+    the intention-context column block of each trip, conditioned on a stated intention (``z``)."""
+    cols = wt[sc] @ eu_cols
+    i_sc = inten[sc]
+    known = i_sc >= 0
+    base = 6 * ctx[sc] + np.where(known, 2 + 2 * np.maximum(i_sc, 0), 0)
+    eu = cols[np.arange(len(sc))[:, None], base[:, None] + np.arange(2)]
+    if z is not None:
+        eu = eu / z[sc, None]
+    if objective == "tradeoff":
+        eu = eu + wo[sc] @ tab["other_u"].T
+        eu[:, YIELD] -= yield_cost
+    return eu
+
+
+def _record_means(live, k, wt, wo, state_u, mw, mt, mo) -> None:
+    """Write step ``k``'s means of w, t (``wt``) and wO (``wo``) for the trips that have a step ``k``."""
+    if live.all():
+        m = wt @ state_u
+        mw[:, k], mt[:, k], mo[:, k] = m[:, 0], m[:, 1], wo @ BIN_VALUES
+    elif live.any():
+        r = np.flatnonzero(live)
+        m = wt[r] @ state_u
+        mw[r, k], mt[r, k], mo[r, k] = m[:, 0], m[:, 1], wo[r] @ BIN_VALUES
