@@ -201,7 +201,7 @@ def make_report(
     facts = policy_facts(model)
     curves = inference_curves(model)
     ceiling = protocol_ceiling(model, int(evaluation["meta"]["participants"]), 20, config.seed, config.prior)
-    plot_inference(model, figures_dir / FIG5, force=True), plot_policy(model, figures_dir / FIG6, force=True)
+    _draw_paper_figures(model, figures_dir)
     _write_evaluation_json(evaluation, figures_dir)
     rel = os.path.relpath(figures_dir, out_md.parent)
     ev = EventArrays.from_log(df)
@@ -232,6 +232,12 @@ def make_report(
     text += appended_parts(df, model, figures_dir, command, rel, config.seed)
     write_atomic(out_md, text)
     return paths
+
+
+def _draw_paper_figures(model: WBTModel, figures_dir: Path) -> None:
+    """Figs. 5 and 6 of the shipped model (PNG + CSV each), replacing earlier ones."""
+    plot_inference(model, figures_dir / FIG5, force=True)
+    plot_policy(model, figures_dir / FIG6, force=True)
 
 
 def _refuse_existing(paths: list[Path]) -> None:
