@@ -239,7 +239,7 @@ def test_bounds(tmp_path):
     store.close()
     journal = path.with_name("state.json.journal")
     journal.write_bytes(journal.read_bytes() + b"\1" * 300000)
-    with pytest.raises(JournalCorrupt, match="more than the cap"):
+    with pytest.raises(JournalCorrupt, match=r"more than the \d+ allowed"):
         _reopen(path, limits)
 
 

@@ -40,13 +40,13 @@ from __future__ import annotations
 
 import json
 import os
-import stat
 import time
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..files import FileRefused, read_regular_file
 from .records import (
     HEADER_BYTES,
     MAX_RECORD_BYTES,
@@ -372,26 +372,11 @@ def _write_all(fd: int, data: bytes | bytearray) -> None:
 
 
 def _read_bounded(path: Path, cap: int) -> bytes:
-    """The bytes of regular file ``path`` (never blocks on a FIFO), JournalCorrupt beyond ``cap``."""
+    """The bytes of regular file ``path`` (never blocks on a FIFO), JournalCorrupt beyond ``cap``
+    or when it cannot be read (:func:`wbt_ros.files.read_regular_file` does the reading)."""
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        return read_regular_file(path, cap)
+    except FileRefused as exc:
+        raise JournalCorrupt(str(exc)) from None
     except OSError as exc:
         raise JournalCorrupt(f"{path}: cannot open ({exc.strerror or exc})") from None
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise JournalCorrupt(f"{path}: not a regular file")
-        if st.st_size > cap:
-            raise JournalCorrupt(f"{path}: {st.st_size} bytes, more than the cap of {cap}")
-        chunks, total = [], 0
-        while True:
-            chunk = os.read(fd, min(1 << 20, cap + 1 - total))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-            if total > cap:
-                raise JournalCorrupt(f"{path}: more than the cap of {cap} bytes")
-        return b"".join(chunks)
-    finally:
-        os.close(fd)
