@@ -41,7 +41,7 @@ WBT_MSGS = REPO_ROOT / "interfaces" / "wbt_msgs"
 #: What package.xml cannot declare (no rosdep keys: the Python modules of the pip extras fit and bags).
 PIP_ONLY = (
     "pgmpy", "pandas", "scipy", "sklearn", "matplotlib", "statsmodels", "tqdm", "threadpoolctl",
-    "mcap", "mcap_ros2", "rosbags",
+    "mcap", "mcap_ros2", "rosbags", "dask", "distributed", "pyarrow",
 )  # fmt: skip
 
 

@@ -15,12 +15,12 @@ import shutil
 from dataclasses import replace
 
 import numpy as np
-import pandas as pd
 import pytest
 
-pytest.importorskip("distributed")
-pytest.importorskip("pyarrow")
-pytest.importorskip("pgmpy")
+pytest.importorskip("distributed", reason="dask.distributed (optional group 'fleet') is not installed")
+pytest.importorskip("pyarrow", reason="pyarrow (optional group 'fleet') is not installed")
+pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
+pd = pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 
 from wbt_ros.cli import main  # noqa: E402
 from wbt_ros.fitting.data.batch_log import filter_log  # noqa: E402

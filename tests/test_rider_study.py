@@ -6,10 +6,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pandas as pd
 import pytest
 
-pytest.importorskip("pandas")
+pd = pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not installed")
 
 from wbt_ros.fitting.data.synthetic import sample_event_log  # noqa: E402
 from wbt_ros.fitting.personalisation.study import STRENGTH_GRID, per_rider_scores, summarise  # noqa: E402

@@ -11,19 +11,23 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+import pytest
 
-from msg_adapters import typed
-from node_driver import script
-from test_timeline import state as timeline_state
-from wbt_ros.engine import BeliefTracker
-from wbt_ros.engine.fold_state import ENDED_TRIPS_KEPT, RECENT_EVICTIONS_KEPT
-from wbt_ros.engine.text_bounds import MAX_ID_CHARS
-from wbt_ros.engine.timeline import MAX_HISTORY_ENTRIES, MAX_SCHEDULED_ENTRIES, StampedEvent, Timeline
-from wbt_ros.engine.tracker import EventRejected
-from wbt_ros.model import load_model
-from wbt_ros.paths import DEFAULT_MODEL
+pytest.importorskip("hypothesis", reason="hypothesis (optional group 'test') is not installed")
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from msg_adapters import typed  # noqa: E402
+from node_driver import script  # noqa: E402
+from test_timeline import state as timeline_state  # noqa: E402
+from wbt_ros.engine import BeliefTracker  # noqa: E402
+from wbt_ros.engine.fold_state import ENDED_TRIPS_KEPT, RECENT_EVICTIONS_KEPT  # noqa: E402
+from wbt_ros.engine.text_bounds import MAX_ID_CHARS  # noqa: E402
+from wbt_ros.engine.timeline import MAX_HISTORY_ENTRIES, MAX_SCHEDULED_ENTRIES, StampedEvent, Timeline  # noqa: E402
+from wbt_ros.engine.tracker import EventRejected  # noqa: E402
+from wbt_ros.model import load_model  # noqa: E402
+from wbt_ros.paths import DEFAULT_MODEL  # noqa: E402
 
 S = 1_000_000_000
 T0 = 1_735_689_600 * S

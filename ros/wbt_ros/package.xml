@@ -33,6 +33,7 @@
   <!-- `colcon test` runs tests/ with these; the tests of what has no rosdep key (mcap, rosbags,
        pgmpy and the fitting stack: pip extras bags, interop, fit) skip with the reason. -->
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
   <test_depend>ros2cli</test_depend>
   <test_depend>ros2launch</test_depend>
   <test_depend>ros2param</test_depend>
