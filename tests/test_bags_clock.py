@@ -137,7 +137,9 @@ def test_clock_refuses_a_node_without_use_sim_time_in_one_line():
     try:
         proc.wait_ready(60)
         replay = subprocess.run(
-            [*WBT, "replay", str(BAG_DIR / "typed_trips"), "--live", "--clock", "--namespace", ns, "--wait", "3"],
+            # --wait 10, not 3: the replay first waits for the node's subscriptions, which discovery
+            # can take more than 3 s to show (a fresh-clone CI run failed there, not at /clock)
+            [*WBT, "replay", str(BAG_DIR / "typed_trips"), "--live", "--clock", "--namespace", ns, "--wait", "10"],
             capture_output=True,
             text=True,
             cwd=REPO_ROOT,
