@@ -46,6 +46,7 @@ stamped event and its checked JSON form in :mod:`.stamped_event`; the fold's own
 from __future__ import annotations
 
 import bisect
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -56,6 +57,7 @@ from .fold_rules import apply_event
 from .fold_state import FoldState
 from .stamped_event import KIND_RANK, TIMEOUT_PRODUCER, StampedEvent
 from .text_bounds import identity_problem
+from .timeline_batch import BatchResult, insert_batch
 from .timeline_entries import EventTooNew, EventTooOld, InsertResult, _Entry
 from .tracker import BeliefTracker, EventRejected, Outcome
 
@@ -244,6 +246,10 @@ class Timeline:
             if idx < len(keys) and keys[idx] == key:
                 return True
         return False
+
+    def insert_batch(self, items: Sequence[tuple[StampedEvent, int]]) -> BatchResult:
+        """One wake-up's inputs: as ``insert`` for each in order, reported once (:mod:`.timeline_batch`)."""
+        return insert_batch(self, items)
 
     def advance(self, now_ns: int) -> InsertResult:
         """Let time pass with no input: scheduled events come due, decision timeouts fire,
