@@ -98,3 +98,27 @@ class Driver:
             list(out.summary_from_message(self.probe.last(SUMMARY)).values()),
             out.summary_values(self.tracker.summary()),
         )
+
+
+def durable_state(path, model) -> dict:
+    """The state a restart would restore from the node's ``state_file`` (snapshot + journal),
+    as ``Timeline.state_dict()`` (read from a copy: the node's own files are left as they are)."""
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    from wbt_ros.engine import BeliefTracker
+    from wbt_ros.engine.timeline import Timeline
+    from wbt_ros.node.belief_store import BeliefStore
+
+    path = Path(path)
+    with tempfile.TemporaryDirectory() as tmp:
+        for source in (path, path.with_name(path.name + ".journal")):
+            if source.exists():
+                shutil.copy(source, Path(tmp) / source.name)
+        store = BeliefStore(Path(tmp) / path.name, fsync=False)
+        timeline = Timeline(BeliefTracker(model, "wellbeing", 0.0), reorder_window_s=3600.0)
+        line = store.restore(timeline)
+        store.close()
+        assert store.quarantined_to is None and store.last_error is None, line
+        return timeline.state_dict()

@@ -11,7 +11,7 @@ import os
 import numpy as np
 import pytest
 
-from node_driver import script
+from node_driver import durable_state, script
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.checkpoint import CHECKPOINT_KIND
 from wbt_ros.engine.timeline import StampedEvent, Timeline
@@ -65,7 +65,7 @@ def assert_quarantined(model, tmp_path, store, tl, line, *words):
     assert np.array_equal(tl.tracker.belief.wt, prior.tracker.belief.wt)
     assert tl.entries == [] and tl.tracker.events_processed == 0 and tl.duplicates == 0
     assert tl.horizon_ns is None and tl.latest_stamp_ns == 0
-    assert json.loads((tmp_path / "belief.json").read_text())["events_processed"] == 0  # the prior, rewritten
+    assert durable_state(tmp_path / "belief.json", model)["events_processed"] == 0  # the prior, rewritten
 
 
 def test_a_valid_checkpoint_restores_exactly(model, document, tmp_path):

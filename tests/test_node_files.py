@@ -15,7 +15,7 @@ import pytest
 
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
-from node_driver import Driver, script
+from node_driver import Driver, durable_state, script
 from ros_fixtures import (  # noqa: F401
     engine_for,
     model_files,
@@ -114,7 +114,7 @@ def test_a_malformed_checkpoint_is_quarantined_and_the_node_starts_from_the_prio
     node, driver = wired(state_file=str(state))  # started: no crash, no traceback
     [moved] = tmp_path.glob("belief.json.bad-*")
     assert moved.read_text() == text
-    assert json.loads(state.read_text())["events_processed"] == 0
+    assert durable_state(state, model_files[0][1])["events_processed"] == 0
     diag = driver.probe.wait_diagnostics(lambda d: "quarantined" in d["values"]["checkpoint"])
     assert diag and diag["level"] == "WARN"
     driver.run(script(np.random.default_rng(44), 3))  # the driver's engine starts from the prior too
@@ -132,7 +132,7 @@ def test_inputs_accepted_is_never_negative_after_a_restart(ros, model_files, nod
     driver.start()
     probe.send("interaction/scooter_action", "yield")  # no open decision: held in the window
     assert probe.wait_diagnostics(lambda d: d["values"]["inputs_held"] == "1")
-    assert any(e["kind"] == "ScooterAction" for e in json.loads(state.read_text())["timeline"]["history"])
+    assert any(e["kind"] == "ScooterAction" for e in durable_state(state, model_files[0][1])["timeline"]["history"])
     ros.remove(first)
     node_factory(ns, **params)  # restores the held input; it is rejected once the window passes
     diag = probe.wait_diagnostics(lambda d: int(d["values"]["inputs_rejected"]) == 1)

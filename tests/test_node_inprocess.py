@@ -2,15 +2,13 @@
 equal the engine's, latched recommendation, run-time parameters, reset, bad inputs,
 checkpoint quarantine."""
 
-import json
-
 import numpy as np
 import pytest
 
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
 from msg_adapters import outputs as out
-from node_driver import ACTION, Driver, script
+from node_driver import ACTION, Driver, durable_state, script
 from ros_fixtures import engine_for, model_files, node_factory, probe_factory, ros, unique_namespace  # noqa: F401
 from wbt_ros.engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.engine.checkpoint import write_checkpoint
@@ -126,7 +124,7 @@ def test_model_file_change_validates_first_then_resets_to_the_new_prior(wired, m
     driver.run(script(np.random.default_rng(6), 3))
 
 
-def test_state_file_change_to_an_existing_file_is_refused(wired, tmp_path):
+def test_state_file_change_to_an_existing_file_is_refused(wired, model_files, tmp_path):
     existing = tmp_path / "someone_elses.json"
     existing.write_text("{}")
     _, driver = wired()
@@ -135,7 +133,7 @@ def test_state_file_change_to_an_existing_file_is_refused(wired, tmp_path):
     assert existing.read_text() == "{}"
     fresh = tmp_path / "new_state.json"
     [result] = driver.probe.set_parameters(state_file=str(fresh))
-    assert result.successful and json.loads(fresh.read_text())["events_processed"] == 0
+    assert result.successful and durable_state(fresh, model_files[0][1])["events_processed"] == 0
 
 
 def test_reset_service_returns_the_belief_to_the_prior(wired, model_files):
@@ -201,17 +199,18 @@ def test_bad_inputs_are_rejected_counted_and_leave_the_belief_unchanged(wired):
     assert calm and int(calm["values"]["inputs_rejected"]) == rejected
 
 
-def test_corrupt_checkpoint_is_quarantined_and_the_node_starts_from_the_prior(wired, tmp_path):
+def test_corrupt_checkpoint_is_quarantined_and_the_node_starts_from_the_prior(wired, model_files, tmp_path):
     state = tmp_path / "belief.json"
     state.write_text("{not json")
     node, driver = wired(state_file=str(state))
     moved = list(tmp_path.glob("belief.json.bad-*"))
     assert len(moved) == 1 and moved[0].read_text() == "{not json"
-    assert json.loads(state.read_text())["events_processed"] == 0
+    model = model_files[0][1]
+    assert durable_state(state, model)["events_processed"] == 0
     diag = driver.probe.wait_diagnostics(lambda d: "quarantined" in d["values"]["checkpoint"])
     assert diag and diag["level"] == "WARN"
     driver.run(script(np.random.default_rng(20), 3))
-    assert json.loads(state.read_text())["wt"] == driver.tracker.belief.wt.tolist()
+    assert durable_state(state, model)["wt"] == driver.tracker.belief.wt.tolist()
 
 
 def test_checkpoint_of_another_model_is_quarantined_not_restored(wired, model_files, tmp_path):
@@ -232,6 +231,7 @@ def test_failed_checkpoint_write_raises_diagnostics_to_error_and_the_node_keeps_
     node, driver = wired(state_file=str(folder / "belief.json"))
     driver.run(script(np.random.default_rng(22), 2))
     (folder / "belief.json").unlink()
+    (folder / "belief.json.journal").unlink()
     folder.rmdir()
     folder.write_text("a file where the checkpoint folder was")
     driver.step("interaction/robot_action", "yield", RobotAction(1))  # still published

@@ -239,6 +239,10 @@ class DurableState:
                 f"{self.journal_path}: journal would exceed {self.limits.max_journal_bytes} bytes; snapshot first"
             )
         try:
+            # The node's policy: a journal removed or replaced (its directory gone) is a failed
+            # commit, not records written into an unlinked file that no restart would read.
+            if not os.path.samestat(os.stat(self.journal_path), os.fstat(self._fd)):
+                raise OSError(f"{self.journal_path} was removed or replaced")
             end = self.journal_bytes + len(self._pending)
             step = self.limits.preallocate_bytes
             if step and end > self._allocated:  # grow by zeros: the commits after it rewrite data only

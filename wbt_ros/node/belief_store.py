@@ -1,108 +1,264 @@
-"""Where the node's belief survives a crash: restore at start-up, save after every input.
+"""Where the node's belief survives a crash: a snapshot plus a journal of the calls since it.
 
-Wraps the engine's checkpoint functions with the node's policy:
+Built on :mod:`wbt_ros.durable` (``DurableState`` + ``GroupCommitter`` + ``timeline_log``):
+each executor wake-up's timeline calls are journalled with one group commit, on the
+committer's thread, *before* the outputs they caused are published (``submit(records,
+then=publish)``); a snapshot is written when the journal is long or old enough
+(``snapshot_due``), after ``~/reset`` and a model change.  Restart = snapshot + journal,
+the same state as the uninterrupted run.  The node's policy, as before the journal:
 
-* no file at start-up -> start from the prior and write it (so an unwritable path shows up
-  in /diagnostics at once, not after the first event);
-* corrupt, foreign-model or inconsistent file -> say why (one line), move it aside with
-  ``engine.checkpoint.quarantine`` (never overwritten), start from the prior.  *Any* failure
-  counts: the file read, ``checkpoint_document.validate_checkpoint``, ``Timeline.load_state``
-  and ``check_restored`` may raise whatever a hostile file provokes (RecursionError,
-  AttributeError, ...), and a node that crashed on it would crash again at every restart;
+* no file at start-up -> start from the prior and snapshot it at once (so an unwritable path
+  shows up in /diagnostics at once, not after the first event);
+* an old single-file checkpoint at ``state_file`` is migrated: read (and validated) as the
+  first snapshot, then rewritten as a snapshot + journal at once;
+* corrupt, foreign-model or inconsistent snapshot or journal -> say why (one line), move both
+  aside to ``<name>.bad-<UTC time>`` (never overwritten), start from the prior.  *Any*
+  failure counts: the read, ``checkpoint_document.validate_checkpoint``,
+  ``Timeline.load_state``, ``check_restored`` and the journal's replay may raise whatever a
+  hostile file provokes, and a node that crashed on it would crash again at every restart;
 * a path that is not a regular file (FIFO, device, directory) is never read nor moved (the
   parameter check refuses it first; one swapped in later disables checkpoints);
-* the checkpoint's directory must exist: the node never creates directories (start-up
-  refuses a ``state_file`` in a missing directory; a directory removed later is a failed save);
-* a failed save is reported (``last_error``) and retried on the next input; the node keeps
-  running on the in-memory belief.
+* the directory must exist: the node never creates directories (start-up refuses a
+  ``state_file`` in a missing directory; a journal removed or replaced later is a failed
+  commit);
+* a failed commit or a full commit queue is reported (``last_error``, diagnostics ERROR), the
+  outputs are published anyway and a snapshot is retried (at most once a second) so the
+  journal is whole again; the node keeps running on the in-memory belief.
 """
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-from ..engine.checkpoint import CheckpointError, one_line, quarantine, read_checkpoint, write_checkpoint
+from ..durable import DurableState, GroupCommitter, JournalError, Limits, Recovered
+from ..durable.timeline_log import restore as replay_journal
+from ..durable.timeline_log import snapshot_document
+from ..engine.checkpoint import CheckpointError, one_line
 from ..engine.checkpoint_document import check_restored, validate_checkpoint
 from ..engine.timeline import Timeline
 from ..files import regular_file_problem
 
+#: Seconds between snapshot attempts after one failed.
+SNAPSHOT_RETRY_S = 1.0
+
 
 class BeliefStore:
-    """``path=None`` disables checkpoints; every method is then a no-op."""
+    """``path=None`` disables checkpoints; every method is then a no-op.  ``fsync=False`` only
+    for tests that do not test durability."""
 
-    def __init__(self, path: str | Path | None):
+    def __init__(self, path: str | Path | None, fsync: bool = True, limits: Limits | None = None):
         self.path = Path(path) if path else None
         self.quarantined_to: Path | None = None
-        self.last_error: str | None = None
-        self.saves = 0
         self.restored_from: str | None = None
+        self.state: DurableState | None = None
+        self.committer: GroupCommitter | None = None
+        self.refused = 0  # wake-ups whose records the full commit queue did not take
+        self.records_submitted = 0
+        self.needs_snapshot = False  # the journal misses something (or a reset/model change)
+        self._error: str | None = None  # executor-side errors (the committer has its own)
+        self._snapshot_in_flight = False
+        self._retry_at = 0.0
+        self._fsync = fsync
+        self._limits = limits
 
     @property
     def enabled(self) -> bool:
         return self.path is not None
 
-    def restore(self, timeline: Timeline) -> str:
-        """Load the checkpoint into ``timeline`` if valid; return one line saying what happened.
+    @property
+    def last_error(self) -> str | None:
+        if self._error:
+            return self._error
+        return self.committer.last_error if self.committer is not None else None
 
-        Never raises for what the file holds: a bad file leaves ``timeline`` as it was given
+    @last_error.setter
+    def last_error(self, value: str | None) -> None:
+        self._error = value
+
+    @property
+    def journal_path(self) -> Path | None:
+        return None if self.path is None else self.path.with_name(self.path.name + ".journal")
+
+    # -- start-up -----------------------------------------------------------------------
+    def restore(self, timeline: Timeline) -> str:
+        """Load snapshot + journal into ``timeline`` if valid; return one line saying what happened.
+
+        Never raises for what the files hold: a bad file leaves ``timeline`` as it was given
         (every attribute ``load_state`` may have set half-way is put back) at the prior."""
         if self.path is None:
             return "checkpoints disabled (state_file is empty)"
         where = str(self.path)
         attributes = getattr(timeline, "__dict__", None)  # a Timeline with __slots__ has none: reset() only
         before = dict(attributes) if attributes is not None else None
+        self.state = DurableState(self.path, self._limits, fsync=self._fsync)
         try:
-            doc = read_checkpoint(self.path)
-            state = validate_checkpoint(doc, timeline.tracker.compiled.fingerprint, where)
-            timeline.load_state(state, where=where)
-            check_restored(state, timeline.tracker.state_dict(), where)
-        except FileNotFoundError:
-            self.save(timeline)
-            return f"no checkpoint at {self.path}; started from the prior"
+            self._refuse_non_regular()
+            recovered = self.state.recover()
+            self._load(timeline, recovered, where)
         except Exception as exc:  # noqa: BLE001 -- see the module docstring: restore or quarantine
             if attributes is not None and before is not None:
                 attributes.clear()
                 attributes.update(before)
             timeline.reset()
-            reason = str(exc) if isinstance(exc, CheckpointError) else f"{where}: bad checkpoint ({one_line(exc)})"
-            return self._quarantine(timeline, reason[:400])
+            reason = str(exc) if isinstance(exc, (CheckpointError, ValueError)) else f"{where}: bad checkpoint"
+            if not isinstance(exc, (CheckpointError, ValueError)):
+                reason += f" ({one_line(exc)})"
+            return self._quarantine(timeline, " ".join(reason.split())[:400])
+        if recovered.snapshot is None and not recovered.records:
+            return self._first_snapshot(timeline, f"no checkpoint at {self.path}; started from the prior")
         self.restored_from = str(self.path)
         tr = timeline.tracker
-        return (
-            f"restored belief from {self.path} ({tr.events_processed} interaction events, phase {tr.phase}, "
-            f"{len(timeline.entries)} event(s) of history in the reorder window)"
+        line = (
+            f"restored belief from {self.path} ({recovered.describe()}: {tr.events_processed} interaction "
+            f"events, phase {tr.phase}, {len(timeline.entries)} event(s) of history in the reorder window)"
         )
+        if recovered.migrated:
+            return self._first_snapshot(timeline, line + "; migrated the single-file checkpoint to snapshot + journal")
+        return line
+
+    def _refuse_non_regular(self) -> None:
+        for path in (self.path, self.journal_path):
+            assert path is not None
+            problem = regular_file_problem(path)
+            if problem:
+                raise OSError(problem)
+
+    def _load(self, timeline: Timeline, recovered: Recovered, where: str) -> None:
+        if recovered.snapshot is not None:
+            state = validate_checkpoint(recovered.snapshot, timeline.tracker.compiled.fingerprint, where)
+            timeline.load_state(state, where=where)
+            check_restored(state, timeline.tracker.state_dict(), where)
+        replay_journal(timeline, Recovered(None, recovered.records), where)
+        # Counted by the process that accepted them (input_path._handle does not subtract
+        # them again when they are rejected at commit), as the entries load_state restores.
+        for entry in (*timeline.entries, *timeline.scheduled):
+            entry.restored = True
+
+    def _first_snapshot(self, timeline: Timeline, line: str) -> str:
+        """Snapshot ``timeline`` now (synchronously: start-up, a new ``state_file``)."""
+        assert self.state is not None
+        try:
+            self.state.snapshot(snapshot_document(timeline))
+        except (JournalError, OSError) as exc:
+            self._error = str(exc) if isinstance(exc, JournalError) else f"cannot write {self.path}: {exc}"
+            return f"{line}; {self._error}"
+        return line
 
     def _quarantine(self, timeline: Timeline, reason: str) -> str:
-        """Move the bad file aside and write the prior in its place; the one line to log."""
-        assert self.path is not None
-        problem = regular_file_problem(self.path)
+        """Move the bad files aside and snapshot the prior in their place; the one line to log."""
+        assert self.path is not None and self.state is not None
         try:
-            if problem:
-                raise OSError(f"{problem}: not moved")
-            self.quarantined_to = quarantine(self.path)
-        except OSError as move_exc:
-            self.last_error = f"cannot move bad checkpoint aside ({move_exc}); checkpoints disabled"
+            for path in (self.path, self.journal_path):
+                problem = regular_file_problem(path)  # type: ignore[arg-type]
+                if problem:
+                    raise OSError(f"{problem}: not moved")
+            moved = self.state.quarantine()
+            self.quarantined_to = moved[0] if moved else None
+            self.state.recover()
+        except Exception as exc:  # noqa: BLE001 -- a move or a fresh journal that fails: no checkpoints
+            self.state.close()
+            self.state = None
+            self._error = f"cannot move bad checkpoint aside ({one_line(exc)}); checkpoints disabled"
             self.path = None
-            return f"{reason}; {self.last_error}; started from the prior"
-        self.save(timeline)
-        return f"{reason}; moved it to {self.quarantined_to}; started from the prior"
+            return f"{reason}; {self._error}; started from the prior"
+        where = f"moved it to {', '.join(str(p) for p in moved)}" if moved else "nothing to move"
+        return self._first_snapshot(timeline, f"{reason}; {where}; started from the prior")
 
-    def save(self, timeline: Timeline) -> bool:
-        """Atomic write of the timeline state (belief + reorder history); False (and ``last_error``) on failure."""
-        if self.path is None:
-            return True
-        if not self.path.parent.is_dir():  # never create directories (see parameters._state_file)
-            self.last_error = f"cannot write {self.path}: directory {self.path.parent} does not exist"
-            return False
+    def start_fresh(self, timeline: Timeline) -> str | None:
+        """For a run-time ``state_file`` that does not exist yet: snapshot ``timeline`` there.
+        One line saying why not, or None."""
+        assert self.path is not None
+        if self.journal_path is not None and self.journal_path.exists():
+            return f"{self.journal_path} exists (restart the node with it to restore from it, or choose a new path)"
+        if not self.path.parent.is_dir():
+            return f"cannot write {self.path}: directory {self.path.parent} does not exist"
+        self.state = DurableState(self.path, self._limits, fsync=self._fsync)
         try:
-            write_checkpoint(self.path, timeline.state_dict())
-        except OSError as exc:
-            self.last_error = f"cannot write {self.path}: {exc.strerror or exc}"
+            self.state.recover()
+        except Exception as exc:  # noqa: BLE001 -- one line, nothing kept
+            self.state.close()
+            return f"cannot write {self.path}: {one_line(exc)}"
+        self._first_snapshot(timeline, "")
+        return self._error
+
+    # -- per wake-up --------------------------------------------------------------------
+    def _committer(self) -> GroupCommitter:
+        if self.committer is None:
+            assert self.state is not None
+            self.committer = GroupCommitter(self.state)
+        return self.committer
+
+    def submit(self, records: list[dict[str, Any]], then: Callable[[], None] | None) -> bool:
+        """Journal ``records`` (one wake-up's calls); ``then()`` runs on the committer's thread
+        once they are durable, or their commit failed (reported, snapshot retried).  False:
+        not queued (the queue is full, or a record was refused): the caller runs ``then``
+        itself; ``last_error`` says why and the next wake-up snapshots."""
+        if self.state is None:
             return False
-        self.last_error = None
-        self.saves += 1
-        return True
+
+        def done(ok: bool) -> None:
+            if ok:
+                self._error = None
+            else:
+                self.needs_snapshot = True
+            if then is not None:
+                then()
+
+        try:
+            queued = self._committer().submit(records, done)
+        except (ValueError, JournalError) as exc:
+            self._error, queued = f"journal: {one_line(exc, 300)}", False
+        else:
+            if not queued:
+                self._error = (
+                    "journal: commit queue full (the disk is slower than the inputs); outputs published unjournalled"
+                )
+        if queued:
+            self.records_submitted += len(records)
+        else:
+            self.refused += 1
+            self.needs_snapshot = True
+        return queued
+
+    def snapshot_if_due(self, timeline: Timeline) -> None:
+        """Queue a snapshot of ``timeline`` when due (journal long or old enough, or something
+        the journal misses), at most one in flight and one retry a second after a failure."""
+        if self.state is None or self._snapshot_in_flight:
+            return
+        if not (self.needs_snapshot or self.state.snapshot_due()) or time.monotonic() < self._retry_at:
+            return
+        self._snapshot_in_flight, self.needs_snapshot = True, False
+        self._committer().submit_snapshot(snapshot_document(timeline), self._snapshot_done)
+
+    def _snapshot_done(self, ok: bool) -> None:
+        if not ok:
+            self.needs_snapshot = True
+            self._retry_at = time.monotonic() + SNAPSHOT_RETRY_S
+        self._snapshot_in_flight = False
+
+    def close(self) -> None:
+        """Commit what is queued (its outputs are published), stop the committer, close the files."""
+        if self.committer is not None:
+            self.committer.close()
+            self.committer = None
+        elif self.state is not None:
+            self.state.close()
+
+    # -- reporting ----------------------------------------------------------------------
+    def journal_values(self) -> dict[str, Any]:
+        """What the journal did, for /diagnostics (zeros when checkpoints are off)."""
+        s = self.state
+        return {
+            "journal_commits": s.commits if s else 0,
+            "journal_records": self.records_submitted,
+            "journal_bytes_written": s.bytes_written if s else 0,
+            "journal_snapshots": s.snapshots if s else 0,
+            "journal_refused": self.refused,
+            "journal_last_error": self.last_error or "none",
+        }
 
     def describe(self) -> str:
         """Checkpoint state for /diagnostics."""
@@ -110,7 +266,8 @@ class BeliefStore:
             return self.last_error or "disabled"
         if self.last_error:
             return f"ERROR: {self.last_error}"
-        text = f"ok: {self.path} ({self.saves} writes)"
+        s = self.state
+        text = f"ok: {self.path} (journal: {s.commits if s else 0} commits, {s.snapshots if s else 0} snapshots)"
         if self.quarantined_to is not None:
             text += f"; bad checkpoint quarantined to {self.quarantined_to} at start-up"
         return text

@@ -2,8 +2,9 @@
 
 Like robot_localization's ``ros_filter``: topics, parameters, checkpoints and diagnostics in
 here; every number comes from the engine (``BeliefTracker``), every message from
-``msg_adapters``.  The per-input path is: adapter -> ``timeline.insert`` (time order,
-engine) -> checkpoint -> publish.  Inputs: the typed, stamped ``interaction/events``
+``msg_adapters``.  The input path is: adapter -> the wake-up's queue -> ``timeline.insert_batch``
+(time order, engine) -> journal (group commit) -> publish, once per wake-up (input_path.py).
+Inputs: the typed, stamped ``interaction/events``
 (``wbt_msgs/InteractionEvent``, when wbt_msgs is built) and the five std_msgs topics as a
 compatibility layer (each message stamped with its arrival time: order across those topics
 is not guaranteed).  Publishers, subscriptions and the compiled model are created once; nothing is
@@ -32,6 +33,7 @@ from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, TRIGGER_TYPE, interfac
 
 from .. import contract
 from ..contract import BELIEF, DIAGNOSTICS, EXPECTED_UTILITY, NODE_NAME, RECOMMENDED_ACTION, RESET_SERVICE, SUMMARY
+from ..durable.timeline_log import RESET_RECORD
 from ..engine.checkpoint import one_line
 from ..engine.decision import check_objective
 from ..engine.kernels import CompiledModel
@@ -162,6 +164,9 @@ class DecisionNode(InputPath, OutputPath, Node):
         # Counts of this process; entries restored from the checkpoint and rejected later were
         # counted by the process that wrote it (the timeline flags them: see input_path._handle).
         self.counters = InputCounters()
+        self._pending = []  # (StampedEvent, now_ns, topic, shown) waiting for the wake-up task
+        self._wake_armed = False
+        self._idle_advance_ns = None
         self._warn_throttle_s = values["warn_throttle_s"]
         self._throttle = LogThrottle(lambda: self._warn_throttle_s)
         self._save_failures_logged = 0.0
@@ -210,6 +215,7 @@ class DecisionNode(InputPath, OutputPath, Node):
                 f"wbt_msgs is not built here: {contract.EVENTS}, {contract.RECOMMENDATION} "
                 f"and {contract.BELIEF_STATE} are not served (std_msgs topics only)"
             )
+        self._drain_events = True  # input_path._drain: measured with both executors
         self._resolved = {topic: sub.topic_name for topic, sub in self._subscriptions_by_topic.items()}
         self._logged_timeouts = self.timeline.fold.timeouts
         self._logged_trip = self.timeline.trip_id
@@ -259,14 +265,21 @@ class DecisionNode(InputPath, OutputPath, Node):
     def _on_reset(self, request: Any, response: Any) -> Any:
         self.timeline.reset()
         self.store.quarantined_to = None
-        self._save()
-        self._publish(belief_changed=True, recommendation_due=True)
+        self.store.needs_snapshot = True
+        self._publish_after([RESET_RECORD] if self.store.enabled else [], belief_changed=True, recommendation_due=True)
         response.success = True
         response.message = (
             f"belief reset to the prior of {self._model_path} (fingerprint {self.tracker.compiled.fingerprint[:12]})"
         )
         self.get_logger().info(response.message)
         return response
+
+    def destroy_node(self) -> None:
+        """Commit what the journal has queued (its outputs are published) before the publishers go."""
+        store = getattr(self, "store", None)
+        if store is not None:
+            store.close()
+        super().destroy_node()
 
     # -- parameters -------------------------------------------------------------------------
     @refuse_on_error

@@ -2,7 +2,8 @@
 
 Levels:
 
-* ERROR: the last checkpoint write failed (the belief would not survive a restart).
+* ERROR: the last journal commit or snapshot failed, or the commit queue was full (the
+  belief would not survive a restart).
 * WARN:  ``use_sim_time`` is true and no ``/clock`` has been received (every input is rejected).
 * WARN:  inputs were rejected, or a decision was closed by ``decision_timeout_s``, since the
   previous diagnostics message, or a bad checkpoint was quarantined at start-up (until the
@@ -30,6 +31,9 @@ class InputCounters:
     duplicates: int = 0
     last_rejection: str = ""
     rejected_by_topic: dict[str, int] = field(default_factory=dict)
+    batches: int = 0  # executor wake-ups that inserted inputs (one timeline.insert_batch each)
+    largest_batch: int = 0
+    queue_full: int = 0  # inputs rejected because the node's input queue was full
 
     def reject(self, topic: str, reason: str) -> None:
         self.rejected += 1

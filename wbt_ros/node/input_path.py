@@ -1,4 +1,14 @@
-"""The node's per-input path: message -> adapter -> ``timeline.insert`` -> checkpoint -> publish.
+"""The node's input path: message -> adapter -> the wake-up's queue -> ``timeline.insert_batch``
+-> journal -> publish, once per wake-up.
+
+An input callback only adapts the message (a malformed one is rejected at once) and queues it
+(at most :data:`MAX_PENDING_INPUTS`; beyond, rejected with "node input queue full"); the
+first input of a wake-up schedules an executor task that runs after the callbacks already
+due (:meth:`InputPath._arm_wake`) and inserts
+everything queued, at most ``MAX_BATCH_INPUTS`` at once.  The typed subscription's callback
+also takes the messages already queued behind its own (``take_message``, up to
+:data:`MAX_DRAINED`), so a burst costs one dispatch, not one each.
+Every timeline call is journalled (``wbt_ros.durable``) before its outputs are published.
 
 A mixin of :class:`~.decision_node.DecisionNode` (the lifecycle node borrows its methods).
 Everything here is bounded: every line logged from input goes through
@@ -21,9 +31,17 @@ from msg_adapters import typed
 from msg_adapters.inputs import InvalidMessage, event_from_message, shown_value
 
 from .. import contract
+from ..durable.timeline_log import advance_record, insert_record
 from ..engine.text_bounds import bounded
 from ..engine.timeline import InsertResult, StampedEvent
+from ..engine.timeline_batch import MAX_BATCH_INPUTS
 from ..engine.tracker import BeliefTracker, EventRejected
+
+#: Inputs waiting for the next wake-up, at most; beyond, an input is rejected with QUEUE_FULL.
+MAX_PENDING_INPUTS = 4096
+QUEUE_FULL = "node input queue full"
+#: Messages taken from a subscription's queue in one callback, at most (besides its own).
+MAX_DRAINED = 256
 
 #: Reason given for every input while ``use_sim_time`` is true and no /clock has arrived.
 NO_CLOCK = "no /clock received (use_sim_time is true): the node has no time to order stamps against"
@@ -71,6 +89,10 @@ class InputPath:
     _timeouts_since_report: int
     _save_failures_logged: float
     _warn_throttle_s: float
+    _pending: list[tuple[StampedEvent, int, str, str]]
+    _wake_armed: bool
+    _drain_events: bool
+    _idle_advance_ns: int | None
 
     @property
     def tracker(self) -> BeliefTracker:
@@ -95,10 +117,16 @@ class InputPath:
         if problem:
             self._reject(topic, f"{shown}: {problem}")
             return
-        self._insert(StampedEvent(now, event, producer=topic, source=f"{topic}\0{shown}"), now, topic, shown)
+        self._enqueue(StampedEvent(now, event, producer=topic, source=f"{topic}\0{shown}"), now, topic, shown)
 
     def _on_event(self, msg: Any) -> None:
-        """Typed input: stamped by its producer."""
+        """Typed input: stamped by its producer.  Then the messages already queued on the
+        subscription are taken here too (one executor dispatch for a burst, not one each)."""
+        self._take_event(msg)
+        if self._drain_events:
+            self._drain(contract.EVENTS, self._take_event)
+
+    def _take_event(self, msg: Any) -> None:
         now = self._now_ns()
         topic = contract.EVENTS
         shown = typed.describe(msg)
@@ -114,45 +142,115 @@ class InputPath:
         if problem:
             self._reject(topic, f"{shown}: {problem}")
             return
-        self._insert(
+        self._enqueue(
             StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer, f"{topic}\0{shown}"),
             now,
             topic,
             shown,
         )
 
-    def _insert(self, se: StampedEvent, now: int, topic: str, shown: str) -> None:
+    def _drain(self, topic: str, take: Callable[[Any], None]) -> None:
+        """Take up to :data:`MAX_DRAINED` more messages already queued on ``topic``'s subscription
+        (rclpy's own ``take_message``, as the executor does), while the node's queue has room."""
+        sub = self._subscriptions_by_topic.get(topic)  # type: ignore[attr-defined]
+        if sub is None:
+            return
+        taken = 0
+        with sub.handle:
+            while taken < MAX_DRAINED and len(self._pending) < MAX_PENDING_INPUTS:
+                try:
+                    got = sub.handle.take_message(sub.msg_type, sub.raw)
+                except Exception:  # noqa: BLE001 -- e.g. the context shutting down: the executor takes the rest
+                    return
+                if got is None:
+                    return
+                take(got[0])
+                taken += 1
+
+    def _enqueue(self, se: StampedEvent, now: int, topic: str, shown: str) -> None:
+        """Queue a well-formed input for this wake-up's batch; the first one triggers the
+        wake-up task (:meth:`_arm_wake`), which runs after the messages ready now."""
+        if len(self._pending) >= MAX_PENDING_INPUTS:
+            self.counters.queue_full += 1
+            self._reject(topic, f"{shown}: {QUEUE_FULL} ({MAX_PENDING_INPUTS} inputs waiting)")
+            return
+        self._pending.append((se, now, topic, shown))
+        if not self._wake_armed:
+            self._arm_wake()
+
+    def _arm_wake(self) -> None:
+        """Run :meth:`_on_wake` once the executor has dispatched what is ready now: a task,
+        which both executors run after the callbacks already due (the SingleThreadedExecutor
+        before its next wait, the EventsExecutor after the events queued before it; rclpy's
+        GuardCondition would do the same, but the EventsExecutor does not support it)."""
+        self._wake_armed = True
+        executor = self.executor  # type: ignore[attr-defined]
+        if executor is None:  # not spun (yet): insert now
+            self._on_wake()
+        else:
+            executor.create_task(self._on_wake)
+
+    def _on_wake(self) -> None:
+        """The wake-up's batch: at most MAX_BATCH_INPUTS inputs into the timeline at once,
+        reported and journalled, the outputs published once; a new task is scheduled for
+        the rest, so a burst never starves the executor (timers, services, parameters)."""
+        self._wake_armed = False
+        items = self._pending[:MAX_BATCH_INPUTS]
+        del self._pending[: len(items)]
+        if self._pending:
+            self._arm_wake()
+        if items:
+            self._insert_items(items)
+
+    def _insert_items(self, items: list[tuple[StampedEvent, int, str, str]]) -> None:
+        self.counters.batches += 1
+        self.counters.largest_batch = max(self.counters.largest_batch, len(items))
         try:
-            result = self.timeline.insert(se, now)
-        except EventRejected as exc:  # too old, too new (max_future_s), too many scheduled
-            self._reject(topic, f"{shown}: {exc}")
-            return
+            batch = self.timeline.insert_batch([(se, now) for se, now, _, _ in items])
         except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
-            self._reject(topic, f"{shown}: internal error {exc.__class__.__name__}: {exc}")
+            for _, _, topic, shown in items:
+                self._reject(topic, f"{shown}: internal error {exc.__class__.__name__}: {exc}")
+            self.store.needs_snapshot = True  # the journal cannot replay what happened: snapshot it
+            self._publish_after([], True, True)  # type: ignore[attr-defined]
             return
-        if result.duplicate:
-            self.counters.duplicates += 1
-            return
-        self.counters.accepted += 1
-        self._handle(result)
+        for (_, _, topic, shown), part in zip(items, batch.items):
+            if isinstance(part, EventRejected):  # too old, too new (max_future_s), too many scheduled
+                self._reject(topic, f"{shown}: {part}")
+            elif part.duplicate:
+                self.counters.duplicates += 1
+            else:
+                self.counters.accepted += 1
+        records = [insert_record(se, now) for se, now, _, _ in items] if self.store.enabled else []
+        self._handle(batch.merged, records)
 
     def _on_advance(self) -> None:
         now = self._now_ns()
         if clock_problem(self, now):
             return  # no time passes before the first /clock
-        result = self.timeline.advance(now)
+        tl = self.timeline
+        held = bool(tl.entries or tl.scheduled)
+        result = tl.advance(now)
+        records = []
+        if self.store.enabled:
+            if held or tl.entries or tl.scheduled or result.timeouts:
+                records.append(advance_record(now))
+            else:  # only the horizon moved: journalled with the next records (the latest is enough)
+                self._idle_advance_ns = now if self._idle_advance_ns is None else max(self._idle_advance_ns, now)
         if (
-            result.rejected
+            records
+            or result.rejected
             or result.timeouts
             or result.evicted
             or result.outcome.belief_changed
             or result.outcome.recommendation_due
-            or self.timeline.trip_id != self._logged_trip
+            or tl.trip_id != self._logged_trip
         ):
-            self._handle(result)
+            self._handle(result, records)
+        else:
+            self.store.snapshot_if_due(tl)
 
-    def _handle(self, result: InsertResult) -> None:
-        """Report what the timeline committed, save, publish."""
+    def _handle(self, result: InsertResult, records: list) -> None:
+        """Report what the timeline committed; journal ``records``, then publish, once."""
         for se, reason in result.rejected:
             topic, _, shown = se.source.partition("\0")
             topic = topic if topic in self._resolved else contract.EVENTS
@@ -172,8 +270,7 @@ class InputPath:
         if result.timeouts:
             self._timeouts_since_report += result.timeouts
             self.get_logger().warning(bounded(f"decision timeout: {self.timeline.fold.last_timeout}"))  # type: ignore[attr-defined]
-        self._save()
-        self._publish(result.outcome.belief_changed, result.outcome.recommendation_due)  # type: ignore[attr-defined]
+        self._publish_after(records, result.outcome.belief_changed, result.outcome.recommendation_due)  # type: ignore[attr-defined]
 
     def _log_evictions(self, result: InsertResult) -> None:
         held = self._throttle.admit("evictions", result.evictions)
@@ -200,11 +297,10 @@ class InputPath:
         self.get_logger().warning(f"{name}: rejected {reason}; belief unchanged{more}")  # type: ignore[attr-defined]
 
     def _save(self) -> None:
-        if self.store.enabled and not self.store.save(self.timeline):
-            now = time.monotonic()
-            if now - self._save_failures_logged >= max(self._warn_throttle_s, 1e-9):
-                self._save_failures_logged = now
-                self.get_logger().error(bounded(f"checkpoint: {self.store.last_error}"))  # type: ignore[attr-defined]
+        """Snapshot the timeline as soon as the committer can (``~/reset``, a new model)."""
+        if self.store.enabled:
+            self.store.needs_snapshot = True
+            self.store.snapshot_if_due(self.timeline)
 
 
 def _shown(msg: Any) -> str:

@@ -67,8 +67,15 @@ class DecisionLifecycleNode(LifecycleNode):
     _publish = DecisionNode._publish
     tracker = DecisionNode.tracker
     _now_ns = DecisionNode._now_ns
-    _insert = DecisionNode._insert
     _handle = DecisionNode._handle
+    _take_event = DecisionNode._take_event
+    _drain = DecisionNode._drain
+    _enqueue = DecisionNode._enqueue
+    _arm_wake = DecisionNode._arm_wake
+    _process_wake = DecisionNode._on_wake
+    _insert_items = DecisionNode._insert_items
+    _publish_after = DecisionNode._publish_after
+    _outputs = DecisionNode._outputs
     _process_event = DecisionNode._on_event
     _process_advance = DecisionNode._on_advance
     _apply_parameters = DecisionNode._on_set_parameters
@@ -185,6 +192,9 @@ class DecisionLifecycleNode(LifecycleNode):
     def _release(self) -> None:
         """Destroy what configure created (idempotent); the diagnostics stay until shutdown."""
         self._active = False
+        if self.store is not None:
+            self.store.close()  # what the journal has queued is committed (and published) first
+        self._pending = []
         for sub in getattr(self, "_subscriptions_by_topic", {}).values():
             self.destroy_subscription(sub)
         self._subscriptions_by_topic = {}
@@ -218,6 +228,20 @@ class DecisionLifecycleNode(LifecycleNode):
     def _on_advance(self) -> None:
         if self._active:  # paused while inactive (see the module docstring)
             self._process_advance()
+
+    def _on_wake(self) -> None:
+        if self._active:
+            self._process_wake()
+            return
+        for _, _, topic, _ in self._pending:  # queued before 'deactivate': dropped like the rest
+            self._drop(topic)
+        self._pending.clear()
+        self._wake_armed = False
+
+    def destroy_node(self) -> None:
+        if getattr(self, "store", None) is not None:
+            self.store.close()
+        super().destroy_node()
 
     def _drop(self, topic: str) -> None:
         self._dropped_inactive += 1

@@ -8,12 +8,14 @@ Every /diagnostics value is bounded by ``msg_adapters.diagnostics`` (one shared 
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
 from msg_adapters import outputs as out
 from msg_adapters import typed
 from msg_adapters.diagnostics import diagnostic_array_msg
 
+from ..durable.timeline_log import advance_record
 from .diagnostics import health
 from .input_path import clock_problem
 
@@ -38,36 +40,80 @@ class OutputPath:
     _pub_rec: Any
     _pub_state: Any
     _pub_diag: Any
+    _idle_advance_ns: int | None
+    _pending: list
 
     def _publish(self, belief_changed: bool, recommendation_due: bool) -> None:
-        # Latched topics are always published (a late joiner must get the current value); the
-        # volatile streams only when someone listens (nobody could receive them otherwise).
+        """Publish the current outputs (start-up, activate, a parameter change): behind the
+        journal's queue when it is on, so they never overtake the outputs of earlier inputs."""
+        self._publish_after([], belief_changed, recommendation_due)
+
+    def _publish_after(self, records: list, belief_changed: bool, recommendation_due: bool) -> None:
+        """Journal ``records`` (one wake-up's timeline calls), then publish what they changed,
+        once.  The messages are built here, on the executor; with the journal on they are
+        published by the committer's thread once ``records`` are durable (or their commit
+        failed: published anyway, diagnostics ERROR).  A full commit queue publishes at once."""
+        outputs = self._outputs(belief_changed, recommendation_due)
+        store = self.store
+        if not store.enabled:
+            _send(outputs)
+            return
+        if self._idle_advance_ns is not None and records:
+            records.insert(0, advance_record(self._idle_advance_ns))
+            self._idle_advance_ns = None
+        if records or outputs:
+            then = partial(_send, outputs) if outputs else None
+            if not store.submit(records, then) and then is not None:
+                then()
+        store.snapshot_if_due(self.timeline)
+
+    def _outputs(self, belief_changed: bool, recommendation_due: bool) -> list[tuple[Any, Any]]:
+        """(publisher, message) pairs of what changed.  Latched topics are always published (a
+        late joiner must get the current value); the volatile streams only when someone
+        listens (nobody could receive them otherwise), so their messages are not even built."""
         tl, tr = self.timeline, self.timeline.tracker
+        outputs: list[tuple[Any, Any]] = []
         if recommendation_due:
             rec = tr.recommend()
             if self._pub_eu.get_subscription_count():
-                self._pub_eu.publish(out.expected_utility_msg(rec))
-            self._pub_action.publish(out.recommended_action_msg(rec))
+                outputs.append((self._pub_eu, out.expected_utility_msg(rec)))
+            outputs.append((self._pub_action, out.recommended_action_msg(rec)))
             if self._pub_rec is not None:
-                self._pub_rec.publish(
-                    typed.recommendation_msg(
-                        rec, tl.latest_stamp_ns, tl.trip_id, tl.decision_id, tr.decision_open, tr.agent or ""
+                outputs.append(
+                    (
+                        self._pub_rec,
+                        typed.recommendation_msg(
+                            rec, tl.latest_stamp_ns, tl.trip_id, tl.decision_id, tr.decision_open, tr.agent or ""
+                        ),
                     )
                 )
         if belief_changed:
-            summary = tr.summary()
-            if self._pub_belief.get_subscription_count():
-                self._pub_belief.publish(out.belief_msg(tr.belief))
-            if self._pub_summary.get_subscription_count():
-                self._pub_summary.publish(out.summary_msg(summary))
-            if self._pub_state is not None and self._pub_state.get_subscription_count():
+            belief_subs = self._pub_belief.get_subscription_count()
+            summary_subs = self._pub_summary.get_subscription_count()
+            state_subs = self._pub_state is not None and self._pub_state.get_subscription_count()
+            summary = tr.summary() if summary_subs or state_subs else None
+            if belief_subs:
+                outputs.append((self._pub_belief, out.belief_msg(tr.belief)))
+            if summary_subs:
+                outputs.append((self._pub_summary, out.summary_msg(summary)))
+            if state_subs:
                 seen = tl.fold.last_seen
                 others = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in tr.other_summaries()]
-                self._pub_state.publish(
-                    typed.belief_state_msg(
-                        tl.latest_stamp_ns, tl.trip_id, tr.belief, summary, tr.events_processed, tr.agent or "", others
+                outputs.append(
+                    (
+                        self._pub_state,
+                        typed.belief_state_msg(
+                            tl.latest_stamp_ns,
+                            tl.trip_id,
+                            tr.belief,
+                            summary,
+                            tr.events_processed,
+                            tr.agent or "",
+                            others,
+                        ),
                     )
                 )
+        return outputs
 
     # -- diagnostics ------------------------------------------------------------------------
     def status_values(self) -> dict[str, Any]:
@@ -103,6 +149,11 @@ class OutputPath:
             "yield_cost": tr.yield_cost,
             "report_sd_bins": tr.report_likelihood.sd_bins,
             "checkpoint": self.store.describe(),
+            "input_batches": c.batches,
+            "input_batch_largest": c.largest_batch,
+            "inputs_queued": len(self._pending),
+            "input_queue_full": c.queue_full,
+            **self.store.journal_values(),
         }
 
     def _clock_label(self) -> str:
@@ -144,6 +195,12 @@ class OutputPath:
                 values,
             )
         )
+
+
+def _send(outputs: list[tuple[Any, Any]]) -> None:
+    """Publish pre-built messages (on the executor, or on the journal committer's thread)."""
+    for publisher, msg in outputs:
+        publisher.publish(msg)
 
 
 def diagnostic_status_name(fully_qualified_name: str) -> str:

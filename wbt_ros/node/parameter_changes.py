@@ -2,7 +2,7 @@
 
 Order matters: every value is checked (``parameters.check_value``: type, range, a model or
 state file that is a FIFO/device/directory), a new ``model_file`` is read, validated and
-compiled, the look-ahead is checked against the model, a new ``state_file`` is written once
+compiled, the look-ahead is checked against the model, a new ``state_file`` gets its first snapshot
 -- and only then is anything in the node changed.  A refusal is ``SetParametersResult
 (successful=False, reason=...)`` with the old values kept (rclpy keeps them when the callback
 refuses).  :func:`refuse_on_error` is the callback boundary: whatever else goes wrong (a bug,
@@ -112,8 +112,10 @@ def _prepare(node: Any, changes: dict[str, Any]) -> _Plan | SetParametersResult:
                 "it to restore from it, or choose a new path)"
             )
         new_store = BeliefStore(target or None)
-        if not new_store.save(node.timeline):
-            return _refused(f"state_file not changed: {new_store.last_error}")
+        problem = new_store.start_fresh(node.timeline) if target else None
+        if problem:
+            new_store.close()
+            return _refused(f"state_file not changed: {problem}")
     return _Plan(new_model, new_path, planning, new_store)
 
 
@@ -133,7 +135,8 @@ def apply_parameter_changes(node: Any, params: list) -> SetParametersResult:
         objective != tracker.objective or yield_cost != tracker.yield_cost or plan.planning != tracker.planning
     )
     if plan.new_store is not None:
-        node.store = plan.new_store
+        old_store, node.store = node.store, plan.new_store
+        old_store.close()  # what it has queued is committed (and published) first
     if plan.new_path is not None:
         node._model_path = plan.new_path
     if plan.new_model is not None:
