@@ -171,7 +171,8 @@ def test_inputs_accepted_never_goes_negative_after_a_lifecycle_cleanup_with_a_ch
     assert manager.transition(Transition.TRANSITION_ACTIVATE)
     sec, nanosec = divmod(time.time_ns(), S)
     node._on_event(raw_event(sec, nanosec, kind=4, producer="planner"))  # a scooter action, held
-    assert node.timeline.pending == 1 and node.counters.accepted == 1
+    # queued; inserted by the wake-up task on the executor (input_path._arm_wake)
+    assert wait_until(lambda: node.timeline.pending == 1 and node.counters.accepted == 1, WAIT_S)
     assert manager.transition(Transition.TRANSITION_DEACTIVATE)
     assert manager.transition(Transition.TRANSITION_CLEANUP)
     assert manager.transition(Transition.TRANSITION_CONFIGURE)

@@ -248,26 +248,18 @@ class BeliefStore:
             self.state.close()
 
     # -- reporting ----------------------------------------------------------------------
-    def journal_values(self) -> dict[str, Any]:
-        """What the journal did, for /diagnostics (zeros when checkpoints are off)."""
-        s = self.state
-        return {
-            "journal_commits": s.commits if s else 0,
-            "journal_records": self.records_submitted,
-            "journal_bytes_written": s.bytes_written if s else 0,
-            "journal_snapshots": s.snapshots if s else 0,
-            "journal_refused": self.refused,
-            "journal_last_error": self.last_error or "none",
-        }
-
     def describe(self) -> str:
         """Checkpoint state for /diagnostics."""
         if self.path is None:
             return self.last_error or "disabled"
         if self.last_error:
-            return f"ERROR: {self.last_error}"
+            return f"ERROR: {self.last_error} ({self.refused} wake-ups not journalled)"
         s = self.state
-        text = f"ok: {self.path} (journal: {s.commits if s else 0} commits, {s.snapshots if s else 0} snapshots)"
+        text = (
+            f"ok: {self.path} (journal: {s.commits if s else 0} commits, {self.records_submitted} records, "
+            f"{s.bytes_written if s else 0} bytes written, {s.snapshots if s else 0} snapshots, "
+            f"{self.refused} refused)"
+        )
         if self.quarantined_to is not None:
             text += f"; bad checkpoint quarantined to {self.quarantined_to} at start-up"
         return text

@@ -148,12 +148,9 @@ class OutputPath:
             "objective": tr.objective,
             "yield_cost": tr.yield_cost,
             "report_sd_bins": tr.report_likelihood.sd_bins,
+            # the journal's counts are in this one value: the key set of /diagnostics is part
+            # of the golden bag outputs (tests/test_bags_node_outputs.py)
             "checkpoint": self.store.describe(),
-            "input_batches": c.batches,
-            "input_batch_largest": c.largest_batch,
-            "inputs_queued": len(self._pending),
-            "input_queue_full": c.queue_full,
-            **self.store.journal_values(),
         }
 
     def _clock_label(self) -> str:

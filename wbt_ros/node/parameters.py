@@ -105,9 +105,10 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "state_file",
         "",
-        "Belief checkpoint (JSON). Empty = no checkpoints. When set, the node restores "
-        "from it at start-up (a corrupt or foreign file is moved aside to "
-        "<name>.bad-<time>) and rewrites it atomically after every accepted input. At "
+        "Belief checkpoint: a snapshot at this path plus <path>.journal. Empty = no "
+        "checkpoints. When set, the node restores from them at start-up (a corrupt or "
+        "foreign file is moved aside to <name>.bad-<time>; an old single-file checkpoint "
+        "is migrated) and journals every wake-up's inputs before publishing their outputs. At "
         "run time it may be pointed at a new file that does not exist yet. Its "
         "directory must exist: the node does not create directories.",
         "regular file or new path in an existing directory, or empty",
