@@ -32,6 +32,7 @@ from msg_adapters.inputs import InvalidMessage, event_from_message, shown_value
 
 from .. import contract
 from ..durable.timeline_log import advance_record, insert_record
+from ..engine.events import Contributor, ScooterAction
 from ..engine.text_bounds import bounded
 from ..engine.timeline import InsertResult, StampedEvent
 from ..engine.timeline_batch import MAX_BATCH_INPUTS
@@ -40,6 +41,8 @@ from ..engine.tracker import BeliefTracker, EventRejected
 #: Inputs waiting for the next wake-up, at most; beyond, an input is rejected with QUEUE_FULL.
 MAX_PENDING_INPUTS = 4096
 QUEUE_FULL = "node input queue full"
+#: Inputs a batch is cut before (input_path._on_wake): they open and close decisions.
+DECISION_EDGES = (Contributor, ScooterAction)
 #: Messages taken from a subscription's queue in one callback, at most (besides its own).
 MAX_DRAINED = 256
 
@@ -192,15 +195,23 @@ class InputPath:
 
     def _on_wake(self) -> None:
         """The wake-up's batch: at most MAX_BATCH_INPUTS inputs into the timeline at once,
-        reported and journalled, the outputs published once; a new task is scheduled for
+        reported and journalled, the outputs published once.  A batch is cut before each
+        contributor and scooter action (they open and close a decision), so a recommendation
+        is published after every decision opening, as when each input was published on its
+        own (a planner sees every decision's id); a new task is scheduled for
         the rest, so a burst never starves the executor (timers, services, parameters)."""
         self._wake_armed = False
         items = self._pending[:MAX_BATCH_INPUTS]
         del self._pending[: len(items)]
         if self._pending:
             self._arm_wake()
+        start = 0
+        for i in range(1, len(items)):
+            if isinstance(items[i][0].event, DECISION_EDGES):
+                self._insert_items(items[start:i])
+                start = i
         if items:
-            self._insert_items(items)
+            self._insert_items(items[start:])
 
     def _insert_items(self, items: list[tuple[StampedEvent, int, str, str]]) -> None:
         self.counters.batches += 1
