@@ -61,9 +61,6 @@ READY_PREFIX = contract.READY_MARK
 
 #: How often held inputs are committed and decision timeouts checked with no input arriving (s).
 ADVANCE_PERIOD_S = 0.05
-import os
-
-WAKE_DELAY_S = float(os.environ.get("WBT_WAKE_DELAY_S", "0"))
 
 
 class StartupError(RuntimeError):
