@@ -23,6 +23,7 @@ from test_node_typed import ROLE, TypedProbe, assert_state_equals, int_value, re
 from wbt_ros.durable.records import HEADER_BYTES  # noqa: E402
 from wbt_ros.durable.store import SNAPSHOT_KIND  # noqa: E402
 from wbt_ros.engine.checkpoint import write_checkpoint  # noqa: E402
+from wbt_ros.engine import Contributor, RiderIntention, RiderReport  # noqa: E402
 from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
 
 
@@ -127,8 +128,14 @@ def test_a_batch_is_published_once_and_only_after_its_records_are_on_disk(unspun
         assert wait_until(lambda: probe.pub.get_subscription_count() > 0 and probe.recs, WAIT_S)
         assert wait_until(lambda: node._pub_state.get_subscription_count() > 0, WAIT_S)
         before_recs, before_states = len(probe.recs), len(probe.states)
-        events = _events(model, 5, 21, time.time_ns() - 500_000_000)
-        order = np.random.default_rng(2).permutation(len(events))  # out of order: rewinds in the batch
+        # one decision's opening, then its intention and reports arriving out of order (a batch is
+        # cut before a contributor or scooter action, so those are the batch's edges)
+        t0 = time.time_ns() - 500_000_000
+        inside = [RiderIntention(1), RiderReport(5, 4), RiderReport(2, None), RiderReport(None, 6)]
+        events = [StampedEvent(t0, Contributor("scooter"), producer="planner")] + [
+            StampedEvent(t0 + (k + 1) * 10_000_000, ev, producer="hmi") for k, ev in enumerate(inside)
+        ]
+        order = [0, *(1 + np.random.default_rng(2).permutation(len(inside)))]  # rewinds in the batch
         node._wake_armed = True  # hold the wake-up: every input goes into one batch
         for i in order:
             node._on_event(typed.interaction_event_msg(events[i]))
