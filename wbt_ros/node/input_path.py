@@ -241,6 +241,10 @@ class InputPath:
         now = self._now_ns()
         if clock_problem(self, now):
             return  # no time passes before the first /clock
+        if self._pending:  # inputs taken before this tick go first, as when each was inserted on arrival
+            self._on_wake()  # (advancing first would move the horizon past their arrival time)
+            if self._pending:
+                return  # the rest of a burst first; time passes at the next tick
         tl = self.timeline
         held = bool(tl.entries or tl.scheduled)
         result = tl.advance(now)
