@@ -38,6 +38,9 @@ Rules (all times are nanoseconds of the stamps' clock; ``now_ns`` is the receive
   stamp) being evicted first (never the focused one).  Per-agent state is changed in place and
   rewound (``agent_table``), never copied per event.
 
+A wake-up's inputs go in together through :meth:`Timeline.insert_batch`: one rewind for
+the batch, the same result as inserting them one by one (:mod:`.timeline_batch`).
+
 Persistence (``state_dict`` / ``load_state``, strict) is in :mod:`.timeline_state`; the
 stamped event and its checked JSON form in :mod:`.stamped_event`; the fold's own state in
 :mod:`.fold_state`.
@@ -49,16 +52,21 @@ import bisect
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
-from .belief import Belief
 from .events import DecisionTimeout
 from .fold_rules import apply_event
 from .fold_state import FoldState
 from .stamped_event import KIND_RANK, TIMEOUT_PRODUCER, StampedEvent
-from .text_bounds import identity_problem
-from .timeline_batch import BatchResult, insert_batch
-from .timeline_entries import EventTooNew, EventTooOld, InsertResult, _Entry
+from .timeline_batch import BatchResult, Deferral, insert_batch
+from .timeline_entries import (
+    MAX_HISTORY_ENTRIES,
+    EventTooNew,
+    EventTooOld,
+    InsertResult,
+    _Entry,
+    merged_outcome,
+    same_belief,
+    time_problem,
+)
 from .tracker import BeliefTracker, EventRejected, Outcome
 
 __all__ = [
@@ -76,8 +84,6 @@ __all__ = [
 
 #: Default bound on how far ahead of the receiver's clock a stamp may be (s): see docs/node.md.
 DEFAULT_MAX_FUTURE_S = 0.5
-#: Most entries kept for rewinding (the reorder window's events; more are committed early).
-MAX_HISTORY_ENTRIES = 4096
 #: Most events kept aside because they are stamped ahead of the clock.
 MAX_SCHEDULED_ENTRIES = 1024
 
@@ -105,6 +111,8 @@ class Timeline:
         #: Clock reading (ns) a checkpoint is checked against by :meth:`load_state` when it is
         #: not given one (the node sets it before restoring); None = not checked.
         self.restore_now_ns: int | None = None
+        #: Set by :meth:`insert_batch` while it puts its rewinds off (:mod:`.timeline_batch`).
+        self._deferral: Deferral | None = None
         self._reset_history()
 
     def configure(
@@ -172,12 +180,13 @@ class Timeline:
         self.fold, outcome = apply_event(self.tracker, self.fold, se, self.max_agents)
         return outcome
 
-    def _refold(self, start: int) -> None:
-        """Re-apply entries[start:] from the state before entries[start]."""
+    def _refold(self, start: int, stop: int | None = None) -> None:
+        """Re-apply entries[start:stop] from the state before entries[start] (``stop``: the
+        state is then the one before entries[stop], recorded there)."""
         before = self.entries[start].before
         assert before is not None, "every retained entry records the state before it"
         self._restore(before)
-        for entry in self.entries[start:]:
+        for entry in self.entries[start:stop]:
             entry.before = self._snapshot()
             try:
                 self._apply(entry.event)
@@ -185,6 +194,8 @@ class Timeline:
             except EventRejected as exc:
                 self._restore(entry.before)
                 entry.rejection = str(exc)
+        if stop is not None and stop < len(self.entries):
+            self.entries[stop].before = self._snapshot()
 
     # -- input --------------------------------------------------------------------------
     def insert(self, se: StampedEvent, now_ns: int) -> InsertResult:
@@ -208,6 +219,8 @@ class Timeline:
             self._advance(now_ns, result)
             return result
         entry = self._place(se, key, bisect.bisect_left(self.keys, key), result)
+        if self._deferral is not None:
+            self._deferral.placed.append((result, entry))
         self.latest_stamp_ns = max(self.latest_stamp_ns, se.stamp_ns)
         self._advance(now_ns, result)
         result.pending = entry.rejection  # a timeout fired just now may have made it fit
@@ -215,30 +228,11 @@ class Timeline:
 
     def _check_time(self, se: StampedEvent, now_ns: int) -> None:
         """Identities within their bounds, then the stamp within the window and max_future_s."""
-        for name, value in (("trip_id", se.trip_id), ("other_id", se.agent_id), ("producer", se.producer)):
-            problem = identity_problem(value, name)
-            if problem:
-                raise EventRejected(problem)
-        if not isinstance(se.stamp_ns, int) or isinstance(se.stamp_ns, bool):
-            raise EventRejected(f"stamp {se.stamp_ns!r} is not an integer number of nanoseconds")
-        if se.stamp_ns > now_ns + self.future_ns:
-            self.too_new += 1
-            raise EventTooNew(
-                f"stamped {(se.stamp_ns - now_ns) / 1e9:.3f} s after now, beyond max_future_s "
-                f"({self.future_ns / 1e9:g} s): the producer's clock is ahead of this node's"
-            )
-        limit = now_ns - self.window_ns if self.horizon_ns is None else max(self.horizon_ns, now_ns - self.window_ns)
-        if se.stamp_ns < limit:
-            self.too_old += 1
-            if se.stamp_ns >= now_ns - self.window_ns:  # the horizon ran ahead: the history was full
-                raise EventTooOld(
-                    f"stamped {(now_ns - se.stamp_ns) / 1e9:.3f} s before now, before events committed early "
-                    f"(the history holds at most {MAX_HISTORY_ENTRIES} events): too late to put in order"
-                )
-            raise EventTooOld(
-                f"stamped {(now_ns - se.stamp_ns) / 1e9:.3f} s before now, older than the reorder window "
-                f"({self.window_ns / 1e9:g} s): too late to put in order"
-            )
+        problem = time_problem(se, now_ns, self.horizon_ns, self.window_ns, self.future_ns)
+        if problem is not None:
+            self.too_new += isinstance(problem, EventTooNew)
+            self.too_old += isinstance(problem, EventTooOld)
+            raise problem
 
     def _is_duplicate(self, key: tuple) -> bool:
         for keys in (self.keys, self.scheduled_keys):
@@ -248,7 +242,8 @@ class Timeline:
         return False
 
     def insert_batch(self, items: Sequence[tuple[StampedEvent, int]]) -> BatchResult:
-        """One wake-up's inputs: as ``insert`` for each in order, reported once (:mod:`.timeline_batch`)."""
+        """One wake-up's inputs: as ``insert`` for each in order (the same final state and
+        rejections), with one rewind for the batch and the outputs reported once (:mod:`.timeline_batch`)."""
         return insert_batch(self, items)
 
     def advance(self, now_ns: int) -> InsertResult:
@@ -259,12 +254,16 @@ class Timeline:
         return result
 
     def _place(self, se: StampedEvent, key: tuple, idx: int, result: InsertResult, restored: bool = False) -> _Entry:
+        if self._deferral is not None:  # in a batch: the rewind is put off (timeline_batch.py)
+            deferred = self._deferral.place(self, se, key, idx, result, restored)
+            if deferred is not None:
+                return deferred
         before_belief, before_rec = self.tracker.belief, self._rec_signature()
         entry = _Entry(se, key, restored)
         if idx == len(self.entries):
             entry.before = self._snapshot()
             try:
-                result.outcome = _merged(result.outcome, self._apply(se))
+                result.outcome = merged_outcome(result.outcome, self._apply(se))
             except EventRejected as exc:
                 self._restore(entry.before)
                 entry.rejection = str(exc)
@@ -277,8 +276,8 @@ class Timeline:
             self._refold(idx)
             self.reorders += 1
             result.reordered = True
-            changed = Outcome(not _same_belief(before_belief, self.tracker.belief), before_rec != self._rec_signature())
-            result.outcome = _merged(result.outcome, changed)
+            changed = Outcome(not same_belief(before_belief, self.tracker.belief), before_rec != self._rec_signature())
+            result.outcome = merged_outcome(result.outcome, changed)
         result.pending = entry.rejection
         return entry
 
@@ -309,11 +308,14 @@ class Timeline:
             sub = InsertResult()
             self._place(entry.event, entry.key, bisect.bisect_left(self.keys, entry.key), sub, entry.restored)
             self.latest_stamp_ns = max(self.latest_stamp_ns, entry.event.stamp_ns)
-            result.outcome = _merged(result.outcome, sub.outcome)
+            result.outcome = merged_outcome(result.outcome, sub.outcome)
             result.reordered = result.reordered or sub.reordered
 
     def _fire_timeouts(self, now_ns: int, result: InsertResult) -> None:
         # Their stamps are after the previous horizon (see module docstring).
+        if self._deferral is not None:  # rewinds first, when one may fire (timeline_batch.py)
+            self._deferral.fire_timeouts(self, now_ns, result)
+            return
         while (
             self.timeout_ns
             and self.tracker.decision_open
@@ -339,7 +341,7 @@ class Timeline:
             before = self.fold.timeouts
             sub = InsertResult()
             self._place(se, key, idx, sub)
-            result.outcome = _merged(result.outcome, sub.outcome)
+            result.outcome = merged_outcome(result.outcome, sub.outcome)
             result.timeouts += self.fold.timeouts - before
             if self.fold.timeouts == before:
                 break
@@ -347,6 +349,8 @@ class Timeline:
     def _commit(self, result: InsertResult) -> None:
         n = bisect.bisect_left(self.keys, (self.horizon_ns,))
         if n:
+            if self._deferral is not None:  # what is committed must be re-applied first
+                self._deferral.committing(self, n, result)
             for entry in self.entries[:n]:
                 if entry.rejection is not None and not entry.rejection.startswith("void"):
                     result.rejected.append((entry.event, entry.rejection))
@@ -354,6 +358,10 @@ class Timeline:
             del self.entries[:n]
             del self.keys[:n]
             self._forget_journal()
+        if self._deferral is None or self._deferral.start is None:  # else known after the rewind
+            self._report_evictions(result)
+
+    def _report_evictions(self, result: InsertResult) -> None:
         evictions = self.fold.evictions
         if evictions > self._reported_evictions:
             new = evictions - self._reported_evictions
@@ -389,11 +397,3 @@ class Timeline:
         from .timeline_state import load_state
 
         load_state(self, state, where, self.restore_now_ns if now_ns is None else now_ns)
-
-
-def _merged(a: Outcome, b: Outcome) -> Outcome:
-    return Outcome(a.belief_changed or b.belief_changed, a.recommendation_due or b.recommendation_due)
-
-
-def _same_belief(a: Belief, b: Belief) -> bool:
-    return a is b or (np.array_equal(a.wt, b.wt) and np.array_equal(a.wo, b.wo))
