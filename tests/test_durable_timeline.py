@@ -1,7 +1,9 @@
 """Restart = snapshot + journal gives the uninterrupted run's timeline bit for bit: a
 node-like writer process (tests/timeline_writer.py) driving a reordered stream is killed with
 SIGKILL at 20 random points; after each restart the state equals an in-process run of the same
-inputs, and every input reported committed is there.  (The same through the ROS node, real
+inputs one by one, and every input reported committed is there -- with the writer inserting and
+journalling each input, and with it inserting each wake-up as one ``insert_batch`` journalled in
+several records (so a kill can tear a batch between them).  (The same through the ROS node, real
 rclpy, is issue 18 item 4, once the node journals.)"""
 
 from __future__ import annotations
@@ -18,7 +20,20 @@ from pathlib import Path
 import pytest
 
 from wbt_ros.durable import DurableState, JournalCorrupt, Recovered
-from wbt_ros.durable.timeline_log import advance_record, apply_record, insert_record, restore, snapshot_document
+from wbt_ros.durable.records import MAX_RECORD_BYTES, encode_payload
+from wbt_ros.durable.timeline_log import (
+    advance_record,
+    apply_record,
+    insert_batch_record,
+    insert_batch_records,
+    insert_record,
+    restore,
+    snapshot_document,
+)
+from wbt_ros.engine.events import RiderReport
+from wbt_ros.engine.stamped_event import MAX_STAMP_NS
+from wbt_ros.engine.timeline import StampedEvent
+from wbt_ros.engine.timeline_batch import MAX_BATCH_INPUTS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from timeline_writer import fresh_timeline, stream  # noqa: E402
@@ -48,12 +63,13 @@ def _recovered(path: Path):
     return tl, n, got
 
 
-def test_kill_9_at_20_points_of_a_reordered_stream_restarts_bit_identical(tmp_path):
+@pytest.mark.parametrize("mode", ["insert", "insert_batch"])
+def test_kill_9_at_20_points_of_a_reordered_stream_restarts_bit_identical(tmp_path, mode):
     path = tmp_path / "state.json"
     rng = random.Random(20)
     committed, snapshots_seen, mid_stream = 0, 0, 0
     for kill in range(20):
-        proc = subprocess.Popen([sys.executable, str(WRITER), str(path)], stdout=subprocess.PIPE, text=True)
+        proc = subprocess.Popen([sys.executable, str(WRITER), str(path), mode], stdout=subprocess.PIPE, text=True)
         assert proc.stdout is not None
         assert int(proc.stdout.readline().split()[1]) >= committed
         deadline = time.monotonic() + rng.uniform(0.05, 0.4)
@@ -75,7 +91,7 @@ def test_kill_9_at_20_points_of_a_reordered_stream_restarts_bit_identical(tmp_pa
         committed = n
         if n == len(stream()):
             break
-    proc = subprocess.run([sys.executable, str(WRITER), str(path)], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, str(WRITER), str(path), mode], capture_output=True, text=True, timeout=300)
     assert proc.stdout.strip().endswith("done")
     tl, n, _ = _recovered(path)
     assert n == len(stream()) and snapshots_seen > 0 and mid_stream >= 5
@@ -150,3 +166,55 @@ def test_snapshots_and_legacy_checkpoints_pass_the_checkpoint_validation(tmp_pat
                 apply_record(tl, rec)
         for_each.append(_state(tl))
     assert for_each == [_state(_reference(400))] * 2
+
+
+def _as_the_node_journals(se: StampedEvent, ids: str) -> StampedEvent:
+    """``se`` with ``ids`` as trip, other and producer, and the source the node writes for a
+    typed input (its topic, a NUL, ``typed.describe`` of the message)."""
+    kind = type(se.event).__name__
+    shown = f"{kind} at {se.stamp_ns / 1e9:.3f} s from {ids!r} (trip {ids!r}, other {ids!r})"
+    return StampedEvent(se.stamp_ns, se.event, ids, ids, ids, f"interaction/events\0{shown}")
+
+
+def test_a_full_batch_with_the_longest_ids_is_journalled_in_records_that_fit_and_replays_as_the_loop():
+    ids = "x" * 64  # MAX_ID_CHARS
+    items = [(_as_the_node_journals(se, ids), now) for se, now in stream(MAX_BATCH_INPUTS)]
+    with pytest.raises(ValueError, match="exceeds the cap"):  # one record cannot hold it: the node splits
+        encode_payload(insert_batch_record(items))
+    records = insert_batch_records(items)
+    assert 5 <= len(records) <= 7 and sum(len(r["items"]) for r in records) == MAX_BATCH_INPUTS
+    assert all(len(encode_payload(r)) <= MAX_RECORD_BYTES + 8 for r in records)
+    replayed, live, loop = fresh_timeline(), fresh_timeline(), fresh_timeline()
+    restore(replayed, Recovered(None, records), "test")
+    live.insert_batch(items)
+    for se, now in items:
+        apply_record(loop, insert_record(se, now))
+    assert _state(replayed) == _state(live) == _state(loop) and loop.reorders > 0
+
+
+def test_an_input_at_the_bounds_fits_one_record_alone():
+    stamp = MAX_STAMP_NS
+    se = StampedEvent(stamp, RiderReport(3.3333333333333335, 6.666666666666667), *["y" * 64] * 3, "\U0001f600" * 1000)
+    assert StampedEvent.from_dict(se.to_dict()) == se  # the largest source a replay reads back
+    (record,) = insert_batch_records([(se, stamp)] * 3, max_bytes=13_000)[:1]
+    assert len(encode_payload(record)) <= 13_000 + 8 and len(record["items"]) == 1
+    with pytest.raises(ValueError, match="does not fit"):
+        insert_batch_records([(se, stamp)], max_bytes=12_000)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"op": "insert_batch"},
+        {"op": "insert_batch", "items": {"a": 1}},
+        {"op": "insert_batch", "items": [[{"kind": "X"}, 1]]},
+        {"op": "insert_batch", "items": [[1, 2, 3]]},
+        {"op": "insert_batch", "items": [insert_batch_record(stream(1))["items"][0]] * (MAX_BATCH_INPUTS + 1)},
+    ],
+)
+def test_a_batch_record_that_cannot_be_replayed_is_one_line(bad):
+    tl = fresh_timeline()
+    with pytest.raises(JournalCorrupt) as exc:
+        restore(tl, Recovered(None, [insert_batch_record(stream(2)), bad]), "state.json.journal")
+    assert "record 1 cannot be replayed" in str(exc.value) and "\n" not in str(exc.value)
+    assert tl.tracker.events_processed == 0

@@ -1,10 +1,13 @@
 """A node-like writer for the kill -9 test of ``wbt_ros.durable.timeline_log`` (no ROS).
 
-    python tests/timeline_writer.py STATE_FILE
+    python tests/timeline_writer.py STATE_FILE [insert|insert_batch]
 
 Drives a ``Timeline`` with :func:`stream` (a reordered stream: stamps 1 ms apart, arrival up
 to 50 ms late, the receive clock = arrival), as the node would: per wake-up of 1-20 inputs,
-insert each, journal each call, one commit (paced at ~1,000 inputs/s); a snapshot every 150 inputs.  On start it
+insert each and journal each call (``insert``, the default) or insert them with one
+``insert_batch`` journalled as :func:`insert_batch_records` cut at :data:`BATCH_RECORD_BYTES`
+(``insert_batch``: several records a wake-up, so a kill can tear a batch), one commit (paced
+at ~1,000 inputs/s); a snapshot every 150 inputs.  On start it
 restores snapshot + journal and continues with the next input.  Prints ``committed N`` (inputs
 0..N-1 durable) after every commit and ``done`` at the end of the stream.
 """
@@ -19,13 +22,15 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from wbt_ros.durable import DurableState, Limits  # noqa: E402
-from wbt_ros.durable.timeline_log import insert_record, restore, snapshot_document  # noqa: E402
+from wbt_ros.durable.timeline_log import insert_batch_records, insert_record, restore, snapshot_document  # noqa: E402
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
 from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction  # noqa: E402
 from wbt_ros.engine.timeline import StampedEvent, Timeline  # noqa: E402
 from wbt_ros.model import random_model  # noqa: E402
 
 N_INPUTS = 2000
+#: Record size the batch mode cuts at (bytes): small, so that most wake-ups take several records.
+BATCH_RECORD_BYTES = 2048
 
 
 def fresh_timeline() -> Timeline:
@@ -56,7 +61,17 @@ def stream(n: int = N_INPUTS, seed: int = 18) -> list[tuple[StampedEvent, int]]:
     return out
 
 
-def main(path: str) -> int:
+def journal_batch(timeline: Timeline, group: list[tuple[StampedEvent, int]], first: int) -> list[dict]:
+    """``group`` inserted with one insert_batch; its records, each naming its last input ``i``."""
+    timeline.insert_batch(group)
+    records, k = [], first
+    for record in insert_batch_records(group, BATCH_RECORD_BYTES - 16):  # room for the "i" field
+        k += len(record["items"])
+        records.append({**record, "i": k - 1})
+    return records
+
+
+def main(path: str, mode: str = "insert") -> int:
     store = DurableState(path, Limits(snapshot_every_bytes=1 << 30))
     got = store.recover()
     timeline = fresh_timeline()
@@ -68,7 +83,9 @@ def main(path: str) -> int:
         group = inputs[done : done + rng.randrange(1, 21)]
         time.sleep(len(group) / 1000)  # the inputs of one wake-up arrive at ~1,000/s
         records = []
-        for k, (se, now_ns) in enumerate(group):
+        if mode == "insert_batch":
+            records = journal_batch(timeline, group, done)
+        for k, (se, now_ns) in enumerate(group if mode == "insert" else []):
             try:
                 timeline.insert(se, now_ns)
             except Exception:  # noqa: BLE001 -- too old: journalled all the same (it counts)
@@ -85,4 +102,4 @@ def main(path: str) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1]))
+    sys.exit(main(*sys.argv[1:3]))

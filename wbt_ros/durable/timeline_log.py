@@ -3,29 +3,82 @@
 The timeline is a deterministic function of the calls made on it, so the journal holds the
 calls, not their results: ``{"op": "insert", "event": StampedEvent.to_dict(), "now_ns": N}``
 for every :meth:`Timeline.insert` (rejected ones too: a too-old event still counts in
-``too_old``), ``{"op": "advance", "now_ns": N}`` for every :meth:`Timeline.advance` (timeouts
-fire and entries are committed there) and ``{"op": "reset"}`` for ``~/reset``.  A snapshot is
+``too_old``), ``{"op": "insert_batch", "items": [[event, now_ns], ...]}`` for every
+:meth:`Timeline.insert_batch`, ``{"op": "advance", "now_ns": N}`` for every
+:meth:`Timeline.advance` (timeouts fire and entries are committed there) and ``{"op":
+"reset"}`` for ``~/reset``.  A snapshot is
 the checkpoint document (``{"kind": "wbt_ros/belief_checkpoint", "schema_version": 1,
 **Timeline.state_dict()}``), so ``engine.checkpoint_document.validate_checkpoint`` checks a
 snapshot and a legacy single-file checkpoint alike.  Restart = load the snapshot, then make
 the journal's calls again in order: the same state as the uninterrupted run, bit for bit
 (tested with kill -9 at random points of a reordered stream, ``tests/test_durable_timeline.py``).
+
+**A batch in records.**  One wake-up's batch (at most ``MAX_BATCH_INPUTS`` = 512 inputs) does
+not always fit one record (``records.MAX_RECORD_BYTES`` = 64 KiB): an input as the node
+journals it, with 64-character trip, other and producer ids and the source the node writes
+(``interaction/events``, a NUL, ``typed.describe`` of the message: 275 characters), is 657
+bytes of compact JSON (a RiderReport with both scores), so 512 of them are about 336 KB and at
+most 99 fit a record; with ids of about 10 characters about 200 do.  The node therefore journals
+a batch with :func:`insert_batch_records`, which cuts it into consecutive records that each fit
+(an input alone always fits: with its ``source`` at the bound ``StampedEvent.from_dict`` reads
+back, 1,000 characters each escaped as a surrogate pair, it is 12,377 bytes).  Replaying the
+parts one after the other is the same as the one batch: ``insert_batch`` gives the state and
+rejections of inserting each input in order, so where a batch is cut changes nothing
+(``tests/test_timeline_batch.py``).  Cost: each input is encoded once more to measure it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import json
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..engine.checkpoint import CHECKPOINT_KIND, CHECKPOINT_SCHEMA
 from ..engine.timeline import StampedEvent, Timeline
+from ..engine.timeline_batch import MAX_BATCH_INPUTS
 from ..engine.tracker import EventRejected
-from .records import JournalCorrupt
+from .records import MAX_RECORD_BYTES, JournalCorrupt
 from .store import Recovered
 
 
 def insert_record(se: StampedEvent, now_ns: int) -> dict[str, Any]:
     return {"op": "insert", "event": se.to_dict(), "now_ns": int(now_ns)}
+
+
+def insert_batch_record(items: Sequence[tuple[StampedEvent, int]]) -> dict[str, Any]:
+    """One :meth:`Timeline.insert_batch` call (it may exceed a record: see :func:`insert_batch_records`)."""
+    return {"op": "insert_batch", "items": [[se.to_dict(), int(now_ns)] for se, now_ns in items]}
+
+
+#: Bytes of ``{"op":"insert_batch","items":[]}``, the record around its items.
+_BATCH_ENVELOPE = len(json.dumps(insert_batch_record([]), separators=(",", ":")))
+
+
+def insert_batch_records(
+    items: Sequence[tuple[StampedEvent, int]], max_bytes: int = MAX_RECORD_BYTES
+) -> list[dict[str, Any]]:
+    """``items`` as consecutive :func:`insert_batch_record` records whose compact JSON each fits
+    ``max_bytes`` (and holds at most ``MAX_BATCH_INPUTS`` inputs); replayed in order they equal
+    one ``insert_batch`` of ``items``.  ValueError (one line) for an input that alone is larger."""
+    records: list[dict[str, Any]] = []
+    part: list[list[Any]] = []
+    size = _BATCH_ENVELOPE
+    for se, now_ns in items:
+        pair = [se.to_dict(), int(now_ns)]
+        try:
+            n = len(json.dumps(pair, separators=(",", ":"), allow_nan=False).encode("utf-8"))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"journal record is not plain JSON ({exc})") from None
+        if _BATCH_ENVELOPE + n > max_bytes:
+            raise ValueError(f"an input of {n} bytes does not fit a journal record of {max_bytes} bytes")
+        if part and (size + 1 + n > max_bytes or len(part) == MAX_BATCH_INPUTS):
+            records.append({"op": "insert_batch", "items": part})
+            part, size = [], _BATCH_ENVELOPE
+        size += n + (1 if part else 0)
+        part.append(pair)
+    if part:
+        records.append({"op": "insert_batch", "items": part})
+    return records
 
 
 def advance_record(now_ns: int) -> dict[str, Any]:
@@ -49,6 +102,11 @@ def apply_record(timeline: Timeline, record: Any) -> None:
             timeline.insert(StampedEvent.from_dict(record["event"]), int(record["now_ns"]))
         except EventRejected:
             pass
+    elif op == "insert_batch":
+        raw = record["items"]
+        if not isinstance(raw, list):
+            raise ValueError("items is not a list")
+        timeline.insert_batch([(StampedEvent.from_dict(event), int(now_ns)) for event, now_ns in raw])
     elif op == "advance":
         timeline.advance(int(record["now_ns"]))
     elif op == "reset":
