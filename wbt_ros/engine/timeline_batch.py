@@ -70,7 +70,8 @@ MAX_BATCH_INPUTS = 512
 class BatchResult:
     """Per input: its InsertResult, or the EventRejected it raised (too old, too new, ...);
     ``merged``: what the whole batch changed and committed, for one publish; ``rewinds`` and
-    ``reapplied``: how many refolds the batch made and how many entries they re-applied."""
+    ``reapplied``: how many rewinds the batch put off and made, and how many entries they
+    re-applied (0 for a batch of one input: ``Timeline.insert`` itself inserts it)."""
 
     items: list[InsertResult | EventRejected] = field(default_factory=list)
     merged: InsertResult = field(default_factory=InsertResult)
@@ -179,6 +180,12 @@ def insert_batch(timeline: Timeline, items: Sequence[tuple[StampedEvent, int]]) 
         raise ValueError(f"{len(items)} inputs in one batch: at most {MAX_BATCH_INPUTS}")
     if timeline._deferral is not None:
         raise RuntimeError("insert_batch called while another batch is being inserted")
+    if len(items) == 1:  # nothing to put off: the loop itself (``merged`` is its one result)
+        try:
+            part = timeline.insert(*items[0])
+        except EventRejected as exc:
+            return BatchResult([exc])
+        return BatchResult([part], part)
     batch = BatchResult()
     deferral = timeline._deferral = Deferral()
     last = InsertResult()  # the input the final rewind is reported on
