@@ -139,7 +139,8 @@ def main(argv=None) -> int:
     loop_state = runs["loop"][0]["state"]
     loop_us = statistics.median(x["us_per_event"] for x in runs["loop"])
     print(
-        f"{'mode':>10} {'µs/event':>9} {'median':>8} {'p99':>8} {'applied/ev':>10} {'rewinds':>8} {'speedup':>8}  same state"
+        f"{'mode':>10} {'µs/event':>9} {'median':>8} {'p99':>8} {'applied/ev':>10} {'rewinds':>8} "
+        f"{'speedup':>8}  same state"
     )
     figures = {}
     for name, results in runs.items():

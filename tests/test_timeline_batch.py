@@ -185,7 +185,7 @@ def test_a_reordered_stream_rewinds_once_a_batch_and_re_applies_fewer_entries():
     items = reordered_stream(400, seed=2)
     steps = batches(items, [20] * 100)
     _, batch, results, work = run(steps)
-    for step, result in zip(steps, results):  # a batch spans 20 ms of arrivals: no commit reaches its rewind
+    for result in results:  # a batch spans 20 ms of arrivals: no commit reaches its rewind
         assert result.rewinds == (1 if result.merged.reordered else 0)
     assert sum(r.merged.reordered for r in results) > len(results) // 2
     assert work.applied[1] < work.applied[0] / 2, f"batch applied {work.applied[1]} entries, the loop {work.applied[0]}"
@@ -300,13 +300,11 @@ def test_a_commit_that_reaches_the_inputs_put_off_re_applies_each_entry_once():
 
 def test_trip_changes_and_stragglers_of_an_ended_trip_match_the_loop():
     items = reordered_stream(200, seed=8, trips=4)
-    loop, _, results, _ = run(batches(items, [13] * 100))
+    loop, _, _, _ = run(batches(items, [13] * 100))
     assert loop.fold.trips == 4 and loop.trip_id == "trip3"
-    rejected = [why for r in results for _, why in r.merged.rejected]
     straggler = [(StampedEvent(T0 + 10**10, RobotAction(1), "trip0", producer="x"), T0 + 10**10)]
     _, _, (_, res), _ = run([items, straggler])
     assert "already ended" in (res.items[0].pending or "")  # type: ignore[union-attr]
-    assert isinstance(rejected, list)
 
 
 def test_evictions_of_road_users_match_the_loop():
