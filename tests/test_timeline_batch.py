@@ -20,7 +20,7 @@ import pytest
 from node_driver import script
 from wbt_ros.engine import BeliefTracker, Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.engine.timeline import MAX_HISTORY_ENTRIES, MAX_SCHEDULED_ENTRIES, StampedEvent, Timeline
-from wbt_ros.engine.timeline_batch import MAX_BATCH_INPUTS, BatchResult
+from wbt_ros.engine.timeline_batch import MAX_BATCH_INPUTS, BatchResult, Deferral
 from wbt_ros.engine.timeline_entries import InsertResult
 from wbt_ros.engine.tracker import EventRejected
 from wbt_ros.model import load_model
@@ -311,6 +311,9 @@ def test_evictions_of_road_users_match_the_loop():
     items = reordered_stream(300, seed=9, agents=5)
     loop, batch, results, work = run(batches(items, [17] * 100), lambda: timeline(max_agents=2))
     assert loop.fold.evictions > 10 and batch._reported_evictions == loop._reported_evictions
+    # the agent tables' journals are forgotten at the same commits: as short as the loop's
+    assert len(batch.tracker.others._journal) == len(loop.tracker.others._journal)
+    assert len(batch.fold.last_seen._journal) == len(loop.fold.last_seen._journal)
     for result, loop_items in zip(results, work.loop_items):  # each rise the loop saw, or the batch's net one
         in_loop = sum(a.evictions for a in loop_items if isinstance(a, InsertResult))
         assert result.merged.evictions <= in_loop
@@ -344,3 +347,6 @@ def test_more_than_the_bound_is_refused_and_changes_nothing():
         tl.insert_batch(too_many)
     assert text(tl) == before and tl._deferral is None
     assert tl.insert_batch([]).items == []
+    tl._deferral = Deferral()  # a batch inside a batch (nothing does this) is refused, not interleaved
+    with pytest.raises(RuntimeError):
+        tl.insert_batch(too_many[:2])
