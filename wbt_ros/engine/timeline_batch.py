@@ -32,9 +32,10 @@ with the same reasons); the counters ``duplicates``, ``reorders``, ``too_old``, 
 **Not per input** (say so to whoever reads them): ``outcome`` -- a rewind's change (state
 before the first entry put off against the state after the rewind, the test one late event
 gets) is reported on the input at which the rewind happened, the last one for the final
-rewind; ``merged.outcome`` is then True when the batch changed the belief or what the
-recommendation depends on, where the loop also says True for a change undone within the
-batch.  ``pending`` -- the entry's status at the end of the batch (a later input may have made
+rewind.  ``merged.outcome`` says True wherever the loop's merged flags do, except for changes
+that cancel out bit for bit within the batch (nothing to publish then), and may say
+``recommendation_due`` where the loop's appended entries said none (a phase change the
+comparison sees).  ``pending`` -- the entry's status at the end of the batch (a later input may have made
 it fit).  ``evictions``/``evicted`` -- reported when the state is known (a commit with nothing
 put off, or the end of the batch); the total equals the loop's unless a rewind lowered the
 count of evictions in between (a late trip change), where the loop adds each rise.
@@ -44,7 +45,8 @@ wake-up, so a burst cannot starve the executor).  Each retained entry is re-appl
 once a batch (a partial rewind re-applies only entries that are then committed), so one batch
 costs the checks of its inputs plus one refold of at most ``MAX_HISTORY_ENTRIES`` entries and
 of those committed during it; a batch in which a decision timeout may fire re-applies once more
-per input that may fire one (the loop's cost for those inputs).
+per input that may fire one (the loop's cost for those inputs).  A batch of one input is
+``Timeline.insert`` itself.  Measured against the loop: ``benchmarks/bench_timeline_batch.py``.
 """
 
 from __future__ import annotations
