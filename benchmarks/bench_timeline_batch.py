@@ -14,8 +14,11 @@ the same state: checked, bit for bit, and printed).  Figures: µs of CPU per eve
 whole stream (the mean), and the median and p99 over calls of (call time / events in it);
 the entries each way applied (re-applications included) per event; the loop's total time
 over each batch size's (the speedup).  The modes run in turn, ``--rounds`` times, in a
-rotating order, so load drifts hit them alike; the figures are the median round.  The machine
-is shared: the load average is printed beside the figures, before and after.
+rotating order, so load drifts hit them alike; the figures are the median round.  Then a
+restart's replay of the stream's journal (``durable/timeline_log.py``, once): one ``insert``
+record per input (what a node journalling each input writes) against
+``insert_batch_records`` of wake-ups of 20, both from parsed records.  The machine is shared:
+the load average is printed beside the figures, before and after.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ import time
 import numpy as np
 from engine_setup import one_blas_thread, shipped_model, write_json  # puts the repository on sys.path
 
+from wbt_ros.durable import Recovered
+from wbt_ros.durable.timeline_log import insert_batch_records, insert_record, restore
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction
 from wbt_ros.engine.timeline import StampedEvent, Timeline
@@ -108,6 +113,14 @@ def run_mode(compiled, items, window_s: float, size: int | None) -> dict:
     }
 
 
+def replay_ms(compiled, window_s: float, records: list[dict]) -> tuple[float, str]:
+    """CPU ms to restore a fresh timeline from ``records`` (no snapshot), and its state."""
+    tl = Timeline(BeliefTracker(compiled, "tradeoff", 0.1), reorder_window_s=window_s)
+    start = time.process_time_ns()
+    restore(tl, Recovered(None, records), "bench")
+    return (time.process_time_ns() - start) / 1e6, json.dumps(tl.state_dict(), sort_keys=True)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--seconds", type=float, default=10.0, help="stream length (s of stamps; default 10)")
@@ -135,6 +148,13 @@ def main(argv=None) -> int:
                 runs.setdefault("loop" if size is None else f"batch {size}", []).append(
                     run_mode(compiled, items, args.window_s, size)
                 )
+        per_input = [json.loads(json.dumps(insert_record(se, now))) for se, now in items]
+        batched = [r for k in range(0, len(items), 20) for r in insert_batch_records(items[k : k + 20])]
+        batched = json.loads(json.dumps(batched))
+        replays = {
+            name: replay_ms(compiled, args.window_s, recs)
+            for name, recs in [("insert", per_input), ("insert_batch", batched)]
+        }
     load_after = os.getloadavg()
     loop_state = runs["loop"][0]["state"]
     loop_us = statistics.median(x["us_per_event"] for x in runs["loop"])
@@ -152,6 +172,14 @@ def main(argv=None) -> int:
             f"{name:>10} {fig['us_per_event']:9.1f} {fig['median_us']:8.1f} {fig['p99_us']:8.1f} "
             f"{fig['applied_per_event']:10.2f} {fig['rewinds']:8d} {fig['speedup']:7.2f}x  {'yes' if same else 'NO'}"
         )
+    (ins_ms, ins_state), (bat_ms, bat_state) = replays["insert"], replays["insert_batch"]
+    same_replay = ins_state == bat_state == loop_state
+    print(
+        f"journal replay of {len(items)} inputs: {len(per_input)} insert records {ins_ms:.0f} ms, "
+        f"{len(batched)} insert_batch records {bat_ms:.0f} ms ({ins_ms / bat_ms:.2f}x); "
+        f"same state as the loop: {'yes' if same_replay else 'NO'}"
+    )
+    figures["replay"] = {"insert_ms": ins_ms, "insert_batch_ms": bat_ms, "records": len(batched), "same": same_replay}
     print(
         f"reorders {figures['loop']['reorders']}, too old {figures['loop']['too_old']}; "
         f"load average after {' '.join(f'{x:.2f}' for x in load_after)}"
