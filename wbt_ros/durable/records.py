@@ -29,7 +29,9 @@ FRAME = struct.Struct("<II")  # payload length, crc32(length bytes + payload)
 HEADER_BYTES = HEADER.size
 FRAME_BYTES = FRAME.size
 #: Largest payload of one record (bytes).  An event dict is ~250 bytes; 64 KiB leaves room
-#: for bounded text fields without letting one record be a snapshot in disguise.
+#: for bounded text fields without letting one record be a snapshot in disguise.  A wake-up's
+#: batch (up to 512 inputs, ~660 bytes each with 64-character ids) does not always fit one:
+#: ``timeline_log.insert_batch_records`` cuts it into records that do.
 MAX_RECORD_BYTES = 64 * 1024
 
 
