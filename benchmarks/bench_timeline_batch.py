@@ -65,23 +65,9 @@ def reordered_stream(rate: float, seconds: float, jitter_ms: float, seed: int) -
     return out
 
 
-def fresh(compiled, window_s: float) -> tuple[Timeline, list[int]]:
-    """A timeline and a counter of the entries it applies (appended or re-applied)."""
-    tl = Timeline(BeliefTracker(compiled, "tradeoff", 0.1), reorder_window_s=window_s)
-    calls = [0]
-    apply = tl._apply
-
-    def counted(se):
-        calls[0] += 1
-        return apply(se)
-
-    tl._apply = counted  # type: ignore[method-assign]
-    return tl, calls
-
-
 def run_mode(compiled, items, window_s: float, size: int | None) -> dict:
     """One pass over ``items``: ``size`` None = the loop of inserts."""
-    tl, applied = fresh(compiled, window_s)
+    tl = Timeline(BeliefTracker(compiled, "tradeoff", 0.1), reorder_window_s=window_s)
     per_event_us, rewinds = [], 0
     clock = time.process_time_ns
     start = clock()
@@ -105,7 +91,7 @@ def run_mode(compiled, items, window_s: float, size: int | None) -> dict:
         "us_per_event": total / 1e3 / len(items),
         "median_us": float(np.median(per_event_us)),
         "p99_us": float(np.percentile(per_event_us, 99)),
-        "applied_per_event": applied[0] / len(items),
+        "applied_per_event": tl.applied / len(items),
         "rewinds": rewinds,
         "reorders": tl.reorders,
         "too_old": tl.too_old,

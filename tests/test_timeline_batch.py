@@ -42,19 +42,6 @@ def timeline(**kw) -> Timeline:
     return Timeline(BeliefTracker(MODEL, "tradeoff", 0.3), **kw)
 
 
-def counting(tl: Timeline) -> list[int]:
-    """Count the entries ``tl`` applies (appended or re-applied): the work a rewind costs."""
-    calls = [0]
-    apply = tl._apply
-
-    def counted(se):
-        calls[0] += 1
-        return apply(se)
-
-    tl._apply = counted  # type: ignore[method-assign]
-    return calls
-
-
 def text(tl: Timeline) -> str:
     return json.dumps(tl.state_dict(), sort_keys=True)  # floats by repr: equal text = equal bits
 
@@ -122,7 +109,6 @@ def run(
     if prepare is not None:
         prepare(loop)
         prepare(batch)
-    applied = [counting(loop), counting(batch)]
     results, all_loop_items = [], []
     for step in steps:
         if isinstance(step, int):
@@ -142,7 +128,7 @@ def run(
             assert result.merged.outcome.recommendation_due or before == after
         results.append(result)
         all_loop_items.append(loop_items)
-    return loop, batch, results, Work([applied[0][0], applied[1][0]], all_loop_items)
+    return loop, batch, results, Work([loop.applied, batch.applied], all_loop_items)
 
 
 def batches(items: list[Item], sizes: Iterable[int]) -> list[Step]:

@@ -104,10 +104,9 @@ class Timeline:
         self.future_ns = int(round(DEFAULT_MAX_FUTURE_S * 1e9))
         self.configure(reorder_window_s, decision_timeout_s, max_agents, max_future_s)
         self.horizon_ns: int | None = None
-        self.duplicates = 0
-        self.reorders = 0
-        self.too_old = 0
-        self.too_new = 0
+        self.duplicates = self.reorders = self.too_old = self.too_new = 0
+        #: Entries applied by this object, appended or re-applied: the work of the rewinds.
+        self.applied = 0
         #: Clock reading (ns) a checkpoint is checked against by :meth:`load_state` when it is
         #: not given one (the node sets it before restoring); None = not checked.
         self.restore_now_ns: int | None = None
@@ -177,6 +176,7 @@ class Timeline:
 
     def _apply(self, se: StampedEvent) -> Outcome:
         """Apply one entry at the end of the fold; EventRejected leaves the caller to restore."""
+        self.applied += 1
         self.fold, outcome = apply_event(self.tracker, self.fold, se, self.max_agents)
         return outcome
 
