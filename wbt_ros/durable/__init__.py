@@ -1,7 +1,7 @@
 """The node's durable state (ROS-free): snapshots plus an append-only, checksummed journal of
 the accepted inputs since, written with one fsync per executor wake-up (group commit).
 
-Not yet used by the node (issue 18).  How the node is meant to call it:
+Used by the node's ``node/belief_store.py`` (and ``node/input_path.py``), in this order:
 
 1. Start-up, in place of ``BeliefStore.restore``: ``store = DurableState(path)``;
    ``rec = store.recover()`` (on :class:`JournalCorrupt`: ``store.quarantine()``, warn, recover

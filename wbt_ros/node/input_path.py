@@ -31,8 +31,7 @@ from msg_adapters import typed
 from msg_adapters.inputs import InvalidMessage, event_from_message, shown_value
 
 from .. import contract
-from ..durable import timeline_log
-from ..durable.timeline_log import advance_record, insert_record
+from ..durable.timeline_log import advance_record, insert_batch_records
 from ..engine.events import Contributor, ScooterAction
 from ..engine.text_bounds import bounded
 from ..engine.timeline import InsertResult, StampedEvent
@@ -42,9 +41,6 @@ from ..engine.tracker import BeliefTracker, EventRejected
 #: Inputs waiting for the next wake-up, at most; beyond, an input is rejected with QUEUE_FULL.
 MAX_PENDING_INPUTS = 4096
 QUEUE_FULL = "node input queue full"
-#: ``timeline_log.insert_batch_records`` (one record per batch), once the engine side has it.
-_insert_batch_records = getattr(timeline_log, "insert_batch_records", None)
-
 #: Inputs a batch is cut before (input_path._on_wake): they open and close decisions.
 DECISION_EDGES = (Contributor, ScooterAction)
 #: Messages taken from a subscription's queue in one callback, at most (besides its own).
@@ -235,7 +231,7 @@ class InputPath:
                 self.counters.duplicates += 1
             else:
                 self.counters.accepted += 1
-        self._handle(batch.merged, _journal_records(items) if self.store.enabled else [])
+        self._handle(batch.merged, _journal_records(self, items) if self.store.enabled else [])
 
     def _on_advance(self) -> None:
         now = self._now_ns()
@@ -321,17 +317,16 @@ class InputPath:
             self.store.snapshot_if_due(self.timeline)
 
 
-def _journal_records(items: list[tuple[StampedEvent, int, str, str]]) -> list[dict[str, Any]]:
-    """The journal records of one ``insert_batch`` call: h18batch's ``insert_batch`` records
-    when the durable layer has them (issue 18 item 2), else one ``insert`` record per input
-    (replayed one by one: the same state, since ``insert_batch`` equals the loop)."""
-    pairs = [(se, now) for se, now, _, _ in items]
-    if _insert_batch_records is not None:
-        try:
-            return _insert_batch_records(pairs)
-        except ValueError:  # an input too large for a record: the committer refuses it with one line
-            pass
-    return [insert_record(se, now) for se, now in pairs]
+def _journal_records(node: Any, items: list[tuple[StampedEvent, int, str, str]]) -> list[dict[str, Any]]:
+    """The journal records of one ``insert_batch`` call (``timeline_log.insert_batch_records``:
+    replayed, one ``insert_batch`` each, they give the same state).  An input too large for a
+    record (bounded fields make it unlikely) leaves the journal short: a snapshot follows."""
+    try:
+        return insert_batch_records([(se, now) for se, now, _, _ in items])
+    except ValueError as exc:
+        node.store.last_error = f"journal: {exc}"
+        node.store.needs_snapshot = True
+        return []
 
 
 def _shown(msg: Any) -> str:
