@@ -105,11 +105,11 @@ def stamped_event_from_message(msg: Any) -> StampedEvent:
     """The stamped engine event of an InteractionEvent; InvalidMessage (one line) if malformed."""
     try:
         header, kind = msg.header, int(msg.kind)
-        trip, other, producer = msg.trip_id, msg.other_id, msg.producer
+        trip, other, producer, rider = msg.trip_id, msg.other_id, msg.producer, msg.rider_id
     except (AttributeError, TypeError, ValueError) as exc:
         raise InvalidMessage(f"not an InteractionEvent ({shown_value(str(exc))})") from None
     stamp_ns = checked_stamp_ns(getattr(header, "stamp", None))
-    for name, value in (("trip_id", trip), ("other_id", other), ("producer", producer)):
+    for name, value in (("trip_id", trip), ("other_id", other), ("producer", producer), ("rider_id", rider)):
         problem = identity_problem(value, name)
         if problem:
             raise InvalidMessage(problem)
@@ -132,7 +132,7 @@ def stamped_event_from_message(msg: Any) -> StampedEvent:
         event = RiderReport(w, t)
     else:
         raise InvalidMessage(f"kind {kind}: not one of " + ", ".join(f"{k} ({n})" for k, n in KIND_NAMES.items()))
-    return StampedEvent(stamp_ns, event, trip, other, producer)
+    return StampedEvent(stamp_ns, event, trip, other, producer, rider_id=rider)
 
 
 def describe(msg: Any) -> str:
@@ -162,6 +162,7 @@ def interaction_event_fields(se: StampedEvent) -> dict[str, Any]:
             "frame_id": "",
         },
         "trip_id": se.trip_id,
+        "rider_id": se.rider_id,
         "other_id": se.agent_id,
         "producer": se.producer,
         "kind": 0,

@@ -55,6 +55,22 @@
     # prior. At run time it can only be pointed at a file that does not exist yet.
     state_file: ""
 
+    # The rider (an opaque id, no personal data: at most 64 characters from ASCII letters,
+    # digits and _-.:/@+#) of every std_msgs input and of a typed event naming none. A trip's
+    # rider is fixed by its first event; an event naming another rider in the trip is rejected.
+    # Empty = no rider.
+    rider_id: ""
+
+    # Rider store (SQLite, mode 0600, created if missing; its directory must exist). Empty =
+    # no personalisation (nothing changes). When set, a rider's trip runs on the rider's model
+    # and each ended trip updates the rider's row (docs/riders.md). Read-only (set at start-up).
+    rider_store: ""
+
+    # Pseudo-counts per CPD column of the population model in a rider's posterior (1.0 = the
+    # study's choice by nested held-out evidence, docs/riders.md). Range [0.01, 1000000.0].
+    # Read-only (set at start-up).
+    rider_strength: 1.0
+
     # At most one "rejected input" warning per input topic per this many seconds (0.0 = every
     # one). Rejections are always counted in /diagnostics. Range [0.0, 3600.0].
     warn_throttle_s: 1.0

@@ -48,5 +48,5 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: wbt_msgs/msg/InteractionEvent
       type_description_hash: 
-        RIHS01_8cae883664ba1356caa57885e386b974cd032fd98415e4124ef9d12e8a441c96
+        RIHS01_4eb54a3de05fab310c9a95307b8cd02305fe04688ecfd04ee24678e987c43f1a
   version: 9

@@ -32,6 +32,8 @@ MAX_DEPTH = 12
 RESTORE_TOLERANCE = 1e-9
 #: Event record fields besides the event's own (``StampedEvent.to_dict``).
 _RECORD_FIELDS = {"stamp_ns", "kind", "trip_id", "agent_id", "producer", "source"}
+#: Written only when set (``rider_id``: a checkpoint without riders keeps its form).
+_OPTIONAL_RECORD_FIELDS = {"rider_id"}
 _PHASES = (IDLE, ROBOT_TURN, DECISION_OPEN)
 _TIMELINE_COUNTERS = ("duplicates", "reorders", "too_old", "reported_evictions", "latest_stamp_ns")
 
@@ -101,12 +103,12 @@ def check_event_record(where: str, index: int, record: Any) -> None:
     own = _EVENT_FIELDS.get(kind) if isinstance(kind, str) else None
     if own is None:
         raise _fail(where, f"{field}.kind", f"{str(kind)[:40]!r} is not an event kind")
-    if set(record) != _RECORD_FIELDS | set(own):
+    if set(record) - _OPTIONAL_RECORD_FIELDS != _RECORD_FIELDS | set(own):
         raise _fail(where, field, f"({kind}) has fields {sorted(map(str, record))[:12]}")
     if not _count(record["stamp_ns"]):
         raise _fail(where, f"{field}.stamp_ns", "must be a non-negative integer")
-    for name in ("trip_id", "agent_id", "producer", "source"):
-        if not isinstance(record[name], str):
+    for name in ("trip_id", "agent_id", "producer", "source", "rider_id"):
+        if not isinstance(record.get(name, ""), str):
             raise _fail(where, f"{field}.{name}", "must be a string")
     for name, valid in own.items():
         if not valid(record[name]):
@@ -162,6 +164,8 @@ def validate_checkpoint(doc: Any, fingerprint: str, where: str) -> dict[str, Any
         check_event_record(where, index, record)
     if not isinstance(timeline.get("fold"), dict):
         raise _fail(where, "timeline.fold", "is not a mapping")
+    if not isinstance(timeline.get("rider_trip", {}), dict):  # its fields: wbt_ros/riders/recording.py
+        raise _fail(where, "timeline.rider_trip", "is not a mapping")
     return doc
 
 

@@ -8,22 +8,50 @@ undone, the fold state returned is discarded).
 
 from __future__ import annotations
 
+from typing import Any, Protocol
+
 from .events import Contributor, DecisionTimeout, RobotAction, ScooterAction
 from .fold_state import FoldState
+from .kernels import CompiledModel
 from .stamped_event import StampedEvent
 from .tracker import BeliefTracker, EventRejected, Outcome
 
 
-def apply_event(tr: BeliefTracker, fold: FoldState, se: StampedEvent, max_agents: int) -> tuple[FoldState, Outcome]:
+class TripModels(Protocol):
+    """The model a trip runs on (the node's rider layer, ``wbt_ros/riders``); None = the population's.
+
+    ``model_for`` is called when a trip's first event is applied, and again for the same trip
+    when a rewind re-applies it: it must answer the same for the same (rider, trip).
+    ``rebuild`` turns the document ``model_for`` returned back into the model (a restart)."""
+
+    def model_for(self, rider_id: str, trip_id: str) -> tuple[CompiledModel | None, Any]: ...
+
+    def rebuild(self, rider_id: str, doc: Any) -> CompiledModel: ...
+
+
+def apply_event(
+    tr: BeliefTracker, fold: FoldState, se: StampedEvent, max_agents: int, models: TripModels | None = None
+) -> tuple[FoldState, Outcome]:
     """(the fold state after ``se``, what it did); EventRejected if it does not fit."""
     e = se.event
     changed_trip = False
     if se.trip_id and se.trip_id != fold.trip_id:
         if se.trip_id in fold.ended_trips:
             raise EventRejected(f"trip {se.trip_id!r} already ended (trip {fold.trip_id!r} started since)")
-        tr.reset()
-        fold = fold.next_trip(se.trip_id)
+        compiled, doc = models.model_for(se.rider_id, se.trip_id) if models and se.rider_id else (None, None)
+        tr.reset(compiled)
+        fold = fold.next_trip(se.trip_id, se.rider_id, doc)
         changed_trip = True
+    elif fold.rider_id is None:  # the first event of a trip with no id yet (start-up, ~/reset) fixes its rider
+        fold = fold.copy()
+        fold.rider_id = se.rider_id
+        if models and se.rider_id:
+            compiled, fold.trip_model = models.model_for(se.rider_id, fold.trip_id)
+            if compiled is not None:
+                tr.reset(compiled)  # nothing of this trip applied yet: its prior, on the rider's model
+                changed_trip = True
+    elif se.rider_id and fold.rider_id and se.rider_id != fold.rider_id:
+        raise EventRejected(f"names rider {se.rider_id!r} in trip {fold.trip_id!r} of rider {fold.rider_id!r}")
     elif isinstance(e, (DecisionTimeout, Contributor, RobotAction, ScooterAction)):
         fold = fold.copy()  # these change it; never mutate a stored snapshot's
     if isinstance(e, DecisionTimeout):

@@ -9,6 +9,10 @@ bounded whatever the number of trips and road users ever seen.
   ``max_other_agents``), changed in place and rewound, never copied per event.
 * ``evictions``: a count and the last :data:`RECENT_EVICTIONS_KEPT` (agent, stamp) pairs,
   not every eviction ever.
+* ``rider_id``: the current trip's rider, fixed by the trip's first event (None: no event of
+  this trip applied yet; "": no rider); ``trip_model``: what the trip's model was built from
+  (an opaque JSON document of the node's :class:`~.fold_rules.TripModels`, None = the
+  population model), so a rewind or a restart re-applies the trip on the same model.
 
 Treated as immutable once stored in a snapshot, except ``last_seen`` (journaled): the
 timeline copies it (:meth:`FoldState.copy`, O(1)) before changing a scalar.
@@ -43,6 +47,8 @@ class FoldState:
         "trips",
         "evictions",
         "recent_evictions",
+        "rider_id",
+        "trip_model",
     )
 
     def __init__(self) -> None:
@@ -56,15 +62,18 @@ class FoldState:
         self.trips = 0
         self.evictions = 0
         self.recent_evictions: tuple[tuple[str, int], ...] = ()  # (agent, stamp_ns), oldest first
+        self.rider_id: str | None = None
+        self.trip_model: Any = None
 
     def copy(self) -> FoldState:
         f = FoldState.__new__(FoldState)
         f.trip_id, f.ended_trips, f.decisions, f.open_ns = self.trip_id, self.ended_trips, self.decisions, self.open_ns
         f.last_seen, f.timeouts, f.last_timeout, f.trips = self.last_seen, self.timeouts, self.last_timeout, self.trips
         f.evictions, f.recent_evictions = self.evictions, self.recent_evictions
+        f.rider_id, f.trip_model = self.rider_id, self.trip_model
         return f
 
-    def next_trip(self, trip_id: str) -> FoldState:
+    def next_trip(self, trip_id: str, rider_id: str = "", trip_model: Any = None) -> FoldState:
         """The state at the start of trip ``trip_id``: what spans trips is carried over."""
         f = FoldState()
         ended = self.ended_trips + (self.trip_id,) if self.trip_id else self.ended_trips
@@ -72,6 +81,7 @@ class FoldState:
         f.trip_id, f.decisions, f.trips = trip_id, self.decisions, self.trips + 1
         f.timeouts, f.last_timeout = self.timeouts, self.last_timeout
         f.evictions, f.recent_evictions = self.evictions, self.recent_evictions
+        f.rider_id, f.trip_model = rider_id, trip_model
         return f
 
     def evicted(self, agent: str, stamp_ns: int) -> None:
@@ -80,7 +90,7 @@ class FoldState:
 
     def to_dict(self, last_seen_mark: int | None = None) -> dict[str, Any]:
         seen = self.last_seen if last_seen_mark is None else self.last_seen.as_of(last_seen_mark)
-        return {
+        out = {
             "trip_id": self.trip_id,
             "ended_trips": list(self.ended_trips),
             "decisions": self.decisions,
@@ -92,6 +102,12 @@ class FoldState:
             "evictions": self.evictions,
             "recent_evictions": [list(x) for x in self.recent_evictions],
         }
+        # written only when there is a rider (or none fixed yet): checkpoints without riders keep their form
+        if self.rider_id != "":
+            out["rider_id"] = self.rider_id
+        if self.trip_model is not None:
+            out["trip_model"] = self.trip_model
+        return out
 
     @classmethod
     def from_dict(cls, d: Any, max_agents: int) -> FoldState:
@@ -129,4 +145,9 @@ class FoldState:
         f.recent_evictions = tuple(pairs)
         if f.evictions < len(pairs):
             raise ValueError("fold.evictions is smaller than the evictions listed")
+        rider = d.get("rider_id", "")  # absent: a checkpoint from before riders, or no rider
+        f.rider_id = None if rider is None else identity(rider, "fold.rider_id")
+        f.trip_model = d.get("trip_model")
+        if f.trip_model is not None and not (isinstance(f.trip_model, dict) and f.rider_id):
+            raise ValueError("fold.trip_model is not a mapping of a trip with a rider")
         return f

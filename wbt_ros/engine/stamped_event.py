@@ -33,14 +33,16 @@ KINDS = {k.__name__: k for k in KIND_RANK}
 TIMEOUT_PRODUCER = "wbt/decision_timeout"
 #: Largest stamp a checkpoint may hold (ns): ``builtin_interfaces/Time`` with sec = 2^31 - 1.
 MAX_STAMP_NS = (2**31 - 1) * 1_000_000_000 + 999_999_999
-_COMMON_FIELDS = {"stamp_ns", "kind", "trip_id", "agent_id", "producer", "source"}
+_COMMON_FIELDS = {"stamp_ns", "kind", "trip_id", "agent_id", "producer", "source", "rider_id"}
 
 
 @dataclass(frozen=True)
 class StampedEvent:
     """An engine event with when it happened and whom it concerns.
 
-    ``source`` (where it came from, for messages) is not part of its identity.
+    ``source`` (where it came from, for messages) is not part of its identity.  ``rider_id``
+    (opaque, the identity bounds; "" = the current trip's rider) is read when the event starts
+    a trip: a trip's rider is fixed by its first event (:mod:`.fold_rules`).
     """
 
     stamp_ns: int
@@ -49,6 +51,7 @@ class StampedEvent:
     agent_id: str = DEFAULT_AGENT
     producer: str = ""
     source: str = field(default="", compare=False)
+    rider_id: str = ""
 
     def key(self) -> tuple:
         """Total order independent of arrival; equal keys = the same event (a duplicate)."""
@@ -58,6 +61,7 @@ class StampedEvent:
             self.producer,
             self.agent_id,
             self.trip_id,
+            self.rider_id,
             repr(self.event),
         )
 
@@ -71,6 +75,8 @@ class StampedEvent:
             "producer": self.producer,
             "source": self.source,
         }
+        if self.rider_id:  # written only when set: checkpoints without riders keep their form
+            d["rider_id"] = self.rider_id
         d.update(e.__dict__)
         return d
 
@@ -89,14 +95,14 @@ class StampedEvent:
         stamp = d.get("stamp_ns")
         if not is_int(stamp) or not 0 < stamp <= MAX_STAMP_NS:
             raise ValueError(f"{kind.__name__} entry: stamp_ns {shown_value(stamp)} is not a valid stamp")
-        for name in ("trip_id", "agent_id", "producer"):
-            problem = identity_problem(d.get(name), name)
+        for name in ("trip_id", "agent_id", "producer", "rider_id"):
+            problem = identity_problem(d.get(name, ""), name)
             if problem:
                 raise ValueError(f"{kind.__name__} entry: {problem}")
         source = d.get("source", "")
         if not isinstance(source, str) or len(source) > MAX_LINE_CHARS:
             raise ValueError(f"{kind.__name__} entry: source is not a string of at most {MAX_LINE_CHARS} characters")
-        return cls(stamp, _event_of(kind, d), d["trip_id"], d["agent_id"], d["producer"], source)
+        return cls(stamp, _event_of(kind, d), d["trip_id"], d["agent_id"], d["producer"], source, d.get("rider_id", ""))
 
 
 def _event_of(kind: type, d: dict) -> Event | DecisionTimeout:

@@ -33,6 +33,10 @@ Rules (all times are nanoseconds of the stamps' clock; ``now_ns`` is the receive
   the prior (every agent forgotten); the old trip is ended and its later events are
   rejected (the last ``fold_state.ENDED_TRIPS_KEPT`` ended trips are remembered).  An empty
   trip id means "the current trip".
+* **Riders.**  A trip's rider is fixed by its first event (``StampedEvent.rider_id``; ""
+  = the current trip's); an event naming another rider within the trip is rejected.  With
+  :attr:`Timeline.trip_models` set, a trip of a rider runs on the model it answers (the
+  rider's personalised CPDs); None = every trip on the tracker's own model.
 * **Agents.**  Each event that names an agent (contributor, other's action, scooter action)
   focuses that agent's wO; at most ``max_agents`` are tracked, the least recently seen (by
   stamp) being evicted first (never the focused one).  Per-agent state is changed in place and
@@ -105,6 +109,15 @@ class Timeline:
         #: Clock reading (ns) a checkpoint is checked against by :meth:`load_state` when it is
         #: not given one (the node sets it before restoring); None = not checked.
         self.restore_now_ns: int | None = None
+        #: The model of a rider's trip (:class:`~.fold_rules.TripModels`); None = the tracker's.
+        self.trip_models: Any = None
+        #: Called with every applied entry once it is committed (final: no rewind can change
+        #: it), in order, with the fold state and the trip's model after it: ``(se, fold, compiled)``.
+        self.commit_listener: Any = None
+        #: The node's record of the committed part of the current trip (``to_dict()`` goes into
+        #: checkpoints as ``timeline.rider_trip``); what a restore read of it, unchecked.
+        self.rider_trip: Any = None
+        self.restored_rider_trip: Any = None
         self._reset_history()
 
     def configure(
@@ -169,7 +182,7 @@ class Timeline:
 
     def _apply(self, se: StampedEvent) -> Outcome:
         """Apply one entry at the end of the fold; EventRejected leaves the caller to restore."""
-        self.fold, outcome = apply_event(self.tracker, self.fold, se, self.max_agents)
+        self.fold, outcome = apply_event(self.tracker, self.fold, se, self.max_agents, self.trip_models)
         return outcome
 
     def _refold(self, start: int) -> None:
@@ -347,6 +360,8 @@ class Timeline:
     def _commit(self, result: InsertResult) -> None:
         n = bisect.bisect_left(self.keys, (self.horizon_ns,))
         if n:
+            if self.commit_listener is not None:
+                self._tell_committed(n)
             for entry in self.entries[:n]:
                 if entry.rejection is not None and not entry.rejection.startswith("void"):
                     result.rejected.append((entry.event, entry.rejection))
@@ -360,6 +375,13 @@ class Timeline:
             result.evictions += new
             result.evicted.extend(self.fold.recent_evictions[-new:])
         self._reported_evictions = evictions
+
+    def _tell_committed(self, n: int) -> None:
+        for i, entry in enumerate(self.entries[:n]):
+            if entry.rejection is None:
+                after = self.entries[i + 1].before if i + 1 < len(self.entries) else None
+                fold, compiled = (after[1], after[0][7]) if after else (self.fold, self.tracker.compiled)
+                self.commit_listener(entry.event, fold, compiled)
 
     def _forget_journal(self) -> None:
         """Drop what no retained entry can be rewound to (keeps the agent tables' journals bounded)."""

@@ -40,7 +40,7 @@ def state_dict(tl: Timeline) -> dict[str, Any]:
         base, fold_doc = tl.tracker.state_dict(snap), fold.to_dict(fold_mark)
     else:
         base, fold_doc = current, tl.fold.to_dict()
-    return {
+    doc = {
         **current,
         "timeline": {
             "base": base,
@@ -56,6 +56,9 @@ def state_dict(tl: Timeline) -> dict[str, Any]:
             "latest_stamp_ns": tl.latest_stamp_ns,
         },
     }
+    if tl.rider_trip is not None:  # the node's record of the base state's trip (wbt_ros/riders/recording.py)
+        doc["timeline"]["rider_trip"] = tl.rider_trip.to_dict()
+    return doc
 
 
 def load_state(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
@@ -82,6 +85,7 @@ def _load(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
     if doc is None:  # a checkpoint from before the timeline: its belief is the base
         tl.tracker.load_state(state, where, MAX_TRACKED_AGENTS)
         tl._reset_history()
+        tl.fold.rider_id = ""  # its trip has begun: no rider
         return
     if not isinstance(doc, dict) or not isinstance(doc.get("base"), dict):
         raise CheckpointError(f"{where}: malformed timeline (no base state)")
@@ -99,9 +103,12 @@ def _load(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
         _check_times(tl, fold, history, scheduled, latest, horizon, now_ns)
     except ValueError as exc:
         raise CheckpointError(f"{where}: malformed timeline ({bounded(exc, 300)})") from None
+    compiled = _trip_model(tl, fold, where)
     tl.tracker.load_state(doc["base"], where, MAX_TRACKED_AGENTS)
+    tl.tracker.compiled = compiled
     tl._reset_history()
     tl.fold, tl.horizon_ns, tl.latest_stamp_ns, tl.too_new = fold, horizon, latest, too_new
+    tl.restored_rider_trip = doc.get("rider_trip")  # the node checks it (riders/recording.py)
     tl.duplicates, tl.reorders, tl.too_old = counters["duplicates"], counters["reorders"], counters["too_old"]
     for se in history:  # sorted and unique (checked)
         entry = _Entry(se, se.key(), restored=True)
@@ -119,6 +126,19 @@ def _load(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
     if counters["reported_evictions"] > tl.fold.evictions:
         raise CheckpointError(f"{where}: reported_evictions is larger than the evictions in the timeline")
     tl._reported_evictions = counters["reported_evictions"]
+
+
+def _trip_model(tl: Timeline, fold: FoldState, where: str) -> Any:
+    """The model the base state's trip ran on: the population's, or the rider's rebuilt from
+    what the checkpoint says it was built from (exact: not re-read from the rider store)."""
+    if fold.trip_model is None:
+        return tl.tracker.population
+    if tl.trip_models is None:
+        raise CheckpointError(f"{where}: its trip ran on rider {fold.rider_id!r}'s model and rider_store is off")
+    try:
+        return tl.trip_models.rebuild(fold.rider_id, fold.trip_model)
+    except ValueError as exc:
+        raise CheckpointError(f"{where}: fold.trip_model: {bounded(exc, 300)}") from None
 
 
 def _events(raw: Any, limit: int, name: str) -> list[StampedEvent]:

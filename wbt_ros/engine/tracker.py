@@ -64,7 +64,10 @@ class BeliefTracker:
         report_likelihood: ReportLikelihood | None = None,
         planning: Planning | None = None,
     ):
-        self.compiled = model if isinstance(model, CompiledModel) else CompiledModel.from_model(model)
+        #: The node's model (checkpoints name its fingerprint); ``compiled`` is the current
+        #: trip's, the same object unless a trip started on a rider's model (:meth:`reset`).
+        self.population = model if isinstance(model, CompiledModel) else CompiledModel.from_model(model)
+        self.compiled = self.population
         check_objective(objective, yield_cost)
         self.objective = objective
         self.yield_cost = float(yield_cost)
@@ -74,7 +77,10 @@ class BeliefTracker:
         self.reset()
 
     # -- state --------------------------------------------------------------------------
-    def reset(self) -> None:
+    def reset(self, compiled: CompiledModel | None = None) -> None:
+        """Back to the prior of ``compiled`` (a trip's model: a rider's, with the population's
+        structure), or of the population model when None."""
+        self.compiled = self.population if compiled is None else compiled
         self.belief = B.prior(self.compiled)
         self.phase = IDLE
         self.intention: int | None = None
@@ -287,6 +293,7 @@ class BeliefTracker:
             self.agent,
             (self.others, self.others.mark()),
             self.previous_intention,
+            self.compiled,
         )
 
     def restore(self, snap: tuple) -> None:
@@ -298,6 +305,7 @@ class BeliefTracker:
             self.agent,
             (others, mark),
             self.previous_intention,
+            self.compiled,
         ) = snap
         others.undo_to(mark)
         self.others = others
@@ -309,10 +317,10 @@ class BeliefTracker:
         ``previous_intention`` is written only for models whose intention depends on it, so
         checkpoints of the paper's model keep their old form.
         """
-        belief, phase, intention, count, agent, (table, mark), previous = snap or self.snapshot()
+        belief, phase, intention, count, agent, (table, mark), previous, _ = snap or self.snapshot()
         others = table.as_of(mark)
         out = {
-            "model_fingerprint": self.compiled.fingerprint,
+            "model_fingerprint": self.population.fingerprint,
             "wt": belief.wt.tolist(),  # repr round-trips float64 exactly
             "wo": belief.wo.tolist(),
             "phase": phase,
@@ -335,4 +343,4 @@ class BeliefTracker:
 
     def parse_state(self, state: Any, where: str = "checkpoint", max_agents: int | None = None) -> tuple:
         """The checked values of a :meth:`state_dict` (nothing is changed); CheckpointError if bad."""
-        return parse_tracker_state(self.compiled.fingerprint, state, where, max_agents)
+        return parse_tracker_state(self.population.fingerprint, state, where, max_agents)

@@ -39,7 +39,7 @@ from ..engine.report_likelihood import ReportLikelihood
 from ..engine.timeline import Timeline
 from ..engine.tracker import BeliefTracker
 from ..model.model_file import ModelFileError
-from . import parameter_overrides
+from . import parameter_overrides, rider_path
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters
 from .input_path import InputPath, LogThrottle
@@ -154,11 +154,16 @@ class DecisionNode(InputPath, OutputPath, Node):
             values["max_future_s"],
         )
         self.timeline.restore_now_ns = self._now_ns()  # a checkpoint's stamps are bounded by this clock
+        try:
+            rider_path.start(self, values, self.timeline)  # riders' trip models, before the restore needs them
+        except rider_path.RiderStartupError as exc:
+            raise StartupError(str(exc)) from None
         self.store = BeliefStore(values["state_file"] or None)
         restore_line = self.store.restore(self.timeline)
         (self.get_logger().warning if self.store.quarantined_to or self.store.last_error else self.get_logger().info)(
             restore_line
         )
+        rider_path.restored(self, self.timeline)
         # Counts of this process; entries restored from the checkpoint and rejected later were
         # counted by the process that wrote it (the timeline flags them: see input_path._handle).
         self.counters = InputCounters()
@@ -257,6 +262,7 @@ class DecisionNode(InputPath, OutputPath, Node):
     # -- service ----------------------------------------------------------------------------
     @fail_on_error
     def _on_reset(self, request: Any, response: Any) -> Any:
+        rider_path.before_reset(self)  # the trip ends: its events are final
         self.timeline.reset()
         self.store.quarantined_to = None
         self._save()
@@ -267,6 +273,10 @@ class DecisionNode(InputPath, OutputPath, Node):
         )
         self.get_logger().info(response.message)
         return response
+
+    def destroy_node(self) -> None:
+        rider_path.close(self)  # queued trip ends are written (at most 2 s)
+        super().destroy_node()
 
     # -- parameters -------------------------------------------------------------------------
     @refuse_on_error

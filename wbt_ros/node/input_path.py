@@ -24,6 +24,7 @@ from .. import contract
 from ..engine.text_bounds import bounded
 from ..engine.timeline import InsertResult, StampedEvent
 from ..engine.tracker import BeliefTracker, EventRejected
+from . import rider_path
 
 #: Reason given for every input while ``use_sim_time`` is true and no /clock has arrived.
 NO_CLOCK = "no /clock received (use_sim_time is true): the node has no time to order stamps against"
@@ -122,6 +123,7 @@ class InputPath:
         )
 
     def _insert(self, se: StampedEvent, now: int, topic: str, shown: str) -> None:
+        se = rider_path.with_rider(self, se)  # the rider_id parameter when it names none
         try:
             result = self.timeline.insert(se, now)
         except EventRejected as exc:  # too old, too new (max_future_s), too many scheduled

@@ -43,6 +43,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
 
 from ..contract import DIAGNOSTICS, DIAGNOSTICS_DEPTH, EVENTS, NODE_NAME
+from . import rider_path
 from .decision_node import READY_PREFIX, DecisionNode, StartupError, steady_clock
 from .parameter_changes import fail_on_error, refuse_on_error
 from .parameters import SPEC_BY_NAME, SPECS, check_value
@@ -199,6 +200,7 @@ class DecisionLifecycleNode(LifecycleNode):
         if getattr(self, "_advance_timer", None) is not None:
             self.destroy_timer(self._advance_timer)
             self._advance_timer = None
+        rider_path.close(self)
         self.timeline = None
         self.store = None
 

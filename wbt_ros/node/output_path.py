@@ -14,6 +14,7 @@ from msg_adapters import outputs as out
 from msg_adapters import typed
 from msg_adapters.diagnostics import diagnostic_array_msg
 
+from . import rider_path
 from .diagnostics import health
 from .input_path import clock_problem
 
@@ -103,6 +104,7 @@ class OutputPath:
             "yield_cost": tr.yield_cost,
             "report_sd_bins": tr.report_likelihood.sd_bins,
             "checkpoint": self.store.describe(),
+            **rider_path.status(self),  # nothing when rider_store is empty
         }
 
     def _clock_label(self) -> str:

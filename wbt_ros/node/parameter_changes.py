@@ -26,6 +26,7 @@ from ..engine.report_likelihood import ReportLikelihood
 from ..engine.timeline import Timeline
 from ..engine.tracker import BeliefTracker
 from ..model.model_file import load_model
+from . import rider_path
 from .belief_store import BeliefStore
 from .parameters import PLANNING_PARAMETERS, SPEC_BY_NAME, check_value, planning_from
 
@@ -96,7 +97,7 @@ def _prepare(node: Any, changes: dict[str, Any]) -> _Plan | SetParametersResult:
         except Exception as exc:  # noqa: BLE001 -- ModelFileError, or anything compiling it raises
             return _refused(f"model_file not changed: {exc if isinstance(exc, ValueError) else one_line(exc)}")
         new_path = str(Path(changes["model_file"]).expanduser())
-        if loaded.fingerprint != node.tracker.compiled.fingerprint:
+        if loaded.fingerprint != node.tracker.population.fingerprint:
             new_model = loaded  # same numbers (fingerprint) keep the belief; new numbers reset it
     planning = node.tracker.planning
     if any(name in changes for name in PLANNING_PARAMETERS):
@@ -146,6 +147,7 @@ def apply_parameter_changes(node: Any, params: list) -> SetParametersResult:
             old.future_ns / 1e9,
         )
         node.timeline.horizon_ns = old.horizon_ns
+        rider_path.model_changed(node)
         node._save()
         node.get_logger().info(
             f"model_file: now {node._model_path} (fingerprint "
@@ -172,6 +174,7 @@ def _apply_settings(node: Any, changes: dict[str, Any]) -> None:
             changes.get("max_other_agents", tl.max_agents),
             changes.get("max_future_s", tl.future_ns / 1e9),
         )
+    rider_path.apply_settings(node, changes)
     if "warn_throttle_s" in changes:
         node._warn_throttle_s = changes["warn_throttle_s"]
     if "diagnostics_period_s" in changes:

@@ -18,6 +18,7 @@ from typing import Any
 from ..engine.decision import OBJECTIVES
 from ..engine.lookahead import INTENTION_MODELS, MAX_HORIZON, Planning, parse_schedule
 from ..engine.report_likelihood import DEFAULT_SD_BINS
+from ..engine.text_bounds import identity_problem
 from ..files import regular_file_problem
 from ..paths import DEFAULT_MODEL
 
@@ -264,6 +265,45 @@ SPECS += (
         "tracker does without one); stated = the rider will state one before each later decision.",
         "one of: " + ", ".join(INTENTION_MODELS),
         check=_intentions,
+    ),
+)
+
+
+def _rider_id(value: Any) -> str | None:
+    return identity_problem(value, "value") if value else None
+
+
+SPECS += (
+    ParameterSpec(
+        "rider_id",
+        "",
+        "The rider (an opaque id, never personal data) of every std_msgs input and of a typed "
+        "event whose rider_id is empty. A trip's rider is fixed by its first event; an event "
+        "naming another rider within the trip is rejected. Empty = no rider.",
+        "empty, or at most 64 characters from ASCII letters, digits and _-.:/@+#",
+        check=_rider_id,
+    ),
+    ParameterSpec(
+        "rider_store",
+        "",
+        "Rider store (SQLite file, mode 0600, created if missing). Empty = no personalisation "
+        "(nothing changes). When set, a rider's trip runs on the rider's model (population "
+        "pseudo-counts at rider_strength plus the rider's earlier trips) and each ended trip "
+        "updates the rider's row (docs/riders.md). Its directory must exist: the node does not "
+        "create directories.",
+        "regular file or new path in an existing directory, or empty; read-only (set at start-up)",
+        read_only=True,
+        check=_state_file,
+    ),
+    ParameterSpec(
+        "rider_strength",
+        1.0,
+        "Pseudo-counts per CPD column of the population model in a rider's posterior: how many "
+        "of the rider's own events weigh as much as the population (1 = the study's choice by "
+        "nested held-out evidence, docs/riders.md).",
+        "0.01 <= rider_strength <= 1000000.0; read-only (set at start-up)",
+        float_range=(0.01, 1e6),
+        read_only=True,
     ),
 )
 

@@ -119,7 +119,15 @@ class RiderStore:
     ``readonly``: never create and never write rows (the CLI's ``list``/``show``/``export``);
     SQLite may still roll back a crashed write's journal on opening, as it must."""
 
-    def __init__(self, path: str | os.PathLike, *, create: bool = True, readonly: bool = False) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        create: bool = True,
+        readonly: bool = False,
+        busy_timeout_s: float = BUSY_TIMEOUT_S,
+        any_thread: bool = False,
+    ) -> None:
         self.path = Path(path)
         new = not self.path.exists()
         if new and (readonly or not create):
@@ -135,7 +143,11 @@ class RiderStore:
         # be able to roll the hot journal back (a mode=ro connection cannot)
         try:
             self._db = sqlite3.connect(
-                f"{self.path.resolve().as_uri()}?mode=rw", uri=True, timeout=BUSY_TIMEOUT_S, isolation_level=None
+                f"{self.path.resolve().as_uri()}?mode=rw",
+                uri=True,
+                timeout=busy_timeout_s,
+                isolation_level=None,
+                check_same_thread=not any_thread,  # any_thread: the caller never uses it from two at once
             )
         except sqlite3.Error as exc:
             raise RiderStoreError(f"{self.path}: cannot open the rider store ({exc})") from None

@@ -6,20 +6,20 @@ rosbag2_bagfile_information:
     outputs: 'true'
     recorder: wbt record
   duration:
-    nanoseconds: 5672050936
+    nanoseconds: 4812166696
   files:
   - duration:
-      nanoseconds: 5672050936
-    message_count: 111
+      nanoseconds: 4812166696
+    message_count: 110
     path: trip_mixed_node_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797468082809992821
-  message_count: 111
+      nanoseconds_since_epoch: 1797474235435047124
+  message_count: 110
   relative_file_paths:
   - trip_mixed_node_0.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797468082809992821
+    nanoseconds_since_epoch: 1797474235435047124
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 17
@@ -252,29 +252,6 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/String
       type_description_hash: 
         RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 6
-    topic_metadata:
-      name: /diagnostics
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: diagnostic_msgs/msg/DiagnosticArray
-      type_description_hash: 
-        RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
   - message_count: 2
     topic_metadata:
       name: /interaction/rider_report
@@ -298,6 +275,29 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Float64MultiArray
       type_description_hash: 
         RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
+  - message_count: 5
+    topic_metadata:
+      name: /diagnostics
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: diagnostic_msgs/msg/DiagnosticArray
+      type_description_hash: 
+        RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
   - message_count: 0
     topic_metadata:
       name: /interaction/events
@@ -305,5 +305,5 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: wbt_msgs/msg/InteractionEvent
       type_description_hash: 
-        RIHS01_8cae883664ba1356caa57885e386b974cd032fd98415e4124ef9d12e8a441c96
+        RIHS01_4eb54a3de05fab310c9a95307b8cd02305fe04688ecfd04ee24678e987c43f1a
   version: 9

@@ -29,6 +29,10 @@ std_msgs/Header header
 # The rider's trip (or rider) id. An event with a new trip id starts a new trip from the
 # prior; "" = the current trip.
 string trip_id
+# The rider, an opaque id (no personal data; the bounds of trip_id, never read as a name).
+# Read when an event starts a trip: the trip's rider is fixed by its first event, and an event
+# naming another rider within that trip is rejected. "" = the node's rider_id parameter.
+string rider_id
 # The other road user this event concerns (a robot, a pedestrian); "" = the default one.
 # Rider intention and rider report concern the rider only and ignore it.
 string other_id

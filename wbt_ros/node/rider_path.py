@@ -1,0 +1,209 @@
+"""The node's rider layer (issue 21): a rider's trips run on the rider's model, ended trips
+update the rider store.  Plugged in by a few hook calls (start-up, input, ~/reset, model
+change, diagnostics), shared by the plain and the lifecycle node; the maths is ROS-free in
+``wbt_ros/riders``.
+
+* **Rider id.**  ``rider_id`` (parameter) is the rider of every std_msgs input and of a typed
+  event whose ``rider_id`` is empty (:func:`with_rider`).  The engine fixes a trip's rider by
+  its first event and rejects an event naming another within the trip.
+* **Trip start** (``rider_store`` set): the engine asks :class:`~..riders.trip_models.RiderTripModels`
+  for the trip's model when its first event is applied: the rider's posterior compiled, or
+  the population's own model for a rider with no history (the outputs are then exactly
+  today's).  Compiled on the executor: about a millisecond (benchmarks/bench_riders.py), so
+  the first recommendation is not held back noticeably and no second code path (a worker
+  compile with a population stand-in) is needed.
+* **Trip end**: the timeline tells the node every event once it is committed (past the
+  reorder window: final), and :class:`~..riders.recording.TripRecording` records them; when a
+  committed event belongs to another trip (or rider), the recorded trip ended and goes to the
+  :class:`~..riders.trip_writer.TripWriter` thread (bounded queue; the executor never waits).
+  ``~/reset`` ends the trip at once (every retained event is final then: the history is dropped).
+* **Restart**: the trip's rider and what its model was built from are in the checkpoint's
+  fold (``fold.rider_id``, ``fold.trip_model``); the recording of the committed part of the
+  trip is ``timeline.rider_trip``: a restart continues both exactly, without reading the store.
+
+Off (``rider_store`` empty) no hook changes anything: no model provider, no listener, no
+diagnostics keys, the checkpoint's form unchanged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from ..engine.checkpoint import one_line
+from ..engine.kernels import CompiledModel
+from ..engine.stamped_event import StampedEvent
+from ..riders.recording import TripRecording
+from ..riders.store import RiderStore, RiderStoreError
+from ..riders.trip_models import CountsCache, RiderTripModels
+from ..riders.trip_writer import EndedTrip, TripWriter
+
+#: Seconds a trip start waits for a store locked by a write (beyond: the population model for
+#: that trip, said in /diagnostics); the write itself is on the writer thread.
+READ_BUSY_TIMEOUT_S = 0.05
+#: Seconds shutdown waits for queued trip ends to be written.
+CLOSE_TIMEOUT_S = 2.0
+
+
+class RiderStartupError(RuntimeError):
+    """The rider store cannot be used (one line)."""
+
+
+class RiderLink:
+    """What a node holds for riders: the default rider id, and with a store the trip models,
+    the current trip's recording and the writer."""
+
+    def __init__(self, values: dict[str, Any], population: CompiledModel, report: Any) -> None:
+        self.default_rider: str = values["rider_id"]
+        self.path: str = values["rider_store"]
+        self.strength: float = values["rider_strength"]
+        self.report = report
+        self.models: RiderTripModels | None = None
+        self.writer: TripWriter | None = None
+        self.reader: RiderStore | None = None
+        self.recording: TripRecording | None = None
+        self.restore_note = ""
+        if self.path:
+            self._open(population)
+
+    def _open(self, population: CompiledModel) -> None:
+        try:
+            reader = RiderStore(self.path, busy_timeout_s=READ_BUSY_TIMEOUT_S, any_thread=True)
+        except RiderStoreError as exc:
+            raise RiderStartupError(f"parameter rider_store: {exc}") from None
+        self.reader = reader
+        model = population.model
+        cache = CountsCache(lambda rider: reader.counts(rider, model))
+        self.models = RiderTripModels(population, self.strength, cache)
+        self.writer = TripWriter(self.path, model, cache)
+
+    def attach(self, timeline: Any) -> None:
+        """Make ``timeline`` run riders' trips on their models and tell us what it commits."""
+        if self.models is None:
+            return
+        timeline.trip_models = self.models
+        timeline.commit_listener = self.on_commit
+        timeline.rider_trip = self.recording
+
+    # -- recording --------------------------------------------------------------------------
+    def on_commit(self, se: StampedEvent, fold: Any, compiled: CompiledModel) -> None:
+        """An applied event became final (the timeline's listener; executor thread)."""
+        rider = fold.rider_id or ""
+        rec = self.recording
+        if rec is None or rec.trip_id != fold.trip_id or rec.rider_id != rider:
+            self._finish()
+            rec = self.recording = TripRecording(fold.trip_id, rider, compiled, fold.trip_model, self.report)
+        rec.apply(se.event)
+
+    def _finish(self) -> None:
+        rec, self.recording = self.recording, None
+        if rec is None or not rec.rider_id or self.writer is None:
+            return
+        trip = rec.trip()
+        if trip.steps:
+            self.writer.submit(EndedTrip(rec.rider_id, rec.trip_id, rec.compiled, trip))
+
+    def end_trip_now(self, timeline: Any) -> None:
+        """Before ``timeline.reset()``: every retained event is final now; the trip ends."""
+        if self.models is None:
+            return
+        timeline._tell_committed(len(timeline.entries))
+        self._finish()
+        timeline.rider_trip = None
+
+    def restore(self, timeline: Any) -> str:
+        """After the checkpoint was restored: continue its trip's recording ('' or one line)."""
+        doc, timeline.restored_rider_trip = timeline.restored_rider_trip, None
+        if self.models is None or doc is None:
+            return ""
+        try:
+            model_doc = doc.get("trip_model") if isinstance(doc, dict) else None
+            rider = doc.get("rider_id", "") if isinstance(doc, dict) else ""
+            compiled = self.models.population if model_doc is None else self.models.rebuild(rider, model_doc)
+            self.recording = TripRecording.from_dict(doc, compiled, self.report)
+        except Exception as exc:  # noqa: BLE001 -- a bad record loses this trip's update, not the belief
+            self.recording = None
+            return f"rider store: the checkpoint's trip record is unusable ({one_line(exc)}); this trip is not recorded"
+        finally:
+            timeline.rider_trip = self.recording
+        return ""
+
+    def status(self) -> dict[str, Any]:
+        if self.writer is None or self.models is None:
+            return {}
+        w = self.writer
+        return {
+            "rider_store": self.path,
+            "rider_trips_recorded": w.written,
+            "rider_trip_ends_pending": w.pending,
+            "rider_write_failures": w.failed + w.dropped,
+            "rider_last_error": w.last_error or self.models.cache.last_error or "none",
+            "rider_model_compile_ms": round(self.models.last_compile_s * 1e3, 3),
+        }
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close(CLOSE_TIMEOUT_S)
+            self.writer = None
+        if self.reader is not None:
+            self.reader.close()
+            self.reader = None
+
+
+# -- the hooks (functions of the node, so the lifecycle node shares them) ----------------------
+def start(node: Any, values: dict[str, Any], timeline: Any) -> None:
+    """At start-up, before the checkpoint is restored (its trip may need the rider's model)."""
+    old = getattr(node, "_riders", None)
+    if old is not None:
+        old.close()
+    node._riders = RiderLink(values, timeline.tracker.population, timeline.tracker.report_likelihood)
+    node._riders.attach(timeline)
+
+
+def restored(node: Any, timeline: Any) -> None:
+    """After the checkpoint was restored."""
+    line = node._riders.restore(timeline)
+    if line:
+        node.get_logger().warning(line)
+
+
+def with_rider(node: Any, se: StampedEvent) -> StampedEvent:
+    """``se`` with the node's ``rider_id`` when it names none."""
+    link = getattr(node, "_riders", None)
+    if se.rider_id or link is None or not link.default_rider:
+        return se
+    return dataclasses.replace(se, rider_id=link.default_rider)
+
+
+def before_reset(node: Any) -> None:
+    link = getattr(node, "_riders", None)
+    if link is not None:
+        link.end_trip_now(node.timeline)
+
+
+def model_changed(node: Any) -> None:
+    """A new ``model_file`` (a new timeline, the belief reset): the riders' counts are the new model's."""
+    link = getattr(node, "_riders", None)
+    if link is None or link.models is None:
+        return
+    link.close()
+    link.recording = None
+    link._open(node.timeline.tracker.population)
+    link.attach(node.timeline)
+
+
+def apply_settings(node: Any, changes: dict[str, Any]) -> None:
+    link = getattr(node, "_riders", None)
+    if link is not None and "rider_id" in changes:
+        link.default_rider = changes["rider_id"]
+
+
+def status(node: Any) -> dict[str, Any]:
+    link = getattr(node, "_riders", None)
+    return {} if link is None else link.status()
+
+
+def close(node: Any) -> None:
+    link = getattr(node, "_riders", None)
+    if link is not None:
+        link.close()
