@@ -62,7 +62,7 @@ class RiderLink:
         self.writer: TripWriter | None = None
         self.reader: RiderStore | None = None
         self.recording: TripRecording | None = None
-        self.restore_note = ""
+        self.timeline: Any = None
         if self.path:
             self._open(population)
 
@@ -81,6 +81,7 @@ class RiderLink:
         """Make ``timeline`` run riders' trips on their models and tell us what it commits."""
         if self.models is None:
             return
+        self.timeline = timeline
         timeline.trip_models = self.models
         timeline.commit_listener = self.on_commit
         timeline.rider_trip = self.recording
@@ -93,6 +94,7 @@ class RiderLink:
         if rec is None or rec.trip_id != fold.trip_id or rec.rider_id != rider:
             self._finish()
             rec = self.recording = TripRecording(fold.trip_id, rider, compiled, fold.trip_model, self.report)
+            self.timeline.rider_trip = rec
         rec.apply(se.event)
 
     def _finish(self) -> None:
