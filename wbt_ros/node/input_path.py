@@ -116,7 +116,7 @@ class InputPath:
             self._reject(topic, f"{shown}: {problem}")
             return
         self._insert(
-            StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer, f"{topic}\0{shown}"),
+            StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer, f"{topic}\0{shown}", se.rider_id),
             now,
             topic,
             shown,

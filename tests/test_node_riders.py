@@ -1,0 +1,158 @@
+"""Riders on a real node (rclpy, typed and std_msgs topics) with a real rider store file: a
+rider's second trip runs on the posterior of the first trip's evidence, kill -9 around the
+trip-end write loses at most that trip and never corrupts the store, and the rider_id
+parameter names the rider of std_msgs inputs.  Expected numbers come from wbt_ros/riders and
+the engine computed here, never from the node."""
+
+from __future__ import annotations
+
+import random
+import signal
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
+
+from ros_fixtures import (  # noqa: E402,F401
+    WAIT_S,
+    model_files,
+    node_factory,
+    node_test_params,
+    process_factory,
+    ros,
+    unique_namespace,
+    wait_until,
+)
+from test_node_typed import TypedProbe, int_value  # noqa: E402
+from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
+from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction  # noqa: E402
+from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
+from wbt_ros.riders import rider_model, smooth_trip  # noqa: E402
+from wbt_ros.riders.session import TripRecorder  # noqa: E402
+from wbt_ros.riders.store import RiderStore  # noqa: E402
+
+MS = 1_000_000
+TRIP = [
+    RobotAction(1),
+    RiderReport(wellbeing=2.0, trust=6.0),
+    Contributor("scooter"),
+    RiderIntention(1),
+    ScooterAction(0),
+    RiderReport(wellbeing=1.0, trust=7.0),
+    RobotAction(0),
+]
+
+
+def trip_events(trip_id: str, rider_id: str) -> list[StampedEvent]:
+    t = time.time_ns()
+    return [StampedEvent(t + k * MS, ev, trip_id, producer="p", rider_id=rider_id) for k, ev in enumerate(TRIP)]
+
+
+def offline_counts(compiled: CompiledModel):
+    """The trip's expected counts, smoothed under ``compiled`` (the model it ran on)."""
+    recorder = TripRecorder()
+    for event in TRIP:
+        recorder.apply(event)
+    return smooth_trip(compiled, recorder.trip()).counts
+
+
+def store_counts(path, model):
+    if not path.exists():
+        return None
+    with RiderStore(path, readonly=True) as store:
+        assert store.integrity() == "ok"
+        return store.counts("alice", model)
+
+
+def assert_counts_close(got, want):
+    assert got is not None and got.trips == want.trips
+    for key, table in want.tables.items():
+        np.testing.assert_allclose(got.tables[key], table, rtol=0, atol=1e-12)
+
+
+def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, node_factory, ros, tmp_path):
+    path, model = model_files[0]
+    db = tmp_path / "riders.db"
+    ns = unique_namespace("rd")
+    probe = TypedProbe(ros, ns)
+    try:
+        node_factory(ns, **node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1))
+        assert probe.connected()
+        for se in trip_events("t1", "alice"):
+            probe.send(se)
+        assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S)
+        probe.send(StampedEvent(time.time_ns(), RobotAction(1), "t2", producer="p", rider_id="bob"))
+        diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
+        assert diag and diag["values"]["rider_write_failures"] == "0", str(probe.diags[-1]["values"]) if probe.diags else None
+        population = CompiledModel.from_model(model)
+        counts = store_counts(db, model)
+        assert_counts_close(counts, offline_counts(population))
+        probe.send(StampedEvent(time.time_ns(), RobotAction(0), "t3", producer="p", rider_id="alice"))
+        assert wait_until(lambda: probe.states[-1]["trip_id"] == "t3", WAIT_S)
+        personal = BeliefTracker(CompiledModel.from_model(rider_model(model, counts, 1.0)))
+        crowd = BeliefTracker(population)
+        personal.robot_action(0)
+        crowd.robot_action(0)
+        got = np.asarray(probe.states[-1]["p_wellbeing"])
+        np.testing.assert_allclose(got, personal.belief.w, rtol=0, atol=1e-12)
+        assert np.abs(got - crowd.belief.w).max() > 1e-6  # the first trip's evidence moved it
+        diag = probe.diagnostics_where(lambda d: d["values"]["model_fingerprint"] == personal.compiled.fingerprint)
+        assert diag, "diagnostics name the rider's model while the trip runs on it"
+    finally:
+        probe.close()
+
+
+def test_the_rider_id_parameter_names_the_rider_of_std_msgs_inputs(model_files, node_factory, ros, tmp_path):
+    db = tmp_path / "riders.db"
+    ns = unique_namespace("rp")
+    probe = TypedProbe(ros, ns)
+    try:
+        node = node_factory(ns, **node_test_params(model_files, rider_store=str(db), rider_id="dora"))
+        assert probe.connected()
+        probe.send(StampedEvent(time.time_ns(), RobotAction(1), producer="p"))  # names none: dora's
+        assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 1, WAIT_S)
+        assert node.timeline.fold.rider_id == "dora"
+        probe.send(StampedEvent(time.time_ns(), RobotAction(1), producer="p", rider_id="eve"))
+        diag = probe.diagnostics_where(lambda d: "names rider 'eve'" in d["values"]["last_rejection"])
+        assert diag and int_value(diag, "interaction_events") == 1
+    finally:
+        probe.close()
+
+
+def test_kill_9_around_the_trip_end_write_loses_at_most_that_trip_and_never_corrupts_the_store(
+    model_files, process_factory, ros, tmp_path
+):
+    path, model = model_files[0]
+    db = tmp_path / "riders.db"
+    rng = random.Random(7)
+    expected = None  # alice's counts as the store should hold them
+    recorded = 0
+    for round_ in range(5):
+        ns = unique_namespace("rk")
+        node = process_factory(ns, model_file=path, rider_store=db, reorder_window_s=0.1, diagnostics_period_s=0.1)
+        probe = TypedProbe(ros, ns)
+        try:
+            assert probe.connected(), node.log()
+            for se in trip_events(f"a{round_}", "alice"):
+                probe.send(se)
+            assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S), node.log()
+            probe.send(StampedEvent(time.time_ns(), RobotAction(1), f"b{round_}", producer="p", rider_id="bob"))
+            time.sleep(rng.uniform(0.05, 0.35))  # the write starts about 0.1-0.15 s after bob's event
+            node.kill9()
+        finally:
+            probe.close()
+        trip_model = CompiledModel.from_model(rider_model(model, expected, 1.0))  # alice's model this trip
+        this_trip = offline_counts(trip_model)
+        got = store_counts(db, model)
+        if got is not None and got.trips == recorded + 1:
+            expected = this_trip if expected is None else expected.add(this_trip)
+            recorded += 1
+        if expected is None:
+            assert got is None
+        else:
+            assert_counts_close(got, expected)
+        node.stop(signal.SIGKILL)
+    print(f"kill -9 rounds: {recorded} of 5 trip ends written before the kill")
+    assert db.stat().st_mode & 0o777 == 0o600
