@@ -13,6 +13,17 @@
 * for scale, ``CompiledModel.from_model`` of the population model alone (what the node does
   today at start-up).
 
+In the node's context (``wbt_ros/node/rider_path.py``'s ``RiderLink`` on a ``Timeline``, a rider
+store file in a temporary directory, the rider with 20 trips in it):
+
+* **trip start**: ``Timeline.insert`` of a trip's first event for the rider -- the store read
+  (the counts cache emptied first), the posterior, the compile and the event itself -- against
+  the same insert for a rider with no history (the population's model);
+* **trip end on the writer thread**: smoothing plus the SQLite transaction (``synchronous=FULL``:
+  fsynced), as ``TripWriter`` times it;
+* **checkpoint**: ``json.dumps(timeline.state_dict())`` mid-trip on the rider's model (the fold
+  carries what the model was built from) against a trip on the population model, and its size.
+
 Median and 90th percentile over ``--repeats`` runs (wall clock, one process); the machine is
 shared, so the load average is printed before and after.
 """
@@ -20,15 +31,23 @@ shared, so the load average is printed before and after.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from engine_setup import shipped_model  # puts the repository on sys.path
 
-from wbt_ros.engine import CompiledModel
+from wbt_ros.engine import BeliefTracker, CompiledModel
+from wbt_ros.engine.events import RobotAction
+from wbt_ros.engine.timeline import StampedEvent, Timeline
+from wbt_ros.node.rider_path import RiderLink
 from wbt_ros.riders import ROBOT, SCOOTER, Trip, TripStep, report_likelihood, rider_model, smooth_trip, zero_counts
+from wbt_ros.riders.store import RiderStore
+from wbt_ros.riders.trip_writer import EndedTrip
 
 
 def make_trip(rng: np.random.Generator, events: int) -> Trip:
@@ -77,8 +96,56 @@ def main() -> int:
     print(f"rider-model compile (20 trips of history): median {med:7.3f} ms, p90 {p90:7.3f} ms")
     med, p90 = timed(lambda: CompiledModel.from_model(model), args.repeats)
     print(f"population compile alone (for scale):      median {med:7.3f} ms, p90 {p90:7.3f} ms")
+    node_context(cm, history, rng, args.repeats)
     print(f"load average {load_before:.2f} before, {os.getloadavg()[0]:.2f} after")
     return 0
+
+
+def node_context(cm: CompiledModel, history, rng: np.random.Generator, repeats: int) -> None:
+    """The same work where the node does it: trip start in the timeline, trip end on the writer."""
+    with tempfile.TemporaryDirectory() as tmp:
+        db = Path(tmp) / "riders.db"
+        with RiderStore(db) as store:
+            for k in range(history.trips):  # the same total, written the way trip ends write it
+                share = history if k == 0 else None
+                if share is not None:
+                    store.record_trip("alice", f"h{k}", history, cm.model)
+        tl = Timeline(BeliefTracker(cm), 0.25)
+        link = RiderLink(
+            {"rider_id": "", "rider_store": str(db), "rider_strength": 1.0}, cm, tl.tracker.report_likelihood
+        )
+        link.attach(tl)
+        stamp = [10**9]
+
+        def start(rider: str) -> None:
+            stamp[0] += 10**9
+            link.models.cache._counts.clear()  # a rider's first trip since start-up: the store is read
+            tl.insert(StampedEvent(stamp[0], RobotAction(1), f"t{stamp[0]}", producer="p", rider_id=rider), stamp[0])
+
+        for rider, label in (("alice", "rider with history "), ("nobody", "rider without history")):
+            med, p90 = timed(lambda rider=rider: start(rider), repeats)
+            print(f"node trip start, {label}: median {med:7.3f} ms, p90 {p90:7.3f} ms (insert of its first event)")
+        start("alice")
+        for k in range(4):
+            tl.insert(StampedEvent(stamp[0] + k + 1, RobotAction(k % 2), producer="p"), stamp[0] + k + 1)
+        for label in ("rider's model", "population model"):
+            med, p90 = timed(lambda: json.dumps(tl.state_dict()), repeats)
+            size = len(json.dumps(tl.state_dict()))
+            print(f"checkpoint mid-trip on the {label}: median {med:7.3f} ms, p90 {p90:7.3f} ms, {size} bytes")
+            start("nobody")
+        for events in (10, 100):
+            times = []
+            for k in range(max(repeats // 10, 5)):
+                link.writer.submit(EndedTrip("alice", f"e{events}-{k}", cm, make_trip(rng, events)))
+                link.writer.drain(30.0)
+                times.append(link.writer.last_update_s * 1e3)
+            med, p90 = float(np.median(times)), float(np.percentile(times, 90))
+            print(
+                f"node trip end on the writer thread, {events:3d} events: median {med:7.3f} ms, p90 {p90:7.3f} ms "
+                f"(smoothing + fsynced SQLite transaction, {len(times)} trips)"
+            )
+        assert link.writer.failed == 0, link.writer.last_error
+        link.close()
 
 
 if __name__ == "__main__":

@@ -32,16 +32,7 @@ from wbt_ros.fitting.estimators.structures import O_DBN, R_DBN, Prior, count_mat
 from wbt_ros.fitting.evaluation.evaluate import DOCUMENTED_KEYS, EvaluationConfig, evaluate
 from wbt_ros.model import load_model, random_model
 from wbt_ros.paths import DEFAULT_MODEL
-
-RIDER_CPDS = (
-    ("initial", "t[k-1]"),
-    ("initial", "w[k-1]"),
-    ("r_dbn", "i[k]"),
-    ("r_dbn", "t[k]"),
-    ("r_dbn", "w[k]"),
-    ("o_dbn", "t[k]"),
-    ("o_dbn", "w[k]"),
-)
+from wbt_ros.riders.counts import PERSONALISED_CPDS
 
 
 def study_dir() -> Path | None:
@@ -103,7 +94,7 @@ def test_fold_refit_sees_only_training_participants_and_equals_fit_counts(gappy_
             train_df = gappy_log[gappy_log["participant"].isin(train_ids)].reset_index(drop=True)
             ours = model_from_counts(per_group[fold != f].sum(axis=0), layout, prior)
             theirs = fit_counts(train_df, prior=prior.kind, **kw)
-            for section, variable in RIDER_CPDS:
+            for section, variable in PERSONALISED_CPDS:
                 np.testing.assert_allclose(
                     ours.tensor(section, variable),
                     theirs.tensor(section, variable),

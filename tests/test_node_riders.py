@@ -85,7 +85,9 @@ def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, no
         assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S)
         probe.send(StampedEvent(time.time_ns(), RobotAction(1), "t2", producer="p", rider_id="bob"))
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
-        assert diag and diag["values"]["rider_write_failures"] == "0", str(probe.diags[-1]["values"]) if probe.diags else None
+        assert diag and diag["values"]["rider_write_failures"] == "0", (
+            str(probe.diags[-1]["values"]) if probe.diags else None
+        )
         population = CompiledModel.from_model(model)
         counts = store_counts(db, model)
         assert_counts_close(counts, offline_counts(population))

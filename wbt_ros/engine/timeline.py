@@ -115,7 +115,8 @@ class Timeline:
         #: it), in order, with the fold state and the trip's model after it: ``(se, fold, compiled)``.
         self.commit_listener: Any = None
         #: The node's record of the committed part of the current trip (``to_dict()`` goes into
-        #: checkpoints as ``timeline.rider_trip``); what a restore read of it, unchecked.
+        #: checkpoints as ``timeline.rider_trip``); what a restore read: (that record, unchecked,
+        #: and the trip id, rider id and model of the checkpoint's base state).
         self.rider_trip: Any = None
         self.restored_rider_trip: Any = None
         self._reset_history()

@@ -108,7 +108,8 @@ def _load(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
     tl.tracker.compiled = compiled
     tl._reset_history()
     tl.fold, tl.horizon_ns, tl.latest_stamp_ns, tl.too_new = fold, horizon, latest, too_new
-    tl.restored_rider_trip = doc.get("rider_trip")  # the node checks it (riders/recording.py)
+    # the node checks it (riders/recording.py): the record of the base state's trip, on this model
+    tl.restored_rider_trip = (doc.get("rider_trip"), fold.trip_id, fold.rider_id, compiled)
     tl.duplicates, tl.reorders, tl.too_old = counters["duplicates"], counters["reorders"], counters["too_old"]
     for se in history:  # sorted and unique (checked)
         entry = _Entry(se, se.key(), restored=True)

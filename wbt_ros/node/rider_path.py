@@ -93,7 +93,7 @@ class RiderLink:
         rec = self.recording
         if rec is None or rec.trip_id != fold.trip_id or rec.rider_id != rider:
             self._finish()
-            rec = self.recording = TripRecording(fold.trip_id, rider, compiled, fold.trip_model, self.report)
+            rec = self.recording = TripRecording(fold.trip_id, rider, compiled, self.report)
             self.timeline.rider_trip = rec
         rec.apply(se.event)
 
@@ -115,14 +115,12 @@ class RiderLink:
 
     def restore(self, timeline: Any) -> str:
         """After the checkpoint was restored: continue its trip's recording ('' or one line)."""
-        doc, timeline.restored_rider_trip = timeline.restored_rider_trip, None
-        if self.models is None or doc is None:
+        restored, timeline.restored_rider_trip = timeline.restored_rider_trip, None
+        if self.models is None or restored is None or restored[0] is None:
             return ""
+        doc, trip_id, rider_id, compiled = restored
         try:
-            model_doc = doc.get("trip_model") if isinstance(doc, dict) else None
-            rider = doc.get("rider_id", "") if isinstance(doc, dict) else ""
-            compiled = self.models.population if model_doc is None else self.models.rebuild(rider, model_doc)
-            self.recording = TripRecording.from_dict(doc, compiled, self.report)
+            self.recording = TripRecording.from_dict(doc, trip_id, rider_id or "", compiled, self.report)
         except Exception as exc:  # noqa: BLE001 -- a bad record loses this trip's update, not the belief
             self.recording = None
             return f"rider store: the checkpoint's trip record is unusable ({one_line(exc)}); this trip is not recorded"

@@ -4,8 +4,9 @@ The node feeds :class:`TripRecording` every event once the timeline has *committ
 than the reorder window: no late event can rewind it), in the order applied, so what is
 recorded is exactly what the tracker applied, never a state a rewind later undid.  Its
 :meth:`~TripRecording.to_dict` goes into the checkpoint (``timeline.rider_trip``): the trip,
-its rider, the document of its model and the events in a compact form (a few bytes each), so
-a restart continues the recording exactly; :meth:`TripRecording.from_dict` checks every field.
+its rider and the events in a compact form (a few bytes each; the trip's model is the
+checkpoint's base state's, ``fold.trip_model``), so a restart continues the recording
+exactly; :meth:`TripRecording.from_dict` checks every field.
 
 Bound: a trip's first :data:`MAX_RECORDED_EVENTS` events are its evidence (later ones are
 applied to the belief but not recorded: ``truncated``), which bounds the checkpoint's share.
@@ -65,17 +66,12 @@ def _event(item: Any) -> Any:
 
 class TripRecording:
     """One trip's committed evidence: ``trip_id``, ``rider_id`` ("" = no rider: nothing is
-    recorded), the ``compiled`` model it ran on and that model's checkpoint ``model_doc``."""
+    recorded) and the ``compiled`` model it ran on."""
 
     def __init__(
-        self,
-        trip_id: str,
-        rider_id: str,
-        compiled: CompiledModel,
-        model_doc: Any,
-        report: ReportLikelihood | None = None,
+        self, trip_id: str, rider_id: str, compiled: CompiledModel, report: ReportLikelihood | None = None
     ) -> None:
-        self.trip_id, self.rider_id, self.compiled, self.model_doc = trip_id, rider_id, compiled, model_doc
+        self.trip_id, self.rider_id, self.compiled = trip_id, rider_id, compiled
         self.recorder = TripRecorder(report)
         self.events: list[list] = []
         self.truncated = False
@@ -98,17 +94,20 @@ class TripRecording:
         return {
             "trip_id": self.trip_id,
             "rider_id": self.rider_id,
-            "trip_model": self.model_doc,
             "events": list(self.events),  # a copy: the checkpoint may be written on another thread
             "truncated": self.truncated,
         }
 
     @classmethod
-    def from_dict(cls, d: Any, compiled: CompiledModel, report: ReportLikelihood | None = None) -> TripRecording:
-        """The recording of :meth:`to_dict`, every field checked (``compiled``: its model,
-        rebuilt by the caller from ``trip_model``); ValueError (one line) if malformed."""
-        if not isinstance(d, dict) or set(d) != {"trip_id", "rider_id", "trip_model", "events", "truncated"}:
-            raise ValueError("rider_trip is not a mapping of trip_id, rider_id, trip_model, events, truncated")
+    def from_dict(
+        cls, d: Any, trip_id: str, rider_id: str, compiled: CompiledModel, report: ReportLikelihood | None = None
+    ) -> TripRecording:
+        """The recording of :meth:`to_dict` of trip ``trip_id`` of ``rider_id`` (the checkpoint's
+        base state's, on ``compiled``), every field checked; ValueError (one line) if malformed."""
+        if not isinstance(d, dict) or set(d) != {"trip_id", "rider_id", "events", "truncated"}:
+            raise ValueError("rider_trip is not a mapping of trip_id, rider_id, events, truncated")
+        if (d["trip_id"], d["rider_id"]) != (trip_id, rider_id):
+            raise ValueError("rider_trip is not the record of the checkpoint's trip")
         for name in ("trip_id", "rider_id"):
             problem = rider_id_problem(d[name], name) if d[name] != "" else None
             if problem:
@@ -116,7 +115,7 @@ class TripRecording:
         events, truncated = d["events"], d["truncated"]
         if not isinstance(events, list) or len(events) > MAX_RECORDED_EVENTS or not isinstance(truncated, bool):
             raise ValueError(f"rider_trip.events is not a list of at most {MAX_RECORDED_EVENTS} events")
-        rec = cls(d["trip_id"], d["rider_id"], compiled, d["trip_model"], report)
+        rec = cls(trip_id, rider_id, compiled, report)
         for item in events:
             rec.apply(_event(item))
         rec.truncated = truncated
