@@ -115,6 +115,7 @@ def node_context(cm: CompiledModel, history, rng: np.random.Generator, repeats: 
             {"rider_id": "", "rider_store": str(db), "rider_strength": 1.0}, cm, tl.tracker.report_likelihood
         )
         link.attach(tl)
+        tl.commit_listener = None  # trip starts only: no trip ends (writes) while timing them
         stamp = [10**9]
 
         def start(rider: str) -> None:
@@ -125,14 +126,14 @@ def node_context(cm: CompiledModel, history, rng: np.random.Generator, repeats: 
         for rider, label in (("alice", "rider with history "), ("nobody", "rider without history")):
             med, p90 = timed(lambda rider=rider: start(rider), repeats)
             print(f"node trip start, {label}: median {med:7.3f} ms, p90 {p90:7.3f} ms (insert of its first event)")
-        start("alice")
-        for k in range(4):
-            tl.insert(StampedEvent(stamp[0] + k + 1, RobotAction(k % 2), producer="p"), stamp[0] + k + 1)
-        for label in ("rider's model", "population model"):
+        for rider, label in (("alice", "rider's model"), ("nobody", "population model")):
+            start(rider)
+            for k in range(4):
+                tl.insert(StampedEvent(stamp[0] + k + 1, RobotAction(k % 2), producer="p"), stamp[0] + k + 1)
+            tl.advance(stamp[0] + 5 * 10**8)  # the trip so far is final: the checkpoint's base state
             med, p90 = timed(lambda: json.dumps(tl.state_dict()), repeats)
             size = len(json.dumps(tl.state_dict()))
             print(f"checkpoint mid-trip on the {label}: median {med:7.3f} ms, p90 {p90:7.3f} ms, {size} bytes")
-            start("nobody")
         for events in (10, 100):
             times = []
             for k in range(max(repeats // 10, 5)):

@@ -139,7 +139,7 @@ def test_kill_9_around_the_trip_end_write_loses_at_most_that_trip_and_never_corr
             assert probe.connected(), node.log()
             for se in trip_events(f"a{round_}", "alice"):
                 probe.send(se)
-            assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S), node.log()
+            assert wait_until(lambda p=probe: p.states and p.states[-1]["events_applied"] == 3, WAIT_S), node.log()
             probe.send(StampedEvent(time.time_ns(), RobotAction(1), f"b{round_}", producer="p", rider_id="bob"))
             time.sleep(rng.uniform(0.05, 0.35))  # the write starts about 0.1-0.15 s after bob's event
             node.kill9()

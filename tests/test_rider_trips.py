@@ -16,9 +16,9 @@ from wbt_ros.bags import replay, scenarios
 from wbt_ros.bags.golden_compare import rows_differ
 from wbt_ros.bags.replay_table import read_golden
 from wbt_ros.engine import BeliefTracker, CompiledModel
-from wbt_ros.engine.tracker import Outcome
 from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.engine.timeline import StampedEvent, Timeline
+from wbt_ros.engine.tracker import Outcome
 from wbt_ros.model import load_model
 from wbt_ros.node.rider_path import RiderLink
 from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL

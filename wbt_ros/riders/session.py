@@ -1,6 +1,8 @@
 """What a node holds when personalisation is on: the trip's model at its start, the trip's
-evidence as it is applied, and the trip-end write.  ROS-free; the node calls it (not wired
-yet: docs/riders.md#node-integration-not-done-yet).
+evidence as it is applied, and the trip-end write.  ROS-free.  The node uses the pieces
+(``TripRecorder`` through ``recording.TripRecording``, the posterior through
+``trip_models.RiderTripModels``, the write through ``trip_writer.TripWriter``: docs/riders.md#in-the-node);
+:class:`RiderSession` is the same in one object, for offline use and tests.
 
 * :meth:`RiderSession.trip_model` at a trip's start: the rider's compiled model (the
   population's own ``CompiledModel`` object for no rider, no store row or no history).

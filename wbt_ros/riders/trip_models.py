@@ -17,7 +17,9 @@ then kept current by the trip-end writer (:meth:`CountsCache.put`, any thread).
 
 from __future__ import annotations
 
+import base64
 import math
+import sqlite3
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
@@ -26,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..engine.kernels import CompiledModel
-from .counts import RiderCounts, count_shapes
+from .counts import RiderCounts
 from .posterior import check_strength, rider_model
 from .store import RiderStoreError
 
@@ -35,7 +37,7 @@ CACHED_RIDERS = 256
 #: (rider, trip) answers pinned for rewinds: more than the trips that can start inside one
 #: reorder window in practice (a trip evicted and re-applied is answered afresh).
 PINNED_TRIPS = 64
-#: Most numbers a ``trip_model`` document may hold (the paper's model has 1098; ten times that).
+#: Most numbers a ``trip_model`` document may hold (the paper's model has 1098; about twenty times that).
 MAX_DOC_COUNTS = 20_000
 
 
@@ -56,8 +58,8 @@ class CountsCache:
                 return self._counts[rider_id]
         try:
             counts = self._load(rider_id)
-        except (RiderStoreError, ValueError) as exc:
-            self.last_error = str(exc)
+        except (RiderStoreError, ValueError, sqlite3.Error) as exc:  # e.g. locked beyond the busy timeout
+            self.last_error = f"rider {rider_id}: counts not read ({exc}); this trip runs on the population model"
             return None  # not cached: asked again at the rider's next trip
         self.put(rider_id, counts)
         return counts
@@ -105,7 +107,8 @@ class RiderTripModels:
         doc = {
             "strength": float(strength),
             "trips": counts.trips,
-            "counts": counts.to_vector().tolist(),  # repr round-trips float64 exactly
+            # little-endian float64 bytes in base64: exact, and a tenth of the cost of a JSON list per checkpoint
+            "counts": base64.b64encode(counts.to_vector().tobytes()).decode("ascii"),
             "fingerprint": compiled.fingerprint,
         }
         return compiled, doc
@@ -119,17 +122,16 @@ class RiderTripModels:
             raise ValueError("strength is not a finite number")
         if isinstance(trips, bool) or not isinstance(trips, int) or trips < 1:
             raise ValueError("trips is not a positive integer")
-        if not isinstance(numbers, list) or len(numbers) > MAX_DOC_COUNTS:
-            raise ValueError(f"counts is not a list of at most {MAX_DOC_COUNTS} numbers")
-        if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in numbers):
-            raise ValueError("counts holds something other than numbers")
-        counts = RiderCounts.from_vector(self.population.model, np.asarray(numbers, dtype=float), trips)
+        if not isinstance(numbers, str) or len(numbers) > MAX_DOC_COUNTS * 12:
+            raise ValueError(f"counts is not base64 text of at most {MAX_DOC_COUNTS} float64 numbers")
+        try:
+            raw = base64.b64decode(numbers.encode("ascii"), validate=True)
+        except (ValueError, UnicodeEncodeError):
+            raise ValueError("counts is not base64 text") from None
+        if len(raw) % 8:
+            raise ValueError("counts is not a whole number of float64 values")
+        counts = RiderCounts.from_vector(self.population.model, np.frombuffer(raw, dtype="<f8"), trips)
         counts.check(self.population.model)
         compiled, _ = self._build(counts, float(strength))
         assert compiled is not None  # trips >= 1 and a finite strength: personalised
         return compiled
-
-
-def count_size(population: CompiledModel) -> int:
-    """Numbers in a rider's counts for ``population`` (the checkpoint document's length)."""
-    return sum(int(np.prod(s)) for s in count_shapes(population.model).values())
