@@ -19,8 +19,8 @@ store file in a temporary directory, the rider with 20 trips in it):
 * **trip start**: ``Timeline.insert`` of a trip's first event for the rider -- the store read
   (the counts cache emptied first), the posterior, the compile and the event itself -- against
   the same insert for a rider with no history (the population's model);
-* **trip end on the writer thread**: smoothing plus the SQLite transaction (``synchronous=FULL``:
-  fsynced), as ``TripWriter`` times it;
+* **trip end on the writer thread**: the SQLite transaction (``synchronous=FULL``: fsynced), as
+  ``TripWriter`` times it (the smoothing is the trip-end update above, on the executor);
 * **checkpoint**: ``json.dumps(timeline.state_dict())`` mid-trip on the rider's model (the fold
   carries what the model was built from) against a trip on the population model, and its size.
 
@@ -137,13 +137,14 @@ def node_context(cm: CompiledModel, history, rng: np.random.Generator, repeats: 
         for events in (10, 100):
             times = []
             for k in range(max(repeats // 10, 5)):
-                link.writer.submit(EndedTrip("alice", f"e{events}-{k}", cm, make_trip(rng, events)))
+                counts = smooth_trip(cm, make_trip(rng, events)).counts  # on the executor (the rows above)
+                link.writer.submit(EndedTrip("alice", f"e{events}-{k}", counts))
                 link.writer.drain(30.0)
                 times.append(link.writer.last_update_s * 1e3)
             med, p90 = float(np.median(times)), float(np.percentile(times, 90))
             print(
                 f"node trip end on the writer thread, {events:3d} events: median {med:7.3f} ms, p90 {p90:7.3f} ms "
-                f"(smoothing + fsynced SQLite transaction, {len(times)} trips)"
+                f"(the fsynced SQLite transaction, {len(times)} trips)"
             )
         assert link.writer.failed == 0, link.writer.last_error
         link.close()

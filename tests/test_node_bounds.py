@@ -269,6 +269,6 @@ def _duck(stamp):
     fake = Duck()
     fake.header, fake.header.stamp = Duck(), Duck()
     fake.header.stamp.sec, fake.header.stamp.nanosec = stamp
-    for name in ("kind", "action", "contributor", "trip_id", "other_id", "producer", "wellbeing", "trust"):
+    for name in ("kind", "action", "contributor", "trip_id", "rider_id", "other_id", "producer", "wellbeing", "trust"):
         setattr(fake, name, getattr(msg, name))
     return fake

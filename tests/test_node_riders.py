@@ -158,3 +158,27 @@ def test_kill_9_around_the_trip_end_write_loses_at_most_that_trip_and_never_corr
         node.stop(signal.SIGKILL)
     print(f"kill -9 rounds: {recorded} of 5 trip ends written before the kill")
     assert db.stat().st_mode & 0o777 == 0o600
+
+
+def test_a_riders_consecutive_trip_runs_on_the_trip_just_ended(model_files, node_factory, ros, tmp_path):
+    path, model = model_files[0]
+    db = tmp_path / "riders.db"
+    ns = unique_namespace("rc")
+    probe = TypedProbe(ros, ns)
+    try:
+        node_factory(ns, **node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1))
+        assert probe.connected()
+        for se in trip_events("t1", "alice"):
+            probe.send(se)
+        assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S)
+        probe.send(StampedEvent(time.time_ns(), RobotAction(0), "t2", producer="p", rider_id="alice"))
+        assert wait_until(lambda: probe.states[-1]["trip_id"] == "t2", WAIT_S)
+        personal = BeliefTracker(
+            CompiledModel.from_model(rider_model(model, offline_counts(CompiledModel.from_model(model)), 1.0))
+        )
+        personal.robot_action(0)
+        np.testing.assert_allclose(probe.states[-1]["p_wellbeing"], personal.belief.w, rtol=0, atol=1e-12)
+        diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
+        assert diag, "t1 is written once t2's first event is final"
+    finally:
+        probe.close()

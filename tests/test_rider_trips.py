@@ -199,3 +199,47 @@ def test_every_golden_bag_replays_to_its_golden_for_a_rider_with_no_history(scen
         rows.append(replay._replay_one(tl, tracker, n, item, (item.message.log_time - start) / 1e9).as_dict())
     link.close()
     assert rows_differ(rows, golden["rows"]) == []
+
+
+def test_consecutive_trips_of_a_rider_do_not_lag(population, tmp_path):
+    """The trip that directly follows the same rider's runs on that trip's counts already (the
+    store cannot have them yet: that trip is final only once the next one's first event is)."""
+    tl, link = timeline(population, tmp_path / "riders.db")
+    last = feed(tl, TRIP, S, "t1", "alice")
+    start = last + 50_000_000  # within the reorder window: t1 is not final
+    tl.insert(StampedEvent(start, RobotAction(0), "t2", producer="p", rider_id="alice"), start)
+    first = offline_counts(population, TRIP)
+    personal = BeliefTracker(CompiledModel.from_model(rider_model(population.model, first, 1.0)))
+    personal.robot_action(0)
+    assert link.writer.written == 0
+    np.testing.assert_allclose(tl.tracker.belief.wt, personal.belief.wt, rtol=0, atol=1e-15)
+    # t1 is written once final; the trip after t2 counts both
+    tl.advance(start + S)
+    assert link.writer.drain(10.0) and link.writer.written == 1
+    with RiderStore(tmp_path / "riders.db", readonly=True) as store:
+        assert_counts_equal(store.counts("alice", population.model), first)
+    link.close()
+
+
+def test_a_late_event_of_the_ending_trip_rebuilds_the_next_trips_model_as_in_order_arrival(population, tmp_path):
+    late = StampedEvent(S + 190 * 10_000_000, RiderReport(wellbeing=7.0), "t1", producer="p", rider_id="alice")
+    start = S + 200 * 10_000_000
+    opening = StampedEvent(start, RobotAction(0), "t2", producer="p", rider_id="alice")
+    results = []
+    for order in ("in order", "late"):
+        tl, link = timeline(population, tmp_path / f"{order}.db")
+        feed(tl, TRIP, S, "t1", "alice")
+        events = [late, opening] if order == "in order" else [opening, late]
+        for se in events:
+            tl.insert(se, start + 1)
+        results.append((tl.tracker.compiled.fingerprint, tl.tracker.belief.wt.copy()))
+        link.close()
+    assert results[0][0] == results[1][0] and np.array_equal(results[0][1], results[1][1])
+    without = CompiledModel.from_model(rider_model(population.model, offline_counts(population, TRIP), 1.0))
+    assert results[1][0] != without.fingerprint  # the late report is in t2's model
+
+
+def assert_counts_equal(got, want):
+    assert got is not None and got.trips == want.trips
+    for key, table in want.tables.items():
+        np.testing.assert_allclose(got.tables[key], table, rtol=0, atol=1e-12)

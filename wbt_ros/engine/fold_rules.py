@@ -18,13 +18,15 @@ from .tracker import BeliefTracker, EventRejected, Outcome
 
 
 class TripModels(Protocol):
-    """The model a trip runs on (the node's rider layer, ``wbt_ros/riders``); None = the population's.
+    """The model a trip runs on (the node's rider layer, ``wbt_ros/node/rider_path.py``): (its
+    compiled model or None = the population's, a JSON document of what it was built from).
 
-    ``model_for`` is called when a trip's first event is applied, and again for the same trip
-    when a rewind re-applies it: it must answer the same for the same (rider, trip).
-    ``rebuild`` turns the document ``model_for`` returned back into the model (a restart)."""
+    ``model_for(se, fold)`` is called when a trip's first event ``se`` is applied, with the
+    fold state before it (the ending trip's), and again whenever a rewind re-applies it: it
+    must answer as a function of the events before ``se``, never of when it is asked.
+    ``rebuild`` turns the document back into the model (a restart)."""
 
-    def model_for(self, rider_id: str, trip_id: str) -> tuple[CompiledModel | None, Any]: ...
+    def model_for(self, se: StampedEvent, fold: FoldState) -> tuple[CompiledModel | None, Any]: ...
 
     def rebuild(self, rider_id: str, doc: Any) -> CompiledModel: ...
 
@@ -38,7 +40,7 @@ def apply_event(
     if se.trip_id and se.trip_id != fold.trip_id:
         if se.trip_id in fold.ended_trips:
             raise EventRejected(f"trip {se.trip_id!r} already ended (trip {fold.trip_id!r} started since)")
-        compiled, doc = models.model_for(se.rider_id, se.trip_id) if models and se.rider_id else (None, None)
+        compiled, doc = models.model_for(se, fold) if models and se.rider_id else (None, None)
         tr.reset(compiled)
         fold = fold.next_trip(se.trip_id, se.rider_id, doc)
         changed_trip = True
@@ -46,7 +48,7 @@ def apply_event(
         fold = fold.copy()
         fold.rider_id = se.rider_id
         if models and se.rider_id:
-            compiled, fold.trip_model = models.model_for(se.rider_id, fold.trip_id)
+            compiled, fold.trip_model = models.model_for(se, fold)
             if compiled is not None:
                 tr.reset(compiled)  # nothing of this trip applied yet: its prior, on the rider's model
                 changed_trip = True

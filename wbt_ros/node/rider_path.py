@@ -34,6 +34,7 @@ from ..engine.checkpoint import one_line
 from ..engine.kernels import CompiledModel
 from ..engine.stamped_event import StampedEvent
 from ..riders.recording import TripRecording
+from ..riders.smoothing import smooth_trip
 from ..riders.store import RiderStore, RiderStoreError
 from ..riders.trip_models import CountsCache, RiderTripModels
 from ..riders.trip_writer import EndedTrip, TripWriter
@@ -82,9 +83,45 @@ class RiderLink:
         if self.models is None:
             return
         self.timeline = timeline
-        timeline.trip_models = self.models
+        timeline.trip_models = self
         timeline.commit_listener = self.on_commit
         timeline.rider_trip = self.recording
+
+    # -- the engine's TripModels --------------------------------------------------------------
+    def model_for(self, se: StampedEvent, fold: Any) -> tuple[CompiledModel | None, Any]:
+        """The model of the trip ``se`` starts (``fold``: the state before it)."""
+        assert self.models is not None
+        if se.trip_id and se.trip_id != fold.trip_id and fold.rider_id == se.rider_id:
+            return self.models.model_for(se.rider_id, se.trip_id, self._ending_trip(se, fold))
+        return self.models.model_for(se.rider_id, se.trip_id or fold.trip_id)
+
+    def rebuild(self, rider_id: str, doc: Any) -> CompiledModel:
+        assert self.models is not None
+        return self.models.rebuild(rider_id, doc)
+
+    def _ending_trip(self, se: StampedEvent, fold: Any) -> tuple[Any, CompiledModel, Any]:
+        """The same rider's trip that ends as ``se`` starts the next: (signature, its model, its
+        evidence) from its final events (the recording) and those still in the reorder window
+        before ``se`` -- exactly what the recording will hold once ``se`` is final."""
+        tl, rec = self.timeline, self.recording
+        compiled = tl.tracker.compiled  # the ending trip's (the tracker is at the state before se)
+        ending = TripRecording(fold.trip_id, fold.rider_id, compiled, self.report)
+        recorded = (
+            rec.replayed() if rec is not None and (rec.trip_id, rec.rider_id) == (fold.trip_id, fold.rider_id) else []
+        )
+        for event in recorded:
+            ending.apply(event)
+        keys = []
+        key = se.key()
+        entries = tl.entries
+        for i, entry in enumerate(entries):
+            if entry.key >= key:
+                break
+            after = entries[i + 1].before[1] if i + 1 < len(entries) else fold
+            if entry.rejection is None and (after.trip_id, after.rider_id) == (fold.trip_id, fold.rider_id):
+                ending.apply(entry.event.event)
+                keys.append(entry.key)
+        return (fold.trip_id, len(recorded), tuple(keys)), compiled, ending.trip()
 
     # -- recording --------------------------------------------------------------------------
     def on_commit(self, se: StampedEvent, fold: Any, compiled: CompiledModel) -> None:
@@ -102,8 +139,11 @@ class RiderLink:
         if rec is None or not rec.rider_id or self.writer is None:
             return
         trip = rec.trip()
-        if trip.steps:
-            self.writer.submit(EndedTrip(rec.rider_id, rec.trip_id, rec.compiled, trip))
+        if trip.steps and self.models is not None:
+            counts = smooth_trip(rec.compiled, trip).counts  # here: the next trips' models count it at once
+            seq = self.models.cache.add_pending(rec.rider_id, counts)
+            if not self.writer.submit(EndedTrip(rec.rider_id, rec.trip_id, counts, seq)) and seq is not None:
+                self.models.cache.written(rec.rider_id, seq, False)  # dropped: not in the store, not counted
 
     def end_trip_now(self, timeline: Any) -> None:
         """Before ``timeline.reset()``: every retained event is final now; the trip ends."""

@@ -120,3 +120,7 @@ class TripRecording:
             rec.apply(_event(item))
         rec.truncated = truncated
         return rec
+
+    def replayed(self) -> list[Any]:
+        """The engine events recorded, in order (to record them again, e.g. with more after them)."""
+        return [_event(item) for item in self.events]

@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import base64
 import math
+import queue
 import sqlite3
-import threading
 from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
@@ -30,7 +30,9 @@ import numpy as np
 from ..engine.kernels import CompiledModel
 from .counts import RiderCounts
 from .posterior import check_strength, rider_model
+from .smoothing import smooth_trip
 from .store import RiderStoreError
+from .trip import Trip
 
 #: Riders whose counts are kept in memory (about 9 kB each for the paper's model).
 CACHED_RIDERS = 256
@@ -42,55 +44,110 @@ MAX_DOC_COUNTS = 20_000
 
 
 class CountsCache:
-    """Riders' summed counts under one population model; ``load(rider)`` reads the store
-    (None: no history, or the store could not answer -- ``last_error`` says why)."""
+    """Riders' summed counts under one population model, as the store holds them plus the trips
+    ended in this process and not written yet; used on the executor thread only.
+
+    ``load(rider)`` reads the store (None: no history).  A trip end is :meth:`add_pending`
+    (after :meth:`get` made sure the rider's stored counts are cached, so a rider with pending
+    trips is never read from the store again, where a trip written meanwhile would count twice);
+    the writer thread reports each write through :meth:`written` (a thread-safe queue), taken
+    into account at the next :meth:`get`.  So the counts a trip starts from depend on which
+    trips had ended, never on how far the writer had got."""
 
     def __init__(self, load: Callable[[str], RiderCounts | None]) -> None:
         self._load = load
-        self._lock = threading.Lock()
         self._counts: OrderedDict[str, RiderCounts | None] = OrderedDict()
+        self._pending: dict[str, dict[int, RiderCounts]] = {}
+        self._done: queue.SimpleQueue[tuple[str, int, bool]] = queue.SimpleQueue()
+        self._seq = 0
         self.last_error = ""
 
-    def get(self, rider_id: str) -> RiderCounts | None:
-        with self._lock:
-            if rider_id in self._counts:
-                self._counts.move_to_end(rider_id)
-                return self._counts[rider_id]
+    def _drain(self) -> None:
+        while True:
+            try:
+                rider_id, seq, ok = self._done.get_nowait()
+            except queue.Empty:
+                return
+            trip = self._pending.get(rider_id, {}).pop(seq, None)
+            if not self._pending.get(rider_id):
+                self._pending.pop(rider_id, None)
+            if ok and trip is not None and rider_id in self._counts:
+                stored = self._counts[rider_id]
+                self._counts[rider_id] = trip if stored is None else stored.add(trip)  # as the store added it
+
+    def _stored(self, rider_id: str) -> tuple[bool, RiderCounts | None]:
+        """(known, the rider's stored counts)."""
+        self._drain()
+        if rider_id in self._counts:
+            self._counts.move_to_end(rider_id)
+            return True, self._counts[rider_id]
         try:
             counts = self._load(rider_id)
         except (RiderStoreError, ValueError, sqlite3.Error) as exc:  # e.g. locked beyond the busy timeout
             self.last_error = f"rider {rider_id}: counts not read ({exc}); this trip runs on the population model"
-            return None  # not cached: asked again at the rider's next trip
-        self.put(rider_id, counts)
+            return False, None  # not cached: asked again at the rider's next trip
+        self._counts[rider_id] = counts
+        for old in [r for r in self._counts if r not in self._pending][: max(len(self._counts) - CACHED_RIDERS, 0)]:
+            del self._counts[old]  # least recently used first; never a rider with trips pending
+        return True, counts
+
+    def get(self, rider_id: str) -> RiderCounts | None:
+        known, counts = self._stored(rider_id)
+        if not known:
+            return None
+        for trip in self._pending.get(rider_id, {}).values():
+            counts = trip if counts is None else counts.add(trip)
         return counts
 
-    def put(self, rider_id: str, counts: RiderCounts | None) -> None:
-        with self._lock:
-            self._counts[rider_id] = counts
-            self._counts.move_to_end(rider_id)
-            while len(self._counts) > CACHED_RIDERS:
-                self._counts.popitem(last=False)
+    def add_pending(self, rider_id: str, counts: RiderCounts) -> int | None:
+        """A trip ended: its counts count from now on (None: the store could not be read, so
+        the trip is written but only later trips after a restart see it)."""
+        known, _ = self._stored(rider_id)
+        if not known:
+            return None
+        self._seq += 1
+        self._pending.setdefault(rider_id, {})[self._seq] = counts
+        return self._seq
+
+    def written(self, rider_id: str, seq: int, ok: bool) -> None:
+        """From the writer thread: trip ``seq`` of ``rider_id`` was written (or failed)."""
+        self._done.put((rider_id, seq, ok))
 
 
 class RiderTripModels:
-    """``TripModels`` of the engine (``engine/fold_rules.py``) for one population model."""
+    """``TripModels`` of the engine (``engine/fold_rules.py``) for one population model.
+
+    ``model_for(rider, trip, previous)``: ``previous`` is the trip that ends as this one starts
+    when it is the same rider's -- (a signature, its model, its events so far) -- so its counts
+    (smoothed here) are in this trip's model although the store cannot have them yet: a rider's
+    consecutive trips do not lag.  The answer is pinned per (rider, trip) and signature: a rewind
+    that re-applies the trip's first event with the previous trip unchanged gets the same model;
+    a late event of the previous trip (a new signature) rebuilds it, as in-order arrival would."""
 
     def __init__(self, population: CompiledModel, strength: float, cache: CountsCache) -> None:
         check_strength(strength)
         self.population = population
         self.strength = strength
         self.cache = cache
-        self._pinned: OrderedDict[tuple[str, str], tuple[CompiledModel | None, Any]] = OrderedDict()
+        self._pinned: OrderedDict[tuple[str, str], tuple[Any, tuple[CompiledModel | None, Any]]] = OrderedDict()
         #: Wall time of the last compile (s), for the node's diagnostics and the benchmark.
         self.last_compile_s = 0.0
 
-    def model_for(self, rider_id: str, trip_id: str) -> tuple[CompiledModel | None, Any]:
+    def model_for(
+        self, rider_id: str, trip_id: str, previous: tuple[Any, CompiledModel, Trip] | None = None
+    ) -> tuple[CompiledModel | None, Any]:
         key = (rider_id, trip_id)
-        if key in self._pinned:
+        signature = None if previous is None else previous[0]
+        pinned = self._pinned.get(key)
+        if pinned is not None and pinned[0] == signature:
             self._pinned.move_to_end(key)
-            return self._pinned[key]
-        answer = self._build(self.cache.get(rider_id), self.strength)
-        self._pinned[key] = answer
+            return pinned[1]
+        counts = self.cache.get(rider_id)
+        if previous is not None and previous[2].steps:
+            ended = smooth_trip(previous[1], previous[2]).counts
+            counts = ended if counts is None else counts.add(ended)
+        answer = self._build(counts, self.strength)
+        self._pinned[key] = (signature, answer)
         while len(self._pinned) > PINNED_TRIPS:
             self._pinned.popitem(last=False)
         return answer

@@ -1,7 +1,7 @@
 """The trip-end write, on its own thread: the node's executor only enqueues.
 
-A trip that ended (its events final) is smoothed under the model it ran on and added to the
-rider's row in one SQLite transaction (``store.RiderStore.record_trip``: a kill -9 at any
+A trip that ended (its events final; smoothed under the model it ran on by the caller) is
+added to the rider's row in one SQLite transaction (``store.RiderStore.record_trip``: a kill -9 at any
 instant loses at most this trip's update and never corrupts the file).  The queue holds at
 most :data:`MAX_PENDING_TRIPS` trips: a trip ending while it is full is dropped and counted
 (the belief is untouched; that trip's evidence is lost), so neither memory nor the executor
@@ -17,12 +17,10 @@ import threading
 import time
 from dataclasses import dataclass
 
-from ..engine.kernels import CompiledModel
 from ..engine.text_bounds import bounded
 from ..model.model_file import WBTModel
-from .smoothing import smooth_trip
+from .counts import RiderCounts
 from .store import RiderStore
-from .trip import Trip
 from .trip_models import CountsCache
 
 #: Ended trips waiting for the writer; beyond, a trip end is dropped (counted).
@@ -31,10 +29,13 @@ MAX_PENDING_TRIPS = 16
 
 @dataclass(frozen=True)
 class EndedTrip:
+    """A trip's counts (smoothed on the executor, where they also enter the next trips' models)
+    and ``seq``, the cache's handle of them (None: not in the cache)."""
+
     rider_id: str
     trip_id: str
-    compiled: CompiledModel
-    trip: Trip
+    counts: RiderCounts
+    seq: int | None = None
 
 
 class TripWriter:
@@ -80,14 +81,14 @@ class TripWriter:
             try:
                 if store is None:
                     store = RiderStore(self.path)
-                counts = smooth_trip(job.compiled, job.trip).counts
-                if store.record_trip(job.rider_id, job.trip_id, counts, self.population):
-                    self.written += 1
-                else:
-                    self.repeated += 1
-                if self.cache is not None:
-                    self.cache.put(job.rider_id, store.counts(job.rider_id, self.population))
+                ok = store.record_trip(job.rider_id, job.trip_id, job.counts, self.population)
+                self.written += ok
+                self.repeated += not ok
+                if self.cache is not None and job.seq is not None:
+                    self.cache.written(job.rider_id, job.seq, ok)
             except Exception as exc:  # noqa: BLE001 -- the writer outlives any one trip
+                if self.cache is not None and job.seq is not None:
+                    self.cache.written(job.rider_id, job.seq, False)
                 self.failed += 1
                 self.last_error = bounded(
                     f"trip {job.trip_id!r} of rider {job.rider_id!r} not recorded: {exc.__class__.__name__}: {exc}"
