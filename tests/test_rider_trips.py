@@ -155,7 +155,7 @@ def test_a_checkpoint_mid_trip_restores_the_trips_model_and_recording_exactly(po
     # a restart: a new timeline and link on the same store, restored from the document
     tl2, link2 = timeline(population, db)
     tl2.load_state(doc)
-    assert link2.restore(tl2) == ""
+    assert link2.restore(tl2, True) == ""
     assert tl2.tracker.compiled.fingerprint == tl.tracker.compiled.fingerprint
     assert np.array_equal(tl2.tracker.belief.wt, tl.tracker.belief.wt)
     link.close()
@@ -243,3 +243,23 @@ def assert_counts_equal(got, want):
     assert got is not None and got.trips == want.trips
     for key, table in want.tables.items():
         np.testing.assert_allclose(got.tables[key], table, rtol=0, atol=1e-12)
+
+
+def test_a_checkpoint_taken_as_a_riders_next_trip_starts_restores_that_trips_model_exactly(population, tmp_path):
+    """The ending trip partly final (in the record), partly in the window, the next trip's first
+    event in the window: the restart re-applies it on a model counting the whole ending trip."""
+    tl, link = timeline(population, tmp_path / "riders.db")
+    feed(tl, TRIP[:4], S, "t1", "alice")
+    tl.advance(2 * S)  # the first half of t1 is final
+    feed(tl, TRIP[4:], 2 * S, "t1", "alice")
+    start = 2 * S + 100_000_000
+    tl.insert(StampedEvent(start, RobotAction(0), "t2", producer="p", rider_id="alice"), start)
+    doc = json.loads(json.dumps(tl.state_dict()))
+    assert doc["timeline"]["history"] and doc["timeline"]["rider_trip"]["events"]
+    tl2, link2 = timeline(population, tmp_path / "riders.db")
+    tl2.load_state(doc)
+    assert link2.restore(tl2, True) == ""
+    assert tl2.tracker.compiled.fingerprint == tl.tracker.compiled.fingerprint != population.fingerprint
+    assert np.array_equal(tl2.tracker.belief.wt, tl.tracker.belief.wt)
+    link.close()
+    link2.close()

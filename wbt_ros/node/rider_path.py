@@ -64,6 +64,7 @@ class RiderLink:
         self.reader: RiderStore | None = None
         self.recording: TripRecording | None = None
         self.timeline: Any = None
+        self.restore_line = ""
         if self.path:
             self._open(population)
 
@@ -103,6 +104,7 @@ class RiderLink:
         """The same rider's trip that ends as ``se`` starts the next: (signature, its model, its
         evidence) from its final events (the recording) and those still in the reorder window
         before ``se`` -- exactly what the recording will hold once ``se`` is final."""
+        self._take_restored()  # restoring a checkpoint: its record is needed before its history is re-applied
         tl, rec = self.timeline, self.recording
         compiled = tl.tracker.compiled  # the ending trip's (the tracker is at the state before se)
         ending = TripRecording(fold.trip_id, fold.rider_id, compiled, self.report)
@@ -153,20 +155,31 @@ class RiderLink:
         self._finish()
         timeline.rider_trip = None
 
-    def restore(self, timeline: Any) -> str:
-        """After the checkpoint was restored: continue its trip's recording ('' or one line)."""
-        restored, timeline.restored_rider_trip = timeline.restored_rider_trip, None
-        if self.models is None or restored is None or restored[0] is None:
+    def restore(self, timeline: Any, restored: bool) -> str:
+        """After the checkpoint was read (``restored``: and accepted): continue its trip's
+        recording; '' or one line to log."""
+        if not restored:  # quarantined or none: what a half-read checkpoint left is dropped
+            timeline.restored_rider_trip, self.recording, self.restore_line = None, None, ""
+            timeline.rider_trip = None
             return ""
+        self._take_restored()
+        line, self.restore_line = self.restore_line, ""
+        return line
+
+    def _take_restored(self) -> None:
+        tl = self.timeline
+        restored, tl.restored_rider_trip = tl.restored_rider_trip, None
+        if self.models is None or restored is None or restored[0] is None:
+            return
         doc, trip_id, rider_id, compiled = restored
         try:
             self.recording = TripRecording.from_dict(doc, trip_id, rider_id or "", compiled, self.report)
         except Exception as exc:  # noqa: BLE001 -- a bad record loses this trip's update, not the belief
             self.recording = None
-            return f"rider store: the checkpoint's trip record is unusable ({one_line(exc)}); this trip is not recorded"
-        finally:
-            timeline.rider_trip = self.recording
-        return ""
+            self.restore_line = (
+                f"rider store: the checkpoint's trip record is unusable ({one_line(exc)}); this trip is not recorded"
+            )
+        tl.rider_trip = self.recording
 
     def status(self) -> dict[str, Any]:
         if self.writer is None or self.models is None:
@@ -202,7 +215,7 @@ def start(node: Any, values: dict[str, Any], timeline: Any) -> None:
 
 def restored(node: Any, timeline: Any) -> None:
     """After the checkpoint was restored."""
-    line = node._riders.restore(timeline)
+    line = node._riders.restore(timeline, node.store.restored_from is not None)
     if line:
         node.get_logger().warning(line)
 
