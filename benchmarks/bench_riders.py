@@ -106,10 +106,8 @@ def node_context(cm: CompiledModel, history, rng: np.random.Generator, repeats: 
     with tempfile.TemporaryDirectory() as tmp:
         db = Path(tmp) / "riders.db"
         with RiderStore(db) as store:
-            for k in range(history.trips):  # the same total, written the way trip ends write it
-                share = history if k == 0 else None
-                if share is not None:
-                    store.record_trip("alice", f"h{k}", history, cm.model)
+            for rider in ("alice", "alma"):  # two riders with 20 trips of history each
+                store.record_trip(rider, "h", history, cm.model)
         tl = Timeline(BeliefTracker(cm), 0.25)
         link = RiderLink(
             {"rider_id": "", "rider_store": str(db), "rider_strength": 1.0}, cm, tl.tracker.report_likelihood
@@ -123,9 +121,27 @@ def node_context(cm: CompiledModel, history, rng: np.random.Generator, repeats: 
             link.models.cache._counts.clear()  # a rider's first trip since start-up: the store is read
             tl.insert(StampedEvent(stamp[0], RobotAction(1), f"t{stamp[0]}", producer="p", rider_id=rider), stamp[0])
 
-        for rider, label in (("alice", "rider with history "), ("nobody", "rider without history")):
-            med, p90 = timed(lambda rider=rider: start(rider), repeats)
+        turn = [0]
+
+        def riders(with_history: bool) -> str:  # alternating / fresh: no trip directly follows the same rider's
+            turn[0] += 1
+            return ("alice", "alma")[turn[0] % 2] if with_history else f"new{turn[0]}"
+
+        for history_, label in ((True, "rider with history "), (False, "rider without history")):
+            med, p90 = timed(lambda h=history_: start(riders(h)), repeats)
             print(f"node trip start, {label}: median {med:7.3f} ms, p90 {p90:7.3f} ms (insert of its first event)")
+        times = []  # a trip directly after the same rider's 10-event trip (still in the window): its counts too
+        for _ in range(repeats):
+            start("alice")
+            for k in range(10):
+                tl.insert(StampedEvent(stamp[0] + k + 1, RobotAction(k % 2), producer="p"), stamp[0] + k + 1)
+            began = time.perf_counter()
+            start("alice")
+            times.append((time.perf_counter() - began) * 1e3)
+        print(
+            f"node trip start, directly after the same rider's 10-event trip: median {np.median(times):7.3f} ms, "
+            f"p90 {np.percentile(times, 90):7.3f} ms (its counts smoothed in)"
+        )
         for rider, label in (("alice", "rider's model"), ("nobody", "population model")):
             start(rider)
             for k in range(4):

@@ -12,7 +12,8 @@ a restart, without reading the store.
 The rider's counts come from :class:`CountsCache` (riders seen recently, at most
 :data:`CACHED_RIDERS`): read from the store once (on the caller's thread, with a short busy
 timeout: a store locked by a write gives the population model for that trip, never a wait),
-then kept current by the trip-end writer (:meth:`CountsCache.put`, any thread).
+plus the trips ended in this process that the writer has not reported yet; and, for a trip
+that directly follows the same rider's, that trip's own evidence (``previous``).
 """
 
 from __future__ import annotations
