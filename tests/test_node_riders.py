@@ -182,3 +182,48 @@ def test_a_riders_consecutive_trip_runs_on_the_trip_just_ended(model_files, node
         assert diag, "t1 is written once t2's first event is final"
     finally:
         probe.close()
+
+
+def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(
+    model_files, process_factory, ros, tmp_path
+):
+    path, model = model_files[0]
+    db, state = tmp_path / "riders.db", tmp_path / "belief.json"
+    population = CompiledModel.from_model(model)
+    with RiderStore(db) as store:  # alice has ridden once already
+        store.record_trip("alice", "t0", offline_counts(population), model)
+    ns = unique_namespace("rr")
+    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
+
+    def run(part, applied):
+        node = process_factory(ns, **params)
+        probe = TypedProbe(ros, ns)
+        assert probe.connected(), node.log()
+        t = time.time_ns()  # stamped as they are sent
+        for k, ev in enumerate(part):
+            probe.send(StampedEvent(t + k * MS, ev, "t1", producer="p", rider_id="alice"))
+        ok = wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == applied, WAIT_S)
+        return node, probe, ok
+
+    first, probe1, ok = run(TRIP[:4], 1)
+    try:
+        assert ok, first.log()
+        time.sleep(0.3)  # the first events are final: in the checkpoint's base and trip record
+        first.kill9()
+    finally:
+        probe1.close()
+    second, probe2, ok = run(TRIP[4:], 3)
+    try:
+        assert ok, second.log()
+        assert "restored belief from" in second.log()
+        personal = BeliefTracker(CompiledModel.from_model(rider_model(model, store_counts(db, model), 1.0)))
+        crowd = BeliefTracker(population)
+        for event in TRIP:
+            personal.apply(event)
+            crowd.apply(event)
+        got = np.asarray(probe2.states[-1]["p_wellbeing"])
+        np.testing.assert_allclose(got, personal.belief.w, rtol=0, atol=1e-12)
+        assert np.abs(got - crowd.belief.w).max() > 1e-6  # on alice's model, not the population's
+    finally:
+        probe2.close()
+        second.stop(signal.SIGINT)

@@ -158,6 +158,8 @@ class RiderLink:
     def restore(self, timeline: Any, restored: bool) -> str:
         """After the checkpoint was read (``restored``: and accepted): continue its trip's
         recording; '' or one line to log."""
+        if self.models is None:  # rider_store off: nothing was attached, nothing to continue
+            return ""
         if not restored:  # quarantined or none: what a half-read checkpoint left is dropped
             timeline.restored_rider_trip, self.recording, self.restore_line = None, None, ""
             timeline.rider_trip = None
