@@ -26,23 +26,15 @@ from ros_fixtures import (  # noqa: E402,F401
     wait_until,
 )
 from test_node_typed import TypedProbe, int_value  # noqa: E402
+from test_rider_trips import TRIP  # noqa: E402
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
-from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction  # noqa: E402
+from wbt_ros.engine.events import RobotAction  # noqa: E402
 from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
 from wbt_ros.riders import rider_model, smooth_trip  # noqa: E402
 from wbt_ros.riders.session import TripRecorder  # noqa: E402
 from wbt_ros.riders.store import RiderStore  # noqa: E402
 
 MS = 1_000_000
-TRIP = [
-    RobotAction(1),
-    RiderReport(wellbeing=2.0, trust=6.0),
-    Contributor("scooter"),
-    RiderIntention(1),
-    ScooterAction(0),
-    RiderReport(wellbeing=1.0, trust=7.0),
-    RobotAction(0),
-]
 
 
 def trip_events(trip_id: str, rider_id: str) -> list[StampedEvent]:
@@ -72,10 +64,9 @@ def assert_counts_close(got, want):
         np.testing.assert_allclose(got.tables[key], table, rtol=0, atol=1e-12)
 
 
-def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, node_factory, ros, tmp_path):
-    path, model = model_files[0]
-    db = tmp_path / "riders.db"
-    ns = unique_namespace("rd")
+def alice_rode_once(model_files, node_factory, ros, db, prefix):
+    """A node with the rider store ``db`` and a probe; alice's trip t1 sent and applied."""
+    ns = unique_namespace(prefix)
     probe = TypedProbe(ros, ns)
     try:
         node_factory(ns, **node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1))
@@ -83,6 +74,17 @@ def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, no
         for se in trip_events("t1", "alice"):
             probe.send(se)
         assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S)
+    except BaseException:
+        probe.close()
+        raise
+    return probe
+
+
+def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, node_factory, ros, tmp_path):
+    path, model = model_files[0]
+    db = tmp_path / "riders.db"
+    probe = alice_rode_once(model_files, node_factory, ros, db, "rd")
+    try:
         probe.send(StampedEvent(time.time_ns(), RobotAction(1), "t2", producer="p", rider_id="bob"))
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
         assert diag and diag["values"]["rider_write_failures"] == "0", (
@@ -163,14 +165,8 @@ def test_kill_9_around_the_trip_end_write_loses_at_most_that_trip_and_never_corr
 def test_a_riders_consecutive_trip_runs_on_the_trip_just_ended(model_files, node_factory, ros, tmp_path):
     path, model = model_files[0]
     db = tmp_path / "riders.db"
-    ns = unique_namespace("rc")
-    probe = TypedProbe(ros, ns)
+    probe = alice_rode_once(model_files, node_factory, ros, db, "rc")
     try:
-        node_factory(ns, **node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1))
-        assert probe.connected()
-        for se in trip_events("t1", "alice"):
-            probe.send(se)
-        assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S)
         probe.send(StampedEvent(time.time_ns(), RobotAction(0), "t2", producer="p", rider_id="alice"))
         assert wait_until(lambda: probe.states[-1]["trip_id"] == "t2", WAIT_S)
         personal = BeliefTracker(
