@@ -20,6 +20,7 @@ from ros_fixtures import (  # noqa: E402,F401
     model_files,
     node_factory,
     node_test_params,
+    probe_factory,
     process_factory,
     ros,
     unique_namespace,
@@ -27,6 +28,7 @@ from ros_fixtures import (  # noqa: E402,F401
 )
 from test_node_typed import TypedProbe, int_value  # noqa: E402
 from test_rider_trips import TRIP  # noqa: E402
+from wbt_ros import contract  # noqa: E402
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
 from wbt_ros.engine.events import RobotAction  # noqa: E402
 from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
@@ -223,3 +225,30 @@ def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(
     finally:
         probe2.close()
         second.stop(signal.SIGINT)
+
+
+def test_reset_ends_a_std_msgs_riders_trip_and_a_new_model_file_keeps_riders_on(
+    model_files, node_factory, probe_factory, tmp_path
+):
+    """std_msgs inputs are the rider_id parameter's; ~/reset ends the trip (written at once);
+    after a model_file change the rider layer serves the new model (its own rows)."""
+    (path0, model0), (path1, model1) = model_files
+    db = tmp_path / "riders.db"
+    ns = unique_namespace("rs")
+    probe = probe_factory(ns)
+    node_factory(ns, **node_test_params(model_files, rider_store=str(db), rider_id="dora"))
+    assert probe.connected()
+    for model, path in ((model0, None), (model1, path1)):
+        if path is not None:
+            assert probe.set_parameters(model_file=str(path))[0].successful
+        probe.send(contract.ROBOT_ACTION, "yield")
+        probe.send(contract.ROBOT_ACTION, "unyield")
+        assert probe.wait_diagnostics(lambda d: d["values"]["interaction_events"] == "2")
+        assert probe.reset().success
+        assert probe.wait_diagnostics(lambda d: d["values"].get("rider_trips_recorded") == "1")
+        recorder = TripRecorder()
+        for event in (RobotAction(1), RobotAction(0)):
+            recorder.apply(event)
+        want = smooth_trip(CompiledModel.from_model(model), recorder.trip()).counts
+        with RiderStore(db, readonly=True) as store:
+            assert_counts_close(store.counts("dora", model), want)
