@@ -15,6 +15,8 @@ import pytest
 
 pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
 
+from lifecycle_msgs.msg import Transition  # noqa: E402
+
 from ros_fixtures import (  # noqa: E402,F401
     WAIT_S,
     model_files,
@@ -26,6 +28,7 @@ from ros_fixtures import (  # noqa: E402,F401
     unique_namespace,
     wait_until,
 )
+from test_node_lifecycle import managed  # noqa: E402,F401
 from test_node_typed import TypedProbe, int_value  # noqa: E402
 from test_rider_trips import TRIP  # noqa: E402
 from wbt_ros import contract  # noqa: E402
@@ -52,12 +55,12 @@ def offline_counts(compiled: CompiledModel):
     return smooth_trip(compiled, recorder.trip()).counts
 
 
-def store_counts(path, model):
+def store_counts(path, model, rider="alice"):
     if not path.exists():
         return None
     with RiderStore(path, readonly=True) as store:
         assert store.integrity() == "ok"
-        return store.counts("alice", model)
+        return store.counts(rider, model)
 
 
 def assert_counts_close(got, want):
@@ -252,3 +255,20 @@ def test_reset_ends_a_std_msgs_riders_trip_and_a_new_model_file_keeps_riders_on(
         want = smooth_trip(CompiledModel.from_model(model), recorder.trip()).counts
         with RiderStore(db, readonly=True) as store:
             assert_counts_close(store.counts("dora", model), want)
+
+
+def test_the_managed_node_records_a_riders_trip_and_reopens_the_store_after_cleanup(managed, tmp_path):
+    db = tmp_path / "riders.db"
+    node, manager, probe, _ = managed(rider_store=db, rider_id="dora")
+    for cycle in (1, 2):
+        assert manager.transition(Transition.TRANSITION_CONFIGURE)
+        assert manager.transition(Transition.TRANSITION_ACTIVATE)
+        assert probe.connected()
+        probe.send(contract.ROBOT_ACTION, "yield")
+        assert probe.wait_diagnostics(lambda d: d["values"].get("interaction_events") == "1")
+        assert probe.reset().success
+        model = node.tracker.population.model
+        counts = wait_until(lambda c=cycle, m=model: getattr(store_counts(db, m, "dora"), "trips", 0) == c, WAIT_S)
+        assert counts, (cycle, store_counts(db, model, "dora"))
+        assert manager.transition(Transition.TRANSITION_DEACTIVATE)
+        assert manager.transition(Transition.TRANSITION_CLEANUP)  # the writer is stopped, the store closed
