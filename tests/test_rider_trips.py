@@ -263,3 +263,35 @@ def test_a_checkpoint_taken_as_a_riders_next_trip_starts_restores_that_trips_mod
     assert np.array_equal(tl2.tracker.belief.wt, tl.tracker.belief.wt)
     link.close()
     link2.close()
+
+
+def test_a_batch_of_rider_events_out_of_order_gives_the_one_by_one_result(population, tmp_path):
+    """insert_batch puts its rewinds off: the trip models and the trip records are still the
+    in-order ones (consecutive trips of alice, the second's first event before a late one of the first)."""
+    t1 = [StampedEvent(S + k * 10_000_000, ev, "t1", producer="p", rider_id="alice") for k, ev in enumerate(TRIP)]
+    t2 = [
+        StampedEvent(S + 100_000_000 + k * 10_000_000, ev, "t2", producer="p", rider_id="alice")
+        for k, ev in enumerate(TRIP)
+    ]
+    now = S + 200_000_000
+    arrival = [t1[0], t1[1], t2[0], t1[2], t1[3], t1[4], t2[1], t1[5], t1[6]] + t2[2:]
+    results = []
+    for batched in (False, True):
+        tl, link = timeline(population, tmp_path / f"b{batched}.db")
+        if batched:
+            tl.insert_batch([(se, now) for se in arrival])
+        else:
+            for se in sorted(arrival, key=StampedEvent.key):
+                tl.insert(se, now)
+        tl.advance(now + S)
+        belief = tl.tracker.belief.wt.copy()  # the end of t2, on the model counting t1
+        tl.insert(StampedEvent(now + 2 * S, RobotAction(1), "t3", producer="p", rider_id="bob"), now + 2 * S)
+        tl.advance(now + 3 * S)
+        assert link.writer.drain(10.0) and link.writer.written == 2, link.writer.last_error
+        with RiderStore(tmp_path / f"b{batched}.db", readonly=True) as store:
+            results.append((belief, store.counts("alice", population.model)))
+        link.close()
+    (wt0, c0), (wt1, c1) = results
+    assert np.array_equal(wt0, wt1) and c0.trips == c1.trips == 2
+    for key in c0.tables:
+        assert np.array_equal(c0.tables[key], c1.tables[key])
