@@ -8,22 +8,52 @@ undone, the fold state returned is discarded).
 
 from __future__ import annotations
 
+from typing import Any, Protocol
+
 from .events import Contributor, DecisionTimeout, RobotAction, ScooterAction
 from .fold_state import FoldState
+from .kernels import CompiledModel
 from .stamped_event import StampedEvent
 from .tracker import BeliefTracker, EventRejected, Outcome
 
 
-def apply_event(tr: BeliefTracker, fold: FoldState, se: StampedEvent, max_agents: int) -> tuple[FoldState, Outcome]:
+class TripModels(Protocol):
+    """The model a trip runs on (the node's rider layer, ``wbt_ros/node/rider_path.py``): (its
+    compiled model or None = the population's, a JSON document of what it was built from).
+
+    ``model_for(se, fold)`` is called when a trip's first event ``se`` is applied, with the
+    fold state before it (the ending trip's), and again whenever a rewind re-applies it: it
+    must answer as a function of the events before ``se``, never of when it is asked.
+    ``rebuild`` turns the document back into the model (a restart)."""
+
+    def model_for(self, se: StampedEvent, fold: FoldState) -> tuple[CompiledModel | None, Any]: ...
+
+    def rebuild(self, rider_id: str, doc: Any) -> CompiledModel: ...
+
+
+def apply_event(
+    tr: BeliefTracker, fold: FoldState, se: StampedEvent, max_agents: int, models: TripModels | None = None
+) -> tuple[FoldState, Outcome]:
     """(the fold state after ``se``, what it did); EventRejected if it does not fit."""
     e = se.event
     changed_trip = False
     if se.trip_id and se.trip_id != fold.trip_id:
         if se.trip_id in fold.ended_trips:
             raise EventRejected(f"trip {se.trip_id!r} already ended (trip {fold.trip_id!r} started since)")
-        tr.reset()
-        fold = fold.next_trip(se.trip_id)
+        compiled, doc = models.model_for(se, fold) if models and se.rider_id else (None, None)
+        tr.reset(compiled)
+        fold = fold.next_trip(se.trip_id, se.rider_id, doc)
         changed_trip = True
+    elif fold.rider_id is None:  # the first event of a trip with no id yet (start-up, ~/reset) fixes its rider
+        fold = fold.copy()
+        fold.rider_id = se.rider_id
+        if models and se.rider_id:
+            compiled, fold.trip_model = models.model_for(se, fold)
+            if compiled is not None:
+                tr.reset(compiled)  # nothing of this trip applied yet: its prior, on the rider's model
+                changed_trip = True
+    elif se.rider_id and fold.rider_id and se.rider_id != fold.rider_id:
+        raise EventRejected(f"names rider {se.rider_id!r} in trip {fold.trip_id!r} of rider {fold.rider_id!r}")
     elif isinstance(e, (DecisionTimeout, Contributor, RobotAction, ScooterAction)):
         fold = fold.copy()  # these change it; never mutate a stored snapshot's
     if isinstance(e, DecisionTimeout):

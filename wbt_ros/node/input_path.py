@@ -37,6 +37,7 @@ from ..engine.text_bounds import bounded
 from ..engine.timeline import InsertResult, StampedEvent
 from ..engine.timeline_batch import MAX_BATCH_INPUTS
 from ..engine.tracker import BeliefTracker, EventRejected
+from . import rider_path
 
 #: Inputs waiting for the next wake-up, at most; beyond, an input is rejected with QUEUE_FULL.
 MAX_PENDING_INPUTS = 4096
@@ -146,7 +147,7 @@ class InputPath:
             self._reject(topic, f"{shown}: {problem}")
             return
         self._enqueue(
-            StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer, f"{topic}\0{shown}"),
+            StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer, f"{topic}\0{shown}", se.rider_id),
             now,
             topic,
             shown,
@@ -177,7 +178,7 @@ class InputPath:
             self.counters.queue_full += 1
             self._reject(topic, f"{shown}: {QUEUE_FULL} ({MAX_PENDING_INPUTS} inputs waiting)")
             return
-        self._pending.append((se, now, topic, shown))
+        self._pending.append((rider_path.with_rider(self, se), now, topic, shown))  # rider_id parameter if none
         if not self._wake_armed:
             self._arm_wake()
 

@@ -16,6 +16,7 @@ from msg_adapters import typed
 from msg_adapters.diagnostics import diagnostic_array_msg
 
 from ..durable.timeline_log import advance_record
+from . import rider_path
 from .diagnostics import health
 from .input_path import clock_problem
 
@@ -151,6 +152,7 @@ class OutputPath:
             # the journal's counts are in this one value: the key set of /diagnostics is part
             # of the golden bag outputs (tests/test_bags_node_outputs.py)
             "checkpoint": self.store.describe(),
+            **rider_path.status(self),  # nothing when rider_store is empty
         }
 
     def _clock_label(self) -> str:

@@ -1,0 +1,274 @@
+"""Riders on a real node (rclpy, typed and std_msgs topics) with a real rider store file: a
+rider's second trip runs on the posterior of the first trip's evidence, kill -9 around the
+trip-end write loses at most that trip and never corrupts the store, and the rider_id
+parameter names the rider of std_msgs inputs.  Expected numbers come from wbt_ros/riders and
+the engine computed here, never from the node."""
+
+from __future__ import annotations
+
+import random
+import signal
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
+
+from lifecycle_msgs.msg import Transition  # noqa: E402
+
+from ros_fixtures import (  # noqa: E402,F401
+    WAIT_S,
+    model_files,
+    node_factory,
+    node_test_params,
+    probe_factory,
+    process_factory,
+    ros,
+    unique_namespace,
+    wait_until,
+)
+from test_node_lifecycle import managed  # noqa: E402,F401
+from test_node_typed import TypedProbe, int_value  # noqa: E402
+from test_rider_trips import TRIP  # noqa: E402
+from wbt_ros import contract  # noqa: E402
+from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
+from wbt_ros.engine.events import RobotAction  # noqa: E402
+from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
+from wbt_ros.riders import rider_model, smooth_trip  # noqa: E402
+from wbt_ros.riders.session import TripRecorder  # noqa: E402
+from wbt_ros.riders.store import RiderStore  # noqa: E402
+
+MS = 1_000_000
+
+
+def trip_events(trip_id: str, rider_id: str) -> list[StampedEvent]:
+    t = time.time_ns()
+    return [StampedEvent(t + k * MS, ev, trip_id, producer="p", rider_id=rider_id) for k, ev in enumerate(TRIP)]
+
+
+def offline_counts(compiled: CompiledModel):
+    """The trip's expected counts, smoothed under ``compiled`` (the model it ran on)."""
+    recorder = TripRecorder()
+    for event in TRIP:
+        recorder.apply(event)
+    return smooth_trip(compiled, recorder.trip()).counts
+
+
+def store_counts(path, model, rider="alice"):
+    if not path.exists():
+        return None
+    with RiderStore(path, readonly=True) as store:
+        assert store.integrity() == "ok"
+        return store.counts(rider, model)
+
+
+def assert_counts_close(got, want):
+    assert got is not None and got.trips == want.trips
+    for key, table in want.tables.items():
+        np.testing.assert_allclose(got.tables[key], table, rtol=0, atol=1e-12)
+
+
+def alice_rode_once(model_files, node_factory, ros, db, prefix):
+    """A node with the rider store ``db`` and a probe; alice's trip t1 sent and applied."""
+    ns = unique_namespace(prefix)
+    probe = TypedProbe(ros, ns)
+    try:
+        node_factory(ns, **node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1))
+        assert probe.connected()
+        for se in trip_events("t1", "alice"):
+            probe.send(se)
+        assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S)
+    except BaseException:
+        probe.close()
+        raise
+    return probe
+
+
+def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, node_factory, ros, tmp_path):
+    path, model = model_files[0]
+    db = tmp_path / "riders.db"
+    probe = alice_rode_once(model_files, node_factory, ros, db, "rd")
+    try:
+        probe.send(StampedEvent(time.time_ns(), RobotAction(1), "t2", producer="p", rider_id="bob"))
+        diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
+        assert diag and diag["values"]["rider_write_failures"] == "0", (
+            str(probe.diags[-1]["values"]) if probe.diags else None
+        )
+        population = CompiledModel.from_model(model)
+        counts = store_counts(db, model)
+        assert_counts_close(counts, offline_counts(population))
+        probe.send(StampedEvent(time.time_ns(), RobotAction(0), "t3", producer="p", rider_id="alice"))
+        assert wait_until(lambda: probe.states[-1]["trip_id"] == "t3", WAIT_S)
+        personal = BeliefTracker(CompiledModel.from_model(rider_model(model, counts, 1.0)))
+        crowd = BeliefTracker(population)
+        personal.robot_action(0)
+        crowd.robot_action(0)
+        got = np.asarray(probe.states[-1]["p_wellbeing"])
+        np.testing.assert_allclose(got, personal.belief.w, rtol=0, atol=1e-12)
+        assert np.abs(got - crowd.belief.w).max() > 1e-6  # the first trip's evidence moved it
+        diag = probe.diagnostics_where(lambda d: d["values"]["model_fingerprint"] == personal.compiled.fingerprint)
+        assert diag, "diagnostics name the rider's model while the trip runs on it"
+    finally:
+        probe.close()
+
+
+def test_the_rider_id_parameter_names_the_rider_of_std_msgs_inputs(model_files, node_factory, ros, tmp_path):
+    db = tmp_path / "riders.db"
+    ns = unique_namespace("rp")
+    probe = TypedProbe(ros, ns)
+    try:
+        node = node_factory(ns, **node_test_params(model_files, rider_store=str(db), rider_id="dora"))
+        assert probe.connected()
+        probe.send(StampedEvent(time.time_ns(), RobotAction(1), producer="p"))  # names none: dora's
+        assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 1, WAIT_S)
+        assert node.timeline.fold.rider_id == "dora"
+        probe.send(StampedEvent(time.time_ns(), RobotAction(1), producer="p", rider_id="eve"))
+        diag = probe.diagnostics_where(lambda d: "names rider 'eve'" in d["values"]["last_rejection"])
+        assert diag and int_value(diag, "interaction_events") == 1
+    finally:
+        probe.close()
+
+
+def test_kill_9_around_the_trip_end_write_loses_at_most_that_trip_and_never_corrupts_the_store(
+    model_files, process_factory, ros, tmp_path
+):
+    path, model = model_files[0]
+    db = tmp_path / "riders.db"
+    rng = random.Random(7)
+    expected = None  # alice's counts as the store should hold them
+    recorded = 0
+    for round_ in range(5):
+        ns = unique_namespace("rk")
+        node = process_factory(ns, model_file=path, rider_store=db, reorder_window_s=0.1, diagnostics_period_s=0.1)
+        probe = TypedProbe(ros, ns)
+        try:
+            assert probe.connected(), node.log()
+            for se in trip_events(f"a{round_}", "alice"):
+                probe.send(se)
+            assert wait_until(lambda p=probe: p.states and p.states[-1]["events_applied"] == 3, WAIT_S), node.log()
+            probe.send(StampedEvent(time.time_ns(), RobotAction(1), f"b{round_}", producer="p", rider_id="bob"))
+            time.sleep(rng.uniform(0.05, 0.35))  # the write starts about 0.1-0.15 s after bob's event
+            node.kill9()
+        finally:
+            probe.close()
+        trip_model = CompiledModel.from_model(rider_model(model, expected, 1.0))  # alice's model this trip
+        this_trip = offline_counts(trip_model)
+        got = store_counts(db, model)
+        if got is not None and got.trips == recorded + 1:
+            expected = this_trip if expected is None else expected.add(this_trip)
+            recorded += 1
+        if expected is None:
+            assert got is None
+        else:
+            assert_counts_close(got, expected)
+        node.stop(signal.SIGKILL)
+    print(f"kill -9 rounds: {recorded} of 5 trip ends written before the kill")
+    assert db.stat().st_mode & 0o777 == 0o600
+
+
+def test_a_riders_consecutive_trip_runs_on_the_trip_just_ended(model_files, node_factory, ros, tmp_path):
+    path, model = model_files[0]
+    db = tmp_path / "riders.db"
+    probe = alice_rode_once(model_files, node_factory, ros, db, "rc")
+    try:
+        probe.send(StampedEvent(time.time_ns(), RobotAction(0), "t2", producer="p", rider_id="alice"))
+        assert wait_until(lambda: probe.states[-1]["trip_id"] == "t2", WAIT_S)
+        personal = BeliefTracker(
+            CompiledModel.from_model(rider_model(model, offline_counts(CompiledModel.from_model(model)), 1.0))
+        )
+        personal.robot_action(0)
+        np.testing.assert_allclose(probe.states[-1]["p_wellbeing"], personal.belief.w, rtol=0, atol=1e-12)
+        diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
+        assert diag, "t1 is written once t2's first event is final"
+    finally:
+        probe.close()
+
+
+def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(
+    model_files, process_factory, ros, tmp_path
+):
+    path, model = model_files[0]
+    db, state = tmp_path / "riders.db", tmp_path / "belief.json"
+    population = CompiledModel.from_model(model)
+    with RiderStore(db) as store:  # alice has ridden once already
+        store.record_trip("alice", "t0", offline_counts(population), model)
+    ns = unique_namespace("rr")
+    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
+
+    def run(part, applied):
+        node = process_factory(ns, **params)
+        probe = TypedProbe(ros, ns)
+        assert probe.connected(), node.log()
+        t = time.time_ns()  # stamped as they are sent
+        for k, ev in enumerate(part):
+            probe.send(StampedEvent(t + k * MS, ev, "t1", producer="p", rider_id="alice"))
+        ok = wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == applied, WAIT_S)
+        return node, probe, ok
+
+    first, probe1, ok = run(TRIP[:4], 1)
+    try:
+        assert ok, first.log()
+        time.sleep(0.3)  # the first events are final: in the checkpoint's base and trip record
+        first.kill9()
+    finally:
+        probe1.close()
+    second, probe2, ok = run(TRIP[4:], 3)
+    try:
+        assert ok, second.log()
+        assert "restored belief from" in second.log()
+        personal = BeliefTracker(CompiledModel.from_model(rider_model(model, store_counts(db, model), 1.0)))
+        crowd = BeliefTracker(population)
+        for event in TRIP:
+            personal.apply(event)
+            crowd.apply(event)
+        got = np.asarray(probe2.states[-1]["p_wellbeing"])
+        np.testing.assert_allclose(got, personal.belief.w, rtol=0, atol=1e-12)
+        assert np.abs(got - crowd.belief.w).max() > 1e-6  # on alice's model, not the population's
+    finally:
+        probe2.close()
+        second.stop(signal.SIGINT)
+
+
+def test_reset_ends_a_std_msgs_riders_trip_and_a_new_model_file_keeps_riders_on(
+    model_files, node_factory, probe_factory, tmp_path
+):
+    """std_msgs inputs are the rider_id parameter's; ~/reset ends the trip (written at once);
+    after a model_file change the rider layer serves the new model (its own rows)."""
+    (path0, model0), (path1, model1) = model_files
+    db = tmp_path / "riders.db"
+    ns = unique_namespace("rs")
+    probe = probe_factory(ns)
+    node_factory(ns, **node_test_params(model_files, rider_store=str(db), rider_id="dora"))
+    assert probe.connected()
+    for model, path in ((model0, None), (model1, path1)):
+        if path is not None:
+            assert probe.set_parameters(model_file=str(path))[0].successful
+        probe.send(contract.ROBOT_ACTION, "yield")
+        probe.send(contract.ROBOT_ACTION, "unyield")
+        assert probe.wait_diagnostics(lambda d: d["values"]["interaction_events"] == "2")
+        assert probe.reset().success
+        assert probe.wait_diagnostics(lambda d: d["values"].get("rider_trips_recorded") == "1")
+        recorder = TripRecorder()
+        for event in (RobotAction(1), RobotAction(0)):
+            recorder.apply(event)
+        want = smooth_trip(CompiledModel.from_model(model), recorder.trip()).counts
+        with RiderStore(db, readonly=True) as store:
+            assert_counts_close(store.counts("dora", model), want)
+
+
+def test_the_managed_node_records_a_riders_trip_and_reopens_the_store_after_cleanup(managed, tmp_path):
+    db = tmp_path / "riders.db"
+    node, manager, probe, _ = managed(rider_store=db, rider_id="dora")
+    for cycle in (1, 2):
+        assert manager.transition(Transition.TRANSITION_CONFIGURE)
+        assert manager.transition(Transition.TRANSITION_ACTIVATE)
+        assert probe.connected()
+        probe.send(contract.ROBOT_ACTION, "yield")
+        assert probe.wait_diagnostics(lambda d: d["values"].get("interaction_events") == "1")
+        assert probe.reset().success
+        model = node.tracker.population.model
+        counts = wait_until(lambda c=cycle, m=model: getattr(store_counts(db, m, "dora"), "trips", 0) == c, WAIT_S)
+        assert counts, (cycle, store_counts(db, model, "dora"))
+        assert manager.transition(Transition.TRANSITION_DEACTIVATE)
+        assert manager.transition(Transition.TRANSITION_CLEANUP)  # the writer is stopped, the store closed
