@@ -165,6 +165,11 @@ def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float 
                     raise result["error"]
                 if not watcher.wait_connected(timeout_s):
                     raise LiveReplayError("the watcher did not connect to the node")
+                # The latched start-up values must be in the recording before the first input, or
+                # recorded_outputs (which drops what came before it) would count them as answers.
+                latched = [n for n in recorder.topic_names if contract.is_latched(n.lstrip("/"))]
+                if not session.spin_until(lambda: all(recorder.received.get(n) for n in latched), timeout_s):
+                    raise LiveReplayError(f"the recorder did not get the node's latched values within {timeout_s:g} s")
                 publish_bag(read_input_bag(source), rate=rate, wait_s=timeout_s, min_subscribers=2, clock_hz=40.0)
                 # everything the node publishes for the bag, after its latched start-up recommendation
                 if not watcher.wait_counts(due, changed, timeout_s, 1 + due):

@@ -75,6 +75,9 @@ class Recorder:
         self._stopped_by = "duration"
         self.subscribed = threading.Event()  # set once every subscription exists
         self.topic_names: list[str] = []
+        #: messages written per fully qualified topic (read by other threads: a harness waiting
+        #: for the latched values before it starts publishing)
+        self.received: dict[str, int] = {}
 
     def stop(self, why: str = "stop()") -> None:
         self._stopped_by = why
@@ -131,6 +134,7 @@ class Recorder:
                 received = int(info.get("received_timestamp") or 0) or time.time_ns()
                 source = int(info.get("source_timestamp") or 0) or received
                 writer.write_raw(name, data, received, source, writer.message_count)
+                self.received[name] = self.received.get(name, 0) + 1
 
             sub.callback = on_message
             types[name] = type_name
