@@ -134,7 +134,22 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
     r = _results(got, opens, start, n, rss)
     r.update(cpu_s=cpu, cpu_us_per_input=cpu / n * 1e6, load_before=load_before, load_after=load_average())
     r["checkpoint"] = got["diag"].get("checkpoint", "")
+    r["storage"] = storage(r["checkpoint"])
+    r["callback"] = {k: v for k, v in got["diag"].items() if k.startswith("callback")}
     return r
+
+
+def storage(checkpoint: str) -> str:
+    """What the node's /diagnostics "checkpoint" value says it writes: the journal (issue 18:
+    "ok: PATH (journal: N commits, ...)"), the single-file checkpoint of before ("ok: PATH (N
+    writes)") or nothing ("disabled")."""
+    if checkpoint == "disabled":
+        return "none"
+    if "(journal:" in checkpoint:
+        return "snapshot + journal"
+    if checkpoint.endswith(" writes)"):
+        return "single-file checkpoint"
+    return f"unknown ({checkpoint[:80]})"
 
 
 def _check_node_ran_with(got: dict, model: str, executor: str, state_file: str) -> None:
@@ -167,6 +182,7 @@ def _results(got: dict, opens: list, start: int, n: int, rss: list[float]) -> di
         "rejected": rejected,
         "too_old": int(d.get("inputs_too_old", 0)),
         "lost": n - accepted - rejected - int(d.get("duplicates_dropped", 0)),
+        "accepted_diag": accepted,
         "decisions": len(opens),
         "decisions_without_recommendation": len(opens) - sum(1 for k in range(len(opens)) if k + 1 in first),
         "p50_ms": percentile_ms(latency, 50) if latency else float("nan"),
@@ -184,10 +200,11 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
         f"multi-producer scene: 3 producer processes (planner, perception, hmi), {args.mp_rate:.0f} messages/s "
         f"combined, jitter 0..{args.jitter_ms:g} ms per message, {args.duration:g} s per run; "
         f"state file: {'on' if args.state_file else 'off'}; CPU hogs: {args.cpu_hog}; "
-        f"node callback p99: not exposed by the node yet; load average {load_average()}",
+        f"executor: {args.executor}; load average {load_average()}",
         flush=True,
     )
     interfaces = {"typed": (False,), "std": (True,), "both": (False, True)}[args.interfaces]
+    runs = []
     with cpu_hogs(args.cpu_hog):
         for round_ in range(args.rounds):
             for label, code in codes:
@@ -195,7 +212,44 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
                     ns = f"{args.namespace}_{'std' if std_msgs else 'typed'}_{round_}_{len(label)}"
                     r = run_multi_producer(ns, model, args, work, std_msgs, code)
                     _print_run(r, std_msgs, label if args.against else "", code)
+                    runs.append((f"{label} {'std' if std_msgs else 'typed'} #{round_ + 1}", r))
+    _print_table(runs, args)
     return 0
+
+
+def _print_table(runs: list, args) -> None:
+    """The runs side by side (one column each), as docs/performance.md shows them."""
+
+    def ms(r, key):
+        return f"{r[key]:.1f}" if r["decisions_without_recommendation"] == 0 else "n/a"
+
+    rows = [
+        ("valid events lost (rejected + never processed)", lambda r: f"{r['rejected'] + r['lost']}"),
+        ("  of which rejected as too old", lambda r: f"{r['too_old']}"),
+        ("decisions without a recommendation", lambda r: f"{r['decisions_without_recommendation']}"),
+        (
+            "stamp-to-recommendation p50 / p99 ms",
+            lambda r: f"{ms(r, 'p50_from_stamp_ms')} / {ms(r, 'p99_from_stamp_ms')}",
+        ),
+        ("send-to-recommendation p50 / p99 ms", lambda r: f"{ms(r, 'p50_ms')} / {ms(r, 'p99_ms')}"),
+        ("node CPU per input (us)", lambda r: f"{r['cpu_us_per_input']:.0f}"),
+        ("node callback p99", lambda r: ", ".join(f"{k} {v}" for k, v in r["callback"].items()) or "not exposed"),
+        ("storage (node's diagnostics)", lambda r: r["storage"]),
+        ("node RSS MB (first / last)", lambda r: f"{r['rss_mb'][0]:.0f} / {r['rss_mb'][-1]:.0f}"),
+        (
+            "load average before / after (1 min)",
+            lambda r: f"{r['load_before'].split()[0]} / {r['load_after'].split()[0]}",
+        ),
+    ]
+    print(
+        f"\n{args.duration:g} s, {args.mp_rate:.0f} msg/s, 3 producers, jitter 0-{args.jitter_ms:g} ms; "
+        f"state file {'on' if args.state_file else 'off'}; CPU hogs {args.cpu_hog}; executor {args.executor}",
+        flush=True,
+    )
+    print("| measure | " + " | ".join(name.strip() for name, _ in runs) + " |")
+    print("|---|" + "---:|" * len(runs))
+    for label, cell in rows:
+        print(f"| {label} | " + " | ".join(cell(r) for _, r in runs) + " |", flush=True)
 
 
 def _print_run(r: dict, std_msgs: bool, label: str, code: Path) -> None:
@@ -212,12 +266,12 @@ def _print_run(r: dict, std_msgs: bool, label: str, code: Path) -> None:
         else "latency n/a (decisions lost)"
     )
     print(
-        f"{what}: {r['messages']} messages, valid rejected {r['rejected']} (too old {r['too_old']}), "
-        f"never processed {r['lost']}; decisions {r['decisions']}, without a recommendation "
-        f"{r['decisions_without_recommendation']}; {timing}; node CPU {r['cpu_s']:.1f} s = "
-        f"{r['cpu_us_per_input']:.0f} us per input; node RSS {' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB; "
-        f"checkpoint (node's diagnostics): {r['checkpoint']}; load average before {r['load_before']}, "
-        f"after {r['load_after']}",
+        f"{what}: {r['messages']} messages, valid events lost {r['rejected'] + r['lost']}: rejected "
+        f"{r['rejected']} (too old {r['too_old']}), never processed {r['lost']}; decisions {r['decisions']}, "
+        f"without a recommendation {r['decisions_without_recommendation']}; {timing}; node CPU "
+        f"{r['cpu_s']:.1f} s = {r['cpu_us_per_input']:.0f} us per input; node RSS "
+        f"{' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB; storage: {r['storage']}; checkpoint (node's "
+        f"diagnostics): {r['checkpoint']}; load average before {r['load_before']}, after {r['load_after']}",
         flush=True,
     )
     if r["rejected"]:
