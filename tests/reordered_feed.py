@@ -3,17 +3,20 @@ reordered stream of typed events at 1,000 messages/s on sim time, paced by what 
 published, and every output of the node tagged with the wall time its writer sent it.
 
 Time: the node runs with ``use_sim_time``; this feeder publishes ``/clock`` (every
-:data:`STEP_NS`) and is the only clock, so it can stand still while the node is dead (as
-``ros2 bag play --clock`` pauses): a restart then finds the same "now" as the kill, and an
-event the dead process had not made durable can be sent again without being too old.
+:data:`STEP_NS`, :data:`CLOCK_LEAD_NS` ahead of its own clock) and is the only clock, so it
+can stand still while the node is dead (as ``ros2 bag play --clock`` pauses): a restart then
+finds the same "now" as the kill, and an event the dead process had not made durable can be
+sent again without being too old.
 
 Flow control: the clock only moves on while it is at most :data:`LAG_NS` ahead of the latest
 stamp the node has published a belief for (``BeliefState.header.stamp``, the newest event
-applied, published only after the input was made durable).  All events come from one writer,
-so the node takes them in send order: once it has published the belief of the event stamped
-``s`` (sent at ``s`` or later), every event sent before that one is durable.  What a kill can
-lose is therefore sent after ``clock - LAG_NS - STEP_NS``, and :meth:`Feeder.resend_after`
-sends it again (the node drops what it has by key).  The DDS queues (depth 1000) never fill.
+inserted, published only after the input was made durable).  All events come from one
+writer, so the node takes them in send order: once it has published the belief of the event
+stamped ``s`` (sent at ``s`` or later), every event sent before that one is durable.  What a
+kill can lose is therefore sent after ``clock - LAG_NS - STEP_NS``, and
+:meth:`Feeder.resend_after` sends it again (the node drops what it has by key).  The DDS
+queues (depth 1000) never fill.  :attr:`Feeder.sent` logs every message sent, with the clock
+the node had then, for the test's shadow of the node's states.
 
 Outputs are tagged with the ``source_timestamp`` of their sample (the writer's wall clock), so
 what a dead process published is told apart from what its successor publishes without any
@@ -42,7 +45,13 @@ from wbt_ros import contract
 #: Sim-time step of the feeder's clock: /clock is published once per step, then the events due.
 STEP_NS = 10_000_000
 #: How far the clock may run ahead of the newest stamp the node has published a belief for.
-LAG_NS = 100_000_000
+LAG_NS = 50_000_000
+#: How far /clock is published ahead of the feeder's own clock: an event is never stamped ahead
+#: of the node's clock even when the node takes it before the /clock messages sent before it
+#: (it drains its input queue in one callback), so none is "scheduled" and the node's states
+#: are those of tests/test_node_crash.py's shadow.  The node's reorder window must exceed
+#: LEAD + 2 LAG + STEP + jitter so that no event is too old either.
+CLOCK_LEAD_NS = 300_000_000
 #: Start of the stream on the sim clock (2027-01-15, a plausible wall time).
 T0_NS = 1_800_000_000 * 10**9
 
@@ -137,6 +146,8 @@ class Feeder:
         self.now_ns = T0_NS  # the sim clock
         self.next = 0  # index of the next item to send
         self.acked_ns = T0_NS  # newest stamp the node process is known to hold durably (none yet)
+        #: (item, the node's clock when it was sent) for every message sent, resent ones too
+        self.sent: list[tuple[Item, int]] = []
         self.last_stamp_ns = max((it.stamp_ns for it in items), default=T0_NS)
 
     # -- callbacks (executor thread) ------------------------------------------------------
@@ -194,7 +205,7 @@ class Feeder:
     # -- sending (test thread) ------------------------------------------------------------
     def _publish_clock(self) -> None:
         msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(self.now_ns, 1_000_000_000)
+        msg.clock.sec, msg.clock.nanosec = divmod(self.now_ns + CLOCK_LEAD_NS, 1_000_000_000)
         self.clock_pub.publish(msg)
 
     def play(self, until_ns: int, timeout: float) -> None:
@@ -215,7 +226,7 @@ class Feeder:
             self.now_ns += STEP_NS
             self._publish_clock()
             while self.next < len(self.items) and self.items[self.next].send_ns <= self.now_ns:
-                self.pub.publish(self.items[self.next].message())
+                self._send(self.items[self.next])
                 self.next += 1
             wall += STEP_NS / 1e9
             delay = wall - time.monotonic()
@@ -228,8 +239,12 @@ class Feeder:
         """Send again every item already sent whose send time is at or after ``send_ns``."""
         again = [it for it in self.items[: self.next] if it.send_ns >= send_ns]
         for it in again:
-            self.pub.publish(it.message())
+            self._send(it)
         return len(again)
+
+    def _send(self, item: Item) -> None:
+        self.sent.append((item, self.now_ns + CLOCK_LEAD_NS))
+        self.pub.publish(item.message())
 
     def close(self) -> None:
         self._stop.set()

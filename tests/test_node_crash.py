@@ -4,28 +4,33 @@ jitter), is killed with SIGKILL at 20 random points of the stream and restarted 
 state file each time; the stream goes on.
 
 What "equal" means here.  An input the node had not made durable may be lost by a kill, but
-never one whose outputs were published.  So after each restart, before anything is sent
-again, the restored node must hold what the dead process published: its latched
-``Recommendation`` (sent at start-up; header stamp = ``Timeline.latest_stamp_ns``, the newest
-stamp ever inserted, which only grows) is stamped no earlier than the newest ``BeliefState``
-the dead process published.  (A necessary condition only: a lost published input stamped
-below that newest one is not seen here; ``events_applied`` is no better, it is not monotone
-under reordering -- a late event can hold back one applied before.)  Then the feeder sends
-again what the kill may have lost (see tests/reordered_feed.py: the sim clock stood still
-while the node was dead, so none of it is too old, and what the node kept is dropped by
-key).  At the end every event is in, so the node's final belief must be the uninterrupted
-run's -- the in-order fold of the whole stream by the engine (``Timeline`` with the node's
-parameters), bit for bit: the last ``BeliefState`` marginals, and the joint belief restored
-offline from the final state file.
+never one whose outputs were published.  The feeder is the node's only writer, so the node
+takes the inputs in the order sent; and the timeline's state is a deterministic fold of the
+set of events inserted (``engine/timeline.py``), so every state the node can be in is a
+state of the *shadow path*: the engine's ``Timeline`` started from the state restored at the
+last restart and fed what was sent since, one input at a time.  After each kill, checked
+exactly (bit for bit): every ``BeliefState`` the dead process published is on that path; the
+state its files restore (read offline from a copy, snapshot + journal or the single-file
+checkpoint) is on it too, *no earlier than the last belief published* (published inputs are
+never lost); and the restarted node's latched ``Recommendation`` is stamped as that restored
+state.  Then the feeder sends again what the kill may have lost (tests/reordered_feed.py: the
+sim clock stood still while the node was dead, so none of it is too old; what the node kept
+is dropped by key).  At the end every event is in, so the node's final belief is the
+uninterrupted run's -- the in-order fold of the whole stream by the engine, bit for bit: the
+last ``BeliefState`` marginals, and the joint belief restored offline from the final state
+file.  (``events_applied`` alone proves nothing: it is not monotone under reordering, a late
+event can hold back one applied before.)
 
 The node runs on sim time (``use_sim_time``, the feeder's ``/clock``) so that the node's clock
-can stand still across a restart; every wait is on a topic or a readiness value, never a
-sleep alone.  About a minute on a quiet 2-core machine (21 node start-ups).
+can stand still across a restart, with a 1 s reorder window (see WINDOW_S); every wait is on a
+topic or a readiness value, never a sleep alone.  About 1.5 minutes on the shared 2-core
+machine (21 node start-ups, 1-5 s each, mostly DDS discovery).
 """
 
 from __future__ import annotations
 
 import random
+import shutil
 import time
 
 import numpy as np
@@ -38,10 +43,14 @@ from msg_adapters import typed
 from reordered_feed import LAG_NS, STEP_NS, T0_NS, Feeder, reordered_stream
 from ros_fixtures import engine_for, model_files, process_factory, unique_namespace  # noqa: F401
 from wbt_ros.engine.timeline import Timeline
+from wbt_ros.engine.tracker import EventRejected
 from wbt_ros.node.parameters import SPEC_BY_NAME
 
 STREAM_EVENTS = 10_000  # 10 s at 1,000 messages/s
 KILLS = 20
+#: The node's reorder window (s): 1 s, not the default 0.25 s, so that the feeder's /clock can
+#: run CLOCK_LEAD_NS ahead (see tests/reordered_feed.py) and still no event is too old.
+WINDOW_S = 1.0
 #: How long one start-up may take on a loaded CI machine (s).
 START_S = 60.0
 
@@ -51,10 +60,10 @@ def _default(name: str):
 
 
 def _timeline(model) -> Timeline:
-    """A fresh timeline with the node's default parameters (the node runs with them)."""
+    """A fresh timeline with the node's parameters (its defaults but the window)."""
     return Timeline(
         engine_for(model),
-        _default("reorder_window_s"),
+        WINDOW_S,
         _default("decision_timeout_s"),
         _default("max_other_agents"),
         _default("max_future_s"),
@@ -92,17 +101,75 @@ def _start(feeder: Feeder, process_factory, namespace: str, params: dict):
     return node, diag, rec
 
 
-def _restored_state(path, model):
-    """The timeline the state file (snapshot + journal, or a single-file checkpoint) restores."""
+def _restored_state(path, model, copy_to=None) -> Timeline:
+    """The timeline the state file (snapshot + journal, or a single-file checkpoint) restores;
+    read from a copy in ``copy_to`` when given (recovery drops a torn tail: the node must find
+    the files as the kill left them)."""
     from wbt_ros.durable import DurableState
     from wbt_ros.durable.timeline_log import restore
 
+    if copy_to is not None:
+        shutil.rmtree(copy_to, ignore_errors=True)
+        copy_to.mkdir()
+        for f in path.parent.glob(path.name + "*"):
+            shutil.copy2(f, copy_to / f.name)
+        path = copy_to / path.name
     store = DurableState(path)
     got = store.recover()
     store.close()
     tl = _timeline(model)
     restore(tl, got, str(path))
     return tl
+
+
+def _key(tl: Timeline) -> tuple:
+    """What a BeliefState shows of a timeline (stamp, events applied, P(w), P(t)), + P(w, t)."""
+    b = tl.tracker.belief
+    return (
+        tl.latest_stamp_ns,
+        tl.tracker.events_processed,
+        np.asarray(b.w).tobytes(),
+        np.asarray(b.t).tobytes(),
+        b.wt.tobytes(),
+    )
+
+
+def _shadow(start: Timeline, sent) -> list[tuple]:
+    """The states a node starting from ``start`` goes through as it takes ``sent`` (item, its
+    clock) one by one, in the order sent: a node's every state lies on this path (one writer,
+    so the node takes them in this order; a batch of them ends on one of these states)."""
+    states = [_key(start)]
+    for item, now in sent:
+        try:
+            start.insert(typed.stamped_event_from_message(item.message()), now)
+        except EventRejected:
+            pass  # a resent event now older than the window: the node rejects it too
+        states.append(_key(start))
+    return states
+
+
+def _check_generation(states: list[tuple], published, restored: Timeline, where: str) -> int:
+    """Every belief a node process published is a state of its shadow path, and the state
+    its kill left on disk is one too, no earlier than the last one published: what was
+    published is never lost.  Returns how many beliefs were checked."""
+    index: dict[tuple, list[int]] = {}
+    for j, key in enumerate(states):
+        index.setdefault(key[:4], []).append(j)
+    for b in published:
+        assert (b.stamp_ns, b.events_applied, b.p_wellbeing, b.p_trust) in index, (
+            f"{where}: a published belief (stamp {(b.stamp_ns - T0_NS) / 1e9:.3f} s, {b.events_applied} events) "
+            "is not the in-order fold of any prefix of what the node was sent"
+        )
+    on_disk = [j for j, key in enumerate(states) if key == _key(restored)]
+    assert on_disk, f"{where}: the state file holds a state the node never went through"
+    if published:
+        last = max(published, key=lambda b: b.sent_ns)
+        first_j = min(index[(last.stamp_ns, last.events_applied, last.p_wellbeing, last.p_trust)])
+        assert max(on_disk) >= first_j, (
+            f"{where}: the state file holds the state after {max(on_disk)} of the {len(states) - 1} inputs sent, "
+            f"the node had published the state after {first_j}: published inputs were lost"
+        )
+    return len(published)
 
 
 def test_kill_9_at_20_random_points_of_a_reordered_stream_ends_at_the_uninterrupted_belief(
@@ -115,29 +182,36 @@ def test_kill_9_at_20_random_points_of_a_reordered_stream_ends_at_the_uninterrup
     last_stamp = max(it.stamp_ns for it in items)
     rng = random.Random(18)
     kills = sorted(T0_NS + int(rng.uniform(0.2e9, last_stamp - T0_NS - 0.2e9)) for _ in range(KILLS))
-    params = {"model_file": path, "state_file": state, "use_sim_time": True, "diagnostics_period_s": 0.1}
+    params = {
+        "model_file": path,
+        "state_file": state,
+        "use_sim_time": True,
+        "reorder_window_s": WINDOW_S,
+        "diagnostics_period_s": 0.1,
+    }
     feeder = Feeder(ns, items)
-    restarts = []
+    durable, checked, restored_events = _timeline(model), 0, []
     try:
         node, _, _ = _start(feeder, process_factory, ns, params)
-        for kill_at in kills:
+        spawned, first_sent = 0, 0
+        for k, kill_at in enumerate(kills):
             feeder.play(kill_at, START_S)
             node.kill9()
             killed = time.time_ns()
-            published = feeder.sent_between("beliefs", 0, killed)
+            where = f"kill {k + 1} at {(kill_at - T0_NS) / 1e9:.3f} s"
+            published = feeder.sent_between("beliefs", spawned, killed)
+            states = _shadow(durable, feeder.sent[first_sent:])
+            durable = _restored_state(state, model, tmp_path / "copy")
+            checked += _check_generation(states, published, durable, where)
+            spawned, first_sent = time.time_ns(), len(feeder.sent)
             node, diag, rec = _start(feeder, process_factory, ns, params)
-            newest = max(published, key=lambda b: b.stamp_ns) if published else None
-            if newest is not None:
-                assert rec.stamp_ns >= newest.stamp_ns, (
-                    f"kill at {(kill_at - T0_NS) / 1e9:.3f} s: the restart's newest event is stamped "
-                    f"{(rec.stamp_ns - T0_NS) / 1e9:.3f} s, the dead process had published "
-                    f"{(newest.stamp_ns - T0_NS) / 1e9:.3f} s"
-                )
-            assert not list(tmp_path.glob("*.bad-*")), "the restart quarantined the state file"
+            assert rec.stamp_ns == durable.latest_stamp_ns, f"{where}: the node restored another state"
+            assert not list(tmp_path.glob("*.bad-*")), f"{where}: the restart quarantined the state file"
             feeder.acked_ns = max(rec.stamp_ns, T0_NS)
-            resent = feeder.resend_after((newest.stamp_ns if newest else T0_NS) - LAG_NS - STEP_NS)
-            restarts.append((kill_at, rec.stamp_ns, int(diag["interaction_events"]), resent))
-        feeder.play(last_stamp + int(_default("reorder_window_s") * 1e9) + 10**9, START_S)
+            newest = max((b.stamp_ns for b in published), default=T0_NS)
+            feeder.resend_after(newest - LAG_NS - STEP_NS)
+            restored_events.append(int(diag["interaction_events"]))
+        feeder.play(last_stamp + int(WINDOW_S * 1e9) + 10**9, START_S)
         reference = _reference(model, items)
         count = reference.tracker.events_processed
         since = time.time_ns()
@@ -161,5 +235,5 @@ def test_kill_9_at_20_random_points_of_a_reordered_stream_ends_at_the_uninterrup
     assert again.tracker.belief.wo.tobytes() == reference.tracker.belief.wo.tobytes()
     assert again.tracker.events_processed == count
     # The kills fell mid-stream, with a belief to restore; the node really saw the stream reordered.
-    assert sum(1 for _, _, events, _ in restarts if events > 0) >= KILLS - 1
+    assert sum(1 for events in restored_events if events > 0) >= KILLS - 1 and checked > 1000
     assert max(int(v["inputs_reordered"]) for _, v in feeder.diagnostics) > 0
