@@ -22,8 +22,8 @@ from ros_fixtures import WAIT_S, model_files, process_factory, ros, unique_names
 from test_node_typed import ROLE, TypedProbe, assert_state_equals, int_value, reference  # noqa: E402
 from wbt_ros.durable.records import HEADER_BYTES  # noqa: E402
 from wbt_ros.durable.store import SNAPSHOT_KIND  # noqa: E402
-from wbt_ros.engine.checkpoint import write_checkpoint  # noqa: E402
 from wbt_ros.engine import Contributor, RiderIntention, RiderReport  # noqa: E402
+from wbt_ros.engine.checkpoint import write_checkpoint  # noqa: E402
 from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
 
 
