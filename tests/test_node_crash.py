@@ -193,7 +193,7 @@ def test_kill_9_at_20_random_points_of_a_reordered_stream_ends_at_the_uninterrup
     durable, checked, restored_events = _timeline(model), 0, []
     try:
         node, _, _ = _start(feeder, process_factory, ns, params)
-        spawned, first_sent = 0, 0
+        spawned, first_sent, resend_from = 0, 0, T0_NS
         for k, kill_at in enumerate(kills):
             feeder.play(kill_at, START_S)
             node.kill9()
@@ -208,8 +208,9 @@ def test_kill_9_at_20_random_points_of_a_reordered_stream_ends_at_the_uninterrup
             assert rec.stamp_ns == durable.latest_stamp_ns, f"{where}: the node restored another state"
             assert not list(tmp_path.glob("*.bad-*")), f"{where}: the restart quarantined the state file"
             feeder.acked_ns = max(rec.stamp_ns, T0_NS)
-            newest = max((b.stamp_ns for b in published), default=T0_NS)
-            feeder.resend_after(newest - LAG_NS - STEP_NS)
+            if published:  # what was sent before the newest one published is durable (reordered_feed)
+                resend_from = max(b.stamp_ns for b in published) - LAG_NS - STEP_NS
+            feeder.resend_after(resend_from)  # else: as after the last kill (nothing newer proved durable)
             restored_events.append(int(diag["interaction_events"]))
         feeder.play(last_stamp + int(WINDOW_S * 1e9) + 10**9, START_S)
         reference = _reference(model, items)
