@@ -107,7 +107,9 @@ def recorded_outputs(bag_path: str | os.PathLike) -> dict[str, Any]:
             if m.log_time < first_input:
                 continue  # the latched value the recorder got on joining: depends on when it joined
             topics.setdefault(m.topic, []).append(_plain(m.topic, m.value))
-        elif m.topic == contract.DIAGNOSTICS:
+        elif m.topic == contract.DIAGNOSTICS and m.log_time >= first_input:
+            # before the first input the node waits for the replay's /clock (WARN "no /clock
+            # received"): how many such reports there are depends on when the replay started
             statuses.append(status_from_message(m.value))
     return {
         "format": GOLDEN_FORMAT,
