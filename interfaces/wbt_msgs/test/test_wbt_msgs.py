@@ -41,7 +41,7 @@ def test_the_generated_types_have_the_documented_fields():
     assert belief["others"] == "sequence<wbt_msgs/OtherBelief>" and belief["events_applied"] == "uint64"
     assert OtherBelief.get_fields_and_field_types()["p_wellbeing"] == "double[6]"
     assert list(InteractionEvent.get_fields_and_field_types()) == [
-        "header", "trip_id", "other_id", "producer", "kind", "contributor", "action", "wellbeing", "trust",
+        "header", "trip_id", "rider_id", "other_id", "producer", "kind", "contributor", "action", "wellbeing", "trust",
     ]  # fmt: skip
 
 
