@@ -5,8 +5,10 @@ calls, not their results: ``{"op": "insert", "event": StampedEvent.to_dict(), "n
 for every :meth:`Timeline.insert` (rejected ones too: a too-old event still counts in
 ``too_old``), ``{"op": "insert_batch", "items": [[event, now_ns], ...]}`` for every
 :meth:`Timeline.insert_batch`, ``{"op": "advance", "now_ns": N}`` for every
-:meth:`Timeline.advance` (timeouts fire and entries are committed there) and ``{"op":
-"reset"}`` for ``~/reset``.  A snapshot is
+:meth:`Timeline.advance` (timeouts fire and entries are committed there), ``{"op":
+"reset"}`` for ``~/reset`` and, before the call that built it, ``{"op": "trip_model", ...}``
+for each model the rider layer built for a trip (``riders/trip_models.py``: a replayed trip
+start gets that model, not one read from the rider store as it is at the restart).  A snapshot is
 the checkpoint document (``{"kind": "wbt_ros/belief_checkpoint", "schema_version": 1,
 **Timeline.state_dict()}``), so ``engine.checkpoint_document.validate_checkpoint`` checks a
 snapshot and a legacy single-file checkpoint alike.  Restart = load the snapshot, then make
@@ -111,6 +113,11 @@ def apply_record(timeline: Timeline, record: Any) -> None:
         timeline.advance(int(record["now_ns"]))
     elif op == "reset":
         timeline.reset()
+    elif op == "trip_model":  # a model the rider layer built for a trip (node/rider_path.py), before the call
+        recover = getattr(timeline.trip_models, "recover", None)
+        if recover is None:
+            raise ValueError("a trip ran on a rider's model and rider_store is off")
+        recover(record)
     else:
         raise ValueError(f"unknown op {str(op)[:40]!r}")
 

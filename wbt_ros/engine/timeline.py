@@ -45,7 +45,9 @@ Rules (all times are nanoseconds of the stamps' clock; ``now_ns`` is the receive
 A wake-up's inputs go in together through :meth:`Timeline.insert_batch`: one rewind for
 the batch, the same result as inserting them one by one (:mod:`.timeline_batch`).
 
-Persistence (``state_dict`` / ``load_state``, strict) is in :mod:`.timeline_state`; the
+What happens when entries pass the horizon (committed: the listener told, rejections
+reported, journals trimmed) is in :mod:`.timeline_commit`.  Persistence (``state_dict`` /
+``load_state``, strict) is in :mod:`.timeline_state`; the
 stamped event and its checked JSON form in :mod:`.stamped_event`; the fold's own state in
 :mod:`.fold_state`.
 """
@@ -61,6 +63,7 @@ from .fold_rules import apply_event
 from .fold_state import FoldState
 from .stamped_event import KIND_RANK, TIMEOUT_PRODUCER, StampedEvent
 from .timeline_batch import BatchResult, Deferral, insert_batch
+from .timeline_commit import commit, forget_journal, report_evictions, tell_committed
 from .timeline_entries import (
     MAX_HISTORY_ENTRIES,
     EventTooNew,
@@ -360,48 +363,11 @@ class Timeline:
             if self.fold.timeouts == before:
                 break
 
-    def _commit(self, result: InsertResult) -> None:
-        n = bisect.bisect_left(self.keys, (self.horizon_ns,))
-        if n:
-            if self._deferral is not None:  # what is committed must be re-applied first
-                self._deferral.committing(self, n, result)
-            if self.commit_listener is not None:
-                self._tell_committed(n)
-            for entry in self.entries[:n]:
-                if entry.rejection is not None and not entry.rejection.startswith("void"):
-                    result.rejected.append((entry.event, entry.rejection))
-                    result.rejected_restored += entry.restored
-            del self.entries[:n]
-            del self.keys[:n]
-            self._forget_journal()
-        if self._deferral is None or self._deferral.start is None:  # else known after the rewind
-            self._report_evictions(result)
-
-    def _report_evictions(self, result: InsertResult) -> None:
-        evictions = self.fold.evictions
-        if evictions > self._reported_evictions:
-            new = evictions - self._reported_evictions
-            result.evictions += new
-            result.evicted.extend(self.fold.recent_evictions[-new:])
-        self._reported_evictions = evictions
-
-    def _tell_committed(self, n: int) -> None:
-        for i, entry in enumerate(self.entries[:n]):
-            if entry.rejection is None:
-                after = self.entries[i + 1].before if i + 1 < len(self.entries) else None
-                fold, compiled = (after[1], after[0][7]) if after else (self.fold, self.tracker.compiled)
-                self.commit_listener(entry.event, fold, compiled)
-
-    def _forget_journal(self) -> None:
-        """Drop what no retained entry can be rewound to (keeps the agent tables' journals bounded)."""
-        if self.entries:
-            (tracker_snap, fold, fold_mark) = self.entries[0].before  # type: ignore[misc]
-            table, mark = tracker_snap[5]
-            table.forget_before(mark)
-            fold.last_seen.forget_before(fold_mark)
-        else:
-            self.tracker.others.forget_before(self.tracker.others.mark())
-            self.fold.last_seen.forget_before(self.fold.last_seen.mark())
+    # -- the commit path (timeline_commit.py) -----------------------------------------
+    _commit = commit
+    _report_evictions = report_evictions
+    _tell_committed = tell_committed
+    _forget_journal = forget_journal
 
     # -- persistence (timeline_state.py) -----------------------------------------------
     def state_dict(self) -> dict[str, Any]:

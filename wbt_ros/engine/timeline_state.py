@@ -23,6 +23,8 @@ if TYPE_CHECKING:
     from .timeline import Timeline
 
 _COUNTERS = ("duplicates", "reorders", "too_old", "reported_evictions")
+#: Most trip-model answers a checkpoint's ``timeline.trip_models`` may hold (``riders.trip_models.PINNED_TRIPS``).
+MAX_TRIP_MODEL_ANSWERS = 64
 
 
 def state_dict(tl: Timeline) -> dict[str, Any]:
@@ -58,6 +60,11 @@ def state_dict(tl: Timeline) -> dict[str, Any]:
     }
     if tl.rider_trip is not None:  # the node's record of the base state's trip (wbt_ros/riders/recording.py)
         doc["timeline"]["rider_trip"] = tl.rider_trip.to_dict()
+    answers_for = getattr(tl.trip_models, "answers_for", None)
+    if answers_for is not None and tl.entries:  # the models of the trips the history starts (node/rider_path.py)
+        answers = answers_for([e.event for e in tl.entries], fold_doc["trip_id"])
+        if answers:
+            doc["timeline"]["trip_models"] = answers
     return doc
 
 
@@ -104,6 +111,7 @@ def _load(tl: Timeline, state: Any, where: str, now_ns: int | None) -> None:
     except ValueError as exc:
         raise CheckpointError(f"{where}: malformed timeline ({bounded(exc, 300)})") from None
     compiled = _trip_model(tl, fold, where)
+    _recover_answers(tl, doc.get("trip_models"), where)
     tl.tracker.load_state(doc["base"], where, MAX_TRACKED_AGENTS)
     tl.tracker.compiled = compiled
     tl._reset_history()
@@ -140,6 +148,24 @@ def _trip_model(tl: Timeline, fold: FoldState, where: str) -> Any:
         return tl.trip_models.rebuild(fold.rider_id, fold.trip_model)
     except ValueError as exc:
         raise CheckpointError(f"{where}: fold.trip_model: {bounded(exc, 300)}") from None
+
+
+def _recover_answers(tl: Timeline, answers: Any, where: str) -> None:
+    """Give the trip-model provider the models the first run built for the trips the history
+    starts, before the history is re-applied (so they are not built again from a store that
+    has moved on since)."""
+    if answers is None:
+        return
+    recover = getattr(tl.trip_models, "recover", None)
+    if recover is None:
+        raise CheckpointError(f"{where}: its history starts trips on riders' models and rider_store is off")
+    if not isinstance(answers, list) or len(answers) > MAX_TRIP_MODEL_ANSWERS:
+        raise CheckpointError(f"{where}: timeline.trip_models is not a list of at most {MAX_TRIP_MODEL_ANSWERS}")
+    for record in answers:
+        try:
+            recover(record)
+        except ValueError as exc:
+            raise CheckpointError(f"{where}: timeline.trip_models: {bounded(exc, 300)}") from None
 
 
 def _events(raw: Any, limit: int, name: str) -> list[StampedEvent]:

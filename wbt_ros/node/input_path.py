@@ -248,7 +248,7 @@ class InputPath:
         records = []
         if self.store.enabled:
             if held or tl.entries or tl.scheduled or result.timeouts:
-                records.append(advance_record(now))
+                records.extend([*rider_path.journal_records(self), advance_record(now)])
             else:  # only the horizon moved: journalled with the next records (the latest is enough)
                 self._idle_advance_ns = now if self._idle_advance_ns is None else max(self._idle_advance_ns, now)
         if (
@@ -323,7 +323,7 @@ def _journal_records(node: Any, items: list[tuple[StampedEvent, int, str, str]])
     replayed, one ``insert_batch`` each, they give the same state).  An input too large for a
     record (bounded fields make it unlikely) leaves the journal short: a snapshot follows."""
     try:
-        return insert_batch_records([(se, now) for se, now, _, _ in items])
+        return [*rider_path.journal_records(node), *insert_batch_records([(se, now) for se, now, _, _ in items])]
     except ValueError as exc:
         node.store.last_error = f"journal: {exc}"
         node.store.needs_snapshot = True

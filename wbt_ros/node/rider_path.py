@@ -20,6 +20,13 @@ change, diagnostics), shared by the plain and the lifecycle node; the maths is R
 * **Restart**: the trip's rider and what its model was built from are in the checkpoint's
   fold (``fold.rider_id``, ``fold.trip_model``); the recording of the committed part of the
   trip is ``timeline.rider_trip``: a restart continues both exactly, without reading the store.
+  A trip start made again at a restart (the snapshot's history re-applied, the journal
+  replayed) gets the model the first run built: every model built is journalled
+  (:func:`journal_records`, before the call that asked) and the snapshot holds those of the
+  trips its history starts (``timeline.trip_models``), so the store, which may hold trips
+  written after that start, is not read for it.  A trip end made again reaches the writer
+  again: the store adds a trip once per id (``RiderStore.record_trip``), and a trip without an
+  id is written under one made of its rider and counts (:func:`store_trip_id`).
 
 Off (``rider_store`` empty) no hook changes anything: no model provider, no listener, no
 diagnostics keys, the checkpoint's form unchanged.
@@ -28,6 +35,7 @@ diagnostics keys, the checkpoint's form unchanged.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from typing import Any
 
 from ..engine.checkpoint import one_line
@@ -100,6 +108,23 @@ class RiderLink:
         assert self.models is not None
         return self.models.rebuild(rider_id, doc)
 
+    # -- restart exactness (the journal and the snapshot) --------------------------------------
+    def take_journal(self) -> list[dict[str, Any]]:
+        """The models built since the last call, as journal records (``trip_models.trip_model_record``)."""
+        return [] if self.models is None else self.models.take_journal()
+
+    def answers_for(self, history: list[StampedEvent], base_trip_id: str) -> list[dict[str, Any]]:
+        """For a snapshot: the models of the trips ``history`` starts (``base_trip_id``: the trip
+        of the state before it, the trip of an event naming none)."""
+        assert self.models is not None
+        trips = {(se.rider_id, se.trip_id or base_trip_id) for se in history if se.rider_id}
+        return self.models.answers_for(trips)
+
+    def recover(self, record: Any) -> None:
+        """A model the first run built (a journal or snapshot record); ValueError if malformed."""
+        assert self.models is not None
+        self.models.recover(record)
+
     def _ending_trip(self, se: StampedEvent, fold: Any) -> tuple[Any, CompiledModel, Any]:
         """The same rider's trip that ends as ``se`` starts the next: (signature, its model, its
         evidence) from its final events (the recording) and those still in the reorder window
@@ -144,7 +169,8 @@ class RiderLink:
         if trip.steps and self.models is not None:
             counts = smooth_trip(rec.compiled, trip).counts  # here: the next trips' models count it at once
             seq = self.models.cache.add_pending(rec.rider_id, counts)
-            if not self.writer.submit(EndedTrip(rec.rider_id, rec.trip_id, counts, seq)) and seq is not None:
+            ended = EndedTrip(rec.rider_id, store_trip_id(rec.trip_id, rec.rider_id, counts.to_vector()), counts, seq)
+            if not self.writer.submit(ended) and seq is not None:
                 self.models.cache.written(rec.rider_id, seq, False)  # dropped: not in the store, not counted
 
     def end_trip_now(self, timeline: Any) -> None:
@@ -165,6 +191,7 @@ class RiderLink:
             timeline.rider_trip = None
             return ""
         self._take_restored()
+        self.take_journal()  # built again by the restore itself: the journal already answers those calls
         line, self.restore_line = self.restore_line, ""
         return line
 
@@ -220,6 +247,22 @@ def restored(node: Any, timeline: Any) -> None:
     line = node._riders.restore(timeline, node.store.restored_from is not None)
     if line:
         node.get_logger().warning(line)
+
+
+def journal_records(node: Any) -> list[dict[str, Any]]:
+    """The records to journal before the timeline call just made (models it built for trips)."""
+    link = getattr(node, "_riders", None)
+    return [] if link is None else link.take_journal()
+
+
+def store_trip_id(trip_id: str, rider_id: str, counts: Any) -> str:
+    """The id a trip is written under: its own, or for a trip without one ``#`` and 24 hex
+    digits of its rider and counts (a trip end made again at a restart is then the same trip:
+    the store adds it once)."""
+    if trip_id:
+        return trip_id
+    digest = hashlib.sha256(rider_id.encode("utf-8") + b"\0" + counts.astype("<f8").tobytes()).hexdigest()
+    return "#" + digest[:24]
 
 
 def with_rider(node: Any, se: StampedEvent) -> StampedEvent:

@@ -9,6 +9,16 @@ the rider store did meanwhile; the document returned goes into the checkpoint's 
 (``fold.trip_model``) and :meth:`RiderTripModels.rebuild` makes the same model from it after
 a restart, without reading the store.
 
+**Restart exactness with the journal.**  The counts an answer is built from depend on the
+store when it was asked, which a restart cannot see again: by then the store may hold trips
+written after that trip's start (counted twice when the ending trip's evidence is added too).
+So every answer computed afresh is also a journal record (:meth:`RiderTripModels.take_journal`,
+``{"op": "trip_model", "rider_id", "trip_id", "signature", "model"}``, journalled before the
+call that asked), the snapshot holds the answers for the trips its history starts
+(:meth:`RiderTripModels.answers_for`), and a restart gives them back (:meth:`RiderTripModels.recover`)
+before re-applying anything: a replayed trip start gets the model the first run built, from
+the document, never from the store.
+
 The rider's counts come from :class:`CountsCache` (riders seen recently, at most
 :data:`CACHED_RIDERS`): read from the store once (on the caller's thread, with a short busy
 timeout: a store locked by a write gives the population model for that trip, never a wait),
@@ -19,10 +29,11 @@ that directly follows the same rider's, that trip's own evidence (``previous``).
 from __future__ import annotations
 
 import base64
+import hashlib
 import math
 import queue
 import sqlite3
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Callable
 from typing import Any
 
@@ -31,6 +42,7 @@ import numpy as np
 from ..engine.kernels import CompiledModel
 from .counts import RiderCounts
 from .posterior import check_strength, rider_model
+from .rider_id import rider_id_problem
 from .smoothing import smooth_trip
 from .store import RiderStoreError
 from .trip import Trip
@@ -131,6 +143,10 @@ class RiderTripModels:
         self.strength = strength
         self.cache = cache
         self._pinned: OrderedDict[tuple[str, str], tuple[Any, tuple[CompiledModel | None, Any]]] = OrderedDict()
+        #: Answers read back at a restart (snapshot, journal): (rider, trip, signature) -> document.
+        self._recovered: OrderedDict[tuple[str, str, str], tuple[CompiledModel | None, Any]] = OrderedDict()
+        #: Answers computed afresh since the last :meth:`take_journal` (the latest PINNED_TRIPS).
+        self._journal: deque[dict[str, Any]] = deque(maxlen=PINNED_TRIPS)
         #: Wall time of the last compile (s), for the node's diagnostics and the benchmark.
         self.last_compile_s = 0.0
 
@@ -143,15 +159,52 @@ class RiderTripModels:
         if pinned is not None and pinned[0] == signature:
             self._pinned.move_to_end(key)
             return pinned[1]
-        counts = self.cache.get(rider_id)
-        if previous is not None and previous[2].steps:
-            ended = smooth_trip(previous[1], previous[2]).counts
-            counts = ended if counts is None else counts.add(ended)
-        answer = self._build(counts, self.strength)
+        digest = signature_digest(signature)
+        recovered = self._recovered.pop((rider_id, trip_id, digest), None)
+        if recovered is not None:  # a restart re-applies a start the first run answered
+            answer = recovered
+        else:
+            counts = self.cache.get(rider_id)
+            if previous is not None and previous[2].steps:
+                ended = smooth_trip(previous[1], previous[2]).counts
+                counts = ended if counts is None else counts.add(ended)
+            answer = self._build(counts, self.strength)
+            self._journal.append(trip_model_record(rider_id, trip_id, digest, answer[1]))
         self._pinned[key] = (signature, answer)
         while len(self._pinned) > PINNED_TRIPS:
             self._pinned.popitem(last=False)
         return answer
+
+    def take_journal(self) -> list[dict[str, Any]]:
+        """The answers computed since the last call, as journal records (the node journals them
+        before the call that asked)."""
+        records = list(self._journal)
+        self._journal.clear()
+        return records
+
+    def answers_for(self, trips: set[tuple[str, str]]) -> list[dict[str, Any]]:
+        """The pinned answers of ``trips`` ((rider, trip) pairs: those a snapshot's history
+        starts), as :func:`trip_model_record` records."""
+        return [
+            trip_model_record(rider, trip, signature_digest(signature), answer[1])
+            for (rider, trip), (signature, answer) in self._pinned.items()
+            if (rider, trip) in trips
+        ]
+
+    def recover(self, record: Any) -> None:
+        """Take back one :func:`trip_model_record` (a journal record or a snapshot's); the model
+        is rebuilt when the start it answers is re-applied.  ValueError (one line) if malformed."""
+        if not isinstance(record, dict) or set(record) != {"op", "rider_id", "trip_id", "signature", "model"}:
+            raise ValueError("not a trip_model record (op, rider_id, trip_id, signature, model)")
+        rider_id, trip_id, digest, doc = record["rider_id"], record["trip_id"], record["signature"], record["model"]
+        if record["op"] != "trip_model" or not all(isinstance(v, str) for v in (rider_id, trip_id, digest)):
+            raise ValueError("a trip_model record names its rider, trip and signature as text")
+        if rider_id_problem(rider_id) or (trip_id and rider_id_problem(trip_id, "trip id")) or len(digest) != 32:
+            raise ValueError("a trip_model record's rider, trip or signature is out of bounds")
+        answer = (None, None) if doc is None else (self.rebuild(rider_id, doc), doc)  # a bad one: refused now
+        self._recovered[(rider_id, trip_id, digest)] = answer
+        while len(self._recovered) > PINNED_TRIPS:
+            self._recovered.popitem(last=False)
 
     def _build(self, counts: RiderCounts | None, strength: float) -> tuple[CompiledModel | None, Any]:
         import time
@@ -193,3 +246,14 @@ class RiderTripModels:
         compiled, _ = self._build(counts, float(strength))
         assert compiled is not None  # trips >= 1 and a finite strength: personalised
         return compiled
+
+
+def signature_digest(signature: Any) -> str:
+    """32 hex digits naming a ``model_for`` signature (None or a tuple of ids, counts and event
+    keys: ``repr`` is exact for them, floats included)."""
+    return hashlib.sha256(repr(signature).encode("utf-8")).hexdigest()[:32]
+
+
+def trip_model_record(rider_id: str, trip_id: str, digest: str, doc: Any) -> dict[str, Any]:
+    """The journal record of one answer (``doc`` None = the population's model)."""
+    return {"op": "trip_model", "rider_id": rider_id, "trip_id": trip_id, "signature": digest, "model": doc}
