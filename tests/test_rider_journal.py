@@ -89,15 +89,21 @@ def counts_bytes(path, population):
     return None if counts is None else counts.to_vector().tobytes()
 
 
+def commit_of(todo, trip_id):
+    """The call that commits trip ``trip_id``'s first event (it ends the trip before it)."""
+    start = first_index(todo, trip_id)
+    return start + len(TRIP) + 1  # after its inserts, the advance within the window, the one past it
+
+
 def first_index(records, trip_id):
     return next(i for i, r in enumerate(records) if r["op"] == "insert" and r["event"]["trip_id"] == trip_id)
 
 
-def run_with_restart(population, tmp_path, snap_at, kill_at, hold_writer=False):
+def run_with_restart(population, tmp_path, snap_at, kill_at, hold_writer=False, todo=None):
     """(uninterrupted timeline, restarted timeline, their store paths): the snapshot is taken
     after call ``snap_at``, the kill after call ``kill_at`` (``hold_writer``: the trip ends
     queued by the call at ``kill_at`` are not written before the kill)."""
-    todo = calls()
+    todo = todo or calls()
     full_db, part_db = tmp_path / "full.db", tmp_path / "part.db"
     tl, link = make(population, full_db)
     journal: list = []
@@ -136,9 +142,47 @@ def assert_same(population, tl, tl2, full_db, part_db):
 
 def test_restart_after_trip_2_started_and_trip_1_was_written(population, tmp_path):
     todo = calls()
-    start2 = first_index(todo, "t2")
     # the snapshot before trip 2's start; killed once trip 2's first event is committed (trip 1 written)
-    commit2 = next(i for i in range(start2, len(todo)) if todo[i]["op"] == "advance" and i > start2 + len(TRIP))
-    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, start2 - 1, commit2)
+    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, first_index(todo, "t2") - 1, commit_of(todo, "t2"))
     assert rows(full_db) == [("alice", 2, "t2")]  # t3 never ends: its last events stay the current trip
     assert_same(population, tl, tl2, full_db, part_db)
+
+
+def test_restart_with_trip_2s_start_in_the_snapshots_history(population, tmp_path):
+    todo = calls()
+    snap = first_index(todo, "t2") + 1  # trip 2's first events in the reorder window: re-applied by load_state
+    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, snap, commit_of(todo, "t2"))
+    assert_same(population, tl, tl2, full_db, part_db)
+
+
+def test_restart_between_a_trip_ends_queueing_and_its_write(population, tmp_path):
+    todo = calls()
+    kill = commit_of(todo, "t2")  # queues trip 1's end; the store copy is taken before it is written
+    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, first_index(todo, "t2") - 1, kill, True)
+    assert_same(population, tl, tl2, full_db, part_db)
+
+
+def test_a_snapshot_while_a_trip_end_waits_for_the_writer(population, tmp_path):
+    todo = calls()
+    kill = commit_of(todo, "t2")  # the snapshot after the call that queued trip 1's end, the kill before its write
+    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, kill, kill, True)
+    assert_same(population, tl, tl2, full_db, part_db)
+
+
+def test_a_trip_without_id_replayed_is_written_once(population, tmp_path):
+    todo = calls(("", "t2", "t3"))
+    kill = commit_of(todo, "t2")  # trip "" ended and written
+    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, -1, kill, todo=todo)
+    assert [r[:2] for r in rows(full_db)] == [("alice", 2)] and rows(full_db)[0][2] == "t2"
+    assert_same(population, tl, tl2, full_db, part_db)
+
+
+@pytest.mark.parametrize("snap", ["none", "half"])
+def test_every_kill_point(population, tmp_path, snap):
+    todo = calls()
+    for kill in range(len(todo)):
+        snap_at = -1 if snap == "none" else kill // 2
+        run = tmp_path / str(kill)
+        run.mkdir()
+        tl, tl2, full_db, part_db = run_with_restart(population, run, snap_at, kill)
+        assert_same(population, tl, tl2, full_db, part_db)

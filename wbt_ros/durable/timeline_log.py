@@ -6,9 +6,11 @@ for every :meth:`Timeline.insert` (rejected ones too: a too-old event still coun
 ``too_old``), ``{"op": "insert_batch", "items": [[event, now_ns], ...]}`` for every
 :meth:`Timeline.insert_batch`, ``{"op": "advance", "now_ns": N}`` for every
 :meth:`Timeline.advance` (timeouts fire and entries are committed there), ``{"op":
-"reset"}`` for ``~/reset`` and, before the call that built it, ``{"op": "trip_model", ...}``
-for each model the rider layer built for a trip (``riders/trip_models.py``: a replayed trip
-start gets that model, not one read from the rider store as it is at the restart).  A snapshot is
+"reset"}`` for ``~/reset`` and, before the call they belong to, the rider layer's
+``{"op": "trip_model", ...}`` for each model it built for a trip (``riders/trip_models.py``: a
+replayed trip start gets that model, not one read from the rider store as it is at the
+restart) and ``{"op": "trip_end", ...}`` for each trip end it queued (a replayed trip end the
+store already has is not written again: ``node/rider_path.py``).  A snapshot is
 the checkpoint document (``{"kind": "wbt_ros/belief_checkpoint", "schema_version": 1,
 **Timeline.state_dict()}``), so ``engine.checkpoint_document.validate_checkpoint`` checks a
 snapshot and a legacy single-file checkpoint alike.  Restart = load the snapshot, then make
@@ -88,6 +90,9 @@ def advance_record(now_ns: int) -> dict[str, Any]:
 
 
 RESET_RECORD: dict[str, Any] = {"op": "reset"}
+#: Records of the rider layer, journalled before the call they belong to: a model it built for
+#: a trip (``riders/trip_models.trip_model_record``) and a trip end it queued for the rider store.
+RIDER_OPS = ("trip_model", "trip_end")
 
 
 def snapshot_document(timeline: Timeline) -> dict[str, Any]:
@@ -112,8 +117,11 @@ def apply_record(timeline: Timeline, record: Any) -> None:
     elif op == "advance":
         timeline.advance(int(record["now_ns"]))
     elif op == "reset":
+        end_trip_now = getattr(timeline.trip_models, "end_trip_now", None)
+        if end_trip_now is not None:  # as the node's ~/reset: the rider's trip ends first
+            end_trip_now(timeline)
         timeline.reset()
-    elif op == "trip_model":  # a model the rider layer built for a trip (node/rider_path.py), before the call
+    elif op in RIDER_OPS:  # what the rider layer did in the call after it (node/rider_path.py)
         recover = getattr(timeline.trip_models, "recover", None)
         if recover is None:
             raise ValueError("a trip ran on a rider's model and rider_store is off")

@@ -272,7 +272,8 @@ class DecisionNode(InputPath, OutputPath, Node):
         self.timeline.reset()
         self.store.quarantined_to = None
         self.store.needs_snapshot = True
-        self._publish_after([RESET_RECORD] if self.store.enabled else [], belief_changed=True, recommendation_due=True)
+        records = [*rider_path.journal_records(self), RESET_RECORD] if self.store.enabled else []
+        self._publish_after(records, belief_changed=True, recommendation_due=True)
         response.success = True
         response.message = (
             f"belief reset to the prior of {self._model_path} (fingerprint {self.tracker.compiled.fingerprint[:12]})"

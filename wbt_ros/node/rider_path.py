@@ -36,12 +36,14 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+from collections import deque
 from typing import Any
 
 from ..engine.checkpoint import one_line
 from ..engine.kernels import CompiledModel
 from ..engine.stamped_event import StampedEvent
 from ..riders.recording import TripRecording
+from ..riders.rider_id import rider_id_problem
 from ..riders.smoothing import smooth_trip
 from ..riders.store import RiderStore, RiderStoreError
 from ..riders.trip_models import CountsCache, RiderTripModels
@@ -52,6 +54,8 @@ from ..riders.trip_writer import EndedTrip, TripWriter
 READ_BUSY_TIMEOUT_S = 0.05
 #: Seconds shutdown waits for queued trip ends to be written.
 CLOSE_TIMEOUT_S = 2.0
+#: Trip-end records kept for the journal between two takes (more than a wake-up can end).
+MAX_JOURNALLED_ENDS = 64
 
 
 class RiderStartupError(RuntimeError):
@@ -73,6 +77,12 @@ class RiderLink:
         self.recording: TripRecording | None = None
         self.timeline: Any = None
         self.restore_line = ""
+        #: Trip ends to journal (``{"op": "trip_end", ...}``: the first run queued them for the store).
+        self._end_journal: deque[dict[str, Any]] = deque(maxlen=MAX_JOURNALLED_ENDS)
+        #: At a restart: the trip ends the journal says were queued, and those made again, held
+        #: until :meth:`restore` asks the store which of them it already has.
+        self._journalled_ends: set[tuple[str, str]] = set()
+        self._held_ends: list[EndedTrip] = []
         if self.path:
             self._open(population)
 
@@ -110,8 +120,12 @@ class RiderLink:
 
     # -- restart exactness (the journal and the snapshot) --------------------------------------
     def take_journal(self) -> list[dict[str, Any]]:
-        """The models built since the last call, as journal records (``trip_models.trip_model_record``)."""
-        return [] if self.models is None else self.models.take_journal()
+        """The models built and trip ends queued since the last call, as journal records."""
+        if self.models is None:
+            return []
+        records = [*self.models.take_journal(), *self._end_journal]
+        self._end_journal.clear()
+        return records
 
     def answers_for(self, history: list[StampedEvent], base_trip_id: str) -> list[dict[str, Any]]:
         """For a snapshot: the models of the trips ``history`` starts (``base_trip_id``: the trip
@@ -121,9 +135,37 @@ class RiderLink:
         return self.models.answers_for(trips)
 
     def recover(self, record: Any) -> None:
-        """A model the first run built (a journal or snapshot record); ValueError if malformed."""
+        """A model the first run built or a trip end it queued (a journal or snapshot record);
+        ValueError if malformed."""
         assert self.models is not None
+        if isinstance(record, dict) and record.get("op") == "trip_end":
+            if set(record) != {"op", "rider_id", "trip_id"} or not all(
+                isinstance(record[k], str) and not rider_id_problem(record[k]) for k in ("rider_id", "trip_id")
+            ):
+                raise ValueError("not a trip_end record (op, rider_id, trip_id)")
+            self._journalled_ends.add((record["rider_id"], record["trip_id"]))
+            return
         self.models.recover(record)
+
+    def _settle_held_ends(self) -> None:
+        """At the end of a restart: of the trip ends made again that the first run had queued,
+        queue those the store does not have yet.  The writer adds trips in order, so a rider's
+        ends up to the store's last trip id are in it; later ones (killed before their write) are not."""
+        held, self._held_ends, self._journalled_ends = self._held_ends, [], set()
+        if not held or self.models is None or self.reader is None:
+            return
+        last: dict[str, str | None] = {}
+        for ended in held:
+            if ended.rider_id not in last:
+                try:
+                    last[ended.rider_id] = self.reader.last_trip_id(ended.rider_id, self.models.population.model)
+                except (RiderStoreError, ValueError) as exc:
+                    last[ended.rider_id] = None
+                    self.restore_line = f"rider store: {one_line(exc)}; trip ends made again are queued again"
+        for i, ended in enumerate(held):
+            later = [e.trip_id for e in held[i:] if e.rider_id == ended.rider_id]
+            if last[ended.rider_id] not in later:  # not written (the last written is before it, or none)
+                self._queue(ended)
 
     def _ending_trip(self, se: StampedEvent, fold: Any) -> tuple[Any, CompiledModel, Any]:
         """The same rider's trip that ends as ``se`` starts the next: (signature, its model, its
@@ -168,10 +210,19 @@ class RiderLink:
         trip = rec.trip()
         if trip.steps and self.models is not None:
             counts = smooth_trip(rec.compiled, trip).counts  # here: the next trips' models count it at once
-            seq = self.models.cache.add_pending(rec.rider_id, counts)
-            ended = EndedTrip(rec.rider_id, store_trip_id(rec.trip_id, rec.rider_id, counts.to_vector()), counts, seq)
-            if not self.writer.submit(ended) and seq is not None:
-                self.models.cache.written(rec.rider_id, seq, False)  # dropped: not in the store, not counted
+            ended = EndedTrip(rec.rider_id, store_trip_id(rec.trip_id, rec.rider_id, counts.to_vector()), counts)
+            if (ended.rider_id, ended.trip_id) in self._journalled_ends:  # a restart made it again
+                self._held_ends.append(ended)
+                return
+            self._end_journal.append({"op": "trip_end", "rider_id": ended.rider_id, "trip_id": ended.trip_id})
+            self._queue(ended)
+
+    def _queue(self, ended: EndedTrip) -> None:
+        """Count ``ended`` in the rider's next models at once, and give it to the writer."""
+        assert self.models is not None and self.writer is not None
+        seq = self.models.cache.add_pending(ended.rider_id, ended.counts)
+        if not self.writer.submit(dataclasses.replace(ended, seq=seq)) and seq is not None:
+            self.models.cache.written(ended.rider_id, seq, False)  # dropped: not in the store, not counted
 
     def end_trip_now(self, timeline: Any) -> None:
         """Before ``timeline.reset()``: every retained event is final now; the trip ends."""
@@ -188,10 +239,12 @@ class RiderLink:
             return ""
         if not restored:  # quarantined or none: what a half-read checkpoint left is dropped
             timeline.restored_rider_trip, self.recording, self.restore_line = None, None, ""
+            self._held_ends, self._journalled_ends = [], set()
             timeline.rider_trip = None
             return ""
         self._take_restored()
-        self.take_journal()  # built again by the restore itself: the journal already answers those calls
+        self._settle_held_ends()
+        self.take_journal()  # made again by the restore itself: the journal already holds those calls
         line, self.restore_line = self.restore_line, ""
         return line
 

@@ -239,6 +239,15 @@ class RiderStore:
             raise RiderStoreError(f"{self.path}: rider {rider_id}'s counts have another layout than this model's")
         return RiderCounts.from_vector(model, np.frombuffer(blob, dtype="<f8"), int(trips))
 
+    def last_trip_id(self, rider_id: str, model: WBTModel) -> str | None:
+        """The id of the last trip added to the rider's row under ``model`` (None: no row)."""
+        check_rider_id(rider_id)
+        row = self._db.execute(
+            "SELECT last_trip_id FROM rider_counts WHERE rider_id=? AND fingerprint=?",
+            (rider_id, model.fingerprint()),
+        ).fetchone()
+        return None if row is None else str(row[0])
+
     def rows(self, rider_id: str | None = None) -> list[RiderRow]:
         """Every row (or the rider's), ordered by rider id and last update."""
         query = "SELECT rider_id, fingerprint, trips, layout, counts, last_trip_id, last_update FROM rider_counts"
