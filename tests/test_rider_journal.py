@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sqlite3
 
 import pytest
 
@@ -100,7 +101,8 @@ def first_index(records, trip_id):
 
 
 def run_with_restart(population, tmp_path, snap_at, kill_at, hold_writer=False, todo=None):
-    """(uninterrupted timeline, restarted timeline, their store paths): the snapshot is taken
+    """(uninterrupted timeline, restarted timeline, their store paths, the store's rows at the
+    kill): the snapshot is taken
     after call ``snap_at``, the kill after call ``kill_at`` (``hold_writer``: the trip ends
     queued by the call at ``kill_at`` are not written before the kill)."""
     todo = todo or calls()
@@ -109,20 +111,28 @@ def run_with_restart(population, tmp_path, snap_at, kill_at, hold_writer=False, 
     journal: list = []
     snapshot = None
     for i, record in enumerate(todo):
-        if hold_writer and i == kill_at:
+        if hold_writer and i == kill_at:  # killed before the writer thread wrote what this call queued
+            lock = sqlite3.connect(full_db, isolation_level=None)
+            lock.execute("BEGIN EXCLUSIVE")  # the writer waits (its busy timeout is 2 s)
             apply_record(tl, record)
             journal.extend([*link.take_journal(), record])
-            shutil.copy(full_db, part_db)  # killed before the writer thread wrote what this call queued
+            if i == snap_at:
+                snapshot, journal = json.loads(json.dumps(snapshot_document(tl))), []
+                assert snapshot["timeline"]["trip_models"][0]["op"] == "trip_end"  # trip 1, not written
+            shutil.copy(full_db, part_db)
+            lock.execute("COMMIT")
+            lock.close()
             assert link.writer.drain(10.0)
         else:
             step(tl, link, record, journal)
-        if i == snap_at:
-            snapshot, journal = json.loads(json.dumps(snapshot_document(tl))), []
+            if i == snap_at:
+                snapshot, journal = json.loads(json.dumps(snapshot_document(tl))), []
         if i == kill_at:
             recovered = Recovered(snapshot, list(journal))
             if not hold_writer:
                 shutil.copy(full_db, part_db)
     link.close()
+    at_kill = rows(part_db)
     tl2, link2 = make(population, part_db)
     restore(tl2, recovered, "test")
     link2.restore(tl2, True)
@@ -130,7 +140,7 @@ def run_with_restart(population, tmp_path, snap_at, kill_at, hold_writer=False, 
     for record in todo[kill_at + 1 :]:
         step(tl2, link2, record, [])
     link2.close()
-    return tl, tl2, full_db, part_db
+    return tl, tl2, full_db, part_db, at_kill
 
 
 def assert_same(population, tl, tl2, full_db, part_db):
@@ -143,7 +153,10 @@ def assert_same(population, tl, tl2, full_db, part_db):
 def test_restart_after_trip_2_started_and_trip_1_was_written(population, tmp_path):
     todo = calls()
     # the snapshot before trip 2's start; killed once trip 2's first event is committed (trip 1 written)
-    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, first_index(todo, "t2") - 1, commit_of(todo, "t2"))
+    tl, tl2, full_db, part_db, at_kill = run_with_restart(
+        population, tmp_path, first_index(todo, "t2") - 1, commit_of(todo, "t2")
+    )
+    assert at_kill == [("alice", 1, "t1")]  # the store read at the restart holds trip 1
     assert rows(full_db) == [("alice", 2, "t2")]  # t3 never ends: its last events stay the current trip
     assert_same(population, tl, tl2, full_db, part_db)
 
@@ -151,28 +164,32 @@ def test_restart_after_trip_2_started_and_trip_1_was_written(population, tmp_pat
 def test_restart_with_trip_2s_start_in_the_snapshots_history(population, tmp_path):
     todo = calls()
     snap = first_index(todo, "t2") + 1  # trip 2's first events in the reorder window: re-applied by load_state
-    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, snap, commit_of(todo, "t2"))
+    tl, tl2, full_db, part_db, at_kill = run_with_restart(population, tmp_path, snap, commit_of(todo, "t2"))
+    assert at_kill == [("alice", 1, "t1")]
     assert_same(population, tl, tl2, full_db, part_db)
 
 
 def test_restart_between_a_trip_ends_queueing_and_its_write(population, tmp_path):
     todo = calls()
     kill = commit_of(todo, "t2")  # queues trip 1's end; the store copy is taken before it is written
-    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, first_index(todo, "t2") - 1, kill, True)
+    tl, tl2, full_db, part_db, at_kill = run_with_restart(population, tmp_path, first_index(todo, "t2") - 1, kill, True)
+    assert at_kill == []
     assert_same(population, tl, tl2, full_db, part_db)
 
 
 def test_a_snapshot_while_a_trip_end_waits_for_the_writer(population, tmp_path):
     todo = calls()
     kill = commit_of(todo, "t2")  # the snapshot after the call that queued trip 1's end, the kill before its write
-    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, kill, kill, True)
+    tl, tl2, full_db, part_db, at_kill = run_with_restart(population, tmp_path, kill, kill, True)
+    assert at_kill == []
     assert_same(population, tl, tl2, full_db, part_db)
 
 
 def test_a_trip_without_id_replayed_is_written_once(population, tmp_path):
     todo = calls(("", "t2", "t3"))
     kill = commit_of(todo, "t2")  # trip "" ended and written
-    tl, tl2, full_db, part_db = run_with_restart(population, tmp_path, -1, kill, todo=todo)
+    tl, tl2, full_db, part_db, at_kill = run_with_restart(population, tmp_path, -1, kill, todo=todo)
+    assert [r[:2] for r in at_kill] == [("alice", 1)] and at_kill[0][2].startswith("#")
     assert [r[:2] for r in rows(full_db)] == [("alice", 2)] and rows(full_db)[0][2] == "t2"
     assert_same(population, tl, tl2, full_db, part_db)
 
@@ -184,5 +201,5 @@ def test_every_kill_point(population, tmp_path, snap):
         snap_at = -1 if snap == "none" else kill // 2
         run = tmp_path / str(kill)
         run.mkdir()
-        tl, tl2, full_db, part_db = run_with_restart(population, run, snap_at, kill)
+        tl, tl2, full_db, part_db, at_kill = run_with_restart(population, run, snap_at, kill)
         assert_same(population, tl, tl2, full_db, part_db)

@@ -23,8 +23,10 @@ if TYPE_CHECKING:
     from .timeline import Timeline
 
 _COUNTERS = ("duplicates", "reorders", "too_old", "reported_evictions")
-#: Most trip-model answers a checkpoint's ``timeline.trip_models`` may hold (``riders.trip_models.PINNED_TRIPS``).
-MAX_TRIP_MODEL_ANSWERS = 64
+#: Most records a checkpoint's ``timeline.trip_models`` may hold: the rider layer's models of
+#: the trips its history starts and its trip ends not written yet (``riders.trip_models.PINNED_TRIPS``
+#: + ``riders.trip_writer.MAX_PENDING_TRIPS``).
+MAX_TRIP_MODEL_ANSWERS = 64 + 16
 
 
 def state_dict(tl: Timeline) -> dict[str, Any]:
@@ -60,11 +62,11 @@ def state_dict(tl: Timeline) -> dict[str, Any]:
     }
     if tl.rider_trip is not None:  # the node's record of the base state's trip (wbt_ros/riders/recording.py)
         doc["timeline"]["rider_trip"] = tl.rider_trip.to_dict()
-    answers_for = getattr(tl.trip_models, "answers_for", None)
-    if answers_for is not None and tl.entries:  # the models of the trips the history starts (node/rider_path.py)
-        answers = answers_for([e.event for e in tl.entries], fold_doc["trip_id"])
-        if answers:
-            doc["timeline"]["trip_models"] = answers
+    snapshot_records = getattr(tl.trip_models, "snapshot_records", None)
+    if snapshot_records is not None:  # what a restart needs of the rider layer (node/rider_path.py)
+        records = snapshot_records([e.event for e in tl.entries], fold_doc["trip_id"])
+        if records:
+            doc["timeline"]["trip_models"] = records
     return doc
 
 
@@ -151,9 +153,9 @@ def _trip_model(tl: Timeline, fold: FoldState, where: str) -> Any:
 
 
 def _recover_answers(tl: Timeline, answers: Any, where: str) -> None:
-    """Give the trip-model provider the models the first run built for the trips the history
-    starts, before the history is re-applied (so they are not built again from a store that
-    has moved on since)."""
+    """Give the trip-model provider its records (the models the first run built for the trips
+    the history starts, its trip ends not written yet) before the history is re-applied, so no
+    model is built again from a rider store that has moved on since."""
     if answers is None:
         return
     recover = getattr(tl.trip_models, "recover", None)

@@ -34,6 +34,7 @@ diagnostics keys, the checkpoint's form unchanged.
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import hashlib
 from collections import deque
@@ -127,23 +128,31 @@ class RiderLink:
         self._end_journal.clear()
         return records
 
-    def answers_for(self, history: list[StampedEvent], base_trip_id: str) -> list[dict[str, Any]]:
-        """For a snapshot: the models of the trips ``history`` starts (``base_trip_id``: the trip
-        of the state before it, the trip of an event naming none)."""
+    def snapshot_records(self, history: list[StampedEvent], base_trip_id: str) -> list[dict[str, Any]]:
+        """For a snapshot: the trip ends queued and not written yet (with their counts: the
+        journal before the snapshot is gone), then the models of the trips ``history`` starts
+        (``base_trip_id``: the trip of the state before it, the trip of an event naming none)."""
         assert self.models is not None
+        ends = [] if self.writer is None else self.writer.waiting()
+        records = [trip_end_record(e, with_counts=True) for e in ends]
         trips = {(se.rider_id, se.trip_id or base_trip_id) for se in history if se.rider_id}
-        return self.models.answers_for(trips)
+        return records + self.models.answers_for(trips)
 
     def recover(self, record: Any) -> None:
         """A model the first run built or a trip end it queued (a journal or snapshot record);
         ValueError if malformed."""
         assert self.models is not None
         if isinstance(record, dict) and record.get("op") == "trip_end":
-            if set(record) != {"op", "rider_id", "trip_id"} or not all(
+            fields = {"op", "rider_id", "trip_id"}
+            if set(record) - {"counts", "trips"} != fields or not all(
                 isinstance(record[k], str) and not rider_id_problem(record[k]) for k in ("rider_id", "trip_id")
             ):
-                raise ValueError("not a trip_end record (op, rider_id, trip_id)")
-            self._journalled_ends.add((record["rider_id"], record["trip_id"]))
+                raise ValueError("not a trip_end record (op, rider_id, trip_id[, counts, trips])")
+            if "counts" in record:  # a snapshot's: queued before it, perhaps never written
+                counts = self.models.counts_of(record.get("counts"), record.get("trips"))
+                self._held_ends.append(EndedTrip(record["rider_id"], record["trip_id"], counts))
+            else:
+                self._journalled_ends.add((record["rider_id"], record["trip_id"]))
             return
         self.models.recover(record)
 
@@ -214,7 +223,7 @@ class RiderLink:
             if (ended.rider_id, ended.trip_id) in self._journalled_ends:  # a restart made it again
                 self._held_ends.append(ended)
                 return
-            self._end_journal.append({"op": "trip_end", "rider_id": ended.rider_id, "trip_id": ended.trip_id})
+            self._end_journal.append(trip_end_record(ended))
             self._queue(ended)
 
     def _queue(self, ended: EndedTrip) -> None:
@@ -306,6 +315,15 @@ def journal_records(node: Any) -> list[dict[str, Any]]:
     """The records to journal before the timeline call just made (models it built for trips)."""
     link = getattr(node, "_riders", None)
     return [] if link is None else link.take_journal()
+
+
+def trip_end_record(ended: EndedTrip, with_counts: bool = False) -> dict[str, Any]:
+    """A trip end queued for the store, as a journal record (``with_counts``: as a snapshot holds it)."""
+    record: dict[str, Any] = {"op": "trip_end", "rider_id": ended.rider_id, "trip_id": ended.trip_id}
+    if with_counts:
+        record["counts"] = base64.b64encode(ended.counts.to_vector().astype("<f8").tobytes()).decode("ascii")
+        record["trips"] = ended.counts.trips
+    return record
 
 
 def store_trip_id(trip_id: str, rider_id: str, counts: Any) -> str:

@@ -224,13 +224,9 @@ class RiderTripModels:
         }
         return compiled, doc
 
-    def rebuild(self, rider_id: str, doc: Any) -> CompiledModel:
-        """The model of ``doc`` (a ``model_for`` answer's document); ValueError (one line) if malformed."""
-        if not isinstance(doc, dict) or set(doc) != {"strength", "trips", "counts", "fingerprint"}:
-            raise ValueError("not a rider model document (strength, trips, counts, fingerprint)")
-        strength, trips, numbers = doc["strength"], doc["trips"], doc["counts"]
-        if isinstance(strength, bool) or not isinstance(strength, (int, float)) or not math.isfinite(strength):
-            raise ValueError("strength is not a finite number")
+    def counts_of(self, numbers: Any, trips: Any) -> RiderCounts:
+        """The counts of ``trips`` trips in base64 text of float64 numbers (a document's, a
+        snapshot's trip end); ValueError (one line) if malformed."""
         if isinstance(trips, bool) or not isinstance(trips, int) or trips < 1:
             raise ValueError("trips is not a positive integer")
         if not isinstance(numbers, str) or len(numbers) > MAX_DOC_COUNTS * 12:
@@ -243,7 +239,18 @@ class RiderTripModels:
             raise ValueError("counts is not a whole number of float64 values")
         counts = RiderCounts.from_vector(self.population.model, np.frombuffer(raw, dtype="<f8"), trips)
         counts.check(self.population.model)
-        compiled, _ = self._build(counts, float(strength))
+        return counts
+
+    def rebuild(self, rider_id: str, doc: Any) -> CompiledModel:
+        """The model of ``doc`` (a ``model_for`` answer's document); ValueError (one line) if malformed."""
+        if not isinstance(doc, dict) or set(doc) != {"strength", "trips", "counts", "fingerprint"}:
+            raise ValueError("not a rider model document (strength, trips, counts, fingerprint)")
+        strength, trips, numbers = doc["strength"], doc["trips"], doc["counts"]
+        if isinstance(strength, bool) or not isinstance(strength, (int, float)) or not math.isfinite(strength):
+            raise ValueError("strength is not a finite number")
+        if isinstance(trips, bool) or not isinstance(trips, int) or trips < 1:
+            raise ValueError("trips is not a positive integer")
+        compiled, _ = self._build(self.counts_of(numbers, trips), float(strength))
         assert compiled is not None  # trips >= 1 and a finite strength: personalised
         return compiled
 

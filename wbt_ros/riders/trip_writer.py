@@ -11,6 +11,7 @@ counted with the last reason, for ``/diagnostics``; the thread never dies on one
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import queue
 import threading
@@ -36,6 +37,7 @@ class EndedTrip:
     trip_id: str
     counts: RiderCounts
     seq: int | None = None
+    ticket: int = 0  # the writer's own handle of it
 
 
 class TripWriter:
@@ -44,6 +46,10 @@ class TripWriter:
     def __init__(self, path: str | os.PathLike, population: WBTModel, cache: CountsCache | None = None) -> None:
         self.path, self.population, self.cache = path, population, cache
         self._queue: queue.Queue[EndedTrip | None] = queue.Queue(MAX_PENDING_TRIPS)
+        #: The trips queued and not done yet, in order (for a snapshot: a restart queues them again).
+        self._waiting: dict[int, EndedTrip] = {}
+        self._lock = threading.Lock()
+        self._next = 0
         self.written = 0  # trips added to a rider's row
         self.repeated = 0  # trips already recorded (same trip id): not added again
         self.failed = 0
@@ -56,9 +62,15 @@ class TripWriter:
 
     def submit(self, ended: EndedTrip) -> bool:
         """Enqueue a trip end without waiting (False: the queue was full, the trip dropped)."""
+        with self._lock:
+            self._next += 1
+            ended = dataclasses.replace(ended, ticket=self._next)
+            self._waiting[self._next] = ended
         try:
             self._queue.put_nowait(ended)
         except queue.Full:
+            with self._lock:
+                del self._waiting[ended.ticket]
             self.dropped += 1
             self.last_error = bounded(
                 f"trip {ended.trip_id!r} of rider {ended.rider_id!r} not recorded: "
@@ -66,6 +78,11 @@ class TripWriter:
             )
             return False
         return True
+
+    def waiting(self) -> list[EndedTrip]:
+        """The trips queued and not yet written (or failed), oldest first."""
+        with self._lock:
+            return list(self._waiting.values())
 
     @property
     def pending(self) -> int:
@@ -94,6 +111,8 @@ class TripWriter:
                     f"trip {job.trip_id!r} of rider {job.rider_id!r} not recorded: {exc.__class__.__name__}: {exc}"
                 )
             finally:
+                with self._lock:
+                    self._waiting.pop(job.ticket, None)
                 self.last_update_s = time.perf_counter() - started
                 self._queue.task_done()
         if store is not None:
