@@ -203,3 +203,25 @@ def test_every_kill_point(population, tmp_path, snap):
         run.mkdir()
         tl, tl2, full_db, part_db, at_kill = run_with_restart(population, run, snap_at, kill)
         assert_same(population, tl, tl2, full_db, part_db)
+
+
+def test_a_snapshot_taken_while_trip_1_commits_around_trip_2s_start(population, tmp_path):
+    """Trip 2 starts while trip 1's last events are in the window; the snapshot is taken once
+    some of them are committed (trip 1's recording longer, its retained part shorter than when
+    trip 2's model was built), the kill once trip 1 is written."""
+    todo = []
+    for k, event in enumerate(TRIP):
+        stamp = S + k * 20 * MS
+        todo.append(insert_record(StampedEvent(stamp, event, "t1", producer="p", rider_id="alice"), stamp + 5 * MS))
+    start2 = S + 100 * MS
+    todo.append(insert_record(StampedEvent(start2, TRIP[0], "t2", producer="p", rider_id="alice"), start2 + 5 * MS))
+    todo.append(advance_record(S + 300 * MS))  # trip 1's first three events committed, trip 2's start retained
+    todo.append(advance_record(S + 1500 * MS))  # trip 2's start committed: trip 1 ends, is written
+    for k, event in enumerate(TRIP[1:], 1):
+        stamp = S + 2 * S + k * 20 * MS
+        todo.append(insert_record(StampedEvent(stamp, event, "t2", producer="p", rider_id="alice"), stamp + 5 * MS))
+    todo.append(advance_record(5 * S))
+    snap, kill = len(TRIP) + 1, len(TRIP) + 2
+    tl, tl2, full_db, part_db, at_kill = run_with_restart(population, tmp_path, snap, kill, todo=todo)
+    assert at_kill == [("alice", 1, "t1")]
+    assert_same(population, tl, tl2, full_db, part_db)

@@ -189,7 +189,6 @@ class RiderLink:
         )
         for event in recorded:
             ending.apply(event)
-        keys = []
         key = se.key()
         entries = tl.entries
         for i, entry in enumerate(entries):
@@ -198,8 +197,10 @@ class RiderLink:
             after = entries[i + 1].before[1] if i + 1 < len(entries) else fold
             if entry.rejection is None and (after.trip_id, after.rider_id) == (fold.trip_id, fold.rider_id):
                 ending.apply(entry.event.event)
-                keys.append(entry.key)
-        return (fold.trip_id, len(recorded), tuple(keys)), compiled, ending.trip()
+        # the signature is the evidence itself, not where the commit boundary cuts it: the same
+        # when a restart re-applies se from a snapshot taken after more of the trip was committed
+        evidence = tuple(tuple(item) for item in ending.events)
+        return (fold.trip_id, compiled.fingerprint, evidence, ending.truncated), compiled, ending.trip()
 
     # -- recording --------------------------------------------------------------------------
     def on_commit(self, se: StampedEvent, fold: Any, compiled: CompiledModel) -> None:

@@ -131,7 +131,7 @@ class RiderTripModels:
     """``TripModels`` of the engine (``engine/fold_rules.py``) for one population model.
 
     ``model_for(rider, trip, previous)``: ``previous`` is the trip that ends as this one starts
-    when it is the same rider's -- (a signature, its model, its events so far) -- so its counts
+    when it is the same rider's -- (a signature of its evidence, its model, its events so far) -- so its counts
     (smoothed here) are in this trip's model although the store cannot have them yet: a rider's
     consecutive trips do not lag.  The answer is pinned per (rider, trip) and signature: a rewind
     that re-applies the trip's first event with the previous trip unchanged gets the same model;
@@ -256,8 +256,8 @@ class RiderTripModels:
 
 
 def signature_digest(signature: Any) -> str:
-    """32 hex digits naming a ``model_for`` signature (None or a tuple of ids, counts and event
-    keys: ``repr`` is exact for them, floats included)."""
+    """32 hex digits naming a ``model_for`` signature (None, or the ending trip's id, model
+    fingerprint and compact evidence: ``repr`` is exact for them, floats included)."""
     return hashlib.sha256(repr(signature).encode("utf-8")).hexdigest()[:32]
 
 
