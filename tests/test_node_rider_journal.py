@@ -34,7 +34,8 @@ from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
 from wbt_ros.riders import rider_model  # noqa: E402
 from wbt_ros.riders.store import RiderStore  # noqa: E402
 
-MS = 1_000_000
+#: Wide enough that an event sent on a loaded machine is never too late (every event must count).
+WINDOW_S = 0.5
 
 
 def test_kill_9_after_trip_2_started_and_trip_1_was_written_restarts_on_the_same_model(
@@ -44,16 +45,17 @@ def test_kill_9_after_trip_2_started_and_trip_1_was_written_restarts_on_the_same
     db, state = tmp_path / "riders.db", tmp_path / "belief.json"
     population = CompiledModel.from_model(model)
     ns = unique_namespace("rj")
-    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
+    params = dict(
+        model_file=path, rider_store=db, state_file=state, reorder_window_s=WINDOW_S, diagnostics_period_s=0.1
+    )
 
     first = process_factory(ns, **params)
     probe = TypedProbe(ros, ns)
     try:
         assert probe.connected(), first.log()
-        t = time.time_ns()
-        for k, ev in enumerate(TRIP):
-            probe.send(StampedEvent(t + k * MS, ev, "t1", producer="p", rider_id="alice"))
-        time.sleep(0.3)  # t1 final
+        for ev in TRIP:  # stamped as sent
+            probe.send(StampedEvent(time.time_ns(), ev, "t1", producer="p", rider_id="alice"))
+        time.sleep(WINDOW_S + 0.3)  # t1 final
         probe.send(StampedEvent(time.time_ns(), TRIP[0], "t2", producer="p", rider_id="alice"))
         assert wait_until(lambda: probe.states and probe.states[-1]["trip_id"] == "t2", WAIT_S), first.log()
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
@@ -70,9 +72,8 @@ def test_kill_9_after_trip_2_started_and_trip_1_was_written_restarts_on_the_same
     try:
         assert probe2.connected(), second.log()
         assert "restored belief from" in second.log()
-        t = time.time_ns()
-        for k, ev in enumerate(TRIP[1:]):
-            probe2.send(StampedEvent(t + k * MS, ev, "t2", producer="p", rider_id="alice"))
+        for ev in TRIP[1:]:
+            probe2.send(StampedEvent(time.time_ns(), ev, "t2", producer="p", rider_id="alice"))
         # t2 on alice's model from t1's evidence counted once (the first run's), not store + t1 again
         personal = BeliefTracker(CompiledModel.from_model(rider_model(model, offline_counts(population), 1.0)))
         twice = BeliefTracker(

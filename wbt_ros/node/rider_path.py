@@ -24,9 +24,11 @@ change, diagnostics), shared by the plain and the lifecycle node; the maths is R
   replayed) gets the model the first run built: every model built is journalled
   (:func:`journal_records`, before the call that asked) and the snapshot holds those of the
   trips its history starts (``timeline.trip_models``), so the store, which may hold trips
-  written after that start, is not read for it.  A trip end made again reaches the writer
-  again: the store adds a trip once per id (``RiderStore.record_trip``), and a trip without an
-  id is written under one made of its rider and counts (:func:`store_trip_id`).
+  written after that start, is not read for it.  Every trip end queued is journalled too
+  (``trip_end``), and the snapshot holds those still waiting for the writer, with their counts:
+  a restart queues again only the ends the store does not have (the writer adds a rider's
+  trips in order, so its last trip id says which it has).  A trip without an id is written
+  under one made of its rider and counts (:func:`store_trip_id`).
 
 Off (``rider_store`` empty) no hook changes anything: no model provider, no listener, no
 diagnostics keys, the checkpoint's form unchanged.
