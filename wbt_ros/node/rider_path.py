@@ -20,6 +20,15 @@ change, diagnostics), shared by the plain and the lifecycle node; the maths is R
 * **Restart**: the trip's rider and what its model was built from are in the checkpoint's
   fold (``fold.rider_id``, ``fold.trip_model``); the recording of the committed part of the
   trip is ``timeline.rider_trip``: a restart continues both exactly, without reading the store.
+  A trip start made again at a restart (the snapshot's history re-applied, the journal
+  replayed) gets the model the first run built: every model built is journalled
+  (:func:`journal_records`, before the call that asked) and the snapshot holds those of the
+  trips its history starts (``timeline.trip_models``), so the store, which may hold trips
+  written after that start, is not read for it.  Every trip end queued is journalled too
+  (``trip_end``), and the snapshot holds those still waiting for the writer, with their counts:
+  a restart queues again only the ends the store does not have (the writer adds a rider's
+  trips in order, so its last trip id says which it has).  A trip without an id is written
+  under one made of its rider and counts (:func:`store_trip_id`).
 
 Off (``rider_store`` empty) no hook changes anything: no model provider, no listener, no
 diagnostics keys, the checkpoint's form unchanged.
@@ -27,13 +36,17 @@ diagnostics keys, the checkpoint's form unchanged.
 
 from __future__ import annotations
 
+import base64
 import dataclasses
+import hashlib
+from collections import deque
 from typing import Any
 
 from ..engine.checkpoint import one_line
 from ..engine.kernels import CompiledModel
 from ..engine.stamped_event import StampedEvent
 from ..riders.recording import TripRecording
+from ..riders.rider_id import rider_id_problem
 from ..riders.smoothing import smooth_trip
 from ..riders.store import RiderStore, RiderStoreError
 from ..riders.trip_models import CountsCache, RiderTripModels
@@ -44,6 +57,8 @@ from ..riders.trip_writer import EndedTrip, TripWriter
 READ_BUSY_TIMEOUT_S = 0.05
 #: Seconds shutdown waits for queued trip ends to be written.
 CLOSE_TIMEOUT_S = 2.0
+#: Trip-end records kept for the journal between two takes (more than a wake-up can end).
+MAX_JOURNALLED_ENDS = 64
 
 
 class RiderStartupError(RuntimeError):
@@ -65,6 +80,12 @@ class RiderLink:
         self.recording: TripRecording | None = None
         self.timeline: Any = None
         self.restore_line = ""
+        #: Trip ends to journal (``{"op": "trip_end", ...}``: the first run queued them for the store).
+        self._end_journal: deque[dict[str, Any]] = deque(maxlen=MAX_JOURNALLED_ENDS)
+        #: At a restart: the trip ends the journal says were queued, and those made again, held
+        #: until :meth:`restore` asks the store which of them it already has.
+        self._journalled_ends: set[tuple[str, str]] = set()
+        self._held_ends: list[EndedTrip] = []
         if self.path:
             self._open(population)
 
@@ -100,6 +121,63 @@ class RiderLink:
         assert self.models is not None
         return self.models.rebuild(rider_id, doc)
 
+    # -- restart exactness (the journal and the snapshot) --------------------------------------
+    def take_journal(self) -> list[dict[str, Any]]:
+        """The models built and trip ends queued since the last call, as journal records."""
+        if self.models is None:
+            return []
+        records = [*self.models.take_journal(), *self._end_journal]
+        self._end_journal.clear()
+        return records
+
+    def snapshot_records(self, history: list[StampedEvent], base_trip_id: str) -> list[dict[str, Any]]:
+        """For a snapshot: the trip ends queued and not written yet (with their counts: the
+        journal before the snapshot is gone), then the models of the trips ``history`` starts
+        (``base_trip_id``: the trip of the state before it, the trip of an event naming none)."""
+        assert self.models is not None
+        ends = [] if self.writer is None else self.writer.waiting()
+        records = [trip_end_record(e, with_counts=True) for e in ends]
+        trips = {(se.rider_id, se.trip_id or base_trip_id) for se in history if se.rider_id}
+        return records + self.models.answers_for(trips)
+
+    def recover(self, record: Any) -> None:
+        """A model the first run built or a trip end it queued (a journal or snapshot record);
+        ValueError if malformed."""
+        assert self.models is not None
+        if isinstance(record, dict) and record.get("op") == "trip_end":
+            fields = {"op", "rider_id", "trip_id"}
+            if set(record) - {"counts", "trips"} != fields or not all(
+                isinstance(record[k], str) and not rider_id_problem(record[k]) for k in ("rider_id", "trip_id")
+            ):
+                raise ValueError("not a trip_end record (op, rider_id, trip_id[, counts, trips])")
+            if "counts" in record:  # a snapshot's: queued before it, perhaps never written
+                counts = self.models.counts_of(record.get("counts"), record.get("trips"))
+                self._held_ends.append(EndedTrip(record["rider_id"], record["trip_id"], counts))
+            else:
+                self._journalled_ends.add((record["rider_id"], record["trip_id"]))
+            return
+        self.models.recover(record)
+
+    def _settle_held_ends(self) -> None:
+        """At the end of a restart: of the trip ends made again that the first run had queued,
+        queue those the store does not have yet.  The writer adds trips in order, so a rider's
+        ends up to the store's last trip id are in it; later ones (killed before their write) are not."""
+        held, self._held_ends, self._journalled_ends = self._held_ends, [], set()
+        if not held or self.models is None or self.reader is None:
+            return
+        last: dict[str, str | None] = {}
+        for ended in held:
+            if ended.rider_id not in last:
+                try:
+                    last[ended.rider_id] = self.reader.last_trip_id(ended.rider_id, self.models.population.model)
+                except (RiderStoreError, ValueError) as exc:
+                    last[ended.rider_id] = None
+                    self.restore_line = f"rider store: {one_line(exc)}; trip ends made again are queued again"
+        for i, ended in enumerate(held):
+            later = [e.trip_id for e in held[i:] if e.rider_id == ended.rider_id]
+            if last[ended.rider_id] not in later:  # not written (the last written is before it, or none)
+                self._queue(ended)
+
     def _ending_trip(self, se: StampedEvent, fold: Any) -> tuple[Any, CompiledModel, Any]:
         """The same rider's trip that ends as ``se`` starts the next: (signature, its model, its
         evidence) from its final events (the recording) and those still in the reorder window
@@ -113,7 +191,6 @@ class RiderLink:
         )
         for event in recorded:
             ending.apply(event)
-        keys = []
         key = se.key()
         entries = tl.entries
         for i, entry in enumerate(entries):
@@ -122,8 +199,10 @@ class RiderLink:
             after = entries[i + 1].before[1] if i + 1 < len(entries) else fold
             if entry.rejection is None and (after.trip_id, after.rider_id) == (fold.trip_id, fold.rider_id):
                 ending.apply(entry.event.event)
-                keys.append(entry.key)
-        return (fold.trip_id, len(recorded), tuple(keys)), compiled, ending.trip()
+        # the signature is the evidence itself, not where the commit boundary cuts it: the same
+        # when a restart re-applies se from a snapshot taken after more of the trip was committed
+        evidence = tuple(tuple(item) for item in ending.events)
+        return (fold.trip_id, compiled.fingerprint, evidence, ending.truncated), compiled, ending.trip()
 
     # -- recording --------------------------------------------------------------------------
     def on_commit(self, se: StampedEvent, fold: Any, compiled: CompiledModel) -> None:
@@ -143,9 +222,19 @@ class RiderLink:
         trip = rec.trip()
         if trip.steps and self.models is not None:
             counts = smooth_trip(rec.compiled, trip).counts  # here: the next trips' models count it at once
-            seq = self.models.cache.add_pending(rec.rider_id, counts)
-            if not self.writer.submit(EndedTrip(rec.rider_id, rec.trip_id, counts, seq)) and seq is not None:
-                self.models.cache.written(rec.rider_id, seq, False)  # dropped: not in the store, not counted
+            ended = EndedTrip(rec.rider_id, store_trip_id(rec.trip_id, rec.rider_id, counts.to_vector()), counts)
+            if (ended.rider_id, ended.trip_id) in self._journalled_ends:  # a restart made it again
+                self._held_ends.append(ended)
+                return
+            self._end_journal.append(trip_end_record(ended))
+            self._queue(ended)
+
+    def _queue(self, ended: EndedTrip) -> None:
+        """Count ``ended`` in the rider's next models at once, and give it to the writer."""
+        assert self.models is not None and self.writer is not None
+        seq = self.models.cache.add_pending(ended.rider_id, ended.counts)
+        if not self.writer.submit(dataclasses.replace(ended, seq=seq)) and seq is not None:
+            self.models.cache.written(ended.rider_id, seq, False)  # dropped: not in the store, not counted
 
     def end_trip_now(self, timeline: Any) -> None:
         """Before ``timeline.reset()``: every retained event is final now; the trip ends."""
@@ -162,9 +251,12 @@ class RiderLink:
             return ""
         if not restored:  # quarantined or none: what a half-read checkpoint left is dropped
             timeline.restored_rider_trip, self.recording, self.restore_line = None, None, ""
+            self._held_ends, self._journalled_ends = [], set()
             timeline.rider_trip = None
             return ""
         self._take_restored()
+        self._settle_held_ends()
+        self.take_journal()  # made again by the restore itself: the journal already holds those calls
         line, self.restore_line = self.restore_line, ""
         return line
 
@@ -220,6 +312,31 @@ def restored(node: Any, timeline: Any) -> None:
     line = node._riders.restore(timeline, node.store.restored_from is not None)
     if line:
         node.get_logger().warning(line)
+
+
+def journal_records(node: Any) -> list[dict[str, Any]]:
+    """The records to journal before the timeline call just made (models it built for trips)."""
+    link = getattr(node, "_riders", None)
+    return [] if link is None else link.take_journal()
+
+
+def trip_end_record(ended: EndedTrip, with_counts: bool = False) -> dict[str, Any]:
+    """A trip end queued for the store, as a journal record (``with_counts``: as a snapshot holds it)."""
+    record: dict[str, Any] = {"op": "trip_end", "rider_id": ended.rider_id, "trip_id": ended.trip_id}
+    if with_counts:
+        record["counts"] = base64.b64encode(ended.counts.to_vector().astype("<f8").tobytes()).decode("ascii")
+        record["trips"] = ended.counts.trips
+    return record
+
+
+def store_trip_id(trip_id: str, rider_id: str, counts: Any) -> str:
+    """The id a trip is written under: its own, or for a trip without one ``#`` and 24 hex
+    digits of its rider and counts (a trip end made again at a restart is then the same trip:
+    the store adds it once)."""
+    if trip_id:
+        return trip_id
+    digest = hashlib.sha256(rider_id.encode("utf-8") + b"\0" + counts.astype("<f8").tobytes()).hexdigest()
+    return "#" + digest[:24]
 
 
 def with_rider(node: Any, se: StampedEvent) -> StampedEvent:
