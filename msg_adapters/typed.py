@@ -101,8 +101,9 @@ def _report_value(value: Any, name: str) -> float | None:
     return value
 
 
-def stamped_event_from_message(msg: Any) -> StampedEvent:
-    """The stamped engine event of an InteractionEvent; InvalidMessage (one line) if malformed."""
+def stamped_event_from_message(msg: Any, source: str = "") -> StampedEvent:
+    """The stamped engine event of an InteractionEvent (with ``source``, where it came from);
+    InvalidMessage (one line) if malformed."""
     try:
         header, kind = msg.header, int(msg.kind)
         trip, other, producer = msg.trip_id, msg.other_id, msg.producer
@@ -132,7 +133,7 @@ def stamped_event_from_message(msg: Any) -> StampedEvent:
         event = RiderReport(w, t)
     else:
         raise InvalidMessage(f"kind {kind}: not one of " + ", ".join(f"{k} ({n})" for k, n in KIND_NAMES.items()))
-    return StampedEvent(stamp_ns, event, trip, other, producer)
+    return StampedEvent(stamp_ns, event, trip, other, producer, source)
 
 
 def describe(msg: Any) -> str:
@@ -150,6 +151,27 @@ def describe(msg: Any) -> str:
         )
     except Exception:  # noqa: BLE001 -- only for a message
         return shown_value(msg)
+
+
+#: The ``KIND_NAMES`` entry of each engine event type (:func:`describe_stamped`).
+EVENT_KIND_NAMES = {
+    Contributor: "contributor",
+    RobotAction: "other_action",
+    RiderIntention: "rider_intention",
+    ScooterAction: "scooter_action",
+    RiderReport: "rider_report",
+}
+
+
+def describe_stamped(se: StampedEvent) -> str:
+    """:func:`describe` of the message ``se`` was read from (:func:`stamped_event_from_message`),
+    the same text, made from the engine value: the node computes it only for a rejection line,
+    not for every input (it cost ~45 us an input)."""
+    kind = EVENT_KIND_NAMES.get(type(se.event), type(se.event).__name__)
+    return (
+        f"{kind} at {se.stamp_ns / 1e9:.3f} s from {shown_value(se.producer)} "
+        f"(trip {shown_value(se.trip_id)}, other {shown_value(se.agent_id)})"
+    )
 
 
 def interaction_event_fields(se: StampedEvent) -> dict[str, Any]:

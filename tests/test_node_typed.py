@@ -401,6 +401,22 @@ def test_generated_constants_match_the_adapters(typed_node=None):
         assert typed.stamped_event_from_message(typed.interaction_event_msg(se)) == se
 
 
+def test_the_readable_form_rebuilt_from_the_engine_value_is_the_messages():
+    """The node describes an accepted input only when it is rejected later (too old), from the
+    engine value: the line must be the one ``describe`` gives for the message itself."""
+    long_id = "a.b:c/d@e+f#g_h-" * 4  # 64 characters, every character an id may hold
+    for se in [
+        StampedEvent(5 * S + 7, Contributor("scooter"), "trip", "bot", "planner"),
+        StampedEvent(5 * S + 999_999_999, Contributor("robot"), long_id, "", long_id),
+        StampedEvent(6 * S + 500_000, RiderReport(3.0, None), "", "", "hmi"),
+        StampedEvent(1_700_000_000 * S + 123_456_789, RiderIntention(1)),
+        StampedEvent(8 * S, ScooterAction(0), agent_id="x"),
+        StampedEvent(9 * S + 1, RobotAction(1), agent_id="car_7"),
+    ]:
+        msg = typed.interaction_event_msg(se)
+        assert typed.describe_stamped(typed.stamped_event_from_message(msg, contract.EVENTS)) == typed.describe(msg)
+
+
 @pytest.mark.parametrize(
     "fields, words",
     [

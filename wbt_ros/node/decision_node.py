@@ -164,7 +164,7 @@ class DecisionNode(InputPath, OutputPath, Node):
         # Counts of this process; entries restored from the checkpoint and rejected later were
         # counted by the process that wrote it (the timeline flags them: see input_path._handle).
         self.counters = InputCounters()
-        self._pending = []  # (StampedEvent, now_ns, topic, shown) waiting for the wake-up task
+        self._pending = []  # (StampedEvent, now_ns, topic) waiting for the wake-up task
         self._wake_armed = False
         self._idle_advance_ns = None
         self._warn_throttle_s = values["warn_throttle_s"]

@@ -92,7 +92,7 @@ class InputPath:
     _timeouts_since_report: int
     _save_failures_logged: float
     _warn_throttle_s: float
-    _pending: list[tuple[StampedEvent, int, str, str]]
+    _pending: list[tuple[StampedEvent, int, str]]
     _wake_armed: bool
     _drain_events: bool
     _idle_advance_ns: int | None
@@ -120,7 +120,7 @@ class InputPath:
         if problem:
             self._reject(topic, f"{shown}: {problem}")
             return
-        self._enqueue(StampedEvent(now, event, producer=topic, source=f"{topic}\0{shown}"), now, topic, shown)
+        self._enqueue(StampedEvent(now, event, producer=topic, source=f"{topic}\0{shown}"), now, topic)
 
     def _on_event(self, msg: Any) -> None:
         """Typed input: stamped by its producer.  Then the messages already queued on the
@@ -130,27 +130,24 @@ class InputPath:
             self._drain(contract.EVENTS, self._take_event)
 
     def _take_event(self, msg: Any) -> None:
+        """Adapt and queue one typed message.  Its readable form (``typed.describe``) is made
+        only for a rejection line: from the message when it is malformed, else later from
+        the engine value (:func:`shown_of`), so an accepted input never pays for it."""
         now = self._now_ns()
         topic = contract.EVENTS
-        shown = typed.describe(msg)
         try:
-            se = typed.stamped_event_from_message(msg)
+            se = typed.stamped_event_from_message(msg, topic)
         except InvalidMessage as exc:
-            self._reject(topic, f"{shown}: {exc}")
+            self._reject(topic, f"{typed.describe(msg)}: {exc}")
             return
         except Exception as exc:  # noqa: BLE001
-            self._reject(topic, f"{shown}: internal error {exc.__class__.__name__}: {exc}")
+            self._reject(topic, f"{typed.describe(msg)}: internal error {exc.__class__.__name__}: {exc}")
             return
         problem = clock_problem(self, now)
         if problem:
-            self._reject(topic, f"{shown}: {problem}")
+            self._reject(topic, f"{typed.describe(msg)}: {problem}")
             return
-        self._enqueue(
-            StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer, f"{topic}\0{shown}"),
-            now,
-            topic,
-            shown,
-        )
+        self._enqueue(se, now, topic)
 
     def _drain(self, topic: str, take: Callable[[Any], None]) -> None:
         """Take up to :data:`MAX_DRAINED` more messages already queued on ``topic``'s subscription
@@ -170,14 +167,14 @@ class InputPath:
                 take(got[0])
                 taken += 1
 
-    def _enqueue(self, se: StampedEvent, now: int, topic: str, shown: str) -> None:
+    def _enqueue(self, se: StampedEvent, now: int, topic: str) -> None:
         """Queue a well-formed input for this wake-up's batch; the first one triggers the
         wake-up task (:meth:`_arm_wake`), which runs after the messages ready now."""
         if len(self._pending) >= MAX_PENDING_INPUTS:
             self.counters.queue_full += 1
-            self._reject(topic, f"{shown}: {QUEUE_FULL} ({MAX_PENDING_INPUTS} inputs waiting)")
+            self._reject(topic, f"{shown_of(se)}: {QUEUE_FULL} ({MAX_PENDING_INPUTS} inputs waiting)")
             return
-        self._pending.append((se, now, topic, shown))
+        self._pending.append((se, now, topic))
         if not self._wake_armed:
             self._arm_wake()
 
@@ -213,20 +210,20 @@ class InputPath:
         if items:
             self._insert_items(items[start:])
 
-    def _insert_items(self, items: list[tuple[StampedEvent, int, str, str]]) -> None:
+    def _insert_items(self, items: list[tuple[StampedEvent, int, str]]) -> None:
         self.counters.batches += 1
         self.counters.largest_batch = max(self.counters.largest_batch, len(items))
         try:
-            batch = self.timeline.insert_batch([(se, now) for se, now, _, _ in items])
+            batch = self.timeline.insert_batch([(se, now) for se, now, _ in items])
         except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
-            for _, _, topic, shown in items:
-                self._reject(topic, f"{shown}: internal error {exc.__class__.__name__}: {exc}")
+            for se, _, topic in items:
+                self._reject(topic, f"{shown_of(se)}: internal error {exc.__class__.__name__}: {exc}")
             self.store.needs_snapshot = True  # the journal cannot replay what happened: snapshot it
             self._publish_after([], True, True)  # type: ignore[attr-defined]
             return
-        for (_, _, topic, shown), part in zip(items, batch.items):
+        for (se, _, topic), part in zip(items, batch.items):
             if isinstance(part, EventRejected):  # too old, too new (max_future_s), too many scheduled
-                self._reject(topic, f"{shown}: {part}")
+                self._reject(topic, f"{shown_of(se)}: {part}")
             elif part.duplicate:
                 self.counters.duplicates += 1
             else:
@@ -266,9 +263,9 @@ class InputPath:
     def _handle(self, result: InsertResult, records: list) -> None:
         """Report what the timeline committed; journal ``records``, then publish, once."""
         for se, reason in result.rejected:
-            topic, _, shown = se.source.partition("\0")
+            topic = se.source.partition("\0")[0]
             topic = topic if topic in self._resolved else contract.EVENTS
-            self._reject(topic, f"{shown or se.event}: {reason}")
+            self._reject(topic, f"{shown_of(se)}: {reason}")
         # counted when they arrived (in this process); events restored from a checkpoint were not
         self.counters.accepted -= len(result.rejected) - result.rejected_restored
         if result.evictions:
@@ -317,16 +314,29 @@ class InputPath:
             self.store.snapshot_if_due(self.timeline)
 
 
-def _journal_records(node: Any, items: list[tuple[StampedEvent, int, str, str]]) -> list[dict[str, Any]]:
+def _journal_records(node: Any, items: list[tuple[StampedEvent, int, str]]) -> list[dict[str, Any]]:
     """The journal records of one ``insert_batch`` call (``timeline_log.insert_batch_records``:
     replayed, one ``insert_batch`` each, they give the same state).  An input too large for a
     record (bounded fields make it unlikely) leaves the journal short: a snapshot follows."""
     try:
-        return insert_batch_records([(se, now) for se, now, _, _ in items])
+        return insert_batch_records([(se, now) for se, now, _ in items])
     except ValueError as exc:
         node.store.last_error = f"journal: {exc}"
         node.store.needs_snapshot = True
         return []
+
+
+def shown_of(se: StampedEvent) -> str:
+    """An input's readable form for a rejection line: what its ``source`` holds after the NUL
+    (a std_msgs input: ``value ...``; typed inputs journalled before this form), else, for a
+    typed input (``source`` = its topic), ``typed.describe`` of its message rebuilt from the
+    engine value, else (an event restored without a source) the event itself."""
+    topic, sep, shown = se.source.partition("\0")
+    if sep and shown:
+        return shown
+    if topic == contract.EVENTS:
+        return typed.describe_stamped(se)
+    return str(se.event)
 
 
 def _shown(msg: Any) -> str:

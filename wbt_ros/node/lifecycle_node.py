@@ -233,7 +233,7 @@ class DecisionLifecycleNode(LifecycleNode):
         if self._active:
             self._process_wake()
             return
-        for _, _, topic, _ in self._pending:  # queued before 'deactivate': dropped like the rest
+        for _, _, topic in self._pending:  # queued before 'deactivate': dropped like the rest
             self._drop(topic)
         self._pending.clear()
         self._wake_armed = False
