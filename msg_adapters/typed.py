@@ -13,7 +13,9 @@ the rest of the adapters (std_msgs) still work; :func:`available` says whether i
 
 from __future__ import annotations
 
+import functools
 import math
+from types import SimpleNamespace
 from typing import Any
 
 from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderReport, RobotAction, ScooterAction
@@ -71,16 +73,26 @@ def checked_stamp_ns(stamp: Any, what: str = "header.stamp") -> int:
     return sec * 1_000_000_000 + nanosec
 
 
-def _time_msg(ns: int):
+@functools.cache
+def _classes() -> Any:
+    """The generated message classes the builders use, imported once (an import statement in
+    a builder cost a few microseconds per message): ``wbt_msgs.msg`` with ``Time`` and ``Header``."""
+    import wbt_msgs.msg
     from builtin_interfaces.msg import Time
+    from std_msgs.msg import Header
 
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return SimpleNamespace(Time=Time, Header=Header, **{n: getattr(wbt_msgs.msg, n) for n in _WBT_CLASSES})
+
+
+_WBT_CLASSES = ("InteractionEvent", "Recommendation", "BeliefState", "OtherBelief")
+
+
+def _time_msg(ns: int):
+    return _classes().Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def _header(ns: int):
-    from std_msgs.msg import Header
-
-    return Header(stamp=_time_msg(ns), frame_id="")
+    return _classes().Header(stamp=_time_msg(ns), frame_id="")
 
 
 def _action(value: Any, what: str) -> int:
@@ -212,11 +224,9 @@ def interaction_event_fields(se: StampedEvent) -> dict[str, Any]:
 
 def interaction_event_msg(se: StampedEvent):
     """InteractionEvent (rclpy) for a stamped engine event (producers, tests)."""
-    from wbt_msgs.msg import InteractionEvent
-
     fields = interaction_event_fields(se)
     del fields["header"]
-    return InteractionEvent(header=_header(se.stamp_ns), **fields)
+    return _classes().InteractionEvent(header=_header(se.stamp_ns), **fields)
 
 
 # --- outputs ---------------------------------------------------------------------------------
@@ -224,9 +234,7 @@ def interaction_event_msg(se: StampedEvent):
 
 def recommendation_msg(rec: Any, stamp_ns: int, trip_id: str, decision_id: int, decision_open: bool, other_id: str):
     """``rec``: an engine Recommendation (action, expected_utility, objective, yield_cost, intention_known)."""
-    from wbt_msgs.msg import Recommendation
-
-    return Recommendation(
+    return _classes().Recommendation(
         header=_header(stamp_ns),
         trip_id=trip_id,
         decision_id=int(decision_id),
@@ -250,9 +258,8 @@ def belief_state_msg(
     others: list[tuple[str, Any, float, float, int]],
 ):
     """``others``: (other_id, P(wO) (6,), mean, sd, last_seen_ns), the focused one first."""
-    from wbt_msgs.msg import BeliefState, OtherBelief
-
-    return BeliefState(
+    c = _classes()
+    return c.BeliefState(
         header=_header(stamp_ns),
         trip_id=trip_id,
         bin_values=[float(v) for v in BIN_VALUES],
@@ -266,7 +273,7 @@ def belief_state_msg(
         events_applied=int(events_applied),
         focused_other_id=focused,
         others=[
-            OtherBelief(
+            c.OtherBelief(
                 other_id=a,
                 p_wellbeing=[float(x) for x in p],
                 mean_wellbeing=float(m),

@@ -33,8 +33,16 @@ SHOWN_ARRAY_ENTRIES = 8
 MAX_LINE_CHARS = 1000
 
 
+#: Identities already found valid, at most ``_MAX_KNOWN_IDS`` (then forgotten all at once):
+#: inputs repeat a few trip, other and producer ids, and the node checks three per input.
+_KNOWN_IDS: set[str] = set()
+_MAX_KNOWN_IDS = 1024
+
+
 def identity_problem(value: Any, what: str) -> str | None:
     """Why ``value`` is not a valid identity (one bounded line), or None when it is."""
+    if type(value) is str and value in _KNOWN_IDS:
+        return None
     if not isinstance(value, str):
         return f"{what} must be a string, got {type(value).__name__}"
     if len(value) > MAX_ID_CHARS:
@@ -45,6 +53,10 @@ def identity_problem(value: Any, what: str) -> str | None:
             f"{what} {shown_value(value)} holds {bad!r}: only ASCII letters, digits and "
             f"'_-.:/@+#' are accepted (at most {MAX_ID_CHARS} characters)"
         )
+    if type(value) is str:
+        if len(_KNOWN_IDS) >= _MAX_KNOWN_IDS:
+            _KNOWN_IDS.clear()
+        _KNOWN_IDS.add(value)
     return None
 
 
