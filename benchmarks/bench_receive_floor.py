@@ -1,0 +1,125 @@
+#!/usr/bin/env python3
+"""The CPU floor of receiving ``bench_node.py --scene multi-producer`` in Python/rclpy: what a
+subscriber process that does nothing with the messages costs per message.
+
+    .venv/bin/python benchmarks/bench_receive_floor.py            # events, raw, single; 20 s each
+    .venv/bin/python benchmarks/bench_receive_floor.py --modes events --duration 60
+
+The same three producer processes as the node's scene (``tests/event_producer.py``: planner,
+perception and HMI roles, 1,000 typed ``InteractionEvent``/s combined, each sent 0-50 ms after
+its stamp) publish to one subscriber process with an empty callback, on the node's input QoS:
+``events`` (rclpy's EventsExecutor, the node's default), ``raw`` (the same with ``raw=True``:
+the serialized bytes, no Python message built) or ``single`` (SingleThreadedExecutor).
+Prints the subscriber process's CPU time (user + system, /proc) per message sent, split by
+thread (the Python thread; FastDDS's ``dds.*`` receive threads), and the load average before
+and after.  The node's own figure (``bench_node.py``) minus this one is what the node does
+with a message beyond receiving it.  Not a test: figures depend on the machine and its load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from node_contention import cpu_seconds, load_average
+from node_multi_producer import _run_producers, _start_producers, multi_producer_plans
+from node_setup import REPO_ROOT, private_ros_environment
+
+#: The subscriber process: prints "ready", then spins until terminated.
+_SUBSCRIBER = r"""
+import sys
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from wbt_msgs.msg import InteractionEvent
+from wbt_ros import contract
+
+mode, topic = sys.argv[1], sys.argv[2]
+rclpy.init()
+node = rclpy.create_node("receive_floor")
+qos = contract.qos_profile(contract.input_qos(contract.INPUT_DEPTH))
+node.create_subscription(InteractionEvent, topic, lambda msg: None, qos, raw=mode == "raw")
+executor = SingleThreadedExecutor() if mode == "single" else EventsExecutor()
+executor.add_node(node)
+print("ready", flush=True)
+try:
+    while rclpy.ok():
+        executor.spin_once(timeout_sec=0.25)
+except BaseException:
+    pass
+"""
+
+
+def thread_cpu_seconds(pid: int) -> dict[str, float]:
+    """CPU seconds (user + system) of each thread of ``pid`` so far, by thread name (summed)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out: dict[str, float] = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            stat = Path(f"/proc/{pid}/task/{tid}/stat").read_text()
+        except OSError:
+            continue  # the thread ended
+        name = stat[stat.index("(") + 1 : stat.rindex(")")]
+        fields = stat[stat.rindex(")") + 2 :].split()
+        out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / tick
+    return out
+
+
+def run(mode: str, duration: float, work: Path) -> str:
+    """One run of ``mode``; its printed line."""
+    from wbt_ros import contract
+
+    namespace = f"/receive_floor{os.getpid()}_{mode}"
+    sub = subprocess.Popen(
+        [sys.executable, "-c", _SUBSCRIBER, mode, f"{namespace}/{contract.EVENTS}"],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=REPO_ROOT,
+    )
+    try:
+        if sub.stdout is None or sub.stdout.readline().strip() != "ready":
+            raise SystemExit(f"bench_receive_floor: the {mode} subscriber did not start")
+        plans, _, n = multi_producer_plans(1000.0, duration, 50.0)
+        load_before = load_average()
+        producers = _start_producers(plans, namespace, False, work)
+        cpu0, threads0 = cpu_seconds(sub.pid), thread_cpu_seconds(sub.pid)
+        _run_producers(producers, sub.pid, duration)
+        cpu, threads = cpu_seconds(sub.pid) - cpu0, thread_cpu_seconds(sub.pid)
+    finally:
+        sub.terminate()
+        sub.wait(timeout=10)
+    split = sorted(((v - threads0.get(k, 0.0), k) for k, v in threads.items()), reverse=True)
+    shown = ", ".join(f"{name} {s / n * 1e6:.0f}" for s, name in split if s > 0)
+    return (
+        f"{mode}: {n} messages in {duration:g} s, subscriber CPU {cpu:.2f} s = {cpu / n * 1e6:.0f} us per message "
+        f"(by thread, us per message: {shown}); load average before {load_before}, after {load_average()}"
+    )
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--modes", default="events,raw,single", help="comma-separated: events, raw, single")
+    parser.add_argument("--duration", type=float, default=20.0, help="seconds of sending per mode (default 20)")
+    args = parser.parse_args()
+    modes = args.modes.split(",")
+    unknown = set(modes) - {"events", "raw", "single"}
+    if unknown:
+        parser.error(f"unknown mode(s) {sorted(unknown)}")
+    private_ros_environment()
+    work = Path(tempfile.mkdtemp(prefix="bench_receive_floor_"))
+    print(
+        f"receive floor: 3 producer processes, 1000 typed events/s, jitter 0..50 ms, empty callback; "
+        f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}",
+        flush=True,
+    )
+    for mode in modes:
+        print(run(mode, args.duration, work), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
