@@ -5,8 +5,8 @@ An input callback only adapts the message (a malformed one is rejected at once) 
 (at most :data:`MAX_PENDING_INPUTS`; beyond, rejected with "node input queue full"); the
 first input of a wake-up schedules an executor task that runs after the callbacks already
 due (:meth:`InputPath._arm_wake`) and inserts
-everything queued, at most ``MAX_BATCH_INPUTS`` at once.  The typed subscription's callback
-also takes the messages already queued behind its own (``take_message``, up to
+everything queued, at most ``MAX_BATCH_INPUTS`` at once.  Each input callback also takes the
+messages already queued behind its own on that subscription (``take_message``, up to
 :data:`MAX_DRAINED`), so a burst costs one dispatch, not one each.
 Every timeline call is journalled (``wbt_ros.durable``) before its outputs are published.
 
@@ -19,12 +19,23 @@ Clock: ``now`` is the node's ROS clock (system time, or ``/clock`` with ``use_si
 With ``use_sim_time`` and no ``/clock`` received yet the node has no time to order or bound
 stamps against: every input is rejected with that reason (a std_msgs input would otherwise be
 stamped 0, which the typed topic rejects as "header.stamp is zero"), and no time passes.
+
+Arrival: an input's arrival time (what the reorder window and the std_msgs stamps are measured
+against) is when the middleware received it, on the node's clock: ``now`` minus how long the
+message waited in the node (rclpy's MessageInfo ``received_timestamp``, system clock), that
+wait counted at most :data:`MAX_RECEIVE_WAIT_NS` (and never below 0), so the node's own
+scheduling delay (a busy CPU, a long wake-up) does not make its producers' messages too old,
+and a bogus timestamp cannot move an arrival by more than that bound.  The executor's own
+message comes without MessageInfo (:meth:`InputPath._take_burst`): its arrival is the receive
+time of the message queued behind it, or ``now`` when none is.  Each clock tick first takes
+what the middleware has received, so the tick's ``now`` does not age it.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 from msg_adapters import typed
@@ -46,6 +57,10 @@ QUEUE_FULL = "node input queue full"
 DECISION_EDGES = (Contributor, ScooterAction)
 #: Messages taken from a subscription's queue in one callback, at most (besides its own).
 MAX_DRAINED = 256
+
+#: How long an input's wait in the node (DDS receive -> its callback) may move its arrival
+#: time back from ``now``, at most (ns); a longer wait counts as this long.
+MAX_RECEIVE_WAIT_NS = 1_000_000_000
 
 #: Reason given for every input while ``use_sim_time`` is true and no /clock has arrived.
 NO_CLOCK = "no /clock received (use_sim_time is true): the node has no time to order stamps against"
@@ -81,6 +96,17 @@ def clock_problem(node: Any, now_ns: int) -> str | None:
     return None
 
 
+def arrival_ns(now_ns: int, info: Any) -> int:
+    """The input's arrival on the node's clock: ``now_ns`` minus its wait since the middleware
+    received it (``info``: rclpy's MessageInfo dict, or None when unknown), that wait bounded
+    to [0, min(MAX_RECEIVE_WAIT_NS, now_ns)] (the wait is measured on the system clock and
+    counted the same on sim time)."""
+    received = info.get("received_timestamp", 0) if info else 0
+    if not received:
+        return now_ns
+    return now_ns - min(max(time.time_ns() - received, 0), MAX_RECEIVE_WAIT_NS, now_ns)
+
+
 class InputPath:
     """Input callbacks of the decision node (see the module docstring)."""
 
@@ -106,7 +132,25 @@ class InputPath:
         return self.get_clock().now().nanoseconds  # type: ignore[attr-defined]
 
     def _on_input(self, topic: str, msg: Any) -> None:
-        """std_msgs compatibility input: stamped with its arrival time, producer = the topic."""
+        """std_msgs compatibility input (stamped with its arrival time, producer = the topic)."""
+        self._take_burst(topic, msg, partial(self._take_input, topic))
+
+    def _on_event(self, msg: Any) -> None:
+        """Typed input: stamped by its producer."""
+        self._take_burst(contract.EVENTS, msg, self._take_event)
+
+    def _take_burst(self, topic: str, msg: Any, take: Callable[[Any, Any], None]) -> None:
+        """Take ``msg``, then the messages already queued behind it on its subscription (one
+        executor dispatch for a burst, not one each).  The executor gives no MessageInfo (rclpy
+        7.1's EventsExecutor fails on a callback that asks for it): ``msg`` was received no
+        later than the first message queued behind it, whose receive time is its arrival
+        bound; alone, it arrives ``now``."""
+        behind = self._drain(topic) if self._drain_events else []
+        take(msg, behind[0][1] if behind else None)
+        for got in behind:
+            take(got[0], got[1])
+
+    def _take_input(self, topic: str, msg: Any, info: Any) -> None:
         now = self._now_ns()
         try:
             event = event_from_message(topic, msg)
@@ -121,16 +165,10 @@ class InputPath:
         if problem:
             self._reject(topic, f"{shown}: {problem}")
             return
+        now = arrival_ns(now, info)
         self._enqueue(StampedEvent(now, event, producer=topic, source=f"{topic}\0{shown}"), now, topic, shown)
 
-    def _on_event(self, msg: Any) -> None:
-        """Typed input: stamped by its producer.  Then the messages already queued on the
-        subscription are taken here too (one executor dispatch for a burst, not one each)."""
-        self._take_event(msg)
-        if self._drain_events:
-            self._drain(contract.EVENTS, self._take_event)
-
-    def _take_event(self, msg: Any) -> None:
+    def _take_event(self, msg: Any, info: Any) -> None:
         now = self._now_ns()
         topic = contract.EVENTS
         shown = typed.describe(msg)
@@ -146,6 +184,7 @@ class InputPath:
         if problem:
             self._reject(topic, f"{shown}: {problem}")
             return
+        now = arrival_ns(now, info)
         self._enqueue(
             StampedEvent(se.stamp_ns, se.event, se.trip_id, se.agent_id, se.producer, f"{topic}\0{shown}", se.rider_id),
             now,
@@ -153,23 +192,25 @@ class InputPath:
             shown,
         )
 
-    def _drain(self, topic: str, take: Callable[[Any], None]) -> None:
-        """Take up to :data:`MAX_DRAINED` more messages already queued on ``topic``'s subscription
-        (rclpy's own ``take_message``, as the executor does), while the node's queue has room."""
+    def _drain(self, topic: str) -> list[tuple[Any, Any]]:
+        """Up to :data:`MAX_DRAINED` more (message, MessageInfo) already queued on ``topic``'s
+        subscription (rclpy's own ``take_message``, as the executor does), while the node's
+        queue has room."""
         sub = self._subscriptions_by_topic.get(topic)  # type: ignore[attr-defined]
+        taken: list[tuple[Any, Any]] = []
         if sub is None:
-            return
-        taken = 0
+            return taken
+        room = min(MAX_DRAINED, MAX_PENDING_INPUTS - len(self._pending))
         with sub.handle:
-            while taken < MAX_DRAINED and len(self._pending) < MAX_PENDING_INPUTS:
+            while len(taken) < room:
                 try:
                     got = sub.handle.take_message(sub.msg_type, sub.raw)
                 except Exception:  # noqa: BLE001 -- e.g. the context shutting down: the executor takes the rest
-                    return
+                    break
                 if got is None:
-                    return
-                take(got[0])
-                taken += 1
+                    break
+                taken.append(got)
+        return taken
 
     def _enqueue(self, se: StampedEvent, now: int, topic: str, shown: str) -> None:
         """Queue a well-formed input for this wake-up's batch; the first one triggers the
@@ -238,6 +279,11 @@ class InputPath:
         now = self._now_ns()
         if clock_problem(self, now):
             return  # no time passes before the first /clock
+        if self._drain_events:  # what the middleware received before this tick: advancing would age it
+            for topic in self._subscriptions_by_topic:  # type: ignore[attr-defined]
+                take = self._take_event if topic == contract.EVENTS else partial(self._take_input, topic)
+                for got in self._drain(topic):
+                    take(got[0], got[1])
         if self._pending:  # inputs taken before this tick go first, as when each was inserted on arrival
             self._on_wake()  # (advancing first would move the horizon past their arrival time)
             if self._pending:

@@ -71,6 +71,8 @@ class DecisionLifecycleNode(LifecycleNode):
     _handle = DecisionNode._handle
     _take_event = DecisionNode._take_event
     _drain = DecisionNode._drain
+    _take_burst = DecisionNode._take_burst
+    _take_input = DecisionNode._take_input
     _enqueue = DecisionNode._enqueue
     _arm_wake = DecisionNode._arm_wake
     _process_wake = DecisionNode._on_wake
