@@ -34,8 +34,10 @@ the run stops unless the node's ``get_parameters`` service and its /diagnostics 
 value say so), ``--cpu-hog N`` (N busy-loop processes for the whole run, killed at the end),
 ``--interfaces`` (typed, std or both), ``--against DIR`` (DIR's node, i.e. its ``wbt_ros``
 first on the path, run alternately with this checkout's, ``--rounds`` times each).  Each run
-prints valid events lost (rejected + never processed), decisions without a recommendation,
-the node process's CPU time per message sent (/proc/<pid>/stat, user + system),
+prints valid events lost (rejected + never processed), the events the producer processes
+themselves published more than the reorder window after their stamp (starved of CPU: the node
+rightly rejects those as too old; each producer counts its own), decisions without a
+recommendation, the node process's CPU time per message sent (/proc/<pid>/stat, user + system),
 stamp-to-recommendation p50/p99, the storage the node's /diagnostics say it writes (snapshot
 + journal, single-file checkpoint or none) and the load average before and after; then all
 runs side by side in one table.  The node does not expose its callback time (the table says

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -60,6 +61,7 @@ def _start_producers(plans: dict, namespace: str, std_msgs: bool, work: Path) ->
                     "producer": role,
                     "std_msgs": std_msgs,
                     "offsets": offsets,
+                    "window_ns": int(reorder_window_s() * 1e9),
                 }
             )
         )
@@ -77,6 +79,26 @@ def _start_producers(plans: dict, namespace: str, std_msgs: bool, work: Path) ->
         if line != "connected":
             raise SystemExit(f"bench_node: producer did not connect ({line!r})")
     return producers
+
+
+def reorder_window_s() -> float:
+    """The node's reorder_window_s (its default: the bench does not set it)."""
+    from wbt_ros.node.parameters import SPECS
+
+    return float(next(spec.default for spec in SPECS if spec.name == "reorder_window_s"))
+
+
+def producer_lateness(producers: list[subprocess.Popen]) -> tuple[int, float]:
+    """From each producer's "done" line (tests/event_producer.py): how many events the
+    producers themselves published more than the reorder window after their stamp (starved of
+    CPU: the node rightly rejects them as too old), and the largest publish - stamp (ms)."""
+    over, worst = 0, 0.0
+    for p in producers:
+        line = p.stdout.read() if p.stdout else ""
+        m = re.search(r"published - stamp max ([0-9.]+) ms, ([0-9]+) over the window", line)
+        if m:
+            worst, over = max(worst, float(m.group(1))), over + int(m.group(2))
+    return over, worst
 
 
 def _run_producers(producers: list[subprocess.Popen], node_pid: int, duration: float) -> tuple[int, list[float]]:
@@ -123,6 +145,7 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
         start, rss = _run_producers(producers, node.pid, args.duration)
         sub.wait(timeout=120)
         cpu = cpu_seconds(node.pid) - cpu0
+        producers_late, producers_worst_ms = producer_lateness(producers)
     finally:
         for p in producers:
             if p.poll() is None:
@@ -133,6 +156,7 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
     _check_node_ran_with(got, model, args.executor, state_file)
     r = _results(got, opens, start, n, rss)
     r.update(cpu_s=cpu, cpu_us_per_input=cpu / n * 1e6, load_before=load_before, load_after=load_average())
+    r.update(producers_late=producers_late, producers_worst_ms=producers_worst_ms)
     r["checkpoint"] = got["diag"].get("checkpoint", "")
     r["storage"] = storage(r["checkpoint"])
     r["callback"] = {k: v for k, v in got["diag"].items() if k.startswith("callback")}
@@ -226,6 +250,10 @@ def _print_table(runs: list, args) -> None:
     rows = [
         ("valid events lost (rejected + never processed)", lambda r: f"{r['rejected'] + r['lost']}"),
         ("  of which rejected as too old", lambda r: f"{r['too_old']}"),
+        (
+            "  events the producers published > reorder window after their stamp (max ms)",
+            lambda r: f"{r['producers_late']} ({r['producers_worst_ms']:.0f})",
+        ),
         ("decisions without a recommendation", lambda r: f"{r['decisions_without_recommendation']}"),
         (
             "stamp-to-recommendation p50 / p99 ms",
@@ -267,7 +295,9 @@ def _print_run(r: dict, std_msgs: bool, label: str, code: Path) -> None:
     )
     print(
         f"{what}: {r['messages']} messages, valid events lost {r['rejected'] + r['lost']}: rejected "
-        f"{r['rejected']} (too old {r['too_old']}), never processed {r['lost']}; decisions {r['decisions']}, "
+        f"{r['rejected']} (too old {r['too_old']}), never processed {r['lost']}; published by the producers "
+        f"more than the reorder window after their stamp {r['producers_late']} (publish - stamp max "
+        f"{r['producers_worst_ms']:.0f} ms); decisions {r['decisions']}, "
         f"without a recommendation {r['decisions_without_recommendation']}; {timing}; node CPU "
         f"{r['cpu_s']:.1f} s = {r['cpu_us_per_input']:.0f} us per input; node RSS "
         f"{' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB; storage: {r['storage']}; checkpoint (node's "

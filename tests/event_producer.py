@@ -7,7 +7,10 @@ PLAN: ``{"topic": "/ns/interaction/events", "producer": "planner", "offsets":
 waits for the node's subscription, prints ``connected``, reads the start time (ns, wall clock)
 from stdin, then publishes each event stamped ``start + offset_ns`` at wall time
 ``start + offset_ns + jitter_ns``, so several such processes give real cross-process
-reordering.  Prints ``done N``.  Used by the tests and by benchmarks/bench_node.py.
+reordering.  Prints ``done N; published - stamp max X ms, K over the window``: K events this
+process itself published more than the plan's ``window_ns`` (default 0.25 s) after their
+stamp (starved of CPU), which a node with that reorder window rightly rejects as too old.
+Used by the tests and by benchmarks/bench_node.py.
 
 With ``"std_msgs": true`` in the plan the same events go to the five std_msgs compatibility
 topics under the plan's ``namespace`` instead (no stamps: the node stamps them on arrival).
@@ -54,9 +57,14 @@ def main(plan_path: str) -> int:
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         msgs.append((stamp + int(e.get("jitter_ns", 0)), m))
     msgs.sort(key=lambda x: x[0])
-    _publish_at([(send, pub, m) for send, m in msgs])
+    sent = _publish_at([(send, pub, m) for send, m in msgs])
     pub.wait_for_all_acked(Duration(seconds=10))
-    print(f"done {len(msgs)}", flush=True)
+    late = [t - (m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) for t, (_, m) in zip(sent, msgs)]
+    over = sum(1 for x in late if x > int(plan.get("window_ns", 250_000_000)))
+    print(
+        f"done {len(msgs)}; published - stamp max {max(late, default=0) / 1e6:.1f} ms, {over} over the window",
+        flush=True,
+    )
     node.destroy_node()
     rclpy.try_shutdown()
     return 0
@@ -73,13 +81,17 @@ def _connected(pubs) -> bool:
     return True
 
 
-def _publish_at(items) -> None:
-    """(wall time ns, publisher, message), published in time order at those times."""
+def _publish_at(items) -> list[int]:
+    """(wall time ns, publisher, message), published in time order at those times; returns
+    when each was published (wall ns, in that order): a process starved of CPU publishes late."""
+    sent = []
     for send_ns, pub, m in sorted(items, key=lambda x: x[0]):
         delay = (send_ns - time.time_ns()) / 1e9
         if delay > 0:
             time.sleep(delay)
         pub.publish(m)
+        sent.append(time.time_ns())
+    return sent
 
 
 def _std_msgs(plan, node, qos) -> int:
