@@ -116,7 +116,11 @@ def test_live_replay_of_a_typed_bag_restamps_and_drives_the_node_to_the_offline_
 
     offline = replay_offline(BAG_DIR / name, shipped_model)
     final = offline.rows[-1]
-    proc = NodeProcess(DEFAULT_MODEL, namespace=f"live_{name}")
+    # A 1 s window (default 0.25 s): these bags' events are at most 30 ms late, which the node
+    # still puts in order; the rest is room for a replay process starved of CPU on a loaded
+    # machine, whose late sends are the producer's, not the node's (issue 18's decomposition:
+    # the full suite under load failed typed_late_intention once this way).
+    proc = NodeProcess(DEFAULT_MODEL, namespace=f"live_{name}", extra_params={"reorder_window_s": "1.0"})
     session = None
     try:
         proc.wait_ready(60)
