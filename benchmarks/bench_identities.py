@@ -39,9 +39,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from engine_setup import one_blas_thread, write_json  # noqa: E402
 
 from wbt_ros.engine import BeliefTracker, RobotAction  # noqa: E402
-from wbt_ros.engine.timeline import StampedEvent, Timeline  # noqa: E402
 from wbt_ros.model import load_model  # noqa: E402
 from wbt_ros.paths import DEFAULT_MODEL  # noqa: E402
+from wbt_ros.timeline import StampedEvent, Timeline  # noqa: E402
 
 S = 1_000_000_000
 T0 = 1_800_000_000 * S

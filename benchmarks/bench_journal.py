@@ -53,7 +53,7 @@ def _io() -> tuple[int, int]:
 def _event_records(n: int, rng: np.random.Generator) -> list[dict]:
     """Records as the node would journal them: an event's dict and the receive time (ns)."""
     from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction
-    from wbt_ros.engine.timeline import StampedEvent
+    from wbt_ros.timeline import StampedEvent
 
     kinds = [Contributor("robot"), RobotAction(1), Contributor("scooter"), RiderIntention(0), ScooterAction(1)]
     t0 = time.time_ns()
@@ -172,9 +172,9 @@ def history_state(n: int = 250) -> dict:
     """A real ``Timeline.state_dict()`` with ``n`` events in the reorder history."""
     from wbt_ros.engine import BeliefTracker, CompiledModel
     from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction
-    from wbt_ros.engine.timeline import StampedEvent, Timeline
     from wbt_ros.model import load_model, random_model
     from wbt_ros.paths import DEFAULT_MODEL
+    from wbt_ros.timeline import StampedEvent, Timeline
 
     model = load_model(DEFAULT_MODEL) if DEFAULT_MODEL.exists() else random_model(np.random.default_rng(0))
     tl = Timeline(BeliefTracker(CompiledModel.from_model(model)), reorder_window_s=1e6)

@@ -43,11 +43,11 @@ from engine_setup import shipped_model  # puts the repository on sys.path
 
 from wbt_ros.engine import BeliefTracker, CompiledModel
 from wbt_ros.engine.events import RobotAction
-from wbt_ros.engine.timeline import StampedEvent, Timeline
 from wbt_ros.node.rider_path import RiderLink
 from wbt_ros.riders import ROBOT, SCOOTER, Trip, TripStep, report_likelihood, rider_model, smooth_trip, zero_counts
 from wbt_ros.riders.store import RiderStore
 from wbt_ros.riders.trip_writer import EndedTrip
+from wbt_ros.timeline import StampedEvent, Timeline
 
 
 def make_trip(rng: np.random.Generator, events: int) -> Trip:
@@ -113,7 +113,7 @@ def node_context(cm: CompiledModel, history, rng: np.random.Generator, repeats: 
             {"rider_id": "", "rider_store": str(db), "rider_strength": 1.0}, cm, tl.tracker.report_likelihood
         )
         link.attach(tl)
-        tl.commit_listener = None  # trip starts only: no trip ends (writes) while timing them
+        # trip starts only: what the calls commit is not handed to the link, so no trip ends (writes)
         stamp = [10**9]
 
         def start(rider: str) -> None:

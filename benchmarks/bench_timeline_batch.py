@@ -38,8 +38,8 @@ from wbt_ros.durable import Recovered
 from wbt_ros.durable.timeline_log import insert_batch_records, insert_record, restore
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction
-from wbt_ros.engine.timeline import StampedEvent, Timeline
 from wbt_ros.engine.tracker import EventRejected
+from wbt_ros.timeline import StampedEvent, Timeline
 
 S = 1_000_000_000
 T0 = 1_735_689_600 * S

@@ -20,8 +20,8 @@ from typing import Any
 
 from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.engine.text_bounds import identity_problem, shown_value
-from wbt_ros.engine.timeline import StampedEvent
 from wbt_ros.model.definition import BIN_VALUES, LIKERT_MAX, LIKERT_MIN
+from wbt_ros.timeline import StampedEvent
 
 from .inputs import (
     INTERACTION_EVENT_TYPE,  # noqa: F401 -- re-exported: the node reads typed.INTERACTION_EVENT_TYPE

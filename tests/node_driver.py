@@ -108,8 +108,8 @@ def durable_state(path, model) -> dict:
     from pathlib import Path
 
     from wbt_ros.engine import BeliefTracker
-    from wbt_ros.engine.timeline import Timeline
     from wbt_ros.node.belief_store import BeliefStore
+    from wbt_ros.timeline import Timeline
 
     path = Path(path)
     with tempfile.TemporaryDirectory() as tmp:

@@ -14,10 +14,10 @@ import pytest
 from node_driver import durable_state, script
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.checkpoint import CHECKPOINT_KIND
-from wbt_ros.engine.timeline import StampedEvent, Timeline
 from wbt_ros.model import load_model, random_model
 from wbt_ros.node.belief_store import BeliefStore
 from wbt_ros.paths import DEFAULT_MODEL
+from wbt_ros.timeline import StampedEvent, Timeline
 
 T0 = 1_700_000_000_000_000_000
 

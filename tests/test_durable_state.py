@@ -326,7 +326,7 @@ def test_kill_9_at_random_points_never_loses_a_committed_record(tmp_path, preall
 
 def test_journal_record_is_plain_json_of_the_event_dict(tmp_path):
     from wbt_ros.engine.events import RobotAction
-    from wbt_ros.engine.timeline import StampedEvent
+    from wbt_ros.timeline import StampedEvent
 
     se = StampedEvent(10**18, RobotAction(1), "trip", "bot", "planner", "interaction/events")
     store, _ = _reopen(tmp_path / "s.json")

@@ -31,9 +31,7 @@ from wbt_ros.durable.timeline_log import (
     snapshot_document,
 )
 from wbt_ros.engine.events import RiderReport
-from wbt_ros.engine.stamped_event import MAX_STAMP_NS
-from wbt_ros.engine.timeline import StampedEvent
-from wbt_ros.engine.timeline_batch import MAX_BATCH_INPUTS
+from wbt_ros.timeline import MAX_BATCH_INPUTS, MAX_STAMP_NS, StampedEvent
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from timeline_writer import fresh_timeline, stream  # noqa: E402
@@ -143,7 +141,7 @@ def test_the_snapshot_is_the_checkpoint_document():
 
 def test_snapshots_and_legacy_checkpoints_pass_the_checkpoint_validation(tmp_path):
     from wbt_ros.engine.checkpoint import write_checkpoint
-    from wbt_ros.engine.checkpoint_document import validate_checkpoint
+    from wbt_ros.timeline import validate_checkpoint
 
     live = _reference(300)
     fp = live.tracker.compiled.fingerprint

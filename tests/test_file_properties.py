@@ -18,9 +18,9 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from test_checkpoint_files import document, fresh, model, restore  # noqa: E402, F401
-from wbt_ros.engine.timeline import Timeline  # noqa: E402
 from wbt_ros.model import ModelFileError, load_model, random_model, save_model  # noqa: E402
 from wbt_ros.node.belief_store import BeliefStore  # noqa: E402
+from wbt_ros.timeline import Timeline  # noqa: E402
 
 #: Any value JSON or plain YAML can hold (NaN and infinities included: json.dumps writes them).
 VALUES = st.recursive(

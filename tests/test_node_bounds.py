@@ -41,7 +41,7 @@ from wbt_ros import contract  # noqa: E402
 from wbt_ros.engine import Contributor, RiderReport, RobotAction, ScooterAction  # noqa: E402
 from wbt_ros.engine.checkpoint import write_checkpoint  # noqa: E402
 from wbt_ros.engine.text_bounds import MAX_LINE_CHARS  # noqa: E402
-from wbt_ros.engine.timeline import StampedEvent, Timeline  # noqa: E402
+from wbt_ros.timeline import StampedEvent, Timeline  # noqa: E402
 
 S = 1_000_000_000
 HOUR = 3600 * S

@@ -42,9 +42,9 @@ pytest.importorskip("wbt_msgs", reason="wbt_msgs is not built (python3 bootstrap
 from msg_adapters import typed
 from reordered_feed import LAG_NS, STEP_NS, T0_NS, Feeder, reordered_stream
 from ros_fixtures import engine_for, model_files, process_factory, unique_namespace  # noqa: F401
-from wbt_ros.engine.timeline import Timeline
 from wbt_ros.engine.tracker import EventRejected
 from wbt_ros.node.parameters import SPEC_BY_NAME
+from wbt_ros.timeline import Timeline
 
 STREAM_EVENTS = 10_000  # 10 s at 1,000 messages/s
 KILLS = 20

@@ -29,7 +29,7 @@ from test_input_files import alias_bomb, fifo  # noqa: F401 -- fifo: a fixture
 from test_node_lifecycle import managed  # noqa: F401 -- a fixture
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.checkpoint import CHECKPOINT_KIND
-from wbt_ros.engine.timeline import StampedEvent, Timeline
+from wbt_ros.timeline import StampedEvent, Timeline
 
 FAST_DIAG = {"diagnostics_period_s": 0.1}
 

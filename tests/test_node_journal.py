@@ -24,7 +24,7 @@ from wbt_ros.durable.records import HEADER_BYTES  # noqa: E402
 from wbt_ros.durable.store import SNAPSHOT_KIND  # noqa: E402
 from wbt_ros.engine import Contributor, RiderIntention, RiderReport  # noqa: E402
 from wbt_ros.engine.checkpoint import write_checkpoint  # noqa: E402
-from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
+from wbt_ros.timeline import StampedEvent  # noqa: E402
 
 
 def _events(model, n_interactions: int, seed: int, t0: int) -> list[StampedEvent]:

@@ -140,7 +140,7 @@ def test_full_cycle_unconfigured_inactive_active_inactive_unconfigured(managed, 
     dropped = 2
     if typed.available():  # the typed, stamped input is gated the same way
         from wbt_ros.engine import Contributor
-        from wbt_ros.engine.timeline import StampedEvent
+        from wbt_ros.timeline import StampedEvent
 
         events = probe.node.create_publisher(interface_class(typed.INTERACTION_EVENT_TYPE), "interaction/events", 10)
         assert wait_until(lambda: events.get_subscription_count() > 0)

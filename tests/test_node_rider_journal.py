@@ -30,9 +30,9 @@ from test_node_riders import offline_counts, store_counts  # noqa: E402
 from test_node_typed import TypedProbe, int_value  # noqa: E402
 from test_rider_trips import TRIP  # noqa: E402
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
-from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
 from wbt_ros.riders import rider_model  # noqa: E402
 from wbt_ros.riders.store import RiderStore  # noqa: E402
+from wbt_ros.timeline import StampedEvent  # noqa: E402
 
 #: Wide enough that an event sent on a loaded machine is never too late (every event must count).
 WINDOW_S = 0.5

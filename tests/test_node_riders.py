@@ -34,10 +34,10 @@ from test_rider_trips import TRIP  # noqa: E402
 from wbt_ros import contract  # noqa: E402
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
 from wbt_ros.engine.events import RobotAction  # noqa: E402
-from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
 from wbt_ros.riders import rider_model, smooth_trip  # noqa: E402
 from wbt_ros.riders.session import TripRecorder  # noqa: E402
 from wbt_ros.riders.store import RiderStore  # noqa: E402
+from wbt_ros.timeline import StampedEvent  # noqa: E402
 
 MS = 1_000_000
 

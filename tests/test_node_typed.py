@@ -43,7 +43,7 @@ from ros_fixtures import (  # noqa: E402,F401
 )
 from wbt_ros import contract  # noqa: E402
 from wbt_ros.engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction  # noqa: E402
-from wbt_ros.engine.timeline import StampedEvent, Timeline  # noqa: E402
+from wbt_ros.timeline import StampedEvent, Timeline  # noqa: E402
 
 S = 1_000_000_000
 PRODUCER = Path(__file__).with_name("event_producer.py")

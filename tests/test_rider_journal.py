@@ -29,11 +29,11 @@ from wbt_ros.durable.timeline_log import (
 )
 from wbt_ros.engine import BeliefTracker, CompiledModel
 from wbt_ros.engine.events import RiderIntention, RiderReport, RobotAction, ScooterAction
-from wbt_ros.engine.timeline import StampedEvent, Timeline
 from wbt_ros.model import load_model
 from wbt_ros.node.rider_path import RiderLink
 from wbt_ros.paths import DEFAULT_MODEL
 from wbt_ros.riders.store import RiderStore
+from wbt_ros.timeline import StampedEvent, Timeline
 
 S = 1_000_000_000
 MS = 1_000_000

@@ -17,7 +17,6 @@ from wbt_ros.bags.golden_compare import rows_differ
 from wbt_ros.bags.replay_table import read_golden
 from wbt_ros.engine import BeliefTracker, CompiledModel
 from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
-from wbt_ros.engine.timeline import StampedEvent, Timeline
 from wbt_ros.engine.tracker import Outcome
 from wbt_ros.model import load_model
 from wbt_ros.node.rider_path import RiderLink
@@ -25,6 +24,7 @@ from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL
 from wbt_ros.riders import rider_model, smooth_trip
 from wbt_ros.riders.session import TripRecorder
 from wbt_ros.riders.store import RiderStore
+from wbt_ros.timeline import StampedEvent, Timeline
 
 S = 1_000_000_000
 WINDOW_S = 0.25
@@ -44,8 +44,29 @@ def population():
     return CompiledModel.from_model(load_model(DEFAULT_MODEL))
 
 
+class NodeTimeline(Timeline):
+    """A Timeline driven as the node's input path drives it (wbt_ros/node/input_path.py): what
+    each call commits is handed to the rider layer (``rider_path.committed``)."""
+
+    def _hand_over(self, result):
+        if self.trip_models is not None:
+            self.trip_models.record_committed(result.committed)
+        return result
+
+    def insert(self, se, now_ns):
+        return self._hand_over(super().insert(se, now_ns))
+
+    def insert_batch(self, items):
+        batch = super().insert_batch(items)
+        self._hand_over(batch.merged)
+        return batch
+
+    def advance(self, now_ns):
+        return self._hand_over(super().advance(now_ns))
+
+
 def timeline(population, store=None, rider=""):
-    tl = Timeline(BeliefTracker(population), WINDOW_S)
+    tl = NodeTimeline(BeliefTracker(population), WINDOW_S)
     values = {"rider_id": rider, "rider_store": str(store or ""), "rider_strength": 1.0}
     link = RiderLink(values, population, tl.tracker.report_likelihood)
     link.attach(tl)
@@ -170,7 +191,7 @@ def test_a_checkpoint_mid_trip_restores_the_trips_model_and_recording_exactly(po
         np.testing.assert_allclose(restarted.tables[key], table, rtol=0, atol=1e-12)
 
 
-class _RiderTimeline(Timeline):
+class _RiderTimeline(NodeTimeline):
     """The timeline as the node drives it with ``rider_id`` set: every event names the rider."""
 
     def insert(self, se, now_ns):

@@ -11,9 +11,9 @@ from node_driver import script
 from wbt_ros.engine import BeliefTracker, Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.engine.checkpoint import CheckpointError
 from wbt_ros.engine.decision import expected_utilities
-from wbt_ros.engine.timeline import EventTooOld, StampedEvent, Timeline
 from wbt_ros.model import load_model
 from wbt_ros.paths import DEFAULT_MODEL
+from wbt_ros.timeline import EventTooOld, StampedEvent, Timeline
 
 S = 1_000_000_000  # ns per second
 T0 = 1_735_689_600 * S

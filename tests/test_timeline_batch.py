@@ -1,5 +1,6 @@
-"""Timeline.insert_batch (engine/timeline_batch.py) against Timeline.insert in a loop, rule by rule:
-the same final state bit for bit, the same per-input rejections and commits, fewer re-applications.
+"""One batch of N inputs (wbt_ros/timeline/insertion.py) against N batches of one (Timeline.insert),
+rule by rule: the same final state bit for bit, the same per-input rejections and commits (and
+the same ``Committed`` records), fewer re-applications.
 
 Each case drives two timelines with the same calls: one inserts every input alone, the other
 inserts each wake-up's inputs with one ``insert_batch``; after every batch both must agree on
@@ -19,12 +20,19 @@ import pytest
 
 from node_driver import script
 from wbt_ros.engine import BeliefTracker, Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
-from wbt_ros.engine.timeline import MAX_HISTORY_ENTRIES, MAX_SCHEDULED_ENTRIES, StampedEvent, Timeline
-from wbt_ros.engine.timeline_batch import MAX_BATCH_INPUTS, BatchResult, Deferral
-from wbt_ros.engine.timeline_entries import InsertResult
 from wbt_ros.engine.tracker import EventRejected
 from wbt_ros.model import load_model
 from wbt_ros.paths import DEFAULT_MODEL
+from wbt_ros.timeline import (
+    MAX_BATCH_INPUTS,
+    MAX_HISTORY_ENTRIES,
+    MAX_SCHEDULED_ENTRIES,
+    BatchResult,
+    InsertResult,
+    StampedEvent,
+    Timeline,
+)
+from wbt_ros.timeline.fold_path import recommendation_signature
 
 S = 1_000_000_000
 MS = 1_000_000
@@ -47,7 +55,7 @@ def text(tl: Timeline) -> str:
 
 
 def signature(tl: Timeline) -> tuple:
-    return (tl.tracker.belief.wt.tobytes(), tl.tracker.belief.wo.tobytes(), tl._rec_signature())
+    return (tl.tracker.belief.wt.tobytes(), tl.tracker.belief.wo.tobytes(), recommendation_signature(tl.history))
 
 
 def loop_insert(tl: Timeline, items: Iterable[Item]) -> list[InsertResult | EventRejected]:
@@ -87,12 +95,19 @@ def assert_same_items(loop_items: list, result: BatchResult) -> None:
         for name in EXACT_FIELDS:
             assert getattr(b, name) == getattr(a, name), f"input {k}: {name}"
         assert [(se.key(), why) for se, why in b.rejected] == [(se.key(), why) for se, why in a.rejected], k
+        assert committed(b.committed) == committed(a.committed), f"input {k}: committed"
     parts = [a for a in loop_items if isinstance(a, InsertResult)]
     merged = result.merged
     assert [(se.key(), why) for se, why in merged.rejected] == [(se.key(), w) for a in parts for se, w in a.rejected]
     assert merged.timeouts == sum(a.timeouts for a in parts)
     assert merged.rejected_restored == sum(a.rejected_restored for a in parts)
     assert merged.reordered == any(a.reordered for a in parts)
+    assert committed(merged.committed) == [c for a in parts for c in committed(a.committed)]
+
+
+def committed(records: tuple) -> list[tuple]:
+    """What the rider layer reads of each committed entry: the event, its trip, rider and model."""
+    return [(c.event.key(), c.fold.trip_id, c.fold.rider_id, c.fold.decisions, c.compiled.fingerprint) for c in records]
 
 
 @dataclass
@@ -296,7 +311,7 @@ def test_trip_changes_and_stragglers_of_an_ended_trip_match_the_loop():
 def test_evictions_of_road_users_match_the_loop():
     items = reordered_stream(300, seed=9, agents=5)
     loop, batch, results, work = run(batches(items, [17] * 100), lambda: timeline(max_agents=2))
-    assert loop.fold.evictions > 10 and batch._reported_evictions == loop._reported_evictions
+    assert loop.fold.evictions > 10 and batch.history.reported_evictions == loop.history.reported_evictions
     # the agent tables' journals are forgotten at the same commits: as short as the loop's
     assert len(batch.tracker.others._journal) == len(loop.tracker.others._journal)
     assert len(batch.fold.last_seen._journal) == len(loop.fold.last_seen._journal)
@@ -331,8 +346,6 @@ def test_more_than_the_bound_is_refused_and_changes_nothing():
     ]
     with pytest.raises(ValueError, match=f"at most {MAX_BATCH_INPUTS}"):
         tl.insert_batch(too_many)
-    assert text(tl) == before and tl._deferral is None
+    assert text(tl) == before
     assert tl.insert_batch([]).items == []
-    tl._deferral = Deferral()  # a batch inside a batch (nothing does this) is refused, not interleaved
-    with pytest.raises(RuntimeError):
-        tl.insert_batch(too_many[:2])
+    assert text(tl) == before

@@ -1,4 +1,4 @@
-"""Property-based test (hypothesis) of Timeline.insert_batch against Timeline.insert in a loop:
+"""Property-based test (hypothesis) of one batch of N inputs against N batches of one (Timeline.insert):
 any reordered stream -- late, early within ``max_future_s``, too old, repeated, across trips and
 road users, with decision timeouts coming due -- split into any batches, with each input's
 arrival clock or the wake-up's, gives the loop's state bit for bit and its per-input rejections
@@ -16,7 +16,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 from node_driver import script  # noqa: E402
 from test_timeline_batch import MS, T0, Step, batches, run, timeline  # noqa: E402
-from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
+from wbt_ros.timeline import StampedEvent  # noqa: E402
 
 SETTINGS = settings(max_examples=60, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -14,19 +14,20 @@ import pytest
 from node_driver import script
 from wbt_ros.engine import BeliefTracker, Contributor, RiderReport, RobotAction, ScooterAction
 from wbt_ros.engine.checkpoint import CheckpointError
-from wbt_ros.engine.fold_state import ENDED_TRIPS_KEPT, RECENT_EVICTIONS_KEPT
-from wbt_ros.engine.timeline import (
+from wbt_ros.engine.tracker import EventRejected
+from wbt_ros.model import load_model
+from wbt_ros.paths import DEFAULT_MODEL
+from wbt_ros.timeline import (
     DEFAULT_MAX_FUTURE_S,
+    ENDED_TRIPS_KEPT,
     MAX_HISTORY_ENTRIES,
     MAX_SCHEDULED_ENTRIES,
+    RECENT_EVICTIONS_KEPT,
     EventTooNew,
     EventTooOld,
     StampedEvent,
     Timeline,
 )
-from wbt_ros.engine.tracker import EventRejected
-from wbt_ros.model import load_model
-from wbt_ros.paths import DEFAULT_MODEL
 
 S = 1_000_000_000
 T0 = 1_735_689_600 * S

@@ -22,12 +22,18 @@ from msg_adapters import typed  # noqa: E402
 from node_driver import script  # noqa: E402
 from test_timeline import state as timeline_state  # noqa: E402
 from wbt_ros.engine import BeliefTracker  # noqa: E402
-from wbt_ros.engine.fold_state import ENDED_TRIPS_KEPT, RECENT_EVICTIONS_KEPT  # noqa: E402
 from wbt_ros.engine.text_bounds import MAX_ID_CHARS  # noqa: E402
-from wbt_ros.engine.timeline import MAX_HISTORY_ENTRIES, MAX_SCHEDULED_ENTRIES, StampedEvent, Timeline  # noqa: E402
 from wbt_ros.engine.tracker import EventRejected  # noqa: E402
 from wbt_ros.model import load_model  # noqa: E402
 from wbt_ros.paths import DEFAULT_MODEL  # noqa: E402
+from wbt_ros.timeline import (  # noqa: E402  # noqa: E402
+    ENDED_TRIPS_KEPT,
+    MAX_HISTORY_ENTRIES,
+    MAX_SCHEDULED_ENTRIES,
+    RECENT_EVICTIONS_KEPT,
+    StampedEvent,
+    Timeline,
+)
 
 S = 1_000_000_000
 T0 = 1_735_689_600 * S

@@ -25,8 +25,8 @@ from wbt_ros.durable import DurableState, Limits  # noqa: E402
 from wbt_ros.durable.timeline_log import insert_batch_records, insert_record, restore, snapshot_document  # noqa: E402
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
 from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, ScooterAction  # noqa: E402
-from wbt_ros.engine.timeline import StampedEvent, Timeline  # noqa: E402
 from wbt_ros.model import random_model  # noqa: E402
+from wbt_ros.timeline import StampedEvent, Timeline  # noqa: E402
 
 N_INPUTS = 2000
 #: Record size the batch mode cuts at (bytes): small, so that most wake-ups take several records.

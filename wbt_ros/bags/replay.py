@@ -2,7 +2,7 @@
 
 No ROS graph: messages are decoded from the file, turned into stamped engine events by
 ``msg_adapters`` (the same functions the node uses) and put into a
-:class:`~wbt_ros.engine.timeline.Timeline` exactly as the node does, with the message's log
+:class:`~wbt_ros.timeline.Timeline` exactly as the node does, with the message's log
 (receive) time as "now": std_msgs inputs are stamped with it, typed ``interaction/events``
 carry their own header stamps and are put in time order within ``reorder_window_s``.  One
 :class:`ReplayRow` per input message records what the node would hold after it: belief means
@@ -35,9 +35,9 @@ from msg_adapters.typed import describe, stamped_event_from_message
 from .. import contract
 from ..contract import EVENTS
 from ..engine import BeliefTracker, EventRejected, Outcome, ReportLikelihood
-from ..engine.timeline import EventTooOld, StampedEvent, Timeline
 from ..model.model_file import WBTModel
 from ..node.parameters import SPEC_BY_NAME  # pure table, no rclpy
+from ..timeline import EventTooOld, StampedEvent, Timeline
 from .mcap_io import Bag, BagError, BagMessage, read_bag
 
 ROW_FIELDS = (

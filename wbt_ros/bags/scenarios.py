@@ -50,10 +50,10 @@ from ..contract import CONTRIBUTOR, EVENTS, ROBOT_ACTION, SCOOTER_ACTION
 from ..contract import RIDER_INTENTION as INTENTION
 from ..contract import RIDER_REPORT as REPORT
 from ..engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
-from ..engine.timeline import StampedEvent
 from ..model import load_model
 from ..model.model_file import ModelFileError
 from ..paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
+from ..timeline import StampedEvent
 from .bag_writer import BagFolderWriter
 from .golden_compare import goldens_match
 from .mcap_io import BagError

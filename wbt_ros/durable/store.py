@@ -26,7 +26,7 @@ Migration: a ``PATH`` holding the single-file checkpoint of ``engine/checkpoint.
 ``wbt_ros/belief_checkpoint``) is read as the first snapshot (generation -1), its document
 returned as parsed.  The node's snapshots are that same document (``{"kind":
 "wbt_ros/belief_checkpoint", "schema_version": 1, **Timeline.state_dict()}``), so one
-validation (``engine.checkpoint_document.validate_checkpoint``) serves both.  It is
+validation (``timeline.validate_checkpoint``) serves both.  It is
 rewritten in the new format at the first :meth:`DurableState.snapshot`.
 
 This layer checks bytes, not meaning: it returns parsed documents and records, and the

@@ -12,7 +12,7 @@ replayed trip start gets that model, not one read from the rider store as it is 
 restart) and ``{"op": "trip_end", ...}`` for each trip end it queued (a replayed trip end the
 store already has is not written again: ``node/rider_path.py``).  A snapshot is
 the checkpoint document (``{"kind": "wbt_ros/belief_checkpoint", "schema_version": 1,
-**Timeline.state_dict()}``), so ``engine.checkpoint_document.validate_checkpoint`` checks a
+**Timeline.state_dict()}``), so ``timeline.validate_checkpoint`` checks a
 snapshot and a legacy single-file checkpoint alike.  Restart = load the snapshot, then make
 the journal's calls again in order: the same state as the uninterrupted run, bit for bit
 (tested with kill -9 at random points of a reordered stream, ``tests/test_durable_timeline.py``).
@@ -38,9 +38,8 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..engine.checkpoint import CHECKPOINT_KIND, CHECKPOINT_SCHEMA
-from ..engine.timeline import StampedEvent, Timeline
-from ..engine.timeline_batch import MAX_BATCH_INPUTS
 from ..engine.tracker import EventRejected
+from ..timeline import MAX_BATCH_INPUTS, InsertResult, StampedEvent, Timeline
 from .records import MAX_RECORD_BYTES, JournalCorrupt
 from .store import Recovered
 
@@ -106,16 +105,17 @@ def apply_record(timeline: Timeline, record: Any) -> None:
     op = record["op"]
     if op == "insert":
         try:
-            timeline.insert(StampedEvent.from_dict(record["event"]), int(record["now_ns"]))
+            _committed(timeline, timeline.insert(StampedEvent.from_dict(record["event"]), int(record["now_ns"])))
         except EventRejected:
             pass
     elif op == "insert_batch":
         raw = record["items"]
         if not isinstance(raw, list):
             raise ValueError("items is not a list")
-        timeline.insert_batch([(StampedEvent.from_dict(event), int(now_ns)) for event, now_ns in raw])
+        batch = timeline.insert_batch([(StampedEvent.from_dict(event), int(now_ns)) for event, now_ns in raw])
+        _committed(timeline, batch.merged)
     elif op == "advance":
-        timeline.advance(int(record["now_ns"]))
+        _committed(timeline, timeline.advance(int(record["now_ns"])))
     elif op == "reset":
         end_trip_now = getattr(timeline.trip_models, "end_trip_now", None)
         if end_trip_now is not None:  # as the node's ~/reset: the rider's trip ends first
@@ -128,6 +128,13 @@ def apply_record(timeline: Timeline, record: Any) -> None:
         recover(record)
     else:
         raise ValueError(f"unknown op {str(op)[:40]!r}")
+
+
+def _committed(timeline: Timeline, result: InsertResult) -> None:
+    """What the call committed goes to the rider layer, as the node's input path hands it over."""
+    record_committed = getattr(timeline.trip_models, "record_committed", None)
+    if record_committed is not None and result.committed:
+        record_committed(result.committed)
 
 
 def restore(

@@ -6,7 +6,7 @@ with one line; the caller decides to :func:`quarantine` the file (never overwrit
 read is bounded like every input file (``files.read_regular_file``: a regular file of at most
 :data:`MAX_CHECKPOINT_BYTES`, never a FIFO or device); JSON that nests too deep for the parser
 (``RecursionError``), ``NaN``/``Infinity`` (not JSON) and any other parser failure are one
-CheckpointError.  What the parsed document must hold is ``checkpoint_document``'s.
+CheckpointError.  What the parsed document must hold is ``wbt_ros.timeline.checkpoint_document``'s.
 """
 
 from __future__ import annotations

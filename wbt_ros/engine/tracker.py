@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -45,6 +45,22 @@ class Outcome:
 
     belief_changed: bool
     recommendation_due: bool
+
+
+class TrackerSnapshot(NamedTuple):
+    """Everything :meth:`BeliefTracker.restore` needs to go back to a point in time: cheap,
+    because beliefs are immutable and ``others`` is journaled (``others_mark`` names the point
+    of its journal, :mod:`.agent_table`).  Read by field name, never by position."""
+
+    belief: B.Belief
+    phase: str
+    intention: int | None
+    events_processed: int
+    agent: str | None
+    others: AgentTable
+    others_mark: int
+    previous_intention: int | None
+    compiled: CompiledModel
 
 
 def _check_binary(value: Any, what: str) -> int:
@@ -282,55 +298,50 @@ class BeliefTracker:
         return B.summarise(self.compiled, self.belief, p_yield, self.context)
 
     # -- persistence --------------------------------------------------------------------
-    def snapshot(self) -> tuple:
+    def snapshot(self) -> TrackerSnapshot:
         """Cheap and complete: beliefs are immutable; ``others`` is kept as (table, mark) and
         rewound by :meth:`restore` (restore only ever goes back in time)."""
-        return (
+        others = self.others
+        return TrackerSnapshot(
             self.belief,
             self.phase,
             self.intention,
             self.events_processed,
             self.agent,
-            (self.others, self.others.mark()),
+            others,
+            others.mark(),
             self.previous_intention,
             self.compiled,
         )
 
-    def restore(self, snap: tuple) -> None:
-        (
-            self.belief,
-            self.phase,
-            self.intention,
-            self.events_processed,
-            self.agent,
-            (others, mark),
-            self.previous_intention,
-            self.compiled,
-        ) = snap
-        others.undo_to(mark)
-        self.others = others
+    def restore(self, snap: TrackerSnapshot) -> None:
+        self.belief, self.phase, self.intention = snap.belief, snap.phase, snap.intention
+        self.events_processed, self.agent = snap.events_processed, snap.agent
+        self.previous_intention, self.compiled = snap.previous_intention, snap.compiled
+        snap.others.undo_to(snap.others_mark)
+        self.others = snap.others
 
-    def state_dict(self, snap: tuple | None = None) -> dict[str, Any]:
+    def state_dict(self, snap: TrackerSnapshot | None = None) -> dict[str, Any]:
         """JSON-ready state (of ``snap``, an earlier :meth:`snapshot`, if given; the tracker is
         unchanged): restoring it reproduces every later output exactly.
 
         ``previous_intention`` is written only for models whose intention depends on it, so
         checkpoints of the paper's model keep their old form.
         """
-        belief, phase, intention, count, agent, (table, mark), previous, _ = snap or self.snapshot()
-        others = table.as_of(mark)
+        snap = snap or self.snapshot()
+        others = snap.others.as_of(snap.others_mark)
         out = {
             "model_fingerprint": self.population.fingerprint,
-            "wt": belief.wt.tolist(),  # repr round-trips float64 exactly
-            "wo": belief.wo.tolist(),
-            "phase": phase,
-            "intention": intention,
-            "events_processed": count,
-            "agent": agent,
+            "wt": snap.belief.wt.tolist(),  # repr round-trips float64 exactly
+            "wo": snap.belief.wo.tolist(),
+            "phase": snap.phase,
+            "intention": snap.intention,
+            "events_processed": snap.events_processed,
+            "agent": snap.agent,
             "others": {k: v.tolist() for k, v in sorted(others.items())},
         }
         if self.compiled.uses_previous_intention:
-            out["previous_intention"] = previous
+            out["previous_intention"] = snap.previous_intention
         return out
 
     def load_state(self, state: dict[str, Any], where: str = "checkpoint", max_agents: int | None = None) -> None:

@@ -37,9 +37,8 @@ from ..durable import DurableState, GroupCommitter, JournalError, Limits, Recove
 from ..durable.timeline_log import restore as replay_journal
 from ..durable.timeline_log import snapshot_document
 from ..engine.checkpoint import CheckpointError, one_line
-from ..engine.checkpoint_document import check_restored, validate_checkpoint
-from ..engine.timeline import Timeline
 from ..files import regular_file_problem
+from ..timeline import Timeline, check_restored, validate_checkpoint
 
 #: Seconds between snapshot attempts after one failed.
 SNAPSHOT_RETRY_S = 1.0

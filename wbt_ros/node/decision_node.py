@@ -38,9 +38,9 @@ from ..engine.checkpoint import one_line
 from ..engine.decision import check_objective
 from ..engine.kernels import CompiledModel
 from ..engine.report_likelihood import ReportLikelihood
-from ..engine.timeline import Timeline
 from ..engine.tracker import BeliefTracker
 from ..model.model_file import ModelFileError
+from ..timeline import Timeline
 from . import parameter_overrides, rider_path
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters

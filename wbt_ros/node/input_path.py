@@ -45,9 +45,8 @@ from .. import contract
 from ..durable.timeline_log import advance_record, insert_batch_records
 from ..engine.events import Contributor, ScooterAction
 from ..engine.text_bounds import bounded
-from ..engine.timeline import InsertResult, StampedEvent
-from ..engine.timeline_batch import MAX_BATCH_INPUTS
 from ..engine.tracker import BeliefTracker, EventRejected
+from ..timeline import MAX_BATCH_INPUTS, InsertResult, StampedEvent
 from . import rider_path
 
 #: Inputs waiting for the next wake-up, at most; beyond, an input is rejected with QUEUE_FULL.
@@ -262,6 +261,7 @@ class InputPath:
             self.store.needs_snapshot = True  # the journal cannot replay what happened: snapshot it
             self._publish_after([], True, True)  # type: ignore[attr-defined]
             return
+        rider_path.committed(self, batch.merged.committed)  # before the journal records are taken
         for (se, _, topic), part in zip(items, batch.items):
             if isinstance(part, EventRejected):  # too old, too new (max_future_s), too many scheduled
                 self._reject(topic, f"{shown_of(se)}: {part}")
@@ -287,6 +287,7 @@ class InputPath:
         tl = self.timeline
         held = bool(tl.entries or tl.scheduled)
         result = tl.advance(now)
+        rider_path.committed(self, result.committed)
         records = []
         if self.store.enabled:
             if held or tl.entries or tl.scheduled or result.timeouts:

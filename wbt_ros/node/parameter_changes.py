@@ -23,9 +23,9 @@ from ..engine.checkpoint import one_line
 from ..engine.kernels import CompiledModel
 from ..engine.lookahead import Planning
 from ..engine.report_likelihood import ReportLikelihood
-from ..engine.timeline import Timeline
 from ..engine.tracker import BeliefTracker
 from ..model.model_file import load_model
+from ..timeline import Timeline
 from . import rider_path
 from .belief_store import BeliefStore
 from .parameters import PLANNING_PARAMETERS, SPEC_BY_NAME, check_value, planning_from

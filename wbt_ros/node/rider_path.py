@@ -12,14 +12,17 @@ change, diagnostics), shared by the plain and the lifecycle node; the maths is R
   today's).  Compiled on the executor: about a millisecond (benchmarks/bench_riders.py), so
   the first recommendation is not held back noticeably and no second code path (a worker
   compile with a population stand-in) is needed.
-* **Trip end**: the timeline tells the node every event once it is committed (past the
-  reorder window: final), and :class:`~..riders.recording.TripRecording` records them; when a
+* **Trip end**: every timeline call returns the events it committed (past the reorder window:
+  final; ``InsertResult.committed``), the input path hands them over (:func:`committed`) and
+  :class:`~..riders.recording.TripRecording` records them; when a
   committed event belongs to another trip (or rider), the recorded trip ended and goes to the
   :class:`~..riders.trip_writer.TripWriter` thread (bounded queue; the executor never waits).
   ``~/reset`` ends the trip at once (every retained event is final then: the history is dropped).
 * **Restart**: the trip's rider and what its model was built from are in the checkpoint's
   fold (``fold.rider_id``, ``fold.trip_model``); the recording of the committed part of the
-  trip is ``timeline.rider_trip``: a restart continues both exactly, without reading the store.
+  trip is ``timeline.rider_trip`` (asked of :meth:`RiderLink.trip_record` when the timeline is
+  written, handed back by :meth:`RiderLink.restored_trip` when it is read): a restart
+  continues both exactly, without reading the store.
   A trip start made again at a restart (the snapshot's history re-applied, the journal
   replayed) gets the model the first run built: every model built is journalled
   (:func:`journal_records`, before the call that asked) and the snapshot holds those of the
@@ -30,8 +33,8 @@ change, diagnostics), shared by the plain and the lifecycle node; the maths is R
   trips in order, so its last trip id says which it has).  A trip without an id is written
   under one made of its rider and counts (:func:`store_trip_id`).
 
-Off (``rider_store`` empty) no hook changes anything: no model provider, no listener, no
-diagnostics keys, the checkpoint's form unchanged.
+Off (``rider_store`` empty) no hook changes anything: no model provider (the timeline's
+``TripModels`` is None), no diagnostics keys, the checkpoint's form unchanged.
 """
 
 from __future__ import annotations
@@ -40,17 +43,18 @@ import base64
 import dataclasses
 import hashlib
 from collections import deque
+from collections.abc import Sequence
 from typing import Any
 
 from ..engine.checkpoint import one_line
 from ..engine.kernels import CompiledModel
-from ..engine.stamped_event import StampedEvent
 from ..riders.recording import TripRecording
 from ..riders.rider_id import rider_id_problem
 from ..riders.smoothing import smooth_trip
 from ..riders.store import RiderStore, RiderStoreError
 from ..riders.trip_models import CountsCache, RiderTripModels
 from ..riders.trip_writer import EndedTrip, TripWriter
+from ..timeline import Committed, Entry, RestoredTrip, StampedEvent
 
 #: Seconds a trip start waits for a store locked by a write (beyond: the population model for
 #: that trip, said in /diagnostics); the write itself is on the writer thread.
@@ -79,6 +83,8 @@ class RiderLink:
         self.reader: RiderStore | None = None
         self.recording: TripRecording | None = None
         self.timeline: Any = None
+        #: A checkpoint's record of its base state's trip, until it is needed (:meth:`_take_restored`).
+        self._restored: RestoredTrip | None = None
         self.restore_line = ""
         #: Trip ends to journal (``{"op": "trip_end", ...}``: the first run queued them for the store).
         self._end_journal: deque[dict[str, Any]] = deque(maxlen=MAX_JOURNALLED_ENDS)
@@ -101,20 +107,19 @@ class RiderLink:
         self.writer = TripWriter(self.path, model, cache)
 
     def attach(self, timeline: Any) -> None:
-        """Make ``timeline`` run riders' trips on their models and tell us what it commits."""
+        """Make ``timeline`` run riders' trips on their models (its trip-model provider)."""
         if self.models is None:
             return
         self.timeline = timeline
-        timeline.trip_models = self
-        timeline.commit_listener = self.on_commit
-        timeline.rider_trip = self.recording
+        timeline.set_trip_models(self)
 
     # -- the engine's TripModels --------------------------------------------------------------
-    def model_for(self, se: StampedEvent, fold: Any) -> tuple[CompiledModel | None, Any]:
-        """The model of the trip ``se`` starts (``fold``: the state before it)."""
+    def model_for(self, se: StampedEvent, fold: Any, entries: Sequence[Entry]) -> tuple[CompiledModel | None, Any]:
+        """The model of the trip ``se`` starts (``fold``: the state before it; ``entries``: the
+        history it is applied in)."""
         assert self.models is not None
         if se.trip_id and se.trip_id != fold.trip_id and fold.rider_id == se.rider_id:
-            return self.models.model_for(se.rider_id, se.trip_id, self._ending_trip(se, fold))
+            return self.models.model_for(se.rider_id, se.trip_id, self._ending_trip(se, fold, entries))
         return self.models.model_for(se.rider_id, se.trip_id or fold.trip_id)
 
     def rebuild(self, rider_id: str, doc: Any) -> CompiledModel:
@@ -139,6 +144,15 @@ class RiderLink:
         records = [trip_end_record(e, with_counts=True) for e in ends]
         trips = {(se.rider_id, se.trip_id or base_trip_id) for se in history if se.rider_id}
         return records + self.models.answers_for(trips)
+
+    def trip_record(self) -> dict[str, Any] | None:
+        """The record of the committed part of the current trip, for a checkpoint (``timeline.rider_trip``)."""
+        return None if self.recording is None else self.recording.to_dict()
+
+    def restored_trip(self, trip: RestoredTrip) -> None:
+        """A checkpoint's record of its base state's trip (kept until it is needed: a trip
+        start while its history is re-applied, or :meth:`restore`)."""
+        self._restored = trip
 
     def recover(self, record: Any) -> None:
         """A model the first run built or a trip end it queued (a journal or snapshot record);
@@ -178,7 +192,7 @@ class RiderLink:
             if last[ended.rider_id] not in later:  # not written (the last written is before it, or none)
                 self._queue(ended)
 
-    def _ending_trip(self, se: StampedEvent, fold: Any) -> tuple[Any, CompiledModel, Any]:
+    def _ending_trip(self, se: StampedEvent, fold: Any, entries: Sequence[Entry]) -> tuple[Any, CompiledModel, Any]:
         """The same rider's trip that ends as ``se`` starts the next: (signature, its model, its
         evidence) from its final events (the recording) and those still in the reorder window
         before ``se`` -- exactly what the recording will hold once ``se`` is final."""
@@ -192,11 +206,11 @@ class RiderLink:
         for event in recorded:
             ending.apply(event)
         key = se.key()
-        entries = tl.entries
         for i, entry in enumerate(entries):
             if entry.key >= key:
                 break
-            after = entries[i + 1].before[1] if i + 1 < len(entries) else fold
+            state = entries[i + 1].before if i + 1 < len(entries) else None
+            after = fold if state is None else state.fold
             if entry.rejection is None and (after.trip_id, after.rider_id) == (fold.trip_id, fold.rider_id):
                 ending.apply(entry.event.event)
         # the signature is the evidence itself, not where the commit boundary cuts it: the same
@@ -205,15 +219,15 @@ class RiderLink:
         return (fold.trip_id, compiled.fingerprint, evidence, ending.truncated), compiled, ending.trip()
 
     # -- recording --------------------------------------------------------------------------
-    def on_commit(self, se: StampedEvent, fold: Any, compiled: CompiledModel) -> None:
-        """An applied event became final (the timeline's listener; executor thread)."""
-        rider = fold.rider_id or ""
-        rec = self.recording
-        if rec is None or rec.trip_id != fold.trip_id or rec.rider_id != rider:
-            self._finish()
-            rec = self.recording = TripRecording(fold.trip_id, rider, compiled, self.report)
-            self.timeline.rider_trip = rec
-        rec.apply(se.event)
+    def record_committed(self, committed: tuple[Committed, ...]) -> None:
+        """Events a timeline call made final (``InsertResult.committed``, in order; executor thread)."""
+        for se, fold, compiled in committed:
+            rider = fold.rider_id or ""
+            rec = self.recording
+            if rec is None or rec.trip_id != fold.trip_id or rec.rider_id != rider:
+                self._finish()
+                rec = self.recording = TripRecording(fold.trip_id, rider, compiled, self.report)
+            rec.apply(se.event)
 
     def _finish(self) -> None:
         rec, self.recording = self.recording, None
@@ -240,9 +254,8 @@ class RiderLink:
         """Before ``timeline.reset()``: every retained event is final now; the trip ends."""
         if self.models is None:
             return
-        timeline._tell_committed(len(timeline.entries))
+        self.record_committed(timeline.final_now())
         self._finish()
-        timeline.rider_trip = None
 
     def restore(self, timeline: Any, restored: bool) -> str:
         """After the checkpoint was read (``restored``: and accepted): continue its trip's
@@ -250,9 +263,8 @@ class RiderLink:
         if self.models is None:  # rider_store off: nothing was attached, nothing to continue
             return ""
         if not restored:  # quarantined or none: what a half-read checkpoint left is dropped
-            timeline.restored_rider_trip, self.recording, self.restore_line = None, None, ""
+            self._restored, self.recording, self.restore_line = None, None, ""
             self._held_ends, self._journalled_ends = [], set()
-            timeline.rider_trip = None
             return ""
         self._take_restored()
         self._settle_held_ends()
@@ -261,9 +273,8 @@ class RiderLink:
         return line
 
     def _take_restored(self) -> None:
-        tl = self.timeline
-        restored, tl.restored_rider_trip = tl.restored_rider_trip, None
-        if self.models is None or restored is None or restored[0] is None:
+        restored, self._restored = self._restored, None
+        if self.models is None or restored is None or restored.doc is None:
             return
         doc, trip_id, rider_id, compiled = restored
         try:
@@ -273,7 +284,6 @@ class RiderLink:
             self.restore_line = (
                 f"rider store: the checkpoint's trip record is unusable ({one_line(exc)}); this trip is not recorded"
             )
-        tl.rider_trip = self.recording
 
     def status(self) -> dict[str, Any]:
         if self.writer is None or self.models is None:
@@ -312,6 +322,14 @@ def restored(node: Any, timeline: Any) -> None:
     line = node._riders.restore(timeline, node.store.restored_from is not None)
     if line:
         node.get_logger().warning(line)
+
+
+def committed(node: Any, records: tuple[Committed, ...]) -> None:
+    """What a timeline call committed, to record the rider's trip from (before its journal
+    records are taken: a trip end it queues is journalled with that call)."""
+    link = getattr(node, "_riders", None)
+    if link is not None and records and link.models is not None:
+        link.record_committed(records)
 
 
 def journal_records(node: Any) -> list[dict[str, Any]]:

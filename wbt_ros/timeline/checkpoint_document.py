@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from .checkpoint import CHECKPOINT_KIND, CHECKPOINT_SCHEMA, CheckpointError
-from .events import CONTRIBUTORS
-from .kernels import N_JOINT
-from .tracker import DECISION_OPEN, IDLE, N_BINS, ROBOT_TURN
+from ..engine.checkpoint import CHECKPOINT_KIND, CHECKPOINT_SCHEMA, CheckpointError
+from ..engine.events import CONTRIBUTORS
+from ..engine.kernels import N_JOINT
+from ..engine.tracker import DECISION_OPEN, IDLE, N_BINS, ROBOT_TURN
 
 #: Deepest nesting a checkpoint has (timeline/fold/evicted/[agent, stamp] is 4) plus slack.
 MAX_DEPTH = 12

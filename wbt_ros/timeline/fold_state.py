@@ -5,7 +5,7 @@ bounded whatever the number of trips and road users ever seen.
   them, stamped after its end, is rejected).  A straggler stamped *before* its trip ended is
   put in its place inside that trip; one stamped before the reorder horizon is too old: so only
   ids of trips that ended recently are needed.  Trip ids are assumed never reused.
-* ``last_seen``: an :class:`~.agent_table.AgentTable` of the road users tracked (at most
+* ``last_seen``: an :class:`~..engine.agent_table.AgentTable` of the road users tracked (at most
   ``max_other_agents``), changed in place and rewound, never copied per event.
 * ``evictions``: a count and the last :data:`RECENT_EVICTIONS_KEPT` (agent, stamp) pairs,
   not every eviction ever.
@@ -22,9 +22,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from .agent_table import AgentTable
-from .json_checks import count, identity
-from .text_bounds import MAX_LINE_CHARS
+from ..engine.agent_table import AgentTable
+from ..engine.json_checks import count, identity
+from ..engine.text_bounds import MAX_LINE_CHARS
 
 #: Ended trips remembered to reject their stragglers.
 ENDED_TRIPS_KEPT = 64

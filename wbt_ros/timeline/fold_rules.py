@@ -1,46 +1,75 @@
 """How one stamped event changes the tracker and the fold state: trips, named road users,
-eviction, decision timeouts (the rules of :mod:`.timeline`, applied at the end of the fold).
+eviction, decision timeouts (the rules of :mod:`.timeline`, applied at the end of the fold),
+and the one interface riders plug in through (:class:`TripModels`).
 
-:func:`apply_event` raises :class:`~.tracker.EventRejected` when the event does not fit; the
-timeline then restores the state before it (the tracker's and the agent tables' changes are
-undone, the fold state returned is discarded).
+:func:`apply_event` raises :class:`~..engine.tracker.EventRejected` when the event does not
+fit; the timeline then restores the state before it (the tracker's and the agent tables'
+changes are undone, the fold state returned is discarded).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, Protocol
 
-from .events import Contributor, DecisionTimeout, RobotAction, ScooterAction
+from ..engine.events import Contributor, DecisionTimeout, RobotAction, ScooterAction
+from ..engine.kernels import CompiledModel
+from ..engine.tracker import BeliefTracker, EventRejected, Outcome
 from .fold_state import FoldState
-from .kernels import CompiledModel
 from .stamped_event import StampedEvent
-from .tracker import BeliefTracker, EventRejected, Outcome
 
 
 class TripModels(Protocol):
-    """The model a trip runs on (the node's rider layer, ``wbt_ros/node/rider_path.py``): (its
-    compiled model or None = the population's, a JSON document of what it was built from).
+    """The rider layer as the timeline sees it (``wbt_ros/node/rider_path.py``'s ``RiderLink``),
+    given to ``Timeline`` explicitly (its constructor or ``set_trip_models``); None = riders off,
+    every trip on the tracker's own model and the checkpoint without rider fields.
 
-    ``model_for(se, fold)`` is called when a trip's first event ``se`` is applied, with the
-    fold state before it (the ending trip's), and again whenever a rewind re-applies it: it
-    must answer as a function of the events before ``se``, never of when it is asked.
-    ``rebuild`` turns the document back into the model (a restart)."""
+    ``model_for(se, fold, entries)``: the model a trip runs on, (its compiled model or None =
+    the population's, a JSON document of what it was built from); called when a trip's first
+    event ``se`` is applied, with the fold state before it (the ending trip's) and the history's
+    entries (``records.Entry``; those before ``se`` hold the state before each), and again
+    whenever a rewind re-applies it: it must answer as a function of the events before ``se``,
+    never of when it is asked.  ``rebuild`` turns the document back into the model (a restart).
 
-    def model_for(self, se: StampedEvent, fold: FoldState) -> tuple[CompiledModel | None, Any]: ...
+    The checkpoint's rider fields (``timeline.state``): ``trip_record()`` the record of the
+    committed part of the current trip (``timeline.rider_trip``, None = none);
+    ``snapshot_records(history, base_trip_id)`` what a restart needs besides
+    (``timeline.trip_models``); at a restore, ``recover(record)`` gets each of those back and
+    ``restored_trip(trip)`` the checkpoint's trip record, both before the history is
+    re-applied.  The timeline never tells it what was committed: that comes back in
+    ``InsertResult.committed`` for the node to hand over."""
+
+    def model_for(
+        self, se: StampedEvent, fold: FoldState, entries: Sequence[Any]
+    ) -> tuple[CompiledModel | None, Any]: ...
 
     def rebuild(self, rider_id: str, doc: Any) -> CompiledModel: ...
 
+    def trip_record(self) -> dict[str, Any] | None: ...
+
+    def snapshot_records(self, history: list[StampedEvent], base_trip_id: str) -> list[dict[str, Any]]: ...
+
+    def recover(self, record: Any) -> None: ...
+
+    def restored_trip(self, trip: Any) -> None: ...
+
 
 def apply_event(
-    tr: BeliefTracker, fold: FoldState, se: StampedEvent, max_agents: int, models: TripModels | None = None
+    tr: BeliefTracker,
+    fold: FoldState,
+    se: StampedEvent,
+    max_agents: int,
+    models: TripModels | None = None,
+    entries: Sequence[Any] = (),
 ) -> tuple[FoldState, Outcome]:
-    """(the fold state after ``se``, what it did); EventRejected if it does not fit."""
+    """(the fold state after ``se``, what it did); EventRejected if it does not fit.
+    ``entries``: the history ``se`` is applied in, for ``models``."""
     e = se.event
     changed_trip = False
     if se.trip_id and se.trip_id != fold.trip_id:
         if se.trip_id in fold.ended_trips:
             raise EventRejected(f"trip {se.trip_id!r} already ended (trip {fold.trip_id!r} started since)")
-        compiled, doc = models.model_for(se, fold) if models and se.rider_id else (None, None)
+        compiled, doc = models.model_for(se, fold, entries) if models and se.rider_id else (None, None)
         tr.reset(compiled)
         fold = fold.next_trip(se.trip_id, se.rider_id, doc)
         changed_trip = True
@@ -48,7 +77,7 @@ def apply_event(
         fold = fold.copy()
         fold.rider_id = se.rider_id
         if models and se.rider_id:
-            compiled, fold.trip_model = models.model_for(se, fold)
+            compiled, fold.trip_model = models.model_for(se, fold, entries)
             if compiled is not None:
                 tr.reset(compiled)  # nothing of this trip applied yet: its prior, on the rider's model
                 changed_trip = True

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from .events import (
+from ..engine.events import (
     CONTRIBUTORS,
     Contributor,
     DecisionTimeout,
@@ -22,9 +22,9 @@ from .events import (
     RobotAction,
     ScooterAction,
 )
-from .json_checks import is_int
-from .text_bounds import MAX_LINE_CHARS, identity_problem, shown_value
-from .tracker import DEFAULT_AGENT
+from ..engine.json_checks import is_int
+from ..engine.text_bounds import MAX_LINE_CHARS, identity_problem, shown_value
+from ..engine.tracker import DEFAULT_AGENT
 
 #: Tie-break between events with the same stamp: the protocol's natural order.
 KIND_RANK = {Contributor: 0, RiderIntention: 1, RobotAction: 2, ScooterAction: 3, RiderReport: 4, DecisionTimeout: 5}

@@ -1,0 +1,71 @@
+"""The timeline's commit path: what happens when entries pass the horizon.
+
+An entry stamped before the horizon is *committed*: no late event can rewind it any more.
+Committing returns every applied entry in order as a :class:`~.records.Committed` record (the
+fold state and the model after it: the node's rider layer records the trip from them), reports
+the entries that never fitted as rejected, drops them from the history and trims the journals
+the agent tables and the last-seen map keep for rewinds to what a retained entry can still be
+rewound to.  Functions over a :class:`~.records.History`.
+"""
+
+from __future__ import annotations
+
+import bisect
+
+from .records import Committed, History, InsertResult
+from .rewind import PutOff, before_commit
+
+
+def commit(h: History, p: PutOff, max_agents: int, result: InsertResult) -> None:
+    """Commit every entry stamped before the horizon (see the module docstring)."""
+    n = bisect.bisect_left(h.keys, (h.horizon_ns,))
+    if n:
+        before_commit(h, p, n, max_agents, result)  # what is committed is re-applied first
+        result.committed += committed_records(h, n)
+        for entry in h.entries[:n]:
+            if entry.rejection is not None and not entry.rejection.startswith("void"):
+                result.rejected.append((entry.event, entry.rejection))
+                result.rejected_restored += entry.restored
+        del h.entries[:n]
+        del h.keys[:n]
+        forget_journal(h)
+    if p.start is None:  # else known after the rewind
+        report_evictions(h, result)
+
+
+def committed_records(h: History, n: int) -> tuple[Committed, ...]:
+    """``entries[:n]`` that applied, each with the fold state and model after it (the state
+    before each of ``entries[:n + 1]`` is known: nothing before ``n`` is put off)."""
+    entries = h.entries
+    out = []
+    for i in range(n):
+        entry = entries[i]
+        if entry.rejection is None:
+            after = entries[i + 1].before if i + 1 < len(entries) else None
+            if after is None:
+                out.append(Committed(entry.event, h.fold, h.tracker.compiled))
+            else:
+                out.append(Committed(entry.event, after.fold, after.tracker.compiled))
+    return tuple(out)
+
+
+def report_evictions(h: History, result: InsertResult) -> None:
+    """Road users forgotten since the last report go into ``result``."""
+    evictions = h.fold.evictions
+    if evictions > h.reported_evictions:
+        new = evictions - h.reported_evictions
+        result.evictions += new
+        result.evicted.extend(h.fold.recent_evictions[-new:])
+    h.reported_evictions = evictions
+
+
+def forget_journal(h: History) -> None:
+    """Drop what no retained entry can be rewound to (keeps the agent tables' journals bounded)."""
+    if h.entries:
+        first = h.entries[0].before
+        assert first is not None, "the first retained entry records the state before it"
+        first.tracker.others.forget_before(first.tracker.others_mark)
+        first.fold.last_seen.forget_before(first.seen_mark)
+    else:
+        h.tracker.others.forget_before(h.tracker.others.mark())
+        h.fold.last_seen.forget_before(h.fold.last_seen.mark())

@@ -1,0 +1,272 @@
+"""The one insert path: a batch of inputs (robot_localization's shape: queue what arrived,
+revert once to the earliest, integrate in stamp order).  ``Timeline.insert`` is a batch of
+one input, ``Timeline.advance`` a batch of none; the node gives each executor wake-up's
+inputs as one batch.
+
+**How.**  Each input goes through the same checks in order, with its own ``now_ns`` (time and
+identity bounds, duplicates, scheduling of an event stamped ahead of the clock), then takes
+its place: an entry at the end of a history with nothing put off is applied at once; one that
+lands before later entries is put in its place in ``entries``/``keys`` but not re-applied, and
+neither is anything after it (:class:`~.rewind.PutOff`).  Then time passes for that input
+(scheduled events come due, decision timeouts fire, the horizon moves, old entries are
+committed).  The rewind put off is made once:
+
+* at the end of the batch, from the earliest entry put off;
+* before a commit reaches it (the horizon passed an entry put off): only the entries it
+  commits, so their rejections are known when they are reported;
+* before a decision timeout may fire: a timeout can fire only when ``now_ns`` reaches
+  ``open_ns + decision_timeout`` for a decision open after the batch's entries, whose
+  ``open_ns`` is the one of the state before the earliest entry put off or the stamp of a
+  scooter contributor at or after it; while ``now_ns`` is before the earlier of the two plus
+  the timeout, none can fire and nothing is done.  A timeout entry is re-applied at once
+  (whether another fires depends on the state after it).
+
+**Exactness contract** (what the journal's replay and the node rely on; tested in
+``tests/test_timeline_batch.py`` and, randomly, ``tests/test_timeline_batch_properties.py``,
+one batch of N inputs against N batches of one): the same final ``Timeline.state_dict()`` and
+tracker (belief bit for bit, recommendation); per input, the EventRejected raised (type and
+text), ``duplicate``, ``scheduled``, ``reordered``, ``timeouts``, ``rejected`` and
+``rejected_restored`` (the commits happen at the same inputs, with the same reasons); the
+counters ``duplicates``, ``reorders``, ``too_old``, ``too_new``; the same ``committed``
+records in the same order (so the same rider trips); and the same published outputs: the node
+publishes once per batch from ``merged``, whose flags say True wherever the inputs' own do.
+
+**Not per input** (say so to whoever reads them): ``outcome`` -- a rewind's change (state
+before the first entry put off against the state after the rewind, the test a late event
+gets) is reported on the input at which the rewind happened, the last one for the final
+rewind.  ``merged.outcome`` says True wherever N batches of one say it, except for changes
+that cancel out bit for bit within the batch (nothing to publish then), and may say
+``recommendation_due`` where an appended entry alone said none (a phase change the
+comparison sees).  ``pending`` -- the entry's status at the end of the batch (a later input
+may have made it fit).  ``evictions``/``evicted`` -- reported when the state is known (a
+commit with nothing put off, or the end of the batch); the total equals the sum over
+batches of one unless a rewind lowered the count in between (a late trip change).
+
+**Cost.**  At most :data:`~.records.MAX_BATCH_INPUTS` inputs a call (ValueError beyond: the
+node keeps the rest for its next wake-up).  Each retained entry is re-applied at most once a
+batch (a partial rewind re-applies only entries that are then committed), so one batch costs
+the checks of its inputs plus one refold of at most ``MAX_HISTORY_ENTRIES`` entries and of
+those committed during it; a batch in which a decision timeout may fire re-applies once more
+per input that may fire one.  Measured: ``benchmarks/bench_timeline_batch.py``.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Sequence
+
+from ..engine.events import DecisionTimeout
+from ..engine.tracker import EventRejected, Outcome
+from .commit import commit, report_evictions
+from .fold_path import apply, before, go_back, recommendation_signature, refold
+from .records import (
+    MAX_BATCH_INPUTS,
+    MAX_HISTORY_ENTRIES,
+    MAX_SCHEDULED_ENTRIES,
+    BatchResult,
+    Entry,
+    EventTooNew,
+    EventTooOld,
+    History,
+    InsertResult,
+    Rules,
+    merge_into,
+    merged_outcome,
+    same_belief,
+    time_problem,
+)
+from .rewind import PutOff, put_off, rewind
+from .stamped_event import TIMEOUT_PRODUCER, StampedEvent
+
+
+def insert_batch(h: History, rules: Rules, items: Sequence[tuple[StampedEvent, int]]) -> BatchResult:
+    """Insert ``items`` (``(event, now_ns)``, at most MAX_BATCH_INPUTS) in order, one rewind
+    for the batch (see the module docstring)."""
+    if len(items) > MAX_BATCH_INPUTS:
+        raise ValueError(f"{len(items)} inputs in one batch: at most {MAX_BATCH_INPUTS}")
+    batch = BatchResult()
+    p = PutOff()
+    last = InsertResult()  # the input the final rewind is reported on
+    try:
+        for se, now_ns in items:
+            try:
+                part = _insert(h, rules, p, se, now_ns)
+            except EventRejected as exc:
+                batch.items.append(exc)
+                continue
+            batch.items.append(part)
+            last = part
+    finally:  # whatever happened, the tracker holds the state after every entry again
+        rewind(h, p, rules.max_agents, last)
+        report_evictions(h, last)
+    for result, entry in p.placed:
+        result.pending = entry.rejection
+    for item in batch.items:
+        if isinstance(item, InsertResult):
+            merge_into(batch.merged, item)
+    batch.rewinds, batch.reapplied = p.rewinds, p.reapplied
+    return batch
+
+
+def advance(h: History, rules: Rules, now_ns: int) -> InsertResult:
+    """Time passes with no input (a batch of none): scheduled events come due, decision
+    timeouts fire, old entries are committed."""
+    p = PutOff()
+    result = InsertResult()
+    try:
+        _advance(h, rules, p, now_ns, result)
+    finally:
+        rewind(h, p, rules.max_agents, result)
+        report_evictions(h, result)
+    return result
+
+
+def _insert(h: History, rules: Rules, p: PutOff, se: StampedEvent, now_ns: int) -> InsertResult:
+    """One input of a batch; EventTooOld / EventTooNew outside the window / bound."""
+    problem = time_problem(se, now_ns, h.horizon_ns, rules)
+    if problem is not None:
+        h.too_new += isinstance(problem, EventTooNew)
+        h.too_old += isinstance(problem, EventTooOld)
+        raise problem
+    result = InsertResult()
+    key = se.key()
+    if _is_duplicate(h, key):
+        h.duplicates += 1
+        result.duplicate = True
+        return result
+    if se.stamp_ns > now_ns:
+        if len(h.scheduled) >= MAX_SCHEDULED_ENTRIES:
+            raise EventRejected(
+                f"{MAX_SCHEDULED_ENTRIES} events stamped ahead of the clock are already waiting: not kept"
+            )
+        idx = bisect.bisect_left(h.scheduled_keys, key)
+        h.scheduled.insert(idx, Entry(se, key))
+        h.scheduled_keys.insert(idx, key)
+        result.scheduled = True
+        _advance(h, rules, p, now_ns, result)
+        return result
+    entry = _place(h, rules, p, Entry(se, key), result)
+    p.placed.append((result, entry))
+    h.latest_stamp_ns = max(h.latest_stamp_ns, se.stamp_ns)
+    _advance(h, rules, p, now_ns, result)
+    return result
+
+
+def _is_duplicate(h: History, key: tuple) -> bool:
+    for keys in (h.keys, h.scheduled_keys):
+        idx = bisect.bisect_left(keys, key)
+        if idx < len(keys) and keys[idx] == key:
+            return True
+    return False
+
+
+def _place(h: History, rules: Rules, p: PutOff, entry: Entry, result: InsertResult) -> Entry:
+    """Put ``entry`` in its place: applied at once at the end of a history with nothing put
+    off, else put in place with its rewind put off."""
+    idx = bisect.bisect_left(h.keys, entry.key)
+    if idx == len(h.entries):
+        if p.start is None:
+            entry.before = before(h)
+            try:
+                result.outcome = merged_outcome(result.outcome, apply(h, entry.event, rules.max_agents))
+            except EventRejected as exc:
+                go_back(h, entry.before)
+                entry.rejection = str(exc)
+        h.entries.append(entry)  # after an entry put off: its state is computed by the rewind
+        h.keys.append(entry.key)
+    else:
+        entry.before = h.entries[idx].before  # valid at idx <= start, where it is needed
+        h.entries.insert(idx, entry)
+        h.keys.insert(idx, entry.key)
+        h.reorders += 1
+        result.reordered = True
+        put_off(h, p, idx)
+    result.pending = entry.rejection
+    return entry
+
+
+def _advance(h: History, rules: Rules, p: PutOff, now_ns: int, result: InsertResult) -> None:
+    _apply_due(h, rules, p, now_ns, result)
+    _fire_timeouts(h, rules, p, now_ns, result)
+    horizon = now_ns - rules.window_ns
+    if h.horizon_ns is None or horizon > h.horizon_ns:
+        h.horizon_ns = horizon
+    if len(h.entries) > MAX_HISTORY_ENTRIES:  # keep the history bounded whatever the clock does
+        forced = h.entries[len(h.entries) - MAX_HISTORY_ENTRIES - 1].event.stamp_ns + 1
+        h.horizon_ns = max(h.horizon_ns, forced)
+    commit(h, p, rules.max_agents, result)
+
+
+def _apply_due(h: History, rules: Rules, p: PutOff, now_ns: int, result: InsertResult) -> None:
+    """Scheduled events whose stamp the clock has reached are put in their place."""
+    n = 0
+    while n < len(h.scheduled) and h.scheduled[n].event.stamp_ns <= now_ns:
+        n += 1
+    due, h.scheduled, h.scheduled_keys = h.scheduled[:n], h.scheduled[n:], h.scheduled_keys[n:]
+    for waiting in due:
+        sub = InsertResult()
+        _place(h, rules, p, waiting, sub)
+        h.latest_stamp_ns = max(h.latest_stamp_ns, waiting.event.stamp_ns)
+        result.outcome = merged_outcome(result.outcome, sub.outcome)
+        result.reordered = result.reordered or sub.reordered
+
+
+def _fire_timeouts(h: History, rules: Rules, p: PutOff, now_ns: int, result: InsertResult) -> None:
+    """The decision timeout rule; their stamps are after the previous horizon (``timeline``)."""
+    if p.start is not None:
+        first = h.entries[p.start]
+        assert first.before is not None
+        opened = first.before.fold.open_ns  # the fold state before ``start``
+        earliest = first.event.stamp_ns if opened is None else min(opened, first.event.stamp_ns)
+        if not rules.timeout_ns or now_ns < earliest + rules.timeout_ns:
+            return  # no decision open after the batch's entries can have timed out yet
+        rewind(h, p, rules.max_agents, result)
+    while (
+        rules.timeout_ns
+        and h.tracker.decision_open
+        and h.fold.open_ns is not None
+        and now_ns >= h.fold.open_ns + rules.timeout_ns
+    ):
+        opened = h.fold.open_ns
+        stamp = opened + rules.timeout_ns
+        if h.horizon_ns is not None:
+            stamp = max(stamp, h.horizon_ns)
+        se = StampedEvent(
+            stamp,
+            DecisionTimeout(opened),
+            h.fold.trip_id,
+            h.tracker.agent or "",
+            TIMEOUT_PRODUCER,
+            "decision_timeout_s",
+        )
+        key = se.key()
+        idx = bisect.bisect_left(h.keys, key)
+        if idx < len(h.keys) and h.keys[idx] == key:
+            break  # already there (and void): nothing more to do
+        fired = h.fold.timeouts
+        result.outcome = merged_outcome(result.outcome, _place_now(h, rules, Entry(se, key), idx))
+        result.timeouts += h.fold.timeouts - fired
+        if h.fold.timeouts == fired:
+            break
+
+
+def _place_now(h: History, rules: Rules, entry: Entry, idx: int) -> Outcome:
+    """Put a timeout entry at ``idx`` and re-apply from it at once (nothing is put off here);
+    what it changed."""
+    if idx == len(h.entries):
+        entry.before = before(h)
+        h.entries.append(entry)
+        h.keys.append(entry.key)
+        try:
+            return apply(h, entry.event, rules.max_agents)
+        except EventRejected as exc:
+            go_back(h, entry.before)
+            entry.rejection = str(exc)
+            return Outcome(False, False)
+    belief, signature = h.tracker.belief, recommendation_signature(h)
+    entry.before = h.entries[idx].before
+    h.entries.insert(idx, entry)
+    h.keys.insert(idx, entry.key)
+    refold(h, idx, None, rules.max_agents)
+    h.reorders += 1
+    return Outcome(not same_belief(belief, h.tracker.belief), signature != recommendation_signature(h))
