@@ -63,6 +63,9 @@ class TrackerSnapshot(NamedTuple):
     compiled: CompiledModel
 
 
+_new_tuple = tuple.__new__
+
+
 def _check_binary(value: Any, what: str) -> int:
     if isinstance(value, bool) or value not in (0, 1):
         raise EventRejected(f"{what} must be 0 (unyield) or 1 (yield), got {value!r}")
@@ -302,16 +305,21 @@ class BeliefTracker:
         """Cheap and complete: beliefs are immutable; ``others`` is kept as (table, mark) and
         rewound by :meth:`restore` (restore only ever goes back in time)."""
         others = self.others
-        return TrackerSnapshot(
-            self.belief,
-            self.phase,
-            self.intention,
-            self.events_processed,
-            self.agent,
-            others,
-            others.mark(),
-            self.previous_intention,
-            self.compiled,
+        # tuple.__new__ rather than TrackerSnapshot(...): the generated __new__ is a Python-level
+        # call, which doubles the cost of a snapshot on the rewind path (one per re-applied entry)
+        return _new_tuple(
+            TrackerSnapshot,
+            (
+                self.belief,
+                self.phase,
+                self.intention,
+                self.events_processed,
+                self.agent,
+                others,
+                others.mark(),
+                self.previous_intention,
+                self.compiled,
+            ),
         )
 
     def restore(self, snap: TrackerSnapshot) -> None:

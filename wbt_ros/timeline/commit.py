@@ -20,7 +20,8 @@ def commit(h: History, p: PutOff, max_agents: int, result: InsertResult) -> None
     """Commit every entry stamped before the horizon (see the module docstring)."""
     n = bisect.bisect_left(h.keys, (h.horizon_ns,))
     if n:
-        before_commit(h, p, n, max_agents, result)  # what is committed is re-applied first
+        if p.start is not None:
+            before_commit(h, p, n, max_agents, result)  # what is committed is re-applied first
         result.committed += committed_records(h, n)
         for entry in h.entries[:n]:
             if entry.rejection is not None and not entry.rejection.startswith("void"):
@@ -29,7 +30,7 @@ def commit(h: History, p: PutOff, max_agents: int, result: InsertResult) -> None
         del h.entries[:n]
         del h.keys[:n]
         forget_journal(h)
-    if p.start is None:  # else known after the rewind
+    if p.start is None and h.fold.evictions != h.reported_evictions:  # else known after the rewind
         report_evictions(h, result)
 
 
@@ -43,10 +44,14 @@ def committed_records(h: History, n: int) -> tuple[Committed, ...]:
         if entry.rejection is None:
             after = entries[i + 1].before if i + 1 < len(entries) else None
             if after is None:
-                out.append(Committed(entry.event, h.fold, h.tracker.compiled))
+                out.append(_new_tuple(Committed, (entry.event, h.fold, h.tracker.compiled)))
             else:
-                out.append(Committed(entry.event, after.fold, after.tracker.compiled))
+                out.append(_new_tuple(Committed, (entry.event, after.fold, after.tracker.compiled)))
     return tuple(out)
+
+
+#: Builds a record without the NamedTuple's Python-level ``__new__`` (once per committed entry).
+_new_tuple = tuple.__new__
 
 
 def report_evictions(h: History, result: InsertResult) -> None:

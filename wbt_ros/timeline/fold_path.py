@@ -16,8 +16,13 @@ from .stamped_event import StampedEvent
 
 
 def before(h: History) -> Before:
-    """The current state, as the state before the next entry."""
-    return Before(h.tracker.snapshot(), h.fold, h.fold.last_seen.mark())
+    """The current state, as the state before the next entry (``tuple.__new__``: the
+    NamedTuple's generated ``__new__`` is a Python-level call, once per re-applied entry)."""
+    fold = h.fold
+    return _new_tuple(Before, (h.tracker.snapshot(), fold, fold.last_seen.mark()))
+
+
+_new_tuple = tuple.__new__
 
 
 def go_back(h: History, state: Before) -> None:
@@ -41,10 +46,13 @@ def refold(h: History, start: int, stop: int | None, max_agents: int) -> None:
     state = entries[start].before
     assert state is not None, "every retained entry up to a rewind records the state before it"
     go_back(h, state)
+    tracker, models = h.tracker, h.models  # the loop is the rewind's cost: before() and apply() inlined
     for entry in entries[start:stop]:
-        entry.before = state = before(h)
+        fold = h.fold
+        entry.before = state = _new_tuple(Before, (tracker.snapshot(), fold, fold.last_seen.mark()))
+        h.applied += 1
         try:
-            apply(h, entry.event, max_agents)
+            h.fold = apply_event(tracker, fold, entry.event, max_agents, models, entries)[0]
             entry.rejection = None
         except EventRejected as exc:
             go_back(h, state)

@@ -84,28 +84,51 @@ def insert_batch(h: History, rules: Rules, items: Sequence[tuple[StampedEvent, i
     for the batch (see the module docstring)."""
     if len(items) > MAX_BATCH_INPUTS:
         raise ValueError(f"{len(items)} inputs in one batch: at most {MAX_BATCH_INPUTS}")
-    batch = BatchResult()
+    out: list[InsertResult | EventRejected] = []
     p = PutOff()
-    last = InsertResult()  # the input the final rewind is reported on
+    last: InsertResult | None = None  # the input the final rewind is reported on
     try:
         for se, now_ns in items:
             try:
-                part = _insert(h, rules, p, se, now_ns)
+                last = _insert(h, rules, p, se, now_ns)
             except EventRejected as exc:
-                batch.items.append(exc)
+                out.append(exc)
                 continue
-            batch.items.append(part)
-            last = part
-    finally:  # whatever happened, the tracker holds the state after every entry again
-        rewind(h, p, rules.max_agents, last)
-        report_evictions(h, last)
+            out.append(last)
+    finally:
+        _settle(h, rules, p, last)
+    if len(out) == 1 and out[0] is last:  # a batch of one: its result is the merged one
+        return BatchResult(out, last, p.rewinds, p.reapplied)
+    merged = InsertResult()
+    for item in out:
+        if isinstance(item, InsertResult):
+            merge_into(merged, item)
+    return BatchResult(out, merged, p.rewinds, p.reapplied)
+
+
+def insert_one(h: History, rules: Rules, se: StampedEvent, now_ns: int) -> InsertResult:
+    """A batch of one input (``insert_batch`` without its lists): its result, or the
+    EventRejected it raises."""
+    p = PutOff()
+    try:
+        result = _insert(h, rules, p, se, now_ns)
+    except BaseException:
+        _settle(h, rules, p, None)
+        raise
+    _settle(h, rules, p, result)
+    return result
+
+
+def _settle(h: History, rules: Rules, p: PutOff, last: InsertResult | None) -> None:
+    """The end of a batch, whatever happened in it: the rewind put off is made (reported on
+    ``last``, the last input that did not raise), evictions reported, each input's ``pending``
+    said as it is after the batch; the tracker holds the state after every entry again."""
+    if p.start is not None:
+        rewind(h, p, rules.max_agents, InsertResult() if last is None else last)
+    if h.fold.evictions != h.reported_evictions:
+        report_evictions(h, InsertResult() if last is None else last)
     for result, entry in p.placed:
         result.pending = entry.rejection
-    for item in batch.items:
-        if isinstance(item, InsertResult):
-            merge_into(batch.merged, item)
-    batch.rewinds, batch.reapplied = p.rewinds, p.reapplied
-    return batch
 
 
 def advance(h: History, rules: Rules, now_ns: int) -> InsertResult:
@@ -116,8 +139,10 @@ def advance(h: History, rules: Rules, now_ns: int) -> InsertResult:
     try:
         _advance(h, rules, p, now_ns, result)
     finally:
-        rewind(h, p, rules.max_agents, result)
-        report_evictions(h, result)
+        if p.start is not None:
+            rewind(h, p, rules.max_agents, result)
+        if h.fold.evictions != h.reported_evictions:
+            report_evictions(h, result)
     return result
 
 

@@ -63,11 +63,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..engine.checkpoint import CheckpointError
-from ..engine.tracker import BeliefTracker, EventRejected
+from ..engine.tracker import BeliefTracker
 from .commit import committed_records
 from .fold_rules import TripModels
 from .fold_state import FoldState
-from .insertion import advance, insert_batch
+from .insertion import advance, insert_batch, insert_one
 from .records import BatchResult, Committed, Entry, History, InsertResult, Rules
 from .stamped_event import StampedEvent
 from .state import from_dict, to_dict
@@ -130,10 +130,7 @@ class Timeline:
     def insert(self, se: StampedEvent, now_ns: int) -> InsertResult:
         """Put ``se`` in its place in time (a batch of one); EventTooOld / EventTooNew outside
         the window / bound, EventRejected when too many are stamped ahead of the clock."""
-        item = insert_batch(self.history, self.rules, ((se, now_ns),)).items[0]
-        if isinstance(item, EventRejected):
-            raise item
-        return item
+        return insert_one(self.history, self.rules, se, now_ns)
 
     def insert_batch(self, items: Sequence[tuple[StampedEvent, int]]) -> BatchResult:
         """One wake-up's inputs, one rewind for the batch, the outputs reported once (merged)."""
