@@ -64,6 +64,7 @@ from .records import (
     MAX_HISTORY_ENTRIES,
     MAX_SCHEDULED_ENTRIES,
     BatchResult,
+    Committed,
     Entry,
     EventTooNew,
     EventTooOld,
@@ -100,9 +101,12 @@ def insert_batch(h: History, rules: Rules, items: Sequence[tuple[StampedEvent, i
     if len(out) == 1 and out[0] is last:  # a batch of one: its result is the merged one
         return BatchResult(out, last, p.rewinds, p.reapplied)
     merged = InsertResult()
+    committed: list[Committed] = []
     for item in out:
         if isinstance(item, InsertResult):
             merge_into(merged, item)
+            committed.extend(item.committed)
+    merged.committed = tuple(committed)  # once (merge_into's concatenation grows with the batch)
     return BatchResult(out, merged, p.rewinds, p.reapplied)
 
 

@@ -185,7 +185,8 @@ def merged_outcome(a: Outcome, b: Outcome) -> Outcome:
 
 
 def merge_into(total: InsertResult, part: InsertResult) -> None:
-    """Add what ``part`` did to ``total`` (outcomes or-ed, lists concatenated, counts summed)."""
+    """Add what ``part`` did to ``total`` (outcomes or-ed, lists concatenated, counts summed;
+    ``committed`` is the caller's, concatenated once for the whole batch)."""
     total.outcome = merged_outcome(total.outcome, part.outcome)
     total.reordered = total.reordered or part.reordered
     total.rejected.extend(part.rejected)
@@ -193,8 +194,6 @@ def merge_into(total: InsertResult, part: InsertResult) -> None:
     total.timeouts += part.timeouts
     total.evictions += part.evictions
     total.evicted = (total.evicted + part.evicted)[-EVICTIONS_LISTED:]
-    if part.committed:
-        total.committed += part.committed
 
 
 def same_belief(a: Belief, b: Belief) -> bool:
