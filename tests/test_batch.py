@@ -180,3 +180,29 @@ def test_a_start_context_is_the_trips_previous_intention():
     assert not np.allclose(out.eu[0, 2], eus[-1][1])  # from "none" it differs: the start context counts
     with pytest.raises(ValueError, match="start context"):
         BT.filter_trips(cm, ev, start=(*start[:2], np.array([3])))
+
+
+@pytest.mark.parametrize("path", [DEFAULT_MODEL, SELECTED_MODEL])
+@pytest.mark.parametrize("objective,cost", [("wellbeing", 0.0), ("trust", 0.0), ("tradeoff", 0.13)])
+def test_one_expected_utility_core_serves_the_tracker_the_batch_and_per_row_evidence(path, objective, cost):
+    """The single-belief EU is the batched core on one row, bit for bit; rows with their own
+    intention and ip context equal the core run on each row alone (the same columns picked; a
+    BLAS product over 12 rows may round its sums otherwise than over one, hence 1e-14)."""
+    from wbt_ros.engine.belief import Belief
+    from wbt_ros.engine.decision import expected_utilities as single
+
+    cm = CompiledModel.from_model(load_model(path))
+    rng = np.random.default_rng(7)
+    wt = rng.dirichlet(np.ones(36), size=12)
+    wo = rng.dirichlet(np.ones(6), size=12)
+    intention = rng.integers(-1, 2, size=12)
+    context = rng.integers(0, 3, size=12)
+    rows = BT.expected_utilities(cm, wt, wo, objective, cost, intention, None, context)
+    for r in range(12):
+        i, c = int(intention[r]), int(context[r])
+        alone = BT.expected_utilities(cm, wt[r : r + 1], wo[r : r + 1], objective, cost, i, None, c)[0]
+        assert np.allclose(rows[r], alone, rtol=1e-14, atol=0)
+        b = Belief(wt[r], wo[r])
+        assert single(cm, b, objective, cost, None if i < 0 else i, c).tolist() == alone.tolist()
+    if not cm.uses_previous_intention:  # a model whose intention ignores ip: every context is context 0
+        assert np.array_equal(rows, BT.expected_utilities(cm, wt, wo, objective, cost, intention))

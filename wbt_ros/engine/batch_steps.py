@@ -5,15 +5,18 @@ One function per kind of evidence or decision, each the per-row equivalent of th
 and the off-policy evaluation compose them; :mod:`wbt_ros.engine.batch` runs whole encoded trips
 with them and re-exports every public name here.  Rows that need the rider's previous stated
 intention take it as a ``context`` array of ``ip`` states (0 none, 1 unyield, 2 yield; None =
-none stated yet); :func:`next_context` moves it on after a scooter event.
+none stated yet); :func:`next_context` moves it on after a scooter event.  Expected utility is
+the shared core of :mod:`wbt_ros.engine.expected_utility` (re-exported here).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..model.definition import BIN_VALUES, LIKERT_EDGES, N_BINS, UNYIELD, YIELD
-from .decision import check_objective
+from ..model.definition import BIN_VALUES, LIKERT_EDGES, N_BINS
+from .expected_utility import best_actions as best_actions  # the shared core, re-exported
+from .expected_utility import expected_utilities as expected_utilities
+from .expected_utility import utility_vectors as utility_vectors
 from .kernels import N_JOINT, T_OF_STATE, W_OF_STATE, CompiledModel
 
 
@@ -148,72 +151,6 @@ def report_likelihoods(report_w: np.ndarray, report_t: np.ndarray, matrix: np.nd
 def condition_on_reports(wt: np.ndarray, report_w, report_t, matrix: np.ndarray) -> np.ndarray:
     lik = report_likelihoods(np.asarray(report_w, dtype=float), np.asarray(report_t, dtype=float), matrix)
     return _normalise(wt * lik, np.arange(wt.shape[0]), "this report")
-
-
-def utility_vectors(cm: CompiledModel, objective: str) -> dict[str, np.ndarray]:
-    """Per-state expected utilities of the next scooter event, the terms of EU(a) = b . v.
-
-    ``columns`` (36, 6) holds [not stated a = 0, 1 | stated a * 2 + al]; for a model whose
-    intention depends on ``ip`` four more columns follow, not stated a = 0, 1 for ``ip`` 1 and 2
-    (``ip`` 0 is the first pair).
-    """
-    u = T_OF_STATE if objective == "trust" else W_OF_STATE
-    marg_ctx = np.stack([[cm.r_joint_marg_by_context[c, a] @ u for a in (UNYIELD, YIELD)] for c in range(3)])
-    marg = marg_ctx[0]  # (2, 36)
-    known = np.stack([[cm.r_joint[a, al] @ u for al in (0, 1)] for a in (UNYIELD, YIELD)])  # (2 a, 2 al, 36)
-    blocks = [marg, known.reshape(4, N_JOINT)] + ([marg_ctx[1], marg_ctx[2]] if cm.uses_previous_intention else [])
-    return {
-        "marg": marg,
-        "marg_by_context": marg_ctx,  # (3 ip, 2 a, 36)
-        "known": known,
-        "columns": np.concatenate(blocks).T,  # (36, 6) or (36, 10)
-        "other": np.stack([cm.r_other[a] @ BIN_VALUES for a in (UNYIELD, YIELD)]),
-    }  # (2, 6)
-
-
-def expected_utilities(
-    cm: CompiledModel,
-    wt: np.ndarray,
-    wo: np.ndarray,
-    objective: str = "wellbeing",
-    yield_cost: float = 0.0,
-    intention=None,
-    vectors: dict | None = None,
-    context=None,
-) -> np.ndarray:
-    """(trips, 2) EU of [unyield, yield], as :func:`~wbt_ros.engine.decision.expected_utilities` per row.
-
-    Rows with a stated ``intention`` (0/1; -1 = none) must already be conditioned on it; rows
-    without one use their ``context`` (``ip`` state; None = no previous stated intention).
-    """
-    check_objective(objective, yield_cost)
-    v = utility_vectors(cm, objective) if vectors is None else vectors
-    n = wt.shape[0]
-    cols = wt @ v["columns"]  # EU terms: marg a=0, a=1, then a*2+al, then marg of ip 1, 2
-    eu = cols[:, :2].copy()
-    if context is not None and cm.uses_previous_intention:
-        ctx = _contexts(context, n)
-        for c in (1, 2):
-            rows = np.flatnonzero(ctx == c)
-            if len(rows):
-                eu[rows] = cols[rows, 4 + 2 * c : 6 + 2 * c]
-    if intention is not None:
-        intention = np.broadcast_to(np.asarray(intention, dtype=np.int64), (n,))
-        known = intention >= 0
-        if known.any():
-            r = np.flatnonzero(known) if not known.all() else slice(None)
-            i = intention[r]
-            eu[r, UNYIELD] = np.where(i == UNYIELD, cols[r, 3], cols[r, 2])  # a = 0: column 2 + al
-            eu[r, YIELD] = np.where(i == YIELD, cols[r, 5], cols[r, 4])  # a = 1: column 4 + al
-    if objective == "tradeoff":
-        eu += wo @ v["other"].T
-        eu[:, YIELD] -= yield_cost
-    return eu
-
-
-def best_actions(eu: np.ndarray) -> np.ndarray:
-    """Argmax per row; an exact tie recommends yield (as the tracker)."""
-    return (eu[:, YIELD] >= eu[:, UNYIELD]).astype(np.int64)
 
 
 def means(wt: np.ndarray, wo: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -10,7 +10,9 @@ the R-DBN, so intervening on it equals conditioning.  Objectives:
   yielding, which is what we implement.
 
 Arrays of utilities are always ordered ``[unyield, yield]`` (the action index).  An exact tie
-recommends ``yield`` (the prosocial default; ties do not occur with fitted models).
+recommends ``yield`` (the prosocial default; ties do not occur with fitted models).  The
+arithmetic is :mod:`wbt_ros.engine.expected_utility`'s, the one core every caller shares; this
+module is its single-belief face (recommendation, value of information, policy tables).
 """
 
 from __future__ import annotations
@@ -19,10 +21,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.definition import ACTION_STATES, BIN_VALUES, N_BINS, UNYIELD, YIELD, alignment
-from ..objectives import OBJECTIVES  # re-exported: the engine's objectives
+from ..model.definition import ACTION_STATES, N_BINS, UNYIELD, YIELD
+from ..objectives import OBJECTIVES as OBJECTIVES  # re-exported: the engine's objectives
 from .belief import Belief, condition_on_bin, condition_on_intention
-from .kernels import T_OF_STATE, W_OF_STATE, CompiledModel
+from .expected_utility import check_objective as check_objective  # re-exported: callers check here
+from .expected_utility import expected_utilities as core_expected_utilities
+from .kernels import CompiledModel
 
 VOI_VARIABLES = ("w[k-1]", "t[k-1]", "i[k]")
 
@@ -40,17 +44,6 @@ class Recommendation:
         return ACTION_STATES[self.action]
 
 
-def check_objective(objective: str, yield_cost: float) -> None:
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-    if not (isinstance(yield_cost, (int, float)) and np.isfinite(yield_cost) and yield_cost >= 0):
-        raise ValueError(f"yield_cost must be a finite number >= 0, got {yield_cost!r}")
-
-
-def _rider_utility(objective: str) -> np.ndarray:
-    return T_OF_STATE if objective == "trust" else W_OF_STATE
-
-
 def expected_utilities(
     cm: CompiledModel,
     b: Belief,
@@ -59,22 +52,15 @@ def expected_utilities(
     intention: int | None = None,
     context: int = 0,
 ) -> np.ndarray:
-    """EU of [unyield, yield] for the next scooter event.
+    """(2,) EU of [unyield, yield] for the next scooter event: one row of the batched core.
 
     ``b`` is the belief over the state before the event (w[k-1], t[k-1], wO[k-1]); when
     ``intention`` is given, ``b`` must already be conditioned on it (the tracker does this).
     ``context``: the rider's previous stated intention as an ``ip`` state (0 = none).
     """
-    u = _rider_utility(objective)
-    eu = np.empty(2)
-    for a in (UNYIELD, YIELD):
-        kernel = cm.r_joint_marg_by_context[context, a] if intention is None else cm.r_joint[a, alignment(intention, a)]
-        eu[a] = b.wt @ (kernel @ u)
-        if objective == "tradeoff":
-            eu[a] += b.wo @ (cm.r_other[a] @ BIN_VALUES)
-            if a == YIELD:
-                eu[a] -= yield_cost
-    return eu
+    return core_expected_utilities(
+        cm, b.wt[None, :], b.wo[None, :], objective, yield_cost, intention, None, context or None
+    )[0]
 
 
 def best_action(eu: np.ndarray) -> int:

@@ -26,7 +26,8 @@ in that mass, so chance nodes are sums and decision nodes maxima of linear terms
 expanded breadth-first with one matrix product per level, so ``H = 3`` costs a handful of
 numpy calls.  ``tests/test_lookahead.py`` checks it against brute-force enumeration of every
 policy tree for ``H = 2, 3`` (random models with and without ``ip``); ``H = 1`` is routed to the
-myopic rule itself, bit for bit.
+myopic rule itself, bit for bit.  The first event's utilities are the shared core's
+(:mod:`wbt_ros.engine.expected_utility`), the later events' the level tables below.
 """
 
 from __future__ import annotations
@@ -39,8 +40,9 @@ import numpy as np
 from ..model.definition import BIN_VALUES, N_BINS, UNYIELD, YIELD
 from . import batch
 from .belief import Belief
-from .decision import Recommendation, best_action, check_objective, recommend
-from .kernels import N_JOINT, T_OF_STATE, W_OF_STATE, CompiledModel
+from .decision import Recommendation, best_action, recommend
+from .expected_utility import check_objective, expected_utilities, rider_utility, utility_vectors
+from .kernels import N_JOINT, CompiledModel
 
 INTENTION_MODELS = ("marginalised", "stated")
 CONTRIBUTORS = ("robot", "scooter")
@@ -139,7 +141,7 @@ def _tables(cm: CompiledModel, objective: str, yield_cost: float, plan: Planning
         return hit[1]
     tables = (
         _build_levels(cm, objective, yield_cost, plan),
-        batch.utility_vectors(cm, objective),
+        utility_vectors(cm, objective),
         batch.scooter_kernels(cm),
     )
     if len(_CACHE) >= _CACHE_SIZE:
@@ -149,7 +151,7 @@ def _tables(cm: CompiledModel, objective: str, yield_cost: float, plan: Planning
 
 
 def _build_levels(cm: CompiledModel, objective: str, yield_cost: float, plan: Planning) -> list[_Level]:
-    u = T_OF_STATE if objective == "trust" else W_OF_STATE
+    u = rider_utility(objective)
     n_ctx = 3 if cm.uses_previous_intention else 1
     out = []
     for j in range(1, plan.horizon):
@@ -275,7 +277,7 @@ def lookahead_utilities(
     )
     ctx = np.zeros(n, dtype=np.int64) if context is None else np.broadcast_to(np.asarray(context, np.int64), (n,))
     levels, vectors, kernels = _tables(cm, objective, yield_cost, plan)
-    q = batch.expected_utilities(cm, wt, wo, objective, yield_cost, intention, vectors, ctx)
+    q = expected_utilities(cm, wt, wo, objective, yield_cost, intention, vectors, ctx)
     if plan.horizon == 1:
         return q
     tradeoff = objective == "tradeoff"
