@@ -192,6 +192,17 @@ def test_a_full_batch_with_the_longest_ids_is_journalled_in_records_that_fit_and
     assert _state(replayed) == _state(live) == _state(loop) and loop.reorders > 0
 
 
+def test_a_batch_record_encoded_once_writes_the_bytes_of_encoding_the_whole_record():
+    ids = "x" * 64
+    items = [(_as_the_node_journals(se, ids), now) for se, now in stream(MAX_BATCH_INPUTS)]
+    items.append((StampedEvent(MAX_STAMP_NS, RiderReport(3.3, None), "t", "o", "p", "\U0001f600\0\"q\""), 1))
+    records = insert_batch_records(items)
+    assert len(records) >= 5
+    for record in records:  # a plain copy is encoded by json.dumps: the same frame
+        assert encode_payload(record) == encode_payload(dict(record))
+        assert json.loads(record.payload) == json.loads(json.dumps(dict(record)))
+
+
 def test_an_input_at_the_bounds_fits_one_record_alone():
     stamp = MAX_STAMP_NS
     se = StampedEvent(stamp, RiderReport(3.3333333333333335, 6.666666666666667), *["y" * 64] * 3, "\U0001f600" * 1000)

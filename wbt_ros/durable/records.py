@@ -56,12 +56,29 @@ def decode_header(data: bytes, where: str) -> int:
     return int(generation)
 
 
+class EncodedRecord(dict):
+    """A record that already holds its compact JSON (``payload``, the bytes ``json.dumps(record,
+    separators=(",", ":"), allow_nan=False)`` gives): :func:`encode_payload` writes those bytes
+    instead of encoding the record again.  Its maker (``timeline_log.insert_batch_records``, which
+    encodes each input to size the record anyway) must not change it afterwards; a copy
+    (``{**record, ...}``) is a plain dict and is encoded as usual."""
+
+    __slots__ = ("payload",)
+
+    def __init__(self, record: dict[str, Any], payload: bytes):
+        super().__init__(record)
+        self.payload = payload
+
+
 def encode_payload(record: dict[str, Any], max_bytes: int = MAX_RECORD_BYTES) -> bytes:
     """One record's framed bytes; ValueError (one line) if it is not JSON or too large."""
-    try:
-        payload = json.dumps(record, separators=(",", ":"), allow_nan=False).encode("utf-8")
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"journal record is not plain JSON ({exc})") from None
+    if type(record) is EncodedRecord:
+        payload = record.payload
+    else:
+        try:
+            payload = json.dumps(record, separators=(",", ":"), allow_nan=False).encode("utf-8")
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"journal record is not plain JSON ({exc})") from None
     if len(payload) > max_bytes:
         raise ValueError(f"journal record of {len(payload)} bytes exceeds the cap of {max_bytes} bytes")
     length = struct.pack("<I", len(payload))

@@ -28,7 +28,8 @@ a batch with :func:`insert_batch_records`, which cuts it into consecutive record
 back, 1,000 characters each escaped as a surrogate pair, it is 12,377 bytes).  Replaying the
 parts one after the other is the same as the one batch: ``insert_batch`` gives the state and
 rejections of inserting each input in order, so where a batch is cut changes nothing
-(``tests/test_timeline_batch.py``).  Cost: each input is encoded once more to measure it.
+(``tests/test_timeline_batch.py``).  Each input is encoded once: the text that measures it is
+the record's (:func:`insert_batch_records`).
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from ..engine.checkpoint import CHECKPOINT_KIND, CHECKPOINT_SCHEMA
 from ..engine.timeline import StampedEvent, Timeline
 from ..engine.timeline_batch import MAX_BATCH_INPUTS
 from ..engine.tracker import EventRejected
-from .records import MAX_RECORD_BYTES, JournalCorrupt
+from .records import MAX_RECORD_BYTES, EncodedRecord, JournalCorrupt
 from .store import Recovered
 
 
@@ -63,26 +64,43 @@ def insert_batch_records(
 ) -> list[dict[str, Any]]:
     """``items`` as consecutive :func:`insert_batch_record` records whose compact JSON each fits
     ``max_bytes`` (and holds at most ``MAX_BATCH_INPUTS`` inputs); replayed in order they equal
-    one ``insert_batch`` of ``items``.  ValueError (one line) for an input that alone is larger."""
+    one ``insert_batch`` of ``items``.  ValueError (one line) for an input that alone is larger.
+
+    Each input is encoded once: the text that sizes it is also the record's, joined into the
+    record's compact JSON (the same bytes ``json.dumps`` of the whole record gives: a list's JSON
+    is its items' JSON joined by ``,``), which the journal then writes as is
+    (:class:`~.records.EncodedRecord`)."""
     records: list[dict[str, Any]] = []
     part: list[list[Any]] = []
+    texts: list[str] = []
     size = _BATCH_ENVELOPE
     for se, now_ns in items:
         pair = [se.to_dict(), int(now_ns)]
         try:
-            n = len(json.dumps(pair, separators=(",", ":"), allow_nan=False).encode("utf-8"))
+            text = _COMPACT.encode(pair)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"journal record is not plain JSON ({exc})") from None
+        n = len(text)  # ASCII (ensure_ascii): characters = bytes
         if _BATCH_ENVELOPE + n > max_bytes:
             raise ValueError(f"an input of {n} bytes does not fit a journal record of {max_bytes} bytes")
         if part and (size + 1 + n > max_bytes or len(part) == MAX_BATCH_INPUTS):
-            records.append({"op": "insert_batch", "items": part})
-            part, size = [], _BATCH_ENVELOPE
+            records.append(_batch_record(part, texts))
+            part, texts, size = [], [], _BATCH_ENVELOPE
         size += n + (1 if part else 0)
         part.append(pair)
+        texts.append(text)
     if part:
-        records.append({"op": "insert_batch", "items": part})
+        records.append(_batch_record(part, texts))
     return records
+
+
+#: ``json.dumps(x, separators=(",", ":"), allow_nan=False)`` as one reusable encoder.
+_COMPACT = json.JSONEncoder(separators=(",", ":"), allow_nan=False)
+
+
+def _batch_record(part: list[list[Any]], texts: list[str]) -> EncodedRecord:
+    payload = f'{{"op":"insert_batch","items":[{",".join(texts)}]}}'.encode("ascii")
+    return EncodedRecord({"op": "insert_batch", "items": part}, payload)
 
 
 def advance_record(now_ns: int) -> dict[str, Any]:
