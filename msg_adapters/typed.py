@@ -19,7 +19,7 @@ from types import SimpleNamespace
 from typing import Any
 
 from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderReport, RobotAction, ScooterAction
-from wbt_ros.engine.text_bounds import identity_problem, shown_value
+from wbt_ros.engine.text_bounds import identities_problem, shown_value
 from wbt_ros.engine.timeline import StampedEvent
 from wbt_ros.model.definition import BIN_VALUES, LIKERT_MAX, LIKERT_MIN
 
@@ -113,6 +113,10 @@ def _report_value(value: Any, name: str) -> float | None:
     return value
 
 
+#: The identity fields of an InteractionEvent, in the order they are checked.
+_IDENTITY_FIELDS = ("trip_id", "other_id", "producer", "rider_id")
+
+
 def stamped_event_from_message(msg: Any, source: str = "") -> StampedEvent:
     """The stamped engine event of an InteractionEvent (with ``source``, where it came from);
     InvalidMessage (one line) if malformed."""
@@ -122,10 +126,9 @@ def stamped_event_from_message(msg: Any, source: str = "") -> StampedEvent:
     except (AttributeError, TypeError, ValueError) as exc:
         raise InvalidMessage(f"not an InteractionEvent ({shown_value(str(exc))})") from None
     stamp_ns = checked_stamp_ns(getattr(header, "stamp", None))
-    for name, value in (("trip_id", trip), ("other_id", other), ("producer", producer), ("rider_id", rider)):
-        problem = identity_problem(value, name)
-        if problem:
-            raise InvalidMessage(problem)
+    problem = identities_problem((trip, other, producer, rider), _IDENTITY_FIELDS)
+    if problem:
+        raise InvalidMessage(problem)
     event: Event
     if kind == KIND_CONTRIBUTOR:
         who = int(msg.contributor)

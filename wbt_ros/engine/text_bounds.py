@@ -60,6 +60,21 @@ def identity_problem(value: Any, what: str) -> str | None:
     return None
 
 
+def identities_problem(values: tuple[Any, ...], names: tuple[str, ...]) -> str | None:
+    """:func:`identity_problem` of each value (named by ``names``): the first problem, or None.
+
+    One call for a message's identities: an input's trip, other, producer and rider ids are
+    nearly always ones already seen, answered here from the set without a call each."""
+    known = _KNOWN_IDS
+    for value, what in zip(values, names):
+        if type(value) is str and value in known:
+            continue
+        problem = identity_problem(value, what)
+        if problem:
+            return problem
+    return None
+
+
 def shown_value(value: Any) -> str:
     """``repr`` of a received value, bounded: the first 80 characters (or 8 array entries)
     and the total length, e.g. ``'yyyy...' (1000000 characters)``."""
