@@ -40,8 +40,10 @@ rightly rejects those as too old; each producer counts its own), decisions witho
 recommendation, the node process's CPU time per message sent (/proc/<pid>/stat, user + system),
 stamp-to-recommendation p50/p99, the storage the node's /diagnostics say it writes (snapshot
 + journal, single-file checkpoint or none) and the load average before and after; then all
-runs side by side in one table.  The node does not expose its callback time (the table says
-"not exposed"; the rates scene times the callback in-process).
+runs side by side in one table.  The node's own callback time is measured inside its process
+by the harness ``timed_node.py`` (the node as ``wbt-node``, its executor callbacks wrapped with a
+timer): p50/p99 per callback (typed input, wake-up batch, tick) and their total per input,
+beside the CPU per input (which also holds the executor, DDS and the journal's thread).
 """
 
 from __future__ import annotations

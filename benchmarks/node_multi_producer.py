@@ -16,6 +16,8 @@ from pathlib import Path
 from node_contention import cpu_hogs, cpu_seconds, load_average
 from node_setup import REPO_ROOT, node_command, percentile_ms, rss_mb, spawn_role, wait_ready
 
+TIMED_NODE = Path(__file__).resolve().parent / "timed_node.py"
+
 
 def multi_producer_plans(rate: float, duration: float, jitter_ms: float, seed: int = 0):
     """Offsets of full cycles (contributor robot, other's action, contributor scooter,
@@ -126,9 +128,16 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
     plans, opens, n = multi_producer_plans(args.mp_rate, args.duration, args.jitter_ms)
     state_file = str(work / f"state_{namespace.strip('/')}.json") if args.state_file else ""
     params = ["diagnostics_period_s:=1.0"] + ([f"state_file:={state_file}"] if state_file else [])
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(code), os.environ.get("PYTHONPATH")]))}
+    times = work / f"callbacks_{namespace.strip('/')}.json"
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(filter(None, [str(code), os.environ.get("PYTHONPATH")])),
+        "WBT_CALLBACK_TIMES": str(times),
+    }
+    command = node_command(namespace, model, args.executor, *params)
+    command[1:3] = [str(TIMED_NODE)]  # python -m wbt_ros.node, its callbacks timed (timed_node.py)
     node = subprocess.Popen(
-        node_command(namespace, model, args.executor, *params),
+        command,
         cwd=code,
         env=env,
         stdout=subprocess.DEVNULL,
@@ -159,8 +168,16 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
     r.update(producers_late=producers_late, producers_worst_ms=producers_worst_ms)
     r["checkpoint"] = got["diag"].get("checkpoint", "")
     r["storage"] = storage(r["checkpoint"])
-    r["callback"] = {k: v for k, v in got["diag"].items() if k.startswith("callback")}
+    r["callback"] = json.loads(times.read_text()) if times.exists() else {}
+    r["callback_us_per_input"] = sum(c["total_ms"] for c in r["callback"].values()) * 1e3 / n
     return r
+
+
+def callback_cell(r: dict) -> str:
+    """p50 / p99 µs of each timed callback that ran (timed_node.py), e.g. ``wake 61 / 240``."""
+    short = {"_on_event": "event", "_on_input": "std input", "_on_wake": "wake", "_on_advance": "tick"}
+    cells = [f"{short.get(k, k)} {c['p50_us']:.0f} / {c['p99_us']:.0f}" for k, c in r["callback"].items() if c["count"]]
+    return ", ".join(cells) or "not measured"
 
 
 def storage(checkpoint: str) -> str:
@@ -261,7 +278,8 @@ def _print_table(runs: list, args) -> None:
         ),
         ("send-to-recommendation p50 / p99 ms", lambda r: f"{ms(r, 'p50_ms')} / {ms(r, 'p99_ms')}"),
         ("node CPU per input (us)", lambda r: f"{r['cpu_us_per_input']:.0f}"),
-        ("node callback p99", lambda r: ", ".join(f"{k} {v}" for k, v in r["callback"].items()) or "not exposed"),
+        ("node callback time per input (us, in-process)", lambda r: f"{r['callback_us_per_input']:.0f}"),
+        ("node callback p50 / p99 (us)", callback_cell),
         ("storage (node's diagnostics)", lambda r: r["storage"]),
         ("node RSS MB (first / last)", lambda r: f"{r['rss_mb'][0]:.0f} / {r['rss_mb'][-1]:.0f}"),
         (
@@ -299,7 +317,8 @@ def _print_run(r: dict, std_msgs: bool, label: str, code: Path) -> None:
         f"more than the reorder window after their stamp {r['producers_late']} (publish - stamp max "
         f"{r['producers_worst_ms']:.0f} ms); decisions {r['decisions']}, "
         f"without a recommendation {r['decisions_without_recommendation']}; {timing}; node CPU "
-        f"{r['cpu_s']:.1f} s = {r['cpu_us_per_input']:.0f} us per input; node RSS "
+        f"{r['cpu_s']:.1f} s = {r['cpu_us_per_input']:.0f} us per input; node callbacks "
+        f"{r['callback_us_per_input']:.0f} us per input, p50 / p99 us {callback_cell(r)}; node RSS "
         f"{' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB; storage: {r['storage']}; checkpoint (node's "
         f"diagnostics): {r['checkpoint']}; load average before {r['load_before']}, after {r['load_after']}",
         flush=True,

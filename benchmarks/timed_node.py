@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""``python -m wbt_ros.node`` with the node's own callbacks timed (the bench harness, not the node).
+
+    WBT_CALLBACK_TIMES=OUT python benchmarks/timed_node.py --ros-args ...   # as wbt-node
+
+Used by ``bench_node.py --scene multi-producer``: the node runs exactly as ``wbt-node`` (the
+checkout's ``wbt_ros`` first on ``PYTHONPATH``), except that before it starts, the decision
+node's executor callbacks -- typed and std_msgs input (``_on_event``, ``_on_input``), the
+wake-up task that inserts a batch, journals it and builds and publishes its outputs
+(``_on_wake``) and the advance tick (``_on_advance``) -- are wrapped with a
+``time.perf_counter_ns`` timer.  A call inside another timed call (a tick running the pending
+wake-up) counts in the outer one only.  A thread writes the count, p50, p99 (µs) per callback
+and the total (ms) to ``OUT`` (JSON) every 0.5 s, so the figures survive the node being
+terminated; the timer adds ~1 µs a callback.  Publishing on the journal's committer thread
+(state file on) is outside these callbacks.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import threading
+import time
+from typing import Any
+
+CALLBACKS = ("_on_event", "_on_input", "_on_wake", "_on_advance")
+
+
+def _percentile_us(values: list[int], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q / 100 * len(ordered)))] / 1e3 if ordered else float("nan")
+
+
+def _install(cls: Any, times: dict[str, list[int]]) -> None:
+    depth = threading.local()
+    for name in CALLBACKS:
+        original = getattr(cls, name, None)
+        if original is None:
+            continue
+        samples = times.setdefault(name, [])
+
+        def timed(self: Any, *args: Any, _f: Any = original, _s: list[int] = samples) -> Any:
+            if getattr(depth, "n", 0):
+                return _f(self, *args)
+            depth.n = 1
+            t0 = time.perf_counter_ns()
+            try:
+                return _f(self, *args)
+            finally:
+                _s.append(time.perf_counter_ns() - t0)
+                depth.n = 0
+
+        setattr(cls, name, timed)
+
+
+def _dump(path: str, times: dict[str, list[int]]) -> None:
+    while True:
+        time.sleep(0.5)
+        figures = {
+            name: {
+                "count": len(s),
+                "p50_us": _percentile_us(s, 50),
+                "p99_us": _percentile_us(s, 99),
+                "total_ms": sum(s) / 1e6,
+            }
+            for name, s in ((n, list(v)) for n, v in times.items())
+        }
+        tmp = f"{path}.tmp"
+        with open(tmp, "w") as fh:
+            json.dump(figures, fh)
+        os.replace(tmp, path)
+
+
+def main() -> int:
+    from wbt_ros.node import main as node_main
+    from wbt_ros.node.decision_node import DecisionNode
+
+    times: dict[str, list[int]] = {}
+    _install(DecisionNode, times)
+    out = os.environ.get("WBT_CALLBACK_TIMES")
+    if out:
+        threading.Thread(target=_dump, args=(out, times), daemon=True, name="callback-times").start()
+    return node_main(list(sys.argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
