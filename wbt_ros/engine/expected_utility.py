@@ -77,17 +77,18 @@ def utility_vectors(cm: CompiledModel, objective: str) -> dict[str, np.ndarray]:
     return vectors
 
 
-def _one_pair(cm: CompiledModel, intention: int | None, context: int | None) -> list[int]:
-    """The columns of ``columns`` holding EU of [unyield, yield] for one (intention, ``ip``).
+def _one_pair(cm: CompiledModel, intention: int | None, context: int | None) -> tuple[int, int]:
+    """The columns of ``columns`` holding EU of [unyield, yield] for one (intention, ``ip``),
+    the first the smaller.
 
     Stated intention i (0/1): column ``2 + 2 a + (i == a)``; not stated with ``ip`` context
     c = 1, 2 (a model that uses it): ``4 + 2 c + a``; otherwise ``a``.
     """
     if intention is not None and intention >= 0:
-        return [2 + (intention == UNYIELD), 4 + (intention == YIELD)]
+        return 2 + (intention == UNYIELD), 4 + (intention == YIELD)
     if context and cm.uses_previous_intention:
-        return [4 + 2 * context, 5 + 2 * context]
-    return [UNYIELD, YIELD]
+        return 4 + 2 * context, 5 + 2 * context
+    return UNYIELD, YIELD
 
 
 def _row_pairs(cm: CompiledModel, n: int, intention: Any, context: Any) -> np.ndarray:
@@ -130,7 +131,7 @@ def expected_utilities(
     cols = wt @ v["columns"]  # EU terms: marg a=0, a=1, then a*2+al, then marg of ip 1, 2
     if _is_scalar(intention) and _is_scalar(context):  # one pair of columns for every row
         pair = _one_pair(cm, None if intention is None else int(intention), None if context is None else int(context))
-        eu = cols[:, :2].copy() if pair == [UNYIELD, YIELD] else cols[:, pair]
+        eu = cols[:, pair[0] : pair[1] + 1 : pair[1] - pair[0]].copy()  # a slice: no fancy index
     else:
         eu = cols[np.arange(n)[:, None], _row_pairs(cm, n, intention, context)]
     if objective == "tradeoff":
