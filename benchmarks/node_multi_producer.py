@@ -165,18 +165,26 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
     _check_node_ran_with(got, model, args.executor, state_file)
     r = _results(got, opens, start, n, rss)
     r.update(cpu_s=cpu, cpu_us_per_input=cpu / n * 1e6, load_before=load_before, load_after=load_average())
+    # per input the node took (accepted or rejected): under load many are never processed, and
+    # CPU per input sent then falls with the loss (a node that drops more looks cheaper)
+    r["cpu_us_per_processed"] = cpu / max(1, n - r["lost"]) * 1e6
     r.update(producers_late=producers_late, producers_worst_ms=producers_worst_ms)
     r["checkpoint"] = got["diag"].get("checkpoint", "")
     r["storage"] = storage(r["checkpoint"])
     r["callback"] = json.loads(times.read_text()) if times.exists() else {}
-    r["callback_us_per_input"] = sum(c["total_ms"] for c in r["callback"].values()) * 1e3 / n
+    r["callback_us_per_input"] = sum(c["total_ms"] for c in r["callback"].values()) * 1e3 / max(1, n - r["lost"])
     return r
 
 
 def callback_cell(r: dict) -> str:
-    """p50 / p99 µs of each timed callback that ran (timed_node.py), e.g. ``wake 61 / 240``."""
+    """CPU p50 / p99 µs of each timed callback that ran (timed_node.py; wall p99 in brackets),
+    e.g. ``wake 61 / 240 (900)``."""
     short = {"_on_event": "event", "_on_input": "std input", "_on_wake": "wake", "_on_advance": "tick"}
-    cells = [f"{short.get(k, k)} {c['p50_us']:.0f} / {c['p99_us']:.0f}" for k, c in r["callback"].items() if c["count"]]
+    cells = [
+        f"{short.get(k, k)} {c['p50_us']:.0f} / {c['p99_us']:.0f} ({c.get('wall_p99_us', float('nan')):.0f})"
+        for k, c in r["callback"].items()
+        if c["count"]
+    ]
     return ", ".join(cells) or "not measured"
 
 
@@ -278,8 +286,9 @@ def _print_table(runs: list, args) -> None:
         ),
         ("send-to-recommendation p50 / p99 ms", lambda r: f"{ms(r, 'p50_ms')} / {ms(r, 'p99_ms')}"),
         ("node CPU per input (us)", lambda r: f"{r['cpu_us_per_input']:.0f}"),
-        ("node callback time per input (us, in-process)", lambda r: f"{r['callback_us_per_input']:.0f}"),
-        ("node callback p50 / p99 (us)", callback_cell),
+        ("node CPU per input processed (us)", lambda r: f"{r['cpu_us_per_processed']:.0f}"),
+        ("node callback CPU per input processed (us, in-process)", lambda r: f"{r['callback_us_per_input']:.0f}"),
+        ("node callback CPU p50 / p99 (wall p99) us", callback_cell),
         ("storage (node's diagnostics)", lambda r: r["storage"]),
         ("node RSS MB (first / last)", lambda r: f"{r['rss_mb'][0]:.0f} / {r['rss_mb'][-1]:.0f}"),
         (

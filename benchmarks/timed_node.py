@@ -7,11 +7,13 @@ Used by ``bench_node.py --scene multi-producer``: the node runs exactly as ``wbt
 checkout's ``wbt_ros`` first on ``PYTHONPATH``), except that before it starts, the decision
 node's executor callbacks -- typed and std_msgs input (``_on_event``, ``_on_input``), the
 wake-up task that inserts a batch, journals it and builds and publishes its outputs
-(``_on_wake``) and the advance tick (``_on_advance``) -- are wrapped with a
-``time.perf_counter_ns`` timer.  A call inside another timed call (a tick running the pending
-wake-up) counts in the outer one only.  A thread writes the count, p50, p99 (µs) per callback
-and the total (ms) to ``OUT`` (JSON) every 0.5 s, so the figures survive the node being
-terminated; the timer adds ~1 µs a callback.  Publishing on the journal's committer thread
+(``_on_wake``) and the advance tick (``_on_advance``) -- are wrapped with a timer of the
+executor thread's CPU time (``time.thread_time_ns``: on a loaded machine a callback preempted
+by another process does not count its wait; the wall-clock p99 is kept beside it).  A call
+inside another timed call (a tick running the pending wake-up) counts in the outer one only.
+A thread writes the count, p50, p99 (µs) per callback and the total (ms) to ``OUT`` (JSON)
+every 0.5 s, so the figures survive the node being terminated; the timers add ~1-2 µs a
+callback.  Publishing on the journal's committer thread
 (state file on) is outside these callbacks.
 """
 
@@ -39,16 +41,18 @@ def _install(cls: Any, times: dict[str, list[int]]) -> None:
         if original is None:
             continue
         samples = times.setdefault(name, [])
+        walls = times.setdefault(f"{name}:wall", [])
 
-        def timed(self: Any, *args: Any, _f: Any = original, _s: list[int] = samples) -> Any:
+        def timed(self: Any, *args: Any, _f: Any = original, _s: list[int] = samples, _w: list[int] = walls) -> Any:
             if getattr(depth, "n", 0):
                 return _f(self, *args)
             depth.n = 1
-            t0 = time.perf_counter_ns()
+            t0, w0 = time.thread_time_ns(), time.perf_counter_ns()
             try:
                 return _f(self, *args)
             finally:
-                _s.append(time.perf_counter_ns() - t0)
+                _s.append(time.thread_time_ns() - t0)
+                _w.append(time.perf_counter_ns() - w0)
                 depth.n = 0
 
         setattr(cls, name, timed)
@@ -63,8 +67,9 @@ def _dump(path: str, times: dict[str, list[int]]) -> None:
                 "p50_us": _percentile_us(s, 50),
                 "p99_us": _percentile_us(s, 99),
                 "total_ms": sum(s) / 1e6,
+                "wall_p99_us": _percentile_us(list(times[f"{name}:wall"]), 99),
             }
-            for name, s in ((n, list(v)) for n, v in times.items())
+            for name, s in ((n, list(v)) for n, v in list(times.items()) if not n.endswith(":wall"))
         }
         tmp = f"{path}.tmp"
         with open(tmp, "w") as fh:
