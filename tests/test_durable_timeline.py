@@ -195,7 +195,7 @@ def test_a_full_batch_with_the_longest_ids_is_journalled_in_records_that_fit_and
 def test_a_batch_record_encoded_once_writes_the_bytes_of_encoding_the_whole_record():
     ids = "x" * 64
     items = [(_as_the_node_journals(se, ids), now) for se, now in stream(MAX_BATCH_INPUTS)]
-    items.append((StampedEvent(MAX_STAMP_NS, RiderReport(3.3, None), "t", "o", "p", "\U0001f600\0\"q\""), 1))
+    items.append((StampedEvent(MAX_STAMP_NS, RiderReport(3.3, None), "t", "o", "p", '\U0001f600\0"q"'), 1))
     records = insert_batch_records(items)
     assert len(records) >= 5
     for record in records:  # a plain copy is encoded by json.dumps: the same frame
