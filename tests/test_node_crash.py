@@ -6,7 +6,7 @@ state file each time; the stream goes on.
 What "equal" means here.  An input the node had not made durable may be lost by a kill, but
 never one whose outputs were published.  The feeder is the node's only writer, so the node
 takes the inputs in the order sent; and the timeline's state is a deterministic fold of the
-set of events inserted (``engine/timeline.py``), so every state the node can be in is a
+set of events inserted (``wbt_ros/timeline/``), so every state the node can be in is a
 state of the *shadow path*: the engine's ``Timeline`` started from the state restored at the
 last restart and fed what was sent since, one input at a time.  After each kill, checked
 exactly (bit for bit): every ``BeliefState`` the dead process published is on that path; the

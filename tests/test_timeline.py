@@ -1,4 +1,4 @@
-"""Time-ordered event application (engine/timeline.py): exact reordering, windows, timeouts, trips, agents."""
+"""Time-ordered event application (wbt_ros/timeline/): exact reordering, windows, timeouts, trips, agents."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 A mixin of :class:`~.decision_node.DecisionNode` (the lifecycle node borrows its methods).
 Header stamps of the typed outputs are ``timeline.latest_stamp_ns``: the latest event
-applied, never one stamped ahead of the clock (those wait, see ``engine/timeline.py``).
+applied, never one stamped ahead of the clock (those wait, see ``wbt_ros/timeline/``).
 Every /diagnostics value is bounded by ``msg_adapters.diagnostics`` (one shared helper).
 """
 

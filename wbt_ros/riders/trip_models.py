@@ -128,7 +128,7 @@ class CountsCache:
 
 
 class RiderTripModels:
-    """``TripModels`` of the engine (``engine/fold_rules.py``) for one population model.
+    """``TripModels`` of the engine (``wbt_ros/timeline/fold_rules.py``) for one population model.
 
     ``model_for(rider, trip, previous)``: ``previous`` is the trip that ends as this one starts
     when it is the same rider's -- (a signature of its evidence, its model, its events so far) -- so its counts
