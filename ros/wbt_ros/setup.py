@@ -67,7 +67,15 @@ EXTRAS = {
     "fleet": ["dask[distributed]>=2026.1", "pyarrow>=20"],
     "test": ["pytest>=8", "hypothesis>=6"],
     # Lint and type check (.ci/lint, run by .ci/run before the tests); pinned so a release cannot fail CI.
-    "dev": ["ruff==0.17.7", "mypy==2.4.1", "types-PyYAML==6.0.12.20261206"],
+    # The pandas and SciPy stubs (the versions the 'fit' extra installs today) let mypy check the fitting
+    # code's DataFrame and SciPy calls instead of treating them as Any; mypy reads them, nothing imports them.
+    "dev": [
+        "ruff==0.17.7",
+        "mypy==2.4.1",
+        "types-PyYAML==6.0.12.20261206",
+        "pandas-stubs==3.1.2.261202",
+        "scipy-stubs==1.17.1.5",
+    ],
 }
 EXTRAS["all"] = sorted({req for reqs in EXTRAS.values() for req in reqs})
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from ..bags.replay import input_messages, read_input_bag
 from ..engine import batch
 from ..engine.events import RobotAction, ScooterAction
 from .run import Contributors
+
+if TYPE_CHECKING:  # for the annotation only: this module must import without the 'fit' extra
+    import pandas as pd
 
 
 def _fixed(sequences: list[list[tuple[int, int]]], source: str) -> Contributors:
@@ -36,7 +40,7 @@ def _fixed(sequences: list[list[tuple[int, int]]], source: str) -> Contributors:
     return Contributors("fixed", kinds=kinds, robot_actions=robot, source=source)
 
 
-def contributors_from_log(events: Mapping[str, Iterable], source: str) -> Contributors:
+def contributors_from_log(events: pd.DataFrame | Mapping[str, Iterable], source: str) -> Contributors:
     """One sequence per participant of a tidy event log (a DataFrame, or any mapping of its
     ``participant``, ``contributor`` and ``robot_action`` columns) read from ``source``."""
     sequences: dict[str, list] = {}

@@ -14,6 +14,8 @@ rating HMI would see); otherwise the belief uses actions and stated intentions o
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pandas as pd
 
@@ -26,7 +28,7 @@ from ...paths import DEFAULT_MODEL
 COLUMNS = ("participant", "event", "mean_w", "mean_t", "mean_wo", "eu_unyield", "eu_yield", "recommended")
 
 
-def filter_log_meta():
+def filter_log_meta() -> pd.DataFrame:
     """Empty DataFrame with the columns and dtypes :func:`filter_log` returns (Dask's ``meta``)."""
     return pd.DataFrame(
         {
@@ -38,7 +40,7 @@ def filter_log_meta():
     )
 
 
-def log_matrices(df, width: int = 1) -> dict:
+def log_matrices(df: pd.DataFrame, width: int = 1) -> dict:
     """A tidy log (any row order) as ``(trips, events * width)`` arrays, event k in column k * width.
 
     Keys: ``participants`` (sorted ids; trip = their index), ``trip`` and ``column`` of every row of
@@ -49,8 +51,7 @@ def log_matrices(df, width: int = 1) -> dict:
     pids, trip = np.unique(df["participant"].astype(str).to_numpy(), return_inverse=True)
     k = df["event"].to_numpy(dtype=np.int64)
     shape = (len(pids), (int(k.max()) + 1) * width if len(k) else 0)
-    out = {
-        "participants": list(pids),
+    out: dict[str, np.ndarray] = {
         "trip": trip,
         "column": k * width,
         "kind": np.zeros(shape, dtype=np.int64),
@@ -72,10 +73,12 @@ def log_matrices(df, width: int = 1) -> dict:
     out["intention"][trip, col] = np.where(np.isnan(inten), -1, inten).astype(np.int64)
     out["wellbeing"][trip, col] = df["wellbeing"].to_numpy(dtype=float)
     out["trust"][trip, col] = df["trust"].to_numpy(dtype=float)
-    return out
+    return {"participants": list(pids), **out}
 
 
-def trips_from_log(df, answers_as_reports: bool = False):
+def trips_from_log(
+    df: pd.DataFrame, answers_as_reports: bool = False
+) -> tuple[list[str], np.ndarray, np.ndarray, batch.TripEvents]:
     """``(participants, column of every event, its trip, TripEvents)``; with ``answers_as_reports``
     each event is followed by a REPORT of the answers measured after it (PAD when none)."""
     width = 2 if answers_as_reports else 1
@@ -91,13 +94,13 @@ def trips_from_log(df, answers_as_reports: bool = False):
 
 
 def filter_log(
-    df,
-    model=None,
+    df: pd.DataFrame,
+    model: str | os.PathLike | WBTModel | CompiledModel | None = None,
     objective: str = "wellbeing",
     yield_cost: float = 0.0,
     answers_as_reports: bool = False,
     report_sd_bins: float = 0.5,
-):
+) -> pd.DataFrame:
     """One row per event: belief means after it, the decision's EU (scooter events) and recommendation.
 
     ``model``: a model file path, a ``WBTModel`` or a ``CompiledModel`` (default: the shipped model).

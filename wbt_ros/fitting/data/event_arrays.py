@@ -39,7 +39,7 @@ class EventArrays:
     prev_intention: np.ndarray
 
     @classmethod
-    def from_log(cls, df) -> EventArrays:
+    def from_log(cls, df: pd.DataFrame) -> EventArrays:
 
         df = df.sort_values(["participant", "event"], kind="mergesort").reset_index(drop=True)
         participants, group = np.unique(df["participant"].astype(str).to_numpy(), return_inverse=True)

@@ -33,19 +33,25 @@ import math
 import os
 from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ...model.definition import ACTION_STATES, LIKERT_MAX, LIKERT_MIN
 from ...model.model_file import write_atomic
 
 # PANDAS_LOCAL: pandas is imported inside the functions that build or read a frame, on purpose:
 # the CLI imports this module for EventLogError (cli/common.py, `wbt simulate`) also on an install
-# without the 'fit' extra, which has no pandas.
+# without the 'fit' extra, which has no pandas.  Type checkers read it (pandas-stubs) for the annotations only.
+if TYPE_CHECKING:
+    import pandas as pd
+    from pandas.api.extensions import ExtensionArray
 
 COLUMNS = ("participant", "event", "contributor", "robot_action", "scooter_action", "intention", "wellbeing", "trust")
 CONTRIBUTORS = ("robot", "scooter")
 ACTION_CODE = {name: index for index, name in enumerate(ACTION_STATES)}  # unyield 0, yield 1
 ACTION_COLUMNS = ("robot_action", "scooter_action", "intention")
 SCORE_COLUMNS = ("wellbeing", "trust")
+#: One checked row, in COLUMNS order (actions as 0/1 or None, scores NaN when not measured).
+Record = tuple[str, int, str, int | None, int | None, int | None, float, float]
 
 
 class EventLogError(ValueError):
@@ -93,7 +99,7 @@ def _check_row_semantics(
             raise EventLogError(f"{where}: scooter event must leave robot_action empty")
 
 
-def read_event_log(path: str | os.PathLike):
+def read_event_log(path: str | os.PathLike) -> pd.DataFrame:
     """Read and validate a tidy event log CSV; returns the in-memory DataFrame (see module doc)."""
     path = Path(path)
     try:
@@ -105,7 +111,7 @@ def read_event_log(path: str | os.PathLike):
     return parse_event_log(text, where=str(path))
 
 
-def parse_event_log(text: str, where: str = "<events>"):
+def parse_event_log(text: str, where: str = "<events>") -> pd.DataFrame:
     """Parse the CSV text of an event log (what :func:`read_event_log` does after reading)."""
     reader = csv.reader(io.StringIO(text))
     try:
@@ -117,8 +123,8 @@ def parse_event_log(text: str, where: str = "<events>"):
     header = [h.strip() for h in header]
     if tuple(header) != COLUMNS:
         raise EventLogError(f"{where}:1: header is {','.join(header)!r}, expected {','.join(COLUMNS)!r}")
-    records = []
-    lines = []
+    records: list[Record] = []
+    lines: list[int] = []
     try:
         for fields in reader:
             line = reader.line_num
@@ -184,11 +190,11 @@ def _check_sequences(keys: Iterable[tuple[str, int]], lines: list[int], where: s
         previous = participant
 
 
-def _frame(records: list[tuple]):
+def _frame(records: list[Record]) -> pd.DataFrame:
     import pandas as pd  # local: see PANDAS_LOCAL
 
     cols = list(zip(*records)) if records else [()] * len(COLUMNS)
-    data = {
+    data: dict[str, ExtensionArray] = {
         "participant": pd.array(list(cols[0]), dtype=object),
         "event": pd.array(list(cols[1]), dtype="int64"),
         "contributor": pd.array(list(cols[2]), dtype=object),
@@ -203,7 +209,7 @@ def _frame(records: list[tuple]):
     return df
 
 
-def validate_events(df, where: str = "<events>"):
+def validate_events(df: pd.DataFrame, where: str = "<events>") -> pd.DataFrame:
     """Validate an in-memory event log and return a normalised copy (column dtypes as documented).
 
     ``LINE`` in errors is the 1-based data row position + 1 (the line it would have in the CSV).
@@ -214,7 +220,8 @@ def validate_events(df, where: str = "<events>"):
     missing = [c for c in COLUMNS if c not in df.columns]
     if missing:
         raise EventLogError(f"{where}:1: missing column(s) {missing}")
-    records, lines = [], []
+    records: list[Record] = []
+    lines: list[int] = []
     for pos, row in enumerate(df[list(COLUMNS)].itertuples(index=False, name=None)):
         line = pos + 2
         loc = f"{where}:{line}"
@@ -253,13 +260,13 @@ def validate_events(df, where: str = "<events>"):
             whole = False
         if not whole:
             raise EventLogError(f"{loc}: event must be a non-negative integer, got {event!r}")
-        records.append((participant, event_index, str(contributor), r, s, i, *scores))
+        records.append((participant, event_index, str(contributor), r, s, i, scores[0], scores[1]))
         lines.append(line)
     _check_sequences(((rec[0], rec[1]) for rec in records), lines, where)
     return _frame(records)
 
 
-def format_event_log(df) -> str:
+def format_event_log(df: pd.DataFrame) -> str:
     """CSV text of an (in-memory, valid) event log; floats written with full precision."""
     import pandas as pd  # local: see PANDAS_LOCAL
 
@@ -274,7 +281,7 @@ def format_event_log(df) -> str:
     return out.getvalue()
 
 
-def write_event_log(df, path: str | os.PathLike, overwrite: bool = False) -> Path:
+def write_event_log(df: pd.DataFrame, path: str | os.PathLike, overwrite: bool = False) -> Path:
     """Validate and write atomically; refuses to replace an existing file unless ``overwrite``."""
     path = Path(path)
     if path.exists() and not overwrite:

@@ -50,7 +50,7 @@ def resolve_study_csv(path: str | os.PathLike) -> Path:
     return path
 
 
-def read_study_rides(path: str | os.PathLike):
+def read_study_rides(path: str | os.PathLike) -> tuple[Path, pd.DataFrame]:
     """The raw study CSV (one row per ride), ``drive_name`` read as str, with a ``_line`` column."""
     csv_path = resolve_study_csv(path)
     try:
@@ -64,7 +64,7 @@ def read_study_rides(path: str | os.PathLike):
     return csv_path, rides
 
 
-def load_study(path: str | os.PathLike):
+def load_study(path: str | os.PathLike) -> pd.DataFrame:
     """The tidy event log (see :mod:`wbt_ros.fitting.data.event_log`) of the study CSV.
 
     Validates every ride: 4-digit ``drive_name`` with 0/1 action digits, ``drive_index`` 0/1
@@ -166,7 +166,7 @@ def _events_of(records: list[dict], csv_path) -> pd.DataFrame:
     return pd.DataFrame(events, columns=columns)
 
 
-def _participant_sort_key(pid: str):
+def _participant_sort_key(pid: str) -> tuple[int, str, int, str]:
     """``p2`` before ``p10``: numeric part when the id is letters + digits, else the text."""
     stripped = pid.lstrip("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ_")
     return (0, pid[: len(pid) - len(stripped)], int(stripped), pid) if stripped.isdigit() else (1, pid, 0, pid)
@@ -184,7 +184,7 @@ def data_source(path: str | os.PathLike) -> tuple[Path, str]:
     return resolve_study_csv(path), "study"
 
 
-def load_events(path: str | os.PathLike):
+def load_events(path: str | os.PathLike) -> pd.DataFrame:
     """Either source: a tidy event log CSV (its header says so) or the study folder/CSV."""
     file, kind = data_source(path)
     if kind == "event_log":

@@ -98,7 +98,7 @@ def sample_event_log(
     sequence: Sequence[str] = STUDY_SEQUENCE,
     prefix: str = "s",
     validate: bool = True,
-):
+) -> pd.DataFrame:
     """A tidy event log (the fitting helper's in-memory format) sampled from ``model``.
 
     Participant ids are ``f"{prefix}{number:05d}"`` so that sorting keeps sampling order.
@@ -111,7 +111,7 @@ def sample_event_log(
     scooter = flat["scooter"]
     act = flat["action"]
 
-    def nullable(values, present):
+    def nullable(values: np.ndarray, present: np.ndarray) -> pd.api.extensions.ExtensionArray:
         return pd.array([int(v) if p else pd.NA for v, p in zip(values, present)], dtype="Int64")
 
     df = pd.DataFrame(
