@@ -20,6 +20,8 @@ from scipy.optimize import minimize
 from scipy.special import betainc
 
 from ...model.definition import N_BINS
+from ..crossval.predictions import ScoredRows
+from ..data.event_arrays import EventArrays
 from .features import Features
 from .store import ensure_store
 
@@ -100,7 +102,7 @@ class BetaFolds:
     Why: 1000 separate small fits per evaluation were a quarter of its time.
     """
 
-    def __init__(self, feats: Features, ev, scored):
+    def __init__(self, feats: Features, ev: EventArrays, scored: ScoredRows):
         rows = scored.t
         al = ev.alignment
         succ = (ev.scooter & (al == 1)).astype(float)
@@ -109,6 +111,7 @@ class BetaFolds:
         tp = ev.t_prev
         self.parts = {}
         for setting in ("one_step", "open_loop"):
+            x: tuple[np.ndarray, ...]
             if setting == "open_loop":
                 inputs = np.minimum(feats.aligned_so_far, 50) * 51 + np.minimum(feats.misaligned_so_far, 50)
                 x = (feats.aligned_so_far.astype(float), feats.misaligned_so_far.astype(float))
@@ -129,7 +132,7 @@ class BetaFolds:
         m = (tp + 0.5) / N_BINS
         return m * g[..., :1] + g[..., 1:2] * succ, (1 - m) * g[..., :1] + g[..., 2:3] * fail
 
-    def predict_repeat(self, fold_of_group: np.ndarray, n_folds: int, store: dict, scored) -> None:
+    def predict_repeat(self, fold_of_group: np.ndarray, n_folds: int, store: dict, scored: ScoredRows) -> None:
         ensure_store(store, scored)
         fold = fold_of_group[self.group]
         for setting, (inverse, x) in self.parts.items():

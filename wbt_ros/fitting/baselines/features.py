@@ -13,6 +13,7 @@ import numpy as np
 
 from ...engine.kernel_layout import N_KERNELS
 from ...model.definition import N_BINS
+from ..data.event_arrays import EventArrays
 
 #: The "condition" input of majority and logistic regression: the event's transition kernel id
 #: (contributor, action, alignment or "intention not stated"; ``EventArrays.kernel_ids``).
@@ -36,7 +37,7 @@ class Features:
     open_i_code: np.ndarray
 
     @classmethod
-    def of(cls, ev) -> Features:
+    def of(cls, ev: EventArrays) -> Features:
         cond = ev.kernel_ids()
         n = len(ev.group)
         prev_cond = np.where(ev.prev >= 0, cond[np.maximum(ev.prev, 0)], -1)
@@ -74,7 +75,7 @@ class Features:
         open_i = (hist_i * 10 + pos) * (N_CONDITIONS + 1) + (prev_cond + 1)
         return cls(cond, prev_cond, prev_int, pos, yields, ali, mis, one, one_i, open_, open_i)
 
-    def one_hot_inputs(self, ev, rows: np.ndarray, setting: str, target: str) -> np.ndarray:
+    def one_hot_inputs(self, ev: EventArrays, rows: np.ndarray, setting: str, target: str) -> np.ndarray:
         """Design matrix (one-hot blocks, plus the history counts for open loop)."""
         blocks = []
 

@@ -11,9 +11,13 @@ on each fold's training riders and yields a repeat's held-out predictions
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 from ...model.definition import N_BINS
+from ..crossval.predictions import ScoredRows
+from ..data.event_arrays import EventArrays
 from .beta_reputation import BetaFolds
 from .features import N_CONDITIONS, Features
 from .logistic import LogisticBaseline
@@ -21,7 +25,9 @@ from .simple import frequency_by_condition, persistence_bins, persistence_intent
 from .store import ensure_store
 
 
-def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int, store: dict) -> None:
+def predict_fold(
+    feats: Features, ev: EventArrays, scored: ScoredRows, fold_of_group: np.ndarray, f: int, store: dict
+) -> None:
     """Fit the frequency baselines (persistence, majority; the logistic regression and the Beta
     reputation fit all folds at once) on the riders outside fold ``f`` and predict its scored events.
 
@@ -52,7 +58,9 @@ def predict_fold(feats: Features, ev, scored, fold_of_group: np.ndarray, f: int,
         store[("majority", "open_loop")].i[mask] = freq
 
 
-def repeat_predictions(feats: Features, ev, scored, folds: list[np.ndarray], n_folds: int):
+def repeat_predictions(
+    feats: Features, ev: EventArrays, scored: ScoredRows, folds: list[np.ndarray], n_folds: int
+) -> Iterator[dict]:
     """Every baseline's held-out predictions, repeat by repeat, for the fold assignments ``folds``.
 
     Yields one store ``{(name, setting): PartialPredictions}`` per repeat (the store is reused:

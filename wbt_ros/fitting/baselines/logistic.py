@@ -19,6 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...model.definition import N_BINS
+from ..crossval.predictions import ScoredRows
+from ..data.event_arrays import EventArrays
 from .features import Features
 from .logistic_solver import class_probs, fit_logistic_folds, with_intercept
 
@@ -33,7 +35,7 @@ class LogisticBaseline:
     per evaluation; per repeat only the fold counts change.
     """
 
-    def __init__(self, feats: Features, ev, scored):
+    def __init__(self, feats: Features, ev: EventArrays, scored: ScoredRows):
         self.parts = []
         for key, truth, card, codes in (
             ("w", ev.w, N_BINS, {"one_step": feats.one_step_code, "open_loop": feats.open_code}),

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...model.definition import N_BINS
+from ..crossval.predictions import ScoredRows
 
 #: The baselines, as named in the store and in the results (``baselines.<name>...``).
 NAMES = ("persistence", "majority", "logistic", "beta_reputation")
@@ -25,7 +26,7 @@ class PartialPredictions:
     i: np.ndarray | None
 
 
-def ensure_store(store: dict, scored) -> None:
+def ensure_store(store: dict, scored: ScoredRows) -> None:
     """Give an empty store every (baseline, setting) entry, zero-filled over the scored rows."""
     if not store:
         for name, settings in (
