@@ -19,8 +19,10 @@ import numpy as np
 
 from ...engine.kernel_layout import N_CONTEXT_KERNELS, N_CONTEXT_MARGINAL, N_STATED
 from ...engine.kernels import N_JOINT
-from ...model.definition import N_BINS, alignment
-from ..estimators.structures import O_DBN, R_DBN, ROOTS, cpd_from_counts
+from ...model.definition import N_BINS, CPDSpec, alignment
+from ..data.event_arrays import EventArrays
+from ..estimators.structures import O_DBN, R_DBN, ROOTS, CountLayout, Prior, cpd_from_counts
+from .predictions import ScoredRows
 
 
 @dataclass(frozen=True)
@@ -125,11 +127,11 @@ def compile_folds(tables: dict[tuple[str, str], np.ndarray]) -> FoldKernels:
     return FoldKernels(prior_wt, np.moveaxis(p_i_ctx, 3, 1), intention_by_context, r_joint, marg, o_joint, uses_ip)
 
 
-def count_tables(counts: np.ndarray, layout, prior) -> dict[tuple[str, str], np.ndarray]:
+def count_tables(counts: np.ndarray, layout: CountLayout, prior: Prior) -> dict[tuple[str, str], np.ndarray]:
     """The paper structure's rider tables of every fold from its counts ``(n, layout.size)``:
     the posterior means of :func:`.fold_models.model_from_counts`, fold axis first."""
 
-    def cpd(key, spec):
+    def cpd(key: str, spec: CPDSpec) -> np.ndarray:
         return cpd_from_counts(counts[:, layout.bounds(key, spec)], spec, prior)
 
     out = {("initial", "t[k-1]"): cpd("initial", ROOTS[0]), ("initial", "w[k-1]"): cpd("initial", ROOTS[1])}
@@ -157,11 +159,11 @@ def predict_repeat(
     first: int,
     n_folds: int,
     fold_of_group: np.ndarray,
-    ev,
-    scored,
-    seq,
+    ev: EventArrays,
+    scored: ScoredRows,
+    seq: np.ndarray,
     kid: np.ndarray,
-    positions,
+    positions: tuple[np.ndarray, np.ndarray, np.ndarray],
     preds: dict,
 ) -> None:
     """One repeat's held-out one-step and open-loop predictions, every fold at once.

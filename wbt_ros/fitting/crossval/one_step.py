@@ -9,12 +9,23 @@ Batched over events with the engine's compiled matrices (:mod:`~wbt_ros.engine.k
 
 from __future__ import annotations
 
+import numpy as np
+
 from ...engine.kernel_layout import context_kernel_stack
+from ...engine.kernels import CompiledModel
 from ...model.definition import N_BINS
 from ..data.event_arrays import EventArrays
 
 
-def one_step(cm, ev: EventArrays, rows_w, rows_t, rows_i, kernels=None, kid=None):
+def one_step(
+    cm: CompiledModel,
+    ev: EventArrays,
+    rows_w: np.ndarray,
+    rows_t: np.ndarray,
+    rows_i: np.ndarray,
+    kernels: np.ndarray | None = None,
+    kid: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """P(w[k]), P(t[k]) given the measured previous state and this event; P(i[k]=yield | w[k-1])."""
     kernels = context_kernel_stack(cm) if kernels is None else kernels
     kid = ev.context_kernel_ids() if kid is None else kid

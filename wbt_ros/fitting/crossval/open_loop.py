@@ -11,11 +11,19 @@ from __future__ import annotations
 import numpy as np
 
 from ...engine.kernel_layout import context_kernel_stack
+from ...engine.kernels import CompiledModel
 from ...model.definition import N_BINS
 from ..data.event_arrays import EventArrays
 
 
-def open_loop(cm, ev: EventArrays, groups: np.ndarray, seq: np.ndarray, kernels=None, kid=None):
+def open_loop(
+    cm: CompiledModel,
+    ev: EventArrays,
+    groups: np.ndarray,
+    seq: np.ndarray,
+    kernels: np.ndarray | None = None,
+    kid: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Beliefs of every event of ``groups`` riders filtered from the prior on actions/intentions only.
 
     Returns ``(rows, p_w, p_t, p_i_yield)``: for each event of those riders after their first

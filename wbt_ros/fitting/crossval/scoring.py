@@ -7,6 +7,9 @@ fold assignment, not the sampling uncertainty of the riders).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from typing import Any
+
 import numpy as np
 
 from ..data.event_arrays import EventArrays
@@ -41,7 +44,7 @@ def collect(store: dict, path: tuple, value: float) -> None:
     node.setdefault(path[-1], []).append(value)
 
 
-def flatten(d: dict, prefix=()):
+def flatten(d: dict, prefix: tuple = ()) -> Iterator[tuple[tuple, Any]]:
     for k, v in d.items():
         if isinstance(v, dict):
             yield from flatten(v, prefix + (k,))
