@@ -24,13 +24,18 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...model.definition import SECTIONS, CPDSpec
 from ...model.model_file import WBTModel, spec_for
-from .transitions import count_tensor, training_tables
+from .transitions import Tables, count_tensor, training_tables
+
+if TYPE_CHECKING:  # annotations only (transitions.py imports pandas for the tables)
+    import pandas as pd
 
 PRIORS = ("bdeu", "dirichlet")
 DEFAULT_PRIOR = "bdeu"
@@ -53,7 +58,7 @@ def pseudo_count(spec: CPDSpec, prior: str, alpha: float | None = None, ess: flo
     return value
 
 
-def _check_prior(prior: str, alpha, ess) -> str:
+def _check_prior(prior: str, alpha: float | None, ess: float | None) -> str:
     prior = prior.lower()
     if prior not in PRIORS:
         raise ValueError(f"prior must be one of {PRIORS}, got {prior!r}")
@@ -71,7 +76,9 @@ def prior_description(prior: str = DEFAULT_PRIOR, alpha: float | None = None, es
     return {"type": "bdeu", "equivalent_sample_size": DEFAULT_ESS if ess is None else float(ess)}
 
 
-def _fit_every_cpd(tables: dict, fit_one) -> dict[str, dict[str, np.ndarray]]:
+def _fit_every_cpd(
+    tables: Tables, fit_one: Callable[[pd.DataFrame, CPDSpec], np.ndarray]
+) -> dict[str, dict[str, np.ndarray]]:
     """``fit_one(rows, spec)`` for every fitted CPD of the model definition, by section."""
     return {
         section: {spec.variable: fit_one(tables[section][spec.variable], spec) for spec in specs if spec.fitted}
@@ -80,13 +87,17 @@ def _fit_every_cpd(tables: dict, fit_one) -> dict[str, dict[str, np.ndarray]]:
 
 
 def fit_counts(
-    df, prior: str = DEFAULT_PRIOR, alpha: float | None = None, ess: float | None = None, tables: dict | None = None
+    df: pd.DataFrame,
+    prior: str = DEFAULT_PRIOR,
+    alpha: float | None = None,
+    ess: float | None = None,
+    tables: Tables | None = None,
 ) -> WBTModel:
     """Posterior-mean CPDs from counts (numpy only); ``df`` is a tidy event log."""
     prior = _check_prior(prior, alpha, ess)
     tables = training_tables(df) if tables is None else tables
 
-    def fit_one(rows, spec):
+    def fit_one(rows: pd.DataFrame, spec: CPDSpec) -> np.ndarray:
         posterior = count_tensor(rows, spec) + pseudo_count(spec, prior, alpha, ess)
         return posterior / posterior.sum(axis=0, keepdims=True)
 
@@ -96,7 +107,7 @@ def fit_counts(
     )
 
 
-def _pgmpy_cpd(rows, spec: CPDSpec, prior: str, alpha, ess) -> np.ndarray:
+def _pgmpy_cpd(rows: pd.DataFrame, spec: CPDSpec, prior: str, alpha: float | None, ess: float | None) -> np.ndarray:
     """One CPD with pgmpy's BayesianEstimator, returned in the model's tensor layout.
 
     pgmpy sorts parents by name and, without ``state_names``, knows only the states present
@@ -137,7 +148,11 @@ def _pgmpy_cpd(rows, spec: CPDSpec, prior: str, alpha, ess) -> np.ndarray:
 
 
 def fit_model(
-    df, prior: str = DEFAULT_PRIOR, alpha: float | None = None, ess: float | None = None, tables: dict | None = None
+    df: pd.DataFrame,
+    prior: str = DEFAULT_PRIOR,
+    alpha: float | None = None,
+    ess: float | None = None,
+    tables: Tables | None = None,
 ) -> WBTModel:
     """Fit every CPD with pgmpy's ``BayesianEstimator`` (``df``: tidy event log).
 
@@ -172,7 +187,7 @@ class LogLikelihood:
     by_section: dict[str, float] = field(default_factory=dict)
 
 
-def log_likelihood(model: WBTModel, df, tables: dict | None = None) -> LogLikelihood:
+def log_likelihood(model: WBTModel, df: pd.DataFrame, tables: Tables | None = None) -> LogLikelihood:
     """Log-likelihood of the transitions in tidy log ``df`` (e.g. a held-out fold) under ``model``.
 
     Cheap (one table lookup per row).  A zero probability gives ``-inf``; models fitted here

@@ -21,6 +21,7 @@ docs/REPRODUCTION.md) and is left out.
 
 from __future__ import annotations
 
+import builtins
 import functools
 from dataclasses import dataclass
 from functools import cached_property
@@ -194,7 +195,7 @@ class CountLayout:
     def index_of(self, key: str, spec: CPDSpec) -> int:
         return self._index[(key, spec)]
 
-    def bounds(self, key: str, spec: CPDSpec) -> slice:
+    def bounds(self, key: str, spec: CPDSpec) -> builtins.slice:  # builtins: the method above is `slice`
         n = self.index_of(key, spec)
         return slice(int(self.offsets[n]), int(self.offsets[n + 1]))
 

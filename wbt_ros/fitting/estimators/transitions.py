@@ -33,6 +33,7 @@ column (``ror_ow0..2`` in ``swap_action_3seq.csv``).
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,9 +50,11 @@ INITIAL_COLUMNS = ("t[k-1]", "w[k-1]", "wO[k-1]")
 R_OTHER_COLUMNS = ("wO[k-1]", "aR[k]", "wO[k]")
 O_OTHER_COLUMNS = ("wO[k-1]", "wO[k]")
 ID_COLUMNS = ("participant", "event")
+#: ``tables[section][variable]``: a CPD's training rows (see :func:`training_tables`).
+Tables = dict[str, dict[str, pd.DataFrame]]
 
 
-def _bins(values):
+def _bins(values: Iterable | pd.Series) -> pd.arrays.IntegerArray:
     """Bin of every score, ``pd.NA`` where not measured (vectorised: a fleet log has millions)."""
     scores = pd.to_numeric(pd.Series(values, dtype=object)).to_numpy(dtype=float, na_value=np.nan)
     missing = np.isnan(scores)
@@ -60,7 +63,7 @@ def _bins(values):
     return pd.arrays.IntegerArray(bins, missing)
 
 
-def _pairs(df, contributor: str):
+def _pairs(df: pd.DataFrame, contributor: str) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(previous row, current row) of every event of ``contributor`` that has a previous event."""
     prev = df.groupby("participant", sort=False).shift(1)
     has_prev = df["event"] > 0
@@ -68,8 +71,8 @@ def _pairs(df, contributor: str):
     return prev[mask], df[mask]
 
 
-def _table(columns: dict, ids, with_ids: bool, order: tuple[str, ...]):
-    data = {}
+def _table(columns: dict, ids: pd.DataFrame, with_ids: bool, order: tuple[str, ...]) -> pd.DataFrame:
+    data: dict[str, object] = {}
     if with_ids:
         data["participant"] = list(ids["participant"])
         data["event"] = list(ids["event"])
@@ -78,7 +81,7 @@ def _table(columns: dict, ids, with_ids: bool, order: tuple[str, ...]):
     return pd.DataFrame(data)
 
 
-def r_transitions(df, with_ids: bool = False):
+def r_transitions(df: pd.DataFrame, with_ids: bool = False) -> pd.DataFrame:
     """One row per scooter event with a previous event: the R-DBN's w, t, i, aR, al columns."""
     prev, cur = _pairs(df, "scooter")
     intention = list(cur["intention"])
@@ -96,7 +99,7 @@ def r_transitions(df, with_ids: bool = False):
     return _table(cols, cur, with_ids, R_COLUMNS)
 
 
-def o_transitions(df, with_ids: bool = False):
+def o_transitions(df: pd.DataFrame, with_ids: bool = False) -> pd.DataFrame:
     """One row per robot event with a previous event: the O-DBN's w, t, aO columns."""
     prev, cur = _pairs(df, "robot")
     cols = {
@@ -109,7 +112,7 @@ def o_transitions(df, with_ids: bool = False):
     return _table(cols, cur, with_ids, O_COLUMNS)
 
 
-def initial_states(df, with_ids: bool = False):
+def initial_states(df: pd.DataFrame, with_ids: bool = False) -> pd.DataFrame:
     """One row per participant: the first measurement as t[k-1], w[k-1] and (role swap) wO[k-1]."""
     first = df[df["event"] == 0]
     w = _bins(first["wellbeing"])
@@ -117,14 +120,14 @@ def initial_states(df, with_ids: bool = False):
     return _table(cols, first, with_ids, INITIAL_COLUMNS)
 
 
-def r_other_transitions(df, with_ids: bool = False):
+def r_other_transitions(df: pd.DataFrame, with_ids: bool = False) -> pd.DataFrame:
     """R-DBN wO rows by role swap: riders' w transitions in robot events, aO renamed aR[k]."""
     prev, cur = _pairs(df, "robot")
     cols = {"wO[k-1]": _bins(prev["wellbeing"]), "aR[k]": list(cur["robot_action"]), "wO[k]": _bins(cur["wellbeing"])}
     return _table(cols, cur, with_ids, R_OTHER_COLUMNS)
 
 
-def o_other_transitions(df, with_ids: bool = False):
+def o_other_transitions(df: pd.DataFrame, with_ids: bool = False) -> pd.DataFrame:
     """O-DBN wO rows by role swap: riders' w transitions in scooter events."""
     prev, cur = _pairs(df, "scooter")
     cols = {"wO[k-1]": _bins(prev["wellbeing"]), "wO[k]": _bins(cur["wellbeing"])}
@@ -146,11 +149,11 @@ SOURCES = {
 }
 
 
-def training_tables(df) -> dict[str, dict[str, object]]:
+def training_tables(df: pd.DataFrame) -> Tables:
     """``tables[section][variable]``: int64 DataFrame with columns ``[variable, *parents]``
     (the CPD's parent order), one row per transition in which all of them are measured."""
-    built: dict = {}
-    out: dict[str, dict] = {}
+    built: dict[Callable[[pd.DataFrame], pd.DataFrame], pd.DataFrame] = {}
+    out: Tables = {}
     for section, specs in SECTIONS.items():
         out[section] = {}
         for spec in specs:
@@ -163,13 +166,13 @@ def training_tables(df) -> dict[str, dict[str, object]]:
     return out
 
 
-def cpd_rows(table, spec: CPDSpec):
+def cpd_rows(table: pd.DataFrame, spec: CPDSpec) -> pd.DataFrame:
     """Rows of ``table`` where the CPD's variable and parents are all measured, as int64."""
     cols = [spec.variable, *spec.parents]
     return table[cols].dropna().astype("int64").reset_index(drop=True)
 
 
-def count_tensor(rows, spec: CPDSpec) -> np.ndarray:
+def count_tensor(rows: pd.DataFrame, spec: CPDSpec) -> np.ndarray:
     """Counts N in the CPD's tensor layout ``(card, *parent_cards)``; unseen states count 0."""
     counts = np.zeros(spec.tensor_shape)
     if len(rows):
@@ -178,7 +181,7 @@ def count_tensor(rows, spec: CPDSpec) -> np.ndarray:
     return counts
 
 
-def transition_counts(df) -> dict[str, int]:
+def transition_counts(df: pd.DataFrame) -> dict[str, int]:
     """Rows per training table (for the model metadata and reports)."""
     return {
         "initial": int(initial_states(df)[list(INITIAL_COLUMNS)].notna().all(axis=1).sum()),
@@ -193,7 +196,7 @@ def transition_counts(df) -> dict[str, int]:
 # The authors' proxy for wO (swap_action_3seq.csv) and the comparison with ours.
 
 
-def proxy_other_tables(path: str | os.PathLike):
+def proxy_other_tables(path: str | os.PathLike) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
     """The authors' wO training rows from ``swap_action_3seq.csv`` (folder or file).
 
     Their DBN data has slices 0, 1, 2 = before the ride-0 scooter event, after it, after the
@@ -261,7 +264,7 @@ class TableAgreement:
         }
 
 
-def _agreement(section: str, spec: CPDSpec, ours, theirs) -> TableAgreement:
+def _agreement(section: str, spec: CPDSpec, ours: pd.DataFrame, theirs: pd.DataFrame) -> TableAgreement:
     a = count_tensor(cpd_rows(ours, spec), spec)
     b = count_tensor(cpd_rows(theirs, spec), spec)
     ca, cb = a.reshape(spec.card, -1), b.reshape(spec.card, -1)
@@ -285,7 +288,7 @@ def _agreement(section: str, spec: CPDSpec, ours, theirs) -> TableAgreement:
     )
 
 
-def compare_other_wellbeing(df, proxy_path: str | os.PathLike) -> list[TableAgreement]:
+def compare_other_wellbeing(df: pd.DataFrame, proxy_path: str | os.PathLike) -> list[TableAgreement]:
     """Our role-swap wO tables against the authors' ``ror_ow`` proxy, for the three wO CPDs.
 
     Expected by construction: the R-DBN table agrees closely (both are riders' w transitions in
