@@ -26,6 +26,7 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -41,6 +42,7 @@ from ..crossval.scoring import collect, flatten, score, summarise
 from ..data.event_arrays import EventArrays
 from ..data.study_data import data_sha256
 from ..estimators.structures import (
+    CountLayout,
     Prior,
     count_matrix,
 )
@@ -48,6 +50,9 @@ from ..paper.protocol import fold_accuracy
 from ..paper.reported import PAPER_ACCURACY
 from ..selection import cpd_selection as SEL
 from ..selection.structure_loglik import structure_loglik
+
+if TYPE_CHECKING:  # annotations only
+    import pandas as pd
 
 #: JSON keys every result has (dotted paths; ``{mean, ci_low, ci_high}`` below each metric).
 #: Documented in docs/REPRODUCTION.md and docs/fitting.md ("Evaluation"); tests check them.
@@ -126,7 +131,7 @@ class EvaluationConfig:
     selected: dict | None = None
 
 
-def evaluate(df, config: EvaluationConfig | None = None, data_path: str | None = None) -> dict:
+def evaluate(df: pd.DataFrame, config: EvaluationConfig | None = None, data_path: str | None = None) -> dict:
     """Run the whole evaluation on a tidy event log; returns the JSON-ready result dict.
 
     BLAS is held to one thread: the work is thousands of tiny fits, for which a threaded BLAS
@@ -148,23 +153,24 @@ class _Events:
     """What every repeat reads: the log as arrays, its count tables, the scored rows and their positions."""
 
     ev: EventArrays
-    layout: object
+    layout: CountLayout
     per_group: np.ndarray
     total: np.ndarray
     scored: ScoredRows
     seq: np.ndarray
     kid: np.ndarray
-    positions: tuple
+    positions: tuple[np.ndarray, np.ndarray, np.ndarray]
     paper_rows: np.ndarray
 
     @classmethod
-    def of(cls, df) -> _Events:
+    def of(cls, df: pd.DataFrame) -> _Events:
         ev = EventArrays.from_log(df)
         layout = count_layout()
         per_group = count_matrix(layout, ev.row_sets(), ev.n_groups)
         scored = ScoredRows.of(ev)
         # position of every event row inside the scored arrays (for the open-loop scatter)
-        positions = tuple(scored_positions(len(ev.group), rows) for rows in (scored.w, scored.t, scored.i))
+        n = len(ev.group)
+        positions = (scored_positions(n, scored.w), scored_positions(n, scored.t), scored_positions(n, scored.i))
         paper_rows = np.flatnonzero(ev.scooter & (ev.prev >= 0))
         return cls(
             ev,
@@ -179,7 +185,7 @@ class _Events:
         )
 
 
-def _evaluate(df, config: EvaluationConfig | None, data_path: str | None) -> dict:
+def _evaluate(df: pd.DataFrame, config: EvaluationConfig | None, data_path: str | None) -> dict:
     config = config or EvaluationConfig()
     started = time.perf_counter()
     d = _Events.of(df)
