@@ -7,12 +7,16 @@ stated intention, the measured state before it and the answers after it, as bins
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...engine import batch
 from ...model.discretize import likert_to_bins
 from ..data.batch_log import log_matrices
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @dataclass
@@ -32,7 +36,7 @@ class Decisions:
     context: np.ndarray  # the rider's previous stated intention before it, as an ip state (0 = none)
 
 
-def log_arrays(df):
+def log_arrays(df: pd.DataFrame) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Trips of the tidy log as (trips, events) arrays, answers as bins (-1 = not measured)."""
     m = log_matrices(df)
     bins = {}
@@ -45,7 +49,7 @@ def log_arrays(df):
     return m["participants"], m["kind"], m["action"], m["intention"], bins["wellbeing"], bins["trust"]
 
 
-def decisions_of(df) -> tuple[Decisions, tuple]:
+def decisions_of(df: pd.DataFrame) -> tuple[Decisions, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     pids, kind, action, intention, w, t = log_arrays(df)
     rows, cols = np.nonzero(kind == batch.SCOOTER)
     prev = cols - 1
@@ -82,7 +86,7 @@ def model_contexts(cm, dec: Decisions) -> np.ndarray:
     return dec.context if cm.uses_previous_intention else np.zeros(len(dec.context), dtype=np.int64)
 
 
-def every_decision_stated(df) -> bool:
+def every_decision_stated(df: pd.DataFrame) -> bool:
     """Did every logged scooter decision come with a stated intention (as in the study, which asked)?"""
     dec, _ = decisions_of(df)
     return bool(np.all(dec.intention >= 0))

@@ -35,6 +35,8 @@ models, runs the estimators and assembles the JSON-ready result.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ...engine.kernels import CompiledModel
@@ -47,8 +49,17 @@ from .outcome import OUTCOMES, node_beliefs, outcome_model
 from .policies import policy_actions, policy_probability
 from .trip import trip_end_dr
 
+if TYPE_CHECKING:  # annotations only
+    import pandas as pd
 
-def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig | None = None, policies=None) -> dict:
+#: (kind, action, intention) of the logged trips, and the (wellbeing, trust) answers as bins
+Arrays3 = tuple[np.ndarray, np.ndarray, np.ndarray]
+Arrays2 = tuple[np.ndarray, np.ndarray]
+
+
+def evaluate_policies(
+    df: pd.DataFrame, shipped: WBTModel | None = None, cfg: OPEConfig | None = None, policies=None
+) -> dict:
     """Every policy's estimates, JSON-ready (see the module doc); ``cfg`` defaults to ``OPEConfig()``."""
     cfg = OPEConfig() if cfg is None else cfg
     dec, logged = decisions_of(df)
@@ -68,7 +79,9 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig | None
     return {"policies": _strip(results), "meta": _meta(dec, cfg)}
 
 
-def _held_out(df, dec: Decisions, logged, answers, names, cfg: OPEConfig):
+def _held_out(
+    df: pd.DataFrame, dec: Decisions, logged: Arrays3, answers: Arrays2, names: list[str], cfg: OPEConfig
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Fold by fold, a model fitted without the fold's riders: their model-based policies' actions,
     the outcome model ``Q`` and the trip-end doubly robust estimate of every policy."""
     kind, action, intention = logged
@@ -99,7 +112,16 @@ def _held_out(df, dec: Decisions, logged, answers, names, cfg: OPEConfig):
     return chosen, q, dr_end
 
 
-def _in_sample(shipped: WBTModel, dec: Decisions, logged, answers, names, cfg: OPEConfig, chosen, dr_end) -> None:
+def _in_sample(
+    shipped: WBTModel,
+    dec: Decisions,
+    logged: Arrays3,
+    answers: Arrays2,
+    names: list[str],
+    cfg: OPEConfig,
+    chosen: dict[str, np.ndarray],
+    dr_end: dict[str, np.ndarray],
+) -> None:
     """The ``shipped-*`` policies: the shipped model (fitted on every rider) on every trip."""
     cm = CompiledModel.from_model(shipped)
     wt, wo = node_beliefs(cm, *logged, dec)
