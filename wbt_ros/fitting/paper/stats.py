@@ -29,9 +29,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import stats as scipy_stats
+
+if TYPE_CHECKING:  # annotations only
+    import pandas as pd
 
 
 @dataclass(frozen=True)
@@ -97,7 +101,7 @@ def _welch(name, description, values, groups, alternative="two-sided") -> Signif
     )
 
 
-def paper_tests(df) -> list[SignificanceResult]:
+def paper_tests(df: pd.DataFrame) -> list[SignificanceResult]:
     """The paper's tests on tidy event log ``df`` (1..7 Likert scores, as measured)."""
     df = df.reset_index(drop=True)
     prev_w = df.groupby("participant", sort=False)["wellbeing"].shift(1)
