@@ -11,12 +11,16 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ...files import write_atomic
 from ..personalisation.study import MODELS, TARGETS, per_rider_scores, summarise
 from ..personalisation.study_figure import study_figure
 from .files import PERSONALISATION_FIG, PERSONALISATION_JSON
 from .prose import blocks as report_blocks
+
+if TYPE_CHECKING:  # annotations only
+    import pandas as pd
 
 #: The measurement's settings in the report (those of ``wbt personalise study``'s defaults).
 FOLDS, INNER_FOLDS, BOOTSTRAP = 5, 5, 2000
@@ -85,7 +89,7 @@ def _strengths(summary: dict) -> str:
     return "; ".join(f"{setting}: {', '.join(map(_strength, v))}" for setting, v in summary["strengths"].items())
 
 
-def personalisation_part(df, figures_dir: Path, command: str, rel: str, seed: int) -> str:
+def personalisation_part(df: pd.DataFrame, figures_dir: Path, command: str, rel: str, seed: int) -> str:
     """Run the measurement (``FOLDS`` outer x ``INNER_FOLDS`` inner folds, ``seed``), write
     its figure and JSON into ``figures_dir`` and return the section's markdown."""
     try:

@@ -14,6 +14,7 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -49,6 +50,9 @@ from .files import (
 from .off_policy_section import section as off_policy_section
 from .personalisation_section import personalisation_part
 from .text import render
+
+if TYPE_CHECKING:  # annotations only
+    import pandas as pd
 
 #: Folds of the learning curves' cross-validation (as ``wbt evaluate``'s default).
 CURVE_FOLDS = 5
@@ -251,7 +255,7 @@ def _low_wellbeing_decisions(ev: EventArrays) -> int:
     return int(np.sum(ev.scooter & (ev.prev >= 0) & (ev.w_prev == 0)))
 
 
-def _evaluation(df, data_path, data_label: str, config, command: str) -> dict:
+def _evaluation(df: pd.DataFrame, data_path, data_label: str, config, command: str) -> dict:
     """``wbt evaluate``'s result, its meta naming the report's command and the data as given."""
     evaluation = evaluate(df, config, data_path=str(data_path))
     evaluation["meta"]["command"] = command
@@ -266,14 +270,16 @@ def _write_evaluation_json(evaluation: dict, figures_dir: Path) -> None:
     evaluation["meta"]["seconds"] = timing
 
 
-def appended_parts(df, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:
+def appended_parts(df: pd.DataFrame, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:
     """The sections after the JSON keys: 8 (off-policy evaluation) and 9 (per-rider personalisation)."""
     return off_policy_part(df, model, figures_dir, command, rel, seed) + personalisation_part(
         df, figures_dir, command, rel, seed
     )
 
 
-def nested_part(df, nested: NestedConfig | None, selected_model: WBTModel | None, figures_dir: Path) -> dict | None:
+def nested_part(
+    df: pd.DataFrame, nested: NestedConfig | None, selected_model: WBTModel | None, figures_dir: Path
+) -> dict | None:
     """Section 7's nested selection (with a selected model and ``nested``) and its JSON file (without
     its timing, so the report regenerates identically)."""
     if selected_model is None or nested is None:
@@ -284,7 +290,7 @@ def nested_part(df, nested: NestedConfig | None, selected_model: WBTModel | None
     return res
 
 
-def off_policy_part(df, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:
+def off_policy_part(df: pd.DataFrame, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:
     """Section 8 (off-policy evaluation, :mod:`wbt_ros.fitting.off_policy.estimates`) and its JSON file."""
     try:
         res = evaluate_policies(df, model, OPEConfig(seed=seed))

@@ -17,7 +17,9 @@ from .prose import fill
 from .tables import last_event, pct0
 
 #: The paper's Pearson r(df) over rides: df = rides - 2.
-PAPER_CORR_DF = int(PAPER_TESTS["trust_wellbeing_corr"].df)
+_PAPER_CORR = PAPER_TESTS["trust_wellbeing_corr"]
+assert _PAPER_CORR is not None  # the paper reports this one (paper/stats.py PAPER)
+PAPER_CORR_DF = int(_PAPER_CORR.df)
 RIDES_IMPLIED_BY_PAPER = PAPER_CORR_DF + 2
 NUMBER_WORDS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight", 9: "nine", 10: "ten"}
 
