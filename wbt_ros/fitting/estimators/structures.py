@@ -244,12 +244,18 @@ def cpd_from_counts(counts: np.ndarray, spec: CPDSpec, prior: Prior) -> np.ndarr
 
 
 def loglik_from_counts(
-    train: np.ndarray, test: np.ndarray, layout: CountLayout, keys, prior: Prior, entry_logliks: dict | None = None
+    train: np.ndarray | None,
+    test: np.ndarray,
+    layout: CountLayout,
+    keys,
+    prior: Prior,
+    entry_logliks: dict | None = None,
 ) -> np.ndarray:
     """Held-out log-likelihood (nats) per fold of the ``keys`` entries: ``(n_folds,)``.
 
     ``entry_logliks`` (from :func:`entry_logliks`): every entry's per-fold value computed once,
-    for scoring several structures that share CPDs on the same folds (the same numbers).
+    for scoring several structures that share CPDs on the same folds (the same numbers); ``train``
+    is then not read (None is fine).
     """
     offs = layout.offsets
     total = np.zeros(test.shape[0])
@@ -259,6 +265,7 @@ def loglik_from_counts(
         if entry_logliks is not None:
             total += entry_logliks[entry]
             continue
+        assert train is not None, "loglik_from_counts: train counts are needed without entry_logliks"
         total += _entry_loglik(train[:, offs[n] : offs[n + 1]], test[:, offs[n] : offs[n + 1]], entry[1], prior)
     return total
 

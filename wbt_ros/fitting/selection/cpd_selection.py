@@ -98,7 +98,7 @@ class CPDSelection:
     #: (w[k] with t[k] marginalised, see :data:`PREDICTIVE`)
     criterion: str = "cpd"
     #: for "predictive": candidate -> its CPD-level held-out log-likelihood (shown beside)
-    cpd_scores: dict = None
+    cpd_scores: dict | None = None
 
     def score_of(self, cand: FAM.Candidate) -> float:
         for c, mean, _, _ in self.scores:
@@ -194,7 +194,7 @@ def fit_chosen(ev, choices: dict[str, FAM.Candidate], other_wellbeing: WBTModel)
     """
     layout = selection_layout()
     total = count_matrix(layout, ev.row_sets(), ev.n_groups).sum(axis=0)[None, :]
-    cpds = {"initial": {}, "r_dbn": {}, "o_dbn": {}}
+    cpds: dict[str, dict[str, np.ndarray]] = {"initial": {}, "r_dbn": {}, "o_dbn": {}}
     families = {}
     for section, key, spec in TARGETS:
         cand = choices[f"{section}/{spec.variable}"]

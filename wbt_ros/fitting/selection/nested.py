@@ -230,7 +230,7 @@ def _summary(ev, scored, losses, chosen, cfg, selection_seconds, seconds) -> dic
     rng = np.random.default_rng([cfg.seed, 7])
     draws = rng.integers(0, ev.n_groups, size=(cfg.bootstrap, ev.n_groups))
     boot = np.stack([np.bincount(d, minlength=ev.n_groups) for d in draws]).astype(float)
-    models = {}
+    models: dict[str, dict[str, dict]] = {}
     for name, per_target in losses.items():
         models[name] = {}
         for target, reps in per_target.items():

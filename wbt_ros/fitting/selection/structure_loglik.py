@@ -59,11 +59,11 @@ def structure_loglik(
             "description": s.description,
             "delta_vs_paper_structure": ll[s.name]["mean"] - ll[s.network]["mean"],
         }
-    winners = {}
+    winners: dict[str, str] = {}
     for network in NETWORKS:
         candidates = {network: ll[network]["mean"]}
         candidates.update({s.name: ll[s.name]["mean"] for s in ALTERNATIVES if s.network == network})
-        winners[network] = max(candidates, key=candidates.get)
+        winners[network] = max(candidates, key=candidates.__getitem__)
     loglik["winner"] = winners
     loglik["description"] = DESCRIPTION
     return loglik
