@@ -49,10 +49,13 @@
     # a rider's answer may sit from the tracked state. 0.0 = exact evidence; range [0.0, 10.0].
     report_sd_bins: 0.5
 
-    # Belief checkpoint (JSON). Empty = none. When set, the belief and the protocol state are
-    # written atomically after every accepted input and restored at start-up; a corrupt or
-    # foreign-model file is moved aside to <name>.bad-<UTC time> and the node starts from the
-    # prior. At run time it can only be pointed at a file that does not exist yet.
+    # Durable state: a snapshot at this path plus a journal at <path>.journal (docs/node.md,
+    # "Checkpoints"). Empty = none. Each wake-up's inputs are journalled (one group commit) before
+    # their outputs are published; a snapshot is taken when the journal reaches 1 MiB or 30 s,
+    # after ~/reset and a model change; start-up loads the snapshot and replays the journal. An
+    # old single-file checkpoint here is migrated. A corrupt or foreign-model snapshot or journal
+    # is moved aside to <name>.bad-<UTC time> and the node starts from the prior. At run time it
+    # can only be pointed at a file that does not exist yet.
     state_file: ""
 
     # The rider (an opaque id, no personal data: at most 64 characters from ASCII letters,

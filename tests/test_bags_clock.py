@@ -24,6 +24,7 @@ from wbt_ros.bags.playback_clock import check_clock_hz
 from wbt_ros.bags.replay import input_messages, read_input_bag, replay_offline
 from wbt_ros.bags.ros_session import RosSession
 from wbt_ros.model import load_model
+from wbt_ros.node.remote import RemoteNode
 from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
 
 WBT = [sys.executable, "-m", "wbt_ros.cli"]
@@ -74,7 +75,6 @@ def test_typed_bag_with_clock_and_use_sim_time_ends_at_the_offline_belief(name, 
             cwd=REPO_ROOT,
             timeout=180,
         )
-        assert replay.returncode == 0, replay.stderr
         assert "/clock at 40 Hz" in replay.stderr, replay.stderr
 
         def arrived():
@@ -82,6 +82,10 @@ def test_typed_bag_with_clock_and_use_sim_time_ends_at_the_offline_belief(name, 
             return b is not None and (b["w"].tolist(), b["t"].tolist(), b["wO"].tolist()) == want
 
         assert session.spin_until(arrived, 30), (watcher.outputs.belief[-1:], proc.log_text())
+        # what the node (a fresh process) rejected, by its own count: the replay says so and exits 1 (issue 31)
+        rejected = int(RemoteNode(session, f"/{ns}/wbt_decision_support", 30).status()["values"]["inputs_rejected"])
+        assert replay.returncode == (1 if rejected else 0), replay.stderr
+        assert (f"the node rejected {rejected} of" in replay.stderr) == bool(rejected), replay.stderr
         log = proc.log_text()
         too_old = [r for r in offline.rows if "older than the reorder window" in r.reason]
         assert ("older than the reorder window" in log) == bool(too_old), log

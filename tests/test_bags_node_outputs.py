@@ -137,7 +137,6 @@ def test_recording_again_live_gives_the_golden(tmp_path):
 
 
 # --- the Foxglove layout -------------------------------------------------------------------
-_SEGMENT = re.compile(r"^([A-Za-z_]\w*)((?:\[\d+\])*)$")
 
 
 #: what a panel's path must lead to: a number to plot, a scalar (states: strings too), anything
@@ -160,20 +159,40 @@ def layout_paths(layout: dict) -> list[tuple[str, str, tuple]]:
     return out
 
 
+#: Foxglove message-path parts: ``.field``, ``[3]``, a slice ``[:]`` and a filter ``{name=="x"}``
+_PART = re.compile(r'\.([A-Za-z_]\w*)|\[(\d+)\]|(\[:\])|\{([A-Za-z_]\w*)=="([^"]*)"\}')
+
+
+def _field(value, name: str):
+    if isinstance(value, dict):
+        if name not in value:
+            raise AttributeError(f"no field {name!r}")
+        return value[name]
+    return getattr(value, name)
+
+
 def resolve(value, fields: str):
-    """Follow ``.a[0].b`` on a decoded message (attributes, or the dicts Foxglove's decoder
-    gives); AttributeError/IndexError if absent."""
-    for segment in filter(None, fields.split(".")):
-        m = _SEGMENT.match(segment)
-        assert m, f"not a field segment: {segment!r}"
-        if isinstance(value, dict):
-            if m.group(1) not in value:
-                raise AttributeError(f"no field {m.group(1)!r}")
-            value = value[m.group(1)]
+    """Follow ``.a[0].b`` or ``.a[:]{name=="x"}.b`` on a decoded message (attributes, or the
+    dicts Foxglove's decoder gives); AttributeError/IndexError if absent.  A slice with a filter
+    must select exactly one element (the node's status among every node's on /diagnostics)."""
+    fields = "." + fields if fields and not fields.startswith(".") else fields
+    pos, sliced = 0, False
+    while pos < len(fields):
+        m = _PART.match(fields, pos)
+        assert m, f"not a message path part at {fields[pos:]!r}"
+        pos = m.end()
+        if m.group(1):
+            value = _field(value, m.group(1))
+        elif m.group(2):
+            value = value[int(m.group(2))]
+        elif m.group(3):
+            value, sliced = list(value), True
         else:
-            value = getattr(value, m.group(1))
-        for index in re.findall(r"\[(\d+)\]", m.group(2)):
-            value = value[int(index)]
+            assert sliced, f"a filter needs a slice before it: {fields!r}"
+            matches = [v for v in value if str(_field(v, m.group(4))) == m.group(5)]
+            if len(matches) != 1:
+                raise IndexError(f"{m.group(0)} selects {len(matches)} elements, not one")
+            value, sliced = matches[0], False
     return value
 
 
@@ -237,6 +256,23 @@ def test_the_layout_check_catches_a_wrong_field_and_a_wrong_topic():
     with pytest.raises(IndexError):
         resolve(summary, "data[7]")
     assert not [m for m in bag.messages if m.topic == "/wellbeing_trust/beliefstate"]
+
+
+def test_the_layout_selects_the_nodes_status_by_name_not_by_position():
+    """Issue 31: ``status[0]`` showed whichever node's status came first when several run."""
+    pytest.importorskip("diagnostic_msgs", reason="ROS 2 messages (optional group 'ros') are not installed")
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    layout = json.loads(LAYOUT.read_text(encoding="utf-8"))
+    path = layout["configById"]["RawMessages!wbtdiagvalues"]["topicPath"]
+    assert "[0]" not in path
+    ours = DiagnosticStatus(name="wbt_decision_support: belief and decision", values=[KeyValue(key="k", value="v")])
+    other = DiagnosticStatus(name="battery", values=[])
+    for statuses in ([other, ours], [ours, other]):
+        values = resolve(DiagnosticArray(status=statuses), path.partition(".")[2])
+        assert [kv.key for kv in values] == ["k"]
+    with pytest.raises(IndexError):
+        resolve(DiagnosticArray(status=[other]), path.partition(".")[2])
 
 
 def test_the_layout_is_shipped_beside_the_docs():

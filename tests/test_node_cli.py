@@ -1,6 +1,6 @@
 """``wbt node ...`` (the operator commands that stand in for ros2cli) against real nodes in
 subprocesses: status from /diagnostics, ~/reset, parameters (list, get, describe, set, refused),
-lifecycle transitions, and the exit codes (0 done, 1 no answer, 3 refused / not OK)."""
+lifecycle transitions, and the exit codes (0 done, 1 no answer, 2 usage, 3 refused / not OK)."""
 
 from __future__ import annotations
 
@@ -65,7 +65,11 @@ def test_status_parameters_and_reset_of_a_running_node(plain_node, model_files):
     assert len(refused.stderr.strip().splitlines()) == 1
     assert probe.get_parameter("objective") == "wellbeing"
     bad_type = wbt_node("param", "set", "yield_cost", "cheap", "--namespace", ns)
-    assert bad_type.returncode == 3 and "expected a number" in bad_type.stderr
+    assert bad_type.returncode == 2 and "expected a number" in bad_type.stderr  # a usage error (issue 31)
+    not_a_double = wbt_node("param", "set", "reorder_window_s", "abc", "--namespace", ns)
+    assert not_a_double.returncode == 2 and not_a_double.stderr.strip() == (
+        "wbt node: error: reorder_window_s: value 'abc': expected a number (double)"
+    )
     unknown = wbt_node("param", "get", "yeild_cost", "--namespace", ns)
     assert unknown.returncode == 3 and "not declared: yeild_cost" in unknown.stderr
 
@@ -135,6 +139,12 @@ def test_lifecycle_transitions_of_the_managed_node(ros, model_files, tmp_path):
         early = wbt_node("lifecycle", "activate", "--namespace", ns)
         assert early.returncode == 3
         assert "cannot activate from state unconfigured (possible: configure, shutdown)" in early.stderr
+        unconfigured = wbt_node("reset", "--namespace", ns)
+        assert unconfigured.returncode == 3 and "is the node running" not in unconfigured.stderr
+        assert unconfigured.stderr.strip() == (
+            f"wbt node: refused: {ns}/wbt_decision_support is unconfigured: a managed node has ~/reset "
+            "once configured (wbt node lifecycle configure, then activate)"
+        )
         for transition, state in (
             ("configure", "inactive"),
             ("activate", "active"),

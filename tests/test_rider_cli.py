@@ -80,3 +80,21 @@ def test_wbt_personalise_study_on_a_tidy_log(tmp_path, capsys):
     assert fig.exists() and fig.with_suffix(".csv").exists()
     assert main(args + ["--json", str(out_json), "--quiet"]) == 2  # exists, no --force
     assert main(args[:4] + ["--folds", "1"]) == 2
+
+
+@pytest.mark.parametrize("name", ["x.csv", "x.JSONL", "x"])
+def test_export_refuses_an_extension_it_does_not_write(store_path, tmp_path, name):
+    """Issue 31: `--out x.csv` used to write JSON into x.csv silently."""
+    import subprocess
+    import sys
+
+    out = tmp_path / name
+    proc = subprocess.run(
+        [sys.executable, "-m", "wbt_ros.cli", "riders", "--store", str(store_path), "export", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.startswith(f"wbt riders: error: --out {out}: must end in .json") and proc.stderr.count("\n") == 1
+    assert not out.exists()

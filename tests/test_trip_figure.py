@@ -88,3 +88,41 @@ def test_wbt_replay_plot_writes_png_and_csv_and_refuses_existing_files_in_one_li
     assert main(["replay", str(BAG_DIR / "trip_mixed"), "--plot", str(out), "--out", same, "--force"]) == 2
     assert "is the CSV that --plot" in capsys.readouterr().err
     assert main(["replay", str(BAG_DIR / "trip_mixed"), "--plot", str(tmp_path / "x.svg")]) == 2
+
+
+def test_the_figure_is_over_time_names_each_events_other_road_user_and_each_rejections_reason(model, tmp_path):
+    """Issue 31: the x axis was the message index, the other road user absent, rejections "invalid"."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "multi.png"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wbt_ros.cli",
+            "replay",
+            str(BAG_DIR / "typed_multi_agent"),
+            "--quiet",
+            "--plot",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    rows = read_csv(out.with_suffix(".csv"))
+    result = replay_offline(BAG_DIR / "typed_multi_agent", model)
+    assert [float(r["time_s"]) for r in rows] == [row.time_s for row in result.rows]
+    others = {r["other_road_user"] for r in rows[1:]}
+    assert len(others - {""}) >= 2, others  # the bag's road users, each named
+    xs, width = trip_figure.time_axis(trip_rows(result))
+    assert xs[1:] == [row.time_s for row in result.rows[1:]] and xs[0] < 0 < width
+    rejected = [r for r in read_csv_of(BAG_DIR / "rejected_inputs", model, tmp_path) if r["status"] == "rejected"]
+    assert rejected and all(r["reason"] and r["reason"] != "invalid" for r in rejected)
+
+
+def read_csv_of(bag, model, tmp_path):
+    _, csv_path = plot_trip(replay_offline(bag, model), tmp_path / f"{bag.name}.png")
+    return read_csv(csv_path)

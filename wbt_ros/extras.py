@@ -29,7 +29,10 @@ EXTRA_MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
         ),
     ),
     "bags": ("the MCAP libraries", ("mcap", "mcap_ros2")),
-    "fit": ("the fitting and figure libraries", ("pgmpy", "pandas", "scipy", "sklearn", "matplotlib", "tqdm")),
+    "fit": (
+        "the fitting and figure libraries",
+        ("pgmpy", "pandas", "scipy", "sklearn", "matplotlib", "tqdm", "threadpoolctl"),
+    ),
     "interop": ("the independent readers", ("rosbags",)),
     "fleet": ("Dask and Parquet (--dask, wbt filter)", ("dask", "distributed", "pyarrow")),
 }

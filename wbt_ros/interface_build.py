@@ -180,3 +180,35 @@ def build_packages(
         raise InterfaceBuildError(f"{import_check} was built but does not import: {last}")
     stamp_file.write_text(digest)
     return True
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python3 PATH/TO/interface_build.py --patch-cmake-only [--prefix VENV]``: the ROS wheels'
+    CMake fix from this file alone, for a ROS underlay without ``wbt`` (standard library only:
+    a ROS user's venv has the ``ros-jazzy-*`` wheels and numpy, not this package)."""
+    import argparse
+    import sys
+
+    parser = argparse.ArgumentParser(
+        prog="interface_build.py",
+        description="the ROS wheels' CMake fix (what `wbt build-msgs --patch-cmake-only` does)",
+    )
+    parser.add_argument("--patch-cmake-only", action="store_true", required=True, help="the only action of this script")
+    parser.add_argument("--prefix", default=sys.prefix, help="the venv holding the ROS wheels (default: this Python's)")
+    args = parser.parse_args(argv)
+    prefix = Path(args.prefix).resolve()
+    python = prefix / "bin" / "python"
+    if not python.exists():
+        print(f"interface_build.py: error: --prefix {prefix}: not a venv (no bin/python)", file=sys.stderr)
+        return 2
+    try:
+        changed = patch_wheel_cmake_files(python, prefix)
+    except subprocess.CalledProcessError as exc:
+        print(f"interface_build.py: error: {python} cannot import numpy: {exc.stderr.strip()[-200:]}", file=sys.stderr)
+        return 2
+    print(f"interface_build.py: pointed {changed} CMake file(s) at {prefix}'s Python and numpy headers")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

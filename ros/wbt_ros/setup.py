@@ -54,7 +54,16 @@ PARAMS = PACKAGE_FOLDER / "params" if PACKAGE_FOLDER == Path(".") else Path("par
 VERSION = re.search(r'^__version__ = "([^"]+)"', (HERE / PACKAGE / "__init__.py").read_text(), re.M).group(1)
 
 EXTRAS = {
-    "fit": ["pgmpy>=1.0,<2", "pandas>=2", "scipy>=1.11", "scikit-learn>=1.4", "matplotlib>=3.8", "tqdm>=4.66"],
+    # threadpoolctl: imported directly (one BLAS thread per worker/repeat), not only via scikit-learn.
+    "fit": [
+        "pgmpy>=1.0,<2",
+        "pandas>=2",
+        "scipy>=1.11",
+        "scikit-learn>=1.4",
+        "matplotlib>=3.8",
+        "tqdm>=4.66",
+        "threadpoolctl>=3",
+    ],
     # Upper bounds: private APIs in use (rclpy Node._parameter_overrides, rosbags' storage plugins), pinned
     # by tests/test_private_apis.py; raise a bound only after that test passes on the new version.
     "ros": ["ros-jazzy-rclpy[fastrtps]>=7.1,<8", "ros-jazzy-common-interfaces"],
@@ -63,8 +72,10 @@ EXTRAS = {
     # Independent checks of our packaging: colcon builds the workspace (rosbag2 and ros2cli have no
     # wheels; rosbags, which the bag tests also read the bags with, comes with 'bags').
     "interop": ["colcon-common-extensions"],
-    # Fleet scale (wbt_ros/fleet, --dask): Dask's scheduler and Parquet partitions.
-    "fleet": ["dask[distributed]>=2026.1", "pyarrow>=20"],
+    # Fleet scale (wbt_ros/fleet, --dask): Dask's scheduler and Parquet partitions; pandas (the
+    # partitions' tables) and threadpoolctl (one BLAS thread per task) so that `wbt filter` and
+    # `wbt simulate --dask` run with this extra alone (tests/test_extra_venvs.py).
+    "fleet": ["dask[distributed]>=2026.1", "pyarrow>=20", "pandas>=2", "threadpoolctl>=3"],
     "test": ["pytest>=8", "hypothesis>=6"],
     # Lint and type check (.ci/lint, run by .ci/run before the tests); pinned so a release cannot fail CI.
     "dev": ["ruff==0.17.7", "mypy==2.4.1", "types-PyYAML==6.0.12.20261206"],

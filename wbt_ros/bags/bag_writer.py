@@ -26,7 +26,7 @@ try:  # the optional 'bags' extra: without it this module still loads and writin
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
     from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
-    from .mcap_storage import McapStorage
+    from .mcap_storage import McapStorage, with_ros_distro
     from .message_types import UnknownMessageType, encoder, typestore
 except ImportError as exc:
     _MISSING: str | None = str(exc)
@@ -157,7 +157,9 @@ class _AtomicBag:
         except WriterError as exc:
             raise BagError(self.path, "", str(exc)) from None
         folder = self._bag.path
-        with open(folder / METADATA_FILE, "rb") as fh:
+        meta = folder / METADATA_FILE
+        meta.write_text(with_ros_distro(meta.read_text(encoding="utf-8")), encoding="utf-8")
+        with open(meta, "rb") as fh:
             os.fsync(fh.fileno())
         return folder
 

@@ -9,7 +9,11 @@ acknowledged before returning, so nothing is lost at either end.
 
 With ``--clock`` (:mod:`.playback_clock`) the recorded stamps are kept and the bag's time is
 published on ``/clock`` for a node with ``use_sim_time:=true``, as ``ros2 bag play --clock`` does;
-without it typed stamps are shifted to now, keeping their spacing.
+without it typed stamps are re-stamped onto the replay's own clock (:class:`ReplayClock`: the
+recorded stamp's offset from the first message, divided by ``rate``, after the wall time the
+replay started), so at any rate a message is as early or late against the node's clock as it
+was when recorded, scaled by the rate.  Afterwards :mod:`.rejection_watch` reports what the node
+rejected, and ``wbt replay`` exits non-zero if anything was.
 
 Only input topics are published (the policy of :func:`.replay.input_messages`); recorded
 outputs are never replayed into a live graph.
@@ -19,6 +23,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from rcl_interfaces.srv import GetParameters
@@ -30,6 +35,7 @@ from msg_adapters.ros_types import TRIGGER_TYPE, interface_class
 from .. import contract
 from .mcap_io import Bag
 from .playback_clock import CLOCK_TOPIC, PlaybackClock, check_clock_hz
+from .rejection_watch import Rejections, RejectionWatch
 from .replay import InputMessage, input_messages
 from .ros_session import RosSession, RosSessionError, ros_session
 
@@ -45,6 +51,23 @@ def target_topic(item: InputMessage, namespace: str | None) -> str:
         return item.message.topic
     ns = namespace.strip("/")
     return f"/{ns}/{item.relative_topic}" if ns else f"/{item.relative_topic}"
+
+
+class ReplayClock:
+    """The replay's own time: recorded time ``t`` maps to ``wall_start + (t - log_start) / rate``.
+
+    A recorded stamp is moved with it, so its distance from its publication time (its lateness
+    or lead against the node's clock) is the recorded one divided by ``rate``; shifting stamps
+    by a constant instead kept the recorded spacing while publishing faster, and at rate 2 the
+    stamps ran beyond the node's ``max_future_s`` (rejected as too new).  Nanoseconds.
+    """
+
+    def __init__(self, log_start_ns: int, rate: float, wall_start_ns: int | None = None):
+        self.log_start_ns, self.rate = log_start_ns, rate
+        self.wall_start_ns = time.time_ns() if wall_start_ns is None else wall_start_ns
+
+    def restamp(self, recorded_ns: int) -> int:
+        return self.wall_start_ns + round((recorded_ns - self.log_start_ns) / self.rate)
 
 
 class InputPublisher:
@@ -81,16 +104,16 @@ class InputPublisher:
                 "namespace?"
             )
 
-    def publish(self, item: InputMessage, stamp_shift_ns: int = 0) -> None:
-        """Typed events are re-stamped by ``stamp_shift_ns`` (recorded stamps would be too old for
-        the node's reorder window now), keeping their relative timing and order exactly."""
+    def publish(self, item: InputMessage, clock: ReplayClock | None = None) -> None:
+        """Typed events are re-stamped onto ``clock`` (recorded stamps would be too old for the
+        node's reorder window now), keeping their order exactly."""
         pub = self.publishers[target_topic(item, self.namespace)]
-        if item.relative_topic != contract.EVENTS or not stamp_shift_ns:
+        if item.relative_topic != contract.EVENTS or clock is None:
             pub.publish(item.message.data)
             return
 
         msg = deserialize_message(bytes(item.message.data), interface_class(item.message.type_name))
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec + stamp_shift_ns
+        ns = clock.restamp(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
         pub.publish(msg)
 
@@ -108,16 +131,16 @@ def publish_timed(
 ) -> int:
     """Publish ``inputs`` with their recorded relative timing divided by ``rate``.
 
-    Without ``clock`` typed stamps move with the log times: recorded at log time L, now
-    published at wall time start + (L - start_log) / rate (with rate != 1 their spacing is kept
-    as recorded, so lateness within the window is preserved).  With ``clock`` (``--clock``)
-    every message is published as recorded and the bag's time goes out on ``/clock``.
+    Without ``clock`` typed stamps are put on the replay's :class:`ReplayClock`: recorded at
+    log time L, published at wall time start + (L - start_log) / rate, a stamp S becomes
+    start + (S - start_log) / rate.  With ``clock`` (``--clock``) every message is published as
+    recorded and the bag's time goes out on ``/clock``.
     """
     if not inputs:
         return 0
     start_log = inputs[0].message.log_time
     start = time.monotonic()
-    shift = 0 if clock is not None else time.time_ns() - start_log
+    replay_clock = None if clock is not None else ReplayClock(start_log, rate)
     if clock is not None:
         clock.restart()
     for n, item in enumerate(inputs, 1):
@@ -130,10 +153,26 @@ def publish_timed(
             session.spin_once(min(wait, 0.05))
         if clock is not None:
             clock.publish(log_time)  # the node's clock reaches the message's time first
-        publisher.publish(item, shift)
+        publisher.publish(item, replay_clock)
         if on_published is not None:
             on_published(n, item)
     return len(inputs)
+
+
+@dataclass
+class LiveReplay:
+    """What ``publish_bag`` did: ``sent`` messages; what the node rejected meanwhile."""
+
+    sent: int
+    rejections: Rejections
+
+
+def node_namespace(inputs: list[InputMessage], namespace: str | None) -> str:
+    """The namespace of the node the replay drives: ``namespace``, else the bag's own."""
+    if namespace is not None:
+        return namespace.strip("/")
+    topic, rel = inputs[0].message.topic, inputs[0].relative_topic
+    return topic[: -len(rel)].strip("/") if topic.endswith(rel) else ""
 
 
 def publish_bag(
@@ -144,8 +183,9 @@ def publish_bag(
     log: Callable[[str], None] = lambda line: None,
     min_subscribers: int = 1,
     clock_hz: float | None = None,
-) -> int:
-    """``wbt replay --live``: publish the bag's input messages; return how many were sent.
+) -> LiveReplay:
+    """``wbt replay --live``: publish the bag's input messages; how many were sent, and what the
+    node (``wbt_decision_support`` under the target namespace) rejected meanwhile.
 
     ``clock_hz`` (``--clock``): keep the recorded stamps and publish the bag's time on
     ``/clock`` at that rate (:mod:`.playback_clock`), for a node with ``use_sim_time:=true``.
@@ -172,6 +212,10 @@ def publish_bag(
                     f"no subscriber on {CLOCK_TOPIC} after {wait_s:g} s: is the node running with "
                     "use_sim_time:=true? (without it the recorded stamps are too old for its reorder window)"
                 )
+            ns = node_namespace(inputs, namespace)
+            watch = RejectionWatch(session, ns)
+            if not watch.start(wait_s):
+                log(f"wbt replay: warning: no /diagnostics from {contract.node_path(ns)} within {wait_s:g} s")
             duration = (inputs[-1].message.log_time - inputs[0].message.log_time) / 1e9 / rate
             log(
                 f"publishing {len(inputs)} message(s) on {len(publisher.publishers)} topic(s) over {duration:.1f} s"
@@ -180,7 +224,7 @@ def publish_bag(
             sent = publish_timed(session, publisher, inputs, rate, clock=clock)
             if not publisher.wait_all_acked():
                 raise LiveReplayError("not every message was acknowledged by the subscribers within 5 s")
-            return sent
+            return LiveReplay(sent, watch.finish(max(wait_s, 15.0)))
     except KeyboardInterrupt:
         raise
     except LiveReplayError:

@@ -23,6 +23,7 @@ It implements the plugin interface ``rosbags.rosbag2.writer.StorageWriter`` (``a
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,14 @@ PROFILE = "ros2"
 SCHEMA_ENCODING = "ros2msg"
 #: The MCAP metadata record rosbag2 stores the bag's metadata in (rosbag2_storage_mcap).
 RECORD_NAME, RECORD_KEY = "rosbag2", "serialized_metadata"
+#: The ROS distribution the bags are for (the 'ros' extra's rclpy wheels): what rosbag2 writes as
+#: ``ros_distro``; rosbags' writer writes its own name there instead.
+ROS_DISTRO = "jazzy"
+
+
+def with_ros_distro(metadata_yaml: str) -> str:
+    """rosbags' BagMetadata YAML with ``ros_distro: rosbags`` made the real distribution's."""
+    return re.sub(r"^(\s*ros_distro:) rosbags$", rf"\1 {ROS_DISTRO}", metadata_yaml, flags=re.M)
 
 
 class McapStorage:
@@ -79,7 +88,7 @@ class McapStorage:
 
     def close(self, version: int, metadata: str) -> None:
         """Write the ``rosbag2`` record (``metadata``: the BagMetadata YAML), the summary; fsync."""
-        self._writer.add_metadata(RECORD_NAME, {RECORD_KEY: metadata})
+        self._writer.add_metadata(RECORD_NAME, {RECORD_KEY: with_ros_distro(metadata), "ros_distro": ROS_DISTRO})
         self._writer.finish()
         self._file.flush()
         os.fsync(self._file.fileno())

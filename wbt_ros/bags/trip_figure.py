@@ -1,12 +1,15 @@
 """``wbt replay BAG --plot F.png``: a trip as a figure, with the CSV of what it plots.
 
-Three panels over the bag's input messages (x = message number, 0 = the prior):
+Three panels over time (x = seconds since the bag's first input message, its log time; the
+prior is drawn just before 0):
 
 * the belief after each message: means of w (the rider's well-being), t (trust) and wO (the
   other road user's well-being), on [0, 1], each with a +-1 sd band;
 * the events: one lane per kind (contributor, the other road user's action, the rider's stated
   intention, the scooter's action, self-reports), yield as a green triangle up, unyield as a
-  red triangle down, rejected messages crossed out;
+  red triangle down, each labelled with its other road user when it names one (typed events;
+  the default one, id ``''``, is not labelled), rejected messages crossed out with the node's
+  reason beside them;
 * each recommendation the node publishes (the prior's and every ``recommendation_due`` row):
   a bar of the expected-utility gap EU(yield) - EU(unyield), green when it recommends yield.
 
@@ -30,6 +33,8 @@ from .replay import InputMessage, ReplayResult
 
 #: Most messages one figure shows (about 0.02 in per message at the figure's width).
 MAX_MESSAGES = 500
+#: Characters of a rejection reason written beside its cross (the CSV has it in full).
+SHOWN_REASON_CHARS = 48
 #: Event lanes, bottom to top.
 LANES = ("report", "scooter action", "intention", "other's action", "contributor")
 _LANE_OF = {
@@ -73,6 +78,16 @@ def event_mark(item: InputMessage) -> tuple[str, str]:
     return lane, type(event).__name__
 
 
+def event_other(item: InputMessage) -> str:
+    """The other road user a typed event names (``''``: the default one, as std_msgs inputs)."""
+    if item.relative_topic != EVENTS:
+        return ""
+    try:
+        return stamped_event_from_message(item.message.value).agent_id or ""
+    except InvalidMessage:
+        return ""
+
+
 def _lane_of_topic(topic: str) -> str:
     tail = topic.rsplit("/", 1)[-1]
     return {
@@ -90,6 +105,7 @@ def trip_rows(result: ReplayResult) -> list[dict[str, Any]]:
     rows = []
     for n, row in enumerate(result.rows):
         lane, mark = ("", "") if n == 0 else event_mark(result.inputs[n - 1])
+        other = "" if n == 0 else event_other(result.inputs[n - 1])
         shows_recommendation = n == 0 or row.recommendation_due
         rows.append(
             {
@@ -99,6 +115,8 @@ def trip_rows(result: ReplayResult) -> list[dict[str, Any]]:
                 "lane": lane,
                 "mark": mark,
                 "status": row.status,
+                "reason": row.reason,
+                "other_road_user": other,
                 **{key: getattr(row, key) for _, key, sd, _ in BELIEF_SERIES for key in (key, sd)},
                 "p_intention_yield": row.p_intention_yield,
                 "eu_unyield": row.eu_unyield,
@@ -123,15 +141,12 @@ def plot_trip(result: ReplayResult, out: str | Path, force: bool = False) -> tup
     fig, (ax_b, ax_e, ax_r) = plt.subplots(
         3, 1, figsize=(11, 8.5), sharex=True, gridspec_kw={"height_ratios": [3.0, 1.5, 1.6]}
     )
-    x = [r["index"] for r in rows]
+    x, width = time_axis(rows)
     _belief_panel(ax_b, x, rows)
-    _event_panel(ax_e, rows)
-    _recommendation_panel(ax_r, rows)
-    ax_r.set_xlabel("input message (0 = prior, before any message)")
-    ax_r.set_xlim(-0.6, max(x) + 0.6)
-    if len(x) <= 60:
-        ax_r.set_xticks(x)
-        ax_r.tick_params(axis="x", labelsize=7 if len(x) > 30 else 9)
+    _event_panel(ax_e, x, rows)
+    _recommendation_panel(ax_r, x, rows, width)
+    ax_r.set_xlabel("time since the first input message (s; the prior just before 0)")
+    ax_r.set_xlim(min(x) - width, max(x) + width)
     fig.suptitle(
         f"{Path(result.bag).name}: objective {result.objective}, C = {result.yield_cost:g}, "
         f"model {result.model_fingerprint[:12]}",
@@ -140,7 +155,16 @@ def plot_trip(result: ReplayResult, out: str | Path, force: bool = False) -> tup
     return finish_figure(fig, png, csv_path, rows)
 
 
-def _belief_panel(ax: Any, x: list[int], rows: list[dict]) -> None:
+def time_axis(rows: list[dict]) -> tuple[list[float], float]:
+    """(x of each row in seconds, a bar width): messages at their log time since the first
+    input; the prior one bar width before 0; the width 0.6 of the closest two distinct times."""
+    times = sorted({r["time_s"] for r in rows[1:]})
+    gaps = [b - a for a, b in zip(times, times[1:]) if b - a > 0]
+    width = 0.6 * min(gaps) if gaps else 0.6
+    return [-width if n == 0 else float(r["time_s"]) for n, r in enumerate(rows)], width
+
+
+def _belief_panel(ax: Any, x: list[float], rows: list[dict]) -> None:
     for name, mean_key, sd_key, colour in BELIEF_SERIES:
         mean = [r[mean_key] for r in rows]
         sd = [r[sd_key] for r in rows]
@@ -154,10 +178,10 @@ def _belief_panel(ax: Any, x: list[int], rows: list[dict]) -> None:
     ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8.5, frameon=False)
 
 
-def _event_panel(ax: Any, rows: list[dict]) -> None:
-    for r in rows[1:]:
+def _event_panel(ax: Any, xs: list[float], rows: list[dict]) -> None:
+    for x, r in zip(xs[1:], rows[1:]):
         y = LANES.index(r["lane"]) if r["lane"] in LANES else 0
-        mark, x = r["mark"], r["index"]
+        mark = r["mark"]
         rejected = r["status"] == "rejected"
         if mark in ("yield", "unyield"):
             colour = YIELD_COLOUR if mark == "yield" else UNYIELD_COLOUR
@@ -166,8 +190,16 @@ def _event_panel(ax: Any, rows: list[dict]) -> None:
             ax.plot(x, y, "o", color="0.35", ms=6, mfc="none" if rejected else "0.35")
             label = {"robot": "R", "scooter": "S"}.get(mark, mark)
             ax.annotate(label, (x, y), xytext=(0, 7), textcoords="offset points", ha="center", fontsize=7)
+        if r["other_road_user"]:
+            ax.annotate(
+                r["other_road_user"], (x, y), xytext=(0, -11), textcoords="offset points", ha="center", fontsize=6.5
+            )
         if rejected:
             ax.plot(x, y, "x", color="black", ms=11, mew=1.5)
+            reason = r["reason"]
+            if len(reason) > SHOWN_REASON_CHARS:
+                reason = reason[: SHOWN_REASON_CHARS - 3] + "..."
+            ax.annotate(reason, (x, y), xytext=(6, -3), textcoords="offset points", fontsize=6, rotation=-20)
     ax.set_yticks(range(len(LANES)), LANES, fontsize=8.5)
     ax.set_ylim(-0.7, len(LANES) - 0.3)
     ax.grid(axis="x", alpha=0.3)
@@ -181,10 +213,10 @@ def _event_panel(ax: Any, rows: list[dict]) -> None:
     ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
 
 
-def _recommendation_panel(ax: Any, rows: list[dict]) -> None:
-    shown = [r for r in rows if r["recommendation"]]
-    colours = [YIELD_COLOUR if r["recommendation"] == "yield" else UNYIELD_COLOUR for r in shown]
-    ax.bar([r["index"] for r in shown], [r["eu_gap"] for r in shown], width=0.6, color=colours)
+def _recommendation_panel(ax: Any, xs: list[float], rows: list[dict], width: float) -> None:
+    shown = [(x, r) for x, r in zip(xs, rows) if r["recommendation"]]
+    colours = [YIELD_COLOUR if r["recommendation"] == "yield" else UNYIELD_COLOUR for _, r in shown]
+    ax.bar([x for x, _ in shown], [r["eu_gap"] for _, r in shown], width=width, color=colours)
     ax.axhline(0.0, color="black", lw=0.8)
     ax.set_ylabel("recommendation:\nEU(yield) - EU(unyield)")
     ax.grid(axis="y", alpha=0.3)

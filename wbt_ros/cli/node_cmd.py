@@ -24,8 +24,9 @@ The node is /NAMESPACE/NAME (--namespace, --name wbt_decision_support) or --node
   wbt node lifecycle configure --namespace scooter1    # ... activate, deactivate, cleanup, shutdown
 
 Exit status: 0 done (status: level OK); 1 the node or service did not answer within
---timeout; 2 usage error; 3 the node answered no (value refused, transition failed, reset
-refused) or its status is WARN/ERROR.
+--timeout; 2 usage error (also a value that cannot be the parameter's type, e.g.
+`param set reorder_window_s abc`); 3 the node answered no (value refused, transition failed,
+reset refused, reset of a managed node not configured) or its status is WARN/ERROR.
 """
 )
 
@@ -71,7 +72,7 @@ def run(args) -> int:
     import json
 
     from ..contract import NODE_NAME
-    from ..node.remote import Refused, RemoteNode, Unreachable, node_name
+    from ..node.remote import BadValue, Refused, RemoteNode, Unreachable, node_name
     from ..ros_session import RosSessionError, ros_session
 
     if not args.timeout > 0:
@@ -88,6 +89,8 @@ def run(args) -> int:
     except Refused as exc:
         print(f"{prog}: refused: {exc}", file=sys.stderr)
         return EXIT_REFUSED
+    except BadValue as exc:  # the value cannot be the parameter's type: a usage error
+        raise CLIError(f"{args.param_name}: {exc}") from None
     except RosSessionError as exc:
         raise CLIError(str(exc)) from None
 

@@ -9,6 +9,8 @@ from pathlib import Path
 from . import CLIError
 from .common import add_decision_arguments, add_model_argument
 
+#: ``wbt replay --live``: the node rejected at least one replayed message (2 is a usage error)
+EXIT_REJECTED = 1
 #: ``ros2 bag play --clock`` without a value: 40 Hz (wbt_ros.bags.playback_clock, kept light here)
 DEFAULT_CLOCK_HZ = 40.0
 
@@ -81,7 +83,8 @@ def _add_live_arguments(p: argparse.ArgumentParser) -> None:
         type=float,
         default=1.0,
         metavar="R",
-        help="--live: speed factor on the recorded timing (default 1; 2 = twice as fast)",
+        help="--live: speed factor on the recorded timing (default 1; 2 = twice as fast; without --clock "
+        "typed stamps are re-stamped onto the replay's clock, so they stay as fresh as recorded)",
     )
     p.add_argument(
         "--wait",
@@ -192,13 +195,14 @@ def _run_live(args, bag) -> int:
     # imported on use: keeps numpy, rclpy ('ros' extra), mcap ('bags' extra) out of `wbt --help`
     from ..bags.live import LiveReplayError, publish_bag
     from ..bags.mcap_io import BagError
+    from ..bags.rejection_watch import summary_lines
 
     if not args.rate > 0:
         raise CLIError(f"--rate must be > 0, got {args.rate}")
     if args.min_subscribers < 1:
         raise CLIError(f"--min-subscribers must be >= 1, got {args.min_subscribers}")
     try:
-        sent = publish_bag(
+        result = publish_bag(
             bag,
             rate=args.rate,
             namespace=args.namespace,
@@ -209,5 +213,7 @@ def _run_live(args, bag) -> int:
         )
     except (BagError, LiveReplayError) as exc:
         raise CLIError(str(exc)) from None
-    print(f"published {sent} message(s) from {args.bag}", file=sys.stderr)
-    return 0
+    print(f"published {result.sent} message(s) from {args.bag}", file=sys.stderr)
+    for line in summary_lines(result.rejections, result.sent):
+        print(line, file=sys.stderr)
+    return EXIT_REJECTED if result.rejections.count else 0

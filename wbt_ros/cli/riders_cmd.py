@@ -33,7 +33,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     forget = sub.add_parser("forget", help="delete every row of a rider (all models)")
     forget.add_argument("rider", metavar="RIDER", help="rider id")
     export = sub.add_parser("export", help="write riders and their expected counts as JSON")
-    export.add_argument("--out", required=True, metavar="FILE", help="JSON file to write")
+    export.add_argument(
+        "--out", required=True, metavar="F.json", help="JSON file to write (.json: counts are nested tensors, no CSV)"
+    )
     export.add_argument("--rider", metavar="RIDER", help="only this rider (default: every rider)")
     export.add_argument("--force", action="store_true", help="replace an existing output file")
 
@@ -42,6 +44,11 @@ def run(args) -> int:
     # imported on use: keeps numpy out of `wbt --help`
     from ..riders.store import SCHEMA_VERSION, RiderStore, RiderStoreError
 
+    if args.riders_action == "export" and not args.out.lower().endswith(".json"):
+        raise CLIError(
+            f"--out {args.out}: must end in .json (the export is JSON: each rider's expected counts are "
+            "nested per-CPD tensors, which a CSV cannot hold)"
+        )
     try:
         with RiderStore(args.store, readonly=args.riders_action != "forget", create=False) as store:
             if args.riders_action == "list":

@@ -18,11 +18,12 @@ the journal's calls again in order: the same state as the uninterrupted run, bit
 (tested with kill -9 at random points of a reordered stream, ``tests/test_durable_timeline.py``).
 
 **A batch in records.**  One wake-up's batch (at most ``MAX_BATCH_INPUTS`` = 512 inputs) does
-not always fit one record (``records.MAX_RECORD_BYTES`` = 64 KiB): an input as the node
-journals it, with 64-character trip, other and producer ids and the source the node writes
-(``interaction/events``, a NUL, ``typed.describe`` of the message: 275 characters), is 657
-bytes of compact JSON (a RiderReport with both scores), so 512 of them are about 336 KB and at
-most 99 fit a record; with ids of about 10 characters about 200 do.  The node therefore journals
+not always fit one record (``records.MAX_RECORD_BYTES`` = 64 KiB): a typed RiderReport with
+both scores and 64-character trip, rider, other and producer ids, as the node journals it
+(source ``interaction/events``), is 473 bytes of compact JSON, so 512 of them are about 242 kB in
+4 records, 138 in the first; with 10-character ids 257 bytes, 253 a record
+(``benchmarks/journal_record_size.py`` prints these; a std_msgs input's source also carries its
+value after a NUL).  The node therefore journals
 a batch with :func:`insert_batch_records`, which cuts it into consecutive records that each fit
 (an input alone always fits: with its ``source`` at the bound ``StampedEvent.from_dict`` reads
 back, 1,000 characters each escaped as a surrogate pair, it is 12,377 bytes).  Replaying the

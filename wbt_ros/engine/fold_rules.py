@@ -65,13 +65,20 @@ def apply_event(
     return fold, Outcome(True, True) if changed_trip else outcome
 
 
+def road_user_label(agent_id: str | None) -> str:
+    """An other road user as a person reads it: its id quoted; the default one (id ``''``, as
+    the Recommendation and BeliefState messages carry it) as ``'' (the default)``, the way
+    ``/diagnostics`` and ``wbt node status`` show it too."""
+    return repr(agent_id) if agent_id else "'' (the default)"
+
+
 def _apply_timeout(tr: BeliefTracker, fold: FoldState, se: StampedEvent, e: DecisionTimeout) -> Outcome:
     if not tr.decision_open or fold.open_ns != e.opened_ns:
         raise EventRejected("void: the decision was closed in time")
     outcome = tr.close_unknown()
     fold.timeouts += 1
     fold.last_timeout = (
-        f"decision {fold.decisions} (other road user {tr.agent or 'default'!r}, opened at "
+        f"decision {fold.decisions} (other road user {road_user_label(tr.agent)}, opened at "
         f"{e.opened_ns / 1e9:.3f} s) closed after {(se.stamp_ns - e.opened_ns) / 1e9:g} s "
         "without a scooter_action: action marginalised"
     )
@@ -85,8 +92,8 @@ def _apply_named(tr: BeliefTracker, fold: FoldState, se: StampedEvent, max_agent
     assert isinstance(e, (Contributor, RobotAction, ScooterAction))
     if tr.decision_open and tr.agent is not None and se.agent_id != tr.agent:
         raise EventRejected(
-            f"names other road user {se.agent_id or 'default'!r} while the open decision "
-            f"concerns {tr.agent or 'default'!r}"
+            f"names other road user {road_user_label(se.agent_id)} while the open decision "
+            f"concerns {road_user_label(tr.agent)}"
         )
     refocused = tr.agent is not None and tr.agent != se.agent_id
     tr.focus(se.agent_id)  # in place (journaled): a rejection is undone by the caller's restore

@@ -12,6 +12,7 @@ failed run changes nothing in ``OUT`` (:func:`filter_fleet`).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import functools
 import io
 import os
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..files import atomic_path, write_atomic
-from .partitions import BAG_KIND, Partition, read_partition
+from .partitions import BAG_KIND, Partition, absolute, read_partition
 
 FORMATS = ("parquet", "csv")
 
@@ -101,7 +102,9 @@ def filter_fleet(
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     try:
-        jobs = [FilterJob(i, p, str(staging), settings) for i, p in enumerate(partitions)]
+        # absolute paths: a worker's working directory is not ours (a remote cluster's is its own)
+        settings = dataclasses.replace(settings, model=os.path.abspath(settings.model))
+        jobs = [FilterJob(i, absolute(p), str(staging.resolve()), settings) for i, p in enumerate(partitions)]
         results = map_partitions(filter_partition, jobs, client, progress, "wbt filter")
         out.mkdir(exist_ok=True)
         for _, name in results:
@@ -109,8 +112,8 @@ def filter_fleet(
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     manifest = [
-        {"partition": job.index, "source": job.partition.path, "kind": job.partition.kind, "rows": rows, "file": name}
-        for job, (rows, name) in zip(jobs, results)
+        {"partition": i, "source": p.path, "kind": p.kind, "rows": rows, "file": name}
+        for i, (p, (rows, name)) in enumerate(zip(partitions, results))
     ]
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(manifest[0]), lineterminator="\n")

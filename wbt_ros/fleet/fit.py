@@ -18,7 +18,7 @@ from ..fitting.estimators import transitions as tr
 from ..fitting.estimators.fit import prior_description, pseudo_count
 from ..model.definition import SECTIONS
 from ..model.model_file import WBTModel
-from .partitions import Partition, PartitionError, read_partition
+from .partitions import Partition, PartitionError, absolute, read_partition
 
 
 @dataclass
@@ -139,7 +139,9 @@ def fit_fleet(
     tables = [p for p in partitions if p.kind != "bag"]
     if len(tables) != len(partitions):
         raise PartitionError("wbt fit reads tidy event logs (Parquet/CSV); a bag holds no measured answers")
-    parts = map_partitions(partition_counts, tables, client, progress, "wbt fit")
+    parts = map_partitions(partition_counts, [absolute(p) for p in tables], client, progress, "wbt fit")
+    for part, table in zip(parts, tables):  # the listing (and its sha256) names the paths as given
+        part.files = [(digest, table.path) for digest, _ in part.files]
     total = sum_counts(parts, [p.path for p in tables])
     return model_from_counts(total.counts, prior, alpha, ess), total
 

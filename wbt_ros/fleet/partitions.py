@@ -62,6 +62,12 @@ def _walk(root: Path) -> Iterator[Path]:
             yield base / name
 
 
+def absolute(partition: Partition) -> Partition:
+    """``partition`` with an absolute path: what is sent to a Dask worker, whose working
+    directory is not the client's (a relative ``--data`` read there: "cannot read Parquet")."""
+    return Partition(os.path.abspath(partition.path), partition.kind)
+
+
 def find_partitions(spec: str | os.PathLike, kinds=TABLE_KINDS + (BAG_KIND,)) -> list[Partition]:
     """The partitions named by ``spec``: a file, a directory (searched recursively) or a glob
     (``**`` allowed), sorted by path; only ``kinds`` are kept (others are ignored)."""

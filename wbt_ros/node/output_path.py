@@ -16,6 +16,7 @@ from msg_adapters import typed
 from msg_adapters.diagnostics import diagnostic_array_msg
 
 from ..durable.timeline_log import advance_record
+from ..engine.fold_rules import road_user_label
 from . import rider_path
 from .diagnostics import health
 from .input_path import clock_problem
@@ -120,7 +121,7 @@ class OutputPath:
     def status_values(self) -> dict[str, Any]:
         c, tr, tl = self.counters, self.tracker, self.timeline
         ids = tr.agent_ids
-        shown_ids = ",".join(repr(a) for a in ids[:SHOWN_OTHER_ROAD_USERS])
+        shown_ids = ",".join(road_user_label(a) for a in ids[:SHOWN_OTHER_ROAD_USERS])
         if len(ids) > SHOWN_OTHER_ROAD_USERS:
             shown_ids += f",... ({len(ids)} in all)"
         return {

@@ -45,6 +45,11 @@ class Refused(RemoteError):
     """The node answered, and said no."""
 
 
+class BadValue(RemoteError):
+    """The value given on the command line cannot be the parameter's type (a usage error: the
+    client refuses it before asking the node)."""
+
+
 def node_name(namespace: str | None = None, name: str = NODE_NAME, node: str | None = None) -> str:
     """Fully qualified node name from ``--node /ns/name`` or ``--namespace`` + ``--name``."""
     if node:
@@ -57,18 +62,18 @@ def parse_value(text: str, current: Any) -> Any:
     if isinstance(current, bool):
         lowered = text.strip().lower()
         if lowered not in ("true", "false"):
-            raise Refused(f"value {text!r}: expected true or false")
+            raise BadValue(f"value {text!r}: expected true or false")
         return lowered == "true"
     if isinstance(current, int):
         try:
             return int(text)
         except ValueError:
-            raise Refused(f"value {text!r}: expected an integer") from None
+            raise BadValue(f"value {text!r}: expected an integer") from None
     if isinstance(current, float):
         try:
             return float(text)
         except ValueError:
-            raise Refused(f"value {text!r}: expected a number (double)") from None
+            raise BadValue(f"value {text!r}: expected a number (double)") from None
     return text
 
 
@@ -120,10 +125,32 @@ class RemoteNode:
 
     # -- ~/reset ----------------------------------------------------------------------------------
     def reset(self) -> str:
-        response = self._call(Trigger, RESET_SERVICE_NAME, Trigger.Request())
+        try:
+            response = self._call(Trigger, RESET_SERVICE_NAME, Trigger.Request())
+        except Unreachable as exc:
+            state = self._unconfigured_state() if "no such service" in str(exc) else None
+            if state is None:
+                raise
+            raise Refused(
+                f"{self.fqn} is {state}: a managed node has ~/reset once configured "
+                "(wbt node lifecycle configure, then activate)"
+            ) from None
         if not response.success:
             raise Refused(f"{self.fqn}/reset: {response.message}")
         return response.message
+
+    def _unconfigured_state(self) -> str | None:
+        """The lifecycle state of a managed node that has no ``~/reset`` yet, else None."""
+        client = self.session.node.create_client(GetState, f"{self.fqn}/get_state")
+        try:
+            if not self.session.spin_until(client.service_is_ready, 1.0):
+                return None
+        finally:
+            self.session.node.destroy_client(client)
+        try:
+            return self.lifecycle_state()
+        except RemoteError:
+            return None
 
     # -- parameters ---------------------------------------------------------------------------------
     def list_parameters(self) -> list[str]:
