@@ -46,7 +46,8 @@ def _keys(node, prefix=""):
 
 def test_our_mcap_storage_gives_the_metadata_rosbags_own_mcap_plugin_gives(tmp_path):
     """The same bag through rosbags' writer with its own MCAP plugin and with ours: the same
-    metadata.yaml but for the storage file's name (rosbag2's ``NAME_0.mcap``)."""
+    metadata.yaml but for the storage file's name (rosbag2's ``NAME_0.mcap``) and the ROS
+    distribution (rosbags writes its own name, ``rosbags``; we write ``jazzy`` as rosbag2 does)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -65,8 +66,10 @@ def test_our_mcap_storage_gives_the_metadata_rosbags_own_mcap_plugin_gives(tmp_p
     ours_meta = yaml.safe_load((tmp_path / "ours" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert _keys(theirs_meta) == _keys(ours_meta) and ours_meta["version"] == 9
     assert ours_meta["relative_file_paths"] == ["ours_0.mcap"] and theirs_meta["relative_file_paths"] == ["theirs.mcap"]
+    assert (theirs_meta["ros_distro"], ours_meta["ros_distro"]) == ("rosbags", "jazzy")
     for meta in (theirs_meta, ours_meta):
         meta.pop("relative_file_paths")
+        meta.pop("ros_distro")
         meta["files"][0].pop("path")
     assert ours_meta == theirs_meta
     topic = ours_meta["topics_with_message_count"][0]["topic_metadata"]

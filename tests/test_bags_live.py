@@ -222,6 +222,13 @@ def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path)
     bag = read_bag(out)  # complete and indexed, even with nothing recorded
     assert len(bag.topics) == len(recorded_topics(True)) and "/diagnostics" in bag.topics
     assert_rosbags_reads_like_us(out)
+    # the real distribution, as rosbag2 writes it (rosbags' writer said `rosbags`; issue 31)
+    assert "\n  ros_distro: jazzy\n" in (out / "metadata.yaml").read_text()
+    from mcap.reader import make_reader
+
+    with open(next(out.glob("*.mcap")), "rb") as fh:
+        (record,) = [m for m in make_reader(fh).iter_metadata() if m.name == "rosbag2"]
+    assert "ros_distro: jazzy\n" in record.metadata["serialized_metadata"] + "\n"
     timed = subprocess.run(
         [*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
         capture_output=True,

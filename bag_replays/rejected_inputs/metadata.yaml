@@ -20,7 +20,7 @@ rosbag2_bagfile_information:
   message_count: 15
   relative_file_paths:
   - rejected_inputs_0.mcap
-  ros_distro: rosbags
+  ros_distro: jazzy
   starting_time:
     nanoseconds_since_epoch: 1735689600000000000
   storage_identifier: mcap

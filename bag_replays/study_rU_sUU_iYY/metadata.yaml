@@ -19,7 +19,7 @@ rosbag2_bagfile_information:
   message_count: 10
   relative_file_paths:
   - study_rU_sUU_iYY_0.mcap
-  ros_distro: rosbags
+  ros_distro: jazzy
   starting_time:
     nanoseconds_since_epoch: 1735689600000000000
   storage_identifier: mcap

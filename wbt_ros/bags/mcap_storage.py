@@ -88,7 +88,7 @@ class McapStorage:
 
     def close(self, version: int, metadata: str) -> None:
         """Write the ``rosbag2`` record (``metadata``: the BagMetadata YAML), the summary; fsync."""
-        self._writer.add_metadata(RECORD_NAME, {RECORD_KEY: with_ros_distro(metadata), "ros_distro": ROS_DISTRO})
+        self._writer.add_metadata(RECORD_NAME, {RECORD_KEY: with_ros_distro(metadata)})
         self._writer.finish()
         self._file.flush()
         os.fsync(self._file.fileno())
