@@ -164,3 +164,21 @@ def test_lifecycle_transitions_of_the_managed_node(ros, model_files, tmp_path):
         if proc.poll() is None:
             proc.send_signal(signal.SIGKILL)
             proc.wait()
+
+
+def test_the_default_other_road_user_reads_the_same_in_the_timeout_warn_and_the_status(
+    model_files, process_factory, probe_factory
+):
+    """Issue 31: the WARN said 'default', `wbt node status` and the Recommendation ''."""
+    import json
+
+    ns = unique_namespace("clid")
+    probe = probe_factory(ns)
+    process_factory(ns, model_file=model_files[0][0], diagnostics_period_s=0.2, decision_timeout_s=0.5)
+    assert probe.connected(timeout=30)
+    probe.send("interaction/contributor", "scooter")  # std_msgs: the default other road user
+    assert probe.wait_diagnostics(lambda d: d["values"]["decision_timeouts"] == "1")
+    status = wbt_node("status", "--namespace", ns, "--json", timeout_s=30)
+    values = json.loads(status.stdout)["values"]
+    assert values["other_road_users"] == "'' (the default)"
+    assert "(other road user '' (the default), opened at" in values["last_decision_timeout"]
