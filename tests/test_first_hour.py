@@ -25,7 +25,9 @@ def test_patch_cmake_only_runs_from_the_file_where_wbt_ros_cannot_be_imported(tm
     cmake.write_text("".join(f"set(X {old})\n" for old, _ in WHEEL_BUILD_INCLUDES))
     block = tmp_path / "block"
     block.mkdir()
-    (block / "sitecustomize.py").write_text("import sys\nsys.modules['wbt_ros'] = None\nsys.modules['msg_adapters'] = None\n")
+    (block / "sitecustomize.py").write_text(
+        "import sys\nsys.modules['wbt_ros'] = None\nsys.modules['msg_adapters'] = None\n"
+    )
     script = tmp_path / "src" / "wbt_ros" / "wbt_ros" / "interface_build.py"  # as in a colcon workspace
     script.parent.mkdir(parents=True)
     script.write_text((REPO_ROOT / "wbt_ros" / "interface_build.py").read_text())

@@ -112,3 +112,18 @@ def test_missing_module_line_maps_submodules_and_leaves_unknown_modules_alone():
 def test_every_extra_named_exists_in_setup_py():
     text = (REPO_ROOT / "ros" / "wbt_ros" / "setup.py").read_text()
     assert all(f'"{extra}":' in text for extra in set(MODULE_EXTRA.values()))
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["evaluate", "--data", "no_data", "--folds", "2", "--repeats", "1"],
+        ["simulate", "--trips", "20", "--events", "4", "--dask", "serial", "--quiet"],
+    ],
+    ids=["evaluate", "simulate --dask serial"],
+)
+def test_a_missing_threadpoolctl_names_an_extra_in_one_line(args, tmp_path):
+    """Issue 31: both ended in a traceback with [fleet,bags] (threadpoolctl came only with 'fit';
+    'fleet' brings it now, and without it the line names the extra)."""
+    proc = run_without(("threadpoolctl",), WBT + args, tmp_path)
+    assert_one_line_naming(proc, f"wbt {args[0]}", "fit")
