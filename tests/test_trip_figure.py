@@ -121,6 +121,8 @@ def test_the_figure_is_over_time_names_each_events_other_road_user_and_each_reje
     assert xs[1:] == [row.time_s for row in result.rows[1:]] and xs[0] < 0 < width
     rejected = [r for r in read_csv_of(BAG_DIR / "rejected_inputs", model, tmp_path) if r["status"] == "rejected"]
     assert rejected and all(r["reason"] and r["reason"] != "invalid" for r in rejected)
+    lines = trip_figure.rejection_lines(trip_rows(replay_offline(BAG_DIR / "rejected_inputs", model)))
+    assert len(lines) == len(rejected) == 8 and lines[0].startswith("#1 at 1 s, interaction/scooter_action: rejected, ")
 
 
 def read_csv_of(bag, model, tmp_path):

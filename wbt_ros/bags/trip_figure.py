@@ -33,8 +33,8 @@ from .replay import InputMessage, ReplayResult
 
 #: Most messages one figure shows (about 0.02 in per message at the figure's width).
 MAX_MESSAGES = 500
-#: Characters of a rejection reason written beside its cross (the CSV has it in full).
-SHOWN_REASON_CHARS = 48
+#: Characters of a rejection reason in the figure's list (the CSV has it in full); reasons listed.
+SHOWN_REASON_CHARS, SHOWN_REASONS = 110, 12
 #: Event lanes, bottom to top.
 LANES = ("report", "scooter action", "intention", "other's action", "contributor")
 _LANE_OF = {
@@ -138,13 +138,20 @@ def plot_trip(result: ReplayResult, out: str | Path, force: bool = False) -> tup
     png, csv_path = check_outputs(out, force)
     rows = trip_rows(result)
     plt = pyplot()
-    fig, (ax_b, ax_e, ax_r) = plt.subplots(
-        3, 1, figsize=(11, 8.5), sharex=True, gridspec_kw={"height_ratios": [3.0, 1.5, 1.6]}
+    reasons = rejection_lines(rows)
+    ratios = [3.0, 1.5, 1.6] + ([0.16 * len(reasons) + 0.1] if reasons else [])
+    fig, axes = plt.subplots(
+        len(ratios), 1, figsize=(11, 8.5 + 0.16 * len(reasons)), sharex=True, gridspec_kw={"height_ratios": ratios}
     )
+    ax_b, ax_e, ax_r = axes[:3]
     x, width = time_axis(rows)
     _belief_panel(ax_b, x, rows)
     _event_panel(ax_e, x, rows)
     _recommendation_panel(ax_r, x, rows, width)
+    if reasons:
+        ax_r.tick_params(labelbottom=True)  # the shared x axis's labels, above the list
+        axes[3].axis("off")
+        axes[3].text(0.0, 1.0, "\n".join(reasons), transform=axes[3].transAxes, va="top", fontsize=7.5)
     ax_r.set_xlabel("time since the first input message (s; the prior just before 0)")
     ax_r.set_xlim(min(x) - width, max(x) + width)
     fig.suptitle(
@@ -155,12 +162,28 @@ def plot_trip(result: ReplayResult, out: str | Path, force: bool = False) -> tup
     return finish_figure(fig, png, csv_path, rows)
 
 
+def rejection_lines(rows: list[dict]) -> list[str]:
+    """``#n at T s: reason`` for each rejected message (as numbered beside its cross), bounded."""
+    rejected = [r for r in rows[1:] if r["status"] == "rejected"]
+    lines = []
+    for n, r in enumerate(rejected[:SHOWN_REASONS], 1):
+        reason = (
+            r["reason"] if len(r["reason"]) <= SHOWN_REASON_CHARS else r["reason"][: SHOWN_REASON_CHARS - 3] + "..."
+        )
+        lines.append(f"#{n} at {r['time_s']:g} s, {r['topic']}: rejected, {reason}")
+    if len(rejected) > SHOWN_REASONS:
+        lines.append(f"... and {len(rejected) - SHOWN_REASONS} more rejected (every reason is in the CSV)")
+    return lines
+
+
 def time_axis(rows: list[dict]) -> tuple[list[float], float]:
     """(x of each row in seconds, a bar width): messages at their log time since the first
-    input; the prior one bar width before 0; the width 0.6 of the closest two distinct times."""
+    input; the prior one bar width before 0; the width 0.6 of the closest two distinct times, at
+    least 0.8 % of the trip's span."""
     times = sorted({r["time_s"] for r in rows[1:]})
     gaps = [b - a for a, b in zip(times, times[1:]) if b - a > 0]
-    width = 0.6 * min(gaps) if gaps else 0.6
+    span = times[-1] - times[0] if times else 0.0
+    width = max(0.6 * min(gaps), 0.008 * span) if gaps else 0.6  # visible even for events 1 ms apart
     return [-width if n == 0 else float(r["time_s"]) for n, r in enumerate(rows)], width
 
 
@@ -196,10 +219,8 @@ def _event_panel(ax: Any, xs: list[float], rows: list[dict]) -> None:
             )
         if rejected:
             ax.plot(x, y, "x", color="black", ms=11, mew=1.5)
-            reason = r["reason"]
-            if len(reason) > SHOWN_REASON_CHARS:
-                reason = reason[: SHOWN_REASON_CHARS - 3] + "..."
-            ax.annotate(reason, (x, y), xytext=(6, -3), textcoords="offset points", fontsize=6, rotation=-20)
+            number = sum(1 for q in rows[1 : r["index"] + 1] if q["status"] == "rejected")
+            ax.annotate(f"#{number}", (x, y), xytext=(7, -9), textcoords="offset points", fontsize=7, weight="bold")
     ax.set_yticks(range(len(LANES)), LANES, fontsize=8.5)
     ax.set_ylim(-0.7, len(LANES) - 0.3)
     ax.grid(axis="x", alpha=0.3)
