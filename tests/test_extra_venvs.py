@@ -101,7 +101,9 @@ def _venv(checkout: Path, extra: str) -> Path:
     env_dir = checkout.parent / f"venv-{extra}"
     venv.EnvBuilder(with_pip=True).create(env_dir)
     py = env_dir / "bin" / "python"
-    _ok([py, "-m", "pip", "install", "--disable-pip-version-check", "-q", f"{checkout}[{extra}]"], checkout.parent)
+    # --no-compile: no .pyc written for the dependencies (less CPU; they compile on first import)
+    pip = [py, "-m", "pip", "install", "--disable-pip-version-check", "-q", "--no-compile"]
+    _ok([*pip, f"{checkout}[{extra}]"], checkout.parent)
     return env_dir / "bin"
 
 
