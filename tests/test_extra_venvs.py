@@ -10,7 +10,7 @@ pip, nothing else installed), then the commands that extra promises, as a user t
 
 Minutes (three venvs, pip installs from the cache): gated like tests/test_installed_wheel.py,
 runs when CI=true (``.ci/run``) or WBT_WHEEL_TEST=1, else skipped with that reason.
-Measured cost: see docs/contributing.md ("Tests, lint and CI").
+Measured cost: 7 min 13 s at load ~18 on 2 cores (docs/contributing.md, "Tests, lint and CI").
 """
 
 from __future__ import annotations
