@@ -10,7 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from wbt_ros.engine.fold_rules import road_user_label
+from wbt_ros.timeline import road_user_label
 from wbt_ros.interface_build import WHEEL_BUILD_INCLUDES
 from wbt_ros.paths import REPO_ROOT
 

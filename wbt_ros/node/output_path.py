@@ -16,7 +16,7 @@ from msg_adapters import typed
 from msg_adapters.diagnostics import diagnostic_array_msg
 
 from ..durable.timeline_log import advance_record
-from ..engine.fold_rules import road_user_label
+from ..timeline import road_user_label
 from . import rider_path
 from .diagnostics import health
 from .input_path import clock_problem

@@ -7,7 +7,7 @@ use is listed in ``__all__`` (docs/contributing.md's layout table).
 """
 
 from .checkpoint_document import check_restored, validate_checkpoint
-from .fold_rules import TripModels
+from .fold_rules import TripModels, road_user_label
 from .fold_state import ENDED_TRIPS_KEPT, MAX_TRACKED_AGENTS, RECENT_EVICTIONS_KEPT, FoldState
 from .records import (
     MAX_BATCH_INPUTS,
@@ -47,5 +47,6 @@ __all__ = [
     "Timeline",
     "TripModels",
     "check_restored",
+    "road_user_label",
     "validate_checkpoint",
 ]
