@@ -54,9 +54,9 @@ def measure(n: int, repeats: int) -> dict[str, Any]:
     from wbt_ros.durable.timeline_log import insert_batch_records
     from wbt_ros.engine import BeliefTracker, Contributor, RiderIntention, RobotAction
     from wbt_ros.engine.events import RiderReport
-    from wbt_ros.timeline import StampedEvent
     from wbt_ros.model import load_model
     from wbt_ros.paths import DEFAULT_MODEL
+    from wbt_ros.timeline import StampedEvent
 
     out: dict[str, Any] = {"checkout": str(Path(wbt_ros.__file__).resolve().parents[1])}
     t0 = 1_800_000_000_000_000_000

@@ -22,8 +22,8 @@ from wbt_ros.contract import EVENTS
 from wbt_ros.durable.records import MAX_RECORD_BYTES
 from wbt_ros.durable.timeline_log import insert_batch_records
 from wbt_ros.engine import RiderReport
-from wbt_ros.timeline import MAX_BATCH_INPUTS, StampedEvent
 from wbt_ros.engine.text_bounds import MAX_ID_CHARS
+from wbt_ros.timeline import MAX_BATCH_INPUTS, StampedEvent
 
 NOW_NS = 1_767_225_600_123_456_789  # 2026-01-01, a receive time with every digit
 

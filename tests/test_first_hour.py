@@ -10,9 +10,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from wbt_ros.timeline import road_user_label
 from wbt_ros.interface_build import WHEEL_BUILD_INCLUDES
 from wbt_ros.paths import REPO_ROOT
+from wbt_ros.timeline import road_user_label
 
 
 def test_patch_cmake_only_runs_from_the_file_where_wbt_ros_cannot_be_imported(tmp_path):
