@@ -42,6 +42,7 @@ MODULE_MARKERS = {
     "test_synthetic": ("fit",),
     "test_batch_log": ("fit",),
     "test_off_policy": ("fit",),
+    "test_nested_parallel": ("fit",),
     "test_node_planning": ("ros",),
 }
 

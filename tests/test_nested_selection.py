@@ -100,7 +100,7 @@ def test_claims_are_paired_differences_with_rider_intervals(run):
         a, b = res["models"][name][target], res["models"][base][target]
         assert c["difference"] == pytest.approx(a["log_loss"] - b["log_loss"], abs=1e-12)
         assert c["ci_low"] <= c["difference"] <= c["ci_high"]
-        assert c["beats_baseline"] == (c["difference"] < 0)
+        assert c["beats_baseline"] == (c["ci_high"] < 0) and c["verdict"] == NS.claim_verdict(c)
     json.dumps(res)
     assert any("nested selection" in line for line in NS.summary_lines(res))
 
@@ -164,7 +164,7 @@ def test_the_report_leads_section_7_with_the_nested_rows_and_says_what_is_missed
     for c in res["claims"]:
         if c["model"] == "selected (nested)":
             assert f"{c['difference']:+.4f}" in text
-            assert (f"{c['target']} ({c['difference']:+.4f}" in text) == (not c["beats_baseline"])
+            assert f"{c['target']} {NS.claim_verdict(c)} ({c['difference']:+.4f}" in text
     assert nested_lines(None, "figures") == []
 
 
@@ -175,7 +175,10 @@ def test_a_rerun_with_the_same_seeds_gives_the_same_json_except_its_timing(log, 
     again = NS.nested_selection(log, CFG, SEL.choices_from_model(load_model(SELECTED_MODEL)), few_candidates)
     assert SEL.select is real
 
+    from wbt_ros.fitting.report.reproduction import VOLATILE_META
+
     def stable(doc):
-        return json.dumps({**doc, "meta": {k: v for k, v in doc["meta"].items() if not k.startswith("seconds")}})
+        meta = {k: v for k, v in doc["meta"].items() if k not in VOLATILE_META and not k.startswith("seconds")}
+        return json.dumps({**doc, "meta": meta})
 
     assert stable(again) == stable(res)

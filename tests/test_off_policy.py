@@ -240,3 +240,21 @@ def test_trip_end_model_of_an_ip_model_rolls_the_intention_forward_with_its_cont
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
         checked += 1
     assert checked > 5
+
+
+def test_the_held_out_folds_refit_the_chosen_models_families():
+    """`wbt off-policy --model params/selected_model.yaml` scores the held-out rows with that model's
+    families refitted on the training riders, not with a count fit."""
+    from wbt_ros.fitting.data.synthetic import sample_event_log
+    from wbt_ros.fitting.off_policy.estimates import _fold_fitter
+    from wbt_ros.paths import SELECTED_MODEL
+
+    log = sample_event_log(load_model(DEFAULT_MODEL), 30, np.random.default_rng(0))
+    selected = load_model(SELECTED_MODEL)
+    fitted = _fold_fitter(selected, OPEConfig())(log)
+    assert {k: v["family"] for k, v in fitted.families.items()} == {
+        k: v["family"] for k, v in selected.families.items()
+    }
+    assert not _fold_fitter(load_model(DEFAULT_MODEL), OPEConfig())(log).families
+    res = evaluate_policies(log, selected, OPEConfig(bootstrap=20, folds=2), policies=["cim-wellbeing", "study-random"])
+    assert res["meta"]["fold_models"] == "the shipped model's families, refitted"

@@ -42,7 +42,7 @@ def test_riders_of_two_kinds_are_predicted_better_once_personalised_on_every_mea
     summary = summarise(per_rider_scores(_two_kinds(40, 0), folds=2, inner_folds=2, seed=0), bootstrap=200)
     diff = summary["difference_vs_population"]["personalised_measured"]
     assert diff["w"]["log_loss"]["ci_high"] < 0 and diff["t"]["log_loss"]["mean"] < 0
-    assert all(s is not None for s in summary["strengths"]["measured"])  # a finite strength chosen
+    assert all(s is not None for s in summary["strengths"]["personalised_measured"])  # a finite strength chosen
     for model in summary["metrics"].values():
         for target in model.values():
             for metric in target.values():
@@ -58,11 +58,11 @@ def test_strengths_come_from_the_grid_and_every_rider_is_scored():
         for values in scores.values():
             assert values.shape == (30, 2) and np.all(np.isfinite(values))
     # where the population strength (inf) was chosen the personalised scores are the population's
-    for setting, chosen in per_rider["strengths"].items():
-        if all(math.isinf(s) for s in chosen):
+    for name, chosen in per_rider["strengths"].items():
+        if all(math.isinf(s) for s in chosen) and name != "personalised_measured_start":
             for target in ("w", "t", "i"):
                 np.testing.assert_array_equal(
-                    per_rider["scores"][f"personalised_{setting}"][target], per_rider["scores"]["population"][target]
+                    per_rider["scores"][name][target], per_rider["scores"]["population"][target]
                 )
 
 
@@ -70,3 +70,35 @@ def test_a_log_not_shaped_like_the_study_is_refused_naming_the_rider():
     df = sample_event_log(load_model(DEFAULT_MODEL), 4, np.random.default_rng(2), sequence=("robot", "scooter"))
     with pytest.raises(ValueError, match="rider s00000"):
         per_rider_scores(df, folds=2, inner_folds=2)
+
+
+def test_a_ride_started_at_its_measured_state_skips_the_first_transition():
+    from wbt_ros.fitting.personalisation.study_riders import study_riders
+
+    riders = study_riders(sample_event_log(load_model(DEFAULT_MODEL), 3, np.random.default_rng(4)))
+    prior = riders.trip(0, 1, "measured")
+    measured = riders.trip(0, 1, "measured", start="measured")
+    assert len(prior.steps) == 2 and prior.before is None
+    assert len(measured.steps) == 1
+    a, b = measured.steps[0], prior.steps[1]
+    assert (a.contributor, a.action, a.intention) == (b.contributor, b.action, b.intention)
+    np.testing.assert_array_equal(a.after, b.after)
+    assert measured.before is not None and measured.before.reshape(6, 6)[riders.w[0, 2], riders.t[0, 2]] == 1.0
+    assert measured.before.sum() == 1.0
+    with pytest.raises(ValueError, match="start"):
+        riders.trip(0, 1, "observed", start="measured")
+
+
+def test_the_fair_baselines_score_the_same_second_ride_events_and_the_offset_is_shrunk():
+    from wbt_ros.fitting.personalisation.fair_baselines import map_offset
+
+    df = sample_event_log(load_model(DEFAULT_MODEL), 30, np.random.default_rng(1))
+    summary = summarise(per_rider_scores(df, folds=2, inner_folds=2, seed=3), bootstrap=100)
+    for base in ("logistic_population", "logistic_ride1", "logistic_online"):
+        d = summary["difference_vs_baselines"]["personalised_measured"][base]["w"]["log_loss"]
+        mine = summary["metrics"]["personalised_measured"]["w"]["log_loss"]["mean"]
+        theirs = summary["metrics"][base]["w"]["log_loss"]["mean"]
+        assert d["mean"] == pytest.approx(mine - theirs, abs=1e-12) and d["ci_low"] <= d["mean"] <= d["ci_high"]
+    logp = np.log(np.full((1, 6), 1.0 / 6))
+    small, large = map_offset(logp, np.array([2]), 0.1), map_offset(logp, np.array([2]), 3.0)
+    assert 0 < small[2] < large[2] and np.argmax(large) == 2

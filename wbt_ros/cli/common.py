@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 from ..objectives import OBJECTIVES
@@ -77,3 +78,26 @@ def shipped_or_given(name) -> Path:
     if len(parts) == 2 and parts[0] == "params":
         return PARAMS_DIR / parts[1]
     return path
+
+
+def _processes(text: str) -> int:
+    """``--processes``: an integer in [1, 64] (refused with the bound otherwise)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer in [1, 64], got {text!r}") from None
+    if not 1 <= n <= 64:
+        raise argparse.ArgumentTypeError(f"must be in [1, 64], got {n}")
+    return n
+
+
+def add_processes_argument(p: argparse.ArgumentParser) -> None:
+    """Worker processes of the nested selection's outer folds (default: the machine's CPUs)."""
+    default = max(1, min(os.cpu_count() or 1, 64))
+    p.add_argument(
+        "--processes",
+        type=_processes,
+        default=default,
+        help="worker processes for the nested selection's outer folds, 1-64 (default: the machine's CPUs); "
+        "the result does not depend on it",
+    )

@@ -16,7 +16,9 @@ DESCRIPTION = (
 The study assigned the scooter's actions at random by design (P(yield) = 1/2 per decision), so the
 riders' answers can be reweighted to estimate other policies: the CIM under each objective (fitted
 on the other folds' riders), the look-ahead, follow the stated intention, always yield / unyield,
-the study's own assignment, and the CIM of --model (in-sample). Per decision (one decision
+the study's own assignment, and the CIM of --model (in-sample). The held-out fold models refit
+--model's own CPD families when its file records them (a `wbt select` model), else counts with
+its prior. Per decision (one decision
 changed) and at the trip end (the policy taking every decision); 95 % rider-bootstrap intervals
 and paired differences to the study's random assignment. The same section is in `wbt report`.
 """

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..paths import REPO_ROOT, STUDY_DATA_ENV
 from . import CLIError
-from .common import add_data_argument, add_model_argument, load_data, shipped_or_given
+from .common import add_data_argument, add_model_argument, add_processes_argument, load_data, shipped_or_given
 
 HELP = "regenerate docs/REPRODUCTION.md and docs/figures/: every paper figure beside ours"
 DESCRIPTION = (
@@ -44,9 +44,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--nested",
         action="store_true",
-        help="also run the nested selection (the selection repeated inside 5 outer folds x 3 repeats; "
-        "about 15-20 minutes on the study) and lead section 7 with it",
+        help="also run the nested selection (the selection repeated inside 5 outer folds x 3 repeats, in "
+        "--processes worker processes; time: docs/performance.md) and lead section 7 with it",
     )
+    add_processes_argument(p)
     p.add_argument("--force", action="store_true", help="replace an existing report and figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -144,4 +145,5 @@ def _nested_config(args, selected_model):
         inner_seed=int(meta.get("seed", 1)),
         seed=args.seed,
         progress=not args.quiet,
+        processes=args.processes,
     )

@@ -9,7 +9,7 @@ from pathlib import Path
 from .. import __version__
 from ..paths import DEFAULT_MODEL, REPO_ROOT
 from . import CLIError
-from .common import add_data_argument, load_data
+from .common import add_data_argument, add_processes_argument, load_data
 
 HELP = "choose structure x CPD family x prior by grouped held-out log-likelihood; write the chosen model"
 DESCRIPTION = (
@@ -29,8 +29,8 @@ selection settings; --table writes the whole comparison as JSON.
 --repeats inside) repeated on the training riders of every outer fold, the outer test riders
 scored one step ahead against logistic regression, persistence and the paper's DBN -- the
 honest estimate of how well the selected model predicts new riders (the selection's own scores
-are optimistic). It reruns the selection outer-folds x outer-repeats times (about a minute each
-on the study on an idle machine, several under load: 15-60 minutes with the defaults).
+are optimistic). It reruns the selection outer-folds x outer-repeats times, in --processes
+worker processes (the result does not depend on how many); time: docs/performance.md.
 """
 )
 
@@ -60,6 +60,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--outer-folds", type=int, default=5, help="outer folds of --nested (default 5)")
     p.add_argument("--outer-repeats", type=int, default=3, help="outer repeats of --nested (default 3)")
+    add_processes_argument(p)
     p.add_argument("--force", action="store_true", help="replace existing outputs")
 
 
@@ -135,6 +136,7 @@ def _nested(args, events, choices, command) -> None:
         inner_repeats=args.repeats,
         inner_seed=args.seed,
         progress=True,
+        processes=args.processes,
     )
     problem = cfg.problem()
     if problem:

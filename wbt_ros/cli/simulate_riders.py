@@ -20,7 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--rider-concentration",
         type=float,
         default=1.0,
-        help="riders' spread: Dirichlet concentration around the model (default 1.0, the study's estimate)",
+        help="riders' spread: Dirichlet concentration around the model (default 1.0: the "
+        "strength personalisation chose on the study, assumed as the riders' spread)",
     )
     g.add_argument(
         "--rider-strength",

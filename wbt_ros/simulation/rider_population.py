@@ -5,8 +5,10 @@ Each rider's personalised CPD column ``u`` (the rider's own CPDs, as
 ``Dirichlet(concentration * P_pop(. | u))``: the population model is the riders' mean, and
 ``concentration`` their spread (small = riders differ a lot, large = everyone is the
 population).  It is the same prior the personalisation puts on a rider at strength ``s``, so
-the strength chosen on the study by held-out evidence (1 pseudo-count per column; see
-docs/riders.md) is the study's estimate of the concentration.  The other road user's ``wO``
+the default concentration is the strength personalisation chose on the study by held-out
+evidence (1 pseudo-count per column; see docs/riders.md) -- an assumption the simulated
+learning curves rest on, not a measurement of the riders' spread (two events a ride, a grid,
+the one-pass approximation).  The other road user's ``wO``
 CPDs stay the population's.
 """
 

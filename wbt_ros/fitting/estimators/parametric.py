@@ -129,7 +129,10 @@ class Parametric:
         omp = (1.0 - pi)[:, None] if sticky else None  # (F, 1, 1, U)
 
         def put(rows, block):
-            jac[:, rows] = block * omp if sticky else block
+            if omp is not None:
+                np.multiply(block, omp, out=jac[:, rows])  # written in place: no full-size temporary
+            else:
+                jac[:, rows] = block
 
         dens = cum * (1.0 - cum)  # (F, K-1, U)
         dpad = np.concatenate([np.zeros((n_f, 1, u)), dens, np.zeros((n_f, 1, u))], axis=1)

@@ -20,8 +20,9 @@ Estimands (outcomes are the rider's answers after the scooter event, binned, on 
   of :mod:`.trip`.
 
 Held out: riders are split into ``folds`` groups (seeded); the CIM policies and the outcome model
-``Q`` for a rider come from a model fitted (count-based, the shipped model's prior) on the other
-folds only.  ``Q(h, a)`` is the fold model's one-step prediction from the rider's *measured*
+``Q`` for a rider come from a model fitted on the other folds only: the shipped model's own
+CPD families refitted (a model from ``wbt select``, whose file records them), else count-based
+with the shipped model's prior.  ``Q(h, a)`` is the fold model's one-step prediction from the rider's *measured*
 previous w and t, the action and the stated intention.  The policies see what the node sees:
 its belief filtered from the prior on the logged robot and scooter actions and intentions so
 far (no self-reports), and the stated intention.  Intervals: 2.5-97.5 percentiles of a
@@ -59,16 +60,43 @@ def evaluate_policies(df, shipped: WBTModel | None = None, cfg: OPEConfig | None
     if shipped is None:
         names = [p for p in names if not p.startswith("shipped-")]
     answers = (w_bins, t_bins)
-    chosen, q, dr_end = _held_out(df, dec, logged, answers, names, cfg)
+    chosen, q, dr_end = _held_out(df, dec, logged, answers, names, cfg, _fold_fitter(shipped, cfg))
     if shipped is not None and any(p.startswith("shipped-") for p in names):
         _in_sample(shipped, dec, logged, answers, names, cfg, chosen, dr_end)
     _fixed_actions(names, dec, chosen)
     results = _policy_results(names, dec, chosen, q, dr_end, cfg)
     _paired_differences(results)
-    return {"policies": _strip(results), "meta": _meta(dec, cfg)}
+    meta = _meta(dec, cfg)
+    meta["fold_models"] = "the shipped model's families, refitted" if _families_of(shipped) else "counts"
+    return {"policies": _strip(results), "meta": meta}
 
 
-def _held_out(df, dec: Decisions, logged, answers, names, cfg: OPEConfig):
+def _families_of(shipped: WBTModel | None) -> dict | None:
+    """The CPD choices a ``wbt select`` model file records (None for a count-fitted model)."""
+    if shipped is None or not shipped.families:
+        return None
+    from ..selection.cpd_selection import choices_from_model
+
+    try:
+        return choices_from_model(shipped)
+    except ValueError:
+        return None
+
+
+def _fold_fitter(shipped: WBTModel | None, cfg: OPEConfig):
+    """``train log -> fold model``: the shipped model's families refitted on the training riders
+    when its file records them (so the held-out rows are scored by the model that was chosen),
+    else the count fit with ``cfg``'s prior."""
+    choices = _families_of(shipped)
+    if choices is None:
+        return lambda train: fit_counts(train, cfg.prior, alpha=cfg.alpha, ess=cfg.ess)
+    from ..data.event_arrays import EventArrays
+    from ..selection.cpd_selection import fit_chosen
+
+    return lambda train: fit_chosen(EventArrays.from_log(train), choices, shipped)
+
+
+def _held_out(df, dec: Decisions, logged, answers, names, cfg: OPEConfig, fit_fold):
     """Fold by fold, a model fitted without the fold's riders: their model-based policies' actions,
     the outcome model ``Q`` and the trip-end doubly robust estimate of every policy."""
     kind, action, intention = logged
@@ -82,7 +110,7 @@ def _held_out(df, dec: Decisions, logged, answers, names, cfg: OPEConfig):
     for f in range(cfg.folds):
         test_trips = np.flatnonzero(fold_of_trip == f)
         train = df[~df["participant"].astype(str).isin(set(pids[test_trips]))]
-        cm = CompiledModel.from_model(fit_counts(train, cfg.prior, alpha=cfg.alpha, ess=cfg.ess))
+        cm = CompiledModel.from_model(fit_fold(train))
         rows = np.flatnonzero(np.isin(dec.trip, test_trips))
         wt, wo = node_beliefs(cm, kind, action, intention, dec)
         qf = outcome_model(cm, dec, rows, wt[rows])

@@ -18,8 +18,9 @@ Rows, each the EU gap ``EU(yield) - EU(unyield)`` knowing ``w[k-1]`` (negative =
 (1) their construction (their transitions, their utility); (2) their transitions with ``U = w``;
 (3) the shipped model with only its ``w[k] | w[k-1], al, t[k]`` table replaced by theirs,
 ``U = w``; (4) the shipped model with their utility.  With (1)-(3) negative in the lowest bin and
-(4) not, the rule comes from their well-being transition table (fitted on a handful of riders
-in that bin), not from the smoothing of the utility node.  Rebuilt from the paper's description
+(4) not, the rule comes mainly from their well-being transition table (fitted on a handful of riders
+in that bin); their utility node is not needed for it but still moves the lowest bin's gap
+(row 1 minus row 2; the report prints it).  Rebuilt from the paper's description
 and the published construction; no code of theirs is used.
 """
 

@@ -30,12 +30,19 @@ from ...riders.smoothing import smooth_trip
 from ..baselines.simple import persistence_bins, persistence_intention
 from ..crossval.folds import grouped_folds
 from ..estimators.fit import fit_counts
-from .study_riders import SETTINGS, StudyRiders, study_riders
+from .fair_baselines import BASELINES, baseline_scores
+from .study_riders import StudyRiders, study_riders
 
 #: Strengths tried (pseudo-counts per CPD column); inf = the population model.
 STRENGTH_GRID = (0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, math.inf)
 TARGETS = ("w", "t", "i")
-MODELS = ("population", "personalised_observed", "personalised_measured", "persistence")
+#: The personalised variants: (model name, setting, how ride 1 starts; see :data:`.study_riders.STARTS`).
+VARIANTS = (
+    ("personalised_observed", "observed", "prior"),
+    ("personalised_measured", "measured", "prior"),
+    ("personalised_measured_start", "measured", "measured"),
+)
+MODELS = ("population", *(v[0] for v in VARIANTS), "persistence", *BASELINES)
 _EPS = 1e-12
 
 
@@ -89,7 +96,9 @@ def _persistence(riders: StudyRiders, train: np.ndarray, r: int):
     return out
 
 
-def choose_strength(df, riders: StudyRiders, train: np.ndarray, setting: str, inner_folds: int, rng) -> tuple:
+def choose_strength(
+    df, riders: StudyRiders, train: np.ndarray, setting: str, inner_folds: int, rng, start: str = "prior"
+) -> tuple:
     """The grid's ``s`` with the highest summed log-evidence of the second rides of inner
     held-out riders personalised on their first; returns (s, {s: summed log-evidence})."""
     fold = grouped_folds(len(train), inner_folds, rng)
@@ -98,8 +107,8 @@ def choose_strength(df, riders: StudyRiders, train: np.ndarray, setting: str, in
         population = _fit(df, riders, train[fold != f])
         cm = CompiledModel.from_model(population)
         for r in map(int, train[fold == f]):
-            counts = smooth_trip(cm, riders.trip(r, 0, setting)).counts
-            second = riders.trip(r, 1, "measured")
+            counts = smooth_trip(cm, riders.trip(r, 0, setting, start)).counts
+            second = riders.trip(r, 1, "measured", start)
             for s in STRENGTH_GRID:
                 model = rider_model(population, counts, s)
                 totals[s] += smooth_trip(CompiledModel.from_model(model), second).log_evidence
@@ -114,27 +123,38 @@ def per_rider_scores(df, folds: int = 5, inner_folds: int = 5, seed: int = 0, pr
     rng = np.random.default_rng(seed)
     fold = grouped_folds(len(riders), folds, rng)
     scores = {m: {t: np.full((len(riders), 2), np.nan) for t in TARGETS} for m in MODELS}
-    strengths: dict[str, list] = {s: [] for s in SETTINGS}
-    evidence: dict[str, list] = {s: [] for s in SETTINGS}
+    strengths: dict[str, list] = {v[0]: [] for v in VARIANTS}
+    evidence: dict[str, list] = {v[0]: [] for v in VARIANTS}
+    sigmas: list[dict] = []
     for f in range(folds):
         train, test = np.flatnonzero(fold != f), np.flatnonzero(fold == f)
         population = _fit(df, riders, train)
         cm = CompiledModel.from_model(population)
         chosen = {}
-        for setting in SETTINGS:
-            chosen[setting], totals = choose_strength(df, riders, train, setting, inner_folds, rng)
-            strengths[setting].append(chosen[setting])
-            evidence[setting].append({str(s): v for s, v in totals.items()})
+        for name, setting, start in VARIANTS:
+            chosen[name], totals = choose_strength(df, riders, train, setting, inner_folds, rng, start)
+            strengths[name].append(chosen[name])
+            evidence[name].append({str(s): v for s, v in totals.items()})
+        fair = baseline_scores(riders, train, test)
+        sigmas.append(fair["sigma"])
         for r in map(int, test):
             _store(scores["population"], r, _scores(_ride1_one_step(cm, riders, r)))
             _store(scores["persistence"], r, _scores(_persistence(riders, train, r)))
-            for setting in SETTINGS:
-                counts = smooth_trip(cm, riders.trip(r, 0, setting)).counts
-                rider_cm = CompiledModel.from_model(rider_model(population, counts, chosen[setting]))
-                _store(scores[f"personalised_{setting}"], r, _scores(_ride1_one_step(rider_cm, riders, r)))
+            for name, setting, start in VARIANTS:
+                counts = smooth_trip(cm, riders.trip(r, 0, setting, start)).counts
+                rider_cm = CompiledModel.from_model(rider_model(population, counts, chosen[name]))
+                _store(scores[name], r, _scores(_ride1_one_step(rider_cm, riders, r)))
+            for name in BASELINES:
+                _store(scores[name], r, {t: fair["scores"][name][t][r] for t in TARGETS})
         if progress:
             progress(f + 1, folds)
-    return {"scores": scores, "strengths": strengths, "inner_evidence": evidence, "riders": len(riders)}
+    return {
+        "scores": scores,
+        "strengths": strengths,
+        "inner_evidence": evidence,
+        "online_sigma": sigmas,
+        "riders": len(riders),
+    }
 
 
 def _store(table, r: int, scored) -> None:
@@ -172,6 +192,17 @@ def summarise(per_rider: dict, bootstrap: int = 2000, seed: int = 0) -> dict:
             out["difference_vs_population"][model][target] = {
                 metric: _interval(diff[draws, j].mean(axis=1)) for j, metric in enumerate(("log_loss", "accuracy"))
             }
+    out["difference_vs_baselines"] = {}
+    for model in ("personalised_measured", "personalised_measured_start"):
+        out["difference_vs_baselines"][model] = {}
+        for base in BASELINES:
+            out["difference_vs_baselines"][model][base] = {}
+            for target in TARGETS:
+                diff = scores[model][target] - scores[base][target]
+                out["difference_vs_baselines"][model][base][target] = {
+                    metric: _interval(diff[draws, j].mean(axis=1)) for j, metric in enumerate(("log_loss", "accuracy"))
+                }
     out["strengths"] = {k: [None if math.isinf(s) else s for s in v] for k, v in per_rider["strengths"].items()}
+    out["online_sigma"] = per_rider.get("online_sigma", [])
     out["riders"] = n
     return out

@@ -9,7 +9,11 @@ from .study import MODELS, TARGETS
 _LABELS = {
     "personalised_observed": "personalised, observed (actions, intentions)",
     "personalised_measured": "personalised, every measurement",
+    "personalised_measured_start": "personalised, every measurement, ride started at its measured state",
     "persistence": "per-rider persistence",
+    "logistic_population": "population logistic regression",
+    "logistic_ride1": "logistic regression with ride-1 covariates",
+    "logistic_online": "logistic regression, online per-rider offset",
 }
 _TARGET_NAMES = {"w": "well-being", "t": "trust", "i": "intention"}
 
@@ -35,7 +39,7 @@ def study_figure(summary: dict, png, force: bool = False):
             xs, ys, lo, hi = [], [], [], []
             for k, target in enumerate(TARGETS):
                 (row,) = [r for r in rows if r["model"] == model and r["target"] == target and r["metric"] == metric]
-                xs.append(k + (j - 1) * 0.25)
+                xs.append(k + (j - (len(MODELS) - 2) / 2) * 0.8 / (len(MODELS) - 1))
                 ys.append(row["mean"])
                 lo.append(row["mean"] - row["ci_low"])
                 hi.append(row["ci_high"] - row["mean"])

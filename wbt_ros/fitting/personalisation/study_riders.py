@@ -19,6 +19,10 @@ CONTRIBUTORS = (ROBOT, SCOOTER, ROBOT, SCOOTER)
 #: (actions and stated intentions; the study asked no self-report a deployment would, so
 #: none), ``measured`` = also every measurement (w and t after each event, as hard bins).
 SETTINGS = ("observed", "measured")
+#: How a ride starts (:meth:`StudyRiders.trip`): from the population prior then the first event
+#: (what the node does: it has no measurement before a trip's first event), or at the measured
+#: state after the first event (what the prior's initial CPDs were fitted on).
+STARTS = ("prior", "measured")
 
 
 @dataclass(frozen=True)
@@ -32,12 +36,27 @@ class StudyRiders:
     def __len__(self) -> int:
         return len(self.ids)
 
-    def trip(self, rider: int, ride: int, setting: str) -> Trip:
-        """Ride ``ride`` (0 or 1) of rider ``rider`` as a trip, with the evidence of ``setting``."""
+    def trip(self, rider: int, ride: int, setting: str, start: str = "prior") -> Trip:
+        """Ride ``ride`` (0 or 1) of rider ``rider`` as a trip, with the evidence of ``setting``.
+
+        ``start`` (see :data:`STARTS`): ``prior`` = the population prior, then the ride's first
+        (robot) event; ``measured`` = the prior *is* the state after that first event -- the
+        measurement the prior's CPDs were fitted on -- observed as hard evidence (``measured``
+        setting only), and only the second event is a transition.
+        """
         if setting not in SETTINGS:
             raise ValueError(f"setting must be one of {SETTINGS}, got {setting!r}")
+        if start not in STARTS or (start == "measured" and setting != "measured"):
+            raise ValueError(f"start must be one of {STARTS} ('measured' with the measured setting), got {start!r}")
+        first = 2 * ride
+        if start == "measured":
+            before = bins_likelihood(int(self.w[rider, first]), int(self.t[rider, first]))
+            k = first + 1
+            intention = int(self.intention[rider, k]) if self.intention[rider, k] >= 0 else None
+            after = bins_likelihood(int(self.w[rider, k]), int(self.t[rider, k]))
+            return Trip((TripStep(CONTRIBUTORS[k], int(self.action[rider, k]), intention, after=after),), before)
         steps = []
-        for k in (2 * ride, 2 * ride + 1):
+        for k in (first, first + 1):
             intention = int(self.intention[rider, k]) if self.intention[rider, k] >= 0 else None
             after = bins_likelihood(int(self.w[rider, k]), int(self.t[rider, k])) if setting == "measured" else None
             steps.append(TripStep(CONTRIBUTORS[k], int(self.action[rider, k]), intention, after=after))

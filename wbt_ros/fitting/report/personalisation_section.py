@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 from ...files import write_atomic
+from ..personalisation.fair_baselines import BASELINES
 from ..personalisation.study import MODELS, TARGETS, per_rider_scores, summarise
 from ..personalisation.study_figure import study_figure
 from .files import PERSONALISATION_FIG, PERSONALISATION_JSON
@@ -76,6 +77,52 @@ def findings(summary: dict) -> list[str]:
     return out
 
 
+def fair_table(summary: dict) -> list[str]:
+    """Personalised (both starts) minus each logistic baseline, per target, log-loss."""
+    head = "| personalised | baseline | " + " | ".join(f"{_NAMES[t]}" for t in TARGETS) + " |"
+    lines = [head, "|---" * (2 + len(TARGETS)) + "|"]
+    for model, per_base in summary["difference_vs_baselines"].items():
+        for base in BASELINES:
+            cells = [
+                f"{_ci(per_base[base][t]['log_loss'], signed=True)} {_verdict(per_base[base][t]['log_loss'], True)}"
+                for t in TARGETS
+            ]
+            lines.append(f"| {model} | {base} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def fair_verdict(summary: dict) -> str:
+    """Plainly: does the personalised DBN beat the logistic baselines?  Counted by log-loss."""
+    rows = [
+        (model, base, t, per_base[base][t]["log_loss"])
+        for model, per_base in summary["difference_vs_baselines"].items()
+        for base in BASELINES
+        for t in TARGETS
+    ]
+    better = [r for r in rows if r[3]["ci_high"] < 0]
+    worse = [r for r in rows if r[3]["ci_low"] > 0]
+    if len(better) == len(rows):
+        return report_blocks().text("personalisation_fair_wins", wins=", ".join(_NAMES[t] for t in TARGETS))
+    worst = max(rows, key=lambda r: r[3]["mean"])
+    worst_text = (
+        f"the largest gap is {_NAMES[worst[2]]}, {worst[0]} against {worst[1]}: {_ci(worst[3], signed=True)} nats"
+    )
+    return report_blocks().text(
+        "personalisation_fair_loses",
+        n=len(rows),
+        better=len(better),
+        ties=len(rows) - len(better) - len(worse),
+        worse=len(worse),
+        worst_text=worst_text,
+    )
+
+
+def _sigmas(summary: dict) -> str:
+    return "; ".join(
+        f"{_NAMES[t]}: " + ", ".join(f"{fold[t]:g}" for fold in summary.get("online_sigma", [])) for t in TARGETS
+    )
+
+
 def _strength(s: float | None) -> str:
     """None (the JSON's inf) and inf as ``inf``."""
     return "inf" if s is None or math.isinf(s) else f"{s:g}"
@@ -110,5 +157,8 @@ def personalisation_part(df, figures_dir: Path, command: str, rel: str, seed: in
         strengths=_strengths(summary),
         table=table_lines(summary),
         findings=findings(summary),
+        sigmas=_sigmas(summary),
+        fair_table=fair_table(summary),
+        fair_verdict=fair_verdict(summary),
     )
     return text + "\n"

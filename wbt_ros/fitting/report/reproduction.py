@@ -273,13 +273,17 @@ def appended_parts(df, model: WBTModel, figures_dir: Path, command: str, rel: st
     )
 
 
+#: A nested run's meta that depends on the machine and its load, not on the data (left out of the JSON).
+VOLATILE_META = ("selections_wall_seconds", "cpu_seconds", "processes", "load_average")
+
+
 def nested_part(df, nested: NestedConfig | None, selected_model: WBTModel | None, figures_dir: Path) -> dict | None:
     """Section 7's nested selection (with a selected model and ``nested``) and its JSON file (without
     its timing, so the report regenerates identically)."""
     if selected_model is None or nested is None:
         return None
     res = nested_selection(df, nested, choices_from_model(selected_model))
-    stable = {k: v for k, v in res["meta"].items() if not k.startswith("seconds")}
+    stable = {k: v for k, v in res["meta"].items() if k not in VOLATILE_META and not k.startswith("seconds")}
     write_atomic(figures_dir / NESTED_JSON, json.dumps({**res, "meta": stable}, indent=1) + "\n")
     return res
 

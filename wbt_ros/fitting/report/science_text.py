@@ -7,10 +7,10 @@ from __future__ import annotations
 
 from ..evaluation.shipped_policies import table_lines as shipped_policy_table
 from ..paper.reported import PAPER_LOW_WELLBEING_UNYIELD
-from ..selection.nested import CLAIMS, RULES, nested_name
+from ..selection.nested import CLAIMS, RULES, claim_verdict, nested_name
 from .files import NESTED_JSON
 from .findings import unyield_bins
-from .policy_text import bin_range, yes_no
+from .policy_text import bin_range
 from .prose import blocks, fill
 
 
@@ -34,6 +34,8 @@ def fitted_utility_lines(selected: dict | None) -> list[str]:
             g_hybrid=f"{g[3]:+.4f}",
             g_ours=f"{g[4]:+.4f}",
             share=f"{abs(g[3]) / max(abs(g[2]), 1e-12):.0%}",
+            d_theirs=f"{g[0] - g[1]:+.4f}",
+            d_ours=f"{g[3] - g[4]:+.4f}",
             low=d["authors_rows_lowest_bin"],
         )
     else:
@@ -79,7 +81,7 @@ def nested_lines(nested: dict | None, fig: str) -> list[str]:
         return []
     m = nested["meta"]
     claims = {(c["target"], c["model"]): c for c in nested["claims"]}
-    rows, misses, n_claims = [], [], 0
+    rows, verdicts = [], []
     for rule in RULES:
         name = nested_name(rule)
         for target, base in CLAIMS:
@@ -88,22 +90,25 @@ def nested_lines(nested: dict | None, fig: str) -> list[str]:
                 continue
             opt = claims.get((target, "selected (not nested, optimistic)"))
             mine, ref = nested["models"][name][target], nested["models"][base][target]
+            word = claim_verdict(c)
             rows.append(
                 f"| {target} | {rule} | {mine['log_loss']:.3f} [{mine['ci_low']:.3f}, {mine['ci_high']:.3f}] | {base} "
                 f"{ref['log_loss']:.3f} | {c['difference']:+.4f} [{c['ci_low']:+.4f}, {c['ci_high']:+.4f}] | "
-                f"{c['better_in_repeats']} of {len(c['per_repeat'])} | {yes_no(c['beats_baseline'])} | "
+                f"{c['better_in_repeats']} of {len(c['per_repeat'])} | {word} | "
                 f"{'-' if opt is None else format(opt['difference'], '+.4f')} |"
             )
             if rule == "best":
-                n_claims += 1
-                if not c["beats_baseline"]:
-                    interval = f"[{c['ci_low']:+.4f}, {c['ci_high']:+.4f}]"
-                    misses.append(f"{target} ({c['difference']:+.4f} {interval} nats against {base})")
+                interval = f"[{c['ci_low']:+.4f}, {c['ci_high']:+.4f}]"
+                verdicts.append((word, f"{target} {word} ({c['difference']:+.4f} {interval} nats against {base})"))
     spread = "; ".join(f"{key} {s['distinct']}" for key, s in nested["spread"].get("best", {}).items())
-    verdict = (
-        fill("nested_all_met", n=n_claims)
-        if not misses
-        else fill("nested_missed", met=n_claims - len(misses), n=n_claims, misses="; ".join(misses))
+    count = {w: sum(1 for v, _ in verdicts if v == w) for w in ("better", "tie", "worse")}
+    verdict = fill(
+        "nested_verdict",
+        better=count["better"],
+        ties=count["tie"],
+        worse=count["worse"],
+        n=len(verdicts),
+        details="; ".join(text for _, text in verdicts),
     )
     return blocks().lines(
         "nested",

@@ -15,8 +15,10 @@ given what the node knows before it sees t[k] (t[k] marginalised through the t[k
 first, :data:`PREDICTIVE`): the CPD-level score given the measured t[k] rewards dropping
 parents (e.g. alignment) whose effect the node then misses when it predicts w[k] -- both are
 reported.  Caveat, said in the report: the model is then evaluated on
-splits of the same riders, so its held-out scores carry a small selection optimism (the best
-of ~20-70 low-dimensional candidates per CPD).
+splits of the same riders, so its held-out scores carry a selection optimism (the best of
+~20-70 low-dimensional candidates per CPD) that is not small: nested cross-validation
+(:mod:`.nested`) measures it, and on the study it is larger than the non-nested margin over
+logistic regression for w (``wbt report --nested``, section 7).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from ...model.definition import INTENTION_WITH_PREVIOUS, CPDSpec
 from ...model.model_file import WBTModel
 from ..crossval.folds import fold_test_counts, grouped_folds
 from ..estimators import families as FAM
-from ..estimators.family_tables import fit_tables, reduce_counts
+from ..estimators.family_tables import FIT_TOL, FitCache, fit_tables, reduce_counts
 from ..estimators.parametric import parametric_for
 from ..estimators.structures import CountLayout, count_matrix, loglik_of_tables
 
@@ -67,9 +69,16 @@ def selection_layout() -> CountLayout:
 def predictive_w(t_tables: np.ndarray, w_tables: np.ndarray, section: str) -> np.ndarray:
     """P(w[k] | w[k-1], t[k-1], action[, al]) = sum over t[k] of P(t[k] | ...) P(w[k] | ..., t[k]),
     in the layout of :data:`PREDICTIVE` (fold axis first)."""
-    if section == "r_dbn":  # t: (F, t', t, aR, al); w: (F, w', w, al, t')
-        return np.einsum("fqtra,fvwaq->fvwtra", t_tables, w_tables)
-    return np.einsum("fqt,fvwaq->fvwta", t_tables, w_tables)  # t: (F, t', t); w: (F, w', w, aO, t')
+    n, c = w_tables.shape[0], w_tables.shape[1]
+    if section == "r_dbn":  # t: (F, t', t, aR, al); w: (F, w', w, al, t') -- a batched matmul per al
+        # (the einsum "fqtra,fvwaq->fvwtra", as matmuls: einsum's own loop was 7 % of a selection)
+        tq = np.moveaxis(t_tables, 4, 1).reshape(n, t_tables.shape[4], c, -1)  # (F, al, t', t*aR)
+        wq = np.moveaxis(w_tables, 3, 1).reshape(n, w_tables.shape[3], c * c, c)  # (F, al, w'*w, t')
+        out = (wq @ tq).reshape(n, w_tables.shape[3], c, c, c, t_tables.shape[3])  # (F, al, w', w, t, aR)
+        return np.ascontiguousarray(np.moveaxis(out, 1, 5))
+    # t: (F, t', t); w: (F, w', w, aO, t') -- "fqt,fvwaq->fvwta"
+    out = (w_tables.reshape(n, -1, c) @ t_tables).reshape(n, c, c, w_tables.shape[3], c)  # (F, w', w, aO, t)
+    return np.ascontiguousarray(np.swapaxes(out, 3, 4))
 
 
 def fold_counts(ev, folds: int, repeats: int, seed: int):
@@ -98,7 +107,7 @@ class CPDSelection:
     #: (w[k] with t[k] marginalised, see :data:`PREDICTIVE`)
     criterion: str = "cpd"
     #: for "predictive": candidate -> its CPD-level held-out log-likelihood (shown beside)
-    cpd_scores: dict = None
+    cpd_scores: dict | None = None
 
     def score_of(self, cand: FAM.Candidate) -> float:
         for c, mean, _, _ in self.scores:
@@ -107,10 +116,14 @@ class CPDSelection:
         raise KeyError(cand)
 
 
-def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None) -> dict:
-    """Score every candidate of every CPD; returns ``{"cpds": [CPDSelection], "meta": {...}}``."""
+def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None, tol: float = FIT_TOL) -> dict:
+    """Score every candidate of every CPD; returns ``{"cpds": [CPDSelection], "meta": {...}}``.
+
+    ``tol``: the parametric fits' convergence tolerance (:data:`.family_tables.FIT_TOL`); the fits
+    several candidates share are made once (:class:`.family_tables.FitCache`)."""
     started = time.perf_counter()
     layout, train, test = fold_counts(ev, folds, repeats, seed)
+    cache = FitCache(tol)
     out = []
     chosen_t: dict[str, np.ndarray] = {}
     summary = lambda v: (float(v.mean()), float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5)))  # noqa: E731
@@ -124,7 +137,7 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
         predictive = spec.variable == "w[k]" and section in chosen_t
         scores, cpd_scores = [], {}
         for cand in cands:
-            tables, _ = fit_tables(tr, spec, cand)
+            tables, _ = fit_tables(tr, spec, cand, cache=cache)
             per_repeat = loglik_of_tables(tables, te).reshape(repeats, folds).sum(axis=1)
             cpd_scores[cand] = float(per_repeat.mean())
             if predictive:
@@ -136,7 +149,7 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
             scores.append((cand, *summary(per_repeat)))
         scores.sort(key=lambda row: -row[1])
         if spec.variable == "t[k]":
-            chosen_t[section] = fit_tables(tr, spec, scores[0][0])[0]
+            chosen_t[section] = fit_tables(tr, spec, scores[0][0], cache=cache)[0]
         out.append(
             CPDSelection(
                 section,
@@ -154,6 +167,8 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
         "seed": seed,
         "participants": ev.n_groups,
         "seconds": round(time.perf_counter() - started, 2),
+        "tolerance": tol,
+        "shared_fits": cache.hits,
     }
     return {"cpds": out, "meta": meta}
 
@@ -194,7 +209,7 @@ def fit_chosen(ev, choices: dict[str, FAM.Candidate], other_wellbeing: WBTModel)
     """
     layout = selection_layout()
     total = count_matrix(layout, ev.row_sets(), ev.n_groups).sum(axis=0)[None, :]
-    cpds = {"initial": {}, "r_dbn": {}, "o_dbn": {}}
+    cpds: dict[str, dict[str, np.ndarray]] = {"initial": {}, "r_dbn": {}, "o_dbn": {}}
     families = {}
     for section, key, spec in TARGETS:
         cand = choices[f"{section}/{spec.variable}"]

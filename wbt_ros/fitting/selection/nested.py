@@ -20,7 +20,7 @@ Log-losses in nats per scored event (lower is better).
 
 from __future__ import annotations
 
-import sys
+import os
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -38,6 +38,7 @@ from ..crossval.predictions import SETTINGS, Predictions, ScoredRows, scored_pos
 from ..data.event_arrays import EventArrays
 from ..estimators.structures import Prior, count_matrix
 from . import cpd_selection as SEL
+from . import outer_runs as OR
 
 #: (target, the baseline the README's claim is against) of the headline comparison.
 CLAIMS = (("wellbeing", "logistic"), ("trust", "logistic"), ("intention", "persistence"))
@@ -85,6 +86,8 @@ class NestedConfig:
     inner_seed: int = 1
     bootstrap: int = 2000
     progress: bool = False
+    #: worker processes for the outer selections (the result does not depend on it)
+    processes: int = 1
 
     def problem(self) -> str | None:
         for name in ("outer_folds", "inner_folds"):
@@ -95,6 +98,8 @@ class NestedConfig:
                 return f"{name} must be in [1, 100], got {getattr(self, name)}"
         if not 10 <= self.bootstrap <= 100_000:
             return f"bootstrap must be in [10, 100000], got {self.bootstrap}"
+        if not 1 <= self.processes <= OR.MAX_PROCESSES:
+            return f"processes must be in [1, {OR.MAX_PROCESSES}], got {self.processes}"
         return None
 
 
@@ -153,7 +158,7 @@ def nested_selection(
 
 
 def _nested(df, cfg: NestedConfig, shipped_choices: dict | None, candidates) -> dict:
-    started = time.perf_counter()
+    started, cpu0 = time.perf_counter(), OR.cpu_seconds()
     ev = EventArrays.from_log(df)
     scored = ScoredRows.of(ev)
     seq, kid = ev.sequence_matrix(), ev.context_kernel_ids()
@@ -172,27 +177,25 @@ def _nested(df, cfg: NestedConfig, shipped_choices: dict | None, candidates) -> 
         for target, v in _row_losses(pred, ev, scored).items():
             losses.setdefault(name, {}).setdefault(target, []).append(v)
 
+    tasks = []
     for r in range(cfg.outer_repeats):
         fold_of_group = grouped_folds(ev.n_groups, cfg.outer_folds, rng)
         folds_seen.append(fold_of_group)
+        for f in range(cfg.outer_folds):
+            inner = _inner_events(df, ev, np.flatnonzero(fold_of_group != f))
+            tasks.append(OR.InnerTask(r, f, inner, cfg.inner_folds, cfg.inner_repeats, cfg.inner_seed, candidates))
+    results, cost = OR.run_all(tasks, RULES, cfg.processes, cfg.progress)
+    by_position = {(res.repeat, res.fold): res for res in results}
+    for r, fold_of_group in enumerate(folds_seen):
         test = fold_test_counts(fold_of_group, cfg.outer_folds, sel_groups)
         train = sel_groups.sum(axis=0)[None, :] - test
         per_fold: dict[str, list] = {rule: [] for rule in RULES}
         for f in range(cfg.outer_folds):
-            t0 = time.perf_counter()
-            inner = _inner_events(df, ev, np.flatnonzero(fold_of_group != f))
-            selection = SEL.select(inner, cfg.inner_folds, cfg.inner_repeats, cfg.inner_seed, candidates)
-            selection_seconds.append(time.perf_counter() - t0)
-            for rule, choose in RULES.items():
-                choices = choose(selection)
+            res = by_position[(r, f)]
+            selection_seconds.append(res.seconds)
+            for rule, choices in res.choices.items():
                 chosen.append({"rule": rule, "repeat": r, "fold": f, **{k: c.label() for k, c in choices.items()}})
                 per_fold[rule].append(_with_ip_axis(SEL.fold_tables(train[f : f + 1], sel_layout, choices)))
-            if cfg.progress:
-                print(
-                    f"nested selection: repeat {r + 1}/{cfg.outer_repeats}, fold {f + 1}/{cfg.outer_folds}, "
-                    f"{selection_seconds[-1]:.0f} s",
-                    file=sys.stderr,
-                )
         for rule in RULES:
             kernels = FK.compile_folds(_stack(per_fold[rule]))
             keep(nested_name(rule), _predict(kernels, fold_of_group, cfg.outer_folds, ev, scored, seq, kid, positions))
@@ -209,7 +212,9 @@ def _nested(df, cfg: NestedConfig, shipped_choices: dict | None, candidates) -> 
     for store in repeat_predictions(Features.of(ev), ev, scored, folds_seen, cfg.outer_folds):
         for name in ("logistic", "persistence"):
             keep(name, store[(name, SETTING)])
-    return _summary(ev, scored, losses, chosen, cfg, selection_seconds, time.perf_counter() - started)
+    cost["wall_seconds_total"] = round(time.perf_counter() - started, 1)
+    cost["cpu_seconds"] = round(OR.cpu_seconds() - cpu0, 1)
+    return _summary(ev, scored, losses, chosen, cfg, selection_seconds, cost)
 
 
 def _rows_group(ev, scored) -> dict[str, np.ndarray]:
@@ -225,12 +230,12 @@ def _bootstrap_mean(values: np.ndarray, group: np.ndarray, n_groups: int, boot: 
     return float(lo), float(hi)
 
 
-def _summary(ev, scored, losses, chosen, cfg, selection_seconds, seconds) -> dict:
+def _summary(ev, scored, losses, chosen, cfg, selection_seconds, cost: dict) -> dict:
     groups = _rows_group(ev, scored)
     rng = np.random.default_rng([cfg.seed, 7])
     draws = rng.integers(0, ev.n_groups, size=(cfg.bootstrap, ev.n_groups))
     boot = np.stack([np.bincount(d, minlength=ev.n_groups) for d in draws]).astype(float)
-    models = {}
+    models: dict[str, dict] = {}
     for name, per_target in losses.items():
         models[name] = {}
         for target, reps in per_target.items():
@@ -261,8 +266,12 @@ def _summary(ev, scored, losses, chosen, cfg, selection_seconds, seconds) -> dic
             "setting": SETTING,
             "unit": "nats per scored event (lower is better)",
             "interval": "2.5-97.5 percentiles of a rider bootstrap of the repeat-averaged per-row losses",
-            "seconds": round(seconds, 1),
+            "seconds": cost["wall_seconds_total"],
             "seconds_per_selection": round(float(np.mean(selection_seconds)), 1) if selection_seconds else None,
+            "selections_wall_seconds": cost["wall_seconds"],
+            "cpu_seconds": cost["cpu_seconds"],
+            "processes": cost["processes"],
+            "load_average": cost["load_average"],
         },
     }
 
@@ -289,10 +298,20 @@ def _claims(losses, groups, n_groups: int, boot) -> list[dict]:
                     "ci_high": hi,
                     "per_repeat": per_repeat,
                     "better_in_repeats": int(sum(d < 0 for d in per_repeat)),
-                    "beats_baseline": bool(mean_rows.mean() < 0),
+                    # better only when the whole interval is below zero: a tie is a tie
+                    "beats_baseline": bool(hi < 0),
+                    "verdict": "better" if hi < 0 else ("worse" if lo > 0 else "tie"),
                 }
             )
     return claims
+
+
+def claim_verdict(claim: dict) -> str:
+    """``better`` / ``worse`` when the rider-bootstrap interval of the difference excludes zero,
+    ``tie`` when it spans it (whatever the point estimate's sign)."""
+    if claim["ci_high"] < 0:
+        return "better"
+    return "worse" if claim["ci_low"] > 0 else "tie"
 
 
 def _spread(chosen: list[dict]) -> dict:
@@ -314,14 +333,13 @@ def summary_lines(res: dict) -> list[str]:
     lines = [
         f"nested selection: {m['outer_folds']}-fold x {m['outer_repeats']} outer repeats (seed {m['seed']}), "
         f"inner {m['inner_folds']}-fold x {m['inner_repeats']} (seed {m['inner_seed']}), {m['participants']} riders; "
-        f"{m['seconds']:.0f} s ({m['seconds_per_selection']} s per selection); one-step log-loss, nats, "
-        "95 % rider-bootstrap intervals",
+        "one-step log-loss, nats, 95 % rider-bootstrap intervals (the fold models held fixed)",
     ]
     for name, per_target in res["models"].items():
         parts = [f"{t} {v['log_loss']:.3f} [{v['ci_low']:.3f}, {v['ci_high']:.3f}]" for t, v in per_target.items()]
         lines.append(f"  {name}: " + "; ".join(parts))
     for c in res["claims"]:
-        verdict = "better" if c["beats_baseline"] else "NOT better"
+        verdict = claim_verdict(c)
         lines.append(
             f"  {c['model']} - {c['baseline']}, {c['target']}: {c['difference']:+.4f} "
             f"[{c['ci_low']:+.4f}, {c['ci_high']:+.4f}] ({verdict}; better in {c['better_in_repeats']} of "
@@ -332,4 +350,10 @@ def summary_lines(res: dict) -> list[str]:
         for key, s in per_cpd.items():
             top = ", ".join(f"{label} x{c}" for label, c in list(s["counts"].items())[:3])
             lines.append(f"  rule {rule!r}, chosen for {key}: {s['distinct']} distinct over {n} outer folds ({top})")
+    lines.append(
+        f"took {m['seconds']:.1f} s wall ({m.get('cpu_seconds', float('nan')):.1f} s CPU, this process and its "
+        f"{m.get('processes', 1)} worker process(es); {m['seconds_per_selection']} s per selection); load average "
+        + " ".join(f"{x:.2f}" for x in m.get("load_average", []))
+        + f" on {os.cpu_count()} CPUs"
+    )
     return lines

@@ -44,7 +44,8 @@ def structure_loglik(
     for r in range(len(tests_seen)):
         fold_ll = {e: v[r * folds : (r + 1) * folds] for e, v in per_entry.items()}
         for name, keys in structure_keys.items():
-            value = loglik_from_counts(None, test_all[:folds], layout, keys, prior, fold_ll).sum()
+            # the train counts are not read when the per-entry values are given
+            value = loglik_from_counts(test_all[:folds], test_all[:folds], layout, keys, prior, fold_ll).sum()
             collect(store, (name,), float(value))
     ll = summarise(store)
     loglik: dict = {
@@ -63,7 +64,7 @@ def structure_loglik(
     for network in NETWORKS:
         candidates = {network: ll[network]["mean"]}
         candidates.update({s.name: ll[s.name]["mean"] for s in ALTERNATIVES if s.network == network})
-        winners[network] = max(candidates, key=candidates.get)
+        winners[network] = max(candidates, key=lambda name: candidates[name])
     loglik["winner"] = winners
     loglik["description"] = DESCRIPTION
     return loglik
