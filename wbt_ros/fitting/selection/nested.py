@@ -14,7 +14,13 @@ optimistic figure), and it records which family every outer fold chose (the spre
 
 Intervals: for a difference (nested selection minus a baseline) the per-row log-losses are
 averaged over the outer repeats (every scored row is tested once per repeat), then riders are
-resampled (bootstrap, 2.5-97.5 percentiles).  Per-repeat values are reported beside them.
+resampled (bootstrap, 2.5-97.5 percentiles) with every outer fold's selection and fitted models
+held fixed: the intervals leave out the variation of re-selecting and refitting on resampled
+riders.  Per-repeat values are reported beside them.  A difference is ``better`` or ``worse``
+only when its interval excludes zero, else a ``tie`` (:func:`claim_verdict`).
+
+Cost: the outer selections run in worker processes (:mod:`.outer_runs`, ``processes``); the
+time is in docs/performance.md (``benchmarks/bench_nested.py``).
 Log-losses in nats per scored event (lower is better).
 """
 
