@@ -1,56 +1,206 @@
-"""Session-wide isolation: ROS tests use a random domain and stay on localhost, so parallel
-runs on one machine never hear each other.  Set before anything imports rclpy.
+"""Session-wide isolation and the test categories.
 
-Markers by extra (registered in pyproject.toml): each module that needs an optional group
-``pytest.importorskip``s it at the top (so ``pip install .[test]`` alone collects with no
-errors and skips with a reason), and is marked here by name, so ``-m "not ros"`` etc. select.
+Isolation: ROS tests stay on localhost and on a ROS domain of their own, so parallel runs on one
+machine never hear each other; under pytest-xdist (``-n N``) every worker gets its own domain,
+``1 + (base + worker index) % 101`` with ``base`` drawn once per session from xdist's shared run id
+(so the workers of one run are distinct from each other and, with odds 1 in 101 per worker pair,
+from another run's).  Set before anything imports rclpy.  Outside xdist a ``ROS_DOMAIN_ID`` already
+in the environment is kept.
+
+Categories: every test module is listed in :data:`MODULE_MARKERS` with the markers (registered in
+pyproject.toml) its tests get; a test file missing from it stops the run at collection with the line
+to add, and tests/test_markers.py checks the entries against what each file does (a file that starts
+nodes is ``ros``, one that starts processes ``slow``).  ``pytest -m "not ros and not slow"`` is the
+inner loop (docs/contributing.md).  A module needing an optional group ``pytest.importorskip``s it
+(so ``pip install .[test]`` alone collects with no errors and skips with a reason); the fit/bags
+markers select by extra.
 """
 
+from __future__ import annotations
+
+import hashlib
 import os
 import random
 
 import pytest
 
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))
+#: ROS domain ids the tests use: 1..101 (0 is the default every other ROS user on the machine is on).
+DOMAIN_COUNT = 101
+
+
+def _worker_domain(run_id: str, worker: str) -> int:
+    """A domain per xdist worker (``gw3`` -> index 3), distinct across the workers of one run."""
+    base = int(hashlib.sha256(run_id.encode()).hexdigest(), 16) % DOMAIN_COUNT
+    index = int(worker[2:]) if worker.startswith("gw") and worker[2:].isdigit() else 0
+    return 1 + (base + index) % DOMAIN_COUNT
+
+
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER")
+if _WORKER:  # the controller's domain (inherited) would be every worker's: each takes its own
+    os.environ["ROS_DOMAIN_ID"] = str(_worker_domain(os.environ.get("PYTEST_XDIST_TESTRUNUID", ""), _WORKER))
+else:
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, DOMAIN_COUNT)))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
 
-#: test module -> markers (what it needs beyond numpy/PyYAML/pytest)
-MODULE_MARKERS = {
+#: The categories (pyproject.toml's markers): what a test needs beyond numpy/PyYAML/pytest or costs.
+#:   ros   starts ROS 2 nodes or talks DDS (in-process or not): needs rclpy and the message packages
+#:   bags  needs the MCAP libraries (mcap, mcap-ros2-support, rosbags)
+#:   fit   needs the fitting stack (pgmpy, pandas, scipy, scikit-learn, matplotlib)
+#:   slow  starts processes (nodes, replays, ros2 launch, kill -9 loops, builds) or takes > ~5 s
+CATEGORIES = ("ros", "bags", "fit", "slow")
+
+#: test module (or ``module::test function`` for one test of it) -> its categories; () is plain
+#: Python (the engine, files, docs), which is what the inner loop runs.  Every test_*.py is here.
+MODULE_MARKERS: dict[str, tuple[str, ...]] = {
+    "test_bags_clock": ("ros", "bags", "slow"),
     "test_bags_interop": ("bags",),
     "test_bags_live": ("ros", "bags", "slow"),
-    "test_bags_record_qos": ("ros", "bags", "slow"),
-    "test_colcon_package": ("ros", "slow"),
-    "test_launch_file": ("ros", "slow"),
-    "test_node_cli": ("ros", "slow"),
-    "test_node_lifecycle": ("ros", "slow"),
     "test_bags_mcap_io": ("bags",),
+    "test_bags_node_outputs": ("ros", "bags", "slow"),
+    "test_bags_record_qos": ("ros", "bags", "slow"),
     "test_bags_replay": ("bags",),
+    "test_bags_typed": ("bags",),
+    "test_bags_typed::test_live_replay_of_a_typed_bag_restamps_and_drives_the_node_to_the_offline_result": (
+        "ros",
+        "slow",
+    ),
+    "test_batch": (),
+    "test_batch_log": ("fit",),
+    "test_checkpoint_files": (),
+    "test_cli_commands": (),
+    "test_cli_docs": (),
+    "test_colcon_package": ("ros", "slow"),
+    "test_doc_links": (),
+    "test_durable_committer": (),
+    "test_durable_state": (),
+    "test_durable_state::test_kill_9_at_random_points_never_loses_a_committed_record": ("slow",),
+    "test_durable_timeline": (),
+    "test_durable_timeline::test_kill_9_at_20_points_of_a_reordered_stream_restarts_bit_identical": ("slow",),
+    "test_engine_behaviour": (),
     "test_evaluate": ("fit",),
-    "test_fold_kernels": ("fit",),
     "test_event_log": ("fit",),
+    "test_families": ("fit",),
     "test_figures": ("fit",),
+    "test_file_properties": (),
     "test_fit": ("fit",),
+    "test_fitting_imports": ("fit",),
+    "test_fleet": ("fit", "slow"),
+    "test_fold_kernels": ("fit",),
+    "test_input_files": (),
+    "test_installed_wheel": ("slow",),
+    "test_kernel_layout": (),
+    "test_launch_file": ("ros", "slow"),
+    "test_layout_docs": (),
+    "test_lookahead": (),
+    "test_markers": (),
     "test_metrics": ("fit",),
+    "test_missing_extras": ("slow",),
+    "test_model_file": ("fit",),
     "test_msg_adapters": ("ros",),
-    "test_node_inprocess": ("ros",),
-    "test_node_process": ("ros", "slow"),
+    "test_nested_selection": ("fit",),
+    "test_node_arrival": (),
+    "test_node_bounds": ("ros",),
+    "test_node_bounds::test_evictions_and_trip_changes_are_logged_throttled": ("slow",),
+    "test_node_bounds::test_inputs_accepted_never_goes_negative_after_a_restart_with_a_held_event": ("slow",),
+    "test_node_bounds::test_a_checkpoint_stamped_an_hour_ahead_is_quarantined_with_the_reason": ("slow",),
+    "test_node_cli": ("ros", "slow"),
     "test_node_crash": ("ros", "slow"),
+    "test_node_files": ("ros",),
+    "test_node_inprocess": ("ros",),
+    "test_node_journal": ("ros",),
+    "test_node_journal::test_an_old_single_file_checkpoint_is_migrated_to_snapshot_and_journal": ("slow",),
+    "test_node_journal::test_a_corrupt_journal_is_quarantined_with_one_line_and_the_node_starts_from_the_prior": (
+        "slow",
+    ),
+    "test_node_lifecycle": ("ros", "slow"),
+    "test_node_planning": ("ros",),
+    "test_node_process": ("ros", "slow"),
+    "test_node_rider_journal": ("ros", "slow"),
+    "test_node_riders": ("ros",),
+    "test_node_riders::test_kill_9_around_the_trip_end_write_loses_at_most_that_trip_and_never_corrupts_the_store": (
+        "slow",
+    ),
+    "test_node_riders::test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly": ("slow",),
+    "test_node_typed": ("ros", "slow"),
+    "test_off_policy": ("fit",),
+    "test_paper_rule": ("fit",),
+    "test_parameter_docs": (),
+    "test_paths": (),
     "test_pgmpy_equivalence": ("fit",),
+    "test_private_apis": ("ros", "bags"),
+    "test_report_template": ("fit",),
+    "test_rider_cli": ("fit",),
+    "test_rider_journal": (),
+    "test_rider_report": ("fit",),
+    "test_rider_session": (),
+    "test_rider_simulation": (),
+    "test_rider_smoothing": (),
+    "test_rider_store": (),
+    "test_rider_study": ("fit",),
+    "test_rider_trips": ("bags",),
+    "test_shared_helpers": (),
+    "test_shipped_policies": ("fit",),
+    "test_simulation": ("fit",),
     "test_stats": ("fit",),
+    "test_structures": ("fit",),
     "test_study_data": ("fit",),
     "test_synthetic": ("fit",),
-    "test_batch_log": ("fit",),
-    "test_off_policy": ("fit",),
-    "test_node_planning": ("ros",),
+    "test_timeline": (),
+    "test_timeline_batch": (),
+    "test_timeline_batch_properties": (),
+    "test_timeline_bounds": (),
+    "test_timeline_properties": (),
+    "test_topic_docs": ("ros",),
+    "test_trip_figure": ("fit",),
+    "test_upward_imports": (),
 }
 
 
+#: Modules that must not run beside each other under xdist (``--dist loadgroup``): one worker
+#: runs a group's modules one after another.  The package builds are CPU-bound for a minute each;
+#: the live replays and recordings compare real-time runs against goldens and are the tests most
+#: sensitive to a loaded machine, so they never compete with each other.  Every other module is a
+#: group of its own (its module-scoped fixtures, e.g. a built wheel or a ROS session, made once).
+XDIST_GROUPS = {
+    "test_colcon_package": "builds",
+    "test_installed_wheel": "builds",
+    "test_bags_live": "live",
+    "test_bags_clock": "live",
+    "test_bags_node_outputs": "live",
+    "test_bags_record_qos": "live",
+    "test_bags_typed": "live",
+}
+
+
+def missing_entry_message(modules: list[str]) -> str:
+    """What a run without a category for ``modules`` says: the fix, in one place."""
+    lines = ", ".join(f'"{m}": ("ros", "slow"),' for m in modules)
+    return (
+        f"tests/conftest.py MODULE_MARKERS has no category for {', '.join(modules)}: add {lines} "
+        f"keeping only what applies of {CATEGORIES} (their meaning is above the table; () for plain Python "
+        '-- and "slow" for anything that starts a process), so `pytest -m "not ros and not slow"` stays the '
+        "fast inner loop"
+    )
+
+
 def pytest_collection_modifyitems(config, items):
+    missing = set()
+    grouped = config.pluginmanager.hasplugin("xdist")
     for item in items:
         module = item.module.__name__.rsplit(".", 1)[-1] if getattr(item, "module", None) else ""
-        for name in MODULE_MARKERS.get(module, ()):
+        if not module.startswith("test_"):
+            continue
+        if module not in MODULE_MARKERS:
+            missing.add(module)
+            continue
+        function = getattr(item, "originalname", item.name)
+        for name in (*MODULE_MARKERS[module], *MODULE_MARKERS.get(f"{module}::{function}", ())):
             item.add_marker(getattr(pytest.mark, name))
+        if grouped:
+            item.add_marker(pytest.mark.xdist_group(XDIST_GROUPS.get(module, module)))
         skipif = item.get_closest_marker("skipif")
         if skipif is not None and "WBT_STUDY_DATA" in str(skipif.kwargs.get("reason", "")):
             item.add_marker(pytest.mark.study)
+    if missing:
+        raise pytest.UsageError(missing_entry_message(sorted(missing)))
