@@ -55,12 +55,16 @@ def test_kill_9_after_trip_2_started_and_trip_1_was_written_restarts_on_the_same
         assert probe.connected(), first.log()
         for ev in TRIP:  # stamped as sent
             probe.send(StampedEvent(time.time_ns(), ev, "t1", producer="p", rider_id="alice"))
-        time.sleep(WINDOW_S + 0.3)  # t1 final
+        t1_final = probe.diagnostics_where(  # t1's events are final: none held in the reorder window
+            lambda d: int_value(d, "inputs_held") == 0 and int_value(d, "inputs_accepted") >= len(TRIP)
+        )
+        assert t1_final, first.log()
         probe.send(StampedEvent(time.time_ns(), TRIP[0], "t2", producer="p", rider_id="alice"))
         assert wait_until(lambda: probe.states and probe.states[-1]["trip_id"] == "t2", WAIT_S), first.log()
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
         assert diag, "t1 is written once t2's first event is final"
-        time.sleep(0.3)  # the journal of that wake-up is committed (its outputs were published)
+        # no wait: the journal of t2's wake-up is committed, since the node publishes a wake-up's
+        # outputs only once its records are durable (wbt_ros/node/belief_store.py), and t2's state arrived
         first.kill9()
     finally:
         probe.close()
@@ -93,7 +97,10 @@ def test_kill_9_after_trip_2_started_and_trip_1_was_written_restarts_on_the_same
         )
         got = np.asarray(probe2.states[-1]["p_wellbeing"]) if probe2.states else None
         assert done, f"restarted belief {got} != {personal.belief.w} (twice: {twice.belief.w})\n{second.log()}"
-        time.sleep(0.3)
+        # the restarted node says it wrote no trip (a status after the belief above): t1 not written again
+        seen = len(probe2.diags)
+        quiet = wait_until(lambda: any(int_value(d, "rider_trips_recorded") == 0 for d in probe2.diags[seen:]), WAIT_S)
+        assert quiet, second.log()
         counts = store_counts(db, model)
         assert counts is not None and counts.trips == 1  # t1 not written again by the replay
     finally:

@@ -209,7 +209,11 @@ def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(
     first, probe1, ok = run(TRIP[:4], 1)
     try:
         assert ok, first.log()
-        time.sleep(0.3)  # the first events are final: in the checkpoint's base and trip record
+        # the first events are final (none held in the reorder window): in the checkpoint's base and trip record
+        final = probe1.diagnostics_where(
+            lambda d: int_value(d, "inputs_held") == 0 and int_value(d, "inputs_accepted") >= len(TRIP[:4])
+        )
+        assert final, first.log()
         first.kill9()
     finally:
         probe1.close()

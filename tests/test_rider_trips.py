@@ -180,6 +180,7 @@ class _RiderTimeline(Timeline):
 @pytest.mark.parametrize("scenario", scenarios.all_scenarios(), ids=lambda s: s.name)
 def test_every_golden_bag_replays_to_its_golden_for_a_rider_with_no_history(scenario, tmp_path):
     """A rider with no history (store on, row absent) gives today's outputs: each golden, row by row."""
+    pytest.importorskip("mcap", reason="reading the golden bags needs mcap (extra 'bags'; colcon has no rosdep key)")
     bag = BAG_DIR / scenario.filename
     golden = read_golden(BAG_DIR / f"{scenario.name}.golden.json")
     model = load_model(DEFAULT_MODEL)

@@ -38,9 +38,8 @@ RECORDED_DIR = BAG_DIR / "recorded"
 SOURCE = "trip_mixed"
 NAME = "trip_mixed_node"
 GOLDEN_FORMAT = "wbt_ros node outputs v1"
-#: Seconds the recorder gets after the node's last output reached our watcher (not a test wait:
-#: the recording is then checked message by message against the offline replay).
-SETTLE_S = 2.0
+#: The diagnostics ``clock`` value of a sim-time node that has no /clock yet (node/output_path.py).
+NO_CLOCK_LABEL = "sim time: no /clock received"
 #: Diagnostic values that do not depend on when the node's timer fired.
 STATIC_DIAGNOSTICS = ("model_fingerprint", "objective", "yield_cost", "report_sd_bins", "typed_interface")
 
@@ -109,8 +108,13 @@ def recorded_outputs(bag_path: str | os.PathLike) -> dict[str, Any]:
             topics.setdefault(m.topic, []).append(_plain(m.topic, m.value))
         elif m.topic == contract.DIAGNOSTICS and m.log_time >= first_input:
             # before the first input the node waits for the replay's /clock (WARN "no /clock
-            # received"): how many such reports there are depends on when the replay started
-            statuses.append(status_from_message(m.value))
+            # received"): how many such reports there are depends on when the replay started.
+            # Log times are the recorder's receive times, which do not order messages of two
+            # publishers: a status the node sent before it had a clock can be logged after the
+            # first input (seen under load: levels [OK, WARN]), so it is told by its content.
+            status = status_from_message(m.value)
+            if status["values"].get("clock") != NO_CLOCK_LABEL:
+                statuses.append(status)
     return {
         "format": GOLDEN_FORMAT,
         "source": SOURCE,
@@ -127,6 +131,26 @@ def golden_text(doc: dict[str, Any]) -> str:
         for t, values in doc["topics"].items()
     )
     return "{\n" + "\n".join(lines) + '\n "topics": {\n' + topics + "\n }\n}\n"
+
+
+def _expected_outputs(due: int, changed: int) -> dict[str, int]:
+    """Output topic (relative name) -> how many messages the bag's inputs make the node publish."""
+    from .. import contract
+
+    want = {t: due for t in (contract.RECOMMENDED_ACTION, contract.EXPECTED_UTILITY, contract.RECOMMENDATION)}
+    return want | {t: changed for t in (contract.SUMMARY, contract.BELIEF, contract.BELIEF_STATE)}
+
+
+def _recorded_all(recorder: Any, due: int, changed: int) -> bool:
+    """The recorder has received every output the node published (plus a latched topic's value
+    from before the first input)."""
+    from .. import contract
+
+    received = {name.lstrip("/"): count for name, count in dict(recorder.received).items()}
+    return all(
+        received.get(topic, 0) >= count + contract.is_latched(topic)
+        for topic, count in _expected_outputs(due, changed).items()
+    )
 
 
 def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float = 4.0, timeout_s: float = 60.0) -> Path:
@@ -177,8 +201,10 @@ def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float 
                 if not watcher.wait_counts(due, changed, timeout_s, 1 + due):
                     raise LiveReplayError(f"the node did not answer every message: {watcher.outputs.counts()}")
                 # The watcher has everything; the recorder, another executor on this loaded
-                # machine, may be a little behind: give it time before it stops and drains.
-                session.spin_for(SETTLE_S)
+                # machine, may be behind: stop it once it has every output too (its latched
+                # start-up value on top), not after a fixed time.
+                if not session.spin_until(lambda: _recorded_all(recorder, due, changed), timeout_s):
+                    raise LiveReplayError(f"the recorder did not get every output within {timeout_s:g} s")
         finally:
             recorder.stop()
             thread.join(timeout_s)
@@ -186,8 +212,7 @@ def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float 
         raise result["error"]
     path = result["recording"].path
     got = {t: len(v) for t, v in recorded_outputs(path)["topics"].items()}
-    want = {f"/{t}": due for t in (contract.RECOMMENDED_ACTION, contract.EXPECTED_UTILITY, contract.RECOMMENDATION)}
-    want |= {f"/{t}": changed for t in (contract.SUMMARY, contract.BELIEF, contract.BELIEF_STATE)}
+    want = {f"/{t}": count for t, count in _expected_outputs(due, changed).items()}
     if got != want:
         raise LiveReplayError(f"{path}: the recorder missed outputs: recorded {got}, the node published {want}")
     return path
