@@ -15,6 +15,14 @@ only its std_msgs topics, and the tests that need wbt_msgs are skipped with that
 ``wbt_ros/interface_build.py`` (``wbt build-msgs`` runs the same code in any venv); it is
 loaded here by its path, since nothing is installed yet on a fresh clone.
 
+The venv is ``.venv`` in the clone, or ``$WBT_VENV``.  ``python3 bootstrap.py venv-cache`` prints
+a venv folder outside the tree named by a hash of every install input (this file, the build and
+metadata files, the interface sources, the ROS tool sources, the Python version): ``.ci/run`` sets
+``WBT_VENV`` to it, so a fresh clone reuses the last run's installation (about 20 s instead of about
+5 min cold) and any change to an input starts a new one.  A reused venv's editable install is
+pointed at the clone that uses it (``pip install --no-deps -e .``).  ``WBT_COLD=1`` deletes the
+venv first and builds everything again (the cold path, what a new machine does).
+
 Where ``../shared/ros-src`` exists beside the clone (CI has it; ``WBT_ROS_SRC`` names another
 folder), set-up also installs the unmodified ROS 2 Jazzy tools there -- launch, launch_ros,
 ros2cli and its verbs, rosidl_runtime_py (pip, from a copy: pip writes ``build/`` into the
@@ -23,7 +31,9 @@ tests that run ``ros2 launch`` and ``ros2 param|service|topic|lifecycle|interfac
 like the wbt_msgs build.  Without the folder those tests skip with the reason.
 """
 
+import hashlib
 import importlib.util
+import json
 import os
 import shutil
 import subprocess
@@ -36,6 +46,9 @@ VENV = Path(os.environ.get("WBT_VENV", ROOT / ".venv"))
 BIN = VENV / "bin"
 #: What the installation depends on: a change to any of them reinstalls.
 INSTALL_INPUTS = ("pyproject.toml", "ros/pip_backend.py", "ros/wbt_ros/setup.py", "ros/wbt_ros/setup.cfg")
+#: Where ``venv-cache`` venvs live (each named by its inputs' hash); at most VENV_CACHE_KEEP kept.
+VENV_CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "wbt_ros" / "venvs"
+VENV_CACHE_KEEP = 3
 INTERFACES = ROOT / "interfaces"
 #: The interface packages built into the venv, in dependency order.
 INTERFACE_PACKAGES = ("wbt_msgs",)
@@ -89,12 +102,47 @@ def interface_build():
     return module
 
 
+def install_inputs_digest() -> str:
+    """sha256 over every file whose change alters the venv: the install inputs, this file, the
+    interface packages' and the ROS tools' sources, and the Python running this."""
+    files = [ROOT / name for name in INSTALL_INPUTS] + [Path(__file__).resolve()]
+    for folder in [INTERFACES, *(ROS_SRC / name for name in (*ROS_TOOLS, *ROS_TOOLS_INTERFACES))]:
+        if folder.is_dir():
+            files += sorted(p for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    digest = hashlib.sha256(sys.version.encode())
+    for path in files:
+        digest.update(str(path.relative_to(ROOT if ROOT in path.parents else ROS_SRC)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def venv_cache() -> Path:
+    """The cached venv for these inputs; older ones beyond VENV_CACHE_KEEP are deleted."""
+    target = VENV_CACHE / install_inputs_digest()[:16]
+    if VENV_CACHE.is_dir():
+        others = sorted((p for p in VENV_CACHE.iterdir() if p != target), key=lambda p: p.stat().st_mtime)
+        for old in others[: max(0, len(others) - (VENV_CACHE_KEEP - 1))]:
+            shutil.rmtree(old, ignore_errors=True)
+    return target
+
+
 def setup() -> None:
     if sys.version_info < (3, 11):  # noqa: UP036 -- runs on whatever python3 the user has
         sys.exit(f"bootstrap: Python >= 3.11 is required, this is {sys.version.split()[0]}")
+    if os.environ.get("WBT_COLD") == "1" and VENV.exists():
+        say(f"WBT_COLD=1: deleting {VENV} to build it again")
+        shutil.rmtree(VENV)
     stamp = VENV / ".wbt-installed"
-    wanted = "".join((ROOT / name).read_text() for name in INSTALL_INPUTS)
-    if stamp.exists() and stamp.read_text() == wanted:
+    inputs = hashlib.sha256("".join((ROOT / name).read_text() for name in INSTALL_INPUTS).encode()).hexdigest()
+    try:
+        installed = json.loads(stamp.read_text()) if stamp.exists() else {}
+    except ValueError:
+        installed = {}
+    if installed == {"inputs": inputs, "root": str(ROOT)}:
+        return
+    if installed.get("inputs") == inputs:  # a reused venv (venv-cache): point its editable install here
+        sh(str(BIN / "python"), "-m", "pip", "install", "-q", "--disable-pip-version-check", "--no-deps", "-e", ".")
+        stamp.write_text(json.dumps({"inputs": inputs, "root": str(ROOT)}))
         return
     if not (BIN / "python").exists():
         venv.EnvBuilder(with_pip=True, clear=False).create(VENV)
@@ -103,7 +151,7 @@ def setup() -> None:
     for marker in ("COLCON_IGNORE", "AMENT_IGNORE", "CATKIN_IGNORE"):
         (VENV / marker).touch()
     sh(str(BIN / "python"), "-m", "pip", "install", "-q", "--disable-pip-version-check", "-e", ".[all]")
-    stamp.write_text(wanted)
+    stamp.write_text(json.dumps({"inputs": inputs, "root": str(ROOT)}))
 
 
 def say(line: str) -> None:
@@ -170,10 +218,13 @@ def install_ros_tools(interfaces_built: bool) -> bool:
 
 
 def main() -> int:
-    if len(sys.argv) < 2 or sys.argv[1] not in ("demo", "test", "setup"):
+    if len(sys.argv) < 2 or sys.argv[1] not in ("demo", "test", "setup", "venv-cache"):
         print(__doc__)
         return 2
     cmd, rest = sys.argv[1], sys.argv[2:]
+    if cmd == "venv-cache":
+        print(venv_cache())
+        return 0
     setup()
     built = build_interfaces()
     if cmd in ("setup", "test"):

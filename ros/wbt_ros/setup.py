@@ -65,7 +65,8 @@ EXTRAS = {
     "interop": ["colcon-common-extensions"],
     # Fleet scale (wbt_ros/fleet, --dask): Dask's scheduler and Parquet partitions.
     "fleet": ["dask[distributed]>=2026.1", "pyarrow>=20"],
-    "test": ["pytest>=8", "hypothesis>=6"],
+    # pytest-xdist: .ci/run's workers (-n, one ROS domain each: tests/conftest.py).
+    "test": ["pytest>=8", "hypothesis>=6", "pytest-xdist>=3.5"],
     # Lint and type check (.ci/lint, run by .ci/run before the tests); pinned so a release cannot fail CI.
     "dev": ["ruff==0.17.7", "mypy==2.4.1", "types-PyYAML==6.0.12.20261206"],
 }
