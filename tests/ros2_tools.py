@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -40,6 +41,22 @@ def require_ros2_tools() -> None:
     pytest.importorskip("ros2launch", reason=SKIP_REASON)
 
 
+def installed_executable(name: str) -> Path:
+    """``wbt``/``wbt-node``/``wbt-lifecycle-node`` as installed: beside this Python (the venv), else
+    in a prefix of ``AMENT_PREFIX_PATH`` (``colcon test`` of a workspace: ``install/wbt_ros/lib/wbt_ros``),
+    else on PATH.  Skips the test when none has it (the package is not installed here)."""
+    candidates = [VENV_BIN / name]
+    candidates += [
+        Path(p) / "lib" / "wbt_ros" / name for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p
+    ]
+    found = shutil.which(name)
+    candidates += [Path(found)] if found else []
+    for path in candidates:
+        if path.is_file() and os.access(path, os.X_OK):
+            return path
+    pytest.skip(f"{name} is not installed beside {sys.executable}, in AMENT_PREFIX_PATH's lib/wbt_ros nor on PATH")
+
+
 def ament_prefix(root: Path) -> Path:
     """An install prefix for wbt_ros made of symlinks: what ``ros2 launch wbt_ros ...`` looks for."""
     (root / "share" / "ament_index" / "resource_index" / "packages").mkdir(parents=True)
@@ -54,7 +71,7 @@ def ament_prefix(root: Path) -> Path:
     lib = root / "lib" / "wbt_ros"
     lib.mkdir(parents=True)
     for name in ("wbt", "wbt-node", "wbt-lifecycle-node"):
-        (lib / name).symlink_to(VENV_BIN / name)
+        (lib / name).symlink_to(installed_executable(name))
     return root
 
 
@@ -141,9 +158,13 @@ class Launched:
             raise AssertionError(f"ros2 launch still running after {timeout} s:\n{self.text()}") from None
 
     def stop(self) -> int:
-        """SIGINT to launch (it stops its nodes), SIGKILL to the group if that does not end it."""
+        """SIGINT to launch alone (it stops its nodes), SIGKILL to the group if that does not end it.
+
+        Not to the group: a node that gets the SIGINT itself exits before launch has seen it, and
+        a ``respawn:=true`` launch then starts it again and never ends (the 30 s wait below).
+        """
         if self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGINT)
+            os.kill(self.proc.pid, signal.SIGINT)
             try:
                 self.proc.wait(timeout=30)
             except subprocess.TimeoutExpired:

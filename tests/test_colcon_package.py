@@ -30,7 +30,7 @@ from xml.etree import ElementTree
 
 import pytest
 
-from ros2_tools import ROS2, ros2_until, stop_daemon
+from ros2_tools import ROS2, installed_executable, ros2_until, stop_daemon
 from wbt_ros import __version__
 
 pytestmark = pytest.mark.colcon
@@ -264,13 +264,19 @@ def test_the_wheels_cmake_fix_is_a_command_and_leaves_no_build_machine_path():
     from wbt_ros.interface_build import WHEEL_BUILD_INCLUDES
 
     result = subprocess.run(
-        [str(VENV_BIN / "wbt"), "build-msgs", "--patch-cmake-only"], capture_output=True, text=True, timeout=120
+        [str(installed_executable("wbt")), "build-msgs", "--patch-cmake-only"],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert result.returncode == 0 and "wbt build-msgs: pointed" in result.stdout, result.stdout + result.stderr
     for path in (Path(sys.prefix) / "share").rglob("*.cmake"):
         text = path.read_text(errors="replace")
         assert not any(old in text for old, _ in WHEEL_BUILD_INCLUDES), path
     again = subprocess.run(
-        [str(VENV_BIN / "wbt"), "build-msgs", "--patch-cmake-only"], capture_output=True, text=True, timeout=120
+        [str(installed_executable("wbt")), "build-msgs", "--patch-cmake-only"],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert "pointed 0 CMake file(s)" in again.stdout, again.stdout

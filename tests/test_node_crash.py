@@ -1,7 +1,9 @@
 """Crash consistency of the real node (issue 18 item 4): a ``wbt-node`` process with
 ``state_file`` set, fed a reordered stream of typed events at 1,000 messages/s (0-50 ms
-jitter), is killed with SIGKILL at 20 random points of the stream and restarted on the same
-state file each time; the stream goes on.
+jitter), is killed with SIGKILL at random points of the stream and restarted on the same
+state file each time; the stream goes on.  The suite kills it 3 times (``$WBT_NODE_CRASH_KILLS``,
+1-100); ``benchmarks/node_crash_kills.py`` runs the 20-kill version (docs/contributing.md: run it
+when you touch wbt_ros/durable/ or the node's state file).
 
 What "equal" means here.  An input the node had not made durable may be lost by a kill, but
 never one whose outputs were published.  The feeder is the node's only writer, so the node
@@ -23,12 +25,13 @@ event can hold back one applied before.)
 
 The node runs on sim time (``use_sim_time``, the feeder's ``/clock``) so that the node's clock
 can stand still across a restart, with a 1 s reorder window (see WINDOW_S); every wait is on a
-topic or a readiness value, never a sleep alone.  About 1.5 minutes on the shared 2-core
-machine (21 node start-ups, 1-5 s each, mostly DDS discovery).
+topic or a readiness value, never a sleep alone.  Each kill costs a node start-up (1-5 s on the
+shared 2-core machine, mostly DDS discovery): 3 kills take about 25 s, 20 about 1.5 minutes.
 """
 
 from __future__ import annotations
 
+import os
 import random
 import shutil
 import time
@@ -47,7 +50,10 @@ from wbt_ros.engine.tracker import EventRejected
 from wbt_ros.node.parameters import SPEC_BY_NAME
 
 STREAM_EVENTS = 10_000  # 10 s at 1,000 messages/s
-KILLS = 20
+#: Kills in one run: 3 in the suite (each one exercises the whole restart path), 20 in the benchmark.
+KILLS = int(os.environ.get("WBT_NODE_CRASH_KILLS", "3"))
+if not 1 <= KILLS <= 100:
+    raise ValueError(f"WBT_NODE_CRASH_KILLS={KILLS}: expected 1 to 100 kills")
 #: The node's reorder window (s): 1 s, not the default 0.25 s, so that the feeder's /clock can
 #: run CLOCK_LEAD_NS ahead (see tests/reordered_feed.py) and still no event is too old.
 WINDOW_S = 1.0
@@ -172,7 +178,7 @@ def _check_generation(states: list[tuple], published, restored: Timeline, where:
     return len(published)
 
 
-def test_kill_9_at_20_random_points_of_a_reordered_stream_ends_at_the_uninterrupted_belief(
+def test_kill_9_at_random_points_of_a_reordered_stream_ends_at_the_uninterrupted_belief(
     model_files, process_factory, tmp_path
 ):
     path, model = model_files[0]
