@@ -27,7 +27,6 @@ ROBOT_ACTION = "interaction/robot_action"
 RIDER_INTENTION = "interaction/rider_intention"
 SCOOTER_ACTION = "interaction/scooter_action"
 RIDER_REPORT = "interaction/rider_report"
-COMPAT_INPUTS = (CONTRIBUTOR, ROBOT_ACTION, RIDER_INTENTION, SCOOTER_ACTION, RIDER_REPORT)
 
 # -- outputs ------------------------------------------------------------------------------
 #: std_msgs outputs (kept for existing consumers).

@@ -57,11 +57,6 @@ class RosSession:
                 return condition()
             self.executor.spin_once(timeout_sec=min(step_s, remaining))
 
-    def spin_for(self, duration_s: float) -> None:
-        deadline = time.monotonic() + duration_s
-        while (remaining := deadline - time.monotonic()) > 0:
-            self.executor.spin_once(timeout_sec=min(0.05, remaining))
-
     def close(self) -> None:
         try:
             self.executor.shutdown(timeout_sec=1.0)

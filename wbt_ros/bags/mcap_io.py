@@ -99,10 +99,6 @@ class Bag:
     messages: list[BagMessage]
     metadata: dict[str, dict[str, str]]
 
-    @property
-    def start_time(self) -> int | None:
-        return self.messages[0].log_time if self.messages else None
-
 
 # --- reading -----------------------------------------------------------------------------
 

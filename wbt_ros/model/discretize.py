@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .definition import BIN_VALUES, LIKERT_EDGES, LIKERT_MAX, LIKERT_MIN
+from .definition import LIKERT_EDGES, LIKERT_MAX, LIKERT_MIN
 
 
 def likert_to_bin(score: float) -> int:
@@ -28,8 +28,3 @@ def likert_to_bins(scores) -> np.ndarray:
     if np.isnan(arr).any() or (arr < LIKERT_MIN).any() or (arr > LIKERT_MAX).any():
         raise ValueError("Likert scores must be numbers in [1, 7]")
     return np.digitize(arr, LIKERT_EDGES[1:-1], right=True).astype(int)
-
-
-def bin_value(index: int) -> float:
-    """Value on [0, 1] of a bin index."""
-    return float(BIN_VALUES[index])
