@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -257,6 +258,39 @@ def test_the_suite_collects_without_what_package_xml_cannot_declare(tmp_path):
     assert "error" not in result.stdout.lower().split("short test summary")[-1], result.stdout[-4000:]
     for module in ("test_families.py", "test_structures.py", "test_fit.py", "test_bags_replay.py", "test_bags_live.py"):
         assert f"tests/{module}" in result.stdout and "is not installed" in result.stdout, result.stdout[-4000:]
+
+
+def files_that_skip_inside_tests() -> list[str]:
+    """The test files that run without the pip-only extras but skip some tests for one of them
+    inside the test (``pytest.importorskip`` indented): where ``colcon test`` behaves differently
+    from this venv, beyond collection."""
+    found = []
+    for path in sorted((REPO_ROOT / "tests").glob("test_*.py")):
+        skips = re.findall(r'^([ \t]*)\S.*importorskip\(\s*"([A-Za-z_0-9]+)', path.read_text(), re.M)
+        pip_only = [(indent, name) for indent, name in skips if name in PIP_ONLY]
+        if pip_only and all(indent for indent, _ in pip_only):
+            found.append(f"tests/{path.name}")
+    return found
+
+
+def test_the_tests_that_reach_a_pip_only_module_skip_without_it(tmp_path):
+    """What ``colcon test`` with only package.xml's dependencies runs differently from CI, run here
+    with the pip-only extras blocked (the not-slow tests of those files): skips, never failures."""
+    files = files_that_skip_inside_tests()
+    assert "tests/test_rider_trips.py" in files, files  # the test finds them
+    env = {**os.environ, "WBT_BLOCK_IMPORTS": ",".join(PIP_ONLY), "PYTHONPATH": str(REPO_ROOT / "tests")}
+    result = subprocess.run(
+        [sys.executable, "-m", "pytest", "-p", "import_blocker", "-p", "no:cacheprovider", "-p", "no:xdist", "-q"]
+        + ["-m", "not slow", "-rs", *files],
+        cwd=REPO_ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert result.returncode == 0, result.stdout[-6000:] + result.stderr[-2000:]
+    assert "blocked by import_blocker" not in result.stdout, result.stdout[-6000:]
+    assert " skipped" in result.stdout.splitlines()[-1], result.stdout[-2000:]
 
 
 def test_the_wheels_cmake_fix_is_a_command_and_leaves_no_build_machine_path():

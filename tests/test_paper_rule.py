@@ -47,6 +47,7 @@ def test_network_eu_with_deterministic_alignment_equals_the_engine(seed):
 
 
 def test_fits_are_bdeu_posterior_means():
+    pytest.importorskip("pandas", reason="the fitting estimators need pandas (extra 'fit')")
     from wbt_ros.fitting.estimators.structures import Prior, cpd_from_counts
 
     rng = np.random.default_rng(3)

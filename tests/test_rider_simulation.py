@@ -59,6 +59,7 @@ def test_personalisation_learns_riders_who_differ(population):
 
 
 def test_wbt_simulate_riders_writes_the_curves(tmp_path, capsys):
+    pytest.importorskip("matplotlib", reason="--curves draws with matplotlib (extra 'fit')")
     png = tmp_path / "curves.png"
     args = ["simulate", "--riders", "3", "--rider-trips", "2", "--events", "4", "--curves", str(png), "--quiet"]
     assert main(args) == 0
