@@ -9,4 +9,4 @@ The package is layered so that the runtime path stays light:
 * ``wbt_ros.node``    -- the ROS 2 node (rclpy); message types live in ``msg_adapters``.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

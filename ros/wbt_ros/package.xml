@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>wbt_ros</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Live rider well-being/trust belief and yield/unyield decision support for a
     self-driving scooter: a Bayesian filter over two dynamic Bayesian networks (IJCAI-25) as a ROS 2 node.</description>
   <maintainer email="dev@wbt.invalid">wbt_ros developers</maintainer>
