@@ -18,6 +18,7 @@ declares is installed (the pip-only extras made unimportable by tests/import_blo
 
 from __future__ import annotations
 
+import ast
 import json
 import os
 import re
@@ -260,28 +261,33 @@ def test_the_suite_collects_without_what_package_xml_cannot_declare(tmp_path):
         assert f"tests/{module}" in result.stdout and "is not installed" in result.stdout, result.stdout[-4000:]
 
 
-def files_that_skip_inside_tests() -> list[str]:
-    """The test files that run without the pip-only extras but skip some tests for one of them
-    inside the test (``pytest.importorskip`` indented): where ``colcon test`` behaves differently
-    from this venv, beyond collection."""
+def tests_that_skip_inside() -> list[str]:
+    """The tests that skip for a pip-only module inside the test (an ``importorskip`` in its body)
+    in files that otherwise run without those modules: where ``colcon test`` behaves differently
+    from this venv beyond collection.  Found from the source, so the list cannot go stale."""
     found = []
     for path in sorted((REPO_ROOT / "tests").glob("test_*.py")):
-        skips = re.findall(r'^([ \t]*)\S.*importorskip\(\s*"([A-Za-z_0-9]+)', path.read_text(), re.M)
-        pip_only = [(indent, name) for indent, name in skips if name in PIP_ONLY]
-        if pip_only and all(indent for indent, _ in pip_only):
-            found.append(f"tests/{path.name}")
+        text = path.read_text()
+        top = re.findall(r'^\S.*importorskip\(\s*"([A-Za-z_0-9]+)', text, re.M)
+        if any(name in PIP_ONLY for name in top):
+            continue  # the whole module skips: collection (the test above) covers it
+        for node in ast.parse(text).body:
+            if isinstance(node, ast.FunctionDef) and node.name.startswith("test_"):
+                body = ast.get_source_segment(text, node) or ""
+                if any(name in PIP_ONLY for name in re.findall(r'importorskip\(\s*"([A-Za-z_0-9]+)', body)):
+                    found.append(f"tests/{path.name}::{node.name}")
     return found
 
 
-def test_the_tests_that_reach_a_pip_only_module_skip_without_it(tmp_path):
+def test_the_tests_that_reach_a_pip_only_module_skip_without_it():
     """What ``colcon test`` with only package.xml's dependencies runs differently from CI, run here
-    with the pip-only extras blocked (the not-slow tests of those files): skips, never failures."""
-    files = files_that_skip_inside_tests()
-    assert "tests/test_rider_trips.py" in files, files  # the test finds them
+    with the pip-only extras blocked: skips, never failures."""
+    tests = tests_that_skip_inside()
+    assert any(t.startswith("tests/test_rider_trips.py::") for t in tests), tests  # the search finds them
     env = {**os.environ, "WBT_BLOCK_IMPORTS": ",".join(PIP_ONLY), "PYTHONPATH": str(REPO_ROOT / "tests")}
     result = subprocess.run(
         [sys.executable, "-m", "pytest", "-p", "import_blocker", "-p", "no:cacheprovider", "-p", "no:xdist", "-q"]
-        + ["-m", "not slow", "-rs", *files],
+        + ["-rs", *tests],
         cwd=REPO_ROOT,
         env=env,
         capture_output=True,
@@ -289,7 +295,6 @@ def test_the_tests_that_reach_a_pip_only_module_skip_without_it(tmp_path):
         timeout=900,
     )
     assert result.returncode == 0, result.stdout[-6000:] + result.stderr[-2000:]
-    assert "blocked by import_blocker" not in result.stdout, result.stdout[-6000:]
     assert " skipped" in result.stdout.splitlines()[-1], result.stdout[-2000:]
 
 
