@@ -55,11 +55,17 @@ CATEGORIES = ("ros", "bags", "fit", "slow")
 MODULE_MARKERS: dict[str, tuple[str, ...]] = {
     "test_bags_clock": ("ros", "bags", "slow"),
     "test_bags_interop": ("bags",),
+    "test_bags_interop::test_every_scenario_is_a_committed_bag_folder_and_rosbags_decodes_all_their_messages": (
+        "slow",
+    ),
+    "test_bags_interop::test_foxglove_libraries_decode_every_message_of_every_committed_bag": ("slow",),
     "test_bags_live": ("ros", "bags", "slow"),
     "test_bags_mcap_io": ("bags",),
     "test_bags_node_outputs": ("ros", "bags", "slow"),
     "test_bags_record_qos": ("ros", "bags", "slow"),
     "test_bags_replay": ("bags",),
+    "test_bags_replay::test_scenario_tool_regenerates_the_committed_files": ("slow",),
+    "test_bags_replay::test_scenario_tool_keeps_a_golden_that_differs_only_in_the_last_bit": ("slow",),
     "test_bags_typed": ("bags",),
     "test_bags_typed::test_live_replay_of_a_typed_bag_restamps_and_drives_the_node_to_the_offline_result": (
         "ros",
@@ -79,6 +85,7 @@ MODULE_MARKERS: dict[str, tuple[str, ...]] = {
     "test_durable_timeline::test_kill_9_at_20_points_of_a_reordered_stream_restarts_bit_identical": ("slow",),
     "test_engine_behaviour": (),
     "test_evaluate": ("fit",),
+    "test_evaluate::test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite": ("slow",),
     "test_event_log": ("fit",),
     "test_families": ("fit",),
     "test_figures": ("fit",),
@@ -173,6 +180,11 @@ XDIST_GROUPS = {
 }
 
 
+#: Under xdist these groups are handed out first (longest first, as measured), so the run does not
+#: end waiting on one worker that drew a long group last.
+FIRST_GROUPS = ("builds", "live", "test_launch_file", "test_node_process", "test_node_crash", "test_node_typed")
+
+
 def missing_entry_message(modules: list[str]) -> str:
     """What a run without a category for ``modules`` says: the fix, in one place."""
     lines = ", ".join(f'"{m}": ("ros", "slow"),' for m in modules)
@@ -204,3 +216,11 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.study)
     if missing:
         raise pytest.UsageError(missing_entry_message(sorted(missing)))
+    if grouped:  # stable: a module's tests stay together and in their order
+        rank = {group: i for i, group in enumerate(FIRST_GROUPS)}
+
+        def first(item):
+            module = item.module.__name__.rsplit(".", 1)[-1] if getattr(item, "module", None) else ""
+            return rank.get(XDIST_GROUPS.get(module, module), len(rank))
+
+        items.sort(key=first)
