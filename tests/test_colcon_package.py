@@ -261,7 +261,7 @@ def test_the_suite_collects_without_what_package_xml_cannot_declare(tmp_path):
         assert f"tests/{module}" in result.stdout and "is not installed" in result.stdout, result.stdout[-4000:]
 
 
-def tests_that_skip_inside() -> list[str]:
+def _tests_that_skip_inside() -> list[str]:
     """The tests that skip for a pip-only module inside the test (an ``importorskip`` in its body)
     in files that otherwise run without those modules: where ``colcon test`` behaves differently
     from this venv beyond collection.  Found from the source, so the list cannot go stale."""
@@ -282,7 +282,7 @@ def tests_that_skip_inside() -> list[str]:
 def test_the_tests_that_reach_a_pip_only_module_skip_without_it():
     """What ``colcon test`` with only package.xml's dependencies runs differently from CI, run here
     with the pip-only extras blocked: skips, never failures."""
-    tests = tests_that_skip_inside()
+    tests = _tests_that_skip_inside()
     assert any(t.startswith("tests/test_rider_trips.py::") for t in tests), tests  # the search finds them
     env = {**os.environ, "WBT_BLOCK_IMPORTS": ",".join(PIP_ONLY), "PYTHONPATH": str(REPO_ROOT / "tests")}
     result = subprocess.run(

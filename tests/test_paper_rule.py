@@ -75,6 +75,7 @@ def test_replacing_the_w_table_changes_only_that_cpd():
 def test_on_the_study_the_rule_follows_the_authors_w_table_not_the_utility():
     """The attribution the report states: rows 1-3 unyield in the lowest bin, row 4 and ours do not
     flip it by the utility alone (row 4's margin is far smaller than rows 1-3's)."""
+    pytest.importorskip("pandas", reason="the study's event arrays need pandas (extra 'fit')")
     from wbt_ros.fitting.data.event_arrays import EventArrays
     from wbt_ros.fitting.data.study_data import load_events
 
