@@ -230,7 +230,7 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.study)
     if missing:
         raise pytest.UsageError(missing_entry_message(sorted(missing)))
-    if grouped:  # stable: a module's tests stay together and in their order
+    if _WORKER:  # an xdist worker's collection; stable: a module's tests stay together and in order
         rank = {group: i for i, group in enumerate(FIRST_GROUPS)}
 
         def first(item):
