@@ -18,8 +18,10 @@ declares is installed (the pip-only extras made unimportable by tests/import_blo
 
 from __future__ import annotations
 
+import ast
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -30,7 +32,7 @@ from xml.etree import ElementTree
 
 import pytest
 
-from ros2_tools import ROS2, ros2_until, stop_daemon
+from ros2_tools import ROS2, installed_executable, ros2_until, stop_daemon
 from wbt_ros import __version__
 
 pytestmark = pytest.mark.colcon
@@ -259,18 +261,61 @@ def test_the_suite_collects_without_what_package_xml_cannot_declare(tmp_path):
         assert f"tests/{module}" in result.stdout and "is not installed" in result.stdout, result.stdout[-4000:]
 
 
+def _tests_that_skip_inside() -> list[str]:
+    """The tests that skip for a pip-only module inside the test (an ``importorskip`` in its body)
+    in files that otherwise run without those modules: where ``colcon test`` behaves differently
+    from this venv beyond collection.  Found from the source, so the list cannot go stale."""
+    found = []
+    for path in sorted((REPO_ROOT / "tests").glob("test_*.py")):
+        text = path.read_text()
+        top = re.findall(r'^\S.*importorskip\(\s*"([A-Za-z_0-9]+)', text, re.M)
+        if any(name in PIP_ONLY for name in top):
+            continue  # the whole module skips: collection (the test above) covers it
+        for node in ast.parse(text).body:
+            if isinstance(node, ast.FunctionDef) and node.name.startswith("test_"):
+                body = ast.get_source_segment(text, node) or ""
+                if any(name in PIP_ONLY for name in re.findall(r'importorskip\(\s*"([A-Za-z_0-9]+)', body)):
+                    found.append(f"tests/{path.name}::{node.name}")
+    return found
+
+
+def test_the_tests_that_reach_a_pip_only_module_skip_without_it():
+    """What ``colcon test`` with only package.xml's dependencies runs differently from CI, run here
+    with the pip-only extras blocked: skips, never failures."""
+    tests = _tests_that_skip_inside()
+    assert any(t.startswith("tests/test_rider_trips.py::") for t in tests), tests  # the search finds them
+    env = {**os.environ, "WBT_BLOCK_IMPORTS": ",".join(PIP_ONLY), "PYTHONPATH": str(REPO_ROOT / "tests")}
+    result = subprocess.run(
+        [sys.executable, "-m", "pytest", "-p", "import_blocker", "-p", "no:cacheprovider", "-p", "no:xdist", "-q"]
+        + ["-rs", *tests],
+        cwd=REPO_ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert result.returncode == 0, result.stdout[-6000:] + result.stderr[-2000:]
+    assert " skipped" in result.stdout.splitlines()[-1], result.stdout[-2000:]
+
+
 def test_the_wheels_cmake_fix_is_a_command_and_leaves_no_build_machine_path():
     """What a colcon build on a pip-installed ROS needs first (docs/node.md): idempotent."""
     from wbt_ros.interface_build import WHEEL_BUILD_INCLUDES
 
     result = subprocess.run(
-        [str(VENV_BIN / "wbt"), "build-msgs", "--patch-cmake-only"], capture_output=True, text=True, timeout=120
+        [str(installed_executable("wbt")), "build-msgs", "--patch-cmake-only"],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert result.returncode == 0 and "wbt build-msgs: pointed" in result.stdout, result.stdout + result.stderr
     for path in (Path(sys.prefix) / "share").rglob("*.cmake"):
         text = path.read_text(errors="replace")
         assert not any(old in text for old, _ in WHEEL_BUILD_INCLUDES), path
     again = subprocess.run(
-        [str(VENV_BIN / "wbt"), "build-msgs", "--patch-cmake-only"], capture_output=True, text=True, timeout=120
+        [str(installed_executable("wbt")), "build-msgs", "--patch-cmake-only"],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert "pointed 0 CMake file(s)" in again.stdout, again.stdout

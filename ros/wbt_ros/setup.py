@@ -76,7 +76,8 @@ EXTRAS = {
     # partitions' tables) and threadpoolctl (one BLAS thread per task) so that `wbt filter` and
     # `wbt simulate --dask` run with this extra alone (tests/test_extra_venvs.py).
     "fleet": ["dask[distributed]>=2026.1", "pyarrow>=20", "pandas>=2", "threadpoolctl>=3"],
-    "test": ["pytest>=8", "hypothesis>=6"],
+    # pytest-xdist: .ci/run's workers (-n, one ROS domain each: tests/conftest.py).
+    "test": ["pytest>=8", "hypothesis>=6", "pytest-xdist>=3.5"],
     # Lint and type check (.ci/lint, run by .ci/run before the tests); pinned so a release cannot fail CI.
     # The pandas and SciPy stubs (the versions the 'fit' extra installs today) let mypy check the fitting
     # code's DataFrame and SciPy calls instead of treating them as Any; mypy reads them, nothing imports them.
