@@ -173,8 +173,8 @@ def node_runs(n_ids: int, n_trips: int) -> list[dict]:
                     times, rss = timed([(0, k) for k in range(n)], _callback(node, msg), stamp_now)
                     row = summary(name, times, rss)
                     row["checkpoint_bytes"] = state.stat().st_size
-                    row["inputs_accepted"] = node.counters.accepted
-                    row["inputs_rejected"] = node.counters.rejected
+                    row["inputs_accepted"] = node.tracking.state.counters.accepted
+                    row["inputs_rejected"] = node.tracking.state.counters.rejected
                     print(
                         f"{'':34s} checkpoint {row['checkpoint_bytes']} bytes, accepted {row['inputs_accepted']}, "
                         f"rejected {row['inputs_rejected']}",
@@ -191,7 +191,7 @@ def node_runs(n_ids: int, n_trips: int) -> list[dict]:
 def _callback(node, msg):
     """``insert(k, now)`` for :func:`timed`: the node's typed subscription callback on ``msg``
     (one message object, refilled by ``stamp_now`` before each call: the node keeps no reference)."""
-    return lambda _k, _now: node._on_event(msg)
+    return lambda _k, _now: node.tracking.inputs.on_event(msg)
 
 
 def main() -> int:

@@ -67,7 +67,7 @@ def callback_cost(model: str, state_file: str = "", count: int = 5000) -> tuple[
     times = np.empty(count)
     for k in range(count):
         t = time.perf_counter_ns()
-        node._on_input("interaction/robot_action", msgs[k % 2])
+        node.tracking.inputs.on_input("interaction/robot_action", msgs[k % 2])
         times[k] = time.perf_counter_ns() - t
     node.destroy_node()
     rclpy.shutdown(context=context)

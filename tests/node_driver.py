@@ -117,8 +117,9 @@ def durable_state(path, model) -> dict:
             if source.exists():
                 shutil.copy(source, Path(tmp) / source.name)
         store = BeliefStore(Path(tmp) / path.name, fsync=False)
-        timeline = Timeline(BeliefTracker(model, "wellbeing", 0.0), reorder_window_s=3600.0)
-        line = store.restore(timeline)
+        timeline, line = store.restore(
+            lambda: Timeline(BeliefTracker(model, "wellbeing", 0.0), reorder_window_s=3600.0)
+        )
         store.close()
         assert store.quarantined_to is None and store.last_error is None, line
         return timeline.state_dict()

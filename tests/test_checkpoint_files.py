@@ -52,8 +52,8 @@ def restore(model, tmp_path, doc=None, text=None) -> tuple[BeliefStore, Timeline
     if text is None:
         text = json.dumps(doc, allow_nan=True)
     path.write_text(text)
-    store, tl = BeliefStore(path), fresh(model)
-    line = store.restore(tl)
+    store = BeliefStore(path)
+    tl, line = store.restore(lambda: fresh(model))
     return store, tl, line
 
 
@@ -148,7 +148,7 @@ def test_a_checkpoint_of_another_model_is_quarantined(tmp_path, model):
 def test_a_fifo_swapped_in_as_the_checkpoint_is_neither_read_nor_moved(model, tmp_path):
     path = tmp_path / "belief.json"
     os.mkfifo(path)
-    store, tl = BeliefStore(path), fresh(model)
-    line = store.restore(tl)  # never opens it for a blocking read: no writer ever comes
+    store = BeliefStore(path)
+    tl, line = store.restore(lambda: fresh(model))  # never opens it for a blocking read: no writer ever comes
     assert "FIFO" in line and "checkpoints disabled" in line and "\n" not in line
     assert path.exists() and not store.enabled and store.quarantined_to is None

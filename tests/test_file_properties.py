@@ -101,8 +101,8 @@ def test_random_mutations_of_a_checkpoint_restore_or_quarantine_never_raise(data
 def test_random_byte_edits_of_a_checkpoint_restore_or_quarantine_never_raise(data, model, document, tmp_path_factory):
     path = tmp_path_factory.mktemp("bytes") / "belief.json"
     path.write_bytes(edited(data, json.dumps(document).encode(), st.binary(min_size=1, max_size=4)))
-    store, tl = BeliefStore(path), fresh(model)
-    _restored_or_quarantined(store, tl, store.restore(tl))
+    store = BeliefStore(path)
+    _restored_or_quarantined(store, *store.restore(lambda: fresh(model)))
 
 
 # --- model files: load or one line ---------------------------------------------------------------

@@ -170,15 +170,17 @@ def test_inputs_accepted_never_goes_negative_after_a_lifecycle_cleanup_with_a_ch
     assert manager.transition(Transition.TRANSITION_CONFIGURE)
     assert manager.transition(Transition.TRANSITION_ACTIVATE)
     sec, nanosec = divmod(time.time_ns(), S)
-    node._on_event(raw_event(sec, nanosec, kind=4, producer="planner"))  # a scooter action, held
+    node.tracking.inputs.on_event(raw_event(sec, nanosec, kind=4, producer="planner"))  # a scooter action, held
     # queued; inserted by the wake-up task on the executor (input_path._arm_wake)
-    assert wait_until(lambda: node.timeline.pending == 1 and node.counters.accepted == 1, WAIT_S)
+    assert wait_until(
+        lambda: node.tracking.state.timeline.pending == 1 and node.tracking.state.counters.accepted == 1, WAIT_S
+    )
     assert manager.transition(Transition.TRANSITION_DEACTIVATE)
     assert manager.transition(Transition.TRANSITION_CLEANUP)
     assert manager.transition(Transition.TRANSITION_CONFIGURE)
     assert manager.transition(Transition.TRANSITION_ACTIVATE)
-    assert wait_until(lambda: node.counters.rejected == 1, WAIT_S)
-    assert node.counters.accepted == 0
+    assert wait_until(lambda: node.tracking.state.counters.rejected == 1, WAIT_S)
+    assert node.tracking.state.counters.accepted == 0
 
 
 def test_a_checkpoint_stamped_an_hour_ahead_is_quarantined_with_the_reason(model_files, process_factory, ros, tmp_path):

@@ -313,5 +313,5 @@ def test_look_ahead_with_the_selected_model_is_accepted(wired, tmp_path):
     [result] = driver.probe.set_parameters(model_file=str(SELECTED_MODEL))
     assert result.successful
     [result] = driver.probe.set_parameters(planning_horizon=2)
-    assert result.successful and node.tracker.planning.horizon == 2
-    assert node.tracker.compiled.uses_previous_intention
+    assert result.successful and node.tracking.state.tracker.planning.horizon == 2
+    assert node.tracking.state.tracker.compiled.uses_previous_intention

@@ -126,7 +126,7 @@ def test_a_batch_is_published_once_and_only_after_its_records_are_on_disk(unspun
     seen_on_disk = []
     try:
         assert wait_until(lambda: probe.pub.get_subscription_count() > 0 and probe.recs, WAIT_S)
-        assert wait_until(lambda: node._pub_state.get_subscription_count() > 0, WAIT_S)
+        assert wait_until(lambda: node.tracking.outputs.belief_state.get_subscription_count() > 0, WAIT_S)
         before_recs, before_states = len(probe.recs), len(probe.states)
         # one decision's opening, then its intention and reports arriving out of order (a batch is
         # cut before a contributor or scooter action, so those are the batch's edges)
@@ -136,24 +136,24 @@ def test_a_batch_is_published_once_and_only_after_its_records_are_on_disk(unspun
             StampedEvent(t0 + (k + 1) * 10_000_000, ev, producer="hmi") for k, ev in enumerate(inside)
         ]
         order = [0, *(1 + np.random.default_rng(2).permutation(len(inside)))]  # rewinds in the batch
-        node._wake_armed = True  # hold the wake-up: every input goes into one batch
+        node.tracking.inputs.wake_armed = True  # hold the wake-up: every input goes into one batch
         for i in order:
-            node._on_event(typed.interaction_event_msg(events[i]))
-        assert len(node._pending) == len(events)
-        sent = node._pub_state.publish
+            node.tracking.inputs.on_event(typed.interaction_event_msg(events[i]))
+        assert len(node.tracking.inputs.pending) == len(events)
+        sent = node.tracking.outputs.belief_state.publish
 
         def publish_and_look(msg):  # on the committer's thread, once the batch is durable
             seen_on_disk.append(durable_state(state, model)["events_processed"])
             sent(msg)
 
-        node._pub_state.publish = publish_and_look
-        node._on_wake()
+        node.tracking.outputs.belief_state.publish = publish_and_look
+        node.tracking.inputs.on_wake()
         expected = reference(model, events)
         assert wait_until(lambda: len(probe.states) > before_states and len(probe.recs) > before_recs, WAIT_S)
         time.sleep(0.5)  # nothing more arrives: one publish for the batch
         assert len(probe.states) == before_states + 1 and len(probe.recs) == before_recs + 1
         assert seen_on_disk == [expected.tracker.events_processed]
         assert_state_equals(probe.states[-1], expected)
-        assert node.counters.batches == 1 and node.counters.largest_batch == len(events)
+        assert node.tracking.state.counters.batches == 1 and node.tracking.state.counters.largest_batch == len(events)
     finally:
         probe.close()

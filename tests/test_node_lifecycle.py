@@ -163,7 +163,7 @@ def test_full_cycle_unconfigured_inactive_active_inactive_unconfigured(managed, 
     assert manager.transition(Transition.TRANSITION_DEACTIVATE)
     assert manager.transition(Transition.TRANSITION_CLEANUP)
     assert manager.state() == "unconfigured"
-    assert node.timeline is None
+    assert node.tracking is None
     assert wait_until(lambda: publishers_of(probe) == 0)
     assert manager.transition(Transition.TRANSITION_CONFIGURE)  # configurable again
     assert manager.state() == "inactive"
@@ -207,7 +207,7 @@ def test_configure_restores_the_checkpoint_and_cleanup_keeps_it_on_disk(managed,
     assert state.exists()
 
     assert manager.transition(Transition.TRANSITION_CONFIGURE)  # restores what the file holds
-    np.testing.assert_array_equal(node.tracker.belief.wt, engine.belief.wt)
+    np.testing.assert_array_equal(node.tracking.state.tracker.belief.wt, engine.belief.wt)
     assert manager.transition(Transition.TRANSITION_ACTIVATE)
     driver.expect_extra(recommendation=1, belief=1)  # the same probe, subscribed throughout
     driver.check_recommendation()

@@ -122,7 +122,7 @@ def test_the_rider_id_parameter_names_the_rider_of_std_msgs_inputs(model_files, 
         assert probe.connected()
         probe.send(StampedEvent(time.time_ns(), RobotAction(1), producer="p"))  # names none: dora's
         assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 1, WAIT_S)
-        assert node.timeline.fold.rider_id == "dora"
+        assert node.tracking.state.timeline.fold.rider_id == "dora"
         probe.send(StampedEvent(time.time_ns(), RobotAction(1), producer="p", rider_id="eve"))
         diag = probe.diagnostics_where(lambda d: "names rider 'eve'" in d["values"]["last_rejection"])
         assert diag and int_value(diag, "interaction_events") == 1
@@ -267,7 +267,7 @@ def test_the_managed_node_records_a_riders_trip_and_reopens_the_store_after_clea
         probe.send(contract.ROBOT_ACTION, "yield")
         assert probe.wait_diagnostics(lambda d: d["values"].get("interaction_events") == "1")
         assert probe.reset().success
-        model = node.tracker.population.model
+        model = node.tracking.state.tracker.population.model
         counts = wait_until(lambda c=cycle, m=model: getattr(store_counts(db, m, "dora"), "trips", 0) == c, WAIT_S)
         assert counts, (cycle, store_counts(db, model, "dora"))
         assert manager.transition(Transition.TRANSITION_DEACTIVATE)

@@ -83,32 +83,29 @@ class BeliefStore:
         return None if self.path is None else self.path.with_name(self.path.name + ".journal")
 
     # -- start-up -----------------------------------------------------------------------
-    def restore(self, timeline: Timeline) -> str:
-        """Load snapshot + journal into ``timeline`` if valid; return one line saying what happened.
+    def restore(self, new_timeline: Callable[[], Timeline]) -> tuple[Timeline, str]:
+        """Load snapshot + journal into a timeline made by ``new_timeline()`` if valid; that
+        timeline (or, when the files are bad, a fresh one from ``new_timeline()`` at the prior:
+        a half-loaded one is dropped whole, never patched back) and one line saying what happened.
 
-        Never raises for what the files hold: a bad file leaves ``timeline`` as it was given
-        (every attribute ``load_state`` may have set half-way is put back) at the prior."""
+        Never raises for what the files hold."""
+        timeline = new_timeline()
         if self.path is None:
-            return "checkpoints disabled (state_file is empty)"
+            return timeline, "checkpoints disabled (state_file is empty)"
         where = str(self.path)
-        attributes = getattr(timeline, "__dict__", None)  # a Timeline with __slots__ has none: reset() only
-        before = dict(attributes) if attributes is not None else None
         self.state = DurableState(self.path, self._limits, fsync=self._fsync)
         try:
             self._refuse_non_regular()
             recovered = self.state.recover()
             self._load(timeline, recovered, where)
         except Exception as exc:  # noqa: BLE001 -- see the module docstring: restore or quarantine
-            if attributes is not None and before is not None:
-                attributes.clear()
-                attributes.update(before)
-            timeline.reset()
+            timeline = new_timeline()
             reason = str(exc) if isinstance(exc, (CheckpointError, ValueError)) else f"{where}: bad checkpoint"
             if not isinstance(exc, (CheckpointError, ValueError)):
                 reason += f" ({one_line(exc)})"
-            return self._quarantine(timeline, " ".join(reason.split())[:400])
+            return timeline, self._quarantine(timeline, " ".join(reason.split())[:400])
         if recovered.snapshot is None and not recovered.records:
-            return self._first_snapshot(timeline, f"no checkpoint at {self.path}; started from the prior")
+            return timeline, self._first_snapshot(timeline, f"no checkpoint at {self.path}; started from the prior")
         self.restored_from = str(self.path)
         tr = timeline.tracker
         line = (
@@ -116,8 +113,8 @@ class BeliefStore:
             f"events, phase {tr.phase}, {len(timeline.entries)} event(s) of history in the reorder window)"
         )
         if recovered.migrated:
-            return self._first_snapshot(timeline, line + "; migrated the single-file checkpoint to snapshot + journal")
-        return line
+            line = self._first_snapshot(timeline, line + "; migrated the single-file checkpoint to snapshot + journal")
+        return timeline, line
 
     def _refuse_non_regular(self) -> None:
         for path in (self.path, self.journal_path):

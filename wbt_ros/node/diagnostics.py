@@ -1,4 +1,9 @@
-"""The node's health as one /diagnostics status: level rules and the key/value list.
+"""The node's health as one /diagnostics status: level rules, counters and the publisher.
+
+:class:`DiagnosticsOutput` is the part both node classes own from construction (the
+lifecycle node reports while unconfigured too): the ``/diagnostics`` publisher and its
+timer.  The values come from ``tracking.Tracking.status_values``; every value is bounded by
+``msg_adapters.diagnostics`` (one shared helper).
 
 Levels:
 
@@ -13,13 +18,23 @@ Levels:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
+
+from rclpy.node import Node
+
+from msg_adapters.diagnostics import diagnostic_array_msg
+from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
+
+from ..contract import DIAGNOSTICS, DIAGNOSTICS_DEPTH
+from .startup import steady_clock
 
 
 @dataclass
 class InputCounters:
     """Counts of this process since start-up (the lifecycle node: since ``configure``), not of
-    the checkpoint's life; ``rejected_since_report`` is cleared by each diagnostics message.
+    the checkpoint's life; the ``*_since_report`` ones are cleared by each diagnostics message.
 
     ``accepted`` counts inputs this process accepted, less those of them rejected later (held,
     then not fitting): never negative, since events restored from a checkpoint that are
@@ -34,6 +49,7 @@ class InputCounters:
     batches: int = 0  # executor wake-ups that inserted inputs (one timeline.insert_batch each)
     largest_batch: int = 0
     queue_full: int = 0  # inputs rejected because the node's input queue was full
+    timeouts_since_report: int = 0  # decisions closed by decision_timeout_s since the last report
 
     def reject(self, topic: str, reason: str) -> None:
         self.rejected += 1
@@ -62,3 +78,47 @@ def health(
     if quarantined:
         return "WARN", "a bad checkpoint was quarantined at start-up; started from the prior"
     return "OK", "tracking"
+
+
+class DiagnosticsOutput:
+    """The ``/diagnostics`` publisher and the timer that calls ``report`` every
+    ``diagnostics_period_s`` (steady clock: it runs with ``use_sim_time`` and no ``/clock``)."""
+
+    def __init__(self, host: Node, period_s: float, report: Callable[[], None]):
+        self.host = host
+        self.publisher: Any = host.create_publisher(
+            interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, DIAGNOSTICS_DEPTH
+        )
+        self.timer: Any = host.create_timer(period_s, report, clock=steady_clock())
+
+    def set_period(self, period_s: float) -> None:
+        if self.timer is not None:
+            self.timer.timer_period_ns = int(period_s * 1e9)
+            self.timer.reset()
+
+    def send(self, level: str, message: str, values: dict[str, Any]) -> None:
+        """One DiagnosticArray on /diagnostics (nothing once :meth:`destroy` ran)."""
+        if self.publisher is None:
+            return
+        name = self.host.get_fully_qualified_name()
+        self.publisher.publish(
+            diagnostic_array_msg(
+                self.host.get_clock().now().to_msg(), diagnostic_status_name(name), name, level, message, values
+            )
+        )
+
+    def destroy(self) -> None:
+        """The lifecycle's ``shutdown``: /diagnostics goes too."""
+        if self.timer is not None:
+            self.host.destroy_timer(self.timer)
+            self.timer = None
+        if self.publisher is not None:
+            self.host.destroy_publisher(self.publisher)
+            self.publisher = None
+
+
+def diagnostic_status_name(fully_qualified_name: str) -> str:
+    """``scooter1/wbt_decision_support: belief and decision``: with the namespace, so that
+    aggregators keying on the name (diagnostic_aggregator, rqt_robot_monitor) keep two
+    scooters apart; in the root namespace it is ``wbt_decision_support: belief and decision``."""
+    return f"{fully_qualified_name.lstrip('/')}: belief and decision"

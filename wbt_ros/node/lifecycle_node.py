@@ -1,7 +1,9 @@
 """``wbt_decision_support`` as a managed (lifecycle) node, the way Nav2's servers are.
 
-Same belief, topics, parameters, service and checkpoints as :class:`.decision_node.DecisionNode`
-(its start-up pieces and callbacks are reused, not copied); what differs is *when* they exist:
+Same belief, topics, parameters, service and checkpoints as :class:`.decision_node.DecisionNode`:
+it owns the same parts (:class:`~.diagnostics.DiagnosticsOutput` from construction, a
+:class:`~.tracking.Tracking` from ``configure`` to ``cleanup``, made with its lifecycle
+publisher factory); what differs is *when* they exist:
 
 ==============  ===========================================================================
 unconfigured    parameters declared (settable, each value checked); ``/diagnostics`` says
@@ -40,13 +42,12 @@ from typing import Any
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
-
-from ..contract import DIAGNOSTICS, DIAGNOSTICS_DEPTH, EVENTS, NODE_NAME
-from . import rider_path
-from .decision_node import READY_PREFIX, DecisionNode, StartupError, steady_clock
-from .parameter_changes import fail_on_error, refuse_on_error
-from .parameters import SPEC_BY_NAME, SPECS, check_value
+from ..contract import NODE_NAME
+from .diagnostics import DiagnosticsOutput
+from .parameter_changes import apply_parameter_changes, fail_on_error, refuse_on_error
+from .parameters import SPEC_BY_NAME, check_value
+from .startup import READY_PREFIX, StartupError, current_values, declare_parameters, load_start_model
+from .tracking import Tracking
 
 #: Logged at start-up: the node waits for a lifecycle manager (or ``wbt node lifecycle``).
 WAITING_PREFIX = "unconfigured:"
@@ -57,57 +58,17 @@ _OK, _ERROR = "OK", "ERROR"
 class DecisionLifecycleNode(LifecycleNode):
     """The decision node under lifecycle management (see the module docstring for the states)."""
 
-    # The plain node's callbacks and start-up pieces, shared as they are.
-    _declare_parameters = DecisionNode._declare_parameters
-    _load_model = DecisionNode._load_model
-    _start_tracking = DecisionNode._start_tracking
-    _open_interfaces = DecisionNode._open_interfaces
-    _ready_line = DecisionNode._ready_line
-    _reject = DecisionNode._reject
-    _save = DecisionNode._save
-    _publish = DecisionNode._publish
-    tracker = DecisionNode.tracker
-    _now_ns = DecisionNode._now_ns
-    _handle = DecisionNode._handle
-    _take_event = DecisionNode._take_event
-    _drain = DecisionNode._drain
-    _take_burst = DecisionNode._take_burst
-    _take_input = DecisionNode._take_input
-    _enqueue = DecisionNode._enqueue
-    _arm_wake = DecisionNode._arm_wake
-    _process_wake = DecisionNode._on_wake
-    _insert_items = DecisionNode._insert_items
-    _publish_after = DecisionNode._publish_after
-    _outputs = DecisionNode._outputs
-    _process_event = DecisionNode._on_event
-    _process_advance = DecisionNode._on_advance
-    _apply_parameters = DecisionNode._on_set_parameters
-    _status_when_configured = DecisionNode.status_values
-    _process_input = DecisionNode._on_input
-    _reset = DecisionNode._on_reset
-    _health = DecisionNode._health
-    _send_diagnostics = DecisionNode._send_diagnostics
-    _log_evictions = DecisionNode._log_evictions
-    _clock_label = DecisionNode._clock_label
-
     def __init__(self, **node_kwargs: Any):
         super().__init__(NODE_NAME, **node_kwargs)
         try:
-            values = self._declare_parameters()  # type errors and bad values: start-up errors
+            values = declare_parameters(self)  # type errors and bad values: start-up errors
         except StartupError:
             self.destroy_node()
             raise
-        self.timeline = None
-        self.store = None
-        self._active = False
+        #: The configured parts; None while unconfigured.
+        self.tracking: Tracking | None = None
         self._configure_error: str | None = None
-        self._dropped_inactive = 0
-        self._dropped_logged = False
-        self._model_path = str(values["model_file"])
-        self._pub_diag = self.create_publisher(interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, DIAGNOSTICS_DEPTH)
-        self._diag_timer = self.create_timer(
-            values["diagnostics_period_s"], self.publish_diagnostics, clock=steady_clock()
-        )
+        self.diagnostics = DiagnosticsOutput(self, values["diagnostics_period_s"], self.publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
             f"{WAITING_PREFIX} waiting for 'configure' on {self.get_fully_qualified_name()}/change_state"
@@ -121,18 +82,26 @@ class DecisionLifecycleNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         started = time.monotonic()
         try:
-            values = self._current_values()
-            compiled = self._load_model(values["model_file"])
-            self._start_tracking(values, compiled)
-            self._open_interfaces(values, self.create_lifecycle_publisher)
+            values = current_values(self)
+            model_path, compiled = load_start_model(values["model_file"])
+            tracking = Tracking(
+                self,
+                values,
+                model_path,
+                compiled,
+                self.create_lifecycle_publisher,
+                self._on_reset,
+                lambda: self.state_label,
+            )
         except StartupError as exc:
             return self._configure_failed(str(exc))
         except Exception as exc:  # noqa: BLE001 -- a transition reports failure, never raises
             return self._configure_failed(f"internal error {exc.__class__.__name__}: {exc}")
+        tracking.inputs.set_active(False)  # inactive until 'activate'
+        self.tracking = tracking
         self._configure_error = None
-        self._dropped_inactive = 0
         self.get_logger().info(
-            f"configured: model {self._model_path} (fingerprint "
+            f"configured: model {model_path} (fingerprint "
             f"{compiled.fingerprint[:12]}) in {(time.monotonic() - started) * 1e3:.0f} ms; "
             "inactive until 'activate'"
         )
@@ -141,17 +110,16 @@ class DecisionLifecycleNode(LifecycleNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         started = time.monotonic()
         result = super().on_activate(state)  # enables the lifecycle publishers
-        if result != TransitionCallbackReturn.SUCCESS:
+        if result != TransitionCallbackReturn.SUCCESS or self.tracking is None:
             return result
-        self._active = True
-        self._dropped_logged = False
-        self._publish(belief_changed=True, recommendation_due=True)
-        self.get_logger().info(self._ready_line(started))
+        self.tracking.inputs.set_active(True)
+        self.tracking.publish(belief_changed=True, recommendation_due=True)
+        self.get_logger().info(self.tracking.ready_line(started))
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self._active = False
-        self._dropped_logged = False
+        if self.tracking is not None:
+            self.tracking.inputs.set_active(False)
         self.get_logger().info(
             "deactivated: inputs are dropped (counted in /diagnostics) and nothing is published until 'activate'"
         )
@@ -164,12 +132,7 @@ class DecisionLifecycleNode(LifecycleNode):
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._release()
-        if self._diag_timer is not None:
-            self.destroy_timer(self._diag_timer)
-            self._diag_timer = None
-        if self._pub_diag is not None:
-            self.destroy_publisher(self._pub_diag)
-            self._pub_diag = None
+        self.diagnostics.destroy()
         self.get_logger().info("shut down: everything released")
         return TransitionCallbackReturn.SUCCESS
 
@@ -184,129 +147,66 @@ class DecisionLifecycleNode(LifecycleNode):
         self.get_logger().error(f"configure failed: {reason}; still unconfigured")
         return TransitionCallbackReturn.FAILURE
 
-    def _current_values(self) -> dict[str, Any]:
-        values = {spec.name: self.get_parameter(spec.name).value for spec in SPECS}
-        for name, value in values.items():
-            problem = check_value(name, value)
-            if problem:
-                raise StartupError(f"parameter {problem}")
-        return values
-
     def _release(self) -> None:
         """Destroy what configure created (idempotent); the diagnostics stay until shutdown."""
-        self._active = False
-        if self.store is not None:
-            self.store.close()  # what the journal has queued is committed (and published) first
-        self._pending = []
-        for sub in getattr(self, "_subscriptions_by_topic", {}).values():
-            self.destroy_subscription(sub)
-        self._subscriptions_by_topic = {}
-        for name in ("_pub_action", "_pub_eu", "_pub_belief", "_pub_summary", "_pub_rec", "_pub_state"):
-            pub = getattr(self, name, None)
-            if pub is not None:
-                self.destroy_lifecycle_publisher(pub)
-                setattr(self, name, None)
-        if getattr(self, "_reset_srv", None) is not None:
-            self.destroy_service(self._reset_srv)
-            self._reset_srv = None
-        if getattr(self, "_advance_timer", None) is not None:
-            self.destroy_timer(self._advance_timer)
-            self._advance_timer = None
-        rider_path.close(self)
-        self.timeline = None
-        self.store = None
-
-    # -- callbacks --------------------------------------------------------------------------
-    def _on_input(self, topic: str, msg: Any) -> None:
-        if self._active:
-            self._process_input(topic, msg)
-            return
-        self._drop(topic)
-
-    def _on_event(self, msg: Any) -> None:
-        if self._active:
-            self._process_event(msg)
-            return
-        self._drop(EVENTS)
-
-    def _on_advance(self) -> None:
-        if self._active:  # paused while inactive (see the module docstring)
-            self._process_advance()
-
-    def _on_wake(self) -> None:
-        if self._active:
-            self._process_wake()
-            return
-        for _, _, topic in self._pending:  # queued before 'deactivate': dropped like the rest
-            self._drop(topic)
-        self._pending.clear()
-        self._wake_armed = False
+        tracking, self.tracking = self.tracking, None
+        if tracking is not None:
+            tracking.release(self.destroy_lifecycle_publisher)
 
     def destroy_node(self) -> None:
-        if getattr(self, "store", None) is not None:
-            self.store.close()
+        tracking: Tracking | None = getattr(self, "tracking", None)  # None: unconfigured (or never built)
+        if tracking is not None:
+            tracking.close()
         super().destroy_node()
 
-    def _drop(self, topic: str) -> None:
-        self._dropped_inactive += 1
-        if not self._dropped_logged:
-            self._dropped_logged = True
-            self.get_logger().info(
-                f"{self._resolved.get(topic, topic)}: input dropped (node is "
-                f"{self.state_label}; inputs are not queued while inactive)"
-            )
-
+    # -- callbacks --------------------------------------------------------------------------
     @fail_on_error
     def _on_reset(self, request: Any, response: Any) -> Any:
-        if not self._active:
+        if self.tracking is None or not self.tracking.inputs.active:
             response.success = False
             response.message = f"not reset: the node is {self.state_label} (activate it first)"
             return response
-        return self._reset(request, response)
+        return self.tracking.reset(response)
 
     @refuse_on_error
-    def _on_set_parameters(self, params: list) -> SetParametersResult:
-        if self.timeline is not None:
-            return self._apply_parameters(params)
+    def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
+        if self.tracking is not None:
+            return apply_parameter_changes(self.tracking, self.diagnostics, params)
         for p in params:  # unconfigured: check each value now, load the model at configure
             if p.name in SPEC_BY_NAME:
                 problem = check_value(p.name, p.value)
                 if problem:
                     return SetParametersResult(successful=False, reason=problem)
         for p in params:
-            if p.name == "diagnostics_period_s" and self._diag_timer is not None:
-                self._diag_timer.timer_period_ns = int(p.value * 1e9)
-                self._diag_timer.reset()
+            if p.name == "diagnostics_period_s":
+                self.diagnostics.set_period(p.value)
         return SetParametersResult(successful=True)
 
     # -- diagnostics ------------------------------------------------------------------------
     def status_values(self) -> dict[str, Any]:
         values: dict[str, Any] = {"lifecycle_state": self.state_label}
-        if self.timeline is not None:
-            values.update(self._status_when_configured())
-            values["inputs_dropped_inactive"] = self._dropped_inactive
+        if self.tracking is not None:
+            values.update(self.tracking.status_values())
+            values["inputs_dropped_inactive"] = self.tracking.inputs.dropped_inactive
         else:
             values["model_file"] = str(self.get_parameter("model_file").value)
             values["last_configure_error"] = self._configure_error or "none"
         return values
 
     def publish_diagnostics(self) -> None:
-        if self._pub_diag is None:
-            return
         state = self.state_label
-        if self.timeline is not None:
-            level, message = self._health()
-            if not self._active:
+        if self.tracking is not None:
+            level, message = self.tracking.health()
+            if not self.tracking.inputs.active:
                 message = f"{state}: inputs dropped, nothing published; {message}"
         elif self._configure_error:
             level, message = _ERROR, f"{state}: configure failed: {self._configure_error}"
         else:
             level, message = _OK, f"{state}: waiting for configure"
         values = self.status_values()
-        if self.timeline is not None:
-            self.counters.rejected_since_report = 0
-            self._timeouts_since_report = 0
-        self._send_diagnostics(level, message, values)
+        if self.tracking is not None:
+            self.tracking.reported()
+        self.diagnostics.send(level, message, values)
 
 
 __all__ = ["DecisionLifecycleNode", "READY_PREFIX", "WAITING_PREFIX"]

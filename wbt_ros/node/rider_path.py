@@ -1,11 +1,12 @@
 """The node's rider layer (issue 21): a rider's trips run on the rider's model, ended trips
-update the rider store.  Plugged in by a few hook calls (start-up, input, ~/reset, model
-change, diagnostics), shared by the plain and the lifecycle node; the maths is ROS-free in
+update the rider store.  :class:`RiderLink` is the node's riders component
+(``NodeState.riders``, shared by the plain and the lifecycle node through ``tracking.Tracking``):
+it exists only when ``rider_store`` is set (:func:`start`); the maths is ROS-free in
 ``wbt_ros/riders``.
 
 * **Rider id.**  ``rider_id`` (parameter) is the rider of every std_msgs input and of a typed
-  event whose ``rider_id`` is empty (:func:`with_rider`).  The engine fixes a trip's rider by
-  its first event and rejects an event naming another within the trip.
+  event whose ``rider_id`` is empty (``input_path.InputPath``, with or without a store).  The
+  engine fixes a trip's rider by its first event and rejects an event naming another within the trip.
 * **Trip start** (``rider_store`` set): the engine asks :class:`~..riders.trip_models.RiderTripModels`
   for the trip's model when its first event is applied: the rider's posterior compiled, or
   the population's own model for a rider with no history (the outputs are then exactly
@@ -30,8 +31,9 @@ change, diagnostics), shared by the plain and the lifecycle node; the maths is R
   trips in order, so its last trip id says which it has).  A trip without an id is written
   under one made of its rider and counts (:func:`store_trip_id`).
 
-Off (``rider_store`` empty) no hook changes anything: no model provider, no listener, no
-diagnostics keys, the checkpoint's form unchanged.
+Off (``rider_store`` empty) there is no component: no model provider, no listener, no
+diagnostics keys, no journal records, the checkpoint's form unchanged, and the input path
+tests one ``None`` per wake-up, not per input.
 """
 
 from __future__ import annotations
@@ -66,11 +68,10 @@ class RiderStartupError(RuntimeError):
 
 
 class RiderLink:
-    """What a node holds for riders: the default rider id, and with a store the trip models,
-    the current trip's recording and the writer."""
+    """The node's riders component (it exists only when ``rider_store`` is set, see
+    :func:`start`): the trip models, the current trip's recording and the writer."""
 
     def __init__(self, values: dict[str, Any], population: CompiledModel, report: Any) -> None:
-        self.default_rider: str = values["rider_id"]
         self.path: str = values["rider_store"]
         self.strength: float = values["rider_strength"]
         self.report = report
@@ -297,27 +298,13 @@ class RiderLink:
             self.reader = None
 
 
-# -- the hooks (functions of the node, so the lifecycle node shares them) ----------------------
-def start(node: Any, values: dict[str, Any], timeline: Any) -> None:
-    """At start-up, before the checkpoint is restored (its trip may need the rider's model)."""
-    old = getattr(node, "_riders", None)
-    if old is not None:
-        old.close()
-    node._riders = RiderLink(values, timeline.tracker.population, timeline.tracker.report_likelihood)
-    node._riders.attach(timeline)
-
-
-def restored(node: Any, timeline: Any) -> None:
-    """After the checkpoint was restored."""
-    line = node._riders.restore(timeline, node.store.restored_from is not None)
-    if line:
-        node.get_logger().warning(line)
-
-
-def journal_records(node: Any) -> list[dict[str, Any]]:
-    """The records to journal before the timeline call just made (models it built for trips)."""
-    link = getattr(node, "_riders", None)
-    return [] if link is None else link.take_journal()
+def start(values: dict[str, Any], population: CompiledModel, report: Any) -> RiderLink | None:
+    """The riders component of a node whose parameters are ``values``: None when
+    ``rider_store`` is empty (then nothing rider-related runs on any input).
+    RiderStartupError when the store cannot be used."""
+    if not values["rider_store"]:
+        return None
+    return RiderLink(values, population, report)
 
 
 def trip_end_record(ended: EndedTrip, with_counts: bool = False) -> dict[str, Any]:
@@ -337,45 +324,3 @@ def store_trip_id(trip_id: str, rider_id: str, counts: Any) -> str:
         return trip_id
     digest = hashlib.sha256(rider_id.encode("utf-8") + b"\0" + counts.astype("<f8").tobytes()).hexdigest()
     return "#" + digest[:24]
-
-
-def with_rider(node: Any, se: StampedEvent) -> StampedEvent:
-    """``se`` with the node's ``rider_id`` when it names none."""
-    link = getattr(node, "_riders", None)
-    if se.rider_id or link is None or not link.default_rider:
-        return se
-    return dataclasses.replace(se, rider_id=link.default_rider)
-
-
-def before_reset(node: Any) -> None:
-    link = getattr(node, "_riders", None)
-    if link is not None:
-        link.end_trip_now(node.timeline)
-
-
-def model_changed(node: Any) -> None:
-    """A new ``model_file`` (a new timeline, the belief reset): the riders' counts are the new model's."""
-    link = getattr(node, "_riders", None)
-    if link is None or link.models is None:
-        return
-    link.close()
-    link.recording = None
-    link._open(node.timeline.tracker.population)
-    link.attach(node.timeline)
-
-
-def apply_settings(node: Any, changes: dict[str, Any]) -> None:
-    link = getattr(node, "_riders", None)
-    if link is not None and "rider_id" in changes:
-        link.default_rider = changes["rider_id"]
-
-
-def status(node: Any) -> dict[str, Any]:
-    link = getattr(node, "_riders", None)
-    return {} if link is None else link.status()
-
-
-def close(node: Any) -> None:
-    link = getattr(node, "_riders", None)
-    if link is not None:
-        link.close()
