@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.timer import Timer
 
 from msg_adapters.diagnostics import diagnostic_array_msg
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
@@ -86,10 +88,10 @@ class DiagnosticsOutput:
 
     def __init__(self, host: Node, period_s: float, report: Callable[[], None]):
         self.host = host
-        self.publisher: Any = host.create_publisher(
+        self.publisher: Publisher | None = host.create_publisher(
             interface_class(DIAGNOSTIC_ARRAY_TYPE), DIAGNOSTICS, DIAGNOSTICS_DEPTH
         )
-        self.timer: Any = host.create_timer(period_s, report, clock=steady_clock())
+        self.timer: Timer | None = host.create_timer(period_s, report, clock=steady_clock())
 
     def set_period(self, period_s: float) -> None:
         if self.timer is not None:

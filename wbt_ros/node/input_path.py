@@ -41,6 +41,7 @@ from functools import partial
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 
 from msg_adapters import typed
 from msg_adapters.inputs import INPUT_TOPICS, InvalidMessage, event_from_message, shown_value
@@ -113,7 +114,7 @@ class InputPath:
         self.pending: list[Queued] = []  # waiting for the wake-up task
         self.wake_armed = False
         self.drain_events = True  # _drain: measured with both executors
-        self.subscriptions: dict[str, Any] = {}
+        self.subscriptions: dict[str, Subscription] = {}
         depth = values["input_queue_depth"]
         for topic, type_name in INPUT_TOPICS.items():
             self.subscriptions[topic] = host.create_subscription(

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
+
+from rclpy.impl.rcutils_logger import RcutilsLogger
 
 from msg_adapters import typed
 
@@ -47,7 +48,7 @@ class LogThrottle:
 class InputReport:
     """The input path's log lines and rejection counts (see the module docstring)."""
 
-    def __init__(self, logger: Any, counters: InputCounters, warn_throttle_s: float, trip_id: str):
+    def __init__(self, logger: RcutilsLogger, counters: InputCounters, warn_throttle_s: float, trip_id: str):
         self.logger = logger
         self.counters = counters
         #: ``warn_throttle_s``: set again by a run-time parameter change.

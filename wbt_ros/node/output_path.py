@@ -13,6 +13,8 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any
 
+from rclpy.publisher import Publisher
+
 from msg_adapters import outputs as out
 from msg_adapters import typed
 from msg_adapters.ros_types import interface_class
@@ -24,7 +26,7 @@ from .node_state import NodeState
 from .startup import latched_qos, stream_qos
 
 #: A publisher factory: ``Node.create_publisher`` or ``LifecycleNode.create_lifecycle_publisher``.
-PublisherFactory = Callable[..., Any]
+PublisherFactory = Callable[..., Publisher]
 
 
 class OutputPath:
@@ -44,8 +46,8 @@ class OutputPath:
         )
         self.belief = create_publisher(interface_class(out.OUTPUT_TOPICS[BELIEF]), BELIEF, stream_qos(depth))
         self.summary = create_publisher(interface_class(out.OUTPUT_TOPICS[SUMMARY]), SUMMARY, stream_qos(depth))
-        self.rec: Any = None
-        self.belief_state: Any = None
+        self.rec: Publisher | None = None
+        self.belief_state: Publisher | None = None
         if typed_available:
             self.rec = create_publisher(
                 interface_class(typed.RECOMMENDATION_TYPE), contract.RECOMMENDATION, latched_qos()
@@ -54,7 +56,7 @@ class OutputPath:
                 interface_class(typed.BELIEF_STATE_TYPE), contract.BELIEF_STATE, stream_qos(depth)
             )
 
-    def publishers(self) -> list[Any]:
+    def publishers(self) -> list[Publisher]:
         return [p for p in (self.action, self.eu, self.belief, self.summary, self.rec, self.belief_state) if p]
 
     def hold_advance(self, now_ns: int) -> None:
@@ -85,13 +87,13 @@ class OutputPath:
                 then()
         store.snapshot_if_due(self.state.timeline)
 
-    def _outputs(self, belief_changed: bool, recommendation_due: bool) -> list[tuple[Any, Any]]:
+    def _outputs(self, belief_changed: bool, recommendation_due: bool) -> list[tuple[Publisher, Any]]:
         """(publisher, message) pairs of what changed.  Latched topics are always published (a
         late joiner must get the current value); the volatile streams only when someone
         listens (nobody could receive them otherwise), so their messages are not even built."""
         tl = self.state.timeline
         tr = tl.tracker
-        outputs: list[tuple[Any, Any]] = []
+        outputs: list[tuple[Publisher, Any]] = []
         if recommendation_due:
             rec = tr.recommend()
             if self.eu.get_subscription_count():
@@ -109,18 +111,19 @@ class OutputPath:
         if belief_changed:
             belief_subs = self.belief.get_subscription_count()
             summary_subs = self.summary.get_subscription_count()
-            state_subs = self.belief_state is not None and self.belief_state.get_subscription_count()
+            state_pub = self.belief_state
+            state_subs = state_pub is not None and state_pub.get_subscription_count()
             summary = tr.summary() if summary_subs or state_subs else None
             if belief_subs:
                 outputs.append((self.belief, out.belief_msg(tr.belief)))
             if summary_subs:
                 outputs.append((self.summary, out.summary_msg(summary)))
-            if state_subs:
+            if state_pub is not None and state_subs:
                 seen = tl.fold.last_seen
                 others = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in tr.other_summaries()]
                 outputs.append(
                     (
-                        self.belief_state,
+                        state_pub,
                         typed.belief_state_msg(
                             tl.latest_stamp_ns,
                             tl.trip_id,
@@ -135,7 +138,7 @@ class OutputPath:
         return outputs
 
 
-def _send(outputs: list[tuple[Any, Any]]) -> None:
+def _send(outputs: list[tuple[Publisher, Any]]) -> None:
     """Publish pre-built messages (on the executor, or on the journal committer's thread)."""
     for publisher, msg in outputs:
         publisher.publish(msg)

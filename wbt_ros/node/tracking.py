@@ -23,6 +23,8 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.service import Service
+from rclpy.timer import Timer
 
 from msg_adapters import typed
 from msg_adapters.ros_types import TRIGGER_TYPE, interface_class
@@ -107,8 +109,10 @@ class Tracking:
             )
         # Commits held inputs, applies scheduled ones and fires decision timeouts while no input
         # arrives; on the steady clock (it reads the ROS clock itself, see input_path).
-        self.advance_timer: Any = host.create_timer(ADVANCE_PERIOD_S, self.inputs.on_advance, clock=steady_clock())
-        self.reset_service: Any = host.create_service(interface_class(TRIGGER_TYPE), RESET_SERVICE, on_reset)
+        self.advance_timer: Timer | None = host.create_timer(
+            ADVANCE_PERIOD_S, self.inputs.on_advance, clock=steady_clock()
+        )
+        self.reset_service: Service | None = host.create_service(interface_class(TRIGGER_TYPE), RESET_SERVICE, on_reset)
 
     def _restore(self, values: dict[str, Any], model_path: str, compiled: CompiledModel) -> NodeState:
         """The belief (restored from the checkpoint if there is one), the riders, the counters."""
@@ -240,8 +244,9 @@ class Tracking:
         if self.state.riders is not None:
             self.state.riders.close()
 
-    def release(self, destroy_publisher: Callable[[Any], Any]) -> None:
-        """Destroy everything this made on the host (the lifecycle's cleanup); idempotent."""
+    def release(self, destroy_publisher: Callable[[Any], object]) -> None:
+        """Destroy everything this made on the host (the lifecycle's cleanup: ``destroy_publisher``
+        is ``destroy_lifecycle_publisher``); idempotent."""
         self.state.store.close()  # what the journal has queued is committed (and published) first
         self.inputs.release()
         for publisher in self.outputs.publishers():
