@@ -4,8 +4,8 @@
 An input callback only adapts the message (a malformed one is rejected at once) and queues it
 (at most :data:`MAX_PENDING_INPUTS`; beyond, rejected with "node input queue full"); the
 first input of a wake-up schedules an executor task that runs after the callbacks already
-due (:meth:`InputPath._arm_wake`) and inserts
-everything queued, at most ``MAX_BATCH_INPUTS`` at once.  Each input callback also takes the
+due (:meth:`InputPath._arm_wake`) and inserts everything queued, at most ``MAX_BATCH_INPUTS``
+at once.  Each input callback also takes the
 messages already queued behind its own on that subscription (``take_message``, up to
 :data:`MAX_DRAINED`), so a burst costs one dispatch, not one each.
 Every timeline call is journalled (``wbt_ros.durable``) before its outputs are published.
@@ -17,9 +17,10 @@ riders are read from :class:`~.node_state.NodeState` at each wake-up.  While ``a
 false (the lifecycle node, inactive) inputs are dropped, counted and said once, not queued.
 
 Clock: ``now`` is the node's ROS clock (system time, or ``/clock`` with ``use_sim_time``).
-With ``use_sim_time`` and no ``/clock`` received yet (:mod:`.node_clock`) the node has no time to order or bound
-stamps against: every input is rejected with that reason (a std_msgs input would otherwise be
-stamped 0, which the typed topic rejects as "header.stamp is zero"), and no time passes.
+With ``use_sim_time`` and no ``/clock`` received yet (:mod:`.node_clock`) the node has no time
+to order or bound stamps against: every input is rejected with that reason (a std_msgs input
+would otherwise be stamped 0, which the typed topic rejects as "header.stamp is zero"), and no
+time passes.
 
 Arrival: an input's arrival time (what the reorder window and the std_msgs stamps are measured
 against) is when the middleware received it, on the node's clock: ``now`` minus how long the
