@@ -245,8 +245,8 @@ class Tracking:
             self.state.riders.close()
 
     def release(self, destroy_publisher: Callable[[Any], object]) -> None:
-        """Destroy everything this made on the host (the lifecycle's cleanup: ``destroy_publisher``
-        is ``destroy_lifecycle_publisher``); idempotent."""
+        """Destroy everything this made on the host, once (the lifecycle's cleanup:
+        ``destroy_publisher`` is ``destroy_lifecycle_publisher``)."""
         self.state.store.close()  # what the journal has queued is committed (and published) first
         self.inputs.release()
         for publisher in self.outputs.publishers():
