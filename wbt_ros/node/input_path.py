@@ -51,9 +51,8 @@ from msg_adapters.ros_types import interface_class
 from .. import contract
 from ..durable.timeline_log import advance_record, insert_batch_records
 from ..engine.events import Contributor, ScooterAction
-from ..engine.timeline import InsertResult, StampedEvent
-from ..engine.timeline_batch import MAX_BATCH_INPUTS
 from ..engine.tracker import EventRejected
+from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, StampedEvent
 from .input_report import InputReport, shown_of
 from .node_clock import NO_CLOCK, clock_problem
 from .node_state import NodeState
@@ -279,6 +278,7 @@ class InputPath:
             store.needs_snapshot = True  # the journal cannot replay what happened: snapshot it
             self.outputs.publish_after([], True, True)
             return
+        self._committed(batch.merged.committed)  # before the journal records are taken
         for (se, _, topic), part in zip(items, batch.items):
             if isinstance(part, EventRejected):  # too old, too new (max_future_s), too many scheduled
                 self.report.reject(topic, f"{shown_of(se)}: {part}")
@@ -308,6 +308,7 @@ class InputPath:
         tl, store = self.state.timeline, self.state.store
         held = bool(tl.entries or tl.scheduled)
         result = tl.advance(now)
+        self._committed(result.committed)
         records: list[dict[str, Any]] = []
         if store.enabled:
             if held or tl.entries or tl.scheduled or result.timeouts:
@@ -331,6 +332,14 @@ class InputPath:
         """Report what the timeline committed; journal ``records``, then publish, once."""
         self.report.outcome(result, self.state.timeline)
         self.outputs.publish_after(records, result.outcome.belief_changed, result.outcome.recommendation_due)
+
+    def _committed(self, committed: tuple[Committed, ...]) -> None:
+        """What a timeline call made final, to the riders (they record the trip from it and
+        queue its end): right after the call, before its journal records are taken, so a trip
+        end it queues is journalled with that call.  Nothing without ``rider_store``."""
+        riders = self.state.riders
+        if riders is not None and committed:
+            riders.record_committed(committed)
 
     def _rider_records(self) -> list[dict[str, Any]]:
         """The riders' records of the timeline call just made (models it built for trips, trip

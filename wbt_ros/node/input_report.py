@@ -18,7 +18,7 @@ from msg_adapters import typed
 
 from .. import contract
 from ..engine.text_bounds import bounded
-from ..engine.timeline import InsertResult, StampedEvent, Timeline
+from ..timeline import InsertResult, StampedEvent, Timeline
 from .diagnostics import InputCounters
 
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..engine.timeline import Timeline
 from ..engine.tracker import BeliefTracker
+from ..timeline import Timeline
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters
 from .rider_path import RiderLink

@@ -34,8 +34,8 @@ from ..contract import RESET_SERVICE
 from ..durable.timeline_log import RESET_RECORD
 from ..engine.kernels import CompiledModel
 from ..engine.report_likelihood import ReportLikelihood
-from ..engine.timeline import Timeline
 from ..engine.tracker import BeliefTracker
+from ..timeline import Timeline
 from . import rider_path
 from .belief_store import BeliefStore
 from .diagnostics import InputCounters, health
