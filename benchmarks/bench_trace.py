@@ -54,7 +54,8 @@ class Trace:
         self.prefixes = tuple(str(root / p) + os.sep for p in ("wbt_ros", "msg_adapters"))
         self.root = root
         self.state = "off"  # off -> waiting (for the callback) -> on -> done
-        self.callback_name = "_on_event"
+        #: the typed input callback: ``InputPath.on_event`` (or ``_on_event`` before the node was built by composition)
+        self.callback_names = ("on_event", "_on_event")
         self.names: dict[str, tuple[str, str] | None] = {}
         self.package_of: dict[str, str] = {}
         self.cur: dict[int, str] = {}
@@ -103,7 +104,7 @@ class Trace:
         name = self._name(code.co_filename)
         tid = threading.get_ident()
         if self.state == "waiting":
-            if event != "call" or name is None or code.co_name != self.callback_name:
+            if event != "call" or name is None or code.co_name not in self.callback_names:
                 return
             self.state = "on"
             self.cur[tid] = name[0]

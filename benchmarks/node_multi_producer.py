@@ -180,6 +180,7 @@ def callback_cell(r: dict) -> str:
     """CPU p50 / p99 µs of each timed callback that ran (timed_node.py; wall p99 in brackets),
     e.g. ``wake 61 / 240 (900)``."""
     short = {"_on_event": "event", "_on_input": "std input", "_on_wake": "wake", "_on_advance": "tick"}
+    short.update({k.lstrip("_"): v for k, v in short.items()})
     cells = [
         f"{short.get(k, k)} {c['p50_us']:.0f} / {c['p99_us']:.0f} ({c.get('wall_p99_us', float('nan')):.0f})"
         for k, c in r["callback"].items()

@@ -26,7 +26,9 @@ import threading
 import time
 from typing import Any
 
-CALLBACKS = ("_on_event", "_on_input", "_on_wake", "_on_advance")
+#: The callbacks timed: the node's input component's (``InputPath.on_*``) and, for a checkout from
+#: before the node was built by composition (``--against``), the node's own ``_on_*`` methods.
+CALLBACKS = ("on_event", "on_input", "on_wake", "on_advance", "_on_event", "_on_input", "_on_wake", "_on_advance")
 
 
 def _percentile_us(values: list[int], q: float) -> float:
@@ -83,6 +85,13 @@ def main() -> int:
 
     times: dict[str, list[int]] = {}
     _install(DecisionNode, times)
+    try:
+        from wbt_ros.node.input_path import InputPath
+    except ImportError:  # an older checkout: the callbacks are the node's own
+        pass
+    else:
+        if not hasattr(InputPath, "_on_event"):  # the mixin of an older checkout is DecisionNode's base
+            _install(InputPath, times)
     out = os.environ.get("WBT_CALLBACK_TIMES")
     if out:
         threading.Thread(target=_dump, args=(out, times), daemon=True, name="callback-times").start()

@@ -57,6 +57,12 @@ class RosSession:
                 return condition()
             self.executor.spin_once(timeout_sec=min(step_s, remaining))
 
+    def spin_for(self, duration_s: float) -> None:
+        """Spin the session's executor for ``duration_s`` seconds (the bag tools' waits)."""
+        deadline = time.monotonic() + duration_s
+        while (remaining := deadline - time.monotonic()) > 0:
+            self.executor.spin_once(timeout_sec=min(0.05, remaining))
+
     def close(self) -> None:
         try:
             self.executor.shutdown(timeout_sec=1.0)
