@@ -160,6 +160,7 @@ def _init_rclpy(args: list[str], lifecycle: bool, prog: str) -> int | None:
     """Check the parameter files and initialise rclpy with ``args``; the exit status when the
     process must end here (an error, ``--help``), else None."""
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
     for path in params_files(args):
@@ -171,7 +172,7 @@ def _init_rclpy(args: list[str], lifecycle: bool, prog: str) -> int | None:
             rest = remove_ros_args(args)[1:]
             failed = None
             if not any(a in ("-h", "--help") for a in rest) and not rest:
-                rclpy.init(args=args)
+                rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)  # see .stop_signals
         except Exception as exc:
             failed = exc
         captured = held()
@@ -192,13 +193,14 @@ def _init_rclpy(args: list[str], lifecycle: bool, prog: str) -> int | None:
 
 
 def _run(args: list[str], lifecycle: bool, prog: str) -> int:
-    """Create the node, spin it until shutdown (SIGINT/SIGTERM, or the lifecycle's 'shutdown'),
-    release everything; 1 on a start-up error."""
-    import rclpy
+    """Create the node, spin it until a stop signal (SIGINT/SIGTERM, see :mod:`.stop_signals`)
+    or the lifecycle's 'shutdown', release everything; 1 on a start-up error."""
     from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 
     from .decision_node import DecisionNode, StartupError  # rclpy: see above
+    from .stop_signals import StopSignals
 
+    stop = StopSignals().install()
     node: DecisionNode | DecisionLifecycleNode | None = None
     executor: Executor | None = None
     managed: DecisionLifecycleNode | None = None  # the same node when it is the lifecycle one
@@ -221,34 +223,42 @@ def _run(args: list[str], lifecycle: bool, prog: str) -> int:
         else:
             executor = SingleThreadedExecutor()
         executor.add_node(node)
-        _spin(executor, managed)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        _spin(executor, managed, stop)
+    except ExternalShutdownException:
         pass
     finally:
-        if executor is not None:
-            # Before destroy_node: the EventsExecutor's C++ callback manager aborts the process
-            # ("Destroying callback manager with callbacks remaining") if it is collected at exit
-            # still holding the node's callbacks. Seen once on SIGINT under load.
-            if node is not None:
-                executor.remove_node(node)
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _release(node, executor)
     return 0
 
 
-def _spin(executor: Any, managed: Any) -> None:
-    """spin_once with a timeout until the context is shut down (SIGINT/SIGTERM) or the managed
-    node is finalized."""
+def _release(node: Any, executor: Any) -> None:
+    """The shutdown order, on the main thread with the context valid (see :mod:`.stop_signals`):
+    no callback runs once the node is out of the executor; the EventsExecutor's C++ callback
+    manager aborts the process ("Destroying callback manager with callbacks remaining") if it is
+    collected still holding the node's callbacks; the node's release commits and publishes what
+    the journal queued; the context goes last."""
     import rclpy
 
-    while rclpy.ok():  # spin_once with a timeout: SIGINT/SIGTERM shut the context down
+    if executor is not None:
+        if node is not None:
+            executor.remove_node(node)
+        executor.shutdown()
+    if node is not None:
+        node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def _spin(executor: Any, managed: Any, stop: Any) -> None:
+    """spin_once with a timeout until a stop signal, the context shut down from elsewhere, or
+    the managed node finalized."""
+    import rclpy
+
+    while stop.requested is None and rclpy.ok():
         try:
             executor.spin_once(timeout_sec=0.25)
         except Exception:
-            # A signal can shut the context down while spin_once builds its wait set: rclpy then
-            # raises RCLError ("the given context is not valid"). That is the shutdown, not a fault.
+            # the context shut down by another owner while spin_once built its wait set: rclpy
+            # raises RCLError ("the given context is not valid"); that is a shutdown, not a fault
             if rclpy.ok():
                 raise
             break
