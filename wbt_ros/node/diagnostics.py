@@ -10,6 +10,8 @@ Levels:
 * ERROR: the last journal commit or snapshot failed, or the commit queue was full (the
   belief would not survive a restart).
 * WARN:  ``use_sim_time`` is true and no ``/clock`` has been received (every input is rejected).
+* WARN:  the ROS clock jumped back by more than ``reorder_window_s`` since the previous
+  diagnostics message (the timeline was reset: ``clock_jumps.py``).
 * WARN:  inputs were rejected, or a decision was closed by ``decision_timeout_s``, since the
   previous diagnostics message, or a bad checkpoint was quarantined at start-up (until the
   next ``~/reset``).
@@ -67,12 +69,15 @@ def health(
     timeouts_since_report: int = 0,
     last_timeout: str = "",
     clock_problem: str | None = None,
+    clock_jump: str = "",
 ) -> tuple[str, str]:
-    """(level, message) for the status."""
+    """(level, message) for the status: at WARN or worse the message says what is wrong."""
     if checkpoint_error:
         return "ERROR", f"checkpoint: {checkpoint_error}"
     if clock_problem:
         return "WARN", f"{clock_problem}; every input is rejected until one arrives"
+    if clock_jump:
+        return "WARN", clock_jump
     if timeouts_since_report:
         return "WARN", f"stale decision: {last_timeout}"
     if counters.rejected_since_report:

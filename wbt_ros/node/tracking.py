@@ -38,6 +38,7 @@ from ..engine.tracker import BeliefTracker
 from ..timeline import Timeline
 from . import rider_path
 from .belief_store import BeliefStore
+from .clock_jumps import ClockJumps
 from .diagnostics import InputCounters, health
 from .input_path import InputPath
 from .node_clock import clock_label, clock_problem
@@ -113,6 +114,7 @@ class Tracking:
             ADVANCE_PERIOD_S, self.inputs.on_advance, clock=steady_clock()
         )
         self.reset_service: Service | None = host.create_service(interface_class(TRIGGER_TYPE), RESET_SERVICE, on_reset)
+        self.clock_jumps = ClockJumps(self)  # a jump back of the ROS clock: docs/node.md "Time jumps"
 
     def _restore(self, values: dict[str, Any], model_path: str, compiled: CompiledModel) -> NodeState:
         """The belief (restored from the checkpoint if there is one), the riders, the counters."""
@@ -229,12 +231,14 @@ class Tracking:
             self.state.counters.timeouts_since_report,
             self.state.timeline.fold.last_timeout,
             clock_problem(clock, clock.now().nanoseconds),
+            self.clock_jumps.since_report,
         )
 
     def reported(self) -> None:
         """A /diagnostics message went out: the since-the-last-report counts start again."""
         self.state.counters.rejected_since_report = 0
         self.state.counters.timeouts_since_report = 0
+        self.clock_jumps.since_report = ""
 
     # -- shutting down --------------------------------------------------------------------
     def close(self) -> None:
@@ -248,6 +252,7 @@ class Tracking:
         """Destroy everything this made on the host, once (the lifecycle's cleanup:
         ``destroy_publisher`` is ``destroy_lifecycle_publisher``)."""
         self.state.store.close()  # what the journal has queued is committed (and published) first
+        self.clock_jumps.release()
         self.inputs.release()
         for publisher in self.outputs.publishers():
             destroy_publisher(publisher)

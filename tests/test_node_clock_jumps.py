@@ -1,0 +1,107 @@
+"""The node's ROS clock jumping back (issue 28 item 7), over real rclpy with sim time: the test
+publishes ``/clock`` (as a looping bag or a restarted simulator would), a ``wbt-node`` process
+takes std_msgs inputs stamped with that clock.  A jump back of 5 s (more than
+``reorder_window_s``) is logged once with its size, named by the next /diagnostics message,
+and resets the timeline as ``~/reset`` does: the inputs stamped on the new clock are accepted,
+never rejected as "before events committed early".  A jump back within the window is logged
+and resets nothing (docs/node.md "Time jumps")."""
+
+from __future__ import annotations
+
+import re
+import time
+
+import pytest
+
+pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
+
+from rosgraph_msgs.msg import Clock  # noqa: E402
+
+from ros_fixtures import (  # noqa: E402,F401
+    WAIT_S,
+    model_files,
+    node_test_params,
+    probe_factory,
+    process_factory,
+    ros,
+    unique_namespace,
+    wait_until,
+)
+
+S = 1_000_000_000
+T0_NS = 1_800_000_000 * S  # a plausible wall time on the sim clock
+TOPIC = "interaction/robot_action"
+
+
+class SimClock:
+    """``/clock`` from the probe's node; ``run_to`` steps it on 50 ms at a time, an input each
+    ``input_every`` steps."""
+
+    def __init__(self, probe):
+        self.probe = probe
+        self.pub = probe.node.create_publisher(Clock, "/clock", 10)
+        self.now_ns, self.sent = T0_NS, 0
+
+    def publish(self, now_ns: int) -> None:
+        self.now_ns = now_ns
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(now_ns, S)
+        self.pub.publish(msg)
+
+    def run_to(self, end_ns: int, input_every: int = 5) -> None:
+        step = 0
+        while self.now_ns < end_ns:
+            self.publish(min(self.now_ns + S // 20, end_ns))
+            time.sleep(0.01)  # the node takes /clock before the input stamped with it
+            if step % input_every == 0:
+                self.probe.send(TOPIC, ("yield", "unyield")[self.sent % 2])
+                self.sent += 1
+            step += 1
+            time.sleep(0.01)
+
+
+def _values(probe, predicate):
+    status = probe.wait_diagnostics(predicate)
+    assert status, probe.diagnostics[-1:]
+    return status
+
+
+def test_a_jump_back_resets_the_timeline_once_and_names_the_jump(model_files, process_factory, probe_factory):
+    ns = unique_namespace("jump")
+    probe = probe_factory(ns)
+    clock = SimClock(probe)
+    node = process_factory(ns, **node_test_params(model_files, use_sim_time=True, reorder_window_s=0.25))
+    assert wait_until(lambda: "ready:" in node.log(), 60), node.log()
+    assert probe.connected()
+
+    def on_sim_time() -> bool:
+        clock.publish(T0_NS)
+        time.sleep(0.05)
+        return any(d["values"].get("clock") == "sim time (/clock)" for d in probe.diagnostics)
+
+    assert wait_until(on_sim_time), probe.diagnostics[-1:]
+    clock.run_to(T0_NS + 10 * S)
+    before = _values(probe, lambda d: int(d["values"]["inputs_accepted"]) >= clock.sent)
+    assert int(before["values"]["inputs_rejected"]) == 0, before
+
+    clock.publish(T0_NS + 5 * S)  # the bag loops: 5 s back
+    jumped = _values(probe, lambda d: "clock jumped back" in d["message"])
+    assert jumped["level"] == "WARN" and "5.000 s" in jumped["message"], jumped
+    sent_before = clock.sent
+    clock.run_to(T0_NS + 8 * S)
+    after = _values(probe, lambda d: int(d["values"]["inputs_accepted"]) >= clock.sent)
+    assert clock.sent > sent_before
+    assert int(after["values"]["inputs_rejected"]) == 0, after  # the inputs on the new clock fit
+
+    clock.publish(T0_NS + 8 * S - S // 10)  # 0.1 s back: within the 0.25 s window
+    clock.run_to(T0_NS + 9 * S)
+    final = _values(probe, lambda d: int(d["values"]["inputs_accepted"]) >= clock.sent)
+    assert int(final["values"]["inputs_rejected"]) == 0, final
+    assert node.stop() == 0
+    log = node.log()
+    resets = [line for line in log.splitlines() if "clock jumped back" in line and "more than" in line]
+    assert len(resets) == 1 and "5.000 s" in resets[0], log[-3000:]
+    # 0.050 or 0.100 s: the node's /clock subscription keeps the last sample only, so on a loaded
+    # machine the 8.0 s one can be overwritten before the node takes it
+    assert re.search(r"clock jumped back 0\.(050|100) s, within reorder_window_s", log), log[-3000:]
+    assert "committed early" not in log, log[-3000:]
