@@ -8,8 +8,9 @@ Python stack of every thread), waits for its ``ready:`` line, lets it take the s
 apart, as ``ros2 launch``'s Ctrl-C sends the terminal's and launch's).  A stop is clean when the
 exit status is 0 and the log holds no ``Traceback``.  The stream is ``interaction/robot_action``
 (std_msgs/String, reliable, depth 1000) from this process, on for the whole run: the node is
-stopped with its queue busy.  Prints one JSON line per unclean stop (its log's tail), then the
-counts: stops, exits by status, tracebacks; ``--out`` writes the same as JSON.  The node's
+stopped with its queue busy.  Prints one JSON line per unclean stop (its log's tail), the counts
+so far every 25 stops, then the counts: stops, exits by status, tracebacks; ``--out`` writes the
+same as JSON.  The node's
 start-up (1-5 s, DDS discovery) dominates: 500 stops take about 20-40 minutes on 2 cores.
 """
 
@@ -127,6 +128,8 @@ def main() -> int:
             if status != 0 or traceback:
                 unclean.append({"stop": k, "how": how, "status": status, "log_tail": text[-3000:]})
                 print(json.dumps(unclean[-1]), flush=True)
+            if (k + 1) % 25 == 0:  # progress: a run cut short still tells its figure
+                print(json.dumps({"after": k + 1, "exits": dict(exits), "tracebacks": tracebacks}), flush=True)
     finally:
         stream.close()
     result = {

@@ -228,6 +228,7 @@ def _run(args: list[str], lifecycle: bool, prog: str) -> int:
         pass
     finally:
         _release(node, executor)
+        stop.ignore_from_now()
     return 0
 
 

@@ -14,9 +14,10 @@ the main thread between bytecodes, so nothing is interrupted).  The spin loop se
 ``spin_once`` timeout (0.25 s) and ``_run`` releases in one order, on the main thread, with the
 context still valid: the executor is shut down and the node removed from it (no callback runs
 after), the node destroyed (the journal's queued commit published first), then rclpy shut down.
-Every further SIGINT/SIGTERM during that is counted and ignored: the process exits 0 with no
-traceback.  Past :data:`FORCE_AFTER` further signals the operator clearly means it: the process
-exits at once with status 130 (what the state file holds is what was committed).
+Every further SIGINT/SIGTERM during that is counted and ignored, and after it (SIG_IGN, through
+the interpreter's teardown): the process exits 0 with no traceback.  Past :data:`FORCE_AFTER`
+further signals the operator clearly means it: the process exits at once with status 130 (what
+the state file holds is what was committed).
 """
 
 from __future__ import annotations
@@ -53,3 +54,10 @@ class StopSignals:
             sys.stderr.write(f"wbt-node: {self.extra} more stop signals: exiting without a clean shutdown\n")
             sys.stderr.flush()
             os._exit(130)
+
+    def ignore_from_now(self) -> None:
+        """SIG_IGN for what is left of the process (the node is released): Python's finalization
+        puts SIG_DFL back in place of a Python handler, and a SIGINT during the interpreter's
+        teardown then killed the process with status -2 (1 in 12 double-SIGINT stops)."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
