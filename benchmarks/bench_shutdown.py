@@ -41,11 +41,12 @@ class Stream:
     def __init__(self, namespace: str, rate: float):
         import rclpy
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
 
         from msg_adapters.inputs import INPUT_TOPICS
         from msg_adapters.ros_types import interface_class
 
-        rclpy.init()
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # SIGINT/SIGTERM end the run: main()
         self.node = rclpy.create_node("bench_shutdown_stream", namespace=namespace)
         topic = "interaction/robot_action"
         self.msg_type = interface_class(INPUT_TOPICS[topic])
@@ -78,6 +79,15 @@ def one_stop(command: list[str], log: Path, how: str, rng: random.Random) -> tup
     """Start, wait for ready, stop ``how``; (exit status or None when it never got ready, log)."""
     with open(log, "wb") as out:
         proc = subprocess.Popen(command, cwd=REPO_ROOT, stdout=out, stderr=subprocess.STDOUT)
+    try:
+        return _stop(proc, log, how, rng)
+    except BaseException:  # the run itself interrupted: no node left behind
+        proc.kill()
+        proc.wait()
+        raise
+
+
+def _stop(proc: subprocess.Popen, log: Path, how: str, rng: random.Random) -> tuple[int | None, str]:
     deadline = time.monotonic() + START_S
     while "ready:" not in log.read_text(errors="replace"):
         if proc.poll() is not None or time.monotonic() > deadline:
@@ -114,6 +124,7 @@ def main() -> int:
     command = node_command(namespace, model_file(args.model, work), args.executor)
     command[1:1] = ["-X", "faulthandler"]
     rng = random.Random(args.seed)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM, like Ctrl-C, ends the run with its counts
     stream = Stream(namespace, args.rate)
     exits: collections.Counter[str] = collections.Counter()
     unclean, tracebacks = [], 0
@@ -130,6 +141,8 @@ def main() -> int:
                 print(json.dumps(unclean[-1]), flush=True)
             if (k + 1) % 25 == 0:  # progress: a run cut short still tells its figure
                 print(json.dumps({"after": k + 1, "exits": dict(exits), "tracebacks": tracebacks}), flush=True)
+    except KeyboardInterrupt:
+        pass  # the counts so far
     finally:
         stream.close()
     result = {

@@ -37,7 +37,7 @@ MODULE_MARKERS = {
     "test_node_process": ("ros", "slow"),
     "test_node_crash": ("ros", "slow"),
     "test_node_stop": ("ros", "slow"),
-    "test_node_clock_jumps": ("ros", "slow"),
+    "test_node_clocks": ("ros", "slow"),
     "test_pgmpy_equivalence": ("fit",),
     "test_stats": ("fit",),
     "test_study_data": ("fit",),

@@ -1,10 +1,15 @@
-"""The node's ROS clock jumping back (issue 28 item 7), over real rclpy with sim time: the test
+"""Clocks that disagree with the node's, over real rclpy with sim time (issue 28 items 7-8).
+
+The node's ROS clock jumping back: the test
 publishes ``/clock`` (as a looping bag or a restarted simulator would), a ``wbt-node`` process
 takes std_msgs inputs stamped with that clock.  A jump back of 5 s (more than
 ``reorder_window_s``) is logged once with its size, named by the next /diagnostics message,
 and resets the timeline as ``~/reset`` does: the inputs stamped on the new clock are accepted,
 never rejected as "before events committed early".  A jump back within the window is logged
-and resets nothing (docs/node.md "Time jumps")."""
+and resets nothing (docs/node.md "Time jumps").
+
+A producer whose clock runs 0.6 s ahead (beyond ``max_future_s`` 0.5 s): every event is
+rejected, and /diagnostics is WARN with a message that says so -- never "tracking"."""
 
 from __future__ import annotations
 
@@ -17,6 +22,7 @@ pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not i
 
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
+from msg_adapters import typed  # noqa: E402
 from ros_fixtures import (  # noqa: E402,F401
     WAIT_S,
     model_files,
@@ -27,6 +33,9 @@ from ros_fixtures import (  # noqa: E402,F401
     unique_namespace,
     wait_until,
 )
+from wbt_ros import contract  # noqa: E402
+from wbt_ros.engine import RobotAction  # noqa: E402
+from wbt_ros.timeline import StampedEvent  # noqa: E402
 
 S = 1_000_000_000
 T0_NS = 1_800_000_000 * S  # a plausible wall time on the sim clock
@@ -105,3 +114,34 @@ def test_a_jump_back_resets_the_timeline_once_and_names_the_jump(model_files, pr
     # machine the 8.0 s one can be overwritten before the node takes it
     assert re.search(r"clock jumped back 0\.(050|100) s, within reorder_window_s", log), log[-3000:]
     assert "committed early" not in log, log[-3000:]
+
+
+def test_a_producer_clock_ahead_makes_diagnostics_say_what_is_wrong(model_files, process_factory, probe_factory):
+    pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built (python3 bootstrap.py setup)")
+    ns = unique_namespace("ahead")
+    probe = probe_factory(ns)
+    clock = SimClock(probe)
+    pub = probe.node.create_publisher(
+        typed.interaction_event_msg(StampedEvent(T0_NS, RobotAction(1))).__class__,
+        contract.EVENTS,
+        contract.qos_profile(contract.stream_qos(1000)),
+    )
+    node = process_factory(ns, **node_test_params(model_files, use_sim_time=True, max_future_s=0.5))
+    assert wait_until(lambda: "ready:" in node.log(), 60), node.log()
+    assert wait_until(lambda: pub.get_subscription_count() > 0)
+    warned = []
+
+    def ahead_and_warned() -> bool:
+        clock.publish(clock.now_ns + S // 20)
+        time.sleep(0.01)
+        pub.publish(typed.interaction_event_msg(StampedEvent(clock.now_ns + 6 * S // 10, RobotAction(1))))
+        time.sleep(0.04)
+        warned.extend(d for d in probe.diagnostics if int(d["values"].get("inputs_too_new", 0)) > 0)
+        return len(warned) >= 3
+
+    assert wait_until(ahead_and_warned), probe.diagnostics[-1:]
+    for status in warned:  # every status while the events are rejected says why
+        assert status["level"] == "WARN", status
+        assert "rejected" in status["message"] and "max_future_s" in status["message"], status
+        assert int(status["values"]["inputs_accepted"]) == 0, status
+    assert node.stop() == 0
