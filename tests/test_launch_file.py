@@ -161,6 +161,18 @@ def test_plain_namespaced_node_answers_every_ros2_command_of_the_docs(env, launc
     assert launched.stop() == 0, launched.text()
 
 
+def test_ctrl_c_on_ros2_launch_stops_the_node_cleanly(env, launch):
+    """The terminal's SIGINT to the group, then launch's own to the node (issue 28 item 8): the
+    node exits 0 with no traceback, and launch says so (not "process has died")."""
+    for round_ in range(3):
+        launched = launch(f"namespace:=ctrlc{os.getpid()}_{round_}")
+        launched.wait_for("ready:")
+        assert launched.stop() == 0, launched.text()
+        text = launched.text()
+        assert "process has finished cleanly" in text, text
+        assert "process has died" not in text and "Traceback" not in text and "KeyboardInterrupt" not in text, text
+
+
 def test_lifecycle_without_autostart_waits_for_the_docs_lifecycle_commands(env, launch):
     launched = launch("namespace:=scooter1", "lifecycle:=true")
     launched.wait_for("process started with pid")
