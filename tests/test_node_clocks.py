@@ -132,9 +132,9 @@ def test_a_producer_clock_ahead_makes_diagnostics_say_what_is_wrong(model_files,
     warned = []
 
     def ahead_and_warned() -> bool:
-        clock.publish(clock.now_ns + S // 20)
+        clock.publish(T0_NS)  # a standing clock: every event leads it by 0.6 s however late it is taken
         time.sleep(0.01)
-        pub.publish(typed.interaction_event_msg(StampedEvent(clock.now_ns + 6 * S // 10, RobotAction(1))))
+        pub.publish(typed.interaction_event_msg(StampedEvent(T0_NS + 6 * S // 10, RobotAction(1))))
         time.sleep(0.04)
         warned.extend(d for d in probe.diagnostics if int(d["values"].get("inputs_too_new", 0)) > 0)
         return len(warned) >= 3
