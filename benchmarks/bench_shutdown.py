@@ -1,6 +1,6 @@
 """Consecutive stops of ``wbt-node`` under a 1,000 msg/s stream (issue 28 item 8).
 
-    .venv/bin/python benchmarks/bench_shutdown.py --stops 500 [--executor events] [--out stops.json]
+    .venv/bin/python benchmarks/bench_shutdown.py --stops 500 [--executor events] [--state-file] [--out stops.json]
 
 Each round starts the node (its own process, ``python -X faulthandler``: a segfault prints the
 Python stack of every thread), waits for its ``ready:`` line, lets it take the stream for
@@ -115,13 +115,15 @@ def main() -> int:
     parser.add_argument("--executor", default="events", choices=("events", "single_threaded"))
     parser.add_argument("--rate", type=float, default=1000.0, help="stream messages/s (default 1000)")
     parser.add_argument("--model", help="model file (default: the shipped one)")
+    parser.add_argument("--state-file", action="store_true", help="with checkpoints (one state file, every round)")
     parser.add_argument("--out", help="write the counts and the unclean stops as JSON")
     parser.add_argument("--seed", type=int, default=28)
     args = parser.parse_args()
     private_ros_environment()
     work = Path(tempfile.mkdtemp(prefix="bench_shutdown_"))
     namespace = f"/stop{random.randrange(1 << 30)}"
-    command = node_command(namespace, model_file(args.model, work), args.executor)
+    params = [f"state_file:={work / 'belief.json'}"] if args.state_file else []
+    command = node_command(namespace, model_file(args.model, work), args.executor, *params)
     command[1:1] = ["-X", "faulthandler"]
     rng = random.Random(args.seed)
     signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM, like Ctrl-C, ends the run with its counts
@@ -148,6 +150,7 @@ def main() -> int:
     result = {
         "stops": sum(exits.values()),
         "executor": args.executor,
+        "state_file": args.state_file,
         "rate": args.rate,
         "exits": dict(exits),
         "tracebacks": tracebacks,
