@@ -152,6 +152,8 @@ MODULE_MARKERS: dict[str, tuple[str, ...]] = {
     "test_paper_rule": ("fit",),
     "test_parameter_docs": (),
     "test_paths": (),
+    "test_node_stop": ("ros", "slow"),
+    "test_node_clocks": ("ros", "slow"),
     "test_pgmpy_equivalence": ("fit",),
     "test_pgmpy_equivalence::test_engine_matches_pgmpy_variable_elimination_after_every_event": ("slow",),
     "test_pgmpy_equivalence::test_shipped_default_model_matches_pgmpy_too": ("slow",),
