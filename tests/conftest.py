@@ -34,6 +34,7 @@ MODULE_MARKERS = {
     "test_metrics": ("fit",),
     "test_msg_adapters": ("ros",),
     "test_node_inprocess": ("ros",),
+    "test_node_state_ownership": ("ros",),
     "test_node_process": ("ros", "slow"),
     "test_node_crash": ("ros", "slow"),
     "test_pgmpy_equivalence": ("fit",),

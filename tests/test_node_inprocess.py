@@ -232,6 +232,7 @@ def test_failed_checkpoint_write_raises_diagnostics_to_error_and_the_node_keeps_
     driver.run(script(np.random.default_rng(22), 2))
     (folder / "belief.json").unlink()
     (folder / "belief.json.journal").unlink()
+    (folder / "belief.json.lock").unlink()  # the owner's lock (issue 28)
     folder.rmdir()
     folder.write_text("a file where the checkpoint folder was")
     driver.step("interaction/robot_action", "yield", RobotAction(1))  # still published

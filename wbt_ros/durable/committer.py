@@ -14,7 +14,11 @@ before it are committed first, so the state handed over (computed on the executo
 records) is exactly the state after them.  The queue is bounded (``max_queued_bytes``):
 :meth:`submit` returns False when full, and the caller reports it (nothing blocks the
 executor).  A failed commit calls ``then(False)`` for its batches and :attr:`last_error` says
-why in one line; the store keeps their records pending and the next commit retries them.
+why in one line; the store keeps their records pending and the next commit retries them.  A
+snapshot is written even after a failed commit: its state is the state after the failed
+records too, so once it is on disk they are dropped (``covers_pending``), and a journal that
+was lost (its directory removed, then re-created) is made again: the caller retries a failed
+snapshot (``node/belief_store.py``: once a second) until the disk is back.
 """
 
 from __future__ import annotations
@@ -108,12 +112,11 @@ class GroupCommitter:
                     self.last_error = None
                 continue
             _, state, then, _ = items[-1]
-            if ok:
-                try:
-                    self.store.snapshot(state)
-                    self.last_error = None
-                except JournalError as exc:
-                    ok, self.last_error = False, str(exc)
+            try:  # even after a failed commit: the state is that after the failed records too
+                self.store.snapshot(state, covers_pending=True)
+                ok, self.last_error = True, None
+            except JournalError as exc:
+                ok, self.last_error = False, str(exc)
             self._call(then, ok)
 
     def _call(self, then: Then | None, ok: bool) -> None:

@@ -154,3 +154,38 @@ def _nothing_valid_after(data: bytes, pos: int, max_bytes: int) -> bool:
         if candidates > _MAX_CANDIDATES or _check(data, start, max_bytes) is None:
             return False
     return True
+
+
+#: The first record of every journal: which store (the snapshot's random id) and model it
+#: belongs to.  Not a timeline call: :meth:`~.store.DurableState.recover` takes it off.
+BINDING_OP = "journal_header"
+#: A store id: 16 hex digits (64 random bits), made once per state file at its first snapshot.
+STORE_ID_CHARS = 16
+#: Longest model fingerprint accepted in a header (a SHA-256 hex digest is 64).
+MAX_FINGERPRINT_CHARS = 128
+
+
+def binding_record(store_id: str, model_fingerprint: str) -> dict[str, Any]:
+    return {"op": BINDING_OP, "store_id": store_id, "model_fingerprint": model_fingerprint}
+
+
+def store_id_problem(value: Any) -> str | None:
+    """Why ``value`` is not a store id (None: it is one)."""
+    if not isinstance(value, str) or len(value) != STORE_ID_CHARS or value.strip("0123456789abcdef"):
+        return f"store id {str(value)[:40]!r} is not {STORE_ID_CHARS} lower-case hex digits"
+    return None
+
+
+def take_binding(records: list[Any], where: str) -> tuple[dict[str, str] | None, list[Any]]:
+    """(the journal's binding record, the timeline records after it); (None, records) for a
+    journal written before bindings existed.  JournalCorrupt for a malformed binding."""
+    if not records or not isinstance(records[0], dict) or records[0].get("op") != BINDING_OP:
+        return None, records
+    head = records[0]
+    fingerprint = head.get("model_fingerprint")
+    problem = store_id_problem(head.get("store_id"))
+    if problem is None and (not isinstance(fingerprint, str) or len(fingerprint) > MAX_FINGERPRINT_CHARS):
+        problem = f"model fingerprint is not a string of at most {MAX_FINGERPRINT_CHARS} characters"
+    if problem is not None or set(head) != {"op", "store_id", "model_fingerprint"}:
+        raise JournalCorrupt(f"{where}: journal header record malformed ({problem or 'unexpected keys'})")
+    return head, records[1:]

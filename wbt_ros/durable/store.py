@@ -13,8 +13,27 @@ Files, beside each other (the node never creates directories):
   "schema_version": 1, "covers_generation": G, "bytes": n, "crc32": c}`` then ``n`` bytes of
   the state document (JSON; whatever dict the caller gave, today ``Timeline.state_dict()``),
   written atomically (temporary file, fsync, rename, fsync of the directory).
-* ``PATH.journal`` -- generation ``G + 1``: every record committed since that snapshot
-  (format in :mod:`.records`).
+* ``PATH.journal`` -- generation ``G + 1``: its binding record (the store id and model
+  fingerprint, below), then every record committed since that snapshot (format in :mod:`.records`).
+* ``PATH.lock`` -- the owner's advisory lock and pid (:mod:`.lock`): one process per state file.
+
+**Binding.**  The snapshot header also holds ``"store_id"`` (16 random hex digits, made at the
+first snapshot of a state file and kept by every later one) and ``"model_fingerprint"``; the
+journal's first record is ``{"op": "journal_header", "store_id": .., "model_fingerprint": ..}``.
+Every fresh state file starts at the same generation numbers, so without them a journal of
+another node (another model) beside a snapshot would be replayed into it.  At :meth:`recover`,
+a journal whose store id is not the snapshot's, or whose model is not the restoring node's, is
+moved aside (``.bad-<UTC time>``) and the snapshot restored alone, with a warning
+(:attr:`Recovered.warnings`); so is a snapshot whose journal is missing (records committed
+after it may be missing).  Files written before bindings (no store id) restore as before and
+:attr:`Recovered.unbound` asks the caller to snapshot at once, which binds them.
+
+**Faults.**  A journal removed or replaced under the node (its directory removed) fails every
+commit until a snapshot succeeds: :meth:`snapshot` with ``covers_pending`` writes the state
+after the failed records too and re-creates the journal (and the lock file) once the
+directory is writable again.  A directory that cannot be written at :meth:`recover` (read-only
+mount, permissions) restores all the same, read-only: :attr:`read_only` says why, commits
+fail with "cannot write" until a snapshot succeeds.
 
 A snapshot covering generation G is written first, then a fresh journal of generation G + 1
 replaces the old one.  A crash between the two leaves the snapshot and the journal of
@@ -38,8 +57,10 @@ by ``max_journal_bytes`` + ``max_snapshot_bytes`` + ``max_pending_bytes``.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import secrets
 import time
 import zlib
 from dataclasses import dataclass, field
@@ -47,15 +68,19 @@ from pathlib import Path
 from typing import Any
 
 from ..files import FileRefused, read_regular_file
+from .lock import StateLock
 from .records import (
     HEADER_BYTES,
     MAX_RECORD_BYTES,
     JournalCorrupt,
+    binding_record,
     decode_header,
     encode_header,
     encode_payload,
     parse_json,
     scan,
+    store_id_problem,
+    take_binding,
 )
 
 SNAPSHOT_KIND = "wbt_ros/durable_snapshot"
@@ -67,6 +92,8 @@ LEGACY_CHECKPOINT_KIND = "wbt_ros/belief_checkpoint"
 #: and multiplied the bytes sent to storage (docs/performance.md); kept as an option to
 #: measure on other disks (``bench_journal.py`` runs both).
 PREALLOCATE_BYTES = 0
+#: errno values that mean "this directory or file cannot be written", not "this file is bad".
+_NOT_WRITABLE = (errno.EACCES, errno.EPERM, errno.EROFS)
 
 
 class JournalError(OSError):
@@ -95,6 +122,8 @@ class Recovered:
     migrated: bool = False  # the snapshot is a legacy single-file checkpoint
     torn_bytes: int = 0  # bytes of an interrupted append dropped from the journal's end
     covered_records: int = 0  # records of a journal the snapshot already held (discarded)
+    unbound: bool = False  # written before store ids: the caller snapshots at once to bind them
+    warnings: list[str] = field(default_factory=list)  # one line each: a foreign or missing journal
 
     def describe(self) -> str:
         what = "no snapshot" if self.snapshot is None else "legacy checkpoint" if self.migrated else "snapshot"
@@ -103,6 +132,8 @@ class Recovered:
             text += f"; dropped a torn last append of {self.torn_bytes} bytes"
         if self.covered_records:
             text += f"; {self.covered_records} record(s) already in the snapshot discarded"
+        if self.unbound and self.snapshot is not None and not self.migrated:
+            text += "; written before store ids (bound to one now)"
         return text
 
 
@@ -112,8 +143,14 @@ class DurableState:
     publishing; :meth:`snapshot` when :meth:`snapshot_due`.  ``fsync=False`` only for tests
     that do not test durability."""
 
-    def __init__(self, path: str | os.PathLike, limits: Limits | None = None, fsync: bool = True):
+    def __init__(
+        self, path: str | os.PathLike, limits: Limits | None = None, fsync: bool = True, model_fingerprint: str = ""
+    ):
         self.path = Path(path)
+        self.model_fingerprint = model_fingerprint  # the model restoring and writing: a journal of another is foreign
+        self.store_id: str | None = None  # set by recover(): the snapshot's, or a new one
+        self.read_only: str | None = None  # why nothing can be written now (None: writable)
+        self.lock = StateLock(self.path)
         self.journal_path = self.path.with_name(self.path.name + ".journal")
         self.limits = limits or Limits()
         self._sync = os.fdatasync if fsync else (lambda fd: None)
@@ -123,6 +160,7 @@ class DurableState:
         self._pending_records = 0
         self.generation = 0
         self.journal_bytes = 0  # committed length of the journal, header included
+        self._base_bytes = HEADER_BYTES  # header + binding record: the length of an empty journal
         self._allocated = 0  # the file's length: zeros past journal_bytes
         self.journal_records = 0
         self._first_record_at: float | None = None
@@ -132,42 +170,122 @@ class DurableState:
 
     # -- restart --------------------------------------------------------------------------
     def recover(self) -> Recovered:
-        """Read snapshot + journal; drop a torn tail; open the journal for appending.
+        """Lock; read snapshot + journal; drop a torn tail; open the journal for appending.
 
-        JournalCorrupt (one line) if either cannot be trusted: the caller quarantines both
-        (:meth:`quarantine`) and starts from the prior."""
-        snapshot, covers, migrated = self._read_snapshot()
+        :class:`~.lock.StateFileLocked` (one line, nothing read) if another owner holds the
+        lock.  JournalCorrupt (one line) if either file cannot be trusted: the caller
+        quarantines both (:meth:`quarantine`) and starts from the prior.  A foreign or missing
+        journal restores the snapshot alone (:attr:`Recovered.warnings`).  On any exception
+        the lock is released."""
+        self.read_only = None
+        if not self.lock.acquire():
+            self.read_only = f"cannot write {self.path.parent} (no lock file, and none can be made)"
+        try:
+            return self._recover()
+        except BaseException:
+            self.close()
+            raise
+
+    def _recover(self) -> Recovered:
+        if self.read_only is None and not os.access(self.path.parent, os.W_OK):
+            self.read_only = f"cannot write {self.path.parent} (no write permission)"
+        snapshot, covers, migrated, snap_id = self._read_snapshot()
         result = Recovered(snapshot, migrated=migrated)
+        self.generation = covers + 1
         if not self.journal_path.exists():
-            self._new_journal(covers + 1)
+            if snapshot is not None and not migrated:
+                result.warnings.append(
+                    f"{self.journal_path} is missing: restored the snapshot alone; "
+                    "records committed after it may be missing"
+                )
+            self._bind(result, snap_id, None, snapshot is not None)
+            self._writable(lambda: self._new_journal(covers + 1))
             return result
         lim = self.limits
         data = _read_bounded(self.journal_path, lim.max_journal_bytes + lim.max_pending_bytes + lim.preallocate_bytes)
         generation = decode_header(data, str(self.journal_path))
         found = scan(data, str(self.journal_path), self.limits.max_record_bytes, self.limits.max_pending_bytes)
+        head, records = take_binding(found.records, str(self.journal_path))
+        # an unbound journal the snapshot covers is the one it replaced (bound at its first snapshot)
+        foreign = None if generation == covers and head is None else self._foreign(head, snap_id, not migrated)
+        if foreign is not None:
+            self._bind(result, snap_id, None, True)
+            result.warnings.append(self._set_aside_journal(foreign))
+            self._writable(lambda: self._new_journal(covers + 1))
+            return result
+        self._bind(result, snap_id, head, True)
         if generation == covers:  # crashed after the snapshot, before the new journal
-            result.covered_records = len(found.records)
-            self._new_journal(covers + 1)
+            result.covered_records = len(records)
+            self._writable(lambda: self._new_journal(covers + 1))
             return result
         if generation != covers + 1:
             raise JournalCorrupt(
                 f"{self.journal_path}: journal generation {generation} does not follow the snapshot's "
                 f"({covers}): a snapshot or journal is missing"
             )
-        result.records, result.torn_bytes = found.records, found.torn_bytes
-        self.generation, self.journal_records = generation, len(found.records)
-        self._fd = os.open(self.journal_path, os.O_WRONLY)
-        if found.torn_bytes:  # zeros over it, so what is appended next is not followed by its rest
-            _pwrite_all(self._fd, bytes(found.torn_bytes), found.valid_end)
-            self._sync(self._fd)
-        self.journal_bytes, self._allocated = found.valid_end, len(data)
-        self._first_record_at = time.monotonic() if found.records else None
+        result.records, result.torn_bytes = records, found.torn_bytes
+        self.generation, self.journal_records = generation, len(records)
+        self._base_bytes = HEADER_BYTES if head is None else HEADER_BYTES + len(encode_payload(head))
+        self._writable(lambda: self._reopen(found.valid_end, found.torn_bytes, len(data)))
+        self._first_record_at = time.monotonic() if records else None
         return result
 
-    def _read_snapshot(self) -> tuple[dict[str, Any] | None, int, bool]:
-        """(state, generation it covers, migrated); (None, -1, False) when there is none."""
+    def _reopen(self, valid_end: int, torn_bytes: int, length: int) -> None:
+        self._fd = os.open(self.journal_path, os.O_WRONLY)
+        if torn_bytes:  # zeros over it, so what is appended next is not followed by its rest
+            _pwrite_all(self._fd, bytes(torn_bytes), valid_end)
+            self._sync(self._fd)
+        self.journal_bytes, self._allocated = valid_end, length
+
+    def _writable(self, write) -> None:  # noqa: ANN001 -- a thunk
+        """Run ``write`` (open or create the journal); a directory or file that cannot be
+        written leaves the store read-only (:attr:`read_only`), anything else raises."""
+        if self.read_only is not None:
+            return
+        try:
+            write()
+        except OSError as exc:
+            if exc.errno not in _NOT_WRITABLE:
+                raise
+            self._close_journal()
+            self.read_only = f"cannot write {self.path.parent} ({exc.strerror or exc})"
+
+    def _foreign(self, head: dict[str, str] | None, snap_id: str | None, bound_snapshot: bool) -> str | None:
+        """Why the journal is not this snapshot's and this model's (None: it is)."""
+        if head is None:
+            return "a journal without a store id beside a snapshot with one" if snap_id and bound_snapshot else None
+        if snap_id is not None and head["store_id"] != snap_id:
+            return f"journal of store {head['store_id']}, snapshot of store {snap_id}"
+        model = head["model_fingerprint"]
+        if self.model_fingerprint and model and model != self.model_fingerprint:
+            return f"journal of model {model[:12]}, this node runs model {self.model_fingerprint[:12]}"
+        return None
+
+    def _bind(self, result: Recovered, snap_id: str | None, head: dict[str, str] | None, had_files: bool) -> None:
+        """The store id from now on: the snapshot's, else the journal's, else a new one."""
+        self.store_id = snap_id or (head["store_id"] if head is not None else None)
+        result.unbound = self.store_id is None and had_files
+        if self.store_id is None:
+            self.store_id = secrets.token_hex(8)
+
+    def _set_aside_journal(self, why: str) -> str:
+        """Move a foreign journal to ``.bad-<UTC time>``; the one warning line."""
+        line = f"{self.journal_path}: {why}: not replayed"
+        if self.read_only is not None:
+            return f"{line} (left in place: {self.read_only}); restored the snapshot alone"
+        try:
+            moved = _aside(self.journal_path, time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
+        except OSError as exc:
+            if exc.errno not in _NOT_WRITABLE:
+                raise
+            self.read_only = f"cannot write {self.path.parent} ({exc.strerror or exc})"
+            return f"{line} (left in place: {self.read_only}); restored the snapshot alone"
+        return f"{line}, moved to {moved}; restored the snapshot alone"
+
+    def _read_snapshot(self) -> tuple[dict[str, Any] | None, int, bool, str | None]:
+        """(state, generation it covers, migrated, store id); (None, -1, False, None) when there is none."""
         if not self.path.exists():
-            return None, -1, False
+            return None, -1, False, None
         data = _read_bounded(self.path, self.limits.max_snapshot_bytes + 4096)
         where = str(self.path)
         line, sep, body = data.partition(b"\n")
@@ -176,7 +294,11 @@ class DurableState:
         except ValueError:
             head = None
         if isinstance(head, dict) and head.get("kind") == SNAPSHOT_KIND:
-            return self._snapshot_body(head, body, where), head["covers_generation"], False
+            state = self._snapshot_body(head, body, where)
+            store_id = head.get("store_id")
+            if store_id is not None and store_id_problem(store_id):
+                raise JournalCorrupt(f"{where}: snapshot {store_id_problem(store_id)}")
+            return state, head["covers_generation"], False, store_id
         try:
             legacy = parse_json(data)
         except ValueError as exc:
@@ -185,7 +307,7 @@ class DurableState:
             raise JournalCorrupt(f"{where}: neither a wbt_ros snapshot nor a wbt_ros belief checkpoint")
         if legacy.get("schema_version") != 1:
             raise JournalCorrupt(f"{where}: checkpoint schema {legacy.get('schema_version')!r}, expected 1")
-        return legacy, -1, True
+        return legacy, -1, True, None
 
     def _snapshot_body(self, head: dict, body: bytes, where: str) -> dict[str, Any]:
         if head.get("schema_version") != SNAPSHOT_SCHEMA:
@@ -233,7 +355,8 @@ class DurableState:
         if not self._pending:
             return 0
         if self._fd is None:
-            raise JournalError(f"{self.journal_path}: journal not open (recover() first)")
+            why = self.read_only or "the journal was lost (removed or replaced)"
+            raise JournalError(f"cannot write {self.journal_path}: {why}; checkpoints paused until a snapshot succeeds")
         if self.journal_bytes + len(self._pending) > self.limits.max_journal_bytes:
             raise JournalError(
                 f"{self.journal_path}: journal would exceed {self.limits.max_journal_bytes} bytes; snapshot first"
@@ -241,7 +364,8 @@ class DurableState:
         try:
             # The node's policy: a journal removed or replaced (its directory gone) is a failed
             # commit, not records written into an unlinked file that no restart would read.
-            if not os.path.samestat(os.stat(self.journal_path), os.fstat(self._fd)):
+            if not _same_file(self.journal_path, self._fd):
+                self._close_journal()  # never written again: the next snapshot makes a new one
                 raise OSError(f"{self.journal_path} was removed or replaced")
             end = self.journal_bytes + len(self._pending)
             step = self.limits.preallocate_bytes
@@ -266,8 +390,9 @@ class DurableState:
         return n
 
     def _cut_back(self) -> None:
+        if self._fd is None:
+            return
         try:
-            assert self._fd is not None
             os.ftruncate(self._fd, self.journal_bytes)
             self._allocated = self.journal_bytes
         except OSError:
@@ -276,16 +401,18 @@ class DurableState:
     def snapshot_due(self) -> bool:
         """The journal is long enough, or old enough, that a snapshot should be taken now."""
         lim = self.limits
-        if self.journal_bytes - HEADER_BYTES >= lim.snapshot_every_bytes:
+        if self.journal_bytes - self._base_bytes >= lim.snapshot_every_bytes:
             return True
         return self._first_record_at is not None and time.monotonic() - self._first_record_at >= lim.snapshot_every_s
 
-    def snapshot(self, state: dict[str, Any]) -> int:
+    def snapshot(self, state: dict[str, Any], covers_pending: bool = False) -> int:
         """Write ``state`` (the state after every committed record) as the snapshot covering
         this journal, then start the next journal generation.  Commit first: pending records
-        would otherwise be in neither.  Returns the bytes written; JournalError on failure
-        (the previous snapshot and journal then still restore the same state)."""
-        if self._pending:
+        would otherwise be in neither -- unless ``covers_pending``: ``state`` is the state
+        after them too (their commit failed), so once it is written they are dropped.  Returns
+        the bytes written; JournalError on failure (the previous snapshot and journal then
+        still restore the same state, and pending records stay pending)."""
+        if self._pending and not covers_pending:
             raise JournalError(f"{self.path}: snapshot with {self._pending_records} uncommitted record(s)")
         try:
             body = json.dumps(state, separators=(",", ":"), allow_nan=False).encode("utf-8")
@@ -299,24 +426,35 @@ class DurableState:
             "covers_generation": self.generation,
             "bytes": len(body),
             "crc32": zlib.crc32(body),
+            "store_id": self.store_id,
+            "model_fingerprint": self.model_fingerprint,
         }
         data = json.dumps(head, separators=(",", ":")).encode() + b"\n" + body
         try:
+            self.lock.reacquire_if_replaced()  # the directory was re-created: its lock file too
             self._replace(self.path, data)
+            self._pending.clear()  # on disk now, in the snapshot
+            self._pending_records = 0
             self._new_journal(self.generation + 1)
         except OSError as exc:
+            self._close_journal()  # appending to the journal this snapshot covers would lose records
             raise JournalError(f"cannot write {self.path}: {exc.strerror or exc}") from None
+        self.read_only = None
         self.snapshots += 1
-        self.bytes_written += len(data) + HEADER_BYTES
-        return len(data) + HEADER_BYTES
+        self.bytes_written += len(data) + self._base_bytes
+        return len(data) + self._base_bytes
 
     def _new_journal(self, generation: int) -> None:
         """Replace the journal by an empty one of ``generation`` (atomically) and open it."""
-        self._replace(self.journal_path, encode_header(generation) + bytes(self.limits.preallocate_bytes))
-        self.close()
+        if self.store_id is None:
+            self.store_id = secrets.token_hex(8)
+        start = encode_header(generation) + encode_payload(binding_record(self.store_id, self.model_fingerprint))
+        self._replace(self.journal_path, start + bytes(self.limits.preallocate_bytes))
+        self._close_journal()
         self._fd = os.open(self.journal_path, os.O_WRONLY)
-        self.generation, self.journal_bytes, self.journal_records = generation, HEADER_BYTES, 0
-        self._allocated = HEADER_BYTES + self.limits.preallocate_bytes
+        self._base_bytes = len(start)
+        self.generation, self.journal_bytes, self.journal_records = generation, len(start), 0
+        self._allocated = len(start) + self.limits.preallocate_bytes
         self._first_record_at = None
 
     def _replace(self, target: Path, data: bytes) -> None:
@@ -341,25 +479,39 @@ class DurableState:
             finally:
                 os.close(dfd)
 
-    def close(self) -> None:
+    def _close_journal(self) -> None:
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
 
+    def close(self) -> None:
+        """Close the journal and release the lock (another node may take the state file now)."""
+        self._close_journal()
+        self.lock.release()
+
     def quarantine(self) -> list[Path]:
         """Move the snapshot and the journal aside to ``<name>.bad-<UTC time>[-n]`` (never
         overwriting); the caller then calls :meth:`recover` again to start afresh."""
-        self.close()
+        self._close_journal()  # the lock stays: the caller recovers again, as the same owner
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        moved = []
-        for path in (self.path, self.journal_path):
-            if path.exists():
-                target, n = path.with_name(f"{path.name}.bad-{stamp}"), 1
-                while target.exists():
-                    target, n = path.with_name(f"{path.name}.bad-{stamp}-{n}"), n + 1
-                os.rename(path, target)
-                moved.append(target)
-        return moved
+        return [_aside(path, stamp) for path in (self.path, self.journal_path) if path.exists()]
+
+
+def _aside(path: Path, stamp: str) -> Path:
+    """Rename ``path`` to ``<name>.bad-<stamp>[-n]``, never over an existing file."""
+    target, n = path.with_name(f"{path.name}.bad-{stamp}"), 1
+    while target.exists():
+        target, n = path.with_name(f"{path.name}.bad-{stamp}-{n}"), n + 1
+    os.rename(path, target)
+    return target
+
+
+def _same_file(path: Path, fd: int) -> bool:
+    """``path`` still names the file open as ``fd`` (not removed, nor replaced)."""
+    try:
+        return os.path.samestat(os.stat(path), os.fstat(fd))
+    except FileNotFoundError:
+        return False
 
 
 def _pwrite_all(fd: int, data: bytes | bytearray, offset: int) -> None:

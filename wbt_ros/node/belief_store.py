@@ -21,9 +21,21 @@ the same state as the uninterrupted run.  The node's policy, as before the journ
 * the directory must exist: the node never creates directories (start-up refuses a
   ``state_file`` in a missing directory; a journal removed or replaced later is a failed
   commit);
+* one node per state file: the lock beside it (``durable/lock.py``) is taken here, at start-up
+  and at a run-time ``state_file`` change; held by another process, :class:`StateFileLocked`
+  (one line naming its pid) is raised at start-up and returned as the refusal at run time;
+* a journal of another store or model beside the snapshot is moved aside and the snapshot
+  restored alone, a snapshot without its journal restored with a warning that records may be
+  missing (:attr:`warning`, diagnostics WARN until ``~/reset``); files written before store
+  ids restore and are bound at once (said in the restore line);
 * a failed commit or a full commit queue is reported (``last_error``, diagnostics ERROR), the
   outputs are published anyway and a snapshot is retried (at most once a second) so the
-  journal is whole again; the node keeps running on the in-memory belief.
+  journal is whole again -- re-created, with the state after everything, once a removed
+  directory is back; the node keeps running on the in-memory belief;
+* a directory that cannot be written at start-up: the checkpoint is restored read-only and
+  checkpoints are paused ("cannot write", diagnostics WARN), retried once a second;
+* every storage fault is logged, at most once per :data:`FAULT_LOG_S` (with how many faults
+  the line stands for), and its end is logged once.
 """
 
 from __future__ import annotations
@@ -34,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from ..durable import DurableState, GroupCommitter, JournalError, Limits, Recovered
+from ..durable.lock import StateFileLocked
 from ..durable.timeline_log import restore as replay_journal
 from ..durable.timeline_log import snapshot_document
 from ..engine.checkpoint import CheckpointError, one_line
@@ -43,14 +56,31 @@ from ..files import regular_file_problem
 
 #: Seconds between snapshot attempts after one failed.
 SNAPSHOT_RETRY_S = 1.0
+#: Seconds between two log lines about storage faults (one line stands for those between).
+FAULT_LOG_S = 5.0
+
+__all__ = ["FAULT_LOG_S", "SNAPSHOT_RETRY_S", "BeliefStore", "StateFileLocked"]
 
 
 class BeliefStore:
     """``path=None`` disables checkpoints; every method is then a no-op.  ``fsync=False`` only
-    for tests that do not test durability."""
+    for tests that do not test durability.  ``log(level, line)`` (``"warning"``/``"info"``):
+    where storage faults are logged (throttled), from the executor thread."""
 
-    def __init__(self, path: str | Path | None, fsync: bool = True, limits: Limits | None = None):
+    def __init__(
+        self,
+        path: str | Path | None,
+        fsync: bool = True,
+        limits: Limits | None = None,
+        log: Callable[[str, str], None] | None = None,
+    ):
         self.path = Path(path) if path else None
+        self.restore_warning: str | None = None  # a foreign or missing journal at start-up (until ~/reset)
+        self._log = log
+        self._fault_logged: str | None = None  # the fault last logged (None: none since the last recovery)
+        self._fault_log_at = 0.0
+        self._failures_logged = 0  # self.failures when the last fault line was logged
+        self.failures = 0  # failed commits and snapshots
         self.quarantined_to: Path | None = None
         self.restored_from: str | None = None
         self.state: DurableState | None = None
@@ -69,7 +99,27 @@ class BeliefStore:
         return self.path is not None
 
     @property
+    def paused(self) -> str | None:
+        """Why checkpoints are paused (a directory that could not be written at start-up;
+        retried), or None."""
+        return None if self.state is None or self.state.read_only is None else self.state.read_only
+
+    @property
+    def warning(self) -> str | None:
+        """What diagnostics report as WARN: paused checkpoints, or a restore warning."""
+        if self.paused:
+            return f"cannot write: {self.paused}; checkpoints paused, retried every {SNAPSHOT_RETRY_S:g} s"
+        return self.restore_warning
+
+    @property
+    def needs_attention(self) -> bool:
+        """The start-up line is a warning: something was quarantined, is missing or failed."""
+        return bool(self.quarantined_to or self.last_error or self.warning)
+
+    @property
     def last_error(self) -> str | None:
+        if self.paused:
+            return None  # expected while paused: reported as the WARN above
         if self._error:
             return self._error
         return self.committer.last_error if self.committer is not None else None
@@ -93,11 +143,17 @@ class BeliefStore:
         where = str(self.path)
         attributes = getattr(timeline, "__dict__", None)  # a Timeline with __slots__ has none: reset() only
         before = dict(attributes) if attributes is not None else None
-        self.state = DurableState(self.path, self._limits, fsync=self._fsync)
+        self.state = DurableState(
+            self.path, self._limits, fsync=self._fsync, model_fingerprint=timeline.tracker.compiled.fingerprint
+        )
         try:
             self._refuse_non_regular()
             recovered = self.state.recover()
             self._load(timeline, recovered, where)
+        except StateFileLocked:
+            self.state.close()
+            self.state = None
+            raise
         except Exception as exc:  # noqa: BLE001 -- see the module docstring: restore or quarantine
             if attributes is not None and before is not None:
                 attributes.clear()
@@ -115,8 +171,16 @@ class BeliefStore:
             f"restored belief from {self.path} ({recovered.describe()}: {tr.events_processed} interaction "
             f"events, phase {tr.phase}, {len(timeline.entries)} event(s) of history in the reorder window)"
         )
+        if recovered.warnings:
+            self.restore_warning = "; ".join(recovered.warnings)
+            line += "; " + self.restore_warning
+        if self.paused:
+            self.needs_snapshot = True  # retried by snapshot_if_due until the directory can be written
+            return f"{line}; {self.warning}"
         if recovered.migrated:
             return self._first_snapshot(timeline, line + "; migrated the single-file checkpoint to snapshot + journal")
+        if recovered.unbound or recovered.warnings:  # bind the files / start a whole journal now
+            return self._first_snapshot(timeline, line)
         return line
 
     def _refuse_non_regular(self) -> None:
@@ -140,6 +204,9 @@ class BeliefStore:
     def _first_snapshot(self, timeline: Timeline, line: str) -> str:
         """Snapshot ``timeline`` now (synchronously: start-up, a new ``state_file``)."""
         assert self.state is not None
+        if self.paused:
+            self.needs_snapshot = True
+            return f"{line}; {self.warning}"
         try:
             self.state.snapshot(snapshot_document(timeline))
         except (JournalError, OSError) as exc:
@@ -155,6 +222,7 @@ class BeliefStore:
                 problem = regular_file_problem(path)  # type: ignore[arg-type]
                 if problem:
                     raise OSError(f"{problem}: not moved")
+            self.state.lock.acquire()  # released by the failed recover(): moved by the owner only
             moved = self.state.quarantine()
             self.quarantined_to = moved[0] if moved else None
             self.state.recover()
@@ -171,16 +239,31 @@ class BeliefStore:
         """For a run-time ``state_file`` that does not exist yet: snapshot ``timeline`` there.
         One line saying why not, or None."""
         assert self.path is not None
-        if self.journal_path is not None and self.journal_path.exists():
-            return f"{self.journal_path} exists (restart the node with it to restore from it, or choose a new path)"
         if not self.path.parent.is_dir():
             return f"cannot write {self.path}: directory {self.path.parent} does not exist"
-        self.state = DurableState(self.path, self._limits, fsync=self._fsync)
+        state = DurableState(
+            self.path, self._limits, fsync=self._fsync, model_fingerprint=timeline.tracker.compiled.fingerprint
+        )
         try:
-            self.state.recover()
+            if not state.lock.acquire():
+                return f"cannot write {self.path.parent} (no lock file can be made there)"
+        except OSError as exc:  # StateFileLocked: the holder's pid
+            return str(exc) if isinstance(exc, StateFileLocked) else f"cannot lock {self.path}: {one_line(exc)}"
+        for path in (self.path, self.journal_path):
+            if path is not None and path.exists():
+                state.close()
+                return f"{path} exists (restart the node with it to restore from it, or choose a new path)"
+        self.state = state
+        try:
+            state.recover()
         except Exception as exc:  # noqa: BLE001 -- one line, nothing kept
-            self.state.close()
+            state.close()
+            self.state = None
             return f"cannot write {self.path}: {one_line(exc)}"
+        if state.read_only:
+            state.close()
+            self.state = None
+            return f"cannot write {self.path}: {state.read_only}"
         self._first_snapshot(timeline, "")
         return self._error
 
@@ -204,6 +287,7 @@ class BeliefStore:
                 self._error = None
             else:
                 self.needs_snapshot = True
+                self.failures += 1
             if then is not None:
                 then()
 
@@ -226,6 +310,7 @@ class BeliefStore:
     def snapshot_if_due(self, timeline: Timeline) -> None:
         """Queue a snapshot of ``timeline`` when due (journal long or old enough, or something
         the journal misses), at most one in flight and one retry a second after a failure."""
+        self._log_faults()
         if self.state is None or self._snapshot_in_flight:
             return
         if not (self.needs_snapshot or self.state.snapshot_due()) or time.monotonic() < self._retry_at:
@@ -233,9 +318,29 @@ class BeliefStore:
         self._snapshot_in_flight, self.needs_snapshot = True, False
         self._committer().submit_snapshot(snapshot_document(timeline), self._snapshot_done)
 
+    def _log_faults(self) -> None:
+        """A storage fault's throttled log line (executor thread): the first at once, then at
+        most one per :data:`FAULT_LOG_S` with how many checks found it since; its end once."""
+        if self._log is None:
+            return
+        fault = self.last_error or (self.warning if self.paused else None)
+        now = time.monotonic()
+        if fault is None:
+            if self._fault_logged is not None:
+                self._fault_logged = None
+                self._log("info", f"checkpoint: writing {self.path} again (storage fault over)")
+            return
+        if fault == self._fault_logged and now - self._fault_log_at < FAULT_LOG_S:
+            return
+        held = self.failures - self._failures_logged
+        more = f" ({held} failed write(s) since the last such line)" if held and self._fault_logged else ""
+        self._fault_logged, self._fault_log_at, self._failures_logged = fault, now, self.failures
+        self._log("warning", f"checkpoint: {fault}{more}")
+
     def _snapshot_done(self, ok: bool) -> None:
         if not ok:
             self.needs_snapshot = True
+            self.failures += 1
             self._retry_at = time.monotonic() + SNAPSHOT_RETRY_S
         self._snapshot_in_flight = False
 
@@ -252,6 +357,8 @@ class BeliefStore:
         """Checkpoint state for /diagnostics."""
         if self.path is None:
             return self.last_error or "disabled"
+        if self.paused:
+            return f"WARN: {self.warning} ({self.refused} wake-ups not journalled)"
         if self.last_error:
             return f"ERROR: {self.last_error} ({self.refused} wake-ups not journalled)"
         s = self.state
@@ -262,4 +369,11 @@ class BeliefStore:
         )
         if self.quarantined_to is not None:
             text += f"; bad checkpoint quarantined to {self.quarantined_to} at start-up"
+        if self.restore_warning:
+            text += f"; at start-up: {self.restore_warning}"
         return text
+
+
+def node_log(node: Any) -> Callable[[str, str], None]:
+    """``log(level, line)`` on ``node``'s logger (``level``: ``"warning"`` or ``"info"``)."""
+    return lambda level, line: getattr(node.get_logger(), level)(line)

@@ -42,7 +42,7 @@ from ..engine.timeline import Timeline
 from ..engine.tracker import BeliefTracker
 from ..model.model_file import ModelFileError
 from . import parameter_overrides, rider_path
-from .belief_store import BeliefStore
+from .belief_store import BeliefStore, StateFileLocked, node_log
 from .diagnostics import InputCounters
 from .input_path import InputPath, LogThrottle
 from .output_path import OutputPath
@@ -160,11 +160,12 @@ class DecisionNode(InputPath, OutputPath, Node):
             rider_path.start(self, values, self.timeline)  # riders' trip models, before the restore needs them
         except rider_path.RiderStartupError as exc:
             raise StartupError(str(exc)) from None
-        self.store = BeliefStore(values["state_file"] or None)
-        restore_line = self.store.restore(self.timeline)
-        (self.get_logger().warning if self.store.quarantined_to or self.store.last_error else self.get_logger().info)(
-            restore_line
-        )
+        self.store = BeliefStore(values["state_file"] or None, log=node_log(self))
+        try:
+            restore_line = self.store.restore(self.timeline)
+        except StateFileLocked as exc:  # another node owns it: refused, one line naming its pid
+            raise StartupError(f"parameter state_file: {exc}") from None
+        (self.get_logger().warning if self.store.needs_attention else self.get_logger().info)(restore_line)
         rider_path.restored(self, self.timeline)
         # Counts of this process; entries restored from the checkpoint and rejected later were
         # counted by the process that wrote it (the timeline flags them: see input_path._handle).
@@ -270,7 +271,7 @@ class DecisionNode(InputPath, OutputPath, Node):
     def _on_reset(self, request: Any, response: Any) -> Any:
         rider_path.before_reset(self)  # the trip ends: its events are final
         self.timeline.reset()
-        self.store.quarantined_to = None
+        self.store.quarantined_to = self.store.restore_warning = None
         self.store.needs_snapshot = True
         records = [*rider_path.journal_records(self), RESET_RECORD] if self.store.enabled else []
         self._publish_after(records, belief_changed=True, recommendation_due=True)

@@ -179,6 +179,7 @@ class OutputPath:
             self._timeouts_since_report,
             self.timeline.fold.last_timeout,
             clock_problem(self, self.get_clock().now().nanoseconds),  # type: ignore[attr-defined]
+            self.store.warning,
         )
 
     def _send_diagnostics(self, level: str, message: str, values: dict) -> None:

@@ -27,7 +27,7 @@ from ..engine.timeline import Timeline
 from ..engine.tracker import BeliefTracker
 from ..model.model_file import load_model
 from . import rider_path
-from .belief_store import BeliefStore
+from .belief_store import BeliefStore, node_log
 from .parameters import PLANNING_PARAMETERS, SPEC_BY_NAME, check_value, planning_from
 
 
@@ -107,12 +107,7 @@ def _prepare(node: Any, changes: dict[str, Any]) -> _Plan | SetParametersResult:
     current_state = str(node.store.path) if node.store.path else None
     if "state_file" in changes and (changes["state_file"] or None) != current_state:
         target = changes["state_file"]
-        if target and Path(target).exists():
-            return _refused(
-                f"state_file not changed: {target} exists (restart the node with "
-                "it to restore from it, or choose a new path)"
-            )
-        new_store = BeliefStore(target or None)
+        new_store = BeliefStore(target or None, log=node_log(node))  # start_fresh: locked, and new
         problem = new_store.start_fresh(node.timeline) if target else None
         if problem:
             new_store.close()
