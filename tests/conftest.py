@@ -35,6 +35,7 @@ MODULE_MARKERS = {
     "test_msg_adapters": ("ros",),
     "test_node_inprocess": ("ros",),
     "test_node_state_ownership": ("ros",),
+    "test_node_rider_store_busy": ("ros",),
     "test_node_process": ("ros", "slow"),
     "test_node_crash": ("ros", "slow"),
     "test_pgmpy_equivalence": ("fit",),

@@ -375,5 +375,13 @@ class BeliefStore:
 
 
 def node_log(node: Any) -> Callable[[str, str], None]:
-    """``log(level, line)`` on ``node``'s logger (``level``: ``"warning"`` or ``"info"``)."""
-    return lambda level, line: getattr(node.get_logger(), level)(line)
+    """``log(level, line)`` on ``node``'s logger (``level``: ``"warning"`` or ``"info"``); one
+    call site per level, as rclpy's logger refuses a call site whose severity changes."""
+
+    def log(level: str, line: str) -> None:
+        if level == "warning":
+            node.get_logger().warning(line)
+        else:
+            node.get_logger().info(line)
+
+    return log

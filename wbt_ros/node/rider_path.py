@@ -39,6 +39,7 @@ from __future__ import annotations
 import base64
 import dataclasses
 import hashlib
+import time
 from collections import deque
 from typing import Any
 
@@ -51,6 +52,7 @@ from ..riders.smoothing import smooth_trip
 from ..riders.store import RiderStore, RiderStoreError
 from ..riders.trip_models import CountsCache, RiderTripModels
 from ..riders.trip_writer import EndedTrip, TripWriter
+from .belief_store import node_log
 
 #: Seconds a trip start waits for a store locked by a write (beyond: the population model for
 #: that trip, said in /diagnostics); the write itself is on the writer thread.
@@ -59,6 +61,9 @@ READ_BUSY_TIMEOUT_S = 0.05
 CLOSE_TIMEOUT_S = 2.0
 #: Trip-end records kept for the journal between two takes (more than a wake-up can end).
 MAX_JOURNALLED_ENDS = 64
+#: Seconds between two attempts to open a store that was locked or unreachable (at a trip
+#: start, which then runs on the population model while it stays so).
+REOPEN_EVERY_S = 5.0
 
 
 class RiderStartupError(RuntimeError):
@@ -69,7 +74,7 @@ class RiderLink:
     """What a node holds for riders: the default rider id, and with a store the trip models,
     the current trip's recording and the writer."""
 
-    def __init__(self, values: dict[str, Any], population: CompiledModel, report: Any) -> None:
+    def __init__(self, values: dict[str, Any], population: CompiledModel, report: Any, log: Any = None) -> None:
         self.default_rider: str = values["rider_id"]
         self.path: str = values["rider_store"]
         self.strength: float = values["rider_strength"]
@@ -80,6 +85,9 @@ class RiderLink:
         self.recording: TripRecording | None = None
         self.timeline: Any = None
         self.restore_line = ""
+        self.log = log  # log(level, line) for the writer's failures (throttled there)
+        self.unavailable = ""  # why the store could not be opened (retried), '' when open
+        self._reopen_at = 0.0
         #: Trip ends to journal (``{"op": "trip_end", ...}``: the first run queued them for the store).
         self._end_journal: deque[dict[str, Any]] = deque(maxlen=MAX_JOURNALLED_ENDS)
         #: At a restart: the trip ends the journal says were queued, and those made again, held
@@ -90,15 +98,36 @@ class RiderLink:
             self._open(population)
 
     def _open(self, population: CompiledModel) -> None:
-        try:
-            reader = RiderStore(self.path, busy_timeout_s=READ_BUSY_TIMEOUT_S, any_thread=True)
-        except RiderStoreError as exc:
-            raise RiderStartupError(f"parameter rider_store: {exc}") from None
-        self.reader = reader
+        """A store that is not one (schema, mode, kind) stops the start-up; one locked or
+        unreachable does not: trips run on the population model and opening is retried."""
+        self.reader, self.unavailable = None, ""
+        self._try_reader()
+        if self.unavailable.startswith("!"):
+            raise RiderStartupError(f"parameter rider_store: {self.unavailable[1:]}")
         model = population.model
-        cache = CountsCache(lambda rider: reader.counts(rider, model))
+        cache = CountsCache(lambda rider: self._reader().counts(rider, model))
         self.models = RiderTripModels(population, self.strength, cache)
-        self.writer = TripWriter(self.path, model, cache)
+        self.writer = TripWriter(self.path, model, cache, log=self.log)
+
+    def _try_reader(self) -> None:
+        """Open the reader; on failure ``unavailable`` says why ('!' first: not transient)."""
+        self._reopen_at = time.monotonic() + REOPEN_EVERY_S
+        try:
+            self.reader = RiderStore(self.path, busy_timeout_s=READ_BUSY_TIMEOUT_S, any_thread=True)
+            self.unavailable = ""
+        except RiderStoreError as exc:
+            self.unavailable = ("" if exc.transient else "!") + str(exc)
+
+    def _reader(self) -> RiderStore:
+        """The open reader, opened again at most every :data:`REOPEN_EVERY_S`; RiderStoreError
+        while it cannot be (the trip runs on the population model, said in diagnostics)."""
+        if self.reader is None and time.monotonic() >= self._reopen_at:
+            self._try_reader()
+            if self.reader is not None and self.log is not None:
+                self.log("info", f"rider store {self.path}: open now; riders' trips run on their models again")
+        if self.reader is None:
+            raise RiderStoreError(f"rider store unavailable ({self.unavailable.lstrip('!')}); retried", transient=True)
+        return self.reader
 
     def attach(self, timeline: Any) -> None:
         """Make ``timeline`` run riders' trips on their models and tell us what it commits."""
@@ -163,13 +192,13 @@ class RiderLink:
         queue those the store does not have yet.  The writer adds trips in order, so a rider's
         ends up to the store's last trip id are in it; later ones (killed before their write) are not."""
         held, self._held_ends, self._journalled_ends = self._held_ends, [], set()
-        if not held or self.models is None or self.reader is None:
+        if not held or self.models is None:
             return
         last: dict[str, str | None] = {}
         for ended in held:
             if ended.rider_id not in last:
-                try:
-                    last[ended.rider_id] = self.reader.last_trip_id(ended.rider_id, self.models.population.model)
+                try:  # a store still unavailable: all queued again (the store adds a trip id once)
+                    last[ended.rider_id] = self._reader().last_trip_id(ended.rider_id, self.models.population.model)
                 except (RiderStoreError, ValueError) as exc:
                     last[ended.rider_id] = None
                     self.restore_line = f"rider store: {one_line(exc)}; trip ends made again are queued again"
@@ -284,7 +313,10 @@ class RiderLink:
             "rider_trips_recorded": w.written,
             "rider_trip_ends_pending": w.pending,
             "rider_write_failures": w.failed + w.dropped,
-            "rider_last_error": w.last_error or self.models.cache.last_error or "none",
+            "rider_last_error": w.last_error
+            or (f"rider store unavailable: {self.unavailable}" if self.unavailable else "")
+            or self.models.cache.last_error
+            or "none",
             "rider_model_compile_ms": round(self.models.last_compile_s * 1e3, 3),
         }
 
@@ -303,8 +335,14 @@ def start(node: Any, values: dict[str, Any], timeline: Any) -> None:
     old = getattr(node, "_riders", None)
     if old is not None:
         old.close()
-    node._riders = RiderLink(values, timeline.tracker.population, timeline.tracker.report_likelihood)
+    log = node_log(node) if hasattr(node, "get_logger") else None
+    node._riders = RiderLink(values, timeline.tracker.population, timeline.tracker.report_likelihood, log)
     node._riders.attach(timeline)
+    if node._riders.unavailable:
+        node.get_logger().warning(
+            f"rider_store {values['rider_store']}: {node._riders.unavailable}; riders' trips run on the "
+            f"population model until it can be opened (retried every {REOPEN_EVERY_S:g} s at a trip start)"
+        )
 
 
 def restored(node: Any, timeline: Any) -> None:

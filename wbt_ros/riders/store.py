@@ -72,7 +72,15 @@ _SCHEMA = (
 
 
 class RiderStoreError(ValueError):
-    """The store cannot be opened or written; the message is one line naming the file."""
+    """The store cannot be opened or written; the message is one line naming the file.
+
+    ``transient``: it may work later -- the file is locked by another process beyond the busy
+    timeout, or cannot be reached (a missing directory, an I/O error): the node retries.  Not
+    transient: the file is not a rider store, has another schema or mode, or the store is full."""
+
+    def __init__(self, message: str, transient: bool = False) -> None:
+        super().__init__(message)
+        self.transient = transient
 
 
 @dataclass(frozen=True)
@@ -136,7 +144,9 @@ class RiderStore:
             try:
                 os.close(os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_EXCL, _MODE))
             except OSError as exc:
-                raise RiderStoreError(f"{self.path}: cannot create the rider store ({exc.strerror})") from None
+                raise RiderStoreError(
+                    f"{self.path}: cannot create the rider store ({exc.strerror})", transient=True
+                ) from None
         else:
             self._check_mode()
         # read-write even for a read-only use: after a crash mid-write the first reader must
@@ -150,7 +160,7 @@ class RiderStore:
                 check_same_thread=not any_thread,  # any_thread: the caller never uses it from two at once
             )
         except sqlite3.Error as exc:
-            raise RiderStoreError(f"{self.path}: cannot open the rider store ({exc})") from None
+            raise RiderStoreError(f"{self.path}: cannot open the rider store ({exc})", transient=True) from None
         self.readonly = readonly
         try:
             self._db.execute("PRAGMA journal_mode=DELETE")
@@ -160,6 +170,9 @@ class RiderStore:
                     raise RiderStoreError(f"{self.path}: an empty rider store (no schema yet)")
                 self._create_schema()
             self._check_schema()
+        except sqlite3.OperationalError as exc:  # locked, busy, I/O: the file may be fine
+            self._db.close()
+            raise RiderStoreError(f"{self.path}: rider store unavailable ({exc})", transient=True) from None
         except sqlite3.DatabaseError as exc:
             self._db.close()
             raise RiderStoreError(f"{self.path}: not a rider store ({exc})") from None
@@ -171,7 +184,9 @@ class RiderStore:
         try:
             st = self.path.stat()
         except OSError as exc:
-            raise RiderStoreError(f"{self.path}: cannot read the rider store ({exc.strerror})") from None
+            raise RiderStoreError(
+                f"{self.path}: cannot read the rider store ({exc.strerror})", transient=True
+            ) from None
         if not stat.S_ISREG(st.st_mode):
             raise RiderStoreError(f"{self.path}: not a regular file")
         if st.st_mode & 0o077:
@@ -216,10 +231,18 @@ class RiderStore:
         try:
             self._db.execute("BEGIN IMMEDIATE")
         except sqlite3.OperationalError as exc:
-            raise RiderStoreError(f"{self.path}: rider store busy or read-only ({exc}); nothing written") from None
+            raise RiderStoreError(
+                f"{self.path}: rider store busy or read-only ({exc}); nothing written", transient=True
+            ) from None
         try:
             yield
             self._db.execute("COMMIT")
+        except sqlite3.OperationalError as exc:  # COMMIT itself busy, or the disk full
+            if self._db.in_transaction:
+                self._db.execute("ROLLBACK")
+            raise RiderStoreError(
+                f"{self.path}: rider store write failed ({exc}); nothing written", transient=True
+            ) from None
         except BaseException:
             self._db.execute("ROLLBACK")
             raise

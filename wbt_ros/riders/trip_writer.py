@@ -5,8 +5,17 @@ added to the rider's row in one SQLite transaction (``store.RiderStore.record_tr
 instant loses at most this trip's update and never corrupts the file).  The queue holds at
 most :data:`MAX_PENDING_TRIPS` trips: a trip ending while it is full is dropped and counted
 (the belief is untouched; that trip's evidence is lost), so neither memory nor the executor
-ever waits on the disk.  Failures (store busy beyond its timeout, disk full, a bad trip) are
-counted with the last reason, for ``/diagnostics``; the thread never dies on one.
+ever waits on the disk.  Failures are counted with the last reason, for ``/diagnostics``, and
+logged (``log``, at most once per :data:`LOG_EVERY_S` with how many since); the thread never
+dies on one.
+
+**Retry.**  A transient failure (the store locked by another process beyond its busy timeout,
+unreachable, a write that failed on the disk: ``RiderStoreError.transient``) is retried, the
+same trip first (so a rider's trips reach the store in order), after :data:`RETRY_FIRST_S`
+doubling up to :data:`RETRY_MAX_S`, for as long as the node runs.  Until it is written the trip
+stays in :meth:`waiting`, so every snapshot holds it (with its counts) and a restart queues it
+again (``node/rider_path.py``): it is kept in the journal until written.  Other failures (a bad
+trip, a full store, another layout) are not retried: the trip is counted as failed and dropped.
 """
 
 from __future__ import annotations
@@ -16,16 +25,23 @@ import os
 import queue
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..engine.text_bounds import bounded
 from ..model.model_file import WBTModel
 from .counts import RiderCounts
-from .store import RiderStore
+from .store import BUSY_TIMEOUT_S, RiderStore, RiderStoreError
 from .trip_models import CountsCache
 
 #: Ended trips waiting for the writer; beyond, a trip end is dropped (counted).
 MAX_PENDING_TRIPS = 16
+#: Seconds before the first retry of a transient failure; doubled at each further one, up to
+#: :data:`RETRY_MAX_S`.
+RETRY_FIRST_S = 0.5
+RETRY_MAX_S = 30.0
+#: Seconds between two log lines about failed writes (one line stands for those between).
+LOG_EVERY_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -43,8 +59,20 @@ class EndedTrip:
 class TripWriter:
     """One writer thread and its own store connection (SQLite connections stay on one thread)."""
 
-    def __init__(self, path: str | os.PathLike, population: WBTModel, cache: CountsCache | None = None) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        population: WBTModel,
+        cache: CountsCache | None = None,
+        log: Callable[[str, str], None] | None = None,
+        busy_timeout_s: float = BUSY_TIMEOUT_S,
+    ) -> None:
         self.path, self.population, self.cache = path, population, cache
+        self.busy_timeout_s = busy_timeout_s  # seconds one attempt waits for another process's lock
+        self._log = log  # log(level, line), from this thread
+        self._stop = threading.Event()
+        self._logged_at = -LOG_EVERY_S
+        self._failures_logged = 0
         self._queue: queue.Queue[EndedTrip | None] = queue.Queue(MAX_PENDING_TRIPS)
         #: The trips queued and not done yet, in order (for a snapshot: a restart queues them again).
         self._waiting: dict[int, EndedTrip] = {}
@@ -52,7 +80,8 @@ class TripWriter:
         self._next = 0
         self.written = 0  # trips added to a rider's row
         self.repeated = 0  # trips already recorded (same trip id): not added again
-        self.failed = 0
+        self.failed = 0  # failed attempts (a retried trip counts once per attempt)
+        self.retrying = 0  # attempts of the trip being retried now (0: none)
         self.dropped = 0  # the queue was full
         self.last_error = ""
         #: Seconds of the last trip's smoothing and transaction (for diagnostics and the benchmark).
@@ -94,29 +123,75 @@ class TripWriter:
             job = self._queue.get()
             if job is None:
                 break
-            started = time.perf_counter()
             try:
-                if store is None:
-                    store = RiderStore(self.path)
-                ok = store.record_trip(job.rider_id, job.trip_id, job.counts, self.population)
-                self.written += ok
-                self.repeated += not ok
-                if self.cache is not None and job.seq is not None:
-                    self.cache.written(job.rider_id, job.seq, ok)
-            except Exception as exc:  # noqa: BLE001 -- the writer outlives any one trip
-                if self.cache is not None and job.seq is not None:
-                    self.cache.written(job.rider_id, job.seq, False)
-                self.failed += 1
-                self.last_error = bounded(
-                    f"trip {job.trip_id!r} of rider {job.rider_id!r} not recorded: {exc.__class__.__name__}: {exc}"
-                )
+                store = self._write(job, store)
             finally:
-                with self._lock:
-                    self._waiting.pop(job.ticket, None)
-                self.last_update_s = time.perf_counter() - started
                 self._queue.task_done()
         if store is not None:
             store.close()
+
+    def _write(self, job: EndedTrip, store: RiderStore | None) -> RiderStore | None:
+        """Write ``job``, retrying transient failures with backoff until written or closing;
+        the store connection to use next (None: open a new one)."""
+        delay = RETRY_FIRST_S
+        while True:
+            started = time.perf_counter()
+            try:
+                if store is None:
+                    store = RiderStore(self.path, busy_timeout_s=self.busy_timeout_s)
+                ok = store.record_trip(job.rider_id, job.trip_id, job.counts, self.population)
+            except Exception as exc:  # noqa: BLE001 -- the writer outlives any one trip
+                self.failed += 1
+                transient = isinstance(exc, RiderStoreError) and exc.transient
+                self.last_error = bounded(
+                    f"trip {job.trip_id!r} of rider {job.rider_id!r} not recorded: {exc.__class__.__name__}: {exc}"
+                    + (f"; retried in {delay:g} s (kept until written)" if transient else "")
+                )
+                self._log_failure()
+                if transient and not self._stop.is_set():
+                    if store is not None:  # a fresh connection at the retry (the file may be back)
+                        store.close()
+                        store = None
+                    self.retrying += 1
+                    if not self._stop.wait(delay):
+                        delay = min(2 * delay, RETRY_MAX_S)
+                        continue
+                    return store  # closing: still waiting, so the last snapshot holds it
+                self._done(job, False)
+                return store
+            self.written += ok
+            self.repeated += not ok
+            if self.retrying:
+                self._say("info", f"rider store: trip {job.trip_id!r} written after {self.retrying} retry(ies)")
+            self._done(job, ok)
+            self.last_update_s = time.perf_counter() - started
+            return store
+
+    def _done(self, job: EndedTrip, ok: bool) -> None:
+        self.retrying = 0
+        if self.cache is not None and job.seq is not None:
+            self.cache.written(job.rider_id, job.seq, ok)
+        with self._lock:
+            self._waiting.pop(job.ticket, None)
+
+    def _log_failure(self) -> None:
+        """The last failure's line, at most once per :data:`LOG_EVERY_S`."""
+        now = time.monotonic()
+        if self._log is None or now - self._logged_at < LOG_EVERY_S:
+            return
+        held = self.failed - self._failures_logged - 1
+        more = f" ({held} more failed attempt(s) since the last such line)" if held > 0 else ""
+        self._logged_at, self._failures_logged = now, self.failed
+        self._say("warning", f"rider store: {self.last_error}{more}")
+
+    def _say(self, level: str, line: str) -> None:
+        """Log one line; whatever the logger raises never ends the writer thread."""
+        if self._log is None:
+            return
+        try:
+            self._log(level, line)
+        except Exception:  # noqa: BLE001, S110 -- a logger fault must not lose trips
+            pass
 
     def drain(self, timeout_s: float) -> bool:
         """Wait up to ``timeout_s`` for the queued trips to be written (True: all done)."""
@@ -128,6 +203,7 @@ class TripWriter:
     def close(self, timeout_s: float = 2.0) -> None:
         """Write what is queued (at most ``timeout_s``), then stop the thread."""
         self.drain(timeout_s)
+        self._stop.set()  # a trip being retried stays unwritten: the journal and snapshot hold it
         try:
             self._queue.put(None, timeout=max(timeout_s, 0.01))
         except queue.Full:
