@@ -10,9 +10,10 @@ one transaction -- is had here by naming generations (below), which costs two re
 Files, beside each other (the node never creates directories):
 
 * ``PATH`` -- the latest snapshot: one JSON header line ``{"kind": "wbt_ros/durable_snapshot",
-  "schema_version": 1, "covers_generation": G, "bytes": n, "crc32": c}`` then ``n`` bytes of
-  the state document (JSON; whatever dict the caller gave, today ``Timeline.state_dict()``),
-  written atomically (temporary file, fsync, rename, fsync of the directory).
+  "schema_version": 1, "covers_generation": G, "bytes": n, "crc32": c, "store_id": ..,
+  "model_fingerprint": ..}`` then ``n`` bytes of the state document (JSON; whatever dict the
+  caller gave, today ``Timeline.state_dict()``), written atomically (temporary file, fsync,
+  rename, fsync of the directory; format in :mod:`.snapshot_file`).
 * ``PATH.journal`` -- generation ``G + 1``: its binding record (the store id and model
   fingerprint, below), then every record committed since that snapshot (format in :mod:`.records`).
 * ``PATH.lock`` -- the owner's advisory lock and pid (:mod:`.lock`): one process per state file.
@@ -62,12 +63,11 @@ import json
 import os
 import secrets
 import time
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..files import FileRefused, read_regular_file
+from .disk import move_aside, pwrite_all, read_bounded, replace_atomically, same_file
 from .lock import StateLock
 from .records import (
     HEADER_BYTES,
@@ -77,16 +77,13 @@ from .records import (
     decode_header,
     encode_header,
     encode_payload,
-    parse_json,
     scan,
-    store_id_problem,
     take_binding,
 )
+from .snapshot_file import SNAPSHOT_KIND, encode_snapshot, read_snapshot
 
-SNAPSHOT_KIND = "wbt_ros/durable_snapshot"
-SNAPSHOT_SCHEMA = 1
-#: The kind of engine/checkpoint.py's single-file checkpoint, migrated as the first snapshot.
-LEGACY_CHECKPOINT_KIND = "wbt_ros/belief_checkpoint"
+__all__ = ["SNAPSHOT_KIND", "DurableState", "JournalError", "Limits", "Recovered"]
+
 #: Preallocation step of the journal (bytes of zeros written ahead of the records).  Off by
 #: default: measured on the 2-core VM it did not make a commit's fdatasync measurably cheaper
 #: and multiplied the bytes sent to storage (docs/performance.md); kept as an option to
@@ -189,7 +186,7 @@ class DurableState:
     def _recover(self) -> Recovered:
         if self.read_only is None and not os.access(self.path.parent, os.W_OK):
             self.read_only = f"cannot write {self.path.parent} (no write permission)"
-        snapshot, covers, migrated, snap_id = self._read_snapshot()
+        snapshot, covers, migrated, snap_id = read_snapshot(self.path, self.limits.max_snapshot_bytes)
         result = Recovered(snapshot, migrated=migrated)
         self.generation = covers + 1
         if not self.journal_path.exists():
@@ -202,7 +199,7 @@ class DurableState:
             self._writable(lambda: self._new_journal(covers + 1))
             return result
         lim = self.limits
-        data = _read_bounded(self.journal_path, lim.max_journal_bytes + lim.max_pending_bytes + lim.preallocate_bytes)
+        data = read_bounded(self.journal_path, lim.max_journal_bytes + lim.max_pending_bytes + lim.preallocate_bytes)
         generation = decode_header(data, str(self.journal_path))
         found = scan(data, str(self.journal_path), self.limits.max_record_bytes, self.limits.max_pending_bytes)
         head, records = take_binding(found.records, str(self.journal_path))
@@ -233,7 +230,7 @@ class DurableState:
     def _reopen(self, valid_end: int, torn_bytes: int, length: int) -> None:
         self._fd = os.open(self.journal_path, os.O_WRONLY)
         if torn_bytes:  # zeros over it, so what is appended next is not followed by its rest
-            _pwrite_all(self._fd, bytes(torn_bytes), valid_end)
+            pwrite_all(self._fd, bytes(torn_bytes), valid_end)
             self._sync(self._fd)
         self.journal_bytes, self._allocated = valid_end, length
 
@@ -274,56 +271,13 @@ class DurableState:
         if self.read_only is not None:
             return f"{line} (left in place: {self.read_only}); restored the snapshot alone"
         try:
-            moved = _aside(self.journal_path, time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
+            moved = move_aside(self.journal_path, time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
         except OSError as exc:
             if exc.errno not in _NOT_WRITABLE:
                 raise
             self.read_only = f"cannot write {self.path.parent} ({exc.strerror or exc})"
             return f"{line} (left in place: {self.read_only}); restored the snapshot alone"
         return f"{line}, moved to {moved}; restored the snapshot alone"
-
-    def _read_snapshot(self) -> tuple[dict[str, Any] | None, int, bool, str | None]:
-        """(state, generation it covers, migrated, store id); (None, -1, False, None) when there is none."""
-        if not self.path.exists():
-            return None, -1, False, None
-        data = _read_bounded(self.path, self.limits.max_snapshot_bytes + 4096)
-        where = str(self.path)
-        line, sep, body = data.partition(b"\n")
-        try:
-            head = parse_json(line) if sep else None
-        except ValueError:
-            head = None
-        if isinstance(head, dict) and head.get("kind") == SNAPSHOT_KIND:
-            state = self._snapshot_body(head, body, where)
-            store_id = head.get("store_id")
-            if store_id is not None and store_id_problem(store_id):
-                raise JournalCorrupt(f"{where}: snapshot {store_id_problem(store_id)}")
-            return state, head["covers_generation"], False, store_id
-        try:
-            legacy = parse_json(data)
-        except ValueError as exc:
-            raise JournalCorrupt(f"{where}: neither a snapshot nor a checkpoint ({exc})") from None
-        if not isinstance(legacy, dict) or legacy.get("kind") != LEGACY_CHECKPOINT_KIND:
-            raise JournalCorrupt(f"{where}: neither a wbt_ros snapshot nor a wbt_ros belief checkpoint")
-        if legacy.get("schema_version") != 1:
-            raise JournalCorrupt(f"{where}: checkpoint schema {legacy.get('schema_version')!r}, expected 1")
-        return legacy, -1, True, None
-
-    def _snapshot_body(self, head: dict, body: bytes, where: str) -> dict[str, Any]:
-        if head.get("schema_version") != SNAPSHOT_SCHEMA:
-            raise JournalCorrupt(f"{where}: snapshot schema {head.get('schema_version')!r}, expected {SNAPSHOT_SCHEMA}")
-        fields: list[Any] = [head.get("covers_generation"), head.get("bytes"), head.get("crc32")]
-        if not all(type(x) is int for x in fields) or not -1 <= fields[0] < 2**62:  # not bool either
-            raise JournalCorrupt(f"{where}: snapshot header fields malformed")
-        if len(body) != fields[1] or zlib.crc32(body) != fields[2]:
-            raise JournalCorrupt(f"{where}: snapshot body does not match its header (length or checksum)")
-        try:
-            state = parse_json(body)
-        except ValueError as exc:
-            raise JournalCorrupt(f"{where}: snapshot body is not JSON ({exc})") from None
-        if not isinstance(state, dict):
-            raise JournalCorrupt(f"{where}: snapshot body is not a JSON object")
-        return state
 
     # -- writing --------------------------------------------------------------------------
     def encode(self, records: list[dict[str, Any]]) -> bytes:
@@ -364,16 +318,16 @@ class DurableState:
         try:
             # The node's policy: a journal removed or replaced (its directory gone) is a failed
             # commit, not records written into an unlinked file that no restart would read.
-            if not _same_file(self.journal_path, self._fd):
+            if not same_file(self.journal_path, self._fd):
                 self._close_journal()  # never written again: the next snapshot makes a new one
                 raise OSError(f"{self.journal_path} was removed or replaced")
             end = self.journal_bytes + len(self._pending)
             step = self.limits.preallocate_bytes
             if step and end > self._allocated:  # grow by zeros: the commits after it rewrite data only
                 grow = -(-(end - self._allocated) // step) * step
-                _pwrite_all(self._fd, bytes(grow), self._allocated)
+                pwrite_all(self._fd, bytes(grow), self._allocated)
                 self._allocated += grow
-            _pwrite_all(self._fd, self._pending, self.journal_bytes)
+            pwrite_all(self._fd, self._pending, self.journal_bytes)
             self._sync(self._fd)
         except OSError as exc:
             self._cut_back()
@@ -420,19 +374,12 @@ class DurableState:
             raise JournalError(f"{self.path}: state is not plain JSON ({exc})") from None
         if len(body) > self.limits.max_snapshot_bytes:
             raise JournalError(f"{self.path}: snapshot of {len(body)} bytes exceeds {self.limits.max_snapshot_bytes}")
-        head = {
-            "kind": SNAPSHOT_KIND,
-            "schema_version": SNAPSHOT_SCHEMA,
-            "covers_generation": self.generation,
-            "bytes": len(body),
-            "crc32": zlib.crc32(body),
-            "store_id": self.store_id,
-            "model_fingerprint": self.model_fingerprint,
-        }
-        data = json.dumps(head, separators=(",", ":")).encode() + b"\n" + body
+        if self.store_id is None:
+            self.store_id = secrets.token_hex(8)
+        data = encode_snapshot(body, self.generation, self.store_id, self.model_fingerprint)
         try:
             self.lock.reacquire_if_replaced()  # the directory was re-created: its lock file too
-            self._replace(self.path, data)
+            replace_atomically(self.path, data, self._fsync)
             self._pending.clear()  # on disk now, in the snapshot
             self._pending_records = 0
             self._new_journal(self.generation + 1)
@@ -449,35 +396,13 @@ class DurableState:
         if self.store_id is None:
             self.store_id = secrets.token_hex(8)
         start = encode_header(generation) + encode_payload(binding_record(self.store_id, self.model_fingerprint))
-        self._replace(self.journal_path, start + bytes(self.limits.preallocate_bytes))
+        replace_atomically(self.journal_path, start + bytes(self.limits.preallocate_bytes), self._fsync)
         self._close_journal()
         self._fd = os.open(self.journal_path, os.O_WRONLY)
         self._base_bytes = len(start)
         self.generation, self.journal_bytes, self.journal_records = generation, len(start), 0
         self._allocated = len(start) + self.limits.preallocate_bytes
         self._first_record_at = None
-
-    def _replace(self, target: Path, data: bytes) -> None:
-        """Temporary file beside ``target``, fsync, rename onto it, fsync the directory."""
-        tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
-        try:
-            _write_all(fd, data)
-            if self._fsync:
-                os.fsync(fd)
-        finally:
-            os.close(fd)
-        try:
-            os.replace(tmp, target)
-        except OSError:
-            tmp.unlink(missing_ok=True)
-            raise
-        if self._fsync:
-            dfd = os.open(target.parent, os.O_RDONLY)
-            try:
-                os.fsync(dfd)
-            finally:
-                os.close(dfd)
 
     def _close_journal(self) -> None:
         if self._fd is not None:
@@ -494,45 +419,4 @@ class DurableState:
         overwriting); the caller then calls :meth:`recover` again to start afresh."""
         self._close_journal()  # the lock stays: the caller recovers again, as the same owner
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        return [_aside(path, stamp) for path in (self.path, self.journal_path) if path.exists()]
-
-
-def _aside(path: Path, stamp: str) -> Path:
-    """Rename ``path`` to ``<name>.bad-<stamp>[-n]``, never over an existing file."""
-    target, n = path.with_name(f"{path.name}.bad-{stamp}"), 1
-    while target.exists():
-        target, n = path.with_name(f"{path.name}.bad-{stamp}-{n}"), n + 1
-    os.rename(path, target)
-    return target
-
-
-def _same_file(path: Path, fd: int) -> bool:
-    """``path`` still names the file open as ``fd`` (not removed, nor replaced)."""
-    try:
-        return os.path.samestat(os.stat(path), os.fstat(fd))
-    except FileNotFoundError:
-        return False
-
-
-def _pwrite_all(fd: int, data: bytes | bytearray, offset: int) -> None:
-    view = memoryview(data)
-    while view:
-        n = os.pwrite(fd, view, offset)
-        view, offset = view[n:], offset + n
-
-
-def _write_all(fd: int, data: bytes | bytearray) -> None:
-    view = memoryview(data)
-    while view:
-        view = view[os.write(fd, view) :]
-
-
-def _read_bounded(path: Path, cap: int) -> bytes:
-    """The bytes of regular file ``path`` (never blocks on a FIFO), JournalCorrupt beyond ``cap``
-    or when it cannot be read (:func:`wbt_ros.files.read_regular_file` does the reading)."""
-    try:
-        return read_regular_file(path, cap)
-    except FileRefused as exc:
-        raise JournalCorrupt(str(exc)) from None
-    except OSError as exc:
-        raise JournalCorrupt(f"{path}: cannot open ({exc.strerror or exc})") from None
+        return [move_aside(path, stamp) for path in (self.path, self.journal_path) if path.exists()]
