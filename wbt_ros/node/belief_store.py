@@ -330,8 +330,8 @@ class BeliefStore:
                 self._fault_logged = None
                 self._log("info", f"checkpoint: writing {self.path} again (storage fault over)")
             return
-        if fault == self._fault_logged and now - self._fault_log_at < FAULT_LOG_S:
-            return
+        if self._fault_logged is not None and now - self._fault_log_at < FAULT_LOG_S:
+            return  # the fault's text may change (commit, then snapshot): the time throttles
         held = self.failures - self._failures_logged
         more = f" ({held} failed write(s) since the last such line)" if held and self._fault_logged else ""
         self._fault_logged, self._fault_log_at, self._failures_logged = fault, now, self.failures
