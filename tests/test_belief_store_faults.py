@@ -14,6 +14,8 @@ import textwrap
 import time
 from pathlib import Path
 
+import pytest
+
 from wbt_ros.durable.timeline_log import insert_batch_records
 from wbt_ros.engine import BeliefTracker, CompiledModel, RobotAction
 from wbt_ros.engine.timeline import StampedEvent, Timeline
@@ -132,3 +134,59 @@ def test_a_read_only_directory_restores_the_checkpoint_and_pauses_checkpoints(tm
     finally:
         folder.chmod(0o755)
         shutil.rmtree(folder)
+
+
+FULL_DISK = textwrap.dedent(
+    """
+    import json, os, sys, time
+    from test_belief_store_faults import _one_input, _timeline, _wait
+    from wbt_ros.node import belief_store as bs
+    bs.SNAPSHOT_RETRY_S = 0.05
+    folder = sys.argv[1]
+    lines = []
+    store = bs.BeliefStore(os.path.join(folder, "belief.json"), fsync=False, log=lambda lv, ln: lines.append([lv, ln]))
+    timeline = _timeline()
+    store.restore(timeline)
+    fd = os.open(os.path.join(folder, "filler"), os.O_WRONLY | os.O_CREAT)  # fill the file system
+    try:
+        while True:
+            os.write(fd, b"x" * 4096)
+    except OSError:
+        os.close(fd)
+    def failing():
+        store.submit(_one_input(timeline), None)
+        store.snapshot_if_due(timeline)
+        return store.last_error is not None
+    _wait(failing, 30.0)
+    full = list(lines)
+    os.unlink(os.path.join(folder, "filler"))
+    def back():
+        store.snapshot_if_due(timeline)
+        return store.last_error is None and any("again" in ln for _, ln in lines)
+    _wait(back, 30.0)
+    store.close()
+    print(json.dumps({"full": full, "after": lines[len(full):], "events": timeline.tracker.events_processed}))
+    """
+)
+
+
+def test_a_full_file_system_is_logged_and_recovers(tmp_path):
+    """ENOSPC on a 256 KiB tmpfs in a private mount namespace (root only: ``unshare -m``)."""
+    if os.getuid() != 0 or shutil.which("unshare") is None:
+        pytest.skip("needs root and unshare to mount a small private tmpfs")
+    folder = tmp_path / "small"
+    folder.mkdir()
+    here = Path(__file__).resolve().parent
+    env = {**os.environ, "PYTHONPATH": f"{here.parent}{os.pathsep}{here}"}
+    script = f'mount -t tmpfs -o size=256k tmpfs {folder} && exec {sys.executable} -c "$0" {folder}'
+    done = subprocess.run(
+        ["unshare", "-m", "sh", "-c", script, FULL_DISK], capture_output=True, text=True, env=env, timeout=120
+    )
+    if done.returncode != 0 and "mount" in done.stderr and "permission" in done.stderr.lower():
+        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.strip()[:200]}")
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    warnings = [line for level, line in out["full"] if level == "warning"]
+    assert warnings and "No space left on device" in warnings[0]
+    assert any(level == "info" and "again" in line for level, line in out["after"])
+    assert out["events"] >= 1

@@ -4,6 +4,7 @@ and the trip end written while it is locked is retried until the lock is gone.""
 
 from __future__ import annotations
 
+import signal
 import sqlite3
 import time
 
@@ -18,6 +19,7 @@ from ros_fixtures import (  # noqa: E402,F401
     node_factory,
     node_test_params,
     probe_factory,
+    process_factory,
     ros,
     unique_namespace,
     wait_until,
@@ -67,3 +69,43 @@ def test_a_store_locked_at_start_up_starts_the_node_and_the_trip_end_is_written_
             other.rollback()
             other.close()
         probe.close()
+
+
+def test_a_trip_end_still_unwritten_at_a_kill_9_is_written_after_the_restart(
+    model_files, process_factory, ros, tmp_path
+):
+    path, model = model_files[0]
+    db, state = tmp_path / "riders.db", tmp_path / "belief.json"
+    RiderStore(db).close()
+    other = sqlite3.connect(db, isolation_level=None)
+    other.execute("BEGIN EXCLUSIVE")
+    ns = unique_namespace("rk")
+    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
+    first = process_factory(ns, **params)
+    probe = TypedProbe(ros, ns)
+    try:
+        assert probe.connected(), first.log()
+        for se in trip_events("t1", "alice"):
+            probe.send(se)
+        probe.send(StampedEvent(time.time_ns() + 10 * 1_000_000, RobotAction(1), "t2", producer="p", rider_id="bob"))
+        diag = probe.diagnostics_where(lambda d: int_value(d, "rider_write_failures") >= 1, timeout=20.0)
+        assert diag and int_value(diag, "rider_trips_recorded") == 0, first.log()
+        assert "rider store: " in first.log() and "kept until written" in first.log()  # logged, not only counted
+        first.kill9()
+    finally:
+        probe.close()
+        other.rollback()
+        other.close()
+    with RiderStore(db, readonly=True) as store:
+        assert store.last_trip_id("alice", model) is None  # never written by the first run
+    second = process_factory(ns, **params)
+    probe = TypedProbe(ros, ns)
+    try:
+        assert probe.connected(), second.log()
+        diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1, timeout=20.0)
+        assert diag, second.log()
+        with RiderStore(db, readonly=True) as store:
+            assert store.last_trip_id("alice", model) == "t1"
+    finally:
+        probe.close()
+        second.stop(signal.SIGINT)
