@@ -377,14 +377,17 @@ class DurableState:
         if self.store_id is None:
             self.store_id = secrets.token_hex(8)
         data = encode_snapshot(body, self.generation, self.store_id, self.model_fingerprint)
+        written = False
         try:
             self.lock.reacquire_if_replaced()  # the directory was re-created: its lock file too
             replace_atomically(self.path, data, self._fsync)
+            written = True
             self._pending.clear()  # on disk now, in the snapshot
             self._pending_records = 0
             self._new_journal(self.generation + 1)
         except OSError as exc:
-            self._close_journal()  # appending to the journal this snapshot covers would lose records
+            if written:  # appending to the journal this snapshot covers would lose records
+                self._close_journal()
             raise JournalError(f"cannot write {self.path}: {exc.strerror or exc}") from None
         self.read_only = None
         self.snapshots += 1
