@@ -247,3 +247,16 @@ def test_a_read_only_directory_restores_and_says_cannot_write(tmp_path):
     finally:
         folder.chmod(0o755)
         shutil.rmtree(folder)
+
+
+def test_a_lock_path_that_is_not_a_regular_file_refuses_the_state_file(tmp_path):
+    path = tmp_path / "state.json"
+    lock = tmp_path / "state.json.lock"
+    os.mkfifo(lock)
+    with pytest.raises(StateFileLocked, match="not a regular file"):
+        DurableState(path).recover()
+    lock.unlink()
+    lock.symlink_to(tmp_path / "elsewhere")
+    with pytest.raises(StateFileLocked, match="symbolic link"):
+        DurableState(path).recover()
+    assert not (tmp_path / "elsewhere").exists() and not path.exists()

@@ -20,6 +20,7 @@ from __future__ import annotations
 import errno
 import fcntl
 import os
+import stat
 from pathlib import Path
 
 #: Bytes read from a lock file for the holder's pid (a pid is at most 7 digits on Linux).
@@ -27,7 +28,8 @@ _PID_BYTES = 32
 
 
 class StateFileLocked(OSError):
-    """Another owner holds the state file's lock: one line naming its pid and the lock file."""
+    """Another owner holds the state file's lock (one line naming its pid and the lock file),
+    or ``PATH.lock`` is not a lock file (a link, a FIFO, a directory): the state file is refused."""
 
 
 def lock_path(path: Path) -> Path:
@@ -51,17 +53,21 @@ class StateLock:
         :class:`StateFileLocked` when another owner holds it, OSError for anything else."""
         if self._fd is not None:
             return True
+        flags = os.O_NOFOLLOW | os.O_CLOEXEC | os.O_NONBLOCK  # never follows a link nor waits on a FIFO
         try:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
-        except PermissionError:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | flags, 0o644)
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                raise StateFileLocked(f"{self.path}: a symbolic link, not a lock file; refused") from None
+            if exc.errno not in (errno.EACCES, errno.EPERM, errno.EROFS):
+                raise
             try:  # read-only directory: an existing lock file still keeps out a writer elsewhere
-                fd = os.open(self.path, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC)
+                fd = os.open(self.path, os.O_RDONLY | flags)
             except FileNotFoundError:
                 return False
-        except OSError as exc:
-            if exc.errno == errno.EROFS:  # a read-only file system, as a read-only directory
-                return False
-            raise
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise StateFileLocked(f"{self.path}: not a regular file, not a lock file; refused")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
