@@ -46,18 +46,22 @@ def test_a_store_locked_at_start_up_starts_the_node_and_the_trip_end_is_written_
         node = node_factory(ns, **node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1))
         assert node._riders.unavailable and "locked" in node._riders.unavailable  # started all the same
         assert probe.connected()
+        diag = probe.diagnostics_where(lambda d: d["level"] == "WARN")
+        assert diag and diag["message"].startswith("rider store unavailable") and "locked" in diag["message"]
         for se in trip_events("t1", "alice"):
             probe.send(se)
         assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S)
         probe.send(StampedEvent(time.time_ns(), RobotAction(1), "t2", producer="p", rider_id="bob"))  # t1 ends
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_write_failures") >= 1, timeout=20.0)
         assert diag and "kept until written" in diag["values"]["rider_last_error"]
-        assert int_value(diag, "rider_trips_recorded") == 0
+        assert int_value(diag, "rider_trips_recorded") == 0 and diag["level"] == "WARN"
         other.rollback()
         other.close()
         other = None
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1, timeout=30.0)
         assert diag, str(probe.diags[-1]["values"]) if probe.diags else None
+        diag = probe.diagnostics_where(lambda d: d["level"] == "OK", timeout=15.0)  # reopened by itself
+        assert diag and not node._riders.unavailable
         # the trip ran on the population model (the store could not be read) and is counted so
         counts = store_counts(db, model)
         want = offline_counts(CompiledModel.from_model(model))

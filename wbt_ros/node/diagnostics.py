@@ -6,6 +6,8 @@ Levels:
   belief would not survive a restart).
 * WARN:  checkpoints are paused (the state file's directory could not be written at start-up),
   or the journal beside the snapshot was another store's or missing at start-up (until ``~/reset``).
+* WARN:  the rider store cannot be opened (trips run on the population model) or a trip-end
+  write is being retried.
 * WARN:  ``use_sim_time`` is true and no ``/clock`` has been received (every input is rejected).
 * WARN:  inputs were rejected, or a decision was closed by ``decision_timeout_s``, since the
   previous diagnostics message, or a bad checkpoint was quarantined at start-up (until the
@@ -52,12 +54,15 @@ def health(
     last_timeout: str = "",
     clock_problem: str | None = None,
     checkpoint_warning: str | None = None,
+    rider_problem: str | None = None,
 ) -> tuple[str, str]:
     """(level, message) for the status."""
     if checkpoint_error:
         return "ERROR", f"checkpoint: {checkpoint_error}"
     if checkpoint_warning:
         return "WARN", f"checkpoint: {checkpoint_warning}"
+    if rider_problem:
+        return "WARN", rider_problem
     if clock_problem:
         return "WARN", f"{clock_problem}; every input is rejected until one arrives"
     if timeouts_since_report:

@@ -180,6 +180,7 @@ class OutputPath:
             self.timeline.fold.last_timeout,
             clock_problem(self, self.get_clock().now().nanoseconds),  # type: ignore[attr-defined]
             self.store.warning,
+            rider_path.problem(self),
         )
 
     def _send_diagnostics(self, level: str, message: str, values: dict) -> None:

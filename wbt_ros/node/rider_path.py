@@ -408,6 +408,23 @@ def apply_settings(node: Any, changes: dict[str, Any]) -> None:
         link.default_rider = changes["rider_id"]
 
 
+def problem(node: Any) -> str | None:
+    """What /diagnostics reports as WARN about the rider store (None: nothing)."""
+    link = getattr(node, "_riders", None)
+    if link is None or link.models is None:
+        return None
+    if link.unavailable:  # retried here too (at most every REOPEN_EVERY_S), not only at a trip start
+        try:
+            link._reader()
+        except RiderStoreError:
+            pass
+    if link.unavailable:
+        return f"rider store unavailable, trips on the population model: {link.unavailable.lstrip('!')}"
+    if link.writer is not None and link.writer.retrying:
+        return f"rider store: a trip end retried {link.writer.retrying} time(s): {link.writer.last_error}"
+    return None
+
+
 def status(node: Any) -> dict[str, Any]:
     link = getattr(node, "_riders", None)
     return {} if link is None else link.status()
