@@ -18,11 +18,11 @@ import pytest
 
 from wbt_ros.durable.timeline_log import insert_batch_records
 from wbt_ros.engine import BeliefTracker, CompiledModel, RobotAction
-from wbt_ros.engine.timeline import StampedEvent, Timeline
 from wbt_ros.model import load_model
 from wbt_ros.node import belief_store as belief_store_module
 from wbt_ros.node.belief_store import BeliefStore
 from wbt_ros.paths import DEFAULT_MODEL
+from wbt_ros.timeline import StampedEvent, Timeline
 
 
 def _timeline() -> Timeline:
@@ -48,8 +48,8 @@ def test_storage_faults_are_logged_throttled_and_their_end_once(tmp_path, monkey
     folder.mkdir()
     lines: list[tuple[str, str]] = []
     store = BeliefStore(folder / "belief.json", fsync=False, log=lambda level, line: lines.append((level, line)))
-    timeline = _timeline()
-    assert "started from the prior" in store.restore(timeline)
+    timeline, line = store.restore(_timeline)
+    assert "started from the prior" in line
     shutil.rmtree(folder)
     for _ in range(20):  # twenty wake-ups while the directory is gone
         store.submit(_one_input(timeline), None)
@@ -68,15 +68,16 @@ def test_storage_faults_are_logged_throttled_and_their_end_once(tmp_path, monkey
 
     _wait(recovered)
     store.close()
-    again, restored = BeliefStore(folder / "belief.json", fsync=False), _timeline()
-    assert "restored belief" in again.restore(restored)
+    again = BeliefStore(folder / "belief.json", fsync=False)
+    restored, line = again.restore(_timeline)
+    assert "restored belief" in line
     assert restored.tracker.events_processed == timeline.tracker.events_processed == 20
     again.close()
 
 
 def test_a_run_time_state_file_held_by_another_owner_is_refused_naming_its_pid(tmp_path):
     owner = BeliefStore(tmp_path / "belief.json", fsync=False)
-    owner.restore(_timeline())
+    owner.restore(_timeline)
     other = BeliefStore(tmp_path / "belief.json", fsync=False)
     problem = other.start_fresh(_timeline())
     assert problem is not None and f"in use by process {os.getpid()}" in problem and "\n" not in problem
@@ -92,11 +93,11 @@ READ_ONLY = textwrap.dedent(
     import json, os, sys
     from test_belief_store_faults import _timeline
     from wbt_ros.node.belief_store import BeliefStore
-    timeline = _timeline()
+    made = [_timeline()]  # the model is read before the user changes
     if os.getuid() == 0:  # root writes anywhere: be nobody (after the imports)
         os.setgid(65534); os.setuid(65534)
     store = BeliefStore(sys.argv[1], fsync=False)
-    line = store.restore(timeline)
+    timeline, line = store.restore(lambda: made.pop() if made else _timeline())
     print(json.dumps({"line": line, "warning": store.warning, "error": store.last_error,
                       "quarantined": str(store.quarantined_to), "events": timeline.tracker.events_processed,
                       "describe": store.describe(), "needs_snapshot": store.needs_snapshot}))
@@ -108,8 +109,8 @@ def test_a_read_only_directory_restores_the_checkpoint_and_pauses_checkpoints(tm
     folder = Path(f"/tmp/wbt-ro-bs-{os.getpid()}")
     folder.mkdir(mode=0o755)
     try:
-        store, timeline = BeliefStore(folder / "belief.json", fsync=False), _timeline()
-        store.restore(timeline)
+        store = BeliefStore(folder / "belief.json", fsync=False)
+        timeline, _ = store.restore(_timeline)
         for _ in range(3):
             store.submit(_one_input(timeline), None)
         store.close()
@@ -145,8 +146,7 @@ FULL_DISK = textwrap.dedent(
     folder = sys.argv[1]
     lines = []
     store = bs.BeliefStore(os.path.join(folder, "belief.json"), fsync=False, log=lambda lv, ln: lines.append([lv, ln]))
-    timeline = _timeline()
-    store.restore(timeline)
+    timeline, _ = store.restore(_timeline)
     fd = os.open(os.path.join(folder, "filler"), os.O_WRONLY | os.O_CREAT)  # fill the file system
     try:
         while True:

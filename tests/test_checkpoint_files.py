@@ -14,10 +14,10 @@ import pytest
 from node_driver import durable_state, script
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.checkpoint import CHECKPOINT_KIND
-from wbt_ros.engine.timeline import StampedEvent, Timeline
 from wbt_ros.model import load_model, random_model
 from wbt_ros.node.belief_store import BeliefStore
 from wbt_ros.paths import DEFAULT_MODEL
+from wbt_ros.timeline import StampedEvent, Timeline
 
 T0 = 1_700_000_000_000_000_000
 
@@ -52,8 +52,8 @@ def restore(model, tmp_path, doc=None, text=None) -> tuple[BeliefStore, Timeline
     if text is None:
         text = json.dumps(doc, allow_nan=True)
     path.write_text(text)
-    store, tl = BeliefStore(path), fresh(model)
-    line = store.restore(tl)
+    store = BeliefStore(path)
+    tl, line = store.restore(lambda: fresh(model))
     return store, tl, line
 
 
@@ -148,7 +148,7 @@ def test_a_checkpoint_of_another_model_is_quarantined(tmp_path, model):
 def test_a_fifo_swapped_in_as_the_checkpoint_is_neither_read_nor_moved(model, tmp_path):
     path = tmp_path / "belief.json"
     os.mkfifo(path)
-    store, tl = BeliefStore(path), fresh(model)
-    line = store.restore(tl)  # never opens it for a blocking read: no writer ever comes
+    store = BeliefStore(path)
+    tl, line = store.restore(lambda: fresh(model))  # never opens it for a blocking read: no writer ever comes
     assert "FIFO" in line and "checkpoints disabled" in line and "\n" not in line
     assert path.exists() and not store.enabled and store.quarantined_to is None

@@ -18,9 +18,9 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from test_checkpoint_files import document, fresh, model, restore  # noqa: E402, F401
-from wbt_ros.engine.timeline import Timeline  # noqa: E402
 from wbt_ros.model import ModelFileError, load_model, random_model, save_model  # noqa: E402
 from wbt_ros.node.belief_store import BeliefStore  # noqa: E402
+from wbt_ros.timeline import Timeline  # noqa: E402
 
 #: Any value JSON or plain YAML can hold (NaN and infinities included: json.dumps writes them).
 VALUES = st.recursive(
@@ -101,8 +101,8 @@ def test_random_mutations_of_a_checkpoint_restore_or_quarantine_never_raise(data
 def test_random_byte_edits_of_a_checkpoint_restore_or_quarantine_never_raise(data, model, document, tmp_path_factory):
     path = tmp_path_factory.mktemp("bytes") / "belief.json"
     path.write_bytes(edited(data, json.dumps(document).encode(), st.binary(min_size=1, max_size=4)))
-    store, tl = BeliefStore(path), fresh(model)
-    _restored_or_quarantined(store, tl, store.restore(tl))
+    store = BeliefStore(path)
+    _restored_or_quarantined(store, *store.restore(lambda: fresh(model)))
 
 
 # --- model files: load or one line ---------------------------------------------------------------

@@ -28,8 +28,8 @@ from test_node_riders import offline_counts, store_counts, trip_events  # noqa: 
 from test_node_typed import TypedProbe, int_value  # noqa: E402
 from wbt_ros.engine import CompiledModel  # noqa: E402
 from wbt_ros.engine.events import RobotAction  # noqa: E402
-from wbt_ros.engine.timeline import StampedEvent  # noqa: E402
 from wbt_ros.riders.store import RiderStore  # noqa: E402
+from wbt_ros.timeline import StampedEvent  # noqa: E402
 
 
 def test_a_store_locked_at_start_up_starts_the_node_and_the_trip_end_is_written_once_free(
@@ -44,7 +44,8 @@ def test_a_store_locked_at_start_up_starts_the_node_and_the_trip_end_is_written_
     probe = TypedProbe(ros, ns)
     try:
         node = node_factory(ns, **node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1))
-        assert node._riders.unavailable and "locked" in node._riders.unavailable  # started all the same
+        riders = node.tracking.state.riders
+        assert riders.unavailable and "locked" in riders.unavailable  # started all the same
         assert probe.connected()
         diag = probe.diagnostics_where(lambda d: d["level"] == "WARN")
         assert diag and diag["message"].startswith("rider store unavailable") and "locked" in diag["message"]
@@ -61,7 +62,7 @@ def test_a_store_locked_at_start_up_starts_the_node_and_the_trip_end_is_written_
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1, timeout=30.0)
         assert diag, str(probe.diags[-1]["values"]) if probe.diags else None
         diag = probe.diagnostics_where(lambda d: d["level"] == "OK", timeout=15.0)  # reopened by itself
-        assert diag and not node._riders.unavailable
+        assert diag and not riders.unavailable
         # the trip ran on the population model (the store could not be read) and is counted so
         counts = store_counts(db, model)
         want = offline_counts(CompiledModel.from_model(model))

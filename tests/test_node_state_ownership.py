@@ -72,7 +72,7 @@ def test_the_lock_is_released_when_the_node_is_destroyed(ros, model_files, tmp_p
     first = _start(ros, model_files, state)
     first.destroy_node()
     second = _start(ros, model_files, state)  # not refused
-    assert second.store.state is not None and second.store.state.lock.held
+    assert second.tracking.state.store.state is not None and second.tracking.state.store.state.lock.held
     second.destroy_node()
 
 
@@ -92,7 +92,7 @@ def test_a_journal_of_another_store_is_not_replayed_and_diagnostics_warn(ros, wi
     diag = again.probe.wait_diagnostics(lambda d: "not replayed" in d["values"]["checkpoint"])
     assert diag and diag["level"] == "WARN" and "not replayed" in diag["message"]
     # the snapshot restored alone: the belief is the first node's at its last snapshot (start-up)
-    assert restarted.tracker.events_processed == 0
+    assert restarted.tracking.state.tracker.events_processed == 0
 
 
 def test_a_directory_removed_while_running_is_written_again_once_back(wired, model_files, tmp_path):

@@ -1,28 +1,32 @@
 """The node's rider layer (issue 21): a rider's trips run on the rider's model, ended trips
-update the rider store.  Plugged in by a few hook calls (start-up, input, ~/reset, model
-change, diagnostics), shared by the plain and the lifecycle node; the maths is ROS-free in
+update the rider store.  :class:`RiderLink` is the node's riders component
+(``NodeState.riders``, shared by the plain and the lifecycle node through ``tracking.Tracking``):
+it exists only when ``rider_store`` is set (:func:`start`); the maths is ROS-free in
 ``wbt_ros/riders``.
 
 * **Rider id.**  ``rider_id`` (parameter) is the rider of every std_msgs input and of a typed
-  event whose ``rider_id`` is empty (:func:`with_rider`).  The engine fixes a trip's rider by
-  its first event and rejects an event naming another within the trip.
+  event whose ``rider_id`` is empty (``input_path.InputPath``, with or without a store).  The
+  engine fixes a trip's rider by its first event and rejects an event naming another within the trip.
 * **Trip start** (``rider_store`` set): the engine asks :class:`~..riders.trip_models.RiderTripModels`
   for the trip's model when its first event is applied: the rider's posterior compiled, or
   the population's own model for a rider with no history (the outputs are then exactly
   today's).  Compiled on the executor: about a millisecond (benchmarks/bench_riders.py), so
   the first recommendation is not held back noticeably and no second code path (a worker
   compile with a population stand-in) is needed.
-* **Trip end**: the timeline tells the node every event once it is committed (past the
-  reorder window: final), and :class:`~..riders.recording.TripRecording` records them; when a
+* **Trip end**: every timeline call returns the events it committed (past the reorder window:
+  final; ``InsertResult.committed``), the input path hands them over (:meth:`RiderLink.record_committed`) and
+  :class:`~..riders.recording.TripRecording` records them; when a
   committed event belongs to another trip (or rider), the recorded trip ended and goes to the
   :class:`~..riders.trip_writer.TripWriter` thread (bounded queue; the executor never waits).
   ``~/reset`` ends the trip at once (every retained event is final then: the history is dropped).
 * **Restart**: the trip's rider and what its model was built from are in the checkpoint's
   fold (``fold.rider_id``, ``fold.trip_model``); the recording of the committed part of the
-  trip is ``timeline.rider_trip``: a restart continues both exactly, without reading the store.
+  trip is ``timeline.rider_trip`` (asked of :meth:`RiderLink.trip_record` when the timeline is
+  written, handed back by :meth:`RiderLink.restored_trip` when it is read): a restart
+  continues both exactly, without reading the store.
   A trip start made again at a restart (the snapshot's history re-applied, the journal
   replayed) gets the model the first run built: every model built is journalled
-  (:func:`journal_records`, before the call that asked) and the snapshot holds those of the
+  (:meth:`RiderLink.take_journal`, before the call that asked) and the snapshot holds those of the
   trips its history starts (``timeline.trip_models``), so the store, which may hold trips
   written after that start, is not read for it.  Every trip end queued is journalled too
   (``trip_end``), and the snapshot holds those still waiting for the writer, with their counts:
@@ -30,8 +34,9 @@ change, diagnostics), shared by the plain and the lifecycle node; the maths is R
   trips in order, so its last trip id says which it has).  A trip without an id is written
   under one made of its rider and counts (:func:`store_trip_id`).
 
-Off (``rider_store`` empty) no hook changes anything: no model provider, no listener, no
-diagnostics keys, the checkpoint's form unchanged.
+Off (``rider_store`` empty) there is no component: no model provider (the timeline's
+``TripModels`` is None), no diagnostics keys, no journal records, the checkpoint's form
+unchanged, and the input path tests one ``None`` per timeline call, not per input.
 """
 
 from __future__ import annotations
@@ -41,18 +46,18 @@ import dataclasses
 import hashlib
 import time
 from collections import deque
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..engine.checkpoint import one_line
 from ..engine.kernels import CompiledModel
-from ..engine.stamped_event import StampedEvent
 from ..riders.recording import TripRecording
 from ..riders.rider_id import rider_id_problem
 from ..riders.smoothing import smooth_trip
 from ..riders.store import RiderStore, RiderStoreError
 from ..riders.trip_models import CountsCache, RiderTripModels
 from ..riders.trip_writer import EndedTrip, TripWriter
-from .belief_store import node_log
+from ..timeline import Committed, Entry, RestoredTrip, StampedEvent
 
 #: Seconds a trip start waits for a store locked by a write (beyond: the population model for
 #: that trip, said in /diagnostics); the write itself is on the writer thread.
@@ -65,17 +70,19 @@ MAX_JOURNALLED_ENDS = 64
 #: start, which then runs on the population model while it stays so).
 REOPEN_EVERY_S = 5.0
 
+#: ``log(level, line)`` (``"warning"``/``"info"``): where the riders component logs (``belief_store.node_log``).
+Log = Callable[[str, str], None]
+
 
 class RiderStartupError(RuntimeError):
     """The rider store cannot be used (one line)."""
 
 
 class RiderLink:
-    """What a node holds for riders: the default rider id, and with a store the trip models,
-    the current trip's recording and the writer."""
+    """The node's riders component (it exists only when ``rider_store`` is set, see
+    :func:`start`): the trip models, the current trip's recording and the writer."""
 
-    def __init__(self, values: dict[str, Any], population: CompiledModel, report: Any, log: Any = None) -> None:
-        self.default_rider: str = values["rider_id"]
+    def __init__(self, values: dict[str, Any], population: CompiledModel, report: Any, log: Log | None = None) -> None:
         self.path: str = values["rider_store"]
         self.strength: float = values["rider_strength"]
         self.report = report
@@ -84,6 +91,8 @@ class RiderLink:
         self.reader: RiderStore | None = None
         self.recording: TripRecording | None = None
         self.timeline: Any = None
+        #: A checkpoint's record of its base state's trip, until it is needed (:meth:`_take_restored`).
+        self._restored: RestoredTrip | None = None
         self.restore_line = ""
         self.log = log  # log(level, line) for the writer's failures (throttled there)
         self.unavailable = ""  # why the store could not be opened (retried), '' when open
@@ -130,20 +139,19 @@ class RiderLink:
         return self.reader
 
     def attach(self, timeline: Any) -> None:
-        """Make ``timeline`` run riders' trips on their models and tell us what it commits."""
+        """Make ``timeline`` run riders' trips on their models (its trip-model provider)."""
         if self.models is None:
             return
         self.timeline = timeline
-        timeline.trip_models = self
-        timeline.commit_listener = self.on_commit
-        timeline.rider_trip = self.recording
+        timeline.set_trip_models(self)
 
     # -- the engine's TripModels --------------------------------------------------------------
-    def model_for(self, se: StampedEvent, fold: Any) -> tuple[CompiledModel | None, Any]:
-        """The model of the trip ``se`` starts (``fold``: the state before it)."""
+    def model_for(self, se: StampedEvent, fold: Any, entries: Sequence[Entry]) -> tuple[CompiledModel | None, Any]:
+        """The model of the trip ``se`` starts (``fold``: the state before it; ``entries``: the
+        history it is applied in)."""
         assert self.models is not None
         if se.trip_id and se.trip_id != fold.trip_id and fold.rider_id == se.rider_id:
-            return self.models.model_for(se.rider_id, se.trip_id, self._ending_trip(se, fold))
+            return self.models.model_for(se.rider_id, se.trip_id, self._ending_trip(se, fold, entries))
         return self.models.model_for(se.rider_id, se.trip_id or fold.trip_id)
 
     def rebuild(self, rider_id: str, doc: Any) -> CompiledModel:
@@ -168,6 +176,15 @@ class RiderLink:
         records = [trip_end_record(e, with_counts=True) for e in ends]
         trips = {(se.rider_id, se.trip_id or base_trip_id) for se in history if se.rider_id}
         return records + self.models.answers_for(trips)
+
+    def trip_record(self) -> dict[str, Any] | None:
+        """The record of the committed part of the current trip, for a checkpoint (``timeline.rider_trip``)."""
+        return None if self.recording is None else self.recording.to_dict()
+
+    def restored_trip(self, trip: RestoredTrip) -> None:
+        """A checkpoint's record of its base state's trip (kept until it is needed: a trip
+        start while its history is re-applied, or :meth:`restore`)."""
+        self._restored = trip
 
     def recover(self, record: Any) -> None:
         """A model the first run built or a trip end it queued (a journal or snapshot record);
@@ -207,7 +224,7 @@ class RiderLink:
             if last[ended.rider_id] not in later:  # not written (the last written is before it, or none)
                 self._queue(ended)
 
-    def _ending_trip(self, se: StampedEvent, fold: Any) -> tuple[Any, CompiledModel, Any]:
+    def _ending_trip(self, se: StampedEvent, fold: Any, entries: Sequence[Entry]) -> tuple[Any, CompiledModel, Any]:
         """The same rider's trip that ends as ``se`` starts the next: (signature, its model, its
         evidence) from its final events (the recording) and those still in the reorder window
         before ``se`` -- exactly what the recording will hold once ``se`` is final."""
@@ -221,11 +238,11 @@ class RiderLink:
         for event in recorded:
             ending.apply(event)
         key = se.key()
-        entries = tl.entries
         for i, entry in enumerate(entries):
             if entry.key >= key:
                 break
-            after = entries[i + 1].before[1] if i + 1 < len(entries) else fold
+            state = entries[i + 1].before if i + 1 < len(entries) else None
+            after = fold if state is None else state.fold
             if entry.rejection is None and (after.trip_id, after.rider_id) == (fold.trip_id, fold.rider_id):
                 ending.apply(entry.event.event)
         # the signature is the evidence itself, not where the commit boundary cuts it: the same
@@ -234,15 +251,15 @@ class RiderLink:
         return (fold.trip_id, compiled.fingerprint, evidence, ending.truncated), compiled, ending.trip()
 
     # -- recording --------------------------------------------------------------------------
-    def on_commit(self, se: StampedEvent, fold: Any, compiled: CompiledModel) -> None:
-        """An applied event became final (the timeline's listener; executor thread)."""
-        rider = fold.rider_id or ""
-        rec = self.recording
-        if rec is None or rec.trip_id != fold.trip_id or rec.rider_id != rider:
-            self._finish()
-            rec = self.recording = TripRecording(fold.trip_id, rider, compiled, self.report)
-            self.timeline.rider_trip = rec
-        rec.apply(se.event)
+    def record_committed(self, committed: tuple[Committed, ...]) -> None:
+        """Events a timeline call made final (``InsertResult.committed``, in order; executor thread)."""
+        for se, fold, compiled in committed:
+            rider = fold.rider_id or ""
+            rec = self.recording
+            if rec is None or rec.trip_id != fold.trip_id or rec.rider_id != rider:
+                self._finish()
+                rec = self.recording = TripRecording(fold.trip_id, rider, compiled, self.report)
+            rec.apply(se.event)
 
     def _finish(self) -> None:
         rec, self.recording = self.recording, None
@@ -269,9 +286,8 @@ class RiderLink:
         """Before ``timeline.reset()``: every retained event is final now; the trip ends."""
         if self.models is None:
             return
-        timeline._tell_committed(len(timeline.entries))
+        self.record_committed(timeline.final_now())
         self._finish()
-        timeline.rider_trip = None
 
     def restore(self, timeline: Any, restored: bool) -> str:
         """After the checkpoint was read (``restored``: and accepted): continue its trip's
@@ -279,9 +295,8 @@ class RiderLink:
         if self.models is None:  # rider_store off: nothing was attached, nothing to continue
             return ""
         if not restored:  # quarantined or none: what a half-read checkpoint left is dropped
-            timeline.restored_rider_trip, self.recording, self.restore_line = None, None, ""
+            self._restored, self.recording, self.restore_line = None, None, ""
             self._held_ends, self._journalled_ends = [], set()
-            timeline.rider_trip = None
             return ""
         self._take_restored()
         self._settle_held_ends()
@@ -290,9 +305,8 @@ class RiderLink:
         return line
 
     def _take_restored(self) -> None:
-        tl = self.timeline
-        restored, tl.restored_rider_trip = tl.restored_rider_trip, None
-        if self.models is None or restored is None or restored[0] is None:
+        restored, self._restored = self._restored, None
+        if self.models is None or restored is None or restored.doc is None:
             return
         doc, trip_id, rider_id, compiled = restored
         try:
@@ -302,7 +316,6 @@ class RiderLink:
             self.restore_line = (
                 f"rider store: the checkpoint's trip record is unusable ({one_line(exc)}); this trip is not recorded"
             )
-        tl.rider_trip = self.recording
 
     def status(self) -> dict[str, Any]:
         if self.writer is None or self.models is None:
@@ -320,6 +333,21 @@ class RiderLink:
             "rider_model_compile_ms": round(self.models.last_compile_s * 1e3, 3),
         }
 
+    def problem(self) -> str | None:
+        """What /diagnostics reports as WARN about the rider store (None: nothing)."""
+        if self.models is None:
+            return None
+        if self.unavailable:  # retried here too (at most every REOPEN_EVERY_S), not only at a trip start
+            try:
+                self._reader()
+            except RiderStoreError:
+                pass
+        if self.unavailable:
+            return f"rider store unavailable, trips on the population model: {self.unavailable.lstrip('!')}"
+        if self.writer is not None and self.writer.retrying:
+            return f"rider store: a trip end retried {self.writer.retrying} time(s): {self.writer.last_error}"
+        return None
+
     def close(self) -> None:
         if self.writer is not None:
             self.writer.close(CLOSE_TIMEOUT_S)
@@ -329,33 +357,21 @@ class RiderLink:
             self.reader = None
 
 
-# -- the hooks (functions of the node, so the lifecycle node shares them) ----------------------
-def start(node: Any, values: dict[str, Any], timeline: Any) -> None:
-    """At start-up, before the checkpoint is restored (its trip may need the rider's model)."""
-    old = getattr(node, "_riders", None)
-    if old is not None:
-        old.close()
-    log = node_log(node) if hasattr(node, "get_logger") else None
-    node._riders = RiderLink(values, timeline.tracker.population, timeline.tracker.report_likelihood, log)
-    node._riders.attach(timeline)
-    if node._riders.unavailable:
-        node.get_logger().warning(
-            f"rider_store {values['rider_store']}: {node._riders.unavailable}; riders' trips run on the "
-            f"population model until it can be opened (retried every {REOPEN_EVERY_S:g} s at a trip start)"
+def start(values: dict[str, Any], population: CompiledModel, report: Any, log: Log | None = None) -> RiderLink | None:
+    """The riders component of a node whose parameters are ``values``: None when
+    ``rider_store`` is empty (then nothing rider-related runs on any input).
+    RiderStartupError when the store cannot be used; one locked or unreachable is logged
+    (``log``) and its trips run on the population model until it can be opened."""
+    if not values["rider_store"]:
+        return None
+    link = RiderLink(values, population, report, log)
+    if link.unavailable and log is not None:
+        log(
+            "warning",
+            f"rider_store {values['rider_store']}: {link.unavailable}; riders' trips run on the "
+            f"population model until it can be opened (retried every {REOPEN_EVERY_S:g} s at a trip start)",
         )
-
-
-def restored(node: Any, timeline: Any) -> None:
-    """After the checkpoint was restored."""
-    line = node._riders.restore(timeline, node.store.restored_from is not None)
-    if line:
-        node.get_logger().warning(line)
-
-
-def journal_records(node: Any) -> list[dict[str, Any]]:
-    """The records to journal before the timeline call just made (models it built for trips)."""
-    link = getattr(node, "_riders", None)
-    return [] if link is None else link.take_journal()
+    return link
 
 
 def trip_end_record(ended: EndedTrip, with_counts: bool = False) -> dict[str, Any]:
@@ -375,62 +391,3 @@ def store_trip_id(trip_id: str, rider_id: str, counts: Any) -> str:
         return trip_id
     digest = hashlib.sha256(rider_id.encode("utf-8") + b"\0" + counts.astype("<f8").tobytes()).hexdigest()
     return "#" + digest[:24]
-
-
-def with_rider(node: Any, se: StampedEvent) -> StampedEvent:
-    """``se`` with the node's ``rider_id`` when it names none."""
-    link = getattr(node, "_riders", None)
-    if se.rider_id or link is None or not link.default_rider:
-        return se
-    return dataclasses.replace(se, rider_id=link.default_rider)
-
-
-def before_reset(node: Any) -> None:
-    link = getattr(node, "_riders", None)
-    if link is not None:
-        link.end_trip_now(node.timeline)
-
-
-def model_changed(node: Any) -> None:
-    """A new ``model_file`` (a new timeline, the belief reset): the riders' counts are the new model's."""
-    link = getattr(node, "_riders", None)
-    if link is None or link.models is None:
-        return
-    link.close()
-    link.recording = None
-    link._open(node.timeline.tracker.population)
-    link.attach(node.timeline)
-
-
-def apply_settings(node: Any, changes: dict[str, Any]) -> None:
-    link = getattr(node, "_riders", None)
-    if link is not None and "rider_id" in changes:
-        link.default_rider = changes["rider_id"]
-
-
-def problem(node: Any) -> str | None:
-    """What /diagnostics reports as WARN about the rider store (None: nothing)."""
-    link = getattr(node, "_riders", None)
-    if link is None or link.models is None:
-        return None
-    if link.unavailable:  # retried here too (at most every REOPEN_EVERY_S), not only at a trip start
-        try:
-            link._reader()
-        except RiderStoreError:
-            pass
-    if link.unavailable:
-        return f"rider store unavailable, trips on the population model: {link.unavailable.lstrip('!')}"
-    if link.writer is not None and link.writer.retrying:
-        return f"rider store: a trip end retried {link.writer.retrying} time(s): {link.writer.last_error}"
-    return None
-
-
-def status(node: Any) -> dict[str, Any]:
-    link = getattr(node, "_riders", None)
-    return {} if link is None else link.status()
-
-
-def close(node: Any) -> None:
-    link = getattr(node, "_riders", None)
-    if link is not None:
-        link.close()
