@@ -21,29 +21,35 @@ few microseconds apart).  A jump forward needs nothing: held inputs are committe
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import Any
 
 from rclpy.clock import ClockChange, JumpHandle, JumpThreshold, TimeJump
 from rclpy.duration import Duration
-
-from msg_adapters.ros_types import TRIGGER_TYPE, interface_class
-
-if TYPE_CHECKING:
-    from .tracking import Tracking
 
 #: Smallest jump back the callback is called for (ns): 1 ms.
 MIN_JUMP_NS = 1_000_000
 
 
 class ClockJumps:
-    """The jump callback on ``tracking``'s host clock (see the module docstring)."""
+    """The jump callback on ``clock`` (see the module docstring).  What it needs of its owner is
+    given as narrow callables (the owner, ``tracking.Tracking``, is never imported here):
+    ``window_ns()`` the reorder window now, ``admit(key)`` the owner's log throttle,
+    ``start_over()`` what a jump back beyond the window does (``~/reset`` and a cleared horizon)."""
 
-    def __init__(self, tracking: Tracking):
-        self.tracking = tracking
+    def __init__(
+        self,
+        clock: Any,
+        logger: Any,
+        window_ns: Callable[[], int],
+        admit: Callable[[str], int | None],
+        start_over: Callable[[], None],
+    ):
+        self.logger, self.window_ns, self.admit, self.start_over = logger, window_ns, admit, start_over
         self.jumps_back = 0  # jumps back that reset the timeline, since start-up/configure
         #: The last reset's line until the next /diagnostics message ("" = none since).
         self.since_report = ""
-        self.handle: JumpHandle | None = tracking.host.get_clock().create_jump_callback(
+        self.handle: JumpHandle | None = clock.create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-MIN_JUMP_NS), on_clock_change=True),
             post_callback=self._on_jump,
         )
@@ -52,33 +58,29 @@ class ClockJumps:
         try:  # an exception here would stop rclpy calling the callbacks registered after this one
             self.handle_jump(jump.delta.nanoseconds, jump.clock_change)
         except Exception as exc:
-            self.tracking.logger.error(f"clock jump: internal error {exc.__class__.__name__}: {exc}")
+            self.logger.error(f"clock jump: internal error {exc.__class__.__name__}: {exc}")
 
     def handle_jump(self, delta_ns: int, change: Any = ClockChange.ROS_TIME_NO_CHANGE) -> None:
         """Apply the rule to a jump of ``delta_ns`` (negative: back)."""
         if delta_ns >= 0:
             return
-        tracking = self.tracking
-        timeline = tracking.state.timeline
-        window_ns = timeline.rules.window_ns
+        window_ns = self.window_ns()
         what = f"clock jumped back {-delta_ns / 1e9:.3f} s"
         if change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
             what += " (sim time switched " + ("on)" if change == ClockChange.ROS_TIME_ACTIVATED else "off)")
         if -delta_ns <= window_ns:
-            if tracking.inputs.report.throttle.admit("clock jump") is not None:
-                tracking.logger.warning(
+            if self.admit("clock jump") is not None:
+                self.logger.warning(
                     f"{what}, within reorder_window_s ({window_ns / 1e9:g} s): inputs still fit; nothing reset"
                 )
             return
         self.jumps_back += 1
         self.since_report = f"{what}: trip ended, belief reset to the prior"
-        tracking.logger.warning(
+        self.logger.warning(
             f"{what}, more than reorder_window_s ({window_ns / 1e9:g} s): a new run of the clock; "
             "the trip ends and the belief is reset to the prior, as ~/reset does"
         )
-        trigger: Any = interface_class(TRIGGER_TYPE)
-        tracking.reset(trigger.Response())
-        tracking.state.timeline.horizon_ns = None  # the horizon is the old clock's: inputs on the new one fit
+        self.start_over()
 
     def release(self) -> None:
         if self.handle is not None:

@@ -9,6 +9,10 @@ Levels:
 
 * ERROR: the last journal commit or snapshot failed, or the commit queue was full (the
   belief would not survive a restart).
+* WARN:  checkpoints are paused (the state file's directory could not be written at start-up),
+  or the journal beside the snapshot was another store's or missing at start-up (until ``~/reset``).
+* WARN:  the rider store cannot be opened (trips run on the population model) or a trip-end
+  write is being retried.
 * WARN:  ``use_sim_time`` is true and no ``/clock`` has been received (every input is rejected).
 * WARN:  the ROS clock jumped back by more than ``reorder_window_s`` since the previous
   diagnostics message (the timeline was reset: ``clock_jumps.py``).
@@ -70,10 +74,16 @@ def health(
     last_timeout: str = "",
     clock_problem: str | None = None,
     clock_jump: str = "",
+    checkpoint_warning: str | None = None,
+    rider_problem: str | None = None,
 ) -> tuple[str, str]:
     """(level, message) for the status: at WARN or worse the message says what is wrong."""
     if checkpoint_error:
         return "ERROR", f"checkpoint: {checkpoint_error}"
+    if checkpoint_warning:
+        return "WARN", f"checkpoint: {checkpoint_warning}"
+    if rider_problem:
+        return "WARN", rider_problem
     if clock_problem:
         return "WARN", f"{clock_problem}; every input is rejected until one arrives"
     if clock_jump:

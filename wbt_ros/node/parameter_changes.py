@@ -115,12 +115,7 @@ def _prepare(tracking: Tracking, changes: dict[str, Any]) -> _Plan | SetParamete
     current_state = str(state.store.path) if state.store.path else None
     if "state_file" in changes and (changes["state_file"] or None) != current_state:
         target = changes["state_file"]
-        if target and Path(target).exists():
-            return _refused(
-                f"state_file not changed: {target} exists (restart the node with "
-                "it to restore from it, or choose a new path)"
-            )
-        new_store = BeliefStore(target or None)
+        new_store = BeliefStore(target or None, log=tracking.log)  # start_fresh: locked, and new
         problem = new_store.start_fresh(state.timeline) if target else None
         if problem:
             new_store.close()
@@ -170,7 +165,7 @@ def _swap_model(tracking: Tracking, model: CompiledModel, values: dict[str, Any]
     old, riders = state.timeline, state.riders
     if riders is not None:
         riders.close()
-        riders = RiderLink(values, model, riders.report)
+        riders = RiderLink(values, model, riders.report, riders.log)
     timeline = new_timeline(values, new_tracker(values, model), riders)
     timeline.horizon_ns = old.horizon_ns
     state.timeline, state.riders = timeline, riders

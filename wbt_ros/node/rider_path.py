@@ -44,8 +44,9 @@ from __future__ import annotations
 import base64
 import dataclasses
 import hashlib
+import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..engine.checkpoint import one_line
@@ -65,6 +66,12 @@ READ_BUSY_TIMEOUT_S = 0.05
 CLOSE_TIMEOUT_S = 2.0
 #: Trip-end records kept for the journal between two takes (more than a wake-up can end).
 MAX_JOURNALLED_ENDS = 64
+#: Seconds between two attempts to open a store that was locked or unreachable (at a trip
+#: start, which then runs on the population model while it stays so).
+REOPEN_EVERY_S = 5.0
+
+#: ``log(level, line)`` (``"warning"``/``"info"``): where the riders component logs (``belief_store.node_log``).
+Log = Callable[[str, str], None]
 
 
 class RiderStartupError(RuntimeError):
@@ -75,7 +82,7 @@ class RiderLink:
     """The node's riders component (it exists only when ``rider_store`` is set, see
     :func:`start`): the trip models, the current trip's recording and the writer."""
 
-    def __init__(self, values: dict[str, Any], population: CompiledModel, report: Any) -> None:
+    def __init__(self, values: dict[str, Any], population: CompiledModel, report: Any, log: Log | None = None) -> None:
         self.path: str = values["rider_store"]
         self.strength: float = values["rider_strength"]
         self.report = report
@@ -87,6 +94,9 @@ class RiderLink:
         #: A checkpoint's record of its base state's trip, until it is needed (:meth:`_take_restored`).
         self._restored: RestoredTrip | None = None
         self.restore_line = ""
+        self.log = log  # log(level, line) for the writer's failures (throttled there)
+        self.unavailable = ""  # why the store could not be opened (retried), '' when open
+        self._reopen_at = 0.0
         #: Trip ends to journal (``{"op": "trip_end", ...}``: the first run queued them for the store).
         self._end_journal: deque[dict[str, Any]] = deque(maxlen=MAX_JOURNALLED_ENDS)
         #: At a restart: the trip ends the journal says were queued, and those made again, held
@@ -97,15 +107,36 @@ class RiderLink:
             self._open(population)
 
     def _open(self, population: CompiledModel) -> None:
-        try:
-            reader = RiderStore(self.path, busy_timeout_s=READ_BUSY_TIMEOUT_S, any_thread=True)
-        except RiderStoreError as exc:
-            raise RiderStartupError(f"parameter rider_store: {exc}") from None
-        self.reader = reader
+        """A store that is not one (schema, mode, kind) stops the start-up; one locked or
+        unreachable does not: trips run on the population model and opening is retried."""
+        self.reader, self.unavailable = None, ""
+        self._try_reader()
+        if self.unavailable.startswith("!"):
+            raise RiderStartupError(f"parameter rider_store: {self.unavailable[1:]}")
         model = population.model
-        cache = CountsCache(lambda rider: reader.counts(rider, model))
+        cache = CountsCache(lambda rider: self._reader().counts(rider, model))
         self.models = RiderTripModels(population, self.strength, cache)
-        self.writer = TripWriter(self.path, model, cache)
+        self.writer = TripWriter(self.path, model, cache, log=self.log)
+
+    def _try_reader(self) -> None:
+        """Open the reader; on failure ``unavailable`` says why ('!' first: not transient)."""
+        self._reopen_at = time.monotonic() + REOPEN_EVERY_S
+        try:
+            self.reader = RiderStore(self.path, busy_timeout_s=READ_BUSY_TIMEOUT_S, any_thread=True)
+            self.unavailable = ""
+        except RiderStoreError as exc:
+            self.unavailable = ("" if exc.transient else "!") + str(exc)
+
+    def _reader(self) -> RiderStore:
+        """The open reader, opened again at most every :data:`REOPEN_EVERY_S`; RiderStoreError
+        while it cannot be (the trip runs on the population model, said in diagnostics)."""
+        if self.reader is None and time.monotonic() >= self._reopen_at:
+            self._try_reader()
+            if self.reader is not None and self.log is not None:
+                self.log("info", f"rider store {self.path}: open now; riders' trips run on their models again")
+        if self.reader is None:
+            raise RiderStoreError(f"rider store unavailable ({self.unavailable.lstrip('!')}); retried", transient=True)
+        return self.reader
 
     def attach(self, timeline: Any) -> None:
         """Make ``timeline`` run riders' trips on their models (its trip-model provider)."""
@@ -178,13 +209,13 @@ class RiderLink:
         queue those the store does not have yet.  The writer adds trips in order, so a rider's
         ends up to the store's last trip id are in it; later ones (killed before their write) are not."""
         held, self._held_ends, self._journalled_ends = self._held_ends, [], set()
-        if not held or self.models is None or self.reader is None:
+        if not held or self.models is None:
             return
         last: dict[str, str | None] = {}
         for ended in held:
             if ended.rider_id not in last:
-                try:
-                    last[ended.rider_id] = self.reader.last_trip_id(ended.rider_id, self.models.population.model)
+                try:  # a store still unavailable: all queued again (the store adds a trip id once)
+                    last[ended.rider_id] = self._reader().last_trip_id(ended.rider_id, self.models.population.model)
                 except (RiderStoreError, ValueError) as exc:
                     last[ended.rider_id] = None
                     self.restore_line = f"rider store: {one_line(exc)}; trip ends made again are queued again"
@@ -295,9 +326,27 @@ class RiderLink:
             "rider_trips_recorded": w.written,
             "rider_trip_ends_pending": w.pending,
             "rider_write_failures": w.failed + w.dropped,
-            "rider_last_error": w.last_error or self.models.cache.last_error or "none",
+            "rider_last_error": w.last_error
+            or (f"rider store unavailable: {self.unavailable}" if self.unavailable else "")
+            or self.models.cache.last_error
+            or "none",
             "rider_model_compile_ms": round(self.models.last_compile_s * 1e3, 3),
         }
+
+    def problem(self) -> str | None:
+        """What /diagnostics reports as WARN about the rider store (None: nothing)."""
+        if self.models is None:
+            return None
+        if self.unavailable:  # retried here too (at most every REOPEN_EVERY_S), not only at a trip start
+            try:
+                self._reader()
+            except RiderStoreError:
+                pass
+        if self.unavailable:
+            return f"rider store unavailable, trips on the population model: {self.unavailable.lstrip('!')}"
+        if self.writer is not None and self.writer.retrying:
+            return f"rider store: a trip end retried {self.writer.retrying} time(s): {self.writer.last_error}"
+        return None
 
     def close(self) -> None:
         if self.writer is not None:
@@ -308,13 +357,21 @@ class RiderLink:
             self.reader = None
 
 
-def start(values: dict[str, Any], population: CompiledModel, report: Any) -> RiderLink | None:
+def start(values: dict[str, Any], population: CompiledModel, report: Any, log: Log | None = None) -> RiderLink | None:
     """The riders component of a node whose parameters are ``values``: None when
     ``rider_store`` is empty (then nothing rider-related runs on any input).
-    RiderStartupError when the store cannot be used."""
+    RiderStartupError when the store cannot be used; one locked or unreachable is logged
+    (``log``) and its trips run on the population model until it can be opened."""
     if not values["rider_store"]:
         return None
-    return RiderLink(values, population, report)
+    link = RiderLink(values, population, report, log)
+    if link.unavailable and log is not None:
+        log(
+            "warning",
+            f"rider_store {values['rider_store']}: {link.unavailable}; riders' trips run on the "
+            f"population model until it can be opened (retried every {REOPEN_EVERY_S:g} s at a trip start)",
+        )
+    return link
 
 
 def trip_end_record(ended: EndedTrip, with_counts: bool = False) -> dict[str, Any]:

@@ -37,7 +37,7 @@ from ..engine.report_likelihood import ReportLikelihood
 from ..engine.tracker import BeliefTracker
 from ..timeline import Timeline, road_user_label
 from . import rider_path
-from .belief_store import BeliefStore
+from .belief_store import BeliefStore, StateFileLocked, node_log
 from .clock_jumps import ClockJumps
 from .diagnostics import InputCounters, health
 from .input_path import InputPath
@@ -95,6 +95,8 @@ class Tracking:
     ):
         self.host = host
         self.logger = host.get_logger()
+        #: ``log(level, line)``: where the store's faults and the riders' store problems are logged.
+        self.log = node_log(host)
         self.state = self._restore(values, model_path, compiled)
         self.typed = typed.available()
         try:
@@ -114,7 +116,14 @@ class Tracking:
             ADVANCE_PERIOD_S, self.inputs.on_advance, clock=steady_clock()
         )
         self.reset_service: Service | None = host.create_service(interface_class(TRIGGER_TYPE), RESET_SERVICE, on_reset)
-        self.clock_jumps = ClockJumps(self)  # a jump back of the ROS clock: docs/node.md "Time jumps"
+        # a jump back of the ROS clock: docs/node.md "Time jumps"
+        self.clock_jumps = ClockJumps(
+            host.get_clock(),
+            self.logger,
+            lambda: self.state.timeline.rules.window_ns,
+            self.inputs.report.throttle.admit,
+            self._start_over,
+        )
 
     def _restore(self, values: dict[str, Any], model_path: str, compiled: CompiledModel) -> NodeState:
         """The belief (restored from the checkpoint if there is one), the riders, the counters."""
@@ -123,7 +132,7 @@ class Tracking:
         except ValueError as exc:  # e.g. a look-ahead this model does not support
             raise StartupError(f"parameter {exc}") from None
         try:  # riders' trip models, before the restore needs them
-            riders = rider_path.start(values, first.population, first.report_likelihood)
+            riders = rider_path.start(values, first.population, first.report_likelihood, self.log)
         except rider_path.RiderStartupError as exc:
             raise StartupError(str(exc)) from None
         now = self.host.get_clock().now().nanoseconds
@@ -134,9 +143,14 @@ class Tracking:
             timeline.restore_now_ns = now  # a checkpoint's stamps are bounded by this clock
             return timeline
 
-        store = BeliefStore(values["state_file"] or None)
-        timeline, line = store.restore(fresh)
-        (self.logger.warning if store.quarantined_to or store.last_error else self.logger.info)(line)
+        store = BeliefStore(values["state_file"] or None, log=self.log)
+        try:
+            timeline, line = store.restore(fresh)
+        except StateFileLocked as exc:  # another node owns it: refused, one line naming its pid
+            if riders is not None:
+                riders.close()  # a refused start leaves nothing open
+            raise StartupError(f"parameter state_file: {exc}") from None
+        (self.logger.warning if store.needs_attention else self.logger.info)(line)
         if riders is not None:
             rider_line = riders.restore(timeline, store.restored_from is not None)
             if rider_line:
@@ -158,13 +172,20 @@ class Tracking:
             f"({(time.monotonic() - started) * 1e3:.0f} ms)"
         )
 
+    def _start_over(self) -> None:
+        """A jump back of the clock beyond the reorder window (``clock_jumps.py``): what ``~/reset``
+        does, then the horizon cleared (it is the old clock's: inputs on the new one fit)."""
+        trigger: Any = interface_class(TRIGGER_TYPE)
+        self.reset(trigger.Response())
+        self.state.timeline.horizon_ns = None
+
     def reset(self, response: Any) -> Any:
         """``~/reset``: the trip ends (its events are final), the belief goes back to the prior."""
         state = self.state
         if state.riders is not None:
             state.riders.end_trip_now(state.timeline)
         state.timeline.reset()
-        state.store.quarantined_to = None
+        state.store.quarantined_to = state.store.restore_warning = None
         state.store.needs_snapshot = True
         if state.store.enabled:
             riders = [] if state.riders is None else state.riders.take_journal()
@@ -231,7 +252,9 @@ class Tracking:
             self.state.counters.timeouts_since_report,
             self.state.timeline.fold.last_timeout,
             clock_problem(clock, clock.now().nanoseconds),
-            self.clock_jumps.since_report,
+            clock_jump=self.clock_jumps.since_report,
+            checkpoint_warning=store.warning,
+            rider_problem=None if self.state.riders is None else self.state.riders.problem(),
         )
 
     def reported(self) -> None:
