@@ -56,7 +56,6 @@ class InputCounters:
     rejected_by_topic: dict[str, int] = field(default_factory=dict)
     batches: int = 0  # executor wake-ups that inserted inputs (one timeline.insert_batch each)
     largest_batch: int = 0
-    queue_full: int = 0  # inputs rejected because the node's input queue was full
     timeouts_since_report: int = 0  # decisions closed by decision_timeout_s since the last report
 
     def reject(self, topic: str, reason: str) -> None:

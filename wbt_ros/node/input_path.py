@@ -219,7 +219,6 @@ class InputPath:
         when it names no rider); the first one triggers the wake-up task (:meth:`_arm_wake`),
         which runs after the messages ready now."""
         if len(self.pending) >= MAX_PENDING_INPUTS:
-            self.state.counters.queue_full += 1
             self.report.reject(topic, f"{shown_of(se)}: {QUEUE_FULL} ({MAX_PENDING_INPUTS} inputs waiting)")
             return
         if self.default_rider and not se.rider_id:
