@@ -113,6 +113,7 @@ MODULE_MARKERS: dict[str, tuple[str, ...]] = {
     "test_launch_file": ("ros", "slow"),
     "test_layout_docs": (),
     "test_lookahead": (),
+    "test_query_value": (),
     "test_lookahead::test_expectimax_equals_brute_force_over_every_policy_tree": ("slow",),
     "test_markers": (),
     "test_metrics": ("fit",),

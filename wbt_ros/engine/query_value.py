@@ -1,0 +1,160 @@
+"""Online value of information: what asking the rider now is worth to the open decision.
+
+For a question whose answer ``o`` the rider would give before the scooter acts,
+``VOI = sum_o P(o) max_a Q(a | b, o) - max_a Q(a | b)``: the expected gain of deciding after the
+answer over deciding now, in the objective's utility units (w or t on [0, 1] per event, w + wO
+minus C for ``tradeoff``; summed over the ``H`` events of the planning horizon).  ``Q`` is the
+look-ahead value (:func:`wbt_ros.engine.lookahead.lookahead_utilities`), which for ``H = 1`` is
+the one expected-utility core itself (:mod:`wbt_ros.engine.expected_utility`): no second EU here.
+A self-report's VOI is never negative in exact arithmetic (a maximum of expectations is at most
+the expectation of maxima); float rounding may leave about -1e-16, which is returned as is.  The
+intention's is not pure information for a model whose intention depends on the previous *stated*
+one (``ip``) and ``H > 1``: stating it also sets the later decisions' ``ip``, so asking can be
+worth less than not asking (a negative value, exact all the same, never above any cost).
+
+The questions (:data:`QUERY_KINDS`):
+
+* ``intention``: the button, i[k] in {unyield, yield}, exact (P(i | w[k-1], ip) of the model);
+  0 when the intention of the open decision is already stated;
+* ``wellbeing``, ``trust``: a 1..7 self-report of w[k-1] or t[k-1], observed through the report
+  likelihood (:class:`~wbt_ros.engine.report_likelihood.ReportLikelihood`: report bin j given true
+  bin, 6 outcomes); ``sd_bins = 0`` makes it perfect observation of the bin;
+* ``wellbeing_trust``: both ratings in one report (36 outcomes), as a ``RiderReport`` with both.
+
+Answers are not anticipated beyond the open decision (later decisions keep the planning's
+assumptions).  Every outcome's posterior is one row of a single ``lookahead_utilities`` call
+(51 rows for all four kinds), so all four cost about one recommendation at ``H = 1``.
+``tests/test_query_value.py`` checks it against brute-force enumeration over every
+outcome and joint state and against :func:`wbt_ros.engine.decision.value_of_information` (the
+offline VOI of perfectly observed bins, ``H = 1``).
+
+Public API::
+
+    query_value(cm, belief, objective="wellbeing", yield_cost=0.0, intention=None,
+                         plan=Planning(), context=0, report=ReportLikelihood(), kinds=QUERY_KINDS)
+        -> QueryValue
+    tracker_query_value(tracker, kinds=QUERY_KINDS) -> QueryValue   # the tracker's settings
+    QueryValue.by_kind: dict[str, float]    # kind -> VOI (utility units), kinds asked only
+    QueryValue.base_utility: float          # max_a Q(a) deciding now
+    QueryValue.worth_asking(costs) -> list[tuple[str, float]]   # VOI > cost, largest first
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..model.definition import N_BINS, UNYIELD, YIELD
+from .belief import Belief
+from .kernels import N_JOINT, CompiledModel
+from .lookahead import Planning, lookahead_utilities
+from .report_likelihood import ReportLikelihood
+
+if TYPE_CHECKING:
+    from .tracker import BeliefTracker
+
+QUERY_KINDS = ("intention", "wellbeing", "trust", "wellbeing_trust")
+
+_W_OF = np.arange(N_JOINT) // N_BINS  # w bin of each joint state (index w * 6 + t)
+_T_OF = np.arange(N_JOINT) % N_BINS
+
+
+@dataclass(frozen=True)
+class QueryValue:
+    """VOI per question kind (utility units of the objective, summed over the horizon)."""
+
+    base_utility: float
+    by_kind: dict[str, float] = field(default_factory=dict)
+
+    def worth_asking(self, costs: Mapping[str, float]) -> list[tuple[str, float]]:
+        """(kind, VOI) of the kinds with a cost whose VOI strictly exceeds it, largest VOI first."""
+        hits = [(k, v) for k, v in self.by_kind.items() if k in costs and v > costs[k]]
+        return sorted(hits, key=lambda kv: (-kv[1], QUERY_KINDS.index(kv[0])))
+
+
+def report_likelihoods(report: ReportLikelihood, kind: str) -> np.ndarray:
+    """(outcomes, 36) P(answer | joint state (w, t)) of a self-report ``kind``; columns sum to 1."""
+    m = report.matrix()  # M[j, b] = P(report bin j | true bin b)
+    if kind == "wellbeing":
+        return m[:, _W_OF]
+    if kind == "trust":
+        return m[:, _T_OF]
+    if kind == "wellbeing_trust":
+        return (m[:, None, _W_OF] * m[None, :, _T_OF]).reshape(N_BINS * N_BINS, N_JOINT)
+    raise ValueError(f"query kind must be one of {', '.join(QUERY_KINDS)}, got {kind!r}")
+
+
+def _answers(
+    cm: CompiledModel, wt: np.ndarray, kind: str, intention: int | None, context: int, report: ReportLikelihood
+) -> tuple[np.ndarray, np.ndarray]:
+    """(P(answer, state) (m, 36), the intention stated after each answer (m,), -1 = none) for
+    the m answers of ``kind`` from the normalised joint belief ``wt``."""
+    if kind == "intention":
+        if intention is not None:  # already stated: nothing to learn, VOI exactly 0
+            return np.zeros((0, N_JOINT)), np.zeros(0, dtype=np.int64)
+        lik = cm.intention_by_context[context, [UNYIELD, YIELD]]  # (2, 36)
+        return lik * wt, np.array([UNYIELD, YIELD])
+    lik = report_likelihoods(report, kind)
+    return lik * wt, np.full(lik.shape[0], -1 if intention is None else intention)
+
+
+def query_value(
+    cm: CompiledModel,
+    belief: Belief,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    intention: int | None = None,
+    plan: Planning = Planning(),
+    context: int = 0,
+    report: ReportLikelihood = ReportLikelihood(),
+    kinds: Sequence[str] = QUERY_KINDS,
+) -> QueryValue:
+    """Exact VOI of each question in ``kinds`` for the open decision from ``belief``.
+
+    ``belief`` is over the state before the decision (w[k-1], t[k-1], wO[k-1]); when
+    ``intention`` (0/1) is stated it must already be conditioned on it, as the tracker does.
+    ``context``: the previous stated intention's ``ip`` state (0 = none).  ``objective``,
+    ``yield_cost`` and ``plan`` are the recommendation's; ``report`` the tracker's likelihood.
+    """
+    bad = [k for k in kinds if k not in QUERY_KINDS]
+    if bad:
+        raise ValueError(f"query kind must be one of {', '.join(QUERY_KINDS)}, got {bad[0]!r}")
+    wt = np.asarray(belief.wt, dtype=float)
+    parts = [_answers(cm, wt, k, intention, context, report) for k in kinds]
+    joint = np.concatenate([wt[None, :]] + [p[0] for p in parts])
+    stated = np.concatenate([[-1 if intention is None else intention]] + [p[1] for p in parts])
+    p = joint.sum(axis=1)
+    possible = p > 0.0
+    rows = np.where(possible[:, None], joint / np.where(possible, p, 1.0)[:, None], wt[None, :])
+    wo = np.broadcast_to(np.asarray(belief.wo, dtype=float), (rows.shape[0], N_BINS))
+    q = lookahead_utilities(cm, rows, wo, objective, yield_cost, stated, plan, context)
+    best = np.where(possible, q.max(axis=1), 0.0)
+    base = float(best[0])
+    out, lo = {}, 1
+    for k, part in zip(kinds, parts):
+        hi = lo + part[0].shape[0]
+        out[k] = float(p[lo:hi] @ best[lo:hi] - base) if hi > lo else 0.0
+        lo = hi
+    return QueryValue(base, out)
+
+
+def tracker_query_value(tracker: BeliefTracker, kinds: Sequence[str] = QUERY_KINDS) -> QueryValue:
+    """:func:`query_value` of the tracker's open (or next) decision, with its objective,
+    yield cost, planning, report likelihood, stated intention and previous-intention context."""
+    return query_value(
+        tracker.compiled,
+        tracker.belief,
+        tracker.objective,
+        tracker.yield_cost,
+        tracker.intention,
+        tracker.planning,
+        tracker.context,
+        tracker.report_likelihood,
+        kinds,
+    )
+
+
+__all__ = ["QUERY_KINDS", "QueryValue", "query_value", "report_likelihoods", "tracker_query_value"]
