@@ -4,6 +4,7 @@ enumeration over every answer and joint state, equal to the offline VOI where th
 import numpy as np
 import pytest
 
+from test_lookahead import brute_force_q, ip_model, random_belief
 from wbt_ros.engine import BeliefTracker, CompiledModel, ReportLikelihood
 from wbt_ros.engine import belief as B
 from wbt_ros.engine import decision as D
@@ -13,8 +14,6 @@ from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, Scoo
 from wbt_ros.model import load_model
 from wbt_ros.model.model_file import random_model
 from wbt_ros.paths import DEFAULT_MODEL
-
-from test_lookahead import brute_force_q, ip_model, random_belief
 
 # --- brute force: every answer, its probability and posterior summed state by state ----------
 
@@ -134,6 +133,27 @@ def test_worth_asking_keeps_kinds_above_their_cost_largest_first_and_bad_kinds_a
         ("intention", 0.02),
     ]
     assert voi.worth_asking({"intention": 0.02}) == []  # strictly above the cost
+    assert voi.worth_asking({"intention": 0.0, "wellbeing": 0.04}) == [("intention", 0.02), ("wellbeing", 0.05)]
     cm = CompiledModel.from_model(load_model(DEFAULT_MODEL))
     with pytest.raises(ValueError, match="query kind must be one of"):
         V.query_value(cm, B.prior(cm), kinds=("mood",))
+
+
+def test_query_costs_text_parses_and_every_fault_is_one_line():
+    assert V.parse_query_costs("") == {}
+    assert V.parse_query_costs(" intention=0.02, wellbeing_trust = 1e-3 ") == {
+        "intention": 0.02,
+        "wellbeing_trust": 0.001,
+    }
+    for text, match in (
+        ("mood=0.1", "is not kind=cost"),
+        ("intention", "is not kind=cost"),
+        ("trust=0.1,trust=0.2", "given twice"),
+        ("trust=cheap", "is not a number"),
+        ("trust=-0.1", r"must be in \[0, 12\]"),
+        ("trust=nan", r"must be in \[0, 12\]"),
+        ("trust=0.1," * 30, "at most 200 characters"),
+    ):
+        with pytest.raises(ValueError, match=match) as err:
+            V.parse_query_costs(text)
+        assert "\n" not in str(err.value) and len(str(err.value)) < 160

@@ -36,7 +36,8 @@ Public API::
     tracker_query_value(tracker, kinds=QUERY_KINDS) -> QueryValue   # the tracker's settings
     QueryValue.by_kind: dict[str, float]    # kind -> VOI (utility units), kinds asked only
     QueryValue.base_utility: float          # max_a Q(a) deciding now
-    QueryValue.worth_asking(costs) -> list[tuple[str, float]]   # VOI > cost, largest first
+    QueryValue.worth_asking(costs) -> list[tuple[str, float]]   # VOI > cost, best VOI - cost first
+    parse_query_costs("intention=0.02,trust=0.05") -> {"intention": 0.02, "trust": 0.05}
 """
 
 from __future__ import annotations
@@ -70,9 +71,40 @@ class QueryValue:
     by_kind: dict[str, float] = field(default_factory=dict)
 
     def worth_asking(self, costs: Mapping[str, float]) -> list[tuple[str, float]]:
-        """(kind, VOI) of the kinds with a cost whose VOI strictly exceeds it, largest VOI first."""
+        """(kind, VOI) of the kinds with a cost whose VOI strictly exceeds it, the largest net
+        value (VOI - cost) first (ties in :data:`QUERY_KINDS` order): the first is the one to ask."""
         hits = [(k, v) for k, v in self.by_kind.items() if k in costs and v > costs[k]]
-        return sorted(hits, key=lambda kv: (-kv[1], QUERY_KINDS.index(kv[0])))
+        return sorted(hits, key=lambda kv: (-(kv[1] - costs[kv[0]]), QUERY_KINDS.index(kv[0])))
+
+
+#: Largest cost of asking accepted by :func:`parse_query_costs` (utility units): above any VOI
+#: (utility per event is at most 2, w + wO, over at most MAX_HORIZON = 6 events).
+MAX_QUERY_COST = 12.0
+#: Longest ``query_costs`` text accepted (characters): four ``kind=cost`` entries fit in 100.
+MAX_QUERY_COSTS_TEXT = 200
+
+
+def parse_query_costs(text: str) -> dict[str, float]:
+    """``"intention=0.02,wellbeing_trust=0.05"`` -> ``{"intention": 0.02, ...}``: the cost of
+    asking each kind (utility units, in [0, MAX_QUERY_COST]); empty -> ``{}`` (never ask).
+    ValueError (one line) for an unknown or repeated kind, a bad number or an overlong text."""
+    if not isinstance(text, str) or len(text) > MAX_QUERY_COSTS_TEXT:
+        raise ValueError(f"must be a string of at most {MAX_QUERY_COSTS_TEXT} characters")
+    costs: dict[str, float] = {}
+    for entry in (e.strip() for e in text.split(",") if e.strip()):
+        kind, sep, number = (x.strip() for x in entry.partition("="))
+        if not sep or kind not in QUERY_KINDS:
+            raise ValueError(f"entry {entry[:40]!r} is not kind=cost with kind one of {', '.join(QUERY_KINDS)}")
+        if kind in costs:
+            raise ValueError(f"kind {kind} is given twice")
+        try:
+            cost = float(number)
+        except ValueError:
+            raise ValueError(f"cost of {kind} {number[:20]!r} is not a number") from None
+        if not 0.0 <= cost <= MAX_QUERY_COST:  # NaN fails too
+            raise ValueError(f"cost of {kind} must be in [0, {MAX_QUERY_COST:g}], got {number[:20]}")
+        costs[kind] = cost
+    return costs
 
 
 def report_likelihoods(report: ReportLikelihood, kind: str) -> np.ndarray:
@@ -157,4 +189,12 @@ def tracker_query_value(tracker: BeliefTracker, kinds: Sequence[str] = QUERY_KIN
     )
 
 
-__all__ = ["QUERY_KINDS", "QueryValue", "query_value", "report_likelihoods", "tracker_query_value"]
+__all__ = [
+    "MAX_QUERY_COST",
+    "QUERY_KINDS",
+    "QueryValue",
+    "parse_query_costs",
+    "query_value",
+    "report_likelihoods",
+    "tracker_query_value",
+]
