@@ -9,6 +9,7 @@ message decoded from an MCAP file by ``mcap-ros2-support``:
 * :mod:`msg_adapters.layouts`: the labelled ``Float64MultiArray`` layouts of the outputs.
 * :mod:`msg_adapters.outputs`: engine outputs (Recommendation, Belief, Summary) -> rclpy
   messages, and published messages -> plain numbers again (for tests, bags and planners).
+* :mod:`msg_adapters.query`: the question worth asking the rider -> ``wbt_msgs/Query``, and back.
 * :mod:`msg_adapters.diagnostics`: the node's status -> ``diagnostic_msgs/DiagnosticArray``.
 * :mod:`msg_adapters.ros_types`: ROS type names -> rclpy classes (the node names no package).
 

@@ -117,3 +117,15 @@
     # "single_threaded" is rclpy's classic SingleThreadedExecutor (lower zero-loss event rate).
     # Read-only (start-up only).
     executor: events
+
+    # Questions the node may suggest the HMI ask the rider (wellbeing_trust/query, wbt_msgs/Query),
+    # with the cost of asking each in utility units: kind=cost entries, comma-separated, kinds
+    # intention, wellbeing, trust, wellbeing_trust, each cost in [0, 12], e.g.
+    # "intention=0.02,wellbeing_trust=0.05". A query goes out when a decision is open and the
+    # online value of information of a kind exceeds its cost (docs/node.md, "Asking the rider").
+    # Empty = no queries (the topic is not advertised). Read-only (set at start-up).
+    query_costs: ""
+
+    # Least time between two queries, by event stamp, in seconds; at most one per decision
+    # anyway. Range [0.0, 3600.0]. Read-only (set at start-up).
+    query_min_interval_s: 5.0

@@ -37,6 +37,8 @@ SUMMARY = "wellbeing_trust/summary"
 #: Typed outputs (``wbt_msgs/msg/Recommendation`` latched, ``wbt_msgs/msg/BeliefState``).
 RECOMMENDATION = "wellbeing_trust/recommendation"
 BELIEF_STATE = "wellbeing_trust/belief_state"
+#: ``wbt_msgs/msg/Query`` latched: a question worth asking the rider (only with ``query_costs`` set).
+QUERY = "wellbeing_trust/query"
 DIAGNOSTICS = "/diagnostics"
 
 # -- services -----------------------------------------------------------------------------
@@ -72,7 +74,7 @@ def stream_qos(depth: int = OUTPUT_DEPTH) -> QosSpec:
 
 
 def latched_qos(depth: int = 1) -> QosSpec:
-    """recommended_action / recommendation: a late joiner gets the current one at once.
+    """recommended_action / recommendation / query: a late joiner gets the current one at once.
 
     The node publishes with depth 1; a subscriber that must see every recommendation while it
     listens asks for a deeper history (still transient local, so it is compatible).
@@ -82,7 +84,7 @@ def latched_qos(depth: int = 1) -> QosSpec:
 
 def is_latched(topic: str) -> bool:
     """Whether an output topic is published transient local."""
-    return topic.endswith(RECOMMENDED_ACTION) or topic.endswith(RECOMMENDATION)
+    return topic.endswith(RECOMMENDED_ACTION) or topic.endswith(RECOMMENDATION) or topic.endswith(QUERY)
 
 
 def qos_profile(spec: QosSpec):

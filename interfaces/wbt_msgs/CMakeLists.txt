@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Recommendation.msg"
   "msg/OtherBelief.msg"
   "msg/BeliefState.msg"
+  "msg/Query.msg"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

@@ -46,6 +46,9 @@ class OutputPath:
         )
         self.belief = create_publisher(interface_class(out.OUTPUT_TOPICS[BELIEF]), BELIEF, stream_qos(depth))
         self.summary = create_publisher(interface_class(out.OUTPUT_TOPICS[SUMMARY]), SUMMARY, stream_qos(depth))
+        #: Optional output components (``query_path.QueryPath``): each adds its messages when a
+        #: recommendation is due; empty unless one is switched on (nothing is walked then).
+        self.extras: list[Any] = []
         self.rec: Publisher | None = None
         self.belief_state: Publisher | None = None
         if typed_available:
@@ -57,7 +60,8 @@ class OutputPath:
             )
 
     def publishers(self) -> list[Publisher]:
-        return [p for p in (self.action, self.eu, self.belief, self.summary, self.rec, self.belief_state) if p]
+        mine = [p for p in (self.action, self.eu, self.belief, self.summary, self.rec, self.belief_state) if p]
+        return mine + [p for extra in self.extras for p in extra.publishers()]
 
     def hold_advance(self, now_ns: int) -> None:
         """An advance that moved only the horizon: journalled with the next records."""
@@ -108,6 +112,8 @@ class OutputPath:
                         ),
                     )
                 )
+            for extra in self.extras:
+                extra.add_outputs(outputs)
         if belief_changed:
             belief_subs = self.belief.get_subscription_count()
             summary_subs = self.summary.get_subscription_count()

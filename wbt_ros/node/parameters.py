@@ -17,6 +17,7 @@ from typing import Any
 
 from ..engine.decision import OBJECTIVES
 from ..engine.lookahead import INTENTION_MODELS, MAX_HORIZON, Planning, parse_schedule
+from ..engine.query_value import MAX_QUERY_COST, parse_query_costs
 from ..engine.report_likelihood import DEFAULT_SD_BINS
 from ..engine.text_bounds import identity_problem
 from ..files import regular_file_problem
@@ -304,6 +305,39 @@ SPECS += (
         "nested held-out evidence, docs/riders.md).",
         "0.01 <= rider_strength <= 1000000.0; read-only (set at start-up)",
         float_range=(0.01, 1e6),
+        read_only=True,
+    ),
+)
+
+
+def _query_costs(value: Any) -> str | None:
+    try:
+        parse_query_costs(value)
+    except ValueError as exc:
+        return f"must be empty or kind=cost entries, comma-separated: {exc}"
+    return None
+
+
+SPECS += (
+    ParameterSpec(
+        "query_costs",
+        "",
+        "Questions the node may suggest the HMI ask the rider, with the cost of asking each in "
+        "utility units, e.g. intention=0.02,wellbeing_trust=0.05 (kinds: intention, wellbeing, "
+        "trust, wellbeing_trust). When a decision is open and asking one is worth more than its "
+        "cost (online value of information), a Query goes out on wellbeing_trust/query. Empty = "
+        "no queries (the topic is not even advertised).",
+        f"empty, or kind=cost entries with each cost in [0, {MAX_QUERY_COST:g}] (at most 200 characters); "
+        "read-only (set at start-up)",
+        read_only=True,
+        check=_query_costs,
+    ),
+    ParameterSpec(
+        "query_min_interval_s",
+        5.0,
+        "Least time between two queries, by event stamp (one query per decision at most anyway).",
+        "0.0 <= query_min_interval_s <= 3600.0; read-only (set at start-up)",
+        float_range=(0.0, 3600.0),
         read_only=True,
     ),
 )

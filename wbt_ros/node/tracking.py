@@ -9,7 +9,8 @@ construction, :class:`~.lifecycle_node.DecisionLifecycleNode` from ``configure``
    (:func:`.rider_path.start`), the store, and the timeline restored from the checkpoint
    (``BeliefStore.restore`` builds a new timeline with :func:`new_timeline` and keeps it only if
    the files load whole);
-2. :class:`~.output_path.OutputPath` (the publishers), :class:`~.input_path.InputPath` (the
+2. :class:`~.output_path.OutputPath` (the publishers) with, when ``query_costs`` is set,
+   :class:`~.query_path.QueryPath` among its extras, :class:`~.input_path.InputPath` (the
    subscriptions), the advance timer and ``~/reset``.
 
 The swappable parts (timeline, store, riders) are in :class:`~.node_state.NodeState`, which every
@@ -45,6 +46,7 @@ from .node_clock import clock_label, clock_problem
 from .node_state import NodeState
 from .output_path import OutputPath, PublisherFactory
 from .parameters import planning_from
+from .query_path import QueryPath, query_path_from
 from .rider_path import RiderLink
 from .startup import READY_PREFIX, StartupError, steady_clock
 
@@ -99,8 +101,12 @@ class Tracking:
         self.log = node_log(host)
         self.state = self._restore(values, model_path, compiled)
         self.typed = typed.available()
+        self.queries: QueryPath | None = None  # wellbeing_trust/query, when query_costs is set (and wbt_msgs built)
         try:
             self.outputs = OutputPath(self.state, create_publisher, values["output_queue_depth"], self.typed)
+            self.queries = query_path_from(values, self.state, create_publisher) if self.typed else None
+            if self.queries is not None:
+                self.outputs.extras.append(self.queries)
             self.inputs = InputPath(host, self.state, self.outputs, values, state_label)
         except Exception:  # the lifecycle's configure reports it: nothing stays open behind it
             self.close()
@@ -109,6 +115,7 @@ class Tracking:
             self.logger.warning(
                 f"wbt_msgs is not built here: {contract.EVENTS}, {contract.RECOMMENDATION} "
                 f"and {contract.BELIEF_STATE} are not served (std_msgs topics only)"
+                + (f"; query_costs is set but {contract.QUERY} needs it too" if values["query_costs"] else "")
             )
         # Commits held inputs, applies scheduled ones and fires decision timeouts while no input
         # arrives; on the steady clock (it reads the ROS clock itself, see input_path).
@@ -240,6 +247,8 @@ class Tracking:
         }
         if self.state.riders is not None:  # no keys when rider_store is empty
             values.update(self.state.riders.status())
+        if self.queries is not None:  # no keys when query_costs is empty
+            values.update(self.queries.status())
         return values
 
     def health(self) -> tuple[str, str]:

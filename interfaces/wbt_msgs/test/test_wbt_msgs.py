@@ -5,7 +5,7 @@ the build tree); needs only the package's own build and rclpy."""
 
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
-from wbt_msgs.msg import BeliefState, InteractionEvent, OtherBelief, Recommendation
+from wbt_msgs.msg import BeliefState, InteractionEvent, OtherBelief, Query, Recommendation
 
 
 def test_constants_are_the_documented_codes():
@@ -20,6 +20,7 @@ def test_constants_are_the_documented_codes():
     assert (InteractionEvent.ACTION_UNYIELD, InteractionEvent.ACTION_YIELD) == (0, 1)
     assert (Recommendation.ACTION_UNYIELD, Recommendation.ACTION_YIELD) == (0, 1)
     assert InteractionEvent.NOT_REPORTED == 0.0
+    assert (Query.KIND_INTENTION, Query.KIND_WELLBEING, Query.KIND_TRUST, Query.KIND_WELLBEING_TRUST) == (0, 1, 2, 3)
 
 
 def test_the_generated_types_have_the_documented_fields():
