@@ -14,7 +14,11 @@ DIR first on ``sys.path``, run alternately ``--rounds`` times, so both see the s
 * **decode**: ``msg_adapters.typed.stamped_event_from_message`` of one typed InteractionEvent
   (needs the built ``wbt_msgs``), µs per message;
 * **recommend**: ``BeliefTracker.recommend()`` at H = 1 (objective tradeoff, C = 0.1, the
-  rider's intention stated), µs per call.
+  rider's intention stated), µs per call;
+* **query**: what ``wellbeing_trust/query`` adds to an input that makes a recommendation due
+  while a decision is open and not yet asked about (``query_costs`` set): the online VOI of all
+  four kinds, ``engine.query_value.tracker_query_value`` at H = 1 (tradeoff, C = 0.1, intention
+  not stated), µs per call; nothing with ``query_costs`` empty (the component is absent).
 
 Medians of ``--repeats`` timings of ``--n`` calls each, in CPU time of the process
 (``time.process_time_ns``: a time slice lost to another process on a loaded machine does not
@@ -92,6 +96,15 @@ def measure(n: int, repeats: int) -> dict[str, Any]:
         tracker.apply(event)
     out["recommend_us"] = _median_us(tracker.recommend, n, repeats)
     out["eu"] = tracker.recommend().expected_utility.tolist()
+    try:  # a checkout without the online VOI (issue 32) has no query figure
+        from wbt_ros.engine.query_value import QUERY_KINDS, tracker_query_value
+    except ImportError:
+        out["query_us"] = None
+        return out
+    asking = BeliefTracker(load_model(DEFAULT_MODEL), "tradeoff", 0.1)
+    for event in (Contributor("robot"), RobotAction(1), Contributor("scooter")):  # open, intention not stated
+        asking.apply(event)
+    out["query_us"] = _median_us(lambda: tracker_query_value(asking, QUERY_KINDS), n, repeats)
     return out
 
 
@@ -124,15 +137,17 @@ def main() -> int:
     roots = [HERE.parents[1]] + ([Path(args.against).resolve()] if args.against else [])
     print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)
     print(
-        f"{'round':>5}  {'checkout':<24} {'journal us/input':>16} {'decode us':>10} {'recommend us':>13}  "
-        "journal sha256"
+        f"{'round':>5}  {'checkout':<24} {'journal us/input':>16} {'decode us':>10} {'recommend us':>13} "
+        f"{'query us':>9}  journal sha256"
     )
     for k in range(args.rounds):
         for root in roots:
             r = _child(root, args.n, args.repeats)
             decode = f"{r['decode_us']:.2f}" if r["decode_us"] is not None else "n/a"
+            query = f"{r['query_us']:.2f}" if r.get("query_us") is not None else "n/a"
             print(
-                f"{k + 1:>5}  {root.name:<24} {r['journal_us']:>16.2f} {decode:>10} {r['recommend_us']:>13.2f}  "
+                f"{k + 1:>5}  {root.name:<24} {r['journal_us']:>16.2f} {decode:>10} {r['recommend_us']:>13.2f} "
+                f"{query:>9}  "
                 f"{r['journal_sha256'][:16]}  EU {r['eu']}",
                 flush=True,
             )

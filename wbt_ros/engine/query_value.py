@@ -5,7 +5,8 @@ For a question whose answer ``o`` the rider would give before the scooter acts,
 answer over deciding now, in the objective's utility units (w or t on [0, 1] per event, w + wO
 minus C for ``tradeoff``; summed over the ``H`` events of the planning horizon).  ``Q`` is the
 look-ahead value (:func:`wbt_ros.engine.lookahead.lookahead_utilities`), which for ``H = 1`` is
-the one expected-utility core itself (:mod:`wbt_ros.engine.expected_utility`): no second EU here.
+the one expected-utility core itself (:mod:`wbt_ros.engine.expected_utility`, called directly
+there, one call per stated intention, its scalar fast path): no second EU here.
 A self-report's VOI is never negative in exact arithmetic (a maximum of expectations is at most
 the expectation of maxima); float rounding may leave about -1e-16, which is returned as is.  The
 intention's is not pure information for a model whose intention depends on the previous *stated*
@@ -22,8 +23,9 @@ The questions (:data:`QUERY_KINDS`):
 * ``wellbeing_trust``: both ratings in one report (36 outcomes), as a ``RiderReport`` with both.
 
 Answers are not anticipated beyond the open decision (later decisions keep the planning's
-assumptions).  Every outcome's posterior is one row of a single ``lookahead_utilities`` call
-(51 rows for all four kinds), so all four cost about one recommendation at ``H = 1``.
+assumptions).  Every answer's posterior is one row of one stacked array (51 rows for all four
+kinds; the answer likelihoods are cached per model, kinds, intention, context and report
+likelihood), valued by one ``lookahead_utilities`` call, or at ``H = 1`` a few core calls.
 ``tests/test_query_value.py`` checks it against brute-force enumeration over every
 outcome and joint state and against :func:`wbt_ros.engine.decision.value_of_information` (the
 offline VOI of perfectly observed bins, ``H = 1``).
@@ -50,6 +52,7 @@ import numpy as np
 
 from ..model.definition import N_BINS, UNYIELD, YIELD
 from .belief import Belief
+from .expected_utility import expected_utilities
 from .kernels import N_JOINT, CompiledModel
 from .lookahead import Planning, lookahead_utilities
 from .report_likelihood import ReportLikelihood
@@ -119,18 +122,61 @@ def report_likelihoods(report: ReportLikelihood, kind: str) -> np.ndarray:
     raise ValueError(f"query kind must be one of {', '.join(QUERY_KINDS)}, got {kind!r}")
 
 
-def _answers(
-    cm: CompiledModel, wt: np.ndarray, kind: str, intention: int | None, context: int, report: ReportLikelihood
-) -> tuple[np.ndarray, np.ndarray]:
-    """(P(answer, state) (m, 36), the intention stated after each answer (m,), -1 = none) for
-    the m answers of ``kind`` from the normalised joint belief ``wt``."""
-    if kind == "intention":
-        if intention is not None:  # already stated: nothing to learn, VOI exactly 0
-            return np.zeros((0, N_JOINT)), np.zeros(0, dtype=np.int64)
-        lik = cm.intention_by_context[context, [UNYIELD, YIELD]]  # (2, 36)
-        return lik * wt, np.array([UNYIELD, YIELD])
-    lik = report_likelihoods(report, kind)
-    return lik * wt, np.full(lik.shape[0], -1 if intention is None else intention)
+@dataclass(frozen=True)
+class _AnswerTable:
+    """Every answer of the kinds asked, stacked: ``likelihood`` (1 + m, 36) P(answer | state)
+    (row 0 the "no question" row, all ones), ``stated`` (1 + m,) the intention stated after it
+    (-1 = none), ``bounds`` each kind's rows [lo, hi)."""
+
+    likelihood: np.ndarray
+    stated: np.ndarray
+    bounds: tuple[tuple[str, int, int], ...]
+    #: Contiguous rows sharing a stated intention (None = not stated): one core call each at H = 1.
+    runs: tuple[tuple[int | None, slice], ...]
+
+
+def _runs(stated: np.ndarray) -> tuple[tuple[int | None, slice], ...]:
+    cuts = [0] + [r for r in range(1, len(stated)) if stated[r] != stated[r - 1]]
+    ends = cuts[1:] + [len(stated)]
+    return tuple((None if stated[a] < 0 else int(stated[a]), slice(a, b)) for a, b in zip(cuts, ends))
+
+
+_TABLES: dict[tuple, tuple[CompiledModel, _AnswerTable]] = {}
+_TABLES_SIZE = 64
+
+
+def _answer_table(
+    cm: CompiledModel, kinds: tuple[str, ...], intention: int | None, context: int, report: ReportLikelihood
+) -> _AnswerTable:
+    """The :class:`_AnswerTable` of (model, kinds, stated intention, ``ip`` context, report
+    likelihood), cached: the node asks the same question set at every open decision."""
+    key = (id(cm), kinds, intention, context, report.sd_bins)
+    hit = _TABLES.get(key)
+    if hit is not None and hit[0] is cm:
+        return hit[1]
+    now = -1 if intention is None else intention
+    liks, stated, bounds, lo = [np.ones((1, N_JOINT))], [np.array([now])], [], 1
+    for kind in sorted(kinds, key=lambda k: k == "intention"):  # intention last: 3 runs, not 4
+        if kind == "intention":
+            if intention is not None:  # already stated: nothing to learn, VOI exactly 0
+                bounds.append((kind, lo, lo))
+                continue
+            lik, after = cm.intention_by_context[context, [UNYIELD, YIELD]], np.array([UNYIELD, YIELD])
+        else:
+            lik = report_likelihoods(report, kind)
+            after = np.full(lik.shape[0], now)
+        liks.append(lik)
+        stated.append(after)
+        bounds.append((kind, lo, lo + lik.shape[0]))
+        lo += lik.shape[0]
+    after_all = np.concatenate(stated).astype(np.int64)
+    table = _AnswerTable(np.concatenate(liks), after_all, tuple(bounds), _runs(after_all))
+    table.likelihood.setflags(write=False)
+    table.stated.setflags(write=False)
+    if len(_TABLES) >= _TABLES_SIZE:
+        _TABLES.pop(next(iter(_TABLES)))
+    _TABLES[key] = (cm, table)
+    return table
 
 
 def query_value(
@@ -154,22 +200,29 @@ def query_value(
     bad = [k for k in kinds if k not in QUERY_KINDS]
     if bad:
         raise ValueError(f"query kind must be one of {', '.join(QUERY_KINDS)}, got {bad[0]!r}")
+    table = _answer_table(cm, tuple(kinds), intention, context, report)
     wt = np.asarray(belief.wt, dtype=float)
-    parts = [_answers(cm, wt, k, intention, context, report) for k in kinds]
-    joint = np.concatenate([wt[None, :]] + [p[0] for p in parts])
-    stated = np.concatenate([[-1 if intention is None else intention]] + [p[1] for p in parts])
+    joint = table.likelihood * wt  # P(answer, state); row 0 the belief itself
     p = joint.sum(axis=1)
     possible = p > 0.0
-    rows = np.where(possible[:, None], joint / np.where(possible, p, 1.0)[:, None], wt[None, :])
-    wo = np.broadcast_to(np.asarray(belief.wo, dtype=float), (rows.shape[0], N_BINS))
-    q = lookahead_utilities(cm, rows, wo, objective, yield_cost, stated, plan, context)
+    if possible.all():
+        rows = joint / p[:, None]
+    else:  # an impossible answer: any valid row, weighted 0
+        rows = np.where(possible[:, None], joint / np.where(possible, p, 1.0)[:, None], wt[None, :])
+    wo = np.asarray(belief.wo, dtype=float)
+    if plan.horizon == 1:  # the look-ahead's H = 1 is the core itself: one call per stated intention
+        q = np.empty((rows.shape[0], 2))
+        for stated, run in table.runs:
+            q[run] = expected_utilities(
+                cm, rows[run], wo[None, :], objective, yield_cost, stated, None, context or None
+            )
+    else:
+        wo_rows = np.broadcast_to(wo, (rows.shape[0], N_BINS))
+        q = lookahead_utilities(cm, rows, wo_rows, objective, yield_cost, table.stated, plan, context)
     best = np.where(possible, q.max(axis=1), 0.0)
     base = float(best[0])
-    out, lo = {}, 1
-    for k, part in zip(kinds, parts):
-        hi = lo + part[0].shape[0]
-        out[k] = float(p[lo:hi] @ best[lo:hi] - base) if hi > lo else 0.0
-        lo = hi
+    span = {k: (lo, hi) for k, lo, hi in table.bounds}
+    out = {k: float(p[lo:hi] @ best[lo:hi] - base) if hi > lo else 0.0 for k in kinds for lo, hi in (span[k],)}
     return QueryValue(base, out)
 
 
