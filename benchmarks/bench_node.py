@@ -101,6 +101,9 @@ def parse_args() -> argparse.Namespace:
     )
     parser.add_argument("--against", metavar="DIR", help="multi-producer: also run DIR's node, alternately")
     parser.add_argument("--rounds", type=int, default=1, help="multi-producer: runs of each node (default 1)")
+    parser.add_argument(
+        "--query-costs", default="", help="multi-producer: the node's query_costs (default empty: queries off)"
+    )
     args = parser.parse_args()
     if args.scene == "multi-producer" and "--duration" not in sys.argv:
         args.duration = 60.0

@@ -128,6 +128,7 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
     plans, opens, n = multi_producer_plans(args.mp_rate, args.duration, args.jitter_ms)
     state_file = str(work / f"state_{namespace.strip('/')}.json") if args.state_file else ""
     params = ["diagnostics_period_s:=1.0"] + ([f"state_file:={state_file}"] if state_file else [])
+    params += [f"query_costs:={args.query_costs}"] if args.query_costs else []
     times = work / f"callbacks_{namespace.strip('/')}.json"
     env = {
         **os.environ,
@@ -163,6 +164,8 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
         node.wait(timeout=10)
     got = json.loads(out.read_text())
     _check_node_ran_with(got, model, args.executor, state_file)
+    if bool(args.query_costs) != ("queries_published" in got["diag"]):  # on means the node's query component ran
+        raise SystemExit(f"bench_node: query_costs {args.query_costs!r} but the node's diagnostics say otherwise")
     r = _results(got, opens, start, n, rss)
     r.update(cpu_s=cpu, cpu_us_per_input=cpu / n * 1e6, load_before=load_before, load_after=load_average())
     # per input the node took (accepted or rejected): under load many are never processed, and
@@ -170,6 +173,7 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
     r["cpu_us_per_processed"] = cpu / max(1, n - r["lost"]) * 1e6
     r.update(producers_late=producers_late, producers_worst_ms=producers_worst_ms)
     r["checkpoint"] = got["diag"].get("checkpoint", "")
+    r["queries"] = got["diag"].get("queries_published", "off")
     r["storage"] = storage(r["checkpoint"])
     r["callback"] = json.loads(times.read_text()) if times.exists() else {}
     r["callback_us_per_input"] = sum(c["total_ms"] for c in r["callback"].values()) * 1e3 / max(1, n - r["lost"])
@@ -291,6 +295,7 @@ def _print_table(runs: list, args) -> None:
         ("node callback CPU per input processed (us, in-process)", lambda r: f"{r['callback_us_per_input']:.0f}"),
         ("node callback CPU p50 / p99 (wall p99) us", callback_cell),
         ("storage (node's diagnostics)", lambda r: r["storage"]),
+        ("queries published (node's diagnostics)", lambda r: str(r["queries"])),
         ("node RSS MB (first / last)", lambda r: f"{r['rss_mb'][0]:.0f} / {r['rss_mb'][-1]:.0f}"),
         (
             "load average before / after (1 min)",

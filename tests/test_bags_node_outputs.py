@@ -213,14 +213,46 @@ def test_the_foxglove_layout_is_one_well_formed_layout():
     assert all(re.fullmatch(r"[A-Za-z ]+![a-z0-9]+", p) for p in leaves)
 
 
-def test_every_topic_and_field_path_of_the_foxglove_layout_exists_in_the_recorded_bag():
+@pytest.fixture(scope="module")
+def query_bag(tmp_path_factory) -> Path:
+    """A one-message MCAP of ``wellbeing_trust/query``: the recorded node ran with queries off
+    (the default, so its outputs stay the golden's), and the layout's query panel is checked on a
+    Query written here in the node's type (``wbt_msgs/Query``, registered from its ``.msg``)."""
+    from msg_adapters.query import KIND_CODES, QUERY_TYPE
+    from wbt_ros.bags.bag_writer import open_writer
+
+    path = tmp_path_factory.mktemp("query") / "query.mcap"
+    topic = "/" + contract.QUERY
+    with open_writer(path) as writer:
+        writer.add_topic(topic, QUERY_TYPE, depth=1, transient_local=True)
+        fields = {
+            "header": {"stamp": {"sec": 1_735_689_601, "nanosec": 0}, "frame_id": ""},
+            "trip_id": "trip-1",
+            "decision_id": 1,
+            "kind": KIND_CODES["intention"],
+            "value_of_information": 0.0236,
+            "cost": 0.02,
+            "objective": "wellbeing",
+        }
+        writer.write(topic, fields, 1_735_689_601_000_000_000)
+    return path
+
+
+def _layout_messages(bag, query_bag: Path, topic: str) -> list:
+    """The recorded bag's messages on ``topic``; the query topic's from ``query_bag``."""
+    if topic == "/" + contract.QUERY:
+        return [m.value for m in read_bag(query_bag).messages if m.topic == topic]
+    return [m.value for m in bag.messages if m.topic == topic]
+
+
+def test_every_topic_and_field_path_of_the_foxglove_layout_exists_in_the_recorded_bag(query_bag):
     layout = json.loads(LAYOUT.read_text(encoding="utf-8"))
     bag = read_bag(BAG)
     paths = layout_paths(layout)
     assert len(paths) >= 10
     for panel, path, leaf_types in paths:
         topic, _, fields = path.partition(".")
-        messages = [m.value for m in bag.messages if m.topic == topic]
+        messages = _layout_messages(bag, query_bag, topic)
         assert messages, f"{panel}: topic {topic} has no message in {BAG.name}"
         for value in messages:
             try:
@@ -231,13 +263,14 @@ def test_every_topic_and_field_path_of_the_foxglove_layout_exists_in_the_recorde
             assert isinstance(leaf, leaf_types), (panel, path, leaf)
 
 
-def test_every_layout_path_resolves_in_what_foxglove_libraries_decode():
+def test_every_layout_path_resolves_in_what_foxglove_libraries_decode(query_bag):
     """The same paths on the messages as Foxglove's own decoder (@foxglove/rosmsg2-serialization)
     gives them to its panels (skipped without node/npm)."""
     from bag_readers import foxglove_read
 
     mcap = (BAG / f"{NAME}_0.mcap").resolve()
-    decoded = foxglove_read([mcap])[str(mcap)]["messages"]
+    both = foxglove_read([mcap, query_bag])
+    decoded = both[str(mcap)]["messages"] + both[str(query_bag.resolve())]["messages"]
     for panel, path, leaf_types in layout_paths(json.loads(LAYOUT.read_text(encoding="utf-8"))):
         topic, _, fields = path.partition(".")
         values = [value for t, _, value in decoded if t == topic]

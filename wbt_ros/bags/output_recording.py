@@ -68,6 +68,10 @@ def _plain(topic: str, value: Any) -> Any:
         d = typed.recommendation_from_message(value)
     elif rel == contract.BELIEF_STATE:
         d = typed.belief_state_from_message(value)
+    elif rel == contract.QUERY:  # a node with query_costs set (the committed recording's is off)
+        from msg_adapters.query import query_from_message
+
+        d = query_from_message(value)
     else:
         raise ValueError(f"{topic}: not an output of the node")
     d.pop("stamp_ns")
@@ -97,7 +101,7 @@ def recorded_outputs(bag_path: str | os.PathLike) -> dict[str, Any]:
 
     bag = read_bag(bag_path)
     outputs = {contract.RECOMMENDED_ACTION, contract.EXPECTED_UTILITY, contract.SUMMARY, contract.BELIEF}
-    outputs |= {contract.RECOMMENDATION, contract.BELIEF_STATE}
+    outputs |= {contract.RECOMMENDATION, contract.BELIEF_STATE, contract.QUERY}
     first_input = min((m.log_time for m in bag.messages if input_topic_of(m.topic)), default=0)
     topics: dict[str, list[Any]] = {}
     statuses = []
@@ -193,7 +197,9 @@ def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float 
                     raise LiveReplayError("the watcher did not connect to the node")
                 # The latched start-up values must be in the recording before the first input, or
                 # recorded_outputs (which drops what came before it) would count them as answers.
-                latched = [n for n in recorder.topic_names if contract.is_latched(n.lstrip("/"))]
+                # (the latched topics this node publishes: not wellbeing_trust/query, off here)
+                expected = _expected_outputs(0, 0)
+                latched = [n for n in recorder.topic_names if n.lstrip("/") in expected and contract.is_latched(n)]
                 if not session.spin_until(lambda: all(recorder.received.get(n) for n in latched), timeout_s):
                     raise LiveReplayError(f"the recorder did not get the node's latched values within {timeout_s:g} s")
                 publish_bag(read_input_bag(source), rate=rate, wait_s=timeout_s, min_subscribers=2, clock_hz=40.0)

@@ -27,6 +27,7 @@ from typing import Any
 from msg_adapters.inputs import ALL_INPUT_TOPICS
 from msg_adapters.outputs import OUTPUT_TOPICS
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
+from msg_adapters.query import QUERY_TYPE
 from msg_adapters.typed import BELIEF_STATE_TYPE, RECOMMENDATION_TYPE, available
 
 from .. import contract
@@ -54,6 +55,7 @@ def recorded_topics(with_outputs: bool) -> dict[str, tuple[str, bool]]:
         if available():
             topics[contract.RECOMMENDATION] = (RECOMMENDATION_TYPE, True)
             topics[contract.BELIEF_STATE] = (BELIEF_STATE_TYPE, False)
+            topics[contract.QUERY] = (QUERY_TYPE, True)  # only a node with query_costs set publishes it
         topics[DIAGNOSTICS] = (DIAGNOSTIC_ARRAY_TYPE, False)
     return topics
 

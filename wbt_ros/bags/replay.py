@@ -143,7 +143,7 @@ def _output_topics() -> set[str]:
     """The node's outputs and ROS's own topics (from the contract: msg_adapters.outputs would
     import std_msgs, and offline replay needs no ROS install)."""
     outputs = (contract.RECOMMENDED_ACTION, contract.EXPECTED_UTILITY, contract.BELIEF, contract.SUMMARY)
-    typed = (contract.RECOMMENDATION, contract.BELIEF_STATE)
+    typed = (contract.RECOMMENDATION, contract.BELIEF_STATE, contract.QUERY)
     return set(outputs + typed) | {"diagnostics", "rosout", "parameter_events"}
 
 
