@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import replace
 
 import pytest
 
@@ -15,13 +16,17 @@ pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 
 from rclpy.parameter import Parameter  # noqa: E402
 from wbt_msgs.msg import Query  # noqa: E402
 
+from msg_adapters.inputs import event_from_message  # noqa: E402
 from msg_adapters.query import KIND_CODES, query_from_message, query_msg  # noqa: E402
+from msg_adapters.typed import stamped_event_from_message  # noqa: E402
 from ros_fixtures import WAIT_S, model_files, node_factory, ros, unique_namespace, wait_until  # noqa: E402,F401
 from test_node_typed import int_value, reference, typed_node  # noqa: E402,F401
 from wbt_ros import contract  # noqa: E402
+from wbt_ros.bags.replay import input_messages, read_input_bag  # noqa: E402
 from wbt_ros.engine import Contributor, RiderIntention, ScooterAction  # noqa: E402
 from wbt_ros.engine.query_value import QUERY_KINDS, tracker_query_value  # noqa: E402
 from wbt_ros.node.parameters import check_value  # noqa: E402
+from wbt_ros.paths import BAG_DIR  # noqa: E402
 from wbt_ros.timeline import StampedEvent  # noqa: E402
 
 MS = 1_000_000
@@ -122,6 +127,63 @@ def test_with_query_costs_empty_there_is_no_query_topic_and_no_query_diagnostics
     assert probe.node.count_publishers(f"{probe.namespace}/{contract.QUERY}") == 0
     diag = probe.diagnostics_where(lambda d: "inputs_accepted" in d["values"])
     assert diag and "queries_published" not in diag["values"] and "last_query" not in diag["values"]
+
+
+def bag_events(name: str, base_ns: int, spacing_ns: int = 60 * MS) -> list[StampedEvent]:
+    """A committed bag's input events as typed, stamped events, in order, re-stamped ``spacing_ns``
+    apart from ``base_ns`` (std_msgs ones are stamped with their log time by the node too)."""
+    inputs, _ = input_messages(read_input_bag(BAG_DIR / name))
+    out = []
+    for k, item in enumerate(inputs):
+        value, topic = item.message.value, item.relative_topic
+        se = (
+            stamped_event_from_message(value)
+            if topic == contract.EVENTS
+            else StampedEvent(0, event_from_message(topic, value), producer=topic)
+        )
+        out.append(replace(se, stamp_ns=base_ns + k * spacing_ns))
+    return out
+
+
+def expected_queries(model, events, costs) -> list[tuple[int, str, float]]:
+    """(decision id, kind, VOI) the node must publish, one input per wake-up and no interval: the
+    engine after each event, the first time in a decision that some kind beats its cost."""
+    out, asked = [], set()
+    for n in range(1, len(events) + 1):
+        tl = reference(model, events[:n], objective="trust")
+        if not tl.tracker.decision_open or (tl.trip_id, tl.decision_id) in asked:
+            continue
+        best = tracker_query_value(tl.tracker, tuple(costs)).worth_asking(costs)
+        if best:
+            asked.add((tl.trip_id, tl.decision_id))
+            out.append((tl.decision_id, *best[0]))
+    return out
+
+
+@pytest.mark.parametrize("bag", ["study_rY_sYU_iUY", "typed_multi_agent"])
+@pytest.mark.parametrize("worth", [True, False], ids=["crosses-the-cost", "never-worth-it"])
+def test_a_committed_bag_sent_to_the_node_asks_what_the_engine_says(typed_node, model_files, bag, worth):
+    pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bags') are not installed")
+    model = model_files[0][1]
+    plan = bag_events(bag, 10**18)
+    top = max(
+        max(tracker_query_value(reference(model, plan[:n], objective="trust").tracker, KINDS).by_kind.values())
+        for n in range(1, len(plan) + 1)
+    )
+    costs = {k: (top / 3 if worth else top + 0.01) for k in KINDS}
+    want = expected_queries(model, plan, costs)
+    assert bool(want) == worth, want  # the scenario does what its name says
+    text = ",".join(f"{k}={v!r}" for k, v in costs.items())
+    node, probe, _ = typed_node(objective="trust", query_costs=text, query_min_interval_s=0.0, reorder_window_s=5.0)
+    listener = QueryListener(probe)
+    events = bag_events(bag, time.time_ns() - 3000 * MS)
+    for n, se in enumerate(events, 1):  # one at a time: one wake-up each, as the oracle assumes
+        probe.send(se)
+        assert probe.diagnostics_where(lambda d, n=n: int_value(d, "inputs_accepted") == n), f"input {n} of {bag}"
+    assert probe.diagnostics_where(lambda d: int_value(d, "queries_published") == len(want))
+    assert wait_until(lambda: len(listener.got) == len(want), WAIT_S), (listener.got, want)
+    got = [(q["decision_id"], q["kind"], q["value_of_information"]) for q in listener.got]
+    assert got == want  # bit for bit: the node's engine is this one
 
 
 def test_bad_query_parameters_stop_the_start_with_one_line_and_are_read_only(typed_node, node_factory):
