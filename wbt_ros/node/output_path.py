@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import partial
-from typing import Any
+from typing import Any, Protocol
 
 from rclpy.publisher import Publisher
 
@@ -27,6 +27,16 @@ from .startup import latched_qos, stream_qos
 
 #: A publisher factory: ``Node.create_publisher`` or ``LifecycleNode.create_lifecycle_publisher``.
 PublisherFactory = Callable[..., Publisher]
+
+
+class OutputExtra(Protocol):
+    """An optional output component (``query_path.QueryPath``), present only when switched on."""
+
+    def add_outputs(self, outputs: list[tuple[Publisher, Any]]) -> None:
+        """Append its messages to a wake-up's outputs when a recommendation is due."""
+
+    def publishers(self) -> list[Publisher]:
+        """What it publishes on (released with the node's own publishers)."""
 
 
 class OutputPath:
@@ -48,7 +58,7 @@ class OutputPath:
         self.summary = create_publisher(interface_class(out.OUTPUT_TOPICS[SUMMARY]), SUMMARY, stream_qos(depth))
         #: Optional output components (``query_path.QueryPath``): each adds its messages when a
         #: recommendation is due; empty unless one is switched on (nothing is walked then).
-        self.extras: list[Any] = []
+        self.extras: list[OutputExtra] = []
         self.rec: Publisher | None = None
         self.belief_state: Publisher | None = None
         if typed_available:
