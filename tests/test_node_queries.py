@@ -19,7 +19,16 @@ from wbt_msgs.msg import Query  # noqa: E402
 from msg_adapters.inputs import event_from_message  # noqa: E402
 from msg_adapters.query import KIND_CODES, query_from_message, query_msg  # noqa: E402
 from msg_adapters.typed import stamped_event_from_message  # noqa: E402
-from ros_fixtures import WAIT_S, model_files, node_factory, ros, unique_namespace, wait_until  # noqa: E402,F401
+from ros_fixtures import (  # noqa: E402,F401
+    WAIT_S,
+    model_files,
+    node_factory,
+    probe_factory,
+    ros,
+    unique_namespace,
+    wait_until,
+)
+from test_node_lifecycle import managed  # noqa: E402,F401
 from test_node_typed import int_value, reference, typed_node  # noqa: E402,F401
 from wbt_ros import contract  # noqa: E402
 from wbt_ros.bags.replay import input_messages, read_input_bag  # noqa: E402
@@ -217,3 +226,15 @@ def test_the_adapters_kind_codes_are_the_messages_and_a_query_reads_back():
         "cost": 0.05,
         "objective": "tradeoff",
     }
+
+
+def test_a_managed_node_makes_the_query_publisher_on_configure_and_drops_it_on_cleanup(managed):
+    from lifecycle_msgs.msg import Transition
+
+    node, manager, probe, ns = managed(query_costs="intention=0.01")
+    topic = f"{ns}/{contract.QUERY}"
+    assert manager.state() == "unconfigured" and probe.node.count_publishers(topic) == 0
+    assert manager.transition(Transition.TRANSITION_CONFIGURE)
+    assert wait_until(lambda: probe.node.count_publishers(topic) == 1, WAIT_S)
+    assert manager.transition(Transition.TRANSITION_CLEANUP)
+    assert wait_until(lambda: probe.node.count_publishers(topic) == 0, WAIT_S)
