@@ -18,13 +18,22 @@ pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bag
 from wbt_ros import contract
 from wbt_ros.bags.golden_compare import rows_differ, values_differ
 from wbt_ros.bags.mcap_io import read_bag
-from wbt_ros.bags.output_recording import NAME, RECORDED_DIR, golden_path, recorded_outputs
+from wbt_ros.bags.output_recording import (
+    NAME,
+    QUERIES_NAME,
+    QUERY_PARAMS,
+    RECORDED_DIR,
+    expected_queries,
+    golden_path,
+    recorded_outputs,
+)
 from wbt_ros.bags.replay import replay_offline
 from wbt_ros.bags.replay_table import read_golden
 from wbt_ros.model import load_model
 from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
 
 BAG = RECORDED_DIR / NAME
+QUERIES_BAG = RECORDED_DIR / QUERIES_NAME
 LAYOUT = REPO_ROOT / "docs" / "foxglove" / "wbt_decision_support.json"
 SUMMARY_KEYS = ("mean_w", "sd_w", "mean_t", "sd_t", "mean_wO", "sd_wO", "p_intention_yield")
 
@@ -213,46 +222,35 @@ def test_the_foxglove_layout_is_one_well_formed_layout():
     assert all(re.fullmatch(r"[A-Za-z ]+![a-z0-9]+", p) for p in leaves)
 
 
-@pytest.fixture(scope="module")
-def query_bag(tmp_path_factory) -> Path:
-    """A one-message MCAP of ``wellbeing_trust/query``: the recorded node ran with queries off
-    (the default, so its outputs stay the golden's), and the layout's query panel is checked on a
-    Query written here in the node's type (``wbt_msgs/Query``, registered from its ``.msg``)."""
-    from msg_adapters.query import KIND_CODES, QUERY_TYPE
-    from wbt_ros.bags.bag_writer import open_writer
-
-    path = tmp_path_factory.mktemp("query") / "query.mcap"
-    topic = "/" + contract.QUERY
-    with open_writer(path) as writer:
-        writer.add_topic(topic, QUERY_TYPE, depth=1, transient_local=True)
-        fields = {
-            "header": {"stamp": {"sec": 1_735_689_601, "nanosec": 0}, "frame_id": ""},
-            "trip_id": "trip-1",
-            "decision_id": 1,
-            "kind": KIND_CODES["intention"],
-            "value_of_information": 0.0236,
-            "cost": 0.02,
-            "objective": "wellbeing",
-        }
-        writer.write(topic, fields, 1_735_689_601_000_000_000)
-    return path
+def _layout_messages(bag, queries, topic: str) -> list:
+    """The recorded bag's messages on ``topic``; the query topic's from the recording with queries
+    on (the first recording's node runs with them off, so its outputs stay its golden's)."""
+    source = queries if topic == "/" + contract.QUERY else bag
+    return [m.value for m in source.messages if m.topic == topic]
 
 
-def _layout_messages(bag, query_bag: Path, topic: str) -> list:
-    """The recorded bag's messages on ``topic``; the query topic's from ``query_bag``."""
-    if topic == "/" + contract.QUERY:
-        return [m.value for m in read_bag(query_bag).messages if m.topic == topic]
-    return [m.value for m in bag.messages if m.topic == topic]
+def test_the_queries_recording_equals_its_golden_and_asks_what_the_engine_says():
+    """bag_replays/recorded/trip_mixed_queries_node: the same inputs, the node with query_costs set."""
+    doc = recorded_outputs(QUERIES_BAG)
+    golden = json.loads(golden_path(QUERIES_BAG).read_text(encoding="utf-8"))
+    assert values_differ(doc, golden) == []
+    asked = doc["topics"]["/" + contract.QUERY]
+    assert values_differ(asked, expected_queries(BAG_DIR / "trip_mixed", QUERY_PARAMS["query_costs"])) == []
+    assert [q["kind"] for q in asked] == ["intention", "wellbeing_trust", "intention"]
+    first = recorded_outputs(BAG)["topics"]
+    assert values_differ({t: v for t, v in doc["topics"].items() if t != "/" + contract.QUERY}, first) == []
+    assert {"queries_published", "last_query"} <= set(doc["diagnostics"]["keys"])
+    assert "queries_published" not in recorded_outputs(BAG)["diagnostics"]["keys"]
 
 
-def test_every_topic_and_field_path_of_the_foxglove_layout_exists_in_the_recorded_bag(query_bag):
+def test_every_topic_and_field_path_of_the_foxglove_layout_exists_in_the_recorded_bag():
     layout = json.loads(LAYOUT.read_text(encoding="utf-8"))
-    bag = read_bag(BAG)
+    bag, queries = read_bag(BAG), read_bag(QUERIES_BAG)
     paths = layout_paths(layout)
     assert len(paths) >= 10
     for panel, path, leaf_types in paths:
         topic, _, fields = path.partition(".")
-        messages = _layout_messages(bag, query_bag, topic)
+        messages = _layout_messages(bag, queries, topic)
         assert messages, f"{panel}: topic {topic} has no message in {BAG.name}"
         for value in messages:
             try:
@@ -263,14 +261,16 @@ def test_every_topic_and_field_path_of_the_foxglove_layout_exists_in_the_recorde
             assert isinstance(leaf, leaf_types), (panel, path, leaf)
 
 
-def test_every_layout_path_resolves_in_what_foxglove_libraries_decode(query_bag):
+def test_every_layout_path_resolves_in_what_foxglove_libraries_decode():
     """The same paths on the messages as Foxglove's own decoder (@foxglove/rosmsg2-serialization)
-    gives them to its panels (skipped without node/npm)."""
+    gives them to its panels (skipped without node/npm); the query panel's in the queries' recording."""
     from bag_readers import foxglove_read
 
     mcap = (BAG / f"{NAME}_0.mcap").resolve()
-    both = foxglove_read([mcap, query_bag])
-    decoded = both[str(mcap)]["messages"] + both[str(query_bag.resolve())]["messages"]
+    with_queries = (QUERIES_BAG / f"{QUERIES_NAME}_0.mcap").resolve()
+    both = foxglove_read([mcap, with_queries])
+    decoded = both[str(mcap)]["messages"]
+    decoded += [m for m in both[str(with_queries)]["messages"] if m[0] == "/" + contract.QUERY]
     for panel, path, leaf_types in layout_paths(json.loads(LAYOUT.read_text(encoding="utf-8"))):
         topic, _, fields = path.partition(".")
         values = [value for t, _, value in decoded if t == topic]

@@ -2,6 +2,7 @@
 
     python -m wbt_ros.bags.output_recording            # (re)record bag_replays/recorded/trip_mixed_node
     python -m wbt_ros.bags.output_recording --check    # record into a temp folder, compare with the golden
+    python -m wbt_ros.bags.output_recording --queries  # the same with wellbeing_trust/query on (QUERY_PARAMS)
 
 How it is made: ``wbt-node`` on the shipped model with ``use_sim_time:=true``; beside it the
 recorder of ``wbt record --outputs`` (inputs, the four std_msgs outputs, ``recommendation``,
@@ -40,6 +41,10 @@ NAME = "trip_mixed_node"
 GOLDEN_FORMAT = "wbt_ros node outputs v1"
 #: The diagnostics ``clock`` value of a sim-time node that has no /clock yet (node/output_path.py).
 NO_CLOCK_LABEL = "sim time: no /clock received"
+#: The recording with ``wellbeing_trust/query`` on: the same inputs, a node asking the rider
+#: (query_min_interval_s 0, so which decisions are asked about depends on the events alone).
+QUERIES_NAME = "trip_mixed_queries_node"
+QUERY_PARAMS = {"query_costs": "intention=0.025,wellbeing_trust=0.0005", "query_min_interval_s": "0.0"}
 #: Diagnostic values that do not depend on when the node's timer fired.
 STATIC_DIAGNOSTICS = ("model_fingerprint", "objective", "yield_cost", "report_sd_bins", "typed_interface")
 
@@ -137,28 +142,79 @@ def golden_text(doc: dict[str, Any]) -> str:
     return "{\n" + "\n".join(lines) + '\n "topics": {\n' + topics + "\n }\n}\n"
 
 
-def _expected_outputs(due: int, changed: int) -> dict[str, int]:
+def _expected_outputs(due: int, changed: int, queries: int = 0) -> dict[str, int]:
     """Output topic (relative name) -> how many messages the bag's inputs make the node publish."""
     from .. import contract
 
     want = {t: due for t in (contract.RECOMMENDED_ACTION, contract.EXPECTED_UTILITY, contract.RECOMMENDATION)}
-    return want | {t: changed for t in (contract.SUMMARY, contract.BELIEF, contract.BELIEF_STATE)}
+    return (
+        want
+        | {t: changed for t in (contract.SUMMARY, contract.BELIEF, contract.BELIEF_STATE)}
+        | ({contract.QUERY: queries} if queries else {})
+    )
 
 
-def _recorded_all(recorder: Any, due: int, changed: int) -> bool:
+def expected_queries(source: Path, query_costs: str, objective: str = "wellbeing") -> list[dict[str, Any]]:
+    """The Queries (as the golden holds them) a node with ``query_costs`` and no minimum interval
+    publishes for ``source``'s inputs taken one per wake-up: after each input that leaves a decision
+    open and not yet asked about, the engine's best kind above its cost (node/query_path.py's rule)."""
+    from msg_adapters.inputs import event_from_message
+
+    from ..engine.query_value import parse_query_costs, tracker_query_value
+    from ..engine.tracker import BeliefTracker
+    from ..model import load_model
+    from ..timeline import StampedEvent, Timeline
+    from .replay import input_messages, read_input_bag
+
+    costs = parse_query_costs(query_costs)
+    # the node's default window and timeout: the inputs are std_msgs, in order, 25 ms apart live
+    timeline = Timeline(BeliefTracker(load_model(DEFAULT_MODEL), objective), 0.25, 10.0)
+    out, asked = [], set()
+    for item in input_messages(read_input_bag(source))[0]:
+        msg = item.message
+        event = event_from_message(item.relative_topic, msg.value)
+        timeline.insert(StampedEvent(msg.log_time, event, producer=item.relative_topic), msg.log_time)
+        tr, decision = timeline.tracker, (timeline.trip_id, timeline.decision_id)
+        if not tr.decision_open or decision in asked:
+            continue
+        best = tracker_query_value(tr, tuple(costs)).worth_asking(costs)
+        if best:
+            asked.add(decision)
+            kind, value = best[0]
+            out.append(
+                {
+                    "trip_id": timeline.trip_id,
+                    "decision_id": timeline.decision_id,
+                    "kind": kind,
+                    "value_of_information": value,
+                    "cost": costs[kind],
+                    "objective": tr.objective,
+                }
+            )
+    return out
+
+
+def _recorded_all(recorder: Any, want: dict[str, int]) -> bool:
     """The recorder has received every output the node published (plus a latched topic's value
-    from before the first input)."""
+    from before the first input; the query topic has none: nothing is asked before an input)."""
     from .. import contract
 
     received = {name.lstrip("/"): count for name, count in dict(recorder.received).items()}
     return all(
-        received.get(topic, 0) >= count + contract.is_latched(topic)
-        for topic, count in _expected_outputs(due, changed).items()
+        received.get(topic, 0) >= count + (contract.is_latched(topic) and topic != contract.QUERY)
+        for topic, count in want.items()
     )
 
 
-def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float = 4.0, timeout_s: float = 60.0) -> Path:
-    """Run node + recorder + ``--live --clock`` replay of ``source``; return the bag written to ``out``."""
+def record_node_outputs(
+    out: Path,
+    source: Path = BAG_DIR / SOURCE,
+    rate: float = 4.0,
+    timeout_s: float = 60.0,
+    node_params: dict[str, str] | None = None,
+) -> Path:
+    """Run node + recorder + ``--live --clock`` replay of ``source``; return the bag written to ``out``.
+    ``node_params``: more node parameters (YAML scalars; :data:`QUERY_PARAMS` for the queries' recording)."""
     from .. import contract
     from ..model import load_model
     from .live import LiveReplayError, publish_bag
@@ -173,7 +229,10 @@ def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float 
     rows = replay_offline(source, load_model(DEFAULT_MODEL)).rows
     due = sum(r.recommendation_due for r in rows[1:])
     changed = sum(r.belief_changed for r in rows[1:])
-    with NodeProcess(DEFAULT_MODEL, extra_params={"use_sim_time": "true"}) as node:
+    params = dict(node_params or {})
+    queries = len(expected_queries(source, params["query_costs"])) if params.get("query_costs") else 0
+    expected = _expected_outputs(due, changed, queries)
+    with NodeProcess(DEFAULT_MODEL, extra_params={"use_sim_time": "true", **params}) as node:
         node.wait_ready(timeout_s)
         recorder = Recorder(out, with_outputs=True)
         result: dict[str, Any] = {}
@@ -197,9 +256,12 @@ def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float 
                     raise LiveReplayError("the watcher did not connect to the node")
                 # The latched start-up values must be in the recording before the first input, or
                 # recorded_outputs (which drops what came before it) would count them as answers.
-                # (the latched topics this node publishes: not wellbeing_trust/query, off here)
-                expected = _expected_outputs(0, 0)
-                latched = [n for n in recorder.topic_names if n.lstrip("/") in expected and contract.is_latched(n)]
+                # (the latched topics with a start-up value: not wellbeing_trust/query)
+                latched = [
+                    n
+                    for n in recorder.topic_names
+                    if n.lstrip("/") in expected and contract.is_latched(n) and not n.endswith(contract.QUERY)
+                ]
                 if not session.spin_until(lambda: all(recorder.received.get(n) for n in latched), timeout_s):
                     raise LiveReplayError(f"the recorder did not get the node's latched values within {timeout_s:g} s")
                 publish_bag(read_input_bag(source), rate=rate, wait_s=timeout_s, min_subscribers=2, clock_hz=40.0)
@@ -209,7 +271,7 @@ def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float 
                 # The watcher has everything; the recorder, another executor on this loaded
                 # machine, may be behind: stop it once it has every output too (its latched
                 # start-up value on top), not after a fixed time.
-                if not session.spin_until(lambda: _recorded_all(recorder, due, changed), timeout_s):
+                if not session.spin_until(lambda: _recorded_all(recorder, expected), timeout_s):
                     raise LiveReplayError(f"the recorder did not get every output within {timeout_s:g} s")
         finally:
             recorder.stop()
@@ -218,7 +280,7 @@ def record_node_outputs(out: Path, source: Path = BAG_DIR / SOURCE, rate: float 
         raise result["error"]
     path = result["recording"].path
     got = {t: len(v) for t, v in recorded_outputs(path)["topics"].items()}
-    want = {f"/{t}": count for t, count in _expected_outputs(due, changed).items()}
+    want = {f"/{t}": count for t, count in expected.items()}
     if got != want:
         raise LiveReplayError(f"{path}: the recorder missed outputs: recorded {got}, the node published {want}")
     return path
@@ -232,7 +294,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--out", type=Path, default=RECORDED_DIR / NAME, help="bag folder to write (must not exist)")
     p.add_argument("--check", action="store_true", help="record into a temporary folder; compare with the golden")
+    p.add_argument("--queries", action="store_true", help=f"the recording with queries on ({QUERIES_NAME})")
     args = p.parse_args(argv)
+    name, params = (QUERIES_NAME, QUERY_PARAMS) if args.queries else (NAME, None)
+    if args.out == RECORDED_DIR / NAME:
+        args.out = RECORDED_DIR / name
     # like `wbt demo`: a domain of its own, on this host only (unless the caller chose)
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(101, 180)))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -240,12 +306,12 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.check:
         with tempfile.TemporaryDirectory(prefix="wbt-recording-") as tmp:
-            doc = recorded_outputs(record_node_outputs(Path(tmp) / NAME))
+            doc = recorded_outputs(record_node_outputs(Path(tmp) / name, node_params=params))
         want = json.loads(golden_path(args.out).read_text(encoding="utf-8"))
         differ = values_differ(doc, want)
         print("\n".join(differ) if differ else f"recording matches {golden_path(args.out)}")
         return 1 if differ else 0
-    bag = record_node_outputs(args.out)
+    bag = record_node_outputs(args.out, node_params=params)
     golden_path(bag).write_text(golden_text(recorded_outputs(bag)), encoding="utf-8")
     print(f"wrote {bag}\nwrote {golden_path(bag)}")
     return 0
