@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from . import CLIError
+from . import CLIError, policy_asking
 from .common import add_decision_arguments, add_model_argument
 
 HELP = "print expected utilities, value of information and policy tables of a model"
@@ -21,6 +21,13 @@ For the first scooter decision with no evidence (the model's initial state) it p
   * a cost sweep for the trade-off objective U = w + wO - C (C from 0 to 1 in steps of 0.05):
     the action with no evidence and per w[k-1] bin (the paper's Fig. 6).
 Ties recommend yield.
+
+--asking F.png (with --data or $WBT_STUDY_DATA) adds the study's value of asking: at every
+logged decision with a stated intention, the recommendation with the intention observed against
+with it marginalised from the belief, how often they differ and the realised value of having
+asked (EU of the informed minus the uninformed decision, both under the informed belief), beside
+the value of information expected before the answer; wellbeing, trust and tradeoff at
+--yield-cost; rider-bootstrap intervals.
 """
 )
 
@@ -32,7 +39,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_model_argument(p)
     add_decision_arguments(p)
     p.add_argument("--json", metavar="OUT", help="also write the same tables to OUT (JSON)")
-    p.add_argument("--force", action="store_true", help="replace an existing --json file")
+    p.add_argument("--force", action="store_true", help="replace existing --json / --asking files")
+    policy_asking.add_arguments(p)
 
 
 def policy_report(model, objective: str, yield_cost: float) -> dict:
@@ -120,10 +128,13 @@ def run(args) -> int:
         check_objective(args.objective, args.yield_cost)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
+    policy_asking.check(args)
     model = load_model(args.model)
     rep = policy_report(model, args.objective, args.yield_cost)
     print("\n".join(report_lines(rep, args.model)))
     if args.json:
         write_atomic(Path(args.json), json.dumps({"model": str(args.model), **rep}, indent=2) + "\n")
         print(f"\nwrote {args.json}")
+    if args.asking:
+        policy_asking.run(args, model)
     return 0

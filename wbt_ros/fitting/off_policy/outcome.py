@@ -20,6 +20,13 @@ OUTCOMES = ("wellbeing", "trust")
 def node_beliefs(cm: CompiledModel, kind, action, intention, dec: Decisions) -> tuple[np.ndarray, np.ndarray]:
     """The node's belief at every decision (conditioned on the stated intention), on the logged past
     (with the rider's previous stated intention for a model whose intention depends on it)."""
+    wt, wo = node_beliefs_before(cm, kind, action, intention, dec)
+    return batch.condition_on_intention(cm, wt, dec.intention, model_contexts(cm, dec)), wo
+
+
+def node_beliefs_before(cm: CompiledModel, kind, action, intention, dec: Decisions) -> tuple[np.ndarray, np.ndarray]:
+    """The node's belief at every decision *before* the stated intention is conditioned on (what it
+    would hold had the rider not said it), on the logged past; rows as ``dec``."""
     n, k_max = kind.shape
     wt, wo = batch.prior(cm, n)
     ctx = np.zeros(n, dtype=np.int64)
@@ -32,9 +39,9 @@ def node_beliefs(cm: CompiledModel, kind, action, intention, dec: Decisions) -> 
             wt[rob], wo[rob] = batch.robot_step(cm, wt[rob], wo[rob], action[rob, k])
         sc = np.flatnonzero(kind[:, k] == batch.SCOOTER)
         if len(sc):
-            b = batch.condition_on_intention(cm, wt[sc], intention[sc, k], ctx[sc])
             idx = [pos[(r, k)] for r in sc]
-            out_wt[idx], out_wo[idx] = b, wo[sc]
+            out_wt[idx], out_wo[idx] = wt[sc], wo[sc]
+            b = batch.condition_on_intention(cm, wt[sc], intention[sc, k], ctx[sc])
             wt[sc], wo[sc] = batch.scooter_step(cm, b, wo[sc], action[sc, k], intention[sc, k], None, ctx[sc])
             ctx[sc] = batch.next_context(cm, ctx[sc], intention[sc, k])
     return out_wt, out_wo

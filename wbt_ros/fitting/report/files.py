@@ -18,6 +18,8 @@ SELECTION_JSON = "selection.json"
 PERSONALISATION_FIG = "personalisation_study.png"
 PERSONALISATION_JSON = "personalisation_study.json"
 NESTED_JSON = "nested_selection.json"
+VALUE_OF_ASKING_FIG = "value_of_asking_study.png"
+VALUE_OF_ASKING_JSON = "value_of_asking_study.json"
 
 
 def csv_of(png: str) -> str:
@@ -30,6 +32,7 @@ def outputs(out_md: Path, figures_dir: Path, selected: bool = False, nested: boo
     selection's only with ``nested``)."""
     names = [FIG5, csv_of(FIG5), FIG6, csv_of(FIG6), EVALUATION_JSON, OFF_POLICY_JSON]
     names += [PERSONALISATION_FIG, csv_of(PERSONALISATION_FIG), PERSONALISATION_JSON]
+    names += [VALUE_OF_ASKING_FIG, csv_of(VALUE_OF_ASKING_FIG), VALUE_OF_ASKING_JSON]
     if selected:
         names += [FIG5_SELECTED, csv_of(FIG5_SELECTED), FIG6_SELECTED, csv_of(FIG6_SELECTED), SELECTION_JSON]
     if selected and nested:

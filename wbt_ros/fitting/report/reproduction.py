@@ -50,6 +50,7 @@ from .files import (
 from .off_policy_section import section as off_policy_section
 from .personalisation_section import personalisation_part
 from .text import render
+from .value_of_asking_section import value_of_asking_part
 
 if TYPE_CHECKING:  # annotations only
     import pandas as pd
@@ -234,6 +235,7 @@ def make_report(
     )
     text = render(inputs, [line for section in EXTRA_SECTIONS for line in section(inputs)])
     text += appended_parts(df, model, figures_dir, command, rel, config.seed)
+    text += value_of_asking_part(df, model, model_label, figures_dir, command, rel, config.seed)
     write_atomic(out_md, text)
     return paths
 
@@ -271,7 +273,8 @@ def _write_evaluation_json(evaluation: dict, figures_dir: Path) -> None:
 
 
 def appended_parts(df: pd.DataFrame, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:
-    """The sections after the JSON keys: 8 (off-policy evaluation) and 9 (per-rider personalisation)."""
+    """The sections after the JSON keys: 8 (off-policy evaluation) and 9 (per-rider personalisation);
+    10 (the value of asking, :mod:`.value_of_asking_section`) follows them."""
     return off_policy_part(df, model, figures_dir, command, rel, seed) + personalisation_part(
         df, figures_dir, command, rel, seed
     )
