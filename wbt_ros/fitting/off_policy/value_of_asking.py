@@ -10,8 +10,8 @@ and ``b_i`` after.  From each the CIM recommends ``a_U = argmax EU(a | b)`` (uni
 * **realised value**: ``EU(a_I | b_i, i) - EU(a_U | b_i, i)`` >= 0, both under the informed
   belief: the utility (the objective's units, [0, 1] for w or t) the informed decision expects
   over the uninformed one once the answer is known; zero where the recommendation did not change;
-* **expected value**: the value of information of the intention from ``b`` (the engine's,
-  :func:`wbt_ros.engine.decision.value_of_information`), what the model expected asking to be
+* **expected value**: the value of information of the intention from ``b`` (the engine's online
+  one, :func:`wbt_ros.engine.query_value.query_value`, myopic as the CIM), what the model expected asking to be
   worth *before* the answer; its mean over decisions equals that of the realised value when the
   model's P(i | w[k-1]) is right about these riders.
 
@@ -31,8 +31,8 @@ import numpy as np
 
 from ...engine import batch
 from ...engine.belief import Belief
-from ...engine.decision import value_of_information
 from ...engine.kernels import CompiledModel
+from ...engine.query_value import query_value
 from ...model.model_file import WBTModel
 from .decisions import Decisions, decisions_of, model_contexts
 from .outcome import node_beliefs_before
@@ -44,6 +44,7 @@ if TYPE_CHECKING:  # annotations only
 #: decisions where the recommendation changed).
 STATISTICS = ("changed", "realised_value", "expected_value", "changed_value")
 BOOTSTRAP = 2000
+KINDS = ("intention",)
 
 
 def per_decision(cm: CompiledModel, dec: Decisions, logged, objective: str, yield_cost: float) -> dict[str, np.ndarray]:
@@ -62,7 +63,12 @@ def per_decision(cm: CompiledModel, dec: Decisions, logged, objective: str, yiel
     a_informed, a_uninformed = batch.best_actions(eu_informed), batch.best_actions(eu_uninformed)
     n = np.arange(len(rows))
     expected = np.array(
-        [value_of_information(cm, Belief(b[j], b_wo[j]), objective, yield_cost, None, int(ctx[j]))["i[k]"] for j in n]
+        [
+            query_value(
+                cm, Belief(b[j], b_wo[j]), objective, yield_cost, None, context=int(ctx[j]), kinds=KINDS
+            ).by_kind["intention"]
+            for j in n
+        ]
     )
     return {
         "trip": dec.trip[rows],
