@@ -179,6 +179,7 @@ MODULE_MARKERS: dict[str, tuple[str, ...]] = {
     "test_shared_helpers": (),
     "test_shipped_policies": ("fit",),
     "test_simulation": ("fit",),
+    "test_prompting_simulation": (),
     "test_simulation::test_simulation_equals_exact_enumeration_of_every_history": ("slow",),
     "test_stats": ("fit",),
     "test_structures": ("fit",),

@@ -4,6 +4,7 @@ enumeration over every answer and joint state, equal to the offline VOI where th
 import numpy as np
 import pytest
 
+from test_lookahead import brute_force_q, ip_model, random_belief
 from wbt_ros.engine import BeliefTracker, CompiledModel, ReportLikelihood
 from wbt_ros.engine import belief as B
 from wbt_ros.engine import decision as D
@@ -13,8 +14,6 @@ from wbt_ros.engine.events import Contributor, RiderIntention, RobotAction, Scoo
 from wbt_ros.model import load_model
 from wbt_ros.model.model_file import random_model
 from wbt_ros.paths import DEFAULT_MODEL
-
-from test_lookahead import brute_force_q, ip_model, random_belief
 
 # --- brute force: every answer, its probability and posterior summed state by state ----------
 

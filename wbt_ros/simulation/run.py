@@ -27,6 +27,7 @@ from ..engine.report_likelihood import ReportLikelihood
 from ..model.definition import BIN_VALUES, YIELD
 from ..model.model_file import WBTModel
 from .policies import DecisionContext, make_policy
+from .prompting import Prompter, Prompting
 from .rider import GenerativeRider, report_values
 
 CONTRIBUTOR_MODES = ("alternating", "random", "fixed")
@@ -95,6 +96,8 @@ class SimulationConfig:
     seed: int = 0
     chunk: int = 8192
     progress: bool = False
+    #: questions to the rider before decisions (None: none, the plain simulation; .prompting)
+    prompting: Prompting | None = None
 
     def planning(self) -> Planning:
         p, schedule = self.contributors.planning()
@@ -155,14 +158,15 @@ def _turn(cfg: SimulationConfig, k: int, u: np.ndarray, rows_fixed) -> tuple[np.
     return kind, a_robot
 
 
-def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_index: int, matrix) -> dict:
+def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_index: int, matrix, prompter=None) -> dict:
     rng = np.random.default_rng([cfg.seed, chunk_index])
+    asking = np.random.default_rng([cfg.seed, chunk_index, 32])  # the answers' own stream
     w, t, wo = rider.initial(rng.random((3, n)))
     wt, wo_b = batch.prior(cm, n)
     k_max = cfg.n_events()
     con = cfg.contributors
     rows_fixed = (np.arange(lo, lo + n) % len(con.fixed_kinds())) if con.mode == "fixed" else None
-    acc = {k: np.zeros(n) for k in ("w", "t", "wo", "u", "events", "decisions", "yields")}
+    acc = {k: np.zeros(n) for k in ("w", "t", "wo", "u", "events", "decisions", "yields", "du", "prompts")}
     kernels = batch.scooter_kernels(cm)
     ip = np.zeros(n, dtype=np.int64)  # the rider's previous stated intention (ip state), known to the node too
     for k in range(k_max):
@@ -178,12 +182,18 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
             intention = rider.intention(w[sc], u[5, sc], ip[sc])
             stated = intention if cfg.intentions_stated else np.full(len(intention), -1, dtype=np.int64)
             b = batch.condition_on_intention(cm, wt[sc], stated, ip[sc])
+            if prompter is not None:  # one question before the decision, maybe; the answer taken at face value
+                b, stated, asked = prompter.ask(
+                    b, wo_b[sc], stated, intention, w[sc], t[sc], ip[sc], asking.random((4, n))[:, sc]
+                )
+                acc["prompts"][sc] += asked
             ctx = DecisionContext(b, wo_b[sc], stated, w[sc], t[sc], wo[sc], intention, u[6, sc], ip[sc])
             action = np.asarray(policy(ctx), dtype=np.int64)
             w[sc], t[sc], wo[sc] = rider.scooter(w[sc], t[sc], wo[sc], action, intention, u[2:5, sc])
             wt[sc], wo_b[sc] = batch.scooter_step(cm, b, wo_b[sc], action, stated, kernels, ip[sc])
             ip[sc] = batch.next_context(cm, ip[sc], stated)
             yielded[sc] = action == YIELD
+            acc["du"][sc] += _utility(cfg.objective, w[sc], t[sc], wo[sc], yielded[sc], cfg.yield_cost)
             acc["decisions"][sc] += 1
             acc["yields"][sc] += action == YIELD
         live = kind != batch.PAD
@@ -209,11 +219,17 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
         "end_wo": BIN_VALUES[wo],
         "yield_rate": np.where(acc["decisions"] > 0, acc["yields"] / np.maximum(acc["decisions"], 1), np.nan),
         "utility": acc["u"] / ev,
+        "decision_utility": np.where(acc["decisions"] > 0, acc["du"] / np.maximum(acc["decisions"], 1), np.nan),
+        "prompts": acc["prompts"],
     }
 
 
-def simulate_trips(model: WBTModel, names, cfg: SimulationConfig, bar=None) -> dict[str, dict[str, np.ndarray]]:
-    """Per-trip metrics (arrays of length ``cfg.trips``) of every named policy."""
+def simulate_trips(
+    model: WBTModel, names, cfg: SimulationConfig, bar=None, metrics=METRICS
+) -> dict[str, dict[str, np.ndarray]]:
+    """Per-trip ``metrics`` (arrays of length ``cfg.trips``) of every named policy; besides
+    :data:`METRICS`, ``decision_utility`` (the objective's utility after each scooter decision,
+    mean over the trip's decisions) and ``prompts`` (questions asked in the trip)."""
     cm = CompiledModel.from_model(model)
     rider = GenerativeRider.from_model(model)
     matrix = ReportLikelihood(cfg.report_sd_bins).matrix()
@@ -221,14 +237,26 @@ def simulate_trips(model: WBTModel, names, cfg: SimulationConfig, bar=None) -> d
     out = {}
     for name in names:
         policy = make_policy(name, cm, cfg.objective, cfg.yield_cost, plan)
+        prompter = (
+            None
+            if cfg.prompting is None
+            else Prompter(cm, cfg.prompting, cfg.objective, cfg.yield_cost, _plan_of(name, plan), cfg.report_sd_bins)
+        )
         parts = []
         for c, lo in enumerate(range(0, cfg.trips, cfg.chunk)):
             n = min(cfg.chunk, cfg.trips - lo)
-            parts.append(_chunk(cm, rider, policy, cfg, lo, n, c, matrix))
+            parts.append(_chunk(cm, rider, policy, cfg, lo, n, c, matrix, prompter))
             if bar is not None:
                 bar.update(n)
-        out[name] = {m: np.concatenate([p[m] for p in parts]) for m in METRICS}
+        out[name] = {m: np.concatenate([p[m] for p in parts]) for m in metrics}
     return out
+
+
+def _plan_of(name: str, plan: Planning) -> Planning:
+    """The planning a policy decides with, which its questions are valued under (H = 1 but for look-ahead)."""
+    if name.startswith("lookahead-h") and name[11:].isdigit():
+        return replace(plan, horizon=int(name[11:]))
+    return Planning()
 
 
 def _bar(total: int, enabled: bool, desc: str):
@@ -281,7 +309,7 @@ def describe_config(cfg: SimulationConfig) -> dict:
         "horizon": cfg.horizon,
         "planning": cfg.planning().describe(),
         "seed": cfg.seed,
-    }
+    } | ({} if cfg.prompting is None else {"prompting": cfg.prompting.describe()})
 
 
 def cost_sweep(
