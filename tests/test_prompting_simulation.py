@@ -127,3 +127,51 @@ def test_monte_carlo_equals_the_exact_value_of_every_history(which, prompting, o
         assert abs(x.mean() - want[key]) < 4.5 * x.std() / np.sqrt(len(x)) + 1e-9, (key, x.mean(), want[key])
     if prompting.policy == "voi":
         assert 0 < want["prompts"] < 2, "the cost should cut some questions and not all"
+
+
+def test_cli_prompt_sweep_prints_the_curve_with_exact_values_and_plots_it(tmp_path, capsys):
+    pytest.importorskip("matplotlib", reason="matplotlib (optional group 'fit') is not installed")
+    from wbt_ros.cli import main
+
+    png = tmp_path / "pareto.png"
+    args = ["simulate", "--quiet", "--trips", "2000", "--events", "4", "--intentions", "hidden"]
+    args += ["--prompt-sweep", str(png), "--prompt-costs", "0,0.02,0.05", "--answer-probability", "0.9"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    lines = [ln for ln in out.splitlines() if ln.startswith(("never", "always", "voi"))]
+    assert [ln.split()[0] for ln in lines] == ["never", "always", "voi", "voi", "voi"]
+    assert "prompts," in lines[0] and "no exact values" not in out  # 4 events: enumerated
+    rows = png.with_suffix(".csv").read_text().splitlines()
+    assert rows[0].startswith("policy,cost,prompts_per_trip") and len(rows) == 6
+    assert main(args) == 2  # exists: refused
+    assert "exists; pass --force" in capsys.readouterr().err
+
+
+def test_cli_simulate_with_prompting_names_it_in_the_header(capsys):
+    from wbt_ros.cli import main
+
+    args = ["simulate", "--quiet", "--trips", "200", "--events", "4", "--policies", "cim-wellbeing", "--prompt", "voi"]
+    assert main(args + ["--prompt-cost", "0.01", "--answer-flip", "0.1"]) == 0
+    assert "prompting: voi (intention), cost 0.01; rider answers with P = 1, intention flipped with P = 0.1" in (
+        capsys.readouterr().out
+    )
+
+
+@pytest.mark.parametrize(
+    "args,match",
+    [
+        (["--prompt", "voi", "--prompt-kinds", "mood"], "prompt kinds"),
+        (["--prompt", "voi", "--answer-probability", "1.2"], "p_answer"),
+        (["--prompt", "voi", "--prompt-cost", "-1"], "prompt cost"),
+        (["--prompt-sweep", "x.svg"], "--prompt-sweep must name a .png"),
+        (["--prompt-sweep", "x.png", "--prompt-costs", "0:1:0"], "--prompt-costs"),
+        (["--riders", "5", "--prompt", "always"], "--riders does not prompt"),
+    ],
+)
+def test_cli_prompting_bad_arguments_give_one_line(args, match, capsys, tmp_path, monkeypatch):
+    from wbt_ros.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "--quiet", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert match in err and len(err.splitlines()) == 1

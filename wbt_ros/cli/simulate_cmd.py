@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from ..paths import REPO_ROOT
-from . import CLIError, simulate_riders
+from . import CLIError, simulate_prompting, simulate_riders
 from .common import add_model_argument
 from .dask_option import add_dask_argument
 from .report_cmd import _label
@@ -37,6 +37,13 @@ All policies see the same simulated riders (common random numbers; --seed).
 --sweep F.png runs the trade-off CIM (with --sweep-lookahead also the look-ahead) at each cost
 in --sweep-costs and draws rider well-being against the other's well-being (numbers in F.csv).
 Existing outputs are refused unless --force.
+
+--prompt never|always|voi lets the node ask the rider one question before a decision (the
+intention, or a self-report: --prompt-kinds), valued by the engine's value of information; the
+rider answers with --answer-probability, flips an intention answer with --answer-flip. With
+--prompt-sweep F.png the CIM of --objective runs with never, always and voi at each of
+--prompt-costs, printing and plotting utility per decision against prompts per trip (paired
+gains over never; the exact values too when the trip is short: alternating, <= 7 events).
 
 --dask simulates the trips in blocks of --block-trips, block b seeded by (--seed, b): the
 result depends on the seed and the block size only, not on the number of workers (it equals
@@ -101,9 +108,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_dask_argument(p, block_trips=True)
     simulate_riders.add_arguments(p)
+    simulate_prompting.add_arguments(p)
 
 
-def parse_costs(text: str) -> list[float]:
+def parse_costs(text: str, option: str = "--sweep-costs", upper: float = 2.0) -> list[float]:
     # imported on use: keeps numpy out of `wbt --help`
     import numpy as np
 
@@ -116,11 +124,11 @@ def parse_costs(text: str) -> list[float]:
         else:
             costs = [float(x) for x in text.split(",")]
     except ValueError:
-        raise CLIError(
-            f"--sweep-costs must be A:B:STEP with STEP > 0 and B >= A, or a comma list, got {text!r}"
-        ) from None
-    if any(not (0 <= c <= 2) for c in costs):
-        raise CLIError("--sweep-costs must lie in [0, 2]")
+        raise CLIError(f"{option} must be A:B:STEP with STEP > 0 and B >= A, or a comma list, got {text!r}") from None
+    if any(not (0 <= c <= upper) for c in costs):
+        raise CLIError(f"{option} must lie in [0, {upper:g}]")
+    if len(costs) > 200:
+        raise CLIError(f"{option}: at most 200 costs, got {len(costs)}")
     return costs
 
 
@@ -153,6 +161,7 @@ def format_results(res: dict) -> list[str]:
         f"P(robot yields) {cfg['p_robot_yield']:g}, intentions {cfg['intentions']}, reports "
         f"P = {cfg['report_probability']:g}; seed {cfg['seed']}",
         f"judged by objective {cfg['objective']} (C = {cfg['yield_cost']:g}); look-ahead: {cfg['planning']}",
+        *([f"prompting: {cfg['prompting']}"] if "prompting" in cfg else []),
         "means over trips, [95 % interval]; w, t, wO on [0, 1] (bin values of the true simulated state)",
         "",
     ]
@@ -188,6 +197,8 @@ def run(args) -> int:
     from ..simulation.policies import make_policy
 
     if args.riders:  # riders who differ: personalisation learning curves (cli/simulate_riders.py)
+        if args.prompt or args.prompt_sweep:
+            raise CLIError("--riders does not prompt (no --prompt / --prompt-sweep with it)")
         return simulate_riders.run(args)
     if args.trips < 2:
         raise CLIError(f"--trips must be >= 2, got {args.trips}")
@@ -208,6 +219,7 @@ def run(args) -> int:
             raise CLIError(f"{out}: exists; pass --force to replace it")
     if args.sweep and not args.sweep.lower().endswith(".png"):
         raise CLIError(f"{args.sweep}: the sweep figure must be a .png file")
+    simulate_prompting.check(args)
     costs = parse_costs(args.sweep_costs) if args.sweep else None
     if args.sweep:
         if importlib.util.find_spec("matplotlib") is None:
@@ -226,6 +238,7 @@ def run(args) -> int:
         horizon=args.horizon,
         seed=args.seed,
         progress=not args.quiet,
+        prompting=simulate_prompting.prompting_of(args) if args.prompt else None,
     )
     names = policy_names(args.horizon) if args.policies is None else [p.strip() for p in args.policies.split(",")]
     try:
@@ -235,6 +248,8 @@ def run(args) -> int:
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     with _one_blas_thread():  # thousands of small products: a threaded BLAS spins more than it computes
+        if args.prompt_sweep:
+            return simulate_prompting.run_sweep(args, model, cfg, parse_costs)
         return _run(args, model, names, cfg, costs)
 
 

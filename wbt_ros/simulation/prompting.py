@@ -122,6 +122,8 @@ class Prompter:
         #: early histories, so most decisions are a look-up.  Independent of the cost: a sweep
         #: over costs may pass one dict to all its prompters.
         self.values = {} if values is None else values
+        #: what else a value depends on (a shared cache may serve prompters of other settings)
+        self.setting = (cm.fingerprint, objective, float(yield_cost), plan, float(node_report_sd))
         self.objective, self.yield_cost, self.plan = objective, yield_cost, plan
         self.node_report = ReportLikelihood(node_report_sd)
         self.node_matrix = self.node_report.matrix()
@@ -135,7 +137,7 @@ class Prompter:
         kinds: Sequence[str] = [k for k in self.prompting.kinds if not (k == "intention" and stated >= 0)]
         if not kinds:
             return None
-        key = (wt.tobytes(), wo.tobytes(), int(stated), int(context), tuple(kinds))
+        key = (wt.tobytes(), wo.tobytes(), int(stated), int(context), tuple(kinds), self.setting)
         by_kind = self.values.get(key)
         if by_kind is None:
             by_kind = query_value(

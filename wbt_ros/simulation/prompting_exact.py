@@ -47,10 +47,12 @@ def exact_feasible(events: int, contributors_mode: str, first: str, report_proba
 
 
 class _Walk:
-    def __init__(self, cm, prompting, objective, yield_cost, node_sd, events, p_robot_yield, stated_by_rider):
+    def __init__(self, cm, prompting, objective, yield_cost, node_sd, events, p_robot_yield, stated_by_rider, values):
         self.cm, self.prompting, self.objective, self.cost = cm, prompting, objective, yield_cost
         self.events, self.p_robot_yield, self.stated_by_rider = events, p_robot_yield, stated_by_rider
-        self.prompter = Prompter(cm, prompting, objective, yield_cost, Planning(), node_sd)  # the CIM plans myopically
+        self.prompter = Prompter(
+            cm, prompting, objective, yield_cost, Planning(), node_sd, values
+        )  # the CIM plans myopically
         self.u_rider = T_OF_STATE if objective == "trust" else W_OF_STATE
         self.node_sd = node_sd
         self.utility = 0.0  # E[sum over decisions of the utility after each]
@@ -132,8 +134,10 @@ def exact_prompting_value(
     p_robot_yield: float = 0.5,
     report_sd_bins: float = 0.5,
     intentions_stated: bool = False,
+    values: dict | None = None,
 ) -> dict[str, float]:
-    """E[utility per decision] and E[prompts per trip] of ``prompting`` with the CIM, exactly."""
+    """E[utility per decision] and E[prompts per trip] of ``prompting`` with the CIM, exactly
+    (``values``: a question-value cache, as :class:`.prompting.Prompter`'s)."""
     decisions = events // 2
     if not 1 <= decisions <= MAX_DECISIONS:
         raise ValueError(f"exact prompting value: 1..{MAX_DECISIONS} scooter decisions, got {decisions}")
@@ -146,6 +150,7 @@ def exact_prompting_value(
         events,
         p_robot_yield,
         intentions_stated,
+        values,
     )
     walk.run()
     return {"decision_utility": walk.utility / decisions, "prompts": walk.prompts}

@@ -225,11 +225,12 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
 
 
 def simulate_trips(
-    model: WBTModel, names, cfg: SimulationConfig, bar=None, metrics=METRICS
+    model: WBTModel, names, cfg: SimulationConfig, bar=None, metrics=METRICS, prompt_values: dict | None = None
 ) -> dict[str, dict[str, np.ndarray]]:
     """Per-trip ``metrics`` (arrays of length ``cfg.trips``) of every named policy; besides
     :data:`METRICS`, ``decision_utility`` (the objective's utility after each scooter decision,
-    mean over the trip's decisions) and ``prompts`` (questions asked in the trip)."""
+    mean over the trip's decisions) and ``prompts`` (questions asked in the trip).
+    ``prompt_values``: a question-value cache shared with other runs (:class:`.prompting.Prompter`)."""
     cm = CompiledModel.from_model(model)
     rider = GenerativeRider.from_model(model)
     matrix = ReportLikelihood(cfg.report_sd_bins).matrix()
@@ -240,7 +241,15 @@ def simulate_trips(
         prompter = (
             None
             if cfg.prompting is None
-            else Prompter(cm, cfg.prompting, cfg.objective, cfg.yield_cost, _plan_of(name, plan), cfg.report_sd_bins)
+            else Prompter(
+                cm,
+                cfg.prompting,
+                cfg.objective,
+                cfg.yield_cost,
+                _plan_of(name, plan),
+                cfg.report_sd_bins,
+                prompt_values,
+            )
         )
         parts = []
         for c, lo in enumerate(range(0, cfg.trips, cfg.chunk)):
@@ -259,7 +268,7 @@ def _plan_of(name: str, plan: Planning) -> Planning:
     return Planning()
 
 
-def _bar(total: int, enabled: bool, desc: str):
+def progress_bar(total: int, enabled: bool, desc: str):
     if not enabled:
         return None
     try:
@@ -276,7 +285,7 @@ def simulate(model: WBTModel, names, cfg: SimulationConfig) -> dict:
     ``lookahead_vs_cim``: the look-ahead policy minus the CIM under the same objective.
     """
     names = list(dict.fromkeys(list(names) + ["oracle"]))
-    bar = _bar(cfg.trips * len(names), cfg.progress, "wbt simulate")
+    bar = progress_bar(cfg.trips * len(names), cfg.progress, "wbt simulate")
     per_trip = simulate_trips(model, names, cfg, bar)
     if bar is not None:
         bar.close()
@@ -327,7 +336,7 @@ def cost_sweep(
     """
     costs = [float(c) for c in costs]
     names = ["cim-tradeoff"] + ([f"lookahead-h{cfg.horizon}"] if lookahead and cfg.horizon > 1 else [])
-    bar = _bar(cfg.trips * (len(costs) * len(names) + len(reference)), cfg.progress, "wbt simulate sweep")
+    bar = progress_bar(cfg.trips * (len(costs) * len(names) + len(reference)), cfg.progress, "wbt simulate sweep")
     ref = simulate_trips(model, reference, replace(cfg, objective="tradeoff", yield_cost=0.0), bar)
     rows = []
     for c in costs:
