@@ -10,6 +10,7 @@ import pytest
 
 from wbt_ros.engine import CompiledModel, batch
 from wbt_ros.engine.lookahead import Planning
+from wbt_ros.engine.query_value import QueryValue
 from wbt_ros.engine.report_likelihood import ReportLikelihood
 from wbt_ros.model import load_model
 from wbt_ros.paths import DEFAULT_MODEL, SELECTED_MODEL
@@ -70,10 +71,12 @@ def test_self_reports_are_drawn_through_the_riders_report_likelihood(model):
 
 
 def test_the_voi_policy_asks_the_most_valuable_question_above_its_cost():
-    values = {"intention": 0.03, "wellbeing": 0.01}
-    assert choose(Prompting("voi", ("intention", "wellbeing"), 0.02), values) == "intention"
+    values = QueryValue(0.5, {"intention": 0.01, "wellbeing": 0.03})
+    assert choose(Prompting("voi", ("intention", "wellbeing"), 0.005), values) == "wellbeing"
+    assert choose(Prompting("voi", ("intention", "wellbeing"), 0.02), values) == "wellbeing"
     assert choose(Prompting("voi", ("intention", "wellbeing"), 0.03), values) is None  # strictly above
-    assert choose(Prompting("always", ("intention", "wellbeing")), {"intention": 0.0, "wellbeing": 0.0}) == "intention"
+    zero = QueryValue(0.5, {"wellbeing": 0.0, "intention": 0.0})
+    assert choose(Prompting("always", ("wellbeing", "intention")), zero) == "intention"  # QUERY_KINDS order
     assert choose(Prompting("never", ("intention",)), values) is None
     with pytest.raises(ValueError, match="prompt kinds"):
         Prompting("voi", ("mood",))

@@ -6,8 +6,9 @@ both).  A **prompting policy** chooses it from the node's belief alone:
 
 * ``never``: no question (the plain simulation, draw for draw);
 * ``always``: at every decision, the kind with the largest value of information;
-* ``voi``: the kind with the largest value of information if that exceeds ``cost`` (utility
-  units of the objective, per question), else none -- the node's rule with one cost for every kind.
+* ``voi``: the node's rule (:meth:`~wbt_ros.engine.query_value.QueryValue.worth_asking`) with one
+  ``cost`` (utility units of the objective, per question) for every kind: the kind with the
+  largest value above it, else none.
 
 The value is the engine's (:func:`wbt_ros.engine.query_value.query_value`: exact, under the
 node's objective, yield cost, planning and report likelihood, assuming a truthful answer).  An
@@ -33,13 +34,11 @@ from ..engine import batch
 from ..engine.belief import Belief
 from ..engine.kernels import CompiledModel
 from ..engine.lookahead import Planning
-from ..engine.query_value import QUERY_KINDS, query_value
+from ..engine.query_value import MAX_QUERY_COST, QUERY_KINDS, QueryValue, query_value
 from ..engine.report_likelihood import ReportLikelihood
 from .rider import report_values
 
 PROMPT_POLICIES = ("never", "always", "voi")
-#: Largest per-question cost accepted (utility units; a VOI never exceeds the objective's range, 2 + C).
-MAX_COST = 10.0
 #: Most beliefs whose question values a prompter keeps (~0.5 kB each).
 MAX_CACHED = 50_000
 _W_KINDS = ("wellbeing", "wellbeing_trust")  # the questions whose answer rates w, and t
@@ -83,8 +82,10 @@ class Prompting:
         bad = [k for k in self.kinds if k not in QUERY_KINDS]
         if bad or not self.kinds or len(set(self.kinds)) != len(self.kinds):
             raise ValueError(f"prompt kinds must be distinct, among {', '.join(QUERY_KINDS)}, got {self.kinds!r}")
-        if not (isinstance(self.cost, (int, float)) and math.isfinite(self.cost) and 0.0 <= self.cost <= MAX_COST):
-            raise ValueError(f"prompt cost must be in [0, {MAX_COST:g}] (utility units), got {self.cost!r}")
+        if not (
+            isinstance(self.cost, (int, float)) and math.isfinite(self.cost) and 0.0 <= self.cost <= MAX_QUERY_COST
+        ):
+            raise ValueError(f"prompt cost must be in [0, {MAX_QUERY_COST:g}] (utility units), got {self.cost!r}")
 
     def describe(self) -> str:
         what = f"{self.policy} ({', '.join(self.kinds)})" + (f", cost {self.cost:g}" if self.policy == "voi" else "")
@@ -93,14 +94,16 @@ class Prompting:
         return f"{what}; rider answers with P = {a.p_answer:g}, intention flipped with P = {a.flip:g}, reports sd {sd}"
 
 
-def choose(prompting: Prompting, values: dict[str, float]) -> str | None:
-    """The question a policy asks given each kind's VOI (``values``; ties: the first kind listed)."""
-    if prompting.policy == "never" or not values:
+def choose(prompting: Prompting, value: QueryValue) -> str | None:
+    """The question a policy asks given the kinds' values: ``voi`` is the node's rule
+    (:meth:`QueryValue.worth_asking` with ``cost`` for every kind: the best VOI - cost above 0),
+    ``always`` the same rule with every cost below any value (the largest VOI, ties in
+    :data:`QUERY_KINDS` order)."""
+    if prompting.policy == "never" or not value.by_kind:
         return None
-    kind = max(values, key=lambda k: (values[k], -prompting.kinds.index(k)))
-    if prompting.policy == "voi" and not values[kind] > prompting.cost:
-        return None
-    return kind
+    cost = prompting.cost if prompting.policy == "voi" else -1.0  # a VOI is never below -1e-12
+    hits = value.worth_asking({k: cost for k in value.by_kind})
+    return hits[0][0] if hits else None
 
 
 class Prompter:
@@ -138,9 +141,9 @@ class Prompter:
         if not kinds:
             return None
         key = (wt.tobytes(), wo.tobytes(), int(stated), int(context), tuple(kinds), self.setting)
-        by_kind = self.values.get(key)
-        if by_kind is None:
-            by_kind = query_value(
+        value = self.values.get(key)
+        if value is None:
+            value = query_value(
                 self.cm,
                 Belief(wt, wo),
                 self.objective,
@@ -150,11 +153,11 @@ class Prompter:
                 int(context),
                 self.node_report,
                 kinds,
-            ).by_kind
+            )
             if len(self.values) >= MAX_CACHED:
                 self.values.clear()
-            self.values[key] = by_kind
-        return choose(self.prompting, by_kind)
+            self.values[key] = value
+        return choose(self.prompting, value)
 
     def ask(self, b, wo, stated, intention, w, t, context, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rows of one batch of decisions: (belief after the answers, stated intention after them,
