@@ -196,9 +196,8 @@ def run(args) -> int:
     from ..simulation import SimulationConfig, policy_names
     from ..simulation.policies import make_policy
 
+    simulate_prompting.check(args)
     if args.riders:  # riders who differ: personalisation learning curves (cli/simulate_riders.py)
-        if args.prompt or args.prompt_sweep:
-            raise CLIError("--riders does not prompt (no --prompt / --prompt-sweep with it)")
         return simulate_riders.run(args)
     if args.trips < 2:
         raise CLIError(f"--trips must be >= 2, got {args.trips}")
@@ -219,7 +218,6 @@ def run(args) -> int:
             raise CLIError(f"{out}: exists; pass --force to replace it")
     if args.sweep and not args.sweep.lower().endswith(".png"):
         raise CLIError(f"{args.sweep}: the sweep figure must be a .png file")
-    simulate_prompting.check(args)
     costs = parse_costs(args.sweep_costs) if args.sweep else None
     if args.sweep:
         if importlib.util.find_spec("matplotlib") is None:

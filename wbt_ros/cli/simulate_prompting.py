@@ -72,6 +72,8 @@ def prompting_of(args):
 def check(args) -> None:
     """One-line CLIErrors for the prompting options (before anything is simulated)."""
     prompting_of(args)
+    if args.riders and (args.prompt or args.prompt_sweep):
+        raise CLIError("--riders does not prompt (no --prompt / --prompt-sweep with it)")
     if not args.prompt_sweep:
         return
     if not args.prompt_sweep.lower().endswith(".png"):

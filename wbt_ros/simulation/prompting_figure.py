@@ -35,6 +35,14 @@ def plot_prompting(rows: list[dict], out_png: str | os.PathLike, title: str, for
     png, csv_path = check_outputs(out_png, force)
     plt = pyplot()
     fig, (ax, ax_c) = plt.subplots(1, 2, figsize=(11, 4.4))
+    _curve(ax, rows)
+    _by_cost(ax_c, [r for r in rows if r["policy"] == "voi"])
+    fig.suptitle(title, fontsize=9)
+    return finish_figure(fig, png, csv_path, rows)
+
+
+def _curve(ax, rows: list[dict]) -> None:
+    """The Pareto curve: paired gain over never against prompts per trip, exact values beside."""
     voi = [r for r in rows if r["policy"] == "voi"]
     ax.errorbar(
         [r["prompts_per_trip"] for r in voi],
@@ -86,6 +94,10 @@ def plot_prompting(rows: list[dict], out_png: str | os.PathLike, title: str, for
     ax.set_ylabel(f"utility per decision minus never's ({never_u:.4f})")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
+
+
+def _by_cost(ax_c, voi: list[dict]) -> None:
+    """The gain over never and the prompts per trip against the cost of a question."""
     costs = [r["cost"] for r in voi]
     ax_c.errorbar(
         costs,
@@ -108,5 +120,3 @@ def plot_prompting(rows: list[dict], out_png: str | os.PathLike, title: str, for
     ax_c.grid(alpha=0.3)
     handles = ax_c.get_legend_handles_labels()[0] + ax_q.get_legend_handles_labels()[0]
     ax_c.legend(handles, [h.get_label() for h in handles], fontsize=7, loc="upper right")
-    fig.suptitle(title, fontsize=9)
-    return finish_figure(fig, png, csv_path, rows)

@@ -209,6 +209,11 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
         acc["wo"] += lv * BIN_VALUES[wo]
         acc["u"] += lv * _utility(cfg.objective, w, t, wo, yielded, cfg.yield_cost)
         acc["events"] += lv
+    return _metrics(acc, w, t, wo)
+
+
+def _metrics(acc: dict, w, t, wo) -> dict[str, np.ndarray]:
+    """Per-trip metrics of one chunk from its accumulators and final true bins."""
     ev = np.where(acc["events"] > 0, acc["events"], np.nan)
     return {
         "mean_w": acc["w"] / ev,

@@ -234,8 +234,7 @@ def make_report(
         nested_part(df, nested, selected_model, figures_dir),
     )
     text = render(inputs, [line for section in EXTRA_SECTIONS for line in section(inputs)])
-    text += appended_parts(df, model, figures_dir, command, rel, config.seed)
-    text += value_of_asking_part(df, model, model_label, figures_dir, command, rel, config.seed)
+    text += appended_parts(df, model, figures_dir, command, rel, config.seed, model_label)
     write_atomic(out_md, text)
     return paths
 
@@ -272,11 +271,15 @@ def _write_evaluation_json(evaluation: dict, figures_dir: Path) -> None:
     evaluation["meta"]["seconds"] = timing
 
 
-def appended_parts(df: pd.DataFrame, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int) -> str:
-    """The sections after the JSON keys: 8 (off-policy evaluation) and 9 (per-rider personalisation);
-    10 (the value of asking, :mod:`.value_of_asking_section`) follows them."""
-    return off_policy_part(df, model, figures_dir, command, rel, seed) + personalisation_part(
-        df, figures_dir, command, rel, seed
+def appended_parts(
+    df: pd.DataFrame, model: WBTModel, figures_dir: Path, command: str, rel: str, seed: int, model_label: str = "?"
+) -> str:
+    """The sections after the JSON keys: 8 (off-policy evaluation), 9 (per-rider personalisation)
+    and 10 (the value of asking, :mod:`.value_of_asking_section`; ``model_label`` names the model)."""
+    return (
+        off_policy_part(df, model, figures_dir, command, rel, seed)
+        + personalisation_part(df, figures_dir, command, rel, seed)
+        + value_of_asking_part(df, model, model_label, figures_dir, command, rel, seed)
     )
 
 
