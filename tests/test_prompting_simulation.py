@@ -155,9 +155,9 @@ def test_cli_simulate_with_prompting_names_it_in_the_header(capsys):
 
     args = ["simulate", "--quiet", "--trips", "200", "--events", "4", "--policies", "cim-wellbeing", "--prompt", "voi"]
     assert main(args + ["--prompt-cost", "0.01", "--answer-flip", "0.1"]) == 0
-    assert "prompting: voi (intention), cost 0.01; rider answers with P = 1, intention flipped with P = 0.1" in (
-        capsys.readouterr().out
-    )
+    out = capsys.readouterr().out
+    assert "prompting: voi (intention), cost 0.01; rider answers with P = 1, intention flipped with P = 0.1" in out
+    assert out.count("prompts/trip") == 2  # the CIM and the oracle
 
 
 @pytest.mark.parametrize(
@@ -178,3 +178,25 @@ def test_cli_prompting_bad_arguments_give_one_line(args, match, capsys, tmp_path
     assert main(["simulate", "--quiet", *args]) == 2
     err = capsys.readouterr().err.strip()
     assert match in err and len(err.splitlines()) == 1
+
+
+def test_the_sweep_rows_pair_with_never_and_carry_exact_values_only_when_enumerable(model):
+    from wbt_ros.simulation.prompting_sweep import pareto_front, prompting_sweep
+
+    short = SimulationConfig(trips=1000, events=4, intentions_stated=False, seed=7)
+    rows = prompting_sweep(model, [0.0, 1.0], short, answers=AnswerModel(0.9, 0.0))
+    assert [r["policy"] for r in rows] == ["never", "always", "voi", "voi"]
+    never, always, cheap, dear = rows
+    assert never["gain_vs_never"] == 0.0 and never["prompts_per_trip"] == 0.0
+    assert always["prompts_per_trip"] == 2.0 and always["exact_prompts_per_trip"] == pytest.approx(2.0)
+    assert dear["prompts_per_trip"] == 0.0 and dear["gain_vs_never"] == 0.0  # no VOI reaches 1
+    assert all(not np.isnan(r["exact_utility_per_decision"]) for r in rows)
+    long = prompting_sweep(model, [0.02], replace(short, events=10, trips=200))
+    assert all(np.isnan(r["exact_utility_per_decision"]) for r in long)
+    pts = [
+        {"prompts_per_trip": 0.0, "utility_per_decision": 0.5},
+        {"prompts_per_trip": 1.0, "utility_per_decision": 0.6},
+        {"prompts_per_trip": 1.5, "utility_per_decision": 0.55},  # dominated: more prompts, less utility
+        {"prompts_per_trip": 2.0, "utility_per_decision": 0.7},
+    ]
+    assert [p["prompts_per_trip"] for p in pareto_front(pts)] == [0.0, 1.0, 2.0]

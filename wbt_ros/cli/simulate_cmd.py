@@ -177,6 +177,7 @@ def format_results(res: dict) -> list[str]:
             f"{s['end_w']['mean']:6.3f} {s['end_t']['mean']:6.3f} {s['end_wo']['mean']:6.3f} "
             f"{s['yield_rate']['mean']:6.3f}  {u['mean']:.4f} [{u['ci_low']:.4f}, {u['ci_high']:.4f}]"
             f"  {g['mean']:+.4f} [{g['ci_low']:+.4f}, {g['ci_high']:+.4f}]"
+            + (f"  prompts/trip {s['prompts']['mean']:.3f}" if "prompts" in s else "")
         )
     for name, c in res["comparisons"].items():
         verdict = "better" if c["ci_low"] > 0 else "worse" if c["ci_high"] < 0 else "no difference resolved"

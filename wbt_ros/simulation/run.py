@@ -291,14 +291,15 @@ def simulate(model: WBTModel, names, cfg: SimulationConfig) -> dict:
     """
     names = list(dict.fromkeys(list(names) + ["oracle"]))
     bar = progress_bar(cfg.trips * len(names), cfg.progress, "wbt simulate")
-    per_trip = simulate_trips(model, names, cfg, bar)
+    metrics = METRICS if cfg.prompting is None else METRICS + ("prompts",)  # questions per trip, with prompting
+    per_trip = simulate_trips(model, names, cfg, bar, metrics)
     if bar is not None:
         bar.close()
     oracle_u = per_trip["oracle"]["utility"]
     policies = {}
     for name in names:
         m = per_trip[name]
-        summary = {k: interval(m[k]) for k in METRICS}
+        summary = {k: interval(m[k]) for k in metrics}
         summary["gap_to_oracle"] = interval(oracle_u - m["utility"])
         policies[name] = summary
     comparisons = {}
