@@ -27,6 +27,7 @@ from ..engine.report_likelihood import ReportLikelihood
 from ..model.definition import BIN_VALUES, YIELD
 from ..model.model_file import WBTModel
 from .policies import DecisionContext, make_policy
+from .prompting import Prompter, Prompting
 from .rider import GenerativeRider, report_values
 
 CONTRIBUTOR_MODES = ("alternating", "random", "fixed")
@@ -95,6 +96,8 @@ class SimulationConfig:
     seed: int = 0
     chunk: int = 8192
     progress: bool = False
+    #: questions to the rider before decisions (None: none, the plain simulation; .prompting)
+    prompting: Prompting | None = None
 
     def planning(self) -> Planning:
         p, schedule = self.contributors.planning()
@@ -155,14 +158,15 @@ def _turn(cfg: SimulationConfig, k: int, u: np.ndarray, rows_fixed) -> tuple[np.
     return kind, a_robot
 
 
-def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_index: int, matrix) -> dict:
+def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_index: int, matrix, prompter=None) -> dict:
     rng = np.random.default_rng([cfg.seed, chunk_index])
+    asking = np.random.default_rng([cfg.seed, chunk_index, 32])  # the answers' own stream
     w, t, wo = rider.initial(rng.random((3, n)))
     wt, wo_b = batch.prior(cm, n)
     k_max = cfg.n_events()
     con = cfg.contributors
     rows_fixed = (np.arange(lo, lo + n) % len(con.fixed_kinds())) if con.mode == "fixed" else None
-    acc = {k: np.zeros(n) for k in ("w", "t", "wo", "u", "events", "decisions", "yields")}
+    acc = {k: np.zeros(n) for k in ("w", "t", "wo", "u", "events", "decisions", "yields", "du", "prompts")}
     kernels = batch.scooter_kernels(cm)
     ip = np.zeros(n, dtype=np.int64)  # the rider's previous stated intention (ip state), known to the node too
     for k in range(k_max):
@@ -178,12 +182,18 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
             intention = rider.intention(w[sc], u[5, sc], ip[sc])
             stated = intention if cfg.intentions_stated else np.full(len(intention), -1, dtype=np.int64)
             b = batch.condition_on_intention(cm, wt[sc], stated, ip[sc])
+            if prompter is not None:  # one question before the decision, maybe; the answer taken at face value
+                b, stated, asked = prompter.ask(
+                    b, wo_b[sc], stated, intention, w[sc], t[sc], ip[sc], asking.random((4, n))[:, sc]
+                )
+                acc["prompts"][sc] += asked
             ctx = DecisionContext(b, wo_b[sc], stated, w[sc], t[sc], wo[sc], intention, u[6, sc], ip[sc])
             action = np.asarray(policy(ctx), dtype=np.int64)
             w[sc], t[sc], wo[sc] = rider.scooter(w[sc], t[sc], wo[sc], action, intention, u[2:5, sc])
             wt[sc], wo_b[sc] = batch.scooter_step(cm, b, wo_b[sc], action, stated, kernels, ip[sc])
             ip[sc] = batch.next_context(cm, ip[sc], stated)
             yielded[sc] = action == YIELD
+            acc["du"][sc] += _utility(cfg.objective, w[sc], t[sc], wo[sc], yielded[sc], cfg.yield_cost)
             acc["decisions"][sc] += 1
             acc["yields"][sc] += action == YIELD
         live = kind != batch.PAD
@@ -199,6 +209,11 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
         acc["wo"] += lv * BIN_VALUES[wo]
         acc["u"] += lv * _utility(cfg.objective, w, t, wo, yielded, cfg.yield_cost)
         acc["events"] += lv
+    return _metrics(acc, w, t, wo)
+
+
+def _metrics(acc: dict, w, t, wo) -> dict[str, np.ndarray]:
+    """Per-trip metrics of one chunk from its accumulators and final true bins."""
     ev = np.where(acc["events"] > 0, acc["events"], np.nan)
     return {
         "mean_w": acc["w"] / ev,
@@ -209,11 +224,18 @@ def _chunk(cm, rider, policy, cfg: SimulationConfig, lo: int, n: int, chunk_inde
         "end_wo": BIN_VALUES[wo],
         "yield_rate": np.where(acc["decisions"] > 0, acc["yields"] / np.maximum(acc["decisions"], 1), np.nan),
         "utility": acc["u"] / ev,
+        "decision_utility": np.where(acc["decisions"] > 0, acc["du"] / np.maximum(acc["decisions"], 1), np.nan),
+        "prompts": acc["prompts"],
     }
 
 
-def simulate_trips(model: WBTModel, names, cfg: SimulationConfig, bar=None) -> dict[str, dict[str, np.ndarray]]:
-    """Per-trip metrics (arrays of length ``cfg.trips``) of every named policy."""
+def simulate_trips(
+    model: WBTModel, names, cfg: SimulationConfig, bar=None, metrics=METRICS, prompt_values: dict | None = None
+) -> dict[str, dict[str, np.ndarray]]:
+    """Per-trip ``metrics`` (arrays of length ``cfg.trips``) of every named policy; besides
+    :data:`METRICS`, ``decision_utility`` (the objective's utility after each scooter decision,
+    mean over the trip's decisions) and ``prompts`` (questions asked in the trip).
+    ``prompt_values``: a question-value cache shared with other runs (:class:`.prompting.Prompter`)."""
     cm = CompiledModel.from_model(model)
     rider = GenerativeRider.from_model(model)
     matrix = ReportLikelihood(cfg.report_sd_bins).matrix()
@@ -221,17 +243,37 @@ def simulate_trips(model: WBTModel, names, cfg: SimulationConfig, bar=None) -> d
     out = {}
     for name in names:
         policy = make_policy(name, cm, cfg.objective, cfg.yield_cost, plan)
+        prompter = (
+            None
+            if cfg.prompting is None
+            else Prompter(
+                cm,
+                cfg.prompting,
+                cfg.objective,
+                cfg.yield_cost,
+                _plan_of(name, plan),
+                cfg.report_sd_bins,
+                prompt_values,
+            )
+        )
         parts = []
         for c, lo in enumerate(range(0, cfg.trips, cfg.chunk)):
             n = min(cfg.chunk, cfg.trips - lo)
-            parts.append(_chunk(cm, rider, policy, cfg, lo, n, c, matrix))
+            parts.append(_chunk(cm, rider, policy, cfg, lo, n, c, matrix, prompter))
             if bar is not None:
                 bar.update(n)
-        out[name] = {m: np.concatenate([p[m] for p in parts]) for m in METRICS}
+        out[name] = {m: np.concatenate([p[m] for p in parts]) for m in metrics}
     return out
 
 
-def _bar(total: int, enabled: bool, desc: str):
+def _plan_of(name: str, plan: Planning) -> Planning:
+    """The planning a policy decides with, which its questions are valued under (H = 1 but for look-ahead)."""
+    if name.startswith("lookahead-h") and name[11:].isdigit():
+        return replace(plan, horizon=int(name[11:]))
+    return Planning()
+
+
+def progress_bar(total: int, enabled: bool, desc: str):
     if not enabled:
         return None
     try:
@@ -248,15 +290,16 @@ def simulate(model: WBTModel, names, cfg: SimulationConfig) -> dict:
     ``lookahead_vs_cim``: the look-ahead policy minus the CIM under the same objective.
     """
     names = list(dict.fromkeys(list(names) + ["oracle"]))
-    bar = _bar(cfg.trips * len(names), cfg.progress, "wbt simulate")
-    per_trip = simulate_trips(model, names, cfg, bar)
+    bar = progress_bar(cfg.trips * len(names), cfg.progress, "wbt simulate")
+    metrics = METRICS if cfg.prompting is None else METRICS + ("prompts",)  # questions per trip, with prompting
+    per_trip = simulate_trips(model, names, cfg, bar, metrics)
     if bar is not None:
         bar.close()
     oracle_u = per_trip["oracle"]["utility"]
     policies = {}
     for name in names:
         m = per_trip[name]
-        summary = {k: interval(m[k]) for k in METRICS}
+        summary = {k: interval(m[k]) for k in metrics}
         summary["gap_to_oracle"] = interval(oracle_u - m["utility"])
         policies[name] = summary
     comparisons = {}
@@ -281,7 +324,7 @@ def describe_config(cfg: SimulationConfig) -> dict:
         "horizon": cfg.horizon,
         "planning": cfg.planning().describe(),
         "seed": cfg.seed,
-    }
+    } | ({} if cfg.prompting is None else {"prompting": cfg.prompting.describe()})
 
 
 def cost_sweep(
@@ -299,7 +342,7 @@ def cost_sweep(
     """
     costs = [float(c) for c in costs]
     names = ["cim-tradeoff"] + ([f"lookahead-h{cfg.horizon}"] if lookahead and cfg.horizon > 1 else [])
-    bar = _bar(cfg.trips * (len(costs) * len(names) + len(reference)), cfg.progress, "wbt simulate sweep")
+    bar = progress_bar(cfg.trips * (len(costs) * len(names) + len(reference)), cfg.progress, "wbt simulate sweep")
     ref = simulate_trips(model, reference, replace(cfg, objective="tradeoff", yield_cost=0.0), bar)
     rows = []
     for c in costs:
