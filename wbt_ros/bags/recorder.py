@@ -26,8 +26,8 @@ from typing import Any
 
 from msg_adapters.inputs import ALL_INPUT_TOPICS
 from msg_adapters.outputs import OUTPUT_TOPICS
-from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
 from msg_adapters.query import QUERY_TYPE
+from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class
 from msg_adapters.typed import BELIEF_STATE_TYPE, RECOMMENDATION_TYPE, available
 
 from .. import contract

@@ -179,15 +179,20 @@ def _answer_table(
     return table
 
 
+#: The defaults of :func:`query_value` (frozen dataclasses, so sharing one instance is safe).
+DEFAULT_PLAN = Planning()
+DEFAULT_REPORT = ReportLikelihood()
+
+
 def query_value(
     cm: CompiledModel,
     belief: Belief,
     objective: str = "wellbeing",
     yield_cost: float = 0.0,
     intention: int | None = None,
-    plan: Planning = Planning(),
+    plan: Planning = DEFAULT_PLAN,
     context: int = 0,
-    report: ReportLikelihood = ReportLikelihood(),
+    report: ReportLikelihood = DEFAULT_REPORT,
     kinds: Sequence[str] = QUERY_KINDS,
 ) -> QueryValue:
     """Exact VOI of each question in ``kinds`` for the open decision from ``belief``.
