@@ -139,9 +139,41 @@ O_DBN_CPDS: tuple[CPDSpec, ...] = (
 #: depend on the rider's previous stated intention ``ip[k]`` (a history variable the node
 #: observes: it is never part of the belief, so the engine only selects the column).
 INTENTION_WITH_PREVIOUS = CPDSpec("i[k]", ("w[k-1]", "ip[k]"))
+#: The widest parents the filter can carry for the rider's transition CPDs: the paper's parents
+#: then, appended, every other variable the filter already knows at that step -- the previous
+#: joint state ``(w[k-1], t[k-1])`` (the belief's 36 states) and the event's action (and
+#: alignment).  Any such table is exact in the filter: one event stays one 36 x 36 kernel
+#: ``P(t' | w, t, .) P(w' | w, t, t', .)`` (``engine/kernels.py``).  What the logistic baseline
+#: conditions on (``w[k-1]``, ``t[k-1]``, the condition) is a subset of each.
+WIDE_SPECS: dict[tuple[str, str], CPDSpec] = {
+    ("r_dbn", "t[k]"): CPDSpec("t[k]", ("t[k-1]", "aR[k]", "al[k]", "w[k-1]")),
+    ("r_dbn", "w[k]"): CPDSpec("w[k]", ("w[k-1]", "al[k]", "t[k]", "t[k-1]", "aR[k]")),
+    ("o_dbn", "t[k]"): CPDSpec("t[k]", ("t[k-1]", "w[k-1]", "aO[k]")),
+    ("o_dbn", "w[k]"): CPDSpec("w[k]", ("w[k-1]", "aO[k]", "t[k]", "t[k-1]")),
+}
 ALTERNATIVE_SPECS: dict[tuple[str, str], tuple[CPDSpec, ...]] = {
     ("r_dbn", "i[k]"): (INTENTION_WITH_PREVIOUS,),
+    **{key: (spec,) for key, spec in WIDE_SPECS.items()},
 }
+
+
+def widen_for(section: str, table: np.ndarray, spec: CPDSpec, lead: int = 0) -> np.ndarray:
+    """A table of ``spec`` (its parents a prefix of the section's wide spec) in the layout of
+    :data:`WIDE_SPECS`, constant along the added parents (a view; ``lead`` leading axes kept).
+
+    The values are the same numbers, so a kernel built from the widened table is the paper's
+    kernel bit for bit."""
+    return _widen(table, spec, WIDE_SPECS[(section, spec.variable)], lead)
+
+
+def _widen(table: np.ndarray, spec: CPDSpec, wide: CPDSpec, lead: int) -> np.ndarray:
+    if spec.parents == wide.parents:
+        return table
+    if wide.parents[: len(spec.parents)] != spec.parents:
+        raise ValueError(f"{spec.variable}: parents {spec.parents} are not a prefix of {wide.parents}")
+    extra = len(wide.parents) - len(spec.parents)
+    shaped = table.reshape(table.shape[: lead + 1 + len(spec.parents)] + (1,) * extra)
+    return np.broadcast_to(shaped, table.shape[:lead] + wide.tensor_shape)
 
 
 def previous_intention_state(intention: int | None) -> int:

@@ -19,7 +19,8 @@ import numpy as np
 
 from ...engine.kernel_layout import N_CONTEXT_KERNELS, N_CONTEXT_MARGINAL, N_STATED
 from ...engine.kernels import N_JOINT
-from ...model.definition import N_BINS, CPDSpec, alignment
+from ...model.definition import ALTERNATIVE_SPECS, N_BINS, CPDSpec, alignment, widen_for
+from ...model.model_file import spec_for
 from ..data.event_arrays import EventArrays
 from ..estimators.structures import O_DBN, R_DBN, ROOTS, CountLayout, Prior, cpd_from_counts
 from .predictions import ScoredRows
@@ -87,15 +88,26 @@ class FoldKernels:
 
 
 def _joint_kernels(p_t: np.ndarray, p_w: np.ndarray) -> np.ndarray:
-    """``engine.kernels._joint_kernel`` with a fold axis: ``p_t[f, t', t]``, ``p_w[f, w', w, t']``."""
-    return np.einsum("fqt,fvwq->fwtvq", p_t, p_w).reshape(len(p_t), N_JOINT, N_JOINT)
+    """``engine.kernels._joint_kernel`` with a fold axis: ``p_t[f, t', t, w]``, ``p_w[f, w', w, t', t]``."""
+    return np.einsum("fqtw,fvwqt->fwtvq", p_t, p_w).reshape(len(p_t), N_JOINT, N_JOINT)
+
+
+def _wide(tables: dict, section: str, variable: str) -> np.ndarray:
+    """A fold table ``(n, card, *parents)`` of the definition's or an alternative spec (told apart
+    by its shape, as ``WBTModel.spec`` does) in the filter's wide layout."""
+    table = tables[(section, variable)]
+    for spec in (spec_for(section, variable),) + ALTERNATIVE_SPECS.get((section, variable), ()):
+        if table.shape[1:] == spec.tensor_shape:
+            return widen_for(section, table, spec, lead=1)
+    raise ValueError(f"{section}/{variable}: table shape {table.shape[1:]} matches no allowed spec")
 
 
 def compile_folds(tables: dict[tuple[str, str], np.ndarray]) -> FoldKernels:
     """Compile fold tables ``{(section, variable): (n, card, *parent_cards)}`` of the rider's CPDs.
 
     Needs ``initial`` t[k-1], w[k-1] and ``r_dbn`` i[k] (with or without the ``ip[k]`` parent),
-    t[k], w[k] and ``o_dbn`` t[k], w[k] (wO is not evaluated).
+    t[k], w[k] and ``o_dbn`` t[k], w[k] (wO is not evaluated); a transition table may have the
+    definition's parents or the wide ones (``definition.WIDE_SPECS``).
     """
     p_t0 = tables[("initial", "t[k-1]")]  # (n, 6)
     p_w0 = tables[("initial", "w[k-1]")]  # (n, w, t)
@@ -105,12 +117,12 @@ def compile_folds(tables: dict[tuple[str, str], np.ndarray]) -> FoldKernels:
     uses_ip = p_i_ctx.ndim == 4
     if not uses_ip:
         p_i_ctx = np.repeat(p_i_ctx[:, :, :, None], 3, axis=3)
-    p_t_r = tables[("r_dbn", "t[k]")]  # (n, t', t, aR, al)
-    p_w_r = tables[("r_dbn", "w[k]")]  # (n, w', w, al, t')
+    p_t_r = _wide(tables, "r_dbn", "t[k]")  # (n, t', t, aR, al, w)
+    p_w_r = _wide(tables, "r_dbn", "w[k]")  # (n, w', w, al, t', t, aR)
     r_joint = np.empty((n, 2, 2, N_JOINT, N_JOINT))
     for a in range(2):
         for al in range(2):
-            r_joint[:, a, al] = _joint_kernels(p_t_r[:, :, :, a, al], p_w_r[:, :, :, al, :])
+            r_joint[:, a, al] = _joint_kernels(p_t_r[:, :, :, a, al, :], p_w_r[:, :, :, al, :, :, a])
     intention_by_context = np.stack([np.repeat(p_i_ctx[:, :, :, c], N_BINS, axis=2) for c in range(3)], axis=1)
     marg = np.empty((n, 3, 2, N_JOINT, N_JOINT))
     for c in range(3):
@@ -121,9 +133,9 @@ def compile_folds(tables: dict[tuple[str, str], np.ndarray]) -> FoldKernels:
                 + intention_by_context[:, c, 0][:, :, None] * r_joint[:, a, alignment(0, a)]
                 + intention_by_context[:, c, 1][:, :, None] * r_joint[:, a, alignment(1, a)]
             )
-    p_t_o = tables[("o_dbn", "t[k]")]  # (n, t', t)
-    p_w_o = tables[("o_dbn", "w[k]")]  # (n, w', w, aO, t')
-    o_joint = np.stack([_joint_kernels(p_t_o, p_w_o[:, :, :, a, :]) for a in range(2)], axis=1)
+    p_t_o = _wide(tables, "o_dbn", "t[k]")  # (n, t', t, w, aO)
+    p_w_o = _wide(tables, "o_dbn", "w[k]")  # (n, w', w, aO, t', t)
+    o_joint = np.stack([_joint_kernels(p_t_o[:, :, :, :, a], p_w_o[:, :, :, a, :, :]) for a in range(2)], axis=1)
     return FoldKernels(prior_wt, np.moveaxis(p_i_ctx, 3, 1), intention_by_context, r_joint, marg, o_joint, uses_ip)
 
 
