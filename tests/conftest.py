@@ -97,6 +97,7 @@ MODULE_MARKERS: dict[str, tuple[str, ...]] = {
     "test_evaluate::test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite": ("slow",),
     "test_event_log": ("fit",),
     "test_families": ("fit",),
+    "test_logit_family": ("fit",),
     "test_families::test_study_selected_model_beats_the_paper_cpds_held_out": ("slow",),
     "test_families::test_selection_prefers_a_sticky_family_on_sticky_data": ("slow",),
     "test_figures": ("fit",),

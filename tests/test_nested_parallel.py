@@ -26,8 +26,10 @@ SPEC = CPDSpec("t[k]", ("t[k-1]",))
 
 
 def some_candidates(spec):
-    """Tabular and parametric candidates (sticky, its shrunk form sharing the inner fit)."""
+    """Tabular and parametric candidates (sticky, its shrunk form sharing the inner fit), and the
+    logit families on the wide parents (one penalty; the pooled fit shared by both networks)."""
     out = [FAM.Candidate("tabular", spec.parents, "bdeu", 20.0), FAM.Candidate("tabular", (), "bdeu", 5.0)]
+    out += FAM.logit_candidates(SEL.section_of(spec), spec.variable, penalties=(1.0,))
     if FAM.stay_parent(spec) in spec.parents:
         out += [
             FAM.Candidate("sticky", spec.parents, "l2", FAM.SHRINK_INNER_LAM),
@@ -52,6 +54,7 @@ def test_two_worker_processes_give_exactly_the_one_process_result(log):
     one = NS.nested_selection(log, replace(CFG, processes=1), shipped, some_candidates)
     two = NS.nested_selection(log, replace(CFG, processes=2), shipped, some_candidates)
     assert _key(one) == _key(two)  # bit for bit: floats compared exactly, computed the same way
+    assert any("logit" in str(label) for row in one["choices"] for label in row.values())  # the wide space took part
     assert two["meta"]["processes"] == 2 and two["meta"]["cpu_seconds"] > 0
     assert len(two["meta"]["load_average"]) == 3
     assert any(line.startswith("took ") and "load average" in line for line in NS.summary_lines(two))
@@ -79,8 +82,11 @@ def test_the_selection_tolerance_moves_no_choice_and_no_score_by_a_thousandth(lo
     tight = SEL.select(ev, 2, 2, 0, some_candidates, tol=1e-12)
     assert SEL.choices_of(loose) == SEL.choices_of(tight)
     for a, b in zip(loose["cpds"], tight["cpds"]):
-        for (ca, ma, _, _), (cb, mb, _, _) in zip(a.scores, b.scores):
-            assert ca == cb and abs(ma - mb) <= 1e-3 * abs(mb)
+        # by candidate: two candidates whose scores agree to ~1e-9 may swap places in the ranking
+        tight_scores = {cb: mb for cb, mb, _, _ in b.scores}
+        assert {ca for ca, _, _, _ in a.scores} == set(tight_scores)
+        for ca, ma, _, _ in a.scores:
+            assert abs(ma - tight_scores[ca]) <= 1e-3 * abs(tight_scores[ca])
 
 
 def test_the_process_count_is_bounded():

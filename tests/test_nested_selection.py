@@ -93,10 +93,12 @@ def test_the_other_rows_are_what_wbt_evaluate_scores_on_the_same_folds(log, run)
 
 def test_claims_are_paired_differences_with_rider_intervals(run):
     res, _ = run
-    rows = {(c["target"], c["model"]): c for c in res["claims"]}
-    for (target, base), rule in zip(NS.CLAIMS, ["best", "toward paper", "best"]):
+    rows = {(c["target"], c["model"], c["baseline"]): c for c in res["claims"]}
+    pairs = [(t, b) for t, bases in NS.BASELINES.items() for b in bases]
+    assert {(c["target"], c["baseline"]) for c in res["claims"]} == set(pairs)
+    for (target, base), rule in zip(pairs, ["best", "toward paper"] * len(pairs)):
         name = NS.nested_name(rule)
-        c = rows[(target, name)]
+        c = rows[(target, name, base)]
         a, b = res["models"][name][target], res["models"][base][target]
         assert c["difference"] == pytest.approx(a["log_loss"] - b["log_loss"], abs=1e-12)
         assert c["ci_low"] <= c["difference"] <= c["ci_high"]
@@ -162,8 +164,9 @@ def test_the_report_leads_section_7_with_the_nested_rows_and_says_what_is_missed
     text = "\n".join(nested_lines(res, "figures"))
     assert "nested cross-validation (the headline)" in text and "$" not in text
     for c in res["claims"]:
-        if c["model"] == "selected (nested)":
-            assert f"{c['difference']:+.4f}" in text
+        if c["model"] in ("selected (nested)", *NS.FIXED_MODELS):  # every baseline's row
+            assert f"{c['difference']:+.4f} [{c['ci_low']:+.4f}, {c['ci_high']:+.4f}] | {NS.claim_verdict(c)}" in text
+        if c["model"] == "selected (nested)" and (c["target"], c["baseline"]) in NS.CLAIMS:
             assert f"{c['target']} {NS.claim_verdict(c)} ({c['difference']:+.4f}" in text
     assert nested_lines(None, "figures") == []
 

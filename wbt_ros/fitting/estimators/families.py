@@ -20,6 +20,12 @@ tests already use -- nothing downstream changes.
   cannot follow; where it errs, the CPD's most likely bin leaves a bin the rider mostly keeps.
 * ``sticky_stay_cat``: ``sticky_var`` whose stay logit (only) takes a bin-valued parent as 5
   indicators: the location stays linear, the stay probability is free per previous bin.
+* ``logit``: a multinomial logistic regression on the parents as one-hot inputs -- the logistic
+  baseline's parametrisation (:mod:`.logit_family`), on the parents the filter can carry
+  (:data:`LOGIT_PARENTS`, in the wide layouts of ``definition.WIDE_SPECS``).
+* ``logit_pooled``: that regression fitted once on the transitions of both networks, with the
+  event's condition one-hot -- the logistic baseline's one-step model itself (it pools scooter
+  and robot events); each network's CPD is the fit on its own configurations.
 * ``sticky``: ``pi * [X = X_prev] + (1 - pi) * ordinal``: the ordinal CPD mixed with "the
   answer stays in the same bin", which Likert answers often do (persistence is the best
   exact-bin predictor one step ahead).  ``pi = logistic(rho)`` is one more parameter.  Only for
@@ -54,6 +60,8 @@ FAMILIES = (
     "shrunk_sticky",
     "shrunk_sticky_var",
     "shrunk_stay_cat",
+    "logit",
+    "logit_pooled",
 )
 #: ``shrunk_*``: the tabular posterior mean under a Dirichlet prior whose *mean* is a parametric
 #: fit (this inner family, penalty :data:`SHRINK_INNER_LAM`) and whose strength is ``alpha``
@@ -113,6 +121,37 @@ class Candidate:
     @classmethod
     def from_dict(cls, d: dict) -> Candidate:
         return cls(str(d["family"]), tuple(d["parents"]), str(d["prior"]), float(d["strength"]))
+
+
+#: Parent sets of the ``logit`` candidates per CPD, each in its (wide) spec's parent order: the
+#: logistic baseline's inputs (``w[k-1]``, ``t[k-1]``, the condition), the paper's parents and,
+#: for t[k], those without ``w[k-1]``.  Few on purpose: each fit is a (features x classes)^2 Newton
+#: system per fold, and the nested selection's time budget is a minute.
+LOGIT_PARENTS: dict[tuple[str, str], tuple[tuple[str, ...], ...]] = {
+    ("r_dbn", "i[k]"): (("w[k-1]", "ip[k]"), ("w[k-1]",)),
+    ("r_dbn", "t[k]"): (("t[k-1]", "aR[k]", "al[k]", "w[k-1]"), ("t[k-1]", "aR[k]", "al[k]")),
+    ("r_dbn", "w[k]"): (("w[k-1]", "al[k]", "t[k-1]", "aR[k]"), ("w[k-1]", "al[k]", "t[k]")),
+    ("o_dbn", "t[k]"): (("t[k-1]", "w[k-1]", "aO[k]"), ("t[k-1]",)),
+    ("o_dbn", "w[k]"): (("w[k-1]", "aO[k]", "t[k-1]"), ("w[k-1]", "aO[k]", "t[k]")),
+}
+LOGIT_PENALTIES = (0.3, 1.0, 3.0)
+#: Parents of the ``logit_pooled`` candidates (:data:`.logit_family.POOLED_PARENTS`): one fit on
+#: both networks' transitions, the logistic baseline's one-step model.
+POOLED_LOGIT = {
+    "w[k]": {"r_dbn": ("w[k-1]", "al[k]", "t[k-1]", "aR[k]"), "o_dbn": ("w[k-1]", "aO[k]", "t[k-1]")},
+    "t[k]": {"r_dbn": ("t[k-1]", "aR[k]", "al[k]", "w[k-1]"), "o_dbn": ("t[k-1]", "w[k-1]", "aO[k]")},
+}
+
+
+def logit_candidates(section: str, variable: str, penalties=LOGIT_PENALTIES) -> list[Candidate]:
+    """The ``logit`` candidates of one CPD (none for a CPD without :data:`LOGIT_PARENTS`)."""
+    out = [
+        Candidate("logit", parents, "l2", lam)
+        for parents in LOGIT_PARENTS.get((section, variable), ())
+        for lam in penalties
+    ]
+    pooled = POOLED_LOGIT.get(variable, {}).get(section)
+    return out + ([Candidate("logit_pooled", pooled, "l2", lam) for lam in penalties] if pooled else [])
 
 
 def stay_parent(spec: CPDSpec) -> str | None:

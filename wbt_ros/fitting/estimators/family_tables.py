@@ -11,6 +11,7 @@ import numpy as np
 
 from ...model.definition import CPDSpec, card
 from .families import SHRUNK, Candidate, shrink_inner
+from .logit_family import fit_logit, logit_tables
 from .parametric import parametric_for
 from .structures import Prior, loglik_of_tables
 
@@ -63,6 +64,8 @@ class FitCache:
         self.fits: dict[tuple[CPDSpec, Candidate], tuple[np.ndarray, np.ndarray | None]] = {}
         self.warm: dict[tuple[CPDSpec, str, tuple[str, ...]], np.ndarray] = {}
         self.hits = 0
+        #: ``logit_pooled`` fits (both networks at once), keyed by (variable, lam)
+        self.pooled: dict = {}
         self._counts: dict[CPDSpec, np.ndarray] = {}
 
     def get(self, spec: CPDSpec, cand: Candidate, counts: np.ndarray):
@@ -116,6 +119,14 @@ def _fit_tables(counts, spec: CPDSpec, cand: Candidate, warm, cache: FitCache | 
         post = reduced + prior.pseudo_count(used)
         table = post / post.sum(axis=1, keepdims=True)
         return expand_table(table, spec, cand.parents), None
+    family_key = (spec, cand.family, cand.parents)
+    if cand.family == "logit":
+        # one warm start per (CPD, parent set): the previous penalty's per-fold optimum
+        start = warm if warm is not None else (cache.warm.get(family_key) if cache is not None else None)
+        theta = fit_logit(reduced, cand.parents, cand.strength, start, tol)
+        if cache is not None:
+            cache.warm[family_key] = theta
+        return expand_table(logit_tables(theta, cand.parents, spec.card), spec, cand.parents), theta
     model = parametric_for(spec, cand)
     family_key = (spec, cand.family, cand.parents)
     if warm is None and cache is not None and family_key in cache.warm:

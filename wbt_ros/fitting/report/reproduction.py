@@ -33,7 +33,7 @@ from ..off_policy.decisions import every_decision_stated
 from ..off_policy.estimates import evaluate_policies
 from ..paper.rule_decomposition import decomposition
 from ..paper.stats import paper_tests
-from ..selection.cpd_selection import choices_from_model, select, selection_table
+from ..selection.cpd_selection import choices_from_model, choices_of, select, selection_table
 from ..selection.nested import NestedConfig, nested_selection
 from .figures import inference_curves, plot_inference, plot_policy, policy_facts
 from .files import (
@@ -129,7 +129,9 @@ def selected_section_inputs(
     folds, repeats, seed = int(meta.get("folds", 5)), int(meta.get("repeats", 20)), int(meta.get("seed", 1))
     with threadpool_limits(limits=1):
         selection = select(ev, folds=folds, repeats=repeats, seed=seed)
-        curve = learning_curve(df, choices_from_model(selected_model), repeats=curve_repeats, folds=CURVE_FOLDS)
+        # the curve of the selection over the whole (wider) candidate space, made on all riders: the
+        # choice the nested rows judge, so its gap to logistic regression is the one to explain
+        curve = learning_curve(df, choices_of(selection), repeats=curve_repeats, folds=CURVE_FOLDS)
     chosen = []
     for c in selection["cpds"]:
         best = c.scores[0]

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from ..evaluation.shipped_policies import table_lines as shipped_policy_table
 from ..paper.reported import PAPER_LOW_WELLBEING_UNYIELD
-from ..selection.nested import CLAIMS, RULES, claim_verdict, nested_name
+from ..selection.nested import BASELINES, CLAIMS, FIXED_MODELS, OPTIMISTIC, RULES, claim_verdict, nested_name
 from .files import NESTED_JSON
 from .findings import unyield_bins
 from .policy_text import bin_range
@@ -80,7 +80,7 @@ def nested_lines(nested: dict | None, fig: str) -> list[str]:
     if not nested:
         return []
     m = nested["meta"]
-    claims = {(c["target"], c["model"]): c for c in nested["claims"]}
+    claims = {(c["target"], c["model"]): c for c in nested["claims"] if (c["target"], c["baseline"]) in CLAIMS}
     rows, verdicts = [], []
     for rule in RULES:
         name = nested_name(rule)
@@ -88,7 +88,7 @@ def nested_lines(nested: dict | None, fig: str) -> list[str]:
             c = claims.get((target, name))
             if c is None:
                 continue
-            opt = claims.get((target, "selected (not nested, optimistic)"))
+            opt = claims.get((target, OPTIMISTIC))
             mine, ref = nested["models"][name][target], nested["models"][base][target]
             word = claim_verdict(c)
             rows.append(
@@ -110,8 +110,11 @@ def nested_lines(nested: dict | None, fig: str) -> list[str]:
         n=len(verdicts),
         details="; ".join(text for _, text in verdicts),
     )
+    all_rows, all_verdict = _every_baseline(nested)
     return blocks().lines(
         "nested",
+        all_rows=all_rows,
+        all_verdict=all_verdict,
         inner_folds=m["inner_folds"],
         inner_repeats=m["inner_repeats"],
         inner_seed=m["inner_seed"],
@@ -126,3 +129,34 @@ def nested_lines(nested: dict | None, fig: str) -> list[str]:
         n_outer=m["outer_folds"] * m["outer_repeats"],
         spread=spread,
     )
+
+
+def _every_baseline(nested: dict) -> tuple[list[str], str]:
+    """Rows of every (model, target, baseline) claim for the nested rule *best*, the paper's DBN and
+    the shipped selection, and the count of verdicts."""
+    by = {(c["target"], c["model"], c["baseline"]): c for c in nested["claims"]}
+    rows, words, worse = [], [], []
+    for name in (nested_name("best"), *FIXED_MODELS):
+        for target, bases in BASELINES.items():
+            for base in bases:
+                c = by.get((target, name, base))
+                if c is None or name not in nested["models"] or base not in nested["models"]:
+                    continue
+                word = claim_verdict(c)
+                words.append(word)
+                if word == "worse":
+                    worse.append(f"{name} on {target} against {base}")
+                rows.append(
+                    f"| {target} | {name} | {nested['models'][name][target]['log_loss']:.4f} | {base} | "
+                    f"{nested['models'][base][target]['log_loss']:.4f} | {c['difference']:+.4f} "
+                    f"[{c['ci_low']:+.4f}, {c['ci_high']:+.4f}] | {word} |"
+                )
+    verdict = fill(
+        "nested_all_verdict",
+        n=len(words),
+        better=words.count("better"),
+        ties=words.count("tie"),
+        worse=words.count("worse"),
+        worse_list="; ".join(worse) or fill("never"),
+    )
+    return rows, verdict

@@ -28,11 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model.definition import INTENTION_WITH_PREVIOUS, CPDSpec
+from ...model.definition import INTENTION_WITH_PREVIOUS, WIDE_SPECS, CPDSpec, widen_for
 from ...model.model_file import WBTModel
 from ..crossval.folds import fold_test_counts, grouped_folds
 from ..estimators import families as FAM
-from ..estimators.family_tables import FIT_TOL, FitCache, fit_tables, reduce_counts
+from ..estimators.family_tables import EXACT_TOL, FIT_TOL, FitCache, expand_table, fit_tables, reduce_counts
+from ..estimators.logit_family import fit_pooled, unpack_logit, unpack_pooled
 from ..estimators.parametric import parametric_for
 from ..estimators.structures import CountLayout, count_matrix, loglik_of_tables
 
@@ -62,13 +63,94 @@ def paper_candidate(section: str, spec: CPDSpec, ess: float = 20.0) -> FAM.Candi
     return FAM.Candidate("tabular", PAPER_PARENTS.get((section, spec.variable), spec.parents), "bdeu", ess)
 
 
+#: Row-set key of each section's transitions.
+SECTION_KEY = {"initial": "initial", "r_dbn": "r", "o_dbn": "o"}
+
+
 def selection_layout() -> CountLayout:
-    return CountLayout(tuple((key, spec) for _, key, spec in TARGETS) + tuple(PREDICTIVE.values()))
+    wide = tuple((SECTION_KEY[section], spec) for (section, _), spec in WIDE_SPECS.items())
+    return CountLayout(tuple((key, spec) for _, key, spec in TARGETS) + tuple(PREDICTIVE.values()) + wide)
+
+
+def candidate_spec(section: str, spec: CPDSpec, cand: FAM.Candidate) -> CPDSpec:
+    """The spec a candidate is fitted and stored in: the engine's, or the filter's wide spec
+    (``definition.WIDE_SPECS``) when it uses a parent the engine's spec lacks (e.g. the ``logit``
+    family on the logistic baseline's inputs)."""
+    if set(cand.parents) <= set(spec.parents):
+        return spec
+    wide = WIDE_SPECS.get((section, spec.variable))
+    if wide is None or not set(cand.parents) <= set(wide.parents):
+        raise ValueError(f"{section}/{spec.variable}: candidate parents {cand.parents} are not carried by the filter")
+    return wide
+
+
+def section_of(spec: CPDSpec) -> str:
+    """The model section of one of :data:`TARGETS`' specs (for a ``candidates(spec)`` function that
+    also offers a section's ``logit`` candidates)."""
+    return next(section for section, _, s in TARGETS if s == spec)
+
+
+def fit_candidate(train: np.ndarray, layout: CountLayout, section: str, spec: CPDSpec, cand, cache=None):
+    """``cand`` fitted on fold counts ``train`` (folds, cells of :func:`selection_layout`): tables in
+    :func:`candidate_spec`'s layout and the parameters (or None).  A ``logit_pooled`` candidate
+    reads both networks' counts (one fit, shared through ``cache`` by the two networks' CPDs)."""
+    cspec = candidate_spec(section, spec, cand)
+    if cand.family != "logit_pooled":
+        return fit_tables(train[:, layout.bounds(SECTION_KEY[section], cspec)], cspec, cand, cache=cache)
+    key = (spec.variable, cand.strength)
+    hit = cache.pooled.get(key) if cache is not None else None
+    if hit is None:
+        reduced = {}
+        for sec, parents in FAM.POOLED_LOGIT[spec.variable].items():
+            wide = WIDE_SPECS[(sec, spec.variable)]
+            reduced[sec] = reduce_counts(train[:, layout.bounds(SECTION_KEY[sec], wide)], wide, parents)
+        tol = cache.tol if cache is not None else EXACT_TOL
+        warm = cache.pooled.get((spec.variable, "warm")) if cache is not None else None
+        p_r, p_o, theta = fit_pooled(reduced["r_dbn"], reduced["o_dbn"], spec.variable, cand.strength, warm, tol)
+        hit = {"r_dbn": p_r, "o_dbn": p_o, "theta": theta}
+        if cache is not None:
+            cache.pooled[key] = hit
+            cache.pooled[(spec.variable, "warm")] = theta
+    else:
+        cache.hits += 1
+    return expand_table(hit[section], cspec, cand.parents), hit["theta"]
+
+
+def _candidates(section: str, spec: CPDSpec, candidates) -> list[FAM.Candidate]:
+    if candidates:
+        return list(candidates(spec))
+    return FAM.candidates_for(spec) + FAM.logit_candidates(section, spec.variable)
 
 
 def predictive_w(t_tables: np.ndarray, w_tables: np.ndarray, section: str) -> np.ndarray:
     """P(w[k] | w[k-1], t[k-1], action[, al]) = sum over t[k] of P(t[k] | ...) P(w[k] | ..., t[k]),
-    in the layout of :data:`PREDICTIVE` (fold axis first)."""
+    in the layout of :data:`PREDICTIVE` (fold axis first).  Tables of the engine's specs take the
+    matmul path (the numbers of every earlier selection); a wide table (``definition.WIDE_SPECS``)
+    widens both and sums with einsum."""
+    t_spec, w_spec = (_spec_of_shape(section, v, tab) for v, tab in (("t[k]", t_tables), ("w[k]", w_tables)))
+    if t_spec in _TARGET_SPECS and w_spec in _TARGET_SPECS:
+        return _predictive_paper(t_tables, w_tables, section)
+    tw = widen_for(section, t_tables, t_spec, lead=1)
+    ww = widen_for(section, w_tables, w_spec, lead=1)
+    if section == "r_dbn":  # t: (F, t', t, aR, al, w); w: (F, w', w, al, t', t, aR) -> (F, w', w, t, aR, al)
+        return np.ascontiguousarray(np.einsum("fqtraw,fvwaqtr->fvwtra", tw, ww))
+    # t: (F, t', t, w, aO); w: (F, w', w, aO, t', t) -> (F, w', w, t, aO)
+    return np.ascontiguousarray(np.einsum("fqtwa,fvwaqt->fvwta", tw, ww))
+
+
+_TARGET_SPECS = {spec for _, _, spec in TARGETS}
+
+
+def _spec_of_shape(section: str, variable: str, tables: np.ndarray) -> CPDSpec:
+    """The engine's or the wide spec of fold tables ``(F, card, *parents)``, told apart by shape."""
+    paper = next(spec for sec, _, spec in TARGETS if sec == section and spec.variable == variable)
+    for spec in (paper, WIDE_SPECS[(section, variable)]):
+        if tables.shape[1:] == spec.tensor_shape:
+            return spec
+    raise ValueError(f"{section}/{variable}: table shape {tables.shape[1:]} is neither the engine's nor the wide one")
+
+
+def _predictive_paper(t_tables: np.ndarray, w_tables: np.ndarray, section: str) -> np.ndarray:
     n, c = w_tables.shape[0], w_tables.shape[1]
     if section == "r_dbn":  # t: (F, t', t, aR, al); w: (F, w', w, al, t') -- a batched matmul per al
         # (the einsum "fqtra,fvwaq->fvwtra", as matmuls: einsum's own loop was 7 % of a selection)
@@ -128,16 +210,16 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
     chosen_t: dict[str, np.ndarray] = {}
     summary = lambda v: (float(v.mean()), float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5)))  # noqa: E731
     for section, key, spec in TARGETS:
-        sl = layout.bounds(key, spec)
-        tr, te = train[:, sl], test[:, sl]
-        cands = list(candidates(spec) if candidates else FAM.candidates_for(spec))
+        cands = _candidates(section, spec, candidates)
         paper = paper_candidate(section, spec)
         if paper not in cands:
             cands.append(paper)
         predictive = spec.variable == "w[k]" and section in chosen_t
         scores, cpd_scores = [], {}
         for cand in cands:
-            tables, _ = fit_tables(tr, spec, cand, cache=cache)
+            cspec = candidate_spec(section, spec, cand)
+            te = test[:, layout.bounds(key, cspec)]
+            tables, _ = fit_candidate(train, layout, section, spec, cand, cache)
             per_repeat = loglik_of_tables(tables, te).reshape(repeats, folds).sum(axis=1)
             cpd_scores[cand] = float(per_repeat.mean())
             if predictive:
@@ -149,7 +231,7 @@ def select(ev, folds: int = 5, repeats: int = 20, seed: int = 1, candidates=None
             scores.append((cand, *summary(per_repeat)))
         scores.sort(key=lambda row: -row[1])
         if spec.variable == "t[k]":
-            chosen_t[section] = fit_tables(tr, spec, scores[0][0], cache=cache)[0]
+            chosen_t[section] = fit_candidate(train, layout, section, spec, scores[0][0], cache)[0]
         out.append(
             CPDSelection(
                 section,
@@ -214,16 +296,21 @@ def fit_chosen(ev, choices: dict[str, FAM.Candidate], other_wellbeing: WBTModel)
     for section, key, spec in TARGETS:
         cand = choices[f"{section}/{spec.variable}"]
         # the paper's intention CPD has no ip parent: store it in the definition's layout
-        target = spec
+        target = source = candidate_spec(section, spec, cand)
         if spec == INTENTION_WITH_PREVIOUS and "ip[k]" not in cand.parents:
             target = CPDSpec("i[k]", ("w[k-1]",))
-        counts = total[:, layout.bounds(key, spec)]
-        if target is not spec:
-            counts = reduce_counts(counts, spec, target.parents).reshape(1, -1)
-        tables, phi = fit_tables(counts, target, cand)
+        if target is not source:
+            counts = reduce_counts(total[:, layout.bounds(key, source)], source, target.parents).reshape(1, -1)
+            tables, phi = fit_tables(counts, target, cand)
+        else:
+            tables, phi = fit_candidate(total, layout, section, spec, cand)
         cpds[section][spec.variable] = tables[0]
         record = cand.as_dict()
-        if phi is not None:
+        if phi is not None and cand.family == "logit":
+            record["parameters"] = unpack_logit(phi[0], cand.parents)
+        elif phi is not None and cand.family == "logit_pooled":
+            record["parameters"] = unpack_pooled(phi[0])
+        elif phi is not None:
             # a shrunk family's parameters are those of its prior mean's parametric fit
             inner = FAM.shrink_inner(cand) if cand.family in FAM.SHRUNK else cand
             record["parameters"] = parametric_for(target, inner).unpack(phi[0])
@@ -249,17 +336,18 @@ def fold_tables(
     loglik = {}
     for section, key, spec in TARGETS:
         cand = choices[f"{section}/{spec.variable}"]
-        target = spec
-        counts = train[:, layout.bounds(key, spec)]
+        target = source = candidate_spec(section, spec, cand)
         if spec == INTENTION_WITH_PREVIOUS and "ip[k]" not in cand.parents:
             target = CPDSpec("i[k]", ("w[k-1]",))
-            counts = reduce_counts(counts, spec, target.parents).reshape(n, -1)
-        tables = fit_tables(counts, target, cand)[0]
+            counts = reduce_counts(train[:, layout.bounds(key, source)], source, target.parents).reshape(n, -1)
+            tables = fit_tables(counts, target, cand)[0]
+        else:
+            tables = fit_candidate(train, layout, section, spec, cand)[0]
         per[(section, spec.variable)] = tables
         if test is not None:
-            t = test[:, layout.bounds(key, spec)]
-            if target is not spec:
-                t = reduce_counts(t, spec, target.parents).reshape(n, -1)
+            t = test[:, layout.bounds(key, source)]
+            if target is not source:
+                t = reduce_counts(t, source, target.parents).reshape(n, -1)
             with np.errstate(divide="ignore"):
                 logp = np.log(tables.reshape(n, -1))
             loglik[f"{section}/{spec.variable}"] = np.where(t > 0, t * logp, 0.0).sum(axis=1)

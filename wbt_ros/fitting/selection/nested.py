@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from ...model.definition import widen_for
 from ..baselines.features import Features
 from ..baselines.held_out import repeat_predictions
 from ..crossval import fold_kernels as FK
@@ -48,6 +49,17 @@ from . import outer_runs as OR
 
 #: (target, the baseline the README's claim is against) of the headline comparison.
 CLAIMS = (("wellbeing", "logistic"), ("trust", "logistic"), ("intention", "persistence"))
+#: Every baseline each target is compared with (the issue's list: logistic regression,
+#: persistence, majority, and the Beta reputation for trust, which predicts nothing else).
+BASELINES = {
+    "wellbeing": ("logistic", "persistence", "majority"),
+    "trust": ("logistic", "persistence", "majority", "beta_reputation"),
+    "intention": ("persistence", "logistic", "majority"),
+}
+#: The models beside the nested rules that every claim is also made for: the paper's DBN and the
+#: shipped selection refitted per outer fold (optimistic: its choice saw the test riders).
+OPTIMISTIC = "selected (not nested, optimistic)"
+FIXED_MODELS = ("paper DBN", OPTIMISTIC)
 SETTING = "one_step"
 #: z of the 2.5-97.5 percentile spread over repeats (spread / (2 z) = one standard deviation).
 Z95 = 1.959963984540054
@@ -133,7 +145,16 @@ def _with_ip_axis(tables: dict) -> dict:
 
 
 def _stack(per_fold: list[dict]) -> dict:
-    return {k: np.concatenate([t[k] for t in per_fold]) for k in per_fold[0]}
+    """Fold tables stacked per CPD; where folds chose tables of different specs (the engine's and
+    the wide one), all are widened first (the same numbers, see ``definition.widen_for``)."""
+    out = {}
+    for k in per_fold[0]:
+        tables = [t[k] for t in per_fold]
+        if len({tab.shape for tab in tables}) > 1:
+            section, variable = k
+            tables = [widen_for(section, tab, SEL._spec_of_shape(section, variable, tab), lead=1) for tab in tables]
+        out[k] = np.concatenate(tables)
+    return out
 
 
 def _inner_events(df, ev: EventArrays, groups: np.ndarray) -> EventArrays:
@@ -216,7 +237,7 @@ def _nested(df, cfg: NestedConfig, shipped_choices: dict | None, candidates) -> 
         kernels = FK.compile_folds(FK.count_tables(p_train, paper_layout, Prior()))
         keep("paper DBN", _predict(kernels, fold_of_group, cfg.outer_folds, ev, scored, seq, kid, positions))
     for store in repeat_predictions(Features.of(ev), ev, scored, folds_seen, cfg.outer_folds):
-        for name in ("logistic", "persistence"):
+        for name in ("logistic", "persistence", "majority", "beta_reputation"):
             keep(name, store[(name, SETTING)])
     cost["wall_seconds_total"] = round(time.perf_counter() - started, 1)
     cost["cpu_seconds"] = round(OR.cpu_seconds() - cpu0, 1)
@@ -283,11 +304,13 @@ def _summary(ev, scored, losses, chosen, cfg, selection_seconds, cost: dict) -> 
 
 
 def _claims(losses, groups, n_groups: int, boot) -> list[dict]:
-    """Each (target, baseline) of :data:`CLAIMS` for every nested rule and the optimistic refit:
+    """Each (target, baseline) of :data:`CLAIMS` then :data:`BASELINES` for every nested rule, the
+    paper's DBN and the optimistic refit:
     the paired difference of log-losses with its rider-bootstrap interval and per-repeat values."""
     claims = []
-    for target, base in CLAIMS:
-        for name in [nested_name(rule) for rule in RULES] + ["selected (not nested, optimistic)"]:
+    pairs = list(CLAIMS) + [(t, b) for t, bases in BASELINES.items() for b in bases if (t, b) not in CLAIMS]
+    for target, base in pairs:
+        for name in [nested_name(rule) for rule in RULES] + list(FIXED_MODELS):
             if name not in losses or target not in losses[name] or target not in losses.get(base, {}):
                 continue
             diff = [a - b for a, b in zip(losses[name][target], losses[base][target])]
