@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.definition import BIN_VALUES, N_BINS, alignment, widen_for
+from ..model.definition import BIN_VALUES, N_BINS, alignment
 from ..model.model_file import WBTModel
 
 N_JOINT = N_BINS * N_BINS
@@ -29,11 +29,6 @@ def _joint_kernel(p_t: np.ndarray, p_w: np.ndarray) -> np.ndarray:
     kernel of a widened paper table is the paper's kernel bit for bit.
     """
     return np.einsum("qtw,vwqt->wtvq", p_t, p_w).reshape(N_JOINT, N_JOINT)
-
-
-def wide_tensor(model: WBTModel, section: str, variable: str) -> np.ndarray:
-    """The model's rider transition table in the filter's wide layout (``definition.WIDE_SPECS``)."""
-    return widen_for(section, model.tensor(section, variable), model.spec(section, variable))
 
 
 @dataclass(frozen=True)
@@ -75,8 +70,8 @@ class CompiledModel:
         if not uses_ip:
             p_i_ctx = np.repeat(p_i_ctx[:, :, None], 3, axis=2)
         p_i = p_i_ctx[:, :, 0]
-        p_t_r = wide_tensor(model, "r_dbn", "t[k]")  # (t', t, aR, al, w)
-        p_w_r = wide_tensor(model, "r_dbn", "w[k]")  # (w', w, al, t', t, aR)
+        p_t_r = model.wide_tensor("r_dbn", "t[k]")  # (t', t, aR, al, w)
+        p_w_r = model.wide_tensor("r_dbn", "w[k]")  # (w', w, al, t', t, aR)
         p_wo_r = model.tensor("r_dbn", "wO[k]")  # (wO', wO, aR)
         r_joint = np.empty((2, 2, N_JOINT, N_JOINT))
         for a in range(2):
@@ -93,8 +88,8 @@ class CompiledModel:
         r_joint_marg = r_joint_marg_by_context[0].copy()
         r_other = np.stack([p_wo_r[:, :, a].T for a in range(2)])
 
-        p_t_o = wide_tensor(model, "o_dbn", "t[k]")  # (t', t, w, aO)
-        p_w_o = wide_tensor(model, "o_dbn", "w[k]")  # (w', w, aO, t', t)
+        p_t_o = model.wide_tensor("o_dbn", "t[k]")  # (t', t, w, aO)
+        p_w_o = model.wide_tensor("o_dbn", "w[k]")  # (w', w, aO, t', t)
         o_joint = np.stack([_joint_kernel(p_t_o[:, :, :, a], p_w_o[:, :, a, :, :]) for a in range(2)])
         o_other = model.tensor("o_dbn", "wO[k]").T.copy()
 

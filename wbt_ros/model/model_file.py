@@ -24,7 +24,7 @@ import yaml
 
 from ..files import FileRefused, read_regular_file, write_atomic  # write_atomic re-exported: result writers use it
 from ..plain_yaml import PlainYAMLError, load_plain_yaml
-from .definition import ALTERNATIVE_SPECS, SECTIONS, CPDSpec, fixed_cpd
+from .definition import ALTERNATIVE_SPECS, SECTIONS, CPDSpec, fixed_cpd, widen_for
 
 #: Version 2 adds, compatibly, CPDs with alternative parents (``ALTERNATIVE_SPECS``) and a
 #: ``family`` record per CPD (how the table was made); version 1 files load unchanged, and a
@@ -79,6 +79,11 @@ class WBTModel:
         if not spec.fitted:
             return fixed_cpd(spec)
         return self.cpds[section][variable]
+
+    def wide_tensor(self, section: str, variable: str) -> np.ndarray:
+        """A rider transition table in the filter's wide layout (``definition.WIDE_SPECS``; a view,
+        the same numbers, constant along the parents its spec lacks)."""
+        return widen_for(section, self.tensor(section, variable), self.spec(section, variable))
 
     def table(self, section: str, variable: str) -> np.ndarray:
         """pgmpy layout: shape (card, prod(parent_cards)), last parent fastest."""

@@ -67,10 +67,11 @@ def sample_states(
     p_t0 = model.tensor("initial", "t[k-1]")
     p_w0 = model.tensor("initial", "w[k-1]")  # (w, t)
     p_i = model.tensor("r_dbn", "i[k]")  # (i, w)
-    p_t_r = model.tensor("r_dbn", "t[k]")  # (t', t, aR, al)
-    p_w_r = model.tensor("r_dbn", "w[k]")  # (w', w, al, t')
-    p_t_o = model.tensor("o_dbn", "t[k]")  # (t', t)
-    p_w_o = model.tensor("o_dbn", "w[k]")  # (w', w, aO, t')
+    # the filter's wide layouts (definition.WIDE_SPECS): the same numbers for a paper-shaped model
+    p_t_r = model.wide_tensor("r_dbn", "t[k]")  # (t', t, aR, al, w)
+    p_w_r = model.wide_tensor("r_dbn", "w[k]")  # (w', w, al, t', t, aR)
+    p_t_o = model.wide_tensor("o_dbn", "t[k]")  # (t', t, w, aO)
+    p_w_o = model.wide_tensor("o_dbn", "w[k]")  # (w', w, aO, t', t)
 
     t[:, 0] = _draw(np.tile(p_t0, (n, 1)), rng)
     w[:, 0] = _draw(p_w0[:, t[:, 0]].T, rng)
@@ -82,12 +83,12 @@ def sample_states(
         if scooter[k]:
             i = _draw(p_i[:, wp].T, rng)
             al = (i == a).astype(np.int64)
-            t[:, k] = _draw(p_t_r[:, tp, a, al].T, rng)
-            w[:, k] = _draw(p_w_r[:, wp, al, t[:, k]].T, rng)
+            t[:, k] = _draw(p_t_r[:, tp, a, al, wp].T, rng)
+            w[:, k] = _draw(p_w_r[:, wp, al, t[:, k], tp, a].T, rng)
             intention[:, k] = i
         else:
-            t[:, k] = _draw(p_t_o[:, tp].T, rng)
-            w[:, k] = _draw(p_w_o[:, wp, a, t[:, k]].T, rng)
+            t[:, k] = _draw(p_t_o[:, tp, wp, a].T, rng)
+            w[:, k] = _draw(p_w_o[:, wp, a, t[:, k], tp].T, rng)
     return {"w": w, "t": t, "action": action, "intention": intention, "scooter": np.tile(scooter, (n, 1))}
 
 
