@@ -155,6 +155,7 @@ def selected_section_inputs(
     return {
         "model_label": selected_label,
         "model_command": selected_model.metadata.get("command", "?"),
+        "shipped_choices": {k: c.label() for k, c in choices_from_model(selected_model).items()},
         "selection_meta": {"folds": folds, "repeats": repeats, "seed": seed},
         "chosen": chosen,
         "table": selection_table(selection),

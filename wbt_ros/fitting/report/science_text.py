@@ -153,6 +153,7 @@ def _every_baseline(nested: dict) -> tuple[list[str], str]:
                 )
     verdict = fill(
         "nested_all_verdict",
+        why=_why_not_logistic(nested, by),
         n=len(words),
         better=words.count("better"),
         ties=words.count("tie"),
@@ -160,3 +161,22 @@ def _every_baseline(nested: dict) -> tuple[list[str], str]:
         worse_list="; ".join(worse) or fill("never"),
     )
     return rows, verdict
+
+
+def _why_not_logistic(nested: dict, by: dict) -> str:
+    """The reason the nested selection misses logistic regression on w (said only when it does)."""
+    name = nested_name("best")
+    c, opt = by.get(("wellbeing", name, "logistic")), by.get(("wellbeing", OPTIMISTIC, "logistic"))
+    if c is None or opt is None or claim_verdict(c) == "better":
+        return fill("nested_why_none")
+    spread = nested["spread"].get("best", {}).get("r_dbn/w[k]", {"distinct": 0, "counts": {}})
+    pooled = sum(n for label, n in spread["counts"].items() if label.startswith("logit_pooled"))
+    return fill(
+        "nested_why",
+        opt_w=f"{opt['difference']:+.4f}",
+        nest_w=f"{c['difference']:+.4f}",
+        gap_w=f"{c['difference'] - opt['difference']:.4f}",
+        distinct=spread["distinct"],
+        n_outer=nested["meta"]["outer_folds"] * nested["meta"]["outer_repeats"],
+        n_pooled=pooled,
+    )

@@ -133,4 +133,18 @@ def selected_section(inp) -> list[str]:
         shipped_policies=shipped_policy_lines(sel),
         nested=nested_lines(inp.nested, inp.figures_rel),
         optimism=fill("selection_optimism_nested" if inp.nested else "selection_optimism_plain"),
+        shipped_note=shipped_note(sel),
     )
+
+
+def shipped_note(sel: dict) -> str:
+    """Whether the model file holds the choices of this re-run (it may predate some candidates)."""
+    shipped = sel.get("shipped_choices") or {}
+    differ = [
+        f"{r['cpd']} ({shipped[r['cpd']]} in the file)"
+        for r in sel["chosen"]
+        if shipped.get(r["cpd"], r["label"]) != r["label"]
+    ]
+    if not differ:
+        return fill("selection_shipped_same", model_label=sel["model_label"])
+    return fill("selection_shipped_differs", model_label=sel["model_label"], n=len(differ), cpds="; ".join(differ))
