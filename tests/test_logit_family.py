@@ -166,3 +166,25 @@ def test_a_candidate_the_filter_cannot_carry_is_refused():
         SEL.candidate_spec("o_dbn", spec, FAM.Candidate("logit", ("w[k-1]", "t[k-1]"), "l2", 1.0))
         == WIDE_SPECS[("o_dbn", "w[k]")]
     )
+
+
+def test_a_chosen_logit_pooled_cpd_is_written_loaded_and_compiled(tmp_path):
+    from wbt_ros.fitting.data.event_arrays import EventArrays
+    from wbt_ros.fitting.data.synthetic import sample_event_log
+    from wbt_ros.fitting.selection import cpd_selection as SEL
+    from wbt_ros.model.model_file import save_model
+
+    paper = load_model(DEFAULT_MODEL)
+    ev = EventArrays.from_log(sample_event_log(paper, 40, np.random.default_rng(7)))
+    choices = {f"{sec}/{spec.variable}": SEL.paper_candidate(sec, spec) for sec, _, spec in SEL.TARGETS}
+    pooled = FAM.logit_candidates("r_dbn", "w[k]", penalties=(1.0,))[-1]
+    assert pooled.family == "logit_pooled"
+    choices["r_dbn/w[k]"] = pooled
+    model = SEL.fit_chosen(ev, choices, paper)
+    assert model.spec("r_dbn", "w[k]") == R_W
+    assert model.families["r_dbn/w[k]"]["parameters"]["features"][-1] == "intercept"
+    path = save_model(model, tmp_path / "wide.yaml")
+    again = load_model(path)
+    np.testing.assert_allclose(again.tensor("r_dbn", "w[k]"), model.tensor("r_dbn", "w[k]"), rtol=1e-12)
+    cm = CompiledModel.from_model(again)
+    np.testing.assert_allclose(cm.r_joint.sum(axis=3), 1.0, atol=1e-9)  # every kernel row a distribution
