@@ -13,11 +13,11 @@ import numpy as np
 
 from wbt_ros.engine.kernel_layout import context_kernel_stack
 from wbt_ros.fitting.baselines.logistic import LR_FLOOR, LogisticBaseline
-from wbt_ros.fitting.baselines.logistic_solver import class_probs, fit_logistic_folds, with_intercept
 from wbt_ros.fitting.crossval.one_step import one_step
 from wbt_ros.fitting.crossval.open_loop import open_loop
 from wbt_ros.fitting.crossval.predictions import ScoredRows
 from wbt_ros.fitting.data.event_arrays import EventArrays
+from wbt_ros.fitting.estimators.logistic_solver import class_probs, fit_logistic_folds, with_intercept
 from wbt_ros.fitting.estimators.structures import O_DBN, R_DBN, ROOTS, CountLayout, Prior, cpd_from_counts
 from wbt_ros.model.definition import N_BINS
 from wbt_ros.model.model_file import WBTModel

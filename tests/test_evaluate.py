@@ -308,7 +308,7 @@ def test_study_evaluation_scores_every_event_with_a_previous_state_and_names_its
 def test_numpy_logistic_baseline_equals_scikit_learn(card):
     from sklearn.linear_model import LogisticRegression
 
-    from wbt_ros.fitting.baselines.logistic_solver import class_probs, fit_logistic_folds, with_intercept
+    from wbt_ros.fitting.estimators.logistic_solver import class_probs, fit_logistic_folds, with_intercept
 
     rng = np.random.default_rng(card)
     n = 150

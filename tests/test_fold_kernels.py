@@ -16,7 +16,6 @@ pytest.importorskip("scipy", reason="scipy (optional group 'fit') is not install
 from fold_reference import logistic_repeat, model_from_counts, predict_fold
 from wbt_ros.engine import CompiledModel
 from wbt_ros.fitting.baselines import beta_reputation as BR
-from wbt_ros.fitting.baselines import logistic_solver as LS
 from wbt_ros.fitting.baselines.features import Features
 from wbt_ros.fitting.baselines.logistic import LogisticBaseline
 from wbt_ros.fitting.crossval import fold_kernels as FK
@@ -26,6 +25,7 @@ from wbt_ros.fitting.crossval.folds import grouped_folds
 from wbt_ros.fitting.crossval.predictions import SETTINGS, Predictions, ScoredRows, scored_positions
 from wbt_ros.fitting.data.event_arrays import EventArrays
 from wbt_ros.fitting.data.synthetic import sample_event_log
+from wbt_ros.fitting.estimators import logistic_solver as LS
 from wbt_ros.fitting.estimators.families import Candidate
 from wbt_ros.fitting.estimators.structures import Prior, count_matrix
 from wbt_ros.fitting.selection import cpd_selection as SEL

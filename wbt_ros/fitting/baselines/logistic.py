@@ -2,7 +2,7 @@
 
 ``logistic``: multinomial logistic regression on one-hot inputs: scikit-learn's
 ``LogisticRegression(C=1)`` objective (L2 on the coefficients, intercepts free), solved by
-Newton's method in numpy (:mod:`.logistic_solver`) because 3000 scikit-learn fits per run cost
+Newton's method in numpy (:mod:`..estimators.logistic_solver`) because 3000 scikit-learn fits per run cost
 ~25 s of overhead; a test pins the probabilities to scikit-learn's.
 One-step: previous w and t bins plus the event's condition; open loop: the event's
 condition, its position and the counts so far of robot yields, aligned and misaligned
@@ -21,8 +21,8 @@ import numpy as np
 from ...model.definition import N_BINS
 from ..crossval.predictions import ScoredRows
 from ..data.event_arrays import EventArrays
+from ..estimators.logistic_solver import class_probs, fit_logistic_folds, with_intercept
 from .features import Features
-from .logistic_solver import class_probs, fit_logistic_folds, with_intercept
 
 #: Probability floor per class of every logistic prediction (see the module docstring).
 LR_FLOOR = 1e-3

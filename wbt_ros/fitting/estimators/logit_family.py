@@ -9,7 +9,7 @@ inputs) and, when a CPD uses both binary parents of a scooter event (``aR[k]`` a
 those two entering together as the four-state condition (the baseline's condition codes
 action and alignment jointly).  Penalty ``0.5 * lam * |beta|^2`` on the coefficients,
 intercepts free: scikit-learn's ``LogisticRegression(C = 1 / lam)`` objective, solved by the
-baseline's batched Newton solver (:func:`~wbt_ros.fitting.baselines.logistic_solver.fit_logistic_folds`,
+baseline's batched Newton solver (:func:`~wbt_ros.fitting.estimators.logistic_solver.fit_logistic_folds`,
 pinned to scikit-learn by ``tests/test_evaluate.py``).
 
 The fit is then evaluated on every parent configuration: a table ``(card, n_configs)`` with
@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...model.definition import card
-from ..baselines.logistic_solver import class_probs, fit_logistic_folds, with_intercept
 from .families import POOLED_LOGIT
+from .logistic_solver import class_probs, fit_logistic_folds, with_intercept
 from .parametric import configurations
 
 #: Pseudo-count per class added to a fit's counts, spread evenly over the parent configurations.
