@@ -136,24 +136,24 @@ def apply_record(timeline: Timeline, record: Any) -> None:
     elif op == "advance":
         _committed(timeline, timeline.advance(int(record["now_ns"])))
     elif op == "reset":
-        end_trip_now = getattr(timeline.trip_models, "end_trip_now", None)
-        if end_trip_now is not None:  # as the node's ~/reset: the rider's trip ends first
-            end_trip_now(timeline)
+        riders = timeline.trip_models
+        if riders is not None:  # as the node's ~/reset: the rider's trip ends first
+            riders.end_trip_now(timeline)
         timeline.reset()
     elif op in RIDER_OPS:  # what the rider layer did in the call after it (node/rider_path.py)
-        recover = getattr(timeline.trip_models, "recover", None)
-        if recover is None:
+        riders = timeline.trip_models
+        if riders is None:
             raise ValueError("a trip ran on a rider's model and rider_store is off")
-        recover(record)
+        riders.recover(record)
     else:
         raise ValueError(f"unknown op {str(op)[:40]!r}")
 
 
 def _committed(timeline: Timeline, result: InsertResult) -> None:
     """What the call committed goes to the rider layer, as the node's input path hands it over."""
-    record_committed = getattr(timeline.trip_models, "record_committed", None)
-    if record_committed is not None and result.committed:
-        record_committed(result.committed)
+    riders = timeline.trip_models
+    if riders is not None and result.committed:
+        riders.record_committed(result.committed)
 
 
 def restore(

@@ -37,7 +37,12 @@ class TripModels(Protocol):
     (``timeline.trip_models``); at a restore, ``recover(record)`` gets each of those back and
     ``restored_trip(trip)`` the checkpoint's trip record, both before the history is
     re-applied.  The timeline never tells it what was committed: that comes back in
-    ``InsertResult.committed`` for the node to hand over."""
+    ``InsertResult.committed`` for the node to hand over (``record_committed``), as the
+    journal replay does (``durable/timeline_log.py``); ``end_trip_now(timeline)`` ends the
+    current trip before a ``~/reset`` (every retained event is final then).
+
+    Riders off is ``None`` (no implementation walked on every call): the timeline and the
+    journal replay test for it once per call."""
 
     def model_for(
         self, se: StampedEvent, fold: FoldState, entries: Sequence[Any]
@@ -52,6 +57,10 @@ class TripModels(Protocol):
     def recover(self, record: Any) -> None: ...
 
     def restored_trip(self, trip: Any) -> None: ...
+
+    def record_committed(self, committed: tuple[Any, ...]) -> None: ...
+
+    def end_trip_now(self, timeline: Any) -> None: ...
 
 
 def apply_event(
