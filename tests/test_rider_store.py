@@ -129,7 +129,7 @@ def test_newer_unknown_and_foreign_files_are_refused_with_one_line_and_left_unch
     newer = tmp_path / "newer.db"
     RiderStore(newer).close()
     with sqlite3.connect(newer) as db:
-        db.execute("PRAGMA user_version=2")
+        db.execute(f"PRAGMA user_version={store_module.SCHEMA_VERSION + 1}")
     foreign = tmp_path / "foreign.db"
     os.close(os.open(foreign, os.O_CREAT | os.O_WRONLY, 0o600))
     with sqlite3.connect(foreign) as db:

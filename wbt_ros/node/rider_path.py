@@ -32,7 +32,12 @@ it exists only when ``rider_store`` is set (:func:`start`); the maths is ROS-fre
   (``trip_end``), and the snapshot holds those still waiting for the writer, with their counts:
   a restart queues again only the ends the store does not have (the writer adds a rider's
   trips in order, so its last trip id says which it has).  A trip without an id is written
-  under one made of its rider and counts (:func:`store_trip_id`).
+  under one made of its rider and counts (``trip_writer.store_trip_id``).
+* **Forget** (``wbt riders forget``): the store's forget generation is read at each trip start,
+  each trip end and each diagnostics period (:meth:`RiderLink._check_forgets`,
+  ``riders/forget_watch.py``); a rider forgotten since is dropped from the cache and pinned
+  models, its trip in progress and queued ends are never written (the write checks again in
+  its transaction), and its next trip runs on the population model (docs/riders.md).
 
 Off (``rider_store`` empty) there is no component: no model provider (the timeline's
 ``TripModels`` is None), no diagnostics keys, no journal records, the checkpoint's form
@@ -41,9 +46,7 @@ unchanged, and the input path tests one ``None`` per timeline call, not per inpu
 
 from __future__ import annotations
 
-import base64
 import dataclasses
-import hashlib
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -51,12 +54,13 @@ from typing import Any
 
 from ..engine.checkpoint import one_line
 from ..engine.kernels import CompiledModel
-from ..riders.recording import TripRecording
+from ..riders.forget_watch import ForgetWatch
+from ..riders.recording import TripRecording, ending_trip
 from ..riders.rider_id import rider_id_problem
 from ..riders.smoothing import smooth_trip
 from ..riders.store import RiderStore, RiderStoreError
 from ..riders.trip_models import CountsCache, RiderTripModels
-from ..riders.trip_writer import EndedTrip, TripWriter
+from ..riders.trip_writer import EndedTrip, TripWriter, store_trip_id, trip_end_record
 from ..timeline import Committed, Entry, RestoredTrip, StampedEvent
 
 #: Seconds a trip start waits for a store locked by a write (beyond: the population model for
@@ -103,6 +107,10 @@ class RiderLink:
         #: until :meth:`restore` asks the store which of them it already has.
         self._journalled_ends: set[tuple[str, str]] = set()
         self._held_ends: list[EndedTrip] = []
+        #: The store's forgets as this node has seen them (docs/riders.md, "Forget in a running node").
+        self.forgets = ForgetWatch()
+        self.forgotten_here = 0  # trips in progress dropped because their rider was forgotten
+        self._skipped: tuple[str, str] | None = None  # the (trip, rider) last dropped (counted once)
         if self.path:
             self._open(population)
 
@@ -150,9 +158,44 @@ class RiderLink:
         """The model of the trip ``se`` starts (``fold``: the state before it; ``entries``: the
         history it is applied in)."""
         assert self.models is not None
-        if se.trip_id and se.trip_id != fold.trip_id and fold.rider_id == se.rider_id:
+        self._check_forgets()  # a forgotten rider's trip starts on the population model
+        trip_id = se.trip_id or fold.trip_id
+        self.forgets.trip_started(se.rider_id, trip_id)
+        if (
+            se.trip_id
+            and se.trip_id != fold.trip_id
+            and fold.rider_id == se.rider_id
+            and not self.forgets.is_forgotten(fold.rider_id, fold.trip_id)  # its evidence is forgotten too
+            and (self.forgets.live or not self.models.recovered_alone(se.rider_id, se.trip_id))
+        ):
             return self.models.model_for(se.rider_id, se.trip_id, self._ending_trip(se, fold, entries))
-        return self.models.model_for(se.rider_id, se.trip_id or fold.trip_id)
+        return self.models.model_for(se.rider_id, trip_id)
+
+    def _check_forgets(self) -> None:
+        """Drop what this node holds of riders forgotten in the store since the last check (a
+        trip start, a trip end, each diagnostics period; one SQLite read when nothing changed)."""
+        if self.models is None or self.reader is None:
+            return
+        held = self.models.riders() | {e.rider_id for e in self._held_ends}
+        if self.writer is not None:
+            held |= {e.rider_id for e in self.writer.waiting()}
+        if self.recording is not None:
+            held.add(self.recording.rider_id)
+        for rider, at in self.forgets.check(self.reader, held - {""}):
+            self.models.forget(rider)
+            self._held_ends = [e for e in self._held_ends if e.rider_id != rider]
+            dropped = 0 if self.writer is None else self.writer.discard(rider, at)
+            rec = self.recording
+            if rec is not None and rec.rider_id == rider and self.forgets.is_forgotten(rider, rec.trip_id):
+                self.recording, self._skipped = None, (rec.trip_id, rider)
+                self.forgotten_here += 1
+                dropped += 1
+            if self.log is not None:  # the rider's id is not logged: it was forgotten
+                self.log(
+                    "info",
+                    f"rider store: a rider was forgotten (generation {at}); {dropped} of its trip(s) not "
+                    "written are dropped and its next trip runs on the population model",
+                )
 
     def rebuild(self, rider_id: str, doc: Any) -> CompiledModel:
         assert self.models is not None
@@ -229,26 +272,10 @@ class RiderLink:
         evidence) from its final events (the recording) and those still in the reorder window
         before ``se`` -- exactly what the recording will hold once ``se`` is final."""
         self._take_restored()  # restoring a checkpoint: its record is needed before its history is re-applied
-        tl, rec = self.timeline, self.recording
-        compiled = tl.tracker.compiled  # the ending trip's (the tracker is at the state before se)
-        ending = TripRecording(fold.trip_id, fold.rider_id, compiled, self.report)
-        recorded = (
-            rec.replayed() if rec is not None and (rec.trip_id, rec.rider_id) == (fold.trip_id, fold.rider_id) else []
-        )
-        for event in recorded:
-            ending.apply(event)
-        key = se.key()
-        for i, entry in enumerate(entries):
-            if entry.key >= key:
-                break
-            state = entries[i + 1].before if i + 1 < len(entries) else None
-            after = fold if state is None else state.fold
-            if entry.rejection is None and (after.trip_id, after.rider_id) == (fold.trip_id, fold.rider_id):
-                ending.apply(entry.event.event)
-        # the signature is the evidence itself, not where the commit boundary cuts it: the same
-        # when a restart re-applies se from a snapshot taken after more of the trip was committed
-        evidence = tuple(tuple(item) for item in ending.events)
-        return (fold.trip_id, compiled.fingerprint, evidence, ending.truncated), compiled, ending.trip()
+        rec = self.recording
+        same = rec is not None and (rec.trip_id, rec.rider_id) == (fold.trip_id, fold.rider_id)
+        recorded = rec.replayed() if rec is not None and same else []
+        return ending_trip(recorded, fold, self.timeline.tracker.compiled, self.report, entries, se.key())
 
     # -- recording --------------------------------------------------------------------------
     def record_committed(self, committed: tuple[Committed, ...]) -> None:
@@ -258,6 +285,11 @@ class RiderLink:
             rec = self.recording
             if rec is None or rec.trip_id != fold.trip_id or rec.rider_id != rider:
                 self._finish()
+                if rider and self.forgets.is_forgotten(rider, fold.trip_id):
+                    if self._skipped != (fold.trip_id, rider):  # a trip of a rider forgotten since
+                        self._skipped = (fold.trip_id, rider)  # it started: never recorded
+                        self.forgotten_here += 1
+                    continue
                 rec = self.recording = TripRecording(fold.trip_id, rider, compiled, self.report)
             rec.apply(se.event)
 
@@ -265,10 +297,16 @@ class RiderLink:
         rec, self.recording = self.recording, None
         if rec is None or not rec.rider_id or self.writer is None:
             return
+        self._check_forgets()
+        if self.forgets.is_forgotten(rec.rider_id, rec.trip_id):
+            self.forgotten_here += 1
+            return
         trip = rec.trip()
         if trip.steps and self.models is not None:
             counts = smooth_trip(rec.compiled, trip).counts  # here: the next trips' models count it at once
-            ended = EndedTrip(rec.rider_id, store_trip_id(rec.trip_id, rec.rider_id, counts.to_vector()), counts)
+            trip_id = store_trip_id(rec.trip_id, rec.rider_id, counts.to_vector())
+            started_at = self.forgets.started_at(rec.rider_id, rec.trip_id)
+            ended = EndedTrip(rec.rider_id, trip_id, counts, started_at=started_at)
             if (ended.rider_id, ended.trip_id) in self._journalled_ends:  # a restart made it again
                 self._held_ends.append(ended)
                 return
@@ -297,9 +335,12 @@ class RiderLink:
         if not restored:  # quarantined or none: what a half-read checkpoint left is dropped
             self._restored, self.recording, self.restore_line = None, None, ""
             self._held_ends, self._journalled_ends = [], set()
+            self.forgets.go_live()
             return ""
         self._take_restored()
         self._settle_held_ends()
+        self.forgets.go_live()  # what the restart made again started at an unknown generation:
+        self._check_forgets()  # of a rider ever forgotten, it is dropped (docs/riders.md)
         self.take_journal()  # made again by the restore itself: the journal already holds those calls
         line, self.restore_line = self.restore_line, ""
         return line
@@ -326,6 +367,7 @@ class RiderLink:
             "rider_trips_recorded": w.written,
             "rider_trip_ends_pending": w.pending,
             "rider_write_failures": w.failed + w.dropped,
+            "rider_trips_forgotten": w.forgotten + self.forgotten_here,
             "rider_last_error": w.last_error
             or (f"rider store unavailable: {self.unavailable}" if self.unavailable else "")
             or self.models.cache.last_error
@@ -337,6 +379,7 @@ class RiderLink:
         """What /diagnostics reports as WARN about the rider store (None: nothing)."""
         if self.models is None:
             return None
+        self._check_forgets()  # so a forget takes effect within a diagnostics period
         if self.unavailable:  # retried here too (at most every REOPEN_EVERY_S), not only at a trip start
             try:
                 self._reader()
@@ -372,22 +415,3 @@ def start(values: dict[str, Any], population: CompiledModel, report: Any, log: L
             f"population model until it can be opened (retried every {REOPEN_EVERY_S:g} s at a trip start)",
         )
     return link
-
-
-def trip_end_record(ended: EndedTrip, with_counts: bool = False) -> dict[str, Any]:
-    """A trip end queued for the store, as a journal record (``with_counts``: as a snapshot holds it)."""
-    record: dict[str, Any] = {"op": "trip_end", "rider_id": ended.rider_id, "trip_id": ended.trip_id}
-    if with_counts:
-        record["counts"] = base64.b64encode(ended.counts.to_vector().astype("<f8").tobytes()).decode("ascii")
-        record["trips"] = ended.counts.trips
-    return record
-
-
-def store_trip_id(trip_id: str, rider_id: str, counts: Any) -> str:
-    """The id a trip is written under: its own, or for a trip without one ``#`` and 24 hex
-    digits of its rider and counts (a trip end made again at a restart is then the same trip:
-    the store adds it once)."""
-    if trip_id:
-        return trip_id
-    digest = hashlib.sha256(rider_id.encode("utf-8") + b"\0" + counts.astype("<f8").tobytes()).hexdigest()
-    return "#" + digest[:24]

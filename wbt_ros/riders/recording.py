@@ -15,6 +15,7 @@ applied to the belief but not recorded: ``truncated``), which bounds the checkpo
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 from ..engine.events import Contributor, DecisionTimeout, RiderIntention, RiderReport, RobotAction, ScooterAction
@@ -124,3 +125,27 @@ class TripRecording:
     def replayed(self) -> list[Any]:
         """The engine events recorded, in order (to record them again, e.g. with more after them)."""
         return [_event(item) for item in self.events]
+
+
+def ending_trip(
+    recorded: Sequence[Any], fold: Any, compiled: Any, report: Any, entries: Sequence[Any], key: Any
+) -> tuple[Any, Any, Any]:
+    """The trip that ends as the event of ``key`` starts the same rider's next: (signature, its
+    model ``compiled``, its evidence) from its final events ``recorded`` and those still in the
+    reorder window before ``key`` (``entries``: the timeline's, each holding the state before
+    it; ``fold``: the state before the event) -- exactly what its recording will hold once the
+    event is final (``node/rider_path.py``)."""
+    ending = TripRecording(fold.trip_id, fold.rider_id, compiled, report)
+    for event in recorded:
+        ending.apply(event)
+    for i, entry in enumerate(entries):
+        if entry.key >= key:
+            break
+        state = entries[i + 1].before if i + 1 < len(entries) else None
+        after = fold if state is None else state.fold
+        if entry.rejection is None and (after.trip_id, after.rider_id) == (fold.trip_id, fold.rider_id):
+            ending.apply(entry.event.event)
+    # the signature is the evidence itself, not where the commit boundary cuts it: the same
+    # when a restart re-applies the event from a snapshot taken after more of the trip was committed
+    evidence = tuple(tuple(item) for item in ending.events)
+    return (fold.trip_id, compiled.fingerprint, evidence, ending.truncated), compiled, ending.trip()

@@ -24,7 +24,10 @@ row, and the old row stays (listed, exportable, forgotten with the rider) until 
 new rider beyond it is refused with one line; existing riders keep updating).  A row is
 about 9 kB (1098 counts for the paper's model), so the file stays under about 100 MB.
 **Schema**: ``PRAGMA user_version`` = :data:`SCHEMA_VERSION` and a ``meta`` table naming the
-kind; a newer or unknown file is refused with one line and never written.  **Mode 0600**: a
+kind; a newer or unknown file is refused with one line and never written.  Schema 2 added the
+forget ledger (:mod:`.forget_ledger`: a forget reaches a running node and the trip ends it
+still holds); a schema-1 store gets it when first opened writable, and reads as never
+forgotten in until then.  **Mode 0600**: a
 new store is created with ``os.open(..., 0o600)`` before SQLite opens it (never chmod after;
 SQLite gives its journal the database's mode); an existing store readable or writable by
 group or others is refused.
@@ -46,10 +49,13 @@ from typing import Any
 import numpy as np
 
 from ..model.model_file import WBTModel
+from . import forget_ledger
 from .counts import PERSONALISED_CPDS, RiderCounts, count_shapes
 from .rider_id import check_rider_id
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: The first schema (no forget ledger), migrated to 2 when opened writable.
+_SCHEMA_WITHOUT_LEDGER = 1
 KIND = "wbt_ros/rider_store"
 #: Most rows (rider x model) a store holds; at about 9 kB each, about 90 MB.
 MAX_ROWS = 10_000
@@ -81,6 +87,10 @@ class RiderStoreError(ValueError):
     def __init__(self, message: str, transient: bool = False) -> None:
         super().__init__(message)
         self.transient = transient
+
+
+class RiderForgotten(RiderStoreError):
+    """A trip end of a rider forgotten after the trip started: not written (never retried)."""
 
 
 @dataclass(frozen=True)
@@ -206,6 +216,7 @@ class RiderStore:
                 self._db.execute(statement)
             self._db.execute("INSERT INTO meta VALUES ('kind', ?)", (KIND,))
             self._db.execute("INSERT INTO meta VALUES ('created', ?)", (_now(),))
+            forget_ledger.create(self._db)
             self._db.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
 
     def _check_schema(self) -> None:
@@ -220,10 +231,14 @@ class RiderStore:
         if "meta" in tables:
             row = self._db.execute("SELECT value FROM meta WHERE key='kind'").fetchone()
             kind = row[0] if row else None
-        if version != SCHEMA_VERSION or kind != KIND or "rider_counts" not in tables:
+        if version not in (SCHEMA_VERSION, _SCHEMA_WITHOUT_LEDGER) or kind != KIND or "rider_counts" not in tables:
             raise RiderStoreError(
                 f"{self.path}: not a wbt_ros rider store (schema {version}, kind {kind!r}); refused, nothing written"
             )
+        if version == _SCHEMA_WITHOUT_LEDGER and not self.readonly:
+            with self._transaction():  # schema 1 -> 2: the forget ledger, nothing else changes
+                forget_ledger.create(self._db)
+                self._db.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
 
     @contextmanager
     def _transaction(self) -> Iterator[None]:
@@ -287,17 +302,30 @@ class RiderStore:
             out.append(RiderRow(rid, fp, int(trips), shapes, np.frombuffer(blob, dtype="<f8"), last_trip, last_update))
         return out
 
+    def forget_generation(self) -> int:
+        """The store's forget generation (:mod:`.forget_ledger`; 0: never forgotten in)."""
+        return forget_ledger.generation(self._db)
+
+    def forgotten_at(self, rider_id: str) -> int:
+        """The forget generation of the rider's last forget (0: never forgotten)."""
+        check_rider_id(rider_id)
+        return forget_ledger.forgotten_at(self._db, rider_id)
+
     def integrity(self) -> str:
         """``PRAGMA integrity_check``'s answer (``ok`` for a sound file)."""
         return "; ".join(r[0] for r in self._db.execute("PRAGMA integrity_check"))
 
     # -- writing ---------------------------------------------------------------------------
-    def record_trip(self, rider_id: str, trip_id: str, trip: RiderCounts, model: WBTModel) -> bool:
+    def record_trip(
+        self, rider_id: str, trip_id: str, trip: RiderCounts, model: WBTModel, started_at: int | None = None
+    ) -> bool:
         """Add one completed trip's counts to the rider's row under ``model``, in one transaction.
 
         ``trip_id`` (same bounds, may be empty = unknown): a repeat of the last trip added is
-        not added again (False).  Raises RiderStoreError (nothing written) when the store is
-        full, busy beyond :data:`BUSY_TIMEOUT_S` or read-only.
+        not added again (False).  ``started_at``: the forget generation seen when the trip
+        started; a rider forgotten after it raises :class:`RiderForgotten` (nothing written).
+        Raises RiderStoreError (nothing written) when the store is full, busy beyond
+        :data:`BUSY_TIMEOUT_S` or read-only.
         """
         self._writable()
         check_rider_id(rider_id)
@@ -307,6 +335,8 @@ class RiderStore:
         layout = json.dumps([[s, v, list(shape)] for s, v, shape in _layout(model)])
         fingerprint = model.fingerprint()
         with self._transaction():
+            if started_at is not None and forget_ledger.forgotten_at(self._db, rider_id) > started_at:
+                raise RiderForgotten(f"rider forgotten after trip {trip_id!r} started; not written")
             row = self._db.execute(
                 "SELECT trips, counts, last_trip_id FROM rider_counts WHERE rider_id=? AND fingerprint=?",
                 (rider_id, fingerprint),
@@ -330,12 +360,16 @@ class RiderStore:
 
     def forget(self, rider_id: str) -> int:
         """Delete every row of the rider (all models); returns how many.  The freed pages are
-        overwritten (``secure_delete``) so the counts do not linger in the file."""
+        overwritten (``secure_delete``) so the counts do not linger in the file.  The forget
+        goes into the ledger in the same transaction, whether or not the rider had a row (a
+        node may hold its first trip's end, not written yet): a running node drops what it
+        holds of the rider, and no trip end from before it is written afterwards."""
         self._writable()
         check_rider_id(rider_id)
         self._db.execute("PRAGMA secure_delete=ON")
         with self._transaction():
             cursor = self._db.execute("DELETE FROM rider_counts WHERE rider_id=?", (rider_id,))
+            forget_ledger.record(self._db, rider_id)
         return cursor.rowcount
 
     def _writable(self) -> None:

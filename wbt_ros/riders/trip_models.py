@@ -126,6 +126,16 @@ class CountsCache:
         """From the writer thread: trip ``seq`` of ``rider_id`` was written (or failed)."""
         self._done.put((rider_id, seq, ok))
 
+    def riders(self) -> set[str]:
+        """The riders it holds counts of (read, or of trips pending)."""
+        return set(self._counts) | set(self._pending)
+
+    def forget(self, rider_id: str) -> None:
+        """The rider was forgotten in the store: its counts and pending trips go (read afresh,
+        i.e. none, at its next trip; a late ``written`` report of a pending trip finds nothing)."""
+        self._counts.pop(rider_id, None)
+        self._pending.pop(rider_id, None)
+
 
 class RiderTripModels:
     """``TripModels`` of the engine (``wbt_ros/timeline/fold_rules.py``) for one population model.
@@ -174,6 +184,24 @@ class RiderTripModels:
         while len(self._pinned) > PINNED_TRIPS:
             self._pinned.popitem(last=False)
         return answer
+
+    def recovered_alone(self, rider_id: str, trip_id: str) -> bool:
+        """A restart holds the first run's answer for this trip start built without the ending
+        trip's evidence (its rider was forgotten then): the replay must ask the same way."""
+        return (rider_id, trip_id, signature_digest(None)) in self._recovered
+
+    def riders(self) -> set[str]:
+        """The riders it holds anything of: counts, pinned or recovered answers."""
+        return self.cache.riders() | {r for r, _ in self._pinned} | {r for r, _, _ in self._recovered}
+
+    def forget(self, rider_id: str) -> None:
+        """The rider was forgotten: its counts and every model built from them go (a rewind
+        that re-applies one of its trip starts gets a model built afresh: the population's)."""
+        self.cache.forget(rider_id)
+        for key in [k for k in self._pinned if k[0] == rider_id]:
+            del self._pinned[key]
+        for rkey in [k for k in self._recovered if k[0] == rider_id]:
+            del self._recovered[rkey]
 
     def take_journal(self) -> list[dict[str, Any]]:
         """The answers computed since the last call, as journal records (the node journals them

@@ -16,22 +16,31 @@ doubling up to :data:`RETRY_MAX_S`, for as long as the node runs.  Until it is w
 stays in :meth:`waiting`, so every snapshot holds it (with its counts) and a restart queues it
 again (``node/rider_path.py``): it is kept in the journal until written.  Other failures (a bad
 trip, a full store, another layout) are not retried: the trip is counted as failed and dropped.
+
+**Forget.**  Each trip carries the store's forget generation seen when it started
+(``started_at``, :mod:`.forget_ledger`; 0 when unknown, e.g. queued again at a restart); the
+write checks it inside its transaction, so a trip of a rider forgotten after it started is
+never written (``forgotten``), however long it waited or was retried.  :meth:`TripWriter.discard`
+drops such trips at once when the node learns of the forget first.
 """
 
 from __future__ import annotations
 
+import base64
 import dataclasses
+import hashlib
 import os
 import queue
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from ..engine.text_bounds import bounded
 from ..model.model_file import WBTModel
 from .counts import RiderCounts
-from .store import BUSY_TIMEOUT_S, RiderStore, RiderStoreError
+from .store import BUSY_TIMEOUT_S, RiderForgotten, RiderStore, RiderStoreError
 from .trip_models import CountsCache
 
 #: Ended trips waiting for the writer; beyond, a trip end is dropped (counted).
@@ -47,12 +56,15 @@ LOG_EVERY_S = 10.0
 @dataclass(frozen=True)
 class EndedTrip:
     """A trip's counts (smoothed on the executor, where they also enter the next trips' models)
-    and ``seq``, the cache's handle of them (None: not in the cache)."""
+    and ``seq``, the cache's handle of them (None: not in the cache); ``started_at``: the
+    store's forget generation when the trip started (0: unknown -- written only if the rider
+    was never forgotten)."""
 
     rider_id: str
     trip_id: str
     counts: RiderCounts
     seq: int | None = None
+    started_at: int = 0
     ticket: int = 0  # the writer's own handle of it
 
 
@@ -83,6 +95,8 @@ class TripWriter:
         self.failed = 0  # failed attempts (a retried trip counts once per attempt)
         self.retrying = 0  # attempts of the trip being retried now (0: none)
         self.dropped = 0  # the queue was full
+        self.forgotten = 0  # trips of a rider forgotten after they started: not written
+        self._discarded: set[int] = set()  # tickets dropped by discard() before their turn
         self.last_error = ""
         #: Seconds of the last trip's smoothing and transaction (for diagnostics and the benchmark).
         self.last_update_s = 0.0
@@ -130,16 +144,37 @@ class TripWriter:
         if store is not None:
             store.close()
 
+    def discard(self, rider_id: str, forgotten_at: int) -> int:
+        """Drop the rider's trips that started before its forget at generation ``forgotten_at``
+        (they are never written, even if one is being written now: the write checks too); how many."""
+        with self._lock:
+            gone = [t for t, e in self._waiting.items() if e.rider_id == rider_id and e.started_at < forgotten_at]
+            for ticket in gone:
+                del self._waiting[ticket]
+                self._discarded.add(ticket)
+        return len(gone)
+
     def _write(self, job: EndedTrip, store: RiderStore | None) -> RiderStore | None:
         """Write ``job``, retrying transient failures with backoff until written or closing;
         the store connection to use next (None: open a new one)."""
         delay = RETRY_FIRST_S
         while True:
             started = time.perf_counter()
+            with self._lock:
+                skip = job.ticket in self._discarded
+                self._discarded.discard(job.ticket)
+            if skip:
+                self.forgotten += 1
+                self._done(job, False)
+                return store
             try:
                 if store is None:
                     store = RiderStore(self.path, busy_timeout_s=self.busy_timeout_s)
-                ok = store.record_trip(job.rider_id, job.trip_id, job.counts, self.population)
+                ok = store.record_trip(job.rider_id, job.trip_id, job.counts, self.population, job.started_at)
+            except RiderForgotten:
+                self.forgotten += 1
+                self._done(job, False)
+                return store
             except Exception as exc:  # noqa: BLE001 -- the writer outlives any one trip
                 self.failed += 1
                 transient = isinstance(exc, RiderStoreError) and exc.transient
@@ -209,3 +244,22 @@ class TripWriter:
         except queue.Full:
             return  # still writing: the daemon thread ends with the process
         self._thread.join(timeout_s)
+
+
+def trip_end_record(ended: EndedTrip, with_counts: bool = False) -> dict[str, Any]:
+    """A trip end queued for the store, as a journal record (``with_counts``: as a snapshot holds it)."""
+    record: dict[str, Any] = {"op": "trip_end", "rider_id": ended.rider_id, "trip_id": ended.trip_id}
+    if with_counts:
+        record["counts"] = base64.b64encode(ended.counts.to_vector().astype("<f8").tobytes()).decode("ascii")
+        record["trips"] = ended.counts.trips
+    return record
+
+
+def store_trip_id(trip_id: str, rider_id: str, counts: Any) -> str:
+    """The id a trip is written under: its own, or for a trip without one ``#`` and 24 hex
+    digits of its rider and counts (a trip end made again at a restart is then the same trip:
+    the store adds it once)."""
+    if trip_id:
+        return trip_id
+    digest = hashlib.sha256(rider_id.encode("utf-8") + b"\0" + counts.astype("<f8").tobytes()).hexdigest()
+    return "#" + digest[:24]
