@@ -13,7 +13,8 @@ Files, beside each other (the node never creates directories):
   "schema_version": 1, "covers_generation": G, "bytes": n, "crc32": c, "store_id": ..,
   "model_fingerprint": ..}`` then ``n`` bytes of the state document (JSON; whatever dict the
   caller gave, today ``Timeline.state_dict()``), written atomically (temporary file, fsync,
-  rename, fsync of the directory; format in :mod:`.snapshot_file`).
+  rename, fsync of the directory; format in :mod:`.snapshot_file`).  Reading and judging both
+  at a restart is :mod:`.recovery`'s.
 * ``PATH.journal`` -- generation ``G + 1``: its binding record (the store id and model
   fingerprint, below), then every record committed since that snapshot (format in :mod:`.records`).
 * ``PATH.lock`` -- the owner's advisory lock and pid (:mod:`.lock`): one process per state file.
@@ -63,24 +64,15 @@ import json
 import os
 import secrets
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .disk import move_aside, pwrite_all, read_bounded, replace_atomically, same_file
+from .disk import move_aside, pwrite_all, replace_atomically, same_file
 from .lock import StateLock
-from .records import (
-    HEADER_BYTES,
-    MAX_RECORD_BYTES,
-    JournalCorrupt,
-    binding_record,
-    decode_header,
-    encode_header,
-    encode_payload,
-    scan,
-    take_binding,
-)
-from .snapshot_file import SNAPSHOT_KIND, encode_snapshot, read_snapshot
+from .records import HEADER_BYTES, MAX_RECORD_BYTES, binding_record, encode_header, encode_payload
+from .recovery import Recovered, read_state_files
+from .snapshot_file import SNAPSHOT_KIND, encode_snapshot
 
 __all__ = ["SNAPSHOT_KIND", "DurableState", "JournalError", "Limits", "Recovered"]
 
@@ -108,30 +100,6 @@ class Limits:
     snapshot_every_bytes: int = 1 << 20  # snapshot_due once the journal is this long ...
     snapshot_every_s: float = 30.0  # ... or a record is this old
     preallocate_bytes: int = PREALLOCATE_BYTES  # the journal grows by zeros in these steps (0: by appends)
-
-
-@dataclass
-class Recovered:
-    """What :meth:`DurableState.recover` read: the state to start from and what to re-apply."""
-
-    snapshot: dict[str, Any] | None  # None: no snapshot (start from the prior)
-    records: list[dict[str, Any]] = field(default_factory=list)  # in commit order
-    migrated: bool = False  # the snapshot is a legacy single-file checkpoint
-    torn_bytes: int = 0  # bytes of an interrupted append dropped from the journal's end
-    covered_records: int = 0  # records of a journal the snapshot already held (discarded)
-    unbound: bool = False  # written before store ids: the caller snapshots at once to bind them
-    warnings: list[str] = field(default_factory=list)  # one line each: a foreign or missing journal
-
-    def describe(self) -> str:
-        what = "no snapshot" if self.snapshot is None else "legacy checkpoint" if self.migrated else "snapshot"
-        text = f"{what} + {len(self.records)} journal record(s)"
-        if self.torn_bytes:
-            text += f"; dropped a torn last append of {self.torn_bytes} bytes"
-        if self.covered_records:
-            text += f"; {self.covered_records} record(s) already in the snapshot discarded"
-        if self.unbound and self.snapshot is not None and not self.migrated:
-            text += "; written before store ids (bound to one now)"
-        return text
 
 
 class DurableState:
@@ -186,45 +154,26 @@ class DurableState:
     def _recover(self) -> Recovered:
         if self.read_only is None and not os.access(self.path.parent, os.W_OK):
             self.read_only = f"cannot write {self.path.parent} (no write permission)"
-        snapshot, covers, migrated, snap_id = read_snapshot(self.path, self.limits.max_snapshot_bytes)
-        result = Recovered(snapshot, migrated=migrated)
-        self.generation = covers + 1
-        if not self.journal_path.exists():
-            if snapshot is not None and not migrated:
-                result.warnings.append(
-                    f"{self.journal_path} is missing: restored the snapshot alone; "
-                    "records committed after it may be missing"
-                )
-            self._bind(result, snap_id, None, snapshot is not None)
-            self._writable(lambda: self._new_journal(covers + 1))
-            return result
         lim = self.limits
-        data = read_bounded(self.journal_path, lim.max_journal_bytes + lim.max_pending_bytes + lim.preallocate_bytes)
-        generation = decode_header(data, str(self.journal_path))
-        found = scan(data, str(self.journal_path), self.limits.max_record_bytes, self.limits.max_pending_bytes)
-        head, records = take_binding(found.records, str(self.journal_path))
-        # an unbound journal the snapshot covers is the one it replaced (bound at its first snapshot)
-        foreign = None if generation == covers and head is None else self._foreign(head, snap_id, not migrated)
-        if foreign is not None:
-            self._bind(result, snap_id, None, True)
-            result.warnings.append(self._set_aside_journal(foreign))
-            self._writable(lambda: self._new_journal(covers + 1))
+        reading = read_state_files(
+            self.path,
+            self.journal_path,
+            lim.max_snapshot_bytes,
+            lim.max_journal_bytes + lim.max_pending_bytes + lim.preallocate_bytes,
+            lim.max_record_bytes,
+            lim.max_pending_bytes,
+            self.model_fingerprint,
+        )
+        result, self.store_id, self.generation = reading.result, reading.store_id, reading.generation
+        if reading.foreign is not None:
+            result.warnings.append(self._set_aside_journal(reading.foreign))
+        reopen = reading.reopen
+        if reopen is None:
+            self._writable(lambda: self._new_journal(reading.generation))
             return result
-        self._bind(result, snap_id, head, True)
-        if generation == covers:  # crashed after the snapshot, before the new journal
-            result.covered_records = len(records)
-            self._writable(lambda: self._new_journal(covers + 1))
-            return result
-        if generation != covers + 1:
-            raise JournalCorrupt(
-                f"{self.journal_path}: journal generation {generation} does not follow the snapshot's "
-                f"({covers}): a snapshot or journal is missing"
-            )
-        result.records, result.torn_bytes = records, found.torn_bytes
-        self.generation, self.journal_records = generation, len(records)
-        self._base_bytes = HEADER_BYTES if head is None else HEADER_BYTES + len(encode_payload(head))
-        self._writable(lambda: self._reopen(found.valid_end, found.torn_bytes, len(data)))
-        self._first_record_at = time.monotonic() if records else None
+        self.journal_records, self._base_bytes = len(result.records), reading.base_bytes
+        self._writable(lambda: self._reopen(*reopen))
+        self._first_record_at = time.monotonic() if result.records else None
         return result
 
     def _reopen(self, valid_end: int, torn_bytes: int, length: int) -> None:
@@ -246,24 +195,6 @@ class DurableState:
                 raise
             self._close_journal()
             self.read_only = f"cannot write {self.path.parent} ({exc.strerror or exc})"
-
-    def _foreign(self, head: dict[str, str] | None, snap_id: str | None, bound_snapshot: bool) -> str | None:
-        """Why the journal is not this snapshot's and this model's (None: it is)."""
-        if head is None:
-            return "a journal without a store id beside a snapshot with one" if snap_id and bound_snapshot else None
-        if snap_id is not None and head["store_id"] != snap_id:
-            return f"journal of store {head['store_id']}, snapshot of store {snap_id}"
-        model = head["model_fingerprint"]
-        if self.model_fingerprint and model and model != self.model_fingerprint:
-            return f"journal of model {model[:12]}, this node runs model {self.model_fingerprint[:12]}"
-        return None
-
-    def _bind(self, result: Recovered, snap_id: str | None, head: dict[str, str] | None, had_files: bool) -> None:
-        """The store id from now on: the snapshot's, else the journal's, else a new one."""
-        self.store_id = snap_id or (head["store_id"] if head is not None else None)
-        result.unbound = self.store_id is None and had_files
-        if self.store_id is None:
-            self.store_id = secrets.token_hex(8)
 
     def _set_aside_journal(self, why: str) -> str:
         """Move a foreign journal to ``.bad-<UTC time>``; the one warning line."""

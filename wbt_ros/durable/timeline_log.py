@@ -43,7 +43,7 @@ from ..engine.checkpoint import CHECKPOINT_KIND, CHECKPOINT_SCHEMA
 from ..engine.tracker import EventRejected
 from ..timeline import MAX_BATCH_INPUTS, InsertResult, StampedEvent, Timeline
 from .records import MAX_RECORD_BYTES, EncodedRecord, JournalCorrupt
-from .store import Recovered
+from .recovery import Recovered
 
 
 def insert_record(se: StampedEvent, now_ns: int) -> dict[str, Any]:
