@@ -121,10 +121,13 @@ def _run_producers(producers: list[subprocess.Popen], node_pid: int, duration: f
     return start, rss
 
 
-def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: bool, code: Path = REPO_ROOT) -> dict:
+def run_multi_producer(
+    namespace: str, model: str, args, work: Path, std_msgs: bool, code: Path = REPO_ROOT, idle_s: float = 5.0
+) -> dict:
     """One run of the scene against the node of checkout ``code`` (its ``wbt_ros`` first on the
     path), with a fresh ``state_file`` when ``args.state_file``; the node's CPU time is read
-    from /proc just before and after the producers send."""
+    from /proc just before and after the producers send.  ``idle_s``: the counts are read once
+    neither a recommendation nor a /diagnostics counter has moved for that long."""
     plans, opens, n = multi_producer_plans(args.mp_rate, args.duration, args.jitter_ms)
     state_file = str(work / f"state_{namespace.strip('/')}.json") if args.state_file else ""
     params = ["diagnostics_period_s:=1.0"] + ([f"state_file:={state_file}"] if state_file else [])
@@ -144,7 +147,7 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
         stderr=subprocess.DEVNULL,
     )
     out = work / f"mp_{namespace.strip('/')}.json"
-    sub = spawn_role("mp_subscriber", namespace, "--out", str(out), "--idle-s", "5")
+    sub = spawn_role("mp_subscriber", namespace, "--out", str(out), "--idle-s", str(idle_s))
     producers: list[subprocess.Popen] = []
     load_before = load_average()
     try:
@@ -152,7 +155,7 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
         producers = _start_producers(plans, namespace, std_msgs, work)
         cpu0 = cpu_seconds(node.pid)
         start, rss = _run_producers(producers, node.pid, args.duration)
-        sub.wait(timeout=120)
+        sub.wait(timeout=120 + 10 * idle_s)
         cpu = cpu_seconds(node.pid) - cpu0
         producers_late, producers_worst_ms = producer_lateness(producers)
     finally:
@@ -160,7 +163,11 @@ def run_multi_producer(namespace: str, model: str, args, work: Path, std_msgs: b
             if p.poll() is None:
                 p.kill()
         node.terminate()
-        node.wait(timeout=10)
+        try:
+            node.wait(timeout=30)
+        except subprocess.TimeoutExpired:  # still working through an overload's backlog: the counts are in
+            node.kill()
+            node.wait()
     got = json.loads(out.read_text())
     _check_node_ran_with(got, model, args.executor, state_file)
     r = _results(got, opens, start, n, rss)
@@ -232,6 +239,10 @@ def _results(got: dict, opens: list, start: int, n: int, rss: list[float]) -> di
         "rejected": rejected,
         "too_old": int(d.get("inputs_too_old", 0)),
         "lost": n - accepted - rejected - int(d.get("duplicates_dropped", 0)),
+        "duplicates": int(d.get("duplicates_dropped", 0)),
+        # what the middleware lost, counted by the node (the key appears once it is not 0; an
+        # older node has none); ``lost`` minus it is what no counter saw
+        "dropped": _count(d, "inputs_dropped_by_middleware"),
         "accepted_diag": accepted,
         "decisions": len(opens),
         "decisions_without_recommendation": len(opens) - sum(1 for k in range(len(opens)) if k + 1 in first),
@@ -242,6 +253,12 @@ def _results(got: dict, opens: list, start: int, n: int, rss: list[float]) -> di
         "rss_mb": rss,
         "last_rejection": d.get("last_rejection", ""),
     }
+
+
+def _count(diag: dict, key: str) -> int:
+    """A diagnostics count (0 when absent or not a number: "not reported by this RMW")."""
+    value = str(diag.get(key, "0"))
+    return int(value) if value.isdigit() else 0
 
 
 def scene_multi_producer(args, model: str, work: Path) -> int:
@@ -276,6 +293,10 @@ def _print_table(runs: list, args) -> None:
     rows = [
         ("valid events lost (rejected + never processed)", lambda r: f"{r['rejected'] + r['lost']}"),
         ("  of which rejected as too old", lambda r: f"{r['too_old']}"),
+        (
+            "  of which lost by the middleware, counted / in no counter",
+            lambda r: f"{r['dropped']} / {r['lost'] - r['dropped']}",
+        ),
         (
             "  events the producers published > reorder window after their stamp (max ms)",
             lambda r: f"{r['producers_late']} ({r['producers_worst_ms']:.0f})",

@@ -155,7 +155,8 @@ def role_echo(args) -> int:
 
 def role_mp_subscriber(args) -> int:
     """Multi-producer scene: record (decision_id, receipt wall ns) of every typed Recommendation
-    and the node's last diagnostics values; exit after --idle-s without news."""
+    and the node's last diagnostics values; exit after --idle-s without news (no recommendation
+    and no counter moving in /diagnostics)."""
     import rclpy as _rclpy
     from wbt_msgs.msg import Recommendation
 
@@ -187,11 +188,12 @@ def role_mp_subscriber(args) -> int:
     )
     print(json.dumps({"ready": True}), flush=True)
     recs.clear()
-    last, count = time.monotonic() + 60, 0
+    last, count, counters = time.monotonic() + 60, 0, None
     while time.monotonic() - last < args.idle_s:
         spinner.spin_once(timeout_sec=0.05)
-        if len(recs) != count:
-            count, last = len(recs), time.monotonic()
+        now = tuple(diag.get(k) for k in ("inputs_accepted", "inputs_rejected", "inputs_dropped_by_middleware"))
+        if len(recs) != count or now != counters:  # a node still working through a backlog counts on
+            count, counters, last = len(recs), now, time.monotonic()
     settle = time.monotonic() + 2.5  # two more diagnostics periods: the final counters
     while time.monotonic() < settle:
         spinner.spin_once(timeout_sec=0.05)

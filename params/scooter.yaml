@@ -103,8 +103,8 @@
     # P(wO); beyond it the least recently seen one is forgotten (logged). Range 1..1000.
     max_other_agents: 8
 
-    # History depth of the input subscriptions (reliable, volatile): a burst of up to this
-    # many messages per topic is queued, not dropped (1 s of input at 1000 events/s).
+    # History depth the input subscriptions announce (reliable, volatile, keep-all: the node's
+    # reader never overwrites an input; what the middleware drops is counted in /diagnostics).
     # Read-only (start-up only). Range 1..10000.
     input_queue_depth: 1000
 

@@ -62,7 +62,8 @@ DIAGNOSTICS_DEPTH = 10
 
 
 def input_qos(depth: int = INPUT_DEPTH) -> QosSpec:
-    """Every input topic: reliable, volatile; bursts up to ``depth`` are queued, not dropped."""
+    """Every input topic: reliable, volatile, ``depth`` deep (a producer's history; the node's
+    own readers are keep-all: ``node/startup.input_qos``, docs/node.md#qos)."""
     return QosSpec(depth, False)
 
 

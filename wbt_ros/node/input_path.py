@@ -53,6 +53,7 @@ from ..durable.timeline_log import advance_record, insert_batch_records
 from ..engine.events import Contributor, ScooterAction
 from ..engine.tracker import EventRejected
 from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, StampedEvent
+from .input_drops import MiddlewareDrops
 from .input_report import InputReport, shown_of
 from .node_clock import NO_CLOCK, clock_problem
 from .node_state import NodeState
@@ -115,14 +116,18 @@ class InputPath:
         self.wake_armed = False
         self.drain_events = True  # _drain: measured with both executors
         self.subscriptions: dict[str, Subscription] = {}
+        #: What the middleware lost before the node could take it (``input_drops.py``).
+        self.drops = MiddlewareDrops()
         depth = values["input_queue_depth"]
+        create = host.create_subscription
         for topic, type_name in INPUT_TOPICS.items():
-            self.subscriptions[topic] = host.create_subscription(
-                interface_class(type_name), topic, partial(self.on_input, topic), input_qos(depth)
+            self.subscriptions[topic] = self.drops.subscribe(
+                create, topic, interface_class(type_name), topic, partial(self.on_input, topic), input_qos(depth)
             )
         if outputs.typed:
-            self.subscriptions[contract.EVENTS] = host.create_subscription(
-                interface_class(typed.INTERACTION_EVENT_TYPE), contract.EVENTS, self.on_event, input_qos(depth)
+            event_type = interface_class(typed.INTERACTION_EVENT_TYPE)
+            self.subscriptions[contract.EVENTS] = self.drops.subscribe(
+                create, contract.EVENTS, event_type, contract.EVENTS, self.on_event, input_qos(depth)
             )
         self.report.resolved = {topic: sub.topic_name for topic, sub in self.subscriptions.items()}
 

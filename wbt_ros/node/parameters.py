@@ -172,8 +172,8 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "input_queue_depth",
         1000,
-        "History depth of the input subscriptions (reliable): bursts up to this many "
-        "messages per topic are queued, not dropped (1 s of input at 1000 events/s).",
+        "History depth the input subscriptions announce; they are reliable and keep-all, so the "
+        "node's reader never overwrites an input (what the middleware drops is counted: docs/node.md#qos).",
         "1..10000; read-only (set at start-up)",
         int_range=(1, 10000),
         read_only=True,

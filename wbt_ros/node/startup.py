@@ -15,7 +15,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import HistoryPolicy, QoSProfile
 
 from .. import contract
 from ..engine.checkpoint import one_line
@@ -33,7 +33,12 @@ class StartupError(RuntimeError):
 
 
 def input_qos(depth: int) -> QoSProfile:
-    return contract.qos_profile(contract.input_qos(depth))
+    """The node's input subscriptions: reliable and **keep-all**, so the node's reader never
+    overwrites a message it has not taken (``depth`` is only announced); what a producer's own
+    history overwrites first is counted (``input_drops.py``, docs/node.md)."""
+    profile = contract.qos_profile(contract.input_qos(depth))
+    profile.history = HistoryPolicy.KEEP_ALL
+    return profile
 
 
 def latched_qos() -> QoSProfile:

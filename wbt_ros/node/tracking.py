@@ -238,6 +238,9 @@ class Tracking:
             # of the golden bag outputs (tests/test_bags_node_outputs.py)
             "checkpoint": store.describe(),
         }
+        drops = self.inputs.drops
+        if drops.total or not drops.supported:  # the key once the middleware lost an input (goldens: none)
+            values["inputs_dropped_by_middleware"] = drops.status()
         if self.state.riders is not None:  # no keys when rider_store is empty
             values.update(self.state.riders.status())
         return values
