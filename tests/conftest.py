@@ -173,6 +173,7 @@ MODULE_MARKERS: dict[str, tuple[str, ...]] = {
     "test_rider_smoothing": (),
     "test_rider_store": (),
     "test_rider_forget": (),
+    "test_node_input_drops": ("ros", "slow"),
     "test_node_read_only_state": ("ros", "slow"),
     "test_node_rider_forget": ("ros",),
     "test_node_rider_forget::test_a_trip_end_kept_in_the_journal_is_not_written_after_its_rider_is_forgotten": (

@@ -1,0 +1,63 @@
+"""Every input accounted for over real rclpy (issue 28 item 6): a burst far beyond what the node
+takes in time is partly lost by the middleware, and the node's counters still add up to what
+was sent: ``accepted + rejected + duplicates + inputs_dropped_by_middleware``.  The node runs
+in its own process: in one process Fast DDS delivers intra-process, where a keep-all reader
+beyond its resource limit loses samples without a ``message_lost`` event (measured: 6,488 of
+20,000 in no counter), so an in-process node is not exact.  The overload
+figures (three producers, 20,000 msg/s) are benchmarks/node_overload_accounting.py's."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
+
+from msg_adapters import typed  # noqa: E402
+from ros_fixtures import (  # noqa: E402,F401
+    model_files,
+    probe_factory,
+    process_factory,
+    ros,
+    unique_namespace,
+    wait_until,
+)
+from test_node_typed import TypedProbe, int_value  # noqa: E402
+from wbt_ros.engine.events import RobotAction  # noqa: E402
+from wbt_ros.timeline import StampedEvent  # noqa: E402
+
+BURST = 20_000
+
+
+def _accounted(diag: dict) -> int:
+    values = diag["values"]
+    dropped = values.get("inputs_dropped_by_middleware", "0")
+    return (
+        int_value(diag, "inputs_accepted")
+        + int_value(diag, "inputs_rejected")
+        + int(values["duplicates_dropped"])
+        + (int(dropped) if str(dropped).isdigit() else 0)
+    )
+
+
+def test_a_burst_beyond_the_node_is_accounted_for_message_by_message(model_files, process_factory, ros):
+    ns = unique_namespace("dr")
+    probe = TypedProbe(ros, ns)
+    try:
+        path, _ = model_files[0]
+        node = process_factory(ns, model_file=path, reorder_window_s=0.1, diagnostics_period_s=0.2)
+        assert probe.connected(), node.log()
+        t = time.time_ns()
+        messages = [
+            typed.interaction_event_msg(StampedEvent(t + k * 1000, RobotAction(k % 2), f"t{k}", producer="p"))
+            for k in range(BURST)
+        ]
+        for m in messages:  # back to back: far faster than the node takes them
+            probe.pub.publish(m)
+        diag = probe.diagnostics_where(lambda d: _accounted(d) == BURST, timeout=120.0)
+        last = probe.diags[-1]["values"] if probe.diags else None
+        assert diag, f"sent {BURST}, accounted {_accounted(probe.diags[-1]) if probe.diags else 0}: {last}"
+        assert diag["values"].get("inputs_dropped_by_middleware") not in (None, "not reported by this RMW")
+    finally:
+        probe.close()
