@@ -2,17 +2,25 @@
 
 The tracker and the fold state always describe the state after the entries applied so far;
 :func:`before` records that state (cheap: beliefs are immutable, the two per-agent tables are
-journaled and named by a mark), :func:`go_back` returns to one, :func:`apply` applies one
-event at the end and :func:`refold` re-applies a run of entries from the state recorded
+journaled and named by a mark), :func:`go_back` returns to one, :func:`append` applies one
+entry at the end and :func:`refold` re-applies a run of entries from the state recorded
 before the first (a rewind).
+
+A *plain* entry (:func:`~.fold_rules.plain`: no trip to start, no rider to fix, no timeout)
+goes to the engine with the plain entries around it in one call
+(``engine.event_run.apply_run``), which records the tracker's state before each; what is the
+timeline's own (decisions, evictions counted) is then read off its result
+(:func:`~.fold_rules.fold_after`).  Any other entry takes :func:`~.fold_rules.apply_event`.
 """
 
 from __future__ import annotations
 
+from ..engine.event_run import apply_run
 from ..engine.tracker import EventRejected, Outcome
-from .fold_rules import apply_event
-from .records import Before, History
-from .stamped_event import StampedEvent
+from .fold_rules import apply_event, fold_after, plain
+from .records import Before, Entry, History
+
+NOTHING = Outcome(False, False)
 
 
 def before(h: History) -> Before:
@@ -32,33 +40,76 @@ def go_back(h: History, state: Before) -> None:
     h.fold.last_seen.undo_to(state.seen_mark)
 
 
-def apply(h: History, se: StampedEvent, max_agents: int) -> Outcome:
-    """Apply one entry at the end of the fold; EventRejected leaves the caller to go back."""
+def append(h: History, entry: Entry, max_agents: int) -> Outcome:
+    """Apply ``entry`` at the end of the fold (not put in ``entries`` here): its ``before`` and
+    ``rejection`` set; what it did (nothing when it does not fit: the state is then as before)."""
+    fold = h.fold
+    if plain(entry.event, fold):
+        return _run(h, [entry], max_agents, None)
     h.applied += 1
-    h.fold, outcome = apply_event(h.tracker, h.fold, se, max_agents, h.models, h.entries)
+    entry.before = state = before(h)
+    try:
+        h.fold, outcome = apply_event(h.tracker, fold, entry.event, max_agents, h.models, h.entries)
+    except EventRejected as exc:
+        go_back(h, state)
+        entry.rejection = str(exc)
+        return NOTHING
+    entry.rejection = None
     return outcome
 
 
 def refold(h: History, start: int, stop: int | None, max_agents: int) -> None:
     """Re-apply ``entries[start:stop]`` from the state before ``entries[start]`` (``stop``: the
-    state is then the one before ``entries[stop]``, recorded there)."""
+    state is then the one before ``entries[stop]``, recorded there): each run of plain entries
+    in one engine call, the first one going back to that state in the same call."""
     entries = h.entries
     state = entries[start].before
     assert state is not None, "every retained entry up to a rewind records the state before it"
-    go_back(h, state)
-    tracker, models = h.tracker, h.models  # the loop is the rewind's cost: before() and apply() inlined
-    for entry in entries[start:stop]:
+    end = len(entries) if stop is None else min(stop, len(entries))
+    h.fold = state.fold
+    restore: Before | None = state  # made by the first engine call (or go_back, below)
+    i = start
+    while i < end:
         fold = h.fold
-        entry.before = state = _new_tuple(Before, (tracker.snapshot(), fold, fold.last_seen.mark()))
-        h.applied += 1
-        try:
-            h.fold = apply_event(tracker, fold, entry.event, max_agents, models, entries)[0]
-            entry.rejection = None
-        except EventRejected as exc:
-            go_back(h, state)
-            entry.rejection = str(exc)
+        j = i
+        while j < end and plain(entries[j].event, fold):  # a run's trip and rider do not change
+            j += 1
+        if j > i:
+            _run(h, entries[i:j], max_agents, restore)
+            restore, i = None, j
+            continue
+        if restore is not None:
+            go_back(h, restore)
+            restore = None
+        append(h, entries[i], max_agents)
+        i += 1
+    if restore is not None:
+        go_back(h, restore)
     if stop is not None and stop < len(entries):
         entries[stop].before = before(h)
+
+
+def _run(h: History, run: list[Entry], max_agents: int, restore: Before | None) -> Outcome:
+    """Plain entries applied in one engine call (after going back to ``restore`` when given):
+    each entry's ``before`` and ``rejection`` set, the fold state carried through; what the
+    applied ones did."""
+    fold = h.fold
+    done = apply_run(
+        h.tracker,
+        fold.last_seen,
+        [entry.event for entry in run],
+        max_agents,
+        None if restore is None else (restore.tracker, restore.seen_mark),
+    )
+    h.applied += len(run)
+    evicted = done.evicted
+    for k, (entry, snap, mark, rejection) in enumerate(zip(run, done.snapshots, done.seen_marks, done.rejections)):
+        entry.before = _new_tuple(Before, (snap, fold, mark))
+        entry.rejection = rejection
+        if rejection is None:
+            fold = fold_after(fold, entry.event, evicted.get(k) if evicted else None)
+    h.fold = fold
+    return done.outcome
 
 
 def recommendation_signature(h: History) -> tuple:

@@ -1,6 +1,8 @@
-"""How one stamped event changes the tracker and the fold state: trips, named road users,
-eviction, decision timeouts (the rules of :mod:`.timeline`, applied at the end of the fold),
-and the one interface riders plug in through (:class:`TripModels`).
+"""How one stamped event changes the tracker and the fold state: trips, riders, decision
+timeouts, the decisions and evictions counted (the rules of :mod:`.timeline`, applied at the end
+of the fold), and the one interface riders plug in through (:class:`TripModels`).  Focusing a
+named road user, applying the event and evicting beyond ``max_agents`` are the engine's
+(``engine.event_run``), for a run of :func:`plain` events in one call.
 
 :func:`apply_event` raises :class:`~..engine.tracker.EventRejected` when the event does not
 fit; the timeline then restores the state before it (the tracker's and the agent tables'
@@ -12,7 +14,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any, Protocol
 
-from ..engine.events import Contributor, DecisionTimeout, RobotAction, ScooterAction
+from ..engine.event_run import apply_run, road_user_label
+from ..engine.events import Contributor, DecisionTimeout, ScooterAction
 from ..engine.kernels import CompiledModel
 from ..engine.tracker import BeliefTracker, EventRejected, Outcome
 from .fold_state import FoldState
@@ -54,6 +57,40 @@ class TripModels(Protocol):
     def restored_trip(self, trip: Any) -> None: ...
 
 
+def plain(se: StampedEvent, fold: FoldState) -> bool:
+    """Whether ``se`` is applied by the engine alone (``engine.event_run``): it starts no trip,
+    fixes no rider, names no other rider and is not a decision timeout.  A run of plain entries
+    leaves the fold's trip and rider as they are, so one test against the fold before the run
+    holds for the whole run."""
+    trip, rider = se.trip_id, se.rider_id
+    return (
+        (not trip or trip == fold.trip_id)
+        and fold.rider_id is not None
+        and (not rider or not fold.rider_id or rider == fold.rider_id)
+        and type(se.event) is not DecisionTimeout
+    )
+
+
+def fold_after(fold: FoldState, se: StampedEvent, evicted: list[str] | None) -> FoldState:
+    """The fold state after the plain event ``se`` was applied, having evicted ``evicted``: a
+    scooter contributor opens decision ``decisions + 1``, a scooter action closes it (copied
+    when it changes: a stored snapshot's is never mutated; ``last_seen`` is the engine's, journaled)."""
+    e = se.event
+    opens = type(e) is Contributor and e.who == "scooter"
+    closes = type(e) is ScooterAction
+    if not (opens or closes or evicted):
+        return fold
+    fold = fold.copy()
+    for victim in evicted or ():
+        fold.evicted(victim, se.stamp_ns)
+    if opens:
+        fold.decisions += 1
+        fold.open_ns = se.stamp_ns
+    elif closes:
+        fold.open_ns = None
+    return fold
+
+
 def apply_event(
     tr: BeliefTracker,
     fold: FoldState,
@@ -62,8 +99,8 @@ def apply_event(
     models: TripModels | None = None,
     entries: Sequence[Any] = (),
 ) -> tuple[FoldState, Outcome]:
-    """(the fold state after ``se``, what it did); EventRejected if it does not fit.
-    ``entries``: the history ``se`` is applied in, for ``models``."""
+    """An event that is not :func:`plain`: (the fold state after ``se``, what it did);
+    EventRejected if it does not fit.  ``entries``: the history ``se`` is applied in, for ``models``."""
     e = se.event
     changed_trip = False
     if se.trip_id and se.trip_id != fold.trip_id:
@@ -83,22 +120,16 @@ def apply_event(
                 changed_trip = True
     elif se.rider_id and fold.rider_id and se.rider_id != fold.rider_id:
         raise EventRejected(f"names rider {se.rider_id!r} in trip {fold.trip_id!r} of rider {fold.rider_id!r}")
-    elif isinstance(e, (DecisionTimeout, Contributor, RobotAction, ScooterAction)):
-        fold = fold.copy()  # these change it; never mutate a stored snapshot's
+    elif isinstance(e, DecisionTimeout):
+        fold = fold.copy()  # it changes it; never mutate a stored snapshot's
     if isinstance(e, DecisionTimeout):
         return fold, _apply_timeout(tr, fold, se, e)
-    if isinstance(e, (Contributor, RobotAction, ScooterAction)):
-        outcome = _apply_named(tr, fold, se, max_agents)
-    else:
-        outcome = tr.apply(e)
-    return fold, Outcome(True, True) if changed_trip else outcome
-
-
-def road_user_label(agent_id: str | None) -> str:
-    """An other road user as a person reads it: its id quoted; the default one (id ``''``, as
-    the Recommendation and BeliefState messages carry it) as ``'' (the default)``, the way
-    ``/diagnostics`` and ``wbt node status`` show it too."""
-    return repr(agent_id) if agent_id else "'' (the default)"
+    done = apply_run(tr, fold.last_seen, (se,), max_agents)  # the engine's part, as for a plain event
+    rejection = done.rejections[0]
+    if rejection is not None:
+        raise EventRejected(rejection)
+    fold = fold_after(fold, se, done.evicted.get(0))
+    return fold, Outcome(True, True) if changed_trip else done.outcome
 
 
 def _apply_timeout(tr: BeliefTracker, fold: FoldState, se: StampedEvent, e: DecisionTimeout) -> Outcome:
@@ -113,35 +144,3 @@ def _apply_timeout(tr: BeliefTracker, fold: FoldState, se: StampedEvent, e: Deci
     )
     fold.open_ns = None
     return outcome
-
-
-def _apply_named(tr: BeliefTracker, fold: FoldState, se: StampedEvent, max_agents: int) -> Outcome:
-    """An event that names an other road user: focus it, apply, evict beyond ``max_agents``."""
-    e = se.event
-    assert isinstance(e, (Contributor, RobotAction, ScooterAction))
-    if tr.decision_open and tr.agent is not None and se.agent_id != tr.agent:
-        raise EventRejected(
-            f"names other road user {road_user_label(se.agent_id)} while the open decision "
-            f"concerns {road_user_label(tr.agent)}"
-        )
-    refocused = tr.agent is not None and tr.agent != se.agent_id
-    tr.focus(se.agent_id)  # in place (journaled): a rejection is undone by the caller's restore
-    outcome = tr.apply(e)
-    fold.last_seen[se.agent_id] = se.stamp_ns
-    _evict(tr, fold, se.stamp_ns, max_agents)
-    if isinstance(e, Contributor) and e.who == "scooter":
-        fold.decisions += 1
-        fold.open_ns = se.stamp_ns
-    elif isinstance(e, ScooterAction):
-        fold.open_ns = None
-    return Outcome(True, True) if refocused else outcome  # refocused: the published wO is another's
-
-
-def _evict(tr: BeliefTracker, fold: FoldState, stamp_ns: int, max_agents: int) -> None:
-    """Forget the least recently seen (by stamp; ties by id) beyond ``max_agents``: a scan of the
-    tracked road users, only when a new one arrives with the table full."""
-    while len(tr.others) + 1 > max_agents:
-        victim = min(tr.others, key=lambda a: (fold.last_seen.get(a, -1), a))
-        tr.forget(victim)
-        fold.last_seen.pop(victim, None)
-        fold.evicted(victim, stamp_ns)

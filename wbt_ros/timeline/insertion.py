@@ -58,7 +58,7 @@ from collections.abc import Sequence
 from ..engine.events import DecisionTimeout
 from ..engine.tracker import EventRejected, Outcome
 from .commit import commit, report_evictions
-from .fold_path import apply, before, go_back, recommendation_signature, refold
+from .fold_path import append, recommendation_signature, refold
 from .records import (
     MAX_BATCH_INPUTS,
     MAX_HISTORY_ENTRIES,
@@ -195,12 +195,7 @@ def _place(h: History, rules: Rules, p: PutOff, entry: Entry, result: InsertResu
     idx = bisect.bisect_left(h.keys, entry.key)
     if idx == len(h.entries):
         if p.start is None:
-            entry.before = before(h)
-            try:
-                result.outcome = merged_outcome(result.outcome, apply(h, entry.event, rules.max_agents))
-            except EventRejected as exc:
-                go_back(h, entry.before)
-                entry.rejection = str(exc)
+            result.outcome = merged_outcome(result.outcome, append(h, entry, rules.max_agents))
         h.entries.append(entry)  # after an entry put off: its state is computed by the rewind
         h.keys.append(entry.key)
     else:
@@ -250,11 +245,11 @@ def _fire_timeouts(h: History, rules: Rules, p: PutOff, now_ns: int, result: Ins
         if not rules.timeout_ns or now_ns < earliest + rules.timeout_ns:
             return  # no decision open after the batch's entries can have timed out yet
         rewind(h, p, rules.max_agents, result)
-    while (
+    while (  # the tracker is asked last: a decision must have been open that long first
         rules.timeout_ns
-        and h.tracker.decision_open
         and h.fold.open_ns is not None
         and now_ns >= h.fold.open_ns + rules.timeout_ns
+        and h.tracker.decision_open
     ):
         opened = h.fold.open_ns
         stamp = opened + rules.timeout_ns
@@ -283,15 +278,9 @@ def _place_now(h: History, rules: Rules, entry: Entry, idx: int) -> Outcome:
     """Put a timeout entry at ``idx`` and re-apply from it at once (nothing is put off here);
     what it changed."""
     if idx == len(h.entries):
-        entry.before = before(h)
         h.entries.append(entry)
         h.keys.append(entry.key)
-        try:
-            return apply(h, entry.event, rules.max_agents)
-        except EventRejected as exc:
-            go_back(h, entry.before)
-            entry.rejection = str(exc)
-            return Outcome(False, False)
+        return append(h, entry, rules.max_agents)
     belief, signature = h.tracker.belief, recommendation_signature(h)
     entry.before = h.entries[idx].before
     h.entries.insert(idx, entry)

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..engine.belief import Belief
 from ..engine.kernels import CompiledModel
-from ..engine.text_bounds import identity_problem
+from ..engine.text_bounds import identities_problem
 from ..engine.tracker import BeliefTracker, EventRejected, Outcome, TrackerSnapshot
 from .fold_rules import TripModels
 from .fold_state import FoldState
@@ -150,13 +150,16 @@ class BatchResult:
     reapplied: int = 0
 
 
+#: The identities of an input the timeline checks, in the order they are checked.
+_IDENTITY_NAMES = ("trip_id", "other_id", "producer")
+
+
 def time_problem(se: StampedEvent, now_ns: int, horizon_ns: int | None, rules: Rules) -> EventRejected | None:
     """Why ``se`` cannot be put in order at ``now_ns`` (identities out of bounds, a stamp that is
     not an integer, too new, too old), or None; the caller counts and raises it."""
-    for name, value in (("trip_id", se.trip_id), ("other_id", se.agent_id), ("producer", se.producer)):
-        problem = identity_problem(value, name)
-        if problem:
-            return EventRejected(problem)
+    problem = identities_problem((se.trip_id, se.agent_id, se.producer), _IDENTITY_NAMES)  # one call for the three
+    if problem:
+        return EventRejected(problem)
     if not isinstance(se.stamp_ns, int) or isinstance(se.stamp_ns, bool):
         return EventRejected(f"stamp {se.stamp_ns!r} is not an integer number of nanoseconds")
     window_ns, future_ns = rules.window_ns, rules.future_ns

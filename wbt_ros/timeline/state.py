@@ -17,8 +17,7 @@ from ..engine.checkpoint import CheckpointError
 from ..engine.json_checks import count, is_int
 from ..engine.kernels import CompiledModel
 from ..engine.text_bounds import bounded
-from ..engine.tracker import EventRejected
-from .fold_path import apply, before, go_back
+from .fold_path import append
 from .fold_state import MAX_TRACKED_AGENTS, FoldState
 from .records import MAX_HISTORY_ENTRIES, MAX_SCHEDULED_ENTRIES, Entry, History, RestoredTrip, Rules
 from .stamped_event import MAX_STAMP_NS, StampedEvent
@@ -131,13 +130,8 @@ def _reapply(h: History, rules: Rules, history: list[StampedEvent], scheduled: l
     """The checkpoint's history applied again in order (sorted and unique: checked), its
     scheduled events kept aside."""
     for se in history:
-        entry = Entry(se, se.key(), before(h), restored=True)
-        try:
-            apply(h, se, rules.max_agents)
-        except EventRejected as exc:
-            assert entry.before is not None
-            go_back(h, entry.before)
-            entry.rejection = str(exc)
+        entry = Entry(se, se.key(), restored=True)
+        append(h, entry, rules.max_agents)
         h.entries.append(entry)
         h.keys.append(entry.key)
     for se in scheduled:

@@ -1,0 +1,131 @@
+"""A run of events applied to the tracker in one call: what the timeline's fold hands the engine.
+
+The timeline (``wbt_ros/timeline/fold_path.py``) re-applies its history after a late event and
+applies each new one at the end.  Doing that one event at a time crossed from the timeline into
+the engine some ten times per event (snapshot, focus, apply, the last-seen table, eviction);
+here the whole run is one call, and the timeline keeps only what is its own (trips, riders,
+decision timeouts, the fold state's counters), which it does between runs.
+
+Per event, in order: the tracker's state before it is recorded (:meth:`BeliefTracker.snapshot`
+and the mark of the last-seen table), then an event that names an other road user (contributor,
+robot action, scooter action) focuses that road user, is applied, stamps ``last_seen`` and
+evicts the least recently seen beyond ``max_agents``; any other event is applied as it is.  An
+event that does not fit (:class:`~.tracker.EventRejected`) leaves the tracker and the table as
+they were before it, and the run goes on with the next event.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple, Protocol
+
+from .agent_table import AgentTable
+from .events import Contributor, DecisionTimeout, Event, RobotAction, ScooterAction
+from .tracker import BeliefTracker, EventRejected, Outcome, TrackerSnapshot
+from .tracker_state import DECISION_OPEN
+
+#: Events that name an other road user (its wO is focused before they are applied).
+NAMED = (Contributor, RobotAction, ScooterAction)
+
+
+class Stamped(Protocol):
+    """An event as the run needs it (``wbt_ros.timeline``'s ``StampedEvent`` is one)."""
+
+    @property
+    def event(self) -> Event | DecisionTimeout: ...
+
+    @property
+    def agent_id(self) -> str: ...
+
+    @property
+    def stamp_ns(self) -> int: ...
+
+
+class RunResult(NamedTuple):
+    """Per event of the run: the tracker's snapshot and the last-seen table's mark before it, why
+    it was rejected (None = applied) and the road users it evicted (by index, only those that
+    evicted any); ``outcome``: what the applied events did, or-ed."""
+
+    snapshots: list[TrackerSnapshot]
+    seen_marks: list[int]
+    rejections: list[str | None]
+    evicted: dict[int, list[str]]
+    outcome: Outcome
+
+
+def apply_run(
+    tr: BeliefTracker,
+    seen: AgentTable,
+    events: Sequence[Stamped],
+    max_agents: int,
+    restore: tuple[TrackerSnapshot, int] | None = None,
+) -> RunResult:
+    """Apply ``events`` in order (see the module docstring), after going back to ``restore``
+    (a snapshot and a mark of ``seen``, for a rewind) when given."""
+    if restore is not None:
+        tr.restore(restore[0])
+        seen.undo_to(restore[1])
+    snapshots: list[TrackerSnapshot] = []
+    marks: list[int] = []
+    rejections: list[str | None] = []
+    evicted: dict[int, list[str]] = {}
+    changed = due = False
+    snapshot, mark = tr.snapshot, seen.mark
+    for i, se in enumerate(events):
+        snap = snapshot()
+        seen_mark = mark()
+        snapshots.append(snap)
+        marks.append(seen_mark)
+        e = se.event
+        try:
+            if isinstance(e, NAMED):
+                outcome = _apply_named(tr, seen, se, e, max_agents, evicted, i)
+            elif isinstance(e, DecisionTimeout):  # the timeline's rule (it needs its fold state)
+                raise EventRejected("a decision timeout is not applied in a run")
+            else:
+                outcome = tr.apply(e)
+        except EventRejected as exc:
+            tr.restore(snap)
+            seen.undo_to(seen_mark)
+            evicted.pop(i, None)
+            rejections.append(str(exc))
+            continue
+        rejections.append(None)
+        changed = changed or outcome.belief_changed
+        due = due or outcome.recommendation_due
+    return RunResult(snapshots, marks, rejections, evicted, Outcome(changed, due))
+
+
+def _apply_named(
+    tr: BeliefTracker,
+    seen: AgentTable,
+    se: Stamped,
+    e: Event,
+    max_agents: int,
+    evicted: dict[int, list[str]],
+    i: int,
+) -> Outcome:
+    """An event that names an other road user: focus it, apply, stamp it, evict beyond ``max_agents``."""
+    agent = se.agent_id
+    if tr.phase == DECISION_OPEN and tr.agent is not None and agent != tr.agent:
+        raise EventRejected(
+            f"names other road user {road_user_label(agent)} while the open decision "
+            f"concerns {road_user_label(tr.agent)}"
+        )
+    refocused = tr.agent is not None and tr.agent != agent
+    tr.focus(agent)  # in place (journaled): a rejection is undone by the restore
+    outcome = tr.apply(e)
+    seen[agent] = se.stamp_ns
+    while len(tr.others) + 1 > max_agents:  # forget the least recently seen (by stamp; ties by id)
+        victim = min(tr.others, key=lambda a: (seen.get(a, -1), a))
+        tr.forget(victim)
+        seen.pop(victim, None)
+        evicted.setdefault(i, []).append(victim)
+    return Outcome(True, True) if refocused else outcome  # refocused: the published wO is another's
+
+
+def road_user_label(agent_id: str | None) -> str:
+    """An other road user as a person reads it: its id quoted; the default one (id ``''``, as
+    the Recommendation and BeliefState messages carry it) as ``'' (the default)``, the way
+    ``/diagnostics`` and ``wbt node status`` show it too."""
+    return repr(agent_id) if agent_id else "'' (the default)"
