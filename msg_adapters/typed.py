@@ -19,7 +19,7 @@ from types import SimpleNamespace
 from typing import Any
 
 from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderReport, RobotAction, ScooterAction
-from wbt_ros.engine.text_bounds import identities_problem, shown_value
+from wbt_ros.engine.text_bounds import KNOWN_IDS, identities_problem, shown_value
 from wbt_ros.model.definition import BIN_VALUES, LIKERT_MAX, LIKERT_MIN
 from wbt_ros.timeline import StampedEvent
 
@@ -126,9 +126,20 @@ def stamped_event_from_message(msg: Any, source: str = "") -> StampedEvent:
     except (AttributeError, TypeError, ValueError) as exc:
         raise InvalidMessage(f"not an InteractionEvent ({shown_value(str(exc))})") from None
     stamp_ns = checked_stamp_ns(getattr(header, "stamp", None))
-    problem = identities_problem((trip, other, producer, rider), _IDENTITY_FIELDS)
-    if problem:
-        raise InvalidMessage(problem)
+    known = KNOWN_IDS  # ids seen before are valid: checked only when one is new
+    if not (
+        type(trip) is str
+        and trip in known
+        and type(other) is str
+        and other in known
+        and type(producer) is str
+        and producer in known
+        and type(rider) is str
+        and rider in known
+    ):
+        problem = identities_problem((trip, other, producer, rider), _IDENTITY_FIELDS)
+        if problem:
+            raise InvalidMessage(problem)
     event: Event
     if kind == KIND_CONTRIBUTOR:
         who = int(msg.contributor)

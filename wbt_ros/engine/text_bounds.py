@@ -34,14 +34,17 @@ MAX_LINE_CHARS = 1000
 
 
 #: Identities already found valid, at most ``_MAX_KNOWN_IDS`` (then forgotten all at once):
-#: inputs repeat a few trip, other and producer ids, and the node checks three per input.
-_KNOWN_IDS: set[str] = set()
+#: inputs repeat a few trip, other and producer ids, and the node checks three per input.  Read
+#: only outside this module: a caller may test ``type(v) is str and v in KNOWN_IDS`` for each of
+#: an input's ids (a set lookup, no Python call) and call :func:`identities_problem` only when
+#: one is not there (the adapter's and the timeline's per-input path, ``benchmarks/bench_trace.py``).
+KNOWN_IDS: set[str] = set()
 _MAX_KNOWN_IDS = 1024
 
 
 def identity_problem(value: Any, what: str) -> str | None:
     """Why ``value`` is not a valid identity (one bounded line), or None when it is."""
-    if type(value) is str and value in _KNOWN_IDS:
+    if type(value) is str and value in KNOWN_IDS:
         return None
     if not isinstance(value, str):
         return f"{what} must be a string, got {type(value).__name__}"
@@ -54,9 +57,9 @@ def identity_problem(value: Any, what: str) -> str | None:
             f"'_-.:/@+#' are accepted (at most {MAX_ID_CHARS} characters)"
         )
     if type(value) is str:
-        if len(_KNOWN_IDS) >= _MAX_KNOWN_IDS:
-            _KNOWN_IDS.clear()
-        _KNOWN_IDS.add(value)
+        if len(KNOWN_IDS) >= _MAX_KNOWN_IDS:
+            KNOWN_IDS.clear()
+        KNOWN_IDS.add(value)
     return None
 
 
@@ -65,7 +68,7 @@ def identities_problem(values: tuple[Any, ...], names: tuple[str, ...]) -> str |
 
     One call for a message's identities: an input's trip, other, producer and rider ids are
     nearly always ones already seen, answered here from the set without a call each."""
-    known = _KNOWN_IDS
+    known = KNOWN_IDS
     for value, what in zip(values, names):
         if type(value) is str and value in known:
             continue

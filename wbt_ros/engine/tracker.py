@@ -65,6 +65,10 @@ class TrackerSnapshot(NamedTuple):
 
 _new_tuple = tuple.__new__
 
+#: ``previous_intention_state`` of each value ``previous_intention`` takes (looked up: the
+#: context is read once or twice per output step).
+_CONTEXTS: dict[int | None, int] = {v: previous_intention_state(v) for v in (None, 0, 1)}
+
 
 def _check_binary(value: Any, what: str) -> int:
     if isinstance(value, bool) or value not in (0, 1):
@@ -147,7 +151,8 @@ class BeliefTracker:
     @property
     def context(self) -> int:
         """``ip`` state of the previous stated intention (0 = none): selects intention columns."""
-        return previous_intention_state(self.previous_intention)
+        known = _CONTEXTS.get(self.previous_intention)
+        return previous_intention_state(self.previous_intention) if known is None else known
 
     @property
     def decision_open(self) -> bool:
@@ -282,13 +287,15 @@ class BeliefTracker:
             raise
 
     # -- outputs ------------------------------------------------------------------------
-    def recommend(self) -> Recommendation:
-        """Recommendation for the open (or the next) scooter decision (see :attr:`planning`)."""
+    def recommend(self, context: int | None = None) -> Recommendation:
+        """Recommendation for the open (or the next) scooter decision (see :attr:`planning`);
+        ``context``: :attr:`context`, when the caller has it already."""
+        ctx = self.context if context is None else context
         if self.planning.horizon > 1:
             return recommend_ahead(
-                self.compiled, self.belief, self.objective, self.yield_cost, self.intention, self.planning, self.context
+                self.compiled, self.belief, self.objective, self.yield_cost, self.intention, self.planning, ctx
             )
-        return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention, self.context)
+        return recommend(self.compiled, self.belief, self.objective, self.yield_cost, self.intention, ctx)
 
     def other_summaries(self) -> list[tuple[str, np.ndarray, float, float]]:
         """(agent, P(wO), mean, sd) per tracked other road user, the focused one first."""
@@ -296,9 +303,9 @@ class BeliefTracker:
         rows += sorted(self.others.items())
         return [(a, wo, *B.moments(wo)) for a, wo in rows]
 
-    def summary(self) -> B.Summary:
+    def summary(self, context: int | None = None) -> B.Summary:
         p_yield = None if self.intention is None else float(self.intention == YIELD)
-        return B.summarise(self.compiled, self.belief, p_yield, self.context)
+        return B.summarise(self.compiled, self.belief, p_yield, self.context if context is None else context)
 
     # -- persistence --------------------------------------------------------------------
     def snapshot(self) -> TrackerSnapshot:

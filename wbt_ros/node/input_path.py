@@ -52,7 +52,7 @@ from .. import contract
 from ..durable.timeline_log import advance_record, insert_batch_records
 from ..engine.events import Contributor, ScooterAction
 from ..engine.tracker import EventRejected
-from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, StampedEvent
+from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, Outputs, StampedEvent
 from .input_report import InputReport, shown_of
 from .node_clock import NO_CLOCK, clock_problem
 from .node_state import NodeState
@@ -270,7 +270,7 @@ class InputPath:
         counters.batches += 1
         counters.largest_batch = max(counters.largest_batch, len(items))
         try:
-            batch = self.state.timeline.insert_batch([(se, now) for se, now, _ in items])
+            batch = self.state.timeline.insert_batch([(se, now) for se, now, _ in items], self.outputs.request())
         except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
             for se, _, topic in items:
                 self.report.reject(topic, f"{shown_of(se)}: internal error {exc.__class__.__name__}: {exc}")
@@ -285,7 +285,7 @@ class InputPath:
                 counters.duplicates += 1
             else:
                 counters.accepted += 1
-        self._handle(batch.merged, self._journal_records(items) if store.enabled else [])
+        self._handle(batch.merged, self._journal_records(items) if store.enabled else [], batch.outputs)
 
     def on_advance(self) -> None:
         """The advance timer (steady clock): commit held inputs, apply scheduled ones, fire
@@ -321,16 +321,17 @@ class InputPath:
             or result.evicted
             or result.outcome.belief_changed
             or result.outcome.recommendation_due
-            or tl.trip_id != self.report.logged_trip
+            or result.trip_id != self.report.logged_trip
         ):
             self._handle(result, records)
         else:
             store.snapshot_if_due(tl)
 
-    def _handle(self, result: InsertResult, records: list[dict[str, Any]]) -> None:
-        """Report what the timeline committed; journal ``records``, then publish, once."""
+    def _handle(self, result: InsertResult, records: list[dict[str, Any]], values: Outputs | None = None) -> None:
+        """Report what the timeline committed; journal ``records``, then publish, once (from
+        ``values``, the outputs the timeline call read, when it did)."""
         self.report.outcome(result, self.state.timeline)
-        self.outputs.publish_after(records, result.outcome.belief_changed, result.outcome.recommendation_due)
+        self.outputs.publish_after(records, result.outcome.belief_changed, result.outcome.recommendation_due, values)
 
     def _committed(self, committed: tuple[Committed, ...]) -> None:
         """What a timeline call made final, to the riders (they record the trip from it and

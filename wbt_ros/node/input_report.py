@@ -80,12 +80,12 @@ class InputReport:
         self.counters.accepted -= len(result.rejected) - result.rejected_restored
         if result.evictions:
             self._log_evictions(result, timeline.max_agents)
-        if timeline.trip_id != self.logged_trip:
+        if result.trip_id != self.logged_trip:
             held = self.throttle.admit("trip")
             if held is not None:
                 more = f" ({held} more trip changes since the last such line)" if held else ""
-                self.logger.info(bounded(f"trip {timeline.trip_id!r} started (trip {self.logged_trip!r} ended){more}"))
-            self.logged_trip = timeline.trip_id
+                self.logger.info(bounded(f"trip {result.trip_id!r} started (trip {self.logged_trip!r} ended){more}"))
+            self.logged_trip = result.trip_id
         if result.timeouts:
             self.counters.timeouts_since_report += result.timeouts
             self.logger.warning(bounded(f"decision timeout: {timeline.fold.last_timeout}"))

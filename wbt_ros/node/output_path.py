@@ -17,11 +17,13 @@ from rclpy.publisher import Publisher
 
 from msg_adapters import outputs as out
 from msg_adapters import typed
+from msg_adapters.output_set import output_messages
 from msg_adapters.ros_types import interface_class
 
 from .. import contract
 from ..contract import BELIEF, EXPECTED_UTILITY, RECOMMENDED_ACTION, SUMMARY
 from ..durable.timeline_log import advance_record
+from ..timeline import OutputRequest, Outputs
 from .node_state import NodeState
 from .startup import latched_qos, stream_qos
 
@@ -55,6 +57,8 @@ class OutputPath:
             self.belief_state = create_publisher(
                 interface_class(typed.BELIEF_STATE_TYPE), contract.BELIEF_STATE, stream_qos(depth)
             )
+        #: The publishers in the order :func:`msg_adapters.output_set.output_messages` builds for.
+        self.in_order = (self.eu, self.action, self.rec, self.belief, self.summary, self.belief_state)
 
     def publishers(self) -> list[Publisher]:
         return [p for p in (self.action, self.eu, self.belief, self.summary, self.rec, self.belief_state) if p]
@@ -68,12 +72,18 @@ class OutputPath:
         journal's queue when it is on, so they never overtake the outputs of earlier inputs."""
         self.publish_after([], belief_changed, recommendation_due)
 
-    def publish_after(self, records: list[dict[str, Any]], belief_changed: bool, recommendation_due: bool) -> None:
+    def publish_after(
+        self,
+        records: list[dict[str, Any]],
+        belief_changed: bool,
+        recommendation_due: bool,
+        values: Outputs | None = None,
+    ) -> None:
         """Journal ``records`` (one wake-up's timeline calls), then publish what they changed,
-        once.  The messages are built here, on the executor; with the journal on they are
+        once (from ``values`` when the timeline call read them: ``request``).  The messages are built here, on the executor; with the journal on they are
         published by the committer's thread once ``records`` are durable (or their commit
         failed: published anyway, diagnostics ERROR).  A full commit queue publishes at once."""
-        outputs = self._outputs(belief_changed, recommendation_due)
+        outputs = self._outputs(belief_changed, recommendation_due, values)
         store = self.state.store
         if not store.enabled:
             _send(outputs)
@@ -87,55 +97,47 @@ class OutputPath:
                 then()
         store.snapshot_if_due(self.state.timeline)
 
-    def _outputs(self, belief_changed: bool, recommendation_due: bool) -> list[tuple[Publisher, Any]]:
+    def request(self) -> OutputRequest:
+        """Which of the belief's outputs someone listens to now (``Timeline.insert_batch`` reads
+        them with the batch: no second call)."""
+        state_pub = self.belief_state
+        belief_state = state_pub is not None and state_pub.get_subscription_count() > 0
+        return OutputRequest(
+            self.summary.get_subscription_count() > 0 or belief_state,
+            self.belief.get_subscription_count() > 0 or belief_state,
+            belief_state,
+        )
+
+    def _outputs(
+        self, belief_changed: bool, recommendation_due: bool, values: Outputs | None = None
+    ) -> list[tuple[Publisher, Any]]:
         """(publisher, message) pairs of what changed.  Latched topics are always published (a
         late joiner must get the current value); the volatile streams only when someone
-        listens (nobody could receive them otherwise), so their messages are not even built."""
-        tl = self.state.timeline
-        tr = tl.tracker
-        outputs: list[tuple[Publisher, Any]] = []
-        if recommendation_due:
-            rec = tr.recommend()
-            if self.eu.get_subscription_count():
-                outputs.append((self.eu, out.expected_utility_msg(rec)))
-            outputs.append((self.action, out.recommended_action_msg(rec)))
-            if self.rec is not None:
-                outputs.append(
-                    (
-                        self.rec,
-                        typed.recommendation_msg(
-                            rec, tl.latest_stamp_ns, tl.trip_id, tl.decision_id, tr.decision_open, tr.agent or ""
-                        ),
-                    )
-                )
-        if belief_changed:
-            belief_subs = self.belief.get_subscription_count()
-            summary_subs = self.summary.get_subscription_count()
-            state_pub = self.belief_state
-            state_subs = state_pub is not None and state_pub.get_subscription_count()
-            summary = tr.summary() if summary_subs or state_subs else None
-            if belief_subs:
-                outputs.append((self.belief, out.belief_msg(tr.belief)))
-            if summary_subs:
-                outputs.append((self.summary, out.summary_msg(summary)))
-            if state_pub is not None and state_subs:
-                seen = tl.fold.last_seen
-                others = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in tr.other_summaries()]
-                outputs.append(
-                    (
-                        state_pub,
-                        typed.belief_state_msg(
-                            tl.latest_stamp_ns,
-                            tl.trip_id,
-                            tr.belief,
-                            summary,
-                            tr.events_processed,
-                            tr.agent or "",
-                            others,
-                        ),
-                    )
-                )
-        return outputs
+        listens (nobody could receive them otherwise), so their messages are not even built.
+        The values come from the timeline in one call (``values``, read with the batch, unless
+        a subscriber came since and needs more) and the messages from the adapters in one."""
+        state_pub = self.belief_state
+        eu = recommendation_due and self.eu.get_subscription_count() > 0
+        belief = belief_changed and self.belief.get_subscription_count() > 0
+        summary = belief_changed and self.summary.get_subscription_count() > 0
+        belief_state = belief_changed and state_pub is not None and state_pub.get_subscription_count() > 0
+        if not (recommendation_due or belief or summary or belief_state):
+            return []
+        got = None if values is None else values.tracker
+        if (
+            got is None
+            or (recommendation_due and got.recommendation is None)
+            or ((summary or belief_state) and got.summary is None)
+            or ((belief or belief_state) and got.w is None)
+            or (belief_state and values is not None and values.others is None)
+        ):
+            values = self.state.timeline.outputs(
+                recommendation_due, summary or belief_state, belief or belief_state, belief_state
+            )
+        msgs = output_messages(
+            values, eu, recommendation_due, recommendation_due and self.rec is not None, belief, summary, belief_state
+        )
+        return [(p, m) for p, m in zip(self.in_order, msgs) if m is not None and p is not None]
 
 
 def _send(outputs: list[tuple[Publisher, Any]]) -> None:

@@ -19,6 +19,8 @@ from .records import (
     EventTooNew,
     EventTooOld,
     InsertResult,
+    OutputRequest,
+    Outputs,
     RestoredTrip,
 )
 from .stamped_event import KIND_RANK, MAX_STAMP_NS, TIMEOUT_PRODUCER, StampedEvent
@@ -42,6 +44,8 @@ __all__ = [
     "EventTooOld",
     "FoldState",
     "InsertResult",
+    "OutputRequest",
+    "Outputs",
     "RestoredTrip",
     "StampedEvent",
     "Timeline",

@@ -99,8 +99,9 @@ def insert_batch(h: History, rules: Rules, items: Sequence[tuple[StampedEvent, i
     finally:
         _settle(h, rules, p, last)
     if len(out) == 1 and out[0] is last:  # a batch of one: its result is the merged one
+        last.trip_id = h.fold.trip_id
         return BatchResult(out, last, p.rewinds, p.reapplied)
-    merged = InsertResult()
+    merged = InsertResult(trip_id=h.fold.trip_id)
     committed: list[Committed] = []
     for item in out:
         if isinstance(item, InsertResult):
@@ -120,6 +121,7 @@ def insert_one(h: History, rules: Rules, se: StampedEvent, now_ns: int) -> Inser
         _settle(h, rules, p, None)
         raise
     _settle(h, rules, p, result)
+    result.trip_id = h.fold.trip_id
     return result
 
 
@@ -147,6 +149,7 @@ def advance(h: History, rules: Rules, now_ns: int) -> InsertResult:
             rewind(h, p, rules.max_agents, result)
         if h.fold.evictions != h.reported_evictions:
             report_evictions(h, result)
+    result.trip_id = h.fold.trip_id
     return result
 
 

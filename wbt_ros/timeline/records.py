@@ -17,8 +17,9 @@ import numpy as np
 
 from ..engine.belief import Belief
 from ..engine.kernels import CompiledModel
-from ..engine.text_bounds import identities_problem
+from ..engine.text_bounds import KNOWN_IDS, identities_problem
 from ..engine.tracker import BeliefTracker, EventRejected, Outcome, TrackerSnapshot
+from ..engine.tracker_outputs import TrackerOutputs
 from .fold_rules import TripModels
 from .fold_state import FoldState
 from .stamped_event import StampedEvent
@@ -94,6 +95,28 @@ class RestoredTrip(NamedTuple):
     compiled: CompiledModel
 
 
+class Outputs(NamedTuple):
+    """What the node publishes after a timeline call, read in one call (``Timeline.outputs``):
+    the tracker's values (None where not asked for), the stamp of the state they describe
+    (``latest_stamp_ns``), the trip and decision id, and the other road users as the
+    BeliefState message lists them: (id, "" for the default one; P(wO); mean; sd; last seen, ns, 0 = never)."""
+
+    tracker: TrackerOutputs
+    stamp_ns: int
+    trip_id: str
+    decision_id: int
+    others: list[tuple[str, np.ndarray, float, float, int]] | None
+
+
+class OutputRequest(NamedTuple):
+    """Which of the belief's outputs a caller publishes when the belief changed (the summary,
+    the marginals, the other road users); the recommendation is read whenever one is due."""
+
+    summary: bool
+    marginals: bool
+    others: bool
+
+
 @dataclass(slots=True)
 class History:
     """Everything the timeline keeps besides its rules: the tracker (always the state after
@@ -136,6 +159,9 @@ class InsertResult:
     evictions: int = 0  # how many were evicted in this call (``evicted`` lists at most the last 16)
     #: Applied entries committed by this call, in order (the rider layer records trips from them).
     committed: tuple[Committed, ...] = ()
+    #: The current trip once the call is done (set on the result a call returns as its whole:
+    #: ``insert``'s, ``advance``'s, ``insert_batch``'s ``merged``), so its reader need not ask.
+    trip_id: str = ""
 
 
 @dataclass(slots=True)
@@ -148,6 +174,9 @@ class BatchResult:
     merged: InsertResult = field(default_factory=InsertResult)
     rewinds: int = 0
     reapplied: int = 0
+    #: What the batch made due, read after it (``insert_batch(items, request)``; None = not
+    #: asked for, or nothing due).
+    outputs: Outputs | None = None
 
 
 #: The identities of an input the timeline checks, in the order they are checked.
@@ -157,9 +186,18 @@ _IDENTITY_NAMES = ("trip_id", "other_id", "producer")
 def time_problem(se: StampedEvent, now_ns: int, horizon_ns: int | None, rules: Rules) -> EventRejected | None:
     """Why ``se`` cannot be put in order at ``now_ns`` (identities out of bounds, a stamp that is
     not an integer, too new, too old), or None; the caller counts and raises it."""
-    problem = identities_problem((se.trip_id, se.agent_id, se.producer), _IDENTITY_NAMES)  # one call for the three
-    if problem:
-        return EventRejected(problem)
+    trip, other, producer, known = se.trip_id, se.agent_id, se.producer, KNOWN_IDS
+    if not (
+        type(trip) is str
+        and trip in known
+        and type(other) is str
+        and other in known
+        and type(producer) is str
+        and producer in known
+    ):  # ids seen before are valid (text_bounds.KNOWN_IDS): checked only when one is new
+        problem = identities_problem((trip, other, producer), _IDENTITY_NAMES)
+        if problem:
+            return EventRejected(problem)
     if not isinstance(se.stamp_ns, int) or isinstance(se.stamp_ns, bool):
         return EventRejected(f"stamp {se.stamp_ns!r} is not an integer number of nanoseconds")
     window_ns, future_ns = rules.window_ns, rules.future_ns

@@ -1,0 +1,54 @@
+"""What the node publishes after an input, read off the tracker in one call.
+
+The node's output step used to ask the tracker for each value on its own (the recommendation,
+the summary, the marginals, the other road users, the focus, the decision phase): a call into
+the engine each, and the intention context computed twice.  :func:`outputs_of` answers all of
+them at once, computing only what is asked for (a volatile topic nobody listens to is not
+built); the values are the same objects the single calls return.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .belief import Belief, Summary
+from .decision import Recommendation
+from .tracker import BeliefTracker
+from .tracker_state import DECISION_OPEN
+
+
+class TrackerOutputs(NamedTuple):
+    """The tracker's side of one output step (None: not asked for).  ``w``, ``t``, ``wo``: the
+    belief's marginals (6,) over the bins (read like a Belief's); ``others``: (agent, P(wO), mean, sd) per tracked other road
+    user, the focused one first (:meth:`BeliefTracker.other_summaries`)."""
+
+    recommendation: Recommendation | None
+    summary: Summary | None
+    belief: Belief
+    w: np.ndarray | None
+    t: np.ndarray | None
+    wo: np.ndarray
+    others: list[tuple[str, np.ndarray, float, float]] | None
+    events_processed: int
+    agent: str | None
+    decision_open: bool
+
+
+def outputs_of(tr: BeliefTracker, recommend: bool, summary: bool, marginals: bool, others: bool) -> TrackerOutputs:
+    """The values asked for, of the tracker's current state (nothing is changed)."""
+    context = tr.context if recommend or summary else 0
+    b = tr.belief
+    return TrackerOutputs(
+        tr.recommend(context) if recommend else None,
+        tr.summary(context) if summary else None,
+        b,
+        b.w if marginals else None,
+        b.t if marginals else None,
+        b.wo,
+        tr.other_summaries() if others else None,
+        tr.events_processed,
+        tr.agent,
+        tr.phase == DECISION_OPEN,
+    )
