@@ -85,9 +85,12 @@ def apply_run(
             else:
                 outcome = tr.apply(e)
         except EventRejected as exc:
-            tr.restore(snap)
-            seen.undo_to(seen_mark)
-            evicted.pop(i, None)
+            # A tracker method that refuses an event changes nothing (BeliefTracker's contract)
+            # and ``seen`` is stamped only once the event applied: only a focus that moved
+            # needs undoing (the restore undoes ``others`` too).  Nearly half the events a
+            # rewind re-applies are refused (held: not fitting yet), so this is worth a test.
+            if tr.agent != snap.agent or tr.belief is not snap.belief:
+                tr.restore(snap)
             rejections.append(str(exc))
             continue
         rejections.append(None)
