@@ -70,6 +70,7 @@ def apply_run(
     rejections: list[str | None] = []
     evicted: dict[int, list[str]] = {}
     changed = due = False
+    last: Outcome | None = None  # returned as the run's when it says all (an Outcome costs ~1 µs)
     snapshot, mark = tr.snapshot, seen.mark
     for i, se in enumerate(events):
         snap = snapshot()
@@ -96,7 +97,14 @@ def apply_run(
         rejections.append(None)
         changed = changed or outcome.belief_changed
         due = due or outcome.recommendation_due
-    return RunResult(snapshots, marks, rejections, evicted, Outcome(changed, due))
+        last = outcome
+    if last is None or (last.belief_changed, last.recommendation_due) != (changed, due):
+        last = Outcome(changed, due)
+    return _new_tuple(RunResult, (snapshots, marks, rejections, evicted, last))
+
+
+#: Builds a record without the NamedTuple's Python-level ``__new__`` (once per run).
+_new_tuple = tuple.__new__
 
 
 def _apply_named(

@@ -44,12 +44,19 @@ def append(h: History, entry: Entry, max_agents: int) -> Outcome:
     """Apply ``entry`` at the end of the fold (not put in ``entries`` here): its ``before`` and
     ``rejection`` set; what it did (nothing when it does not fit: the state is then as before)."""
     fold = h.fold
-    if plain(entry.event, fold):
-        return _run(h, [entry], max_agents, None)
     h.applied += 1
+    se = entry.event
+    if plain(se, fold):  # _run of one, without its loop
+        done = apply_run(h.tracker, fold.last_seen, (se,), max_agents)
+        entry.before = _new_tuple(Before, (done.snapshots[0], fold, done.seen_marks[0]))
+        rejection = entry.rejection = done.rejections[0]
+        if rejection is not None:
+            return NOTHING
+        h.fold = fold_after(fold, se, done.evicted.get(0) if done.evicted else None)
+        return done.outcome
     entry.before = state = before(h)
     try:
-        h.fold, outcome = apply_event(h.tracker, fold, entry.event, max_agents, h.models, h.entries)
+        h.fold, outcome = apply_event(h.tracker, fold, se, max_agents, h.models, h.entries)
     except EventRejected as exc:
         go_back(h, state)
         entry.rejection = str(exc)
