@@ -57,6 +57,8 @@ class OutputPath:
             self.belief_state = create_publisher(
                 interface_class(typed.BELIEF_STATE_TYPE), contract.BELIEF_STATE, stream_qos(depth)
             )
+        #: Subscriber counts (> 0) of expected_utility, belief, summary, BeliefState at the last :meth:`request`.
+        self.listening = (False, False, False, False)
         #: The publishers in the order :func:`msg_adapters.output_set.output_messages` builds for.
         self.in_order = (self.eu, self.action, self.rec, self.belief, self.summary, self.belief_state)
 
@@ -99,13 +101,21 @@ class OutputPath:
 
     def request(self) -> OutputRequest:
         """Which of the belief's outputs someone listens to now (``Timeline.insert_batch`` reads
-        them with the batch: no second call)."""
+        them with the batch: no second call).  The subscriber counts are kept for the
+        :meth:`publish_after` of that batch (``values`` given): rclpy's count is a call into rcl
+        each, read once per wake-up."""
+        self.listening = self._listening()
+        _, belief, summary, belief_state = self.listening
+        return OutputRequest(summary or belief_state, belief or belief_state, belief_state)
+
+    def _listening(self) -> tuple[bool, bool, bool, bool]:
+        """Whether anyone listens to expected_utility, belief, summary, BeliefState."""
         state_pub = self.belief_state
-        belief_state = state_pub is not None and state_pub.get_subscription_count() > 0
-        return OutputRequest(
-            self.summary.get_subscription_count() > 0 or belief_state,
-            self.belief.get_subscription_count() > 0 or belief_state,
-            belief_state,
+        return (
+            self.eu.get_subscription_count() > 0,
+            self.belief.get_subscription_count() > 0,
+            self.summary.get_subscription_count() > 0,
+            state_pub is not None and state_pub.get_subscription_count() > 0,
         )
 
     def _outputs(
@@ -114,23 +124,20 @@ class OutputPath:
         """(publisher, message) pairs of what changed.  Latched topics are always published (a
         late joiner must get the current value); the volatile streams only when someone
         listens (nobody could receive them otherwise), so their messages are not even built.
-        The values come from the timeline in one call (``values``, read with the batch, unless
-        a subscriber came since and needs more) and the messages from the adapters in one."""
-        state_pub = self.belief_state
-        eu = recommendation_due and self.eu.get_subscription_count() > 0
-        belief = belief_changed and self.belief.get_subscription_count() > 0
-        summary = belief_changed and self.summary.get_subscription_count() > 0
-        belief_state = belief_changed and state_pub is not None and state_pub.get_subscription_count() > 0
+        The values come from the timeline in one call (``values``, read with the batch, with
+        the subscriber counts of its :meth:`request`) and the messages from the adapters in one."""
+        if not (recommendation_due or belief_changed):
+            return []
+        eu, belief, summary, belief_state = self._listening() if values is None else self.listening
+        eu = recommendation_due and eu
+        belief, summary, belief_state = (
+            belief_changed and belief,
+            belief_changed and summary,
+            belief_changed and belief_state,
+        )
         if not (recommendation_due or belief or summary or belief_state):
             return []
-        got = None if values is None else values.tracker
-        if (
-            got is None
-            or (recommendation_due and got.recommendation is None)
-            or ((summary or belief_state) and got.summary is None)
-            or ((belief or belief_state) and got.w is None)
-            or (belief_state and values is not None and values.others is None)
-        ):
+        if values is None:
             values = self.state.timeline.outputs(
                 recommendation_due, summary or belief_state, belief or belief_state, belief_state
             )
