@@ -17,11 +17,13 @@ from rclpy.publisher import Publisher
 
 from msg_adapters import outputs as out
 from msg_adapters import typed
+from msg_adapters.output_set import output_messages
 from msg_adapters.ros_types import interface_class
 
 from .. import contract
 from ..contract import BELIEF, EXPECTED_UTILITY, RECOMMENDED_ACTION, SUMMARY
 from ..durable.timeline_log import advance_record
+from ..timeline import OutputRequest, Outputs
 from .node_state import NodeState
 from .startup import latched_qos, stream_qos
 
@@ -68,6 +70,10 @@ class OutputPath:
             self.belief_state = create_publisher(
                 interface_class(typed.BELIEF_STATE_TYPE), contract.BELIEF_STATE, stream_qos(depth)
             )
+        #: Subscriber counts (> 0) of expected_utility, belief, summary, BeliefState at the last :meth:`request`.
+        self.listening = (False, False, False, False)
+        #: The publishers in the order :func:`msg_adapters.output_set.output_messages` builds for.
+        self.in_order = (self.eu, self.action, self.rec, self.belief, self.summary, self.belief_state)
 
     def publishers(self) -> list[Publisher]:
         mine = [p for p in (self.action, self.eu, self.belief, self.summary, self.rec, self.belief_state) if p]
@@ -82,12 +88,19 @@ class OutputPath:
         journal's queue when it is on, so they never overtake the outputs of earlier inputs."""
         self.publish_after([], belief_changed, recommendation_due)
 
-    def publish_after(self, records: list[dict[str, Any]], belief_changed: bool, recommendation_due: bool) -> None:
+    def publish_after(
+        self,
+        records: list[dict[str, Any]],
+        belief_changed: bool,
+        recommendation_due: bool,
+        values: Outputs | None = None,
+    ) -> None:
         """Journal ``records`` (one wake-up's timeline calls), then publish what they changed,
-        once.  The messages are built here, on the executor; with the journal on they are
-        published by the committer's thread once ``records`` are durable (or their commit
-        failed: published anyway, diagnostics ERROR).  A full commit queue publishes at once."""
-        outputs = self._outputs(belief_changed, recommendation_due)
+        once (from ``values`` when the timeline call read them: ``request``).  The messages are
+        built here, on the executor; with the journal on they are published by the committer's
+        thread once ``records`` are durable (or their commit failed: published anyway, diagnostics
+        ERROR).  A full commit queue publishes at once."""
+        outputs = self._outputs(belief_changed, recommendation_due, values)
         store = self.state.store
         if not store.enabled:
             _send(outputs)
@@ -101,57 +114,60 @@ class OutputPath:
                 then()
         store.snapshot_if_due(self.state.timeline)
 
-    def _outputs(self, belief_changed: bool, recommendation_due: bool) -> list[tuple[Publisher, Any]]:
+    def request(self) -> OutputRequest:
+        """Which of the belief's outputs someone listens to now (``Timeline.insert_batch`` reads
+        them with the batch: no second call).  The subscriber counts are kept for the
+        :meth:`publish_after` of that batch (``values`` given): rclpy's count is a call into rcl
+        each, read once per wake-up."""
+        self.listening = self._listening()
+        _, belief, summary, belief_state = self.listening
+        return OutputRequest(summary or belief_state, belief or belief_state, belief_state)
+
+    def _listening(self) -> tuple[bool, bool, bool, bool]:
+        """Whether anyone listens to expected_utility, belief, summary, BeliefState."""
+        state_pub = self.belief_state
+        return (
+            self.eu.get_subscription_count() > 0,
+            self.belief.get_subscription_count() > 0,
+            self.summary.get_subscription_count() > 0,
+            state_pub is not None and state_pub.get_subscription_count() > 0,
+        )
+
+    def _outputs(
+        self, belief_changed: bool, recommendation_due: bool, values: Outputs | None = None
+    ) -> list[tuple[Publisher, Any]]:
         """(publisher, message) pairs of what changed.  Latched topics are always published (a
         late joiner must get the current value); the volatile streams only when someone
-        listens (nobody could receive them otherwise), so their messages are not even built."""
-        tl = self.state.timeline
-        tr = tl.tracker
-        outputs: list[tuple[Publisher, Any]] = []
-        if recommendation_due:
-            rec = tr.recommend()
-            if self.eu.get_subscription_count():
-                outputs.append((self.eu, out.expected_utility_msg(rec)))
-            outputs.append((self.action, out.recommended_action_msg(rec)))
-            if self.rec is not None:
-                outputs.append(
-                    (
-                        self.rec,
-                        typed.recommendation_msg(
-                            rec, tl.latest_stamp_ns, tl.trip_id, tl.decision_id, tr.decision_open, tr.agent or ""
-                        ),
-                    )
-                )
+        listens (nobody could receive them otherwise), so their messages are not even built.
+        The values come from the timeline in one call (``values``, read with the batch, with
+        the subscriber counts of its :meth:`request`) and the messages from the adapters in one."""
+        if not (recommendation_due or belief_changed):
+            return []
+        eu, belief, summary, belief_state = self._listening() if values is None else self.listening
+        eu = recommendation_due and eu
+        belief, summary, belief_state = (
+            belief_changed and belief,
+            belief_changed and summary,
+            belief_changed and belief_state,
+        )
+        if not (recommendation_due or belief or summary or belief_state):
+            return []
+        if values is None:
+            values = self.state.timeline.outputs(
+                recommendation_due, summary or belief_state, belief or belief_state, belief_state
+            )
+        msgs = output_messages(
+            values, eu, recommendation_due, recommendation_due and self.rec is not None, belief, summary, belief_state
+        )
+        pairs = [(p, m) for p, m in zip(self.in_order, msgs) if m is not None and p is not None]
+        if recommendation_due and self.extras:
+            # the extras' messages (a query) follow the recommendation's, before the belief's
+            first_belief = sum(1 for p, _ in pairs if p is self.eu or p is self.action or p is self.rec)
+            added: list[tuple[Publisher, Any]] = []
             for extra in self.extras:
-                extra.add_outputs(outputs)
-        if belief_changed:
-            belief_subs = self.belief.get_subscription_count()
-            summary_subs = self.summary.get_subscription_count()
-            state_pub = self.belief_state
-            state_subs = state_pub is not None and state_pub.get_subscription_count()
-            summary = tr.summary() if summary_subs or state_subs else None
-            if belief_subs:
-                outputs.append((self.belief, out.belief_msg(tr.belief)))
-            if summary_subs:
-                outputs.append((self.summary, out.summary_msg(summary)))
-            if state_pub is not None and state_subs:
-                seen = tl.fold.last_seen
-                others = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in tr.other_summaries()]
-                outputs.append(
-                    (
-                        state_pub,
-                        typed.belief_state_msg(
-                            tl.latest_stamp_ns,
-                            tl.trip_id,
-                            tr.belief,
-                            summary,
-                            tr.events_processed,
-                            tr.agent or "",
-                            others,
-                        ),
-                    )
-                )
-        return outputs
+                extra.add_outputs(added)
+            pairs[first_belief:first_belief] = added
+        return pairs
 
 
 def _send(outputs: list[tuple[Publisher, Any]]) -> None:
