@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import os
 import random
+from pathlib import Path
 
 import pytest
 
@@ -42,6 +43,12 @@ else:
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, DOMAIN_COUNT)))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+# Reliable writers' heartbeat every 50 ms, not Fast DDS's 3 s: an acknowledgement waits for one, and
+# the tests that send one message at a time wait for each (tests/fixtures/fastdds_heartbeat.xml).
+# Fast DDS 2.x reads the first name, 3.x the second; a profile set by the caller is kept.
+_PROFILE = str(Path(__file__).with_name("fixtures") / "fastdds_heartbeat.xml")
+for _name in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
+    os.environ.setdefault(_name, _PROFILE)
 
 #: The categories (pyproject.toml's markers): what a test needs beyond numpy/PyYAML/pytest or costs.
 #:   ros   starts ROS 2 nodes or talks DDS (in-process or not): needs rclpy and the message packages
@@ -209,9 +216,29 @@ XDIST_GROUPS = {
 }
 
 
-#: Under xdist these groups are handed out first (longest first, as measured), so the run does not
-#: end waiting on one worker that drew a long group last.
-FIRST_GROUPS = ("builds", "live", "test_launch_file", "test_node_process", "test_node_crash", "test_node_typed")
+#: Under xdist these groups are handed out first, in this order (the longest first: summed test time
+#: of a full run, benchmarks/suite_timeline.py), so that no worker draws a long group last while the
+#: others idle; the rest follow in file order.  .ci/run passes ``--no-loadscope-reorder``: xdist's
+#: default hands groups out by their number of tests, which put the builds (12 tests, the longest
+#: group) last and kept one worker busy for minutes after the others had finished.
+FIRST_GROUPS = (
+    "builds",
+    "live",
+    "test_extra_venvs",
+    "test_pgmpy_equivalence",
+    "test_evaluate",
+    "test_bags_replay",
+    "test_lookahead",
+    "test_launch_file",
+    "test_off_policy",
+    "test_durable_timeline",
+    "test_file_properties",
+    "test_report_template",
+    "test_node_cli",
+    "test_node_crash",
+    "test_fleet",
+    "test_rider_store",
+)
 
 
 def missing_entry_message(modules: list[str]) -> str:
@@ -253,3 +280,21 @@ def pytest_collection_modifyitems(config, items):
             return rank.get(XDIST_GROUPS.get(module, module), len(rank))
 
         items.sort(key=first)
+
+
+#: ``WBT_TEST_TIMELINE=path``: every test's start and end (wall clock, seconds) with its worker, one line
+#: each in ``path.<worker>``, for benchmarks/suite_timeline.py (which worker held what, and when).
+_TIMELINE = os.environ.get("WBT_TEST_TIMELINE")
+
+
+if _TIMELINE:
+    import time
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_protocol(item, nextitem):
+        started = time.time()
+        yield
+        if _WORKER and not hasattr(item.config, "workerinput"):
+            return  # a pytest run inside a test (colcon test), which inherited the worker's environment
+        with open(f"{_TIMELINE}.{_WORKER or 'main'}", "a", encoding="utf-8") as out:
+            out.write(f"{started:.3f} {time.time():.3f} {item.nodeid}\n")

@@ -346,8 +346,10 @@ def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
                 "rec_min",
                 "--rate",
                 "5",
+                # --wait also bounds the wait for a node's /diagnostics, which never come here (no
+                # node, only recorders): the replay waits that long, warns and goes on; 10 s, not 30
                 "--wait",
-                "30",
+                "10",
                 "--min-subscribers",
                 "2",
             ],

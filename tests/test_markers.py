@@ -34,6 +34,16 @@ def test_every_test_file_has_a_category_and_every_entry_a_file():
             assert re.search(rf"^\s*def {function}\(", (TESTS / f"{module}.py").read_text(), re.M), key
 
 
+def test_the_xdist_groups_name_test_files_and_the_first_groups_are_groups():
+    """A renamed or merged file must not leave a group behind that no longer exists (its tests
+    would silently lose their place in the schedule, benchmarks/suite_timeline.py)."""
+    files = {path.stem for path in TESTS.glob("test_*.py")}
+    assert set(conftest.XDIST_GROUPS) <= files, sorted(set(conftest.XDIST_GROUPS) - files)
+    groups = (files - set(conftest.XDIST_GROUPS)) | set(conftest.XDIST_GROUPS.values())
+    assert set(conftest.FIRST_GROUPS) <= groups, sorted(set(conftest.FIRST_GROUPS) - groups)
+    assert len(set(conftest.FIRST_GROUPS)) == len(conftest.FIRST_GROUPS)
+
+
 def test_categories_are_the_registered_markers():
     registered = {
         line.split(":")[0]
