@@ -31,7 +31,7 @@ from wbt_ros.fitting.estimators.fit import fit_counts, log_likelihood
 from wbt_ros.fitting.estimators.structures import O_DBN, R_DBN, Prior, count_matrix, loglik_from_counts
 from wbt_ros.fitting.evaluation.evaluate import DOCUMENTED_KEYS, EvaluationConfig, evaluate
 from wbt_ros.model import load_model, random_model
-from wbt_ros.paths import DEFAULT_MODEL
+from wbt_ros.paths import DEFAULT_MODEL, REPO_ROOT
 from wbt_ros.riders.counts import PERSONALISED_CPDS
 
 
@@ -338,6 +338,12 @@ def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp
     log = tmp_path / "events.csv"
     write_event_log(sample_event_log(model, 80, rng), log)
     out = tmp_path / "docs" / "REPRODUCTION.md"
+    # the shipped second model, its selection re-run (section 7) with 2 repeats, not 20: the report's
+    # shape is what is tested, and 20 repeats cost a minute more (the file is otherwise byte-identical)
+    shipped = (REPO_ROOT / "params" / "selected_model.yaml").read_text()
+    assert shipped.count("\n    repeats: 20\n") == 1
+    selected = tmp_path / "selected_model.yaml"
+    selected.write_text(shipped.replace("\n    repeats: 20\n", "\n    repeats: 2\n"))
     argv = [
         "report",
         "--data",
@@ -350,6 +356,8 @@ def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp
         "2",
         "--seed",
         "5",
+        "--selected",
+        str(selected),
         "--quiet",
     ]
     assert main(argv) == 0

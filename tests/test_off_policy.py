@@ -111,7 +111,10 @@ def test_report_appends_the_off_policy_section(tmp_path):
     write_event_log(sample_event_log(model, 60, rng), log)
     out = tmp_path / "docs" / "REPRODUCTION.md"
     assert (
-        main(["report", "--data", str(log), "--model", str(model_path), "--out", str(out), "--repeats", "2", "--quiet"])
+        main(
+            ["report", "--data", str(log), "--model", str(model_path), "--out", str(out), "--repeats", "2"]
+            + ["--selected", "none", "--quiet"]
+        )  # section 7 (a minute of selection) is another test's
         == 0
     )
     text = out.read_text()
