@@ -252,6 +252,48 @@ class Probe:
         self.session.remove(self.node)
 
 
+class SimClock:
+    """``/clock`` from the test, for a node with ``use_sim_time``: a clock that stands still until
+    the test moves it (``set``/``advance``), so a reorder window or a decision timeout is measured
+    on the test's time, never on a loaded machine's.  Republished every 20 ms: the node's ``/clock``
+    subscription is best effort with depth 1 (rclpy's TimeSource), so one message may be lost."""
+
+    PERIOD_S = 0.02
+
+    def __init__(self, session: RosSession, start_ns: int):
+        from rosgraph_msgs.msg import Clock
+
+        self._msg_type, self.now_ns = Clock, start_ns
+        self.session = session
+        self.node = session.add(rclpy.create_node(f"sim_clock_{uuid.uuid4().hex[:8]}", context=session.context))
+        self.pub = self.node.create_publisher(Clock, "/clock", 10)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self._stop.wait(self.PERIOD_S):
+            msg = self._msg_type()
+            msg.clock.sec, msg.clock.nanosec = divmod(self.now_ns, 1_000_000_000)
+            self.pub.publish(msg)
+
+    def set(self, ns: int) -> None:
+        self.now_ns = ns
+
+    def advance(self, seconds: float) -> int:
+        self.now_ns += int(seconds * 1e9)
+        return self.now_ns
+
+    def close(self):
+        self._stop.set()
+        self._thread.join(timeout=5)
+        self.session.remove(self.node)
+
+
+#: Where a test's sim clock starts (2027-01-15, a plausible wall time), seconds.
+SIM_START_S = 1_800_000_000
+
+
 @pytest.fixture
 def probe_factory(ros):
     made = []

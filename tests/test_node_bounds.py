@@ -54,10 +54,10 @@ def raw_event(sec: int, nanosec: int = 0, **fields) -> InteractionEvent:
 
 
 def test_a_report_stamped_an_hour_ahead_is_rejected_naming_its_lead_and_every_belief_matches_a_control(typed_node):
-    node, probe, model = typed_node(reorder_window_s=0.5)
-    now = time.time_ns()
+    node, probe, model = typed_node(sim=True, reorder_window_s=0.5)
+    now = probe.clock.now_ns
     probe.send(StampedEvent(now + HOUR, RiderReport(1.0, 1.0), producer="hmi"))
-    robots = [StampedEvent(now + k * 1_000_000, RobotAction(k % 2), producer="perception") for k in range(4)]
+    robots = [StampedEvent(now - (4 - k) * 1_000_000, RobotAction(k % 2), producer="perception") for k in range(4)]
     for se in robots:
         probe.send(se)
     diag = probe.diagnostics_where(
@@ -69,7 +69,7 @@ def test_a_report_stamped_an_hour_ahead_is_rejected_naming_its_lead_and_every_be
     assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 4, WAIT_S)
     assert_state_equals(probe.states[-1], reference(model, robots))
     assert all(s["events_applied"] <= 4 for s in probe.states)
-    assert all(r["stamp_ns"] <= time.time_ns() for r in probe.recs), "an output header is stamped ahead"
+    assert all(r["stamp_ns"] <= now for r in probe.recs), "an output header is stamped ahead of the node's clock"
 
 
 @pytest.mark.parametrize(
@@ -105,15 +105,19 @@ def test_a_1mb_identity_is_rejected_with_a_bounded_reason_and_every_diagnostics_
 
 
 def test_reset_drops_an_event_stamped_ahead_before_it_comes_due(typed_node, probe_factory):
-    node, probe, model = typed_node(max_future_s=5.0)
-    probe.send(StampedEvent(time.time_ns() + 3 * S, RobotAction(1), producer="perception"))
+    node, probe, model = typed_node(sim=True, max_future_s=5.0)
+    probe.send(StampedEvent(probe.clock.now_ns + 3 * S, RobotAction(1), producer="perception"))
     assert probe.diagnostics_where(lambda d: int_value(d, "inputs_scheduled") == 1)
     assert probe_factory(probe.namespace).reset().success
-    due = time.time_ns() + 4 * S
-    assert wait_until(lambda: time.time_ns() > due, 6.0)
-    diag = probe.diagnostics_where(lambda d: int_value(d, "inputs_scheduled") == 0)
-    assert diag and int_value(diag, "interaction_events") == 0
     assert probe.recs[-1]["stamp_ns"] == 0  # no event applied since the reset
+    # past the dropped event's stamp, then an event of now: had the reset kept the first, it would
+    # come due before this one and count as a second interaction event
+    fresh = StampedEvent(probe.clock.advance(4.0), RobotAction(0), producer="perception")
+    probe.send(fresh)
+    diag = probe.diagnostics_where(lambda d: int_value(d, "interaction_events") >= 1)
+    assert diag and int_value(diag, "interaction_events") == 1 and int_value(diag, "inputs_scheduled") == 0
+    assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 1, WAIT_S)
+    assert_state_equals(probe.states[-1], reference(model, [fresh]))
 
 
 def test_evictions_and_trip_changes_are_logged_throttled(model_files, process_factory, ros):

@@ -31,7 +31,9 @@ from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class  # noq
 from node_driver import script  # noqa: E402
 from ros_fixtures import (  # noqa: E402,F401
     REPO_ROOT,
+    SIM_START_S,
     WAIT_S,
+    SimClock,
     engine_for,
     model_files,
     node_factory,
@@ -107,21 +109,33 @@ class TypedProbe:
 
 @pytest.fixture
 def typed_node(model_files, node_factory, ros):
-    probes = []
+    """``make(sim=False, **params)`` -> (node, probe, model): an in-process node and its probe.
+    With ``sim`` the node runs on ``use_sim_time`` and ``probe.clock`` (a :class:`SimClock` at
+    ``SIM_START_S``) is its time: windows and timeouts then hold on any load; returned once the
+    node says it has that clock."""
+    probes, clocks = [], []
 
-    def make(**params):
+    def make(sim=False, **params):
         model = model_files[0][1]
         ns = unique_namespace("ty")
         probe = TypedProbe(ros, ns)
         probes.append(probe)
+        if sim:
+            probe.clock = SimClock(ros, SIM_START_S * S)
+            clocks.append(probe.clock)
+            params = {"use_sim_time": True, **params}
         params = node_test_params(model_files, **params)
         node = node_factory(ns, **params)
         assert probe.connected(), "typed probe and node did not discover each other"
+        if sim:
+            assert probe.diagnostics_where(lambda d: d["values"]["clock"] == "sim time (/clock)"), "no /clock"
         return node, probe, model
 
     yield make
     for probe in probes:
         probe.close()
+    for clock in clocks:
+        clock.close()
 
 
 def reference(model, events, objective="wellbeing", yield_cost=0.0, **kw) -> Timeline:
@@ -245,14 +259,14 @@ def test_three_producer_processes_with_jitter_give_exactly_the_in_order_belief(t
 
 
 def test_too_late_and_duplicate_events_are_rejected_or_dropped_and_counted(typed_node):
-    node, probe, model = typed_node(reorder_window_s=0.1)
-    now = time.time_ns()
+    node, probe, model = typed_node(sim=True, reorder_window_s=0.1)
+    now = probe.clock.now_ns  # stands still: 2 s back is too old, now is not, whatever the load
     probe.send(StampedEvent(now - 2 * S, RobotAction(1), producer="perception"))
     diag = probe.diagnostics_where(lambda d: int_value(d, "inputs_rejected") == 1)
     assert diag and diag["level"] == "WARN", probe.diags[-1]["values"] if probe.diags else None
     assert "older than the reorder window (0.1 s)" in diag["values"]["last_rejection"]
     assert "s before now" in diag["values"]["last_rejection"]
-    fresh = StampedEvent(time.time_ns(), RobotAction(1), producer="perception")
+    fresh = StampedEvent(now, RobotAction(1), producer="perception")
     probe.send(fresh)
     probe.send(fresh)
     diag = probe.diagnostics_where(
@@ -263,9 +277,11 @@ def test_too_late_and_duplicate_events_are_rejected_or_dropped_and_counted(typed
 
 
 def test_stale_decision_is_closed_with_a_warning_and_later_robot_events_are_accepted(typed_node):
-    node, probe, model = typed_node(reorder_window_s=0.05, decision_timeout_s=0.5)
-    opened = StampedEvent(time.time_ns(), Contributor("scooter"), agent_id="bot", producer="planner")
+    node, probe, model = typed_node(sim=True, reorder_window_s=0.05, decision_timeout_s=0.5)
+    opened = StampedEvent(probe.clock.now_ns, Contributor("scooter"), agent_id="bot", producer="planner")
     probe.send(opened)
+    assert probe.diagnostics_where(lambda d: int_value(d, "inputs_accepted") == 1)
+    probe.clock.advance(0.6)  # past the decision timeout, on the node's clock
     diag = probe.diagnostics_where(
         lambda d: (
             int_value(d, "decision_timeouts") == 1
@@ -274,7 +290,7 @@ def test_stale_decision_is_closed_with_a_warning_and_later_robot_events_are_acce
         )
     )
     assert diag and "'bot'" in diag["message"] and "marginalised" in diag["message"]
-    robot = StampedEvent(time.time_ns(), RobotAction(0), agent_id="bot", producer="perception")
+    robot = StampedEvent(probe.clock.now_ns, RobotAction(0), agent_id="bot", producer="perception")
     probe.send(robot)
     diag = probe.diagnostics_where(lambda d: int_value(d, "interaction_events") == 2)
     assert diag and int_value(diag, "inputs_rejected") == 0 and diag["values"]["decision_open"] == "False"
@@ -286,8 +302,10 @@ def test_stale_decision_is_closed_with_a_warning_and_later_robot_events_are_acce
 
 
 def test_several_other_road_users_trade_off_eviction_and_new_trip(typed_node):
-    node, probe, model = typed_node(reorder_window_s=0.2, objective="tradeoff", yield_cost=0.2, max_other_agents=2)
-    t = time.time_ns()
+    node, probe, model = typed_node(
+        sim=True, reorder_window_s=0.2, objective="tradeoff", yield_cost=0.2, max_other_agents=2
+    )
+    t = probe.clock.now_ns - 50_000_000  # 50 ms back: the last event (t + 11 ms) is not ahead of now
     plan = [
         (Contributor("robot"), "bot1"),
         (RobotAction(0), "bot1"),
@@ -324,7 +342,7 @@ def test_several_other_road_users_trade_off_eviction_and_new_trip(typed_node):
     assert wait_until(lambda: set(probe.states[-1]["others"]) == {"bot1", "cyc3"}, WAIT_S)
     assert_state_equals(probe.states[-1], reference(model, events + more, "tradeoff", 0.2, max_agents=2))
     # a new trip starts from the prior
-    new_trip = StampedEvent(time.time_ns(), RobotAction(1), trip_id="trip-2", agent_id="bot9", producer="p")
+    new_trip = StampedEvent(probe.clock.now_ns, RobotAction(1), trip_id="trip-2", agent_id="bot9", producer="p")
     probe.send(new_trip)
     assert wait_until(lambda: probe.states[-1]["trip_id"] == "trip-2", WAIT_S)
     assert_state_equals(probe.states[-1], reference(model, [new_trip], "tradeoff", 0.2))
