@@ -336,7 +336,8 @@ def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp
     model = random_model(rng)
     model_path = save_model(model, tmp_path / "model.yaml")
     log = tmp_path / "events.csv"
-    write_event_log(sample_event_log(model, 80, rng), log)
+    # 30 riders: section 9's per-rider study (three quarters of the report's time) grows with them
+    write_event_log(sample_event_log(model, 30, rng), log)
     out = tmp_path / "docs" / "REPRODUCTION.md"
     # the shipped second model, its selection re-run (section 7) with 2 repeats, not 20: the report's
     # shape is what is tested, and 20 repeats cost a minute more (the file is otherwise byte-identical)
@@ -372,8 +373,8 @@ def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp
         if key != "meta.seconds":  # left out of the committed JSON so it regenerates identically
             _get(doc, key)
     assert "histogram match" in text and "Why ours differ" in text
-    # counts and conclusions come from this data set (80 riders), never the study's literals
-    assert "80 riders" in text and "160 rides" in text
+    # counts and conclusions come from this data set (30 riders), never the study's literals
+    assert "30 riders" in text and "60 rides" in text
     for literal in ("598 rides", "598 transitions", "598 rows", "299 riders", "299 transitions", "(598"):
         assert literal not in text, literal
     assert "## 7. A second model" in text and "selection.json" in text and "targets met" in text
