@@ -52,10 +52,6 @@ class CompiledModel:
     r_joint_marg_by_context: np.ndarray  # (3, 2 aR, 36, 36)
     uses_previous_intention: bool = False
 
-    def intention_table(self, context: int = 0) -> np.ndarray:
-        """(2, 36) P(i | state) for previous-intention context ``context``."""
-        return self.intention_by_context[context]
-
     @classmethod
     def from_model(cls, model: WBTModel) -> CompiledModel:
         p_t0 = model.tensor("initial", "t[k-1]")  # (6,)

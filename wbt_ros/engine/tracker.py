@@ -116,12 +116,6 @@ class BeliefTracker:
     def agent_ids(self) -> list[str]:
         return sorted({*([] if self.agent is None else [self.agent]), *self.others})
 
-    def wo_of(self, agent: str) -> np.ndarray:
-        """P(wO) of ``agent`` (the prior for an agent not tracked)."""
-        if agent == self.agent:
-            return self.belief.wo
-        return self.others.get(agent, self.compiled.prior_wo)
-
     def focus(self, agent: str) -> None:
         """Make ``agent`` the focused other road user (a new one starts from the prior wO).
 

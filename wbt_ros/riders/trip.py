@@ -17,7 +17,6 @@ import numpy as np
 from ..engine.kernels import N_JOINT
 from ..engine.report_likelihood import ReportLikelihood
 from ..model.definition import N_BINS, previous_intention_state
-from ..model.discretize import likert_to_bin
 
 ROBOT, SCOOTER = "robot", "scooter"
 #: Longest trip accepted (events): bounds the smoothing's memory (2 x 36 floats per event).
@@ -89,11 +88,6 @@ def report_likelihood(
     lw = np.ones(N_BINS) if wellbeing is None else report.likelihood(wellbeing)
     lt = np.ones(N_BINS) if trust is None else report.likelihood(trust)
     return np.outer(lw, lt).reshape(N_JOINT)
-
-
-def measured_bins(score: float | None) -> int | None:
-    """A 1..7 measurement as its bin (None stays None): for hard evidence offline."""
-    return None if score is None else likert_to_bin(score)
 
 
 def with_previous_intentions(steps: Sequence[TripStep]) -> tuple[TripStep, ...]:

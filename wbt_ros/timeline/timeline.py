@@ -248,10 +248,6 @@ class Timeline:
         return self.history.fold.decisions
 
     @property
-    def decision_opened_ns(self) -> int | None:
-        return self.history.fold.open_ns
-
-    @property
     def pending(self) -> int:
         return sum(1 for e in self.history.entries if e.rejection is not None and not e.rejection.startswith("void"))
 

@@ -12,7 +12,7 @@ import numpy as np
 from ...model.definition import CPDSpec, card
 from .families import SHRUNK, Candidate, shrink_inner
 from .parametric import parametric_for
-from .structures import Prior, loglik_of_tables
+from .structures import Prior
 
 
 def reduce_counts(counts: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> np.ndarray:
@@ -129,9 +129,3 @@ def _fit_tables(counts, spec: CPDSpec, cand: Candidate, warm, cache: FitCache | 
         cache.warm[family_key] = phi
     table, _ = model.probs_and_jacobian(phi, jacobian=False)
     return expand_table(table, spec, cand.parents), phi
-
-
-def heldout_loglik(train: np.ndarray, test: np.ndarray, spec: CPDSpec, cand: Candidate) -> np.ndarray:
-    """Held-out log-likelihood (nats) per fold of ``test`` counts under the ``train`` fit."""
-    tables, _ = fit_tables(train, spec, cand)
-    return loglik_of_tables(tables, test)
