@@ -18,7 +18,9 @@ pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 
 from lifecycle_msgs.msg import Transition  # noqa: E402
 
 from ros_fixtures import (  # noqa: E402,F401
+    SIM_START_S,
     WAIT_S,
+    SimClock,
     model_files,
     node_factory,
     node_test_params,
@@ -40,10 +42,12 @@ from wbt_ros.riders.store import RiderStore  # noqa: E402
 from wbt_ros.timeline import StampedEvent  # noqa: E402
 
 MS = 1_000_000
+S = 1_000_000_000
 
 
-def trip_events(trip_id: str, rider_id: str) -> list[StampedEvent]:
-    t = time.time_ns()
+def trip_events(trip_id: str, rider_id: str, t: int | None = None) -> list[StampedEvent]:
+    """TRIP's events 1 ms apart from ``t`` (default: now, wall clock)."""
+    t = time.time_ns() if t is None else t
     return [StampedEvent(t + k * MS, ev, trip_id, producer="p", rider_id=rider_id) for k, ev in enumerate(TRIP)]
 
 
@@ -70,19 +74,30 @@ def assert_counts_close(got, want):
 
 
 def alice_rode_once(model_files, node_factory, ros, db, prefix):
-    """A node with the rider store ``db`` and a probe; alice's trip t1 sent and applied."""
+    """A node on sim time with the rider store ``db`` and a probe (``probe.clock`` its /clock, 1 s
+    after alice's events: a trip ends once the next trip's first event is past the 0.1 s window,
+    so the test moves the clock for it); alice's trip t1 sent and applied."""
     ns = unique_namespace(prefix)
     probe = TypedProbe(ros, ns)
+    probe.clock = SimClock(ros, SIM_START_S * S)
     try:
-        node_factory(ns, **node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1))
+        params = node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1, use_sim_time=True)
+        node_factory(ns, **params)
         assert probe.connected()
-        for se in trip_events("t1", "alice"):
+        assert probe.diagnostics_where(lambda d: d["values"]["clock"] == "sim time (/clock)"), "no /clock"
+        for se in trip_events("t1", "alice", probe.clock.now_ns - 50 * MS):
             probe.send(se)
         assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S)
     except BaseException:
-        probe.close()
+        close(probe)
         raise
     return probe
+
+
+def close(probe) -> None:
+    probe.close()
+    if getattr(probe, "clock", None) is not None:
+        probe.clock.close()
 
 
 def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, node_factory, ros, tmp_path):
@@ -90,7 +105,9 @@ def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, no
     db = tmp_path / "riders.db"
     probe = alice_rode_once(model_files, node_factory, ros, db, "rd")
     try:
-        probe.send(StampedEvent(time.time_ns(), RobotAction(1), "t2", producer="p", rider_id="bob"))
+        probe.send(StampedEvent(probe.clock.now_ns, RobotAction(1), "t2", producer="p", rider_id="bob"))
+        assert wait_until(lambda: probe.states[-1]["trip_id"] == "t2", WAIT_S)
+        probe.clock.advance(0.2)  # bob's first event past the window: alice's t1 ends
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
         assert diag and diag["values"]["rider_write_failures"] == "0", (
             str(probe.diags[-1]["values"]) if probe.diags else None
@@ -98,7 +115,7 @@ def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, no
         population = CompiledModel.from_model(model)
         counts = store_counts(db, model)
         assert_counts_close(counts, offline_counts(population))
-        probe.send(StampedEvent(time.time_ns(), RobotAction(0), "t3", producer="p", rider_id="alice"))
+        probe.send(StampedEvent(probe.clock.now_ns, RobotAction(0), "t3", producer="p", rider_id="alice"))
         assert wait_until(lambda: probe.states[-1]["trip_id"] == "t3", WAIT_S)
         personal = BeliefTracker(CompiledModel.from_model(rider_model(model, counts, 1.0)))
         crowd = BeliefTracker(population)
@@ -110,7 +127,7 @@ def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, no
         diag = probe.diagnostics_where(lambda d: d["values"]["model_fingerprint"] == personal.compiled.fingerprint)
         assert diag, "diagnostics name the rider's model while the trip runs on it"
     finally:
-        probe.close()
+        close(probe)
 
 
 def test_the_rider_id_parameter_names_the_rider_of_std_msgs_inputs(model_files, node_factory, ros, tmp_path):
@@ -172,8 +189,9 @@ def test_a_riders_consecutive_trip_runs_on_the_trip_just_ended(model_files, node
     db = tmp_path / "riders.db"
     probe = alice_rode_once(model_files, node_factory, ros, db, "rc")
     try:
-        probe.send(StampedEvent(time.time_ns(), RobotAction(0), "t2", producer="p", rider_id="alice"))
+        probe.send(StampedEvent(probe.clock.now_ns, RobotAction(0), "t2", producer="p", rider_id="alice"))
         assert wait_until(lambda: probe.states[-1]["trip_id"] == "t2", WAIT_S)
+        probe.clock.advance(0.2)  # t2's first event past the window: t1 ends
         personal = BeliefTracker(
             CompiledModel.from_model(rider_model(model, offline_counts(CompiledModel.from_model(model)), 1.0))
         )
@@ -182,7 +200,7 @@ def test_a_riders_consecutive_trip_runs_on_the_trip_just_ended(model_files, node
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
         assert diag, "t1 is written once t2's first event is final"
     finally:
-        probe.close()
+        close(probe)
 
 
 def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(
