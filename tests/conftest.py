@@ -76,17 +76,14 @@ MODULE_MARKERS: dict[str, tuple[str, ...]] = {
     "test_bags_interop::test_foxglove_libraries_decode_every_message_of_every_committed_bag": ("slow",),
     "test_bags_live": ("ros", "bags", "slow"),
     "test_bags_mcap_io": ("bags",),
-    "test_bags_node_outputs": ("ros", "bags", "slow"),
+    "test_bags_node_outputs": ("bags",),
+    "test_bags_record": ("ros", "bags", "slow"),
     "test_bags_record_qos": ("ros", "bags", "slow"),
     "test_bags_replay": ("bags",),
     "test_bags_replay::test_scenario_check_mode_reports_a_changed_golden_and_writes_nothing": ("slow",),
     "test_bags_replay::test_scenario_tool_regenerates_the_committed_files": ("slow",),
     "test_bags_replay::test_scenario_tool_keeps_a_golden_that_differs_only_in_the_last_bit": ("slow",),
     "test_bags_typed": ("bags",),
-    "test_bags_typed::test_live_replay_of_a_typed_bag_restamps_and_drives_the_node_to_the_offline_result": (
-        "ros",
-        "slow",
-    ),
     "test_batch": (),
     "test_batch_log": ("fit",),
     "test_checkpoint_files": (),
@@ -210,9 +207,8 @@ XDIST_GROUPS = {
     "test_installed_wheel": "builds",
     "test_bags_live": "live",
     "test_bags_clock": "live",
-    "test_bags_node_outputs": "live",
     "test_bags_record_qos": "live",
-    "test_bags_typed": "live",
+    "test_bags_record": "live",
 }
 
 

@@ -1,8 +1,9 @@
-"""Bags the ROS way: ``wbt replay --live --clock`` keeps the recorded stamps and publishes the
-bag's time on ``/clock`` (as ``ros2 bag play --clock``); the real node, started with
-``use_sim_time:=true``, takes its clock from it and ends exactly where offline replay ends
-(same machine: bit for bit).  Without /clock, a node on wall time rejects every recorded typed
-event as older than its reorder window -- which is why ``--live`` without ``--clock`` re-stamps.
+"""The playback clock of ``wbt replay --live --clock`` (as ``ros2 bag play --clock``): its ticks
+never run past the next message nor back, its rate bounds and usage errors, and a node on wall
+time refused in one line.  Without /clock, a node on wall time rejects every recorded typed event
+as older than its reorder window -- which is why ``--live`` without ``--clock`` re-stamps.  A
+typed bag replayed with ``--clock`` to a ``use_sim_time`` node ending at offline replay's belief
+is tests/test_bags_live.py (way ``replay_clock``).
 """
 
 from __future__ import annotations
@@ -21,80 +22,11 @@ from wbt_ros.bags.live import InputPublisher, NodeBarrier
 from wbt_ros.bags.node_outputs import OutputWatcher
 from wbt_ros.bags.node_process import NodeProcess
 from wbt_ros.bags.playback_clock import check_clock_hz
-from wbt_ros.bags.replay import input_messages, read_input_bag, replay_offline
+from wbt_ros.bags.replay import input_messages, read_input_bag
 from wbt_ros.bags.ros_session import RosSession
-from wbt_ros.model import load_model
-from wbt_ros.node.remote import RemoteNode
 from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
 
 WBT = [sys.executable, "-m", "wbt_ros.cli"]
-
-
-@pytest.fixture(scope="module")
-def shipped_model():
-    return load_model(DEFAULT_MODEL)
-
-
-def final_belief(row):
-    return (list(row.p_w), list(row.p_t), list(row.p_wO))
-
-
-@pytest.mark.parametrize("name", ["typed_late_intention", "typed_duplicates_too_old", "typed_stale_decision"])
-def test_typed_bag_with_clock_and_use_sim_time_ends_at_the_offline_belief(name, shipped_model):
-    """Late events put in order, a too-old one rejected and a decision timeout fired, all on the
-    bag's own time: the node's last belief equals offline replay's, bit for bit."""
-    offline = replay_offline(BAG_DIR / name, shipped_model)
-    want = final_belief(offline.rows[-1])
-    ns = f"clock_{name}"
-    proc = NodeProcess(DEFAULT_MODEL, namespace=ns, extra_params={"use_sim_time": "true"})
-    session = None
-    try:
-        proc.wait_ready(60)
-        session = RosSession(f"wbt_test_{name}", ns)
-        watcher = OutputWatcher(session, ns)
-        assert watcher.wait_connected(30)
-        replay = subprocess.run(
-            [
-                *WBT,
-                "replay",
-                str(BAG_DIR / name),
-                "--live",
-                "--clock",
-                # at rate 1 the reorder window (0.25 s of bag time) is 0.25 s of wall time: a
-                # message the loaded machine delivers after a later /clock tick still fits in it
-                # (at rate 4 it was 62 ms of wall time; one CI run under load missed it by 0.051 s of bag time)
-                "--rate",
-                "1",
-                "--namespace",
-                ns,
-                "--wait",
-                "30",
-            ],
-            capture_output=True,
-            text=True,
-            cwd=REPO_ROOT,
-            timeout=180,
-        )
-        assert "/clock at 40 Hz" in replay.stderr, replay.stderr
-
-        def arrived():
-            b = watcher.outputs.belief[-1] if watcher.outputs.belief else None
-            return b is not None and (b["w"].tolist(), b["t"].tolist(), b["wO"].tolist()) == want
-
-        assert session.spin_until(arrived, 30), (watcher.outputs.belief[-1:], proc.log_text())
-        # what the node (a fresh process) rejected, by its own count: the replay says so and exits 1 (issue 31)
-        rejected = int(RemoteNode(session, f"/{ns}/wbt_decision_support", 30).status()["values"]["inputs_rejected"])
-        assert replay.returncode == (1 if rejected else 0), replay.stderr
-        assert (f"the node rejected {rejected} of" in replay.stderr) == bool(rejected), replay.stderr
-        log = proc.log_text()
-        too_old = [r for r in offline.rows if "older than the reorder window" in r.reason]
-        assert ("older than the reorder window" in log) == bool(too_old), log
-        if name == "typed_stale_decision":
-            assert "decision timeout" in log, log
-    finally:
-        if session is not None:
-            session.close()
-        proc.cleanup()
 
 
 def test_without_clock_a_wall_time_node_rejects_every_recorded_typed_event_as_too_old(tmp_path):

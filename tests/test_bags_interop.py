@@ -2,7 +2,7 @@
 ``rosbags`` library opens every committed bag folder and decodes every message; Foxglove's
 own JavaScript libraries decode every message of every committed MCAP file (skipped, with the
 reason, without node/npm); our MCAP storage gives the metadata rosbags' own MCAP plugin gives.
-``wbt record`` outputs are checked the same way in tests/test_bags_live.py."""
+``wbt record`` outputs are checked the same way in tests/test_bags_live.py and tests/test_bags_record.py."""
 
 from __future__ import annotations
 

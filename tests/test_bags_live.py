@@ -1,19 +1,32 @@
-"""Bags on a live ROS graph: live replay through the real node (subprocess) equals offline
-replay bit for bit; `wbt replay --live`; record-then-replay round trip with a real recorder
-and a real rclpy publisher; `wbt demo` end to end.
+"""Live replay equals offline replay, every way a bag reaches the real node (a subprocess), one
+parametrised test (issue 30: it was four files):
 
-Domains: tests/conftest.py gives the session a random ROS_DOMAIN_ID on localhost; `wbt demo`
+* ``lockstep``: each input of a std_msgs bag published by an rclpy publisher and waited for:
+  the node's every output stream equals offline replay's, bit for bit (same machine);
+* ``replay_live``: ``wbt replay --live`` of a std_msgs bag: the same streams;
+* ``replay_live_typed``: ``wbt replay --live`` of a typed bag, which shifts the recorded stamps to
+  now (keeping their lateness); the node, putting them in order itself, ends at offline's belief;
+* ``replay_clock``: ``wbt replay --live --clock`` keeps the recorded stamps and publishes the
+  bag's time on ``/clock`` (as ``ros2 bag play --clock``); the node on ``use_sim_time:=true``
+  ends at offline's belief, and what it rejected the replay reports;
+* ``record_outputs``: the tool that made the committed recording of the node's outputs
+  (bag_replays/recorded/trip_mixed_node: node + recorder + ``--live --clock``), run again,
+  gives that recording's golden;
+* ``record_then_replay``: a real ``wbt record`` of a real publisher sending the demo bag: the
+  bag it writes replays offline to the demo's golden, and ``rosbags`` reads it as we do.
+
+Also here: ``wbt demo`` end to end, and a live replay with no node listening.  The recorder's
+own behaviour is tests/test_bags_record.py; the playback clock's, tests/test_bags_clock.py.
+Domains: tests/conftest.py gives each worker its own ROS_DOMAIN_ID on localhost; `wbt demo`
 runs without one so it picks its own (101..180), away from this module's node.
 """
 
 from __future__ import annotations
 
+import json
 import os
-import signal
 import subprocess
 import sys
-import time
-from pathlib import Path
 
 import pytest
 
@@ -22,25 +35,46 @@ pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bag
 pytest.importorskip("rosbags", reason="rosbags (optional group 'bags') is not installed: it writes and reads the bags")
 
 from bag_readers import assert_rosbags_reads_like_us
-from wbt_ros.bags.golden_compare import rows_differ
+
+from test_bags_record import start_recorder, stop, wait_for_text
+from wbt_ros.bags.golden_compare import rows_differ, values_differ
 from wbt_ros.bags.live import InputPublisher, NodeBarrier, publish_lockstep, publish_timed, reset_node
 from wbt_ros.bags.mcap_io import read_bag
 from wbt_ros.bags.node_outputs import OutputWatcher
 from wbt_ros.bags.node_process import NodeProcess
 from wbt_ros.bags.recorder import recorded_topics
-from wbt_ros.bags.replay import input_messages, message_text, replay_offline
+from wbt_ros.bags.replay import input_messages, replay_offline
 from wbt_ros.bags.replay_table import read_golden
 from wbt_ros.model import load_model
+from wbt_ros.node.remote import RemoteNode
 from wbt_ros.paths import BAG_DIR, DEFAULT_MODEL, REPO_ROOT
 from wbt_ros.ros_session import RosSession
 
 WBT = [sys.executable, "-m", "wbt_ros.cli"]
 SUMMARY_KEYS = ("mean_w", "sd_w", "mean_t", "sd_t", "mean_wO", "sd_wO", "p_intention_yield")
+#: The module's node (std_msgs bags), in a namespace of its own: record_outputs starts one at the root.
+NS = "live_shared"
+
+#: (way, bag): every way a bag reaches the node, on the bags that show what it must keep.
+SCENARIOS = [
+    # First, before the module's node starts: the recorder takes every node's /diagnostics (a
+    # global topic), and the golden holds the recording node's only
+    ("record_outputs", "trip_mixed"),
+    *(("lockstep", n) for n in ("demo", "rejected_inputs", "trip_mixed", "study_rU_sYU_iUY")),
+    ("lockstep", "fig5_unyield_not_aligned"),
+    ("replay_live", "study_rY_sUY_iYU"),
+    ("replay_live_typed", "typed_late_intention"),
+    ("replay_live_typed", "typed_multi_agent"),
+    ("replay_clock", "typed_late_intention"),
+    ("replay_clock", "typed_duplicates_too_old"),
+    ("replay_clock", "typed_stale_decision"),
+    ("record_then_replay", "demo"),
+]  # fmt: skip
 
 
 @pytest.fixture(scope="module")
 def node():
-    proc = NodeProcess(DEFAULT_MODEL)
+    proc = NodeProcess(DEFAULT_MODEL, namespace=NS)
     try:
         proc.wait_ready(60)
         yield proc
@@ -50,10 +84,10 @@ def node():
 
 @pytest.fixture(scope="module")
 def session(node):
-    s = RosSession("wbt_test_bags_live")
+    s = RosSession("wbt_test_bags_live", NS)
     try:
-        watcher = OutputWatcher(s)
-        barrier = NodeBarrier(s)
+        watcher = OutputWatcher(s, NS)
+        barrier = NodeBarrier(s, NS)
         assert watcher.wait_connected(30) and barrier.ready(30), "could not reach the node"
         assert s.spin_until(lambda: watcher.outputs.recommended_action, 30)  # the latched one, first
         s.watcher, s.barrier = watcher, barrier
@@ -71,7 +105,7 @@ def fresh_outputs(session) -> None:
     """Reset the node to its prior, wait for its republished outputs, then forget them."""
     o = session.watcher.outputs
     counts = (len(o.expected_utility), len(o.summary), len(o.recommended_action))
-    reset_node(session, None, 30, session.watcher)
+    reset_node(session, NS, 30, session.watcher)
     assert session.watcher.wait_counts(counts[0] + 1, counts[1] + 1, 30, counts[2] + 1)
     for sink in (o.expected_utility, o.summary, o.belief, o.recommended_action):
         sink.clear()
@@ -94,14 +128,26 @@ def received_streams(outputs):
     return summaries, utilities, actions, beliefs
 
 
-@pytest.mark.parametrize(
-    "name", ["demo", "rejected_inputs", "trip_mixed", "study_rU_sYU_iUY", "fig5_unyield_not_aligned"]
-)
-def test_live_replay_through_the_node_equals_offline_replay_exactly(name, session, shipped_model):
+def final_belief(row):
+    return (list(row.p_w), list(row.p_t), list(row.p_wO))
+
+
+def run_replay(name: str, ns: str, *args: str, timeout: float = 180) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [*WBT, "replay", str(BAG_DIR / name), "--live", "--namespace", ns, "--wait", "30", *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
+        timeout=timeout,
+    )
+
+
+def lockstep(request, name, model, tmp_path):
+    session = request.getfixturevalue("session")
     bag = read_bag(BAG_DIR / name)
-    offline = replay_offline(bag, shipped_model)
+    offline = replay_offline(bag, model)
     inputs, _ = input_messages(bag)
-    publisher = InputPublisher(session, inputs)
+    publisher = InputPublisher(session, inputs, NS)
     publisher.wait_for_subscribers(30)
     fresh_outputs(session)
     publish_lockstep(session, publisher, session.watcher, session.barrier, inputs, offline.rows, timeout_s=30)
@@ -110,13 +156,14 @@ def test_live_replay_through_the_node_equals_offline_replay_exactly(name, sessio
     assert received_streams(session.watcher.outputs) == want  # summary, EU, action, belief: exact float64
 
 
-def test_wbt_replay_live_drives_the_node_to_the_offline_result(session, shipped_model):
-    bag_path = BAG_DIR / "study_rY_sUY_iYU"
-    offline = replay_offline(bag_path, shipped_model)
-    want = expected_streams(offline.rows)
+def replay_live(request, name, model, tmp_path):
+    session = request.getfixturevalue("session")
+    want = expected_streams(replay_offline(BAG_DIR / name, model).rows)
     fresh_outputs(session)
+    # rate 2, not 10: std_msgs inputs are stamped on arrival and DDS orders per topic only, so 32 ms
+    # between messages of different topics let a loaded machine swap two (a CI run under load did)
     proc = subprocess.Popen(
-        [*WBT, "replay", str(bag_path), "--live", "--rate", "10", "--wait", "30"],
+        [*WBT, "replay", str(BAG_DIR / name), "--live", "--rate", "2", "--wait", "30", "--namespace", NS],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -135,43 +182,89 @@ def test_wbt_replay_live_drives_the_node_to_the_offline_result(session, shipped_
     assert got_all and received_streams(session.watcher.outputs) == want
 
 
-def _wait_for_text(path: Path, text: str, proc: subprocess.Popen, timeout_s: float) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if text in path.read_text(errors="replace"):
-            return
-        assert proc.poll() is None, f"recorder exited early: {path.read_text()}"
-        time.sleep(0.05)
-    raise AssertionError(f"no {text!r} in {path.read_text()!r} after {timeout_s} s")
+def _own_node(ns, name, model, params, *replay_args):
+    """A node of its own in namespace ``ns`` with ``params``, the replay run against it, waited
+    until the node's last belief is offline's; (offline result, replay, node, session)."""
+    offline = replay_offline(BAG_DIR / name, model)
+    proc = NodeProcess(DEFAULT_MODEL, namespace=ns, extra_params=params)
+    session = None
+    try:
+        proc.wait_ready(60)
+        session = RosSession(f"wbt_test_{name}", ns)
+        watcher = OutputWatcher(session, ns)
+        assert watcher.wait_connected(30)
+        replay = run_replay(name, ns, *replay_args)
+
+        def arrived():
+            b = watcher.outputs.belief[-1] if watcher.outputs.belief else None
+            return b is not None and (b["w"].tolist(), b["t"].tolist(), b["wO"].tolist()) == final_belief(
+                offline.rows[-1]
+            )
+
+        assert session.spin_until(arrived, 30), (watcher.outputs.belief[-1:], proc.log_text())
+        return offline, replay, proc, session
+    except BaseException:
+        if session is not None:
+            session.close()
+        proc.cleanup()
+        raise
 
 
-def _start_recorder(tmp_path, *args):
-    log = tmp_path / "record.log"
-    fh = open(log, "w")
-    proc = subprocess.Popen([*WBT, "record", *args], stdout=fh, stderr=subprocess.STDOUT, cwd=REPO_ROOT)
-    return proc, log, fh
+def replay_live_typed(request, name, model, tmp_path):
+    # A 1 s window (default 0.25 s): these bags' events are at most 30 ms late, which the node
+    # still puts in order; the rest is room for a replay process starved of CPU on a loaded
+    # machine, whose late sends are the producer's, not the node's (issue 18's decomposition).
+    offline, replay, proc, session = _own_node(f"typed_{name}", name, model, {"reorder_window_s": "1.0"})
+    try:
+        assert replay.returncode == 0, replay.stderr
+    finally:
+        session.close()
+        proc.cleanup()
 
 
-def _stop(proc, sig=signal.SIGINT, timeout=30):
-    if proc.poll() is None:
-        proc.send_signal(sig)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
+def replay_clock(request, name, model, tmp_path):
+    """Late events put in order, a too-old one rejected and a decision timeout fired, all on the
+    bag's own time.  Rate 1: the reorder window (0.25 s of bag time) is 0.25 s of wall time, so a
+    message the loaded machine delivers after a later /clock tick still fits in it."""
+    params = {"use_sim_time": "true"}
+    offline, replay, proc, session = _own_node(f"clock_{name}", name, model, params, "--clock", "--rate", "1")
+    try:
+        assert "/clock at 40 Hz" in replay.stderr, replay.stderr
+        # what the node (a fresh process) rejected, by its own count: the replay says so and exits 1 (issue 31)
+        rejected = int(
+            RemoteNode(session, f"/clock_{name}/wbt_decision_support", 30).status()["values"]["inputs_rejected"]
+        )
+        assert replay.returncode == (1 if rejected else 0), replay.stderr
+        assert (f"the node rejected {rejected} of" in replay.stderr) == bool(rejected), replay.stderr
+        log = proc.log_text()
+        too_old = [r for r in offline.rows if "older than the reorder window" in r.reason]
+        assert ("older than the reorder window" in log) == bool(too_old), log
+        if name == "typed_stale_decision":
+            assert "decision timeout" in log, log
+    finally:
+        session.close()
+        proc.cleanup()
 
 
-def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model):
-    """A real `wbt record` in namespace /rec1; a real rclpy publisher sends the demo bag there.
+def record_outputs(request, name, model, tmp_path):
+    from wbt_ros.bags.output_recording import NAME, RECORDED_DIR, golden_path, record_node_outputs, recorded_outputs
+
+    assert name == "trip_mixed"  # the source of the committed recording
+    # rate 1: the bag's 0.25 s reorder window is 0.25 s of wall time, room for a loaded machine's
+    # delivery lag behind /clock (the committed recording was made at the tool's default, 4)
+    bag = record_node_outputs(tmp_path / NAME, rate=1.0)
+    golden = json.loads(golden_path(RECORDED_DIR / NAME).read_text(encoding="utf-8"))
+    assert values_differ(recorded_outputs(bag), golden) == []
+
+
+def record_then_replay(request, name, model, tmp_path):
+    """A real `wbt record` in namespace /rec1; a real rclpy publisher sends the bag there.
     The bag folder it writes is also read with the independent `rosbags` library."""
     out = tmp_path / "field_run"
-    proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--namespace", "rec1")
+    proc, log, fh = start_recorder(tmp_path, "--out", str(out), "--namespace", "rec1")
     try:
-        _wait_for_text(log, f"recording {len(recorded_topics(False))} topic(s)", proc, 60)
-        source = read_bag(BAG_DIR / "demo")
-        inputs, _ = input_messages(source)
+        wait_for_text(log, f"recording {len(recorded_topics(False))} topic(s)", proc, 60)
+        inputs, _ = input_messages(read_bag(BAG_DIR / name))
         s = RosSession("wbt_test_publisher")
         try:
             publisher = InputPublisher(s, inputs, namespace="rec1")
@@ -184,9 +277,9 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
         finally:
             s.close()
         assert not out.exists()  # only a complete bag appears under the name
-        assert _stop(proc) == 0, log.read_text()
+        assert stop(proc) == 0, log.read_text()
     finally:
-        _stop(proc, signal.SIGKILL)
+        stop(proc, kill=True)
         fh.close()
     assert "stopped (SIGINT); wrote 19 message(s)" in log.read_text()
     recorded = read_bag(out)
@@ -202,58 +295,22 @@ def test_record_then_replay_round_trips_the_same_events(tmp_path, shipped_model)
     assert times == sorted(times) and times[0] > 1_700_000_000 * 10**9  # receive times, wall clock
     assert sorted(p.name for p in out.iterdir()) == ["field_run_0.mcap", "metadata.yaml"]
     assert_rosbags_reads_like_us(out)
-    replayed = replay_offline(recorded, shipped_model)
-    golden = read_golden(BAG_DIR / "demo.golden.json")["rows"]
+    replayed = replay_offline(recorded, model)
+    golden = read_golden(BAG_DIR / f"{name}.golden.json")["rows"]
     strip = lambda row: {k: v for k, v in row.items() if k != "time_s"}  # noqa: E731
     # the golden was written on another machine: floats within 1e-12, the rest exact
     assert rows_differ([strip(r.as_dict()) for r in replayed.rows], [strip(r) for r in golden]) == []
     assert replayed.namespace == "/rec1"
 
 
-def test_recorder_stopped_by_sigterm_or_duration_leaves_a_complete_bag(tmp_path):
-    out = tmp_path / "term"
-    proc, log, fh = _start_recorder(tmp_path, "--out", str(out), "--outputs")
-    try:
-        _wait_for_text(log, f"recording {len(recorded_topics(True))} topic(s)", proc, 60)
-        assert _stop(proc, signal.SIGTERM) == 0, log.read_text()
-    finally:
-        _stop(proc, signal.SIGKILL)
-        fh.close()
-    bag = read_bag(out)  # complete and indexed, even with nothing recorded
-    assert len(bag.topics) == len(recorded_topics(True)) and "/diagnostics" in bag.topics
-    assert_rosbags_reads_like_us(out)
-    # the real distribution, as rosbag2 writes it (rosbags' writer said `rosbags`; issue 31)
-    assert "\n  ros_distro: jazzy\n" in (out / "metadata.yaml").read_text()
-    from mcap.reader import make_reader
-
-    with open(next(out.glob("*.mcap")), "rb") as fh:
-        (record,) = [m for m in make_reader(fh).iter_metadata() if m.name == "rosbag2"]
-    assert "ros_distro: jazzy\n" in record.metadata["serialized_metadata"] + "\n"
-    timed = subprocess.run(
-        [*WBT, "record", "--out", str(tmp_path / "d.mcap"), "--duration", "0.5"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        cwd=REPO_ROOT,
-    )
-    assert timed.returncode == 0 and "stopped (duration)" in timed.stderr
-    assert read_bag(tmp_path / "d.mcap").messages is not None  # a name ending in .mcap: one MCAP file
-    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "record.log") == ["d.mcap", "term"]
+WAYS = {
+    f.__name__: f for f in (lockstep, replay_live, replay_live_typed, replay_clock, record_outputs, record_then_replay)
+}
 
 
-@pytest.mark.parametrize("name", ["keep.mcap", "keep_folder"])
-def test_recorder_refuses_to_overwrite_an_existing_bag(tmp_path, name):
-    out = tmp_path / name
-    out.write_bytes(b"old")
-    proc = subprocess.run(
-        [*WBT, "record", "--out", str(out), "--duration", "1"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        cwd=REPO_ROOT,
-    )
-    assert proc.returncode == 2 and "refusing to overwrite" in proc.stderr and "Traceback" not in proc.stderr
-    assert out.read_bytes() == b"old"
+@pytest.mark.parametrize("way, name", SCENARIOS, ids=[f"{w}-{n}" for w, n in SCENARIOS])
+def test_live_replay_equals_offline_replay(way, name, request, shipped_model, tmp_path):
+    WAYS[way](request, name, shipped_model, tmp_path)
 
 
 def test_wbt_demo_runs_the_node_and_matches_the_offline_replay(node):
@@ -281,95 +338,3 @@ def test_live_replay_with_no_node_listening_fails_in_one_line():
     assert proc.returncode == 2
     assert proc.stderr.startswith("wbt replay: error: no subscriber on /nobody_here/interaction/")
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
-
-
-@pytest.mark.parametrize(
-    "args",
-    [
-        ["record", "--out", "{tmp}/x.mcap", "--duration", "1"],
-        ["replay", str(BAG_DIR / "demo"), "--live", "--wait", "1"],
-    ],
-)
-def test_ros_start_failures_are_one_line_and_leave_no_file(tmp_path, args):
-    env = dict(os.environ, ROS_DOMAIN_ID="not-a-number")
-    proc = subprocess.run(
-        [*WBT, *[a.format(tmp=tmp_path) for a in args]],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        cwd=REPO_ROOT,
-        env=env,
-    )
-    assert proc.returncode == 2 and "cannot start ROS: ROS_DOMAIN_ID is not an integral number" in proc.stderr
-    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
-    assert list(tmp_path.iterdir()) == []
-
-
-def test_replay_live_waits_for_the_recorder_too_with_min_subscribers(tmp_path):
-    """Two subscribers per topic (here two recorders; in the field the node and a recorder):
-    with --min-subscribers 2 neither misses the first messages of the replay."""
-    bag = BAG_DIR / "study_rY_sUY_iYU"
-    short = subprocess.run(
-        [*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--min-subscribers", "0"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        cwd=REPO_ROOT,
-    )
-    assert short.returncode == 2 and "--min-subscribers must be >= 1" in short.stderr
-    first = tmp_path / "a"
-    first.mkdir()
-    procs = []
-    try:
-        procs.append(_start_recorder(first, "--out", str(first / "a.mcap"), "--namespace", "rec_min"))
-        _wait_for_text(first / "record.log", f"recording {len(recorded_topics(False))} topic(s)", procs[0][0], 60)
-        lonely = subprocess.run(
-            [*WBT, "replay", str(bag), "--live", "--namespace", "rec_min", "--wait", "2", "--min-subscribers", "2"],
-            capture_output=True,
-            text=True,
-            timeout=60,
-            cwd=REPO_ROOT,
-        )
-        assert lonely.returncode == 2 and "fewer than 2 subscribers on /rec_min/interaction/" in lonely.stderr
-        assert lonely.stderr.count("\n") == 1
-        second = tmp_path / "b"
-        second.mkdir()
-        procs.append(_start_recorder(second, "--out", str(second / "b.mcap"), "--namespace", "rec_min"))
-        _wait_for_text(second / "record.log", f"recording {len(recorded_topics(False))} topic(s)", procs[1][0], 60)
-        sent = subprocess.run(
-            [
-                *WBT,
-                "replay",
-                str(bag),
-                "--live",
-                "--namespace",
-                "rec_min",
-                "--rate",
-                "5",
-                # --wait also bounds the wait for a node's /diagnostics, which never come here (no
-                # node, only recorders): the replay waits that long, warns and goes on; 10 s, not 30
-                "--wait",
-                "10",
-                "--min-subscribers",
-                "2",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=90,
-            cwd=REPO_ROOT,
-        )
-        assert sent.returncode == 0, sent.stderr
-        for proc, log, _ in procs:
-            assert _stop(proc) == 0, log.read_text()
-    finally:
-        for proc, _, fh in procs:
-            _stop(proc, signal.SIGKILL)
-            fh.close()
-
-    def contents(path):
-        return sorted((m.relative_topic, message_text(m.message.value)) for m in input_messages(read_bag(path))[0])
-
-    want = contents(bag)
-    for out in (first / "a.mcap", second / "b.mcap"):
-        got = contents(out)
-        assert len(want) == 10 and got == want, out  # every message, none missed at the start

@@ -1,8 +1,9 @@
 """The committed recording of the node's outputs (bag_replays/recorded/trip_mixed_node): made the
 ROS way (``use_sim_time`` node, ``wbt replay --live --clock``, ``wbt record --outputs``), checked
 against its golden and against the offline replay of its own inputs (floats within
-golden_compare's tolerance: it was recorded on another machine); re-recorded live and compared
-again; and the shipped Foxglove layout's every topic and message path resolved in it.
+golden_compare's tolerance: it was recorded on another machine; re-recorded live and compared
+again in tests/test_bags_live.py, way ``record_outputs``); and the shipped Foxglove layout's
+every topic and message path resolved in it.
 """
 
 from __future__ import annotations
@@ -121,19 +122,6 @@ def test_rosbags_reads_the_recording_like_we_do():
     from bag_readers import assert_rosbags_reads_like_us
 
     assert assert_rosbags_reads_like_us(BAG) == len(read_bag(BAG).messages)
-
-
-def test_recording_again_live_gives_the_golden(tmp_path):
-    """The tool that made the committed bag, run again: node + recorder + --live --clock."""
-    pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
-    pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here")
-    from wbt_ros.bags.output_recording import record_node_outputs
-
-    # rate 1: the bag's 0.25 s reorder window is 0.25 s of wall time, room for a loaded machine's
-    # delivery lag behind /clock (the committed recording was made at the tool's default, 4)
-    bag = record_node_outputs(tmp_path / NAME, rate=1.0)
-    golden = json.loads(golden_path(BAG).read_text(encoding="utf-8"))
-    assert values_differ(recorded_outputs(bag), golden) == []
 
 
 # --- the Foxglove layout -------------------------------------------------------------------

@@ -9,8 +9,8 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-
 from test_bags_replay import _direct_events
+
 from wbt_ros.bags import scenarios
 from wbt_ros.bags.golden_compare import rows_differ
 from wbt_ros.bags.replay import replay_offline
@@ -99,66 +99,3 @@ def test_recorder_records_the_typed_topic_and_the_typed_outputs():
     topics = recorded_topics(True)
     assert topics[contract.RECOMMENDATION] == ("wbt_msgs/msg/Recommendation", True)
     assert topics[contract.BELIEF_STATE] == ("wbt_msgs/msg/BeliefState", False)
-
-
-@pytest.mark.parametrize("name", ["typed_late_intention", "typed_multi_agent"])
-def test_live_replay_of_a_typed_bag_restamps_and_drives_the_node_to_the_offline_result(name, shipped_model):
-    """``wbt replay --live`` shifts the recorded stamps to now (keeping their lateness); the real
-    node, putting them in order itself, ends exactly where the offline replay ends."""
-    pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here")
-    import subprocess
-    import sys
-
-    from wbt_ros.bags.node_outputs import OutputWatcher
-    from wbt_ros.bags.node_process import NodeProcess
-    from wbt_ros.paths import REPO_ROOT
-    from wbt_ros.ros_session import RosSession
-
-    offline = replay_offline(BAG_DIR / name, shipped_model)
-    final = offline.rows[-1]
-    # A 1 s window (default 0.25 s): these bags' events are at most 30 ms late, which the node
-    # still puts in order; the rest is room for a replay process starved of CPU on a loaded
-    # machine, whose late sends are the producer's, not the node's (issue 18's decomposition:
-    # the full suite under load failed typed_late_intention once this way).
-    proc = NodeProcess(DEFAULT_MODEL, namespace=f"live_{name}", extra_params={"reorder_window_s": "1.0"})
-    session = None
-    try:
-        proc.wait_ready(60)
-        session = RosSession(f"wbt_test_{name}", f"live_{name}")
-        watcher = OutputWatcher(session, f"live_{name}")
-        assert watcher.wait_connected(30)
-        replay = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "wbt_ros.cli",
-                "replay",
-                str(BAG_DIR / name),
-                "--live",
-                "--namespace",
-                f"live_{name}",
-                "--wait",
-                "30",
-            ],
-            capture_output=True,
-            text=True,
-            cwd=REPO_ROOT,
-            timeout=120,
-        )
-        assert replay.returncode == 0, replay.stderr
-        want = (list(final.p_w), list(final.p_t), list(final.p_wO))
-
-        def arrived():
-            b = watcher.outputs.belief[-1] if watcher.outputs.belief else None
-            return b is not None and (b["w"].tolist(), b["t"].tolist(), b["wO"].tolist()) == want
-
-        assert session.spin_until(arrived, 30), (
-            watcher.outputs.belief[-1] if watcher.outputs.belief else None,
-            proc.log_text(),
-        )
-        last = watcher.outputs.belief[-1]
-        assert last["t"].tolist() == list(final.p_t) and last["wO"].tolist() == list(final.p_wO)
-    finally:
-        if session is not None:
-            session.close()
-        proc.cleanup()
