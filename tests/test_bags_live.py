@@ -35,7 +35,6 @@ pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bag
 pytest.importorskip("rosbags", reason="rosbags (optional group 'bags') is not installed: it writes and reads the bags")
 
 from bag_readers import assert_rosbags_reads_like_us
-
 from test_bags_record import start_recorder, stop, wait_for_text
 from wbt_ros.bags.golden_compare import rows_differ, values_differ
 from wbt_ros.bags.live import InputPublisher, NodeBarrier, publish_lockstep, publish_timed, reset_node

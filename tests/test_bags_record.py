@@ -20,7 +20,6 @@ pytest.importorskip("mcap_ros2", reason="the MCAP libraries (optional group 'bag
 pytest.importorskip("rosbags", reason="rosbags (optional group 'bags') is not installed: it writes and reads the bags")
 
 from bag_readers import assert_rosbags_reads_like_us
-
 from wbt_ros.bags.mcap_io import read_bag
 from wbt_ros.bags.recorder import recorded_topics
 from wbt_ros.bags.replay import input_messages, message_text

@@ -9,8 +9,8 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from test_bags_replay import _direct_events
 
+from test_bags_replay import _direct_events
 from wbt_ros.bags import scenarios
 from wbt_ros.bags.golden_compare import rows_differ
 from wbt_ros.bags.replay import replay_offline
