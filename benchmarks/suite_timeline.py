@@ -32,6 +32,9 @@ def read(prefix: str) -> dict[str, list[tuple[float, float, str]]]:
     """worker -> [(start, end, nodeid)] in start order."""
     runs: dict[str, list[tuple[float, float, str]]] = {}
     for path in sorted(glob.glob(f"{glob.escape(prefix)}.*")):
+        worker = path.rsplit(".", 1)[-1]
+        if not (worker == "main" or worker.startswith("gw")):
+            continue  # not a timeline file (e.g. a summary saved beside them)
         rows = []
         for line in Path(path).read_text().splitlines():
             start, end, nodeid = line.split(" ", 2)
@@ -41,7 +44,7 @@ def read(prefix: str) -> dict[str, list[tuple[float, float, str]]]:
             if row[0] >= reach:
                 kept.append(row)
             reach = max(reach, row[1])
-        runs[path.rsplit(".", 1)[-1]] = kept
+        runs[worker] = kept
     return runs
 
 
