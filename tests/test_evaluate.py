@@ -31,7 +31,7 @@ from wbt_ros.fitting.estimators.fit import fit_counts, log_likelihood
 from wbt_ros.fitting.estimators.structures import O_DBN, R_DBN, Prior, count_matrix, loglik_from_counts
 from wbt_ros.fitting.evaluation.evaluate import DOCUMENTED_KEYS, EvaluationConfig, evaluate
 from wbt_ros.model import load_model, random_model
-from wbt_ros.paths import DEFAULT_MODEL
+from wbt_ros.paths import DEFAULT_MODEL, REPO_ROOT
 from wbt_ros.riders.counts import PERSONALISED_CPDS
 
 
@@ -336,8 +336,15 @@ def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp
     model = random_model(rng)
     model_path = save_model(model, tmp_path / "model.yaml")
     log = tmp_path / "events.csv"
-    write_event_log(sample_event_log(model, 80, rng), log)
+    # 30 riders: section 9's per-rider study (three quarters of the report's time) grows with them
+    write_event_log(sample_event_log(model, 30, rng), log)
     out = tmp_path / "docs" / "REPRODUCTION.md"
+    # the shipped second model, its selection re-run (section 7) with 2 repeats, not 20: the report's
+    # shape is what is tested, and 20 repeats cost a minute more (the file is otherwise byte-identical)
+    shipped = (REPO_ROOT / "params" / "selected_model.yaml").read_text()
+    assert shipped.count("\n    repeats: 20\n") == 1
+    selected = tmp_path / "selected_model.yaml"
+    selected.write_text(shipped.replace("\n    repeats: 20\n", "\n    repeats: 2\n"))
     argv = [
         "report",
         "--data",
@@ -350,6 +357,8 @@ def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp
         "2",
         "--seed",
         "5",
+        "--selected",
+        str(selected),
         "--quiet",
     ]
     assert main(argv) == 0
@@ -364,8 +373,8 @@ def test_wbt_report_names_its_command_data_and_seed_and_refuses_to_overwrite(tmp
         if key != "meta.seconds":  # left out of the committed JSON so it regenerates identically
             _get(doc, key)
     assert "histogram match" in text and "Why ours differ" in text
-    # counts and conclusions come from this data set (80 riders), never the study's literals
-    assert "80 riders" in text and "160 rides" in text
+    # counts and conclusions come from this data set (30 riders), never the study's literals
+    assert "30 riders" in text and "60 rides" in text
     for literal in ("598 rides", "598 transitions", "598 rows", "299 riders", "299 transitions", "(598"):
         assert literal not in text, literal
     assert "## 7. A second model" in text and "selection.json" in text and "targets met" in text
