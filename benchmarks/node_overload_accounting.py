@@ -37,7 +37,12 @@ def main() -> int:
     parser.add_argument("--std-msgs", action="store_true", help="the five std_msgs topics, not interaction/events")
     cli = parser.parse_args()
     args = argparse.Namespace(
-        mp_rate=cli.rate, duration=cli.duration, jitter_ms=cli.jitter_ms, state_file=False, executor=cli.executor
+        mp_rate=cli.rate,
+        duration=cli.duration,
+        jitter_ms=cli.jitter_ms,
+        state_file=False,
+        executor=cli.executor,
+        query_costs="",
     )
     from wbt_ros.paths import DEFAULT_MODEL
 

@@ -61,3 +61,27 @@ def test_a_burst_beyond_the_node_is_accounted_for_message_by_message(model_files
         assert diag["values"].get("inputs_dropped_by_middleware") not in (None, "not reported by this RMW")
     finally:
         probe.close()
+
+
+def test_a_timer_the_executor_holds_back_is_run_from_the_input_path_once(ros):
+    """The EventsExecutor's FIFO holds timer events behind a flood's subscription events (the
+    node's /diagnostics stopped for tens of seconds at 20,000 msg/s): ``OverdueTimers`` runs a
+    timer overdue by half its period, once, and leaves a timer that is on time alone.  The node
+    is not spun here, so its timers are held back for as long as the test waits."""
+    import rclpy
+
+    from wbt_ros.node.overdue_timers import OverdueTimers
+
+    node = rclpy.create_node(f"overdue_{unique_namespace('ot').strip('/')}", context=ros.context)
+    try:
+        calls = {"late": 0, "on_time": 0}
+        node.create_timer(0.1, lambda: calls.__setitem__("late", calls["late"] + 1))
+        overdue = OverdueTimers(node)
+        time.sleep(0.5)  # 0.4 s overdue: beyond both bounds (half of 0.1 s; 0.2 s)
+        node.create_timer(10.0, lambda: calls.__setitem__("on_time", calls["on_time"] + 1))
+        overdue.run()
+        assert calls == {"late": 1, "on_time": 0} and overdue.runs == 1
+        overdue.run()  # marked called: its next period starts now, so not overdue again yet
+        assert calls == {"late": 1, "on_time": 0} and overdue.runs == 1
+    finally:
+        node.destroy_node()

@@ -2,12 +2,13 @@
 -> journal -> publish, once per wake-up.
 
 An input callback only adapts the message (a malformed one is rejected at once) and queues it
-(at most :data:`MAX_PENDING_INPUTS`; beyond, rejected with "node input queue full"); the
-first input of a wake-up schedules an executor task that runs after the callbacks already
-due (:meth:`InputPath._arm_wake`) and inserts everything queued, at most ``MAX_BATCH_INPUTS``
-at once.  Each input callback also takes the
+(at most :data:`MAX_PENDING_INPUTS`: beyond, a flood holds the wake-up task back, and the
+callback inserts a batch itself before queuing it); the first input of a wake-up schedules an
+executor task that runs after the callbacks already due (:meth:`InputPath._arm_wake`) and
+inserts everything queued, at most ``MAX_BATCH_INPUTS`` at once.  Each input callback also takes the
 messages already queued behind its own on that subscription (``take_message``, up to
-:data:`MAX_DRAINED`), so a burst costs one dispatch, not one each.
+:data:`MAX_DRAINED`), so a burst costs one dispatch, not one each, and then runs the node's
+timers a flood holds back (:mod:`.overdue_timers`).
 Every timeline call is journalled (``wbt_ros.durable``) before its outputs are published.
 
 A component of :class:`~.tracking.Tracking` (so of both node classes): it owns the input
@@ -58,13 +59,13 @@ from .input_report import InputReport, shown_of
 from .node_clock import NO_CLOCK, clock_problem
 from .node_state import NodeState
 from .output_path import OutputPath
+from .overdue_timers import OverdueTimers
 from .startup import input_qos
 
 __all__ = ["NO_CLOCK", "InputPath", "arrival_ns", "clock_problem"]
 
-#: Inputs waiting for the next wake-up, at most; beyond, an input is rejected with QUEUE_FULL.
+#: Inputs waiting for the next wake-up, at most; beyond, the callback inserts a batch itself.
 MAX_PENDING_INPUTS = 4096
-QUEUE_FULL = "node input queue full"
 #: Inputs a batch is cut before (input_path._on_wake): they open and close decisions.
 DECISION_EDGES = (Contributor, ScooterAction)
 #: Messages taken from a subscription's queue in one callback, at most (besides its own).
@@ -118,6 +119,7 @@ class InputPath:
         self.subscriptions: dict[str, Subscription] = {}
         #: What the middleware lost before the node could take it (``input_drops.py``).
         self.drops = MiddlewareDrops()
+        self.overdue = OverdueTimers(host)
         depth = values["input_queue_depth"]
         create = host.create_subscription
         for topic, type_name in INPUT_TOPICS.items():
@@ -160,6 +162,7 @@ class InputPath:
         take(msg, behind[0][1] if behind else None)
         for got in behind:
             take(got[0], got[1])
+        self.overdue.run()  # a flood holds the EventsExecutor's timer events back (overdue_timers.py)
 
     def _take_input(self, topic: str, msg: Any, info: Any) -> None:
         now = self.clock.now().nanoseconds
@@ -223,9 +226,8 @@ class InputPath:
         """Queue a well-formed input for this wake-up's batch (with the ``rider_id`` parameter
         when it names no rider); the first one triggers the wake-up task (:meth:`_arm_wake`),
         which runs after the messages ready now."""
-        if len(self.pending) >= MAX_PENDING_INPUTS:
-            self.report.reject(topic, f"{shown_of(se)}: {QUEUE_FULL} ({MAX_PENDING_INPUTS} inputs waiting)")
-            return
+        if len(self.pending) >= MAX_PENDING_INPUTS:  # the wake-up task is held back (a flood): a batch now
+            self.on_wake()
         if self.default_rider and not se.rider_id:
             se = dataclasses.replace(se, rider_id=self.default_rider)
         self.pending.append((se, now, topic))

@@ -1,0 +1,48 @@
+"""Timers run from the input path when a flood holds them back (issue 28 item 6).
+
+Why: rclpy's EventsExecutor has one FIFO for everything (subscription events, the timers
+manager's "timer ready", tasks): under a flood faster than the node's callbacks, every timer
+event waits behind all subscription events queued before it, and that backlog only grows.
+Measured (docs/performance.md, "Overload"): 20,000 msg/s for 10 s, and the node's
+``/diagnostics`` and advance timers did not run again for tens of seconds, so the counts that
+account for every message were never published.  So the input path, once per input callback,
+runs each of its node's timers (``Node.timers``: the diagnostics and advance timers) that is
+overdue by more than :data:`LATE_FRACTION` of its period (at least :data:`MIN_LATE_S`)
+itself, and marks it called (rcl's ``call_timer``, as the executor does), so its next period
+starts then; the event already queued for it still runs it once more when the executor
+reaches it, which both callbacks tolerate (one more diagnostics message; an advance with
+nothing new to commit).  A timer that fires on time is never run here (nothing changes
+without a flood); the SingleThreadedExecutor, whose wait set takes ready timers with the
+subscriptions, seldom lets one be that late.
+"""
+
+from __future__ import annotations
+
+from rclpy.node import Node
+
+#: A timer is run from the input path once it is this fraction of its period late.
+LATE_FRACTION = 0.5
+#: ...and at least this late (s), so that a short timer is not run twice for scheduling noise.
+MIN_LATE_S = 0.2
+
+
+class OverdueTimers:
+    """The node's timers, run by the input path when the executor holds them back (module docstring)."""
+
+    def __init__(self, host: Node) -> None:
+        self.host = host
+        #: How many times a timer was run here (a flood held it back).
+        self.runs = 0
+
+    def run(self) -> None:
+        """Run every timer of the node overdue by more than its bound (ns from rcl)."""
+        for timer in list(self.host.timers):
+            if timer.is_canceled():
+                continue
+            until = timer.time_until_next_call()
+            if until is None or -until <= max(LATE_FRACTION * timer.timer_period_ns, MIN_LATE_S * 1e9):
+                continue
+            with timer.handle:
+                timer.handle.call_timer()
+            self.runs += 1
+            timer.callback()
