@@ -116,7 +116,7 @@ def _run_producers(producers: list[subprocess.Popen], node_pid: int, duration: f
         rss.append(rss_mb(node_pid)[0])
         time.sleep(min(5.0, duration / 6))
     for p in producers:
-        p.wait(timeout=duration + 60)
+        p.wait(timeout=duration + 90)  # tests/event_producer.py ACK_WAIT_S: 45
     rss.append(rss_mb(node_pid)[0])
     return start, rss
 

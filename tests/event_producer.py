@@ -22,6 +22,11 @@ import json
 import sys
 import time
 
+#: How long the process waits for the node to acknowledge what it published before it exits
+#: (s): a writer destroyed with unacknowledged samples loses them, and no reader hears of it
+#: (under an overload the node's reader may hold a backlog this long; 10 s lost 1,000 once).
+ACK_WAIT_S = 45
+
 
 def main(plan_path: str) -> int:
     import rclpy
@@ -58,7 +63,7 @@ def main(plan_path: str) -> int:
         msgs.append((stamp + int(e.get("jitter_ns", 0)), m))
     msgs.sort(key=lambda x: x[0])
     sent = _publish_at([(send, pub, m) for send, m in msgs])
-    pub.wait_for_all_acked(Duration(seconds=10))
+    pub.wait_for_all_acked(Duration(seconds=ACK_WAIT_S))
     late = [t - (m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) for t, (_, m) in zip(sent, msgs)]
     over = sum(1 for x in late if x > int(plan.get("window_ns", 250_000_000)))
     print(
@@ -129,7 +134,7 @@ def _std_msgs(plan, node, qos) -> int:
         items.append((start + int(e["offset_ns"]) + int(e.get("jitter_ns", 0)), pubs[k], m))
     _publish_at(items)
     for p in pubs.values():
-        p.wait_for_all_acked(Duration(seconds=10))
+        p.wait_for_all_acked(Duration(seconds=ACK_WAIT_S))
     print(f"done {len(items)}", flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
