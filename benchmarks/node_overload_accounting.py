@@ -54,9 +54,9 @@ def main() -> int:
     )
     print(
         "| node | sent | accepted | rejected | duplicates | lost by the middleware (counted) | in no counter "
-        "| load before / after |"
+        "| published late by the producers (worst) | load before / after |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---|")
     failed = False
     with tempfile.TemporaryDirectory(prefix="wbt-overload-") as tmp:
         for label, code in codes:
@@ -66,6 +66,7 @@ def main() -> int:
             print(
                 f"| {label} | {r['messages']} | {r['accepted']} | {r['rejected']} | {r['duplicates']} | "
                 f"{r['dropped']} | {unaccounted} ({unaccounted / r['messages']:.1%}) | "
+                f"{r['producers_late']} ({r['producers_worst_ms'] / 1e3:.1f} s) | "
                 f"{r['load_before'].split()[0]} / {r['load_after'].split()[0]} |",
                 flush=True,
             )
