@@ -37,7 +37,12 @@ def main() -> int:
     parser.add_argument("--std-msgs", action="store_true", help="the five std_msgs topics, not interaction/events")
     cli = parser.parse_args()
     args = argparse.Namespace(
-        mp_rate=cli.rate, duration=cli.duration, jitter_ms=cli.jitter_ms, state_file=False, executor=cli.executor
+        mp_rate=cli.rate,
+        duration=cli.duration,
+        jitter_ms=cli.jitter_ms,
+        state_file=False,
+        executor=cli.executor,
+        query_costs="",
     )
     from wbt_ros.paths import DEFAULT_MODEL
 
@@ -49,9 +54,9 @@ def main() -> int:
     )
     print(
         "| node | sent | accepted | rejected | duplicates | lost by the middleware (counted) | in no counter "
-        "| load before / after |"
+        "| published late by the producers (worst) | load before / after |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---|")
     failed = False
     with tempfile.TemporaryDirectory(prefix="wbt-overload-") as tmp:
         for label, code in codes:
@@ -61,6 +66,7 @@ def main() -> int:
             print(
                 f"| {label} | {r['messages']} | {r['accepted']} | {r['rejected']} | {r['duplicates']} | "
                 f"{r['dropped']} | {unaccounted} ({unaccounted / r['messages']:.1%}) | "
+                f"{r['producers_late']} ({r['producers_worst_ms'] / 1e3:.1f} s) | "
                 f"{r['load_before'].split()[0]} / {r['load_after'].split()[0]} |",
                 flush=True,
             )
