@@ -56,6 +56,29 @@ def test_family_jacobian_matches_central_differences(family):
         assert np.abs(num - jac[..., q]).max() < 1e-7
 
 
+@pytest.mark.parametrize(
+    "family", ["ordinal", "sticky", "sticky_var", "ordinal_cat", "sticky_cat", "sticky_cat_var", "sticky_stay_cat"]
+)
+@pytest.mark.parametrize("parents", [W_SPEC.parents, ("w[k-1]",), ("w[k-1]", "t[k]")])
+def test_local_scoring_terms_equal_the_full_jacobian_ones(family, parents):
+    """The fit's gradient and Fisher information, formed in each configuration's local
+    coordinates, equal J^T (n / p) and J^T diag(N_u / p) J of the full Jacobian (the solver
+    they replaced) to rounding: the fits and so the selection do not change."""
+    model = parametric_for(W_SPEC, FAM.Candidate(family, parents, "l2", 0.7))
+    rng = np.random.default_rng(3)
+    phi = rng.normal(0, 0.5, (3, model.n_params))
+    counts = rng.integers(0, 6, (3, model.k, model.x.shape[0])).astype(float)
+    n_u = counts.sum(axis=1)
+    p, jac = model.probs_and_jacobian(phi)
+    flat = np.moveaxis(jac, 3, 1).reshape(3, model.n_params, -1)  # (F, P, K*U)
+    pen = model.penalty()
+    grad = -(flat @ (counts / p).reshape(3, -1, 1))[:, :, 0] + pen * phi
+    info = (flat * (n_u[:, None, :] / p).reshape(3, 1, -1)) @ flat.transpose(0, 2, 1) + np.diag(pen)
+    got_grad, got_info = model.scoring_terms(phi, counts, n_u)
+    assert np.abs(got_grad - grad).max() <= 1e-12 * np.abs(grad).max()
+    assert np.abs(got_info - info).max() <= 1e-12 * np.abs(info).max()
+
+
 def test_sticky_fit_recovers_the_generating_parameters():
     """Counts drawn from a known sticky ordinal CPD: penalised ML (tiny lam) finds it again."""
     rng = np.random.default_rng(1)

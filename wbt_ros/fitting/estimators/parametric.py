@@ -155,6 +155,87 @@ class Parametric:
                 jac[:, k + m :] = d_rho * self.xs.T[None, :, None, :]
         return p, jac
 
+    def scoring_terms(self, phi: np.ndarray, counts: np.ndarray, n_u: np.ndarray):
+        """Gradient (F, P) and Fisher information (F, P, P) of the penalised objective (nats).
+
+        The same quantities as ``J^T (counts / p)`` and ``J^T diag(n_u / p) J`` with the full
+        Jacobian ``J`` of :meth:`probs_and_jacobian` (equal to rounding, tests/test_families.py),
+        but through the chain rule: P depends on ``phi`` only through each configuration's K - 1
+        threshold arguments ``z_j = theta_j - eta_u`` and (sticky) its stay logit, and
+        ``dP_c/dz_j = a_j ([c == j] - [c == j + 1])``, so the local information in the z's is
+        tridiagonal.  Why: the full Jacobian is (F, P, K, U) and building and contracting it was
+        most of a selection's CPU; here every array is at most (F, K, U).
+        """
+        k, m = self.k, self.x.shape[1]
+        n_f, u = phi.shape[0], self.x.shape[0]
+        steps = np.exp(phi[:, 1 : k - 1])
+        theta = phi[:, :1] + np.concatenate([np.zeros((n_f, 1)), np.cumsum(steps, axis=1)], axis=1)
+        cum = expit(theta[:, :, None] - (phi[:, k - 1 : k - 1 + m] @ self.x.T)[:, None, :])  # (F, K-1, U)
+        q = np.diff(np.concatenate([np.zeros((n_f, 1, u)), cum, np.ones((n_f, 1, u))], axis=1), axis=1)
+        a = cum * (1.0 - cum)  # (F, K-1, U): dQ/dz scale
+        p, b = q, None
+        if self.stay is not None:
+            rho = phi[:, k - 1 + m :]
+            pi = expit(rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0))[:, None, :]
+            s = np.zeros((k, u))
+            s[self.stay, np.arange(u)] = 1.0
+            p = pi * s[None] + (1.0 - pi) * q
+            a = a * (1.0 - pi)
+            b = pi * (1.0 - pi) * (s[None] - q)  # (F, K, U): dP/d(stay logit)
+        p = np.clip(p, 1e-300, None)
+        c, w = counts / p, n_u[:, None, :] / p  # (F, K, U)
+        local = {
+            "s_z": a * (c[:, :-1] - c[:, 1:]),  # (F, K-1, U) score in z
+            "diag": a * a * (w[:, :-1] + w[:, 1:]),  # (F, K-1, U)
+            "off": -a[:, :-1] * a[:, 1:] * w[:, 1:-1],  # (F, K-2, U): entry (j, j + 1)
+        }
+        if b is not None:
+            wb = w * b
+            local["m_zl"] = a * (wb[:, :-1] - wb[:, 1:])  # (F, K-1, U)
+            local["m_ll"] = (wb * b).sum(axis=1)  # (F, U)
+            local["s_l"] = (c * b).sum(axis=1)  # (F, U)
+        grad, info = self._to_global(phi, local)
+        pen = self.penalty()
+        return -grad + pen * phi, info + np.diag(pen)
+
+    def _to_global(self, phi: np.ndarray, local: dict):
+        """Local scores and information per configuration -> log-likelihood gradient (F, P) and
+        information (F, P, P).  dz_j/d(a, d_l) = T[j] (the same for every configuration),
+        dz_j/dbeta = -x_u, d(stay logit)/drho = S_u = (1, xs_u)."""
+        m, x, nt = self.x.shape[1], self.x, self.k - 1
+        n_f = phi.shape[0]
+        tmat = np.zeros((n_f, nt, nt))  # (F, j, threshold parameter)
+        tmat[:, :, 0] = 1.0
+        for l_ in range(1, nt):
+            tmat[:, l_:, l_] = np.exp(phi[:, l_, None])
+        tt = tmat.transpose(0, 2, 1)
+        diag, off, s_z = local["diag"], local["off"], local["s_z"]
+        mzz = np.zeros((n_f, nt, nt))
+        j = np.arange(nt)
+        mzz[:, j, j] = diag.sum(axis=2)
+        mzz[:, j[:-1], j[1:]] = mzz[:, j[1:], j[:-1]] = off.sum(axis=2)
+        row = diag.copy()  # (F, K-1, U): row sums of each configuration's z-information
+        row[:, :-1] += off
+        row[:, 1:] += off
+        grad = np.empty((n_f, self.n_params))
+        info = np.empty((n_f, self.n_params, self.n_params))
+        grad[:, :nt] = (tt @ s_z.sum(axis=2)[..., None])[..., 0]
+        grad[:, nt : nt + m] = -s_z.sum(axis=1) @ x
+        info[:, :nt, :nt] = tt @ mzz @ tmat
+        info[:, :nt, nt : nt + m] = -(tt @ (row @ x))
+        info[:, nt : nt + m, nt : nt + m] = (x.T[None] * row.sum(axis=1)[:, None, :]) @ x
+        if self.stay is not None:
+            st = np.hstack([np.ones((x.shape[0], 1)), self.xs]) if self.varying_stay else np.ones((x.shape[0], 1))
+            m_zl = local["m_zl"]
+            grad[:, nt + m :] = local["s_l"] @ st
+            info[:, :nt, nt + m :] = tt @ (m_zl @ st)
+            info[:, nt : nt + m, nt + m :] = -(x.T[None] * m_zl.sum(axis=1)[:, None, :]) @ st
+            info[:, nt + m :, nt + m :] = (st.T[None] * local["m_ll"][:, None, :]) @ st
+            info[:, nt + m :, :nt] = info[:, :nt, nt + m :].transpose(0, 2, 1)
+            info[:, nt + m :, nt : nt + m] = info[:, nt : nt + m, nt + m :].transpose(0, 2, 1)
+        info[:, nt : nt + m, :nt] = info[:, :nt, nt : nt + m].transpose(0, 2, 1)
+        return grad, info
+
     def initial(self, counts: np.ndarray) -> np.ndarray:
         """Start: thresholds of the pooled marginal, zero location, pi = 0.3."""
         n_f = counts.shape[0]
@@ -183,18 +264,12 @@ class Parametric:
         Each fold stops by its own criterion; only the folds still moving are computed.
         """
         phi = self.initial(counts) if phi is None else phi.copy()
-        pen = self.penalty()
         value = self.objective(phi, counts)
         active = np.arange(len(phi))
         n_u = counts.sum(axis=1)  # (F, U)
         for _ in range(max_iter):
             cur, c_act = phi[active], counts[active]
-            p, jac = self._probs_and_jacobian(cur)
-            p = np.clip(p, 1e-300, None)
-            flat = jac.reshape(len(cur), jac.shape[1], -1)  # (A, P, K*U)
-            grad = -(flat @ (c_act / p).reshape(len(cur), -1, 1))[:, :, 0] + pen * cur
-            weighted = flat * (n_u[active][:, None, :] / p).reshape(len(cur), 1, -1)
-            info = weighted @ flat.transpose(0, 2, 1) + np.diag(pen)
+            grad, info = self.scoring_terms(cur, c_act, n_u[active])
             step = np.linalg.solve(info, grad[..., None])[..., 0]
             t = np.ones(len(cur))
             pending = np.ones(len(cur), dtype=bool)
