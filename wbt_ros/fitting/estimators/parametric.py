@@ -155,8 +155,35 @@ class Parametric:
                 jac[:, k + m :] = d_rho * self.xs.T[None, :, None, :]
         return p, jac
 
-    def scoring_terms(self, phi: np.ndarray, counts: np.ndarray, n_u: np.ndarray):
-        """Gradient (F, P) and Fisher information (F, P, P) of the penalised objective (nats).
+    def forward(self, phi: np.ndarray):
+        """(cum (F, K-1, U), Q (F, K, U), P (F, K, U)) at ``phi``: the same operations as
+        :meth:`probs_and_jacobian` without the Jacobian, kept by the fit for the next step."""
+        k, m = self.k, self.x.shape[1]
+        n_f, u = phi.shape[0], self.x.shape[0]
+        steps = np.exp(phi[:, 1 : k - 1])
+        theta = phi[:, :1] + np.concatenate([np.zeros((n_f, 1)), np.cumsum(steps, axis=1)], axis=1)
+        eta = phi[:, k - 1 : k - 1 + m] @ self.x.T  # (F, U)
+        cum = expit(theta[:, :, None] - eta[:, None, :])  # (F, K-1, U)
+        q = np.diff(np.concatenate([np.zeros((n_f, 1, u)), cum, np.ones((n_f, 1, u))], axis=1), axis=1)
+        if self.stay is None:
+            return cum, q, q
+        pi = self._stay_probability(phi)
+        return cum, q, pi * self._stay_indicator()[None] + (1.0 - pi) * q
+
+    def _stay_probability(self, phi: np.ndarray) -> np.ndarray:
+        """(F, 1, U) probability of keeping the previous bin (sticky families)."""
+        rho = phi[:, self.k - 1 + self.x.shape[1] :]
+        return expit(rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0))[:, None, :]
+
+    def _stay_indicator(self) -> np.ndarray:
+        """(K, U): 1 at each configuration's stay bin."""
+        s = np.zeros((self.k, self.x.shape[0]))
+        s[self.stay, np.arange(self.x.shape[0])] = 1.0
+        return s
+
+    def scoring_terms(self, phi: np.ndarray, counts: np.ndarray, n_u: np.ndarray, state=None):
+        """Gradient (F, P) and Fisher information (F, P, P) of the penalised objective (nats);
+        ``state``: :meth:`forward` at ``phi`` if already computed.
 
         The same quantities as ``J^T (counts / p)`` and ``J^T diag(n_u / p) J`` with the full
         Jacobian ``J`` of :meth:`probs_and_jacobian` (equal to rounding, tests/test_families.py),
@@ -166,22 +193,13 @@ class Parametric:
         tridiagonal.  Why: the full Jacobian is (F, P, K, U) and building and contracting it was
         most of a selection's CPU; here every array is at most (F, K, U).
         """
-        k, m = self.k, self.x.shape[1]
-        n_f, u = phi.shape[0], self.x.shape[0]
-        steps = np.exp(phi[:, 1 : k - 1])
-        theta = phi[:, :1] + np.concatenate([np.zeros((n_f, 1)), np.cumsum(steps, axis=1)], axis=1)
-        cum = expit(theta[:, :, None] - (phi[:, k - 1 : k - 1 + m] @ self.x.T)[:, None, :])  # (F, K-1, U)
-        q = np.diff(np.concatenate([np.zeros((n_f, 1, u)), cum, np.ones((n_f, 1, u))], axis=1), axis=1)
+        cum, q, p = state if state is not None else self.forward(phi)
         a = cum * (1.0 - cum)  # (F, K-1, U): dQ/dz scale
-        p, b = q, None
+        b = None
         if self.stay is not None:
-            rho = phi[:, k - 1 + m :]
-            pi = expit(rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0))[:, None, :]
-            s = np.zeros((k, u))
-            s[self.stay, np.arange(u)] = 1.0
-            p = pi * s[None] + (1.0 - pi) * q
+            pi = self._stay_probability(phi)
             a = a * (1.0 - pi)
-            b = pi * (1.0 - pi) * (s[None] - q)  # (F, K, U): dP/d(stay logit)
+            b = pi * (1.0 - pi) * (self._stay_indicator()[None] - q)  # (F, K, U): dP/d(stay logit)
         p = np.clip(p, 1e-300, None)
         c, w = counts / p, n_u[:, None, :] / p  # (F, K, U)
         local = {
@@ -251,10 +269,14 @@ class Parametric:
         return np.tile(phi, (n_f, 1))
 
     def objective(self, phi: np.ndarray, counts: np.ndarray) -> np.ndarray:
-        p, _ = self.probs_and_jacobian(phi, jacobian=False)
+        return self._objective(phi, counts)[0]
+
+    def _objective(self, phi: np.ndarray, counts: np.ndarray):
+        """The penalised objective (F,) and the :meth:`forward` state it was computed from."""
+        state = self.forward(phi)
         with np.errstate(divide="ignore"):
-            logp = np.log(np.clip(p, 1e-300, None))
-        return -np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(self.penalty() * phi**2, axis=1)
+            logp = np.log(np.clip(state[2], 1e-300, None))
+        return -np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(self.penalty() * phi**2, axis=1), state
 
     def fit(
         self, counts: np.ndarray, phi: np.ndarray | None = None, tol: float = 1e-10, max_iter: int = 100
@@ -264,12 +286,13 @@ class Parametric:
         Each fold stops by its own criterion; only the folds still moving are computed.
         """
         phi = self.initial(counts) if phi is None else phi.copy()
-        value = self.objective(phi, counts)
+        value, state = self._objective(phi, counts)  # state: forward() at phi, kept per fold
         active = np.arange(len(phi))
         n_u = counts.sum(axis=1)  # (F, U)
         for _ in range(max_iter):
             cur, c_act = phi[active], counts[active]
-            grad, info = self.scoring_terms(cur, c_act, n_u[active])
+            cur_state = tuple(a[active] for a in state)
+            grad, info = self.scoring_terms(cur, c_act, n_u[active], cur_state)
             step = np.linalg.solve(info, grad[..., None])[..., 0]
             t = np.ones(len(cur))
             pending = np.ones(len(cur), dtype=bool)
@@ -278,9 +301,11 @@ class Parametric:
             while pending.any():
                 idx = np.flatnonzero(pending)
                 trial = cur[idx] - t[idx, None] * step[idx]
-                trial_value = self.objective(trial, c_act[idx])
+                trial_value, trial_state = self._objective(trial, c_act[idx])
                 accept = (trial_value <= old_value[idx]) | (t[idx] < 1e-8)
                 new_phi[idx[accept]], new_value[idx[accept]] = trial[accept], trial_value[accept]
+                for full, part in zip(state, trial_state):
+                    full[active[idx[accept]]] = part[accept]
                 pending[idx[accept]] = False
                 t[idx[~accept]] *= 0.5
             improvement = old_value - new_value
