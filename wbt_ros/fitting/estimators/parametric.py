@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.special import expit
@@ -74,11 +75,35 @@ class Parametric:
         return (self.k - 1) + self.x.shape[1] + self.n_stay
 
     def penalty(self) -> np.ndarray:
+        return self._penalty.copy()
+
+    # Constants of the fit's hot loop, computed once per model (the dataclass is frozen, its
+    # arrays never written; cached_property stores beside the fields)
+    @cached_property
+    def _penalty(self) -> np.ndarray:
         pen = np.full(self.n_params, SMALL_PENALTY)
         pen[self.k - 1 : self.k - 1 + self.x.shape[1]] = self.lam
         if self.varying_stay:
             pen[self.k + self.x.shape[1] :] = self.lam
         return pen
+
+    @cached_property
+    def _stay_indicator(self) -> np.ndarray:
+        """(K, U): 1 at each configuration's stay bin (sticky families)."""
+        s = np.zeros((self.k, self.x.shape[0]))
+        s[self.stay, np.arange(self.x.shape[0])] = 1.0
+        return s
+
+    @cached_property
+    def _stay_features(self) -> np.ndarray:
+        """(U, n_stay): d(stay logit)/drho per configuration, (1, xs_u) or (1,)."""
+        ones = np.ones((self.x.shape[0], 1))
+        return np.hstack([ones, self.xs]) if self.varying_stay else ones
+
+    @cached_property
+    def _threshold_mask(self) -> np.ndarray:
+        """(K-1, K-1): theta_j depends on a (column 0) and on d_l for l <= j."""
+        return np.tril(np.ones((self.k - 1, self.k - 1)))
 
     def unpack(self, phi: np.ndarray) -> dict:
         """Named parameters of one fit (for the model file)."""
@@ -168,18 +193,12 @@ class Parametric:
         if self.stay is None:
             return cum, q, q
         pi = self._stay_probability(phi)
-        return cum, q, pi * self._stay_indicator()[None] + (1.0 - pi) * q
+        return cum, q, pi * self._stay_indicator[None] + (1.0 - pi) * q
 
     def _stay_probability(self, phi: np.ndarray) -> np.ndarray:
         """(F, 1, U) probability of keeping the previous bin (sticky families)."""
         rho = phi[:, self.k - 1 + self.x.shape[1] :]
         return expit(rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0))[:, None, :]
-
-    def _stay_indicator(self) -> np.ndarray:
-        """(K, U): 1 at each configuration's stay bin."""
-        s = np.zeros((self.k, self.x.shape[0]))
-        s[self.stay, np.arange(self.x.shape[0])] = 1.0
-        return s
 
     def scoring_terms(self, phi: np.ndarray, counts: np.ndarray, n_u: np.ndarray, state=None):
         """Gradient (F, P) and Fisher information (F, P, P) of the penalised objective (nats);
@@ -199,7 +218,7 @@ class Parametric:
         if self.stay is not None:
             pi = self._stay_probability(phi)
             a = a * (1.0 - pi)
-            b = pi * (1.0 - pi) * (self._stay_indicator()[None] - q)  # (F, K, U): dP/d(stay logit)
+            b = pi * (1.0 - pi) * (self._stay_indicator[None] - q)  # (F, K, U): dP/d(stay logit)
         p = np.clip(p, 1e-300, None)
         c, w = counts / p, n_u[:, None, :] / p  # (F, K, U)
         local = {
@@ -213,7 +232,7 @@ class Parametric:
             local["m_ll"] = (wb * b).sum(axis=1)  # (F, U)
             local["s_l"] = (c * b).sum(axis=1)  # (F, U)
         grad, info = self._to_global(phi, local)
-        pen = self.penalty()
+        pen = self._penalty
         return -grad + pen * phi, info + np.diag(pen)
 
     def _to_global(self, phi: np.ndarray, local: dict):
@@ -222,10 +241,9 @@ class Parametric:
         dz_j/dbeta = -x_u, d(stay logit)/drho = S_u = (1, xs_u)."""
         m, x, nt = self.x.shape[1], self.x, self.k - 1
         n_f = phi.shape[0]
-        tmat = np.zeros((n_f, nt, nt))  # (F, j, threshold parameter)
-        tmat[:, :, 0] = 1.0
-        for l_ in range(1, nt):
-            tmat[:, l_:, l_] = np.exp(phi[:, l_, None])
+        scale = np.exp(phi[:, :nt])
+        scale[:, 0] = 1.0
+        tmat = self._threshold_mask[None] * scale[:, None, :]  # (F, j, threshold parameter)
         tt = tmat.transpose(0, 2, 1)
         diag, off, s_z = local["diag"], local["off"], local["s_z"]
         mzz = np.zeros((n_f, nt, nt))
@@ -243,7 +261,7 @@ class Parametric:
         info[:, :nt, nt : nt + m] = -(tt @ (row @ x))
         info[:, nt : nt + m, nt : nt + m] = (x.T[None] * row.sum(axis=1)[:, None, :]) @ x
         if self.stay is not None:
-            st = np.hstack([np.ones((x.shape[0], 1)), self.xs]) if self.varying_stay else np.ones((x.shape[0], 1))
+            st = self._stay_features
             m_zl = local["m_zl"]
             grad[:, nt + m :] = local["s_l"] @ st
             info[:, :nt, nt + m :] = tt @ (m_zl @ st)
@@ -276,7 +294,7 @@ class Parametric:
         state = self.forward(phi)
         with np.errstate(divide="ignore"):
             logp = np.log(np.clip(state[2], 1e-300, None))
-        return -np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(self.penalty() * phi**2, axis=1), state
+        return -np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(self._penalty * phi**2, axis=1), state
 
     def fit(
         self, counts: np.ndarray, phi: np.ndarray | None = None, tol: float = 1e-10, max_iter: int = 100
