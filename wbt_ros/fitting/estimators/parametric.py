@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.special import expit
@@ -74,11 +75,35 @@ class Parametric:
         return (self.k - 1) + self.x.shape[1] + self.n_stay
 
     def penalty(self) -> np.ndarray:
+        return self._penalty.copy()
+
+    # Constants of the fit's hot loop, computed once per model (the dataclass is frozen, its
+    # arrays never written; cached_property stores beside the fields)
+    @cached_property
+    def _penalty(self) -> np.ndarray:
         pen = np.full(self.n_params, SMALL_PENALTY)
         pen[self.k - 1 : self.k - 1 + self.x.shape[1]] = self.lam
         if self.varying_stay:
             pen[self.k + self.x.shape[1] :] = self.lam
         return pen
+
+    @cached_property
+    def _stay_indicator(self) -> np.ndarray:
+        """(K, U): 1 at each configuration's stay bin (sticky families)."""
+        s = np.zeros((self.k, self.x.shape[0]))
+        s[self.stay, np.arange(self.x.shape[0])] = 1.0
+        return s
+
+    @cached_property
+    def _stay_features(self) -> np.ndarray:
+        """(U, n_stay): d(stay logit)/drho per configuration, (1, xs_u) or (1,)."""
+        ones = np.ones((self.x.shape[0], 1))
+        return np.hstack([ones, self.xs]) if self.varying_stay else ones
+
+    @cached_property
+    def _threshold_mask(self) -> np.ndarray:
+        """(K-1, K-1): theta_j depends on a (column 0) and on d_l for l <= j."""
+        return np.tril(np.ones((self.k - 1, self.k - 1)))
 
     def unpack(self, phi: np.ndarray) -> dict:
         """Named parameters of one fit (for the model file)."""
@@ -155,6 +180,98 @@ class Parametric:
                 jac[:, k + m :] = d_rho * self.xs.T[None, :, None, :]
         return p, jac
 
+    def forward(self, phi: np.ndarray):
+        """(cum (F, K-1, U), Q (F, K, U), P (F, K, U)) at ``phi``: the same operations as
+        :meth:`probs_and_jacobian` without the Jacobian, kept by the fit for the next step."""
+        k, m = self.k, self.x.shape[1]
+        n_f, u = phi.shape[0], self.x.shape[0]
+        steps = np.exp(phi[:, 1 : k - 1])
+        theta = phi[:, :1] + np.concatenate([np.zeros((n_f, 1)), np.cumsum(steps, axis=1)], axis=1)
+        eta = phi[:, k - 1 : k - 1 + m] @ self.x.T  # (F, U)
+        cum = expit(theta[:, :, None] - eta[:, None, :])  # (F, K-1, U)
+        q = np.diff(np.concatenate([np.zeros((n_f, 1, u)), cum, np.ones((n_f, 1, u))], axis=1), axis=1)
+        if self.stay is None:
+            return cum, q, q
+        pi = self._stay_probability(phi)
+        return cum, q, pi * self._stay_indicator[None] + (1.0 - pi) * q
+
+    def _stay_probability(self, phi: np.ndarray) -> np.ndarray:
+        """(F, 1, U) probability of keeping the previous bin (sticky families)."""
+        rho = phi[:, self.k - 1 + self.x.shape[1] :]
+        return expit(rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0))[:, None, :]
+
+    def scoring_terms(self, phi: np.ndarray, counts: np.ndarray, n_u: np.ndarray, state=None):
+        """Gradient (F, P) and Fisher information (F, P, P) of the penalised objective (nats);
+        ``state``: :meth:`forward` at ``phi`` if already computed.
+
+        The same quantities as ``J^T (counts / p)`` and ``J^T diag(n_u / p) J`` with the full
+        Jacobian ``J`` of :meth:`probs_and_jacobian` (equal to rounding, tests/test_families.py),
+        but through the chain rule: P depends on ``phi`` only through each configuration's K - 1
+        threshold arguments ``z_j = theta_j - eta_u`` and (sticky) its stay logit, and
+        ``dP_c/dz_j = a_j ([c == j] - [c == j + 1])``, so the local information in the z's is
+        tridiagonal.  Why: the full Jacobian is (F, P, K, U) and building and contracting it was
+        most of a selection's CPU; here every array is at most (F, K, U).
+        """
+        cum, q, p = state if state is not None else self.forward(phi)
+        a = cum * (1.0 - cum)  # (F, K-1, U): dQ/dz scale
+        b = None
+        if self.stay is not None:
+            pi = self._stay_probability(phi)
+            a = a * (1.0 - pi)
+            b = pi * (1.0 - pi) * (self._stay_indicator[None] - q)  # (F, K, U): dP/d(stay logit)
+        p = np.clip(p, 1e-300, None)
+        c, w = counts / p, n_u[:, None, :] / p  # (F, K, U)
+        local = {
+            "s_z": a * (c[:, :-1] - c[:, 1:]),  # (F, K-1, U) score in z
+            "diag": a * a * (w[:, :-1] + w[:, 1:]),  # (F, K-1, U)
+            "off": -a[:, :-1] * a[:, 1:] * w[:, 1:-1],  # (F, K-2, U): entry (j, j + 1)
+        }
+        if b is not None:
+            wb = w * b
+            local["m_zl"] = a * (wb[:, :-1] - wb[:, 1:])  # (F, K-1, U)
+            local["m_ll"] = (wb * b).sum(axis=1)  # (F, U)
+            local["s_l"] = (c * b).sum(axis=1)  # (F, U)
+        grad, info = self._to_global(phi, local)
+        pen = self._penalty
+        return -grad + pen * phi, info + np.diag(pen)
+
+    def _to_global(self, phi: np.ndarray, local: dict):
+        """Local scores and information per configuration -> log-likelihood gradient (F, P) and
+        information (F, P, P).  dz_j/d(a, d_l) = T[j] (the same for every configuration),
+        dz_j/dbeta = -x_u, d(stay logit)/drho = S_u = (1, xs_u)."""
+        m, x, nt = self.x.shape[1], self.x, self.k - 1
+        n_f = phi.shape[0]
+        scale = np.exp(phi[:, :nt])
+        scale[:, 0] = 1.0
+        tmat = self._threshold_mask[None] * scale[:, None, :]  # (F, j, threshold parameter)
+        tt = tmat.transpose(0, 2, 1)
+        diag, off, s_z = local["diag"], local["off"], local["s_z"]
+        mzz = np.zeros((n_f, nt, nt))
+        j = np.arange(nt)
+        mzz[:, j, j] = diag.sum(axis=2)
+        mzz[:, j[:-1], j[1:]] = mzz[:, j[1:], j[:-1]] = off.sum(axis=2)
+        row = diag.copy()  # (F, K-1, U): row sums of each configuration's z-information
+        row[:, :-1] += off
+        row[:, 1:] += off
+        grad = np.empty((n_f, self.n_params))
+        info = np.empty((n_f, self.n_params, self.n_params))
+        grad[:, :nt] = (tt @ s_z.sum(axis=2)[..., None])[..., 0]
+        grad[:, nt : nt + m] = -s_z.sum(axis=1) @ x
+        info[:, :nt, :nt] = tt @ mzz @ tmat
+        info[:, :nt, nt : nt + m] = -(tt @ (row @ x))
+        info[:, nt : nt + m, nt : nt + m] = (x.T[None] * row.sum(axis=1)[:, None, :]) @ x
+        if self.stay is not None:
+            st = self._stay_features
+            m_zl = local["m_zl"]
+            grad[:, nt + m :] = local["s_l"] @ st
+            info[:, :nt, nt + m :] = tt @ (m_zl @ st)
+            info[:, nt : nt + m, nt + m :] = -(x.T[None] * m_zl.sum(axis=1)[:, None, :]) @ st
+            info[:, nt + m :, nt + m :] = (st.T[None] * local["m_ll"][:, None, :]) @ st
+            info[:, nt + m :, :nt] = info[:, :nt, nt + m :].transpose(0, 2, 1)
+            info[:, nt + m :, nt : nt + m] = info[:, nt : nt + m, nt + m :].transpose(0, 2, 1)
+        info[:, nt : nt + m, :nt] = info[:, :nt, nt : nt + m].transpose(0, 2, 1)
+        return grad, info
+
     def initial(self, counts: np.ndarray) -> np.ndarray:
         """Start: thresholds of the pooled marginal, zero location, pi = 0.3."""
         n_f = counts.shape[0]
@@ -170,10 +287,14 @@ class Parametric:
         return np.tile(phi, (n_f, 1))
 
     def objective(self, phi: np.ndarray, counts: np.ndarray) -> np.ndarray:
-        p, _ = self.probs_and_jacobian(phi, jacobian=False)
+        return self._objective(phi, counts)[0]
+
+    def _objective(self, phi: np.ndarray, counts: np.ndarray):
+        """The penalised objective (F,) and the :meth:`forward` state it was computed from."""
+        state = self.forward(phi)
         with np.errstate(divide="ignore"):
-            logp = np.log(np.clip(p, 1e-300, None))
-        return -np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(self.penalty() * phi**2, axis=1)
+            logp = np.log(np.clip(state[2], 1e-300, None))
+        return -np.sum(counts * logp, axis=(1, 2)) + 0.5 * np.sum(self._penalty * phi**2, axis=1), state
 
     def fit(
         self, counts: np.ndarray, phi: np.ndarray | None = None, tol: float = 1e-10, max_iter: int = 100
@@ -183,18 +304,13 @@ class Parametric:
         Each fold stops by its own criterion; only the folds still moving are computed.
         """
         phi = self.initial(counts) if phi is None else phi.copy()
-        pen = self.penalty()
-        value = self.objective(phi, counts)
+        value, state = self._objective(phi, counts)  # state: forward() at phi, kept per fold
         active = np.arange(len(phi))
         n_u = counts.sum(axis=1)  # (F, U)
         for _ in range(max_iter):
             cur, c_act = phi[active], counts[active]
-            p, jac = self._probs_and_jacobian(cur)
-            p = np.clip(p, 1e-300, None)
-            flat = jac.reshape(len(cur), jac.shape[1], -1)  # (A, P, K*U)
-            grad = -(flat @ (c_act / p).reshape(len(cur), -1, 1))[:, :, 0] + pen * cur
-            weighted = flat * (n_u[active][:, None, :] / p).reshape(len(cur), 1, -1)
-            info = weighted @ flat.transpose(0, 2, 1) + np.diag(pen)
+            cur_state = tuple(a[active] for a in state)
+            grad, info = self.scoring_terms(cur, c_act, n_u[active], cur_state)
             step = np.linalg.solve(info, grad[..., None])[..., 0]
             t = np.ones(len(cur))
             pending = np.ones(len(cur), dtype=bool)
@@ -203,9 +319,11 @@ class Parametric:
             while pending.any():
                 idx = np.flatnonzero(pending)
                 trial = cur[idx] - t[idx, None] * step[idx]
-                trial_value = self.objective(trial, c_act[idx])
+                trial_value, trial_state = self._objective(trial, c_act[idx])
                 accept = (trial_value <= old_value[idx]) | (t[idx] < 1e-8)
                 new_phi[idx[accept]], new_value[idx[accept]] = trial[accept], trial_value[accept]
+                for full, part in zip(state, trial_state):
+                    full[active[idx[accept]]] = part[accept]
                 pending[idx[accept]] = False
                 t[idx[~accept]] *= 0.5
             improvement = old_value - new_value
