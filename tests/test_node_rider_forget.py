@@ -25,7 +25,7 @@ from ros_fixtures import (  # noqa: E402,F401
     unique_namespace,
     wait_until,
 )
-from test_node_riders import alice_rode_once, assert_counts_close, store_counts, trip_events  # noqa: E402
+from test_node_riders import alice_rode_once, assert_counts_close, close, store_counts, trip_events  # noqa: E402
 from test_node_typed import TypedProbe, int_value  # noqa: E402
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
 from wbt_ros.engine.events import RobotAction  # noqa: E402
@@ -37,6 +37,14 @@ from wbt_ros.timeline import StampedEvent  # noqa: E402
 
 def _event(trip_id: str, rider_id: str, action: int) -> StampedEvent:
     return StampedEvent(time.time_ns(), RobotAction(action), trip_id, producer="p", rider_id=rider_id)
+
+
+def _send_on_sim_time(probe: TypedProbe, trip_id: str, rider_id: str, action: int) -> None:
+    """Send one robot action stamped at the probe's /clock, wait until it is applied, then move the
+    clock past the 0.1 s window so that the previous trip ends (``alice_rode_once``'s node)."""
+    probe.send(StampedEvent(probe.clock.now_ns, RobotAction(action), trip_id, producer="p", rider_id=rider_id))
+    assert wait_until(lambda: probe.states and probe.states[-1]["trip_id"] == trip_id, WAIT_S)
+    probe.clock.advance(0.2)
 
 
 def _w_after_robot_action_0(compiled: CompiledModel) -> np.ndarray:
@@ -53,28 +61,26 @@ def test_a_forget_drops_the_trip_in_progress_and_the_next_trip_runs_on_the_popul
     population = CompiledModel.from_model(model)
     probe = alice_rode_once(model_files, node_factory, ros, db, "rf")  # alice's trip t1
     try:
-        probe.send(_event("b2", "bob", 1))  # t1 ends: written
+        _send_on_sim_time(probe, "b2", "bob", 1)  # t1 ends: written
         assert probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
         first = store_counts(db, model)
         assert first is not None and first.trips == 1
-        probe.send(_event("t3", "alice", 0))  # alice's next trip, on her model
-        assert wait_until(lambda: probe.states[-1]["trip_id"] == "t3", WAIT_S)
+        _send_on_sim_time(probe, "t3", "alice", 0)  # alice's next trip, on her model
         personal = _w_after_robot_action_0(CompiledModel.from_model(rider_model(model, first, 1.0)))
         np.testing.assert_allclose(probe.states[-1]["p_wellbeing"], personal, rtol=0, atol=1e-12)
 
         with RiderStore(db) as store:  # what `wbt riders forget alice` does, from another connection
             assert store.forget("alice") == 1
 
-        probe.send(_event("b4", "bob", 1))  # t3 ends: it started before the forget, never written
+        _send_on_sim_time(probe, "b4", "bob", 1)  # t3 ends: it started before the forget, never written
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_forgotten") == 1)
         assert diag, str(probe.diags[-1]["values"]) if probe.diags else None
-        probe.send(_event("t5", "alice", 0))  # the next trip: the population model
-        assert wait_until(lambda: probe.states[-1]["trip_id"] == "t5", WAIT_S)
+        _send_on_sim_time(probe, "t5", "alice", 0)  # the next trip: the population model
         crowd = _w_after_robot_action_0(population)
         np.testing.assert_allclose(probe.states[-1]["p_wellbeing"], crowd, rtol=0, atol=1e-12)
         assert np.abs(crowd - personal).max() > 1e-6  # the forgotten trip had moved it
 
-        probe.send(_event("b6", "bob", 1))  # t5 ends: alice's new history is t5 alone
+        _send_on_sim_time(probe, "b6", "bob", 1)  # t5 ends: alice's new history is t5 alone
         assert wait_until(lambda: store_counts(db, model) is not None, WAIT_S)
         recorder = TripRecorder()
         recorder.apply(RobotAction(0))
@@ -83,7 +89,7 @@ def test_a_forget_drops_the_trip_in_progress_and_the_next_trip_runs_on_the_popul
         assert diag and int_value(diag, "rider_trips_forgotten") == 1
         assert diag["values"]["rider_write_failures"] == "0"
     finally:
-        probe.close()
+        close(probe)
 
 
 def test_a_trip_end_kept_in_the_journal_is_not_written_after_its_rider_is_forgotten(
