@@ -33,11 +33,8 @@ it exists only when ``rider_store`` is set (:func:`start`); the maths is ROS-fre
   a restart queues again only the ends the store does not have (the writer adds a rider's
   trips in order, so its last trip id says which it has).  A trip without an id is written
   under one made of its rider and counts (``trip_writer.store_trip_id``).
-* **Forget** (``wbt riders forget``): the store's forget generation is read at each trip start,
-  each trip end and each diagnostics period (:meth:`RiderLink._check_forgets`,
-  ``riders/forget_watch.py``); a rider forgotten since is dropped from the cache and pinned
-  models, its trip in progress and queued ends are never written (the write checks again in
-  its transaction), and its next trip runs on the population model (docs/riders.md).
+* **Forget** (``wbt riders forget``): the store's forget ledger is checked at each trip start,
+  each trip end and each diagnostics period (:mod:`.rider_forgets`, docs/riders.md).
 
 Off (``rider_store`` empty) there is no component: no model provider (the timeline's
 ``TripModels`` is None), no diagnostics keys, no journal records, the checkpoint's form
@@ -54,7 +51,6 @@ from typing import Any
 
 from ..engine.checkpoint import one_line
 from ..engine.kernels import CompiledModel
-from ..riders.forget_watch import ForgetWatch
 from ..riders.recording import TripRecording, ending_trip
 from ..riders.rider_id import rider_id_problem
 from ..riders.smoothing import smooth_trip
@@ -62,6 +58,7 @@ from ..riders.store import RiderStore, RiderStoreError
 from ..riders.trip_models import CountsCache, RiderTripModels
 from ..riders.trip_writer import EndedTrip, TripWriter, store_trip_id, trip_end_record
 from ..timeline import Committed, Entry, RestoredTrip, StampedEvent
+from .rider_forgets import RiderForgets
 
 #: Seconds a trip start waits for a store locked by a write (beyond: the population model for
 #: that trip, said in /diagnostics); the write itself is on the writer thread.
@@ -108,9 +105,7 @@ class RiderLink:
         self._journalled_ends: set[tuple[str, str]] = set()
         self._held_ends: list[EndedTrip] = []
         #: The store's forgets as this node has seen them (docs/riders.md, "Forget in a running node").
-        self.forgets = ForgetWatch()
-        self.forgotten_here = 0  # trips in progress dropped because their rider was forgotten
-        self._skipped: tuple[str, str] | None = None  # the (trip, rider) last dropped (counted once)
+        self.forgets = RiderForgets(log)
         if self.path:
             self._open(population)
 
@@ -172,30 +167,11 @@ class RiderLink:
         return self.models.model_for(se.rider_id, trip_id)
 
     def _check_forgets(self) -> None:
-        """Drop what this node holds of riders forgotten in the store since the last check (a
-        trip start, a trip end, each diagnostics period; one SQLite read when nothing changed)."""
-        if self.models is None or self.reader is None:
-            return
-        held = self.models.riders() | {e.rider_id for e in self._held_ends}
-        if self.writer is not None:
-            held |= {e.rider_id for e in self.writer.waiting()}
-        if self.recording is not None:
-            held.add(self.recording.rider_id)
-        for rider, at in self.forgets.check(self.reader, held - {""}):
-            self.models.forget(rider)
-            self._held_ends = [e for e in self._held_ends if e.rider_id != rider]
-            dropped = 0 if self.writer is None else self.writer.discard(rider, at)
-            rec = self.recording
-            if rec is not None and rec.rider_id == rider and self.forgets.is_forgotten(rider, rec.trip_id):
-                self.recording, self._skipped = None, (rec.trip_id, rider)
-                self.forgotten_here += 1
-                dropped += 1
-            if self.log is not None:  # the rider's id is not logged: it was forgotten
-                self.log(
-                    "info",
-                    f"rider store: a rider was forgotten (generation {at}); {dropped} of its trip(s) not "
-                    "written are dropped and its next trip runs on the population model",
-                )
+        """Drop what this node holds of riders forgotten in the store since the last check."""
+        if self.models is not None and self.reader is not None:
+            self._held_ends, self.recording = self.forgets.check(
+                self.reader, self.models, self.writer, self._held_ends, self.recording
+            )
 
     def rebuild(self, rider_id: str, doc: Any) -> CompiledModel:
         assert self.models is not None
@@ -285,11 +261,8 @@ class RiderLink:
             rec = self.recording
             if rec is None or rec.trip_id != fold.trip_id or rec.rider_id != rider:
                 self._finish()
-                if rider and self.forgets.is_forgotten(rider, fold.trip_id):
-                    if self._skipped != (fold.trip_id, rider):  # a trip of a rider forgotten since
-                        self._skipped = (fold.trip_id, rider)  # it started: never recorded
-                        self.forgotten_here += 1
-                    continue
+                if rider and self.forgets.skip_recording(rider, fold.trip_id):
+                    continue  # a trip of a rider forgotten since it started: never recorded
                 rec = self.recording = TripRecording(fold.trip_id, rider, compiled, self.report)
             rec.apply(se.event)
 
@@ -298,8 +271,7 @@ class RiderLink:
         if rec is None or not rec.rider_id or self.writer is None:
             return
         self._check_forgets()
-        if self.forgets.is_forgotten(rec.rider_id, rec.trip_id):
-            self.forgotten_here += 1
+        if self.forgets.end_dropped(rec.rider_id, rec.trip_id):
             return
         trip = rec.trip()
         if trip.steps and self.models is not None:
@@ -367,7 +339,7 @@ class RiderLink:
             "rider_trips_recorded": w.written,
             "rider_trip_ends_pending": w.pending,
             "rider_write_failures": w.failed + w.dropped,
-            "rider_trips_forgotten": w.forgotten + self.forgotten_here,
+            "rider_trips_forgotten": w.forgotten + self.forgets.dropped,
             "rider_last_error": w.last_error
             or (f"rider store unavailable: {self.unavailable}" if self.unavailable else "")
             or self.models.cache.last_error

@@ -10,7 +10,7 @@ checkpoint and the journal) nothing is checked and trips start at generation 0: 
 such a trip is treated as started before every forget (the safe side for privacy; a rider
 forgotten long ago whose trip spans a restart loses that trip's update).
 
-ROS-free; the node's executor thread calls it (``node/rider_path.py``).
+ROS-free; the node's executor thread calls it (``node/rider_forgets.py``).
 """
 
 from __future__ import annotations
