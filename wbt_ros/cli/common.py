@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from ..objectives import OBJECTIVES
 from ..paths import DEFAULT_MODEL, PARAMS_DIR, STUDY_DATA_ENV, study_data_dir
@@ -66,6 +68,22 @@ def load_data(args):
     if len(events) == 0:  # fitting nothing would give an all-uniform "fitted" model
         raise CLIError(f"{path}: no events (only a header): nothing to fit, evaluate or convert")
     return path, events
+
+
+def on_study(
+    args, estimate: Callable[[Any], dict], header: Callable[[dict], str], table: Callable[[dict], list[str]]
+) -> tuple[Any, dict]:
+    """(tidy events, result) of ``estimate(events)`` on ``--data``'s study (``wbt off-policy``,
+    ``wbt policy --asking``), printed as ``header(result["meta"])`` and the ``table(result)``
+    lines; data it cannot use (its ValueError) is a one-line CLIError."""
+    _, df = load_data(args)
+    try:
+        res = estimate(df)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    print(header(res["meta"]))
+    print("\n".join(table(res)))
+    return df, res
 
 
 def shipped_or_given(name) -> Path:

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from . import CLIError
-from .common import add_data_argument, add_model_argument, load_data
+from .common import add_data_argument, add_model_argument, on_study
 
 HELP = "off-policy evaluation on the study: w and t each policy would have produced (IS, WIS, DR)"
 DESCRIPTION = (
@@ -44,6 +44,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="replace an existing --json file")
 
 
+def _header(m: dict) -> str:
+    """The line above the table: the data, the design and the resampling (``m``: the result's meta)."""
+    return (
+        f"{m['riders']} riders, {m['decisions']} scooter decisions; design propensity {m['propensity']:g} "
+        f"(logged yield share {m['logged_yield_share']:.3f}); {m['folds']}-fold held out, seed {m['seed']}, "
+        f"{m['bootstrap']} bootstrap resamples; outcomes on [0, 1]"
+    )
+
+
 def run(args) -> int:
     # imported on use: keeps numpy, json/wbt_ros.fitting (~2 ms each) out of `wbt --help`
     import json
@@ -69,7 +78,6 @@ def run(args) -> int:
     if not 0.0 <= args.yield_cost <= 2.0:
         raise CLIError(f"--yield-cost must be in [0, 2], got {args.yield_cost}")
     model = load_model(args.model)
-    _, df = load_data(args)
     cfg = OPEConfig(
         folds=args.folds,
         seed=args.seed,
@@ -78,17 +86,7 @@ def run(args) -> int:
         yield_cost=args.yield_cost,
         horizon=args.horizon,
     )
-    try:
-        res = evaluate_policies(df, model, cfg)
-    except ValueError as exc:
-        raise CLIError(str(exc)) from None
-    m = res["meta"]
-    print(
-        f"{m['riders']} riders, {m['decisions']} scooter decisions; design propensity {m['propensity']:g} "
-        f"(logged yield share {m['logged_yield_share']:.3f}); {m['folds']}-fold held out, seed {m['seed']}, "
-        f"{m['bootstrap']} bootstrap resamples; outcomes on [0, 1]"
-    )
-    print("\n".join(table_lines(res)))
+    df, res = on_study(args, lambda events: evaluate_policies(events, model, cfg), _header, table_lines)
     print()
     print("\n".join(findings(res, every_decision_stated(df))))
     if args.json:

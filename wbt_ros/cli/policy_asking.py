@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 from . import CLIError
-from .common import add_data_argument
+from .common import add_data_argument, on_study
 
 #: What the three objectives are shown at: the trade-off at the command's --yield-cost.
 OBJECTIVES = ("wellbeing", "trust", "tradeoff")
@@ -59,32 +59,27 @@ def table_lines(res: dict) -> list[str]:
     return lines
 
 
+def _header(m: dict) -> str:
+    """The line above the table: what the values are of (``m``: the result's meta)."""
+    return (
+        f"\nthe value of asking for the intention, on the study ({m['riders']} riders, {m['stated_decisions']} of "
+        f"{m['decisions']} decisions with a stated intention; 95 % rider-bootstrap intervals, {m['bootstrap']} "
+        f"resamples, seed {m['seed']}; utility units):"
+    )
+
+
 def run(args, model) -> None:
     # imported on use: keeps numpy, pandas out of `wbt --help`
     from ..fitting.off_policy.value_of_asking import value_of_asking
     from ..fitting.off_policy.value_of_asking_figure import asking_figure
     from ..paths import REPO_ROOT
-    from .common import load_data
     from .report_cmd import _label
 
-    _, df = load_data(args)
-    try:
-        res = value_of_asking(
-            df,
-            model,
-            tuple((o, args.yield_cost if o == "tradeoff" else 0.0) for o in OBJECTIVES),
-            args.bootstrap,
-            args.seed,
-        )
-    except ValueError as exc:
-        raise CLIError(str(exc)) from None
-    m = res["meta"]
-    print(
-        f"\nthe value of asking for the intention, on the study ({m['riders']} riders, {m['stated_decisions']} of "
-        f"{m['decisions']} decisions with a stated intention; 95 % rider-bootstrap intervals, {m['bootstrap']} "
-        f"resamples, seed {m['seed']}; utility units):"
+    objectives = tuple((o, args.yield_cost if o == "tradeoff" else 0.0) for o in OBJECTIVES)
+    _, res = on_study(
+        args, lambda df: value_of_asking(df, model, objectives, args.bootstrap, args.seed), _header, table_lines
     )
-    print("\n".join(table_lines(res)))
+    m = res["meta"]
     print(
         "(the study never prompted: every rider was asked before every decision, so these are the model's "
         "values on its own beliefs, not measured gains of asking)"
