@@ -38,26 +38,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     study.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
-def table_lines(summary: dict) -> list[str]:
-    """The results as a Markdown table (what the command prints)."""
-    from ..fitting.personalisation.study import MODELS, TARGETS
-
-    head = "| model | " + " | ".join(f"{t} log-loss | {t} accuracy" for t in TARGETS) + " |"
-    lines = [head, "|---" * (1 + 2 * len(TARGETS)) + "|"]
-    for model in MODELS:
-        cells = []
-        for target in TARGETS:
-            for metric in ("log_loss", "accuracy"):
-                m = summary["metrics"][model][target][metric]
-                cell = f"{m['mean']:.3f} [{m['ci_low']:.3f}, {m['ci_high']:.3f}]"
-                if model != "population":
-                    d = summary["difference_vs_population"][model][target][metric]
-                    cell += f" ({d['mean']:+.3f} [{d['ci_low']:+.3f}, {d['ci_high']:+.3f}])"
-                cells.append(cell)
-        lines.append(f"| {model} | " + " | ".join(cells) + " |")
-    return lines
-
-
 def run(args) -> int:
     # imported on use: keeps numpy and pandas out of `wbt --help`
     from pathlib import Path
@@ -65,6 +45,7 @@ def run(args) -> int:
     from ..files import write_atomic
     from ..fitting.personalisation.study import per_rider_scores, summarise
     from ..fitting.personalisation.study_figure import study_figure
+    from ..fitting.report.personalisation_section import table_lines  # the report's table, as printed
     from . import CLIError
     from .common import load_data
 
