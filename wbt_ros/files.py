@@ -101,12 +101,12 @@ def read_regular_file(path: str | os.PathLike, max_bytes: int) -> bytes:
         os.close(fd)
 
 
-def _create_beside(path: Path, suffix: str) -> Path:
-    """A new, empty file ``.<name>.<random><suffix>`` in ``path``'s directory (mode 0666 & ~umask)."""
+def _create_beside(path: Path, suffix: str, mode: int) -> Path:
+    """A new, empty file ``.<name>.<random><suffix>`` in ``path``'s directory (``mode`` & ~umask)."""
     for _ in range(100):
         tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}{suffix}")
         try:
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o666)
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, mode)
         except FileExistsError:
             continue
         os.close(fd)
@@ -115,16 +115,17 @@ def _create_beside(path: Path, suffix: str) -> Path:
 
 
 @contextmanager
-def atomic_path(path: str | os.PathLike, suffix: str = ".tmp") -> Iterator[Path]:
+def atomic_path(path: str | os.PathLike, suffix: str = ".tmp", mode: int = 0o666) -> Iterator[Path]:
     """A temporary path beside ``path`` for a writer that wants a file name (e.g. savefig).
 
     When the block ends normally the file is fsynced and renamed onto ``path``; on any
     exception it is removed and ``path`` is untouched.  Creates missing parent directories.
-    The file gets mode 0666 less the umask (a replaced file's own mode is not kept).
+    The file gets ``mode`` (0666 by default; 0600 for rider data) less the umask (a replaced
+    file's own mode is not kept).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _create_beside(path, suffix)
+    tmp = _create_beside(path, suffix, mode)
     try:
         yield tmp
         with open(tmp, "rb") as fh:
@@ -135,8 +136,9 @@ def atomic_path(path: str | os.PathLike, suffix: str = ".tmp") -> Iterator[Path]
         raise
 
 
-def write_atomic(path: str | os.PathLike, content: str | bytes) -> None:
-    """Write ``content`` (text as UTF-8, or bytes) so readers see the old file or the new one."""
+def write_atomic(path: str | os.PathLike, content: str | bytes, mode: int = 0o666) -> None:
+    """Write ``content`` (text as UTF-8, or bytes) so readers see the old file or the new one
+    (``mode``: as :func:`atomic_path`'s)."""
     data = content.encode("utf-8") if isinstance(content, str) else content
-    with atomic_path(path) as tmp:
+    with atomic_path(path, mode=mode) as tmp:
         tmp.write_bytes(data)

@@ -75,27 +75,10 @@ def run(args) -> int:
     return 0
 
 
-def _write_private(path, text: str) -> None:
-    """Write ``text`` readable by the owner only (0600, whatever the umask: it is rider data),
-    through a temporary file renamed into place."""
-    import os
-    import secrets
-
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def _export(store, args, schema_version: int) -> None:
     from pathlib import Path
+
+    from ..files import write_atomic
 
     out = Path(args.out)
     if out.exists() and not args.force:
@@ -108,5 +91,6 @@ def _export(store, args, schema_version: int) -> None:
         "counts_layout": "per CPD: tensor layout (card, *parent cards), parents in wbt_ros/model/definition.py order",
         "riders": [r.as_dict() for r in rows],
     }
-    _write_private(out, json.dumps(document, indent=1) + "\n")
+    # readable by the owner only (0600, whatever the umask): it is rider data
+    write_atomic(out, json.dumps(document, indent=1) + "\n", mode=0o600)
     print(f"wrote {out}: {len({r.rider_id for r in rows})} riders, {len(rows)} rows")
