@@ -212,10 +212,11 @@ class BeliefStore:
 
     def _quarantine(self, timeline: Timeline, reason: str) -> str:
         """Move the bad files aside and snapshot the prior in their place; the one line to log."""
-        assert self.path is not None and self.state is not None
+        journal = self.journal_path
+        assert self.path is not None and journal is not None and self.state is not None
         try:
-            for path in (self.path, self.journal_path):
-                problem = regular_file_problem(path)  # type: ignore[arg-type]
+            for path in (self.path, journal):
+                problem = regular_file_problem(path)
                 if problem:
                     raise OSError(f"{problem}: not moved")
             self.state.lock.acquire()  # released by the failed recover(): moved by the owner only

@@ -51,9 +51,9 @@ def _fit(df, riders: StudyRiders, rows: np.ndarray):
     return fit_counts(df[keep])
 
 
-def _ride1_one_step(cm: CompiledModel, riders: StudyRiders, r: int) -> dict[str, tuple[np.ndarray, int]]:
+def _ride1_one_step(cm: CompiledModel, riders: StudyRiders, r: int) -> dict[str, list[tuple[np.ndarray, int]]]:
     """Per target: [(predicted distribution, truth)] over ride 1's scored events."""
-    out: dict[str, list] = {"w": [], "t": [], "i": []}
+    out: dict[str, list[tuple[np.ndarray, int]]] = {"w": [], "t": [], "i": []}
     for k in (2, 3):
         s_prev = riders.w[r, k - 1] * N_BINS + riders.t[r, k - 1]
         a = int(riders.action[r, k])
@@ -67,7 +67,7 @@ def _ride1_one_step(cm: CompiledModel, riders: StudyRiders, r: int) -> dict[str,
         joint = row.reshape(N_BINS, N_BINS)
         out["w"].append((joint.sum(axis=1), int(riders.w[r, k])))
         out["t"].append((joint.sum(axis=0), int(riders.t[r, k])))
-    return out  # type: ignore[return-value]
+    return out
 
 
 def _scores(predictions) -> dict[str, tuple[float, float]]:
