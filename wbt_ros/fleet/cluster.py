@@ -16,8 +16,9 @@ import contextlib
 import functools
 import logging
 import os
-import sys
 from collections.abc import Callable, Iterator, Sequence
+
+from ..progress import progress_bar
 
 LOCAL = "local"  # the --dask value meaning "start a LocalCluster"
 CONNECT_TIMEOUT_S = 30
@@ -66,16 +67,6 @@ def _one_blas_thread(fn: Callable, item, **shared):
         return fn(item, **shared)
 
 
-def _bar(total: int, enabled: bool, desc: str):
-    if not enabled:
-        return None
-    try:
-        from tqdm import tqdm  # optional (the 'fit' extra): no bar without it
-    except ImportError:
-        return None
-    return tqdm(total=total, desc=desc, unit="part", file=sys.stderr)
-
-
 def map_partitions(
     fn: Callable, items: Sequence, client=None, progress: bool = False, desc: str = "wbt", shared=None
 ) -> list:
@@ -88,7 +79,7 @@ def map_partitions(
     here unchanged (e.g. an ``EventLogError`` naming the bad file).
     """
     task = functools.partial(_one_blas_thread, fn)
-    bar = _bar(len(items), progress, desc)
+    bar = progress_bar(len(items), progress, desc, "part")
     try:
         if client is None:
             results = []

@@ -15,7 +15,6 @@ what the off-policy evaluation on the study (:mod:`wbt_ros.fitting.off_policy.es
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -26,6 +25,7 @@ from ..engine.lookahead import Planning
 from ..engine.report_likelihood import ReportLikelihood
 from ..model.definition import BIN_VALUES, YIELD
 from ..model.model_file import WBTModel
+from ..progress import progress_bar as optional_bar
 from .policies import DecisionContext, make_policy
 from .prompting import Prompter, Prompting
 from .rider import GenerativeRider, report_values
@@ -274,13 +274,8 @@ def _plan_of(name: str, plan: Planning) -> Planning:
 
 
 def progress_bar(total: int, enabled: bool, desc: str):
-    if not enabled:
-        return None
-    try:
-        from tqdm import tqdm  # optional (the 'fit' extra): no bar without it
-    except ImportError:
-        return None
-    return tqdm(total=total, desc=desc, unit="trip", file=sys.stderr, unit_scale=True)
+    """A bar counting simulated trips (None: not asked for, or no tqdm)."""
+    return optional_bar(total, enabled, desc, "trip", unit_scale=True)
 
 
 def simulate(model: WBTModel, names, cfg: SimulationConfig) -> dict:
