@@ -18,19 +18,30 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from wbt_ros.durable import DurableState, JournalCorrupt, Recovered
 from wbt_ros.durable.records import MAX_RECORD_BYTES, encode_payload
 from wbt_ros.durable.timeline_log import (
     advance_record,
     apply_record,
+    insert_batch_payloads,
     insert_batch_record,
     insert_batch_records,
     insert_record,
     restore,
     snapshot_document,
 )
-from wbt_ros.engine.events import RiderReport
+from wbt_ros.engine.events import (
+    CONTRIBUTORS,
+    Contributor,
+    DecisionTimeout,
+    RiderIntention,
+    RiderReport,
+    RobotAction,
+    ScooterAction,
+)
 from wbt_ros.timeline import MAX_BATCH_INPUTS, MAX_STAMP_NS, StampedEvent
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -227,3 +238,38 @@ def test_a_batch_record_that_cannot_be_replayed_is_one_line(bad):
         restore(tl, Recovered(None, [insert_batch_record(stream(2)), bad]), "state.json.journal")
     assert "record 1 cannot be replayed" in str(exc.value) and "\n" not in str(exc.value)
     assert tl.tracker.events_processed == 0
+
+
+_TEXT = st.text(st.characters(codec="utf-8"), max_size=12) | st.sampled_from(["", "x" * 64, '"\\\0\x1f\u2028é'])
+_EVENTS = st.one_of(
+    st.builds(Contributor, st.sampled_from(CONTRIBUTORS)),
+    st.builds(RobotAction, st.sampled_from([0, 1])),
+    st.builds(RiderIntention, st.sampled_from([0, 1])),
+    st.builds(ScooterAction, st.sampled_from([0, 1])),
+    st.builds(
+        RiderReport,
+        st.none() | st.floats(1, 7) | st.integers(1, 7),
+        st.none() | st.floats(1, 7) | st.integers(1, 7),
+    ),
+    st.builds(DecisionTimeout, st.integers(1, MAX_STAMP_NS)),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    event=_EVENTS,
+    stamp=st.integers(1, MAX_STAMP_NS),
+    ids=st.tuples(_TEXT, _TEXT, _TEXT, _TEXT, _TEXT),
+    now=st.integers(0, 2**63),
+)
+def test_an_input_written_from_its_fields_is_the_json_of_its_checkpoint_form(event, stamp, ids, now):
+    trip, other, producer, source, rider = ids
+    se = StampedEvent(stamp, event, trip, other, producer, source, rider)
+    (payload,) = insert_batch_payloads([(se, now)])
+    expected = json.dumps({"op": "insert_batch", "items": [[se.to_dict(), now]]}, separators=(",", ":"))
+    assert payload == expected.encode("ascii")
+
+
+def test_an_input_that_is_not_plain_json_is_one_line():
+    with pytest.raises(ValueError, match="not plain JSON"):
+        insert_batch_payloads([(StampedEvent(1, RiderReport(float("nan"), None)), 1)])

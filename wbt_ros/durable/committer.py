@@ -19,18 +19,25 @@ snapshot is written even after a failed commit: its state is the state after the
 records too, so once it is on disk they are dropped (``covers_pending``), and a journal that
 was lost (its directory removed, then re-created) is made again: the caller retries a failed
 snapshot (``node/belief_store.py``: once a second) until the disk is back.
+
+What to do once a batch is on disk comes in two parts: ``sends``, (function, argument) pairs
+called in order whatever the outcome (the node's pre-built publishes: ``(publisher.publish,
+message)``), then ``then(ok)`` (the caller's accounting).  The sends come first so an output
+waits for nothing but the flush, and the hand-back to the caller's code is off that path.
 """
 
 from __future__ import annotations
 
 import threading
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from .store import DurableState, JournalError
 
 Then = Callable[[bool], None]
+#: What a batch's outputs are, once it is on disk: (function, argument) pairs, called in order.
+Sends = Sequence[tuple[Callable[[Any], object], Any]]
 
 
 class GroupCommitter:
@@ -48,19 +55,23 @@ class GroupCommitter:
         self._thread = threading.Thread(target=self._run, name="wbt-journal", daemon=True)
         self._thread.start()
 
-    def submit(self, records: list[dict[str, Any]], then: Then | None = None) -> bool:
-        """Queue one wake-up's records; ``then(ok)`` runs on this committer's thread once they
-        are on disk (ok) or their commit failed.  The records are framed here, on the caller's
-        thread: ValueError (one line, nothing queued) for a record the journal refuses; False
-        (nothing queued) if the queue is full."""
-        frames = self.store.encode(records)
+    def submit(self, records: list[dict[str, Any]], then: Then | None = None, sends: Sends = ()) -> bool:
+        """Queue one wake-up's records; ``sends`` then ``then(ok)`` run on this committer's
+        thread once they are on disk (ok) or their commit failed.  The records are framed here,
+        on the caller's thread: ValueError (one line, nothing queued) for a record the journal
+        refuses; False (nothing queued) if the queue is full."""
+        return self.submit_encoded(self.store.encode(records), len(records), then, sends)
+
+    def submit_encoded(self, frames: bytes, count: int, then: Then | None = None, sends: Sends = ()) -> bool:
+        """:meth:`submit` for ``count`` records already framed (``DurableState.encode``,
+        ``records.frame``)."""
         with self._cond:
             if self._closing:
                 raise JournalError("journal committer is closed")
             if self._queued_bytes + len(frames) > self.max_queued_bytes:
                 self.refused += 1
                 return False
-            self._queue.append(("records", (frames, len(records)), then, len(frames)))
+            self._queue.append(("records", (frames, count, sends), then, len(frames)))
             self._queued_bytes += len(frames)
             self._cond.notify()
         return True
@@ -100,12 +111,14 @@ class GroupCommitter:
             batches = [item for item in items if item[0] == "records"]
             ok = True
             try:
-                for _, (frames, count), _, _ in batches:
+                for _, (frames, count, _), _, _ in batches:
                     self.store.append_encoded(frames, count)
                 self.store.commit()
             except (JournalError, ValueError) as exc:  # pending kept by the store: retried next time
                 ok, self.last_error = False, str(exc)
-            for _, _, then, _ in batches:
+            for _, (_, _, sends), then, _ in batches:
+                if sends:
+                    self._send(sends)
                 self._call(then, ok)
             if items[-1][0] != "snapshot":
                 if ok:
@@ -118,6 +131,15 @@ class GroupCommitter:
             except JournalError as exc:
                 ok, self.last_error = False, str(exc)
             self._call(then, ok)
+
+    def _send(self, sends: Sends) -> None:
+        """Run a batch's sends in order; one that raises (e.g. the context shutting down) ends
+        that batch's sends and is reported, never the thread."""
+        try:
+            for send, arg in sends:
+                send(arg)
+        except Exception as exc:  # noqa: BLE001 -- the caller's code: keep committing whatever it does
+            self.last_error = f"journal: sending a batch's outputs raised {exc.__class__.__name__}: {str(exc)[:200]}"
 
     def _call(self, then: Then | None, ok: bool) -> None:
         """Run a batch's ``then``; an exception it raises is reported, never ends the thread."""

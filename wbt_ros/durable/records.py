@@ -79,6 +79,12 @@ def encode_payload(record: dict[str, Any], max_bytes: int = MAX_RECORD_BYTES) ->
             payload = json.dumps(record, separators=(",", ":"), allow_nan=False).encode("utf-8")
         except (TypeError, ValueError) as exc:
             raise ValueError(f"journal record is not plain JSON ({exc})") from None
+    return frame(payload, max_bytes)
+
+
+def frame(payload: bytes, max_bytes: int = MAX_RECORD_BYTES) -> bytes:
+    """A payload already encoded (a record's compact JSON) framed: length, CRC32, payload;
+    ValueError (one line) if it is larger than ``max_bytes``."""
     if len(payload) > max_bytes:
         raise ValueError(f"journal record of {len(payload)} bytes exceeds the cap of {max_bytes} bytes")
     length = struct.pack("<I", len(payload))

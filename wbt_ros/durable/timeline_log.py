@@ -30,19 +30,30 @@ back, 1,000 characters each escaped as a surrogate pair, it is 12,377 bytes).  R
 parts one after the other is the same as the one batch: ``insert_batch`` gives the state and
 rejections of inserting each input in order, so where a batch is cut changes nothing
 (``tests/test_timeline_batch.py``).  Each input is encoded once: the text that measures it is
-the record's (:func:`insert_batch_records`).
+the record's (:func:`insert_batch_records`), written straight from the event's fields
+(:func:`_pair_text`: the bytes ``json.dumps`` of ``[se.to_dict(), now_ns]`` gives, without the
+dict; ``tests/test_durable_timeline.py`` compares them for every kind).
+
+**One call per wake-up.**  The node hands a wake-up's calls to the journal in one call,
+:func:`journal_calls`: the records it made (the rider layer's, an advance, a reset), the batch's
+inputs, the outputs to send once they are on disk, and the timeline to snapshot when a snapshot
+is wanted or due; it frames, queues (``GroupCommitter``) and decides the snapshot there, so the
+node's path crosses into ``wbt_ros.durable`` once and the committer's thread goes from the
+flush to the publishes (``benchmarks/bench_trace.py``).
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
+from json.encoder import encode_basestring_ascii
 from typing import Any
 
 from ..engine.checkpoint import CHECKPOINT_KIND, CHECKPOINT_SCHEMA
 from ..engine.tracker import EventRejected
-from ..timeline import MAX_BATCH_INPUTS, InsertResult, StampedEvent, Timeline
-from .records import MAX_RECORD_BYTES, EncodedRecord, JournalCorrupt
+from ..timeline import KIND_RANK, MAX_BATCH_INPUTS, InsertResult, StampedEvent, Timeline
+from .committer import GroupCommitter, Sends, Then
+from .records import MAX_RECORD_BYTES, EncodedRecord, JournalCorrupt, frame
 from .recovery import Recovered
 
 
@@ -66,41 +77,131 @@ def insert_batch_records(
     ``max_bytes`` (and holds at most ``MAX_BATCH_INPUTS`` inputs); replayed in order they equal
     one ``insert_batch`` of ``items``.  ValueError (one line) for an input that alone is larger.
 
-    Each input is encoded once: the text that sizes it is also the record's, joined into the
-    record's compact JSON (the same bytes ``json.dumps`` of the whole record gives: a list's JSON
-    is its items' JSON joined by ``,``), which the journal then writes as is
-    (:class:`~.records.EncodedRecord`)."""
-    records: list[dict[str, Any]] = []
-    part: list[list[Any]] = []
-    texts: list[str] = []
-    size = _BATCH_ENVELOPE
-    for se, now_ns in items:
-        pair = [se.to_dict(), int(now_ns)]
-        try:
-            text = _COMPACT.encode(pair)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"journal record is not plain JSON ({exc})") from None
+    Each input is encoded once (:func:`_pair_text`): the text that sizes it is also the
+    record's, joined into the record's compact JSON (the same bytes ``json.dumps`` of the whole
+    record gives: a list's JSON is its items' JSON joined by ``,``), which the journal then
+    writes as is (:class:`~.records.EncodedRecord`).  The node journals the bytes alone
+    (:func:`insert_batch_payloads`); this form, with the dicts, is for tools and tests."""
+    texts = [_pair_text(se, now_ns) for se, now_ns in items]
+    pairs = [[se.to_dict(), int(now_ns)] for se, now_ns in items]
+    return [
+        EncodedRecord({"op": "insert_batch", "items": pairs[a:b]}, _batch_payload(texts[a:b]))
+        for a, b in _cuts(texts, max_bytes)
+    ]
+
+
+def insert_batch_payloads(items: Sequence[tuple[StampedEvent, int]], max_bytes: int = MAX_RECORD_BYTES) -> list[bytes]:
+    """The compact JSON of :func:`insert_batch_records`' records, the same bytes, without
+    making the records' dicts (what the node journals)."""
+    texts = [_pair_text(se, now_ns) for se, now_ns in items]
+    return [_batch_payload(texts[a:b]) for a, b in _cuts(texts, max_bytes)]
+
+
+def _cuts(texts: list[str], max_bytes: int) -> list[tuple[int, int]]:
+    """Where a batch of inputs (their JSON ``texts``) is cut into records that fit ``max_bytes``
+    and hold at most ``MAX_BATCH_INPUTS``: (start, end) of each."""
+    cuts: list[tuple[int, int]] = []
+    start, size = 0, _BATCH_ENVELOPE
+    for i, text in enumerate(texts):
         n = len(text)  # ASCII (ensure_ascii): characters = bytes
         if _BATCH_ENVELOPE + n > max_bytes:
             raise ValueError(f"an input of {n} bytes does not fit a journal record of {max_bytes} bytes")
-        if part and (size + 1 + n > max_bytes or len(part) == MAX_BATCH_INPUTS):
-            records.append(_batch_record(part, texts))
-            part, texts, size = [], [], _BATCH_ENVELOPE
-        size += n + (1 if part else 0)
-        part.append(pair)
-        texts.append(text)
-    if part:
-        records.append(_batch_record(part, texts))
-    return records
+        if i > start and (size + 1 + n > max_bytes or i - start == MAX_BATCH_INPUTS):
+            cuts.append((start, i))
+            start, size = i, _BATCH_ENVELOPE
+        size += n + (1 if i > start else 0)
+    if texts:
+        cuts.append((start, len(texts)))
+    return cuts
 
 
 #: ``json.dumps(x, separators=(",", ":"), allow_nan=False)`` as one reusable encoder.
 _COMPACT = json.JSONEncoder(separators=(",", ":"), allow_nan=False)
+#: json's own string encoder (the C one ``json.dumps`` uses with ``ensure_ascii``).
+_string = encode_basestring_ascii
 
 
-def _batch_record(part: list[list[Any]], texts: list[str]) -> EncodedRecord:
-    payload = f'{{"op":"insert_batch","items":[{",".join(texts)}]}}'.encode("ascii")
-    return EncodedRecord({"op": "insert_batch", "items": part}, payload)
+def _batch_payload(texts: list[str]) -> bytes:
+    return f'{{"op":"insert_batch","items":[{",".join(texts)}]}}'.encode("ascii")
+
+
+def _value(v: Any) -> str:
+    """One JSON value as ``json.dumps`` writes it (strings and ints directly, the rest by json)."""
+    t = type(v)
+    if t is str:
+        return _string(v)
+    if t is int:
+        return int.__repr__(v)
+    return _COMPACT.encode(v)
+
+
+def _pair_text(se: StampedEvent, now_ns: int) -> str:
+    """The compact JSON of ``[se.to_dict(), int(now_ns)]``, written from the fields: the keys in
+    ``StampedEvent.to_dict``'s order (``rider_id`` only when set, then the event's own fields),
+    each value as json writes it.  An event of a kind the timeline does not order goes through
+    ``to_dict``.  ValueError (one line) for a value that is not plain JSON (NaN, an object)."""
+    e = se.event
+    try:
+        if type(e) not in KIND_RANK:
+            return _COMPACT.encode([se.to_dict(), int(now_ns)])
+        parts = [
+            '[{"stamp_ns":',
+            _value(se.stamp_ns),
+            ',"kind":',
+            _string(type(e).__name__),
+            ',"trip_id":',
+            _value(se.trip_id),
+            ',"agent_id":',
+            _value(se.agent_id),
+            ',"producer":',
+            _value(se.producer),
+            ',"source":',
+            _value(se.source),
+        ]
+        if se.rider_id:
+            parts += (',"rider_id":', _value(se.rider_id))
+        for key, v in e.__dict__.items():
+            parts += (",", _string(key), ":", _value(v))
+        parts += ("},", int.__repr__(int(now_ns)), "]")
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"journal record is not plain JSON ({exc})") from None
+    return "".join(parts)
+
+
+def journal_calls(
+    committer: GroupCommitter,
+    records: Sequence[dict[str, Any]],
+    items: Sequence[tuple[StampedEvent, int]] = (),
+    sends: Sends = (),
+    then: Then | None = None,
+    snapshot_of: Timeline | None = None,
+    snapshot_wanted: bool = False,
+    snapshot_then: Then | None = None,
+) -> tuple[int | None, bool]:
+    """One wake-up's timeline calls into the journal, in one call (module docstring): ``records``
+    (made by the caller: the rider layer's, advances, a reset), then ``items`` (one
+    ``insert_batch``, as :func:`insert_batch_payloads`), framed and queued behind what is queued;
+    ``sends`` then ``then(ok)`` run on the committer's thread once they are on disk.  Then, with
+    ``snapshot_of``, its snapshot is queued behind them when ``snapshot_wanted``, when the records
+    could not be queued, or when the store says one is due.
+
+    Returns (how many records were queued, or None when the full queue refused them -- the
+    caller sends itself --; whether a snapshot was queued).  ValueError (one line, nothing
+    queued, no snapshot) for a record the journal refuses; JournalError once the committer is
+    closed."""
+    store = committer.store
+    frames = store.encode(list(records)) if records else b""
+    count = len(records)
+    if items:
+        cap = store.limits.max_record_bytes
+        payloads = insert_batch_payloads(items)
+        frames += b"".join([frame(payload, cap) for payload in payloads])
+        count += len(payloads)
+    queued = committer.submit_encoded(frames, count, then, sends) if count or sends else True
+    if snapshot_of is None or not (snapshot_wanted or not queued or store.snapshot_due()):
+        return (count if queued else None), False
+    committer.submit_snapshot(snapshot_document(snapshot_of), snapshot_then)
+    return (count if queued else None), True
 
 
 def advance_record(now_ns: int) -> dict[str, Any]:

@@ -40,18 +40,20 @@ the same state as the uninterrupted run.  The node's policy, as before the journ
 
 from __future__ import annotations
 
+import operator
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from ..durable import DurableState, GroupCommitter, JournalError, Limits, Recovered
+from ..durable.committer import Sends
 from ..durable.lock import StateFileLocked
+from ..durable.timeline_log import journal_calls, snapshot_document
 from ..durable.timeline_log import restore as replay_journal
-from ..durable.timeline_log import snapshot_document
 from ..engine.checkpoint import CheckpointError, one_line
 from ..files import regular_file_problem
-from ..timeline import Timeline, check_restored, validate_checkpoint
+from ..timeline import StampedEvent, Timeline, check_restored, validate_checkpoint
 
 #: Seconds between snapshot attempts after one failed.
 SNAPSHOT_RETRY_S = 1.0
@@ -271,37 +273,68 @@ class BeliefStore:
         return self.committer
 
     def submit(self, records: list[dict[str, Any]], then: Callable[[], None] | None) -> bool:
-        """Journal ``records`` (one wake-up's calls); ``then()`` runs on the committer's thread
-        once they are durable, or their commit failed (reported, snapshot retried).  False:
-        not queued (the queue is full, or a record was refused): the caller runs ``then``
-        itself; ``last_error`` says why and the next wake-up snapshots."""
+        """:meth:`journal` of ``records`` alone, no snapshot decided; ``then()`` runs on the
+        committer's thread once they are durable, or their commit failed.  False: the caller
+        runs ``then`` itself."""
+        return self.journal(records, (), [] if then is None else [(operator.call, then)], None)
+
+    def journal(
+        self,
+        records: list[dict[str, Any]],
+        items: Sequence[tuple[StampedEvent, int]],
+        sends: Sends,
+        timeline: Timeline | None,
+    ) -> bool:
+        """One wake-up's calls (``records``, then the ``insert_batch`` of ``items``) journalled,
+        ``sends`` (the outputs' publishes) run once they are durable, and a snapshot of
+        ``timeline`` (if given) queued behind them when due -- in one call into ``wbt_ros.durable``
+        (``timeline_log.journal_calls``).  False: nothing queued (the queue is full, or a record
+        was refused: the outputs are then sent behind the queue with no records), the caller
+        sends itself; ``last_error`` says why and a snapshot follows."""
+        self._log_faults()
         if self.state is None:
             return False
-
-        def done(ok: bool) -> None:
-            if ok:
-                self._error = None
-            else:
-                self.needs_snapshot = True
-                self.failures += 1
-            if then is not None:
-                then()
-
+        may_snapshot = timeline is not None and not self._snapshot_in_flight and time.monotonic() >= self._retry_at
         try:
-            queued = self._committer().submit(records, done)
-        except (ValueError, JournalError) as exc:
-            self._error, queued = f"journal: {one_line(exc, 300)}", False
-        else:
-            if not queued:
-                self._error = (
-                    "journal: commit queue full (the disk is slower than the inputs); outputs published unjournalled"
-                )
-        if queued:
-            self.records_submitted += len(records)
-        else:
+            queued, snapshot = journal_calls(
+                self._committer(),
+                records,
+                items,
+                sends,
+                self._batch_done,
+                timeline if may_snapshot else None,
+                self.needs_snapshot,
+                self._snapshot_done,
+            )
+        except (ValueError, JournalError) as exc:  # a record refused (or the committer closed): nothing queued
+            self._error, self.needs_snapshot = f"journal: {one_line(exc, 300)}", True
+            self.refused += 1
+            try:
+                sent = self._committer().submit([], self._batch_done, sends)
+            except JournalError:
+                sent = False
+            if timeline is not None:
+                self.snapshot_if_due(timeline)
+            return sent
+        if queued is None:
+            self._error = (
+                "journal: commit queue full (the disk is slower than the inputs); outputs published unjournalled"
+            )
             self.refused += 1
             self.needs_snapshot = True
-        return queued
+        else:
+            self.records_submitted += queued
+        if snapshot:
+            self._snapshot_in_flight, self.needs_snapshot = True, False
+        return queued is not None
+
+    def _batch_done(self, ok: bool) -> None:
+        """A journalled batch is on disk (``ok``) or its commit failed (committer's thread)."""
+        if ok:
+            self._error = None
+        else:
+            self.needs_snapshot = True
+            self.failures += 1
 
     def snapshot_if_due(self, timeline: Timeline) -> None:
         """Queue a snapshot of ``timeline`` when due (journal long or old enough, or something

@@ -50,7 +50,7 @@ from msg_adapters.inputs import INPUT_TOPICS, InvalidMessage, event_from_message
 from msg_adapters.ros_types import interface_class
 
 from .. import contract
-from ..durable.timeline_log import advance_record, insert_batch_records
+from ..durable.timeline_log import advance_record
 from ..engine.events import Contributor, ScooterAction
 from ..engine.tracker import EventRejected
 from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, Outputs, StampedEvent
@@ -276,8 +276,9 @@ class InputPath:
         counters, store = self.state.counters, self.state.store
         counters.batches += 1
         counters.largest_batch = max(counters.largest_batch, len(items))
+        pairs = [(se, now) for se, now, _ in items]
         try:
-            batch = self.state.timeline.insert_batch([(se, now) for se, now, _ in items], self.outputs.request())
+            batch = self.state.timeline.insert_batch(pairs, self.outputs.request())
         except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
             for se, _, topic in items:
                 self.report.reject(topic, f"{shown_of(se)}: internal error {exc.__class__.__name__}: {exc}")
@@ -292,7 +293,7 @@ class InputPath:
                 counters.duplicates += 1
             else:
                 counters.accepted += 1
-        self._handle(batch.merged, self._journal_records(items) if store.enabled else [], batch.outputs)
+        self._handle(batch.merged, self._rider_records() if store.enabled else [], batch.outputs, pairs)
 
     def on_advance(self) -> None:
         """The advance timer (steady clock): commit held inputs, apply scheduled ones, fire
@@ -334,11 +335,20 @@ class InputPath:
         else:
             store.snapshot_if_due(tl)
 
-    def _handle(self, result: InsertResult, records: list[dict[str, Any]], values: Outputs | None = None) -> None:
-        """Report what the timeline committed; journal ``records``, then publish, once (from
-        ``values``, the outputs the timeline call read, when it did)."""
+    def _handle(
+        self,
+        result: InsertResult,
+        records: list[dict[str, Any]],
+        values: Outputs | None = None,
+        items: list[tuple[StampedEvent, int]] | None = None,
+    ) -> None:
+        """Report what the timeline committed; journal ``records`` and the ``insert_batch`` of
+        ``items`` (when the call was one; the journal makes its records: ``BeliefStore.journal``,
+        which journals rejected inputs too, and says when an input is too large for a record),
+        then publish, once (from ``values``, the outputs the timeline call read, when it did)."""
         self.report.outcome(result, self.state.timeline)
-        self.outputs.publish_after(records, result.outcome.belief_changed, result.outcome.recommendation_due, values)
+        changed, due = result.outcome.belief_changed, result.outcome.recommendation_due
+        self.outputs.publish_after(records, changed, due, values, items or ())
 
     def _committed(self, committed: tuple[Committed, ...]) -> None:
         """What a timeline call made final, to the riders (they record the trip from it and
@@ -353,17 +363,6 @@ class InputPath:
         ends it queued): journalled before it.  None without ``rider_store``."""
         riders = self.state.riders
         return [] if riders is None else riders.take_journal()
-
-    def _journal_records(self, items: list[Queued]) -> list[dict[str, Any]]:
-        """The journal records of one ``insert_batch`` call (``timeline_log.insert_batch_records``:
-        replayed, one ``insert_batch`` each, they give the same state).  An input too large for a
-        record (bounded fields make it unlikely) leaves the journal short: a snapshot follows."""
-        try:
-            return [*self._rider_records(), *insert_batch_records([(se, now) for se, now, _ in items])]
-        except ValueError as exc:
-            self.state.store.last_error = f"journal: {exc}"
-            self.state.store.needs_snapshot = True
-            return []
 
     def _drop(self, topic: str) -> None:
         """An input while inactive: counted, and said once per inactive period."""

@@ -9,8 +9,7 @@ event applied, never one stamped ahead of the clock (those wait, see ``wbt_ros/t
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from functools import partial
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 from rclpy.publisher import Publisher
@@ -23,7 +22,7 @@ from msg_adapters.ros_types import interface_class
 from .. import contract
 from ..contract import BELIEF, EXPECTED_UTILITY, RECOMMENDED_ACTION, SUMMARY
 from ..durable.timeline_log import advance_record
-from ..timeline import OutputRequest, Outputs
+from ..timeline import OutputRequest, Outputs, StampedEvent
 from .node_state import NodeState
 from .startup import latched_qos, stream_qos
 
@@ -94,25 +93,27 @@ class OutputPath:
         belief_changed: bool,
         recommendation_due: bool,
         values: Outputs | None = None,
+        items: Sequence[tuple[StampedEvent, int]] = (),
     ) -> None:
-        """Journal ``records`` (one wake-up's timeline calls), then publish what they changed,
-        once (from ``values`` when the timeline call read them: ``request``).  The messages are
-        built here, on the executor; with the journal on they are published by the committer's
-        thread once ``records`` are durable (or their commit failed: published anyway, diagnostics
-        ERROR).  A full commit queue publishes at once."""
+        """Journal ``records`` then the ``insert_batch`` of ``items`` (one wake-up's timeline
+        calls), then publish what they changed, once (from ``values`` when the timeline call
+        read them: ``request``).  The messages are built here, on the executor; with the journal
+        on they are published by the committer's thread once the calls are durable (or their
+        commit failed: published anyway, diagnostics ERROR), all of it one call to the store
+        (``BeliefStore.journal``).  A full commit queue publishes at once."""
         outputs = self._outputs(belief_changed, recommendation_due, values)
         store = self.state.store
         if not store.enabled:
             _send(outputs)
             return
-        if self.idle_advance_ns is not None and records:
+        if self.idle_advance_ns is not None and (records or items):
             records.insert(0, advance_record(self.idle_advance_ns))
             self.idle_advance_ns = None
-        if records or outputs:
-            then = partial(_send, outputs) if outputs else None
-            if not store.submit(records, then) and then is not None:
-                then()
-        store.snapshot_if_due(self.state.timeline)
+        if records or items or outputs:
+            if not store.journal(records, items, [(p.publish, m) for p, m in outputs], self.state.timeline):
+                _send(outputs)
+        else:
+            store.snapshot_if_due(self.state.timeline)
 
     def request(self) -> OutputRequest:
         """Which of the belief's outputs someone listens to now (``Timeline.insert_batch`` reads
