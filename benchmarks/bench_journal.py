@@ -3,6 +3,7 @@
 
     .venv/bin/python benchmarks/bench_journal.py                # 10 s per store
     .venv/bin/python benchmarks/bench_journal.py --duration 3
+    .venv/bin/python benchmarks/bench_journal.py --against ../main  # the node's journal step, both
 
 The node's write pattern: ~1,000 accepted inputs/s, each a ~250-byte record (an event dict of
 ``StampedEvent.to_dict()`` plus the receive time), committed in groups of 5-20 (one executor
@@ -23,23 +24,40 @@ record; then the cost of one snapshot of a 250-entry reorder history (a real
 ``--snapshots`` repetitions; then the journal behind ``GroupCommitter`` (its own thread): the
 caller's cost per group and the time until the group is durable.  Stores alternate
 ``--rounds`` times (the machine is shared).  The load average is printed before and after.
-Not a test.
+
+``--against DIR`` times instead **the node's journal step** in this checkout and in DIR (another
+checkout, e.g. a ``git archive`` of main), alternately ``--rounds`` times, each in a subprocess
+with its checkout first on ``sys.path``: wake-ups of ``--group`` typed inputs (ids of 10
+characters, the source the node writes) paced to ``--rate`` inputs/s for ``--duration`` s, each
+journalled through the node's ``BeliefStore`` (a real state file, fsync on, the committer's
+thread running) as that checkout's input path does it -- here ``BeliefStore.journal`` (one call:
+records, framing, queueing, the snapshot decision), before it ``insert_batch_records`` then
+``submit`` then ``snapshot_if_due``.  Printed: the caller's thread CPU time
+(``time.thread_time_ns``: the committer's thread and other processes do not count) per input and
+per wake-up, and the SHA-256 of the journal's bytes after its binding record, which must be the
+same for both (the format is unchanged).  Not a test.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import sqlite3
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+HERE = Path(__file__).resolve()
+#: The checkout measured: this one, or ``--child DIR``'s (``--against``).
+ROOT = Path(sys.argv[sys.argv.index("--child") + 1]) if "--child" in sys.argv[:-1] else HERE.parents[1]
+sys.path.insert(0, str(ROOT))
 
 from wbt_ros.durable import DurableState, Limits  # noqa: E402
 
@@ -203,6 +221,112 @@ def time_snapshots(store, state: dict, n: int) -> dict:
     }
 
 
+def _wakeup_items(n: int) -> list[tuple[Any, int]]:
+    """``n`` typed inputs as the node journals them (``bench_input_path.py``'s), 1 ms apart."""
+    from wbt_ros.engine.events import Contributor, RiderIntention, RiderReport, RobotAction
+    from wbt_ros.timeline import StampedEvent
+
+    t0 = 1_800_000_000_000_000_000
+    kinds = [Contributor("robot"), RobotAction(1), Contributor("scooter"), RiderIntention(0), RiderReport(5.0, 3.0)]
+    items = []
+    for k in range(n):
+        event = kinds[k % len(kinds)]
+        who = "from 'perceptio1' (trip 'trip-00017', other 'car-000042')"
+        shown = f"{type(event).__name__} at {(t0 + k) / 1e9:.3f} s {who}"
+        se = StampedEvent(
+            t0 + k * 1_000_000, event, "trip-00017", "car-000042", "perceptio1", f"interaction/events\0{shown}"
+        )
+        items.append((se, t0 + k * 1_000_000 + 5_000_000))
+    return items
+
+
+def run_wakeups(work: Path, duration: float, rate: float, group: int) -> dict[str, Any]:
+    """The node's journal step per wake-up, as this checkout's input path makes it (``--against``)."""
+    from wbt_ros.durable.records import FRAME, HEADER_BYTES
+    from wbt_ros.engine import BeliefTracker, CompiledModel
+    from wbt_ros.model import load_model
+    from wbt_ros.node.belief_store import BeliefStore
+    from wbt_ros.paths import DEFAULT_MODEL
+    from wbt_ros.timeline import Timeline
+
+    def journal_step(store: Any, items: list, timeline: Any, sends: list) -> None:  # this checkout's
+        store.journal([], items, sends, timeline)
+
+    try:
+        from wbt_ros.durable.timeline_log import journal_calls  # noqa: F401 -- one call per wake-up
+    except ImportError:  # before it: the records, the submit, the snapshot check (main e8aea82)
+        from wbt_ros.durable.timeline_log import insert_batch_records
+
+        def journal_step(store: Any, items: list, timeline: Any, sends: list) -> None:
+            if not store.submit(insert_batch_records(items), sends[0][0]):
+                sends[0][0]()
+            store.snapshot_if_due(timeline)
+
+    compiled = CompiledModel.from_model(load_model(DEFAULT_MODEL))
+    # no snapshot after the first: the journal then holds every wake-up's bytes (hashed below)
+    limits = Limits(max_journal_bytes=256 << 20, snapshot_every_bytes=256 << 20, snapshot_every_s=1e9)
+    store = BeliefStore(work / "belief.json", limits=limits)
+    timeline, _ = store.restore(lambda: Timeline(BeliefTracker(compiled)))
+    items = _wakeup_items(int(rate * duration))
+    sent: list[int] = []
+    sends = [(lambda *_: sent.append(1), None)]  # what the node passes: one publish, here a counter
+    cpu_ns, start = [], time.perf_counter()
+    for pos in range(0, len(items), group):
+        batch = items[pos : pos + group]
+        pause = start + (pos + len(batch)) / rate - time.perf_counter()
+        if pause > 0:
+            time.sleep(pause)
+        t = time.thread_time_ns()
+        journal_step(store, batch, timeline, sends)
+        cpu_ns.append(time.thread_time_ns() - t)
+    store.close()
+    data = (work / "belief.json.journal").read_bytes()
+    pos = HEADER_BYTES + FRAME.size + FRAME.unpack_from(data, HEADER_BYTES)[0]  # after the binding record
+    per_wakeup = np.asarray(cpu_ns) / 1e3
+    return {
+        "wakeups": len(cpu_ns),
+        "sent": len(sent),
+        "snapshots": store.state.snapshots if store.state else 0,
+        "us_per_input": float(per_wakeup.sum() / len(items)),
+        "wakeup_p50_us": float(np.percentile(per_wakeup, 50)),
+        "wakeup_p99_us": float(np.percentile(per_wakeup, 99)),
+        "journal_sha256": hashlib.sha256(data[pos:]).hexdigest(),
+        "journal_bytes": len(data) - pos,
+    }
+
+
+def _child(root: Path, args: argparse.Namespace) -> dict[str, Any]:
+    cmd = [sys.executable, str(HERE), "--duration", str(args.duration), "--rate", str(args.rate)]
+    cmd += ["--group", str(args.group), "--child", str(root)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    line = next((x for x in done.stdout.splitlines() if x.startswith("WAKEUPS ")), None)
+    if line is None:
+        sys.exit(f"bench_journal: {root}: no figures (exit {done.returncode}): {done.stderr.strip()[-2000:]}")
+    return json.loads(line.removeprefix("WAKEUPS "))
+
+
+def against(args: argparse.Namespace) -> int:
+    """``--against``: the node's journal step in both checkouts, alternately."""
+    roots = [HERE.parents[1], Path(args.against).resolve()]
+    print(
+        f"the node's journal step: wake-ups of {args.group} typed inputs at {args.rate:.0f} inputs/s for "
+        f"{args.duration:g} s, fsync on; caller's thread CPU; load average {_load()}",
+        flush=True,
+    )
+    print(f"{'round':>5}  {'checkout':<24} {'us/input':>9} {'wake-up p50':>12} {'p99 us':>8} {'snapshots':>9}  journal")
+    for k in range(args.rounds):
+        for root in roots:
+            r = _child(root, args)
+            print(
+                f"{k + 1:>5}  {root.name:<24} {r['us_per_input']:>9.2f} {r['wakeup_p50_us']:>12.1f} "
+                f"{r['wakeup_p99_us']:>8.1f} {r['snapshots']:>9}  {r['journal_bytes']} bytes, sha256 "
+                f"{r['journal_sha256'][:16]}",
+                flush=True,
+            )
+    print(f"load average after: {_load()}", flush=True)
+    return 0
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--duration", type=float, default=10.0, help="seconds of commits per store (default 10)")
@@ -210,7 +334,16 @@ def main() -> int:
     p.add_argument("--rounds", type=int, default=2, help="each store this many times, alternating (default 2)")
     p.add_argument("--snapshots", type=int, default=50, help="snapshots timed per store (default 50)")
     p.add_argument("--dir", help="where to write (default: a new temporary directory; same disk as /tmp)")
+    p.add_argument("--against", metavar="DIR", help="the node's journal step here and in DIR (module docstring)")
+    p.add_argument("--group", type=int, default=20, help="inputs per wake-up with --against (default 20)")
+    p.add_argument("--child", metavar="ROOT", help=argparse.SUPPRESS)
     args = p.parse_args()
+    if args.child:
+        with tempfile.TemporaryDirectory(dir=args.dir) as work:
+            print("WAKEUPS " + json.dumps(run_wakeups(Path(work), args.duration, args.rate, args.group)), flush=True)
+        return 0
+    if args.against:
+        return against(args)
     rng = np.random.default_rng(0)
     records = _event_records(int(args.rate * args.duration), rng)
     size = np.mean([len(json.dumps(r, separators=(",", ":"))) for r in records])

@@ -13,12 +13,14 @@ Used by the node's ``node/belief_store.py`` (and ``node/input_path.py``), in thi
    ``committer = GroupCommitter(store)``.
 2. Inputs: every ``timeline.insert`` (rejected ones too) appends ``insert_record(se, now)`` to the
    wake-up's list, every advance ``advance_record(now)``, ``~/reset`` ``RESET_RECORD`` plus a snapshot.
-3. Publishing: outputs are built, not published, in the input callback; a GuardCondition
-   triggered by the wake-up's first input runs after the queued messages, swaps out records and
-   outputs and calls ``committer.submit(records, then=publish)`` (on ``ok=False`` or a full queue:
-   publish anyway, diagnostics ERROR with ``committer.last_error``); then, if
-   ``store.snapshot_due()``, ``committer.submit_snapshot(snapshot_document(timeline))``.
-   ``then`` runs on the committer's thread: it only publishes pre-built messages.
+3. Publishing: the wake-up's outputs are built on the executor, not published; one call,
+   ``timeline_log.journal_calls(committer, records, items, sends, then, timeline, ...)``, frames
+   the wake-up's records and its ``insert_batch`` inputs, queues them with ``sends`` (the
+   pre-built publishes, ``(publisher.publish, message)``) and ``then(ok)`` (the node's
+   accounting), and queues ``submit_snapshot(snapshot_document(timeline))`` behind them when a
+   snapshot is wanted or ``store.snapshot_due()``.  On the committer's thread, once the records
+   are on disk (or their commit failed: published anyway, diagnostics ERROR with
+   ``committer.last_error``), the sends run, then ``then``; a full queue: the caller publishes.
 4. ``committer.close()`` at shutdown and when ``state_file`` changes (it releases the lock)."""
 
 from .committer import GroupCommitter
