@@ -8,6 +8,7 @@ import threading
 import pytest
 
 from wbt_ros.durable import DurableState, GroupCommitter, Limits
+from wbt_ros.durable.records import scan
 
 
 def _records(start: int, n: int) -> list[dict]:
@@ -66,3 +67,26 @@ def test_group_committer_bounds_and_failures(tmp_path):
     gate.set()
     committer.close()
     assert results == [False] * 5 and "No space left" in str(committer.last_error)
+
+
+def test_a_batch_sends_its_outputs_once_on_disk_then_tells_the_caller(tmp_path):
+    path = tmp_path / "state.json"
+    store, _ = _reopen(path)
+    committer = GroupCommitter(store)
+    seen: list[tuple[str, object]] = []
+
+    def on_disk(arg):  # the records of the batch are readable by a restart when its sends run
+        on_file = scan((tmp_path / "state.json.journal").read_bytes(), "journal").records[1:]  # after the binding
+        seen.append(("send", (arg, len(on_file) >= 3)))  # batches queued behind it may share its flush
+
+    def boom(arg):
+        raise RuntimeError("context shut down")
+
+    assert committer.submit(_records(0, 3), lambda ok: seen.append(("then", ok)), [(on_disk, "a"), (seen.append, 1)])
+    assert committer.submit(_records(3, 1), lambda ok: seen.append(("then", ok)), [(boom, None), (seen.append, 2)])
+    assert committer.submit(_records(4, 1), lambda ok: seen.append(("then", ok)))
+    committer.close()
+    assert seen == [("send", ("a", True)), 1, ("then", True), ("then", True), ("then", True)]
+    assert "RuntimeError: context shut down" not in str(committer.last_error)  # reported, then cleared by a commit
+    _, got = _reopen(path)
+    assert got.records == _records(0, 5)

@@ -31,7 +31,7 @@ FRAME_BYTES = FRAME.size
 #: Largest payload of one record (bytes).  An event dict is ~250 bytes; 64 KiB leaves room
 #: for bounded text fields without letting one record be a snapshot in disguise.  A wake-up's
 #: batch (up to 512 inputs, ~660 bytes each with 64-character ids) does not always fit one:
-#: ``timeline_log.insert_batch_records`` cuts it into records that do.
+#: ``timeline_log.insert_batch_payloads`` cuts it into records that do.
 MAX_RECORD_BYTES = 64 * 1024
 
 
@@ -61,7 +61,8 @@ class EncodedRecord(dict):
     separators=(",", ":"), allow_nan=False)`` gives): :func:`encode_payload` writes those bytes
     instead of encoding the record again.  Its maker (``timeline_log.insert_batch_records``, which
     encodes each input to size the record anyway) must not change it afterwards; a copy
-    (``{**record, ...}``) is a plain dict and is encoded as usual."""
+    (``{**record, ...}``) is a plain dict and is encoded as usual.  (The node journals the
+    payloads alone, framed by :func:`frame`.)"""
 
     __slots__ = ("payload",)
 

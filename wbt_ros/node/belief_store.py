@@ -4,8 +4,9 @@ Built on :mod:`wbt_ros.durable` (``DurableState`` + ``GroupCommitter`` + ``timel
 each executor wake-up's timeline calls are journalled with one group commit, on the
 committer's thread, *before* the outputs they caused are published (:meth:`BeliefStore.journal`:
 one call into ``wbt_ros.durable`` per wake-up, which also queues a snapshot when the journal is
-long or old enough, ``snapshot_due``); a snapshot is also written after ``~/reset`` and a model change.  Restart = snapshot + journal,
-the same state as the uninterrupted run.  The node's policy, as before the journal:
+long or old enough, ``snapshot_due``); a snapshot is also written after ``~/reset`` and a model
+change.  Restart = snapshot + journal, the same state as the uninterrupted run.  The node's
+policy, as before the journal:
 
 * no file at start-up -> start from the prior and snapshot it at once (so an unwritable path
   shows up in /diagnostics at once, not after the first event);
