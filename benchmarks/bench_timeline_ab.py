@@ -10,7 +10,11 @@ over 5 passes (the least disturbed), then the median over rounds.  Streams: 1,00
 ``bench_timeline_batch``'s multi-producer scene, in stamp order (no rewinds) and as they arrive
 (0-50 ms late, 0.25 s window); modes: ``Timeline.insert`` one by one, and ``insert_batch`` of 1,
 2, 20 and 100 consecutive arrivals (the node's wake-ups hold 1-2 inputs: batches are cut at
-every decision edge).  Figures: µs of CPU per input; the load average before and after.
+every decision edge).  Figures: µs of CPU per input; entries applied per input (re-applications
+included, ``Timeline.applied``); µs per re-applied entry (the arrived stream's cost over the
+in-order one's, per entry it applies beyond the in-order one's: what a rewind costs per entry);
+whether both trees end each pass in the same ``state_dict`` (a digest, bit for bit); the load
+average before and after.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ import sys
 from pathlib import Path
 
 CHILD = r"""
-import json, os, sys, time
+import hashlib, json, os, sys, time
 sys.path[:0] = [os.getcwd(), os.path.join(os.getcwd(), "benchmarks")]
 import bench_timeline_batch as b
 from engine_setup import one_blas_thread, shipped_model
@@ -40,12 +44,17 @@ def run(items, size):
     else:
         for k in range(0, len(items), size):
             tl.insert_batch(items[k : k + size])
-    return (time.process_time_ns() - start) / 1e3 / len(items)
+    us = (time.process_time_ns() - start) / 1e3 / len(items)
+    state = hashlib.sha256(json.dumps(tl.state_dict(), sort_keys=True).encode()).hexdigest()
+    return us, tl.applied / len(items), state
 out = {}
 with one_blas_thread():
     for name, items in (("in order", in_order), ("arrived", arrived)):
         for size in (None, 1, 2, 20, 100):
-            out[f"{name}, {'insert' if size is None else f'batch {size}'}"] = min(run(items, size) for _ in range(5))
+            passes = [run(items, size) for _ in range(5)]
+            out[f"{name}, {'insert' if size is None else f'batch {size}'}"] = [
+                min(x[0] for x in passes), passes[0][1], passes[0][2]
+            ]
 print(json.dumps(out))
 """
 
@@ -67,11 +76,20 @@ def main(argv: list[str] | None = None) -> int:
             figures[name].append(json.loads(done.stdout.strip().splitlines()[-1]))
     load_after = os.getloadavg()
     print(f"{trees['this tree']} against {trees['against']}: {args.rounds} rounds, µs of CPU per input")
-    print(f"{'stream, mode':>22} {'this tree':>10} {'against':>10} {'ratio':>7}")
-    for key in figures["this tree"][0]:
-        mine = statistics.median(f[key] for f in figures["this tree"])
-        other = statistics.median(f[key] for f in figures["against"])
-        print(f"{key:>22} {mine:10.1f} {other:10.1f} {mine / other:7.2f}")
+    print(f"{'stream, mode':>22} {'this tree':>10} {'against':>10} {'ratio':>7} {'applied/in':>10}  same state")
+    us = {name: {key: statistics.median(f[key][0] for f in runs) for key in runs[0]} for name, runs in figures.items()}
+    applied = figures["this tree"][0]
+    for key in applied:
+        mine, other = us["this tree"][key], us["against"][key]
+        same = len({f[key][2] for runs in figures.values() for f in runs}) == 1
+        print(
+            f"{key:>22} {mine:10.1f} {other:10.1f} {mine / other:7.2f} {applied[key][1]:10.2f}  {'yes' if same else 'NO'}"
+        )
+    print("µs per re-applied entry (arrived - in order, over the extra entries applied):")
+    for mode in ("insert", "batch 1", "batch 2", "batch 20", "batch 100"):
+        extra = applied[f"arrived, {mode}"][1] - applied[f"in order, {mode}"][1]
+        per = {name: (u[f"arrived, {mode}"] - u[f"in order, {mode}"]) / extra for name, u in us.items()}
+        print(f"{mode:>22} {per['this tree']:10.2f} {per['against']:10.2f} {per['this tree'] / per['against']:7.2f}")
     loads = [" ".join(f"{x:.2f}" for x in load) for load in (load_before, load_after)]
     print(f"load average before {loads[0]}, after {loads[1]}")
     return 0

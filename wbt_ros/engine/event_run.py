@@ -21,7 +21,7 @@ from typing import NamedTuple, Protocol
 
 from .agent_table import AgentTable
 from .events import Contributor, DecisionTimeout, Event, RobotAction, ScooterAction
-from .tracker import BeliefTracker, EventRejected, Outcome, TrackerSnapshot
+from .tracker import CHANGED_AND_DUE, OUTCOMES, BeliefTracker, EventRejected, Outcome, TrackerSnapshot
 from .tracker_state import DECISION_OPEN
 
 #: Events that name an other road user (its wO is focused before they are applied).
@@ -61,7 +61,12 @@ def apply_run(
     restore: tuple[TrackerSnapshot, int] | None = None,
 ) -> RunResult:
     """Apply ``events`` in order (see the module docstring), after going back to ``restore``
-    (a snapshot and a mark of ``seen``, for a rewind) when given."""
+    (a snapshot and a mark of ``seen``, for a rewind) when given.
+
+    A rewind re-applies several events per input, so this loop is kept lean: the snapshot
+    taken before a refused event is the one before the next too (a refusal leaves the tracker
+    and ``seen`` as they were: the same record, not a new one), outcomes are the tracker's
+    shared ones (``OUTCOMES``), and an event naming the focused road user skips the focus."""
     if restore is not None:
         tr.restore(restore[0])
         seen.undo_to(restore[1])
@@ -70,21 +75,26 @@ def apply_run(
     rejections: list[str | None] = []
     evicted: dict[int, list[str]] = {}
     changed = due = False
-    last: Outcome | None = None  # returned as the run's when it says all (an Outcome costs ~1 µs)
-    snapshot, mark = tr.snapshot, seen.mark
+    snapshot, mark, apply = tr.snapshot, seen.mark, tr.apply
+    snap: TrackerSnapshot | None = None  # None: the state moved since the last snapshot
+    seen_mark = 0
     for i, se in enumerate(events):
-        snap = snapshot()
-        seen_mark = mark()
+        if snap is None:
+            snap, seen_mark = snapshot(), mark()
         snapshots.append(snap)
         marks.append(seen_mark)
         e = se.event
         try:
             if isinstance(e, NAMED):
-                outcome = _apply_named(tr, seen, se, e, max_agents, evicted, i)
+                agent = se.agent_id
+                outcome = apply(e) if agent == tr.agent else _refocus_and_apply(tr, agent, e)
+                seen[agent] = se.stamp_ns
+                if len(tr.others) >= max_agents:
+                    evicted[i] = _evict(tr, seen, max_agents)
             elif isinstance(e, DecisionTimeout):  # the timeline's rule (it needs its fold state)
                 raise EventRejected("a decision timeout is not applied in a run")
             else:
-                outcome = tr.apply(e)
+                outcome = apply(e)
         except EventRejected as exc:
             # A tracker method that refuses an event changes nothing (BeliefTracker's contract)
             # and ``seen`` is stamped only once the event applied: only a focus that moved
@@ -94,45 +104,39 @@ def apply_run(
                 tr.restore(snap)
             rejections.append(str(exc))
             continue
+        snap = None
         rejections.append(None)
         changed = changed or outcome.belief_changed
         due = due or outcome.recommendation_due
-        last = outcome
-    if last is None or (last.belief_changed, last.recommendation_due) != (changed, due):
-        last = Outcome(changed, due)
-    return _new_tuple(RunResult, (snapshots, marks, rejections, evicted, last))
+    return _new_tuple(RunResult, (snapshots, marks, rejections, evicted, OUTCOMES[changed, due]))
 
 
 #: Builds a record without the NamedTuple's Python-level ``__new__`` (once per run).
 _new_tuple = tuple.__new__
 
 
-def _apply_named(
-    tr: BeliefTracker,
-    seen: AgentTable,
-    se: Stamped,
-    e: Event,
-    max_agents: int,
-    evicted: dict[int, list[str]],
-    i: int,
-) -> Outcome:
-    """An event that names an other road user: focus it, apply, stamp it, evict beyond ``max_agents``."""
-    agent = se.agent_id
-    if tr.phase == DECISION_OPEN and tr.agent is not None and agent != tr.agent:
+def _refocus_and_apply(tr: BeliefTracker, agent: str, e: Event) -> Outcome:
+    """An event naming a road user other than the focused one: focus it, then apply."""
+    if tr.phase == DECISION_OPEN and tr.agent is not None:
         raise EventRejected(
             f"names other road user {road_user_label(agent)} while the open decision "
             f"concerns {road_user_label(tr.agent)}"
         )
-    refocused = tr.agent is not None and tr.agent != agent
+    refocused = tr.agent is not None
     tr.focus(agent)  # in place (journaled): a rejection is undone by the restore
     outcome = tr.apply(e)
-    seen[agent] = se.stamp_ns
-    while len(tr.others) + 1 > max_agents:  # forget the least recently seen (by stamp; ties by id)
+    return CHANGED_AND_DUE if refocused else outcome  # refocused: the published wO is another's
+
+
+def _evict(tr: BeliefTracker, seen: AgentTable, max_agents: int) -> list[str]:
+    """Forget the least recently seen road users (by stamp; ties by id) beyond ``max_agents``."""
+    victims = []
+    while len(tr.others) + 1 > max_agents:
         victim = min(tr.others, key=lambda a: (seen.get(a, -1), a))
         tr.forget(victim)
         seen.pop(victim, None)
-        evicted.setdefault(i, []).append(victim)
-    return Outcome(True, True) if refocused else outcome  # refocused: the published wO is another's
+        victims.append(victim)
+    return victims
 
 
 def road_user_label(agent_id: str | None) -> str:

@@ -47,6 +47,20 @@ class Outcome:
     recommendation_due: bool
 
 
+#: The four outcomes, made once: a frozen dataclass costs ~1 µs to build, and a rewind applies
+#: several events per input (``OUTCOMES[changed, due]``; compare outcomes with ``==``, not ``is``).
+NOTHING = Outcome(False, False)
+DUE = Outcome(False, True)
+CHANGED = Outcome(True, False)
+CHANGED_AND_DUE = Outcome(True, True)
+OUTCOMES: dict[tuple[bool, bool], Outcome] = {
+    (False, False): NOTHING,
+    (False, True): DUE,
+    (True, False): CHANGED,
+    (True, True): CHANGED_AND_DUE,
+}
+
+
 class TrackerSnapshot(NamedTuple):
     """Everything :meth:`BeliefTracker.restore` needs to go back to a point in time: cheap,
     because beliefs are immutable and ``others`` is journaled (``others_mark`` names the point
@@ -166,20 +180,21 @@ class BeliefTracker:
 
     # -- events -------------------------------------------------------------------------
     def apply(self, event: Event) -> Outcome:
-        """Apply one event or raise EventRejected (state unchanged)."""
+        """Apply one event or raise EventRejected (state unchanged).  The most frequent kinds are
+        tested first (a rewind re-applies several events per input)."""
+        if isinstance(event, Contributor):
+            return self.contributor(event.who)
         if isinstance(event, RobotAction):
             return self.robot_action(event.action)
         if isinstance(event, ScooterAction):
             return self.scooter_action(event.action)
         if isinstance(event, RiderIntention):
             return self.rider_intention(event.intention)
-        if isinstance(event, Contributor):
-            return self.contributor(event.who)
         if isinstance(event, RiderReport):
             return self.rider_report(event.wellbeing, event.trust)
         if isinstance(event, Reset):
             self.reset()
-            return Outcome(True, False)
+            return CHANGED
         raise EventRejected(f"unknown event {event!r}")
 
     def contributor(self, who: str) -> Outcome:
@@ -192,9 +207,9 @@ class BeliefTracker:
         if who == "scooter":
             self.phase = DECISION_OPEN
             self.intention = None
-            return Outcome(False, True)
+            return DUE
         self.phase = ROBOT_TURN
-        return Outcome(False, False)
+        return NOTHING
 
     def robot_action(self, action: int) -> Outcome:
         action = _check_binary(action, "robot action")
@@ -203,7 +218,7 @@ class BeliefTracker:
         self.belief = B.robot_step(self.compiled, self.belief, action)
         self.phase = IDLE
         self.events_processed += 1
-        return Outcome(True, True)
+        return CHANGED_AND_DUE
 
     def rider_intention(self, intention: int) -> Outcome:
         intention = _check_binary(intention, "rider intention")
@@ -216,7 +231,7 @@ class BeliefTracker:
         except B.ImpossibleEvidence as exc:
             raise EventRejected(str(exc)) from None
         self.belief, self.intention = new, intention
-        return Outcome(True, True)
+        return CHANGED_AND_DUE
 
     def scooter_action(self, action: int) -> Outcome:
         action = _check_binary(action, "scooter action")
@@ -227,7 +242,7 @@ class BeliefTracker:
             self.previous_intention = self.intention
         self.phase, self.intention = IDLE, None
         self.events_processed += 1
-        return Outcome(True, True)
+        return CHANGED_AND_DUE
 
     def rider_report(self, wellbeing: float | None = None, trust: float | None = None) -> Outcome:
         if wellbeing is None and trust is None:
@@ -249,7 +264,7 @@ class BeliefTracker:
             self.belief = B.condition_on_joint_likelihood(self.belief, lik.reshape(N_JOINT), "this report")
         except B.ImpossibleEvidence as exc:
             raise EventRejected(str(exc)) from None
-        return Outcome(True, True)
+        return CHANGED_AND_DUE
 
     def close_unknown(self) -> Outcome:
         """Close the open decision without knowing what the scooter did (decision timeout).
@@ -266,7 +281,7 @@ class BeliefTracker:
             self.previous_intention = self.intention
         self.phase, self.intention = IDLE, None
         self.events_processed += 1
-        return Outcome(True, True)
+        return CHANGED_AND_DUE
 
     def scooter_event(self, action: int, intention: int | None = None) -> Outcome:
         """Convenience for offline use: open a decision, add the intention, take the action."""

@@ -16,11 +16,9 @@ timeline's own (decisions, evictions counted) is then read off its result
 from __future__ import annotations
 
 from ..engine.event_run import apply_run
-from ..engine.tracker import EventRejected, Outcome
-from .fold_rules import apply_event, fold_after, plain
+from ..engine.tracker import NOTHING, EventRejected, Outcome
+from .fold_rules import FOLD_EVENTS, apply_event, fold_after, plain
 from .records import Before, Entry, History
-
-NOTHING = Outcome(False, False)
 
 
 def before(h: History) -> Before:
@@ -99,7 +97,9 @@ def refold(h: History, start: int, stop: int | None, max_agents: int) -> None:
 def _run(h: History, run: list[Entry], max_agents: int, restore: Before | None) -> Outcome:
     """Plain entries applied in one engine call (after going back to ``restore`` when given):
     each entry's ``before`` and ``rejection`` set, the fold state carried through; what the
-    applied ones did."""
+    applied ones did.  An entry after a refused one shares its ``before`` (the same state: the
+    engine hands back the same snapshot), and only an event that can change the fold state
+    (``FOLD_EVENTS``, or one that evicted) goes through ``fold_after``."""
     fold = h.fold
     done = apply_run(
         h.tracker,
@@ -109,12 +109,15 @@ def _run(h: History, run: list[Entry], max_agents: int, restore: Before | None) 
         None if restore is None else (restore.tracker, restore.seen_mark),
     )
     h.applied += len(run)
-    evicted = done.evicted
-    for k, (entry, snap, mark, rejection) in enumerate(zip(run, done.snapshots, done.seen_marks, done.rejections)):
-        entry.before = _new_tuple(Before, (snap, fold, mark))
+    evicted, marks = done.evicted, done.seen_marks
+    before: Before | None = None
+    for k, (entry, snap, rejection) in enumerate(zip(run, done.snapshots, done.rejections)):
+        if before is None or before.tracker is not snap or before.fold is not fold:
+            before = _new_tuple(Before, (snap, fold, marks[k]))
+        entry.before = before
         entry.rejection = rejection
-        if rejection is None:
-            fold = fold_after(fold, entry.event, evicted.get(k) if evicted else None)
+        if rejection is None and (type(entry.event.event) in FOLD_EVENTS or (evicted and k in evicted)):
+            fold = fold_after(fold, entry.event, evicted.get(k))
     h.fold = fold
     return done.outcome
 

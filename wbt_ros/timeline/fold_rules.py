@@ -17,7 +17,7 @@ from typing import Any, Protocol
 from ..engine.event_run import apply_run, road_user_label
 from ..engine.events import Contributor, DecisionTimeout, ScooterAction
 from ..engine.kernels import CompiledModel
-from ..engine.tracker import BeliefTracker, EventRejected, Outcome
+from ..engine.tracker import CHANGED_AND_DUE, BeliefTracker, EventRejected, Outcome
 from .fold_state import FoldState
 from .stamped_event import StampedEvent
 
@@ -80,6 +80,10 @@ def plain(se: StampedEvent, fold: FoldState) -> bool:
     )
 
 
+#: The plain events :func:`fold_after` may change the fold state for (besides one that evicted).
+FOLD_EVENTS = frozenset({Contributor, ScooterAction})
+
+
 def fold_after(fold: FoldState, se: StampedEvent, evicted: list[str] | None) -> FoldState:
     """The fold state after the plain event ``se`` was applied, having evicted ``evicted``: a
     scooter contributor opens decision ``decisions + 1``, a scooter action closes it (copied
@@ -138,7 +142,7 @@ def apply_event(
     if rejection is not None:
         raise EventRejected(rejection)
     fold = fold_after(fold, se, done.evicted.get(0))
-    return fold, Outcome(True, True) if changed_trip else done.outcome
+    return fold, CHANGED_AND_DUE if changed_trip else done.outcome
 
 
 def _apply_timeout(tr: BeliefTracker, fold: FoldState, se: StampedEvent, e: DecisionTimeout) -> Outcome:

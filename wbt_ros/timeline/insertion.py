@@ -56,7 +56,7 @@ import bisect
 from collections.abc import Sequence
 
 from ..engine.events import DecisionTimeout
-from ..engine.tracker import EventRejected, Outcome
+from ..engine.tracker import OUTCOMES, EventRejected, Outcome
 from .commit import commit, report_evictions
 from .fold_path import append, recommendation_signature, refold
 from .records import (
@@ -290,4 +290,4 @@ def _place_now(h: History, rules: Rules, entry: Entry, idx: int) -> Outcome:
     h.keys.insert(idx, entry.key)
     refold(h, idx, None, rules.max_agents)
     h.reorders += 1
-    return Outcome(not same_belief(belief, h.tracker.belief), signature != recommendation_signature(h))
+    return OUTCOMES[not same_belief(belief, h.tracker.belief), signature != recommendation_signature(h)]

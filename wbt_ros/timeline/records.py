@@ -18,7 +18,7 @@ import numpy as np
 from ..engine.belief import Belief
 from ..engine.kernels import CompiledModel
 from ..engine.text_bounds import KNOWN_IDS, identities_problem
-from ..engine.tracker import BeliefTracker, EventRejected, Outcome, TrackerSnapshot
+from ..engine.tracker import NOTHING, OUTCOMES, BeliefTracker, EventRejected, Outcome, TrackerSnapshot
 from ..engine.tracker_outputs import TrackerOutputs
 from .fold_rules import TripModels
 from .fold_state import FoldState
@@ -146,7 +146,7 @@ class History:
 class InsertResult:
     """What one input (or one ``advance``) did, for the caller to publish and report."""
 
-    outcome: Outcome = Outcome(False, False)
+    outcome: Outcome = NOTHING
     duplicate: bool = False
     reordered: bool = False  # inserted before later entries (a rewind)
     scheduled: bool = False  # stamped ahead of the clock: kept aside until the clock gets there
@@ -222,7 +222,11 @@ def time_problem(se: StampedEvent, now_ns: int, horizon_ns: int | None, rules: R
 
 def merged_outcome(a: Outcome, b: Outcome) -> Outcome:
     """What two steps did together (each flag or-ed)."""
-    return Outcome(a.belief_changed or b.belief_changed, a.recommendation_due or b.recommendation_due)
+    if a is b or b is NOTHING:
+        return a
+    if a is NOTHING:
+        return b
+    return OUTCOMES[a.belief_changed or b.belief_changed, a.recommendation_due or b.recommendation_due]
 
 
 def merge_into(total: InsertResult, part: InsertResult) -> None:
@@ -238,5 +242,18 @@ def merge_into(total: InsertResult, part: InsertResult) -> None:
 
 
 def same_belief(a: Belief, b: Belief) -> bool:
-    """Bit for bit (the test a rewind uses to say whether the belief changed)."""
-    return a is b or (np.array_equal(a.wt, b.wt) and np.array_equal(a.wo, b.wo))
+    """Equal element for element, as ``np.array_equal`` says (the test a rewind uses to say
+    whether the belief changed), in ~1 µs rather than its ~6: the same object, the same bytes
+    (a belief holds no NaN: every step and a checkpoint keep it finite), else the elements
+    compared (-0.0 equals 0.0, as for array_equal)."""
+    if a is b:
+        return True
+    wt, wo, other_wt, other_wo = a.wt, a.wo, b.wt, b.wo
+    if wt.tobytes() == other_wt.tobytes() and wo.tobytes() == other_wo.tobytes() and wt.dtype == other_wt.dtype:
+        return True
+    return (
+        wt.shape == other_wt.shape
+        and wo.shape == other_wo.shape
+        and bool((wt == other_wt).all())
+        and bool((wo == other_wo).all())
+    )

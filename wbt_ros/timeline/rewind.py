@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ..engine.belief import Belief
-from ..engine.tracker import Outcome
+from ..engine.tracker import OUTCOMES
 from .fold_path import recommendation_signature, refold
 from .records import Entry, History, InsertResult, merged_outcome, same_belief
 
@@ -55,7 +55,7 @@ def rewind(h: History, p: PutOff, max_agents: int, result: InsertResult, stop: i
         return
     p.start = None
     assert p.belief is not None
-    changed = Outcome(not same_belief(p.belief, h.tracker.belief), p.signature != recommendation_signature(h))
+    changed = OUTCOMES[not same_belief(p.belief, h.tracker.belief), p.signature != recommendation_signature(h)]
     result.outcome = merged_outcome(result.outcome, changed)
 
 
