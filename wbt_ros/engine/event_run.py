@@ -75,7 +75,7 @@ def apply_run(
     rejections: list[str | None] = []
     evicted: dict[int, list[str]] = {}
     changed = due = False
-    snapshot, mark, apply = tr.snapshot, seen.mark, tr.apply
+    snapshot, mark, try_apply = tr.snapshot, seen.mark, tr.try_apply
     snap: TrackerSnapshot | None = None  # None: the state moved since the last snapshot
     seen_mark = 0
     for i, se in enumerate(events):
@@ -87,27 +87,30 @@ def apply_run(
         try:
             if isinstance(e, NAMED):
                 agent = se.agent_id
-                outcome = apply(e) if agent == tr.agent else _refocus_and_apply(tr, agent, e)
-                seen[agent] = se.stamp_ns
-                if len(tr.others) >= max_agents:
-                    evicted[i] = _evict(tr, seen, max_agents)
+                done = try_apply(e) if agent == tr.agent else _refocus_and_apply(tr, agent, e)
+                if not isinstance(done, str):
+                    seen[agent] = se.stamp_ns
+                    if len(tr.others) >= max_agents:
+                        evicted[i] = _evict(tr, seen, max_agents)
             elif isinstance(e, DecisionTimeout):  # the timeline's rule (it needs its fold state)
-                raise EventRejected("a decision timeout is not applied in a run")
+                done = "a decision timeout is not applied in a run"
             else:
-                outcome = apply(e)
-        except EventRejected as exc:
+                done = try_apply(e)
+        except EventRejected as exc:  # the tracker says most refusals without raising (try_apply)
+            done = str(exc)
+        if isinstance(done, str):
             # A tracker method that refuses an event changes nothing (BeliefTracker's contract)
             # and ``seen`` is stamped only once the event applied: only a focus that moved
             # needs undoing (the restore undoes ``others`` too).  Nearly half the events a
             # rewind re-applies are refused (held: not fitting yet), so this is worth a test.
             if tr.agent != snap.agent or tr.belief is not snap.belief:
                 tr.restore(snap)
-            rejections.append(str(exc))
+            rejections.append(done)
             continue
         snap = None
         rejections.append(None)
-        changed = changed or outcome.belief_changed
-        due = due or outcome.recommendation_due
+        changed = changed or done.belief_changed
+        due = due or done.recommendation_due
     return _new_tuple(RunResult, (snapshots, marks, rejections, evicted, OUTCOMES[changed, due]))
 
 
@@ -115,17 +118,19 @@ def apply_run(
 _new_tuple = tuple.__new__
 
 
-def _refocus_and_apply(tr: BeliefTracker, agent: str, e: Event) -> Outcome:
-    """An event naming a road user other than the focused one: focus it, then apply."""
+def _refocus_and_apply(tr: BeliefTracker, agent: str, e: Event) -> Outcome | str:
+    """An event naming a road user other than the focused one: focus it, then apply (or why not)."""
     if tr.phase == DECISION_OPEN and tr.agent is not None:
-        raise EventRejected(
+        return (
             f"names other road user {road_user_label(agent)} while the open decision "
             f"concerns {road_user_label(tr.agent)}"
         )
     refocused = tr.agent is not None
     tr.focus(agent)  # in place (journaled): a rejection is undone by the restore
-    outcome = tr.apply(e)
-    return CHANGED_AND_DUE if refocused else outcome  # refocused: the published wO is another's
+    done = tr.try_apply(e)
+    if refocused and not isinstance(done, str):
+        return CHANGED_AND_DUE  # refocused: the published wO is another's
+    return done
 
 
 def _evict(tr: BeliefTracker, seen: AgentTable, max_agents: int) -> list[str]:

@@ -47,8 +47,7 @@ class Outcome:
     recommendation_due: bool
 
 
-#: The four outcomes, made once: a frozen dataclass costs ~1 µs to build, and a rewind applies
-#: several events per input (``OUTCOMES[changed, due]``; compare outcomes with ``==``, not ``is``).
+#: The four outcomes, made once (a frozen dataclass costs ~1 µs to build; compare them with ``==``).
 NOTHING = Outcome(False, False)
 DUE = Outcome(False, True)
 CHANGED = Outcome(True, False)
@@ -84,10 +83,18 @@ _new_tuple = tuple.__new__
 _CONTEXTS: dict[int | None, int] = {v: previous_intention_state(v) for v in (None, 0, 1)}
 
 
-def _check_binary(value: Any, what: str) -> int:
+def _binary_refusal(what: str, value: Any) -> str | None:
+    """Why ``value`` is not an action or intention index (None: it is one)."""
     if isinstance(value, bool) or value not in (0, 1):
-        raise EventRejected(f"{what} must be 0 (unyield) or 1 (yield), got {value!r}")
-    return int(value)
+        return f"{what} must be 0 (unyield) or 1 (yield), got {value!r}"
+    return None
+
+
+def _accepted(done: Outcome | str) -> Outcome:
+    """``done`` if an outcome; the refusal it names raised (the tracker's methods' contract)."""
+    if isinstance(done, str):
+        raise EventRejected(done)
+    return done
 
 
 class BeliefTracker:
@@ -180,30 +187,48 @@ class BeliefTracker:
 
     # -- events -------------------------------------------------------------------------
     def apply(self, event: Event) -> Outcome:
-        """Apply one event or raise EventRejected (state unchanged).  The most frequent kinds are
-        tested first (a rewind re-applies several events per input)."""
+        """Apply one event or raise EventRejected (state unchanged)."""
+        return _accepted(self.try_apply(event))
+
+    def try_apply(self, event: Event) -> Outcome | str:
+        """:meth:`apply` that returns a refusal's text instead of raising it: a rewind refuses
+        about a third of the events it re-applies, and a raise costs ~1 µs.  The most frequent
+        kinds are tested first."""
         if isinstance(event, Contributor):
-            return self.contributor(event.who)
+            return self._contributor(event.who)
         if isinstance(event, RobotAction):
-            return self.robot_action(event.action)
+            return self._robot_action(event.action)
         if isinstance(event, ScooterAction):
-            return self.scooter_action(event.action)
+            return self._scooter_action(event.action)
         if isinstance(event, RiderIntention):
-            return self.rider_intention(event.intention)
+            return self._rider_intention(event.intention)
         if isinstance(event, RiderReport):
-            return self.rider_report(event.wellbeing, event.trust)
+            try:
+                return self.rider_report(event.wellbeing, event.trust)
+            except EventRejected as exc:
+                return str(exc)
         if isinstance(event, Reset):
             self.reset()
             return CHANGED
-        raise EventRejected(f"unknown event {event!r}")
+        return f"unknown event {event!r}"
 
     def contributor(self, who: str) -> Outcome:
+        return _accepted(self._contributor(who))
+
+    def robot_action(self, action: int) -> Outcome:
+        return _accepted(self._robot_action(action))
+
+    def rider_intention(self, intention: int) -> Outcome:
+        return _accepted(self._rider_intention(intention))
+
+    def scooter_action(self, action: int) -> Outcome:
+        return _accepted(self._scooter_action(action))
+
+    def _contributor(self, who: str) -> Outcome | str:
         if who not in CONTRIBUTORS:
-            raise EventRejected(f"contributor must be one of {CONTRIBUTORS}, got {who!r}")
+            return f"contributor must be one of {CONTRIBUTORS}, got {who!r}"
         if self.phase == DECISION_OPEN:
-            raise EventRejected(
-                f"contributor {who!r} while a scooter decision is open (its scooter_action must come first)"
-            )
+            return f"contributor {who!r} while a scooter decision is open (its scooter_action must come first)"
         if who == "scooter":
             self.phase = DECISION_OPEN
             self.intention = None
@@ -211,33 +236,37 @@ class BeliefTracker:
         self.phase = ROBOT_TURN
         return NOTHING
 
-    def robot_action(self, action: int) -> Outcome:
-        action = _check_binary(action, "robot action")
+    def _robot_action(self, action: int) -> Outcome | str:
+        if (refusal := _binary_refusal("robot action", action)) is not None:
+            return refusal
         if self.phase == DECISION_OPEN:
-            raise EventRejected("robot action while the scooter is the announced contributor")
-        self.belief = B.robot_step(self.compiled, self.belief, action)
+            return "robot action while the scooter is the announced contributor"
+        self.belief = B.robot_step(self.compiled, self.belief, int(action))
         self.phase = IDLE
         self.events_processed += 1
         return CHANGED_AND_DUE
 
-    def rider_intention(self, intention: int) -> Outcome:
-        intention = _check_binary(intention, "rider intention")
+    def _rider_intention(self, intention: int) -> Outcome | str:
+        if (refusal := _binary_refusal("rider intention", intention)) is not None:
+            return refusal
         if self.phase != DECISION_OPEN:
-            raise EventRejected("rider intention with no open decision (contributor 'scooter' first)")
+            return "rider intention with no open decision (contributor 'scooter' first)"
         if self.intention is not None:
-            raise EventRejected(f"second rider intention for this decision (already {ACTION_STATES[self.intention]!r})")
+            return f"second rider intention for this decision (already {ACTION_STATES[self.intention]!r})"
+        intention = int(intention)
         try:
             new = B.condition_on_intention(self.compiled, self.belief, intention, self.context)
         except B.ImpossibleEvidence as exc:
-            raise EventRejected(str(exc)) from None
+            return str(exc)
         self.belief, self.intention = new, intention
         return CHANGED_AND_DUE
 
-    def scooter_action(self, action: int) -> Outcome:
-        action = _check_binary(action, "scooter action")
+    def _scooter_action(self, action: int) -> Outcome | str:
+        if (refusal := _binary_refusal("scooter action", action)) is not None:
+            return refusal
         if self.phase != DECISION_OPEN:
-            raise EventRejected("scooter action with no open decision (contributor 'scooter' first)")
-        self.belief = B.scooter_step(self.compiled, self.belief, action, self.intention, self.context)
+            return "scooter action with no open decision (contributor 'scooter' first)"
+        self.belief = B.scooter_step(self.compiled, self.belief, int(action), self.intention, self.context)
         if self.intention is not None:
             self.previous_intention = self.intention
         self.phase, self.intention = IDLE, None
@@ -323,20 +352,10 @@ class BeliefTracker:
         others = self.others
         # tuple.__new__ rather than TrackerSnapshot(...): the generated __new__ is a Python-level
         # call, which doubles the cost of a snapshot on the rewind path (one per re-applied entry)
-        return _new_tuple(
-            TrackerSnapshot,
-            (
-                self.belief,
-                self.phase,
-                self.intention,
-                self.events_processed,
-                self.agent,
-                others,
-                others.mark(),
-                self.previous_intention,
-                self.compiled,
-            ),
-        )
+        return _new_tuple(TrackerSnapshot, (
+            self.belief, self.phase, self.intention, self.events_processed, self.agent, others, others.mark(),
+            self.previous_intention, self.compiled,
+        ))  # fmt: skip
 
     def restore(self, snap: TrackerSnapshot) -> None:
         self.belief, self.phase, self.intention = snap.belief, snap.phase, snap.intention
