@@ -84,14 +84,11 @@ def apply_run(
         snapshots.append(snap)
         marks.append(seen_mark)
         e = se.event
+        named = False
         try:
             if isinstance(e, NAMED):
-                agent = se.agent_id
+                named, agent = True, se.agent_id
                 done = try_apply(e) if agent == tr.agent else _refocus_and_apply(tr, agent, e)
-                if not isinstance(done, str):
-                    seen[agent] = se.stamp_ns
-                    if len(tr.others) >= max_agents:
-                        evicted[i] = _evict(tr, seen, max_agents)
             elif isinstance(e, DecisionTimeout):  # the timeline's rule (it needs its fold state)
                 done = "a decision timeout is not applied in a run"
             else:
@@ -107,6 +104,10 @@ def apply_run(
                 tr.restore(snap)
             rejections.append(done)
             continue
+        if named:  # stamped once applied, then the least recently seen beyond max_agents evicted
+            seen[agent] = se.stamp_ns
+            if len(tr.others) >= max_agents:
+                evicted[i] = _evict(tr, seen, max_agents)
         snap = None
         rejections.append(None)
         changed = changed or done.belief_changed
