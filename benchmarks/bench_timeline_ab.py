@@ -83,11 +83,14 @@ def main(argv: list[str] | None = None) -> int:
         mine, other = us["this tree"][key], us["against"][key]
         same = len({f[key][2] for runs in figures.values() for f in runs}) == 1
         print(
-            f"{key:>22} {mine:10.1f} {other:10.1f} {mine / other:7.2f} {applied[key][1]:10.2f}  {'yes' if same else 'NO'}"
+            f"{key:>22} {mine:10.1f} {other:10.1f} {mine / other:7.2f} {applied[key][1]:10.2f}  "
+            f"{'yes' if same else 'NO'}"
         )
-    print("µs per re-applied entry (arrived - in order, over the extra entries applied):")
+    print("µs per re-applied entry (arrived - in order, over the extra entries applied; modes with >= 3):")
     for mode in ("insert", "batch 1", "batch 2", "batch 20", "batch 100"):
         extra = applied[f"arrived, {mode}"][1] - applied[f"in order, {mode}"][1]
+        if extra < 3:  # a difference of a few µs over one entry or less says nothing at this noise
+            continue
         per = {name: (u[f"arrived, {mode}"] - u[f"in order, {mode}"]) / extra for name, u in us.items()}
         print(f"{mode:>22} {per['this tree']:10.2f} {per['against']:10.2f} {per['this tree'] / per['against']:7.2f}")
     loads = [" ".join(f"{x:.2f}" for x in load) for load in (load_before, load_after)]

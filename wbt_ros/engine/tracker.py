@@ -3,8 +3,8 @@
 The protocol makes the event stream unambiguous: ``Contributor('scooter')`` opens a
 decision; at most one ``RiderIntention`` may arrive for it; ``ScooterAction`` closes it.
 A ``RobotAction`` is refused while a scooter decision is open.  Any refused input raises
-:class:`EventRejected` and leaves the tracker exactly as it was (updates are computed on
-immutable beliefs and committed only when complete).
+:class:`EventRejected` (:meth:`~BeliefTracker.try_apply` returns its text) and leaves the tracker
+exactly as it was (updates are computed on immutable beliefs and committed only when complete).
 
 Several other road users: the rider's (w, t) is one belief; each other road user (agent id)
 has its own P(wO).  ``belief.wo`` is always the wO of the *focused* agent (the one the last
