@@ -18,6 +18,8 @@ import math
 from types import SimpleNamespace
 from typing import Any
 
+import numpy as np
+
 from wbt_ros.engine.events import Contributor, Event, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.engine.text_bounds import KNOWN_IDS, identities_problem, shown_value
 from wbt_ros.model.definition import BIN_VALUES, LIKERT_MAX, LIKERT_MIN
@@ -95,6 +97,15 @@ def _header(ns: int):
     return _classes().Header(stamp=_time_msg(ns), frame_id="")
 
 
+def _stamped(msg: Any, ns: int) -> Any:
+    """``msg`` with its header's stamp set to ``ns`` in place: the generated constructor makes a
+    default Header (and Time) even when one is passed, so an output message is stamped in the
+    one it made (frame_id stays "") rather than built with a second Header and Time."""
+    stamp = msg.header.stamp
+    stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+    return msg
+
+
 def _action(value: Any, what: str) -> int:
     value = int(value)
     if value not in (0, 1):
@@ -112,6 +123,15 @@ def _report_value(value: Any, name: str) -> float | None:
         raise InvalidMessage(f"{name} {value!r} is out of range (1..7, or NOT_REPORTED = 0)")
     return value
 
+
+#: The engine events of a contributor and of the actions, one shared instance each (they are
+#: frozen values: building one per message cost a dataclass constructor per input).
+_CONTRIBUTOR_EVENTS = {CONTRIBUTOR_OTHER: Contributor("robot"), CONTRIBUTOR_SCOOTER: Contributor("scooter")}
+_ACTION_EVENTS: dict[int, tuple[Event, Event]] = {
+    KIND_OTHER_ACTION: (RobotAction(0), RobotAction(1)),
+    KIND_RIDER_INTENTION: (RiderIntention(0), RiderIntention(1)),
+    KIND_SCOOTER_ACTION: (ScooterAction(0), ScooterAction(1)),
+}
 
 #: The identity fields of an InteractionEvent, in the order they are checked.
 _IDENTITY_FIELDS = ("trip_id", "other_id", "producer", "rider_id")
@@ -145,13 +165,9 @@ def stamped_event_from_message(msg: Any, source: str = "") -> StampedEvent:
         who = int(msg.contributor)
         if who not in (CONTRIBUTOR_OTHER, CONTRIBUTOR_SCOOTER):
             raise InvalidMessage(f"contributor {who}: must be CONTRIBUTOR_OTHER (0) or CONTRIBUTOR_SCOOTER (1)")
-        event = Contributor("scooter" if who == CONTRIBUTOR_SCOOTER else "robot")
-    elif kind == KIND_OTHER_ACTION:
-        event = RobotAction(_action(msg.action, "action"))
-    elif kind == KIND_RIDER_INTENTION:
-        event = RiderIntention(_action(msg.action, "action"))
-    elif kind == KIND_SCOOTER_ACTION:
-        event = ScooterAction(_action(msg.action, "action"))
+        event = _CONTRIBUTOR_EVENTS[who]
+    elif kind in _ACTION_EVENTS:
+        event = _ACTION_EVENTS[kind][_action(msg.action, "action")]
     elif kind == KIND_RIDER_REPORT:
         w, t = _report_value(msg.wellbeing, "wellbeing"), _report_value(msg.trust, "trust")
         if w is None and t is None:
@@ -249,18 +265,20 @@ def interaction_event_msg(se: StampedEvent):
 
 def recommendation_msg(rec: Any, stamp_ns: int, trip_id: str, decision_id: int, decision_open: bool, other_id: str):
     """``rec``: an engine Recommendation (action, expected_utility, objective, yield_cost, intention_known)."""
-    return _classes().Recommendation(
-        header=_header(stamp_ns),
+    msg = _classes().Recommendation(
         trip_id=trip_id,
         decision_id=int(decision_id),
         decision_open=bool(decision_open),
         other_id=other_id,
         action=int(rec.action),
-        expected_utility=[float(x) for x in rec.expected_utility],
+        # a float64 copy (the message may be published later, on the journal's thread): the
+        # generated setter takes a float64[2] ndarray as it is, a list it checks value by value
+        expected_utility=np.array(rec.expected_utility, dtype=np.float64),
         objective=rec.objective,
         yield_cost=float(rec.yield_cost),
         intention_known=bool(rec.intention_known),
     )
+    return _stamped(msg, stamp_ns)
 
 
 def belief_state_msg(
@@ -274,8 +292,7 @@ def belief_state_msg(
 ):
     """``others``: (other_id, P(wO) (6,), mean, sd, last_seen_ns), the focused one first."""
     c = _classes()
-    return c.BeliefState(
-        header=_header(stamp_ns),
+    msg = c.BeliefState(
         trip_id=trip_id,
         bin_values=[float(v) for v in BIN_VALUES],
         p_wellbeing=[float(x) for x in belief.w],
@@ -288,16 +305,22 @@ def belief_state_msg(
         events_applied=int(events_applied),
         focused_other_id=focused,
         others=[
-            c.OtherBelief(
-                other_id=a,
-                p_wellbeing=[float(x) for x in p],
-                mean_wellbeing=float(m),
-                sd_wellbeing=float(s),
-                last_seen=_time_msg(int(seen)),
+            _seen(
+                c.OtherBelief(
+                    other_id=a, p_wellbeing=[float(x) for x in p], mean_wellbeing=float(m), sd_wellbeing=float(s)
+                ),
+                int(seen),
             )
             for a, p, m, s, seen in others
         ],
     )
+    return _stamped(msg, stamp_ns)
+
+
+def _seen(other: Any, ns: int) -> Any:
+    """An OtherBelief with ``last_seen`` set in place (as :func:`_stamped`)."""
+    other.last_seen.sec, other.last_seen.nanosec = divmod(ns, 1_000_000_000)
+    return other
 
 
 def recommendation_from_message(msg: Any) -> dict[str, Any]:

@@ -53,7 +53,7 @@ from .. import contract
 from ..durable.timeline_log import advance_record, insert_batch_records
 from ..engine.events import Contributor, ScooterAction
 from ..engine.tracker import EventRejected
-from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, Outputs, StampedEvent
+from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, OutputRequest, Outputs, StampedEvent
 from .input_drops import MiddlewareDrops
 from .input_report import InputReport, shown_of
 from .node_clock import NO_CLOCK, clock_problem
@@ -76,17 +76,21 @@ MAX_DRAINED = 256
 MAX_RECEIVE_WAIT_NS = 1_000_000_000
 
 Queued = tuple[StampedEvent, int, str]  # (the event, its arrival on the node's clock, its topic)
+#: The clocks read once for the messages taken together (a burst): the node's clock (ns), the
+#: system clock (ns, what MessageInfo's receive times are measured on), the clock's problem or None.
+Reading = tuple[int, int, str | None]
 
 
-def arrival_ns(now_ns: int, info: Any) -> int:
+def arrival_ns(now_ns: int, info: Any, system_ns: int | None = None) -> int:
     """The input's arrival on the node's clock: ``now_ns`` minus its wait since the middleware
     received it (``info``: rclpy's MessageInfo dict, or None when unknown), that wait bounded
-    to [0, min(MAX_RECEIVE_WAIT_NS, now_ns)] (the wait is measured on the system clock and
-    counted the same on sim time)."""
+    to [0, min(MAX_RECEIVE_WAIT_NS, now_ns)] (the wait is measured on the system clock,
+    ``system_ns`` read with ``now_ns`` -- None = read it now -- and counted the same on sim time)."""
     received = info.get("received_timestamp", 0) if info else 0
     if not received:
         return now_ns
-    return now_ns - min(max(time.time_ns() - received, 0), MAX_RECEIVE_WAIT_NS, now_ns)
+    system = time.time_ns() if system_ns is None else system_ns
+    return now_ns - min(max(system - received, 0), MAX_RECEIVE_WAIT_NS, now_ns)
 
 
 class InputPath:
@@ -152,20 +156,26 @@ class InputPath:
             return
         self._take_burst(contract.EVENTS, msg, self._take_event)
 
-    def _take_burst(self, topic: str, msg: Any, take: Callable[[Any, Any], None]) -> None:
+    def _take_burst(self, topic: str, msg: Any, take: Callable[[Any, Any, Reading], None]) -> None:
         """Take ``msg``, then the messages already queued behind it on its subscription (one
-        executor dispatch for a burst, not one each).  The executor gives no MessageInfo (rclpy
-        7.1's EventsExecutor fails on a callback that asks for it): ``msg`` was received no
-        later than the first message queued behind it, whose receive time is its arrival
-        bound; alone, it arrives ``now``."""
+        executor dispatch for a burst, not one each), the clocks read once for them all (each
+        arrival is ``now`` minus that message's own wait, :func:`arrival_ns`).  The executor
+        gives no MessageInfo (rclpy 7.1's EventsExecutor fails on a callback that asks for it):
+        ``msg`` was received no later than the first message queued behind it, whose receive
+        time is its arrival bound; alone, it arrives ``now``."""
         behind = self._drain(topic) if self.drain_events else []
-        take(msg, behind[0][1] if behind else None)
+        clocks = self._reading()
+        take(msg, behind[0][1] if behind else None, clocks)
         for got in behind:
-            take(got[0], got[1])
+            take(got[0], got[1], clocks)
         self.overdue.run()  # a flood holds the EventsExecutor's timer events back (overdue_timers.py)
 
-    def _take_input(self, topic: str, msg: Any, info: Any) -> None:
+    def _reading(self) -> Reading:
         now = self.clock.now().nanoseconds
+        return now, time.time_ns(), clock_problem(self.clock, now)
+
+    def _take_input(self, topic: str, msg: Any, info: Any, clocks: Reading) -> None:
+        now, system_ns, problem = clocks
         try:
             event = event_from_message(topic, msg)
         except InvalidMessage as exc:
@@ -175,18 +185,16 @@ class InputPath:
             self.report.reject(topic, f"value {_shown(msg)}: internal error {exc.__class__.__name__}: {exc}")
             return
         shown = f"value {_shown(msg)}"
-        problem = clock_problem(self.clock, now)
         if problem:
             self.report.reject(topic, f"{shown}: {problem}")
             return
-        now = arrival_ns(now, info)
+        now = arrival_ns(now, info, system_ns)
         self._enqueue(StampedEvent(now, event, producer=topic, source=f"{topic}\0{shown}"), now, topic)
 
-    def _take_event(self, msg: Any, info: Any) -> None:
+    def _take_event(self, msg: Any, info: Any, clocks: Reading) -> None:
         """Adapt and queue one typed message.  Its readable form (``typed.describe``) is made
         only for a rejection line: from the message when it is malformed, else later from
         the engine value (:func:`.input_report.shown_of`), so an accepted input never pays for it."""
-        now = self.clock.now().nanoseconds
         topic = contract.EVENTS
         try:
             se = typed.stamped_event_from_message(msg, topic)
@@ -196,11 +204,11 @@ class InputPath:
         except Exception as exc:  # noqa: BLE001
             self.report.reject(topic, f"{typed.describe(msg)}: internal error {exc.__class__.__name__}: {exc}")
             return
-        problem = clock_problem(self.clock, now)
+        now, system_ns, problem = clocks
         if problem:
             self.report.reject(topic, f"{typed.describe(msg)}: {problem}")
             return
-        self._enqueue(se, arrival_ns(now, info), topic)
+        self._enqueue(se, arrival_ns(now, info, system_ns), topic)
 
     def _drain(self, topic: str) -> list[tuple[Any, Any]]:
         """Up to :data:`MAX_DRAINED` more (message, MessageInfo) already queued on ``topic``'s
@@ -264,20 +272,22 @@ class InputPath:
         del self.pending[: len(items)]
         if self.pending:
             self._arm_wake()
+        if not items:
+            return
+        request = self.outputs.request()  # who listens: read once a wake-up, for all its batches
         start = 0
         for i in range(1, len(items)):
             if isinstance(items[i][0].event, DECISION_EDGES):
-                self._insert_items(items[start:i])
+                self._insert_items(items[start:i], request)
                 start = i
-        if items:
-            self._insert_items(items[start:])
+        self._insert_items(items[start:], request)
 
-    def _insert_items(self, items: list[Queued]) -> None:
+    def _insert_items(self, items: list[Queued], request: OutputRequest) -> None:
         counters, store = self.state.counters, self.state.store
         counters.batches += 1
         counters.largest_batch = max(counters.largest_batch, len(items))
         try:
-            batch = self.state.timeline.insert_batch([(se, now) for se, now, _ in items], self.outputs.request())
+            batch = self.state.timeline.insert_batch([(se, now) for se, now, _ in items], request)
         except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
             for se, _, topic in items:
                 self.report.reject(topic, f"{shown_of(se)}: internal error {exc.__class__.__name__}: {exc}")
@@ -305,8 +315,10 @@ class InputPath:
         if self.drain_events:  # what the middleware received before this tick: advancing would age it
             for topic in self.subscriptions:
                 take = self._take_event if topic == contract.EVENTS else partial(self._take_input, topic)
-                for got in self._drain(topic):
-                    take(got[0], got[1])
+                behind = self._drain(topic)
+                clocks = self._reading() if behind else (now, 0, None)
+                for got in behind:
+                    take(got[0], got[1], clocks)
         if self.pending:  # inputs taken before this tick go first, as when each was inserted on arrival
             self.on_wake()  # (advancing first would move the horizon past their arrival time)
             if self.pending:

@@ -117,8 +117,8 @@ class OutputPath:
     def request(self) -> OutputRequest:
         """Which of the belief's outputs someone listens to now (``Timeline.insert_batch`` reads
         them with the batch: no second call).  The subscriber counts are kept for the
-        :meth:`publish_after` of that batch (``values`` given): rclpy's count is a call into rcl
-        each, read once per wake-up."""
+        :meth:`publish_after` of the wake-up's batches (``values`` given): rclpy's count is a
+        call into rcl each, so the input path asks once per wake-up, not once per batch."""
         self.listening = self._listening()
         _, belief, summary, belief_state = self.listening
         return OutputRequest(summary or belief_state, belief or belief_state, belief_state)

@@ -11,12 +11,16 @@ overdue by more than :data:`LATE_FRACTION` of its period (at least :data:`MIN_LA
 itself, and marks it called (rcl's ``call_timer``, as the executor does), so its next period
 starts then; the event already queued for it still runs it once more when the executor
 reaches it, which both callbacks tolerate (one more diagnostics message; an advance with
-nothing new to commit).  A timer that fires on time is never run here (nothing changes
+nothing new to commit).  It looks at most once per :data:`CHECK_PERIOD_NS` of the steady
+clock (a look is three calls into rcl per timer; a timer that late can wait 50 ms more).
+A timer that fires on time is never run here (nothing changes
 without a flood); the SingleThreadedExecutor, whose wait set takes ready timers with the
 subscriptions, seldom lets one be that late.
 """
 
 from __future__ import annotations
+
+import time
 
 from rclpy.node import Node
 
@@ -24,6 +28,8 @@ from rclpy.node import Node
 LATE_FRACTION = 0.5
 #: ...and at least this late (s), so that a short timer is not run twice for scheduling noise.
 MIN_LATE_S = 0.2
+#: The timers are looked at, at most, once per this long (ns of the steady clock).
+CHECK_PERIOD_NS = 50_000_000
 
 
 class OverdueTimers:
@@ -33,9 +39,15 @@ class OverdueTimers:
         self.host = host
         #: How many times a timer was run here (a flood held it back).
         self.runs = 0
+        self._next_look_ns = 0  # time.monotonic_ns() before which run() does not look
 
     def run(self) -> None:
-        """Run every timer of the node overdue by more than its bound (ns from rcl)."""
+        """Run every timer of the node overdue by more than its bound (ns from rcl), unless
+        the timers were looked at less than CHECK_PERIOD_NS ago."""
+        now = time.monotonic_ns()
+        if now < self._next_look_ns:
+            return
+        self._next_look_ns = now + CHECK_PERIOD_NS
         for timer in list(self.host.timers):
             if timer.is_canceled():
                 continue
