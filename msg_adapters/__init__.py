@@ -11,6 +11,8 @@ message decoded from an MCAP file by ``mcap-ros2-support``:
   messages, and published messages -> plain numbers again (for tests, bags and planners).
 * :mod:`msg_adapters.query`: the question worth asking the rider -> ``wbt_msgs/Query``, and back.
 * :mod:`msg_adapters.diagnostics`: the node's status -> ``diagnostic_msgs/DiagnosticArray``.
+* :mod:`msg_adapters.typed` (``wbt_msgs``) and :mod:`msg_adapters.typed_cdr`: a serialized
+  ``InteractionEvent`` read straight from its bytes in the common case (the node's raw subscription).
 * :mod:`msg_adapters.ros_types`: ROS type names -> rclpy classes (the node names no package).
 
 Adapters compute no probabilities; they only translate.

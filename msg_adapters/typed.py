@@ -60,6 +60,9 @@ def checked_stamp_ns(stamp: Any, what: str = "header.stamp") -> int:
     """A ``builtin_interfaces/Time`` as ns since the epoch; InvalidMessage naming each fault
     (negative ``sec``, ``nanosec`` not below 1e9, zero, not integers)."""
     sec, nanosec = getattr(stamp, "sec", None), getattr(stamp, "nanosec", None)
+    if type(sec) is int and type(nanosec) is int and 0 <= sec <= MAX_SEC and 0 <= nanosec < 1_000_000_000:
+        if sec or nanosec:  # the valid stamp of every input, in one test: the faults are named below
+            return sec * 1_000_000_000 + nanosec
     for name, value in (("sec", sec), ("nanosec", nanosec)):
         if isinstance(value, bool) or not isinstance(value, int):
             raise InvalidMessage(f"{what}.{name} {shown_value(value)} is not an integer")
@@ -126,8 +129,8 @@ def _report_value(value: Any, name: str) -> float | None:
 
 #: The engine events of a contributor and of the actions, one shared instance each (they are
 #: frozen values: building one per message cost a dataclass constructor per input).
-_CONTRIBUTOR_EVENTS = {CONTRIBUTOR_OTHER: Contributor("robot"), CONTRIBUTOR_SCOOTER: Contributor("scooter")}
-_ACTION_EVENTS: dict[int, tuple[Event, Event]] = {
+CONTRIBUTOR_EVENTS = {CONTRIBUTOR_OTHER: Contributor("robot"), CONTRIBUTOR_SCOOTER: Contributor("scooter")}
+ACTION_EVENTS: dict[int, tuple[Event, Event]] = {
     KIND_OTHER_ACTION: (RobotAction(0), RobotAction(1)),
     KIND_RIDER_INTENTION: (RiderIntention(0), RiderIntention(1)),
     KIND_SCOOTER_ACTION: (ScooterAction(0), ScooterAction(1)),
@@ -165,9 +168,9 @@ def stamped_event_from_message(msg: Any, source: str = "") -> StampedEvent:
         who = int(msg.contributor)
         if who not in (CONTRIBUTOR_OTHER, CONTRIBUTOR_SCOOTER):
             raise InvalidMessage(f"contributor {who}: must be CONTRIBUTOR_OTHER (0) or CONTRIBUTOR_SCOOTER (1)")
-        event = _CONTRIBUTOR_EVENTS[who]
-    elif kind in _ACTION_EVENTS:
-        event = _ACTION_EVENTS[kind][_action(msg.action, "action")]
+        event = CONTRIBUTOR_EVENTS[who]
+    elif kind in ACTION_EVENTS:
+        event = ACTION_EVENTS[kind][_action(msg.action, "action")]
     elif kind == KIND_RIDER_REPORT:
         w, t = _report_value(msg.wellbeing, "wellbeing"), _report_value(msg.trust, "trust")
         if w is None and t is None:

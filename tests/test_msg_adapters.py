@@ -205,3 +205,52 @@ def test_rejection_reasons_show_a_bounded_value():
     assert len(text) < 300 and "(100000 entries)" in text and "expected 2 entries" in text
     assert shown_value("yield ") == "'yield '"  # short values unchanged
     assert shown_value([1.0, 2.0]) == "[1.0, 2.0]"
+
+
+def test_a_serialized_interaction_event_reads_as_its_rclpy_message_or_not_at_all():
+    """``typed_cdr.stamped_event_from_cdr`` (the node's raw typed subscription) gives, for the
+    bytes rclpy serializes, the very StampedEvent ``typed.stamped_event_from_message`` gives for
+    the message rclpy deserializes from them, or None (then the node takes that message path):
+    never another event, never a malformed one accepted.  The common case must not be None."""
+    wbt_msgs = pytest.importorskip("wbt_msgs.msg", reason="the built wbt_msgs interfaces are not installed")
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from msg_adapters import typed
+    from msg_adapters.typed_cdr import stamped_event_from_cdr
+
+    rng = np.random.default_rng(27)
+    ids = ["", "planner", "bot1", "trip-é", "x" * 70, "a b", "ped:2/#+@", "t" * 64]
+    stamps = [(1_800_000_000, 5), (0, 0), (0, 1), (-1, 5), (5, 999_999_999), (2**31 - 1, 0)]
+    taken = 0
+    for k in range(3000):
+        msg = wbt_msgs.InteractionEvent(
+            trip_id=str(rng.choice(ids)),
+            rider_id=str(rng.choice(ids)),
+            other_id=str(rng.choice(ids)),
+            producer=str(rng.choice(ids)),
+            kind=int(rng.choice([0, 1, 2, 3, 4, 5, 6, 255])),
+            contributor=int(rng.choice([0, 1, 2])),
+            action=int(rng.choice([0, 1, 2, 200])),
+            wellbeing=float(rng.choice([0.0, 3.5, 9.0])),
+            trust=float(rng.choice([0.0, 7.0])),
+        )
+        msg.header.stamp.sec, msg.header.stamp.nanosec = stamps[k % len(stamps)] if k % 3 else stamps[0]
+        msg.header.frame_id = str(rng.choice(["", "map"]))
+        data = serialize_message(msg)
+        got = stamped_event_from_cdr(data, "interaction/events")
+        try:
+            want = typed.stamped_event_from_message(deserialize_message(data, type(msg)), "interaction/events")
+        except InvalidMessage:
+            want = None
+        if got is None:
+            continue
+        taken += 1
+        assert want is not None, msg
+        assert (got, got.source, type(got.event)) == (want, want.source, type(want.event)), msg
+    assert taken > 50  # valid ones (about 1 in 30 of these draws), ids known once the message path saw them
+    common = wbt_msgs.InteractionEvent(trip_id="bot1", other_id="bot1", producer="planner", kind=4, action=1)
+    common.header.stamp.sec = 1_800_000_000
+    got = stamped_event_from_cdr(serialize_message(common), "interaction/events")
+    assert got == typed.stamped_event_from_message(common) and got.event == ScooterAction(1)
+    assert stamped_event_from_cdr(b"\x00\x07\x00\x00" + data[4:]) is None  # XCDR2: not read here
+    assert stamped_event_from_cdr(data[:20]) is None  # cut short

@@ -61,6 +61,7 @@ from .node_state import NodeState
 from .output_path import OutputPath
 from .overdue_timers import OverdueTimers
 from .startup import input_qos
+from .typed_input import TypedInput
 
 __all__ = ["NO_CLOCK", "InputPath", "arrival_ns", "clock_problem"]
 
@@ -130,11 +131,12 @@ class InputPath:
             self.subscriptions[topic] = self.drops.subscribe(
                 create, topic, interface_class(type_name), topic, partial(self.on_input, topic), input_qos(depth)
             )
-        if outputs.typed:
+        if outputs.typed:  # raw: the callback gets the serialized message (typed_input.py)
             event_type = interface_class(typed.INTERACTION_EVENT_TYPE)
             self.subscriptions[contract.EVENTS] = self.drops.subscribe(
-                create, contract.EVENTS, event_type, contract.EVENTS, self.on_event, input_qos(depth)
+                partial(create, raw=True), contract.EVENTS, event_type, contract.EVENTS, self.on_event, input_qos(depth)
             )
+            self.typed_input = TypedInput(self.report, event_type)
         self.report.resolved = {topic: sub.topic_name for topic, sub in self.subscriptions.items()}
 
     def set_active(self, active: bool) -> None:
@@ -191,24 +193,13 @@ class InputPath:
         now = arrival_ns(now, info, system_ns)
         self._enqueue(StampedEvent(now, event, producer=topic, source=f"{topic}\0{shown}"), now, topic)
 
-    def _take_event(self, msg: Any, info: Any, clocks: Reading) -> None:
-        """Adapt and queue one typed message.  Its readable form (``typed.describe``) is made
-        only for a rejection line: from the message when it is malformed, else later from
-        the engine value (:func:`.input_report.shown_of`), so an accepted input never pays for it."""
-        topic = contract.EVENTS
-        try:
-            se = typed.stamped_event_from_message(msg, topic)
-        except InvalidMessage as exc:
-            self.report.reject(topic, f"{typed.describe(msg)}: {exc}")
-            return
-        except Exception as exc:  # noqa: BLE001
-            self.report.reject(topic, f"{typed.describe(msg)}: internal error {exc.__class__.__name__}: {exc}")
-            return
+    def _take_event(self, data: Any, info: Any, clocks: Reading) -> None:
+        """Adapt (:class:`.typed_input.TypedInput`: the raw subscription's bytes, or a message
+        given in the process) and queue one typed input."""
         now, system_ns, problem = clocks
-        if problem:
-            self.report.reject(topic, f"{typed.describe(msg)}: {problem}")
-            return
-        self._enqueue(se, arrival_ns(now, info, system_ns), topic)
+        se = self.typed_input.read(data, problem)
+        if se is not None:
+            self._enqueue(se, arrival_ns(now, info, system_ns), contract.EVENTS)
 
     def _drain(self, topic: str) -> list[tuple[Any, Any]]:
         """Up to :data:`MAX_DRAINED` more (message, MessageInfo) already queued on ``topic``'s
@@ -219,10 +210,11 @@ class InputPath:
         if sub is None:
             return taken
         room = min(MAX_DRAINED, MAX_PENDING_INPUTS - len(self.pending))
-        with sub.handle:
+        handle, msg_type, raw = sub.handle, sub.msg_type, sub.raw
+        with handle:
             while len(taken) < room:
                 try:
-                    got = sub.handle.take_message(sub.msg_type, sub.raw)
+                    got = handle.take_message(msg_type, raw)
                 except Exception:  # noqa: BLE001 -- e.g. the context shutting down: the executor takes the rest
                     break
                 if got is None:
