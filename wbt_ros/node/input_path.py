@@ -161,7 +161,8 @@ class InputPath:
     def _take_burst(self, topic: str, msg: Any, take: Callable[[Any, Any, Reading], None]) -> None:
         """Take ``msg``, then the messages already queued behind it on its subscription (one
         executor dispatch for a burst, not one each), the clocks read once for them all (each
-        arrival is ``now`` minus that message's own wait, :func:`arrival_ns`).  The executor
+        arrival is ``now`` minus that message's own wait, :func:`arrival_ns`; a std_msgs input
+        reads its own).  The executor
         gives no MessageInfo (rclpy 7.1's EventsExecutor fails on a callback that asks for it):
         ``msg`` was received no later than the first message queued behind it, whose receive
         time is its arrival bound; alone, it arrives ``now``."""
@@ -177,7 +178,11 @@ class InputPath:
         return now, time.time_ns(), clock_problem(self.clock, now)
 
     def _take_input(self, topic: str, msg: Any, info: Any, clocks: Reading) -> None:
-        now, system_ns, problem = clocks
+        """A std_msgs input, stamped with its arrival: its clocks are read for it alone, as
+        before the burst's reading (``clocks``, unused here), so that the messages of one burst
+        keep the stamps and therefore the order they had (equal stamps would be put in order by
+        their content)."""
+        now = self.clock.now().nanoseconds
         try:
             event = event_from_message(topic, msg)
         except InvalidMessage as exc:
@@ -187,10 +192,11 @@ class InputPath:
             self.report.reject(topic, f"value {_shown(msg)}: internal error {exc.__class__.__name__}: {exc}")
             return
         shown = f"value {_shown(msg)}"
+        problem = clock_problem(self.clock, now)
         if problem:
             self.report.reject(topic, f"{shown}: {problem}")
             return
-        now = arrival_ns(now, info, system_ns)
+        now = arrival_ns(now, info)
         self._enqueue(StampedEvent(now, event, producer=topic, source=f"{topic}\0{shown}"), now, topic)
 
     def _take_event(self, data: Any, info: Any, clocks: Reading) -> None:
