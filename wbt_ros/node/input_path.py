@@ -53,7 +53,7 @@ from .. import contract
 from ..durable.timeline_log import advance_record
 from ..engine.events import Contributor, ScooterAction
 from ..engine.tracker import EventRejected
-from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, Outputs, StampedEvent
+from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, OutputRequest, Outputs, StampedEvent
 from .input_drops import MiddlewareDrops
 from .input_report import InputReport, shown_of
 from .node_clock import NO_CLOCK, clock_problem
@@ -61,6 +61,7 @@ from .node_state import NodeState
 from .output_path import OutputPath
 from .overdue_timers import OverdueTimers
 from .startup import input_qos
+from .typed_input import TypedInput
 
 __all__ = ["NO_CLOCK", "InputPath", "arrival_ns", "clock_problem"]
 
@@ -76,17 +77,21 @@ MAX_DRAINED = 256
 MAX_RECEIVE_WAIT_NS = 1_000_000_000
 
 Queued = tuple[StampedEvent, int, str]  # (the event, its arrival on the node's clock, its topic)
+#: The clocks read once for the messages taken together (a burst): the node's clock (ns), the
+#: system clock (ns, what MessageInfo's receive times are measured on), the clock's problem or None.
+Reading = tuple[int, int, str | None]
 
 
-def arrival_ns(now_ns: int, info: Any) -> int:
+def arrival_ns(now_ns: int, info: Any, system_ns: int | None = None) -> int:
     """The input's arrival on the node's clock: ``now_ns`` minus its wait since the middleware
     received it (``info``: rclpy's MessageInfo dict, or None when unknown), that wait bounded
-    to [0, min(MAX_RECEIVE_WAIT_NS, now_ns)] (the wait is measured on the system clock and
-    counted the same on sim time)."""
+    to [0, min(MAX_RECEIVE_WAIT_NS, now_ns)] (the wait is measured on the system clock,
+    ``system_ns`` read with ``now_ns`` -- None = read it now -- and counted the same on sim time)."""
     received = info.get("received_timestamp", 0) if info else 0
     if not received:
         return now_ns
-    return now_ns - min(max(time.time_ns() - received, 0), MAX_RECEIVE_WAIT_NS, now_ns)
+    system = time.time_ns() if system_ns is None else system_ns
+    return now_ns - min(max(system - received, 0), MAX_RECEIVE_WAIT_NS, now_ns)
 
 
 class InputPath:
@@ -126,11 +131,12 @@ class InputPath:
             self.subscriptions[topic] = self.drops.subscribe(
                 create, topic, interface_class(type_name), topic, partial(self.on_input, topic), input_qos(depth)
             )
-        if outputs.typed:
+        if outputs.typed:  # raw: the callback gets the serialized message (typed_input.py)
             event_type = interface_class(typed.INTERACTION_EVENT_TYPE)
             self.subscriptions[contract.EVENTS] = self.drops.subscribe(
-                create, contract.EVENTS, event_type, contract.EVENTS, self.on_event, input_qos(depth)
+                partial(create, raw=True), contract.EVENTS, event_type, contract.EVENTS, self.on_event, input_qos(depth)
             )
+            self.typed_input = TypedInput(self.report, event_type)
         self.report.resolved = {topic: sub.topic_name for topic, sub in self.subscriptions.items()}
 
     def set_active(self, active: bool) -> None:
@@ -152,19 +158,30 @@ class InputPath:
             return
         self._take_burst(contract.EVENTS, msg, self._take_event)
 
-    def _take_burst(self, topic: str, msg: Any, take: Callable[[Any, Any], None]) -> None:
+    def _take_burst(self, topic: str, msg: Any, take: Callable[[Any, Any, Reading], None]) -> None:
         """Take ``msg``, then the messages already queued behind it on its subscription (one
-        executor dispatch for a burst, not one each).  The executor gives no MessageInfo (rclpy
-        7.1's EventsExecutor fails on a callback that asks for it): ``msg`` was received no
-        later than the first message queued behind it, whose receive time is its arrival
-        bound; alone, it arrives ``now``."""
+        executor dispatch for a burst, not one each), the clocks read once for them all (each
+        arrival is ``now`` minus that message's own wait, :func:`arrival_ns`; a std_msgs input
+        reads its own).  The executor
+        gives no MessageInfo (rclpy 7.1's EventsExecutor fails on a callback that asks for it):
+        ``msg`` was received no later than the first message queued behind it, whose receive
+        time is its arrival bound; alone, it arrives ``now``."""
         behind = self._drain(topic) if self.drain_events else []
-        take(msg, behind[0][1] if behind else None)
+        clocks = self._reading()
+        take(msg, behind[0][1] if behind else None, clocks)
         for got in behind:
-            take(got[0], got[1])
+            take(got[0], got[1], clocks)
         self.overdue.run()  # a flood holds the EventsExecutor's timer events back (overdue_timers.py)
 
-    def _take_input(self, topic: str, msg: Any, info: Any) -> None:
+    def _reading(self) -> Reading:
+        now = self.clock.now().nanoseconds
+        return now, time.time_ns(), clock_problem(self.clock, now)
+
+    def _take_input(self, topic: str, msg: Any, info: Any, clocks: Reading) -> None:
+        """A std_msgs input, stamped with its arrival: its clocks are read for it alone, as
+        before the burst's reading (``clocks``, unused here), so that the messages of one burst
+        keep the stamps and therefore the order they had (equal stamps would be put in order by
+        their content)."""
         now = self.clock.now().nanoseconds
         try:
             event = event_from_message(topic, msg)
@@ -182,25 +199,13 @@ class InputPath:
         now = arrival_ns(now, info)
         self._enqueue(StampedEvent(now, event, producer=topic, source=f"{topic}\0{shown}"), now, topic)
 
-    def _take_event(self, msg: Any, info: Any) -> None:
-        """Adapt and queue one typed message.  Its readable form (``typed.describe``) is made
-        only for a rejection line: from the message when it is malformed, else later from
-        the engine value (:func:`.input_report.shown_of`), so an accepted input never pays for it."""
-        now = self.clock.now().nanoseconds
-        topic = contract.EVENTS
-        try:
-            se = typed.stamped_event_from_message(msg, topic)
-        except InvalidMessage as exc:
-            self.report.reject(topic, f"{typed.describe(msg)}: {exc}")
-            return
-        except Exception as exc:  # noqa: BLE001
-            self.report.reject(topic, f"{typed.describe(msg)}: internal error {exc.__class__.__name__}: {exc}")
-            return
-        problem = clock_problem(self.clock, now)
-        if problem:
-            self.report.reject(topic, f"{typed.describe(msg)}: {problem}")
-            return
-        self._enqueue(se, arrival_ns(now, info), topic)
+    def _take_event(self, data: Any, info: Any, clocks: Reading) -> None:
+        """Adapt (:class:`.typed_input.TypedInput`: the raw subscription's bytes, or a message
+        given in the process) and queue one typed input."""
+        now, system_ns, problem = clocks
+        se = self.typed_input.read(data, problem)
+        if se is not None:
+            self._enqueue(se, arrival_ns(now, info, system_ns), contract.EVENTS)
 
     def _drain(self, topic: str) -> list[tuple[Any, Any]]:
         """Up to :data:`MAX_DRAINED` more (message, MessageInfo) already queued on ``topic``'s
@@ -211,10 +216,11 @@ class InputPath:
         if sub is None:
             return taken
         room = min(MAX_DRAINED, MAX_PENDING_INPUTS - len(self.pending))
-        with sub.handle:
+        handle, msg_type, raw = sub.handle, sub.msg_type, sub.raw
+        with handle:
             while len(taken) < room:
                 try:
-                    got = sub.handle.take_message(sub.msg_type, sub.raw)
+                    got = handle.take_message(msg_type, raw)
                 except Exception:  # noqa: BLE001 -- e.g. the context shutting down: the executor takes the rest
                     break
                 if got is None:
@@ -264,21 +270,23 @@ class InputPath:
         del self.pending[: len(items)]
         if self.pending:
             self._arm_wake()
+        if not items:
+            return
+        request = self.outputs.request()  # who listens: read once a wake-up, for all its batches
         start = 0
         for i in range(1, len(items)):
             if isinstance(items[i][0].event, DECISION_EDGES):
-                self._insert_items(items[start:i])
+                self._insert_items(items[start:i], request)
                 start = i
-        if items:
-            self._insert_items(items[start:])
+        self._insert_items(items[start:], request)
 
-    def _insert_items(self, items: list[Queued]) -> None:
+    def _insert_items(self, items: list[Queued], request: OutputRequest) -> None:
         counters, store = self.state.counters, self.state.store
         counters.batches += 1
         counters.largest_batch = max(counters.largest_batch, len(items))
         pairs = [(se, now) for se, now, _ in items]
         try:
-            batch = self.state.timeline.insert_batch(pairs, self.outputs.request())
+            batch = self.state.timeline.insert_batch(pairs, request)
         except Exception as exc:  # noqa: BLE001 -- the node must outlive any single message
             for se, _, topic in items:
                 self.report.reject(topic, f"{shown_of(se)}: internal error {exc.__class__.__name__}: {exc}")
@@ -306,8 +314,10 @@ class InputPath:
         if self.drain_events:  # what the middleware received before this tick: advancing would age it
             for topic in self.subscriptions:
                 take = self._take_event if topic == contract.EVENTS else partial(self._take_input, topic)
-                for got in self._drain(topic):
-                    take(got[0], got[1])
+                behind = self._drain(topic)
+                clocks = self._reading() if behind else (now, 0, None)
+                for got in behind:
+                    take(got[0], got[1], clocks)
         if self.pending:  # inputs taken before this tick go first, as when each was inserted on arrival
             self.on_wake()  # (advancing first would move the horizon past their arrival time)
             if self.pending:
