@@ -7,9 +7,12 @@ PLAN: ``{"topic": "/ns/interaction/events", "producer": "planner", "offsets":
 waits for the node's subscription, prints ``connected``, reads the start time (ns, wall clock)
 from stdin, then publishes each event stamped ``start + offset_ns`` at wall time
 ``start + offset_ns + jitter_ns``, so several such processes give real cross-process
-reordering.  Prints ``done N; published - stamp max X ms, K over the window``: K events this
-process itself published more than the plan's ``window_ns`` (default 0.25 s) after their
-stamp (starved of CPU), which a node with that reorder window rightly rejects as too old.
+reordering.  A second number on that line, ``START STAMP_START``, stamps the events
+``STAMP_START + offset_ns`` instead (a node on simulated time: the stamps are on the test's
+/clock, the publishing still paced on the wall clock).  Prints ``done N; published - stamp max
+X ms, K over the window``: K events this process itself published more than the plan's
+``window_ns`` (default 0.25 s) after their planned time (starved of CPU), which a node on the
+wall clock with that reorder window rightly rejects as too old.
 Used by the tests and by benchmarks/bench_node.py.
 
 With ``"std_msgs": true`` in the plan the same events go to the five std_msgs compatibility
@@ -45,7 +48,8 @@ def main(plan_path: str) -> int:
     pub = node.create_publisher(InteractionEvent, plan["topic"], qos)
     if not _connected([pub]):
         return 1
-    start = int(sys.stdin.readline())
+    start, *stamp_start = (int(x) for x in sys.stdin.readline().split())
+    shift = start - (stamp_start[0] if stamp_start else start)  # wall time - stamp
     msgs = []
     for e in plan["offsets"]:
         m = InteractionEvent(
@@ -58,13 +62,13 @@ def main(plan_path: str) -> int:
             wellbeing=float(e.get("wellbeing", 0.0)),
             trust=float(e.get("trust", 0.0)),
         )
-        stamp = start + int(e["offset_ns"])
+        stamp = start - shift + int(e["offset_ns"])
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-        msgs.append((stamp + int(e.get("jitter_ns", 0)), m))
+        msgs.append((stamp + shift + int(e.get("jitter_ns", 0)), m))
     msgs.sort(key=lambda x: x[0])
     sent = _publish_at([(send, pub, m) for send, m in msgs])
     pub.wait_for_all_acked(Duration(seconds=ACK_WAIT_S))
-    late = [t - (m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) for t, (_, m) in zip(sent, msgs)]
+    late = [t - shift - (m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) for t, (_, m) in zip(sent, msgs)]
     over = sum(1 for x in late if x > int(plan.get("window_ns", 250_000_000)))
     print(
         f"done {len(msgs)}; published - stamp max {max(late, default=0) / 1e6:.1f} ms, {over} over the window",

@@ -31,24 +31,14 @@ from msg_adapters import outputs as out
 from msg_adapters.diagnostics import status_from_message
 from msg_adapters.inputs import INPUT_TOPICS
 from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, TRIGGER_TYPE, interface_class
+from node_ready import START_S, WAIT_S, wait_ready, wait_until  # noqa: F401 (re-exported)
 from wbt_ros import contract
 from wbt_ros.engine import BeliefTracker
 from wbt_ros.engine.report_likelihood import ReportLikelihood
 from wbt_ros.model import load_model, random_model, save_model
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-WAIT_S = 10.0
 _names = itertools.count()
-
-
-def wait_until(predicate, timeout: float = WAIT_S, interval: float = 0.005) -> bool:
-    """Poll ``predicate`` until true or ``timeout`` seconds pass; return its last value."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value or time.monotonic() > deadline:
-            return value
-        time.sleep(interval)
 
 
 def wait_future(future, timeout: float = WAIT_S):
@@ -313,21 +303,25 @@ def probe_factory(ros):
 @pytest.fixture
 def node_factory(ros):
     """Start ``DecisionNode`` in-process on the module's executor: ``make(namespace, **params)``."""
-    from wbt_ros.node.decision_node import DecisionNode
-
     made = []
 
     def make(namespace: str, **params):
-        overrides = [Parameter(name, value=str(v) if isinstance(v, Path) else v) for name, v in params.items()]
-        node = DecisionNode(context=ros.context, namespace=namespace, parameter_overrides=overrides)
-        made.append(ros.add(node))
-        return node
+        made.append(in_process_node(ros, namespace, **params))
+        return made[-1]
 
     try:
         yield make
     finally:
         for node in made:
             ros.remove(node)
+
+
+def in_process_node(session: RosSession, namespace: str, **params):
+    """``DecisionNode`` on ``session``'s executor (``session.remove`` it when done)."""
+    from wbt_ros.node.decision_node import DecisionNode
+
+    overrides = [Parameter(name, value=str(v) if isinstance(v, Path) else v) for name, v in params.items()]
+    return session.add(DecisionNode(context=session.context, namespace=namespace, parameter_overrides=overrides))
 
 
 # --- subprocess nodes --------------------------------------------------------------------------
@@ -358,6 +352,10 @@ class NodeProcess:
 
     def log(self) -> str:
         return self.log_path.read_text(errors="replace")
+
+    def wait_ready(self, timeout: float = START_S) -> str:
+        """The log once the node says ``ready:`` (fails at once if the process exits first)."""
+        return wait_ready(self.log, self.proc, timeout)
 
     def kill9(self):
         self.proc.send_signal(signal.SIGKILL)

@@ -14,11 +14,12 @@ import random
 import shutil
 import signal
 import subprocess
-import time
 import venv
 from pathlib import Path
 
 import pytest
+
+from node_ready import wait_ready
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 pytestmark = [pytest.mark.wheel, pytest.mark.slow]
@@ -137,12 +138,7 @@ def test_installed_wbt_node_reaches_ready_on_the_shipped_model_and_stops_on_sigi
     with open(log, "w") as fh:
         proc = subprocess.Popen([str(bin_dir / "wbt-node")], cwd=work, stdout=fh, stderr=subprocess.STDOUT, env=env)
     try:
-        deadline = time.monotonic() + 120
-        while "ready:" not in log.read_text() and time.monotonic() < deadline:
-            assert proc.poll() is None, log.read_text()
-            time.sleep(0.1)
-        text = log.read_text()
-        assert "ready:" in text, text
+        text = wait_ready(log.read_text, proc, timeout=120)
         assert str(work / "venv") in text and "default_model.yaml" in text  # the shipped model, from site-packages
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0, log.read_text()

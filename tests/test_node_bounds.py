@@ -23,20 +23,10 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from wbt_msgs.msg import InteractionEvent  # noqa: E402
 
 from msg_adapters import typed  # noqa: E402
-from ros_fixtures import (  # noqa: E402,F401
-    WAIT_S,
-    engine_for,
-    model_files,
-    node_factory,
-    node_test_params,
-    probe_factory,
-    process_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
+from node_launch import TypedProbe, int_value, launch, model_files, ros  # noqa: E402,F401
+from ros_fixtures import WAIT_S, engine_for, node_factory, node_test_params, probe_factory, unique_namespace, wait_until  # noqa: E402,F401
 from test_node_lifecycle import managed  # noqa: E402,F401
-from test_node_typed import TypedProbe, assert_state_equals, int_value, reference, typed_node  # noqa: E402,F401
+from test_node_typed import assert_state_equals, reference, typed_node  # noqa: E402,F401
 from wbt_ros import contract  # noqa: E402
 from wbt_ros.engine import Contributor, RiderReport, RobotAction, ScooterAction  # noqa: E402
 from wbt_ros.engine.checkpoint import write_checkpoint  # noqa: E402
@@ -120,12 +110,10 @@ def test_reset_drops_an_event_stamped_ahead_before_it_comes_due(typed_node, prob
     assert_state_equals(probe.states[-1], reference(model, [fresh]))
 
 
-def test_evictions_and_trip_changes_are_logged_throttled(model_files, process_factory, ros):
+def test_evictions_and_trip_changes_are_logged_throttled(model_files, launch):
     ns = unique_namespace("te")
-    node = process_factory(ns, model_file=model_files[0][0], warn_throttle_s=60.0, reorder_window_s=10.0)
-    probe = TypedProbe(ros, ns)
+    node, probe = launch(ns, model_file=model_files[0][0], warn_throttle_s=60.0, reorder_window_s=10.0)
     try:
-        assert probe.connected(), node.log()
         for k in range(200):
             probe.send(StampedEvent(time.time_ns(), RobotAction(k % 2), agent_id=f"ped{k}", producer="perception"))
         for k in range(40):
@@ -141,25 +129,19 @@ def test_evictions_and_trip_changes_are_logged_throttled(model_files, process_fa
     assert 1 <= log.count("started (trip") <= 2, log
 
 
-def test_inputs_accepted_never_goes_negative_after_a_restart_with_a_held_event(
-    model_files, process_factory, ros, tmp_path
-):
+def test_inputs_accepted_never_goes_negative_after_a_restart_with_a_held_event(model_files, launch, tmp_path):
     path, model = model_files[0]
     state = tmp_path / "belief.json"
     ns = unique_namespace("tn")
-    first = process_factory(ns, model_file=path, state_file=state, reorder_window_s=10.0, diagnostics_period_s=0.1)
-    probe = TypedProbe(ros, ns)
+    first, probe = launch(ns, model_file=path, state_file=state, reorder_window_s=10.0, diagnostics_period_s=0.1)
     try:
-        assert probe.connected(), first.log()
         probe.send(StampedEvent(time.time_ns(), ScooterAction(1), producer="planner"))  # held: no open decision
         assert probe.diagnostics_where(lambda d: int_value(d, "inputs_held") == 1), first.log()
     finally:
         probe.close()
     first.kill9()
-    second = process_factory(ns, model_file=path, state_file=state, reorder_window_s=0.2, diagnostics_period_s=0.1)
-    probe = TypedProbe(ros, ns)
+    second, probe = launch(ns, model_file=path, state_file=state, reorder_window_s=0.2, diagnostics_period_s=0.1)
     try:
-        assert probe.connected(), second.log()
         diag = probe.diagnostics_where(lambda d: int_value(d, "inputs_rejected") == 1)
         assert diag, second.log()
         assert int_value(diag, "inputs_accepted") == 0 and "no open decision" in diag["values"]["last_rejection"]
@@ -187,7 +169,7 @@ def test_inputs_accepted_never_goes_negative_after_a_lifecycle_cleanup_with_a_ch
     assert node.tracking.state.counters.accepted == 0
 
 
-def test_a_checkpoint_stamped_an_hour_ahead_is_quarantined_with_the_reason(model_files, process_factory, ros, tmp_path):
+def test_a_checkpoint_stamped_an_hour_ahead_is_quarantined_with_the_reason(model_files, launch, tmp_path):
     path, model = model_files[0]
     state = tmp_path / "belief.json"
     tl = Timeline(engine_for(model), 10.0)
@@ -198,10 +180,8 @@ def test_a_checkpoint_stamped_an_hour_ahead_is_quarantined_with_the_reason(model
     doc["timeline"]["fold"]["open_ns"] = None
     write_checkpoint(state, doc)
     ns = unique_namespace("tq")
-    node = process_factory(ns, model_file=path, state_file=state)
-    probe = TypedProbe(ros, ns)
+    node, probe = launch(ns, model_file=path, state_file=state)
     try:
-        assert probe.connected(), node.log()
         assert wait_until(lambda: list(tmp_path.glob("belief.json.bad-*")), WAIT_S), node.log()
         assert wait_until(lambda: "moved it to" in node.log(), WAIT_S), node.log()
         assert "beyond max_future_s" in node.log(), node.log()

@@ -12,16 +12,8 @@ import pytest
 
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
-from ros_fixtures import (  # noqa: F401
-    REPO_ROOT,
-    WAIT_S,
-    model_files,
-    probe_factory,
-    process_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
+from node_launch import launch, model_files, ros  # noqa: F401
+from ros_fixtures import REPO_ROOT, WAIT_S, Probe, process_factory, unique_namespace  # noqa: F401
 
 WBT = [sys.executable, "-m", "wbt_ros.cli", "node"]
 
@@ -33,11 +25,11 @@ def wbt_node(*args: str, timeout_s: float = 10.0) -> subprocess.CompletedProcess
 
 
 @pytest.fixture
-def plain_node(model_files, process_factory, probe_factory):
+def plain_node(model_files, launch):
     ns = unique_namespace("cli")
-    probe = probe_factory(ns)
-    node = process_factory(ns, model_file=model_files[0][0], diagnostics_period_s=0.2, warn_throttle_s=0.0)
-    assert probe.connected(timeout=30)
+    node, probe = launch(
+        ns, probe_type=Probe, model_file=model_files[0][0], diagnostics_period_s=0.2, warn_throttle_s=0.0
+    )
     return ns, node, probe
 
 
@@ -166,16 +158,13 @@ def test_lifecycle_transitions_of_the_managed_node(ros, model_files, tmp_path):
             proc.wait()
 
 
-def test_the_default_other_road_user_reads_the_same_in_the_timeout_warn_and_the_status(
-    model_files, process_factory, probe_factory
-):
+def test_the_default_other_road_user_reads_the_same_in_the_timeout_warn_and_the_status(model_files, launch):
     """Issue 31: the WARN said 'default', `wbt node status` and the Recommendation ''."""
     import json
 
     ns = unique_namespace("clid")
-    probe = probe_factory(ns)
-    process_factory(ns, model_file=model_files[0][0], diagnostics_period_s=0.2, decision_timeout_s=0.5)
-    assert probe.connected(timeout=30)
+    params = dict(model_file=model_files[0][0], diagnostics_period_s=0.2, decision_timeout_s=0.5)
+    _, probe = launch(ns, probe_type=Probe, **params)
     probe.send("interaction/contributor", "scooter")  # std_msgs: the default other road user
     assert probe.wait_diagnostics(lambda d: d["values"]["decision_timeouts"] == "1")
     status = wbt_node("status", "--namespace", ns, "--json", timeout_s=30)

@@ -80,7 +80,7 @@ def test_a_jump_back_resets_the_timeline_once_and_names_the_jump(model_files, pr
     probe = probe_factory(ns)
     clock = SimClock(probe)
     node = process_factory(ns, **node_test_params(model_files, use_sim_time=True, reorder_window_s=0.25))
-    assert wait_until(lambda: "ready:" in node.log(), 60), node.log()
+    node.wait_ready()
     assert probe.connected()
 
     def on_sim_time() -> bool:
@@ -127,7 +127,7 @@ def test_a_producer_clock_ahead_makes_diagnostics_say_what_is_wrong(model_files,
         contract.qos_profile(contract.stream_qos(1000)),
     )
     node = process_factory(ns, **node_test_params(model_files, use_sim_time=True, max_future_s=0.5))
-    assert wait_until(lambda: "ready:" in node.log(), 60), node.log()
+    node.wait_ready()
     assert wait_until(lambda: pub.get_subscription_count() > 0)
     warned = []
 

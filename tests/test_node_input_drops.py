@@ -15,15 +15,8 @@ import pytest
 pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
 
 from msg_adapters import typed  # noqa: E402
-from ros_fixtures import (  # noqa: E402,F401
-    model_files,
-    probe_factory,
-    process_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
-from test_node_typed import TypedProbe, int_value  # noqa: E402
+from node_launch import int_value, launch, model_files, ros  # noqa: E402,F401
+from ros_fixtures import unique_namespace  # noqa: E402
 from wbt_ros.engine.events import RobotAction  # noqa: E402
 from wbt_ros.timeline import StampedEvent  # noqa: E402
 
@@ -41,13 +34,10 @@ def _accounted(diag: dict) -> int:
     )
 
 
-def test_a_burst_beyond_the_node_is_accounted_for_message_by_message(model_files, process_factory, ros):
-    ns = unique_namespace("dr")
-    probe = TypedProbe(ros, ns)
+def test_a_burst_beyond_the_node_is_accounted_for_message_by_message(model_files, launch):
+    path, _ = model_files[0]
+    node, probe = launch(unique_namespace("dr"), model_file=path, reorder_window_s=0.1, diagnostics_period_s=0.2)
     try:
-        path, _ = model_files[0]
-        node = process_factory(ns, model_file=path, reorder_window_s=0.1, diagnostics_period_s=0.2)
-        assert probe.connected(), node.log()
         t = time.time_ns()
         messages = [
             typed.interaction_event_msg(StampedEvent(t + k * 1000, RobotAction(k % 2), f"t{k}", producer="p"))

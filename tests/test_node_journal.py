@@ -18,8 +18,9 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from msg_adapters import typed  # noqa: E402
 from node_driver import durable_state, script  # noqa: E402
-from ros_fixtures import WAIT_S, model_files, process_factory, ros, unique_namespace, wait_until  # noqa: E402,F401
-from test_node_typed import ROLE, TypedProbe, assert_state_equals, int_value, reference  # noqa: E402
+from node_launch import TypedProbe, int_value, launch, model_files, ros  # noqa: E402,F401
+from ros_fixtures import WAIT_S, unique_namespace, wait_until  # noqa: E402,F401
+from test_node_typed import ROLE, assert_state_equals, reference  # noqa: E402,F401
 from wbt_ros.durable.records import HEADER_BYTES  # noqa: E402
 from wbt_ros.durable.store import SNAPSHOT_KIND  # noqa: E402
 from wbt_ros.engine import Contributor, RiderIntention, RiderReport  # noqa: E402
@@ -35,7 +36,7 @@ def _events(model, n_interactions: int, seed: int, t0: int) -> list[StampedEvent
     ]
 
 
-def test_an_old_single_file_checkpoint_is_migrated_to_snapshot_and_journal(model_files, process_factory, ros, tmp_path):
+def test_an_old_single_file_checkpoint_is_migrated_to_snapshot_and_journal(model_files, tmp_path, launch):
     path, model = model_files[0]
     events = _events(model, 4, 3, time.time_ns() - 1_000_000_000)
     old = reference(model, events, reorder_window_s=3600.0)
@@ -43,10 +44,8 @@ def test_an_old_single_file_checkpoint_is_migrated_to_snapshot_and_journal(model
     write_checkpoint(state, old.state_dict())  # the format of every release before the journal
     assert state.read_text().startswith("{")
     ns = unique_namespace("jm")
-    node = process_factory(ns, model_file=path, state_file=state, diagnostics_period_s=0.1)
-    probe = TypedProbe(ros, ns)
+    node, probe = launch(ns, model_file=path, state_file=state, diagnostics_period_s=0.1)
     try:
-        assert probe.connected(), node.log()
         assert "migrated the single-file checkpoint to snapshot + journal" in node.log()
         assert state.read_text().partition("\n")[0].find(SNAPSHOT_KIND) > 0  # rewritten at once
         assert (tmp_path / "belief.json.journal").exists() and not list(tmp_path.glob("*.bad-*"))
@@ -60,17 +59,15 @@ def test_an_old_single_file_checkpoint_is_migrated_to_snapshot_and_journal(model
 
 
 def test_a_corrupt_journal_is_quarantined_with_one_line_and_the_node_starts_from_the_prior(
-    model_files, process_factory, ros, tmp_path
+    model_files, tmp_path, launch
 ):
     path, model = model_files[0]
     state = tmp_path / "belief.json"
     ns = unique_namespace("jc")
     params = dict(model_file=path, state_file=state, diagnostics_period_s=0.1, reorder_window_s=5.0)
     events = _events(model, 6, 11, time.time_ns())
-    first = process_factory(ns, **params)
-    probe = TypedProbe(ros, ns)
+    first, probe = launch(ns, **params)
     try:
-        assert probe.connected(), first.log()
         for se in events:
             probe.send(se)
             time.sleep(0.01)  # several commits, so the journal holds several records
@@ -83,10 +80,8 @@ def test_a_corrupt_journal_is_quarantined_with_one_line_and_the_node_starts_from
     assert len(data) > HEADER_BYTES + 200, "the journal must hold records to corrupt"
     data[HEADER_BYTES + 20] ^= 0xFF  # inside the first record, with valid records after it
     journal.write_bytes(bytes(data))
-    second = process_factory(ns, **params)
-    probe = TypedProbe(ros, ns)
+    second, probe = launch(ns, **params)
     try:
-        assert probe.connected(), second.log()
         lines = [line for line in second.log().splitlines() if "quarantin" in line or "moved it to" in line]
         assert len(lines) == 1 and "checksum" in lines[0] and "started from the prior" in lines[0], second.log()
         assert len(list(tmp_path.glob("belief.json.journal.bad-*"))) == 1

@@ -19,17 +19,10 @@ from wbt_msgs.msg import Query  # noqa: E402
 from msg_adapters.inputs import event_from_message  # noqa: E402
 from msg_adapters.query import KIND_CODES, query_from_message, query_msg  # noqa: E402
 from msg_adapters.typed import stamped_event_from_message  # noqa: E402
-from ros_fixtures import (  # noqa: E402,F401
-    WAIT_S,
-    model_files,
-    node_factory,
-    probe_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
+from node_launch import int_value, launch, model_files, ros  # noqa: E402,F401
+from ros_fixtures import WAIT_S, node_factory, probe_factory, unique_namespace, wait_until  # noqa: E402,F401
 from test_node_lifecycle import managed  # noqa: E402,F401
-from test_node_typed import int_value, reference, typed_node  # noqa: E402,F401
+from test_node_typed import reference, typed_node  # noqa: E402,F401
 from wbt_ros import contract  # noqa: E402
 from wbt_ros.bags.replay import input_messages, read_input_bag  # noqa: E402
 from wbt_ros.engine import Contributor, RiderIntention, ScooterAction  # noqa: E402

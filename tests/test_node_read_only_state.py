@@ -14,16 +14,8 @@ import pytest
 
 pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
 
-from ros_fixtures import (  # noqa: E402,F401
-    WAIT_S,
-    model_files,
-    probe_factory,
-    process_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
-from test_node_typed import TypedProbe  # noqa: E402
+from node_launch import launch, model_files, ros  # noqa: E402,F401
+from ros_fixtures import WAIT_S, unique_namespace, wait_until  # noqa: E402,F401
 from wbt_ros.engine.events import RobotAction  # noqa: E402
 from wbt_ros.timeline import StampedEvent  # noqa: E402
 
@@ -36,9 +28,7 @@ WITHOUT_DAC_OVERRIDE = (
 )
 
 
-def test_a_checkpoint_in_a_read_only_directory_is_restored_and_reported_as_cannot_write(
-    model_files, process_factory, ros, tmp_path
-):
+def test_a_checkpoint_in_a_read_only_directory_is_restored_and_reported_as_cannot_write(model_files, tmp_path, launch):
     if os.geteuid() == 0 and shutil.which("setpriv") is None:
         pytest.skip("running as root, and setpriv (util-linux) is missing: root would write to the read-only directory")
     path, _ = model_files[0]
@@ -47,10 +37,8 @@ def test_a_checkpoint_in_a_read_only_directory_is_restored_and_reported_as_canno
     state = folder / "belief.json"
     ns = unique_namespace("ro")
     params = dict(model_file=path, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
-    first = process_factory(ns, **params)
-    probe = TypedProbe(ros, ns)
+    first, probe = launch(ns, **params)
     try:
-        assert probe.connected(), first.log()
         t = time.time_ns()
         for k in range(3):
             probe.send(StampedEvent(t + k * 1_000_000, RobotAction(1), producer="p"))
@@ -63,10 +51,8 @@ def test_a_checkpoint_in_a_read_only_directory_is_restored_and_reported_as_canno
     folder.chmod(0o555)
     try:
         flags = WITHOUT_DAC_OVERRIDE if os.geteuid() == 0 else ()
-        second = process_factory(ns, python_flags=flags, **params)
-        probe = TypedProbe(ros, ns)
+        second, probe = launch(ns, python_flags=flags, **params)
         try:
-            assert probe.connected(), second.log()
             diag = probe.diagnostics_where(lambda d: "cannot write" in d["message"], timeout=20.0)
             assert diag, second.log()
             assert diag["level"] == "WARN" and "paused" in diag["values"]["checkpoint"]

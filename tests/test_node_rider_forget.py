@@ -14,19 +14,9 @@ import pytest
 
 pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
 
-from ros_fixtures import (  # noqa: E402,F401
-    WAIT_S,
-    model_files,
-    node_factory,
-    node_test_params,
-    probe_factory,
-    process_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
-from test_node_riders import alice_rode_once, assert_counts_close, close, store_counts, trip_events  # noqa: E402
-from test_node_typed import TypedProbe, int_value  # noqa: E402
+from node_launch import TypedProbe, int_value, launch, model_files, ros  # noqa: E402,F401
+from rider_node import alice_rode_once, assert_counts_close, store_counts, trip_events  # noqa: E402
+from ros_fixtures import WAIT_S, unique_namespace, wait_until  # noqa: E402,F401
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
 from wbt_ros.engine.events import RobotAction  # noqa: E402
 from wbt_ros.riders import rider_model, smooth_trip  # noqa: E402
@@ -54,12 +44,12 @@ def _w_after_robot_action_0(compiled: CompiledModel) -> np.ndarray:
 
 
 def test_a_forget_drops_the_trip_in_progress_and_the_next_trip_runs_on_the_population_model(
-    model_files, node_factory, ros, tmp_path
+    model_files, launch, tmp_path
 ):
     path, model = model_files[0]
     db = tmp_path / "riders.db"
     population = CompiledModel.from_model(model)
-    probe = alice_rode_once(model_files, node_factory, ros, db, "rf")  # alice's trip t1
+    probe = alice_rode_once(launch, model_files, db, "rf")  # alice's trip t1
     try:
         _send_on_sim_time(probe, "b2", "bob", 1)  # t1 ends: written
         assert probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
@@ -89,12 +79,10 @@ def test_a_forget_drops_the_trip_in_progress_and_the_next_trip_runs_on_the_popul
         assert diag and int_value(diag, "rider_trips_forgotten") == 1
         assert diag["values"]["rider_write_failures"] == "0"
     finally:
-        close(probe)
+        probe.close()
 
 
-def test_a_trip_end_kept_in_the_journal_is_not_written_after_its_rider_is_forgotten(
-    model_files, process_factory, ros, tmp_path
-):
+def test_a_trip_end_kept_in_the_journal_is_not_written_after_its_rider_is_forgotten(model_files, tmp_path, launch):
     path, model = model_files[0]
     db, state = tmp_path / "riders.db", tmp_path / "belief.json"
     RiderStore(db).close()
@@ -102,10 +90,8 @@ def test_a_trip_end_kept_in_the_journal_is_not_written_after_its_rider_is_forgot
     other.execute("BEGIN EXCLUSIVE")  # t1's end cannot be written: the journal keeps it
     ns = unique_namespace("rj")
     params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
-    first = process_factory(ns, **params)
-    probe = TypedProbe(ros, ns)
+    first, probe = launch(ns, **params)
     try:
-        assert probe.connected(), first.log()
         for se in trip_events("t1", "alice"):
             probe.send(se)
         probe.send(StampedEvent(time.time_ns() + 10 * 1_000_000, RobotAction(1), "t2", producer="p", rider_id="bob"))
@@ -118,10 +104,8 @@ def test_a_trip_end_kept_in_the_journal_is_not_written_after_its_rider_is_forgot
         other.close()
     with RiderStore(db) as store:  # forgotten while no node runs
         assert store.forget("alice") == 0
-    second = process_factory(ns, **params)
-    probe = TypedProbe(ros, ns)
+    second, probe = launch(ns, **params)
     try:
-        assert probe.connected(), second.log()
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_forgotten") == 1, timeout=20.0)
         assert diag and int_value(diag, "rider_trips_recorded") == 0, second.log()
         probe.send(_event("b3", "bob", 1))  # later trips are written as ever: bob's t2 ends

@@ -4,43 +4,41 @@ store write, the restarted node replays trip 2's start from the journal and must
 the model of the first run (the rider store it reads at the restart already holds trip 1: it
 must not count it twice), and must not write trip 1 again.  Expected numbers come from
 wbt_ros/riders and the engine computed here, never from the node.  The ROS-free version, every
-kill point and the snapshot cases: tests/test_rider_journal.py."""
+kill point and the snapshot cases: tests/test_rider_journal.py.
+
+On the test's /clock (both runs, one clock that never steps back): the events are stamped on it
+and made final by moving it past the window, so no reorder window runs on a loaded machine's
+wall time."""
 
 from __future__ import annotations
 
 import signal
-import time
 
 import numpy as np
 import pytest
 
 pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
 
-from ros_fixtures import (  # noqa: E402,F401
-    WAIT_S,
-    model_files,
-    node_test_params,
-    probe_factory,
-    process_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
-from test_node_riders import offline_counts, store_counts  # noqa: E402
-from test_node_typed import TypedProbe, int_value  # noqa: E402
+from node_launch import int_value, launch, model_files, ros  # noqa: E402,F401
+from rider_node import MS, offline_counts, store_counts  # noqa: E402
+from ros_fixtures import WAIT_S, unique_namespace, wait_until  # noqa: E402,F401
 from test_rider_trips import TRIP  # noqa: E402
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
 from wbt_ros.riders import rider_model  # noqa: E402
 from wbt_ros.riders.store import RiderStore  # noqa: E402
 from wbt_ros.timeline import StampedEvent  # noqa: E402
 
-#: Wide enough that an event sent on a loaded machine is never too late (every event must count).
+#: The reorder window on the sim clock (s): the test moves the clock past it to make events final.
 WINDOW_S = 0.5
 
 
-def test_kill_9_after_trip_2_started_and_trip_1_was_written_restarts_on_the_same_model(
-    model_files, process_factory, ros, tmp_path
-):
+def _stamped(probe, events, trip_id):
+    """``events`` stamped 1 ms apart ending before the probe's /clock (applied at once: none ahead)."""
+    t = probe.clock.now_ns - 50 * MS
+    return [StampedEvent(t + k * MS, ev, trip_id, producer="p", rider_id="alice") for k, ev in enumerate(events)]
+
+
+def test_kill_9_after_trip_2_started_and_trip_1_was_written_restarts_on_the_same_model(model_files, tmp_path, launch):
     path, model = model_files[0]
     db, state = tmp_path / "riders.db", tmp_path / "belief.json"
     population = CompiledModel.from_model(model)
@@ -49,18 +47,20 @@ def test_kill_9_after_trip_2_started_and_trip_1_was_written_restarts_on_the_same
         model_file=path, rider_store=db, state_file=state, reorder_window_s=WINDOW_S, diagnostics_period_s=0.1
     )
 
-    first = process_factory(ns, **params)
-    probe = TypedProbe(ros, ns)
+    first, probe = launch(ns, sim=True, **params)
+    clock = probe.clock  # the second run's too
     try:
-        assert probe.connected(), first.log()
-        for ev in TRIP:  # stamped as sent
-            probe.send(StampedEvent(time.time_ns(), ev, "t1", producer="p", rider_id="alice"))
+        for se in _stamped(probe, TRIP, "t1"):
+            probe.send(se)
+        assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S), first.log()
+        clock.advance(WINDOW_S + 0.1)
         t1_final = probe.diagnostics_where(  # t1's events are final: none held in the reorder window
             lambda d: int_value(d, "inputs_held") == 0 and int_value(d, "inputs_accepted") >= len(TRIP)
         )
         assert t1_final, first.log()
-        probe.send(StampedEvent(time.time_ns(), TRIP[0], "t2", producer="p", rider_id="alice"))
+        probe.send(StampedEvent(clock.now_ns, TRIP[0], "t2", producer="p", rider_id="alice"))
         assert wait_until(lambda: probe.states and probe.states[-1]["trip_id"] == "t2", WAIT_S), first.log()
+        clock.advance(WINDOW_S + 0.1)  # t2's first event final: t1 ends
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
         assert diag, "t1 is written once t2's first event is final"
         # no wait: the journal of t2's wake-up is committed, since the node publishes a wake-up's
@@ -71,13 +71,11 @@ def test_kill_9_after_trip_2_started_and_trip_1_was_written_restarts_on_the_same
     with RiderStore(db, readonly=True) as store:
         assert [(r.rider_id, r.trips, r.last_trip_id) for r in store.rows()] == [("alice", 1, "t1")]
 
-    second = process_factory(ns, **params)
-    probe2 = TypedProbe(ros, ns)
+    second, probe2 = launch(ns, sim=True, clock=clock, **params)
     try:
-        assert probe2.connected(), second.log()
         assert "restored belief from" in second.log()
-        for ev in TRIP[1:]:
-            probe2.send(StampedEvent(time.time_ns(), ev, "t2", producer="p", rider_id="alice"))
+        for se in _stamped(probe2, TRIP[1:], "t2"):  # after t2's first event, within the window
+            probe2.send(se)
         # t2 on alice's model from t1's evidence counted once (the first run's), not store + t1 again
         personal = BeliefTracker(CompiledModel.from_model(rider_model(model, offline_counts(population), 1.0)))
         twice = BeliefTracker(

@@ -13,19 +13,9 @@ import pytest
 
 pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
 
-from ros_fixtures import (  # noqa: E402,F401
-    WAIT_S,
-    model_files,
-    node_factory,
-    node_test_params,
-    probe_factory,
-    process_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
-from test_node_riders import offline_counts, store_counts, trip_events  # noqa: E402
-from test_node_typed import TypedProbe, int_value  # noqa: E402
+from node_launch import int_value, launch, model_files, ros  # noqa: E402,F401
+from rider_node import offline_counts, store_counts, trip_events  # noqa: E402
+from ros_fixtures import WAIT_S, node_test_params, unique_namespace, wait_until  # noqa: E402,F401
 from wbt_ros.engine import CompiledModel  # noqa: E402
 from wbt_ros.engine.events import RobotAction  # noqa: E402
 from wbt_ros.riders.store import RiderStore  # noqa: E402
@@ -33,20 +23,18 @@ from wbt_ros.timeline import StampedEvent  # noqa: E402
 
 
 def test_a_store_locked_at_start_up_starts_the_node_and_the_trip_end_is_written_once_free(
-    model_files, node_factory, ros, tmp_path
+    model_files, launch, tmp_path
 ):
     path, model = model_files[0]
     db = tmp_path / "riders.db"
     RiderStore(db).close()
     other = sqlite3.connect(db, isolation_level=None)
     other.execute("BEGIN EXCLUSIVE")  # another process writing: every reader and writer waits
-    ns = unique_namespace("rb")
-    probe = TypedProbe(ros, ns)
+    params = node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1)
     try:
-        node = node_factory(ns, **node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1))
+        node, probe = launch(unique_namespace("rb"), in_process=True, **params)
         riders = node.tracking.state.riders
         assert riders.unavailable and "locked" in riders.unavailable  # started all the same
-        assert probe.connected()
         diag = probe.diagnostics_where(lambda d: d["level"] == "WARN")
         assert diag and diag["message"].startswith("rider store unavailable") and "locked" in diag["message"]
         for se in trip_events("t1", "alice"):
@@ -73,12 +61,9 @@ def test_a_store_locked_at_start_up_starts_the_node_and_the_trip_end_is_written_
         if other is not None:
             other.rollback()
             other.close()
-        probe.close()
 
 
-def test_a_trip_end_still_unwritten_at_a_kill_9_is_written_after_the_restart(
-    model_files, process_factory, ros, tmp_path
-):
+def test_a_trip_end_still_unwritten_at_a_kill_9_is_written_after_the_restart(model_files, tmp_path, launch):
     path, model = model_files[0]
     db, state = tmp_path / "riders.db", tmp_path / "belief.json"
     RiderStore(db).close()
@@ -86,10 +71,8 @@ def test_a_trip_end_still_unwritten_at_a_kill_9_is_written_after_the_restart(
     other.execute("BEGIN EXCLUSIVE")
     ns = unique_namespace("rk")
     params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
-    first = process_factory(ns, **params)
-    probe = TypedProbe(ros, ns)
+    first, probe = launch(ns, **params)
     try:
-        assert probe.connected(), first.log()
         for se in trip_events("t1", "alice"):
             probe.send(se)
         probe.send(StampedEvent(time.time_ns() + 10 * 1_000_000, RobotAction(1), "t2", producer="p", rider_id="bob"))
@@ -103,10 +86,8 @@ def test_a_trip_end_still_unwritten_at_a_kill_9_is_written_after_the_restart(
         other.close()
     with RiderStore(db, readonly=True) as store:
         assert store.last_trip_id("alice", model) is None  # never written by the first run
-    second = process_factory(ns, **params)
-    probe = TypedProbe(ros, ns)
+    second, probe = launch(ns, **params)
     try:
-        assert probe.connected(), second.log()
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1, timeout=20.0)
         assert diag, second.log()
         with RiderStore(db, readonly=True) as store:

@@ -17,21 +17,10 @@ pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 
 
 from lifecycle_msgs.msg import Transition  # noqa: E402
 
-from ros_fixtures import (  # noqa: E402,F401
-    SIM_START_S,
-    WAIT_S,
-    SimClock,
-    model_files,
-    node_factory,
-    node_test_params,
-    probe_factory,
-    process_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
+from node_launch import int_value, launch, model_files, ros  # noqa: E402,F401
+from rider_node import MS, alice_rode_once, assert_counts_close, offline_counts, store_counts, trip_events  # noqa: E402
+from ros_fixtures import WAIT_S, node_factory, node_test_params, probe_factory, unique_namespace, wait_until  # noqa: E402,F401
 from test_node_lifecycle import managed  # noqa: E402,F401
-from test_node_typed import TypedProbe, int_value  # noqa: E402
 from test_rider_trips import TRIP  # noqa: E402
 from wbt_ros import contract  # noqa: E402
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
@@ -41,69 +30,11 @@ from wbt_ros.riders.session import TripRecorder  # noqa: E402
 from wbt_ros.riders.store import RiderStore  # noqa: E402
 from wbt_ros.timeline import StampedEvent  # noqa: E402
 
-MS = 1_000_000
-S = 1_000_000_000
 
-
-def trip_events(trip_id: str, rider_id: str, t: int | None = None) -> list[StampedEvent]:
-    """TRIP's events 1 ms apart from ``t`` (default: now, wall clock)."""
-    t = time.time_ns() if t is None else t
-    return [StampedEvent(t + k * MS, ev, trip_id, producer="p", rider_id=rider_id) for k, ev in enumerate(TRIP)]
-
-
-def offline_counts(compiled: CompiledModel):
-    """The trip's expected counts, smoothed under ``compiled`` (the model it ran on)."""
-    recorder = TripRecorder()
-    for event in TRIP:
-        recorder.apply(event)
-    return smooth_trip(compiled, recorder.trip()).counts
-
-
-def store_counts(path, model, rider="alice"):
-    if not path.exists():
-        return None
-    with RiderStore(path, readonly=True) as store:
-        assert store.integrity() == "ok"
-        return store.counts(rider, model)
-
-
-def assert_counts_close(got, want):
-    assert got is not None and got.trips == want.trips
-    for key, table in want.tables.items():
-        np.testing.assert_allclose(got.tables[key], table, rtol=0, atol=1e-12)
-
-
-def alice_rode_once(model_files, node_factory, ros, db, prefix):
-    """A node on sim time with the rider store ``db`` and a probe (``probe.clock`` its /clock, 1 s
-    after alice's events: a trip ends once the next trip's first event is past the 0.1 s window,
-    so the test moves the clock for it); alice's trip t1 sent and applied."""
-    ns = unique_namespace(prefix)
-    probe = TypedProbe(ros, ns)
-    probe.clock = SimClock(ros, SIM_START_S * S)
-    try:
-        params = node_test_params(model_files, rider_store=str(db), reorder_window_s=0.1, use_sim_time=True)
-        node_factory(ns, **params)
-        assert probe.connected()
-        assert probe.diagnostics_where(lambda d: d["values"]["clock"] == "sim time (/clock)"), "no /clock"
-        for se in trip_events("t1", "alice", probe.clock.now_ns - 50 * MS):
-            probe.send(se)
-        assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S)
-    except BaseException:
-        close(probe)
-        raise
-    return probe
-
-
-def close(probe) -> None:
-    probe.close()
-    if getattr(probe, "clock", None) is not None:
-        probe.clock.close()
-
-
-def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, node_factory, ros, tmp_path):
+def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, launch, tmp_path):
     path, model = model_files[0]
     db = tmp_path / "riders.db"
-    probe = alice_rode_once(model_files, node_factory, ros, db, "rd")
+    probe = alice_rode_once(launch, model_files, db, "rd")
     try:
         probe.send(StampedEvent(probe.clock.now_ns, RobotAction(1), "t2", producer="p", rider_id="bob"))
         assert wait_until(lambda: probe.states[-1]["trip_id"] == "t2", WAIT_S)
@@ -127,16 +58,13 @@ def test_a_riders_second_trip_runs_on_the_posterior_of_the_first(model_files, no
         diag = probe.diagnostics_where(lambda d: d["values"]["model_fingerprint"] == personal.compiled.fingerprint)
         assert diag, "diagnostics name the rider's model while the trip runs on it"
     finally:
-        close(probe)
+        probe.close()
 
 
-def test_the_rider_id_parameter_names_the_rider_of_std_msgs_inputs(model_files, node_factory, ros, tmp_path):
-    db = tmp_path / "riders.db"
-    ns = unique_namespace("rp")
-    probe = TypedProbe(ros, ns)
+def test_the_rider_id_parameter_names_the_rider_of_std_msgs_inputs(model_files, launch, tmp_path):
+    params = node_test_params(model_files, rider_store=str(tmp_path / "riders.db"), rider_id="dora")
+    node, probe = launch(unique_namespace("rp"), in_process=True, **params)
     try:
-        node = node_factory(ns, **node_test_params(model_files, rider_store=str(db), rider_id="dora"))
-        assert probe.connected()
         probe.send(StampedEvent(time.time_ns(), RobotAction(1), producer="p"))  # names none: dora's
         assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 1, WAIT_S)
         assert node.tracking.state.timeline.fold.rider_id == "dora"
@@ -148,7 +76,7 @@ def test_the_rider_id_parameter_names_the_rider_of_std_msgs_inputs(model_files, 
 
 
 def test_kill_9_around_the_trip_end_write_loses_at_most_that_trip_and_never_corrupts_the_store(
-    model_files, process_factory, ros, tmp_path
+    model_files, launch, tmp_path
 ):
     path, model = model_files[0]
     db = tmp_path / "riders.db"
@@ -157,10 +85,8 @@ def test_kill_9_around_the_trip_end_write_loses_at_most_that_trip_and_never_corr
     recorded = 0
     for round_ in range(5):
         ns = unique_namespace("rk")
-        node = process_factory(ns, model_file=path, rider_store=db, reorder_window_s=0.1, diagnostics_period_s=0.1)
-        probe = TypedProbe(ros, ns)
+        node, probe = launch(ns, model_file=path, rider_store=db, reorder_window_s=0.1, diagnostics_period_s=0.1)
         try:
-            assert probe.connected(), node.log()
             for se in trip_events(f"a{round_}", "alice"):
                 probe.send(se)
             assert wait_until(lambda p=probe: p.states and p.states[-1]["events_applied"] == 3, WAIT_S), node.log()
@@ -184,10 +110,10 @@ def test_kill_9_around_the_trip_end_write_loses_at_most_that_trip_and_never_corr
     assert db.stat().st_mode & 0o777 == 0o600
 
 
-def test_a_riders_consecutive_trip_runs_on_the_trip_just_ended(model_files, node_factory, ros, tmp_path):
+def test_a_riders_consecutive_trip_runs_on_the_trip_just_ended(model_files, launch, tmp_path):
     path, model = model_files[0]
     db = tmp_path / "riders.db"
-    probe = alice_rode_once(model_files, node_factory, ros, db, "rc")
+    probe = alice_rode_once(launch, model_files, db, "rc")
     try:
         probe.send(StampedEvent(probe.clock.now_ns, RobotAction(0), "t2", producer="p", rider_id="alice"))
         assert wait_until(lambda: probe.states[-1]["trip_id"] == "t2", WAIT_S)
@@ -200,12 +126,10 @@ def test_a_riders_consecutive_trip_runs_on_the_trip_just_ended(model_files, node
         diag = probe.diagnostics_where(lambda d: int_value(d, "rider_trips_recorded") == 1)
         assert diag, "t1 is written once t2's first event is final"
     finally:
-        close(probe)
+        probe.close()
 
 
-def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(
-    model_files, process_factory, ros, tmp_path
-):
+def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(model_files, launch, tmp_path):
     path, model = model_files[0]
     db, state = tmp_path / "riders.db", tmp_path / "belief.json"
     population = CompiledModel.from_model(model)
@@ -215,9 +139,7 @@ def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(
     params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
 
     def run(part, applied):
-        node = process_factory(ns, **params)
-        probe = TypedProbe(ros, ns)
-        assert probe.connected(), node.log()
+        node, probe = launch(ns, **params)
         t = time.time_ns()  # stamped as they are sent
         for k, ev in enumerate(part):
             probe.send(StampedEvent(t + k * MS, ev, "t1", producer="p", rider_id="alice"))

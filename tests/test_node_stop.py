@@ -14,16 +14,8 @@ import pytest
 
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
-from ros_fixtures import (  # noqa: E402,F401
-    WAIT_S,
-    model_files,
-    node_test_params,
-    probe_factory,
-    process_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
+from node_launch import launch, model_files, ros  # noqa: E402,F401
+from ros_fixtures import WAIT_S, Probe, node_test_params, unique_namespace, wait_until  # noqa: E402
 
 TOPIC = "interaction/robot_action"
 #: (first signal, delay before a second SIGINT or None): the second arrives before the spin
@@ -57,14 +49,9 @@ class Stream:
 @pytest.mark.parametrize(
     "first,second_after", STOPS, ids=["SIGTERM", "SIGINT", "SIGINT-twice-5ms", "SIGINT-twice-150ms"]
 )
-def test_a_stop_under_a_stream_exits_0_with_no_traceback(
-    first, second_after, model_files, process_factory, probe_factory
-):
+def test_a_stop_under_a_stream_exits_0_with_no_traceback(first, second_after, model_files, launch):
     ns = unique_namespace("stop")
-    probe = probe_factory(ns)
-    node = process_factory(ns, **node_test_params(model_files, executor="events"))
-    assert wait_until(lambda: "ready:" in node.log(), 60), node.log()
-    assert probe.connected()
+    node, probe = launch(ns, probe_type=Probe, **node_test_params(model_files, executor="events"))
     stream = Stream(probe)
     try:
         assert wait_until(lambda: stream.sent >= 300, WAIT_S)

@@ -9,9 +9,7 @@ import json
 import signal
 import subprocess
 import sys
-import threading
 import time
-import uuid
 from pathlib import Path
 
 import numpy as np
@@ -22,27 +20,12 @@ pytest.importorskip(
     reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it when cmake, make and g++ are on PATH)",
 )
 
-import rclpy  # noqa: E402
-from wbt_msgs.msg import BeliefState, InteractionEvent, Recommendation  # noqa: E402
+from wbt_msgs.msg import InteractionEvent  # noqa: E402
 
 from msg_adapters import typed  # noqa: E402
-from msg_adapters.diagnostics import status_from_message  # noqa: E402
-from msg_adapters.ros_types import DIAGNOSTIC_ARRAY_TYPE, interface_class  # noqa: E402
 from node_driver import script  # noqa: E402
-from ros_fixtures import (  # noqa: E402,F401
-    REPO_ROOT,
-    SIM_START_S,
-    WAIT_S,
-    SimClock,
-    engine_for,
-    model_files,
-    node_factory,
-    node_test_params,
-    process_factory,
-    ros,
-    unique_namespace,
-    wait_until,
-)
+from node_launch import int_value, launch, model_files, ros  # noqa: E402,F401
+from ros_fixtures import REPO_ROOT, WAIT_S, engine_for, node_test_params, unique_namespace, wait_until  # noqa: E402,F401
 from wbt_ros import contract  # noqa: E402
 from wbt_ros.engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction  # noqa: E402
 from wbt_ros.timeline import StampedEvent, Timeline  # noqa: E402
@@ -51,91 +34,18 @@ S = 1_000_000_000
 PRODUCER = Path(__file__).with_name("event_producer.py")
 
 
-class TypedProbe:
-    """Publishes InteractionEvents; records Recommendation, BeliefState and our node's diagnostics."""
-
-    def __init__(self, session, namespace: str):
-        self.namespace = namespace
-        self.node = session.add(
-            rclpy.create_node(f"tprobe_{uuid.uuid4().hex[:8]}", namespace=namespace, context=session.context)
-        )
-        self.session = session
-        self.lock = threading.Lock()
-        self.recs: list[dict] = []
-        self.states: list[dict] = []
-        self.diags: list[dict] = []
-        self.node.create_subscription(
-            Recommendation, contract.RECOMMENDATION, self._rec, contract.qos_profile(contract.latched_qos(1000))
-        )
-        self.node.create_subscription(
-            BeliefState, contract.BELIEF_STATE, self._state, contract.qos_profile(contract.stream_qos(1000))
-        )
-        self.node.create_subscription(interface_class(DIAGNOSTIC_ARRAY_TYPE), contract.DIAGNOSTICS, self._diag, 100)
-        self.pub = self.node.create_publisher(
-            InteractionEvent, contract.EVENTS, contract.qos_profile(contract.input_qos())
-        )
-
-    def _rec(self, msg):
-        with self.lock:
-            self.recs.append({**typed.recommendation_from_message(msg), "received_ns": time.time_ns()})
-
-    def _state(self, msg):
-        with self.lock:
-            self.states.append(typed.belief_state_from_message(msg))
-
-    def _diag(self, msg):
-        if msg.status:
-            status = status_from_message(msg)
-            if status["hardware_id"] == contract.node_path(self.namespace):
-                with self.lock:
-                    self.diags.append(status)
-
-    def connected(self) -> bool:
-        return wait_until(lambda: self.pub.get_subscription_count() > 0 and self.recs, WAIT_S)
-
-    def send(self, se: StampedEvent) -> None:
-        self.pub.publish(typed.interaction_event_msg(se))
-
-    def diagnostics_where(self, predicate, timeout=WAIT_S):
-        def found():
-            with self.lock:
-                return next((d for d in reversed(self.diags) if predicate(d)), None)
-
-        return wait_until(found, timeout)
-
-    def close(self):
-        self.session.remove(self.node)
-
-
 @pytest.fixture
-def typed_node(model_files, node_factory, ros):
-    """``make(sim=False, **params)`` -> (node, probe, model): an in-process node and its probe.
-    With ``sim`` the node runs on ``use_sim_time`` and ``probe.clock`` (a :class:`SimClock` at
-    ``SIM_START_S``) is its time: windows and timeouts then hold on any load; returned once the
-    node says it has that clock."""
-    probes, clocks = [], []
+def typed_node(model_files, launch):
+    """``make(sim=False, **params)`` -> (node, probe, model): an in-process node and its probe
+    (tests/node_launch.py).  With ``sim`` the node runs on ``use_sim_time`` and ``probe.clock`` (a
+    :class:`SimClock` at ``SIM_START_S``) is its time: windows and timeouts then hold on any load."""
 
     def make(sim=False, **params):
-        model = model_files[0][1]
         ns = unique_namespace("ty")
-        probe = TypedProbe(ros, ns)
-        probes.append(probe)
-        if sim:
-            probe.clock = SimClock(ros, SIM_START_S * S)
-            clocks.append(probe.clock)
-            params = {"use_sim_time": True, **params}
-        params = node_test_params(model_files, **params)
-        node = node_factory(ns, **params)
-        assert probe.connected(), "typed probe and node did not discover each other"
-        if sim:
-            assert probe.diagnostics_where(lambda d: d["values"]["clock"] == "sim time (/clock)"), "no /clock"
-        return node, probe, model
+        node, probe = launch(ns, in_process=True, sim=sim, **node_test_params(model_files, **params))
+        return node, probe, model_files[0][1]
 
-    yield make
-    for probe in probes:
-        probe.close()
-    for clock in clocks:
-        clock.close()
+    return make
 
 
 def reference(model, events, objective="wellbeing", yield_cost=0.0, **kw) -> Timeline:
@@ -151,10 +61,6 @@ def assert_state_equals(state: dict, tl: Timeline) -> None:
     assert state["p_wellbeing"] == tr.belief.w.tolist() and state["p_trust"] == tr.belief.t.tolist()
     assert state["events_applied"] == tr.events_processed
     assert state["others"] == {(a or ""): wo.tolist() for a, wo, _, _ in tr.other_summaries()}
-
-
-def int_value(diag, key):
-    return int(diag["values"][key])
 
 
 ROLE = {
@@ -180,9 +86,12 @@ def event_fields(se: StampedEvent) -> dict:
 
 
 def test_three_producer_processes_with_jitter_give_exactly_the_in_order_belief(typed_node, tmp_path):
-    # A window well beyond the 50 ms jitter: on a loaded machine publishing itself can slip by
-    # hundreds of ms; what is tested here is exact reordering, not the window bound (see below).
-    node, probe, model = typed_node(reorder_window_s=2.0)
+    # On the test's /clock, standing still while the producers publish (paced on the wall clock,
+    # 50 ms jitter): every stamp is in the past and within the window however late a loaded
+    # machine delivers it, so what is tested is exact reordering, never the load (the window
+    # bound is tested below).  Moving the clock past the window then makes every event final.
+    window_s = 2.0
+    node, probe, model = typed_node(sim=True, reorder_window_s=window_s)
     rng = np.random.default_rng(11)
     steps = script(rng, 30)
     spacing, jitter = 20_000_000, 50_000_000
@@ -222,9 +131,10 @@ def test_three_producer_processes_with_jitter_give_exactly_the_in_order_belief(t
     try:
         for p in procs:
             assert p.stdout.readline().strip() == "connected"
-        start = time.time_ns() + 300_000_000
+        start = time.time_ns() + 300_000_000  # wall clock: when the producers publish
+        stamp_start = probe.clock.now_ns - S  # sim clock: the stamps, 1 s to 0.42 s before it
         for p in procs:
-            p.stdin.write(f"{start}\n")
+            p.stdin.write(f"{start} {stamp_start}\n")
             p.stdin.flush()
         for p in procs:
             assert p.stdout.readline().startswith("done"), p.stdout.read()
@@ -233,8 +143,9 @@ def test_three_producer_processes_with_jitter_give_exactly_the_in_order_belief(t
         for p in procs:
             if p.poll() is None:
                 p.kill()
-    events = [StampedEvent(start + off, ev, producer=ROLE[type(ev)]) for off, ev in offsets]
+    events = [StampedEvent(stamp_start + off, ev, producer=ROLE[type(ev)]) for off, ev in offsets]
     expected = reference(model, events)
+    probe.clock.advance(window_s + 0.5)  # every event final (committed), none held
     diag = probe.diagnostics_where(
         lambda d: (
             int_value(d, "inputs_accepted") == len(events)
@@ -349,7 +260,7 @@ def test_several_other_road_users_trade_off_eviction_and_new_trip(typed_node):
 
 
 def test_kill_9_in_the_middle_of_a_reordered_stream_then_restart_gives_the_uninterrupted_result(
-    model_files, process_factory, ros, tmp_path
+    model_files, launch, tmp_path
 ):
     path, model = model_files[0]
     state = tmp_path / "belief.json"
@@ -364,17 +275,11 @@ def test_kill_9_in_the_middle_of_a_reordered_stream_then_restart_gives_the_unint
     params = dict(model_file=path, state_file=state, reorder_window_s=10.0, diagnostics_period_s=0.1)
 
     def run(indices, expect_accepted):
-        node = process_factory(ns, **params)
-        probe = TypedProbe(ros, ns)
-        try:
-            assert probe.connected(), node.log()
-            for i in indices:
-                probe.send(events[i])
-            assert probe.diagnostics_where(lambda d: int_value(d, "inputs_accepted") >= expect_accepted), node.log()
-            return node, probe
-        except BaseException:
-            probe.close()
-            raise
+        node, probe = launch(ns, **params)
+        for i in indices:
+            probe.send(events[i])
+        assert probe.diagnostics_where(lambda d: int_value(d, "inputs_accepted") >= expect_accepted), node.log()
+        return node, probe
 
     first, probe1 = run(order[:cut], cut)
     first.kill9()
