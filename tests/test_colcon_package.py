@@ -26,12 +26,12 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 from xml.etree import ElementTree
 
 import pytest
 
+from node_ready import wait_ready
 from ros2_tools import ROS2, installed_executable, ros2_until, stop_daemon
 from wbt_ros import __version__
 
@@ -170,20 +170,53 @@ def stop(proc: subprocess.Popen) -> int:
         return proc.wait()
 
 
-@pytest.mark.parametrize("symlink", [False, True], ids=["plain", "symlink-install"])
-def test_plain_colcon_build_installs_both_packages_and_a_node_serving_the_typed_topics(colcon, tmp_path, symlink):
+@pytest.fixture(scope="module")
+def plain_build(colcon, tmp_path_factory):
+    """One plain ``colcon build`` of both packages for the module: (workspace, wbt_ros prefix).
+    The ``--symlink-install`` test builds wbt_ros on top of it, as a chained workspace, instead of
+    building wbt_msgs (the minute of cmake and C++) a second time."""
     if not can_build_wbt_msgs():
         pytest.skip("cmake, make or c++ is missing: wbt_msgs cannot be built here")
-    ws = workspace(tmp_path / "ws")
-    prefix = build(colcon, ws, symlink)
+    ws = workspace(tmp_path_factory.mktemp("colcon") / "ws")
+    return ws, build(colcon, ws, symlink=False)
+
+
+def symlink_build(colcon: Path, underlay: Path, root: Path) -> Path:
+    """``colcon build --symlink-install`` of wbt_ros alone in a fresh workspace whose underlay is
+    ``underlay`` (a sourced workspace with wbt_msgs): what an overlay of a built interface package
+    does.  The install's package data are then the source tree's (the symlink-install case)."""
+    ws = workspace(root)
+    result = bash(
+        f". '{underlay}/install/setup.bash' && '{colcon}' build --event-handlers console_direct- "
+        "--symlink-install --packages-select wbt_ros",
+        ws,
+        timeout=900,
+    )
+    assert result.returncode == 0, f"colcon build failed:\n{result.stdout}\n{result.stderr}"
+    assert "Summary: 1 package finished" in result.stdout, result.stdout
+    return ws / "install" / "wbt_ros"
+
+
+@pytest.mark.parametrize("symlink", [False, True], ids=["plain", "symlink-install"])
+def test_plain_colcon_build_installs_both_packages_and_a_node_serving_the_typed_topics(
+    colcon, plain_build, tmp_path, symlink
+):
+    ws, prefix = plain_build
+    msgs_ws = ws  # where wbt_msgs is installed (the underlay of the symlink-install workspace)
+    if symlink:
+        ws = tmp_path / "ws"
+        prefix = symlink_build(colcon, msgs_ws, ws)
+        assert (prefix / "lib" / "python3").exists() or any(prefix.glob("lib/python3*/site-packages/*.egg-link"))
     share = prefix / "share" / "wbt_ros"
     # What ros2 run / ros2 launch / ament_index look for.
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "wbt_ros").exists()
     for name in ("package.xml", "params/scooter.yaml", "params/default_model.yaml", "launch/wbt.launch.py"):
         assert (share / name).exists(), name
+    if symlink:  # the installed data files are links into the workspace's source tree
+        assert (share / "params" / "default_model.yaml").is_symlink()
     executables = {p.name for p in (prefix / "lib" / "wbt_ros").iterdir()}
     assert {"wbt", "wbt-node", "wbt-lifecycle-node"} <= executables
-    assert (ws / "install" / "wbt_msgs" / "share" / "wbt_msgs" / "msg" / "InteractionEvent.msg").exists()
+    assert (msgs_ws / "install" / "wbt_msgs" / "share" / "wbt_msgs" / "msg" / "InteractionEvent.msg").exists()
 
     # The sourced workspace imports the installed copies, not this checkout's editable install.
     modules = ["wbt_ros", "wbt_msgs.msg"]
@@ -193,10 +226,10 @@ def test_plain_colcon_build_installs_both_packages_and_a_node_serving_the_typed_
         ws,
     )
     assert where.returncode == 0, where.stderr
-    for located in map(Path, where.stdout.split()):
+    for located, home in zip(map(Path, where.stdout.split()), (ws, msgs_ws)):
         located = located.resolve()
         assert REPO_ROOT not in located.parents, located
-        assert ws.resolve() in located.parents, located
+        assert home.resolve() in located.parents, located
 
     # Started with no parameters: it finds its default model in the workspace (package data of
     # the install; the source tree under --symlink-install), not in this checkout.
@@ -204,18 +237,13 @@ def test_plain_colcon_build_installs_both_packages_and_a_node_serving_the_typed_
     log_path = tmp_path / "node.log"
     proc = start_installed_node(ws, prefix, namespace, log_path)
     try:
-        deadline = time.monotonic() + 90
-        while "ready:" not in log_path.read_text(errors="replace") and time.monotonic() < deadline:
-            assert proc.poll() is None, f"installed node exited early:\n{log_path.read_text()}"
-            time.sleep(0.05)
-        text = log_path.read_text(errors="replace")
-        assert "ready:" in text, text
+        text = wait_ready(lambda: log_path.read_text(errors="replace"), proc, timeout=90)
         assert "typed topics are not served" not in text and "wbt_msgs" not in text.split("ready:")[0], text
         model = Path(text.split("ready: model ", 1)[1].split(" (fingerprint", 1)[0])
         assert model.name == "default_model.yaml" and ws.resolve() in model.resolve().parents, text
         assert REPO_ROOT not in model.resolve().parents, text
         if ROS2.exists():  # the typed input is served with the workspace's wbt_msgs
-            env = {**os.environ, "AMENT_PREFIX_PATH": f"{ws / 'install' / 'wbt_msgs'}{os.pathsep}{sys.prefix}"}
+            env = {**os.environ, "AMENT_PREFIX_PATH": f"{msgs_ws / 'install' / 'wbt_msgs'}{os.pathsep}{sys.prefix}"}
             env["PATH"] = f"{VENV_BIN}{os.pathsep}{os.environ.get('PATH', '')}"
             try:
                 info = ros2_until(f"ros2 topic info /{namespace}/interaction/events", env, "Subscription count: 1")
