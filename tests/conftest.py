@@ -160,7 +160,6 @@ MODULE_MARKERS: dict[str, tuple[str, ...]] = {
     "test_node_typed": ("ros", "slow"),
     "test_off_policy": ("fit",),
     "test_value_of_asking": ("fit",),
-    "test_off_policy::test_report_appends_the_off_policy_section": ("slow",),
     "test_off_policy::test_estimates_recover_the_true_policy_value_on_data_from_a_known_model": ("slow",),
     "test_off_policy::test_study_off_policy_runs_held_out_and_is_json_ready": ("slow",),
     "test_paper_rule": ("fit",),

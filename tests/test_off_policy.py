@@ -98,33 +98,6 @@ def test_cli_off_policy(tmp_path, capsys):
     assert "--propensity" in capsys.readouterr().err
 
 
-def test_report_appends_the_off_policy_section(tmp_path):
-    pytest.importorskip("matplotlib", reason="matplotlib (optional group 'fit') is not installed")
-    pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
-    from wbt_ros.fitting.data.event_log import write_event_log
-    from wbt_ros.model.model_file import random_model, save_model
-
-    rng = np.random.default_rng(8)
-    model = random_model(rng)
-    model_path = save_model(model, tmp_path / "m.yaml")
-    log = tmp_path / "events.csv"
-    write_event_log(sample_event_log(model, 60, rng), log)
-    out = tmp_path / "docs" / "REPRODUCTION.md"
-    assert (
-        main(
-            ["report", "--data", str(log), "--model", str(model_path), "--out", str(out), "--repeats", "2"]
-            + ["--selected", "none", "--quiet"]
-        )  # section 7 (a minute of selection) is another test's
-        == 0
-    )
-    text = out.read_text()
-    assert "## 8. Off-policy evaluation" in text and "figures/off_policy.json" in text
-    doc = json.loads((out.parent / "figures" / "off_policy.json").read_text())
-    assert set(doc["policies"]) >= {"cim-wellbeing", "follow-intention", "always-yield", "study-random"}
-    for row in doc["policies"]:
-        assert f"| {row}:" in text
-
-
 def test_sequential_doubly_robust_trip_end_recovers_the_true_value(synthetic):
     """Truth: the true model rolled from each rider's measured state through both decisions."""
     from wbt_ros.engine import batch

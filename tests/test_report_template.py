@@ -102,6 +102,8 @@ def test_the_template_and_its_filler_write_no_count_or_paper_figure_by_hand():
 
 
 def test_a_report_without_the_selected_model_leaves_no_trace_of_its_sections(tmp_path):
+    """Also where the off-policy section (8) is checked to be appended: one ``wbt report`` run
+    serves both (a report takes tens of seconds; the section does not depend on section 7)."""
     pytest.importorskip("pgmpy", reason="pgmpy (optional group 'fit') is not installed")
     pytest.importorskip("matplotlib", reason="matplotlib (optional group 'fit') is not installed")
     import numpy as np
@@ -124,3 +126,9 @@ def test_a_report_without_the_selected_model_leaves_no_trace_of_its_sections(tmp
     assert "the paper's r(597) implies 599" in text and "40 riders" in text and "80 rides" in text
     assert "(section 5).\n\n## JSON keys" in text  # the absent section 7 leaves no blank lines behind
     assert "$" not in text.replace("$WBT_STUDY_DATA", "")  # no placeholder left unfilled
+    # the off-policy section, appended from figures/off_policy.json
+    assert "## 8. Off-policy evaluation" in text and "figures/off_policy.json" in text
+    doc = json.loads((out.parent / "figures" / "off_policy.json").read_text())
+    assert set(doc["policies"]) >= {"cim-wellbeing", "follow-intention", "always-yield", "study-random"}
+    for row in doc["policies"]:
+        assert f"| {row}:" in text
