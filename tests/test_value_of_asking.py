@@ -11,7 +11,7 @@ pd = pytest.importorskip("pandas", reason="pandas (optional group 'fit') is not 
 from wbt_ros.cli import main  # noqa: E402
 from wbt_ros.engine import CompiledModel  # noqa: E402
 from wbt_ros.engine.kernels import T_OF_STATE, W_OF_STATE  # noqa: E402
-from wbt_ros.fitting.data.event_log import validate_events, write_event_log  # noqa: E402
+from wbt_ros.fitting.data.event_log import ACTION_COLUMNS, COLUMNS, validate_events, write_event_log  # noqa: E402
 from wbt_ros.fitting.off_policy.decisions import decisions_of  # noqa: E402
 from wbt_ros.fitting.off_policy.value_of_asking import per_decision, summarise, value_of_asking  # noqa: E402
 from wbt_ros.model.model_file import random_model  # noqa: E402
@@ -34,20 +34,8 @@ def _tiny_log() -> pd.DataFrame:
         robot = action if who == "robot" else None
         scooter = action if who == "scooter" else None
         rows.append((pid, k, who, robot, scooter, intention, 4.0, 4.0))
-    df = pd.DataFrame(
-        rows,
-        columns=[
-            "participant",
-            "event",
-            "contributor",
-            "robot_action",
-            "scooter_action",
-            "intention",
-            "wellbeing",
-            "trust",
-        ],
-    )
-    for c in ("robot_action", "scooter_action", "intention"):
+    df = pd.DataFrame(rows, columns=list(COLUMNS))  # the event log's columns (as study_data builds them)
+    for c in ACTION_COLUMNS:
         df[c] = df[c].astype("Int64")
     return validate_events(df)
 

@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from ...files import file_sha256
-from .event_log import EventLogError, read_event_log, validate_events
+from .event_log import COLUMNS, EventLogError, read_event_log, validate_events
 
 STUDY_CSV = "main_survey_done.csv"
 PROXY_CSV = "swap_action_3seq.csv"
@@ -153,17 +153,7 @@ def _events_of(records: list[dict], csv_path) -> pd.DataFrame:
             events.append(
                 (pid, 2 * ride + 1, "scooter", pd.NA, rec["scooter"], rec["intention"], rec["3_total"], rec["3_trust2"])
             )
-    columns = [
-        "participant",
-        "event",
-        "contributor",
-        "robot_action",
-        "scooter_action",
-        "intention",
-        "wellbeing",
-        "trust",
-    ]
-    return pd.DataFrame(events, columns=columns)
+    return pd.DataFrame(events, columns=list(COLUMNS))
 
 
 def _participant_sort_key(pid: str) -> tuple[int, str, int, str]:
