@@ -62,3 +62,34 @@ def alice_rode_once(launch, model_files, db, prefix):
         probe.send(se)
     assert wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == 3, WAIT_S)
     return probe
+
+
+def trip_end_kept_then_kill_9(launch, model_files, tmp_path, prefix):
+    """A ``wbt-node`` process with a state file and a rider store locked by another connection
+    (``BEGIN EXCLUSIVE``): alice's trip t1 ends (bob's t2 starts) while the store is locked, so
+    t1's end cannot be written and the journal keeps it; then kill -9 and the lock is released.
+    Returns ``(namespace, params, the killed node's log)`` for the restart in the same namespace."""
+    import sqlite3
+
+    from wbt_ros.engine.events import RobotAction
+
+    path, _ = model_files[0]
+    db, state = tmp_path / "riders.db", tmp_path / "belief.json"
+    RiderStore(db).close()
+    other = sqlite3.connect(db, isolation_level=None)
+    other.execute("BEGIN EXCLUSIVE")  # another process writing: every reader and writer waits
+    ns = unique_namespace(prefix)
+    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
+    try:
+        first, probe = launch(ns, **params)
+        for se in trip_events("t1", "alice"):
+            probe.send(se)
+        probe.send(StampedEvent(time.time_ns() + 10 * MS, RobotAction(1), "t2", producer="p", rider_id="bob"))
+        diag = probe.diagnostics_where(lambda d: int_value(d, "rider_write_failures") >= 1, timeout=20.0)
+        assert diag and int_value(diag, "rider_trips_recorded") == 0, first.log()
+        first.kill9()
+        probe.close()
+        return ns, params, first.log()
+    finally:
+        other.rollback()
+        other.close()

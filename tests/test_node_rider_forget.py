@@ -6,7 +6,6 @@ numbers come from wbt_ros/riders and the engine computed here, never from the no
 from __future__ import annotations
 
 import signal
-import sqlite3
 import time
 
 import numpy as np
@@ -15,7 +14,7 @@ import pytest
 pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
 
 from node_launch import TypedProbe, int_value, launch, model_files, ros  # noqa: E402,F401
-from rider_node import alice_rode_once, assert_counts_close, store_counts, trip_events  # noqa: E402
+from rider_node import alice_rode_once, assert_counts_close, store_counts, trip_end_kept_then_kill_9  # noqa: E402
 from ros_fixtures import WAIT_S, unique_namespace, wait_until  # noqa: E402,F401
 from wbt_ros.engine import BeliefTracker, CompiledModel  # noqa: E402
 from wbt_ros.engine.events import RobotAction  # noqa: E402
@@ -83,25 +82,8 @@ def test_a_forget_drops_the_trip_in_progress_and_the_next_trip_runs_on_the_popul
 
 
 def test_a_trip_end_kept_in_the_journal_is_not_written_after_its_rider_is_forgotten(model_files, tmp_path, launch):
-    path, model = model_files[0]
-    db, state = tmp_path / "riders.db", tmp_path / "belief.json"
-    RiderStore(db).close()
-    other = sqlite3.connect(db, isolation_level=None)
-    other.execute("BEGIN EXCLUSIVE")  # t1's end cannot be written: the journal keeps it
-    ns = unique_namespace("rj")
-    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
-    first, probe = launch(ns, **params)
-    try:
-        for se in trip_events("t1", "alice"):
-            probe.send(se)
-        probe.send(StampedEvent(time.time_ns() + 10 * 1_000_000, RobotAction(1), "t2", producer="p", rider_id="bob"))
-        diag = probe.diagnostics_where(lambda d: int_value(d, "rider_write_failures") >= 1, timeout=20.0)
-        assert diag and int_value(diag, "rider_trips_recorded") == 0, first.log()
-        first.kill9()
-    finally:
-        probe.close()
-        other.rollback()
-        other.close()
+    db = tmp_path / "riders.db"
+    ns, params, _ = trip_end_kept_then_kill_9(launch, model_files, tmp_path, "rj")  # t1's end in the journal
     with RiderStore(db) as store:  # forgotten while no node runs
         assert store.forget("alice") == 0
     second, probe = launch(ns, **params)

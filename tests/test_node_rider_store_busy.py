@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("wbt_msgs.msg", reason="wbt_msgs is not built here (python3 bootstrap.py setup builds it)")
 
 from node_launch import int_value, launch, model_files, ros  # noqa: E402,F401
-from rider_node import offline_counts, store_counts, trip_events  # noqa: E402
+from rider_node import offline_counts, store_counts, trip_end_kept_then_kill_9, trip_events  # noqa: E402
 from ros_fixtures import WAIT_S, node_test_params, unique_namespace, wait_until  # noqa: E402,F401
 from wbt_ros.engine import CompiledModel  # noqa: E402
 from wbt_ros.engine.events import RobotAction  # noqa: E402
@@ -65,25 +65,9 @@ def test_a_store_locked_at_start_up_starts_the_node_and_the_trip_end_is_written_
 
 def test_a_trip_end_still_unwritten_at_a_kill_9_is_written_after_the_restart(model_files, tmp_path, launch):
     path, model = model_files[0]
-    db, state = tmp_path / "riders.db", tmp_path / "belief.json"
-    RiderStore(db).close()
-    other = sqlite3.connect(db, isolation_level=None)
-    other.execute("BEGIN EXCLUSIVE")
-    ns = unique_namespace("rk")
-    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
-    first, probe = launch(ns, **params)
-    try:
-        for se in trip_events("t1", "alice"):
-            probe.send(se)
-        probe.send(StampedEvent(time.time_ns() + 10 * 1_000_000, RobotAction(1), "t2", producer="p", rider_id="bob"))
-        diag = probe.diagnostics_where(lambda d: int_value(d, "rider_write_failures") >= 1, timeout=20.0)
-        assert diag and int_value(diag, "rider_trips_recorded") == 0, first.log()
-        assert "rider store: " in first.log() and "kept until written" in first.log()  # logged, not only counted
-        first.kill9()
-    finally:
-        probe.close()
-        other.rollback()
-        other.close()
+    db = tmp_path / "riders.db"
+    ns, params, log = trip_end_kept_then_kill_9(launch, model_files, tmp_path, "rk")
+    assert "rider store: " in log and "kept until written" in log  # logged, not only counted
     with RiderStore(db, readonly=True) as store:
         assert store.last_trip_id("alice", model) is None  # never written by the first run
     second, probe = launch(ns, **params)
