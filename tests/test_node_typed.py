@@ -24,7 +24,7 @@ from wbt_msgs.msg import InteractionEvent  # noqa: E402
 
 from msg_adapters import typed  # noqa: E402
 from node_driver import script  # noqa: E402
-from node_launch import int_value, launch, model_files, ros  # noqa: E402,F401
+from node_launch import TypedProbe, int_value, launch, model_files, ros  # noqa: E402,F401 (TypedProbe: old imports)
 from ros_fixtures import REPO_ROOT, WAIT_S, engine_for, node_test_params, unique_namespace, wait_until  # noqa: E402,F401
 from wbt_ros import contract  # noqa: E402
 from wbt_ros.engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction  # noqa: E402
