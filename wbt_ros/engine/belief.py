@@ -7,11 +7,11 @@ can never leave a half-updated belief behind.  Probabilities are over bins; "mea
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import FrozenInstanceError, dataclass
 
 import numpy as np
 
-from ..model.definition import BIN_VALUES, N_BINS, YIELD, alignment
+from ..model.definition import ALIGNED, BIN_VALUES, N_BINS, NOT_ALIGNED, YIELD
 from .kernels import N_JOINT, CompiledModel
 
 
@@ -19,12 +19,42 @@ class ImpossibleEvidence(ValueError):
     """Evidence with zero probability under the current belief (cannot be conditioned on)."""
 
 
-@dataclass(frozen=True)
 class Belief:
-    """``wt``: P(w, t) flattened (index w * 6 + t), ``wo``: P(wO)."""
+    """``wt``: P(w, t) flattened (index w * 6 + t), ``wo``: P(wO).
 
+    Immutable like the frozen dataclass it was (same ``==``, ``repr``, unhashable, assignment
+    raises ``FrozenInstanceError``), built in ~0.3 µs instead of ~0.9: a rewind builds one or
+    two per re-applied entry.  The slots are set through their descriptors, which bypass the
+    refusing ``__setattr__``.
+    """
+
+    __slots__ = ("wt", "wo")
     wt: np.ndarray
     wo: np.ndarray
+
+    def __init__(self, wt: np.ndarray, wo: np.ndarray) -> None:
+        _set_wt(self, wt)
+        _set_wo(self, wo)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name: str) -> None:
+        raise FrozenInstanceError(f"cannot delete field {name!r}")
+
+    def __eq__(self, other: object) -> bool:
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        assert isinstance(other, Belief)
+        return (self.wt, self.wo) == (other.wt, other.wo)
+
+    __hash__ = None  # type: ignore[assignment]  # arrays: unhashable, as the dataclass was
+
+    def __repr__(self) -> str:
+        return f"Belief(wt={self.wt!r}, wo={self.wo!r})"
+
+    def __reduce__(self):  # pickle and copy through __init__ (the slots refuse setattr)
+        return Belief, (self.wt, self.wo)
 
     @property
     def joint(self) -> np.ndarray:
@@ -40,6 +70,10 @@ class Belief:
         return self.joint.sum(axis=0)
 
 
+_set_wt = Belief.__dict__["wt"].__set__  # the slot descriptors
+_set_wo = Belief.__dict__["wo"].__set__
+
+
 def prior(cm: CompiledModel) -> Belief:
     return Belief(cm.prior_wt.copy(), cm.prior_wo.copy())
 
@@ -53,7 +87,7 @@ def _normalised(vec: np.ndarray, what: str) -> np.ndarray:
 
 def robot_step(cm: CompiledModel, b: Belief, action: int) -> Belief:
     """O-DBN event: the robot contributes ``action``."""
-    return Belief(b.wt @ cm.o_joint[action], b.wo @ cm.o_other)
+    return Belief(b.wt @ cm.o_rows[action], b.wo @ cm.o_other)
 
 
 def condition_on_intention(cm: CompiledModel, b: Belief, intention: int, context: int = 0) -> Belief:
@@ -62,16 +96,16 @@ def condition_on_intention(cm: CompiledModel, b: Belief, intention: int, context
     ``context``: the previous stated intention's ``ip`` state (0 = none), which selects the
     column of an intention CPD that depends on it (models without it ignore ``context``).
     """
-    return Belief(_normalised(b.wt * cm.intention_by_context[context, intention], "this intention"), b.wo)
+    return Belief(_normalised(b.wt * cm.intention_rows[context][intention], "this intention"), b.wo)
 
 
 def scooter_step(cm: CompiledModel, b: Belief, action: int, intention: int | None, context: int = 0) -> Belief:
     """R-DBN event.  ``b`` must already be conditioned on ``intention`` when it is known."""
     if intention is None:
-        wt = b.wt @ cm.r_joint_marg_by_context[context, action]
+        wt = b.wt @ cm.r_marg_rows[context][action]
     else:
-        wt = b.wt @ cm.r_joint[action, alignment(intention, action)]
-    return Belief(wt, b.wo @ cm.r_other[action])
+        wt = b.wt @ cm.r_rows[action][ALIGNED if intention == action else NOT_ALIGNED]  # definition.alignment
+    return Belief(wt, b.wo @ cm.r_other_rows[action])
 
 
 def condition_on_joint_likelihood(b: Belief, likelihood: np.ndarray, what: str) -> Belief:

@@ -8,7 +8,7 @@ One event is then one 36x36 mat-vec: cheap enough for a per-message path in Pyth
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -53,6 +53,28 @@ class CompiledModel:
     intention_by_context: np.ndarray  # (3, 2, 36)
     r_joint_marg_by_context: np.ndarray  # (3, 2 aR, 36, 36)
     uses_previous_intention: bool = False
+    #: The kernel rows the per-event steps of ``belief`` use, as tuples of views of the arrays
+    #: above (the same memory, so every product is bit for bit the one on the array): indexing a
+    #: tuple costs ~0.02 µs where ``o_joint[action]`` builds a new view (~0.2-0.35 µs) per step.
+    o_rows: tuple[np.ndarray, ...] = field(init=False, repr=False, compare=False)  # [aO]
+    r_rows: tuple[tuple[np.ndarray, ...], ...] = field(init=False, repr=False, compare=False)  # [aR][al]
+    r_marg_rows: tuple[tuple[np.ndarray, ...], ...] = field(init=False, repr=False, compare=False)  # [ip][aR]
+    r_other_rows: tuple[np.ndarray, ...] = field(init=False, repr=False, compare=False)  # [aR]
+    intention_rows: tuple[tuple[np.ndarray, ...], ...] = field(init=False, repr=False, compare=False)  # [ip][i]
+
+    def __post_init__(self) -> None:
+        rows = {
+            "o_rows": tuple(self.o_joint),
+            "r_rows": tuple(tuple(by_alignment) for by_alignment in self.r_joint),
+            "r_marg_rows": tuple(tuple(by_action) for by_action in self.r_joint_marg_by_context),
+            "r_other_rows": tuple(self.r_other),
+            "intention_rows": tuple(tuple(by_i) for by_i in self.intention_by_context),
+        }
+        for name, value in rows.items():
+            object.__setattr__(self, name, value)  # frozen: the one place these are set
+
+    def __reduce__(self):  # rebuilt through __init__, so the rows are views of the unpickled arrays
+        return type(self), tuple(getattr(self, f.name) for f in fields(self) if f.init)
 
     @classmethod
     def from_model(cls, model: WBTModel) -> CompiledModel:
