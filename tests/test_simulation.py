@@ -40,6 +40,43 @@ def test_generative_rider_draws_from_the_model_cpds():
     assert (np.abs(got - want) < 5 * np.sqrt(want * (1 - want) / n) + 1e-9).all()
 
 
+def _wide_random_model(seed):
+    """A random model whose four rider transitions are stored in the wide layout
+    (``definition.WIDE_SPECS``): what ``wbt select`` writes when it picks e.g. ``logit_pooled``."""
+    from wbt_ros.model.definition import WIDE_SPECS
+
+    rng = np.random.default_rng(seed)
+    model = random_model(rng)
+    for (section, variable), spec in WIDE_SPECS.items():
+        cols = rng.dirichlet(np.ones(spec.card), size=int(np.prod(spec.tensor_shape[1:])))
+        model.cpds[section][variable] = cols.T.reshape(spec.tensor_shape)
+    return model
+
+
+def test_generative_rider_reads_the_wide_layout_the_selection_can_write():
+    """Every parent of a wide CPD moves the simulated rider's step exactly as it moves the filter's
+    kernel (a rider that ignored t[k-1] or aR would match only the engine's layout)."""
+    model = _wide_random_model(7)
+    assert model.spec("r_dbn", "w[k]").parents == ("w[k-1]", "al[k]", "t[k]", "t[k-1]", "aR[k]")
+    rider, cm = GenerativeRider.from_model(model), CompiledModel.from_model(model)
+    rng = np.random.default_rng(8)
+    n = 200_000
+    for w, t, action, intention in ((2, 4, 1, 1), (2, 1, 0, 1), (5, 0, 1, 0)):
+        w0, t0 = np.full(n, w), np.full(n, t)
+        w1, t1, _ = rider.scooter(
+            w0, t0, np.zeros(n, dtype=int), np.full(n, action), np.full(n, intention), rng.random((3, n))
+        )
+        want = cm.r_joint[action, int(action == intention)][w * 6 + t]
+        got = np.bincount(w1 * 6 + t1, minlength=36) / n
+        assert (np.abs(got - want) < 5 * np.sqrt(want * (1 - want) / n) + 1e-9).all(), (w, t, action)
+        w1, t1, _ = rider.robot(w0, t0, np.zeros(n, dtype=int), np.full(n, action), rng.random((3, n)))
+        want = cm.o_joint[action][w * 6 + t]
+        got = np.bincount(w1 * 6 + t1, minlength=36) / n
+        assert (np.abs(got - want) < 5 * np.sqrt(want * (1 - want) / n) + 1e-9).all(), (w, t, action)
+    # the wide steps really depend on the added parents (else the check above proves little)
+    assert np.abs(cm.r_joint[1, 1][2 * 6 + 4] - cm.r_joint[1, 1][2 * 6 + 1]).max() > 0.05
+
+
 def test_self_reports_are_drawn_from_the_report_likelihood():
     from wbt_ros.engine import ReportLikelihood
     from wbt_ros.model import likert_to_bin

@@ -6,6 +6,10 @@ intention from ``P(i | w[k-1])`` (``P(i | w[k-1], ip)`` for a model whose intent
 the rider's previous stated intention ``ip``, which the caller carries), then
 ``t[k] | t[k-1], aR, al``, ``w[k] | w[k-1], al, t[k]`` and ``wO[k] | wO[k-1], aR``; a robot
 event draws ``t[k] | t[k-1]``, ``w[k] | w[k-1], aO, t[k]`` and ``wO[k] | wO[k-1]``.  A
+model whose selection picked a CPD on the filter's wider parents (``definition.WIDE_SPECS``, e.g.
+``logit_pooled`` for ``w[k] | w[k-1], al, t[k-1], aR``) draws from that table: the transitions
+are read in the wide layout, which holds every layout a selection can write (the engine's
+tables are the same numbers, constant along the parents they lack).  A
 self-report of a true bin ``b`` is bin ``j`` with probability ``M[j, b]`` of the report
 likelihood (the node's own assumption), given as a Likert value inside bin ``j``.  Every draw
 takes its uniform number from the caller, so policies compared on the same uniforms see the
@@ -38,11 +42,12 @@ class GenerativeRider:
     w0: np.ndarray  # (t, w)
     wo0: np.ndarray  # (6,)
     p_yield: np.ndarray  # (w, ip) P(i = yield | w[k-1], ip); the three ip columns equal without ip
-    t_r: np.ndarray  # (t, aR, al, t')
-    w_r: np.ndarray  # (w, al, t', w')
+    # the rider transitions in the wide layout (definition.WIDE_SPECS), drawn variable last
+    t_r: np.ndarray  # (t, aR, al, w, t')
+    w_r: np.ndarray  # (w, al, t', t, aR, w')
     wo_r: np.ndarray  # (wO, aR, wO')
-    t_o: np.ndarray  # (t, t')
-    w_o: np.ndarray  # (w, aO, t', w')
+    t_o: np.ndarray  # (t, w, aO, t')
+    w_o: np.ndarray  # (w, aO, t', t, w')
     wo_o: np.ndarray  # (wO, wO')
 
     @classmethod
@@ -53,11 +58,11 @@ class GenerativeRider:
             w0=c(model.tensor("initial", "w[k-1]"), 0),
             wo0=np.cumsum(model.tensor("initial", "wO[k-1]")),
             p_yield=_p_yield_by_context(model.tensor("r_dbn", "i[k]")),
-            t_r=c(model.tensor("r_dbn", "t[k]"), 0),
-            w_r=c(model.tensor("r_dbn", "w[k]"), 0),
+            t_r=c(model.wide_tensor("r_dbn", "t[k]"), 0),
+            w_r=c(model.wide_tensor("r_dbn", "w[k]"), 0),
             wo_r=c(model.tensor("r_dbn", "wO[k]"), 0),
-            t_o=c(model.tensor("o_dbn", "t[k]"), 0),
-            w_o=c(model.tensor("o_dbn", "w[k]"), 0),
+            t_o=c(model.wide_tensor("o_dbn", "t[k]"), 0),
+            w_o=c(model.wide_tensor("o_dbn", "w[k]"), 0),
             wo_o=c(model.tensor("o_dbn", "wO[k]"), 0),
         )
 
@@ -77,14 +82,14 @@ class GenerativeRider:
     def scooter(self, w, t, wo, action, intention, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Next (w, t, wO) after the scooter's ``action``; ``u`` (3, n) uniforms for t, w, wO."""
         al = (intention == action).astype(np.int64)
-        t2 = draw(self.t_r[t, action, al], u[0])
-        w2 = draw(self.w_r[w, al, t2], u[1])
+        t2 = draw(self.t_r[t, action, al, w], u[0])
+        w2 = draw(self.w_r[w, al, t2, t, action], u[1])
         wo2 = draw(self.wo_r[wo, action], u[2])
         return w2, t2, wo2
 
     def robot(self, w, t, wo, action, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        t2 = draw(self.t_o[t], u[0])
-        w2 = draw(self.w_o[w, action, t2], u[1])
+        t2 = draw(self.t_o[t, w, action], u[0])
+        w2 = draw(self.w_o[w, action, t2, t], u[1])
         wo2 = draw(self.wo_o[wo], u[2])
         return w2, t2, wo2
 
