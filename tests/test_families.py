@@ -332,3 +332,64 @@ def test_w_cpds_are_scored_with_t_marginalised_and_predictive_tables_are_distrib
     w_tab = rng.dirichlet(np.ones(6), size=(2, 6, 2, 6)).transpose(0, 4, 1, 2, 3)  # (F, w', w, al, t')
     pred = SEL.predictive_w(t_tab, w_tab, "r_dbn")
     assert pred.shape == (2, 6, 6, 6, 2, 2) and np.allclose(pred.sum(axis=1), 1.0)
+
+
+@pytest.mark.parametrize("family", ["ordinal", "sticky", "sticky_var", "sticky_cat_var", "sticky_stay_cat"])
+def test_exact_information_is_the_derivative_of_the_gradient(family):
+    """The Newton fit's matrix (``exact``) is the objective's Hessian: central differences of the
+    gradient agree to 1e-7 of its scale (Fisher's information would be off by O(1))."""
+    model = parametric_for(W_SPEC, FAM.Candidate(family, W_SPEC.parents, "l2", 0.7))
+    rng = np.random.default_rng(4)
+    phi = rng.normal(0, 0.5, (2, model.n_params))
+    counts = rng.integers(0, 6, (2, model.k, model.x.shape[0])).astype(float)
+    n_u = counts.sum(axis=1)
+    _, hess = model.scoring_terms(phi, counts, n_u, exact=True)
+    num = np.empty_like(hess)
+    for q in range(model.n_params):
+        d = np.zeros(model.n_params)
+        d[q] = 1e-6
+        num[:, :, q] = (
+            model.scoring_terms(phi + d, counts, n_u)[0] - model.scoring_terms(phi - d, counts, n_u)[0]
+        ) / 2e-6
+    assert np.abs(num - hess).max() <= 1e-7 * np.abs(hess).max()
+    assert np.abs(model.scoring_terms(phi, counts, n_u)[1] - hess).max() > 1e-3 * np.abs(hess).max()
+
+
+def _fisher_scoring(model, counts, phi, max_iter):
+    """The solver the Newton fit replaced: Fisher scoring with backtracking (the reference)."""
+    phi = phi.copy()
+    n_u = counts.sum(axis=1)
+    value = model.objective(phi, counts)
+    for _ in range(max_iter):
+        grad, info = model.scoring_terms(phi, counts, n_u)
+        step = np.linalg.solve(info, grad[..., None])[..., 0]
+        t = np.ones(len(phi))
+        while True:
+            trial = phi - t[:, None] * step
+            new = model.objective(trial, counts)
+            bad = (new > value) & (t >= 1e-8)
+            if not bad.any():
+                break
+            t[bad] *= 0.5
+        phi, value = trial, np.minimum(new, value)
+    return phi
+
+
+@pytest.mark.parametrize("family,n_folds", [("sticky_var", 16), ("sticky_stay_cat", 16), ("sticky_cat_var", 40)])
+def test_newton_fit_reaches_the_fisher_scoring_optimum(family, n_folds):
+    """On folds of study-sized sparse counts far from the family, the fit at the selection's
+    tolerance (``FIT_TOL``) ends no higher than ``FIT_TOL`` x |objective| above where Fisher
+    scoring (the solver it replaced) gets in 200 steps: the same local optimum.  (Fold 13 of the
+    40 has two; Newton from the start, without the Fisher phase, took the one 0.92 nats worse.)"""
+    from wbt_ros.fitting.estimators.family_tables import FIT_TOL
+
+    model = parametric_for(W_SPEC, FAM.Candidate(family, W_SPEC.parents, "l2", 0.03))
+    rng = np.random.default_rng(5)
+    truth = rng.dirichlet(np.ones(6) * 0.7, size=model.x.shape[0]).T  # (K, U)
+    n = rng.poisson(8.0, size=(n_folds, model.x.shape[0])) * (rng.random((n_folds, model.x.shape[0])) < 0.7)
+    counts = np.stack([[rng.multinomial(m, truth[:, u]) for u, m in enumerate(row)] for row in n])
+    counts = counts.transpose(0, 2, 1).astype(float)
+    start = model.initial(counts)
+    newton = model.objective(model.fit(counts, start, tol=FIT_TOL), counts)
+    reference = model.objective(_fisher_scoring(model, counts, start, 200), counts)
+    assert np.all(newton - reference <= FIT_TOL * np.abs(reference)), newton - reference

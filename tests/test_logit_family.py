@@ -188,3 +188,25 @@ def test_a_chosen_logit_pooled_cpd_is_written_loaded_and_compiled(tmp_path):
     np.testing.assert_allclose(again.tensor("r_dbn", "w[k]"), model.tensor("r_dbn", "w[k]"), rtol=1e-12)
     cm = CompiledModel.from_model(again)
     np.testing.assert_allclose(cm.r_joint.sum(axis=3), 1.0, atol=1e-9)  # every kernel row a distribution
+
+
+def test_chord_fit_of_many_folds_equals_each_fold_fitted_alone():
+    """The batched fit (pooled start, chord steps with its Hessian, :func:`fit_folds`) ends where a
+    plain Newton fit of each fold from zero ends, at the selection's tolerance: tables within 1e-6."""
+    from wbt_ros.fitting.estimators.family_tables import FIT_TOL
+    from wbt_ros.fitting.estimators.logistic_solver import fit_logistic_folds
+
+    rng = np.random.default_rng(9)
+    parents = BASELINE_PARENTS
+    x = logit_design(parents)
+    p_true = softmax(rng.normal(0.0, 0.8, size=(len(x), 6)), axis=1)
+    total = rng.poisson(3.0, size=len(x))
+    counts = np.stack([rng.multinomial(m, p) for m, p in zip(total, p_true)]).astype(float)  # (U, K)
+    folds = np.stack([counts * (rng.random((len(x), 1)) < 0.8) for _ in range(12)])  # (F, U, K)
+    by_fold = np.swapaxes(folds, 1, 2)  # (F, K, U): fit_logit's layout
+    for lam, warm in ((0.3, None), (1.0, "previous")):
+        start = fit_logit(by_fold, parents, 0.3, tol=FIT_TOL) if warm else None
+        theta = fit_logit(by_fold, parents, lam, start, tol=FIT_TOL)
+        rows = folds + LOGIT_PSEUDO / len(x)
+        alone = np.concatenate([fit_logistic_folds(x, rows[f : f + 1], c=1.0 / lam, tol=1e-13) for f in range(12)])
+        np.testing.assert_allclose(logit_tables(theta, parents, 6), logit_tables(alone, parents, 6), atol=1e-6)

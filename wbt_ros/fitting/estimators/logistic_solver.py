@@ -68,8 +68,10 @@ class _FoldProblem:
     def split(self, p: np.ndarray) -> np.ndarray:
         return p[:, :, 1:2] if self.card == 2 else p
 
-    def objective(self, th: np.ndarray, cnt: np.ndarray, sn: np.ndarray) -> np.ndarray:
-        logp = np.log(np.clip(self.probs(th), 1e-300, None), where=sn, out=np.zeros(cnt.shape))
+    def objective(self, th: np.ndarray, cnt: np.ndarray, sn: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+        """The objective per fold; ``p``: :meth:`probs` at ``th`` if already computed."""
+        p = self.probs(th) if p is None else p
+        logp = np.log(np.clip(p, 1e-300, None), where=sn, out=np.zeros(cnt.shape))
         return -self.c * np.sum(cnt * logp, axis=(1, 2)) + 0.5 * np.sum(self.penal[None, :, None] * th**2, axis=(1, 2))
 
     def gradient(self, th: np.ndarray, pk: np.ndarray, tot: np.ndarray, tgt: np.ndarray) -> np.ndarray:
@@ -102,6 +104,7 @@ def fit_logistic_folds(
     max_iter: int = 50,
     chord_counts: np.ndarray | None = None,
     chord_steps: int = 3,
+    chord_converge: bool = False,
 ) -> np.ndarray:
     """scikit-learn's objective (module docstring) for several folds at once: ``counts`` is (folds, n, card).
 
@@ -113,6 +116,9 @@ def fit_logistic_folds(
     folds first take ``chord_steps`` steps with that fit's Hessian (inverted once for all folds;
     a fold's counts differ from it by one 20 % removal, so the steps contract fast), which leaves
     the Newton iterations (one ``(D K)^2`` solve per fold each) about half of their work.
+    ``chord_converge``: the chord steps instead run (up to ``chord_steps``) until each fold's
+    chord decrement is below a tenth of ``tol`` (:func:`_chord_converge`); the folds that get there
+    are finished without a Newton iteration.
     Returns ``theta`` (folds, n_features + 1, K).
     """
     n_folds, _, card = counts.shape
@@ -122,9 +128,51 @@ def fit_logistic_folds(
     target = counts[:, :, 1:2] if card == 2 else counts
     seen = counts > 0
     value = prob.objective(theta, counts, seen)
+    if chord_counts is not None and chord_converge:
+        rest = _chord_converge(prob, theta, value, counts, total, target, seen, chord_counts, chord_steps, tol)
+        if len(rest):
+            parts = (theta[rest], value[rest], counts[rest], total[rest], target[rest], seen[rest])
+            theta[rest] = _newton(prob, *parts, tol, max_iter)
+        return theta
     if chord_counts is not None and chord_steps:
         _chord_start(prob, theta, value, counts, total, target, seen, chord_counts, chord_steps)
     return _newton(prob, theta, value, counts, total, target, seen, tol, max_iter)
+
+
+#: A chord fold is finished when its chord decrement is below this fraction of the tolerance.
+#: Why a margin: the chord decrement uses the common start's Hessian, not the fold's own; a fold
+#: whose chord steps contract differs from it by well under this factor, so its Newton decrement
+#: (what :func:`_newton` stops on) is then below the tolerance too.
+CHORD_MARGIN = 1e-6
+
+
+def _chord_converge(prob, theta, value, counts, total, target, seen, chord_counts, max_steps, tol) -> np.ndarray:
+    """Chord steps (the common start's Hessian, inverted once) per fold until its chord decrement
+    is below ``CHORD_MARGIN * tol`` relative to its objective; a fold whose step does not lower its
+    objective stops there.  ``theta``, ``value`` updated in place; returns the folds left for Newton.
+    Why: one chord step is a gradient and a matrix product, a Newton iteration a (D K)^2 Hessian and
+    solve per fold; from the pooled fit a fold's chord steps contract by about its 20 % removal."""
+    inv = np.linalg.inv(prob.hessian(prob.split(prob.probs(theta[:1])), chord_counts.sum(axis=2))[0])
+    active = np.arange(len(theta))
+    finished = np.zeros(len(theta), dtype=bool)
+    p = prob.probs(theta)  # at each active fold's current theta (the trial's, once kept)
+    for _ in range(max_steps):
+        th = theta[active]
+        grad = prob.gradient(th, prob.split(p), total[active], target[active]).reshape(len(active), -1)
+        step = grad @ inv.T
+        small = 0.5 * np.sum(grad * step, axis=1) <= CHORD_MARGIN * tol * np.maximum(1.0, np.abs(value[active]))
+        trial = th - step.reshape(th.shape)
+        p_trial = prob.probs(trial)
+        with np.errstate(all="ignore"):
+            trial_value = prob.objective(trial, counts[active], seen[active], p_trial)
+        keep = small | (trial_value <= value[active])  # a tiny step is kept whatever rounding says
+        theta[active[keep]], value[active[keep]] = trial[keep], trial_value[keep]
+        finished[active[small]] = True
+        going = keep & ~small
+        active, p = active[going], p_trial[going]
+        if not len(active):
+            break
+    return np.flatnonzero(~finished)
 
 
 def _chord_start(prob, theta, value, counts, total, target, seen, chord_counts, chord_steps) -> None:

@@ -59,12 +59,37 @@ def fit_logit(
     (F, n_features + 1, K')."""
     x = logit_design(parents)
     by_row = np.ascontiguousarray(np.swapaxes(counts, 1, 2)) + LOGIT_PSEUDO / len(x)  # (F, U, K): the solver's layout
-    if warm is None and len(by_row) > 1:
-        # every fold starts from the fit on all folds' counts pooled (close to each fold's optimum)
-        warm = np.repeat(
-            fit_logistic_folds(x, by_row.mean(axis=0, keepdims=True), c=1.0 / lam, tol=tol), len(by_row), 0
-        )
-    return fit_logistic_folds(x, by_row, c=1.0 / lam, theta=warm, tol=tol)
+    return fit_folds(x, by_row, lam, warm, tol)
+
+
+#: Most chord steps of a batched fit (:func:`fit_folds`); a fold not finished by then gets Newton.
+MAX_CHORD_STEPS = 40
+
+
+def fit_folds(x: np.ndarray, by_row: np.ndarray, lam: float, warm: np.ndarray | None, tol: float) -> np.ndarray:
+    """Every fold's fit of counts ``by_row`` (F, U, K) on design ``x``: from the fit on all folds'
+    counts pooled, by chord steps with that fit's Hessian until each fold converges (Newton for
+    any that does not), see :func:`~.logistic_solver.fit_logistic_folds` ``chord_converge``.
+
+    ``warm``: per-fold optima at a neighbouring penalty (their mean starts the pooled fit).  Why
+    the pooled fit at *this* penalty rather than ``warm`` itself: the chord steps need one common
+    start whose Hessian stands for every fold's; the per-fold Newton iterations that ``warm`` would
+    still need were most of a logit candidate's cost."""
+    if len(by_row) == 1:
+        return fit_logistic_folds(x, by_row, c=1.0 / lam, theta=warm, tol=tol)
+    mean = by_row.mean(axis=0, keepdims=True)
+    start = None if warm is None else warm.mean(axis=0, keepdims=True)
+    pooled = fit_logistic_folds(x, mean, c=1.0 / lam, theta=start, tol=tol)
+    return fit_logistic_folds(
+        x,
+        by_row,
+        c=1.0 / lam,
+        theta=np.repeat(pooled, len(by_row), 0),
+        tol=tol,
+        chord_counts=mean,
+        chord_steps=MAX_CHORD_STEPS,
+        chord_converge=True,
+    )
 
 
 def logit_tables(theta: np.ndarray, parents: tuple[str, ...], k: int) -> np.ndarray:
@@ -122,11 +147,7 @@ def fit_pooled(
     by_row = np.ascontiguousarray(np.swapaxes(np.concatenate([counts_r, counts_o], axis=2), 1, 2)) + LOGIT_PSEUDO / len(
         x
     )
-    if warm is None and len(by_row) > 1:
-        warm = np.repeat(
-            fit_logistic_folds(x, by_row.mean(axis=0, keepdims=True), c=1.0 / lam, tol=tol), len(by_row), 0
-        )
-    theta = fit_logistic_folds(x, by_row, c=1.0 / lam, theta=warm, tol=tol)
+    theta = fit_folds(x, by_row, lam, warm, tol)
     z = np.einsum("ud,fdk->fuk", with_intercept(x), theta)
     z -= z.max(axis=2, keepdims=True)
     e = np.exp(z)

@@ -2,7 +2,8 @@
 
 Penalised ML: ``-sum N log P + 0.5 * lam * |beta|^2`` (plus ``1e-4`` on the other parameters so
 that a bin never seen in a fold keeps finite thresholds), solved by Fisher scoring with a
-backtracking line search, batched over folds (``counts`` has a leading fold axis).  The
+line search, batched over folds (``counts`` has a leading fold axis): Fisher scoring, then Newton
+steps on the exact Hessian (:mod:`.parametric_fit`).  The
 families themselves (ordinal, sticky and their variants) are described in :mod:`.families`.
 """
 
@@ -17,6 +18,7 @@ from scipy.special import expit
 
 from ...model.definition import CPDSpec, base_name, card
 from .families import CATEGORICAL, CATEGORICAL_STAY, STICKY, VARYING_STAY, Candidate, stay_parent
+from .parametric_fit import fit_folds
 
 SMALL_PENALTY = 1e-4
 
@@ -200,9 +202,11 @@ class Parametric:
         rho = phi[:, self.k - 1 + self.x.shape[1] :]
         return expit(rho[:, :1] + (rho[:, 1:] @ self.xs.T if self.varying_stay else 0.0))[:, None, :]
 
-    def scoring_terms(self, phi: np.ndarray, counts: np.ndarray, n_u: np.ndarray, state=None):
+    def scoring_terms(self, phi: np.ndarray, counts: np.ndarray, n_u: np.ndarray, state=None, exact=False):
         """Gradient (F, P) and Fisher information (F, P, P) of the penalised objective (nats);
-        ``state``: :meth:`forward` at ``phi`` if already computed.
+        ``state``: :meth:`forward` at ``phi`` if already computed; ``exact`` (a bool, or one per
+        fold): the observed information (the objective's exact Hessian, :meth:`_curvature`)
+        instead of Fisher's.
 
         The same quantities as ``J^T (counts / p)`` and ``J^T diag(n_u / p) J`` with the full
         Jacobian ``J`` of :meth:`probs_and_jacobian` (equal to rounding, tests/test_families.py),
@@ -220,7 +224,12 @@ class Parametric:
             a = a * (1.0 - pi)
             b = pi * (1.0 - pi) * (self._stay_indicator[None] - q)  # (F, K, U): dP/d(stay logit)
         p = np.clip(p, 1e-300, None)
-        c, w = counts / p, n_u[:, None, :] / p  # (F, K, U)
+        c = counts / p
+        mask = np.broadcast_to(np.asarray(exact, dtype=bool), (len(phi),))
+        exact = bool(mask.any())
+        w = n_u[:, None, :] / p  # (F, K, U): expected (Fisher) or, where exact, observed weights
+        if exact:
+            w = np.where(mask[:, None, None], c / p, w)
         local = {
             "s_z": a * (c[:, :-1] - c[:, 1:]),  # (F, K-1, U) score in z
             "diag": a * a * (w[:, :-1] + w[:, 1:]),  # (F, K-1, U)
@@ -231,9 +240,33 @@ class Parametric:
             local["m_zl"] = a * (wb[:, :-1] - wb[:, 1:])  # (F, K-1, U)
             local["m_ll"] = (wb * b).sum(axis=1)  # (F, U)
             local["s_l"] = (c * b).sum(axis=1)  # (F, U)
+        if exact:
+            self._curvature(local, cum, b, phi, mask.astype(float))
         grad, info = self._to_global(phi, local)
+        if exact:
+            # z_j = a + sum_{l <= j} exp(d_l) - eta: d2 z_j / dd_l^2 = exp(d_l) [l <= j], so the
+            # log-likelihood's Hessian gains dL/dd_l on the diagonal of each step parameter d_l
+            nt = self.k - 1
+            idx = np.arange(1, nt)
+            info[:, idx, idx] -= grad[:, idx] * mask[:, None]
         pen = self._penalty
         return -grad + pen * phi, info + np.diag(pen)
+
+    def _curvature(self, local: dict, cum: np.ndarray, b: np.ndarray | None, phi: np.ndarray, on) -> None:
+        """Turn the local Gauss terms (weights ``counts / p^2``) into the observed information: minus
+        ``sum_c (counts_c / p_c) d2 P_c`` per configuration, in the local coordinates (z, stay logit l).
+
+        ``d2 P_c / dz_j^2 = (1 - pi) F''(z_j) ([c == j] - [c == j + 1])`` with ``F'' = F (1 - F) (1 - 2F)``,
+        ``d2 P_c / dz_j dl = -pi dP_c / dz_j`` and ``d2 P_c / dl^2 = (1 - 2 pi) dP_c / dl``, so each is
+        the matching score term times a factor; the information in z stays tridiagonal (updated in place).
+        ``on`` (F,): 1 for the folds that take it, 0 for those that keep Fisher's.
+        """
+        on3 = on[:, None, None]
+        local["diag"] = local["diag"] - on3 * (1.0 - 2.0 * cum) * local["s_z"]
+        if b is not None:
+            pi = self._stay_probability(phi)
+            local["m_zl"] = local["m_zl"] + on3 * pi * local["s_z"]
+            local["m_ll"] = local["m_ll"] - on[:, None] * (1.0 - 2.0 * pi[:, 0]) * local["s_l"]
 
     def _to_global(self, phi: np.ndarray, local: dict):
         """Local scores and information per configuration -> log-likelihood gradient (F, P) and
@@ -299,39 +332,9 @@ class Parametric:
     def fit(
         self, counts: np.ndarray, phi: np.ndarray | None = None, tol: float = 1e-10, max_iter: int = 100
     ) -> np.ndarray:
-        """Penalised ML for every fold: ``counts`` (F, K, U) -> ``phi`` (F, n_params).
-
-        Each fold stops by its own criterion; only the folds still moving are computed.
-        """
-        phi = self.initial(counts) if phi is None else phi.copy()
-        value, state = self._objective(phi, counts)  # state: forward() at phi, kept per fold
-        active = np.arange(len(phi))
-        n_u = counts.sum(axis=1)  # (F, U)
-        for _ in range(max_iter):
-            cur, c_act = phi[active], counts[active]
-            cur_state = tuple(a[active] for a in state)
-            grad, info = self.scoring_terms(cur, c_act, n_u[active], cur_state)
-            step = np.linalg.solve(info, grad[..., None])[..., 0]
-            t = np.ones(len(cur))
-            pending = np.ones(len(cur), dtype=bool)
-            new_phi, new_value = cur.copy(), value[active].copy()
-            old_value = value[active]
-            while pending.any():
-                idx = np.flatnonzero(pending)
-                trial = cur[idx] - t[idx, None] * step[idx]
-                trial_value, trial_state = self._objective(trial, c_act[idx])
-                accept = (trial_value <= old_value[idx]) | (t[idx] < 1e-8)
-                new_phi[idx[accept]], new_value[idx[accept]] = trial[accept], trial_value[accept]
-                for full, part in zip(state, trial_state):
-                    full[active[idx[accept]]] = part[accept]
-                pending[idx[accept]] = False
-                t[idx[~accept]] *= 0.5
-            improvement = old_value - new_value
-            phi[active], value[active] = new_phi, new_value
-            active = active[~(improvement <= tol * np.maximum(1.0, np.abs(new_value)))]
-            if not len(active):
-                break
-        return phi
+        """Penalised ML for every fold: ``counts`` (F, K, U) -> ``phi`` (F, n_params); the solver
+        (Fisher scoring, then Newton on the exact Hessian) is :func:`.parametric_fit.fit_folds`."""
+        return fit_folds(self, counts, phi, tol, max_iter)
 
 
 def parametric_for(spec: CPDSpec, cand: Candidate) -> Parametric:
