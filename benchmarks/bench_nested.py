@@ -4,12 +4,19 @@ and the convergence tolerance's effect on the selection's scores.
 
     WBT_STUDY_DATA=/path/to/study2023 .venv/bin/python benchmarks/bench_nested.py [--processes 1 2]
     WBT_STUDY_DATA=/path/to/study2023 .venv/bin/python benchmarks/bench_nested.py --tolerances 1e-6 1e-8 1e-10
+    WBT_STUDY_DATA=/path/to/study2023 .venv/bin/python benchmarks/bench_nested.py --against /tmp/main --processes 2
 
 Default mode: the nested run with the shipped selection as the optimistic row, once per
 ``--processes`` value; prints wall and CPU seconds (this process and its workers), the load
 average before and after, and checks that every run's choices and log-losses are the same.
 Target: <= 60 s wall on the 2-core machine when it is quiet.  The machine is shared: under load
 the wall time says little (other agents' processes take the cores), the CPU seconds much more.
+
+``--against DIR``: the same nested run of another checkout (e.g. ``git archive main | tar -x -C
+DIR``), alternating with this one in one invocation, each in its own process (``--rounds``
+times): wall and CPU seconds of both, their ratios (this / other) and whether the choices are the
+same and by how much any log-loss differs -- the project's benchmark rule (ratios against the
+previous main in the same invocation; under load the ratio says more than either figure).
 
 ``--tolerances``: one non-nested selection (``wbt select``'s 5 x 20 folds, seed 1) per
 tolerance; for each, the CPU seconds, the choices, and the largest change of any candidate's
@@ -57,6 +64,8 @@ def nested_runs(args) -> dict:
         res = nested_selection(df, NestedConfig(processes=n, progress=not args.quiet), shipped)
         wall, cpu = time.perf_counter() - t0, _cpu() - c0
         key = (res["choices"], {m: {t: v["log_loss"] for t, v in d.items()} for m, d in res["models"].items()})
+        if args.results:
+            Path(args.results).write_text(json.dumps({"choices": key[0], "models": key[1]}))
         same = reference is None or key == reference
         reference = reference or key
         runs.append(
@@ -72,6 +81,48 @@ def nested_runs(args) -> dict:
         )
         print(json.dumps(runs[-1]), flush=True)
     return {"mode": "nested", "cpus": os.cpu_count(), "runs": runs}
+
+
+def _one_run(root: Path, args, n: int) -> dict:
+    """One nested run of the checkout at ``root`` in a fresh process: its bench's JSON."""
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run.json"
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--code", str(root), "--data", args.data]
+        cmd += ["--processes", str(n), "--quiet", "--json", str(out), "--results", str(Path(tmp) / "res.json")]
+        subprocess.run(cmd, check=True, cwd=tmp, stdout=subprocess.DEVNULL)
+        run = json.loads(out.read_text())["runs"][0]
+        run["result"] = json.loads((Path(tmp) / "res.json").read_text())
+        return run
+
+
+def against_runs(args) -> dict:
+    """Alternating nested runs of this checkout and ``--against``'s (module doc)."""
+    other = Path(args.against).resolve()
+    if not (other / "wbt_ros" / "fitting" / "selection" / "nested.py").is_file():
+        raise SystemExit(f"--against {other}: no wbt_ros/fitting/selection/nested.py there")
+    rows = []
+    for n in args.processes:
+        for r in range(args.rounds):
+            pair = {name: _one_run(root, args, n) for name, root in (("other", other), ("this", ROOT))}
+            a, b = pair["this"], pair["other"]
+            ra, rb = a.pop("result"), b.pop("result")
+            diffs = [abs(ra["models"][m][t] - rb["models"][m][t]) for m in ra["models"] for t in ra["models"][m]]
+            row = {
+                "processes": n,
+                "round": r,
+                "this": a,
+                "other": b,
+                "wall_ratio": round(a["wall_seconds"] / b["wall_seconds"], 3),
+                "cpu_ratio": round(a["cpu_seconds"] / b["cpu_seconds"], 3),
+                "same_choices": ra["choices"] == rb["choices"],
+                "max_log_loss_difference": max(diffs),
+            }
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    return {"mode": "against", "other": str(other), "cpus": os.cpu_count(), "runs": rows}
 
 
 def tolerance_runs(args) -> dict:
@@ -124,10 +175,21 @@ def main(argv=None) -> int:
     p.add_argument("--tolerances", type=float, nargs="+", help="sweep the fit tolerance instead (one selection each)")
     p.add_argument("--json", help="also write the results here")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--against", help="another checkout to time alternately with this one (ratios)")
+    p.add_argument("--rounds", type=int, default=1, help="--against: pairs of runs per --processes value (1-10)")
+    p.add_argument("--results", help=argparse.SUPPRESS)  # --against's child runs: choices and log-losses
+    p.add_argument("--code", help=argparse.SUPPRESS)  # --against's child runs: the checkout whose wbt_ros runs
     args = p.parse_args(argv)
+    if args.code:
+        sys.path.insert(0, str(Path(args.code).resolve()))  # before any wbt_ros import (all are lazy)
     if not args.data:
         p.error("the study data is needed: --data PATH or $WBT_STUDY_DATA")
-    out = tolerance_runs(args) if args.tolerances else nested_runs(args)
+    if not 1 <= args.rounds <= 10:
+        p.error(f"--rounds must be in [1, 10], got {args.rounds}")
+    if args.against:
+        out = against_runs(args)
+    else:
+        out = tolerance_runs(args) if args.tolerances else nested_runs(args)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
     return 0
