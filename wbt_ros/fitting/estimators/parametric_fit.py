@@ -35,9 +35,10 @@ def fit_folds(
     the objective can have several local optima, and Newton's long first steps from the start
     can land in another basin than the one Fisher scoring (the fit's solver before) reaches
     (``tests/test_families.py``).  A fold stops when its decrement (the quadratic model's
-    promised decrease, ``0.5 g^T H^-1 g``) is below ``tol`` relative to the objective, or when its line search finds no lower point; only the folds
-    still moving are computed.  (Not on a small decrease of the objective, as the Fisher
-    scoring did: a heavily damped step decreases it little far from the optimum.)
+    promised decrease, ``0.5 g^T H^-1 g``) is below ``tol`` relative to the objective, or when
+    its line search finds no lower point; only the folds still moving are computed.  (Not on a
+    small decrease of the objective, as the Fisher scoring did: a heavily damped step decreases
+    it little far from the optimum.)
     """
     phi = model.initial(counts) if phi is None else phi.copy()
     value, state = model._objective(phi, counts)  # state: forward() at phi, kept per fold
