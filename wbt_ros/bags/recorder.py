@@ -9,8 +9,9 @@ SIGINT (Ctrl-C) or on SIGTERM -- so the named bag is always complete and indexed
 one is never overwritten.
 
 Each topic's ``offered_qos_profiles`` are what its publishers offer, as rosbag2 records them:
-one profile per publisher the ROS graph shows when the topic's first message arrives (or, for
-a topic that got none, when recording stops; none seen: an empty list).  Discovery does not
+one profile per publisher the ROS graph shows when the topic's first message arrives (waiting
+up to ``GRAPH_WAIT_S`` for the graph to show any: it can lag the first message) or, for a topic
+that got none, when recording stops (none seen: an empty list).  Discovery does not
 carry a publisher's history or depth, so those are ``unknown`` and 0, as in rosbag2's bags.
 """
 
@@ -37,6 +38,8 @@ from .bag_writer import BagFolderWriter, BagWriter, open_writer
 
 #: History depth of the recorder's subscriptions (what it can queue between spins).
 RECORD_DEPTH = 100
+#: Seconds a topic's first message waits for the graph to show its publishers (:func:`offered_qos`).
+GRAPH_WAIT_S = 1.0
 
 
 @dataclass
@@ -106,7 +109,7 @@ class Recorder:
                 elapsed = time.monotonic() - started
                 for name, type_name in types.items():  # topics that got no message: their publishers now
                     if not writer.has_topic(name):
-                        writer.add_topic(name, type_name, offered_qos=offered_qos(session, name))
+                        writer.add_topic(name, type_name, offered_qos=offered_qos(session, name, wait_s=0.0))
         except BaseException:
             writer.abort()
             raise
@@ -144,9 +147,19 @@ class Recorder:
         return types
 
 
-def offered_qos(session: RosSession, topic: str) -> list[Any]:
-    """The QoS each publisher of ``topic`` offers, as the ROS graph shows them (rosbag2 records these)."""
-    return [_qos(info.qos_profile) for info in session.node.get_publishers_info_by_topic(topic)]
+def offered_qos(session: RosSession, topic: str, wait_s: float = GRAPH_WAIT_S) -> list[Any]:
+    """The QoS each publisher of ``topic`` offers, as the ROS graph shows them (rosbag2 records these).
+
+    The graph learns which node a publisher belongs to from the participants' discovery info,
+    which can arrive after that publisher's first message: an empty answer is asked again for up
+    to ``wait_s`` seconds (the rmw's own thread updates the graph; nothing needs spinning), then
+    taken as it is (a topic with no publisher left records an empty list)."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        infos = session.node.get_publishers_info_by_topic(topic)
+        if infos or time.monotonic() >= deadline:
+            return [_qos(info.qos_profile) for info in infos]
+        time.sleep(0.01)
 
 
 def _qos(profile) -> Any:
