@@ -9,9 +9,8 @@ SIGINT (Ctrl-C) or on SIGTERM -- so the named bag is always complete and indexed
 one is never overwritten.
 
 Each topic's ``offered_qos_profiles`` are what its publishers offer, as rosbag2 records them:
-one profile per publisher the ROS graph shows when the topic's first message arrives (waiting
-up to ``GRAPH_WAIT_S`` for the graph to show any: it can lag the first message) or, for a topic
-that got none, when recording stops (none seen: an empty list).  Discovery does not
+one profile per publisher the ROS graph shows when the topic's first message arrives (or, for
+a topic that got none, when recording stops; none seen: an empty list).  Discovery does not
 carry a publisher's history or depth, so those are ``unknown`` and 0, as in rosbag2's bags.
 """
 
@@ -38,8 +37,6 @@ from .bag_writer import BagFolderWriter, BagWriter, open_writer
 
 #: History depth of the recorder's subscriptions (what it can queue between spins).
 RECORD_DEPTH = 100
-#: Seconds a topic's first message waits for the graph to show its publishers (:func:`offered_qos`).
-GRAPH_WAIT_S = 1.0
 
 
 @dataclass
@@ -101,15 +98,18 @@ class Recorder:
                 )
                 started = time.monotonic()
                 deadline = None if self.duration_s is None else started + self.duration_s
+                watch = _NodeWatch(session, types, self.log) if self.with_outputs else None
                 while not self._stop.is_set():
                     if deadline is not None and time.monotonic() >= deadline:
                         break
                     session.spin_once(0.05)
+                    if watch is not None and watch.check():
+                        watch = None
                 drain(session, lambda: writer.message_count)
                 elapsed = time.monotonic() - started
                 for name, type_name in types.items():  # topics that got no message: their publishers now
                     if not writer.has_topic(name):
-                        writer.add_topic(name, type_name, offered_qos=offered_qos(session, name, wait_s=0.0))
+                        writer.add_topic(name, type_name, offered_qos=offered_qos(session, name))
         except BaseException:
             writer.abort()
             raise
@@ -147,19 +147,41 @@ class Recorder:
         return types
 
 
-def offered_qos(session: RosSession, topic: str, wait_s: float = GRAPH_WAIT_S) -> list[Any]:
-    """The QoS each publisher of ``topic`` offers, as the ROS graph shows them (rosbag2 records these).
+class _NodeWatch:
+    """With ``--outputs``: says once when the recorder's ROS graph first shows a publisher of the
+    node's ``recommended_action`` (from then on its outputs are recorded; a harness waits for this
+    line before it publishes), and once, after ``HINT_S``, that none is seen yet and what to check."""
 
-    The graph learns which node a publisher belongs to from the participants' discovery info,
-    which can arrive after that publisher's first message: an empty answer is asked again for up
-    to ``wait_s`` seconds (the rmw's own thread updates the graph; nothing needs spinning), then
-    taken as it is (a topic with no publisher left records an empty list)."""
-    deadline = time.monotonic() + wait_s
-    while True:
-        infos = session.node.get_publishers_info_by_topic(topic)
-        if infos or time.monotonic() >= deadline:
-            return [_qos(info.qos_profile) for info in infos]
-        time.sleep(0.01)
+    HINT_S = 10.0
+    PERIOD_S = 0.1
+
+    def __init__(self, session: RosSession, types: dict[str, str], log: Callable[[str], None]):
+        self.session, self.log = session, log
+        self.topic = next(t for t in types if t.endswith("/" + contract.RECOMMENDED_ACTION))
+        self.started = self.last = time.monotonic()
+        self.hinted = False
+
+    def check(self) -> bool:
+        """True once the publisher is seen (and said); at most one graph query per PERIOD_S."""
+        now = time.monotonic()
+        if now - self.last < self.PERIOD_S:
+            return False
+        self.last = now
+        if self.session.node.count_publishers(self.topic):
+            self.log(f"the node's outputs are seen ({self.topic} has a publisher): recording them")
+            return True
+        if not self.hinted and now - self.started >= self.HINT_S:
+            self.hinted = True
+            self.log(
+                f"no publisher of {self.topic} after {self.HINT_S:g} s: is wbt-node running with the "
+                "same ROS_DOMAIN_ID and namespace? (still recording)"
+            )
+        return False
+
+
+def offered_qos(session: RosSession, topic: str) -> list[Any]:
+    """The QoS each publisher of ``topic`` offers, as the ROS graph shows them (rosbag2 records these)."""
+    return [_qos(info.qos_profile) for info in session.node.get_publishers_info_by_topic(topic)]
 
 
 def _qos(profile) -> Any:
