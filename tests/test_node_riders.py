@@ -136,7 +136,10 @@ def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(mod
     with RiderStore(db) as store:  # alice has ridden once already
         store.record_trip("alice", "t0", offline_counts(population), model)
     ns = unique_namespace("rr")
-    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
+    # Stamped with wall time as they are sent: a window of 3 s (not 0.1) keeps an event the
+    # middleware delivers late -- the restarted node's subscription matched after the send, 2 s
+    # in a CI run -- from being refused as older than the window (the trip's exactness is the point).
+    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=3.0, diagnostics_period_s=0.1)
 
     def run(part, applied):
         node, probe = launch(ns, **params)
