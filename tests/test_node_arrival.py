@@ -1,11 +1,12 @@
 """An input's arrival time (wbt_ros/node/input_path.arrival_ns): its DDS receive time on the
-node's clock, the wait it subtracts from ``now`` bounded to [0, MAX_RECEIVE_WAIT_NS]."""
+node's clock, the wait it subtracts from ``now`` bounded to [0, MAX_RECEIVE_WAIT_NS]; a std_msgs
+topic's inputs keep their arrival order (``after_previous``)."""
 
 from __future__ import annotations
 
 import time
 
-from wbt_ros.node.input_path import MAX_RECEIVE_WAIT_NS, arrival_ns
+from wbt_ros.node.input_path import MAX_RECEIVE_WAIT_NS, after_previous, arrival_ns
 
 NOW = 5_000_000_000_000  # a node clock far from the system clock (as on sim time)
 
@@ -28,3 +29,14 @@ def test_a_bogus_receive_time_moves_the_arrival_at_most_the_bound_and_never_ahea
 
 def test_an_early_sim_clock_never_gives_a_negative_arrival():
     assert arrival_ns(300_000_000, {"received_timestamp": 1}) == 0
+
+
+def test_a_topics_input_stamped_at_or_before_the_previous_one_comes_1_ns_after_it():
+    assert after_previous(NOW - 10, NOW - 20, NOW) == NOW - 10  # later: kept
+    assert after_previous(NOW - 20, NOW - 20, NOW) == NOW - 19  # equal: just after
+    assert after_previous(NOW - 30, NOW - 20, NOW) == NOW - 19  # reversed by jitter: just after
+    assert after_previous(5, -1, NOW) == 5  # the topic's first input
+
+
+def test_the_order_kept_never_stamps_an_input_after_now():
+    assert after_previous(NOW - 5, NOW, NOW) == NOW

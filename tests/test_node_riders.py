@@ -83,15 +83,22 @@ def test_kill_9_around_the_trip_end_write_loses_at_most_that_trip_and_never_corr
     rng = random.Random(7)
     expected = None  # alice's counts as the store should hold them
     recorded = 0
+    clock = None  # the test's /clock, one for every round (made by the first launch)
     for round_ in range(5):
         ns = unique_namespace("rk")
-        node, probe = launch(ns, model_file=path, rider_store=db, reorder_window_s=0.1, diagnostics_period_s=0.1)
+        node, probe = launch(
+            ns, sim=True, clock=clock, model_file=path, rider_store=db, reorder_window_s=0.1, diagnostics_period_s=0.1
+        )
+        clock = probe.clock
         try:
-            for se in trip_events(f"a{round_}", "alice"):
+            for se in trip_events(f"a{round_}", "alice", clock.now_ns - 50 * MS):
                 probe.send(se)
             assert wait_until(lambda p=probe: p.states and p.states[-1]["events_applied"] == 3, WAIT_S), node.log()
-            probe.send(StampedEvent(time.time_ns(), RobotAction(1), f"b{round_}", producer="p", rider_id="bob"))
-            time.sleep(rng.uniform(0.05, 0.35))  # the write starts about 0.1-0.15 s after bob's event
+            probe.send(StampedEvent(clock.now_ns, RobotAction(1), f"b{round_}", producer="p", rider_id="bob"))
+            bob = f"b{round_}"  # applied (held in the window) before the clock moves past it
+            assert wait_until(lambda p=probe, b=bob: p.states[-1]["trip_id"] == b, WAIT_S), node.log()
+            clock.advance(0.2)  # bob's event final: alice's trip ends and its write starts
+            time.sleep(rng.uniform(0.0, 0.15))  # kill before, during or after the write
             node.kill9()
         finally:
             probe.close()
@@ -136,14 +143,17 @@ def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(mod
     with RiderStore(db) as store:  # alice has ridden once already
         store.record_trip("alice", "t0", offline_counts(population), model)
     ns = unique_namespace("rr")
-    # Stamped with wall time as they are sent: a window of 3 s (not 0.1) keeps an event the
-    # middleware delivers late -- the restarted node's subscription matched after the send, 2 s
-    # in a CI run -- from being refused as older than the window (the trip's exactness is the point).
-    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=3.0, diagnostics_period_s=0.1)
+    # On the test's /clock (one clock across the restart, never stepping back): the events are
+    # stamped on it and made final by moving it past the window, so an input the middleware
+    # delivers late (a just-started node's subscription may match after the send) costs wall
+    # time, never a refusal as older than the window.
+    params = dict(model_file=path, rider_store=db, state_file=state, reorder_window_s=0.1, diagnostics_period_s=0.1)
+    clocks = []
 
     def run(part, applied):
-        node, probe = launch(ns, **params)
-        t = time.time_ns()  # stamped as they are sent
+        node, probe = launch(ns, sim=True, clock=clocks[0] if clocks else None, **params)
+        clocks.append(probe.clock)
+        t = probe.clock.now_ns - 50 * MS  # before the clock: applied at once, none ahead
         for k, ev in enumerate(part):
             probe.send(StampedEvent(t + k * MS, ev, "t1", producer="p", rider_id="alice"))
         ok = wait_until(lambda: probe.states and probe.states[-1]["events_applied"] == applied, WAIT_S)
@@ -152,7 +162,10 @@ def test_kill_9_mid_trip_on_a_riders_model_then_restart_continues_it_exactly(mod
     first, probe1, ok = run(TRIP[:4], 1)
     try:
         assert ok, first.log()
-        # the first events are final (none held in the reorder window): in the checkpoint's base and trip record
+        accepted = probe1.diagnostics_where(lambda d: int_value(d, "inputs_accepted") >= len(TRIP[:4]))
+        assert accepted, first.log()
+        clocks[0].advance(0.2)  # past the window: the first events are final
+        # none held in the reorder window: in the checkpoint's base and trip record
         final = probe1.diagnostics_where(
             lambda d: int_value(d, "inputs_held") == 0 and int_value(d, "inputs_accepted") >= len(TRIP[:4])
         )

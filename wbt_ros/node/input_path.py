@@ -63,7 +63,7 @@ from .overdue_timers import OverdueTimers
 from .startup import input_qos
 from .typed_input import TypedInput
 
-__all__ = ["NO_CLOCK", "InputPath", "arrival_ns", "clock_problem"]
+__all__ = ["NO_CLOCK", "InputPath", "after_previous", "arrival_ns", "clock_problem"]
 
 #: Inputs waiting for the next wake-up, at most; beyond, the callback inserts a batch itself.
 MAX_PENDING_INPUTS = 4096
@@ -94,6 +94,14 @@ def arrival_ns(now_ns: int, info: Any, system_ns: int | None = None) -> int:
     return now_ns - min(max(system - received, 0), MAX_RECEIVE_WAIT_NS, now_ns)
 
 
+def after_previous(stamp_ns: int, previous_ns: int, now_ns: int) -> int:
+    """``stamp_ns`` of a topic's input, moved to 1 ns after ``previous_ns`` (the stamp of that
+    topic's previous input) when it is not later, never past ``now_ns``: one subscription's
+    messages are taken in arrival order, but the wait :func:`arrival_ns` subtracts has
+    microseconds of clock-read jitter, and equal stamps would be put in order by content."""
+    return stamp_ns if stamp_ns > previous_ns else min(previous_ns + 1, now_ns)
+
+
 class InputPath:
     """The input subscriptions, queue and wake-up of a configured node (see the module docstring)."""
 
@@ -119,6 +127,7 @@ class InputPath:
         self._dropped_logged = False
         self._state_label = state_label
         self.pending: list[Queued] = []  # waiting for the wake-up task
+        self._last_stamp: dict[str, int] = {}  # per std_msgs topic: the last input's stamp (ns)
         self.wake_armed = False
         self.drain_events = True  # _drain: measured with both executors
         self.subscriptions: dict[str, Subscription] = {}
@@ -196,8 +205,8 @@ class InputPath:
         if problem:
             self.report.reject(topic, f"{shown}: {problem}")
             return
-        now = arrival_ns(now, info)
-        self._enqueue(StampedEvent(now, event, producer=topic, source=f"{topic}\0{shown}"), now, topic)
+        stamp = self._last_stamp[topic] = after_previous(arrival_ns(now, info), self._last_stamp.get(topic, -1), now)
+        self._enqueue(StampedEvent(stamp, event, producer=topic, source=f"{topic}\0{shown}"), stamp, topic)
 
     def _take_event(self, data: Any, info: Any, clocks: Reading) -> None:
         """Adapt (:class:`.typed_input.TypedInput`: the raw subscription's bytes, or a message
