@@ -17,7 +17,6 @@ interaction whoever it is with.  With one agent id this is exactly the dyadic mo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -31,33 +30,13 @@ from .decision import Recommendation, check_objective, recommend
 from .events import CONTRIBUTORS, Contributor, Event, Reset, RiderIntention, RiderReport, RobotAction, ScooterAction
 from .kernels import N_JOINT, CompiledModel
 from .lookahead import Planning, recommend_ahead
+from .outcomes import CHANGED, CHANGED_AND_DUE, DUE, NOTHING, OUTCOMES, Outcome  # noqa: F401 -- re-exported
 from .report_likelihood import ReportLikelihood
 from .tracker_state import DECISION_OPEN, DEFAULT_AGENT, IDLE, ROBOT_TURN, parse_tracker_state  # noqa: F401 -- re-exported
 
 
 class EventRejected(ValueError):
     """An input that does not fit the model or the protocol; the belief is unchanged."""
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """What an accepted event did: ``belief_changed`` and ``recommendation_due``."""
-
-    belief_changed: bool
-    recommendation_due: bool
-
-
-#: The four outcomes, made once (a frozen dataclass costs ~1 µs to build; compare them with ``==``).
-NOTHING = Outcome(False, False)
-DUE = Outcome(False, True)
-CHANGED = Outcome(True, False)
-CHANGED_AND_DUE = Outcome(True, True)
-OUTCOMES: dict[tuple[bool, bool], Outcome] = {
-    (False, False): NOTHING,
-    (False, True): DUE,
-    (True, False): CHANGED,
-    (True, True): CHANGED_AND_DUE,
-}
 
 
 class TrackerSnapshot(NamedTuple):

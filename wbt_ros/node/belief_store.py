@@ -5,38 +5,24 @@ each executor wake-up's timeline calls are journalled with one group commit, on 
 committer's thread, *before* the outputs they caused are published (:meth:`BeliefStore.journal`:
 one call into ``wbt_ros.durable`` per wake-up, which also queues a snapshot when the journal is
 long or old enough, ``snapshot_due``); a snapshot is also written after ``~/reset`` and a model
-change.  Restart = snapshot + journal, the same state as the uninterrupted run.  The node's
-policy, as before the journal:
+change.  Restart = snapshot + journal, the same state as the uninterrupted run.  This module
+holds the store's state, its per-wake-up journal and its report; what start-up makes of the
+files is :mod:`.checkpoint_restore`, the throttled fault lines :mod:`.fault_log` (each read
+alone).  The node's policy, as before the journal:
 
-* no file at start-up -> start from the prior and snapshot it at once (so an unwritable path
-  shows up in /diagnostics at once, not after the first event);
-* an old single-file checkpoint at ``state_file`` is migrated: read (and validated) as the
-  first snapshot, then rewritten as a snapshot + journal at once;
-* corrupt, foreign-model or inconsistent snapshot or journal -> say why (one line), move both
-  aside to ``<name>.bad-<UTC time>`` (never overwritten), start from the prior.  *Any*
-  failure counts: the read, ``checkpoint_document.validate_checkpoint``,
-  ``Timeline.load_state``, ``check_restored`` and the journal's replay may raise whatever a
-  hostile file provokes, and a node that crashed on it would crash again at every restart;
-* a path that is not a regular file (FIFO, device, directory) is never read nor moved (the
-  parameter check refuses it first; one swapped in later disables checkpoints);
-* the directory must exist: the node never creates directories (start-up refuses a
-  ``state_file`` in a missing directory; a journal removed or replaced later is a failed
-  commit);
-* one node per state file: the lock beside it (``durable/lock.py``) is taken here, at start-up
-  and at a run-time ``state_file`` change; held by another process, :class:`StateFileLocked`
-  (one line naming its pid) is raised at start-up and returned as the refusal at run time;
-* a journal of another store or model beside the snapshot is moved aside and the snapshot
-  restored alone, a snapshot without its journal restored with a warning that records may be
-  missing (:attr:`warning`, diagnostics WARN until ``~/reset``); files written before store
-  ids restore and are bound at once (said in the restore line);
+* at start-up (or a run-time ``state_file`` change) the files are restored, migrated or
+  moved aside by the policy of :mod:`.checkpoint_restore`; one node per state file: held by
+  another process, :class:`StateFileLocked` (one line naming its pid) is raised at start-up and
+  returned as the refusal at run time; a foreign or missing journal is :attr:`warning`
+  (diagnostics WARN until ``~/reset``);
 * a failed commit or a full commit queue is reported (``last_error``, diagnostics ERROR), the
   outputs are published anyway and a snapshot is retried (at most once a second) so the
   journal is whole again -- re-created, with the state after everything, once a removed
   directory is back; the node keeps running on the in-memory belief;
 * a directory that cannot be written at start-up: the checkpoint is restored read-only and
   checkpoints are paused ("cannot write", diagnostics WARN), retried once a second;
-* every storage fault is logged, at most once per :data:`FAULT_LOG_S` (with how many faults
-  the line stands for), and its end is logged once.
+* every storage fault is logged, at most once per ``fault_log.FAULT_LOG_S`` (with how many
+  faults the line stands for), and its end is logged once (:mod:`.fault_log`).
 """
 
 from __future__ import annotations
@@ -47,21 +33,27 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..durable import DurableState, GroupCommitter, JournalError, Limits, Recovered
+from ..durable import DurableState, GroupCommitter, JournalError, Limits
 from ..durable.committer import Sends
 from ..durable.lock import StateFileLocked
 from ..durable.timeline_log import journal_calls, snapshot_document
-from ..durable.timeline_log import restore as replay_journal
-from ..engine.checkpoint import CheckpointError, one_line
-from ..files import regular_file_problem
-from ..timeline import StampedEvent, Timeline, check_restored, validate_checkpoint
+from ..engine.checkpoint import one_line
+from ..timeline import StampedEvent, Timeline
+from .checkpoint_restore import (
+    bad_checkpoint_reason,
+    load_recovered,
+    move_aside,
+    open_fresh,
+    open_state,
+    refuse_non_regular,
+    restored_line,
+)
+from .fault_log import FaultLog
 
 #: Seconds between snapshot attempts after one failed.
 SNAPSHOT_RETRY_S = 1.0
-#: Seconds between two log lines about storage faults (one line stands for those between).
-FAULT_LOG_S = 5.0
 
-__all__ = ["FAULT_LOG_S", "SNAPSHOT_RETRY_S", "BeliefStore", "StateFileLocked"]
+__all__ = ["SNAPSHOT_RETRY_S", "BeliefStore", "StateFileLocked"]
 
 
 class BeliefStore:
@@ -78,10 +70,7 @@ class BeliefStore:
     ):
         self.path = Path(path) if path else None
         self.restore_warning: str | None = None  # a foreign or missing journal at start-up (until ~/reset)
-        self._log = log
-        self._fault_logged: str | None = None  # the fault last logged (None: none since the last recovery)
-        self._fault_log_at = 0.0
-        self._failures_logged = 0  # self.failures when the last fault line was logged
+        self._faults = None if log is None else FaultLog(log)
         self.failures = 0  # failed commits and snapshots
         self.quarantined_to: Path | None = None
         self.restored_from: str | None = None
@@ -140,36 +129,27 @@ class BeliefStore:
         timeline (or, when the files are bad, a fresh one from ``new_timeline()`` at the prior:
         a half-loaded one is dropped whole, never patched back) and one line saying what happened.
 
-        Never raises for what the files hold."""
+        Never raises for what the files hold (:mod:`.checkpoint_restore`)."""
         timeline = new_timeline()
         if self.path is None:
             return timeline, "checkpoints disabled (state_file is empty)"
         where = str(self.path)
-        self.state = DurableState(
-            self.path, self._limits, fsync=self._fsync, model_fingerprint=timeline.tracker.compiled.fingerprint
-        )
+        self.state = open_state(self.path, self._limits, self._fsync, timeline)
         try:
-            self._refuse_non_regular()
+            refuse_non_regular((self.path, self.journal_path))
             recovered = self.state.recover()
-            self._load(timeline, recovered, where)
+            load_recovered(timeline, recovered, where)
         except StateFileLocked:
             self.state.close()
             self.state = None
             raise
-        except Exception as exc:  # noqa: BLE001 -- see the module docstring: restore or quarantine
+        except Exception as exc:  # noqa: BLE001 -- see checkpoint_restore's docstring: restore or quarantine
             timeline = new_timeline()
-            reason = str(exc) if isinstance(exc, (CheckpointError, ValueError)) else f"{where}: bad checkpoint"
-            if not isinstance(exc, (CheckpointError, ValueError)):
-                reason += f" ({one_line(exc)})"
-            return timeline, self._quarantine(timeline, " ".join(reason.split())[:400])
+            return timeline, self._quarantine(timeline, bad_checkpoint_reason(exc, where))
         if recovered.snapshot is None and not recovered.records:
             return timeline, self._first_snapshot(timeline, f"no checkpoint at {self.path}; started from the prior")
         self.restored_from = str(self.path)
-        tr = timeline.tracker
-        line = (
-            f"restored belief from {self.path} ({recovered.describe()}: {tr.events_processed} interaction "
-            f"events, phase {tr.phase}, {len(timeline.entries)} event(s) of history in the reorder window)"
-        )
+        line = restored_line(self.path, recovered, timeline)
         if recovered.warnings:
             self.restore_warning = "; ".join(recovered.warnings)
             line += "; " + self.restore_warning
@@ -181,24 +161,6 @@ class BeliefStore:
         elif recovered.unbound or recovered.warnings:  # bind the files / start a whole journal now
             line = self._first_snapshot(timeline, line)
         return timeline, line
-
-    def _refuse_non_regular(self) -> None:
-        for path in (self.path, self.journal_path):
-            assert path is not None
-            problem = regular_file_problem(path)
-            if problem:
-                raise OSError(problem)
-
-    def _load(self, timeline: Timeline, recovered: Recovered, where: str) -> None:
-        if recovered.snapshot is not None:
-            state = validate_checkpoint(recovered.snapshot, timeline.tracker.compiled.fingerprint, where)
-            timeline.load_state(state, where=where)
-            check_restored(state, timeline.tracker.state_dict(), where)
-        replay_journal(timeline, Recovered(None, recovered.records), where)
-        # Counted by the process that accepted them (input_path._handle does not subtract
-        # them again when they are rejected at commit), as the entries load_state restores.
-        for entry in (*timeline.entries, *timeline.scheduled):
-            entry.restored = True
 
     def _first_snapshot(self, timeline: Timeline, line: str) -> str:
         """Snapshot ``timeline`` now (synchronously: start-up, a new ``state_file``)."""
@@ -218,12 +180,7 @@ class BeliefStore:
         journal = self.journal_path
         assert self.path is not None and journal is not None and self.state is not None
         try:
-            for path in (self.path, journal):
-                problem = regular_file_problem(path)
-                if problem:
-                    raise OSError(f"{problem}: not moved")
-            self.state.lock.acquire()  # released by the failed recover(): moved by the owner only
-            moved = self.state.quarantine()
+            moved = move_aside(self.state, (self.path, journal))
             self.quarantined_to = moved[0] if moved else None
             self.state.recover()
         except Exception as exc:  # noqa: BLE001 -- a move or a fresh journal that fails: no checkpoints
@@ -236,34 +193,13 @@ class BeliefStore:
         return self._first_snapshot(timeline, f"{reason}; {where}; started from the prior")
 
     def start_fresh(self, timeline: Timeline) -> str | None:
-        """For a run-time ``state_file`` that does not exist yet: snapshot ``timeline`` there.
-        One line saying why not, or None."""
+        """For a run-time ``state_file`` that does not exist yet (on a new store): snapshot
+        ``timeline`` there.  One line saying why not, or None."""
         assert self.path is not None
-        if not self.path.parent.is_dir():
-            return f"cannot write {self.path}: directory {self.path.parent} does not exist"
-        state = DurableState(
-            self.path, self._limits, fsync=self._fsync, model_fingerprint=timeline.tracker.compiled.fingerprint
-        )
-        try:
-            if not state.lock.acquire():
-                return f"cannot write {self.path.parent} (no lock file can be made there)"
-        except OSError as exc:  # StateFileLocked: the holder's pid
-            return str(exc) if isinstance(exc, StateFileLocked) else f"cannot lock {self.path}: {one_line(exc)}"
-        for path in (self.path, self.journal_path):
-            if path is not None and path.exists():
-                state.close()
-                return f"{path} exists (restart the node with it to restore from it, or choose a new path)"
+        state = open_fresh(self.path, self.journal_path, self._limits, self._fsync, timeline)
+        if isinstance(state, str):
+            return state
         self.state = state
-        try:
-            state.recover()
-        except Exception as exc:  # noqa: BLE001 -- one line, nothing kept
-            state.close()
-            self.state = None
-            return f"cannot write {self.path}: {one_line(exc)}"
-        if state.read_only:
-            state.close()
-            self.state = None
-            return f"cannot write {self.path}: {state.read_only}"
         self._first_snapshot(timeline, "")
         return self._error
 
@@ -350,23 +286,9 @@ class BeliefStore:
         self._committer().submit_snapshot(snapshot_document(timeline), self._snapshot_done)
 
     def _log_faults(self) -> None:
-        """A storage fault's throttled log line (executor thread): the first at once, then at
-        most one per :data:`FAULT_LOG_S` with how many checks found it since; its end once."""
-        if self._log is None:
-            return
-        fault = self.last_error or (self.warning if self.paused else None)
-        now = time.monotonic()
-        if fault is None:
-            if self._fault_logged is not None:
-                self._fault_logged = None
-                self._log("info", f"checkpoint: writing {self.path} again (storage fault over)")
-            return
-        if self._fault_logged is not None and now - self._fault_log_at < FAULT_LOG_S:
-            return  # the fault's text may change (commit, then snapshot): the time throttles
-        held = self.failures - self._failures_logged
-        more = f" ({held} failed write(s) since the last such line)" if held and self._fault_logged else ""
-        self._fault_logged, self._fault_log_at, self._failures_logged = fault, now, self.failures
-        self._log("warning", f"checkpoint: {fault}{more}")
+        """A storage fault's throttled log line (executor thread; :class:`~.fault_log.FaultLog`)."""
+        if self._faults is not None:
+            self._faults.check(self.last_error or (self.warning if self.paused else None), self.failures, self.path)
 
     def _snapshot_done(self, ok: bool) -> None:
         if not ok:
@@ -403,16 +325,3 @@ class BeliefStore:
         if self.restore_warning:
             text += f"; at start-up: {self.restore_warning}"
         return text
-
-
-def node_log(node: Any) -> Callable[[str, str], None]:
-    """``log(level, line)`` on ``node``'s logger (``level``: ``"warning"`` or ``"info"``); one
-    call site per level, as rclpy's logger refuses a call site whose severity changes."""
-
-    def log(level: str, line: str) -> None:
-        if level == "warning":
-            node.get_logger().warning(line)
-        else:
-            node.get_logger().info(line)
-
-    return log

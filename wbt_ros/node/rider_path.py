@@ -71,7 +71,7 @@ MAX_JOURNALLED_ENDS = 64
 #: start, which then runs on the population model while it stays so).
 REOPEN_EVERY_S = 5.0
 
-#: ``log(level, line)`` (``"warning"``/``"info"``): where the riders component logs (``belief_store.node_log``).
+#: ``log(level, line)`` (``"warning"``/``"info"``): where the riders component logs (``fault_log.node_log``).
 Log = Callable[[str, str], None]
 
 

@@ -38,9 +38,10 @@ from ..engine.report_likelihood import ReportLikelihood
 from ..engine.tracker import BeliefTracker
 from ..timeline import Timeline, road_user_label
 from . import rider_path
-from .belief_store import BeliefStore, StateFileLocked, node_log
+from .belief_store import BeliefStore, StateFileLocked
 from .clock_jumps import ClockJumps
 from .diagnostics import InputCounters, health
+from .fault_log import node_log
 from .input_path import InputPath
 from .node_clock import clock_label, clock_problem
 from .node_state import NodeState
