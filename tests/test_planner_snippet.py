@@ -28,7 +28,14 @@ def snippet() -> str:
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
-def _run_once(path, timeout_s: float = 60.0) -> tuple[int, str, str]:
+def _accepted(remote) -> int:
+    return int(remote.status()["values"]["inputs_accepted"])
+
+
+def _run_once(path, remote, accepted: int, timeout_s: float = 60.0) -> tuple[int, str, str]:
+    """Run the snippet; Ctrl-C once the node has accepted ``accepted`` inputs in all (this
+    run's contributor and action reached it: a planner stopped before its last message is
+    delivered would leave the decision open, however long a sleep waited)."""
     proc = subprocess.Popen(
         [sys.executable, str(path)], cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
@@ -42,7 +49,9 @@ def _run_once(path, timeout_s: float = 60.0) -> tuple[int, str, str]:
             lines.append(line)
             if "-> scooter action:" in line:
                 break
-        time.sleep(0.5)  # let the action reach the node before the planner stops
+        deadline = time.monotonic() + 30
+        while _accepted(remote) < accepted and time.monotonic() < deadline:
+            pass  # each status() waits for the node's next /diagnostics (0.2 s)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=30)
     finally:
@@ -60,21 +69,17 @@ def test_the_planner_snippet_closes_its_decision_and_stops_cleanly_on_ctrl_c(tmp
     node = NodeProcess(DEFAULT_MODEL, namespace="scooter1", extra_params={"diagnostics_period_s": "0.2"})
     try:
         node.wait_ready(60)
-        for run in (1, 2):
-            code, out, err = _run_once(path)
-            assert code == 0, f"run {run}: exit {code}\n{out}\n{err}"
-            assert "Traceback" not in err, err
-            assert "-> scooter action:" in out and "recommended:" in out, out
         with ros_session("wbt_test_planner_snippet") as session:
             remote = RemoteNode(session, "/scooter1/wbt_decision_support", timeout_s=30)
-
-            def status():
-                return remote.status()["values"]
-
-            values = status()
-            deadline = time.monotonic() + 30
-            while values["inputs_accepted"] != "4" and time.monotonic() < deadline:
-                values = status()
+            for run in (1, 2):
+                code, out, err = _run_once(path, remote, 2 * run)  # contributor + action per run
+                assert code == 0, f"run {run}: exit {code}\n{out}\n{err}"
+                assert "Traceback" not in err, err
+                assert "-> scooter action:" in out and "recommended:" in out, out
+            values = remote.status()["values"]
+            deadline = time.monotonic() + 30  # the last action final (past the reorder window)
+            while values["decision_open"] != "False" and time.monotonic() < deadline:
+                values = remote.status()["values"]
         assert values["inputs_accepted"] == "4", values  # contributor + action, twice
         assert values["inputs_rejected"] == "0" and values["decision_open"] == "False", values
         assert values["decision_timeouts"] == "0", values
