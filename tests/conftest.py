@@ -306,3 +306,21 @@ if _TIMELINE:
             return  # a pytest run inside a test (colcon test), which inherited the worker's environment
         with open(f"{_TIMELINE}.{_WORKER or 'main'}", "a", encoding="utf-8") as out:
             out.write(f"{started:.3f} {time.time():.3f} {item.nodeid}\n")
+
+
+@pytest.fixture(autouse=True)
+def _stop_signals_left_as_found(request):
+    """A test that leaves this worker's SIGINT ignored or blocked breaks every later ``ros2
+    launch`` it starts (an ignored SIGINT survives exec: see ros2_tools._CLEAN_SIGNALS): put
+    back and named in a warning (the CI log's warnings summary), so the culprit is found."""
+    import signal
+    import warnings
+
+    yield
+    ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    blocked = signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    if ignored or blocked:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        what = "ignored" if ignored else "blocked"
+        warnings.warn(f"{request.node.nodeid} left SIGINT {what}: put back", stacklevel=1)
