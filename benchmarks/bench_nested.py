@@ -22,6 +22,11 @@ previous main in the same invocation; under load the ratio says more than either
 tolerance; for each, the CPU seconds, the choices, and the largest change of any candidate's
 held-out score (nats per repeat) against the tightest tolerance given -- the justification of
 :data:`wbt_ros.fitting.estimators.family_tables.FIT_TOL`.
+
+``--tolerances ... --nested``: the whole nested run (``--processes``' first value) per tolerance
+instead: wall and CPU seconds, the load, every outer fold's choices and every model's nested
+log-loss (nats per event), and against the tightest tolerance how many outer-fold choices differ
+and the largest log-loss difference -- what the tolerance does to the figures the report prints.
 """
 
 from __future__ import annotations
@@ -168,11 +173,64 @@ def tolerance_runs(args) -> dict:
     return {"mode": "tolerances", "tightest": tight, "runs": rows}
 
 
+def _labels_and_losses(res: dict) -> tuple[list[dict], dict]:
+    """A nested result's outer-fold choices (CPD -> label per rule, repeat, fold) and every model's
+    log-loss per target (nats per scored event)."""
+    losses = {m: {t: v["log_loss"] for t, v in d.items()} for m, d in res["models"].items()}
+    return res["choices"], losses
+
+
+def nested_tolerance_runs(args) -> dict:
+    """One whole nested run per tolerance, each compared with the tightest (module doc)."""
+    from wbt_ros.fitting.selection import cpd_selection as SEL
+    from wbt_ros.fitting.selection.nested import NestedConfig, nested_selection
+    from wbt_ros.model import load_model
+    from wbt_ros.paths import SELECTED_MODEL
+
+    df = _events(args.data)
+    shipped = SEL.choices_from_model(load_model(SELECTED_MODEL))
+    rows, results = [], {}
+    for tol in sorted(args.tolerances, reverse=True):
+        load_before = os.getloadavg()
+        t0, c0 = time.perf_counter(), _cpu()
+        cfg = NestedConfig(processes=args.processes[0], progress=not args.quiet, tol=tol)
+        res = nested_selection(df, cfg, shipped)
+        wall, cpu = time.perf_counter() - t0, _cpu() - c0
+        results[tol] = _labels_and_losses(res)
+        rows.append(
+            {
+                "tolerance": tol,
+                "inner_tolerance": res["meta"]["inner_tolerance"],  # what the inner selections ran at
+                "processes": cfg.processes,
+                "wall_seconds": round(wall, 1),
+                "cpu_seconds": round(cpu, 1),
+                "load_before": [round(x, 2) for x in load_before],
+                "load_after": [round(x, 2) for x in os.getloadavg()],
+                "log_loss": results[tol][1],
+            }
+        )
+        print(json.dumps({k: v for k, v in rows[-1].items() if k != "log_loss"}), flush=True)
+    tight = min(args.tolerances)
+    ref_choices, ref_losses = results[tight]
+    for row in rows:
+        choices, losses = results[row["tolerance"]]
+        cpds = [k for k in ref_choices[0] if k not in ("rule", "repeat", "fold")]
+        # one row per (rule, outer repeat, outer fold); a choice is one CPD's label in one row
+        row["outer_choices"] = len(choices) * len(cpds)
+        row["outer_choices_differing"] = sum(a[k] != b[k] for a, b in zip(choices, ref_choices) for k in cpds)
+        row["max_log_loss_difference_vs_tightest"] = max(
+            abs(losses[m][t] - ref_losses[m][t]) for m in losses for t in losses[m]
+        )
+        print(json.dumps({k: v for k, v in row.items() if k != "log_loss"}), flush=True)
+    return {"mode": "nested tolerances", "cpus": os.cpu_count(), "tightest": tight, "runs": rows}
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--data", default=os.environ.get("WBT_STUDY_DATA"), help="study folder (or $WBT_STUDY_DATA)")
     p.add_argument("--processes", type=int, nargs="+", default=[os.cpu_count() or 1])
     p.add_argument("--tolerances", type=float, nargs="+", help="sweep the fit tolerance instead (one selection each)")
+    p.add_argument("--nested", action="store_true", help="--tolerances: the whole nested run per tolerance")
     p.add_argument("--json", help="also write the results here")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--against", help="another checkout to time alternately with this one (ratios)")
@@ -189,7 +247,12 @@ def main(argv=None) -> int:
     if args.against:
         out = against_runs(args)
     else:
-        out = tolerance_runs(args) if args.tolerances else nested_runs(args)
+        if args.nested and not args.tolerances:
+            p.error("--nested goes with --tolerances (the plain run is already nested)")
+        if args.tolerances:
+            out = nested_tolerance_runs(args) if args.nested else tolerance_runs(args)
+        else:
+            out = nested_runs(args)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
     return 0

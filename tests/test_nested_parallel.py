@@ -43,15 +43,25 @@ def log():
     return sample_event_log(load_model(DEFAULT_MODEL), 45, np.random.default_rng(5))
 
 
+@pytest.fixture(scope="module")
+def shipped():
+    return SEL.choices_from_model(load_model(SELECTED_MODEL))
+
+
+@pytest.fixture(scope="module")
+def one_process(log, shipped):
+    """The small nested run in one process at the default tolerance (two tests compare with it)."""
+    return NS.nested_selection(log, CFG, shipped, some_candidates)
+
+
 def _key(res):
     return res["choices"], res["models"], res["claims"]
 
 
-def test_two_worker_processes_give_exactly_the_one_process_result(log):
+def test_two_worker_processes_give_exactly_the_one_process_result(log, shipped, one_process):
     from dataclasses import replace
 
-    shipped = SEL.choices_from_model(load_model(SELECTED_MODEL))
-    one = NS.nested_selection(log, replace(CFG, processes=1), shipped, some_candidates)
+    one = one_process
     two = NS.nested_selection(log, replace(CFG, processes=2), shipped, some_candidates)
     assert _key(one) == _key(two)  # bit for bit: floats compared exactly, computed the same way
     assert any("logit" in str(label) for row in one["choices"] for label in row.values())  # the wide space took part
@@ -93,6 +103,25 @@ def test_the_process_count_is_bounded():
     with pytest.raises(ValueError, match="processes"):
         OR.run_all([], NS.RULES, processes=0)
     assert "processes" in (NS.NestedConfig(processes=65).problem() or "")
+
+
+def test_the_inner_fit_tolerance_is_bounded_and_is_what_the_inner_selections_ran_at(log, shipped, one_process):
+    """``NestedConfig.tol`` (bench_nested.py --tolerances --nested) is refused outside [1e-14, 1e-3];
+    inside, it is the tolerance every outer fold's selection reports it ran at, and it changes
+    nothing the inner selections do not feed: the paper's DBN, the optimistic refit, the baselines."""
+    from dataclasses import replace
+
+    assert "tol" in (NS.NestedConfig(tol=1e-2).problem() or "")
+    assert "tol" in (NS.NestedConfig(tol=0.0).problem() or "")
+    with pytest.raises(ValueError, match="tol"):
+        NS.nested_selection(log, replace(CFG, tol=1e-2))
+    default = one_process
+    loose = NS.nested_selection(log, replace(CFG, tol=1e-4), shipped, some_candidates)
+    assert default["meta"]["inner_tolerance"] == [SEL.FIT_TOL]
+    assert loose["meta"]["inner_tolerance"] == [1e-4]
+    fixed = [m for m in default["models"] if not m.startswith(NS.NESTED)]
+    assert NS.OPTIMISTIC in fixed and "paper DBN" in fixed and "logistic" in fixed
+    assert {m: loose["models"][m] for m in fixed} == {m: default["models"][m] for m in fixed}
 
 
 @pytest.mark.parametrize(

@@ -117,24 +117,20 @@ def test_bad_settings_are_refused_with_the_setting_named(field, value):
         NS.nested_selection(None, replace(CFG, **{field: value}))
 
 
-def test_wbt_select_nested_writes_json_and_refuses_to_overwrite(tmp_path, log, capsys, monkeypatch):
+def test_wbt_select_nested_writes_json_and_refuses_to_overwrite(tmp_path, log, capsys):
+    """The real command over its whole candidate space (2 x 1 inner, 2 x 1 outer folds: ~9 s)."""
     from wbt_ros.cli import main
     from wbt_ros.fitting.data.event_log import write_event_log
 
     small = log[log["participant"].isin(log["participant"].unique()[:30])]
     path = tmp_path / "events.csv"
     write_event_log(small, path)
-    real = SEL.select
-
-    def quick(ev, folds=5, repeats=20, seed=1, candidates=None):
-        return real(ev, folds, repeats, seed, few_candidates)
-
-    monkeypatch.setattr(NS.SEL, "select", quick)
     out, nested = tmp_path / "m.yaml", tmp_path / "nested.json"
     argv = ["select", "--data", str(path), "--out", str(out), "--folds", "2", "--repeats", "1"]
     assert main([*argv, "--nested", str(nested), "--outer-folds", "2", "--outer-repeats", "1"]) == 0
     doc = json.loads(nested.read_text())
     assert doc["meta"]["outer_folds"] == 2 and "--nested" in doc["meta"]["command"]
+    assert doc["meta"]["inner_tolerance"] == [SEL.FIT_TOL]  # what every inner selection reported
     assert "selected (nested) - logistic, wellbeing" in capsys.readouterr().out
     assert main([*argv, "--nested", str(nested)]) == 2  # outputs exist: refused
     assert "exists" in capsys.readouterr().err

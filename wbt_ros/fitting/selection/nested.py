@@ -106,6 +106,8 @@ class NestedConfig:
     progress: bool = False
     #: worker processes for the outer selections (the result does not depend on it)
     processes: int = 1
+    #: the inner selections' fit tolerance (``FIT_TOL``; ``bench_nested.py --tolerances --nested``)
+    tol: float = SEL.FIT_TOL
 
     def problem(self) -> str | None:
         for name in ("outer_folds", "inner_folds"):
@@ -116,6 +118,8 @@ class NestedConfig:
                 return f"{name} must be in [1, 100], got {getattr(self, name)}"
         if not 10 <= self.bootstrap <= 100_000:
             return f"bootstrap must be in [10, 100000], got {self.bootstrap}"
+        if not 1e-14 <= self.tol <= 1e-3:
+            return f"tol must be in [1e-14, 1e-3], got {self.tol}"
         if not 1 <= self.processes <= OR.MAX_PROCESSES:
             return f"processes must be in [1, {OR.MAX_PROCESSES}], got {self.processes}"
         return None
@@ -210,8 +214,10 @@ def _nested(df, cfg: NestedConfig, shipped_choices: dict | None, candidates) -> 
         folds_seen.append(fold_of_group)
         for f in range(cfg.outer_folds):
             inner = _inner_events(df, ev, np.flatnonzero(fold_of_group != f))
-            tasks.append(OR.InnerTask(r, f, inner, cfg.inner_folds, cfg.inner_repeats, cfg.inner_seed, candidates))
+            task = OR.InnerTask(r, f, inner, cfg.inner_folds, cfg.inner_repeats, cfg.inner_seed, candidates, cfg.tol)
+            tasks.append(task)
     results, cost = OR.run_all(tasks, RULES, cfg.processes, cfg.progress)
+    cost["inner_tolerance"] = sorted({res.tolerance for res in results})  # one value: cfg.tol
     by_position = {(res.repeat, res.fold): res for res in results}
     for r, fold_of_group in enumerate(folds_seen):
         test = fold_test_counts(fold_of_group, cfg.outer_folds, sel_groups)
@@ -297,6 +303,7 @@ def _summary(ev, scored, losses, chosen, cfg, selection_seconds, cost: dict) -> 
             "seconds_per_selection": round(float(np.mean(selection_seconds)), 1) if selection_seconds else None,
             "selections_wall_seconds": cost["wall_seconds"],
             "cpu_seconds": cost["cpu_seconds"],
+            "inner_tolerance": cost["inner_tolerance"],
             "processes": cost["processes"],
             "load_average": cost["load_average"],
         },

@@ -40,6 +40,8 @@ class InnerTask:
     repeats: int
     seed: int
     candidates: Callable | None
+    #: the parametric fits' convergence tolerance (``NestedConfig.tol``)
+    tol: float = SEL.FIT_TOL
 
 
 @dataclass(frozen=True)
@@ -49,15 +51,18 @@ class InnerResult:
     #: rule name -> {"section/variable": Candidate}
     choices: dict[str, dict]
     seconds: float
+    #: the tolerance the selection reports it ran at (its ``meta["tolerance"]``)
+    tolerance: float
 
 
 def run_task(task: InnerTask, rules: dict[str, Callable]) -> InnerResult:
     """One inner selection and every rule's choices from it (in whichever process runs it)."""
     t0 = time.perf_counter()
     with threadpool_limits(limits=1):
-        selection = SEL.select(task.events, task.folds, task.repeats, task.seed, task.candidates)
+        selection = SEL.select(task.events, task.folds, task.repeats, task.seed, task.candidates, task.tol)
     choices = {rule: choose(selection) for rule, choose in rules.items()}
-    return InnerResult(task.repeat, task.fold, choices, time.perf_counter() - t0)
+    seconds = time.perf_counter() - t0
+    return InnerResult(task.repeat, task.fold, choices, seconds, selection["meta"]["tolerance"])
 
 
 def _run_packed(packed: tuple[InnerTask, dict[str, Callable]]) -> InnerResult:
