@@ -45,7 +45,9 @@ def _reduce_table(tables: np.ndarray, spec: CPDSpec, used: tuple[str, ...]) -> n
 #: cheaper still but move those scores by 0.03 and 0.06 nats, within a factor 2-4 of that margin.
 #: (Measured with the Fisher-scoring solver; the Newton steps of :mod:`.parametric_fit` stop on
 #: the decrement, so a fit ends well inside it: a CPD's top-5 scores within 1.1e-3 nats per repeat
-#: of a 1e-13 reference, docs/performance.md.)
+#: of a 1e-13 reference, docs/performance.md.)  The whole nested run (``bench_nested.py --tolerances
+#: ... --nested``, Newton solver) gives the same 210 outer-fold choices and nested log-losses at
+#: 1e-7, 1e-8 and 1e-10; 1e-6 changes two choices (docs/performance.md).
 FIT_TOL = 1e-8
 #: The tolerance of a single model's fit (``wbt select``'s final fit, ``wbt evaluate``'s refits).
 EXACT_TOL = 1e-10
