@@ -308,19 +308,43 @@ if _TIMELINE:
             out.write(f"{started:.3f} {time.time():.3f} {item.nodeid}\n")
 
 
-@pytest.fixture(autouse=True)
-def _stop_signals_left_as_found(request):
-    """A test that leaves this worker's SIGINT ignored or blocked breaks every later ``ros2
-    launch`` it starts (an ignored SIGINT survives exec: see ros2_tools._CLEAN_SIGNALS): put
-    back and named in a warning (the CI log's warnings summary), so the culprit is found."""
+_SIGNALS_CLEAN_AFTER = ["(the session's start)"]  # the last test after which SIGINT was as found
+
+
+def _sigint_problem() -> str | None:
+    import signal
+
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        return "ignored"
+    if signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []):
+        return "blocked"
+    return None
+
+
+def _put_sigint_back(request, when: str, problem: str) -> None:
     import signal
     import warnings
 
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    warnings.warn(
+        f"SIGINT {problem} {when} {request.node.nodeid} (fine after {_SIGNALS_CLEAN_AFTER[0]}): put back",
+        stacklevel=1,
+    )
+
+
+@pytest.fixture(autouse=True)
+def _stop_signals_left_as_found(request):
+    """Something that leaves this worker's SIGINT ignored or blocked breaks every later ``ros2
+    launch`` it starts (an ignored SIGINT survives exec: see ros2_tools._CLEAN_SIGNALS): put
+    back and named in a warning (the CI log's warnings summary) -- "before" a test when a
+    fixture of broader scope (or a thread) did it, "during" when the test or its fixtures did."""
+    problem = _sigint_problem()
+    if problem:
+        _put_sigint_back(request, "before", problem)
     yield
-    ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
-    blocked = signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, [])
-    if ignored or blocked:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-        what = "ignored" if ignored else "blocked"
-        warnings.warn(f"{request.node.nodeid} left SIGINT {what}: put back", stacklevel=1)
+    problem = _sigint_problem()
+    if problem:
+        _put_sigint_back(request, "during", problem)
+    else:
+        _SIGNALS_CLEAN_AFTER[0] = request.node.nodeid

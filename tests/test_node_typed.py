@@ -241,7 +241,9 @@ def test_several_other_road_users_trade_off_eviction_and_new_trip(typed_node):
         WAIT_S,
     )
     assert probe.recs[-1]["other_id"] == "bot1" and probe.recs[-1]["decision_open"]
-    assert wait_until(lambda: set(probe.states[-1]["others"]) == {"bot1", "ped2"}, WAIT_S)
+    # every event in (the state after 4 of them already names both road users)
+    n = expected.tracker.events_processed
+    assert wait_until(lambda: probe.states[-1]["events_applied"] == n, WAIT_S)
     assert_state_equals(probe.states[-1], expected)
     # close, then a third road user: ped2 (least recently seen) is evicted
     more = [
@@ -250,8 +252,11 @@ def test_several_other_road_users_trade_off_eviction_and_new_trip(typed_node):
     ]
     for se in more:
         probe.send(se)
-    assert wait_until(lambda: set(probe.states[-1]["others"]) == {"bot1", "cyc3"}, WAIT_S)
-    assert_state_equals(probe.states[-1], reference(model, events + more, "tradeoff", 0.2, max_agents=2))
+    expected = reference(model, events + more, "tradeoff", 0.2, max_agents=2)
+    n = expected.tracker.events_processed
+    assert wait_until(lambda: probe.states[-1]["events_applied"] == n, WAIT_S)
+    assert set(probe.states[-1]["others"]) == {"bot1", "cyc3"}
+    assert_state_equals(probe.states[-1], expected)
     # a new trip starts from the prior
     new_trip = StampedEvent(probe.clock.now_ns, RobotAction(1), trip_id="trip-2", agent_id="bot9", producer="p")
     probe.send(new_trip)
