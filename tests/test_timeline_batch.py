@@ -10,6 +10,7 @@ the module docstring says is exact.  The random version is tests/test_timeline_b
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import random
 from collections.abc import Callable, Iterable
@@ -20,6 +21,7 @@ import pytest
 
 from node_driver import script
 from wbt_ros.engine import BeliefTracker, Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
+from wbt_ros.engine.belief import Belief
 from wbt_ros.engine.tracker import EventRejected
 from wbt_ros.model import load_model
 from wbt_ros.paths import DEFAULT_MODEL
@@ -29,6 +31,7 @@ from wbt_ros.timeline import (
     MAX_SCHEDULED_ENTRIES,
     BatchResult,
     InsertResult,
+    OutputRequest,
     StampedEvent,
     Timeline,
 )
@@ -349,3 +352,39 @@ def test_more_than_the_bound_is_refused_and_changes_nothing():
     assert text(tl) == before
     assert tl.insert_batch([]).items == []
     assert text(tl) == before
+
+
+@pytest.mark.parametrize("now_ms", [990, 1020])
+def test_the_outputs_the_last_input_reads_are_the_batchs_unless_a_timeout_fires_after_it(now_ms):
+    """The last input, appended in order, reads the outputs in its engine call; a decision
+    timeout (1 s) that fires at its clock, after it, changes the state: they are read again."""
+
+    def prepare(tl: Timeline) -> None:
+        tl.insert(StampedEvent(T0, Contributor("scooter"), producer="planner"), T0)
+
+    request = OutputRequest(True, True, True)
+    asked, after = timeline(decision_timeout_s=1.0), timeline(decision_timeout_s=1.0)
+    prepare(asked)
+    prepare(after)
+    items = [(StampedEvent(T0 + 900 * MS, RiderReport(5.0, 4.0), producer="hmi"), T0 + now_ms * MS)]
+    got = asked.insert_batch(items, request)
+    outcome = after.insert_batch(items).merged.outcome
+    assert got.merged.timeouts == (now_ms >= 1000) and outcome.belief_changed
+    want = after.outputs(outcome.recommendation_due, True, True, True)
+    assert got.outputs is not None and bits(got.outputs) == bits(want)
+
+
+def bits(x):
+    """``x`` as comparable values, arrays and floats by their bits (a Belief by its two arrays)."""
+    if isinstance(x, np.ndarray):
+        return ("array", x.dtype.str, x.shape, x.tobytes())
+    if isinstance(x, float):
+        return ("float", x.hex())
+    if isinstance(x, (list, tuple)):
+        return (type(x).__name__, tuple(bits(v) for v in x))
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return (type(x).__name__, tuple(bits(getattr(x, f.name)) for f in dataclasses.fields(x)))
+    if isinstance(x, Belief):
+        return ("Belief", bits(x.wt), bits(x.wo))
+    assert x is None or isinstance(x, (bool, int, str, np.generic)), type(x)
+    return x

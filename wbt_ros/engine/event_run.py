@@ -12,6 +12,10 @@ robot action, scooter action) focuses that road user, is applied, stamps ``last_
 evicts the least recently seen beyond ``max_agents``; any other event is applied as it is.  An
 event that does not fit (:class:`~.tracker.EventRejected`) leaves the tracker and the table as
 they were before it, and the run goes on with the next event.
+
+:func:`apply_run_and_read` also reads, in the same call, what the caller publishes of the state
+after the run (what ``tracker_outputs.outputs_after`` reads): the timeline's last input of a
+batch, applied at the end of the history, needs no second call into the engine for its outputs.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from typing import NamedTuple, Protocol
 from .agent_table import AgentTable
 from .events import Contributor, DecisionTimeout, Event, RobotAction, ScooterAction
 from .tracker import CHANGED_AND_DUE, OUTCOMES, BeliefTracker, EventRejected, Outcome, TrackerSnapshot
+from .tracker_outputs import OutputRequest, TrackerOutputs, outputs_of
 from .tracker_state import DECISION_OPEN
 
 #: Events that name an other road user (its wO is focused before they are applied).
@@ -113,6 +118,29 @@ def apply_run(
         changed = changed or done.belief_changed
         due = due or done.recommendation_due
     return _new_tuple(RunResult, (snapshots, marks, rejections, evicted, OUTCOMES[changed, due]))
+
+
+def apply_run_and_read(
+    tr: BeliefTracker,
+    seen: AgentTable,
+    events: Sequence[Stamped],
+    max_agents: int,
+    prior: Outcome,
+    request: OutputRequest,
+) -> tuple[RunResult, TrackerOutputs | None]:
+    """:func:`apply_run`, then the outputs of the state after it that the caller's step makes
+    due, ``prior`` being what the step did before the run: ``outputs_after`` of the two outcomes
+    or-ed (its rule, inlined: a call fewer per input; None = nothing due).  They stay valid as
+    long as the tracker is not changed again."""
+    done = apply_run(tr, seen, events, max_agents)
+    ran = done.outcome
+    changed = ran.belief_changed or prior.belief_changed
+    due = ran.recommendation_due or prior.recommendation_due
+    if not due and not (changed and (request.summary or request.marginals or request.others)):
+        return done, None
+    return done, outputs_of(
+        tr, due, changed and request.summary, changed and request.marginals, changed and request.others
+    )
 
 
 #: Builds a record without the NamedTuple's Python-level ``__new__`` (once per run).

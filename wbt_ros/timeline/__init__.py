@@ -6,6 +6,7 @@ package never touches their internals, and ``engine`` never imports it.  What ot
 use is listed in ``__all__`` (docs/contributing.md's layout table).
 """
 
+from ..engine.tracker_outputs import OutputRequest
 from .checkpoint_document import check_restored, validate_checkpoint
 from .fold_rules import TripModels, road_user_label
 from .fold_state import ENDED_TRIPS_KEPT, MAX_TRACKED_AGENTS, RECENT_EVICTIONS_KEPT, FoldState
@@ -19,7 +20,6 @@ from .records import (
     EventTooNew,
     EventTooOld,
     InsertResult,
-    OutputRequest,
     Outputs,
     RestoredTrip,
 )

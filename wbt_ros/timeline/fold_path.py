@@ -3,7 +3,8 @@
 The tracker and the fold state always describe the state after the entries applied so far;
 :func:`before` records that state (cheap: beliefs are immutable, the two per-agent tables are
 journaled and named by a mark), :func:`go_back` returns to one, :func:`append` applies one
-entry at the end and :func:`refold` re-applies a run of entries from the state recorded
+entry at the end (:func:`append_and_read`: and reads the outputs of the state after it in the
+same engine call) and :func:`refold` re-applies a run of entries from the state recorded
 before the first (a rewind).
 
 A *plain* entry (:func:`~.fold_rules.plain`: no trip to start, no rider to fix, no timeout)
@@ -15,10 +16,11 @@ timeline's own (decisions, evictions counted) is then read off its result
 
 from __future__ import annotations
 
-from ..engine.event_run import apply_run
+from ..engine.event_run import apply_run, apply_run_and_read
 from ..engine.tracker import NOTHING, EventRejected, Outcome
+from ..engine.tracker_outputs import OutputRequest, TrackerOutputs, outputs_after
 from .fold_rules import FOLD_EVENTS, apply_event, fold_after, plain
-from .records import Before, Entry, History
+from .records import Before, Entry, History, merged_outcome
 
 
 def before(h: History) -> Before:
@@ -61,6 +63,29 @@ def append(h: History, entry: Entry, max_agents: int) -> Outcome:
         return NOTHING
     entry.rejection = None
     return outcome
+
+
+def append_and_read(
+    h: History, entry: Entry, max_agents: int, prior: Outcome, request: OutputRequest
+) -> tuple[Outcome, TrackerOutputs | None]:
+    """:func:`append`, and the outputs of the state after it that ``prior`` (what the caller's
+    step did before) and what it did make due (``outputs_after``; None = nothing due): for a
+    plain entry in the one engine call that applies it (``engine.event_run.apply_run_and_read``;
+    the rest is :func:`append`'s plain path, inlined: a call fewer per input), for any other (a
+    trip's first event, a rider to fix) read right after it."""
+    fold = h.fold
+    se = entry.event
+    if not plain(se, fold):
+        outcome = append(h, entry, max_agents)
+        return outcome, outputs_after(h.tracker, merged_outcome(prior, outcome), request)
+    h.applied += 1
+    done, got = apply_run_and_read(h.tracker, fold.last_seen, (se,), max_agents, prior, request)
+    entry.before = _new_tuple(Before, (done.snapshots[0], fold, done.seen_marks[0]))
+    rejection = entry.rejection = done.rejections[0]
+    if rejection is not None:
+        return NOTHING, got
+    h.fold = fold_after(fold, se, done.evicted.get(0) if done.evicted else None)
+    return done.outcome, got
 
 
 def refold(h: History, start: int, stop: int | None, max_agents: int) -> None:

@@ -30,6 +30,8 @@ text), ``duplicate``, ``scheduled``, ``reordered``, ``timeouts``, ``rejected`` a
 counters ``duplicates``, ``reorders``, ``too_old``, ``too_new``; the same ``committed``
 records in the same order (so the same rider trips); and the same published outputs: the node
 publishes once per batch from ``merged``, whose flags say True wherever the inputs' own do.
+``BatchResult.outputs`` (with a request) is bit for bit what ``Timeline.outputs`` reads right
+after the batch for the merged flags, whether the last input's engine call read it or not.
 
 **Not per input** (say so to whoever reads them): ``outcome`` -- a rewind's change (state
 before the first entry put off against the state after the rewind, the test a late event
@@ -56,9 +58,10 @@ import bisect
 from collections.abc import Sequence
 
 from ..engine.events import DecisionTimeout
-from ..engine.tracker import OUTCOMES, EventRejected, Outcome
+from ..engine.tracker import NOTHING, OUTCOMES, EventRejected, Outcome
+from ..engine.tracker_outputs import OutputRequest, TrackerOutputs, outputs_after
 from .commit import commit, report_evictions
-from .fold_path import append, recommendation_signature, refold
+from .fold_path import append, append_and_read, recommendation_signature, refold
 from .records import (
     MAX_BATCH_INPUTS,
     MAX_HISTORY_ENTRIES,
@@ -70,6 +73,7 @@ from .records import (
     EventTooOld,
     History,
     InsertResult,
+    Outputs,
     Rules,
     merge_into,
     merged_outcome,
@@ -80,18 +84,26 @@ from .rewind import PutOff, put_off, rewind
 from .stamped_event import TIMEOUT_PRODUCER, StampedEvent
 
 
-def insert_batch(h: History, rules: Rules, items: Sequence[tuple[StampedEvent, int]]) -> BatchResult:
+def insert_batch(
+    h: History, rules: Rules, items: Sequence[tuple[StampedEvent, int]], request: OutputRequest | None = None
+) -> BatchResult:
     """Insert ``items`` (``(event, now_ns)``, at most MAX_BATCH_INPUTS) in order, one rewind
-    for the batch (see the module docstring)."""
+    for the batch (see the module docstring); with ``request``, the outputs the batch made due
+    (``BatchResult.outputs``), read by the last input's engine call when nothing was applied
+    after it (``PutOff.read``), else by one call after the batch."""
     if len(items) > MAX_BATCH_INPUTS:
         raise ValueError(f"{len(items)} inputs in one batch: at most {MAX_BATCH_INPUTS}")
     out: list[InsertResult | EventRejected] = []
     p = PutOff()
     last: InsertResult | None = None  # the input the final rewind is reported on
+    ask: tuple[Outcome, OutputRequest] | None = None  # the last input's: what the others did, the request
+    reader = len(items) - 1 if request is not None else -1
     try:
-        for se, now_ns in items:
+        for k, (se, now_ns) in enumerate(items):
+            if k == reader and request is not None:
+                ask = (_outcome_of(out) if out else NOTHING, request)
             try:
-                last = _insert(h, rules, p, se, now_ns)
+                last = _insert(h, rules, p, se, now_ns, ask)
             except EventRejected as exc:
                 out.append(exc)
                 continue
@@ -100,15 +112,47 @@ def insert_batch(h: History, rules: Rules, items: Sequence[tuple[StampedEvent, i
         _settle(h, rules, p, last)
     if len(out) == 1 and out[0] is last:  # a batch of one: its result is the merged one
         last.trip_id = h.fold.trip_id
-        return BatchResult(out, last, p.rewinds, p.reapplied)
-    merged = InsertResult(trip_id=h.fold.trip_id)
-    committed: list[Committed] = []
+        batch = BatchResult(out, last, p.rewinds, p.reapplied)
+    else:
+        merged = InsertResult(trip_id=h.fold.trip_id)
+        committed: list[Committed] = []
+        for item in out:
+            if isinstance(item, InsertResult):
+                merge_into(merged, item)
+                committed.extend(item.committed)
+        merged.committed = tuple(committed)  # once (merge_into's concatenation grows with the batch)
+        batch = BatchResult(out, merged, p.rewinds, p.reapplied)
+    if request is not None and items:  # those read with the last input if still valid, else read now
+        read = p.read
+        got = (
+            read[0]
+            if read is not None and read[1] == h.applied
+            else outputs_after(h.tracker, batch.merged.outcome, request)
+        )
+        if got is not None:
+            batch.outputs = outputs_record(h, got)
+    return batch
+
+
+def _outcome_of(out: list[InsertResult | EventRejected]) -> Outcome:
+    """What the inputs so far did, or-ed."""
+    total = NOTHING
     for item in out:
         if isinstance(item, InsertResult):
-            merge_into(merged, item)
-            committed.extend(item.committed)
-    merged.committed = tuple(committed)  # once (merge_into's concatenation grows with the batch)
-    return BatchResult(out, merged, p.rewinds, p.reapplied)
+            total = merged_outcome(total, item.outcome)
+    return total
+
+
+def outputs_record(h: History, got: TrackerOutputs) -> Outputs:
+    """The tracker's outputs ``got`` (of the current state) with the timeline's own: the stamp
+    of the state, the trip and decision id, each other road user's last-seen stamp (here, not
+    in ``records``: the batch's last step, one module boundary pair fewer per input)."""
+    fold = h.fold
+    rows = None
+    if got.others is not None:
+        seen = fold.last_seen
+        rows = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in got.others]
+    return Outputs(got, h.latest_stamp_ns, fold.trip_id, fold.decisions, rows)
 
 
 def insert_one(h: History, rules: Rules, se: StampedEvent, now_ns: int) -> InsertResult:
@@ -153,8 +197,11 @@ def advance(h: History, rules: Rules, now_ns: int) -> InsertResult:
     return result
 
 
-def _insert(h: History, rules: Rules, p: PutOff, se: StampedEvent, now_ns: int) -> InsertResult:
-    """One input of a batch; EventTooOld / EventTooNew outside the window / bound."""
+def _insert(
+    h: History, rules: Rules, p: PutOff, se: StampedEvent, now_ns: int, ask: tuple[Outcome, OutputRequest] | None = None
+) -> InsertResult:
+    """One input of a batch; EventTooOld / EventTooNew outside the window / bound (``ask``: what
+    the batch's other inputs did and its request for its outputs, given to its last input)."""
     problem = time_problem(se, now_ns, h.horizon_ns, rules)
     if problem is not None:
         h.too_new += isinstance(problem, EventTooNew)
@@ -177,7 +224,7 @@ def _insert(h: History, rules: Rules, p: PutOff, se: StampedEvent, now_ns: int) 
         result.scheduled = True
         _advance(h, rules, p, now_ns, result)
         return result
-    entry = _place(h, rules, p, Entry(se, key), result)
+    entry = _place(h, rules, p, Entry(se, key), result, ask)
     p.placed.append((result, entry))
     h.latest_stamp_ns = max(h.latest_stamp_ns, se.stamp_ns)
     _advance(h, rules, p, now_ns, result)
@@ -192,13 +239,26 @@ def _is_duplicate(h: History, key: tuple) -> bool:
     return False
 
 
-def _place(h: History, rules: Rules, p: PutOff, entry: Entry, result: InsertResult) -> Entry:
+def _place(
+    h: History,
+    rules: Rules,
+    p: PutOff,
+    entry: Entry,
+    result: InsertResult,
+    ask: tuple[Outcome, OutputRequest] | None = None,
+) -> Entry:
     """Put ``entry`` in its place: applied at once at the end of a history with nothing put
-    off, else put in place with its rewind put off."""
+    off (with ``ask``, the outputs read in the same engine call: ``p.read``), else put in place
+    with its rewind put off."""
     idx = bisect.bisect_left(h.keys, entry.key)
     if idx == len(h.entries):
         if p.start is None:
-            result.outcome = merged_outcome(result.outcome, append(h, entry, rules.max_agents))
+            if ask is None:
+                outcome = append(h, entry, rules.max_agents)
+            else:
+                outcome, got = append_and_read(h, entry, rules.max_agents, ask[0], ask[1])
+                p.read = (got, h.applied)
+            result.outcome = merged_outcome(result.outcome, outcome)
         h.entries.append(entry)  # after an entry put off: its state is computed by the rewind
         h.keys.append(entry.key)
     else:

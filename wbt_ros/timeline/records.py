@@ -2,6 +2,7 @@
 with the state before it, :class:`Before`), the whole history (:class:`History`), what one
 call reports (:class:`InsertResult`, :class:`BatchResult`, :class:`Committed`) and the two
 time rejections (:class:`EventTooOld`, :class:`EventTooNew`, said by :func:`time_problem`).
+``OutputRequest`` is the engine's (``engine.tracker_outputs``), exported by the package for the node.
 
 Every helper of the package is a function over these records (``fold_path``, ``commit``,
 ``insertion``, ``state``); :class:`~.timeline.Timeline` holds one :class:`History` and its
@@ -108,15 +109,6 @@ class Outputs(NamedTuple):
     others: list[tuple[str, np.ndarray, float, float, int]] | None
 
 
-class OutputRequest(NamedTuple):
-    """Which of the belief's outputs a caller publishes when the belief changed (the summary,
-    the marginals, the other road users); the recommendation is read whenever one is due."""
-
-    summary: bool
-    marginals: bool
-    others: bool
-
-
 @dataclass(slots=True)
 class History:
     """Everything the timeline keeps besides its rules: the tracker (always the state after
@@ -174,8 +166,9 @@ class BatchResult:
     merged: InsertResult = field(default_factory=InsertResult)
     rewinds: int = 0
     reapplied: int = 0
-    #: What the batch made due, read after it (``insert_batch(items, request)``; None = not
-    #: asked for, or nothing due).
+    #: What the batch made due, as read right after it (``insert_batch(items, request)``: by
+    #: the engine call that applied its last input when it could; None = not asked for, or
+    #: nothing due).
     outputs: Outputs | None = None
 
 

@@ -14,13 +14,14 @@ from dataclasses import dataclass, field
 
 from ..engine.belief import Belief
 from ..engine.tracker import OUTCOMES
+from ..engine.tracker_outputs import TrackerOutputs
 from .fold_path import recommendation_signature, refold
 from .records import Entry, History, InsertResult, merged_outcome, same_belief
 
 
 @dataclass(slots=True)
 class PutOff:
-    """The rewind one batch puts off, and what its rewinds cost."""
+    """The rewind one batch puts off, what its rewinds cost, and the outputs its last input read."""
 
     #: Earliest entry not re-applied since an entry was put at or before it (None = the
     #: tracker holds the state after every entry).
@@ -31,6 +32,12 @@ class PutOff:
     placed: list[tuple[InsertResult, Entry]] = field(default_factory=list)
     rewinds: int = 0
     reapplied: int = 0
+    #: The outputs the batch's last input read in the engine call that appended it (asked for:
+    #: ``insertion.insert_batch``) and ``History.applied`` right after; None = not read (put
+    #: off, a duplicate, scheduled, outside the window).  They are the batch's if nothing was
+    #: applied since: every change of the tracker in a batch is an entry applied, and only an
+    #: entry applied adds to the batch's outcome, so the flags they were read for are the merged ones.
+    read: tuple[TrackerOutputs | None, int] | None = None
 
 
 def put_off(h: History, p: PutOff, idx: int) -> None:

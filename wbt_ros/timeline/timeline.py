@@ -64,12 +64,12 @@ from typing import Any
 
 from ..engine.checkpoint import CheckpointError
 from ..engine.tracker import BeliefTracker
-from ..engine.tracker_outputs import outputs_of
+from ..engine.tracker_outputs import OutputRequest, outputs_of
 from .commit import committed_records
 from .fold_rules import TripModels
 from .fold_state import FoldState
-from .insertion import advance, insert_batch, insert_one
-from .records import BatchResult, Committed, Entry, History, InsertResult, OutputRequest, Outputs, Rules
+from .insertion import advance, insert_batch, insert_one, outputs_record
+from .records import BatchResult, Committed, Entry, History, InsertResult, Outputs, Rules
 from .stamped_event import StampedEvent
 from .state import from_dict, to_dict
 
@@ -139,14 +139,7 @@ class Timeline:
         """One wake-up's inputs, one rewind for the batch, the outputs reported once (merged);
         with ``request``, the outputs the batch made due are read too (``BatchResult.outputs``,
         as :meth:`outputs` would read them right after)."""
-        batch = insert_batch(self.history, self.rules, items)
-        if request is not None:
-            changed, due = batch.merged.outcome.belief_changed, batch.merged.outcome.recommendation_due
-            if due or (changed and any(request)):
-                batch.outputs = self.outputs(
-                    due, changed and request.summary, changed and request.marginals, changed and request.others
-                )
-        return batch
+        return insert_batch(self.history, self.rules, items, request)
 
     def advance(self, now_ns: int) -> InsertResult:
         """Let time pass with no input: scheduled events come due, decision timeouts fire,
@@ -183,14 +176,7 @@ class Timeline:
     def outputs(self, recommend: bool, summary: bool, marginals: bool, others: bool) -> Outputs:
         """Everything the node publishes of the current state, in one call (only what is asked
         for is computed: ``engine.tracker_outputs``)."""
-        h = self.history
-        fold = h.fold
-        got = outputs_of(h.tracker, recommend, summary, marginals, others)
-        rows = None
-        if got.others is not None:
-            seen = fold.last_seen
-            rows = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in got.others]
-        return Outputs(got, h.latest_stamp_ns, fold.trip_id, fold.decisions, rows)
+        return outputs_record(self.history, outputs_of(self.history.tracker, recommend, summary, marginals, others))
 
     @property
     def tracker(self) -> BeliefTracker:
