@@ -273,8 +273,14 @@ def _place(
 
 
 def _advance(h: History, rules: Rules, p: PutOff, now_ns: int, result: InsertResult) -> None:
-    _apply_due(h, rules, p, now_ns, result)
-    _fire_timeouts(h, rules, p, now_ns, result)
+    # Each helper only when it can have work (mostly not: two calls fewer per input): something
+    # stamped ahead of the clock is waiting; timeouts are on and a rewind is put off or the
+    # open decision has been open that long (``_fire_timeouts`` does nothing otherwise).
+    if h.scheduled:
+        _apply_due(h, rules, p, now_ns, result)
+    opened = h.fold.open_ns
+    if rules.timeout_ns and (p.start is not None or (opened is not None and now_ns >= opened + rules.timeout_ns)):
+        _fire_timeouts(h, rules, p, now_ns, result)
     horizon = now_ns - rules.window_ns
     if h.horizon_ns is None or horizon > h.horizon_ns:
         h.horizon_ns = horizon
