@@ -11,6 +11,10 @@ multi-producer stream of ``bench_timeline_batch`` (1,000 events/s, 0-50 ms late,
 warm-up and ``--seconds`` of stamps counted.  Figures: instructions (Ir) per input each way,
 and per re-applied entry ((arrived - in order) / the entries the arrived stream applies beyond
 one per input); the final ``state_dict`` digest of each tree, which must agree (bit for bit).
+``--request rec|all``: each input as the node inserts it instead, ``insert_batch`` of one with
+its ``OutputRequest`` (``rec``: the recommendation when due, nobody on the belief topics, as in
+``bench_node.py``'s scene; ``all``: every belief output too), the outputs read counted and in
+the digest (pickled).
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ import tempfile
 from pathlib import Path
 
 CHILD = r"""
-import hashlib, json, os, subprocess, sys
+import hashlib, json, os, pickle, subprocess, sys
 sys.path[:0] = [os.getcwd(), os.path.join(os.getcwd(), "benchmarks")]
 import bench_timeline_batch as b
 from engine_setup import one_blas_thread, shipped_model
@@ -39,18 +43,30 @@ with one_blas_thread():
     for se, now in items[:200]:
         tl.insert(se, now)
     applied = tl.applied
-    toggle(True)
-    for se, now in items[200:]:
-        tl.insert(se, now)
-    toggle(False)
-digest = hashlib.sha256(json.dumps(tl.state_dict(), sort_keys=True).encode()).hexdigest()[:16]
+    outputs = []
+    if WANTED is None:
+        toggle(True)
+        for se, now in items[200:]:
+            tl.insert(se, now)
+        toggle(False)
+    else:
+        from wbt_ros.timeline import OutputRequest
+        request = OutputRequest(*WANTED)
+        toggle(True)
+        for item in items[200:]:
+            outputs.append(tl.insert_batch([item], request).outputs)
+        toggle(False)
+digest = hashlib.sha256(json.dumps(tl.state_dict(), sort_keys=True).encode())
+digest.update(pickle.dumps(outputs, protocol=4))
+digest = digest.hexdigest()[:16]
 print(json.dumps([len(items) - 200, tl.applied - applied, digest]))
 """
 
 
-def count(tree: Path, seconds: float, ordered: bool) -> tuple[int, int, int, str]:
-    """(instructions, inputs, entries applied, state digest) of one child run in ``tree``."""
-    code = CHILD.replace("SECONDS", repr(seconds)).replace("ORDERED", repr(ordered))
+def count(tree: Path, seconds: float, ordered: bool, wanted: tuple | None = None) -> tuple[int, int, int, str]:
+    """(instructions, inputs, entries applied, state digest) of one child run in ``tree``
+    (``wanted``: the OutputRequest's flags, None = ``Timeline.insert``)."""
+    code = CHILD.replace("SECONDS", repr(seconds)).replace("ORDERED", repr(ordered)).replace("WANTED", repr(wanted))
     with tempfile.TemporaryDirectory() as tmp:
         cmd = ["valgrind", "--tool=callgrind", "--trace-children=yes", "--instr-atstart=no",
                f"--callgrind-out-file={tmp}/cg.%p", sys.executable, "-c", code]  # fmt: skip
@@ -64,22 +80,32 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--against", required=True, metavar="DIR", help="the other tree (e.g. ../main)")
     p.add_argument("--seconds", type=float, default=0.8, help="stream counted, in s of stamps (default 0.8)")
+    p.add_argument(
+        "--request",
+        choices=("none", "rec", "all"),
+        default="none",
+        help="none: Timeline.insert (default); rec/all: insert_batch of one with that OutputRequest",
+    )
     args = p.parse_args(argv)
+    wanted = {"none": None, "rec": (False, False, False), "all": (True, True, True)}[args.request]
     trees = {"this tree": Path(__file__).resolve().parents[1], "against": Path(args.against).resolve()}
-    print(f"{trees['this tree']} against {trees['against']}: instructions (callgrind Ir), load-independent")
+    print(
+        f"{trees['this tree']} against {trees['against']}: instructions (callgrind Ir), load-independent"
+        f" (outputs read: {args.request})"
+    )
     digests = set()
     for name, tree in trees.items():
-        arrived, inputs, applied, digest = count(tree, args.seconds, ordered=False)
-        ordered, inputs_o, applied_o, digest_o = count(tree, args.seconds, ordered=True)
-        digests.add(digest)
+        arrived, inputs, applied, digest = count(tree, args.seconds, False, wanted)
+        ordered, inputs_o, applied_o, digest_o = count(tree, args.seconds, True, wanted)
+        digests.update((("arrived", digest), ("in order", digest_o)))
         per_entry = (arrived / inputs - ordered / inputs_o) / (applied / inputs - applied_o / inputs_o)
         print(
             f"{name:>10}: arrived {arrived / inputs / 1e3:7.1f} k/input ({applied / inputs:.2f} applied), "
             f"in order {ordered / inputs_o / 1e3:7.1f} k/input, {per_entry / 1e3:6.1f} k per re-applied entry; "
             f"state {digest}"
         )
-    print("same state in both trees:", "yes" if len(digests) == 1 else "NO")
-    return 0 if len(digests) == 1 else 1
+    print("same state in both trees:", "yes" if len(digests) == 2 else "NO")
+    return 0 if len(digests) == 2 else 1
 
 
 if __name__ == "__main__":

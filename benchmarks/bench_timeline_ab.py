@@ -14,7 +14,10 @@ every decision edge).  Figures: µs of CPU per input; entries applied per input 
 included, ``Timeline.applied``); µs per re-applied entry (the arrived stream's cost over the
 in-order one's, per entry it applies beyond the in-order one's: what a rewind costs per entry);
 whether both trees end each pass in the same ``state_dict`` (a digest, bit for bit); the load
-average before and after.
+average before and after.  ``--request rec|all`` passes the node's ``OutputRequest`` to every
+``insert_batch`` (``rec``: nobody listens to the belief topics, the recommendation is read when
+due, as in ``bench_node.py``'s scene; ``all``: every belief output too), so the outputs each
+batch made due are read as the node reads them; the digest then covers them as well (pickled).
 """
 
 from __future__ import annotations
@@ -28,25 +31,32 @@ import sys
 from pathlib import Path
 
 CHILD = r"""
-import hashlib, json, os, sys, time
+import hashlib, json, os, pickle, sys, time
 sys.path[:0] = [os.getcwd(), os.path.join(os.getcwd(), "benchmarks")]
 import bench_timeline_batch as b
 from engine_setup import one_blas_thread, shipped_model
 _, compiled, _ = shipped_model()
 arrived = b.reordered_stream(1000, SECONDS, 50, 0)
 in_order = [(se, se.stamp_ns) for se, _ in sorted(arrived, key=lambda x: x[0].stamp_ns)]
+from wbt_ros.timeline import OutputRequest
+REQUEST = None if WANTED is None else OutputRequest(*WANTED)
 def run(items, size):
     tl = b.Timeline(b.BeliefTracker(compiled, "tradeoff", 0.1), reorder_window_s=0.25)
+    outputs = []
     start = time.process_time_ns()
     if size is None:
         for se, now in items:
             tl.insert(se, now)
-    else:
+    elif REQUEST is None:
         for k in range(0, len(items), size):
             tl.insert_batch(items[k : k + size])
+    else:
+        for k in range(0, len(items), size):
+            outputs.append(tl.insert_batch(items[k : k + size], REQUEST).outputs)
     us = (time.process_time_ns() - start) / 1e3 / len(items)
-    state = hashlib.sha256(json.dumps(tl.state_dict(), sort_keys=True).encode()).hexdigest()
-    return us, tl.applied / len(items), state
+    digest = hashlib.sha256(json.dumps(tl.state_dict(), sort_keys=True).encode())
+    digest.update(pickle.dumps(outputs, protocol=4))
+    return us, tl.applied / len(items), digest.hexdigest()
 out = {}
 with one_blas_thread():
     for name, items in (("in order", in_order), ("arrived", arrived)):
@@ -64,9 +74,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--against", required=True, metavar="DIR", help="the other tree (e.g. ../main)")
     p.add_argument("--rounds", type=int, default=3, help="rounds, each tree once a round (default 3)")
     p.add_argument("--seconds", type=float, default=2.0, help="stream length in s of stamps (default 2)")
+    p.add_argument(
+        "--request",
+        choices=("none", "rec", "all"),
+        default="none",
+        help="the OutputRequest every insert_batch gets (default none: no outputs read)",
+    )
     args = p.parse_args(argv)
     trees = {"this tree": Path(__file__).resolve().parents[1], "against": Path(args.against).resolve()}
-    code = CHILD.replace("SECONDS", repr(args.seconds))
+    wanted = {"none": None, "rec": (False, False, False), "all": (True, True, True)}[args.request]
+    code = CHILD.replace("SECONDS", repr(args.seconds)).replace("WANTED", repr(wanted))
     figures: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
     load_before = os.getloadavg()
     for r in range(args.rounds):
@@ -75,7 +92,10 @@ def main(argv: list[str] | None = None) -> int:
             done = subprocess.run([sys.executable, "-c", code], cwd=tree, capture_output=True, text=True, check=True)
             figures[name].append(json.loads(done.stdout.strip().splitlines()[-1]))
     load_after = os.getloadavg()
-    print(f"{trees['this tree']} against {trees['against']}: {args.rounds} rounds, µs of CPU per input")
+    print(
+        f"{trees['this tree']} against {trees['against']}: {args.rounds} rounds, µs of CPU per input"
+        f" (outputs read: {args.request})"
+    )
     print(f"{'stream, mode':>22} {'this tree':>10} {'against':>10} {'ratio':>7} {'applied/in':>10}  same state")
     us = {name: {key: statistics.median(f[key][0] for f in runs) for key in runs[0]} for name, runs in figures.items()}
     applied = figures["this tree"][0]
