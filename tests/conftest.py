@@ -308,6 +308,30 @@ if _TIMELINE:
             out.write(f"{started:.3f} {time.time():.3f} {item.nodeid}\n")
 
 
+def _default_sigint_at_start() -> bool:
+    """Whether this process started with SIGINT ignored -- what a non-interactive shell gives
+    a background job (``.ci/run &``), inherited by every process it starts; put back to
+    Python's default here, once per process, so that the tests' SIGINTs reach the processes
+    they start (``ros2 launch`` acts on SIGINT only through Python's handler)."""
+    import signal
+
+    if signal.getsignal(signal.SIGINT) != signal.SIG_IGN:
+        return False
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    return True
+
+
+_SIGINT_WAS_IGNORED = _default_sigint_at_start()
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _SIGINT_WAS_IGNORED:
+        terminalreporter.write_line(
+            "note: pytest started with SIGINT ignored (a background job of a non-interactive shell?): "
+            "the tests put Python's default back for the processes they start (tests/conftest.py)"
+        )
+
+
 _SIGNALS_CLEAN_AFTER = ["(the session's start)"]  # the last test after which SIGINT was as found
 
 
