@@ -360,7 +360,7 @@ def _put_sigint_back(request, when: str, problem: str) -> None:
 @pytest.fixture(autouse=True)
 def _stop_signals_left_as_found(request):
     """Something that leaves this worker's SIGINT ignored or blocked breaks every later ``ros2
-    launch`` it starts (an ignored SIGINT survives exec: see ros2_tools._CLEAN_SIGNALS): put
+    launch`` it starts (an ignored SIGINT survives exec, and Python then installs no handler): put
     back and named in a warning (the CI log's warnings summary) -- "before" a test when a
     fixture of broader scope (or a thread) did it, "during" when the test or its fixtures did."""
     problem = _sigint_problem()

@@ -122,30 +122,6 @@ def stop_daemon(env: dict[str, str]) -> None:
     ros2("ros2 daemon stop", env, timeout=30)
 
 
-#: Runs argv[1:] with SIGINT/SIGTERM at their defaults and unblocked, saying so on its first
-#: line when they were not: launch acts on SIGINT only through Python's own handler, which
-#: Python does not install when it starts with SIGINT ignored (an inherited SIG_IGN survives
-#: exec, as does a blocked mask), and in one CI run every ``ros2 launch`` of one pytest worker
-#: ignored its SIGINT (30 s, then SIGKILL) while the same tests passed alone.
-_CLEAN_SIGNALS = """
-import os, signal, sys
-status = dict(l.split(":", 1) for l in open("/proc/self/status") if l.startswith(("SigIgn", "SigBlk")))
-mask = int(status["SigIgn"], 16) | int(status["SigBlk"], 16)
-if mask & ((1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1))):
-    print("(test) launch inherited SIGINT/SIGTERM ignored or blocked:", {k: v.strip() for k, v in status.items()},
-          "-- reset to the defaults", flush=True)
-signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
-signal.signal(signal.SIGINT, signal.SIG_DFL)
-signal.signal(signal.SIGTERM, signal.SIG_DFL)
-os.execv(sys.argv[1], sys.argv[1:])
-"""
-
-
-def with_default_signals(argv: list[str]) -> list[str]:
-    """``argv`` (a Python script first) run through :data:`_CLEAN_SIGNALS`."""
-    return [sys.executable, "-c", _CLEAN_SIGNALS, sys.executable, *argv]
-
-
 def signal_state(pid: int) -> str:
     """A process's signal masks (/proc: ignored, blocked, caught), for a failure message."""
     try:
@@ -156,14 +132,15 @@ def signal_state(pid: int) -> str:
 
 
 class Launched:
-    """``ros2 launch ARGS`` in its own process group, its output in a log file (started with
-    SIGINT at its default: :data:`_CLEAN_SIGNALS`)."""
+    """``ros2 launch ARGS`` in its own process group, its output in a log file.  launch acts on
+    SIGINT only through Python's own handler: ``tests/conftest.py`` makes sure this process
+    does not pass SIGINT on ignored."""
 
     def __init__(self, args: list[str], env: dict[str, str], log: Path):
         self.log = log
         self._fh = open(log, "wb")
         self.proc = subprocess.Popen(
-            with_default_signals([str(ROS2), "launch", *args]),
+            [str(ROS2), "launch", *args],
             env=env,
             stdout=self._fh,
             stderr=subprocess.STDOUT,

@@ -31,7 +31,6 @@ from ros2_tools import (
     ros2_env,
     ros2_until,
     stop_daemon,
-    with_default_signals,
 )
 
 pytestmark = pytest.mark.colcon
@@ -144,9 +143,7 @@ def test_plain_namespaced_node_answers_every_ros2_command_of_the_docs(env, launc
     assert "--log-level" not in launched.text().split("ready:", 1)[0]
 
     command, expected = DOCS_STREAMING
-    echo = subprocess.Popen(
-        with_default_signals([str(ROS2), *command.split()[1:]]), env=env, stdout=subprocess.PIPE, text=True
-    )
+    echo = subprocess.Popen([str(ROS2), *command.split()[1:]], env=env, stdout=subprocess.PIPE, text=True)
     try:
         seen = ""
         for line in echo.stdout:  # /diagnostics comes once a second; the read ends at the node's status

@@ -1,4 +1,4 @@
-"""An input's arrival time (wbt_ros/node/input_path.arrival_ns): its DDS receive time on the
+"""An input's arrival time (wbt_ros/node/arrival.arrival_ns): its DDS receive time on the
 node's clock, the wait it subtracts from ``now`` bounded to [0, MAX_RECEIVE_WAIT_NS]; a std_msgs
 topic's inputs keep their arrival order (``after_previous``)."""
 
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 
-from wbt_ros.node.input_path import MAX_RECEIVE_WAIT_NS, after_previous, arrival_ns
+from wbt_ros.node.arrival import MAX_RECEIVE_WAIT_NS, after_previous, arrival_ns
 
 NOW = 5_000_000_000_000  # a node clock far from the system clock (as on sim time)
 

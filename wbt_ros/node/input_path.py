@@ -26,7 +26,7 @@ time passes.
 Arrival: an input's arrival time (what the reorder window and the std_msgs stamps are measured
 against) is when the middleware received it, on the node's clock: ``now`` minus how long the
 message waited in the node (rclpy's MessageInfo ``received_timestamp``, system clock), that
-wait counted at most :data:`MAX_RECEIVE_WAIT_NS` (and never below 0), so the node's own
+wait counted at most :data:`.arrival.MAX_RECEIVE_WAIT_NS` (and never below 0), so the node's own
 scheduling delay (a busy CPU, a long wake-up) does not make its producers' messages too old,
 and a bogus timestamp cannot move an arrival by more than that bound.  The executor's own
 message comes without MessageInfo (:meth:`InputPath._take_burst`): its arrival is the receive
@@ -54,6 +54,7 @@ from ..durable.timeline_log import advance_record
 from ..engine.events import Contributor, ScooterAction
 from ..engine.tracker import EventRejected
 from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, OutputRequest, Outputs, StampedEvent
+from .arrival import after_previous, arrival_ns
 from .input_drops import MiddlewareDrops
 from .input_report import InputReport, shown_of
 from .node_clock import NO_CLOCK, clock_problem
@@ -63,7 +64,7 @@ from .overdue_timers import OverdueTimers
 from .startup import input_qos
 from .typed_input import TypedInput
 
-__all__ = ["NO_CLOCK", "InputPath", "after_previous", "arrival_ns", "clock_problem"]
+__all__ = ["NO_CLOCK", "InputPath", "clock_problem"]
 
 #: Inputs waiting for the next wake-up, at most; beyond, the callback inserts a batch itself.
 MAX_PENDING_INPUTS = 4096
@@ -72,34 +73,10 @@ DECISION_EDGES = (Contributor, ScooterAction)
 #: Messages taken from a subscription's queue in one callback, at most (besides its own).
 MAX_DRAINED = 256
 
-#: How long an input's wait in the node (DDS receive -> its callback) may move its arrival
-#: time back from ``now``, at most (ns); a longer wait counts as this long.
-MAX_RECEIVE_WAIT_NS = 1_000_000_000
-
 Queued = tuple[StampedEvent, int, str]  # (the event, its arrival on the node's clock, its topic)
 #: The clocks read once for the messages taken together (a burst): the node's clock (ns), the
 #: system clock (ns, what MessageInfo's receive times are measured on), the clock's problem or None.
 Reading = tuple[int, int, str | None]
-
-
-def arrival_ns(now_ns: int, info: Any, system_ns: int | None = None) -> int:
-    """The input's arrival on the node's clock: ``now_ns`` minus its wait since the middleware
-    received it (``info``: rclpy's MessageInfo dict, or None when unknown), that wait bounded
-    to [0, min(MAX_RECEIVE_WAIT_NS, now_ns)] (the wait is measured on the system clock,
-    ``system_ns`` read with ``now_ns`` -- None = read it now -- and counted the same on sim time)."""
-    received = info.get("received_timestamp", 0) if info else 0
-    if not received:
-        return now_ns
-    system = time.time_ns() if system_ns is None else system_ns
-    return now_ns - min(max(system - received, 0), MAX_RECEIVE_WAIT_NS, now_ns)
-
-
-def after_previous(stamp_ns: int, previous_ns: int, now_ns: int) -> int:
-    """``stamp_ns`` of a topic's input, moved to 1 ns after ``previous_ns`` (the stamp of that
-    topic's previous input) when it is not later, never past ``now_ns``: one subscription's
-    messages are taken in arrival order, but the wait :func:`arrival_ns` subtracts has
-    microseconds of clock-read jitter, and equal stamps would be put in order by content."""
-    return stamp_ns if stamp_ns > previous_ns else min(previous_ns + 1, now_ns)
 
 
 class InputPath:
