@@ -7,6 +7,7 @@ present, Foxglove's JavaScript libraries (``@mcap/core`` + ``@foxglove/rosmsg`` 
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import math
 import os
@@ -176,9 +177,24 @@ def foxglove_reader() -> Path:
     node, npm = shutil.which("node"), shutil.which("npm")
     if not node or not npm:
         pytest.skip("node/npm not found: Foxglove's JS libraries cannot be run here")
+    NPM_DIR.mkdir(parents=True, exist_ok=True)
+    # one install at a time: two xdist workers (test_bags_interop, test_bags_node_outputs) both
+    # found no install in a fresh clone and ran npm in the same folder at once, and one of them
+    # then read a node_modules the other was rewriting ("Cannot find module '@mcap/core'")
+    with open(NPM_DIR / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        _install_foxglove(npm)
+        script = NPM_DIR / "read_bags.js"
+        if not script.exists() or script.read_text() != FOXGLOVE_SCRIPT:
+            script.write_text(FOXGLOVE_SCRIPT)
+    return NPM_DIR
+
+
+def _install_foxglove(npm: str) -> None:
+    """npm install of FOXGLOVE_PACKAGES into NPM_DIR unless its stamp says they are there (the
+    caller holds the folder's lock)."""
     stamp = NPM_DIR / ".installed"
     if not stamp.exists() or stamp.read_text() != " ".join(FOXGLOVE_PACKAGES):
-        NPM_DIR.mkdir(parents=True, exist_ok=True)
         (NPM_DIR / "package.json").write_text('{"name": "wbt-foxglove-check", "private": true}\n')
         result = subprocess.run(
             [npm, "install", "--no-audit", "--no-fund", "--silent", *FOXGLOVE_PACKAGES],
@@ -192,8 +208,6 @@ def foxglove_reader() -> Path:
                 raise AssertionError(f"npm install of {FOXGLOVE_PACKAGES} failed:\n{result.stderr}")
             pytest.skip(f"npm install of Foxglove's libraries failed (offline?): {result.stderr.strip()[-300:]}")
         stamp.write_text(" ".join(FOXGLOVE_PACKAGES))
-    (NPM_DIR / "read_bags.js").write_text(FOXGLOVE_SCRIPT)
-    return NPM_DIR
 
 
 def foxglove_read(files: list[Path]) -> dict:
