@@ -103,6 +103,12 @@
     # P(wO); beyond it the least recently seen one is forgotten (logged). Range 1..1000.
     max_other_agents: 8
 
+    # How long the node collects inputs after the first one of a wake-up before inserting them
+    # as one batch (one rewind and one publish for them all; a recommendation still follows
+    # every decision opening), seconds: outputs come at most this much later. 0.0 = right after
+    # the messages ready now. Read-only (start-up only). Range [0.0, 0.05].
+    batch_period_s: 0.005
+
     # History depth the input subscriptions announce (reliable, volatile, keep-all: the node's
     # reader never overwrites an input; what the middleware drops is counted in /diagnostics).
     # Read-only (start-up only). Range 1..10000.

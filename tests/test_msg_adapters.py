@@ -254,3 +254,41 @@ def test_a_serialized_interaction_event_reads_as_its_rclpy_message_or_not_at_all
     assert got == typed.stamped_event_from_message(common) and got.event == ScooterAction(1)
     assert stamped_event_from_cdr(b"\x00\x07\x00\x00" + data[4:]) is None  # XCDR2: not read here
     assert stamped_event_from_cdr(data[:20]) is None  # cut short
+
+
+def test_a_recommendation_serialized_by_hand_deserializes_to_the_message_rclpy_would_build():
+    """``recommendation_cdr`` (what the node publishes on ``wellbeing_trust/recommendation``)
+    deserializes, with rclpy, to the very message ``typed.recommendation_msg`` builds from the
+    same values, and is as long as rclpy's own serialization (padding bytes aside: Fast CDR
+    leaves them as they were, so the bytes are compared through the message)."""
+    wbt_msgs = pytest.importorskip("wbt_msgs.msg", reason="the built wbt_msgs interfaces are not installed")
+    from types import SimpleNamespace
+
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from msg_adapters import typed
+    from msg_adapters.recommendation_cdr import recommendation_cdr
+
+    rng = np.random.default_rng(32)
+    ids = ["", "planner", "trip-é", "x" * 64, "ped:2/#+@", "a", "ab", "abc"]
+    stamps = [0, 1, 999_999_999, 1_000_000_000, 1_798_167_977_026_365_874, (2**31 - 1) * 1_000_000_000]
+    for k in range(500):
+        rec = SimpleNamespace(
+            action=int(rng.integers(2)),
+            expected_utility=rng.normal(size=2) * 10 ** float(rng.integers(-3, 4)),
+            objective=str(rng.choice(["wellbeing", "trust", "tradeoff"])),
+            yield_cost=float(rng.choice([0.0, 0.1, 2.0])),
+            intention_known=bool(rng.integers(2)),
+        )
+        args = (
+            rec,
+            stamps[k % len(stamps)],
+            str(rng.choice(ids)),
+            [0, 1, 2**40, 2**64 - 1][int(rng.integers(4))],
+            bool(rng.integers(2)),
+            str(rng.choice(ids)),
+        )
+        want = typed.recommendation_msg(*args)
+        data = recommendation_cdr(*args)
+        assert deserialize_message(data, wbt_msgs.Recommendation) == want, args
+        assert len(data) == len(serialize_message(want)), args

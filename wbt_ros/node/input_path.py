@@ -2,12 +2,16 @@
 -> journal -> publish, once per wake-up.
 
 An input callback only adapts the message (a malformed one is rejected at once) and queues it
-(at most :data:`MAX_PENDING_INPUTS`: beyond, a flood holds the wake-up task back, and the
-callback inserts a batch itself before queuing it); the first input of a wake-up schedules an
-executor task that runs after the callbacks already due (:meth:`InputPath._arm_wake`) and
-inserts everything queued, at most ``MAX_BATCH_INPUTS`` at once.  Each input callback also takes the
-messages already queued behind its own on that subscription (``take_message``, up to
-:data:`MAX_DRAINED`), so a burst costs one dispatch, not one each, and then runs the node's
+(at most :data:`MAX_PENDING_INPUTS`: beyond, a flood holds the wake-up back, and the
+callback inserts a batch itself before queuing it); the first input of a wake-up arms the
+wake-up timer, which fires ``batch_period_s`` later (:meth:`InputPath._arm_wake`) and inserts
+everything queued then, at most ``MAX_BATCH_INPUTS`` at once; a burst that queued a decision
+opening (contributor ``scooter``) inserts at its end, so a decision's recommendation is not
+held back.  Why wait: fewer, larger batches (one rewind and one publish for several inputs, one
+timer dispatch instead of a task per wake-up) cost less CPU per input (docs/performance.md,
+"Wake-up timer").  Each input callback also takes the messages already queued behind its own on
+that subscription (``take_message``, up to :data:`MAX_DRAINED`), so a burst costs one dispatch,
+not one each, and then runs the node's
 timers a flood holds back (:mod:`.overdue_timers`).
 Every timeline call is journalled (``wbt_ros.durable``) before its outputs are published.
 
@@ -63,6 +67,7 @@ from .output_path import OutputPath
 from .overdue_timers import OverdueTimers
 from .startup import input_qos
 from .typed_input import TypedInput
+from .wake_timer import WakeTimer
 
 __all__ = ["NO_CLOCK", "InputPath", "clock_problem"]
 
@@ -70,6 +75,9 @@ __all__ = ["NO_CLOCK", "InputPath", "clock_problem"]
 MAX_PENDING_INPUTS = 4096
 #: Inputs a batch is cut before (input_path._on_wake): they open and close decisions.
 DECISION_EDGES = (Contributor, ScooterAction)
+#: The contributor whose event opens a decision: it is inserted at the end of its burst, with
+#: everything queued before it (a planner waits for its recommendation), not batch_period_s later.
+SCOOTER = "scooter"
 #: Messages taken from a subscription's queue in one callback, at most (besides its own).
 MAX_DRAINED = 256
 
@@ -106,6 +114,8 @@ class InputPath:
         self.pending: list[Queued] = []  # waiting for the wake-up task
         self._last_stamp: dict[str, int] = {}  # per std_msgs topic: the last input's stamp (ns)
         self.wake_armed = False
+        self.wake = WakeTimer(host, values["batch_period_s"], self.on_wake)  # armed by _arm_wake
+        self._opening = False  # a decision opening was queued by this burst: insert at its end
         self.drain_events = True  # _drain: measured with both executors
         self.subscriptions: dict[str, Subscription] = {}
         #: What the middleware lost before the node could take it (``input_drops.py``).
@@ -157,6 +167,9 @@ class InputPath:
         take(msg, behind[0][1] if behind else None, clocks)
         for got in behind:
             take(got[0], got[1], clocks)
+        wake = self.wake
+        if wake.armed_ns is not None and (self._opening or wake.late()):
+            self.on_wake()  # a decision opening, or due (a flood holds the timer's event back)
         self.overdue.run()  # a flood holds the EventsExecutor's timer events back (overdue_timers.py)
 
     def _reading(self) -> Reading:
@@ -216,42 +229,44 @@ class InputPath:
 
     def _enqueue(self, se: StampedEvent, now: int, topic: str) -> None:
         """Queue a well-formed input for this wake-up's batch (with the ``rider_id`` parameter
-        when it names no rider); the first one triggers the wake-up task (:meth:`_arm_wake`),
-        which runs after the messages ready now."""
-        if len(self.pending) >= MAX_PENDING_INPUTS:  # the wake-up task is held back (a flood): a batch now
+        when it names no rider); the first one arms the wake-up timer (:meth:`_arm_wake`)."""
+        if len(self.pending) >= MAX_PENDING_INPUTS:  # the wake-up is held back (a flood): a batch now
             self.on_wake()
         if self.default_rider and not se.rider_id:
             se = dataclasses.replace(se, rider_id=self.default_rider)
         self.pending.append((se, now, topic))
+        event = se.event
+        if type(event) is Contributor and event.who == SCOOTER:
+            self._opening = True
         if not self.wake_armed:
             self._arm_wake()
 
     def _arm_wake(self) -> None:
-        """Run :meth:`on_wake` once the executor has dispatched what is ready now: a task,
-        which both executors run after the callbacks already due (the SingleThreadedExecutor
-        before its next wait, the EventsExecutor after the events queued before it; rclpy's
-        GuardCondition would do the same, but the EventsExecutor does not support it)."""
+        """Run :meth:`on_wake` ``batch_period_s`` from now, on the wake-up timer
+        (:mod:`.wake_timer`); an input callback runs it itself when the timer is late."""
         self.wake_armed = True
-        executor = self.host.executor
-        if executor is None:  # not spun (yet): insert now
+        if self.host.executor is None:  # not spun (yet): insert now
             self.on_wake()
-        else:
-            executor.create_task(self.on_wake)
+            return
+        self.wake.arm()
 
     def on_wake(self) -> None:
         """The wake-up's batch: at most MAX_BATCH_INPUTS inputs into the timeline at once,
-        reported and journalled, the outputs published once.  A batch is cut before each
+        reported and journalled, the outputs published once (the wake-up timer's, or an
+        input callback's when a flood holds the timer back or the queue is full).  A batch is cut before each
         contributor and scooter action (they open and close a decision), so a recommendation
         is published after every decision opening, as when each input was published on its
-        own (a planner sees every decision's id); a new task is scheduled for
+        own (a planner sees every decision's id); the timer is armed again for
         the rest, so a burst never starves the executor (timers, services, parameters)."""
         if not self.active:  # queued before 'deactivate': dropped like the rest
             for _, _, topic in self.pending:
                 self._drop(topic)
             self.pending.clear()
             self.wake_armed = False
+            self.wake.disarm()
             return
-        self.wake_armed = False
+        self.wake_armed, self._opening = False, False
+        self.wake.disarm()
         items = self.pending[:MAX_BATCH_INPUTS]
         del self.pending[: len(items)]
         if self.pending:
@@ -374,6 +389,7 @@ class InputPath:
         """Destroy the subscriptions and forget what is queued (the lifecycle's cleanup)."""
         self.active = False
         self.pending = []
+        self.wake.destroy()
         for sub in self.subscriptions.values():
             self.host.destroy_subscription(sub)
         self.subscriptions = {}

@@ -171,6 +171,17 @@ SPECS: tuple[ParameterSpec, ...] = (
         int_range=(1, 1000),
     ),
     ParameterSpec(
+        "batch_period_s",
+        0.005,
+        "How long the node collects inputs after the first one of a wake-up before it inserts them "
+        "as one batch (one rewind, one publish per batch; a recommendation still follows every "
+        "decision opening), in seconds: each input's outputs come at most this much later. 0 = "
+        "right after the messages ready now.",
+        "0.0 <= batch_period_s <= 0.05; read-only (set at start-up)",
+        float_range=(0.0, 0.05),
+        read_only=True,
+    ),
+    ParameterSpec(
         "input_queue_depth",
         1000,
         "History depth the input subscriptions announce; they are reliable and keep-all, so the "
