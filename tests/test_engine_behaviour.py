@@ -345,3 +345,49 @@ def test_importing_the_engine_pulls_in_neither_pgmpy_pandas_nor_rclpy():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+@pytest.mark.parametrize("agents", [3, 70])  # the whole table copied (small), or the keys changed
+def test_agent_table_redo_comes_back_to_the_point_undo_keeping_left(agents):
+    from wbt_ros.engine.agent_table import AgentTable
+
+    table = AgentTable({f"a{i}": i for i in range(agents)})
+    table.put("a0", 100)
+    mark = table.mark()
+    table.put("a1", 101)
+    table.pop("a2")
+    table.put("new", 102)
+    table["a0"] = 103
+    now, point = dict(table), table.point
+    undone = table.undo_keeping(mark)
+    assert table.point == mark and table["a0"] == 100 and "new" not in table and table["a2"] == 2
+    table.put("a3", 5)  # changes undone again before the redo (as a refused event's focus is)
+    table.undo_to(mark)
+    table.redo(undone)
+    assert dict(table) == now and table.point == point
+    table.undo_to(mark)  # the journal is whole again: back to the mark as before
+    assert table["a0"] == 100 and "new" not in table and table["a2"] == 2 and table["a1"] == 1
+    with pytest.raises(ValueError):
+        table.put("a4", 6)
+        table.redo(undone)
+
+
+def test_event_reprs_are_the_dataclass_ones():
+    """``StampedEvent.key`` orders by them: the written-out reprs keep the generated text."""
+    import dataclasses
+
+    from wbt_ros.engine.events import DecisionTimeout, Reset, RiderReport
+
+    for e in (
+        Contributor("robot"),
+        RobotAction(1),
+        RiderIntention(0),
+        ScooterAction(True),
+        RiderReport(5.5),
+        RiderReport(None, 3),
+        Reset(),
+        DecisionTimeout(123),
+    ):
+        names = [f.name for f in dataclasses.fields(e)]
+        generated = dataclasses.make_dataclass(type(e).__name__, names, frozen=True)
+        assert repr(e) == repr(generated(*(getattr(e, n) for n in names)))

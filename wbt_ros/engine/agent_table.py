@@ -9,7 +9,13 @@ changed in place and each change is journaled: :meth:`mark` names a point in tim
 pays anyway), :meth:`as_of` gives a copy as it was then (for a checkpoint's base state),
 and :meth:`forget_before` drops the journal before the oldest point still needed.
 
-Only ever rewind, never redo: a mark newer than the table's current point is refused.
+Only ever rewind (a mark newer than the table's current point is refused), except back to the
+point an :meth:`undo_keeping` left (:meth:`redo`).
+
+On the rewind path (``engine.event_run``: once per re-applied entry) the table is stamped with
+:meth:`put` and its point read as :attr:`point`: the ``__setitem__`` slot of a dict subclass
+re-enters the interpreter for its Python body (~0.1 µs more than a method call), and reading an
+attribute saves a call per snapshot.
 """
 
 from __future__ import annotations
@@ -17,25 +23,37 @@ from __future__ import annotations
 from typing import Any
 
 _MISSING = object()
+#: Up to this many entries :meth:`AgentTable.undo_keeping` keeps a copy of the whole table.
+_COPIED_WHOLE = 64
 
 
 class AgentTable(dict):
     """A dict whose ``__setitem__`` and ``pop`` are journaled (other mutators are not used)."""
 
-    __slots__ = ("_journal", "_base")
+    __slots__ = ("_journal", "_base", "point")
 
     def __init__(self, *args: Any, **kwargs: Any):
         super().__init__(*args, **kwargs)
         self._journal: list[tuple[Any, Any]] = []  # (key, value before the change)
         self._base = 0  # absolute index of _journal[0]
+        #: The current point in the table's history (:meth:`mark`, as an attribute: read it, never set it).
+        self.point = 0
 
     def __setitem__(self, key: Any, value: Any) -> None:
         self._journal.append((key, dict.get(self, key, _MISSING)))
+        self.point += 1
+        dict.__setitem__(self, key, value)
+
+    def put(self, key: Any, value: Any) -> None:
+        """``self[key] = value`` as a method call (see the module docstring)."""
+        self._journal.append((key, dict.get(self, key, _MISSING)))
+        self.point += 1
         dict.__setitem__(self, key, value)
 
     def pop(self, key: Any, *default: Any) -> Any:
         if key in self:
             self._journal.append((key, dict.__getitem__(self, key)))
+            self.point += 1
         return dict.pop(self, key, *default)
 
     def __delitem__(self, key: Any) -> None:
@@ -45,23 +63,56 @@ class AgentTable(dict):
         return (dict, (dict(self),))
 
     def mark(self) -> int:
-        """The current point in the table's history."""
-        return self._base + len(self._journal)
+        """The current point in the table's history (``_base + len(_journal)``, kept in :attr:`point`)."""
+        return self.point
 
     def undo_to(self, mark: int) -> None:
-        if mark > self.mark() or mark < self._base:
-            raise ValueError(f"cannot rewind the agent table to {mark} (it holds {self._base}..{self.mark()})")
-        while self._base + len(self._journal) > mark:
-            key, before = self._journal.pop()
+        if mark > self.point or mark < self._base:
+            raise ValueError(f"cannot rewind the agent table to {mark} (it holds {self._base}..{self.point})")
+        if mark == self.point:
+            return
+        journal = self._journal
+        undone = journal[mark - self._base :]
+        del journal[mark - self._base :]
+        self.point = mark
+        for key, before in reversed(undone):
             if before is _MISSING:
                 dict.pop(self, key, None)
             else:
                 dict.__setitem__(self, key, before)
 
+    def undo_keeping(self, mark: int) -> tuple[int, list[tuple[Any, Any]], dict, bool]:
+        """:meth:`undo_to` ``mark``, returning what :meth:`redo` needs to come back to the
+        current point: the timeline's rewind of a late entry that turns out to change nothing
+        after it puts the tables back as they were instead of re-applying what follows."""
+        tail = self._journal[mark - self._base :]
+        whole = len(self) <= _COPIED_WHOLE  # the whole table (one C-level copy), else the keys the tail changed
+        current = dict(self) if whole else {key: dict.get(self, key, _MISSING) for key, _ in tail}
+        self.undo_to(mark)
+        return mark, tail, current, whole
+
+    def redo(self, undone: tuple[int, list[tuple[Any, Any]], dict, bool]) -> None:
+        """Back to the point an :meth:`undo_keeping` left, the table being at the mark it
+        rewound to (changes made since were undone to it: ValueError otherwise)."""
+        mark, tail, current, whole = undone
+        if self.point != mark:
+            raise ValueError(f"cannot redo the agent table from {self.point}: it was rewound to {mark}")
+        self._journal.extend(tail)
+        self.point += len(tail)
+        if whole:
+            dict.clear(self)
+            dict.update(self, current)
+            return
+        for key, value in current.items():
+            if value is _MISSING:
+                dict.pop(self, key, None)
+            else:
+                dict.__setitem__(self, key, value)
+
     def as_of(self, mark: int) -> dict:
         """A plain dict of the table as it was at ``mark`` (the table itself is unchanged)."""
-        if mark > self.mark() or mark < self._base:
-            raise ValueError(f"the agent table no longer holds point {mark} ({self._base}..{self.mark()})")
+        if mark > self.point or mark < self._base:
+            raise ValueError(f"the agent table no longer holds point {mark} ({self._base}..{self.point})")
         out = dict(self)
         for key, before in reversed(self._journal[mark - self._base :]):
             if before is _MISSING:
@@ -72,7 +123,10 @@ class AgentTable(dict):
 
     def forget_before(self, mark: int) -> None:
         """Drop the journal before ``mark``: no state older than it will be restored."""
-        n = min(max(mark - self._base, 0), len(self._journal))
-        if n:
-            del self._journal[:n]
+        n = mark - self._base
+        if n > 0:
+            journal = self._journal
+            if n > len(journal):
+                n = len(journal)
+            del journal[:n]
             self._base += n

@@ -8,6 +8,7 @@ can never leave a half-updated belief behind.  Probabilities are over bins; "mea
 from __future__ import annotations
 
 from dataclasses import FrozenInstanceError, dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -19,22 +20,23 @@ class ImpossibleEvidence(ValueError):
     """Evidence with zero probability under the current belief (cannot be conditioned on)."""
 
 
-class Belief:
-    """``wt``: P(w, t) flattened (index w * 6 + t), ``wo``: P(wO).
-
-    Immutable like the frozen dataclass it was (same ``==``, ``repr``, unhashable, assignment
-    raises ``FrozenInstanceError``), built in ~0.3 µs instead of ~0.9: a rewind builds one or
-    two per re-applied entry.  The slots are set through their descriptors, which bypass the
-    refusing ``__setattr__``.
-    """
-
-    __slots__ = ("wt", "wo")
+class _Fields(NamedTuple):
     wt: np.ndarray
     wo: np.ndarray
 
-    def __init__(self, wt: np.ndarray, wo: np.ndarray) -> None:
-        _set_wt(self, wt)
-        _set_wo(self, wo)
+
+class Belief(_Fields):
+    """``wt``: P(w, t) flattened (index w * 6 + t), ``wo``: P(wO).
+
+    Immutable like the frozen dataclass it was (same ``==``, ``repr``, unhashable, assignment
+    raises ``FrozenInstanceError``).  A tuple of its two arrays underneath, so the steps below
+    build one at C level (``tuple.__new__``, as ``TrackerSnapshot`` is built):
+    a rewind builds one per re-applied belief step, and the class call with a Python
+    ``__init__`` cost ~2,500 instructions of the ~25,000 a re-applied entry took.  Read it by
+    field name (``wt``, ``wo``: the NamedTuple's C-level getters), never by position.
+    """
+
+    __slots__ = ()
 
     def __setattr__(self, name: str, value: object) -> None:
         raise FrozenInstanceError(f"cannot assign to field {name!r}")
@@ -48,12 +50,16 @@ class Belief:
         assert isinstance(other, Belief)
         return (self.wt, self.wo) == (other.wt, other.wo)
 
+    def __ne__(self, other: object) -> bool:
+        eq = self.__eq__(other)
+        return eq if eq is NotImplemented else not eq
+
     __hash__ = None  # type: ignore[assignment]  # arrays: unhashable, as the dataclass was
 
     def __repr__(self) -> str:
         return f"Belief(wt={self.wt!r}, wo={self.wo!r})"
 
-    def __reduce__(self):  # pickle and copy through __init__ (the slots refuse setattr)
+    def __reduce__(self):  # pickle and copy through the constructor (not as a plain tuple)
         return Belief, (self.wt, self.wo)
 
     @property
@@ -70,16 +76,22 @@ class Belief:
         return self.joint.sum(axis=0)
 
 
-_set_wt = Belief.__dict__["wt"].__set__  # the slot descriptors
-_set_wo = Belief.__dict__["wo"].__set__
+#: ``_new_tuple(Belief, (wt, wo))`` is ``Belief(wt, wo)`` without the NamedTuple's Python-level
+#: ``__new__``: the steps below build their result so.
+_new_tuple = tuple.__new__
 
 
 def prior(cm: CompiledModel) -> Belief:
     return Belief(cm.prior_wt.copy(), cm.prior_wo.copy())
 
 
+#: ``ndarray.sum`` without its Python-level wrapper (``numpy._core._methods._sum``): the same
+#: reduction (pairwise summation), ~0.1 µs less per conditioning step.
+_sum = np.add.reduce
+
+
 def _normalised(vec: np.ndarray, what: str) -> np.ndarray:
-    total = vec.sum()
+    total = _sum(vec)
     if not total > 0.0:
         raise ImpossibleEvidence(f"{what} has probability 0 under the current belief")
     return vec / total
@@ -87,7 +99,7 @@ def _normalised(vec: np.ndarray, what: str) -> np.ndarray:
 
 def robot_step(cm: CompiledModel, b: Belief, action: int) -> Belief:
     """O-DBN event: the robot contributes ``action``."""
-    return Belief(b.wt @ cm.o_rows[action], b.wo @ cm.o_other)
+    return _new_tuple(Belief, (b.wt.dot(cm.o_rows[action]), b.wo.dot(cm.o_other)))
 
 
 def condition_on_intention(cm: CompiledModel, b: Belief, intention: int, context: int = 0) -> Belief:
@@ -96,21 +108,21 @@ def condition_on_intention(cm: CompiledModel, b: Belief, intention: int, context
     ``context``: the previous stated intention's ``ip`` state (0 = none), which selects the
     column of an intention CPD that depends on it (models without it ignore ``context``).
     """
-    return Belief(_normalised(b.wt * cm.intention_rows[context][intention], "this intention"), b.wo)
+    return _new_tuple(Belief, (_normalised(b.wt * cm.intention_rows[context][intention], "this intention"), b.wo))
 
 
 def scooter_step(cm: CompiledModel, b: Belief, action: int, intention: int | None, context: int = 0) -> Belief:
     """R-DBN event.  ``b`` must already be conditioned on ``intention`` when it is known."""
     if intention is None:
-        wt = b.wt @ cm.r_marg_rows[context][action]
+        wt = b.wt.dot(cm.r_marg_rows[context][action])
     else:
-        wt = b.wt @ cm.r_rows[action][ALIGNED if intention == action else NOT_ALIGNED]  # definition.alignment
-    return Belief(wt, b.wo @ cm.r_other_rows[action])
+        wt = b.wt.dot(cm.r_rows[action][ALIGNED if intention == action else NOT_ALIGNED])  # definition.alignment
+    return _new_tuple(Belief, (wt, b.wo.dot(cm.r_other_rows[action])))
 
 
 def condition_on_joint_likelihood(b: Belief, likelihood: np.ndarray, what: str) -> Belief:
     """Multiply P(w, t) by a likelihood over the 36 joint states and renormalise."""
-    return Belief(_normalised(b.wt * likelihood, what), b.wo)
+    return _new_tuple(Belief, (_normalised(b.wt * likelihood, what), b.wo))
 
 
 def condition_on_bin(b: Belief, variable: str, index: int) -> Belief:

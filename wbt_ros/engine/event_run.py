@@ -80,14 +80,15 @@ def apply_run(
     rejections: list[str | None] = []
     evicted: dict[int, list[str]] = {}
     changed = due = False
-    snapshot, mark, try_apply = tr.snapshot, seen.mark, tr.try_apply
+    snapshot, try_apply, put = tr.snapshot, tr.try_apply, seen.put
+    add_snapshot, add_mark, add_rejection = snapshots.append, marks.append, rejections.append
     snap: TrackerSnapshot | None = None  # None: the state moved since the last snapshot
     seen_mark = 0
     for i, se in enumerate(events):
         if snap is None:
-            snap, seen_mark = snapshot(), mark()
-        snapshots.append(snap)
-        marks.append(seen_mark)
+            snap, seen_mark = snapshot(), seen.point
+        add_snapshot(snap)
+        add_mark(seen_mark)
         e = se.event
         named = False
         try:
@@ -107,14 +108,14 @@ def apply_run(
             # rewind re-applies are refused (held: not fitting yet), so this is worth a test.
             if tr.agent != snap.agent or tr.belief is not snap.belief:
                 tr.restore(snap)
-            rejections.append(done)
+            add_rejection(done)
             continue
         if named:  # stamped once applied, then the least recently seen beyond max_agents evicted
-            seen[agent] = se.stamp_ns
+            put(agent, se.stamp_ns)
             if len(tr.others) >= max_agents:
                 evicted[i] = _evict(tr, seen, max_agents)
         snap = None
-        rejections.append(None)
+        add_rejection(None)
         changed = changed or done.belief_changed
         due = due or done.recommendation_due
     return _new_tuple(RunResult, (snapshots, marks, rejections, evicted, OUTCOMES[changed, due]))

@@ -131,7 +131,7 @@ class BeliefTracker:
             self.agent = agent
             return
         others = self.others
-        others[self.agent] = self.belief.wo
+        others.put(self.agent, self.belief.wo)  # ``others[...] = ``, a call cheaper (agent_table)
         wo = others.pop(agent, None)
         self.belief = B.Belief(self.belief.wt, self.compiled.prior_wo.copy() if wo is None else wo)
         self.agent = agent
@@ -216,8 +216,9 @@ class BeliefTracker:
         return NOTHING
 
     def _robot_action(self, action: int) -> Outcome | str:
-        if (refusal := _binary_refusal("robot action", action)) is not None:
-            return refusal
+        if type(action) is not int or not (action == 0 or action == 1):  # the fast test; the full one says why
+            if (refusal := _binary_refusal("robot action", action)) is not None:
+                return refusal
         if self.phase == DECISION_OPEN:
             return "robot action while the scooter is the announced contributor"
         self.belief = B.robot_step(self.compiled, self.belief, int(action))
@@ -226,8 +227,9 @@ class BeliefTracker:
         return CHANGED_AND_DUE
 
     def _rider_intention(self, intention: int) -> Outcome | str:
-        if (refusal := _binary_refusal("rider intention", intention)) is not None:
-            return refusal
+        if type(intention) is not int or not (intention == 0 or intention == 1):  # the fast test; the full one says why
+            if (refusal := _binary_refusal("rider intention", intention)) is not None:
+                return refusal
         if self.phase != DECISION_OPEN:
             return "rider intention with no open decision (contributor 'scooter' first)"
         if self.intention is not None:
@@ -241,8 +243,9 @@ class BeliefTracker:
         return CHANGED_AND_DUE
 
     def _scooter_action(self, action: int) -> Outcome | str:
-        if (refusal := _binary_refusal("scooter action", action)) is not None:
-            return refusal
+        if type(action) is not int or not (action == 0 or action == 1):  # the fast test; the full one says why
+            if (refusal := _binary_refusal("scooter action", action)) is not None:
+                return refusal
         if self.phase != DECISION_OPEN:
             return "scooter action with no open decision (contributor 'scooter' first)"
         self.belief = B.scooter_step(self.compiled, self.belief, int(action), self.intention, self.context)
@@ -332,7 +335,7 @@ class BeliefTracker:
         # tuple.__new__ rather than TrackerSnapshot(...): the generated __new__ is a Python-level
         # call, which doubles the cost of a snapshot on the rewind path (one per re-applied entry)
         return _new_tuple(TrackerSnapshot, (
-            self.belief, self.phase, self.intention, self.events_processed, self.agent, others, others.mark(),
+            self.belief, self.phase, self.intention, self.events_processed, self.agent, others, others.point,
             self.previous_intention, self.compiled,
         ))  # fmt: skip
 
