@@ -388,3 +388,42 @@ def bits(x):
         return ("Belief", bits(x.wt), bits(x.wo))
     assert x is None or isinstance(x, (bool, int, str, np.generic)), type(x)
     return x
+
+
+def history_states(tl: Timeline) -> list[tuple]:
+    """Each retained entry's rejection and the state recorded before it (tracker and fold, as JSON)."""
+    tr = tl.history.tracker
+    return [
+        (
+            e.rejection,
+            json.dumps(tr.state_dict(e.before.tracker), sort_keys=True),
+            json.dumps(e.before.fold.to_dict(e.before.seen_mark), sort_keys=True),
+        )
+        for e in tl.history.entries
+    ]
+
+
+@pytest.mark.parametrize(
+    "late",
+    [
+        StampedEvent(T0 + 5 * MS, RiderIntention(1), "trip", "a", "hmi"),  # no open decision at its place
+        StampedEvent(T0 + 25 * MS, RobotAction(0), "trip", "b", "planner"),  # names b while a's decision is open
+        StampedEvent(T0 + 25 * MS, Contributor("robot"), "trip", "a", "planner"),  # a decision is open
+    ],
+)
+def test_a_late_entry_refused_in_place_leaves_the_history_as_a_full_refold_does(late):
+    """A lone late entry refused at its place: the rewind re-applies it alone (``refold_late``)
+    and the history, the tables and the tracker are then what re-applying every later entry gives."""
+    from wbt_ros.timeline.fold_path import refold
+
+    tl = timeline()
+    cycle = [Contributor("robot"), RobotAction(1), Contributor("scooter"), RiderIntention(1), ScooterAction(1)]
+    for k in range(20):  # two road users, a and b, taking turns by cycle, every 10 ms
+        se = StampedEvent(T0 + k * 10 * MS, cycle[k % 5], "trip", "ab"[(k // 5) % 2], "planner")
+        tl.insert(se, se.stamp_ns)
+    result = tl.insert_batch([(late, T0 + 200 * MS)])
+    assert result.items[0].pending is not None and result.rewinds == 1 and result.reapplied == 1
+    skipped = (text(tl), history_states(tl), signature(tl))
+    idx = [e.event for e in tl.history.entries].index(late)
+    refold(tl.history, idx, None, tl.max_agents)  # every later entry re-applied
+    assert (text(tl), history_states(tl), signature(tl)) == skipped

@@ -209,7 +209,9 @@ def _insert(
         raise problem
     result = InsertResult()
     key = se.key()
-    if _is_duplicate(h, key):
+    keys = h.keys
+    idx = bisect.bisect_left(keys, key)  # its place in the history, if it is not scheduled
+    if (idx < len(keys) and keys[idx] == key) or (h.scheduled_keys and _is_scheduled(h, key)):
         h.duplicates += 1
         result.duplicate = True
         return result
@@ -224,19 +226,18 @@ def _insert(
         result.scheduled = True
         _advance(h, rules, p, now_ns, result)
         return result
-    entry = _place(h, rules, p, Entry(se, key), result, ask)
+    entry = _place(h, rules, p, Entry(se, key), result, ask, idx)
     p.placed.append((result, entry))
     h.latest_stamp_ns = max(h.latest_stamp_ns, se.stamp_ns)
     _advance(h, rules, p, now_ns, result)
     return result
 
 
-def _is_duplicate(h: History, key: tuple) -> bool:
-    for keys in (h.keys, h.scheduled_keys):
-        idx = bisect.bisect_left(keys, key)
-        if idx < len(keys) and keys[idx] == key:
-            return True
-    return False
+def _is_scheduled(h: History, key: tuple) -> bool:
+    """Whether an event of ``key`` waits among those stamped ahead of the clock."""
+    keys = h.scheduled_keys
+    idx = bisect.bisect_left(keys, key)
+    return idx < len(keys) and keys[idx] == key
 
 
 def _place(
@@ -246,11 +247,13 @@ def _place(
     entry: Entry,
     result: InsertResult,
     ask: tuple[Outcome, OutputRequest] | None = None,
+    idx: int | None = None,
 ) -> Entry:
-    """Put ``entry`` in its place: applied at once at the end of a history with nothing put
-    off (with ``ask``, the outputs read in the same engine call: ``p.read``), else put in place
-    with its rewind put off."""
-    idx = bisect.bisect_left(h.keys, entry.key)
+    """Put ``entry`` in its place (``idx``, its index in ``keys`` when the caller has it):
+    applied at once at the end of a history with nothing put off (with ``ask``, the outputs
+    read in the same engine call: ``p.read``), else put in place with its rewind put off."""
+    if idx is None:
+        idx = bisect.bisect_left(h.keys, entry.key)
     if idx == len(h.entries):
         if p.start is None:
             if ask is None:
@@ -259,6 +262,8 @@ def _place(
                 outcome, got = append_and_read(h, entry, rules.max_agents, ask[0], ask[1])
                 p.read = (got, h.applied)
             result.outcome = merged_outcome(result.outcome, outcome)
+        else:
+            p.lone = False
         h.entries.append(entry)  # after an entry put off: its state is computed by the rewind
         h.keys.append(entry.key)
     else:

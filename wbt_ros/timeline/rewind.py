@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from ..engine.belief import Belief
 from ..engine.tracker import OUTCOMES
 from ..engine.tracker_outputs import TrackerOutputs
-from .fold_path import recommendation_signature, refold
+from .fold_path import recommendation_signature, refold, refold_late
 from .records import Entry, History, InsertResult, merged_outcome, same_belief
 
 
@@ -30,6 +30,9 @@ class PutOff:
     signature: tuple = ()
     #: Each input's entry, for its ``pending`` once the batch is re-applied.
     placed: list[tuple[InsertResult, Entry]] = field(default_factory=list)
+    #: Whether ``start``'s entry is the only one without its result (one entry put off, none
+    #: placed after it since): its rewind may find nothing after it changes (``refold_late``).
+    lone: bool = False
     rewinds: int = 0
     reapplied: int = 0
     #: The outputs the batch's last input read in the engine call that appended it (asked for:
@@ -43,9 +46,9 @@ class PutOff:
 def put_off(h: History, p: PutOff, idx: int) -> None:
     """An entry was put at ``idx`` before later ones: the rewind starts there at the latest."""
     if p.start is None:
-        p.start, p.belief, p.signature = idx, h.tracker.belief, recommendation_signature(h)
+        p.start, p.belief, p.signature, p.lone = idx, h.tracker.belief, recommendation_signature(h), True
     else:
-        p.start = min(p.start, idx)
+        p.start, p.lone = min(p.start, idx), False
 
 
 def rewind(h: History, p: PutOff, max_agents: int, result: InsertResult, stop: int | None = None) -> None:
@@ -54,11 +57,14 @@ def rewind(h: History, p: PutOff, max_agents: int, result: InsertResult, stop: i
     if p.start is None:
         return
     end = len(h.entries) if stop is None else min(stop, len(h.entries))
-    refold(h, p.start, end, max_agents)
     p.rewinds += 1
-    p.reapplied += end - p.start
+    if stop is None and p.lone:  # True: the late entry alone re-applied (refused, nothing after it changed)
+        p.reapplied += 1 if refold_late(h, p.start, max_agents) else end - p.start
+    else:
+        refold(h, p.start, end, max_agents)
+        p.reapplied += end - p.start
     if end < len(h.entries):
-        p.start = end  # the state before entries[end] was recorded there
+        p.start, p.lone = end, False  # the state before entries[end] was recorded there
         return
     p.start = None
     assert p.belief is not None
