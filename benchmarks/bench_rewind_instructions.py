@@ -14,7 +14,8 @@ one per input); the final ``state_dict`` digest of each tree, which must agree (
 ``--request rec|all``: each input as the node inserts it instead, ``insert_batch`` of one with
 its ``OutputRequest`` (``rec``: the recommendation when due, nobody on the belief topics, as in
 ``bench_node.py``'s scene; ``all``: every belief output too), the outputs read counted and in
-the digest (pickled).
+the digest (each output pickled on its own, so the digest says what the values are, not which
+of them are the same object).
 """
 
 from __future__ import annotations
@@ -57,7 +58,8 @@ with one_blas_thread():
             outputs.append(tl.insert_batch([item], request).outputs)
         toggle(False)
 digest = hashlib.sha256(json.dumps(tl.state_dict(), sort_keys=True).encode())
-digest.update(pickle.dumps(outputs, protocol=4))
+for out in outputs:  # one by one: two outputs holding the same object pickle as one otherwise
+    digest.update(pickle.dumps(out, protocol=4))
 digest = digest.hexdigest()[:16]
 print(json.dumps([len(items) - 200, tl.applied - applied, digest]))
 """
