@@ -128,14 +128,16 @@ def expected_utilities(
     check_objective(objective, yield_cost)
     v = utility_vectors(cm, objective) if vectors is None else vectors
     n = wt.shape[0]
-    cols = wt @ v["columns"]  # EU terms: marg a=0, a=1, then a*2+al, then marg of ip 1, 2
+    # ndarray.dot: the same BLAS product as ``@`` (bit for bit, any number of rows), without
+    # the gufunc machinery (~half the instructions of a one-row product)
+    cols = wt.dot(v["columns"])  # EU terms: marg a=0, a=1, then a*2+al, then marg of ip 1, 2
     if _is_scalar(intention) and _is_scalar(context):  # one pair of columns for every row
         pair = _one_pair(cm, None if intention is None else int(intention), None if context is None else int(context))
         eu = cols[:, pair[0] : pair[1] + 1 : pair[1] - pair[0]].copy()  # a slice: no fancy index
     else:
         eu = cols[np.arange(n)[:, None], _row_pairs(cm, n, intention, context)]
     if objective == "tradeoff":
-        eu += wo @ v["other"].T
+        eu += wo.dot(v["other"].T)
         eu[:, YIELD] -= yield_cost
     return eu
 

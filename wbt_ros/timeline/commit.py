@@ -18,7 +18,9 @@ from .rewind import PutOff, before_commit
 
 def commit(h: History, p: PutOff, max_agents: int, result: InsertResult) -> None:
     """Commit every entry stamped before the horizon (see the module docstring)."""
-    n = bisect.bisect_left(h.keys, (h.horizon_ns,))
+    keys, horizon = h.keys, h.horizon_ns
+    # the entries stamped before the horizon: none when the first is not (one comparison, mostly)
+    n = bisect.bisect_left(keys, (horizon,)) if keys and keys[0][0] < horizon else 0
     if n:
         if p.start is not None:
             before_commit(h, p, n, max_agents, result)  # what is committed is re-applied first

@@ -210,7 +210,8 @@ def _insert(
     result = InsertResult()
     key = se.key()
     keys = h.keys
-    idx = bisect.bisect_left(keys, key)  # its place in the history, if it is not scheduled
+    # its place in the history (if not scheduled): after the last entry, one comparison (in order)
+    idx = len(keys) if not keys or keys[-1] < key else bisect.bisect_left(keys, key)
     if (idx < len(keys) and keys[idx] == key) or (h.scheduled_keys and _is_scheduled(h, key)):
         h.duplicates += 1
         result.duplicate = True
