@@ -17,7 +17,8 @@ whether both trees end each pass in the same ``state_dict`` (a digest, bit for b
 average before and after.  ``--request rec|all`` passes the node's ``OutputRequest`` to every
 ``insert_batch`` (``rec``: nobody listens to the belief topics, the recommendation is read when
 due, as in ``bench_node.py``'s scene; ``all``: every belief output too), so the outputs each
-batch made due are read as the node reads them; the digest then covers them as well (pickled).
+batch made due are read as the node reads them; the digest then covers them as well (each
+output pickled on its own: two outputs holding the same object would pickle as one otherwise).
 """
 
 from __future__ import annotations
@@ -55,7 +56,8 @@ def run(items, size):
             outputs.append(tl.insert_batch(items[k : k + size], REQUEST).outputs)
     us = (time.process_time_ns() - start) / 1e3 / len(items)
     digest = hashlib.sha256(json.dumps(tl.state_dict(), sort_keys=True).encode())
-    digest.update(pickle.dumps(outputs, protocol=4))
+    for got in outputs:  # one by one: the values, not which of them are the same object
+        digest.update(pickle.dumps(got, protocol=4))
     return us, tl.applied / len(items), digest.hexdigest()
 out = {}
 with one_blas_thread():
