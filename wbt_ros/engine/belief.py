@@ -91,10 +91,13 @@ _sum = np.add.reduce
 
 
 def _normalised(vec: np.ndarray, what: str) -> np.ndarray:
+    """``vec / vec.sum()``, divided in place: ``vec`` is the caller's fresh product (no second
+    array; the same quotients)."""
     total = _sum(vec)
     if not total > 0.0:
         raise ImpossibleEvidence(f"{what} has probability 0 under the current belief")
-    return vec / total
+    vec /= total
+    return vec
 
 
 def robot_step(cm: CompiledModel, b: Belief, action: int) -> Belief:

@@ -66,11 +66,19 @@ class FoldState:
         self.trip_model: Any = None
 
     def copy(self) -> FoldState:
-        f = FoldState.__new__(FoldState)
-        f.trip_id, f.ended_trips, f.decisions, f.open_ns = self.trip_id, self.ended_trips, self.decisions, self.open_ns
-        f.last_seen, f.timeouts, f.last_timeout, f.trips = self.last_seen, self.timeouts, self.last_timeout, self.trips
-        f.evictions, f.recent_evictions = self.evictions, self.recent_evictions
-        f.rider_id, f.trip_model = self.rider_id, self.trip_model
+        f = FoldState.__new__(FoldState)  # one field a line: no tuple built and unpacked (per decision edge)
+        f.trip_id = self.trip_id
+        f.ended_trips = self.ended_trips
+        f.decisions = self.decisions
+        f.open_ns = self.open_ns
+        f.last_seen = self.last_seen
+        f.timeouts = self.timeouts
+        f.last_timeout = self.last_timeout
+        f.trips = self.trips
+        f.evictions = self.evictions
+        f.recent_evictions = self.recent_evictions
+        f.rider_id = self.rider_id
+        f.trip_model = self.trip_model
         return f
 
     def next_trip(self, trip_id: str, rider_id: str = "", trip_model: Any = None) -> FoldState:
