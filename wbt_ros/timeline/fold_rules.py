@@ -85,20 +85,16 @@ def plain_end(entries: Sequence[Any], start: int, stop: int, fold: FoldState) ->
     ``stop``), all tested against ``fold`` (a run leaves its trip and rider as they are): one
     call per run of a rewind instead of one per entry."""
     trip_id, rider_id = fold.trip_id, fold.rider_id
-    if rider_id is None:
+    if rider_id is None or start >= stop:
         return start
-    j = start
-    while j < stop:
+    for j in range(start, stop):
         se = entries[j].event
         trip, rider = se.trip_id, se.rider_id
-        if (
-            (trip and trip != trip_id)
-            or (rider and rider_id and rider != rider_id)
-            or type(se.event) is DecisionTimeout
-        ):
+        if (trip and trip != trip_id) or (rider and rider_id and rider != rider_id):
             return j
-        j += 1
-    return j
+        if type(se.event) is DecisionTimeout:
+            return j
+    return stop
 
 
 #: The plain events :func:`fold_after` may change the fold state for (besides one that evicted).
