@@ -14,7 +14,7 @@ point an :meth:`undo_keeping` left (:meth:`redo`).
 
 On the rewind path (``engine.event_run``: once per re-applied entry) the table is stamped with
 :meth:`put` and its point read as :attr:`point`: the ``__setitem__`` slot of a dict subclass
-re-enters the interpreter for its Python body (~0.1 µs more than a method call), and reading an
+re-enters the interpreter for its Python body (~0.06 µs more than a method call), and reading an
 attribute saves a call per snapshot.
 """
 

@@ -29,11 +29,10 @@ class Belief(_Fields):
     """``wt``: P(w, t) flattened (index w * 6 + t), ``wo``: P(wO).
 
     Immutable like the frozen dataclass it was (same ``==``, ``repr``, unhashable, assignment
-    raises ``FrozenInstanceError``).  A tuple of its two arrays underneath, so the steps below
-    build one at C level (``tuple.__new__``, as ``TrackerSnapshot`` is built):
-    a rewind builds one per re-applied belief step, and the class call with a Python
-    ``__init__`` cost ~2,500 instructions of the ~25,000 a re-applied entry took.  Read it by
-    field name (``wt``, ``wo``: the NamedTuple's C-level getters), never by position.
+    raises ``FrozenInstanceError``, pickles as ``Belief(wt, wo)``).  A tuple of its two arrays
+    underneath, so the steps below build one at C level (``tuple.__new__``, as ``TrackerSnapshot``
+    is built) rather than through a Python ``__init__``: a rewind builds one per re-applied belief
+    step.  Read it by field name (``wt``, ``wo``: the NamedTuple's C-level getters), never by position.
     """
 
     __slots__ = ()

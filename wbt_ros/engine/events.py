@@ -6,7 +6,7 @@ replay turns recorded messages into these, and the study loader turns CSV rows i
 
 Each ``__repr__`` is written out, the text the dataclass would generate (``Contributor(who='robot')``):
 the timeline's order key holds it (``StampedEvent.key``, once per input), and the generated one
-runs through ``dataclasses``' recursion guard (~40 bytecodes more per call).
+runs through ``dataclasses``' recursion guard (~35 bytecodes more per call).
 """
 
 from __future__ import annotations
