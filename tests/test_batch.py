@@ -206,3 +206,19 @@ def test_one_expected_utility_core_serves_the_tracker_the_batch_and_per_row_evid
         assert single(cm, b, objective, cost, None if i < 0 else i, c).tolist() == alone.tolist()
     if not cm.uses_previous_intention:  # a model whose intention ignores ip: every context is context 0
         assert np.array_equal(rows, BT.expected_utilities(cm, wt, wo, objective, cost, intention))
+
+
+@pytest.mark.parametrize("model", ["paper", "ip"])
+def test_the_single_recommendations_utilities_are_the_cores_one_row_bit_for_bit(model):
+    """``row_utilities`` (the tracker's recommendation) against ``expected_utilities`` of one row."""
+    from wbt_ros.engine.expected_utility import expected_utilities, row_utilities
+
+    rng = np.random.default_rng(41)
+    cm = CompiledModel.from_model(load_model(DEFAULT_MODEL) if model == "paper" else ip_model(rng))
+    for k in range(600):
+        wt, wo = rng.dirichlet(np.full(36, rng.uniform(0.05, 3))), rng.dirichlet(np.ones(6))
+        objective, cost = ("wellbeing", "trust", "tradeoff")[k % 3], (0, 0.1, 0.3, float(rng.uniform(0, 2)))[k % 4]
+        intention, context = (None, 0, 1)[(k // 3) % 3], (None, 1, 2)[(k // 9) % 3]
+        core = expected_utilities(cm, wt[None], wo[None], objective, cost, intention, None, context)[0]
+        row = row_utilities(cm, wt, wo, objective, cost, intention, context)
+        assert (row.dtype, row.shape, row.tobytes()) == (core.dtype, core.shape, core.tobytes())

@@ -25,7 +25,7 @@ from ..model.definition import ACTION_STATES, N_BINS, UNYIELD, YIELD
 from ..objectives import OBJECTIVES as OBJECTIVES  # re-exported: the engine's objectives
 from .belief import Belief, condition_on_bin, condition_on_intention
 from .expected_utility import check_objective as check_objective  # re-exported: callers check here
-from .expected_utility import expected_utilities as core_expected_utilities
+from .expected_utility import row_utilities
 from .kernels import CompiledModel
 
 VOI_VARIABLES = ("w[k-1]", "t[k-1]", "i[k]")
@@ -58,9 +58,7 @@ def expected_utilities(
     ``intention`` is given, ``b`` must already be conditioned on it (the tracker does this).
     ``context``: the rider's previous stated intention as an ``ip`` state (0 = none).
     """
-    return core_expected_utilities(
-        cm, b.wt[None, :], b.wo[None, :], objective, yield_cost, intention, None, context or None
-    )[0]
+    return row_utilities(cm, b.wt, b.wo, objective, yield_cost, intention, context or None)  # the core's row
 
 
 def best_action(eu: np.ndarray) -> int:

@@ -142,9 +142,33 @@ def expected_utilities(
     return eu
 
 
+def row_utilities(
+    cm: CompiledModel,
+    wt: np.ndarray,
+    wo: np.ndarray,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    intention: int | None = None,
+    context: int | None = None,
+) -> np.ndarray:
+    """(2,) :func:`expected_utilities` of one belief (``wt`` (36,), ``wo`` (6,)), bit for bit its
+    row: the same product (``dot`` of one row is the same BLAS call), then the two sums of the
+    pair taken as scalars (an IEEE sum is the same whether numpy adds one element or a row).  The
+    tracker's recommendation: the row's slicing and in-place updates cost ~3 µs of ufunc set-up."""
+    check_objective(objective, yield_cost)
+    v = utility_vectors(cm, objective)
+    cols = wt.dot(v["columns"])
+    first, second = _one_pair(cm, intention, context)
+    unyield, yield_ = cols[first], cols[second]
+    if objective == "tradeoff":
+        other = wo.dot(v["other"].T)
+        unyield, yield_ = unyield + other[UNYIELD], yield_ + other[YIELD] - yield_cost
+    return np.array((unyield, yield_))
+
+
 def best_actions(eu: np.ndarray) -> np.ndarray:
     """Argmax per row of (n, 2) utilities; an exact tie recommends yield (the prosocial default)."""
     return (eu[:, YIELD] >= eu[:, UNYIELD]).astype(np.int64)
 
 
-__all__ = ["best_actions", "check_objective", "expected_utilities", "rider_utility", "utility_vectors"]
+__all__ = ["best_actions", "check_objective", "expected_utilities", "rider_utility", "row_utilities", "utility_vectors"]
