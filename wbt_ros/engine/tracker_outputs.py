@@ -47,6 +47,10 @@ class OutputRequest(NamedTuple):
     others: bool
 
 
+#: Builds a record without the NamedTuple's Python-level ``__new__`` (once per output step).
+_new_tuple = tuple.__new__
+
+
 def outputs_after(tr: BeliefTracker, outcome: Outcome, request: OutputRequest) -> TrackerOutputs | None:
     """What a step whose (merged) ``outcome`` it is makes due, of the tracker's current state:
     the recommendation when one is due, the asked-for belief outputs when the belief changed;
@@ -61,7 +65,7 @@ def outputs_of(tr: BeliefTracker, recommend: bool, summary: bool, marginals: boo
     """The values asked for, of the tracker's current state (nothing is changed)."""
     context = tr.context if recommend or summary else 0
     b = tr.belief
-    return TrackerOutputs(
+    return _new_tuple(TrackerOutputs, (  # TrackerOutputs(...) without the NamedTuple's Python __new__
         tr.recommend(context) if recommend else None,
         tr.summary(context) if summary else None,
         b,
@@ -72,4 +76,4 @@ def outputs_of(tr: BeliefTracker, recommend: bool, summary: bool, marginals: boo
         tr.events_processed,
         tr.agent,
         tr.phase == DECISION_OPEN,
-    )
+    ))  # fmt: skip

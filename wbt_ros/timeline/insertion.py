@@ -152,7 +152,11 @@ def outputs_record(h: History, got: TrackerOutputs) -> Outputs:
     if got.others is not None:
         seen = fold.last_seen
         rows = [(a or "", wo, m, s, seen.get(a, 0)) for a, wo, m, s in got.others]
-    return Outputs(got, h.latest_stamp_ns, fold.trip_id, fold.decisions, rows)
+    return _new_tuple(Outputs, (got, h.latest_stamp_ns, fold.trip_id, fold.decisions, rows))
+
+
+#: Builds a record without the NamedTuple's Python-level ``__new__`` (once per output step).
+_new_tuple = tuple.__new__
 
 
 def insert_one(h: History, rules: Rules, se: StampedEvent, now_ns: int) -> InsertResult:
