@@ -128,16 +128,42 @@ def expected_utilities(
     check_objective(objective, yield_cost)
     v = utility_vectors(cm, objective) if vectors is None else vectors
     n = wt.shape[0]
-    cols = wt @ v["columns"]  # EU terms: marg a=0, a=1, then a*2+al, then marg of ip 1, 2
+    # ndarray.dot: the same BLAS product as ``@`` (bit for bit, any number of rows), without
+    # the gufunc machinery (~half the instructions of a one-row product)
+    cols = wt.dot(v["columns"])  # EU terms: marg a=0, a=1, then a*2+al, then marg of ip 1, 2
     if _is_scalar(intention) and _is_scalar(context):  # one pair of columns for every row
         pair = _one_pair(cm, None if intention is None else int(intention), None if context is None else int(context))
         eu = cols[:, pair[0] : pair[1] + 1 : pair[1] - pair[0]].copy()  # a slice: no fancy index
     else:
         eu = cols[np.arange(n)[:, None], _row_pairs(cm, n, intention, context)]
     if objective == "tradeoff":
-        eu += wo @ v["other"].T
+        eu += wo.dot(v["other"].T)
         eu[:, YIELD] -= yield_cost
     return eu
+
+
+def row_utilities(
+    cm: CompiledModel,
+    wt: np.ndarray,
+    wo: np.ndarray,
+    objective: str = "wellbeing",
+    yield_cost: float = 0.0,
+    intention: int | None = None,
+    context: int | None = None,
+) -> np.ndarray:
+    """(2,) :func:`expected_utilities` of one belief (``wt`` (36,), ``wo`` (6,)), bit for bit its
+    row: the same product (``dot`` of one row is the same BLAS call), then the two sums of the
+    pair taken as scalars (an IEEE sum is the same whether numpy adds one element or a row).  The
+    tracker's recommendation: the row's slicing and in-place updates cost ~3 µs of ufunc set-up."""
+    check_objective(objective, yield_cost)
+    v = utility_vectors(cm, objective)
+    cols = wt.dot(v["columns"])
+    first, second = _one_pair(cm, intention, context)
+    unyield, yield_ = cols[first], cols[second]
+    if objective == "tradeoff":
+        other = wo.dot(v["other"].T)
+        unyield, yield_ = unyield + other[UNYIELD], yield_ + other[YIELD] - yield_cost
+    return np.array((unyield, yield_))
 
 
 def best_actions(eu: np.ndarray) -> np.ndarray:
@@ -145,4 +171,4 @@ def best_actions(eu: np.ndarray) -> np.ndarray:
     return (eu[:, YIELD] >= eu[:, UNYIELD]).astype(np.int64)
 
 
-__all__ = ["best_actions", "check_objective", "expected_utilities", "rider_utility", "utility_vectors"]
+__all__ = ["best_actions", "check_objective", "expected_utilities", "rider_utility", "row_utilities", "utility_vectors"]
