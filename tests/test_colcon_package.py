@@ -148,7 +148,7 @@ def test_catkin_pkg_and_colcon_find_both_packages(colcon, tmp_path):
 
 def start_installed_node(ws: Path, prefix: Path, namespace: str, log_path: Path) -> subprocess.Popen:
     """``ros2 run wbt_ros wbt-node`` from the sourced workspace (the file it runs, without ros2cli)."""
-    command = "ros2 run wbt_ros wbt-node" if ROS2.exists() else f"exec '{prefix}/lib/wbt_ros/wbt-node'"
+    command = "ros2 run wbt_ros wbt-node" if ROS2.exists() else f"'{prefix}/lib/wbt_ros/wbt-node'"
     with open(log_path, "wb") as log:
         return subprocess.Popen(
             ["bash", "-c", f". install/setup.bash && exec {command} --ros-args -r __ns:=/{namespace}"],
