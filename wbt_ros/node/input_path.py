@@ -16,7 +16,7 @@ timers a flood holds back (:mod:`.overdue_timers`).
 Every timeline call is journalled (``wbt_ros.durable``) before its outputs are published.
 
 A component of :class:`~.tracking.Tracking` (so of both node classes): it owns the input
-subscriptions, the queue and the wake-up task; its lines and counts are :mod:`.input_report`'s,
+subscriptions, the queue and the wake-up timer; its lines and counts are :mod:`.input_report`'s,
 the journal-then-publish step :class:`~.output_path.OutputPath`'s; the timeline, store and
 riders are read from :class:`~.node_state.NodeState` at each wake-up.  While ``active`` is
 false (the lifecycle node, inactive) inputs are dropped, counted and said once, not queued.
@@ -111,7 +111,7 @@ class InputPath:
         self.dropped_inactive = 0
         self._dropped_logged = False
         self._state_label = state_label
-        self.pending: list[Queued] = []  # waiting for the wake-up task
+        self.pending: list[Queued] = []  # waiting for the wake-up timer
         self._last_stamp: dict[str, int] = {}  # per std_msgs topic: the last input's stamp (ns)
         self.wake_armed = False
         self.wake = WakeTimer(host, values["batch_period_s"], self.on_wake)  # armed by _arm_wake
