@@ -222,3 +222,27 @@ def test_the_single_recommendations_utilities_are_the_cores_one_row_bit_for_bit(
         core = expected_utilities(cm, wt[None], wo[None], objective, cost, intention, None, context)[0]
         row = row_utilities(cm, wt, wo, objective, cost, intention, context)
         assert (row.dtype, row.shape, row.tobytes()) == (core.dtype, core.shape, core.tobytes())
+
+
+def test_a_recommendation_is_the_record_its_init_would_build():
+    """``decision.recommend`` fills the frozen record without its ``__init__``: the same fields,
+    ``repr``, pickle and frozenness as ``Recommendation(...)`` of the same values."""
+    import dataclasses
+    import pickle
+
+    from wbt_ros.engine.belief import Belief
+    from wbt_ros.engine.decision import Recommendation, best_action, expected_utilities, recommend
+
+    rng = np.random.default_rng(43)
+    cm = CompiledModel.from_model(load_model(DEFAULT_MODEL))
+    for k in range(60):
+        b = Belief(rng.dirichlet(np.ones(36)), rng.dirichlet(np.ones(6)))
+        objective, cost, intention = ("wellbeing", "trust", "tradeoff")[k % 3], (0, 0.1, 2)[k % 3], (None, 0, 1)[k % 3]
+        got = recommend(cm, b, objective, cost, intention)
+        eu = expected_utilities(cm, b, objective, cost, intention)
+        want = Recommendation(objective, float(cost), eu, best_action(eu), intention is not None)
+        assert repr(got) == repr(want) and pickle.dumps(got) == pickle.dumps(want)
+        assert got.expected_utility.tobytes() == want.expected_utility.tobytes()
+        assert vars(got).keys() == vars(want).keys() and got.action_name == want.action_name
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            got.action = 0  # type: ignore[misc]

@@ -73,8 +73,24 @@ def recommend(
     intention: int | None = None,
     context: int = 0,
 ) -> Recommendation:
-    eu = expected_utilities(cm, b, objective, yield_cost, intention, context)
-    return Recommendation(objective, float(yield_cost), eu, best_action(eu), intention is not None)
+    """The recommendation for ``b`` (see :func:`expected_utilities`), once per output step.
+
+    Built without the frozen dataclass's ``__init__``, which stores each field through
+    ``object.__setattr__`` (~1.3 µs for five): its fields are written into the new instance's
+    ``__dict__`` in the same order, which is all that ``__init__`` does, so ``==``, ``repr`` and
+    pickles are the same (``tests/test_batch.py``)."""
+    eu = row_utilities(cm, b.wt, b.wo, objective, yield_cost, intention, context or None)  # expected_utilities'
+    rec: Recommendation = _bare(Recommendation)
+    fields = rec.__dict__
+    fields["objective"] = objective
+    fields["yield_cost"] = float(yield_cost)
+    fields["expected_utility"] = eu
+    fields["action"] = best_action(eu)
+    fields["intention_known"] = intention is not None
+    return rec
+
+
+_bare = object.__new__
 
 
 # --- value of information and policy tables ---------------------------------------------

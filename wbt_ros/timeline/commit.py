@@ -24,11 +24,7 @@ def commit(h: History, p: PutOff, max_agents: int, result: InsertResult) -> None
     if n:
         if p.start is not None:
             before_commit(h, p, n, max_agents, result)  # what is committed is re-applied first
-        result.committed += committed_records(h, n)
-        for entry in h.entries[:n]:
-            if entry.rejection is not None and not entry.rejection.startswith("void"):
-                result.rejected.append((entry.event, entry.rejection))
-                result.rejected_restored += entry.restored
+        result.committed += committed_records(h, n, result)
         del h.entries[:n]
         del h.keys[:n]
         forget_journal(h)
@@ -36,19 +32,26 @@ def commit(h: History, p: PutOff, max_agents: int, result: InsertResult) -> None
         report_evictions(h, result)
 
 
-def committed_records(h: History, n: int) -> tuple[Committed, ...]:
+def committed_records(h: History, n: int, rejected: InsertResult | None = None) -> tuple[Committed, ...]:
     """``entries[:n]`` that applied, each with the fold state and model after it (the state
-    before each of ``entries[:n + 1]`` is known: nothing before ``n`` is put off)."""
+    before each of ``entries[:n + 1]`` is known: nothing before ``n`` is put off); with
+    ``rejected``, the others that never fitted (a void timeout aside) are reported into it, in
+    the same pass (the commit's: one loop over the entries it takes, not two)."""
     entries = h.entries
+    last = len(entries) - 1
     out = []
     for i in range(n):
         entry = entries[i]
-        if entry.rejection is None:
-            after = entries[i + 1].before if i + 1 < len(entries) else None
+        rejection = entry.rejection
+        if rejection is None:
+            after = entries[i + 1].before if i < last else None
             if after is None:
                 out.append(_new_tuple(Committed, (entry.event, h.fold, h.tracker.compiled)))
             else:
                 out.append(_new_tuple(Committed, (entry.event, after.fold, after.tracker.compiled)))
+        elif rejected is not None and not rejection.startswith("void"):
+            rejected.rejected.append((entry.event, rejection))
+            rejected.rejected_restored += entry.restored
     return tuple(out)
 
 

@@ -174,10 +174,16 @@ def _run(h: History, run: list[Entry], max_agents: int, restore: Before | None) 
     )
     h.applied += len(run)
     evicted, marks = done.evicted, done.seen_marks
+    # the loop is per re-applied entry: locals for what the last Before holds (no attribute
+    # reads to say whether it is still the state), the index counted rather than enumerated
     before: Before | None = None
-    for k, (entry, snap, rejection) in enumerate(zip(run, done.snapshots, done.rejections)):
-        if before is None or before.tracker is not snap or before.fold is not fold:
+    held_snap = held_fold = None
+    k = -1
+    for entry, snap, rejection in zip(run, done.snapshots, done.rejections):
+        k += 1
+        if snap is not held_snap or fold is not held_fold:
             before = _new_tuple(Before, (snap, fold, marks[k]))
+            held_snap, held_fold = snap, fold
         entry.before = before
         entry.rejection = rejection
         if rejection is None and (type(entry.event.event) in FOLD_EVENTS or (evicted and k in evicted)):

@@ -58,6 +58,7 @@ import bisect
 from collections.abc import Sequence
 
 from ..engine.events import DecisionTimeout
+from ..engine.text_bounds import KNOWN_IDS
 from ..engine.tracker import NOTHING, OUTCOMES, EventRejected, Outcome
 from ..engine.tracker_outputs import OutputRequest, TrackerOutputs, outputs_after
 from .commit import commit, report_evictions
@@ -75,12 +76,14 @@ from .records import (
     InsertResult,
     Outputs,
     Rules,
+    bare,
     merge_into,
     merged_outcome,
+    new_result,
     same_belief,
     time_problem,
 )
-from .rewind import PutOff, put_off, rewind
+from .rewind import PutOff, new_put_off, put_off, rewind
 from .stamped_event import TIMEOUT_PRODUCER, StampedEvent
 
 
@@ -94,7 +97,7 @@ def insert_batch(
     if len(items) > MAX_BATCH_INPUTS:
         raise ValueError(f"{len(items)} inputs in one batch: at most {MAX_BATCH_INPUTS}")
     out: list[InsertResult | EventRejected] = []
-    p = PutOff()
+    p = new_put_off()
     last: InsertResult | None = None  # the input the final rewind is reported on
     ask: tuple[Outcome, OutputRequest] | None = None  # the last input's: what the others did, the request
     reader = len(items) - 1 if request is not None else -1
@@ -112,16 +115,11 @@ def insert_batch(
         _settle(h, rules, p, last)
     if len(out) == 1 and out[0] is last:  # a batch of one: its result is the merged one
         last.trip_id = h.fold.trip_id
-        batch = BatchResult(out, last, p.rewinds, p.reapplied)
+        merged = last
     else:
-        merged = InsertResult(trip_id=h.fold.trip_id)
-        committed: list[Committed] = []
-        for item in out:
-            if isinstance(item, InsertResult):
-                merge_into(merged, item)
-                committed.extend(item.committed)
-        merged.committed = tuple(committed)  # once (merge_into's concatenation grows with the batch)
-        batch = BatchResult(out, merged, p.rewinds, p.reapplied)
+        merged = _merged(h, out)
+    batch: BatchResult = bare(BatchResult)  # BatchResult(out, merged, ...) without its __init__
+    batch.items, batch.merged, batch.rewinds, batch.reapplied = out, merged, p.rewinds, p.reapplied
     if request is not None and items:  # those read with the last input if still valid, else read now
         read = p.read
         got = (
@@ -132,6 +130,19 @@ def insert_batch(
         if got is not None:
             batch.outputs = outputs_record(h, got)
     return batch
+
+
+def _merged(h: History, out: list[InsertResult | EventRejected]) -> InsertResult:
+    """What a batch's inputs did together (``merge_into``), its ``committed`` concatenated once
+    (``merge_into``'s concatenation would grow with the batch)."""
+    merged = InsertResult(trip_id=h.fold.trip_id)
+    committed: list[Committed] = []
+    for item in out:
+        if isinstance(item, InsertResult):
+            merge_into(merged, item)
+            committed.extend(item.committed)
+    merged.committed = tuple(committed)
+    return merged
 
 
 def _outcome_of(out: list[InsertResult | EventRejected]) -> Outcome:
@@ -162,7 +173,7 @@ _new_tuple = tuple.__new__
 def insert_one(h: History, rules: Rules, se: StampedEvent, now_ns: int) -> InsertResult:
     """A batch of one input (``insert_batch`` without its lists): its result, or the
     EventRejected it raises."""
-    p = PutOff()
+    p = new_put_off()
     try:
         result = _insert(h, rules, p, se, now_ns)
     except BaseException:
@@ -188,7 +199,7 @@ def _settle(h: History, rules: Rules, p: PutOff, last: InsertResult | None) -> N
 def advance(h: History, rules: Rules, now_ns: int) -> InsertResult:
     """Time passes with no input (a batch of none): scheduled events come due, decision
     timeouts fire, old entries are committed."""
-    p = PutOff()
+    p = new_put_off()
     result = InsertResult()
     try:
         _advance(h, rules, p, now_ns, result)
@@ -206,12 +217,24 @@ def _insert(
 ) -> InsertResult:
     """One input of a batch; EventTooOld / EventTooNew outside the window / bound (``ask``: what
     the batch's other inputs did and its request for its outputs, given to its last input)."""
-    problem = time_problem(se, now_ns, h.horizon_ns, rules)
-    if problem is not None:
-        h.too_new += isinstance(problem, EventTooNew)
-        h.too_old += isinstance(problem, EventTooOld)
-        raise problem
-    result = InsertResult()
+    stamp, horizon, trip, other, producer = se.stamp_ns, h.horizon_ns, se.trip_id, se.agent_id, se.producer
+    if not (  # time_problem's None said here for nearly every input (its ~90 bytecodes and a call)
+        type(stamp) is int
+        and now_ns - rules.window_ns <= stamp <= now_ns + rules.future_ns
+        and (horizon is None or stamp >= horizon)
+        and type(trip) is str
+        and trip in KNOWN_IDS
+        and type(other) is str
+        and other in KNOWN_IDS
+        and type(producer) is str
+        and producer in KNOWN_IDS
+    ):
+        problem = time_problem(se, now_ns, horizon, rules)  # the whole test, and why
+        if problem is not None:
+            h.too_new += isinstance(problem, EventTooNew)
+            h.too_old += isinstance(problem, EventTooOld)
+            raise problem
+    result = new_result()
     key = se.key()
     keys = h.keys
     # its place in the history (if not scheduled): after the last entry, one comparison (in order)
@@ -231,7 +254,9 @@ def _insert(
         result.scheduled = True
         _advance(h, rules, p, now_ns, result)
         return result
-    entry = _place(h, rules, p, Entry(se, key), result, ask, idx)
+    entry: Entry = bare(Entry)  # Entry(se, key) without its __init__ (records.bare)
+    entry.event, entry.key = se, key
+    entry = _place(h, rules, p, entry, result, ask, idx)
     p.placed.append((result, entry))
     h.latest_stamp_ns = max(h.latest_stamp_ns, se.stamp_ns)
     _advance(h, rules, p, now_ns, result)

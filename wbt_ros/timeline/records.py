@@ -11,6 +11,7 @@ Every helper of the package is a function over these records (``fold_path``, ``c
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -62,9 +63,11 @@ class Before(NamedTuple):
     seen_mark: int
 
 
-@dataclass(slots=True)
+@dataclass
 class Entry:
-    """One event of the history (or of the scheduled list)."""
+    """One event of the history (or of the scheduled list).  Not slotted: its defaults are class
+    attributes, so the insert path builds one with :func:`bare` and two stores (``insertion``),
+    without the dataclass ``__init__``'s Python-level call of five stores."""
 
     event: StampedEvent
     key: tuple
@@ -134,9 +137,10 @@ class History:
     reported_evictions: int = 0
 
 
-@dataclass(slots=True)
+@dataclass
 class InsertResult:
-    """What one input (or one ``advance``) did, for the caller to publish and report."""
+    """What one input (or one ``advance``) did, for the caller to publish and report (one per
+    input: built by :func:`new_result`, hence not slotted)."""
 
     outcome: Outcome = NOTHING
     duplicate: bool = False
@@ -156,11 +160,12 @@ class InsertResult:
     trip_id: str = ""
 
 
-@dataclass(slots=True)
+@dataclass
 class BatchResult:
     """Per input: its InsertResult, or the EventRejected it raised (too old, too new, ...);
     ``merged``: what the whole batch changed and committed, for one publish; ``rewinds`` and
-    ``reapplied``: how many rewinds the batch made, and how many entries they re-applied."""
+    ``reapplied``: how many rewinds the batch made, and how many entries they re-applied (not
+    slotted: ``insertion`` builds one with :func:`bare`, ``outputs`` then read from the class)."""
 
     items: list[InsertResult | EventRejected] = field(default_factory=list)
     merged: InsertResult = field(default_factory=InsertResult)
@@ -170,6 +175,22 @@ class BatchResult:
     #: the engine call that applied its last input when it could; None = not asked for, or
     #: nothing due).
     outputs: Outputs | None = None
+
+
+#: ``object.__new__``: a record of this module without its dataclass ``__init__`` (a Python-level
+#: call storing every field, ~0.3 µs; once per input for ``InsertResult``, ``Entry``,
+#: ``BatchResult`` and ``rewind.PutOff``): the fields left unset read their defaults from the
+#: class, which is why those four are not slotted.  Only for fields whose default is immutable:
+#: a list default (``default_factory``) is stored by the builder.
+bare: Callable[[type], Any] = object.__new__
+
+
+def new_result() -> InsertResult:
+    """A fresh ``InsertResult()`` (every field its default), built with :func:`bare`."""
+    result: InsertResult = bare(InsertResult)
+    result.rejected = []
+    result.evicted = []
+    return result
 
 
 #: The identities of an input the timeline checks, in the order they are checked.

@@ -16,12 +16,13 @@ from ..engine.belief import Belief
 from ..engine.tracker import OUTCOMES
 from ..engine.tracker_outputs import TrackerOutputs
 from .fold_path import recommendation_signature, refold, refold_late
-from .records import Entry, History, InsertResult, merged_outcome, same_belief
+from .records import Entry, History, InsertResult, bare, merged_outcome, same_belief
 
 
-@dataclass(slots=True)
+@dataclass
 class PutOff:
-    """The rewind one batch puts off, what its rewinds cost, and the outputs its last input read."""
+    """The rewind one batch puts off, what its rewinds cost, and the outputs its last input read
+    (one per batch, so one per input for the node: built by :func:`new_put_off`, not slotted)."""
 
     #: Earliest entry not re-applied since an entry was put at or before it (None = the
     #: tracker holds the state after every entry).
@@ -41,6 +42,13 @@ class PutOff:
     #: applied since: every change of the tracker in a batch is an entry applied, and only an
     #: entry applied adds to the batch's outcome, so the flags they were read for are the merged ones.
     read: tuple[TrackerOutputs | None, int] | None = None
+
+
+def new_put_off() -> PutOff:
+    """A fresh ``PutOff()`` without its dataclass ``__init__`` (``records.bare``)."""
+    p: PutOff = bare(PutOff)
+    p.placed = []
+    return p
 
 
 def put_off(h: History, p: PutOff, idx: int) -> None:
