@@ -69,6 +69,7 @@ def utility_vectors(cm: CompiledModel, objective: str) -> dict[str, np.ndarray]:
         "columns": np.ascontiguousarray(np.concatenate(blocks).T),  # (36, 6) or (36, 10)
         "other": np.stack([cm.r_other[a] @ BIN_VALUES for a in (UNYIELD, YIELD)]),  # (2, 6)
     }
+    vectors["other_t"] = vectors["other"].T  # the view ``.T`` makes (the same product), made once
     for v in vectors.values():
         v.setflags(write=False)
     if len(_CACHE) >= _CACHE_SIZE:
@@ -154,14 +155,22 @@ def row_utilities(
     """(2,) :func:`expected_utilities` of one belief (``wt`` (36,), ``wo`` (6,)), bit for bit its
     row: the same product (``dot`` of one row is the same BLAS call), then the two sums of the
     pair taken as scalars (an IEEE sum is the same whether numpy adds one element or a row).  The
-    tracker's recommendation: the row's slicing and in-place updates cost ~3 µs of ufunc set-up."""
-    check_objective(objective, yield_cost)
-    v = utility_vectors(cm, objective)
-    cols = wt.dot(v["columns"])
+    tracker's recommendation: the row's slicing and in-place updates cost ~3 µs of ufunc set-up.
+
+    Once per output step, so the common case is answered without calls: a known objective and a
+    finite float cost (else :func:`check_objective` says why), the cached vectors looked up here
+    (:func:`utility_vectors` on a miss), and the sums taken on the products' elements as Python
+    floats (``tolist``: the same IEEE double additions as numpy's scalars, without a numpy
+    scalar per operation)."""
+    if not (objective in OBJECTIVES and type(yield_cost) is float and 0.0 <= yield_cost < math.inf):
+        check_objective(objective, yield_cost)
+    hit = _CACHE.get((id(cm), objective))
+    v = hit[1] if hit is not None and hit[0] is cm else utility_vectors(cm, objective)
+    cols = wt.dot(v["columns"]).tolist()
     first, second = _one_pair(cm, intention, context)
     unyield, yield_ = cols[first], cols[second]
     if objective == "tradeoff":
-        other = wo.dot(v["other"].T)
+        other = wo.dot(v["other_t"]).tolist()
         unyield, yield_ = unyield + other[UNYIELD], yield_ + other[YIELD] - yield_cost
     return np.array((unyield, yield_))
 
