@@ -17,11 +17,13 @@ timeline's own (decisions, evictions counted) is then read off its result
 
 from __future__ import annotations
 
-from ..engine.event_run import apply_run, apply_run_and_read
+from ..engine.event_run import RunResult, apply_run, apply_run_and_read
 from ..engine.tracker import NOTHING, EventRejected, Outcome
 from ..engine.tracker_outputs import OutputRequest, TrackerOutputs, outputs_after
-from .fold_rules import FOLD_EVENTS, apply_event, fold_after, plain, plain_end
+from .fold_rules import FOLD_EVENTS, apply_event, fold_after, plain, plain_end, plain_events
+from .fold_state import FoldState
 from .records import Before, Entry, History, merged_outcome
+from .stamped_event import StampedEvent
 
 
 def before(h: History) -> Before:
@@ -128,7 +130,7 @@ def refold_late(h: History, start: int, max_agents: int) -> bool:
     others = tr.others.undo_keeping(state.tracker.others_mark)
     seen = end_fold.last_seen.undo_keeping(state.seen_mark)
     h.fold = state.fold
-    _run(h, entries[start : start + 1], max_agents, state)
+    _run(h, entries[start : start + 1], [entry.event], max_agents, state)
     if entry.rejection is None or plain_end(entries, start + 1, n, h.fold) < n:
         _refold_from(h, start + 1, n, max_agents, None)  # from the state after it
         return False
@@ -144,9 +146,10 @@ def _refold_from(h: History, i: int, end: int, max_agents: int, restore: Before 
     (None: from the tracker's current state)."""
     entries = h.entries
     while i < end:
-        j = plain_end(entries, i, end, h.fold)  # a run's trip and rider do not change
-        if j > i:
-            _run(h, entries[i:j], max_agents, restore)
+        events = plain_events(entries, i, end, h.fold)  # a run's trip and rider do not change
+        if events:
+            j = i + len(events)
+            _run(h, entries[i:j], events, max_agents, restore)
             restore, i = None, j
             continue
         if restore is not None:
@@ -158,38 +161,50 @@ def _refold_from(h: History, i: int, end: int, max_agents: int, restore: Before 
         go_back(h, restore)
 
 
-def _run(h: History, run: list[Entry], max_agents: int, restore: Before | None) -> Outcome:
-    """Plain entries applied in one engine call (after going back to ``restore`` when given):
-    each entry's ``before`` and ``rejection`` set, the fold state carried through; what the
-    applied ones did.  An entry after a refused one shares its ``before`` (the same state: the
-    engine hands back the same snapshot), and only an event that can change the fold state
-    (``FOLD_EVENTS``, or one that evicted) goes through ``fold_after``."""
+def _run(h: History, run: list[Entry], events: list[StampedEvent], max_agents: int, restore: Before | None) -> Outcome:
+    """Plain entries (``run``, their ``events``) applied in one engine call (after going back to
+    ``restore`` when given): each entry's ``before`` and ``rejection`` set, the fold state carried
+    through; what the applied ones did.  An entry after a refused one shares its ``before`` (the
+    same state: the engine hands back the same snapshot), and only an event that can change the
+    fold state (``FOLD_EVENTS``, or one that evicted) goes through ``fold_after``."""
     fold = h.fold
     done = apply_run(
-        h.tracker,
-        fold.last_seen,
-        [entry.event for entry in run],
-        max_agents,
-        None if restore is None else (restore.tracker, restore.seen_mark),
+        h.tracker, fold.last_seen, events, max_agents, None if restore is None else (restore.tracker, restore.seen_mark)
     )
     h.applied += len(run)
-    evicted, marks = done.evicted, done.seen_marks
-    # the loop is per re-applied entry: locals for what the last Before holds (no attribute
-    # reads to say whether it is still the state), the index counted rather than enumerated
+    evicted = done.evicted
+    if evicted:  # rare: which entry evicted is looked up by index
+        h.fold = _carry_evicting(fold, run, done)
+        return done.outcome
+    # per re-applied entry: what the last Before holds kept in locals (no attribute reads to say
+    # whether it is still the state)
     before: Before | None = None
     held_snap = held_fold = None
-    k = -1
-    for entry, snap, rejection in zip(run, done.snapshots, done.rejections):
-        k += 1
+    for entry, snap, mark, rejection in zip(run, done.snapshots, done.seen_marks, done.rejections):
         if snap is not held_snap or fold is not held_fold:
-            before = _new_tuple(Before, (snap, fold, marks[k]))
+            before = _new_tuple(Before, (snap, fold, mark))
             held_snap, held_fold = snap, fold
         entry.before = before
         entry.rejection = rejection
-        if rejection is None and (type(entry.event.event) in FOLD_EVENTS or (evicted and k in evicted)):
-            fold = fold_after(fold, entry.event, evicted.get(k))
+        if rejection is None and type(entry.event.event) in FOLD_EVENTS:
+            fold = fold_after(fold, entry.event, None)
     h.fold = fold
     return done.outcome
+
+
+def _carry_evicting(fold: FoldState, run: list[Entry], done: RunResult) -> FoldState:
+    """:func:`_run`'s loop for a run in which an event evicted road users: the fold state after
+    the run (the evictions counted at the entry that made them)."""
+    evicted = done.evicted
+    before: Before | None = None
+    for k, (entry, snap, rejection) in enumerate(zip(run, done.snapshots, done.rejections)):
+        if before is None or before.tracker is not snap or before.fold is not fold:
+            before = _new_tuple(Before, (snap, fold, done.seen_marks[k]))
+        entry.before = before
+        entry.rejection = rejection
+        if rejection is None and (type(entry.event.event) in FOLD_EVENTS or k in evicted):
+            fold = fold_after(fold, entry.event, evicted.get(k))
+    return fold
 
 
 def recommendation_signature(h: History) -> tuple:

@@ -84,17 +84,26 @@ def plain_end(entries: Sequence[Any], start: int, stop: int, fold: FoldState) ->
     """The end of the run of :func:`plain` entries (``records.Entry``) from ``start`` (at most
     ``stop``), all tested against ``fold`` (a run leaves its trip and rider as they are): one
     call per run of a rewind instead of one per entry."""
+    return start + len(plain_events(entries, start, stop, fold))
+
+
+def plain_events(entries: Sequence[Any], start: int, stop: int, fold: FoldState) -> list[StampedEvent]:
+    """The events of :func:`plain_end`'s run (``entries[start:plain_end]``), collected by its
+    scan: what the engine is handed (``engine.event_run.apply_run``), without a second pass."""
     trip_id, rider_id = fold.trip_id, fold.rider_id
-    if rider_id is None or start >= stop:
-        return start
-    for j in range(start, stop):
-        se = entries[j].event
-        trip, rider = se.trip_id, se.rider_id
-        if (trip and trip != trip_id) or (rider and rider_id and rider != rider_id):
-            return j
+    events: list[StampedEvent] = []
+    if rider_id is None:
+        return events
+    add = events.append
+    for entry in entries[start:stop]:
+        se = entry.event
+        trip = se.trip_id  # the current trip's, nearly always: one comparison
+        if (trip != trip_id and trip) or (se.rider_id and rider_id and se.rider_id != rider_id):
+            break
         if type(se.event) is DecisionTimeout:
-            return j
-    return stop
+            break
+        add(se)
+    return events
 
 
 #: The plain events :func:`fold_after` may change the fold state for (besides one that evicted).
