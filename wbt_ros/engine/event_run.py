@@ -90,10 +90,9 @@ def apply_run(
         add_snapshot(snap)
         add_mark(seen_mark)
         e = se.event
-        named = False
         try:
-            if isinstance(e, NAMED):
-                named, agent = True, se.agent_id
+            if named := isinstance(e, NAMED):
+                agent = se.agent_id
                 done = try_apply(e) if agent == tr.agent else _refocus_and_apply(tr, agent, e)
             elif isinstance(e, DecisionTimeout):  # the timeline's rule (it needs its fold state)
                 done = "a decision timeout is not applied in a run"
@@ -116,8 +115,9 @@ def apply_run(
                 evicted[i] = _evict(tr, seen, max_agents)
         snap = None
         add_rejection(None)
-        changed = changed or done.belief_changed
-        due = due or done.recommendation_due
+        if not (changed and due):  # both True after the first step that changed the belief
+            changed = changed or done.belief_changed
+            due = due or done.recommendation_due
     return _new_tuple(RunResult, (snapshots, marks, rejections, evicted, OUTCOMES[changed, due]))
 
 

@@ -19,8 +19,14 @@ from .rewind import PutOff, before_commit
 def commit(h: History, p: PutOff, max_agents: int, result: InsertResult) -> None:
     """Commit every entry stamped before the horizon (see the module docstring)."""
     keys, horizon = h.keys, h.horizon_ns
-    # the entries stamped before the horizon: none when the first is not (one comparison, mostly)
-    n = bisect.bisect_left(keys, (horizon,)) if keys and keys[0][0] < horizon else 0
+    # the entries stamped before the horizon: none when the first is not (one comparison, mostly),
+    # else the first alone when the second is not (inputs in order: one a call), else bisected
+    if not keys or keys[0][0] >= horizon:
+        n = 0
+    elif len(keys) == 1 or keys[1][0] >= horizon:
+        n = 1
+    else:
+        n = bisect.bisect_left(keys, (horizon,))
     if n:
         if p.start is not None:
             before_commit(h, p, n, max_agents, result)  # what is committed is re-applied first
