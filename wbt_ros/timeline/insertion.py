@@ -243,7 +243,7 @@ def _insert(
         h.duplicates += 1
         result.duplicate = True
         return result
-    if se.stamp_ns > now_ns:
+    if stamp > now_ns:
         if len(h.scheduled) >= MAX_SCHEDULED_ENTRIES:
             raise EventRejected(
                 f"{MAX_SCHEDULED_ENTRIES} events stamped ahead of the clock are already waiting: not kept"
@@ -258,7 +258,8 @@ def _insert(
     entry.event, entry.key = se, key
     entry = _place(h, rules, p, entry, result, ask, idx)
     p.placed.append((result, entry))
-    h.latest_stamp_ns = max(h.latest_stamp_ns, se.stamp_ns)
+    if stamp > h.latest_stamp_ns:  # max() without its call
+        h.latest_stamp_ns = stamp
     _advance(h, rules, p, now_ns, result)
     return result
 
