@@ -9,8 +9,7 @@ changed in place and each change is journaled: :meth:`mark` names a point in tim
 pays anyway), :meth:`as_of` gives a copy as it was then (for a checkpoint's base state),
 and :meth:`forget_before` drops the journal before the oldest point still needed.
 
-Only ever rewind (a mark newer than the table's current point is refused), except back to the
-point an :meth:`undo_keeping` left (:meth:`redo`).
+Only ever rewind (a mark newer than the table's current point is refused).
 
 On the rewind path (``engine.event_run``: once per re-applied entry) the table is stamped with
 :meth:`put` and its point read as :attr:`point`: the ``__setitem__`` slot of a dict subclass
@@ -23,8 +22,6 @@ from __future__ import annotations
 from typing import Any
 
 _MISSING = object()
-#: Up to this many entries :meth:`AgentTable.undo_keeping` keeps a copy of the whole table.
-_COPIED_WHOLE = 64
 
 
 class AgentTable(dict):
@@ -80,34 +77,6 @@ class AgentTable(dict):
                 dict.pop(self, key, None)
             else:
                 dict.__setitem__(self, key, before)
-
-    def undo_keeping(self, mark: int) -> tuple[int, list[tuple[Any, Any]], dict, bool]:
-        """:meth:`undo_to` ``mark``, returning what :meth:`redo` needs to come back to the
-        current point: the timeline's rewind of a late entry that turns out to change nothing
-        after it puts the tables back as they were instead of re-applying what follows."""
-        tail = self._journal[mark - self._base :]
-        whole = len(self) <= _COPIED_WHOLE  # the whole table (one C-level copy), else the keys the tail changed
-        current = dict(self) if whole else {key: dict.get(self, key, _MISSING) for key, _ in tail}
-        self.undo_to(mark)
-        return mark, tail, current, whole
-
-    def redo(self, undone: tuple[int, list[tuple[Any, Any]], dict, bool]) -> None:
-        """Back to the point an :meth:`undo_keeping` left, the table being at the mark it
-        rewound to (changes made since were undone to it: ValueError otherwise)."""
-        mark, tail, current, whole = undone
-        if self.point != mark:
-            raise ValueError(f"cannot redo the agent table from {self.point}: it was rewound to {mark}")
-        self._journal.extend(tail)
-        self.point += len(tail)
-        if whole:
-            dict.clear(self)
-            dict.update(self, current)
-            return
-        for key, value in current.items():
-            if value is _MISSING:
-                dict.pop(self, key, None)
-            else:
-                dict.__setitem__(self, key, value)
 
     def as_of(self, mark: int) -> dict:
         """A plain dict of the table as it was at ``mark`` (the table itself is unchanged)."""

@@ -5,8 +5,7 @@ The tracker and the fold state always describe the state after the entries appli
 journaled and named by a mark), :func:`go_back` returns to one, :func:`append` applies one
 entry at the end (:func:`append_and_read`: and reads the outputs of the state after it in the
 same engine call) and :func:`refold` re-applies a run of entries from the state recorded
-before the first (a rewind); :func:`refold_late` is the rewind of one late entry, which stops
-after it when it is refused there (nothing after it can change then).
+before the first (a rewind).
 
 A *plain* entry (:func:`~.fold_rules.plain`: no trip to start, no rider to fix, no timeout)
 goes to the engine with the plain entries around it in one call
@@ -20,7 +19,7 @@ from __future__ import annotations
 from ..engine.event_run import RunResult, apply_run, apply_run_and_read
 from ..engine.tracker import NOTHING, EventRejected, Outcome
 from ..engine.tracker_outputs import OutputRequest, TrackerOutputs, outputs_after
-from .fold_rules import FOLD_EVENTS, apply_event, fold_after, plain, plain_end, plain_events
+from .fold_rules import FOLD_EVENTS, apply_event, fold_after, plain, plain_events
 from .fold_state import FoldState
 from .records import Before, Entry, History, merged_outcome
 from .stamped_event import StampedEvent
@@ -103,42 +102,6 @@ def refold(h: History, start: int, stop: int | None, max_agents: int) -> None:
     _refold_from(h, start, end, max_agents, state)
     if stop is not None and stop < len(entries):
         entries[stop].before = before(h)
-
-
-def refold_late(h: History, start: int, max_agents: int) -> bool:
-    """:func:`refold` of every entry from ``start`` when only ``entries[start]`` (a late entry,
-    put in its place) lacks its result, every later one holding the state before it.  When that
-    entry is refused there (held: a third of the rewinds in the multi-producer scene) and all
-    the entries are plain, the entries after it would be re-applied to the very states they
-    hold (a refusal changes nothing: ``BeliefTracker``'s contract), so the state after the
-    history is put back instead (the tracker's snapshot, the two tables redone): True; the
-    outputs are the ones re-applying them gives, bit for bit.  Else the refold goes on: False."""
-    entries = h.entries
-    entry, tr, end_fold = entries[start], h.tracker, h.fold
-    state = entry.before
-    assert state is not None, "a late entry takes the state before the entry it displaced"
-    n = len(entries)
-    if (
-        start + 1 == n
-        or tr.others is not state.tracker.others
-        or end_fold.last_seen is not state.fold.last_seen
-        or not plain(entry.event, state.fold)
-    ):
-        refold(h, start, None, max_agents)
-        return False
-    end = tr.snapshot()
-    others = tr.others.undo_keeping(state.tracker.others_mark)
-    seen = end_fold.last_seen.undo_keeping(state.seen_mark)
-    h.fold = state.fold
-    _run(h, entries[start : start + 1], [entry.event], max_agents, state)
-    if entry.rejection is None or plain_end(entries, start + 1, n, h.fold) < n:
-        _refold_from(h, start + 1, n, max_agents, None)  # from the state after it
-        return False
-    tr.others.redo(others)
-    end_fold.last_seen.redo(seen)
-    tr.restore(end)
-    h.fold = end_fold
-    return True
 
 
 def _refold_from(h: History, i: int, end: int, max_agents: int, restore: Before | None) -> None:

@@ -80,16 +80,10 @@ def plain(se: StampedEvent, fold: FoldState) -> bool:
     )
 
 
-def plain_end(entries: Sequence[Any], start: int, stop: int, fold: FoldState) -> int:
-    """The end of the run of :func:`plain` entries (``records.Entry``) from ``start`` (at most
-    ``stop``), all tested against ``fold`` (a run leaves its trip and rider as they are): one
-    call per run of a rewind instead of one per entry."""
-    return start + len(plain_events(entries, start, stop, fold))
-
-
 def plain_events(entries: Sequence[Any], start: int, stop: int, fold: FoldState) -> list[StampedEvent]:
-    """The events of :func:`plain_end`'s run (``entries[start:plain_end]``), collected by its
-    scan: what the engine is handed (``engine.event_run.apply_run``), without a second pass."""
+    """The events of the run of :func:`plain` entries (``records.Entry``) from ``start`` (at most
+    ``stop``), all tested against ``fold`` (a run leaves its trip and rider as they are): one scan
+    per run of a rewind, and what the engine is handed (``engine.event_run.apply_run``)."""
     trip_id, rider_id = fold.trip_id, fold.rider_id
     events: list[StampedEvent] = []
     if rider_id is None:

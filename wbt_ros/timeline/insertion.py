@@ -293,8 +293,6 @@ def _place(
                 outcome, got = append_and_read(h, entry, rules.max_agents, ask[0], ask[1])
                 p.read = (got, h.applied)
             result.outcome = merged_outcome(result.outcome, outcome)
-        else:
-            p.lone = False
         h.entries.append(entry)  # after an entry put off: its state is computed by the rewind
         h.keys.append(entry.key)
     else:

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from ..engine.belief import Belief
 from ..engine.tracker import OUTCOMES
 from ..engine.tracker_outputs import TrackerOutputs
-from .fold_path import recommendation_signature, refold, refold_late
+from .fold_path import recommendation_signature, refold
 from .records import Entry, History, InsertResult, bare, merged_outcome, same_belief
 
 
@@ -31,9 +31,6 @@ class PutOff:
     signature: tuple = ()
     #: Each input's entry, for its ``pending`` once the batch is re-applied.
     placed: list[tuple[InsertResult, Entry]] = field(default_factory=list)
-    #: Whether ``start``'s entry is the only one without its result (one entry put off, none
-    #: placed after it since): its rewind may find nothing after it changes (``refold_late``).
-    lone: bool = False
     rewinds: int = 0
     reapplied: int = 0
     #: The outputs the batch's last input read in the engine call that appended it (asked for:
@@ -54,9 +51,9 @@ def new_put_off() -> PutOff:
 def put_off(h: History, p: PutOff, idx: int) -> None:
     """An entry was put at ``idx`` before later ones: the rewind starts there at the latest."""
     if p.start is None:
-        p.start, p.belief, p.signature, p.lone = idx, h.tracker.belief, recommendation_signature(h), True
+        p.start, p.belief, p.signature = idx, h.tracker.belief, recommendation_signature(h)
     else:
-        p.start, p.lone = min(p.start, idx), False
+        p.start = min(p.start, idx)
 
 
 def rewind(h: History, p: PutOff, max_agents: int, result: InsertResult, stop: int | None = None) -> None:
@@ -66,13 +63,10 @@ def rewind(h: History, p: PutOff, max_agents: int, result: InsertResult, stop: i
         return
     end = len(h.entries) if stop is None else min(stop, len(h.entries))
     p.rewinds += 1
-    if stop is None and p.lone:  # True: the late entry alone re-applied (refused, nothing after it changed)
-        p.reapplied += 1 if refold_late(h, p.start, max_agents) else end - p.start
-    else:
-        refold(h, p.start, end, max_agents)
-        p.reapplied += end - p.start
+    refold(h, p.start, end, max_agents)
+    p.reapplied += end - p.start
     if end < len(h.entries):
-        p.start, p.lone = end, False  # the state before entries[end] was recorded there
+        p.start = end  # the state before entries[end] was recorded there
         return
     p.start = None
     assert p.belief is not None
