@@ -104,6 +104,11 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument(
         "--query-costs", default="", help="multi-producer: the node's query_costs (default empty: queries off)"
     )
+    parser.add_argument(
+        "--layers",
+        action="store_true",
+        help="multi-producer: also time the layers inside the node's callbacks (timed_node.py LAYERS) and print them",
+    )
     args = parser.parse_args()
     if args.scene == "multi-producer" and "--duration" not in sys.argv:
         args.duration = 60.0

@@ -138,6 +138,9 @@ def run_multi_producer(
         "PYTHONPATH": os.pathsep.join(filter(None, [str(code), os.environ.get("PYTHONPATH")])),
         "WBT_CALLBACK_TIMES": str(times),
     }
+    layers = work / f"layers_{namespace.strip('/')}.json"
+    if getattr(args, "layers", False):
+        env["WBT_LAYER_TIMES"] = str(layers)
     command = node_command(namespace, model, args.executor, *params)
     command[1:3] = [str(TIMED_NODE)]  # python -m wbt_ros.node, its callbacks timed (timed_node.py)
     node = subprocess.Popen(
@@ -184,6 +187,7 @@ def run_multi_producer(
     r["storage"] = storage(r["checkpoint"])
     r["callback"] = json.loads(times.read_text()) if times.exists() else {}
     r["callback_us_per_input"] = sum(c["total_ms"] for c in r["callback"].values()) * 1e3 / max(1, n - r["lost"])
+    r["layers"] = json.loads(layers.read_text()) if layers.exists() else {}
     return r
 
 
@@ -283,6 +287,8 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
                     ns = f"{args.namespace}_{'std' if std_msgs else 'typed'}_{round_}_{len(label)}"
                     r = run_multi_producer(ns, model, args, work, std_msgs, code)
                     _print_run(r, std_msgs, label if args.against else "", code)
+                    if args.layers:
+                        _print_layers(r)
                     runs.append((f"{label} {'std' if std_msgs else 'typed'} #{round_ + 1}", r))
     _print_table(runs, args)
     return 0
@@ -332,6 +338,18 @@ def _print_table(runs: list, args) -> None:
     print("|---|" + "---:|" * len(runs))
     for label, cell in rows:
         print(f"| {label} | " + " | ".join(cell(r) for _, r in runs) + " |", flush=True)
+
+
+def _print_layers(r: dict) -> None:
+    """``--layers``: each timed layer's calls and µs per call and per input processed (inclusive)."""
+    processed = max(1, r["messages"] - r["lost"])
+    for name, c in sorted(r["layers"].items(), key=lambda kv: -kv[1]["total_ms"]):
+        if c["count"]:
+            print(
+                f"  {name:28s} {c['count']:8d} calls {c['total_ms'] * 1e3 / c['count']:8.1f} us/call "
+                f"{c['total_ms'] * 1e3 / processed:8.1f} us/input",
+                flush=True,
+            )
 
 
 def _print_run(r: dict, std_msgs: bool, label: str, code: Path) -> None:

@@ -15,6 +15,12 @@ A thread writes the count, p50, p99 (µs) per callback and the total (ms) to ``O
 every 0.5 s, so the figures survive the node being terminated; the timers add ~1-2 µs a
 callback.  Publishing on the journal's committer thread
 (state file on) is outside these callbacks.
+
+``WBT_LAYER_TIMES=OUT2`` (``bench_node.py --layers``) also times the layers inside them --
+:data:`LAYERS`, each call's thread CPU counted inclusively (a layer inside another counts in
+both) -- and writes their call counts and totals (ms) to ``OUT2`` every 0.5 s: where a
+callback's time goes, in the live node (each wrapper adds ~1 µs, so the figures are a little
+high; a layer missing from a checkout is skipped).
 """
 
 from __future__ import annotations
@@ -29,6 +35,55 @@ from typing import Any
 #: The callbacks timed: the node's input component's (``InputPath.on_*``) and, for a checkout from
 #: before the node was built by composition (``--against``), the node's own ``_on_*`` methods.
 CALLBACKS = ("on_event", "on_input", "on_wake", "on_advance", "_on_event", "_on_input", "_on_wake", "_on_advance")
+
+
+#: The layers ``WBT_LAYER_TIMES`` times: (module, class or None, function).
+LAYERS = (
+    *(
+        ("wbt_ros.node.input_path", "InputPath", f)
+        for f in ("_drain", "_reading", "_take_event", "_enqueue", "_insert_items")
+    ),
+    ("wbt_ros.node.typed_input", "TypedInput", "read"),
+    *(("wbt_ros.node.output_path", "OutputPath", f) for f in ("publish_after", "request", "_outputs")),
+    ("wbt_ros.node.output_path", None, "_send"),
+    ("wbt_ros.timeline.timeline", "Timeline", "insert_batch"),
+    *(("wbt_ros.timeline.insertion", None, f) for f in ("rewind", "_insert", "commit", "outputs_after")),
+)
+
+
+def _install_layers(totals: dict[str, list[int]]) -> None:
+    """Wrap each of :data:`LAYERS` present in this checkout with an inclusive thread-CPU total."""
+    import importlib
+
+    for module_name, cls, name in LAYERS:
+        try:
+            owner: Any = importlib.import_module(module_name)
+        except ImportError:
+            continue
+        owner = getattr(owner, cls, None) if cls else owner
+        original = getattr(owner, name, None) if owner is not None else None
+        if original is None:
+            continue
+        total = totals.setdefault(f"{module_name.rsplit('.', 1)[1]}.{name}", [0, 0])
+
+        def timed(*args: Any, _f: Any = original, _t: list[int] = total, **kw: Any) -> Any:
+            t0 = time.thread_time_ns()
+            try:
+                return _f(*args, **kw)
+            finally:
+                _t[0] += 1
+                _t[1] += time.thread_time_ns() - t0
+
+        setattr(owner, name, timed)
+
+
+def _dump_layers(path: str, totals: dict[str, list[int]]) -> None:
+    while True:
+        time.sleep(0.5)
+        tmp = f"{path}.tmp"
+        with open(tmp, "w") as fh:
+            json.dump({k: {"count": n, "total_ms": t / 1e6} for k, (n, t) in list(totals.items())}, fh)
+        os.replace(tmp, path)
 
 
 def _percentile_us(values: list[int], q: float) -> float:
@@ -92,6 +147,11 @@ def main() -> int:
     else:
         if not hasattr(InputPath, "_on_event"):  # the mixin of an older checkout is DecisionNode's base
             _install(InputPath, times)
+    layers = os.environ.get("WBT_LAYER_TIMES")
+    if layers:
+        totals: dict[str, list[int]] = {}
+        _install_layers(totals)
+        threading.Thread(target=_dump_layers, args=(layers, totals), daemon=True, name="layer-times").start()
     out = os.environ.get("WBT_CALLBACK_TIMES")
     if out:
         threading.Thread(target=_dump, args=(out, times), daemon=True, name="callback-times").start()
