@@ -388,3 +388,18 @@ def bits(x):
         return ("Belief", bits(x.wt), bits(x.wo))
     assert x is None or isinstance(x, (bool, int, str, np.generic)), type(x)
     return x
+
+
+def test_fold_state_copy_carries_every_field():
+    """``FoldState.copy`` names its fields one by one (no tuple per copy): a field added to
+    ``__slots__`` and not to ``copy`` would be lost on every rewind."""
+    from wbt_ros.timeline.fold_state import FoldState
+
+    f = FoldState()
+    for k, name in enumerate(FoldState.__slots__):
+        setattr(f, name, ("sentinel", k))
+    g = f.copy()
+    assert g is not f
+    assert {name: getattr(g, name) for name in FoldState.__slots__} == {
+        name: ("sentinel", k) for k, name in enumerate(FoldState.__slots__)
+    }
