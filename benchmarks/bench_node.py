@@ -33,7 +33,10 @@ Also in that scene: ``--state-file`` (a fresh state file per run, really passed 
 the run stops unless the node's ``get_parameters`` service and its /diagnostics "checkpoint"
 value say so), ``--cpu-hog N`` (N busy-loop processes for the whole run, killed at the end),
 ``--interfaces`` (typed, std or both), ``--against DIR`` (DIR's node, i.e. its ``wbt_ros``
-first on the path, run alternately with this checkout's, ``--rounds`` times each).  Each run
+first on the path, run alternately with this checkout's, ``--rounds`` times each), ``--variant
+batch_period_s:=0`` (this checkout's node with those parameters, one more alternate each;
+repeatable: a parameter sweep inside one invocation, e.g. ``--variant batch_period_s:=0
+--variant batch_period_s:=0.01``).  Each run
 prints valid events lost (rejected + never processed), the events the producer processes
 themselves published more than the reorder window after their stamp (starved of CPU: the node
 rightly rejects those as too old; each producer counts its own), decisions without a
@@ -101,6 +104,13 @@ def parse_args() -> argparse.Namespace:
     )
     parser.add_argument("--against", metavar="DIR", help="multi-producer: also run DIR's node, alternately")
     parser.add_argument("--rounds", type=int, default=1, help="multi-producer: runs of each node (default 1)")
+    parser.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE[,NAME:=VALUE]",
+        help="multi-producer: also run this checkout's node with these parameters, alternately (repeatable)",
+    )
     parser.add_argument(
         "--query-costs", default="", help="multi-producer: the node's query_costs (default empty: queries off)"
     )

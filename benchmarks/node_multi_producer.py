@@ -122,16 +122,25 @@ def _run_producers(producers: list[subprocess.Popen], node_pid: int, duration: f
 
 
 def run_multi_producer(
-    namespace: str, model: str, args, work: Path, std_msgs: bool, code: Path = REPO_ROOT, idle_s: float = 5.0
+    namespace: str,
+    model: str,
+    args,
+    work: Path,
+    std_msgs: bool,
+    code: Path = REPO_ROOT,
+    idle_s: float = 5.0,
+    variant: tuple[str, ...] = (),
 ) -> dict:
     """One run of the scene against the node of checkout ``code`` (its ``wbt_ros`` first on the
-    path), with a fresh ``state_file`` when ``args.state_file``; the node's CPU time is read
+    path, ``variant``: more ``-p NAME:=VALUE`` parameters), with a fresh ``state_file`` when
+    ``args.state_file``; the node's CPU time is read
     from /proc just before and after the producers send.  ``idle_s``: the counts are read once
     neither a recommendation nor a /diagnostics counter has moved for that long."""
     plans, opens, n = multi_producer_plans(args.mp_rate, args.duration, args.jitter_ms)
     state_file = str(work / f"state_{namespace.strip('/')}.json") if args.state_file else ""
     params = ["diagnostics_period_s:=1.0"] + ([f"state_file:={state_file}"] if state_file else [])
     params += [f"query_costs:={args.query_costs}"] if args.query_costs else []
+    params += list(variant)
     times = work / f"callbacks_{namespace.strip('/')}.json"
     env = {
         **os.environ,
@@ -156,7 +165,15 @@ def run_multi_producer(
     load_before = load_average()
     try:
         wait_ready(sub)
-        producers = _start_producers(plans, namespace, std_msgs, work)
+        try:
+            producers = _start_producers(plans, namespace, std_msgs, work)
+        except SystemExit as exc:
+            if node.poll() is not None:  # a parameter it refused, most often: its own line says which
+                raise SystemExit(
+                    f"bench_node: the node exited ({node.returncode}) before the producers connected; "
+                    f"run `{' '.join(command[:3])} ... {' '.join(params)}` to see why"
+                ) from exc
+            raise
         cpu0 = cpu_seconds(node.pid)
         start, rss = _run_producers(producers, node.pid, args.duration)
         sub.wait(timeout=120 + 10 * idle_s)
@@ -270,7 +287,9 @@ def _count(diag: dict, key: str) -> int:
 
 
 def scene_multi_producer(args, model: str, work: Path) -> int:
-    codes = [("this checkout", REPO_ROOT)] + ([("--against", Path(args.against).resolve())] if args.against else [])
+    codes: list[tuple[str, Path, tuple[str, ...]]] = [("this checkout", REPO_ROOT, ())]
+    codes += [("--against", Path(args.against).resolve(), ())] if args.against else []
+    codes += [(f"this checkout {v}", REPO_ROOT, _variant_params(v)) for v in args.variant]
     print(
         f"multi-producer scene: 3 producer processes (planner, perception, hmi), {args.mp_rate:.0f} messages/s "
         f"combined, jitter 0..{args.jitter_ms:g} ms per message, {args.duration:g} s per run; "
@@ -282,16 +301,26 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
     runs = []
     with cpu_hogs(args.cpu_hog):
         for round_ in range(args.rounds):
-            for label, code in codes:
+            for k, (label, code, variant) in enumerate(codes):
                 for std_msgs in interfaces:
-                    ns = f"{args.namespace}_{'std' if std_msgs else 'typed'}_{round_}_{len(label)}"
-                    r = run_multi_producer(ns, model, args, work, std_msgs, code)
-                    _print_run(r, std_msgs, label if args.against else "", code)
+                    ns = f"{args.namespace}_{'std' if std_msgs else 'typed'}_{round_}_{k}"
+                    r = run_multi_producer(ns, model, args, work, std_msgs, code, variant=variant)
+                    _print_run(r, std_msgs, label if len(codes) > 1 else "", code)
                     if args.layers:
                         _print_layers(r)
                     runs.append((f"{label} {'std' if std_msgs else 'typed'} #{round_ + 1}", r))
     _print_table(runs, args)
     return 0
+
+
+def _variant_params(variant: str) -> tuple[str, ...]:
+    """``--variant``'s ``a:=1,b:=2`` as node parameters; one bounded line for anything else."""
+    params = tuple(p.strip() for p in variant.split(",") if p.strip())
+    for p in params:
+        name, sep, value = p.partition(":=")
+        if not sep or not name.isidentifier() or not value:
+            raise SystemExit(f"bench_node: --variant {variant[:80]!r}: expected NAME:=VALUE[,NAME:=VALUE]")
+    return params
 
 
 def _print_table(runs: list, args) -> None:

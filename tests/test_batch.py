@@ -210,8 +210,8 @@ def test_one_expected_utility_core_serves_the_tracker_the_batch_and_per_row_evid
 
 @pytest.mark.parametrize("model", ["paper", "ip"])
 def test_the_single_recommendations_utilities_are_the_cores_one_row_bit_for_bit(model):
-    """``row_utilities`` (the tracker's recommendation) against ``expected_utilities`` of one row."""
-    from wbt_ros.engine.expected_utility import expected_utilities, row_utilities
+    """The core's one-belief form (the tracker's recommendation) against its batched form's row."""
+    from wbt_ros.engine.expected_utility import expected_utilities
 
     rng = np.random.default_rng(41)
     cm = CompiledModel.from_model(load_model(DEFAULT_MODEL) if model == "paper" else ip_model(rng))
@@ -220,7 +220,7 @@ def test_the_single_recommendations_utilities_are_the_cores_one_row_bit_for_bit(
         objective, cost = ("wellbeing", "trust", "tradeoff")[k % 3], (0, 0.1, 0.3, float(rng.uniform(0, 2)))[k % 4]
         intention, context = (None, 0, 1)[(k // 3) % 3], (None, 1, 2)[(k // 9) % 3]
         core = expected_utilities(cm, wt[None], wo[None], objective, cost, intention, None, context)[0]
-        row = row_utilities(cm, wt, wo, objective, cost, intention, context)
+        row = expected_utilities(cm, wt, wo, objective, cost, intention, None, context)
         assert (row.dtype, row.shape, row.tobytes()) == (core.dtype, core.shape, core.tobytes())
 
 

@@ -25,7 +25,7 @@ from ..model.definition import ACTION_STATES, N_BINS, UNYIELD, YIELD
 from ..objectives import OBJECTIVES as OBJECTIVES  # re-exported: the engine's objectives
 from .belief import Belief, condition_on_bin, condition_on_intention
 from .expected_utility import check_objective as check_objective  # re-exported: callers check here
-from .expected_utility import row_utilities
+from .expected_utility import expected_utilities as _core_utilities
 from .kernels import CompiledModel
 
 VOI_VARIABLES = ("w[k-1]", "t[k-1]", "i[k]")
@@ -58,7 +58,9 @@ def expected_utilities(
     ``intention`` is given, ``b`` must already be conditioned on it (the tracker does this).
     ``context``: the rider's previous stated intention as an ``ip`` state (0 = none).
     """
-    return row_utilities(cm, b.wt, b.wo, objective, yield_cost, intention, context or None)  # the core's row
+    return _core_utilities(
+        cm, b.wt, b.wo, objective, yield_cost, intention, None, context
+    )  # the core's one-belief form
 
 
 def best_action(eu: np.ndarray) -> int:
@@ -79,7 +81,7 @@ def recommend(
     ``object.__setattr__`` (~1.3 µs for five): its fields are written into the new instance's
     ``__dict__`` in the same order, which is all that ``__init__`` does, so ``==``, ``repr`` and
     pickles are the same (``tests/test_batch.py``)."""
-    eu = row_utilities(cm, b.wt, b.wo, objective, yield_cost, intention, context or None)  # expected_utilities'
+    eu = _core_utilities(cm, b.wt, b.wo, objective, yield_cost, intention, None, context)
     rec: Recommendation = _bare(Recommendation)
     fields = rec.__dict__
     fields["objective"] = objective

@@ -52,6 +52,12 @@ class Reset:
 Event = Contributor | RobotAction | RiderIntention | ScooterAction | RiderReport | Reset
 
 
+def opens_decision(event: object) -> bool:
+    """Whether ``event`` opens a scooter decision (``Contributor("scooter")``): the timeline counts
+    decisions by it and the node inserts at once what arrived up to it (a planner waits)."""
+    return type(event) is Contributor and event.who == CONTRIBUTORS[1]
+
+
 @dataclass(frozen=True)
 class DecisionTimeout:
     """Synthetic: the decision opened at ``opened_ns`` stayed open past ``decision_timeout_s``.

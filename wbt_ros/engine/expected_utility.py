@@ -119,60 +119,66 @@ def expected_utilities(
     context: Any = None,
 ) -> np.ndarray:
     """(n, 2) EU of [unyield, yield] for beliefs ``wt`` (n, 36) over (w[k-1], t[k-1]) and ``wo``
-    (n, 6) over wO[k-1] (probabilities, each row summing to 1).
+    (n, 6) over wO[k-1] (probabilities, each row summing to 1); (2,) for one belief (``wt``
+    (36,), ``wo`` (6,)), bit for bit that row of the batched form.
 
     Rows with a stated ``intention`` (0/1; -1 = none; None = none for every row) must already be
     conditioned on it (the tracker does this); rows without one use their ``context`` (the
     rider's previous stated intention as an ``ip`` state, 0 = none; None = 0 for every row).
     ``vectors``: :func:`utility_vectors` of (``cm``, ``objective``), looked up when None.
     """
-    check_objective(objective, yield_cost)
-    v = utility_vectors(cm, objective) if vectors is None else vectors
+    if not (objective in OBJECTIVES and type(yield_cost) is float and 0.0 <= yield_cost < math.inf):
+        check_objective(objective, yield_cost)  # the common case answered without a call
+    if vectors is None:
+        hit = _CACHE.get((id(cm), objective))
+        vectors = hit[1] if hit is not None and hit[0] is cm else utility_vectors(cm, objective)
+    if wt.ndim == 1:
+        return _one_belief(cm, wt, wo, objective, float(yield_cost), intention, context, vectors)
     n = wt.shape[0]
     # ndarray.dot: the same BLAS product as ``@`` (bit for bit, any number of rows), without
     # the gufunc machinery (~half the instructions of a one-row product)
-    cols = wt.dot(v["columns"])  # EU terms: marg a=0, a=1, then a*2+al, then marg of ip 1, 2
+    cols = wt.dot(vectors["columns"])  # EU terms: marg a=0, a=1, then a*2+al, then marg of ip 1, 2
     if _is_scalar(intention) and _is_scalar(context):  # one pair of columns for every row
         pair = _one_pair(cm, None if intention is None else int(intention), None if context is None else int(context))
         eu = cols[:, pair[0] : pair[1] + 1 : pair[1] - pair[0]].copy()  # a slice: no fancy index
     else:
         eu = cols[np.arange(n)[:, None], _row_pairs(cm, n, intention, context)]
     if objective == "tradeoff":
-        eu += wo.dot(v["other"].T)
-        eu[:, YIELD] -= yield_cost
+        other = wo.dot(vectors["other_t"])
+        eu[:, UNYIELD], eu[:, YIELD] = _with_other(
+            eu[:, UNYIELD], eu[:, YIELD], other[:, UNYIELD], other[:, YIELD], yield_cost
+        )
     return eu
 
 
-def row_utilities(
+def _one_belief(
     cm: CompiledModel,
     wt: np.ndarray,
     wo: np.ndarray,
-    objective: str = "wellbeing",
-    yield_cost: float = 0.0,
-    intention: int | None = None,
-    context: int | None = None,
+    objective: str,
+    yield_cost: float,
+    intention: Any,
+    context: Any,
+    vectors: dict,
 ) -> np.ndarray:
-    """(2,) :func:`expected_utilities` of one belief (``wt`` (36,), ``wo`` (6,)), bit for bit its
-    row: the same product (``dot`` of one row is the same BLAS call), then the two sums of the
-    pair taken as scalars (an IEEE sum is the same whether numpy adds one element or a row).  The
-    tracker's recommendation: the row's slicing and in-place updates cost ~3 µs of ufunc set-up.
-
-    Once per output step, so the common case is answered without calls: a known objective and a
-    finite float cost (else :func:`check_objective` says why), the cached vectors looked up here
-    (:func:`utility_vectors` on a miss), and the sums taken on the products' elements as Python
-    floats (``tolist``: the same IEEE double additions as numpy's scalars, without a numpy
-    scalar per operation)."""
-    if not (objective in OBJECTIVES and type(yield_cost) is float and 0.0 <= yield_cost < math.inf):
-        check_objective(objective, yield_cost)
-    hit = _CACHE.get((id(cm), objective))
-    v = hit[1] if hit is not None and hit[0] is cm else utility_vectors(cm, objective)
-    cols = wt.dot(v["columns"]).tolist()
-    first, second = _one_pair(cm, intention, context)
+    """:func:`expected_utilities` of one belief (the tracker's recommendation, once per output
+    step): the same product (``dot`` of one row is the same BLAS call as of a row of many), then
+    the pair's two sums on Python floats (``tolist``: the same IEEE double additions as numpy's,
+    without the row's slicing and in-place updates, ~3 µs of ufunc set-up)."""
+    cols = wt.dot(vectors["columns"]).tolist()
+    first, second = _one_pair(cm, None if intention is None else int(intention), context or None)
     unyield, yield_ = cols[first], cols[second]
     if objective == "tradeoff":
-        other = wo.dot(v["other_t"]).tolist()
-        unyield, yield_ = unyield + other[UNYIELD], yield_ + other[YIELD] - yield_cost
+        other = wo.dot(vectors["other_t"]).tolist()
+        unyield, yield_ = _with_other(unyield, yield_, other[UNYIELD], other[YIELD], yield_cost)
     return np.array((unyield, yield_))
+
+
+def _with_other(unyield: Any, yield_: Any, other_unyield: Any, other_yield: Any, yield_cost: float) -> tuple[Any, Any]:
+    """The ``tradeoff`` objective's EU pair from the rider's: plus the other road user's expected
+    wO under each action, the yield one minus the cost ``C`` (floats or columns alike: the same
+    additions in the same order)."""
+    return unyield + other_unyield, yield_ + other_yield - yield_cost
 
 
 def best_actions(eu: np.ndarray) -> np.ndarray:
@@ -180,4 +186,4 @@ def best_actions(eu: np.ndarray) -> np.ndarray:
     return (eu[:, YIELD] >= eu[:, UNYIELD]).astype(np.int64)
 
 
-__all__ = ["best_actions", "check_objective", "expected_utilities", "rider_utility", "row_utilities", "utility_vectors"]
+__all__ = ["best_actions", "check_objective", "expected_utilities", "rider_utility", "utility_vectors"]

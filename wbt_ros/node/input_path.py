@@ -55,7 +55,7 @@ from msg_adapters.ros_types import interface_class
 
 from .. import contract
 from ..durable.timeline_log import advance_record
-from ..engine.events import Contributor, ScooterAction
+from ..engine.events import Contributor, ScooterAction, opens_decision
 from ..engine.tracker import EventRejected
 from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, OutputRequest, Outputs, StampedEvent
 from .arrival import after_previous, arrival_ns
@@ -75,9 +75,6 @@ __all__ = ["NO_CLOCK", "InputPath", "clock_problem"]
 MAX_PENDING_INPUTS = 4096
 #: Inputs a batch is cut before (input_path._on_wake): they open and close decisions.
 DECISION_EDGES = (Contributor, ScooterAction)
-#: The contributor whose event opens a decision: it is inserted at the end of its burst, with
-#: everything queued before it (a planner waits for its recommendation), not batch_period_s later.
-SCOOTER = "scooter"
 #: Messages taken from a subscription's queue in one callback, at most (besides its own).
 MAX_DRAINED = 256
 
@@ -235,8 +232,7 @@ class InputPath:
         if self.default_rider and not se.rider_id:
             se = dataclasses.replace(se, rider_id=self.default_rider)
         self.pending.append((se, now, topic))
-        event = se.event
-        if type(event) is Contributor and event.who == SCOOTER:
+        if opens_decision(se.event):  # inserted at the end of its burst, not batch_period_s later
             self._opening = True
         if not self.wake_armed:
             self._arm_wake()
