@@ -20,7 +20,8 @@ callback.  Publishing on the journal's committer thread
 :data:`LAYERS`, each call's thread CPU counted inclusively (a layer inside another counts in
 both) -- and writes their call counts and totals (ms) to ``OUT2`` every 0.5 s: where a
 callback's time goes, in the live node (each wrapper adds ~1 µs, so the figures are a little
-high; a layer missing from a checkout is skipped).
+high; a layer missing from a checkout is skipped), and the garbage collector's passes per
+generation (``gc.gen0`` .. ``gc.gen2``, inside whichever callback allocated).
 """
 
 from __future__ import annotations
@@ -75,6 +76,28 @@ def _install_layers(totals: dict[str, list[int]]) -> None:
                 _t[1] += time.thread_time_ns() - t0
 
         setattr(owner, name, timed)
+
+
+def _install_gc_times(totals: dict[str, list[int]]) -> None:
+    """Count the cyclic garbage collector's passes and their thread CPU per generation
+    (``gc.gen0`` .. ``gc.gen2`` in the layer totals): a pass runs inside whichever callback
+    allocated past the threshold, so it is part of that callback's time, not a layer of its own."""
+    import gc
+
+    started: dict[int, int] = {}
+
+    def on_gc(phase: str, info: dict[str, int]) -> None:
+        key = threading.get_ident()
+        if phase == "start":
+            started[key] = time.thread_time_ns()
+            return
+        t0 = started.pop(key, None)
+        if t0 is not None:
+            total = totals.setdefault(f"gc.gen{info['generation']}", [0, 0])
+            total[0] += 1
+            total[1] += time.thread_time_ns() - t0
+
+    gc.callbacks.append(on_gc)
 
 
 def _dump_layers(path: str, totals: dict[str, list[int]]) -> None:
@@ -151,6 +174,7 @@ def main() -> int:
     if layers:
         totals: dict[str, list[int]] = {}
         _install_layers(totals)
+        _install_gc_times(totals)
         threading.Thread(target=_dump_layers, args=(layers, totals), daemon=True, name="layer-times").start()
     out = os.environ.get("WBT_CALLBACK_TIMES")
     if out:

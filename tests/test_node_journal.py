@@ -124,7 +124,7 @@ def test_a_batch_is_published_once_and_only_after_its_records_are_on_disk(unspun
         assert wait_until(lambda: node.tracking.outputs.belief_state.get_subscription_count() > 0, WAIT_S)
         before_recs, before_states = len(probe.recs), len(probe.states)
         # one decision's opening, then its intention and reports arriving out of order (a batch is
-        # cut before a contributor or scooter action, so those are the batch's edges)
+        # cut before an opening or a scooter action, so those are the batch's edges)
         t0 = time.time_ns() - 500_000_000
         inside = [RiderIntention(1), RiderReport(5, 4), RiderReport(2, None), RiderReport(None, 6)]
         events = [StampedEvent(t0, Contributor("scooter"), producer="planner")] + [

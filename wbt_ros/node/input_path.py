@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import partial
 from typing import Any
 
@@ -55,10 +55,11 @@ from msg_adapters.ros_types import interface_class
 
 from .. import contract
 from ..durable.timeline_log import advance_record
-from ..engine.events import Contributor, ScooterAction, opens_decision
+from ..engine.events import opens_decision
 from ..engine.tracker import EventRejected
 from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, OutputRequest, Outputs, StampedEvent
 from .arrival import after_previous, arrival_ns
+from .batch_cuts import batches
 from .input_drops import MiddlewareDrops
 from .input_report import InputReport, shown_of
 from .node_clock import NO_CLOCK, clock_problem
@@ -73,8 +74,6 @@ __all__ = ["NO_CLOCK", "InputPath", "clock_problem"]
 
 #: Inputs waiting for the next wake-up, at most; beyond, the callback inserts a batch itself.
 MAX_PENDING_INPUTS = 4096
-#: Inputs a batch is cut before (input_path._on_wake): they open and close decisions.
-DECISION_EDGES = (Contributor, ScooterAction)
 #: Messages taken from a subscription's queue in one callback, at most (besides its own).
 MAX_DRAINED = 256
 
@@ -249,11 +248,10 @@ class InputPath:
     def on_wake(self) -> None:
         """The wake-up's batch: at most MAX_BATCH_INPUTS inputs into the timeline at once,
         reported and journalled, the outputs published once (the wake-up timer's, or an
-        input callback's when a flood holds the timer back or the queue is full).  A batch is cut before each
-        contributor and scooter action (they open and close a decision), so a recommendation
-        is published after every decision opening, as when each input was published on its
-        own (a planner sees every decision's id); the timer is armed again for
-        the rest, so a burst never starves the executor (timers, services, parameters)."""
+        input callback's when a flood holds the timer back or the queue is full), cut into batches
+        before each decision opening and scooter action (:mod:`.batch_cuts`: a recommendation is
+        published after every opening); the timer is armed again for the rest, so a burst never
+        starves the executor (timers, services, parameters)."""
         if not self.active:  # queued before 'deactivate': dropped like the rest
             for _, _, topic in self.pending:
                 self._drop(topic)
@@ -270,14 +268,10 @@ class InputPath:
         if not items:
             return
         request = self.outputs.request()  # who listens: read once a wake-up, for all its batches
-        start = 0
-        for i in range(1, len(items)):
-            if isinstance(items[i][0].event, DECISION_EDGES):
-                self._insert_items(items[start:i], request)
-                start = i
-        self._insert_items(items[start:], request)
+        for batch in batches(items):
+            self._insert_items(batch, request)
 
-    def _insert_items(self, items: list[Queued], request: OutputRequest) -> None:
+    def _insert_items(self, items: Sequence[Queued], request: OutputRequest) -> None:
         counters, store = self.state.counters, self.state.store
         counters.batches += 1
         counters.largest_batch = max(counters.largest_batch, len(items))
