@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from node_contention import cpu_hogs, cpu_seconds, load_average
+from node_contention import cpu_hogs, cpu_seconds, load_average, thread_cpu_seconds
 from node_setup import REPO_ROOT, node_command, percentile_ms, rss_mb, spawn_role, wait_ready
 
 TIMED_NODE = Path(__file__).resolve().parent / "timed_node.py"
@@ -174,10 +174,10 @@ def run_multi_producer(
                     f"run `{' '.join(command[:3])} ... {' '.join(params)}` to see why"
                 ) from exc
             raise
-        cpu0 = cpu_seconds(node.pid)
+        cpu0, threads0 = cpu_seconds(node.pid), thread_cpu_seconds(node.pid)
         start, rss = _run_producers(producers, node.pid, args.duration)
         sub.wait(timeout=120 + 10 * idle_s)
-        cpu = cpu_seconds(node.pid) - cpu0
+        cpu, threads = cpu_seconds(node.pid) - cpu0, thread_cpu_seconds(node.pid)
         producers_late, producers_worst_ms = producer_lateness(producers)
     finally:
         for p in producers:
@@ -205,6 +205,7 @@ def run_multi_producer(
     r["callback"] = json.loads(times.read_text()) if times.exists() else {}
     r["callback_us_per_input"] = sum(c["total_ms"] for c in r["callback"].values()) * 1e3 / max(1, n - r["lost"])
     r["layers"] = json.loads(layers.read_text()) if layers.exists() else {}
+    r["threads"] = {k: v - threads0.get(k, 0.0) for k, v in threads.items() if v - threads0.get(k, 0.0) > 0}
     return r
 
 
@@ -370,7 +371,8 @@ def _print_table(runs: list, args) -> None:
 
 
 def _print_layers(r: dict) -> None:
-    """``--layers``: each timed layer's calls and µs per call and per input processed (inclusive)."""
+    """``--layers``: each timed layer's calls and µs per call and per input processed (inclusive),
+    then the node's CPU per thread."""
     processed = max(1, r["messages"] - r["lost"])
     for name, c in sorted(r["layers"].items(), key=lambda kv: -kv[1]["total_ms"]):
         if c["count"]:
@@ -379,6 +381,10 @@ def _print_layers(r: dict) -> None:
                 f"{c['total_ms'] * 1e3 / processed:8.1f} us/input",
                 flush=True,
             )
+    # the node process's threads (/proc, user + system; the executor's is the one named after
+    # the script): what the callbacks above do not hold is the middleware's and rclpy's
+    for name, cpu_s in sorted(r["threads"].items(), key=lambda kv: -kv[1]):
+        print(f"  thread {name:21s} {cpu_s:8.2f} s CPU {cpu_s * 1e6 / processed:8.1f} us/input", flush=True)
 
 
 def _print_run(r: dict, std_msgs: bool, label: str, code: Path) -> None:
