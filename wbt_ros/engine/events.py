@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 CONTRIBUTORS = ("robot", "scooter")
+#: The contributor whose event opens a scooter decision (:func:`opens_decision`).
+SCOOTER = CONTRIBUTORS[1]
 
 
 @dataclass(frozen=True)
@@ -55,7 +57,7 @@ Event = Contributor | RobotAction | RiderIntention | ScooterAction | RiderReport
 def opens_decision(event: object) -> bool:
     """Whether ``event`` opens a scooter decision (``Contributor("scooter")``): the timeline counts
     decisions by it and the node inserts at once what arrived up to it (a planner waits)."""
-    return type(event) is Contributor and event.who == CONTRIBUTORS[1]
+    return type(event) is Contributor and event.who == SCOOTER
 
 
 @dataclass(frozen=True)

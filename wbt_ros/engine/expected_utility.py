@@ -126,14 +126,24 @@ def expected_utilities(
     conditioned on it (the tracker does this); rows without one use their ``context`` (the
     rider's previous stated intention as an ``ip`` state, 0 = none; None = 0 for every row).
     ``vectors``: :func:`utility_vectors` of (``cm``, ``objective``), looked up when None.
+
+    One belief takes the same product (``dot`` of one row is the same BLAS call as of a row of
+    many), then the pair's two sums on Python floats (``tolist``: the same IEEE double additions
+    as numpy's, without the row's slicing and in-place updates, ~3 µs of ufunc set-up).
     """
     if not (objective in OBJECTIVES and type(yield_cost) is float and 0.0 <= yield_cost < math.inf):
         check_objective(objective, yield_cost)  # the common case answered without a call
     if vectors is None:
         hit = _CACHE.get((id(cm), objective))
         vectors = hit[1] if hit is not None and hit[0] is cm else utility_vectors(cm, objective)
-    if wt.ndim == 1:
-        return _one_belief(cm, wt, wo, objective, float(yield_cost), intention, context, vectors)
+    if wt.ndim == 1:  # one belief (the tracker's recommendation, once per output step)
+        cols1 = wt.dot(vectors["columns"]).tolist()
+        first, second = _one_pair(cm, intention, context or None)
+        unyield, yield_ = cols1[first], cols1[second]
+        if objective == "tradeoff":
+            other1 = wo.dot(vectors["other_t"]).tolist()
+            unyield, yield_ = _with_other(unyield, yield_, other1[UNYIELD], other1[YIELD], yield_cost)
+        return np.array((unyield, yield_))
     n = wt.shape[0]
     # ndarray.dot: the same BLAS product as ``@`` (bit for bit, any number of rows), without
     # the gufunc machinery (~half the instructions of a one-row product)
@@ -149,29 +159,6 @@ def expected_utilities(
             eu[:, UNYIELD], eu[:, YIELD], other[:, UNYIELD], other[:, YIELD], yield_cost
         )
     return eu
-
-
-def _one_belief(
-    cm: CompiledModel,
-    wt: np.ndarray,
-    wo: np.ndarray,
-    objective: str,
-    yield_cost: float,
-    intention: Any,
-    context: Any,
-    vectors: dict,
-) -> np.ndarray:
-    """:func:`expected_utilities` of one belief (the tracker's recommendation, once per output
-    step): the same product (``dot`` of one row is the same BLAS call as of a row of many), then
-    the pair's two sums on Python floats (``tolist``: the same IEEE double additions as numpy's,
-    without the row's slicing and in-place updates, ~3 µs of ufunc set-up)."""
-    cols = wt.dot(vectors["columns"]).tolist()
-    first, second = _one_pair(cm, None if intention is None else int(intention), context or None)
-    unyield, yield_ = cols[first], cols[second]
-    if objective == "tradeoff":
-        other = wo.dot(vectors["other_t"]).tolist()
-        unyield, yield_ = _with_other(unyield, yield_, other[UNYIELD], other[YIELD], yield_cost)
-    return np.array((unyield, yield_))
 
 
 def _with_other(unyield: Any, yield_: Any, other_unyield: Any, other_yield: Any, yield_cost: float) -> tuple[Any, Any]:

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from typing import Any, Protocol
 
 from ..engine.event_run import apply_run, road_user_label
-from ..engine.events import Contributor, DecisionTimeout, ScooterAction, opens_decision
+from ..engine.events import SCOOTER, Contributor, DecisionTimeout, ScooterAction
 from ..engine.kernels import CompiledModel
 from ..engine.tracker import CHANGED_AND_DUE, BeliefTracker, EventRejected, Outcome
 from .fold_state import FoldState
@@ -109,7 +109,7 @@ def fold_after(fold: FoldState, se: StampedEvent, evicted: list[str] | None) -> 
     scooter contributor opens decision ``decisions + 1``, a scooter action closes it (copied
     when it changes: a stored snapshot's is never mutated; ``last_seen`` is the engine's, journaled)."""
     e = se.event
-    opens = opens_decision(e)
+    opens = type(e) is Contributor and e.who == SCOOTER  # engine.events.opens_decision, inline: per applied entry
     closes = type(e) is ScooterAction
     if not (opens or closes or evicted):
         return fold
