@@ -43,7 +43,10 @@ rightly rejects those as too old; each producer counts its own), decisions witho
 recommendation, the node process's CPU time per message sent (/proc/<pid>/stat, user + system),
 stamp-to-recommendation p50/p99, the storage the node's /diagnostics say it writes (snapshot
 + journal, single-file checkpoint or none) and the load average before and after; then all
-runs side by side in one table.  The node's own callback time is measured inside its process
+runs side by side in one table, and with ``--against`` or ``--variant`` each round's ratio of
+this checkout's node CPU (and callback CPU) per input to the other node's of the same round,
+their median and a verdict: a tie unless every round points the same way (a lone figure moves by
+about ±30 % with what else runs on the host).  The node's own callback time is measured inside its process
 by the harness ``timed_node.py`` (the node as ``wbt-node``, its executor callbacks wrapped with a
 timer): p50/p99 per callback (typed input, wake-up batch, tick) and their total per input,
 beside the CPU per input (which also holds the executor, DDS and the journal's thread).

@@ -9,7 +9,10 @@ The same three producer processes as the node's scene (``tests/event_producer.py
 perception and HMI roles, 1,000 typed ``InteractionEvent``/s combined, each sent 0-50 ms after
 its stamp) publish to one subscriber process with an empty callback, on the node's input QoS:
 ``events`` (rclpy's EventsExecutor, the node's default), ``raw`` (the same with ``raw=True``:
-the serialized bytes, no Python message built) or ``single`` (SingleThreadedExecutor).
+the serialized bytes, no Python message built), ``single`` (SingleThreadedExecutor) or ``poll``
+(no callback per message: the raw subscription is on a node no executor spins, and a timer of
+``--poll-s`` on the EventsExecutor takes whatever has queued, with ``take_message`` as the node's
+drain does: what receiving would cost if the node were not woken per message).
 Prints the subscriber process's CPU time (user + system, /proc) per message sent, split by
 thread (the Python thread; FastDDS's ``dds.*`` receive threads), and the load average before
 and after.  The node's own figure (``bench_node.py``) minus this one is what the node does
@@ -25,7 +28,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from node_contention import cpu_seconds, load_average
+from node_contention import cpu_seconds, load_average, thread_cpu_seconds
 from node_multi_producer import _run_producers, _start_producers, multi_producer_plans
 from node_setup import REPO_ROOT, private_ros_environment
 
@@ -42,7 +45,18 @@ mode, topic = sys.argv[1], sys.argv[2]
 rclpy.init()
 node = rclpy.create_node("receive_floor")
 qos = contract.qos_profile(contract.input_qos(contract.INPUT_DEPTH))
-node.create_subscription(InteractionEvent, topic, lambda msg: None, qos, raw=mode == "raw")
+if mode == "poll":  # the subscription on a node the executor never sees; a timer takes what queued
+    polled = rclpy.create_node("receive_floor_polled")
+    sub = polled.create_subscription(InteractionEvent, topic, lambda msg: None, qos, raw=True)
+
+    def take_all():
+        with sub.handle:
+            while sub.handle.take_message(InteractionEvent, True) is not None:
+                pass
+
+    node.create_timer(float(sys.argv[3]), take_all)
+else:
+    node.create_subscription(InteractionEvent, topic, lambda msg: None, qos, raw=mode == "raw")
 executor = SingleThreadedExecutor() if mode == "single" else EventsExecutor()
 executor.add_node(node)
 print("ready", flush=True)
@@ -54,28 +68,13 @@ except BaseException:
 """
 
 
-def thread_cpu_seconds(pid: int) -> dict[str, float]:
-    """CPU seconds (user + system) of each thread of ``pid`` so far, by thread name (summed)."""
-    tick = os.sysconf("SC_CLK_TCK")
-    out: dict[str, float] = {}
-    for tid in os.listdir(f"/proc/{pid}/task"):
-        try:
-            stat = Path(f"/proc/{pid}/task/{tid}/stat").read_text()
-        except OSError:
-            continue  # the thread ended
-        name = stat[stat.index("(") + 1 : stat.rindex(")")]
-        fields = stat[stat.rindex(")") + 2 :].split()
-        out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / tick
-    return out
-
-
-def run(mode: str, duration: float, work: Path) -> str:
+def run(mode: str, duration: float, work: Path, poll_s: float = 0.002) -> str:
     """One run of ``mode``; its printed line."""
     from wbt_ros import contract
 
     namespace = f"/receive_floor{os.getpid()}_{mode}"
     sub = subprocess.Popen(
-        [sys.executable, "-c", _SUBSCRIBER, mode, f"{namespace}/{contract.EVENTS}"],
+        [sys.executable, "-c", _SUBSCRIBER, mode, f"{namespace}/{contract.EVENTS}", str(poll_s)],
         stdout=subprocess.PIPE,
         text=True,
         cwd=REPO_ROOT,
@@ -102,11 +101,12 @@ def run(mode: str, duration: float, work: Path) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--modes", default="events,raw,single", help="comma-separated: events, raw, single")
+    parser.add_argument("--modes", default="events,raw,single", help="comma-separated: events, raw, single, poll")
+    parser.add_argument("--poll-s", type=float, default=0.002, help="poll: the timer's period (default 0.002 s)")
     parser.add_argument("--duration", type=float, default=20.0, help="seconds of sending per mode (default 20)")
     args = parser.parse_args()
     modes = args.modes.split(",")
-    unknown = set(modes) - {"events", "raw", "single"}
+    unknown = set(modes) - {"events", "raw", "single", "poll"}
     if unknown:
         parser.error(f"unknown mode(s) {sorted(unknown)}")
     private_ros_environment()
@@ -117,7 +117,7 @@ def main() -> int:
         flush=True,
     )
     for mode in modes:
-        print(run(mode, args.duration, work), flush=True)
+        print(run(mode, args.duration, work, args.poll_s), flush=True)
     return 0
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import statistics
 import subprocess
 import sys
 import time
@@ -299,7 +300,8 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
         flush=True,
     )
     interfaces = {"typed": (False,), "std": (True,), "both": (False, True)}[args.interfaces]
-    runs = []
+    runs: list[tuple[str, dict]] = []
+    keys: list[tuple[int, bool]] = []  # (which node of ``codes``, std_msgs) of each run
     with cpu_hogs(args.cpu_hog):
         for round_ in range(args.rounds):
             for k, (label, code, variant) in enumerate(codes):
@@ -310,8 +312,38 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
                     if args.layers:
                         _print_layers(r)
                     runs.append((f"{label} {'std' if std_msgs else 'typed'} #{round_ + 1}", r))
+                    keys.append((k, std_msgs))
     _print_table(runs, args)
+    _print_ratios(runs, keys, [label for label, _, _ in codes])
     return 0
+
+
+def _print_ratios(runs: list, keys: list[tuple[int, bool]], labels: list[str]) -> None:
+    """Per round, the node CPU per input of each other node (``--against``, ``--variant``) against
+    this checkout's run of the same round: alternate runs share the machine's state of the moment
+    (a lone figure moves by about ±30 % with the host, docs/performance.md), so only these pairs
+    compare.  The verdict says a tie unless every round points the same way."""
+    for k in range(1, len(labels)):
+        for std_msgs in sorted({s for _, s in keys}):
+            ours = [r for (_, r), key in zip(runs, keys) if key == (0, std_msgs)]
+            theirs = [r for (_, r), key in zip(runs, keys) if key == (k, std_msgs)]
+            for what, field in (("node CPU", "cpu_us_per_input"), ("callbacks", "callback_us_per_input")):
+                ratios = [a[field] / b[field] for a, b in zip(ours, theirs) if b[field] > 0]
+                if not ratios:
+                    continue
+                if len(ratios) < 2:
+                    verdict = "one round: no verdict (--rounds 2 or more)"
+                elif all(x < 1 for x in ratios):
+                    verdict = "this checkout lower in every round"
+                elif all(x > 1 for x in ratios):
+                    verdict = "this checkout higher in every round"
+                else:
+                    verdict = "a tie (the rounds disagree)"
+                print(
+                    f"{what} per input, this checkout / {labels[k]} ({'std' if std_msgs else 'typed'}), per round: "
+                    f"{' '.join(f'{x:.2f}' for x in ratios)}; median {statistics.median(ratios):.2f}; {verdict}",
+                    flush=True,
+                )
 
 
 def _variant_params(variant: str) -> tuple[str, ...]:
