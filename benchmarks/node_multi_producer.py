@@ -202,6 +202,7 @@ def run_multi_producer(
     r.update(producers_late=producers_late, producers_worst_ms=producers_worst_ms)
     r["checkpoint"] = got["diag"].get("checkpoint", "")
     r["queries"] = got["diag"].get("queries_published", "off")
+    r["ids_skipped"] = got["diag"].get("decision_ids_skipped", "0")  # the node's own count of the same promise
     r["storage"] = storage(r["checkpoint"])
     r["callback"] = json.loads(times.read_text()) if times.exists() else {}
     r["callback_us_per_input"] = sum(c["total_ms"] for c in r["callback"].values()) * 1e3 / max(1, n - r["lost"])
@@ -374,6 +375,7 @@ def _print_table(runs: list, args) -> None:
             lambda r: f"{r['producers_late']} ({r['producers_worst_ms']:.0f})",
         ),
         ("decisions without a recommendation", lambda r: f"{r['decisions_without_recommendation']}"),
+        ("  decision ids skipped (node's diagnostics)", lambda r: str(r.get("ids_skipped", "n/a"))),
         (
             "stamp-to-recommendation p50 / p99 ms",
             lambda r: f"{ms(r, 'p50_from_stamp_ms')} / {ms(r, 'p99_from_stamp_ms')}",

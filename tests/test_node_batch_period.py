@@ -78,6 +78,8 @@ def test_inputs_wait_for_the_wake_up_timer_and_a_decision_opening_goes_in_at_onc
     assert len(inputs.pending) == 2
     assert _spin_until(executor, lambda: not inputs.pending)  # the timer fires: one batch for both
     assert counters.batches == 3 and counters.accepted == 5 and counters.largest_batch == 2
+    ids = node.tracking.outputs.decision_ids  # one opening, one id, none skipped
+    assert (ids.highest, ids.skipped) == (1, 0)
     got, expected = node.tracking.state.timeline.tracker, reference(model, sent).tracker
     assert got.events_processed == expected.events_processed and got.intention == expected.intention == 1
     assert got.belief.w.tolist() == expected.belief.w.tolist() and got.belief.t.tolist() == expected.belief.t.tolist()

@@ -23,6 +23,7 @@ from .. import contract
 from ..contract import BELIEF, EXPECTED_UTILITY, RECOMMENDED_ACTION, SUMMARY
 from ..durable.timeline_log import advance_record
 from ..timeline import OutputRequest, Outputs, StampedEvent
+from .decision_ids import DecisionIds
 from .node_state import NodeState
 from .startup import latched_qos, stream_qos
 
@@ -71,6 +72,8 @@ class OutputPath:
             )
         #: Subscriber counts (> 0) of expected_utility, belief, summary, BeliefState at the last :meth:`request`.
         self.listening = (False, False, False, False)
+        #: The decision ids the recommendations published carried (skips counted: :mod:`.decision_ids`).
+        self.decision_ids = DecisionIds()
         #: The publishers in the order :func:`msg_adapters.output_set.output_messages` builds for.
         self.in_order = (self.eu, self.action, self.rec, self.belief, self.summary, self.belief_state)
 
@@ -157,6 +160,8 @@ class OutputPath:
             values = self.state.timeline.outputs(
                 recommendation_due, summary or belief_state, belief or belief_state, belief_state
             )
+        if recommendation_due:
+            self.decision_ids.published(values.decision_id)
         msgs = output_messages(
             values, eu, recommendation_due, recommendation_due and self.rec is not None, belief, summary, belief_state
         )

@@ -249,6 +249,8 @@ class Tracking:
         drops = self.inputs.drops
         if drops.total or not drops.supported:  # the key once the middleware lost an input (goldens: none)
             values["inputs_dropped_by_middleware"] = drops.status()
+        if self.outputs.decision_ids.skipped:  # the key once a decision got no recommendation (goldens: none)
+            values["decision_ids_skipped"] = self.outputs.decision_ids.status()
         if self.state.riders is not None:  # no keys when rider_store is empty
             values.update(self.state.riders.status())
         if self.queries is not None:  # no keys when query_costs is empty
