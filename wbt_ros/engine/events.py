@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 CONTRIBUTORS = ("robot", "scooter")
-#: The contributor whose event opens a scooter decision (:func:`opens_decision`).
+#: The contributor whose event opens a scooter decision (the timeline counts decisions by it).
 SCOOTER = CONTRIBUTORS[1]
 
 
@@ -52,12 +52,6 @@ class Reset:
 
 
 Event = Contributor | RobotAction | RiderIntention | ScooterAction | RiderReport | Reset
-
-
-def opens_decision(event: object) -> bool:
-    """Whether ``event`` opens a scooter decision (``Contributor("scooter")``): the timeline counts
-    decisions by it and the node inserts at once what arrived up to it (a planner waits)."""
-    return type(event) is Contributor and event.who == SCOOTER
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,14 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from ..engine.events import ScooterAction, opens_decision
+from ..engine.events import SCOOTER, Contributor, ScooterAction
+
+
+def opens_decision(event: object) -> bool:
+    """Whether ``event`` opens a scooter decision (``Contributor("scooter")``; the node's copy of
+    the test, beside its use: a call into the engine per input would cross a package boundary,
+    ``benchmarks/bench_trace.py``)."""
+    return type(event) is Contributor and event.who == SCOOTER
 
 
 def cuts_batch(event: object) -> bool:

@@ -55,11 +55,10 @@ from msg_adapters.ros_types import interface_class
 
 from .. import contract
 from ..durable.timeline_log import advance_record
-from ..engine.events import opens_decision
 from ..engine.tracker import EventRejected
 from ..timeline import MAX_BATCH_INPUTS, Committed, InsertResult, OutputRequest, Outputs, StampedEvent
 from .arrival import after_previous, arrival_ns
-from .batch_cuts import batches
+from .batch_cuts import batches, opens_decision
 from .input_drops import MiddlewareDrops
 from .input_report import InputReport, shown_of
 from .node_clock import NO_CLOCK, clock_problem

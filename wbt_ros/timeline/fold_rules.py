@@ -109,7 +109,7 @@ def fold_after(fold: FoldState, se: StampedEvent, evicted: list[str] | None) -> 
     scooter contributor opens decision ``decisions + 1``, a scooter action closes it (copied
     when it changes: a stored snapshot's is never mutated; ``last_seen`` is the engine's, journaled)."""
     e = se.event
-    opens = type(e) is Contributor and e.who == SCOOTER  # engine.events.opens_decision, inline: per applied entry
+    opens = type(e) is Contributor and e.who == SCOOTER  # a scooter contributor opens a decision
     closes = type(e) is ScooterAction
     if not (opens or closes or evicted):
         return fold
