@@ -403,3 +403,32 @@ def test_fold_state_copy_carries_every_field():
     assert {name: getattr(g, name) for name in FoldState.__slots__} == {
         name: ("sentinel", k) for k, name in enumerate(FoldState.__slots__)
     }
+
+
+def test_records_built_without_their_init_equal_the_constructors_and_own_their_lists():
+    """``records.bare`` builds the per-input records without ``__init__`` (their defaults read from
+    the class): each must equal what its constructor builds, and every field with a mutable
+    default (``default_factory``) must be its own, not the class's -- a field added with a list
+    default that a builder does not set fails here."""
+    from wbt_ros.timeline.records import Entry, new_result
+    from wbt_ros.timeline.rewind import PutOff, new_put_off
+
+    def own_factories(record) -> list[str]:
+        return [
+            f.name
+            for f in dataclasses.fields(record)
+            if f.default_factory is not dataclasses.MISSING and f.name not in vars(record)
+        ]
+
+    for built, made in ((new_result(), InsertResult()), (new_put_off(), PutOff())):
+        assert built == made and not own_factories(built)
+    tl = timeline()
+    batch = tl.insert_batch(
+        [
+            (StampedEvent(T0 + k * MS, ev), T0 + 10 * MS)
+            for k, ev in enumerate([Contributor("robot"), RobotAction(1), Contributor("scooter")])
+        ]
+    )
+    assert not own_factories(batch) and all(not own_factories(r) for r in [batch.merged, *batch.items])
+    entries = tl.history.entries
+    assert entries and all(isinstance(e, Entry) and not own_factories(e) for e in entries)
