@@ -21,6 +21,18 @@ def callback_cell(r: dict) -> str:
     return ", ".join(cells) or "not measured"
 
 
+def verdict(ratios: list[float]) -> str:
+    """What per-round ratios (this checkout / the other, same round) say: a tie unless every
+    round points the same way, and nothing from one round (a lone pair moves with the host)."""
+    if len(ratios) < 2:
+        return "one round: no verdict (--rounds 2 or more)"
+    if all(x < 1 for x in ratios):
+        return "this checkout lower in every round"
+    if all(x > 1 for x in ratios):
+        return "this checkout higher in every round"
+    return "a tie (the rounds disagree)"
+
+
 def print_ratios(runs: list, keys: list[tuple[int, bool]], labels: list[str]) -> None:
     """Per round, the node CPU per input of each other node (``--against``, ``--variant``) against
     this checkout's run of the same round: alternate runs share the machine's state of the moment
@@ -34,17 +46,10 @@ def print_ratios(runs: list, keys: list[tuple[int, bool]], labels: list[str]) ->
                 ratios = [a[field] / b[field] for a, b in zip(ours, theirs) if b[field] > 0]
                 if not ratios:
                     continue
-                if len(ratios) < 2:
-                    verdict = "one round: no verdict (--rounds 2 or more)"
-                elif all(x < 1 for x in ratios):
-                    verdict = "this checkout lower in every round"
-                elif all(x > 1 for x in ratios):
-                    verdict = "this checkout higher in every round"
-                else:
-                    verdict = "a tie (the rounds disagree)"
                 print(
                     f"{what} per input, this checkout / {labels[k]} ({'std' if std_msgs else 'typed'}), per round: "
-                    f"{' '.join(f'{x:.2f}' for x in ratios)}; median {statistics.median(ratios):.2f}; {verdict}",
+                    f"{' '.join(f'{x:.2f}' for x in ratios)}; median {statistics.median(ratios):.2f}; "
+                    f"{verdict(ratios)}",
                     flush=True,
                 )
 
@@ -111,6 +116,17 @@ def print_layers(r: dict) -> None:
     # the script): what the callbacks above do not hold is the middleware's and rclpy's
     for name, cpu_s in sorted(r["threads"].items(), key=lambda kv: -kv[1]):
         print(f"  thread {name:21s} {cpu_s:8.2f} s CPU {cpu_s * 1e6 / processed:8.1f} us/input", flush=True)
+    # What the node would cost with an engine that took no time: its CPU per input processed
+    # less the timeline's insert (inclusive: rewinds, appends, commit, outputs read).  Item 7's
+    # target (issue 27) is out of the engine's reach whenever this alone is above it.
+    insert = r["layers"].get("timeline.insert_batch")
+    if insert and insert["count"]:
+        engine_us = insert["total_ms"] * 1e3 / processed
+        print(
+            f"  without the timeline's insert: {r['cpu_us_per_processed'] - engine_us:.1f} us/input "
+            f"(node {r['cpu_us_per_processed']:.1f} less insert_batch {engine_us:.1f})",
+            flush=True,
+        )
 
 
 def print_run(r: dict, std_msgs: bool, label: str, code: Path) -> None:

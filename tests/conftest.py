@@ -147,6 +147,7 @@ MODULE_MARKERS: dict[str, tuple[str, ...]] = {
     "test_node_journal": ("ros",),
     "test_node_batch_period": ("ros",),
     "test_batch_cuts": (),
+    "test_bench_report": (),
     "test_decision_ids": (),
     "test_node_journal::test_an_old_single_file_checkpoint_is_migrated_to_snapshot_and_journal": ("slow",),
     "test_node_journal::test_a_corrupt_journal_is_quarantined_with_one_line_and_the_node_starts_from_the_prior": (

@@ -1,0 +1,78 @@
+"""The multi-producer bench's own arithmetic and argument checks (``benchmarks/``): what the
+verdict of per-round ratios says, the layer decomposition ``--layers`` prints, and that a
+malformed ``--variant`` is refused in one bounded line.  No node is started: the figures are
+made up here, the functions under test are the ones the bench prints with."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+
+import node_multi_producer  # noqa: E402
+import node_multi_producer_report as report  # noqa: E402
+
+
+@pytest.mark.parametrize(
+    ("ratios", "says"),
+    [
+        ([0.9], "one round: no verdict"),
+        ([0.9, 0.95, 0.99], "lower in every round"),
+        ([1.01, 1.2], "higher in every round"),
+        ([0.9, 1.1], "a tie"),
+        ([1.0, 0.9], "a tie"),  # a round at exactly 1 does not point either way
+    ],
+)
+def test_verdict_is_a_tie_unless_every_round_agrees(ratios: list[float], says: str) -> None:
+    assert says in report.verdict(ratios)
+
+
+def _run(cpu: float, callbacks: float) -> dict:
+    return {"cpu_us_per_input": cpu, "callback_us_per_input": callbacks}
+
+
+def test_ratios_pair_runs_of_the_same_round(capsys: pytest.CaptureFixture[str]) -> None:
+    # rounds alternate: this checkout (0) then the other (1), twice
+    runs = [("a", _run(200, 100)), ("b", _run(400, 100)), ("a", _run(300, 150)), ("b", _run(250, 100))]
+    keys = [(0, False), (1, False), (0, False), (1, False)]
+    report.print_ratios(runs, keys, ["this checkout", "main"])
+    lines = capsys.readouterr().out.splitlines()
+    cpu = next(line for line in lines if line.startswith("node CPU"))
+    assert "per round: 0.50 1.20" in cpu and "a tie" in cpu
+    cb = next(line for line in lines if line.startswith("callbacks"))
+    assert "per round: 1.00 1.50" in cb
+
+
+def test_layers_print_the_node_without_its_insert(capsys: pytest.CaptureFixture[str]) -> None:
+    r = {
+        "messages": 1000,
+        "lost": 0,
+        "cpu_us_per_processed": 400.0,
+        "layers": {
+            "timeline.insert_batch": {"count": 500, "total_ms": 120.0},
+            "input_path._drain": {"count": 0, "total_ms": 0},
+        },
+        "threads": {"python": 0.35},
+    }
+    report.print_layers(r)
+    out = capsys.readouterr().out
+    # 120 ms over 1000 inputs = 120 us per input; 400 - 120 = 280
+    assert "without the timeline's insert: 280.0 us/input (node 400.0 less insert_batch 120.0)" in out
+    assert "_drain" not in out  # a layer never called is not printed
+    assert "350.0 us/input" in out  # the thread's 0.35 s over 1000 inputs
+
+
+@pytest.mark.parametrize("bad", ["batch_period_s", "batch_period_s:=", ":=1", "a b:=1", "x:=1,y", "y" * 10_000])
+def test_a_malformed_variant_is_one_bounded_line(bad: str) -> None:
+    with pytest.raises(SystemExit) as exc:
+        node_multi_producer._variant_params(bad)
+    line = str(exc.value)
+    assert "\n" not in line and len(line) < 200 and "expected NAME:=VALUE" in line
+
+
+def test_a_variant_is_the_node_parameters_it_names() -> None:
+    got = node_multi_producer._variant_params(" batch_period_s:=0.0 , executor:=single_threaded,")
+    assert got == ("batch_period_s:=0.0", "executor:=single_threaded")
