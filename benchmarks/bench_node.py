@@ -50,6 +50,12 @@ about ±30 % with what else runs on the host).  The node's own callback time is 
 by the harness ``timed_node.py`` (the node as ``wbt-node``, its executor callbacks wrapped with a
 timer): p50/p99 per callback (typed input, wake-up batch, tick) and their total per input,
 beside the CPU per input (which also holds the executor, DDS and the journal's thread).
+``--floor`` adds, in each round, an empty raw subscriber on the same producers
+(``bench_receive_floor.py``'s ``raw``) and prints each node's CPU per input over that round's
+floor: rclpy's cost of receiving alone, which moves with the host as the node's figure does.
+``--layers`` prints the layers inside the node's callbacks, its CPU per thread, and its CPU per
+input less the timeline's ``insert_batch`` (what the node would cost with an engine that took
+no time).
 """
 
 from __future__ import annotations
@@ -116,6 +122,12 @@ def parse_args() -> argparse.Namespace:
     )
     parser.add_argument(
         "--query-costs", default="", help="multi-producer: the node's query_costs (default empty: queries off)"
+    )
+    parser.add_argument(
+        "--floor",
+        action="store_true",
+        help="multi-producer: also run an empty raw subscriber on the same producers each round "
+        "(bench_receive_floor.py raw) and print each node's CPU per input over that floor",
     )
     parser.add_argument(
         "--layers",

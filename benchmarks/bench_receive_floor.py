@@ -68,8 +68,11 @@ except BaseException:
 """
 
 
-def run(mode: str, duration: float, work: Path, poll_s: float = 0.002) -> str:
-    """One run of ``mode``; its printed line."""
+def measure(
+    mode: str, duration: float, work: Path, poll_s: float = 0.002, rate: float = 1000.0, jitter_ms: float = 50.0
+) -> dict:
+    """One run of ``mode``: the subscriber's CPU per message sent (``us_per_message``), by thread
+    (``threads_us``), the messages sent and the load averages before and after."""
     from wbt_ros import contract
 
     namespace = f"/receive_floor{os.getpid()}_{mode}"
@@ -82,7 +85,7 @@ def run(mode: str, duration: float, work: Path, poll_s: float = 0.002) -> str:
     try:
         if sub.stdout is None or sub.stdout.readline().strip() != "ready":
             raise SystemExit(f"bench_receive_floor: the {mode} subscriber did not start")
-        plans, _, n = multi_producer_plans(1000.0, duration, 50.0)
+        plans, _, n = multi_producer_plans(rate, duration, jitter_ms)
         load_before = load_average()
         producers = _start_producers(plans, namespace, False, work)
         cpu0, threads0 = cpu_seconds(sub.pid), thread_cpu_seconds(sub.pid)
@@ -92,10 +95,25 @@ def run(mode: str, duration: float, work: Path, poll_s: float = 0.002) -> str:
         sub.terminate()
         sub.wait(timeout=10)
     split = sorted(((v - threads0.get(k, 0.0), k) for k, v in threads.items()), reverse=True)
-    shown = ", ".join(f"{name} {s / n * 1e6:.0f}" for s, name in split if s > 0)
+    return {
+        "mode": mode,
+        "messages": n,
+        "duration": duration,
+        "cpu_s": cpu,
+        "us_per_message": cpu / max(1, n) * 1e6,
+        "threads_us": {name: s / max(1, n) * 1e6 for s, name in split if s > 0},
+        "load_before": load_before,
+        "load_after": load_average(),
+    }
+
+
+def describe(m: dict) -> str:
+    """:func:`measure`'s result as one line."""
+    shown = ", ".join(f"{name} {us:.0f}" for name, us in m["threads_us"].items())
     return (
-        f"{mode}: {n} messages in {duration:g} s, subscriber CPU {cpu:.2f} s = {cpu / n * 1e6:.0f} us per message "
-        f"(by thread, us per message: {shown}); load average before {load_before}, after {load_average()}"
+        f"{m['mode']}: {m['messages']} messages in {m['duration']:g} s, subscriber CPU {m['cpu_s']:.2f} s = "
+        f"{m['us_per_message']:.0f} us per message (by thread, us per message: {shown}); "
+        f"load average before {m['load_before']}, after {m['load_after']}"
     )
 
 
@@ -117,7 +135,7 @@ def main() -> int:
         flush=True,
     )
     for mode in modes:
-        print(run(mode, args.duration, work, args.poll_s), flush=True)
+        print(describe(measure(mode, args.duration, work, args.poll_s)), flush=True)
     return 0
 
 

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from node_contention import cpu_hogs, cpu_seconds, load_average, thread_cpu_seconds
-from node_multi_producer_report import print_layers, print_ratios, print_run, print_table
+from node_multi_producer_report import print_floor_ratios, print_layers, print_ratios, print_run, print_table
 from node_setup import REPO_ROOT, node_command, percentile_ms, rss_mb, spawn_role, wait_ready
 
 TIMED_NODE = Path(__file__).resolve().parent / "timed_node.py"
@@ -290,6 +290,7 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
     interfaces = {"typed": (False,), "std": (True,), "both": (False, True)}[args.interfaces]
     runs: list[tuple[str, dict]] = []
     keys: list[tuple[int, bool]] = []  # (which node of ``codes``, std_msgs) of each run
+    floors: list[float] = []  # --floor: each round's empty raw subscriber, µs per message
     with cpu_hogs(args.cpu_hog):
         for round_ in range(args.rounds):
             for k, (label, code, variant) in enumerate(codes):
@@ -301,9 +302,22 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
                         print_layers(r)
                     runs.append((f"{label} {'std' if std_msgs else 'typed'} #{round_ + 1}", r))
                     keys.append((k, std_msgs))
+            if args.floor:
+                floors.append(_receive_floor(args, work))
     print_table(runs, args)
     print_ratios(runs, keys, [label for label, _, _ in codes])
+    if args.floor:
+        print_floor_ratios(runs, keys, [label for label, _, _ in codes], floors)
     return 0
+
+
+def _receive_floor(args, work: Path) -> float:
+    """The round's receive floor: an empty raw subscriber on this scene's producers (µs per message)."""
+    from bench_receive_floor import describe, measure  # it imports this module's producers
+
+    m = measure("raw", args.duration, work, rate=args.mp_rate, jitter_ms=args.jitter_ms)
+    print(f"receive floor, {describe(m)}", flush=True)
+    return m["us_per_message"]
 
 
 def _variant_params(variant: str) -> tuple[str, ...]:

@@ -54,6 +54,22 @@ def print_ratios(runs: list, keys: list[tuple[int, bool]], labels: list[str]) ->
                 )
 
 
+def print_floor_ratios(runs: list, keys: list[tuple[int, bool]], labels: list[str], floors: list[float]) -> None:
+    """``--floor``: per round, each node's CPU per input (typed) over the receive floor measured
+    in the same round (an empty raw subscriber on the same producers, µs per message): a figure
+    that moves less with the host than either alone, since both pay the same middleware."""
+    print("receive floor per round (us per message): " + " ".join(f"{f:.0f}" for f in floors), flush=True)
+    for k, label in enumerate(labels):
+        ours = [r for (_, r), key in zip(runs, keys) if key == (k, False)]
+        ratios = [r["cpu_us_per_input"] / f for r, f in zip(ours, floors) if f > 0]
+        if ratios:
+            print(
+                f"node CPU per input over the receive floor, {label} (typed), per round: "
+                f"{' '.join(f'{x:.2f}' for x in ratios)}; median {statistics.median(ratios):.2f}",
+                flush=True,
+            )
+
+
 def print_table(runs: list, args) -> None:
     """The runs side by side (one column each), as docs/performance.md shows them."""
 

@@ -76,3 +76,13 @@ def test_a_malformed_variant_is_one_bounded_line(bad: str) -> None:
 def test_a_variant_is_the_node_parameters_it_names() -> None:
     got = node_multi_producer._variant_params(" batch_period_s:=0.0 , executor:=single_threaded,")
     assert got == ("batch_period_s:=0.0", "executor:=single_threaded")
+
+
+def test_floor_ratios_divide_each_round_by_its_own_floor(capsys: pytest.CaptureFixture[str]) -> None:
+    runs = [("a", _run(300, 0)), ("b", _run(400, 0)), ("a", _run(240, 0)), ("b", _run(320, 0))]
+    keys = [(0, False), (1, False), (0, False), (1, False)]
+    report.print_floor_ratios(runs, keys, ["this checkout", "main"], [100.0, 80.0])
+    out = capsys.readouterr().out
+    assert "receive floor per round (us per message): 100 80" in out
+    assert "this checkout (typed), per round: 3.00 3.00" in out  # 300/100, 240/80
+    assert "main (typed), per round: 4.00 4.00" in out
