@@ -9,7 +9,8 @@ pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not i
 
 from msg_adapters import outputs as out
 from node_driver import ACTION, Driver, durable_state, script
-from ros_fixtures import engine_for, model_files, node_factory, probe_factory, ros, unique_namespace  # noqa: F401
+from node_launch import launch, model_files, ros  # noqa: F401
+from ros_fixtures import Probe, engine_for, probe_factory, unique_namespace  # noqa: F401
 from wbt_ros.engine import Contributor, RiderIntention, RiderReport, RobotAction, ScooterAction
 from wbt_ros.engine.checkpoint import write_checkpoint
 
@@ -17,15 +18,14 @@ FAST_DIAG = {"diagnostics_period_s": 0.1}
 
 
 @pytest.fixture
-def wired(model_files, node_factory, probe_factory):
+def wired(model_files, launch):
     """``wire(**params)`` -> (node, driver) on a fresh namespace, driver started."""
 
     def wire(model_index=0, **params):
         path, model = model_files[model_index]
         ns = unique_namespace()
-        probe = probe_factory(ns)
         params = {"model_file": str(path), **FAST_DIAG, **params}
-        node = node_factory(ns, **params)
+        node, probe = launch(ns, in_process=True, probe_type=Probe, **params)
         tracker = engine_for(
             model,
             params.get("objective", "wellbeing"),
@@ -54,6 +54,7 @@ def test_decision_opening_and_intention_each_publish_a_recommendation(wired):
     driver.step("interaction/scooter_action", "yield", ScooterAction(1))
 
 
+# probe_factory: a second probe joining a running node; launch always starts a node with its probe
 def test_late_joining_subscriber_gets_the_latched_recommendation(wired, probe_factory):
     node, driver = wired(objective="trust")
     driver.run(script(np.random.default_rng(5), 6))

@@ -6,18 +6,20 @@ import pytest
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
 from node_driver import Driver, script
-from ros_fixtures import engine_for, model_files, node_factory, probe_factory, ros, unique_namespace  # noqa: F401
+from node_launch import launch, model_files, ros  # noqa: F401
+from ros_fixtures import Probe, engine_for, unique_namespace
 from wbt_ros.engine.lookahead import Planning
 from wbt_ros.node.parameters import check_value
 
 
 @pytest.fixture
-def planned(model_files, node_factory, probe_factory):
+def planned(model_files, launch):
     def wire(**params):
         path, model = model_files[0]
         ns = unique_namespace()
-        probe = probe_factory(ns)
-        node = node_factory(ns, model_file=str(path), diagnostics_period_s=0.1, **params)
+        node, probe = launch(
+            ns, in_process=True, probe_type=Probe, model_file=str(path), diagnostics_period_s=0.1, **params
+        )
         tracker = engine_for(model, params.get("objective", "wellbeing"), params.get("yield_cost", 0.0))
         driver = Driver(probe, tracker)
         return node, driver
@@ -76,7 +78,7 @@ def test_planning_parameter_checks_are_pure():
     assert check_value("planning_schedule", "scooter") is None
 
 
-def test_the_selected_model_plans_ahead_in_the_node(node_factory, probe_factory):
+def test_the_selected_model_plans_ahead_in_the_node(launch):
     """The shipped second model (its intention depends on the previous stated intention) with
     planning_horizon 3: the node publishes exactly the engine's look-ahead, from its own ip state."""
     from ros_fixtures import engine_for
@@ -85,9 +87,10 @@ def test_the_selected_model_plans_ahead_in_the_node(node_factory, probe_factory)
 
     model = load_model(SELECTED_MODEL)
     ns = unique_namespace()
-    probe = probe_factory(ns)
-    node_factory(
+    _, probe = launch(
         ns,
+        in_process=True,
+        probe_type=Probe,
         model_file=str(SELECTED_MODEL),
         diagnostics_period_s=0.1,
         planning_horizon=3,

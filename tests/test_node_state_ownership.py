@@ -12,20 +12,20 @@ import pytest
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
 from node_driver import Driver, durable_state, script
-from ros_fixtures import engine_for, model_files, node_factory, probe_factory, ros, unique_namespace  # noqa: F401
+from node_launch import launch, model_files, ros  # noqa: F401
+from ros_fixtures import Probe, engine_for, unique_namespace
 
 FAST_DIAG = {"diagnostics_period_s": 0.1}
 
 
 @pytest.fixture
-def wired(model_files, node_factory, probe_factory):
+def wired(model_files, launch):
     """``wire(**params)`` -> (node, driver) on a fresh namespace, driver started."""
 
     def wire(**params):
         path, model = model_files[0]
         ns = unique_namespace()
-        probe = probe_factory(ns)
-        node = node_factory(ns, model_file=str(path), **FAST_DIAG, **params)
+        node, probe = launch(ns, in_process=True, probe_type=Probe, model_file=str(path), **FAST_DIAG, **params)
         driver = Driver(probe, engine_for(model))
         driver.start()
         return node, driver
