@@ -16,15 +16,8 @@ import pytest
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
 from node_driver import Driver, durable_state, script
-from ros_fixtures import (  # noqa: F401
-    engine_for,
-    model_files,
-    node_factory,
-    probe_factory,
-    ros,
-    run_node_cli,
-    unique_namespace,
-)
+from node_launch import launch, model_files, ros  # noqa: F401
+from ros_fixtures import Probe, engine_for, probe_factory, run_node_cli, unique_namespace  # noqa: F401 -- for managed
 from test_input_files import alias_bomb, fifo  # noqa: F401 -- fifo: a fixture
 from test_node_lifecycle import managed  # noqa: F401 -- a fixture
 from wbt_ros.engine import BeliefTracker
@@ -35,12 +28,11 @@ FAST_DIAG = {"diagnostics_period_s": 0.1}
 
 
 @pytest.fixture
-def wired(model_files, node_factory, probe_factory):
+def wired(model_files, launch):
     def wire(**params):
         path, model = model_files[0]
         ns = unique_namespace("f")
-        probe = probe_factory(ns)
-        node = node_factory(ns, **{"model_file": str(path), **FAST_DIAG, **params})
+        node, probe = launch(ns, in_process=True, probe_type=Probe, **{"model_file": str(path), **FAST_DIAG, **params})
         driver = Driver(probe, engine_for(model))
         driver.start()
         return node, driver
@@ -120,21 +112,21 @@ def test_a_malformed_checkpoint_is_quarantined_and_the_node_starts_from_the_prio
     driver.run(script(np.random.default_rng(44), 3))  # the driver's engine starts from the prior too
 
 
-def test_inputs_accepted_is_never_negative_after_a_restart(ros, model_files, node_factory, probe_factory, tmp_path):
+def test_inputs_accepted_is_never_negative_after_a_restart(ros, model_files, launch, tmp_path):
     """A held input restored from the checkpoint and rejected at commit was counted by the
     process that wrote it: the new process does not subtract it."""
     state = tmp_path / "belief.json"
     params = {"model_file": str(model_files[0][0]), "state_file": str(state), "reorder_window_s": 1.0, **FAST_DIAG}
     ns = unique_namespace("c")
-    probe = probe_factory(ns)
-    first = node_factory(ns, **params)
+    first, probe = launch(ns, in_process=True, probe_type=Probe, **params)
     driver = Driver(probe, engine_for(model_files[0][1]))
     driver.start()
     probe.send("interaction/scooter_action", "yield")  # no open decision: held in the window
     assert probe.wait_diagnostics(lambda d: d["values"]["inputs_held"] == "1")
     assert any(e["kind"] == "ScooterAction" for e in durable_state(state, model_files[0][1])["timeline"]["history"])
     ros.remove(first)
-    node_factory(ns, **params)  # restores the held input; it is rejected once the window passes
+    # restores the held input; it is rejected once the window passes (seen by the restart's own probe)
+    _, probe = launch(ns, in_process=True, probe_type=Probe, **params)
     diag = probe.wait_diagnostics(lambda d: int(d["values"]["inputs_rejected"]) == 1)
     assert diag and int(diag["values"]["inputs_accepted"]) == 0
     assert "no open decision" in diag["values"]["last_rejection"]
