@@ -12,12 +12,14 @@ in its namespace, and returns ``(node, probe)`` once the node is ready:
    clock can outlive a node restart) and has said so in /diagnostics, so nothing the test
    sends is rejected for want of a clock and no window or timeout runs on wall time.
 
-Every step is a predicate with a deadline, never a sleep.  The probe is a :class:`TypedProbe`
-(``wbt_msgs``) unless ``probe_type`` names another (``ros_fixtures.Probe`` for the std_msgs
-topics).  At teardown the probes and clocks made here are closed (``probe.close()`` may come
-earlier, e.g. before a restart in the same namespace), the processes killed and the in-process
-nodes removed.  Import ``launch`` with ``ros`` and ``model_files`` from here: it needs no other
-fixture.
+Every step is a predicate with a deadline, never a sleep.  A process is started with
+``python_flags`` before ``-m wbt_ros.node`` and ``ros_args`` (e.g. ``("--params-file", path)``)
+after its ``--ros-args``; an in-process node takes neither (a ``ValueError``).  The probe is a
+:class:`TypedProbe` (``wbt_msgs``) unless ``probe_type`` names another (``ros_fixtures.Probe``
+for the std_msgs topics).  At teardown the probes and clocks made here are closed
+(``probe.close()`` may come earlier, e.g. before a restart in the same namespace), the processes
+killed and the in-process nodes removed.  Import ``launch`` with ``ros`` and ``model_files`` from
+here: it needs no other fixture.
 """
 
 from __future__ import annotations
@@ -130,11 +132,15 @@ def await_ready(probe, node=None, sim: bool = False, timeout: float = START_S) -
 @pytest.fixture
 def launch(ros, tmp_path):
     """``launch(namespace, *, in_process=False, sim=False, clock=None, probe_type=TypedProbe,
-    python_flags=(), **params) -> (node, probe)``: the module docstring.  It needs only ``ros``
-    (and ``model_files`` for the tests' models), both importable from here."""
+    python_flags=(), ros_args=(), **params) -> (node, probe)``: the module docstring.  It needs
+    only ``ros`` (and ``model_files`` for the tests' models), both importable from here."""
     probes, clocks, processes, nodes = [], [], [], []
 
-    def make(namespace, *, in_process=False, sim=False, clock=None, probe_type=None, python_flags=(), **params):
+    def make(
+        namespace, *, in_process=False, sim=False, clock=None, probe_type=None, python_flags=(), ros_args=(), **params
+    ):
+        if in_process and (python_flags or ros_args):
+            raise ValueError("python_flags and ros_args are a node process's: not with in_process=True")
         probe = (probe_type or TypedProbe)(ros, namespace)
         probes.append(probe)
         if sim:
@@ -147,7 +153,8 @@ def launch(ros, tmp_path):
             node = in_process_node(ros, namespace, **params)
             nodes.append(node)
         else:
-            node = NodeProcess(tmp_path / f"launched_{len(processes)}.log", namespace, params, python_flags)
+            log = tmp_path / f"launched_{len(processes)}.log"
+            node = NodeProcess(log, namespace, params, python_flags, ros_args)
             processes.append(node)
         await_ready(probe, node, sim)
         return node, probe

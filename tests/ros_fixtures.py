@@ -377,8 +377,8 @@ class NodeProcess:
 def process_factory(tmp_path):
     made = []
 
-    def make(namespace: str, python_flags=(), extra_ros_args=(), **params) -> NodeProcess:
-        node = NodeProcess(tmp_path / f"node_{len(made)}.log", namespace, params, python_flags, extra_ros_args)
+    def make(namespace: str, **params) -> NodeProcess:
+        node = NodeProcess(tmp_path / f"node_{len(made)}.log", namespace, params)
         made.append(node)
         return node
 

@@ -12,27 +12,17 @@ import pytest
 pytest.importorskip("rclpy", reason="ROS 2 rclpy (optional group 'ros') is not installed")
 
 from node_driver import Driver, script
-from ros_fixtures import (  # noqa: F401
-    REPO_ROOT,
-    engine_for,
-    model_files,
-    probe_factory,
-    process_factory,
-    ros,
-    run_node_cli,
-    unique_namespace,
-    wait_until,
-)
+from node_launch import launch, model_files, ros  # noqa: F401
+from ros_fixtures import REPO_ROOT, Probe, engine_for, run_node_cli, unique_namespace
 from wbt_ros.engine import RobotAction
 
 
-def test_subprocess_node_is_ready_fast_follows_the_engine_and_never_imports_pgmpy_or_pandas(
-    model_files, process_factory, probe_factory
-):
+def test_subprocess_node_is_ready_fast_follows_the_engine_and_never_imports_pgmpy_or_pandas(model_files, launch):
     path, model = model_files[0]
     ns = unique_namespace("p")
-    probe = probe_factory(ns)
-    node = process_factory(ns, python_flags=("-X", "importtime"), model_file=path, objective="tradeoff", yield_cost=0.1)
+    node, probe = launch(
+        ns, probe_type=Probe, python_flags=("-X", "importtime"), model_file=path, objective="tradeoff", yield_cost=0.1
+    )
     driver = Driver(probe, engine_for(model, "tradeoff", 0.1))
     driver.start()
     driver.run(script(np.random.default_rng(30), 12))
@@ -45,9 +35,7 @@ def test_subprocess_node_is_ready_fast_follows_the_engine_and_never_imports_pgmp
     assert heavy == [], f"the node imported {heavy}"
 
 
-def test_kill_9_mid_sequence_then_restart_gives_the_uninterrupted_final_belief(
-    model_files, process_factory, probe_factory, tmp_path
-):
+def test_kill_9_mid_sequence_then_restart_gives_the_uninterrupted_final_belief(model_files, launch, tmp_path):
     path, model = model_files[0]
     state = tmp_path / "belief.json"
     steps = script(np.random.default_rng(31), 16)
@@ -63,16 +51,16 @@ def test_kill_9_mid_sequence_then_restart_gives_the_uninterrupted_final_belief(
     ns = unique_namespace("k")
     engine = engine_for(model)  # the uninterrupted run
 
-    first = process_factory(ns, model_file=path, state_file=state)
-    driver = Driver(probe_factory(ns), engine)
+    first, probe = launch(ns, probe_type=Probe, model_file=path, state_file=state)
+    driver = Driver(probe, engine)
     driver.start()
     driver.run(steps[:cut])
     assert engine.decision_open
     first.kill9()
     assert first.proc.returncode == -signal.SIGKILL
 
-    second = process_factory(ns, model_file=path, state_file=state)
-    driver = Driver(probe_factory(ns), engine)
+    second, probe = launch(ns, probe_type=Probe, model_file=path, state_file=state)
+    driver = Driver(probe, engine)
     driver.start()  # the restored recommendation for the open decision
     driver.run(steps[cut:])
     assert not list(tmp_path.glob("*.bad-*"))
@@ -83,14 +71,16 @@ def test_kill_9_mid_sequence_then_restart_gives_the_uninterrupted_final_belief(
     np.testing.assert_array_equal(engine.belief.wt, uninterrupted.belief.wt)
 
 
-def test_rejections_warn_once_per_throttle_window_naming_topic_value_and_reason(
-    model_files, process_factory, probe_factory, tmp_path
-):
+def test_rejections_warn_once_per_throttle_window_naming_topic_value_and_reason(model_files, launch, tmp_path):
     path, model = model_files[0]
     ns = unique_namespace("w")
-    probe = probe_factory(ns)
-    node = process_factory(
-        ns, model_file=path, warn_throttle_s=60.0, diagnostics_period_s=0.1, executor="single_threaded"
+    node, probe = launch(
+        ns,
+        probe_type=Probe,
+        model_file=path,
+        warn_throttle_s=60.0,
+        diagnostics_period_s=0.1,
+        executor="single_threaded",
     )  # the other executor than the default
     driver = Driver(probe, engine_for(model))
     driver.start()
@@ -110,25 +100,21 @@ def test_rejections_warn_once_per_throttle_window_naming_topic_value_and_reason(
     assert f"{ns}/interaction/rider_report: rejected value [nan, 2.0]: wellbeing is NaN" in report[0]
 
 
-def _node_with_parameter_files(model_files, process_factory, probe_factory, ns, *files):
+def _node_with_parameter_files(launch, model_files, ns, *files):
     """A node process started with ``--params-file`` for each of ``files``, and a connected probe."""
-    probe = probe_factory(ns)
     args = tuple(a for f in files for a in ("--params-file", str(f)))
-    node = process_factory(ns, extra_ros_args=args, model_file=model_files[0][0])
-    assert probe.connected()
-    return node, probe
+    return launch(ns, probe_type=Probe, ros_args=args, model_file=model_files[0][0])
 
 
-def test_shipped_parameter_file_is_accepted_and_its_values_apply(model_files, process_factory, probe_factory, tmp_path):
+def test_shipped_parameter_file_is_accepted_and_its_values_apply(model_files, launch, tmp_path):
     custom = tmp_path / "custom.yaml"
     custom.write_text(
         "/**/wbt_decision_support:\n  ros__parameters:\n    objective: trust\n    yield_cost: 0.25\n"
         "    yeild_cost: 0.5\n"
     )
     node, probe = _node_with_parameter_files(
+        launch,
         model_files,
-        process_factory,
-        probe_factory,
         unique_namespace("y"),
         REPO_ROOT / "params" / "scooter.yaml",
         custom,
@@ -194,14 +180,12 @@ def test_bad_parameter_file_at_start_up_exits_non_zero_with_one_line(text, words
     _one_error_line(result, *words)
 
 
-def test_a_parameter_file_for_a_misspelt_node_name_is_warned_about(
-    model_files, process_factory, probe_factory, tmp_path
-):
+def test_a_parameter_file_for_a_misspelt_node_name_is_warned_about(model_files, launch, tmp_path):
     """rcl ignores the section in silence; the node names the sections it found instead."""
     ns = unique_namespace("m")
     typo = tmp_path / "typo.yaml"
     typo.write_text("/**/wbt_decision_suport:\n  ros__parameters:\n    objective: trust\n")
-    node, probe = _node_with_parameter_files(model_files, process_factory, probe_factory, ns, typo)
+    node, probe = _node_with_parameter_files(launch, model_files, ns, typo)
     assert probe.get_parameter("objective") == "wellbeing"  # not applied (rcl's behaviour) ...
     warned = [line for line in node.log().splitlines() if "[WARN]" in line and str(typo) in line]
     assert len(warned) == 1, node.log()  # ... but no longer in silence
