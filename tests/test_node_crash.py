@@ -85,6 +85,7 @@ def _reference(model, items) -> Timeline:
     return tl
 
 
+# process_factory, not launch: the feeder (own context, own /clock) is the probe the start waits on
 def _start(feeder: Feeder, process_factory, namespace: str, params: dict):
     """Start the node; wait until it has the feeder's clock, its input matched the feeder's
     publisher and its latched Recommendation arrived.  The process, its first diagnostics

@@ -72,6 +72,7 @@ class Manager:
         self.session.remove(self.node)
 
 
+# probe_factory, not launch: a DecisionLifecycleNode, which launch does not start (nor wait for)
 @pytest.fixture
 def managed(ros, model_files, probe_factory):
     """``make(**params)`` -> (node, manager, probe, namespace): an unconfigured managed node."""
