@@ -18,7 +18,9 @@ import conftest
 TESTS = Path(__file__).resolve().parent
 REPO = TESTS.parent
 #: Text in a test file that means it starts a ROS node or joins DDS (the ros fixtures, rclpy itself).
-STARTS_NODES = re.compile(r"\b(launch|node_factory|probe_factory|process_factory|RosSession|rclpy\.init|create_node)\b")
+STARTS_NODES = re.compile(
+    r"\b(node_launch|node_factory|probe_factory|process_factory|RosSession|rclpy\.init|create_node)\b"
+)
 #: ... or starts a long-lived process: a node or replay subprocess, ros2 launch, a kill -9 loop.
 STARTS_PROCESSES = re.compile(r"\b(process_factory|subprocess\.Popen|Launched|NodeProcess)\b")
 
