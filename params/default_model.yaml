@@ -4,7 +4,7 @@ schema_version: 1
 kind: wbt_ros/model
 metadata:
   origin: wbt fit
-  command: wbt fit --data /work/shared/data/study2023 --out params/default_model.yaml --prior bdeu
+  command: wbt fit --data "$WBT_STUDY_DATA" --out params/default_model.yaml --prior bdeu
   prior: {type: bdeu, equivalent_sample_size: 20.0}
   estimator: pgmpy.estimators.BayesianEstimator
   data: {file: main_survey_done.csv, sha256: c0153ae0e2b0dc9de06ab4a4ab09570aa8c40cd43ebd869d42c390ee86b18b66, format: study
@@ -14,8 +14,8 @@ metadata:
       measurement, other_wellbeing: 'role swap: R-DBN wO[k] | wO[k-1], aR[k]=a from riders'' w transitions in robot events
       with aO=a; O-DBN wO[k] | wO[k-1] from riders'' w transitions in scooter events; initial wO from the first-measurement
       w', discretisation: 'Likert 1..7 -> 6 bins, right-closed edges 0.999 + i*7.001/6'}
-  versions: {wbt_ros: 0.1.0, pgmpy: 1.1.2}
-  date: '2026-12-12T17:44:36+00:00'
+  versions: {wbt_ros: 0.2.0, pgmpy: 1.1.2}
+  date: '2026-12-25T08:02:21+00:00'
 cpds:
   initial:
     t[k-1]:

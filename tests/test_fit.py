@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import os
 from pathlib import Path
@@ -269,3 +270,16 @@ def test_an_event_log_with_a_header_and_no_events_is_an_error_and_writes_nothing
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"{log}: no events (only a header)" in err
     assert not (tmp_path / "m.yaml").exists()
+
+
+def test_provenance_names_data_read_through_the_variable_by_the_variable(tmp_path, capsys, monkeypatch):
+    """No --data: the recorded command says "$WBT_STUDY_DATA", so it runs on another machine too;
+    a path given is recorded shell-quoted."""
+    from wbt_ros.cli.common import data_in_command
+
+    monkeypatch.setenv("WBT_STUDY_DATA", str(SMALL))
+    out = tmp_path / "model.yaml"
+    assert main(["fit", "--out", str(out), "--prior", "bdeu"]) == 0, capsys.readouterr().err
+    assert load_model(out).metadata["command"].startswith('wbt fit --data "$WBT_STUDY_DATA" --out ')
+    assert data_in_command(argparse.Namespace(data="my data"), Path("/x/my data")) == "'/x/my data'"
+    assert data_in_command(argparse.Namespace(data=None), SMALL) == '"$WBT_STUDY_DATA"'

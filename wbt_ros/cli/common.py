@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -44,6 +45,17 @@ def add_data_argument(p: argparse.ArgumentParser) -> None:
         metavar="PATH",
         help="study folder or CSV, or a tidy event log (default: $WBT_STUDY_DATA)",
     )
+
+
+#: How a recorded command line names data read through ``$WBT_STUDY_DATA`` (no ``--data``): the
+#: variable, expanded by the shell that runs the line, so it runs on another machine as here.
+DATA_FROM_ENV = f'"${STUDY_DATA_ENV}"'
+
+
+def data_in_command(args, data) -> str:
+    """``--data``'s value as a recorded command line spells it, shell-quoted: the variable when
+    the data came from it, else the path as resolved (``data``)."""
+    return DATA_FROM_ENV if args.data is None else shlex.quote(str(data))
 
 
 def data_path(args):

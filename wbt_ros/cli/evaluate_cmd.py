@@ -7,7 +7,7 @@ import shlex
 from pathlib import Path
 
 from . import CLIError
-from .common import add_data_argument, load_data, shipped_or_given
+from .common import add_data_argument, data_in_command, load_data, shipped_or_given
 from .dask_option import add_dask_argument
 
 HELP = "cross-validate the model by participant: paper protocol, honest per-event metrics, baselines, structures"
@@ -78,7 +78,7 @@ def canonical_command(args, data) -> str:
         "wbt",
         "evaluate",
         "--data",
-        shlex.quote(str(data)),
+        data_in_command(args, data),
         "--folds",
         str(args.folds),
         "--repeats",

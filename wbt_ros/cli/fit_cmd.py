@@ -9,7 +9,7 @@ from pathlib import Path
 from .. import __version__
 from ..files import file_sha256
 from . import CLIError
-from .common import add_data_argument, load_data
+from .common import add_data_argument, data_in_command, load_data
 from .dask_option import add_dask_argument
 
 HELP = "fit the model's CPDs (pgmpy BayesianEstimator) and write a model file"
@@ -55,7 +55,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def canonical_command(args, data) -> str:
-    parts = ["wbt", "fit", "--data", str(data), "--out", str(args.out), "--prior", args.prior]
+    parts = ["--out", str(args.out), "--prior", args.prior]
     if args.alpha is not None:
         parts += ["--alpha", f"{args.alpha:g}"]
     if args.ess is not None:
@@ -64,7 +64,7 @@ def canonical_command(args, data) -> str:
         parts.append("--force")
     if args.dask is not None:
         parts += ["--dask", args.dask]
-    return shlex.join(parts)
+    return f"wbt fit --data {data_in_command(args, data)} {shlex.join(parts)}"
 
 
 def check_options(args, out: Path) -> None:

@@ -8,7 +8,14 @@ from pathlib import Path
 
 from ..paths import REPO_ROOT, STUDY_DATA_ENV
 from . import CLIError
-from .common import add_data_argument, add_model_argument, add_processes_argument, load_data, shipped_or_given
+from .common import (
+    add_data_argument,
+    add_model_argument,
+    add_processes_argument,
+    data_in_command,
+    load_data,
+    shipped_or_given,
+)
 
 HELP = "regenerate docs/REPRODUCTION.md and docs/figures/: every paper figure beside ours"
 DESCRIPTION = (
@@ -65,7 +72,7 @@ def _command_and_selected(args, model_label: str):
     ``--selected none``) and its label."""
     from ..model import load_model
 
-    data_arg = f'"${STUDY_DATA_ENV}"' if args.data is None else str(args.data)
+    data_arg = data_in_command(args, args.data)
     command = (
         f"wbt report --data {data_arg} --model {model_label} --folds {args.folds} --repeats {args.repeats} "
         f"--seed {args.seed}"

@@ -9,7 +9,7 @@ from pathlib import Path
 from .. import __version__
 from ..paths import DEFAULT_MODEL, REPO_ROOT
 from . import CLIError
-from .common import add_data_argument, add_processes_argument, load_data
+from .common import add_data_argument, add_processes_argument, data_in_command, load_data
 
 HELP = "choose structure x CPD family x prior by grouped held-out log-likelihood; write the chosen model"
 DESCRIPTION = (
@@ -99,7 +99,7 @@ def run(args) -> int:
     }
     model.metadata = {
         "origin": "wbt select",
-        "command": shlex.join(command),
+        "command": " ".join(command),
         "selection": {
             **selection["meta"],
             "criterion": "grouped held-out log-likelihood (nats), sum over a repeat's test folds, mean over repeats",
@@ -142,7 +142,7 @@ def _nested(args, events, choices, command) -> None:
     if problem:
         raise CLIError(f"--nested: {problem}")
     res = nested_selection(events, cfg, choices)
-    res["meta"]["command"] = shlex.join(command + ["--nested", args.nested])
+    res["meta"]["command"] = " ".join(command + ["--nested", shlex.quote(args.nested)])
     write_atomic(Path(args.nested), json.dumps(res, indent=1) + "\n")
     print("\n".join(summary_lines(res)))
     print(f"wrote {args.nested}")
@@ -158,24 +158,12 @@ def _label(path) -> str:
 
 
 def _command(args, data, out: Path) -> list[str]:
-    """The ``wbt select`` command line that reproduces this model (its metadata's ``command``)."""
-    command = [
-        "wbt",
-        "select",
-        "--data",
-        str(data),
-        "--out",
-        _label(out),
-        "--folds",
-        str(args.folds),
-        "--repeats",
-        str(args.repeats),
-        "--seed",
-        str(args.seed),
-    ]
+    """The ``wbt select`` command line that reproduces this model (its metadata's ``command``),
+    as shell words already quoted (``--data``: ``common.data_in_command``)."""
+    words = ["--out", _label(out), "--folds", str(args.folds), "--repeats", str(args.repeats), "--seed", str(args.seed)]
     if args.table:
-        command += ["--table", _label(args.table)]
-    return command
+        words += ["--table", _label(args.table)]
+    return ["wbt", "select", "--data", data_in_command(args, data), *map(shlex.quote, words)]
 
 
 def _print_selection(args, participants: int, selection: dict) -> None:
