@@ -86,3 +86,55 @@ def test_floor_ratios_divide_each_round_by_its_own_floor(capsys: pytest.CaptureF
     assert "receive floor per round (us per message): 100 80" in out
     assert "this checkout (typed), per round: 3.00 3.00" in out  # 300/100, 240/80
     assert "main (typed), per round: 4.00 4.00" in out
+
+
+def _write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+
+
+def test_trace_counts_module_and_package_boundaries_up_to_publish(tmp_path: Path) -> None:
+    """bench_trace's hook on a made-up tree: node.cb calls node.helper (a module boundary in one
+    package), engine.core (a package boundary) and back, then rclpy's publish (one more); the
+    standard library in between is transparent and nothing after publish counts."""
+    import importlib.util
+
+    import bench_trace
+
+    root = tmp_path / "tree"
+    _write(root / "wbt_ros" / "__init__.py", "")
+    _write(root / "wbt_ros" / "node" / "__init__.py", "")
+    _write(root / "wbt_ros" / "engine" / "__init__.py", "")
+    _write(root / "wbt_ros" / "engine" / "core.py", "def step(x):\n    return sorted([x, 1])[0]\n")
+    _write(root / "wbt_ros" / "node" / "helper.py", "def double(x):\n    return 2 * x\n")
+    _write(root / "rclpy" / "publisher.py", "def publish(msg):\n    return msg\n")
+    _write(
+        root / "wbt_ros" / "node" / "path.py",
+        "def on_event(helper, core, publisher, x):\n"
+        "    y = core.step(helper.double(x))\n"
+        "    publisher.publish(y)\n"
+        "    return helper.double(y)  # after publish: not counted\n",
+    )
+
+    def load(rel: str):
+        spec = importlib.util.spec_from_file_location(rel.replace("/", "."), root / f"{rel}.py")
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+
+    path, helper, core, publisher = (
+        load(r) for r in ("wbt_ros/node/path", "wbt_ros/node/helper", "wbt_ros/engine/core", "rclpy/publisher")
+    )
+    trace = bench_trace.Trace(root)
+    trace.state = "waiting"
+    sys.setprofile(trace.hook)
+    try:
+        path.on_event(helper, core, publisher, 3)
+    finally:
+        sys.setprofile(None)
+    assert trace.state == "done"
+    # path -> helper -> path (2 module boundaries, same package), path -> core -> path (2, both
+    # package boundaries), path -> rclpy (1, a package boundary)
+    assert (trace.modules, trace.packages) == (5, 3)
+    assert trace.sequence == ["wbt_ros.node", "wbt_ros.engine", "wbt_ros.node", "rclpy"]
