@@ -49,7 +49,8 @@ their median and a verdict: a tie unless every round points the same way (a lone
 about ±30 % with what else runs on the host).  The node's own callback time is measured inside its process
 by the harness ``timed_node.py`` (the node as ``wbt-node``, its executor callbacks wrapped with a
 timer): p50/p99 per callback (typed input, wake-up batch, tick) and their total per input,
-beside the CPU per input (which also holds the executor, DDS and the journal's thread).
+beside the CPU per input (which also holds the executor, DDS and the journal's thread; the
+harness's own dump thread is printed and not counted).
 ``--floor`` adds, in each round, an empty raw subscriber on the same producers
 (``bench_receive_floor.py``'s ``raw``) and prints each node's CPU per input over that round's
 floor: rclpy's cost of receiving alone, which moves with the host as the node's figure does.

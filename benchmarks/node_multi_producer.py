@@ -16,6 +16,7 @@ from pathlib import Path
 from node_contention import cpu_hogs, cpu_seconds, load_average, thread_cpu_seconds
 from node_multi_producer_report import print_floor_ratios, print_layers, print_ratios, print_run, print_table
 from node_setup import REPO_ROOT, node_command, percentile_ms, rss_mb, spawn_role, wait_ready
+from timed_node import callback_figures
 
 TIMED_NODE = Path(__file__).resolve().parent / "timed_node.py"
 
@@ -195,7 +196,12 @@ def run_multi_producer(
     if bool(args.query_costs) != ("queries_published" in got["diag"]):  # on means the node's query component ran
         raise SystemExit(f"bench_node: query_costs {args.query_costs!r} but the node's diagnostics say otherwise")
     r = _results(got, opens, start, n, rss)
+    timed = callback_figures(str(times))
+    # the harness's dump thread (timed_node.py) runs in the node's process: its CPU is not the node's
+    harness = timed.get("harness_cpu_s", 0.0)
+    cpu -= harness
     r.update(cpu_s=cpu, cpu_us_per_input=cpu / n * 1e6, load_before=load_before, load_after=load_average())
+    r["harness_cpu_s"] = harness
     # per input the node took (accepted or rejected): under load many are never processed, and
     # CPU per input sent then falls with the loss (a node that drops more looks cheaper)
     r["cpu_us_per_processed"] = cpu / max(1, n - r["lost"]) * 1e6
@@ -204,7 +210,7 @@ def run_multi_producer(
     r["queries"] = got["diag"].get("queries_published", "off")
     r["ids_skipped"] = got["diag"].get("decision_ids_skipped", "0")  # the node's own count of the same promise
     r["storage"] = storage(r["checkpoint"])
-    r["callback"] = json.loads(times.read_text()) if times.exists() else {}
+    r["callback"] = timed.get("callbacks", {})
     r["callback_us_per_input"] = sum(c["total_ms"] for c in r["callback"].values()) * 1e3 / max(1, n - r["lost"])
     r["layers"] = json.loads(layers.read_text()) if layers.exists() else {}
     r["threads"] = {k: v - threads0.get(k, 0.0) for k, v in threads.items() if v - threads0.get(k, 0.0) > 0}

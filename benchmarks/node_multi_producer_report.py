@@ -132,6 +132,8 @@ def print_layers(r: dict) -> None:
     # the script): what the callbacks above do not hold is the middleware's and rclpy's
     for name, cpu_s in sorted(r["threads"].items(), key=lambda kv: -kv[1]):
         print(f"  thread {name:21s} {cpu_s:8.2f} s CPU {cpu_s * 1e6 / processed:8.1f} us/input", flush=True)
+    # /proc names every Python thread after the script: the harness's dump thread is in "python"
+    print(f"  of it the harness's dump thread {r['harness_cpu_s'] * 1e6 / processed:8.1f} us/input", flush=True)
     # What the node would cost with an engine that took no time: its CPU per input processed
     # less the timeline's insert (inclusive: rewinds, appends, commit, outputs read).  Item 7's
     # target (issue 27) is out of the engine's reach whenever this alone is above it.
@@ -164,7 +166,8 @@ def print_run(r: dict, std_msgs: bool, label: str, code: Path) -> None:
         f"more than the reorder window after their stamp {r['producers_late']} (publish - stamp max "
         f"{r['producers_worst_ms']:.0f} ms); decisions {r['decisions']}, "
         f"without a recommendation {r['decisions_without_recommendation']}; {timing}; node CPU "
-        f"{r['cpu_s']:.1f} s = {r['cpu_us_per_input']:.0f} us per input; node callbacks "
+        f"{r['cpu_s']:.1f} s = {r['cpu_us_per_input']:.0f} us per input (the harness's dump thread's "
+        f"{r['harness_cpu_s']:.2f} s not counted); node callbacks "
         f"{r['callback_us_per_input']:.0f} us per input, p50 / p99 us {callback_cell(r)}; node RSS "
         f"{' '.join(f'{x:.0f}' for x in r['rss_mb'])} MB; storage: {r['storage']}; checkpoint (node's "
         f"diagnostics): {r['checkpoint']}; load average before {r['load_before']}, after {r['load_after']}",

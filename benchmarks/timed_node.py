@@ -11,10 +11,14 @@ wake-up task that inserts a batch, journals it and builds and publishes its outp
 executor thread's CPU time (``time.thread_time_ns``: on a loaded machine a callback preempted
 by another process does not count its wait; the wall-clock p99 is kept beside it).  A call
 inside another timed call (a tick running the pending wake-up) counts in the outer one only.
-A thread writes the count, p50, p99 (µs) per callback and the total (ms) to ``OUT`` (JSON)
-every 0.5 s, so the figures survive the node being terminated; the timers add ~1-2 µs a
-callback.  Publishing on the journal's committer thread
-(state file on) is outside these callbacks.
+A thread writes, every 0.5 s, the count and total (ms) per callback to ``OUT`` (JSON, with that
+thread's own CPU time so far: ``harness_cpu_s``) and appends the samples timed since its last
+write to ``OUT.<callback>.q`` and ``OUT.<callback>.wall.q`` (int64 ns): each sample is written
+once and nothing is sorted in the node's process (sorting every sample so far twice a second
+took ~5 % of the node's CPU and held the GIL for milliseconds), and the figures survive the node
+being terminated; :func:`callback_figures` reads them back with p50/p99.  The timers add ~1-2
+µs a callback.  Publishing on the journal's committer thread (state file on) is outside these
+callbacks.
 
 ``WBT_LAYER_TIMES=OUT2`` (``bench_node.py --layers``) also times the layers inside them --
 :data:`LAYERS`, each call's thread CPU counted inclusively (a layer inside another counts in
@@ -31,6 +35,7 @@ import os
 import sys
 import threading
 import time
+from array import array
 from typing import Any
 
 #: The callbacks timed: the node's input component's (``InputPath.on_*``) and, for a checkout from
@@ -109,9 +114,40 @@ def _dump_layers(path: str, totals: dict[str, list[int]]) -> None:
         os.replace(tmp, path)
 
 
-def _percentile_us(values: list[int], q: float) -> float:
+def _percentile_us(values: Any, q: float) -> float:
+    """The ``q``-th percentile (µs) of ns values, nearest rank below (nan for none)."""
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, int(q / 100 * len(ordered)))] / 1e3 if ordered else float("nan")
+
+
+def _samples_file(path: str, name: str) -> str:
+    return f"{path}.{name.replace(':', '.')}.q"
+
+
+def callback_figures(path: str) -> dict[str, Any]:
+    """What :func:`_dump` wrote to ``path``: per callback its count, total (ms), p50 / p99 and
+    wall-clock p99 (µs); ``harness_cpu_s`` the dump thread's CPU time (read in the bench's
+    process; {} when the node never wrote)."""
+    if not os.path.exists(path):
+        return {}
+    with open(path) as fh:
+        doc = json.load(fh)
+    figures: dict[str, Any] = {}
+    for name, c in doc["callbacks"].items():
+        got = {}
+        for key in (name, f"{name}:wall"):
+            values = array("q")
+            if os.path.exists(_samples_file(path, key)):
+                with open(_samples_file(path, key), "rb") as fh:
+                    values.frombytes(fh.read())
+            got[key] = values
+        figures[name] = {
+            **c,
+            "p50_us": _percentile_us(got[name], 50),
+            "p99_us": _percentile_us(got[name], 99),
+            "wall_p99_us": _percentile_us(got[f"{name}:wall"], 99),
+        }
+    return {"callbacks": figures, "harness_cpu_s": doc["harness_cpu_s"]}
 
 
 def _install(cls: Any, times: dict[str, list[int]]) -> None:
@@ -139,21 +175,31 @@ def _install(cls: Any, times: dict[str, list[int]]) -> None:
 
 
 def _dump(path: str, times: dict[str, list[int]]) -> None:
+    """Every 0.5 s: the samples since the last write appended to their files, the counts and
+    totals (kept as they grow, never re-summed) and this thread's CPU to ``path``."""
+    written: dict[str, int] = {}
+    totals: dict[str, int] = {}
     while True:
         time.sleep(0.5)
-        figures = {
-            name: {
-                "count": len(s),
-                "p50_us": _percentile_us(s, 50),
-                "p99_us": _percentile_us(s, 99),
-                "total_ms": sum(s) / 1e6,
-                "wall_p99_us": _percentile_us(list(times[f"{name}:wall"]), 99),
-            }
-            for name, s in ((n, list(v)) for n, v in list(times.items()) if not n.endswith(":wall"))
+        for name, s in list(times.items()):
+            start, stop = written.get(name, 0), len(s)  # appended to, never shrunk
+            if stop > start:
+                new = array("q", s[start:stop])
+                with open(_samples_file(path, name), "ab") as fh:
+                    fh.write(new.tobytes())
+                written[name] = stop
+                totals[name] = totals.get(name, 0) + sum(new)
+        doc = {
+            "callbacks": {
+                name: {"count": written.get(name, 0), "total_ms": totals.get(name, 0) / 1e6}
+                for name in list(times)
+                if not name.endswith(":wall")
+            },
+            "harness_cpu_s": time.thread_time(),
         }
         tmp = f"{path}.tmp"
         with open(tmp, "w") as fh:
-            json.dump(figures, fh)
+            json.dump(doc, fh)
         os.replace(tmp, path)
 
 

@@ -56,6 +56,7 @@ def test_layers_print_the_node_without_its_insert(capsys: pytest.CaptureFixture[
             "input_path._drain": {"count": 0, "total_ms": 0},
         },
         "threads": {"python": 0.35},
+        "harness_cpu_s": 0.002,
     }
     report.print_layers(r)
     out = capsys.readouterr().out
@@ -63,6 +64,7 @@ def test_layers_print_the_node_without_its_insert(capsys: pytest.CaptureFixture[
     assert "without the timeline's insert: 280.0 us/input (node 400.0 less insert_batch 120.0)" in out
     assert "_drain" not in out  # a layer never called is not printed
     assert "350.0 us/input" in out  # the thread's 0.35 s over 1000 inputs
+    assert "of it the harness's dump thread      2.0 us/input" in out
 
 
 @pytest.mark.parametrize("bad", ["batch_period_s", "batch_period_s:=", ":=1", "a b:=1", "x:=1,y", "y" * 10_000])
@@ -138,3 +140,32 @@ def test_trace_counts_module_and_package_boundaries_up_to_publish(tmp_path: Path
     # package boundaries), path -> rclpy (1, a package boundary)
     assert (trace.modules, trace.packages) == (5, 3)
     assert trace.sequence == ["wbt_ros.node", "wbt_ros.engine", "wbt_ros.node", "rclpy"]
+
+
+def test_callback_samples_are_written_once_and_read_back_with_percentiles(tmp_path: Path) -> None:
+    """timed_node's dump thread appends each sample once; callback_figures gives the counts,
+    totals and percentiles of everything appended (nearest rank below), in the bench's process."""
+    import threading
+    import time
+
+    import timed_node
+
+    path = str(tmp_path / "callbacks.json")
+    times: dict[str, list[int]] = {"on_event": [], "on_event:wall": []}
+    threading.Thread(target=timed_node._dump, args=(path, times), daemon=True).start()
+    for k in range(1, 101):  # 1..100 µs, in two halves a dump apart
+        times["on_event"].append(k * 1000)
+        times["on_event:wall"].append(k * 2000)
+        if k == 50:
+            time.sleep(0.7)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        got = timed_node.callback_figures(path)
+        if got and got["callbacks"]["on_event"]["count"] == 100:
+            break
+        time.sleep(0.1)
+    c = got["callbacks"]["on_event"]
+    assert c["count"] == 100 and c["total_ms"] == sum(range(1, 101)) / 1000
+    assert (c["p50_us"], c["p99_us"], c["wall_p99_us"]) == (51.0, 100.0, 200.0)
+    assert (tmp_path / "callbacks.json.on_event.q").stat().st_size == 100 * 8  # each sample once
+    assert got["harness_cpu_s"] >= 0.0
