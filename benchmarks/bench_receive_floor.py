@@ -9,7 +9,10 @@ The same three producer processes as the node's scene (``tests/event_producer.py
 perception and HMI roles, 1,000 typed ``InteractionEvent``/s combined, each sent 0-50 ms after
 its stamp) publish to one subscriber process with an empty callback, on the node's input QoS:
 ``events`` (rclpy's EventsExecutor, the node's default), ``raw`` (the same with ``raw=True``:
-the serialized bytes, no Python message built), ``single`` (SingleThreadedExecutor) or ``poll``
+the serialized bytes, no Python message built; both spun by ``spin_once`` in a Python loop, as
+the node was until session 13), ``raw_until`` (``raw`` spun by the executor's own loop,
+``spin_until_future_complete``, back in Python every 0.25 s: how the node spins now), ``single``
+(SingleThreadedExecutor) or ``poll``
 (no callback per message: the raw subscription is on a node no executor spins, and a timer of
 ``--poll-s`` on the EventsExecutor takes whatever has queued, with ``take_message`` as the node's
 drain does: what receiving would cost if the node were not woken per message).
@@ -56,13 +59,20 @@ if mode == "poll":  # the subscription on a node the executor never sees; a time
 
     node.create_timer(float(sys.argv[3]), take_all)
 else:
-    node.create_subscription(InteractionEvent, topic, lambda msg: None, qos, raw=mode == "raw")
+    node.create_subscription(InteractionEvent, topic, lambda msg: None, qos, raw=mode in ("raw", "raw_until"))
 executor = SingleThreadedExecutor() if mode == "single" else EventsExecutor()
 executor.add_node(node)
 print("ready", flush=True)
 try:
-    while rclpy.ok():
-        executor.spin_once(timeout_sec=0.25)
+    if mode == "raw_until":  # the executor's own loop: back in Python every 0.25 s, not per callback
+        from rclpy.task import Future
+
+        never = Future()
+        while rclpy.ok():
+            executor.spin_until_future_complete(never, timeout_sec=0.25)
+    else:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.25)
 except BaseException:
     pass
 """
@@ -119,12 +129,14 @@ def describe(m: dict) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--modes", default="events,raw,single", help="comma-separated: events, raw, single, poll")
+    parser.add_argument(
+        "--modes", default="events,raw,single", help="comma-separated: events, raw, raw_until, single, poll"
+    )
     parser.add_argument("--poll-s", type=float, default=0.002, help="poll: the timer's period (default 0.002 s)")
     parser.add_argument("--duration", type=float, default=20.0, help="seconds of sending per mode (default 20)")
     args = parser.parse_args()
     modes = args.modes.split(",")
-    unknown = set(modes) - {"events", "raw", "single", "poll"}
+    unknown = set(modes) - {"events", "raw", "raw_until", "single", "poll"}
     if unknown:
         parser.error(f"unknown mode(s) {sorted(unknown)}")
     private_ros_environment()

@@ -250,15 +250,22 @@ def _release(node: Any, executor: Any) -> None:
 
 
 def _spin(executor: Any, managed: Any, stop: Any) -> None:
-    """spin_once with a timeout until a stop signal, the context shut down from elsewhere, or
-    the managed node finalized."""
+    """The executor's own loop until a stop signal, the context shut down from elsewhere, or the
+    managed node finalized: ``spin_until_future_complete`` on a future the stop signals complete,
+    so Python's loop (and ``rclpy.ok()``) runs at most every 0.25 s, not once per callback as
+    with ``spin_once`` -- 17-23 µs of CPU less per message received
+    (``benchmarks/bench_receive_floor.py --modes raw,raw_until``, docs/performance.md).  The
+    lifecycle's 'finalized' is seen within that timeout."""
     import rclpy
+    from rclpy.task import Future
 
+    stopped = Future()
+    stop.complete_on_stop(stopped)
     while stop.requested is None and rclpy.ok():
         try:
-            executor.spin_once(timeout_sec=0.25)
+            executor.spin_until_future_complete(stopped, timeout_sec=0.25)
         except Exception:
-            # the context shut down by another owner while spin_once built its wait set: rclpy
+            # the context shut down by another owner while the executor built its wait set: rclpy
             # raises RCLError ("the given context is not valid"); that is a shutdown, not a fault
             if rclpy.ok():
                 raise
