@@ -70,6 +70,42 @@ from pathlib import Path
 from node_setup import model_file, node_command, private_ros_environment
 
 
+def _add_multi_producer_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``--scene multi-producer`` (node_multi_producer.py)."""
+    parser.add_argument("--mp-rate", type=float, default=1000.0, help="multi-producer: messages/s combined")
+    parser.add_argument("--jitter-ms", type=float, default=50.0, help="multi-producer: max delay after the stamp")
+    parser.add_argument("--cpu-hog", type=int, default=0, metavar="N", help="multi-producer: N busy-loop processes")
+    parser.add_argument(
+        "--interfaces",
+        choices=("typed", "std", "both"),
+        default="both",
+        help="multi-producer: typed interaction/events, the std_msgs topics, or both (default)",
+    )
+    parser.add_argument("--against", metavar="DIR", help="multi-producer: also run DIR's node, alternately")
+    parser.add_argument("--rounds", type=int, default=1, help="multi-producer: runs of each node (default 1)")
+    parser.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE[,NAME:=VALUE]",
+        help="multi-producer: also run this checkout's node with these parameters, alternately (repeatable)",
+    )
+    parser.add_argument(
+        "--query-costs", default="", help="multi-producer: the node's query_costs (default empty: queries off)"
+    )
+    parser.add_argument(
+        "--floor",
+        action="store_true",
+        help="multi-producer: also run an empty raw subscriber on the same producers each round "
+        "(bench_receive_floor.py raw) and print each node's CPU per input over that floor",
+    )
+    parser.add_argument(
+        "--layers",
+        action="store_true",
+        help="multi-producer: also time the layers inside the node's callbacks (timed_node.py LAYERS) and print them",
+    )
+
+
 def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--role", choices=("subscriber", "publisher", "echo", "mp_subscriber"), help=argparse.SUPPRESS)
@@ -103,38 +139,7 @@ def parse_args() -> argparse.Namespace:
         default="rates",
         help="rates: the one-topic scene (default); multi-producer: three producer processes",
     )
-    parser.add_argument("--mp-rate", type=float, default=1000.0, help="multi-producer: messages/s combined")
-    parser.add_argument("--jitter-ms", type=float, default=50.0, help="multi-producer: max delay after the stamp")
-    parser.add_argument("--cpu-hog", type=int, default=0, metavar="N", help="multi-producer: N busy-loop processes")
-    parser.add_argument(
-        "--interfaces",
-        choices=("typed", "std", "both"),
-        default="both",
-        help="multi-producer: typed interaction/events, the std_msgs topics, or both (default)",
-    )
-    parser.add_argument("--against", metavar="DIR", help="multi-producer: also run DIR's node, alternately")
-    parser.add_argument("--rounds", type=int, default=1, help="multi-producer: runs of each node (default 1)")
-    parser.add_argument(
-        "--variant",
-        action="append",
-        default=[],
-        metavar="NAME:=VALUE[,NAME:=VALUE]",
-        help="multi-producer: also run this checkout's node with these parameters, alternately (repeatable)",
-    )
-    parser.add_argument(
-        "--query-costs", default="", help="multi-producer: the node's query_costs (default empty: queries off)"
-    )
-    parser.add_argument(
-        "--floor",
-        action="store_true",
-        help="multi-producer: also run an empty raw subscriber on the same producers each round "
-        "(bench_receive_floor.py raw) and print each node's CPU per input over that floor",
-    )
-    parser.add_argument(
-        "--layers",
-        action="store_true",
-        help="multi-producer: also time the layers inside the node's callbacks (timed_node.py LAYERS) and print them",
-    )
+    _add_multi_producer_arguments(parser)
     args = parser.parse_args()
     if args.scene == "multi-producer" and "--duration" not in sys.argv:
         args.duration = 60.0

@@ -133,34 +133,17 @@ def run_multi_producer(
     idle_s: float = 5.0,
     variant: tuple[str, ...] = (),
 ) -> dict:
-    """One run of the scene against the node of checkout ``code`` (its ``wbt_ros`` first on the
-    path, ``variant``: more ``-p NAME:=VALUE`` parameters), with a fresh ``state_file`` when
-    ``args.state_file``; the node's CPU time is read
-    from /proc just before and after the producers send.  ``idle_s``: the counts are read once
-    neither a recommendation nor a /diagnostics counter has moved for that long."""
+    """One run of the scene against the node of checkout ``code`` (``variant``: more parameters), a
+    fresh ``state_file`` when ``args.state_file``; its CPU read from /proc just before and after the
+    producers send, the counts once nothing has moved for ``idle_s``."""
     plans, opens, n = multi_producer_plans(args.mp_rate, args.duration, args.jitter_ms)
     state_file = str(work / f"state_{namespace.strip('/')}.json") if args.state_file else ""
     params = ["diagnostics_period_s:=1.0"] + ([f"state_file:={state_file}"] if state_file else [])
     params += [f"query_costs:={args.query_costs}"] if args.query_costs else []
     params += list(variant)
     times = work / f"callbacks_{namespace.strip('/')}.json"
-    env = {
-        **os.environ,
-        "PYTHONPATH": os.pathsep.join(filter(None, [str(code), os.environ.get("PYTHONPATH")])),
-        "WBT_CALLBACK_TIMES": str(times),
-    }
     layers = work / f"layers_{namespace.strip('/')}.json"
-    if getattr(args, "layers", False):
-        env["WBT_LAYER_TIMES"] = str(layers)
-    command = node_command(namespace, model, args.executor, *params)
-    command[1:3] = [str(TIMED_NODE)]  # python -m wbt_ros.node, its callbacks timed (timed_node.py)
-    node = subprocess.Popen(
-        command,
-        cwd=code,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    node, command = _start_node(namespace, model, args, code, params, times, layers)
     out = work / f"mp_{namespace.strip('/')}.json"
     sub = spawn_role("mp_subscriber", namespace, "--out", str(out), "--idle-s", str(idle_s))
     producers: list[subprocess.Popen] = []
@@ -196,16 +179,41 @@ def run_multi_producer(
     if bool(args.query_costs) != ("queries_published" in got["diag"]):  # on means the node's query component ran
         raise SystemExit(f"bench_node: query_costs {args.query_costs!r} but the node's diagnostics say otherwise")
     r = _results(got, opens, start, n, rss)
+    r.update(load_before=load_before, load_after=load_average())
+    r.update(producers_late=producers_late, producers_worst_ms=producers_worst_ms)
+    _add_node_costs(r, got, n, cpu, {k: v - threads0.get(k, 0.0) for k, v in threads.items()}, times, layers)
+    return r
+
+
+def _start_node(
+    namespace: str, model: str, args, code: Path, params: list[str], times: Path, layers: Path
+) -> tuple[subprocess.Popen, list[str]]:
+    """The node of checkout ``code`` under the timing harness (timed_node.py: its callbacks to
+    ``times``, with ``--layers`` its layers to ``layers``), and its command line."""
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(filter(None, [str(code), os.environ.get("PYTHONPATH")])),
+        "WBT_CALLBACK_TIMES": str(times),
+    }
+    if getattr(args, "layers", False):
+        env["WBT_LAYER_TIMES"] = str(layers)
+    command = node_command(namespace, model, args.executor, *params)
+    command[1:3] = [str(TIMED_NODE)]  # python -m wbt_ros.node, its callbacks timed (timed_node.py)
+    node = subprocess.Popen(command, cwd=code, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return node, command
+
+
+def _add_node_costs(r: dict, got: dict, n: int, cpu: float, threads: dict, times: Path, layers: Path) -> None:
+    """The node's CPU (less the harness's dump thread, timed_node.py: it runs in the node's
+    process), per input sent and processed, its callbacks', layers' and threads', and what its
+    diagnostics say of storage, queries and decision ids."""
     timed = callback_figures(str(times))
-    # the harness's dump thread (timed_node.py) runs in the node's process: its CPU is not the node's
     harness = timed.get("harness_cpu_s", 0.0)
     cpu -= harness
-    r.update(cpu_s=cpu, cpu_us_per_input=cpu / n * 1e6, load_before=load_before, load_after=load_average())
-    r["harness_cpu_s"] = harness
+    r.update(cpu_s=cpu, cpu_us_per_input=cpu / n * 1e6, harness_cpu_s=harness)
     # per input the node took (accepted or rejected): under load many are never processed, and
     # CPU per input sent then falls with the loss (a node that drops more looks cheaper)
     r["cpu_us_per_processed"] = cpu / max(1, n - r["lost"]) * 1e6
-    r.update(producers_late=producers_late, producers_worst_ms=producers_worst_ms)
     r["checkpoint"] = got["diag"].get("checkpoint", "")
     r["queries"] = got["diag"].get("queries_published", "off")
     r["ids_skipped"] = got["diag"].get("decision_ids_skipped", "0")  # the node's own count of the same promise
@@ -213,8 +221,7 @@ def run_multi_producer(
     r["callback"] = timed.get("callbacks", {})
     r["callback_us_per_input"] = sum(c["total_ms"] for c in r["callback"].values()) * 1e3 / max(1, n - r["lost"])
     r["layers"] = json.loads(layers.read_text()) if layers.exists() else {}
-    r["threads"] = {k: v - threads0.get(k, 0.0) for k, v in threads.items() if v - threads0.get(k, 0.0) > 0}
-    return r
+    r["threads"] = {k: v for k, v in threads.items() if v > 0}
 
 
 def storage(checkpoint: str) -> str:
