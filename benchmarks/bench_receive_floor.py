@@ -11,7 +11,7 @@ its stamp) publish to one subscriber process with an empty callback, on the node
 ``events`` (rclpy's EventsExecutor, the node's default), ``raw`` (the same with ``raw=True``:
 the serialized bytes, no Python message built; both spun by ``spin_once`` in a Python loop, as
 the node was until session 13), ``raw_until`` (``raw`` spun by the executor's own loop,
-``spin_until_future_complete``, back in Python every 0.25 s: how the node spins now), ``single``
+``spin_until_future_complete``, back in Python every 0.05 s: how the node spins now), ``single``
 (SingleThreadedExecutor) or ``poll``
 (no callback per message: the raw subscription is on a node no executor spins, and a timer of
 ``--poll-s`` on the EventsExecutor takes whatever has queued, with ``take_message`` as the node's
@@ -64,12 +64,11 @@ executor = SingleThreadedExecutor() if mode == "single" else EventsExecutor()
 executor.add_node(node)
 print("ready", flush=True)
 try:
-    if mode == "raw_until":  # the executor's own loop: back in Python every 0.25 s, not per callback
+    if mode == "raw_until":  # the executor's own loop, as wbt-node spins: Python every 0.05 s, not per callback
         from rclpy.task import Future
 
-        never = Future()
         while rclpy.ok():
-            executor.spin_until_future_complete(never, timeout_sec=0.25)
+            executor.spin_until_future_complete(Future(), timeout_sec=0.05)
     else:
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.25)

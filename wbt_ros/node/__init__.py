@@ -249,21 +249,25 @@ def _release(node: Any, executor: Any) -> None:
     rclpy.try_shutdown()
 
 
+#: How long the executor runs callbacks back to back before Python's spin loop looks at the stop
+#: flag, the context and the lifecycle state (s): what a stop signal waits at most.
+SPIN_S = 0.05
+
+
 def _spin(executor: Any, managed: Any, stop: Any) -> None:
     """The executor's own loop until a stop signal, the context shut down from elsewhere, or the
-    managed node finalized: ``spin_until_future_complete`` on a future the stop signals complete,
-    so Python's loop (and ``rclpy.ok()``) runs at most every 0.25 s, not once per callback as
-    with ``spin_once`` -- 17-23 µs of CPU less per message received
-    (``benchmarks/bench_receive_floor.py --modes raw,raw_until``, docs/performance.md).  The
-    lifecycle's 'finalized' is seen within that timeout."""
+    managed node finalized: ``spin_until_future_complete`` on a future nothing completes, for
+    :data:`SPIN_S` at a time, so Python's loop (and ``rclpy.ok()``) runs 20 times a second, not
+    once per callback as with ``spin_once`` -- 6-25 µs of CPU less per message received
+    (``benchmarks/bench_receive_floor.py --modes raw,raw_until``, docs/performance.md).  The stop
+    signal handler only sets its flag (a handler runs inside whatever Python code the main
+    thread is in, a Future's lock holder included: completing a future there could deadlock)."""
     import rclpy
     from rclpy.task import Future
 
-    stopped = Future()
-    stop.complete_on_stop(stopped)
     while stop.requested is None and rclpy.ok():
-        try:
-            executor.spin_until_future_complete(stopped, timeout_sec=0.25)
+        try:  # a fresh future each time: SingleThreadedExecutor adds a done callback to it per call
+            executor.spin_until_future_complete(Future(), timeout_sec=SPIN_S)
         except Exception:
             # the context shut down by another owner while the executor built its wait set: rclpy
             # raises RCLError ("the given context is not valid"); that is a shutdown, not a fault

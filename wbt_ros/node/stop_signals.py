@@ -10,10 +10,9 @@ That gave 2 segfaults (exit -11, in ``spin_once``) in about 190 stops under 1,00
 
 So the node process installs none of rclpy's handlers (``rclpy.init(signal_handler_options=NO)``)
 and these instead: a signal only sets :attr:`StopSignals.requested` (Python runs the handler in
-the main thread between bytecodes, so nothing is interrupted) and completes the future the spin
-loop waits on (:meth:`StopSignals.complete_on_stop`), so the executor returns after the callback the
-handler ran in -- or, idle, within its timeout (0.25 s: a handler runs only once Python does) -- and
-``_run`` releases in one order, on the main thread, with the
+the main thread between bytecodes, so nothing is interrupted; it touches nothing else: a handler
+may run inside any Python code, a lock holder's included).  The spin loop sees it within one
+executor timeout (``wbt_ros.node.SPIN_S``, 0.05 s) and ``_run`` releases in one order, on the main thread, with the
 context still valid: the executor is shut down and the node removed from it (no callback runs
 after), the node destroyed (the journal's queued commit published first), then rclpy shut down.
 Every further SIGINT/SIGTERM during that is counted and ignored, and after it (SIG_IGN, through
@@ -28,7 +27,6 @@ import os
 import signal
 import sys
 from types import FrameType
-from typing import Any
 
 #: Further signals after the first that are ignored during shutdown; the next one exits at once.
 FORCE_AFTER = 5
@@ -40,14 +38,6 @@ class StopSignals:
     def __init__(self) -> None:
         self.requested: str | None = None  # the first signal's name
         self.extra = 0  # signals received after the first
-        self._future: Any = None  # completed with the first signal's name (complete_on_stop)
-
-    def complete_on_stop(self, future: Any) -> None:
-        """Complete ``future`` (an ``rclpy.task.Future``: what the spin loop's executor waits on)
-        with the first signal's name when it comes (at once if one came already)."""
-        self._future = future
-        if self.requested is not None and not future.done():
-            future.set_result(self.requested)
 
     def install(self) -> StopSignals:
         """Replace the SIGINT/SIGTERM handlers for the rest of the process: they stay until it
@@ -59,8 +49,6 @@ class StopSignals:
     def _handle(self, signum: int, frame: FrameType | None) -> None:
         if self.requested is None:
             self.requested = signal.Signals(signum).name
-            if self._future is not None and not self._future.done():
-                self._future.set_result(self.requested)
             return
         self.extra += 1
         if self.extra > FORCE_AFTER:
