@@ -51,8 +51,8 @@ by the harness ``timed_node.py`` (the node as ``wbt-node``, its executor callbac
 timer): p50/p99 per callback (typed input, wake-up batch, tick) and their total per input,
 beside the CPU per input (which also holds the executor, DDS and the journal's thread; the
 harness's own dump thread is printed and not counted).
-``--floor`` adds, in each round, an empty raw subscriber on the same producers
-(``bench_receive_floor.py``'s ``raw``) and prints each node's CPU per input over that round's
+``--floor`` adds, in each round, an empty raw subscriber on the same producers, spun as the node
+spins (``bench_receive_floor.py``'s ``raw_until``) and prints each node's CPU per input over that round's
 floor: rclpy's cost of receiving alone, which moves with the host as the node's figure does.
 ``--layers`` prints the layers inside the node's callbacks, its CPU per thread, and its CPU per
 input less the timeline's ``insert_batch`` (what the node would cost with an engine that took
@@ -97,7 +97,7 @@ def _add_multi_producer_arguments(parser: argparse.ArgumentParser) -> None:
         "--floor",
         action="store_true",
         help="multi-producer: also run an empty raw subscriber on the same producers each round "
-        "(bench_receive_floor.py raw) and print each node's CPU per input over that floor",
+        "(bench_receive_floor.py raw_until) and print each node's CPU per input over that floor",
     )
     parser.add_argument(
         "--layers",

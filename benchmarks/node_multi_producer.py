@@ -325,10 +325,11 @@ def scene_multi_producer(args, model: str, work: Path) -> int:
 
 
 def _receive_floor(args, work: Path) -> float:
-    """The round's receive floor: an empty raw subscriber on this scene's producers (µs per message)."""
+    """The round's receive floor: an empty raw subscriber on this scene's producers, spun as the
+    node spins (the executor's own loop), µs per message."""
     from bench_receive_floor import describe, measure  # it imports this module's producers
 
-    m = measure("raw", args.duration, work, rate=args.mp_rate, jitter_ms=args.jitter_ms)
+    m = measure("raw_until", args.duration, work, rate=args.mp_rate, jitter_ms=args.jitter_ms)
     print(f"receive floor, {describe(m)}", flush=True)
     return m["us_per_message"]
 
