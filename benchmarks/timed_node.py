@@ -114,9 +114,8 @@ def _dump_layers(path: str, totals: dict[str, list[int]]) -> None:
         os.replace(tmp, path)
 
 
-def _percentile_us(values: Any, q: float) -> float:
-    """The ``q``-th percentile (µs) of ns values, nearest rank below (nan for none)."""
-    ordered = sorted(values)
+def _percentile_us(ordered: list[int], q: float) -> float:
+    """The ``q``-th percentile (µs) of ns values already sorted, nearest rank below (nan for none)."""
     return ordered[min(len(ordered) - 1, int(q / 100 * len(ordered)))] / 1e3 if ordered else float("nan")
 
 
@@ -140,7 +139,7 @@ def callback_figures(path: str) -> dict[str, Any]:
             if os.path.exists(_samples_file(path, key)):
                 with open(_samples_file(path, key), "rb") as fh:
                     values.frombytes(fh.read())
-            got[key] = values
+            got[key] = sorted(values)  # once for all its percentiles
         figures[name] = {
             **c,
             "p50_us": _percentile_us(got[name], 50),

@@ -58,9 +58,8 @@ def expected_utilities(
     ``intention`` is given, ``b`` must already be conditioned on it (the tracker does this).
     ``context``: the rider's previous stated intention as an ``ip`` state (0 = none).
     """
-    return _core_utilities(
-        cm, b.wt, b.wo, objective, yield_cost, intention, None, context
-    )  # the core's one-belief form
+    # the core's one-belief form
+    return _core_utilities(cm, b.wt, b.wo, objective, yield_cost, intention, None, context)
 
 
 def best_action(eu: np.ndarray) -> int:
